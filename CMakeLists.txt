@@ -1,0 +1,62 @@
+cmake_minimum_required(VERSION 3.25)
+project(facet VERSION 0.1.0 LANGUAGES C CXX
+        DESCRIPTION "B-Rep world model maintenance for robot manipulators")
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(FACET_WERROR "Treat warnings as errors (CI)" OFF)
+option(FACET_BUILD_TESTS "Build the tests" ON)
+option(FACET_BUILD_BENCH "Build the benchmarks" ON)
+option(FACET_SANITIZE "Build with AddressSanitizer + UBSan" OFF)
+
+include(GNUInstallDirs)
+
+# Warnings live in one INTERFACE target that every facet target links.
+add_library(facet_warnings INTERFACE)
+target_compile_options(facet_warnings INTERFACE
+  -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion -Wnon-virtual-dtor
+  -Wold-style-cast -Woverloaded-virtual -Wimplicit-fallthrough
+  $<$<BOOL:${FACET_WERROR}>:-Werror>)
+
+if(FACET_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(fmt REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(POLYCLIPPING REQUIRED IMPORTED_TARGET polyclipping)
+pkg_check_modules(GLU REQUIRED IMPORTED_TARGET glu)
+find_package(PNG REQUIRED)
+
+configure_file(include/facet/version.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/include/facet/version.hpp @ONLY)
+
+add_subdirectory(src)
+
+if(FACET_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(FACET_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()
+
+# Package export: find_package(facet) + target_link_libraries(app facet::facet).
+include(CMakePackageConfigHelpers)
+install(DIRECTORY include/facet DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} FILES_MATCHING PATTERN "*.hpp")
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/include/facet/version.hpp DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/facet)
+install(DIRECTORY calib/ DESTINATION ${CMAKE_INSTALL_DATADIR}/facet/calib)
+install(EXPORT facetTargets NAMESPACE facet:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/facet)
+configure_package_config_file(cmake/facetConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/facetConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/facet)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/facetConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/facetConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/facetConfigVersion.cmake
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/facet)

@@ -1,0 +1,42 @@
+# Thin entry points. `make demo` and `make test` install what is missing, configure, build and run.
+# PRESET picks the CMake preset (release, debug = ASan + UBSan, ci = release with -Werror).
+PRESET ?= release
+JOBS   ?= $(shell nproc)
+
+# Debian 12 packages the project needs to build, test and benchmark.
+DEBS = build-essential cmake pkg-config \
+       libvulkan-dev mesa-vulkan-drivers vulkan-validationlayers glslang-tools spirv-tools \
+       libeigen3-dev libpcl-dev libceres-dev libgtest-dev libgmock-dev libbenchmark-dev \
+       libcli11-dev nlohmann-json3-dev libfmt-dev libpng-dev libpolyclipping-dev libglu1-mesa-dev \
+       libboost-dev libopencv-calib3d-dev
+
+.PHONY: deps configure build demo test bench clean
+
+deps:
+	@missing=""; for p in $(DEBS); do \
+	  dpkg-query -W -f='$${Status}' $$p 2>/dev/null | grep -q "install ok installed" || missing="$$missing $$p"; \
+	done; \
+	if [ -z "$$missing" ]; then echo "deps: all $(words $(DEBS)) Debian packages present"; exit 0; fi; \
+	echo "deps: installing:$$missing"; \
+	if [ "$$(id -u)" != 0 ]; then \
+	  echo "deps: need root to install them; run: sudo apt-get install -y$$missing" >&2; exit 1; fi; \
+	export DEBIAN_FRONTEND=noninteractive; \
+	apt-get update -q && apt-get install -y -q --no-install-recommends $$missing
+
+configure: deps
+	cmake --preset $(PRESET)
+
+build: configure
+	cmake --build --preset $(PRESET) -j $(JOBS)
+
+demo: build
+	./build/$(PRESET)/bin/facet demo --out out/demo
+
+test: build
+	ctest --preset $(PRESET) -j $(JOBS)
+
+bench: build
+	./build/$(PRESET)/bench/bench_brep --benchmark_format=json --benchmark_out=out/bench_brep.json --benchmark_out_format=json
+
+clean:
+	rm -rf build out

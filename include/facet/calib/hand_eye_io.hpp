@@ -1,0 +1,26 @@
+#pragma once
+/// @file
+/// JSON files of the hand-eye module (format in docs/calibration.md). Poses are 4 × 4 row-major
+/// arrays in metres. All calls throw facet::Error naming the file and the field on bad input.
+
+#include "facet/calib/hand_eye.hpp"
+
+#include <string>
+
+namespace facet::calib {
+
+DotPlate loadPlate(const std::string& path);
+void savePlate(const DotPlate& plate, const std::string& path);
+
+HandEyeObservations loadObservations(const std::string& path);
+void saveObservations(const HandEyeObservations& obs, const std::string& path);
+
+/// Writes calib/hand_eye.json: X, its 1-σ bounds and covariance, the plate pose, RMS per view,
+/// outlier views. `params` are recorded beside them.
+void saveHandEyeResult(const HandEyeResult& result, const HandEyeParams& params,
+                       const std::string& path);
+
+/// Reads X = T_flange_cam from a result file (what the tracker and the simulation need).
+Eigen::Isometry3d loadHandEye(const std::string& path);
+
+}  // namespace facet::calib

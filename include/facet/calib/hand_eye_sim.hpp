@@ -1,0 +1,46 @@
+#pragma once
+/// @file
+/// Synthetic hand-eye observations with a known ground truth, for tests, the benchmark and
+/// `facet calibrate --simulate`.
+
+#include "facet/calib/hand_eye.hpp"
+
+#include <cstdint>
+
+namespace facet::calib {
+
+/// A plausible camera on the LWR 4 flange: 70 mm off the flange axis, 45 mm ahead of the flange
+/// face, optical axis tilted 8° towards the tool axis, rotated 90° about it.
+Eigen::Isometry3d nominalFlangeCam();
+
+struct SimulationParams {
+  int num_views = 20;
+  double noise_px = 0.2;             ///< σ of Gaussian dot noise
+  double outlier_fraction = 0.0;     ///< share of views whose dots are corrupted
+  double outlier_shift_px = 30.0;    ///< corrupted views: all dots shifted by this much (random
+                                     ///< direction) plus 0.3× that as per-dot scatter
+  std::uint64_t seed = 1;
+  bool stereo = false;               ///< also simulate the right camera's dots
+  double joint_spread_rad = 0.5;     ///< joint configurations: uniform ± this around a viewing pose
+  double image_margin_px = 10.0;     ///< all dots at least this far inside the image
+  double range_min_m = 0.3;          ///< N10 nominal working range
+  double range_max_m = 1.4;
+  double incidence_max_rad = 1.0;    ///< plate normal vs viewing ray
+  Eigen::Isometry3d T_flange_cam = nominalFlangeCam();
+};
+
+/// Draws views at random joint configurations within limits where the whole plate is in view;
+/// the plate lies on a table below the viewing pose. Fills ground_truth.
+/// Throws facet::Error on bad parameters or when no such configurations are found.
+HandEyeObservations simulateObservations(const SimulationParams& params,
+                                         const RobotModel& robot = lwr4Nominal(),
+                                         const StereoCamera& camera = {},
+                                         const DotPlate& plate = {});
+
+/// Noise-free dots of the plate seen from T_base_flange(q) · X (left, and right when `stereo`).
+/// Throws facet::Error when a dot is behind the camera.
+HandEyeView renderView(const HandEyeObservations& setup, const Eigen::VectorXd& q_rad,
+                       const Eigen::Isometry3d& T_flange_cam, const Eigen::Isometry3d& T_base_plate,
+                       bool stereo);
+
+}  // namespace facet::calib

@@ -1,0 +1,12 @@
+#pragma once
+// Subcommands of the `facet` tool. Each add*Command registers one subcommand and its handler;
+// handlers throw facet::Error on bad input, and main() turns that into a message and exit code 1.
+#include <CLI/CLI.hpp>
+
+namespace facet::app {
+
+void addBrepCommand(CLI::App& app);
+void addDemoCommand(CLI::App& app);
+void addCalibrateCommand(CLI::App& app);
+
+}  // namespace facet::app

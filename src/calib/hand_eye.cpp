@@ -1,0 +1,483 @@
+#include "facet/calib/hand_eye.hpp"
+
+#include "calib/internal/dh.hpp"
+#include "facet/core/error.hpp"
+
+#include <ceres/ceres.h>
+#include <ceres/manifold.h>
+#include <fmt/format.h>
+
+#include <Eigen/QR>
+#include <Eigen/SVD>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <memory>
+#include <numbers>
+
+namespace facet::calib {
+
+namespace {
+
+constexpr double kRadToDeg = 180.0 / std::numbers::pi;
+
+Eigen::Vector3d logRotation(const Eigen::Matrix3d& R) {
+  const Eigen::AngleAxisd aa(R);
+  return aa.angle() * aa.axis();
+}
+
+Eigen::Matrix3d projectToRotation(const Eigen::Matrix3d& m) {
+  Eigen::JacobiSVD<Eigen::Matrix3d> svd(m, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Matrix3d d = Eigen::Matrix3d::Identity();
+  d(2, 2) = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0 ? -1.0 : 1.0;
+  return svd.matrixU() * d * svd.matrixV().transpose();
+}
+
+void validateIntrinsics(const CameraIntrinsics& c, const char* which) {
+  if (!(c.fx_px > 0.0) || !(c.fy_px > 0.0) || !std::isfinite(c.fx_px) || !std::isfinite(c.fy_px))
+    throw Error(fmt::format("camera {}: focal lengths fx_px={}, fy_px={} must be > 0", which,
+                            c.fx_px, c.fy_px));
+  if (c.width_px <= 0 || c.height_px <= 0)
+    throw Error(fmt::format("camera {}: image size {}×{} must be positive", which, c.width_px,
+                            c.height_px));
+  if (!std::isfinite(c.cx_px) || !std::isfinite(c.cy_px))
+    throw Error(fmt::format("camera {}: principal point is not finite", which));
+}
+
+void validateDots(const std::vector<Eigen::Vector2d>& dots, std::size_t expected, std::size_t view,
+                  const char* which) {
+  if (dots.size() != expected)
+    throw Error(fmt::format("view {}: {} {} dots given, plate has {} (missing dots)", view,
+                            dots.size(), which, expected));
+  for (std::size_t k = 0; k < dots.size(); ++k)
+    if (!dots[k].allFinite())
+      throw Error(fmt::format("view {}: {} dot {} is not finite", view, which, k));
+}
+
+// Reprojection residual of one dot through base → flange → camera → (left or right) sensor.
+// Unknowns: q_base_plate, t_base_plate, q_flange_cam, t_flange_cam (Eigen quaternions x,y,z,w).
+struct DotResidual {
+  DotResidual(const Eigen::Vector3d& p_plate, const Eigen::Vector2d& dot_px,
+              const CameraIntrinsics& camera, const Eigen::Isometry3d& T_flange_base,
+              const Eigen::Isometry3d& T_sensor_cam)
+      : p_plate_(p_plate), dot_px_(dot_px), camera_(camera), T_flange_base_(T_flange_base),
+        T_sensor_cam_(T_sensor_cam) {}
+
+  template <typename T>
+  bool operator()(const T* q_bp, const T* t_bp, const T* q_fc, const T* t_fc, T* r) const {
+    const Eigen::Map<const Eigen::Quaternion<T>> R_bp(q_bp);
+    const Eigen::Map<const Eigen::Matrix<T, 3, 1>> tr_bp(t_bp);
+    const Eigen::Map<const Eigen::Quaternion<T>> R_fc(q_fc);
+    const Eigen::Map<const Eigen::Matrix<T, 3, 1>> tr_fc(t_fc);
+    const Eigen::Matrix<T, 3, 1> p_base = R_bp * p_plate_.cast<T>() + tr_bp;
+    const Eigen::Matrix<T, 3, 1> p_flange =
+        T_flange_base_.linear().cast<T>() * p_base + T_flange_base_.translation().cast<T>();
+    const Eigen::Matrix<T, 3, 1> p_cam = R_fc.conjugate() * (p_flange - tr_fc);
+    return projectResidual(p_cam, r);
+  }
+
+  template <typename T>
+  bool projectResidual(const Eigen::Matrix<T, 3, 1>& p_cam, T* r) const {
+    const Eigen::Matrix<T, 3, 1> p =
+        T_sensor_cam_.linear().cast<T>() * p_cam + T_sensor_cam_.translation().cast<T>();
+    if (!(p.z() > T(1e-6))) return false;
+    r[0] = T(camera_.fx_px) * p.x() / p.z() + T(camera_.cx_px) - T(dot_px_.x());
+    r[1] = T(camera_.fy_px) * p.y() / p.z() + T(camera_.cy_px) - T(dot_px_.y());
+    return true;
+  }
+
+  Eigen::Vector3d p_plate_;
+  Eigen::Vector2d dot_px_;
+  CameraIntrinsics camera_;
+  Eigen::Isometry3d T_flange_base_;
+  Eigen::Isometry3d T_sensor_cam_;
+};
+
+// Same, with the flange pose recomputed from q and refined joint zero offsets. The offsets block
+// has as many entries as the robot has joints, hence the dynamic cost function.
+struct DotResidualWithOffsets {
+  DotResidualWithOffsets(const DotResidual& base, const RobotModel& robot, const Eigen::VectorXd& q)
+      : base_(base), robot_(robot), q_(q) {}
+
+  template <typename T>
+  bool operator()(T const* const* p, T* r) const {
+    const Eigen::Map<const Eigen::Quaternion<T>> R_bp(p[0]);
+    const Eigen::Map<const Eigen::Matrix<T, 3, 1>> tr_bp(p[1]);
+    const Eigen::Map<const Eigen::Quaternion<T>> R_fc(p[2]);
+    const Eigen::Map<const Eigen::Matrix<T, 3, 1>> tr_fc(p[3]);
+    const auto T_base_flange = internal::forwardKinematicsT<T>(robot_, q_, p[4]);
+    const Eigen::Matrix<T, 3, 1> p_base = R_bp * base_.p_plate_.cast<T>() + tr_bp;
+    const Eigen::Matrix<T, 3, 1> p_flange = T_base_flange.inverse() * p_base;
+    const Eigen::Matrix<T, 3, 1> p_cam = R_fc.conjugate() * (p_flange - tr_fc);
+    return base_.projectResidual(p_cam, r);
+  }
+
+  DotResidual base_;
+  const RobotModel& robot_;
+  Eigen::VectorXd q_;
+};
+
+struct Unknowns {
+  Eigen::Quaterniond q_base_plate;
+  Eigen::Vector3d t_base_plate;
+  Eigen::Quaterniond q_flange_cam;
+  Eigen::Vector3d t_flange_cam;
+  std::vector<double> joint_offsets_rad;
+};
+
+struct ResidualRef {
+  std::size_t view;
+  ceres::ResidualBlockId id;
+};
+
+struct BuiltProblem {
+  std::unique_ptr<ceres::Problem> problem;
+  std::vector<ResidualRef> residuals;
+  int num_residuals = 0;
+};
+
+ceres::LossFunction* makeLoss(const HandEyeParams& p) {
+  switch (p.loss) {
+    case RobustLoss::kHuber: return new ceres::HuberLoss(p.loss_scale_px);
+    case RobustLoss::kCauchy: return new ceres::CauchyLoss(p.loss_scale_px);
+    case RobustLoss::kNone: break;
+  }
+  return nullptr;
+}
+
+BuiltProblem buildProblem(const HandEyeObservations& obs, const HandEyeParams& params,
+                          const std::vector<Eigen::Isometry3d>& T_base_flange,
+                          const std::vector<bool>& use_view, Unknowns& u) {
+  BuiltProblem b;
+  ceres::Problem::Options po;
+  po.manifold_ownership = ceres::TAKE_OWNERSHIP;
+  b.problem = std::make_unique<ceres::Problem>(po);
+  ceres::Problem& problem = *b.problem;
+  const std::vector<Eigen::Vector3d> p_plate = plateDots(obs.plate);
+  const Eigen::Isometry3d T_right_left = obs.camera.T_left_right.inverse();
+  for (std::size_t v = 0; v < obs.views.size(); ++v) {
+    if (!use_view[v]) continue;
+    const HandEyeView& view = obs.views[v];
+    const Eigen::Isometry3d T_flange_base = T_base_flange[v].inverse();
+    auto add = [&](const std::vector<Eigen::Vector2d>& dots, const CameraIntrinsics& cam,
+                   const Eigen::Isometry3d& T_sensor_cam) {
+      for (std::size_t k = 0; k < dots.size(); ++k) {
+        const DotResidual res(p_plate[k], dots[k], cam, T_flange_base, T_sensor_cam);
+        ceres::ResidualBlockId id;
+        if (params.estimate_joint_offsets) {
+          auto* cost = new ceres::DynamicAutoDiffCostFunction<DotResidualWithOffsets, 8>(
+              new DotResidualWithOffsets(res, obs.robot, view.q_rad));
+          for (int size : {4, 3, 4, 3}) cost->AddParameterBlock(size);
+          cost->AddParameterBlock(static_cast<int>(u.joint_offsets_rad.size()));
+          cost->SetNumResiduals(2);
+          std::vector<double*> blocks = {u.q_base_plate.coeffs().data(), u.t_base_plate.data(),
+                                         u.q_flange_cam.coeffs().data(), u.t_flange_cam.data(),
+                                         u.joint_offsets_rad.data()};
+          id = problem.AddResidualBlock(cost, makeLoss(params), blocks);
+        } else {
+          auto* cost = new ceres::AutoDiffCostFunction<DotResidual, 2, 4, 3, 4, 3>(new DotResidual(res));
+          id = problem.AddResidualBlock(cost, makeLoss(params), u.q_base_plate.coeffs().data(),
+                                        u.t_base_plate.data(), u.q_flange_cam.coeffs().data(),
+                                        u.t_flange_cam.data());
+        }
+        b.residuals.push_back({v, id});
+        b.num_residuals += 2;
+      }
+    };
+    add(view.dots_left_px, obs.camera.left, Eigen::Isometry3d::Identity());
+    if (params.use_right_camera && !view.dots_right_px.empty())
+      add(view.dots_right_px, obs.camera.right, T_right_left);
+  }
+  problem.SetManifold(u.q_base_plate.coeffs().data(), new ceres::EigenQuaternionManifold);
+  problem.SetManifold(u.q_flange_cam.coeffs().data(), new ceres::EigenQuaternionManifold);
+  return b;
+}
+
+void fixJointOffsetGauge(ceres::Problem& problem, Unknowns& u) {
+  // Joint 1 moves the whole chain about the base z axis (same as rotating the plate pose), and the
+  // last joint rotates about the flange z axis (same as rotating X): hold both at zero.
+  const int n = static_cast<int>(u.joint_offsets_rad.size());
+  std::vector<int> fixed = {0, n - 1};
+  problem.SetManifold(u.joint_offsets_rad.data(), new ceres::SubsetManifold(n, fixed));
+}
+
+void solve(ceres::Problem& problem, const HandEyeParams& params, int& iterations) {
+  ceres::Solver::Options opt;
+  opt.linear_solver_type = ceres::DENSE_QR;
+  opt.max_num_iterations = params.max_iterations;
+  opt.function_tolerance = 1e-14;
+  opt.gradient_tolerance = 1e-14;
+  opt.parameter_tolerance = 1e-14;
+  opt.num_threads = 1;
+  opt.logging_type = ceres::SILENT;
+  opt.minimizer_progress_to_stdout = false;
+  ceres::Solver::Summary summary;
+  ceres::Solve(opt, &problem, &summary);
+  if (!summary.IsSolutionUsable())
+    throw Error(fmt::format("hand-eye: Ceres refinement failed: {}", summary.message));
+  iterations += static_cast<int>(summary.iterations.size());
+}
+
+// Raw (non-robust) squared residual sums per view.
+std::vector<double> perViewRms(ceres::Problem& problem, const std::vector<ResidualRef>& refs,
+                               std::size_t num_views, std::vector<int>& counts, double& ssr) {
+  std::vector<double> sum(num_views, 0.0);
+  counts.assign(num_views, 0);
+  ssr = 0.0;
+  for (const ResidualRef& ref : refs) {
+    double r[2];
+    double cost = 0.0;
+    problem.EvaluateResidualBlock(ref.id, false, &cost, r, nullptr);
+    const double s = r[0] * r[0] + r[1] * r[1];
+    sum[ref.view] += s;
+    ssr += s;
+    counts[ref.view] += 1;
+  }
+  std::vector<double> rms(num_views, 0.0);
+  for (std::size_t v = 0; v < num_views; ++v)
+    if (counts[v] > 0) rms[v] = std::sqrt(sum[v] / counts[v]);
+  return rms;
+}
+
+}  // namespace
+
+std::vector<Eigen::Vector3d> plateDots(const DotPlate& plate) {
+  if (plate.rows < 2 || plate.cols < 2)
+    throw Error(fmt::format("plate: {}×{} dots, at least 2×2 needed", plate.rows, plate.cols));
+  if (!(plate.spacing_m > 0.0) || !std::isfinite(plate.spacing_m))
+    throw Error(fmt::format("plate: spacing_m {} must be > 0", plate.spacing_m));
+  std::vector<Eigen::Vector3d> dots;
+  dots.reserve(static_cast<std::size_t>(plate.rows * plate.cols));
+  for (int r = 0; r < plate.rows; ++r)
+    for (int c = 0; c < plate.cols; ++c)
+      dots.emplace_back((c - 0.5 * (plate.cols - 1)) * plate.spacing_m,
+                        (r - 0.5 * (plate.rows - 1)) * plate.spacing_m, 0.0);
+  return dots;
+}
+
+void validateObservations(const HandEyeObservations& obs) {
+  validateRobotModel(obs.robot);
+  validateIntrinsics(obs.camera.left, "left");
+  validateIntrinsics(obs.camera.right, "right");
+  const std::size_t n_dots = plateDots(obs.plate).size();
+  if (obs.views.size() < 3)
+    throw Error(fmt::format("hand-eye: {} views given, at least 3 needed", obs.views.size()));
+  for (std::size_t v = 0; v < obs.views.size(); ++v) {
+    const HandEyeView& view = obs.views[v];
+    checkJointLimits(obs.robot, view.q_rad, fmt::format("view {}", v));
+    validateDots(view.dots_left_px, n_dots, v, "left");
+    if (!view.dots_right_px.empty()) validateDots(view.dots_right_px, n_dots, v, "right");
+  }
+}
+
+Eigen::Isometry3d solveAxXbParkMartin(const std::vector<Eigen::Isometry3d>& T_base_flange,
+                                      const std::vector<Eigen::Isometry3d>& T_cam_plate) {
+  if (T_base_flange.size() != T_cam_plate.size())
+    throw Error(fmt::format("hand-eye: {} flange poses but {} plate poses", T_base_flange.size(),
+                            T_cam_plate.size()));
+  const std::size_t n = T_base_flange.size();
+  if (n < 3) throw Error(fmt::format("hand-eye: {} views given, at least 3 needed", n));
+
+  // From T_base_plate = F_i X C_i = F_j X C_j: A X = X B with A = F_j⁻¹ F_i, B = C_j C_i⁻¹.
+  // Park & Martin: log(R_A) = R_X log(R_B), so R_X is the rotation best mapping the β = log R_B onto
+  // the α = log R_A; their (MᵀM)^{-1/2}Mᵀ with M = Σ β αᵀ is the polar factor, taken here by SVD.
+  std::vector<Eigen::Isometry3d> As, Bs;
+  Eigen::Matrix3d M = Eigen::Matrix3d::Zero();
+  Eigen::Matrix3d S_alpha = Eigen::Matrix3d::Zero();
+  double max_angle = 0.0;
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::size_t j = i + 1; j < n; ++j) {
+      const Eigen::Isometry3d A = T_base_flange[j].inverse() * T_base_flange[i];
+      const Eigen::Isometry3d B = T_cam_plate[j] * T_cam_plate[i].inverse();
+      const Eigen::Vector3d alpha = logRotation(A.linear());
+      const Eigen::Vector3d beta = logRotation(B.linear());
+      M += alpha * beta.transpose();
+      S_alpha += alpha * alpha.transpose();
+      max_angle = std::max(max_angle, alpha.norm());
+      As.push_back(A);
+      Bs.push_back(B);
+    }
+  if (max_angle < 1.0 / kRadToDeg)
+    throw Error(fmt::format("hand-eye: the views' flange orientations differ by at most {:.3f}°, "
+                            "rotate the flange between views (degenerate)",
+                            max_angle * kRadToDeg));
+  // The robot's relative rotations are noise-free: if their axes span only a line, X's rotation
+  // about that axis and the translation along it are unobservable.
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(S_alpha);
+  const double s1 = std::sqrt(std::max(eig.eigenvalues()(2), 0.0));
+  const double s2 = std::sqrt(std::max(eig.eigenvalues()(1), 0.0));
+  if (s2 < 0.02 * s1)
+    throw Error(fmt::format("hand-eye: the rotation axes of all view pairs are parallel "
+                            "(degenerate, spread {:.2e}); rotate about at least two different axes",
+                            s2 / s1));
+  Eigen::JacobiSVD<Eigen::Matrix3d> svd(M, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
+  D(2, 2) = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0 ? -1.0 : 1.0;
+  const Eigen::Matrix3d R_X = svd.matrixU() * D * svd.matrixV().transpose();
+
+  // Translation: (R_A − I) t_X = R_X t_B − t_A, stacked over all pairs, least squares.
+  Eigen::MatrixXd C(3 * static_cast<Eigen::Index>(As.size()), 3);
+  Eigen::VectorXd d(3 * static_cast<Eigen::Index>(As.size()));
+  for (std::size_t k = 0; k < As.size(); ++k) {
+    const auto r = 3 * static_cast<Eigen::Index>(k);
+    C.block<3, 3>(r, 0) = As[k].linear() - Eigen::Matrix3d::Identity();
+    d.segment<3>(r) = R_X * Bs[k].translation() - As[k].translation();
+  }
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  X.linear() = R_X;
+  X.translation() = C.colPivHouseholderQr().solve(d);
+  return X;
+}
+
+HandEyeResult calibrateHandEye(const HandEyeObservations& obs, const HandEyeParams& params) {
+  const auto t0 = std::chrono::steady_clock::now();
+  validateObservations(obs);
+  if (!(params.loss_scale_px > 0.0))
+    throw Error(fmt::format("hand-eye: loss_scale_px {} must be > 0", params.loss_scale_px));
+  const std::size_t n = obs.views.size();
+  const std::vector<Eigen::Vector3d> p_plate = plateDots(obs.plate);
+
+  std::vector<Eigen::Isometry3d> T_base_flange(n), T_cam_plate(n);
+  for (std::size_t v = 0; v < n; ++v) {
+    T_base_flange[v] = forwardKinematics(obs.robot, obs.views[v].q_rad);
+    try {
+      T_cam_plate[v] = estimatePlatePose(obs.camera.left, p_plate, obs.views[v].dots_left_px);
+    } catch (const Error& e) {
+      throw Error(fmt::format("view {}: {}", v, e.what()));
+    }
+  }
+
+  HandEyeResult result;
+  result.num_views = static_cast<int>(n);
+  const Eigen::Isometry3d X0 = solveAxXbParkMartin(T_base_flange, T_cam_plate);
+  result.T_flange_cam_closed_form = X0;
+
+  // Plate in the base: chordal mean of the per-view rotations, per-axis median of translations
+  // (a few corrupted views should not move the start).
+  Eigen::Matrix3d R_sum = Eigen::Matrix3d::Zero();
+  std::vector<double> tx(n), ty(n), tz(n);
+  for (std::size_t v = 0; v < n; ++v) {
+    const Eigen::Isometry3d P = T_base_flange[v] * X0 * T_cam_plate[v];
+    R_sum += P.linear();
+    tx[v] = P.translation().x();
+    ty[v] = P.translation().y();
+    tz[v] = P.translation().z();
+  }
+  auto median = [](std::vector<double> a) {
+    std::nth_element(a.begin(), a.begin() + static_cast<std::ptrdiff_t>(a.size() / 2), a.end());
+    return a[a.size() / 2];
+  };
+  Unknowns u;
+  u.q_base_plate = Eigen::Quaterniond(projectToRotation(R_sum));
+  u.t_base_plate = Eigen::Vector3d(median(tx), median(ty), median(tz));
+  u.q_flange_cam = Eigen::Quaterniond(X0.linear());
+  u.t_flange_cam = X0.translation();
+  u.joint_offsets_rad.assign(obs.robot.joints.size(), 0.0);
+
+  std::vector<bool> use(n, true);
+  auto build = [&]() {
+    BuiltProblem b = buildProblem(obs, params, T_base_flange, use, u);
+    if (params.estimate_joint_offsets) fixJointOffsetGauge(*b.problem, u);
+    return b;
+  };
+
+  // Pass 1: robust refinement over all views; then flag views that still do not fit.
+  BuiltProblem b = build();
+  solve(*b.problem, params, result.iterations);
+  std::vector<int> counts;
+  double ssr = 0.0;
+  std::vector<double> rms = perViewRms(*b.problem, b.residuals, n, counts, ssr);
+  const double med = [&] {
+    std::vector<double> a = rms;
+    return median(a);
+  }();
+  const double threshold = std::max(params.outlier_rms_min_px, params.outlier_rms_factor * med);
+  for (std::size_t v = 0; v < n; ++v)
+    if (rms[v] > threshold) {
+      use[v] = false;
+      result.outlier_views.push_back(static_cast<int>(v));
+    }
+  if (n - result.outlier_views.size() < 3)
+    throw Error(fmt::format("hand-eye: {} of {} views flagged as outliers, fewer than 3 left",
+                            result.outlier_views.size(), n));
+
+  // Pass 2: inliers only, so the covariance describes the views that define X.
+  if (!result.outlier_views.empty()) {
+    b = build();
+    solve(*b.problem, params, result.iterations);
+  }
+  double ssr_in = 0.0;
+  std::vector<int> counts_in;
+  perViewRms(*b.problem, b.residuals, n, counts_in, ssr_in);
+
+  // RMS per view for every view, outliers included, at the final estimate.
+  {
+    std::vector<bool> all(n, true);
+    Unknowns copy = u;
+    BuiltProblem eval = buildProblem(obs, params, T_base_flange, all, copy);
+    result.rms_px_per_view = perViewRms(*eval.problem, eval.residuals, n, counts, ssr);
+  }
+
+  result.T_flange_cam = Eigen::Isometry3d::Identity();
+  result.T_flange_cam.linear() = u.q_flange_cam.normalized().toRotationMatrix();
+  result.T_flange_cam.translation() = u.t_flange_cam;
+  result.T_base_plate = Eigen::Isometry3d::Identity();
+  result.T_base_plate.linear() = u.q_base_plate.normalized().toRotationMatrix();
+  result.T_base_plate.translation() = u.t_base_plate;
+  result.joint_offsets_rad = Eigen::Map<const Eigen::VectorXd>(
+      u.joint_offsets_rad.data(), static_cast<Eigen::Index>(u.joint_offsets_rad.size()));
+  result.rms_px = b.num_residuals > 0 ? std::sqrt(ssr_in / (b.num_residuals / 2)) : 0.0;
+
+  if (params.compute_covariance) {
+    ceres::Covariance::Options co;
+    co.algorithm_type = ceres::DENSE_SVD;
+    co.null_space_rank = -1;  // pseudo-inverse: tolerate a weak direction instead of failing
+    co.num_threads = 1;
+    ceres::Covariance cov(co);
+    double* qx = u.q_flange_cam.coeffs().data();
+    double* txp = u.t_flange_cam.data();
+    std::vector<std::pair<const double*, const double*>> blocks = {{qx, qx}, {qx, txp}, {txp, txp}};
+    if (cov.Compute(blocks, b.problem.get())) {
+      Eigen::Matrix<double, 3, 3, Eigen::RowMajor> c_rr, c_rt, c_tt;
+      cov.GetCovarianceBlockInTangentSpace(qx, qx, c_rr.data());
+      cov.GetCovarianceBlockInTangentSpace(qx, txp, c_rt.data());
+      cov.GetCovarianceBlockInTangentSpace(txp, txp, c_tt.data());
+      // Ceres' quaternion tangent δ is half the rotation vector (q_δ = [cos|δ|, sin|δ| δ/|δ|]).
+      // Ceres assumes unit residual variance: scale by the residuals' estimated variance.
+      int n_params = 12 + (params.estimate_joint_offsets
+                               ? static_cast<int>(obs.robot.joints.size()) - 2 : 0);
+      const int dof = std::max(1, b.num_residuals - n_params);
+      const double sigma2 = ssr_in / dof;
+      Eigen::Matrix<double, 6, 6> C6;
+      C6.topLeftCorner<3, 3>() = 4.0 * c_rr;
+      C6.topRightCorner<3, 3>() = 2.0 * c_rt;
+      C6.bottomLeftCorner<3, 3>() = 2.0 * c_rt.transpose();
+      C6.bottomRightCorner<3, 3>() = c_tt;
+      C6 *= sigma2;
+      result.covariance_T_flange_cam = C6;
+      for (int k = 0; k < 3; ++k) {
+        result.sigma_rot_deg[k] = std::sqrt(std::max(C6(k, k), 0.0)) * kRadToDeg;
+        result.sigma_trans_mm[k] = std::sqrt(std::max(C6(3 + k, 3 + k), 0.0)) * 1000.0;
+      }
+      result.sigma_rot_total_deg =
+          std::sqrt(std::max(C6.topLeftCorner<3, 3>().trace(), 0.0)) * kRadToDeg;
+      result.sigma_trans_total_mm =
+          std::sqrt(std::max(C6.bottomRightCorner<3, 3>().trace(), 0.0)) * 1000.0;
+      result.covariance_valid = true;
+    }
+  }
+  result.solve_time_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  return result;
+}
+
+double rotationErrorDeg(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
+  return Eigen::AngleAxisd(a.linear().transpose() * b.linear()).angle() * kRadToDeg;
+}
+
+double translationErrorMm(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
+  return (a.translation() - b.translation()).norm() * 1000.0;
+}
+
+}  // namespace facet::calib

@@ -1,0 +1,291 @@
+#include "facet/calib/hand_eye_io.hpp"
+
+#include "facet/core/error.hpp"
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <fstream>
+
+namespace facet::calib {
+
+namespace {
+
+using nlohmann::json;
+
+constexpr const char* kObservationsFormat = "facet.hand_eye.observations/1";
+constexpr const char* kResultFormat = "facet.hand_eye.result/1";
+
+json readJson(const std::string& path, const char* what) {
+  std::ifstream in(path);
+  if (!in) throw Error(fmt::format("{}: cannot open '{}'", what, path));
+  try {
+    return json::parse(in);
+  } catch (const json::exception& e) {
+    throw Error(fmt::format("{} '{}': invalid JSON: {}", what, path, e.what()));
+  }
+}
+
+void writeJson(const json& j, const std::string& path, const char* what) {
+  std::ofstream out(path);
+  if (!out) throw Error(fmt::format("{}: cannot write '{}'", what, path));
+  out << j.dump(2) << "\n";
+  if (!out) throw Error(fmt::format("{}: writing '{}' failed", what, path));
+}
+
+const json& field(const json& obj, const char* key, const std::string& where) {
+  if (!obj.is_object() || !obj.contains(key)) throw Error(fmt::format("{}: missing '{}'", where, key));
+  return obj[key];
+}
+
+double num(const json& obj, const char* key, const std::string& where) {
+  const json& v = field(obj, key, where);
+  if (!v.is_number()) throw Error(fmt::format("{}: '{}' is not a number", where, key));
+  return v.get<double>();
+}
+
+int integer(const json& obj, const char* key, const std::string& where) {
+  const json& v = field(obj, key, where);
+  if (!v.is_number_integer()) throw Error(fmt::format("{}: '{}' is not an integer", where, key));
+  return v.get<int>();
+}
+
+json poseToJson(const Eigen::Isometry3d& T) {
+  json a = json::array();
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) a.push_back(T.matrix()(r, c));
+  return a;
+}
+
+Eigen::Isometry3d poseFromJson(const json& a, const std::string& where) {
+  if (!a.is_array() || a.size() != 16)
+    throw Error(fmt::format("{}: pose must be 16 numbers (4 × 4 row-major)", where));
+  Eigen::Matrix4d m;
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) {
+      const json& v = a[static_cast<std::size_t>(4 * r + c)];
+      if (!v.is_number()) throw Error(fmt::format("{}: pose entry {} is not a number", where, 4 * r + c));
+      m(r, c) = v.get<double>();
+    }
+  const Eigen::Matrix3d R = m.topLeftCorner<3, 3>();
+  if ((R.transpose() * R - Eigen::Matrix3d::Identity()).norm() > 1e-6 || R.determinant() < 0 ||
+      (m.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).norm() > 1e-9)
+    throw Error(fmt::format("{}: pose is not a rigid transform", where));
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  // Re-orthonormalise what 17 printed digits leave.
+  T.linear() = Eigen::Quaterniond(R).normalized().toRotationMatrix();
+  T.translation() = m.topRightCorner<3, 1>();
+  return T;
+}
+
+json dotsToJson(const std::vector<Eigen::Vector2d>& dots) {
+  json a = json::array();
+  for (const auto& d : dots) a.push_back({d.x(), d.y()});
+  return a;
+}
+
+std::vector<Eigen::Vector2d> dotsFromJson(const json& a, const std::string& where) {
+  if (!a.is_array()) throw Error(fmt::format("{}: dots must be an array of [u, v]", where));
+  std::vector<Eigen::Vector2d> dots;
+  for (std::size_t k = 0; k < a.size(); ++k) {
+    const json& d = a[k];
+    if (!d.is_array() || d.size() != 2 || !d[0].is_number() || !d[1].is_number())
+      throw Error(fmt::format("{}: dot {} is not [u, v] (undetected dots are not supported; "
+                              "every dot of the plate must be given)", where, k));
+    dots.emplace_back(d[0].get<double>(), d[1].get<double>());
+  }
+  return dots;
+}
+
+json intrinsicsToJson(const CameraIntrinsics& c) {
+  return {{"fx_px", c.fx_px}, {"fy_px", c.fy_px}, {"cx_px", c.cx_px}, {"cy_px", c.cy_px},
+          {"width_px", c.width_px}, {"height_px", c.height_px}};
+}
+
+CameraIntrinsics intrinsicsFromJson(const json& j, const std::string& where) {
+  CameraIntrinsics c;
+  c.fx_px = num(j, "fx_px", where);
+  c.fy_px = num(j, "fy_px", where);
+  c.cx_px = num(j, "cx_px", where);
+  c.cy_px = num(j, "cy_px", where);
+  c.width_px = integer(j, "width_px", where);
+  c.height_px = integer(j, "height_px", where);
+  return c;
+}
+
+json plateToJson(const DotPlate& p) {
+  return {{"rows", p.rows}, {"cols", p.cols}, {"spacing_m", p.spacing_m},
+          {"layout", "dot k = r*cols + c at ((c-(cols-1)/2)*s, (r-(rows-1)/2)*s, 0) in the plate frame"}};
+}
+
+DotPlate plateFromJson(const json& j, const std::string& where) {
+  DotPlate p;
+  p.rows = integer(j, "rows", where);
+  p.cols = integer(j, "cols", where);
+  p.spacing_m = num(j, "spacing_m", where);
+  plateDots(p);  // validates
+  return p;
+}
+
+json robotToJson(const RobotModel& robot) {
+  json j;
+  j["name"] = robot.name;
+  j["convention"] = "dh_standard";
+  j["joints"] = json::array();
+  for (const DhJoint& d : robot.joints)
+    j["joints"].push_back({{"a_m", d.a_m}, {"d_m", d.d_m}, {"alpha_rad", d.alpha_rad},
+                           {"theta_offset_rad", d.theta_offset_rad}, {"q_min_rad", d.q_min_rad},
+                           {"q_max_rad", d.q_max_rad}});
+  return j;
+}
+
+RobotModel robotFromJson(const json& j, const std::string& where) {
+  const json& joints = field(j, "joints", where);
+  if (!joints.is_array()) throw Error(fmt::format("{}: 'joints' must be an array", where));
+  RobotModel robot;
+  robot.name = j.value("name", std::string("unnamed"));
+  for (std::size_t k = 0; k < joints.size(); ++k) {
+    const std::string w = fmt::format("{}, joint {}", where, k + 1);
+    DhJoint d;
+    d.a_m = num(joints[k], "a_m", w);
+    d.d_m = num(joints[k], "d_m", w);
+    d.alpha_rad = num(joints[k], "alpha_rad", w);
+    d.theta_offset_rad = joints[k].contains("theta_offset_rad") ? num(joints[k], "theta_offset_rad", w) : 0.0;
+    d.q_min_rad = num(joints[k], "q_min_rad", w);
+    d.q_max_rad = num(joints[k], "q_max_rad", w);
+    robot.joints.push_back(d);
+  }
+  validateRobotModel(robot);
+  return robot;
+}
+
+const char* lossName(RobustLoss l) {
+  switch (l) {
+    case RobustLoss::kNone: return "none";
+    case RobustLoss::kHuber: return "huber";
+    case RobustLoss::kCauchy: return "cauchy";
+  }
+  return "unknown";
+}
+
+}  // namespace
+
+DotPlate loadPlate(const std::string& path) {
+  return plateFromJson(readJson(path, "plate"), fmt::format("plate '{}'", path));
+}
+
+void savePlate(const DotPlate& plate, const std::string& path) {
+  writeJson(plateToJson(plate), path, "plate");
+}
+
+HandEyeObservations loadObservations(const std::string& path) {
+  const json j = readJson(path, "observations");
+  const std::string where = fmt::format("observations '{}'", path);
+  if (j.contains("format") && j["format"] != kObservationsFormat)
+    throw Error(fmt::format("{}: format '{}' is not '{}'", where, j["format"].dump(), kObservationsFormat));
+  HandEyeObservations obs;
+  if (j.contains("robot")) obs.robot = robotFromJson(j["robot"], where + ", robot");
+  if (j.contains("camera")) {
+    const json& c = j["camera"];
+    obs.camera.left = intrinsicsFromJson(field(c, "left", where + ", camera"), where + ", camera.left");
+    obs.camera.right = c.contains("right") ? intrinsicsFromJson(c["right"], where + ", camera.right")
+                                           : obs.camera.left;
+    if (c.contains("T_left_right")) obs.camera.T_left_right = poseFromJson(c["T_left_right"], where + ", camera.T_left_right");
+  }
+  obs.plate = plateFromJson(field(j, "plate", where), where + ", plate");
+  const json& views = field(j, "views", where);
+  if (!views.is_array()) throw Error(fmt::format("{}: 'views' must be an array", where));
+  for (std::size_t v = 0; v < views.size(); ++v) {
+    const std::string w = fmt::format("{}, view {}", where, v);
+    const json& jv = views[v];
+    const json& q = field(jv, "q_rad", w);
+    if (!q.is_array()) throw Error(fmt::format("{}: 'q_rad' must be an array", w));
+    HandEyeView view;
+    view.q_rad.resize(static_cast<Eigen::Index>(q.size()));
+    for (std::size_t i = 0; i < q.size(); ++i) {
+      if (!q[i].is_number()) throw Error(fmt::format("{}: joint {} is not a number", w, i + 1));
+      view.q_rad[static_cast<Eigen::Index>(i)] = q[i].get<double>();
+    }
+    view.dots_left_px = dotsFromJson(field(jv, "dots_left_px", w), w + ", dots_left_px");
+    if (jv.contains("dots_right_px")) view.dots_right_px = dotsFromJson(jv["dots_right_px"], w + ", dots_right_px");
+    obs.views.push_back(std::move(view));
+  }
+  if (j.contains("ground_truth")) {
+    const json& g = j["ground_truth"];
+    HandEyeGroundTruth truth;
+    truth.T_flange_cam = poseFromJson(field(g, "T_flange_cam", where + ", ground_truth"), where + ", ground_truth.T_flange_cam");
+    if (g.contains("T_base_plate")) truth.T_base_plate = poseFromJson(g["T_base_plate"], where + ", ground_truth.T_base_plate");
+    if (g.contains("corrupted_views")) truth.corrupted_views = g["corrupted_views"].get<std::vector<int>>();
+    obs.ground_truth = truth;
+  }
+  return obs;
+}
+
+void saveObservations(const HandEyeObservations& obs, const std::string& path) {
+  json j;
+  j["format"] = kObservationsFormat;
+  j["robot"] = robotToJson(obs.robot);
+  j["camera"] = {{"left", intrinsicsToJson(obs.camera.left)},
+                 {"right", intrinsicsToJson(obs.camera.right)},
+                 {"T_left_right", poseToJson(obs.camera.T_left_right)}};
+  j["plate"] = plateToJson(obs.plate);
+  j["views"] = json::array();
+  for (const HandEyeView& v : obs.views) {
+    json jv;
+    jv["q_rad"] = std::vector<double>(v.q_rad.data(), v.q_rad.data() + v.q_rad.size());
+    jv["dots_left_px"] = dotsToJson(v.dots_left_px);
+    if (!v.dots_right_px.empty()) jv["dots_right_px"] = dotsToJson(v.dots_right_px);
+    j["views"].push_back(jv);
+  }
+  if (obs.ground_truth) {
+    j["ground_truth"] = {{"T_flange_cam", poseToJson(obs.ground_truth->T_flange_cam)},
+                         {"T_base_plate", poseToJson(obs.ground_truth->T_base_plate)},
+                         {"corrupted_views", obs.ground_truth->corrupted_views}};
+  }
+  writeJson(j, path, "observations");
+}
+
+void saveHandEyeResult(const HandEyeResult& r, const HandEyeParams& params, const std::string& path) {
+  json j;
+  j["format"] = kResultFormat;
+  j["T_flange_cam"] = poseToJson(r.T_flange_cam);
+  j["T_base_plate"] = poseToJson(r.T_base_plate);
+  j["T_flange_cam_closed_form"] = poseToJson(r.T_flange_cam_closed_form);
+  j["closed_form_method"] = "Park-Martin 1994, all view pairs";
+  json unc;
+  unc["valid"] = r.covariance_valid;
+  unc["sigma_rot_deg"] = {r.sigma_rot_deg.x(), r.sigma_rot_deg.y(), r.sigma_rot_deg.z()};
+  unc["sigma_trans_mm"] = {r.sigma_trans_mm.x(), r.sigma_trans_mm.y(), r.sigma_trans_mm.z()};
+  unc["sigma_rot_total_deg"] = r.sigma_rot_total_deg;
+  unc["sigma_trans_total_mm"] = r.sigma_trans_total_mm;
+  json cov = json::array();
+  for (int a = 0; a < 6; ++a)
+    for (int b = 0; b < 6; ++b) cov.push_back(r.covariance_T_flange_cam(a, b));
+  unc["covariance_6x6"] = cov;
+  unc["covariance_order"] = "rx ry rz [rad, R = exp(r) R_hat] tx ty tz [m], row-major";
+  j["uncertainty"] = unc;
+  j["rms_px"] = r.rms_px;
+  j["rms_px_per_view"] = r.rms_px_per_view;
+  j["outlier_views"] = r.outlier_views;
+  j["num_views"] = r.num_views;
+  if (params.estimate_joint_offsets)
+    j["joint_offsets_rad"] = std::vector<double>(r.joint_offsets_rad.data(),
+                                                 r.joint_offsets_rad.data() + r.joint_offsets_rad.size());
+  j["solver"] = {{"iterations", r.iterations}, {"time_ms", r.solve_time_ms}};
+  j["params"] = {{"loss", lossName(params.loss)}, {"loss_scale_px", params.loss_scale_px},
+                 {"use_right_camera", params.use_right_camera},
+                 {"estimate_joint_offsets", params.estimate_joint_offsets},
+                 {"outlier_rms_min_px", params.outlier_rms_min_px},
+                 {"outlier_rms_factor", params.outlier_rms_factor},
+                 {"max_iterations", params.max_iterations}};
+  writeJson(j, path, "hand-eye result");
+}
+
+Eigen::Isometry3d loadHandEye(const std::string& path) {
+  const json j = readJson(path, "hand-eye result");
+  const std::string where = fmt::format("hand-eye result '{}'", path);
+  return poseFromJson(field(j, "T_flange_cam", where), where + ", T_flange_cam");
+}
+
+}  // namespace facet::calib

@@ -1,0 +1,91 @@
+#include "core/json_util.hpp"
+
+#include <fmt/format.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+
+#include "facet/core/error.hpp"
+
+namespace facet::json {
+
+nlohmann::json readFile(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Error(fmt::format("{}: cannot open file", path.string()));
+  std::stringstream ss;
+  ss << in.rdbuf();
+  try {
+    return nlohmann::json::parse(ss.str());
+  } catch (const nlohmann::json::parse_error& e) {
+    throw Error(fmt::format("{}: not valid JSON (truncated?): {}", path.string(), e.what()));
+  }
+}
+
+void writeFileAtomic(const std::filesystem::path& path, const std::string& text) {
+  const std::filesystem::path tmp = path.string() + ".tmp";
+  {
+    std::FILE* f = std::fopen(tmp.c_str(), "wb");
+    if (f == nullptr) throw Error(fmt::format("{}: cannot write file", tmp.string()));
+    const bool ok = std::fwrite(text.data(), 1, text.size(), f) == text.size() && std::fflush(f) == 0 &&
+                    ::fsync(fileno(f)) == 0;
+    std::fclose(f);
+    if (!ok) {
+      std::filesystem::remove(tmp);
+      throw Error(fmt::format("{}: write failed (disk full?)", tmp.string()));
+    }
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) throw Error(fmt::format("{}: cannot replace file: {}", path.string(), ec.message()));
+}
+
+const nlohmann::json& field(const nlohmann::json& j, const char* key, const std::string& context) {
+  if (!j.is_object()) throw Error(fmt::format("{}: expected an object", context));
+  auto it = j.find(key);
+  if (it == j.end()) throw Error(fmt::format("{}: missing field '{}'", context, key));
+  return *it;
+}
+
+Eigen::Vector3d toVector3(const nlohmann::json& j, const std::string& context) {
+  if (!j.is_array() || j.size() != 3) throw Error(fmt::format("{}: expected an array of 3 numbers", context));
+  Eigen::Vector3d v;
+  for (int i = 0; i < 3; ++i) {
+    if (!j[static_cast<std::size_t>(i)].is_number()) throw Error(fmt::format("{}: expected numbers", context));
+    v[i] = j[static_cast<std::size_t>(i)].get<double>();
+  }
+  return v;
+}
+
+nlohmann::json fromVector3(const Eigen::Vector3d& v) { return nlohmann::json::array({v.x(), v.y(), v.z()}); }
+
+Eigen::Isometry3d toPose(const nlohmann::json& j, const std::string& context) {
+  if (!j.is_array() || j.size() != 4) throw Error(fmt::format("{}: expected a 4 x 4 array", context));
+  Eigen::Matrix4d m;
+  for (std::size_t r = 0; r < 4; ++r) {
+    if (!j[r].is_array() || j[r].size() != 4) throw Error(fmt::format("{}: row {} is not 4 numbers", context, r));
+    for (std::size_t c = 0; c < 4; ++c) {
+      if (!j[r][c].is_number()) throw Error(fmt::format("{}: entry ({}, {}) is not a number", context, r, c));
+      m(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(c)) = j[r][c].get<double>();
+    }
+  }
+  const Eigen::Matrix3d R = m.topLeftCorner<3, 3>();
+  if (!m.allFinite() || !(R.transpose() * R).isIdentity(1e-6) || R.determinant() < 0 ||
+      !m.row(3).isApprox(Eigen::RowVector4d(0, 0, 0, 1))) {
+    throw Error(fmt::format("{}: not a rigid transform (rotation must be orthonormal, last row 0 0 0 1)", context));
+  }
+  Eigen::Isometry3d T;
+  T.matrix() = m;
+  return T;
+}
+
+nlohmann::json fromPose(const Eigen::Isometry3d& T) {
+  nlohmann::json j = nlohmann::json::array();
+  for (Eigen::Index r = 0; r < 4; ++r) {
+    j.push_back({T.matrix()(r, 0), T.matrix()(r, 1), T.matrix()(r, 2), T.matrix()(r, 3)});
+  }
+  return j;
+}
+
+}  // namespace facet::json

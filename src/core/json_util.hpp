@@ -1,0 +1,25 @@
+#pragma once
+// Internal helpers for JSON files: reading with errors that name the file and field, Eigen values.
+#include <nlohmann/json.hpp>
+
+#include <Eigen/Geometry>
+#include <filesystem>
+#include <string>
+
+namespace facet::json {
+
+/// Parses a whole file; throws facet::Error naming the file on a missing file or a syntax error.
+nlohmann::json readFile(const std::filesystem::path& path);
+/// Writes text to path through a temporary file and a rename, so readers never see half a file.
+void writeFileAtomic(const std::filesystem::path& path, const std::string& text);
+
+/// The member `key` of `j`, or an error "<context>: missing field 'key'".
+const nlohmann::json& field(const nlohmann::json& j, const char* key, const std::string& context);
+
+Eigen::Vector3d toVector3(const nlohmann::json& j, const std::string& context);
+nlohmann::json fromVector3(const Eigen::Vector3d& v);
+/// A pose as a 4 × 4 row-major array of arrays (metres); checks it is rigid.
+Eigen::Isometry3d toPose(const nlohmann::json& j, const std::string& context);
+nlohmann::json fromPose(const Eigen::Isometry3d& T);
+
+}  // namespace facet::json

@@ -1,0 +1,38 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# One test binary per module: facet_add_test(name sources...)
+function(facet_add_test name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE facet facet_warnings GTest::gtest_main fmt::fmt nlohmann_json::nlohmann_json)
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/src ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(${name} PRIVATE
+    FACET_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data"
+    FACET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+endfunction()
+
+facet_add_test(test_brep test_brep.cpp test_polygon.cpp test_brep_io.cpp)
+# calib tests
+facet_add_test(test_calib test_calib.cpp)
+
+# The command-line tool on good and broken files.
+add_test(NAME cli_version COMMAND facet_cli --version)
+set_tests_properties(cli_version PROPERTIES PASS_REGULAR_EXPRESSION "facet ${PROJECT_VERSION}")
+add_test(NAME cli_demo COMMAND facet_cli demo --out ${CMAKE_CURRENT_BINARY_DIR}/cli_demo)
+set_tests_properties(cli_demo PROPERTIES PASS_REGULAR_EXPRESSION "no violations")
+add_test(NAME cli_validate_good COMMAND facet_cli brep validate ${CMAKE_CURRENT_BINARY_DIR}/cli_demo/sample_scene.json)
+set_tests_properties(cli_validate_good PROPERTIES DEPENDS cli_demo PASS_REGULAR_EXPRESSION "valid B-Rep")
+add_test(NAME cli_validate_broken COMMAND facet_cli brep validate ${CMAKE_CURRENT_SOURCE_DIR}/data/broken_hole_outside.json)
+set_tests_properties(cli_validate_broken PROPERTIES WILL_FAIL TRUE)
+add_test(NAME cli_validate_broken_message COMMAND facet_cli brep validate ${CMAKE_CURRENT_SOURCE_DIR}/data/broken_hole_outside.json)
+set_tests_properties(cli_validate_broken_message PROPERTIES PASS_REGULAR_EXPRESSION "face 7 \\(input #0\\): hole 0 lies \\(partly\\) outside")
+add_test(NAME cli_export COMMAND facet_cli brep export ${CMAKE_CURRENT_BINARY_DIR}/cli_demo/sample_scene.json
+  --ply ${CMAKE_CURRENT_BINARY_DIR}/cli_demo/export.ply --obj ${CMAKE_CURRENT_BINARY_DIR}/cli_demo/export.obj)
+set_tests_properties(cli_export PROPERTIES DEPENDS cli_demo PASS_REGULAR_EXPRESSION "export.obj")
+
+# A controller's project builds against the installed package.
+add_test(NAME consumer_find_package
+  COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/consumer
+          -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer_work -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.cmake)
+set_tests_properties(consumer_find_package PROPERTIES TIMEOUT 600 PASS_REGULAR_EXPRESSION "box has 6 faces, valid")

@@ -1,0 +1,435 @@
+// Hand-eye calibration: LWR 4 kinematics, plate pose, Park–Martin, Ceres refinement, covariance,
+// JSON files and every bad input the issue lists. Synthetic data with known ground truth.
+#include <gtest/gtest.h>
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <numbers>
+#include <string>
+
+#include "facet/calib/hand_eye.hpp"
+#include "facet/calib/hand_eye_io.hpp"
+#include "facet/calib/hand_eye_sim.hpp"
+#include "facet/calib/kinematics.hpp"
+#include "facet/core/error.hpp"
+
+using namespace facet::calib;
+
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+
+Eigen::Matrix3d rotY(double a) { return Eigen::AngleAxisd(a, Eigen::Vector3d::UnitY()).toRotationMatrix(); }
+Eigen::Matrix3d rotZ(double a) { return Eigen::AngleAxisd(a, Eigen::Vector3d::UnitZ()).toRotationMatrix(); }
+
+Eigen::VectorXd single(int joint, double angle) {
+  Eigen::VectorXd q = Eigen::VectorXd::Zero(7);
+  q[joint] = angle;
+  return q;
+}
+
+// Runs f and returns the facet::Error message ("" when nothing was thrown).
+template <typename F>
+std::string errorOf(F&& f) {
+  try {
+    f();
+  } catch (const facet::Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+std::string tempPath(const std::string& name) {
+  return (std::filesystem::temp_directory_path() / ("facet_test_calib_" + name)).string();
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------- kinematics
+
+TEST(Kinematics, ZeroPoseIsStraightUp) {
+  const Eigen::Isometry3d T = forwardKinematics(lwr4Nominal(), Eigen::VectorXd::Zero(7));
+  EXPECT_TRUE(T.linear().isApprox(Eigen::Matrix3d::Identity(), 1e-12));
+  EXPECT_TRUE(T.translation().isApprox(Eigen::Vector3d(0, 0, 0.3105 + 0.40 + 0.39 + 0.078), 1e-12));
+}
+
+TEST(Kinematics, SingleJointRotationsMatchHandComputedPoses) {
+  const RobotModel robot = lwr4Nominal();
+  const double t = 0.5;
+  // Joint 1 turns the straight arm about the base z axis.
+  Eigen::Isometry3d T = forwardKinematics(robot, single(0, t));
+  EXPECT_TRUE(T.linear().isApprox(rotZ(t), 1e-12));
+  EXPECT_TRUE(T.translation().isApprox(Eigen::Vector3d(0, 0, 1.1785), 1e-12));
+  // Joint 2: axis z1 = −y_base through (0, 0, 0.3105); 0.868 m of arm above it.
+  T = forwardKinematics(robot, single(1, t));
+  EXPECT_TRUE(T.linear().isApprox(rotY(-t), 1e-12));
+  EXPECT_TRUE(T.translation().isApprox(
+      Eigen::Vector3d(-0.868 * std::sin(t), 0, 0.3105 + 0.868 * std::cos(t)), 1e-12));
+  // Joint 4: axis z3 = +y_base through (0, 0, 0.7105); 0.468 m above it.
+  T = forwardKinematics(robot, single(3, t));
+  EXPECT_TRUE(T.linear().isApprox(rotY(t), 1e-12));
+  EXPECT_TRUE(T.translation().isApprox(
+      Eigen::Vector3d(0.468 * std::sin(t), 0, 0.7105 + 0.468 * std::cos(t)), 1e-12));
+  // Joint 6: axis z5 = −y_base through (0, 0, 1.1005); 0.078 m above it.
+  T = forwardKinematics(robot, single(5, t));
+  EXPECT_TRUE(T.linear().isApprox(rotY(-t), 1e-12));
+  EXPECT_TRUE(T.translation().isApprox(
+      Eigen::Vector3d(-0.078 * std::sin(t), 0, 1.1005 + 0.078 * std::cos(t)), 1e-12));
+  // Joint 7 spins the flange about its own axis.
+  T = forwardKinematics(robot, single(6, t));
+  EXPECT_TRUE(T.linear().isApprox(rotZ(t), 1e-12));
+  EXPECT_TRUE(T.translation().isApprox(Eigen::Vector3d(0, 0, 1.1785), 1e-12));
+}
+
+TEST(Kinematics, JointLimits) {
+  const RobotModel robot = lwr4Nominal();
+  EXPECT_NEAR(robot.joints[0].q_max_rad, 170.0 * kPi / 180.0, 1e-12);
+  EXPECT_NEAR(robot.joints[1].q_max_rad, 120.0 * kPi / 180.0, 1e-12);
+  EXPECT_NO_THROW(checkJointLimits(robot, single(1, 2.0)));
+  EXPECT_EQ(errorOf([&] { checkJointLimits(robot, single(1, 2.5), "view 4"); }),
+            "view 4: joint 2 angle 2.500 rad outside limit ±2.094");
+  EXPECT_NE(errorOf([&] { forwardKinematics(robot, Eigen::VectorXd::Zero(6)); }).find("6 joint angles"),
+            std::string::npos);
+}
+
+TEST(Kinematics, FileMatchesNominalTable) {
+  const RobotModel file = loadRobotModel(std::string(FACET_SOURCE_DIR) + "/calib/kuka_lwr4.json");
+  const RobotModel nominal = lwr4Nominal();
+  ASSERT_EQ(file.joints.size(), 7u);
+  for (std::size_t i = 0; i < 7; ++i) {
+    EXPECT_NEAR(file.joints[i].d_m, nominal.joints[i].d_m, 1e-12) << i;
+    EXPECT_NEAR(file.joints[i].a_m, nominal.joints[i].a_m, 1e-12) << i;
+    EXPECT_NEAR(file.joints[i].alpha_rad, nominal.joints[i].alpha_rad, 1e-12) << i;
+    EXPECT_NEAR(file.joints[i].q_max_rad, nominal.joints[i].q_max_rad, 1e-9) << i;
+    EXPECT_NEAR(file.joints[i].q_min_rad, nominal.joints[i].q_min_rad, 1e-9) << i;
+  }
+}
+
+// ---------------------------------------------------------------- plate pose and closed form
+
+TEST(PlatePose, ExactFromNoiseFreeDots) {
+  const CameraIntrinsics cam;
+  const std::vector<Eigen::Vector3d> p = plateDots(DotPlate{});
+  Eigen::Isometry3d T_cam_plate = Eigen::Isometry3d::Identity();
+  T_cam_plate.linear() = (Eigen::AngleAxisd(0.4, Eigen::Vector3d(1, 2, 0.5).normalized())).toRotationMatrix();
+  T_cam_plate.translation() = Eigen::Vector3d(0.03, -0.02, 0.6);
+  std::vector<Eigen::Vector2d> dots;
+  for (const auto& pp : p) dots.push_back(*project(cam, T_cam_plate * pp));
+  const Eigen::Isometry3d est = estimatePlatePose(cam, p, dots);
+  EXPECT_LT(rotationErrorDeg(est, T_cam_plate), 1e-8);
+  EXPECT_LT(translationErrorMm(est, T_cam_plate), 1e-8);
+}
+
+TEST(ClosedForm, ParkMartinExactWithoutNoise) {
+  SimulationParams sp;
+  sp.noise_px = 0.0;
+  const HandEyeObservations obs = simulateObservations(sp);
+  std::vector<Eigen::Isometry3d> F, C;
+  for (const HandEyeView& v : obs.views) {
+    F.push_back(forwardKinematics(obs.robot, v.q_rad));
+    C.push_back(estimatePlatePose(obs.camera.left, plateDots(obs.plate), v.dots_left_px));
+  }
+  const Eigen::Isometry3d X = solveAxXbParkMartin(F, C);
+  EXPECT_LT(rotationErrorDeg(X, obs.ground_truth->T_flange_cam), 1e-6);
+  EXPECT_LT(translationErrorMm(X, obs.ground_truth->T_flange_cam), 1e-6);
+}
+
+// ---------------------------------------------------------------- accuracy (issue bounds)
+
+TEST(HandEye, SimulatedViewsAreWithinLimitsAndInView) {
+  SimulationParams sp;
+  sp.num_views = 20;
+  const HandEyeObservations obs = simulateObservations(sp);
+  ASSERT_EQ(obs.views.size(), 20u);
+  EXPECT_NO_THROW(validateObservations(obs));
+  for (const HandEyeView& v : obs.views)
+    for (const auto& d : v.dots_left_px) {
+      EXPECT_GE(d.x(), 0.0);
+      EXPECT_LE(d.x(), 751.0);
+      EXPECT_GE(d.y(), 0.0);
+      EXPECT_LE(d.y(), 479.0);
+    }
+}
+
+TEST(HandEye, NoNoiseRecoversXExactly) {
+  SimulationParams sp;
+  sp.num_views = 20;
+  sp.noise_px = 0.0;
+  const HandEyeObservations obs = simulateObservations(sp);
+  const HandEyeResult r = calibrateHandEye(obs);
+  EXPECT_LT(rotationErrorDeg(r.T_flange_cam, obs.ground_truth->T_flange_cam), 1e-6);
+  EXPECT_LT(translationErrorMm(r.T_flange_cam, obs.ground_truth->T_flange_cam), 1e-6);
+  EXPECT_TRUE(r.outlier_views.empty());
+  EXPECT_LT(r.rms_px, 1e-6);
+}
+
+TEST(HandEye, TwentyViewsAtPointTwoPixelNoise) {
+  for (std::uint64_t seed : {1u, 2u, 3u}) {
+    SimulationParams sp;
+    sp.num_views = 20;
+    sp.noise_px = 0.2;
+    sp.seed = seed;
+    const HandEyeObservations obs = simulateObservations(sp);
+    const HandEyeResult r = calibrateHandEye(obs);
+    const double rot = rotationErrorDeg(r.T_flange_cam, obs.ground_truth->T_flange_cam);
+    const double tr = translationErrorMm(r.T_flange_cam, obs.ground_truth->T_flange_cam);
+    fmt::print("seed {}: rotation error {:.5f}°, translation error {:.4f} mm, rms {:.3f} px, "
+               "sigma {:.5f}° / {:.4f} mm, {:.1f} ms\n",
+               seed, rot, tr, r.rms_px, r.sigma_rot_total_deg, r.sigma_trans_total_mm, r.solve_time_ms);
+    EXPECT_LE(rot, 0.05) << "seed " << seed;
+    EXPECT_LE(tr, 0.5) << "seed " << seed;
+    EXPECT_TRUE(r.outlier_views.empty()) << "seed " << seed;
+    EXPECT_NEAR(r.rms_px, 0.2 * std::sqrt(2.0), 0.04) << "seed " << seed;  // 2-D distance RMS
+    EXPECT_TRUE(r.covariance_valid);
+  }
+}
+
+TEST(HandEye, StereoViewsUseBothCameras) {
+  SimulationParams sp;
+  sp.num_views = 20;
+  sp.stereo = true;
+  const HandEyeObservations obs = simulateObservations(sp);
+  ASSERT_EQ(obs.views[0].dots_right_px.size(), obs.views[0].dots_left_px.size());
+  const HandEyeResult r = calibrateHandEye(obs);
+  EXPECT_LE(rotationErrorDeg(r.T_flange_cam, obs.ground_truth->T_flange_cam), 0.05);
+  EXPECT_LE(translationErrorMm(r.T_flange_cam, obs.ground_truth->T_flange_cam), 0.5);
+}
+
+TEST(HandEye, TenPercentCorruptedViewsAreFlaggedAndDoNotPullX) {
+  for (std::uint64_t seed : {1u, 2u, 3u}) {
+    SimulationParams sp;
+    sp.num_views = 20;
+    sp.noise_px = 0.2;
+    sp.outlier_fraction = 0.1;
+    sp.outlier_shift_px = 30.0;
+    sp.seed = seed;
+    const HandEyeObservations obs = simulateObservations(sp);
+    ASSERT_EQ(obs.ground_truth->corrupted_views.size(), 2u);
+    const HandEyeResult r = calibrateHandEye(obs);
+    const double rot = rotationErrorDeg(r.T_flange_cam, obs.ground_truth->T_flange_cam);
+    const double tr = translationErrorMm(r.T_flange_cam, obs.ground_truth->T_flange_cam);
+    fmt::print("seed {} with outliers: rotation error {:.5f}°, translation error {:.4f} mm "
+               "(closed form {:.3f}°, {:.2f} mm)\n",
+               seed, rot, tr, rotationErrorDeg(r.T_flange_cam_closed_form, obs.ground_truth->T_flange_cam),
+               translationErrorMm(r.T_flange_cam_closed_form, obs.ground_truth->T_flange_cam));
+    EXPECT_LE(rot, 0.10) << "seed " << seed;
+    EXPECT_LE(tr, 1.0) << "seed " << seed;
+    EXPECT_EQ(r.outlier_views, obs.ground_truth->corrupted_views) << "seed " << seed;
+  }
+}
+
+TEST(HandEye, CovarianceBoundsCoverTheTrueError) {
+  // 50 seeded trials; a 1-σ per-axis bound holds with probability 0.683 for a Gaussian error, and
+  // |e| ≤ sqrt(trace Σ) holds with probability ≈ 0.61 for a near-isotropic 3-D one.
+  const int trials = 50;
+  int axis_in = 0, axis_total = 0, rot_norm_in = 0, trans_norm_in = 0;
+  for (int t = 0; t < trials; ++t) {
+    SimulationParams sp;
+    sp.num_views = 10;
+    sp.noise_px = 0.2;
+    sp.seed = 1000 + static_cast<std::uint64_t>(t);
+    const HandEyeObservations obs = simulateObservations(sp);
+    const HandEyeResult r = calibrateHandEye(obs);
+    ASSERT_TRUE(r.covariance_valid);
+    const Eigen::Isometry3d& X = obs.ground_truth->T_flange_cam;
+    const Eigen::AngleAxisd d(X.linear() * r.T_flange_cam.linear().transpose());  // R = exp(e) R̂
+    const Eigen::Vector3d e_rot_deg = d.angle() * d.axis() * 180.0 / kPi;
+    const Eigen::Vector3d e_trans_mm = (X.translation() - r.T_flange_cam.translation()) * 1000.0;
+    for (int k = 0; k < 3; ++k) {
+      axis_in += std::abs(e_rot_deg[k]) <= r.sigma_rot_deg[k] ? 1 : 0;
+      axis_in += std::abs(e_trans_mm[k]) <= r.sigma_trans_mm[k] ? 1 : 0;
+      axis_total += 2;
+    }
+    rot_norm_in += e_rot_deg.norm() <= r.sigma_rot_total_deg ? 1 : 0;
+    trans_norm_in += e_trans_mm.norm() <= r.sigma_trans_total_mm ? 1 : 0;
+  }
+  const double axis_frac = static_cast<double>(axis_in) / axis_total;
+  const double rot_frac = static_cast<double>(rot_norm_in) / trials;
+  const double trans_frac = static_cast<double>(trans_norm_in) / trials;
+  fmt::print("covariance coverage over {} trials: per-axis 1-sigma {:.3f} (Gaussian 0.683), "
+             "|rotation error| <= sigma_total {:.2f}, |translation error| <= sigma_total {:.2f}\n",
+             trials, axis_frac, rot_frac, trans_frac);
+  RecordProperty("coverage_per_axis", fmt::format("{:.3f}", axis_frac));
+  EXPECT_GT(axis_frac, 0.55);
+  EXPECT_LT(axis_frac, 0.82);  // not uselessly conservative either
+  EXPECT_GT(rot_frac, 0.5);
+  EXPECT_GT(trans_frac, 0.5);
+}
+
+TEST(HandEye, JointZeroOffsetsCanBeRefined) {
+  // The true arm has small zero offsets on joints 2..6 that the nominal table does not know.
+  RobotModel truth = lwr4Nominal();
+  const double offsets_deg[7] = {0, 0.3, -0.2, 0.25, 0.15, -0.3, 0};
+  for (int i = 0; i < 7; ++i) truth.joints[static_cast<std::size_t>(i)].theta_offset_rad = offsets_deg[i] * kPi / 180.0;
+  SimulationParams sp;
+  sp.num_views = 30;
+  sp.noise_px = 0.1;
+  HandEyeObservations obs = simulateObservations(sp, truth);
+  obs.robot = lwr4Nominal();
+  HandEyeParams plain;
+  const HandEyeResult r0 = calibrateHandEye(obs, plain);
+  HandEyeParams with;
+  with.estimate_joint_offsets = true;
+  const HandEyeResult r1 = calibrateHandEye(obs, with);
+  const double e0 = translationErrorMm(r0.T_flange_cam, obs.ground_truth->T_flange_cam);
+  const double e1 = translationErrorMm(r1.T_flange_cam, obs.ground_truth->T_flange_cam);
+  fmt::print("joint offsets: rms {:.3f} px -> {:.3f} px, X translation error {:.3f} mm -> {:.3f} mm\n",
+             r0.rms_px, r1.rms_px, e0, e1);
+  EXPECT_LT(r1.rms_px, r0.rms_px);
+  EXPECT_LT(r1.rms_px, 0.15);
+  ASSERT_EQ(r1.joint_offsets_rad.size(), 7);
+  for (int i = 1; i < 6; ++i)
+    EXPECT_NEAR(r1.joint_offsets_rad[i] * 180.0 / kPi, offsets_deg[i], 0.05) << "joint " << i + 1;
+}
+
+// ---------------------------------------------------------------- bad input
+
+class HandEyeBadInput : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    SimulationParams sp;
+    sp.num_views = 8;
+    obs = simulateObservations(sp);
+  }
+  HandEyeObservations obs;
+};
+
+TEST_F(HandEyeBadInput, TooFewViews) {
+  obs.views.resize(2);
+  EXPECT_EQ(errorOf([&] { calibrateHandEye(obs); }), "hand-eye: 2 views given, at least 3 needed");
+}
+
+TEST_F(HandEyeBadInput, ParallelRotationAxesAreDegenerate) {
+  // Only joint 7 moves: every relative flange rotation is about the flange z axis.
+  const Eigen::VectorXd q0 = obs.views[0].q_rad;
+  HandEyeObservations bad = obs;
+  bad.views.clear();
+  for (double d : {-0.4, -0.2, 0.0, 0.2, 0.4}) {
+    Eigen::VectorXd q = q0;
+    q[6] += d;
+    bad.views.push_back(renderView(obs, q, obs.ground_truth->T_flange_cam, obs.ground_truth->T_base_plate, false));
+  }
+  const std::string msg = errorOf([&] { calibrateHandEye(bad); });
+  EXPECT_NE(msg.find("parallel"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("degenerate"), std::string::npos) << msg;
+}
+
+TEST_F(HandEyeBadInput, NoRotationBetweenViewsIsDegenerate) {
+  HandEyeObservations bad = obs;
+  for (auto& v : bad.views) v = obs.views[0];
+  const std::string msg = errorOf([&] { calibrateHandEye(bad); });
+  EXPECT_NE(msg.find("degenerate"), std::string::npos) << msg;
+}
+
+TEST_F(HandEyeBadInput, MissingDots) {
+  obs.views[3].dots_left_px.pop_back();
+  EXPECT_EQ(errorOf([&] { calibrateHandEye(obs); }),
+            "view 3: 62 left dots given, plate has 63 (missing dots)");
+}
+
+TEST_F(HandEyeBadInput, NonFiniteDot) {
+  obs.views[1].dots_left_px[5].x() = std::nan("");
+  EXPECT_EQ(errorOf([&] { calibrateHandEye(obs); }), "view 1: left dot 5 is not finite");
+}
+
+TEST_F(HandEyeBadInput, JointOutsideLimits) {
+  obs.views[4].q_rad[1] = 2.5;
+  EXPECT_EQ(errorOf([&] { calibrateHandEye(obs); }), "view 4: joint 2 angle 2.500 rad outside limit ±2.094");
+}
+
+TEST_F(HandEyeBadInput, WrongJointCount) {
+  obs.views[2].q_rad.resize(6);
+  EXPECT_NE(errorOf([&] { calibrateHandEye(obs); }).find("view 2: 6 joint angles given"), std::string::npos);
+}
+
+TEST_F(HandEyeBadInput, ZeroPlateSpacing) {
+  obs.plate.spacing_m = 0.0;
+  EXPECT_EQ(errorOf([&] { calibrateHandEye(obs); }), "plate: spacing_m 0 must be > 0");
+  DotPlate p;
+  p.spacing_m = 0.0;
+  EXPECT_EQ(errorOf([&] { simulateObservations(SimulationParams{}, lwr4Nominal(), {}, p); }),
+            "plate: spacing_m 0 must be > 0");
+}
+
+TEST_F(HandEyeBadInput, BadIntrinsics) {
+  obs.camera.left.fx_px = 0.0;
+  EXPECT_NE(errorOf([&] { calibrateHandEye(obs); }).find("camera left: focal lengths"), std::string::npos);
+}
+
+TEST_F(HandEyeBadInput, FilesNameTheProblem) {
+  const std::string path = tempPath("bad_obs.json");
+  {
+    std::ofstream f(path);
+    f << R"({"plate": {"rows": 7, "cols": 9, "spacing_m": 0.0}, "views": []})";
+  }
+  EXPECT_NE(errorOf([&] { loadObservations(path); }).find("spacing_m 0 must be > 0"), std::string::npos);
+  {
+    std::ofstream f(path);
+    f << R"({"plate": {"rows": 7, "cols": 9, "spacing_m": 0.02}, "views": [{"q_rad": [0,0,0,0,0,0,0], "dots_left_px": [[1,2], null]}]})";
+  }
+  EXPECT_NE(errorOf([&] { loadObservations(path); }).find("view 0, dots_left_px: dot 1 is not [u, v]"),
+            std::string::npos);
+  {
+    std::ofstream f(path);
+    f << "{ not json";
+  }
+  EXPECT_NE(errorOf([&] { loadObservations(path); }).find("invalid JSON"), std::string::npos);
+  EXPECT_NE(errorOf([&] { loadObservations(tempPath("does_not_exist.json")); }).find("cannot open"),
+            std::string::npos);
+  std::remove(path.c_str());
+}
+
+// ---------------------------------------------------------------- files
+
+TEST(HandEyeFiles, ObservationsRoundTrip) {
+  SimulationParams sp;
+  sp.num_views = 6;
+  sp.stereo = true;
+  sp.outlier_fraction = 0.2;
+  const HandEyeObservations obs = simulateObservations(sp);
+  const std::string path = tempPath("obs.json");
+  saveObservations(obs, path);
+  const HandEyeObservations back = loadObservations(path);
+  ASSERT_EQ(back.views.size(), obs.views.size());
+  for (std::size_t v = 0; v < obs.views.size(); ++v) {
+    EXPECT_TRUE(back.views[v].q_rad.isApprox(obs.views[v].q_rad, 1e-15));
+    ASSERT_EQ(back.views[v].dots_right_px.size(), obs.views[v].dots_right_px.size());
+    for (std::size_t k = 0; k < obs.views[v].dots_left_px.size(); ++k)
+      EXPECT_TRUE(back.views[v].dots_left_px[k].isApprox(obs.views[v].dots_left_px[k], 1e-15));
+  }
+  ASSERT_TRUE(back.ground_truth.has_value());
+  EXPECT_LT(rotationErrorDeg(back.ground_truth->T_flange_cam, obs.ground_truth->T_flange_cam), 1e-9);
+  EXPECT_EQ(back.ground_truth->corrupted_views, obs.ground_truth->corrupted_views);
+  EXPECT_EQ(back.plate.rows, obs.plate.rows);
+  EXPECT_DOUBLE_EQ(back.camera.left.fx_px, obs.camera.left.fx_px);
+  std::remove(path.c_str());
+}
+
+TEST(HandEyeFiles, ResultRoundTrip) {
+  SimulationParams sp;
+  sp.num_views = 10;
+  const HandEyeObservations obs = simulateObservations(sp);
+  const HandEyeResult r = calibrateHandEye(obs);
+  const std::string path = tempPath("result.json");
+  saveHandEyeResult(r, HandEyeParams{}, path);
+  const Eigen::Isometry3d X = loadHandEye(path);
+  EXPECT_LT(rotationErrorDeg(X, r.T_flange_cam), 1e-9);
+  EXPECT_LT(translationErrorMm(X, r.T_flange_cam), 1e-9);
+  std::remove(path.c_str());
+}
+
+TEST(HandEyeFiles, ShippedFilesLoad) {
+  const std::string dir = std::string(FACET_SOURCE_DIR) + "/calib/";
+  const DotPlate plate = loadPlate(dir + "plate.json");
+  EXPECT_EQ(plate.rows, DotPlate{}.rows);
+  EXPECT_EQ(plate.cols, DotPlate{}.cols);
+  EXPECT_DOUBLE_EQ(plate.spacing_m, DotPlate{}.spacing_m);
+  const Eigen::Isometry3d X = loadHandEye(dir + "hand_eye.json");
+  // Produced by `facet calibrate` on simulated views of nominalFlangeCam().
+  EXPECT_LT(rotationErrorDeg(X, nominalFlangeCam()), 0.05);
+  EXPECT_LT(translationErrorMm(X, nominalFlangeCam()), 0.5);
+}
