@@ -18,7 +18,7 @@ include(GNUInstallDirs)
 # Warnings live in one INTERFACE target that every facet target links.
 add_library(facet_warnings INTERFACE)
 target_compile_options(facet_warnings INTERFACE
-  -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion -Wnon-virtual-dtor
+  -Wall -Wextra -Wno-missing-field-initializers -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion -Wnon-virtual-dtor
   -Wold-style-cast -Woverloaded-virtual -Wimplicit-fallthrough
   $<$<BOOL:${FACET_WERROR}>:-Werror>)
 

@@ -16,10 +16,39 @@ set(FACET_CALIB_SOURCES   # calib
   calib/hand_eye.cpp
   calib/hand_eye_io.cpp
   calib/simulate.cpp)
+set(FACET_SENSOR_SOURCES
+  sensor/camera.cpp)
+set(FACET_GPU_SOURCES
+  gpu/vk_context.cpp
+  gpu/mesh.cpp
+  gpu/cpu_reference.cpp
+  gpu/projector.cpp)
+
+# Shaders: GLSL 450 compiled to SPIR-V at build time, checked with spirv-val, and embedded as C
+# arrays, so the installed library needs no shader files.
+find_package(Vulkan REQUIRED)
+find_program(FACET_GLSLANG glslangValidator REQUIRED)
+find_program(FACET_SPIRV_VAL spirv-val REQUIRED)
+set(FACET_SHADER_HEADERS)
+foreach(shader raster.vert raster.frag limits.comp)
+  string(REPLACE "." "_" name ${shader})
+  set(header ${PROJECT_BINARY_DIR}/include/shaders/${name}.h)
+  add_custom_command(OUTPUT ${header}
+    COMMAND ${FACET_GLSLANG} -V --target-env vulkan1.2 -o ${name}.spv ${PROJECT_SOURCE_DIR}/shaders/${shader}
+    COMMAND ${FACET_SPIRV_VAL} --target-env vulkan1.2 ${name}.spv
+    COMMAND ${FACET_GLSLANG} -V --target-env vulkan1.2 --vn facet_${name} -o ${header} ${PROJECT_SOURCE_DIR}/shaders/${shader}
+    DEPENDS ${PROJECT_SOURCE_DIR}/shaders/${shader}
+    WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}
+    COMMENT "glslangValidator + spirv-val: ${shader}" VERBATIM)
+  list(APPEND FACET_SHADER_HEADERS ${header})
+endforeach()
 
 add_library(facet SHARED
   ${FACET_CORE_SOURCES}
   ${FACET_BREP_SOURCES}
+  ${FACET_SENSOR_SOURCES}
+  ${FACET_GPU_SOURCES}
+  ${FACET_SHADER_HEADERS}
   ${FACET_CALIB_SOURCES})
 add_library(facet::facet ALIAS facet)
 set_target_properties(facet PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
@@ -32,7 +61,7 @@ target_include_directories(facet PUBLIC
 target_link_libraries(facet
   PUBLIC Eigen3::Eigen
   PRIVATE $<BUILD_INTERFACE:facet_warnings> fmt::fmt nlohmann_json::nlohmann_json
-          PkgConfig::POLYCLIPPING PkgConfig::GLU PNG::PNG)
+          PkgConfig::POLYCLIPPING PkgConfig::GLU PNG::PNG Vulkan::Vulkan)
 find_package(Ceres REQUIRED)
 target_link_libraries(facet PRIVATE Ceres::ceres)
 

@@ -13,6 +13,7 @@ function(facet_add_test name)
 endfunction()
 
 facet_add_test(test_brep test_brep.cpp test_polygon.cpp test_brep_io.cpp)
+facet_add_test(test_projection test_projection.cpp)
 # calib tests
 facet_add_test(test_calib test_calib.cpp)
 

@@ -1,0 +1,71 @@
+#pragma once
+/// @file
+/// The stereo depth camera and its measurement limits L (paper 3.4).
+///
+/// Camera frame: x right, y down, z forward (optical axis), metres. Pixel coordinates follow OpenCV:
+/// the centre of pixel (i, j) is at (u, v) = (i, j), and p_cam projects to u = fx x / z + cx,
+/// v = fy y / z + cy. Poses are `Eigen::Isometry3d T_world_cam`, mapping camera-frame points into the
+/// world frame (p_world = T_world_cam * p_cam).
+
+#include <Eigen/Geometry>
+#include <filesystem>
+#include <string>
+
+namespace facet::sensor {
+
+struct PinholeCamera {
+  int width = 752;
+  int height = 480;
+  double fx = 0.0;
+  double fy = 0.0;
+  double cx = 0.0;
+  double cy = 0.0;
+
+  /// Throws facet::Error naming the bad field (size or focal length not positive, non-finite values).
+  void check() const;
+};
+
+/// Rectified stereo pair. The left camera is the reference; the right camera has the same
+/// intrinsics and sits `baseline_m` along the left camera's +x axis.
+struct StereoCamera {
+  PinholeCamera left;
+  double baseline_m = 0.1;
+
+  /// Pose of the right camera in the left camera's frame.
+  Eigen::Isometry3d T_left_right() const;
+  void check() const;
+};
+
+/// What makes a surface unmeasurable.
+struct SensorLimits {
+  double range_min_m = 0.3;  ///< depth (z) below which nothing is measured
+  double range_max_m = 1.4;  ///< depth (z) beyond which nothing is measured
+  /// Largest angle between the surface normal and the viewing ray that pattern stereo still measures.
+  double incidence_max_rad = 60.0 * 3.14159265358979323846 / 180.0;
+  /// A point counts only where the right camera sees it too (no stereo shadow).
+  bool stereo_check = true;
+  /// Depth tolerance of the stereo check, metres at 1 m, growing with z².
+  double stereo_depth_tol_m = 0.004;
+  /// A face with fewer measurable pixels than this counts as not perceivable.
+  int min_face_pixels = 30;
+
+  void check() const;
+};
+
+/// Camera + limits as loaded from a calibration file (calib/ensenso_n10.json).
+struct SensorConfig {
+  StereoCamera camera;
+  SensorLimits limits;
+  bool nominal = true;  ///< values are the documented nominal ones, not a device calibration
+  std::string model;
+};
+
+/// Loads a sensor file; throws facet::Error naming the file and field on a bad file.
+SensorConfig loadSensorConfig(const std::filesystem::path& path);
+/// The nominal ENSENSO N10 (the same values as calib/ensenso_n10.json).
+SensorConfig nominalEnsensoN10();
+
+/// Throws facet::Error when T is not a rigid transform (orthonormal rotation, det +1, finite).
+void checkRigid(const Eigen::Isometry3d& T, const char* name);
+
+}  // namespace facet::sensor

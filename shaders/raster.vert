@@ -1,0 +1,24 @@
+#version 450
+// Projects world-frame vertices with the pinhole model of facet/sensor/camera.hpp: pixel (i, j) has
+// its centre at u = i, v = j, i.e. at framebuffer coordinates (i + 0.5, j + 0.5).
+layout(location = 0) in vec3 in_position;
+layout(location = 1) in uint in_face;
+
+layout(push_constant) uniform Push {
+  mat4 T_cam_world;
+  vec4 intrinsics;  // fx, fy, cx, cy
+  vec4 viewport;    // width, height, near_m, far_m
+} pc;
+
+layout(location = 0) flat out uint v_face;
+layout(location = 1) out float v_depth;
+
+void main() {
+  vec4 p = pc.T_cam_world * vec4(in_position, 1.0);
+  float w = pc.viewport.x, h = pc.viewport.y, n = pc.viewport.z, f = pc.viewport.w;
+  gl_Position = vec4((2.0 * pc.intrinsics.x * p.x + (2.0 * (pc.intrinsics.z + 0.5) - w) * p.z) / w,
+                     (2.0 * pc.intrinsics.y * p.y + (2.0 * (pc.intrinsics.w + 0.5) - h) * p.z) / h,
+                     f * (p.z - n) / (f - n), p.z);
+  v_face = in_face;
+  v_depth = p.z;
+}

@@ -1,0 +1,293 @@
+#include "gpu/vk_context.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cstdlib>
+#include <cstring>
+
+#include "facet/core/error.hpp"
+
+namespace facet::gpu::vk {
+
+const char* resultName(VkResult r) {
+  switch (r) {
+#define FACET_CASE(x) \
+  case x:             \
+    return #x;
+    FACET_CASE(VK_SUCCESS)
+    FACET_CASE(VK_NOT_READY)
+    FACET_CASE(VK_TIMEOUT)
+    FACET_CASE(VK_INCOMPLETE)
+    FACET_CASE(VK_ERROR_OUT_OF_HOST_MEMORY)
+    FACET_CASE(VK_ERROR_OUT_OF_DEVICE_MEMORY)
+    FACET_CASE(VK_ERROR_INITIALIZATION_FAILED)
+    FACET_CASE(VK_ERROR_DEVICE_LOST)
+    FACET_CASE(VK_ERROR_MEMORY_MAP_FAILED)
+    FACET_CASE(VK_ERROR_LAYER_NOT_PRESENT)
+    FACET_CASE(VK_ERROR_EXTENSION_NOT_PRESENT)
+    FACET_CASE(VK_ERROR_FEATURE_NOT_PRESENT)
+    FACET_CASE(VK_ERROR_INCOMPATIBLE_DRIVER)
+    FACET_CASE(VK_ERROR_TOO_MANY_OBJECTS)
+    FACET_CASE(VK_ERROR_FORMAT_NOT_SUPPORTED)
+#undef FACET_CASE
+    default:
+      return "VK_ERROR_(unknown)";
+  }
+}
+
+void fail(const char* call, VkResult r, const char* file, int line) {
+  throw Error(fmt::format("Vulkan: {} failed with {} ({}:{})", call, resultName(r), file, line));
+}
+
+VKAPI_ATTR VkBool32 VKAPI_CALL Context::onMessage(VkDebugUtilsMessageSeverityFlagBitsEXT severity,
+                                                   VkDebugUtilsMessageTypeFlagsEXT /*type*/,
+                                                   const VkDebugUtilsMessengerCallbackDataEXT* data, void* user) {
+  if (severity >= VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT) {
+    auto* self = static_cast<Context*>(user);
+    std::lock_guard lock(self->messages_mutex_);
+    self->messages_.emplace_back(data->pMessage != nullptr ? data->pMessage : "(no message)");
+  }
+  return VK_FALSE;
+}
+
+Context::Context(const std::string& device_name, bool validation) {
+  VkApplicationInfo app{VK_STRUCTURE_TYPE_APPLICATION_INFO};
+  app.pApplicationName = "facet";
+  app.apiVersion = VK_API_VERSION_1_2;
+  std::vector<const char*> layers;
+  std::vector<const char*> extensions;
+  if (validation) {
+    std::uint32_t count = 0;
+    vkEnumerateInstanceLayerProperties(&count, nullptr);
+    std::vector<VkLayerProperties> props(count);
+    vkEnumerateInstanceLayerProperties(&count, props.data());
+    const bool found = std::any_of(props.begin(), props.end(), [](const VkLayerProperties& p) {
+      return std::strcmp(p.layerName, "VK_LAYER_KHRONOS_validation") == 0;
+    });
+    if (!found) {
+      throw Error("Vulkan: validation requested but VK_LAYER_KHRONOS_validation is missing "
+                  "(install the Debian package vulkan-validationlayers)");
+    }
+    layers.push_back("VK_LAYER_KHRONOS_validation");
+    extensions.push_back(VK_EXT_DEBUG_UTILS_EXTENSION_NAME);
+  }
+  VkInstanceCreateInfo ici{VK_STRUCTURE_TYPE_INSTANCE_CREATE_INFO};
+  ici.pApplicationInfo = &app;
+  ici.enabledLayerCount = static_cast<std::uint32_t>(layers.size());
+  ici.ppEnabledLayerNames = layers.data();
+  ici.enabledExtensionCount = static_cast<std::uint32_t>(extensions.size());
+  ici.ppEnabledExtensionNames = extensions.data();
+  VkDebugUtilsMessengerCreateInfoEXT dci{VK_STRUCTURE_TYPE_DEBUG_UTILS_MESSENGER_CREATE_INFO_EXT};
+  dci.messageSeverity = VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT | VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT;
+  dci.messageType = VK_DEBUG_UTILS_MESSAGE_TYPE_GENERAL_BIT_EXT | VK_DEBUG_UTILS_MESSAGE_TYPE_VALIDATION_BIT_EXT |
+                    VK_DEBUG_UTILS_MESSAGE_TYPE_PERFORMANCE_BIT_EXT;
+  dci.pfnUserCallback = &Context::onMessage;
+  dci.pUserData = this;
+  if (validation) ici.pNext = &dci;
+  const VkResult r = vkCreateInstance(&ici, nullptr, &instance_);
+  if (r == VK_ERROR_INCOMPATIBLE_DRIVER || r == VK_ERROR_INITIALIZATION_FAILED) {
+    throw Error(fmt::format("Vulkan: no usable driver ({}); install the Debian package mesa-vulkan-drivers "
+                            "(lavapipe, runs on the CPU) or your GPU's Vulkan driver", resultName(r)));
+  }
+  if (r != VK_SUCCESS) fail("vkCreateInstance", r, __FILE__, __LINE__);
+  try {
+    if (validation) {
+      auto create = reinterpret_cast<PFN_vkCreateDebugUtilsMessengerEXT>(
+          vkGetInstanceProcAddr(instance_, "vkCreateDebugUtilsMessengerEXT"));
+      if (create != nullptr) FACET_VK_CHECK(create(instance_, &dci, nullptr, &messenger_));
+    }
+
+    std::uint32_t count = 0;
+    FACET_VK_CHECK(vkEnumeratePhysicalDevices(instance_, &count, nullptr));
+    std::vector<VkPhysicalDevice> devices(count);
+    FACET_VK_CHECK(vkEnumeratePhysicalDevices(instance_, &count, devices.data()));
+    if (devices.empty()) {
+      throw Error("Vulkan: no device found; install the Debian package mesa-vulkan-drivers (lavapipe, runs on "
+                  "the CPU) or your GPU's Vulkan driver");
+    }
+    std::string wanted = device_name;
+    if (const char* env = std::getenv("FACET_VK_DEVICE"); env != nullptr && *env != '\0') wanted = env;
+    std::string seen;
+    int best_score = -1;
+    for (VkPhysicalDevice d : devices) {
+      VkPhysicalDeviceProperties props;
+      vkGetPhysicalDeviceProperties(d, &props);
+      seen += fmt::format("{}'{}'", seen.empty() ? "" : ", ", props.deviceName);
+      if (props.apiVersion < VK_API_VERSION_1_2) continue;
+      int score = 0;
+      if (!wanted.empty()) {
+        score = std::string(props.deviceName).find(wanted) != std::string::npos ? 1 : -1;
+      } else {
+        score = props.deviceType == VK_PHYSICAL_DEVICE_TYPE_DISCRETE_GPU     ? 3
+                : props.deviceType == VK_PHYSICAL_DEVICE_TYPE_INTEGRATED_GPU ? 2
+                                                                              : 1;
+      }
+      if (score > best_score) {
+        best_score = score;
+        physical_ = d;
+        device_name_ = props.deviceName;
+      }
+    }
+    if (best_score < 0) {
+      throw Error(fmt::format("Vulkan: no Vulkan 1.2 device {}(found: {})",
+                              wanted.empty() ? "" : fmt::format("matching '{}' ", wanted), seen));
+    }
+    vkGetPhysicalDeviceMemoryProperties(physical_, &memory_props_);
+    std::uint32_t qcount = 0;
+    vkGetPhysicalDeviceQueueFamilyProperties(physical_, &qcount, nullptr);
+    std::vector<VkQueueFamilyProperties> qprops(qcount);
+    vkGetPhysicalDeviceQueueFamilyProperties(physical_, &qcount, qprops.data());
+    bool found = false;
+    for (std::uint32_t q = 0; q < qcount && !found; ++q) {
+      if ((qprops[q].queueFlags & (VK_QUEUE_GRAPHICS_BIT | VK_QUEUE_COMPUTE_BIT)) ==
+          (VK_QUEUE_GRAPHICS_BIT | VK_QUEUE_COMPUTE_BIT)) {
+        queue_family_ = q;
+        found = true;
+      }
+    }
+    if (!found) throw Error(fmt::format("Vulkan: device '{}' has no graphics + compute queue", device_name_));
+    const float priority = 1.0f;
+    VkDeviceQueueCreateInfo qci{VK_STRUCTURE_TYPE_DEVICE_QUEUE_CREATE_INFO};
+    qci.queueFamilyIndex = queue_family_;
+    qci.queueCount = 1;
+    qci.pQueuePriorities = &priority;
+    VkDeviceCreateInfo dinfo{VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO};
+    dinfo.queueCreateInfoCount = 1;
+    dinfo.pQueueCreateInfos = &qci;
+    FACET_VK_CHECK(vkCreateDevice(physical_, &dinfo, nullptr, &device_));
+    vkGetDeviceQueue(device_, queue_family_, 0, &queue_);
+  } catch (...) {
+    if (messenger_ != VK_NULL_HANDLE) {
+      auto destroy = reinterpret_cast<PFN_vkDestroyDebugUtilsMessengerEXT>(
+          vkGetInstanceProcAddr(instance_, "vkDestroyDebugUtilsMessengerEXT"));
+      if (destroy != nullptr) destroy(instance_, messenger_, nullptr);
+    }
+    vkDestroyInstance(instance_, nullptr);
+    throw;
+  }
+}
+
+Context::~Context() {
+  if (device_ != VK_NULL_HANDLE) vkDestroyDevice(device_, nullptr);
+  if (messenger_ != VK_NULL_HANDLE) {
+    auto destroy = reinterpret_cast<PFN_vkDestroyDebugUtilsMessengerEXT>(
+        vkGetInstanceProcAddr(instance_, "vkDestroyDebugUtilsMessengerEXT"));
+    if (destroy != nullptr) destroy(instance_, messenger_, nullptr);
+  }
+  if (instance_ != VK_NULL_HANDLE) vkDestroyInstance(instance_, nullptr);
+}
+
+std::uint32_t Context::memoryType(std::uint32_t bits, VkMemoryPropertyFlags want, VkMemoryPropertyFlags nice) const {
+  for (VkMemoryPropertyFlags flags : {want | nice, want}) {
+    for (std::uint32_t i = 0; i < memory_props_.memoryTypeCount; ++i) {
+      if ((bits & (1u << i)) && (memory_props_.memoryTypes[i].propertyFlags & flags) == flags) return i;
+    }
+  }
+  throw Error(fmt::format("Vulkan: device '{}' has no suitable memory type", device_name_));
+}
+
+VkDeviceMemory Context::allocate(const VkMemoryRequirements& req, VkMemoryPropertyFlags want,
+                                 VkMemoryPropertyFlags nice) {
+  VkMemoryAllocateInfo ai{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
+  ai.allocationSize = req.size;
+  ai.memoryTypeIndex = memoryType(req.memoryTypeBits, want, nice);
+  VkDeviceMemory memory = VK_NULL_HANDLE;
+  FACET_VK_CHECK(vkAllocateMemory(device_, &ai, nullptr, &memory));
+  ++allocations_;
+  return memory;
+}
+
+Buffer Context::createHostBuffer(VkDeviceSize size, VkBufferUsageFlags usage) {
+  Buffer b;
+  b.size = size;
+  VkBufferCreateInfo bi{VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO};
+  bi.size = size;
+  bi.usage = usage;
+  bi.sharingMode = VK_SHARING_MODE_EXCLUSIVE;
+  FACET_VK_CHECK(vkCreateBuffer(device_, &bi, nullptr, &b.buffer));
+  try {
+    VkMemoryRequirements req;
+    vkGetBufferMemoryRequirements(device_, b.buffer, &req);
+    b.memory = allocate(req, VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT,
+                        VK_MEMORY_PROPERTY_HOST_CACHED_BIT);
+    FACET_VK_CHECK(vkBindBufferMemory(device_, b.buffer, b.memory, 0));
+    FACET_VK_CHECK(vkMapMemory(device_, b.memory, 0, VK_WHOLE_SIZE, 0, &b.mapped));
+  } catch (...) {
+    destroy(b);
+    throw;
+  }
+  return b;
+}
+
+Image Context::createImage(std::uint32_t width, std::uint32_t height, VkFormat format, VkImageUsageFlags usage,
+                           VkImageAspectFlags aspect) {
+  Image img;
+  img.format = format;
+  VkImageCreateInfo ii{VK_STRUCTURE_TYPE_IMAGE_CREATE_INFO};
+  ii.imageType = VK_IMAGE_TYPE_2D;
+  ii.format = format;
+  ii.extent = {width, height, 1};
+  ii.mipLevels = 1;
+  ii.arrayLayers = 1;
+  ii.samples = VK_SAMPLE_COUNT_1_BIT;
+  ii.tiling = VK_IMAGE_TILING_OPTIMAL;
+  ii.usage = usage;
+  ii.initialLayout = VK_IMAGE_LAYOUT_UNDEFINED;
+  FACET_VK_CHECK(vkCreateImage(device_, &ii, nullptr, &img.image));
+  try {
+    VkMemoryRequirements req;
+    vkGetImageMemoryRequirements(device_, img.image, &req);
+    img.memory = allocate(req, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT, 0);
+    FACET_VK_CHECK(vkBindImageMemory(device_, img.image, img.memory, 0));
+    VkImageViewCreateInfo vi{VK_STRUCTURE_TYPE_IMAGE_VIEW_CREATE_INFO};
+    vi.image = img.image;
+    vi.viewType = VK_IMAGE_VIEW_TYPE_2D;
+    vi.format = format;
+    vi.subresourceRange = {aspect, 0, 1, 0, 1};
+    FACET_VK_CHECK(vkCreateImageView(device_, &vi, nullptr, &img.view));
+  } catch (...) {
+    destroy(img);
+    throw;
+  }
+  return img;
+}
+
+void Context::destroy(Buffer& b) {
+  if (b.buffer != VK_NULL_HANDLE) vkDestroyBuffer(device_, b.buffer, nullptr);
+  if (b.memory != VK_NULL_HANDLE) vkFreeMemory(device_, b.memory, nullptr);
+  b = Buffer{};
+}
+
+void Context::destroy(Image& i) {
+  if (i.view != VK_NULL_HANDLE) vkDestroyImageView(device_, i.view, nullptr);
+  if (i.image != VK_NULL_HANDLE) vkDestroyImage(device_, i.image, nullptr);
+  if (i.memory != VK_NULL_HANDLE) vkFreeMemory(device_, i.memory, nullptr);
+  i = Image{};
+}
+
+VkShaderModule Context::createShader(const std::uint32_t* code, std::size_t size_bytes) {
+  VkShaderModuleCreateInfo si{VK_STRUCTURE_TYPE_SHADER_MODULE_CREATE_INFO};
+  si.codeSize = size_bytes;
+  si.pCode = code;
+  VkShaderModule m = VK_NULL_HANDLE;
+  FACET_VK_CHECK(vkCreateShaderModule(device_, &si, nullptr, &m));
+  return m;
+}
+
+void Context::submitAndWait(VkCommandBuffer cmd, VkFence fence) {
+  VkSubmitInfo si{VK_STRUCTURE_TYPE_SUBMIT_INFO};
+  si.commandBufferCount = 1;
+  si.pCommandBuffers = &cmd;
+  FACET_VK_CHECK(vkResetFences(device_, 1, &fence));
+  FACET_VK_CHECK(vkQueueSubmit(queue_, 1, &si, fence));
+  ++submissions_;
+  FACET_VK_CHECK(vkWaitForFences(device_, 1, &fence, VK_TRUE, UINT64_MAX));
+}
+
+std::vector<std::string> Context::validationMessages() const {
+  std::lock_guard lock(messages_mutex_);
+  return messages_;
+}
+
+}  // namespace facet::gpu::vk

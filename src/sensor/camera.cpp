@@ -1,0 +1,100 @@
+#include "facet/sensor/camera.hpp"
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <numbers>
+
+#include "core/json_util.hpp"
+#include "facet/core/error.hpp"
+
+namespace facet::sensor {
+
+void PinholeCamera::check() const {
+  if (width <= 0 || height <= 0) throw Error(fmt::format("camera: size {} x {} must be positive", width, height));
+  if (width > 16384 || height > 16384) throw Error(fmt::format("camera: size {} x {} is too large", width, height));
+  if (!(std::isfinite(fx) && fx > 0) || !(std::isfinite(fy) && fy > 0)) {
+    throw Error(fmt::format("camera: focal lengths fx = {}, fy = {} must be positive", fx, fy));
+  }
+  if (!std::isfinite(cx) || !std::isfinite(cy)) throw Error("camera: principal point is not finite");
+}
+
+Eigen::Isometry3d StereoCamera::T_left_right() const {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.translation().x() = baseline_m;
+  return T;
+}
+
+void StereoCamera::check() const {
+  left.check();
+  if (!(std::isfinite(baseline_m) && baseline_m > 0)) {
+    throw Error(fmt::format("camera: baseline {} m must be positive", baseline_m));
+  }
+}
+
+void SensorLimits::check() const {
+  if (!(range_min_m >= 0 && range_max_m > range_min_m && std::isfinite(range_max_m))) {
+    throw Error(fmt::format("limits: depth range [{}, {}] m is not an interval of positive depths", range_min_m,
+                            range_max_m));
+  }
+  if (!(incidence_max_rad > 0 && incidence_max_rad <= std::numbers::pi / 2)) {
+    throw Error(fmt::format("limits: incidence_max_rad = {} must be in (0, pi/2]", incidence_max_rad));
+  }
+  if (!(stereo_depth_tol_m > 0)) throw Error("limits: stereo_depth_tol_m must be positive");
+  if (min_face_pixels < 0) throw Error("limits: min_face_pixels must not be negative");
+}
+
+void checkRigid(const Eigen::Isometry3d& T, const char* name) {
+  const Eigen::Matrix3d R = T.linear();
+  if (!T.matrix().allFinite() || !(R.transpose() * R).isIdentity(1e-6) || R.determinant() < 0 ||
+      !T.matrix().row(3).isApprox(Eigen::RowVector4d(0, 0, 0, 1))) {
+    throw Error(fmt::format("{} is not a rigid transform (rotation must be orthonormal with determinant +1)", name));
+  }
+}
+
+SensorConfig nominalEnsensoN10() {
+  SensorConfig c;
+  c.model = "ENSENSO N10 (nominal)";
+  c.camera.left = {752, 480, 580.0, 580.0, 375.5, 239.5};
+  c.camera.baseline_m = 0.1;
+  return c;
+}
+
+SensorConfig loadSensorConfig(const std::filesystem::path& path) {
+  const nlohmann::json j = json::readFile(path);
+  const std::string ctx = path.string();
+  SensorConfig c;
+  try {
+    c.model = j.value("model", std::string("unknown"));
+    c.nominal = j.value("nominal", false);
+    const auto& cam = json::field(j, "camera", ctx);
+    c.camera.left.width = json::field(cam, "width", ctx + ": camera").get<int>();
+    c.camera.left.height = json::field(cam, "height", ctx + ": camera").get<int>();
+    c.camera.left.fx = json::field(cam, "fx", ctx + ": camera").get<double>();
+    c.camera.left.fy = json::field(cam, "fy", ctx + ": camera").get<double>();
+    c.camera.left.cx = json::field(cam, "cx", ctx + ": camera").get<double>();
+    c.camera.left.cy = json::field(cam, "cy", ctx + ": camera").get<double>();
+    c.camera.baseline_m = json::field(j, "baseline_m", ctx).get<double>();
+    if (auto it = j.find("limits"); it != j.end()) {
+      const auto& l = *it;
+      c.limits.range_min_m = l.value("range_min_m", c.limits.range_min_m);
+      c.limits.range_max_m = l.value("range_max_m", c.limits.range_max_m);
+      c.limits.incidence_max_rad = l.value("incidence_max_deg", c.limits.incidence_max_rad * 180.0 / std::numbers::pi) *
+                                   std::numbers::pi / 180.0;
+      c.limits.stereo_check = l.value("stereo_check", c.limits.stereo_check);
+      c.limits.stereo_depth_tol_m = l.value("stereo_depth_tol_m", c.limits.stereo_depth_tol_m);
+      c.limits.min_face_pixels = l.value("min_face_pixels", c.limits.min_face_pixels);
+    }
+  } catch (const nlohmann::json::exception& e) {
+    throw Error(fmt::format("{}: {}", ctx, e.what()));
+  }
+  try {
+    c.camera.check();
+    c.limits.check();
+  } catch (const Error& e) {
+    throw Error(fmt::format("{}: {}", ctx, e.what()));
+  }
+  return c;
+}
+
+}  // namespace facet::sensor

@@ -1,0 +1,52 @@
+#pragma once
+// Scenes and camera poses shared by the projection tests and benchmarks.
+#include <algorithm>
+#include <fstream>
+#include <random>
+
+#include "facet/brep/shapes.hpp"
+#include "facet/sensor/camera.hpp"
+
+namespace facet::testing {
+
+/// Camera at `eye` looking at `target`, image y pointing as close to world -z as possible... i.e. the
+/// usual "look at" with world z up.
+inline Eigen::Isometry3d lookAt(const Eigen::Vector3d& eye, const Eigen::Vector3d& target) {
+  const Eigen::Vector3d z = (target - eye).normalized();
+  Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
+  if (std::abs(z.dot(up)) > 0.999) up = Eigen::Vector3d::UnitY();
+  const Eigen::Vector3d x = z.cross(up).normalized();  // image right
+  const Eigen::Vector3d y = z.cross(x);                 // image down
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear().col(0) = x;
+  T.linear().col(1) = y;
+  T.linear().col(2) = z;
+  T.translation() = eye;
+  return T;
+}
+
+/// A random table scene: boxes and prisms on a 1 m × 0.8 m table, no overlaps (grid cells).
+inline brep::BRep randomScene(std::uint32_t seed, int objects) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(0, 1);
+  std::vector<brep::shapes::TableObject> list;
+  const int cols = 6, rows = 4;
+  std::vector<int> cells(cols * rows);
+  for (int i = 0; i < cols * rows; ++i) cells[static_cast<std::size_t>(i)] = i;
+  std::shuffle(cells.begin(), cells.end(), rng);
+  for (int k = 0; k < std::min(objects, cols * rows); ++k) {
+    const int c = cells[static_cast<std::size_t>(k)];
+    const double x = -0.5 + (c % cols + 0.5) * (1.0 / cols);
+    const double y = -0.4 + (c / cols + 0.5) * (0.8 / rows);
+    brep::Polygon2 fp;
+    switch (k % 3) {
+      case 0: fp.outer = brep::shapes::rectangle(0.05 + 0.07 * u(rng), 0.05 + 0.07 * u(rng)); break;
+      case 1: fp.outer = brep::shapes::regularPolygon(5 + static_cast<int>(u(rng) * 8), 0.03 + 0.03 * u(rng)); break;
+      default: fp.outer = brep::shapes::lShape(0.12, 0.1, 0.04); break;
+    }
+    list.push_back({fp, 0.03 + 0.15 * u(rng), x, y, u(rng) * 3.0, std::nullopt});
+  }
+  return brep::BRep::build(brep::shapes::tableScene(1.0, 0.8, list));
+}
+
+}  // namespace facet::testing

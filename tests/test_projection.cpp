@@ -1,0 +1,267 @@
+// The Vulkan projector against the CPU reference, exact expectations on simple scenes, each sensor
+// limit, bad input, buffer reuse, and a silent validation layer.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+
+#include "facet/core/error.hpp"
+#include "facet/gpu/projector.hpp"
+#include "projection_scenes.hpp"
+
+namespace facet::gpu {
+namespace {
+
+using brep::BRep;
+using facet::testing::lookAt;
+
+// One projector with the validation layer for the whole binary; every test checks it stayed silent.
+Projector& projector() {
+  static Projector p(ProjectorOptions{"", true});
+  return p;
+}
+
+class ProjectorTest : public ::testing::Test {
+ protected:
+  sensor::SensorConfig config = sensor::nominalEnsensoN10();
+  void TearDown() override {
+    const auto messages = projector().validationMessages();
+    ASSERT_TRUE(messages.empty()) << "Vulkan validation: " << messages.front();
+  }
+  std::size_t countFlag(const Projection& p, brep::FaceId face, std::uint8_t flag) const {
+    std::size_t n = 0;
+    for (std::size_t k = 0; k < p.face_id.size(); ++k) n += (p.face_id[k] == face && (p.flags[k] & flag)) ? 1 : 0;
+    return n;
+  }
+  std::size_t countFace(const Projection& p, brep::FaceId face) const {
+    return static_cast<std::size_t>(std::count(p.face_id.begin(), p.face_id.end(), face));
+  }
+};
+
+BRep boxOnTable(double size, double height, double x = 0.0, double y = 0.0) {
+  return BRep::build(brep::shapes::tableScene(
+      2.0, 1.6, {{brep::Polygon2{brep::shapes::rectangle(size, size), {}}, height, x, y, 0.0, std::nullopt}}));
+}
+
+brep::FaceId topFace(const BRep& b) {
+  for (const auto& f : b.faces()) {
+    if (!f.working_surface && f.plane.normal.z() > 0.99) return f.id;
+  }
+  return brep::kNoFace;
+}
+
+TEST_F(ProjectorTest, RunsOnADevice) { EXPECT_FALSE(projector().deviceName().empty()); }
+
+TEST_F(ProjectorTest, BoxSeenHeadOnHasExactIdsAndDepths) {
+  const BRep scene = boxOnTable(0.2, 0.1);
+  const Eigen::Isometry3d T = lookAt({0, 0, 1.0}, {0, 0, 0});
+  const Projection p = projector().project(scene, config.camera, T, config.limits);
+  const auto& cam = config.camera.left;
+  const int ci = static_cast<int>(cam.cx), cj = static_cast<int>(cam.cy);
+  const brep::FaceId top = topFace(scene);
+  const brep::FaceId table = scene.faces().front().id;
+  // The top (0.1 m half-width at 0.9 m) ends fx * 0.1 / 0.9 = 64.4 px from the centre.
+  EXPECT_EQ(p.face_id[p.index(ci, cj)], top);
+  EXPECT_NEAR(p.depth_m[p.index(ci, cj)], 0.9f, 1e-5f);
+  EXPECT_EQ(p.face_id[p.index(ci + 62, cj)], top);
+  EXPECT_EQ(p.face_id[p.index(ci, cj - 62)], top);
+  EXPECT_EQ(p.face_id[p.index(ci + 68, cj)], table);
+  EXPECT_NEAR(p.depth_m[p.index(ci + 68, cj)], 1.0f, 1e-5f);
+  EXPECT_EQ(p.face_id[p.index(0, 0)], table);  // the 2 m × 1.6 m table fills the view (±0.65 m × ±0.41 m at 1 m)
+  EXPECT_TRUE(p.measurable(p.index(ci, cj)));
+  // Walls are seen edge-on from straight above: none of their pixels may be measurable.
+  for (const auto& f : scene.faces()) {
+    if (std::abs(f.plane.normal.z()) < 1e-9) {
+      EXPECT_EQ(countFlag(p, f.id, kMeasurable), 0u);
+    }
+  }
+  const auto& ref = projectReference(scene, config.camera, T, config.limits);
+  EXPECT_EQ(ref.face_id[ref.index(ci, cj)], top);
+  EXPECT_NEAR(ref.depth_m[ref.index(ci, cj)], 0.9f, 1e-5f);
+}
+
+TEST_F(ProjectorTest, AgreesWithCpuReferenceOnRandomScenes) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (std::uint32_t seed = 0; seed < 8; ++seed) {
+    const BRep scene = facet::testing::randomScene(seed, 4 + static_cast<int>(seed) * 2);
+    const Eigen::Vector3d eye(0.5 * u(rng), -0.6 + 0.2 * u(rng), 0.6 + 0.3 * u(rng));
+    const Eigen::Isometry3d T = lookAt(eye, {0.1 * u(rng), 0.1 * u(rng), 0});
+    const Projection gpu = projector().project(scene, config.camera, T, config.limits);
+    const Projection cpu = projectReference(scene, config.camera, T, config.limits);
+    std::size_t same = 0, same_flags = 0;
+    for (std::size_t k = 0; k < gpu.face_id.size(); ++k) {
+      same += gpu.face_id[k] == cpu.face_id[k] ? 1 : 0;
+      same_flags += gpu.flags[k] == cpu.flags[k] ? 1 : 0;
+      if (gpu.face_id[k] == cpu.face_id[k] && gpu.face_id[k] != brep::kNoFace) {
+        ASSERT_NEAR(gpu.depth_m[k], cpu.depth_m[k], 1e-4f * cpu.depth_m[k]);
+      }
+    }
+    const double n = static_cast<double>(gpu.face_id.size());
+    EXPECT_GE(static_cast<double>(same) / n, 0.995) << "seed " << seed;
+    EXPECT_GE(static_cast<double>(same_flags) / n, 0.995) << "seed " << seed;
+  }
+}
+
+TEST_F(ProjectorTest, ProjectPairEqualsTwoProjections) {
+  const BRep world = facet::testing::randomScene(1, 8);
+  const BRep current = boxOnTable(0.15, 0.2, 0.1, 0.05);
+  const Eigen::Isometry3d T = lookAt({0.2, -0.5, 0.7}, {0, 0, 0});
+  const auto [pw, pc] = projector().projectPair(world, current, config.camera, T, config.limits);
+  const Projection w = projector().project(world, config.camera, T, config.limits);
+  const Projection c = projector().project(current, config.camera, T, config.limits);
+  EXPECT_EQ(pw.face_id, w.face_id);
+  EXPECT_EQ(pw.flags, w.flags);
+  EXPECT_EQ(pc.face_id, c.face_id);
+  EXPECT_EQ(pc.depth_m, c.depth_m);
+  EXPECT_EQ(pc.face_pixels, c.face_pixels);
+}
+
+TEST_F(ProjectorTest, FrustumKeepsOutFacesOutsideTheView) {
+  const Eigen::Isometry3d T = lookAt({0, 0, 1.0}, {0, 0, 0});
+  const BRep inside = boxOnTable(0.1, 0.1, 0.0, 0.0);
+  const BRep outside = boxOnTable(0.1, 0.1, 0.8, 0.0);  // beyond the 0.58 m half-width seen at 0.9 m
+  for (const auto& [scene, expect_seen] : {std::pair{&inside, true}, std::pair{&outside, false}}) {
+    const Projection p = projector().project(*scene, config.camera, T, config.limits);
+    EXPECT_EQ(countFace(p, topFace(*scene)) > 0, expect_seen);
+  }
+}
+
+TEST_F(ProjectorTest, RangeLimit) {
+  const BRep scene = boxOnTable(0.1, 0.1);
+  const Eigen::Isometry3d T = lookAt({0, 0, 2.0}, {0, 0, 0});
+  const brep::FaceId table = scene.faces().front().id;
+  const Projection far = projector().project(scene, config.camera, T, config.limits);
+  EXPECT_GT(countFace(far, table), 1000u);
+  EXPECT_EQ(countFlag(far, table, kMeasurable), 0u);
+  EXPECT_EQ(countFlag(far, table, kOutOfRange), countFace(far, table));
+  sensor::SensorLimits wide = config.limits;
+  wide.range_max_m = 3.0;
+  const Projection ok = projector().project(scene, config.camera, T, wide);
+  EXPECT_GT(countFlag(ok, table, kMeasurable), 1000u);
+}
+
+TEST_F(ProjectorTest, IncidenceLimit) {
+  const BRep scene = boxOnTable(0.1, 0.1, 0.7, 0.6);  // off the line of sight
+  const brep::FaceId table = scene.faces().front().id;
+  // Looking at the table centre from 70° and from 30° off its normal, 1 m away.
+  auto at = [&](double deg) {
+    const double a = deg * std::numbers::pi / 180.0;
+    return lookAt({0, -std::sin(a), std::cos(a)}, {0, 0, 0});
+  };
+  const Projection steep = projector().project(scene, config.camera, at(30), config.limits);
+  const Projection grazing = projector().project(scene, config.camera, at(75), config.limits);
+  const std::size_t ci = steep.index(static_cast<int>(config.camera.left.cx), static_cast<int>(config.camera.left.cy));
+  EXPECT_EQ(steep.face_id[ci], table);
+  EXPECT_TRUE(steep.measurable(ci));
+  EXPECT_EQ(grazing.face_id[ci], table);
+  EXPECT_TRUE(grazing.flags[ci] & kGrazing);
+  sensor::SensorLimits lax = config.limits;
+  lax.incidence_max_rad = 85.0 * std::numbers::pi / 180.0;
+  EXPECT_TRUE(projector().project(scene, config.camera, at(75), lax).measurable(ci));
+}
+
+TEST_F(ProjectorTest, StereoShadowBehindABox) {
+  // A tall box seen from above: the right camera (+x) cannot see the table just left (-x) of it.
+  const BRep scene = boxOnTable(0.1, 0.3);
+  const Eigen::Isometry3d T = lookAt({0, 0, 1.0}, {0, 0, 0});
+  const brep::FaceId table = scene.faces().front().id;
+  const Projection p = projector().project(scene, config.camera, T, config.limits);
+  const std::size_t shadow = countFlag(p, table, kStereoShadow);
+  EXPECT_GT(shadow, 500u);
+  // Shadowed table pixels lie on the -x (left) side of the box.
+  const auto& cam = config.camera.left;
+  for (int j = 0; j < cam.height; ++j) {
+    for (int i = 0; i < cam.width; ++i) {
+      const std::size_t k = p.index(i, j);
+      if (p.face_id[k] == table && (p.flags[k] & kStereoShadow)) {
+        ASSERT_LT(i, static_cast<int>(cam.cx)) << "shadow at (" << i << ", " << j << ")";
+      }
+    }
+  }
+  sensor::SensorLimits mono = config.limits;
+  mono.stereo_check = false;
+  EXPECT_EQ(countFlag(projector().project(scene, config.camera, T, mono), table, kStereoShadow), 0u);
+  const Projection cpu = projectReference(scene, config.camera, T, config.limits);
+  EXPECT_NEAR(static_cast<double>(countFlag(cpu, table, kStereoShadow)), static_cast<double>(shadow), 0.02 * static_cast<double>(shadow));
+}
+
+TEST_F(ProjectorTest, MinimumSizeRule) {
+  const BRep scene = boxOnTable(0.007, 0.007);  // a 7 mm cube: about 4 × 4 pixels of top at 1 m
+  const Eigen::Isometry3d T = lookAt({0, 0, 1.0}, {0, 0, 0});
+  const brep::FaceId top = topFace(scene);
+  const Projection p = projector().project(scene, config.camera, T, config.limits);
+  EXPECT_GT(countFace(p, top), 0u);
+  EXPECT_LT(countFace(p, top), static_cast<std::size_t>(config.limits.min_face_pixels));
+  EXPECT_EQ(countFlag(p, top, kMeasurable), 0u);
+  EXPECT_EQ(countFlag(p, top, kTooSmall), countFace(p, top));
+  sensor::SensorLimits any = config.limits;
+  any.min_face_pixels = 0;
+  EXPECT_EQ(countFlag(projector().project(scene, config.camera, T, any), top, kMeasurable), countFace(p, top));
+}
+
+TEST_F(ProjectorTest, EmptyBRepGivesNoFaceAnywhere) {
+  const Projection p = projector().project(BRep{}, config.camera, lookAt({0, 0, 1}, {0, 0, 0}), config.limits);
+  EXPECT_TRUE(std::all_of(p.face_id.begin(), p.face_id.end(), [](brep::FaceId f) { return f == brep::kNoFace; }));
+  EXPECT_TRUE(std::all_of(p.depth_m.begin(), p.depth_m.end(), [](float d) { return std::isinf(d); }));
+}
+
+TEST_F(ProjectorTest, RefusesBadCameraAndPose) {
+  const BRep scene = boxOnTable(0.1, 0.1);
+  const Eigen::Isometry3d T = lookAt({0, 0, 1}, {0, 0, 0});
+  sensor::StereoCamera bad = config.camera;
+  bad.left.fx = 0;
+  EXPECT_THROW((void)projector().project(scene, bad, T, config.limits), Error);
+  bad = config.camera;
+  bad.left.width = -5;
+  EXPECT_THROW((void)projector().project(scene, bad, T, config.limits), Error);
+  Eigen::Isometry3d scaled = T;
+  scaled.linear() *= 1.5;
+  try {
+    (void)projector().project(scene, config.camera, scaled, config.limits);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("T_world_cam is not a rigid transform"), std::string::npos);
+  }
+  EXPECT_THROW((void)projectReference(scene, bad, T, config.limits), Error);
+}
+
+TEST_F(ProjectorTest, ReusesBuffersAndGrowsForLargerModels) {
+  const Eigen::Isometry3d T = lookAt({0.1, -0.4, 0.8}, {0, 0, 0});
+  const BRep small = facet::testing::randomScene(2, 3);
+  std::vector<brep::shapes::TableObject> many;
+  for (int i = 0; i < 400; ++i) {
+    many.push_back({brep::Polygon2{brep::shapes::rectangle(0.02, 0.02), {}}, 0.03, -0.4 + 0.04 * (i % 20),
+                    -0.4 + 0.04 * (i / 20), 0.0, std::nullopt});
+  }
+  const BRep large = BRep::build(brep::shapes::tableScene(1.0, 1.0, many));
+  (void)projector().projectPair(small, small, config.camera, T, config.limits);
+  const auto warm = projector().stats().allocations;
+  for (int i = 0; i < 3; ++i) (void)projector().projectPair(small, small, config.camera, T, config.limits);
+  EXPECT_EQ(projector().stats().allocations, warm);
+  const Projection p = projector().project(large, config.camera, T, config.limits);  // outgrows the buffers
+  EXPECT_GT(projector().stats().allocations, warm);
+  const Projection ref = projectReference(large, config.camera, T, config.limits);
+  std::size_t same = 0;
+  for (std::size_t k = 0; k < p.face_id.size(); ++k) same += p.face_id[k] == ref.face_id[k] ? 1 : 0;
+  EXPECT_GE(static_cast<double>(same) / static_cast<double>(p.face_id.size()), 0.995);
+  const auto grown = projector().stats().allocations;
+  (void)projector().projectPair(large, small, config.camera, T, config.limits);
+  EXPECT_EQ(projector().stats().allocations, grown);
+}
+
+TEST(SensorConfig, LoadsTheShippedN10FileAndRefusesBadOnes) {
+  const auto c = sensor::loadSensorConfig(std::filesystem::path(FACET_SOURCE_DIR) / "calib/ensenso_n10.json");
+  EXPECT_EQ(c.camera.left.width, 752);
+  EXPECT_EQ(c.camera.left.height, 480);
+  EXPECT_TRUE(c.nominal);
+  EXPECT_NEAR(c.limits.incidence_max_rad, std::numbers::pi / 3, 1e-12);
+  const auto bad = std::filesystem::temp_directory_path() / "facet_bad_sensor.json";
+  std::ofstream(bad) << R"({"camera": {"width": 752, "height": 480, "fx": -1, "fy": 580, "cx": 1, "cy": 1}, "baseline_m": 0.1})";
+  EXPECT_THROW((void)sensor::loadSensorConfig(bad), Error);
+  std::ofstream(bad) << R"({"camera": {"width": 752})";
+  EXPECT_THROW((void)sensor::loadSensorConfig(bad), Error);
+}
+
+}  // namespace
+}  // namespace facet::gpu
