@@ -1,6 +1,7 @@
 # One library, facet::facet. Each module lists its sources in its own variable.
 set(FACET_CORE_SOURCES
-  core/json_util.cpp)
+  core/json_util.cpp
+  core/image_io.cpp)
 set(FACET_BREP_SOURCES
   brep/brep.cpp
   brep/builder.cpp
@@ -16,6 +17,14 @@ set(FACET_CALIB_SOURCES   # calib
   calib/hand_eye.cpp
   calib/hand_eye_io.cpp
   calib/simulate.cpp)
+set(FACET_RECON_SOURCES   # recon
+  recon/cloud.cpp
+  recon/segment.cpp
+  recon/faces.cpp
+  recon/synthetic.cpp
+  recon/config_io.cpp
+  recon/png_io.cpp
+  recon/pcd_io.cpp)
 set(FACET_SENSOR_SOURCES
   sensor/camera.cpp)
 set(FACET_GPU_SOURCES
@@ -49,7 +58,8 @@ add_library(facet SHARED
   ${FACET_SENSOR_SOURCES}
   ${FACET_GPU_SOURCES}
   ${FACET_SHADER_HEADERS}
-  ${FACET_CALIB_SOURCES})
+  ${FACET_CALIB_SOURCES}
+  ${FACET_RECON_SOURCES})
 add_library(facet::facet ALIAS facet)
 set_target_properties(facet PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
   EXPORT_NAME facet)
@@ -64,6 +74,10 @@ target_link_libraries(facet
           PkgConfig::POLYCLIPPING PkgConfig::GLU PNG::PNG Vulkan::Vulkan)
 find_package(Ceres REQUIRED)
 target_link_libraries(facet PRIVATE Ceres::ceres)
+# recon: PCL only for PCD I/O (src/recon/pcd_io.cpp), kept private and SYSTEM so our warnings skip it.
+find_package(PCL REQUIRED COMPONENTS common io)
+target_include_directories(facet SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+target_link_libraries(facet PRIVATE ${PCL_LIBRARIES})
 
 install(TARGETS facet EXPORT facetTargets
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
@@ -75,7 +89,9 @@ add_executable(facet_cli
   app/main.cpp
   app/cmd_brep.cpp
   app/cmd_demo.cpp
-  app/cmd_calibrate.cpp)  # calib
+  app/cmd_render.cpp
+  app/cmd_calibrate.cpp  # calib
+  app/cmd_reconstruct.cpp)  # recon
 set_target_properties(facet_cli PROPERTIES OUTPUT_NAME facet
   RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 target_include_directories(facet_cli PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

@@ -433,3 +433,19 @@ TEST(HandEyeFiles, ShippedFilesLoad) {
   EXPECT_LT(rotationErrorDeg(X, nominalFlangeCam()), 0.05);
   EXPECT_LT(translationErrorMm(X, nominalFlangeCam()), 0.5);
 }
+
+// ---------------------------------------------------------------- internals
+
+#include "calib/internal/self_check.hpp"
+
+TEST(HandEyeInternals, AnalyticJacobianMatchesAutoDiff) {
+  SimulationParams sp;
+  sp.num_views = 5;
+  const HandEyeObservations obs = simulateObservations(sp);
+  // Away from the solution too, so the residuals are not small.
+  Eigen::Isometry3d X = obs.ground_truth->T_flange_cam;
+  X.linear() = Eigen::AngleAxisd(0.05, Eigen::Vector3d(1, -1, 2).normalized()).toRotationMatrix() * X.linear();
+  X.translation() += Eigen::Vector3d(0.004, -0.003, 0.002);
+  const double mismatch = facet::calib::internal::dotJacobianMismatch(obs, X, obs.ground_truth->T_base_plate);
+  EXPECT_LT(mismatch, 1e-6);
+}

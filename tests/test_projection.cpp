@@ -60,14 +60,14 @@ TEST_F(ProjectorTest, BoxSeenHeadOnHasExactIdsAndDepths) {
   const int ci = static_cast<int>(cam.cx), cj = static_cast<int>(cam.cy);
   const brep::FaceId top = topFace(scene);
   const brep::FaceId table = scene.faces().front().id;
-  // The top (0.1 m half-width at 0.9 m) ends fx * 0.1 / 0.9 = 64.4 px from the centre.
+  // The top (0.1 m half-width at 0.9 m) ends fx * 0.1 / 0.9 = 66.7 px from the centre.
   EXPECT_EQ(p.face_id[p.index(ci, cj)], top);
   EXPECT_NEAR(p.depth_m[p.index(ci, cj)], 0.9f, 1e-5f);
   EXPECT_EQ(p.face_id[p.index(ci + 62, cj)], top);
   EXPECT_EQ(p.face_id[p.index(ci, cj - 62)], top);
   EXPECT_EQ(p.face_id[p.index(ci + 68, cj)], table);
   EXPECT_NEAR(p.depth_m[p.index(ci + 68, cj)], 1.0f, 1e-5f);
-  EXPECT_EQ(p.face_id[p.index(0, 0)], table);  // the 2 m × 1.6 m table fills the view (±0.65 m × ±0.41 m at 1 m)
+  EXPECT_EQ(p.face_id[p.index(0, 0)], table);  // the 2 m × 1.6 m table fills the view (±0.63 m × ±0.40 m at 1 m)
   EXPECT_TRUE(p.measurable(p.index(ci, cj)));
   // Walls are seen edge-on from straight above: none of their pixels may be measurable.
   for (const auto& f : scene.faces()) {
@@ -120,7 +120,7 @@ TEST_F(ProjectorTest, ProjectPairEqualsTwoProjections) {
 TEST_F(ProjectorTest, FrustumKeepsOutFacesOutsideTheView) {
   const Eigen::Isometry3d T = lookAt({0, 0, 1.0}, {0, 0, 0});
   const BRep inside = boxOnTable(0.1, 0.1, 0.0, 0.0);
-  const BRep outside = boxOnTable(0.1, 0.1, 0.8, 0.0);  // beyond the 0.58 m half-width seen at 0.9 m
+  const BRep outside = boxOnTable(0.1, 0.1, 0.8, 0.0);  // beyond the 0.56 m half-width seen at 0.9 m
   for (const auto& [scene, expect_seen] : {std::pair{&inside, true}, std::pair{&outside, false}}) {
     const Projection p = projector().project(*scene, config.camera, T, config.limits);
     EXPECT_EQ(countFace(p, topFace(*scene)) > 0, expect_seen);

@@ -8,5 +8,6 @@ namespace facet::app {
 void addBrepCommand(CLI::App& app);
 void addDemoCommand(CLI::App& app);
 void addCalibrateCommand(CLI::App& app);
+void addRenderCommand(CLI::App& app);
 
 }  // namespace facet::app

@@ -14,6 +14,7 @@ int main(int argc, char** argv) {
   facet::app::addBrepCommand(app);
   facet::app::addDemoCommand(app);
   facet::app::addCalibrateCommand(app);
+  facet::app::addRenderCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

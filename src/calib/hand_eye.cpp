@@ -1,6 +1,7 @@
 #include "facet/calib/hand_eye.hpp"
 
 #include "calib/internal/dh.hpp"
+#include "calib/internal/self_check.hpp"
 #include "facet/core/error.hpp"
 
 #include <ceres/ceres.h>
@@ -70,20 +71,29 @@ struct DotResidual {
     const Eigen::Map<const Eigen::Matrix<T, 3, 1>> tr_bp(t_bp);
     const Eigen::Map<const Eigen::Quaternion<T>> R_fc(q_fc);
     const Eigen::Map<const Eigen::Matrix<T, 3, 1>> tr_fc(t_fc);
-    const Eigen::Matrix<T, 3, 1> p_base = R_bp * p_plate_.cast<T>() + tr_bp;
-    const Eigen::Matrix<T, 3, 1> p_flange =
-        T_flange_base_.linear().cast<T>() * p_base + T_flange_base_.translation().cast<T>();
+    const Eigen::Matrix<T, 3, 1> p_base = R_bp.toRotationMatrix() * p_plate_.cast<T>() + tr_bp;
+    const Eigen::Matrix<T, 3, 1> p_flange = transformConst(T_flange_base_, p_base);
     const Eigen::Matrix<T, 3, 1> p_cam = R_fc.conjugate() * (p_flange - tr_fc);
     return projectResidual(p_cam, r);
   }
 
+  // Constant pose times a Jet vector as scalar × Jet products, so no zero derivatives are carried.
+  template <typename T>
+  static Eigen::Matrix<T, 3, 1> transformConst(const Eigen::Isometry3d& A, const Eigen::Matrix<T, 3, 1>& p) {
+    Eigen::Matrix<T, 3, 1> out;
+    for (int i = 0; i < 3; ++i)
+      out[i] = A.linear()(i, 0) * p[0] + A.linear()(i, 1) * p[1] + A.linear()(i, 2) * p[2] +
+               A.translation()[i];
+    return out;
+  }
+
   template <typename T>
   bool projectResidual(const Eigen::Matrix<T, 3, 1>& p_cam, T* r) const {
-    const Eigen::Matrix<T, 3, 1> p =
-        T_sensor_cam_.linear().cast<T>() * p_cam + T_sensor_cam_.translation().cast<T>();
+    const Eigen::Matrix<T, 3, 1> p = transformConst(T_sensor_cam_, p_cam);
     if (!(p.z() > T(1e-6))) return false;
-    r[0] = T(camera_.fx_px) * p.x() / p.z() + T(camera_.cx_px) - T(dot_px_.x());
-    r[1] = T(camera_.fy_px) * p.y() / p.z() + T(camera_.cy_px) - T(dot_px_.y());
+    const T inv_z = 1.0 / p.z();
+    r[0] = camera_.fx_px * (p.x() * inv_z) + (camera_.cx_px - dot_px_.x());
+    r[1] = camera_.fy_px * (p.y() * inv_z) + (camera_.cy_px - dot_px_.y());
     return true;
   }
 
@@ -116,6 +126,76 @@ struct DotResidualWithOffsets {
   DotResidual base_;
   const RobotModel& robot_;
   Eigen::VectorXd q_;
+};
+
+// The same residual with hand-derived Jacobians: the refinement's run time is dominated by the
+// residuals, and auto-differentiation with 14-wide Jets took about half of it (perf, 30 views).
+// For a unit quaternion q = (u, w): R v = v + 2w (u×v) + 2 u×(u×v), so
+//   ∂(Rv)/∂u = 2(−w[v]× + (u·v)I + u vᵀ − 2 v uᵀ),  ∂(Rv)/∂w = 2 u×v,
+// and Rᵀ v is the same with u → −u. Ceres multiplies these ambient Jacobians by the manifold's.
+class DotCostAnalytic final : public ceres::SizedCostFunction<2, 4, 3, 4, 3> {
+ public:
+  explicit DotCostAnalytic(const DotResidual& r) : r_(r) {}
+
+  bool Evaluate(double const* const* p, double* residuals, double** jacobians) const override {
+    const Eigen::Map<const Eigen::Quaterniond> q_bp(p[0]);
+    const Eigen::Map<const Eigen::Vector3d> t_bp(p[1]);
+    const Eigen::Map<const Eigen::Quaterniond> q_fc(p[2]);
+    const Eigen::Map<const Eigen::Vector3d> t_fc(p[3]);
+    const Eigen::Matrix3d R_bp = q_bp.toRotationMatrix();
+    const Eigen::Matrix3d R_fc = q_fc.toRotationMatrix();
+    const Eigen::Matrix3d& A = r_.T_flange_base_.linear();
+    const Eigen::Matrix3d& S = r_.T_sensor_cam_.linear();
+    const Eigen::Vector3d p_base = R_bp * r_.p_plate_ + t_bp;
+    const Eigen::Vector3d d = A * p_base + r_.T_flange_base_.translation() - t_fc;
+    const Eigen::Vector3d p_cam = R_fc.transpose() * d;
+    const Eigen::Vector3d ps = S * p_cam + r_.T_sensor_cam_.translation();
+    if (!(ps.z() > 1e-6)) return false;
+    const double iz = 1.0 / ps.z();
+    residuals[0] = r_.camera_.fx_px * ps.x() * iz + r_.camera_.cx_px - r_.dot_px_.x();
+    residuals[1] = r_.camera_.fy_px * ps.y() * iz + r_.camera_.cy_px - r_.dot_px_.y();
+    if (jacobians == nullptr) return true;
+    Eigen::Matrix<double, 2, 3> Jp;
+    Jp << r_.camera_.fx_px * iz, 0.0, -r_.camera_.fx_px * ps.x() * iz * iz,
+          0.0, r_.camera_.fy_px * iz, -r_.camera_.fy_px * ps.y() * iz * iz;
+    const Eigen::Matrix<double, 2, 3> J_cam = Jp * S;                    // ∂r/∂p_cam
+    const Eigen::Matrix<double, 2, 3> J_d = J_cam * R_fc.transpose();   // ∂r/∂d
+    const Eigen::Matrix<double, 2, 3> J_base = J_d * A;                 // ∂r/∂p_base
+    if (jacobians[0] != nullptr) {
+      Eigen::Map<Eigen::Matrix<double, 2, 4, Eigen::RowMajor>> J(jacobians[0]);
+      J = J_base * rotateJacobian(q_bp.vec(), q_bp.w(), r_.p_plate_);
+    }
+    if (jacobians[1] != nullptr) {
+      Eigen::Map<Eigen::Matrix<double, 2, 3, Eigen::RowMajor>> J(jacobians[1]);
+      J = J_base;
+    }
+    if (jacobians[2] != nullptr) {
+      Eigen::Map<Eigen::Matrix<double, 2, 4, Eigen::RowMajor>> J(jacobians[2]);
+      Eigen::Matrix<double, 3, 4> dRt = rotateJacobian(-q_fc.vec(), q_fc.w(), d);
+      dRt.leftCols<3>() *= -1.0;  // chain rule through u → −u
+      J = J_cam * dRt;
+    }
+    if (jacobians[3] != nullptr) {
+      Eigen::Map<Eigen::Matrix<double, 2, 3, Eigen::RowMajor>> J(jacobians[3]);
+      J = -J_d;
+    }
+    return true;
+  }
+
+ private:
+  // ∂(R(u, w) v)/∂(u, w), columns in Eigen's coefficient order (x, y, z, w).
+  static Eigen::Matrix<double, 3, 4> rotateJacobian(const Eigen::Vector3d& u, double w,
+                                                    const Eigen::Vector3d& v) {
+    Eigen::Matrix3d vx;
+    vx << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
+    Eigen::Matrix<double, 3, 4> J;
+    J.leftCols<3>() = 2.0 * (-w * vx + u.dot(v) * Eigen::Matrix3d::Identity() + u * v.transpose() -
+                             2.0 * v * u.transpose());
+    J.col(3) = 2.0 * u.cross(v);
+    return J;
+  }
+
+  DotResidual r_;
 };
 
 struct Unknowns {
@@ -176,7 +256,7 @@ BuiltProblem buildProblem(const HandEyeObservations& obs, const HandEyeParams& p
                                          u.joint_offsets_rad.data()};
           id = problem.AddResidualBlock(cost, makeLoss(params), blocks);
         } else {
-          auto* cost = new ceres::AutoDiffCostFunction<DotResidual, 2, 4, 3, 4, 3>(new DotResidual(res));
+          auto* cost = new DotCostAnalytic(res);
           id = problem.AddResidualBlock(cost, makeLoss(params), u.q_base_plate.coeffs().data(),
                                         u.t_base_plate.data(), u.q_flange_cam.coeffs().data(),
                                         u.t_flange_cam.data());
@@ -239,6 +319,11 @@ std::vector<double> perViewRms(ceres::Problem& problem, const std::vector<Residu
     if (counts[v] > 0) rms[v] = std::sqrt(sum[v] / counts[v]);
   return rms;
 }
+
+// Same RMS for every view (outliers included) straight from the functor, without a problem.
+std::vector<double> perViewRmsAll(const HandEyeObservations& obs, const HandEyeParams& params,
+                                  const std::vector<Eigen::Isometry3d>& T_base_flange,
+                                  const Unknowns& u);
 
 }  // namespace
 
@@ -412,12 +497,7 @@ HandEyeResult calibrateHandEye(const HandEyeObservations& obs, const HandEyePara
   perViewRms(*b.problem, b.residuals, n, counts_in, ssr_in);
 
   // RMS per view for every view, outliers included, at the final estimate.
-  {
-    std::vector<bool> all(n, true);
-    Unknowns copy = u;
-    BuiltProblem eval = buildProblem(obs, params, T_base_flange, all, copy);
-    result.rms_px_per_view = perViewRms(*eval.problem, eval.residuals, n, counts, ssr);
-  }
+  result.rms_px_per_view = perViewRmsAll(obs, params, T_base_flange, u);
 
   result.T_flange_cam = Eigen::Isometry3d::Identity();
   result.T_flange_cam.linear() = u.q_flange_cam.normalized().toRotationMatrix();
@@ -430,19 +510,25 @@ HandEyeResult calibrateHandEye(const HandEyeObservations& obs, const HandEyePara
   result.rms_px = b.num_residuals > 0 ? std::sqrt(ssr_in / (b.num_residuals / 2)) : 0.0;
 
   if (params.compute_covariance) {
-    ceres::Covariance::Options co;
-    co.algorithm_type = ceres::DENSE_SVD;
-    co.null_space_rank = -1;  // pseudo-inverse: tolerate a weak direction instead of failing
-    co.num_threads = 1;
-    ceres::Covariance cov(co);
     double* qx = u.q_flange_cam.coeffs().data();
     double* txp = u.t_flange_cam.data();
     std::vector<std::pair<const double*, const double*>> blocks = {{qx, qx}, {qx, txp}, {txp, txp}};
-    if (cov.Compute(blocks, b.problem.get())) {
+    // Sparse QR is fast (about 3 ms for 30 views vs 8 ms for dense SVD of the whole Jacobian)
+    // but needs full rank; dense SVD with a pseudo-inverse is the fallback for a weak direction.
+    ceres::Covariance::Options co;
+    co.algorithm_type = ceres::SPARSE_QR;
+    co.num_threads = 1;
+    auto cov = std::make_unique<ceres::Covariance>(co);
+    if (!cov->Compute(blocks, b.problem.get())) {
+      co.algorithm_type = ceres::DENSE_SVD;
+      co.null_space_rank = -1;
+      cov = std::make_unique<ceres::Covariance>(co);
+    }
+    if (co.algorithm_type == ceres::SPARSE_QR || cov->Compute(blocks, b.problem.get())) {
       Eigen::Matrix<double, 3, 3, Eigen::RowMajor> c_rr, c_rt, c_tt;
-      cov.GetCovarianceBlockInTangentSpace(qx, qx, c_rr.data());
-      cov.GetCovarianceBlockInTangentSpace(qx, txp, c_rt.data());
-      cov.GetCovarianceBlockInTangentSpace(txp, txp, c_tt.data());
+      cov->GetCovarianceBlockInTangentSpace(qx, qx, c_rr.data());
+      cov->GetCovarianceBlockInTangentSpace(qx, txp, c_rt.data());
+      cov->GetCovarianceBlockInTangentSpace(txp, txp, c_tt.data());
       // Ceres' quaternion tangent δ is half the rotation vector (q_δ = [cos|δ|, sin|δ| δ/|δ|]).
       // Ceres assumes unit residual variance: scale by the residuals' estimated variance.
       int n_params = 12 + (params.estimate_joint_offsets
@@ -471,6 +557,87 @@ HandEyeResult calibrateHandEye(const HandEyeObservations& obs, const HandEyePara
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   return result;
 }
+
+namespace {
+
+std::vector<double> perViewRmsAll(const HandEyeObservations& obs, const HandEyeParams& params,
+                                  const std::vector<Eigen::Isometry3d>& T_base_flange,
+                                  const Unknowns& u) {
+  const std::vector<Eigen::Vector3d> p_plate = plateDots(obs.plate);
+  const Eigen::Isometry3d T_right_left = obs.camera.T_left_right.inverse();
+  std::vector<double> rms(obs.views.size(), 0.0);
+  for (std::size_t v = 0; v < obs.views.size(); ++v) {
+    const HandEyeView& view = obs.views[v];
+    const Eigen::Isometry3d T_flange_base = T_base_flange[v].inverse();
+    double sum = 0.0;
+    int count = 0;
+    auto add = [&](const std::vector<Eigen::Vector2d>& dots, const CameraIntrinsics& cam,
+                   const Eigen::Isometry3d& T_sensor_cam) {
+      for (std::size_t k = 0; k < dots.size(); ++k) {
+        const DotResidual res(p_plate[k], dots[k], cam, T_flange_base, T_sensor_cam);
+        double r[2] = {0.0, 0.0};
+        bool ok = false;
+        if (params.estimate_joint_offsets) {
+          const DotResidualWithOffsets with(res, obs.robot, view.q_rad);
+          const double* blocks[5] = {u.q_base_plate.coeffs().data(), u.t_base_plate.data(),
+                                     u.q_flange_cam.coeffs().data(), u.t_flange_cam.data(),
+                                     u.joint_offsets_rad.data()};
+          ok = with(blocks, r);
+        } else {
+          ok = res(u.q_base_plate.coeffs().data(), u.t_base_plate.data(),
+                   u.q_flange_cam.coeffs().data(), u.t_flange_cam.data(), r);
+        }
+        // A dot behind the camera counts as an image-sized miss.
+        const double s = ok ? r[0] * r[0] + r[1] * r[1]
+                            : static_cast<double>(cam.width_px) * cam.width_px;
+        sum += s;
+        ++count;
+      }
+    };
+    add(view.dots_left_px, obs.camera.left, Eigen::Isometry3d::Identity());
+    if (params.use_right_camera && !view.dots_right_px.empty())
+      add(view.dots_right_px, obs.camera.right, T_right_left);
+    rms[v] = count > 0 ? std::sqrt(sum / count) : 0.0;
+  }
+  return rms;
+}
+
+}  // namespace
+
+namespace internal {
+
+double dotJacobianMismatch(const HandEyeObservations& obs, const Eigen::Isometry3d& T_flange_cam,
+                           const Eigen::Isometry3d& T_base_plate) {
+  const std::vector<Eigen::Vector3d> p_plate = plateDots(obs.plate);
+  Eigen::Quaterniond q_bp(T_base_plate.linear()), q_fc(T_flange_cam.linear());
+  Eigen::Vector3d t_bp = T_base_plate.translation(), t_fc = T_flange_cam.translation();
+  const double* params[4] = {q_bp.coeffs().data(), t_bp.data(), q_fc.coeffs().data(), t_fc.data()};
+  double worst = 0.0;
+  for (const HandEyeView& view : obs.views) {
+    const Eigen::Isometry3d T_flange_base = forwardKinematics(obs.robot, view.q_rad).inverse();
+    for (std::size_t k = 0; k < view.dots_left_px.size(); ++k) {
+      for (int cam = 0; cam < 2; ++cam) {
+        const Eigen::Isometry3d T_sensor_cam =
+            cam == 0 ? Eigen::Isometry3d::Identity() : obs.camera.T_left_right.inverse();
+        const DotResidual res(p_plate[k], view.dots_left_px[k], obs.camera.left, T_flange_base, T_sensor_cam);
+        const DotCostAnalytic analytic(res);
+        const ceres::AutoDiffCostFunction<DotResidual, 2, 4, 3, 4, 3> autodiff(new DotResidual(res));
+        double ra[2], rb[2];
+        double ja[4][8], jb[4][8];
+        double* pa[4] = {ja[0], ja[1], ja[2], ja[3]};
+        double* pb[4] = {jb[0], jb[1], jb[2], jb[3]};
+        if (!analytic.Evaluate(params, ra, pa) || !autodiff.Evaluate(params, rb, pb)) return 1e300;
+        const int sizes[4] = {4, 3, 4, 3};
+        for (int b = 0; b < 4; ++b)
+          for (int e = 0; e < 2 * sizes[b]; ++e) worst = std::max(worst, std::abs(ja[b][e] - jb[b][e]));
+        worst = std::max({worst, std::abs(ra[0] - rb[0]), std::abs(ra[1] - rb[1])});
+      }
+    }
+  }
+  return worst;
+}
+
+}  // namespace internal
 
 double rotationErrorDeg(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
   return Eigen::AngleAxisd(a.linear().transpose() * b.linear()).angle() * kRadToDeg;

@@ -5,6 +5,7 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 
@@ -12,7 +13,7 @@ namespace facet::calib {
 
 namespace {
 
-using nlohmann::json;
+using json = nlohmann::ordered_json;  // keeps fields in the documented order
 
 constexpr const char* kObservationsFormat = "facet.hand_eye.observations/1";
 constexpr const char* kResultFormat = "facet.hand_eye.result/1";
@@ -27,10 +28,44 @@ json readJson(const std::string& path, const char* what) {
   }
 }
 
+// Indented like dump(2), but an array of plain values stays on one line, so that a pose reads as
+// four rows and a dot as [u, v] rather than one number per line.
+void dumpReadable(const json& j, int level, std::string& out) {
+  const std::string pad(static_cast<std::size_t>(2 * (level + 1)), ' ');
+  const std::string close_pad(static_cast<std::size_t>(2 * level), ' ');
+  if (j.is_object() && !j.empty()) {
+    out += "{\n";
+    std::size_t k = 0;
+    for (auto it = j.begin(); it != j.end(); ++it, ++k) {
+      out += pad + json(it.key()).dump() + ": ";
+      dumpReadable(it.value(), level + 1, out);
+      out += k + 1 < j.size() ? ",\n" : "\n";
+    }
+    out += close_pad + "}";
+  } else if (j.is_array() && !j.empty() &&
+             std::any_of(j.begin(), j.end(), [](const json& e) { return e.is_structured(); })) {
+    out += "[\n";
+    for (std::size_t k = 0; k < j.size(); ++k) {
+      out += pad;
+      dumpReadable(j[k], level + 1, out);
+      out += k + 1 < j.size() ? ",\n" : "\n";
+    }
+    out += close_pad + "]";
+  } else if (j.is_array()) {
+    out += "[";
+    for (std::size_t k = 0; k < j.size(); ++k) out += (k ? ", " : "") + j[k].dump();
+    out += "]";
+  } else {
+    out += j.dump();
+  }
+}
+
 void writeJson(const json& j, const std::string& path, const char* what) {
   std::ofstream out(path);
   if (!out) throw Error(fmt::format("{}: cannot write '{}'", what, path));
-  out << j.dump(2) << "\n";
+  std::string text;
+  dumpReadable(j, 0, text);
+  out << text << "\n";
   if (!out) throw Error(fmt::format("{}: writing '{}' failed", what, path));
 }
 
@@ -51,20 +86,34 @@ int integer(const json& obj, const char* key, const std::string& where) {
   return v.get<int>();
 }
 
+// 4 × 4, row-major: [[r00, r01, r02, tx], [..], [..], [0, 0, 0, 1]], metres.
 json poseToJson(const Eigen::Isometry3d& T) {
   json a = json::array();
-  for (int r = 0; r < 4; ++r)
-    for (int c = 0; c < 4; ++c) a.push_back(T.matrix()(r, c));
+  for (int r = 0; r < 4; ++r) {
+    json row = json::array();
+    for (int c = 0; c < 4; ++c) row.push_back(T.matrix()(r, c));
+    a.push_back(row);
+  }
   return a;
 }
 
+// Accepts the nested 4 × 4 form and a flat row-major list of 16.
 Eigen::Isometry3d poseFromJson(const json& a, const std::string& where) {
-  if (!a.is_array() || a.size() != 16)
-    throw Error(fmt::format("{}: pose must be 16 numbers (4 × 4 row-major)", where));
+  json flat = json::array();
+  if (a.is_array() && a.size() == 4 && std::all_of(a.begin(), a.end(), [](const json& r) {
+        return r.is_array() && r.size() == 4;
+      })) {
+    for (const json& row : a)
+      for (const json& v : row) flat.push_back(v);
+  } else if (a.is_array() && a.size() == 16) {
+    flat = a;
+  } else {
+    throw Error(fmt::format("{}: pose must be a 4 × 4 row-major array", where));
+  }
   Eigen::Matrix4d m;
   for (int r = 0; r < 4; ++r)
     for (int c = 0; c < 4; ++c) {
-      const json& v = a[static_cast<std::size_t>(4 * r + c)];
+      const json& v = flat[static_cast<std::size_t>(4 * r + c)];
       if (!v.is_number()) throw Error(fmt::format("{}: pose entry {} is not a number", where, 4 * r + c));
       m(r, c) = v.get<double>();
     }
@@ -260,8 +309,11 @@ void saveHandEyeResult(const HandEyeResult& r, const HandEyeParams& params, cons
   unc["sigma_rot_total_deg"] = r.sigma_rot_total_deg;
   unc["sigma_trans_total_mm"] = r.sigma_trans_total_mm;
   json cov = json::array();
-  for (int a = 0; a < 6; ++a)
-    for (int b = 0; b < 6; ++b) cov.push_back(r.covariance_T_flange_cam(a, b));
+  for (int a = 0; a < 6; ++a) {
+    json row = json::array();
+    for (int b = 0; b < 6; ++b) row.push_back(r.covariance_T_flange_cam(a, b));
+    cov.push_back(row);
+  }
   unc["covariance_6x6"] = cov;
   unc["covariance_order"] = "rx ry rz [rad, R = exp(r) R_hat] tx ty tz [m], row-major";
   j["uncertainty"] = unc;

@@ -55,7 +55,7 @@ void checkRigid(const Eigen::Isometry3d& T, const char* name) {
 SensorConfig nominalEnsensoN10() {
   SensorConfig c;
   c.model = "ENSENSO N10 (nominal)";
-  c.camera.left = {752, 480, 580.0, 580.0, 375.5, 239.5};
+  c.camera.left = {752, 480, 600.0, 600.0, 375.5, 239.5};
   c.camera.baseline_m = 0.1;
   return c;
 }
