@@ -9,6 +9,12 @@ function(facet_add_bench name)
 endfunction()
 
 facet_add_bench(bench_brep bench_brep.cpp)
+
+# Projection: Vulkan vs CPU reference vs Embree 3 (bench only; libembree-dev).
+find_package(embree 3 REQUIRED)
+facet_add_bench(bench_projection bench_projection.cpp)
+target_include_directories(bench_projection PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+target_link_libraries(bench_projection PRIVATE embree)
 # calib bench
 facet_add_bench(bench_handeye bench_handeye.cpp)
 # OpenCV's calibrateHandEye rows are optional. Debian's libopencv-calib3d-dev ships headers and

@@ -1,4 +1,5 @@
 #version 450
+// Used by both passes (left: with limits.frag; right: depth only).
 // Projects world-frame vertices with the pinhole model of facet/sensor/camera.hpp: pixel (i, j) has
 // its centre at u = i, v = j, i.e. at framebuffer coordinates (i + 0.5, j + 0.5).
 layout(location = 0) in vec3 in_position;
@@ -8,6 +9,8 @@ layout(push_constant) uniform Push {
   mat4 T_cam_world;
   vec4 intrinsics;  // fx, fy, cx, cy
   vec4 viewport;    // width, height, near_m, far_m
+  vec4 range;       // used by limits.frag
+  vec4 stereo;
 } pc;
 
 layout(location = 0) flat out uint v_face;

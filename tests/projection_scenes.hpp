@@ -1,6 +1,7 @@
 #pragma once
 // Scenes and camera poses shared by the projection tests and benchmarks.
 #include <algorithm>
+#include <cmath>
 #include <fstream>
 #include <random>
 
@@ -47,6 +48,25 @@ inline brep::BRep randomScene(std::uint32_t seed, int objects) {
     list.push_back({fp, 0.03 + 0.15 * u(rng), x, y, u(rng) * 3.0, std::nullopt});
   }
   return brep::BRep::build(brep::shapes::tableScene(1.0, 0.8, list));
+}
+
+}  // namespace facet::testing
+
+namespace facet::testing {
+
+/// About `faces_wanted` faces: a square grid of boxes (5 faces each) on a 1 m × 1 m table.
+inline brep::BRep boxGridScene(int faces_wanted, double shift_m = 0.0) {
+  const int boxes = std::max(1, (faces_wanted - 1) / 5);
+  const int n = static_cast<int>(std::ceil(std::sqrt(static_cast<double>(boxes))));
+  const double pitch = 0.9 / n;
+  std::vector<brep::shapes::TableObject> objects;
+  for (int k = 0; k < boxes; ++k) {
+    const int i = k % n, j = k / n;
+    objects.push_back({brep::Polygon2{brep::shapes::rectangle(0.55 * pitch, 0.45 * pitch), {}},
+                       0.02 + 0.01 * ((i * 7 + j * 3) % 6), -0.45 + (i + 0.5) * pitch + shift_m,
+                       -0.45 + (j + 0.5) * pitch, 0.2 * ((i + j) % 4), std::nullopt});
+  }
+  return brep::BRep::build(brep::shapes::tableScene(1.0, 1.0, objects));
 }
 
 }  // namespace facet::testing

@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <unordered_map>
 
@@ -269,6 +270,8 @@ BRep BRepAccess::assemble(std::vector<Eigen::Vector3d> vertices, const std::vect
 }
 
 void BRep::finish() {
+  static std::atomic<std::uint64_t> next_revision{1};
+  revision_ = next_revision.fetch_add(1, std::memory_order_relaxed);
   for (std::size_t f = 0; f < faces_.size(); ++f) {
     const FacePolygon fp = facePolygon(*this, static_cast<Index>(f));
     faces_[f].area_m2 = area(fp.polygon);

@@ -43,8 +43,29 @@ _GLUfuncptr callback(F* f) {
 
 }  // namespace
 
+namespace {
+
+// Strictly convex rings without holes (most faces of boxes and prisms) need no tessellator.
+bool strictlyConvex(const Ring2& ring) {
+  const std::size_t n = ring.size();
+  if (n < 3) return false;
+  for (std::size_t i = 0; i < n; ++i) {
+    const Eigen::Vector2d a = ring[(i + 1) % n] - ring[i];
+    const Eigen::Vector2d b = ring[(i + 2) % n] - ring[(i + 1) % n];
+    if (a.x() * b.y() - a.y() * b.x() <= 1e-12 * a.norm() * b.norm()) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
 Triangulation triangulate(const Polygon2& polygon) {
   Triangulation result;
+  if (polygon.holes.empty() && strictlyConvex(polygon.outer)) {
+    result.points = polygon.outer;
+    for (std::uint32_t i = 1; i + 1 < polygon.outer.size(); ++i) result.triangles.push_back({0, i, i + 1});
+    return result;
+  }
   TessState state;
   state.out = &result;
   GLUtesselator* tess = gluNewTess();

@@ -163,6 +163,10 @@ class BRep {
   /// Smallest ID not used by any face (for adding faces).
   FaceId nextId() const;
 
+  /// Identifies this content: every build or transform gets a new number, copies keep it. Lets
+  /// consumers (the projector) reuse what they derived from a model they have seen before.
+  std::uint64_t revision() const { return revision_; }
+
  private:
   friend struct BRepAccess;
   friend struct BRepTestAccess;  // defined only by tests, to break invariants on purpose
@@ -174,6 +178,7 @@ class BRep {
   std::vector<std::vector<Index>> adjacency_;
   std::vector<std::pair<FaceId, Index>> id_index_;  ///< sorted by ID
   BuildParams params_;
+  std::uint64_t revision_ = 0;  // 0: the empty B-Rep
 };
 
 /// Human-readable name of a violation kind ("twin-not-mutual", ...).

@@ -1,7 +1,7 @@
 #pragma once
 /// @file
 /// The Vulkan projector: rasterises B-Rep faces into face-ID and depth buffers and applies the
-/// sensor limits in compute shaders. Runs on any Vulkan 1.2 device; Mesa's lavapipe on the CPU when
+/// sensor limits in the fragment stage. Runs on any Vulkan 1.2 device; Mesa's lavapipe on the CPU when
 /// there is no GPU. Vulkan stays behind a PIMPL: no Vulkan type appears in this header.
 
 #include <facet/gpu/projection.hpp>
@@ -46,6 +46,10 @@ class Projector {
                                                 const sensor::StereoCamera& camera,
                                                 const Eigen::Isometry3d& T_world_cam,
                                                 const sensor::SensorLimits& limits);
+  /// The same into buffers the caller keeps from view to view, so a view allocates nothing.
+  void projectPair(const brep::BRep& world, const brep::BRep& current, const sensor::StereoCamera& camera,
+                   const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits, Projection& world_out,
+                   Projection& current_out);
 
   std::string deviceName() const;
   ProjectorStats stats() const;
