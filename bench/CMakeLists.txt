@@ -15,6 +15,9 @@ find_package(embree 3 REQUIRED)
 facet_add_bench(bench_projection bench_projection.cpp)
 target_include_directories(bench_projection PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_link_libraries(bench_projection PRIVATE embree)
+
+facet_add_bench(bench_change bench_change.cpp)
+target_include_directories(bench_change PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 # calib bench
 facet_add_bench(bench_handeye bench_handeye.cpp)
 # OpenCV's calibrateHandEye rows are optional. Debian's libopencv-calib3d-dev ships headers and

@@ -25,6 +25,8 @@ set(FACET_RECON_SOURCES   # recon
   recon/config_io.cpp
   recon/png_io.cpp
   recon/pcd_io.cpp)
+set(FACET_CHANGE_SOURCES
+  change/change.cpp)
 set(FACET_SENSOR_SOURCES
   sensor/camera.cpp)
 set(FACET_GPU_SOURCES
@@ -39,7 +41,7 @@ find_package(Vulkan REQUIRED)
 find_program(FACET_GLSLANG glslangValidator REQUIRED)
 find_program(FACET_SPIRV_VAL spirv-val REQUIRED)
 set(FACET_SHADER_HEADERS)
-foreach(shader raster.vert raster.frag limits.comp)
+foreach(shader raster.vert limits.frag)
   string(REPLACE "." "_" name ${shader})
   set(header ${PROJECT_BINARY_DIR}/include/shaders/${name}.h)
   add_custom_command(OUTPUT ${header}
@@ -57,6 +59,7 @@ add_library(facet SHARED
   ${FACET_BREP_SOURCES}
   ${FACET_SENSOR_SOURCES}
   ${FACET_GPU_SOURCES}
+  ${FACET_CHANGE_SOURCES}
   ${FACET_SHADER_HEADERS}
   ${FACET_CALIB_SOURCES}
   ${FACET_RECON_SOURCES})
@@ -90,6 +93,7 @@ add_executable(facet_cli
   app/cmd_brep.cpp
   app/cmd_demo.cpp
   app/cmd_render.cpp
+  app/cmd_classify.cpp
   app/cmd_calibrate.cpp  # calib
   app/cmd_reconstruct.cpp)  # recon
 set_target_properties(facet_cli PROPERTIES OUTPUT_NAME facet

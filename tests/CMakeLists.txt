@@ -14,8 +14,11 @@ endfunction()
 
 facet_add_test(test_brep test_brep.cpp test_polygon.cpp test_brep_io.cpp)
 facet_add_test(test_projection test_projection.cpp)
+facet_add_test(test_change test_change.cpp)
 # calib tests
 facet_add_test(test_calib test_calib.cpp)
+# recon tests
+facet_add_test(test_recon test_recon.cpp)
 
 # The command-line tool on good and broken files.
 add_test(NAME cli_version COMMAND facet_cli --version)

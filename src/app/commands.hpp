@@ -8,6 +8,8 @@ namespace facet::app {
 void addBrepCommand(CLI::App& app);
 void addDemoCommand(CLI::App& app);
 void addCalibrateCommand(CLI::App& app);
+void addReconstructCommand(CLI::App& app);
 void addRenderCommand(CLI::App& app);
+void addClassifyCommand(CLI::App& app);
 
 }  // namespace facet::app

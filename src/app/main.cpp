@@ -14,7 +14,9 @@ int main(int argc, char** argv) {
   facet::app::addBrepCommand(app);
   facet::app::addDemoCommand(app);
   facet::app::addCalibrateCommand(app);
+  facet::app::addReconstructCommand(app);
   facet::app::addRenderCommand(app);
+  facet::app::addClassifyCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

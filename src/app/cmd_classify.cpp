@@ -1,0 +1,78 @@
+// facet classify --world W.json --current C.json --pose T.txt [--calib F | --intrinsics K --size WxH]
+//                [--params P.json] --out DIR
+#include <fmt/format.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "app/commands.hpp"
+#include "core/image_io.hpp"
+#include "facet/brep/io.hpp"
+#include "facet/change/change.hpp"
+#include "facet/core/error.hpp"
+#include "facet/gpu/projector.hpp"
+
+namespace facet::app {
+namespace {
+
+sensor::PinholeCamera readIntrinsics(const std::string& path, const std::string& size) {
+  std::ifstream in(path);
+  if (!in) throw Error(fmt::format("{}: cannot open intrinsics file", path));
+  Eigen::Matrix3d K;
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) {
+      if (!(in >> K(r, c))) throw Error(fmt::format("{}: expected a 3 x 3 matrix K (fx 0 cx / 0 fy cy / 0 0 1)", path));
+    }
+  }
+  int w = 0, h = 0;
+  if (std::sscanf(size.c_str(), "%dx%d", &w, &h) != 2) throw Error(fmt::format("--size '{}': expected WxH, e.g. 752x480", size));
+  sensor::PinholeCamera cam{w, h, K(0, 0), K(1, 1), K(0, 2), K(1, 2)};
+  cam.check();
+  return cam;
+}
+
+}  // namespace
+
+void addClassifyCommand(CLI::App& app) {
+  auto* cmd = app.add_subcommand("classify", "Classify faces of W and C into added / validated / removed / occluded");
+  static std::string world, current, pose, calib = "calib/ensenso_n10.json", intrinsics, size, params, out;
+  cmd->add_option("--world", world, "world model B-Rep JSON (world frame)")->required();
+  cmd->add_option("--current", current, "current view B-Rep JSON (world frame)")->required();
+  cmd->add_option("--pose", pose, "T_world_cam: 4 lines of 4 numbers")->required();
+  auto* calib_opt = cmd->add_option("--calib", calib, "sensor file (camera + limits)")->capture_default_str();
+  auto* k_opt = cmd->add_option("--intrinsics", intrinsics, "3 x 3 matrix K in a text file (nominal limits)");
+  cmd->add_option("--size", size, "image size WxH with --intrinsics");
+  k_opt->excludes(calib_opt);
+  cmd->add_option("--params", params, "change parameters JSON (eta, phi)");
+  cmd->add_option("--out", out, "output folder")->required();
+  cmd->callback([] {
+    const brep::BRep w = brep::load(world);
+    const brep::BRep c = brep::load(current);
+    const Eigen::Isometry3d T = io::readPoseFile(pose);
+    sensor::SensorConfig config;
+    if (!intrinsics.empty()) {
+      if (size.empty()) throw Error("classify: --intrinsics needs --size WxH");
+      config = sensor::nominalEnsensoN10();
+      config.camera.left = readIntrinsics(intrinsics, size);
+    } else {
+      config = sensor::loadSensorConfig(calib);
+    }
+    const change::ChangeParams p = params.empty() ? change::ChangeParams{} : change::loadChangeParams(params);
+    gpu::Projector projector;
+    const auto [pw, pc] = projector.projectPair(w, c, config.camera, T, config.limits);
+    change::ChangeDetector detector(p);
+    const change::ChangeSet changes = detector.classify(w, c, pw, pc);
+    std::filesystem::create_directories(out);
+    const auto json_path = std::filesystem::path(out) / "changes.json";
+    const auto png_path = std::filesystem::path(out) / "overlay.png";
+    std::ofstream(json_path) << changes.toJson() << "\n";
+    change::writeOverlayPng(changes, pw, pc, png_path);
+    fmt::print("{} world faces, {} current faces on {}: {} added, {} validated, {} removed, {} occluded\n",
+               w.faces().size(), c.faces().size(), projector.deviceName(), changes.added.size(),
+               changes.validated.size(), changes.removed.size(), changes.occluded.size());
+    fmt::print("wrote {}\nwrote {} (validated green, added blue, removed red, occluded grey)\n", json_path.string(),
+               png_path.string());
+  });
+}
+
+}  // namespace facet::app

@@ -1,0 +1,389 @@
+// Reduction of the two projections into per-face evidence, η, ϕ and the sets A, V, R, O.
+#include "facet/change/change.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <optional>
+
+#include "core/image_io.hpp"
+#include "core/json_util.hpp"
+#include "facet/brep/geometry.hpp"
+#include "facet/core/error.hpp"
+
+namespace facet::change {
+namespace {
+
+constexpr double kDegPerRad = 180.0 / 3.14159265358979323846;
+
+// Face index per pixel, through a dense ID -> index table (IDs are small integers in practice; a
+// binary search serves models with sparse IDs). The table is scratch kept by the caller.
+void indexPixels(const brep::BRep& model, const gpu::Projection& p, std::vector<std::uint32_t>& table,
+                 std::vector<std::uint32_t>& out, const char* name) {
+  brep::FaceId max_id = 0;
+  for (const auto& f : model.faces()) max_id = std::max(max_id, f.id);
+  const bool dense = !model.faces().empty() && max_id < 4 * model.faces().size() + 1024;
+  if (dense) {
+    table.assign(static_cast<std::size_t>(max_id) + 1, UINT32_MAX);
+    for (std::size_t f = 0; f < model.faces().size(); ++f) table[model.faces()[f].id] = static_cast<std::uint32_t>(f);
+  }
+  out.resize(p.face_id.size());
+  for (std::size_t k = 0; k < p.face_id.size(); ++k) {
+    const brep::FaceId id = p.face_id[k];
+    std::uint32_t index = UINT32_MAX;
+    if (id != brep::kNoFace) {
+      if (dense) {
+        index = id < table.size() ? table[id] : UINT32_MAX;
+      } else {
+        const brep::Index i = model.findFace(id);
+        index = i == brep::kInvalid ? UINT32_MAX : static_cast<std::uint32_t>(i);
+      }
+      if (index == UINT32_MAX) {
+        throw Error(fmt::format("classify: the {} projection shows face {} which the {} B-Rep does not have "
+                                "(projection of another model?)", name, id, name));
+      }
+    }
+    out[k] = index;
+  }
+}
+
+void checkPlanes(const brep::BRep& model, const char* name) {
+  for (const auto& f : model.faces()) {
+    if (!f.plane.normal.allFinite() || !std::isfinite(f.plane.offset_m) || !f.centroid.allFinite()) {
+      throw Error(fmt::format("classify: face {} of the {} B-Rep has a NaN or infinite plane", f.id, name));
+    }
+  }
+}
+
+double radius(const brep::BRep& model, const brep::Face& f) {
+  double r = 0;
+  const brep::Loop& loop = model.loops()[static_cast<std::size_t>(f.outer)];
+  brep::Index h = loop.halfedge;
+  for (brep::Index k = 0; k < loop.size; ++k) {
+    const brep::HalfEdge& he = model.halfedges()[static_cast<std::size_t>(h)];
+    r = std::max(r, (model.vertices()[static_cast<std::size_t>(he.origin)].position - f.centroid).norm());
+    h = he.next;
+  }
+  return r;
+}
+
+}  // namespace
+
+bool correspond(const brep::Face& f, const brep::BRep& world, const brep::Face& g, const brep::BRep& current,
+                const CorrespondenceParams& params) {
+  if (f.plane.normal.dot(g.plane.normal) < std::cos(params.normal_angle_max_rad)) return false;
+  if (std::abs(f.plane.signedDistance(g.centroid)) > params.plane_distance_max_m ||
+      std::abs(g.plane.signedDistance(f.centroid)) > params.plane_distance_max_m) {
+    return false;
+  }
+  if ((f.centroid - g.centroid).norm() > radius(world, f) + radius(current, g)) return false;
+  const brep::Index fi = world.findFace(f.id);
+  const brep::FacePolygon fp = brep::facePolygon(world, fi);
+  brep::Polygon2 gp;
+  for (const auto& p : current.loopPoints(g.outer)) gp.outer.push_back(fp.frame.toPlane(p));
+  for (brep::Index h : g.holes) {
+    brep::Ring2 ring;
+    for (const auto& p : current.loopPoints(h)) ring.push_back(fp.frame.toPlane(p));
+    gp.holes.push_back(std::move(ring));
+  }
+  const double inter = brep::totalArea(brep::intersect(fp.polygon, gp));
+  return inter >= params.overlap_min * std::min(f.area_m2, g.area_m2);
+}
+
+ChangeDetector::ChangeDetector(const ChangeParams& params)
+    : params_(params), cos_normal_(std::cos(params.eta.normal_angle_max_rad)) {}
+
+namespace {
+
+constexpr double kCell_m = 0.05;
+
+std::int64_t cellKey(std::int64_t x, std::int64_t y, std::int64_t z) {
+  return ((x & 0x1FFFFF) << 42) | ((y & 0x1FFFFF) << 21) | (z & 0x1FFFFF);
+}
+
+Eigen::AlignedBox3d bounds(const brep::BRep& model, const brep::Face& f, double pad) {
+  Eigen::AlignedBox3d box;
+  const brep::Loop& loop = model.loops()[static_cast<std::size_t>(f.outer)];
+  brep::Index h = loop.halfedge;
+  for (brep::Index k = 0; k < loop.size; ++k) {
+    const brep::HalfEdge& he = model.halfedges()[static_cast<std::size_t>(h)];
+    box.extend(model.vertices()[static_cast<std::size_t>(he.origin)].position);
+    h = he.next;
+  }
+  box.min().array() -= pad;
+  box.max().array() += pad;
+  return box;
+}
+
+template <typename F>
+void forCells(const Eigen::AlignedBox3d& box, F&& visit) {
+  const Eigen::Vector3d lo = (box.min() / kCell_m).array().floor();
+  const Eigen::Vector3d hi = (box.max() / kCell_m).array().floor();
+  for (auto x = static_cast<std::int64_t>(lo.x()); x <= static_cast<std::int64_t>(hi.x()); ++x) {
+    for (auto y = static_cast<std::int64_t>(lo.y()); y <= static_cast<std::int64_t>(hi.y()); ++y) {
+      for (auto z = static_cast<std::int64_t>(lo.z()); z <= static_cast<std::int64_t>(hi.z()); ++z) visit(cellKey(x, y, z));
+    }
+  }
+}
+
+}  // namespace
+
+void ChangeDetector::buildCellIndex(const brep::BRep& world) {
+  cells_.clear();
+  world_radius_.resize(world.faces().size());
+  stamp_.assign(world.faces().size(), 0);
+  for (std::size_t f = 0; f < world.faces().size(); ++f) {
+    const brep::Face& face = world.faces()[f];
+    world_radius_[f] = radius(world, face);
+    forCells(bounds(world, face, params_.eta.plane_distance_max_m),
+             [&](std::int64_t key) { cells_.emplace_back(key, static_cast<std::uint32_t>(f)); });
+  }
+  std::sort(cells_.begin(), cells_.end());
+}
+
+template <typename F>
+void ChangeDetector::forEachCandidate(const brep::BRep& current, const brep::Face& g, F&& visit) {
+  ++stamp_value_;
+  forCells(bounds(current, g, params_.eta.plane_distance_max_m), [&](std::int64_t key) {
+    auto it = std::lower_bound(cells_.begin(), cells_.end(), std::make_pair(key, std::uint32_t{0}));
+    for (; it != cells_.end() && it->first == key; ++it) {
+      if (stamp_[it->second] == stamp_value_) continue;
+      stamp_[it->second] = stamp_value_;
+      visit(it->second);
+    }
+  });
+}
+
+ChangeSet ChangeDetector::classify(const brep::BRep& world, const brep::BRep& current,
+                                   const gpu::Projection& pw, const gpu::Projection& pc) {
+  if (pw.width != pc.width || pw.height != pc.height || pw.face_id.size() != pc.face_id.size()) {
+    throw Error(fmt::format("classify: projections differ in size ({} x {} and {} x {})", pw.width, pw.height,
+                            pc.width, pc.height));
+  }
+  if (pw.face_pixels.size() != world.faces().size() || pc.face_pixels.size() != current.faces().size()) {
+    throw Error("classify: a projection does not belong to its B-Rep (face counts differ)");
+  }
+  checkPlanes(world, "world");
+  checkPlanes(current, "current");
+  indexPixels(world, pw, id_table_, world_index_, "world");
+  indexPixels(current, pc, id_table_, current_index_, "current");
+
+  ChangeSet out;
+  out.params = params_;
+  out.world.resize(world.faces().size());
+  out.current.resize(current.faces().size());
+  for (std::size_t f = 0; f < world.faces().size(); ++f) out.world[f].id = world.faces()[f].id;
+  for (std::size_t g = 0; g < current.faces().size(); ++g) out.current[g].id = current.faces()[g].id;
+
+  // One linear pass over the pixels.
+  const auto d0 = static_cast<float>(params_.phi.depth_tol_m);
+  const auto k2 = static_cast<float>(params_.phi.depth_tol_per_m2);
+  const auto w = static_cast<std::size_t>(pw.width);
+  const auto h = static_cast<std::size_t>(pw.height);
+  for (std::size_t j = 0; j < h; ++j) {
+    for (std::size_t i = 0; i < w; ++i) {
+      const std::size_t k = j * w + i;
+      const std::uint32_t fw = world_index_[k];
+      const std::uint32_t fc = current_index_[k];
+      if (fw == UINT32_MAX && fc == UINT32_MAX) continue;
+      const float zw = pw.depth_m[k];
+      const float zc = pc.depth_m[k];
+      const float z = std::min(zw, zc);
+      const float tol = d0 + k2 * z * z;
+      if (fw != UINT32_MAX) {
+        WorldEvidence& e = out.world[fw];
+        ++e.pixels;
+        // Evidence only from f's interior (all four neighbours show f): a pose or reconstruction
+        // error of a pixel at a face's border must not read as seeing through it.
+        const bool interior = i > 0 && i + 1 < w && j > 0 && j + 1 < h && world_index_[k - 1] == fw &&
+                              world_index_[k + 1] == fw && world_index_[k - w] == fw && world_index_[k + w] == fw;
+        if (interior && (pw.flags[k] & gpu::kMeasurable)) {
+          ++e.measurable;
+          if (fc == UINT32_MAX) {
+            ++e.missing;
+          } else if (std::abs(zc - zw) <= tol) {
+            ++e.same;
+          } else if (zc > zw) {
+            ++e.behind;
+          } else {
+            ++e.front;
+          }
+        }
+      }
+      if (fc != UINT32_MAX) {
+        CurrentEvidence& e = out.current[fc];
+        ++e.pixels;
+        if (fw == UINT32_MAX) {
+          ++e.missing;
+        } else if (std::abs(zc - zw) <= tol) {
+          ++e.same;
+        } else if (zw > zc) {
+          ++e.before;
+        } else {
+          ++e.beyond;
+        }
+      }
+    }
+  }
+
+  // η on geometry. Candidates come from a grid over the world faces' bounding boxes; cheap
+  // rejections (normal, plane distance, bounding spheres) run before Clipper's overlap.
+  buildCellIndex(world);
+  std::vector<std::vector<std::uint32_t>> partners_of_current(current.faces().size());
+  for (std::size_t g = 0; g < current.faces().size(); ++g) {
+    const brep::Face& gf = current.faces()[g];
+    const double rg = radius(current, gf);
+    forEachCandidate(current, gf, [&](std::uint32_t f) {
+      const brep::Face& wf = world.faces()[f];
+      if (wf.plane.normal.dot(gf.plane.normal) < cos_normal_ ||
+          std::abs(wf.plane.signedDistance(gf.centroid)) > params_.eta.plane_distance_max_m ||
+          std::abs(gf.plane.signedDistance(wf.centroid)) > params_.eta.plane_distance_max_m ||
+          (wf.centroid - gf.centroid).norm() > world_radius_[f] + rg) {
+        return;
+      }
+      if (correspond(wf, world, gf, current, params_.eta)) {
+        out.world[f].partners.push_back(gf.id);
+        partners_of_current[g].push_back(f);
+      }
+    });
+  }
+
+  // ϕ, the seen-through rule, and the sets.
+  std::vector<bool> world_validated(world.faces().size(), false);
+  const auto seen_min = static_cast<std::uint32_t>(std::max(0, params_.phi.seen_pixels_min));
+  for (std::size_t f = 0; f < world.faces().size(); ++f) {
+    WorldEvidence& e = out.world[f];
+    const std::uint32_t seen = e.same + e.behind;
+    e.visible = e.measurable > 0 && seen >= seen_min &&
+                static_cast<double>(seen) >= params_.phi.seen_fraction_min * static_cast<double>(e.measurable);
+    const bool seen_through = e.behind >= seen_min && static_cast<double>(e.behind) >=
+                                                           params_.phi.seen_through_reject * static_cast<double>(e.measurable);
+    if (!e.partners.empty() && !seen_through) {
+      world_validated[f] = true;
+      out.validated.push_back(e.id);
+      out.partners.emplace_back(e.id, e.partners);
+    } else if (e.visible || (!e.partners.empty() && seen_through)) {
+      out.removed.push_back(e.id);
+    } else {
+      out.occluded.push_back(e.id);
+    }
+  }
+  for (std::size_t g = 0; g < current.faces().size(); ++g) {
+    const auto& list = partners_of_current[g];
+    const bool explained = std::any_of(list.begin(), list.end(), [&](std::uint32_t f) { return world_validated[f]; });
+    if (!explained) out.added.push_back(current.faces()[g].id);
+  }
+  return out;
+}
+
+namespace {
+
+nlohmann::json paramsJson(const ChangeParams& p) {
+  return {{"eta",
+           {{"normal_angle_max_deg", p.eta.normal_angle_max_rad * kDegPerRad},
+            {"plane_distance_max_m", p.eta.plane_distance_max_m},
+            {"overlap_min", p.eta.overlap_min}}},
+          {"phi",
+           {{"depth_tol_m", p.phi.depth_tol_m},
+            {"depth_tol_per_m2", p.phi.depth_tol_per_m2},
+            {"seen_pixels_min", p.phi.seen_pixels_min},
+            {"seen_fraction_min", p.phi.seen_fraction_min},
+            {"seen_through_reject", p.phi.seen_through_reject}}}};
+}
+
+}  // namespace
+
+std::string toJson(const ChangeParams& params) { return paramsJson(params).dump(2); }
+
+ChangeParams loadChangeParams(const std::filesystem::path& path) {
+  const nlohmann::json j = json::readFile(path);
+  ChangeParams p;
+  try {
+    if (auto it = j.find("eta"); it != j.end()) {
+      p.eta.normal_angle_max_rad = it->value("normal_angle_max_deg", p.eta.normal_angle_max_rad * kDegPerRad) / kDegPerRad;
+      p.eta.plane_distance_max_m = it->value("plane_distance_max_m", p.eta.plane_distance_max_m);
+      p.eta.overlap_min = it->value("overlap_min", p.eta.overlap_min);
+    }
+    if (auto it = j.find("phi"); it != j.end()) {
+      p.phi.depth_tol_m = it->value("depth_tol_m", p.phi.depth_tol_m);
+      p.phi.depth_tol_per_m2 = it->value("depth_tol_per_m2", p.phi.depth_tol_per_m2);
+      p.phi.seen_pixels_min = it->value("seen_pixels_min", p.phi.seen_pixels_min);
+      p.phi.seen_fraction_min = it->value("seen_fraction_min", p.phi.seen_fraction_min);
+      p.phi.seen_through_reject = it->value("seen_through_reject", p.phi.seen_through_reject);
+    }
+  } catch (const nlohmann::json::exception& e) {
+    throw Error(fmt::format("{}: {}", path.string(), e.what()));
+  }
+  if (!(p.eta.normal_angle_max_rad > 0) || !(p.eta.plane_distance_max_m > 0) || !(p.eta.overlap_min > 0) ||
+      !(p.phi.depth_tol_m > 0) || p.phi.seen_pixels_min < 0) {
+    throw Error(fmt::format("{}: change parameters must be positive", path.string()));
+  }
+  return p;
+}
+
+std::string ChangeSet::toJson() const {
+  nlohmann::json j;
+  j["added"] = added;
+  j["validated"] = validated;
+  j["removed"] = removed;
+  j["occluded"] = occluded;
+  nlohmann::json jp = nlohmann::json::object();
+  for (const auto& [f, gs] : partners) jp[std::to_string(f)] = gs;
+  j["partners"] = jp;
+  nlohmann::json ew = nlohmann::json::object();
+  for (const auto& e : world) {
+    ew[std::to_string(e.id)] = {{"pixels", e.pixels},   {"measurable", e.measurable}, {"same", e.same},
+                                {"behind", e.behind},   {"front", e.front},           {"missing", e.missing},
+                                {"visible", e.visible}, {"partners", e.partners}};
+  }
+  nlohmann::json ec = nlohmann::json::object();
+  for (const auto& e : current) {
+    ec[std::to_string(e.id)] = {{"pixels", e.pixels}, {"same", e.same}, {"before", e.before},
+                                {"beyond", e.beyond}, {"missing", e.missing}};
+  }
+  j["evidence"] = {{"world", ew}, {"current", ec}};
+  j["params"] = paramsJson(params);
+  return j.dump(1);
+}
+
+void writeOverlayPng(const ChangeSet& changes, const gpu::Projection& pw, const gpu::Projection& pc,
+                     const std::filesystem::path& path) {
+  auto sorted = [](std::vector<brep::FaceId> v) {
+    std::sort(v.begin(), v.end());
+    return v;
+  };
+  const auto validated = sorted(changes.validated), removed = sorted(changes.removed), added = sorted(changes.added);
+  auto in = [](const std::vector<brep::FaceId>& v, brep::FaceId id) { return std::binary_search(v.begin(), v.end(), id); };
+  float zmin = std::numeric_limits<float>::infinity(), zmax = 0;
+  for (std::size_t k = 0; k < pw.depth_m.size(); ++k) {
+    for (float z : {pw.depth_m[k], pc.depth_m[k]}) {
+      if (std::isfinite(z)) {
+        zmin = std::min(zmin, z);
+        zmax = std::max(zmax, z);
+      }
+    }
+  }
+  std::vector<std::uint8_t> rgb(3 * pw.face_id.size(), 0);
+  for (std::size_t k = 0; k < pw.face_id.size(); ++k) {
+    const float z = std::min(pw.depth_m[k], pc.depth_m[k]);
+    if (!std::isfinite(z)) continue;
+    const float shade = zmax > zmin ? 1.0f - 0.6f * (z - zmin) / (zmax - zmin) : 1.0f;
+    std::array<float, 3> c{0.8f, 0.8f, 0.8f};  // depth only
+    // C's surface in front (or alone) shows what is new; else the world face's fate.
+    if (pc.face_id[k] != brep::kNoFace && pc.depth_m[k] <= pw.depth_m[k] && in(added, pc.face_id[k])) {
+      c = {0.15f, 0.35f, 1.0f};
+    } else if (pw.face_id[k] != brep::kNoFace) {
+      const brep::FaceId f = pw.face_id[k];
+      c = in(validated, f) ? std::array<float, 3>{0.1f, 0.85f, 0.2f}
+          : in(removed, f) ? std::array<float, 3>{1.0f, 0.15f, 0.1f}
+                           : std::array<float, 3>{0.45f, 0.45f, 0.45f};
+    }
+    for (int i = 0; i < 3; ++i) {
+      rgb[3 * k + static_cast<std::size_t>(i)] = static_cast<std::uint8_t>(std::lround(255.0f * shade * c[static_cast<std::size_t>(i)]));
+    }
+  }
+  io::writePngRgb(path, pw.width, pw.height, rgb);
+}
+
+}  // namespace facet::change

@@ -1,0 +1,311 @@
+// Change detection: one test per rule, each failing when its rule is broken.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <nlohmann/json.hpp>
+#include <random>
+
+#include "facet/change/change.hpp"
+#include "facet/core/error.hpp"
+#include "facet/gpu/projector.hpp"
+#include "projection_scenes.hpp"
+
+namespace facet::brep {
+struct BRepTestAccess {
+  static std::vector<Face>& faces(BRep& b) { return b.faces_; }
+};
+}  // namespace facet::brep
+
+namespace facet::change {
+namespace {
+
+using brep::BRep;
+using brep::FaceId;
+using brep::FaceInput;
+using brep::shapes::TableObject;
+using facet::testing::lookAt;
+
+gpu::Projector& projector() {
+  static gpu::Projector p(gpu::ProjectorOptions{"", true});
+  return p;
+}
+
+TableObject box(double x, double y, double size, double height) {
+  return {brep::Polygon2{brep::shapes::rectangle(size, size), {}}, height, x, y, 0.0, std::nullopt};
+}
+
+std::vector<FaceInput> table(std::vector<TableObject> objects) { return brep::shapes::tableScene(2.0, 1.6, objects); }
+
+// A horizontal square floating at height z (something new held above the table).
+FaceInput plate(double x0, double y0, double x1, double y1, double z) {
+  FaceInput f;
+  f.outer = {{x0, y0, z}, {x1, y0, z}, {x1, y1, z}, {x0, y1, z}};
+  f.plane = brep::Plane{Eigen::Vector3d::UnitZ(), z};
+  return f;
+}
+
+std::vector<FaceInput> operator+(std::vector<FaceInput> a, const std::vector<FaceInput>& b) {
+  a.insert(a.end(), b.begin(), b.end());
+  return a;
+}
+
+// Face of `b` whose normal is closest to n among the non-table faces, and whose centroid is nearest c.
+FaceId faceOf(const BRep& b, const Eigen::Vector3d& n, const Eigen::Vector3d& c = {0, 0, 0}) {
+  FaceId best = brep::kNoFace;
+  double best_score = 1e9;
+  for (const auto& f : b.faces()) {
+    if (f.working_surface || f.plane.normal.dot(n) < 0.99) continue;
+    const double d = (f.centroid - c).norm();
+    if (d < best_score) {
+      best_score = d;
+      best = f.id;
+    }
+  }
+  return best;
+}
+
+bool has(const std::vector<FaceId>& v, FaceId id) { return std::find(v.begin(), v.end(), id) != v.end(); }
+
+class ChangeTest : public ::testing::Test {
+ public:
+  sensor::SensorConfig config = sensor::nominalEnsensoN10();
+  Eigen::Isometry3d above = lookAt({0, 0, 1.0}, {0, 0, 0});
+  Eigen::Isometry3d oblique = lookAt({0, -0.6, 0.7}, {0, 0, 0});
+  ChangeDetector detector;
+
+  ChangeSet run(const BRep& world, const BRep& current, const Eigen::Isometry3d& T) {
+    const auto [pw, pc] = projector().projectPair(world, current, config.camera, T, config.limits);
+    return detector.classify(world, current, pw, pc);
+  }
+  void TearDown() override {
+    const auto messages = projector().validationMessages();
+    ASSERT_TRUE(messages.empty()) << messages.front();
+  }
+};
+
+TEST_F(ChangeTest, NewBoxIsAdded) {
+  const BRep world = BRep::build(table({}));
+  const BRep current = BRep::build(table({box(0, 0, 0.1, 0.1)}));
+  const ChangeSet c = run(world, current, oblique);
+  EXPECT_TRUE(has(c.added, faceOf(current, Eigen::Vector3d::UnitZ())));
+  EXPECT_TRUE(has(c.added, faceOf(current, -Eigen::Vector3d::UnitY())));
+  EXPECT_TRUE(has(c.validated, world.faces().front().id));  // the table, now with a hole
+  EXPECT_TRUE(c.removed.empty());
+}
+
+TEST_F(ChangeTest, SameBoxIsValidatedAlsoAsTwoPatches) {
+  const BRep world = BRep::build(table({box(0, 0, 0.1, 0.1)}));
+  const ChangeSet same = run(world, world, oblique);
+  EXPECT_EQ(same.validated.size(), world.faces().size());
+  EXPECT_TRUE(same.added.empty() && same.removed.empty());
+
+  // The view reconstructs the top as two halves, and sees only the front wall.
+  std::vector<FaceInput> faces = table({});
+  faces[0].holes.push_back({{-0.05, -0.05, 0}, {-0.05, 0.05, 0}, {0.05, 0.05, 0}, {0.05, -0.05, 0}});
+  faces.push_back(plate(-0.05, -0.05, 0.0, 0.05, 0.1));
+  faces.push_back(plate(0.0, -0.05, 0.05, 0.05, 0.1));
+  const BRep current = BRep::build(faces);
+  const ChangeSet split = run(world, current, oblique);
+  const FaceId top = faceOf(world, Eigen::Vector3d::UnitZ());
+  ASSERT_TRUE(has(split.validated, top));
+  const auto it = std::find_if(split.partners.begin(), split.partners.end(), [&](const auto& p) { return p.first == top; });
+  EXPECT_EQ(it->second.size(), 2u);
+  EXPECT_TRUE(split.added.empty());
+}
+
+TEST_F(ChangeTest, BoxGoneWithTableSeenBehindIsRemoved) {
+  const BRep world = BRep::build(table({box(0, 0, 0.1, 0.1)}));
+  const BRep current = BRep::build(table({}));
+  const ChangeSet c = run(world, current, oblique);
+  const FaceId top = faceOf(world, Eigen::Vector3d::UnitZ());
+  const FaceId front = faceOf(world, -Eigen::Vector3d::UnitY());
+  EXPECT_TRUE(has(c.removed, top));
+  EXPECT_TRUE(has(c.removed, front));
+  const auto& e = c.world[static_cast<std::size_t>(world.findFace(top))];
+  EXPECT_GT(e.behind, 100u);
+  EXPECT_TRUE(e.visible);
+  // Its back wall was never visible from here: occluded, not removed.
+  EXPECT_TRUE(has(c.occluded, faceOf(world, Eigen::Vector3d::UnitY())));
+}
+
+TEST_F(ChangeTest, HiddenByANewObjectIsOccluded) {
+  const BRep world = BRep::build(table({box(0, 0, 0.1, 0.1)}));
+  const BRep current = BRep::build(table({}) + std::vector<FaceInput>{plate(-0.15, -0.15, 0.15, 0.15, 0.4)});
+  const ChangeSet c = run(world, current, above);
+  const FaceId top = faceOf(world, Eigen::Vector3d::UnitZ());
+  EXPECT_TRUE(has(c.occluded, top));
+  EXPECT_GT(c.world[static_cast<std::size_t>(world.findFace(top))].front, 1000u);
+  EXPECT_TRUE(has(c.added, current.faces().back().id));
+}
+
+TEST_F(ChangeTest, BackFacesHiddenByTheWorldItselfAreOccluded) {
+  const BRep world = BRep::build(table({box(0, 0, 0.1, 0.1)}));
+  // The view holds only what the camera could see: table, top, front wall.
+  std::vector<FaceInput> faces;
+  for (const auto& f : world.faceInputs()) {
+    if (f.plane->normal.y() < 0.5) faces.push_back(f);
+  }
+  const BRep current = BRep::build(faces);
+  const ChangeSet c = run(world, current, oblique);
+  const FaceId back = faceOf(world, Eigen::Vector3d::UnitY());
+  EXPECT_TRUE(has(c.occluded, back));
+  EXPECT_EQ(c.world[static_cast<std::size_t>(world.findFace(back))].measurable, 0u);
+  EXPECT_TRUE(c.removed.empty());
+}
+
+// A box that the view could not measure, and a view without it: the box must stay (occluded).
+void expectKeptUnseen(ChangeTest& t, const BRep& world, const BRep& current, const Eigen::Isometry3d& T,
+                      const sensor::SensorLimits& limits, FaceId face) {
+  const auto [pw, pc] = projector().projectPair(world, current, t.config.camera, T, limits);
+  const ChangeSet c = ChangeDetector().classify(world, current, pw, pc);
+  EXPECT_TRUE(has(c.occluded, face)) << "face " << face << " should be occluded: " << c.toJson().substr(0, 3000);
+  EXPECT_FALSE(has(c.removed, face));
+}
+
+TEST_F(ChangeTest, OutsideTheFrustumIsOccluded) {
+  const BRep world = BRep::build(table({box(0.9, 0, 0.1, 0.1)}));
+  const BRep current = BRep::build(table({}));
+  expectKeptUnseen(*this, world, current, above, config.limits, faceOf(world, Eigen::Vector3d::UnitZ()));
+}
+
+TEST_F(ChangeTest, BeyondTheRangeIsOccluded) {
+  const BRep world = BRep::build(table({box(0, 0, 0.1, 0.1)}));
+  const BRep current = BRep::build(table({}));
+  const Eigen::Isometry3d far = lookAt({0, 0, 1.6}, {0, 0, 0});  // top at 1.5 m > 1.4 m
+  const FaceId top = faceOf(world, Eigen::Vector3d::UnitZ());
+  expectKeptUnseen(*this, world, current, far, config.limits, top);
+  sensor::SensorLimits wide = config.limits;
+  wide.range_max_m = 2.0;  // the rule matters: with a longer range the box is removed
+  const auto [pw, pc] = projector().projectPair(world, current, config.camera, far, wide);
+  EXPECT_TRUE(has(detector.classify(world, current, pw, pc).removed, top));
+}
+
+TEST_F(ChangeTest, GrazingWallIsOccluded) {
+  // The box is gone; from almost straight above its front wall is seen ~77° from its normal, too
+  // steep to measure, so the wall stays (occluded) while the top is removed.
+  const BRep world = BRep::build(table({box(0, 0, 0.1, 0.1)}));
+  const BRep current = BRep::build(table({}));
+  const Eigen::Isometry3d steep = lookAt({0, -0.25, 0.95}, {0, 0, 0.05});
+  const FaceId front = faceOf(world, -Eigen::Vector3d::UnitY());
+  expectKeptUnseen(*this, world, current, steep, config.limits, front);
+  sensor::SensorLimits lax = config.limits;
+  lax.incidence_max_rad = 89.0 * std::numbers::pi / 180.0;
+  const auto [pw, pc] = projector().projectPair(world, current, config.camera, steep, lax);
+  EXPECT_TRUE(has(detector.classify(world, current, pw, pc).removed, front));
+}
+
+TEST_F(ChangeTest, StereoShadowIsOccluded) {
+  // A tall box at the origin; a small box in its stereo shadow (x in [-0.15, -0.083] on the table).
+  const BRep world = BRep::build(table({box(0, 0, 0.1, 0.4), box(-0.115, 0, 0.02, 0.02)}));
+  const BRep current = BRep::build(table({box(0, 0, 0.1, 0.4)}));
+  const FaceId small_top = faceOf(world, Eigen::Vector3d::UnitZ(), {-0.115, 0, 0.02});
+  expectKeptUnseen(*this, world, current, above, config.limits, small_top);
+  sensor::SensorLimits mono = config.limits;
+  mono.stereo_check = false;
+  const auto [pw, pc] = projector().projectPair(world, current, config.camera, above, mono);
+  EXPECT_TRUE(has(detector.classify(world, current, pw, pc).removed, small_top));
+}
+
+TEST_F(ChangeTest, BelowTheMinimumSizeIsOccluded) {
+  const BRep world = BRep::build(table({box(0.2, 0, 0.007, 0.03)}));
+  const BRep current = BRep::build(table({}));
+  const FaceId top = faceOf(world, Eigen::Vector3d::UnitZ());
+  expectKeptUnseen(*this, world, current, above, config.limits, top);
+}
+
+TEST_F(ChangeTest, ReplacedObjectsOldFacesAreRemovedDespiteEqualShape) {
+  // Box A taken away, box B of the same size put down 3 cm further: η pairs the tops (same normal,
+  // same plane, 70 % overlap), as in the paper's one error; the seen-through strip of A rejects it.
+  const BRep world = BRep::build(table({box(0, 0, 0.1, 0.1)}));
+  const BRep current = BRep::build(table({box(0.03, 0, 0.1, 0.1)}));
+  const ChangeSet c = run(world, current, above);
+  const FaceId old_top = faceOf(world, Eigen::Vector3d::UnitZ());
+  const FaceId new_top = faceOf(current, Eigen::Vector3d::UnitZ());
+  const auto& e = c.world[static_cast<std::size_t>(world.findFace(old_top))];
+  ASSERT_FALSE(e.partners.empty()) << "η alone should have paired the tops";
+  EXPECT_TRUE(has(c.removed, old_top));
+  EXPECT_TRUE(has(c.added, new_top));
+  ChangeParams paper;
+  paper.phi.seen_through_reject = 2.0;  // the paper's rule: η alone
+  const auto [pw, pc] = projector().projectPair(world, current, config.camera, above, config.limits);
+  const ChangeSet p = ChangeDetector(paper).classify(world, current, pw, pc);
+  EXPECT_TRUE(has(p.validated, old_top));
+}
+
+TEST_F(ChangeTest, HalfSeenThroughHalfHiddenIsRemoved) {
+  const BRep world = BRep::build(table({box(0, 0, 0.1, 0.1)}));
+  const BRep current = BRep::build(table({}) + std::vector<FaceInput>{plate(-0.2, -0.2, 0.0, 0.2, 0.4)});
+  const ChangeSet c = run(world, current, above);
+  const FaceId top = faceOf(world, Eigen::Vector3d::UnitZ());
+  const auto& e = c.world[static_cast<std::size_t>(world.findFace(top))];
+  EXPECT_GT(e.front, 500u);
+  EXPECT_GT(e.behind, 500u);
+  EXPECT_TRUE(has(c.removed, top));
+}
+
+TEST_F(ChangeTest, StaticSceneFromTwentyPosesRemovesNothing) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(-1, 1);
+  const BRep world = facet::testing::randomScene(7, 12);
+  Eigen::Isometry3d jitter = Eigen::Isometry3d::Identity();
+  jitter.linear() = Eigen::AngleAxisd(0.001, Eigen::Vector3d(1, 1, 0).normalized()).toRotationMatrix();
+  jitter.translation() = Eigen::Vector3d(0.001, -0.001, 0.0005);
+  const BRep current = world.transformed(jitter);  // a reconstruction with 1 mm / 0.06° error
+  for (int i = 0; i < 20; ++i) {
+    const double a = std::numbers::pi * (i / 10.0);
+    const Eigen::Vector3d eye(0.6 * std::cos(a) + 0.05 * u(rng), 0.6 * std::sin(a) + 0.05 * u(rng), 0.55 + 0.2 * u(rng));
+    const ChangeSet c = run(world, current, lookAt(eye, {0.05 * u(rng), 0.05 * u(rng), 0}));
+    EXPECT_TRUE(c.removed.empty()) << "pose " << i << ": " << c.removed.size() << " faces removed, first "
+                                   << c.removed.front() << c.toJson();
+    EXPECT_TRUE(c.added.empty()) << "pose " << i;
+  }
+}
+
+TEST_F(ChangeTest, EmptyModels) {
+  const BRep scene = BRep::build(table({box(0, 0, 0.1, 0.1)}));
+  const ChangeSet from_nothing = run(BRep{}, scene, oblique);
+  EXPECT_EQ(from_nothing.added.size(), scene.faces().size());
+  const ChangeSet nothing_seen = run(scene, BRep{}, oblique);
+  EXPECT_EQ(nothing_seen.occluded.size(), scene.faces().size());  // no evidence of absence
+  EXPECT_TRUE(nothing_seen.removed.empty());
+}
+
+TEST_F(ChangeTest, BadInput) {
+  const BRep scene = BRep::build(table({box(0, 0, 0.1, 0.1)}));
+  const auto [pw, pc] = projector().projectPair(scene, scene, config.camera, oblique, config.limits);
+  sensor::StereoCamera small = config.camera;
+  small.left.width = 320;
+  small.left.height = 240;
+  const gpu::Projection other = projector().project(scene, small, oblique, config.limits);
+  EXPECT_THROW((void)detector.classify(scene, scene, pw, other), Error);
+  const BRep unrelated = BRep::build(table({box(0, 0, 0.1, 0.1), box(0.3, 0, 0.1, 0.1)}));
+  EXPECT_THROW((void)detector.classify(scene, unrelated, pw, pc), Error);
+  BRep nan = scene;
+  brep::BRepTestAccess::faces(nan)[1].plane.normal.x() = std::nan("");
+  try {
+    (void)detector.classify(scene, nan, pw, pc);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("NaN or infinite plane"), std::string::npos) << e.what();
+  }
+  Eigen::Isometry3d sheared = oblique;
+  sheared.linear()(0, 1) += 0.3;
+  EXPECT_THROW((void)projector().projectPair(scene, scene, config.camera, sheared, config.limits), Error);
+}
+
+TEST(ChangeJson, SetsAndEvidenceAreWritten) {
+  ChangeSet c;
+  c.added = {4};
+  c.removed = {2};
+  c.world.push_back({2, 10, 8, 0, 8, 0, 0, true, {}});
+  const auto j = nlohmann::json::parse(c.toJson());
+  EXPECT_EQ(j["added"][0], 4);
+  EXPECT_EQ(j["removed"][0], 2);
+  EXPECT_EQ(j["evidence"]["world"]["2"]["behind"], 8);
+  EXPECT_TRUE(j.contains("params"));
+}
+
+}  // namespace
+}  // namespace facet::change
