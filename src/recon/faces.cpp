@@ -1,0 +1,963 @@
+// From segments to a B-Rep: crack borders traced on the pixel grid, split into runs by the label on
+// the other side, lifted onto the planes (creases onto the intersection line of the two planes,
+// corners onto the meeting point of three), simplified by Douglas–Peucker in metres, checked, built.
+#include <fmt/format.h>
+#include <polyclipping/clipper.hpp>
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <chrono>
+#include <cstdlib>
+#include <cmath>
+#include <regex>
+#include <map>
+#include <set>
+#include <unordered_map>
+
+#include "facet/brep/geometry.hpp"
+#include "facet/core/error.hpp"
+#include "facet/recon/reconstruct.hpp"
+#include "recon/internal.hpp"
+
+namespace facet::recon {
+namespace {
+
+using internal::PlaneFit;
+using internal::Segmentation;
+using Vec3 = Eigen::Vector3d;
+
+// One traced border loop of a segment: vertex k is a pixel corner, edge k runs from vertex k to k+1.
+struct LoopTrace {
+  std::int32_t label = -1;
+  std::vector<std::int64_t> corner;
+  std::vector<Eigen::Vector2d> pos;      // image position of the vertex (nudged at saddle corners)
+  std::vector<char> saddle;
+  std::vector<std::int32_t> other;       // label across edge k (-1: nothing)
+  std::vector<std::int64_t> own_px, other_px;  // pixels on both sides of edge k (-1 outside)
+  double area = 0.0;                     // signed, image coordinates: > 0 outer, < 0 hole
+};
+
+struct Run {
+  int start = 0;  // vertex index in the loop
+  int len = 0;    // edges
+  std::int32_t other = -1;
+  bool closed = false;
+  bool connected = false;
+};
+
+struct RunKey {
+  std::int32_t a, b;
+  std::int64_t c0, c1;
+  bool operator==(const RunKey& o) const { return a == o.a && b == o.b && c0 == o.c0 && c1 == o.c1; }
+};
+struct RunKeyHash {
+  std::size_t operator()(const RunKey& k) const {
+    std::size_t h = std::hash<std::int64_t>()(k.c0 * 1000003 + k.c1);
+    return h ^ (std::hash<std::int32_t>()(k.a * 7919 + k.b) << 1);
+  }
+};
+
+struct Junction {
+  std::int32_t labels[4];
+  int parent[4];
+  int n = 0;
+  int slot(std::int32_t l) const {
+    for (int k = 0; k < n; ++k) {
+      if (labels[k] == l) return k;
+    }
+    return -1;
+  }
+  int find(int k) {
+    while (parent[k] != k) k = parent[k];
+    return k;
+  }
+  void unite(std::int32_t x, std::int32_t y) {
+    const int a = slot(x), b = slot(y);
+    if (a < 0 || b < 0) return;
+    const int ra = find(a), rb = find(b);
+    if (ra != rb) parent[std::max(ra, rb)] = std::min(ra, rb);
+  }
+};
+
+class FaceBuilder {
+ public:
+  FaceBuilder(const OrganizedCloud& cloud, const Segmentation& seg, const PinholeIntrinsics& K,
+              const FaceParams& params, ReconstructResult& result)
+      : cloud_(cloud), seg_(seg), K_(K), p_(params), res_(result), W_(seg.width), H_(seg.height) {}
+
+  std::vector<brep::FaceInput> run(std::vector<std::int32_t>& face_segment);
+
+ private:
+  std::int32_t lab(int u, int v) const {
+    if (u < 0 || v < 0 || u >= W_ || v >= H_) return -1;
+    return seg_.labels[static_cast<std::size_t>(v) * static_cast<std::size_t>(W_) + static_cast<std::size_t>(u)];
+  }
+  std::int64_t pixIndex(int u, int v) const {
+    if (u < 0 || v < 0 || u >= W_ || v >= H_) return -1;
+    return static_cast<std::int64_t>(v) * W_ + u;
+  }
+  std::int64_t cornerIndex(int i, int j) const { return static_cast<std::int64_t>(j) * (W_ + 1) + i; }
+  Eigen::Vector2d cornerPos(std::int64_t c) const {
+    return {static_cast<double>(c % (W_ + 1)) - 0.5, static_cast<double>(c / (W_ + 1)) - 0.5};
+  }
+  Vec3 ray(const Eigen::Vector2d& q) const { return {(q.x() - K_.cx) / K_.fx, (q.y() - K_.cy) / K_.fy, 1.0}; }
+  const PlaneFit& plane(std::int32_t l) const { return seg_.segments[static_cast<std::size_t>(l)].plane; }
+  bool isSaddle(std::int64_t c, std::int32_t A) const;
+  void trace();
+  void splitRuns();
+  std::pair<int, int> testCrease(const LoopTrace& loop, const Run& run) const;
+  bool creased(std::int32_t a, std::int32_t b) const {
+    return crease_pairs_.count({std::min(a, b), std::max(a, b)}) > 0;
+  }
+  // Segments of the 2 × 2 pixels around corner c joined to A by creases (sorted), and whether the
+  // corner is a plain point inside a crease (only the two creased segments around it).
+  std::vector<std::int32_t> groupAt(std::int32_t A, std::int64_t c, bool& interior) const;
+  bool creasedAt(std::int32_t a, std::int32_t b, std::int64_t c) const;
+  Vec3 liftOwn(std::int32_t A, const Eigen::Vector2d& q, std::int64_t fallback_px) const;
+  Vec3 junctionVertex(std::int32_t A, std::int64_t c, const Eigen::Vector2d& q, bool saddle, std::int64_t px);
+  std::vector<Vec3> simplify(const std::vector<Vec3>& pts) const;
+  double tolAt(const Vec3& a, const Vec3& b) const {
+    return p_.simplify_tol_m + p_.simplify_tol_per_m * std::max(a.z(), b.z());
+  }
+
+  const OrganizedCloud& cloud_;
+  const Segmentation& seg_;
+  PinholeIntrinsics K_;
+  const FaceParams& p_;
+  ReconstructResult& res_;
+  int W_, H_;
+  std::vector<LoopTrace> loops_;
+  std::vector<std::vector<Run>> runs_;
+  std::set<std::pair<std::int32_t, std::int32_t>> crease_pairs_;
+  std::unordered_map<std::int64_t, std::pair<bool, Vec3>> group_pos_;  // (corner, group root) → point
+  std::unordered_map<std::int64_t, std::int64_t> corner_of_group_;      // planes of a corner → that corner
+};
+
+bool FaceBuilder::isSaddle(std::int64_t c, std::int32_t A) const {
+  const int i = static_cast<int>(c % (W_ + 1)), j = static_cast<int>(c / (W_ + 1));
+  const std::int32_t a = lab(i - 1, j - 1), b = lab(i, j - 1), cc = lab(i - 1, j), d = lab(i, j);
+  return (a == A && d == A && b != A && cc != A) || (b == A && cc == A && a != A && d != A);
+}
+
+void FaceBuilder::trace() {
+  const std::size_t nc = static_cast<std::size_t>(W_ + 1) * static_cast<std::size_t>(H_ + 1);
+  std::vector<std::uint8_t> mask(nc, 0);
+  for (int v = 0; v < H_; ++v) {
+    for (int u = 0; u < W_; ++u) {
+      const std::int32_t A = lab(u, v);
+      if (A < 0) continue;
+      if (lab(u, v - 1) != A) mask[static_cast<std::size_t>(cornerIndex(u, v))] |= 1;
+      if (lab(u + 1, v) != A) mask[static_cast<std::size_t>(cornerIndex(u + 1, v))] |= 2;
+      if (lab(u, v + 1) != A) mask[static_cast<std::size_t>(cornerIndex(u + 1, v + 1))] |= 4;
+      if (lab(u - 1, v) != A) mask[static_cast<std::size_t>(cornerIndex(u, v + 1))] |= 8;
+    }
+  }
+  // Owner (left-hand, inside) and other pixel of the edge leaving corner (i, j) in direction d.
+  auto owner = [](int i, int j, int d) -> std::pair<int, int> {
+    switch (d) {
+      case 0: return {i, j};
+      case 1: return {i - 1, j};
+      case 2: return {i - 1, j - 1};
+      default: return {i, j - 1};
+    }
+  };
+  auto across = [](int i, int j, int d) -> std::pair<int, int> {
+    switch (d) {
+      case 0: return {i, j - 1};
+      case 1: return {i, j};
+      case 2: return {i - 1, j};
+      default: return {i - 1, j - 1};
+    }
+  };
+  static constexpr int kDi[4] = {1, 0, -1, 0}, kDj[4] = {0, 1, 0, -1};
+  for (std::size_t c0 = 0; c0 < nc; ++c0) {
+    while (mask[c0] != 0) {
+      const int i0 = static_cast<int>(c0 % static_cast<std::size_t>(W_ + 1));
+      const int j0 = static_cast<int>(c0 / static_cast<std::size_t>(W_ + 1));
+      int d0 = 0;
+      while (!((mask[c0] >> d0) & 1)) ++d0;
+      const auto [ou, ov] = owner(i0, j0, d0);
+      const std::int32_t A = lab(ou, ov);
+      if (isSaddle(static_cast<std::int64_t>(c0), A)) break;  // traced through from a plain corner
+      LoopTrace loop;
+      loop.label = A;
+      int i = i0, j = j0, d = d0;
+      bool ok = true;
+      for (;;) {
+        const auto [pu, pv] = owner(i, j, d);
+        const auto [qu, qv] = across(i, j, d);
+        const std::int64_t c = cornerIndex(i, j);
+        Eigen::Vector2d q(i - 0.5, j - 0.5);
+        const bool sad = isSaddle(c, A);
+        if (sad) q += 0.5 * (Eigen::Vector2d(pu, pv) - q);  // a quarter pixel towards the owner pixel
+        loop.corner.push_back(c);
+        loop.pos.push_back(q);
+        loop.saddle.push_back(sad ? 1 : 0);
+        loop.other.push_back(lab(qu, qv));
+        loop.own_px.push_back(pixIndex(pu, pv));
+        loop.other_px.push_back(pixIndex(qu, qv));
+        mask[static_cast<std::size_t>(c)] = static_cast<std::uint8_t>(mask[static_cast<std::size_t>(c)] & ~(1 << d));
+        i += kDi[d];
+        j += kDj[d];
+        if (cornerIndex(i, j) == static_cast<std::int64_t>(c0)) break;
+        const std::size_t cn = static_cast<std::size_t>(cornerIndex(i, j));
+        int next = -1, count = 0;
+        for (int dd = 0; dd < 4; ++dd) {
+          if (!((mask[cn] >> dd) & 1)) continue;
+          const auto [wu, wv] = owner(i, j, dd);
+          if (lab(wu, wv) != A) continue;
+          ++count;
+          if (next < 0 || (wu == pu && wv == pv)) next = dd;  // at a saddle, turn round the same pixel
+        }
+        if (count == 0 || loop.corner.size() > 4 * nc) {
+          ok = false;
+          break;
+        }
+        d = next;
+      }
+      if (!ok || loop.corner.size() < 4) continue;
+      double twice = 0.0;
+      const std::size_t n = loop.corner.size();
+      for (std::size_t k = 0; k < n; ++k) {
+        const Eigen::Vector2d a = cornerPos(loop.corner[k]), b = cornerPos(loop.corner[(k + 1) % n]);
+        twice += a.x() * b.y() - a.y() * b.x();
+      }
+      loop.area = 0.5 * twice;
+      loops_.push_back(std::move(loop));
+    }
+  }
+}
+
+void FaceBuilder::splitRuns() {
+  runs_.resize(loops_.size());
+  for (std::size_t l = 0; l < loops_.size(); ++l) {
+    const LoopTrace& loop = loops_[l];
+    const int n = static_cast<int>(loop.corner.size());
+    std::vector<int> breaks;
+    for (int k = 0; k < n; ++k) {
+      if (loop.other[static_cast<std::size_t>(k)] != loop.other[static_cast<std::size_t>((k + n - 1) % n)]) {
+        breaks.push_back(k);
+      }
+    }
+    auto& runs = runs_[l];
+    if (breaks.empty()) {
+      runs.push_back({0, n, loop.other[0], true, false});
+      continue;
+    }
+    for (std::size_t b = 0; b < breaks.size(); ++b) {
+      const int s = breaks[b], e = breaks[(b + 1) % breaks.size()];
+      runs.push_back({s, (e - s + n) % n == 0 ? n : (e - s + n) % n, loop.other[static_cast<std::size_t>(s)], false,
+                      false});
+    }
+  }
+  // Creases: a pair of segments is creased when one of their borders runs along the planes'
+  // intersection line; each corner is checked again (creasedAt), since the same pair may also meet
+  // at an occlusion border.
+  for (std::size_t l = 0; l < loops_.size(); ++l) {
+    const LoopTrace& loop = loops_[l];
+    for (const Run& r : runs_[l]) {
+      if (r.closed || r.other < 0 || loop.label > r.other) continue;
+      const auto [passed, tested] = testCrease(loop, r);
+      if (tested >= 4 && passed >= p_.crease_fraction_min * tested) crease_pairs_.insert({loop.label, r.other});
+    }
+  }
+}
+
+// Closest point on the line p0 + s e to the ray t r (t > 0); false when parallel or behind.
+bool lineNearRay(const Vec3& p0, const Vec3& e, const Vec3& r, Vec3& x, double& dist) {
+  const double a = e.dot(e), b = e.dot(r), c = r.dot(r), d = e.dot(p0), f = r.dot(p0);
+  const double den = a * c - b * b;
+  if (den <= 1e-12 * a * c) return false;
+  const double s = (b * f - c * d) / den, t = (a * f - b * d) / den;
+  if (!(t > 0)) return false;
+  x = p0 + s * e;
+  dist = (x - t * r).norm();
+  return true;
+}
+
+bool planeLine(const PlaneFit& A, const PlaneFit& B, Vec3& p0, Vec3& e) {
+  e = A.normal.cross(B.normal);
+  const double e2 = e.squaredNorm();
+  if (e2 < 1e-8) return false;
+  p0 = (A.offset_m * B.normal - B.offset_m * A.normal).cross(e) / e2;
+  return true;
+}
+
+std::pair<int, int> FaceBuilder::testCrease(const LoopTrace& loop, const Run& run) const {
+  const PlaneFit& A = plane(loop.label);
+  const PlaneFit& B = plane(run.other);
+  if (std::abs(A.normal.dot(B.normal)) > std::cos(p_.crease_angle_min_rad)) return {0, 0};
+  Vec3 p0, e;
+  if (!planeLine(A, B, p0, e)) return {0, 0};
+  const int n = static_cast<int>(loop.corner.size());
+  const int samples = std::min(run.len, 48);
+  int tested = 0, passed = 0;
+  for (int s = 0; s < samples; ++s) {
+    const int k = (run.start + (s * run.len) / samples) % n;
+    const std::int64_t pa = loop.own_px[static_cast<std::size_t>(k)], pb = loop.other_px[static_cast<std::size_t>(k)];
+    if (pa < 0 || pb < 0) continue;
+    const Eigen::Vector3f& qa = cloud_.points[static_cast<std::size_t>(pa)];
+    const Eigen::Vector3f& qb = cloud_.points[static_cast<std::size_t>(pb)];
+    if (!OrganizedCloud::valid(qa) || !OrganizedCloud::valid(qb)) continue;
+    ++tested;
+    const Eigen::Vector2d mid =
+        0.5 * (cornerPos(loop.corner[static_cast<std::size_t>(k)]) + cornerPos(loop.corner[static_cast<std::size_t>((k + 1) % n)]));
+    Vec3 x;
+    double dist = 0.0;
+    if (!lineNearRay(p0, e, ray(mid), x, dist)) continue;
+    const double tol = p_.crease_gap_m + p_.crease_gap_per_m2 * x.z() * x.z();
+    if (dist <= tol && std::abs(x.z() - qa.z()) <= tol && std::abs(x.z() - qb.z()) <= tol) ++passed;
+  }
+  return {passed, tested};
+}
+
+Vec3 FaceBuilder::liftOwn(std::int32_t A, const Eigen::Vector2d& q, std::int64_t fallback_px) const {
+  const PlaneFit& f = plane(A);
+  const Vec3 r = ray(q);
+  const double den = f.normal.dot(r);
+  if (std::abs(den) > 0.03 * r.norm()) {
+    const double t = f.offset_m / den;
+    if (t > 0) return t * r;
+  }
+  // Grazing view: project the measured point instead of intersecting the ray far away.
+  if (fallback_px >= 0) {
+    const Eigen::Vector3f& m = cloud_.points[static_cast<std::size_t>(fallback_px)];
+    if (OrganizedCloud::valid(m)) {
+      const Vec3 x = m.cast<double>();
+      return x - (f.normal.dot(x) - f.offset_m) * f.normal;
+    }
+  }
+  return f.centroid - (f.normal.dot(f.centroid) - f.offset_m) * f.normal + 1e-3 * r.normalized();
+}
+
+std::vector<std::int32_t> FaceBuilder::groupAt(std::int32_t A, std::int64_t c, bool& interior) const {
+  const int i = static_cast<int>(c % (W_ + 1)), j = static_cast<int>(c / (W_ + 1));
+  const std::int32_t around[4] = {lab(i - 1, j - 1), lab(i, j - 1), lab(i - 1, j), lab(i, j)};
+  std::vector<std::int32_t> group{A};
+  for (std::size_t k = 0; k < group.size(); ++k) {
+    for (const std::int32_t x : around) {
+      if (x >= 0 && std::find(group.begin(), group.end(), x) == group.end() && creasedAt(group[k], x, c)) {
+        group.push_back(x);
+      }
+    }
+  }
+  std::sort(group.begin(), group.end());
+  interior = group.size() == 2;
+  for (const std::int32_t x : around) interior = interior && (x == group[0] || x == group[1]);
+  return group;
+}
+
+// The intersection line of a and b passes the corner's ray near the depths measured around it.
+bool FaceBuilder::creasedAt(std::int32_t a, std::int32_t b, std::int64_t c) const {
+  if (!creased(a, b)) return false;
+  Vec3 p0, e, x;
+  double dist = 0.0;
+  if (!planeLine(plane(a), plane(b), p0, e) || !lineNearRay(p0, e, ray(cornerPos(c)), x, dist)) return false;
+  const double tol = p_.crease_gap_m + p_.crease_gap_per_m2 * x.z() * x.z();
+  if (dist > tol) return false;
+  const int i = static_cast<int>(c % (W_ + 1)), j = static_cast<int>(c / (W_ + 1));
+  int measured = 0;
+  for (int dj = -1; dj <= 0; ++dj) {
+    for (int di = -1; di <= 0; ++di) {
+      const std::int32_t l = lab(i + di, j + dj);
+      if (l != a && l != b) continue;
+      const Eigen::Vector3f& q = cloud_.points[static_cast<std::size_t>(pixIndex(i + di, j + dj))];
+      if (!OrganizedCloud::valid(q)) continue;
+      ++measured;
+      if (std::abs(q.z() - x.z()) > tol) return false;
+    }
+  }
+  return measured > 0;
+}
+
+Vec3 FaceBuilder::junctionVertex(std::int32_t A, std::int64_t c, const Eigen::Vector2d& q, bool saddle,
+                                 std::int64_t px) {
+  if (saddle) return liftOwn(A, q, px);
+  bool interior = false;
+  const std::vector<std::int32_t> group = groupAt(A, c, interior);
+  if (group.size() < 2) return liftOwn(A, q, px);
+  const std::int64_t key = c * 65536 + group.front();
+  auto it = group_pos_.find(key);
+  if (it == group_pos_.end()) {
+    const Vec3 r = ray(cornerPos(c));
+    Vec3 x = Vec3::Zero();
+    bool ok = false;
+    if (group.size() == 2) {
+      Vec3 p0, e;
+      double dist = 0.0;
+      ok = planeLine(plane(group[0]), plane(group[1]), p0, e) && lineNearRay(p0, e, r, x, dist) &&
+           dist <= p_.corner_dist_max_m;
+    } else {
+      Eigen::Matrix3d NtN = Eigen::Matrix3d::Zero();
+      Vec3 Ntd = Vec3::Zero();
+      for (std::int32_t g : group) {
+        NtN += plane(g).normal * plane(g).normal.transpose();
+        Ntd += plane(g).normal * plane(g).offset_m;
+      }
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(NtN);
+      // Planes meet in one point: a second corner of the same planes would make a loop touch itself.
+      std::int64_t triple = 0;
+      for (std::int32_t g : group) triple = triple * 65536 + g;
+      const bool first_use = corner_of_group_.emplace(triple, c).first->second == c;
+      if (first_use && es.eigenvalues()[0] > 0.02) {
+        x = NtN.ldlt().solve(Ntd);
+        const double t = x.dot(r) / r.dot(r);
+        ok = t > 0 && (x - t * r).norm() <= p_.corner_dist_max_m;
+        for (std::int32_t g : group) ok = ok && std::abs(plane(g).normal.dot(x) - plane(g).offset_m) <= 2e-4;
+      }
+    }
+    if (!ok) ++res_.corner_fallbacks;
+    if (!ok && std::getenv("FACET_RECON_DEBUG")) {
+      fmt::print(stderr, "corner fallback at ({}, {}): group of {}:", c % (W_ + 1), c / (W_ + 1), group.size());
+      for (auto g : group) fmt::print(stderr, " {}", g);
+      fmt::print(stderr, "\n");
+    }
+    it = group_pos_.emplace(key, std::make_pair(ok, x)).first;
+  }
+  return it->second.first ? it->second.second : liftOwn(A, q, px);
+}
+
+std::vector<Vec3> FaceBuilder::simplify(const std::vector<Vec3>& pts) const {
+  // Douglas–Peucker on an open polyline; both ends kept.
+  const std::size_t n = pts.size();
+  if (n <= 2) return pts;
+  std::vector<char> keep(n, 0);
+  keep.front() = keep.back() = 1;
+  std::vector<std::pair<std::size_t, std::size_t>> stack{{0, n - 1}};
+  while (!stack.empty()) {
+    const auto [a, b] = stack.back();
+    stack.pop_back();
+    if (b <= a + 1) continue;
+    const Vec3 ab = pts[b] - pts[a];
+    const double len2 = ab.squaredNorm();
+    double worst = -1.0;
+    std::size_t wi = a;
+    for (std::size_t k = a + 1; k < b; ++k) {
+      const Vec3 ak = pts[k] - pts[a];
+      const double d = len2 > 0 ? (ak - (ak.dot(ab) / len2) * ab).norm() : ak.norm();
+      if (d > worst) {
+        worst = d;
+        wi = k;
+      }
+    }
+    if (worst > tolAt(pts[a], pts[b])) {
+      keep[wi] = 1;
+      stack.emplace_back(a, wi);
+      stack.emplace_back(wi, b);
+    }
+  }
+  std::vector<Vec3> out;
+  for (std::size_t k = 0; k < n; ++k) {
+    if (keep[k]) out.push_back(pts[k]);
+  }
+  return out;
+}
+
+// Removes repeated points and spikes (a → b → a) that simplification can leave.
+void cleanRing(std::vector<Vec3>& ring, double tol) {
+  bool changed = true;
+  while (changed && ring.size() >= 3) {
+    changed = false;
+    std::vector<Vec3> out;
+    for (const Vec3& p : ring) {
+      if (out.empty() || (p - out.back()).norm() > tol) out.push_back(p);
+    }
+    while (out.size() > 1 && (out.front() - out.back()).norm() <= tol) out.pop_back();
+    for (std::size_t k = 0; out.size() >= 3 && k < out.size(); ++k) {
+      const std::size_t n = out.size();
+      if ((out[(k + n - 1) % n] - out[(k + 1) % n]).norm() <= tol) {
+        out.erase(out.begin() + static_cast<std::ptrdiff_t>(k));
+        changed = true;
+        break;
+      }
+    }
+    if (out.size() != ring.size()) changed = true;
+    ring = std::move(out);
+  }
+}
+
+bool onBorder(const brep::Ring2& ring, const Eigen::Vector2d& q) {
+  for (std::size_t k = 0; k < ring.size(); ++k) {
+    const Eigen::Vector2d& a = ring[k];
+    const Eigen::Vector2d& b = ring[(k + 1) % ring.size()];
+    const Eigen::Vector2d ab = b - a;
+    const double t = std::clamp((q - a).dot(ab) / std::max(ab.squaredNorm(), 1e-30), 0.0, 1.0);
+    if ((a + t * ab - q).norm() <= 1e-9) return true;
+  }
+  return false;
+}
+
+// Outer and holes simple, holes inside the outer, holes' interiors apart (they may touch).
+// A vertex closer than tol to an edge it does not bound: the builder's T-junction split would make
+// the loop touch itself there.
+bool nearlyTouches(const brep::Ring2& ring, double tol) {
+  const std::size_t n = ring.size();
+  for (std::size_t k = 0; k < n; ++k) {
+    const Eigen::Vector2d& a = ring[k];
+    const Eigen::Vector2d& b = ring[(k + 1) % n];
+    const Eigen::Vector2d ab = b - a;
+    const double len2 = std::max(ab.squaredNorm(), 1e-30);
+    for (std::size_t m = 0; m < n; ++m) {
+      if (m == k || m == (k + 1) % n) continue;
+      const Eigen::Vector2d& q = ring[m];
+      const double t = std::clamp((q - a).dot(ab) / len2, 0.0, 1.0);
+      if ((a + t * ab - q).squaredNorm() <= tol * tol) return true;
+    }
+  }
+  return false;
+}
+
+// Removes vertices that nearly touch an edge they do not bound (tips of slivers); false if the ring
+// got too small.
+bool removeNearTouches(brep::Ring2& ring, double tol) {
+  for (int iter = 0; iter < 64 && ring.size() >= 3; ++iter) {
+    const std::size_t n = ring.size();
+    std::size_t bad = n;
+    for (std::size_t k = 0; k < n && bad == n; ++k) {
+      const Eigen::Vector2d& a = ring[k];
+      const Eigen::Vector2d& b = ring[(k + 1) % n];
+      const Eigen::Vector2d ab = b - a;
+      const double len2 = std::max(ab.squaredNorm(), 1e-30);
+      for (std::size_t m = 0; m < n; ++m) {
+        if (m == k || m == (k + 1) % n) continue;
+        const double t = std::clamp((ring[m] - a).dot(ab) / len2, 0.0, 1.0);
+        if ((a + t * ab - ring[m]).squaredNorm() <= tol * tol) {
+          bad = m;
+          break;
+        }
+      }
+    }
+    if (bad == n) return true;
+    ring.erase(ring.begin() + static_cast<std::ptrdiff_t>(bad));
+  }
+  return ring.size() >= 3 && !nearlyTouches(ring, tol);
+}
+
+bool validPolygon(const brep::Polygon2& poly, double touch_tol) {
+  if (poly.outer.size() < 3 || brep::selfIntersects(poly.outer) || nearlyTouches(poly.outer, touch_tol)) return false;
+  for (std::size_t h = 0; h < poly.holes.size(); ++h) {
+    const brep::Ring2& r = poly.holes[h];
+    if (r.size() < 3 || brep::selfIntersects(r) || nearlyTouches(r, touch_tol)) return false;
+    for (const auto& q : r) {
+      if (!brep::contains(poly.outer, q)) return false;
+    }
+    for (std::size_t g = 0; g < h; ++g) {
+      for (const auto& q : r) {
+        if (brep::contains(poly.holes[g], q) && !onBorder(poly.holes[g], q)) return false;
+      }
+      for (const auto& q : poly.holes[g]) {
+        if (brep::contains(r, q) && !onBorder(r, q)) return false;
+      }
+    }
+  }
+  return true;
+}
+
+// Even-odd region of all rings, as strictly simple polygons with holes (Clipper, 1 nm grid).
+std::vector<brep::Polygon2> repairPolygon(const brep::Polygon2& poly) {
+  constexpr double kScale = 1e9;  // 1 nm: repaired vertices stay far inside snap_tol_m of their neighbours
+  auto toPath = [&](const brep::Ring2& ring) {
+    ClipperLib::Path path;
+    for (const auto& q : ring) {
+      path.emplace_back(static_cast<ClipperLib::cInt>(std::llround(q.x() * kScale)),
+                        static_cast<ClipperLib::cInt>(std::llround(q.y() * kScale)));
+    }
+    return path;
+  };
+  auto toRing = [&](const ClipperLib::Path& path) {
+    brep::Ring2 ring;
+    for (const auto& p : path) ring.emplace_back(static_cast<double>(p.X) / kScale, static_cast<double>(p.Y) / kScale);
+    return ring;
+  };
+  ClipperLib::Clipper clipper;
+  clipper.StrictlySimple(true);
+  clipper.PreserveCollinear(false);
+  clipper.AddPath(toPath(poly.outer), ClipperLib::ptSubject, true);
+  for (const auto& h : poly.holes) clipper.AddPath(toPath(h), ClipperLib::ptSubject, true);
+  ClipperLib::PolyTree tree;
+  clipper.Execute(ClipperLib::ctUnion, tree, ClipperLib::pftEvenOdd, ClipperLib::pftEvenOdd);
+  std::vector<brep::Polygon2> out;
+  std::vector<const ClipperLib::PolyNode*> stack(tree.Childs.begin(), tree.Childs.end());
+  while (!stack.empty()) {
+    const ClipperLib::PolyNode* node = stack.back();
+    stack.pop_back();
+    if (node->IsHole()) continue;
+    brep::Polygon2 piece;
+    piece.outer = toRing(node->Contour);
+    for (const ClipperLib::PolyNode* hole : node->Childs) {
+      piece.holes.push_back(toRing(hole->Contour));
+      for (const ClipperLib::PolyNode* island : hole->Childs) stack.push_back(island);
+    }
+    out.push_back(std::move(piece));
+  }
+  return out;
+}
+
+std::vector<brep::FaceInput> FaceBuilder::run(std::vector<std::int32_t>& face_segment) {
+  trace();
+  splitRuns();
+  // Loops of each segment: outer loops (positive area) and holes.
+  const std::size_t ns = seg_.segments.size();
+  std::vector<std::vector<std::size_t>> outers(ns), holes(ns);
+  for (std::size_t l = 0; l < loops_.size(); ++l) {
+    (loops_[l].area > 0 ? outers : holes)[static_cast<std::size_t>(loops_[l].label)].push_back(l);
+  }
+  // A loop becomes: shared vertices where creased segments meet (kept at crease ends and corners,
+  // skipped inside a crease, so the crease is one straight edge on the planes' intersection line), and
+  // between them the border lifted onto the own plane and simplified.
+  auto liftLoop = [&](std::size_t l) {
+    const LoopTrace& loop = loops_[l];
+    const std::int32_t A = loop.label;
+    const std::size_t n = loop.corner.size();
+    std::vector<char> fixed(n, 0), skip(n, 0);
+    bool any_fixed = false;
+    for (std::size_t k = 0; k < n; ++k) {
+      if (loop.saddle[k]) continue;
+      bool interior = false;
+      if (groupAt(A, loop.corner[k], interior).size() >= 2) {
+        (interior ? skip : fixed)[k] = 1;
+        any_fixed = any_fixed || !interior;
+      }
+    }
+    std::vector<Vec3> ring;
+    if (!any_fixed) {
+      std::vector<Vec3> pts;
+      for (std::size_t k = 0; k < n; ++k) {
+        if (!skip[k]) pts.push_back(liftOwn(A, loop.pos[k], loop.own_px[k]));
+      }
+      if (pts.size() < 3) return ring;
+      std::size_t far = 0;
+      for (std::size_t k = 0; k < pts.size(); ++k) {
+        if ((pts[k] - pts[0]).squaredNorm() > (pts[far] - pts[0]).squaredNorm()) far = k;
+      }
+      std::vector<Vec3> first(pts.begin(), pts.begin() + static_cast<std::ptrdiff_t>(far) + 1);
+      std::vector<Vec3> second(pts.begin() + static_cast<std::ptrdiff_t>(far), pts.end());
+      second.push_back(pts[0]);
+      first = simplify(first);
+      second = simplify(second);
+      ring.insert(ring.end(), first.begin(), first.end() - 1);
+      ring.insert(ring.end(), second.begin(), second.end() - 1);
+      return ring;
+    }
+    std::size_t start = 0;
+    while (!fixed[start]) ++start;
+    std::vector<Vec3> stretch;
+    for (std::size_t m = 0; m <= n; ++m) {
+      const std::size_t k = (start + m) % n;
+      if (skip[k]) continue;
+      if (fixed[k]) {
+        const Vec3 v = junctionVertex(A, loop.corner[k], loop.pos[k], false, loop.own_px[k]);
+        if (!stretch.empty()) {
+          stretch.push_back(v);
+          stretch = simplify(stretch);
+          ring.insert(ring.end(), stretch.begin(), stretch.end() - 1);
+        }
+        stretch.assign(1, v);
+        continue;
+      }
+      stretch.push_back(liftOwn(A, loop.pos[k], loop.own_px[k]));
+    }
+    return ring;
+  };
+
+  std::vector<brep::FaceInput> faces;
+  for (std::size_t s = 0; s < ns; ++s) {
+    const PlaneFit& f = seg_.segments[s].plane;
+    if (!f.ok || outers[s].empty()) {
+      ++res_.dropped_invalid;
+      continue;
+    }
+    const brep::Plane pl{f.normal, f.offset_m};
+    // Holes belong to the outer loop that contains them in the image (usually there is one outer).
+    std::vector<std::vector<std::size_t>> holes_of(outers[s].size());
+    for (std::size_t h : holes[s]) {
+      std::size_t best = 0;
+      if (outers[s].size() > 1) {
+        const Eigen::Vector2d q = loops_[h].pos[0];
+        for (std::size_t o = 0; o < outers[s].size(); ++o) {
+          if (brep::contains(loops_[outers[s][o]].pos, q)) best = o;
+        }
+      }
+      holes_of[best].push_back(h);
+    }
+    for (std::size_t o = 0; o < outers[s].size(); ++o) {
+      std::vector<Vec3> outer = liftLoop(outers[s][o]);
+      cleanRing(outer, 2.0 * p_.snap_tol_m);
+      if (outer.size() < 3) {
+        ++res_.dropped_invalid;
+        continue;
+      }
+      const brep::PlaneFrame frame = brep::PlaneFrame::of(pl, outer.front());
+      brep::Polygon2 poly;
+      for (const Vec3& x : outer) poly.outer.push_back(frame.toPlane(x));
+      if (std::abs(brep::signedArea(poly.outer)) < p_.min_area_m2) {
+        ++res_.dropped_small;
+        continue;
+      }
+      std::vector<std::vector<Vec3>> holes3;
+      for (std::size_t h : holes_of[o]) {
+        std::vector<Vec3> ring = liftLoop(h);
+        cleanRing(ring, 2.0 * p_.snap_tol_m);
+        brep::Ring2 r2;
+        for (const Vec3& x : ring) r2.push_back(frame.toPlane(x));
+        // Speckle holes (a few missing pixels) are not worth a loop.
+        if (r2.size() < 3 || std::abs(brep::signedArea(r2)) < p_.min_hole_area_m2) continue;
+        poly.holes.push_back(std::move(r2));
+        holes3.push_back(std::move(ring));
+      }
+      const std::uint64_t support = seg_.segments[s].pixels;
+      if (validPolygon(poly, 4.0 * p_.snap_tol_m)) {
+        if (brep::area(poly) < p_.min_area_m2) {
+          ++res_.dropped_small;
+          continue;
+        }
+        brep::FaceInput in;
+        in.plane = pl;
+        in.outer = std::move(outer);
+        in.holes = std::move(holes3);
+        in.support = support;
+        faces.push_back(std::move(in));
+        face_segment.push_back(static_cast<std::int32_t>(s));
+        continue;
+      }
+      if (std::getenv("FACET_RECON_DEBUG")) fmt::print(stderr, "segment {} ({} px) repaired\n", s, support);
+      // Simplification made the border cross itself: let Clipper split it into simple pieces
+      // (vertices move by < 1 nm, well inside the builder's snap tolerance).
+      ++res_.repaired_faces;
+      bool any = false;
+      // Only the largest piece: pieces of one segment touch each other, and touching faces of one
+      // plane make the builder's T-junction split fold a loop back onto itself.
+      std::vector<brep::Polygon2> pieces = repairPolygon(poly);
+      std::sort(pieces.begin(), pieces.end(),
+                [](const brep::Polygon2& a, const brep::Polygon2& b) { return brep::area(a) > brep::area(b); });
+      if (pieces.size() > 1) pieces.resize(1);
+      for (brep::Polygon2& piece : pieces) {
+        removeNearTouches(piece.outer, 4.0 * p_.snap_tol_m);
+        for (auto& hole : piece.holes) removeNearTouches(hole, 4.0 * p_.snap_tol_m);
+        if (brep::area(piece) < p_.min_area_m2) continue;
+        if (!validPolygon(piece, 4.0 * p_.snap_tol_m) && !brep::selfIntersects(piece.outer) && !nearlyTouches(piece.outer, 4.0 * p_.snap_tol_m)) {
+          // Keep the face, give up the holes that still do not fit.
+          brep::Polygon2 kept{piece.outer, {}};
+          for (auto& hole : piece.holes) {
+            kept.holes.push_back(hole);
+            if (!validPolygon(kept, 4.0 * p_.snap_tol_m)) kept.holes.pop_back();
+          }
+          piece = std::move(kept);
+        }
+        if (!validPolygon(piece, 4.0 * p_.snap_tol_m)) {
+          if (std::getenv("FACET_RECON_DEBUG")) {
+            int bad_holes = 0;
+            for (const auto& h : piece.holes) bad_holes += brep::selfIntersects(h) ? 1 : 0;
+            fmt::print(stderr, "  piece {:.4f} m2 invalid: outer {} vertices self-intersects {}, {} of {} holes self-intersect\n",
+                       brep::area(piece), piece.outer.size(), brep::selfIntersects(piece.outer), bad_holes, piece.holes.size());
+          }
+          continue;
+        }
+        brep::FaceInput in;
+        in.plane = pl;
+        for (const auto& q : piece.outer) in.outer.push_back(frame.toWorld(q));
+        for (const auto& hole : piece.holes) {
+          in.holes.emplace_back();
+          for (const auto& q : hole) in.holes.back().push_back(frame.toWorld(q));
+        }
+        in.support = support;
+        faces.push_back(std::move(in));
+        face_segment.push_back(static_cast<std::int32_t>(s));
+        any = true;
+      }
+      if (!any) {
+        if (std::getenv("FACET_RECON_DEBUG")) fmt::print(stderr, "segment {} ({} px): repair gave no valid piece\n", s, seg_.segments[s].pixels);
+        ++res_.dropped_invalid;
+      }
+    }
+  }
+  return faces;
+}
+
+// Builds the B-Rep; a face that the builder or validate() refuses is dropped and counted, so one bad
+// face never costs the whole view.
+brep::BRep buildRobust(std::vector<brep::FaceInput>& faces, std::vector<std::int32_t>& face_segment,
+                       const brep::BuildParams& bp, bool validate, int& dropped, int& repaired) {
+  static const std::regex kFaceId(R"(face (\d+))");
+  static const std::regex kHole(R"(face (\d+)[^:]*: hole (\d+))");
+  const bool debug = std::getenv("FACET_RECON_DEBUG") != nullptr;
+  auto dropIds = [&](const std::vector<brep::FaceId>& ids) {
+    std::size_t w = 0;
+    for (std::size_t k = 0; k < faces.size(); ++k) {
+      if (std::find(ids.begin(), ids.end(), *faces[k].id) != ids.end()) {
+        ++dropped;
+        continue;
+      }
+      if (w != k) {
+        faces[w] = std::move(faces[k]);
+        face_segment[w] = face_segment[k];
+      }
+      ++w;
+    }
+    faces.resize(w);
+    face_segment.resize(w);
+  };
+  // A bad hole costs the hole, not the face; anything else costs the face.
+  auto handle = [&](const std::vector<std::string>& messages) {
+    std::vector<brep::FaceId> bad;
+    std::vector<std::pair<brep::FaceId, std::size_t>> holes;
+    for (const std::string& what : messages) {
+      std::smatch m;
+      if (std::regex_search(what, m, kHole)) {
+        holes.emplace_back(static_cast<brep::FaceId>(std::stoul(m[1].str())), std::stoul(m[2].str()));
+      } else if (std::regex_search(what, m, kFaceId)) {
+        bad.push_back(static_cast<brep::FaceId>(std::stoul(m[1].str())));
+      } else {
+        return false;
+      }
+    }
+    std::sort(holes.begin(), holes.end());
+    holes.erase(std::unique(holes.begin(), holes.end()), holes.end());
+    for (auto it = holes.rbegin(); it != holes.rend(); ++it) {
+      for (auto& f : faces) {
+        if (*f.id == it->first && it->second < f.holes.size()) {
+          f.holes.erase(f.holes.begin() + static_cast<std::ptrdiff_t>(it->second));
+          ++repaired;
+        }
+      }
+    }
+    dropIds(bad);
+    return true;
+  };
+  for (int attempt = 0; attempt < 64; ++attempt) {
+    brep::BRep b;
+    try {
+      b = brep::BRep::build(faces, bp);
+    } catch (const Error& e) {
+      if (debug) fmt::print(stderr, "build: {}\n", e.what());
+      if (!handle({e.what()})) throw;
+      continue;
+    }
+    if (!validate) return b;
+    std::vector<std::string> messages;
+    for (const brep::Violation& v : b.validate()) {
+      if (debug) fmt::print(stderr, "validate: {}\n", v.message);
+      if (debug && v.kind == brep::Violation::Kind::kSelfIntersection) {
+        const brep::FacePolygon fp = brep::facePolygon(b, b.findFace(v.face));
+        const brep::Ring2& r = fp.polygon.outer;
+        const std::size_t n = r.size();
+        const auto& in = faces[static_cast<std::size_t>(b.findFace(v.face))];
+        fmt::print(stderr, "   built outer {} vertices, input {}\n", n, in.outer.size());
+        for (std::size_t i = 0; i < n; ++i) {
+          brep::Ring2 tri{r[i], r[(i + 1) % n], r[(i + 2) % n]};
+          for (std::size_t j = i + 2; j < n; ++j) {
+            if ((j + 1) % n == i) continue;
+            brep::Ring2 quad{r[i], r[(i + 1) % n], r[j], r[(j + 1) % n]};
+            // crude: print pairs whose segments are within 1e-6
+            const Eigen::Vector2d a = r[i], bb = r[(i + 1) % n], c = r[j], d = r[(j + 1) % n];
+            auto segd = [](const Eigen::Vector2d& p, const Eigen::Vector2d& x, const Eigen::Vector2d& y) {
+              const Eigen::Vector2d xy = y - x;
+              const double t = std::clamp((p - x).dot(xy) / std::max(1e-30, xy.squaredNorm()), 0.0, 1.0);
+              return (x + t * xy - p).norm();
+            };
+            const double dist = std::min({segd(a, c, d), segd(bb, c, d), segd(c, a, bb), segd(d, a, bb)});
+            if (dist < 1e-5) fmt::print(stderr, "   segments {} and {} come within {:.3g} m (len {:.3g}, {:.3g})\n", i, j, dist, (bb - a).norm(), (d - c).norm());
+          }
+        }
+      }
+      messages.push_back(v.message);
+    }
+    if (messages.empty()) return b;
+    if (!handle(messages)) throw Error(fmt::format("reconstruction: invalid B-Rep: {}", messages.front()));
+  }
+  throw Error("reconstruction: could not build a valid B-Rep after dropping faces 64 times");
+}
+
+}  // namespace
+
+ReconstructResult reconstruct(const OrganizedCloud& cloud_cam, const ReconstructParams& params,
+                              const std::optional<TableConfig>& table, const std::optional<Eigen::Isometry3d>& T_world_cam) {
+  using Clock = std::chrono::steady_clock;
+  checkCloud(cloud_cam, params.limits);
+  if (params.segmentation.min_segment_px < 1 || !(params.faces.snap_tol_m > 0)) {
+    throw Error("reconstruct: min_segment_px must be ≥ 1 and snap_tol_m > 0");
+  }
+  const PinholeIntrinsics K = cloud_cam.intrinsics ? *cloud_cam.intrinsics : estimateIntrinsics(cloud_cam);
+  ReconstructResult res;
+  res.width = cloud_cam.width;
+  res.height = cloud_cam.height;
+  const auto t0 = Clock::now();
+  const internal::Segmentation seg = internal::segmentPlanes(cloud_cam, params.segmentation);
+  const auto t1 = Clock::now();
+  res.dropped_small = seg.dropped_small;
+  std::vector<std::int32_t> face_segment;
+  FaceBuilder builder(cloud_cam, seg, K, params.faces, res);
+  std::vector<brep::FaceInput> faces = builder.run(face_segment);
+  for (std::size_t k = 0; k < faces.size(); ++k) faces[k].id = static_cast<brep::FaceId>(k);
+
+  if (table) {
+    // The table in the camera frame, and its extent in its own plane frame.
+    const Eigen::Isometry3d T_cam_world = T_world_cam ? T_world_cam->inverse() : Eigen::Isometry3d::Identity();
+    const Vec3 n_cam = (T_cam_world.linear() * table->plane_world.normal).normalized();
+    const double d_cam = table->plane_world.offset_m + n_cam.dot(T_cam_world.translation());
+    brep::Polygon2 extent;
+    const Vec3 anchor = table->extent_world.empty() ? Vec3(d_cam * n_cam) : Vec3(T_cam_world * table->extent_world.front());
+    const brep::PlaneFrame frame = brep::PlaneFrame::of({n_cam, d_cam}, anchor);
+    for (const Vec3& x : table->extent_world) extent.outer.push_back(frame.toPlane(T_cam_world * x));
+    for (auto& f : faces) {
+      const double cosang = f.plane->normal.dot(n_cam);
+      if (cosang < std::cos(table->normal_tol_rad) || std::abs(f.plane->offset_m - d_cam) > table->offset_tol_m) {
+        continue;
+      }
+      const internal::Segment& s = seg.segments[static_cast<std::size_t>(face_segment[*f.id])];
+      f.working_surface = extent.outer.size() < 3 || brep::contains(extent, frame.toPlane(s.plane.centroid));
+    }
+  }
+
+  brep::BuildParams bp;
+  bp.snap_tol_m = params.faces.snap_tol_m;
+  res.brep = buildRobust(faces, face_segment, bp, params.validate, res.dropped_invalid, res.repaired_faces);
+  res.labels.assign(seg.labels.size(), brep::kNoFace);
+  std::vector<brep::FaceId> seg_face(seg.segments.size(), brep::kNoFace);
+  for (std::size_t k = 0; k < faces.size(); ++k) {
+    auto& slot = seg_face[static_cast<std::size_t>(face_segment[k])];
+    if (slot == brep::kNoFace) slot = *faces[k].id;
+  }
+  for (std::size_t i = 0; i < seg.labels.size(); ++i) {
+    if (seg.labels[i] >= 0) res.labels[i] = seg_face[static_cast<std::size_t>(seg.labels[i])];
+  }
+  for (std::size_t f = 0; f < res.brep.faces().size(); ++f) {
+    const brep::Face& face = res.brep.faces()[f];
+    const auto k = static_cast<std::size_t>(std::find_if(faces.begin(), faces.end(), [&](const brep::FaceInput& in) {
+                                              return *in.id == face.id;
+                                            }) - faces.begin());
+    const internal::Segment& s = seg.segments[static_cast<std::size_t>(face_segment[k])];
+    FaceStats st;
+    st.id = face.id;
+    st.pixel_count = s.pixels;
+    st.rms_m = s.plane.rms_m;
+    st.mean_depth_m = s.plane.centroid.z();
+    st.neighbours = res.brep.adjacency()[f].size();
+    st.working_surface = face.working_surface;
+    res.stats.push_back(st);
+  }
+  if (T_world_cam) res.brep = res.brep.transformed(*T_world_cam);
+  const auto t2 = Clock::now();
+  res.segment_ms = std::chrono::duration<double, std::milli>(t1 - t0).count();
+  res.faces_ms = std::chrono::duration<double, std::milli>(t2 - t1).count();
+  return res;
+}
+
+std::string describe(const ReconstructParams& p) {
+  const SegmentationParams& s = p.segmentation;
+  const FaceParams& f = p.faces;
+  return fmt::format(
+      "segmentation: cell_size_px={} cell_valid_fraction={} sigma(z)={}+{}*z^2 m cell_rms_max_sigma={} "
+      "grow_angle_max_rad={} grow_dist_max_sigma={} min_region_cells={} merge_angle_max_rad={} "
+      "merge_rms_max_sigma={} pixel_dist_max_sigma={} min_segment_px={}\n"
+      "faces: simplify_tol={}+{}*z m crease_angle_min_rad={} crease_gap={}+{}*z^2 m crease_fraction_min={} "
+      "corner_dist_max_m={} min_area_m2={} min_hole_area_m2={} snap_tol_m={}\n"
+      "limits: depth ({}, {}] m, validate={}\n",
+      s.cell_size_px, s.cell_valid_fraction, s.sigma_min_m, s.sigma_k_per_m, s.cell_rms_max_sigma, s.grow_angle_max_rad,
+      s.grow_dist_max_sigma, s.min_region_cells, s.merge_angle_max_rad, s.merge_rms_max_sigma, s.pixel_dist_max_sigma,
+      s.min_segment_px, f.simplify_tol_m, f.simplify_tol_per_m, f.crease_angle_min_rad, f.crease_gap_m,
+      f.crease_gap_per_m2, f.crease_fraction_min, f.corner_dist_max_m, f.min_area_m2, f.min_hole_area_m2, f.snap_tol_m,
+      p.limits.depth_min_m, p.limits.depth_max_m, p.validate);
+}
+
+}  // namespace facet::recon

@@ -1,0 +1,338 @@
+// Planar segmentation on the image grid: cell-wise plane fits, region growing over cells, merging of
+// regions by their joint fit, per-pixel refinement at region borders, connected components.
+// Written here rather than taken from PCL because it is measured to be far faster than
+// IntegralImageNormalEstimation + OrganizedMultiPlaneSegmentation (bench/bench_recon, docs/reconstruction.md).
+#include <fmt/format.h>
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+#include "facet/core/error.hpp"
+#include "recon/internal.hpp"
+
+namespace facet::recon::internal {
+
+PlaneFit fitPlane(const PlaneSums& sums) {
+  PlaneFit fit;
+  if (sums.n < 3 || !(sums.w > 0)) return fit;
+  const Eigen::Vector3d mu = sums.sw / sums.w;
+  const Eigen::Matrix3d cov = sums.ssw / sums.w - mu * mu.transpose();
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
+  es.computeDirect(cov);
+  Eigen::Vector3d n = es.eigenvectors().col(0).normalized();
+  if (!n.allFinite()) return fit;
+  if (n.dot(mu) > 0) n = -n;  // towards the camera at the origin
+  fit.normal = n;
+  fit.centroid = sums.s / sums.n;
+  fit.offset_m = n.dot(mu);
+  fit.normalised_mse = std::max(0.0, es.eigenvalues()[0]) * sums.w / sums.n;
+  // Plain mean squared distance to this plane from the unweighted sums.
+  const double d = fit.offset_m;
+  const double mse = (n.dot(sums.ss * n) - 2.0 * d * n.dot(sums.s) + sums.n * d * d) / sums.n;
+  fit.rms_m = std::sqrt(std::max(0.0, mse));
+  fit.ok = true;
+  return fit;
+}
+
+namespace {
+
+struct UnionFind {
+  std::vector<std::int32_t> parent;
+  std::int32_t make() {
+    parent.push_back(static_cast<std::int32_t>(parent.size()));
+    return parent.back();
+  }
+  std::int32_t find(std::int32_t x) {
+    while (parent[static_cast<std::size_t>(x)] != x) {
+      parent[static_cast<std::size_t>(x)] = parent[static_cast<std::size_t>(parent[static_cast<std::size_t>(x)])];
+      x = parent[static_cast<std::size_t>(x)];
+    }
+    return x;
+  }
+  void unite(std::int32_t a, std::int32_t b) {
+    a = find(a);
+    b = find(b);
+    if (a != b) parent[static_cast<std::size_t>(std::max(a, b))] = std::min(a, b);
+  }
+};
+
+struct Cell {
+  PlaneSums sums;
+  PlaneFit fit;
+  int capacity = 0;  // pixels in the cell
+  bool planar = false;
+  double sigma = 0.0;
+  std::int32_t region = -1;
+};
+
+}  // namespace
+
+Segmentation segmentPlanes(const OrganizedCloud& cloud, const SegmentationParams& p) {
+  if (p.cell_size_px < 2) throw Error(fmt::format("segmentation: cell_size_px must be at least 2, got {}", p.cell_size_px));
+  const int W = cloud.width, H = cloud.height, C = p.cell_size_px;
+  const int ncx = (W + C - 1) / C, ncy = (H + C - 1) / C;
+  std::vector<Cell> cells(static_cast<std::size_t>(ncx) * static_cast<std::size_t>(ncy));
+  auto cellAt = [&](int cx, int cy) -> Cell& {
+    return cells[static_cast<std::size_t>(cy) * static_cast<std::size_t>(ncx) + static_cast<std::size_t>(cx)];
+  };
+  auto pix = [&](int u, int v) { return static_cast<std::size_t>(v) * static_cast<std::size_t>(W) + static_cast<std::size_t>(u); };
+
+  // 1. Plain sums per cell (double: plane fits from raw moments lose digits in float).
+  for (int cy = 0; cy < ncy; ++cy) {
+    for (int cx = 0; cx < ncx; ++cx) {
+      Cell& cell = cellAt(cx, cy);
+      const int u1 = std::min(W, (cx + 1) * C), v1 = std::min(H, (cy + 1) * C);
+      cell.capacity = (u1 - cx * C) * (v1 - cy * C);
+      double n = 0, sx = 0, sy = 0, sz = 0, sxx = 0, sxy = 0, sxz = 0, syy = 0, syz = 0, szz = 0;
+      for (int v = cy * C; v < v1; ++v) {
+        const Eigen::Vector3f* row = &cloud.points[pix(0, v)];
+        for (int u = cx * C; u < u1; ++u) {
+          const Eigen::Vector3f& q = row[u];
+          if (!(q.z() == q.z())) continue;  // NaN
+          const double x = q.x(), y = q.y(), z = q.z();
+          n += 1;
+          sx += x; sy += y; sz += z;
+          sxx += x * x; sxy += x * y; sxz += x * z; syy += y * y; syz += y * z; szz += z * z;
+        }
+      }
+      PlaneSums& s = cell.sums;
+      s.n = n;
+      s.s = {sx, sy, sz};
+      s.ss << sxx, sxy, sxz, sxy, syy, syz, sxz, syz, szz;
+      if (n < p.cell_valid_fraction * cell.capacity || n < 4) continue;
+      cell.sigma = sigmaAt(p, sz / n);
+      const double w = 1.0 / (cell.sigma * cell.sigma);
+      s.w = w * n;
+      s.sw = w * s.s;
+      s.ssw = w * s.ss;
+      cell.fit = fitPlane(s);
+      cell.planar = cell.fit.ok && cell.fit.rms_m <= p.cell_rms_max_sigma * cell.sigma;
+    }
+  }
+
+  // 2. Region growing over planar cells, best-fitting seeds first.
+  std::vector<std::int32_t> order;
+  for (std::size_t i = 0; i < cells.size(); ++i) {
+    if (cells[i].planar) order.push_back(static_cast<std::int32_t>(i));
+  }
+  std::sort(order.begin(), order.end(), [&](std::int32_t a, std::int32_t b) {
+    return cells[static_cast<std::size_t>(a)].fit.rms_m / cells[static_cast<std::size_t>(a)].sigma <
+           cells[static_cast<std::size_t>(b)].fit.rms_m / cells[static_cast<std::size_t>(b)].sigma;
+  });
+  const double cos_grow = std::cos(p.grow_angle_max_rad);
+  std::vector<PlaneSums> region_sums;
+  std::vector<int> region_cells;
+  std::vector<std::int32_t> queue;
+  for (std::int32_t seed : order) {
+    if (cells[static_cast<std::size_t>(seed)].region >= 0) continue;
+    const auto r = static_cast<std::int32_t>(region_sums.size());
+    PlaneSums sums = cells[static_cast<std::size_t>(seed)].sums;
+    PlaneFit fit = cells[static_cast<std::size_t>(seed)].fit;
+    cells[static_cast<std::size_t>(seed)].region = r;
+    int count = 1, next_refit = 2;
+    queue.assign(1, seed);
+    for (std::size_t qi = 0; qi < queue.size(); ++qi) {
+      const int ci = queue[qi];
+      const int cx = ci % ncx, cy = ci / ncx;
+      const int nbx[4] = {cx - 1, cx + 1, cx, cx}, nby[4] = {cy, cy, cy - 1, cy + 1};
+      for (int k = 0; k < 4; ++k) {
+        if (nbx[k] < 0 || nby[k] < 0 || nbx[k] >= ncx || nby[k] >= ncy) continue;
+        Cell& nb = cellAt(nbx[k], nby[k]);
+        if (!nb.planar || nb.region >= 0) continue;
+        if (nb.fit.normal.dot(fit.normal) < cos_grow) continue;
+        if (std::abs(fit.normal.dot(nb.fit.centroid) - fit.offset_m) > p.grow_dist_max_sigma * nb.sigma) continue;
+        nb.region = r;
+        sums.add(nb.sums);
+        queue.push_back(nby[k] * ncx + nbx[k]);
+        if (++count >= next_refit) {
+          fit = fitPlane(sums);
+          next_refit = count + std::max(2, count / 4);
+        }
+      }
+    }
+    region_sums.push_back(sums);
+    region_cells.push_back(count);
+  }
+
+  // 3. Merge adjacent regions whose joint plane still fits (PEAC's criterion, by normalised MSE).
+  const auto nr = static_cast<std::int32_t>(region_sums.size());
+  UnionFind uf;
+  for (std::int32_t r = 0; r < nr; ++r) uf.make();
+  std::vector<PlaneFit> rfit(static_cast<std::size_t>(nr));
+  for (std::int32_t r = 0; r < nr; ++r) rfit[static_cast<std::size_t>(r)] = fitPlane(region_sums[static_cast<std::size_t>(r)]);
+  const double cos_merge = std::cos(p.merge_angle_max_rad);
+  const double mse_max = p.merge_rms_max_sigma * p.merge_rms_max_sigma;
+  for (int round = 0; round < 8; ++round) {
+    std::vector<std::pair<std::int32_t, std::int32_t>> pairs;
+    for (int cy = 0; cy < ncy; ++cy) {
+      for (int cx = 0; cx < ncx; ++cx) {
+        const Cell& a = cellAt(cx, cy);
+        if (a.region < 0) continue;
+        const std::int32_t ra = uf.find(a.region);
+        for (int k = 0; k < 2; ++k) {
+          const int bx = cx + (k == 0), by = cy + (k == 1);
+          if (bx >= ncx || by >= ncy) continue;
+          const Cell& b = cellAt(bx, by);
+          if (b.region < 0) continue;
+          const std::int32_t rb = uf.find(b.region);
+          if (ra != rb) pairs.emplace_back(std::min(ra, rb), std::max(ra, rb));
+        }
+      }
+    }
+    std::sort(pairs.begin(), pairs.end());
+    pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
+    struct Candidate {
+      double mse;
+      std::int32_t a, b;
+    };
+    std::vector<Candidate> cand;
+    for (const auto& [a, b] : pairs) {
+      const PlaneFit& fa = rfit[static_cast<std::size_t>(a)];
+      const PlaneFit& fb = rfit[static_cast<std::size_t>(b)];
+      if (!fa.ok || !fb.ok || fa.normal.dot(fb.normal) < cos_merge) continue;
+      PlaneSums joint = region_sums[static_cast<std::size_t>(a)];
+      joint.add(region_sums[static_cast<std::size_t>(b)]);
+      const PlaneFit fj = fitPlane(joint);
+      if (fj.ok && fj.normalised_mse <= mse_max) cand.push_back({fj.normalised_mse, a, b});
+    }
+    if (cand.empty()) break;
+    std::sort(cand.begin(), cand.end(), [](const Candidate& x, const Candidate& y) { return x.mse < y.mse; });
+    std::vector<char> touched(static_cast<std::size_t>(nr), 0);
+    for (const Candidate& c : cand) {
+      if (touched[static_cast<std::size_t>(c.a)] || touched[static_cast<std::size_t>(c.b)]) continue;
+      touched[static_cast<std::size_t>(c.a)] = touched[static_cast<std::size_t>(c.b)] = 1;
+      uf.unite(c.a, c.b);
+      const std::int32_t root = uf.find(c.a), other = root == c.a ? c.b : c.a;
+      region_sums[static_cast<std::size_t>(root)].add(region_sums[static_cast<std::size_t>(other)]);
+      region_cells[static_cast<std::size_t>(root)] += region_cells[static_cast<std::size_t>(other)];
+      rfit[static_cast<std::size_t>(root)] = fitPlane(region_sums[static_cast<std::size_t>(root)]);
+    }
+  }
+  // Final region per cell; regions of too few cells give no plane to refine into.
+  for (Cell& c : cells) {
+    if (c.region < 0) continue;
+    const std::int32_t r = uf.find(c.region);
+    c.region = region_cells[static_cast<std::size_t>(r)] >= p.min_region_cells ? r : -1;
+  }
+
+  // 4. Per-pixel labels: interior cells keep their region; border cells choose among the regions
+  //    of their 3 × 3 cell neighbourhood the nearest plane, in units of σ(z).
+  Segmentation seg;
+  seg.width = W;
+  seg.height = H;
+  seg.labels.assign(cloud.points.size(), -1);
+  const double kmax = p.pixel_dist_max_sigma;
+  for (int cy = 0; cy < ncy; ++cy) {
+    for (int cx = 0; cx < ncx; ++cx) {
+      const Cell& cell = cellAt(cx, cy);
+      std::int32_t cand[9];
+      int nc = 0;
+      bool interior = cell.region >= 0;
+      for (int dy = -1; dy <= 1; ++dy) {
+        for (int dx = -1; dx <= 1; ++dx) {
+          const int bx = cx + dx, by = cy + dy;
+          if (bx < 0 || by < 0 || bx >= ncx || by >= ncy) continue;
+          const std::int32_t r = cellAt(bx, by).region;
+          if (r != cell.region) interior = false;
+          if (r >= 0 && std::find(cand, cand + nc, r) == cand + nc) cand[nc++] = r;
+        }
+      }
+      if (nc == 0) continue;
+      const int u1 = std::min(W, (cx + 1) * C), v1 = std::min(H, (cy + 1) * C);
+      for (int v = cy * C; v < v1; ++v) {
+        for (int u = cx * C; u < u1; ++u) {
+          const std::size_t i = pix(u, v);
+          const Eigen::Vector3f& q = cloud.points[i];
+          if (!(q.z() == q.z())) continue;
+          const Eigen::Vector3d x = q.cast<double>();
+          const double lim = kmax * sigmaAt(p, x.z());
+          if (interior) {
+            const PlaneFit& f = rfit[static_cast<std::size_t>(cell.region)];
+            if (std::abs(f.normal.dot(x) - f.offset_m) <= lim) seg.labels[i] = cell.region;
+            continue;
+          }
+          double best = lim;
+          for (int k = 0; k < nc; ++k) {
+            const PlaneFit& f = rfit[static_cast<std::size_t>(cand[k])];
+            const double d = std::abs(f.normal.dot(x) - f.offset_m);
+            if (d <= best) {
+              best = d;
+              seg.labels[i] = cand[k];
+            }
+          }
+        }
+      }
+    }
+  }
+
+  // 5. 4-connected components of equal labels become segments; small ones are dropped.
+  std::vector<std::int32_t> comp(seg.labels.size(), -1);
+  UnionFind cc;
+  for (int v = 0; v < H; ++v) {
+    for (int u = 0; u < W; ++u) {
+      const std::size_t i = pix(u, v);
+      const std::int32_t l = seg.labels[i];
+      if (l < 0) continue;
+      const bool left = u > 0 && seg.labels[i - 1] == l;
+      const bool up = v > 0 && seg.labels[i - static_cast<std::size_t>(W)] == l;
+      if (left && up) {
+        comp[i] = comp[i - 1];
+        cc.unite(comp[i - 1], comp[i - static_cast<std::size_t>(W)]);
+      } else if (left) {
+        comp[i] = comp[i - 1];
+      } else if (up) {
+        comp[i] = comp[i - static_cast<std::size_t>(W)];
+      } else {
+        comp[i] = cc.make();
+      }
+    }
+  }
+  std::vector<std::uint64_t> size(cc.parent.size(), 0);
+  for (std::size_t i = 0; i < comp.size(); ++i) {
+    if (comp[i] >= 0) {
+      comp[i] = cc.find(comp[i]);
+      ++size[static_cast<std::size_t>(comp[i])];
+    }
+  }
+  std::vector<std::int32_t> roots;
+  for (std::size_t r = 0; r < size.size(); ++r) {
+    if (size[r] == 0) continue;
+    if (size[r] >= static_cast<std::uint64_t>(p.min_segment_px)) {
+      roots.push_back(static_cast<std::int32_t>(r));
+    } else if (size[r] >= 16) {
+      ++seg.dropped_small;  // specks of a few pixels are noise, not dropped segments
+    }
+  }
+  std::sort(roots.begin(), roots.end(), [&](std::int32_t a, std::int32_t b) {
+    return size[static_cast<std::size_t>(a)] > size[static_cast<std::size_t>(b)] ||
+           (size[static_cast<std::size_t>(a)] == size[static_cast<std::size_t>(b)] && a < b);
+  });
+  std::vector<std::int32_t> index(size.size(), -1);
+  for (std::size_t k = 0; k < roots.size(); ++k) index[static_cast<std::size_t>(roots[k])] = static_cast<std::int32_t>(k);
+  std::vector<PlaneSums> sums(roots.size());
+  for (std::size_t i = 0; i < comp.size(); ++i) {
+    const std::int32_t s = comp[i] >= 0 ? index[static_cast<std::size_t>(comp[i])] : -1;
+    seg.labels[i] = s;
+    if (s < 0) continue;
+    const Eigen::Vector3d x = cloud.points[i].cast<double>();
+    const double sg = sigmaAt(p, x.z());
+    const double w = 1.0 / (sg * sg);
+    PlaneSums& ps = sums[static_cast<std::size_t>(s)];
+    ps.n += 1;
+    ps.s += x;
+    ps.ss.noalias() += x * x.transpose();
+    ps.w += w;
+    ps.sw += w * x;
+    ps.ssw.noalias() += (w * x) * x.transpose();
+  }
+  seg.segments.resize(roots.size());
+  for (std::size_t k = 0; k < roots.size(); ++k) {
+    seg.segments[k].plane = fitPlane(sums[k]);
+    seg.segments[k].pixels = size[static_cast<std::size_t>(roots[k])];
+  }
+  return seg;
+}
+
+}  // namespace facet::recon::internal

@@ -1,0 +1,492 @@
+// Reconstruction: synthetic polyhedra on a table (known truth), the real sensor clouds in
+// ../shared/data/real/, depth images, averaging, and every bad input the issue lists.
+#include <gtest/gtest.h>
+
+#include <fmt/format.h>
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cstdlib>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <numbers>
+#include <set>
+
+#include <unistd.h>
+
+#include "facet/brep/geometry.hpp"
+#include "facet/brep/shapes.hpp"
+#include "facet/core/error.hpp"
+#include "facet/recon/cloud.hpp"
+#include "facet/recon/io.hpp"
+#include "facet/recon/reconstruct.hpp"
+#include "facet/recon/synthetic.hpp"
+
+using namespace facet;
+using namespace facet::recon;
+
+namespace {
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+template <typename F>
+std::string errorOf(F&& f) {
+  try {
+    f();
+  } catch (const facet::Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+std::filesystem::path tmpDir() {
+  auto dir = std::filesystem::temp_directory_path() / fmt::format("facet_test_recon_{}", ::getpid());
+  std::filesystem::create_directories(dir);
+  return dir;
+}
+
+Eigen::Isometry3d lookAt(const Eigen::Vector3d& eye, const Eigen::Vector3d& target) {
+  const Eigen::Vector3d z = (target - eye).normalized();
+  const Eigen::Vector3d x = z.cross(Eigen::Vector3d::UnitZ()).normalized();
+  const Eigen::Vector3d y = z.cross(x);
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear().col(0) = x;
+  T.linear().col(1) = y;
+  T.linear().col(2) = z;
+  T.translation() = eye;
+  return T;
+}
+
+double angleBetween(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  return std::acos(std::clamp(a.normalized().dot(b.normalized()), -1.0, 1.0));
+}
+
+TableConfig tableConfig(double sx, double sy) {
+  TableConfig t;
+  t.plane_world = {Eigen::Vector3d::UnitZ(), 0.0};
+  t.extent_world = {{-sx / 2, -sy / 2, 0}, {sx / 2, -sy / 2, 0}, {sx / 2, sy / 2, 0}, {-sx / 2, sy / 2, 0}};
+  return t;
+}
+
+struct SyntheticView {
+  brep::BRep scene;
+  Eigen::Isometry3d T_world_cam;
+  OrganizedCloud cloud;
+  std::vector<brep::FaceId> truth;  // face seen per pixel
+};
+
+SyntheticView tableView(std::uint32_t seed, const Eigen::Vector3d& eye) {
+  SyntheticView v;
+  v.scene = brep::BRep::build(brep::shapes::tableScene(1.2, 0.8, brep::shapes::sampleObjects()));
+  v.T_world_cam = lookAt(eye, {0.0, 0.0, 0.0});
+  SyntheticNoise noise;
+  noise.seed = seed;
+  v.cloud = renderCloud(v.scene, nominalIntrinsics752(), v.T_world_cam, noise, &v.truth);
+  return v;
+}
+
+// Ground-truth face → (reconstructed face with most shared pixels, shared pixels, truth pixels).
+struct Match {
+  brep::FaceId recon = brep::kNoFace;
+  std::size_t shared = 0;
+  std::size_t truth_px = 0;
+};
+std::map<brep::FaceId, Match> matchByPixels(const std::vector<brep::FaceId>& truth, const std::vector<brep::FaceId>& labels) {
+  std::map<std::pair<brep::FaceId, brep::FaceId>, std::size_t> pairs;
+  std::map<brep::FaceId, Match> out;
+  for (std::size_t i = 0; i < truth.size(); ++i) {
+    if (truth[i] == brep::kNoFace) continue;
+    ++out[truth[i]].truth_px;
+    if (labels[i] != brep::kNoFace) ++pairs[{truth[i], labels[i]}];
+  }
+  for (const auto& [key, n] : pairs) {
+    Match& m = out[key.first];
+    if (n > m.shared) {
+      m.shared = n;
+      m.recon = key.second;
+    }
+  }
+  return out;
+}
+
+// With FACET_RECON_PNG=DIR set, the tests leave pictures of their segments there.
+void debugPng(const OrganizedCloud& cloud, const ReconstructResult& r, const std::string& name) {
+  if (const char* dir = std::getenv("FACET_RECON_PNG")) saveSegmentsPng(cloud, r, std::filesystem::path(dir) / (name + ".png"));
+}
+
+void expectValid(const brep::BRep& b) {
+  const auto violations = b.validate();
+  EXPECT_TRUE(violations.empty()) << (violations.empty() ? "" : violations.front().message);
+}
+
+}  // namespace
+
+TEST(ReconSynthetic, TableSceneFacesPlanesAndNeighbours) {
+  const SyntheticView view = tableView(7, {0.15, -0.75, 0.85});
+  ReconstructParams params;
+  params.segmentation.sigma_k_per_m = 0.0015;
+  const ReconstructResult r = reconstruct(view.cloud, params, tableConfig(1.2, 0.8), view.T_world_cam);
+  debugPng(view.cloud, r, "synthetic_table");
+  if (std::getenv("FACET_RECON_DEBUG")) {
+    for (const auto& st : r.stats) fmt::print("face {} {} px, {} neighbours, area {:.4f}, loop {} he\n", st.id, st.pixel_count, st.neighbours, r.brep.face(st.id).area_m2, r.brep.loops()[static_cast<std::size_t>(r.brep.face(st.id).outer)].size);
+  }
+  expectValid(r.brep);
+  fmt::print("synthetic 752x480: {} faces, {:.2f} ms segmentation + {:.2f} ms faces, dropped {} small / {} invalid\n",
+             r.brep.faces().size(), r.segment_ms, r.faces_ms, r.dropped_small, r.dropped_invalid);
+
+  const auto matches = matchByPixels(view.truth, r.labels);
+  const double min_px = 3.0 * params.segmentation.min_segment_px;
+  int expected = 0, found = 0;
+  std::map<brep::FaceId, brep::FaceId> truth_to_recon;
+  for (const auto& [gt, m] : matches) {
+    if (static_cast<double>(m.truth_px) < min_px) continue;
+    ++expected;
+    if (m.recon == brep::kNoFace) {
+      ADD_FAILURE() << "truth face " << gt << " (" << m.truth_px << " px) not reconstructed";
+      continue;
+    }
+    const brep::Face& g = view.scene.face(gt);
+    const brep::Face& f = r.brep.face(m.recon);
+    const double angle = angleBetween(g.plane.normal, f.plane.normal);
+    const double offset = std::abs(g.plane.signedDistance(f.centroid));
+    EXPECT_LE(angle, 1.0 * kDeg) << "truth face " << gt;
+    EXPECT_LE(offset, 0.002) << "truth face " << gt;
+    if (angle <= 1.0 * kDeg && offset <= 0.002 && m.shared >= m.truth_px / 2) {
+      ++found;
+      truth_to_recon[gt] = m.recon;
+    }
+  }
+  ASSERT_GT(expected, 8);
+  EXPECT_GE(found, 0.95 * expected) << found << " of " << expected << " faces";
+
+  // Box walls neighbour each other and the table, as in the truth.
+  int pairs = 0, neighbours = 0;
+  for (const auto& [a, ra] : truth_to_recon) {
+    for (const auto& [b, rb] : truth_to_recon) {
+      if (a >= b || !view.scene.neighbor(a, b)) continue;
+      ++pairs;
+      if (r.brep.neighbor(ra, rb)) {
+        ++neighbours;
+      } else {
+        fmt::print("  truth neighbours {} and {} (recon {} and {}) are not neighbours\n", a, b, ra, rb);
+      }
+    }
+  }
+  ASSERT_GT(pairs, 8);
+  EXPECT_GE(neighbours, 0.9 * pairs) << neighbours << " of " << pairs << " neighbour pairs";
+
+  // The table is the working surface; normals face the camera.
+  const brep::FaceId table_gt = view.scene.faces().front().id;
+  ASSERT_TRUE(truth_to_recon.count(table_gt));
+  EXPECT_TRUE(r.brep.face(truth_to_recon[table_gt]).working_surface);
+  int working = 0;
+  for (const auto& f : r.brep.faces()) {
+    working += f.working_surface ? 1 : 0;
+    EXPECT_GT(f.plane.normal.dot(view.T_world_cam.translation() - f.centroid), 0.0) << "face " << f.id;
+  }
+  EXPECT_GE(working, 1);
+  EXPECT_EQ(r.stats.size(), r.brep.faces().size());
+}
+
+TEST(ReconSynthetic, CameraFrameWithoutPoseAndIntrinsicsEstimated) {
+  const SyntheticView view = tableView(3, {-0.2, -0.8, 0.7});
+  OrganizedCloud cloud = view.cloud;
+  cloud.intrinsics.reset();
+  const PinholeIntrinsics K = estimateIntrinsics(cloud);
+  const PinholeIntrinsics K0 = nominalIntrinsics752();
+  EXPECT_NEAR(K.fx, K0.fx, 0.5);
+  EXPECT_NEAR(K.cy, K0.cy, 0.5);
+  const ReconstructResult r = reconstruct(cloud);
+  expectValid(r.brep);
+  EXPECT_GT(r.brep.faces().size(), 8u);
+  // Camera frame: every normal points back to the origin.
+  for (const auto& f : r.brep.faces()) EXPECT_LT(f.plane.normal.dot(f.centroid), 0.0);
+}
+
+TEST(ReconSynthetic, AveragingCutsNoise) {
+  std::vector<OrganizedCloud> clouds;
+  SyntheticView first;
+  for (std::uint32_t s = 0; s < 4; ++s) {
+    SyntheticView v = tableView(100 + s, {0.0, -0.9, 0.9});
+    clouds.push_back(v.cloud);
+    if (s == 0) first = std::move(v);
+  }
+  const OrganizedCloud avg = averageClouds(clouds);
+  const ReconstructResult one = reconstruct(clouds[0], {}, std::nullopt, first.T_world_cam);
+  const ReconstructResult four = reconstruct(avg, {}, std::nullopt, first.T_world_cam);
+  ASSERT_FALSE(one.stats.empty());
+  ASSERT_FALSE(four.stats.empty());
+  // The largest face (the table) fits better after averaging.
+  EXPECT_LT(four.stats.front().rms_m, 0.8 * one.stats.front().rms_m);
+  std::vector<OrganizedCloud> bad{clouds[0], OrganizedCloud{}};
+  EXPECT_NE(errorOf([&] { averageClouds(bad); }).find("cloud 1"), std::string::npos);
+  EXPECT_NE(errorOf([&] { averageClouds({}); }).find("no clouds"), std::string::npos);
+}
+
+TEST(ReconIo, DepthPngRoundTripGivesTheSameReconstruction) {
+  const SyntheticView view = tableView(5, {0.1, -0.8, 0.8});
+  const PinholeIntrinsics K = nominalIntrinsics752();
+  DepthImage16 img;
+  img.width = K.width;
+  img.height = K.height;
+  for (const auto& p : view.cloud.points) {
+    img.data.push_back(OrganizedCloud::valid(p) ? static_cast<std::uint16_t>(std::lround(p.z() / 0.0001)) : 0);
+  }
+  const auto dir = tmpDir();
+  saveDepthPng(img, dir / "depth.png");
+  const DepthImage16 back = loadDepthPng(dir / "depth.png");
+  ASSERT_EQ(back.data, img.data);
+  {
+    std::ofstream k(dir / "K.txt");
+    k << fmt::format("{} 0 {}\n0 {} {}\n0 0 1\n", K.fx, K.cx, K.fy, K.cy);
+  }
+  const PinholeIntrinsics K2 = loadIntrinsics(dir / "K.txt");
+  EXPECT_DOUBLE_EQ(K2.fx, K.fx);
+  const OrganizedCloud cloud = cloudFromDepth(back.data, back.width, back.height, K2, 0.0001);
+  const ReconstructResult a = reconstruct(cloud);
+  const ReconstructResult b = reconstruct(view.cloud);
+  expectValid(a.brep);
+  EXPECT_NEAR(static_cast<double>(a.brep.faces().size()), static_cast<double>(b.brep.faces().size()), 3.0);
+
+  // PCD round trip.
+  savePcd(view.cloud, dir / "view.pcd");
+  const OrganizedCloud pcd = loadPcd(dir / "view.pcd");
+  ASSERT_EQ(pcd.width, view.cloud.width);
+  ASSERT_EQ(pcd.points.size(), view.cloud.points.size());
+  EXPECT_EQ(checkCloud(pcd), checkCloud(view.cloud));
+
+  // Pose and table files.
+  {
+    std::ofstream t(dir / "T.txt");
+    t << "1 0 0 0.1\n0 1 0 0.2\n0 0 1 0.3\n0 0 0 1\n";
+    std::ofstream j(dir / "table.json");
+    j << R"({"plane": {"normal": [0, 0, 1], "offset_m": 0.0}, "extent": [[-0.6,-0.4,0],[0.6,-0.4,0],[0.6,0.4,0],[-0.6,0.4,0]]})";
+  }
+  EXPECT_NEAR(loadPoseTxt(dir / "T.txt").translation().y(), 0.2, 1e-12);
+  EXPECT_EQ(loadTableConfig(dir / "table.json").extent_world.size(), 4u);
+  EXPECT_EQ(loadTableConfig(std::filesystem::path(FACET_SOURCE_DIR) / "calib/table.json").extent_world.size(), 4u);
+  std::filesystem::remove_all(dir);
+}
+
+TEST(ReconBadInput, CloudsAndDepthImages) {
+  EXPECT_NE(errorOf([] { reconstruct(OrganizedCloud{}); }).find("empty"), std::string::npos);
+  OrganizedCloud nan;
+  nan.width = 64;
+  nan.height = 48;
+  nan.points.assign(64 * 48, Eigen::Vector3f::Constant(std::numeric_limits<float>::quiet_NaN()));
+  EXPECT_NE(errorOf([&] { reconstruct(nan); }).find("all"), std::string::npos);
+  OrganizedCloud flat = nan;
+  flat.width = 64 * 48;
+  flat.height = 1;
+  EXPECT_NE(errorOf([&] { reconstruct(flat); }).find("unorganized"), std::string::npos);
+  OrganizedCloud mismatch = nan;
+  mismatch.points.pop_back();
+  EXPECT_NE(errorOf([&] { reconstruct(mismatch); }).find("mismatch"), std::string::npos);
+  OrganizedCloud behind = nan;
+  behind.points[5] = {0.f, 0.f, -1.f};
+  EXPECT_NE(errorOf([&] { reconstruct(behind); }).find("absurd"), std::string::npos);
+
+  const PinholeIntrinsics K{500, 500, 31.5, 23.5, 64, 48};
+  std::vector<float> depth(64 * 48, 1.0f);
+  EXPECT_NE(errorOf([&] { cloudFromDepth(depth, 64, 47, K); }).find("intrinsics are for"), std::string::npos);
+  EXPECT_NE(errorOf([&] { cloudFromDepth(std::vector<float>(10, 1.0f), 64, 48, K); }).find("needs"), std::string::npos);
+  depth[100] = -0.5f;
+  EXPECT_NE(errorOf([&] { cloudFromDepth(depth, 64, 48, K); }).find("absurd depth"), std::string::npos);
+  std::vector<std::uint16_t> d16(64 * 48, 60000);
+  EXPECT_NE(errorOf([&] { cloudFromDepth(d16, 64, 48, K, 0.001); }).find("absurd depth"), std::string::npos);
+  EXPECT_NE(errorOf([&] { cloudFromDepth(d16, 64, 48, K, -1.0); }).find("depth_scale_m"), std::string::npos);
+  EXPECT_NE(errorOf([&] { cloudFromDepth(std::vector<std::uint16_t>(64 * 48, 0), 64, 48, K, 0.001); }).find("no pixel"),
+            std::string::npos);
+  PinholeIntrinsics badK = K;
+  badK.fx = 0;
+  EXPECT_NE(errorOf([&] { cloudFromDepth(d16, 64, 48, badK, 0.0001); }).find("fx"), std::string::npos);
+}
+
+TEST(ReconBadInput, Files) {
+  const auto dir = tmpDir();
+  EXPECT_NE(errorOf([&] { loadPcd(dir / "missing.pcd"); }).find("cannot open"), std::string::npos);
+  {
+    std::ofstream f(dir / "text.pcd");
+    f << "hello, I am not a point cloud\n";
+  }
+  EXPECT_NE(errorOf([&] { loadPcd(dir / "text.pcd"); }).find("not a PCD"), std::string::npos);
+  // A binary and a compressed PCD cut in half.
+  const SyntheticView view = tableView(9, {0.0, -0.8, 0.8});
+  savePcd(view.cloud, dir / "full.pcd");
+  auto truncate = [&](const std::filesystem::path& from, const std::filesystem::path& to) {
+    std::ifstream in(from, std::ios::binary);
+    std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    std::ofstream out(to, std::ios::binary);
+    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size() / 2));
+  };
+  truncate(dir / "full.pcd", dir / "half.pcd");
+  EXPECT_NE(errorOf([&] { loadPcd(dir / "half.pcd"); }).find("truncated"), std::string::npos);
+  const auto real = std::filesystem::path(FACET_SHARED_DATA_DIR) / "real" / "table_mug_stereo.pcd";
+  if (std::filesystem::exists(real)) {
+    truncate(real, dir / "half_compressed.pcd");
+    EXPECT_NE(errorOf([&] { loadPcd(dir / "half_compressed.pcd"); }).find("truncated"), std::string::npos);
+  }
+  {
+    std::ofstream f(dir / "noxyz.pcd");
+    f << "VERSION 0.7\nFIELDS a b c\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 2\nHEIGHT 1\nPOINTS 2\nDATA ascii\n1 2 3\n4 5 6\n";
+  }
+  EXPECT_NE(errorOf([&] { loadPcd(dir / "noxyz.pcd"); }).find("no field 'x'"), std::string::npos);
+  {
+    std::ofstream f(dir / "fake.png");
+    f << "not a png at all";
+  }
+  EXPECT_NE(errorOf([&] { loadDepthPng(dir / "fake.png"); }).find("not a PNG"), std::string::npos);
+  truncate(dir / "full.pcd", dir / "x.bin");
+  {
+    std::ofstream f(dir / "K_bad.txt");
+    f << "1 2 3\n";
+    std::ofstream t(dir / "T_bad.txt");
+    t << "1 0 0 0\n0 2 0 0\n0 0 1 0\n0 0 0 1\n";
+  }
+  EXPECT_NE(errorOf([&] { loadIntrinsics(dir / "K_bad.txt"); }).find("9 numbers"), std::string::npos);
+  EXPECT_NE(errorOf([&] { loadPoseTxt(dir / "T_bad.txt"); }).find("not a rigid"), std::string::npos);
+  std::filesystem::remove_all(dir);
+}
+
+// ---- Real sensor clouds ------------------------------------------------------------------------
+
+namespace {
+
+std::filesystem::path realDir() { return std::filesystem::path(FACET_SHARED_DATA_DIR) / "real"; }
+
+#define SKIP_WITHOUT_REAL_DATA()                                                                       \
+  if (!std::filesystem::exists(realDir() / "laptop_box_floor_0.pcd")) {                               \
+    GTEST_SKIP() << "real clouds not found in " << realDir().string() << " (../shared/data/real/)";  \
+  }
+
+// Projective point-to-plane ICP: moves `moving` onto `fixed` (both organized, same camera).
+Eigen::Isometry3d alignProjective(const OrganizedCloud& fixed, const OrganizedCloud& moving) {
+  const PinholeIntrinsics K = estimateIntrinsics(fixed);
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  for (int iter = 0; iter < 20; ++iter) {
+    const double max_dist = iter < 5 ? 0.05 : 0.02;
+    Eigen::Matrix<double, 6, 6> A = Eigen::Matrix<double, 6, 6>::Zero();
+    Eigen::Matrix<double, 6, 1> b = Eigen::Matrix<double, 6, 1>::Zero();
+    for (int v = 2; v < moving.height - 2; v += 3) {
+      for (int u = 2; u < moving.width - 2; u += 3) {
+        const Eigen::Vector3f& m = moving.at(u, v);
+        if (!OrganizedCloud::valid(m)) continue;
+        const Eigen::Vector3d p = T * m.cast<double>();
+        const int pu = static_cast<int>(std::lround(K.fx * p.x() / p.z() + K.cx));
+        const int pv = static_cast<int>(std::lround(K.fy * p.y() / p.z() + K.cy));
+        if (pu < 2 || pv < 2 || pu >= fixed.width - 2 || pv >= fixed.height - 2) continue;
+        const Eigen::Vector3f& q = fixed.at(pu, pv);
+        const Eigen::Vector3f& qx0 = fixed.at(pu - 2, pv);
+        const Eigen::Vector3f& qx1 = fixed.at(pu + 2, pv);
+        const Eigen::Vector3f& qy0 = fixed.at(pu, pv - 2);
+        const Eigen::Vector3f& qy1 = fixed.at(pu, pv + 2);
+        if (!q.allFinite() || !qx0.allFinite() || !qx1.allFinite() || !qy0.allFinite() || !qy1.allFinite()) continue;
+        const Eigen::Vector3d n = (qx1 - qx0).cast<double>().cross((qy1 - qy0).cast<double>()).normalized();
+        if (!n.allFinite() || (p - q.cast<double>()).norm() > max_dist) continue;
+        const double r = n.dot(p - q.cast<double>());
+        Eigen::Matrix<double, 6, 1> J;
+        J << p.cross(n), n;
+        A += J * J.transpose();
+        b -= J * r;
+      }
+    }
+    const Eigen::Matrix<double, 6, 1> x = A.ldlt().solve(b);
+    Eigen::Isometry3d dT = Eigen::Isometry3d::Identity();
+    const Eigen::Vector3d w = x.head<3>();
+    if (w.norm() > 0) dT.linear() = Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix();
+    dT.translation() = x.tail<3>();
+    T = dT * T;
+  }
+  return T;
+}
+
+// η of the design: normals within 5°, offsets within 2 cm, overlapping once projected into f's plane.
+bool correspond(const brep::BRep& F, const brep::Face& f, const brep::BRep& G, const brep::Face& g) {
+  if (angleBetween(f.plane.normal, g.plane.normal) > 5.0 * kDeg) return false;
+  if (std::abs(f.plane.signedDistance(g.centroid)) > 0.02 || std::abs(g.plane.signedDistance(f.centroid)) > 0.02) {
+    return false;
+  }
+  const brep::FacePolygon fp = brep::facePolygon(F, F.findFace(f.id));
+  brep::Polygon2 gp;
+  for (const auto& x : G.loopPoints(g.outer)) gp.outer.push_back(fp.frame.toPlane(x));
+  if (brep::signedArea(gp.outer) < 0) std::reverse(gp.outer.begin(), gp.outer.end());
+  const double overlap = brep::totalArea(brep::intersect(fp.polygon, gp));
+  return overlap >= 0.2 * std::min(f.area_m2, g.area_m2);
+}
+
+}  // namespace
+
+TEST(ReconReal, LaptopBoxFloorGivesThreePerpendicularBoxFacesAndTheFloor) {
+  SKIP_WITHOUT_REAL_DATA();
+  const OrganizedCloud cloud = loadPcd(realDir() / "laptop_box_floor_0.pcd");
+  const ReconstructResult r = reconstruct(cloud);
+  debugPng(cloud, r, "laptop_box_floor_0");
+  expectValid(r.brep);
+  fmt::print("laptop_box_floor_0: {} faces, {:.2f} + {:.2f} ms, dropped {} small / {} invalid, {} repaired\n",
+             r.brep.faces().size(), r.segment_ms, r.faces_ms, r.dropped_small, r.dropped_invalid, r.repaired_faces);
+  const auto& faces = r.brep.faces();
+  // The floor: by far the largest face, seen in a large share of the image.
+  const std::size_t valid = checkCloud(cloud);
+  ASSERT_FALSE(r.stats.empty());
+  EXPECT_GT(static_cast<double>(r.stats.front().pixel_count), 0.4 * static_cast<double>(valid));
+  EXPECT_GT(faces.front().area_m2, 1.0);
+  // The box: three faces, pairwise neighbours and perpendicular within 5°.
+  bool box = false;
+  for (std::size_t a = 0; a < faces.size() && !box; ++a) {
+    for (std::size_t b = a + 1; b < faces.size() && !box; ++b) {
+      for (std::size_t c = b + 1; c < faces.size() && !box; ++c) {
+        const brep::Face *fa = &faces[a], *fb = &faces[b], *fc = &faces[c];
+        auto perp = [](const brep::Face* x, const brep::Face* y) {
+          return std::abs(angleBetween(x->plane.normal, y->plane.normal) - 90.0 * kDeg) <= 5.0 * kDeg;
+        };
+        if (fa->area_m2 < 0.01 || fb->area_m2 < 0.01 || fc->area_m2 < 0.01) continue;
+        if (a == 0) continue;  // the floor is not a box face
+        if (std::getenv("FACET_RECON_DEBUG") && perp(fa, fb) && perp(fb, fc) && perp(fa, fc)) {
+          fmt::print("perpendicular {} {} {}: neighbours {} {} {}\n", fa->id, fb->id, fc->id, r.brep.neighbor(fa->id, fb->id),
+                     r.brep.neighbor(fb->id, fc->id), r.brep.neighbor(fa->id, fc->id));
+        }
+        box = perp(fa, fb) && perp(fb, fc) && perp(fa, fc) && r.brep.neighbor(fa->id, fb->id) &&
+              r.brep.neighbor(fb->id, fc->id) && r.brep.neighbor(fa->id, fc->id);
+        if (box) fmt::print("box faces: {} {} {}\n", fa->id, fb->id, fc->id);
+      }
+    }
+  }
+  EXPECT_TRUE(box) << "no three mutually perpendicular neighbouring faces";
+}
+
+TEST(ReconReal, TableMugStereoDoesNotCrash) {
+  SKIP_WITHOUT_REAL_DATA();
+  const OrganizedCloud cloud = loadPcd(realDir() / "table_mug_stereo.pcd");
+  const ReconstructResult r = reconstruct(cloud);
+  debugPng(cloud, r, "table_mug_stereo");
+  expectValid(r.brep);
+  fmt::print("table_mug_stereo: {} faces, {:.2f} + {:.2f} ms, largest {} px\n", r.brep.faces().size(), r.segment_ms,
+             r.faces_ms, r.stats.empty() ? 0 : r.stats.front().pixel_count);
+  EXPECT_GT(r.brep.faces().size(), 0u);
+}
+
+TEST(ReconReal, BothLaptopFramesCorrespondOnceAligned) {
+  SKIP_WITHOUT_REAL_DATA();
+  const OrganizedCloud c0 = loadPcd(realDir() / "laptop_box_floor_0.pcd");
+  const OrganizedCloud c1 = loadPcd(realDir() / "laptop_box_floor_1.pcd");
+  const Eigen::Isometry3d T_0_1 = alignProjective(c0, c1);
+  fmt::print("ICP frame 1 -> 0: |t| = {:.1f} mm, angle {:.2f} deg\n", 1e3 * T_0_1.translation().norm(),
+             Eigen::AngleAxisd(T_0_1.linear()).angle() / kDeg);
+  const ReconstructResult r0 = reconstruct(c0);
+  const ReconstructResult r1 = reconstruct(c1, {}, std::nullopt, T_0_1);  // frame 1 expressed in frame 0
+  expectValid(r0.brep);
+  expectValid(r1.brep);
+  int large = 0, matched = 0;
+  for (const auto& g : r1.brep.faces()) {
+    if (g.area_m2 < 0.03) continue;
+    ++large;
+    bool any = false;
+    for (const auto& f : r0.brep.faces()) any = any || correspond(r0.brep, f, r1.brep, g);
+    matched += any ? 1 : 0;
+    if (!any) fmt::print("  frame-1 face {} ({:.3f} m2) has no match in frame 0\n", g.id, g.area_m2);
+  }
+  ASSERT_GE(large, 4);
+  EXPECT_GE(matched, 0.9 * large) << matched << " of " << large << " large faces correspond";
+}
