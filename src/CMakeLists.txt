@@ -27,6 +27,17 @@ set(FACET_RECON_SOURCES   # recon
   recon/pcd_io.cpp)
 set(FACET_CHANGE_SOURCES
   change/change.cpp)
+set(FACET_UPDATE_SOURCES
+  update/update.cpp
+  tracker.cpp)
+set(FACET_SIM_SOURCES     # sim
+  sim/objects.cpp
+  sim/scene.cpp
+  sim/sensor.cpp
+  sim/views.cpp
+  sim/scenario.cpp
+  sim/recognizer.cpp
+  sim/run.cpp)
 set(FACET_SENSOR_SOURCES
   sensor/camera.cpp)
 set(FACET_GPU_SOURCES
@@ -60,9 +71,11 @@ add_library(facet SHARED
   ${FACET_SENSOR_SOURCES}
   ${FACET_GPU_SOURCES}
   ${FACET_CHANGE_SOURCES}
+  ${FACET_UPDATE_SOURCES}
   ${FACET_SHADER_HEADERS}
   ${FACET_CALIB_SOURCES}
-  ${FACET_RECON_SOURCES})
+  ${FACET_RECON_SOURCES}
+  ${FACET_SIM_SOURCES})
 add_library(facet::facet ALIAS facet)
 set_target_properties(facet PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
   EXPORT_NAME facet)
@@ -94,8 +107,11 @@ add_executable(facet_cli
   app/cmd_demo.cpp
   app/cmd_render.cpp
   app/cmd_classify.cpp
+  app/cmd_update.cpp
   app/cmd_calibrate.cpp  # calib
-  app/cmd_reconstruct.cpp)  # recon
+  app/cmd_reconstruct.cpp  # recon
+  app/cmd_run.cpp           # sim
+  app/cmd_eval.cpp)         # sim
 set_target_properties(facet_cli PROPERTIES OUTPUT_NAME facet
   RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 target_include_directories(facet_cli PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

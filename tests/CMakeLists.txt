@@ -15,10 +15,13 @@ endfunction()
 facet_add_test(test_brep test_brep.cpp test_polygon.cpp test_brep_io.cpp)
 facet_add_test(test_projection test_projection.cpp)
 facet_add_test(test_change test_change.cpp)
+facet_add_test(test_update test_update.cpp)
 # calib tests
 facet_add_test(test_calib test_calib.cpp)
 # recon tests
 facet_add_test(test_recon test_recon.cpp)
+# sim tests
+facet_add_test(test_sim test_sim.cpp)
 
 # The command-line tool on good and broken files.
 add_test(NAME cli_version COMMAND facet_cli --version)
@@ -40,3 +43,14 @@ add_test(NAME consumer_find_package
   COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/consumer
           -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer_work -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.cmake)
 set_tests_properties(consumer_find_package PROPERTIES TIMEOUT 600 PASS_REGULAR_EXPRESSION "box has 6 faces, valid")
+
+# recon: the reconstruct command on a real cloud (where the shared data is present) and on a non-PCD file.
+set(FACET_REAL_CLOUD ${PROJECT_SOURCE_DIR}/../shared/data/real/laptop_box_floor_0.pcd)
+if(EXISTS ${FACET_REAL_CLOUD})
+  add_test(NAME cli_reconstruct COMMAND facet_cli reconstruct ${FACET_REAL_CLOUD}
+    --out ${CMAKE_CURRENT_BINARY_DIR}/cli_recon/laptop_box_floor_0.json --png ${CMAKE_CURRENT_BINARY_DIR}/cli_recon)
+  set_tests_properties(cli_reconstruct PROPERTIES PASS_REGULAR_EXPRESSION "validate\\(\\): no violations")
+endif()
+add_test(NAME cli_reconstruct_not_pcd COMMAND facet_cli reconstruct ${CMAKE_CURRENT_SOURCE_DIR}/data/broken_hole_outside.json
+  --out ${CMAKE_CURRENT_BINARY_DIR}/cli_recon/never.json)
+set_tests_properties(cli_reconstruct_not_pcd PROPERTIES PASS_REGULAR_EXPRESSION "not a PCD file")

@@ -11,5 +11,8 @@ void addCalibrateCommand(CLI::App& app);
 void addReconstructCommand(CLI::App& app);
 void addRenderCommand(CLI::App& app);
 void addClassifyCommand(CLI::App& app);
+void addRunCommand(CLI::App& app);   // sim
+void addEvalCommand(CLI::App& app);  // sim
+void addUpdateCommand(CLI::App& app);
 
 }  // namespace facet::app

@@ -17,6 +17,9 @@ int main(int argc, char** argv) {
   facet::app::addReconstructCommand(app);
   facet::app::addRenderCommand(app);
   facet::app::addClassifyCommand(app);
+  facet::app::addRunCommand(app);
+  facet::app::addEvalCommand(app);
+  facet::app::addUpdateCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -205,7 +205,7 @@ void splitTJunctions(const std::vector<Eigen::Vector3d>& vertices, std::vector<s
 }  // namespace
 
 BRep BRepAccess::assemble(std::vector<Eigen::Vector3d> vertices, const std::vector<FaceRecord>& records,
-                          const BuildParams& params) {
+                          const BuildParams& params, std::vector<std::size_t>* conflicts) {
   BRep b;
   b.params_ = params;
   b.vertices_.resize(vertices.size());
@@ -239,7 +239,9 @@ BRep BRepAccess::assemble(std::vector<Eigen::Vector3d> vertices, const std::vect
         he.loop = loop_index;
         const Index dest = ids[static_cast<std::size_t>((k + 1) % n)];
         const auto [it, inserted] = directed.emplace(edgeKey(he.origin, dest), first + k);
-        if (!inserted) {
+        if (!inserted && conflicts != nullptr) {
+          if (conflicts->empty() || conflicts->back() != f) conflicts->push_back(f);
+        } else if (!inserted) {
           const Index other_face = b.halfedges_[static_cast<std::size_t>(it->second)].face;
           const FaceId other_id =
               other_face == static_cast<Index>(f) ? face.id : b.faces_[static_cast<std::size_t>(other_face)].id;
@@ -315,12 +317,25 @@ void assignIds(std::vector<FaceRecord>& records) {
 
 }  // namespace
 
-BRep BRep::build(const std::vector<FaceInput>& faces, const BuildParams& params) {
+namespace {
+
+// Checks and welds every face; with `dropped`, refused faces are left out and listed instead of
+// throwing.
+std::pair<std::vector<FaceRecord>, std::vector<Eigen::Vector3d>> weld(
+    const std::vector<FaceInput>& faces, const BuildParams& params,
+    std::vector<std::pair<FaceId, std::string>>* dropped) {
   std::vector<FaceRecord> records;
   records.reserve(faces.size());
   Welder welder(params.snap_tol_m);
   for (std::size_t i = 0; i < faces.size(); ++i) {
-    CheckedFace checked = checkFace(faces[i], i, params);
+    CheckedFace checked;
+    try {
+      checked = checkFace(faces[i], i, params);
+    } catch (const Error& e) {
+      if (dropped == nullptr) throw;
+      dropped->emplace_back(faces[i].id.value_or(kNoFace), e.what());
+      continue;
+    }
     FaceRecord rec;
     rec.attributes = faces[i];
     rec.attributes.outer.clear();
@@ -345,7 +360,52 @@ BRep BRep::build(const std::vector<FaceInput>& faces, const BuildParams& params)
   for (auto& r : records) {
     for (auto& loop : r.loops) loop = std::move(flat[k++]);
   }
-  return BRepAccess::assemble(std::move(welder.vertices()), records, params);
+  return {std::move(records), std::move(welder.vertices())};
+}
+
+}  // namespace
+
+BRep BRep::build(const std::vector<FaceInput>& faces, const BuildParams& params) {
+  auto [records, vertices] = weld(faces, params, nullptr);
+  return BRepAccess::assemble(std::move(vertices), records, params);
+}
+
+BRep BRep::buildDroppingConflicts(const std::vector<FaceInput>& faces, const BuildParams& params,
+                                  std::vector<std::pair<FaceId, std::string>>& dropped) {
+  auto [records, vertices] = weld(faces, params, &dropped);
+  for (;;) {
+    // Loops that snapping collapsed below 3 vertices, and faces that conflict, leave one by one.
+    std::vector<std::size_t> conflicts;
+    for (std::size_t f = 0; f < records.size(); ++f) {
+      for (const auto& loop : records[f].loops) {
+        if (loop.size() < 3 && (conflicts.empty() || conflicts.back() != f)) conflicts.push_back(f);
+      }
+    }
+    std::string reason = "a loop collapsed when snapping to its neighbours";
+    BRep b;
+    if (conflicts.empty()) {
+      b = BRepAccess::assemble(vertices, records, params, &conflicts);
+      reason = "overlaps an earlier face (runs a shared edge the same way)";
+    }
+    if (conflicts.empty()) {
+      // Snapping to the neighbours can still fold a loop: such faces leave too.
+      const auto violations = b.validate();
+      if (violations.empty()) return b;
+      reason = violations.front().message;
+      for (const auto& v : violations) {
+        for (std::size_t f = 0; f < records.size(); ++f) {
+          if (*records[f].attributes.id == v.face) conflicts.push_back(f);
+        }
+      }
+      std::sort(conflicts.begin(), conflicts.end());
+      conflicts.erase(std::unique(conflicts.begin(), conflicts.end()), conflicts.end());
+      if (conflicts.empty()) throw Error(fmt::format("buildDroppingConflicts: {}", reason));
+    }
+    for (auto it = conflicts.rbegin(); it != conflicts.rend(); ++it) {
+      dropped.emplace_back(*records[*it].attributes.id, reason);
+      records.erase(records.begin() + static_cast<std::ptrdiff_t>(*it));
+    }
+  }
 }
 
 BRep BRep::buildIndexed(const std::vector<Eigen::Vector3d>& vertices, const std::vector<IndexedFace>& faces,

@@ -11,8 +11,10 @@ struct FaceRecord {
 };
 
 struct BRepAccess {
+  /// With `conflicts`, a face whose directed edge another face already uses is reported there (by
+  /// record index) instead of throwing, and the result must be discarded.
   static BRep assemble(std::vector<Eigen::Vector3d> vertices, const std::vector<FaceRecord>& records,
-                       const BuildParams& params);
+                       const BuildParams& params, std::vector<std::size_t>* conflicts = nullptr);
 };
 
 }  // namespace facet::brep

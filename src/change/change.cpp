@@ -8,6 +8,7 @@
 #include <optional>
 
 #include "core/image_io.hpp"
+#include "change/params_json.hpp"
 #include "core/json_util.hpp"
 #include "facet/brep/geometry.hpp"
 #include "facet/core/error.hpp"
@@ -296,8 +297,7 @@ nlohmann::json paramsJson(const ChangeParams& p) {
 
 std::string toJson(const ChangeParams& params) { return paramsJson(params).dump(2); }
 
-ChangeParams loadChangeParams(const std::filesystem::path& path) {
-  const nlohmann::json j = json::readFile(path);
+ChangeParams paramsFromJson(const nlohmann::json& j, const std::string& context) {
   ChangeParams p;
   try {
     if (auto it = j.find("eta"); it != j.end()) {
@@ -313,13 +313,17 @@ ChangeParams loadChangeParams(const std::filesystem::path& path) {
       p.phi.seen_through_reject = it->value("seen_through_reject", p.phi.seen_through_reject);
     }
   } catch (const nlohmann::json::exception& e) {
-    throw Error(fmt::format("{}: {}", path.string(), e.what()));
+    throw Error(fmt::format("{}: {}", context, e.what()));
   }
   if (!(p.eta.normal_angle_max_rad > 0) || !(p.eta.plane_distance_max_m > 0) || !(p.eta.overlap_min > 0) ||
       !(p.phi.depth_tol_m > 0) || p.phi.seen_pixels_min < 0) {
-    throw Error(fmt::format("{}: change parameters must be positive", path.string()));
+    throw Error(fmt::format("{}: change parameters must be positive", context));
   }
   return p;
+}
+
+ChangeParams loadChangeParams(const std::filesystem::path& path) {
+  return paramsFromJson(json::readFile(path), path.string());
 }
 
 std::string ChangeSet::toJson() const {

@@ -118,6 +118,13 @@ class BRep {
   /// problem (too few vertices, NaN, self-intersection, hole outside, non-planar, duplicate ID, ...).
   static BRep build(const std::vector<FaceInput>& faces, const BuildParams& params = {});
 
+  /// Like build, but a face that is refused (a bad loop), that conflicts with an earlier face (runs
+  /// a shared edge the same way: overlapping surfaces) or that snapping made invalid is left out
+  /// instead of failing the whole model, so the result always passes validate(); the IDs of the faces left out, with the reason, go to `dropped`. Earlier faces win, so
+  /// put the faces you trust first.
+  static BRep buildDroppingConflicts(const std::vector<FaceInput>& faces, const BuildParams& params,
+                                     std::vector<std::pair<FaceId, std::string>>& dropped);
+
   /// Builds from shared vertices and loops given as vertex indices (used by the JSON reader; no
   /// snapping: half-edges pair exactly by vertex index).
   struct IndexedFace {

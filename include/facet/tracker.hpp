@@ -1,0 +1,82 @@
+#pragma once
+/// @file
+/// The part of facet a robot controller calls. Build a SceneTracker once; for every view, hand it
+/// the view's B-Rep (world frame) and camera pose, and read what changed:
+///
+///     facet::SceneTracker tracker(facet::TrackerConfig::fromFile("calib/tracker.json"));
+///     facet::ViewReport r = tracker.integrate(current_brep, T_world_cam, hypotheses);
+///     const facet::brep::BRep& world = tracker.world();
+///
+/// An update is transactional: if any step throws, world() is exactly as before and the
+/// facet::Error says which step failed. After every update world() passes validate().
+
+#include <facet/brep/brep.hpp>
+#include <facet/change/change.hpp>
+#include <facet/gpu/projector.hpp>
+#include <facet/sensor/camera.hpp>
+#include <facet/update/update.hpp>
+
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <vector>
+
+namespace facet {
+
+struct TrackerConfig {
+  sensor::SensorConfig sensor = sensor::nominalEnsensoN10();
+  change::ChangeParams change;
+  update::UpdateParams update;
+  /// The working surface (table top) in the world frame; seeds the world model when given.
+  std::optional<brep::FaceInput> working_surface;
+  gpu::ProjectorOptions projector;
+  bool cpu_projector = false;  ///< use the CPU reference instead of Vulkan (no GPU stack needed)
+
+  /// Reads {"sensor": "ensenso_n10.json" | {...}, "change": {...}, "update": {...},
+  /// "working_surface": {"size_m": [x, y], "T_world_table": 4x4}}; paths relative to the file.
+  static TrackerConfig fromFile(const std::filesystem::path& path);
+};
+
+struct StageTimings {
+  double project_ms = 0;
+  double classify_ms = 0;
+  double update_ms = 0;
+  double total_ms = 0;
+};
+
+struct ViewReport {
+  std::uint32_t view = 0;
+  change::ChangeSet changes;
+  update::UpdateResult update;  ///< update.world is moved into the tracker; empty here
+  StageTimings timings;
+  std::size_t world_faces = 0;
+  std::string toJson() const;
+};
+
+class SceneTracker {
+ public:
+  explicit SceneTracker(TrackerConfig config, update::ObjectDatabase database = {});
+  ~SceneTracker();
+  SceneTracker(SceneTracker&&) noexcept;
+  SceneTracker& operator=(SceneTracker&&) noexcept;
+
+  /// Integrates one view. @param current the view's B-Rep in the world frame.
+  /// @param T_world_cam pose of the (left) camera in the world frame.
+  ViewReport integrate(const brep::BRep& current, const Eigen::Isometry3d& T_world_cam,
+                       const std::vector<update::Hypothesis>& hypotheses = {}, double time_s = 0.0);
+
+  const brep::BRep& world() const;
+  void setWorld(brep::BRep world);  ///< replaces the world model (validated first)
+  const TrackerConfig& config() const;
+  std::uint32_t views() const;
+
+  /// Atomic (temporary file + rename): a crash leaves the old or the new file, never a mix.
+  void save(const std::filesystem::path& path) const;
+  void load(const std::filesystem::path& path);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace facet

@@ -1,0 +1,75 @@
+// facet update --world W.json --current C.json --pose T.txt [--hypotheses H.json] [--objects DIR]
+//              [--policy P] [--calib F] --out W2.json --report report.json [--png DIR]
+#include <fmt/format.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "app/commands.hpp"
+#include "core/image_io.hpp"
+#include "core/json_util.hpp"
+#include "facet/brep/io.hpp"
+#include "facet/core/error.hpp"
+#include "facet/tracker.hpp"
+
+namespace facet::app {
+
+std::vector<update::Hypothesis> readHypotheses(const std::filesystem::path& path) {
+  const nlohmann::json j = json::readFile(path);
+  if (!j.is_array()) throw Error(fmt::format("{}: expected an array of hypotheses", path.string()));
+  std::vector<update::Hypothesis> out;
+  for (std::size_t i = 0; i < j.size(); ++i) {
+    const std::string ctx = fmt::format("{}: hypothesis #{}", path.string(), i);
+    update::Hypothesis h;
+    h.id = json::field(j[i], "id", ctx).get<std::uint32_t>();
+    h.model = json::field(j[i], "model", ctx).get<std::string>();
+    h.T_world_model = json::toPose(json::field(j[i], "T_world_model", ctx), ctx + ": T_world_model");
+    h.score = j[i].value("score", 1.0);
+    out.push_back(std::move(h));
+  }
+  return out;
+}
+
+void addUpdateCommand(CLI::App& app) {
+  auto* cmd = app.add_subcommand("update", "Integrate one view into a world model (classify, merge, delete)");
+  static std::string world, current, pose, hypotheses, objects, policy = "paper", calib = "calib/ensenso_n10.json",
+                     out, report, png;
+  cmd->add_option("--world", world, "world model B-Rep JSON")->required();
+  cmd->add_option("--current", current, "current view B-Rep JSON (world frame)")->required();
+  cmd->add_option("--pose", pose, "T_world_cam: 4 lines of 4 numbers")->required();
+  cmd->add_option("--hypotheses", hypotheses, "object hypotheses JSON: [{id, model, T_world_model, score}]");
+  cmd->add_option("--objects", objects, "object database folder (model B-Reps, file stem = name)");
+  cmd->add_option("--policy", policy, "deletion policy: paper, removed-only, rings, aging")->capture_default_str();
+  cmd->add_option("--calib", calib, "sensor file (camera + limits)")->capture_default_str();
+  cmd->add_option("--out", out, "updated world model B-Rep JSON")->required();
+  cmd->add_option("--report", report, "view report JSON")->required();
+  cmd->add_option("--png", png, "folder for the classification overlay");
+  cmd->callback([] {
+    TrackerConfig config;
+    config.sensor = sensor::loadSensorConfig(calib);
+    config.update.policy = update::deletionPolicyFromString(policy);
+    update::ObjectDatabase db = objects.empty() ? update::ObjectDatabase{} : update::ObjectDatabase::load(objects);
+    const std::vector<update::Hypothesis> hyps = hypotheses.empty() ? std::vector<update::Hypothesis>{} : readHypotheses(hypotheses);
+    SceneTracker tracker(config, std::move(db));
+    tracker.load(world);
+    const brep::BRep w0 = tracker.world();
+    const brep::BRep c = brep::load(current);
+    const Eigen::Isometry3d T = io::readPoseFile(pose);
+    const ViewReport r = tracker.integrate(c, T, hyps);
+    tracker.save(out);
+    std::ofstream(report) << r.toJson() << "\n";
+    fmt::print("{} -> {} world faces: {} added, {} validated, {} removed, {} occluded; {} deleted ({:.1f} ms)\n",
+               w0.faces().size(), tracker.world().faces().size(), r.changes.added.size(), r.changes.validated.size(),
+               r.changes.removed.size(), r.changes.occluded.size(), r.update.deleted.size(), r.timings.total_ms);
+    fmt::print("wrote {}\nwrote {}\n", out, report);
+    if (!png.empty()) {
+      std::filesystem::create_directories(png);
+      gpu::Projector projector;
+      const auto [pw, pc] = projector.projectPair(w0, c, config.sensor.camera, T, config.sensor.limits);
+      change::writeOverlayPng(r.changes, pw, pc, std::filesystem::path(png) / "overlay.png");
+      fmt::print("wrote {}/overlay.png\n", png);
+    }
+  });
+}
+
+}  // namespace facet::app

@@ -1,0 +1,173 @@
+// SceneTracker: one view = projectPair → classify → update, transactional.
+#include "facet/tracker.hpp"
+
+#include <fmt/format.h>
+
+#include <chrono>
+
+#include "change/params_json.hpp"
+#include "core/json_util.hpp"
+#include "facet/brep/io.hpp"
+#include "facet/brep/shapes.hpp"
+#include "facet/core/error.hpp"
+
+namespace facet {
+namespace {
+
+double msSince(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+}  // namespace
+
+TrackerConfig TrackerConfig::fromFile(const std::filesystem::path& path) {
+  const nlohmann::json j = json::readFile(path);
+  const std::string ctx = path.string();
+  TrackerConfig c;
+  try {
+    if (auto it = j.find("sensor"); it != j.end()) {
+      if (!it->is_string()) throw Error(fmt::format("{}: 'sensor' must name a sensor file", ctx));
+      c.sensor = sensor::loadSensorConfig(path.parent_path() / it->get<std::string>());
+    }
+    if (auto it = j.find("change"); it != j.end()) c.change = change::paramsFromJson(*it, ctx + ": change");
+    if (auto it = j.find("update"); it != j.end()) {
+      c.update.policy = update::deletionPolicyFromString(it->value("policy", std::string("paper")));
+      c.update.rings = it->value("rings", c.update.rings);
+      c.update.aging_views = it->value("aging_views", c.update.aging_views);
+      c.update.aging_seconds = it->value("aging_seconds", c.update.aging_seconds);
+      c.update.validate = it->value("validate", c.update.validate);
+    }
+    if (auto it = j.find("working_surface"); it != j.end()) {
+      const auto& size = json::field(*it, "size_m", ctx + ": working_surface");
+      const Eigen::Isometry3d T = it->contains("T_world_table")
+                                      ? json::toPose((*it)["T_world_table"], ctx + ": working_surface.T_world_table")
+                                      : Eigen::Isometry3d::Identity();
+      brep::FaceInput table;
+      table.working_surface = true;
+      for (const auto& q : brep::shapes::rectangle(size.at(0).get<double>(), size.at(1).get<double>())) {
+        table.outer.push_back(T * Eigen::Vector3d(q.x(), q.y(), 0.0));
+      }
+      table.plane = brep::Plane{T.linear().col(2), T.linear().col(2).dot(T.translation())};
+      c.working_surface = table;
+    }
+    c.cpu_projector = j.value("cpu_projector", false);
+  } catch (const nlohmann::json::exception& e) {
+    throw Error(fmt::format("{}: {}", ctx, e.what()));
+  }
+  return c;
+}
+
+std::string ViewReport::toJson() const {
+  nlohmann::json j = nlohmann::json::parse(changes.toJson());
+  j["view"] = view;
+  nlohmann::json deleted = nlohmann::json::array();
+  for (const auto& d : update.deleted) {
+    deleted.push_back({{"face", d.face}, {"rule", d.rule},
+                       {"hypothesis", d.hypothesis ? nlohmann::json(*d.hypothesis) : nlohmann::json(nullptr)}});
+  }
+  j["deleted"] = deleted;
+  j["merged"] = update.merged;
+  j["inserted"] = update.inserted;
+  j["dropped_hypotheses"] = update.dropped_hypotheses;
+  j["world_faces"] = world_faces;
+  j["timings_ms"] = {{"project", timings.project_ms},
+                     {"classify", timings.classify_ms},
+                     {"update", timings.update_ms},
+                     {"total", timings.total_ms}};
+  return j.dump(1);
+}
+
+struct SceneTracker::Impl {
+  TrackerConfig config;
+  update::ObjectDatabase database;
+  std::unique_ptr<gpu::Projector> projector;
+  change::ChangeDetector detector;
+  brep::BRep world;
+  std::map<brep::FaceId, update::FaceHistory> history;
+  std::uint32_t views = 0;
+  gpu::Projection world_projection, current_projection;  // kept: a view reuses their buffers
+
+  Impl(TrackerConfig c, update::ObjectDatabase db)
+      : config(std::move(c)), database(std::move(db)), detector(config.change) {
+    config.sensor.camera.check();
+    config.sensor.limits.check();
+    if (!config.cpu_projector) projector = std::make_unique<gpu::Projector>(config.projector);
+    if (config.working_surface) {
+      brep::BuildParams params;
+      params.snap_tol_m = config.update.snap_tol_m;
+      params.planarity_tol_m = 5e-3;
+      world = brep::BRep::build({*config.working_surface}, params);
+    }
+  }
+};
+
+SceneTracker::SceneTracker(TrackerConfig config, update::ObjectDatabase database)
+    : impl_(std::make_unique<Impl>(std::move(config), std::move(database))) {}
+SceneTracker::~SceneTracker() = default;
+SceneTracker::SceneTracker(SceneTracker&&) noexcept = default;
+SceneTracker& SceneTracker::operator=(SceneTracker&&) noexcept = default;
+
+ViewReport SceneTracker::integrate(const brep::BRep& current, const Eigen::Isometry3d& T_world_cam,
+                                   const std::vector<update::Hypothesis>& hypotheses, double time_s) {
+  Impl& s = *impl_;
+  const auto t0 = std::chrono::steady_clock::now();
+  sensor::checkRigid(T_world_cam, "integrate: T_world_cam");
+  if (const auto violations = current.validate(); !violations.empty()) {
+    throw Error(fmt::format("integrate: the current B-Rep is invalid ({} violation(s); first: {})", violations.size(),
+                            violations.front().message));
+  }
+  for (const auto& h : hypotheses) {
+    if (s.database.find(h.model) == nullptr) {
+      throw Error(fmt::format("integrate: hypothesis {} names model '{}', which the object database lacks", h.id, h.model));
+    }
+    sensor::checkRigid(h.T_world_model, "integrate: hypothesis pose");
+  }
+  ViewReport report;
+  report.view = s.views + 1;
+  const auto& sensor = s.config.sensor;
+  try {
+    if (s.projector) {
+      s.projector->projectPair(s.world, current, sensor.camera, T_world_cam, sensor.limits, s.world_projection,
+                               s.current_projection);
+    } else {
+      s.world_projection = gpu::projectReference(s.world, sensor.camera, T_world_cam, sensor.limits);
+      s.current_projection = gpu::projectReference(current, sensor.camera, T_world_cam, sensor.limits);
+    }
+  } catch (const Error& e) {
+    throw Error(fmt::format("integrate: projection failed: {}", e.what()));
+  }
+  report.timings.project_ms = msSince(t0);
+  const auto t1 = std::chrono::steady_clock::now();
+  report.changes = s.detector.classify(s.world, current, s.world_projection, s.current_projection);
+  report.timings.classify_ms = msSince(t1);
+  const auto t2 = std::chrono::steady_clock::now();
+  report.update = update::updateWorld(s.world, current, report.changes, hypotheses, s.database, s.config.update,
+                                      s.config.change.eta, s.history, report.view, time_s);
+  report.timings.update_ms = msSince(t2);
+  // Commit: nothing above changed the tracker's state (history only on success, inside updateWorld).
+  s.world = std::move(report.update.world);
+  report.update.world = brep::BRep{};
+  s.views = report.view;
+  report.world_faces = s.world.faces().size();
+  report.timings.total_ms = msSince(t0);
+  return report;
+}
+
+const brep::BRep& SceneTracker::world() const { return impl_->world; }
+
+void SceneTracker::setWorld(brep::BRep world) {
+  if (const auto violations = world.validate(); !violations.empty()) {
+    throw Error(fmt::format("setWorld: the world model is invalid: {}", violations.front().message));
+  }
+  impl_->world = std::move(world);
+  impl_->history.clear();
+}
+
+const TrackerConfig& SceneTracker::config() const { return impl_->config; }
+std::uint32_t SceneTracker::views() const { return impl_->views; }
+
+void SceneTracker::save(const std::filesystem::path& path) const { brep::save(impl_->world, path); }
+
+void SceneTracker::load(const std::filesystem::path& path) { setWorld(brep::load(path)); }
+
+}  // namespace facet

@@ -1,0 +1,312 @@
+// World-model update and the tracker: the paper's validation scenarios (Figs. 1–3) on synthetic
+// B-Reps, deletion policies, transactions, and a seeded property test.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <random>
+#include <set>
+
+#include "facet/brep/io.hpp"
+#include "facet/core/error.hpp"
+#include "facet/tracker.hpp"
+#include "projection_scenes.hpp"
+
+namespace facet::brep {
+struct BRepTestAccess {
+  static std::vector<HalfEdge>& halfedges(BRep& b) { return b.halfedges_; }
+};
+}  // namespace facet::brep
+
+namespace facet {
+namespace {
+
+using brep::BRep;
+using brep::FaceId;
+using brep::FaceInput;
+using brep::shapes::TableObject;
+using facet::testing::lookAt;
+
+TableObject box(double x, double y, double size, double height, std::optional<std::uint32_t> hyp = std::nullopt) {
+  return {brep::Polygon2{brep::shapes::rectangle(size, size), {}}, height, x, y, 0.0, hyp};
+}
+
+// A view of a scene: the table (2 m × 1.6 m) with holes under the objects, and the objects; plus
+// loose faces (an arm).
+BRep view(const std::vector<TableObject>& objects, const std::vector<FaceInput>& extra = {},
+          std::uint64_t support = 100) {
+  auto faces = brep::shapes::tableScene(2.0, 1.6, objects);
+  faces.insert(faces.end(), extra.begin(), extra.end());
+  for (auto& f : faces) {
+    f.support = support;
+    f.hypothesis.reset();
+  }
+  return BRep::build(faces);
+}
+
+// An arm reaching in over the table: a floating L-shaped bar (8 faces, closed, not touching the table).
+std::vector<FaceInput> arm() {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.translation() = Eigen::Vector3d(0.05, -0.05, 0.15);
+  return brep::shapes::prism(brep::Polygon2{brep::shapes::lShape(0.5, 0.3, 0.08), {}}, 0.06, T);
+}
+
+// With a known working surface, the world starts as the bare table; without, the first view seeds it.
+TrackerConfig config(bool cpu = false, bool seed_table = true) {
+  TrackerConfig c;
+  c.projector.validation = true;
+  c.cpu_projector = cpu;
+  if (!seed_table) return c;
+  FaceInput table;
+  table.working_surface = true;
+  for (const auto& q : brep::shapes::rectangle(2.0, 1.6)) table.outer.emplace_back(q.x(), q.y(), 0.0);
+  table.plane = brep::Plane{Eigen::Vector3d::UnitZ(), 0.0};
+  c.working_surface = table;
+  return c;
+}
+
+update::ObjectDatabase database() {
+  update::ObjectDatabase db;
+  db.add("cube10", BRep::build(brep::shapes::box({0.1, 0.1, 0.1})));
+  db.add("cube08", BRep::build(brep::shapes::box({0.08, 0.08, 0.08})));
+  return db;
+}
+
+update::Hypothesis placed(std::uint32_t id, const std::string& model, double x, double y) {
+  update::Hypothesis h;
+  h.id = id;
+  h.model = model;
+  h.T_world_model.translation() = Eigen::Vector3d(x, y, 0);
+  return h;
+}
+
+// Faces of the world with a non-vertical normal near point c (the top of an object).
+std::size_t facesNear(const BRep& b, const Eigen::Vector3d& c, double r) {
+  std::size_t n = 0;
+  for (const auto& f : b.faces()) n += (!f.working_surface && (f.centroid - c).norm() < r) ? 1 : 0;
+  return n;
+}
+
+const brep::Face* tableOf(const BRep& b) {
+  for (const auto& f : b.faces()) {
+    if (f.working_surface) return &f;
+  }
+  return nullptr;
+}
+
+void expectValid(const BRep& b) {
+  const auto v = b.validate();
+  ASSERT_TRUE(v.empty()) << v.front().message;
+}
+
+class TrackerTest : public ::testing::Test {
+ protected:
+  Eigen::Isometry3d above = lookAt({0, 0, 1.0}, {0, 0, 0});
+  Eigen::Isometry3d oblique = lookAt({0, -0.6, 0.7}, {0, 0, 0});
+};
+
+TEST_F(TrackerTest, UnwantedSignalIsRemovedByNeighbourClosureStoppingAtTheTable) {
+  SceneTracker tracker(config());
+  // View 1: an arm hides an object below it.
+  const ViewReport r1 = tracker.integrate(view({}, arm()), above);
+  EXPECT_EQ(r1.changes.added.size(), arm().size());
+  const std::size_t with_arm = tracker.world().faces().size();
+  EXPECT_EQ(with_arm, 1 + arm().size());
+  expectValid(tracker.world());
+  // View 2 from the same pose: the arm has left; the object it hid is seen.
+  const ViewReport r2 = tracker.integrate(view({box(0.1, 0.05, 0.08, 0.06)}), above);
+  expectValid(tracker.world());
+  EXPECT_FALSE(r2.changes.removed.empty());
+  EXPECT_EQ(facesNear(tracker.world(), {0.05, -0.05, 0.18}, 0.35) , 5u) << "only the new object's 5 faces may remain near the arm";
+  std::size_t closure = 0;
+  for (const auto& d : r2.update.deleted) closure += d.rule == "D_Hbar" ? 1 : 0;
+  EXPECT_GT(closure, 0u) << "the arm's hidden faces go by neighbour closure";
+  ASSERT_NE(tableOf(tracker.world()), nullptr) << "the closure must stop at the table";
+  // Merging only unites: the table under the new object is hidden, not gone, so no hole opens.
+  EXPECT_EQ(tableOf(tracker.world())->holes.size(), 0u);
+  EXPECT_EQ(r2.changes.added.size(), 5u);
+}
+
+TEST_F(TrackerTest, RemovedObjectTakesExactlyItsFacesByHypothesis) {
+  SceneTracker tracker(config(false, false), database());  // the first view seeds the table, with 2 holes
+  const std::vector<update::Hypothesis> hyps{placed(1, "cube10", -0.2, 0.0), placed(2, "cube08", 0.2, 0.0)};
+  tracker.integrate(view({box(-0.2, 0, 0.1, 0.1), box(0.2, 0, 0.08, 0.08)}), oblique, hyps);
+  const std::size_t before = tracker.world().faces().size();
+  EXPECT_EQ(before, 1u + 5u + 5u);
+  const ViewReport r = tracker.integrate(view({box(0.2, 0, 0.08, 0.08)}), oblique, hyps);
+  expectValid(tracker.world());
+  EXPECT_EQ(facesNear(tracker.world(), {-0.2, 0, 0.05}, 0.1), 0u) << "every face of object 1 goes, hidden ones too";
+  EXPECT_EQ(facesNear(tracker.world(), {0.2, 0, 0.04}, 0.1), 5u) << "object 2 is untouched";
+  std::size_t by_hypothesis = 0;
+  for (const auto& d : r.update.deleted) by_hypothesis += d.rule == "D_H0" ? 1 : 0;
+  EXPECT_EQ(by_hypothesis, 5u);
+  EXPECT_EQ(r.update.dropped_hypotheses, std::vector<std::uint32_t>{1});
+  EXPECT_EQ(tableOf(tracker.world())->holes.size(), 1u) << "the gap left by object 1 closes";
+}
+
+TEST_F(TrackerTest, OccludedThenRemoved) {
+  SceneTracker tracker(config());
+  const Eigen::Isometry3d front = lookAt({0, -0.8, 0.35}, {0, 0, 0.05});
+  tracker.integrate(view({box(0, 0.1, 0.06, 0.06)}), above);
+  ASSERT_EQ(facesNear(tracker.world(), {0, 0.1, 0.03}, 0.06), 5u);
+  // Two tall objects put in front of object 1, which is taken away; the view from the front is blocked.
+  const std::vector<TableObject> walls{box(-0.07, -0.15, 0.15, 0.3), box(0.07, -0.28, 0.15, 0.3)};
+  const ViewReport r2 = tracker.integrate(view(walls), front);
+  expectValid(tracker.world());
+  EXPECT_EQ(facesNear(tracker.world(), {0, 0.1, 0.03}, 0.06), 5u) << "occluded: kept";
+  EXPECT_GE(r2.changes.added.size(), 6u);
+  // From above, object 1's place is seen: removed.
+  const ViewReport r3 = tracker.integrate(view(walls), above);
+  expectValid(tracker.world());
+  EXPECT_EQ(facesNear(tracker.world(), {0, 0.1, 0.03}, 0.06), 0u);
+  EXPECT_FALSE(r3.changes.removed.empty());
+}
+
+TEST_F(TrackerTest, AddedThenValidatedMergesWithoutDuplicates) {
+  SceneTracker tracker(config());
+  const BRep v = view({box(0, 0, 0.1, 0.1)});
+  tracker.integrate(v, oblique);
+  const std::size_t faces = tracker.world().faces().size();
+  const auto top_support = [&] {
+    for (const auto& f : tracker.world().faces()) {
+      if (!f.working_surface && f.plane.normal.z() > 0.99) return f.support;
+    }
+    return std::uint64_t{0};
+  };
+  const std::uint64_t s1 = top_support();
+  const ViewReport r = tracker.integrate(v, oblique);
+  expectValid(tracker.world());
+  EXPECT_EQ(tracker.world().faces().size(), faces);
+  EXPECT_TRUE(r.changes.added.empty());
+  EXPECT_GT(top_support(), s1);
+  // Adjacency survives the merge: the top still neighbours its four walls.
+  for (const auto& f : tracker.world().faces()) {
+    if (!f.working_surface && f.plane.normal.z() > 0.99) {
+      EXPECT_EQ(tracker.world().neighbors(f.id).size(), 4u);
+    }
+  }
+}
+
+TEST_F(TrackerTest, FailedUpdateLeavesTheWorldBitIdentical) {
+  SceneTracker tracker(config());
+  tracker.integrate(view({box(0, 0, 0.1, 0.1)}), oblique);
+  const std::string before = brep::toJson(tracker.world());
+  Eigen::Isometry3d bad = oblique;
+  bad.linear() *= 1.1;
+  EXPECT_THROW(tracker.integrate(view({}), bad), Error);
+  EXPECT_EQ(brep::toJson(tracker.world()), before);
+  BRep corrupt = view({});
+  brep::BRepTestAccess::halfedges(corrupt)[0].twin = 3;
+  try {
+    tracker.integrate(corrupt, oblique);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("current B-Rep is invalid"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(brep::toJson(tracker.world()), before);
+  EXPECT_THROW(tracker.integrate(view({}), oblique, {placed(9, "no-such-model", 0, 0)}), Error);
+  EXPECT_EQ(brep::toJson(tracker.world()), before);
+  EXPECT_EQ(tracker.views(), 1u);
+  tracker.integrate(view({box(0, 0, 0.1, 0.1)}), oblique);  // the next good view works
+  EXPECT_EQ(tracker.views(), 2u);
+}
+
+TEST_F(TrackerTest, DeletionPolicies) {
+  const BRep v1 = view({box(0, 0, 0.1, 0.1)});
+  const BRep v2 = view({});
+  auto run = [&](update::DeletionPolicy p, int views) {
+    TrackerConfig c = config();
+    c.update.policy = p;
+    c.update.aging_views = 2;
+    SceneTracker t(c);
+    t.integrate(v1, oblique);
+    for (int i = 0; i < views; ++i) t.integrate(v2, oblique);
+    return facesNear(t.world(), {0, 0, 0.05}, 0.1);
+  };
+  EXPECT_EQ(run(update::DeletionPolicy::kPaper, 1), 0u);
+  // From the oblique pose R is the top and the front wall; the side and back walls were not visible.
+  EXPECT_EQ(run(update::DeletionPolicy::kRemovedOnly, 1), 3u);
+  EXPECT_EQ(run(update::DeletionPolicy::kRings, 1), 0u);
+  EXPECT_EQ(run(update::DeletionPolicy::kAging, 1), 5u);  // not yet
+  EXPECT_EQ(run(update::DeletionPolicy::kAging, 2), 3u);  // R gone after 2 views; hidden walls stay
+  EXPECT_THROW((void)update::deletionPolicyFromString("sometimes"), Error);
+}
+
+TEST_F(TrackerTest, SaveAndLoadRoundTrip) {
+  SceneTracker tracker(config());
+  tracker.integrate(view({box(0, 0, 0.1, 0.1)}), oblique);
+  const auto path = std::filesystem::temp_directory_path() / "facet_tracker_world.json";
+  tracker.save(path);
+  SceneTracker other(config());
+  other.load(path);
+  EXPECT_EQ(brep::toJson(other.world()), brep::toJson(tracker.world()));
+  std::filesystem::remove(path);
+}
+
+// Seeded property test: random sequences of add / remove / move / occlude seen from random poses.
+// After every view the world is valid, and every deleted face is in R or reachable from R through
+// neighbours that are neither the table nor validated in that view (the closure rule).
+TEST(TrackerProperty, RandomSequencesKeepTheWorldValidAndDeleteOnlyByTheRules) {
+  std::mt19937 rng(2024);
+  std::uniform_real_distribution<double> u(-1, 1);
+  TrackerConfig c = config(true);
+  c.sensor.camera.left = {188, 120, 150.0, 150.0, 93.5, 59.5};  // a quarter-size N10: fast on the CPU
+  c.sensor.limits.min_face_pixels = 4;
+  c.change.phi.seen_pixels_min = 4;
+  const int sequences = 1000;
+  for (int s = 0; s < sequences; ++s) {
+    SceneTracker tracker(c);
+    std::vector<TableObject> objects;
+    for (int step = 0; step < 3; ++step) {
+      const int action = static_cast<int>((u(rng) + 1) * 2);  // 0 add, 1 remove, 2 move, 3 occlude
+      if (action == 0 || objects.empty()) {
+        objects.push_back(box(0.4 * u(rng), 0.3 * u(rng), 0.06 + 0.03 * u(rng), 0.05 + 0.03 * u(rng)));
+      } else if (action == 1) {
+        objects.erase(objects.begin() + static_cast<long>(rng() % objects.size()));
+      } else if (action == 2) {
+        auto& o = objects[rng() % objects.size()];
+        o.x_m += 0.05 * u(rng);
+        o.y_m += 0.05 * u(rng);
+      }
+      // Keep objects apart (the scene builder needs disjoint footprints).
+      std::vector<TableObject> apart;
+      for (const auto& o : objects) {
+        const bool clear = std::all_of(apart.begin(), apart.end(), [&](const TableObject& p) {
+          return std::abs(p.x_m - o.x_m) > 0.12 || std::abs(p.y_m - o.y_m) > 0.12;
+        });
+        if (clear) apart.push_back(o);
+      }
+      objects = apart;
+      std::vector<FaceInput> extra;
+      if (action == 3) extra.push_back(FaceInput{std::nullopt, {{-0.2, -0.2, 0.4}, {0.2, -0.2, 0.4}, {0.2, 0.2, 0.4}, {-0.2, 0.2, 0.4}},
+                                                 {}, brep::Plane{Eigen::Vector3d::UnitZ(), 0.4}, 0, false, std::nullopt});
+      const Eigen::Vector3d eye(0.5 * u(rng), 0.5 * u(rng), 0.7 + 0.2 * u(rng));
+      const BRep before = tracker.world();
+      const ViewReport r = tracker.integrate(view(objects, extra), lookAt(eye, {0.1 * u(rng), 0.1 * u(rng), 0}));
+      const auto violations = tracker.world().validate();
+      ASSERT_TRUE(violations.empty()) << "sequence " << s << " step " << step << ": " << violations.front().message;
+      // Independent check of the deletions against R and the closure.
+      std::set<FaceId> removed(r.changes.removed.begin(), r.changes.removed.end());
+      std::set<FaceId> validated(r.changes.validated.begin(), r.changes.validated.end());
+      std::set<FaceId> reach(removed);
+      std::vector<FaceId> stack(removed.begin(), removed.end());
+      while (!stack.empty()) {
+        const FaceId f = stack.back();
+        stack.pop_back();
+        for (FaceId g : before.neighbors(f)) {
+          if (before.face(g).working_surface || validated.contains(g) || reach.contains(g)) continue;
+          reach.insert(g);
+          stack.push_back(g);
+        }
+      }
+      for (const auto& d : r.update.deleted) {
+        if (d.rule == "merged") continue;
+        ASSERT_TRUE(reach.contains(d.face)) << "sequence " << s << ": face " << d.face << " deleted by " << d.rule
+                                            << " without a rule";
+        ASSERT_FALSE(before.face(d.face).working_surface);
+      }
+    }
+  }
+}
+
+}  // namespace
+}  // namespace facet
