@@ -129,9 +129,6 @@ TEST(ReconSynthetic, TableSceneFacesPlanesAndNeighbours) {
   params.segmentation.sigma_k_per_m = 0.0015;
   const ReconstructResult r = reconstruct(view.cloud, params, tableConfig(1.2, 0.8), view.T_world_cam);
   debugPng(view.cloud, r, "synthetic_table");
-  if (std::getenv("FACET_RECON_DEBUG")) {
-    for (const auto& st : r.stats) fmt::print("face {} {} px, {} neighbours, area {:.4f}, loop {} he\n", st.id, st.pixel_count, st.neighbours, r.brep.face(st.id).area_m2, r.brep.loops()[static_cast<std::size_t>(r.brep.face(st.id).outer)].size);
-  }
   expectValid(r.brep);
   fmt::print("synthetic 752x480: {} faces, {:.2f} ms segmentation + {:.2f} ms faces, dropped {} small / {} invalid\n",
              r.brep.faces().size(), r.segment_ms, r.faces_ms, r.dropped_small, r.dropped_invalid);
@@ -443,10 +440,6 @@ TEST(ReconReal, LaptopBoxFloorGivesThreePerpendicularBoxFacesAndTheFloor) {
         };
         if (fa->area_m2 < 0.01 || fb->area_m2 < 0.01 || fc->area_m2 < 0.01) continue;
         if (a == 0) continue;  // the floor is not a box face
-        if (std::getenv("FACET_RECON_DEBUG") && perp(fa, fb) && perp(fb, fc) && perp(fa, fc)) {
-          fmt::print("perpendicular {} {} {}: neighbours {} {} {}\n", fa->id, fb->id, fc->id, r.brep.neighbor(fa->id, fb->id),
-                     r.brep.neighbor(fb->id, fc->id), r.brep.neighbor(fa->id, fc->id));
-        }
         box = perp(fa, fb) && perp(fb, fc) && perp(fa, fc) && r.brep.neighbor(fa->id, fb->id) &&
               r.brep.neighbor(fb->id, fc->id) && r.brep.neighbor(fa->id, fc->id);
         if (box) fmt::print("box faces: {} {} {}\n", fa->id, fb->id, fc->id);

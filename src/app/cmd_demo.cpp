@@ -1,38 +1,116 @@
-// facet demo: builds the sample scene (objects on a table), validates it and writes JSON + PLY.
+// facet demo [--out DIR] [--quick]: the paper's validation scenarios and the five-scene evaluation in
+// simulation, printed as the paper's table with one verdict per scenario; report.json and pictures.
 #include <fmt/format.h>
 
+#include <chrono>
 #include <filesystem>
+#include <nlohmann/json.hpp>
 
 #include "app/commands.hpp"
+#include "app/sim_report.hpp"
+#include "core/json_util.hpp"
 #include "facet/brep/io.hpp"
 #include "facet/brep/shapes.hpp"
 #include "facet/core/error.hpp"
+#include "facet/sim/run.hpp"
 
 namespace facet::app {
+namespace {
+
+// The static sample scene (kept: `facet brep validate` and `export` are tested on its file).
+void writeSampleScene(const std::filesystem::path& dir) {
+  const auto objects = brep::shapes::sampleObjects();
+  const brep::BRep scene = brep::BRep::build(brep::shapes::tableScene(1.2, 0.8, objects));
+  const auto violations = scene.validate();
+  if (!violations.empty()) throw Error(fmt::format("sample scene is invalid: {}", violations.front().message));
+  brep::save(scene, dir / "sample_scene.json");
+  brep::exportPly(scene, dir / "sample_scene.ply");
+}
+
+}  // namespace
 
 void addDemoCommand(CLI::App& app) {
-  auto* demo = app.add_subcommand("demo", "Build the sample table scene, validate it, export JSON and PLY");
-  static std::string out_dir = "out/demo";
+  auto* demo = app.add_subcommand("demo", "The paper's validation scenarios and evaluation in simulation "
+                                          "(simulated ENSENSO N10 on an LWR 4): table, verdicts, report.json, pictures");
+  static std::string out_dir = "facet-demo";
+  static bool quick = false, cpu = false;
+  static int seeds = 1;
   demo->add_option("--out", out_dir, "output folder")->capture_default_str();
+  demo->add_option("--seeds", seeds, "seeds for the evaluation")->capture_default_str()->check(CLI::Range(1, 100));
+  demo->add_flag("--quick", quick, "two validation scenarios and one evaluation scene (for tests)");
+  demo->add_flag("--cpu", cpu, "project with the CPU reference instead of Vulkan");
   demo->callback([] {
-    std::filesystem::create_directories(out_dir);
-    const auto objects = brep::shapes::sampleObjects();
-    const brep::BRep scene = brep::BRep::build(brep::shapes::tableScene(1.2, 0.8, objects));
-    const auto violations = scene.validate();
-    if (!violations.empty()) throw Error(fmt::format("sample scene is invalid: {}", violations.front().message));
-    std::size_t twinned = 0;
-    for (const auto& he : scene.halfedges()) twinned += he.twin != brep::kInvalid ? 1 : 0;
-    const auto& table = scene.faces().front();
-    fmt::print("sample scene: table {:.2f} m² with {} holes, {} objects, {} faces, {} edges, {} vertices\n",
-               table.area_m2, table.holes.size(), objects.size(), scene.faces().size(), scene.numEdges(),
-               scene.vertices().size());
-    fmt::print("validate(): no violations; {} of {} half-edges have a twin; the table neighbours {} faces\n",
-               twinned, scene.halfedges().size(), scene.neighbors(table.id).size());
-    const auto json_path = std::filesystem::path(out_dir) / "sample_scene.json";
-    const auto ply_path = std::filesystem::path(out_dir) / "sample_scene.ply";
-    brep::save(scene, json_path);
-    brep::exportPly(scene, ply_path);
-    fmt::print("wrote {}\nwrote {}\n", json_path.string(), ply_path.string());
+    const auto t0 = std::chrono::steady_clock::now();
+    const std::filesystem::path out(out_dir);
+    std::filesystem::create_directories(out);
+    writeSampleScene(out);
+    const std::filesystem::path data_dir = sim::defaultDataDir();
+    sim::RunParams params = sim::loadRunParams(sim::defaultCalibDir());
+    params.cpu_projector = cpu;
+    params.sensor.params.cpu_projector = cpu;
+    params.png_dir = out / "pictures";
+    const auto database = sim::loadDatabase(data_dir);
+    sim::Runner runner(params, database);
+    fmt::print("facet demo: simulated ENSENSO N10 on a KUKA LWR 4 ({} objects in the database), projector on {}\n\n",
+               database.size(), runner.deviceName());
+
+    std::vector<sim::Scenario> validation;
+    for (const auto& s : sim::validationScenarios()) {
+      const auto path = data_dir / "scenarios" / (s.name + ".json");
+      validation.push_back(std::filesystem::exists(path) ? sim::loadScenario(path) : s);
+    }
+    if (quick) validation.resize(2);
+    nlohmann::json report;
+    report["format"] = "facet.demo/1";
+    report["device"] = runner.deviceName();
+    report["scenarios"] = nlohmann::json::array();
+    std::vector<std::string> verdicts;
+    bool all_passed = true;
+    fmt::print("Validation (paper 4.2), one scenario per kind of change:\n");
+    for (const auto& s : validation) {
+      const sim::ScenarioResult r = runner.run(s);
+      fmt::print("  {}: {}\n", s.name, s.description);
+      for (const auto& v : r.views) fmt::print("    {}\n", describeView(v));
+      verdicts.push_back(verdict(r));
+      all_passed = all_passed && r.passed();
+      report["scenarios"].push_back(nlohmann::json::parse(r.toJson()));
+    }
+
+    runner.params().png_dir.clear();  // the evaluation runs many views; pictures only for validation
+    const auto scenes = sim::evaluationScenes(data_dir, database, quick ? 1 : 5);
+    std::vector<std::uint64_t> seed_list;
+    for (int s = 1; s <= seeds; ++s) seed_list.push_back(static_cast<std::uint64_t>(s));
+    fmt::print("\nEvaluation (paper 4.1): {} scene(s) x {} seed(s), dynamic run vs static run of the final scene\n",
+               scenes.size(), seed_list.size());
+    const sim::EvaluationResult e = sim::evaluate(runner, scenes, seed_list, [](const sim::SceneEvaluation& x, std::size_t done, std::size_t total) {
+      fmt::print("  [{}/{}] {} seed {}: dynamic {} / static {} faces, residual {}, ghost {}, missing {} ({:.1f} s)\n", done,
+                 total, x.scene, x.seed, x.comparison.dynamic_faces, x.comparison.static_faces, x.comparison.residual,
+                 x.comparison.ghost_faces, x.comparison.missing_faces, x.seconds);
+      std::fflush(stdout);
+    });
+    report["evaluation"] = nlohmann::json::parse(e.toJson());
+
+    fmt::print("\n{}", sim::paperTable(e));
+    fmt::print("\nper view (ms):");
+    for (const char* stage : {"reconstruct", "project", "classify", "update", "pipeline"}) {
+      const auto p = sim::percentiles(e.stage_ms.at(stage));
+      fmt::print("  {} {:.1f} (p95 {:.1f})", stage, p.median, p.p95);
+    }
+    fmt::print("\n");
+    for (const auto& n : e.total.notes) fmt::print("  note: {}\n", n);
+    fmt::print("\nVerdicts:\n");
+    for (const auto& v : verdicts) fmt::print("  {}\n", v);
+    const bool eval_clean = e.total.residual == 0 && e.total.ghost_faces == 0;
+    fmt::print("  {} evaluation            residual {}, ghost faces {}, missing faces {}\n", eval_clean ? "PASS" : "FAIL",
+               e.total.residual, e.total.ghost_faces, e.total.missing_faces);
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    report["seconds"] = seconds;
+    report["passed"] = all_passed && eval_clean;
+    json::writeFileAtomic(out / "report.json", report.dump(2) + "\n");
+    fmt::print("\n{}; {:.1f} s. Wrote {}/report.json, pictures under {}/pictures/ (per view: world before/after, "
+               "overlay: validated green, added blue, removed red, occluded grey; the simulated cloud)\n",
+               all_passed && eval_clean ? "all scenarios as expected, no violations" : "some expectations NOT met", seconds,
+               out.string(), out.string());
   });
 }
 

@@ -157,7 +157,7 @@ PinholeIntrinsics estimateIntrinsics(const OrganizedCloud& cloud) {
   Eigen::Matrix2d Au = Eigen::Matrix2d::Zero(), Av = Eigen::Matrix2d::Zero();
   Eigen::Vector2d bu = Eigen::Vector2d::Zero(), bv = Eigen::Vector2d::Zero();
   std::size_t n = 0;
-  const int step = 3;
+  const int step = 6;
   for (int v = 0; v < cloud.height; v += step) {
     for (int u = 0; u < cloud.width; u += step) {
       const Eigen::Vector3f& p = cloud.at(u, v);

@@ -7,7 +7,6 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <chrono>
-#include <cstdlib>
 #include <cmath>
 #include <regex>
 #include <map>
@@ -42,41 +41,6 @@ struct Run {
   int len = 0;    // edges
   std::int32_t other = -1;
   bool closed = false;
-  bool connected = false;
-};
-
-struct RunKey {
-  std::int32_t a, b;
-  std::int64_t c0, c1;
-  bool operator==(const RunKey& o) const { return a == o.a && b == o.b && c0 == o.c0 && c1 == o.c1; }
-};
-struct RunKeyHash {
-  std::size_t operator()(const RunKey& k) const {
-    std::size_t h = std::hash<std::int64_t>()(k.c0 * 1000003 + k.c1);
-    return h ^ (std::hash<std::int32_t>()(k.a * 7919 + k.b) << 1);
-  }
-};
-
-struct Junction {
-  std::int32_t labels[4];
-  int parent[4];
-  int n = 0;
-  int slot(std::int32_t l) const {
-    for (int k = 0; k < n; ++k) {
-      if (labels[k] == l) return k;
-    }
-    return -1;
-  }
-  int find(int k) {
-    while (parent[k] != k) k = parent[k];
-    return k;
-  }
-  void unite(std::int32_t x, std::int32_t y) {
-    const int a = slot(x), b = slot(y);
-    if (a < 0 || b < 0) return;
-    const int ra = find(a), rb = find(b);
-    if (ra != rb) parent[std::max(ra, rb)] = std::min(ra, rb);
-  }
 };
 
 class FaceBuilder {
@@ -241,13 +205,12 @@ void FaceBuilder::splitRuns() {
     }
     auto& runs = runs_[l];
     if (breaks.empty()) {
-      runs.push_back({0, n, loop.other[0], true, false});
+      runs.push_back({0, n, loop.other[0], true});
       continue;
     }
     for (std::size_t b = 0; b < breaks.size(); ++b) {
       const int s = breaks[b], e = breaks[(b + 1) % breaks.size()];
-      runs.push_back({s, (e - s + n) % n == 0 ? n : (e - s + n) % n, loop.other[static_cast<std::size_t>(s)], false,
-                      false});
+      runs.push_back({s, (e - s + n) % n == 0 ? n : (e - s + n) % n, loop.other[static_cast<std::size_t>(s)], false});
     }
   }
   // Creases: a pair of segments is creased when one of their borders runs along the planes'
@@ -407,11 +370,6 @@ Vec3 FaceBuilder::junctionVertex(std::int32_t A, std::int64_t c, const Eigen::Ve
       }
     }
     if (!ok) ++res_.corner_fallbacks;
-    if (!ok && std::getenv("FACET_RECON_DEBUG")) {
-      fmt::print(stderr, "corner fallback at ({}, {}): group of {}:", c % (W_ + 1), c / (W_ + 1), group.size());
-      for (auto g : group) fmt::print(stderr, " {}", g);
-      fmt::print(stderr, "\n");
-    }
     it = group_pos_.emplace(key, std::make_pair(ok, x)).first;
   }
   return it->second.first ? it->second.second : liftOwn(A, q, px);
@@ -664,7 +622,7 @@ std::vector<brep::FaceInput> FaceBuilder::run(std::vector<std::int32_t>& face_se
   for (std::size_t s = 0; s < ns; ++s) {
     const PlaneFit& f = seg_.segments[s].plane;
     if (!f.ok || outers[s].empty()) {
-      ++res_.dropped_invalid;
+      if (seg_.segments[s].pixels > 0) ++res_.dropped_invalid;  // dissolved strips have no pixels left
       continue;
     }
     const brep::Plane pl{f.normal, f.offset_m};
@@ -720,7 +678,6 @@ std::vector<brep::FaceInput> FaceBuilder::run(std::vector<std::int32_t>& face_se
         face_segment.push_back(static_cast<std::int32_t>(s));
         continue;
       }
-      if (std::getenv("FACET_RECON_DEBUG")) fmt::print(stderr, "segment {} ({} px) repaired\n", s, support);
       // Simplification made the border cross itself: let Clipper split it into simple pieces
       // (vertices move by < 1 nm, well inside the builder's snap tolerance).
       ++res_.repaired_faces;
@@ -745,12 +702,6 @@ std::vector<brep::FaceInput> FaceBuilder::run(std::vector<std::int32_t>& face_se
           piece = std::move(kept);
         }
         if (!validPolygon(piece, 4.0 * p_.snap_tol_m)) {
-          if (std::getenv("FACET_RECON_DEBUG")) {
-            int bad_holes = 0;
-            for (const auto& h : piece.holes) bad_holes += brep::selfIntersects(h) ? 1 : 0;
-            fmt::print(stderr, "  piece {:.4f} m2 invalid: outer {} vertices self-intersects {}, {} of {} holes self-intersect\n",
-                       brep::area(piece), piece.outer.size(), brep::selfIntersects(piece.outer), bad_holes, piece.holes.size());
-          }
           continue;
         }
         brep::FaceInput in;
@@ -766,7 +717,6 @@ std::vector<brep::FaceInput> FaceBuilder::run(std::vector<std::int32_t>& face_se
         any = true;
       }
       if (!any) {
-        if (std::getenv("FACET_RECON_DEBUG")) fmt::print(stderr, "segment {} ({} px): repair gave no valid piece\n", s, seg_.segments[s].pixels);
         ++res_.dropped_invalid;
       }
     }
@@ -780,7 +730,6 @@ brep::BRep buildRobust(std::vector<brep::FaceInput>& faces, std::vector<std::int
                        const brep::BuildParams& bp, bool validate, int& dropped, int& repaired) {
   static const std::regex kFaceId(R"(face (\d+))");
   static const std::regex kHole(R"(face (\d+)[^:]*: hole (\d+))");
-  const bool debug = std::getenv("FACET_RECON_DEBUG") != nullptr;
   auto dropIds = [&](const std::vector<brep::FaceId>& ids) {
     std::size_t w = 0;
     for (std::size_t k = 0; k < faces.size(); ++k) {
@@ -829,37 +778,12 @@ brep::BRep buildRobust(std::vector<brep::FaceInput>& faces, std::vector<std::int
     try {
       b = brep::BRep::build(faces, bp);
     } catch (const Error& e) {
-      if (debug) fmt::print(stderr, "build: {}\n", e.what());
       if (!handle({e.what()})) throw;
       continue;
     }
     if (!validate) return b;
     std::vector<std::string> messages;
     for (const brep::Violation& v : b.validate()) {
-      if (debug) fmt::print(stderr, "validate: {}\n", v.message);
-      if (debug && v.kind == brep::Violation::Kind::kSelfIntersection) {
-        const brep::FacePolygon fp = brep::facePolygon(b, b.findFace(v.face));
-        const brep::Ring2& r = fp.polygon.outer;
-        const std::size_t n = r.size();
-        const auto& in = faces[static_cast<std::size_t>(b.findFace(v.face))];
-        fmt::print(stderr, "   built outer {} vertices, input {}\n", n, in.outer.size());
-        for (std::size_t i = 0; i < n; ++i) {
-          brep::Ring2 tri{r[i], r[(i + 1) % n], r[(i + 2) % n]};
-          for (std::size_t j = i + 2; j < n; ++j) {
-            if ((j + 1) % n == i) continue;
-            brep::Ring2 quad{r[i], r[(i + 1) % n], r[j], r[(j + 1) % n]};
-            // crude: print pairs whose segments are within 1e-6
-            const Eigen::Vector2d a = r[i], bb = r[(i + 1) % n], c = r[j], d = r[(j + 1) % n];
-            auto segd = [](const Eigen::Vector2d& p, const Eigen::Vector2d& x, const Eigen::Vector2d& y) {
-              const Eigen::Vector2d xy = y - x;
-              const double t = std::clamp((p - x).dot(xy) / std::max(1e-30, xy.squaredNorm()), 0.0, 1.0);
-              return (x + t * xy - p).norm();
-            };
-            const double dist = std::min({segd(a, c, d), segd(bb, c, d), segd(c, a, bb), segd(d, a, bb)});
-            if (dist < 1e-5) fmt::print(stderr, "   segments {} and {} come within {:.3g} m (len {:.3g}, {:.3g})\n", i, j, dist, (bb - a).norm(), (d - c).norm());
-          }
-        }
-      }
       messages.push_back(v.message);
     }
     if (messages.empty()) return b;
@@ -949,13 +873,14 @@ std::string describe(const ReconstructParams& p) {
   return fmt::format(
       "segmentation: cell_size_px={} cell_valid_fraction={} sigma(z)={}+{}*z^2 m cell_rms_max_sigma={} "
       "grow_angle_max_rad={} grow_dist_max_sigma={} min_region_cells={} merge_angle_max_rad={} "
-      "merge_rms_max_sigma={} pixel_dist_max_sigma={} min_segment_px={}\n"
+      "merge_rms_max_sigma={} pixel_dist_max_sigma={} min_segment_px={} strip_max_px={} strip_border_fraction={} "
+      "gap_fill_px={} gap_fill_dist_max_sigma={}\n"
       "faces: simplify_tol={}+{}*z m crease_angle_min_rad={} crease_gap={}+{}*z^2 m crease_fraction_min={} "
       "corner_dist_max_m={} min_area_m2={} min_hole_area_m2={} snap_tol_m={}\n"
       "limits: depth ({}, {}] m, validate={}\n",
       s.cell_size_px, s.cell_valid_fraction, s.sigma_min_m, s.sigma_k_per_m, s.cell_rms_max_sigma, s.grow_angle_max_rad,
       s.grow_dist_max_sigma, s.min_region_cells, s.merge_angle_max_rad, s.merge_rms_max_sigma, s.pixel_dist_max_sigma,
-      s.min_segment_px, f.simplify_tol_m, f.simplify_tol_per_m, f.crease_angle_min_rad, f.crease_gap_m,
+      s.min_segment_px, s.strip_max_px, s.strip_border_fraction, s.gap_fill_px, s.gap_fill_dist_max_sigma, f.simplify_tol_m, f.simplify_tol_per_m, f.crease_angle_min_rad, f.crease_gap_m,
       f.crease_gap_per_m2, f.crease_fraction_min, f.corner_dist_max_m, f.min_area_m2, f.min_hole_area_m2, f.snap_tol_m,
       p.limits.depth_min_m, p.limits.depth_max_m, p.validate);
 }

@@ -58,6 +58,34 @@ struct UnionFind {
   }
 };
 
+// Raw moments in plain doubles (the per-pixel hot loop): [0] unweighted, [1] weighted by 1/σ².
+struct Moments {
+  double m[2][10] = {};
+  void add(int k, double w, double x, double y, double z) {
+    double* a = m[k];
+    a[0] += w;
+    a[1] += w * x;
+    a[2] += w * y;
+    a[3] += w * z;
+    a[4] += w * x * x;
+    a[5] += w * x * y;
+    a[6] += w * x * z;
+    a[7] += w * y * y;
+    a[8] += w * y * z;
+    a[9] += w * z * z;
+  }
+  PlaneSums sums() const {
+    PlaneSums s;
+    s.n = m[0][0];
+    s.s = {m[0][1], m[0][2], m[0][3]};
+    s.ss << m[0][4], m[0][5], m[0][6], m[0][5], m[0][7], m[0][8], m[0][6], m[0][8], m[0][9];
+    s.w = m[1][0];
+    s.sw = {m[1][1], m[1][2], m[1][3]};
+    s.ssw << m[1][4], m[1][5], m[1][6], m[1][5], m[1][7], m[1][8], m[1][6], m[1][8], m[1][9];
+    return s;
+  }
+};
+
 struct Cell {
   PlaneSums sums;
   PlaneFit fit;
@@ -311,26 +339,97 @@ Segmentation segmentPlanes(const OrganizedCloud& cloud, const SegmentationParams
   });
   std::vector<std::int32_t> index(size.size(), -1);
   for (std::size_t k = 0; k < roots.size(); ++k) index[static_cast<std::size_t>(roots[k])] = static_cast<std::int32_t>(k);
-  std::vector<PlaneSums> sums(roots.size());
-  for (std::size_t i = 0; i < comp.size(); ++i) {
-    const std::int32_t s = comp[i] >= 0 ? index[static_cast<std::size_t>(comp[i])] : -1;
-    seg.labels[i] = s;
-    if (s < 0) continue;
-    const Eigen::Vector3d x = cloud.points[i].cast<double>();
-    const double sg = sigmaAt(p, x.z());
-    const double w = 1.0 / (sg * sg);
-    PlaneSums& ps = sums[static_cast<std::size_t>(s)];
-    ps.n += 1;
-    ps.s += x;
-    ps.ss.noalias() += x * x.transpose();
-    ps.w += w;
-    ps.sw += w * x;
-    ps.ssw.noalias() += (w * x) * x.transpose();
+  // Final plane per segment from its pixels (weights per cell: a division per pixel costs ~1 ms),
+  // and its border length, in one pass.
+  std::vector<double> cell_w(cells.size(), 0.0);
+  for (std::size_t c = 0; c < cells.size(); ++c) {
+    if (cells[c].sums.n > 0) {
+      const double sg = sigmaAt(p, cells[c].sums.s.z() / cells[c].sums.n);
+      cell_w[c] = 1.0 / (sg * sg);
+    }
+  }
+  std::vector<Moments> moments(roots.size());
+  std::vector<std::uint64_t> border(roots.size(), 0);
+  for (int v = 0; v < H; ++v) {
+    const double* wrow = &cell_w[static_cast<std::size_t>(v / C) * static_cast<std::size_t>(ncx)];
+    for (int u = 0; u < W; ++u) {
+      const std::size_t i = pix(u, v);
+      const std::int32_t root = comp[i];
+      const std::int32_t s = root >= 0 ? index[static_cast<std::size_t>(root)] : -1;
+      seg.labels[i] = s;
+      if (s < 0) continue;
+      const bool edge = u == 0 || v == 0 || u == W - 1 || v == H - 1 || comp[i - 1] != root || comp[i + 1] != root ||
+                        comp[i - static_cast<std::size_t>(W)] != root || comp[i + static_cast<std::size_t>(W)] != root;
+      border[static_cast<std::size_t>(s)] += edge ? 1 : 0;
+      const Eigen::Vector3f& q = cloud.points[i];
+      if (!(q.z() == q.z())) continue;
+      Moments& m = moments[static_cast<std::size_t>(s)];
+      m.add(0, 1.0, q.x(), q.y(), q.z());
+      m.add(1, wrow[u / C], q.x(), q.y(), q.z());
+    }
   }
   seg.segments.resize(roots.size());
   for (std::size_t k = 0; k < roots.size(); ++k) {
-    seg.segments[k].plane = fitPlane(sums[k]);
+    seg.segments[k].plane = fitPlane(moments[k].sums());
     seg.segments[k].pixels = size[static_cast<std::size_t>(roots[k])];
+  }
+
+  // 6. Thin strips (a rounded edge fitted as its own plane) would keep the two faces of a crease
+  //    apart: dissolve them, and let the neighbouring segments grow into the freed pixels.
+  std::vector<char> dissolve(seg.segments.size(), 0);
+  for (std::size_t k = 0; k < seg.segments.size(); ++k) {
+    const double px = static_cast<double>(seg.segments[k].pixels);
+    if (px < p.strip_max_px && static_cast<double>(border[k]) > p.strip_border_fraction * px) {
+      dissolve[k] = 1;
+      ++seg.dropped_small;
+    }
+  }
+  std::vector<std::size_t> freed;
+  for (std::size_t i = 0; i < seg.labels.size(); ++i) {
+    std::int32_t& l = seg.labels[i];
+    if (l >= 0 && dissolve[static_cast<std::size_t>(l)]) {
+      l = -1;
+      if (OrganizedCloud::valid(cloud.points[i])) freed.push_back(i);
+    }
+  }
+  std::vector<std::pair<std::size_t, std::int32_t>> taken;
+  for (int step = 0; step < p.gap_fill_px && !freed.empty(); ++step) {
+    taken.clear();
+    std::size_t w = 0;
+    for (const std::size_t i : freed) {
+      const int u = static_cast<int>(i % static_cast<std::size_t>(W)), v = static_cast<int>(i / static_cast<std::size_t>(W));
+      const Eigen::Vector3d x = cloud.points[i].cast<double>();
+      double best = p.gap_fill_dist_max_sigma * sigmaAt(p, x.z());
+      std::int32_t choice = -1;
+      const std::int32_t nb[4] = {u > 0 ? seg.labels[i - 1] : -1, u + 1 < W ? seg.labels[i + 1] : -1,
+                                  v > 0 ? seg.labels[i - static_cast<std::size_t>(W)] : -1,
+                                  v + 1 < H ? seg.labels[i + static_cast<std::size_t>(W)] : -1};
+      for (const std::int32_t l : nb) {
+        if (l < 0) continue;
+        const PlaneFit& f = seg.segments[static_cast<std::size_t>(l)].plane;
+        const double d = std::abs(f.normal.dot(x) - f.offset_m);
+        if (d <= best) {
+          best = d;
+          choice = l;
+        }
+      }
+      if (choice >= 0) {
+        taken.emplace_back(i, choice);
+      } else {
+        freed[w++] = i;
+      }
+    }
+    freed.resize(w);
+    if (taken.empty()) break;
+    for (const auto& [i, l] : taken) seg.labels[i] = l;  // a step grows one pixel everywhere at once
+  }
+  // Pixel counts after the last changes; dissolved segments keep an empty entry (no pixels, no face).
+  for (auto& sgm : seg.segments) sgm.pixels = 0;
+  for (const std::int32_t l : seg.labels) {
+    if (l >= 0) ++seg.segments[static_cast<std::size_t>(l)].pixels;
+  }
+  for (std::size_t k = 0; k < seg.segments.size(); ++k) {
+    if (dissolve[k]) seg.segments[k].plane.ok = false;
   }
   return seg;
 }

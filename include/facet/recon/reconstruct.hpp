@@ -34,6 +34,10 @@ struct SegmentationParams {
   double merge_rms_max_sigma = 2.0;    ///< ... when their joint fit has normalised RMS ≤ this
   double pixel_dist_max_sigma = 3.0;   ///< a pixel joins a plane within this · σ(z)
   int min_segment_px = 300;            ///< smaller segments are dropped (counted)
+  double strip_max_px = 3000;          ///< a segment below this size ...
+  double strip_border_fraction = 0.3;  ///< ... with this share of its pixels on its border is a strip (dissolved)
+  int gap_fill_px = 8;                 ///< neighbours grow up to this many pixels into a dissolved strip ...
+  double gap_fill_dist_max_sigma = 8.0;///< ... taking pixels within this · σ(z) of their plane
 };
 
 /// Faces from segments: borders traced on the pixel grid, lifted onto the planes, simplified.

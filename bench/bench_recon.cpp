@@ -1,0 +1,140 @@
+// Reconstruction speed: facet's grid segmentation + faces against PCL's
+// IntegralImageNormalEstimation + OrganizedMultiPlaneSegmentation, same input, same run, one thread.
+// Rows: recon/<facet|pcl>/<input>; medians over repetitions. Run with --benchmark_format=json.
+#include <benchmark/benchmark.h>
+
+#include <fmt/format.h>
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <pcl/features/integral_image_normal.h>
+#include <pcl/point_cloud.h>
+#include <pcl/point_types.h>
+#include <pcl/segmentation/organized_multi_plane_segmentation.h>
+
+#include "facet/brep/shapes.hpp"
+#include "facet/recon/io.hpp"
+#include "facet/recon/reconstruct.hpp"
+#include "facet/recon/synthetic.hpp"
+
+namespace {
+
+using facet::recon::OrganizedCloud;
+
+struct Input {
+  std::string name;
+  OrganizedCloud cloud;
+  pcl::PointCloud<pcl::PointXYZ>::Ptr pcl_cloud;
+};
+
+pcl::PointCloud<pcl::PointXYZ>::Ptr toPcl(const OrganizedCloud& c) {
+  auto out = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
+  out->width = static_cast<std::uint32_t>(c.width);
+  out->height = static_cast<std::uint32_t>(c.height);
+  out->is_dense = false;
+  out->points.resize(c.points.size());
+  for (std::size_t i = 0; i < c.points.size(); ++i) {
+    out->points[i].x = c.points[i].x();
+    out->points[i].y = c.points[i].y();
+    out->points[i].z = c.points[i].z();
+  }
+  return out;
+}
+
+Eigen::Isometry3d lookAt(const Eigen::Vector3d& eye, const Eigen::Vector3d& target) {
+  const Eigen::Vector3d z = (target - eye).normalized();
+  const Eigen::Vector3d x = z.cross(Eigen::Vector3d::UnitZ()).normalized();
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() << x, z.cross(x), z;
+  T.translation() = eye;
+  return T;
+}
+
+void benchFacet(benchmark::State& state, const Input* in) {
+  double seg = 0.0, faces = 0.0;
+  std::size_t n = 0, nfaces = 0;
+  for (auto _ : state) {
+    const facet::recon::ReconstructResult r = facet::recon::reconstruct(in->cloud);
+    benchmark::DoNotOptimize(r.brep.faces().data());
+    seg += r.segment_ms;
+    faces += r.faces_ms;
+    nfaces = r.brep.faces().size();
+    ++n;
+  }
+  state.counters["segment_ms"] = seg / static_cast<double>(n);
+  state.counters["faces_ms"] = faces / static_cast<double>(n);
+  state.counters["faces"] = static_cast<double>(nfaces);
+}
+
+// PCL's organized pipeline in its fastest honest configuration: AVERAGE_3D_GRADIENT normals, then
+// multi-plane segmentation with refinement (planes + boundaries, like ours), one thread.
+void benchPcl(benchmark::State& state, const Input* in) {
+  std::size_t planes = 0;
+  for (auto _ : state) {
+    pcl::IntegralImageNormalEstimation<pcl::PointXYZ, pcl::Normal> ne;
+    ne.setNormalEstimationMethod(ne.AVERAGE_3D_GRADIENT);
+    ne.setMaxDepthChangeFactor(0.02f);
+    ne.setNormalSmoothingSize(10.0f);
+    ne.setInputCloud(in->pcl_cloud);
+    auto normals = std::make_shared<pcl::PointCloud<pcl::Normal>>();
+    ne.compute(*normals);
+
+    pcl::OrganizedMultiPlaneSegmentation<pcl::PointXYZ, pcl::Normal, pcl::Label> mps;
+    mps.setMinInliers(300);
+    mps.setAngularThreshold(0.017453 * 3.0);
+    mps.setDistanceThreshold(0.02);
+    mps.setInputNormals(normals);
+    mps.setInputCloud(in->pcl_cloud);
+    std::vector<pcl::PlanarRegion<pcl::PointXYZ>, Eigen::aligned_allocator<pcl::PlanarRegion<pcl::PointXYZ>>> regions;
+    std::vector<pcl::ModelCoefficients> coefficients;
+    std::vector<pcl::PointIndices> inliers;
+    auto labels = std::make_shared<pcl::PointCloud<pcl::Label>>();
+    std::vector<pcl::PointIndices> label_indices, boundary_indices;
+    mps.segmentAndRefine(regions, coefficients, inliers, labels, label_indices, boundary_indices);
+    benchmark::DoNotOptimize(regions.data());
+    planes = regions.size();
+  }
+  state.counters["faces"] = static_cast<double>(planes);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  static std::vector<Input> inputs;
+  inputs.reserve(4);
+  {
+    const auto scene =
+        facet::brep::BRep::build(facet::brep::shapes::tableScene(1.2, 0.8, facet::brep::shapes::sampleObjects()));
+    Input in{"table_752x480", facet::recon::renderCloud(scene, facet::recon::nominalIntrinsics752(),
+                                                       lookAt({0.15, -0.75, 0.85}, {0, 0, 0})),
+             nullptr};
+    in.cloud.intrinsics.reset();  // like a PCD: estimated inside the timed call
+    inputs.push_back(std::move(in));
+  }
+  const std::filesystem::path real = std::filesystem::path(FACET_SHARED_DATA_DIR) / "real";
+  for (const char* name : {"laptop_box_floor_0", "laptop_box_floor_1", "table_mug_stereo"}) {
+    const auto path = real / (std::string(name) + ".pcd");
+    if (!std::filesystem::exists(path)) {
+      fmt::print(stderr, "bench_recon: {} not found, its rows are left out\n", path.string());
+      continue;
+    }
+    inputs.push_back({name, facet::recon::loadPcd(path), nullptr});
+  }
+  for (auto& in : inputs) in.pcl_cloud = toPcl(in.cloud);
+  for (const auto& in : inputs) {
+    benchmark::RegisterBenchmark(("recon/facet/" + in.name).c_str(), benchFacet, &in)
+        ->Unit(benchmark::kMillisecond)
+        ->Repetitions(7)
+        ->ReportAggregatesOnly(true);
+    benchmark::RegisterBenchmark(("recon/pcl/" + in.name).c_str(), benchPcl, &in)
+        ->Unit(benchmark::kMillisecond)
+        ->Repetitions(5)
+        ->ReportAggregatesOnly(true);
+  }
+  benchmark::Initialize(&argc, argv);
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

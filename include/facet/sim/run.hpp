@@ -1,0 +1,173 @@
+#pragma once
+/// @file
+/// Running scenarios through the real pipeline, view by view:
+///   changes → simulated N10 cloud → recon::reconstruct (world frame) → SceneTracker::integrate
+///   (projectPair → classify → updateWorld, with the simulated recogniser's hypotheses),
+/// and the paper's evaluation (section 4.1): dynamic run vs a static run of the final scene.
+
+#include <facet/change/change.hpp>
+#include <facet/recon/reconstruct.hpp>
+#include <facet/sim/recognizer.hpp>
+#include <facet/sim/scenario.hpp>
+#include <facet/sim/sensor.hpp>
+#include <facet/sim/views.hpp>
+#include <facet/update/update.hpp>
+
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace facet::sim {
+
+struct RunParams {
+  SimSensorConfig sensor = nominalSimSensor();
+  recon::ReconstructParams recon;
+  change::ChangeParams change;
+  update::UpdateParams update;
+  RecognizerParams recognizer;
+  RobotSetup robot;
+  std::uint64_t seed = 1;        ///< sensor noise and recogniser draws
+  bool cpu_projector = false;    ///< the tracker's projector: CPU reference instead of Vulkan
+  /// Folder for pictures per view (world before / after, classification overlay, cloud); none when empty.
+  std::filesystem::path png_dir;
+};
+
+/// Stage times of one view, milliseconds.
+struct ViewTimings {
+  double capture_ms = 0;      ///< simulated sensor (not part of the pipeline)
+  double reconstruct_ms = 0;
+  double project_ms = 0;
+  double classify_ms = 0;
+  double update_ms = 0;
+  double recognise_ms = 0;    ///< simulated recogniser (not part of the pipeline)
+  double pipeline_ms = 0;     ///< reconstruct + project + classify + update
+};
+
+/// A face's owner as far as the ground truth can tell (η against every placement so far).
+struct Attribution {
+  enum class Kind { kTable, kObject, kArm, kNone };
+  Kind kind = Kind::kNone;
+  std::string object;           ///< kObject: object id
+  std::uint32_t version = 0;
+  bool present = false;         ///< the owner is there now (table, or the object at this version)
+};
+
+struct ViewResult {
+  std::string label;
+  std::uint32_t view = 0;
+  Eigen::Isometry3d T_world_cam = Eigen::Isometry3d::Identity();
+  Eigen::VectorXd q_rad;
+  std::size_t cloud_points = 0;
+  std::size_t current_faces = 0;
+  std::size_t world_faces_before = 0;
+  std::size_t world_faces_after = 0;
+  std::vector<brep::FaceId> added, validated, removed, occluded;
+  std::size_t deleted = 0;
+  std::size_t hypotheses = 0;
+  std::size_t ghost_faces = 0;        ///< world faces (after) of things no longer there
+  std::size_t unexplained_faces = 0;  ///< world faces (after) that match nothing ever there
+  /// Attribution of the faces in the four sets ("a", "arm", "table", "?"), for reports.
+  std::map<brep::FaceId, std::string> owners;
+  std::vector<std::string> failures;  ///< unmet expectations, one sentence each
+  ViewTimings timings;
+};
+
+struct ScenarioResult {
+  std::string name;
+  std::vector<ViewResult> views;
+  brep::BRep world;                       ///< final world model
+  std::vector<PlacedObject> present;      ///< final ground truth
+  std::vector<PlacedObject> history;      ///< every placement ever there
+  std::vector<update::Hypothesis> final_hypotheses;
+  bool passed() const;                    ///< every expectation met
+  std::string toJson() const;
+};
+
+/// Runs a scenario. Throws facet::Error naming the view on an unreachable pose or a failed step.
+/// The Runner keeps the sensor (Vulkan device) between scenarios.
+class Runner {
+ public:
+  explicit Runner(RunParams params, std::vector<ObjectModel> database);
+  ~Runner();
+  Runner(Runner&&) noexcept;
+  Runner& operator=(Runner&&) noexcept;
+
+  ScenarioResult run(const Scenario& scenario);
+  /// The same views on the final scene of `scenario`, without changes (the paper's static run).
+  ScenarioResult runStatic(const Scenario& scenario);
+  RunParams& params();
+  const std::vector<ObjectModel>& database() const;
+  std::string deviceName() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// Attributes `face` of `brep` to the table, the arm or an object placement (η, present ones first).
+Attribution attribute(const brep::Face& face, const brep::BRep& brep, const std::vector<PlacedObject>& present,
+                      const std::vector<PlacedObject>& history, const std::vector<brep::BRep>& arms,
+                      const change::CorrespondenceParams& eta);
+
+/// The paper's comparison of the dynamic and the static reconstruction, plus what the truth tells.
+struct Comparison {
+  std::size_t dynamic_faces = 0, static_faces = 0;
+  std::size_t matched_dynamic = 0, matched_static = 0;      ///< faces with an η-match in the other
+  std::size_t unmatched_dynamic = 0, unmatched_static = 0;
+  std::size_t residual = 0;  ///< unmatched faces (both sides) not explained by a validated hypothesis or the table
+  std::size_t residual_dynamic = 0, residual_static = 0;
+  std::size_t ghost_faces = 0;       ///< dynamic faces of things no longer there (arm, removed or moved objects)
+  std::size_t missing_faces = 0;     ///< faces of present objects the static run has and the dynamic lacks
+  std::size_t unexplained_faces = 0; ///< dynamic faces matching nothing ever there
+  std::vector<std::string> notes;    ///< one line per residual, ghost or missing face: which and why
+  Comparison& operator+=(const Comparison& o);
+};
+Comparison compare(const ScenarioResult& dynamic_run, const ScenarioResult& static_run,
+                   const std::vector<ObjectModel>& database, const change::CorrespondenceParams& eta);
+
+/// Median and 95th percentile of a list (0 for an empty one).
+struct Percentiles {
+  double median = 0, p95 = 0;
+};
+Percentiles percentiles(std::vector<double> values);
+
+/// The evaluation protocol over scenes × seeds: for each, the dynamic run, the static run of the final
+/// scene from the same views, and their comparison.
+struct SceneEvaluation {
+  std::string scene;
+  std::uint64_t seed = 0;
+  Comparison comparison;
+  double seconds = 0;
+};
+struct EvaluationResult {
+  std::vector<SceneEvaluation> runs;
+  Comparison total;                                    ///< summed over every run
+  std::size_t seeds = 0;
+  std::map<std::string, std::vector<double>> stage_ms; ///< per stage, every view of every run
+  /// {"scenes": {name: {fields summed over seeds, "per_seed": [...]}}, "total": {...},
+  ///  "mean_per_seed": {...}, "timings_ms": {stage: {"median", "p95"}}, "notes": [...]}
+  std::string toJson() const;
+};
+/// The paper's table (section 4.2) beside ours: mean per seed of the totals over the scenes.
+std::string paperTable(const EvaluationResult& result);
+
+/// Run parameters from a calib folder: sim_n10.json (sensor + noise) and the robot (kuka_lwr4.json,
+/// hand_eye.json) where present, defaults otherwise.
+RunParams loadRunParams(const std::filesystem::path& calib_dir);
+/// $FACET_CALIB_DIR, else a calib/ folder found from the working directory or the executable upwards.
+std::filesystem::path defaultCalibDir();
+/// The object database from data_dir/objects (index.json), else the built-in one.
+std::vector<ObjectModel> loadDatabase(const std::filesystem::path& data_dir);
+/// The five evaluation scenes from data_dir/scenarios/eval_*.json, else built in (layout seed = index + 1).
+std::vector<Scenario> evaluationScenes(const std::filesystem::path& data_dir, const std::vector<ObjectModel>& database,
+                                       int count = 5);
+
+EvaluationResult evaluate(Runner& runner, const std::vector<Scenario>& scenes, const std::vector<std::uint64_t>& seeds,
+                          const std::function<void(const SceneEvaluation&, std::size_t done, std::size_t total)>& progress = {});
+
+}  // namespace facet::sim

@@ -1,0 +1,84 @@
+#pragma once
+/// @file
+/// Scenarios: a table with objects, a sequence of views, and the changes made before each view
+/// (move, remove, add, an arm that appears for one view). Format in docs/simulation.md; the five
+/// validation scenarios of the paper's section 4 and the five evaluation scenes are built in and
+/// stored under data/scenarios/.
+
+#include <facet/sim/scene.hpp>
+
+#include <Eigen/Core>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace facet::sim {
+
+struct Change {
+  enum class Op { kMove, kRemove, kAdd, kArm };
+  Op op = Op::kMove;
+  std::string object;            ///< id of the object (move, remove, add)
+  std::string model;             ///< add: model name
+  TablePose pose;                ///< move, add: new pose
+  Eigen::Vector2d arm_entry_xy{0.0, -0.45};  ///< arm: where it crosses the table edge (world x, y)
+  Eigen::Vector2d arm_reach_xy{0.0, 0.0};    ///< arm: where the hand is
+  double arm_height_m = 0.12;                ///< arm: hand height above the table
+};
+
+/// What a view must show, in terms of objects (the test of a validation scenario). Checked after the
+/// view's update; world faces are attributed to objects by η against the ground truth.
+struct Expectation {
+  std::vector<std::string> removed;    ///< ≥ 1 face in R, and no face left in the world afterwards
+  std::vector<std::string> occluded;   ///< no face in R, ≥ 1 in O, faces still in the world
+  std::vector<std::string> validated;  ///< ≥ 1 face in V, none in R, faces still in the world
+  std::vector<std::string> added;      ///< ≥ 1 face of C in A, faces in the world afterwards
+  bool arm_added = false;              ///< the arm's faces were added to the world
+  bool arm_gone = false;               ///< no face of the arm is left in the world
+  bool nothing_removed = false;        ///< R is empty
+  bool empty() const;
+};
+
+struct ViewSpec {
+  std::string label;
+  /// Either eye + target (solved for joint angles) or joint angles q_deg.
+  std::optional<Eigen::Vector3d> eye;
+  std::optional<Eigen::Vector3d> target;
+  std::optional<Eigen::VectorXd> q_rad;
+  std::vector<Change> changes;  ///< applied before the view is taken
+  Expectation expect;
+};
+
+struct Scenario {
+  std::string name;
+  std::string description;
+  TableSpec table;
+  std::vector<SceneObject> objects;  ///< initial scene
+  std::vector<ViewSpec> views;
+  std::optional<Eigen::Isometry3d> T_world_base;  ///< robot base; RobotSetup's default when empty
+};
+
+/// Parses a scenario document; `context` (the file name) prefixes every error, which names the field.
+Scenario parseScenario(const std::string& json_text, const std::string& context);
+Scenario loadScenario(const std::filesystem::path& path);
+std::string toJson(const Scenario& scenario);
+void saveScenario(const Scenario& scenario, const std::filesystem::path& path);
+
+/// Applies one change to the state (throws facet::Error naming the object on an unknown id, a
+/// duplicate id on add, or a pose that leaves the table or overlaps).
+void applyChange(SceneState& state, const Change& change, const std::vector<ObjectModel>& database);
+
+/// The paper's five validation scenarios (section 4.2): unwanted_signal, removed, occluded_then_removed,
+/// added, validated.
+std::vector<Scenario> validationScenarios();
+
+/// Evaluation scene `index` (0..4): 6–8 objects drawn with `layout_seed`, six views, and changes
+/// between them (an arm, moves, removals, additions). The stored data/scenarios/eval_*.json are these
+/// with layout_seed = index + 1.
+Scenario evaluationScene(int index, const std::vector<ObjectModel>& database, std::uint64_t layout_seed);
+
+/// The standard viewing positions around the near half of the table (labels "front", "left",
+/// "right", "top", "left_far", "right_far").
+std::vector<ViewSpec> standardViews();
+
+}  // namespace facet::sim

@@ -1,0 +1,91 @@
+#pragma once
+/// @file
+/// The simulated ENSENSO N10: what the real camera would deliver for a scene, as an organized cloud in
+/// the left camera's frame (recon::OrganizedCloud, NaN where nothing is measured).
+///
+/// Model, per pixel of the left camera (depth rendered by the projector, paper's φ without min size):
+/// - a surface is measured only where the right camera sees it too (kStereoShadow) and the pattern
+///   projector lights it; the projector sits between the two cameras, so what both cameras see it
+///   lights as well, and the right-camera test stands for both;
+/// - surfaces seen beyond `incidence_max` (kGrazing) or outside the working range are not measured;
+/// - pixels within `border_px` of a depth discontinuity (a jump above `discontinuity_m` +
+///   `discontinuity_per_m2`·z² between neighbours, or a measured/unmeasured border) are lost, as the
+///   correlation window of the stereo matcher straddles two surfaces there;
+/// - depth noise is Gaussian along the ray with σ(z) = depth_sigma_min_m + depth_sigma_k_per_m2 · z²,
+///   divided by √frames_averaged (the paper averages several clouds per view);
+/// - a fraction `speckle_fraction` of the measured pixels are outliers, their depth off by up to
+///   ±`speckle_offset_max_m`, and `dropout_blobs` round patches of missing pixels are cut out.
+
+#include <facet/brep/brep.hpp>
+#include <facet/gpu/projection.hpp>
+#include <facet/recon/cloud.hpp>
+#include <facet/sensor/camera.hpp>
+
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <vector>
+
+namespace facet::sim {
+
+struct SimSensorParams {
+  double depth_sigma_min_m = 0.0002;      ///< σ floor of one frame
+  double depth_sigma_k_per_m2 = 0.0012;   ///< σ growth with z² of one frame (≈ 1.4 mm at 1 m)
+  int frames_averaged = 4;                ///< clouds averaged per view (σ / √n)
+  int border_px = 2;                      ///< pixels lost on each side of a depth discontinuity
+  double discontinuity_m = 0.01;          ///< neighbour depth jump counted as a discontinuity at z = 0 ...
+  double discontinuity_per_m2 = 0.01;     ///< ... growing with z²
+  double speckle_fraction = 0.001;        ///< share of measured pixels that are outliers
+  double speckle_offset_max_m = 0.05;     ///< largest outlier depth error
+  int dropout_blobs = 6;                  ///< round patches of missing pixels per view ...
+  double dropout_radius_px = 4.0;         ///< ... of about this radius
+  bool cpu_projector = false;             ///< render with the CPU reference instead of Vulkan
+
+  /// Throws facet::Error naming the field on a negative or non-finite value.
+  void check() const;
+};
+
+/// Reads calib/sim_n10.json: {"sensor": "ensenso_n10.json" (relative to the file) or {...},
+/// "noise": {fields of SimSensorParams}}; throws facet::Error naming the file and field.
+struct SimSensorConfig {
+  sensor::SensorConfig sensor;
+  SimSensorParams params;
+};
+SimSensorConfig loadSimSensorConfig(const std::filesystem::path& path);
+/// Defaults: the nominal N10 and SimSensorParams{}.
+SimSensorConfig nominalSimSensor();
+
+/// One simulated capture.
+struct Capture {
+  recon::OrganizedCloud cloud;        ///< left camera frame, metres; intrinsics filled
+  std::vector<brep::FaceId> truth;    ///< scene face measured at each pixel, kNoFace where none
+  std::size_t measured = 0;           ///< valid pixels
+  std::size_t speckles = 0;
+  double render_ms = 0.0;
+};
+
+class SimulatedN10 {
+ public:
+  /// Opens the Vulkan projector (unless params.cpu_projector). Throws facet::Error as gpu::Projector.
+  explicit SimulatedN10(SimSensorConfig config = nominalSimSensor());
+  ~SimulatedN10();
+  SimulatedN10(SimulatedN10&&) noexcept;
+  SimulatedN10& operator=(SimulatedN10&&) noexcept;
+
+  /// Captures `scene` (world frame) from the left camera at T_world_cam; `seed` drives the noise.
+  Capture capture(const brep::BRep& scene, const Eigen::Isometry3d& T_world_cam, std::uint64_t seed);
+
+  /// φ of any B-Rep from T_world_cam under `limits` on the sensor's projector (for pictures).
+  gpu::Projection render(const brep::BRep& brep, const Eigen::Isometry3d& T_world_cam,
+                         const sensor::SensorLimits& limits);
+
+  const SimSensorConfig& config() const;
+  std::string deviceName() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace facet::sim

@@ -1,0 +1,49 @@
+// facet run SCENARIO.json --out DIR [--seed N] [--calib DIR] [--data DIR] [--cpu]
+#include <fmt/format.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "app/commands.hpp"
+#include "app/sim_report.hpp"
+#include "facet/brep/io.hpp"
+#include "facet/core/error.hpp"
+#include "facet/sim/run.hpp"
+
+namespace facet::app {
+
+void addRunCommand(CLI::App& app) {
+  auto* cmd = app.add_subcommand("run", "Run a scenario (objects, views, changes) through the simulated N10 and the "
+                                        "pipeline; writes result.json, world.json and pictures per view");
+  static std::string scenario_path, out, calib, data;
+  static std::uint64_t seed = 1;
+  static bool cpu = false;
+  cmd->add_option("scenario", scenario_path, "scenario JSON (docs/simulation.md)")->required();
+  cmd->add_option("--out", out, "output folder")->required();
+  cmd->add_option("--seed", seed, "sensor noise and recogniser seed")->capture_default_str();
+  cmd->add_option("--calib", calib, "calib folder (sim_n10.json, kuka_lwr4.json, hand_eye.json); found upwards by default");
+  cmd->add_option("--data", data, "data folder with objects/ (found upwards by default; built-in objects otherwise)");
+  cmd->add_flag("--cpu", cpu, "project with the CPU reference instead of Vulkan");
+  cmd->callback([] {
+    const sim::Scenario scenario = sim::loadScenario(scenario_path);
+    sim::RunParams params = sim::loadRunParams(calib.empty() ? sim::defaultCalibDir() : std::filesystem::path(calib));
+    params.seed = seed;
+    params.cpu_projector = cpu;
+    params.sensor.params.cpu_projector = cpu;
+    params.png_dir = out;
+    std::filesystem::create_directories(out);
+    sim::Runner runner(params, sim::loadDatabase(data.empty() ? sim::defaultDataDir() : std::filesystem::path(data)));
+    fmt::print("scenario {}: {} objects, {} views, on {}\n", scenario.name, scenario.objects.size(), scenario.views.size(),
+               runner.deviceName());
+    const sim::ScenarioResult r = runner.run(scenario);
+    for (const auto& v : r.views) fmt::print("  {}\n", describeView(v));
+    const auto dir = std::filesystem::path(out);
+    std::ofstream(dir / "result.json") << r.toJson() << "\n";
+    brep::save(r.world, dir / "world.json");
+    fmt::print("{}\n", verdict(r));
+    fmt::print("wrote {0}/result.json, {0}/world.json and pictures under {0}/{1}/\n", out, r.name);
+    if (!r.passed()) throw Error(fmt::format("scenario {}: expectations not met", r.name));
+  });
+}
+
+}  // namespace facet::app

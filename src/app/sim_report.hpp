@@ -1,0 +1,55 @@
+#pragma once
+// Internal to the CLI: one-line summaries of simulated views and scenarios (facet run / demo).
+#include <fmt/format.h>
+
+#include <map>
+#include <string>
+
+#include "facet/sim/run.hpp"
+
+namespace facet::app {
+
+/// "A 9 (b 6, table 3)": a set's size and who its faces belong to.
+inline std::string describeSet(const char* name, const std::vector<brep::FaceId>& set, const sim::ViewResult& v) {
+  std::map<std::string, int> by;
+  for (auto id : set) {
+    auto it = v.owners.find(id);
+    ++by[it == v.owners.end() ? "?" : it->second];
+  }
+  std::string s = fmt::format("{} {}", name, set.size());
+  if (!by.empty()) {
+    s += " (";
+    bool first = true;
+    for (const auto& [owner, n] : by) {
+      s += fmt::format("{}{} {}", first ? "" : ", ", owner, n);
+      first = false;
+    }
+    s += ")";
+  }
+  return s;
+}
+
+inline std::string describeView(const sim::ViewResult& v) {
+  return fmt::format("view {} ({}): {} points, C {} faces; {}; {}; {}; {}; deleted {}, world {} -> {} faces; {:.0f} ms",
+                     v.view, v.label, v.cloud_points, v.current_faces, describeSet("A", v.added, v),
+                     describeSet("V", v.validated, v), describeSet("R", v.removed, v), describeSet("O", v.occluded, v),
+                     v.deleted, v.world_faces_before, v.world_faces_after, v.timings.pipeline_ms);
+}
+
+inline std::string verdict(const sim::ScenarioResult& r) {
+  std::size_t failures = 0;
+  for (const auto& v : r.views) failures += v.failures.size();
+  std::string s = fmt::format("{} {:<22}", r.passed() ? "PASS" : "FAIL", r.name);
+  if (r.passed()) {
+    s += fmt::format(" all expectations met over {} views; ghost faces at the end: {}", r.views.size(),
+                     r.views.empty() ? 0 : r.views.back().ghost_faces);
+  } else {
+    s += fmt::format(" {} expectation(s) not met:", failures);
+    for (const auto& v : r.views) {
+      for (const auto& f : v.failures) s += fmt::format(" [view {}] {};", v.view, f);
+    }
+  }
+  return s;
+}
+
+}  // namespace facet::app

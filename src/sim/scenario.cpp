@@ -1,0 +1,487 @@
+// Scenario files (facet.scenario/1), the change script, and the built-in scenarios.
+#include "facet/sim/scenario.hpp"
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <numbers>
+#include <random>
+
+#include "core/json_util.hpp"
+#include "facet/core/error.hpp"
+
+namespace facet::sim {
+namespace {
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+using nlohmann::json;
+namespace fj = facet::json;
+
+double number(const json& j, const char* key, const std::string& ctx) {
+  const json& v = fj::field(j, key, ctx);
+  if (!v.is_number() || !std::isfinite(v.get<double>())) throw Error(fmt::format("{}: '{}' must be a finite number", ctx, key));
+  return v.get<double>();
+}
+
+Eigen::Vector2d vec2(const json& j, const char* key, const std::string& ctx) {
+  const json& v = fj::field(j, key, ctx);
+  if (!v.is_array() || v.size() != 2 || !v[0].is_number() || !v[1].is_number())
+    throw Error(fmt::format("{}: '{}' must be [x, y] in metres", ctx, key));
+  return {v[0].get<double>(), v[1].get<double>()};
+}
+
+std::vector<std::string> names(const json& j, const char* key, const std::string& ctx) {
+  std::vector<std::string> out;
+  if (!j.contains(key)) return out;
+  const json& v = j.at(key);
+  if (!v.is_array()) throw Error(fmt::format("{}: '{}' must be an array of object ids", ctx, key));
+  for (const auto& s : v) {
+    if (!s.is_string()) throw Error(fmt::format("{}: '{}' must be an array of object ids", ctx, key));
+    out.push_back(s.get<std::string>());
+  }
+  return out;
+}
+
+TablePose poseOf(const json& j, const std::string& ctx) {
+  return {number(j, "x_m", ctx), number(j, "y_m", ctx), j.contains("yaw_deg") ? number(j, "yaw_deg", ctx) * kDeg : 0.0};
+}
+
+json poseJson(const TablePose& p) {
+  return {{"x_m", p.x_m}, {"y_m", p.y_m}, {"yaw_deg", p.yaw_rad / kDeg}};
+}
+
+std::string text(const json& j, const char* key, const std::string& ctx) {
+  const json& v = fj::field(j, key, ctx);
+  if (!v.is_string()) throw Error(fmt::format("{}: '{}' must be a string", ctx, key));
+  return v.get<std::string>();
+}
+
+}  // namespace
+
+bool Expectation::empty() const {
+  return removed.empty() && occluded.empty() && validated.empty() && added.empty() && !arm_added && !arm_gone &&
+         !nothing_removed;
+}
+
+Scenario parseScenario(const std::string& json_text, const std::string& context) {
+  json j;
+  try {
+    j = json::parse(json_text);
+  } catch (const json::parse_error& e) {
+    throw Error(fmt::format("{}: not valid JSON: {}", context, e.what()));
+  }
+  if (!j.is_object()) throw Error(fmt::format("{}: a scenario is a JSON object", context));
+  if (j.contains("format") && j["format"] != "facet.scenario/1")
+    throw Error(fmt::format("{}: format '{}' is not facet.scenario/1", context, j["format"].dump()));
+  Scenario s;
+  s.name = text(j, "name", context);
+  s.description = j.value("description", "");
+  if (j.contains("table")) {
+    const Eigen::Vector2d size = vec2(j["table"], "size_m", context + ": table");
+    if (!(size.minCoeff() > 0)) throw Error(fmt::format("{}: table: size_m must be positive", context));
+    s.table = {size.x(), size.y()};
+  }
+  if (j.contains("robot") && j["robot"].contains("T_world_base"))
+    s.T_world_base = fj::toPose(j["robot"]["T_world_base"], context + ": robot.T_world_base");
+  const json& objects = fj::field(j, "objects", context);
+  if (!objects.is_array()) throw Error(fmt::format("{}: 'objects' must be an array", context));
+  for (std::size_t i = 0; i < objects.size(); ++i) {
+    const std::string ctx = fmt::format("{}: objects[{}]", context, i);
+    s.objects.push_back({text(objects[i], "id", ctx), text(objects[i], "model", ctx), poseOf(objects[i], ctx), 0});
+  }
+  const json& views = fj::field(j, "views", context);
+  if (!views.is_array() || views.empty()) throw Error(fmt::format("{}: 'views' must be a non-empty array", context));
+  for (std::size_t i = 0; i < views.size(); ++i) {
+    const std::string ctx = fmt::format("{}: views[{}]", context, i);
+    const json& jv = views[i];
+    ViewSpec v;
+    v.label = jv.value("label", fmt::format("view{}", i));
+    if (jv.contains("q_deg")) {
+      const json& q = jv["q_deg"];
+      if (!q.is_array() || q.size() != 7) throw Error(fmt::format("{}: 'q_deg' must hold 7 joint angles", ctx));
+      v.q_rad = Eigen::VectorXd(7);
+      for (std::size_t k = 0; k < 7; ++k) {
+        if (!q[k].is_number()) throw Error(fmt::format("{}: q_deg[{}] is not a number", ctx, k));
+        (*v.q_rad)(static_cast<Eigen::Index>(k)) = q[k].get<double>() * kDeg;
+      }
+    } else if (jv.contains("eye") && jv.contains("target")) {
+      v.eye = fj::toVector3(jv["eye"], ctx + ": eye");
+      v.target = fj::toVector3(jv["target"], ctx + ": target");
+    } else {
+      throw Error(fmt::format("{}: give either 'eye' and 'target' or 'q_deg'", ctx));
+    }
+    if (jv.contains("changes")) {
+      const json& cs = jv["changes"];
+      if (!cs.is_array()) throw Error(fmt::format("{}: 'changes' must be an array", ctx));
+      for (std::size_t k = 0; k < cs.size(); ++k) {
+        const std::string cctx = fmt::format("{}: changes[{}]", ctx, k);
+        Change c;
+        const std::string op = text(cs[k], "op", cctx);
+        if (op == "move") {
+          c.op = Change::Op::kMove;
+          c.object = text(cs[k], "object", cctx);
+          c.pose = poseOf(cs[k], cctx);
+        } else if (op == "remove") {
+          c.op = Change::Op::kRemove;
+          c.object = text(cs[k], "object", cctx);
+        } else if (op == "add") {
+          c.op = Change::Op::kAdd;
+          c.object = text(cs[k], "object", cctx);
+          c.model = text(cs[k], "model", cctx);
+          c.pose = poseOf(cs[k], cctx);
+        } else if (op == "arm") {
+          c.op = Change::Op::kArm;
+          c.arm_entry_xy = vec2(cs[k], "entry_xy", cctx);
+          c.arm_reach_xy = vec2(cs[k], "reach_xy", cctx);
+          if (cs[k].contains("height_m")) c.arm_height_m = number(cs[k], "height_m", cctx);
+        } else {
+          throw Error(fmt::format("{}: op '{}' is not one of move, remove, add, arm", cctx, op));
+        }
+        v.changes.push_back(c);
+      }
+    }
+    if (jv.contains("expect")) {
+      const json& e = jv["expect"];
+      const std::string ectx = ctx + ": expect";
+      if (!e.is_object()) throw Error(fmt::format("{}: must be an object", ectx));
+      v.expect.removed = names(e, "removed", ectx);
+      v.expect.occluded = names(e, "occluded", ectx);
+      v.expect.validated = names(e, "validated", ectx);
+      v.expect.added = names(e, "added", ectx);
+      v.expect.arm_added = e.value("arm_added", false);
+      v.expect.arm_gone = e.value("arm_gone", false);
+      v.expect.nothing_removed = e.value("nothing_removed", false);
+    }
+    s.views.push_back(std::move(v));
+  }
+  return s;
+}
+
+Scenario loadScenario(const std::filesystem::path& path) {
+  const json j = fj::readFile(path);  // names the file on a missing file or bad syntax
+  return parseScenario(j.dump(), path.string());
+}
+
+std::string toJson(const Scenario& s) {
+  json j;
+  j["format"] = "facet.scenario/1";
+  j["name"] = s.name;
+  j["description"] = s.description;
+  j["table"] = {{"size_m", {s.table.size_x_m, s.table.size_y_m}}};
+  if (s.T_world_base) j["robot"] = {{"T_world_base", fj::fromPose(*s.T_world_base)}};
+  j["objects"] = json::array();
+  for (const auto& o : s.objects) {
+    json jo = poseJson(o.pose);
+    jo["id"] = o.id;
+    jo["model"] = o.model;
+    j["objects"].push_back(jo);
+  }
+  j["views"] = json::array();
+  for (const auto& v : s.views) {
+    json jv;
+    jv["label"] = v.label;
+    if (v.q_rad) {
+      std::vector<double> q;
+      for (Eigen::Index k = 0; k < v.q_rad->size(); ++k) q.push_back((*v.q_rad)(k) / kDeg);
+      jv["q_deg"] = q;
+    } else {
+      jv["eye"] = fj::fromVector3(*v.eye);
+      jv["target"] = fj::fromVector3(*v.target);
+    }
+    if (!v.changes.empty()) {
+      jv["changes"] = json::array();
+      for (const auto& c : v.changes) {
+        json jc;
+        switch (c.op) {
+          case Change::Op::kMove:
+            jc = poseJson(c.pose);
+            jc["op"] = "move";
+            jc["object"] = c.object;
+            break;
+          case Change::Op::kRemove:
+            jc = {{"op", "remove"}, {"object", c.object}};
+            break;
+          case Change::Op::kAdd:
+            jc = poseJson(c.pose);
+            jc["op"] = "add";
+            jc["object"] = c.object;
+            jc["model"] = c.model;
+            break;
+          case Change::Op::kArm:
+            jc = {{"op", "arm"},
+                  {"entry_xy", {c.arm_entry_xy.x(), c.arm_entry_xy.y()}},
+                  {"reach_xy", {c.arm_reach_xy.x(), c.arm_reach_xy.y()}},
+                  {"height_m", c.arm_height_m}};
+            break;
+        }
+        jv["changes"].push_back(jc);
+      }
+    }
+    if (!v.expect.empty()) {
+      json e = json::object();
+      if (!v.expect.removed.empty()) e["removed"] = v.expect.removed;
+      if (!v.expect.occluded.empty()) e["occluded"] = v.expect.occluded;
+      if (!v.expect.validated.empty()) e["validated"] = v.expect.validated;
+      if (!v.expect.added.empty()) e["added"] = v.expect.added;
+      if (v.expect.arm_added) e["arm_added"] = true;
+      if (v.expect.arm_gone) e["arm_gone"] = true;
+      if (v.expect.nothing_removed) e["nothing_removed"] = true;
+      jv["expect"] = e;
+    }
+    j["views"].push_back(jv);
+  }
+  return j.dump(2) + "\n";
+}
+
+void saveScenario(const Scenario& scenario, const std::filesystem::path& path) {
+  fj::writeFileAtomic(path, toJson(scenario));
+}
+
+void applyChange(SceneState& state, const Change& c, const std::vector<ObjectModel>& database) {
+  auto find = [&](const std::string& id) {
+    for (auto it = state.objects.begin(); it != state.objects.end(); ++it) {
+      if (it->id == id) return it;
+    }
+    throw Error(fmt::format("change: no object '{}' in the scene", id));
+  };
+  PlacementParams loose;
+  loose.border_m = 0.0;
+  loose.clearance_m = 0.0;
+  switch (c.op) {
+    case Change::Op::kRemove:
+      state.objects.erase(find(c.object));
+      break;
+    case Change::Op::kMove: {
+      auto it = find(c.object);
+      if (!isFree(state, database, it->model, c.pose, loose, c.object))
+        throw Error(fmt::format("change: moving '{}' to ({:.3f}, {:.3f}) overlaps another object or leaves the table",
+                                c.object, c.pose.x_m, c.pose.y_m));
+      it->pose = c.pose;
+      ++it->version;
+      break;
+    }
+    case Change::Op::kAdd: {
+      for (const auto& o : state.objects) {
+        if (o.id == c.object) throw Error(fmt::format("change: object '{}' is already in the scene", c.object));
+      }
+      if (!isFree(state, database, c.model, c.pose, loose))
+        throw Error(fmt::format("change: adding '{}' ({}) at ({:.3f}, {:.3f}) overlaps another object or leaves the table",
+                                c.object, c.model, c.pose.x_m, c.pose.y_m));
+      // A re-used id gets a new version so its new placement is told apart from the old one.
+      state.objects.push_back({c.object, c.model, c.pose, 0});
+      break;
+    }
+    case Change::Op::kArm:
+      state.arm = makeArm(c.arm_entry_xy, c.arm_reach_xy, c.arm_height_m);
+      break;
+  }
+}
+
+std::vector<ViewSpec> standardViews() {
+  auto v = [](const char* label, Eigen::Vector3d eye, Eigen::Vector3d target) {
+    ViewSpec s;
+    s.label = label;
+    s.eye = eye;
+    s.target = target;
+    return s;
+  };
+  return {v("front", {0.0, -0.50, 0.55}, {0.0, 0.05, 0.0}),      v("left", {-0.40, -0.40, 0.50}, {0.05, 0.05, 0.0}),
+          v("right", {0.40, -0.40, 0.50}, {-0.05, 0.05, 0.0}),    v("top", {0.0, -0.20, 0.75}, {0.0, 0.08, 0.0}),
+          v("left_far", {-0.45, -0.05, 0.50}, {0.10, 0.08, 0.0}), v("right_far", {0.45, -0.05, 0.50}, {-0.10, 0.08, 0.0})};
+}
+
+namespace {
+
+ViewSpec view(const ViewSpec& base, std::vector<Change> changes = {}, Expectation expect = {}) {
+  ViewSpec v = base;
+  v.changes = std::move(changes);
+  v.expect = std::move(expect);
+  return v;
+}
+
+SceneObject obj(const char* id, const char* model, double x, double y, double yaw_deg) {
+  return {id, model, {x, y, yaw_deg * kDeg}, 0};
+}
+
+Change remove(const char* id) {
+  Change c;
+  c.op = Change::Op::kRemove;
+  c.object = id;
+  return c;
+}
+
+Change add(const char* id, const char* model, double x, double y, double yaw_deg) {
+  Change c;
+  c.op = Change::Op::kAdd;
+  c.object = id;
+  c.model = model;
+  c.pose = {x, y, yaw_deg * kDeg};
+  return c;
+}
+
+Change move(const char* id, double x, double y, double yaw_deg) {
+  Change c;
+  c.op = Change::Op::kMove;
+  c.object = id;
+  c.pose = {x, y, yaw_deg * kDeg};
+  return c;
+}
+
+Change arm(Eigen::Vector2d entry, Eigen::Vector2d reach, double height_m) {
+  Change c;
+  c.op = Change::Op::kArm;
+  c.arm_entry_xy = entry;
+  c.arm_reach_xy = reach;
+  c.arm_height_m = height_m;
+  return c;
+}
+
+}  // namespace
+
+std::vector<Scenario> validationScenarios() {
+  const auto views = standardViews();
+  const ViewSpec& front = views[0];
+  const ViewSpec& left = views[1];
+  const ViewSpec& right = views[2];
+  const ViewSpec& top = views[3];
+  std::vector<Scenario> out;
+  {
+    Scenario s;
+    s.name = "unwanted_signal";
+    s.description = "A human arm reaches in over the right table edge in the first view and is gone in the second, "
+                    "taken from the same pose: its faces are added, then found removed and deleted.";
+    s.objects = {obj("a", "l_block", -0.15, 0.05, 20), obj("b", "hex_prism", 0.18, 0.10, 0)};
+    Expectation e0;
+    e0.arm_added = true;
+    Expectation e1;
+    e1.arm_gone = true;
+    e1.validated = {"a"};
+    s.views = {view(front, {arm({0.62, -0.05}, {0.12, 0.05}, 0.14)}, e0), view(front, {}, e1)};
+    out.push_back(s);
+  }
+  {
+    Scenario s;
+    s.name = "removed";
+    s.description = "Two objects are reconstructed and recognised; one is taken away while the robot moves to the "
+                    "next view: its faces are removed (whole object, by its hypothesis), the other is validated.";
+    s.objects = {obj("a", "box_flat", -0.12, 0.05, 15), obj("b", "t_block", 0.15, 0.08, -30)};
+    Expectation e1;
+    e1.removed = {"a"};
+    e1.validated = {"b"};
+    s.views = {view(front), view(right, {remove("a")}, e1)};
+    out.push_back(s);
+  }
+  {
+    Scenario s;
+    s.name = "occluded_then_removed";
+    s.description = "One object is seen; a board and a prism are put in front of it and it is taken away. From the "
+                    "same pose it is occluded and kept; a view from above then finds it removed.";
+    s.objects = {obj("a", "cube_60", 0.0, 0.25, 0)};
+    Expectation e1;
+    e1.occluded = {"a"};
+    e1.added = {"b", "c"};
+    Expectation e2;
+    e2.removed = {"a"};
+    e2.validated = {"b"};
+    ViewSpec low;
+    low.label = "front_low";
+    low.eye = Eigen::Vector3d(0.0, -0.40, 0.55);
+    low.target = Eigen::Vector3d(0.0, 0.20, 0.0);
+    s.views = {view(low), view(low, {add("b", "panel", 0.0, 0.17, 0), add("c", "hex_prism", 0.22, 0.12, 0), remove("a")}, e1),
+               view(top, {}, e2)};
+    out.push_back(s);
+  }
+  {
+    Scenario s;
+    s.name = "added";
+    s.description = "An object is put on the table between two views: its faces are added, the other object's "
+                    "faces validated.";
+    s.objects = {obj("a", "u_block", -0.15, 0.05, 10)};
+    Expectation e1;
+    e1.added = {"b"};
+    e1.validated = {"a"};
+    s.views = {view(front), view(left, {add("b", "frame_square", 0.15, 0.05, 25)}, e1)};
+    out.push_back(s);
+  }
+  {
+    Scenario s;
+    s.name = "validated";
+    s.description = "Nothing changes between two views from different poses: every object's faces are validated and "
+                    "nothing is removed.";
+    s.objects = {obj("a", "cross", -0.18, 0.05, 10), obj("b", "prism_12", 0.0, 0.15, 0), obj("c", "wedge", 0.2, 0.0, 60)};
+    Expectation e1;
+    e1.validated = {"a", "b", "c"};
+    e1.nothing_removed = true;
+    s.views = {view(front), view(left, {}, e1)};
+    out.push_back(s);
+  }
+  return out;
+}
+
+Scenario evaluationScene(int index, const std::vector<ObjectModel>& database, std::uint64_t layout_seed) {
+  if (index < 0 || index > 4) throw Error(fmt::format("evaluation scene {}: there are five (0..4)", index));
+  Scenario s;
+  s.name = fmt::format("eval_{}", index + 1);
+  s.description = "Evaluation scene: objects moved, removed, added, and an arm, between six views (paper 4.1).";
+  const int count = 6 + index % 3;
+  s.objects = randomObjects(database, count, layout_seed * 7919 + static_cast<std::uint64_t>(index), s.table);
+  std::mt19937_64 rng(layout_seed * 104729 + static_cast<std::uint64_t>(index));
+  const auto views = standardViews();
+  // View order: a tour around the near half; the scene is changed between views.
+  const int order[6] = {0, 1, 2, 3, 4, 5};
+  SceneState state;
+  state.table = s.table;
+  state.objects = s.objects;
+  std::vector<std::string> unused;
+  for (const auto& m : database) {
+    bool used = false;
+    for (const auto& o : state.objects) used = used || o.model == m.name;
+    if (!used) unused.push_back(m.name);
+  }
+  std::shuffle(unused.begin(), unused.end(), rng);
+  int next_new = 0;
+  auto pickObject = [&]() -> std::string {
+    std::uniform_int_distribution<std::size_t> u(0, state.objects.size() - 1);
+    return state.objects[u(rng)].id;
+  };
+  for (int k = 0; k < 6; ++k) {
+    ViewSpec v = views[static_cast<std::size_t>(order[k])];
+    std::vector<Change> changes;
+    if (k == 1) {
+      const double side = (index % 2 == 0) ? 1.0 : -1.0;
+      changes.push_back(arm({side * 0.62, -0.05 + 0.05 * index}, {side * 0.10, 0.05}, 0.13 + 0.01 * index));
+    }
+    if (k == 2) {  // the arm has left; an object is moved
+      const std::string id = pickObject();
+      const SceneObject* o = nullptr;
+      for (const auto& x : state.objects) o = x.id == id ? &x : o;
+      if (auto p = freePose(state, database, o->model, rng(), {}, id)) {
+        Change c = move(id.c_str(), p->x_m, p->y_m, p->yaw_rad / kDeg);
+        changes.push_back(c);
+      }
+    }
+    if (k == 3 || k == 4) {  // one object taken away, a new one put down
+      changes.push_back(remove(pickObject().c_str()));
+      applyChange(state, changes.back(), database);
+      const std::string model = unused[static_cast<std::size_t>(next_new) % unused.size()];
+      if (auto p = freePose(state, database, model, rng())) {
+        const std::string id = fmt::format("n{}", next_new);
+        changes.push_back(add(id.c_str(), model.c_str(), p->x_m, p->y_m, p->yaw_rad / kDeg));
+      }
+      ++next_new;
+      for (std::size_t c = 1; c < changes.size(); ++c) applyChange(state, changes[c], database);
+      v.changes = changes;
+      s.views.push_back(v);
+      continue;
+    }
+    for (const auto& c : changes) {
+      if (c.op != Change::Op::kArm) applyChange(state, c, database);
+    }
+    state.arm.reset();
+    v.changes = changes;
+    s.views.push_back(v);
+  }
+  return s;
+}
+
+}  // namespace facet::sim
