@@ -54,3 +54,24 @@ endif()
 add_test(NAME cli_reconstruct_not_pcd COMMAND facet_cli reconstruct ${CMAKE_CURRENT_SOURCE_DIR}/data/broken_hole_outside.json
   --out ${CMAKE_CURRENT_BINARY_DIR}/cli_recon/never.json)
 set_tests_properties(cli_reconstruct_not_pcd PROPERTIES PASS_REGULAR_EXPRESSION "not a PCD file")
+
+# render / classify / update on files: a box on the table, then a view without it.
+set(FACET_TEST_DATA ${CMAKE_CURRENT_SOURCE_DIR}/data)
+add_test(NAME cli_render COMMAND facet_cli render --world ${FACET_TEST_DATA}/world_box.json
+  --pose ${FACET_TEST_DATA}/pose_oblique.txt --calib ${PROJECT_SOURCE_DIR}/calib/ensenso_n10.json
+  --out ${CMAKE_CURRENT_BINARY_DIR}/cli_render)
+set_tests_properties(cli_render PROPERTIES PASS_REGULAR_EXPRESSION "3 faces measurable.*valid.png")
+add_test(NAME cli_classify COMMAND facet_cli classify --world ${FACET_TEST_DATA}/world_box.json
+  --current ${FACET_TEST_DATA}/current_empty.json --pose ${FACET_TEST_DATA}/pose_oblique.txt
+  --calib ${PROJECT_SOURCE_DIR}/calib/ensenso_n10.json --out ${CMAKE_CURRENT_BINARY_DIR}/cli_classify)
+set_tests_properties(cli_classify PROPERTIES PASS_REGULAR_EXPRESSION "0 added, 1 validated, 2 removed, 3 occluded")
+add_test(NAME cli_update COMMAND facet_cli update --world ${FACET_TEST_DATA}/world_box.json
+  --current ${FACET_TEST_DATA}/current_empty.json --pose ${FACET_TEST_DATA}/pose_oblique.txt
+  --calib ${PROJECT_SOURCE_DIR}/calib/ensenso_n10.json --out ${CMAKE_CURRENT_BINARY_DIR}/cli_update_world.json
+  --report ${CMAKE_CURRENT_BINARY_DIR}/cli_update_report.json)
+set_tests_properties(cli_update PROPERTIES PASS_REGULAR_EXPRESSION "6 -> 1 world faces.*5 deleted")
+add_test(NAME cli_update_bad_pose COMMAND facet_cli update --world ${FACET_TEST_DATA}/world_box.json
+  --current ${FACET_TEST_DATA}/current_empty.json --pose ${FACET_TEST_DATA}/world_box.json
+  --calib ${PROJECT_SOURCE_DIR}/calib/ensenso_n10.json --out ${CMAKE_CURRENT_BINARY_DIR}/x.json
+  --report ${CMAKE_CURRENT_BINARY_DIR}/x_report.json)
+set_tests_properties(cli_update_bad_pose PROPERTIES PASS_REGULAR_EXPRESSION "expected 4 lines of 4 numbers")
