@@ -36,7 +36,10 @@ test: build
 	ctest --preset $(PRESET) -j $(JOBS)
 
 bench: build
-	./build/$(PRESET)/bench/bench_brep --benchmark_format=json --benchmark_out=out/bench_brep.json --benchmark_out_format=json
+	@mkdir -p out
+	@for b in build/$(PRESET)/bench/bench_*; do \
+	  echo "== $$b"; $$b --benchmark_format=console --benchmark_out=out/$$(basename $$b).json --benchmark_out_format=json; \
+	done
 
 clean:
 	rm -rf build out
