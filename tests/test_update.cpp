@@ -6,6 +6,11 @@
 #include <random>
 #include <set>
 
+#include <fmt/format.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include "facet/brep/io.hpp"
 #include "facet/core/error.hpp"
 #include "facet/tracker.hpp"
@@ -240,6 +245,32 @@ TEST_F(TrackerTest, SaveAndLoadRoundTrip) {
   other.load(path);
   EXPECT_EQ(brep::toJson(other.world()), brep::toJson(tracker.world()));
   std::filesystem::remove(path);
+}
+
+// A process killed at random moments while it saves the world in a loop: the file on disk always
+// loads and is the old or the new model, never a mix.
+TEST_F(TrackerTest, SaveSurvivesKillAtRandomMoments) {
+  const auto path = std::filesystem::temp_directory_path() / fmt::format("facet_kill_{}.json", ::getpid());
+  const BRep a = view({box(0, 0, 0.1, 0.1)});
+  const BRep b = view({box(0.2, 0.1, 0.08, 0.05), box(-0.3, 0, 0.1, 0.2)});
+  const std::string ja = brep::toJson(a), jb = brep::toJson(b);
+  brep::save(a, path);
+  std::mt19937 rng(7);
+  for (int trial = 0; trial < 200; ++trial) {
+    const pid_t pid = ::fork();
+    ASSERT_GE(pid, 0);
+    if (pid == 0) {
+      for (int i = 0;; ++i) brep::save(i % 2 ? a : b, path);
+    }
+    ::usleep(static_cast<useconds_t>(200 + rng() % 3000));
+    ::kill(pid, SIGKILL);
+    int status = 0;
+    ::waitpid(pid, &status, 0);
+    const std::string now = brep::toJson(brep::load(path));
+    ASSERT_TRUE(now == ja || now == jb) << "trial " << trial << ": the file is neither model";
+  }
+  std::filesystem::remove(path);
+  std::filesystem::remove(path.string() + ".tmp");
 }
 
 // Seeded property test: random sequences of add / remove / move / occlude seen from random poses.
