@@ -5,6 +5,9 @@
 
 #include <fmt/format.h>
 
+#include <malloc.h>
+
+#include <chrono>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -71,8 +74,11 @@ void benchFacet(benchmark::State& state, const Input* in) {
 // PCL's organized pipeline in its fastest honest configuration: AVERAGE_3D_GRADIENT normals, then
 // multi-plane segmentation with refinement (planes + boundaries, like ours), one thread.
 void benchPcl(benchmark::State& state, const Input* in) {
-  std::size_t planes = 0;
+  using Clock = std::chrono::steady_clock;
+  std::size_t planes = 0, n = 0;
+  double normals_ms = 0.0, segment_ms = 0.0;
   for (auto _ : state) {
+    const auto t0 = Clock::now();
     pcl::IntegralImageNormalEstimation<pcl::PointXYZ, pcl::Normal> ne;
     ne.setNormalEstimationMethod(ne.AVERAGE_3D_GRADIENT);
     ne.setMaxDepthChangeFactor(0.02f);
@@ -80,6 +86,7 @@ void benchPcl(benchmark::State& state, const Input* in) {
     ne.setInputCloud(in->pcl_cloud);
     auto normals = std::make_shared<pcl::PointCloud<pcl::Normal>>();
     ne.compute(*normals);
+    const auto t1 = Clock::now();
 
     pcl::OrganizedMultiPlaneSegmentation<pcl::PointXYZ, pcl::Normal, pcl::Label> mps;
     mps.setMinInliers(300);
@@ -95,13 +102,24 @@ void benchPcl(benchmark::State& state, const Input* in) {
     mps.segmentAndRefine(regions, coefficients, inliers, labels, label_indices, boundary_indices);
     benchmark::DoNotOptimize(regions.data());
     planes = regions.size();
+    normals_ms += std::chrono::duration<double, std::milli>(t1 - t0).count();
+    segment_ms += std::chrono::duration<double, std::milli>(Clock::now() - t1).count();
+    ++n;
   }
   state.counters["faces"] = static_cast<double>(planes);
+  state.counters["normals_ms"] = normals_ms / static_cast<double>(n);
+  state.counters["segment_ms"] = segment_ms / static_cast<double>(n);
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
+  // Both pipelines allocate tens of MB per call. With glibc's default (dynamic) mmap threshold they
+  // sometimes get fresh pages each call and pay ~70 ms of page faults (PCL measured 30 vs 105 ms on the
+  // same cloud); keeping freed memory in the heap, as a long-running process on the robot would, makes
+  // the rows stable and is the fastest honest setting for both.
+  mallopt(M_MMAP_THRESHOLD, 1 << 30);
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);
   static std::vector<Input> inputs;
   inputs.reserve(4);
   {

@@ -5,12 +5,12 @@
 layout(early_fragment_tests) in;
 
 layout(location = 0) flat in uint v_face;
-layout(location = 1) in float v_depth;
+layout(location = 1) in vec3 v_p_cam;
+layout(location = 2) flat in vec3 v_n_cam;
 layout(location = 0) out uint out_packed;  // face index (bits 0-26) | limit flags << 27
 layout(location = 1) out float out_depth;
 
-layout(binding = 0) uniform sampler2D right_zbuffer;                        // D32 of the right camera
-layout(std430, binding = 1) readonly buffer Normals { vec4 normal_cam[]; };  // per face index
+layout(binding = 0) uniform sampler2D right_zbuffer;  // D32 of the right camera
 
 layout(push_constant) uniform Push {
   mat4 T_cam_world;
@@ -23,18 +23,17 @@ layout(push_constant) uniform Push {
 const uint kMeasurable = 1u, kOutOfRange = 2u, kGrazing = 4u, kStereoShadow = 8u;
 
 void main() {
-  float z = v_depth;
-  vec2 ij = floor(gl_FragCoord.xy);  // pixel (i, j); its centre is at u = i, v = j
-  vec3 p = vec3((ij.x - pc.intrinsics.z) / pc.intrinsics.x * z, (ij.y - pc.intrinsics.w) / pc.intrinsics.y * z, z);
+  vec3 p = v_p_cam;
+  float z = p.z;
   uint flags = 0u;
   if (z < pc.range.x || z > pc.range.y) flags |= kOutOfRange;
-  if (-dot(normal_cam[v_face].xyz, normalize(p)) < pc.range.z) flags |= kGrazing;
+  if (-dot(v_n_cam, p) < pc.range.z * length(p)) flags |= kGrazing;
   if (pc.stereo.y > 0.5) {
-    float ur = pc.intrinsics.x * (p.x - pc.range.w) / z + pc.intrinsics.z;
-    int ir = int(floor(ur + 0.5));
+    // The right camera sits baseline_m along +x: the point appears fx * baseline / z pixels left.
+    int ir = int(floor(gl_FragCoord.x - 0.5 - pc.intrinsics.x * pc.range.w / z + 0.5));
     bool seen = false;
     if (ir >= 0 && ir < int(pc.viewport.x)) {
-      float d = texelFetch(right_zbuffer, ivec2(ir, int(ij.y)), 0).r;
+      float d = texelFetch(right_zbuffer, ivec2(ir, int(gl_FragCoord.y)), 0).r;
       float n = pc.viewport.z, f = pc.viewport.w;
       float zr = f * n / (f - d * (f - n));  // inverse of the vertex shader's depth mapping
       seen = d < 1.0 && zr >= z - pc.stereo.x * max(1.0, z * z);

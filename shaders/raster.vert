@@ -13,8 +13,11 @@ layout(push_constant) uniform Push {
   vec4 stereo;
 } pc;
 
+layout(std430, binding = 1) readonly buffer Normals { vec4 normal_cam[]; };  // per face index
+
 layout(location = 0) flat out uint v_face;
-layout(location = 1) out float v_depth;
+layout(location = 1) out vec3 v_p_cam;      // camera-frame point, perspective-correct per pixel
+layout(location = 2) flat out vec3 v_n_cam;  // face normal in the camera frame
 
 void main() {
   vec4 p = pc.T_cam_world * vec4(in_position, 1.0);
@@ -23,5 +26,6 @@ void main() {
                      (2.0 * pc.intrinsics.y * p.y + (2.0 * (pc.intrinsics.w + 0.5) - h) * p.z) / h,
                      f * (p.z - n) / (f - n), p.z);
   v_face = in_face;
-  v_depth = p.z;
+  v_p_cam = p.xyz;
+  v_n_cam = normal_cam[in_face].xyz;
 }

@@ -26,7 +26,7 @@ facet_add_test(test_sim test_sim.cpp)
 # The command-line tool on good and broken files.
 add_test(NAME cli_version COMMAND facet_cli --version)
 set_tests_properties(cli_version PROPERTIES PASS_REGULAR_EXPRESSION "facet ${PROJECT_VERSION}")
-add_test(NAME cli_demo COMMAND facet_cli demo --out ${CMAKE_CURRENT_BINARY_DIR}/cli_demo)
+add_test(NAME cli_demo COMMAND facet_cli demo --quick --out ${CMAKE_CURRENT_BINARY_DIR}/cli_demo)
 set_tests_properties(cli_demo PROPERTIES PASS_REGULAR_EXPRESSION "no violations")
 add_test(NAME cli_validate_good COMMAND facet_cli brep validate ${CMAKE_CURRENT_BINARY_DIR}/cli_demo/sample_scene.json)
 set_tests_properties(cli_validate_good PROPERTIES DEPENDS cli_demo PASS_REGULAR_EXPRESSION "valid B-Rep")

@@ -86,6 +86,7 @@ void addDemoCommand(CLI::App& app) {
       fmt::print("  [{}/{}] {} seed {}: dynamic {} / static {} faces, residual {}, ghost {}, missing {} ({:.1f} s)\n", done,
                  total, x.scene, x.seed, x.comparison.dynamic_faces, x.comparison.static_faces, x.comparison.residual,
                  x.comparison.ghost_faces, x.comparison.missing_faces, x.seconds);
+      if (!x.error.empty()) fmt::print("        FAILED: {}\n", x.error);
       std::fflush(stdout);
     });
     report["evaluation"] = nlohmann::json::parse(e.toJson());
@@ -100,9 +101,9 @@ void addDemoCommand(CLI::App& app) {
     for (const auto& n : e.total.notes) fmt::print("  note: {}\n", n);
     fmt::print("\nVerdicts:\n");
     for (const auto& v : verdicts) fmt::print("  {}\n", v);
-    const bool eval_clean = e.total.residual == 0 && e.total.ghost_faces == 0;
-    fmt::print("  {} evaluation            residual {}, ghost faces {}, missing faces {}\n", eval_clean ? "PASS" : "FAIL",
-               e.total.residual, e.total.ghost_faces, e.total.missing_faces);
+    const bool eval_clean = e.total.residual == 0 && e.total.ghost_faces == 0 && e.errors == 0;
+    fmt::print("  {} evaluation             residual {}, ghost faces {}, missing faces {}, failed runs {}\n",
+               eval_clean ? "PASS" : "FAIL", e.total.residual, e.total.ghost_faces, e.total.missing_faces, e.errors);
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     report["seconds"] = seconds;
     report["passed"] = all_passed && eval_clean;

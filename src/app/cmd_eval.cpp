@@ -53,6 +53,7 @@ void addEvalCommand(CLI::App& app) {
       fmt::print("  [{:>3}/{}] {} seed {}: dynamic {} / static {} faces, residual {}, ghost {}, missing {} ({:.1f} s)\n", done,
                  total, e.scene, e.seed, e.comparison.dynamic_faces, e.comparison.static_faces, e.comparison.residual,
                  e.comparison.ghost_faces, e.comparison.missing_faces, e.seconds);
+      if (!e.error.empty()) fmt::print("        FAILED: {}\n", e.error);
       std::fflush(stdout);
     });
     std::filesystem::create_directories(out);

@@ -10,11 +10,12 @@
 namespace facet::app {
 
 /// "A 9 (b 6, table 3)": a set's size and who its faces belong to.
-inline std::string describeSet(const char* name, const std::vector<brep::FaceId>& set, const sim::ViewResult& v) {
+inline std::string describeSet(const char* name, const std::vector<brep::FaceId>& set,
+                               const std::map<brep::FaceId, std::string>& owners) {
   std::map<std::string, int> by;
   for (auto id : set) {
-    auto it = v.owners.find(id);
-    ++by[it == v.owners.end() ? "?" : it->second];
+    auto it = owners.find(id);
+    ++by[it == owners.end() ? "?" : it->second];
   }
   std::string s = fmt::format("{} {}", name, set.size());
   if (!by.empty()) {
@@ -31,8 +32,9 @@ inline std::string describeSet(const char* name, const std::vector<brep::FaceId>
 
 inline std::string describeView(const sim::ViewResult& v) {
   return fmt::format("view {} ({}): {} points, C {} faces; {}; {}; {}; {}; deleted {}, world {} -> {} faces; {:.0f} ms",
-                     v.view, v.label, v.cloud_points, v.current_faces, describeSet("A", v.added, v),
-                     describeSet("V", v.validated, v), describeSet("R", v.removed, v), describeSet("O", v.occluded, v),
+                     v.view, v.label, v.cloud_points, v.current_faces, describeSet("A", v.added, v.owners_current),
+                     describeSet("V", v.validated, v.owners_world), describeSet("R", v.removed, v.owners_world),
+                     describeSet("O", v.occluded, v.owners_world),
                      v.deleted, v.world_faces_before, v.world_faces_after, v.timings.pipeline_ms);
 }
 

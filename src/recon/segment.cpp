@@ -296,32 +296,44 @@ Segmentation segmentPlanes(const OrganizedCloud& cloud, const SegmentationParams
   }
 
   // 5. 4-connected components of equal labels become segments; small ones are dropped.
-  std::vector<std::int32_t> comp(seg.labels.size(), -1);
+  //    Run-based: rows are cut into runs of one label, runs overlapping the previous row's runs of the
+  //    same label are united (a tenth of the union-find work of a per-pixel pass).
+  struct Span {
+    int u0, u1;  // [u0, u1)
+    std::int32_t label, id;
+  };
   UnionFind cc;
+  std::vector<Span> spans;
+  std::vector<std::size_t> row_start(static_cast<std::size_t>(H) + 1, 0);
   for (int v = 0; v < H; ++v) {
-    for (int u = 0; u < W; ++u) {
-      const std::size_t i = pix(u, v);
-      const std::int32_t l = seg.labels[i];
-      if (l < 0) continue;
-      const bool left = u > 0 && seg.labels[i - 1] == l;
-      const bool up = v > 0 && seg.labels[i - static_cast<std::size_t>(W)] == l;
-      if (left && up) {
-        comp[i] = comp[i - 1];
-        cc.unite(comp[i - 1], comp[i - static_cast<std::size_t>(W)]);
-      } else if (left) {
-        comp[i] = comp[i - 1];
-      } else if (up) {
-        comp[i] = comp[i - static_cast<std::size_t>(W)];
-      } else {
-        comp[i] = cc.make();
+    row_start[static_cast<std::size_t>(v)] = spans.size();
+    const std::int32_t* row = &seg.labels[pix(0, v)];
+    for (int u = 0; u < W;) {
+      const std::int32_t l = row[u];
+      int e = u + 1;
+      while (e < W && row[e] == l) ++e;
+      if (l >= 0) spans.push_back({u, e, l, cc.make()});
+      u = e;
+    }
+    if (v == 0) continue;
+    std::size_t a = row_start[static_cast<std::size_t>(v) - 1];
+    const std::size_t a_end = row_start[static_cast<std::size_t>(v)];
+    for (std::size_t b = a_end; b < spans.size(); ++b) {
+      while (a < a_end && spans[a].u1 <= spans[b].u0) ++a;
+      for (std::size_t k = a; k < a_end && spans[k].u0 < spans[b].u1; ++k) {
+        if (spans[k].label == spans[b].label) cc.unite(spans[k].id, spans[b].id);
       }
     }
   }
+  row_start[static_cast<std::size_t>(H)] = spans.size();
   std::vector<std::uint64_t> size(cc.parent.size(), 0);
-  for (std::size_t i = 0; i < comp.size(); ++i) {
-    if (comp[i] >= 0) {
-      comp[i] = cc.find(comp[i]);
-      ++size[static_cast<std::size_t>(comp[i])];
+  std::vector<std::int32_t> comp(seg.labels.size(), -1);
+  for (int v = 0; v < H; ++v) {
+    for (std::size_t k = row_start[static_cast<std::size_t>(v)]; k < row_start[static_cast<std::size_t>(v) + 1]; ++k) {
+      Span& sp = spans[k];
+      sp.id = cc.find(sp.id);
+      size[static_cast<std::size_t>(sp.id)] += static_cast<std::uint64_t>(sp.u1 - sp.u0);
+      std::fill(comp.begin() + static_cast<std::ptrdiff_t>(pix(sp.u0, v)), comp.begin() + static_cast<std::ptrdiff_t>(pix(sp.u1 - 1, v)) + 1, sp.id);
     }
   }
   std::vector<std::int32_t> roots;

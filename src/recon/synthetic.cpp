@@ -18,6 +18,7 @@ OrganizedCloud renderCloud(const brep::BRep& scene, const PinholeIntrinsics& K, 
     double d_cam;
     brep::FaceId id;
     brep::FacePolygon fp;
+    Eigen::Vector2d lo, hi;  // bounding box of the outer ring: most rays miss it, cheaper than contains()
   };
   std::vector<CamFace> faces;
   const Eigen::Isometry3d T_cam_world = T_world_cam.inverse();
@@ -31,7 +32,12 @@ OrganizedCloud renderCloud(const brep::BRep& scene, const PinholeIntrinsics& K, 
     fp.frame.u = T_cam_world.linear() * fp.frame.u;
     fp.frame.v = T_cam_world.linear() * fp.frame.v;
     fp.frame.normal = n_cam;
-    faces.push_back({n_cam, d_cam, scene.faces()[f].id, std::move(fp)});
+    Eigen::Vector2d lo = fp.polygon.outer.front(), hi = lo;
+    for (const auto& q : fp.polygon.outer) {
+      lo = lo.cwiseMin(q);
+      hi = hi.cwiseMax(q);
+    }
+    faces.push_back({n_cam, d_cam, scene.faces()[f].id, std::move(fp), lo, hi});
   }
   OrganizedCloud cloud;
   cloud.width = K.width;
@@ -56,6 +62,7 @@ OrganizedCloud renderCloud(const brep::BRep& scene, const PinholeIntrinsics& K, 
         if (!(t > 0) || t >= best_t) continue;
         const Eigen::Vector3d p = t * ray;
         const Eigen::Vector2d q = f.fp.frame.toPlane(p);
+        if ((q.array() < f.lo.array()).any() || (q.array() > f.hi.array()).any()) continue;
         if (!brep::contains(f.fp.polygon, q)) continue;
         best_t = t;
         best_cos = std::abs(denom) / ray.norm();

@@ -80,11 +80,11 @@ std::vector<ObjectModel> builtinObjects() {
   o.push_back(finish("panel", "standing board 200 x 40 x 180 mm, convex (occludes what is behind it)",
                      shapes::box({0.20, 0.04, 0.18})));
   o.push_back(prismObject("l_block", "L-block, concave, asymmetric, 8 faces",
-                          Polygon2{offsetRing(shapes::lShape(0.14, 0.10, 0.045), -0.07, -0.05), {}}, 0.06));
+                          Polygon2{shapes::lShape(0.14, 0.10, 0.045), {}}, 0.06));
   o.push_back(prismObject("t_block", "T-block, concave, mirror-symmetric, 10 faces",
-                          Polygon2{offsetRing(shapes::tShape(0.15, 0.12, 0.045), -0.075, -0.06), {}}, 0.06));
+                          Polygon2{shapes::tShape(0.15, 0.12, 0.045), {}}, 0.06));
   o.push_back(prismObject("u_block", "U-block, concave, 10 faces",
-                          Polygon2{offsetRing(shapes::uShape(0.15, 0.12, 0.045), -0.075, -0.06), {}}, 0.08));
+                          Polygon2{shapes::uShape(0.15, 0.12, 0.045), {}}, 0.08));
   o.push_back(prismObject("cross", "cross, concave, 4-fold symmetric, 14 faces", Polygon2{crossShape(0.16, 0.055), {}},
                           0.05));
   o.push_back(extrudedProfile("stairs_3", "three steps, concave, 10 faces",

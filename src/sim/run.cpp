@@ -151,9 +151,11 @@ std::string ScenarioResult::toJson() const {
     jv["validated"] = v.validated;
     jv["removed"] = v.removed;
     jv["occluded"] = v.occluded;
-    nlohmann::json owners = nlohmann::json::object();
-    for (const auto& [id, o] : v.owners) owners[std::to_string(id)] = o;
-    jv["owners"] = owners;
+    nlohmann::json owners_c = nlohmann::json::object(), owners_w = nlohmann::json::object();
+    for (const auto& [id, o] : v.owners_current) owners_c[std::to_string(id)] = o;
+    for (const auto& [id, o] : v.owners_world) owners_w[std::to_string(id)] = o;
+    jv["owners_current"] = owners_c;
+    jv["owners_world"] = owners_w;
     jv["deleted"] = v.deleted;
     jv["hypotheses"] = v.hypotheses;
     jv["ghost_faces"] = v.ghost_faces;
@@ -308,9 +310,9 @@ ScenarioResult Runner::Impl::run(const Scenario& scenario, bool static_run) {
     std::map<brep::FaceId, Attribution> before, current;
     for (const auto& f : world_before.faces()) before[f.id] = attr(world_before, f.id);
     for (const auto& f : rr.brep.faces()) current[f.id] = attr(rr.brep, f.id);
-    for (auto id : vr.added) vr.owners[id] = ownerName(current[id]);
+    for (auto id : vr.added) vr.owners_current[id] = ownerName(current[id]);
     for (const auto* set : {&vr.validated, &vr.removed, &vr.occluded}) {
-      for (auto id : *set) vr.owners[id] = ownerName(before[id]);
+      for (auto id : *set) vr.owners_world[id] = ownerName(before[id]);
     }
     std::map<std::string, int> after_faces;  // object id (any version) / "arm" → faces in the world after
     for (const auto& f : world_after.faces()) {
@@ -356,7 +358,7 @@ ScenarioResult Runner::Impl::run(const Scenario& scenario, bool static_run) {
     if (e.arm_gone && after_faces["arm"] > 0) fail(fmt::format("arm: gone, but {} of its faces are left in the world", after_faces["arm"]));
     if (e.nothing_removed && !vr.removed.empty()) {
       std::string who;
-      for (auto id : vr.removed) who += fmt::format(" {}({})", id, vr.owners[id]);
+      for (auto id : vr.removed) who += fmt::format(" {}({})", id, vr.owners_world[id]);
       fail(fmt::format("expected R empty, it holds{}", who));
     }
 
@@ -369,6 +371,8 @@ ScenarioResult Runner::Impl::run(const Scenario& scenario, bool static_run) {
       writeFacesPng(sensor.render(world_after, reached.T_world_cam, limits), png_dir / (stem + "_world_after.png"));
       change::writeOverlayPng(report.changes, pw, pc, png_dir / (stem + "_overlay.png"));
       writeCloudPng(cap.cloud, png_dir / (stem + "_cloud.png"));
+      brep::save(rr.brep, png_dir / (stem + "_current.json"));
+      brep::save(world_after, png_dir / (stem + "_world_after.json"));
     }
 
     t = Clock::now();
@@ -510,6 +514,7 @@ std::string EvaluationResult::toJson() const {
   nlohmann::json j;
   j["format"] = "facet.eval/1";
   j["seeds"] = seeds;
+  j["failed_runs"] = errors;
   std::map<std::string, Comparison> per_scene;
   std::map<std::string, nlohmann::json> per_seed;
   for (const auto& r : runs) {
@@ -517,6 +522,7 @@ std::string EvaluationResult::toJson() const {
     nlohmann::json one = comparisonJson(r.comparison);
     one["seed"] = r.seed;
     one["seconds"] = r.seconds;
+    if (!r.error.empty()) one["error"] = r.error;
     per_seed[r.scene].push_back(one);
   }
   j["scenes"] = nlohmann::json::object();
@@ -600,11 +606,23 @@ EvaluationResult evaluate(Runner& runner, const std::vector<Scenario>& scenes, c
     for (const auto& scene : scenes) {
       const auto t0 = Clock::now();
       runner.params().seed = seed;
-      const ScenarioResult dyn = runner.run(scene);
-      const ScenarioResult stat = runner.runStatic(scene);
       SceneEvaluation e;
       e.scene = scene.name;
       e.seed = seed;
+      ScenarioResult dyn, stat;
+      try {
+        dyn = runner.run(scene);
+        stat = runner.runStatic(scene);
+      } catch (const Error& err) {
+        e.error = err.what();
+        e.seconds = msSince(t0) / 1000.0;
+        e.comparison.notes.push_back(fmt::format("seed {}: {}: run failed: {}", seed, scene.name, e.error));
+        out.total.notes.push_back(e.comparison.notes.back());
+        ++out.errors;
+        out.runs.push_back(e);
+        if (progress) progress(out.runs.back(), out.runs.size(), total);
+        continue;
+      }
       e.comparison = compare(dyn, stat, runner.database(), runner.params().change.eta);
       for (auto& note : e.comparison.notes) note = fmt::format("seed {}: {}", seed, note);
       e.seconds = msSince(t0) / 1000.0;

@@ -285,9 +285,9 @@ std::vector<ViewSpec> standardViews() {
     s.target = target;
     return s;
   };
-  return {v("front", {0.0, -0.50, 0.55}, {0.0, 0.05, 0.0}),      v("left", {-0.40, -0.40, 0.50}, {0.05, 0.05, 0.0}),
-          v("right", {0.40, -0.40, 0.50}, {-0.05, 0.05, 0.0}),    v("top", {0.0, -0.20, 0.75}, {0.0, 0.08, 0.0}),
-          v("left_far", {-0.45, -0.05, 0.50}, {0.10, 0.08, 0.0}), v("right_far", {0.45, -0.05, 0.50}, {-0.10, 0.08, 0.0})};
+  return {v("front", {0.0, -0.30, 0.45}, {0.0, 0.15, 0.0}),      v("left", {-0.40, -0.35, 0.45}, {0.05, 0.08, 0.0}),
+          v("right", {0.40, -0.35, 0.45}, {-0.05, 0.08, 0.0}),    v("top", {0.0, -0.25, 0.65}, {0.0, 0.10, 0.0}),
+          v("left_far", {-0.35, -0.05, 0.50}, {0.10, 0.10, 0.0}), v("right_far", {0.35, -0.05, 0.50}, {-0.10, 0.10, 0.0})};
 }
 
 namespace {
@@ -343,7 +343,6 @@ std::vector<Scenario> validationScenarios() {
   const ViewSpec& front = views[0];
   const ViewSpec& left = views[1];
   const ViewSpec& right = views[2];
-  const ViewSpec& top = views[3];
   std::vector<Scenario> out;
   {
     Scenario s;
@@ -374,21 +373,25 @@ std::vector<Scenario> validationScenarios() {
   {
     Scenario s;
     s.name = "occluded_then_removed";
-    s.description = "One object is seen; a board and a prism are put in front of it and it is taken away. From the "
-                    "same pose it is occluded and kept; a view from above then finds it removed.";
-    s.objects = {obj("a", "cube_60", 0.0, 0.25, 0)};
+    s.description = "One object is seen; it is taken away and a board and a prism are put down, the board in front of "
+                    "where it stood. From the same pose it is occluded and kept; a view from the right then finds it removed.";
+    s.objects = {obj("a", "cube_60", -0.05, 0.25, 0)};
     Expectation e1;
     e1.occluded = {"a"};
     e1.added = {"b", "c"};
     Expectation e2;
     e2.removed = {"a"};
-    e2.validated = {"b"};
+    e2.validated = {"c"};
     ViewSpec low;
     low.label = "front_low";
-    low.eye = Eigen::Vector3d(0.0, -0.40, 0.55);
-    low.target = Eigen::Vector3d(0.0, 0.20, 0.0);
-    s.views = {view(low), view(low, {add("b", "panel", 0.0, 0.17, 0), add("c", "hex_prism", 0.22, 0.12, 0), remove("a")}, e1),
-               view(top, {}, e2)};
+    low.eye = Eigen::Vector3d(0.0, -0.28, 0.42);
+    low.target = Eigen::Vector3d(0.0, 0.22, 0.0);
+    ViewSpec side;
+    side.label = "right_side";
+    side.eye = Eigen::Vector3d(0.35, 0.05, 0.50);
+    side.target = Eigen::Vector3d(-0.05, 0.25, 0.0);
+    s.views = {view(low), view(low, {remove("a"), add("b", "panel", -0.10, 0.17, 0), add("c", "hex_prism", -0.30, 0.10, 0)}, e1),
+               view(side, {}, e2)};
     out.push_back(s);
   }
   {

@@ -8,6 +8,7 @@
 #include <numbers>
 #include <random>
 
+#include "facet/brep/geometry.hpp"
 #include "facet/brep/shapes.hpp"
 #include "facet/core/error.hpp"
 
@@ -66,6 +67,36 @@ brep::FaceInput tableFace(const TableSpec& table) {
   return f;
 }
 
+namespace {
+
+// The object's footprint on the table: its bottom face(s) (normal −z at z = 0), placed.
+std::vector<brep::Polygon2> footprint(const ObjectModel& m, const TablePose& pose) {
+  const Eigen::Isometry3d T = pose.T_world_object();
+  std::vector<brep::Polygon2> out;
+  for (const auto& f : m.brep.faceInputs()) {
+    const Eigen::Vector3d n = f.plane ? f.plane->normal : brep::newellNormal(f.outer);
+    double z_max = 0;
+    for (const auto& p : f.outer) z_max = std::max(z_max, std::abs(p.z()));
+    if (n.z() > -0.999 || z_max > 1e-9) continue;
+    brep::Polygon2 poly;
+    for (const auto& p : f.outer) poly.outer.push_back((T * p).head<2>());
+    if (brep::signedArea(poly.outer) < 0) std::reverse(poly.outer.begin(), poly.outer.end());
+    out.push_back(std::move(poly));
+  }
+  return out;
+}
+
+bool footprintsOverlap(const ObjectModel& a, const TablePose& pa, const ObjectModel& b, const TablePose& pb) {
+  for (const auto& x : footprint(a, pa)) {
+    for (const auto& y : footprint(b, pb)) {
+      if (brep::totalArea(brep::intersect(x, y)) > 1e-7) return true;
+    }
+  }
+  return false;
+}
+
+}  // namespace
+
 bool isFree(const SceneState& state, const std::vector<ObjectModel>& database, const std::string& model,
             const TablePose& pose, const PlacementParams& params, const std::string& ignore_id) {
   const ObjectModel& m = findObject(database, model);
@@ -74,8 +105,10 @@ bool isFree(const SceneState& state, const std::vector<ObjectModel>& database, c
   if (std::abs(pose.y_m) + r > state.table.size_y_m / 2 - params.border_m) return false;
   for (const auto& o : state.objects) {
     if (o.id == ignore_id) continue;
-    const double ro = findObject(database, o.model).radius_m;
-    if (std::hypot(o.pose.x_m - pose.x_m, o.pose.y_m - pose.y_m) < r + ro + params.clearance_m) return false;
+    const ObjectModel& mo = findObject(database, o.model);
+    if (std::hypot(o.pose.x_m - pose.x_m, o.pose.y_m - pose.y_m) >= r + mo.radius_m + params.clearance_m) continue;
+    // Bounding circles meet: with a clearance that is a conflict; without one, the footprints decide.
+    if (params.clearance_m > 0 || footprintsOverlap(m, pose, mo, o.pose)) return false;
   }
   return true;
 }

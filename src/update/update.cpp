@@ -4,6 +4,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <array>
 #include <deque>
 #include <numeric>
 #include <set>
@@ -387,16 +388,27 @@ UpdateResult updateWorld(const brep::BRep& world, const brep::BRep& current, con
   build.snap_tol_m = params.snap_tol_m;
   const std::set<FaceId> inserted(result.inserted.begin(), result.inserted.end());
   std::vector<std::pair<FaceId, std::string>> dropped;
-  for (bool merged : {true, false}) {
-    std::vector<brep::FaceInput> faces = assemble(merged);
+  // Attempts, until no world face is lost: merged at the snap tolerance; unmerged at the snap
+  // tolerance; unmerged with exact vertex sharing only (welding is not idempotent: a T-junction
+  // vertex added last time can weld with a neighbour this time; the unmerged world's vertices are
+  // already shared exactly, so this attempt keeps every world face).
+  struct Attempt {
+    bool merged;
+    double snap_m;
+  };
+  const std::array<Attempt, 3> attempts{Attempt{true, params.snap_tol_m}, Attempt{false, params.snap_tol_m},
+                                        Attempt{false, 1e-9}};
+  for (std::size_t a = 0; a < attempts.size(); ++a) {
+    std::vector<brep::FaceInput> faces = assemble(attempts[a].merged);
     faces.insert(faces.end(), added.begin(), added.end());
     dropped.clear();
+    build.snap_tol_m = attempts[a].snap_m;
     result.world = brep::BRep::buildDroppingConflicts(faces, build, dropped);
-    const bool world_face_lost = std::any_of(dropped.begin(), dropped.end(), [&](const auto& d) {
-      return !inserted.contains(d.first);
-    });
-    if (!world_face_lost) break;
-    if (!merged) throw Error(fmt::format("update: world face {} conflicts even unmerged: {}", dropped.front().first, dropped.front().second));
+    const auto lost = std::find_if(dropped.begin(), dropped.end(), [&](const auto& d) { return !inserted.contains(d.first); });
+    if (lost == dropped.end()) break;
+    if (a + 1 == attempts.size()) {
+      throw Error(fmt::format("update: world face {} cannot be kept: {}", lost->first, lost->second));
+    }
     result.merged.clear();
     for (auto it = plan.faces.begin(); it != plan.faces.end();) {
       it = it->second.rule == "merged" ? plan.faces.erase(it) : std::next(it);

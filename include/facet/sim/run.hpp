@@ -71,8 +71,9 @@ struct ViewResult {
   std::size_t hypotheses = 0;
   std::size_t ghost_faces = 0;        ///< world faces (after) of things no longer there
   std::size_t unexplained_faces = 0;  ///< world faces (after) that match nothing ever there
-  /// Attribution of the faces in the four sets ("a", "arm", "table", "?"), for reports.
-  std::map<brep::FaceId, std::string> owners;
+  /// Who the faces of the four sets belong to ("a", "a#0 (gone)", "arm", "table", "?"), for reports:
+  /// A's faces are C's, V/R/O's are the world's (the two ID spaces overlap).
+  std::map<brep::FaceId, std::string> owners_current, owners_world;
   std::vector<std::string> failures;  ///< unmet expectations, one sentence each
   ViewTimings timings;
 };
@@ -143,10 +144,12 @@ struct SceneEvaluation {
   std::uint64_t seed = 0;
   Comparison comparison;
   double seconds = 0;
+  std::string error;  ///< a step threw (facet::Error text); the run counts nothing then
 };
 struct EvaluationResult {
   std::vector<SceneEvaluation> runs;
-  Comparison total;                                    ///< summed over every run
+  Comparison total;                                    ///< summed over every run that finished
+  std::size_t errors = 0;                              ///< runs that threw
   std::size_t seeds = 0;
   std::map<std::string, std::vector<double>> stage_ms; ///< per stage, every view of every run
   /// {"scenes": {name: {fields summed over seeds, "per_seed": [...]}}, "total": {...},

@@ -89,7 +89,7 @@ struct PlacementParams {
   double clearance_m = 0.02;   ///< gap between the bounding circles of two objects
   double border_m = 0.05;      ///< gap to the table edge
   /// Region objects are put into (where the views see them well), world x/y, metres.
-  Eigen::Vector2d region_min{-0.40, -0.22};
+  Eigen::Vector2d region_min{-0.40, -0.12};
   Eigen::Vector2d region_max{0.40, 0.30};
   int attempts = 400;
 };

@@ -17,9 +17,9 @@ namespace facet::sim {
 
 struct RobotSetup {
   calib::RobotModel robot = calib::lwr4Nominal();
-  /// Robot base in the world: at the middle of the table's near long edge (y = −0.55 m), on the
-  /// table's height, base x along world x.
-  Eigen::Isometry3d T_world_base = Eigen::Translation3d(0.0, -0.55, 0.0) * Eigen::Isometry3d::Identity();
+  /// Robot base in the world: behind the middle of the table's near long edge (the edge is at
+  /// y = −0.40 m, the base at y = −0.65 m), at the table's height, base x along world x.
+  Eigen::Isometry3d T_world_base = Eigen::Translation3d(0.0, -0.65, 0.0) * Eigen::Isometry3d::Identity();
   /// Hand-eye X = T_flange_cam (calib/hand_eye.json when loaded; the calibration's nominal camera otherwise).
   Eigen::Isometry3d T_flange_cam = Eigen::Isometry3d::Identity();
   std::string robot_file;    ///< where the DH table came from ("" = lwr4Nominal())
