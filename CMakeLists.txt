@@ -53,6 +53,7 @@ include(CMakePackageConfigHelpers)
 install(DIRECTORY include/facet DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} FILES_MATCHING PATTERN "*.hpp")
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/include/facet/version.hpp DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/facet)
 install(DIRECTORY calib/ DESTINATION ${CMAKE_INSTALL_DATADIR}/facet/calib)
+install(DIRECTORY data/ DESTINATION ${CMAKE_INSTALL_DATADIR}/facet/data)
 install(EXPORT facetTargets NAMESPACE facet:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/facet)
 configure_package_config_file(cmake/facetConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/facetConfig.cmake
   INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/facet)

@@ -20,6 +20,7 @@
 #include "facet/brep/shapes.hpp"
 #include "facet/recon/io.hpp"
 #include "facet/recon/reconstruct.hpp"
+#include "facet/sensor/camera.hpp"
 #include "facet/recon/synthetic.hpp"
 
 namespace {
@@ -46,14 +47,7 @@ pcl::PointCloud<pcl::PointXYZ>::Ptr toPcl(const OrganizedCloud& c) {
   return out;
 }
 
-Eigen::Isometry3d lookAt(const Eigen::Vector3d& eye, const Eigen::Vector3d& target) {
-  const Eigen::Vector3d z = (target - eye).normalized();
-  const Eigen::Vector3d x = z.cross(Eigen::Vector3d::UnitZ()).normalized();
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear() << x, z.cross(x), z;
-  T.translation() = eye;
-  return T;
-}
+using facet::sensor::lookAt;
 
 void benchFacet(benchmark::State& state, const Input* in) {
   double seg = 0.0, faces = 0.0;

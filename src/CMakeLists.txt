@@ -1,7 +1,8 @@
 # One library, facet::facet. Each module lists its sources in its own variable.
 set(FACET_CORE_SOURCES
   core/json_util.cpp
-  core/image_io.cpp)
+  core/image_io.cpp
+  core/paths.cpp)
 set(FACET_BREP_SOURCES
   brep/brep.cpp
   brep/builder.cpp
@@ -52,6 +53,7 @@ find_package(Vulkan REQUIRED)
 find_program(FACET_GLSLANG glslangValidator REQUIRED)
 find_program(FACET_SPIRV_VAL spirv-val REQUIRED)
 set(FACET_SHADER_HEADERS)
+file(MAKE_DIRECTORY ${PROJECT_BINARY_DIR}/include/shaders)
 foreach(shader raster.vert limits.frag)
   string(REPLACE "." "_" name ${shader})
   set(header ${PROJECT_BINARY_DIR}/include/shaders/${name}.h)

@@ -74,4 +74,4 @@ add_test(NAME cli_update_bad_pose COMMAND facet_cli update --world ${FACET_TEST_
   --current ${FACET_TEST_DATA}/current_empty.json --pose ${FACET_TEST_DATA}/world_box.json
   --calib ${PROJECT_SOURCE_DIR}/calib/ensenso_n10.json --out ${CMAKE_CURRENT_BINARY_DIR}/x.json
   --report ${CMAKE_CURRENT_BINARY_DIR}/x_report.json)
-set_tests_properties(cli_update_bad_pose PROPERTIES PASS_REGULAR_EXPRESSION "expected 4 lines of 4 numbers")
+set_tests_properties(cli_update_bad_pose PROPERTIES PASS_REGULAR_EXPRESSION "pose file holds .*which is not a number")

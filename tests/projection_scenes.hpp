@@ -10,21 +10,7 @@
 
 namespace facet::testing {
 
-/// Camera at `eye` looking at `target`, image y pointing as close to world -z as possible... i.e. the
-/// usual "look at" with world z up.
-inline Eigen::Isometry3d lookAt(const Eigen::Vector3d& eye, const Eigen::Vector3d& target) {
-  const Eigen::Vector3d z = (target - eye).normalized();
-  Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
-  if (std::abs(z.dot(up)) > 0.999) up = Eigen::Vector3d::UnitY();
-  const Eigen::Vector3d x = z.cross(up).normalized();  // image right
-  const Eigen::Vector3d y = z.cross(x);                 // image down
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear().col(0) = x;
-  T.linear().col(1) = y;
-  T.linear().col(2) = z;
-  T.translation() = eye;
-  return T;
-}
+using sensor::lookAt;
 
 /// A random table scene: boxes and prisms on a 1 m × 0.8 m table, no overlaps (grid cells).
 inline brep::BRep randomScene(std::uint32_t seed, int objects) {

@@ -11,6 +11,7 @@
 #include <numbers>
 #include <string>
 
+#include "test_util.hpp"
 #include "facet/calib/hand_eye.hpp"
 #include "facet/calib/hand_eye_io.hpp"
 #include "facet/calib/hand_eye_sim.hpp"
@@ -32,16 +33,7 @@ Eigen::VectorXd single(int joint, double angle) {
   return q;
 }
 
-// Runs f and returns the facet::Error message ("" when nothing was thrown).
-template <typename F>
-std::string errorOf(F&& f) {
-  try {
-    f();
-  } catch (const facet::Error& e) {
-    return e.what();
-  }
-  return "";
-}
+using facet::testing::errorOf;
 
 std::string tempPath(const std::string& name) {
   return (std::filesystem::temp_directory_path() / ("facet_test_calib_" + name)).string();

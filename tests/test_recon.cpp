@@ -16,12 +16,14 @@
 
 #include <unistd.h>
 
+#include "test_util.hpp"
 #include "facet/brep/geometry.hpp"
 #include "facet/brep/shapes.hpp"
 #include "facet/core/error.hpp"
 #include "facet/recon/cloud.hpp"
 #include "facet/recon/io.hpp"
 #include "facet/recon/reconstruct.hpp"
+#include "facet/sensor/camera.hpp"
 #include "facet/recon/synthetic.hpp"
 
 using namespace facet;
@@ -31,15 +33,7 @@ namespace {
 
 constexpr double kDeg = std::numbers::pi / 180.0;
 
-template <typename F>
-std::string errorOf(F&& f) {
-  try {
-    f();
-  } catch (const facet::Error& e) {
-    return e.what();
-  }
-  return "";
-}
+using facet::testing::errorOf;
 
 std::filesystem::path tmpDir() {
   auto dir = std::filesystem::temp_directory_path() / fmt::format("facet_test_recon_{}", ::getpid());
@@ -47,17 +41,7 @@ std::filesystem::path tmpDir() {
   return dir;
 }
 
-Eigen::Isometry3d lookAt(const Eigen::Vector3d& eye, const Eigen::Vector3d& target) {
-  const Eigen::Vector3d z = (target - eye).normalized();
-  const Eigen::Vector3d x = z.cross(Eigen::Vector3d::UnitZ()).normalized();
-  const Eigen::Vector3d y = z.cross(x);
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear().col(0) = x;
-  T.linear().col(1) = y;
-  T.linear().col(2) = z;
-  T.translation() = eye;
-  return T;
-}
+using facet::sensor::lookAt;
 
 double angleBetween(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
   return std::acos(std::clamp(a.normalized().dot(b.normalized()), -1.0, 1.0));

@@ -10,6 +10,7 @@
 #include "facet/brep/io.hpp"
 #include "facet/change/change.hpp"
 #include "facet/core/error.hpp"
+#include "facet/recon/io.hpp"
 #include "facet/gpu/projector.hpp"
 
 namespace facet::app {
@@ -48,7 +49,7 @@ void addClassifyCommand(CLI::App& app) {
   cmd->callback([] {
     const brep::BRep w = brep::load(world);
     const brep::BRep c = brep::load(current);
-    const Eigen::Isometry3d T = io::readPoseFile(pose);
+    const Eigen::Isometry3d T = recon::loadPoseTxt(pose);
     sensor::SensorConfig config;
     if (!intrinsics.empty()) {
       if (size.empty()) throw Error("classify: --intrinsics needs --size WxH");

@@ -10,6 +10,7 @@
 #include "core/image_io.hpp"
 #include "facet/brep/io.hpp"
 #include "facet/core/error.hpp"
+#include "facet/recon/io.hpp"
 #include "facet/gpu/projector.hpp"
 
 namespace facet::app {
@@ -55,7 +56,7 @@ void addRenderCommand(CLI::App& app) {
   cmd->add_flag("--cpu", cpu, "use the CPU reference instead of Vulkan");
   cmd->callback([] {
     const brep::BRep b = brep::load(world);
-    const Eigen::Isometry3d T = io::readPoseFile(pose);
+    const Eigen::Isometry3d T = recon::loadPoseTxt(pose);
     const sensor::SensorConfig config = sensor::loadSensorConfig(calib);
     std::filesystem::create_directories(out);
     const auto t0 = std::chrono::steady_clock::now();

@@ -10,6 +10,7 @@
 #include "core/json_util.hpp"
 #include "facet/brep/io.hpp"
 #include "facet/core/error.hpp"
+#include "facet/recon/io.hpp"
 #include "facet/tracker.hpp"
 
 namespace facet::app {
@@ -54,7 +55,7 @@ void addUpdateCommand(CLI::App& app) {
     tracker.load(world);
     const brep::BRep w0 = tracker.world();
     const brep::BRep c = brep::load(current);
-    const Eigen::Isometry3d T = io::readPoseFile(pose);
+    const Eigen::Isometry3d T = recon::loadPoseTxt(pose);
     const ViewReport r = tracker.integrate(c, T, hyps);
     tracker.save(out);
     std::ofstream(report) << r.toJson() << "\n";

@@ -4,11 +4,8 @@
 #include <png.h>
 
 #include <cstdio>
-#include <fstream>
-#include <sstream>
 
 #include "facet/core/error.hpp"
-#include "facet/sensor/camera.hpp"
 
 namespace facet::io {
 namespace {
@@ -52,24 +49,6 @@ void writePngGray16(const std::filesystem::path& path, int width, int height, co
   }
   writePng(path, width, height, PNG_COLOR_TYPE_GRAY, 16, reinterpret_cast<const std::uint8_t*>(grey.data()),
            static_cast<std::size_t>(width) * 2);
-}
-
-Eigen::Isometry3d readPoseFile(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  if (!in) throw Error(fmt::format("{}: cannot open pose file", path.string()));
-  Eigen::Matrix4d m;
-  for (int r = 0; r < 4; ++r) {
-    for (int c = 0; c < 4; ++c) {
-      if (!(in >> m(r, c))) {
-        throw Error(fmt::format("{}: expected 4 lines of 4 numbers (row-major T_world_cam); entry ({}, {}) is missing "
-                                "or not a number", path.string(), r, c));
-      }
-    }
-  }
-  Eigen::Isometry3d T;
-  T.matrix() = m;
-  sensor::checkRigid(T, fmt::format("{}: pose", path.string()).c_str());
-  return T;
 }
 
 }  // namespace facet::io

@@ -11,6 +11,7 @@
 #include <cstdlib>
 #include <cstring>
 
+#include "core/image_io.hpp"
 #include "facet/brep/io.hpp"
 #include "facet/core/error.hpp"
 #include "facet/recon/io.hpp"
@@ -65,41 +66,6 @@ int readGray16(std::FILE* f, PngError* err, png_uint_32* w, png_uint_32* h, int*
   return 0;
 }
 
-int writeRows(std::FILE* f, PngError* err, png_uint_32 w, png_uint_32 h, int bit_depth, int color,
-              const unsigned char* data, std::size_t row_bytes) {
-  png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, err, onPngError, onPngWarning);
-  if (png == nullptr) return 1;
-  png_infop info = png_create_info_struct(png);
-  if (info == nullptr) {
-    png_destroy_write_struct(&png, nullptr);
-    return 1;
-  }
-  if (setjmp(png_jmpbuf(png))) {
-    png_destroy_write_struct(&png, &info);
-    return 1;
-  }
-  png_init_io(png, f);
-  png_set_IHDR(png, info, w, h, bit_depth, color, PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT,
-               PNG_FILTER_TYPE_DEFAULT);
-  png_write_info(png, info);
-  if (bit_depth == 16) png_set_swap(png);
-  for (png_uint_32 y = 0; y < h; ++y) png_write_row(png, data + static_cast<std::size_t>(y) * row_bytes);
-  png_write_end(png, nullptr);
-  png_destroy_write_struct(&png, &info);
-  return 0;
-}
-
-void writePng(const std::filesystem::path& path, int w, int h, int bit_depth, int color, const unsigned char* data,
-              std::size_t row_bytes) {
-  std::FILE* f = std::fopen(path.string().c_str(), "wb");
-  if (f == nullptr) throw Error(fmt::format("{}: cannot open for writing", path.string()));
-  PngError err;
-  const int rc = writeRows(f, &err, static_cast<png_uint_32>(w), static_cast<png_uint_32>(h), bit_depth, color, data,
-                           row_bytes);
-  const bool closed = std::fclose(f) == 0;
-  if (rc != 0 || !closed) throw Error(fmt::format("{}: cannot write PNG: {}", path.string(), err.message));
-}
-
 }  // namespace
 
 DepthImage16 loadDepthPng(const std::filesystem::path& path) {
@@ -137,8 +103,7 @@ void saveDepthPng(const DepthImage16& image, const std::filesystem::path& path) 
     throw Error(fmt::format("saveDepthPng: image size {} x {} does not match {} values", image.width, image.height,
                             image.data.size()));
   }
-  writePng(path, image.width, image.height, 16, PNG_COLOR_TYPE_GRAY,
-           reinterpret_cast<const unsigned char*>(image.data.data()), static_cast<std::size_t>(image.width) * 2);
+  io::writePngGray16(path, image.width, image.height, image.data);
 }
 
 void saveSegmentsPng(const OrganizedCloud& cloud, const ReconstructResult& result, const std::filesystem::path& path) {
@@ -166,7 +131,7 @@ void saveSegmentsPng(const OrganizedCloud& cloud, const ReconstructResult& resul
           static_cast<unsigned char>(0.35f * grey + 0.65f * static_cast<float>(col[static_cast<std::size_t>(c)]));
     }
   }
-  writePng(path, cloud.width, cloud.height, 8, PNG_COLOR_TYPE_RGB, rgb.data(), static_cast<std::size_t>(cloud.width) * 3);
+  io::writePngRgb(path, cloud.width, cloud.height, rgb);
 }
 
 }  // namespace facet::recon

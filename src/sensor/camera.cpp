@@ -52,6 +52,20 @@ void checkRigid(const Eigen::Isometry3d& T, const char* name) {
   }
 }
 
+Eigen::Isometry3d lookAt(const Eigen::Vector3d& eye, const Eigen::Vector3d& target) {
+  const Eigen::Vector3d z = (target - eye).normalized();
+  Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
+  if (std::abs(z.dot(up)) > 0.999) up = Eigen::Vector3d::UnitY();
+  const Eigen::Vector3d x = z.cross(up).normalized();  // image right
+  const Eigen::Vector3d y = z.cross(x);                 // image down
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear().col(0) = x;
+  T.linear().col(1) = y;
+  T.linear().col(2) = z;
+  T.translation() = eye;
+  return T;
+}
+
 SensorConfig nominalEnsensoN10() {
   SensorConfig c;
   c.model = "ENSENSO N10 (nominal)";

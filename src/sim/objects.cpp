@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <numbers>
 
+#include "core/paths.hpp"
 #include "core/json_util.hpp"
 #include "facet/brep/geometry.hpp"
 #include "facet/brep/io.hpp"
@@ -186,19 +187,7 @@ std::vector<brep::FaceInput> visibleFaceInputs(const brep::BRep& model) {
 }
 
 std::filesystem::path defaultDataDir() {
-  if (const char* env = std::getenv("FACET_DATA_DIR")) return env;
-  auto probe = [](std::filesystem::path dir) -> std::filesystem::path {
-    for (int up = 0; up < 6 && !dir.empty(); ++up) {
-      if (std::filesystem::exists(dir / "data" / "objects" / "index.json")) return dir / "data";
-      if (dir == dir.parent_path()) break;
-      dir = dir.parent_path();
-    }
-    return {};
-  };
-  std::error_code ec;
-  if (auto d = probe(std::filesystem::current_path(ec)); !d.empty()) return d;
-  if (auto d = probe(std::filesystem::read_symlink("/proc/self/exe", ec).parent_path()); !d.empty()) return d;
-  return "data";
+  return paths::findShipped("FACET_DATA_DIR", "data", std::filesystem::path("objects") / "index.json");
 }
 
 }  // namespace facet::sim

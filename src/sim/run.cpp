@@ -10,6 +10,7 @@
 #include <functional>
 #include <nlohmann/json.hpp>
 
+#include "core/paths.hpp"
 #include "core/image_io.hpp"
 #include "core/json_util.hpp"
 #include "facet/brep/io.hpp"
@@ -558,19 +559,7 @@ std::string paperTable(const EvaluationResult& r) {
 }
 
 std::filesystem::path defaultCalibDir() {
-  if (const char* env = std::getenv("FACET_CALIB_DIR")) return env;
-  auto probe = [](std::filesystem::path dir) -> std::filesystem::path {
-    for (int up = 0; up < 6 && !dir.empty(); ++up) {
-      if (std::filesystem::exists(dir / "calib" / "ensenso_n10.json")) return dir / "calib";
-      if (dir == dir.parent_path()) break;
-      dir = dir.parent_path();
-    }
-    return {};
-  };
-  std::error_code ec;
-  if (auto d = probe(std::filesystem::current_path(ec)); !d.empty()) return d;
-  if (auto d = probe(std::filesystem::read_symlink("/proc/self/exe", ec).parent_path()); !d.empty()) return d;
-  return "calib";
+  return paths::findShipped("FACET_CALIB_DIR", "calib", "ensenso_n10.json");
 }
 
 RunParams loadRunParams(const std::filesystem::path& calib_dir) {

@@ -65,6 +65,10 @@ SensorConfig loadSensorConfig(const std::filesystem::path& path);
 /// The nominal ENSENSO N10 (the same values as calib/ensenso_n10.json).
 SensorConfig nominalEnsensoN10();
 
+/// Pose of a camera at `eye` looking at `target`, image x to the right of the view direction and
+/// image y as close to world -z as possible (world z up; world y up when looking straight down).
+Eigen::Isometry3d lookAt(const Eigen::Vector3d& eye, const Eigen::Vector3d& target);
+
 /// Throws facet::Error when T is not a rigid transform (orthonormal rotation, det +1, finite).
 void checkRigid(const Eigen::Isometry3d& T, const char* name);
 

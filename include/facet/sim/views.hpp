@@ -1,4 +1,5 @@
 #pragma once
+#include <facet/sensor/camera.hpp>
 /// @file
 /// Camera poses an LWR 4 standing at the table edge can reach: T_world_cam = T_world_base ·
 /// T_base_flange(q) · X, with the forward kinematics and hand-eye X of the calibration module. A view
@@ -31,8 +32,8 @@ struct RobotSetup {
 /// nominal LWR 4 and camera mount otherwise.
 RobotSetup loadRobotSetup(const std::filesystem::path& calib_dir);
 
-/// The usual look-at pose: optical axis from eye to target, image x horizontal (world z up).
-Eigen::Isometry3d lookAt(const Eigen::Vector3d& eye, const Eigen::Vector3d& target);
+/// Camera pose looking at a target (the same as sensor::lookAt).
+using sensor::lookAt;
 
 struct ReachedView {
   Eigen::VectorXd q_rad;              ///< joint angles, within limits
