@@ -35,6 +35,7 @@ TrackerConfig TrackerConfig::fromFile(const std::filesystem::path& path) {
       c.update.rings = it->value("rings", c.update.rings);
       c.update.aging_views = it->value("aging_views", c.update.aging_views);
       c.update.aging_seconds = it->value("aging_seconds", c.update.aging_seconds);
+      c.update.closure_gap_m = it->value("closure_gap_m", c.update.closure_gap_m);
       c.update.validate = it->value("validate", c.update.validate);
     }
     if (auto it = j.find("working_surface"); it != j.end()) {

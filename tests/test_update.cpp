@@ -283,6 +283,7 @@ TEST(TrackerProperty, RandomSequencesKeepTheWorldValidAndDeleteOnlyByTheRules) {
   c.sensor.camera.left = {188, 120, 150.0, 150.0, 93.5, 59.5};  // a quarter-size N10: fast on the CPU
   c.sensor.limits.min_face_pixels = 4;
   c.change.phi.seen_pixels_min = 4;
+  c.update.closure_gap_m = 0.0;  // the check below re-derives the closure over shared edges
   const int sequences = 1000;
   for (int s = 0; s < sequences; ++s) {
     SceneTracker tracker(c);

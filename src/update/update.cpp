@@ -5,6 +5,8 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
+#include <limits>
 #include <deque>
 #include <numeric>
 #include <set>
@@ -93,10 +95,31 @@ struct DeletionPlan {
   }
 };
 
+// Shortest distance between the outer boundaries of two faces (vertex to segment, both ways).
+double boundaryGap(const brep::BRep& world, const brep::Face& a, const brep::Face& b) {
+  const auto pa = world.loopPoints(a.outer);
+  const auto pb = world.loopPoints(b.outer);
+  auto to = [](const std::vector<Eigen::Vector3d>& pts, const std::vector<Eigen::Vector3d>& ring) {
+    double best = std::numeric_limits<double>::infinity();
+    for (const auto& p : pts) {
+      for (std::size_t i = 0; i < ring.size(); ++i) {
+        const Eigen::Vector3d& s0 = ring[i];
+        const Eigen::Vector3d d = ring[(i + 1) % ring.size()] - s0;
+        const double t = std::clamp((p - s0).dot(d) / std::max(d.squaredNorm(), 1e-30), 0.0, 1.0);
+        best = std::min(best, (s0 + t * d - p).norm());
+      }
+    }
+    return best;
+  };
+  return std::min(to(pa, pb), to(pb, pa));
+}
+
 // Faces reachable from `seeds` through neighbours, never entering a blocked face (the working
-// surface, faces just validated), at most `max_rings` steps away (-1: no limit).
+// surface, faces just validated), at most `max_rings` steps away (-1: no limit). With gap_m > 0 a
+// face whose boundary comes within gap_m counts as a neighbour too: a reconstruction does not
+// always put a crease on a shared edge, and an arm's faces left unconnected would otherwise stay.
 std::vector<Index> closure(const brep::BRep& world, const std::vector<Index>& seeds, const std::vector<bool>& blocked,
-                           int max_rings) {
+                           int max_rings, double gap_m) {
   std::vector<int> ring(world.faces().size(), -1);
   std::deque<Index> queue;
   for (Index s : seeds) {
@@ -106,16 +129,25 @@ std::vector<Index> closure(const brep::BRep& world, const std::vector<Index>& se
     }
   }
   std::vector<Index> out;
+  auto visit = [&](Index g, int r) {
+    if (blocked[static_cast<std::size_t>(g)] || ring[static_cast<std::size_t>(g)] >= 0) return;
+    ring[static_cast<std::size_t>(g)] = r + 1;
+    queue.push_back(g);
+  };
   while (!queue.empty()) {
     const Index f = queue.front();
     queue.pop_front();
     out.push_back(f);
     const int r = ring[static_cast<std::size_t>(f)];
     if (max_rings >= 0 && r >= max_rings) continue;
-    for (Index g : world.adjacency()[static_cast<std::size_t>(f)]) {
-      if (blocked[static_cast<std::size_t>(g)] || ring[static_cast<std::size_t>(g)] >= 0) continue;
-      ring[static_cast<std::size_t>(g)] = r + 1;
-      queue.push_back(g);
+    for (Index g : world.adjacency()[static_cast<std::size_t>(f)]) visit(g, r);
+    if (gap_m <= 0) continue;
+    const brep::Face& face = world.faces()[static_cast<std::size_t>(f)];
+    for (std::size_t g = 0; g < world.faces().size(); ++g) {
+      const brep::Face& other = world.faces()[g];
+      if (blocked[g] || ring[g] >= 0) continue;
+      if ((other.centroid - face.centroid).norm() > 2.0 * std::sqrt(std::max(face.area_m2, other.area_m2)) + gap_m + 0.5) continue;
+      if (boundaryGap(world, face, other) <= gap_m) visit(static_cast<Index>(g), r);
     }
   }
   return out;
@@ -141,7 +173,7 @@ DeletionPlan planDeletions(const brep::BRep& world, const change::ChangeSet& cha
       break;
     case DeletionPolicy::kRings:
       for (Index r : removed) plan.add(world.faces()[static_cast<std::size_t>(r)].id, "R");
-      for (Index f : closure(world, removed, blocked, params.rings)) plan.add(world.faces()[static_cast<std::size_t>(f)].id, "ring");
+      for (Index f : closure(world, removed, blocked, params.rings, params.closure_gap_m)) plan.add(world.faces()[static_cast<std::size_t>(f)].id, "ring");
       break;
     case DeletionPolicy::kAging:
       for (Index r : removed) {
@@ -180,7 +212,7 @@ DeletionPlan planDeletions(const brep::BRep& world, const change::ChangeSet& cha
       for (Index r : removed) {
         if (!claimed[static_cast<std::size_t>(r)]) seeds.push_back(r);
       }
-      for (Index f : closure(world, seeds, blocked, -1)) plan.add(world.faces()[static_cast<std::size_t>(f)].id, "D_Hbar");
+      for (Index f : closure(world, seeds, blocked, -1, params.closure_gap_m)) plan.add(world.faces()[static_cast<std::size_t>(f)].id, "D_Hbar");
       break;
     }
   }

@@ -49,6 +49,9 @@ struct UpdateParams {
   int rings = 1;
   int aging_views = 3;
   double aging_seconds = 0.0;  ///< 0: views only
+  /// Neighbour closure (and rings) also step to faces whose boundary comes within this distance
+  /// (metres), for faces the reconstruction left unconnected; 0: shared edges only, as the paper.
+  double closure_gap_m = 0.005;
   /// Snap tolerance when inserting added faces and rebuilding adjacency, metres.
   double snap_tol_m = 2e-3;
   /// Check validate() after every update (throws, leaving the world as it was, on a violation).
