@@ -1,5 +1,5 @@
 #version 450
-// Left camera: face index, metric depth and the sensor limits of the front-most face per pixel.
+// Left camera: face index and the sensor limits of the front-most face per pixel.
 // Limits run here rather than in a compute pass: lavapipe shades fragments on all its raster
 // threads, and only the surviving (front-most) fragment's result is kept by the depth test.
 layout(early_fragment_tests) in;
@@ -8,7 +8,6 @@ layout(location = 0) flat in uint v_face;
 layout(location = 1) in vec3 v_p_cam;
 layout(location = 2) flat in vec3 v_n_cam;
 layout(location = 0) out uint out_packed;  // face index (bits 0-26) | limit flags << 27
-layout(location = 1) out float out_depth;
 
 layout(binding = 0) uniform sampler2D right_zbuffer;  // D32 of the right camera
 
@@ -41,5 +40,4 @@ void main() {
     if (!seen) flags |= kStereoShadow;
   }
   out_packed = v_face | ((flags == 0u ? kMeasurable : flags) << 27);
-  out_depth = z;
 }

@@ -1,7 +1,7 @@
 // The Vulkan projector. Per model ("slot"): a depth-only raster pass from the right camera, then a
 // raster pass from the left camera whose fragment shader applies the sensor limits (range,
-// incidence, stereo check against the right camera's z-buffer) and writes face index | flags and
-// metric depth; both are copied into host-visible buffers. The CPU readback, which visits every
+// incidence, stereo check against the right camera's z-buffer) and writes face index | flags; that
+// and the z-buffer are copied into host-visible buffers. The CPU readback, which visits every
 // pixel anyway to map face indices to IDs, counts measurable pixels per face and applies the
 // minimum-size rule. Both models go into one command buffer and one submission; buffers and images
 // are reused across calls and grow only when a model or the image outgrows them.
@@ -30,7 +30,6 @@ namespace facet::gpu {
 namespace {
 
 constexpr VkFormat kPackedFormat = VK_FORMAT_R32_UINT;
-constexpr VkFormat kDepthLinearFormat = VK_FORMAT_R32_SFLOAT;
 constexpr VkFormat kZBufferFormat = VK_FORMAT_D32_SFLOAT;
 constexpr VkDeviceSize kMinBuffer = 256;
 constexpr std::uint32_t kFaceBits = 27;  // face index bits of a packed pixel; flags above
@@ -46,7 +45,7 @@ struct Push {  // shared by raster.vert and limits.frag (128 bytes, the guarante
 static_assert(sizeof(Push) == 128);
 
 struct Slot {
-  vk::Image packed, depth, zbuffer, right_zbuffer;
+  vk::Image packed, zbuffer, right_zbuffer;
   VkFramebuffer left_fb = VK_NULL_HANDLE;
   VkFramebuffer right_fb = VK_NULL_HANDLE;
   vk::Buffer positions, vertex_face, indices, normals, out_packed, out_depth;
@@ -133,23 +132,21 @@ struct Projector::Impl {
   void destroyImages(Slot& s) {
     destroyHandle(s.left_fb, vkDestroyFramebuffer);
     destroyHandle(s.right_fb, vkDestroyFramebuffer);
-    for (vk::Image* i : {&s.packed, &s.depth, &s.zbuffer, &s.right_zbuffer}) ctx.destroy(*i);
+    for (vk::Image* i : {&s.packed, &s.zbuffer, &s.right_zbuffer}) ctx.destroy(*i);
   }
 
   void createPasses() {
-    // Left: packed face | flags and metric depth, read back by copies; a z-buffer.
-    std::array<VkAttachmentDescription, 3> left{
+    // Left: packed face | flags, and the z-buffer, both read back by copies (metric depth is
+    // recovered from the z-buffer on the CPU: one colour target less to clear and write).
+    std::array<VkAttachmentDescription, 2> left{
         attachment(kPackedFormat, VK_ATTACHMENT_STORE_OP_STORE, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL),
-        attachment(kDepthLinearFormat, VK_ATTACHMENT_STORE_OP_STORE, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL),
-        attachment(kZBufferFormat, VK_ATTACHMENT_STORE_OP_DONT_CARE, VK_IMAGE_LAYOUT_DEPTH_STENCIL_ATTACHMENT_OPTIMAL)};
-    std::array<VkAttachmentReference, 2> color_refs{
-        VkAttachmentReference{0, VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL},
-        VkAttachmentReference{1, VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL}};
-    VkAttachmentReference left_depth{2, VK_IMAGE_LAYOUT_DEPTH_STENCIL_ATTACHMENT_OPTIMAL};
+        attachment(kZBufferFormat, VK_ATTACHMENT_STORE_OP_STORE, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL)};
+    VkAttachmentReference color_ref{0, VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL};
+    VkAttachmentReference left_depth{1, VK_IMAGE_LAYOUT_DEPTH_STENCIL_ATTACHMENT_OPTIMAL};
     VkSubpassDescription left_sub{};
     left_sub.pipelineBindPoint = VK_PIPELINE_BIND_POINT_GRAPHICS;
-    left_sub.colorAttachmentCount = 2;
-    left_sub.pColorAttachments = color_refs.data();
+    left_sub.colorAttachmentCount = 1;
+    left_sub.pColorAttachments = &color_ref;
     left_sub.pDepthStencilAttachment = &left_depth;
     std::array<VkSubpassDependency, 2> left_deps{};
     // The right z-buffer written by the previous pass is read by this pass's fragment shader.
@@ -157,8 +154,11 @@ struct Projector::Impl {
                     VK_PIPELINE_STAGE_FRAGMENT_SHADER_BIT | VK_PIPELINE_STAGE_COLOR_ATTACHMENT_OUTPUT_BIT,
                     VK_ACCESS_DEPTH_STENCIL_ATTACHMENT_WRITE_BIT | VK_ACCESS_TRANSFER_READ_BIT,
                     VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_COLOR_ATTACHMENT_WRITE_BIT, 0};
-    left_deps[1] = {0, VK_SUBPASS_EXTERNAL, VK_PIPELINE_STAGE_COLOR_ATTACHMENT_OUTPUT_BIT, VK_PIPELINE_STAGE_TRANSFER_BIT,
-                    VK_ACCESS_COLOR_ATTACHMENT_WRITE_BIT, VK_ACCESS_TRANSFER_READ_BIT, 0};
+    left_deps[1] = {0, VK_SUBPASS_EXTERNAL,
+                    VK_PIPELINE_STAGE_COLOR_ATTACHMENT_OUTPUT_BIT | VK_PIPELINE_STAGE_LATE_FRAGMENT_TESTS_BIT,
+                    VK_PIPELINE_STAGE_TRANSFER_BIT,
+                    VK_ACCESS_COLOR_ATTACHMENT_WRITE_BIT | VK_ACCESS_DEPTH_STENCIL_ATTACHMENT_WRITE_BIT,
+                    VK_ACCESS_TRANSFER_READ_BIT, 0};
     VkRenderPassCreateInfo rpi{VK_STRUCTURE_TYPE_RENDER_PASS_CREATE_INFO};
     rpi.attachmentCount = static_cast<std::uint32_t>(left.size());
     rpi.pAttachments = left.data();
@@ -211,7 +211,7 @@ struct Projector::Impl {
     VkShaderModule frag = VK_NULL_HANDLE;
     try {
       frag = ctx.createShader(facet_limits_frag, sizeof(facet_limits_frag));
-      left_pipeline = createPipeline(vert, frag, left_pass, 2);
+      left_pipeline = createPipeline(vert, frag, left_pass, 1);
       right_pipeline = createPipeline(vert, VK_NULL_HANDLE, right_pass, 0);
     } catch (...) {
       vkDestroyShaderModule(d, vert, nullptr);
@@ -355,13 +355,13 @@ struct Projector::Impl {
     const VkImageUsageFlags color = VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT;
     for (Slot& s : slots) {
       s.packed = ctx.createImage(w, h, kPackedFormat, color, VK_IMAGE_ASPECT_COLOR_BIT);
-      s.depth = ctx.createImage(w, h, kDepthLinearFormat, color, VK_IMAGE_ASPECT_COLOR_BIT);
-      s.zbuffer = ctx.createImage(w, h, kZBufferFormat, VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT,
+      s.zbuffer = ctx.createImage(w, h, kZBufferFormat,
+                                  VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT,
                                   VK_IMAGE_ASPECT_DEPTH_BIT);
       s.right_zbuffer = ctx.createImage(w, h, kZBufferFormat,
                                         VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT | VK_IMAGE_USAGE_SAMPLED_BIT,
                                         VK_IMAGE_ASPECT_DEPTH_BIT);
-      s.left_fb = framebuffer(left_pass, {s.packed.view, s.depth.view, s.zbuffer.view});
+      s.left_fb = framebuffer(left_pass, {s.packed.view, s.zbuffer.view});
       s.right_fb = framebuffer(right_pass, {s.right_zbuffer.view});
       const VkDeviceSize bytes = static_cast<VkDeviceSize>(w) * h * 4;
       ctx.destroy(s.out_packed);
@@ -458,11 +458,10 @@ struct Projector::Impl {
 
   void draw(const Slot& s, VkRenderPass pass, VkFramebuffer fb, VkPipeline pipeline, const Push& push,
             std::uint32_t clears_count) {
-    std::array<VkClearValue, 3> clears{};
-    if (clears_count == 3) {
+    std::array<VkClearValue, 2> clears{};
+    if (clears_count == 2) {
       clears[0].color.uint32[0] = 0xFFFFFFFFu;
-      clears[1].color.float32[0] = std::numeric_limits<float>::infinity();
-      clears[2].depthStencil = {1.0f, 0};
+      clears[1].depthStencil = {1.0f, 0};
     } else {
       clears[0].depthStencil = {1.0f, 0};
     }
@@ -516,12 +515,13 @@ struct Projector::Impl {
     }
     const Eigen::Matrix4f left = T_cam_world.matrix().cast<float>();
     std::memcpy(push.T_cam_world, left.data(), sizeof(push.T_cam_world));
-    draw(s, left_pass, s.left_fb, left_pipeline, push, 3);
+    draw(s, left_pass, s.left_fb, left_pipeline, push, 2);
     VkBufferImageCopy region{};
     region.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
     region.imageExtent = {static_cast<std::uint32_t>(width), static_cast<std::uint32_t>(height), 1};
     vkCmdCopyImageToBuffer(cmd, s.packed.image, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, s.out_packed.buffer, 1, &region);
-    vkCmdCopyImageToBuffer(cmd, s.depth.image, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, s.out_depth.buffer, 1, &region);
+    region.imageSubresource.aspectMask = VK_IMAGE_ASPECT_DEPTH_BIT;
+    vkCmdCopyImageToBuffer(cmd, s.zbuffer.image, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, s.out_depth.buffer, 1, &region);
   }
 
   // Face indices to IDs, flags, per-face counts and the minimum-size rule, in one pass over the
@@ -535,15 +535,19 @@ struct Projector::Impl {
     p.flags.resize(n);
     p.face_pixels.assign(s.ids.size(), 0);
     p.degenerate_faces = s.degenerate_faces;
-    std::memcpy(p.depth_m.data(), s.out_depth.mapped, n * sizeof(float));
     const auto* packed = static_cast<const std::uint32_t*>(s.out_packed.mapped);
+    const auto* zbuffer = static_cast<const float*>(s.out_depth.mapped);
+    // Inverse of raster.vert's depth mapping d = f (z - n) / (z (f - n)), in double: d is close to 1.
+    const double near = internal::kNear_m, far = internal::kFar_m;
     for (std::size_t k = 0; k < n; ++k) {
       const std::uint32_t v = packed[k];
       if (v == 0xFFFFFFFFu) {
         p.face_id[k] = brep::kNoFace;
+        p.depth_m[k] = std::numeric_limits<float>::infinity();
         p.flags[k] = 0;
         continue;
       }
+      p.depth_m[k] = static_cast<float>(far * near / (far - static_cast<double>(zbuffer[k]) * (far - near)));
       const std::uint32_t f = v & kFaceMask;
       const auto flags = static_cast<std::uint8_t>(v >> kFaceBits);
       p.face_id[k] = s.ids[f];
