@@ -162,7 +162,12 @@ void label(benchmark::State& state, const Setup& s) {
 
 void BM_Vulkan(benchmark::State& state, int faces, int w, int h) {
   const Setup s = makeSetup(faces, w, h);
-  for (auto _ : state) benchmark::DoNotOptimize(projector().projectPair(s.world, s.current, s.camera, s.T_world_cam, s.limits));
+  gpu::Projection pw, pc;  // kept across views, as the tracker does
+  projector().projectPair(s.world, s.current, s.camera, s.T_world_cam, s.limits, pw, pc);  // images for this size
+  for (auto _ : state) {
+    projector().projectPair(s.world, s.current, s.camera, s.T_world_cam, s.limits, pw, pc);
+    benchmark::DoNotOptimize(pw.face_id.data());
+  }
   label(state, s);
   state.SetLabel(projector().deviceName());
 }
