@@ -30,7 +30,7 @@ build: configure
 	cmake --build --preset $(PRESET) -j $(JOBS)
 
 demo: build
-	./build/$(PRESET)/bin/facet demo --out out/demo
+	./build/$(PRESET)/bin/facet demo --out facet-demo
 
 test: build
 	ctest --preset $(PRESET) -j $(JOBS)
