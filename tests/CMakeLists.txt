@@ -9,7 +9,8 @@ function(facet_add_test name)
   target_compile_definitions(${name} PRIVATE
     FACET_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data"
     FACET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+  # Every Vulkan call in the tests runs with the validation layer; any message fails the test.
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 ENVIRONMENT FACET_VK_VALIDATION=fatal)
 endfunction()
 
 facet_add_test(test_brep test_brep.cpp test_polygon.cpp test_brep_io.cpp)
@@ -75,3 +76,6 @@ add_test(NAME cli_update_bad_pose COMMAND facet_cli update --world ${FACET_TEST_
   --calib ${PROJECT_SOURCE_DIR}/calib/ensenso_n10.json --out ${CMAKE_CURRENT_BINARY_DIR}/x.json
   --report ${CMAKE_CURRENT_BINARY_DIR}/x_report.json)
 set_tests_properties(cli_update_bad_pose PROPERTIES PASS_REGULAR_EXPRESSION "pose file holds .*which is not a number")
+
+# The tool's runs on Vulkan, too, with the validation layer fatal.
+set_tests_properties(cli_demo cli_render cli_classify cli_update PROPERTIES ENVIRONMENT FACET_VK_VALIDATION=fatal)

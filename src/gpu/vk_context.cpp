@@ -52,6 +52,12 @@ VKAPI_ATTR VkBool32 VKAPI_CALL Context::onMessage(VkDebugUtilsMessageSeverityFla
 }
 
 Context::Context(const std::string& device_name, bool validation) {
+  // FACET_VK_VALIDATION=1 turns the validation layer on; =fatal also makes any message fail the
+  // call that caused it (the test suite runs this way).
+  if (const char* env = std::getenv("FACET_VK_VALIDATION"); env != nullptr && *env != '\0' && std::string(env) != "0") {
+    validation = true;
+    fatal_ = std::string(env) == "fatal";
+  }
   VkApplicationInfo app{VK_STRUCTURE_TYPE_APPLICATION_INFO};
   app.pApplicationName = "facet";
   app.apiVersion = VK_API_VERSION_1_2;
@@ -283,6 +289,10 @@ void Context::submitAndWait(VkCommandBuffer cmd, VkFence fence) {
   FACET_VK_CHECK(vkQueueSubmit(queue_, 1, &si, fence));
   ++submissions_;
   FACET_VK_CHECK(vkWaitForFences(device_, 1, &fence, VK_TRUE, UINT64_MAX));
+  if (fatal_) {
+    std::lock_guard lock(messages_mutex_);
+    if (!messages_.empty()) throw Error(fmt::format("Vulkan validation layer: {}", messages_.front()));
+  }
 }
 
 std::vector<std::string> Context::validationMessages() const {

@@ -77,6 +77,7 @@ class Context {
   std::string device_name_;
   std::uint64_t allocations_ = 0;
   std::uint64_t submissions_ = 0;
+  bool fatal_ = false;
   mutable std::mutex messages_mutex_;
   std::vector<std::string> messages_;
 };

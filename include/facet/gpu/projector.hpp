@@ -17,7 +17,9 @@ struct ProjectorOptions {
   /// Pick the first device whose name contains this text (e.g. "llvmpipe"); empty: a real GPU if
   /// present, else lavapipe. The environment variable FACET_VK_DEVICE overrides it.
   std::string device_name;
-  /// Enable VK_LAYER_KHRONOS_validation and record its messages (tests turn it on).
+  /// Enable VK_LAYER_KHRONOS_validation and record its messages (tests turn it on). The
+  /// environment variable FACET_VK_VALIDATION=1 turns it on too; FACET_VK_VALIDATION=fatal also makes
+  /// a call that caused a message throw facet::Error with it.
   bool validation = false;
 };
 
