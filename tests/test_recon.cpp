@@ -16,6 +16,8 @@
 
 #include <unistd.h>
 
+#include "facet/change/change.hpp"
+#include "facet/tracker.hpp"
 #include "test_util.hpp"
 #include "facet/brep/geometry.hpp"
 #include "facet/brep/shapes.hpp"
@@ -383,18 +385,35 @@ Eigen::Isometry3d alignProjective(const OrganizedCloud& fixed, const OrganizedCl
   return T;
 }
 
-// η of the design: normals within 5°, offsets within 2 cm, overlapping once projected into f's plane.
+// η of the change module with looser bounds for a hand-held Kinect-class sensor: 5°, 2 cm, 20 %.
 bool correspond(const brep::BRep& F, const brep::Face& f, const brep::BRep& G, const brep::Face& g) {
-  if (angleBetween(f.plane.normal, g.plane.normal) > 5.0 * kDeg) return false;
-  if (std::abs(f.plane.signedDistance(g.centroid)) > 0.02 || std::abs(g.plane.signedDistance(f.centroid)) > 0.02) {
-    return false;
-  }
-  const brep::FacePolygon fp = brep::facePolygon(F, F.findFace(f.id));
-  brep::Polygon2 gp;
-  for (const auto& x : G.loopPoints(g.outer)) gp.outer.push_back(fp.frame.toPlane(x));
-  if (brep::signedArea(gp.outer) < 0) std::reverse(gp.outer.begin(), gp.outer.end());
-  const double overlap = brep::totalArea(brep::intersect(fp.polygon, gp));
-  return overlap >= 0.2 * std::min(f.area_m2, g.area_m2);
+  return change::correspond(f, F, g, G, change::CorrespondenceParams{5.0 * kDeg, 0.02, 0.2});
+}
+
+// The whole pipeline on real data: the static laptop scene, frame 0 then frame 1 (the hand-held
+// sensor moved; pose from ICP), through the tracker. The scene did not change, so nothing may be
+// removed (the data's README states this as the check of a correct pipeline).
+TEST(ReconReal, StaticLaptopSceneThroughTheTrackerRemovesNothing) {
+  SKIP_WITHOUT_REAL_DATA();
+  const OrganizedCloud c0 = loadPcd(realDir() / "laptop_box_floor_0.pcd");
+  const OrganizedCloud c1 = loadPcd(realDir() / "laptop_box_floor_1.pcd");
+  const Eigen::Isometry3d T_0_1 = alignProjective(c0, c1);
+  const PinholeIntrinsics K = estimateIntrinsics(c0);
+  TrackerConfig config;
+  config.sensor.camera.left = {c0.width, c0.height, K.fx, K.fy, K.cx, K.cy};
+  config.sensor.limits.range_min_m = 0.4;  // a Kinect-class sensor, not the N10
+  config.sensor.limits.range_max_m = 5.0;
+  config.sensor.limits.stereo_check = false;
+  config.projector.validation = true;
+  SceneTracker tracker(config);
+  const ViewReport v0 = tracker.integrate(reconstruct(c0).brep, Eigen::Isometry3d::Identity());
+  ASSERT_GT(v0.changes.added.size(), 3u);
+  const ViewReport v1 = tracker.integrate(reconstruct(c1, {}, std::nullopt, T_0_1).brep, T_0_1);
+  fmt::print("laptop frames through the tracker: view 2 A {} V {} R {} O {}, world {} faces\n", v1.changes.added.size(),
+             v1.changes.validated.size(), v1.changes.removed.size(), v1.changes.occluded.size(), v1.world_faces);
+  EXPECT_TRUE(v1.changes.removed.empty()) << v1.changes.removed.size() << " faces removed in a static scene";
+  EXPECT_GE(v1.changes.validated.size(), v0.changes.added.size() / 2);
+  EXPECT_TRUE(tracker.world().validate().empty());
 }
 
 }  // namespace
