@@ -408,9 +408,11 @@ struct Projector::Impl {
       ensureBuffer(s.positions, mesh.positions.size() * sizeof(float), VK_BUFFER_USAGE_VERTEX_BUFFER_BIT);
       ensureBuffer(s.vertex_face, mesh.vertex_face.size() * sizeof(std::uint32_t), VK_BUFFER_USAGE_VERTEX_BUFFER_BIT);
       ensureBuffer(s.indices, mesh.indices.size() * sizeof(std::uint32_t), VK_BUFFER_USAGE_INDEX_BUFFER_BIT);
-      std::memcpy(s.positions.mapped, mesh.positions.data(), mesh.positions.size() * sizeof(float));
-      std::memcpy(s.vertex_face.mapped, mesh.vertex_face.data(), mesh.vertex_face.size() * sizeof(std::uint32_t));
-      std::memcpy(s.indices.mapped, mesh.indices.data(), mesh.indices.size() * sizeof(std::uint32_t));
+      if (!mesh.indices.empty()) {  // an empty model has nothing to copy (and null data pointers)
+        std::memcpy(s.positions.mapped, mesh.positions.data(), mesh.positions.size() * sizeof(float));
+        std::memcpy(s.vertex_face.mapped, mesh.vertex_face.data(), mesh.vertex_face.size() * sizeof(std::uint32_t));
+        std::memcpy(s.indices.mapped, mesh.indices.data(), mesh.indices.size() * sizeof(std::uint32_t));
+      }
       s.index_count = static_cast<std::uint32_t>(mesh.indices.size());
       s.degenerate_faces = mesh.degenerate_faces;
       s.mesh_revision = model.revision();
