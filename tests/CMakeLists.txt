@@ -42,6 +42,7 @@ set_tests_properties(cli_export PROPERTIES DEPENDS cli_demo PASS_REGULAR_EXPRESS
 # A controller's project builds against the installed package.
 add_test(NAME consumer_find_package
   COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/consumer
+          "-DCONSUMER_FLAGS=$<$<BOOL:${FACET_SANITIZE}>:-fsanitize=address,undefined>"
           -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer_work -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.cmake)
 set_tests_properties(consumer_find_package PROPERTIES TIMEOUT 600 PASS_REGULAR_EXPRESSION "box has 6 faces, valid")
 
