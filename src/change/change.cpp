@@ -18,36 +18,40 @@ namespace {
 
 constexpr double kDegPerRad = 180.0 / 3.14159265358979323846;
 
-// Face index per pixel, through a dense ID -> index table (IDs are small integers in practice; a
-// binary search serves models with sparse IDs). The table is scratch kept by the caller.
-void indexPixels(const brep::BRep& model, const gpu::Projection& p, std::vector<std::uint32_t>& table,
-                 std::vector<std::uint32_t>& out, const char* name) {
-  brep::FaceId max_id = 0;
-  for (const auto& f : model.faces()) max_id = std::max(max_id, f.id);
-  const bool dense = !model.faces().empty() && max_id < 4 * model.faces().size() + 1024;
-  if (dense) {
-    table.assign(static_cast<std::size_t>(max_id) + 1, UINT32_MAX);
-    for (std::size_t f = 0; f < model.faces().size(); ++f) table[model.faces()[f].id] = static_cast<std::uint32_t>(f);
-  }
-  out.resize(p.face_id.size());
-  for (std::size_t k = 0; k < p.face_id.size(); ++k) {
-    const brep::FaceId id = p.face_id[k];
-    std::uint32_t index = UINT32_MAX;
-    if (id != brep::kNoFace) {
-      if (dense) {
-        index = id < table.size() ? table[id] : UINT32_MAX;
-      } else {
-        const brep::Index i = model.findFace(id);
-        index = i == brep::kInvalid ? UINT32_MAX : static_cast<std::uint32_t>(i);
-      }
-      if (index == UINT32_MAX) {
-        throw Error(fmt::format("classify: the {} projection shows face {} which the {} B-Rep does not have "
-                                "(projection of another model?)", name, id, name));
-      }
+// Face ID -> index. IDs are small integers in practice, so a dense table (scratch kept by the
+// caller) serves the per-pixel lookups; models with sparse IDs fall back to binary search.
+class FaceIndex {
+ public:
+  FaceIndex(const brep::BRep& model, std::vector<std::uint32_t>& table, const char* name) : model_(model), table_(table), name_(name) {
+    brep::FaceId max_id = 0;
+    for (const auto& f : model.faces()) max_id = std::max(max_id, f.id);
+    dense_ = !model.faces().empty() && max_id < 4 * model.faces().size() + 1024;
+    if (dense_) {
+      table_.assign(static_cast<std::size_t>(max_id) + 1, UINT32_MAX);
+      for (std::size_t f = 0; f < model.faces().size(); ++f) table_[model.faces()[f].id] = static_cast<std::uint32_t>(f);
     }
-    out[k] = index;
   }
-}
+  std::uint32_t operator()(brep::FaceId id) const {
+    std::uint32_t index = UINT32_MAX;
+    if (dense_) {
+      index = id < table_.size() ? table_[id] : UINT32_MAX;
+    } else {
+      const brep::Index i = model_.findFace(id);
+      index = i == brep::kInvalid ? UINT32_MAX : static_cast<std::uint32_t>(i);
+    }
+    if (index == UINT32_MAX) {
+      throw Error(fmt::format("classify: the {} projection shows face {} which the {} B-Rep does not have "
+                              "(projection of another model?)", name_, id, name_));
+    }
+    return index;
+  }
+
+ private:
+  const brep::BRep& model_;
+  std::vector<std::uint32_t>& table_;
+  const char* name_;
+  bool dense_ = false;
+};
 
 void checkPlanes(const brep::BRep& model, const char* name) {
   for (const auto& f : model.faces()) {
@@ -167,8 +171,8 @@ ChangeSet ChangeDetector::classify(const brep::BRep& world, const brep::BRep& cu
   }
   checkPlanes(world, "world");
   checkPlanes(current, "current");
-  indexPixels(world, pw, id_table_, world_index_, "world");
-  indexPixels(current, pc, id_table_, current_index_, "current");
+  const FaceIndex world_face(world, world_table_, "world");
+  const FaceIndex current_face(current, current_table_, "current");
 
   ChangeSet out;
   out.params = params_;
@@ -182,26 +186,38 @@ ChangeSet ChangeDetector::classify(const brep::BRep& world, const brep::BRep& cu
   const auto k2 = static_cast<float>(params_.phi.depth_tol_per_m2);
   const auto w = static_cast<std::size_t>(pw.width);
   const auto h = static_cast<std::size_t>(pw.height);
+  const brep::FaceId* ids_w = pw.face_id.data();
+  const brep::FaceId* ids_c = pc.face_id.data();
   for (std::size_t j = 0; j < h; ++j) {
+    // Consecutive pixels mostly show the same face: look the index up once per run.
+    brep::FaceId run_w = brep::kNoFace, run_c = brep::kNoFace;
+    std::uint32_t fw = UINT32_MAX, fc = UINT32_MAX;
     for (std::size_t i = 0; i < w; ++i) {
       const std::size_t k = j * w + i;
-      const std::uint32_t fw = world_index_[k];
-      const std::uint32_t fc = current_index_[k];
-      if (fw == UINT32_MAX && fc == UINT32_MAX) continue;
+      const brep::FaceId idw = ids_w[k], idc = ids_c[k];
+      if (idw == brep::kNoFace && idc == brep::kNoFace) continue;
+      if (idw != run_w) {
+        run_w = idw;
+        fw = idw == brep::kNoFace ? UINT32_MAX : world_face(idw);
+      }
+      if (idc != run_c) {
+        run_c = idc;
+        fc = idc == brep::kNoFace ? UINT32_MAX : current_face(idc);
+      }
       const float zw = pw.depth_m[k];
       const float zc = pc.depth_m[k];
       const float z = std::min(zw, zc);
       const float tol = d0 + k2 * z * z;
-      if (fw != UINT32_MAX) {
+      if (idw != brep::kNoFace) {
         WorldEvidence& e = out.world[fw];
         ++e.pixels;
         // Evidence only from f's interior (all four neighbours show f): a pose or reconstruction
         // error of a pixel at a face's border must not read as seeing through it.
-        const bool interior = i > 0 && i + 1 < w && j > 0 && j + 1 < h && world_index_[k - 1] == fw &&
-                              world_index_[k + 1] == fw && world_index_[k - w] == fw && world_index_[k + w] == fw;
+        const bool interior = i > 0 && i + 1 < w && j > 0 && j + 1 < h && ids_w[k - 1] == idw && ids_w[k + 1] == idw &&
+                              ids_w[k - w] == idw && ids_w[k + w] == idw;
         if (interior && (pw.flags[k] & gpu::kMeasurable)) {
           ++e.measurable;
-          if (fc == UINT32_MAX) {
+          if (idc == brep::kNoFace) {
             ++e.missing;
           } else if (std::abs(zc - zw) <= tol) {
             ++e.same;
@@ -212,10 +228,10 @@ ChangeSet ChangeDetector::classify(const brep::BRep& world, const brep::BRep& cu
           }
         }
       }
-      if (fc != UINT32_MAX) {
+      if (idc != brep::kNoFace) {
         CurrentEvidence& e = out.current[fc];
         ++e.pixels;
-        if (fw == UINT32_MAX) {
+        if (idw == brep::kNoFace) {
           ++e.missing;
         } else if (std::abs(zc - zw) <= tol) {
           ++e.same;

@@ -118,9 +118,8 @@ class ChangeDetector {
 
   ChangeParams params_;
   double cos_normal_;
-  std::vector<std::uint32_t> world_index_;    // per pixel
-  std::vector<std::uint32_t> current_index_;  // per pixel
-  std::vector<std::uint32_t> id_table_;       // face ID -> index
+  std::vector<std::uint32_t> world_table_;    // face ID -> index
+  std::vector<std::uint32_t> current_table_;
   std::vector<std::pair<std::int64_t, std::uint32_t>> cells_;  // (grid cell, world face), sorted
   std::vector<double> world_radius_;
   std::vector<std::uint64_t> stamp_;
