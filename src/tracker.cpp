@@ -155,6 +155,8 @@ ViewReport SceneTracker::integrate(const brep::BRep& current, const Eigen::Isome
 }
 
 const brep::BRep& SceneTracker::world() const { return impl_->world; }
+const gpu::Projection& SceneTracker::lastWorldProjection() const { return impl_->world_projection; }
+const gpu::Projection& SceneTracker::lastCurrentProjection() const { return impl_->current_projection; }
 
 void SceneTracker::setWorld(brep::BRep world) {
   if (const auto violations = world.validate(); !violations.empty()) {

@@ -70,8 +70,8 @@ set_tests_properties(cli_classify PROPERTIES PASS_REGULAR_EXPRESSION "0 added, 1
 add_test(NAME cli_update COMMAND facet_cli update --world ${FACET_TEST_DATA}/world_box.json
   --current ${FACET_TEST_DATA}/current_empty.json --pose ${FACET_TEST_DATA}/pose_oblique.txt
   --calib ${PROJECT_SOURCE_DIR}/calib/ensenso_n10.json --out ${CMAKE_CURRENT_BINARY_DIR}/cli_update_world.json
-  --report ${CMAKE_CURRENT_BINARY_DIR}/cli_update_report.json)
-set_tests_properties(cli_update PROPERTIES PASS_REGULAR_EXPRESSION "6 -> 1 world faces.*5 deleted")
+  --report ${CMAKE_CURRENT_BINARY_DIR}/cli_update_report.json --png ${CMAKE_CURRENT_BINARY_DIR}/cli_update_png)
+set_tests_properties(cli_update PROPERTIES PASS_REGULAR_EXPRESSION "6 -> 1 world faces.*5 deleted.*overlay.png")
 add_test(NAME cli_update_bad_pose COMMAND facet_cli update --world ${FACET_TEST_DATA}/world_box.json
   --current ${FACET_TEST_DATA}/current_empty.json --pose ${FACET_TEST_DATA}/world_box.json
   --calib ${PROJECT_SOURCE_DIR}/calib/ensenso_n10.json --out ${CMAKE_CURRENT_BINARY_DIR}/x.json

@@ -66,6 +66,10 @@ class SceneTracker {
                        const std::vector<update::Hypothesis>& hypotheses = {}, double time_s = 0.0);
 
   const brep::BRep& world() const;
+  /// φ(W) and φ(C) of the last view integrate projected (W as it was before that view's update),
+  /// e.g. for an overlay picture without projecting again.
+  const gpu::Projection& lastWorldProjection() const;
+  const gpu::Projection& lastCurrentProjection() const;
   void setWorld(brep::BRep world);  ///< replaces the world model (validated first)
   const TrackerConfig& config() const;
   std::uint32_t views() const;

@@ -53,21 +53,20 @@ void addUpdateCommand(CLI::App& app) {
     const std::vector<update::Hypothesis> hyps = hypotheses.empty() ? std::vector<update::Hypothesis>{} : readHypotheses(hypotheses);
     SceneTracker tracker(config, std::move(db));
     tracker.load(world);
-    const brep::BRep w0 = tracker.world();
+    const std::size_t faces_before = tracker.world().faces().size();
     const brep::BRep c = brep::load(current);
     const Eigen::Isometry3d T = recon::loadPoseTxt(pose);
     const ViewReport r = tracker.integrate(c, T, hyps);
     tracker.save(out);
     std::ofstream(report) << r.toJson() << "\n";
     fmt::print("{} -> {} world faces: {} added, {} validated, {} removed, {} occluded; {} deleted ({:.1f} ms)\n",
-               w0.faces().size(), tracker.world().faces().size(), r.changes.added.size(), r.changes.validated.size(),
+               faces_before, tracker.world().faces().size(), r.changes.added.size(), r.changes.validated.size(),
                r.changes.removed.size(), r.changes.occluded.size(), r.update.deleted.size(), r.timings.total_ms);
     fmt::print("wrote {}\nwrote {}\n", out, report);
     if (!png.empty()) {
       std::filesystem::create_directories(png);
-      gpu::Projector projector;
-      const auto [pw, pc] = projector.projectPair(w0, c, config.sensor.camera, T, config.sensor.limits);
-      change::writeOverlayPng(r.changes, pw, pc, std::filesystem::path(png) / "overlay.png");
+      change::writeOverlayPng(r.changes, tracker.lastWorldProjection(), tracker.lastCurrentProjection(),
+                              std::filesystem::path(png) / "overlay.png");
       fmt::print("wrote {}/overlay.png\n", png);
     }
   });

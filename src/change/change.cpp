@@ -75,16 +75,22 @@ double radius(const brep::BRep& model, const brep::Face& f) {
 
 }  // namespace
 
-bool correspond(const brep::Face& f, const brep::BRep& world, const brep::Face& g, const brep::BRep& current,
-                const CorrespondenceParams& params) {
-  if (f.plane.normal.dot(g.plane.normal) < std::cos(params.normal_angle_max_rad)) return false;
-  if (std::abs(f.plane.signedDistance(g.centroid)) > params.plane_distance_max_m ||
-      std::abs(g.plane.signedDistance(f.centroid)) > params.plane_distance_max_m) {
-    return false;
-  }
-  if ((f.centroid - g.centroid).norm() > radius(world, f) + radius(current, g)) return false;
-  const brep::Index fi = world.findFace(f.id);
-  const brep::FacePolygon fp = brep::facePolygon(world, fi);
+namespace {
+
+// η in two steps: the cheap tests on planes and bounding spheres (radii given, so the detector can
+// reuse them), then the overlap in f's plane with Clipper.
+bool planesAgree(const brep::Face& f, const brep::Face& g, const CorrespondenceParams& params, double cos_normal,
+                 double radius_f, double radius_g) {
+  return f.plane.normal.dot(g.plane.normal) >= cos_normal &&
+         std::abs(f.plane.signedDistance(g.centroid)) <= params.plane_distance_max_m &&
+         std::abs(g.plane.signedDistance(f.centroid)) <= params.plane_distance_max_m &&
+         (f.centroid - g.centroid).norm() <= radius_f + radius_g;
+}
+
+bool overlapEnough(const brep::BRep& world, brep::Index f_index, const brep::BRep& current, const brep::Face& g,
+                   const CorrespondenceParams& params) {
+  const brep::Face& f = world.faces()[static_cast<std::size_t>(f_index)];
+  const brep::FacePolygon fp = brep::facePolygon(world, f_index);
   brep::Polygon2 gp;
   for (const auto& p : current.loopPoints(g.outer)) gp.outer.push_back(fp.frame.toPlane(p));
   for (brep::Index h : g.holes) {
@@ -94,6 +100,14 @@ bool correspond(const brep::Face& f, const brep::BRep& world, const brep::Face& 
   }
   const double inter = brep::totalArea(brep::intersect(fp.polygon, gp));
   return inter >= params.overlap_min * std::min(f.area_m2, g.area_m2);
+}
+
+}  // namespace
+
+bool correspond(const brep::Face& f, const brep::BRep& world, const brep::Face& g, const brep::BRep& current,
+                const CorrespondenceParams& params) {
+  return planesAgree(f, g, params, std::cos(params.normal_angle_max_rad), radius(world, f), radius(current, g)) &&
+         overlapEnough(world, world.findFace(f.id), current, g, params);
 }
 
 ChangeDetector::ChangeDetector(const ChangeParams& params)
@@ -252,14 +266,8 @@ ChangeSet ChangeDetector::classify(const brep::BRep& world, const brep::BRep& cu
     const brep::Face& gf = current.faces()[g];
     const double rg = radius(current, gf);
     forEachCandidate(current, gf, [&](std::uint32_t f) {
-      const brep::Face& wf = world.faces()[f];
-      if (wf.plane.normal.dot(gf.plane.normal) < cos_normal_ ||
-          std::abs(wf.plane.signedDistance(gf.centroid)) > params_.eta.plane_distance_max_m ||
-          std::abs(gf.plane.signedDistance(wf.centroid)) > params_.eta.plane_distance_max_m ||
-          (wf.centroid - gf.centroid).norm() > world_radius_[f] + rg) {
-        return;
-      }
-      if (correspond(wf, world, gf, current, params_.eta)) {
+      if (planesAgree(world.faces()[f], gf, params_.eta, cos_normal_, world_radius_[f], rg) &&
+          overlapEnough(world, static_cast<brep::Index>(f), current, gf, params_.eta)) {
         out.world[f].partners.push_back(gf.id);
         partners_of_current[g].push_back(f);
       }
