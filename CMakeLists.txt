@@ -12,6 +12,7 @@ option(FACET_WERROR "Treat warnings as errors (CI)" OFF)
 option(FACET_BUILD_TESTS "Build the tests" ON)
 option(FACET_BUILD_BENCH "Build the benchmarks" ON)
 option(FACET_SANITIZE "Build with AddressSanitizer + UBSan" OFF)
+option(FACET_FUZZ "Build the libFuzzer targets in fuzz/ (clang only; use the 'sanitize' preset)" OFF)
 
 include(GNUInstallDirs)
 
@@ -25,6 +26,14 @@ target_compile_options(facet_warnings INTERFACE
 if(FACET_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
+endif()
+if(FACET_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "FACET_FUZZ needs clang's libFuzzer: configure with the 'sanitize' preset "
+                        "(clang++ from Debian's clang and libclang-rt-14-dev)")
+  endif()
+  # Coverage for libFuzzer in everything; only the fuzz targets link the fuzzer's main.
+  add_compile_options(-fsanitize=fuzzer-no-link)
 endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
@@ -46,6 +55,9 @@ if(FACET_BUILD_TESTS)
 endif()
 if(FACET_BUILD_BENCH)
   add_subdirectory(bench)
+endif()
+if(FACET_BUILD_TESTS)
+  add_subdirectory(fuzz)  # replays the fuzz corpora everywhere; the libFuzzer binaries with FACET_FUZZ
 endif()
 
 # Package export: find_package(facet) + target_link_libraries(app facet::facet).

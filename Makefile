@@ -1,5 +1,6 @@
 # Thin entry points. `make demo` and `make test` install what is missing, configure, build and run.
-# PRESET picks the CMake preset (release, debug = ASan + UBSan, ci = release with -Werror).
+# PRESET picks the CMake preset: release, ci = release with -Werror, sanitize = clang with ASan + UBSan
+# and the libFuzzer targets (their corpora run as tests).
 PRESET ?= release
 JOBS   ?= $(shell nproc)
 
@@ -8,9 +9,10 @@ DEBS = build-essential cmake pkg-config \
        libvulkan-dev mesa-vulkan-drivers vulkan-validationlayers glslang-tools spirv-tools \
        libeigen3-dev libpcl-dev libceres-dev libgtest-dev libgmock-dev libbenchmark-dev \
        libcli11-dev nlohmann-json3-dev libfmt-dev libpng-dev libpolyclipping-dev libglu1-mesa-dev \
-       libboost-dev libembree-dev libopencv-calib3d-dev
+       libboost-dev libembree-dev libopencv-calib3d-dev \
+       clang libclang-rt-14-dev
 
-.PHONY: deps configure build demo test bench clean
+.PHONY: deps configure build demo test bench soak fuzz clean
 
 deps:
 	@missing=""; for p in $(DEBS); do \
@@ -40,6 +42,16 @@ bench: build
 	@for b in build/$(PRESET)/bench/bench_*; do \
 	  echo "== $$b"; $$b --benchmark_format=console --benchmark_out=out/$$(basename $$b).json --benchmark_out_format=json; \
 	done
+
+# The 10,000-view soak (ctest label "long"); figures in build/release/soak_long.json.
+soak: build
+	ctest --preset long
+
+# Ten minutes of new inputs per fuzz target (clang, ASan + UBSan): see fuzz/run.sh.
+FUZZ_SECONDS ?= 600
+fuzz:
+	$(MAKE) build PRESET=sanitize
+	fuzz/run.sh $(FUZZ_SECONDS)
 
 clean:
 	rm -rf build out

@@ -2,7 +2,8 @@
 set(FACET_CORE_SOURCES
   core/json_util.cpp
   core/image_io.cpp
-  core/paths.cpp)
+  core/paths.cpp
+  core/fault.cpp)
 set(FACET_BREP_SOURCES
   brep/brep.cpp
   brep/builder.cpp

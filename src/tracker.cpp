@@ -52,6 +52,7 @@ TrackerConfig TrackerConfig::fromFile(const std::filesystem::path& path) {
       c.working_surface = table;
     }
     c.cpu_projector = j.value("cpu_projector", false);
+    c.cpu_fallback = j.value("cpu_fallback", false);
   } catch (const nlohmann::json::exception& e) {
     throw Error(fmt::format("{}: {}", ctx, e.what()));
   }
@@ -71,7 +72,8 @@ std::string ViewReport::toJson() const {
   j["inserted"] = update.inserted;
   j["dropped_hypotheses"] = update.dropped_hypotheses;
   j["world_faces"] = world_faces;
-  j["timings_ms"] = {{"project", timings.project_ms},
+  j["timings_ms"] = {{"reconstruct", timings.reconstruct_ms},
+                     {"project", timings.project_ms},
                      {"classify", timings.classify_ms},
                      {"update", timings.update_ms},
                      {"total", timings.total_ms}};
@@ -87,17 +89,31 @@ struct SceneTracker::Impl {
   std::map<brep::FaceId, update::FaceHistory> history;
   std::uint32_t views = 0;
   gpu::Projection world_projection, current_projection;  // kept: a view reuses their buffers
+  std::optional<recon::TableConfig> table;                // from working_surface, for integrate(cloud)
+  std::string fallback_reason;                            // why the CPU reference projects, if it does
 
   Impl(TrackerConfig c, update::ObjectDatabase db)
       : config(std::move(c)), database(std::move(db)), detector(config.change) {
     config.sensor.camera.check();
     config.sensor.limits.check();
-    if (!config.cpu_projector) projector = std::make_unique<gpu::Projector>(config.projector);
+    if (!config.cpu_projector) {
+      try {
+        projector = std::make_unique<gpu::Projector>(config.projector);
+      } catch (const Error& e) {
+        if (!config.cpu_fallback) {
+          throw Error(fmt::format("SceneTracker: {} (TrackerConfig::cpu_fallback runs on the CPU reference instead)",
+                                  e.what()));
+        }
+        fallback_reason = e.what();
+      }
+    }
     if (config.working_surface) {
       brep::BuildParams params;
       params.snap_tol_m = config.update.snap_tol_m;
       params.planarity_tol_m = 5e-3;
       world = brep::BRep::build({*config.working_surface}, params);
+      const brep::FaceInput& ws = *config.working_surface;
+      table = recon::TableConfig{ws.plane ? *ws.plane : world.faces().front().plane, ws.outer};
     }
   }
 };
@@ -154,6 +170,23 @@ ViewReport SceneTracker::integrate(const brep::BRep& current, const Eigen::Isome
   return report;
 }
 
+ViewReport SceneTracker::integrate(const recon::OrganizedCloud& cloud_cam, const Eigen::Isometry3d& T_world_cam,
+                                   const std::vector<update::Hypothesis>& hypotheses, double time_s) {
+  const auto t0 = std::chrono::steady_clock::now();
+  sensor::checkRigid(T_world_cam, "integrate: T_world_cam");
+  recon::ReconstructResult reconstruction;
+  try {
+    reconstruction = recon::reconstruct(cloud_cam, impl_->config.reconstruction, impl_->table, T_world_cam);
+  } catch (const Error& e) {
+    throw Error(fmt::format("integrate: reconstruction failed: {}", e.what()));
+  }
+  const double reconstruct_ms = msSince(t0);
+  ViewReport report = integrate(reconstruction.brep, T_world_cam, hypotheses, time_s);
+  report.timings.reconstruct_ms = reconstruct_ms;
+  report.timings.total_ms += reconstruct_ms;
+  return report;
+}
+
 const brep::BRep& SceneTracker::world() const { return impl_->world; }
 const gpu::Projection& SceneTracker::lastWorldProjection() const { return impl_->world_projection; }
 const gpu::Projection& SceneTracker::lastCurrentProjection() const { return impl_->current_projection; }
@@ -168,6 +201,12 @@ void SceneTracker::setWorld(brep::BRep world) {
 
 const TrackerConfig& SceneTracker::config() const { return impl_->config; }
 std::uint32_t SceneTracker::views() const { return impl_->views; }
+
+std::string SceneTracker::projectorName() const {
+  if (impl_->projector) return impl_->projector->deviceName();
+  if (!impl_->fallback_reason.empty()) return fmt::format("cpu-reference (fallback: {})", impl_->fallback_reason);
+  return "cpu-reference";
+}
 
 void SceneTracker::save(const std::filesystem::path& path) const { brep::save(impl_->world, path); }
 

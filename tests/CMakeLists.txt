@@ -23,6 +23,9 @@ facet_add_test(test_calib test_calib.cpp)
 facet_add_test(test_recon test_recon.cpp)
 # sim tests
 facet_add_test(test_sim test_sim.cpp)
+# hardening: fault injection, no device, bad inputs found by the fuzzers
+facet_add_test(test_hardening test_hardening.cpp)
+target_link_libraries(test_hardening PRIVATE GTest::gmock)
 
 # The command-line tool on good and broken files.
 add_test(NAME cli_version COMMAND facet_cli --version)
@@ -80,3 +83,14 @@ set_tests_properties(cli_update_bad_pose PROPERTIES PASS_REGULAR_EXPRESSION "pos
 
 # The tool's runs on Vulkan, too, with the validation layer fatal.
 set_tests_properties(cli_demo cli_render cli_classify cli_update PROPERTIES ENVIRONMENT FACET_VK_VALIDATION=fatal)
+
+# Soak: views of a changing simulated scene with bad views and injected faults (tests/soak.cpp).
+# CI runs the short one; `make soak` (ctest label "long") the 10,000-view one.
+add_executable(facet_soak soak.cpp)
+target_link_libraries(facet_soak PRIVATE facet facet_warnings CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json)
+add_test(NAME soak_short COMMAND facet_soak --views 300 --warmup 100 --seed 7
+  --json ${CMAKE_CURRENT_BINARY_DIR}/soak_short.json)
+add_test(NAME soak_long COMMAND facet_soak --views 10000 --warmup 500 --seed 1
+  --json ${PROJECT_BINARY_DIR}/soak_long.json)
+set_tests_properties(soak_short PROPERTIES TIMEOUT 900 ENVIRONMENT FACET_VK_VALIDATION=fatal)
+set_tests_properties(soak_long PROPERTIES TIMEOUT 3600 LABELS long ENVIRONMENT FACET_VK_VALIDATION=fatal)

@@ -13,6 +13,7 @@
 #include <facet/brep/brep.hpp>
 #include <facet/change/change.hpp>
 #include <facet/gpu/projector.hpp>
+#include <facet/recon/reconstruct.hpp>
 #include <facet/sensor/camera.hpp>
 #include <facet/update/update.hpp>
 
@@ -31,6 +32,11 @@ struct TrackerConfig {
   std::optional<brep::FaceInput> working_surface;
   gpu::ProjectorOptions projector;
   bool cpu_projector = false;  ///< use the CPU reference instead of Vulkan (no GPU stack needed)
+  /// When no Vulkan device can be opened: false (default) makes the constructor throw facet::Error
+  /// saying why; true falls back to the CPU reference (same results, slower; projectorName() tells).
+  bool cpu_fallback = false;
+  /// For integrate(cloud, ...): the reconstruction. The table is taken from working_surface.
+  recon::ReconstructParams reconstruction;
 
   /// Reads {"sensor": "ensenso_n10.json" | {...}, "change": {...}, "update": {...},
   /// "working_surface": {"size_m": [x, y], "T_world_table": 4x4}}; paths relative to the file.
@@ -38,6 +44,7 @@ struct TrackerConfig {
 };
 
 struct StageTimings {
+  double reconstruct_ms = 0;  ///< integrate(cloud, ...) only
   double project_ms = 0;
   double classify_ms = 0;
   double update_ms = 0;
@@ -64,6 +71,10 @@ class SceneTracker {
   /// @param T_world_cam pose of the (left) camera in the world frame.
   ViewReport integrate(const brep::BRep& current, const Eigen::Isometry3d& T_world_cam,
                        const std::vector<update::Hypothesis>& hypotheses = {}, double time_s = 0.0);
+  /// The whole per-view job: reconstructs the organized cloud (camera frame) with
+  /// config().reconstruction, then integrates the result as above. Equally transactional.
+  ViewReport integrate(const recon::OrganizedCloud& cloud_cam, const Eigen::Isometry3d& T_world_cam,
+                       const std::vector<update::Hypothesis>& hypotheses = {}, double time_s = 0.0);
 
   const brep::BRep& world() const;
   /// φ(W) and φ(C) of the last view integrate projected (W as it was before that view's update),
@@ -73,6 +84,8 @@ class SceneTracker {
   void setWorld(brep::BRep world);  ///< replaces the world model (validated first)
   const TrackerConfig& config() const;
   std::uint32_t views() const;
+  /// The Vulkan device projecting, or "cpu-reference" (with the reason when it is a fallback).
+  std::string projectorName() const;
 
   /// Atomic (temporary file + rename): a crash leaves the old or the new file, never a mix.
   void save(const std::filesystem::path& path) const;

@@ -18,7 +18,33 @@ std::string faceName(const FaceInput& in, std::size_t i) {
   return in.id ? fmt::format("face {} (input #{})", *in.id, i) : fmt::format("face input #{}", i);
 }
 
-bool finite(const Eigen::Vector3d& p) { return p.allFinite(); }
+// Coordinates are metres in a robot's world: beyond ±10 km a model is corrupt, and the welder's grid
+// cells and Clipper's fixed-point coordinates would overflow.
+constexpr double kMaxCoordinate_m = 1e4;
+bool finite(const Eigen::Vector3d& p) { return p.allFinite() && p.cwiseAbs().maxCoeff() <= kMaxCoordinate_m; }
+
+// Welding and T-junction splits can fold a loop that was simple on its own: the result is checked.
+BRep validated(BRep b) {
+  const auto violations = b.validate();
+  if (!violations.empty()) {
+    throw Error(fmt::format("{} (after welding shared vertices and splitting T-junctions)", violations.front().message));
+  }
+  return b;
+}
+
+void checkParams(const BuildParams& p) {
+  auto check = [](double v, double hi, const char* name) {
+    if (!std::isfinite(v) || v < 0 || v > hi) {
+      throw Error(fmt::format("BuildParams: {} = {} is outside [0, {}]", name, v, hi));
+    }
+  };
+  check(p.snap_tol_m, 0.1, "snap_tol_m");
+  if (p.snap_tol_m > 0 && p.snap_tol_m < 1e-9) {
+    throw Error(fmt::format("BuildParams: snap_tol_m = {} is below 1e-9 m (use 0 to turn snapping off)", p.snap_tol_m));
+  }
+  check(p.planarity_tol_m, 1.0, "planarity_tol_m");
+  check(p.min_area_m2, 1e6, "min_area_m2");
+}
 
 // Drops a repeated closing point and consecutive duplicates.
 std::vector<Eigen::Vector3d> cleanLoop(const std::vector<Eigen::Vector3d>& loop, double tol) {
@@ -42,7 +68,7 @@ CheckedFace checkFace(const FaceInput& in, std::size_t index, const BuildParams&
   const std::string name = faceName(in, index);
   auto check_loop = [&](const std::vector<Eigen::Vector3d>& loop, const std::string& what) {
     for (const auto& p : loop) {
-      if (!finite(p)) throw Error(fmt::format("{}: {} has a NaN or infinite coordinate", name, what));
+      if (!finite(p)) throw Error(fmt::format("{}: {} has a NaN, infinite or out-of-range (beyond ±10 km) coordinate", name, what));
     }
     auto cleaned = cleanLoop(loop, 0.0);
     if (cleaned.size() < 3) {
@@ -123,11 +149,11 @@ class Welder {
       vertices_.push_back(p);
       return static_cast<Index>(vertices_.size() - 1);
     }
-    const Eigen::Vector3i c = cell(p);
+    const Cell c = cell(p);
     for (int dx = -1; dx <= 1; ++dx) {
       for (int dy = -1; dy <= 1; ++dy) {
         for (int dz = -1; dz <= 1; ++dz) {
-          auto it = grid_.find(key(c + Eigen::Vector3i(dx, dy, dz)));
+          auto it = grid_.find(key(c + Cell(dx, dy, dz)));
           if (it == grid_.end()) continue;
           for (Index v : it->second) {
             if ((vertices_[static_cast<std::size_t>(v)] - p).norm() <= tol_) return v;
@@ -144,13 +170,12 @@ class Welder {
   std::vector<Eigen::Vector3d>& vertices() { return vertices_; }
 
  private:
-  Eigen::Vector3i cell(const Eigen::Vector3d& p) const {
-    return (p * inv_cell_).array().floor().cast<int>().matrix();
-  }
-  static std::uint64_t key(const Eigen::Vector3i& c) {
-    return (static_cast<std::uint64_t>(static_cast<std::uint32_t>(c.x()) & 0x1FFFFFu) << 42) |
-           (static_cast<std::uint64_t>(static_cast<std::uint32_t>(c.y()) & 0x1FFFFFu) << 21) |
-           (static_cast<std::uint64_t>(static_cast<std::uint32_t>(c.z()) & 0x1FFFFFu));
+  using Cell = Eigen::Matrix<std::int64_t, 3, 1>;
+  // 64-bit cells: coordinates up to ±10 km over a 1e-9 m tolerance stay far inside the range.
+  Cell cell(const Eigen::Vector3d& p) const { return (p * inv_cell_).array().floor().cast<std::int64_t>().matrix(); }
+  static std::uint64_t key(const Cell& c) {  // cells whose keys collide share a bucket; add() checks distances
+    return (static_cast<std::uint64_t>(c.x()) & 0x1FFFFFu) << 42 | (static_cast<std::uint64_t>(c.y()) & 0x1FFFFFu) << 21 |
+           (static_cast<std::uint64_t>(c.z()) & 0x1FFFFFu);
   }
   double tol_;
   double inv_cell_;
@@ -366,12 +391,14 @@ std::pair<std::vector<FaceRecord>, std::vector<Eigen::Vector3d>> weld(
 }  // namespace
 
 BRep BRep::build(const std::vector<FaceInput>& faces, const BuildParams& params) {
+  checkParams(params);
   auto [records, vertices] = weld(faces, params, nullptr);
-  return BRepAccess::assemble(std::move(vertices), records, params);
+  return validated(BRepAccess::assemble(std::move(vertices), records, params));
 }
 
 BRep BRep::buildDroppingConflicts(const std::vector<FaceInput>& faces, const BuildParams& params,
                                   std::vector<std::pair<FaceId, std::string>>& dropped) {
+  checkParams(params);
   auto [records, vertices] = weld(faces, params, &dropped);
   for (;;) {
     // Loops that snapping collapsed below 3 vertices, and faces that conflict, leave one by one.
@@ -410,8 +437,11 @@ BRep BRep::buildDroppingConflicts(const std::vector<FaceInput>& faces, const Bui
 
 BRep BRep::buildIndexed(const std::vector<Eigen::Vector3d>& vertices, const std::vector<IndexedFace>& faces,
                         const BuildParams& params) {
+  checkParams(params);
   for (std::size_t v = 0; v < vertices.size(); ++v) {
-    if (!vertices[v].allFinite()) throw Error(fmt::format("vertex {} has a NaN or infinite coordinate", v));
+    if (!finite(vertices[v])) {
+      throw Error(fmt::format("vertex {} has a NaN, infinite or out-of-range (beyond ±10 km) coordinate", v));
+    }
   }
   std::vector<FaceRecord> records;
   records.reserve(faces.size());
@@ -419,6 +449,11 @@ BRep BRep::buildIndexed(const std::vector<Eigen::Vector3d>& vertices, const std:
     const IndexedFace& in = faces[i];
     FaceInput geometry = in.attributes;
     auto resolve = [&](const std::vector<Index>& ids) {
+      std::vector<Index> sorted = ids;
+      std::sort(sorted.begin(), sorted.end());
+      if (const auto twice = std::adjacent_find(sorted.begin(), sorted.end()); twice != sorted.end()) {
+        throw Error(fmt::format("{}: a loop visits vertex {} twice", faceName(in.attributes, i), *twice));
+      }
       std::vector<Eigen::Vector3d> pts;
       for (Index v : ids) {
         if (v < 0 || static_cast<std::size_t>(v) >= vertices.size()) {
@@ -448,7 +483,7 @@ BRep BRep::buildIndexed(const std::vector<Eigen::Vector3d>& vertices, const std:
     records.push_back(std::move(rec));
   }
   assignIds(records);
-  return BRepAccess::assemble(vertices, records, params);
+  return validated(BRepAccess::assemble(vertices, records, params));
 }
 
 }  // namespace facet::brep

@@ -69,11 +69,13 @@ std::string toJson(const BRep& brep) {
   return j.dump(1);
 }
 
-BRep fromJson(const std::string& text, const BuildParams& params) {
+namespace {
+
+BRep fromJsonDocument(const std::string& text, const BuildParams& params) {
   nlohmann::json j;
   try {
     j = nlohmann::json::parse(text);
-  } catch (const nlohmann::json::parse_error& e) {
+  } catch (const nlohmann::json::exception& e) {  // parse_error, and out_of_range for numbers like 1e9999
     throw Error(fmt::format("B-Rep JSON: not valid JSON (truncated?): {}", e.what()));
   }
   const std::string ctx = "B-Rep JSON";
@@ -115,10 +117,16 @@ BRep fromJson(const std::string& text, const BuildParams& params) {
     for (const auto& h : json::field(jf, "holes", fctx)) f.holes.push_back(toIndices(h, fctx + " hole"));
     faces.push_back(std::move(f));
   }
+  return BRep::buildIndexed(vertices, faces, p);
+}
+
+}  // namespace
+
+BRep fromJson(const std::string& text, const BuildParams& params) {
   try {
-    return BRep::buildIndexed(vertices, faces, p);
-  } catch (const nlohmann::json::exception& e) {
-    throw Error(fmt::format("{}: {}", ctx, e.what()));
+    return fromJsonDocument(text, params);
+  } catch (const nlohmann::json::exception& e) {  // a field of the wrong type
+    throw Error(fmt::format("B-Rep JSON: {}", e.what()));
   }
 }
 

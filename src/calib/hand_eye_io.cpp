@@ -228,9 +228,10 @@ void savePlate(const DotPlate& plate, const std::string& path) {
   writeJson(plateToJson(plate), path, "plate");
 }
 
-HandEyeObservations loadObservations(const std::string& path) {
-  const json j = readJson(path, "observations");
-  const std::string where = fmt::format("observations '{}'", path);
+namespace {
+
+HandEyeObservations observationsFromJson(const json& j, const std::string& where) {
+  if (!j.is_object()) throw Error(fmt::format("{}: the document must be a JSON object", where));
   if (j.contains("format") && j["format"] != kObservationsFormat)
     throw Error(fmt::format("{}: format '{}' is not '{}'", where, j["format"].dump(), kObservationsFormat));
   HandEyeObservations obs;
@@ -271,7 +272,30 @@ HandEyeObservations loadObservations(const std::string& path) {
   return obs;
 }
 
-void saveObservations(const HandEyeObservations& obs, const std::string& path) {
+}  // namespace
+
+HandEyeObservations parseObservations(const std::string& json_text, const std::string& context) {
+  const std::string where = fmt::format("observations {}", context);
+  try {
+    return observationsFromJson(json::parse(json_text), where);
+  } catch (const json::exception& e) {
+    throw Error(fmt::format("{}: {}", where, e.what()));
+  }
+}
+
+HandEyeObservations loadObservations(const std::string& path) {
+  const json j = readJson(path, "observations");
+  const std::string where = fmt::format("observations '{}'", path);
+  try {
+    return observationsFromJson(j, where);
+  } catch (const json::exception& e) {
+    throw Error(fmt::format("{}: {}", where, e.what()));
+  }
+}
+
+namespace {
+
+json observationsToJson(const HandEyeObservations& obs) {
   json j;
   j["format"] = kObservationsFormat;
   j["robot"] = robotToJson(obs.robot);
@@ -292,7 +316,19 @@ void saveObservations(const HandEyeObservations& obs, const std::string& path) {
                          {"T_base_plate", poseToJson(obs.ground_truth->T_base_plate)},
                          {"corrupted_views", obs.ground_truth->corrupted_views}};
   }
-  writeJson(j, path, "observations");
+  return j;
+}
+
+}  // namespace
+
+std::string toJson(const HandEyeObservations& obs) {
+  std::string text;
+  dumpReadable(observationsToJson(obs), 0, text);
+  return text + "\n";
+}
+
+void saveObservations(const HandEyeObservations& obs, const std::string& path) {
+  writeJson(observationsToJson(obs), path, "observations");
 }
 
 void saveHandEyeResult(const HandEyeResult& r, const HandEyeParams& params, const std::string& path) {

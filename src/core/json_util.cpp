@@ -18,7 +18,7 @@ nlohmann::json readFile(const std::filesystem::path& path) {
   ss << in.rdbuf();
   try {
     return nlohmann::json::parse(ss.str());
-  } catch (const nlohmann::json::parse_error& e) {
+  } catch (const nlohmann::json::exception& e) {  // parse_error, and out_of_range for numbers like 1e9999
     throw Error(fmt::format("{}: not valid JSON (truncated?): {}", path.string(), e.what()));
   }
 }

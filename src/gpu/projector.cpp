@@ -53,6 +53,7 @@ struct Slot {
   std::uint32_t index_count = 0;
   // Triangles of the last model drawn in this slot, reused while the same B-Rep comes again.
   std::uint64_t mesh_revision = 0;
+  bool descriptors_stale = true;  // a buffer or image they name was replaced
   std::size_t degenerate_faces = 0;
   std::vector<brep::FaceId> ids;  // face index -> ID
 };
@@ -402,8 +403,11 @@ struct Projector::Impl {
   void upload(Slot& s, const brep::BRep& model, const Eigen::Isometry3d& T_cam_world) {
     const std::size_t nf = model.faces().size();
     if (nf > kFaceMask) throw Error(fmt::format("projector: {} faces exceed the limit of {}", nf, kFaceMask));
-    bool rebind = ensureBuffer(s.normals, nf * 4 * sizeof(float), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
+    // A failure below (an allocation, say) must leave nothing stale for the next call: the descriptors
+    // are rewritten once a buffer was replaced, and the mesh is uploaded again unless it completed.
+    if (ensureBuffer(s.normals, nf * 4 * sizeof(float), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT)) s.descriptors_stale = true;
     if (s.mesh_revision != model.revision() || model.revision() == 0) {
+      s.mesh_revision = 0;
       const internal::ProjectionMesh mesh = internal::buildMesh(model);
       ensureBuffer(s.positions, mesh.positions.size() * sizeof(float), VK_BUFFER_USAGE_VERTEX_BUFFER_BIT);
       ensureBuffer(s.vertex_face, mesh.vertex_face.size() * sizeof(std::uint32_t), VK_BUFFER_USAGE_VERTEX_BUFFER_BIT);
@@ -428,7 +432,7 @@ struct Projector::Impl {
       normals[4 * f + 2] = n.z();
       normals[4 * f + 3] = 0.0f;
     }
-    if (rebind) writeDescriptors(s);
+    if (s.descriptors_stale) writeDescriptors(s);
   }
 
   void writeDescriptors(Slot& s) {
@@ -449,6 +453,7 @@ struct Projector::Impl {
     writes[1].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
     writes[1].pBufferInfo = &buffer;
     vkUpdateDescriptorSets(ctx.device(), 2, writes.data(), 0, nullptr);
+    s.descriptors_stale = false;
   }
 
   void beginCommands() {

@@ -7,6 +7,7 @@
 #include <cstring>
 
 #include "facet/core/error.hpp"
+#include "facet/core/fault.hpp"
 
 namespace facet::gpu::vk {
 
@@ -199,6 +200,9 @@ VkDeviceMemory Context::allocate(const VkMemoryRequirements& req, VkMemoryProper
   ai.allocationSize = req.size;
   ai.memoryTypeIndex = memoryType(req.memoryTypeBits, want, nice);
   VkDeviceMemory memory = VK_NULL_HANDLE;
+  if (fault::trip(fault::Site::kVulkanAllocation)) {
+    fail("vkAllocateMemory (injected fault)", VK_ERROR_OUT_OF_DEVICE_MEMORY, __FILE__, __LINE__);
+  }
   FACET_VK_CHECK(vkAllocateMemory(device_, &ai, nullptr, &memory));
   ++allocations_;
   return memory;
@@ -286,6 +290,9 @@ void Context::submitAndWait(VkCommandBuffer cmd, VkFence fence) {
   si.commandBufferCount = 1;
   si.pCommandBuffers = &cmd;
   FACET_VK_CHECK(vkResetFences(device_, 1, &fence));
+  if (fault::trip(fault::Site::kVulkanSubmission)) {
+    fail("vkQueueSubmit (injected fault)", VK_ERROR_OUT_OF_DEVICE_MEMORY, __FILE__, __LINE__);
+  }
   FACET_VK_CHECK(vkQueueSubmit(queue_, 1, &si, fence));
   ++submissions_;
   FACET_VK_CHECK(vkWaitForFences(device_, 1, &fence, VK_TRUE, UINT64_MAX));

@@ -15,6 +15,7 @@
 
 #include "facet/brep/geometry.hpp"
 #include "facet/core/error.hpp"
+#include "facet/core/fault.hpp"
 #include "facet/recon/reconstruct.hpp"
 #include "recon/internal.hpp"
 
@@ -808,6 +809,7 @@ ReconstructResult reconstruct(const OrganizedCloud& cloud_cam, const Reconstruct
   const auto t0 = Clock::now();
   const internal::Segmentation seg = internal::segmentPlanes(cloud_cam, params.segmentation);
   const auto t1 = Clock::now();
+  if (fault::trip(fault::Site::kReconstruction)) throw Error("reconstruct: injected fault after segmentation");
   res.dropped_small = seg.dropped_small;
   std::vector<std::int32_t> face_segment;
   FaceBuilder builder(cloud_cam, seg, K, params.faces, res);

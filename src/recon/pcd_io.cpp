@@ -2,6 +2,8 @@
 // checked here first so that a truncated or foreign file gets a clear error instead of PCL's console noise.
 #include <fmt/format.h>
 
+#include <algorithm>
+#include <cctype>
 #include <cstdint>
 #include <cstring>
 #include <fstream>
@@ -21,6 +23,11 @@
 namespace facet::recon {
 namespace {
 
+// Largest cloud facet reads: 16 M points (a 4096 x 4096 organized cloud, or an unorganized one of one row).
+constexpr long kMaxWidth = 1L << 24;
+constexpr long kMaxHeight = 1L << 16;
+constexpr long kMaxPoints = 1L << 24;
+
 struct PcdHeader {
   std::vector<std::string> fields;
   std::vector<int> size, count;
@@ -34,12 +41,22 @@ PcdHeader readHeader(const std::filesystem::path& path, std::ifstream& in) {
   PcdHeader h;
   std::string line;
   bool any = false;
+  // Stricter than PCL, which crashes on some headers it half accepts (an empty first line, say): every
+  // line is a comment or one known key, each key once, no blank lines.
+  std::vector<std::string> seen;
   while (std::getline(in, line)) {
     if (!line.empty() && line.back() == '\r') line.pop_back();
-    if (line.empty() || line[0] == '#') continue;
+    if (!line.empty() && line[0] == '#') continue;
+    if (line.empty() || std::isspace(static_cast<unsigned char>(line[0])) != 0) {
+      throw Error(fmt::format("{}: not a PCD file (blank or indented line in the header)", path.string()));
+    }
     std::istringstream ss(line);
     std::string key;
     ss >> key;
+    if (std::find(seen.begin(), seen.end(), key) != seen.end()) {
+      throw Error(fmt::format("{}: PCD header line {} appears twice", path.string(), key));
+    }
+    seen.push_back(key);
     auto ints = [&](std::vector<int>& out) {
       int x;
       while (ss >> x) out.push_back(x);
@@ -89,6 +106,11 @@ OrganizedCloud loadPcd(const std::filesystem::path& path) {
   std::vector<int> count = h.count.empty() ? std::vector<int>(h.fields.size(), 1) : h.count;
   if (count.size() != h.fields.size()) throw Error(fmt::format("{}: PCD COUNT does not match FIELDS", name));
   if (h.width <= 0 || h.height <= 0) throw Error(fmt::format("{}: PCD WIDTH/HEIGHT missing or not positive", name));
+  if (h.width > kMaxWidth || h.height > kMaxHeight || h.width * h.height > kMaxPoints) {
+    throw Error(fmt::format("{}: PCD cloud of {} x {} points is larger than facet reads ({} x {}, {} points)", name,
+                            h.width, h.height, kMaxWidth, kMaxHeight, kMaxPoints));
+  }
+  if (h.fields.size() > 256) throw Error(fmt::format("{}: PCD header has {} fields (at most 256)", name, h.fields.size()));
   if (h.points >= 0 && h.points != h.width * h.height) {
     throw Error(fmt::format("{}: PCD POINTS {} is not WIDTH x HEIGHT = {} x {}", name, h.points, h.width, h.height));
   }
@@ -105,7 +127,19 @@ OrganizedCloud loadPcd(const std::filesystem::path& path) {
     if (!found) throw Error(fmt::format("{}: PCD file has no field '{}'", name, f));
   }
   std::size_t point_size = 0;
-  for (std::size_t k = 0; k < h.fields.size(); ++k) point_size += static_cast<std::size_t>(h.size[k] * count[k]);
+  std::size_t values_per_point = 0;
+  for (std::size_t k = 0; k < h.fields.size(); ++k) {
+    const int s = h.size[k];
+    const char t = h.type[k];
+    if ((s != 1 && s != 2 && s != 4 && s != 8) || (t != 'I' && t != 'U' && t != 'F') || (t == 'F' && s < 4)) {
+      throw Error(fmt::format("{}: PCD field '{}' has an unsupported SIZE {} / TYPE {}", name, h.fields[k], s, t));
+    }
+    if (count[k] < 1 || count[k] > 4096) {
+      throw Error(fmt::format("{}: PCD field '{}' has COUNT {} (1 to 4096 supported)", name, h.fields[k], count[k]));
+    }
+    point_size += static_cast<std::size_t>(s * count[k]);
+    values_per_point += static_cast<std::size_t>(count[k]);
+  }
   const auto npts = static_cast<std::size_t>(h.width) * static_cast<std::size_t>(h.height);
   in.seekg(0, std::ios::end);
   const auto file_size = static_cast<std::size_t>(in.tellg());
@@ -128,7 +162,17 @@ OrganizedCloud loadPcd(const std::filesystem::path& path) {
       throw Error(fmt::format("{}: PCD file is truncated: {} of {} compressed bytes present", name, remaining - 8,
                               sizes[0]));
     }
-  } else if (h.data != "ascii") {
+    // LZF turns 3 bytes into at most 264: a file that claims more is broken, and PCL would allocate it.
+    if (sizes[1] > 100ull * sizes[0] + 1024) {
+      throw Error(fmt::format("{}: PCD compressed data of {} bytes cannot unpack to {} bytes", name, sizes[0], sizes[1]));
+    }
+  } else if (h.data == "ascii") {
+    // Every value takes at least one character and a separator.
+    if (remaining < npts * values_per_point * 2) {
+      throw Error(fmt::format("{}: PCD file is truncated: {} bytes of text cannot hold {} points of {} values", name,
+                              remaining, npts, values_per_point));
+    }
+  } else {
     throw Error(fmt::format("{}: unknown PCD DATA kind '{}'", name, h.data));
   }
   in.close();
@@ -149,6 +193,14 @@ OrganizedCloud loadPcd(const std::filesystem::path& path) {
     if (off[k] < 0 || (dt[k] != pcl::PCLPointField::FLOAT32 && dt[k] != pcl::PCLPointField::FLOAT64)) {
       throw Error(fmt::format("{}: PCD cloud lacks float x/y/z after reading", name));
     }
+    const std::size_t bytes = dt[k] == pcl::PCLPointField::FLOAT32 ? 4 : 8;
+    if (static_cast<std::size_t>(off[k]) + bytes > blob.point_step) {
+      throw Error(fmt::format("{}: PCD field offsets run past the point size after reading", name));
+    }
+  }
+  if (static_cast<long>(blob.width) != h.width || static_cast<long>(blob.height) != h.height) {
+    throw Error(fmt::format("{}: PCL read {} x {} points where the header says {} x {}", name, blob.width, blob.height,
+                            h.width, h.height));
   }
   OrganizedCloud cloud;
   cloud.width = static_cast<int>(blob.width);

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <csetjmp>
 #include <cstdio>
+#include <cstdint>
 #include <cstdlib>
 #include <cstring>
 
@@ -18,6 +19,10 @@
 
 namespace facet::recon {
 namespace {
+
+// Largest depth image facet reads: 16384 pixels a side, 64 M pixels (128 MB) in all.
+constexpr std::uint32_t kMaxSide = 16384;
+constexpr std::uint64_t kMaxPixels = 1ull << 26;
 
 struct PngError {
   char message[256] = {0};
@@ -53,14 +58,22 @@ int readGray16(std::FILE* f, PngError* err, png_uint_32* w, png_uint_32* h, int*
   *h = png_get_image_height(png, info);
   *bit_depth = png_get_bit_depth(png, info);
   *color = png_get_color_type(png, info);
-  if (*bit_depth != 16 || *color != PNG_COLOR_TYPE_GRAY || *w == 0 || *h == 0 || *w > 100000 || *h > 100000) {
+  if (*bit_depth != 16 || *color != PNG_COLOR_TYPE_GRAY || *w == 0 || *h == 0 || *w > kMaxSide || *h > kMaxSide ||
+      std::uint64_t{*w} * *h > kMaxPixels) {
     png_destroy_read_struct(&png, &info, nullptr);
     return 2;
   }
   png_set_swap(png);  // host order (little endian) instead of PNG's big endian
+  const int passes = png_set_interlace_handling(png);  // Adam7 images: every pass fills in the same rows
+  png_read_update_info(png, info);
   *pixels = static_cast<std::uint16_t*>(std::malloc(static_cast<std::size_t>(*w) * *h * 2));
   if (*pixels == nullptr) png_error(png, "out of memory");
-  for (png_uint_32 y = 0; y < *h; ++y) png_read_row(png, reinterpret_cast<png_bytep>(*pixels + static_cast<std::size_t>(y) * *w), nullptr);
+  std::memset(*pixels, 0, static_cast<std::size_t>(*w) * *h * 2);
+  for (int pass = 0; pass < passes; ++pass) {
+    for (png_uint_32 y = 0; y < *h; ++y) {
+      png_read_row(png, reinterpret_cast<png_bytep>(*pixels + static_cast<std::size_t>(y) * *w), nullptr);
+    }
+  }
   png_read_end(png, nullptr);
   png_destroy_read_struct(&png, &info, nullptr);
   return 0;
@@ -71,11 +84,33 @@ int readGray16(std::FILE* f, PngError* err, png_uint_32* w, png_uint_32* h, int*
 DepthImage16 loadDepthPng(const std::filesystem::path& path) {
   std::FILE* f = std::fopen(path.string().c_str(), "rb");
   if (f == nullptr) throw Error(fmt::format("{}: cannot open the depth image", path.string()));
-  unsigned char sig[8] = {0};
-  const bool is_png = std::fread(sig, 1, 8, f) == 8 && png_sig_cmp(sig, 0, 8) == 0;
-  if (!is_png) {
+  // The signature and the IHDR chunk (always first) are checked here, before libpng sees the file, so
+  // that a foreign file or an absurd size gets a clear answer and no allocation.
+  unsigned char head[29] = {0};
+  const std::size_t got = std::fread(head, 1, sizeof head, f);
+  if (got < 8 || png_sig_cmp(head, 0, 8) != 0) {
     std::fclose(f);
     throw Error(fmt::format("{}: not a PNG file", path.string()));
+  }
+  auto be32 = [&](int at) {
+    return std::uint32_t{head[at]} << 24 | std::uint32_t{head[at + 1]} << 16 | std::uint32_t{head[at + 2]} << 8 |
+           std::uint32_t{head[at + 3]};
+  };
+  if (got < sizeof head || be32(8) != 13 || std::memcmp(head + 12, "IHDR", 4) != 0) {
+    std::fclose(f);
+    throw Error(fmt::format("{}: broken PNG: no IHDR chunk after the signature", path.string()));
+  }
+  const std::uint32_t head_w = be32(16), head_h = be32(20);
+  if (head[24] != 16 || head[25] != PNG_COLOR_TYPE_GRAY) {
+    std::fclose(f);
+    throw Error(fmt::format("{}: depth PNG must be 16-bit greyscale (got {}-bit, colour type {})", path.string(),
+                            int{head[24]}, int{head[25]}));
+  }
+  if (head_w == 0 || head_h == 0 || head_w > kMaxSide || head_h > kMaxSide ||
+      std::uint64_t{head_w} * head_h > kMaxPixels) {
+    std::fclose(f);
+    throw Error(fmt::format("{}: depth PNG of {} x {} pixels is empty or larger than facet reads ({} x {}, {} pixels)",
+                            path.string(), head_w, head_h, kMaxSide, kMaxSide, kMaxPixels));
   }
   std::rewind(f);
   PngError err;

@@ -63,11 +63,13 @@ bool Expectation::empty() const {
          !nothing_removed;
 }
 
-Scenario parseScenario(const std::string& json_text, const std::string& context) {
+namespace {
+
+Scenario parseScenarioText(const std::string& json_text, const std::string& context) {
   json j;
   try {
     j = json::parse(json_text);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // parse_error, and out_of_range for numbers like 1e9999
     throw Error(fmt::format("{}: not valid JSON: {}", context, e.what()));
   }
   if (!j.is_object()) throw Error(fmt::format("{}: a scenario is a JSON object", context));
@@ -155,6 +157,16 @@ Scenario parseScenario(const std::string& json_text, const std::string& context)
     s.views.push_back(std::move(v));
   }
   return s;
+}
+
+}  // namespace
+
+Scenario parseScenario(const std::string& json_text, const std::string& context) {
+  try {
+    return parseScenarioText(json_text, context);
+  } catch (const json::exception& e) {  // a field of the wrong type
+    throw Error(fmt::format("{}: {}", context, e.what()));
+  }
 }
 
 Scenario loadScenario(const std::filesystem::path& path) {

@@ -13,7 +13,11 @@ DotPlate loadPlate(const std::string& path);
 void savePlate(const DotPlate& plate, const std::string& path);
 
 HandEyeObservations loadObservations(const std::string& path);
+/// The same from the text of such a file; `context` (e.g. where the text came from) starts every error.
+HandEyeObservations parseObservations(const std::string& json_text, const std::string& context);
 void saveObservations(const HandEyeObservations& obs, const std::string& path);
+/// The document saveObservations writes.
+std::string toJson(const HandEyeObservations& obs);
 
 /// Writes calib/hand_eye.json: X, its 1-σ bounds and covariance, the plate pose, RMS per view,
 /// outlier views. `params` are recorded beside them.

@@ -1,0 +1,35 @@
+# Fuzz targets. Each <target>.cpp defines LLVMFuzzerTestOneInput; its kept corpus is fuzz/corpus/<target>,
+# and the inputs that once crashed it are fuzz/regressions/<target>.
+#
+# Every build replays corpus + regressions through <target>_replay (replay_main.cpp, no libFuzzer), so the
+# crashes stay fixed under gcc too. With FACET_FUZZ=ON (clang; the 'sanitize' preset adds ASan + UBSan)
+# the libFuzzer binaries are built as well, and ctest runs each over its corpus plus FACET_FUZZ_SECONDS
+# of new inputs (new corpus entries go to the build folder). Long campaigns: fuzz/run.sh.
+set(FACET_FUZZ_SECONDS 30 CACHE STRING "Seconds of new inputs per fuzz target in ctest")
+set(FACET_FUZZ_TARGETS fuzz_brep_json fuzz_brep_builder fuzz_scenario fuzz_observations fuzz_depth_png fuzz_pcd)
+
+foreach(name ${FACET_FUZZ_TARGETS})
+  set(dirs ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${name})
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/regressions/${name})
+    list(APPEND dirs ${CMAKE_CURRENT_SOURCE_DIR}/regressions/${name})
+  endif()
+
+  add_executable(${name}_replay ${name}.cpp replay_main.cpp)
+  target_link_libraries(${name}_replay PRIVATE facet facet_warnings)
+  add_test(NAME ${name}_replay COMMAND ${name}_replay ${dirs})
+  set_tests_properties(${name}_replay PROPERTIES LABELS fuzz_replay PASS_REGULAR_EXPRESSION "without a failure")
+
+  if(FACET_FUZZ)
+    add_executable(${name} ${name}.cpp)
+    target_link_libraries(${name} PRIVATE facet facet_warnings)
+    target_compile_options(${name} PRIVATE -fsanitize=fuzzer)
+    target_link_options(${name} PRIVATE -fsanitize=fuzzer)
+    set(new_dir ${CMAKE_CURRENT_BINARY_DIR}/new/${name})
+    file(MAKE_DIRECTORY ${new_dir} ${CMAKE_CURRENT_BINARY_DIR}/artifacts)
+    add_test(NAME ${name}
+      COMMAND ${name} -max_total_time=${FACET_FUZZ_SECONDS} -rss_limit_mb=2048 -timeout=20 -print_final_stats=1
+              -artifact_prefix=${CMAKE_CURRENT_BINARY_DIR}/artifacts/${name}- ${new_dir} ${dirs})
+    set_tests_properties(${name} PROPERTIES LABELS fuzz TIMEOUT 600
+      ENVIRONMENT "ASAN_OPTIONS=detect_leaks=1:abort_on_error=1;UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1")
+  endif()
+endforeach()

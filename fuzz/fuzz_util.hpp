@@ -1,0 +1,65 @@
+#pragma once
+// Shared by the libFuzzer targets. A target's contract is the library's: bad input ends in
+// facet::Error and nothing else. Any other exception escapes to libFuzzer (an uncaught exception
+// aborts: a finding), and a broken promise on accepted input traps via FACET_FUZZ_EXPECT.
+#include <unistd.h>
+
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#define FACET_FUZZ_EXPECT(cond, what)                                   \
+  do {                                                                  \
+    if (!(cond)) {                                                      \
+      std::fprintf(stderr, "facet fuzz: broken promise: %s\n", (what)); \
+      std::abort();                                                     \
+    }                                                                   \
+  } while (0)
+
+namespace facet::fuzz {
+
+/// Aborts naming the first violation when `violations` is not empty.
+template <typename Violations>
+void expectValid(const Violations& violations, const char* what) {
+  if (violations.empty()) return;
+  std::fprintf(stderr, "facet fuzz: broken promise: %s: %zu violation(s), first: %s\n", what, violations.size(),
+               violations.front().message.c_str());
+  std::abort();
+}
+
+/// The loaders that take a path get the input through one file per process (in /dev/shm when there).
+inline const std::filesystem::path& scratchFile(const char* extension) {
+  static const std::filesystem::path path = [&] {
+    const std::filesystem::path dir = std::filesystem::exists("/dev/shm") ? "/dev/shm" : std::filesystem::temp_directory_path();
+    return dir / ("facet-fuzz-" + std::to_string(::getpid()) + extension);
+  }();
+  return path;
+}
+
+inline const std::filesystem::path& writeScratch(const std::uint8_t* data, std::size_t size, const char* extension) {
+  const auto& path = scratchFile(extension);
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  out.write(reinterpret_cast<const char*>(data), static_cast<std::streamsize>(size));
+  return path;
+}
+
+/// Reads bytes of fuzz input as small numbers; past the end it returns zeros.
+class ByteReader {
+ public:
+  ByteReader(const std::uint8_t* data, std::size_t size) : data_(data), size_(size) {}
+  std::uint8_t byte() { return pos_ < size_ ? data_[pos_++] : 0; }
+  int below(int n) { return byte() % n; }
+  /// A coordinate on a 1 cm grid in [-1.28, 1.27] m: coincident points and edges come often.
+  double coord() { return static_cast<double>(static_cast<std::int8_t>(byte())) * 0.01; }
+  bool done() const { return pos_ >= size_; }
+
+ private:
+  const std::uint8_t* data_;
+  std::size_t size_;
+  std::size_t pos_ = 0;
+};
+
+}  // namespace facet::fuzz
