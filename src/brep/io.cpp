@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <iterator>
 
 #include "core/json_util.hpp"
@@ -106,13 +107,16 @@ BRep fromJsonDocument(const std::string& text, const BuildParams& params) {
     const std::string fctx = fmt::format("{}: face #{}", ctx, i);
     BRep::IndexedFace f;
     const auto& id = json::field(jf, "id", fctx);
-    if (!id.is_number_unsigned()) throw Error(fmt::format("{}: 'id' must be a non-negative integer", fctx));
-    f.attributes.id = id.get<FaceId>();
+    f.attributes.id = static_cast<FaceId>(json::integer(id, 0, std::numeric_limits<FaceId>::max(), fctx + ": 'id'"));
     f.attributes.plane = Plane{json::toVector3(json::field(jf, "normal", fctx), fctx + " normal"),
                                json::field(jf, "offset_m", fctx).get<double>()};
-    f.attributes.support = jf.value("support", std::uint64_t{0});
+    if (auto s = jf.find("support"); s != jf.end()) {
+      f.attributes.support = static_cast<std::uint64_t>(json::integer(*s, 0, INT64_MAX, fctx + ": 'support'"));
+    }
     f.attributes.working_surface = jf.value("working_surface", false);
-    if (auto h = jf.find("hypothesis"); h != jf.end() && !h->is_null()) f.attributes.hypothesis = h->get<std::uint32_t>();
+    if (auto h = jf.find("hypothesis"); h != jf.end() && !h->is_null()) {
+      f.attributes.hypothesis = static_cast<std::uint32_t>(json::integer(*h, 0, UINT32_MAX, fctx + ": 'hypothesis'"));
+    }
     f.outer = toIndices(json::field(jf, "outer", fctx), fctx + " outer");
     for (const auto& h : json::field(jf, "holes", fctx)) f.holes.push_back(toIndices(h, fctx + " hole"));
     faces.push_back(std::move(f));

@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <fstream>
 
 namespace facet::calib {
@@ -82,7 +83,10 @@ double num(const json& obj, const char* key, const std::string& where) {
 
 int integer(const json& obj, const char* key, const std::string& where) {
   const json& v = field(obj, key, where);
-  if (!v.is_number_integer()) throw Error(fmt::format("{}: '{}' is not an integer", where, key));
+  if (!v.is_number_integer() || v.get<std::int64_t>() < INT32_MIN || v.get<std::int64_t>() > INT32_MAX ||
+      (v.is_number_unsigned() && v.get<std::uint64_t>() > INT32_MAX)) {
+    throw Error(fmt::format("{}: '{}' is not an integer (of 32 bits)", where, key));
+  }
   return v.get<int>();
 }
 
@@ -266,7 +270,16 @@ HandEyeObservations observationsFromJson(const json& j, const std::string& where
     HandEyeGroundTruth truth;
     truth.T_flange_cam = poseFromJson(field(g, "T_flange_cam", where + ", ground_truth"), where + ", ground_truth.T_flange_cam");
     if (g.contains("T_base_plate")) truth.T_base_plate = poseFromJson(g["T_base_plate"], where + ", ground_truth.T_base_plate");
-    if (g.contains("corrupted_views")) truth.corrupted_views = g["corrupted_views"].get<std::vector<int>>();
+    if (g.contains("corrupted_views")) {
+      const json& cv = g["corrupted_views"];
+      if (!cv.is_array()) throw Error(fmt::format("{}: 'corrupted_views' must be an array of view indices", where));
+      for (const json& k : cv) {
+        if (!k.is_number_unsigned() || k.get<std::uint64_t>() > INT32_MAX) {
+          throw Error(fmt::format("{}: 'corrupted_views' holds {}, not a view index", where, k.dump().substr(0, 40)));
+        }
+        truth.corrupted_views.push_back(k.get<int>());
+      }
+    }
     obs.ground_truth = truth;
   }
   return obs;

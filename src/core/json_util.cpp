@@ -1,7 +1,10 @@
 #include "core/json_util.hpp"
 
 #include <fmt/format.h>
+#include <fcntl.h>
 #include <unistd.h>
+
+#include <algorithm>
 
 #include <cstdio>
 #include <fstream>
@@ -39,6 +42,22 @@ void writeFileAtomic(const std::filesystem::path& path, const std::string& text)
   std::error_code ec;
   std::filesystem::rename(tmp, path, ec);
   if (ec) throw Error(fmt::format("{}: cannot replace file: {}", path.string(), ec.message()));
+  // The rename is durable once the folder is on disk too (power loss, not only a crash).
+  const std::filesystem::path dir = path.has_parent_path() ? path.parent_path() : std::filesystem::path(".");
+  if (const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY); fd >= 0) {
+    ::fsync(fd);
+    ::close(fd);
+  }
+}
+
+std::int64_t integer(const nlohmann::json& v, std::int64_t lo, std::int64_t hi, const std::string& what) {
+  const bool in_range =
+      v.is_number_unsigned() ? v.get<std::uint64_t>() <= static_cast<std::uint64_t>(std::max<std::int64_t>(hi, 0)) &&
+                                   static_cast<std::int64_t>(v.get<std::uint64_t>()) >= lo
+      : v.is_number_integer() ? v.get<std::int64_t>() >= lo && v.get<std::int64_t>() <= hi
+                              : false;
+  if (!in_range) throw Error(fmt::format("{} must be an integer from {} to {} (got {})", what, lo, hi, v.dump().substr(0, 40)));
+  return v.is_number_unsigned() ? static_cast<std::int64_t>(v.get<std::uint64_t>()) : v.get<std::int64_t>();
 }
 
 const nlohmann::json& field(const nlohmann::json& j, const char* key, const std::string& context) {

@@ -3,6 +3,7 @@
 #include <nlohmann/json.hpp>
 
 #include <Eigen/Geometry>
+#include <cstdint>
 #include <filesystem>
 #include <string>
 
@@ -15,6 +16,10 @@ void writeFileAtomic(const std::filesystem::path& path, const std::string& text)
 
 /// The member `key` of `j`, or an error "<context>: missing field 'key'".
 const nlohmann::json& field(const nlohmann::json& j, const char* key, const std::string& context);
+
+/// An integer in [lo, hi]; a float, a string or a number out of range is an error naming `what`
+/// (nlohmann's get<int> on 1e300 would be undefined behaviour).
+std::int64_t integer(const nlohmann::json& v, std::int64_t lo, std::int64_t hi, const std::string& what);
 
 Eigen::Vector3d toVector3(const nlohmann::json& j, const std::string& context);
 nlohmann::json fromVector3(const Eigen::Vector3d& v);

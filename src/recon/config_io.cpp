@@ -66,8 +66,8 @@ PinholeIntrinsics loadIntrinsics(const std::filesystem::path& path) {
         K.cy = json::field(j, "cy", name).get<double>();
         if (!(K.fx > 0) || !(K.fy > 0)) throw Error(fmt::format("{}: fx and fy must be positive", name));
       }
-      K.width = j.value("width", 0);
-      K.height = j.value("height", 0);
+      if (j.contains("width")) K.width = static_cast<int>(json::integer(j["width"], 1, 1 << 16, name + ": width"));
+      if (j.contains("height")) K.height = static_cast<int>(json::integer(j["height"], 1, 1 << 16, name + ": height"));
     } catch (const nlohmann::json::exception& e) {
       throw Error(fmt::format("{}: bad intrinsics: {}", name, e.what()));
     }

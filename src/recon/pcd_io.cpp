@@ -1,10 +1,12 @@
-// PCD reading and writing. The only translation unit of the library that includes PCL; the header is
-// checked here first so that a truncated or foreign file gets a clear error instead of PCL's console noise.
+// PCD reading and writing. Reading is strict and our own (header checked line by line, sizes checked
+// against the file, body decoded with bounds checks); writing goes through PCL. The only translation
+// unit of the library that includes PCL.
 #include <fmt/format.h>
 
 #include <algorithm>
 #include <cctype>
 #include <cstdint>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <limits>
@@ -12,7 +14,6 @@
 #include <string>
 #include <vector>
 
-#include <pcl/PCLPointCloud2.h>
 #include <pcl/io/pcd_io.h>
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
@@ -47,8 +48,8 @@ PcdHeader readHeader(const std::filesystem::path& path, std::ifstream& in) {
   while (std::getline(in, line)) {
     if (!line.empty() && line.back() == '\r') line.pop_back();
     if (!line.empty() && line[0] == '#') continue;
-    if (line.empty() || std::isspace(static_cast<unsigned char>(line[0])) != 0) {
-      throw Error(fmt::format("{}: not a PCD file (blank or indented line in the header)", path.string()));
+    if (line.empty() || std::isspace(static_cast<unsigned char>(line[0])) != 0 || line.find('\0') != std::string::npos) {
+      throw Error(fmt::format("{}: not a PCD file (blank, indented or binary line in the header)", path.string()));
     }
     std::istringstream ss(line);
     std::string key;
@@ -61,8 +62,14 @@ PcdHeader readHeader(const std::filesystem::path& path, std::ifstream& in) {
       int x;
       while (ss >> x) out.push_back(x);
     };
-    if (key == "VERSION" || key == "VIEWPOINT") {
-      any = true;
+    if (key == "VERSION") {
+      std::string version;
+      if (!(ss >> version)) throw Error(fmt::format("{}: PCD VERSION line without a version", path.string()));
+    } else if (key == "VIEWPOINT") {
+      double v[7];
+      for (double& x : v) {
+        if (!(ss >> x)) throw Error(fmt::format("{}: PCD VIEWPOINT needs 7 numbers", path.string()));
+      }
     } else if (key == "FIELDS") {
       std::string f;
       while (ss >> f) h.fields.push_back(f);
@@ -74,14 +81,27 @@ PcdHeader readHeader(const std::filesystem::path& path, std::ifstream& in) {
       std::string t;
       while (ss >> t) h.type.push_back(t.empty() ? '?' : t[0]);
     } else if (key == "WIDTH") {
-      ss >> h.width;
+      if (!(ss >> h.width)) throw Error(fmt::format("{}: PCD WIDTH is not a number", path.string()));
     } else if (key == "HEIGHT") {
-      ss >> h.height;
+      if (!(ss >> h.height)) throw Error(fmt::format("{}: PCD HEIGHT is not a number", path.string()));
     } else if (key == "POINTS") {
-      ss >> h.points;
+      if (!(ss >> h.points)) throw Error(fmt::format("{}: PCD POINTS is not a number", path.string()));
     } else if (key == "DATA") {
       ss >> h.data;
       h.data_offset = static_cast<std::size_t>(in.tellg());
+      // PCL 1.13 goes on reading comment and header lines after DATA (and then sizes its buffers from
+      // them): data that starts like one is refused rather than misread.
+      char next[9] = {0};
+      in.read(next, sizeof next);
+      const std::string start(next, static_cast<std::size_t>(in.gcount()));
+      for (const char* k : {"#", "VERSION", "FIELDS", "SIZE", "TYPE", "COUNT", "WIDTH", "HEIGHT", "VIEWPOINT", "POINTS",
+                            "DATA"}) {
+        if (start.rfind(k, 0) == 0) {
+          throw Error(fmt::format("{}: PCD data starts with '{}', which PCL would read as another header line",
+                                  path.string(), k));
+        }
+      }
+      in.clear();
       break;
     } else {
       throw Error(fmt::format("{}: not a PCD file (unexpected header line '{}')", path.string(), line.substr(0, 40)));
@@ -90,6 +110,35 @@ PcdHeader readHeader(const std::filesystem::path& path, std::ifstream& in) {
   }
   if (!any || h.data.empty()) throw Error(fmt::format("{}: not a PCD file (no DATA line in the header)", path.string()));
   return h;
+}
+
+// LZF (liblzf's format, which PCD's binary_compressed uses), bounds-checked. Returns the bytes written,
+// or a value other than out.size() on corrupt input.
+std::size_t lzfDecompress(const std::vector<std::uint8_t>& in, std::vector<std::uint8_t>& out) {
+  std::size_t ip = 0, op = 0;
+  const std::size_t n = in.size(), m = out.size();
+  while (ip < n) {
+    const std::size_t ctrl = in[ip++];
+    if (ctrl < 32) {  // a run of ctrl + 1 literal bytes
+      const std::size_t len = ctrl + 1;
+      if (ip + len > n || op + len > m) return 0;
+      std::memcpy(out.data() + op, in.data() + ip, len);
+      ip += len;
+      op += len;
+      continue;
+    }
+    std::size_t len = ctrl >> 5;  // a back reference
+    if (ip >= n) return 0;
+    if (len == 7) {
+      len += in[ip++];
+      if (ip >= n) return 0;
+    }
+    const std::size_t back = ((ctrl & 0x1f) << 8) + in[ip++] + 1;
+    len += 2;
+    if (back > op || op + len > m) return 0;
+    for (std::size_t k = 0; k < len; ++k, ++op) out[op] = out[op - back];
+  }
+  return op;
 }
 
 }  // namespace
@@ -175,53 +224,84 @@ OrganizedCloud loadPcd(const std::filesystem::path& path) {
   } else {
     throw Error(fmt::format("{}: unknown PCD DATA kind '{}'", name, h.data));
   }
-  in.close();
-
-  pcl::PCLPointCloud2 blob;
-  pcl::PCDReader reader;
-  if (reader.read(name, blob) < 0) throw Error(fmt::format("{}: PCL could not read the PCD file", name));
-  int off[3] = {-1, -1, -1};
-  int dt[3] = {0, 0, 0};
-  for (const auto& f : blob.fields) {
-    const int k = f.name == "x" ? 0 : f.name == "y" ? 1 : f.name == "z" ? 2 : -1;
-    if (k >= 0) {
-      off[k] = static_cast<int>(f.offset);
-      dt[k] = f.datatype;
-    }
+  // The body is read here from the checked header, not by PCL: PCL 1.13's PCDReader crashed on fuzzed
+  // files that pass every check above (docs/bad_inputs.md).
+  std::vector<std::size_t> field_offset(h.fields.size());  // byte offset of each field inside a point
+  for (std::size_t k = 1; k < h.fields.size(); ++k) {
+    field_offset[k] = field_offset[k - 1] + static_cast<std::size_t>(h.size[k - 1] * count[k - 1]);
   }
-  for (int k = 0; k < 3; ++k) {
-    if (off[k] < 0 || (dt[k] != pcl::PCLPointField::FLOAT32 && dt[k] != pcl::PCLPointField::FLOAT64)) {
-      throw Error(fmt::format("{}: PCD cloud lacks float x/y/z after reading", name));
-    }
-    const std::size_t bytes = dt[k] == pcl::PCLPointField::FLOAT32 ? 4 : 8;
-    if (static_cast<std::size_t>(off[k]) + bytes > blob.point_step) {
-      throw Error(fmt::format("{}: PCD field offsets run past the point size after reading", name));
-    }
-  }
-  if (static_cast<long>(blob.width) != h.width || static_cast<long>(blob.height) != h.height) {
-    throw Error(fmt::format("{}: PCL read {} x {} points where the header says {} x {}", name, blob.width, blob.height,
-                            h.width, h.height));
+  std::size_t xyz[3] = {0, 0, 0};
+  for (int c = 0; c < 3; ++c) {
+    const char* axis = c == 0 ? "x" : c == 1 ? "y" : "z";
+    xyz[c] = static_cast<std::size_t>(std::find(h.fields.begin(), h.fields.end(), axis) - h.fields.begin());
   }
   OrganizedCloud cloud;
-  cloud.width = static_cast<int>(blob.width);
-  cloud.height = static_cast<int>(blob.height);
-  const std::size_t n = static_cast<std::size_t>(blob.width) * blob.height;
-  if (blob.data.size() < n * blob.point_step) throw Error(fmt::format("{}: PCD data shorter than its header says", name));
-  cloud.points.resize(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    const std::uint8_t* base = blob.data.data() + i * blob.point_step;
-    for (int k = 0; k < 3; ++k) {
-      double value;
-      if (dt[k] == pcl::PCLPointField::FLOAT32) {
-        float f;
-        std::memcpy(&f, base + off[k], sizeof f);
-        value = f;
-      } else {
-        std::memcpy(&value, base + off[k], sizeof value);
-      }
-      cloud.points[i][k] = static_cast<float>(value);
+  cloud.width = static_cast<int>(h.width);
+  cloud.height = static_cast<int>(h.height);
+  cloud.points.resize(npts);
+  auto store = [&](std::size_t i, int c, double value) { cloud.points[i][c] = static_cast<float>(value); };
+  auto fromBytes = [&](const std::uint8_t* p, std::size_t k) {
+    if (h.size[k] == 4) {
+      float f;
+      std::memcpy(&f, p, sizeof f);
+      return static_cast<double>(f);
     }
-    if (!cloud.points[i].allFinite()) cloud.points[i].setConstant(std::numeric_limits<float>::quiet_NaN());
+    double d;
+    std::memcpy(&d, p, sizeof d);
+    return d;
+  };
+  in.clear();
+  in.seekg(static_cast<std::streamoff>(h.data_offset));
+  if (h.data == "ascii") {
+    std::vector<std::size_t> value_index(3);  // index of x / y / z among a point's values
+    for (int c = 0; c < 3; ++c) {
+      std::size_t v = 0;
+      for (std::size_t k = 0; k < xyz[c]; ++k) v += static_cast<std::size_t>(count[k]);
+      value_index[static_cast<std::size_t>(c)] = v;
+    }
+    std::string token;
+    for (std::size_t i = 0; i < npts; ++i) {
+      for (std::size_t v = 0; v < values_per_point; ++v) {
+        if (!(in >> token)) {
+          throw Error(fmt::format("{}: PCD file is truncated: text ends at point {} of {}", name, i, npts));
+        }
+        for (int c = 0; c < 3; ++c) {
+          if (value_index[static_cast<std::size_t>(c)] != v) continue;
+          char* end = nullptr;
+          const double value = std::strtod(token.c_str(), &end);
+          if (end == token.c_str() || *end != '\0') {
+            throw Error(fmt::format("{}: PCD point {}: '{}' is not a number", name, i, token.substr(0, 20)));
+          }
+          store(i, c, value);
+        }
+      }
+    }
+  } else {
+    std::vector<std::uint8_t> body;
+    if (h.data == "binary") {
+      body.resize(npts * point_size);
+      in.read(reinterpret_cast<char*>(body.data()), static_cast<std::streamsize>(body.size()));
+    } else {  // binary_compressed: LZF of the fields one after another (structure of arrays)
+      std::uint32_t sizes[2] = {0, 0};
+      in.read(reinterpret_cast<char*>(sizes), 8);
+      std::vector<std::uint8_t> packed(sizes[0]);
+      in.read(reinterpret_cast<char*>(packed.data()), static_cast<std::streamsize>(packed.size()));
+      body.resize(sizes[1]);
+      if (!in || lzfDecompress(packed, body) != body.size()) {
+        throw Error(fmt::format("{}: PCD compressed data is corrupt (LZF does not unpack to {} bytes)", name, sizes[1]));
+      }
+    }
+    if (!in) throw Error(fmt::format("{}: PCD data could not be read", name));
+    const bool soa = h.data == "binary_compressed";
+    for (int c = 0; c < 3; ++c) {
+      const std::size_t k = xyz[c];
+      const std::size_t stride = soa ? static_cast<std::size_t>(h.size[k] * count[k]) : point_size;
+      const std::size_t start = soa ? field_offset[k] * npts : field_offset[k];
+      for (std::size_t i = 0; i < npts; ++i) store(i, c, fromBytes(body.data() + start + i * stride, k));
+    }
+  }
+  for (auto& p : cloud.points) {
+    if (!p.allFinite()) p.setConstant(std::numeric_limits<float>::quiet_NaN());
   }
   return cloud;
 }

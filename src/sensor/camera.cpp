@@ -82,8 +82,8 @@ SensorConfig loadSensorConfig(const std::filesystem::path& path) {
     c.model = j.value("model", std::string("unknown"));
     c.nominal = j.value("nominal", false);
     const auto& cam = json::field(j, "camera", ctx);
-    c.camera.left.width = json::field(cam, "width", ctx + ": camera").get<int>();
-    c.camera.left.height = json::field(cam, "height", ctx + ": camera").get<int>();
+    c.camera.left.width = static_cast<int>(json::integer(json::field(cam, "width", ctx + ": camera"), 1, 1 << 16, ctx + ": camera.width"));
+    c.camera.left.height = static_cast<int>(json::integer(json::field(cam, "height", ctx + ": camera"), 1, 1 << 16, ctx + ": camera.height"));
     c.camera.left.fx = json::field(cam, "fx", ctx + ": camera").get<double>();
     c.camera.left.fy = json::field(cam, "fy", ctx + ": camera").get<double>();
     c.camera.left.cx = json::field(cam, "cx", ctx + ": camera").get<double>();
@@ -97,7 +97,10 @@ SensorConfig loadSensorConfig(const std::filesystem::path& path) {
                                    std::numbers::pi / 180.0;
       c.limits.stereo_check = l.value("stereo_check", c.limits.stereo_check);
       c.limits.stereo_depth_tol_m = l.value("stereo_depth_tol_m", c.limits.stereo_depth_tol_m);
-      c.limits.min_face_pixels = l.value("min_face_pixels", c.limits.min_face_pixels);
+      if (l.contains("min_face_pixels")) {
+        c.limits.min_face_pixels = static_cast<decltype(c.limits.min_face_pixels)>(
+            json::integer(l["min_face_pixels"], 0, 1 << 30, ctx + ": limits.min_face_pixels"));
+      }
     }
   } catch (const nlohmann::json::exception& e) {
     throw Error(fmt::format("{}: {}", ctx, e.what()));
