@@ -25,11 +25,12 @@ foreach(name ${FACET_FUZZ_TARGETS})
     target_compile_options(${name} PRIVATE -fsanitize=fuzzer)
     target_link_options(${name} PRIVATE -fsanitize=fuzzer)
     set(new_dir ${CMAKE_CURRENT_BINARY_DIR}/new/${name})
-    file(MAKE_DIRECTORY ${new_dir} ${CMAKE_CURRENT_BINARY_DIR}/artifacts)
+    add_test(NAME ${name}_folders COMMAND ${CMAKE_COMMAND} -E make_directory ${new_dir} ${CMAKE_CURRENT_BINARY_DIR}/artifacts)
+    set_tests_properties(${name}_folders PROPERTIES FIXTURES_SETUP ${name}_folders LABELS fuzz)
     add_test(NAME ${name}
       COMMAND ${name} -max_total_time=${FACET_FUZZ_SECONDS} -rss_limit_mb=2048 -timeout=20 -print_final_stats=1
               -artifact_prefix=${CMAKE_CURRENT_BINARY_DIR}/artifacts/${name}- ${new_dir} ${dirs})
-    set_tests_properties(${name} PROPERTIES LABELS fuzz TIMEOUT 600
+    set_tests_properties(${name} PROPERTIES LABELS fuzz TIMEOUT 600 FIXTURES_REQUIRED ${name}_folders
       ENVIRONMENT "ASAN_OPTIONS=detect_leaks=1:abort_on_error=1;UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1")
   endif()
 endforeach()

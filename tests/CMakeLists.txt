@@ -88,7 +88,14 @@ set_tests_properties(cli_demo cli_render cli_classify cli_update PROPERTIES ENVI
 # CI runs the short one; `make soak` (ctest label "long") the 10,000-view one.
 add_executable(facet_soak soak.cpp)
 target_link_libraries(facet_soak PRIVATE facet facet_warnings CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json)
-add_test(NAME soak_short COMMAND facet_soak --views 300 --warmup 100 --seed 7
+# Under ASan, freed memory sits in quarantine and resident memory says nothing about leaks (LeakSanitizer
+# and the release run check those); there the short soak checks everything else, on fewer views.
+if(FACET_SANITIZE)
+  set(FACET_SOAK_SHORT --views 120 --warmup 40 --max-rss-growth-mb 1000)
+else()
+  set(FACET_SOAK_SHORT --views 300 --warmup 100)
+endif()
+add_test(NAME soak_short COMMAND facet_soak ${FACET_SOAK_SHORT} --seed 7
   --json ${CMAKE_CURRENT_BINARY_DIR}/soak_short.json)
 add_test(NAME soak_long COMMAND facet_soak --views 10000 --warmup 500 --seed 1
   --json ${PROJECT_BINARY_DIR}/soak_long.json)

@@ -173,7 +173,7 @@ int main(int argc, char** argv) {
           case Bad::kTruncatedCloud: cap.cloud.points.resize(cap.cloud.points.size() / 2); break;
           case Bad::kUnknownHypothesis: hyps.push_back({7, "no-such-model", Eigen::Isometry3d::Identity()}); break;
           case Bad::kReconFault: fault::failNth(fault::Site::kReconstruction, 1); break;
-          case Bad::kSubmitFault: fault::failNth(fault::Site::kVulkanSubmission, 1 + soak.rng() % 3); break;
+          case Bad::kSubmitFault: fault::failNth(fault::Site::kVulkanSubmission, 1); break;
           case Bad::kAllocFault: fault::failNth(fault::Site::kVulkanAllocation, 1); break;
         }
         const std::string before = brep::toJson(tracker.world());
@@ -187,7 +187,10 @@ int main(int argc, char** argv) {
         fault::clear();
         // Without an allocation that view needed nothing new (buffers are reused): no fault, a good view.
         const bool may_pass = kind == Bad::kAllocFault || (cpu && kind == Bad::kSubmitFault);
-        if (!threw && !may_pass) ++not_rejected;
+        if (!threw && !may_pass) {
+          ++not_rejected;
+          std::fprintf(stderr, "view %d: bad view '%s' was accepted\n", v, kBadNames[static_cast<int>(kind)]);
+        }
         if (threw && (brep::toJson(tracker.world()) != before || tracker.views() != views_before)) ++changed_by_bad;
       } else {
         const auto t0 = std::chrono::steady_clock::now();

@@ -191,9 +191,9 @@ TEST(BRepBadInput, FewerThanThreeVertices) {
 TEST(BRepBadInput, NaNAndInfCoordinates) {
   FaceInput f = square(0.1);
   f.outer[2].y() = std::numeric_limits<double>::quiet_NaN();
-  expectRefused({f}, "NaN or infinite");
+  expectRefused({f}, "NaN, infinite or out-of-range");
   f.outer[2].y() = std::numeric_limits<double>::infinity();
-  expectRefused({f}, "NaN or infinite");
+  expectRefused({f}, "NaN, infinite or out-of-range");
   FaceInput h = square(1.0);
   h.holes = {{{0.2, 0.2, 0}, {0.4, 0.2, 0}, {0.4, std::nan(""), 0}}};
   expectRefused({h}, "hole 0 has a NaN");

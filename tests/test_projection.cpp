@@ -89,14 +89,19 @@ TEST_F(ProjectorTest, AgreesWithCpuReferenceOnRandomScenes) {
     const Eigen::Isometry3d T = lookAt(eye, {0.1 * u(rng), 0.1 * u(rng), 0});
     const Projection gpu = projector().project(scene, config.camera, T, config.limits);
     const Projection cpu = projectReference(scene, config.camera, T, config.limits);
-    std::size_t same = 0, same_flags = 0;
+    std::size_t same = 0, same_flags = 0, on_face = 0, depth_off = 0;
     for (std::size_t k = 0; k < gpu.face_id.size(); ++k) {
       same += gpu.face_id[k] == cpu.face_id[k] ? 1 : 0;
       same_flags += gpu.flags[k] == cpu.flags[k] ? 1 : 0;
       if (gpu.face_id[k] == cpu.face_id[k] && gpu.face_id[k] != brep::kNoFace) {
-        ASSERT_NEAR(gpu.depth_m[k], cpu.depth_m[k], 1e-4f * cpu.depth_m[k]);
+        // Where a face is seen almost edge-on, a pixel's depth changes fast across the pixel: a few such
+        // pixels may differ by more than 1e-4 (seen with the clang build's CPU reference), none by 0.2 %.
+        ++on_face;
+        depth_off += std::abs(gpu.depth_m[k] - cpu.depth_m[k]) > 1e-4f * cpu.depth_m[k] ? 1 : 0;
+        ASSERT_NEAR(gpu.depth_m[k], cpu.depth_m[k], 2e-3f * cpu.depth_m[k]);
       }
     }
+    EXPECT_LE(static_cast<double>(depth_off), 1e-3 * static_cast<double>(on_face)) << "seed " << seed;
     const double n = static_cast<double>(gpu.face_id.size());
     EXPECT_GE(static_cast<double>(same) / n, 0.995) << "seed " << seed;
     EXPECT_GE(static_cast<double>(same_flags) / n, 0.995) << "seed " << seed;
