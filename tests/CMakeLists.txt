@@ -1,24 +1,31 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-# One test binary per module: facet_add_test(name sources...)
+# One test binary per module: facet_add_test(name [NO_VULKAN] sources...). NO_VULKAN binaries run with
+# LeakSanitizer under the sanitize preset; the others cannot, because the Vulkan loader unloads Mesa's
+# driver at vkDestroyInstance and its allocations then show as leaks from an unknown module.
 function(facet_add_test name)
-  add_executable(${name} ${ARGN})
+  cmake_parse_arguments(PARSE_ARGV 1 ARG "NO_VULKAN" "" "")
+  set(env FACET_VK_VALIDATION=fatal)
+  if(ARG_NO_VULKAN AND FACET_SANITIZE)
+    list(APPEND env "ASAN_OPTIONS=detect_leaks=1:abort_on_error=1")
+  endif()
+  add_executable(${name} ${ARG_UNPARSED_ARGUMENTS})
   target_link_libraries(${name} PRIVATE facet facet_warnings GTest::gtest_main fmt::fmt nlohmann_json::nlohmann_json)
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/src ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(${name} PRIVATE
     FACET_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data"
     FACET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   # Every Vulkan call in the tests runs with the validation layer; any message fails the test.
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 ENVIRONMENT FACET_VK_VALIDATION=fatal)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 ENVIRONMENT "${env}")
 endfunction()
 
-facet_add_test(test_brep test_brep.cpp test_polygon.cpp test_brep_io.cpp)
+facet_add_test(test_brep NO_VULKAN test_brep.cpp test_polygon.cpp test_brep_io.cpp)
 facet_add_test(test_projection test_projection.cpp)
 facet_add_test(test_change test_change.cpp)
 facet_add_test(test_update test_update.cpp)
 # calib tests
-facet_add_test(test_calib test_calib.cpp)
+facet_add_test(test_calib NO_VULKAN test_calib.cpp)
 # recon tests
 facet_add_test(test_recon test_recon.cpp)
 # sim tests
@@ -88,8 +95,8 @@ set_tests_properties(cli_demo cli_render cli_classify cli_update PROPERTIES ENVI
 # CI runs the short one; `make soak` (ctest label "long") the 10,000-view one.
 add_executable(facet_soak soak.cpp)
 target_link_libraries(facet_soak PRIVATE facet facet_warnings CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json)
-# Under ASan, freed memory sits in quarantine and resident memory says nothing about leaks (LeakSanitizer
-# and the release run check those); there the short soak checks everything else, on fewer views.
+# Under ASan, freed memory sits in quarantine and resident memory says nothing about growth (the release
+# run checks that); there the short soak checks everything else, on fewer views.
 if(FACET_SANITIZE)
   set(FACET_SOAK_SHORT --views 120 --warmup 40 --max-rss-growth-mb 1000)
 else()
