@@ -104,7 +104,7 @@ else()
 endif()
 add_test(NAME soak_short COMMAND facet_soak ${FACET_SOAK_SHORT} --seed 7
   --json ${CMAKE_CURRENT_BINARY_DIR}/soak_short.json)
-add_test(NAME soak_long COMMAND facet_soak --views 10000 --warmup 500 --seed 1
+add_test(NAME soak_long COMMAND facet_soak --views 10000 --warmup 1000 --seed 1
   --json ${PROJECT_BINARY_DIR}/soak_long.json)
 set_tests_properties(soak_short PROPERTIES TIMEOUT 900 ENVIRONMENT FACET_VK_VALIDATION=fatal)
 set_tests_properties(soak_long PROPERTIES TIMEOUT 3600 LABELS long ENVIRONMENT FACET_VK_VALIDATION=fatal)

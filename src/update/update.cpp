@@ -459,7 +459,9 @@ UpdateResult updateWorld(const brep::BRep& world, const brep::BRep& current, con
   }
   for (auto& [f, d] : plan.faces) result.deleted.push_back(d);
   result.dropped_hypotheses.assign(plan.dropped_hypotheses.begin(), plan.dropped_hypotheses.end());
-  for (const auto& d : result.deleted) history.erase(d.face);
+  // Only faces of the new world keep a history: deleted faces and faces merged into others leave, so
+  // the history stays as large as the world however long the tracker runs.
+  std::erase_if(history, [&](const auto& entry) { return result.world.findFace(entry.first) == brep::kInvalid; });
   history_inout = std::move(history);
   return result;
 }
