@@ -3,8 +3,8 @@
 //   - the world model passes validate() after every view;
 //   - every bad view ends in facet::Error and leaves the world bit-identical; no good view fails
 //     (with FACET_VK_VALIDATION=fatal, which this program sets, a validation message fails a view);
-//   - resident memory after warm-up grows by at most --max-rss-growth-mb (the peak of the run's second
-//     half against the peak of its first half after warm-up);
+//   - resident memory after warm-up grows by at most --max-rss-growth-mb (median over the last tenth of
+//     the views against the median over the first tenth after warm-up; peaks are reported too);
 //   - the p99 time of a good view (reconstruct + integrate) is within --max-p99-ratio of the median.
 // Exit status 0 when every check holds. ctest runs a short soak; `make soak` the 10,000-view one.
 #include <CLI/CLI.hpp>
@@ -138,14 +138,15 @@ int main(int argc, char** argv) {
     SceneTracker tracker(config);
     for (int i = 0; i < 4; ++i) soak.add();
 
-    std::vector<double> good_ms;
+    std::vector<double> good_ms, rss_after_warmup;  // reserved: the soak's own records must not grow RSS
+    good_ms.reserve(static_cast<std::size_t>(views));
+    rss_after_warmup.reserve(static_cast<std::size_t>(views));
     std::map<std::string, int> events, bad_counts;
     int unexpected = 0, invalid = 0, not_rejected = 0, changed_by_bad = 0;
-    // Growth after warm-up: the highest resident size in the second half of the run minus the highest in
-    // the first half (after warm-up). A bounded working set that jitters by a page or two reads as 0;
-    // a leak of n bytes per view reads as about n * views / 2.
-    double rss_warm = 0, rss_max = 0, rss_first_half = 0, rss_second_half = 0, rss_end = 0;
-    const int half = warmup + (views - warmup) / 2;
+    // Growth after warm-up: the median resident size over the last tenth of the views minus the median
+    // over the first tenth after warm-up. A bounded working set, including the transient peaks of a
+    // large view, reads as about 0; a leak of n bytes per view as n times the views in between.
+    double rss_warm = 0, rss_max = 0, rss_end = 0;
     nlohmann::json rss_curve = nlohmann::json::array();
     std::size_t max_world_faces = 0;
     const auto t_start = std::chrono::steady_clock::now();
@@ -214,8 +215,7 @@ int main(int argc, char** argv) {
       const double rss = residentMb();
       if (v == warmup) rss_warm = rss;
       if (v >= warmup) rss_max = std::max(rss_max, rss);
-      if (v >= warmup && v < half) rss_first_half = std::max(rss_first_half, rss);
-      if (v >= half) rss_second_half = std::max(rss_second_half, rss);
+      if (v >= warmup) rss_after_warmup.push_back(rss);
       rss_end = rss;
       if (v % 100 == 0 || v == views - 1) {
         rss_curve.push_back({{"view", v}, {"rss_mb", rss}, {"world_faces", tracker.world().faces().size()}});
@@ -225,14 +225,17 @@ int main(int argc, char** argv) {
     }
     const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
     const double median = quantile(good_ms, 0.5), p99 = quantile(good_ms, 0.99);
-    const double growth = rss_second_half - rss_first_half;
+    const std::size_t tenth = std::max<std::size_t>(1, rss_after_warmup.size() / 10);
+    const double rss_first_tenth = quantile({rss_after_warmup.begin(), rss_after_warmup.begin() + static_cast<long>(std::min(tenth, rss_after_warmup.size()))}, 0.5);
+    const double rss_last_tenth = quantile({rss_after_warmup.end() - static_cast<long>(std::min(tenth, rss_after_warmup.size())), rss_after_warmup.end()}, 0.5);
+    const double growth = rss_last_tenth - rss_first_tenth;
     nlohmann::json out = {
         {"views", views}, {"warmup", warmup}, {"seed", seed}, {"projector", tracker.projectorName()},
         {"events", events}, {"bad_views", bad_counts}, {"unexpected_failures", unexpected},
         {"bad_views_not_rejected", not_rejected}, {"bad_views_that_changed_the_world", changed_by_bad},
         {"invalid_world_after_view", invalid}, {"max_world_faces", max_world_faces},
         {"rss_after_warmup_mb", rss_warm}, {"rss_max_after_warmup_mb", rss_max}, {"rss_end_mb", rss_end},
-        {"rss_max_first_half_mb", rss_first_half}, {"rss_max_second_half_mb", rss_second_half},
+        {"rss_median_first_tenth_mb", rss_first_tenth}, {"rss_median_last_tenth_mb", rss_last_tenth},
         {"rss_growth_mb", growth},
         {"good_view_ms", {{"median", median}, {"p95", quantile(good_ms, 0.95)}, {"p99", p99},
                           {"max", good_ms.empty() ? 0.0 : *std::max_element(good_ms.begin(), good_ms.end())},
