@@ -91,22 +91,27 @@ struct SceneTracker::Impl {
   gpu::Projection world_projection, current_projection;  // kept: a view reuses their buffers
   std::optional<recon::TableConfig> table;                // from working_surface, for integrate(cloud)
   std::string fallback_reason;                            // why the CPU reference projects, if it does
+  bool reopen = false;                                    // the device was lost: open a new one first
+
+  // Opens the Vulkan projector; without a device, falls back to the CPU reference or throws.
+  void openProjector(const char* who) {
+    try {
+      projector = std::make_unique<gpu::Projector>(config.projector);
+      reopen = false;
+    } catch (const Error& e) {
+      if (!config.cpu_fallback) {
+        throw Error(fmt::format("{}: {} (TrackerConfig::cpu_fallback runs on the CPU reference instead)", who, e.what()));
+      }
+      fallback_reason = e.what();
+      reopen = false;
+    }
+  }
 
   Impl(TrackerConfig c, update::ObjectDatabase db)
       : config(std::move(c)), database(std::move(db)), detector(config.change) {
     config.sensor.camera.check();
     config.sensor.limits.check();
-    if (!config.cpu_projector) {
-      try {
-        projector = std::make_unique<gpu::Projector>(config.projector);
-      } catch (const Error& e) {
-        if (!config.cpu_fallback) {
-          throw Error(fmt::format("SceneTracker: {} (TrackerConfig::cpu_fallback runs on the CPU reference instead)",
-                                  e.what()));
-        }
-        fallback_reason = e.what();
-      }
-    }
+    if (!config.cpu_projector) openProjector("SceneTracker");
     if (config.working_surface) {
       brep::BuildParams params;
       params.snap_tol_m = config.update.snap_tol_m;
@@ -143,6 +148,7 @@ ViewReport SceneTracker::integrate(const brep::BRep& current, const Eigen::Isome
   report.view = s.views + 1;
   const auto& sensor = s.config.sensor;
   try {
+    if (s.reopen) s.openProjector("integrate: after the lost device");
     if (s.projector) {
       s.projector->projectPair(s.world, current, sensor.camera, T_world_cam, sensor.limits, s.world_projection,
                                s.current_projection);
@@ -151,7 +157,13 @@ ViewReport SceneTracker::integrate(const brep::BRep& current, const Eigen::Isome
       s.current_projection = gpu::projectReference(current, sensor.camera, T_world_cam, sensor.limits);
     }
   } catch (const Error& e) {
-    throw Error(fmt::format("integrate: projection failed: {}", e.what()));
+    std::string what = fmt::format("integrate: projection failed: {}", e.what());
+    if (s.projector && s.projector->deviceLost()) {  // a lost device stays lost: the next view opens a new one
+      s.projector.reset();
+      s.reopen = true;
+      what += " (the Vulkan device was lost; the next view opens a new one)";
+    }
+    throw Error(what);
   }
   report.timings.project_ms = msSince(t0);
   const auto t1 = std::chrono::steady_clock::now();

@@ -91,6 +91,37 @@ TEST_F(FaultTest, VulkanSubmissionFailure) {
   expectCleanFailure(tracker, testing::boxGridScene(20, 0.001), "vkQueueSubmit");
 }
 
+TEST_F(FaultTest, LostDeviceIsReplacedAtTheNextView) {
+  SceneTracker tracker(trackerConfig());
+  tracker.integrate(testing::boxGridScene(20), kOblique);
+  const std::string before = brep::toJson(tracker.world());
+  fault::failNth(fault::Site::kVulkanDeviceLost, 1);
+  const std::string message = errorOf([&] { tracker.integrate(testing::boxGridScene(20, 0.001), kOblique); });
+  EXPECT_THAT(message, HasSubstr("VK_ERROR_DEVICE_LOST"));
+  EXPECT_THAT(message, HasSubstr("the next view opens a new one"));
+  EXPECT_EQ(brep::toJson(tracker.world()), before);
+  EXPECT_EQ(tracker.views(), 1u);
+  const ViewReport report = tracker.integrate(testing::boxGridScene(20, 0.001), kOblique);  // on a new device
+  EXPECT_EQ(tracker.views(), 2u);
+  EXPECT_TRUE(report.changes.removed.empty());
+  EXPECT_GT(report.changes.validated.size(), 0u);
+  EXPECT_THAT(tracker.projectorName(), ::testing::Not(HasSubstr("cpu-reference")));
+}
+
+TEST_F(FaultTest, LostProjectorRefusesEveryLaterCall) {
+  gpu::ProjectorOptions options;
+  options.validation = true;
+  gpu::Projector projector(options);
+  const auto sensor = sensor::nominalEnsensoN10();
+  const BRep scene = testing::boxGridScene(20);
+  fault::failNth(fault::Site::kVulkanDeviceLost, 1);
+  EXPECT_THAT(errorOf([&] { projector.project(scene, sensor.camera, kOblique, sensor.limits); }),
+              HasSubstr("VK_ERROR_DEVICE_LOST"));
+  EXPECT_TRUE(projector.deviceLost());
+  EXPECT_THAT(errorOf([&] { projector.project(scene, sensor.camera, kOblique, sensor.limits); }),
+              HasSubstr("was lost; create a new Projector"));
+}
+
 // Every allocation and every submission of the first three views, failed one at a time.
 TEST_F(FaultTest, EachVulkanCallOfTheFirstViewsFailsCleanly) {
   const std::vector<BRep> views = {testing::boxGridScene(20), testing::boxGridScene(200), testing::boxGridScene(600)};

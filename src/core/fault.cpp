@@ -6,7 +6,7 @@
 namespace facet::fault {
 namespace {
 
-constexpr std::size_t kSites = 3;
+constexpr std::size_t kSites = 4;
 
 struct SiteState {
   std::atomic<std::uint64_t> countdown{0};  // 0: disarmed; else calls left until the failing one
@@ -35,6 +35,7 @@ const char* toString(Site site) {
     case Site::kVulkanAllocation: return "vulkan-allocation";
     case Site::kVulkanSubmission: return "vulkan-submission";
     case Site::kReconstruction: return "reconstruction";
+    case Site::kVulkanDeviceLost: return "vulkan-device-lost";
   }
   return "unknown";
 }

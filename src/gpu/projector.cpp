@@ -75,6 +75,7 @@ VkAttachmentDescription attachment(VkFormat format, VkAttachmentStoreOp store, V
 
 struct Projector::Impl {
   vk::Context ctx;
+  bool lost = false;  // a call failed with VK_ERROR_DEVICE_LOST
   VkRenderPass left_pass = VK_NULL_HANDLE;
   VkRenderPass right_pass = VK_NULL_HANDLE;
   VkDescriptorSetLayout set_layout = VK_NULL_HANDLE;
@@ -574,6 +575,18 @@ struct Projector::Impl {
   void run(const std::vector<const brep::BRep*>& models, const sensor::StereoCamera& camera,
            const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits,
            const std::vector<Projection*>& out) {
+    if (lost) throw Error("projector: the Vulkan device was lost; create a new Projector");
+    try {
+      runOnDevice(models, camera, T_world_cam, limits, out);
+    } catch (const vk::DeviceLost&) {
+      lost = true;
+      throw;
+    }
+  }
+
+  void runOnDevice(const std::vector<const brep::BRep*>& models, const sensor::StereoCamera& camera,
+                   const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits,
+                   const std::vector<Projection*>& out) {
     internal::checkArguments(camera, T_world_cam, limits);
     ensureImages(camera.left.width, camera.left.height);
     const Eigen::Isometry3d T_cam_world = T_world_cam.inverse();
@@ -619,6 +632,8 @@ void Projector::projectPair(const brep::BRep& world, const brep::BRep& current, 
 }
 
 std::string Projector::deviceName() const { return impl_->ctx.deviceName(); }
+
+bool Projector::deviceLost() const { return impl_->lost; }
 
 ProjectorStats Projector::stats() const { return {impl_->ctx.allocations(), impl_->ctx.submissions()}; }
 

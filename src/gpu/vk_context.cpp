@@ -38,7 +38,9 @@ const char* resultName(VkResult r) {
 }
 
 void fail(const char* call, VkResult r, const char* file, int line) {
-  throw Error(fmt::format("Vulkan: {} failed with {} ({}:{})", call, resultName(r), file, line));
+  const std::string what = fmt::format("Vulkan: {} failed with {} ({}:{})", call, resultName(r), file, line);
+  if (r == VK_ERROR_DEVICE_LOST) throw DeviceLost(what);
+  throw Error(what);
 }
 
 VKAPI_ATTR VkBool32 VKAPI_CALL Context::onMessage(VkDebugUtilsMessageSeverityFlagBitsEXT severity,
@@ -292,6 +294,9 @@ void Context::submitAndWait(VkCommandBuffer cmd, VkFence fence) {
   FACET_VK_CHECK(vkResetFences(device_, 1, &fence));
   if (fault::trip(fault::Site::kVulkanSubmission)) {
     fail("vkQueueSubmit (injected fault)", VK_ERROR_OUT_OF_DEVICE_MEMORY, __FILE__, __LINE__);
+  }
+  if (fault::trip(fault::Site::kVulkanDeviceLost)) {
+    fail("vkQueueSubmit (injected fault)", VK_ERROR_DEVICE_LOST, __FILE__, __LINE__);
   }
   FACET_VK_CHECK(vkQueueSubmit(queue_, 1, &si, fence));
   ++submissions_;

@@ -3,6 +3,8 @@
 // A failed Vulkan call throws facet::Error naming the call, the VkResult, file and line.
 #include <vulkan/vulkan.h>
 
+#include "facet/core/error.hpp"
+
 #include <cstdint>
 #include <mutex>
 #include <string>
@@ -11,6 +13,10 @@
 namespace facet::gpu::vk {
 
 const char* resultName(VkResult r);
+/// Thrown for VK_ERROR_DEVICE_LOST: the device cannot be used again, a new one must be opened.
+struct DeviceLost : Error {
+  using Error::Error;
+};
 [[noreturn]] void fail(const char* call, VkResult r, const char* file, int line);
 
 #define FACET_VK_CHECK(call)                                                      \

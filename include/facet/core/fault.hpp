@@ -17,6 +17,7 @@ enum class Site {
   kVulkanAllocation,  ///< vkAllocateMemory returns VK_ERROR_OUT_OF_DEVICE_MEMORY
   kVulkanSubmission,  ///< vkQueueSubmit returns VK_ERROR_OUT_OF_DEVICE_MEMORY
   kReconstruction,    ///< recon::reconstruct throws facet::Error
+  kVulkanDeviceLost,  ///< vkQueueSubmit returns VK_ERROR_DEVICE_LOST (the projector then counts as lost)
 };
 
 /// Arms `site`: its n-th call from now (1 = the next one) fails. n = 0 disarms it.

@@ -54,6 +54,8 @@ class Projector {
                    Projection& current_out);
 
   std::string deviceName() const;
+  /// True once a call failed with VK_ERROR_DEVICE_LOST: every later call throws; make a new Projector.
+  bool deviceLost() const;
   ProjectorStats stats() const;
   /// Validation-layer messages recorded so far (empty unless options.validation).
   std::vector<std::string> validationMessages() const;
