@@ -1,5 +1,5 @@
 // Soak: thousands of views of a changing simulated scene through SceneTracker::integrate(cloud, ...),
-// with bad views and injected faults mixed in. Checks, and prints as one JSON document:
+// with bad views and injected faults (a lost device among them) mixed in. Checks, and prints as one JSON document:
 //   - the world model passes validate() after every view;
 //   - every bad view ends in facet::Error and leaves the world bit-identical; no good view fails
 //     (with FACET_VK_VALIDATION=fatal, which this program sets, a validation message fails a view);
@@ -49,9 +49,11 @@ double quantile(std::vector<double> v, double q) {
 }
 
 enum class Event { kNone, kAdd, kRemove, kMove, kArm, kOcclude, kBad };
-enum class Bad { kNonRigidPose, kTruncatedCloud, kUnknownHypothesis, kReconFault, kSubmitFault, kAllocFault };
-constexpr const char* kBadNames[] = {"non_rigid_pose", "truncated_cloud", "unknown_hypothesis",
-                                     "reconstruction_fault", "vulkan_submission_fault", "vulkan_allocation_fault"};
+enum class Bad { kNonRigidPose, kTruncatedCloud, kUnknownHypothesis, kReconFault, kSubmitFault, kAllocFault, kDeviceLost };
+constexpr int kBadKinds = 7;
+constexpr const char* kBadNames[] = {"non_rigid_pose",          "truncated_cloud",         "unknown_hypothesis",
+                                     "reconstruction_fault",    "vulkan_submission_fault", "vulkan_allocation_fault",
+                                     "vulkan_device_lost"};
 
 struct Soak {
   std::mt19937_64 rng;
@@ -170,7 +172,7 @@ int main(int argc, char** argv) {
       sim::Capture cap = n10.capture(truth.brep, T, soak.rng());
 
       if (e == Event::kBad) {
-        const auto kind = static_cast<Bad>(soak.rng() % 6);
+        const auto kind = static_cast<Bad>(soak.rng() % kBadKinds);
         ++bad_counts[kBadNames[static_cast<int>(kind)]];
         Eigen::Isometry3d pose = T;
         std::vector<update::Hypothesis> hyps;
@@ -181,6 +183,7 @@ int main(int argc, char** argv) {
           case Bad::kReconFault: fault::failNth(fault::Site::kReconstruction, 1); break;
           case Bad::kSubmitFault: fault::failNth(fault::Site::kVulkanSubmission, 1); break;
           case Bad::kAllocFault: fault::failNth(fault::Site::kVulkanAllocation, 1); break;
+          case Bad::kDeviceLost: fault::failNth(fault::Site::kVulkanDeviceLost, 1); break;
         }
         const std::string before = brep::toJson(tracker.world());
         const std::uint32_t views_before = tracker.views();
@@ -192,7 +195,8 @@ int main(int argc, char** argv) {
         }
         fault::clear();
         // Without an allocation that view needed nothing new (buffers are reused): no fault, a good view.
-        const bool may_pass = kind == Bad::kAllocFault || (cpu && kind == Bad::kSubmitFault);
+        const bool may_pass =
+            kind == Bad::kAllocFault || (cpu && (kind == Bad::kSubmitFault || kind == Bad::kDeviceLost));
         if (!threw && !may_pass) {
           ++not_rejected;
           std::fprintf(stderr, "view %d: bad view '%s' was accepted\n", v, kBadNames[static_cast<int>(kind)]);
