@@ -1,5 +1,5 @@
 // Soak: thousands of views of a changing simulated scene through SceneTracker::integrate(cloud, ...),
-// with bad views and injected faults (a lost device among them) mixed in. Checks, and prints as one JSON document:
+// with bad views and injected faults mixed in (a lost device too, with --with-device-lost). Checks, and prints as one JSON document:
 //   - the world model passes validate() after every view;
 //   - every bad view ends in facet::Error and leaves the world bit-identical; no good view fails
 //     (with FACET_VK_VALIDATION=fatal, which this program sets, a validation message fails a view);
@@ -50,7 +50,6 @@ double quantile(std::vector<double> v, double q) {
 
 enum class Event { kNone, kAdd, kRemove, kMove, kArm, kOcclude, kBad };
 enum class Bad { kNonRigidPose, kTruncatedCloud, kUnknownHypothesis, kReconFault, kSubmitFault, kAllocFault, kDeviceLost };
-constexpr int kBadKinds = 7;
 constexpr const char* kBadNames[] = {"non_rigid_pose",          "truncated_cloud",         "unknown_hypothesis",
                                      "reconstruction_fault",    "vulkan_submission_fault", "vulkan_allocation_fault",
                                      "vulkan_device_lost"};
@@ -113,7 +112,7 @@ int main(int argc, char** argv) {
   std::uint64_t seed = 1;
   double max_rss_growth_mb = 1.0, max_p99_ratio = 2.0;
   std::string json_path;
-  bool cpu = false;
+  bool cpu = false, with_device_lost = false;
   app.add_option("--views", views, "views to integrate")->check(CLI::PositiveNumber);
   app.add_option("--warmup", warmup, "views before memory and times count")->check(CLI::NonNegativeNumber);
   app.add_option("--seed", seed, "scene, pose and event draws");
@@ -121,6 +120,10 @@ int main(int argc, char** argv) {
   app.add_option("--max-p99-ratio", max_p99_ratio, "allowed p99 / median of the good views' time");
   app.add_option("--json", json_path, "write the figures here too");
   app.add_flag("--cpu", cpu, "CPU reference projector for the tracker and the sensor (no Vulkan)");
+  // Off by default: on lavapipe every re-opened device costs resident memory (about 90 KB per device
+  // over 200 open / project / close cycles; an instance and device alone stay flat), which would swamp
+  // facet's own figures. With it, the soak checks that every lost device is replaced cleanly.
+  app.add_flag("--with-device-lost", with_device_lost, "also lose the Vulkan device in some bad views");
   CLI11_PARSE(app, argc, argv);
   if (warmup >= views) warmup = views / 5;
   ::setenv("FACET_VK_VALIDATION", "fatal", 0);
@@ -172,7 +175,7 @@ int main(int argc, char** argv) {
       sim::Capture cap = n10.capture(truth.brep, T, soak.rng());
 
       if (e == Event::kBad) {
-        const auto kind = static_cast<Bad>(soak.rng() % kBadKinds);
+        const auto kind = static_cast<Bad>(soak.rng() % (with_device_lost ? 7 : 6));
         ++bad_counts[kBadNames[static_cast<int>(kind)]];
         Eigen::Isometry3d pose = T;
         std::vector<update::Hypothesis> hyps;
