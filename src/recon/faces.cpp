@@ -795,24 +795,6 @@ brep::BRep buildRobust(std::vector<brep::FaceInput>& faces, std::vector<std::int
 
 }  // namespace
 
-namespace {
-
-// Rounding in the rigid transform can fold a loop that was only just valid in the camera frame (seen once
-// in a 10,000-view soak: "outer loop intersects itself"). Such faces leave, like faces that cannot be
-// made valid, and are counted with them.
-void dropFacesFoldedByTheTransform(ReconstructResult& res) {
-  if (res.brep.validate().empty()) return;
-  std::vector<std::pair<brep::FaceId, std::string>> dropped;
-  res.brep = brep::BRep::buildDroppingConflicts(res.brep.faceInputs(), res.brep.params(), dropped);
-  res.dropped_invalid += static_cast<int>(dropped.size());
-  std::erase_if(res.stats, [&](const FaceStats& st) { return res.brep.findFace(st.id) == brep::kInvalid; });
-  for (auto& label : res.labels) {
-    if (label != brep::kNoFace && res.brep.findFace(label) == brep::kInvalid) label = brep::kNoFace;
-  }
-}
-
-}  // namespace
-
 ReconstructResult reconstruct(const OrganizedCloud& cloud_cam, const ReconstructParams& params,
                               const std::optional<TableConfig>& table, const std::optional<Eigen::Isometry3d>& T_world_cam) {
   using Clock = std::chrono::steady_clock;
@@ -853,6 +835,21 @@ ReconstructResult reconstruct(const OrganizedCloud& cloud_cam, const Reconstruct
     }
   }
 
+  // Built in the frame it is returned in: a loop that is only just valid could fold if the finished
+  // B-Rep were moved afterwards (seen once in a 10,000-view soak), so the builder checks it there.
+  if (T_world_cam) {
+    const Eigen::Isometry3d& T = *T_world_cam;
+    for (auto& f : faces) {
+      for (auto& p : f.outer) p = T * p;
+      for (auto& hole : f.holes) {
+        for (auto& p : hole) p = T * p;
+      }
+      if (f.plane) {
+        const Vec3 n = T.linear() * f.plane->normal;
+        f.plane = brep::Plane{n, f.plane->offset_m + n.dot(T.translation())};
+      }
+    }
+  }
   brep::BuildParams bp;
   bp.snap_tol_m = params.faces.snap_tol_m;
   res.brep = buildRobust(faces, face_segment, bp, params.validate, res.dropped_invalid, res.repaired_faces);
@@ -879,10 +876,6 @@ ReconstructResult reconstruct(const OrganizedCloud& cloud_cam, const Reconstruct
     st.neighbours = res.brep.adjacency()[f].size();
     st.working_surface = face.working_surface;
     res.stats.push_back(st);
-  }
-  if (T_world_cam) {
-    res.brep = res.brep.transformed(*T_world_cam);
-    if (params.validate) dropFacesFoldedByTheTransform(res);
   }
   const auto t2 = Clock::now();
   res.segment_ms = std::chrono::duration<double, std::milli>(t1 - t0).count();
