@@ -11,6 +11,8 @@
 #include <fstream>
 #include <string>
 
+#include "facet/core/error.hpp"
+
 #define FACET_FUZZ_EXPECT(cond, what)                                   \
   do {                                                                  \
     if (!(cond)) {                                                      \
@@ -44,6 +46,34 @@ inline const std::filesystem::path& writeScratch(const std::uint8_t* data, std::
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
   out.write(reinterpret_cast<const char*>(data), static_cast<std::streamsize>(size));
   return path;
+}
+
+/// A loader's text contract: `parse` throws facet::Error, or what it returns writes back to a document that
+/// reads back to the same document.
+template <typename Parse, typename Write>
+void expectRoundTrip(const std::string& text, Parse parse, Write write) {
+  decltype(parse(text)) value;
+  try {
+    value = parse(text);
+  } catch (const facet::Error&) {
+    return;
+  }
+  const std::string once = write(value);
+  FACET_FUZZ_EXPECT(write(parse(once)) == once, "a document changed in a write/read round trip");
+}
+
+/// A file loader's contract: `load(path)` throws facet::Error, or returns a grid (image or organized
+/// cloud) whose element count is width x height.
+template <typename Load, typename Count>
+void expectGridFromFile(const std::uint8_t* data, std::size_t size, const char* extension, Load load, Count count) {
+  const auto& path = writeScratch(data, size, extension);
+  try {
+    const auto grid = load(path);
+    FACET_FUZZ_EXPECT(grid.width > 0 && grid.height > 0, "a grid with an empty size was accepted");
+    FACET_FUZZ_EXPECT(count(grid) == static_cast<std::size_t>(grid.width) * static_cast<std::size_t>(grid.height),
+                      "the element count differs from width x height");
+  } catch (const facet::Error&) {
+  }
 }
 
 /// Reads bytes of fuzz input as small numbers; past the end it returns zeros.
