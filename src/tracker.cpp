@@ -97,14 +97,13 @@ struct SceneTracker::Impl {
   void openProjector(const char* who) {
     try {
       projector = std::make_unique<gpu::Projector>(config.projector);
-      reopen = false;
     } catch (const Error& e) {
       if (!config.cpu_fallback) {
         throw Error(fmt::format("{}: {} (TrackerConfig::cpu_fallback runs on the CPU reference instead)", who, e.what()));
       }
       fallback_reason = e.what();
-      reopen = false;
     }
+    reopen = false;
   }
 
   Impl(TrackerConfig c, update::ObjectDatabase db)

@@ -120,9 +120,9 @@ int main(int argc, char** argv) {
   app.add_option("--max-p99-ratio", max_p99_ratio, "allowed p99 / median of the good views' time");
   app.add_option("--json", json_path, "write the figures here too");
   app.add_flag("--cpu", cpu, "CPU reference projector for the tracker and the sensor (no Vulkan)");
-  // Off by default: on lavapipe every re-opened device costs resident memory (about 90 KB per device
-  // over 200 open / project / close cycles; an instance and device alone stay flat), which would swamp
-  // facet's own figures. With it, the soak checks that every lost device is replaced cleanly.
+  // Off by default: on lavapipe every re-opened device costs resident memory (about 140 KB in the
+  // 10,000-view run), which would swamp facet's own figures. With it, the soak checks that every lost
+  // device is replaced cleanly.
   app.add_flag("--with-device-lost", with_device_lost, "also lose the Vulkan device in some bad views");
   CLI11_PARSE(app, argc, argv);
   if (warmup >= views) warmup = views / 5;

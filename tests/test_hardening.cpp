@@ -277,8 +277,10 @@ TEST(BadInput, ObservationsWithAFieldOfTheWrongType) {
 }
 
 TEST(BadInput, ScenarioThatIsNotAnObject) {
-  EXPECT_THAT(errorOf([] { sim::parseScenario("[]", "test"); }), HasSubstr("test"));
-  EXPECT_THAT(errorOf([] { sim::parseScenario("{\"views\": 3}", "test"); }), HasSubstr("test"));
+  EXPECT_THAT(errorOf([] { sim::parseScenario("[]", "test"); }), HasSubstr("test: a scenario is a JSON object"));
+  EXPECT_THAT(errorOf([] { sim::parseScenario("{\"name\": 3}", "test"); }), HasSubstr("test"));
+  EXPECT_THAT(errorOf([] { sim::parseScenario("{\"name\": \"x\", \"description\": 3}", "test"); }),
+              HasSubstr("test: [json.exception.type_error"));
 }
 
 }  // namespace
