@@ -9,7 +9,7 @@ DEBS = build-essential cmake pkg-config \
        libvulkan-dev mesa-vulkan-drivers vulkan-validationlayers glslang-tools spirv-tools \
        libeigen3-dev libpcl-dev libceres-dev libgtest-dev libgmock-dev libbenchmark-dev \
        libcli11-dev nlohmann-json3-dev libfmt-dev libpng-dev libpolyclipping-dev libglu1-mesa-dev \
-       libboost-dev libembree-dev libopencv-calib3d-dev \
+       libboost-dev libembree-dev libopencv-calib3d-dev libopencv-imgproc-dev \
        clang libclang-rt-14-dev
 
 .PHONY: deps configure build demo test bench soak fuzz clean

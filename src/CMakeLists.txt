@@ -28,7 +28,8 @@ set(FACET_RECON_SOURCES   # recon
   recon/png_io.cpp
   recon/pcd_io.cpp)
 set(FACET_CHANGE_SOURCES
-  change/change.cpp)
+  change/change.cpp
+  change/overlay.cpp)
 set(FACET_UPDATE_SOURCES
   update/update.cpp
   tracker.cpp)
@@ -97,6 +98,21 @@ target_link_libraries(facet PRIVATE Ceres::ceres)
 find_package(PCL REQUIRED COMPONENTS common io)
 target_include_directories(facet SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_link_libraries(facet PRIVATE ${PCL_LIBRARIES})
+# change: OpenCV core + imgproc only to draw the overlay's legend (src/change/overlay.cpp), private and
+# SYSTEM, so no OpenCV reaches the public headers or our warnings. Debian's per-module -dev packages ship
+# no OpenCVConfig.cmake (that comes with the much larger libopencv-dev), so without it find the two
+# libraries directly, as bench/ does.
+find_package(OpenCV QUIET COMPONENTS core imgproc)
+if(OpenCV_FOUND)
+  target_include_directories(facet SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+  target_link_libraries(facet PRIVATE opencv_core opencv_imgproc)
+else()
+  find_path(FACET_OPENCV_IMGPROC_INCLUDE_DIR opencv2/imgproc.hpp PATH_SUFFIXES opencv4 REQUIRED)
+  find_library(FACET_OPENCV_CORE_LIB opencv_core REQUIRED)
+  find_library(FACET_OPENCV_IMGPROC_LIB opencv_imgproc REQUIRED)
+  target_include_directories(facet SYSTEM PRIVATE ${FACET_OPENCV_IMGPROC_INCLUDE_DIR})
+  target_link_libraries(facet PRIVATE ${FACET_OPENCV_IMGPROC_LIB} ${FACET_OPENCV_CORE_LIB})
+endif()
 
 install(TARGETS facet EXPORT facetTargets
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}

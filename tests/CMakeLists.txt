@@ -23,6 +23,8 @@ endfunction()
 facet_add_test(test_brep NO_VULKAN test_brep.cpp test_polygon.cpp test_brep_io.cpp)
 facet_add_test(test_projection test_projection.cpp)
 facet_add_test(test_change test_change.cpp)
+# the change rules on real sensor data (../shared/data/real/; skipped without it)
+facet_add_test(test_real test_real.cpp)
 facet_add_test(test_update test_update.cpp)
 # calib tests
 facet_add_test(test_calib NO_VULKAN test_calib.cpp)
@@ -33,6 +35,8 @@ facet_add_test(test_sim test_sim.cpp)
 # hardening: fault injection, no device, bad inputs found by the fuzzers
 facet_add_test(test_hardening test_hardening.cpp)
 target_link_libraries(test_hardening PRIVATE GTest::gmock)
+facet_add_test(test_overlay test_overlay.cpp)
+target_link_libraries(test_overlay PRIVATE PNG::PNG)  # reads the overlay back
 
 # The command-line tool on good and broken files.
 add_test(NAME cli_version COMMAND facet_cli --version)

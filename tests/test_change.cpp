@@ -216,22 +216,39 @@ TEST_F(ChangeTest, BelowTheMinimumSizeIsOccluded) {
 }
 
 TEST_F(ChangeTest, ReplacedObjectsOldFacesAreRemovedDespiteEqualShape) {
-  // Box A taken away, box B of the same size put down 3 cm further: η pairs the tops (same normal,
-  // same plane, 70 % overlap), as in the paper's one error; the seen-through strip of A rejects it.
+  // Box A taken away, box B of the same size put down 6 cm further: η pairs the tops (same normal,
+  // same plane, 40 % overlap of the 10 cm tops is not enough, but the projective association is),
+  // as in the paper's one error; the old top is seen through on 60 % of its pixels and removed.
   const BRep world = BRep::build(table({box(0, 0, 0.1, 0.1)}));
-  const BRep current = BRep::build(table({box(0.03, 0, 0.1, 0.1)}));
+  const BRep current = BRep::build(table({box(0.06, 0, 0.1, 0.1)}));
   const ChangeSet c = run(world, current, above);
   const FaceId old_top = faceOf(world, Eigen::Vector3d::UnitZ());
   const FaceId new_top = faceOf(current, Eigen::Vector3d::UnitZ());
   const auto& e = c.world[static_cast<std::size_t>(world.findFace(old_top))];
-  ASSERT_FALSE(e.partners.empty()) << "η alone should have paired the tops";
+  ASSERT_FALSE(e.partners.empty()) << "the shared pixels should have paired the tops";
+  EXPECT_TRUE(e.through);
   EXPECT_TRUE(has(c.removed, old_top));
   EXPECT_TRUE(has(c.added, new_top));
   ChangeParams paper;
-  paper.phi.seen_through_reject = 2.0;  // the paper's rule: η alone
+  paper.phi.seen_through_min = 2.0;  // no seen-through evidence: the pairing keeps the old top
   const auto [pw, pc] = projector().projectPair(world, current, config.camera, above, config.limits);
   const ChangeSet p = ChangeDetector(paper).classify(world, current, pw, pc);
   EXPECT_TRUE(has(p.validated, old_top));
+}
+
+TEST_F(ChangeTest, BoxShiftedByLessThanHalfItsSizeIsKept) {
+  // 3 cm: the old top is seen through on only 30 % of its pixels and measured at its depth on the
+  // rest. That is not enough evidence to delete it (a false removal deletes a real object); it is
+  // validated and merged, and a later view that looks through more of it removes it.
+  const BRep world = BRep::build(table({box(0, 0, 0.1, 0.1)}));
+  const BRep current = BRep::build(table({box(0.03, 0, 0.1, 0.1)}));
+  const ChangeSet c = run(world, current, above);
+  const FaceId old_top = faceOf(world, Eigen::Vector3d::UnitZ());
+  const auto& e = c.world[static_cast<std::size_t>(world.findFace(old_top))];
+  EXPECT_GT(e.behind, 300u);
+  EXPECT_TRUE(e.present);
+  EXPECT_FALSE(e.through);
+  EXPECT_TRUE(has(c.validated, old_top));
 }
 
 TEST_F(ChangeTest, HalfSeenThroughHalfHiddenIsRemoved) {

@@ -196,6 +196,7 @@ ChangeSet ChangeDetector::classify(const brep::BRep& world, const brep::BRep& cu
   for (std::size_t g = 0; g < current.faces().size(); ++g) out.current[g].id = current.faces()[g].id;
 
   // One linear pass over the pixels.
+  pairs_.clear();
   const auto d0 = static_cast<float>(params_.phi.depth_tol_m);
   const auto k2 = static_cast<float>(params_.phi.depth_tol_per_m2);
   const auto w = static_cast<std::size_t>(pw.width);
@@ -249,6 +250,13 @@ ChangeSet ChangeDetector::classify(const brep::BRep& world, const brep::BRep& cu
           ++e.missing;
         } else if (std::abs(zc - zw) <= tol) {
           ++e.same;
+          // Runs of pixels mostly pair the same two faces: count a run in one entry.
+          const std::uint64_t key = (std::uint64_t{fw} << 32) | fc;
+          if (!pairs_.empty() && pairs_.back().first == key) {
+            ++pairs_.back().second;
+          } else {
+            pairs_.emplace_back(key, 1u);
+          }
         } else if (zw > zc) {
           ++e.before;
         } else {
@@ -262,42 +270,77 @@ ChangeSet ChangeDetector::classify(const brep::BRep& world, const brep::BRep& cu
   // rejections (normal, plane distance, bounding spheres) run before Clipper's overlap.
   buildCellIndex(world);
   std::vector<std::vector<std::uint32_t>> partners_of_current(current.faces().size());
+  auto pair = [&](std::uint32_t f, std::uint32_t g) {
+    auto& list = partners_of_current[g];
+    if (std::find(list.begin(), list.end(), f) != list.end()) return;
+    list.push_back(f);
+    out.world[f].partners.push_back(current.faces()[g].id);
+  };
   for (std::size_t g = 0; g < current.faces().size(); ++g) {
     const brep::Face& gf = current.faces()[g];
     const double rg = radius(current, gf);
     forEachCandidate(current, gf, [&](std::uint32_t f) {
       if (planesAgree(world.faces()[f], gf, params_.eta, cos_normal_, world_radius_[f], rg) &&
           overlapEnough(world, static_cast<brep::Index>(f), current, gf, params_.eta)) {
-        out.world[f].partners.push_back(gf.id);
-        partners_of_current[g].push_back(f);
+        pair(f, static_cast<std::uint32_t>(g));
       }
     });
   }
 
-  // ϕ, the seen-through rule, and the sets.
-  std::vector<bool> world_validated(world.faces().size(), false);
+  // Projective association: faces that share enough pixels at the same depth and agree in normal
+  // are partners too, however differently the two reconstructions cut the surface.
+  std::sort(pairs_.begin(), pairs_.end());
   const auto seen_min = static_cast<std::uint32_t>(std::max(0, params_.phi.seen_pixels_min));
+  std::size_t unique = 0;
+  for (std::size_t k = 0; k < pairs_.size(); ++k) {
+    if (unique > 0 && pairs_[unique - 1].first == pairs_[k].first) {
+      pairs_[unique - 1].second += pairs_[k].second;
+    } else {
+      pairs_[unique++] = pairs_[k];
+    }
+  }
+  pairs_.resize(unique);
+  for (const auto& [key, count] : pairs_) {
+    const auto f = static_cast<std::uint32_t>(key >> 32);
+    const auto g = static_cast<std::uint32_t>(key & 0xFFFFFFFFu);
+    if (count >= seen_min && world.faces()[f].plane.normal.dot(current.faces()[g].plane.normal) >= cos_normal_) pair(f, g);
+  }
+
+  // The sets (the rule in change.hpp).
+  std::vector<bool> world_removed(world.faces().size(), false), world_validated(world.faces().size(), false);
+  auto share = [](std::uint32_t n, double fraction, std::uint32_t of) {
+    return static_cast<double>(n) >= fraction * static_cast<double>(of);
+  };
   for (std::size_t f = 0; f < world.faces().size(); ++f) {
     WorldEvidence& e = out.world[f];
     const std::uint32_t seen = e.same + e.behind;
-    e.visible = e.measurable > 0 && seen >= seen_min &&
-                static_cast<double>(seen) >= params_.phi.seen_fraction_min * static_cast<double>(e.measurable);
-    const bool seen_through = e.behind >= seen_min && static_cast<double>(e.behind) >=
-                                                           params_.phi.seen_through_reject * static_cast<double>(e.measurable);
-    if (!e.partners.empty() && !seen_through) {
+    e.visible = e.measurable > 0 && seen >= seen_min && share(seen, params_.phi.seen_fraction_min, e.measurable);
+    e.through = e.behind >= seen_min && share(e.behind, params_.phi.seen_through_min, e.measurable);
+    e.present = e.same >= seen_min && share(e.same, params_.phi.present_fraction_min, e.measurable);
+    if (e.through) {
+      world_removed[f] = true;
+      out.removed.push_back(e.id);
+    } else if (!e.partners.empty() || e.present) {
       world_validated[f] = true;
       out.validated.push_back(e.id);
-      out.partners.emplace_back(e.id, e.partners);
-    } else if (e.visible || (!e.partners.empty() && seen_through)) {
-      out.removed.push_back(e.id);
+      if (!e.partners.empty()) out.partners.emplace_back(e.id, e.partners);
     } else {
       out.occluded.push_back(e.id);
     }
   }
+  for (const auto& [key, count] : pairs_) {
+    const auto f = static_cast<std::size_t>(key >> 32);
+    if (!world_removed[f]) out.current[static_cast<std::size_t>(key & 0xFFFFFFFFu)].same_kept += count;
+  }
   for (std::size_t g = 0; g < current.faces().size(); ++g) {
     const auto& list = partners_of_current[g];
-    const bool explained = std::any_of(list.begin(), list.end(), [&](std::uint32_t f) { return world_validated[f]; });
-    if (!explained) out.added.push_back(current.faces()[g].id);
+    const CurrentEvidence& e = out.current[g];
+    if (std::any_of(list.begin(), list.end(), [&](std::uint32_t f) { return world_validated[f]; })) continue;
+    if (e.same_kept >= seen_min && share(e.same_kept, params_.phi.explained_fraction_min, e.pixels)) {
+      out.explained.push_back(e.id);
+    } else {
+      out.added.push_back(e.id);
+    }
   }
   return out;
 }
@@ -314,7 +357,9 @@ nlohmann::json paramsJson(const ChangeParams& p) {
             {"depth_tol_per_m2", p.phi.depth_tol_per_m2},
             {"seen_pixels_min", p.phi.seen_pixels_min},
             {"seen_fraction_min", p.phi.seen_fraction_min},
-            {"seen_through_reject", p.phi.seen_through_reject}}}};
+            {"seen_through_min", p.phi.seen_through_min},
+            {"present_fraction_min", p.phi.present_fraction_min},
+            {"explained_fraction_min", p.phi.explained_fraction_min}}}};
 }
 
 }  // namespace
@@ -334,7 +379,9 @@ ChangeParams paramsFromJson(const nlohmann::json& j, const std::string& context)
       p.phi.depth_tol_per_m2 = it->value("depth_tol_per_m2", p.phi.depth_tol_per_m2);
       p.phi.seen_pixels_min = it->value("seen_pixels_min", p.phi.seen_pixels_min);
       p.phi.seen_fraction_min = it->value("seen_fraction_min", p.phi.seen_fraction_min);
-      p.phi.seen_through_reject = it->value("seen_through_reject", p.phi.seen_through_reject);
+      p.phi.seen_through_min = it->value("seen_through_min", p.phi.seen_through_min);
+      p.phi.present_fraction_min = it->value("present_fraction_min", p.phi.present_fraction_min);
+      p.phi.explained_fraction_min = it->value("explained_fraction_min", p.phi.explained_fraction_min);
     }
   } catch (const nlohmann::json::exception& e) {
     throw Error(fmt::format("{}: {}", context, e.what()));
@@ -356,6 +403,7 @@ std::string ChangeSet::toJson() const {
   j["validated"] = validated;
   j["removed"] = removed;
   j["occluded"] = occluded;
+  j["explained"] = explained;
   nlohmann::json jp = nlohmann::json::object();
   for (const auto& [f, gs] : partners) jp[std::to_string(f)] = gs;
   j["partners"] = jp;
@@ -363,55 +411,17 @@ std::string ChangeSet::toJson() const {
   for (const auto& e : world) {
     ew[std::to_string(e.id)] = {{"pixels", e.pixels},   {"measurable", e.measurable}, {"same", e.same},
                                 {"behind", e.behind},   {"front", e.front},           {"missing", e.missing},
-                                {"visible", e.visible}, {"partners", e.partners}};
+                                {"visible", e.visible}, {"through", e.through},
+                                {"present", e.present},     {"partners", e.partners}};
   }
   nlohmann::json ec = nlohmann::json::object();
   for (const auto& e : current) {
     ec[std::to_string(e.id)] = {{"pixels", e.pixels}, {"same", e.same}, {"before", e.before},
-                                {"beyond", e.beyond}, {"missing", e.missing}};
+                                {"beyond", e.beyond}, {"missing", e.missing}, {"same_kept", e.same_kept}};
   }
   j["evidence"] = {{"world", ew}, {"current", ec}};
   j["params"] = paramsJson(params);
   return j.dump(1);
-}
-
-void writeOverlayPng(const ChangeSet& changes, const gpu::Projection& pw, const gpu::Projection& pc,
-                     const std::filesystem::path& path) {
-  auto sorted = [](std::vector<brep::FaceId> v) {
-    std::sort(v.begin(), v.end());
-    return v;
-  };
-  const auto validated = sorted(changes.validated), removed = sorted(changes.removed), added = sorted(changes.added);
-  auto in = [](const std::vector<brep::FaceId>& v, brep::FaceId id) { return std::binary_search(v.begin(), v.end(), id); };
-  float zmin = std::numeric_limits<float>::infinity(), zmax = 0;
-  for (std::size_t k = 0; k < pw.depth_m.size(); ++k) {
-    for (float z : {pw.depth_m[k], pc.depth_m[k]}) {
-      if (std::isfinite(z)) {
-        zmin = std::min(zmin, z);
-        zmax = std::max(zmax, z);
-      }
-    }
-  }
-  std::vector<std::uint8_t> rgb(3 * pw.face_id.size(), 0);
-  for (std::size_t k = 0; k < pw.face_id.size(); ++k) {
-    const float z = std::min(pw.depth_m[k], pc.depth_m[k]);
-    if (!std::isfinite(z)) continue;
-    const float shade = zmax > zmin ? 1.0f - 0.6f * (z - zmin) / (zmax - zmin) : 1.0f;
-    std::array<float, 3> c{0.8f, 0.8f, 0.8f};  // depth only
-    // C's surface in front (or alone) shows what is new; else the world face's fate.
-    if (pc.face_id[k] != brep::kNoFace && pc.depth_m[k] <= pw.depth_m[k] && in(added, pc.face_id[k])) {
-      c = {0.15f, 0.35f, 1.0f};
-    } else if (pw.face_id[k] != brep::kNoFace) {
-      const brep::FaceId f = pw.face_id[k];
-      c = in(validated, f) ? std::array<float, 3>{0.1f, 0.85f, 0.2f}
-          : in(removed, f) ? std::array<float, 3>{1.0f, 0.15f, 0.1f}
-                           : std::array<float, 3>{0.45f, 0.45f, 0.45f};
-    }
-    for (int i = 0; i < 3; ++i) {
-      rgb[3 * k + static_cast<std::size_t>(i)] = static_cast<std::uint8_t>(std::lround(255.0f * shade * c[static_cast<std::size_t>(i)]));
-    }
-  }
-  io::writePngRgb(path, pw.width, pw.height, rgb);
 }
 
 }  // namespace facet::change

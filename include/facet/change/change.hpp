@@ -4,25 +4,38 @@
 /// the world frame) and their projections from the current camera pose, decide for every face
 /// whether it was added (A), validated (V), removed (R) or is only occluded (O).
 ///
-/// Rules, as implemented:
-/// - η(f, g): normals within `normal_angle_max_rad`, each face's centroid within
-///   `plane_distance_max_m` of the other's plane, and the polygons, put into f's plane, overlapping
-///   by at least `overlap_min` of the *smaller* face's area, so a face may be explained by several
-///   smaller patches (a partial view split in two) and a patch by a larger face.
-/// - ϕ(f): f is the front world face and measurable under L on `measurable` interior pixels (all
-///   four neighbours show f too, so a pixel of pose or reconstruction error at a face's border is
-///   not read as evidence); of those, C shows a
-///   surface at f's depth (`same`), behind it (`behind`: we look through f), in front of it (`front`:
-///   something new hides f) or nothing (`missing`). ϕ = 1 when `same + behind` ≥ `seen_pixels_min`
-///   and ≥ `seen_fraction_min` of the measurable pixels: f is declared visible only on positive
-///   evidence that the line of sight reached its depth, so holes in the view never delete a face.
-///   A face half seen through and half hidden is therefore visible (and, unmatched, removed): we
-///   looked through half of it, and faces are deleted whole.
-/// - Beyond the paper (its one residual error: an old face kept because a new object's face had
-///   the same normal and area): a world face whose measurable pixels are seen through on at least
-///   `seen_through_reject` of them (and `seen_pixels_min` pixels) cannot be where W says, whatever
-///   η found; its partners are dropped, it goes to R, and the partners count as added.
-/// Depths agree within `depth_tol_m + depth_tol_per_m2 · z²` (stereo noise grows with z²).
+/// The sets, with the pixel evidence made explicit. Per world face f, over its `measurable` pixels
+/// (f is the front world face, measurable under L, and all four neighbours show f too, so a pixel of
+/// pose or reconstruction error at a face's border is not read as evidence), C shows a surface at f's
+/// depth (`same`: f is still there), behind it (`behind`: we look through f), in front of it
+/// (`front`: something new hides f) or nothing (`missing`). Depths agree within
+/// δ(z) = `depth_tol_m` + `depth_tol_per_m2` · z² (stereo noise grows with z²).
+///
+///   through(f)  = behind ≥ `seen_pixels_min` ∧ behind ≥ `seen_through_min` · measurable
+///   present(f)  = same   ≥ `seen_pixels_min` ∧ same   ≥ `present_fraction_min` · measurable
+///   P(f)        = { g ∈ F_C | η(f, g) } ∪ { g ∈ F_C | g and f share ≥ `seen_pixels_min` pixels at
+///                   the same depth (projective association) ∧ their normals agree within η's angle }
+///   R = { f ∈ F_W | through(f) }                         removed: positive evidence that f is gone
+///   V = { f ∈ F_W | ¬through(f) ∧ (P(f) ≠ ∅ ∨ present(f)) }   validated (by η, by association, by depth)
+///   O = F_W \ (R ∪ V)                                    occluded: no decision, f stays
+///   A = { g ∈ F_C | g ∉ P(f) for every f ∈ V ∧ ¬explained(g) }
+///   explained(g) = g's pixels at the depth of a world face of V ∪ O number ≥ `seen_pixels_min` and
+///                  ≥ `explained_fraction_min` of g's pixels: a surface W already has (cut into other
+///                  patches) is not added again as a duplicate.
+///
+/// Where this departs from the paper (section 3.4), and why:
+/// - The paper removes f when no g passes η and ϕ(f) holds. On real depth images the same noisy,
+///   grazing surface is cut into different patches from frame to frame, η finds no partner for a
+///   surface measured exactly where it was, and the paper's rule deletes it: the worst error this
+///   component can make. Here removal needs positive evidence that f is gone (seen through), and
+///   measurements at f's depth validate f even without an η partner.
+/// - η alone cannot tell an old face from a new one of the same shape nearby (the paper's one
+///   residual error): a face seen through on `seen_through_min` of its pixels is removed whatever η
+///   found; its partners are then not explained by it and count as added.
+/// - ϕ(f) (`visible`: same + behind ≥ `seen_pixels_min` and ≥ `seen_fraction_min` of measurable) is
+///   still reported; R ⊆ ϕ holds by construction. Holes in the view never delete a face.
+/// - Correspondence is many-to-many: a world face may be explained by several current patches and a
+///   current face by several world faces; updateWorld merges each connected group into one face.
 
 #include <facet/brep/brep.hpp>
 #include <facet/gpu/projection.hpp>
@@ -42,9 +55,11 @@ struct CorrespondenceParams {
 struct VisibilityParams {
   double depth_tol_m = 0.005;       ///< δ0 of the depth agreement
   double depth_tol_per_m2 = 0.005;  ///< k of δ0 + k·z²
-  int seen_pixels_min = 30;
-  double seen_fraction_min = 0.3;
-  double seen_through_reject = 0.25;
+  int seen_pixels_min = 30;            ///< fewest pixels that count as evidence of anything
+  double seen_fraction_min = 0.3;      ///< ϕ: share of measurable pixels where the view reached f's depth
+  double seen_through_min = 0.5;       ///< R: share of measurable pixels seen through
+  double present_fraction_min = 0.3;   ///< V by depth: share of measurable pixels measured at f's depth
+  double explained_fraction_min = 0.5; ///< not A: share of g's pixels at the depth of a kept world face
 };
 
 struct ChangeParams {
@@ -67,7 +82,9 @@ struct WorldEvidence {
   std::uint32_t front = 0;       ///< ... and C shows a surface in front of f (occluded by something new)
   std::uint32_t missing = 0;     ///< ... and C shows nothing
   bool visible = false;          ///< ϕ(f, C, T, L)
-  std::vector<brep::FaceId> partners;  ///< faces g of C with η(f, g), before the seen-through rule
+  bool through = false;          ///< through(f): seen through on enough pixels (f ∈ R)
+  bool present = false;          ///< present(f): measured at its depth on enough pixels
+  std::vector<brep::FaceId> partners;  ///< P(f): faces g of C with η(f, g) or associated by pixels
 };
 
 /// Pixel evidence for one current face g (over the pixels where g is C's front face).
@@ -78,6 +95,7 @@ struct CurrentEvidence {
   std::uint32_t before = 0;  ///< W's surface lies behind g: g is in front of the world (new)
   std::uint32_t beyond = 0;  ///< W's surface lies in front of g: we see through W there
   std::uint32_t missing = 0; ///< W shows nothing
+  std::uint32_t same_kept = 0;  ///< of `same`, pixels whose world face is kept (V or O)
 };
 
 struct ChangeSet {
@@ -85,13 +103,17 @@ struct ChangeSet {
   std::vector<brep::FaceId> validated;  ///< V ⊆ F_W
   std::vector<brep::FaceId> removed;    ///< R ⊆ F_W
   std::vector<brep::FaceId> occluded;   ///< O ⊆ F_W
-  /// For each validated face, the faces of C that explain it.
+  /// Faces of C that are neither in A nor a partner of V: W has their surface already (explained(g)).
+  std::vector<brep::FaceId> explained;
+  /// For each validated face with partners, the faces of C that explain it (P(f)); faces validated
+  /// by depth alone have no entry.
   std::vector<std::pair<brep::FaceId, std::vector<brep::FaceId>>> partners;
   std::vector<WorldEvidence> world;      ///< indexed like W.faces()
   std::vector<CurrentEvidence> current;  ///< indexed like C.faces()
   ChangeParams params;
 
-  /// {"added": [...], "validated": [...], "removed": [...], "occluded": [...], "partners": {...},
+  /// {"added": [...], "validated": [...], "removed": [...], "occluded": [...], "explained": [...],
+  ///  "partners": {...},
   ///  "evidence": {"world": {...}, "current": {...}}, "params": {...}}
   std::string toJson() const;
 };
@@ -124,9 +146,12 @@ class ChangeDetector {
   std::vector<double> world_radius_;
   std::vector<std::uint64_t> stamp_;
   std::uint64_t stamp_value_ = 0;
+  /// Projective association: (world index << 32 | current index, pixels at the same depth).
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> pairs_;
 };
 
-/// Overlay for a person: validated green, added blue, removed red, occluded grey, over the depth.
+/// Overlay for a person (src/change/overlay.cpp): validated green, added blue, removed red, occluded grey,
+/// shaded by depth; every face outlined dark, and a legend with the set sizes in the top-left corner.
 void writeOverlayPng(const ChangeSet& changes, const gpu::Projection& world_projection,
                      const gpu::Projection& current_projection, const std::filesystem::path& path);
 
