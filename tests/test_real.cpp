@@ -11,6 +11,7 @@
 #include "facet/gpu/projector.hpp"
 #include "facet/recon/io.hpp"
 #include "facet/recon/reconstruct.hpp"
+#include "facet/tracker.hpp"
 
 namespace facet {
 namespace {
@@ -50,6 +51,11 @@ std::string counts(const change::ChangeSet& c) {
                      c.removed.size(), c.occluded.size(), c.explained.size());
 }
 
+std::string evidenceOf(const change::ChangeSet& c, const brep::BRep& world, brep::FaceId id) {
+  const change::WorldEvidence& e = c.world[static_cast<std::size_t>(world.findFace(id))];
+  return fmt::format("measurable {} same {} behind {} front {} missing {}", e.measurable, e.same, e.behind, e.front, e.missing);
+}
+
 // ---- The tote, empty and full (one fixed camera) ----------------------------------------------------
 
 struct ToteView {
@@ -80,18 +86,22 @@ const Tote& tote() {
   return t;
 }
 
-// Ground truth from the raw depth images, not from the classifier: a face of the full tote is an
-// object's when, over its pixels, the empty tote lies clearly behind it (median difference > 15 mm).
-bool isObjectFace(const Tote& t, brep::FaceId id) {
+// Ground truth from the raw depth images, not from the classifier: over a face's pixels in `labels`
+// (a face-ID image of the full view), the empty tote lies clearly behind it (an object's face: median
+// difference > 15 mm), at its depth (a tote face: within 7 mm), or it cannot be told (no pixel
+// measured in both images, or in between).
+enum class Owner { kObject, kTote, kUnknown };
+
+Owner ownerOf(const Tote& t, const std::vector<brep::FaceId>& labels, brep::FaceId id) {
   std::vector<double> diff_m;
-  const auto& labels = t.full.recon.labels;
   for (std::size_t k = 0; k < labels.size(); ++k) {
     if (labels[k] != id || t.empty.depth.data[k] == 0 || t.full.depth.data[k] == 0) continue;
     diff_m.push_back(1e-4 * (static_cast<double>(t.empty.depth.data[k]) - static_cast<double>(t.full.depth.data[k])));
   }
-  if (diff_m.empty()) return false;
+  if (diff_m.size() < 30) return Owner::kUnknown;
   std::nth_element(diff_m.begin(), diff_m.begin() + static_cast<std::ptrdiff_t>(diff_m.size() / 2), diff_m.end());
-  return diff_m[diff_m.size() / 2] > 0.015;
+  const double median_m = diff_m[diff_m.size() / 2];
+  return median_m > 0.015 ? Owner::kObject : std::abs(median_m) <= 0.007 ? Owner::kTote : Owner::kUnknown;
 }
 
 TEST(RealTote, ObjectsOnlyAddedRemoveNothing) {
@@ -113,15 +123,71 @@ TEST(RealTote, ObjectsTakenOutAreRemovedOnlyWhereSeenThrough) {
   fmt::print("tote full -> empty: {} world faces, {} current faces: {}\n", world.faces().size(),
              t.empty.recon.brep.faces().size(), counts(c));
   std::size_t object_faces = 0;
-  for (const auto& f : world.faces()) object_faces += isObjectFace(t, f.id) ? 1 : 0;
+  for (const auto& f : world.faces()) object_faces += ownerOf(t, t.full.recon.labels, f.id) == Owner::kObject ? 1 : 0;
   for (brep::FaceId r : c.removed) {
     const change::WorldEvidence& e = c.world[static_cast<std::size_t>(world.findFace(r))];
     EXPECT_GE(2 * e.behind, e.measurable) << "face " << r << " removed but seen through on only " << e.behind << " of "
                                           << e.measurable << " measurable pixels";
-    EXPECT_TRUE(isObjectFace(t, r)) << "face " << r << " removed, but the empty tote is measured at its depth";
+    EXPECT_EQ(ownerOf(t, t.full.recon.labels, r), Owner::kObject) << "face " << r << " removed, but it is not an object's";
   }
   fmt::print("  {} of {} object faces (by the raw depth images) removed\n", c.removed.size(), object_faces);
   EXPECT_GE(2 * c.removed.size(), object_faces) << "most faces of the objects taken out must be removed";
+}
+
+// The whole update on real data: empty, then full (nothing deleted, the walls merged), then empty
+// again (only faces of the objects deleted, by either rule).
+TEST(RealTote, TrackerKeepsTheToteAndDeletesOnlyObjects) {
+  SKIP_WITHOUT("tote_suction/empty.depth.png");
+  const Tote& t = tote();
+  TrackerConfig config;
+  config.sensor = t.config;
+  config.projector.validation = true;
+  SceneTracker tracker(config);
+  const Eigen::Isometry3d I = Eigen::Isometry3d::Identity();
+  const ViewReport v0 = tracker.integrate(t.empty.recon.brep, I);
+  const brep::BRep empty_world = tracker.world();
+  const ViewReport v1 = tracker.integrate(t.full.recon.brep, I);
+  fmt::print("tracker, tote empty -> full: {}; {} deleted, {} merged, world {} -> {} faces\n", counts(v1.changes),
+             v1.update.deleted.size(), v1.update.merged.size(), v0.world_faces, v1.world_faces);
+  for (const auto& d : v1.update.deleted) {
+    EXPECT_EQ(d.rule, "merged") << "face " << d.face << " deleted by " << d.rule << " although nothing was taken out";
+  }
+  EXPECT_TRUE(tracker.world().validate().empty());
+  // Every surface of the empty tote is still in the world: its pixels are covered as before.
+  const auto [before, after] = projector().projectPair(empty_world, tracker.world(), t.config.camera, I, t.config.limits);
+  std::size_t covered_before = 0, covered_after = 0;
+  for (std::size_t k = 0; k < before.face_id.size(); ++k) {
+    if (before.face_id[k] == brep::kNoFace) continue;
+    ++covered_before;
+    covered_after += after.face_id[k] != brep::kNoFace && after.depth_m[k] <= before.depth_m[k] + 0.01f ? 1 : 0;
+  }
+  EXPECT_GE(static_cast<double>(covered_after), 0.99 * static_cast<double>(covered_before));
+
+  const brep::BRep full_world = tracker.world();
+  const gpu::Projection full_labels = projector().project(full_world, t.config.camera, I, t.config.limits);
+  const ViewReport v2 = tracker.integrate(t.empty.recon.brep, I);
+  fmt::print("tracker, tote full -> empty: {}; {} deleted, world {} faces\n", counts(v2.changes), v2.update.deleted.size(),
+             v2.world_faces);
+  std::size_t deleted_objects = 0, closure_tote = 0;
+  for (const auto& d : v2.update.deleted) {
+    if (d.rule == "merged") continue;
+    const Owner owner = ownerOf(t, full_labels.face_id, d.face);
+    const bool in_removed = std::find(v2.changes.removed.begin(), v2.changes.removed.end(), d.face) != v2.changes.removed.end();
+    // R itself must hold only what the view looked through.
+    if (in_removed) {
+      EXPECT_NE(owner, Owner::kTote) << "tote face " << d.face << " removed; " << evidenceOf(v2.changes, full_world, d.face);
+    }
+    if (!in_removed && owner == Owner::kTote) {
+      ++closure_tote;
+      fmt::print("  tote face {} deleted by the neighbour closure ({})\n", d.face, evidenceOf(v2.changes, full_world, d.face));
+    }
+    deleted_objects += owner == Owner::kObject ? 1 : 0;
+  }
+  EXPECT_GT(deleted_objects, 5u) << "the objects taken out must be deleted";
+  // Known weakness: without a working surface or hypotheses, D_H̄ walks from an object into a tote
+  // face the empty view did not measure. Guarded at today's count.
+  EXPECT_LE(closure_tote, 1u);
+  EXPECT_TRUE(tracker.world().validate().empty());
 }
 
 // ---- The same view cut into different patches ------------------------------------------------------

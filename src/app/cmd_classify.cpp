@@ -68,11 +68,12 @@ void addClassifyCommand(CLI::App& app) {
     const auto png_path = std::filesystem::path(out) / "overlay.png";
     std::ofstream(json_path) << changes.toJson() << "\n";
     change::writeOverlayPng(changes, pw, pc, png_path);
-    fmt::print("{} world faces, {} current faces on {}: {} added, {} validated, {} removed, {} occluded\n",
+    fmt::print("{} world faces, {} current faces on {}: {} added, {} validated, {} removed, {} occluded "
+               "({} current faces explained by the world)\n",
                w.faces().size(), c.faces().size(), projector.deviceName(), changes.added.size(),
-               changes.validated.size(), changes.removed.size(), changes.occluded.size());
-    fmt::print("wrote {}\nwrote {} (validated green, added blue, removed red, occluded grey)\n", json_path.string(),
-               png_path.string());
+               changes.validated.size(), changes.removed.size(), changes.occluded.size(), changes.explained.size());
+    fmt::print("wrote {}\nwrote {} (validated green, added blue, removed red, occluded dark grey, explained light "
+               "grey, face boundaries dark)\n", json_path.string(), png_path.string());
   });
 }
 

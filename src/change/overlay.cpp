@@ -157,6 +157,7 @@ void writeOverlayPng(const ChangeSet& changes, const gpu::Projection& pw, const 
       {"validated", kValidatedRgb, changes.validated.size()},
       {"removed", kRemovedRgb, changes.removed.size()},
       {"occluded", kOccludedRgb, changes.occluded.size()},
+      {"explained", kDepthOnlyRgb, changes.explained.size()},
   };
   if (pixels > 0) drawLegend(legend, pw.width, pw.height, rgb);
   io::writePngRgb(path, pw.width, pw.height, rgb);

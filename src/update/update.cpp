@@ -447,6 +447,22 @@ UpdateResult updateWorld(const brep::BRep& world, const brep::BRep& current, con
     }
     std::fill(keep.begin(), keep.end(), true);
   }
+  // Snapping welds added faces to the world, but on a real reconstruction it can also fold thin parts
+  // of the added faces themselves (their own vertices are already shared exactly). When it dropped
+  // added faces, exact sharing is tried too and kept if it loses fewer of them (and no world face).
+  if (!dropped.empty() && build.snap_tol_m > 1e-9) {
+    std::vector<brep::FaceInput> faces = assemble(!result.merged.empty());
+    faces.insert(faces.end(), added.begin(), added.end());
+    std::vector<std::pair<FaceId, std::string>> exact_dropped;
+    build.snap_tol_m = 1e-9;
+    brep::BRep exact = brep::BRep::buildDroppingConflicts(faces, build, exact_dropped);
+    const bool keeps_world = std::all_of(exact_dropped.begin(), exact_dropped.end(),
+                                         [&](const auto& d) { return inserted.contains(d.first); });
+    if (keeps_world && exact_dropped.size() < dropped.size()) {
+      result.world = std::move(exact);
+      dropped = std::move(exact_dropped);
+    }
+  }
   for (const auto& [id, why] : dropped) {
     result.not_inserted.emplace_back(id, why);
     std::erase(result.inserted, id);
