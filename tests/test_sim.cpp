@@ -2,8 +2,13 @@
 // validation scenarios and one evaluation scene run through the whole pipeline.
 #include <gtest/gtest.h>
 
+#include <fmt/format.h>
+
+#include <algorithm>
 #include <filesystem>
+#include <map>
 #include <numbers>
+#include <set>
 
 #include "facet/brep/io.hpp"
 #include "facet/core/error.hpp"
@@ -16,9 +21,9 @@ const std::filesystem::path kSource = FACET_SOURCE_DIR;
 
 RunParams testParams() { return loadRunParams(kSource / "calib"); }
 
-TEST(SimObjects, TwentyFiveValidClosedNamedObjectsMatchingTheStoredFiles) {
+TEST(SimObjects, TwentyEightValidClosedNamedObjectsMatchingTheStoredFiles) {
   const auto objects = builtinObjects();
-  ASSERT_EQ(objects.size(), 25u);
+  ASSERT_EQ(objects.size(), 28u);  // 25 polyhedral (the paper's kind) + can, mug, bowl
   std::size_t min_faces = 1000, max_faces = 0, with_holes = 0;
   for (const auto& m : objects) {
     EXPECT_FALSE(m.name.empty());
@@ -38,7 +43,56 @@ TEST(SimObjects, TwentyFiveValidClosedNamedObjectsMatchingTheStoredFiles) {
   for (std::size_t i = 0; i < objects.size(); ++i) {
     EXPECT_EQ(stored[i].name, objects[i].name);
     EXPECT_EQ(stored[i].brep.faces().size(), objects[i].brep.faces().size()) << objects[i].name;
+    EXPECT_EQ(stored[i].curved, objects[i].curved) << objects[i].name;
   }
+}
+
+// Euler–Poincaré for a closed B-Rep with inner loops: V − E + F − (L − F) = 2 (S − G).
+int eulerPoincare(const brep::BRep& b) {
+  const auto v = static_cast<int>(b.vertices().size()), e = static_cast<int>(b.numEdges());
+  const auto f = static_cast<int>(b.faces().size()), l = static_cast<int>(b.loops().size());
+  return v - e + f - (l - f);
+}
+
+// Issue 13: curved objects, tessellated finely, closed valid solids, stored as built.
+TEST(SimObjects, CurvedObjectsAreFinelyTessellatedClosedSolidsThatRoundTrip) {
+  const auto objects = builtinObjects();
+  const auto stored = loadObjects(kSource / "data" / "objects");
+  const std::filesystem::path tmp = std::filesystem::path(::testing::TempDir()) / "facet_curved_objects";
+  std::filesystem::remove_all(tmp);
+  std::vector<ObjectModel> curved;
+  for (const auto& m : objects) {
+    if (m.curved) curved.push_back(m);
+  }
+  ASSERT_EQ(curved.size(), 3u);
+  saveObjects(curved, tmp);
+  const auto reloaded = loadObjects(tmp);
+  ASSERT_EQ(reloaded.size(), 3u);
+  // Genus: a can and a bowl are spheres topologically, the mug's handle makes a through hole.
+  const std::map<std::string, int> genus{{"can", 0}, {"mug", 1}, {"bowl", 0}};
+  for (std::size_t i = 0; i < curved.size(); ++i) {
+    const ObjectModel& m = curved[i];
+    ASSERT_TRUE(genus.contains(m.name)) << m.name;
+    EXPECT_TRUE(m.brep.validate().empty()) << m.name;
+    for (const auto& he : m.brep.halfedges()) ASSERT_NE(he.twin, brep::kInvalid) << m.name << " is not closed";
+    EXPECT_EQ(eulerPoincare(m.brep), 2 * (1 - genus.at(m.name))) << m.name;
+    std::size_t around = 0;  // facets of the curved walls (not horizontal)
+    for (const auto& f : m.brep.faces()) around += std::abs(f.plane.normal.z()) < 0.999 ? 1 : 0;
+    EXPECT_GE(around, 32u) << m.name << ": tessellated too coarsely to be segmented differently from view to view";
+    // What the simulation sees of it: everything but the foot (the mug's handle underside included).
+    EXPECT_EQ(visibleFaceInputs(m.brep).size(), m.brep.faces().size() - 1) << m.name;
+    for (const auto* other : {&findObject(stored, m.name), &reloaded[i]}) {
+      EXPECT_TRUE(other->curved) << m.name;
+      ASSERT_EQ(other->brep.faces().size(), m.brep.faces().size()) << m.name;
+      ASSERT_EQ(other->brep.vertices().size(), m.brep.vertices().size()) << m.name;
+      for (std::size_t k = 0; k < m.brep.vertices().size(); ++k)
+        EXPECT_LT((other->brep.vertices()[k].position - m.brep.vertices()[k].position).norm(), 1e-9) << m.name << " vertex " << k;
+      EXPECT_EQ(eulerPoincare(other->brep), eulerPoincare(m.brep)) << m.name;
+      EXPECT_NEAR(other->radius_m, m.radius_m, 1e-12) << m.name;
+      EXPECT_NEAR(other->height_m, m.height_m, 1e-12) << m.name;
+    }
+  }
+  std::filesystem::remove_all(tmp);
 }
 
 TEST(SimScene, RandomScenesDoNotOverlapAndAreDeterministic) {
@@ -96,6 +150,111 @@ TEST(SimSensor, StereoShadowGrazingBordersAndNoiseGrowingWithDepth) {
   EXPECT_TRUE(cap.cloud.intrinsics.has_value());
 }
 
+// Robust σ of the depth residuals of a capture over pixels whose true depth lies in [z_lo, z_hi]:
+// 1.4826 · median |residual| (speckles do not inflate it).
+double robustDepthSigma(const Capture& cap, const gpu::Projection& p, double z_lo, double z_hi, std::size_t& n) {
+  std::vector<double> abs_res;
+  for (std::size_t k = 0; k < p.face_id.size(); ++k) {
+    if (p.face_id[k] == brep::kNoFace || !recon::OrganizedCloud::valid(cap.cloud.points[k])) continue;
+    if (p.depth_m[k] < z_lo || p.depth_m[k] > z_hi) continue;
+    abs_res.push_back(std::abs(static_cast<double>(cap.cloud.points[k].z() - p.depth_m[k])));
+  }
+  n = abs_res.size();
+  if (abs_res.empty()) return 0.0;
+  std::nth_element(abs_res.begin(), abs_res.begin() + static_cast<std::ptrdiff_t>(abs_res.size() / 2), abs_res.end());
+  return 1.4826 * abs_res[abs_res.size() / 2];
+}
+
+// Issue 13: a consumer depth camera beside the N10 (calib/sim_consumer.json), σ ≈ 1–3 mm at 0.6 m and
+// holes at grazing surfaces, measured on simulated captures of the bare table.
+TEST(SimSensor, ConsumerCameraIsNoisierAtSixtyCentimetresAndLosesGrazingSurfaces) {
+  const SimSensorConfig consumer = loadSimSensorConfig(kSource / "calib" / "sim_consumer.json");
+  const SimSensorConfig n10 = loadSimSensorConfig(kSource / "calib" / "sim_n10.json");
+  EXPECT_EQ(consumer.name, "consumer");
+  EXPECT_EQ(n10.name, "n10");
+  EXPECT_EQ(loadRunParams(kSource / "calib", "consumer").sensor.name, "consumer");
+  EXPECT_EQ(loadRunParams(kSource / "calib").sensor.name, "n10");
+  EXPECT_EQ(loadRunParams(kSource / "calib", (kSource / "calib" / "sim_consumer.json").string()).sensor.name, "consumer");
+  EXPECT_THROW(loadRunParams(kSource / "calib", "no_such_camera"), Error);
+  // The N10 keeps its behaviour: no grazing loss beyond the sensor's own limit.
+  EXPECT_EQ(n10.params.incidence_max_deg, 0.0);
+  EXPECT_EQ(n10.params.incidence_ramp_deg, 0.0);
+
+  const auto db = builtinObjects();
+  SceneState bare;  // the table only
+  const TruthScene truth = buildTruth(bare, db);
+  sensor::SensorLimits limits;
+  limits.min_face_pixels = 0;
+  SimulatedN10 cam_consumer(consumer), cam_n10(n10);
+  // Nearly straight down from 0.6 m: the table at 0.6 m depth across the image centre.
+  const Eigen::Isometry3d T_down = lookAt({0.0, -0.02, 0.6}, {0.0, 0.0, 0.0});
+  const gpu::Projection p_down = cam_n10.render(truth.brep, T_down, limits);
+  std::size_t n_c = 0, n_n = 0;
+  const double sigma_consumer = robustDepthSigma(cam_consumer.capture(truth.brep, T_down, 5), p_down, 0.59, 0.61, n_c);
+  const double sigma_n10 = robustDepthSigma(cam_n10.capture(truth.brep, T_down, 5), p_down, 0.59, 0.61, n_n);
+  ASSERT_GT(n_c, 1000u);
+  ASSERT_GT(n_n, 1000u);
+  EXPECT_GE(sigma_consumer, 0.001) << "consumer sigma at 0.6 m";
+  EXPECT_LE(sigma_consumer, 0.003) << "consumer sigma at 0.6 m";
+  EXPECT_LT(sigma_n10, 0.0005) << "N10 sigma at 0.6 m (4 clouds averaged)";
+  EXPECT_GT(sigma_consumer, 3.0 * sigma_n10);
+  std::printf("  depth sigma at 0.6 m: consumer %.2f mm, N10 %.2f mm\n", 1e3 * sigma_consumer, 1e3 * sigma_n10);
+
+  // A low view: the far table is seen at grazing incidence. Share of the table pixels the sensor's
+  // limits call measurable that are measured, by incidence band.
+  const Eigen::Isometry3d T_low = lookAt({0.0, -0.40, 0.40}, {0.0, 0.20, 0.0});  // incidence 35°–78°
+  const gpu::Projection p_low = cam_n10.render(truth.brep, T_low, limits);
+  const auto& K = n10.sensor.camera.left;
+  auto measuredShare = [&](const Capture& cap, double lo_deg, double hi_deg) {
+    std::size_t measurable = 0, measured = 0;
+    for (int j = 0; j < p_low.height; ++j) {
+      for (int i = 0; i < p_low.width; ++i) {
+        const std::size_t k = p_low.index(i, j);
+        if (p_low.face_id[k] == brep::kNoFace || !p_low.measurable(k)) continue;
+        const Eigen::Vector3d ray = T_low.linear() * Eigen::Vector3d((i - K.cx) / K.fx, (j - K.cy) / K.fy, 1.0).normalized();
+        const double inc_deg = std::acos(std::min(1.0, std::abs(ray.z()))) * 180.0 / std::numbers::pi;
+        if (inc_deg < lo_deg || inc_deg >= hi_deg) continue;
+        ++measurable;
+        measured += recon::OrganizedCloud::valid(cap.cloud.points[k]) ? 1 : 0;
+      }
+    }
+    return measurable > 200 ? static_cast<double>(measured) / static_cast<double>(measurable) : -1.0;
+  };
+  const Capture low_consumer = cam_consumer.capture(truth.brep, T_low, 7), low_n10 = cam_n10.capture(truth.brep, T_low, 7);
+  const double near_c = measuredShare(low_consumer, 35, 44), near_n = measuredShare(low_n10, 35, 44);
+  const double graze_c = measuredShare(low_consumer, 50, 57), graze_n = measuredShare(low_n10, 50, 57);
+  const double beyond_c = measuredShare(low_consumer, 58.5, 60), beyond_n = measuredShare(low_n10, 58.5, 60);
+  ASSERT_GT(near_n, 0.0);
+  ASSERT_GT(graze_n, 0.0);
+  ASSERT_GT(beyond_n, 0.0);
+  std::printf("  measured share of the table: 35-44 deg consumer %.2f / N10 %.2f, 50-57 deg %.2f / %.2f, 58.5-60 deg %.2f / %.2f\n",
+              near_c, near_n, graze_c, graze_n, beyond_c, beyond_n);
+  EXPECT_GT(graze_n, 0.85) << "the N10 measures the table up to its 60 degree limit";
+  EXPECT_GT(near_c, 0.8) << "the consumer camera measures the table where it is not grazing";
+  EXPECT_LT(graze_c, 0.6 * graze_n) << "holes open in the consumer camera's grazing band";
+  EXPECT_EQ(beyond_c, 0.0) << "nothing beyond the consumer camera's own incidence limit";
+  // The hard limit alone (no ramp) cuts beyond it and keeps the band below it.
+  SimSensorConfig hard = consumer;
+  hard.params.incidence_ramp_deg = 0.0;
+  SimulatedN10 cam_hard(hard);
+  const Capture low_hard = cam_hard.capture(truth.brep, T_low, 7);
+  EXPECT_EQ(measuredShare(low_hard, 58.5, 60), 0.0) << "hard incidence limit";
+  EXPECT_GT(measuredShare(low_hard, 50, 57), 0.8) << "hard incidence limit only";
+  // An incidence limit at or above the sensor's changes nothing: the N10's capture, pixel for pixel.
+  SimSensorConfig n10_limit = n10;
+  n10_limit.params.incidence_max_deg = 60.0;
+  SimulatedN10 cam_n10_limit(n10_limit);
+  const Capture low_n10_limit = cam_n10_limit.capture(truth.brep, T_low, 7);
+  ASSERT_EQ(low_n10_limit.measured, low_n10.measured);
+  for (std::size_t k = 0; k < low_n10.cloud.points.size(); k += 97) {
+    const bool a = recon::OrganizedCloud::valid(low_n10.cloud.points[k]), b = recon::OrganizedCloud::valid(low_n10_limit.cloud.points[k]);
+    ASSERT_EQ(a, b) << k;
+    if (a) {
+      EXPECT_EQ(low_n10.cloud.points[k].z(), low_n10_limit.cloud.points[k].z()) << k;
+    }
+  }
+}
+
 TEST(SimViews, PosesGoThroughKinematicsAndHandEye) {
   const RobotSetup robot = loadRobotSetup(kSource / "calib");
   EXPECT_FALSE(robot.hand_eye_file.empty());
@@ -107,6 +266,48 @@ TEST(SimViews, PosesGoThroughKinematicsAndHandEye) {
     EXPECT_NO_THROW(calib::checkJointLimits(robot.robot, r.q_rad));
   }
   EXPECT_THROW(reachView(robot, {0.0, 0.9, 0.5}, {0.0, 0.0, 0.0}), Error);  // beyond the far table edge
+}
+
+// The stored evaluation scenes are what evaluationScene builds, and curved objects (issue 13) are in
+// at least three of them, with their changes.
+TEST(SimScenario, EvaluationScenesMatchTheStoredFilesAndThreeHoldCurvedObjects) {
+  const auto db = loadDatabase(kSource / "data");
+  std::size_t with_curved = 0;
+  std::set<Change::Op> curved_changes;
+  auto isCurved = [&](const std::string& model) { return findObject(db, model).curved; };
+  for (int i = 0; i < 5; ++i) {
+    const Scenario built = evaluationScene(i, db, static_cast<std::uint64_t>(i + 1));
+    const Scenario stored = loadScenario(kSource / "data" / "scenarios" / fmt::format("eval_{}.json", i + 1));
+    ASSERT_EQ(built.objects.size(), stored.objects.size()) << built.name;
+    std::map<std::string, std::string> model_of;
+    bool curved = false;
+    for (std::size_t k = 0; k < built.objects.size(); ++k) {
+      EXPECT_EQ(built.objects[k].model, stored.objects[k].model) << built.name;
+      EXPECT_NEAR(built.objects[k].pose.x_m, stored.objects[k].pose.x_m, 1e-9) << built.name;
+      EXPECT_NEAR(built.objects[k].pose.yaw_rad, stored.objects[k].pose.yaw_rad, 1e-9) << built.name;
+      model_of[built.objects[k].id] = built.objects[k].model;
+      curved = curved || isCurved(built.objects[k].model);
+    }
+    ASSERT_EQ(built.views.size(), stored.views.size()) << built.name;
+    for (std::size_t v = 0; v < built.views.size(); ++v) {
+      ASSERT_EQ(built.views[v].changes.size(), stored.views[v].changes.size()) << built.name << " view " << v;
+      for (std::size_t c = 0; c < built.views[v].changes.size(); ++c) {
+        const Change& a = built.views[v].changes[c];
+        EXPECT_EQ(a.object, stored.views[v].changes[c].object) << built.name;
+        EXPECT_NEAR(a.pose.x_m, stored.views[v].changes[c].pose.x_m, 1e-9) << built.name;
+        if (a.op == Change::Op::kAdd) model_of[a.object] = a.model;
+        if (model_of.contains(a.object) && isCurved(model_of[a.object])) {
+          curved = true;
+          curved_changes.insert(a.op);
+        }
+      }
+    }
+    with_curved += curved ? 1 : 0;
+  }
+  EXPECT_GE(with_curved, 3u);
+  EXPECT_TRUE(curved_changes.contains(Change::Op::kMove));
+  EXPECT_TRUE(curved_changes.contains(Change::Op::kRemove));
+  EXPECT_TRUE(curved_changes.contains(Change::Op::kAdd));
 }
 
 TEST(SimScenario, FilesRoundTripAndBadFieldsAreNamed) {
@@ -171,6 +372,56 @@ TEST_P(SimValidation, ScenarioMeetsItsExpectedSets) {
   EXPECT_GE(checks, 1u) << "a validation scenario must state what it expects";
   EXPECT_TRUE(r.world.validate().empty());
   EXPECT_EQ(r.views.back().ghost_faces, 0u);
+}
+
+// Issue 13: the evaluation's false removals (deleted faces of the table or of objects unmoved since
+// the face was added) come from the simulation's bookkeeping of where each face came from.
+TEST(SimFalseRemovals, CorrectDeletionsCountZeroAndForcedDeletionsOfUnchangedObjectsAreCounted) {
+  const auto db = loadDatabase(kSource / "data");
+  {
+    // An object is taken away: its faces are deleted, which is right; nothing else is.
+    const Scenario s = loadScenario(kSource / "data" / "scenarios" / "removed.json");
+    Runner runner(testParams(), db);
+    const ScenarioResult dyn = runner.run(s);
+    std::size_t deleted = 0, false_removals = 0;
+    for (const auto& v : dyn.views) deleted += v.deleted, false_removals += v.false_removals.size();
+    EXPECT_GT(deleted, 0u);
+    EXPECT_EQ(false_removals, 0u);
+    const Comparison c = compare(dyn, runner.runStatic(s), db, runner.params().change.eta);
+    EXPECT_EQ(c.false_removals, 0u);
+  }
+  {
+    // Nothing changes, but a classifier that finds no face at its depth (no depth tolerance, no
+    // η-partner) removes everything it sees, and the update deletes exactly R: those are false
+    // removals of unchanged objects and of the table, named in the notes.
+    const Scenario s = loadScenario(kSource / "data" / "scenarios" / "validated.json");
+    RunParams params = testParams();
+    params.change.phi.depth_tol_m = 1e-7;
+    params.change.phi.depth_tol_per_m2 = 0.0;
+    params.change.eta.normal_angle_max_rad = 1e-6;
+    params.change.eta.plane_distance_max_m = 1e-7;
+    params.update.policy = update::DeletionPolicy::kRemovedOnly;
+    Runner runner(params, db);
+    const ScenarioResult dyn = runner.run(s);
+    std::size_t deleted = 0, false_removals = 0, of_objects = 0;
+    for (const auto& v : dyn.views) {
+      deleted += v.deleted;
+      false_removals += v.false_removals.size();
+      for (const auto& f : v.false_removals) {
+        EXPECT_FALSE(f.by_eta) << "face " << f.face << ": owner from the bookkeeping, not from eta";
+        of_objects += f.owner != "table" ? 1 : 0;
+      }
+    }
+    EXPECT_GT(false_removals, 0u);
+    EXPECT_GT(of_objects, 0u);
+    EXPECT_LE(false_removals, deleted);
+    Runner plain(testParams(), db);
+    const Comparison c = compare(dyn, plain.runStatic(s), db, plain.params().change.eta);
+    EXPECT_EQ(c.false_removals, false_removals);
+    std::size_t notes = 0;
+    for (const auto& n : c.notes) notes += n.find("false removal in view") != std::string::npos ? 1 : 0;
+    EXPECT_EQ(notes, false_removals);
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(Paper, SimValidation,

@@ -1,4 +1,4 @@
-// facet run SCENARIO.json --out DIR [--seed N] [--calib DIR] [--data DIR] [--cpu]
+// facet run SCENARIO.json --out DIR [--seed N] [--sensor n10|consumer|FILE] [--calib DIR] [--data DIR] [--cpu]
 #include <fmt/format.h>
 
 #include <filesystem>
@@ -15,26 +15,29 @@ namespace facet::app {
 void addRunCommand(CLI::App& app) {
   auto* cmd = app.add_subcommand("run", "Run a scenario (objects, views, changes) through the simulated N10 and the "
                                         "pipeline; writes result.json, world.json and pictures per view");
-  static std::string scenario_path, out, calib, data;
+  static std::string scenario_path, out, calib, data, sensor = "n10";
   static std::uint64_t seed = 1;
   static bool cpu = false;
   cmd->add_option("scenario", scenario_path, "scenario JSON (docs/simulation.md)")->required();
   cmd->add_option("--out", out, "output folder")->required();
   cmd->add_option("--seed", seed, "sensor noise and recogniser seed")->capture_default_str();
   cmd->add_option("--calib", calib, "calib folder (sim_n10.json, kuka_lwr4.json, hand_eye.json); found upwards by default");
+  cmd->add_option("--sensor", sensor, "simulated sensor: n10 (calib/sim_n10.json), consumer (calib/sim_consumer.json) or a "
+                                      "sim sensor JSON file")
+      ->capture_default_str();
   cmd->add_option("--data", data, "data folder with objects/ (found upwards by default; built-in objects otherwise)");
   cmd->add_flag("--cpu", cpu, "project with the CPU reference instead of Vulkan");
   cmd->callback([] {
     const sim::Scenario scenario = sim::loadScenario(scenario_path);
-    sim::RunParams params = sim::loadRunParams(calib.empty() ? sim::defaultCalibDir() : std::filesystem::path(calib));
+    sim::RunParams params = sim::loadRunParams(calib.empty() ? sim::defaultCalibDir() : std::filesystem::path(calib), sensor);
     params.seed = seed;
     params.cpu_projector = cpu;
     params.sensor.params.cpu_projector = cpu;
     params.png_dir = out;
     std::filesystem::create_directories(out);
     sim::Runner runner(params, sim::loadDatabase(data.empty() ? sim::defaultDataDir() : std::filesystem::path(data)));
-    fmt::print("scenario {}: {} objects, {} views, on {}\n", scenario.name, scenario.objects.size(), scenario.views.size(),
-               runner.deviceName());
+    fmt::print("scenario {}: {} objects, {} views, simulated sensor '{}', on {}\n", scenario.name, scenario.objects.size(),
+               scenario.views.size(), params.sensor.name, runner.deviceName());
     const sim::ScenarioResult r = runner.run(scenario);
     for (const auto& v : r.views) fmt::print("  {}\n", describeView(v));
     const auto dir = std::filesystem::path(out);

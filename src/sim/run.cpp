@@ -8,7 +8,9 @@
 #include <chrono>
 #include <cmath>
 #include <functional>
+#include <map>
 #include <nlohmann/json.hpp>
+#include <tuple>
 
 #include "core/paths.hpp"
 #include "core/image_io.hpp"
@@ -87,6 +89,54 @@ void writeCloudPng(const recon::OrganizedCloud& cloud, const std::filesystem::pa
   io::writePngRgb(path, cloud.width, cloud.height, rgb);
 }
 
+// Where a face's surface came from, by the simulation's own truth (not by η): the table, an object
+// at one placement (id + version), or the arm.
+struct Origin {
+  FaceOwner::Kind kind = FaceOwner::Kind::kTable;
+  std::string object, model;
+  std::uint32_t version = 0;
+};
+
+std::string originName(const Origin& o) {
+  switch (o.kind) {
+    case FaceOwner::Kind::kTable: return "table";
+    case FaceOwner::Kind::kArm: return "arm";
+    case FaceOwner::Kind::kObject: break;
+  }
+  return fmt::format("{} ({}#{})", o.object, o.model, o.version);
+}
+
+// The owner of most of each current face's pixels: the reconstruction's label image against the
+// sensor's truth image (same pixel grid). Faces without labelled pixels get no entry.
+std::map<brep::FaceId, Origin> currentOrigins(const recon::ReconstructResult& rr, const Capture& cap, const TruthScene& truth) {
+  std::map<brep::FaceId, Origin> out;
+  if (rr.labels.size() != cap.truth.size()) return out;
+  std::map<brep::FaceId, std::map<brep::FaceId, std::size_t>> votes;  // current face → scene face → pixels
+  for (std::size_t k = 0; k < rr.labels.size(); ++k) {
+    if (rr.labels[k] != brep::kNoFace && cap.truth[k] != brep::kNoFace) ++votes[rr.labels[k]][cap.truth[k]];
+  }
+  for (const auto& [g, by_scene_face] : votes) {
+    // Sum the scene faces' votes per owner (an object's facets all vote for the object).
+    std::map<std::tuple<int, std::string, std::uint32_t>, std::size_t> by_owner;
+    for (const auto& [sf, count] : by_scene_face) {
+      const auto it = truth.owner.find(sf);
+      if (it == truth.owner.end()) continue;
+      by_owner[{static_cast<int>(it->second.kind), it->second.object, it->second.version}] += count;
+    }
+    if (by_owner.empty()) continue;
+    const auto best = std::max_element(by_owner.begin(), by_owner.end(), [](const auto& a, const auto& b) { return a.second < b.second; });
+    Origin o;
+    o.kind = static_cast<FaceOwner::Kind>(std::get<0>(best->first));
+    o.object = std::get<1>(best->first);
+    o.version = std::get<2>(best->first);
+    for (const auto& p : truth.objects) {
+      if (p.object == o.object) o.model = p.model;
+    }
+    out[g] = o;
+  }
+  return out;
+}
+
 recon::TableConfig tableConfig(const TableSpec& t) {
   recon::TableConfig c;
   c.plane_world = {Eigen::Vector3d::UnitZ(), 0.0};
@@ -158,6 +208,9 @@ std::string ScenarioResult::toJson() const {
     jv["owners_current"] = owners_c;
     jv["owners_world"] = owners_w;
     jv["deleted"] = v.deleted;
+    jv["false_removals"] = nlohmann::json::array();
+    for (const auto& fr : v.false_removals)
+      jv["false_removals"].push_back({{"face", fr.face}, {"owner", fr.owner}, {"rule", fr.rule}, {"area_m2", fr.area_m2}, {"by_eta", fr.by_eta}});
     jv["hypotheses"] = v.hypotheses;
     jv["ghost_faces"] = v.ghost_faces;
     jv["unexplained_faces"] = v.unexplained_faces;
@@ -239,6 +292,9 @@ ScenarioResult Runner::Impl::run(const Scenario& scenario, bool static_run) {
     std::filesystem::create_directories(png_dir);
   }
   const std::uint64_t scenario_seed = mix(P.seed, std::hash<std::string>{}(scenario.name) & 0xFFFFFFFFull);
+  // World face → where its surface came from (the current face it was inserted from), for the false
+  // removals: kept across views, entries leave with their faces.
+  std::map<brep::FaceId, Origin> origin;
 
   for (std::size_t k = 0; k < scenario.views.size(); ++k) {
     const ViewSpec& spec = scenario.views[k];
@@ -303,6 +359,68 @@ ScenarioResult Runner::Impl::run(const Scenario& scenario, bool static_run) {
     vr.removed = report.changes.removed;
     vr.occluded = report.changes.occluded;
     vr.deleted = report.update.deleted.size();
+
+    // False removals: deleted faces whose surface is still there, by the bookkeeping of origins.
+    {
+      const std::map<brep::FaceId, Origin> from_current = currentOrigins(rr, cap, truth);
+      auto presentNow = [&](const Origin& o) {
+        if (o.kind == FaceOwner::Kind::kTable) return true;
+        if (o.kind == FaceOwner::Kind::kArm) return false;  // there for one view only
+        for (const auto& x : state.objects) {
+          if (x.id == o.object && x.version == o.version) return true;
+        }
+        return false;
+      };
+      for (const auto& d : report.update.deleted) {
+        if (d.rule == "merged") continue;  // its surface lives on in the face it was merged into
+        if (world_before.findFace(d.face) == brep::kInvalid) continue;
+        const brep::Face& f = world_before.face(d.face);
+        Origin o;
+        bool by_eta = false;
+        if (const auto it = origin.find(d.face); it != origin.end()) {
+          o = it->second;
+        } else if (!f.working_surface) {
+          // No record (should not happen): the ground truth by η, as for the reports.
+          const Attribution a = attribute(f, world_before, truth.objects, history, arms, eta);
+          by_eta = true;
+          if (a.kind == Attribution::Kind::kNone || a.kind == Attribution::Kind::kArm) continue;
+          o.kind = a.kind == Attribution::Kind::kTable ? FaceOwner::Kind::kTable : FaceOwner::Kind::kObject;
+          o.object = a.object;
+          o.version = a.version;
+          for (const auto& h : history) {
+            if (h.object == a.object && h.version == a.version) o.model = h.model;
+          }
+        }
+        if (presentNow(o)) vr.false_removals.push_back({d.face, originName(o), d.rule, f.area_m2, by_eta});
+      }
+      for (const auto& d : report.update.deleted) origin.erase(d.face);
+      // Faces new in the world: an added current face (same plane, nearly the same centroid: the
+      // update inserts C's loops as they are, up to snapping), else a piece split off a merged face.
+      for (const auto& f : world_after.faces()) {
+        if (world_before.findFace(f.id) != brep::kInvalid) continue;
+        const Origin* best = nullptr;
+        double best_m = 0.005;
+        for (brep::FaceId g : report.changes.added) {
+          const brep::Face& c = rr.brep.face(g);
+          const auto it = from_current.find(g);
+          if (it == from_current.end() || f.plane.normal.dot(c.plane.normal) < 0.999) continue;
+          const double d_m = (f.centroid - c.centroid).norm();
+          if (d_m < best_m) best = &it->second, best_m = d_m;
+        }
+        if (!best) {
+          for (brep::FaceId m : report.update.merged) {
+            const auto it = origin.find(m);
+            if (it == origin.end() || world_before.findFace(m) == brep::kInvalid) continue;
+            const brep::Face& w = world_before.face(m);
+            if (f.plane.normal.dot(w.plane.normal) >= 0.999 && std::abs(w.plane.signedDistance(f.centroid)) < 0.002) best = &it->second;
+          }
+        }
+        if (best) origin[f.id] = *best;
+      }
+      for (auto it = origin.begin(); it != origin.end();) {
+        it = world_after.findFace(it->first) == brep::kInvalid ? origin.erase(it) : std::next(it);
+      }
+    }
 
     // Ground truth: who owns the faces of each set, and the expectations.
     auto attr = [&](const brep::BRep& b, brep::FaceId id) {
@@ -400,6 +518,7 @@ Comparison& Comparison::operator+=(const Comparison& o) {
   ghost_faces += o.ghost_faces;
   missing_faces += o.missing_faces;
   unexplained_faces += o.unexplained_faces;
+  false_removals += o.false_removals;
   notes.insert(notes.end(), o.notes.begin(), o.notes.end());
   return *this;
 }
@@ -461,6 +580,13 @@ Comparison compare(const ScenarioResult& dyn, const ScenarioResult& stat, const 
       c.notes.push_back(fmt::format("{}: ghost {}", dyn.name, describe("dynamic", f, D, dyn.history)));
     }
   }
+  for (const auto& v : dyn.views) {
+    for (const auto& fr : v.false_removals) {
+      ++c.false_removals;
+      c.notes.push_back(fmt::format("{}: false removal in view {} ({}): world face {} of {}: {:.4f} m², rule {}{}", dyn.name,
+                                    v.view, v.label, fr.face, fr.owner, fr.area_m2, fr.rule, fr.by_eta ? ", owner by eta" : ""));
+    }
+  }
   for (const auto& p : dyn.present) {
     for (const auto& g : p.faces_world.faces()) {
       bool in_static = false, in_dynamic = false;
@@ -497,7 +623,8 @@ nlohmann::json comparisonJson(const Comparison& c) {
           {"unmatched_dynamic", c.unmatched_dynamic}, {"unmatched_static", c.unmatched_static},
           {"residual", c.residual},                   {"residual_dynamic", c.residual_dynamic},
           {"residual_static", c.residual_static},     {"ghost_faces", c.ghost_faces},
-          {"missing_faces", c.missing_faces},         {"unexplained_faces", c.unexplained_faces}};
+          {"missing_faces", c.missing_faces},         {"unexplained_faces", c.unexplained_faces},
+          {"false_removals", c.false_removals}};
 }
 
 nlohmann::json timingsJson(const std::map<std::string, std::vector<double>>& stage_ms) {
@@ -515,6 +642,7 @@ std::string EvaluationResult::toJson() const {
   nlohmann::json j;
   j["format"] = "facet.eval/1";
   j["seeds"] = seeds;
+  j["sensor"] = sensor;
   j["failed_runs"] = errors;
   std::map<std::string, Comparison> per_scene;
   std::map<std::string, nlohmann::json> per_seed;
@@ -555,6 +683,7 @@ std::string paperTable(const EvaluationResult& r) {
   s += fmt::format("{:<44} {:>11}   {:.1f}  ({} in all runs)\n", "left after the validated hypotheses", "1", m(t.residual), t.residual);
   s += fmt::format("{:<44} {:>11}   {:.1f}  ({} in all runs)\n", "ghost faces (objects/arm no longer there)", "n/a", m(t.ghost_faces), t.ghost_faces);
   s += fmt::format("{:<44} {:>11}   {:.1f}  ({} in all runs)\n", "missing faces (static has them, dynamic not)", "n/a", m(t.missing_faces), t.missing_faces);
+  s += fmt::format("{:<44} {:>11}   {:.1f}  ({} in all runs)\n", "false removals (unchanged faces deleted)", "n/a", m(t.false_removals), t.false_removals);
   return s;
 }
 
@@ -562,9 +691,19 @@ std::filesystem::path defaultCalibDir() {
   return paths::findShipped("FACET_CALIB_DIR", "calib", "ensenso_n10.json");
 }
 
-RunParams loadRunParams(const std::filesystem::path& calib_dir) {
+std::filesystem::path simSensorPath(const std::filesystem::path& calib_dir, const std::string& sim_sensor) {
+  const bool is_path = sim_sensor.find('/') != std::string::npos || std::filesystem::path(sim_sensor).extension() == ".json";
+  return is_path ? std::filesystem::path(sim_sensor) : calib_dir / ("sim_" + sim_sensor + ".json");
+}
+
+RunParams loadRunParams(const std::filesystem::path& calib_dir, const std::string& sim_sensor) {
   RunParams p;
-  if (std::filesystem::exists(calib_dir / "sim_n10.json")) p.sensor = loadSimSensorConfig(calib_dir / "sim_n10.json");
+  const std::filesystem::path file = simSensorPath(calib_dir, sim_sensor);
+  if (std::filesystem::exists(file)) {
+    p.sensor = loadSimSensorConfig(file);
+  } else if (sim_sensor != "n10") {  // the N10 falls back to its nominal values; a sensor asked for must be there
+    throw Error(fmt::format("simulated sensor '{}': no file {}", sim_sensor, file.string()));
+  }
   p.robot = loadRobotSetup(calib_dir);
   return p;
 }
@@ -589,6 +728,7 @@ EvaluationResult evaluate(Runner& runner, const std::vector<Scenario>& scenes, c
                           const std::function<void(const SceneEvaluation&, std::size_t, std::size_t)>& progress) {
   EvaluationResult out;
   out.seeds = seeds.size();
+  out.sensor = runner.params().sensor.name;
   const std::uint64_t saved_seed = runner.params().seed;
   const std::size_t total = scenes.size() * seeds.size();
   for (std::uint64_t seed : seeds) {

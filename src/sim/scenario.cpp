@@ -433,8 +433,92 @@ std::vector<Scenario> validationScenarios() {
   return out;
 }
 
-Scenario evaluationScene(int index, const std::vector<ObjectModel>& database, std::uint64_t layout_seed) {
+namespace {
+
+// The curved objects of the evaluation scenes (issue 13): which model, the view before which it is
+// added (0: there from the start), moved (-1: never) or removed (-1: never). Scene eval_1 stays
+// polyhedral, the paper's setup.
+struct CurvedPlan {
+  const char* id;
+  const char* model;
+  int added_before_view;
+  int moved_before_view;
+  int removed_before_view;
+};
+
+std::vector<CurvedPlan> curvedPlan(int index) {
+  switch (index) {
+    case 1: return {{"c0", "mug", 0, 2, -1}};                               // a mug moved (and turned)
+    case 2: return {{"c0", "can", 0, -1, -1}, {"c1", "bowl", 3, -1, -1}};   // a can kept, a bowl put down
+    case 3: return {{"c0", "bowl", 0, -1, 4}, {"c1", "can", 0, -1, -1}};    // a bowl taken away, a can kept
+    case 4: return {{"c0", "mug", 0, -1, -1}, {"c1", "can", 0, 3, -1}};     // a mug kept, a can moved
+    default: return {};
+  }
+}
+
+// Puts the curved objects of `index` into the scene, clear of every placement any object has at any
+// time of the scene (so the random script before stays valid as it is), with their changes appended
+// to the views' change lists. An object for which no free pose is found is left out.
+void addCurvedObjects(Scenario& s, int index, const std::vector<ObjectModel>& database, std::uint64_t layout_seed) {
+  const auto plan = curvedPlan(index);
+  if (plan.empty()) return;
+  SceneState all;  // every placement ever, under distinct ids
+  all.table = s.table;
+  all.objects = s.objects;
+  for (std::size_t k = 0; k < s.views.size(); ++k) {
+    for (const auto& c : s.views[k].changes) {
+      if (c.op == Change::Op::kMove || c.op == Change::Op::kAdd) {
+        std::string model = c.model;
+        for (const auto& o : all.objects) model = c.op == Change::Op::kMove && o.id == c.object ? o.model : model;
+        all.objects.push_back({fmt::format("{}@{}", c.object, k), model, c.pose, 0});
+      }
+    }
+  }
+  std::mt19937_64 rng(layout_seed * 15485863 + static_cast<std::uint64_t>(index));
+  // The random objects fill the usual region; the curved ones may come a little closer and a little
+  // further out (still well inside the views and the table), or most would find no room.
+  PlacementParams room;
+  room.clearance_m = 0.01;
+  room.region_min = {-0.45, -0.15};
+  room.region_max = {0.45, 0.32};
+  room.attempts = 4000;
+  for (const auto& cp : plan) {
+    const auto pose = freePose(all, database, cp.model, rng(), room);
+    if (!pose) continue;
+    all.objects.push_back({cp.id, cp.model, *pose, 0});
+    if (cp.added_before_view == 0) {
+      s.objects.push_back({cp.id, cp.model, *pose, 0});
+    } else {
+      s.views[static_cast<std::size_t>(cp.added_before_view)].changes.push_back(add(cp.id, cp.model, pose->x_m, pose->y_m, pose->yaw_rad / kDeg));
+    }
+    if (cp.moved_before_view > 0) {
+      // Moved elsewhere and turned by a quarter turn or more, so the handle and the facets face anew.
+      std::optional<TablePose> to;
+      for (int attempt = 0; attempt < 50 && !to; ++attempt) {  // a real move: 10 cm or more
+        to = freePose(all, database, cp.model, rng(), room, cp.id);
+        if (to && std::hypot(to->x_m - pose->x_m, to->y_m - pose->y_m) < 0.10) to.reset();
+      }
+      if (to) to->yaw_rad = pose->yaw_rad + (90.0 + 90.0 * static_cast<double>(rng() % 2)) * kDeg;  // yaw: circles do not care
+      if (to) {
+        all.objects.push_back({fmt::format("{}@move", cp.id), cp.model, *to, 0});
+        s.views[static_cast<std::size_t>(cp.moved_before_view)].changes.push_back(move(cp.id, to->x_m, to->y_m, to->yaw_rad / kDeg));
+      }
+    }
+    if (cp.removed_before_view > 0) s.views[static_cast<std::size_t>(cp.removed_before_view)].changes.push_back(remove(cp.id));
+  }
+  s.description += " Curved objects (can, mug, bowl) among them.";
+}
+
+}  // namespace
+
+Scenario evaluationScene(int index, const std::vector<ObjectModel>& all_models, std::uint64_t layout_seed) {
   if (index < 0 || index > 4) throw Error(fmt::format("evaluation scene {}: there are five (0..4)", index));
+  // The random layout and script draw from the polyhedral objects only: the scenes are what they
+  // were before the curved objects joined the database, and those are put in afterwards.
+  std::vector<ObjectModel> database;
+  for (const auto& m : all_models) {
+    if (!m.curved) database.push_back(m);
+  }
   Scenario s;
   s.name = fmt::format("eval_{}", index + 1);
   s.description = "Evaluation scene: objects moved, removed, added, and an arm, between six views (paper 4.1).";
@@ -496,6 +580,7 @@ Scenario evaluationScene(int index, const std::vector<ObjectModel>& database, st
     v.changes = changes;
     s.views.push_back(v);
   }
+  addCurvedObjects(s, index, all_models, layout_seed);
   return s;
 }
 

@@ -7,6 +7,8 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <map>
+#include <numbers>
 #include <optional>
 #include <random>
 
@@ -15,6 +17,10 @@
 #include "facet/gpu/projector.hpp"
 
 namespace facet::sim {
+
+namespace {
+constexpr double kDegToRad = std::numbers::pi / 180.0;
+}  // namespace
 
 void SimSensorParams::check() const {
   auto nonneg = [](double v, const char* name) {
@@ -26,6 +32,11 @@ void SimSensorParams::check() const {
   nonneg(discontinuity_per_m2, "discontinuity_per_m2");
   nonneg(speckle_offset_max_m, "speckle_offset_max_m");
   nonneg(dropout_radius_px, "dropout_radius_px");
+  nonneg(incidence_max_deg, "incidence_max_deg");
+  nonneg(incidence_ramp_deg, "incidence_ramp_deg");
+  if (!(incidence_max_deg <= 90)) throw Error("simulated sensor: incidence_max_deg must lie in [0, 90]");
+  if (!(std::isfinite(incidence_hole_cell_px) && incidence_hole_cell_px >= 1))
+    throw Error("simulated sensor: incidence_hole_cell_px must be >= 1");
   if (!(speckle_fraction >= 0 && speckle_fraction <= 1)) throw Error("simulated sensor: speckle_fraction must lie in [0, 1]");
   if (frames_averaged < 1) throw Error("simulated sensor: frames_averaged must be >= 1");
   if (border_px < 0 || dropout_blobs < 0) throw Error("simulated sensor: border_px and dropout_blobs must be >= 0");
@@ -37,6 +48,11 @@ SimSensorConfig loadSimSensorConfig(const std::filesystem::path& path) {
   const nlohmann::json j = json::readFile(path);
   const std::string ctx = path.string();
   SimSensorConfig c = nominalSimSensor();
+  c.name = path.stem().string();
+  if (auto it = j.find("name"); it != j.end()) {
+    if (!it->is_string()) throw Error(fmt::format("{}: 'name' must be a string", ctx));
+    c.name = it->get<std::string>();
+  }
   if (auto it = j.find("sensor"); it != j.end()) {
     if (!it->is_string()) throw Error(fmt::format("{}: 'sensor' must be a file name (e.g. \"ensenso_n10.json\")", ctx));
     c.sensor = sensor::loadSensorConfig(path.parent_path() / it->get<std::string>());
@@ -55,6 +71,9 @@ SimSensorConfig loadSimSensorConfig(const std::filesystem::path& path) {
       p.dropout_blobs = it->value("dropout_blobs", p.dropout_blobs);
       p.dropout_radius_px = it->value("dropout_radius_px", p.dropout_radius_px);
       p.cpu_projector = it->value("cpu_projector", p.cpu_projector);
+      p.incidence_max_deg = it->value("incidence_max_deg", p.incidence_max_deg);
+      p.incidence_ramp_deg = it->value("incidence_ramp_deg", p.incidence_ramp_deg);
+      p.incidence_hole_cell_px = it->value("incidence_hole_cell_px", p.incidence_hole_cell_px);
     } catch (const nlohmann::json::exception& e) {
       throw Error(fmt::format("{}: noise: {}", ctx, e.what()));
     }
@@ -113,6 +132,34 @@ Capture SimulatedN10::capture(const brep::BRep& scene, const Eigen::Isometry3d& 
   keep.assign(n, 0);
   for (std::size_t k = 0; k < n; ++k) keep[k] = proj.face_id[k] != brep::kNoFace && proj.measurable(k) ? 1 : 0;
 
+  // Grazing loss stricter than the sensor's limit (a consumer camera): the projection already drops
+  // what lies beyond limits.incidence_max; here the matcher's own limit. The hard part comes before
+  // the border pass, so the holes lose a border like any unmeasured surface; the soft part after it
+  // (below), so the ramp does not erode whole walls.
+  const double inc_limit_rad = p.incidence_max_deg > 0 ? std::min(p.incidence_max_deg * kDegToRad, impl_->limits.incidence_max_rad)
+                                                       : impl_->limits.incidence_max_rad;
+  const double inc_ramp_start_rad = std::max(0.0, inc_limit_rad - p.incidence_ramp_deg * kDegToRad);
+  const bool hard_grazing = p.incidence_max_deg > 0 && inc_limit_rad < impl_->limits.incidence_max_rad;
+  const bool soft_grazing = p.incidence_ramp_deg > 0;
+  std::vector<float> incidence_rad;  // per pixel, only when a grazing loss is modelled
+  if (hard_grazing || soft_grazing) {
+    std::map<brep::FaceId, Eigen::Vector3d> normal_cam;  // face normals in the camera frame
+    for (const auto& f : scene.faces()) normal_cam[f.id] = T_world_cam.linear().transpose() * f.plane.normal;
+    incidence_rad.assign(n, 0.0f);
+    for (int j = 0; j < h; ++j) {
+      for (int i = 0; i < w; ++i) {
+        const std::size_t k = proj.index(i, j);
+        if (!keep[k]) continue;
+        const auto it = normal_cam.find(proj.face_id[k]);
+        if (it == normal_cam.end()) continue;
+        const Eigen::Vector3d ray = Eigen::Vector3d((i - cam.left.cx) / cam.left.fx, (j - cam.left.cy) / cam.left.fy, 1.0).normalized();
+        const double a = std::acos(std::min(1.0, std::abs(ray.dot(it->second))));
+        incidence_rad[k] = static_cast<float>(a);
+        if (hard_grazing && a > inc_limit_rad) keep[k] = 0;
+      }
+    }
+  }
+
   // Discontinuities: a pixel next to a depth jump or next to an unmeasured pixel that shows a surface
   // (shadow, grazing) is where the matcher's window straddles two surfaces.
   std::vector<std::uint8_t> edge(n, 0);
@@ -153,6 +200,33 @@ Capture SimulatedN10::capture(const brep::BRep& scene, const Eigen::Isometry3d& 
       grown.swap(next);
     }
     for (std::size_t k = 0; k < n; ++k) keep[k] = keep[k] && !grown[k];
+  }
+
+  if (soft_grazing) {
+    // Holes where the loss probability (0 at the ramp's start, 1 at the limit) exceeds a smooth
+    // random field: coherent patches that grow towards grazing, as a consumer camera's holes do.
+    // Own generator, so the N10's draws below stay what they were.
+    std::mt19937_64 field_rng(seed ^ 0x5DEECE66Dull);
+    std::uniform_real_distribution<double> unit(0.0, 1.0);
+    const double cell = p.incidence_hole_cell_px;
+    const int gw = static_cast<int>(std::ceil(w / cell)) + 2, gh = static_cast<int>(std::ceil(h / cell)) + 2;
+    std::vector<double> grid(static_cast<std::size_t>(gw) * static_cast<std::size_t>(gh));
+    for (auto& g : grid) g = unit(field_rng);
+    auto node = [&](int gi, int gj) { return grid[static_cast<std::size_t>(gj) * static_cast<std::size_t>(gw) + static_cast<std::size_t>(gi)]; };
+    const double ramp_rad = std::max(1e-9, inc_limit_rad - inc_ramp_start_rad);
+    for (int j = 0; j < h; ++j) {
+      for (int i = 0; i < w; ++i) {
+        const std::size_t k = proj.index(i, j);
+        if (!keep[k] || incidence_rad[k] <= inc_ramp_start_rad) continue;
+        const double loss = std::min(1.0, (incidence_rad[k] - inc_ramp_start_rad) / ramp_rad);
+        const double x = i / cell, y = j / cell;
+        const int gi = static_cast<int>(x), gj = static_cast<int>(y);
+        const double fx = x - gi, fy = y - gj;
+        const double field = (1 - fy) * ((1 - fx) * node(gi, gj) + fx * node(gi + 1, gj)) +
+                             fy * ((1 - fx) * node(gi, gj + 1) + fx * node(gi + 1, gj + 1));
+        if (field < loss) keep[k] = 0;
+      }
+    }
   }
 
   std::mt19937_64 rng(seed);

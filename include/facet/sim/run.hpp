@@ -57,6 +57,19 @@ struct Attribution {
   bool present = false;         ///< the owner is there now (table, or the object at this version)
 };
 
+/// A deletion from the world model of a surface that is still there (issue 13): a face of the table,
+/// or of an object present at the placement (same version) the face was added from. Attributed from
+/// the simulation's bookkeeping: each current face gets the owner of most of its pixels (the
+/// sensor's truth image), each world face the owner of the current face it was inserted from;
+/// `by_eta` marks a face without that record (attributed by η against the placements instead).
+struct FalseRemoval {
+  brep::FaceId face = brep::kNoFace;  ///< world face ID (before the view's update)
+  std::string owner;                  ///< "table", or object id with model and version ("o3 (mug#0)")
+  std::string rule;                   ///< why the update deleted it (update::Deletion::rule)
+  double area_m2 = 0.0;
+  bool by_eta = false;
+};
+
 struct ViewResult {
   std::string label;
   std::uint32_t view = 0;
@@ -68,6 +81,7 @@ struct ViewResult {
   std::size_t world_faces_after = 0;
   std::vector<brep::FaceId> added, validated, removed, occluded;
   std::size_t deleted = 0;
+  std::vector<FalseRemoval> false_removals;  ///< deletions (this view) of faces of unchanged things
   std::size_t hypotheses = 0;
   std::size_t ghost_faces = 0;        ///< world faces (after) of things no longer there
   std::size_t unexplained_faces = 0;  ///< world faces (after) that match nothing ever there
@@ -125,7 +139,10 @@ struct Comparison {
   std::size_t ghost_faces = 0;       ///< dynamic faces of things no longer there (arm, removed or moved objects)
   std::size_t missing_faces = 0;     ///< faces of present objects the static run has and the dynamic lacks
   std::size_t unexplained_faces = 0; ///< dynamic faces matching nothing ever there
-  std::vector<std::string> notes;    ///< one line per residual, ghost or missing face: which and why
+  /// Deletion events, over every view of the dynamic run, of faces of the table or of objects present
+  /// and unmoved since the face was added (ViewResult::false_removals): the worst error (issue 13).
+  std::size_t false_removals = 0;
+  std::vector<std::string> notes;    ///< one line per residual, ghost, missing face or false removal: which and why
   Comparison& operator+=(const Comparison& o);
 };
 Comparison compare(const ScenarioResult& dynamic_run, const ScenarioResult& static_run,
@@ -151,6 +168,7 @@ struct EvaluationResult {
   Comparison total;                                    ///< summed over every run that finished
   std::size_t errors = 0;                              ///< runs that threw
   std::size_t seeds = 0;
+  std::string sensor;                                  ///< the simulated sensor's name (SimSensorConfig::name)
   std::map<std::string, std::vector<double>> stage_ms; ///< per stage, every view of every run
   /// {"scenes": {name: {fields summed over seeds, "per_seed": [...]}}, "total": {...},
   ///  "mean_per_seed": {...}, "timings_ms": {stage: {"median", "p95"}}, "notes": [...]}
@@ -159,9 +177,14 @@ struct EvaluationResult {
 /// The paper's table (section 4.2) beside ours: mean per seed of the totals over the scenes.
 std::string paperTable(const EvaluationResult& result);
 
-/// Run parameters from a calib folder: sim_n10.json (sensor + noise) and the robot (kuka_lwr4.json,
-/// hand_eye.json) where present, defaults otherwise.
-RunParams loadRunParams(const std::filesystem::path& calib_dir);
+/// Run parameters from a calib folder: the simulated sensor (sim_n10.json by default) and the robot
+/// (kuka_lwr4.json, hand_eye.json) where present, defaults otherwise.
+/// @param sim_sensor "n10" (calib_dir/sim_n10.json, the nominal N10 where that file is absent),
+///   another name ("consumer": calib_dir/sim_consumer.json, which must exist), or a path to a file
+///   (anything ending in .json or holding a '/'). Throws facet::Error naming a missing file.
+RunParams loadRunParams(const std::filesystem::path& calib_dir, const std::string& sim_sensor = "n10");
+/// The file `sim_sensor` names under loadRunParams' rule (it may not exist).
+std::filesystem::path simSensorPath(const std::filesystem::path& calib_dir, const std::string& sim_sensor);
 /// $FACET_CALIB_DIR, else a calib/ folder found from the working directory or the executable upwards.
 std::filesystem::path defaultCalibDir();
 /// The object database from data_dir/objects (index.json), else the built-in one.

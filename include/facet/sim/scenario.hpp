@@ -72,9 +72,10 @@ void applyChange(SceneState& state, const Change& change, const std::vector<Obje
 /// added, validated.
 std::vector<Scenario> validationScenarios();
 
-/// Evaluation scene `index` (0..4): 6–8 objects drawn with `layout_seed`, six views, and changes
-/// between them (an arm, moves, removals, additions). The stored data/scenarios/eval_*.json are these
-/// with layout_seed = index + 1.
+/// Evaluation scene `index` (0..4): 6–8 polyhedral objects drawn with `layout_seed`, six views, and
+/// changes between them (an arm, moves, removals, additions); scenes 1..4 (eval_2..eval_5) then get
+/// one or two curved objects (can, mug, bowl) clear of every placement, kept, moved, added or removed.
+/// The stored data/scenarios/eval_*.json are these with layout_seed = index + 1.
 Scenario evaluationScene(int index, const std::vector<ObjectModel>& database, std::uint64_t layout_seed);
 
 /// The standard viewing positions around the near half of the table (labels "front", "left",

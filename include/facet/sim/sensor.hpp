@@ -14,7 +14,12 @@
 /// - depth noise is Gaussian along the ray with σ(z) = depth_sigma_min_m + depth_sigma_k_per_m2 · z²,
 ///   divided by √frames_averaged (the paper averages several clouds per view);
 /// - a fraction `speckle_fraction` of the measured pixels are outliers, their depth off by up to
-///   ±`speckle_offset_max_m`, and `dropout_blobs` round patches of missing pixels are cut out.
+///   ±`speckle_offset_max_m`, and `dropout_blobs` round patches of missing pixels are cut out;
+/// - optionally (a consumer depth camera, calib/sim_consumer.json) the matcher gives up on grazing
+///   surfaces earlier than the sensor's `incidence_max` (which the tracker still assumes): beyond
+///   `incidence_max_deg` nothing is measured, and over the `incidence_ramp_deg` below it holes open
+///   with a probability rising linearly to 1, as spatially coherent blobs (a smooth random field
+///   thresholded), not as single pixels.
 
 #include <facet/brep/brep.hpp>
 #include <facet/gpu/projection.hpp>
@@ -25,6 +30,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <memory>
+#include <string>
 #include <vector>
 
 namespace facet::sim {
@@ -41,16 +47,26 @@ struct SimSensorParams {
   int dropout_blobs = 6;                  ///< round patches of missing pixels per view ...
   double dropout_radius_px = 4.0;         ///< ... of about this radius
   bool cpu_projector = false;             ///< render with the CPU reference instead of Vulkan
+  /// Grazing loss of the matcher, degrees between the surface normal and the ray. 0: the sensor's own
+  /// limit (limits.incidence_max, 60° for the N10), nothing more; a value above it changes nothing.
+  double incidence_max_deg = 0.0;
+  /// Width of the soft grazing loss below the effective incidence limit, degrees; 0: a hard limit.
+  double incidence_ramp_deg = 0.0;
+  /// Cell size of the smooth random field that shapes the soft grazing holes, pixels.
+  double incidence_hole_cell_px = 8.0;
 
   /// Throws facet::Error naming the field on a negative or non-finite value.
   void check() const;
 };
 
-/// Reads calib/sim_n10.json: {"sensor": "ensenso_n10.json" (relative to the file) or {...},
-/// "noise": {fields of SimSensorParams}}; throws facet::Error naming the file and field.
+/// Reads calib/sim_n10.json or calib/sim_consumer.json: {"name": optional, "sensor":
+/// "ensenso_n10.json" (relative to the file), "noise": {fields of SimSensorParams}}; throws
+/// facet::Error naming the file and field.
 struct SimSensorConfig {
   sensor::SensorConfig sensor;
   SimSensorParams params;
+  /// For reports: the file's "name", else its stem ("sim_n10"); "nominal" for nominalSimSensor().
+  std::string name = "nominal";
 };
 SimSensorConfig loadSimSensorConfig(const std::filesystem::path& path);
 /// Defaults: the nominal N10 and SimSensorParams{}.
