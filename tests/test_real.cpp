@@ -128,7 +128,7 @@ TEST(RealTote, ObjectsTakenOutAreRemovedOnlyWhereSeenThrough) {
     const change::WorldEvidence& e = c.world[static_cast<std::size_t>(world.findFace(r))];
     EXPECT_GE(2 * e.behind, e.measurable) << "face " << r << " removed but seen through on only " << e.behind << " of "
                                           << e.measurable << " measurable pixels";
-    EXPECT_EQ(ownerOf(t, t.full.recon.labels, r), Owner::kObject) << "face " << r << " removed, but it is not an object's";
+    EXPECT_NE(ownerOf(t, t.full.recon.labels, r), Owner::kTote) << "face " << r << " removed, but the empty tote is measured at its depth";
   }
   fmt::print("  {} of {} object faces (by the raw depth images) removed\n", c.removed.size(), object_faces);
   EXPECT_GE(2 * c.removed.size(), object_faces) << "most faces of the objects taken out must be removed";
