@@ -889,13 +889,14 @@ std::string describe(const ReconstructParams& p) {
   return fmt::format(
       "segmentation: cell_size_px={} cell_valid_fraction={} sigma(z)={}+{}*z^2 m cell_rms_max_sigma={} "
       "grow_angle_max_rad={} grow_dist_max_sigma={} min_region_cells={} merge_angle_max_rad={} "
-      "merge_rms_max_sigma={} pixel_dist_max_sigma={} min_segment_px={} strip_max_px={} strip_border_fraction={} "
+      "merge_rms_max_sigma={} merge_angle_sigma_k={} merge_angle_cap_rad={} merge_gap_cells={} pixel_dist_max_sigma={} min_segment_px={} strip_max_px={} strip_border_fraction={} "
       "gap_fill_px={} gap_fill_dist_max_sigma={}\n"
       "faces: simplify_tol={}+{}*z m crease_angle_min_rad={} crease_gap={}+{}*z^2 m crease_fraction_min={} "
       "corner_dist_max_m={} min_area_m2={} min_hole_area_m2={} snap_tol_m={}\n"
       "limits: depth ({}, {}] m, validate={}\n",
       s.cell_size_px, s.cell_valid_fraction, s.sigma_min_m, s.sigma_k_per_m, s.cell_rms_max_sigma, s.grow_angle_max_rad,
-      s.grow_dist_max_sigma, s.min_region_cells, s.merge_angle_max_rad, s.merge_rms_max_sigma, s.pixel_dist_max_sigma,
+      s.grow_dist_max_sigma, s.min_region_cells, s.merge_angle_max_rad, s.merge_rms_max_sigma,
+      s.merge_angle_sigma_k, s.merge_angle_cap_rad, s.merge_gap_cells, s.pixel_dist_max_sigma,
       s.min_segment_px, s.strip_max_px, s.strip_border_fraction, s.gap_fill_px, s.gap_fill_dist_max_sigma, f.simplify_tol_m, f.simplify_tol_per_m, f.crease_angle_min_rad, f.crease_gap_m,
       f.crease_gap_per_m2, f.crease_fraction_min, f.corner_dist_max_m, f.min_area_m2, f.min_hole_area_m2, f.snap_tol_m,
       p.limits.depth_min_m, p.limits.depth_max_m, p.validate);

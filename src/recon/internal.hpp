@@ -35,9 +35,15 @@ struct PlaneFit {
   Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
   double normalised_mse = 0.0;  // mean of (distance / σ(z))²
   double rms_m = 0.0;           // plain RMS distance
+  // Standard deviation of the normal's direction about the plane's shorter in-plane axis: for points
+  // with noise σ along the normal it is 1 / sqrt(Σ (x_short / σ)²), scaled up by the measured normalised
+  // RMS when that exceeds the model. Small, noisy or far fits have wobbly normals; large ones do not.
+  double normal_sigma_rad = 0.0;
   bool ok = false;
 };
 PlaneFit fitPlane(const PlaneSums& sums);
+/// Mean of (distance / σ(z))² of the points in `sums` to the plane n·x = offset_m.
+double normalisedMseTo(const PlaneSums& sums, const Eigen::Vector3d& n, double offset_m);
 
 struct Segment {
   PlaneFit plane;

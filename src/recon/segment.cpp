@@ -32,8 +32,16 @@ PlaneFit fitPlane(const PlaneSums& sums) {
   const double d = fit.offset_m;
   const double mse = (n.dot(sums.ss * n) - 2.0 * d * n.dot(sums.s) + sums.n * d * d) / sums.n;
   fit.rms_m = std::sqrt(std::max(0.0, mse));
+  const double spread = std::max(es.eigenvalues()[1], 1e-18) * sums.w;  // Σ w (x_short)² about the centroid
+  fit.normal_sigma_rad = std::sqrt(std::max(1.0, fit.normalised_mse) / spread);
   fit.ok = true;
   return fit;
+}
+
+double normalisedMseTo(const PlaneSums& sums, const Eigen::Vector3d& n, double offset_m) {
+  if (!(sums.n > 0)) return 0.0;
+  const double m = n.dot(sums.ssw * n) - 2.0 * offset_m * n.dot(sums.sw) + sums.w * offset_m * offset_m;
+  return std::max(0.0, m) / sums.n;
 }
 
 namespace {
@@ -184,59 +192,111 @@ Segmentation segmentPlanes(const OrganizedCloud& cloud, const SegmentationParams
     region_cells.push_back(count);
   }
 
-  // 3. Merge adjacent regions whose joint plane still fits (PEAC's criterion, by normalised MSE).
+  // 3. Merge regions whose joint plane still fits (PEAC's criterion, by normalised MSE), best first,
+  //    until nothing merges. Three departures from a plain joint-fit test, so that a noisy or far plane
+  //    that the grid cut into a mosaic of cell-sized regions comes out whole (issue 13):
+  //    - the normals may differ by merge_angle_sigma_k standard deviations of their fits' normal
+  //      uncertainty (large for small regions at depth, where σ(z) is of the order of a cell), not only
+  //      by merge_angle_max_rad, but never by more than merge_angle_cap_rad (creases stay apart);
+  //    - each side must fit the joint plane by itself (normalised MSE ≤ merge_rms_max_sigma²): a joint
+  //      mean alone lets a small region on the other side of a crease hide in a large one's average;
+  //    - regions separated by up to merge_gap_cells cells (a line of missing or non-planar cells) are
+  //      candidates too; the pixel stage then decides which pixels of the gap lie on the plane.
   const auto nr = static_cast<std::int32_t>(region_sums.size());
   UnionFind uf;
   for (std::int32_t r = 0; r < nr; ++r) uf.make();
   std::vector<PlaneFit> rfit(static_cast<std::size_t>(nr));
   for (std::int32_t r = 0; r < nr; ++r) rfit[static_cast<std::size_t>(r)] = fitPlane(region_sums[static_cast<std::size_t>(r)]);
-  const double cos_merge = std::cos(p.merge_angle_max_rad);
+  const double cos_cap = std::cos(p.merge_angle_cap_rad);
   const double mse_max = p.merge_rms_max_sigma * p.merge_rms_max_sigma;
-  for (int round = 0; round < 8; ++round) {
-    std::vector<std::pair<std::int32_t, std::int32_t>> pairs;
-    for (int cy = 0; cy < ncy; ++cy) {
-      for (int cx = 0; cx < ncx; ++cx) {
-        const Cell& a = cellAt(cx, cy);
-        if (a.region < 0) continue;
-        const std::int32_t ra = uf.find(a.region);
-        for (int k = 0; k < 2; ++k) {
-          const int bx = cx + (k == 0), by = cy + (k == 1);
-          if (bx >= ncx || by >= ncy) continue;
-          const Cell& b = cellAt(bx, by);
-          if (b.region < 0) continue;
-          const std::int32_t rb = uf.find(b.region);
-          if (ra != rb) pairs.emplace_back(std::min(ra, rb), std::max(ra, rb));
+  const int reach = 1 + std::max(0, p.merge_gap_cells);
+  // Neighbouring region pairs (by cell, right and down up to `reach` cells; diagonal gaps are rare and
+  // reached through other cells), collected once from the grown regions; merged regions are looked up
+  // through the union-find.
+  std::vector<std::pair<std::int32_t, std::int32_t>> pairs;
+  for (int cy = 0; cy < ncy; ++cy) {
+    for (int cx = 0; cx < ncx; ++cx) {
+      const std::int32_t ra = cellAt(cx, cy).region;
+      if (ra < 0) continue;
+      for (int k = 0; k < 2; ++k) {
+        for (int step = 1; step <= reach; ++step) {
+          const int bx = cx + (k == 0 ? step : 0), by = cy + (k == 1 ? step : 0);
+          if (bx >= ncx || by >= ncy) break;
+          const std::int32_t rb = cellAt(bx, by).region;
+          if (rb == ra) break;
+          if (rb >= 0) {
+            pairs.emplace_back(std::min(ra, rb), std::max(ra, rb));
+            // The first region met on this line is the neighbour, unless it is a speck too small to be
+            // a plane (a seam of odd cells between two halves of one surface): then look past it.
+            if (region_cells[static_cast<std::size_t>(rb)] >= p.min_region_cells) break;
+          }
         }
       }
     }
-    std::sort(pairs.begin(), pairs.end());
-    pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
-    struct Candidate {
-      double mse;
-      std::int32_t a, b;
-    };
-    std::vector<Candidate> cand;
-    for (const auto& [a, b] : pairs) {
-      const PlaneFit& fa = rfit[static_cast<std::size_t>(a)];
-      const PlaneFit& fb = rfit[static_cast<std::size_t>(b)];
-      if (!fa.ok || !fb.ok || fa.normal.dot(fb.normal) < cos_merge) continue;
-      PlaneSums joint = region_sums[static_cast<std::size_t>(a)];
-      joint.add(region_sums[static_cast<std::size_t>(b)]);
-      const PlaneFit fj = fitPlane(joint);
-      if (fj.ok && fj.normalised_mse <= mse_max) cand.push_back({fj.normalised_mse, a, b});
+  }
+  auto mergeable = [&](std::int32_t a, std::int32_t b, double& mse) {
+    const PlaneFit& fa = rfit[static_cast<std::size_t>(a)];
+    const PlaneFit& fb = rfit[static_cast<std::size_t>(b)];
+    if (!fa.ok || !fb.ok) return false;
+    const double cosab = fa.normal.dot(fb.normal);
+    if (cosab < cos_cap) return false;
+    const double tol = std::max(p.merge_angle_max_rad, p.merge_angle_sigma_k * std::hypot(fa.normal_sigma_rad, fb.normal_sigma_rad));
+    if (cosab < std::cos(std::min(tol, p.merge_angle_cap_rad))) return false;
+    const PlaneSums& sa = region_sums[static_cast<std::size_t>(a)];
+    const PlaneSums& sb = region_sums[static_cast<std::size_t>(b)];
+    PlaneSums joint = sa;
+    joint.add(sb);
+    const PlaneFit fj = fitPlane(joint);
+    if (!fj.ok || fj.normalised_mse > mse_max) return false;
+    if (normalisedMseTo(sa, fj.normal, fj.offset_m) > mse_max || normalisedMseTo(sb, fj.normal, fj.offset_m) > mse_max) return false;
+    mse = fj.normalised_mse;
+    return true;
+  };
+  struct Candidate {
+    double mse;
+    std::int32_t a, b;
+  };
+  std::vector<Candidate> merges;
+  std::sort(pairs.begin(), pairs.end());
+  pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
+  // A pair is tested again only when one of its regions changed in the last round (the test of two
+  // unchanged regions gives the same answer); rounds go on until nothing merges.
+  std::vector<char> changed(static_cast<std::size_t>(nr), 1), touched(static_cast<std::size_t>(nr), 0);
+  for (int round = 0; round < 64; ++round) {
+    merges.clear();
+    std::size_t kept = 0;
+    for (auto [a, b] : pairs) {
+      a = uf.find(a);
+      b = uf.find(b);
+      if (a == b) continue;  // merged already: the pair is gone
+      pairs[kept++] = {a, b};
+      double mse = 0.0;
+      if ((changed[static_cast<std::size_t>(a)] || changed[static_cast<std::size_t>(b)]) && mergeable(a, b, mse)) {
+        merges.push_back({mse, a, b});
+      }
     }
-    if (cand.empty()) break;
-    std::sort(cand.begin(), cand.end(), [](const Candidate& x, const Candidate& y) { return x.mse < y.mse; });
-    std::vector<char> touched(static_cast<std::size_t>(nr), 0);
-    for (const Candidate& c : cand) {
-      if (touched[static_cast<std::size_t>(c.a)] || touched[static_cast<std::size_t>(c.b)]) continue;
-      touched[static_cast<std::size_t>(c.a)] = touched[static_cast<std::size_t>(c.b)] = 1;
-      uf.unite(c.a, c.b);
-      const std::int32_t root = uf.find(c.a), other = root == c.a ? c.b : c.a;
+    pairs.resize(kept);
+    if (merges.empty()) break;
+    // Best first. A candidate whose region has merged in this round already is tested again with the
+    // grown region's fit, so a large region takes all its fitting neighbours in one round.
+    std::sort(merges.begin(), merges.end(), [](const Candidate& x, const Candidate& y) { return x.mse < y.mse; });
+    std::fill(touched.begin(), touched.end(), 0);
+    bool any = false;
+    for (const Candidate& c : merges) {
+      const std::int32_t a = uf.find(c.a), b = uf.find(c.b);
+      if (a == b) continue;
+      double mse = 0.0;
+      if ((touched[static_cast<std::size_t>(a)] || touched[static_cast<std::size_t>(b)]) && !mergeable(a, b, mse)) continue;
+      uf.unite(a, b);
+      const std::int32_t root = uf.find(a), other = root == a ? b : a;
       region_sums[static_cast<std::size_t>(root)].add(region_sums[static_cast<std::size_t>(other)]);
       region_cells[static_cast<std::size_t>(root)] += region_cells[static_cast<std::size_t>(other)];
       rfit[static_cast<std::size_t>(root)] = fitPlane(region_sums[static_cast<std::size_t>(root)]);
+      touched[static_cast<std::size_t>(root)] = 1;
+      any = true;
     }
+    if (!any) break;
+    changed.swap(touched);
   }
   // Final region per cell; regions of too few cells give no plane to refine into.
   for (Cell& c : cells) {

@@ -31,7 +31,10 @@ struct SegmentationParams {
   double grow_dist_max_sigma = 4.0;    ///< cell centre distance to the region plane, in σ(z)
   int min_region_cells = 3;            ///< regions of fewer cells are not used as planes
   double merge_angle_max_rad = 0.14;   ///< ≈ 8°: two regions may merge ...
-  double merge_rms_max_sigma = 2.0;    ///< ... when their joint fit has normalised RMS ≤ this
+  double merge_rms_max_sigma = 2.0;    ///< ... when their joint fit, and each of them on the joint plane, has normalised RMS ≤ this
+  double merge_angle_sigma_k = 2.0;    ///< normals may also differ by this many σ of their fits' normal uncertainty ...
+  double merge_angle_cap_rad = 0.35;   ///< ... but never by more than this (≈ 20°: creases stay apart)
+  int merge_gap_cells = 2;             ///< regions separated by up to this many cells (missing, non-planar or specks) are merge candidates too
   double pixel_dist_max_sigma = 3.0;   ///< a pixel joins a plane within this · σ(z)
   int min_segment_px = 300;            ///< smaller segments are dropped (counted)
   double strip_max_px = 3000;          ///< a segment below this size ...
