@@ -109,7 +109,8 @@ void addDemoCommand(CLI::App& app) {
     report["passed"] = all_passed && eval_clean;
     json::writeFileAtomic(out / "report.json", report.dump(2) + "\n");
     fmt::print("\n{}; {:.1f} s. Wrote {}/report.json, pictures under {}/pictures/ (per view: world before/after, "
-               "overlay: validated green, added blue, removed red, occluded grey; the simulated cloud)\n",
+               "overlay: validated green, added blue, removed red, occluded dark grey, explained light grey, "
+               "faces outlined, legend; the simulated cloud)\n",
                all_passed && eval_clean ? "all scenarios as expected, no violations" : "some expectations NOT met", seconds,
                out.string(), out.string());
   });
