@@ -15,7 +15,8 @@ function(facet_add_test name)
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/src ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(${name} PRIVATE
     FACET_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data"
-    FACET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+    FACET_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    $<$<BOOL:${FACET_SANITIZE}>:FACET_SANITIZED=1>)
   # Every Vulkan call in the tests runs with the validation layer; any message fails the test.
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 ENVIRONMENT "${env}")
 endfunction()

@@ -689,11 +689,12 @@ TEST(ReconReal, LaptopFloorAndBoxSidesAreOneFaceReproducedByTheOtherFrame) {
   const auto poly10 = polygonReproduction(r1.brep, r0.brep);
   for (const auto& [name, id] : refs) {
     const brep::Face& ref = r0.brep.face(id);
+    const bool is_floor = name == "floor";  // clang 14 does not capture structured bindings
     // Faces on the reference plane near it (a box side's plane also cuts through the rest of the room).
     auto count = [&](const brep::BRep& b, brep::FaceId& one) {
       int n = 0;
       for (const auto& f : b.faces()) {
-        if (!onPlane(ref.plane, f) || (name != "floor" && (f.centroid - ref.centroid).norm() > 0.5)) continue;
+        if (!onPlane(ref.plane, f) || (!is_floor && (f.centroid - ref.centroid).norm() > 0.5)) continue;
         ++n;
         if (one == brep::kNoFace || f.area_m2 > b.face(one).area_m2) one = f.id;
       }

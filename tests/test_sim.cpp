@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <map>
 #include <numbers>
+#include <ostream>
 #include <set>
 
 #include "facet/brep/io.hpp"
@@ -439,6 +440,49 @@ TEST(SimEvaluation, SceneOneSeedOneHasNoResidualAndNoGhosts) {
   EXPECT_EQ(e.total.residual, 0u);
   EXPECT_EQ(e.total.ghost_faces, 0u);
 }
+
+// The whole evaluation guarded, not just its one clean case: five scenes × three seeds per sensor,
+// bounded at the values of this revision (a regression anywhere fails; tighten them as work improves
+// them). False removals, the worst error, must stay at zero with both sensors.
+struct EvaluationBounds {
+  const char* sensor_file;
+  std::size_t residual, ghost, missing;
+};
+
+void PrintTo(const EvaluationBounds& b, std::ostream* os) {
+  *os << b.sensor_file << " (residual <= " << b.residual << ", ghost <= " << b.ghost << ", missing <= " << b.missing << ")";
+}
+
+class SimEvaluationBounds : public ::testing::TestWithParam<EvaluationBounds> {};
+
+TEST_P(SimEvaluationBounds, FiveScenesThreeSeedsStayWithinTodaysFigures) {
+#ifdef FACET_SANITIZED
+  GTEST_SKIP() << "30 scene runs take about 8 minutes under ASan + UBSan; the ci preset runs this guard";
+#endif
+  const EvaluationBounds& b = GetParam();
+  RunParams params = testParams();
+  params.sensor = loadSimSensorConfig(kSource / "calib" / b.sensor_file);
+  const auto db = loadDatabase(kSource / "data");
+  Runner runner(params, db);
+  const EvaluationResult e = evaluate(runner, evaluationScenes(kSource / "data", db, 5), {1, 2, 3});
+  std::printf("%s: residual %zu, ghost %zu, missing %zu, false removals %zu, errors %zu\n", b.sensor_file,
+              e.total.residual, e.total.ghost_faces, e.total.missing_faces, e.total.false_removals, e.errors);
+  EXPECT_EQ(e.errors, 0u);
+  EXPECT_EQ(e.total.false_removals, 0u);
+  EXPECT_LE(e.total.residual, b.residual);
+  EXPECT_LE(e.total.ghost_faces, b.ghost);
+  EXPECT_LE(e.total.missing_faces, b.missing);
+}
+
+// Measured (release, lavapipe): n10 22 / 19 / 78, consumer 67 / 61 / 96; a little slack for other
+// compilers' rounding.
+INSTANTIATE_TEST_SUITE_P(Sensors, SimEvaluationBounds,
+                         ::testing::Values(EvaluationBounds{"sim_n10.json", 24, 21, 84},
+                                           EvaluationBounds{"sim_consumer.json", 72, 66, 104}),
+                         [](const ::testing::TestParamInfo<EvaluationBounds>& param) {
+                           const std::string name = param.param.sensor_file;
+                           return name.substr(4, name.find('.') - 4);
+                         });
 
 }  // namespace
 }  // namespace facet::sim
