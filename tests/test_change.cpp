@@ -251,6 +251,29 @@ TEST_F(ChangeTest, BoxShiftedByLessThanHalfItsSizeIsKept) {
   EXPECT_TRUE(has(c.validated, old_top));
 }
 
+TEST_F(ChangeTest, SurfaceCutAtAnotherAngleIsValidatedByDepthAndNotAddedAgain) {
+  // A noisy reconstruction fits the same plate 7° off (beyond η's 5°): no η or projective partner,
+  // but the view measures the world's plate at its own depth, so it stays (validated by depth) and
+  // the tilted patch is the same surface, not a new one (explained, not added).
+  const double tilt = 7.0 * std::numbers::pi / 180.0;
+  const BRep world = BRep::build(table({}) + std::vector<FaceInput>{plate(-0.05, -0.05, 0.05, 0.05, 0.3)});
+  FaceInput tilted;
+  for (const auto& [x, y] : {std::pair{-0.05, -0.05}, {0.05, -0.05}, {0.05, 0.05}, {-0.05, 0.05}}) {
+    tilted.outer.emplace_back(x, y, 0.3 + y * std::tan(tilt));
+  }
+  tilted.plane = brep::Plane{Eigen::Vector3d(0, -std::sin(tilt), std::cos(tilt)), 0.3 * std::cos(tilt)};
+  const BRep current = BRep::build(table({}) + std::vector<FaceInput>{tilted});
+  const ChangeSet c = run(world, current, above);
+  const FaceId top = faceOf(world, Eigen::Vector3d::UnitZ());
+  const FaceId patch = current.faces().back().id;
+  const auto& e = c.world[static_cast<std::size_t>(world.findFace(top))];
+  EXPECT_TRUE(e.partners.empty()) << "7° is beyond η and the association's normal test";
+  EXPECT_TRUE(e.present);
+  EXPECT_TRUE(has(c.validated, top));
+  EXPECT_TRUE(has(c.explained, patch));
+  EXPECT_FALSE(has(c.added, patch));
+}
+
 TEST_F(ChangeTest, HalfSeenThroughHalfHiddenIsRemoved) {
   const BRep world = BRep::build(table({box(0, 0, 0.1, 0.1)}));
   const BRep current = BRep::build(table({}) + std::vector<FaceInput>{plate(-0.2, -0.2, 0.0, 0.2, 0.4)});
