@@ -197,6 +197,7 @@ ChangeSet ChangeDetector::classify(const brep::BRep& world, const brep::BRep& cu
 
   // One linear pass over the pixels.
   pairs_.clear();
+  pair_slot_.assign(world.faces().size(), UINT32_MAX);
   const auto d0 = static_cast<float>(params_.phi.depth_tol_m);
   const auto k2 = static_cast<float>(params_.phi.depth_tol_per_m2);
   const auto w = static_cast<std::size_t>(pw.width);
@@ -250,11 +251,14 @@ ChangeSet ChangeDetector::classify(const brep::BRep& world, const brep::BRep& cu
           ++e.missing;
         } else if (std::abs(zc - zw) <= tol) {
           ++e.same;
-          // Runs of pixels mostly pair the same two faces: count a run in one entry.
+          // A world face is mostly paired with the same current face row after row: count into its
+          // last entry, so the list holds about one entry per pair, not one per run of pixels.
           const std::uint64_t key = (std::uint64_t{fw} << 32) | fc;
-          if (!pairs_.empty() && pairs_.back().first == key) {
-            ++pairs_.back().second;
+          std::uint32_t& slot = pair_slot_[fw];
+          if (slot < pairs_.size() && pairs_[slot].first == key) {
+            ++pairs_[slot].second;
           } else {
+            slot = static_cast<std::uint32_t>(pairs_.size());
             pairs_.emplace_back(key, 1u);
           }
         } else if (zw > zc) {

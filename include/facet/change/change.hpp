@@ -148,6 +148,7 @@ class ChangeDetector {
   std::uint64_t stamp_value_ = 0;
   /// Projective association: (world index << 32 | current index, pixels at the same depth).
   std::vector<std::pair<std::uint64_t, std::uint32_t>> pairs_;
+  std::vector<std::uint32_t> pair_slot_;  // world index -> its last entry in pairs_
 };
 
 /// Overlay for a person (src/change/overlay.cpp): validated green, added blue, removed red, occluded grey,
