@@ -311,7 +311,11 @@ ChangeSet ChangeDetector::classify(const brep::BRep& world, const brep::BRep& cu
   }
 
   // The sets (the rule in change.hpp).
-  std::vector<bool> world_removed(world.faces().size(), false), world_validated(world.faces().size(), false);
+  // A world face's set follows from its evidence: R iff `through`, V iff not R and partnered or present.
+  auto validated = [&](std::size_t f) {
+    const WorldEvidence& e = out.world[f];
+    return !e.through && (!e.partners.empty() || e.present);
+  };
   auto share = [](std::uint32_t n, double fraction, std::uint32_t of) {
     return static_cast<double>(n) >= fraction * static_cast<double>(of);
   };
@@ -322,10 +326,8 @@ ChangeSet ChangeDetector::classify(const brep::BRep& world, const brep::BRep& cu
     e.through = e.behind >= seen_min && share(e.behind, params_.phi.seen_through_min, e.measurable);
     e.present = e.same >= seen_min && share(e.same, params_.phi.present_fraction_min, e.measurable);
     if (e.through) {
-      world_removed[f] = true;
       out.removed.push_back(e.id);
-    } else if (!e.partners.empty() || e.present) {
-      world_validated[f] = true;
+    } else if (validated(f)) {
       out.validated.push_back(e.id);
       if (!e.partners.empty()) out.partners.emplace_back(e.id, e.partners);
     } else {
@@ -334,12 +336,12 @@ ChangeSet ChangeDetector::classify(const brep::BRep& world, const brep::BRep& cu
   }
   for (const auto& [key, count] : pairs_) {
     const auto f = static_cast<std::size_t>(key >> 32);
-    if (!world_removed[f]) out.current[static_cast<std::size_t>(key & 0xFFFFFFFFu)].same_kept += count;
+    if (!out.world[f].through) out.current[static_cast<std::size_t>(key & 0xFFFFFFFFu)].same_kept += count;
   }
   for (std::size_t g = 0; g < current.faces().size(); ++g) {
     const auto& list = partners_of_current[g];
     const CurrentEvidence& e = out.current[g];
-    if (std::any_of(list.begin(), list.end(), [&](std::uint32_t f) { return world_validated[f]; })) continue;
+    if (std::any_of(list.begin(), list.end(), [&](std::uint32_t f) { return validated(f); })) continue;
     if (e.same_kept >= seen_min && share(e.same_kept, params_.phi.explained_fraction_min, e.pixels)) {
       out.explained.push_back(e.id);
     } else {
