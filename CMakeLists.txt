@@ -15,6 +15,7 @@ option(FACET_SANITIZE "Build with AddressSanitizer + UBSan" OFF)
 option(FACET_FUZZ "Build the libFuzzer targets in fuzz/ (clang only; use the 'sanitize' preset)" OFF)
 
 include(GNUInstallDirs)
+include(cmake/FacetExpect.cmake)
 
 # Warnings live in one INTERFACE target that every facet target links.
 add_library(facet_warnings INTERFACE)

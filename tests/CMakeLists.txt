@@ -4,6 +4,11 @@ include(GoogleTest)
 # One test binary per module: facet_add_test(name [NO_VULKAN] sources...). NO_VULKAN binaries run with
 # LeakSanitizer under the sanitize preset; the others cannot, because the Vulkan loader unloads Mesa's
 # driver at vkDestroyInstance and its allocations then show as leaks from an unknown module.
+#
+# The environment is set on the discovered tests by a script that ctest includes after the discovery
+# (TEST_INCLUDE_FILES), not through gtest_discover_tests(PROPERTIES ENVIRONMENT ...): CMake 3.25 writes
+# each element of a list-valued property there as a separate argument, so ctest kept only the first
+# variable and LeakSanitizer was never on (tests/test_leak_check.cpp proves it is now).
 function(facet_add_test name)
   cmake_parse_arguments(PARSE_ARGV 1 ARG "NO_VULKAN" "" "")
   set(env FACET_VK_VALIDATION=fatal)
@@ -18,17 +23,25 @@ function(facet_add_test name)
     FACET_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     $<$<BOOL:${FACET_SANITIZE}>:FACET_SANITIZED=1>)
   # Every Vulkan call in the tests runs with the validation layer; any message fails the test.
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 ENVIRONMENT "${env}")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+  facet_set_discovered_environment(${name} "${env}")
 endfunction()
 
-facet_add_test(test_brep NO_VULKAN test_brep.cpp test_polygon.cpp test_brep_io.cpp)
+# Sets ENVIRONMENT (a list of VAR=value) on every test that gtest_discover_tests found in `target`.
+function(facet_set_discovered_environment target env)
+  set(script ${CMAKE_CURRENT_BINARY_DIR}/${target}_environment.cmake)
+  file(WRITE ${script} "if(${target}_TESTS)\n  set_tests_properties(\${${target}_TESTS} PROPERTIES ENVIRONMENT \"${env}\")\nendif()\n")
+  set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${script})
+endfunction()
+
+facet_add_test(test_brep NO_VULKAN test_brep.cpp test_polygon.cpp test_brep_io.cpp test_leak_check.cpp)
 facet_add_test(test_projection test_projection.cpp)
 facet_add_test(test_change test_change.cpp)
 # the change rules on real sensor data (../shared/data/real/; skipped without it)
 facet_add_test(test_real test_real.cpp)
 facet_add_test(test_update test_update.cpp)
 # calib tests
-facet_add_test(test_calib NO_VULKAN test_calib.cpp)
+facet_add_test(test_calib NO_VULKAN test_calib.cpp test_leak_check.cpp)
 # recon tests
 facet_add_test(test_recon test_recon.cpp)
 # sim tests
@@ -39,62 +52,60 @@ target_link_libraries(test_hardening PRIVATE GTest::gmock)
 facet_add_test(test_overlay test_overlay.cpp)
 target_link_libraries(test_overlay PRIVATE PNG::PNG)  # reads the overlay back
 
-# The command-line tool on good and broken files.
-add_test(NAME cli_version COMMAND facet_cli --version)
-set_tests_properties(cli_version PROPERTIES PASS_REGULAR_EXPRESSION "facet ${PROJECT_VERSION}")
-add_test(NAME cli_demo COMMAND facet_cli demo --quick --out ${CMAKE_CURRENT_BINARY_DIR}/cli_demo)
-set_tests_properties(cli_demo PROPERTIES PASS_REGULAR_EXPRESSION "no violations")
-add_test(NAME cli_validate_good COMMAND facet_cli brep validate ${CMAKE_CURRENT_BINARY_DIR}/cli_demo/sample_scene.json)
-set_tests_properties(cli_validate_good PROPERTIES DEPENDS cli_demo PASS_REGULAR_EXPRESSION "valid B-Rep")
-add_test(NAME cli_validate_broken COMMAND facet_cli brep validate ${CMAKE_CURRENT_SOURCE_DIR}/data/broken_hole_outside.json)
-set_tests_properties(cli_validate_broken PROPERTIES WILL_FAIL TRUE)
-add_test(NAME cli_validate_broken_message COMMAND facet_cli brep validate ${CMAKE_CURRENT_SOURCE_DIR}/data/broken_hole_outside.json)
-set_tests_properties(cli_validate_broken_message PROPERTIES PASS_REGULAR_EXPRESSION "face 7 \\(input #0\\): hole 0 lies \\(partly\\) outside")
-add_test(NAME cli_export COMMAND facet_cli brep export ${CMAKE_CURRENT_BINARY_DIR}/cli_demo/sample_scene.json
-  --ply ${CMAKE_CURRENT_BINARY_DIR}/cli_demo/export.ply --obj ${CMAKE_CURRENT_BINARY_DIR}/cli_demo/export.obj)
-set_tests_properties(cli_export PROPERTIES DEPENDS cli_demo PASS_REGULAR_EXPRESSION "export.obj")
+# The command-line tool on good and broken files: each passes only with the right exit status AND the
+# expected output (cmake/FacetExpect.cmake; PASS_REGULAR_EXPRESSION alone would ignore the status).
+facet_add_expect_test(cli_version EXIT 0 OUTPUT "facet ${PROJECT_VERSION}" COMMAND facet_cli --version)
+facet_add_expect_test(cli_demo EXIT 0 OUTPUT "no violations" COMMAND facet_cli demo --quick --out ${CMAKE_CURRENT_BINARY_DIR}/cli_demo)
+facet_add_expect_test(cli_validate_good EXIT 0 OUTPUT "valid B-Rep"
+  COMMAND facet_cli brep validate ${CMAKE_CURRENT_BINARY_DIR}/cli_demo/sample_scene.json)
+facet_add_expect_test(cli_validate_broken EXIT nonzero OUTPUT "face 7 \\(input #0\\): hole 0 lies \\(partly\\) outside"
+  COMMAND facet_cli brep validate ${CMAKE_CURRENT_SOURCE_DIR}/data/broken_hole_outside.json)
+facet_add_expect_test(cli_export EXIT 0 OUTPUT "export.obj"
+  COMMAND facet_cli brep export ${CMAKE_CURRENT_BINARY_DIR}/cli_demo/sample_scene.json
+          --ply ${CMAKE_CURRENT_BINARY_DIR}/cli_demo/export.ply --obj ${CMAKE_CURRENT_BINARY_DIR}/cli_demo/export.obj)
+set_tests_properties(cli_validate_good cli_export PROPERTIES DEPENDS cli_demo)
 
-# A controller's project builds against the installed package.
+# A controller's project builds against the installed package (run.cmake checks the status and the line).
 add_test(NAME consumer_find_package
   COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/consumer
           "-DCONSUMER_FLAGS=$<$<BOOL:${FACET_SANITIZE}>:-fsanitize=address,undefined>"
+          "-DEXPECT_OUTPUT=box has 6 faces, valid"
           -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer_work -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.cmake)
-set_tests_properties(consumer_find_package PROPERTIES TIMEOUT 600 PASS_REGULAR_EXPRESSION "box has 6 faces, valid")
+set_tests_properties(consumer_find_package PROPERTIES TIMEOUT 600)
 
-# recon: the reconstruct command on a real cloud (where the shared data is present) and on a non-PCD file.
+# recon: the reconstruct command on a real cloud (skipped with a message where the shared data is absent,
+# a failure in CI, which sets FACET_REQUIRE_SHARED_DATA) and on a non-PCD file.
 set(FACET_REAL_CLOUD ${PROJECT_SOURCE_DIR}/../shared/data/real/laptop_box_floor_0.pcd)
-if(EXISTS ${FACET_REAL_CLOUD})
-  add_test(NAME cli_reconstruct COMMAND facet_cli reconstruct ${FACET_REAL_CLOUD}
-    --out ${CMAKE_CURRENT_BINARY_DIR}/cli_recon/laptop_box_floor_0.json --png ${CMAKE_CURRENT_BINARY_DIR}/cli_recon)
-  set_tests_properties(cli_reconstruct PROPERTIES PASS_REGULAR_EXPRESSION "validate\\(\\): no violations")
-endif()
-add_test(NAME cli_reconstruct_not_pcd COMMAND facet_cli reconstruct ${CMAKE_CURRENT_SOURCE_DIR}/data/broken_hole_outside.json
-  --out ${CMAKE_CURRENT_BINARY_DIR}/cli_recon/never.json)
-set_tests_properties(cli_reconstruct_not_pcd PROPERTIES PASS_REGULAR_EXPRESSION "not a PCD file")
+facet_add_expect_test(cli_reconstruct EXIT 0 OUTPUT "validate\\(\\): no violations" REQUIRES ${FACET_REAL_CLOUD}
+  COMMAND facet_cli reconstruct ${FACET_REAL_CLOUD}
+          --out ${CMAKE_CURRENT_BINARY_DIR}/cli_recon/laptop_box_floor_0.json --png ${CMAKE_CURRENT_BINARY_DIR}/cli_recon)
+facet_add_expect_test(cli_reconstruct_not_pcd EXIT nonzero OUTPUT "not a PCD file"
+  COMMAND facet_cli reconstruct ${CMAKE_CURRENT_SOURCE_DIR}/data/broken_hole_outside.json
+          --out ${CMAKE_CURRENT_BINARY_DIR}/cli_recon/never.json)
 
 # render / classify / update on files: a box on the table, then a view without it.
 set(FACET_TEST_DATA ${CMAKE_CURRENT_SOURCE_DIR}/data)
-add_test(NAME cli_render COMMAND facet_cli render --world ${FACET_TEST_DATA}/world_box.json
-  --pose ${FACET_TEST_DATA}/pose_oblique.txt --calib ${PROJECT_SOURCE_DIR}/calib/ensenso_n10.json
-  --out ${CMAKE_CURRENT_BINARY_DIR}/cli_render)
-set_tests_properties(cli_render PROPERTIES PASS_REGULAR_EXPRESSION "3 faces measurable.*valid.png")
-add_test(NAME cli_classify COMMAND facet_cli classify --world ${FACET_TEST_DATA}/world_box.json
-  --current ${FACET_TEST_DATA}/current_empty.json --pose ${FACET_TEST_DATA}/pose_oblique.txt
-  --calib ${PROJECT_SOURCE_DIR}/calib/ensenso_n10.json --out ${CMAKE_CURRENT_BINARY_DIR}/cli_classify)
-set_tests_properties(cli_classify PROPERTIES PASS_REGULAR_EXPRESSION "0 added, 1 validated, 2 removed, 3 occluded")
-add_test(NAME cli_update COMMAND facet_cli update --world ${FACET_TEST_DATA}/world_box.json
-  --current ${FACET_TEST_DATA}/current_empty.json --pose ${FACET_TEST_DATA}/pose_oblique.txt
-  --calib ${PROJECT_SOURCE_DIR}/calib/ensenso_n10.json --out ${CMAKE_CURRENT_BINARY_DIR}/cli_update_world.json
-  --report ${CMAKE_CURRENT_BINARY_DIR}/cli_update_report.json --png ${CMAKE_CURRENT_BINARY_DIR}/cli_update_png)
-set_tests_properties(cli_update PROPERTIES PASS_REGULAR_EXPRESSION "6 -> 1 world faces.*5 deleted.*overlay.png")
-add_test(NAME cli_update_bad_pose COMMAND facet_cli update --world ${FACET_TEST_DATA}/world_box.json
-  --current ${FACET_TEST_DATA}/current_empty.json --pose ${FACET_TEST_DATA}/world_box.json
-  --calib ${PROJECT_SOURCE_DIR}/calib/ensenso_n10.json --out ${CMAKE_CURRENT_BINARY_DIR}/x.json
-  --report ${CMAKE_CURRENT_BINARY_DIR}/x_report.json)
-set_tests_properties(cli_update_bad_pose PROPERTIES PASS_REGULAR_EXPRESSION "pose file holds .*which is not a number")
+facet_add_expect_test(cli_render EXIT 0 OUTPUT "3 faces measurable.*valid.png"
+  COMMAND facet_cli render --world ${FACET_TEST_DATA}/world_box.json
+          --pose ${FACET_TEST_DATA}/pose_oblique.txt --calib ${PROJECT_SOURCE_DIR}/calib/ensenso_n10.json
+          --out ${CMAKE_CURRENT_BINARY_DIR}/cli_render)
+facet_add_expect_test(cli_classify EXIT 0 OUTPUT "0 added, 1 validated, 2 removed, 3 occluded"
+  COMMAND facet_cli classify --world ${FACET_TEST_DATA}/world_box.json
+          --current ${FACET_TEST_DATA}/current_empty.json --pose ${FACET_TEST_DATA}/pose_oblique.txt
+          --calib ${PROJECT_SOURCE_DIR}/calib/ensenso_n10.json --out ${CMAKE_CURRENT_BINARY_DIR}/cli_classify)
+facet_add_expect_test(cli_update EXIT 0 OUTPUT "6 -> 1 world faces.*5 deleted.*overlay.png"
+  COMMAND facet_cli update --world ${FACET_TEST_DATA}/world_box.json
+          --current ${FACET_TEST_DATA}/current_empty.json --pose ${FACET_TEST_DATA}/pose_oblique.txt
+          --calib ${PROJECT_SOURCE_DIR}/calib/ensenso_n10.json --out ${CMAKE_CURRENT_BINARY_DIR}/cli_update_world.json
+          --report ${CMAKE_CURRENT_BINARY_DIR}/cli_update_report.json --png ${CMAKE_CURRENT_BINARY_DIR}/cli_update_png)
+facet_add_expect_test(cli_update_bad_pose EXIT nonzero OUTPUT "pose file holds .*which is not a number"
+  COMMAND facet_cli update --world ${FACET_TEST_DATA}/world_box.json
+          --current ${FACET_TEST_DATA}/current_empty.json --pose ${FACET_TEST_DATA}/world_box.json
+          --calib ${PROJECT_SOURCE_DIR}/calib/ensenso_n10.json --out ${CMAKE_CURRENT_BINARY_DIR}/x.json
+          --report ${CMAKE_CURRENT_BINARY_DIR}/x_report.json)
 
 # The tool's runs on Vulkan, too, with the validation layer fatal.
-set_tests_properties(cli_demo cli_render cli_classify cli_update PROPERTIES ENVIRONMENT FACET_VK_VALIDATION=fatal)
+set_tests_properties(cli_demo cli_reconstruct cli_render cli_classify cli_update PROPERTIES ENVIRONMENT FACET_VK_VALIDATION=fatal)
 
 # Soak: views of a changing simulated scene with bad views and injected faults (tests/soak.cpp).
 # CI runs the short one; `make soak` (ctest label "long") the 10,000-view one.

@@ -12,16 +12,14 @@
 #include "facet/recon/io.hpp"
 #include "facet/recon/reconstruct.hpp"
 #include "facet/tracker.hpp"
+#include "test_util.hpp"
 
 namespace facet {
 namespace {
 
 std::filesystem::path realDir() { return std::filesystem::path(FACET_SHARED_DATA_DIR) / "real"; }
 
-#define SKIP_WITHOUT(file)                                                                               \
-  if (!std::filesystem::exists(realDir() / (file))) {                                                    \
-    GTEST_SKIP() << "real data not found: " << (realDir() / (file)).string() << " (../shared/data/real/)"; \
-  }
+#define SKIP_WITHOUT(file) FACET_SKIP_WITHOUT_DATA(realDir() / (file))
 
 gpu::Projector& projector() {
   static gpu::Projector p(gpu::ProjectorOptions{"", true});

@@ -341,10 +341,7 @@ namespace {
 
 std::filesystem::path realDir() { return std::filesystem::path(FACET_SHARED_DATA_DIR) / "real"; }
 
-#define SKIP_WITHOUT_REAL_DATA()                                                                       \
-  if (!std::filesystem::exists(realDir() / "laptop_box_floor_0.pcd")) {                               \
-    GTEST_SKIP() << "real clouds not found in " << realDir().string() << " (../shared/data/real/)";  \
-  }
+#define SKIP_WITHOUT_REAL_DATA() FACET_SKIP_WITHOUT_DATA(realDir() / "laptop_box_floor_0.pcd")
 
 // Projective point-to-plane ICP: moves `moving` onto `fixed` (both organized, same camera).
 Eigen::Isometry3d alignProjective(const OrganizedCloud& fixed, const OrganizedCloud& moving) {

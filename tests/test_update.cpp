@@ -284,7 +284,11 @@ TEST(TrackerProperty, RandomSequencesKeepTheWorldValidAndDeleteOnlyByTheRules) {
   c.sensor.limits.min_face_pixels = 4;
   c.change.phi.seen_pixels_min = 4;
   c.update.closure_gap_m = 0.0;  // the check below re-derives the closure over shared edges
+#ifdef FACET_SANITIZED
+  const int sequences = 200;  // ASan + UBSan run this ~10x slower; the release build runs all 1,000
+#else
   const int sequences = 1000;
+#endif
   for (int s = 0; s < sequences; ++s) {
     SceneTracker tracker(c);
     std::vector<TableObject> objects;

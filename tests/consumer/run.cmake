@@ -1,4 +1,5 @@
-# Installs the build tree into a temporary prefix, then configures, builds and runs the consumer.
+# Installs the build tree into a temporary prefix, then configures, builds and runs the consumer, which
+# must exit 0 and print EXPECT_OUTPUT (a regex).
 file(REMOVE_RECURSE ${WORK_DIR})
 execute_process(COMMAND ${CMAKE_COMMAND} --install ${BUILD_DIR} --prefix ${WORK_DIR}/prefix
                 RESULT_VARIABLE rc OUTPUT_QUIET)
@@ -20,4 +21,7 @@ execute_process(COMMAND ${WORK_DIR}/build/consumer RESULT_VARIABLE rc OUTPUT_VAR
 message("${out}")
 if(rc)
   message(FATAL_ERROR "consumer run failed: ${rc}")
+endif()
+if(NOT out MATCHES "${EXPECT_OUTPUT}")
+  message(FATAL_ERROR "consumer output does not say: ${EXPECT_OUTPUT}")
 endif()
