@@ -18,28 +18,11 @@ target_link_libraries(bench_projection PRIVATE embree)
 
 facet_add_bench(bench_change bench_change.cpp)
 target_include_directories(bench_change PRIVATE ${PROJECT_SOURCE_DIR}/tests)
-# calib bench
+# calib bench: our closed form and refinement beside OpenCV's five calibrateHandEye methods.
 facet_add_bench(bench_handeye bench_handeye.cpp)
-# OpenCV's calibrateHandEye rows are optional. Debian's libopencv-calib3d-dev ships headers and
-# libraries but no OpenCVConfig.cmake (that comes with the much larger libopencv-dev), so fall back
-# to finding the two libraries directly.
-find_package(OpenCV QUIET COMPONENTS core calib3d)
-if(OpenCV_FOUND)
-  target_link_libraries(bench_handeye PRIVATE opencv_core opencv_calib3d)
-  target_include_directories(bench_handeye SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
-  target_compile_definitions(bench_handeye PRIVATE FACET_HAVE_OPENCV=1)
-else()
-  find_path(FACET_OPENCV_INCLUDE_DIR opencv2/calib3d.hpp PATH_SUFFIXES opencv4)
-  find_library(FACET_OPENCV_CORE_LIB opencv_core)
-  find_library(FACET_OPENCV_CALIB3D_LIB opencv_calib3d)
-  if(FACET_OPENCV_INCLUDE_DIR AND FACET_OPENCV_CORE_LIB AND FACET_OPENCV_CALIB3D_LIB)
-    target_link_libraries(bench_handeye PRIVATE ${FACET_OPENCV_CALIB3D_LIB} ${FACET_OPENCV_CORE_LIB})
-    target_include_directories(bench_handeye SYSTEM PRIVATE ${FACET_OPENCV_INCLUDE_DIR})
-    target_compile_definitions(bench_handeye PRIVATE FACET_HAVE_OPENCV=1)
-  else()
-    message(STATUS "bench_handeye: OpenCV calib3d not found, OpenCV rows left out")
-  endif()
-endif()
+include(${PROJECT_SOURCE_DIR}/cmake/FacetOpenCV.cmake)
+facet_find_opencv_calib3d()
+target_link_libraries(bench_handeye PRIVATE facet::opencv_calib3d)
 # recon bench: facet vs PCL's organized plane segmentation (PCL only here and in src/recon/pcd_io.cpp)
 facet_add_bench(bench_recon bench_recon.cpp)
 find_package(PCL REQUIRED COMPONENTS common features segmentation)

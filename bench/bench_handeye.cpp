@@ -10,10 +10,8 @@
 #include "facet/calib/hand_eye_sim.hpp"
 #include "facet/calib/kinematics.hpp"
 
-#ifdef FACET_HAVE_OPENCV
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
-#endif
 
 using namespace facet::calib;
 
@@ -87,7 +85,6 @@ void BM_CeresNoCovariance(benchmark::State& state) {
 }
 BENCHMARK(BM_CeresNoCovariance)->Name("handeye/ceres_refined_no_cov")->Unit(benchmark::kMillisecond);
 
-#ifdef FACET_HAVE_OPENCV
 cv::Mat toCv(const Eigen::Matrix3d& m) {
   cv::Mat out(3, 3, CV_64F);
   for (int r = 0; r < 3; ++r)
@@ -126,7 +123,6 @@ BENCHMARK_CAPTURE(BM_OpenCv, park, cv::CALIB_HAND_EYE_PARK)->Name("handeye/openc
 BENCHMARK_CAPTURE(BM_OpenCv, horaud, cv::CALIB_HAND_EYE_HORAUD)->Name("handeye/opencv_horaud")->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_OpenCv, andreff, cv::CALIB_HAND_EYE_ANDREFF)->Name("handeye/opencv_andreff")->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_OpenCv, daniilidis, cv::CALIB_HAND_EYE_DANIILIDIS)->Name("handeye/opencv_daniilidis")->Unit(benchmark::kMillisecond);
-#endif
 
 }  // namespace
 

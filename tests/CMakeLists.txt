@@ -42,6 +42,9 @@ facet_add_test(test_real test_real.cpp)
 facet_add_test(test_update test_update.cpp)
 # calib tests
 facet_add_test(test_calib NO_VULKAN test_calib.cpp test_leak_check.cpp)
+include(${PROJECT_SOURCE_DIR}/cmake/FacetOpenCV.cmake)
+facet_find_opencv_calib3d()
+target_link_libraries(test_calib PRIVATE facet::opencv_calib3d)  # closed forms the refinement must beat
 # recon tests
 facet_add_test(test_recon test_recon.cpp)
 # sim tests

@@ -3,13 +3,19 @@
 #include <gtest/gtest.h>
 
 #include <fmt/format.h>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <numbers>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "test_util.hpp"
 #include "facet/calib/hand_eye.hpp"
@@ -37,6 +43,55 @@ using facet::testing::errorOf;
 
 std::string tempPath(const std::string& name) {
   return (std::filesystem::temp_directory_path() / ("facet_test_calib_" + name)).string();
+}
+
+struct NamedX {
+  std::string method;
+  Eigen::Isometry3d T_flange_cam;
+};
+
+cv::Mat toCv(const Eigen::Matrix3d& m) {
+  cv::Mat out(3, 3, CV_64F);
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) out.at<double>(r, c) = m(r, c);
+  return out;
+}
+cv::Mat toCv(const Eigen::Vector3d& v) {
+  cv::Mat out(3, 1, CV_64F);
+  for (int r = 0; r < 3; ++r) out.at<double>(r, 0) = v[r];
+  return out;
+}
+
+// Every closed form we can run, on the per-view plate poses calibrateHandEye starts from (left camera):
+// our Park–Martin, and OpenCV's five calibrateHandEye methods.
+std::vector<NamedX> closedForms(const HandEyeObservations& obs) {
+  const std::vector<Eigen::Vector3d> p_plate = plateDots(obs.plate);
+  std::vector<Eigen::Isometry3d> F, C;
+  std::vector<cv::Mat> R_gripper2base, t_gripper2base, R_target2cam, t_target2cam;
+  for (const HandEyeView& v : obs.views) {
+    F.push_back(forwardKinematics(obs.robot, v.q_rad));
+    C.push_back(estimatePlatePose(obs.camera.left, p_plate, v.dots_left_px));
+    R_gripper2base.push_back(toCv(Eigen::Matrix3d(F.back().linear())));
+    t_gripper2base.push_back(toCv(Eigen::Vector3d(F.back().translation())));
+    R_target2cam.push_back(toCv(Eigen::Matrix3d(C.back().linear())));
+    t_target2cam.push_back(toCv(Eigen::Vector3d(C.back().translation())));
+  }
+  std::vector<NamedX> out = {{"facet park-martin", solveAxXbParkMartin(F, C)}};
+  const std::pair<const char*, cv::HandEyeCalibrationMethod> methods[] = {
+      {"opencv tsai", cv::CALIB_HAND_EYE_TSAI},       {"opencv park", cv::CALIB_HAND_EYE_PARK},
+      {"opencv horaud", cv::CALIB_HAND_EYE_HORAUD},   {"opencv andreff", cv::CALIB_HAND_EYE_ANDREFF},
+      {"opencv daniilidis", cv::CALIB_HAND_EYE_DANIILIDIS}};
+  for (const auto& [name, method] : methods) {
+    cv::Mat R, t;
+    cv::calibrateHandEye(R_gripper2base, t_gripper2base, R_target2cam, t_target2cam, R, t, method);
+    Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c < 3; ++c) X.linear()(r, c) = R.at<double>(r, c);
+      X.translation()[r] = t.at<double>(r, 0);
+    }
+    out.push_back({name, X});
+  }
+  return out;
 }
 
 }  // namespace
@@ -172,8 +227,10 @@ TEST(HandEye, TwentyViewsAtPointTwoPixelNoise) {
     fmt::print("seed {}: rotation error {:.5f}°, translation error {:.4f} mm, rms {:.3f} px, "
                "sigma {:.5f}° / {:.4f} mm, {:.1f} ms\n",
                seed, rot, tr, r.rms_px, r.sigma_rot_total_deg, r.sigma_trans_total_mm, r.solve_time_ms);
-    EXPECT_LE(rot, 0.05) << "seed " << seed;
-    EXPECT_LE(tr, 0.5) << "seed " << seed;
+    // Measured (seeds 1, 2, 3): 0.0044°, 0.0073°, 0.0013° and 0.067, 0.053, 0.034 mm; bounds at about
+    // twice the worst. Seeds 1–30 reach 0.0126° and 0.165 mm at worst.
+    EXPECT_LE(rot, 0.015) << "seed " << seed;
+    EXPECT_LE(tr, 0.13) << "seed " << seed;
     EXPECT_TRUE(r.outlier_views.empty()) << "seed " << seed;
     EXPECT_NEAR(r.rms_px, 0.2 * std::sqrt(2.0), 0.04) << "seed " << seed;  // 2-D distance RMS
     EXPECT_TRUE(r.covariance_valid);
@@ -187,8 +244,57 @@ TEST(HandEye, StereoViewsUseBothCameras) {
   const HandEyeObservations obs = simulateObservations(sp);
   ASSERT_EQ(obs.views[0].dots_right_px.size(), obs.views[0].dots_left_px.size());
   const HandEyeResult r = calibrateHandEye(obs);
-  EXPECT_LE(rotationErrorDeg(r.T_flange_cam, obs.ground_truth->T_flange_cam), 0.05);
-  EXPECT_LE(translationErrorMm(r.T_flange_cam, obs.ground_truth->T_flange_cam), 0.5);
+  // Measured (seed 1): 0.0026° and 0.034 mm, against 0.0044° and 0.067 mm with the left camera alone;
+  // bounds at about twice that. Seeds 1–30 reach 0.0067° and 0.094 mm at worst.
+  EXPECT_LE(rotationErrorDeg(r.T_flange_cam, obs.ground_truth->T_flange_cam), 0.005);
+  EXPECT_LE(translationErrorMm(r.T_flange_cam, obs.ground_truth->T_flange_cam), 0.065);
+}
+
+TEST(HandEye, RefinementBeatsEveryClosedForm) {
+  // The refinement weighs every dot; a closed form only sees per-view plate poses. On the same
+  // observations (20 views, 0.2 px) it must beat the best of our Park–Martin and OpenCV's five methods
+  // on each seed by 3× (measured on seeds 1–10: at least 6.5× in rotation, 6.4× in translation), and
+  // over the ten seeds by 10× (measured: summed error 0.063× and 0.061× the best closed forms'; one
+  // Levenberg–Marquardt step, max_iterations = 1, gets 0.103× and 0.1003× and fails here). Per seed
+  // holds on these seeds, not as a law: of seeds 1–30, on seed 19 Daniilidis's rotation (0.0048°) was
+  // nearer the truth than the refinement's (0.0054°); the sum is the general claim.
+  double refined_rot = 0, refined_tr = 0, closed_rot = 0, closed_tr = 0;
+  for (std::uint64_t seed = 1; seed <= 10; ++seed) {
+    SimulationParams sp;
+    sp.num_views = 20;
+    sp.noise_px = 0.2;
+    sp.seed = seed;
+    const HandEyeObservations obs = simulateObservations(sp);
+    const Eigen::Isometry3d& X = obs.ground_truth->T_flange_cam;
+    const HandEyeResult r = calibrateHandEye(obs);
+    const double rot = rotationErrorDeg(r.T_flange_cam, X), tr = translationErrorMm(r.T_flange_cam, X);
+    std::string best_rot_method, best_tr_method;
+    double best_rot = std::numeric_limits<double>::infinity(), best_tr = best_rot;
+    for (const NamedX& c : closedForms(obs)) {
+      if (rotationErrorDeg(c.T_flange_cam, X) < best_rot) {
+        best_rot = rotationErrorDeg(c.T_flange_cam, X);
+        best_rot_method = c.method;
+      }
+      if (translationErrorMm(c.T_flange_cam, X) < best_tr) {
+        best_tr = translationErrorMm(c.T_flange_cam, X);
+        best_tr_method = c.method;
+      }
+    }
+    fmt::print("seed {}: refined {:.5f}°, {:.4f} mm; best closed form {:.5f}° ({}), {:.4f} mm ({})\n", seed, rot,
+               tr, best_rot, best_rot_method, best_tr, best_tr_method);
+    EXPECT_LT(3.0 * rot, best_rot) << "seed " << seed << ": refined " << rot << "°, " << best_rot_method << " "
+                                   << best_rot << "°";
+    EXPECT_LT(3.0 * tr, best_tr) << "seed " << seed << ": refined " << tr << " mm, " << best_tr_method << " "
+                                 << best_tr << " mm";
+    refined_rot += rot;
+    refined_tr += tr;
+    closed_rot += best_rot;
+    closed_tr += best_tr;
+  }
+  fmt::print("mean over seeds 1-10: refined / best closed form {:.3f} (rotation), {:.3f} (translation)\n",
+             refined_rot / closed_rot, refined_tr / closed_tr);
+  EXPECT_LT(refined_rot, closed_rot / 10.0) << "summed rotation errors over seeds 1-10";
+  EXPECT_LT(refined_tr, closed_tr / 10.0) << "summed translation errors over seeds 1-10";
 }
 
 TEST(HandEye, TenPercentCorruptedViewsAreFlaggedAndDoNotPullX) {
@@ -208,8 +314,10 @@ TEST(HandEye, TenPercentCorruptedViewsAreFlaggedAndDoNotPullX) {
                "(closed form {:.3f}°, {:.2f} mm)\n",
                seed, rot, tr, rotationErrorDeg(r.T_flange_cam_closed_form, obs.ground_truth->T_flange_cam),
                translationErrorMm(r.T_flange_cam_closed_form, obs.ground_truth->T_flange_cam));
-    EXPECT_LE(rot, 0.10) << "seed " << seed;
-    EXPECT_LE(tr, 1.0) << "seed " << seed;
+    // Measured (seeds 1, 2, 3): 0.0061°, 0.0086°, 0.0059° and 0.076, 0.078, 0.073 mm; bounds at about
+    // twice the worst. The closed form, which cannot drop the corrupted views, is off by 0.4–2.6°.
+    EXPECT_LE(rot, 0.015) << "seed " << seed;
+    EXPECT_LE(tr, 0.15) << "seed " << seed;
     EXPECT_EQ(r.outlier_views, obs.ground_truth->corrupted_views) << "seed " << seed;
   }
 }
@@ -422,8 +530,9 @@ TEST(HandEyeFiles, ShippedFilesLoad) {
   EXPECT_DOUBLE_EQ(plate.spacing_m, DotPlate{}.spacing_m);
   const Eigen::Isometry3d X = loadHandEye(dir + "hand_eye.json");
   // Produced by `facet calibrate` on simulated views of nominalFlangeCam().
-  EXPECT_LT(rotationErrorDeg(X, nominalFlangeCam()), 0.05);
-  EXPECT_LT(translationErrorMm(X, nominalFlangeCam()), 0.5);
+  // Measured: 0.0024° and 0.021 mm, within the 1-σ the file states (0.0041°, 0.045 mm).
+  EXPECT_LT(rotationErrorDeg(X, nominalFlangeCam()), 0.01);
+  EXPECT_LT(translationErrorMm(X, nominalFlangeCam()), 0.1);
 }
 
 // ---------------------------------------------------------------- internals

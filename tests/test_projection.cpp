@@ -3,7 +3,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <map>
 #include <numbers>
+#include <string>
 
 #include "facet/core/error.hpp"
 #include "facet/gpu/projector.hpp"
@@ -43,6 +45,13 @@ BRep boxOnTable(double size, double height, double x = 0.0, double y = 0.0) {
       2.0, 1.6, {{brep::Polygon2{brep::shapes::rectangle(size, size), {}}, height, x, y, 0.0, std::nullopt}}));
 }
 
+// The GPU projection against the CPU reference of the same scene (bounds: AgreementBounds); the
+// message carries the measured worst cases.
+void expectAgreement(const Projection& gpu, const Projection& cpu, const std::string& what) {
+  const facet::testing::ProjectionAgreement agreement = facet::testing::compareProjections(gpu, cpu);
+  EXPECT_TRUE(agreement.violations.empty()) << what << ": " << agreement.violations << "\n" << agreement.summary();
+}
+
 brep::FaceId topFace(const BRep& b) {
   for (const auto& f : b.faces()) {
     if (!f.working_surface && f.plane.normal.z() > 0.99) return f.id;
@@ -78,6 +87,7 @@ TEST_F(ProjectorTest, BoxSeenHeadOnHasExactIdsAndDepths) {
   const auto& ref = projectReference(scene, config.camera, T, config.limits);
   EXPECT_EQ(ref.face_id[ref.index(ci, cj)], top);
   EXPECT_NEAR(ref.depth_m[ref.index(ci, cj)], 0.9f, 1e-5f);
+  expectAgreement(p, ref, "box head-on");
 }
 
 TEST_F(ProjectorTest, AgreesWithCpuReferenceOnRandomScenes) {
@@ -89,10 +99,8 @@ TEST_F(ProjectorTest, AgreesWithCpuReferenceOnRandomScenes) {
     const Eigen::Isometry3d T = lookAt(eye, {0.1 * u(rng), 0.1 * u(rng), 0});
     const Projection gpu = projector().project(scene, config.camera, T, config.limits);
     const Projection cpu = projectReference(scene, config.camera, T, config.limits);
-    std::size_t same = 0, same_flags = 0, on_face = 0, depth_off = 0;
+    std::size_t on_face = 0, depth_off = 0;
     for (std::size_t k = 0; k < gpu.face_id.size(); ++k) {
-      same += gpu.face_id[k] == cpu.face_id[k] ? 1 : 0;
-      same_flags += gpu.flags[k] == cpu.flags[k] ? 1 : 0;
       if (gpu.face_id[k] == cpu.face_id[k] && gpu.face_id[k] != brep::kNoFace) {
         // Where a face is seen almost edge-on, a pixel's depth changes fast across the pixel: a few such
         // pixels may differ by more than 1e-4 (seen with the clang build's CPU reference), none by 0.2 %.
@@ -102,9 +110,7 @@ TEST_F(ProjectorTest, AgreesWithCpuReferenceOnRandomScenes) {
       }
     }
     EXPECT_LE(static_cast<double>(depth_off), 1e-3 * static_cast<double>(on_face)) << "seed " << seed;
-    const double n = static_cast<double>(gpu.face_id.size());
-    EXPECT_GE(static_cast<double>(same) / n, 0.995) << "seed " << seed;
-    EXPECT_GE(static_cast<double>(same_flags) / n, 0.995) << "seed " << seed;
+    expectAgreement(gpu, cpu, "seed " + std::to_string(seed));
   }
 }
 
@@ -188,7 +194,7 @@ TEST_F(ProjectorTest, StereoShadowBehindABox) {
   mono.stereo_check = false;
   EXPECT_EQ(countFlag(projector().project(scene, config.camera, T, mono), table, kStereoShadow), 0u);
   const Projection cpu = projectReference(scene, config.camera, T, config.limits);
-  EXPECT_NEAR(static_cast<double>(countFlag(cpu, table, kStereoShadow)), static_cast<double>(shadow), 0.02 * static_cast<double>(shadow));
+  expectAgreement(p, cpu, "tall box");  // the table's stereo-shadow count among the rest
 }
 
 TEST_F(ProjectorTest, MinimumSizeRule) {
@@ -247,12 +253,73 @@ TEST_F(ProjectorTest, ReusesBuffersAndGrowsForLargerModels) {
   const Projection p = projector().project(large, config.camera, T, config.limits);  // outgrows the buffers
   EXPECT_GT(projector().stats().allocations, warm);
   const Projection ref = projectReference(large, config.camera, T, config.limits);
-  std::size_t same = 0;
-  for (std::size_t k = 0; k < p.face_id.size(); ++k) same += p.face_id[k] == ref.face_id[k] ? 1 : 0;
-  EXPECT_GE(static_cast<double>(same) / static_cast<double>(p.face_id.size()), 0.995);
+  expectAgreement(p, ref, "400 boxes");
   const auto grown = projector().stats().allocations;
   (void)projector().projectPair(large, small, config.camera, T, config.limits);
   EXPECT_EQ(projector().stats().allocations, grown);
+}
+
+// The comparison fails on each thing it is there to catch; what the rasterisers differ by is far
+// below each of these (see AgreementBounds).
+TEST(ProjectionAgreement, CatchesALostFaceAMovedEdgeLostMeasurabilityAndScatter) {
+  const sensor::SensorConfig config = sensor::nominalEnsensoN10();
+  const BRep scene = facet::testing::randomScene(3, 10);
+  const Projection p = projectReference(scene, config.camera, lookAt({0.1, -0.6, 0.7}, {0, 0, 0}), config.limits);
+  ASSERT_EQ(facet::testing::compareProjections(p, p).violations, "");
+  std::map<brep::FaceId, std::size_t> pixels, measurable;
+  for (std::size_t k = 0; k < p.face_id.size(); ++k) {
+    ++pixels[p.face_id[k]];
+    measurable[p.face_id[k]] += p.measurable(k) ? 1 : 0;
+  }
+  const brep::FaceId table = scene.faces().front().id;
+  // A face too small for the shares to notice its loss (here a wall of 27 px), the smallest
+  // measurable face, and one of over 1000 px (here 1563).
+  brep::FaceId tiny = brep::kNoFace, small = brep::kNoFace, large = brep::kNoFace;
+  for (const auto& [face, n] : pixels) {
+    if (face == table || face == brep::kNoFace) continue;
+    if (n >= 5 && n <= 50) tiny = face;
+    if (measurable[face] > 0 && (small == brep::kNoFace || measurable[face] < measurable[small])) small = face;
+    if (measurable[face] > 1000 && large == brep::kNoFace) large = face;
+  }
+  ASSERT_NE(tiny, brep::kNoFace);
+  ASSERT_NE(small, brep::kNoFace);
+  ASSERT_NE(large, brep::kNoFace);
+  // only_per_face: the shares alone (what the tests checked before) would have let it pass.
+  auto expectCaught = [&](const Projection& broken, const std::string& what, const std::string& message,
+                          bool only_per_face = false) {
+    const std::string violations = facet::testing::compareProjections(p, broken).violations;
+    EXPECT_NE(violations.find(message), std::string::npos) << what << ": " << violations;
+    if (only_per_face) {
+      EXPECT_EQ(violations.find("agree on"), std::string::npos) << what << ": " << violations;
+    }
+  };
+  Projection lost = p;  // the tiny face drawn as the table
+  for (std::size_t k = 0; k < p.face_id.size(); ++k) lost.face_id[k] = p.face_id[k] == tiny ? table : p.face_id[k];
+  expectCaught(lost, "lost face", "present in one only", true);
+  Projection moved = p;  // 2 % of a large face given to its background
+  std::size_t moved_px = 0;
+  for (std::size_t k = 0; k < p.face_id.size() && moved_px < pixels[large] / 50 + 5; ++k) {
+    if (p.face_id[k] == large) {
+      moved.face_id[k] = table;
+      ++moved_px;
+    }
+  }
+  expectCaught(moved, "moved edge", "beyond the bound", true);
+  Projection unmeasurable = p;  // a face's measurability lost, its pixels kept
+  for (std::size_t k = 0; k < p.face_id.size(); ++k)
+    if (p.face_id[k] == small && p.measurable(k)) unmeasurable.flags[k] = kTooSmall;
+  expectCaught(unmeasurable, "lost measurability", "measurable in one only");
+  Projection scattered = p;  // 100 table pixels, one in 1000 of it: no face count notices
+  std::size_t scattered_px = 0;
+  for (std::size_t k = 0; k < p.face_id.size() && scattered_px < 100; k += 97) {
+    if (p.face_id[k] == table) {
+      scattered.face_id[k] = brep::kNoFace;
+      scattered.flags[k] = 0;
+      ++scattered_px;
+    }
+  }
+  expectCaught(scattered, "scattered pixels", "face IDs agree on");
+  expectCaught(scattered, "scattered pixels", "flags agree on");
 }
 
 TEST(SensorConfig, LoadsTheShippedN10FileAndRefusesBadOnes) {
