@@ -206,31 +206,36 @@ TEST(SimSensor, ConsumerCameraIsNoisierAtSixtyCentimetresAndLosesGrazingSurfaces
   const Eigen::Isometry3d T_low = lookAt({0.0, -0.40, 0.40}, {0.0, 0.20, 0.0});  // incidence 35°–78°
   const gpu::Projection p_low = cam_n10.render(truth.brep, T_low, limits);
   const auto& K = n10.sensor.camera.left;
-  auto measuredShare = [&](const Capture& cap, double lo_deg, double hi_deg) {
-    std::size_t measurable = 0, measured = 0;
+  // The measurable table pixels of the low view in an incidence band (the same for every capture).
+  auto band = [&](double lo_deg, double hi_deg) {
+    std::vector<std::size_t> pixels;
     for (int j = 0; j < p_low.height; ++j) {
       for (int i = 0; i < p_low.width; ++i) {
         const std::size_t k = p_low.index(i, j);
         if (p_low.face_id[k] == brep::kNoFace || !p_low.measurable(k)) continue;
         const Eigen::Vector3d ray = T_low.linear() * Eigen::Vector3d((i - K.cx) / K.fx, (j - K.cy) / K.fy, 1.0).normalized();
         const double inc_deg = std::acos(std::min(1.0, std::abs(ray.z()))) * 180.0 / std::numbers::pi;
-        if (inc_deg < lo_deg || inc_deg >= hi_deg) continue;
-        ++measurable;
-        measured += recon::OrganizedCloud::valid(cap.cloud.points[k]) ? 1 : 0;
+        if (inc_deg >= lo_deg && inc_deg < hi_deg) pixels.push_back(k);
       }
     }
-    return measurable > 200 ? static_cast<double>(measured) / static_cast<double>(measurable) : -1.0;
+    return pixels;
+  };
+  const auto near = band(35, 44), graze = band(50, 57), beyond = band(58.5, 60);
+  ASSERT_GT(near.size(), 200u) << "the low view must see the table at 35-44 deg incidence";
+  ASSERT_GT(graze.size(), 200u) << "the low view must see the table at 50-57 deg incidence";
+  ASSERT_GT(beyond.size(), 200u) << "the low view must see the table at 58.5-60 deg incidence";
+  auto measuredShare = [&](const Capture& cap, const std::vector<std::size_t>& pixels) {
+    const auto measured = std::count_if(pixels.begin(), pixels.end(), [&](std::size_t k) { return recon::OrganizedCloud::valid(cap.cloud.points[k]); });
+    return static_cast<double>(measured) / static_cast<double>(pixels.size());
   };
   const Capture low_consumer = cam_consumer.capture(truth.brep, T_low, 7), low_n10 = cam_n10.capture(truth.brep, T_low, 7);
-  const double near_c = measuredShare(low_consumer, 35, 44), near_n = measuredShare(low_n10, 35, 44);
-  const double graze_c = measuredShare(low_consumer, 50, 57), graze_n = measuredShare(low_n10, 50, 57);
-  const double beyond_c = measuredShare(low_consumer, 58.5, 60), beyond_n = measuredShare(low_n10, 58.5, 60);
-  ASSERT_GT(near_n, 0.0);
-  ASSERT_GT(graze_n, 0.0);
-  ASSERT_GT(beyond_n, 0.0);
+  const double near_c = measuredShare(low_consumer, near), near_n = measuredShare(low_n10, near);
+  const double graze_c = measuredShare(low_consumer, graze), graze_n = measuredShare(low_n10, graze);
+  const double beyond_c = measuredShare(low_consumer, beyond), beyond_n = measuredShare(low_n10, beyond);
   std::printf("  measured share of the table: 35-44 deg consumer %.2f / N10 %.2f, 50-57 deg %.2f / %.2f, 58.5-60 deg %.2f / %.2f\n",
               near_c, near_n, graze_c, graze_n, beyond_c, beyond_n);
   EXPECT_GT(graze_n, 0.85) << "the N10 measures the table up to its 60 degree limit";
+  EXPECT_GT(beyond_n, 0.0) << "the N10 measures the table just below its 60 degree limit";
   EXPECT_GT(near_c, 0.8) << "the consumer camera measures the table where it is not grazing";
   EXPECT_LT(graze_c, 0.6 * graze_n) << "holes open in the consumer camera's grazing band";
   EXPECT_EQ(beyond_c, 0.0) << "nothing beyond the consumer camera's own incidence limit";
@@ -239,8 +244,8 @@ TEST(SimSensor, ConsumerCameraIsNoisierAtSixtyCentimetresAndLosesGrazingSurfaces
   hard.params.incidence_ramp_deg = 0.0;
   SimulatedN10 cam_hard(hard);
   const Capture low_hard = cam_hard.capture(truth.brep, T_low, 7);
-  EXPECT_EQ(measuredShare(low_hard, 58.5, 60), 0.0) << "hard incidence limit";
-  EXPECT_GT(measuredShare(low_hard, 50, 57), 0.8) << "hard incidence limit only";
+  EXPECT_EQ(measuredShare(low_hard, beyond), 0.0) << "hard incidence limit";
+  EXPECT_GT(measuredShare(low_hard, graze), 0.8) << "hard incidence limit only";
   // An incidence limit at or above the sensor's changes nothing: the N10's capture, pixel for pixel.
   SimSensorConfig n10_limit = n10;
   n10_limit.params.incidence_max_deg = 60.0;
@@ -373,6 +378,7 @@ TEST_P(SimValidation, ScenarioMeetsItsExpectedSets) {
   EXPECT_GE(checks, 1u) << "a validation scenario must state what it expects";
   EXPECT_TRUE(r.world.validate().empty());
   EXPECT_EQ(r.views.back().ghost_faces, 0u);
+  EXPECT_EQ(r.views.back().unexplained_faces, 0u) << "every final face has one owner by the bookkeeping";
 }
 
 // Issue 13: the evaluation's false removals (deleted faces of the table or of objects unmoved since
@@ -408,10 +414,8 @@ TEST(SimFalseRemovals, CorrectDeletionsCountZeroAndForcedDeletionsOfUnchangedObj
     for (const auto& v : dyn.views) {
       deleted += v.deleted;
       false_removals += v.false_removals.size();
-      for (const auto& f : v.false_removals) {
-        EXPECT_FALSE(f.by_eta) << "face " << f.face << ": owner from the bookkeeping, not from eta";
-        of_objects += f.owner != "table" ? 1 : 0;
-      }
+      EXPECT_TRUE(v.unrecorded_deletions.empty()) << "view " << v.view << ": every deleted face has an origin record";
+      for (const auto& f : v.false_removals) of_objects += f.owner != "table" ? 1 : 0;
     }
     EXPECT_GT(false_removals, 0u);
     EXPECT_GT(of_objects, 0u);
@@ -423,6 +427,114 @@ TEST(SimFalseRemovals, CorrectDeletionsCountZeroAndForcedDeletionsOfUnchangedObj
     for (const auto& n : c.notes) notes += n.find("false removal in view") != std::string::npos ? 1 : 0;
     EXPECT_EQ(notes, false_removals);
   }
+}
+
+// Issue 19: the ground truth attributes a current face from the sensor's truth image, to the owner of
+// at least 70 % of its labelled pixels; the facets of one object vote together.
+TEST(SimGroundTruth, CurrentFacesBelongToTheOwnerOfSeventyPercentOfTheirPixels) {
+  using Kind = FaceOwner::Kind;
+  const std::map<brep::FaceId, FaceOwner> owner_of{{0, {Kind::kTable, "", 0, 0}},
+                                                   {1001, {Kind::kObject, "a", 0, 1}},
+                                                   {1002, {Kind::kObject, "a", 0, 2}},
+                                                   {2001, {Kind::kObject, "b", 1, 1}}};
+  std::vector<brep::FaceId> labels, truth;
+  auto pixels = [&](brep::FaceId current, brep::FaceId scene, int n) {
+    for (int i = 0; i < n; ++i) labels.push_back(current), truth.push_back(scene);
+  };
+  pixels(7, 0, 8), pixels(7, 1001, 2);                      // 80 % table
+  pixels(8, 1001, 3), pixels(8, 1002, 3), pixels(8, 2001, 4);  // 60 % a (two facets), 40 % b: mixed
+  pixels(9, 2001, 7), pixels(9, 0, 3);                      // exactly 70 % b#1
+  pixels(10, 555, 5);                                       // a scene face of no known owner
+  pixels(11, brep::kNoFace, 5), pixels(brep::kNoFace, 0, 5);  // unlabelled on either side: no vote
+  const auto votes = voteOwners(labels, truth, owner_of);
+  ASSERT_EQ(votes.size(), 3u);
+  EXPECT_EQ(votes.at(7).owner.kind, Kind::kTable);
+  EXPECT_DOUBLE_EQ(votes.at(7).share, 0.8);
+  EXPECT_TRUE(votes.at(7).attributed());
+  EXPECT_EQ(votes.at(8).owner.object, "a");
+  EXPECT_DOUBLE_EQ(votes.at(8).share, 0.6);
+  EXPECT_FALSE(votes.at(8).attributed()) << "a face the reconstruction grew across two objects belongs to neither";
+  EXPECT_EQ(votes.at(9).owner.object, "b");
+  EXPECT_EQ(votes.at(9).owner.version, 1u);
+  EXPECT_EQ(votes.at(9).pixels, 10u);
+  EXPECT_TRUE(votes.at(9).attributed());
+  truth.pop_back();
+  EXPECT_TRUE(voteOwners(labels, truth, owner_of).empty()) << "grids of different sizes";
+}
+
+// Issue 19: an expectation about a set needs a share of the object's faces in view, not one face.
+TEST(SimGroundTruth, ExpectationsNeedHalfOfTheFacesInView) {
+  auto only = [](const Expectation& e, const std::map<std::string, OwnerTally>& tally) {
+    const auto failures = checkExpectation(e, tally);
+    return failures.size() == 1 ? failures.front() : fmt::format("{} failures", failures.size());
+  };
+  Expectation removed;
+  removed.removed = {"a"};
+  const OwnerTally one_of_four{.in_view = 4, .in_view_removed = 1, .in_view_occluded = 3, .removed = 1};
+  EXPECT_EQ(only(removed, {{"a", one_of_four}}), "'a': expected in R, but R holds 1 of its 4 faces in view (V 0, O 3; 50 % needed)");
+  OwnerTally two_of_four = one_of_four;
+  two_of_four.in_view_removed = 2, two_of_four.in_view_occluded = 2;
+  EXPECT_TRUE(checkExpectation(removed, {{"a", two_of_four}}).empty());
+  two_of_four.after = 1;
+  EXPECT_EQ(only(removed, {{"a", two_of_four}}), "'a': removed, but 1 of its faces are left in the world");
+  EXPECT_EQ(checkExpectation(removed, {}).size(), 1u) << "an object the view cannot see is not found removed";
+
+  Expectation validated;
+  validated.validated = {"a"};
+  const OwnerTally seen{.in_view = 4, .in_view_validated = 3, .in_view_occluded = 1, .removed = 1, .after = 5};
+  EXPECT_EQ(only(validated, {{"a", seen}}), "'a': expected validated, but 1 of its faces are in R") << "a face in R out of view counts";
+
+  Expectation added;
+  added.added = {"b"};
+  const OwnerTally explained{.current = 4, .added = 1, .explained = 3, .after = 1};
+  EXPECT_EQ(only(added, {{"b", explained}}),
+            "'b': expected in A, but A holds 1 of its 4 current faces (explained by W 3, partners of V 0; 50 % needed)")
+      << "W cannot have a surface put down this view: explained faces do not count";
+
+  Expectation gone;
+  gone.arm_gone = true;
+  EXPECT_EQ(only(gone, {{"arm", OwnerTally{.after = 2}}}), "'arm': gone, but 2 of its faces are left in the world");
+}
+
+// Issue 19, through the whole pipeline: an object taken away is deleted whole (by its hypothesis)
+// once one face is seen through; with the classifier made to see through only one face of four, the
+// old rule ("≥ 1 face in R, none left") passed, the share rule fails and says by how much.
+TEST(SimGroundTruth, ObjectWithOneFaceOfFourInRIsNotFoundRemoved) {
+  Scenario s;
+  s.name = "one_face_in_r";
+  s.objects = {{"a", "cross", {0.0, 0.1, 0.2}, 0}};
+  ViewSpec front;
+  front.label = "front";
+  front.eye = Eigen::Vector3d(0.0, -0.3, 0.45);
+  front.target = Eigen::Vector3d(0.0, 0.15, 0.0);
+  ViewSpec left = front;
+  left.label = "left";
+  left.eye = Eigen::Vector3d(-0.35, -0.3, 0.45);
+  ViewSpec removed = front;
+  Change take;
+  take.op = Change::Op::kRemove;
+  take.object = "a";
+  removed.changes = {take};
+  removed.expect.removed = {"a"};
+  s.views = {front, left, removed};
+  const auto db = loadDatabase(kSource / "data");
+
+  Runner plain(testParams(), db);
+  const ScenarioResult ok = plain.run(s);
+  EXPECT_TRUE(ok.passed()) << (ok.views.back().failures.empty() ? "" : ok.views.back().failures.front());
+
+  RunParams params = testParams();
+  params.change.phi.seen_through_min = 0.95;  // R only where nearly every pixel is seen through
+  Runner strict(params, db);
+  const ViewResult v = strict.run(s).views.back();
+  ASSERT_TRUE(v.tally.contains("a"));
+  const OwnerTally& a = v.tally.at("a");
+  ASSERT_GE(a.in_view_removed, 1u) << "setup: the classifier must still see through one face";
+  ASSERT_LT(2 * a.in_view_removed, a.in_view) << "setup: fewer than half of a's faces in view must be in R";
+  ASSERT_EQ(a.after, 0u) << "setup: the update must still delete a whole";
+  ASSERT_EQ(v.failures.size(), 1u);
+  EXPECT_EQ(v.failures[0], fmt::format("'a': expected in R, but R holds {} of its {} faces in view (V {}, O {}; 50 % needed)",
+                                       a.in_view_removed, a.in_view, a.in_view_validated, a.in_view_occluded));
 }
 
 INSTANTIATE_TEST_SUITE_P(Paper, SimValidation,
@@ -443,7 +555,8 @@ TEST(SimEvaluation, SceneOneSeedOneHasNoResidualAndNoGhosts) {
 
 // The whole evaluation guarded, not just its one clean case: five scenes × three seeds per sensor,
 // bounded at the values of this revision (a regression anywhere fails; tighten them as work improves
-// them). False removals, the worst error, must stay at zero with both sensors.
+// them). False removals, the worst error, must stay at zero with both sensors, and the bookkeeping
+// must name an owner for every final face (issue 19: ghosts are counted from it).
 struct EvaluationBounds {
   const char* sensor_file;
   std::size_t residual, ghost, missing;
@@ -465,20 +578,23 @@ TEST_P(SimEvaluationBounds, FiveScenesThreeSeedsStayWithinTodaysFigures) {
   const auto db = loadDatabase(kSource / "data");
   Runner runner(params, db);
   const EvaluationResult e = evaluate(runner, evaluationScenes(kSource / "data", db, 5), {1, 2, 3});
-  std::printf("%s: residual %zu, ghost %zu, missing %zu, false removals %zu, errors %zu\n", b.sensor_file,
-              e.total.residual, e.total.ghost_faces, e.total.missing_faces, e.total.false_removals, e.errors);
+  std::printf("%s: residual %zu, ghost %zu, missing %zu, false removals %zu, unattributed %zu, errors %zu\n", b.sensor_file,
+              e.total.residual, e.total.ghost_faces, e.total.missing_faces, e.total.false_removals, e.total.unexplained_faces,
+              e.errors);
   EXPECT_EQ(e.errors, 0u);
   EXPECT_EQ(e.total.false_removals, 0u);
+  EXPECT_EQ(e.total.unexplained_faces, 0u) << "final faces without a single owner by the bookkeeping";
   EXPECT_LE(e.total.residual, b.residual);
   EXPECT_LE(e.total.ghost_faces, b.ghost);
   EXPECT_LE(e.total.missing_faces, b.missing);
 }
 
-// Measured (release, lavapipe): n10 22 / 19 / 78, consumer 67 / 61 / 96; a little slack for other
-// compilers' rounding.
+// Measured (release, lavapipe): n10 22 / 17 / 78, consumer 67 / 41 / 96 (ghosts by the bookkeeping
+// since issue 19; by η they were 19 and 61, arm and junk faces η matched to nothing counted in); a
+// little slack for other compilers' rounding.
 INSTANTIATE_TEST_SUITE_P(Sensors, SimEvaluationBounds,
-                         ::testing::Values(EvaluationBounds{"sim_n10.json", 24, 21, 84},
-                                           EvaluationBounds{"sim_consumer.json", 72, 66, 104}),
+                         ::testing::Values(EvaluationBounds{"sim_n10.json", 24, 19, 84},
+                                           EvaluationBounds{"sim_consumer.json", 72, 45, 104}),
                          [](const ::testing::TestParamInfo<EvaluationBounds>& param) {
                            const std::string name = param.param.sensor_file;
                            return name.substr(4, name.find('.') - 4);

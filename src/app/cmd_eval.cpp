@@ -55,10 +55,11 @@ void addEvalCommand(CLI::App& app) {
     fmt::print("evaluation: {} scenes x {} seeds, simulated sensor '{}', on {}\n", list.size(), seeds, params.sensor.name,
                runner.deviceName());
     const sim::EvaluationResult r = sim::evaluate(runner, list, seed_list, [](const sim::SceneEvaluation& e, std::size_t done, std::size_t total) {
-      fmt::print("  [{:>3}/{}] {} seed {}: dynamic {} / static {} faces, residual {}, ghost {}, missing {}, false removals {} "
-                 "({:.1f} s)\n",
+      fmt::print("  [{:>3}/{}] {} seed {}: dynamic {} / static {} faces, residual {}, ghost {}, missing {}, false removals {}, "
+                 "unattributed {} ({:.1f} s)\n",
                  done, total, e.scene, e.seed, e.comparison.dynamic_faces, e.comparison.static_faces, e.comparison.residual,
-                 e.comparison.ghost_faces, e.comparison.missing_faces, e.comparison.false_removals, e.seconds);
+                 e.comparison.ghost_faces, e.comparison.missing_faces, e.comparison.false_removals, e.comparison.unexplained_faces,
+                 e.seconds);
       if (!e.error.empty()) fmt::print("        FAILED: {}\n", e.error);
       std::fflush(stdout);
     });

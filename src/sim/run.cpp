@@ -10,6 +10,7 @@
 #include <functional>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <tuple>
 
 #include "core/paths.hpp"
@@ -42,16 +43,6 @@ std::uint64_t mix(std::uint64_t a, std::uint64_t b) {
   std::uint64_t x = a * 0x9E3779B97F4A7C15ull ^ (b + 0x632BE59BD9B4E019ull + (a << 6) + (a >> 2));
   x ^= x >> 31;
   return x * 0xBF58476D1CE4E5B9ull;
-}
-
-std::string ownerName(const Attribution& a) {
-  switch (a.kind) {
-    case Attribution::Kind::kTable: return "table";
-    case Attribution::Kind::kArm: return "arm";
-    case Attribution::Kind::kObject: return a.present ? a.object : fmt::format("{}#{} (gone)", a.object, a.version);
-    case Attribution::Kind::kNone: break;
-  }
-  return "?";
 }
 
 void writeFacesPng(const gpu::Projection& p, const std::filesystem::path& path) {
@@ -89,52 +80,230 @@ void writeCloudPng(const recon::OrganizedCloud& cloud, const std::filesystem::pa
   io::writePngRgb(path, cloud.width, cloud.height, rgb);
 }
 
-// Where a face's surface came from, by the simulation's own truth (not by η): the table, an object
-// at one placement (id + version), or the arm.
-struct Origin {
-  FaceOwner::Kind kind = FaceOwner::Kind::kTable;
-  std::string object, model;
-  std::uint32_t version = 0;
-};
+// Ground-truth tolerances: the simulation's own, fixed, and stricter than the classifier's, so the
+// truth the tests judge by does not move with the ChangeParams under test (issue 19).
+//
+// A current face is an owner's when at least this share of its labelled pixels shows that owner's
+// scene faces: a patch the reconstruction grew across two things is evidence for neither.
+constexpr double kOwnerPixelShareMin = 0.7;
+// An expectation about a set holds for at least this share of the owner's faces the view decides on:
+// one face of five in R is not an object found removed.
+constexpr double kExpectedShareMin = 0.5;
+// A world face is one the view decides on when at least this many of its pixels in φ(W) are
+// measurable; below it (a sliver, a grazing wall) O is a fair answer. The classifier asks for
+// 30 pixels of evidence by default; this is more than three times that.
+constexpr std::size_t kInViewPixelsMin = 100;
+// A new world face is the added current face it was inserted from when their normals agree within
+// 2.6° and their centroids within 5 mm (updateWorld inserts C's loops as they are, up to snapping);
+// otherwise a piece split off a merged face when in that face's plane within 2 mm.
+constexpr double kSameNormalCosMin = 0.999;
+constexpr double kInsertedCentroidMax_m = 0.005;
+constexpr double kSplitPlaneDistanceMax_m = 0.002;
 
-std::string originName(const Origin& o) {
+bool samePlacement(const FaceOwner& a, const FaceOwner& b) {
+  return a.kind == b.kind && a.object == b.object && a.version == b.version;
+}
+
+// "table", "arm", or the object id: what an expectation names (every version of an object).
+std::string ownerKey(const FaceOwner& o) {
   switch (o.kind) {
     case FaceOwner::Kind::kTable: return "table";
     case FaceOwner::Kind::kArm: return "arm";
     case FaceOwner::Kind::kObject: break;
   }
-  return fmt::format("{} ({}#{})", o.object, o.model, o.version);
+  return o.object;
 }
 
-// The owner of most of each current face's pixels: the reconstruction's label image against the
-// sensor's truth image (same pixel grid). Faces without labelled pixels get no entry.
-std::map<brep::FaceId, Origin> currentOrigins(const recon::ReconstructResult& rr, const Capture& cap, const TruthScene& truth) {
-  std::map<brep::FaceId, Origin> out;
-  if (rr.labels.size() != cap.truth.size()) return out;
-  std::map<brep::FaceId, std::map<brep::FaceId, std::size_t>> votes;  // current face → scene face → pixels
-  for (std::size_t k = 0; k < rr.labels.size(); ++k) {
-    if (rr.labels[k] != brep::kNoFace && cap.truth[k] != brep::kNoFace) ++votes[rr.labels[k]][cap.truth[k]];
+// For the reports' sets: "a" (there now), "a#0 (gone)", "arm", "table".
+std::string reportName(const FaceOwner& o, bool present) {
+  if (o.kind != FaceOwner::Kind::kObject || present) return ownerKey(o);
+  return fmt::format("{}#{} (gone)", o.object, o.version);
+}
+
+// For false removals and notes: "o3 (mug#0)", with the model from the placements so far.
+std::string placementName(const FaceOwner& o, const std::vector<PlacedObject>& history) {
+  if (o.kind != FaceOwner::Kind::kObject) return ownerKey(o);
+  std::string model = "?";
+  for (const auto& h : history) {
+    if (h.object == o.object && h.version == o.version) model = h.model;
   }
-  for (const auto& [g, by_scene_face] : votes) {
-    // Sum the scene faces' votes per owner (an object's facets all vote for the object).
-    std::map<std::tuple<int, std::string, std::uint32_t>, std::size_t> by_owner;
-    for (const auto& [sf, count] : by_scene_face) {
-      const auto it = truth.owner.find(sf);
-      if (it == truth.owner.end()) continue;
-      by_owner[{static_cast<int>(it->second.kind), it->second.object, it->second.version}] += count;
-    }
-    if (by_owner.empty()) continue;
-    const auto best = std::max_element(by_owner.begin(), by_owner.end(), [](const auto& a, const auto& b) { return a.second < b.second; });
-    Origin o;
-    o.kind = static_cast<FaceOwner::Kind>(std::get<0>(best->first));
-    o.object = std::get<1>(best->first);
-    o.version = std::get<2>(best->first);
-    for (const auto& p : truth.objects) {
-      if (p.object == o.object) o.model = p.model;
-    }
-    out[g] = o;
+  return fmt::format("{} ({}#{})", o.object, model, o.version);
+}
+
+// The table is always there; an arm only in its own view; an object at the placement it had.
+bool presentIn(const FaceOwner& o, const SceneState& state, std::uint32_t view) {
+  switch (o.kind) {
+    case FaceOwner::Kind::kTable: return true;
+    case FaceOwner::Kind::kArm: return state.arm.has_value() && o.version == view;
+    case FaceOwner::Kind::kObject: break;
+  }
+  return std::any_of(state.objects.begin(), state.objects.end(),
+                     [&](const SceneObject& x) { return x.id == o.object && x.version == o.version; });
+}
+
+// At the end of a run, against the static run's scene: the present objects and the table, no arm.
+bool inFinalScene(const FaceOwner& o, const std::vector<PlacedObject>& present) {
+  if (o.kind != FaceOwner::Kind::kObject) return o.kind == FaceOwner::Kind::kTable;
+  return std::any_of(present.begin(), present.end(), [&](const PlacedObject& p) { return p.object == o.object && p.version == o.version; });
+}
+
+// World face → the vote of the surface it came from, kept across views (entries leave with their faces).
+using Origins = std::map<brep::FaceId, PixelVote>;
+
+// The faces of `origins` that are one owner's (share ≥ kOwnerPixelShareMin).
+std::map<brep::FaceId, FaceOwner> attributedOnly(const Origins& origins) {
+  std::map<brep::FaceId, FaceOwner> out;
+  for (const auto& [id, v] : origins) {
+    if (v.attributed()) out.emplace(id, v.owner);
   }
   return out;
+}
+
+// The added current face `f` (new in the world) was inserted from, if any.
+const PixelVote* insertedFrom(const brep::Face& f, const brep::BRep& current, const change::ChangeSet& changes,
+                              const std::map<brep::FaceId, PixelVote>& votes) {
+  const PixelVote* best = nullptr;
+  double best_m = kInsertedCentroidMax_m;
+  for (brep::FaceId g : changes.added) {
+    const brep::Face& c = current.face(g);
+    const auto it = votes.find(g);
+    if (it == votes.end() || f.plane.normal.dot(c.plane.normal) < kSameNormalCosMin) continue;
+    const double d_m = (f.centroid - c.centroid).norm();
+    if (d_m < best_m) best = &it->second, best_m = d_m;
+  }
+  return best;
+}
+
+// The merged world face `f` (new in the world) was split off, if any.
+const PixelVote* splitFrom(const brep::Face& f, const brep::BRep& world_before, const update::UpdateResult& update,
+                           const Origins& origins) {
+  const PixelVote* best = nullptr;
+  for (brep::FaceId m : update.merged) {
+    const auto it = origins.find(m);
+    if (it == origins.end() || world_before.findFace(m) == brep::kInvalid) continue;
+    const brep::Face& w = world_before.face(m);
+    if (f.plane.normal.dot(w.plane.normal) >= kSameNormalCosMin && std::abs(w.plane.signedDistance(f.centroid)) < kSplitPlaneDistanceMax_m)
+      best = &it->second;
+  }
+  return best;
+}
+
+// World faces this update merged (into another, or absorbing partners) with a current face of another
+// owner: the merged face keeps its own owner, so the bookkeeping says where it could not follow.
+std::size_t crossOwnerMerges(const ViewReport& report, const Origins& origins, const std::map<brep::FaceId, PixelVote>& votes) {
+  std::set<brep::FaceId> merged(report.update.merged.begin(), report.update.merged.end());
+  for (const auto& d : report.update.deleted) {
+    if (d.rule == "merged") merged.insert(d.face);
+  }
+  std::size_t n = 0;
+  for (const auto& [f, partners] : report.changes.partners) {
+    const auto it = origins.find(f);
+    if (!merged.contains(f) || it == origins.end() || !it->second.attributed()) continue;
+    const bool other = std::any_of(partners.begin(), partners.end(), [&](brep::FaceId g) {
+      const auto v = votes.find(g);
+      return v != votes.end() && v->second.attributed() && !samePlacement(v->second.owner, it->second.owner);
+    });
+    n += other ? 1 : 0;
+  }
+  return n;
+}
+
+// Carries the origins over one update: deleted faces leave, merged ones keep theirs, new faces take
+// the vote of the added current face they were inserted from (or of the merged face they split off).
+void carryOrigins(Origins& origins, const brep::BRep& world_before, const brep::BRep& world_after, const brep::BRep& current,
+                  const ViewReport& report, const std::map<brep::FaceId, PixelVote>& votes) {
+  for (const auto& d : report.update.deleted) origins.erase(d.face);
+  for (const auto& f : world_after.faces()) {
+    if (world_before.findFace(f.id) != brep::kInvalid) continue;
+    const PixelVote* from = insertedFrom(f, current, report.changes, votes);
+    if (!from) from = splitFrom(f, world_before, report.update, origins);
+    if (from) origins[f.id] = *from;
+  }
+  std::erase_if(origins, [&](const auto& entry) { return world_after.findFace(entry.first) == brep::kInvalid; });
+}
+
+// The view's deletions (merges aside) of faces whose owner is still there: false removals. A face
+// without an origin record cannot be judged; it is listed, not guessed (by η) or skipped.
+void judgeDeletions(const update::UpdateResult& update, const brep::BRep& world_before, const Origins& origins,
+                    const SceneState& state, std::uint32_t view, const std::vector<PlacedObject>& history, ViewResult& vr) {
+  for (const auto& d : update.deleted) {
+    if (d.rule == "merged") continue;  // its surface lives on in the face it was merged into
+    if (world_before.findFace(d.face) == brep::kInvalid) continue;
+    const auto it = origins.find(d.face);
+    if (it == origins.end()) {
+      vr.unrecorded_deletions.push_back(d.face);
+      continue;
+    }
+    const PixelVote& o = it->second;
+    if (presentIn(o.owner, state, view))
+      vr.false_removals.push_back({d.face, placementName(o.owner, history), d.rule, world_before.face(d.face).area_m2, o.share});
+  }
+}
+
+// Counts per owner (ownerKey) of the view's sets, by the bookkeeping.
+std::map<std::string, OwnerTally> tallyOwners(const brep::BRep& world_before, const brep::BRep& world_after,
+                                              const gpu::Projection& world_projection, const change::ChangeSet& changes,
+                                              const std::map<brep::FaceId, FaceOwner>& before,
+                                              const std::map<brep::FaceId, FaceOwner>& after,
+                                              const std::map<brep::FaceId, PixelVote>& votes) {
+  std::map<brep::FaceId, std::size_t> measurable;
+  for (std::size_t k = 0; k < world_projection.face_id.size(); ++k) {
+    if (world_projection.face_id[k] != brep::kNoFace && world_projection.measurable(k)) ++measurable[world_projection.face_id[k]];
+  }
+  const std::set<brep::FaceId> R(changes.removed.begin(), changes.removed.end());
+  const std::set<brep::FaceId> V(changes.validated.begin(), changes.validated.end());
+  const std::set<brep::FaceId> A(changes.added.begin(), changes.added.end());
+  const std::set<brep::FaceId> explained(changes.explained.begin(), changes.explained.end());
+  std::map<std::string, OwnerTally> tally;
+  for (const auto& f : world_before.faces()) {
+    const auto it = before.find(f.id);
+    if (it == before.end()) continue;
+    OwnerTally& t = tally[ownerKey(it->second)];
+    t.removed += R.contains(f.id) ? 1 : 0;
+    if (measurable[f.id] < kInViewPixelsMin) continue;
+    ++t.in_view;
+    t.in_view_removed += R.contains(f.id) ? 1 : 0;
+    t.in_view_validated += V.contains(f.id) ? 1 : 0;
+    t.in_view_occluded += !R.contains(f.id) && !V.contains(f.id) ? 1 : 0;  // O = F_W \ (R ∪ V)
+  }
+  for (const auto& [g, vote] : votes) {
+    if (!vote.attributed()) continue;
+    OwnerTally& t = tally[ownerKey(vote.owner)];
+    ++t.current;
+    t.added += A.contains(g) ? 1 : 0;
+    t.explained += explained.contains(g) ? 1 : 0;
+  }
+  for (const auto& f : world_after.faces()) {
+    if (const auto it = after.find(f.id); it != after.end()) ++tally[ownerKey(it->second)].after;
+  }
+  return tally;
+}
+
+bool enough(std::size_t n, std::size_t of) {
+  return of > 0 && static_cast<double>(n) >= kExpectedShareMin * static_cast<double>(of);
+}
+
+// "'a': expected in R, but R holds 1 of its 4 faces in view (V 0, O 3; 50 % needed)"; empty when
+// the share is met.
+std::string worldShareFailure(const std::string& who, char set, std::size_t in_set, const OwnerTally& t) {
+  if (enough(in_set, t.in_view)) return {};
+  if (t.in_view == 0)
+    return fmt::format("'{}': expected in {}, but no face of it is in view (>= {} measurable pixels in phi(W))", who, set, kInViewPixelsMin);
+  std::string others;
+  for (const auto& [name, n] : {std::pair{'R', t.in_view_removed}, std::pair{'V', t.in_view_validated}, std::pair{'O', t.in_view_occluded}}) {
+    if (name != set) others += fmt::format("{}{} {}", others.empty() ? "" : ", ", name, n);
+  }
+  return fmt::format("'{}': expected in {}, but {} holds {} of its {} faces in view ({}; {:.0f} % needed)", who, set, set, in_set,
+                     t.in_view, others, 100 * kExpectedShareMin);
+}
+
+// The same for A, over the owner's current faces.
+std::string addedShareFailure(const std::string& who, const OwnerTally& t) {
+  if (enough(t.added, t.current)) return {};
+  if (t.current == 0)
+    return fmt::format("'{}': expected in A, but no current face is its (>= {:.0f} % of a face's pixels)", who, 100 * kOwnerPixelShareMin);
+  return fmt::format("'{}': expected in A, but A holds {} of its {} current faces (explained by W {}, partners of V {}; {:.0f} % needed)",
+                     who, t.added, t.current, t.explained, t.current - t.added - t.explained, 100 * kExpectedShareMin);
 }
 
 recon::TableConfig tableConfig(const TableSpec& t) {
@@ -145,32 +314,85 @@ recon::TableConfig tableConfig(const TableSpec& t) {
   return c;
 }
 
-
 }  // namespace
 
-Attribution attribute(const brep::Face& f, const brep::BRep& b, const std::vector<PlacedObject>& present,
-                      const std::vector<PlacedObject>& history, const std::vector<brep::BRep>& arms,
-                      const change::CorrespondenceParams& eta) {
-  Attribution a;
-  if (f.working_surface) {
-    a.kind = Attribution::Kind::kTable;
-    a.present = true;
-    return a;
+bool PixelVote::attributed() const { return share >= kOwnerPixelShareMin; }
+
+std::map<brep::FaceId, PixelVote> voteOwners(const std::vector<brep::FaceId>& labels, const std::vector<brep::FaceId>& truth_faces,
+                                             const std::map<brep::FaceId, FaceOwner>& owner_of) {
+  std::map<brep::FaceId, PixelVote> out;
+  if (labels.size() != truth_faces.size()) return out;
+  std::map<brep::FaceId, std::map<brep::FaceId, std::size_t>> votes;  // current face → scene face → pixels
+  for (std::size_t k = 0; k < labels.size(); ++k) {
+    if (labels[k] != brep::kNoFace && truth_faces[k] != brep::kNoFace) ++votes[labels[k]][truth_faces[k]];
   }
-  for (const auto& p : present) {
-    if (matchesAny(f, b, p.faces_world, eta)) return {Attribution::Kind::kObject, p.object, p.version, true};
+  for (const auto& [g, by_scene_face] : votes) {
+    // Sum the scene faces' votes per owner (an object's facets all vote for the object).
+    std::map<std::tuple<int, std::string, std::uint32_t>, std::size_t> by_owner;
+    std::size_t pixels = 0;
+    for (const auto& [sf, count] : by_scene_face) {
+      const auto it = owner_of.find(sf);
+      if (it == owner_of.end()) continue;
+      by_owner[{static_cast<int>(it->second.kind), it->second.object, it->second.version}] += count;
+      pixels += count;
+    }
+    if (by_owner.empty()) continue;
+    const auto best = std::max_element(by_owner.begin(), by_owner.end(), [](const auto& a, const auto& b) { return a.second < b.second; });
+    PixelVote v;
+    v.owner.kind = static_cast<FaceOwner::Kind>(std::get<0>(best->first));
+    v.owner.object = std::get<1>(best->first);
+    v.owner.version = std::get<2>(best->first);
+    v.share = static_cast<double>(best->second) / static_cast<double>(pixels);
+    v.pixels = pixels;
+    out[g] = v;
   }
-  for (const auto& p : history) {
-    if (matchesAny(f, b, p.faces_world, eta)) return {Attribution::Kind::kObject, p.object, p.version, false};
+  return out;
+}
+
+std::vector<std::string> checkExpectation(const Expectation& e, const std::map<std::string, OwnerTally>& tally) {
+  std::vector<std::string> failures;
+  auto fail = [&](std::string s) {
+    if (!s.empty()) failures.push_back(std::move(s));
+  };
+  auto of = [&](const std::string& who) {
+    const auto it = tally.find(who);
+    return it == tally.end() ? OwnerTally{} : it->second;
+  };
+  auto noneInR = [&](const std::string& who, const char* expected, const OwnerTally& t) {
+    if (t.removed > 0) fail(fmt::format("'{}': expected {}, but {} of its faces are in R", who, expected, t.removed));
+  };
+  auto left = [&](const std::string& who, const char* expected, const OwnerTally& t) {
+    if (t.after == 0) fail(fmt::format("'{}': {}, but no face of it is in the world after the update", who, expected));
+  };
+  for (const auto& o : e.removed) {
+    const OwnerTally t = of(o);
+    fail(worldShareFailure(o, 'R', t.in_view_removed, t));
+    if (t.after > 0) fail(fmt::format("'{}': removed, but {} of its faces are left in the world", o, t.after));
   }
-  for (const auto& arm : arms) {
-    if (matchesAny(f, b, arm, eta)) return {Attribution::Kind::kArm, "arm", 0, false};
+  for (const auto& o : e.occluded) {
+    const OwnerTally t = of(o);
+    fail(worldShareFailure(o, 'O', t.in_view_occluded, t));
+    noneInR(o, "occluded", t);
+    left(o, "occluded", t);
   }
-  if (f.plane.normal.z() > std::cos(eta.normal_angle_max_rad) && std::abs(f.centroid.z()) < eta.plane_distance_max_m) {
-    a.kind = Attribution::Kind::kTable;  // a table patch not (yet) flagged as working surface
-    a.present = true;
+  for (const auto& o : e.validated) {
+    const OwnerTally t = of(o);
+    fail(worldShareFailure(o, 'V', t.in_view_validated, t));
+    noneInR(o, "validated", t);
+    left(o, "validated", t);
   }
-  return a;
+  for (const auto& o : e.added) {
+    const OwnerTally t = of(o);
+    fail(addedShareFailure(o, t));
+    left(o, "added", t);
+  }
+  if (e.arm_added) {
+    const OwnerTally t = of("arm");
+    fail(addedShareFailure("arm", t));
+    left("arm", "added", t);
+  }
+  if (e.arm_gone && of("arm").after > 0) fail(fmt::format("'arm': gone, but {} of its faces are left in the world", of("arm").after));
+  return failures;
 }
 
 bool ScenarioResult::passed() const {
@@ -210,7 +432,14 @@ std::string ScenarioResult::toJson() const {
     jv["deleted"] = v.deleted;
     jv["false_removals"] = nlohmann::json::array();
     for (const auto& fr : v.false_removals)
-      jv["false_removals"].push_back({{"face", fr.face}, {"owner", fr.owner}, {"rule", fr.rule}, {"area_m2", fr.area_m2}, {"by_eta", fr.by_eta}});
+      jv["false_removals"].push_back({{"face", fr.face}, {"owner", fr.owner}, {"rule", fr.rule}, {"area_m2", fr.area_m2}, {"share", fr.share}});
+    jv["unrecorded_deletions"] = v.unrecorded_deletions;
+    jv["cross_owner_merges"] = v.cross_owner_merges;
+    jv["tally"] = nlohmann::json::object();
+    for (const auto& [who, t] : v.tally)
+      jv["tally"][who] = {{"in_view", t.in_view},     {"in_view_removed", t.in_view_removed}, {"in_view_validated", t.in_view_validated},
+                          {"in_view_occluded", t.in_view_occluded}, {"removed", t.removed}, {"current", t.current},
+                          {"added", t.added},         {"explained", t.explained},             {"after", t.after}};
     jv["hypotheses"] = v.hypotheses;
     jv["ghost_faces"] = v.ghost_faces;
     jv["unexplained_faces"] = v.unexplained_faces;
@@ -284,7 +513,6 @@ ScenarioResult Runner::Impl::run(const Scenario& scenario, bool static_run) {
     }
   };
   remember(state);
-  std::vector<brep::BRep> arms;
   std::vector<update::Hypothesis> hypotheses;
   std::filesystem::path png_dir;
   if (!P.png_dir.empty()) {
@@ -292,9 +520,11 @@ ScenarioResult Runner::Impl::run(const Scenario& scenario, bool static_run) {
     std::filesystem::create_directories(png_dir);
   }
   const std::uint64_t scenario_seed = mix(P.seed, std::hash<std::string>{}(scenario.name) & 0xFFFFFFFFull);
-  // World face → where its surface came from (the current face it was inserted from), for the false
-  // removals: kept across views, entries leave with their faces.
-  std::map<brep::FaceId, Origin> origin;
+  // The ground truth's bookkeeping of where each world face came from; the seed face is the table.
+  Origins origins;
+  for (const auto& f : tracker.world().faces()) {
+    if (f.working_surface) origins[f.id] = PixelVote{FaceOwner{FaceOwner::Kind::kTable}, 1.0, 0};
+  }
 
   for (std::size_t k = 0; k < scenario.views.size(); ++k) {
     const ViewSpec& spec = scenario.views[k];
@@ -314,13 +544,6 @@ ScenarioResult Runner::Impl::run(const Scenario& scenario, bool static_run) {
       remember(state);
     }
     const TruthScene truth = buildTruth(state, database);
-    if (state.arm) {
-      std::vector<brep::FaceInput> arm_faces;
-      for (const auto& [id, owner] : truth.owner) {
-        if (owner.kind == FaceOwner::Kind::kArm) arm_faces.push_back(truth.brep.faceInputs()[static_cast<std::size_t>(truth.brep.findFace(id))]);
-      }
-      arms.push_back(brep::BRep::build(arm_faces));
-    }
     const ReachedView reached = spec.q_rad ? viewFromJoints(robot, *spec.q_rad) : reachView(robot, *spec.eye, *spec.target, ctx);
     vr.T_world_cam = reached.T_world_cam;
     vr.q_rad = reached.q_rad;
@@ -360,125 +583,37 @@ ScenarioResult Runner::Impl::run(const Scenario& scenario, bool static_run) {
     vr.occluded = report.changes.occluded;
     vr.deleted = report.update.deleted.size();
 
-    // False removals: deleted faces whose surface is still there, by the bookkeeping of origins.
-    {
-      const std::map<brep::FaceId, Origin> from_current = currentOrigins(rr, cap, truth);
-      auto presentNow = [&](const Origin& o) {
-        if (o.kind == FaceOwner::Kind::kTable) return true;
-        if (o.kind == FaceOwner::Kind::kArm) return false;  // there for one view only
-        for (const auto& x : state.objects) {
-          if (x.id == o.object && x.version == o.version) return true;
-        }
-        return false;
-      };
-      for (const auto& d : report.update.deleted) {
-        if (d.rule == "merged") continue;  // its surface lives on in the face it was merged into
-        if (world_before.findFace(d.face) == brep::kInvalid) continue;
-        const brep::Face& f = world_before.face(d.face);
-        Origin o;
-        bool by_eta = false;
-        if (const auto it = origin.find(d.face); it != origin.end()) {
-          o = it->second;
-        } else if (!f.working_surface) {
-          // No record (should not happen): the ground truth by η, as for the reports.
-          const Attribution a = attribute(f, world_before, truth.objects, history, arms, eta);
-          by_eta = true;
-          if (a.kind == Attribution::Kind::kNone || a.kind == Attribution::Kind::kArm) continue;
-          o.kind = a.kind == Attribution::Kind::kTable ? FaceOwner::Kind::kTable : FaceOwner::Kind::kObject;
-          o.object = a.object;
-          o.version = a.version;
-          for (const auto& h : history) {
-            if (h.object == a.object && h.version == a.version) o.model = h.model;
-          }
-        }
-        if (presentNow(o)) vr.false_removals.push_back({d.face, originName(o), d.rule, f.area_m2, by_eta});
-      }
-      for (const auto& d : report.update.deleted) origin.erase(d.face);
-      // Faces new in the world: an added current face (same plane, nearly the same centroid: the
-      // update inserts C's loops as they are, up to snapping), else a piece split off a merged face.
-      for (const auto& f : world_after.faces()) {
-        if (world_before.findFace(f.id) != brep::kInvalid) continue;
-        const Origin* best = nullptr;
-        double best_m = 0.005;
-        for (brep::FaceId g : report.changes.added) {
-          const brep::Face& c = rr.brep.face(g);
-          const auto it = from_current.find(g);
-          if (it == from_current.end() || f.plane.normal.dot(c.plane.normal) < 0.999) continue;
-          const double d_m = (f.centroid - c.centroid).norm();
-          if (d_m < best_m) best = &it->second, best_m = d_m;
-        }
-        if (!best) {
-          for (brep::FaceId m : report.update.merged) {
-            const auto it = origin.find(m);
-            if (it == origin.end() || world_before.findFace(m) == brep::kInvalid) continue;
-            const brep::Face& w = world_before.face(m);
-            if (f.plane.normal.dot(w.plane.normal) >= 0.999 && std::abs(w.plane.signedDistance(f.centroid)) < 0.002) best = &it->second;
-          }
-        }
-        if (best) origin[f.id] = *best;
-      }
-      for (auto it = origin.begin(); it != origin.end();) {
-        it = world_after.findFace(it->first) == brep::kInvalid ? origin.erase(it) : std::next(it);
-      }
+    // Ground truth, by the bookkeeping: who made each current face, where each world face came from.
+    std::map<brep::FaceId, PixelVote> votes = voteOwners(rr.labels, cap.truth, truth.owner);
+    for (auto& [g, v] : votes) {
+      if (v.owner.kind == FaceOwner::Kind::kArm) v.owner.version = vr.view;  // an arm is there for one view
+    }
+    const std::map<brep::FaceId, FaceOwner> before = attributedOnly(origins);
+    judgeDeletions(report.update, world_before, origins, state, vr.view, history, vr);
+    vr.cross_owner_merges = crossOwnerMerges(report, origins, votes);
+    carryOrigins(origins, world_before, world_after, rr.brep, report, votes);
+    const std::map<brep::FaceId, FaceOwner> after = attributedOnly(origins);
+    auto present = [&](const FaceOwner& o) { return presentIn(o, state, vr.view); };
+    for (auto id : vr.added) {
+      const auto it = votes.find(id);
+      vr.owners_current[id] = it != votes.end() && it->second.attributed() ? reportName(it->second.owner, present(it->second.owner)) : "?";
+    }
+    for (const auto* set : {&vr.validated, &vr.removed, &vr.occluded}) {
+      for (auto id : *set) vr.owners_world[id] = before.contains(id) ? reportName(before.at(id), present(before.at(id))) : "?";
+    }
+    for (const auto& f : world_after.faces()) {
+      const auto it = after.find(f.id);
+      if (it == after.end()) ++vr.unexplained_faces;
+      else if (!present(it->second)) ++vr.ghost_faces;
     }
 
-    // Ground truth: who owns the faces of each set, and the expectations.
-    auto attr = [&](const brep::BRep& b, brep::FaceId id) {
-      return attribute(b.face(id), b, truth.objects, history, arms, eta);
-    };
-    std::map<brep::FaceId, Attribution> before, current;
-    for (const auto& f : world_before.faces()) before[f.id] = attr(world_before, f.id);
-    for (const auto& f : rr.brep.faces()) current[f.id] = attr(rr.brep, f.id);
-    for (auto id : vr.added) vr.owners_current[id] = ownerName(current[id]);
-    for (const auto* set : {&vr.validated, &vr.removed, &vr.occluded}) {
-      for (auto id : *set) vr.owners_world[id] = ownerName(before[id]);
-    }
-    std::map<std::string, int> after_faces;  // object id (any version) / "arm" → faces in the world after
-    for (const auto& f : world_after.faces()) {
-      const Attribution a = attr(world_after, f.id);
-      if (a.kind == Attribution::Kind::kObject) ++after_faces[a.object];
-      if (a.kind == Attribution::Kind::kArm) ++after_faces["arm"];
-      if ((a.kind == Attribution::Kind::kObject || a.kind == Attribution::Kind::kArm) && !a.present) ++vr.ghost_faces;
-      if (a.kind == Attribution::Kind::kNone) ++vr.unexplained_faces;
-    }
-    auto countIn = [&](const std::vector<brep::FaceId>& set, const std::map<brep::FaceId, Attribution>& owner,
-                       const std::string& object) {
-      int n = 0;
-      for (auto id : set) {
-        const Attribution& a = owner.at(id);
-        n += (object == "arm" ? a.kind == Attribution::Kind::kArm : (a.kind == Attribution::Kind::kObject && a.object == object)) ? 1 : 0;
-      }
-      return n;
-    };
-    const Expectation& e = spec.expect;
-    auto fail = [&](std::string s) { vr.failures.push_back(std::move(s)); };
-    for (const auto& o : e.removed) {
-      if (countIn(vr.removed, before, o) == 0) fail(fmt::format("'{}': expected in R, none of its faces is", o));
-      if (after_faces[o] > 0) fail(fmt::format("'{}': removed, but {} of its faces are left in the world", o, after_faces[o]));
-    }
-    for (const auto& o : e.occluded) {
-      if (countIn(vr.removed, before, o) > 0) fail(fmt::format("'{}': expected occluded, {} faces in R", o, countIn(vr.removed, before, o)));
-      if (countIn(vr.occluded, before, o) == 0) fail(fmt::format("'{}': expected in O, none of its faces is", o));
-      if (after_faces[o] == 0) fail(fmt::format("'{}': occluded, but no face of it is left in the world", o));
-    }
-    for (const auto& o : e.validated) {
-      if (countIn(vr.validated, before, o) == 0) fail(fmt::format("'{}': expected in V, none of its faces is", o));
-      if (countIn(vr.removed, before, o) > 0) fail(fmt::format("'{}': expected validated, {} faces in R", o, countIn(vr.removed, before, o)));
-      if (after_faces[o] == 0) fail(fmt::format("'{}': validated, but no face of it is left in the world", o));
-    }
-    for (const auto& o : e.added) {
-      if (countIn(vr.added, current, o) == 0) fail(fmt::format("'{}': expected in A, none of its faces is", o));
-      if (after_faces[o] == 0) fail(fmt::format("'{}': added, but no face of it is in the world", o));
-    }
-    if (e.arm_added) {
-      if (countIn(vr.added, current, "arm") == 0) fail("arm: expected in A, none of its faces is");
-      if (after_faces["arm"] == 0) fail("arm: added, but no face of it is in the world");
-    }
-    if (e.arm_gone && after_faces["arm"] > 0) fail(fmt::format("arm: gone, but {} of its faces are left in the world", after_faces["arm"]));
-    if (e.nothing_removed && !vr.removed.empty()) {
+    // The expectations, against the tallies.
+    vr.tally = tallyOwners(world_before, world_after, tracker.lastWorldProjection(), report.changes, before, after, votes);
+    vr.failures = checkExpectation(spec.expect, vr.tally);
+    if (spec.expect.nothing_removed && !vr.removed.empty()) {
       std::string who;
       for (auto id : vr.removed) who += fmt::format(" {}({})", id, vr.owners_world[id]);
-      fail(fmt::format("expected R empty, it holds{}", who));
+      vr.failures.push_back(fmt::format("expected R empty, it holds{}", who));
     }
 
     if (!png_dir.empty()) {
@@ -501,6 +636,7 @@ ScenarioResult Runner::Impl::run(const Scenario& scenario, bool static_run) {
     if (k + 1 == scenario.views.size()) result.present = truth.objects;
   }
   result.world = tracker.world();
+  result.world_origins = attributedOnly(origins);
   result.final_hypotheses = hypotheses;
   return result;
 }
@@ -537,13 +673,16 @@ Comparison compare(const ScenarioResult& dyn, const ScenarioResult& stat, const 
     }
     return false;
   };
-  std::vector<brep::BRep> no_arms;
-  auto describe = [&](const char* side, const brep::Face& f, const brep::BRep& b, const std::vector<PlacedObject>& hist) {
-    const Attribution a = attribute(f, b, dyn.present, hist, no_arms, eta);
+  // Notes name a face's owner by the bookkeeping of the run that made it.
+  auto describe = [&](const char* side, const brep::Face& f, const ScenarioResult& run) {
+    const auto it = run.world_origins.find(f.id);
+    const std::string owner = it == run.world_origins.end() ? "no single owner (mixed or unrecorded)" : placementName(it->second, run.history);
     return fmt::format("{} face {} ({:.4f} m², normal ({:.2f}, {:.2f}, {:.2f}), centroid ({:.3f}, {:.3f}, {:.3f})): {}", side,
                        f.id, f.area_m2, f.plane.normal.x(), f.plane.normal.y(), f.plane.normal.z(), f.centroid.x(),
-                       f.centroid.y(), f.centroid.z(), a.kind == Attribution::Kind::kNone ? "matches nothing ever there (arm or junk)" : ownerName(a));
+                       f.centroid.y(), f.centroid.z(), owner);
   };
+  // The paper's metric (section 4.1): η between the two worlds, and between a world and the
+  // validated hypotheses (the present objects at their true poses). It is what is measured, so η stays.
   for (const auto& f : D.faces()) {
     if (matchesAny(f, D, S, eta)) {
       ++c.matched_dynamic;
@@ -551,7 +690,7 @@ Comparison compare(const ScenarioResult& dyn, const ScenarioResult& stat, const 
       ++c.unmatched_dynamic;
       if (!explained(f, D)) {
         ++c.residual_dynamic;
-        c.notes.push_back(fmt::format("{}: residual {}", dyn.name, describe("dynamic", f, D, dyn.history)));
+        c.notes.push_back(fmt::format("{}: residual {}", dyn.name, describe("dynamic", f, dyn)));
       }
     }
   }
@@ -562,31 +701,36 @@ Comparison compare(const ScenarioResult& dyn, const ScenarioResult& stat, const 
       ++c.unmatched_static;
       if (!explained(f, S)) {
         ++c.residual_static;
-        c.notes.push_back(fmt::format("{}: residual {}", dyn.name, describe("static", f, S, stat.history)));
+        c.notes.push_back(fmt::format("{}: residual {}", dyn.name, describe("static", f, stat)));
       }
     }
   }
   c.residual = c.residual_dynamic + c.residual_static;
-  // Against the truth: ghosts (dynamic faces of things gone) and missing faces.
-  std::vector<brep::BRep> arms;  // arm faces match no placement: they show up as unexplained
+  // Against the truth, by the bookkeeping: ghosts (dynamic faces of things not in the final scene;
+  // the static run's scene has no arm, so the arm's faces are ghosts) and faces of no single owner.
   for (const auto& f : D.faces()) {
-    const Attribution a = attribute(f, D, dyn.present, dyn.history, arms, eta);
-    if (a.kind == Attribution::Kind::kObject && !a.present) {
-      ++c.ghost_faces;
-      c.notes.push_back(fmt::format("{}: ghost {}", dyn.name, describe("dynamic", f, D, dyn.history)));
-    } else if (a.kind == Attribution::Kind::kNone) {
+    const auto it = dyn.world_origins.find(f.id);
+    if (it == dyn.world_origins.end()) {
       ++c.unexplained_faces;
-      ++c.ghost_faces;  // nothing there explains it: the arm or junk, a ghost as well
-      c.notes.push_back(fmt::format("{}: ghost {}", dyn.name, describe("dynamic", f, D, dyn.history)));
+      c.notes.push_back(fmt::format("{}: unattributed {}", dyn.name, describe("dynamic", f, dyn)));
+    } else if (!inFinalScene(it->second, dyn.present)) {
+      ++c.ghost_faces;
+      c.notes.push_back(fmt::format("{}: ghost {}", dyn.name, describe("dynamic", f, dyn)));
     }
   }
   for (const auto& v : dyn.views) {
     for (const auto& fr : v.false_removals) {
       ++c.false_removals;
       c.notes.push_back(fmt::format("{}: false removal in view {} ({}): world face {} of {}: {:.4f} m², rule {}{}", dyn.name,
-                                    v.view, v.label, fr.face, fr.owner, fr.area_m2, fr.rule, fr.by_eta ? ", owner by eta" : ""));
+                                    v.view, v.label, fr.face, fr.owner, fr.area_m2, fr.rule,
+                                    fr.share < kOwnerPixelShareMin ? fmt::format(", owner of {:.0f} % of its pixels", 100 * fr.share) : ""));
     }
+    for (brep::FaceId id : v.unrecorded_deletions)
+      c.notes.push_back(fmt::format("{}: deletion in view {} ({}) of world face {} without an origin record: not judged", dyn.name,
+                                    v.view, v.label, id));
   }
+  // Missing faces are η between the worlds, like the residual (the paper's kind of comparison): a face
+  // the dynamic world lacks has no origin record to look up.
   for (const auto& p : dyn.present) {
     for (const auto& g : p.faces_world.faces()) {
       bool in_static = false, in_dynamic = false;

@@ -48,26 +48,58 @@ struct ViewTimings {
   double pipeline_ms = 0;     ///< reconstruct + project + classify + update
 };
 
-/// A face's owner as far as the ground truth can tell (η against every placement so far).
-struct Attribution {
-  enum class Kind { kTable, kObject, kArm, kNone };
-  Kind kind = Kind::kNone;
-  std::string object;           ///< kObject: object id
-  std::uint32_t version = 0;
-  bool present = false;         ///< the owner is there now (table, or the object at this version)
+/// Ground truth (issue 19): who a face belongs to comes from the simulation's own bookkeeping, never
+/// from η or the classifier's parameters. A current face takes the owner of most of its labelled
+/// pixels in the sensor's truth image; it belongs to that owner when the share is at least 70 %
+/// (run.cpp, kOwnerPixelShareMin), and to nobody ("mixed") below. A world face keeps the owner of
+/// the current face it was inserted from (the table's seed face: the table), across merges.
+struct PixelVote {
+  FaceOwner owner;         ///< the owner of most pixels (kArm: `version` is the view the arm was in)
+  double share = 0.0;      ///< of the face's labelled pixels, from that owner's scene faces
+  std::size_t pixels = 0;  ///< labelled pixels (current face and scene face both known)
+  bool attributed() const; ///< share ≥ 70 %: the face is that owner's
 };
 
+/// Votes every current face's owner. @param labels current face per pixel (recon's label image);
+/// @param truth_faces scene face per pixel on the same grid (Capture::truth); @param owner_of the
+/// scene faces' owners (TruthScene::owner). Faces without a labelled pixel of a known owner get no
+/// entry; on grids of different sizes the result is empty.
+std::map<brep::FaceId, PixelVote> voteOwners(const std::vector<brep::FaceId>& labels,
+                                             const std::vector<brep::FaceId>& truth_faces,
+                                             const std::map<brep::FaceId, FaceOwner>& owner_of);
+
+/// One owner's faces in one view, by the bookkeeping: the owner is an object id (every version of
+/// it), "arm" (every arm) or "table". A world face is in view when at least 100 of its pixels in φ(W) are measurable
+/// (run.cpp, kInViewPixelsMin): the faces the view can decide on.
+struct OwnerTally {
+  std::size_t in_view = 0;                        ///< world faces (before the update) in view
+  std::size_t in_view_removed = 0, in_view_validated = 0, in_view_occluded = 0;  ///< of those: in R, V, O
+  std::size_t removed = 0;                        ///< world faces in R, in view or not
+  std::size_t current = 0;                        ///< current faces that are the owner's
+  std::size_t added = 0, explained = 0;           ///< of those: in A; explained(g) (W has them already)
+  std::size_t after = 0;                          ///< world faces after the update
+};
+
+/// A view's expectation against the tallies (missing owners count as empty); one sentence per unmet
+/// item, with the counts. A set's expectation needs at least half (run.cpp, kExpectedShareMin) of
+/// the owner's faces in view (A: of its current faces) in that set, not one face:
+/// - removed: share in R, no face left after;  occluded: share in O, none in R, faces left;
+/// - validated: share in V, none in R, faces left;  added / arm_added: share of its current faces
+///   in A (explained ones do not count: W cannot have a surface put down this view), faces after;
+/// - arm_gone: no arm face after.
+/// `nothing_removed` is about R alone; the Runner checks it.
+std::vector<std::string> checkExpectation(const Expectation& expect, const std::map<std::string, OwnerTally>& tally);
+
 /// A deletion from the world model of a surface that is still there (issue 13): a face of the table,
-/// or of an object present at the placement (same version) the face was added from. Attributed from
-/// the simulation's bookkeeping: each current face gets the owner of most of its pixels (the
-/// sensor's truth image), each world face the owner of the current face it was inserted from;
-/// `by_eta` marks a face without that record (attributed by η against the placements instead).
+/// or of an object present at the placement (same version) the face was added from, by the
+/// bookkeeping (PixelVote). The owner of most of its pixels decides, even below 70 %: deleting a
+/// face that is mostly table deletes table.
 struct FalseRemoval {
   brep::FaceId face = brep::kNoFace;  ///< world face ID (before the view's update)
   std::string owner;                  ///< "table", or object id with model and version ("o3 (mug#0)")
   std::string rule;                   ///< why the update deleted it (update::Deletion::rule)
   double area_m2 = 0.0;
-  bool by_eta = false;
+  double share = 1.0;                 ///< of its pixels from that owner (PixelVote::share)
 };
 
 struct ViewResult {
@@ -82,12 +114,22 @@ struct ViewResult {
   std::vector<brep::FaceId> added, validated, removed, occluded;
   std::size_t deleted = 0;
   std::vector<FalseRemoval> false_removals;  ///< deletions (this view) of faces of unchanged things
+  /// Deleted faces (this view, not merged) without an origin record: no false removal can be judged
+  /// for them (the bookkeeping lost track; should stay empty).
+  std::vector<brep::FaceId> unrecorded_deletions;
+  /// World faces merged (this view) with a current face of another owner; the merged face keeps its
+  /// own owner in the bookkeeping (a table absorbing a bowl's flat bottom stays "table").
+  std::size_t cross_owner_merges = 0;
   std::size_t hypotheses = 0;
-  std::size_t ghost_faces = 0;        ///< world faces (after) of things no longer there
-  std::size_t unexplained_faces = 0;  ///< world faces (after) that match nothing ever there
-  /// Who the faces of the four sets belong to ("a", "a#0 (gone)", "arm", "table", "?"), for reports:
-  /// A's faces are C's, V/R/O's are the world's (the two ID spaces overlap).
+  /// World faces (after) whose owner, by the bookkeeping, is no longer there: an object placement
+  /// removed or moved away (an older version), or an arm of an earlier view.
+  std::size_t ghost_faces = 0;
+  std::size_t unexplained_faces = 0;  ///< world faces (after) with no single owner (mixed, or no record)
+  /// Who the faces of the four sets belong to by the bookkeeping ("a", "a#0 (gone)", "arm", "table",
+  /// "?" for no single owner), for reports: A's faces are C's, V/R/O's are the world's (the two ID
+  /// spaces overlap).
   std::map<brep::FaceId, std::string> owners_current, owners_world;
+  std::map<std::string, OwnerTally> tally;  ///< per owner ("table", "arm", object id), what checkExpectation judged
   std::vector<std::string> failures;  ///< unmet expectations, one sentence each
   ViewTimings timings;
 };
@@ -96,6 +138,10 @@ struct ScenarioResult {
   std::string name;
   std::vector<ViewResult> views;
   brep::BRep world;                       ///< final world model
+  /// Where each face of `world` came from, by the bookkeeping (PixelVote): the table, an object
+  /// placement (id + version) or the arm (version: its view). Faces without an entry have no single
+  /// owner (inserted from a mixed current face).
+  std::map<brep::FaceId, FaceOwner> world_origins;
   std::vector<PlacedObject> present;      ///< final ground truth
   std::vector<PlacedObject> history;      ///< every placement ever there
   std::vector<update::Hypothesis> final_hypotheses;
@@ -124,21 +170,19 @@ class Runner {
   std::unique_ptr<Impl> impl_;
 };
 
-/// Attributes `face` of `brep` to the table, the arm or an object placement (η, present ones first).
-Attribution attribute(const brep::Face& face, const brep::BRep& brep, const std::vector<PlacedObject>& present,
-                      const std::vector<PlacedObject>& history, const std::vector<brep::BRep>& arms,
-                      const change::CorrespondenceParams& eta);
-
-/// The paper's comparison of the dynamic and the static reconstruction, plus what the truth tells.
+/// The paper's comparison of the dynamic and the static reconstruction (η between the two worlds),
+/// plus what the truth tells (the bookkeeping: ScenarioResult::world_origins).
 struct Comparison {
   std::size_t dynamic_faces = 0, static_faces = 0;
   std::size_t matched_dynamic = 0, matched_static = 0;      ///< faces with an η-match in the other
   std::size_t unmatched_dynamic = 0, unmatched_static = 0;
   std::size_t residual = 0;  ///< unmatched faces (both sides) not explained by a validated hypothesis or the table
   std::size_t residual_dynamic = 0, residual_static = 0;
-  std::size_t ghost_faces = 0;       ///< dynamic faces of things no longer there (arm, removed or moved objects)
-  std::size_t missing_faces = 0;     ///< faces of present objects the static run has and the dynamic lacks
-  std::size_t unexplained_faces = 0; ///< dynamic faces matching nothing ever there
+  /// Dynamic faces whose owner (bookkeeping) is not in the final scene: a removed object, an older
+  /// placement of a moved one, or the arm (the static run's scene has none).
+  std::size_t ghost_faces = 0;
+  std::size_t missing_faces = 0;     ///< faces of present objects the static run has and the dynamic lacks (η)
+  std::size_t unexplained_faces = 0; ///< dynamic faces with no single owner (bookkeeping); not counted as ghosts
   /// Deletion events, over every view of the dynamic run, of faces of the table or of objects present
   /// and unmoved since the face was added (ViewResult::false_removals): the worst error (issue 13).
   std::size_t false_removals = 0;

@@ -27,13 +27,15 @@ struct Change {
 };
 
 /// What a view must show, in terms of objects (the test of a validation scenario). Checked after the
-/// view's update; world faces are attributed to objects by η against the ground truth.
+/// view's update against the simulation's bookkeeping, not η (sim::checkExpectation in run.hpp): a
+/// face is an object's when ≥ 70 % of its pixels were; "in view" is ≥ 100 measurable pixels in φ(W);
+/// "a share" is at least half.
 struct Expectation {
-  std::vector<std::string> removed;    ///< ≥ 1 face in R, and no face left in the world afterwards
-  std::vector<std::string> occluded;   ///< no face in R, ≥ 1 in O, faces still in the world
-  std::vector<std::string> validated;  ///< ≥ 1 face in V, none in R, faces still in the world
-  std::vector<std::string> added;      ///< ≥ 1 face of C in A, faces in the world afterwards
-  bool arm_added = false;              ///< the arm's faces were added to the world
+  std::vector<std::string> removed;    ///< a share of its faces in view in R, no face left in the world afterwards
+  std::vector<std::string> occluded;   ///< a share of its faces in view in O, none in R, faces still in the world
+  std::vector<std::string> validated;  ///< a share of its faces in view in V, none in R, faces still in the world
+  std::vector<std::string> added;      ///< a share of its faces of C in A, faces in the world afterwards
+  bool arm_added = false;              ///< a share of the arm's faces of C in A, and in the world afterwards
   bool arm_gone = false;               ///< no face of the arm is left in the world
   bool nothing_removed = false;        ///< R is empty
   bool empty() const;
