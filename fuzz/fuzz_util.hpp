@@ -9,7 +9,9 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <set>
 #include <string>
+#include <system_error>
 
 #include "facet/core/error.hpp"
 
@@ -32,17 +34,43 @@ void expectValid(const Violations& violations, const char* what) {
   std::abort();
 }
 
-/// The loaders that take a path get the input through one file per process (in /dev/shm when there).
-inline const std::filesystem::path& scratchFile(const char* extension) {
-  static const std::filesystem::path path = [&] {
-    const std::filesystem::path dir = std::filesystem::exists("/dev/shm") ? "/dev/shm" : std::filesystem::temp_directory_path();
-    return dir / ("facet-fuzz-" + std::to_string(::getpid()) + extension);
-  }();
+/// Runs `f` where a facet::Error would be a broken promise (checking accepted input): aborts naming it.
+template <typename F>
+decltype(auto) expectNoError(F&& f, const char* what) {
+  try {
+    return f();
+  } catch (const facet::Error& e) {
+    std::fprintf(stderr, "facet fuzz: broken promise: %s: facet::Error: %s\n", what, e.what());
+    std::abort();
+  }
+}
+
+/// A refusal names what was wrong: a facet::Error with an empty message is a finding too.
+inline void expectMessage(const facet::Error& e) {
+  FACET_FUZZ_EXPECT(e.what()[0] != '\0', "facet::Error without a message");
+}
+
+/// The loaders that take a path get the input through one file per process and name ending (in /dev/shm
+/// when there); the ending picks the format where a loader reads it from the name.
+/// They are removed when the process ends normally (the replay, libFuzzer's -max_total_time).
+inline std::filesystem::path scratchFile(const char* ending) {
+  struct Files {
+    std::set<std::filesystem::path> paths;
+    ~Files() {
+      std::error_code ec;
+      for (const auto& p : paths) std::filesystem::remove_all(p, ec);
+    }
+  };
+  static Files files;
+  static const std::filesystem::path dir =
+      std::filesystem::exists("/dev/shm") ? "/dev/shm" : std::filesystem::temp_directory_path();
+  std::filesystem::path path = dir / ("facet-fuzz-" + std::to_string(::getpid()) + ending);
+  files.paths.insert(path);
   return path;
 }
 
-inline const std::filesystem::path& writeScratch(const std::uint8_t* data, std::size_t size, const char* extension) {
-  const auto& path = scratchFile(extension);
+inline std::filesystem::path writeScratch(const std::uint8_t* data, std::size_t size, const char* ending) {
+  std::filesystem::path path = scratchFile(ending);
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
   out.write(reinterpret_cast<const char*>(data), static_cast<std::streamsize>(size));
   return path;

@@ -10,17 +10,19 @@ shift || true
 bin=build/sanitize/fuzz
 targets=("$@")
 if [ ${#targets[@]} -eq 0 ]; then
-  targets=(fuzz_brep_json fuzz_brep_builder fuzz_scenario fuzz_observations fuzz_depth_png fuzz_pcd)
+  targets=(fuzz_brep_json fuzz_brep_builder fuzz_scenario fuzz_observations fuzz_depth_png fuzz_pcd fuzz_loaders)
 fi
 mkdir -p "$bin/artifacts"
 for t in "${targets[@]}"; do
   mkdir -p "$bin/new/$t"
   dirs=("$bin/new/$t" "fuzz/corpus/$t")
   [ -d "fuzz/regressions/$t" ] && dirs+=("fuzz/regressions/$t")
+  dict=()
+  [ -f "fuzz/$t.dict" ] && dict=("-dict=fuzz/$t.dict")
   log="$bin/$t.log"
   rc=0
   ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-    "$bin/$t" -max_total_time="$secs" -rss_limit_mb=2048 -timeout=20 -print_final_stats=1 \
+    "$bin/$t" -max_total_time="$secs" -rss_limit_mb=2048 -timeout=20 -print_final_stats=1 ${dict[@]+"${dict[@]}"} \
     -artifact_prefix="$bin/artifacts/$t-" "${dirs[@]}" >"$log" 2>&1 || rc=$?
   execs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$log" | grep -o '[0-9]*$' || echo "?")
   cov=$(grep -o 'cov: [0-9]*' "$log" | tail -1 | grep -o '[0-9]*' || echo "?")

@@ -4,6 +4,8 @@
 #include <fmt/format.h>
 
 #include <chrono>
+#include <cmath>
+#include <utility>
 
 #include "change/params_json.hpp"
 #include "core/json_util.hpp"
@@ -18,6 +20,47 @@ double msSince(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
 
+// Counts are integers in range (nlohmann's value<int> on 1e300 is undefined behaviour); distances
+// and times are finite and not negative.
+update::UpdateParams updateParamsFromJson(const nlohmann::json& j, const std::string& ctx) {
+  update::UpdateParams u;
+  u.policy = update::deletionPolicyFromString(j.value("policy", std::string("paper")));
+  if (auto it = j.find("rings"); it != j.end()) u.rings = static_cast<int>(json::integer(*it, 0, 1000, ctx + ".rings"));
+  if (auto it = j.find("aging_views"); it != j.end()) {
+    u.aging_views = static_cast<int>(json::integer(*it, 0, 1 << 30, ctx + ".aging_views"));
+  }
+  u.aging_seconds = j.value("aging_seconds", u.aging_seconds);
+  u.closure_gap_m = j.value("closure_gap_m", u.closure_gap_m);
+  u.validate = j.value("validate", u.validate);
+  for (const auto& [name, value] : {std::pair{"aging_seconds", u.aging_seconds}, std::pair{"closure_gap_m", u.closure_gap_m}}) {
+    if (!(value >= 0.0) || !std::isfinite(value)) throw Error(fmt::format("{}.{} must be finite and not negative, not {}", ctx, name, value));
+  }
+  return u;
+}
+
+// The working surface as a face, checked here by building it, so that a file naming a table that
+// cannot be built (size 0, beyond ±10 km) is refused when it is read, with the file's name.
+brep::FaceInput workingSurfaceFromJson(const nlohmann::json& j, const std::string& ctx) {
+  const auto& size = json::field(j, "size_m", ctx);
+  if (!size.is_array() || size.size() != 2 || !size[0].is_number() || !size[1].is_number()) {
+    throw Error(fmt::format("{}: 'size_m' must be [x, y] in metres", ctx));
+  }
+  const Eigen::Isometry3d T = j.contains("T_world_table") ? json::toPose(j["T_world_table"], ctx + ".T_world_table")
+                                                          : Eigen::Isometry3d::Identity();
+  brep::FaceInput table;
+  table.working_surface = true;
+  for (const auto& q : brep::shapes::rectangle(size[0].get<double>(), size[1].get<double>())) {
+    table.outer.push_back(T * Eigen::Vector3d(q.x(), q.y(), 0.0));
+  }
+  table.plane = brep::Plane{T.linear().col(2), T.linear().col(2).dot(T.translation())};
+  try {
+    (void)brep::BRep::build({table});
+  } catch (const Error& e) {
+    throw Error(fmt::format("{}: the working surface does not build: {}", ctx, e.what()));
+  }
+  return table;
+}
+
 }  // namespace
 
 TrackerConfig TrackerConfig::fromFile(const std::filesystem::path& path) {
@@ -30,27 +73,8 @@ TrackerConfig TrackerConfig::fromFile(const std::filesystem::path& path) {
       c.sensor = sensor::loadSensorConfig(path.parent_path() / it->get<std::string>());
     }
     if (auto it = j.find("change"); it != j.end()) c.change = change::paramsFromJson(*it, ctx + ": change");
-    if (auto it = j.find("update"); it != j.end()) {
-      c.update.policy = update::deletionPolicyFromString(it->value("policy", std::string("paper")));
-      c.update.rings = it->value("rings", c.update.rings);
-      c.update.aging_views = it->value("aging_views", c.update.aging_views);
-      c.update.aging_seconds = it->value("aging_seconds", c.update.aging_seconds);
-      c.update.closure_gap_m = it->value("closure_gap_m", c.update.closure_gap_m);
-      c.update.validate = it->value("validate", c.update.validate);
-    }
-    if (auto it = j.find("working_surface"); it != j.end()) {
-      const auto& size = json::field(*it, "size_m", ctx + ": working_surface");
-      const Eigen::Isometry3d T = it->contains("T_world_table")
-                                      ? json::toPose((*it)["T_world_table"], ctx + ": working_surface.T_world_table")
-                                      : Eigen::Isometry3d::Identity();
-      brep::FaceInput table;
-      table.working_surface = true;
-      for (const auto& q : brep::shapes::rectangle(size.at(0).get<double>(), size.at(1).get<double>())) {
-        table.outer.push_back(T * Eigen::Vector3d(q.x(), q.y(), 0.0));
-      }
-      table.plane = brep::Plane{T.linear().col(2), T.linear().col(2).dot(T.translation())};
-      c.working_surface = table;
-    }
+    if (auto it = j.find("update"); it != j.end()) c.update = updateParamsFromJson(*it, ctx + ": update");
+    if (auto it = j.find("working_surface"); it != j.end()) c.working_surface = workingSurfaceFromJson(*it, ctx + ": working_surface");
     c.cpu_projector = j.value("cpu_projector", false);
     c.cpu_fallback = j.value("cpu_fallback", false);
   } catch (const nlohmann::json::exception& e) {

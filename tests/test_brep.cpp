@@ -150,6 +150,48 @@ TEST(BRepBuild, OrientsLoopsAboutTheNormal) {
   EXPECT_NEAR(b.faces()[0].centroid.x(), 0.05, 1e-12);
 }
 
+// buildDroppingConflicts keeps its contract on IDs build() refuses: the later face leaves, not the model.
+TEST(BRepBuildDropping, TakenOrReservedIdsDropTheLaterFace) {
+  FaceInput a = square(0.1);
+  FaceInput b = square(0.1, 1.0);
+  FaceInput c = square(0.1, 2.0);
+  FaceInput d = square(0.1, 3.0);
+  a.id = 3;
+  b.id = 3;        // taken by a
+  c.id = kNoFace;  // reserved
+  std::vector<std::pair<FaceId, std::string>> dropped;
+  const BRep m = BRep::buildDroppingConflicts({a, b, c, d}, {}, dropped);
+  EXPECT_TRUE(m.validate().empty());
+  ASSERT_EQ(m.faces().size(), 2u);
+  EXPECT_NEAR(m.face(3).centroid.z(), 0.0, 1e-12);  // the earlier face won
+  EXPECT_NEAR(m.face(4).centroid.z(), 3.0, 1e-12);  // d numbered after the largest kept ID
+  ASSERT_EQ(dropped.size(), 2u);
+  EXPECT_EQ(dropped[0].first, 3u);
+  EXPECT_NE(dropped[0].second.find("used by an earlier face"), std::string::npos) << dropped[0].second;
+  EXPECT_EQ(dropped[1].first, kNoFace);
+  EXPECT_NE(dropped[1].second.find("reserved"), std::string::npos) << dropped[1].second;
+}
+
+TEST(BRepBuildDropping, NoIdLeftDropsTheFaceWithout) {
+  FaceInput a = square(0.1);
+  FaceInput b = square(0.1, 1.0);
+  a.id = kNoFace - 1;
+  EXPECT_THROW((void)BRep::build({a, b}), Error);  // would have numbered b kNoFace
+  std::vector<std::pair<FaceId, std::string>> dropped;
+  const BRep m = BRep::buildDroppingConflicts({a, b}, {}, dropped);
+  EXPECT_TRUE(m.validate().empty());
+  ASSERT_EQ(m.faces().size(), 1u);
+  ASSERT_EQ(dropped.size(), 1u);
+  EXPECT_EQ(dropped[0].first, kNoFace);
+}
+
+TEST(BRepBuildDropping, InvalidParamsStillThrow) {
+  BuildParams p;
+  p.snap_tol_m = std::numeric_limits<double>::quiet_NaN();
+  std::vector<std::pair<FaceId, std::string>> dropped;
+  EXPECT_THROW((void)BRep::buildDroppingConflicts({square(0.1)}, p, dropped), Error);
+}
+
 TEST(BRepTransform, MovesVerticesPlanesAndCentroids) {
   const BRep b = BRep::build(shapes::box({0.1, 0.1, 0.1}));
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();

@@ -38,8 +38,11 @@ struct TrackerConfig {
   /// For integrate(cloud, ...): the reconstruction. The table is taken from working_surface.
   recon::ReconstructParams reconstruction;
 
-  /// Reads {"sensor": "ensenso_n10.json" | {...}, "change": {...}, "update": {...},
-  /// "working_surface": {"size_m": [x, y], "T_world_table": 4x4}}; paths relative to the file.
+  /// Reads {"sensor": "ensenso_n10.json", "change": {...}, "update": {...},
+  /// "working_surface": {"size_m": [x, y], "T_world_table": 4x4}, "cpu_projector": bool,
+  /// "cpu_fallback": bool}; the sensor file's path is relative to this file. Throws facet::Error
+  /// naming the file and the field on a missing or mistyped field, a count out of range, a negative
+  /// distance or time, a fraction outside [0, 1], or a working surface that does not build.
   static TrackerConfig fromFile(const std::filesystem::path& path);
 };
 

@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <limits>
 
 #include "app/commands.hpp"
 #include "core/image_io.hpp"
@@ -22,10 +23,17 @@ std::vector<update::Hypothesis> readHypotheses(const std::filesystem::path& path
   for (std::size_t i = 0; i < j.size(); ++i) {
     const std::string ctx = fmt::format("{}: hypothesis #{}", path.string(), i);
     update::Hypothesis h;
-    h.id = json::field(j[i], "id", ctx).get<std::uint32_t>();
-    h.model = json::field(j[i], "model", ctx).get<std::string>();
+    // Checked here: nlohmann's get<> would throw its own exceptions, or wrap -1 and cut 1.5 to an ID.
+    h.id = static_cast<std::uint32_t>(
+        json::integer(json::field(j[i], "id", ctx), 0, std::numeric_limits<std::uint32_t>::max(), ctx + ": id"));
+    const nlohmann::json& model = json::field(j[i], "model", ctx);
+    if (!model.is_string()) throw Error(fmt::format("{}: 'model' must be a string", ctx));
+    h.model = model.get<std::string>();
     h.T_world_model = json::toPose(json::field(j[i], "T_world_model", ctx), ctx + ": T_world_model");
-    h.score = j[i].value("score", 1.0);
+    if (const auto it = j[i].find("score"); it != j[i].end()) {
+      if (!it->is_number()) throw Error(fmt::format("{}: 'score' must be a number", ctx));
+      h.score = it->get<double>();
+    }
     out.push_back(std::move(h));
   }
   return out;

@@ -5,7 +5,9 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <iterator>
 #include <unordered_map>
+#include <unordered_set>
 
 #include "brep/internal.hpp"
 #include "facet/brep/geometry.hpp"
@@ -322,8 +324,9 @@ void BRep::finish() {
 
 namespace {
 
-// IDs: keep the given ones (refusing duplicates), number the rest after the largest.
-void assignIds(std::vector<FaceRecord>& records) {
+// IDs: keep the given ones (refusing duplicates), number the rest after the largest. With `dropped`, a
+// face left without a free ID is left out and listed there instead of throwing.
+void assignIds(std::vector<FaceRecord>& records, std::vector<std::pair<FaceId, std::string>>* dropped = nullptr) {
   std::vector<FaceId> ids;
   for (const auto& r : records) {
     if (r.attributes.id) {
@@ -334,9 +337,19 @@ void assignIds(std::vector<FaceRecord>& records) {
   std::sort(ids.begin(), ids.end());
   const auto dup = std::adjacent_find(ids.begin(), ids.end());
   if (dup != ids.end()) throw Error(fmt::format("face ID {} is used by more than one face", *dup));
-  FaceId next = ids.empty() ? 0 : ids.back() + 1;
-  for (auto& r : records) {
-    if (!r.attributes.id) r.attributes.id = next++;
+  FaceId next = ids.empty() ? 0 : ids.back() + 1;  // at most kNoFace: the largest given ID is below it
+  for (auto it = records.begin(); it != records.end();) {
+    if (!it->attributes.id) {
+      if (next == kNoFace) {
+        std::string why = fmt::format("no face ID is left to assign: IDs up to {} are taken", kNoFace - 1);
+        if (dropped == nullptr) throw Error(why);
+        dropped->emplace_back(kNoFace, std::move(why));
+        it = records.erase(it);
+        continue;
+      }
+      it->attributes.id = next++;
+    }
+    ++it;
   }
 }
 
@@ -344,14 +357,14 @@ void assignIds(std::vector<FaceRecord>& records) {
 
 namespace {
 
-// Checks and welds every face; with `dropped`, refused faces are left out and listed instead of
-// throwing.
+// Checks every face, settles the IDs, then welds; with `dropped`, refused faces, and faces whose ID is
+// reserved or already taken by an earlier face, are left out and listed instead of throwing.
 std::pair<std::vector<FaceRecord>, std::vector<Eigen::Vector3d>> weld(
     const std::vector<FaceInput>& faces, const BuildParams& params,
     std::vector<std::pair<FaceId, std::string>>* dropped) {
   std::vector<FaceRecord> records;
   records.reserve(faces.size());
-  Welder welder(params.snap_tol_m);
+  std::unordered_set<FaceId> kept_ids;  // dropping only: given IDs of the faces kept so far
   for (std::size_t i = 0; i < faces.size(); ++i) {
     CheckedFace checked;
     try {
@@ -361,12 +374,30 @@ std::pair<std::vector<FaceRecord>, std::vector<Eigen::Vector3d>> weld(
       dropped->emplace_back(faces[i].id.value_or(kNoFace), e.what());
       continue;
     }
+    if (dropped != nullptr && faces[i].id) {
+      const FaceId id = *faces[i].id;
+      if (id == kNoFace) {
+        dropped->emplace_back(id, fmt::format("{}: face ID {} is reserved for \"no face\"", faceName(faces[i], i), id));
+        continue;
+      }
+      if (!kept_ids.insert(id).second) {
+        dropped->emplace_back(id, fmt::format("{}: face ID {} is used by an earlier face", faceName(faces[i], i), id));
+        continue;
+      }
+    }
     FaceRecord rec;
     rec.attributes = faces[i];
-    rec.attributes.outer.clear();
-    rec.attributes.holes.clear();
     rec.plane = checked.plane;
-    for (const auto& loop : checked.loops) {
+    // The checked (cleaned, oriented) loops wait in outer/holes until the IDs are settled.
+    rec.attributes.outer = std::move(checked.loops.front());
+    rec.attributes.holes.assign(std::make_move_iterator(checked.loops.begin() + 1),
+                                std::make_move_iterator(checked.loops.end()));
+    records.push_back(std::move(rec));
+  }
+  assignIds(records, dropped);
+  Welder welder(params.snap_tol_m);
+  for (auto& rec : records) {
+    auto add_loop = [&](const std::vector<Eigen::Vector3d>& loop) {
       std::vector<Index> ids;
       for (const auto& p : loop) {
         const Index v = welder.add(p);
@@ -374,10 +405,12 @@ std::pair<std::vector<FaceRecord>, std::vector<Eigen::Vector3d>> weld(
       }
       while (ids.size() > 1 && ids.front() == ids.back()) ids.pop_back();
       rec.loops.push_back(std::move(ids));
-    }
-    records.push_back(std::move(rec));
+    };
+    add_loop(rec.attributes.outer);
+    for (const auto& hole : rec.attributes.holes) add_loop(hole);
+    rec.attributes.outer.clear();
+    rec.attributes.holes.clear();
   }
-  assignIds(records);
   std::vector<std::vector<Index>> flat;
   for (auto& r : records) flat.insert(flat.end(), r.loops.begin(), r.loops.end());
   splitTJunctions(welder.vertices(), flat, params.snap_tol_m);
@@ -426,7 +459,11 @@ BRep BRep::buildDroppingConflicts(const std::vector<FaceInput>& faces, const Bui
       }
       std::sort(conflicts.begin(), conflicts.end());
       conflicts.erase(std::unique(conflicts.begin(), conflicts.end()), conflicts.end());
-      if (conflicts.empty()) throw Error(fmt::format("buildDroppingConflicts: {}", reason));
+      if (conflicts.empty()) {
+        // A violation that names no face: the last face leaves (earlier faces win) until it is gone.
+        if (records.empty()) return BRepAccess::assemble({}, {}, params);
+        conflicts.push_back(records.size() - 1);
+      }
     }
     for (auto it = conflicts.rbegin(); it != conflicts.rend(); ++it) {
       dropped.emplace_back(*records[*it].attributes.id, reason);

@@ -383,7 +383,9 @@ ChangeParams paramsFromJson(const nlohmann::json& j, const std::string& context)
     if (auto it = j.find("phi"); it != j.end()) {
       p.phi.depth_tol_m = it->value("depth_tol_m", p.phi.depth_tol_m);
       p.phi.depth_tol_per_m2 = it->value("depth_tol_per_m2", p.phi.depth_tol_per_m2);
-      p.phi.seen_pixels_min = it->value("seen_pixels_min", p.phi.seen_pixels_min);
+      if (auto n = it->find("seen_pixels_min"); n != it->end()) {
+        p.phi.seen_pixels_min = static_cast<int>(json::integer(*n, 0, 1 << 30, context + ": phi.seen_pixels_min"));
+      }
       p.phi.seen_fraction_min = it->value("seen_fraction_min", p.phi.seen_fraction_min);
       p.phi.seen_through_min = it->value("seen_through_min", p.phi.seen_through_min);
       p.phi.present_fraction_min = it->value("present_fraction_min", p.phi.present_fraction_min);
@@ -393,8 +395,17 @@ ChangeParams paramsFromJson(const nlohmann::json& j, const std::string& context)
     throw Error(fmt::format("{}: {}", context, e.what()));
   }
   if (!(p.eta.normal_angle_max_rad > 0) || !(p.eta.plane_distance_max_m > 0) || !(p.eta.overlap_min > 0) ||
-      !(p.phi.depth_tol_m > 0) || p.phi.seen_pixels_min < 0) {
-    throw Error(fmt::format("{}: change parameters must be positive", context));
+      !(p.phi.depth_tol_m > 0) || !(p.phi.depth_tol_per_m2 >= 0) || !std::isfinite(p.eta.normal_angle_max_rad) || !std::isfinite(p.eta.plane_distance_max_m) ||
+      !std::isfinite(p.phi.depth_tol_m) || !std::isfinite(p.phi.depth_tol_per_m2)) {
+    throw Error(fmt::format("{}: change parameters must be positive and finite (depth_tol_per_m2 may be 0)", context));
+  }
+  // Shares of a face's pixels or area: a fraction outside [0, 1] would make a set empty or total.
+  for (const auto& [name, value] : {std::pair{"eta.overlap_min", p.eta.overlap_min},
+                                    std::pair{"phi.seen_fraction_min", p.phi.seen_fraction_min},
+                                    std::pair{"phi.seen_through_min", p.phi.seen_through_min},
+                                    std::pair{"phi.present_fraction_min", p.phi.present_fraction_min},
+                                    std::pair{"phi.explained_fraction_min", p.phi.explained_fraction_min}}) {
+    if (!(value >= 0.0 && value <= 1.0)) throw Error(fmt::format("{}: {} must be a fraction in [0, 1], not {}", context, name, value));
   }
   return p;
 }

@@ -26,6 +26,10 @@ std::vector<double> readNumbers(const std::filesystem::path& path, const char* w
     } catch (const std::exception&) {
       throw Error(fmt::format("{}: {} file holds '{}', which is not a number", path.string(), what, token));
     }
+    // stod reads "inf" and "nan" too: no file value of ours may be either.
+    if (!std::isfinite(values.back())) {
+      throw Error(fmt::format("{}: {} file holds '{}', which is not a finite number", path.string(), what, token));
+    }
   }
   return values;
 }
@@ -83,12 +87,18 @@ Eigen::Isometry3d loadPoseTxt(const std::filesystem::path& path) {
   for (int r = 0; r < 4; ++r) {
     for (int c = 0; c < 4; ++c) M(r, c) = v[static_cast<std::size_t>(4 * r + c)];
   }
-  const Eigen::Matrix3d R = M.topLeftCorner<3, 3>();
+  Eigen::Matrix3d R = M.topLeftCorner<3, 3>();
   if ((R.transpose() * R - Eigen::Matrix3d::Identity()).norm() > 1e-4 || R.determinant() < 0 ||
       (M.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).norm() > 1e-9 || !M.allFinite()) {
     throw Error(fmt::format("{}: pose T_world_cam is not a rigid transform (rotation not orthonormal or last row "
                             "not 0 0 0 1)",
                             path.string()));
+  }
+  // A rotation printed with few digits is accepted here but would fail sensor::checkRigid (1e-6) in
+  // integrate and the projector: it becomes the nearest rotation.
+  if (!(R.transpose() * R).isIdentity(1e-6)) {
+    const Eigen::JacobiSVD<Eigen::Matrix3d> svd(R, Eigen::ComputeFullU | Eigen::ComputeFullV);
+    R = svd.matrixU() * svd.matrixV().transpose();
   }
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
   T.linear() = R;
@@ -103,13 +113,17 @@ TableConfig loadTableConfig(const std::filesystem::path& path) {
   try {
     const nlohmann::json& plane = json::field(j, "plane", name);
     t.plane_world.normal = json::toVector3(json::field(plane, "normal", name + ": plane"), name + ": plane.normal");
-    if (!(t.plane_world.normal.norm() > 1e-9)) throw Error(fmt::format("{}: plane.normal is zero", name));
-    t.plane_world.normal.normalize();
+    const double length = t.plane_world.normal.stableNorm();  // norm() overflows for [1e308, 1e308, 0]
+    if (!(length > 1e-9)) throw Error(fmt::format("{}: plane.normal is zero", name));
+    t.plane_world.normal /= length;
     t.plane_world.offset_m = json::field(plane, "offset_m", name + ": plane").get<double>();
     for (const auto& p : json::field(j, "extent", name)) t.extent_world.push_back(json::toVector3(p, name + ": extent"));
     if (t.extent_world.size() < 3) throw Error(fmt::format("{}: extent needs at least 3 points", name));
     t.normal_tol_rad = j.value("normal_tol_rad", t.normal_tol_rad);
     t.offset_tol_m = j.value("offset_tol_m", t.offset_tol_m);
+    if (!(t.normal_tol_rad >= 0) || !(t.offset_tol_m >= 0)) {
+      throw Error(fmt::format("{}: normal_tol_rad and offset_tol_m must not be negative", name));
+    }
   } catch (const nlohmann::json::exception& e) {
     throw Error(fmt::format("{}: bad table config: {}", name, e.what()));
   }

@@ -118,10 +118,14 @@ class BRep {
   /// problem (too few vertices, NaN, self-intersection, hole outside, non-planar, duplicate ID, ...).
   static BRep build(const std::vector<FaceInput>& faces, const BuildParams& params = {});
 
-  /// Like build, but a face that is refused (a bad loop), that conflicts with an earlier face (runs
-  /// a shared edge the same way: overlapping surfaces) or that snapping made invalid is left out
-  /// instead of failing the whole model, so the result always passes validate(); the IDs of the faces left out, with the reason, go to `dropped`. Earlier faces win, so
-  /// put the faces you trust first.
+  /// Like build, but a face that is refused (a bad loop), whose ID is kNoFace or already used by an
+  /// earlier face, that conflicts with an earlier face (runs a shared edge the same way: overlapping
+  /// surfaces) or that snapping made invalid is left out instead of failing the whole model; the IDs
+  /// of the faces left out (kNoFace for a face without one), with the reason, are appended to
+  /// `dropped`. Earlier faces win, so put the faces you trust first: a violation that names no face
+  /// leaves out the last face. For valid `params` it never throws, and the result passes validate()
+  /// and holds every input face not listed in `dropped`. Throws facet::Error only on invalid `params`
+  /// (a tolerance that is negative, not finite or out of range).
   static BRep buildDroppingConflicts(const std::vector<FaceInput>& faces, const BuildParams& params,
                                      std::vector<std::pair<FaceId, std::string>>& dropped);
 
