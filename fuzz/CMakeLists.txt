@@ -46,13 +46,8 @@ foreach(name ${FACET_FUZZ_TARGETS})
   endif()
 endforeach()
 
-# fuzz_loaders reads the hypotheses file through the CLI's own reader, which is not part of the library.
-set(loader_targets fuzz_loaders_replay)
+# fuzz_loaders edits JSON documents itself (its mutator and checks).
+target_link_libraries(fuzz_loaders_replay PRIVATE nlohmann_json::nlohmann_json)
 if(FACET_FUZZ)
-  list(APPEND loader_targets fuzz_loaders)
+  target_link_libraries(fuzz_loaders PRIVATE nlohmann_json::nlohmann_json)
 endif()
-foreach(t ${loader_targets})
-  target_sources(${t} PRIVATE ${PROJECT_SOURCE_DIR}/src/app/cmd_update.cpp)
-  target_include_directories(${t} PRIVATE ${PROJECT_SOURCE_DIR}/src)
-  target_link_libraries(${t} PRIVATE CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json)
-endforeach()

@@ -9,7 +9,7 @@
 //   3 loadIntrinsics (.json)   the same
 //   4 loadPoseTxt              a pose that passes sensor::checkRigid (what integrate and the projector
 //                              ask for), and that reads back from its own 17-digit text
-//   5 readHypotheses           (facet update --hypotheses) id, model and score are those the document
+//   5 update::loadHypotheses   (facet update --hypotheses) id, model and score are those the document
 //                              holds, T_world_model passes checkRigid; writes back to the same document
 //   6 loadTableConfig          unit normal, finite offset, at least 3 finite extent points, tolerances
 //                              finite and not negative
@@ -27,7 +27,6 @@
 #include <string>
 #include <vector>
 
-#include "core/json_util.hpp"
 #include "facet/brep/brep.hpp"
 #include "facet/change/change.hpp"
 #include "facet/core/error.hpp"
@@ -36,11 +35,6 @@
 #include "facet/tracker.hpp"
 #include "facet/update/update.hpp"
 #include "fuzz_util.hpp"
-
-namespace facet::app {
-// The CLI's reader (src/app/cmd_update.cpp, compiled into this target: it is not in the library).
-std::vector<update::Hypothesis> readHypotheses(const std::filesystem::path& path);
-}  // namespace facet::app
 
 namespace {
 
@@ -148,42 +142,33 @@ void checkPose(const Eigen::Isometry3d& T) {
                     "a pose changed in a write/read round trip");
 }
 
-std::string hypothesesText(const std::vector<facet::update::Hypothesis>& hs) {
-  nlohmann::json j = nlohmann::json::array();
-  for (const auto& h : hs) {
-    j.push_back({{"id", h.id}, {"model", h.model}, {"T_world_model", facet::json::fromPose(h.T_world_model)},
-                 {"score", h.score}});
-  }
-  return j.dump();
-}
-
 void checkHypotheses(const std::string& text, const std::vector<facet::update::Hypothesis>& hs) {
   // Accepted: the document is an array with one object per hypothesis, read for what it says.
   const nlohmann::json doc = nlohmann::json::parse(text);
-  FACET_FUZZ_EXPECT(doc.is_array() && doc.size() == hs.size(), "readHypotheses() lost or invented a hypothesis");
+  FACET_FUZZ_EXPECT(doc.is_array() && doc.size() == hs.size(), "loadHypotheses() lost or invented a hypothesis");
   for (std::size_t i = 0; i < hs.size(); ++i) {
     const nlohmann::json& d = doc[i];
     FACET_FUZZ_EXPECT(d.is_object() && d.contains("id") && d.contains("model"),
-                      "readHypotheses() accepted a hypothesis without id or model");
+                      "loadHypotheses() accepted a hypothesis without id or model");
     const nlohmann::json& id = d.at("id");
     FACET_FUZZ_EXPECT(id.is_number_unsigned() && id.get<std::uint64_t>() == hs[i].id,
-                      "readHypotheses() accepted an id that is not the document's (negative, fractional, too large)");
+                      "loadHypotheses() accepted an id that is not the document's (negative, fractional, too large)");
     const nlohmann::json& model = d.at("model");
     FACET_FUZZ_EXPECT(model.is_string() && model.get<std::string>() == hs[i].model,
-                      "readHypotheses() accepted a model that is not the document's string");
+                      "loadHypotheses() accepted a model that is not the document's string");
     const bool score_ok = !d.contains("score") ? hs[i].score == 1.0
                                                : d.at("score").is_number() && d.at("score").get<double>() == hs[i].score;
     FACET_FUZZ_EXPECT(score_ok && std::isfinite(hs[i].score),
-                      "readHypotheses() accepted a score that is not the document's");
+                      "loadHypotheses() accepted a score that is not the document's");
     facet::fuzz::expectNoError([&] { facet::sensor::checkRigid(hs[i].T_world_model, "hypothesis pose"); },
-                               "readHypotheses() returned a pose that checkRigid() refuses");
+                               "loadHypotheses() returned a pose that checkRigid() refuses");
   }
-  const std::string once = hypothesesText(hs);
+  const std::string once = facet::update::hypothesesToJson(hs);
   const fs::path path = facet::fuzz::scratchFile("-hypotheses-again.json");
   std::ofstream(path, std::ios::trunc) << once;
   const std::string twice = facet::fuzz::expectNoError(
-      [&] { return hypothesesText(facet::app::readHypotheses(path)); },
-      "readHypotheses() refused what it read, written back");
+      [&] { return facet::update::hypothesesToJson(facet::update::loadHypotheses(path)); },
+      "loadHypotheses() refused what it read, written back");
   FACET_FUZZ_EXPECT(twice == once, "hypotheses changed in a write/read round trip");
 }
 
@@ -259,7 +244,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     default: {
       const fs::path path = writeScratch(body, n, "-hypotheses.json");
       const std::string text(reinterpret_cast<const char*>(body), n);
-      expectLoad([&] { return facet::app::readHypotheses(path); },
+      expectLoad([&] { return facet::update::loadHypotheses(path); },
                  [&](const auto& hs) { checkHypotheses(text, hs); });
       break;
     }

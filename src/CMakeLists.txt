@@ -32,6 +32,7 @@ set(FACET_CHANGE_SOURCES
   change/overlay.cpp)
 set(FACET_UPDATE_SOURCES
   update/update.cpp
+  update/hypotheses_io.cpp
   tracker.cpp)
 set(FACET_SIM_SOURCES     # sim
   sim/objects.cpp

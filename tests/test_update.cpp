@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <filesystem>
+#include <fstream>
 #include <random>
 #include <set>
 
@@ -15,6 +17,7 @@
 #include "facet/core/error.hpp"
 #include "facet/tracker.hpp"
 #include "projection_scenes.hpp"
+#include "test_util.hpp"
 
 namespace facet::brep {
 struct BRepTestAccess {
@@ -271,6 +274,28 @@ TEST_F(TrackerTest, SaveSurvivesKillAtRandomMoments) {
   }
   std::filesystem::remove(path);
   std::filesystem::remove(path.string() + ".tmp");
+}
+
+// The hypotheses file: what is saved loads back the same; a bad entry names the file, entry and field.
+TEST(HypothesesFile, RoundTripsAndNamesTheBadField) {
+  const auto dir = std::filesystem::temp_directory_path() / fmt::format("facet_hyp_{}", ::getpid());
+  std::filesystem::create_directories(dir);
+  update::Hypothesis h;
+  h.id = 7;
+  h.model = "box_tall";
+  h.T_world_model = Eigen::Translation3d(0.1, -0.2, 0.03) * Eigen::AngleAxisd(0.7, Eigen::Vector3d::UnitZ());
+  h.score = 0.25;
+  update::saveHypotheses({h}, dir / "h.json");
+  const auto back = update::loadHypotheses(dir / "h.json");
+  ASSERT_EQ(back.size(), 1u);
+  EXPECT_EQ(back[0].id, 7u);
+  EXPECT_EQ(back[0].model, "box_tall");
+  EXPECT_EQ(back[0].score, 0.25);
+  EXPECT_TRUE(back[0].T_world_model.isApprox(h.T_world_model, 1e-15));
+  std::ofstream(dir / "bad.json") << R"([{"id": -1, "model": "a", "T_world_model": [[1,0,0,0],[0,1,0,0],[0,0,1,0],[0,0,0,1]]}])";
+  const std::string msg = facet::testing::errorOf([&] { update::loadHypotheses(dir / "bad.json"); });
+  EXPECT_NE(msg.find("hypothesis #0: id"), std::string::npos) << msg;
+  std::filesystem::remove_all(dir);
 }
 
 // Seeded property test: random sequences of add / remove / move / occlude seen from random poses.

@@ -4,7 +4,6 @@
 
 #include <filesystem>
 #include <fstream>
-#include <limits>
 
 #include "app/commands.hpp"
 #include "core/image_io.hpp"
@@ -15,29 +14,6 @@
 #include "facet/tracker.hpp"
 
 namespace facet::app {
-
-std::vector<update::Hypothesis> readHypotheses(const std::filesystem::path& path) {
-  const nlohmann::json j = json::readFile(path);
-  if (!j.is_array()) throw Error(fmt::format("{}: expected an array of hypotheses", path.string()));
-  std::vector<update::Hypothesis> out;
-  for (std::size_t i = 0; i < j.size(); ++i) {
-    const std::string ctx = fmt::format("{}: hypothesis #{}", path.string(), i);
-    update::Hypothesis h;
-    // Checked here: nlohmann's get<> would throw its own exceptions, or wrap -1 and cut 1.5 to an ID.
-    h.id = static_cast<std::uint32_t>(
-        json::integer(json::field(j[i], "id", ctx), 0, std::numeric_limits<std::uint32_t>::max(), ctx + ": id"));
-    const nlohmann::json& model = json::field(j[i], "model", ctx);
-    if (!model.is_string()) throw Error(fmt::format("{}: 'model' must be a string", ctx));
-    h.model = model.get<std::string>();
-    h.T_world_model = json::toPose(json::field(j[i], "T_world_model", ctx), ctx + ": T_world_model");
-    if (const auto it = j[i].find("score"); it != j[i].end()) {
-      if (!it->is_number()) throw Error(fmt::format("{}: 'score' must be a number", ctx));
-      h.score = it->get<double>();
-    }
-    out.push_back(std::move(h));
-  }
-  return out;
-}
 
 void addUpdateCommand(CLI::App& app) {
   auto* cmd = app.add_subcommand("update", "Integrate one view into a world model (classify, merge, delete)");
@@ -58,7 +34,7 @@ void addUpdateCommand(CLI::App& app) {
     config.sensor = sensor::loadSensorConfig(calib);
     config.update.policy = update::deletionPolicyFromString(policy);
     update::ObjectDatabase db = objects.empty() ? update::ObjectDatabase{} : update::ObjectDatabase::load(objects);
-    const std::vector<update::Hypothesis> hyps = hypotheses.empty() ? std::vector<update::Hypothesis>{} : readHypotheses(hypotheses);
+    const std::vector<update::Hypothesis> hyps = hypotheses.empty() ? std::vector<update::Hypothesis>{} : update::loadHypotheses(hypotheses);
     SceneTracker tracker(config, std::move(db));
     tracker.load(world);
     const std::size_t faces_before = tracker.world().faces().size();

@@ -19,6 +19,14 @@ struct Hypothesis {
   double score = 1.0;
 };
 
+/// Hypotheses file (`facet update --hypotheses`): a JSON array of {"id": unsigned 32-bit integer,
+/// "model": name, "T_world_model": 4 × 4 rigid pose, "score": number (optional, 1 if absent)}.
+/// Throws facet::Error naming the file, the entry and the field for anything else.
+std::vector<Hypothesis> loadHypotheses(const std::filesystem::path& path);
+/// The same format; loadHypotheses(save(h)) gives h back (poses to 17 digits).
+std::string hypothesesToJson(const std::vector<Hypothesis>& hypotheses);
+void saveHypotheses(const std::vector<Hypothesis>& hypotheses, const std::filesystem::path& path);
+
 /// Object database: model B-Reps by name (object frame), loaded from a folder of B-Rep JSON files
 /// whose file stem is the name.
 class ObjectDatabase {

@@ -1,0 +1,48 @@
+// The hypotheses file: read with every field checked (nlohmann's get<> would throw its own exceptions,
+// or wrap -1 and cut 1.5 to an ID), written in the same format.
+#include <fmt/format.h>
+
+#include <limits>
+
+#include "core/json_util.hpp"
+#include "facet/core/error.hpp"
+#include "facet/update/update.hpp"
+
+namespace facet::update {
+
+std::vector<Hypothesis> loadHypotheses(const std::filesystem::path& path) {
+  const nlohmann::json j = json::readFile(path);
+  if (!j.is_array()) throw Error(fmt::format("{}: expected an array of hypotheses", path.string()));
+  std::vector<Hypothesis> out;
+  out.reserve(j.size());
+  for (std::size_t i = 0; i < j.size(); ++i) {
+    const std::string ctx = fmt::format("{}: hypothesis #{}", path.string(), i);
+    Hypothesis h;
+    h.id = static_cast<std::uint32_t>(
+        json::integer(json::field(j[i], "id", ctx), 0, std::numeric_limits<std::uint32_t>::max(), ctx + ": id"));
+    const nlohmann::json& model = json::field(j[i], "model", ctx);
+    if (!model.is_string()) throw Error(fmt::format("{}: 'model' must be a string", ctx));
+    h.model = model.get<std::string>();
+    h.T_world_model = json::toPose(json::field(j[i], "T_world_model", ctx), ctx + ": T_world_model");
+    if (const auto it = j[i].find("score"); it != j[i].end()) {
+      if (!it->is_number()) throw Error(fmt::format("{}: 'score' must be a number", ctx));
+      h.score = it->get<double>();
+    }
+    out.push_back(std::move(h));
+  }
+  return out;
+}
+
+std::string hypothesesToJson(const std::vector<Hypothesis>& hypotheses) {
+  nlohmann::json j = nlohmann::json::array();
+  for (const auto& h : hypotheses) {
+    j.push_back({{"id", h.id}, {"model", h.model}, {"T_world_model", json::fromPose(h.T_world_model)}, {"score", h.score}});
+  }
+  return j.dump(1);
+}
+
+void saveHypotheses(const std::vector<Hypothesis>& hypotheses, const std::filesystem::path& path) {
+  json::writeFileAtomic(path, hypothesesToJson(hypotheses) + "\n");
+}
+
+}  // namespace facet::update
