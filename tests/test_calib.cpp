@@ -5,6 +5,8 @@
 #include <fmt/format.h>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
+#include <Eigen/Core>
+#include <opencv2/core/eigen.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -50,15 +52,11 @@ struct NamedX {
   Eigen::Isometry3d T_flange_cam;
 };
 
-cv::Mat toCv(const Eigen::Matrix3d& m) {
-  cv::Mat out(3, 3, CV_64F);
-  for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 3; ++c) out.at<double>(r, c) = m(r, c);
-  return out;
-}
-cv::Mat toCv(const Eigen::Vector3d& v) {
-  cv::Mat out(3, 1, CV_64F);
-  for (int r = 0; r < 3; ++r) out.at<double>(r, 0) = v[r];
+// OpenCV's own Eigen bridge (opencv2/core/eigen.hpp).
+template <typename Matrix>
+cv::Mat toCv(const Matrix& m) {
+  cv::Mat out;
+  cv::eigen2cv(m, out);
   return out;
 }
 
