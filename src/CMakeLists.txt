@@ -3,7 +3,8 @@ set(FACET_CORE_SOURCES
   core/json_util.cpp
   core/image_io.cpp
   core/paths.cpp
-  core/fault.cpp)
+  core/fault.cpp
+  core/error.cpp)
 set(FACET_BREP_SOURCES
   brep/brep.cpp
   brep/builder.cpp
