@@ -11,7 +11,7 @@
 #include "facet/gpu/projector.hpp"
 #include "facet/recon/reconstruct.hpp"
 #include "facet/sim/run.hpp"
-#include "facet/tracker.hpp"
+#include "facet/tracker/tracker.hpp"
 #include "projection_scenes.hpp"
 
 namespace {

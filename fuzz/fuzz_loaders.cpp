@@ -32,7 +32,7 @@
 #include "facet/core/error.hpp"
 #include "facet/recon/io.hpp"
 #include "facet/sensor/camera.hpp"
-#include "facet/tracker.hpp"
+#include "facet/tracker/tracker.hpp"
 #include "facet/update/update.hpp"
 #include "fuzz_util.hpp"
 

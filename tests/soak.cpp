@@ -27,7 +27,7 @@
 #include "facet/sim/run.hpp"
 #include "facet/sim/scene.hpp"
 #include "facet/sim/sensor.hpp"
-#include "facet/tracker.hpp"
+#include "facet/tracker/tracker.hpp"
 
 namespace {
 

@@ -17,7 +17,7 @@
 #include "facet/recon/io.hpp"
 #include "facet/recon/synthetic.hpp"
 #include "facet/sim/scenario.hpp"
-#include "facet/tracker.hpp"
+#include "facet/tracker/tracker.hpp"
 #include "projection_scenes.hpp"
 #include "test_util.hpp"
 

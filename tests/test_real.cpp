@@ -11,7 +11,7 @@
 #include "facet/gpu/projector.hpp"
 #include "facet/recon/io.hpp"
 #include "facet/recon/reconstruct.hpp"
-#include "facet/tracker.hpp"
+#include "facet/tracker/tracker.hpp"
 #include "test_util.hpp"
 
 namespace facet {

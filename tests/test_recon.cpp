@@ -19,7 +19,7 @@
 #include <unistd.h>
 
 #include "facet/change/change.hpp"
-#include "facet/tracker.hpp"
+#include "facet/tracker/tracker.hpp"
 #include "test_util.hpp"
 #include "facet/brep/geometry.hpp"
 #include "facet/brep/shapes.hpp"

@@ -15,7 +15,7 @@
 
 #include "facet/brep/io.hpp"
 #include "facet/core/error.hpp"
-#include "facet/tracker.hpp"
+#include "facet/tracker/tracker.hpp"
 #include "projection_scenes.hpp"
 #include "test_util.hpp"
 

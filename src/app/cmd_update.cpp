@@ -11,7 +11,7 @@
 #include "facet/brep/io.hpp"
 #include "facet/core/error.hpp"
 #include "facet/recon/io.hpp"
-#include "facet/tracker.hpp"
+#include "facet/tracker/tracker.hpp"
 
 namespace facet::app {
 

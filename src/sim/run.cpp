@@ -18,7 +18,7 @@
 #include "core/json_util.hpp"
 #include "facet/brep/io.hpp"
 #include "facet/core/error.hpp"
-#include "facet/tracker.hpp"
+#include "facet/tracker/tracker.hpp"
 
 namespace facet::sim {
 namespace {

@@ -1,5 +1,5 @@
 // SceneTracker: one view = projectPair → classify → update, transactional.
-#include "facet/tracker.hpp"
+#include "facet/tracker/tracker.hpp"
 
 #include <fmt/format.h>
 
