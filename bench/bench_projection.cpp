@@ -31,8 +31,13 @@ Setup makeSetup(int faces, int width, int height) {
           sensor::nominalEnsensoN10().camera, sensor::nominalEnsensoN10().limits,
           facet::testing::lookAt({0.0, -0.55, 0.75}, {0, 0, 0})};
   const double scale = static_cast<double>(width) / s.camera.left.width;
-  s.camera.left = {width, height, s.camera.left.fx * scale, s.camera.left.fy * scale, (width - 1) / 2.0,
-                   (height - 1) / 2.0};
+  s.camera = sensor::StereoCamera::rectified({.width = width,
+                                              .height = height,
+                                              .fx = s.camera.left.fx * scale,
+                                              .fy = s.camera.left.fy * scale,
+                                              .cx = (width - 1) / 2.0,
+                                              .cy = (height - 1) / 2.0},
+                                             s.camera.baseline_m());
   return s;
 }
 
@@ -77,7 +82,7 @@ class EmbreeCaster {
     std::vector<std::uint32_t> face_index(n, UINT32_MAX);
     const Eigen::Matrix3f R = T_world_cam.linear().cast<float>();
     const Eigen::Vector3f o = T_world_cam.translation().cast<float>();
-    const Eigen::Vector3f o_right = (T_world_cam * camera.T_left_right()).translation().cast<float>();
+    const Eigen::Vector3f o_right = (T_world_cam * camera.T_left_right).translation().cast<float>();
     const float cos_max = static_cast<float>(std::cos(limits.incidence_max_rad));
     const unsigned threads = std::max(1u, std::thread::hardware_concurrency());
     auto rows = [&](int j0, int j1) {

@@ -119,7 +119,7 @@ int main(int argc, char** argv) {
   {
     const auto scene =
         facet::brep::BRep::build(facet::brep::shapes::tableScene(1.2, 0.8, facet::brep::shapes::sampleObjects()));
-    Input in{"table_752x480", facet::recon::renderCloud(scene, facet::recon::nominalIntrinsics752(),
+    Input in{"table_752x480", facet::recon::renderCloud(scene, facet::sensor::nominalEnsensoN10().camera.left,
                                                        lookAt({0.15, -0.75, 0.85}, {0, 0, 0})),
              nullptr};
     in.cloud.intrinsics.reset();  // like a PCD: estimated inside the timed call

@@ -71,7 +71,7 @@ void checkSensor(const facet::sensor::SensorConfig& c, const char* what) {
   facet::fuzz::expectNoError([&] { c.limits.check(); }, what);
   const auto& k = c.camera.left;
   FACET_FUZZ_EXPECT(std::isfinite(k.fx) && std::isfinite(k.fy) && std::isfinite(k.cx) && std::isfinite(k.cy) &&
-                        std::isfinite(c.camera.baseline_m),
+                        std::isfinite(c.camera.baseline_m()),
                     "a sensor file with a non-finite camera value was accepted");
   const auto& l = c.limits;
   FACET_FUZZ_EXPECT(std::isfinite(l.range_min_m) && std::isfinite(l.range_max_m) &&
@@ -110,7 +110,7 @@ void checkTracker(const facet::TrackerConfig& c) {
   FACET_FUZZ_EXPECT(twice == once, "change parameters changed in a write/read round trip");
 }
 
-void checkIntrinsics(const facet::recon::PinholeIntrinsics& K) {
+void checkIntrinsics(const facet::sensor::PinholeCamera& K) {
   FACET_FUZZ_EXPECT(std::isfinite(K.fx) && K.fx > 0 && std::isfinite(K.fy) && K.fy > 0,
                     "intrinsics with a focal length that is not finite and positive were accepted");
   FACET_FUZZ_EXPECT(std::isfinite(K.cx) && std::isfinite(K.cy),

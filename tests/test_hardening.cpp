@@ -156,7 +156,7 @@ TEST_F(FaultTest, ReconstructionFailure) {
   TrackerConfig config = trackerConfig();
   SceneTracker tracker(config);
   const BRep scene = testing::boxGridScene(20);
-  const recon::OrganizedCloud cloud = recon::renderCloud(scene, recon::nominalIntrinsics752(), kOblique);
+  const recon::OrganizedCloud cloud = recon::renderCloud(scene, sensor::nominalEnsensoN10().camera.left, kOblique);
   tracker.integrate(cloud, kOblique);
   const std::string before = brep::toJson(tracker.world());
   fault::failNth(fault::Site::kReconstruction, 1);

@@ -335,5 +335,22 @@ TEST(SensorConfig, LoadsTheShippedN10FileAndRefusesBadOnes) {
   EXPECT_THROW((void)sensor::loadSensorConfig(bad), Error);
 }
 
+// The nominal N10 lives in two forms, the shipped file and the C++ default that needs no file: they
+// must be the same camera, the same rig and the same limits.
+TEST(SensorConfig, TheNominalN10DefaultIsTheShippedFile) {
+  const auto file = sensor::loadSensorConfig(std::filesystem::path(FACET_SOURCE_DIR) / "calib/ensenso_n10.json");
+  const auto code = sensor::nominalEnsensoN10();
+  EXPECT_EQ(code.camera.left, file.camera.left);
+  EXPECT_EQ(code.camera.right, file.camera.right);
+  EXPECT_TRUE(code.camera.T_left_right.isApprox(file.camera.T_left_right, 1e-15));
+  EXPECT_EQ(code.limits.range_min_m, file.limits.range_min_m);
+  EXPECT_EQ(code.limits.range_max_m, file.limits.range_max_m);
+  EXPECT_NEAR(code.limits.incidence_max_rad, file.limits.incidence_max_rad, 1e-12);
+  EXPECT_EQ(code.limits.stereo_check, file.limits.stereo_check);
+  EXPECT_EQ(code.limits.stereo_depth_tol_m, file.limits.stereo_depth_tol_m);
+  EXPECT_EQ(code.limits.min_face_pixels, file.limits.min_face_pixels);
+  EXPECT_EQ(code.nominal, file.nominal);
+}
+
 }  // namespace
 }  // namespace facet::gpu

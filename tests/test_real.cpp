@@ -27,9 +27,12 @@ gpu::Projector& projector() {
 }
 
 // What `facet classify --intrinsics K --size WxH` uses: the N10's nominal limits around the given camera.
-sensor::SensorConfig sensorFor(const recon::PinholeIntrinsics& K, int width, int height, double range_max_m) {
+sensor::SensorConfig sensorFor(const sensor::PinholeCamera& K, int width, int height, double range_max_m) {
   sensor::SensorConfig config = sensor::nominalEnsensoN10();
-  config.camera.left = {width, height, K.fx, K.fy, K.cx, K.cy};
+  sensor::PinholeCamera camera = K;
+  camera.width = width;
+  camera.height = height;
+  config.camera = sensor::StereoCamera::rectified(camera, config.camera.baseline_m());
   config.limits.range_min_m = 0.2;
   config.limits.range_max_m = range_max_m;
   config.limits.stereo_check = false;  // one depth image, no stereo pair to check against
@@ -62,7 +65,7 @@ struct ToteView {
 };
 
 struct Tote {
-  recon::PinholeIntrinsics K;
+  sensor::PinholeCamera K;
   ToteView empty, full;
   sensor::SensorConfig config;
 };
@@ -206,7 +209,7 @@ class RealRecut : public ::testing::TestWithParam<const char*> {};
 TEST_P(RealRecut, TwoCutsOfOneViewRemoveNothing) {
   SKIP_WITHOUT(GetParam());
   const recon::OrganizedCloud cloud = recon::loadPcd(realDir() / GetParam());
-  const recon::PinholeIntrinsics K = recon::estimateIntrinsics(cloud);
+  const sensor::PinholeCamera K = recon::estimateIntrinsics(cloud);
   const sensor::SensorConfig config = sensorFor(K, cloud.width, cloud.height, 5.0);
   const brep::BRep a = recon::reconstruct(cloud).brep;
   const brep::BRep b = recon::reconstruct(cloud, otherCut()).brep;

@@ -71,7 +71,7 @@ SyntheticView tableView(std::uint32_t seed, const Eigen::Vector3d& eye) {
   v.T_world_cam = lookAt(eye, {0.0, 0.0, 0.0});
   SyntheticNoise noise;
   noise.seed = seed;
-  v.cloud = renderCloud(v.scene, nominalIntrinsics752(), v.T_world_cam, noise, &v.truth);
+  v.cloud = renderCloud(v.scene, sensor::nominalEnsensoN10().camera.left, v.T_world_cam, noise, &v.truth);
   return v;
 }
 
@@ -179,8 +179,8 @@ TEST(ReconSynthetic, CameraFrameWithoutPoseAndIntrinsicsEstimated) {
   const SyntheticView view = tableView(3, {-0.2, -0.8, 0.7});
   OrganizedCloud cloud = view.cloud;
   cloud.intrinsics.reset();
-  const PinholeIntrinsics K = estimateIntrinsics(cloud);
-  const PinholeIntrinsics K0 = nominalIntrinsics752();
+  const sensor::PinholeCamera K = estimateIntrinsics(cloud);
+  const sensor::PinholeCamera K0 = sensor::nominalEnsensoN10().camera.left;
   EXPECT_NEAR(K.fx, K0.fx, 0.5);
   EXPECT_NEAR(K.cy, K0.cy, 0.5);
   const ReconstructResult r = reconstruct(cloud);
@@ -212,7 +212,7 @@ TEST(ReconSynthetic, AveragingCutsNoise) {
 
 TEST(ReconIo, DepthPngRoundTripGivesTheSameReconstruction) {
   const SyntheticView view = tableView(5, {0.1, -0.8, 0.8});
-  const PinholeIntrinsics K = nominalIntrinsics752();
+  const sensor::PinholeCamera K = sensor::nominalEnsensoN10().camera.left;
   DepthImage16 img;
   img.width = K.width;
   img.height = K.height;
@@ -227,7 +227,7 @@ TEST(ReconIo, DepthPngRoundTripGivesTheSameReconstruction) {
     std::ofstream k(dir / "K.txt");
     k << fmt::format("{} 0 {}\n0 {} {}\n0 0 1\n", K.fx, K.cx, K.fy, K.cy);
   }
-  const PinholeIntrinsics K2 = loadIntrinsics(dir / "K.txt");
+  const sensor::PinholeCamera K2 = loadIntrinsics(dir / "K.txt");
   EXPECT_DOUBLE_EQ(K2.fx, K.fx);
   const OrganizedCloud cloud = cloudFromDepth(back.data, back.width, back.height, K2, 0.0001);
   const ReconstructResult a = reconstruct(cloud);
@@ -273,7 +273,7 @@ TEST(ReconBadInput, CloudsAndDepthImages) {
   behind.points[5] = {0.f, 0.f, -1.f};
   EXPECT_NE(errorOf([&] { reconstruct(behind); }).find("absurd"), std::string::npos);
 
-  const PinholeIntrinsics K{500, 500, 31.5, 23.5, 64, 48};
+  const sensor::PinholeCamera K{.width = 64, .height = 48, .fx = 500, .fy = 500, .cx = 31.5, .cy = 23.5};
   std::vector<float> depth(64 * 48, 1.0f);
   EXPECT_NE(errorOf([&] { cloudFromDepth(depth, 64, 47, K); }).find("intrinsics are for"), std::string::npos);
   EXPECT_NE(errorOf([&] { cloudFromDepth(std::vector<float>(10, 1.0f), 64, 48, K); }).find("needs"), std::string::npos);
@@ -284,7 +284,7 @@ TEST(ReconBadInput, CloudsAndDepthImages) {
   EXPECT_NE(errorOf([&] { cloudFromDepth(d16, 64, 48, K, -1.0); }).find("depth_scale_m"), std::string::npos);
   EXPECT_NE(errorOf([&] { cloudFromDepth(std::vector<std::uint16_t>(64 * 48, 0), 64, 48, K, 0.001); }).find("no pixel"),
             std::string::npos);
-  PinholeIntrinsics badK = K;
+  sensor::PinholeCamera badK = K;
   badK.fx = 0;
   EXPECT_NE(errorOf([&] { cloudFromDepth(d16, 64, 48, badK, 0.0001); }).find("fx"), std::string::npos);
 }
@@ -345,7 +345,7 @@ std::filesystem::path realDir() { return std::filesystem::path(FACET_SHARED_DATA
 
 // Projective point-to-plane ICP: moves `moving` onto `fixed` (both organized, same camera).
 Eigen::Isometry3d alignProjective(const OrganizedCloud& fixed, const OrganizedCloud& moving) {
-  const PinholeIntrinsics K = estimateIntrinsics(fixed);
+  const sensor::PinholeCamera K = estimateIntrinsics(fixed);
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
   for (int iter = 0; iter < 20; ++iter) {
     const double max_dist = iter < 5 ? 0.05 : 0.02;
@@ -397,9 +397,9 @@ TEST(ReconReal, StaticLaptopSceneThroughTheTrackerRemovesNothing) {
   const OrganizedCloud c0 = loadPcd(realDir() / "laptop_box_floor_0.pcd");
   const OrganizedCloud c1 = loadPcd(realDir() / "laptop_box_floor_1.pcd");
   const Eigen::Isometry3d T_0_1 = alignProjective(c0, c1);
-  const PinholeIntrinsics K = estimateIntrinsics(c0);
+  const sensor::PinholeCamera K = estimateIntrinsics(c0);
   TrackerConfig config;
-  config.sensor.camera.left = {c0.width, c0.height, K.fx, K.fy, K.cx, K.cy};
+  config.sensor.camera = sensor::StereoCamera::rectified(K, config.sensor.camera.baseline_m());
   config.sensor.limits.range_min_m = 0.4;  // a Kinect-class sensor, not the N10
   config.sensor.limits.range_max_m = 5.0;
   config.sensor.limits.stereo_check = false;
@@ -549,7 +549,7 @@ struct Reproduction {
 std::map<brep::FaceId, Reproduction> reproduction(const OrganizedCloud& ca, const ReconstructResult& ra,
                                                   const OrganizedCloud& cb, const ReconstructResult& rb,
                                                   const Eigen::Isometry3d& T_B_A) {
-  const PinholeIntrinsics K = cb.intrinsics ? *cb.intrinsics : estimateIntrinsics(cb);
+  const sensor::PinholeCamera K = cb.intrinsics ? *cb.intrinsics : estimateIntrinsics(cb);
   const SegmentationParams sp;
   std::map<std::pair<brep::FaceId, brep::FaceId>, std::size_t> pairs;
   std::map<brep::FaceId, Reproduction> out;

@@ -305,7 +305,9 @@ TEST(TrackerProperty, RandomSequencesKeepTheWorldValidAndDeleteOnlyByTheRules) {
   std::mt19937 rng(2024);
   std::uniform_real_distribution<double> u(-1, 1);
   TrackerConfig c = config(true);
-  c.sensor.camera.left = {188, 120, 150.0, 150.0, 93.5, 59.5};  // a quarter-size N10: fast on the CPU
+  // A quarter-size N10: fast on the CPU.
+  c.sensor.camera = sensor::StereoCamera::rectified(
+      {.width = 188, .height = 120, .fx = 150.0, .fy = 150.0, .cx = 93.5, .cy = 59.5}, c.sensor.camera.baseline_m());
   c.sensor.limits.min_face_pixels = 4;
   c.change.phi.seen_pixels_min = 4;
   c.update.closure_gap_m = 0.0;  // the check below re-derives the closure over shared edges

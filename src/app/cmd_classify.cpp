@@ -27,7 +27,7 @@ sensor::PinholeCamera readIntrinsics(const std::string& path, const std::string&
   }
   int w = 0, h = 0;
   if (std::sscanf(size.c_str(), "%dx%d", &w, &h) != 2) throw Error(fmt::format("--size '{}': expected WxH, e.g. 752x480", size));
-  sensor::PinholeCamera cam{w, h, K(0, 0), K(1, 1), K(0, 2), K(1, 2)};
+  sensor::PinholeCamera cam{.width = w, .height = h, .fx = K(0, 0), .fy = K(1, 1), .cx = K(0, 2), .cy = K(1, 2)};
   cam.check();
   return cam;
 }
@@ -54,7 +54,7 @@ void addClassifyCommand(CLI::App& app) {
     if (!intrinsics.empty()) {
       if (size.empty()) throw Error("classify: --intrinsics needs --size WxH");
       config = sensor::nominalEnsensoN10();
-      config.camera.left = readIntrinsics(intrinsics, size);
+      config.camera = sensor::StereoCamera::rectified(readIntrinsics(intrinsics, size), config.camera.baseline_m());
     } else {
       config = sensor::loadSensorConfig(calib);
     }

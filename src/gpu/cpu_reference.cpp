@@ -92,7 +92,7 @@ Projection projectReference(const brep::BRep& brep, const sensor::StereoCamera& 
   const Eigen::Isometry3f T_cam_world = T_world_cam.inverse().cast<float>();
   rasterise(mesh, cam, T_cam_world, left);
   if (limits.stereo_check) {
-    rasterise(mesh, cam, (camera.T_left_right().inverse() * T_world_cam.inverse()).cast<float>(), right);
+    rasterise(mesh, cam, (camera.T_left_right.inverse() * T_world_cam.inverse()).cast<float>(), right);
   }
 
   Projection out;
@@ -111,7 +111,7 @@ Projection projectReference(const brep::BRep& brep, const sensor::StereoCamera& 
   const auto fx = static_cast<float>(cam.fx), fy = static_cast<float>(cam.fy);
   const auto cx = static_cast<float>(cam.cx), cy = static_cast<float>(cam.cy);
   const auto cos_max = static_cast<float>(std::cos(limits.incidence_max_rad));
-  const auto baseline = static_cast<float>(camera.baseline_m);
+  const auto baseline = static_cast<float>(camera.baseline_m());
   for (int j = 0; j < cam.height; ++j) {
     for (int i = 0; i < cam.width; ++i) {
       const std::size_t k = out.index(i, j);

@@ -513,11 +513,11 @@ struct Projector::Impl {
     push.range[0] = static_cast<float>(limits.range_min_m);
     push.range[1] = static_cast<float>(limits.range_max_m);
     push.range[2] = static_cast<float>(std::cos(limits.incidence_max_rad));
-    push.range[3] = static_cast<float>(camera.baseline_m);
+    push.range[3] = static_cast<float>(camera.baseline_m());
     push.stereo[0] = static_cast<float>(limits.stereo_depth_tol_m);
     push.stereo[1] = limits.stereo_check ? 1.0f : 0.0f;
     if (limits.stereo_check) {
-      const Eigen::Matrix4f right = (camera.T_left_right().inverse() * T_cam_world).matrix().cast<float>();
+      const Eigen::Matrix4f right = (camera.T_left_right.inverse() * T_cam_world).matrix().cast<float>();
       std::memcpy(push.T_cam_world, right.data(), sizeof(push.T_cam_world));
       draw(s, right_pass, s.right_fb, right_pipeline, push, 1);
     }

@@ -15,7 +15,7 @@ namespace {
 
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
 
-void checkIntrinsics(const PinholeIntrinsics& K, int width, int height, const char* what) {
+void checkIntrinsics(const sensor::PinholeCamera& K, int width, int height, const char* what) {
   if (width <= 0 || height <= 0) throw Error(fmt::format("{}: image size {} x {} is empty", what, width, height));
   if (!(K.fx > 0) || !(K.fy > 0) || !std::isfinite(K.fx) || !std::isfinite(K.fy) || !std::isfinite(K.cx) ||
       !std::isfinite(K.cy)) {
@@ -29,7 +29,7 @@ void checkIntrinsics(const PinholeIntrinsics& K, int width, int height, const ch
 }
 
 template <typename T, typename ToMetres>
-OrganizedCloud fromDepth(const std::vector<T>& depth, int width, int height, const PinholeIntrinsics& K,
+OrganizedCloud fromDepth(const std::vector<T>& depth, int width, int height, const sensor::PinholeCamera& K,
                          const DepthLimits& limits, ToMetres to_m, const char* what) {
   checkIntrinsics(K, width, height, what);
   const std::size_t n = static_cast<std::size_t>(width) * static_cast<std::size_t>(height);
@@ -41,7 +41,7 @@ OrganizedCloud fromDepth(const std::vector<T>& depth, int width, int height, con
   cloud.width = width;
   cloud.height = height;
   cloud.points.assign(n, Eigen::Vector3f::Constant(kNaN));
-  PinholeIntrinsics k = K;
+  sensor::PinholeCamera k = K;
   k.width = width;
   k.height = height;
   cloud.intrinsics = k;
@@ -96,7 +96,7 @@ std::size_t checkCloud(const OrganizedCloud& cloud, const DepthLimits& limits) {
 }
 
 OrganizedCloud cloudFromDepth(const std::vector<std::uint16_t>& depth, int width, int height,
-                              const PinholeIntrinsics& K, double depth_scale_m, const DepthLimits& limits) {
+                              const sensor::PinholeCamera& K, double depth_scale_m, const DepthLimits& limits) {
   if (!(depth_scale_m > 0) || !std::isfinite(depth_scale_m)) {
     throw Error(fmt::format("depth_scale_m must be positive (metres per depth unit), got {}", depth_scale_m));
   }
@@ -105,7 +105,7 @@ OrganizedCloud cloudFromDepth(const std::vector<std::uint16_t>& depth, int width
                    "depth image (16 bit)");
 }
 
-OrganizedCloud cloudFromDepth(const std::vector<float>& depth_m, int width, int height, const PinholeIntrinsics& K,
+OrganizedCloud cloudFromDepth(const std::vector<float>& depth_m, int width, int height, const sensor::PinholeCamera& K,
                               const DepthLimits& limits) {
   return fromDepth(depth_m, width, height, K, limits, [](float d) { return static_cast<double>(d); },
                    "depth image (float, metres)");
@@ -152,7 +152,7 @@ OrganizedCloud averageClouds(const std::vector<OrganizedCloud>& clouds, double m
   return out;
 }
 
-PinholeIntrinsics estimateIntrinsics(const OrganizedCloud& cloud) {
+sensor::PinholeCamera estimateIntrinsics(const OrganizedCloud& cloud) {
   // u = fx * (x/z) + cx is linear in (fx, cx); same for v. Normal equations over a subsample.
   Eigen::Matrix2d Au = Eigen::Matrix2d::Zero(), Av = Eigen::Matrix2d::Zero();
   Eigen::Vector2d bu = Eigen::Vector2d::Zero(), bv = Eigen::Vector2d::Zero();
@@ -172,7 +172,7 @@ PinholeIntrinsics estimateIntrinsics(const OrganizedCloud& cloud) {
   }
   if (n < 50) throw Error(fmt::format("cannot estimate intrinsics: only {} valid sample points", n));
   const Eigen::Vector2d su = Au.ldlt().solve(bu), sv = Av.ldlt().solve(bv);
-  PinholeIntrinsics K{su[0], sv[0], su[1], sv[1], cloud.width, cloud.height};
+  sensor::PinholeCamera K{.width = cloud.width, .height = cloud.height, .fx = su[0], .fy = sv[0], .cx = su[1], .cy = sv[1]};
   double err2 = 0.0;
   for (int v = 0; v < cloud.height; v += step) {
     for (int u = 0; u < cloud.width; u += step) {

@@ -34,7 +34,7 @@ std::vector<double> readNumbers(const std::filesystem::path& path, const char* w
   return values;
 }
 
-PinholeIntrinsics fromMatrix(const std::vector<double>& k, const std::string& where) {
+sensor::PinholeCamera fromMatrix(const std::vector<double>& k, const std::string& where) {
   if (k.size() != 9) throw Error(fmt::format("{}: K needs 9 numbers (3 x 3), got {}", where, k.size()));
   if (std::abs(k[1]) > 1e-9 || std::abs(k[3]) > 1e-9 || std::abs(k[6]) > 1e-9 || std::abs(k[7]) > 1e-9 ||
       std::abs(k[8] - 1.0) > 1e-9) {
@@ -46,12 +46,12 @@ PinholeIntrinsics fromMatrix(const std::vector<double>& k, const std::string& wh
 
 }  // namespace
 
-PinholeIntrinsics loadIntrinsics(const std::filesystem::path& path) {
+sensor::PinholeCamera loadIntrinsics(const std::filesystem::path& path) {
   const std::string name = path.string();
   if (path.extension() == ".json") {
     const nlohmann::json root = json::readFile(path);
     const nlohmann::json& j = root.contains("intrinsics") ? root["intrinsics"] : root;
-    PinholeIntrinsics K;
+    sensor::PinholeCamera K;
     try {
       if (j.contains("K")) {
         std::vector<double> k;

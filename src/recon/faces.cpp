@@ -46,7 +46,7 @@ struct Run {
 
 class FaceBuilder {
  public:
-  FaceBuilder(const OrganizedCloud& cloud, const Segmentation& seg, const PinholeIntrinsics& K,
+  FaceBuilder(const OrganizedCloud& cloud, const Segmentation& seg, const sensor::PinholeCamera& K,
               const FaceParams& params, ReconstructResult& result)
       : cloud_(cloud), seg_(seg), K_(K), p_(params), res_(result), W_(seg.width), H_(seg.height) {}
 
@@ -87,7 +87,7 @@ class FaceBuilder {
 
   const OrganizedCloud& cloud_;
   const Segmentation& seg_;
-  PinholeIntrinsics K_;
+  sensor::PinholeCamera K_;
   const FaceParams& p_;
   ReconstructResult& res_;
   int W_, H_;
@@ -802,7 +802,7 @@ ReconstructResult reconstruct(const OrganizedCloud& cloud_cam, const Reconstruct
   if (params.segmentation.min_segment_px < 1 || !(params.faces.snap_tol_m > 0)) {
     throw Error("reconstruct: min_segment_px must be ≥ 1 and snap_tol_m > 0");
   }
-  const PinholeIntrinsics K = cloud_cam.intrinsics ? *cloud_cam.intrinsics : estimateIntrinsics(cloud_cam);
+  const sensor::PinholeCamera K = cloud_cam.intrinsics ? *cloud_cam.intrinsics : estimateIntrinsics(cloud_cam);
   ReconstructResult res;
   res.width = cloud_cam.width;
   res.height = cloud_cam.height;

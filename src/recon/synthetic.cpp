@@ -9,9 +9,7 @@
 
 namespace facet::recon {
 
-PinholeIntrinsics nominalIntrinsics752() { return {580.0, 580.0, 375.5, 239.5, 752, 480}; }
-
-OrganizedCloud renderCloud(const brep::BRep& scene, const PinholeIntrinsics& K, const Eigen::Isometry3d& T_world_cam,
+OrganizedCloud renderCloud(const brep::BRep& scene, const sensor::PinholeCamera& K, const Eigen::Isometry3d& T_world_cam,
                            const SyntheticNoise& noise, std::vector<brep::FaceId>* face_ids) {
   struct CamFace {
     Eigen::Vector3d n_cam;

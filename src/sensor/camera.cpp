@@ -19,16 +19,20 @@ void PinholeCamera::check() const {
   if (!std::isfinite(cx) || !std::isfinite(cy)) throw Error("camera: principal point is not finite");
 }
 
-Eigen::Isometry3d StereoCamera::T_left_right() const {
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.translation().x() = baseline_m;
-  return T;
+StereoCamera StereoCamera::rectified(const PinholeCamera& camera, double baseline_m) {
+  StereoCamera s;
+  s.left = camera;
+  s.right = camera;
+  s.T_left_right = Eigen::Isometry3d(Eigen::Translation3d(baseline_m, 0.0, 0.0));
+  return s;
 }
 
 void StereoCamera::check() const {
   left.check();
-  if (!(std::isfinite(baseline_m) && baseline_m > 0)) {
-    throw Error(fmt::format("camera: baseline {} m must be positive", baseline_m));
+  right.check();
+  checkRigid(T_left_right, "camera: T_left_right");
+  if (!(std::isfinite(baseline_m()) && baseline_m() > 0)) {
+    throw Error(fmt::format("camera: baseline {} m must be positive", baseline_m()));
   }
 }
 
@@ -69,8 +73,10 @@ Eigen::Isometry3d lookAt(const Eigen::Vector3d& eye, const Eigen::Vector3d& targ
 SensorConfig nominalEnsensoN10() {
   SensorConfig c;
   c.model = "ENSENSO N10 (nominal)";
-  c.camera.left = {752, 480, 600.0, 600.0, 375.5, 239.5};
-  c.camera.baseline_m = 0.1;
+  // MT9V034 sensor (752 x 480, 6.0 um pixels) behind a 3.6 mm lens: f = 3.6 mm / 6.0 um = 600 px,
+  // principal point at the image centre, 100 mm baseline. A test checks these against the file.
+  c.camera = StereoCamera::rectified({.width = 752, .height = 480, .fx = 600.0, .fy = 600.0, .cx = 375.5, .cy = 239.5},
+                                     0.100);
   return c;
 }
 
@@ -88,7 +94,9 @@ SensorConfig loadSensorConfig(const std::filesystem::path& path) {
     c.camera.left.fy = json::field(cam, "fy", ctx + ": camera").get<double>();
     c.camera.left.cx = json::field(cam, "cx", ctx + ": camera").get<double>();
     c.camera.left.cy = json::field(cam, "cy", ctx + ": camera").get<double>();
-    c.camera.baseline_m = json::field(j, "baseline_m", ctx).get<double>();
+    const double baseline_m = json::field(j, "baseline_m", ctx).get<double>();
+    if (!std::isfinite(baseline_m)) throw Error(fmt::format("{}: baseline_m is not finite", ctx));
+    c.camera = StereoCamera::rectified(c.camera.left, baseline_m);
     if (auto it = j.find("limits"); it != j.end()) {
       const auto& l = *it;
       c.limits.range_min_m = l.value("range_min_m", c.limits.range_min_m);

@@ -243,7 +243,9 @@ Capture SimulatedN10::capture(const brep::BRep& scene, const Eigen::Isometry3d& 
   recon::OrganizedCloud& cloud = out.cloud;
   cloud.width = w;
   cloud.height = h;
-  cloud.intrinsics = recon::PinholeIntrinsics{cam.left.fx, cam.left.fy, cam.left.cx, cam.left.cy, w, h};
+  cloud.intrinsics = cam.left;
+  cloud.intrinsics->width = w;
+  cloud.intrinsics->height = h;
   cloud.points.assign(n, Eigen::Vector3f::Constant(std::numeric_limits<float>::quiet_NaN()));
   out.truth.assign(n, brep::kNoFace);
   std::normal_distribution<double> gauss(0.0, 1.0);

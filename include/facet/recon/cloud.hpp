@@ -3,6 +3,8 @@
 /// Organized point clouds in the camera frame (z forward, metres), made from PCD files or depth images.
 /// A missing measurement is a point with NaN coordinates; its pixel keeps its place in the grid.
 
+#include <facet/sensor/camera.hpp>
+
 #include <Eigen/Core>
 #include <cstdint>
 #include <optional>
@@ -11,15 +13,6 @@
 namespace facet::recon {
 
 /// Pinhole intrinsics in pixels: u = fx * x / z + cx, v = fy * y / z + cy (pixel centres at integers).
-struct PinholeIntrinsics {
-  double fx = 0.0;
-  double fy = 0.0;
-  double cx = 0.0;
-  double cy = 0.0;
-  int width = 0;   ///< image size the intrinsics belong to
-  int height = 0;
-};
-
 /// Row-major organized cloud: points[v * width + u] is the point seen at pixel (u, v), in the camera
 /// frame, metres; NaN where nothing was measured.
 struct OrganizedCloud {
@@ -28,7 +21,7 @@ struct OrganizedCloud {
   std::vector<Eigen::Vector3f> points;
   /// Intrinsics of the camera that took it, when known (depth images); estimated from the points
   /// (estimateIntrinsics) where missing.
-  std::optional<PinholeIntrinsics> intrinsics;
+  std::optional<sensor::PinholeCamera> intrinsics;
 
   const Eigen::Vector3f& at(int u, int v) const {
     return points[static_cast<std::size_t>(v) * static_cast<std::size_t>(width) + static_cast<std::size_t>(u)];
@@ -52,9 +45,9 @@ std::size_t checkCloud(const OrganizedCloud& cloud, const DepthLimits& limits = 
 /// Throws facet::Error when sizes disagree with the intrinsics, depth_scale_m is not positive or a
 /// depth lies beyond limits.depth_max_m.
 OrganizedCloud cloudFromDepth(const std::vector<std::uint16_t>& depth, int width, int height,
-                              const PinholeIntrinsics& K, double depth_scale_m, const DepthLimits& limits = {});
+                              const sensor::PinholeCamera& K, double depth_scale_m, const DepthLimits& limits = {});
 /// Cloud from a float depth image in metres (0 or NaN = no measurement; negative depth is an error).
-OrganizedCloud cloudFromDepth(const std::vector<float>& depth_m, int width, int height, const PinholeIntrinsics& K,
+OrganizedCloud cloudFromDepth(const std::vector<float>& depth_m, int width, int height, const sensor::PinholeCamera& K,
                               const DepthLimits& limits = {});
 
 /// Per-pixel mean of several clouds of the same view (cuts noise). A pixel is kept when it is valid
@@ -66,6 +59,6 @@ OrganizedCloud averageClouds(const std::vector<OrganizedCloud>& clouds, double m
 
 /// Least-squares pinhole intrinsics of a cloud (u = fx x/z + cx, v = fy y/z + cy). Throws facet::Error
 /// when too few points are valid or the cloud is not a pinhole projection (residual above 0.5 px).
-PinholeIntrinsics estimateIntrinsics(const OrganizedCloud& cloud);
+sensor::PinholeCamera estimateIntrinsics(const OrganizedCloud& cloud);
 
 }  // namespace facet::recon

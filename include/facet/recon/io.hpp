@@ -32,7 +32,7 @@ void saveDepthPng(const DepthImage16& image, const std::filesystem::path& path);
 
 /// Intrinsics from a text file with a 3 × 3 matrix (9 numbers) or a JSON file with "K" (3 × 3) or
 /// "fx", "fy", "cx", "cy" (optionally "width", "height", possibly inside an "intrinsics" object).
-PinholeIntrinsics loadIntrinsics(const std::filesystem::path& path);
+sensor::PinholeCamera loadIntrinsics(const std::filesystem::path& path);
 /// A pose T_world_cam from four lines of four numbers (row-major, metres); checked to be rigid.
 Eigen::Isometry3d loadPoseTxt(const std::filesystem::path& path);
 /// Table config JSON: {"plane": {"normal": [..], "offset_m": d}, "extent": [[x,y,z], ...],

@@ -22,10 +22,7 @@ struct SyntheticNoise {
 
 /// Ray casts the faces of `scene` (world frame) from T_world_cam through K. Pixels that hit nothing
 /// are NaN. With face_ids, also the ID of the face seen at each pixel (brep::kNoFace for none or a hole).
-OrganizedCloud renderCloud(const brep::BRep& scene, const PinholeIntrinsics& K, const Eigen::Isometry3d& T_world_cam,
+OrganizedCloud renderCloud(const brep::BRep& scene, const sensor::PinholeCamera& K, const Eigen::Isometry3d& T_world_cam,
                            const SyntheticNoise& noise = {}, std::vector<brep::FaceId>* face_ids = nullptr);
-
-/// Nominal ENSENSO N10-like intrinsics at 752 × 480.
-PinholeIntrinsics nominalIntrinsics752();
 
 }  // namespace facet::recon

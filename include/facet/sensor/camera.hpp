@@ -13,26 +13,39 @@
 
 namespace facet::sensor {
 
+/// The one pinhole model of facet (no distortion: images are rectified). Every module that needs
+/// intrinsics (reconstruction, projection, change detection, simulation, calibration) uses this type;
+/// fill it by field name (`{.width = 752, .height = 480, .fx = ...}`), never by position.
+/// The nominal ENSENSO N10 values are nominalEnsensoN10() (= calib/ensenso_n10.json).
 struct PinholeCamera {
-  int width = 752;
-  int height = 480;
-  double fx = 0.0;
+  int width = 0;   ///< image size the intrinsics belong to, pixels
+  int height = 0;
+  double fx = 0.0;  ///< focal lengths, pixels
   double fy = 0.0;
-  double cx = 0.0;
+  double cx = 0.0;  ///< principal point, pixels (OpenCV convention: pixel centres at integers)
   double cy = 0.0;
 
   /// Throws facet::Error naming the bad field (size or focal length not positive, non-finite values).
   void check() const;
+  bool operator==(const PinholeCamera&) const = default;
 };
 
-/// Rectified stereo pair. The left camera is the reference; the right camera has the same
-/// intrinsics and sits `baseline_m` along the left camera's +x axis.
+/// The stereo pair. The left camera is the reference (depth images and clouds are in its frame).
+/// T_left_right maps right-camera points into the left camera's frame. The projector's stereo check
+/// (SensorLimits::stereo_check) treats the pair as rectified: the right camera is the left one moved
+/// by baseline_m() along its +x axis, which is what the N10's rectified images are; the hand-eye
+/// calibration uses both cameras' own intrinsics and the full T_left_right.
 struct StereoCamera {
   PinholeCamera left;
-  double baseline_m = 0.1;
+  PinholeCamera right;
+  Eigen::Isometry3d T_left_right = Eigen::Isometry3d(Eigen::Translation3d(0.1, 0.0, 0.0));
 
-  /// Pose of the right camera in the left camera's frame.
-  Eigen::Isometry3d T_left_right() const;
+  /// Distance between the two optical centres, metres.
+  double baseline_m() const { return T_left_right.translation().norm(); }
+  /// A rectified pair whose right camera has the left camera's intrinsics.
+  static StereoCamera rectified(const PinholeCamera& camera, double baseline_m);
+  /// Throws facet::Error naming the bad field: either camera, a non-rigid T_left_right, or a
+  /// baseline that is not positive.
   void check() const;
 };
 
