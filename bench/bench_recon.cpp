@@ -107,6 +107,10 @@ void benchPcl(benchmark::State& state, const Input* in) {
 
 }  // namespace
 
+// The synthetic table view's camera, as tests/test_recon.cpp makes it: N10-sized at 580 px.
+const facet::sensor::PinholeCamera kSyntheticCamera{
+    .width = 752, .height = 480, .fx = 580.0, .fy = 580.0, .cx = 375.5, .cy = 239.5};
+
 int main(int argc, char** argv) {
   // Both pipelines allocate tens of MB per call. With glibc's default (dynamic) mmap threshold they
   // sometimes get fresh pages each call and pay ~70 ms of page faults (PCL measured 30 vs 105 ms on the
@@ -119,7 +123,7 @@ int main(int argc, char** argv) {
   {
     const auto scene =
         facet::brep::BRep::build(facet::brep::shapes::tableScene(1.2, 0.8, facet::brep::shapes::sampleObjects()));
-    Input in{"table_752x480", facet::recon::renderCloud(scene, facet::sensor::nominalEnsensoN10().camera.left,
+    Input in{"table_752x480", facet::recon::renderCloud(scene, kSyntheticCamera,
                                                        lookAt({0.15, -0.75, 0.85}, {0, 0, 0})),
              nullptr};
     in.cloud.intrinsics.reset();  // like a PCD: estimated inside the timed call

@@ -1,4 +1,8 @@
-# One library, facet::facet. Each module lists its sources in its own variable.
+# One shared library per module, linked in the chain of docs/architecture.md. A module links only the
+# modules it may use (PUBLIC: their headers appear in its headers), and each library is linked with
+# --no-undefined, so a call that runs the wrong way fails to link; cmake/check_layering.cmake fails
+# the build on a wrong-way #include before anything compiles. facet::facet is the umbrella of all.
+# Each module lists its sources in its own variable.
 set(FACET_CORE_SOURCES
   core/json_util.cpp
   core/image_io.cpp
@@ -33,7 +37,8 @@ set(FACET_CHANGE_SOURCES
   change/overlay.cpp)
 set(FACET_UPDATE_SOURCES
   update/update.cpp
-  update/hypotheses_io.cpp
+  update/hypotheses_io.cpp)
+set(FACET_TRACKER_SOURCES
   tracker/tracker.cpp)
 set(FACET_SIM_SOURCES     # sim
   sim/objects.cpp
@@ -71,55 +76,45 @@ foreach(shader raster.vert limits.frag)
   list(APPEND FACET_SHADER_HEADERS ${header})
 endforeach()
 
-add_library(facet SHARED
-  ${FACET_CORE_SOURCES}
-  ${FACET_BREP_SOURCES}
-  ${FACET_SENSOR_SOURCES}
-  ${FACET_GPU_SOURCES}
-  ${FACET_CHANGE_SOURCES}
-  ${FACET_UPDATE_SOURCES}
-  ${FACET_SHADER_HEADERS}
-  ${FACET_CALIB_SOURCES}
-  ${FACET_RECON_SOURCES}
-  ${FACET_SIM_SOURCES})
-add_library(facet::facet ALIAS facet)
-set_target_properties(facet PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
-  EXPORT_NAME facet)
-target_include_directories(facet PUBLIC
-  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
-  $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include>
-  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
-  PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(facet
-  PUBLIC Eigen3::Eigen
-  PRIVATE $<BUILD_INTERFACE:facet_warnings> fmt::fmt nlohmann_json::nlohmann_json
-          PkgConfig::POLYCLIPPING PkgConfig::GLU PNG::PNG Vulkan::Vulkan)
+include(${PROJECT_SOURCE_DIR}/cmake/FacetModule.cmake)
+
 find_package(Ceres REQUIRED)
-target_link_libraries(facet PRIVATE Ceres::ceres)
-# recon: PCL only for PCD I/O (src/recon/pcd_io.cpp), kept private and SYSTEM so our warnings skip it.
 find_package(PCL REQUIRED COMPONENTS common io)
-target_include_directories(facet SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
-target_link_libraries(facet PRIVATE ${PCL_LIBRARIES})
-# change: OpenCV core + imgproc only to draw the overlay's legend (src/change/overlay.cpp), private and
-# SYSTEM, so no OpenCV reaches the public headers or our warnings. Debian's per-module -dev packages ship
-# no OpenCVConfig.cmake (that comes with the much larger libopencv-dev), so without it find the two
-# libraries directly, as bench/ does.
+# change: OpenCV core + imgproc only to draw the overlay's legend (src/change/overlay.cpp). Debian's
+# per-module -dev packages ship no OpenCVConfig.cmake (that comes with the much larger libopencv-dev),
+# so without it find the two libraries directly, as bench/ does.
 find_package(OpenCV QUIET COMPONENTS core imgproc)
 if(OpenCV_FOUND)
-  target_include_directories(facet SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
-  target_link_libraries(facet PRIVATE opencv_core opencv_imgproc)
+  set(FACET_OPENCV_IMGPROC_INCLUDE_DIR ${OpenCV_INCLUDE_DIRS})
+  set(FACET_OPENCV_IMGPROC_LIBS opencv_core opencv_imgproc)
 else()
   find_path(FACET_OPENCV_IMGPROC_INCLUDE_DIR opencv2/imgproc.hpp PATH_SUFFIXES opencv4 REQUIRED)
   find_library(FACET_OPENCV_CORE_LIB opencv_core REQUIRED)
   find_library(FACET_OPENCV_IMGPROC_LIB opencv_imgproc REQUIRED)
-  target_include_directories(facet SYSTEM PRIVATE ${FACET_OPENCV_IMGPROC_INCLUDE_DIR})
-  target_link_libraries(facet PRIVATE ${FACET_OPENCV_IMGPROC_LIB} ${FACET_OPENCV_CORE_LIB})
+  set(FACET_OPENCV_IMGPROC_LIBS ${FACET_OPENCV_IMGPROC_LIB} ${FACET_OPENCV_CORE_LIB})
 endif()
 
-install(TARGETS facet EXPORT facetTargets
-  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
-  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
-  RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+# Private dependencies stay private (and SYSTEM, so our warnings skip their headers): no Vulkan, PCL,
+# Ceres or OpenCV type reaches a public header.
+facet_module(core SOURCES ${FACET_CORE_SOURCES} PRIVATE PNG::PNG)
+facet_module(brep DEPENDS core SOURCES ${FACET_BREP_SOURCES} PRIVATE PkgConfig::POLYCLIPPING PkgConfig::GLU)
+facet_module(sensor DEPENDS core SOURCES ${FACET_SENSOR_SOURCES})
+facet_module(gpu DEPENDS brep sensor SOURCES ${FACET_GPU_SOURCES} ${FACET_SHADER_HEADERS} PRIVATE Vulkan::Vulkan)
+facet_module(recon DEPENDS brep sensor SOURCES ${FACET_RECON_SOURCES}
+  PRIVATE PNG::PNG PkgConfig::POLYCLIPPING ${PCL_LIBRARIES} SYSTEM_INCLUDES ${PCL_INCLUDE_DIRS})
+facet_module(change DEPENDS gpu SOURCES ${FACET_CHANGE_SOURCES}
+  PRIVATE ${FACET_OPENCV_IMGPROC_LIBS} SYSTEM_INCLUDES ${FACET_OPENCV_IMGPROC_INCLUDE_DIR})
+facet_module(update DEPENDS change SOURCES ${FACET_UPDATE_SOURCES})
+facet_module(tracker DEPENDS recon update SOURCES ${FACET_TRACKER_SOURCES})
+facet_module(calib DEPENDS sensor SOURCES ${FACET_CALIB_SOURCES} PRIVATE Ceres::ceres)
+facet_module(sim DEPENDS tracker calib SOURCES ${FACET_SIM_SOURCES})
+facet_check_layering()
+
+# The umbrella: everything. A controller that needs only the per-view job links facet::tracker.
+add_library(facet INTERFACE)
+add_library(facet::facet ALIAS facet)
+target_link_libraries(facet INTERFACE ${FACET_MODULE_TARGETS})
+install(TARGETS facet EXPORT facetTargets)
 
 # The command-line tool. Each subcommand lives in its own cmd_*.cpp.
 add_executable(facet_cli
@@ -136,5 +131,6 @@ add_executable(facet_cli
 set_target_properties(facet_cli PROPERTIES OUTPUT_NAME facet
   RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 target_include_directories(facet_cli PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+set_target_properties(facet_cli PROPERTIES INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
 target_link_libraries(facet_cli PRIVATE facet facet_warnings CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json)
 install(TARGETS facet_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -68,6 +68,16 @@ facet_add_expect_test(cli_export EXIT 0 OUTPUT "export.obj"
           --ply ${CMAKE_CURRENT_BINARY_DIR}/cli_demo/export.ply --obj ${CMAKE_CURRENT_BINARY_DIR}/cli_demo/export.obj)
 set_tests_properties(cli_validate_good cli_export PROPERTIES DEPENDS cli_demo)
 
+# The module chain (docs/architecture.md): the build runs cmake/check_layering.cmake on the tree before
+# compiling; here it must refuse a tree with a wrong-way public include and a wrong-way private one.
+facet_add_expect_test(layering_refuses_wrong_way_includes EXIT nonzero
+  OUTPUT "include/facet/brep/bad.hpp: .*includes module tracker, but brep may include only: brep, core.*src/change/bad.cpp: .*includes module recon, but change may include only: change, gpu, brep, core, sensor.*2 wrong-way include"
+  COMMAND ${CMAKE_COMMAND} -DROOT=${CMAKE_CURRENT_SOURCE_DIR}/data/layering_wrong "-DGRAPH=${FACET_MODULE_GRAPH_ARG}"
+          -P ${PROJECT_SOURCE_DIR}/cmake/check_layering.cmake)
+facet_add_expect_test(layering_holds_for_the_tree EXIT 0
+  COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR} "-DGRAPH=${FACET_MODULE_GRAPH_ARG}"
+          -P ${PROJECT_SOURCE_DIR}/cmake/check_layering.cmake)
+
 # A controller's project builds against the installed package (run.cmake checks the status and the line).
 add_test(NAME consumer_find_package
   COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/consumer

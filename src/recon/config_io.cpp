@@ -41,7 +41,7 @@ sensor::PinholeCamera fromMatrix(const std::vector<double>& k, const std::string
     throw Error(fmt::format("{}: K must be [fx 0 cx; 0 fy cy; 0 0 1]", where));
   }
   if (!(k[0] > 0) || !(k[4] > 0)) throw Error(fmt::format("{}: K has a non-positive focal length", where));
-  return {k[0], k[4], k[2], k[5], 0, 0};
+  return {.fx = k[0], .fy = k[4], .cx = k[2], .cy = k[5]};  // size: from the image it is used with
 }
 
 }  // namespace
