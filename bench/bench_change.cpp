@@ -26,7 +26,7 @@ Step makeStep(int faces) {
 }
 
 gpu::Projector& projector() {
-  static gpu::Projector p;
+  static gpu::VulkanProjector p;
   return p;
 }
 

@@ -25,7 +25,7 @@ struct Setup {
   recon::TableConfig table;
   recon::OrganizedCloud cloud;
   brep::BRep current, world;
-  gpu::Projector projector;
+  gpu::VulkanProjector projector;
   gpu::Projection pw, pc;
   change::ChangeDetector detector;
   change::ChangeSet changes;

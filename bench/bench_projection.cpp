@@ -42,7 +42,7 @@ Setup makeSetup(int faces, int width, int height) {
 }
 
 gpu::Projector& projector() {
-  static gpu::Projector p;
+  static gpu::VulkanProjector p;
   return p;
 }
 

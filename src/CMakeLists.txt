@@ -54,7 +54,8 @@ set(FACET_GPU_SOURCES
   gpu/vk_context.cpp
   gpu/mesh.cpp
   gpu/cpu_reference.cpp
-  gpu/projector.cpp)
+  gpu/projector.cpp
+  gpu/backend.cpp)
 
 # Shaders: GLSL 450 compiled to SPIR-V at build time, checked with spirv-val, and embedded as C
 # arrays, so the installed library needs no shader files.

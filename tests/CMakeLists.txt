@@ -36,6 +36,7 @@ endfunction()
 
 facet_add_test(test_brep NO_VULKAN test_brep.cpp test_polygon.cpp test_brep_io.cpp test_leak_check.cpp)
 facet_add_test(test_projection test_projection.cpp)
+target_link_libraries(test_projection PRIVATE GTest::gmock)
 facet_add_test(test_change test_change.cpp)
 # the change rules on real sensor data (../shared/data/real/; skipped without it)
 facet_add_test(test_real test_real.cpp)

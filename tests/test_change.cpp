@@ -28,7 +28,7 @@ using brep::shapes::TableObject;
 using facet::testing::lookAt;
 
 gpu::Projector& projector() {
-  static gpu::Projector p(gpu::ProjectorOptions{"", true});
+  static gpu::VulkanProjector p({.validation = true});
   return p;
 }
 

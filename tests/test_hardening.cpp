@@ -111,7 +111,7 @@ TEST_F(FaultTest, LostDeviceIsReplacedAtTheNextView) {
 TEST_F(FaultTest, LostProjectorRefusesEveryLaterCall) {
   gpu::ProjectorOptions options;
   options.validation = true;
-  gpu::Projector projector(options);
+  gpu::VulkanProjector projector(options);
   const auto sensor = sensor::nominalEnsensoN10();
   const BRep scene = testing::boxGridScene(20);
   fault::failNth(fault::Site::kVulkanDeviceLost, 1);

@@ -1,5 +1,6 @@
 // The Vulkan projector against the CPU reference, exact expectations on simple scenes, each sensor
 // limit, bad input, buffer reuse, and a silent validation layer.
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -19,7 +20,7 @@ using facet::testing::lookAt;
 
 // One projector with the validation layer for the whole binary; every test checks it stayed silent.
 Projector& projector() {
-  static Projector p(ProjectorOptions{"", true});
+  static VulkanProjector p({.validation = true});
   return p;
 }
 
@@ -333,6 +334,43 @@ TEST(SensorConfig, LoadsTheShippedN10FileAndRefusesBadOnes) {
   EXPECT_THROW((void)sensor::loadSensorConfig(bad), Error);
   std::ofstream(bad) << R"({"camera": {"width": 752})";
   EXPECT_THROW((void)sensor::loadSensorConfig(bad), Error);
+}
+
+// makeProjector is the one place that picks a backend: the CPU one when asked, Vulkan otherwise, and
+// the CPU reference in Vulkan's place only with cpu_fallback.
+TEST(MakeProjector, PicksTheBackendOnceAndFallsBackOnlyWhenAsked) {
+  const sensor::SensorConfig config = sensor::nominalEnsensoN10();
+  const brep::BRep scene = brep::BRep::build(brep::shapes::box({0.2, 0.2, 0.2}));
+  const Eigen::Isometry3d T = lookAt({0.1, -0.6, 0.7}, {0, 0, 0});
+
+  const auto cpu = makeProjector({.backend = Backend::kCpu});
+  EXPECT_EQ(cpu->backend(), Backend::kCpu);
+  EXPECT_EQ(cpu->deviceName(), "cpu-reference");
+  const Projection ref = projectReference(scene, config.camera, T, config.limits);
+  const Projection p = cpu->project(scene, config.camera, T, config.limits);
+  EXPECT_EQ(p.face_id, ref.face_id);
+  EXPECT_EQ(p.flags, ref.flags);
+
+  const auto vulkan = makeProjector({.validation = true});
+  EXPECT_EQ(vulkan->backend(), Backend::kVulkan);
+  EXPECT_FALSE(vulkan->deviceName().empty());
+
+  const ProjectorOptions missing{.device_name = "no such device"};
+  try {
+    (void)makeProjector(missing);
+    ADD_FAILURE() << "a device that does not exist was opened";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ErrorCode::kBackend) << e.what();
+    EXPECT_THAT(std::string(e.what()), ::testing::HasSubstr("cpu_fallback"));
+  }
+  ProjectorOptions fallback = missing;
+  fallback.cpu_fallback = true;
+  const auto stand_in = makeProjector(fallback);
+  EXPECT_EQ(stand_in->backend(), Backend::kCpu);
+  EXPECT_THAT(stand_in->deviceName(), ::testing::HasSubstr("cpu-reference (fallback: "));
+  EXPECT_EQ(backendFromString(toString(Backend::kVulkan)), Backend::kVulkan);
+  EXPECT_EQ(backendFromString("cpu"), Backend::kCpu);
+  EXPECT_THROW((void)backendFromString("opengl"), Error);
 }
 
 // The nominal N10 lives in two forms, the shipped file and the C++ default that needs no file: they

@@ -22,7 +22,7 @@ std::filesystem::path realDir() { return std::filesystem::path(FACET_SHARED_DATA
 #define SKIP_WITHOUT(file) FACET_SKIP_WITHOUT_DATA(realDir() / (file))
 
 gpu::Projector& projector() {
-  static gpu::Projector p(gpu::ProjectorOptions{"", true});
+  static gpu::VulkanProjector p({.validation = true});
   return p;
 }
 

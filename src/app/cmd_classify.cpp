@@ -59,8 +59,8 @@ void addClassifyCommand(CLI::App& app) {
       config = sensor::loadSensorConfig(calib);
     }
     const change::ChangeParams p = params.empty() ? change::ChangeParams{} : change::loadChangeParams(params);
-    gpu::Projector projector;
-    const auto [pw, pc] = projector.projectPair(w, c, config.camera, T, config.limits);
+    const auto projector = gpu::makeProjector();
+    const auto [pw, pc] = projector->projectPair(w, c, config.camera, T, config.limits);
     change::ChangeDetector detector(p);
     const change::ChangeSet changes = detector.classify(w, c, pw, pc);
     std::filesystem::create_directories(out);
@@ -70,7 +70,7 @@ void addClassifyCommand(CLI::App& app) {
     change::writeOverlayPng(changes, pw, pc, png_path);
     fmt::print("{} world faces, {} current faces on {}: {} added, {} validated, {} removed, {} occluded "
                "({} current faces explained by the world)\n",
-               w.faces().size(), c.faces().size(), projector.deviceName(), changes.added.size(),
+               w.faces().size(), c.faces().size(), projector->deviceName(), changes.added.size(),
                changes.validated.size(), changes.removed.size(), changes.occluded.size(), changes.explained.size());
     fmt::print("wrote {}\nwrote {} (validated green, added blue, removed red, occluded dark grey, explained light "
                "grey, face boundaries dark)\n", json_path.string(), png_path.string());

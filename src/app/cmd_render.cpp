@@ -60,15 +60,9 @@ void addRenderCommand(CLI::App& app) {
     const sensor::SensorConfig config = sensor::loadSensorConfig(calib);
     std::filesystem::create_directories(out);
     const auto t0 = std::chrono::steady_clock::now();
-    std::string device = "CPU reference";
-    gpu::Projection p;
-    if (cpu) {
-      p = gpu::projectReference(b, config.camera, T, config.limits);
-    } else {
-      gpu::Projector projector;
-      device = projector.deviceName();
-      p = projector.project(b, config.camera, T, config.limits);
-    }
+    const auto projector = gpu::makeProjector({.backend = cpu ? gpu::Backend::kCpu : gpu::Backend::kVulkan});
+    const std::string device = projector->deviceName();
+    const gpu::Projection p = projector->project(b, config.camera, T, config.limits);
     const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     writeProjectionPngs(p, out);
     std::size_t seen = 0, measurable = 0;

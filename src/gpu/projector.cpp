@@ -73,7 +73,7 @@ VkAttachmentDescription attachment(VkFormat format, VkAttachmentStoreOp store, V
 
 }  // namespace
 
-struct Projector::Impl {
+struct VulkanProjector::Impl {
   vk::Context ctx;
   bool lost = false;  // a call failed with VK_ERROR_DEVICE_LOST
   VkRenderPass left_pass = VK_NULL_HANDLE;
@@ -575,7 +575,7 @@ struct Projector::Impl {
   void run(const std::vector<const brep::BRep*>& models, const sensor::StereoCamera& camera,
            const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits,
            const std::vector<Projection*>& out) {
-    if (lost) throw Error("projector: the Vulkan device was lost; create a new Projector");
+    if (lost) throw Error("projector: the Vulkan device was lost; create a new Projector", ErrorCode::kBackend);
     try {
       runOnDevice(models, camera, T_world_cam, limits, out);
     } catch (const vk::DeviceLost&) {
@@ -604,39 +604,21 @@ struct Projector::Impl {
   }
 };
 
-Projector::Projector(const ProjectorOptions& options) : impl_(std::make_unique<Impl>(options)) {}
-Projector::~Projector() = default;
-Projector::Projector(Projector&&) noexcept = default;
-Projector& Projector::operator=(Projector&&) noexcept = default;
+VulkanProjector::VulkanProjector(const ProjectorOptions& options) : impl_(std::make_unique<Impl>(options)) {}
+VulkanProjector::~VulkanProjector() = default;
 
-Projection Projector::project(const brep::BRep& brep, const sensor::StereoCamera& camera,
-                              const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits) {
-  Projection p;
-  impl_->run({&brep}, camera, T_world_cam, limits, {&p});
-  return p;
+void VulkanProjector::run(const std::vector<const brep::BRep*>& models, const sensor::StereoCamera& camera,
+                          const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits,
+                          const std::vector<Projection*>& out) {
+  impl_->run(models, camera, T_world_cam, limits, out);
 }
 
-std::pair<Projection, Projection> Projector::projectPair(const brep::BRep& world, const brep::BRep& current,
-                                                         const sensor::StereoCamera& camera,
-                                                         const Eigen::Isometry3d& T_world_cam,
-                                                         const sensor::SensorLimits& limits) {
-  std::pair<Projection, Projection> out;
-  projectPair(world, current, camera, T_world_cam, limits, out.first, out.second);
-  return out;
-}
+std::string VulkanProjector::deviceName() const { return impl_->ctx.deviceName(); }
 
-void Projector::projectPair(const brep::BRep& world, const brep::BRep& current, const sensor::StereoCamera& camera,
-                            const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits,
-                            Projection& world_out, Projection& current_out) {
-  impl_->run({&world, &current}, camera, T_world_cam, limits, {&world_out, &current_out});
-}
+bool VulkanProjector::deviceLost() const { return impl_->lost; }
 
-std::string Projector::deviceName() const { return impl_->ctx.deviceName(); }
+ProjectorStats VulkanProjector::stats() const { return {impl_->ctx.allocations(), impl_->ctx.submissions()}; }
 
-bool Projector::deviceLost() const { return impl_->lost; }
-
-ProjectorStats Projector::stats() const { return {impl_->ctx.allocations(), impl_->ctx.submissions()}; }
-
-std::vector<std::string> Projector::validationMessages() const { return impl_->ctx.validationMessages(); }
+std::vector<std::string> VulkanProjector::validationMessages() const { return impl_->ctx.validationMessages(); }
 
 }  // namespace facet::gpu

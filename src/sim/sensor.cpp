@@ -88,7 +88,7 @@ SimSensorConfig loadSimSensorConfig(const std::filesystem::path& path) {
 
 struct SimulatedN10::Impl {
   SimSensorConfig config;
-  std::optional<gpu::Projector> projector;
+  std::optional<gpu::VulkanProjector> projector;
   sensor::SensorLimits limits;  // the sensor's, without the classifier's minimum face size
   std::vector<std::uint8_t> keep;
 };

@@ -120,7 +120,7 @@ struct SceneTracker::Impl {
   // Opens the Vulkan projector; without a device, falls back to the CPU reference or throws.
   void openProjector(const char* who) {
     try {
-      projector = std::make_unique<gpu::Projector>(config.projector);
+      projector = std::make_unique<gpu::VulkanProjector>(config.projector);
     } catch (const Error& e) {
       if (!config.cpu_fallback) {
         throw Error(fmt::format("{}: {} (TrackerConfig::cpu_fallback runs on the CPU reference instead)", who, e.what()));

@@ -1,0 +1,69 @@
+// The Projector interface's shared calls, the CPU backend, and the one place that picks a backend.
+#include <fmt/format.h>
+
+#include "facet/core/error.hpp"
+#include "facet/gpu/projector.hpp"
+
+namespace facet::gpu {
+
+const char* toString(Backend backend) {
+  switch (backend) {
+    case Backend::kVulkan: return "vulkan";
+    case Backend::kCpu: return "cpu";
+  }
+  return "unknown";
+}
+
+Backend backendFromString(const std::string& name) {
+  if (name == "vulkan") return Backend::kVulkan;
+  if (name == "cpu") return Backend::kCpu;
+  throw Error(fmt::format("projector backend '{}' is not one of: vulkan, cpu", name));
+}
+
+Projection Projector::project(const brep::BRep& brep, const sensor::StereoCamera& camera,
+                              const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits) {
+  Projection p;
+  run({&brep}, camera, T_world_cam, limits, {&p});
+  return p;
+}
+
+std::pair<Projection, Projection> Projector::projectPair(const brep::BRep& world, const brep::BRep& current,
+                                                         const sensor::StereoCamera& camera,
+                                                         const Eigen::Isometry3d& T_world_cam,
+                                                         const sensor::SensorLimits& limits) {
+  std::pair<Projection, Projection> out;
+  projectPair(world, current, camera, T_world_cam, limits, out.first, out.second);
+  return out;
+}
+
+void Projector::projectPair(const brep::BRep& world, const brep::BRep& current, const sensor::StereoCamera& camera,
+                            const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits,
+                            Projection& world_out, Projection& current_out) {
+  run({&world, &current}, camera, T_world_cam, limits, {&world_out, &current_out});
+}
+
+std::string CpuProjector::deviceName() const {
+  return fallback_reason_.empty() ? std::string("cpu-reference")
+                                  : fmt::format("cpu-reference (fallback: {})", fallback_reason_);
+}
+
+void CpuProjector::run(const std::vector<const brep::BRep*>& models, const sensor::StereoCamera& camera,
+                       const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits,
+                       const std::vector<Projection*>& out) {
+  for (std::size_t k = 0; k < models.size(); ++k) *out[k] = projectReference(*models[k], camera, T_world_cam, limits);
+}
+
+std::unique_ptr<Projector> makeProjector(const ProjectorOptions& options) {
+  if (options.backend == Backend::kCpu) return std::make_unique<CpuProjector>();
+  try {
+    return std::make_unique<VulkanProjector>(options);
+  } catch (const Error& e) {
+    if (!options.cpu_fallback) {
+      throw Error(fmt::format("{} (ProjectorOptions::cpu_fallback runs on the CPU reference instead)", e.what()),
+                  ErrorCode::kBackend);
+    }
+    return std::make_unique<CpuProjector>(e.what());
+  }
+}
+
+}  // namespace facet::gpu
