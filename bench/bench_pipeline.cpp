@@ -29,7 +29,7 @@ struct Setup {
   gpu::Projection pw, pc;
   change::ChangeDetector detector;
   change::ChangeSet changes;
-  update::ObjectDatabase database;
+  brep::ObjectDatabase database;
   std::map<brep::FaceId, update::FaceHistory> history;
 
   Setup() {

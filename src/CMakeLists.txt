@@ -13,6 +13,7 @@ set(FACET_BREP_SOURCES
   brep/triangulate.cpp
   brep/validate.cpp
   brep/io.cpp
+  brep/database.cpp
   brep/shapes.cpp)
 set(FACET_CALIB_SOURCES   # calib
   calib/kinematics.cpp

@@ -56,7 +56,7 @@ constexpr const char* kBadNames[] = {"non_rigid_pose",          "truncated_cloud
 
 struct Soak {
   std::mt19937_64 rng;
-  std::vector<sim::ObjectModel> database = sim::builtinObjects();
+  brep::ObjectDatabase database = sim::builtinObjects();
   sim::SceneState state;
   int next_object = 0;
 

@@ -7,6 +7,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "facet/brep/database.hpp"
 #include "facet/brep/io.hpp"
 #include "facet/brep/shapes.hpp"
 #include "facet/core/error.hpp"
@@ -138,6 +139,56 @@ TEST(BRepExport, PlyAndObjAreWellFormed) {
   while (std::getline(obj, line)) groups += line.rfind("g face_", 0) == 0 ? 1 : 0;
   EXPECT_EQ(groups, b.faces().size());
   EXPECT_NE(faceColor(0), faceColor(1));
+}
+
+// The object database (database.hpp): a folder of plain B-Rep files loads sorted by file name, each
+// model named by its stem with its size computed from its vertices; names are unique, models keep
+// the order they were added in, and `at` names a model it lacks.
+TEST(ObjectDatabase, PlainBRepFolderLoadsByNameWithComputedSizeAndNamesAreUnique) {
+  const auto dir = std::filesystem::temp_directory_path() / "facet_test_object_database";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  save(BRep::build(shapes::box({0.10, 0.10, 0.30})), dir / "tall.json");
+  save(BRep::build(shapes::box({0.06, 0.08, 0.02})), dir / "flat.json");
+  std::ofstream(dir / "notes.txt") << "not a model\n";
+  const ObjectDatabase db = ObjectDatabase::load(dir);
+  ASSERT_EQ(db.names(), (std::vector<std::string>{"flat", "tall"}));
+  EXPECT_NEAR(db.at("tall").height_m, 0.30, 1e-12);
+  EXPECT_NEAR(db.at("flat").height_m, 0.02, 1e-12);
+  EXPECT_NEAR(db[0].radius_m, 0.05, 1e-12);  // half the diagonal of 60 x 80 mm
+  EXPECT_TRUE(db[0].description.empty());
+  EXPECT_FALSE(db[1].curved);
+  EXPECT_EQ(db.find("tall"), &db[1]);
+  EXPECT_EQ(db.find("round"), nullptr);
+
+  ObjectDatabase more;
+  more.add(db[1]);
+  more.add(db[0]);
+  EXPECT_EQ(more.names(), (std::vector<std::string>{"tall", "flat"}));  // insertion order, not sorted
+  EXPECT_THROW(more.add(db[0]), Error);                                // "flat" is there already
+  EXPECT_THROW(more.add(ObjectModel{}), Error);                        // no name
+  EXPECT_EQ(more.size(), 2u);
+  try {
+    (void)more.at("round");
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("'round'"), std::string::npos) << e.what();
+  }
+  // Saved, the folder has an index and reads back in the same order, sizes included.
+  more.save(dir / "saved");
+  const ObjectDatabase reloaded = ObjectDatabase::load(dir / "saved");
+  EXPECT_EQ(reloaded.names(), more.names());
+  EXPECT_NEAR(reloaded.at("tall").height_m, 0.30, 1e-12);
+  // A file that is not a B-Rep is a file error naming the file.
+  std::ofstream(dir / "broken.json") << "{";
+  try {
+    (void)ObjectDatabase::load(dir);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ErrorCode::kInvalidFile);
+    EXPECT_NE(std::string(e.what()).find("broken.json"), std::string::npos) << e.what();
+  }
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace

@@ -39,7 +39,7 @@ TEST(SimObjects, TwentyEightValidClosedNamedObjectsMatchingTheStoredFiles) {
   EXPECT_LE(min_faces, 5u);
   EXPECT_GE(max_faces, 30u);
   EXPECT_GE(with_holes, 3u);
-  const auto stored = loadObjects(kSource / "data" / "objects");
+  const auto stored = brep::ObjectDatabase::load(kSource / "data" / "objects");
   ASSERT_EQ(stored.size(), objects.size());
   for (std::size_t i = 0; i < objects.size(); ++i) {
     EXPECT_EQ(stored[i].name, objects[i].name);
@@ -58,21 +58,21 @@ int eulerPoincare(const brep::BRep& b) {
 // Issue 13: curved objects, tessellated finely, closed valid solids, stored as built.
 TEST(SimObjects, CurvedObjectsAreFinelyTessellatedClosedSolidsThatRoundTrip) {
   const auto objects = builtinObjects();
-  const auto stored = loadObjects(kSource / "data" / "objects");
+  const auto stored = brep::ObjectDatabase::load(kSource / "data" / "objects");
   const std::filesystem::path tmp = std::filesystem::path(::testing::TempDir()) / "facet_curved_objects";
   std::filesystem::remove_all(tmp);
-  std::vector<ObjectModel> curved;
+  brep::ObjectDatabase curved;
   for (const auto& m : objects) {
-    if (m.curved) curved.push_back(m);
+    if (m.curved) curved.add(m);
   }
   ASSERT_EQ(curved.size(), 3u);
-  saveObjects(curved, tmp);
-  const auto reloaded = loadObjects(tmp);
+  curved.save(tmp);
+  const auto reloaded = brep::ObjectDatabase::load(tmp);
   ASSERT_EQ(reloaded.size(), 3u);
   // Genus: a can and a bowl are spheres topologically, the mug's handle makes a through hole.
   const std::map<std::string, int> genus{{"can", 0}, {"mug", 1}, {"bowl", 0}};
   for (std::size_t i = 0; i < curved.size(); ++i) {
-    const ObjectModel& m = curved[i];
+    const brep::ObjectModel& m = curved[i];
     ASSERT_TRUE(genus.contains(m.name)) << m.name;
     EXPECT_TRUE(m.brep.validate().empty()) << m.name;
     for (const auto& he : m.brep.halfedges()) ASSERT_NE(he.twin, brep::kInvalid) << m.name << " is not closed";
@@ -82,7 +82,7 @@ TEST(SimObjects, CurvedObjectsAreFinelyTessellatedClosedSolidsThatRoundTrip) {
     EXPECT_GE(around, 32u) << m.name << ": tessellated too coarsely to be segmented differently from view to view";
     // What the simulation sees of it: everything but the foot (the mug's handle underside included).
     EXPECT_EQ(visibleFaceInputs(m.brep).size(), m.brep.faces().size() - 1) << m.name;
-    for (const auto* other : {&findObject(stored, m.name), &reloaded[i]}) {
+    for (const auto* other : {&stored.at(m.name), &reloaded[i]}) {
       EXPECT_TRUE(other->curved) << m.name;
       ASSERT_EQ(other->brep.faces().size(), m.brep.faces().size()) << m.name;
       ASSERT_EQ(other->brep.vertices().size(), m.brep.vertices().size()) << m.name;
@@ -280,7 +280,7 @@ TEST(SimScenario, EvaluationScenesMatchTheStoredFilesAndThreeHoldCurvedObjects) 
   const auto db = loadDatabase(kSource / "data");
   std::size_t with_curved = 0;
   std::set<Change::Op> curved_changes;
-  auto isCurved = [&](const std::string& model) { return findObject(db, model).curved; };
+  auto isCurved = [&](const std::string& model) { return db.at(model).curved; };
   for (int i = 0; i < 5; ++i) {
     const Scenario built = evaluationScene(i, db, static_cast<std::uint64_t>(i + 1));
     const Scenario stored = loadScenario(kSource / "data" / "scenarios" / fmt::format("eval_{}.json", i + 1));
@@ -394,7 +394,7 @@ TEST(SimFalseRemovals, CorrectDeletionsCountZeroAndForcedDeletionsOfUnchangedObj
     for (const auto& v : dyn.views) deleted += v.deleted, false_removals += v.false_removals.size();
     EXPECT_GT(deleted, 0u);
     EXPECT_EQ(false_removals, 0u);
-    const Comparison c = compare(dyn, runner.runStatic(s), db, runner.params().change.eta);
+    const Comparison c = compare(dyn, runner.runStatic(s), runner.params().change.eta);
     EXPECT_EQ(c.false_removals, 0u);
   }
   {
@@ -421,7 +421,7 @@ TEST(SimFalseRemovals, CorrectDeletionsCountZeroAndForcedDeletionsOfUnchangedObj
     EXPECT_GT(of_objects, 0u);
     EXPECT_LE(false_removals, deleted);
     Runner plain(testParams(), db);
-    const Comparison c = compare(dyn, plain.runStatic(s), db, plain.params().change.eta);
+    const Comparison c = compare(dyn, plain.runStatic(s), plain.params().change.eta);
     EXPECT_EQ(c.false_removals, false_removals);
     std::size_t notes = 0;
     for (const auto& n : c.notes) notes += n.find("false removal in view") != std::string::npos ? 1 : 0;

@@ -72,10 +72,10 @@ TrackerConfig config(bool cpu = false, bool seed_table = true) {
   return c;
 }
 
-update::ObjectDatabase database() {
-  update::ObjectDatabase db;
-  db.add("cube10", BRep::build(brep::shapes::box({0.1, 0.1, 0.1})));
-  db.add("cube08", BRep::build(brep::shapes::box({0.08, 0.08, 0.08})));
+brep::ObjectDatabase database() {
+  brep::ObjectDatabase db;
+  db.add(brep::ObjectModel::fromBRep("cube10", BRep::build(brep::shapes::box({0.1, 0.1, 0.1}))));
+  db.add(brep::ObjectModel::fromBRep("cube08", BRep::build(brep::shapes::box({0.08, 0.08, 0.08}))));
   return db;
 }
 

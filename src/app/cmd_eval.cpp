@@ -31,7 +31,7 @@ void addEvalCommand(CLI::App& app) {
   cmd->callback([] {
     if (!write_data.empty()) {
       const auto objects = sim::builtinObjects();
-      sim::saveObjects(objects, std::filesystem::path(write_data) / "objects");
+      objects.save(std::filesystem::path(write_data) / "objects");
       const auto dir = std::filesystem::path(write_data) / "scenarios";
       std::filesystem::create_directories(dir);
       for (const auto& s : sim::validationScenarios()) sim::saveScenario(s, dir / (s.name + ".json"));

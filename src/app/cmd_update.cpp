@@ -33,7 +33,7 @@ void addUpdateCommand(CLI::App& app) {
     TrackerConfig config;
     config.sensor = sensor::loadSensorConfig(calib);
     config.update.policy = update::deletionPolicyFromString(policy);
-    update::ObjectDatabase db = objects.empty() ? update::ObjectDatabase{} : update::ObjectDatabase::load(objects);
+    brep::ObjectDatabase db = objects.empty() ? brep::ObjectDatabase{} : brep::ObjectDatabase::load(objects);
     const std::vector<update::Hypothesis> hyps = hypotheses.empty() ? std::vector<update::Hypothesis>{} : update::loadHypotheses(hypotheses);
     SceneTracker tracker(config, std::move(db));
     tracker.load(world);

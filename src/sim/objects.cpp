@@ -10,9 +10,7 @@
 #include <numbers>
 
 #include "core/paths.hpp"
-#include "core/json_util.hpp"
 #include "facet/brep/geometry.hpp"
-#include "facet/brep/io.hpp"
 #include "facet/brep/shapes.hpp"
 #include "facet/core/error.hpp"
 
@@ -23,31 +21,25 @@ using brep::Polygon2;
 using brep::Ring2;
 namespace shapes = brep::shapes;
 
-ObjectModel finish(std::string name, std::string description, const std::vector<brep::FaceInput>& faces,
-                   bool curved = false) {
-  ObjectModel m;
-  m.curved = curved;
-  m.name = std::move(name);
-  m.description = std::move(description);
+// A closed solid from its faces, numbered from 0 in order; throws facet::Error on an invalid one.
+brep::ObjectModel finish(std::string name, std::string description, const std::vector<brep::FaceInput>& faces,
+                         bool curved = false) {
   std::vector<brep::FaceInput> numbered = faces;
   for (std::size_t i = 0; i < numbered.size(); ++i) numbered[i].id = static_cast<brep::FaceId>(i);
-  m.brep = brep::BRep::build(numbered);
+  brep::ObjectModel m =
+      brep::ObjectModel::fromBRep(std::move(name), brep::BRep::build(numbered), std::move(description), curved);
   const auto violations = m.brep.validate();
   if (!violations.empty()) throw Error(fmt::format("object '{}': {}", m.name, violations.front().message));
-  for (const auto& v : m.brep.vertices()) {
-    m.radius_m = std::max(m.radius_m, v.position.head<2>().norm());
-    m.height_m = std::max(m.height_m, v.position.z());
-  }
   return m;
 }
 
-ObjectModel prismObject(std::string name, std::string description, const Polygon2& footprint, double h) {
+brep::ObjectModel prismObject(std::string name, std::string description, const Polygon2& footprint, double h) {
   return finish(std::move(name), std::move(description), shapes::prism(footprint, h));
 }
 
 // A profile in the x-z plane (x along the object, second coordinate up, counter-clockwise), extruded
 // by `width_m` along y and centred on it: stairs, wedges, brackets lying on the table.
-ObjectModel extrudedProfile(std::string name, std::string description, Ring2 profile, double width_m) {
+brep::ObjectModel extrudedProfile(std::string name, std::string description, Ring2 profile, double width_m) {
   double cx = 0;
   for (const auto& p : profile) cx += p.x() / static_cast<double>(profile.size());
   for (auto& p : profile) p.x() -= cx;
@@ -175,118 +167,69 @@ std::vector<brep::FaceInput> bowlFaces(int sides, const std::vector<Eigen::Vecto
 
 }  // namespace
 
-std::vector<ObjectModel> builtinObjects() {
-  std::vector<ObjectModel> o;
-  o.push_back(finish("cube_60", "cube 60 mm, convex, symmetric, 6 faces", shapes::box({0.06, 0.06, 0.06})));
-  o.push_back(finish("box_flat", "flat box 160 x 100 x 40 mm, convex", shapes::box({0.16, 0.10, 0.04})));
-  o.push_back(finish("box_tall", "tall box 60 x 60 x 160 mm, convex", shapes::box({0.06, 0.06, 0.16})));
-  o.push_back(finish("box_long", "long bar 240 x 60 x 60 mm, convex", shapes::box({0.24, 0.06, 0.06})));
-  o.push_back(finish("panel", "standing board 200 x 40 x 180 mm, convex (occludes what is behind it)",
+brep::ObjectDatabase builtinObjects() {
+  brep::ObjectDatabase o;
+  o.add(finish("cube_60", "cube 60 mm, convex, symmetric, 6 faces", shapes::box({0.06, 0.06, 0.06})));
+  o.add(finish("box_flat", "flat box 160 x 100 x 40 mm, convex", shapes::box({0.16, 0.10, 0.04})));
+  o.add(finish("box_tall", "tall box 60 x 60 x 160 mm, convex", shapes::box({0.06, 0.06, 0.16})));
+  o.add(finish("box_long", "long bar 240 x 60 x 60 mm, convex", shapes::box({0.24, 0.06, 0.06})));
+  o.add(finish("panel", "standing board 200 x 40 x 180 mm, convex (occludes what is behind it)",
                      shapes::box({0.20, 0.04, 0.18})));
-  o.push_back(prismObject("l_block", "L-block, concave, asymmetric, 8 faces",
+  o.add(prismObject("l_block", "L-block, concave, asymmetric, 8 faces",
                           Polygon2{shapes::lShape(0.14, 0.10, 0.045), {}}, 0.06));
-  o.push_back(prismObject("t_block", "T-block, concave, mirror-symmetric, 10 faces",
+  o.add(prismObject("t_block", "T-block, concave, mirror-symmetric, 10 faces",
                           Polygon2{shapes::tShape(0.15, 0.12, 0.045), {}}, 0.06));
-  o.push_back(prismObject("u_block", "U-block, concave, 10 faces",
+  o.add(prismObject("u_block", "U-block, concave, 10 faces",
                           Polygon2{shapes::uShape(0.15, 0.12, 0.045), {}}, 0.08));
-  o.push_back(prismObject("cross", "cross, concave, 4-fold symmetric, 14 faces", Polygon2{crossShape(0.16, 0.055), {}},
+  o.add(prismObject("cross", "cross, concave, 4-fold symmetric, 14 faces", Polygon2{crossShape(0.16, 0.055), {}},
                           0.05));
-  o.push_back(extrudedProfile("stairs_3", "three steps, concave, 10 faces",
+  o.add(extrudedProfile("stairs_3", "three steps, concave, 10 faces",
                               {{0, 0}, {0.15, 0}, {0.15, 0.09}, {0.10, 0.09}, {0.10, 0.06}, {0.05, 0.06}, {0.05, 0.03},
                                {0, 0.03}},
                               0.10));
-  o.push_back(extrudedProfile("stairs_2", "two steps, concave, 8 faces",
+  o.add(extrudedProfile("stairs_2", "two steps, concave, 8 faces",
                               {{0, 0}, {0.12, 0}, {0.12, 0.08}, {0.06, 0.08}, {0.06, 0.04}, {0, 0.04}}, 0.12));
-  o.push_back(prismObject("frame_square", "square frame with a through hole, faces with holes, 10 faces",
+  o.add(prismObject("frame_square", "square frame with a through hole, faces with holes, 10 faces",
                           Polygon2{shapes::rectangle(0.16, 0.16), {reversed(shapes::rectangle(0.08, 0.08))}}, 0.045));
-  o.push_back(prismObject("frame_rect", "rectangular frame with an off-centre hole, 10 faces",
+  o.add(prismObject("frame_rect", "rectangular frame with an off-centre hole, 10 faces",
                           Polygon2{shapes::rectangle(0.20, 0.13), {reversed(offsetRing(shapes::rectangle(0.10, 0.06), 0.02, 0))}},
                           0.05));
-  o.push_back(prismObject("block_slot", "block with a through slot, faces with holes, 10 faces",
+  o.add(prismObject("block_slot", "block with a through slot, faces with holes, 10 faces",
                           Polygon2{shapes::rectangle(0.16, 0.10), {reversed(shapes::rectangle(0.09, 0.03))}}, 0.06));
-  o.push_back(prismObject("tri_prism", "triangular prism, convex, 5 faces", Polygon2{shapes::regularPolygon(3, 0.08), {}},
+  o.add(prismObject("tri_prism", "triangular prism, convex, 5 faces", Polygon2{shapes::regularPolygon(3, 0.08), {}},
                           0.06));
-  o.push_back(prismObject("pent_prism", "pentagonal prism, convex, 7 faces", Polygon2{shapes::regularPolygon(5, 0.065), {}},
+  o.add(prismObject("pent_prism", "pentagonal prism, convex, 7 faces", Polygon2{shapes::regularPolygon(5, 0.065), {}},
                           0.07));
-  o.push_back(prismObject("hex_prism", "hexagonal prism, convex, 8 faces", Polygon2{shapes::regularPolygon(6, 0.06), {}},
+  o.add(prismObject("hex_prism", "hexagonal prism, convex, 8 faces", Polygon2{shapes::regularPolygon(6, 0.06), {}},
                           0.08));
-  o.push_back(prismObject("oct_prism", "octagonal prism, convex, 10 faces", Polygon2{shapes::regularPolygon(8, 0.07), {}},
+  o.add(prismObject("oct_prism", "octagonal prism, convex, 10 faces", Polygon2{shapes::regularPolygon(8, 0.07), {}},
                           0.06));
-  o.push_back(prismObject("prism_12", "12-sided prism (a round part), 14 faces", Polygon2{shapes::regularPolygon(12, 0.07), {}},
+  o.add(prismObject("prism_12", "12-sided prism (a round part), 14 faces", Polygon2{shapes::regularPolygon(12, 0.07), {}},
                           0.10));
-  o.push_back(prismObject("prism_16", "16-sided prism (a round part), 18 faces", Polygon2{shapes::regularPolygon(16, 0.065), {}},
+  o.add(prismObject("prism_16", "16-sided prism (a round part), 18 faces", Polygon2{shapes::regularPolygon(16, 0.065), {}},
                           0.12));
-  o.push_back(prismObject("prism_28", "28-sided disc (a round part), 30 faces", Polygon2{shapes::regularPolygon(28, 0.08), {}},
+  o.add(prismObject("prism_28", "28-sided disc (a round part), 30 faces", Polygon2{shapes::regularPolygon(28, 0.08), {}},
                           0.05));
-  o.push_back(prismObject("ring_12", "12-sided ring with a through hole, 26 faces",
+  o.add(prismObject("ring_12", "12-sided ring with a through hole, 26 faces",
                           Polygon2{shapes::regularPolygon(12, 0.085), {reversed(shapes::regularPolygon(12, 0.04))}}, 0.04));
-  o.push_back(extrudedProfile("wedge", "wedge (ramp), convex, asymmetric, 5 faces", {{0, 0}, {0.16, 0}, {0, 0.07}}, 0.10));
-  o.push_back(extrudedProfile("bracket", "angle bracket lying on its side, concave, 8 faces",
+  o.add(extrudedProfile("wedge", "wedge (ramp), convex, asymmetric, 5 faces", {{0, 0}, {0.16, 0}, {0, 0.07}}, 0.10));
+  o.add(extrudedProfile("bracket", "angle bracket lying on its side, concave, 8 faces",
                               {{0, 0}, {0.14, 0}, {0.14, 0.035}, {0.04, 0.035}, {0.04, 0.10}, {0, 0.10}}, 0.09));
-  o.push_back(prismObject("z_block", "Z-block, concave, point-symmetric, 10 faces",
+  o.add(prismObject("z_block", "Z-block, concave, point-symmetric, 10 faces",
                           Polygon2{{{-0.08, -0.06}, {0.03, -0.06}, {0.03, 0.015}, {0.08, 0.015}, {0.08, 0.06},
                                     {-0.03, 0.06}, {-0.03, -0.015}, {-0.08, -0.015}},
                                    {}},
                           0.055));
   // Curved objects, finely tessellated so the reconstruction cuts them into different patches from
   // view to view (issue 13): what real cans, mugs and bowls do to the segmentation.
-  o.push_back(finish("can", "can 66 mm x 110 mm, a 40-sided cylinder (curved), 42 faces",
+  o.add(finish("can", "can 66 mm x 110 mm, a 40-sided cylinder (curved), 42 faces",
                      shapes::prism(Polygon2{shapes::regularPolygon(40, 0.033), {}}, 0.11), true));
-  o.push_back(finish("mug", "mug 90 mm x 95 mm, a 32-sided cylinder with a C-shaped handle (curved, concave), 44 faces",
+  o.add(finish("mug", "mug 90 mm x 95 mm, a 32-sided cylinder with a C-shaped handle (curved, concave), 44 faces",
                      mugFaces(32, 0.045, 0.095), true));
-  o.push_back(finish("bowl", "bowl 160 mm x 60 mm, open at the top, 32 sectors x 2 bands outside and inside (curved, concave), 131 faces",
+  o.add(finish("bowl", "bowl 160 mm x 60 mm, open at the top, 32 sectors x 2 bands outside and inside (curved, concave), 131 faces",
                      bowlFaces(32, {{0.040, 0.0}, {0.068, 0.028}, {0.080, 0.060}}, {{0.074, 0.060}, {0.062, 0.032}, {0.036, 0.010}}),
                      true));
   return o;
-}
-
-void saveObjects(const std::vector<ObjectModel>& objects, const std::filesystem::path& folder) {
-  std::filesystem::create_directories(folder);
-  nlohmann::json index;
-  index["format"] = "facet.objects/1";
-  index["comment"] = "Object database of the simulation (facet::sim::builtinObjects). One B-Rep file per object, "
-                     "named by the object; object frame: resting on z = 0, metres.";
-  index["objects"] = nlohmann::json::array();
-  for (const auto& m : objects) {
-    brep::save(m.brep, folder / (m.name + ".json"));
-    nlohmann::json entry = {{"name", m.name}, {"description", m.description}, {"faces", m.brep.faces().size()},
-                            {"radius_m", m.radius_m}, {"height_m", m.height_m}};
-    if (m.curved) entry["curved"] = true;  // only where set: the polyhedral objects' entries stay as they were
-    index["objects"].push_back(entry);
-  }
-  json::writeFileAtomic(folder / "index.json", index.dump(2) + "\n");
-}
-
-std::vector<ObjectModel> loadObjects(const std::filesystem::path& folder) {
-  const auto index_path = folder / "index.json";
-  const nlohmann::json index = json::readFile(index_path);
-  const auto& list = json::field(index, "objects", index_path.string());
-  if (!list.is_array()) throw Error(fmt::format("{}: 'objects' must be an array", index_path.string()));
-  std::vector<ObjectModel> out;
-  for (std::size_t i = 0; i < list.size(); ++i) {
-    const std::string ctx = fmt::format("{}: objects[{}]", index_path.string(), i);
-    ObjectModel m;
-    m.name = json::field(list[i], "name", ctx).get<std::string>();
-    m.description = list[i].value("description", "");
-    m.curved = list[i].value("curved", false);
-    m.brep = brep::load(folder / (m.name + ".json"));
-    const auto violations = m.brep.validate();
-    if (!violations.empty())
-      throw Error(fmt::format("{}: invalid B-Rep: {}", (folder / (m.name + ".json")).string(), violations.front().message));
-    for (const auto& v : m.brep.vertices()) {
-      m.radius_m = std::max(m.radius_m, v.position.head<2>().norm());
-      m.height_m = std::max(m.height_m, v.position.z());
-    }
-    out.push_back(std::move(m));
-  }
-  return out;
-}
-
-const ObjectModel& findObject(const std::vector<ObjectModel>& objects, const std::string& name) {
-  for (const auto& m : objects) {
-    if (m.name == name) return m;
-  }
-  throw Error(fmt::format("unknown object model '{}' (not in the object database)", name));
 }
 
 std::vector<brep::FaceInput> visibleFaceInputs(const brep::BRep& model) {

@@ -455,24 +455,21 @@ std::string ScenarioResult::toJson() const {
 
 struct Runner::Impl {
   RunParams params;
-  std::vector<ObjectModel> database;
-  update::ObjectDatabase objects;
+  brep::ObjectDatabase database;
   SimulatedN10 sensor;
 
-  Impl(RunParams p, std::vector<ObjectModel> db) : params(std::move(p)), database(std::move(db)), sensor(params.sensor) {
-    for (const auto& m : database) objects.add(m.name, m.brep);
-  }
+  Impl(RunParams p, brep::ObjectDatabase db) : params(std::move(p)), database(std::move(db)), sensor(params.sensor) {}
 
   ScenarioResult run(const Scenario& scenario, bool static_run);
 };
 
-Runner::Runner(RunParams params, std::vector<ObjectModel> database)
+Runner::Runner(RunParams params, brep::ObjectDatabase database)
     : impl_(std::make_unique<Impl>(std::move(params), std::move(database))) {}
 Runner::~Runner() = default;
 Runner::Runner(Runner&&) noexcept = default;
 Runner& Runner::operator=(Runner&&) noexcept = default;
 RunParams& Runner::params() { return impl_->params; }
-const std::vector<ObjectModel>& Runner::database() const { return impl_->database; }
+const brep::ObjectDatabase& Runner::database() const { return impl_->database; }
 std::string Runner::deviceName() const { return impl_->sensor.deviceName(); }
 ScenarioResult Runner::run(const Scenario& scenario) { return impl_->run(scenario, false); }
 ScenarioResult Runner::runStatic(const Scenario& scenario) { return impl_->run(scenario, true); }
@@ -487,7 +484,7 @@ ScenarioResult Runner::Impl::run(const Scenario& scenario, bool static_run) {
   tc.update = P.update;
   tc.working_surface = tableFace(scenario.table);
   tc.cpu_projector = P.cpu_projector;
-  SceneTracker tracker(tc, objects);
+  SceneTracker tracker(tc, database);
   SimulatedRecognizer recognizer(P.recognizer);
   const recon::TableConfig table = tableConfig(scenario.table);
   const auto& eta = P.change.eta;
@@ -659,8 +656,7 @@ Comparison& Comparison::operator+=(const Comparison& o) {
   return *this;
 }
 
-Comparison compare(const ScenarioResult& dyn, const ScenarioResult& stat, const std::vector<ObjectModel>& /*database*/,
-                   const change::CorrespondenceParams& eta) {
+Comparison compare(const ScenarioResult& dyn, const ScenarioResult& stat, const change::CorrespondenceParams& eta) {
   Comparison c;
   const brep::BRep& D = dyn.world;
   const brep::BRep& S = stat.world;
@@ -852,12 +848,12 @@ RunParams loadRunParams(const std::filesystem::path& calib_dir, const std::strin
   return p;
 }
 
-std::vector<ObjectModel> loadDatabase(const std::filesystem::path& data_dir) {
-  if (std::filesystem::exists(data_dir / "objects" / "index.json")) return loadObjects(data_dir / "objects");
+brep::ObjectDatabase loadDatabase(const std::filesystem::path& data_dir) {
+  if (std::filesystem::exists(data_dir / "objects" / "index.json")) return brep::ObjectDatabase::load(data_dir / "objects");
   return builtinObjects();
 }
 
-std::vector<Scenario> evaluationScenes(const std::filesystem::path& data_dir, const std::vector<ObjectModel>& database,
+std::vector<Scenario> evaluationScenes(const std::filesystem::path& data_dir, const brep::ObjectDatabase& database,
                                        int count) {
   std::vector<Scenario> out;
   for (int i = 0; i < count; ++i) {
@@ -896,7 +892,7 @@ EvaluationResult evaluate(Runner& runner, const std::vector<Scenario>& scenes, c
         if (progress) progress(out.runs.back(), out.runs.size(), total);
         continue;
       }
-      e.comparison = compare(dyn, stat, runner.database(), runner.params().change.eta);
+      e.comparison = compare(dyn, stat, runner.params().change.eta);
       for (auto& note : e.comparison.notes) note = fmt::format("seed {}: {}", seed, note);
       e.seconds = msSince(t0) / 1000.0;
       for (const auto* run : {&dyn, &stat}) {

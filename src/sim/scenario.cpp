@@ -249,7 +249,7 @@ void saveScenario(const Scenario& scenario, const std::filesystem::path& path) {
   fj::writeFileAtomic(path, toJson(scenario));
 }
 
-void applyChange(SceneState& state, const Change& c, const std::vector<ObjectModel>& database) {
+void applyChange(SceneState& state, const Change& c, const brep::ObjectDatabase& database) {
   auto find = [&](const std::string& id) {
     for (auto it = state.objects.begin(); it != state.objects.end(); ++it) {
       if (it->id == id) return it;
@@ -459,7 +459,7 @@ std::vector<CurvedPlan> curvedPlan(int index) {
 // Puts the curved objects of `index` into the scene, clear of every placement any object has at any
 // time of the scene (so the random script before stays valid as it is), with their changes appended
 // to the views' change lists. An object for which no free pose is found is left out.
-void addCurvedObjects(Scenario& s, int index, const std::vector<ObjectModel>& database, std::uint64_t layout_seed) {
+void addCurvedObjects(Scenario& s, int index, const brep::ObjectDatabase& database, std::uint64_t layout_seed) {
   const auto plan = curvedPlan(index);
   if (plan.empty()) return;
   SceneState all;  // every placement ever, under distinct ids
@@ -511,13 +511,13 @@ void addCurvedObjects(Scenario& s, int index, const std::vector<ObjectModel>& da
 
 }  // namespace
 
-Scenario evaluationScene(int index, const std::vector<ObjectModel>& all_models, std::uint64_t layout_seed) {
+Scenario evaluationScene(int index, const brep::ObjectDatabase& all_models, std::uint64_t layout_seed) {
   if (index < 0 || index > 4) throw Error(fmt::format("evaluation scene {}: there are five (0..4)", index));
   // The random layout and script draw from the polyhedral objects only: the scenes are what they
   // were before the curved objects joined the database, and those are put in afterwards.
-  std::vector<ObjectModel> database;
+  brep::ObjectDatabase database;
   for (const auto& m : all_models) {
-    if (!m.curved) database.push_back(m);
+    if (!m.curved) database.add(m);
   }
   Scenario s;
   s.name = fmt::format("eval_{}", index + 1);

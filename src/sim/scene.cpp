@@ -47,8 +47,8 @@ Arm makeArm(const Eigen::Vector2d& entry_xy, const Eigen::Vector2d& reach_xy, do
   return arm;
 }
 
-PlacedObject place(const SceneObject& object, const std::vector<ObjectModel>& database) {
-  const ObjectModel& m = findObject(database, object.model);
+PlacedObject place(const SceneObject& object, const brep::ObjectDatabase& database) {
+  const brep::ObjectModel& m = database.at(object.model);
   PlacedObject p;
   p.object = object.id;
   p.model = object.model;
@@ -70,7 +70,7 @@ brep::FaceInput tableFace(const TableSpec& table) {
 namespace {
 
 // The object's footprint on the table: its bottom face(s) (normal −z at z = 0), placed.
-std::vector<brep::Polygon2> footprint(const ObjectModel& m, const TablePose& pose) {
+std::vector<brep::Polygon2> footprint(const brep::ObjectModel& m, const TablePose& pose) {
   const Eigen::Isometry3d T = pose.T_world_object();
   std::vector<brep::Polygon2> out;
   for (const auto& f : m.brep.faceInputs()) {
@@ -86,7 +86,7 @@ std::vector<brep::Polygon2> footprint(const ObjectModel& m, const TablePose& pos
   return out;
 }
 
-bool footprintsOverlap(const ObjectModel& a, const TablePose& pa, const ObjectModel& b, const TablePose& pb) {
+bool footprintsOverlap(const brep::ObjectModel& a, const TablePose& pa, const brep::ObjectModel& b, const TablePose& pb) {
   for (const auto& x : footprint(a, pa)) {
     for (const auto& y : footprint(b, pb)) {
       if (brep::totalArea(brep::intersect(x, y)) > 1e-7) return true;
@@ -97,15 +97,15 @@ bool footprintsOverlap(const ObjectModel& a, const TablePose& pa, const ObjectMo
 
 }  // namespace
 
-bool isFree(const SceneState& state, const std::vector<ObjectModel>& database, const std::string& model,
+bool isFree(const SceneState& state, const brep::ObjectDatabase& database, const std::string& model,
             const TablePose& pose, const PlacementParams& params, const std::string& ignore_id) {
-  const ObjectModel& m = findObject(database, model);
+  const brep::ObjectModel& m = database.at(model);
   const double r = m.radius_m;
   if (std::abs(pose.x_m) + r > state.table.size_x_m / 2 - params.border_m) return false;
   if (std::abs(pose.y_m) + r > state.table.size_y_m / 2 - params.border_m) return false;
   for (const auto& o : state.objects) {
     if (o.id == ignore_id) continue;
-    const ObjectModel& mo = findObject(database, o.model);
+    const brep::ObjectModel& mo = database.at(o.model);
     if (std::hypot(o.pose.x_m - pose.x_m, o.pose.y_m - pose.y_m) >= r + mo.radius_m + params.clearance_m) continue;
     // Bounding circles meet: with a clearance that is a conflict; without one, the footprints decide.
     if (params.clearance_m > 0 || footprintsOverlap(m, pose, mo, o.pose)) return false;
@@ -113,7 +113,7 @@ bool isFree(const SceneState& state, const std::vector<ObjectModel>& database, c
   return true;
 }
 
-std::optional<TablePose> freePose(const SceneState& state, const std::vector<ObjectModel>& database,
+std::optional<TablePose> freePose(const SceneState& state, const brep::ObjectDatabase& database,
                                   const std::string& model, std::uint64_t seed, const PlacementParams& params,
                                   const std::string& ignore_id) {
   std::mt19937_64 rng(seed);
@@ -127,7 +127,7 @@ std::optional<TablePose> freePose(const SceneState& state, const std::vector<Obj
   return std::nullopt;
 }
 
-std::vector<SceneObject> randomObjects(const std::vector<ObjectModel>& database, int count, std::uint64_t seed,
+std::vector<SceneObject> randomObjects(const brep::ObjectDatabase& database, int count, std::uint64_t seed,
                                        const TableSpec& table, const PlacementParams& params) {
   if (count < 0 || static_cast<std::size_t>(count) > database.size())
     throw Error(fmt::format("randomObjects: {} objects requested, the database has {}", count, database.size()));
@@ -153,7 +153,7 @@ std::vector<SceneObject> randomObjects(const std::vector<ObjectModel>& database,
   throw Error(fmt::format("randomObjects: {} objects do not fit on the table (seed {})", count, seed));
 }
 
-TruthScene buildTruth(const SceneState& state, const std::vector<ObjectModel>& database) {
+TruthScene buildTruth(const SceneState& state, const brep::ObjectDatabase& database) {
   TruthScene t;
   std::vector<brep::FaceInput> faces{tableFace(state.table)};
   t.owner[0] = FaceOwner{FaceOwner::Kind::kTable, "", 0, 0};

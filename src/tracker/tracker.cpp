@@ -106,7 +106,7 @@ std::string ViewReport::toJson() const {
 
 struct SceneTracker::Impl {
   TrackerConfig config;
-  update::ObjectDatabase database;
+  brep::ObjectDatabase database;
   std::unique_ptr<gpu::Projector> projector;
   change::ChangeDetector detector;
   brep::BRep world;
@@ -130,7 +130,7 @@ struct SceneTracker::Impl {
     reopen = false;
   }
 
-  Impl(TrackerConfig c, update::ObjectDatabase db)
+  Impl(TrackerConfig c, brep::ObjectDatabase db)
       : config(std::move(c)), database(std::move(db)), detector(config.change) {
     config.sensor.camera.check();
     config.sensor.limits.check();
@@ -146,7 +146,7 @@ struct SceneTracker::Impl {
   }
 };
 
-SceneTracker::SceneTracker(TrackerConfig config, update::ObjectDatabase database)
+SceneTracker::SceneTracker(TrackerConfig config, brep::ObjectDatabase database)
     : impl_(std::make_unique<Impl>(std::move(config), std::move(database))) {}
 SceneTracker::~SceneTracker() = default;
 SceneTracker::SceneTracker(SceneTracker&&) noexcept = default;

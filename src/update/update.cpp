@@ -17,35 +17,6 @@
 
 namespace facet::update {
 
-// --- Object database ---------------------------------------------------------------------------
-
-ObjectDatabase ObjectDatabase::load(const std::filesystem::path& folder) {
-  if (!std::filesystem::is_directory(folder)) {
-    throw Error(fmt::format("object database: {} is not a folder", folder.string()));
-  }
-  ObjectDatabase db;
-  for (const auto& entry : std::filesystem::directory_iterator(folder)) {
-    if (entry.path().extension() == ".json") db.add(entry.path().stem().string(), brep::load(entry.path()));
-  }
-  return db;
-}
-
-void ObjectDatabase::add(const std::string& name, brep::BRep model) {
-  if (name.empty()) throw Error("object database: a model needs a name");
-  models_[name] = std::move(model);
-}
-
-const brep::BRep* ObjectDatabase::find(const std::string& name) const {
-  auto it = models_.find(name);
-  return it == models_.end() ? nullptr : &it->second;
-}
-
-std::vector<std::string> ObjectDatabase::names() const {
-  std::vector<std::string> out;
-  for (const auto& [name, model] : models_) out.push_back(name);
-  return out;
-}
-
 const char* toString(DeletionPolicy p) {
   switch (p) {
     case DeletionPolicy::kPaper: return "paper";
@@ -154,7 +125,7 @@ std::vector<Index> closure(const brep::BRep& world, const std::vector<Index>& se
 }
 
 DeletionPlan planDeletions(const brep::BRep& world, const change::ChangeSet& changes,
-                           const std::vector<Hypothesis>& hypotheses, const ObjectDatabase& database,
+                           const std::vector<Hypothesis>& hypotheses, const brep::ObjectDatabase& database,
                            const UpdateParams& params, const change::CorrespondenceParams& eta,
                            std::map<FaceId, FaceHistory>& history, std::uint32_t view, double time_s) {
   DeletionPlan plan;
@@ -189,9 +160,9 @@ DeletionPlan planDeletions(const brep::BRep& world, const change::ChangeSet& cha
       // D_H0 and D_H1: a removed face of a hypothesis takes the hypothesis' faces and their neighbours.
       std::vector<bool> claimed(world.faces().size(), false);
       for (const Hypothesis& h : hypotheses) {
-        const brep::BRep* model = database.find(h.model);
+        const brep::ObjectModel* model = database.find(h.model);
         if (model == nullptr) throw Error(fmt::format("hypothesis {}: model '{}' is not in the object database", h.id, h.model));
-        const auto faces = facesOfHypothesis(world, model->transformed(h.T_world_model), eta);
+        const auto faces = facesOfHypothesis(world, model->brep.transformed(h.T_world_model), eta);
         const bool hit = std::any_of(removed.begin(), removed.end(), [&](Index r) {
           return std::find(faces.begin(), faces.end(), world.faces()[static_cast<std::size_t>(r)].id) != faces.end();
         });
@@ -274,7 +245,7 @@ struct Groups {  // union-find over world faces that share a partner
 }  // namespace
 
 UpdateResult updateWorld(const brep::BRep& world, const brep::BRep& current, const change::ChangeSet& changes,
-                         const std::vector<Hypothesis>& hypotheses, const ObjectDatabase& database,
+                         const std::vector<Hypothesis>& hypotheses, const brep::ObjectDatabase& database,
                          const UpdateParams& params, const change::CorrespondenceParams& eta,
                          std::map<FaceId, FaceHistory>& history_inout, std::uint32_t view, double time_s) {
   for (FaceId f : changes.validated) {

@@ -153,7 +153,7 @@ struct ScenarioResult {
 /// The Runner keeps the sensor (Vulkan device) between scenarios.
 class Runner {
  public:
-  explicit Runner(RunParams params, std::vector<ObjectModel> database);
+  explicit Runner(RunParams params, brep::ObjectDatabase database);
   ~Runner();
   Runner(Runner&&) noexcept;
   Runner& operator=(Runner&&) noexcept;
@@ -162,7 +162,7 @@ class Runner {
   /// The same views on the final scene of `scenario`, without changes (the paper's static run).
   ScenarioResult runStatic(const Scenario& scenario);
   RunParams& params();
-  const std::vector<ObjectModel>& database() const;
+  const brep::ObjectDatabase& database() const;
   std::string deviceName() const;
 
  private:
@@ -190,7 +190,7 @@ struct Comparison {
   Comparison& operator+=(const Comparison& o);
 };
 Comparison compare(const ScenarioResult& dynamic_run, const ScenarioResult& static_run,
-                   const std::vector<ObjectModel>& database, const change::CorrespondenceParams& eta);
+                   const change::CorrespondenceParams& eta);
 
 /// Median and 95th percentile of a list (0 for an empty one).
 struct Percentiles {
@@ -232,9 +232,9 @@ std::filesystem::path simSensorPath(const std::filesystem::path& calib_dir, cons
 /// $FACET_CALIB_DIR, else a calib/ folder found from the working directory or the executable upwards.
 std::filesystem::path defaultCalibDir();
 /// The object database from data_dir/objects (index.json), else the built-in one.
-std::vector<ObjectModel> loadDatabase(const std::filesystem::path& data_dir);
+brep::ObjectDatabase loadDatabase(const std::filesystem::path& data_dir);
 /// The five evaluation scenes from data_dir/scenarios/eval_*.json, else built in (layout seed = index + 1).
-std::vector<Scenario> evaluationScenes(const std::filesystem::path& data_dir, const std::vector<ObjectModel>& database,
+std::vector<Scenario> evaluationScenes(const std::filesystem::path& data_dir, const brep::ObjectDatabase& database,
                                        int count = 5);
 
 EvaluationResult evaluate(Runner& runner, const std::vector<Scenario>& scenes, const std::vector<std::uint64_t>& seeds,

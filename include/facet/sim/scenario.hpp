@@ -68,7 +68,7 @@ void saveScenario(const Scenario& scenario, const std::filesystem::path& path);
 
 /// Applies one change to the state (throws facet::Error naming the object on an unknown id, a
 /// duplicate id on add, or a pose that leaves the table or overlaps).
-void applyChange(SceneState& state, const Change& change, const std::vector<ObjectModel>& database);
+void applyChange(SceneState& state, const Change& change, const brep::ObjectDatabase& database);
 
 /// The paper's five validation scenarios (section 4.2): unwanted_signal, removed, occluded_then_removed,
 /// added, validated.
@@ -78,7 +78,7 @@ std::vector<Scenario> validationScenarios();
 /// changes between them (an arm, moves, removals, additions); scenes 1..4 (eval_2..eval_5) then get
 /// one or two curved objects (can, mug, bowl) clear of every placement, kept, moved, added or removed.
 /// The stored data/scenarios/eval_*.json are these with layout_seed = index + 1.
-Scenario evaluationScene(int index, const std::vector<ObjectModel>& database, std::uint64_t layout_seed);
+Scenario evaluationScene(int index, const brep::ObjectDatabase& database, std::uint64_t layout_seed);
 
 /// The standard viewing positions around the near half of the table (labels "front", "left",
 /// "right", "top", "left_far", "right_far").

@@ -5,6 +5,7 @@
 /// signal (a human arm: boxes entering from a table edge). World frame, metres.
 
 #include <facet/brep/brep.hpp>
+#include <facet/brep/database.hpp>
 #include <facet/sim/objects.hpp>
 
 #include <Eigen/Geometry>
@@ -61,7 +62,7 @@ struct PlacedObject {
   Eigen::Isometry3d T_world_object = Eigen::Isometry3d::Identity();
   brep::BRep faces_world;  ///< the model's faces without its bottom, placed (model face IDs kept)
 };
-PlacedObject place(const SceneObject& object, const std::vector<ObjectModel>& database);
+PlacedObject place(const SceneObject& object, const brep::ObjectDatabase& database);
 
 /// Who a face of the rendered scene belongs to.
 struct FaceOwner {
@@ -80,7 +81,7 @@ struct TruthScene {
   std::vector<PlacedObject> objects;  ///< present objects, in SceneState order
 };
 /// Throws facet::Error on an unknown model or an object off the table or overlapping another.
-TruthScene buildTruth(const SceneState& state, const std::vector<ObjectModel>& database);
+TruthScene buildTruth(const SceneState& state, const brep::ObjectDatabase& database);
 
 /// The table top as a face input (world frame), as the tracker and the reconstruction know it.
 brep::FaceInput tableFace(const TableSpec& table);
@@ -95,17 +96,17 @@ struct PlacementParams {
 };
 
 /// True when `model` at `pose` stays inside the table and clear of every object but `ignore_id`.
-bool isFree(const SceneState& state, const std::vector<ObjectModel>& database, const std::string& model,
+bool isFree(const SceneState& state, const brep::ObjectDatabase& database, const std::string& model,
             const TablePose& pose, const PlacementParams& params = {}, const std::string& ignore_id = "");
 
 /// A free pose for `model` drawn from `seed` (deterministic); std::nullopt when none was found.
-std::optional<TablePose> freePose(const SceneState& state, const std::vector<ObjectModel>& database,
+std::optional<TablePose> freePose(const SceneState& state, const brep::ObjectDatabase& database,
                                   const std::string& model, std::uint64_t seed, const PlacementParams& params = {},
                                   const std::string& ignore_id = "");
 
 /// `count` distinct models placed without overlap, ids "o0", "o1", ...; throws facet::Error when
 /// they do not fit.
-std::vector<SceneObject> randomObjects(const std::vector<ObjectModel>& database, int count, std::uint64_t seed,
+std::vector<SceneObject> randomObjects(const brep::ObjectDatabase& database, int count, std::uint64_t seed,
                                        const TableSpec& table = {}, const PlacementParams& params = {});
 
 }  // namespace facet::sim

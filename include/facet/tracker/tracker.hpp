@@ -65,7 +65,7 @@ struct ViewReport {
 
 class SceneTracker {
  public:
-  explicit SceneTracker(TrackerConfig config, update::ObjectDatabase database = {});
+  explicit SceneTracker(TrackerConfig config, brep::ObjectDatabase database = {});
   ~SceneTracker();
   SceneTracker(SceneTracker&&) noexcept;
   SceneTracker& operator=(SceneTracker&&) noexcept;

@@ -3,6 +3,7 @@
 /// Handling changes (paper 3.5): merge V and A into the world model, keep O, delete R by a policy.
 
 #include <facet/brep/brep.hpp>
+#include <facet/brep/database.hpp>
 #include <facet/change/change.hpp>
 
 #include <map>
@@ -26,20 +27,6 @@ std::vector<Hypothesis> loadHypotheses(const std::filesystem::path& path);
 /// The same format; loadHypotheses(save(h)) gives h back (poses to 17 digits).
 std::string hypothesesToJson(const std::vector<Hypothesis>& hypotheses);
 void saveHypotheses(const std::vector<Hypothesis>& hypotheses, const std::filesystem::path& path);
-
-/// Object database: model B-Reps by name (object frame), loaded from a folder of B-Rep JSON files
-/// whose file stem is the name.
-class ObjectDatabase {
- public:
-  static ObjectDatabase load(const std::filesystem::path& folder);
-  void add(const std::string& name, brep::BRep model);
-  const brep::BRep* find(const std::string& name) const;
-  std::size_t size() const { return models_.size(); }
-  std::vector<std::string> names() const;
-
- private:
-  std::map<std::string, brep::BRep> models_;
-};
 
 enum class DeletionPolicy {
   kPaper,         ///< by hypotheses (D_H0 + D_H1), else by neighbour closure (D_H̄j) up to the table
@@ -96,7 +83,7 @@ std::vector<brep::FaceId> facesOfHypothesis(const brep::BRep& world, const brep:
 
 /// One update step. Pure: returns the new world; `history` is updated in place only on success.
 UpdateResult updateWorld(const brep::BRep& world, const brep::BRep& current, const change::ChangeSet& changes,
-                         const std::vector<Hypothesis>& hypotheses, const ObjectDatabase& database,
+                         const std::vector<Hypothesis>& hypotheses, const brep::ObjectDatabase& database,
                          const UpdateParams& params, const change::CorrespondenceParams& eta,
                          std::map<brep::FaceId, FaceHistory>& history, std::uint32_t view, double time_s);
 
