@@ -453,6 +453,256 @@ std::string ScenarioResult::toJson() const {
   return j.dump(2);
 }
 
+namespace {
+
+// The recogniser's seeds are a stream of their own, apart from the sensor's (one seed per view):
+// view k draws with mix(scenario seed, kRecognizerSeedStream + k).
+constexpr std::uint64_t kRecognizerSeedStream = 1000;
+
+// What one view of a run produces, step by step, until it becomes the ViewResult.
+struct ViewStep {
+  ViewStep(const ViewSpec& s, std::uint32_t k, std::string c) : spec(s), index(k), ctx(std::move(c)) {}
+  const ViewSpec& spec;
+  std::uint32_t index;
+  std::string ctx;  // "<scenario>: view k (label)", the prefix of every error
+  ViewResult result;
+  TruthScene truth;
+  ReachedView reached;
+  Capture cap;
+  recon::ReconstructResult rr;
+  brep::BRep world_before;
+  ViewReport report;
+  std::map<brep::FaceId, PixelVote> votes;           // owner of each current face (pixels)
+  std::map<brep::FaceId, FaceOwner> before, after;  // attributed world faces around the update
+};
+
+// One run of a scenario through the pipeline: the simulated scene, the tracker, the recogniser and
+// the ground truth's bookkeeping, carried from view to view.
+class ScenarioRun {
+ public:
+  ScenarioRun(const Scenario& scenario, const RunParams& params, const brep::ObjectDatabase& database,
+              SimulatedN10& sensor, bool static_run)
+      : scenario_(scenario), params_(params), database_(database), sensor_(sensor), static_run_(static_run),
+        robot_(robotFor(params, scenario)), tracker_config_(trackerConfig(params, scenario)),
+        tracker_(tracker_config_, database), recognizer_(params.recognizer), table_(tableConfig(scenario.table)) {
+    startScene();
+    result_.name = static_run_ ? scenario_.name + "_static" : scenario_.name;
+    remember();
+    if (!params_.png_dir.empty()) {
+      png_dir_ = params_.png_dir / result_.name;
+      std::filesystem::create_directories(png_dir_);
+    }
+    scenario_seed_ = mix(params_.seed, std::hash<std::string>{}(scenario_.name) & 0xFFFFFFFFull);
+    // The ground truth's bookkeeping of where each world face came from; the seed face is the table.
+    for (const auto& f : tracker_.world().faces()) {
+      if (f.working_surface) origins_[f.id] = PixelVote{FaceOwner{FaceOwner::Kind::kTable}, 1.0, 0};
+    }
+  }
+
+  // Every view in order, then the final world and its bookkeeping.
+  ScenarioResult run() {
+    for (std::size_t k = 0; k < scenario_.views.size(); ++k) view(k);
+    result_.world = tracker_.world();
+    result_.world_origins = attributedOnly(origins_);
+    result_.final_hypotheses = hypotheses_;
+    return std::move(result_);
+  }
+
+ private:
+  static RobotSetup robotFor(const RunParams& params, const Scenario& scenario) {
+    RobotSetup robot = params.robot;
+    if (scenario.T_world_base) robot.T_world_base = *scenario.T_world_base;
+    return robot;
+  }
+
+  static TrackerConfig trackerConfig(const RunParams& params, const Scenario& scenario) {
+    TrackerConfig tc;
+    tc.sensor = params.sensor.sensor;
+    tc.change = params.change;
+    tc.update = params.update;
+    tc.working_surface = tableFace(scenario.table);
+    tc.cpu_projector = params.cpu_projector;
+    return tc;
+  }
+
+  // The scene before the first view; the static run starts from the final one (no arm).
+  void startScene() {
+    state_.table = scenario_.table;
+    state_.objects = scenario_.objects;
+    if (!static_run_) return;
+    for (const auto& v : scenario_.views) {
+      state_.arm.reset();
+      for (const auto& c : v.changes) applyChange(state_, c, database_);
+    }
+    state_.arm.reset();
+  }
+
+  // Every placement ever there, for the recogniser and the reports.
+  void remember() {
+    std::vector<PlacedObject>& history = result_.history;
+    for (const auto& o : state_.objects) {
+      bool known = false;
+      for (const auto& h : history) known = known || (h.object == o.id && h.version == o.version);
+      if (!known) history.push_back(place(o, database_));
+    }
+  }
+
+  // One view: the scene changes, the arm moves, the sensor captures, the pipeline integrates the
+  // reconstruction; then the truth judges it and the recogniser looks at the new world.
+  void view(std::size_t k) {
+    const ViewSpec& spec = scenario_.views[k];
+    ViewStep v(spec, static_cast<std::uint32_t>(k), fmt::format("{}: view {} ({})", scenario_.name, k, spec.label));
+    v.result.label = spec.label;
+    v.result.view = v.index;
+    if (!static_run_) changeScene(v);
+    v.truth = buildTruth(state_, database_);
+    v.reached = spec.q_rad ? viewFromJoints(robot_, *spec.q_rad) : reachView(robot_, *spec.eye, *spec.target, v.ctx);
+    v.result.T_world_cam = v.reached.T_world_cam;
+    v.result.q_rad = v.reached.q_rad;
+    captureAndReconstruct(v);
+    integrate(v);
+    attributeFaces(v);
+    checkExpectations(v);
+    if (!png_dir_.empty()) writePictures(v);
+    const auto t = Clock::now();
+    hypotheses_ = recognizer_.recognise(tracker_.world(), result_.history, params_.change.eta,
+                                        mix(scenario_seed_, kRecognizerSeedStream + k));
+    v.result.timings.recognise_ms = msSince(t);
+    result_.views.push_back(std::move(v.result));
+    if (k + 1 == scenario_.views.size()) result_.present = v.truth.objects;
+  }
+
+  // The view's changes to the scene (the arm is there for one view only).
+  void changeScene(const ViewStep& v) {
+    state_.arm.reset();
+    for (const auto& c : v.spec.changes) {
+      try {
+        applyChange(state_, c, database_);
+      } catch (const Error& e) {
+        throw Error(fmt::format("{}: {}", v.ctx, e.what()));
+      }
+    }
+    remember();
+  }
+
+  // The simulated N10's cloud of the true scene, and the current B-Rep reconstructed from it.
+  void captureAndReconstruct(ViewStep& v) {
+    auto t = Clock::now();
+    v.cap = sensor_.capture(v.truth.brep, v.reached.T_world_cam, mix(scenario_seed_, v.index));
+    v.result.timings.capture_ms = msSince(t);
+    v.result.cloud_points = v.cap.measured;
+    t = Clock::now();
+    try {
+      v.rr = recon::reconstruct(v.cap.cloud, params_.recon, table_, v.reached.T_world_cam);
+    } catch (const Error& e) {
+      throw Error(fmt::format("{}: reconstruction: {}", v.ctx, e.what()));
+    }
+    v.result.timings.reconstruct_ms = msSince(t);
+    v.result.current_faces = v.rr.brep.faces().size();
+  }
+
+  // The tracker's step (project, classify, update) with the last view's hypotheses, and its figures.
+  void integrate(ViewStep& v) {
+    ViewResult& vr = v.result;
+    v.world_before = tracker_.world();
+    vr.world_faces_before = v.world_before.faces().size();
+    vr.hypotheses = hypotheses_.size();
+    try {
+      v.report = tracker_.integrate(v.rr.brep, v.reached.T_world_cam, hypotheses_);
+    } catch (const Error& e) {
+      throw Error(fmt::format("{}: {}", v.ctx, e.what()));
+    }
+    vr.timings.project_ms = v.report.timings.project_ms;
+    vr.timings.classify_ms = v.report.timings.classify_ms;
+    vr.timings.update_ms = v.report.timings.update_ms;
+    vr.timings.pipeline_ms = vr.timings.reconstruct_ms + v.report.timings.total_ms;
+    vr.world_faces_after = tracker_.world().faces().size();
+    vr.added = v.report.changes.added;
+    vr.validated = v.report.changes.validated;
+    vr.removed = v.report.changes.removed;
+    vr.occluded = v.report.changes.occluded;
+    vr.deleted = v.report.update.deleted.size();
+  }
+
+  // Ground truth, by the bookkeeping: who made each current face, where each world face came from,
+  // which deletions were false, and the owners the reports name.
+  void attributeFaces(ViewStep& v) {
+    ViewResult& vr = v.result;
+    const brep::BRep& world_after = tracker_.world();
+    v.votes = voteOwners(v.rr.labels, v.cap.truth, v.truth.owner);
+    for (auto& [g, vote] : v.votes) {
+      if (vote.owner.kind == FaceOwner::Kind::kArm) vote.owner.version = vr.view;  // an arm is there for one view
+    }
+    v.before = attributedOnly(origins_);
+    judgeDeletions(v.report.update, v.world_before, origins_, state_, vr.view, result_.history, vr);
+    vr.cross_owner_merges = crossOwnerMerges(v.report, origins_, v.votes);
+    carryOrigins(origins_, v.world_before, world_after, v.rr.brep, v.report, v.votes);
+    v.after = attributedOnly(origins_);
+    auto present = [&](const FaceOwner& o) { return presentIn(o, state_, vr.view); };
+    for (auto id : vr.added) {
+      const auto it = v.votes.find(id);
+      vr.owners_current[id] = it != v.votes.end() && it->second.attributed() ? reportName(it->second.owner, present(it->second.owner)) : "?";
+    }
+    for (const auto* set : {&vr.validated, &vr.removed, &vr.occluded}) {
+      for (auto id : *set) vr.owners_world[id] = v.before.contains(id) ? reportName(v.before.at(id), present(v.before.at(id))) : "?";
+    }
+    for (const auto& f : world_after.faces()) {
+      const auto it = v.after.find(f.id);
+      if (it == v.after.end()) ++vr.unexplained_faces;
+      else if (!present(it->second)) ++vr.ghost_faces;
+    }
+  }
+
+  // The view's expectations, against the tallies.
+  void checkExpectations(ViewStep& v) {
+    ViewResult& vr = v.result;
+    vr.tally = tallyOwners(v.world_before, tracker_.world(), tracker_.lastWorldProjection(), v.report.changes, v.before,
+                           v.after, v.votes);
+    vr.failures = checkExpectation(v.spec.expect, vr.tally);
+    if (v.spec.expect.nothing_removed && !vr.removed.empty()) {
+      std::string who;
+      for (auto id : vr.removed) who += fmt::format(" {}({})", id, vr.owners_world[id]);
+      vr.failures.push_back(fmt::format("expected R empty, it holds{}", who));
+    }
+  }
+
+  // Pictures of the view: the world before and after, the classification overlay, the cloud, and
+  // the current and updated B-Reps.
+  void writePictures(const ViewStep& v) {
+    const std::string stem = fmt::format("{}_{}", v.index, v.spec.label);
+    const auto& limits = tracker_config_.sensor.limits;
+    const Eigen::Isometry3d& T = v.reached.T_world_cam;
+    const brep::BRep& world_after = tracker_.world();
+    const gpu::Projection pw = sensor_.render(v.world_before, T, limits);
+    const gpu::Projection pc = sensor_.render(v.rr.brep, T, limits);
+    writeFacesPng(pw, png_dir_ / (stem + "_world_before.png"));
+    writeFacesPng(sensor_.render(world_after, T, limits), png_dir_ / (stem + "_world_after.png"));
+    change::writeOverlayPng(v.report.changes, pw, pc, png_dir_ / (stem + "_overlay.png"));
+    writeCloudPng(v.cap.cloud, png_dir_ / (stem + "_cloud.png"));
+    brep::save(v.rr.brep, png_dir_ / (stem + "_current.json"));
+    brep::save(world_after, png_dir_ / (stem + "_world_after.json"));
+  }
+
+  const Scenario& scenario_;
+  const RunParams& params_;
+  const brep::ObjectDatabase& database_;
+  SimulatedN10& sensor_;
+  const bool static_run_;
+  const RobotSetup robot_;
+  const TrackerConfig tracker_config_;
+  SceneTracker tracker_;
+  SimulatedRecognizer recognizer_;
+  const recon::TableConfig table_;
+  SceneState state_;
+  ScenarioResult result_;
+  std::vector<update::Hypothesis> hypotheses_;  // the recogniser's, from the last view
+  std::filesystem::path png_dir_;
+  std::uint64_t scenario_seed_ = 0;
+  Origins origins_;
+};
+
+}  // namespace
+
 struct Runner::Impl {
   RunParams params;
   brep::ObjectDatabase database;
@@ -475,167 +725,7 @@ ScenarioResult Runner::run(const Scenario& scenario) { return impl_->run(scenari
 ScenarioResult Runner::runStatic(const Scenario& scenario) { return impl_->run(scenario, true); }
 
 ScenarioResult Runner::Impl::run(const Scenario& scenario, bool static_run) {
-  const RunParams& P = params;
-  RobotSetup robot = P.robot;
-  if (scenario.T_world_base) robot.T_world_base = *scenario.T_world_base;
-  TrackerConfig tc;
-  tc.sensor = P.sensor.sensor;
-  tc.change = P.change;
-  tc.update = P.update;
-  tc.working_surface = tableFace(scenario.table);
-  tc.cpu_projector = P.cpu_projector;
-  SceneTracker tracker(tc, database);
-  SimulatedRecognizer recognizer(P.recognizer);
-  const recon::TableConfig table = tableConfig(scenario.table);
-  const auto& eta = P.change.eta;
-
-  SceneState state;
-  state.table = scenario.table;
-  state.objects = scenario.objects;
-  if (static_run) {
-    for (const auto& v : scenario.views) {
-      state.arm.reset();
-      for (const auto& c : v.changes) applyChange(state, c, database);
-    }
-    state.arm.reset();
-  }
-  ScenarioResult result;
-  result.name = static_run ? scenario.name + "_static" : scenario.name;
-  std::vector<PlacedObject>& history = result.history;
-  auto remember = [&](const SceneState& s) {
-    for (const auto& o : s.objects) {
-      bool known = false;
-      for (const auto& h : history) known = known || (h.object == o.id && h.version == o.version);
-      if (!known) history.push_back(place(o, database));
-    }
-  };
-  remember(state);
-  std::vector<update::Hypothesis> hypotheses;
-  std::filesystem::path png_dir;
-  if (!P.png_dir.empty()) {
-    png_dir = P.png_dir / result.name;
-    std::filesystem::create_directories(png_dir);
-  }
-  const std::uint64_t scenario_seed = mix(P.seed, std::hash<std::string>{}(scenario.name) & 0xFFFFFFFFull);
-  // The ground truth's bookkeeping of where each world face came from; the seed face is the table.
-  Origins origins;
-  for (const auto& f : tracker.world().faces()) {
-    if (f.working_surface) origins[f.id] = PixelVote{FaceOwner{FaceOwner::Kind::kTable}, 1.0, 0};
-  }
-
-  for (std::size_t k = 0; k < scenario.views.size(); ++k) {
-    const ViewSpec& spec = scenario.views[k];
-    const std::string ctx = fmt::format("{}: view {} ({})", scenario.name, k, spec.label);
-    ViewResult vr;
-    vr.label = spec.label;
-    vr.view = static_cast<std::uint32_t>(k);
-    if (!static_run) {
-      state.arm.reset();  // the arm is there for one view only
-      for (const auto& c : spec.changes) {
-        try {
-          applyChange(state, c, database);
-        } catch (const Error& e) {
-          throw Error(fmt::format("{}: {}", ctx, e.what()));
-        }
-      }
-      remember(state);
-    }
-    const TruthScene truth = buildTruth(state, database);
-    const ReachedView reached = spec.q_rad ? viewFromJoints(robot, *spec.q_rad) : reachView(robot, *spec.eye, *spec.target, ctx);
-    vr.T_world_cam = reached.T_world_cam;
-    vr.q_rad = reached.q_rad;
-
-    auto t = Clock::now();
-    const Capture cap = sensor.capture(truth.brep, reached.T_world_cam, mix(scenario_seed, k));
-    vr.timings.capture_ms = msSince(t);
-    vr.cloud_points = cap.measured;
-    t = Clock::now();
-    recon::ReconstructResult rr;
-    try {
-      rr = recon::reconstruct(cap.cloud, P.recon, table, reached.T_world_cam);
-    } catch (const Error& e) {
-      throw Error(fmt::format("{}: reconstruction: {}", ctx, e.what()));
-    }
-    vr.timings.reconstruct_ms = msSince(t);
-    vr.current_faces = rr.brep.faces().size();
-
-    const brep::BRep world_before = tracker.world();
-    vr.world_faces_before = world_before.faces().size();
-    vr.hypotheses = hypotheses.size();
-    ViewReport report;
-    try {
-      report = tracker.integrate(rr.brep, reached.T_world_cam, hypotheses);
-    } catch (const Error& e) {
-      throw Error(fmt::format("{}: {}", ctx, e.what()));
-    }
-    vr.timings.project_ms = report.timings.project_ms;
-    vr.timings.classify_ms = report.timings.classify_ms;
-    vr.timings.update_ms = report.timings.update_ms;
-    vr.timings.pipeline_ms = vr.timings.reconstruct_ms + report.timings.total_ms;
-    const brep::BRep& world_after = tracker.world();
-    vr.world_faces_after = world_after.faces().size();
-    vr.added = report.changes.added;
-    vr.validated = report.changes.validated;
-    vr.removed = report.changes.removed;
-    vr.occluded = report.changes.occluded;
-    vr.deleted = report.update.deleted.size();
-
-    // Ground truth, by the bookkeeping: who made each current face, where each world face came from.
-    std::map<brep::FaceId, PixelVote> votes = voteOwners(rr.labels, cap.truth, truth.owner);
-    for (auto& [g, v] : votes) {
-      if (v.owner.kind == FaceOwner::Kind::kArm) v.owner.version = vr.view;  // an arm is there for one view
-    }
-    const std::map<brep::FaceId, FaceOwner> before = attributedOnly(origins);
-    judgeDeletions(report.update, world_before, origins, state, vr.view, history, vr);
-    vr.cross_owner_merges = crossOwnerMerges(report, origins, votes);
-    carryOrigins(origins, world_before, world_after, rr.brep, report, votes);
-    const std::map<brep::FaceId, FaceOwner> after = attributedOnly(origins);
-    auto present = [&](const FaceOwner& o) { return presentIn(o, state, vr.view); };
-    for (auto id : vr.added) {
-      const auto it = votes.find(id);
-      vr.owners_current[id] = it != votes.end() && it->second.attributed() ? reportName(it->second.owner, present(it->second.owner)) : "?";
-    }
-    for (const auto* set : {&vr.validated, &vr.removed, &vr.occluded}) {
-      for (auto id : *set) vr.owners_world[id] = before.contains(id) ? reportName(before.at(id), present(before.at(id))) : "?";
-    }
-    for (const auto& f : world_after.faces()) {
-      const auto it = after.find(f.id);
-      if (it == after.end()) ++vr.unexplained_faces;
-      else if (!present(it->second)) ++vr.ghost_faces;
-    }
-
-    // The expectations, against the tallies.
-    vr.tally = tallyOwners(world_before, world_after, tracker.lastWorldProjection(), report.changes, before, after, votes);
-    vr.failures = checkExpectation(spec.expect, vr.tally);
-    if (spec.expect.nothing_removed && !vr.removed.empty()) {
-      std::string who;
-      for (auto id : vr.removed) who += fmt::format(" {}({})", id, vr.owners_world[id]);
-      vr.failures.push_back(fmt::format("expected R empty, it holds{}", who));
-    }
-
-    if (!png_dir.empty()) {
-      const std::string stem = fmt::format("{}_{}", k, spec.label);
-      const auto& limits = tc.sensor.limits;
-      const gpu::Projection pw = sensor.render(world_before, reached.T_world_cam, limits);
-      const gpu::Projection pc = sensor.render(rr.brep, reached.T_world_cam, limits);
-      writeFacesPng(pw, png_dir / (stem + "_world_before.png"));
-      writeFacesPng(sensor.render(world_after, reached.T_world_cam, limits), png_dir / (stem + "_world_after.png"));
-      change::writeOverlayPng(report.changes, pw, pc, png_dir / (stem + "_overlay.png"));
-      writeCloudPng(cap.cloud, png_dir / (stem + "_cloud.png"));
-      brep::save(rr.brep, png_dir / (stem + "_current.json"));
-      brep::save(world_after, png_dir / (stem + "_world_after.json"));
-    }
-
-    t = Clock::now();
-    hypotheses = recognizer.recognise(world_after, history, eta, mix(scenario_seed, 1000 + k));
-    vr.timings.recognise_ms = msSince(t);
-    result.views.push_back(std::move(vr));
-    if (k + 1 == scenario.views.size()) result.present = truth.objects;
-  }
-  result.world = tracker.world();
-  result.world_origins = attributedOnly(origins);
-  result.final_hypotheses = hypotheses;
-  return result;
+  return ScenarioRun(scenario, params, database, sensor, static_run).run();
 }
 
 Comparison& Comparison::operator+=(const Comparison& o) {
@@ -656,91 +746,131 @@ Comparison& Comparison::operator+=(const Comparison& o) {
   return *this;
 }
 
-Comparison compare(const ScenarioResult& dyn, const ScenarioResult& stat, const change::CorrespondenceParams& eta) {
+namespace {
+
+// compare's steps over one dynamic run, its static run and η; each adds its counts and notes to `c`.
+struct Comparer {
+  const ScenarioResult& dyn;
+  const ScenarioResult& stat;
+  const change::CorrespondenceParams& eta;
   Comparison c;
-  const brep::BRep& D = dyn.world;
-  const brep::BRep& S = stat.world;
-  c.dynamic_faces = D.faces().size();
-  c.static_faces = S.faces().size();
-  auto explained = [&](const brep::Face& f, const brep::BRep& b) {
-    if (f.working_surface) return true;  // the working surface is known (paper 3.2)
+
+  struct SideCounts {
+    std::size_t matched = 0, unmatched = 0, residual = 0;
+  };
+
+  // The working surface is known (paper 3.2); a present object's face is f(h) of a validated hypothesis.
+  bool explained(const brep::Face& f, const brep::BRep& b) const {
+    if (f.working_surface) return true;
     for (const auto& p : dyn.present) {
-      if (matchesAny(f, b, p.faces_world, eta)) return true;  // f(h) of a validated hypothesis
+      if (matchesAny(f, b, p.faces_world, eta)) return true;
     }
     return false;
-  };
+  }
+
   // Notes name a face's owner by the bookkeeping of the run that made it.
-  auto describe = [&](const char* side, const brep::Face& f, const ScenarioResult& run) {
+  std::string describe(const char* side, const brep::Face& f, const ScenarioResult& run) const {
     const auto it = run.world_origins.find(f.id);
     const std::string owner = it == run.world_origins.end() ? "no single owner (mixed or unrecorded)" : placementName(it->second, run.history);
     return fmt::format("{} face {} ({:.4f} m², normal ({:.2f}, {:.2f}, {:.2f}), centroid ({:.3f}, {:.3f}, {:.3f})): {}", side,
                        f.id, f.area_m2, f.plane.normal.x(), f.plane.normal.y(), f.plane.normal.z(), f.centroid.x(),
                        f.centroid.y(), f.centroid.z(), owner);
-  };
-  // The paper's metric (section 4.1): η between the two worlds, and between a world and the
-  // validated hypotheses (the present objects at their true poses). It is what is measured, so η stays.
-  for (const auto& f : D.faces()) {
-    if (matchesAny(f, D, S, eta)) {
-      ++c.matched_dynamic;
-    } else {
-      ++c.unmatched_dynamic;
-      if (!explained(f, D)) {
-        ++c.residual_dynamic;
-        c.notes.push_back(fmt::format("{}: residual {}", dyn.name, describe("dynamic", f, dyn)));
+  }
+
+  // The paper's metric (section 4.1) for one run's world: η-matches in the other world, and the
+  // residual, the unmatched faces that neither the table nor a validated hypothesis (the present
+  // objects at their true poses) explains. It is what is measured, so η stays.
+  SideCounts matchSide(const char* side, const ScenarioResult& run, const brep::BRep& other) {
+    SideCounts n;
+    const brep::BRep& b = run.world;
+    for (const auto& f : b.faces()) {
+      if (matchesAny(f, b, other, eta)) {
+        ++n.matched;
+      } else {
+        ++n.unmatched;
+        if (!explained(f, b)) {
+          ++n.residual;
+          c.notes.push_back(fmt::format("{}: residual {}", dyn.name, describe(side, f, run)));
+        }
       }
     }
+    return n;
   }
-  for (const auto& f : S.faces()) {
-    if (matchesAny(f, S, D, eta)) {
-      ++c.matched_static;
-    } else {
-      ++c.unmatched_static;
-      if (!explained(f, S)) {
-        ++c.residual_static;
-        c.notes.push_back(fmt::format("{}: residual {}", dyn.name, describe("static", f, stat)));
-      }
-    }
+
+  void matchWorlds() {
+    const SideCounts d = matchSide("dynamic", dyn, stat.world);
+    const SideCounts s = matchSide("static", stat, dyn.world);
+    c.matched_dynamic = d.matched;
+    c.unmatched_dynamic = d.unmatched;
+    c.residual_dynamic = d.residual;
+    c.matched_static = s.matched;
+    c.unmatched_static = s.unmatched;
+    c.residual_static = s.residual;
+    c.residual = c.residual_dynamic + c.residual_static;
   }
-  c.residual = c.residual_dynamic + c.residual_static;
+
   // Against the truth, by the bookkeeping: ghosts (dynamic faces of things not in the final scene;
   // the static run's scene has no arm, so the arm's faces are ghosts) and faces of no single owner.
-  for (const auto& f : D.faces()) {
-    const auto it = dyn.world_origins.find(f.id);
-    if (it == dyn.world_origins.end()) {
-      ++c.unexplained_faces;
-      c.notes.push_back(fmt::format("{}: unattributed {}", dyn.name, describe("dynamic", f, dyn)));
-    } else if (!inFinalScene(it->second, dyn.present)) {
-      ++c.ghost_faces;
-      c.notes.push_back(fmt::format("{}: ghost {}", dyn.name, describe("dynamic", f, dyn)));
-    }
-  }
-  for (const auto& v : dyn.views) {
-    for (const auto& fr : v.false_removals) {
-      ++c.false_removals;
-      c.notes.push_back(fmt::format("{}: false removal in view {} ({}): world face {} of {}: {:.4f} m², rule {}{}", dyn.name,
-                                    v.view, v.label, fr.face, fr.owner, fr.area_m2, fr.rule,
-                                    fr.share < kOwnerPixelShareMin ? fmt::format(", owner of {:.0f} % of its pixels", 100 * fr.share) : ""));
-    }
-    for (brep::FaceId id : v.unrecorded_deletions)
-      c.notes.push_back(fmt::format("{}: deletion in view {} ({}) of world face {} without an origin record: not judged", dyn.name,
-                                    v.view, v.label, id));
-  }
-  // Missing faces are η between the worlds, like the residual (the paper's kind of comparison): a face
-  // the dynamic world lacks has no origin record to look up.
-  for (const auto& p : dyn.present) {
-    for (const auto& g : p.faces_world.faces()) {
-      bool in_static = false, in_dynamic = false;
-      for (const auto& f : S.faces()) in_static = in_static || (maybe(f, g, eta) && change::correspond(f, S, g, p.faces_world, eta));
-      if (!in_static) continue;
-      for (const auto& f : D.faces()) in_dynamic = in_dynamic || (maybe(f, g, eta) && change::correspond(f, D, g, p.faces_world, eta));
-      if (!in_dynamic) {
-        ++c.missing_faces;
-        c.notes.push_back(fmt::format("{}: missing face {} of {} ({}, {:.4f} m²): in the static run, not in the dynamic one",
-                                      dyn.name, g.id, p.object, p.model, g.area_m2));
+  void judgeOwners() {
+    for (const auto& f : dyn.world.faces()) {
+      const auto it = dyn.world_origins.find(f.id);
+      if (it == dyn.world_origins.end()) {
+        ++c.unexplained_faces;
+        c.notes.push_back(fmt::format("{}: unattributed {}", dyn.name, describe("dynamic", f, dyn)));
+      } else if (!inFinalScene(it->second, dyn.present)) {
+        ++c.ghost_faces;
+        c.notes.push_back(fmt::format("{}: ghost {}", dyn.name, describe("dynamic", f, dyn)));
       }
     }
   }
-  return c;
+
+  // The false removals of every view of the dynamic run, and the deletions nobody could judge.
+  void listDeletions() {
+    for (const auto& v : dyn.views) {
+      for (const auto& fr : v.false_removals) {
+        ++c.false_removals;
+        c.notes.push_back(fmt::format("{}: false removal in view {} ({}): world face {} of {}: {:.4f} m², rule {}{}", dyn.name,
+                                      v.view, v.label, fr.face, fr.owner, fr.area_m2, fr.rule,
+                                      fr.share < kOwnerPixelShareMin ? fmt::format(", owner of {:.0f} % of its pixels", 100 * fr.share) : ""));
+      }
+      for (brep::FaceId id : v.unrecorded_deletions)
+        c.notes.push_back(fmt::format("{}: deletion in view {} ({}) of world face {} without an origin record: not judged", dyn.name,
+                                      v.view, v.label, id));
+    }
+  }
+
+  // Missing faces are η between the worlds, like the residual (the paper's kind of comparison): a face
+  // the dynamic world lacks has no origin record to look up.
+  void findMissingFaces() {
+    const brep::BRep& D = dyn.world;
+    const brep::BRep& S = stat.world;
+    for (const auto& p : dyn.present) {
+      for (const auto& g : p.faces_world.faces()) {
+        bool in_static = false, in_dynamic = false;
+        for (const auto& f : S.faces()) in_static = in_static || (maybe(f, g, eta) && change::correspond(f, S, g, p.faces_world, eta));
+        if (!in_static) continue;
+        for (const auto& f : D.faces()) in_dynamic = in_dynamic || (maybe(f, g, eta) && change::correspond(f, D, g, p.faces_world, eta));
+        if (!in_dynamic) {
+          ++c.missing_faces;
+          c.notes.push_back(fmt::format("{}: missing face {} of {} ({}, {:.4f} m²): in the static run, not in the dynamic one",
+                                        dyn.name, g.id, p.object, p.model, g.area_m2));
+        }
+      }
+    }
+  }
+};
+
+}  // namespace
+
+Comparison compare(const ScenarioResult& dyn, const ScenarioResult& stat, const change::CorrespondenceParams& eta) {
+  Comparer cmp{dyn, stat, eta, {}};
+  cmp.c.dynamic_faces = dyn.world.faces().size();
+  cmp.c.static_faces = stat.world.faces().size();
+  cmp.matchWorlds();
+  cmp.judgeOwners();
+  cmp.listDeletions();
+  cmp.findMissingFaces();
+  return cmp.c;
 }
 
 Percentiles percentiles(std::vector<double> v) {
