@@ -131,8 +131,8 @@ int main(int argc, char** argv) {
   try {
     Soak soak(seed);
     sim::RunParams run;
-    run.sensor.params.cpu_projector = cpu;
-    sim::SimulatedN10 n10(run.sensor);
+    run.projector.backend = cpu ? gpu::Backend::kCpu : gpu::Backend::kVulkan;
+    sim::SimulatedN10 n10(run.sensor, run.projector);
     TrackerConfig config;
     config.sensor = run.sensor.sensor;
     config.change = run.change;

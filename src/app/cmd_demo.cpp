@@ -46,8 +46,7 @@ void addDemoCommand(CLI::App& app) {
     writeSampleScene(out);
     const std::filesystem::path data_dir = sim::defaultDataDir();
     sim::RunParams params = sim::loadRunParams(sim::defaultCalibDir());
-    params.cpu_projector = cpu;
-    params.sensor.params.cpu_projector = cpu;
+    params.projector.backend = cpu ? gpu::Backend::kCpu : gpu::Backend::kVulkan;
     params.png_dir = out / "pictures";
     const auto database = sim::loadDatabase(data_dir);
     sim::Runner runner(params, database);

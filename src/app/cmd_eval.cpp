@@ -45,8 +45,7 @@ void addEvalCommand(CLI::App& app) {
     if (out.empty()) throw Error("eval: --out DIR is required");
     const std::filesystem::path data_dir = data.empty() ? sim::defaultDataDir() : std::filesystem::path(data);
     sim::RunParams params = sim::loadRunParams(calib.empty() ? sim::defaultCalibDir() : std::filesystem::path(calib), sensor);
-    params.cpu_projector = cpu;
-    params.sensor.params.cpu_projector = cpu;
+    params.projector.backend = cpu ? gpu::Backend::kCpu : gpu::Backend::kVulkan;
     const auto database = sim::loadDatabase(data_dir);
     const auto list = sim::evaluationScenes(data_dir, database, scenes);
     std::vector<std::uint64_t> seed_list(static_cast<std::size_t>(seeds));

@@ -31,8 +31,7 @@ void addRunCommand(CLI::App& app) {
     const sim::Scenario scenario = sim::loadScenario(scenario_path);
     sim::RunParams params = sim::loadRunParams(calib.empty() ? sim::defaultCalibDir() : std::filesystem::path(calib), sensor);
     params.seed = seed;
-    params.cpu_projector = cpu;
-    params.sensor.params.cpu_projector = cpu;
+    params.projector.backend = cpu ? gpu::Backend::kCpu : gpu::Backend::kVulkan;
     params.png_dir = out;
     std::filesystem::create_directories(out);
     sim::Runner runner(params, sim::loadDatabase(data.empty() ? sim::defaultDataDir() : std::filesystem::path(data)));

@@ -521,7 +521,8 @@ class ScenarioRun {
     tc.change = params.change;
     tc.update = params.update;
     tc.working_surface = tableFace(scenario.table);
-    tc.cpu_projector = params.cpu_projector;
+    tc.projector = params.projector;
+    tc.cpu_projector = params.projector.backend == gpu::Backend::kCpu;
     return tc;
   }
 
@@ -708,7 +709,7 @@ struct Runner::Impl {
   brep::ObjectDatabase database;
   SimulatedN10 sensor;
 
-  Impl(RunParams p, brep::ObjectDatabase db) : params(std::move(p)), database(std::move(db)), sensor(params.sensor) {}
+  Impl(RunParams p, brep::ObjectDatabase db) : params(std::move(p)), database(std::move(db)), sensor(params.sensor, params.projector) {}
 
   ScenarioResult run(const Scenario& scenario, bool static_run);
 };

@@ -70,7 +70,6 @@ SimSensorConfig loadSimSensorConfig(const std::filesystem::path& path) {
       p.speckle_offset_max_m = it->value("speckle_offset_max_m", p.speckle_offset_max_m);
       p.dropout_blobs = it->value("dropout_blobs", p.dropout_blobs);
       p.dropout_radius_px = it->value("dropout_radius_px", p.dropout_radius_px);
-      p.cpu_projector = it->value("cpu_projector", p.cpu_projector);
       p.incidence_max_deg = it->value("incidence_max_deg", p.incidence_max_deg);
       p.incidence_ramp_deg = it->value("incidence_ramp_deg", p.incidence_ramp_deg);
       p.incidence_hole_cell_px = it->value("incidence_hole_cell_px", p.incidence_hole_cell_px);
@@ -88,19 +87,20 @@ SimSensorConfig loadSimSensorConfig(const std::filesystem::path& path) {
 
 struct SimulatedN10::Impl {
   SimSensorConfig config;
-  std::optional<gpu::VulkanProjector> projector;
+  std::unique_ptr<gpu::Projector> projector;
   sensor::SensorLimits limits;  // the sensor's, without the classifier's minimum face size
   std::vector<std::uint8_t> keep;
 };
 
-SimulatedN10::SimulatedN10(SimSensorConfig config) : impl_(std::make_unique<Impl>()) {
+SimulatedN10::SimulatedN10(SimSensorConfig config, const gpu::ProjectorOptions& projector)
+    : impl_(std::make_unique<Impl>()) {
   config.sensor.camera.check();
   config.params.check();
   impl_->config = std::move(config);
   impl_->limits = impl_->config.sensor.limits;
   impl_->limits.min_face_pixels = 0;
   impl_->limits.stereo_check = true;
-  if (!impl_->config.params.cpu_projector) impl_->projector.emplace();
+  impl_->projector = gpu::makeProjector(projector);
 }
 SimulatedN10::~SimulatedN10() = default;
 SimulatedN10::SimulatedN10(SimulatedN10&&) noexcept = default;
@@ -108,22 +108,20 @@ SimulatedN10& SimulatedN10::operator=(SimulatedN10&&) noexcept = default;
 
 const SimSensorConfig& SimulatedN10::config() const { return impl_->config; }
 std::string SimulatedN10::deviceName() const {
-  return impl_->projector ? impl_->projector->deviceName() : std::string("CPU reference");
+  return impl_->projector->deviceName();
 }
 
 gpu::Projection SimulatedN10::render(const brep::BRep& brep, const Eigen::Isometry3d& T_world_cam,
                                     const sensor::SensorLimits& limits) {
   const sensor::StereoCamera& cam = impl_->config.sensor.camera;
-  return impl_->projector ? impl_->projector->project(brep, cam, T_world_cam, limits)
-                          : gpu::projectReference(brep, cam, T_world_cam, limits);
+  return impl_->projector->project(brep, cam, T_world_cam, limits);
 }
 
 Capture SimulatedN10::capture(const brep::BRep& scene, const Eigen::Isometry3d& T_world_cam, std::uint64_t seed) {
   const auto t0 = std::chrono::steady_clock::now();
   const sensor::StereoCamera& cam = impl_->config.sensor.camera;
   const SimSensorParams& p = impl_->config.params;
-  const gpu::Projection proj = impl_->projector ? impl_->projector->project(scene, cam, T_world_cam, impl_->limits)
-                                                : gpu::projectReference(scene, cam, T_world_cam, impl_->limits);
+  const gpu::Projection proj = impl_->projector->project(scene, cam, T_world_cam, impl_->limits);
   const int w = proj.width, h = proj.height;
   const std::size_t n = static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
   Capture out;

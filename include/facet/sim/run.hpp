@@ -32,7 +32,8 @@ struct RunParams {
   RecognizerParams recognizer;
   RobotSetup robot;
   std::uint64_t seed = 1;        ///< sensor noise and recogniser draws
-  bool cpu_projector = false;    ///< the tracker's projector: CPU reference instead of Vulkan
+  /// The projector of the simulated sensor and of the tracker (one choice for both).
+  gpu::ProjectorOptions projector;
   /// Folder for pictures per view (world before / after, classification overlay, cloud); none when empty.
   std::filesystem::path png_dir;
 };

@@ -22,7 +22,7 @@
 ///   thresholded), not as single pixels.
 
 #include <facet/brep/brep.hpp>
-#include <facet/gpu/projection.hpp>
+#include <facet/gpu/projector.hpp>
 #include <facet/recon/cloud.hpp>
 #include <facet/sensor/camera.hpp>
 
@@ -46,7 +46,6 @@ struct SimSensorParams {
   double speckle_offset_max_m = 0.05;     ///< largest outlier depth error
   int dropout_blobs = 6;                  ///< round patches of missing pixels per view ...
   double dropout_radius_px = 4.0;         ///< ... of about this radius
-  bool cpu_projector = false;             ///< render with the CPU reference instead of Vulkan
   /// Grazing loss of the matcher, degrees between the surface normal and the ray. 0: the sensor's own
   /// limit (limits.incidence_max, 60° for the N10), nothing more; a value above it changes nothing.
   double incidence_max_deg = 0.0;
@@ -83,8 +82,8 @@ struct Capture {
 
 class SimulatedN10 {
  public:
-  /// Opens the Vulkan projector (unless params.cpu_projector). Throws facet::Error as gpu::Projector.
-  explicit SimulatedN10(SimSensorConfig config = nominalSimSensor());
+  /// Opens the projector that `projector` asks for (gpu::makeProjector); throws facet::Error as it does.
+  explicit SimulatedN10(SimSensorConfig config = nominalSimSensor(), const gpu::ProjectorOptions& projector = {});
   ~SimulatedN10();
   SimulatedN10(SimulatedN10&&) noexcept;
   SimulatedN10& operator=(SimulatedN10&&) noexcept;
