@@ -1,6 +1,7 @@
 // Face geometry in the plane: booleans with holes (Clipper) and triangulation (GLU).
 #include <gtest/gtest.h>
 
+#include <numbers>
 #include <random>
 
 #include "facet/brep/geometry.hpp"
@@ -107,7 +108,7 @@ TEST(Triangulation, ConcaveShapesAndRandomStarPolygons) {
     Ring2 star;
     const int n = 5 + trial;
     for (int i = 0; i < n; ++i) {
-      const double a = 2 * 3.141592653589793 * i / n;
+      const double a = 2 * std::numbers::pi * i / n;
       const double r = radius(rng);
       star.emplace_back(r * std::cos(a), r * std::sin(a));
     }

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <functional>
 #include <map>
+#include <numbers>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <tuple>
@@ -413,7 +414,7 @@ std::string ScenarioResult::toJson() const {
     jv["label"] = v.label;
     jv["view"] = v.view;
     std::vector<double> q;
-    for (Eigen::Index k = 0; k < v.q_rad.size(); ++k) q.push_back(v.q_rad(k) * 180.0 / 3.14159265358979323846);
+    for (Eigen::Index k = 0; k < v.q_rad.size(); ++k) q.push_back(v.q_rad(k) * 180.0 / std::numbers::pi);
     jv["q_deg"] = q;
     jv["T_world_cam"] = json::fromPose(v.T_world_cam);
     jv["cloud_points"] = v.cloud_points;

@@ -9,6 +9,7 @@
 
 #include <Eigen/Geometry>
 #include <filesystem>
+#include <numbers>
 #include <string>
 
 namespace facet::sensor {
@@ -54,7 +55,7 @@ struct SensorLimits {
   double range_min_m = 0.3;  ///< depth (z) below which nothing is measured
   double range_max_m = 1.4;  ///< depth (z) beyond which nothing is measured
   /// Largest angle between the surface normal and the viewing ray that pattern stereo still measures.
-  double incidence_max_rad = 60.0 * 3.14159265358979323846 / 180.0;
+  double incidence_max_rad = 60.0 * std::numbers::pi / 180.0;
   /// A point counts only where the right camera sees it too (no stereo shadow).
   bool stereo_check = true;
   /// Depth tolerance of the stereo check, metres at 1 m, growing with z².
