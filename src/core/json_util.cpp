@@ -1,6 +1,7 @@
 #include "core/json_util.hpp"
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <fcntl.h>
 #include <unistd.h>
 
@@ -23,6 +24,14 @@ nlohmann::json readFile(const std::filesystem::path& path) {
     return nlohmann::json::parse(ss.str());
   } catch (const nlohmann::json::exception& e) {  // parse_error, and out_of_range for numbers like 1e9999
     throw Error(fmt::format("{}: not valid JSON (truncated?): {}", path.string(), e.what()));
+  }
+}
+
+nlohmann::json parseText(const std::string& text, const std::string& context) {
+  try {
+    return nlohmann::json::parse(text);
+  } catch (const nlohmann::json::exception& e) {
+    throw Error(fmt::format("{}: not valid JSON: {}", context, e.what()), ErrorCode::kInvalidFile);
   }
 }
 
@@ -65,6 +74,30 @@ const nlohmann::json& field(const nlohmann::json& j, const char* key, const std:
   auto it = j.find(key);
   if (it == j.end()) throw Error(fmt::format("{}: missing field '{}'", context, key));
   return *it;
+}
+
+void expectKeys(const nlohmann::json& j, std::span<const char* const> keys, const std::string& context) {
+  if (!j.is_object()) throw Error(fmt::format("{}: expected an object", context), ErrorCode::kInvalidFile);
+  for (const auto& item : j.items()) {
+    if (std::none_of(keys.begin(), keys.end(), [&](const char* k) { return item.key() == k; })) {
+      throw Error(fmt::format("{}: unknown key '{}' (known: {})", context, item.key(), fmt::join(keys, ", ")),
+                  ErrorCode::kInvalidFile);
+    }
+  }
+}
+
+double numberOr(const nlohmann::json& j, const char* key, double fallback, const std::string& context) {
+  const auto it = j.find(key);
+  if (it == j.end()) return fallback;
+  if (!it->is_number()) throw Error(fmt::format("{}: '{}' must be a number", context, key), ErrorCode::kInvalidFile);
+  return it->get<double>();
+}
+
+bool booleanOr(const nlohmann::json& j, const char* key, bool fallback, const std::string& context) {
+  const auto it = j.find(key);
+  if (it == j.end()) return fallback;
+  if (!it->is_boolean()) throw Error(fmt::format("{}: '{}' must be true or false", context, key), ErrorCode::kInvalidFile);
+  return it->get<bool>();
 }
 
 Eigen::Vector3d toVector3(const nlohmann::json& j, const std::string& context) {

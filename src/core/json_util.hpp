@@ -5,17 +5,33 @@
 #include <Eigen/Geometry>
 #include <cstdint>
 #include <filesystem>
+#include <initializer_list>
+#include <span>
 #include <string>
 
 namespace facet::json {
 
 /// Parses a whole file; throws facet::Error naming the file on a missing file or a syntax error.
 nlohmann::json readFile(const std::filesystem::path& path);
+/// Parses a document held in memory; throws facet::Error (kInvalidFile) naming `context` on a syntax error.
+nlohmann::json parseText(const std::string& text, const std::string& context);
 /// Writes text to path through a temporary file and a rename, so readers never see half a file.
 void writeFileAtomic(const std::filesystem::path& path, const std::string& text);
 
 /// The member `key` of `j`, or an error "<context>: missing field 'key'".
 const nlohmann::json& field(const nlohmann::json& j, const char* key, const std::string& context);
+
+/// Refuses a `j` that is not an object, or that has a member not among `keys`:
+/// "<context>: unknown key 'k' (known: a, b, ...)".
+void expectKeys(const nlohmann::json& j, std::span<const char* const> keys, const std::string& context);
+inline void expectKeys(const nlohmann::json& j, std::initializer_list<const char*> keys, const std::string& context) {
+  expectKeys(j, std::span<const char* const>(keys.begin(), keys.size()), context);
+}
+
+/// The member `key` of the object `j`, or `fallback` where it has none; a member of another type is an
+/// error "<context>: 'key' must be a number" (or "true or false").
+double numberOr(const nlohmann::json& j, const char* key, double fallback, const std::string& context);
+bool booleanOr(const nlohmann::json& j, const char* key, bool fallback, const std::string& context);
 
 /// An integer in [lo, hi]; a float, a string or a number out of range is an error naming `what`
 /// (nlohmann's get<int> on 1e300 would be undefined behaviour).
