@@ -30,6 +30,7 @@ set(FACET_RECON_SOURCES   # recon
   recon/pcd_io.cpp)
 set(FACET_CHANGE_SOURCES
   change/change.cpp
+  change/params_json.cpp
   change/overlay.cpp)
 set(FACET_UPDATE_SOURCES
   update/update.cpp

@@ -6,6 +6,7 @@
 #include <numbers>
 #include <nlohmann/json.hpp>
 #include <random>
+#include <type_traits>
 
 #include "facet/change/change.hpp"
 #include "facet/core/error.hpp"
@@ -345,6 +346,73 @@ TEST(ChangeJson, SetsAndEvidenceAreWritten) {
   EXPECT_EQ(j["removed"][0], 2);
   EXPECT_EQ(j["evidence"]["world"]["2"]["behind"], 8);
   EXPECT_TRUE(j.contains("params"));
+}
+
+// One field after a write/read round trip: the test set it to a non-default value, and it reads back.
+template <typename T>
+void expectRoundTripped(const char* name, const T& back, const T& set, const T& fresh) {
+  EXPECT_NE(set, fresh) << name << ": the test must set a value other than the default";
+  if constexpr (std::is_floating_point_v<T>) {
+    EXPECT_DOUBLE_EQ(back, set) << name << " did not round-trip";
+  } else {
+    EXPECT_EQ(back, set) << name << " did not round-trip";
+  }
+}
+
+std::size_t leaves(const nlohmann::json& j) {
+  if (!j.is_object()) return 1;
+  std::size_t n = 0;
+  for (const auto& child : j) n += leaves(child);
+  return n;
+}
+
+TEST(ChangeParamsJson, EveryFieldRoundTrips) {
+  const ChangeParams fresh;
+  ChangeParams set;
+  set.eta.normal_angle_max_rad = 0.1;
+  set.eta.plane_distance_max_m = 0.02;
+  set.eta.overlap_min = 0.6;
+  set.phi.depth_tol_m = 0.006;
+  set.phi.depth_tol_per_m2 = 0.007;
+  set.phi.seen_pixels_min = 12;
+  set.phi.seen_fraction_min = 0.25;
+  set.phi.seen_through_min = 0.55;
+  set.phi.present_fraction_min = 0.35;
+  set.phi.explained_fraction_min = 0.45;
+  const std::string text = toJson(set);
+  const ChangeParams back = changeParamsFromJson(text);
+  std::size_t checked = 0;
+#define FACET_EXPECT_ROUND_TRIP(field) (++checked, expectRoundTripped(#field, back.field, set.field, fresh.field))
+  FACET_EXPECT_ROUND_TRIP(eta.normal_angle_max_rad);
+  FACET_EXPECT_ROUND_TRIP(eta.plane_distance_max_m);
+  FACET_EXPECT_ROUND_TRIP(eta.overlap_min);
+  FACET_EXPECT_ROUND_TRIP(phi.depth_tol_m);
+  FACET_EXPECT_ROUND_TRIP(phi.depth_tol_per_m2);
+  FACET_EXPECT_ROUND_TRIP(phi.seen_pixels_min);
+  FACET_EXPECT_ROUND_TRIP(phi.seen_fraction_min);
+  FACET_EXPECT_ROUND_TRIP(phi.seen_through_min);
+  FACET_EXPECT_ROUND_TRIP(phi.present_fraction_min);
+  FACET_EXPECT_ROUND_TRIP(phi.explained_fraction_min);
+#undef FACET_EXPECT_ROUND_TRIP
+  EXPECT_EQ(checked, leaves(nlohmann::json::parse(text))) << "the writer writes a field this test does not check";
+}
+
+TEST(ChangeParamsJson, UnknownKeysAndBadValuesAreNamed) {
+  auto refusal = [](const std::string& text) {
+    try {
+      (void)changeParamsFromJson(text);
+    } catch (const Error& e) {
+      EXPECT_EQ(e.code(), ErrorCode::kInvalidFile) << e.what();
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  EXPECT_NE(refusal(R"({"phi": {"seen_pixel_min": 3}})").find("unknown key 'seen_pixel_min'"), std::string::npos);
+  EXPECT_NE(refusal(R"({"theta": {}})").find("unknown key 'theta'"), std::string::npos);
+  EXPECT_NE(refusal(R"({"phi": {"seen_pixels_min": 1.5}})").find("phi.seen_pixels_min"), std::string::npos);
+  EXPECT_NE(refusal(R"({"eta": {"overlap_min": 1.5}})").find("eta.overlap_min must be a fraction"), std::string::npos);
+  EXPECT_NE(refusal(R"({"eta": 5})").find("expected an object"), std::string::npos);
+  EXPECT_EQ(changeParamsFromJson("{}").phi.seen_pixels_min, ChangeParams{}.phi.seen_pixels_min);
 }
 
 }  // namespace

@@ -9,14 +9,15 @@
 
 #include "core/image_io.hpp"
 #include "change/params_json.hpp"
-#include "core/json_util.hpp"
 #include "facet/brep/geometry.hpp"
 #include "facet/core/error.hpp"
 
 namespace facet::change {
 namespace {
 
-constexpr double kDegPerRad = 180.0 / 3.14159265358979323846;
+// The dense table is used while it has at most this many entries per face, plus a slack for small models.
+constexpr std::size_t kDenseIdsPerFace = 4;
+constexpr std::size_t kDenseIdsSlack = 1024;
 
 // Face ID -> index. IDs are small integers in practice, so a dense table (scratch kept by the
 // caller) serves the per-pixel lookups; models with sparse IDs fall back to binary search.
@@ -25,7 +26,7 @@ class FaceIndex {
   FaceIndex(const brep::BRep& model, std::vector<std::uint32_t>& table, const char* name) : model_(model), table_(table), name_(name) {
     brep::FaceId max_id = 0;
     for (const auto& f : model.faces()) max_id = std::max(max_id, f.id);
-    dense_ = !model.faces().empty() && max_id < 4 * model.faces().size() + 1024;
+    dense_ = !model.faces().empty() && max_id < kDenseIdsPerFace * model.faces().size() + kDenseIdsSlack;
     if (dense_) {
       table_.assign(static_cast<std::size_t>(max_id) + 1, UINT32_MAX);
       for (std::size_t f = 0; f < model.faces().size(); ++f) table_[model.faces()[f].id] = static_cast<std::uint32_t>(f);
@@ -174,8 +175,10 @@ void ChangeDetector::forEachCandidate(const brep::BRep& current, const brep::Fac
   });
 }
 
-ChangeSet ChangeDetector::classify(const brep::BRep& world, const brep::BRep& current,
-                                   const gpu::Projection& pw, const gpu::Projection& pc) {
+namespace {
+
+// Projections of the same size, each of its own B-Rep, and finite planes.
+void checkInputs(const brep::BRep& world, const brep::BRep& current, const gpu::Projection& pw, const gpu::Projection& pc) {
   if (pw.width != pc.width || pw.height != pc.height || pw.face_id.size() != pc.face_id.size()) {
     throw Error(fmt::format("classify: projections differ in size ({} x {} and {} x {})", pw.width, pw.height,
                             pc.width, pc.height));
@@ -185,17 +188,75 @@ ChangeSet ChangeDetector::classify(const brep::BRep& world, const brep::BRep& cu
   }
   checkPlanes(world, "world");
   checkPlanes(current, "current");
-  const FaceIndex world_face(world, world_table_, "world");
-  const FaceIndex current_face(current, current_table_, "current");
+}
 
+// What C shows at a pixel of world face f: nothing, a surface at f's depth, behind f (seen
+// through) or in front of it. Only measurable interior pixels count as evidence.
+inline void countWorldPixel(WorldEvidence& e, bool measurable, bool current_empty, float zw, float zc, float tol) {
+  ++e.pixels;
+  if (!measurable) return;
+  ++e.measurable;
+  if (current_empty) {
+    ++e.missing;
+  } else if (std::abs(zc - zw) <= tol) {
+    ++e.same;
+  } else if (zc > zw) {
+    ++e.behind;
+  } else {
+    ++e.front;
+  }
+}
+
+// What W shows at a pixel of current face g; true when it is a surface at g's depth.
+inline bool countCurrentPixel(CurrentEvidence& e, bool world_empty, float zw, float zc, float tol) {
+  ++e.pixels;
+  if (world_empty) {
+    ++e.missing;
+    return false;
+  }
+  if (std::abs(zc - zw) <= tol) {
+    ++e.same;
+    return true;
+  }
+  if (zw > zc) {
+    ++e.before;
+  } else {
+    ++e.beyond;
+  }
+  return false;
+}
+
+bool isValidated(const WorldEvidence& e) { return !e.through && (!e.partners.empty() || e.present); }
+
+bool isShare(std::uint32_t n, double fraction, std::uint32_t of) {
+  return static_cast<double>(n) >= fraction * static_cast<double>(of);
+}
+
+}  // namespace
+
+ChangeSet ChangeDetector::classify(const brep::BRep& world, const brep::BRep& current,
+                                   const gpu::Projection& pw, const gpu::Projection& pc) {
+  checkInputs(world, current, pw, pc);
   ChangeSet out;
   out.params = params_;
   out.world.resize(world.faces().size());
   out.current.resize(current.faces().size());
   for (std::size_t f = 0; f < world.faces().size(); ++f) out.world[f].id = world.faces()[f].id;
   for (std::size_t g = 0; g < current.faces().size(); ++g) out.current[g].id = current.faces()[g].id;
+  countPixels(world, current, pw, pc, out);
+  partners_of_current_.resize(current.faces().size());
+  for (auto& list : partners_of_current_) list.clear();
+  pairByGeometry(world, current, out);
+  pairByPixels(world, current, out);
+  decideWorldSets(out);
+  decideCurrentSets(out);
+  return out;
+}
 
-  // One linear pass over the pixels.
+void ChangeDetector::countPixels(const brep::BRep& world, const brep::BRep& current, const gpu::Projection& pw,
+                                 const gpu::Projection& pc, ChangeSet& out) {
+  const FaceIndex world_face(world, world_table_, "world");
+  const FaceIndex current_face(current, current_table_, "current");
   pairs_.clear();
   pair_slot_.assign(world.faces().size(), UINT32_MAX);
   const auto d0 = static_cast<float>(params_.phi.depth_tol_m);
@@ -225,76 +286,59 @@ ChangeSet ChangeDetector::classify(const brep::BRep& world, const brep::BRep& cu
       const float z = std::min(zw, zc);
       const float tol = d0 + k2 * z * z;
       if (idw != brep::kNoFace) {
-        WorldEvidence& e = out.world[fw];
-        ++e.pixels;
         // Evidence only from f's interior (all four neighbours show f): a pose or reconstruction
         // error of a pixel at a face's border must not read as seeing through it.
         const bool interior = i > 0 && i + 1 < w && j > 0 && j + 1 < h && ids_w[k - 1] == idw && ids_w[k + 1] == idw &&
                               ids_w[k - w] == idw && ids_w[k + w] == idw;
-        if (interior && (pw.flags[k] & gpu::kMeasurable)) {
-          ++e.measurable;
-          if (idc == brep::kNoFace) {
-            ++e.missing;
-          } else if (std::abs(zc - zw) <= tol) {
-            ++e.same;
-          } else if (zc > zw) {
-            ++e.behind;
-          } else {
-            ++e.front;
-          }
-        }
+        countWorldPixel(out.world[fw], interior && (pw.flags[k] & gpu::kMeasurable), idc == brep::kNoFace, zw, zc, tol);
       }
-      if (idc != brep::kNoFace) {
-        CurrentEvidence& e = out.current[fc];
-        ++e.pixels;
-        if (idw == brep::kNoFace) {
-          ++e.missing;
-        } else if (std::abs(zc - zw) <= tol) {
-          ++e.same;
-          // A world face is mostly paired with the same current face row after row: count into its
-          // last entry, so the list holds about one entry per pair, not one per run of pixels.
-          const std::uint64_t key = (std::uint64_t{fw} << 32) | fc;
-          std::uint32_t& slot = pair_slot_[fw];
-          if (slot < pairs_.size() && pairs_[slot].first == key) {
-            ++pairs_[slot].second;
-          } else {
-            slot = static_cast<std::uint32_t>(pairs_.size());
-            pairs_.emplace_back(key, 1u);
-          }
-        } else if (zw > zc) {
-          ++e.before;
-        } else {
-          ++e.beyond;
-        }
+      if (idc != brep::kNoFace && countCurrentPixel(out.current[fc], idw == brep::kNoFace, zw, zc, tol)) {
+        countPairPixel(fw, fc);
       }
     }
   }
+}
 
-  // η on geometry. Candidates come from a grid over the world faces' bounding boxes; cheap
-  // rejections (normal, plane distance, bounding spheres) run before Clipper's overlap.
+void ChangeDetector::countPairPixel(std::uint32_t fw, std::uint32_t fc) {
+  // A world face is mostly paired with the same current face row after row: count into its last
+  // entry, so the list holds about one entry per pair, not one per run of pixels.
+  const std::uint64_t key = (std::uint64_t{fw} << 32) | fc;
+  std::uint32_t& slot = pair_slot_[fw];
+  if (slot < pairs_.size() && pairs_[slot].first == key) {
+    ++pairs_[slot].second;
+  } else {
+    slot = static_cast<std::uint32_t>(pairs_.size());
+    pairs_.emplace_back(key, 1u);
+  }
+}
+
+void ChangeDetector::addPartner(std::uint32_t f, std::uint32_t g, const brep::BRep& current, ChangeSet& out) {
+  auto& list = partners_of_current_[g];
+  if (std::find(list.begin(), list.end(), f) != list.end()) return;
+  list.push_back(f);
+  out.world[f].partners.push_back(current.faces()[g].id);
+}
+
+void ChangeDetector::pairByGeometry(const brep::BRep& world, const brep::BRep& current, ChangeSet& out) {
+  // Candidates come from a grid over the world faces' bounding boxes; cheap rejections (normal,
+  // plane distance, bounding spheres) run before Clipper's overlap.
   buildCellIndex(world);
-  std::vector<std::vector<std::uint32_t>> partners_of_current(current.faces().size());
-  auto pair = [&](std::uint32_t f, std::uint32_t g) {
-    auto& list = partners_of_current[g];
-    if (std::find(list.begin(), list.end(), f) != list.end()) return;
-    list.push_back(f);
-    out.world[f].partners.push_back(current.faces()[g].id);
-  };
   for (std::size_t g = 0; g < current.faces().size(); ++g) {
     const brep::Face& gf = current.faces()[g];
     const double rg = radius(current, gf);
     forEachCandidate(current, gf, [&](std::uint32_t f) {
       if (planesAgree(world.faces()[f], gf, params_.eta, cos_normal_, world_radius_[f], rg) &&
           overlapEnough(world, static_cast<brep::Index>(f), current, gf, params_.eta)) {
-        pair(f, static_cast<std::uint32_t>(g));
+        addPartner(f, static_cast<std::uint32_t>(g), current, out);
       }
     });
   }
+}
 
-  // Projective association: faces that share enough pixels at the same depth and agree in normal
-  // are partners too, however differently the two reconstructions cut the surface.
+void ChangeDetector::pairByPixels(const brep::BRep& world, const brep::BRep& current, ChangeSet& out) {
+  // Faces that share enough pixels at the same depth and agree in normal are partners too, however
+  // differently the two reconstructions cut the surface. First the counts of each pair are summed.
   std::sort(pairs_.begin(), pairs_.end());
-  const auto seen_min = static_cast<std::uint32_t>(std::max(0, params_.phi.seen_pixels_min));
   std::size_t unique = 0;
   for (std::size_t k = 0; k < pairs_.size(); ++k) {
     if (unique > 0 && pairs_[unique - 1].first == pairs_[k].first) {
@@ -304,114 +348,58 @@ ChangeSet ChangeDetector::classify(const brep::BRep& world, const brep::BRep& cu
     }
   }
   pairs_.resize(unique);
+  const std::uint32_t seen_min = seenPixelsMin();
   for (const auto& [key, count] : pairs_) {
     const auto f = static_cast<std::uint32_t>(key >> 32);
     const auto g = static_cast<std::uint32_t>(key & 0xFFFFFFFFu);
-    if (count >= seen_min && world.faces()[f].plane.normal.dot(current.faces()[g].plane.normal) >= cos_normal_) pair(f, g);
+    if (count >= seen_min && world.faces()[f].plane.normal.dot(current.faces()[g].plane.normal) >= cos_normal_) {
+      addPartner(f, g, current, out);
+    }
   }
+}
 
-  // The sets (the rule in change.hpp).
+void ChangeDetector::decideWorldSets(ChangeSet& out) const {
   // A world face's set follows from its evidence: R iff `through`, V iff not R and partnered or present.
-  auto validated = [&](std::size_t f) {
-    const WorldEvidence& e = out.world[f];
-    return !e.through && (!e.partners.empty() || e.present);
-  };
-  auto share = [](std::uint32_t n, double fraction, std::uint32_t of) {
-    return static_cast<double>(n) >= fraction * static_cast<double>(of);
-  };
-  for (std::size_t f = 0; f < world.faces().size(); ++f) {
-    WorldEvidence& e = out.world[f];
+  const std::uint32_t seen_min = seenPixelsMin();
+  const VisibilityParams& phi = params_.phi;
+  for (WorldEvidence& e : out.world) {
     const std::uint32_t seen = e.same + e.behind;
-    e.visible = e.measurable > 0 && seen >= seen_min && share(seen, params_.phi.seen_fraction_min, e.measurable);
-    e.through = e.behind >= seen_min && share(e.behind, params_.phi.seen_through_min, e.measurable);
-    e.present = e.same >= seen_min && share(e.same, params_.phi.present_fraction_min, e.measurable);
+    e.visible = e.measurable > 0 && seen >= seen_min && isShare(seen, phi.seen_fraction_min, e.measurable);
+    e.through = e.behind >= seen_min && isShare(e.behind, phi.seen_through_min, e.measurable);
+    e.present = e.same >= seen_min && isShare(e.same, phi.present_fraction_min, e.measurable);
     if (e.through) {
       out.removed.push_back(e.id);
-    } else if (validated(f)) {
+    } else if (isValidated(e)) {
       out.validated.push_back(e.id);
       if (!e.partners.empty()) out.partners.emplace_back(e.id, e.partners);
     } else {
       out.occluded.push_back(e.id);
     }
   }
+}
+
+void ChangeDetector::decideCurrentSets(ChangeSet& out) const {
+  // A current face partnered with a validated face is not new; one mostly at the depth of a kept
+  // world face (V or O) is explained; the rest is A.
   for (const auto& [key, count] : pairs_) {
     const auto f = static_cast<std::size_t>(key >> 32);
     if (!out.world[f].through) out.current[static_cast<std::size_t>(key & 0xFFFFFFFFu)].same_kept += count;
   }
-  for (std::size_t g = 0; g < current.faces().size(); ++g) {
-    const auto& list = partners_of_current[g];
+  const std::uint32_t seen_min = seenPixelsMin();
+  for (std::size_t g = 0; g < out.current.size(); ++g) {
+    const auto& list = partners_of_current_[g];
     const CurrentEvidence& e = out.current[g];
-    if (std::any_of(list.begin(), list.end(), [&](std::uint32_t f) { return validated(f); })) continue;
-    if (e.same_kept >= seen_min && share(e.same_kept, params_.phi.explained_fraction_min, e.pixels)) {
+    if (std::any_of(list.begin(), list.end(), [&](std::uint32_t f) { return isValidated(out.world[f]); })) continue;
+    if (e.same_kept >= seen_min && isShare(e.same_kept, params_.phi.explained_fraction_min, e.pixels)) {
       out.explained.push_back(e.id);
     } else {
       out.added.push_back(e.id);
     }
   }
-  return out;
 }
 
-namespace {
-
-nlohmann::json paramsJson(const ChangeParams& p) {
-  return {{"eta",
-           {{"normal_angle_max_deg", p.eta.normal_angle_max_rad * kDegPerRad},
-            {"plane_distance_max_m", p.eta.plane_distance_max_m},
-            {"overlap_min", p.eta.overlap_min}}},
-          {"phi",
-           {{"depth_tol_m", p.phi.depth_tol_m},
-            {"depth_tol_per_m2", p.phi.depth_tol_per_m2},
-            {"seen_pixels_min", p.phi.seen_pixels_min},
-            {"seen_fraction_min", p.phi.seen_fraction_min},
-            {"seen_through_min", p.phi.seen_through_min},
-            {"present_fraction_min", p.phi.present_fraction_min},
-            {"explained_fraction_min", p.phi.explained_fraction_min}}}};
-}
-
-}  // namespace
-
-std::string toJson(const ChangeParams& params) { return paramsJson(params).dump(2); }
-
-ChangeParams paramsFromJson(const nlohmann::json& j, const std::string& context) {
-  ChangeParams p;
-  try {
-    if (auto it = j.find("eta"); it != j.end()) {
-      p.eta.normal_angle_max_rad = it->value("normal_angle_max_deg", p.eta.normal_angle_max_rad * kDegPerRad) / kDegPerRad;
-      p.eta.plane_distance_max_m = it->value("plane_distance_max_m", p.eta.plane_distance_max_m);
-      p.eta.overlap_min = it->value("overlap_min", p.eta.overlap_min);
-    }
-    if (auto it = j.find("phi"); it != j.end()) {
-      p.phi.depth_tol_m = it->value("depth_tol_m", p.phi.depth_tol_m);
-      p.phi.depth_tol_per_m2 = it->value("depth_tol_per_m2", p.phi.depth_tol_per_m2);
-      if (auto n = it->find("seen_pixels_min"); n != it->end()) {
-        p.phi.seen_pixels_min = static_cast<int>(json::integer(*n, 0, 1 << 30, context + ": phi.seen_pixels_min"));
-      }
-      p.phi.seen_fraction_min = it->value("seen_fraction_min", p.phi.seen_fraction_min);
-      p.phi.seen_through_min = it->value("seen_through_min", p.phi.seen_through_min);
-      p.phi.present_fraction_min = it->value("present_fraction_min", p.phi.present_fraction_min);
-      p.phi.explained_fraction_min = it->value("explained_fraction_min", p.phi.explained_fraction_min);
-    }
-  } catch (const nlohmann::json::exception& e) {
-    throw Error(fmt::format("{}: {}", context, e.what()));
-  }
-  if (!(p.eta.normal_angle_max_rad > 0) || !(p.eta.plane_distance_max_m > 0) || !(p.eta.overlap_min > 0) ||
-      !(p.phi.depth_tol_m > 0) || !(p.phi.depth_tol_per_m2 >= 0) || !std::isfinite(p.eta.normal_angle_max_rad) || !std::isfinite(p.eta.plane_distance_max_m) ||
-      !std::isfinite(p.phi.depth_tol_m) || !std::isfinite(p.phi.depth_tol_per_m2)) {
-    throw Error(fmt::format("{}: change parameters must be positive and finite (depth_tol_per_m2 may be 0)", context));
-  }
-  // Shares of a face's pixels or area: a fraction outside [0, 1] would make a set empty or total.
-  for (const auto& [name, value] : {std::pair{"eta.overlap_min", p.eta.overlap_min},
-                                    std::pair{"phi.seen_fraction_min", p.phi.seen_fraction_min},
-                                    std::pair{"phi.seen_through_min", p.phi.seen_through_min},
-                                    std::pair{"phi.present_fraction_min", p.phi.present_fraction_min},
-                                    std::pair{"phi.explained_fraction_min", p.phi.explained_fraction_min}}) {
-    if (!(value >= 0.0 && value <= 1.0)) throw Error(fmt::format("{}: {} must be a fraction in [0, 1], not {}", context, name, value));
-  }
-  return p;
-}
-
-ChangeParams loadChangeParams(const std::filesystem::path& path) {
-  return paramsFromJson(json::readFile(path), path.string());
+std::uint32_t ChangeDetector::seenPixelsMin() const {
+  return static_cast<std::uint32_t>(std::max(0, params_.phi.seen_pixels_min));
 }
 
 std::string ChangeSet::toJson() const {
@@ -437,7 +425,7 @@ std::string ChangeSet::toJson() const {
                                 {"beyond", e.beyond}, {"missing", e.missing}, {"same_kept", e.same_kept}};
   }
   j["evidence"] = {{"world", ew}, {"current", ec}};
-  j["params"] = paramsJson(params);
+  j["params"] = paramsToJson(params);
   return j.dump(1);
 }
 

@@ -68,8 +68,13 @@ struct ChangeParams {
 };
 
 /// Reads parameters from JSON ({"eta": {...}, "phi": {...}}, any field optional, angles in degrees
-/// as `normal_angle_max_deg`); throws facet::Error naming the file and field.
+/// as `normal_angle_max_deg`); throws facet::Error (kInvalidFile) naming the file and field on an
+/// unknown key, a mistyped value, a count out of range, a non-positive tolerance or a fraction
+/// outside [0, 1].
 ChangeParams loadChangeParams(const std::filesystem::path& path);
+/// The same from a JSON text.
+ChangeParams changeParamsFromJson(const std::string& text);
+/// Every field; changeParamsFromJson(toJson(p)) gives p back (the angle to rounding, via degrees).
 std::string toJson(const ChangeParams& params);
 
 /// Pixel evidence for one world face f (counts over the pixels where f is the front world face).
@@ -134,6 +139,22 @@ class ChangeDetector {
   const ChangeParams& params() const { return params_; }
 
  private:
+  // The steps of classify, in order.
+  /// One pass over the pixels: the evidence of every face, and the same-depth pixels of face pairs.
+  void countPixels(const brep::BRep& world, const brep::BRep& current, const gpu::Projection& world_projection,
+                   const gpu::Projection& current_projection, ChangeSet& out);
+  /// P(f) by η on geometry.
+  void pairByGeometry(const brep::BRep& world, const brep::BRep& current, ChangeSet& out);
+  /// P(f) by projective association.
+  void pairByPixels(const brep::BRep& world, const brep::BRep& current, ChangeSet& out);
+  /// R, V and O from the world evidence (sets visible, through, present).
+  void decideWorldSets(ChangeSet& out) const;
+  /// A and the explained faces of C, once V is known.
+  void decideCurrentSets(ChangeSet& out) const;
+
+  void countPairPixel(std::uint32_t world_index, std::uint32_t current_index);
+  void addPartner(std::uint32_t world_index, std::uint32_t current_index, const brep::BRep& current, ChangeSet& out);
+  std::uint32_t seenPixelsMin() const;
   void buildCellIndex(const brep::BRep& world);
   template <typename F>
   void forEachCandidate(const brep::BRep& current, const brep::Face& g, F&& visit);
@@ -149,6 +170,7 @@ class ChangeDetector {
   /// Projective association: (world index << 32 | current index, pixels at the same depth).
   std::vector<std::pair<std::uint64_t, std::uint32_t>> pairs_;
   std::vector<std::uint32_t> pair_slot_;  // world index -> its last entry in pairs_
+  std::vector<std::vector<std::uint32_t>> partners_of_current_;  // current index -> world indices
 };
 
 /// Overlay for a person (src/change/overlay.cpp): validated green, added blue, removed red, occluded grey,

@@ -1,0 +1,101 @@
+// Change parameters (η, ϕ) to and from JSON: every field written, every field read and checked.
+#include "change/params_json.hpp"
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <utility>
+
+#include "core/json_util.hpp"
+#include "facet/core/error.hpp"
+
+namespace facet::change {
+namespace {
+
+constexpr double kDegPerRad = 180.0 / 3.14159265358979323846;
+
+void readEta(const nlohmann::json& j, const std::string& context, CorrespondenceParams& eta) {
+  const std::string ctx = context + ": eta";
+  json::expectKeys(j, {"normal_angle_max_deg", "plane_distance_max_m", "overlap_min"}, ctx);
+  eta.normal_angle_max_rad = json::numberOr(j, "normal_angle_max_deg", eta.normal_angle_max_rad * kDegPerRad, ctx) / kDegPerRad;
+  eta.plane_distance_max_m = json::numberOr(j, "plane_distance_max_m", eta.plane_distance_max_m, ctx);
+  eta.overlap_min = json::numberOr(j, "overlap_min", eta.overlap_min, ctx);
+}
+
+void readPhi(const nlohmann::json& j, const std::string& context, VisibilityParams& phi) {
+  const std::string ctx = context + ": phi";
+  json::expectKeys(j, {"depth_tol_m", "depth_tol_per_m2", "seen_pixels_min", "seen_fraction_min", "seen_through_min",
+                       "present_fraction_min", "explained_fraction_min"},
+                   ctx);
+  phi.depth_tol_m = json::numberOr(j, "depth_tol_m", phi.depth_tol_m, ctx);
+  phi.depth_tol_per_m2 = json::numberOr(j, "depth_tol_per_m2", phi.depth_tol_per_m2, ctx);
+  if (auto n = j.find("seen_pixels_min"); n != j.end()) {
+    phi.seen_pixels_min = static_cast<int>(json::integer(*n, 0, 1 << 30, context + ": phi.seen_pixels_min"));
+  }
+  phi.seen_fraction_min = json::numberOr(j, "seen_fraction_min", phi.seen_fraction_min, ctx);
+  phi.seen_through_min = json::numberOr(j, "seen_through_min", phi.seen_through_min, ctx);
+  phi.present_fraction_min = json::numberOr(j, "present_fraction_min", phi.present_fraction_min, ctx);
+  phi.explained_fraction_min = json::numberOr(j, "explained_fraction_min", phi.explained_fraction_min, ctx);
+}
+
+void checkRanges(const ChangeParams& p, const std::string& context) {
+  if (!(p.eta.normal_angle_max_rad > 0) || !(p.eta.plane_distance_max_m > 0) || !(p.eta.overlap_min > 0) ||
+      !(p.phi.depth_tol_m > 0) || !(p.phi.depth_tol_per_m2 >= 0) || !std::isfinite(p.eta.normal_angle_max_rad) ||
+      !std::isfinite(p.eta.plane_distance_max_m) || !std::isfinite(p.phi.depth_tol_m) ||
+      !std::isfinite(p.phi.depth_tol_per_m2)) {
+    throw Error(fmt::format("{}: change parameters must be positive and finite (depth_tol_per_m2 may be 0)", context),
+                ErrorCode::kInvalidFile);
+  }
+  // Shares of a face's pixels or area: a fraction outside [0, 1] would make a set empty or total.
+  for (const auto& [name, value] : {std::pair{"eta.overlap_min", p.eta.overlap_min},
+                                    std::pair{"phi.seen_fraction_min", p.phi.seen_fraction_min},
+                                    std::pair{"phi.seen_through_min", p.phi.seen_through_min},
+                                    std::pair{"phi.present_fraction_min", p.phi.present_fraction_min},
+                                    std::pair{"phi.explained_fraction_min", p.phi.explained_fraction_min}}) {
+    if (!(value >= 0.0 && value <= 1.0)) {
+      throw Error(fmt::format("{}: {} must be a fraction in [0, 1], not {}", context, name, value), ErrorCode::kInvalidFile);
+    }
+  }
+}
+
+}  // namespace
+
+ChangeParams paramsFromJson(const nlohmann::json& j, const std::string& context) {
+  json::expectKeys(j, {"eta", "phi"}, context);
+  ChangeParams p;
+  try {
+    if (auto it = j.find("eta"); it != j.end()) readEta(*it, context, p.eta);
+    if (auto it = j.find("phi"); it != j.end()) readPhi(*it, context, p.phi);
+  } catch (const Error& e) {  // json::integer's range errors come with the default code
+    throw Error(e.what(), ErrorCode::kInvalidFile);
+  }
+  checkRanges(p, context);
+  return p;
+}
+
+nlohmann::json paramsToJson(const ChangeParams& p) {
+  return {{"eta",
+           {{"normal_angle_max_deg", p.eta.normal_angle_max_rad * kDegPerRad},
+            {"plane_distance_max_m", p.eta.plane_distance_max_m},
+            {"overlap_min", p.eta.overlap_min}}},
+          {"phi",
+           {{"depth_tol_m", p.phi.depth_tol_m},
+            {"depth_tol_per_m2", p.phi.depth_tol_per_m2},
+            {"seen_pixels_min", p.phi.seen_pixels_min},
+            {"seen_fraction_min", p.phi.seen_fraction_min},
+            {"seen_through_min", p.phi.seen_through_min},
+            {"present_fraction_min", p.phi.present_fraction_min},
+            {"explained_fraction_min", p.phi.explained_fraction_min}}}};
+}
+
+std::string toJson(const ChangeParams& params) { return paramsToJson(params).dump(2); }
+
+ChangeParams changeParamsFromJson(const std::string& text) {
+  return paramsFromJson(json::parseText(text, "change parameters"), "change parameters");
+}
+
+ChangeParams loadChangeParams(const std::filesystem::path& path) {
+  return paramsFromJson(json::readFile(path), path.string());
+}
+
+}  // namespace facet::change
