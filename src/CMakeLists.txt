@@ -27,6 +27,7 @@ set(FACET_RECON_SOURCES   # recon
   recon/synthetic.cpp
   recon/config_io.cpp
   recon/png_io.cpp
+  recon/params_json.cpp
   recon/pcd_io.cpp)
 set(FACET_CHANGE_SOURCES
   change/change.cpp
