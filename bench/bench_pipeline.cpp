@@ -82,7 +82,7 @@ void BM_Update(benchmark::State& state) {
   for (auto _ : state) {
     auto history = s.history;
     try {
-      benchmark::DoNotOptimize(update::updateWorld(s.world, s.current, s.changes, {}, s.database, {}, {}, history, 1, 0.0));
+      benchmark::DoNotOptimize(update::updateWorld(s.world, {.current = s.current, .changes = s.changes, .hypotheses = {}, .database = s.database}, history));
     } catch (const Error& e) {
       state.SkipWithError(e.what());
       break;

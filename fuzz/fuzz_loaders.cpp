@@ -9,8 +9,9 @@
 //   3 loadIntrinsics (.json)   the same
 //   4 loadPoseTxt              a pose that passes sensor::checkRigid (what integrate and the projector
 //                              ask for), and that reads back from its own 17-digit text
-//   5 update::loadHypotheses   (facet update --hypotheses) id, model and score are those the document
-//                              holds, T_world_model passes checkRigid; writes back to the same document
+//   5 update::loadHypotheses   (facet update --hypotheses) id and model are those the document holds,
+//                              a score (ignored) is a number, T_world_model passes checkRigid; writes
+//                              back to the same document
 //   6 loadTableConfig          unit normal, finite offset, at least 3 finite extent points, tolerances
 //                              finite and not negative
 #include <nlohmann/json.hpp>
@@ -156,10 +157,8 @@ void checkHypotheses(const std::string& text, const std::vector<facet::update::H
     const nlohmann::json& model = d.at("model");
     FACET_FUZZ_EXPECT(model.is_string() && model.get<std::string>() == hs[i].model,
                       "loadHypotheses() accepted a model that is not the document's string");
-    const bool score_ok = !d.contains("score") ? hs[i].score == 1.0
-                                               : d.at("score").is_number() && d.at("score").get<double>() == hs[i].score;
-    FACET_FUZZ_EXPECT(score_ok && std::isfinite(hs[i].score),
-                      "loadHypotheses() accepted a score that is not the document's");
+    FACET_FUZZ_EXPECT(!d.contains("score") || d.at("score").is_number(),
+                      "loadHypotheses() accepted a score that is not a number");
     facet::fuzz::expectNoError([&] { facet::sensor::checkRigid(hs[i].T_world_model, "hypothesis pose"); },
                                "loadHypotheses() returned a pose that checkRigid() refuses");
   }

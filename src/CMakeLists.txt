@@ -36,6 +36,7 @@ set(FACET_CHANGE_SOURCES
 set(FACET_UPDATE_SOURCES
   update/update.cpp
   update/hypotheses_io.cpp
+  update/params_json.cpp
   tracker/tracker.cpp)
 set(FACET_SIM_SOURCES     # sim
   sim/objects.cpp

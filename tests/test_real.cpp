@@ -148,7 +148,7 @@ TEST(RealTote, TrackerKeepsTheToteAndDeletesOnlyObjects) {
   fmt::print("tracker, tote empty -> full: {}; {} deleted, {} merged, world {} -> {} faces\n", counts(v1.changes),
              v1.update.deleted.size(), v1.update.merged.size(), v0.world_faces, v1.world_faces);
   for (const auto& d : v1.update.deleted) {
-    EXPECT_EQ(d.rule, "merged") << "face " << d.face << " deleted by " << d.rule << " although nothing was taken out";
+    EXPECT_EQ(d.rule, update::DeletionRule::kMerged) << "face " << d.face << " deleted by " << update::toString(d.rule) << " although nothing was taken out";
   }
   EXPECT_TRUE(tracker.world().validate().empty());
   // Every surface of the empty tote is still in the world: its pixels are covered as before.
@@ -168,7 +168,7 @@ TEST(RealTote, TrackerKeepsTheToteAndDeletesOnlyObjects) {
              v2.world_faces);
   std::size_t deleted_objects = 0, closure_tote = 0;
   for (const auto& d : v2.update.deleted) {
-    if (d.rule == "merged") continue;
+    if (d.rule == update::DeletionRule::kMerged) continue;
     const Owner owner = ownerOf(t, full_labels.face_id, d.face);
     const bool in_removed = std::find(v2.changes.removed.begin(), v2.changes.removed.end(), d.face) != v2.changes.removed.end();
     // R itself must hold only what the view looked through.

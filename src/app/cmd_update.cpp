@@ -22,7 +22,7 @@ void addUpdateCommand(CLI::App& app) {
   cmd->add_option("--world", world, "world model B-Rep JSON")->required();
   cmd->add_option("--current", current, "current view B-Rep JSON (world frame)")->required();
   cmd->add_option("--pose", pose, "T_world_cam: 4 lines of 4 numbers")->required();
-  cmd->add_option("--hypotheses", hypotheses, "object hypotheses JSON: [{id, model, T_world_model, score}]");
+  cmd->add_option("--hypotheses", hypotheses, "object hypotheses JSON: [{id, model, T_world_model}]");
   cmd->add_option("--objects", objects, "object database folder (model B-Reps, file stem = name)");
   cmd->add_option("--policy", policy, "deletion policy: paper, removed-only, rings, aging")->capture_default_str();
   cmd->add_option("--calib", calib, "sensor file (camera + limits)")->capture_default_str();

@@ -84,7 +84,6 @@ std::vector<update::Hypothesis> SimulatedRecognizer::recognise(const brep::BRep&
     // Shift in the table plane and turn about the object's own vertical axis.
     h.T_world_model = Eigen::Translation3d(params_.position_sigma_m * dx, params_.position_sigma_m * dy, 0.0) *
                       p.T_world_object * Eigen::AngleAxisd(params_.yaw_sigma_rad * dyaw, Eigen::Vector3d::UnitZ());
-    h.score = m.matched_area_m2 / std::max(1e-12, m.total_area_m2);
     out.push_back(h);
   }
   return out;

@@ -175,7 +175,7 @@ const PixelVote* insertedFrom(const brep::Face& f, const brep::BRep& current, co
 }
 
 // The merged world face `f` (new in the world) was split off, if any.
-const PixelVote* splitFrom(const brep::Face& f, const brep::BRep& world_before, const update::UpdateResult& update,
+const PixelVote* splitFrom(const brep::Face& f, const brep::BRep& world_before, const update::UpdateReport& update,
                            const Origins& origins) {
   const PixelVote* best = nullptr;
   for (brep::FaceId m : update.merged) {
@@ -193,7 +193,7 @@ const PixelVote* splitFrom(const brep::Face& f, const brep::BRep& world_before, 
 std::size_t crossOwnerMerges(const ViewReport& report, const Origins& origins, const std::map<brep::FaceId, PixelVote>& votes) {
   std::set<brep::FaceId> merged(report.update.merged.begin(), report.update.merged.end());
   for (const auto& d : report.update.deleted) {
-    if (d.rule == "merged") merged.insert(d.face);
+    if (d.rule == update::DeletionRule::kMerged) merged.insert(d.face);
   }
   std::size_t n = 0;
   for (const auto& [f, partners] : report.changes.partners) {
@@ -224,10 +224,10 @@ void carryOrigins(Origins& origins, const brep::BRep& world_before, const brep::
 
 // The view's deletions (merges aside) of faces whose owner is still there: false removals. A face
 // without an origin record cannot be judged; it is listed, not guessed (by η) or skipped.
-void judgeDeletions(const update::UpdateResult& update, const brep::BRep& world_before, const Origins& origins,
+void judgeDeletions(const update::UpdateReport& update, const brep::BRep& world_before, const Origins& origins,
                     const SceneState& state, std::uint32_t view, const std::vector<PlacedObject>& history, ViewResult& vr) {
   for (const auto& d : update.deleted) {
-    if (d.rule == "merged") continue;  // its surface lives on in the face it was merged into
+    if (d.rule == update::DeletionRule::kMerged) continue;  // its surface lives on in the face it was merged into
     if (world_before.findFace(d.face) == brep::kInvalid) continue;
     const auto it = origins.find(d.face);
     if (it == origins.end()) {
@@ -236,7 +236,7 @@ void judgeDeletions(const update::UpdateResult& update, const brep::BRep& world_
     }
     const PixelVote& o = it->second;
     if (presentIn(o.owner, state, view))
-      vr.false_removals.push_back({d.face, placementName(o.owner, history), d.rule, world_before.face(d.face).area_m2, o.share});
+      vr.false_removals.push_back({d.face, placementName(o.owner, history), update::toString(d.rule), world_before.face(d.face).area_m2, o.share});
   }
 }
 

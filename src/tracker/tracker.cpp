@@ -12,35 +12,24 @@
 #include "facet/brep/io.hpp"
 #include "facet/brep/shapes.hpp"
 #include "facet/core/error.hpp"
+#include "recon/params_json.hpp"
+#include "update/params_json.hpp"
 
 namespace facet {
 namespace {
+
+// The world model's BuildParams::planarity_tol_m, which every update keeps (it builds with
+// world.params()): looser than the builder's default, for faces united from several views.
+constexpr double kWorldPlanarityTol_m = 5e-3;
 
 double msSince(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
 
-// Counts are integers in range (nlohmann's value<int> on 1e300 is undefined behaviour); distances
-// and times are finite and not negative.
-update::UpdateParams updateParamsFromJson(const nlohmann::json& j, const std::string& ctx) {
-  update::UpdateParams u;
-  u.policy = update::deletionPolicyFromString(j.value("policy", std::string("paper")));
-  if (auto it = j.find("rings"); it != j.end()) u.rings = static_cast<int>(json::integer(*it, 0, 1000, ctx + ".rings"));
-  if (auto it = j.find("aging_views"); it != j.end()) {
-    u.aging_views = static_cast<int>(json::integer(*it, 0, 1 << 30, ctx + ".aging_views"));
-  }
-  u.aging_seconds = j.value("aging_seconds", u.aging_seconds);
-  u.closure_gap_m = j.value("closure_gap_m", u.closure_gap_m);
-  u.validate = j.value("validate", u.validate);
-  for (const auto& [name, value] : {std::pair{"aging_seconds", u.aging_seconds}, std::pair{"closure_gap_m", u.closure_gap_m}}) {
-    if (!(value >= 0.0) || !std::isfinite(value)) throw Error(fmt::format("{}.{} must be finite and not negative, not {}", ctx, name, value));
-  }
-  return u;
-}
-
 // The working surface as a face, checked here by building it, so that a file naming a table that
 // cannot be built (size 0, beyond ±10 km) is refused when it is read, with the file's name.
 brep::FaceInput workingSurfaceFromJson(const nlohmann::json& j, const std::string& ctx) {
+  json::expectKeys(j, {"size_m", "T_world_table"}, ctx);
   const auto& size = json::field(j, "size_m", ctx);
   if (!size.is_array() || size.size() != 2 || !size[0].is_number() || !size[1].is_number()) {
     throw Error(fmt::format("{}: 'size_m' must be [x, y] in metres", ctx));
@@ -64,21 +53,28 @@ brep::FaceInput workingSurfaceFromJson(const nlohmann::json& j, const std::strin
 }  // namespace
 
 TrackerConfig TrackerConfig::fromFile(const std::filesystem::path& path) {
-  const nlohmann::json j = json::readFile(path);
   const std::string ctx = path.string();
   TrackerConfig c;
   try {
+    const nlohmann::json j = json::readFile(path);
+    json::expectKeys(j, {"sensor", "change", "update", "reconstruction", "working_surface", "cpu_projector", "cpu_fallback"},
+                     ctx);
     if (auto it = j.find("sensor"); it != j.end()) {
       if (!it->is_string()) throw Error(fmt::format("{}: 'sensor' must name a sensor file", ctx));
       c.sensor = sensor::loadSensorConfig(path.parent_path() / it->get<std::string>());
     }
     if (auto it = j.find("change"); it != j.end()) c.change = change::paramsFromJson(*it, ctx + ": change");
-    if (auto it = j.find("update"); it != j.end()) c.update = updateParamsFromJson(*it, ctx + ": update");
+    if (auto it = j.find("update"); it != j.end()) c.update = update::paramsFromJson(*it, ctx + ": update");
+    if (auto it = j.find("reconstruction"); it != j.end()) {
+      c.reconstruction = recon::paramsFromJson(*it, ctx + ": reconstruction");
+    }
     if (auto it = j.find("working_surface"); it != j.end()) c.working_surface = workingSurfaceFromJson(*it, ctx + ": working_surface");
-    c.cpu_projector = j.value("cpu_projector", false);
-    c.cpu_fallback = j.value("cpu_fallback", false);
+    c.cpu_projector = json::booleanOr(j, "cpu_projector", c.cpu_projector, ctx);
+    c.cpu_fallback = json::booleanOr(j, "cpu_fallback", c.cpu_fallback, ctx);
   } catch (const nlohmann::json::exception& e) {
-    throw Error(fmt::format("{}: {}", ctx, e.what()));
+    throw Error(fmt::format("{}: {}", ctx, e.what()), ErrorCode::kInvalidFile);
+  } catch (const Error& e) {  // also the sensor file's and json_util's, whatever their code
+    throw Error(e.what(), ErrorCode::kInvalidFile);
   }
   return c;
 }
@@ -88,7 +84,7 @@ std::string ViewReport::toJson() const {
   j["view"] = view;
   nlohmann::json deleted = nlohmann::json::array();
   for (const auto& d : update.deleted) {
-    deleted.push_back({{"face", d.face}, {"rule", d.rule},
+    deleted.push_back({{"face", d.face}, {"rule", update::toString(d.rule)},
                        {"hypothesis", d.hypothesis ? nlohmann::json(*d.hypothesis) : nlohmann::json(nullptr)}});
   }
   j["deleted"] = deleted;
@@ -138,7 +134,7 @@ struct SceneTracker::Impl {
     if (config.working_surface) {
       brep::BuildParams params;
       params.snap_tol_m = config.update.snap_tol_m;
-      params.planarity_tol_m = 5e-3;
+      params.planarity_tol_m = kWorldPlanarityTol_m;
       world = brep::BRep::build({*config.working_surface}, params);
       const brep::FaceInput& ws = *config.working_surface;
       table = recon::TableConfig{ws.plane ? *ws.plane : world.faces().front().plane, ws.outer};
@@ -193,12 +189,15 @@ ViewReport SceneTracker::integrate(const brep::BRep& current, const Eigen::Isome
   report.changes = s.detector.classify(s.world, current, s.world_projection, s.current_projection);
   report.timings.classify_ms = msSince(t1);
   const auto t2 = std::chrono::steady_clock::now();
-  report.update = update::updateWorld(s.world, current, report.changes, hypotheses, s.database, s.config.update,
-                                      s.config.change.eta, s.history, report.view, time_s);
+  update::UpdateResult updated = update::updateWorld(
+      s.world,
+      {.current = current, .changes = report.changes, .hypotheses = hypotheses, .database = s.database,
+       .params = s.config.update, .eta = s.config.change.eta, .time_s = time_s},
+      s.history);
   report.timings.update_ms = msSince(t2);
   // Commit: nothing above changed the tracker's state (history only on success, inside updateWorld).
-  s.world = std::move(report.update.world);
-  report.update.world = brep::BRep{};
+  s.world = std::move(updated.world);
+  report.update = std::move(updated.report);
   s.views = report.view;
   report.world_faces = s.world.faces().size();
   report.timings.total_ms = msSince(t0);

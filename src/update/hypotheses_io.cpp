@@ -10,8 +10,9 @@
 
 namespace facet::update {
 
-std::vector<Hypothesis> loadHypotheses(const std::filesystem::path& path) {
-  const nlohmann::json j = json::readFile(path);
+namespace {
+
+std::vector<Hypothesis> readHypotheses(const nlohmann::json& j, const std::filesystem::path& path) {
   if (!j.is_array()) throw Error(fmt::format("{}: expected an array of hypotheses", path.string()));
   std::vector<Hypothesis> out;
   out.reserve(j.size());
@@ -24,19 +25,29 @@ std::vector<Hypothesis> loadHypotheses(const std::filesystem::path& path) {
     if (!model.is_string()) throw Error(fmt::format("{}: 'model' must be a string", ctx));
     h.model = model.get<std::string>();
     h.T_world_model = json::toPose(json::field(j[i], "T_world_model", ctx), ctx + ": T_world_model");
-    if (const auto it = j[i].find("score"); it != j[i].end()) {
-      if (!it->is_number()) throw Error(fmt::format("{}: 'score' must be a number", ctx));
-      h.score = it->get<double>();
+    // Older files and recognisers give a score; no rule reads it, but it must still be a number.
+    if (const auto it = j[i].find("score"); it != j[i].end() && !it->is_number()) {
+      throw Error(fmt::format("{}: 'score' must be a number", ctx));
     }
     out.push_back(std::move(h));
   }
   return out;
 }
 
+}  // namespace
+
+std::vector<Hypothesis> loadHypotheses(const std::filesystem::path& path) {
+  try {
+    return readHypotheses(json::readFile(path), path);
+  } catch (const Error& e) {  // json_util's errors come with the default code
+    throw Error(e.what(), ErrorCode::kInvalidFile);
+  }
+}
+
 std::string hypothesesToJson(const std::vector<Hypothesis>& hypotheses) {
   nlohmann::json j = nlohmann::json::array();
   for (const auto& h : hypotheses) {
-    j.push_back({{"id", h.id}, {"model", h.model}, {"T_world_model", json::fromPose(h.T_world_model)}, {"score", h.score}});
+    j.push_back({{"id", h.id}, {"model", h.model}, {"T_world_model", json::fromPose(h.T_world_model)}});
   }
   return j.dump(1);
 }

@@ -64,6 +64,19 @@ DeletionPolicy deletionPolicyFromString(const std::string& name) {
   throw Error(fmt::format("unknown deletion policy '{}' (paper, removed-only, rings, aging)", name));
 }
 
+const char* toString(DeletionRule rule) {
+  switch (rule) {
+    case DeletionRule::kRemoved: return "R";
+    case DeletionRule::kHypothesis: return "D_H0";
+    case DeletionRule::kHypothesisNeighbour: return "D_H1";
+    case DeletionRule::kNeighbourClosure: return "D_Hbar";
+    case DeletionRule::kRing: return "ring";
+    case DeletionRule::kAging: return "aging";
+    case DeletionRule::kMerged: return "merged";
+  }
+  return "unknown";
+}
+
 std::vector<brep::FaceId> facesOfHypothesis(const brep::BRep& world, const brep::BRep& model_in_world,
                                             const change::CorrespondenceParams& eta) {
   std::vector<brep::FaceId> out;
@@ -84,13 +97,34 @@ namespace {
 using brep::FaceId;
 using brep::Index;
 
+// Two faces whose centroids lie farther apart than 2·√(larger area) + gap + this cannot come within
+// the gap: the slack covers elongated faces, whose extent exceeds 2·√area (metres).
+constexpr double kClosureCentroidSlack_m = 0.5;
+// A merged polygon's points snap back onto old vertices within this many snap tolerances.
+constexpr double kLiftSnapFactor = 5.0;
+// The snap tolerance of exact vertex sharing only (metres).
+constexpr double kExactSnap_m = 1e-9;
+
+// Every face the changes name is in its model: W for V and R, C for A.
+void checkChanges(const brep::BRep& world, const brep::BRep& current, const change::ChangeSet& changes) {
+  for (FaceId f : changes.validated) {
+    if (world.findFace(f) == brep::kInvalid) throw Error(fmt::format("update: validated face {} is not in the world model", f));
+  }
+  for (FaceId f : changes.removed) {
+    if (world.findFace(f) == brep::kInvalid) throw Error(fmt::format("update: removed face {} is not in the world model", f));
+  }
+  for (FaceId g : changes.added) {
+    if (current.findFace(g) == brep::kInvalid) throw Error(fmt::format("update: added face {} is not in the current view", g));
+  }
+}
+
 // --- Deletion ------------------------------------------------------------------------------------
 
 struct DeletionPlan {
   std::map<FaceId, Deletion> faces;  // face -> first rule that deleted it
   std::set<std::uint32_t> dropped_hypotheses;
 
-  void add(FaceId f, const char* rule, std::optional<std::uint32_t> h = std::nullopt) {
+  void add(FaceId f, DeletionRule rule, std::optional<std::uint32_t> h = std::nullopt) {
     faces.emplace(f, Deletion{f, rule, h});
   }
 };
@@ -146,80 +180,112 @@ std::vector<Index> closure(const brep::BRep& world, const std::vector<Index>& se
     for (std::size_t g = 0; g < world.faces().size(); ++g) {
       const brep::Face& other = world.faces()[g];
       if (blocked[g] || ring[g] >= 0) continue;
-      if ((other.centroid - face.centroid).norm() > 2.0 * std::sqrt(std::max(face.area_m2, other.area_m2)) + gap_m + 0.5) continue;
+      const double reach_m = 2.0 * std::sqrt(std::max(face.area_m2, other.area_m2)) + gap_m + kClosureCentroidSlack_m;
+      if ((other.centroid - face.centroid).norm() > reach_m) continue;
       if (boundaryGap(world, face, other) <= gap_m) visit(static_cast<Index>(g), r);
     }
   }
   return out;
 }
 
-DeletionPlan planDeletions(const brep::BRep& world, const change::ChangeSet& changes,
-                           const std::vector<Hypothesis>& hypotheses, const ObjectDatabase& database,
-                           const UpdateParams& params, const change::CorrespondenceParams& eta,
-                           std::map<FaceId, FaceHistory>& history, std::uint32_t view, double time_s) {
-  DeletionPlan plan;
+// The faces a deletion never enters: the working surface and the faces just validated.
+std::vector<bool> blockedFaces(const brep::BRep& world, const change::ChangeSet& changes) {
   std::vector<bool> blocked(world.faces().size(), false);
   for (std::size_t f = 0; f < world.faces().size(); ++f) blocked[f] = world.faces()[f].working_surface;
   for (FaceId v : changes.validated) blocked[static_cast<std::size_t>(world.findFace(v))] = true;
+  return blocked;
+}
+
+// R as indices into W, without the working surface: the table stays.
+std::vector<Index> removedFaces(const brep::BRep& world, const change::ChangeSet& changes) {
   std::vector<Index> removed;
   for (FaceId r : changes.removed) {
     const Index i = world.findFace(r);
-    if (!world.faces()[static_cast<std::size_t>(i)].working_surface) removed.push_back(i);  // the table stays
+    if (!world.faces()[static_cast<std::size_t>(i)].working_surface) removed.push_back(i);
   }
+  return removed;
+}
 
-  switch (params.policy) {
+FaceId idOf(const brep::BRep& world, Index i) { return world.faces()[static_cast<std::size_t>(i)].id; }
+
+// Aging: a face in R is dropped once it was missed for aging_views views or aging_seconds.
+void deleteByAging(const brep::BRep& world, const std::vector<Index>& removed, const UpdateInputs& in,
+                   std::map<FaceId, FaceHistory>& history, DeletionPlan& plan) {
+  for (Index r : removed) {
+    const FaceId id = idOf(world, r);
+    FaceHistory& h = history[id];
+    ++h.missed_views;
+    const bool old_views = h.missed_views >= static_cast<std::uint32_t>(std::max(1, in.params.aging_views));
+    const bool old_time = in.params.aging_seconds > 0 && in.time_s - h.last_validated_time_s >= in.params.aging_seconds;
+    if (old_views || old_time) plan.add(id, DeletionRule::kAging);
+  }
+}
+
+// D_H0 and D_H1: a removed face of a hypothesis takes the hypothesis' faces and their neighbours.
+// Returns the faces claimed by a hypothesis (indexed like W).
+std::vector<bool> deleteByHypotheses(const brep::BRep& world, const std::vector<Index>& removed,
+                                     const std::vector<bool>& blocked, const UpdateInputs& in, DeletionPlan& plan) {
+  std::vector<bool> claimed(world.faces().size(), false);
+  for (const Hypothesis& h : in.hypotheses) {
+    const brep::BRep* model = in.database.find(h.model);
+    if (model == nullptr) throw Error(fmt::format("hypothesis {}: model '{}' is not in the object database", h.id, h.model));
+    const auto faces = facesOfHypothesis(world, model->transformed(h.T_world_model), in.eta);
+    const bool hit = std::any_of(removed.begin(), removed.end(), [&](Index r) {
+      return std::find(faces.begin(), faces.end(), idOf(world, r)) != faces.end();
+    });
+    if (!hit) continue;
+    plan.dropped_hypotheses.insert(h.id);
+    for (FaceId f : faces) {
+      plan.add(f, DeletionRule::kHypothesis, h.id);
+      claimed[static_cast<std::size_t>(world.findFace(f))] = true;
+    }
+    for (FaceId f : faces) {
+      for (Index g : world.adjacency()[static_cast<std::size_t>(world.findFace(f))]) {
+        if (!blocked[static_cast<std::size_t>(g)]) plan.add(idOf(world, g), DeletionRule::kHypothesisNeighbour, h.id);
+      }
+    }
+  }
+  return claimed;
+}
+
+// D_H̄j: the rest of R (not claimed by a hypothesis) deletes its neighbours transitively, the table
+// taken out of the graph.
+void deleteByNeighbourClosure(const brep::BRep& world, const std::vector<Index>& removed, const std::vector<bool>& claimed,
+                              const std::vector<bool>& blocked, double gap_m, DeletionPlan& plan) {
+  std::vector<Index> seeds;
+  for (Index r : removed) {
+    if (!claimed[static_cast<std::size_t>(r)]) seeds.push_back(r);
+  }
+  for (Index f : closure(world, seeds, blocked, -1, gap_m)) plan.add(idOf(world, f), DeletionRule::kNeighbourClosure);
+}
+
+// The faces the policy deletes; updates the aging history of R and V.
+DeletionPlan planDeletions(const brep::BRep& world, const UpdateInputs& in, std::map<FaceId, FaceHistory>& history) {
+  DeletionPlan plan;
+  const std::vector<bool> blocked = blockedFaces(world, in.changes);
+  const std::vector<Index> removed = removedFaces(world, in.changes);
+  switch (in.params.policy) {
     case DeletionPolicy::kRemovedOnly:
-      for (Index r : removed) plan.add(world.faces()[static_cast<std::size_t>(r)].id, "R");
+      for (Index r : removed) plan.add(idOf(world, r), DeletionRule::kRemoved);
       break;
     case DeletionPolicy::kRings:
-      for (Index r : removed) plan.add(world.faces()[static_cast<std::size_t>(r)].id, "R");
-      for (Index f : closure(world, removed, blocked, params.rings, params.closure_gap_m)) plan.add(world.faces()[static_cast<std::size_t>(f)].id, "ring");
+      for (Index r : removed) plan.add(idOf(world, r), DeletionRule::kRemoved);
+      for (Index f : closure(world, removed, blocked, in.params.rings, in.params.closure_gap_m)) {
+        plan.add(idOf(world, f), DeletionRule::kRing);
+      }
       break;
     case DeletionPolicy::kAging:
-      for (Index r : removed) {
-        const FaceId id = world.faces()[static_cast<std::size_t>(r)].id;
-        FaceHistory& h = history[id];
-        ++h.missed_views;
-        const bool old_views = h.missed_views >= static_cast<std::uint32_t>(std::max(1, params.aging_views));
-        const bool old_time = params.aging_seconds > 0 && time_s - h.last_validated_time_s >= params.aging_seconds;
-        if (old_views || old_time) plan.add(id, "aging");
-      }
+      deleteByAging(world, removed, in, history, plan);
       break;
     case DeletionPolicy::kPaper: {
-      // D_H0 and D_H1: a removed face of a hypothesis takes the hypothesis' faces and their neighbours.
-      std::vector<bool> claimed(world.faces().size(), false);
-      for (const Hypothesis& h : hypotheses) {
-        const brep::BRep* model = database.find(h.model);
-        if (model == nullptr) throw Error(fmt::format("hypothesis {}: model '{}' is not in the object database", h.id, h.model));
-        const auto faces = facesOfHypothesis(world, model->transformed(h.T_world_model), eta);
-        const bool hit = std::any_of(removed.begin(), removed.end(), [&](Index r) {
-          return std::find(faces.begin(), faces.end(), world.faces()[static_cast<std::size_t>(r)].id) != faces.end();
-        });
-        if (!hit) continue;
-        plan.dropped_hypotheses.insert(h.id);
-        for (FaceId f : faces) {
-          plan.add(f, "D_H0", h.id);
-          claimed[static_cast<std::size_t>(world.findFace(f))] = true;
-        }
-        for (FaceId f : faces) {
-          for (Index g : world.adjacency()[static_cast<std::size_t>(world.findFace(f))]) {
-            if (!blocked[static_cast<std::size_t>(g)]) plan.add(world.faces()[static_cast<std::size_t>(g)].id, "D_H1", h.id);
-          }
-        }
-      }
-      // D_H̄j: the rest of R deletes its neighbours transitively, the table taken out of the graph.
-      std::vector<Index> seeds;
-      for (Index r : removed) {
-        if (!claimed[static_cast<std::size_t>(r)]) seeds.push_back(r);
-      }
-      for (Index f : closure(world, seeds, blocked, -1, params.closure_gap_m)) plan.add(world.faces()[static_cast<std::size_t>(f)].id, "D_Hbar");
+      const std::vector<bool> claimed = deleteByHypotheses(world, removed, blocked, in, plan);
+      deleteByNeighbourClosure(world, removed, claimed, blocked, in.params.closure_gap_m, plan);
       break;
     }
   }
-  for (FaceId v : changes.validated) {
+  for (FaceId v : in.changes.validated) {
     FaceHistory& h = history[v];
-    h.last_validated_view = view;
-    h.last_validated_time_s = time_s;
+    h.last_validated_time_s = in.time_s;
     h.missed_views = 0;
   }
   return plan;
@@ -271,27 +337,15 @@ struct Groups {  // union-find over world faces that share a partner
   void unite(std::size_t a, std::size_t b) { parent[find(a)] = find(b); }
 };
 
-}  // namespace
+// Validated world faces that become one face, with the faces of C that explain them.
+struct MergeGroup {
+  std::vector<std::size_t> members;  // indices into W; the first keeps its ID
+  std::vector<FaceId> partners;      // faces of C, each once
+};
 
-UpdateResult updateWorld(const brep::BRep& world, const brep::BRep& current, const change::ChangeSet& changes,
-                         const std::vector<Hypothesis>& hypotheses, const ObjectDatabase& database,
-                         const UpdateParams& params, const change::CorrespondenceParams& eta,
-                         std::map<FaceId, FaceHistory>& history_inout, std::uint32_t view, double time_s) {
-  for (FaceId f : changes.validated) {
-    if (world.findFace(f) == brep::kInvalid) throw Error(fmt::format("update: validated face {} is not in the world model", f));
-  }
-  for (FaceId f : changes.removed) {
-    if (world.findFace(f) == brep::kInvalid) throw Error(fmt::format("update: removed face {} is not in the world model", f));
-  }
-  for (FaceId g : changes.added) {
-    if (current.findFace(g) == brep::kInvalid) throw Error(fmt::format("update: added face {} is not in the current view", g));
-  }
-  std::map<FaceId, FaceHistory> history = history_inout;
-  UpdateResult result;
-  DeletionPlan plan = planDeletions(world, changes, hypotheses, database, params, eta, history, view, time_s);
-
-  // Validated faces sharing a partner become one face (the view saw one surface where the world had
-  // several pieces), then each group is united with its partners in the support-weighted plane.
+// Validated faces sharing a partner form a group (the view saw one surface where the world had
+// several pieces); faces the plan deletes stay out.
+std::vector<MergeGroup> groupByPartner(const brep::BRep& world, const change::ChangeSet& changes, const DeletionPlan& plan) {
   const std::size_t nw = world.faces().size();
   Groups groups(nw);
   std::map<FaceId, std::size_t> first_world_of_partner;
@@ -309,100 +363,148 @@ UpdateResult updateWorld(const brep::BRep& world, const brep::BRep& current, con
     const auto i = static_cast<std::size_t>(world.findFace(f));
     if (!plan.faces.contains(f)) members[groups.find(i)].push_back(i);
   }
-
-  std::vector<brep::FaceInput> inputs = world.faceInputs();
-  std::vector<bool> keep(nw, true);
-  std::vector<brep::FaceInput> extra;
-  FaceId next_id = world.nextId();
-  for (const auto& [root, list] : members) {
-    double weight = 0;
-    Eigen::Vector3d n = Eigen::Vector3d::Zero(), c = Eigen::Vector3d::Zero();
-    std::vector<const brep::Face*> world_faces, current_faces;
+  std::vector<MergeGroup> out;
+  for (auto& [root, list] : members) {
+    MergeGroup group{std::move(list), {}};
     std::set<FaceId> seen;
-    for (std::size_t i : list) {
-      world_faces.push_back(&world.faces()[i]);
+    for (std::size_t i : group.members) {
       for (FaceId g : partners[i]) {
-        if (seen.insert(g).second) current_faces.push_back(&current.face(g));
+        if (seen.insert(g).second) group.partners.push_back(g);
       }
     }
-    std::uint64_t support = 0;
-    for (const brep::Face* f : world_faces) {
-      const double w = static_cast<double>(std::max<std::uint64_t>(f->support, 1));
-      n += w * f->plane.normal;
-      c += w * f->centroid;
-      weight += w;
-      support += f->support;
-    }
-    for (const brep::Face* g : current_faces) {
-      const double w = static_cast<double>(std::max<std::uint64_t>(g->support, 1));
-      n += w * (g->plane.normal.dot(world_faces.front()->plane.normal) >= 0 ? 1.0 : -1.0) * g->plane.normal;
-      c += w * g->centroid;
-      weight += w;
-      support += g->support;
-    }
-    const brep::Plane plane{n.normalized(), n.normalized().dot(c / weight)};
-    const brep::PlaneFrame frame = brep::PlaneFrame::of(plane, c / weight);
-    std::vector<brep::Polygon2> polygons;
-    std::vector<Eigen::Vector3d> old_vertices;
-    for (const brep::Face* f : world_faces) {
-      polygons.push_back(toFramePolygon(frame, world, *f));
-      for (const auto& p : world.loopPoints(f->outer)) old_vertices.push_back(p);
-      for (Index h : f->holes) {
-        for (const auto& p : world.loopPoints(h)) old_vertices.push_back(p);
-      }
-    }
-    for (const brep::Face* g : current_faces) polygons.push_back(toFramePolygon(frame, current, *g));
-    std::vector<brep::Polygon2> united = brep::unite(polygons);
-    if (united.empty()) continue;
-    std::sort(united.begin(), united.end(),
-              [](const brep::Polygon2& a, const brep::Polygon2& b) { return brep::area(a) > brep::area(b); });
-    const auto lifted = [&](const brep::Ring2& ring) {
-      return lift(ring, frame, plane, old_vertices, params.snap_tol_m * 5, world.params().planarity_tol_m);
-    };
-    // The first face of the group keeps its ID and takes the largest piece; more pieces (rare: the
-    // partners did not connect) become faces of their own.
-    const std::size_t keeper = list.front();
-    for (std::size_t piece = 0; piece < united.size(); ++piece) {
-      brep::FaceInput in = inputs[keeper];
-      in.plane = plane;
-      in.support = support;
-      in.working_surface = std::any_of(world_faces.begin(), world_faces.end(), [](const brep::Face* f) { return f->working_surface; });
-      in.outer = lifted(united[piece].outer);
-      in.holes.clear();
-      for (const auto& h : united[piece].holes) in.holes.push_back(lifted(h));
-      try {
-        (void)brep::BRep::build({in}, world.params());
-      } catch (const Error&) {
-        continue;  // the union could not be made a valid face: keep the world's face as it was
-      }
-      if (piece == 0) {
-        inputs[keeper] = std::move(in);
-      } else {
-        in.id = next_id++;
-        extra.push_back(std::move(in));
-      }
-    }
-    result.merged.push_back(world.faces()[keeper].id);
-    for (std::size_t i : list) {
-      if (i != keeper) {
-        keep[i] = false;
-        plan.add(world.faces()[i].id, "merged");
-      }
+    out.push_back(std::move(group));
+  }
+  return out;
+}
+
+// The plane a group is united in: the normals and centroids of its world faces and partners
+// averaged, weighted by support (C's normals turned to agree with the first world face's).
+struct GroupPlane {
+  brep::Plane plane;
+  Eigen::Vector3d centroid;
+  std::uint64_t support = 0;
+};
+
+GroupPlane supportWeightedPlane(const std::vector<const brep::Face*>& world_faces,
+                                const std::vector<const brep::Face*>& current_faces) {
+  double weight = 0;
+  Eigen::Vector3d n = Eigen::Vector3d::Zero(), c = Eigen::Vector3d::Zero();
+  std::uint64_t support = 0;
+  for (const brep::Face* f : world_faces) {
+    const double w = static_cast<double>(std::max<std::uint64_t>(f->support, 1));
+    n += w * f->plane.normal;
+    c += w * f->centroid;
+    weight += w;
+    support += f->support;
+  }
+  for (const brep::Face* g : current_faces) {
+    const double w = static_cast<double>(std::max<std::uint64_t>(g->support, 1));
+    n += w * (g->plane.normal.dot(world_faces.front()->plane.normal) >= 0 ? 1.0 : -1.0) * g->plane.normal;
+    c += w * g->centroid;
+    weight += w;
+    support += g->support;
+  }
+  return {brep::Plane{n.normalized(), n.normalized().dot(c / weight)}, c / weight, support};
+}
+
+// The group's world faces and partners united in `frame`, the largest piece first; `old_vertices`
+// gets the world faces' vertices, which the pieces snap back onto.
+std::vector<brep::Polygon2> uniteInFrame(const brep::BRep& world, const brep::BRep& current,
+                                         const std::vector<const brep::Face*>& world_faces,
+                                         const std::vector<const brep::Face*>& current_faces,
+                                         const brep::PlaneFrame& frame, std::vector<Eigen::Vector3d>& old_vertices) {
+  std::vector<brep::Polygon2> polygons;
+  for (const brep::Face* f : world_faces) {
+    polygons.push_back(toFramePolygon(frame, world, *f));
+    for (const auto& p : world.loopPoints(f->outer)) old_vertices.push_back(p);
+    for (Index h : f->holes) {
+      for (const auto& p : world.loopPoints(h)) old_vertices.push_back(p);
     }
   }
+  for (const brep::Face* g : current_faces) polygons.push_back(toFramePolygon(frame, current, *g));
+  std::vector<brep::Polygon2> united = brep::unite(polygons);
+  std::sort(united.begin(), united.end(),
+            [](const brep::Polygon2& a, const brep::Polygon2& b) { return brep::area(a) > brep::area(b); });
+  return united;
+}
 
-  // Kept world faces first (merged ones in place), then split-off pieces, then the added faces: on
-  // a conflict the later face is left out. If a merge made a *world* face conflict, the merges are
-  // undone for this view (the unmerged world was valid) so that only added faces can be left out.
-  const std::vector<brep::FaceInput> original = world.faceInputs();
-  auto assemble = [&](bool merged) {
-    std::vector<brep::FaceInput> faces;
-    for (std::size_t i = 0; i < nw; ++i) {
-      if (keep[i] && !plan.faces.contains(world.faces()[i].id)) faces.push_back(merged ? inputs[i] : original[i]);
-    }
-    if (merged) faces.insert(faces.end(), extra.begin(), extra.end());
-    return faces;
+// W's faces after the merges.
+struct Merges {
+  std::vector<brep::FaceInput> inputs;  // W's faces, a group's union in place of its first face
+  std::vector<bool> keep;               // false: merged into the first face of its group
+  std::vector<brep::FaceInput> split;   // further pieces of a union, faces of their own (new IDs)
+  std::vector<FaceId> merged;           // the first faces of the groups
+};
+
+// Unites one group with its partners in the support-weighted plane. The first face of the group
+// keeps its ID and takes the largest piece; more pieces (rare: the partners did not connect) become
+// faces of their own. The others of the group leave the world ("merged").
+void mergeGroup(const brep::BRep& world, const brep::BRep& current, const MergeGroup& group, double snap_tol_m,
+                Merges& merges, FaceId& next_id, DeletionPlan& plan) {
+  std::vector<const brep::Face*> world_faces, current_faces;
+  for (std::size_t i : group.members) world_faces.push_back(&world.faces()[i]);
+  for (FaceId g : group.partners) current_faces.push_back(&current.face(g));
+  const GroupPlane gp = supportWeightedPlane(world_faces, current_faces);
+  const brep::PlaneFrame frame = brep::PlaneFrame::of(gp.plane, gp.centroid);
+  std::vector<Eigen::Vector3d> old_vertices;
+  const std::vector<brep::Polygon2> united = uniteInFrame(world, current, world_faces, current_faces, frame, old_vertices);
+  if (united.empty()) return;
+  const auto lifted = [&](const brep::Ring2& ring) {
+    return lift(ring, frame, gp.plane, old_vertices, snap_tol_m * kLiftSnapFactor, world.params().planarity_tol_m);
   };
+  const bool working_surface =
+      std::any_of(world_faces.begin(), world_faces.end(), [](const brep::Face* f) { return f->working_surface; });
+  const std::size_t keeper = group.members.front();
+  for (std::size_t piece = 0; piece < united.size(); ++piece) {
+    brep::FaceInput in = merges.inputs[keeper];
+    in.plane = gp.plane;
+    in.support = gp.support;
+    in.working_surface = working_surface;
+    in.outer = lifted(united[piece].outer);
+    in.holes.clear();
+    for (const auto& h : united[piece].holes) in.holes.push_back(lifted(h));
+    try {
+      (void)brep::BRep::build({in}, world.params());
+    } catch (const Error&) {
+      continue;  // the union could not be made a valid face: keep the world's face as it was
+    }
+    if (piece == 0) {
+      merges.inputs[keeper] = std::move(in);
+    } else {
+      in.id = next_id++;
+      merges.split.push_back(std::move(in));
+    }
+  }
+  merges.merged.push_back(world.faces()[keeper].id);
+  for (std::size_t i : group.members) {
+    if (i != keeper) {
+      merges.keep[i] = false;
+      plan.add(world.faces()[i].id, DeletionRule::kMerged);
+    }
+  }
+}
+
+// V merged with its partners, group by group.
+Merges mergeValidated(const brep::BRep& world, const brep::BRep& current, const change::ChangeSet& changes,
+                      double snap_tol_m, FaceId& next_id, DeletionPlan& plan) {
+  Merges merges{world.faceInputs(), std::vector<bool>(world.faces().size(), true), {}, {}};
+  for (const MergeGroup& group : groupByPartner(world, changes, plan)) {
+    mergeGroup(world, current, group, snap_tol_m, merges, next_id, plan);
+  }
+  return merges;
+}
+
+// The merges undone, for a view whose merged world would lose a world face.
+void undoMerges(Merges& merges, DeletionPlan& plan) {
+  merges.merged.clear();
+  std::erase_if(plan.faces, [](const auto& entry) { return entry.second.rule == DeletionRule::kMerged; });
+  std::fill(merges.keep.begin(), merges.keep.end(), true);
+}
+
+// --- Insertion and rebuilding --------------------------------------------------------------------
+
+// A as faces to build, with new IDs.
+std::vector<brep::FaceInput> addedFaces(const brep::BRep& current, const change::ChangeSet& changes, FaceId& next_id) {
   std::vector<brep::FaceInput> added;
   for (FaceId g : changes.added) {
     const brep::Face& face = current.face(g);
@@ -413,13 +515,50 @@ UpdateResult updateWorld(const brep::BRep& world, const brep::BRep& current, con
     in.working_surface = face.working_surface;
     in.outer = current.loopPoints(face.outer);
     for (Index h : face.holes) in.holes.push_back(current.loopPoints(h));
-    result.inserted.push_back(*in.id);
     added.push_back(std::move(in));
   }
-  brep::BuildParams build = world.params();
-  build.snap_tol_m = params.snap_tol_m;
-  const std::set<FaceId> inserted(result.inserted.begin(), result.inserted.end());
-  std::vector<std::pair<FaceId, std::string>> dropped;
+  return added;
+}
+
+struct Rebuilt {
+  brep::BRep world;
+  std::vector<std::pair<FaceId, std::string>> dropped;  // added faces left out, and why
+};
+
+// Snapping welds added faces to the world, but on a real reconstruction it can also fold thin parts
+// of the added faces themselves (their own vertices are already shared exactly). When it dropped
+// added faces, exact sharing is tried too and kept if it loses fewer of them (and no world face).
+void preferExactSharing(const std::vector<brep::FaceInput>& faces, brep::BuildParams build,
+                        const std::set<FaceId>& inserted, Rebuilt& rebuilt) {
+  std::vector<std::pair<FaceId, std::string>> exact_dropped;
+  build.snap_tol_m = kExactSnap_m;
+  brep::BRep exact = brep::BRep::buildDroppingConflicts(faces, build, exact_dropped);
+  const bool keeps_world = std::all_of(exact_dropped.begin(), exact_dropped.end(),
+                                       [&](const auto& d) { return inserted.contains(d.first); });
+  if (keeps_world && exact_dropped.size() < rebuilt.dropped.size()) {
+    rebuilt.world = std::move(exact);
+    rebuilt.dropped = std::move(exact_dropped);
+  }
+}
+
+// Builds the new world: kept world faces first (merged ones in place), then split-off pieces, then
+// the added faces; on a conflict the later face is left out. If a merge made a *world* face
+// conflict, the merges are undone for this view (the unmerged world was valid) so that only added
+// faces can be left out. Throws when a world face cannot be kept at all.
+Rebuilt rebuild(const brep::BRep& world, const std::vector<brep::FaceInput>& added, double snap_tol_m,
+                Merges& merges, DeletionPlan& plan) {
+  const std::vector<brep::FaceInput> original = world.faceInputs();
+  auto assemble = [&](bool merged) {
+    std::vector<brep::FaceInput> faces;
+    for (std::size_t i = 0; i < original.size(); ++i) {
+      if (merges.keep[i] && !plan.faces.contains(world.faces()[i].id)) faces.push_back(merged ? merges.inputs[i] : original[i]);
+    }
+    if (merged) faces.insert(faces.end(), merges.split.begin(), merges.split.end());
+    faces.insert(faces.end(), added.begin(), added.end());
+    return faces;
+  };
+  std::set<FaceId> inserted;
+  for (const brep::FaceInput& in : added) inserted.insert(*in.id);
   // Attempts, until no world face is lost: merged at the snap tolerance; unmerged at the snap
   // tolerance; unmerged with exact vertex sharing only (welding is not idempotent: a T-junction
   // vertex added last time can weld with a neighbour this time; the unmerged world's vertices are
@@ -428,53 +567,55 @@ UpdateResult updateWorld(const brep::BRep& world, const brep::BRep& current, con
     bool merged;
     double snap_m;
   };
-  const std::array<Attempt, 3> attempts{Attempt{true, params.snap_tol_m}, Attempt{false, params.snap_tol_m},
-                                        Attempt{false, 1e-9}};
+  const std::array<Attempt, 3> attempts{Attempt{true, snap_tol_m}, Attempt{false, snap_tol_m},
+                                        Attempt{false, kExactSnap_m}};
+  brep::BuildParams build = world.params();
+  Rebuilt rebuilt;
   for (std::size_t a = 0; a < attempts.size(); ++a) {
-    std::vector<brep::FaceInput> faces = assemble(attempts[a].merged);
-    faces.insert(faces.end(), added.begin(), added.end());
-    dropped.clear();
+    rebuilt.dropped.clear();
     build.snap_tol_m = attempts[a].snap_m;
-    result.world = brep::BRep::buildDroppingConflicts(faces, build, dropped);
-    const auto lost = std::find_if(dropped.begin(), dropped.end(), [&](const auto& d) { return !inserted.contains(d.first); });
-    if (lost == dropped.end()) break;
+    rebuilt.world = brep::BRep::buildDroppingConflicts(assemble(attempts[a].merged), build, rebuilt.dropped);
+    const auto lost = std::find_if(rebuilt.dropped.begin(), rebuilt.dropped.end(),
+                                   [&](const auto& d) { return !inserted.contains(d.first); });
+    if (lost == rebuilt.dropped.end()) break;
     if (a + 1 == attempts.size()) {
       throw Error(fmt::format("update: world face {} cannot be kept: {}", lost->first, lost->second));
     }
-    result.merged.clear();
-    for (auto it = plan.faces.begin(); it != plan.faces.end();) {
-      it = it->second.rule == "merged" ? plan.faces.erase(it) : std::next(it);
-    }
-    std::fill(keep.begin(), keep.end(), true);
+    undoMerges(merges, plan);
   }
-  // Snapping welds added faces to the world, but on a real reconstruction it can also fold thin parts
-  // of the added faces themselves (their own vertices are already shared exactly). When it dropped
-  // added faces, exact sharing is tried too and kept if it loses fewer of them (and no world face).
-  if (!dropped.empty() && build.snap_tol_m > 1e-9) {
-    std::vector<brep::FaceInput> faces = assemble(!result.merged.empty());
-    faces.insert(faces.end(), added.begin(), added.end());
-    std::vector<std::pair<FaceId, std::string>> exact_dropped;
-    build.snap_tol_m = 1e-9;
-    brep::BRep exact = brep::BRep::buildDroppingConflicts(faces, build, exact_dropped);
-    const bool keeps_world = std::all_of(exact_dropped.begin(), exact_dropped.end(),
-                                         [&](const auto& d) { return inserted.contains(d.first); });
-    if (keeps_world && exact_dropped.size() < dropped.size()) {
-      result.world = std::move(exact);
-      dropped = std::move(exact_dropped);
-    }
+  if (!rebuilt.dropped.empty() && build.snap_tol_m > kExactSnap_m) {
+    preferExactSharing(assemble(!merges.merged.empty()), build, inserted, rebuilt);
   }
-  for (const auto& [id, why] : dropped) {
-    result.not_inserted.emplace_back(id, why);
-    std::erase(result.inserted, id);
-  }
-  if (params.validate) {
-    const auto violations = result.world.validate();
+  return rebuilt;
+}
+
+}  // namespace
+
+UpdateResult updateWorld(const brep::BRep& world, const UpdateInputs& in, std::map<FaceId, FaceHistory>& history_inout) {
+  checkChanges(world, in.current, in.changes);
+  std::map<FaceId, FaceHistory> history = history_inout;  // committed at the end, on success only
+  DeletionPlan plan = planDeletions(world, in, history);
+  FaceId next_id = world.nextId();
+  Merges merges = mergeValidated(world, in.current, in.changes, in.params.snap_tol_m, next_id, plan);
+  const std::vector<brep::FaceInput> added = addedFaces(in.current, in.changes, next_id);
+  Rebuilt rebuilt = rebuild(world, added, in.params.snap_tol_m, merges, plan);
+  if (in.params.validate) {
+    const auto violations = rebuilt.world.validate();
     if (!violations.empty()) {
       throw Error(fmt::format("update: the merged world model is invalid: {}", violations.front().message));
     }
   }
-  for (auto& [f, d] : plan.faces) result.deleted.push_back(d);
-  result.dropped_hypotheses.assign(plan.dropped_hypotheses.begin(), plan.dropped_hypotheses.end());
+
+  UpdateResult result{std::move(rebuilt.world), {}};
+  UpdateReport& report = result.report;
+  report.merged = std::move(merges.merged);
+  for (const brep::FaceInput& a : added) report.inserted.push_back(*a.id);
+  for (const auto& [id, why] : rebuilt.dropped) {
+    report.not_inserted.emplace_back(id, why);
+    std::erase(report.inserted, id);
+  }
+  for (auto& [f, d] : plan.faces) report.deleted.push_back(d);
+  report.dropped_hypotheses.assign(plan.dropped_hypotheses.begin(), plan.dropped_hypotheses.end());
   // Only faces of the new world keep a history: deleted faces and faces merged into others leave, so
   // the history stays as large as the world however long the tracker runs.
   std::erase_if(history, [&](const auto& entry) { return result.world.findFace(entry.first) == brep::kInvalid; });

@@ -38,11 +38,13 @@ struct TrackerConfig {
   /// For integrate(cloud, ...): the reconstruction. The table is taken from working_surface.
   recon::ReconstructParams reconstruction;
 
-  /// Reads {"sensor": "ensenso_n10.json", "change": {...}, "update": {...},
+  /// Reads {"sensor": "ensenso_n10.json", "change": {...}, "update": {...}, "reconstruction": {...},
   /// "working_surface": {"size_m": [x, y], "T_world_table": 4x4}, "cpu_projector": bool,
-  /// "cpu_fallback": bool}; the sensor file's path is relative to this file. Throws facet::Error
-  /// naming the file and the field on a missing or mistyped field, a count out of range, a negative
-  /// distance or time, a fraction outside [0, 1], or a working surface that does not build.
+  /// "cpu_fallback": bool}, every member optional; the sensor file's path is relative to this file,
+  /// and change, update and reconstruction are the documents of change::toJson, update::toJson and
+  /// recon::toJson. Throws facet::Error (kInvalidFile) naming the file and the field on an unknown
+  /// key, a missing or mistyped field, a count out of range, a negative distance or time, a fraction
+  /// outside [0, 1], or a working surface that does not build.
   static TrackerConfig fromFile(const std::filesystem::path& path);
 };
 
@@ -57,7 +59,7 @@ struct StageTimings {
 struct ViewReport {
   std::uint32_t view = 0;
   change::ChangeSet changes;
-  update::UpdateResult update;  ///< update.world is moved into the tracker; empty here
+  update::UpdateReport update;  ///< what the update did (the new world is the tracker's world())
   StageTimings timings;
   std::size_t world_faces = 0;
   std::string toJson() const;

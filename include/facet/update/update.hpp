@@ -11,17 +11,18 @@
 
 namespace facet::update {
 
-/// An object hypothesis h = (model, T_world_model, score), supplied by the caller (a recogniser).
+/// An object hypothesis h = (model, T_world_model), supplied by the caller (a recogniser). The paper's
+/// score is not kept: no rule of the update reads it.
 struct Hypothesis {
   std::uint32_t id = 0;
   std::string model;                                          ///< name in the object database
   Eigen::Isometry3d T_world_model = Eigen::Isometry3d::Identity();
-  double score = 1.0;
 };
 
 /// Hypotheses file (`facet update --hypotheses`): a JSON array of {"id": unsigned 32-bit integer,
-/// "model": name, "T_world_model": 4 × 4 rigid pose, "score": number (optional, 1 if absent)}.
-/// Throws facet::Error naming the file, the entry and the field for anything else.
+/// "model": name, "T_world_model": 4 × 4 rigid pose}; a "score" (a number) from older files or a
+/// recogniser is accepted and ignored. Throws facet::Error (kInvalidFile) naming the file, the entry
+/// and the field for anything else.
 std::vector<Hypothesis> loadHypotheses(const std::filesystem::path& path);
 /// The same format; loadHypotheses(save(h)) gives h back (poses to 17 digits).
 std::string hypothesesToJson(const std::vector<Hypothesis>& hypotheses);
@@ -66,15 +67,35 @@ struct UpdateParams {
   bool validate = true;
 };
 
+/// {"policy": "paper", "rings": 1, "aging_views": 3, "aging_seconds": 0, "closure_gap_m": 0.005,
+///  "snap_tol_m": 0.002, "validate": true}; every field is written.
+std::string toJson(const UpdateParams& params);
+/// The same document, any field optional. Throws facet::Error (kInvalidFile) naming the field on an
+/// unknown key, a mistyped value, a count out of range or a negative or non-finite distance or time.
+UpdateParams updateParamsFromJson(const std::string& text);
+
+/// The rule by which a face left the world model (paper 3.5).
+enum class DeletionRule {
+  kRemoved,              ///< "R": in R (policies removed-only and rings)
+  kHypothesis,           ///< "D_H0": a face of a hypothesis that lost a face to R
+  kHypothesisNeighbour,  ///< "D_H1": a neighbour of such a face
+  kNeighbourClosure,     ///< "D_Hbar": reached from the rest of R through neighbours (D_H̄j)
+  kRing,                 ///< "ring": within `rings` rings of R
+  kAging,                ///< "aging": in R for `aging_views` views (or `aging_seconds`)
+  kMerged,               ///< "merged": merged into another face (its surface lives on there)
+};
+/// The names above, as reports and files print them.
+const char* toString(DeletionRule rule);
+
 /// Why a face left the world model.
 struct Deletion {
   brep::FaceId face = brep::kNoFace;
-  std::string rule;  ///< "R", "D_H0", "D_H1", "D_Hbar", "ring", "aging", "merged"
-  std::optional<std::uint32_t> hypothesis;
+  DeletionRule rule = DeletionRule::kRemoved;
+  std::optional<std::uint32_t> hypothesis;  ///< the hypothesis, for D_H0 and D_H1
 };
 
-struct UpdateResult {
-  brep::BRep world;
+/// What an update did, apart from the new world (a ViewReport keeps this).
+struct UpdateReport {
   std::vector<Deletion> deleted;
   std::vector<brep::FaceId> merged;    ///< world faces that absorbed a partner
   std::vector<brep::FaceId> inserted;  ///< IDs given to added faces
@@ -83,9 +104,13 @@ struct UpdateResult {
   std::vector<std::pair<brep::FaceId, std::string>> not_inserted;
 };
 
-/// Per-face bookkeeping kept across views (aging and certainty).
+struct UpdateResult {
+  brep::BRep world;
+  UpdateReport report;
+};
+
+/// Per-face bookkeeping kept across views (aging).
 struct FaceHistory {
-  std::uint32_t last_validated_view = 0;
   double last_validated_time_s = 0.0;
   std::uint32_t missed_views = 0;  ///< views in which the face was in R without being deleted
 };
@@ -94,10 +119,20 @@ struct FaceHistory {
 std::vector<brep::FaceId> facesOfHypothesis(const brep::BRep& world, const brep::BRep& model_in_world,
                                             const change::CorrespondenceParams& eta);
 
-/// One update step. Pure: returns the new world; `history` is updated in place only on success.
-UpdateResult updateWorld(const brep::BRep& world, const brep::BRep& current, const change::ChangeSet& changes,
-                         const std::vector<Hypothesis>& hypotheses, const ObjectDatabase& database,
-                         const UpdateParams& params, const change::CorrespondenceParams& eta,
-                         std::map<brep::FaceId, FaceHistory>& history, std::uint32_t view, double time_s);
+/// What one update step reads besides the world model W.
+struct UpdateInputs {
+  const brep::BRep& current;                  ///< C, in the world frame
+  const change::ChangeSet& changes;           ///< classify(W, C, ...)
+  const std::vector<Hypothesis>& hypotheses;  ///< objects the recogniser believes are there
+  const ObjectDatabase& database;             ///< the models the hypotheses name
+  UpdateParams params;                        ///< the deletion policy and the snap tolerance
+  change::CorrespondenceParams eta;           ///< η, to find a hypothesis' faces f(h)
+  double time_s = 0.0;                        ///< time of the view, for aging_seconds
+};
+
+/// One update step. Pure: returns the new world; `history` is updated in place only on success, so a
+/// step that throws leaves W and the history as they were.
+UpdateResult updateWorld(const brep::BRep& world, const UpdateInputs& inputs,
+                         std::map<brep::FaceId, FaceHistory>& history);
 
 }  // namespace facet::update
