@@ -32,13 +32,16 @@ set(FACET_RECON_SOURCES   # recon
   recon/synthetic.cpp
   recon/config_io.cpp
   recon/png_io.cpp
+  recon/params_json.cpp
   recon/pcd_io.cpp)
 set(FACET_CHANGE_SOURCES
   change/change.cpp
+  change/params_json.cpp
   change/overlay.cpp)
 set(FACET_UPDATE_SOURCES
   update/update.cpp
-  update/hypotheses_io.cpp)
+  update/hypotheses_io.cpp
+  update/params_json.cpp)
 set(FACET_TRACKER_SOURCES
   tracker/tracker.cpp)
 set(FACET_SIM_SOURCES     # sim
