@@ -139,7 +139,7 @@ int main(int argc, char** argv) {
     config.update = run.update;
     config.reconstruction = run.recon;
     config.working_surface = sim::tableFace(soak.state.table);
-    config.cpu_projector = cpu;
+    config.projector.backend = cpu ? gpu::Backend::kCpu : gpu::Backend::kVulkan;
     SceneTracker tracker(config);
     for (int i = 0; i < 4; ++i) soak.add();
 

@@ -195,7 +195,7 @@ TEST_F(NoVulkanDevice, IsAClearErrorByDefault) {
 
 TEST_F(NoVulkanDevice, FallsBackToTheCpuReferenceWhenAskedTo) {
   TrackerConfig config = trackerConfig();
-  config.cpu_fallback = true;
+  config.projector.cpu_fallback = true;
   SceneTracker tracker(config);
   EXPECT_THAT(tracker.projectorName(), HasSubstr("cpu-reference (fallback"));
   const ViewReport report = tracker.integrate(testing::boxGridScene(20), kOblique);

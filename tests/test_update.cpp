@@ -64,7 +64,7 @@ std::vector<FaceInput> arm() {
 TrackerConfig config(bool cpu = false, bool seed_table = true) {
   TrackerConfig c;
   c.projector.validation = true;
-  c.cpu_projector = cpu;
+  c.projector.backend = cpu ? gpu::Backend::kCpu : gpu::Backend::kVulkan;
   if (!seed_table) return c;
   FaceInput table;
   table.working_surface = true;
@@ -601,8 +601,8 @@ TEST(TrackerConfigFile, ReadsEachModuleByItsOwnReader) {
   EXPECT_EQ(update::toJson(c.update), update::toJson(update));
   EXPECT_EQ(recon::toJson(c.reconstruction), recon::toJson(reconstruction));
   ASSERT_TRUE(c.working_surface.has_value());
-  EXPECT_TRUE(c.cpu_projector);
-  EXPECT_TRUE(c.cpu_fallback);
+  EXPECT_EQ(c.projector.backend, gpu::Backend::kCpu);
+  EXPECT_TRUE(c.projector.cpu_fallback);
   auto refused = [&](const nlohmann::json& doc) {
     std::ofstream(dir / "bad.json", std::ios::trunc) << doc.dump();
     return refusal([&] { (void)TrackerConfig::fromFile(dir / "bad.json"); });

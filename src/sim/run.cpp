@@ -523,7 +523,6 @@ class ScenarioRun {
     tc.update = params.update;
     tc.working_surface = tableFace(scenario.table);
     tc.projector = params.projector;
-    tc.cpu_projector = params.projector.backend == gpu::Backend::kCpu;
     return tc;
   }
 

@@ -69,8 +69,9 @@ TrackerConfig TrackerConfig::fromFile(const std::filesystem::path& path) {
       c.reconstruction = recon::paramsFromJson(*it, ctx + ": reconstruction");
     }
     if (auto it = j.find("working_surface"); it != j.end()) c.working_surface = workingSurfaceFromJson(*it, ctx + ": working_surface");
-    c.cpu_projector = json::booleanOr(j, "cpu_projector", c.cpu_projector, ctx);
-    c.cpu_fallback = json::booleanOr(j, "cpu_fallback", c.cpu_fallback, ctx);
+    const bool cpu = json::booleanOr(j, "cpu_projector", c.projector.backend == gpu::Backend::kCpu, ctx);
+    c.projector.backend = cpu ? gpu::Backend::kCpu : gpu::Backend::kVulkan;
+    c.projector.cpu_fallback = json::booleanOr(j, "cpu_fallback", c.projector.cpu_fallback, ctx);
   } catch (const nlohmann::json::exception& e) {
     throw Error(fmt::format("{}: {}", ctx, e.what()), ErrorCode::kInvalidFile);
   } catch (const Error& e) {  // also the sensor file's and json_util's, whatever their code
@@ -110,18 +111,15 @@ struct SceneTracker::Impl {
   std::uint32_t views = 0;
   gpu::Projection world_projection, current_projection;  // kept: a view reuses their buffers
   std::optional<recon::TableConfig> table;                // from working_surface, for integrate(cloud)
-  std::string fallback_reason;                            // why the CPU reference projects, if it does
   bool reopen = false;                                    // the device was lost: open a new one first
 
-  // Opens the Vulkan projector; without a device, falls back to the CPU reference or throws.
+  // Opens the configured projector (gpu::makeProjector: Vulkan, the CPU reference, or Vulkan with the
+  // CPU reference as its fallback).
   void openProjector(const char* who) {
     try {
-      projector = std::make_unique<gpu::VulkanProjector>(config.projector);
+      projector = gpu::makeProjector(config.projector);
     } catch (const Error& e) {
-      if (!config.cpu_fallback) {
-        throw Error(fmt::format("{}: {} (TrackerConfig::cpu_fallback runs on the CPU reference instead)", who, e.what()));
-      }
-      fallback_reason = e.what();
+      throw Error(fmt::format("{}: {}", who, e.what()), e.code(), e.where());
     }
     reopen = false;
   }
@@ -130,7 +128,7 @@ struct SceneTracker::Impl {
       : config(std::move(c)), database(std::move(db)), detector(config.change) {
     config.sensor.camera.check();
     config.sensor.limits.check();
-    if (!config.cpu_projector) openProjector("SceneTracker");
+    openProjector("SceneTracker");
     if (config.working_surface) {
       brep::BuildParams params;
       params.snap_tol_m = config.update.snap_tol_m;
@@ -168,21 +166,15 @@ ViewReport SceneTracker::integrate(const brep::BRep& current, const Eigen::Isome
   const auto& sensor = s.config.sensor;
   try {
     if (s.reopen) s.openProjector("integrate: after the lost device");
-    if (s.projector) {
-      s.projector->projectPair(s.world, current, sensor.camera, T_world_cam, sensor.limits, s.world_projection,
-                               s.current_projection);
-    } else {
-      s.world_projection = gpu::projectReference(s.world, sensor.camera, T_world_cam, sensor.limits);
-      s.current_projection = gpu::projectReference(current, sensor.camera, T_world_cam, sensor.limits);
-    }
+    s.projector->projectPair(s.world, current, sensor.camera, T_world_cam, sensor.limits, s.world_projection,
+                             s.current_projection);
   } catch (const Error& e) {
     std::string what = fmt::format("integrate: projection failed: {}", e.what());
-    if (s.projector && s.projector->deviceLost()) {  // a lost device stays lost: the next view opens a new one
-      s.projector.reset();
+    if (s.projector->deviceLost()) {  // a lost device stays lost: the next view opens a new one
       s.reopen = true;
       what += " (the Vulkan device was lost; the next view opens a new one)";
     }
-    throw Error(what);
+    throw Error(what, e.code(), e.where());
   }
   report.timings.project_ms = msSince(t0);
   const auto t1 = std::chrono::steady_clock::now();
@@ -236,11 +228,7 @@ void SceneTracker::setWorld(brep::BRep world) {
 const TrackerConfig& SceneTracker::config() const { return impl_->config; }
 std::uint32_t SceneTracker::views() const { return impl_->views; }
 
-std::string SceneTracker::projectorName() const {
-  if (impl_->projector) return impl_->projector->deviceName();
-  if (!impl_->fallback_reason.empty()) return fmt::format("cpu-reference (fallback: {})", impl_->fallback_reason);
-  return "cpu-reference";
-}
+std::string SceneTracker::projectorName() const { return impl_->projector->deviceName(); }
 
 void SceneTracker::save(const std::filesystem::path& path) const { brep::save(impl_->world, path); }
 

@@ -7,7 +7,7 @@
 
 int main() {
   facet::TrackerConfig config;
-  config.cpu_projector = true;  // runs where there is no Vulkan driver too
+  config.projector.backend = facet::gpu::Backend::kCpu;  // runs where there is no Vulkan driver too
   facet::SceneTracker tracker(config);
   const auto box = facet::brep::BRep::build(facet::brep::shapes::box({0.1, 0.2, 0.3}));
   const auto report = tracker.integrate(box, facet::sensor::lookAt({0.0, -0.6, 0.6}, {0.0, 0.0, 0.0}));

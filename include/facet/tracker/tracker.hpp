@@ -30,11 +30,11 @@ struct TrackerConfig {
   update::UpdateParams update;
   /// The working surface (table top) in the world frame; seeds the world model when given.
   std::optional<brep::FaceInput> working_surface;
+  /// The projector (gpu::makeProjector): Vulkan by default; `projector.backend = gpu::Backend::kCpu`
+  /// needs no GPU stack. When no Vulkan device can be opened, `projector.cpu_fallback` false (default)
+  /// makes the constructor throw facet::Error saying why; true falls back to the CPU reference (same
+  /// results, slower; projectorName() tells).
   gpu::ProjectorOptions projector;
-  bool cpu_projector = false;  ///< use the CPU reference instead of Vulkan (no GPU stack needed)
-  /// When no Vulkan device can be opened: false (default) makes the constructor throw facet::Error
-  /// saying why; true falls back to the CPU reference (same results, slower; projectorName() tells).
-  bool cpu_fallback = false;
   /// For integrate(cloud, ...): the reconstruction. The table is taken from working_surface.
   recon::ReconstructParams reconstruction;
 
