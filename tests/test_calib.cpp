@@ -25,6 +25,7 @@
 #include "facet/calib/hand_eye_sim.hpp"
 #include "facet/calib/kinematics.hpp"
 #include "facet/core/error.hpp"
+#include "facet/sensor/camera.hpp"
 
 using namespace facet::calib;
 
@@ -157,7 +158,7 @@ TEST(Kinematics, FileMatchesNominalTable) {
 // ---------------------------------------------------------------- plate pose and closed form
 
 TEST(PlatePose, ExactFromNoiseFreeDots) {
-  const CameraIntrinsics cam;
+  const facet::sensor::PinholeCamera cam = facet::sensor::nominalEnsensoN10().camera.left;
   const std::vector<Eigen::Vector3d> p = plateDots(DotPlate{});
   Eigen::Isometry3d T_cam_plate = Eigen::Isometry3d::Identity();
   T_cam_plate.linear() = (Eigen::AngleAxisd(0.4, Eigen::Vector3d(1, 2, 0.5).normalized())).toRotationMatrix();
@@ -449,12 +450,12 @@ TEST_F(HandEyeBadInput, ZeroPlateSpacing) {
   EXPECT_EQ(errorOf([&] { calibrateHandEye(obs); }), "plate: spacing_m 0 must be > 0");
   DotPlate p;
   p.spacing_m = 0.0;
-  EXPECT_EQ(errorOf([&] { simulateObservations(SimulationParams{}, lwr4Nominal(), {}, p); }),
+  EXPECT_EQ(errorOf([&] { simulateObservations(SimulationParams{}, lwr4Nominal(), obs.camera, p); }),
             "plate: spacing_m 0 must be > 0");
 }
 
 TEST_F(HandEyeBadInput, BadIntrinsics) {
-  obs.camera.left.fx_px = 0.0;
+  obs.camera.left.fx = 0.0;
   EXPECT_NE(errorOf([&] { calibrateHandEye(obs); }).find("camera left: focal lengths"), std::string::npos);
 }
 
@@ -503,8 +504,32 @@ TEST(HandEyeFiles, ObservationsRoundTrip) {
   EXPECT_LT(rotationErrorDeg(back.ground_truth->T_flange_cam, obs.ground_truth->T_flange_cam), 1e-9);
   EXPECT_EQ(back.ground_truth->corrupted_views, obs.ground_truth->corrupted_views);
   EXPECT_EQ(back.plate.rows, obs.plate.rows);
-  EXPECT_DOUBLE_EQ(back.camera.left.fx_px, obs.camera.left.fx_px);
+  EXPECT_DOUBLE_EQ(back.camera.left.fx, obs.camera.left.fx);
   std::remove(path.c_str());
+}
+
+// The observation file keeps its own camera keys (fx_px, ..., width_px) and order, and the
+// default camera is the nominal N10 of the sensor module.
+TEST(HandEyeFiles, CameraKeysAreUnchanged) {
+  HandEyeObservations obs;
+  EXPECT_EQ(obs.camera.left, facet::sensor::nominalEnsensoN10().camera.left);
+  EXPECT_EQ(obs.camera.right, facet::sensor::nominalEnsensoN10().camera.right);
+  EXPECT_TRUE(obs.camera.T_left_right.isApprox(facet::sensor::nominalEnsensoN10().camera.T_left_right));
+  obs.camera.left = {.width = 640, .height = 400, .fx = 501.5, .fy = 502.5, .cx = 320.25, .cy = 200.75};
+  const std::string text = toJson(obs);
+  EXPECT_NE(text.find(R"("left": {
+      "fx_px": 501.5,
+      "fy_px": 502.5,
+      "cx_px": 320.25,
+      "cy_px": 200.75,
+      "width_px": 640,
+      "height_px": 400
+    },)"),
+            std::string::npos)
+      << text.substr(0, 1500);
+  const HandEyeObservations back = parseObservations(text, "test");
+  EXPECT_EQ(back.camera.left, obs.camera.left);
+  EXPECT_EQ(back.camera.right, obs.camera.right);
 }
 
 TEST(HandEyeFiles, ResultRoundTrip) {

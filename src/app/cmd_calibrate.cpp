@@ -12,6 +12,7 @@
 #include "facet/calib/hand_eye_io.hpp"
 #include "facet/calib/hand_eye_sim.hpp"
 #include "facet/core/error.hpp"
+#include "facet/sensor/camera.hpp"
 
 namespace facet::app {
 
@@ -42,7 +43,8 @@ void runSimulate(const CalibrateOptions& o) {
   sp.stereo = o.stereo;
   const calib::RobotModel robot = o.robot.empty() ? calib::lwr4Nominal() : calib::loadRobotModel(o.robot);
   const calib::DotPlate plate = o.plate.empty() ? calib::DotPlate{} : calib::loadPlate(o.plate);
-  const calib::HandEyeObservations obs = calib::simulateObservations(sp, robot, {}, plate);
+  const calib::HandEyeObservations obs =
+      calib::simulateObservations(sp, robot, sensor::nominalEnsensoN10().camera, plate);
   calib::saveObservations(obs, o.out);
   fmt::print("simulated {} views ({} corrupted), noise {} px, seed {}: wrote {}\n", obs.views.size(),
              obs.ground_truth->corrupted_views.size(), o.noise_px, o.seed, o.out);

@@ -35,14 +35,15 @@ Eigen::Matrix3d projectToRotation(const Eigen::Matrix3d& m) {
   return svd.matrixU() * d * svd.matrixV().transpose();
 }
 
-void validateIntrinsics(const CameraIntrinsics& c, const char* which) {
-  if (!(c.fx_px > 0.0) || !(c.fy_px > 0.0) || !std::isfinite(c.fx_px) || !std::isfinite(c.fy_px))
+// Messages name the fields as the observation file spells them (fx_px, ...).
+void validateIntrinsics(const sensor::PinholeCamera& c, const char* which) {
+  if (!(c.fx > 0.0) || !(c.fy > 0.0) || !std::isfinite(c.fx) || !std::isfinite(c.fy))
     throw Error(fmt::format("camera {}: focal lengths fx_px={}, fy_px={} must be > 0", which,
-                            c.fx_px, c.fy_px));
-  if (c.width_px <= 0 || c.height_px <= 0)
-    throw Error(fmt::format("camera {}: image size {}×{} must be positive", which, c.width_px,
-                            c.height_px));
-  if (!std::isfinite(c.cx_px) || !std::isfinite(c.cy_px))
+                            c.fx, c.fy));
+  if (c.width <= 0 || c.height <= 0)
+    throw Error(fmt::format("camera {}: image size {}×{} must be positive", which, c.width,
+                            c.height));
+  if (!std::isfinite(c.cx) || !std::isfinite(c.cy))
     throw Error(fmt::format("camera {}: principal point is not finite", which));
 }
 
@@ -60,7 +61,7 @@ void validateDots(const std::vector<Eigen::Vector2d>& dots, std::size_t expected
 // Unknowns: q_base_plate, t_base_plate, q_flange_cam, t_flange_cam (Eigen quaternions x,y,z,w).
 struct DotResidual {
   DotResidual(const Eigen::Vector3d& p_plate, const Eigen::Vector2d& dot_px,
-              const CameraIntrinsics& camera, const Eigen::Isometry3d& T_flange_base,
+              const sensor::PinholeCamera& camera, const Eigen::Isometry3d& T_flange_base,
               const Eigen::Isometry3d& T_sensor_cam)
       : p_plate_(p_plate), dot_px_(dot_px), camera_(camera), T_flange_base_(T_flange_base),
         T_sensor_cam_(T_sensor_cam) {}
@@ -92,14 +93,14 @@ struct DotResidual {
     const Eigen::Matrix<T, 3, 1> p = transformConst(T_sensor_cam_, p_cam);
     if (!(p.z() > T(1e-6))) return false;
     const T inv_z = 1.0 / p.z();
-    r[0] = camera_.fx_px * (p.x() * inv_z) + (camera_.cx_px - dot_px_.x());
-    r[1] = camera_.fy_px * (p.y() * inv_z) + (camera_.cy_px - dot_px_.y());
+    r[0] = camera_.fx * (p.x() * inv_z) + (camera_.cx - dot_px_.x());
+    r[1] = camera_.fy * (p.y() * inv_z) + (camera_.cy - dot_px_.y());
     return true;
   }
 
   Eigen::Vector3d p_plate_;
   Eigen::Vector2d dot_px_;
-  CameraIntrinsics camera_;
+  sensor::PinholeCamera camera_;
   Eigen::Isometry3d T_flange_base_;
   Eigen::Isometry3d T_sensor_cam_;
 };
@@ -152,12 +153,12 @@ class DotCostAnalytic final : public ceres::SizedCostFunction<2, 4, 3, 4, 3> {
     const Eigen::Vector3d ps = S * p_cam + r_.T_sensor_cam_.translation();
     if (!(ps.z() > 1e-6)) return false;
     const double iz = 1.0 / ps.z();
-    residuals[0] = r_.camera_.fx_px * ps.x() * iz + r_.camera_.cx_px - r_.dot_px_.x();
-    residuals[1] = r_.camera_.fy_px * ps.y() * iz + r_.camera_.cy_px - r_.dot_px_.y();
+    residuals[0] = r_.camera_.fx * ps.x() * iz + r_.camera_.cx - r_.dot_px_.x();
+    residuals[1] = r_.camera_.fy * ps.y() * iz + r_.camera_.cy - r_.dot_px_.y();
     if (jacobians == nullptr) return true;
     Eigen::Matrix<double, 2, 3> Jp;
-    Jp << r_.camera_.fx_px * iz, 0.0, -r_.camera_.fx_px * ps.x() * iz * iz,
-          0.0, r_.camera_.fy_px * iz, -r_.camera_.fy_px * ps.y() * iz * iz;
+    Jp << r_.camera_.fx * iz, 0.0, -r_.camera_.fx * ps.x() * iz * iz,
+          0.0, r_.camera_.fy * iz, -r_.camera_.fy * ps.y() * iz * iz;
     const Eigen::Matrix<double, 2, 3> J_cam = Jp * S;                    // ∂r/∂p_cam
     const Eigen::Matrix<double, 2, 3> J_d = J_cam * R_fc.transpose();   // ∂r/∂d
     const Eigen::Matrix<double, 2, 3> J_base = J_d * A;                 // ∂r/∂p_base
@@ -240,7 +241,7 @@ BuiltProblem buildProblem(const HandEyeObservations& obs, const HandEyeParams& p
     if (!use_view[v]) continue;
     const HandEyeView& view = obs.views[v];
     const Eigen::Isometry3d T_flange_base = T_base_flange[v].inverse();
-    auto add = [&](const std::vector<Eigen::Vector2d>& dots, const CameraIntrinsics& cam,
+    auto add = [&](const std::vector<Eigen::Vector2d>& dots, const sensor::PinholeCamera& cam,
                    const Eigen::Isometry3d& T_sensor_cam) {
       for (std::size_t k = 0; k < dots.size(); ++k) {
         const DotResidual res(p_plate[k], dots[k], cam, T_flange_base, T_sensor_cam);
@@ -571,7 +572,7 @@ std::vector<double> perViewRmsAll(const HandEyeObservations& obs, const HandEyeP
     const Eigen::Isometry3d T_flange_base = T_base_flange[v].inverse();
     double sum = 0.0;
     int count = 0;
-    auto add = [&](const std::vector<Eigen::Vector2d>& dots, const CameraIntrinsics& cam,
+    auto add = [&](const std::vector<Eigen::Vector2d>& dots, const sensor::PinholeCamera& cam,
                    const Eigen::Isometry3d& T_sensor_cam) {
       for (std::size_t k = 0; k < dots.size(); ++k) {
         const DotResidual res(p_plate[k], dots[k], cam, T_flange_base, T_sensor_cam);
@@ -589,7 +590,7 @@ std::vector<double> perViewRmsAll(const HandEyeObservations& obs, const HandEyeP
         }
         // A dot behind the camera counts as an image-sized miss.
         const double s = ok ? r[0] * r[0] + r[1] * r[1]
-                            : static_cast<double>(cam.width_px) * cam.width_px;
+                            : static_cast<double>(cam.width) * cam.width;
         sum += s;
         ++count;
       }

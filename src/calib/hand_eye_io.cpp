@@ -151,19 +151,20 @@ std::vector<Eigen::Vector2d> dotsFromJson(const json& a, const std::string& wher
   return dots;
 }
 
-json intrinsicsToJson(const CameraIntrinsics& c) {
-  return {{"fx_px", c.fx_px}, {"fy_px", c.fy_px}, {"cx_px", c.cx_px}, {"cy_px", c.cy_px},
-          {"width_px", c.width_px}, {"height_px", c.height_px}};
+// The file keeps its own key names (fx_px, ..., width_px), in this order.
+json intrinsicsToJson(const sensor::PinholeCamera& c) {
+  return {{"fx_px", c.fx}, {"fy_px", c.fy}, {"cx_px", c.cx}, {"cy_px", c.cy},
+          {"width_px", c.width}, {"height_px", c.height}};
 }
 
-CameraIntrinsics intrinsicsFromJson(const json& j, const std::string& where) {
-  CameraIntrinsics c;
-  c.fx_px = num(j, "fx_px", where);
-  c.fy_px = num(j, "fy_px", where);
-  c.cx_px = num(j, "cx_px", where);
-  c.cy_px = num(j, "cy_px", where);
-  c.width_px = integer(j, "width_px", where);
-  c.height_px = integer(j, "height_px", where);
+sensor::PinholeCamera intrinsicsFromJson(const json& j, const std::string& where) {
+  sensor::PinholeCamera c;
+  c.fx = num(j, "fx_px", where);
+  c.fy = num(j, "fy_px", where);
+  c.cx = num(j, "cx_px", where);
+  c.cy = num(j, "cy_px", where);
+  c.width = integer(j, "width_px", where);
+  c.height = integer(j, "height_px", where);
   return c;
 }
 

@@ -45,20 +45,20 @@ Eigen::Matrix3d nearestRotation(const Eigen::Matrix3d& m) {
 
 }  // namespace
 
-std::optional<Eigen::Vector2d> project(const CameraIntrinsics& camera, const Eigen::Vector3d& p_cam) {
+std::optional<Eigen::Vector2d> project(const sensor::PinholeCamera& camera, const Eigen::Vector3d& p_cam) {
   if (!(p_cam.z() > 1e-9)) return std::nullopt;
-  return Eigen::Vector2d(camera.fx_px * p_cam.x() / p_cam.z() + camera.cx_px,
-                         camera.fy_px * p_cam.y() / p_cam.z() + camera.cy_px);
+  return Eigen::Vector2d(camera.fx * p_cam.x() / p_cam.z() + camera.cx,
+                         camera.fy * p_cam.y() / p_cam.z() + camera.cy);
 }
 
-Eigen::Isometry3d estimatePlatePose(const CameraIntrinsics& camera,
+Eigen::Isometry3d estimatePlatePose(const sensor::PinholeCamera& camera,
                                     const std::vector<Eigen::Vector3d>& p_plate,
                                     const std::vector<Eigen::Vector2d>& dots_px) {
   if (p_plate.size() != dots_px.size())
     throw Error(fmt::format("plate pose: {} dots given, plate has {}", dots_px.size(), p_plate.size()));
   if (p_plate.size() < 4)
     throw Error(fmt::format("plate pose: {} dots given, at least 4 needed", p_plate.size()));
-  if (!(camera.fx_px > 0.0) || !(camera.fy_px > 0.0))
+  if (!(camera.fx > 0.0) || !(camera.fy > 0.0))
     throw Error("plate pose: focal lengths must be > 0");
   const std::size_t n = p_plate.size();
 
@@ -67,8 +67,8 @@ Eigen::Isometry3d estimatePlatePose(const CameraIntrinsics& camera,
   for (std::size_t i = 0; i < n; ++i) {
     if (std::abs(p_plate[i].z()) > 1e-12) throw Error("plate pose: plate dots must have z = 0");
     src[i] = p_plate[i].head<2>();
-    dst[i] = Eigen::Vector2d((dots_px[i].x() - camera.cx_px) / camera.fx_px,
-                             (dots_px[i].y() - camera.cy_px) / camera.fy_px);
+    dst[i] = Eigen::Vector2d((dots_px[i].x() - camera.cx) / camera.fx,
+                             (dots_px[i].y() - camera.cy) / camera.fy);
   }
   const Eigen::Matrix3d Ns = normaliser(src);
   const Eigen::Matrix3d Nd = normaliser(dst);
@@ -107,13 +107,13 @@ Eigen::Isometry3d estimatePlatePose(const CameraIntrinsics& camera,
       if (!(pc.z() > 1e-9)) throw Error("plate pose: plate behind the camera");
       const double iz = 1.0 / pc.z();
       Eigen::Matrix<double, 2, 3> Jp;
-      Jp << camera.fx_px * iz, 0, -camera.fx_px * pc.x() * iz * iz,
-            0, camera.fy_px * iz, -camera.fy_px * pc.y() * iz * iz;
+      Jp << camera.fx * iz, 0, -camera.fx * pc.x() * iz * iz,
+            0, camera.fy * iz, -camera.fy * pc.y() * iz * iz;
       Eigen::Matrix<double, 2, 6> J;
       J.leftCols<3>() = -Jp * skew(Rp);
       J.rightCols<3>() = Jp;
-      const Eigen::Vector2d r(camera.fx_px * pc.x() * iz + camera.cx_px - dots_px[i].x(),
-                              camera.fy_px * pc.y() * iz + camera.cy_px - dots_px[i].y());
+      const Eigen::Vector2d r(camera.fx * pc.x() * iz + camera.cx - dots_px[i].x(),
+                              camera.fy * pc.y() * iz + camera.cy - dots_px[i].y());
       JtJ += J.transpose() * J;
       Jtr += J.transpose() * r;
     }

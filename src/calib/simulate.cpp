@@ -56,7 +56,7 @@ HandEyeView renderView(const HandEyeObservations& setup, const Eigen::VectorXd& 
 }
 
 HandEyeObservations simulateObservations(const SimulationParams& params, const RobotModel& robot,
-                                         const StereoCamera& camera, const DotPlate& plate) {
+                                         const sensor::StereoCamera& camera, const DotPlate& plate) {
   if (params.num_views < 1)
     throw Error(fmt::format("simulation: num_views {} must be ≥ 1", params.num_views));
   if (!(params.noise_px >= 0.0))
@@ -104,12 +104,12 @@ HandEyeObservations simulateObservations(const SimulationParams& params, const R
       if (range < params.range_min_m || range > params.range_max_m) return false;
       if (std::acos(std::clamp(-n_cam.dot(p_cam) / range, -1.0, 1.0)) > params.incidence_max_rad)
         return false;
-      auto inside = [&](const CameraIntrinsics& c, const Eigen::Vector3d& pc) {
+      auto inside = [&](const sensor::PinholeCamera& c, const Eigen::Vector3d& pc) {
         const auto uv = project(c, pc);
         return uv && uv->x() >= params.image_margin_px &&
-               uv->x() <= c.width_px - 1 - params.image_margin_px &&
+               uv->x() <= c.width - 1 - params.image_margin_px &&
                uv->y() >= params.image_margin_px &&
-               uv->y() <= c.height_px - 1 - params.image_margin_px;
+               uv->y() <= c.height - 1 - params.image_margin_px;
       };
       if (!inside(camera.left, p_cam)) return false;
       if (params.stereo && !inside(camera.right, T_right_left * p_cam)) return false;

@@ -7,8 +7,11 @@
 /// Pipeline: per-view plate pose from the dots (homography + Gauss–Newton PnP), closed-form
 /// AX = XB (Park & Martin 1994), then Ceres minimises the dots' reprojection error in pixels through
 /// base → flange → camera with a robust loss; covariance of X from ceres::Covariance.
+/// Cameras are sensor::PinholeCamera / sensor::StereoCamera (rectified, no distortion: dots are given
+/// in rectified pixels), with both cameras' own intrinsics and the full T_left_right.
 
 #include "facet/calib/kinematics.hpp"
+#include "facet/sensor/camera.hpp"
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -18,27 +21,6 @@
 #include <vector>
 
 namespace facet::calib {
-
-/// Pinhole intrinsics of one rectified camera (no distortion: dots are given in rectified pixels).
-/// Defaults are the ENSENSO N10 nominal values: MT9V034 sensor (752 × 480, 6.0 µm pixels) behind a
-/// 3.6 mm lens, so f = 3.6 mm / 6.0 µm = 600 px, principal point at the image centre.
-/// A real device calibration replaces them.
-struct CameraIntrinsics {
-  double fx_px = 600.0;
-  double fy_px = 600.0;
-  double cx_px = 375.5;
-  double cy_px = 239.5;
-  int width_px = 752;
-  int height_px = 480;
-};
-
-/// The stereo pair. T_left_right maps right-camera points into the left camera frame; nominal N10:
-/// right camera 100 mm along +x of the left one, rectified (same orientation).
-struct StereoCamera {
-  CameraIntrinsics left;
-  CameraIntrinsics right;
-  Eigen::Isometry3d T_left_right = Eigen::Isometry3d(Eigen::Translation3d(0.100, 0.0, 0.0));
-};
 
 /// A grid of dots. Dot k = r · cols + c lies at p_plate = ((c − (cols−1)/2)·s, (r − (rows−1)/2)·s, 0):
 /// the plate frame is centred on the grid, z is the plate normal.
@@ -68,7 +50,7 @@ struct HandEyeGroundTruth {
 
 struct HandEyeObservations {
   RobotModel robot = lwr4Nominal();
-  StereoCamera camera;
+  sensor::StereoCamera camera = sensor::nominalEnsensoN10().camera;  ///< nominal N10 until a device calibration replaces it
   DotPlate plate;
   std::vector<HandEyeView> views;
   std::optional<HandEyeGroundTruth> ground_truth;
@@ -115,7 +97,7 @@ void validateObservations(const HandEyeObservations& obs);
 
 /// Pose of the plate in the camera, T_cam_plate, from ≥ 4 dots: normalised DLT homography,
 /// decomposition, then Gauss–Newton on the reprojection error.
-Eigen::Isometry3d estimatePlatePose(const CameraIntrinsics& camera,
+Eigen::Isometry3d estimatePlatePose(const sensor::PinholeCamera& camera,
                                     const std::vector<Eigen::Vector3d>& p_plate,
                                     const std::vector<Eigen::Vector2d>& dots_px);
 
@@ -129,7 +111,7 @@ Eigen::Isometry3d solveAxXbParkMartin(const std::vector<Eigen::Isometry3d>& T_ba
 HandEyeResult calibrateHandEye(const HandEyeObservations& obs, const HandEyeParams& params = {});
 
 /// Pixel position of p_cam, or nullopt behind the camera.
-std::optional<Eigen::Vector2d> project(const CameraIntrinsics& camera, const Eigen::Vector3d& p_cam);
+std::optional<Eigen::Vector2d> project(const sensor::PinholeCamera& camera, const Eigen::Vector3d& p_cam);
 
 /// Angle of R_a⁻¹·R_b in degrees, and |t_a − t_b| in millimetres.
 double rotationErrorDeg(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b);

@@ -34,7 +34,7 @@ struct SimulationParams {
 /// Throws facet::Error on bad parameters or when no such configurations are found.
 HandEyeObservations simulateObservations(const SimulationParams& params,
                                          const RobotModel& robot = lwr4Nominal(),
-                                         const StereoCamera& camera = {},
+                                         const sensor::StereoCamera& camera = sensor::nominalEnsensoN10().camera,
                                          const DotPlate& plate = {});
 
 /// Noise-free dots of the plate seen from T_base_flange(q) · X (left, and right when `stereo`).
