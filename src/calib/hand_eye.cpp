@@ -16,6 +16,8 @@
 #include <cmath>
 #include <memory>
 #include <numbers>
+#include <optional>
+#include <utility>
 
 namespace facet::calib {
 
@@ -416,90 +418,128 @@ Eigen::Isometry3d solveAxXbParkMartin(const std::vector<Eigen::Isometry3d>& T_ba
   return X;
 }
 
-HandEyeResult calibrateHandEye(const HandEyeObservations& obs, const HandEyeParams& params) {
-  const auto t0 = std::chrono::steady_clock::now();
-  validateObservations(obs);
+namespace {
+
+constexpr double kMToMm = 1000.0;
+/// Unknowns of the refinement in the tangent space: X and the plate pose, 6 each.
+constexpr int kPoseUnknowns = 12;
+/// Joint offsets held at zero (joints 1 and 7, see fixJointOffsetGauge).
+constexpr int kFixedJointOffsets = 2;
+/// Fewest views the refinement needs once outliers are set aside (as many as Park–Martin needs).
+constexpr std::size_t kMinInlierViews = 3;
+
+// Upper median (the middle element, or the upper of the two middle ones).
+double median(std::vector<double> a) {
+  std::nth_element(a.begin(), a.begin() + static_cast<std::ptrdiff_t>(a.size() / 2), a.end());
+  return a[a.size() / 2];
+}
+
+// Throws facet::Error naming the bad parameter.
+void checkParams(const HandEyeParams& params) {
   if (!(params.loss_scale_px > 0.0))
     throw Error(fmt::format("hand-eye: loss_scale_px {} must be > 0", params.loss_scale_px));
+}
+
+// What each view says before any fitting: the flange pose from the kinematics and the plate pose
+// in the (left) camera from its dots.
+struct ViewPoses {
+  std::vector<Eigen::Isometry3d> T_base_flange;
+  std::vector<Eigen::Isometry3d> T_cam_plate;
+};
+
+ViewPoses viewPoses(const HandEyeObservations& obs) {
   const std::size_t n = obs.views.size();
   const std::vector<Eigen::Vector3d> p_plate = plateDots(obs.plate);
-
-  std::vector<Eigen::Isometry3d> T_base_flange(n), T_cam_plate(n);
+  ViewPoses poses{std::vector<Eigen::Isometry3d>(n), std::vector<Eigen::Isometry3d>(n)};
   for (std::size_t v = 0; v < n; ++v) {
-    T_base_flange[v] = forwardKinematics(obs.robot, obs.views[v].q_rad);
+    poses.T_base_flange[v] = forwardKinematics(obs.robot, obs.views[v].q_rad);
     try {
-      T_cam_plate[v] = estimatePlatePose(obs.camera.left, p_plate, obs.views[v].dots_left_px);
+      poses.T_cam_plate[v] = estimatePlatePose(obs.camera.left, p_plate, obs.views[v].dots_left_px);
     } catch (const Error& e) {
-      throw Error(fmt::format("view {}: {}", v, e.what()));
+      throw Error(fmt::format("view {}: {}", v, e.what()), e.code());
     }
   }
+  return poses;
+}
 
-  HandEyeResult result;
-  result.num_views = static_cast<int>(n);
-  const Eigen::Isometry3d X0 = solveAxXbParkMartin(T_base_flange, T_cam_plate);
-  result.T_flange_cam_closed_form = X0;
-
-  // Plate in the base: chordal mean of the per-view rotations, per-axis median of translations
-  // (a few corrupted views should not move the start).
+// Starting point of the refinement: X from the closed form; the plate in the base as the chordal
+// mean of the per-view rotations and the per-axis median of the translations (a few corrupted views
+// should not move the start); joint offsets zero.
+Unknowns startingPoint(const HandEyeObservations& obs, const ViewPoses& poses,
+                       const Eigen::Isometry3d& X0) {
+  const std::size_t n = obs.views.size();
   Eigen::Matrix3d R_sum = Eigen::Matrix3d::Zero();
   std::vector<double> tx(n), ty(n), tz(n);
   for (std::size_t v = 0; v < n; ++v) {
-    const Eigen::Isometry3d P = T_base_flange[v] * X0 * T_cam_plate[v];
+    const Eigen::Isometry3d P = poses.T_base_flange[v] * X0 * poses.T_cam_plate[v];
     R_sum += P.linear();
     tx[v] = P.translation().x();
     ty[v] = P.translation().y();
     tz[v] = P.translation().z();
   }
-  auto median = [](std::vector<double> a) {
-    std::nth_element(a.begin(), a.begin() + static_cast<std::ptrdiff_t>(a.size() / 2), a.end());
-    return a[a.size() / 2];
-  };
   Unknowns u;
   u.q_base_plate = Eigen::Quaterniond(projectToRotation(R_sum));
   u.t_base_plate = Eigen::Vector3d(median(tx), median(ty), median(tz));
   u.q_flange_cam = Eigen::Quaterniond(X0.linear());
   u.t_flange_cam = X0.translation();
   u.joint_offsets_rad.assign(obs.robot.joints.size(), 0.0);
+  return u;
+}
 
+// Views whose RMS exceeds both outlier_rms_min_px and outlier_rms_factor × the median view RMS;
+// they are switched off in `use`.
+std::vector<int> flagOutliers(const std::vector<double>& rms, const HandEyeParams& params,
+                              std::vector<bool>& use) {
+  const double threshold = std::max(params.outlier_rms_min_px, params.outlier_rms_factor * median(rms));
+  std::vector<int> outliers;
+  for (std::size_t v = 0; v < rms.size(); ++v)
+    if (rms[v] > threshold) {
+      use[v] = false;
+      outliers.push_back(static_cast<int>(v));
+    }
+  return outliers;
+}
+
+// The last problem the refinement solved (inlier views only) and its raw squared residual sum.
+struct Refinement {
+  BuiltProblem built;
+  double ssr_inliers = 0.0;
+};
+
+// Ceres refinement of `u`: a robust pass over all views, outlier views flagged, then a pass over
+// the inliers only, so that the covariance describes the views that define X. Fills
+// result.outlier_views and result.iterations.
+Refinement refine(const HandEyeObservations& obs, const HandEyeParams& params,
+                  const std::vector<Eigen::Isometry3d>& T_base_flange, Unknowns& u,
+                  HandEyeResult& result) {
+  const std::size_t n = obs.views.size();
   std::vector<bool> use(n, true);
   auto build = [&]() {
     BuiltProblem b = buildProblem(obs, params, T_base_flange, use, u);
     if (params.estimate_joint_offsets) fixJointOffsetGauge(*b.problem, u);
     return b;
   };
-
-  // Pass 1: robust refinement over all views; then flag views that still do not fit.
-  BuiltProblem b = build();
-  solve(*b.problem, params, result.iterations);
+  Refinement out;
+  out.built = build();
+  solve(*out.built.problem, params, result.iterations);
   std::vector<int> counts;
   double ssr = 0.0;
-  std::vector<double> rms = perViewRms(*b.problem, b.residuals, n, counts, ssr);
-  const double med = [&] {
-    std::vector<double> a = rms;
-    return median(a);
-  }();
-  const double threshold = std::max(params.outlier_rms_min_px, params.outlier_rms_factor * med);
-  for (std::size_t v = 0; v < n; ++v)
-    if (rms[v] > threshold) {
-      use[v] = false;
-      result.outlier_views.push_back(static_cast<int>(v));
-    }
-  if (n - result.outlier_views.size() < 3)
-    throw Error(fmt::format("hand-eye: {} of {} views flagged as outliers, fewer than 3 left",
-                            result.outlier_views.size(), n));
-
-  // Pass 2: inliers only, so the covariance describes the views that define X.
+  const std::vector<double> rms = perViewRms(*out.built.problem, out.built.residuals, n, counts, ssr);
+  result.outlier_views = flagOutliers(rms, params, use);
+  if (n - result.outlier_views.size() < kMinInlierViews)
+    throw Error(fmt::format("hand-eye: {} of {} views flagged as outliers, fewer than {} left",
+                            result.outlier_views.size(), n, kMinInlierViews));
   if (!result.outlier_views.empty()) {
-    b = build();
-    solve(*b.problem, params, result.iterations);
+    out.built = build();
+    solve(*out.built.problem, params, result.iterations);
   }
-  double ssr_in = 0.0;
   std::vector<int> counts_in;
-  perViewRms(*b.problem, b.residuals, n, counts_in, ssr_in);
+  perViewRms(*out.built.problem, out.built.residuals, n, counts_in, out.ssr_inliers);
+  return out;
+}
 
-  // RMS per view for every view, outliers included, at the final estimate.
-  result.rms_px_per_view = perViewRmsAll(obs, params, T_base_flange, u);
-
+// X, the plate pose and the joint offsets as the result reports them.
+void storeEstimate(const Unknowns& u, HandEyeResult& result) {
   result.T_flange_cam = Eigen::Isometry3d::Identity();
   result.T_flange_cam.linear() = u.q_flange_cam.normalized().toRotationMatrix();
   result.T_flange_cam.translation() = u.t_flange_cam;
@@ -508,52 +548,80 @@ HandEyeResult calibrateHandEye(const HandEyeObservations& obs, const HandEyePara
   result.T_base_plate.translation() = u.t_base_plate;
   result.joint_offsets_rad = Eigen::Map<const Eigen::VectorXd>(
       u.joint_offsets_rad.data(), static_cast<Eigen::Index>(u.joint_offsets_rad.size()));
-  result.rms_px = b.num_residuals > 0 ? std::sqrt(ssr_in / (b.num_residuals / 2)) : 0.0;
+}
 
-  if (params.compute_covariance) {
-    double* qx = u.q_flange_cam.coeffs().data();
-    double* txp = u.t_flange_cam.data();
-    std::vector<std::pair<const double*, const double*>> blocks = {{qx, qx}, {qx, txp}, {txp, txp}};
-    // Sparse QR is fast (about 3 ms for 30 views vs 8 ms for dense SVD of the whole Jacobian)
-    // but needs full rank; dense SVD with a pseudo-inverse is the fallback for a weak direction.
-    ceres::Covariance::Options co;
-    co.algorithm_type = ceres::SPARSE_QR;
-    co.num_threads = 1;
-    auto cov = std::make_unique<ceres::Covariance>(co);
-    if (!cov->Compute(blocks, b.problem.get())) {
-      co.algorithm_type = ceres::DENSE_SVD;
-      co.null_space_rank = -1;
-      cov = std::make_unique<ceres::Covariance>(co);
-    }
-    if (co.algorithm_type == ceres::SPARSE_QR || cov->Compute(blocks, b.problem.get())) {
-      Eigen::Matrix<double, 3, 3, Eigen::RowMajor> c_rr, c_rt, c_tt;
-      cov->GetCovarianceBlockInTangentSpace(qx, qx, c_rr.data());
-      cov->GetCovarianceBlockInTangentSpace(qx, txp, c_rt.data());
-      cov->GetCovarianceBlockInTangentSpace(txp, txp, c_tt.data());
-      // Ceres' quaternion tangent δ is half the rotation vector (q_δ = [cos|δ|, sin|δ| δ/|δ|]).
-      // Ceres assumes unit residual variance: scale by the residuals' estimated variance.
-      int n_params = 12 + (params.estimate_joint_offsets
-                               ? static_cast<int>(obs.robot.joints.size()) - 2 : 0);
-      const int dof = std::max(1, b.num_residuals - n_params);
-      const double sigma2 = ssr_in / dof;
-      Eigen::Matrix<double, 6, 6> C6;
-      C6.topLeftCorner<3, 3>() = 4.0 * c_rr;
-      C6.topRightCorner<3, 3>() = 2.0 * c_rt;
-      C6.bottomLeftCorner<3, 3>() = 2.0 * c_rt.transpose();
-      C6.bottomRightCorner<3, 3>() = c_tt;
-      C6 *= sigma2;
-      result.covariance_T_flange_cam = C6;
-      for (int k = 0; k < 3; ++k) {
-        result.sigma_rot_deg[k] = std::sqrt(std::max(C6(k, k), 0.0)) * kRadToDeg;
-        result.sigma_trans_mm[k] = std::sqrt(std::max(C6(3 + k, 3 + k), 0.0)) * 1000.0;
-      }
-      result.sigma_rot_total_deg =
-          std::sqrt(std::max(C6.topLeftCorner<3, 3>().trace(), 0.0)) * kRadToDeg;
-      result.sigma_trans_total_mm =
-          std::sqrt(std::max(C6.bottomRightCorner<3, 3>().trace(), 0.0)) * 1000.0;
-      result.covariance_valid = true;
-    }
+// Covariance of X for unit residual variance, order (rx, ry, rz, tx, ty, tz) with the rotation as a
+// rotation vector; nullopt where Ceres cannot compute it.
+std::optional<Eigen::Matrix<double, 6, 6>> unitCovarianceOfX(ceres::Problem& problem, Unknowns& u) {
+  double* qx = u.q_flange_cam.coeffs().data();
+  double* txp = u.t_flange_cam.data();
+  std::vector<std::pair<const double*, const double*>> blocks = {{qx, qx}, {qx, txp}, {txp, txp}};
+  // Sparse QR is fast (about 3 ms for 30 views vs 8 ms for dense SVD of the whole Jacobian)
+  // but needs full rank; dense SVD with a pseudo-inverse is the fallback for a weak direction.
+  ceres::Covariance::Options co;
+  co.algorithm_type = ceres::SPARSE_QR;
+  co.num_threads = 1;
+  auto cov = std::make_unique<ceres::Covariance>(co);
+  if (!cov->Compute(blocks, &problem)) {
+    co.algorithm_type = ceres::DENSE_SVD;
+    co.null_space_rank = -1;
+    cov = std::make_unique<ceres::Covariance>(co);
+    if (!cov->Compute(blocks, &problem)) return std::nullopt;
   }
+  Eigen::Matrix<double, 3, 3, Eigen::RowMajor> c_rr, c_rt, c_tt;
+  cov->GetCovarianceBlockInTangentSpace(qx, qx, c_rr.data());
+  cov->GetCovarianceBlockInTangentSpace(qx, txp, c_rt.data());
+  cov->GetCovarianceBlockInTangentSpace(txp, txp, c_tt.data());
+  // Ceres' quaternion tangent δ is half the rotation vector (q_δ = [cos|δ|, sin|δ| δ/|δ|]).
+  Eigen::Matrix<double, 6, 6> C6;
+  C6.topLeftCorner<3, 3>() = 4.0 * c_rr;
+  C6.topRightCorner<3, 3>() = 2.0 * c_rt;
+  C6.bottomLeftCorner<3, 3>() = 2.0 * c_rt.transpose();
+  C6.bottomRightCorner<3, 3>() = c_tt;
+  return C6;
+}
+
+// Ceres assumes unit residual variance: scale X's covariance by the residuals' estimated variance
+// and report it with its 1-σ bounds.
+void storeCovariance(const Refinement& refined, const HandEyeObservations& obs,
+                     const HandEyeParams& params, Unknowns& u, HandEyeResult& result) {
+  const std::optional<Eigen::Matrix<double, 6, 6>> unit = unitCovarianceOfX(*refined.built.problem, u);
+  if (!unit) return;
+  const int n_params = kPoseUnknowns + (params.estimate_joint_offsets
+                                            ? static_cast<int>(obs.robot.joints.size()) - kFixedJointOffsets
+                                            : 0);
+  const int dof = std::max(1, refined.built.num_residuals - n_params);
+  const double sigma2 = refined.ssr_inliers / dof;
+  Eigen::Matrix<double, 6, 6> C6 = *unit;
+  C6 *= sigma2;
+  result.covariance_T_flange_cam = C6;
+  for (int k = 0; k < 3; ++k) {
+    result.sigma_rot_deg[k] = std::sqrt(std::max(C6(k, k), 0.0)) * kRadToDeg;
+    result.sigma_trans_mm[k] = std::sqrt(std::max(C6(3 + k, 3 + k), 0.0)) * kMToMm;
+  }
+  result.sigma_rot_total_deg = std::sqrt(std::max(C6.topLeftCorner<3, 3>().trace(), 0.0)) * kRadToDeg;
+  result.sigma_trans_total_mm = std::sqrt(std::max(C6.bottomRightCorner<3, 3>().trace(), 0.0)) * kMToMm;
+  result.covariance_valid = true;
+}
+
+}  // namespace
+
+HandEyeResult calibrateHandEye(const HandEyeObservations& obs, const HandEyeParams& params) {
+  const auto t0 = std::chrono::steady_clock::now();
+  validateObservations(obs);
+  checkParams(params);
+  const ViewPoses poses = viewPoses(obs);
+  HandEyeResult result;
+  result.num_views = static_cast<int>(obs.views.size());
+  result.T_flange_cam_closed_form = solveAxXbParkMartin(poses.T_base_flange, poses.T_cam_plate);
+  Unknowns u = startingPoint(obs, poses, result.T_flange_cam_closed_form);
+  const Refinement refined = refine(obs, params, poses.T_base_flange, u, result);
+  // RMS per view for every view, outliers included, at the final estimate.
+  result.rms_px_per_view = perViewRmsAll(obs, params, poses.T_base_flange, u);
+  storeEstimate(u, result);
+  const int num_residuals = refined.built.num_residuals;
+  result.rms_px = num_residuals > 0 ? std::sqrt(refined.ssr_inliers / (num_residuals / 2)) : 0.0;
+  if (params.compute_covariance) storeCovariance(refined, obs, params, u, result);
   result.solve_time_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   return result;

@@ -55,8 +55,34 @@ HandEyeView renderView(const HandEyeObservations& setup, const Eigen::VectorXd& 
   return view;
 }
 
-HandEyeObservations simulateObservations(const SimulationParams& params, const RobotModel& robot,
-                                         const sensor::StereoCamera& camera, const DotPlate& plate) {
+namespace {
+
+/// The plate lies flat on the table at this height in the base (10 mm thick), ...
+constexpr double kPlateZ_m = 0.01;
+/// ... turned about the vertical by this angle ± kPlateYawSpread_rad (uniform).
+constexpr double kPlateYaw_rad = 0.3;
+constexpr double kPlateYawSpread_rad = 0.2;
+/// The viewing pose's optical axis must point at least this steeply down (z of the unit axis).
+constexpr double kAxisDownMinZ = -0.3;
+/// Random joint configurations tried per requested view before giving up.
+constexpr long kTriesPerView = 20000;
+/// Per-dot scatter of a corrupted view, as a fraction of outlier_shift_px.
+constexpr double kOutlierScatter = 0.3;
+
+// The simulation's random source. The normal distribution caches every second draw, so one object
+// serves the whole simulation, in the same order of draws.
+struct Random {
+  explicit Random(std::uint64_t seed) : rng(seed) {}
+  double uniform() { return unit(rng); }  // uniform in [−1, 1)
+  Eigen::Vector2d gauss2() { return Eigen::Vector2d(gauss(rng), gauss(rng)); }
+
+  std::mt19937_64 rng;
+  std::uniform_real_distribution<double> unit{-1.0, 1.0};
+  std::normal_distribution<double> gauss{0.0, 1.0};
+};
+
+// Throws facet::Error naming the bad parameter or an unsuitable robot.
+void checkSimulationParams(const SimulationParams& params, const RobotModel& robot) {
   if (params.num_views < 1)
     throw Error(fmt::format("simulation: num_views {} must be ≥ 1", params.num_views));
   if (!(params.noise_px >= 0.0))
@@ -68,97 +94,122 @@ HandEyeObservations simulateObservations(const SimulationParams& params, const R
     throw Error(fmt::format("simulation: needs a 7-joint arm, robot '{}' has {}", robot.name,
                             robot.joints.size()));
   validateRobotModel(robot);
+}
 
-  HandEyeObservations obs;
-  obs.robot = robot;
-  obs.camera = camera;
-  obs.plate = plate;
-  const std::vector<Eigen::Vector3d> p_plate = plateDots(plate);
-  std::mt19937_64 rng(params.seed);
-  std::uniform_real_distribution<double> unit(-1.0, 1.0);
-  std::normal_distribution<double> gauss(0.0, 1.0);
-
-  // The plate lies flat on the table (z = 0.01 m in the base, 10 mm thick) where the optical axis
-  // of the viewing pose meets it, turned about the vertical.
-  const Eigen::VectorXd q0 = viewingPose();
-  const Eigen::Isometry3d T_base_cam0 = forwardKinematics(robot, q0) * params.T_flange_cam;
+// The plate on the table where the optical axis of the viewing pose q0 meets it.
+Eigen::Isometry3d placePlate(const RobotModel& robot, const Eigen::VectorXd& q0,
+                             const Eigen::Isometry3d& T_flange_cam, Random& random) {
+  const Eigen::Isometry3d T_base_cam0 = forwardKinematics(robot, q0) * T_flange_cam;
   const Eigen::Vector3d c0 = T_base_cam0.translation();
   const Eigen::Vector3d axis0 = T_base_cam0.linear().col(2);
-  if (!(axis0.z() < -0.3)) throw Error("simulation: viewing pose does not look down at the table");
-  const double plate_z_m = 0.01;
-  const double s = (plate_z_m - c0.z()) / axis0.z();
+  if (!(axis0.z() < kAxisDownMinZ)) throw Error("simulation: viewing pose does not look down at the table");
+  const double s = (kPlateZ_m - c0.z()) / axis0.z();
   Eigen::Isometry3d T_base_plate = Eigen::Isometry3d::Identity();
   T_base_plate.linear() =
-      Eigen::AngleAxisd(0.3 + 0.2 * unit(rng), Eigen::Vector3d::UnitZ()).toRotationMatrix();
+      Eigen::AngleAxisd(kPlateYaw_rad + kPlateYawSpread_rad * random.uniform(), Eigen::Vector3d::UnitZ())
+          .toRotationMatrix();
   T_base_plate.translation() = c0 + s * axis0;
-  T_base_plate.translation().z() = plate_z_m;
+  T_base_plate.translation().z() = kPlateZ_m;
+  return T_base_plate;
+}
 
-  auto inView = [&](const Eigen::VectorXd& q) {
-    const Eigen::Isometry3d T_base_cam = forwardKinematics(robot, q) * params.T_flange_cam;
-    const Eigen::Isometry3d T_cam_plate = T_base_cam.inverse() * T_base_plate;
-    const Eigen::Isometry3d T_right_left = camera.T_left_right.inverse();
-    const Eigen::Vector3d n_cam = T_cam_plate.linear().col(2);
-    for (const Eigen::Vector3d& p : p_plate) {
-      const Eigen::Vector3d p_cam = T_cam_plate * p;
-      const double range = p_cam.norm();
-      if (range < params.range_min_m || range > params.range_max_m) return false;
-      if (std::acos(std::clamp(-n_cam.dot(p_cam) / range, -1.0, 1.0)) > params.incidence_max_rad)
-        return false;
-      auto inside = [&](const sensor::PinholeCamera& c, const Eigen::Vector3d& pc) {
-        const auto uv = project(c, pc);
-        return uv && uv->x() >= params.image_margin_px &&
-               uv->x() <= c.width - 1 - params.image_margin_px &&
-               uv->y() >= params.image_margin_px &&
-               uv->y() <= c.height - 1 - params.image_margin_px;
-      };
-      if (!inside(camera.left, p_cam)) return false;
-      if (params.stereo && !inside(camera.right, T_right_left * p_cam)) return false;
-    }
-    return true;
+// Every dot within range, incidence and the image margin of the left camera (and the right one
+// when simulating stereo) at joint configuration q.
+bool plateInView(const HandEyeObservations& setup, const SimulationParams& params,
+                 const Eigen::Isometry3d& T_base_plate, const Eigen::VectorXd& q) {
+  const Eigen::Isometry3d T_base_cam = forwardKinematics(setup.robot, q) * params.T_flange_cam;
+  const Eigen::Isometry3d T_cam_plate = T_base_cam.inverse() * T_base_plate;
+  const Eigen::Isometry3d T_right_left = setup.camera.T_left_right.inverse();
+  const Eigen::Vector3d n_cam = T_cam_plate.linear().col(2);
+  auto inside = [&](const sensor::PinholeCamera& c, const Eigen::Vector3d& pc) {
+    const auto uv = project(c, pc);
+    return uv && uv->x() >= params.image_margin_px && uv->x() <= c.width - 1 - params.image_margin_px &&
+           uv->y() >= params.image_margin_px && uv->y() <= c.height - 1 - params.image_margin_px;
   };
+  for (const Eigen::Vector3d& p : plateDots(setup.plate)) {
+    const Eigen::Vector3d p_cam = T_cam_plate * p;
+    const double range = p_cam.norm();
+    if (range < params.range_min_m || range > params.range_max_m) return false;
+    if (std::acos(std::clamp(-n_cam.dot(p_cam) / range, -1.0, 1.0)) > params.incidence_max_rad)
+      return false;
+    if (!inside(setup.camera.left, p_cam)) return false;
+    if (params.stereo && !inside(setup.camera.right, T_right_left * p_cam)) return false;
+  }
+  return true;
+}
 
-  const long max_tries = 20000L * params.num_views;
+// Noise-free views at random joint configurations around q0, within the joint limits and with the
+// whole plate in view, until params.num_views are found.
+void drawViews(HandEyeObservations& obs, const SimulationParams& params, const Eigen::VectorXd& q0,
+               const Eigen::Isometry3d& T_base_plate, Random& random) {
+  const long max_tries = kTriesPerView * params.num_views;
   long tries = 0;
   while (static_cast<int>(obs.views.size()) < params.num_views) {
     if (++tries > max_tries)
       throw Error(fmt::format("simulation: found only {} of {} joint configurations with the plate "
                               "in view", obs.views.size(), params.num_views));
     Eigen::VectorXd q = q0;
-    for (Eigen::Index i = 0; i < q.size(); ++i) q[i] += params.joint_spread_rad * unit(rng);
+    for (Eigen::Index i = 0; i < q.size(); ++i) q[i] += params.joint_spread_rad * random.uniform();
     bool within = true;
-    for (std::size_t i = 0; i < robot.joints.size(); ++i) {
+    for (std::size_t i = 0; i < obs.robot.joints.size(); ++i) {
       const double qi = q[static_cast<Eigen::Index>(i)];
-      within = within && qi >= robot.joints[i].q_min_rad && qi <= robot.joints[i].q_max_rad;
+      within = within && qi >= obs.robot.joints[i].q_min_rad && qi <= obs.robot.joints[i].q_max_rad;
     }
-    if (!within || !inView(q)) continue;
+    if (!within || !plateInView(obs, params, T_base_plate, q)) continue;
     obs.views.push_back(renderView(obs, q, params.T_flange_cam, T_base_plate, params.stereo));
   }
+}
 
-  for (HandEyeView& view : obs.views) {
-    for (auto& d : view.dots_left_px) d += params.noise_px * Eigen::Vector2d(gauss(rng), gauss(rng));
-    for (auto& d : view.dots_right_px) d += params.noise_px * Eigen::Vector2d(gauss(rng), gauss(rng));
+// Gaussian noise of σ = noise_px on every dot.
+void addNoise(std::vector<HandEyeView>& views, double noise_px, Random& random) {
+  for (HandEyeView& view : views) {
+    for (auto& d : view.dots_left_px) d += noise_px * random.gauss2();
+    for (auto& d : view.dots_right_px) d += noise_px * random.gauss2();
   }
+}
 
+// Shifts the dots of round(outlier_fraction × num_views) random views (see SimulationParams);
+// returns their indices, sorted.
+std::vector<int> corruptViews(std::vector<HandEyeView>& views, const SimulationParams& params,
+                              Random& random) {
+  const int n_bad =
+      static_cast<int>(std::lround(params.outlier_fraction * static_cast<double>(params.num_views)));
+  std::vector<int> order(views.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::shuffle(order.begin(), order.end(), random.rng);
+  std::vector<int> corrupted;
+  for (int k = 0; k < n_bad; ++k) {
+    const int v = order[static_cast<std::size_t>(k)];
+    corrupted.push_back(v);
+    const double ang = std::numbers::pi * random.uniform();
+    const Eigen::Vector2d shift = params.outlier_shift_px * Eigen::Vector2d(std::cos(ang), std::sin(ang));
+    HandEyeView& view = views[static_cast<std::size_t>(v)];
+    for (auto& d : view.dots_left_px) d += shift + kOutlierScatter * params.outlier_shift_px * random.gauss2();
+    for (auto& d : view.dots_right_px) d += shift + kOutlierScatter * params.outlier_shift_px * random.gauss2();
+  }
+  std::sort(corrupted.begin(), corrupted.end());
+  return corrupted;
+}
+
+}  // namespace
+
+HandEyeObservations simulateObservations(const SimulationParams& params, const RobotModel& robot,
+                                         const sensor::StereoCamera& camera, const DotPlate& plate) {
+  checkSimulationParams(params, robot);
+  HandEyeObservations obs;
+  obs.robot = robot;
+  obs.camera = camera;
+  obs.plate = plate;
+  plateDots(plate);  // validates the plate before any random draw
+  Random random(params.seed);
+  const Eigen::VectorXd q0 = viewingPose();
+  const Eigen::Isometry3d T_base_plate = placePlate(robot, q0, params.T_flange_cam, random);
+  drawViews(obs, params, q0, T_base_plate, random);
+  addNoise(obs.views, params.noise_px, random);
   HandEyeGroundTruth truth;
   truth.T_flange_cam = params.T_flange_cam;
   truth.T_base_plate = T_base_plate;
-  const int n_bad =
-      static_cast<int>(std::lround(params.outlier_fraction * static_cast<double>(params.num_views)));
-  std::vector<int> order(obs.views.size());
-  std::iota(order.begin(), order.end(), 0);
-  std::shuffle(order.begin(), order.end(), rng);
-  for (int k = 0; k < n_bad; ++k) {
-    const int v = order[static_cast<std::size_t>(k)];
-    truth.corrupted_views.push_back(v);
-    const double ang = std::numbers::pi * unit(rng);
-    const Eigen::Vector2d shift = params.outlier_shift_px * Eigen::Vector2d(std::cos(ang), std::sin(ang));
-    HandEyeView& view = obs.views[static_cast<std::size_t>(v)];
-    for (auto& d : view.dots_left_px)
-      d += shift + 0.3 * params.outlier_shift_px * Eigen::Vector2d(gauss(rng), gauss(rng));
-    for (auto& d : view.dots_right_px)
-      d += shift + 0.3 * params.outlier_shift_px * Eigen::Vector2d(gauss(rng), gauss(rng));
-  }
-  std::sort(truth.corrupted_views.begin(), truth.corrupted_views.end());
+  truth.corrupted_views = corruptViews(obs.views, params, random);
   obs.ground_truth = truth;
   return obs;
 }
