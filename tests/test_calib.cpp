@@ -15,6 +15,7 @@
 #include <fstream>
 #include <limits>
 #include <numbers>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -457,6 +458,55 @@ TEST_F(HandEyeBadInput, ZeroPlateSpacing) {
 TEST_F(HandEyeBadInput, BadIntrinsics) {
   obs.camera.left.fx = 0.0;
   EXPECT_NE(errorOf([&] { calibrateHandEye(obs); }).find("camera left: focal lengths"), std::string::npos);
+}
+
+// A refinement Ceres cannot run is a diverged solve: here every right-camera dot is behind the
+// right camera (turned about its y axis), so no residual can be evaluated at the start.
+TEST_F(HandEyeBadInput, FailedRefinementIsDiverged) {
+  SimulationParams sp;
+  sp.num_views = 8;
+  sp.stereo = true;
+  HandEyeObservations bad = simulateObservations(sp);
+  bad.camera.T_left_right.linear() = Eigen::AngleAxisd(kPi, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  try {
+    calibrateHandEye(bad);
+    ADD_FAILURE() << "no error";
+  } catch (const facet::Error& e) {
+    EXPECT_EQ(e.code(), facet::ErrorCode::kDiverged) << e.what();
+    EXPECT_NE(std::string(e.what()).find("Ceres refinement failed"), std::string::npos) << e.what();
+  }
+}
+
+// Every bad calibration file is ErrorCode::kInvalidFile, bad plates and robot tables inside it too.
+TEST_F(HandEyeBadInput, BadFilesAreInvalidFileErrors) {
+  const auto codeOf = [](auto&& f) -> std::optional<facet::ErrorCode> {
+    try {
+      f();
+    } catch (const facet::Error& e) {
+      return e.code();
+    }
+    return std::nullopt;
+  };
+  const std::string path = tempPath("bad_file.json");
+  const auto write = [&](const char* text) { std::ofstream(path) << text; };
+  const std::optional<facet::ErrorCode> kFile = facet::ErrorCode::kInvalidFile;
+  EXPECT_EQ(codeOf([&] { loadObservations(tempPath("does_not_exist.json")); }), kFile);
+  EXPECT_EQ(codeOf([&] { loadHandEye(tempPath("does_not_exist.json")); }), kFile);
+  EXPECT_EQ(codeOf([&] { loadRobotModel(tempPath("does_not_exist.json")); }), kFile);
+  EXPECT_EQ(codeOf([&] { saveObservations(obs, tempPath("no_such_dir/obs.json")); }), kFile);
+  write("{ not json");
+  EXPECT_EQ(codeOf([&] { loadObservations(path); }), kFile);
+  EXPECT_EQ(codeOf([&] { loadRobotModel(path); }), kFile);
+  EXPECT_EQ(codeOf([&] { parseObservations("[1, 2]", "test"); }), kFile);
+  write(R"({"plate": {"rows": 7, "cols": 9, "spacing_m": 0.0}, "views": []})");
+  EXPECT_EQ(codeOf([&] { loadObservations(path); }), kFile);
+  write(R"({"rows": 7, "cols": 9, "spacing_m": 0.0})");
+  EXPECT_EQ(codeOf([&] { loadPlate(path); }), kFile);
+  write(R"({"joints": [{"a_m": 0, "d_m": 0, "alpha_rad": 0, "q_min_rad": 1, "q_max_rad": -1}]})");
+  EXPECT_EQ(codeOf([&] { loadRobotModel(path); }), kFile);
+  write(R"({"T_flange_cam": [[1, 0, 0, 0], [0, 2, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]})");
+  EXPECT_EQ(codeOf([&] { loadHandEye(path); }), kFile);
+  std::remove(path.c_str());
 }
 
 TEST_F(HandEyeBadInput, FilesNameTheProblem) {

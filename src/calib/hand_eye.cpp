@@ -298,7 +298,7 @@ void solve(ceres::Problem& problem, const HandEyeParams& params, int& iterations
   ceres::Solver::Summary summary;
   ceres::Solve(opt, &problem, &summary);
   if (!summary.IsSolutionUsable())
-    throw Error(fmt::format("hand-eye: Ceres refinement failed: {}", summary.message));
+    throw Error(fmt::format("hand-eye: Ceres refinement failed: {}", summary.message), ErrorCode::kDiverged);
   iterations += static_cast<int>(summary.iterations.size());
 }
 

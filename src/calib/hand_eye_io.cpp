@@ -1,5 +1,6 @@
 #include "facet/calib/hand_eye_io.hpp"
 
+#include "calib/internal/file_error.hpp"
 #include "facet/core/error.hpp"
 
 #include <fmt/format.h>
@@ -63,11 +64,11 @@ void dumpReadable(const json& j, int level, std::string& out) {
 
 void writeJson(const json& j, const std::string& path, const char* what) {
   std::ofstream out(path);
-  if (!out) throw Error(fmt::format("{}: cannot write '{}'", what, path));
+  if (!out) throw Error(fmt::format("{}: cannot write '{}'", what, path), ErrorCode::kInvalidFile);
   std::string text;
   dumpReadable(j, 0, text);
   out << text << "\n";
-  if (!out) throw Error(fmt::format("{}: writing '{}' failed", what, path));
+  if (!out) throw Error(fmt::format("{}: writing '{}' failed", what, path), ErrorCode::kInvalidFile);
 }
 
 const json& field(const json& obj, const char* key, const std::string& where) {
@@ -226,7 +227,8 @@ const char* lossName(RobustLoss l) {
 }  // namespace
 
 DotPlate loadPlate(const std::string& path) {
-  return plateFromJson(readJson(path, "plate"), fmt::format("plate '{}'", path));
+  return internal::asFileError(
+      [&] { return plateFromJson(readJson(path, "plate"), fmt::format("plate '{}'", path)); });
 }
 
 void savePlate(const DotPlate& plate, const std::string& path) {
@@ -290,21 +292,25 @@ HandEyeObservations observationsFromJson(const json& j, const std::string& where
 
 HandEyeObservations parseObservations(const std::string& json_text, const std::string& context) {
   const std::string where = fmt::format("observations {}", context);
-  try {
-    return observationsFromJson(json::parse(json_text), where);
-  } catch (const json::exception& e) {
-    throw Error(fmt::format("{}: {}", where, e.what()));
-  }
+  return internal::asFileError([&] {
+    try {
+      return observationsFromJson(json::parse(json_text), where);
+    } catch (const json::exception& e) {
+      throw Error(fmt::format("{}: {}", where, e.what()), ErrorCode::kInvalidFile);
+    }
+  });
 }
 
 HandEyeObservations loadObservations(const std::string& path) {
-  const json j = readJson(path, "observations");
-  const std::string where = fmt::format("observations '{}'", path);
-  try {
-    return observationsFromJson(j, where);
-  } catch (const json::exception& e) {
-    throw Error(fmt::format("{}: {}", where, e.what()));
-  }
+  return internal::asFileError([&] {
+    const json j = readJson(path, "observations");
+    const std::string where = fmt::format("observations '{}'", path);
+    try {
+      return observationsFromJson(j, where);
+    } catch (const json::exception& e) {
+      throw Error(fmt::format("{}: {}", where, e.what()), ErrorCode::kInvalidFile);
+    }
+  });
 }
 
 namespace {
@@ -385,9 +391,11 @@ void saveHandEyeResult(const HandEyeResult& r, const HandEyeParams& params, cons
 }
 
 Eigen::Isometry3d loadHandEye(const std::string& path) {
-  const json j = readJson(path, "hand-eye result");
-  const std::string where = fmt::format("hand-eye result '{}'", path);
-  return poseFromJson(field(j, "T_flange_cam", where), where + ", T_flange_cam");
+  return internal::asFileError([&] {
+    const json j = readJson(path, "hand-eye result");
+    const std::string where = fmt::format("hand-eye result '{}'", path);
+    return poseFromJson(field(j, "T_flange_cam", where), where + ", T_flange_cam");
+  });
 }
 
 }  // namespace facet::calib

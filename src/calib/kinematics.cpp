@@ -1,6 +1,7 @@
 #include "facet/calib/kinematics.hpp"
 
 #include "calib/internal/dh.hpp"
+#include "calib/internal/file_error.hpp"
 #include "facet/core/error.hpp"
 
 #include <fmt/format.h>
@@ -81,9 +82,7 @@ double number(const nlohmann::json& obj, const char* key, const std::string& whe
   return obj[key].get<double>();
 }
 
-}  // namespace
-
-RobotModel loadRobotModel(const std::string& path) {
+RobotModel readRobotModel(const std::string& path) {
   std::ifstream in(path);
   if (!in) throw Error(fmt::format("robot model: cannot open '{}'", path));
   nlohmann::json j;
@@ -114,6 +113,12 @@ RobotModel loadRobotModel(const std::string& path) {
   return robot;
 }
 
+}  // namespace
+
+RobotModel loadRobotModel(const std::string& path) {
+  return internal::asFileError([&] { return readRobotModel(path); });
+}
+
 void saveRobotModel(const RobotModel& robot, const std::string& path) {
   nlohmann::json j;
   j["name"] = robot.name;
@@ -124,7 +129,7 @@ void saveRobotModel(const RobotModel& robot, const std::string& path) {
                            {"theta_offset_rad", d.theta_offset_rad}, {"q_min_rad", d.q_min_rad},
                            {"q_max_rad", d.q_max_rad}});
   std::ofstream out(path);
-  if (!out) throw Error(fmt::format("robot model: cannot write '{}'", path));
+  if (!out) throw Error(fmt::format("robot model: cannot write '{}'", path), ErrorCode::kInvalidFile);
   out << j.dump(2) << "\n";
 }
 

@@ -1,7 +1,8 @@
 #pragma once
 /// @file
 /// JSON files of the hand-eye module (format in docs/calibration.md). Poses are 4 × 4 row-major
-/// arrays in metres. All calls throw facet::Error naming the file and the field on bad input.
+/// arrays in metres. All calls throw facet::Error naming the file and the field on bad input, with
+/// code ErrorCode::kInvalidFile.
 
 #include "facet/calib/hand_eye.hpp"
 

@@ -44,7 +44,8 @@ void checkJointLimits(const RobotModel& robot, const Eigen::VectorXd& q_rad,
 void validateRobotModel(const RobotModel& robot);
 
 /// JSON: {"name": ..., "convention": "dh_standard", "joints": [{"a_m", "d_m", "alpha_rad",
-/// "theta_offset_rad", "q_min_rad", "q_max_rad"}, ...]}.
+/// "theta_offset_rad", "q_min_rad", "q_max_rad"}, ...]}. Both throw facet::Error with code
+/// ErrorCode::kInvalidFile on a file that cannot be read, parsed or written, or holds a bad table.
 RobotModel loadRobotModel(const std::string& path);
 void saveRobotModel(const RobotModel& robot, const std::string& path);
 
