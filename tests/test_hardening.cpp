@@ -193,6 +193,31 @@ TEST_F(NoVulkanDevice, IsAClearErrorByDefault) {
   EXPECT_THAT(message, HasSubstr("cpu_fallback"));
 }
 
+// Vulkan failures carry ErrorCode::kBackend, for a program to branch on.
+TEST_F(NoVulkanDevice, IsABackendError) {
+  try {
+    gpu::Projector projector;
+    ADD_FAILURE() << "a projector without a Vulkan driver";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ErrorCode::kBackend) << e.what();
+  }
+}
+
+TEST(VulkanDevice, NoMatchingDeviceIsABackendError) {
+  if (const char* env = std::getenv("FACET_VK_DEVICE"); env != nullptr && *env != '\0') {
+    GTEST_SKIP() << "FACET_VK_DEVICE overrides the device name";
+  }
+  gpu::ProjectorOptions options;
+  options.device_name = "facet-no-such-device";
+  try {
+    gpu::Projector projector(options);
+    ADD_FAILURE() << "a projector on a device that does not exist";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ErrorCode::kBackend) << e.what();
+    EXPECT_THAT(e.what(), HasSubstr("no Vulkan 1.2 device matching 'facet-no-such-device'"));
+  }
+}
+
 TEST_F(NoVulkanDevice, FallsBackToTheCpuReferenceWhenAskedTo) {
   TrackerConfig config = trackerConfig();
   config.cpu_fallback = true;

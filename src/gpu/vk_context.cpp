@@ -39,8 +39,8 @@ const char* resultName(VkResult r) {
 
 void fail(const char* call, VkResult r, const char* file, int line) {
   const std::string what = fmt::format("Vulkan: {} failed with {} ({}:{})", call, resultName(r), file, line);
-  if (r == VK_ERROR_DEVICE_LOST) throw DeviceLost(what);
-  throw Error(what);
+  if (r == VK_ERROR_DEVICE_LOST) throw DeviceLost(what, ErrorCode::kBackend);
+  throw Error(what, ErrorCode::kBackend);
 }
 
 VKAPI_ATTR VkBool32 VKAPI_CALL Context::onMessage(VkDebugUtilsMessageSeverityFlagBitsEXT severity,
@@ -54,31 +54,76 @@ VKAPI_ATTR VkBool32 VKAPI_CALL Context::onMessage(VkDebugUtilsMessageSeverityFla
   return VK_FALSE;
 }
 
+namespace {
+
+constexpr const char* kValidationLayer = "VK_LAYER_KHRONOS_validation";
+
+// Whether the Khronos validation layer is installed.
+bool validationLayerPresent() {
+  std::uint32_t count = 0;
+  vkEnumerateInstanceLayerProperties(&count, nullptr);
+  std::vector<VkLayerProperties> props(count);
+  vkEnumerateInstanceLayerProperties(&count, props.data());
+  return std::any_of(props.begin(), props.end(),
+                     [](const VkLayerProperties& p) { return std::strcmp(p.layerName, kValidationLayer) == 0; });
+}
+
+// Preference among devices no name was asked for: a discrete GPU, then an integrated one, then the rest
+// (lavapipe).
+int deviceTypeScore(VkPhysicalDeviceType type) {
+  return type == VK_PHYSICAL_DEVICE_TYPE_DISCRETE_GPU     ? 3
+         : type == VK_PHYSICAL_DEVICE_TYPE_INTEGRATED_GPU ? 2
+                                                          : 1;
+}
+
+}  // namespace
+
 Context::Context(const std::string& device_name, bool validation) {
+  validation = validationFromEnvironment(validation);
+  createInstance(validation);
+  try {
+    if (validation) createMessenger();
+    choosePhysicalDevice(device_name);
+    createDevice();
+  } catch (...) {
+    destroyInstance();
+    throw;
+  }
+}
+
+bool Context::validationFromEnvironment(bool validation) {
   // FACET_VK_VALIDATION=1 turns the validation layer on; =fatal also makes any message fail the
   // call that caused it (the test suite runs this way).
   if (const char* env = std::getenv("FACET_VK_VALIDATION"); env != nullptr && *env != '\0' && std::string(env) != "0") {
     validation = true;
     fatal_ = std::string(env) == "fatal";
   }
+  return validation;
+}
+
+VkDebugUtilsMessengerCreateInfoEXT Context::messengerInfo() {
+  VkDebugUtilsMessengerCreateInfoEXT dci{VK_STRUCTURE_TYPE_DEBUG_UTILS_MESSENGER_CREATE_INFO_EXT};
+  dci.messageSeverity = VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT | VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT;
+  dci.messageType = VK_DEBUG_UTILS_MESSAGE_TYPE_GENERAL_BIT_EXT | VK_DEBUG_UTILS_MESSAGE_TYPE_VALIDATION_BIT_EXT |
+                    VK_DEBUG_UTILS_MESSAGE_TYPE_PERFORMANCE_BIT_EXT;
+  dci.pfnUserCallback = &Context::onMessage;
+  dci.pUserData = this;
+  return dci;
+}
+
+void Context::createInstance(bool validation) {
   VkApplicationInfo app{VK_STRUCTURE_TYPE_APPLICATION_INFO};
   app.pApplicationName = "facet";
   app.apiVersion = VK_API_VERSION_1_2;
   std::vector<const char*> layers;
   std::vector<const char*> extensions;
   if (validation) {
-    std::uint32_t count = 0;
-    vkEnumerateInstanceLayerProperties(&count, nullptr);
-    std::vector<VkLayerProperties> props(count);
-    vkEnumerateInstanceLayerProperties(&count, props.data());
-    const bool found = std::any_of(props.begin(), props.end(), [](const VkLayerProperties& p) {
-      return std::strcmp(p.layerName, "VK_LAYER_KHRONOS_validation") == 0;
-    });
-    if (!found) {
+    if (!validationLayerPresent()) {
       throw Error("Vulkan: validation requested but VK_LAYER_KHRONOS_validation is missing "
-                  "(install the Debian package vulkan-validationlayers)");
+                  "(install the Debian package vulkan-validationlayers)",
+                  ErrorCode::kBackend);
     }
-    layers.push_back("VK_LAYER_KHRONOS_validation");
+    layers.push_back(kValidationLayer);
     extensions.push_back(VK_EXT_DEBUG_UTILS_EXTENSION_NAME);
   }
   VkInstanceCreateInfo ici{VK_STRUCTURE_TYPE_INSTANCE_CREATE_INFO};
@@ -87,98 +132,91 @@ Context::Context(const std::string& device_name, bool validation) {
   ici.ppEnabledLayerNames = layers.data();
   ici.enabledExtensionCount = static_cast<std::uint32_t>(extensions.size());
   ici.ppEnabledExtensionNames = extensions.data();
-  VkDebugUtilsMessengerCreateInfoEXT dci{VK_STRUCTURE_TYPE_DEBUG_UTILS_MESSENGER_CREATE_INFO_EXT};
-  dci.messageSeverity = VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT | VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT;
-  dci.messageType = VK_DEBUG_UTILS_MESSAGE_TYPE_GENERAL_BIT_EXT | VK_DEBUG_UTILS_MESSAGE_TYPE_VALIDATION_BIT_EXT |
-                    VK_DEBUG_UTILS_MESSAGE_TYPE_PERFORMANCE_BIT_EXT;
-  dci.pfnUserCallback = &Context::onMessage;
-  dci.pUserData = this;
+  // Chained here too, so that vkCreateInstance and vkDestroyInstance themselves are checked.
+  const VkDebugUtilsMessengerCreateInfoEXT dci = messengerInfo();
   if (validation) ici.pNext = &dci;
   const VkResult r = vkCreateInstance(&ici, nullptr, &instance_);
   if (r == VK_ERROR_INCOMPATIBLE_DRIVER || r == VK_ERROR_INITIALIZATION_FAILED) {
     throw Error(fmt::format("Vulkan: no usable driver ({}); install the Debian package mesa-vulkan-drivers "
-                            "(lavapipe, runs on the CPU) or your GPU's Vulkan driver", resultName(r)));
+                            "(lavapipe, runs on the CPU) or your GPU's Vulkan driver", resultName(r)),
+                ErrorCode::kBackend);
   }
   if (r != VK_SUCCESS) fail("vkCreateInstance", r, __FILE__, __LINE__);
-  try {
-    if (validation) {
-      auto create = reinterpret_cast<PFN_vkCreateDebugUtilsMessengerEXT>(
-          vkGetInstanceProcAddr(instance_, "vkCreateDebugUtilsMessengerEXT"));
-      if (create != nullptr) FACET_VK_CHECK(create(instance_, &dci, nullptr, &messenger_));
-    }
-
-    std::uint32_t count = 0;
-    FACET_VK_CHECK(vkEnumeratePhysicalDevices(instance_, &count, nullptr));
-    std::vector<VkPhysicalDevice> devices(count);
-    FACET_VK_CHECK(vkEnumeratePhysicalDevices(instance_, &count, devices.data()));
-    if (devices.empty()) {
-      throw Error("Vulkan: no device found; install the Debian package mesa-vulkan-drivers (lavapipe, runs on "
-                  "the CPU) or your GPU's Vulkan driver");
-    }
-    std::string wanted = device_name;
-    if (const char* env = std::getenv("FACET_VK_DEVICE"); env != nullptr && *env != '\0') wanted = env;
-    std::string seen;
-    int best_score = -1;
-    for (VkPhysicalDevice d : devices) {
-      VkPhysicalDeviceProperties props;
-      vkGetPhysicalDeviceProperties(d, &props);
-      seen += fmt::format("{}'{}'", seen.empty() ? "" : ", ", props.deviceName);
-      if (props.apiVersion < VK_API_VERSION_1_2) continue;
-      int score = 0;
-      if (!wanted.empty()) {
-        score = std::string(props.deviceName).find(wanted) != std::string::npos ? 1 : -1;
-      } else {
-        score = props.deviceType == VK_PHYSICAL_DEVICE_TYPE_DISCRETE_GPU     ? 3
-                : props.deviceType == VK_PHYSICAL_DEVICE_TYPE_INTEGRATED_GPU ? 2
-                                                                              : 1;
-      }
-      if (score > best_score) {
-        best_score = score;
-        physical_ = d;
-        device_name_ = props.deviceName;
-      }
-    }
-    if (best_score < 0) {
-      throw Error(fmt::format("Vulkan: no Vulkan 1.2 device {}(found: {})",
-                              wanted.empty() ? "" : fmt::format("matching '{}' ", wanted), seen));
-    }
-    vkGetPhysicalDeviceMemoryProperties(physical_, &memory_props_);
-    std::uint32_t qcount = 0;
-    vkGetPhysicalDeviceQueueFamilyProperties(physical_, &qcount, nullptr);
-    std::vector<VkQueueFamilyProperties> qprops(qcount);
-    vkGetPhysicalDeviceQueueFamilyProperties(physical_, &qcount, qprops.data());
-    bool found = false;
-    for (std::uint32_t q = 0; q < qcount && !found; ++q) {
-      if ((qprops[q].queueFlags & (VK_QUEUE_GRAPHICS_BIT | VK_QUEUE_COMPUTE_BIT)) ==
-          (VK_QUEUE_GRAPHICS_BIT | VK_QUEUE_COMPUTE_BIT)) {
-        queue_family_ = q;
-        found = true;
-      }
-    }
-    if (!found) throw Error(fmt::format("Vulkan: device '{}' has no graphics + compute queue", device_name_));
-    const float priority = 1.0f;
-    VkDeviceQueueCreateInfo qci{VK_STRUCTURE_TYPE_DEVICE_QUEUE_CREATE_INFO};
-    qci.queueFamilyIndex = queue_family_;
-    qci.queueCount = 1;
-    qci.pQueuePriorities = &priority;
-    VkDeviceCreateInfo dinfo{VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO};
-    dinfo.queueCreateInfoCount = 1;
-    dinfo.pQueueCreateInfos = &qci;
-    FACET_VK_CHECK(vkCreateDevice(physical_, &dinfo, nullptr, &device_));
-    vkGetDeviceQueue(device_, queue_family_, 0, &queue_);
-  } catch (...) {
-    if (messenger_ != VK_NULL_HANDLE) {
-      auto destroy = reinterpret_cast<PFN_vkDestroyDebugUtilsMessengerEXT>(
-          vkGetInstanceProcAddr(instance_, "vkDestroyDebugUtilsMessengerEXT"));
-      if (destroy != nullptr) destroy(instance_, messenger_, nullptr);
-    }
-    vkDestroyInstance(instance_, nullptr);
-    throw;
-  }
 }
 
-Context::~Context() {
-  if (device_ != VK_NULL_HANDLE) vkDestroyDevice(device_, nullptr);
+void Context::createMessenger() {
+  auto create = reinterpret_cast<PFN_vkCreateDebugUtilsMessengerEXT>(
+      vkGetInstanceProcAddr(instance_, "vkCreateDebugUtilsMessengerEXT"));
+  const VkDebugUtilsMessengerCreateInfoEXT dci = messengerInfo();
+  if (create != nullptr) FACET_VK_CHECK(create(instance_, &dci, nullptr, &messenger_));
+}
+
+void Context::choosePhysicalDevice(const std::string& device_name) {
+  std::uint32_t count = 0;
+  FACET_VK_CHECK(vkEnumeratePhysicalDevices(instance_, &count, nullptr));
+  std::vector<VkPhysicalDevice> devices(count);
+  FACET_VK_CHECK(vkEnumeratePhysicalDevices(instance_, &count, devices.data()));
+  if (devices.empty()) {
+    throw Error("Vulkan: no device found; install the Debian package mesa-vulkan-drivers (lavapipe, runs on "
+                "the CPU) or your GPU's Vulkan driver",
+                ErrorCode::kBackend);
+  }
+  // FACET_VK_DEVICE overrides the name asked for.
+  std::string wanted = device_name;
+  if (const char* env = std::getenv("FACET_VK_DEVICE"); env != nullptr && *env != '\0') wanted = env;
+  std::string seen;
+  int best_score = -1;
+  for (VkPhysicalDevice d : devices) {
+    VkPhysicalDeviceProperties props;
+    vkGetPhysicalDeviceProperties(d, &props);
+    seen += fmt::format("{}'{}'", seen.empty() ? "" : ", ", props.deviceName);
+    if (props.apiVersion < VK_API_VERSION_1_2) continue;
+    const int score = !wanted.empty()
+                          ? (std::string(props.deviceName).find(wanted) != std::string::npos ? 1 : -1)
+                          : deviceTypeScore(props.deviceType);
+    if (score > best_score) {
+      best_score = score;
+      physical_ = d;
+      device_name_ = props.deviceName;
+    }
+  }
+  if (best_score < 0) {
+    throw Error(fmt::format("Vulkan: no Vulkan 1.2 device {}(found: {})",
+                            wanted.empty() ? "" : fmt::format("matching '{}' ", wanted), seen),
+                ErrorCode::kBackend);
+  }
+  vkGetPhysicalDeviceMemoryProperties(physical_, &memory_props_);
+}
+
+void Context::createDevice() {
+  std::uint32_t qcount = 0;
+  vkGetPhysicalDeviceQueueFamilyProperties(physical_, &qcount, nullptr);
+  std::vector<VkQueueFamilyProperties> qprops(qcount);
+  vkGetPhysicalDeviceQueueFamilyProperties(physical_, &qcount, qprops.data());
+  constexpr VkQueueFlags kNeeded = VK_QUEUE_GRAPHICS_BIT | VK_QUEUE_COMPUTE_BIT;
+  bool found = false;
+  for (std::uint32_t q = 0; q < qcount && !found; ++q) {
+    if ((qprops[q].queueFlags & kNeeded) == kNeeded) {
+      queue_family_ = q;
+      found = true;
+    }
+  }
+  if (!found) {
+    throw Error(fmt::format("Vulkan: device '{}' has no graphics + compute queue", device_name_), ErrorCode::kBackend);
+  }
+  const float priority = 1.0f;
+  VkDeviceQueueCreateInfo qci{VK_STRUCTURE_TYPE_DEVICE_QUEUE_CREATE_INFO};
+  qci.queueFamilyIndex = queue_family_;
+  qci.queueCount = 1;
+  qci.pQueuePriorities = &priority;
+  VkDeviceCreateInfo dinfo{VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO};
+  dinfo.queueCreateInfoCount = 1;
+  dinfo.pQueueCreateInfos = &qci;
+  FACET_VK_CHECK(vkCreateDevice(physical_, &dinfo, nullptr, &device_));
+  vkGetDeviceQueue(device_, queue_family_, 0, &queue_);
+}
+
+void Context::destroyInstance() {
   if (messenger_ != VK_NULL_HANDLE) {
     auto destroy = reinterpret_cast<PFN_vkDestroyDebugUtilsMessengerEXT>(
         vkGetInstanceProcAddr(instance_, "vkDestroyDebugUtilsMessengerEXT"));
@@ -187,13 +225,18 @@ Context::~Context() {
   if (instance_ != VK_NULL_HANDLE) vkDestroyInstance(instance_, nullptr);
 }
 
+Context::~Context() {
+  if (device_ != VK_NULL_HANDLE) vkDestroyDevice(device_, nullptr);
+  destroyInstance();
+}
+
 std::uint32_t Context::memoryType(std::uint32_t bits, VkMemoryPropertyFlags want, VkMemoryPropertyFlags nice) const {
   for (VkMemoryPropertyFlags flags : {want | nice, want}) {
     for (std::uint32_t i = 0; i < memory_props_.memoryTypeCount; ++i) {
       if ((bits & (1u << i)) && (memory_props_.memoryTypes[i].propertyFlags & flags) == flags) return i;
     }
   }
-  throw Error(fmt::format("Vulkan: device '{}' has no suitable memory type", device_name_));
+  throw Error(fmt::format("Vulkan: device '{}' has no suitable memory type", device_name_), ErrorCode::kBackend);
 }
 
 VkDeviceMemory Context::allocate(const VkMemoryRequirements& req, VkMemoryPropertyFlags want,
@@ -303,7 +346,9 @@ void Context::submitAndWait(VkCommandBuffer cmd, VkFence fence) {
   FACET_VK_CHECK(vkWaitForFences(device_, 1, &fence, VK_TRUE, UINT64_MAX));
   if (fatal_) {
     std::lock_guard lock(messages_mutex_);
-    if (!messages_.empty()) throw Error(fmt::format("Vulkan validation layer: {}", messages_.front()));
+    if (!messages_.empty()) {
+      throw Error(fmt::format("Vulkan validation layer: {}", messages_.front()), ErrorCode::kBackend);
+    }
   }
 }
 

@@ -1,6 +1,7 @@
 #pragma once
 // Internal Vulkan plumbing of the projector: instance, device, queue, memory and one-off commands.
-// A failed Vulkan call throws facet::Error naming the call, the VkResult, file and line.
+// A failed Vulkan call throws facet::Error (ErrorCode::kBackend) naming the call, the VkResult, file
+// and line.
 #include <vulkan/vulkan.h>
 
 #include "facet/core/error.hpp"
@@ -67,6 +68,23 @@ class Context {
   std::vector<std::string> validationMessages() const;
 
  private:
+  // The constructor's steps, in order. On a throw after createInstance the constructor calls
+  // destroyInstance.
+  /// FACET_VK_VALIDATION overrides `validation` (and sets fatal_); returns whether to validate.
+  bool validationFromEnvironment(bool validation);
+  /// The instance, with the validation layer and debug-utils extension when validating.
+  void createInstance(bool validation);
+  /// The messenger that collects validation messages (onMessage).
+  void createMessenger();
+  /// The best Vulkan 1.2 device (the one named, else discrete > integrated > other) and its memory types.
+  void choosePhysicalDevice(const std::string& device_name);
+  /// The logical device with one graphics + compute queue.
+  void createDevice();
+  /// Messenger and instance, where created.
+  void destroyInstance();
+  /// Messenger settings: warnings and errors of every message type go to onMessage.
+  VkDebugUtilsMessengerCreateInfoEXT messengerInfo();
+
   std::uint32_t memoryType(std::uint32_t bits, VkMemoryPropertyFlags want, VkMemoryPropertyFlags nice) const;
   VkDeviceMemory allocate(const VkMemoryRequirements& req, VkMemoryPropertyFlags want, VkMemoryPropertyFlags nice);
   static VKAPI_ATTR VkBool32 VKAPI_CALL onMessage(VkDebugUtilsMessageSeverityFlagBitsEXT severity,
