@@ -16,6 +16,8 @@
 #include <cmath>
 #include <memory>
 #include <numbers>
+#include <optional>
+#include <utility>
 
 namespace facet::calib {
 
@@ -35,14 +37,15 @@ Eigen::Matrix3d projectToRotation(const Eigen::Matrix3d& m) {
   return svd.matrixU() * d * svd.matrixV().transpose();
 }
 
-void validateIntrinsics(const CameraIntrinsics& c, const char* which) {
-  if (!(c.fx_px > 0.0) || !(c.fy_px > 0.0) || !std::isfinite(c.fx_px) || !std::isfinite(c.fy_px))
+// Messages name the fields as the observation file spells them (fx_px, ...).
+void validateIntrinsics(const sensor::PinholeCamera& c, const char* which) {
+  if (!(c.fx > 0.0) || !(c.fy > 0.0) || !std::isfinite(c.fx) || !std::isfinite(c.fy))
     throw Error(fmt::format("camera {}: focal lengths fx_px={}, fy_px={} must be > 0", which,
-                            c.fx_px, c.fy_px));
-  if (c.width_px <= 0 || c.height_px <= 0)
-    throw Error(fmt::format("camera {}: image size {}×{} must be positive", which, c.width_px,
-                            c.height_px));
-  if (!std::isfinite(c.cx_px) || !std::isfinite(c.cy_px))
+                            c.fx, c.fy));
+  if (c.width <= 0 || c.height <= 0)
+    throw Error(fmt::format("camera {}: image size {}×{} must be positive", which, c.width,
+                            c.height));
+  if (!std::isfinite(c.cx) || !std::isfinite(c.cy))
     throw Error(fmt::format("camera {}: principal point is not finite", which));
 }
 
@@ -60,7 +63,7 @@ void validateDots(const std::vector<Eigen::Vector2d>& dots, std::size_t expected
 // Unknowns: q_base_plate, t_base_plate, q_flange_cam, t_flange_cam (Eigen quaternions x,y,z,w).
 struct DotResidual {
   DotResidual(const Eigen::Vector3d& p_plate, const Eigen::Vector2d& dot_px,
-              const CameraIntrinsics& camera, const Eigen::Isometry3d& T_flange_base,
+              const sensor::PinholeCamera& camera, const Eigen::Isometry3d& T_flange_base,
               const Eigen::Isometry3d& T_sensor_cam)
       : p_plate_(p_plate), dot_px_(dot_px), camera_(camera), T_flange_base_(T_flange_base),
         T_sensor_cam_(T_sensor_cam) {}
@@ -92,14 +95,14 @@ struct DotResidual {
     const Eigen::Matrix<T, 3, 1> p = transformConst(T_sensor_cam_, p_cam);
     if (!(p.z() > T(1e-6))) return false;
     const T inv_z = 1.0 / p.z();
-    r[0] = camera_.fx_px * (p.x() * inv_z) + (camera_.cx_px - dot_px_.x());
-    r[1] = camera_.fy_px * (p.y() * inv_z) + (camera_.cy_px - dot_px_.y());
+    r[0] = camera_.fx * (p.x() * inv_z) + (camera_.cx - dot_px_.x());
+    r[1] = camera_.fy * (p.y() * inv_z) + (camera_.cy - dot_px_.y());
     return true;
   }
 
   Eigen::Vector3d p_plate_;
   Eigen::Vector2d dot_px_;
-  CameraIntrinsics camera_;
+  sensor::PinholeCamera camera_;
   Eigen::Isometry3d T_flange_base_;
   Eigen::Isometry3d T_sensor_cam_;
 };
@@ -152,12 +155,12 @@ class DotCostAnalytic final : public ceres::SizedCostFunction<2, 4, 3, 4, 3> {
     const Eigen::Vector3d ps = S * p_cam + r_.T_sensor_cam_.translation();
     if (!(ps.z() > 1e-6)) return false;
     const double iz = 1.0 / ps.z();
-    residuals[0] = r_.camera_.fx_px * ps.x() * iz + r_.camera_.cx_px - r_.dot_px_.x();
-    residuals[1] = r_.camera_.fy_px * ps.y() * iz + r_.camera_.cy_px - r_.dot_px_.y();
+    residuals[0] = r_.camera_.fx * ps.x() * iz + r_.camera_.cx - r_.dot_px_.x();
+    residuals[1] = r_.camera_.fy * ps.y() * iz + r_.camera_.cy - r_.dot_px_.y();
     if (jacobians == nullptr) return true;
     Eigen::Matrix<double, 2, 3> Jp;
-    Jp << r_.camera_.fx_px * iz, 0.0, -r_.camera_.fx_px * ps.x() * iz * iz,
-          0.0, r_.camera_.fy_px * iz, -r_.camera_.fy_px * ps.y() * iz * iz;
+    Jp << r_.camera_.fx * iz, 0.0, -r_.camera_.fx * ps.x() * iz * iz,
+          0.0, r_.camera_.fy * iz, -r_.camera_.fy * ps.y() * iz * iz;
     const Eigen::Matrix<double, 2, 3> J_cam = Jp * S;                    // ∂r/∂p_cam
     const Eigen::Matrix<double, 2, 3> J_d = J_cam * R_fc.transpose();   // ∂r/∂d
     const Eigen::Matrix<double, 2, 3> J_base = J_d * A;                 // ∂r/∂p_base
@@ -240,7 +243,7 @@ BuiltProblem buildProblem(const HandEyeObservations& obs, const HandEyeParams& p
     if (!use_view[v]) continue;
     const HandEyeView& view = obs.views[v];
     const Eigen::Isometry3d T_flange_base = T_base_flange[v].inverse();
-    auto add = [&](const std::vector<Eigen::Vector2d>& dots, const CameraIntrinsics& cam,
+    auto add = [&](const std::vector<Eigen::Vector2d>& dots, const sensor::PinholeCamera& cam,
                    const Eigen::Isometry3d& T_sensor_cam) {
       for (std::size_t k = 0; k < dots.size(); ++k) {
         const DotResidual res(p_plate[k], dots[k], cam, T_flange_base, T_sensor_cam);
@@ -295,7 +298,7 @@ void solve(ceres::Problem& problem, const HandEyeParams& params, int& iterations
   ceres::Solver::Summary summary;
   ceres::Solve(opt, &problem, &summary);
   if (!summary.IsSolutionUsable())
-    throw Error(fmt::format("hand-eye: Ceres refinement failed: {}", summary.message));
+    throw Error(fmt::format("hand-eye: Ceres refinement failed: {}", summary.message), ErrorCode::kDiverged);
   iterations += static_cast<int>(summary.iterations.size());
 }
 
@@ -415,90 +418,128 @@ Eigen::Isometry3d solveAxXbParkMartin(const std::vector<Eigen::Isometry3d>& T_ba
   return X;
 }
 
-HandEyeResult calibrateHandEye(const HandEyeObservations& obs, const HandEyeParams& params) {
-  const auto t0 = std::chrono::steady_clock::now();
-  validateObservations(obs);
+namespace {
+
+constexpr double kMToMm = 1000.0;
+/// Unknowns of the refinement in the tangent space: X and the plate pose, 6 each.
+constexpr int kPoseUnknowns = 12;
+/// Joint offsets held at zero (joints 1 and 7, see fixJointOffsetGauge).
+constexpr int kFixedJointOffsets = 2;
+/// Fewest views the refinement needs once outliers are set aside (as many as Park–Martin needs).
+constexpr std::size_t kMinInlierViews = 3;
+
+// Upper median (the middle element, or the upper of the two middle ones).
+double median(std::vector<double> a) {
+  std::nth_element(a.begin(), a.begin() + static_cast<std::ptrdiff_t>(a.size() / 2), a.end());
+  return a[a.size() / 2];
+}
+
+// Throws facet::Error naming the bad parameter.
+void checkParams(const HandEyeParams& params) {
   if (!(params.loss_scale_px > 0.0))
     throw Error(fmt::format("hand-eye: loss_scale_px {} must be > 0", params.loss_scale_px));
+}
+
+// What each view says before any fitting: the flange pose from the kinematics and the plate pose
+// in the (left) camera from its dots.
+struct ViewPoses {
+  std::vector<Eigen::Isometry3d> T_base_flange;
+  std::vector<Eigen::Isometry3d> T_cam_plate;
+};
+
+ViewPoses viewPoses(const HandEyeObservations& obs) {
   const std::size_t n = obs.views.size();
   const std::vector<Eigen::Vector3d> p_plate = plateDots(obs.plate);
-
-  std::vector<Eigen::Isometry3d> T_base_flange(n), T_cam_plate(n);
+  ViewPoses poses{std::vector<Eigen::Isometry3d>(n), std::vector<Eigen::Isometry3d>(n)};
   for (std::size_t v = 0; v < n; ++v) {
-    T_base_flange[v] = forwardKinematics(obs.robot, obs.views[v].q_rad);
+    poses.T_base_flange[v] = forwardKinematics(obs.robot, obs.views[v].q_rad);
     try {
-      T_cam_plate[v] = estimatePlatePose(obs.camera.left, p_plate, obs.views[v].dots_left_px);
+      poses.T_cam_plate[v] = estimatePlatePose(obs.camera.left, p_plate, obs.views[v].dots_left_px);
     } catch (const Error& e) {
-      throw Error(fmt::format("view {}: {}", v, e.what()));
+      throw Error(fmt::format("view {}: {}", v, e.what()), e.code());
     }
   }
+  return poses;
+}
 
-  HandEyeResult result;
-  result.num_views = static_cast<int>(n);
-  const Eigen::Isometry3d X0 = solveAxXbParkMartin(T_base_flange, T_cam_plate);
-  result.T_flange_cam_closed_form = X0;
-
-  // Plate in the base: chordal mean of the per-view rotations, per-axis median of translations
-  // (a few corrupted views should not move the start).
+// Starting point of the refinement: X from the closed form; the plate in the base as the chordal
+// mean of the per-view rotations and the per-axis median of the translations (a few corrupted views
+// should not move the start); joint offsets zero.
+Unknowns startingPoint(const HandEyeObservations& obs, const ViewPoses& poses,
+                       const Eigen::Isometry3d& X0) {
+  const std::size_t n = obs.views.size();
   Eigen::Matrix3d R_sum = Eigen::Matrix3d::Zero();
   std::vector<double> tx(n), ty(n), tz(n);
   for (std::size_t v = 0; v < n; ++v) {
-    const Eigen::Isometry3d P = T_base_flange[v] * X0 * T_cam_plate[v];
+    const Eigen::Isometry3d P = poses.T_base_flange[v] * X0 * poses.T_cam_plate[v];
     R_sum += P.linear();
     tx[v] = P.translation().x();
     ty[v] = P.translation().y();
     tz[v] = P.translation().z();
   }
-  auto median = [](std::vector<double> a) {
-    std::nth_element(a.begin(), a.begin() + static_cast<std::ptrdiff_t>(a.size() / 2), a.end());
-    return a[a.size() / 2];
-  };
   Unknowns u;
   u.q_base_plate = Eigen::Quaterniond(projectToRotation(R_sum));
   u.t_base_plate = Eigen::Vector3d(median(tx), median(ty), median(tz));
   u.q_flange_cam = Eigen::Quaterniond(X0.linear());
   u.t_flange_cam = X0.translation();
   u.joint_offsets_rad.assign(obs.robot.joints.size(), 0.0);
+  return u;
+}
 
+// Views whose RMS exceeds both outlier_rms_min_px and outlier_rms_factor × the median view RMS;
+// they are switched off in `use`.
+std::vector<int> flagOutliers(const std::vector<double>& rms, const HandEyeParams& params,
+                              std::vector<bool>& use) {
+  const double threshold = std::max(params.outlier_rms_min_px, params.outlier_rms_factor * median(rms));
+  std::vector<int> outliers;
+  for (std::size_t v = 0; v < rms.size(); ++v)
+    if (rms[v] > threshold) {
+      use[v] = false;
+      outliers.push_back(static_cast<int>(v));
+    }
+  return outliers;
+}
+
+// The last problem the refinement solved (inlier views only) and its raw squared residual sum.
+struct Refinement {
+  BuiltProblem built;
+  double ssr_inliers = 0.0;
+};
+
+// Ceres refinement of `u`: a robust pass over all views, outlier views flagged, then a pass over
+// the inliers only, so that the covariance describes the views that define X. Fills
+// result.outlier_views and result.iterations.
+Refinement refine(const HandEyeObservations& obs, const HandEyeParams& params,
+                  const std::vector<Eigen::Isometry3d>& T_base_flange, Unknowns& u,
+                  HandEyeResult& result) {
+  const std::size_t n = obs.views.size();
   std::vector<bool> use(n, true);
   auto build = [&]() {
     BuiltProblem b = buildProblem(obs, params, T_base_flange, use, u);
     if (params.estimate_joint_offsets) fixJointOffsetGauge(*b.problem, u);
     return b;
   };
-
-  // Pass 1: robust refinement over all views; then flag views that still do not fit.
-  BuiltProblem b = build();
-  solve(*b.problem, params, result.iterations);
+  Refinement out;
+  out.built = build();
+  solve(*out.built.problem, params, result.iterations);
   std::vector<int> counts;
   double ssr = 0.0;
-  std::vector<double> rms = perViewRms(*b.problem, b.residuals, n, counts, ssr);
-  const double med = [&] {
-    std::vector<double> a = rms;
-    return median(a);
-  }();
-  const double threshold = std::max(params.outlier_rms_min_px, params.outlier_rms_factor * med);
-  for (std::size_t v = 0; v < n; ++v)
-    if (rms[v] > threshold) {
-      use[v] = false;
-      result.outlier_views.push_back(static_cast<int>(v));
-    }
-  if (n - result.outlier_views.size() < 3)
-    throw Error(fmt::format("hand-eye: {} of {} views flagged as outliers, fewer than 3 left",
-                            result.outlier_views.size(), n));
-
-  // Pass 2: inliers only, so the covariance describes the views that define X.
+  const std::vector<double> rms = perViewRms(*out.built.problem, out.built.residuals, n, counts, ssr);
+  result.outlier_views = flagOutliers(rms, params, use);
+  if (n - result.outlier_views.size() < kMinInlierViews)
+    throw Error(fmt::format("hand-eye: {} of {} views flagged as outliers, fewer than {} left",
+                            result.outlier_views.size(), n, kMinInlierViews));
   if (!result.outlier_views.empty()) {
-    b = build();
-    solve(*b.problem, params, result.iterations);
+    out.built = build();
+    solve(*out.built.problem, params, result.iterations);
   }
-  double ssr_in = 0.0;
   std::vector<int> counts_in;
-  perViewRms(*b.problem, b.residuals, n, counts_in, ssr_in);
+  perViewRms(*out.built.problem, out.built.residuals, n, counts_in, out.ssr_inliers);
+  return out;
+}
 
-  // RMS per view for every view, outliers included, at the final estimate.
-  result.rms_px_per_view = perViewRmsAll(obs, params, T_base_flange, u);
-
+// X, the plate pose and the joint offsets as the result reports them.
+void storeEstimate(const Unknowns& u, HandEyeResult& result) {
   result.T_flange_cam = Eigen::Isometry3d::Identity();
   result.T_flange_cam.linear() = u.q_flange_cam.normalized().toRotationMatrix();
   result.T_flange_cam.translation() = u.t_flange_cam;
@@ -507,52 +548,80 @@ HandEyeResult calibrateHandEye(const HandEyeObservations& obs, const HandEyePara
   result.T_base_plate.translation() = u.t_base_plate;
   result.joint_offsets_rad = Eigen::Map<const Eigen::VectorXd>(
       u.joint_offsets_rad.data(), static_cast<Eigen::Index>(u.joint_offsets_rad.size()));
-  result.rms_px = b.num_residuals > 0 ? std::sqrt(ssr_in / (b.num_residuals / 2)) : 0.0;
+}
 
-  if (params.compute_covariance) {
-    double* qx = u.q_flange_cam.coeffs().data();
-    double* txp = u.t_flange_cam.data();
-    std::vector<std::pair<const double*, const double*>> blocks = {{qx, qx}, {qx, txp}, {txp, txp}};
-    // Sparse QR is fast (about 3 ms for 30 views vs 8 ms for dense SVD of the whole Jacobian)
-    // but needs full rank; dense SVD with a pseudo-inverse is the fallback for a weak direction.
-    ceres::Covariance::Options co;
-    co.algorithm_type = ceres::SPARSE_QR;
-    co.num_threads = 1;
-    auto cov = std::make_unique<ceres::Covariance>(co);
-    if (!cov->Compute(blocks, b.problem.get())) {
-      co.algorithm_type = ceres::DENSE_SVD;
-      co.null_space_rank = -1;
-      cov = std::make_unique<ceres::Covariance>(co);
-    }
-    if (co.algorithm_type == ceres::SPARSE_QR || cov->Compute(blocks, b.problem.get())) {
-      Eigen::Matrix<double, 3, 3, Eigen::RowMajor> c_rr, c_rt, c_tt;
-      cov->GetCovarianceBlockInTangentSpace(qx, qx, c_rr.data());
-      cov->GetCovarianceBlockInTangentSpace(qx, txp, c_rt.data());
-      cov->GetCovarianceBlockInTangentSpace(txp, txp, c_tt.data());
-      // Ceres' quaternion tangent δ is half the rotation vector (q_δ = [cos|δ|, sin|δ| δ/|δ|]).
-      // Ceres assumes unit residual variance: scale by the residuals' estimated variance.
-      int n_params = 12 + (params.estimate_joint_offsets
-                               ? static_cast<int>(obs.robot.joints.size()) - 2 : 0);
-      const int dof = std::max(1, b.num_residuals - n_params);
-      const double sigma2 = ssr_in / dof;
-      Eigen::Matrix<double, 6, 6> C6;
-      C6.topLeftCorner<3, 3>() = 4.0 * c_rr;
-      C6.topRightCorner<3, 3>() = 2.0 * c_rt;
-      C6.bottomLeftCorner<3, 3>() = 2.0 * c_rt.transpose();
-      C6.bottomRightCorner<3, 3>() = c_tt;
-      C6 *= sigma2;
-      result.covariance_T_flange_cam = C6;
-      for (int k = 0; k < 3; ++k) {
-        result.sigma_rot_deg[k] = std::sqrt(std::max(C6(k, k), 0.0)) * kRadToDeg;
-        result.sigma_trans_mm[k] = std::sqrt(std::max(C6(3 + k, 3 + k), 0.0)) * 1000.0;
-      }
-      result.sigma_rot_total_deg =
-          std::sqrt(std::max(C6.topLeftCorner<3, 3>().trace(), 0.0)) * kRadToDeg;
-      result.sigma_trans_total_mm =
-          std::sqrt(std::max(C6.bottomRightCorner<3, 3>().trace(), 0.0)) * 1000.0;
-      result.covariance_valid = true;
-    }
+// Covariance of X for unit residual variance, order (rx, ry, rz, tx, ty, tz) with the rotation as a
+// rotation vector; nullopt where Ceres cannot compute it.
+std::optional<Eigen::Matrix<double, 6, 6>> unitCovarianceOfX(ceres::Problem& problem, Unknowns& u) {
+  double* qx = u.q_flange_cam.coeffs().data();
+  double* txp = u.t_flange_cam.data();
+  std::vector<std::pair<const double*, const double*>> blocks = {{qx, qx}, {qx, txp}, {txp, txp}};
+  // Sparse QR is fast (about 3 ms for 30 views vs 8 ms for dense SVD of the whole Jacobian)
+  // but needs full rank; dense SVD with a pseudo-inverse is the fallback for a weak direction.
+  ceres::Covariance::Options co;
+  co.algorithm_type = ceres::SPARSE_QR;
+  co.num_threads = 1;
+  auto cov = std::make_unique<ceres::Covariance>(co);
+  if (!cov->Compute(blocks, &problem)) {
+    co.algorithm_type = ceres::DENSE_SVD;
+    co.null_space_rank = -1;
+    cov = std::make_unique<ceres::Covariance>(co);
+    if (!cov->Compute(blocks, &problem)) return std::nullopt;
   }
+  Eigen::Matrix<double, 3, 3, Eigen::RowMajor> c_rr, c_rt, c_tt;
+  cov->GetCovarianceBlockInTangentSpace(qx, qx, c_rr.data());
+  cov->GetCovarianceBlockInTangentSpace(qx, txp, c_rt.data());
+  cov->GetCovarianceBlockInTangentSpace(txp, txp, c_tt.data());
+  // Ceres' quaternion tangent δ is half the rotation vector (q_δ = [cos|δ|, sin|δ| δ/|δ|]).
+  Eigen::Matrix<double, 6, 6> C6;
+  C6.topLeftCorner<3, 3>() = 4.0 * c_rr;
+  C6.topRightCorner<3, 3>() = 2.0 * c_rt;
+  C6.bottomLeftCorner<3, 3>() = 2.0 * c_rt.transpose();
+  C6.bottomRightCorner<3, 3>() = c_tt;
+  return C6;
+}
+
+// Ceres assumes unit residual variance: scale X's covariance by the residuals' estimated variance
+// and report it with its 1-σ bounds.
+void storeCovariance(const Refinement& refined, const HandEyeObservations& obs,
+                     const HandEyeParams& params, Unknowns& u, HandEyeResult& result) {
+  const std::optional<Eigen::Matrix<double, 6, 6>> unit = unitCovarianceOfX(*refined.built.problem, u);
+  if (!unit) return;
+  const int n_params = kPoseUnknowns + (params.estimate_joint_offsets
+                                            ? static_cast<int>(obs.robot.joints.size()) - kFixedJointOffsets
+                                            : 0);
+  const int dof = std::max(1, refined.built.num_residuals - n_params);
+  const double sigma2 = refined.ssr_inliers / dof;
+  Eigen::Matrix<double, 6, 6> C6 = *unit;
+  C6 *= sigma2;
+  result.covariance_T_flange_cam = C6;
+  for (int k = 0; k < 3; ++k) {
+    result.sigma_rot_deg[k] = std::sqrt(std::max(C6(k, k), 0.0)) * kRadToDeg;
+    result.sigma_trans_mm[k] = std::sqrt(std::max(C6(3 + k, 3 + k), 0.0)) * kMToMm;
+  }
+  result.sigma_rot_total_deg = std::sqrt(std::max(C6.topLeftCorner<3, 3>().trace(), 0.0)) * kRadToDeg;
+  result.sigma_trans_total_mm = std::sqrt(std::max(C6.bottomRightCorner<3, 3>().trace(), 0.0)) * kMToMm;
+  result.covariance_valid = true;
+}
+
+}  // namespace
+
+HandEyeResult calibrateHandEye(const HandEyeObservations& obs, const HandEyeParams& params) {
+  const auto t0 = std::chrono::steady_clock::now();
+  validateObservations(obs);
+  checkParams(params);
+  const ViewPoses poses = viewPoses(obs);
+  HandEyeResult result;
+  result.num_views = static_cast<int>(obs.views.size());
+  result.T_flange_cam_closed_form = solveAxXbParkMartin(poses.T_base_flange, poses.T_cam_plate);
+  Unknowns u = startingPoint(obs, poses, result.T_flange_cam_closed_form);
+  const Refinement refined = refine(obs, params, poses.T_base_flange, u, result);
+  // RMS per view for every view, outliers included, at the final estimate.
+  result.rms_px_per_view = perViewRmsAll(obs, params, poses.T_base_flange, u);
+  storeEstimate(u, result);
+  const int num_residuals = refined.built.num_residuals;
+  result.rms_px = num_residuals > 0 ? std::sqrt(refined.ssr_inliers / (num_residuals / 2)) : 0.0;
+  if (params.compute_covariance) storeCovariance(refined, obs, params, u, result);
   result.solve_time_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   return result;
@@ -571,7 +640,7 @@ std::vector<double> perViewRmsAll(const HandEyeObservations& obs, const HandEyeP
     const Eigen::Isometry3d T_flange_base = T_base_flange[v].inverse();
     double sum = 0.0;
     int count = 0;
-    auto add = [&](const std::vector<Eigen::Vector2d>& dots, const CameraIntrinsics& cam,
+    auto add = [&](const std::vector<Eigen::Vector2d>& dots, const sensor::PinholeCamera& cam,
                    const Eigen::Isometry3d& T_sensor_cam) {
       for (std::size_t k = 0; k < dots.size(); ++k) {
         const DotResidual res(p_plate[k], dots[k], cam, T_flange_base, T_sensor_cam);
@@ -589,7 +658,7 @@ std::vector<double> perViewRmsAll(const HandEyeObservations& obs, const HandEyeP
         }
         // A dot behind the camera counts as an image-sized miss.
         const double s = ok ? r[0] * r[0] + r[1] * r[1]
-                            : static_cast<double>(cam.width_px) * cam.width_px;
+                            : static_cast<double>(cam.width) * cam.width;
         sum += s;
         ++count;
       }
