@@ -196,8 +196,14 @@ TEST_F(NoVulkanDevice, IsAClearErrorByDefault) {
 // Vulkan failures carry ErrorCode::kBackend, for a program to branch on.
 TEST_F(NoVulkanDevice, IsABackendError) {
   try {
-    gpu::Projector projector;
+    gpu::VulkanProjector projector;
     ADD_FAILURE() << "a projector without a Vulkan driver";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ErrorCode::kBackend) << e.what();
+  }
+  try {  // the tracker passes the code on
+    SceneTracker tracker(trackerConfig());
+    ADD_FAILURE() << "a tracker without a Vulkan driver";
   } catch (const Error& e) {
     EXPECT_EQ(e.code(), ErrorCode::kBackend) << e.what();
   }
@@ -210,7 +216,7 @@ TEST(VulkanDevice, NoMatchingDeviceIsABackendError) {
   gpu::ProjectorOptions options;
   options.device_name = "facet-no-such-device";
   try {
-    gpu::Projector projector(options);
+    gpu::VulkanProjector projector(options);
     ADD_FAILURE() << "a projector on a device that does not exist";
   } catch (const Error& e) {
     EXPECT_EQ(e.code(), ErrorCode::kBackend) << e.what();
