@@ -103,27 +103,58 @@ struct Cell {
   std::int32_t region = -1;
 };
 
-}  // namespace
+// A cell is fitted only when it holds at least this many points (and cell_valid_fraction of its pixels).
+constexpr int kCellMinPoints = 4;
+// A growing region refits its plane each time it has grown by a quarter (at least kRefitMinCells cells).
+constexpr int kRefitGrowthDivisor = 4;
+constexpr int kRefitMinCells = 2;
+// Merging stops after this many rounds even if regions still merge.
+constexpr int kMergeRoundsMax = 64;
+// Components of fewer pixels are specks of noise: left out without counting as dropped segments.
+constexpr std::uint64_t kSpeckMaxPx = 16;
 
-Segmentation segmentPlanes(const OrganizedCloud& cloud, const SegmentationParams& p) {
-  if (p.cell_size_px < 2) throw Error(fmt::format("segmentation: cell_size_px must be at least 2, got {}", p.cell_size_px));
-  const int W = cloud.width, H = cloud.height, C = p.cell_size_px;
-  const int ncx = (W + C - 1) / C, ncy = (H + C - 1) / C;
-  std::vector<Cell> cells(static_cast<std::size_t>(ncx) * static_cast<std::size_t>(ncy));
-  auto cellAt = [&](int cx, int cy) -> Cell& {
+// The image cut into cells of C × C pixels (the last row and column may be smaller).
+struct CellGrid {
+  int W = 0, H = 0, C = 0;  // image width and height, cell size (pixels)
+  int ncx = 0, ncy = 0;     // cells across and down
+  std::vector<Cell> cells;
+
+  CellGrid(int width, int height, int cell_px)
+      : W(width), H(height), C(cell_px), ncx((W + C - 1) / C), ncy((H + C - 1) / C),
+        cells(static_cast<std::size_t>(ncx) * static_cast<std::size_t>(ncy)) {}
+  Cell& at(int cx, int cy) {
     return cells[static_cast<std::size_t>(cy) * static_cast<std::size_t>(ncx) + static_cast<std::size_t>(cx)];
-  };
-  auto pix = [&](int u, int v) { return static_cast<std::size_t>(v) * static_cast<std::size_t>(W) + static_cast<std::size_t>(u); };
+  }
+  const Cell& at(int cx, int cy) const {
+    return cells[static_cast<std::size_t>(cy) * static_cast<std::size_t>(ncx) + static_cast<std::size_t>(cx)];
+  }
+  bool inside(int cx, int cy) const { return cx >= 0 && cy >= 0 && cx < ncx && cy < ncy; }
+  std::size_t pix(int u, int v) const {
+    return static_cast<std::size_t>(v) * static_cast<std::size_t>(W) + static_cast<std::size_t>(u);
+  }
+  int uEnd(int cx) const { return std::min(W, (cx + 1) * C); }  // one past the cell's last column
+  int vEnd(int cy) const { return std::min(H, (cy + 1) * C); }  // one past the cell's last row
+};
 
-  // 1. Plain sums per cell (double: plane fits from raw moments lose digits in float).
-  for (int cy = 0; cy < ncy; ++cy) {
-    for (int cx = 0; cx < ncx; ++cx) {
-      Cell& cell = cellAt(cx, cy);
-      const int u1 = std::min(W, (cx + 1) * C), v1 = std::min(H, (cy + 1) * C);
+// Regions of cells, by region index: their sums, cell counts and plane fits (fits set for merging).
+struct Regions {
+  std::vector<PlaneSums> sums;
+  std::vector<int> cells;
+  std::vector<PlaneFit> fit;
+};
+
+// Step 1: plain sums per cell (double: plane fits from raw moments lose digits in float), then the
+// weighted sums and the cell's plane where it holds enough points.
+void fitCells(const OrganizedCloud& cloud, const SegmentationParams& p, CellGrid& g) {
+  const int C = g.C;
+  for (int cy = 0; cy < g.ncy; ++cy) {
+    for (int cx = 0; cx < g.ncx; ++cx) {
+      Cell& cell = g.at(cx, cy);
+      const int u1 = g.uEnd(cx), v1 = g.vEnd(cy);
       cell.capacity = (u1 - cx * C) * (v1 - cy * C);
       double n = 0, sx = 0, sy = 0, sz = 0, sxx = 0, sxy = 0, sxz = 0, syy = 0, syz = 0, szz = 0;
       for (int v = cy * C; v < v1; ++v) {
-        const Eigen::Vector3f* row = &cloud.points[pix(0, v)];
+        const Eigen::Vector3f* row = &cloud.points[g.pix(0, v)];
         for (int u = cx * C; u < u1; ++u) {
           const Eigen::Vector3f& q = row[u];
           if (!(q.z() == q.z())) continue;  // NaN
@@ -137,7 +168,7 @@ Segmentation segmentPlanes(const OrganizedCloud& cloud, const SegmentationParams
       s.n = n;
       s.s = {sx, sy, sz};
       s.ss << sxx, sxy, sxz, sxy, syy, syz, sxz, syz, szz;
-      if (n < p.cell_valid_fraction * cell.capacity || n < 4) continue;
+      if (n < p.cell_valid_fraction * cell.capacity || n < kCellMinPoints) continue;
       cell.sigma = sigmaAt(p, sz / n);
       const double w = 1.0 / (cell.sigma * cell.sigma);
       s.w = w * n;
@@ -147,8 +178,11 @@ Segmentation segmentPlanes(const OrganizedCloud& cloud, const SegmentationParams
       cell.planar = cell.fit.ok && cell.fit.rms_m <= p.cell_rms_max_sigma * cell.sigma;
     }
   }
+}
 
-  // 2. Region growing over planar cells, best-fitting seeds first.
+// Planar cells, best-fitting (smallest RMS in units of σ) first: the seeds of region growing.
+std::vector<std::int32_t> seedOrder(const CellGrid& g) {
+  const std::vector<Cell>& cells = g.cells;
   std::vector<std::int32_t> order;
   for (std::size_t i = 0; i < cells.size(); ++i) {
     if (cells[i].planar) order.push_back(static_cast<std::int32_t>(i));
@@ -157,188 +191,223 @@ Segmentation segmentPlanes(const OrganizedCloud& cloud, const SegmentationParams
     return cells[static_cast<std::size_t>(a)].fit.rms_m / cells[static_cast<std::size_t>(a)].sigma <
            cells[static_cast<std::size_t>(b)].fit.rms_m / cells[static_cast<std::size_t>(b)].sigma;
   });
+  return order;
+}
+
+// Step 2: region growing over planar cells, best-fitting seeds first; a neighbour joins when its
+// normal and centroid agree with the region's plane, which is refitted as the region grows.
+Regions growRegions(const SegmentationParams& p, CellGrid& g) {
   const double cos_grow = std::cos(p.grow_angle_max_rad);
-  std::vector<PlaneSums> region_sums;
-  std::vector<int> region_cells;
+  Regions regions;
   std::vector<std::int32_t> queue;
-  for (std::int32_t seed : order) {
-    if (cells[static_cast<std::size_t>(seed)].region >= 0) continue;
-    const auto r = static_cast<std::int32_t>(region_sums.size());
-    PlaneSums sums = cells[static_cast<std::size_t>(seed)].sums;
-    PlaneFit fit = cells[static_cast<std::size_t>(seed)].fit;
-    cells[static_cast<std::size_t>(seed)].region = r;
-    int count = 1, next_refit = 2;
+  for (std::int32_t seed : seedOrder(g)) {
+    Cell& seed_cell = g.cells[static_cast<std::size_t>(seed)];
+    if (seed_cell.region >= 0) continue;
+    const auto r = static_cast<std::int32_t>(regions.sums.size());
+    PlaneSums sums = seed_cell.sums;
+    PlaneFit fit = seed_cell.fit;
+    seed_cell.region = r;
+    int count = 1, next_refit = kRefitMinCells;
     queue.assign(1, seed);
     for (std::size_t qi = 0; qi < queue.size(); ++qi) {
       const int ci = queue[qi];
-      const int cx = ci % ncx, cy = ci / ncx;
+      const int cx = ci % g.ncx, cy = ci / g.ncx;
       const int nbx[4] = {cx - 1, cx + 1, cx, cx}, nby[4] = {cy, cy, cy - 1, cy + 1};
       for (int k = 0; k < 4; ++k) {
-        if (nbx[k] < 0 || nby[k] < 0 || nbx[k] >= ncx || nby[k] >= ncy) continue;
-        Cell& nb = cellAt(nbx[k], nby[k]);
+        if (!g.inside(nbx[k], nby[k])) continue;
+        Cell& nb = g.at(nbx[k], nby[k]);
         if (!nb.planar || nb.region >= 0) continue;
         if (nb.fit.normal.dot(fit.normal) < cos_grow) continue;
         if (std::abs(fit.normal.dot(nb.fit.centroid) - fit.offset_m) > p.grow_dist_max_sigma * nb.sigma) continue;
         nb.region = r;
         sums.add(nb.sums);
-        queue.push_back(nby[k] * ncx + nbx[k]);
+        queue.push_back(nby[k] * g.ncx + nbx[k]);
         if (++count >= next_refit) {
           fit = fitPlane(sums);
-          next_refit = count + std::max(2, count / 4);
+          next_refit = count + std::max(kRefitMinCells, count / kRefitGrowthDivisor);
         }
       }
     }
-    region_sums.push_back(sums);
-    region_cells.push_back(count);
+    regions.sums.push_back(sums);
+    regions.cells.push_back(count);
   }
+  return regions;
+}
 
-  // 3. Merge regions whose joint plane still fits (PEAC's criterion, by normalised MSE), best first,
-  //    until nothing merges. Three departures from a plain joint-fit test, so that a noisy or far plane
-  //    that the grid cut into a mosaic of cell-sized regions comes out whole (issue 13):
-  //    - the normals may differ by merge_angle_sigma_k standard deviations of their fits' normal
-  //      uncertainty (large for small regions at depth, where σ(z) is of the order of a cell), not only
-  //      by merge_angle_max_rad, but never by more than merge_angle_cap_rad (creases stay apart);
-  //    - each side must fit the joint plane by itself (normalised MSE ≤ merge_rms_max_sigma²): a joint
-  //      mean alone lets a small region on the other side of a crease hide in a large one's average;
-  //    - regions separated by up to merge_gap_cells cells (a line of missing or non-planar cells) are
-  //      candidates too; the pixel stage then decides which pixels of the gap lie on the plane.
-  const auto nr = static_cast<std::int32_t>(region_sums.size());
-  UnionFind uf;
-  for (std::int32_t r = 0; r < nr; ++r) uf.make();
-  std::vector<PlaneFit> rfit(static_cast<std::size_t>(nr));
-  for (std::int32_t r = 0; r < nr; ++r) rfit[static_cast<std::size_t>(r)] = fitPlane(region_sums[static_cast<std::size_t>(r)]);
-  const double cos_cap = std::cos(p.merge_angle_cap_rad);
-  const double mse_max = p.merge_rms_max_sigma * p.merge_rms_max_sigma;
+// Neighbouring region pairs (by cell, right and down up to 1 + merge_gap_cells cells; diagonal gaps
+// are rare and reached through other cells), sorted, each once.
+std::vector<std::pair<std::int32_t, std::int32_t>> neighbourPairs(const SegmentationParams& p, const CellGrid& g,
+                                                                  const Regions& regions) {
   const int reach = 1 + std::max(0, p.merge_gap_cells);
-  // Neighbouring region pairs (by cell, right and down up to `reach` cells; diagonal gaps are rare and
-  // reached through other cells), collected once from the grown regions; merged regions are looked up
-  // through the union-find.
   std::vector<std::pair<std::int32_t, std::int32_t>> pairs;
-  for (int cy = 0; cy < ncy; ++cy) {
-    for (int cx = 0; cx < ncx; ++cx) {
-      const std::int32_t ra = cellAt(cx, cy).region;
+  for (int cy = 0; cy < g.ncy; ++cy) {
+    for (int cx = 0; cx < g.ncx; ++cx) {
+      const std::int32_t ra = g.at(cx, cy).region;
       if (ra < 0) continue;
       for (int k = 0; k < 2; ++k) {
         for (int step = 1; step <= reach; ++step) {
           const int bx = cx + (k == 0 ? step : 0), by = cy + (k == 1 ? step : 0);
-          if (bx >= ncx || by >= ncy) break;
-          const std::int32_t rb = cellAt(bx, by).region;
+          if (bx >= g.ncx || by >= g.ncy) break;
+          const std::int32_t rb = g.at(bx, by).region;
           if (rb == ra) break;
           if (rb >= 0) {
             pairs.emplace_back(std::min(ra, rb), std::max(ra, rb));
             // The first region met on this line is the neighbour, unless it is a speck too small to be
             // a plane (a seam of odd cells between two halves of one surface): then look past it.
-            if (region_cells[static_cast<std::size_t>(rb)] >= p.min_region_cells) break;
+            if (regions.cells[static_cast<std::size_t>(rb)] >= p.min_region_cells) break;
           }
         }
       }
     }
   }
-  auto mergeable = [&](std::int32_t a, std::int32_t b, double& mse) {
-    const PlaneFit& fa = rfit[static_cast<std::size_t>(a)];
-    const PlaneFit& fb = rfit[static_cast<std::size_t>(b)];
-    if (!fa.ok || !fb.ok) return false;
-    const double cosab = fa.normal.dot(fb.normal);
-    if (cosab < cos_cap) return false;
-    const double tol = std::max(p.merge_angle_max_rad, p.merge_angle_sigma_k * std::hypot(fa.normal_sigma_rad, fb.normal_sigma_rad));
-    if (cosab < std::cos(std::min(tol, p.merge_angle_cap_rad))) return false;
-    const PlaneSums& sa = region_sums[static_cast<std::size_t>(a)];
-    const PlaneSums& sb = region_sums[static_cast<std::size_t>(b)];
-    PlaneSums joint = sa;
-    joint.add(sb);
-    const PlaneFit fj = fitPlane(joint);
-    if (!fj.ok || fj.normalised_mse > mse_max) return false;
-    if (normalisedMseTo(sa, fj.normal, fj.offset_m) > mse_max || normalisedMseTo(sb, fj.normal, fj.offset_m) > mse_max) return false;
-    mse = fj.normalised_mse;
-    return true;
-  };
-  struct Candidate {
-    double mse;
-    std::int32_t a, b;
-  };
-  std::vector<Candidate> merges;
   std::sort(pairs.begin(), pairs.end());
   pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
-  // A pair is tested again only when one of its regions changed in the last round (the test of two
-  // unchanged regions gives the same answer); rounds go on until nothing merges.
+  return pairs;
+}
+
+// The merge test of two regions (see step 3); on success `mse` is the joint fit's normalised MSE.
+bool mergeable(const SegmentationParams& p, const Regions& regions, std::int32_t a, std::int32_t b, double& mse) {
+  const double cos_cap = std::cos(p.merge_angle_cap_rad);
+  const double mse_max = p.merge_rms_max_sigma * p.merge_rms_max_sigma;
+  const PlaneFit& fa = regions.fit[static_cast<std::size_t>(a)];
+  const PlaneFit& fb = regions.fit[static_cast<std::size_t>(b)];
+  if (!fa.ok || !fb.ok) return false;
+  const double cosab = fa.normal.dot(fb.normal);
+  if (cosab < cos_cap) return false;
+  const double tol = std::max(p.merge_angle_max_rad, p.merge_angle_sigma_k * std::hypot(fa.normal_sigma_rad, fb.normal_sigma_rad));
+  if (cosab < std::cos(std::min(tol, p.merge_angle_cap_rad))) return false;
+  const PlaneSums& sa = regions.sums[static_cast<std::size_t>(a)];
+  const PlaneSums& sb = regions.sums[static_cast<std::size_t>(b)];
+  PlaneSums joint = sa;
+  joint.add(sb);
+  const PlaneFit fj = fitPlane(joint);
+  if (!fj.ok || fj.normalised_mse > mse_max) return false;
+  if (normalisedMseTo(sa, fj.normal, fj.offset_m) > mse_max || normalisedMseTo(sb, fj.normal, fj.offset_m) > mse_max) return false;
+  mse = fj.normalised_mse;
+  return true;
+}
+
+struct MergeCandidate {
+  double mse;
+  std::int32_t a, b;
+};
+
+// The pairs that pass the merge test, of regions one of which changed in the last round (the test of
+// two unchanged regions gives the same answer); pairs of regions merged already are taken out.
+void mergeCandidates(const SegmentationParams& p, const Regions& regions, UnionFind& uf,
+                     const std::vector<char>& changed, std::vector<std::pair<std::int32_t, std::int32_t>>& pairs,
+                     std::vector<MergeCandidate>& merges) {
+  merges.clear();
+  std::size_t kept = 0;
+  for (auto [a, b] : pairs) {
+    a = uf.find(a);
+    b = uf.find(b);
+    if (a == b) continue;  // merged already: the pair is gone
+    pairs[kept++] = {a, b};
+    double mse = 0.0;
+    if ((changed[static_cast<std::size_t>(a)] || changed[static_cast<std::size_t>(b)]) &&
+        mergeable(p, regions, a, b, mse)) {
+      merges.push_back({mse, a, b});
+    }
+  }
+  pairs.resize(kept);
+}
+
+// Merges the candidates best first; one whose region has merged in this round already is tested again
+// with the grown region's fit, so a large region takes all its fitting neighbours in one round. Marks
+// the grown regions in `touched`; false when nothing merged.
+bool applyMerges(const SegmentationParams& p, Regions& regions, UnionFind& uf, std::vector<MergeCandidate>& merges,
+                 std::vector<char>& touched) {
+  std::sort(merges.begin(), merges.end(),
+            [](const MergeCandidate& x, const MergeCandidate& y) { return x.mse < y.mse; });
+  std::fill(touched.begin(), touched.end(), 0);
+  bool any = false;
+  for (const MergeCandidate& c : merges) {
+    const std::int32_t a = uf.find(c.a), b = uf.find(c.b);
+    if (a == b) continue;
+    double mse = 0.0;
+    if ((touched[static_cast<std::size_t>(a)] || touched[static_cast<std::size_t>(b)]) &&
+        !mergeable(p, regions, a, b, mse)) {
+      continue;
+    }
+    uf.unite(a, b);
+    const std::int32_t root = uf.find(a), other = root == a ? b : a;
+    regions.sums[static_cast<std::size_t>(root)].add(regions.sums[static_cast<std::size_t>(other)]);
+    regions.cells[static_cast<std::size_t>(root)] += regions.cells[static_cast<std::size_t>(other)];
+    regions.fit[static_cast<std::size_t>(root)] = fitPlane(regions.sums[static_cast<std::size_t>(root)]);
+    touched[static_cast<std::size_t>(root)] = 1;
+    any = true;
+  }
+  return any;
+}
+
+// Step 3: merge regions whose joint plane still fits (PEAC's criterion, by normalised MSE), best first,
+// until nothing merges. Three departures from a plain joint-fit test, so that a noisy or far plane
+// that the grid cut into a mosaic of cell-sized regions comes out whole (issue 13):
+// - the normals may differ by merge_angle_sigma_k standard deviations of their fits' normal
+//   uncertainty (large for small regions at depth, where σ(z) is of the order of a cell), not only
+//   by merge_angle_max_rad, but never by more than merge_angle_cap_rad (creases stay apart);
+// - each side must fit the joint plane by itself (normalised MSE ≤ merge_rms_max_sigma²): a joint
+//   mean alone lets a small region on the other side of a crease hide in a large one's average;
+// - regions separated by up to merge_gap_cells cells (a line of missing or non-planar cells) are
+//   candidates too; the pixel stage then decides which pixels of the gap lie on the plane.
+// Each cell is left with its final region, or -1 where that has too few cells to give a plane.
+void mergeRegions(const SegmentationParams& p, CellGrid& g, Regions& regions) {
+  const auto nr = static_cast<std::int32_t>(regions.sums.size());
+  UnionFind uf;
+  for (std::int32_t r = 0; r < nr; ++r) uf.make();
+  regions.fit.resize(static_cast<std::size_t>(nr));
+  for (std::size_t r = 0; r < regions.fit.size(); ++r) regions.fit[r] = fitPlane(regions.sums[r]);
+  // Collected once from the grown regions; merged regions are looked up through the union-find.
+  std::vector<std::pair<std::int32_t, std::int32_t>> pairs = neighbourPairs(p, g, regions);
+  std::vector<MergeCandidate> merges;
   std::vector<char> changed(static_cast<std::size_t>(nr), 1), touched(static_cast<std::size_t>(nr), 0);
-  for (int round = 0; round < 64; ++round) {
-    merges.clear();
-    std::size_t kept = 0;
-    for (auto [a, b] : pairs) {
-      a = uf.find(a);
-      b = uf.find(b);
-      if (a == b) continue;  // merged already: the pair is gone
-      pairs[kept++] = {a, b};
-      double mse = 0.0;
-      if ((changed[static_cast<std::size_t>(a)] || changed[static_cast<std::size_t>(b)]) && mergeable(a, b, mse)) {
-        merges.push_back({mse, a, b});
-      }
-    }
-    pairs.resize(kept);
+  for (int round = 0; round < kMergeRoundsMax; ++round) {
+    mergeCandidates(p, regions, uf, changed, pairs, merges);
     if (merges.empty()) break;
-    // Best first. A candidate whose region has merged in this round already is tested again with the
-    // grown region's fit, so a large region takes all its fitting neighbours in one round.
-    std::sort(merges.begin(), merges.end(), [](const Candidate& x, const Candidate& y) { return x.mse < y.mse; });
-    std::fill(touched.begin(), touched.end(), 0);
-    bool any = false;
-    for (const Candidate& c : merges) {
-      const std::int32_t a = uf.find(c.a), b = uf.find(c.b);
-      if (a == b) continue;
-      double mse = 0.0;
-      if ((touched[static_cast<std::size_t>(a)] || touched[static_cast<std::size_t>(b)]) && !mergeable(a, b, mse)) continue;
-      uf.unite(a, b);
-      const std::int32_t root = uf.find(a), other = root == a ? b : a;
-      region_sums[static_cast<std::size_t>(root)].add(region_sums[static_cast<std::size_t>(other)]);
-      region_cells[static_cast<std::size_t>(root)] += region_cells[static_cast<std::size_t>(other)];
-      rfit[static_cast<std::size_t>(root)] = fitPlane(region_sums[static_cast<std::size_t>(root)]);
-      touched[static_cast<std::size_t>(root)] = 1;
-      any = true;
-    }
-    if (!any) break;
+    if (!applyMerges(p, regions, uf, merges, touched)) break;
     changed.swap(touched);
   }
-  // Final region per cell; regions of too few cells give no plane to refine into.
-  for (Cell& c : cells) {
+  for (Cell& c : g.cells) {
     if (c.region < 0) continue;
     const std::int32_t r = uf.find(c.region);
-    c.region = region_cells[static_cast<std::size_t>(r)] >= p.min_region_cells ? r : -1;
+    c.region = regions.cells[static_cast<std::size_t>(r)] >= p.min_region_cells ? r : -1;
   }
+}
 
-  // 4. Per-pixel labels: interior cells keep their region; border cells choose among the regions
-  //    of their 3 × 3 cell neighbourhood the nearest plane, in units of σ(z).
-  Segmentation seg;
-  seg.width = W;
-  seg.height = H;
-  seg.labels.assign(cloud.points.size(), -1);
+// Step 4: per-pixel labels: interior cells keep their region; border cells choose among the regions
+// of their 3 × 3 cell neighbourhood the nearest plane, in units of σ(z).
+void labelPixels(const OrganizedCloud& cloud, const SegmentationParams& p, const CellGrid& g,
+                 const std::vector<PlaneFit>& rfit, std::vector<std::int32_t>& labels) {
+  const int C = g.C;
   const double kmax = p.pixel_dist_max_sigma;
-  for (int cy = 0; cy < ncy; ++cy) {
-    for (int cx = 0; cx < ncx; ++cx) {
-      const Cell& cell = cellAt(cx, cy);
+  for (int cy = 0; cy < g.ncy; ++cy) {
+    for (int cx = 0; cx < g.ncx; ++cx) {
+      const Cell& cell = g.at(cx, cy);
       std::int32_t cand[9];
       int nc = 0;
       bool interior = cell.region >= 0;
       for (int dy = -1; dy <= 1; ++dy) {
         for (int dx = -1; dx <= 1; ++dx) {
           const int bx = cx + dx, by = cy + dy;
-          if (bx < 0 || by < 0 || bx >= ncx || by >= ncy) continue;
-          const std::int32_t r = cellAt(bx, by).region;
+          if (!g.inside(bx, by)) continue;
+          const std::int32_t r = g.at(bx, by).region;
           if (r != cell.region) interior = false;
           if (r >= 0 && std::find(cand, cand + nc, r) == cand + nc) cand[nc++] = r;
         }
       }
       if (nc == 0) continue;
-      const int u1 = std::min(W, (cx + 1) * C), v1 = std::min(H, (cy + 1) * C);
+      const int u1 = g.uEnd(cx), v1 = g.vEnd(cy);
       for (int v = cy * C; v < v1; ++v) {
         for (int u = cx * C; u < u1; ++u) {
-          const std::size_t i = pix(u, v);
+          const std::size_t i = g.pix(u, v);
           const Eigen::Vector3f& q = cloud.points[i];
           if (!(q.z() == q.z())) continue;
           const Eigen::Vector3d x = q.cast<double>();
           const double lim = kmax * sigmaAt(p, x.z());
           if (interior) {
             const PlaneFit& f = rfit[static_cast<std::size_t>(cell.region)];
-            if (std::abs(f.normal.dot(x) - f.offset_m) <= lim) seg.labels[i] = cell.region;
+            if (std::abs(f.normal.dot(x) - f.offset_m) <= lim) labels[i] = cell.region;
             continue;
           }
           double best = lim;
@@ -347,17 +416,26 @@ Segmentation segmentPlanes(const OrganizedCloud& cloud, const SegmentationParams
             const double d = std::abs(f.normal.dot(x) - f.offset_m);
             if (d <= best) {
               best = d;
-              seg.labels[i] = cand[k];
+              labels[i] = cand[k];
             }
           }
         }
       }
     }
   }
+}
 
-  // 5. 4-connected components of equal labels become segments; small ones are dropped.
-  //    Run-based: rows are cut into runs of one label, runs overlapping the previous row's runs of the
-  //    same label are united (a tenth of the union-find work of a per-pixel pass).
+// 4-connected components of equal labels: the component (union-find root) of each pixel, -1 for none,
+// and the pixels of each root.
+struct Components {
+  std::vector<std::int32_t> comp;
+  std::vector<std::uint64_t> size;
+};
+
+// Step 5a: run-based components: rows are cut into runs of one label, runs overlapping the previous
+// row's runs of the same label are united (a tenth of the union-find work of a per-pixel pass).
+Components connectedComponents(const std::vector<std::int32_t>& labels, const CellGrid& g) {
+  const int W = g.W, H = g.H;
   struct Span {
     int u0, u1;  // [u0, u1)
     std::int32_t label, id;
@@ -367,7 +445,7 @@ Segmentation segmentPlanes(const OrganizedCloud& cloud, const SegmentationParams
   std::vector<std::size_t> row_start(static_cast<std::size_t>(H) + 1, 0);
   for (int v = 0; v < H; ++v) {
     row_start[static_cast<std::size_t>(v)] = spans.size();
-    const std::int32_t* row = &seg.labels[pix(0, v)];
+    const std::int32_t* row = &labels[g.pix(0, v)];
     for (int u = 0; u < W;) {
       const std::int32_t l = row[u];
       int e = u + 1;
@@ -386,46 +464,63 @@ Segmentation segmentPlanes(const OrganizedCloud& cloud, const SegmentationParams
     }
   }
   row_start[static_cast<std::size_t>(H)] = spans.size();
-  std::vector<std::uint64_t> size(cc.parent.size(), 0);
-  std::vector<std::int32_t> comp(seg.labels.size(), -1);
+  Components out;
+  out.size.assign(cc.parent.size(), 0);
+  out.comp.assign(labels.size(), -1);
   for (int v = 0; v < H; ++v) {
     for (std::size_t k = row_start[static_cast<std::size_t>(v)]; k < row_start[static_cast<std::size_t>(v) + 1]; ++k) {
       Span& sp = spans[k];
       sp.id = cc.find(sp.id);
-      size[static_cast<std::size_t>(sp.id)] += static_cast<std::uint64_t>(sp.u1 - sp.u0);
-      std::fill(comp.begin() + static_cast<std::ptrdiff_t>(pix(sp.u0, v)), comp.begin() + static_cast<std::ptrdiff_t>(pix(sp.u1 - 1, v)) + 1, sp.id);
+      out.size[static_cast<std::size_t>(sp.id)] += static_cast<std::uint64_t>(sp.u1 - sp.u0);
+      std::fill(out.comp.begin() + static_cast<std::ptrdiff_t>(g.pix(sp.u0, v)),
+                out.comp.begin() + static_cast<std::ptrdiff_t>(g.pix(sp.u1 - 1, v)) + 1, sp.id);
     }
   }
+  return out;
+}
+
+// Step 5b: the components large enough to be segments, largest first (ties by root); smaller ones are
+// counted as dropped in `dropped_small`.
+std::vector<std::int32_t> segmentRoots(const SegmentationParams& p, const Components& cc, int& dropped_small) {
+  const std::vector<std::uint64_t>& size = cc.size;
   std::vector<std::int32_t> roots;
   for (std::size_t r = 0; r < size.size(); ++r) {
     if (size[r] == 0) continue;
     if (size[r] >= static_cast<std::uint64_t>(p.min_segment_px)) {
       roots.push_back(static_cast<std::int32_t>(r));
-    } else if (size[r] >= 16) {
-      ++seg.dropped_small;  // specks of a few pixels are noise, not dropped segments
+    } else if (size[r] >= kSpeckMaxPx) {
+      ++dropped_small;  // specks of a few pixels are noise, not dropped segments
     }
   }
   std::sort(roots.begin(), roots.end(), [&](std::int32_t a, std::int32_t b) {
     return size[static_cast<std::size_t>(a)] > size[static_cast<std::size_t>(b)] ||
            (size[static_cast<std::size_t>(a)] == size[static_cast<std::size_t>(b)] && a < b);
   });
-  std::vector<std::int32_t> index(size.size(), -1);
+  return roots;
+}
+
+// Step 5c: relabels the pixels by segment and fits each segment's final plane from its pixels (weights
+// per cell: a division per pixel costs ~1 ms), counting its border pixels in the same pass.
+std::vector<std::uint64_t> fitSegments(const OrganizedCloud& cloud, const SegmentationParams& p, const CellGrid& g,
+                                       const Components& cc, const std::vector<std::int32_t>& roots,
+                                       Segmentation& seg) {
+  const int W = g.W, H = g.H, C = g.C;
+  const std::vector<std::int32_t>& comp = cc.comp;
+  std::vector<std::int32_t> index(cc.size.size(), -1);
   for (std::size_t k = 0; k < roots.size(); ++k) index[static_cast<std::size_t>(roots[k])] = static_cast<std::int32_t>(k);
-  // Final plane per segment from its pixels (weights per cell: a division per pixel costs ~1 ms),
-  // and its border length, in one pass.
-  std::vector<double> cell_w(cells.size(), 0.0);
-  for (std::size_t c = 0; c < cells.size(); ++c) {
-    if (cells[c].sums.n > 0) {
-      const double sg = sigmaAt(p, cells[c].sums.s.z() / cells[c].sums.n);
+  std::vector<double> cell_w(g.cells.size(), 0.0);
+  for (std::size_t c = 0; c < g.cells.size(); ++c) {
+    if (g.cells[c].sums.n > 0) {
+      const double sg = sigmaAt(p, g.cells[c].sums.s.z() / g.cells[c].sums.n);
       cell_w[c] = 1.0 / (sg * sg);
     }
   }
   std::vector<Moments> moments(roots.size());
   std::vector<std::uint64_t> border(roots.size(), 0);
   for (int v = 0; v < H; ++v) {
-    const double* wrow = &cell_w[static_cast<std::size_t>(v / C) * static_cast<std::size_t>(ncx)];
+    const double* wrow = &cell_w[static_cast<std::size_t>(v / C) * static_cast<std::size_t>(g.ncx)];
     for (int u = 0; u < W; ++u) {
-      const std::size_t i = pix(u, v);
+      const std::size_t i = g.pix(u, v);
       const std::int32_t root = comp[i];
       const std::int32_t s = root >= 0 ? index[static_cast<std::size_t>(root)] : -1;
       seg.labels[i] = s;
@@ -443,11 +538,13 @@ Segmentation segmentPlanes(const OrganizedCloud& cloud, const SegmentationParams
   seg.segments.resize(roots.size());
   for (std::size_t k = 0; k < roots.size(); ++k) {
     seg.segments[k].plane = fitPlane(moments[k].sums());
-    seg.segments[k].pixels = size[static_cast<std::size_t>(roots[k])];
+    seg.segments[k].pixels = cc.size[static_cast<std::size_t>(roots[k])];
   }
+  return border;
+}
 
-  // 6. Thin strips (a rounded edge fitted as its own plane) would keep the two faces of a crease
-  //    apart: dissolve them, and let the neighbouring segments grow into the freed pixels.
+// Step 6a: thin strips (many border pixels for their size) to dissolve, counted as dropped.
+std::vector<char> thinStrips(const SegmentationParams& p, const std::vector<std::uint64_t>& border, Segmentation& seg) {
   std::vector<char> dissolve(seg.segments.size(), 0);
   for (std::size_t k = 0; k < seg.segments.size(); ++k) {
     const double px = static_cast<double>(seg.segments[k].pixels);
@@ -456,14 +553,14 @@ Segmentation segmentPlanes(const OrganizedCloud& cloud, const SegmentationParams
       ++seg.dropped_small;
     }
   }
-  std::vector<std::size_t> freed;
-  for (std::size_t i = 0; i < seg.labels.size(); ++i) {
-    std::int32_t& l = seg.labels[i];
-    if (l >= 0 && dissolve[static_cast<std::size_t>(l)]) {
-      l = -1;
-      if (OrganizedCloud::valid(cloud.points[i])) freed.push_back(i);
-    }
-  }
+  return dissolve;
+}
+
+// Step 6b: the neighbouring segments grow into the freed (valid) pixels, one pixel everywhere per step,
+// each pixel going to the nearest plane among its 4 neighbours' within gap_fill_dist_max_sigma σ(z).
+void growIntoFreed(const OrganizedCloud& cloud, const SegmentationParams& p, std::vector<std::size_t> freed,
+                   Segmentation& seg) {
+  const int W = seg.width, H = seg.height;
   std::vector<std::pair<std::size_t, std::int32_t>> taken;
   for (int step = 0; step < p.gap_fill_px && !freed.empty(); ++step) {
     taken.clear();
@@ -495,7 +592,24 @@ Segmentation segmentPlanes(const OrganizedCloud& cloud, const SegmentationParams
     if (taken.empty()) break;
     for (const auto& [i, l] : taken) seg.labels[i] = l;  // a step grows one pixel everywhere at once
   }
-  // Pixel counts after the last changes; dissolved segments keep an empty entry (no pixels, no face).
+}
+
+// Step 6: thin strips (a rounded edge fitted as its own plane) would keep the two faces of a crease
+// apart: dissolve them, and let the neighbouring segments grow into the freed pixels. Dissolved
+// segments keep an empty entry (no pixels, no face).
+void dissolveStrips(const OrganizedCloud& cloud, const SegmentationParams& p, const std::vector<std::uint64_t>& border,
+                    Segmentation& seg) {
+  const std::vector<char> dissolve = thinStrips(p, border, seg);
+  std::vector<std::size_t> freed;
+  for (std::size_t i = 0; i < seg.labels.size(); ++i) {
+    std::int32_t& l = seg.labels[i];
+    if (l >= 0 && dissolve[static_cast<std::size_t>(l)]) {
+      l = -1;
+      if (OrganizedCloud::valid(cloud.points[i])) freed.push_back(i);
+    }
+  }
+  growIntoFreed(cloud, p, std::move(freed), seg);
+  // Pixel counts after the last changes.
   for (auto& sgm : seg.segments) sgm.pixels = 0;
   for (const std::int32_t l : seg.labels) {
     if (l >= 0) ++seg.segments[static_cast<std::size_t>(l)].pixels;
@@ -503,6 +617,25 @@ Segmentation segmentPlanes(const OrganizedCloud& cloud, const SegmentationParams
   for (std::size_t k = 0; k < seg.segments.size(); ++k) {
     if (dissolve[k]) seg.segments[k].plane.ok = false;
   }
+}
+
+}  // namespace
+
+Segmentation segmentPlanes(const OrganizedCloud& cloud, const SegmentationParams& p) {
+  if (p.cell_size_px < 2) throw Error(fmt::format("segmentation: cell_size_px must be at least 2, got {}", p.cell_size_px));
+  CellGrid grid(cloud.width, cloud.height, p.cell_size_px);
+  fitCells(cloud, p, grid);
+  Regions regions = growRegions(p, grid);
+  mergeRegions(p, grid, regions);
+  Segmentation seg;
+  seg.width = cloud.width;
+  seg.height = cloud.height;
+  seg.labels.assign(cloud.points.size(), -1);
+  labelPixels(cloud, p, grid, regions.fit, seg.labels);
+  const Components components = connectedComponents(seg.labels, grid);
+  const std::vector<std::int32_t> roots = segmentRoots(p, components, seg.dropped_small);
+  const std::vector<std::uint64_t> border = fitSegments(cloud, p, grid, components, roots, seg);
+  dissolveStrips(cloud, p, border, seg);
   return seg;
 }
 
