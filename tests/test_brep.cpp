@@ -5,6 +5,7 @@
 #include <limits>
 
 #include "facet/brep/brep.hpp"
+#include "facet/brep/io.hpp"
 #include "facet/brep/geometry.hpp"
 #include "facet/brep/shapes.hpp"
 #include "facet/core/error.hpp"
@@ -378,6 +379,179 @@ TEST(BRepValidate, DuplicateEdge) {
   he[2].origin = he[0].origin;
   he[3].origin = he[1].origin;
   EXPECT_TRUE(hasKind(bad.validate(), Violation::Kind::kDuplicateEdge));
+}
+
+
+// --- Errors a program can read: the code and the face or hole, besides the message. ---
+
+Error buildError(const std::vector<FaceInput>& faces, const BuildParams& params = {}) {
+  try {
+    (void)BRep::build(faces, params);
+  } catch (const Error& e) {
+    return e;
+  }
+  ADD_FAILURE() << "accepted a bad input";
+  return Error("accepted");
+}
+
+FaceInput squareWithHoles(FaceId id, std::vector<std::vector<Eigen::Vector3d>> holes) {
+  FaceInput f = square(1.0);
+  f.id = id;
+  f.holes = std::move(holes);
+  return f;
+}
+
+const std::vector<Eigen::Vector3d> kGoodHole = {{0.1, 0.1, 0}, {0.2, 0.1, 0}, {0.2, 0.2, 0}, {0.1, 0.2, 0}};
+
+TEST(BRepErrorCodes, SelfIntersectingHoleNamesTheFaceAndTheHole) {
+  const std::vector<Eigen::Vector3d> bow = {{0.5, 0.5, 0}, {0.7, 0.7, 0}, {0.7, 0.5, 0}, {0.5, 0.7, 0}};
+  const Error e = buildError({square(0.1, 5.0), squareWithHoles(7, {kGoodHole, bow})});
+  EXPECT_EQ(e.code(), ErrorCode::kInvalidHole) << e.what();
+  EXPECT_EQ(e.where().face, std::optional<std::uint32_t>(7));
+  EXPECT_EQ(e.where().hole, std::optional<std::size_t>(1));
+  EXPECT_STREQ(e.what(), "face 7 (input #1): hole 1 intersects itself");
+}
+
+TEST(BRepErrorCodes, EveryHoleProblemIsAHoleError) {
+  const std::vector<Eigen::Vector3d> outside = {{0.8, 0.8, 0}, {1.2, 0.8, 0}, {1.2, 1.2, 0}, {0.8, 1.2, 0}};
+  const std::vector<Eigen::Vector3d> two = {{0.5, 0.5, 0}, {0.6, 0.5, 0}};
+  const std::vector<Eigen::Vector3d> off_plane = {{0.5, 0.5, 0}, {0.6, 0.5, 0}, {0.6, 0.6, 0.05}};
+  // Distinct points closer than the snap tolerance: welding leaves one vertex.
+  const std::vector<Eigen::Vector3d> speck = {{0.5, 0.5, 0}, {0.50003, 0.5, 0}, {0.50003, 0.50003, 0}};
+  for (const auto& hole : {outside, two, off_plane, speck}) {
+    const std::vector<Eigen::Vector3d> good2 = {{0.1, 0.3, 0}, {0.2, 0.3, 0}, {0.2, 0.4, 0}, {0.1, 0.4, 0}};
+    const Error e = buildError({squareWithHoles(3, {kGoodHole, good2, hole})});
+    EXPECT_EQ(e.code(), ErrorCode::kInvalidHole) << e.what();
+    EXPECT_EQ(e.where().face, std::optional<std::uint32_t>(3)) << e.what();
+    EXPECT_EQ(e.where().hole, std::optional<std::size_t>(2)) << e.what();
+    EXPECT_NE(std::string(e.what()).find("hole 2"), std::string::npos) << e.what();
+  }
+}
+
+TEST(BRepErrorCodes, HoleFoldedByWeldingIsAHoleError) {
+  // A sliver of a hole whose thin end a vertex of another face, within the snap tolerance of both its
+  // sides, splits: on its own the hole is fine, welded it crosses itself.
+  FaceInput wall;
+  wall.id = 1;
+  wall.outer = {{0.68, 0.49997, 0}, {0.68, 0.2, 0}, {0.68, 0.2, 0.3}, {0.68, 0.49997, 0.3}};
+  const FaceInput floor = squareWithHoles(2, {kGoodHole, {{0.5, 0.5, 0}, {0.7, 0.5, 0}, {0.5, 0.5004, 0}}});
+  EXPECT_NO_THROW((void)BRep::build({floor}));
+  const Error e = buildError({wall, floor});
+  EXPECT_EQ(e.code(), ErrorCode::kInvalidHole) << e.what();
+  EXPECT_EQ(e.where().face, std::optional<std::uint32_t>(2));
+  EXPECT_EQ(e.where().hole, std::optional<std::size_t>(1));
+  EXPECT_STREQ(e.what(), "face 2: hole 1 intersects itself (after welding shared vertices and splitting T-junctions)");
+}
+
+TEST(BRepErrorCodes, OuterLoopProblemsAreFaceErrors) {
+  FaceInput two;
+  two.id = 4;
+  two.outer = {{0, 0, 0}, {1, 0, 0}};
+  Error e = buildError({square(0.1, 5.0), two});
+  EXPECT_EQ(e.code(), ErrorCode::kInvalidFace) << e.what();
+  EXPECT_EQ(e.where().face, std::optional<std::uint32_t>(4));
+  EXPECT_FALSE(e.where().hole);
+  EXPECT_STREQ(e.what(), "face 4 (input #1): outer loop has 2 distinct vertices, at least 3 needed");
+  // Without an ID the face can only be named by its input index, in the message.
+  two.id.reset();
+  e = buildError({two});
+  EXPECT_EQ(e.code(), ErrorCode::kInvalidFace);
+  EXPECT_FALSE(e.where().face);
+}
+
+TEST(BRepErrorCodes, OppositeNormalsOnASharedEdgeNameTheLaterFace) {
+  FaceInput a = square(0.1);
+  a.id = 1;
+  a.plane = Plane{Eigen::Vector3d::UnitZ(), 0.0};
+  FaceInput b;
+  b.id = 2;
+  b.outer = {{0.1, 0, 0}, {0.2, 0, 0}, {0.2, 0.1, 0}, {0.1, 0.1, 0}};
+  b.plane = Plane{-Eigen::Vector3d::UnitZ(), 0.0};
+  const Error e = buildError({a, b});
+  EXPECT_EQ(e.code(), ErrorCode::kInvalidFace) << e.what();
+  EXPECT_EQ(e.where().face, std::optional<std::uint32_t>(2));
+}
+
+TEST(BRepErrorCodes, DuplicateIdIsAnArgumentErrorNamingTheId) {
+  FaceInput a = square(0.1);
+  FaceInput b = square(0.1, 1.0);
+  a.id = 3;
+  b.id = 3;
+  const Error e = buildError({a, b});
+  EXPECT_EQ(e.code(), ErrorCode::kInvalidArgument) << e.what();
+  EXPECT_EQ(e.where().face, std::optional<std::uint32_t>(3));
+  EXPECT_FALSE(e.where().hole);
+}
+
+TEST(BRepErrorCodes, BadParamsAreArgumentErrors) {
+  BuildParams p;
+  p.planarity_tol_m = -1.0;
+  const Error e = buildError({square(0.1)}, p);
+  EXPECT_EQ(e.code(), ErrorCode::kInvalidArgument) << e.what();
+  EXPECT_FALSE(e.where().face);
+}
+
+TEST(BRepErrorCodes, ValidateNamesTheHole) {
+  BRep good = BRep::build({squareWithHoles(5, {kGoodHole, {{0.5, 0.5, 0}, {0.7, 0.5, 0}, {0.7, 0.7, 0}, {0.5, 0.7, 0}}})});
+  ASSERT_TRUE(good.validate().empty());
+  BRep bad = good;
+  for (auto& v : BRepTestAccess::vertices(bad)) {
+    if (v.position.x() == 0.7) v.position.x() = 1.7;  // the second hole pokes out of the outer loop
+  }
+  const std::vector<Violation> violations = bad.validate();
+  const auto it = std::find_if(violations.begin(), violations.end(),
+                               [](const Violation& v) { return v.kind == Violation::Kind::kHoleOutsideOuter; });
+  ASSERT_NE(it, violations.end());
+  EXPECT_EQ(it->face, 5u);
+  EXPECT_EQ(it->hole, std::optional<std::size_t>(1));
+  // Violations of the outer loop name no hole.
+  for (const Violation& v : violations) {
+    if (v.kind != Violation::Kind::kHoleOutsideOuter && v.kind != Violation::Kind::kSelfIntersection) {
+      EXPECT_FALSE(v.hole) << v.message;
+    }
+  }
+}
+
+TEST(BRepErrorCodes, NamesAreStable) {
+  EXPECT_EQ(errorCodeName(ErrorCode::kInvalidArgument), "invalid-argument");
+  EXPECT_EQ(errorCodeName(ErrorCode::kInvalidFile), "invalid-file");
+  EXPECT_EQ(errorCodeName(ErrorCode::kInvalidFace), "invalid-face");
+  EXPECT_EQ(errorCodeName(ErrorCode::kInvalidHole), "invalid-hole");
+  EXPECT_EQ(errorCodeName(ErrorCode::kInvalidModel), "invalid-model");
+  EXPECT_EQ(errorCodeName(ErrorCode::kBackend), "backend");
+  EXPECT_EQ(errorCodeName(ErrorCode::kDiverged), "diverged");
+}
+
+TEST(BRepErrorCodes, FileProblemsAreFileErrors) {
+  try {
+    (void)load("/nonexistent/facet_brep.json");
+    FAIL() << "loaded a missing file";
+  } catch (const Error& err) {
+    EXPECT_EQ(err.code(), ErrorCode::kInvalidFile) << err.what();
+  }
+  for (const char* text : {"{\"format\": \"facet-brep\"", "{\"format\": \"other\", \"version\": 1}", "[1, 2]",
+                           "{\"format\": \"facet-brep\", \"version\": 1}"}) {
+    try {
+      (void)fromJson(text);
+      FAIL() << "read " << text;
+    } catch (const Error& err) {
+      EXPECT_EQ(err.code(), ErrorCode::kInvalidFile) << text << ": " << err.what();
+    }
+  }
+  // A well-formed file whose face the builder refuses keeps the builder's code and location.
+  FaceInput f = square(0.1);
+  f.id = 9;
+  std::string text = toJson(BRep::build({f}));
+  const auto at = text.find("\"outer\"");
+  ASSERT_NE(at, std::string::npos);
+  text.replace(at, text.find(']', at) - at + 1, "\"outer\": [0, 1]");
+  try {
+    (void)fromJson(text);
+    FAIL() << "read a face of two vertices";
+  } catch (const Error& err) {
+    EXPECT_EQ(err.code(), ErrorCode::kInvalidFace) << err.what();
+    EXPECT_EQ(err.where().face, std::optional<std::uint32_t>(9));
+  }
 }
 
 }  // namespace

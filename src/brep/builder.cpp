@@ -20,16 +20,35 @@ std::string faceName(const FaceInput& in, std::size_t i) {
   return in.id ? fmt::format("face {} (input #{})", *in.id, i) : fmt::format("face input #{}", i);
 }
 
+// "outer loop" or "hole k" (k indexes the FaceInput's holes).
+std::string loopName(std::optional<std::size_t> hole) { return hole ? fmt::format("hole {}", *hole) : "outer loop"; }
+// The hole of loop l of a face, whose loops are the outer one and then the holes.
+std::optional<std::size_t> holeOfLoop(std::size_t l) {
+  return l == 0 ? std::nullopt : std::optional<std::size_t>(l - 1);
+}
+
+// An error about one face (its ID where it has one), or about one of its holes when `hole` is given.
+Error faceError(const std::string& what, std::optional<FaceId> face, std::optional<std::size_t> hole = std::nullopt) {
+  return Error(what, hole ? ErrorCode::kInvalidHole : ErrorCode::kInvalidFace, {.face = face, .hole = hole});
+}
+
 // Coordinates are metres in a robot's world: beyond ±10 km a model is corrupt, and the welder's grid
 // cells and Clipper's fixed-point coordinates would overflow.
 constexpr double kMaxCoordinate_m = 1e4;
 bool finite(const Eigen::Vector3d& p) { return p.allFinite() && p.cwiseAbs().maxCoeff() <= kMaxCoordinate_m; }
 
 // Welding and T-junction splits can fold a loop that was simple on its own: the result is checked.
+// The first violation is reported as a problem of its face or hole where it names one face.
 BRep validated(BRep b) {
   const auto violations = b.validate();
   if (!violations.empty()) {
-    throw Error(fmt::format("{} (after welding shared vertices and splitting T-junctions)", violations.front().message));
+    const Violation& v = violations.front();
+    const std::string what = fmt::format("{} (after welding shared vertices and splitting T-junctions)", v.message);
+    if (v.face == kNoFace || v.kind == Violation::Kind::kDuplicateId) {
+      throw Error(what, ErrorCode::kInvalidModel,
+                  {.face = v.face == kNoFace ? std::nullopt : std::optional<FaceId>(v.face)});
+    }
+    throw faceError(what, v.face, v.hole);
   }
   return b;
 }
@@ -68,30 +87,35 @@ struct CheckedFace {
 
 CheckedFace checkFace(const FaceInput& in, std::size_t index, const BuildParams& params) {
   const std::string name = faceName(in, index);
-  auto check_loop = [&](const std::vector<Eigen::Vector3d>& loop, const std::string& what) {
+  auto check_loop = [&](const std::vector<Eigen::Vector3d>& loop, std::optional<std::size_t> hole) {
+    const std::string what = loopName(hole);
     for (const auto& p : loop) {
-      if (!finite(p)) throw Error(fmt::format("{}: {} has a NaN, infinite or out-of-range (beyond ±10 km) coordinate", name, what));
+      if (!finite(p)) {
+        throw faceError(
+            fmt::format("{}: {} has a NaN, infinite or out-of-range (beyond ±10 km) coordinate", name, what), in.id, hole);
+      }
     }
     auto cleaned = cleanLoop(loop, 0.0);
     if (cleaned.size() < 3) {
-      throw Error(fmt::format("{}: {} has {} distinct vertices, at least 3 needed", name, what, cleaned.size()));
+      throw faceError(fmt::format("{}: {} has {} distinct vertices, at least 3 needed", name, what, cleaned.size()),
+                      in.id, hole);
     }
     return cleaned;
   };
   CheckedFace out;
-  out.loops.push_back(check_loop(in.outer, "outer loop"));
-  for (std::size_t h = 0; h < in.holes.size(); ++h) out.loops.push_back(check_loop(in.holes[h], fmt::format("hole {}", h)));
+  out.loops.push_back(check_loop(in.outer, std::nullopt));
+  for (std::size_t h = 0; h < in.holes.size(); ++h) out.loops.push_back(check_loop(in.holes[h], h));
 
   if (in.plane) {
     out.plane = *in.plane;
     if (!out.plane.normal.allFinite() || !std::isfinite(out.plane.offset_m) || out.plane.normal.norm() < 1e-9) {
-      throw Error(fmt::format("{}: plane is not finite or has a zero normal", name));
+      throw faceError(fmt::format("{}: plane is not finite or has a zero normal", name), in.id);
     }
     // Renormalise only when needed, so a stored plane reads back bit for bit.
     if (std::abs(out.plane.normal.norm() - 1.0) > 1e-12) out.plane.normal.normalize();
   } else {
     const Eigen::Vector3d n = newellNormal(out.loops[0]);
-    if (n.isZero()) throw Error(fmt::format("{}: outer loop is degenerate (zero area)", name));
+    if (n.isZero()) throw faceError(fmt::format("{}: outer loop is degenerate (zero area)", name), in.id);
     Eigen::Vector3d mean = Eigen::Vector3d::Zero();
     for (const auto& p : out.loops[0]) mean += p;
     mean /= static_cast<double>(out.loops[0].size());
@@ -101,9 +125,9 @@ CheckedFace checkFace(const FaceInput& in, std::size_t index, const BuildParams&
     for (const auto& p : out.loops[l]) {
       const double d = std::abs(out.plane.signedDistance(p));
       if (d > params.planarity_tol_m) {
-        throw Error(fmt::format("{}: {} is not planar: a vertex lies {:.3g} m from the plane (tolerance {:.3g} m)",
-                                name, l == 0 ? "outer loop" : fmt::format("hole {}", l - 1), d,
-                                params.planarity_tol_m));
+        throw faceError(fmt::format("{}: {} is not planar: a vertex lies {:.3g} m from the plane (tolerance {:.3g} m)",
+                                    name, loopName(holeOfLoop(l)), d, params.planarity_tol_m),
+                        in.id, holeOfLoop(l));
       }
     }
   }
@@ -118,21 +142,22 @@ CheckedFace checkFace(const FaceInput& in, std::size_t index, const BuildParams&
       std::reverse(ring.begin(), ring.end());
     }
     if (selfIntersects(ring)) {
-      throw Error(fmt::format("{}: {} intersects itself", name, l == 0 ? "outer loop" : fmt::format("hole {}", l - 1)));
+      throw faceError(fmt::format("{}: {} intersects itself", name, loopName(holeOfLoop(l))), in.id, holeOfLoop(l));
     }
     if (l == 0) {
       polygon.outer = std::move(ring);
     } else {
       for (const auto& q : ring) {
         if (!contains(polygon.outer, q)) {
-          throw Error(fmt::format("{}: hole {} lies (partly) outside the outer loop", name, l - 1));
+          throw faceError(fmt::format("{}: hole {} lies (partly) outside the outer loop", name, l - 1), in.id, l - 1);
         }
       }
       polygon.holes.push_back(std::move(ring));
     }
   }
   if (area(polygon) < params.min_area_m2) {
-    throw Error(fmt::format("{}: area {:.3g} m² is below the minimum {:.3g} m²", name, area(polygon), params.min_area_m2));
+    throw faceError(
+        fmt::format("{}: area {:.3g} m² is below the minimum {:.3g} m²", name, area(polygon), params.min_area_m2), in.id);
   }
   return out;
 }
@@ -250,8 +275,9 @@ BRep BRepAccess::assemble(std::vector<Eigen::Vector3d> vertices, const std::vect
     for (std::size_t l = 0; l < rec.loops.size(); ++l) {
       const auto& ids = rec.loops[l];
       if (ids.size() < 3) {
-        throw Error(fmt::format("face {}: {} has {} vertices after snapping, at least 3 needed", face.id,
-                                l == 0 ? "outer loop" : fmt::format("hole {}", l - 1), ids.size()));
+        throw faceError(fmt::format("face {}: {} has {} vertices after snapping, at least 3 needed", face.id,
+                                    loopName(holeOfLoop(l)), ids.size()),
+                        face.id, holeOfLoop(l));
       }
       const auto loop_index = static_cast<Index>(b.loops_.size());
       const auto first = static_cast<Index>(b.halfedges_.size());
@@ -272,10 +298,11 @@ BRep BRepAccess::assemble(std::vector<Eigen::Vector3d> vertices, const std::vect
           const Index other_face = b.halfedges_[static_cast<std::size_t>(it->second)].face;
           const FaceId other_id =
               other_face == static_cast<Index>(f) ? face.id : b.faces_[static_cast<std::size_t>(other_face)].id;
-          throw Error(fmt::format(
-              "face {}: edge between vertices {} and {} is used in the same direction by face {} too "
-              "(their normals disagree, or the surface is not a manifold there)",
-              face.id, he.origin, dest, other_id));
+          throw faceError(
+              fmt::format("face {}: edge between vertices {} and {} is used in the same direction by face {} too "
+                          "(their normals disagree, or the surface is not a manifold there)",
+                          face.id, he.origin, dest, other_id),
+              face.id);
         }
         b.vertices_[static_cast<std::size_t>(he.origin)].halfedge = first + k;
         b.halfedges_.push_back(he);
@@ -336,7 +363,11 @@ void assignIds(std::vector<FaceRecord>& records, std::vector<std::pair<FaceId, s
   }
   std::sort(ids.begin(), ids.end());
   const auto dup = std::adjacent_find(ids.begin(), ids.end());
-  if (dup != ids.end()) throw Error(fmt::format("face ID {} is used by more than one face", *dup));
+  // Not one face's problem: the input names two faces alike.
+  if (dup != ids.end()) {
+    throw Error(fmt::format("face ID {} is used by more than one face", *dup), ErrorCode::kInvalidArgument,
+                {.face = *dup});
+  }
   FaceId next = ids.empty() ? 0 : ids.back() + 1;  // at most kNoFace: the largest given ID is below it
   for (auto it = records.begin(); it != records.end();) {
     if (!it->attributes.id) {
@@ -477,7 +508,8 @@ BRep BRep::buildIndexed(const std::vector<Eigen::Vector3d>& vertices, const std:
   checkParams(params);
   for (std::size_t v = 0; v < vertices.size(); ++v) {
     if (!finite(vertices[v])) {
-      throw Error(fmt::format("vertex {} has a NaN, infinite or out-of-range (beyond ±10 km) coordinate", v));
+      throw Error(fmt::format("vertex {} has a NaN, infinite or out-of-range (beyond ±10 km) coordinate", v),
+                  ErrorCode::kInvalidArgument, {.element = static_cast<std::int64_t>(v)});
     }
   }
   std::vector<FaceRecord> records;
@@ -485,25 +517,27 @@ BRep BRep::buildIndexed(const std::vector<Eigen::Vector3d>& vertices, const std:
   for (std::size_t i = 0; i < faces.size(); ++i) {
     const IndexedFace& in = faces[i];
     FaceInput geometry = in.attributes;
-    auto resolve = [&](const std::vector<Index>& ids) {
+    auto resolve = [&](const std::vector<Index>& ids, std::optional<std::size_t> hole) {
       std::vector<Index> sorted = ids;
       std::sort(sorted.begin(), sorted.end());
       if (const auto twice = std::adjacent_find(sorted.begin(), sorted.end()); twice != sorted.end()) {
-        throw Error(fmt::format("{}: a loop visits vertex {} twice", faceName(in.attributes, i), *twice));
+        throw faceError(fmt::format("{}: a loop visits vertex {} twice", faceName(in.attributes, i), *twice),
+                        in.attributes.id, hole);
       }
       std::vector<Eigen::Vector3d> pts;
       for (Index v : ids) {
         if (v < 0 || static_cast<std::size_t>(v) >= vertices.size()) {
-          throw Error(fmt::format("{}: vertex index {} out of range (0..{})", faceName(in.attributes, i), v,
-                                  vertices.size()));
+          throw faceError(
+              fmt::format("{}: vertex index {} out of range (0..{})", faceName(in.attributes, i), v, vertices.size()),
+              in.attributes.id, hole);
         }
         pts.push_back(vertices[static_cast<std::size_t>(v)]);
       }
       return pts;
     };
-    geometry.outer = resolve(in.outer);
+    geometry.outer = resolve(in.outer, std::nullopt);
     geometry.holes.clear();
-    for (const auto& h : in.holes) geometry.holes.push_back(resolve(h));
+    for (std::size_t h = 0; h < in.holes.size(); ++h) geometry.holes.push_back(resolve(in.holes[h], h));
     CheckedFace checked = checkFace(geometry, i, params);
     FaceRecord rec;
     rec.attributes = in.attributes;

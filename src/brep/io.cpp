@@ -30,10 +30,14 @@ std::vector<Index> loopIndices(const BRep& brep, Index loop) {
 }
 
 std::vector<Index> toIndices(const nlohmann::json& j, const std::string& context) {
-  if (!j.is_array()) throw Error(fmt::format("{}: expected an array of vertex indices", context));
+  if (!j.is_array()) {
+    throw Error(fmt::format("{}: expected an array of vertex indices", context), ErrorCode::kInvalidFile);
+  }
   std::vector<Index> ids;
   for (const auto& v : j) {
-    if (!v.is_number_integer()) throw Error(fmt::format("{}: vertex index is not an integer", context));
+    if (!v.is_number_integer()) {
+      throw Error(fmt::format("{}: vertex index is not an integer", context), ErrorCode::kInvalidFile);
+    }
     ids.push_back(v.get<Index>());
   }
   return ids;
@@ -72,36 +76,45 @@ std::string toJson(const BRep& brep) {
 
 namespace {
 
-BRep fromJsonDocument(const std::string& text, const BuildParams& params) {
+// A B-Rep JSON document read and checked for form; the builder checks the geometry.
+struct Document {
+  BuildParams params;
+  std::vector<Eigen::Vector3d> vertices;
+  std::vector<BRep::IndexedFace> faces;
+};
+
+Document parseDocument(const std::string& text, const BuildParams& params) {
   nlohmann::json j;
   try {
     j = nlohmann::json::parse(text);
   } catch (const nlohmann::json::exception& e) {  // parse_error, and out_of_range for numbers like 1e9999
-    throw Error(fmt::format("B-Rep JSON: not valid JSON (truncated?): {}", e.what()));
+    throw Error(fmt::format("B-Rep JSON: not valid JSON (truncated?): {}", e.what()), ErrorCode::kInvalidFile);
   }
   const std::string ctx = "B-Rep JSON";
   const auto& format = json::field(j, "format", ctx);
   if (!format.is_string() || format.get<std::string>() != kFormatName) {
-    throw Error(fmt::format("{}: 'format' must be \"{}\"", ctx, kFormatName));
+    throw Error(fmt::format("{}: 'format' must be \"{}\"", ctx, kFormatName), ErrorCode::kInvalidFile);
   }
   const auto& version = json::field(j, "version", ctx);
   if (!version.is_number_integer() || version.get<int>() != kJsonFormatVersion) {
     throw Error(fmt::format("{}: version {} is not supported (this facet reads version {})", ctx, version.dump(),
-                            kJsonFormatVersion));
+                            kJsonFormatVersion),
+                ErrorCode::kInvalidFile);
   }
-  BuildParams p = params;
+  Document doc{params, {}, {}};
+  BuildParams& p = doc.params;
   if (auto it = j.find("params"); it != j.end() && it->is_object()) {
     p.snap_tol_m = it->value("snap_tol_m", p.snap_tol_m);
     p.planarity_tol_m = it->value("planarity_tol_m", p.planarity_tol_m);
     p.min_area_m2 = it->value("min_area_m2", p.min_area_m2);
   }
-  std::vector<Eigen::Vector3d> vertices;
+  std::vector<Eigen::Vector3d>& vertices = doc.vertices;
   const auto& jv = json::field(j, "vertices", ctx);
-  if (!jv.is_array()) throw Error(fmt::format("{}: 'vertices' must be an array", ctx));
+  if (!jv.is_array()) throw Error(fmt::format("{}: 'vertices' must be an array", ctx), ErrorCode::kInvalidFile);
   for (std::size_t i = 0; i < jv.size(); ++i) vertices.push_back(json::toVector3(jv[i], fmt::format("{}: vertex {}", ctx, i)));
-  std::vector<BRep::IndexedFace> faces;
+  std::vector<BRep::IndexedFace>& faces = doc.faces;
   const auto& jfs = json::field(j, "faces", ctx);
-  if (!jfs.is_array()) throw Error(fmt::format("{}: 'faces' must be an array", ctx));
+  if (!jfs.is_array()) throw Error(fmt::format("{}: 'faces' must be an array", ctx), ErrorCode::kInvalidFile);
   for (std::size_t i = 0; i < jfs.size(); ++i) {
     const auto& jf = jfs[i];
     const std::string fctx = fmt::format("{}: face #{}", ctx, i);
@@ -121,31 +134,36 @@ BRep fromJsonDocument(const std::string& text, const BuildParams& params) {
     for (const auto& h : json::field(jf, "holes", fctx)) f.holes.push_back(toIndices(h, fctx + " hole"));
     faces.push_back(std::move(f));
   }
-  return BRep::buildIndexed(vertices, faces, p);
+  return doc;
 }
 
 }  // namespace
 
 BRep fromJson(const std::string& text, const BuildParams& params) {
+  Document doc;
   try {
-    return fromJsonDocument(text, params);
+    doc = parseDocument(text, params);
   } catch (const nlohmann::json::exception& e) {  // a field of the wrong type
-    throw Error(fmt::format("B-Rep JSON: {}", e.what()));
+    throw Error(fmt::format("B-Rep JSON: {}", e.what()), ErrorCode::kInvalidFile);
+  } catch (const Error& e) {  // json_util's field readers throw without a code
+    throw Error(e.what(), ErrorCode::kInvalidFile, e.where());
   }
+  // A face the builder refuses keeps the builder's code and location (kInvalidFace, kInvalidHole, ...).
+  return BRep::buildIndexed(doc.vertices, doc.faces, doc.params);
 }
 
 void save(const BRep& brep, const std::filesystem::path& path) { json::writeFileAtomic(path, toJson(brep)); }
 
 BRep load(const std::filesystem::path& path, const BuildParams& params) {
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error(fmt::format("{}: cannot open file", path.string()));
+  if (!in) throw Error(fmt::format("{}: cannot open file", path.string()), ErrorCode::kInvalidFile);
   std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   try {
     return fromJson(text, params);
   } catch (const nlohmann::json::exception& e) {
-    throw Error(fmt::format("{}: {}", path.string(), e.what()));
+    throw Error(fmt::format("{}: {}", path.string(), e.what()), ErrorCode::kInvalidFile);
   } catch (const Error& e) {
-    throw Error(fmt::format("{}: {}", path.string(), e.what()));
+    throw Error(fmt::format("{}: {}", path.string(), e.what()), e.code(), e.where());
   }
 }
 
@@ -193,7 +211,7 @@ void exportPly(const BRep& brep, const std::filesystem::path& path) {
                 brep.faces()[static_cast<std::size_t>(mesh.triangle_face[t])].id);
     }
   } catch (const std::system_error& e) {
-    throw Error(fmt::format("{}: cannot write PLY: {}", path.string(), e.what()));
+    throw Error(fmt::format("{}: cannot write PLY: {}", path.string(), e.what()), ErrorCode::kInvalidFile);
   }
 }
 
@@ -212,7 +230,7 @@ void exportObj(const BRep& brep, const std::filesystem::path& path) {
       out.print("f {} {} {}\n", mesh.indices[3 * t] + 1, mesh.indices[3 * t + 1] + 1, mesh.indices[3 * t + 2] + 1);
     }
   } catch (const std::system_error& e) {
-    throw Error(fmt::format("{}: cannot write OBJ: {}", path.string(), e.what()));
+    throw Error(fmt::format("{}: cannot write OBJ: {}", path.string(), e.what()), ErrorCode::kInvalidFile);
   }
 }
 

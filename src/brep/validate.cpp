@@ -28,8 +28,9 @@ const char* toString(Violation::Kind kind) {
 std::vector<Violation> BRep::validate() const {
   using K = Violation::Kind;
   std::vector<Violation> out;
-  auto report = [&](K kind, FaceId face, Index element, std::string message) {
-    out.push_back({kind, face, element, std::move(message)});
+  auto report = [&](K kind, FaceId face, Index element, std::string message,
+                    std::optional<std::size_t> hole = std::nullopt) {
+    out.push_back({kind, face, element, hole, std::move(message)});
   };
   auto faceIdOf = [&](Index face) {
     return face >= 0 && static_cast<std::size_t>(face) < faces_.size() ? faces_[static_cast<std::size_t>(face)].id
@@ -123,14 +124,14 @@ std::vector<Violation> BRep::validate() const {
       const Ring2& ring = fp.polygon.holes[h];
       if (selfIntersects(ring)) {
         report(K::kSelfIntersection, face.id, face.holes[h],
-               fmt::format("face {}: hole {} intersects itself", face.id, h));
+               fmt::format("face {}: hole {} intersects itself", face.id, h), h);
       }
       const bool inside = std::all_of(ring.begin(), ring.end(), [&](const Eigen::Vector2d& q) {
         return contains(fp.polygon.outer, q);
       });
       if (!inside) {
         report(K::kHoleOutsideOuter, face.id, face.holes[h],
-               fmt::format("face {}: hole {} lies (partly) outside the outer loop", face.id, h));
+               fmt::format("face {}: hole {} lies (partly) outside the outer loop", face.id, h), h);
       }
     }
     const double a = area(fp.polygon);

@@ -107,7 +107,11 @@ struct Violation {
   Kind kind;
   FaceId face = kNoFace;
   Index element = kInvalid;  ///< half-edge, loop or vertex index where that helps
-  std::string message;
+  /// The hole, as an index into face.holes (the order of the FaceInput's holes it was built from), for
+  /// the checks of a hole's own shape: kSelfIntersection and kHoleOutsideOuter. Empty otherwise
+  /// (loop-level kinds name the loop in `element`).
+  std::optional<std::size_t> hole;
+  std::string message;  ///< for people; programs read the fields above
 };
 
 class BRep {
@@ -115,7 +119,16 @@ class BRep {
   BRep() = default;
 
   /// Builds a B-Rep from planar polygons with holes. Throws facet::Error naming the face and the
-  /// problem (too few vertices, NaN, self-intersection, hole outside, non-planar, duplicate ID, ...).
+  /// problem (too few vertices, NaN, self-intersection, hole outside, non-planar, duplicate ID, ...),
+  /// with a code and location to branch on:
+  /// - ErrorCode::kInvalidHole, where().face and where().hole (index into FaceInput::holes): a hole
+  ///   that cannot be built (too few vertices, NaN, not planar, self-intersecting, outside the outer
+  ///   loop, collapsed or folded by snapping);
+  /// - ErrorCode::kInvalidFace, where().face: any other problem of one face (where().face is empty for
+  ///   a face without an ID);
+  /// - ErrorCode::kInvalidArgument: invalid `params`, or IDs (a duplicate, where().face says which, or
+  ///   the reserved kNoFace);
+  /// - ErrorCode::kInvalidModel: the welded model fails validate() in a way that names no one face.
   static BRep build(const std::vector<FaceInput>& faces, const BuildParams& params = {});
 
   /// Like build, but a face that is refused (a bad loop), whose ID is kNoFace or already used by an
