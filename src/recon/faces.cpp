@@ -8,7 +8,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <regex>
 #include <map>
 #include <set>
 #include <unordered_map>
@@ -44,13 +43,24 @@ struct Run {
   bool closed = false;
 };
 
+// The faces built from the segments, and the segment each comes from (same order).
+struct BuiltFaces {
+  std::vector<brep::FaceInput> faces;
+  std::vector<std::int32_t> segment;
+
+  void add(brep::FaceInput in, std::size_t s) {
+    faces.push_back(std::move(in));
+    segment.push_back(static_cast<std::int32_t>(s));
+  }
+};
+
 class FaceBuilder {
  public:
   FaceBuilder(const OrganizedCloud& cloud, const Segmentation& seg, const PinholeIntrinsics& K,
               const FaceParams& params, ReconstructResult& result)
       : cloud_(cloud), seg_(seg), K_(K), p_(params), res_(result), W_(seg.width), H_(seg.height) {}
 
-  std::vector<brep::FaceInput> run(std::vector<std::int32_t>& face_segment);
+  BuiltFaces run();
 
  private:
   std::int32_t lab(int u, int v) const {
@@ -69,6 +79,9 @@ class FaceBuilder {
   const PlaneFit& plane(std::int32_t l) const { return seg_.segments[static_cast<std::size_t>(l)].plane; }
   bool isSaddle(std::int64_t c, std::int32_t A) const;
   void trace();
+  std::vector<std::uint8_t> borderEdges() const;
+  bool walkLoop(std::vector<std::uint8_t>& mask, std::size_t c0, int d0, LoopTrace& loop) const;
+  double loopArea(const LoopTrace& loop) const;
   void splitRuns();
   std::pair<int, int> testCrease(const LoopTrace& loop, const Run& run) const;
   bool creased(std::int32_t a, std::int32_t b) const {
@@ -81,9 +94,25 @@ class FaceBuilder {
   Vec3 liftOwn(std::int32_t A, const Eigen::Vector2d& q, std::int64_t fallback_px) const;
   Vec3 junctionVertex(std::int32_t A, std::int64_t c, const Eigen::Vector2d& q, bool saddle, std::int64_t px);
   std::vector<Vec3> simplify(const std::vector<Vec3>& pts) const;
+  std::vector<Vec3> liftLoop(std::size_t l);
+  std::vector<Vec3> liftFreeLoop(const LoopTrace& loop, const std::vector<char>& skip) const;
+  std::vector<std::vector<std::size_t>> holesByOuter(const std::vector<std::size_t>& outers,
+                                                     const std::vector<std::size_t>& holes) const;
+  void addFace(std::size_t s, std::size_t outer_loop, const std::vector<std::size_t>& hole_loops, BuiltFaces& out);
+  std::vector<std::vector<Vec3>> liftHoles(const std::vector<std::size_t>& hole_loops, const brep::PlaneFrame& frame,
+                                           brep::Polygon2& poly);
+  bool addRepaired(const brep::Polygon2& poly, const brep::PlaneFrame& frame, std::size_t s, BuiltFaces& out);
+  brep::Plane facePlane(std::size_t s) const {
+    const PlaneFit& f = seg_.segments[s].plane;
+    return {f.normal, f.offset_m};
+  }
   double tolAt(const Vec3& a, const Vec3& b) const {
     return p_.simplify_tol_m + p_.simplify_tol_per_m * std::max(a.z(), b.z());
   }
+  // Ring points closer than cleanTol merge; a vertex closer than touchTol to an edge it does not bound
+  // touches it. Multiples of the builder's snap tolerance, so that a loop passing here survives welding.
+  double cleanTol() const { return 2.0 * p_.snap_tol_m; }
+  double touchTol() const { return 4.0 * p_.snap_tol_m; }
 
   const OrganizedCloud& cloud_;
   const Segmentation& seg_;
@@ -104,7 +133,28 @@ bool FaceBuilder::isSaddle(std::int64_t c, std::int32_t A) const {
   return (a == A && d == A && b != A && cc != A) || (b == A && cc == A && a != A && d != A);
 }
 
-void FaceBuilder::trace() {
+// Owner (left-hand, inside) and other pixel of the edge leaving corner (i, j) in direction d
+// (0: +u, 1: +v, 2: -u, 3: -v).
+std::pair<int, int> edgeOwner(int i, int j, int d) {
+  switch (d) {
+    case 0: return {i, j};
+    case 1: return {i - 1, j};
+    case 2: return {i - 1, j - 1};
+    default: return {i, j - 1};
+  }
+}
+std::pair<int, int> edgeAcross(int i, int j, int d) {
+  switch (d) {
+    case 0: return {i, j - 1};
+    case 1: return {i, j};
+    case 2: return {i - 1, j};
+    default: return {i - 1, j - 1};
+  }
+}
+constexpr int kDi[4] = {1, 0, -1, 0}, kDj[4] = {0, 1, 0, -1};  // corner step in direction d
+
+// Per pixel corner, bit d set where a border edge of a segment leaves the corner in direction d.
+std::vector<std::uint8_t> FaceBuilder::borderEdges() const {
   const std::size_t nc = static_cast<std::size_t>(W_ + 1) * static_cast<std::size_t>(H_ + 1);
   std::vector<std::uint8_t> mask(nc, 0);
   for (int v = 0; v < H_; ++v) {
@@ -117,77 +167,75 @@ void FaceBuilder::trace() {
       if (lab(u - 1, v) != A) mask[static_cast<std::size_t>(cornerIndex(u, v + 1))] |= 8;
     }
   }
-  // Owner (left-hand, inside) and other pixel of the edge leaving corner (i, j) in direction d.
-  auto owner = [](int i, int j, int d) -> std::pair<int, int> {
-    switch (d) {
-      case 0: return {i, j};
-      case 1: return {i - 1, j};
-      case 2: return {i - 1, j - 1};
-      default: return {i, j - 1};
+  return mask;
+}
+
+// Walks the border of segment loop.label from corner c0 in direction d0 back to c0, recording each
+// vertex and clearing the edges it takes from `mask`; false when the walk breaks off.
+bool FaceBuilder::walkLoop(std::vector<std::uint8_t>& mask, std::size_t c0, int d0, LoopTrace& loop) const {
+  const std::int32_t A = loop.label;
+  const std::size_t nc = mask.size();
+  int i = static_cast<int>(c0 % static_cast<std::size_t>(W_ + 1));
+  int j = static_cast<int>(c0 / static_cast<std::size_t>(W_ + 1));
+  int d = d0;
+  for (;;) {
+    const auto [pu, pv] = edgeOwner(i, j, d);
+    const auto [qu, qv] = edgeAcross(i, j, d);
+    const std::int64_t c = cornerIndex(i, j);
+    Eigen::Vector2d q(i - 0.5, j - 0.5);
+    const bool sad = isSaddle(c, A);
+    if (sad) q += 0.5 * (Eigen::Vector2d(pu, pv) - q);  // a quarter pixel towards the owner pixel
+    loop.corner.push_back(c);
+    loop.pos.push_back(q);
+    loop.saddle.push_back(sad ? 1 : 0);
+    loop.other.push_back(lab(qu, qv));
+    loop.own_px.push_back(pixIndex(pu, pv));
+    loop.other_px.push_back(pixIndex(qu, qv));
+    mask[static_cast<std::size_t>(c)] = static_cast<std::uint8_t>(mask[static_cast<std::size_t>(c)] & ~(1 << d));
+    i += kDi[d];
+    j += kDj[d];
+    if (cornerIndex(i, j) == static_cast<std::int64_t>(c0)) return true;
+    const std::size_t cn = static_cast<std::size_t>(cornerIndex(i, j));
+    int next = -1, count = 0;
+    for (int dd = 0; dd < 4; ++dd) {
+      if (!((mask[cn] >> dd) & 1)) continue;
+      const auto [wu, wv] = edgeOwner(i, j, dd);
+      if (lab(wu, wv) != A) continue;
+      ++count;
+      if (next < 0 || (wu == pu && wv == pv)) next = dd;  // at a saddle, turn round the same pixel
     }
-  };
-  auto across = [](int i, int j, int d) -> std::pair<int, int> {
-    switch (d) {
-      case 0: return {i, j - 1};
-      case 1: return {i, j};
-      case 2: return {i - 1, j};
-      default: return {i - 1, j - 1};
-    }
-  };
-  static constexpr int kDi[4] = {1, 0, -1, 0}, kDj[4] = {0, 1, 0, -1};
-  for (std::size_t c0 = 0; c0 < nc; ++c0) {
+    if (count == 0 || loop.corner.size() > 4 * nc) return false;
+    d = next;
+  }
+}
+
+// Signed area in image coordinates, from the pixel corners: > 0 for an outer loop, < 0 for a hole.
+double FaceBuilder::loopArea(const LoopTrace& loop) const {
+  double twice = 0.0;
+  const std::size_t n = loop.corner.size();
+  for (std::size_t k = 0; k < n; ++k) {
+    const Eigen::Vector2d a = cornerPos(loop.corner[k]), b = cornerPos(loop.corner[(k + 1) % n]);
+    twice += a.x() * b.y() - a.y() * b.x();
+  }
+  return 0.5 * twice;
+}
+
+// Every border loop of every segment, traced along the pixel cracks.
+void FaceBuilder::trace() {
+  std::vector<std::uint8_t> mask = borderEdges();
+  for (std::size_t c0 = 0; c0 < mask.size(); ++c0) {
     while (mask[c0] != 0) {
       const int i0 = static_cast<int>(c0 % static_cast<std::size_t>(W_ + 1));
       const int j0 = static_cast<int>(c0 / static_cast<std::size_t>(W_ + 1));
       int d0 = 0;
       while (!((mask[c0] >> d0) & 1)) ++d0;
-      const auto [ou, ov] = owner(i0, j0, d0);
+      const auto [ou, ov] = edgeOwner(i0, j0, d0);
       const std::int32_t A = lab(ou, ov);
       if (isSaddle(static_cast<std::int64_t>(c0), A)) break;  // traced through from a plain corner
       LoopTrace loop;
       loop.label = A;
-      int i = i0, j = j0, d = d0;
-      bool ok = true;
-      for (;;) {
-        const auto [pu, pv] = owner(i, j, d);
-        const auto [qu, qv] = across(i, j, d);
-        const std::int64_t c = cornerIndex(i, j);
-        Eigen::Vector2d q(i - 0.5, j - 0.5);
-        const bool sad = isSaddle(c, A);
-        if (sad) q += 0.5 * (Eigen::Vector2d(pu, pv) - q);  // a quarter pixel towards the owner pixel
-        loop.corner.push_back(c);
-        loop.pos.push_back(q);
-        loop.saddle.push_back(sad ? 1 : 0);
-        loop.other.push_back(lab(qu, qv));
-        loop.own_px.push_back(pixIndex(pu, pv));
-        loop.other_px.push_back(pixIndex(qu, qv));
-        mask[static_cast<std::size_t>(c)] = static_cast<std::uint8_t>(mask[static_cast<std::size_t>(c)] & ~(1 << d));
-        i += kDi[d];
-        j += kDj[d];
-        if (cornerIndex(i, j) == static_cast<std::int64_t>(c0)) break;
-        const std::size_t cn = static_cast<std::size_t>(cornerIndex(i, j));
-        int next = -1, count = 0;
-        for (int dd = 0; dd < 4; ++dd) {
-          if (!((mask[cn] >> dd) & 1)) continue;
-          const auto [wu, wv] = owner(i, j, dd);
-          if (lab(wu, wv) != A) continue;
-          ++count;
-          if (next < 0 || (wu == pu && wv == pv)) next = dd;  // at a saddle, turn round the same pixel
-        }
-        if (count == 0 || loop.corner.size() > 4 * nc) {
-          ok = false;
-          break;
-        }
-        d = next;
-      }
-      if (!ok || loop.corner.size() < 4) continue;
-      double twice = 0.0;
-      const std::size_t n = loop.corner.size();
-      for (std::size_t k = 0; k < n; ++k) {
-        const Eigen::Vector2d a = cornerPos(loop.corner[k]), b = cornerPos(loop.corner[(k + 1) % n]);
-        twice += a.x() * b.y() - a.y() * b.x();
-      }
-      loop.area = 0.5 * twice;
+      if (!walkLoop(mask, c0, d0, loop) || loop.corner.size() < 4) continue;
+      loop.area = loopArea(loop);
       loops_.push_back(std::move(loop));
     }
   }
@@ -552,7 +600,189 @@ std::vector<brep::Polygon2> repairPolygon(const brep::Polygon2& poly) {
   return out;
 }
 
-std::vector<brep::FaceInput> FaceBuilder::run(std::vector<std::int32_t>& face_segment) {
+// Keeps the outer loop and, in order, each hole that still fits with those kept before it.
+brep::Polygon2 keepFittingHoles(const brep::Polygon2& piece, double touch_tol) {
+  brep::Polygon2 kept{piece.outer, {}};
+  for (const auto& hole : piece.holes) {
+    kept.holes.push_back(hole);
+    if (!validPolygon(kept, touch_tol)) kept.holes.pop_back();
+  }
+  return kept;
+}
+
+// A loop becomes: shared vertices where creased segments meet (kept at crease ends and corners,
+// skipped inside a crease, so the crease is one straight edge on the planes' intersection line), and
+// between them the border lifted onto the own plane and simplified.
+std::vector<Vec3> FaceBuilder::liftLoop(std::size_t l) {
+  const LoopTrace& loop = loops_[l];
+  const std::int32_t A = loop.label;
+  const std::size_t n = loop.corner.size();
+  std::vector<char> fixed(n, 0), skip(n, 0);
+  bool any_fixed = false;
+  for (std::size_t k = 0; k < n; ++k) {
+    if (loop.saddle[k]) continue;
+    bool interior = false;
+    if (groupAt(A, loop.corner[k], interior).size() >= 2) {
+      (interior ? skip : fixed)[k] = 1;
+      any_fixed = any_fixed || !interior;
+    }
+  }
+  if (!any_fixed) return liftFreeLoop(loop, skip);
+  std::vector<Vec3> ring;
+  std::size_t start = 0;
+  while (!fixed[start]) ++start;
+  std::vector<Vec3> stretch;
+  for (std::size_t m = 0; m <= n; ++m) {
+    const std::size_t k = (start + m) % n;
+    if (skip[k]) continue;
+    if (fixed[k]) {
+      const Vec3 v = junctionVertex(A, loop.corner[k], loop.pos[k], false, loop.own_px[k]);
+      if (!stretch.empty()) {
+        stretch.push_back(v);
+        stretch = simplify(stretch);
+        ring.insert(ring.end(), stretch.begin(), stretch.end() - 1);
+      }
+      stretch.assign(1, v);
+      continue;
+    }
+    stretch.push_back(liftOwn(A, loop.pos[k], loop.own_px[k]));
+  }
+  return ring;
+}
+
+// A loop without shared vertices: lifted onto the own plane, cut at the point farthest from the
+// first, and the two halves simplified (Douglas–Peucker keeps both ends of a polyline).
+std::vector<Vec3> FaceBuilder::liftFreeLoop(const LoopTrace& loop, const std::vector<char>& skip) const {
+  std::vector<Vec3> ring;
+  std::vector<Vec3> pts;
+  for (std::size_t k = 0; k < loop.corner.size(); ++k) {
+    if (!skip[k]) pts.push_back(liftOwn(loop.label, loop.pos[k], loop.own_px[k]));
+  }
+  if (pts.size() < 3) return ring;
+  std::size_t far = 0;
+  for (std::size_t k = 0; k < pts.size(); ++k) {
+    if ((pts[k] - pts[0]).squaredNorm() > (pts[far] - pts[0]).squaredNorm()) far = k;
+  }
+  std::vector<Vec3> first(pts.begin(), pts.begin() + static_cast<std::ptrdiff_t>(far) + 1);
+  std::vector<Vec3> second(pts.begin() + static_cast<std::ptrdiff_t>(far), pts.end());
+  second.push_back(pts[0]);
+  first = simplify(first);
+  second = simplify(second);
+  ring.insert(ring.end(), first.begin(), first.end() - 1);
+  ring.insert(ring.end(), second.begin(), second.end() - 1);
+  return ring;
+}
+
+// Holes belong to the outer loop that contains them in the image (usually there is one outer).
+std::vector<std::vector<std::size_t>> FaceBuilder::holesByOuter(const std::vector<std::size_t>& outers,
+                                                                const std::vector<std::size_t>& holes) const {
+  std::vector<std::vector<std::size_t>> holes_of(outers.size());
+  for (std::size_t h : holes) {
+    std::size_t best = 0;
+    if (outers.size() > 1) {
+      const Eigen::Vector2d q = loops_[h].pos[0];
+      for (std::size_t o = 0; o < outers.size(); ++o) {
+        if (brep::contains(loops_[outers[o]].pos, q)) best = o;
+      }
+    }
+    holes_of[best].push_back(h);
+  }
+  return holes_of;
+}
+
+// The holes of a face lifted and cleaned: in 3D (returned) and in the face's plane frame (added to
+// `poly`). Speckle holes (a few missing pixels) are not worth a loop.
+std::vector<std::vector<Vec3>> FaceBuilder::liftHoles(const std::vector<std::size_t>& hole_loops,
+                                                      const brep::PlaneFrame& frame, brep::Polygon2& poly) {
+  std::vector<std::vector<Vec3>> holes3;
+  for (std::size_t h : hole_loops) {
+    std::vector<Vec3> ring = liftLoop(h);
+    cleanRing(ring, cleanTol());
+    brep::Ring2 r2;
+    for (const Vec3& x : ring) r2.push_back(frame.toPlane(x));
+    if (r2.size() < 3 || std::abs(brep::signedArea(r2)) < p_.min_hole_area_m2) continue;
+    poly.holes.push_back(std::move(r2));
+    holes3.push_back(std::move(ring));
+  }
+  return holes3;
+}
+
+// The face of segment s bounded by one of its outer loops and that loop's holes, added to `out` when
+// it is large enough and valid, or repaired; what is left out is counted.
+void FaceBuilder::addFace(std::size_t s, std::size_t outer_loop, const std::vector<std::size_t>& hole_loops,
+                          BuiltFaces& out) {
+  const brep::Plane pl = facePlane(s);
+  std::vector<Vec3> outer = liftLoop(outer_loop);
+  cleanRing(outer, cleanTol());
+  if (outer.size() < 3) {
+    ++res_.dropped_invalid;
+    return;
+  }
+  const brep::PlaneFrame frame = brep::PlaneFrame::of(pl, outer.front());
+  brep::Polygon2 poly;
+  for (const Vec3& x : outer) poly.outer.push_back(frame.toPlane(x));
+  if (std::abs(brep::signedArea(poly.outer)) < p_.min_area_m2) {
+    ++res_.dropped_small;
+    return;
+  }
+  std::vector<std::vector<Vec3>> holes3 = liftHoles(hole_loops, frame, poly);
+  if (validPolygon(poly, touchTol())) {
+    if (brep::area(poly) < p_.min_area_m2) {
+      ++res_.dropped_small;
+      return;
+    }
+    brep::FaceInput in;
+    in.plane = pl;
+    in.outer = std::move(outer);
+    in.holes = std::move(holes3);
+    in.support = seg_.segments[s].pixels;
+    out.add(std::move(in), s);
+    return;
+  }
+  // Simplification made the border cross itself: let Clipper split it into simple pieces
+  // (vertices move by < 1 nm, well inside the builder's snap tolerance).
+  ++res_.repaired_faces;
+  if (!addRepaired(poly, frame, s, out)) ++res_.dropped_invalid;
+}
+
+// The largest simple piece of a self-crossing polygon, slivers and holes that do not fit removed;
+// false when nothing valid is left. Only the largest: pieces of one segment touch each other, and
+// touching faces of one plane make the builder's T-junction split fold a loop back onto itself.
+bool FaceBuilder::addRepaired(const brep::Polygon2& poly, const brep::PlaneFrame& frame, std::size_t s,
+                              BuiltFaces& out) {
+  const double touch = touchTol();
+  bool any = false;
+  std::vector<brep::Polygon2> pieces = repairPolygon(poly);
+  std::sort(pieces.begin(), pieces.end(),
+            [](const brep::Polygon2& a, const brep::Polygon2& b) { return brep::area(a) > brep::area(b); });
+  if (pieces.size() > 1) pieces.resize(1);
+  for (brep::Polygon2& piece : pieces) {
+    removeNearTouches(piece.outer, touch);
+    for (auto& hole : piece.holes) removeNearTouches(hole, touch);
+    if (brep::area(piece) < p_.min_area_m2) continue;
+    if (!validPolygon(piece, touch) && !brep::selfIntersects(piece.outer) && !nearlyTouches(piece.outer, touch)) {
+      piece = keepFittingHoles(piece, touch);  // keep the face, give up the holes that still do not fit
+    }
+    if (!validPolygon(piece, touch)) {
+      continue;
+    }
+    brep::FaceInput in;
+    in.plane = facePlane(s);
+    for (const auto& q : piece.outer) in.outer.push_back(frame.toWorld(q));
+    for (const auto& hole : piece.holes) {
+      in.holes.emplace_back();
+      for (const auto& q : hole) in.holes.back().push_back(frame.toWorld(q));
+    }
+    in.support = seg_.segments[s].pixels;
+    out.add(std::move(in), s);
+    any = true;
+  }
+  return any;
+}
+
+// Faces from the segments: border loops traced and split into runs by the label across, then each
+// outer loop with its holes lifted onto the plane; a segment without a plane or outer loop is dropped.
+BuiltFaces FaceBuilder::run() {
   trace();
   splitRuns();
   // Loops of each segment: outer loops (positive area) and holes.
@@ -561,236 +791,172 @@ std::vector<brep::FaceInput> FaceBuilder::run(std::vector<std::int32_t>& face_se
   for (std::size_t l = 0; l < loops_.size(); ++l) {
     (loops_[l].area > 0 ? outers : holes)[static_cast<std::size_t>(loops_[l].label)].push_back(l);
   }
-  // A loop becomes: shared vertices where creased segments meet (kept at crease ends and corners,
-  // skipped inside a crease, so the crease is one straight edge on the planes' intersection line), and
-  // between them the border lifted onto the own plane and simplified.
-  auto liftLoop = [&](std::size_t l) {
-    const LoopTrace& loop = loops_[l];
-    const std::int32_t A = loop.label;
-    const std::size_t n = loop.corner.size();
-    std::vector<char> fixed(n, 0), skip(n, 0);
-    bool any_fixed = false;
-    for (std::size_t k = 0; k < n; ++k) {
-      if (loop.saddle[k]) continue;
-      bool interior = false;
-      if (groupAt(A, loop.corner[k], interior).size() >= 2) {
-        (interior ? skip : fixed)[k] = 1;
-        any_fixed = any_fixed || !interior;
-      }
-    }
-    std::vector<Vec3> ring;
-    if (!any_fixed) {
-      std::vector<Vec3> pts;
-      for (std::size_t k = 0; k < n; ++k) {
-        if (!skip[k]) pts.push_back(liftOwn(A, loop.pos[k], loop.own_px[k]));
-      }
-      if (pts.size() < 3) return ring;
-      std::size_t far = 0;
-      for (std::size_t k = 0; k < pts.size(); ++k) {
-        if ((pts[k] - pts[0]).squaredNorm() > (pts[far] - pts[0]).squaredNorm()) far = k;
-      }
-      std::vector<Vec3> first(pts.begin(), pts.begin() + static_cast<std::ptrdiff_t>(far) + 1);
-      std::vector<Vec3> second(pts.begin() + static_cast<std::ptrdiff_t>(far), pts.end());
-      second.push_back(pts[0]);
-      first = simplify(first);
-      second = simplify(second);
-      ring.insert(ring.end(), first.begin(), first.end() - 1);
-      ring.insert(ring.end(), second.begin(), second.end() - 1);
-      return ring;
-    }
-    std::size_t start = 0;
-    while (!fixed[start]) ++start;
-    std::vector<Vec3> stretch;
-    for (std::size_t m = 0; m <= n; ++m) {
-      const std::size_t k = (start + m) % n;
-      if (skip[k]) continue;
-      if (fixed[k]) {
-        const Vec3 v = junctionVertex(A, loop.corner[k], loop.pos[k], false, loop.own_px[k]);
-        if (!stretch.empty()) {
-          stretch.push_back(v);
-          stretch = simplify(stretch);
-          ring.insert(ring.end(), stretch.begin(), stretch.end() - 1);
-        }
-        stretch.assign(1, v);
-        continue;
-      }
-      stretch.push_back(liftOwn(A, loop.pos[k], loop.own_px[k]));
-    }
-    return ring;
-  };
-
-  std::vector<brep::FaceInput> faces;
+  BuiltFaces out;
   for (std::size_t s = 0; s < ns; ++s) {
-    const PlaneFit& f = seg_.segments[s].plane;
-    if (!f.ok || outers[s].empty()) {
+    if (!seg_.segments[s].plane.ok || outers[s].empty()) {
       if (seg_.segments[s].pixels > 0) ++res_.dropped_invalid;  // dissolved strips have no pixels left
       continue;
     }
-    const brep::Plane pl{f.normal, f.offset_m};
-    // Holes belong to the outer loop that contains them in the image (usually there is one outer).
-    std::vector<std::vector<std::size_t>> holes_of(outers[s].size());
-    for (std::size_t h : holes[s]) {
-      std::size_t best = 0;
-      if (outers[s].size() > 1) {
-        const Eigen::Vector2d q = loops_[h].pos[0];
-        for (std::size_t o = 0; o < outers[s].size(); ++o) {
-          if (brep::contains(loops_[outers[s][o]].pos, q)) best = o;
-        }
-      }
-      holes_of[best].push_back(h);
+    const std::vector<std::vector<std::size_t>> holes_of = holesByOuter(outers[s], holes[s]);
+    for (std::size_t o = 0; o < outers[s].size(); ++o) addFace(s, outers[s][o], holes_of[o], out);
+  }
+  return out;
+}
+
+// Which face, or which hole of a face, an error of the builder or a violation of validate() concerns.
+struct Defect {
+  brep::FaceId face = brep::kNoFace;
+  std::optional<std::size_t> hole;  // a bad hole costs the hole, not the face
+};
+
+// Empty where the error names no single face of the input (bad parameters, a duplicate ID, ...).
+std::optional<Defect> defectOf(const Error& e) {
+  const bool face_level = e.code() == ErrorCode::kInvalidFace || e.code() == ErrorCode::kInvalidHole;
+  if (!face_level || !e.where().face) return std::nullopt;
+  return Defect{*e.where().face, e.code() == ErrorCode::kInvalidHole ? e.where().hole : std::nullopt};
+}
+
+// Empty where the violation names no face (a vertex) or two (a duplicate ID).
+std::optional<Defect> defectOf(const brep::Violation& v) {
+  if (v.face == brep::kNoFace || v.kind == brep::Violation::Kind::kDuplicateId) return std::nullopt;
+  return Defect{v.face, v.hole};
+}
+
+// Gives up the holes and faces named in `defects`, counting them; false, with nothing given up, when
+// one of them is not known.
+bool dropDefects(const std::vector<std::optional<Defect>>& defects, BuiltFaces& built, int& dropped, int& repaired) {
+  std::vector<brep::FaceId> bad;
+  std::vector<std::pair<brep::FaceId, std::size_t>> holes;
+  for (const std::optional<Defect>& d : defects) {
+    if (!d) return false;
+    if (d->hole) {
+      holes.emplace_back(d->face, *d->hole);
+    } else {
+      bad.push_back(d->face);
     }
-    for (std::size_t o = 0; o < outers[s].size(); ++o) {
-      std::vector<Vec3> outer = liftLoop(outers[s][o]);
-      cleanRing(outer, 2.0 * p_.snap_tol_m);
-      if (outer.size() < 3) {
-        ++res_.dropped_invalid;
-        continue;
-      }
-      const brep::PlaneFrame frame = brep::PlaneFrame::of(pl, outer.front());
-      brep::Polygon2 poly;
-      for (const Vec3& x : outer) poly.outer.push_back(frame.toPlane(x));
-      if (std::abs(brep::signedArea(poly.outer)) < p_.min_area_m2) {
-        ++res_.dropped_small;
-        continue;
-      }
-      std::vector<std::vector<Vec3>> holes3;
-      for (std::size_t h : holes_of[o]) {
-        std::vector<Vec3> ring = liftLoop(h);
-        cleanRing(ring, 2.0 * p_.snap_tol_m);
-        brep::Ring2 r2;
-        for (const Vec3& x : ring) r2.push_back(frame.toPlane(x));
-        // Speckle holes (a few missing pixels) are not worth a loop.
-        if (r2.size() < 3 || std::abs(brep::signedArea(r2)) < p_.min_hole_area_m2) continue;
-        poly.holes.push_back(std::move(r2));
-        holes3.push_back(std::move(ring));
-      }
-      const std::uint64_t support = seg_.segments[s].pixels;
-      if (validPolygon(poly, 4.0 * p_.snap_tol_m)) {
-        if (brep::area(poly) < p_.min_area_m2) {
-          ++res_.dropped_small;
-          continue;
-        }
-        brep::FaceInput in;
-        in.plane = pl;
-        in.outer = std::move(outer);
-        in.holes = std::move(holes3);
-        in.support = support;
-        faces.push_back(std::move(in));
-        face_segment.push_back(static_cast<std::int32_t>(s));
-        continue;
-      }
-      // Simplification made the border cross itself: let Clipper split it into simple pieces
-      // (vertices move by < 1 nm, well inside the builder's snap tolerance).
-      ++res_.repaired_faces;
-      bool any = false;
-      // Only the largest piece: pieces of one segment touch each other, and touching faces of one
-      // plane make the builder's T-junction split fold a loop back onto itself.
-      std::vector<brep::Polygon2> pieces = repairPolygon(poly);
-      std::sort(pieces.begin(), pieces.end(),
-                [](const brep::Polygon2& a, const brep::Polygon2& b) { return brep::area(a) > brep::area(b); });
-      if (pieces.size() > 1) pieces.resize(1);
-      for (brep::Polygon2& piece : pieces) {
-        removeNearTouches(piece.outer, 4.0 * p_.snap_tol_m);
-        for (auto& hole : piece.holes) removeNearTouches(hole, 4.0 * p_.snap_tol_m);
-        if (brep::area(piece) < p_.min_area_m2) continue;
-        if (!validPolygon(piece, 4.0 * p_.snap_tol_m) && !brep::selfIntersects(piece.outer) && !nearlyTouches(piece.outer, 4.0 * p_.snap_tol_m)) {
-          // Keep the face, give up the holes that still do not fit.
-          brep::Polygon2 kept{piece.outer, {}};
-          for (auto& hole : piece.holes) {
-            kept.holes.push_back(hole);
-            if (!validPolygon(kept, 4.0 * p_.snap_tol_m)) kept.holes.pop_back();
-          }
-          piece = std::move(kept);
-        }
-        if (!validPolygon(piece, 4.0 * p_.snap_tol_m)) {
-          continue;
-        }
-        brep::FaceInput in;
-        in.plane = pl;
-        for (const auto& q : piece.outer) in.outer.push_back(frame.toWorld(q));
-        for (const auto& hole : piece.holes) {
-          in.holes.emplace_back();
-          for (const auto& q : hole) in.holes.back().push_back(frame.toWorld(q));
-        }
-        in.support = support;
-        faces.push_back(std::move(in));
-        face_segment.push_back(static_cast<std::int32_t>(s));
-        any = true;
-      }
-      if (!any) {
-        ++res_.dropped_invalid;
+  }
+  std::sort(holes.begin(), holes.end());
+  holes.erase(std::unique(holes.begin(), holes.end()), holes.end());
+  for (auto it = holes.rbegin(); it != holes.rend(); ++it) {
+    for (auto& f : built.faces) {
+      if (*f.id == it->first && it->second < f.holes.size()) {
+        f.holes.erase(f.holes.begin() + static_cast<std::ptrdiff_t>(it->second));
+        ++repaired;
       }
     }
   }
-  return faces;
+  std::size_t w = 0;
+  for (std::size_t k = 0; k < built.faces.size(); ++k) {
+    if (std::find(bad.begin(), bad.end(), *built.faces[k].id) != bad.end()) {
+      ++dropped;
+      continue;
+    }
+    if (w != k) {
+      built.faces[w] = std::move(built.faces[k]);
+      built.segment[w] = built.segment[k];
+    }
+    ++w;
+  }
+  built.faces.resize(w);
+  built.segment.resize(w);
+  return true;
 }
 
+// Each try gives up at least one hole or face; a view never has this many bad ones.
+constexpr int kBuildAttemptsMax = 64;
+
 // Builds the B-Rep; a face that the builder or validate() refuses is dropped and counted, so one bad
-// face never costs the whole view.
-brep::BRep buildRobust(std::vector<brep::FaceInput>& faces, std::vector<std::int32_t>& face_segment,
-                       const brep::BuildParams& bp, bool validate, int& dropped, int& repaired) {
-  static const std::regex kFaceId(R"(face (\d+))");
-  static const std::regex kHole(R"(face (\d+)[^:]*: hole (\d+))");
-  auto dropIds = [&](const std::vector<brep::FaceId>& ids) {
-    std::size_t w = 0;
-    for (std::size_t k = 0; k < faces.size(); ++k) {
-      if (std::find(ids.begin(), ids.end(), *faces[k].id) != ids.end()) {
-        ++dropped;
-        continue;
-      }
-      if (w != k) {
-        faces[w] = std::move(faces[k]);
-        face_segment[w] = face_segment[k];
-      }
-      ++w;
-    }
-    faces.resize(w);
-    face_segment.resize(w);
-  };
-  // A bad hole costs the hole, not the face; anything else costs the face.
-  auto handle = [&](const std::vector<std::string>& messages) {
-    std::vector<brep::FaceId> bad;
-    std::vector<std::pair<brep::FaceId, std::size_t>> holes;
-    for (const std::string& what : messages) {
-      std::smatch m;
-      if (std::regex_search(what, m, kHole)) {
-        holes.emplace_back(static_cast<brep::FaceId>(std::stoul(m[1].str())), std::stoul(m[2].str()));
-      } else if (std::regex_search(what, m, kFaceId)) {
-        bad.push_back(static_cast<brep::FaceId>(std::stoul(m[1].str())));
-      } else {
-        return false;
-      }
-    }
-    std::sort(holes.begin(), holes.end());
-    holes.erase(std::unique(holes.begin(), holes.end()), holes.end());
-    for (auto it = holes.rbegin(); it != holes.rend(); ++it) {
-      for (auto& f : faces) {
-        if (*f.id == it->first && it->second < f.holes.size()) {
-          f.holes.erase(f.holes.begin() + static_cast<std::ptrdiff_t>(it->second));
-          ++repaired;
-        }
-      }
-    }
-    dropIds(bad);
-    return true;
-  };
-  for (int attempt = 0; attempt < 64; ++attempt) {
+// face never costs the whole view. Decides on the error's code and location, never on its message.
+brep::BRep buildRobust(BuiltFaces& built, const brep::BuildParams& bp, bool validate, int& dropped, int& repaired) {
+  for (int attempt = 0; attempt < kBuildAttemptsMax; ++attempt) {
     brep::BRep b;
     try {
-      b = brep::BRep::build(faces, bp);
+      b = brep::BRep::build(built.faces, bp);
     } catch (const Error& e) {
-      if (!handle({e.what()})) throw;
+      if (!dropDefects({defectOf(e)}, built, dropped, repaired)) throw;
       continue;
     }
     if (!validate) return b;
-    std::vector<std::string> messages;
-    for (const brep::Violation& v : b.validate()) {
-      messages.push_back(v.message);
+    const std::vector<brep::Violation> violations = b.validate();
+    if (violations.empty()) return b;
+    std::vector<std::optional<Defect>> defects;
+    for (const brep::Violation& v : violations) defects.push_back(defectOf(v));
+    if (!dropDefects(defects, built, dropped, repaired)) {
+      const brep::Violation& v = violations.front();
+      ErrorLocation where;
+      if (v.face != brep::kNoFace) where.face = v.face;
+      where.hole = v.hole;
+      throw Error(fmt::format("reconstruction: invalid B-Rep: {}", v.message), ErrorCode::kInvalidModel, where);
     }
-    if (messages.empty()) return b;
-    if (!handle(messages)) throw Error(fmt::format("reconstruction: invalid B-Rep: {}", messages.front()));
   }
-  throw Error("reconstruction: could not build a valid B-Rep after dropping faces 64 times");
+  throw Error(fmt::format("reconstruction: could not build a valid B-Rep after dropping faces {} times", kBuildAttemptsMax),
+              ErrorCode::kDiverged);
+}
+
+// Marks as working surface the faces in the table's plane (within its tolerances) whose segment's
+// centroid lies inside the table's extent (or all of them when it has none).
+void markWorkingSurfaces(BuiltFaces& built, const internal::Segmentation& seg, const TableConfig& table,
+                         const std::optional<Eigen::Isometry3d>& T_world_cam) {
+  // The table in the camera frame, and its extent in its own plane frame.
+  const Eigen::Isometry3d T_cam_world = T_world_cam ? T_world_cam->inverse() : Eigen::Isometry3d::Identity();
+  const Vec3 n_cam = (T_cam_world.linear() * table.plane_world.normal).normalized();
+  const double d_cam = table.plane_world.offset_m + n_cam.dot(T_cam_world.translation());
+  brep::Polygon2 extent;
+  const Vec3 anchor = table.extent_world.empty() ? Vec3(d_cam * n_cam) : Vec3(T_cam_world * table.extent_world.front());
+  const brep::PlaneFrame frame = brep::PlaneFrame::of({n_cam, d_cam}, anchor);
+  for (const Vec3& x : table.extent_world) extent.outer.push_back(frame.toPlane(T_cam_world * x));
+  for (auto& f : built.faces) {
+    const double cosang = f.plane->normal.dot(n_cam);
+    if (cosang < std::cos(table.normal_tol_rad) || std::abs(f.plane->offset_m - d_cam) > table.offset_tol_m) {
+      continue;
+    }
+    const internal::Segment& s = seg.segments[static_cast<std::size_t>(built.segment[*f.id])];
+    f.working_surface = extent.outer.size() < 3 || brep::contains(extent, frame.toPlane(s.plane.centroid));
+  }
+}
+
+// Moves the faces' loops and planes: p' = T * p.
+void transformFaces(std::vector<brep::FaceInput>& faces, const Eigen::Isometry3d& T) {
+  for (auto& f : faces) {
+    for (auto& p : f.outer) p = T * p;
+    for (auto& hole : f.holes) {
+      for (auto& p : hole) p = T * p;
+    }
+    if (f.plane) {
+      const Vec3 n = T.linear() * f.plane->normal;
+      f.plane = brep::Plane{n, f.plane->offset_m + n.dot(T.translation())};
+    }
+  }
+}
+
+// The face ID of each pixel (that of the first face of its segment), and the statistics of each face
+// of the built B-Rep.
+void labelsAndStats(const internal::Segmentation& seg, const BuiltFaces& built, ReconstructResult& res) {
+  const std::vector<brep::FaceInput>& faces = built.faces;
+  res.labels.assign(seg.labels.size(), brep::kNoFace);
+  std::vector<brep::FaceId> seg_face(seg.segments.size(), brep::kNoFace);
+  for (std::size_t k = 0; k < faces.size(); ++k) {
+    auto& slot = seg_face[static_cast<std::size_t>(built.segment[k])];
+    if (slot == brep::kNoFace) slot = *faces[k].id;
+  }
+  for (std::size_t i = 0; i < seg.labels.size(); ++i) {
+    if (seg.labels[i] >= 0) res.labels[i] = seg_face[static_cast<std::size_t>(seg.labels[i])];
+  }
+  for (std::size_t f = 0; f < res.brep.faces().size(); ++f) {
+    const brep::Face& face = res.brep.faces()[f];
+    const auto k = static_cast<std::size_t>(std::find_if(faces.begin(), faces.end(), [&](const brep::FaceInput& in) {
+                                              return *in.id == face.id;
+                                            }) - faces.begin());
+    const internal::Segment& s = seg.segments[static_cast<std::size_t>(built.segment[k])];
+    FaceStats st;
+    st.id = face.id;
+    st.pixel_count = s.pixels;
+    st.rms_m = s.plane.rms_m;
+    st.mean_depth_m = s.plane.centroid.z();
+    st.neighbours = res.brep.adjacency()[f].size();
+    st.working_surface = face.working_surface;
+    res.stats.push_back(st);
+  }
 }
 
 }  // namespace
@@ -811,72 +977,17 @@ ReconstructResult reconstruct(const OrganizedCloud& cloud_cam, const Reconstruct
   const auto t1 = Clock::now();
   if (fault::trip(fault::Site::kReconstruction)) throw Error("reconstruct: injected fault after segmentation");
   res.dropped_small = seg.dropped_small;
-  std::vector<std::int32_t> face_segment;
   FaceBuilder builder(cloud_cam, seg, K, params.faces, res);
-  std::vector<brep::FaceInput> faces = builder.run(face_segment);
-  for (std::size_t k = 0; k < faces.size(); ++k) faces[k].id = static_cast<brep::FaceId>(k);
-
-  if (table) {
-    // The table in the camera frame, and its extent in its own plane frame.
-    const Eigen::Isometry3d T_cam_world = T_world_cam ? T_world_cam->inverse() : Eigen::Isometry3d::Identity();
-    const Vec3 n_cam = (T_cam_world.linear() * table->plane_world.normal).normalized();
-    const double d_cam = table->plane_world.offset_m + n_cam.dot(T_cam_world.translation());
-    brep::Polygon2 extent;
-    const Vec3 anchor = table->extent_world.empty() ? Vec3(d_cam * n_cam) : Vec3(T_cam_world * table->extent_world.front());
-    const brep::PlaneFrame frame = brep::PlaneFrame::of({n_cam, d_cam}, anchor);
-    for (const Vec3& x : table->extent_world) extent.outer.push_back(frame.toPlane(T_cam_world * x));
-    for (auto& f : faces) {
-      const double cosang = f.plane->normal.dot(n_cam);
-      if (cosang < std::cos(table->normal_tol_rad) || std::abs(f.plane->offset_m - d_cam) > table->offset_tol_m) {
-        continue;
-      }
-      const internal::Segment& s = seg.segments[static_cast<std::size_t>(face_segment[*f.id])];
-      f.working_surface = extent.outer.size() < 3 || brep::contains(extent, frame.toPlane(s.plane.centroid));
-    }
-  }
-
+  BuiltFaces built = builder.run();
+  for (std::size_t k = 0; k < built.faces.size(); ++k) built.faces[k].id = static_cast<brep::FaceId>(k);
+  if (table) markWorkingSurfaces(built, seg, *table, T_world_cam);
   // Built in the frame it is returned in: a loop that is only just valid could fold if the finished
   // B-Rep were moved afterwards (seen once in a 10,000-view soak), so the builder checks it there.
-  if (T_world_cam) {
-    const Eigen::Isometry3d& T = *T_world_cam;
-    for (auto& f : faces) {
-      for (auto& p : f.outer) p = T * p;
-      for (auto& hole : f.holes) {
-        for (auto& p : hole) p = T * p;
-      }
-      if (f.plane) {
-        const Vec3 n = T.linear() * f.plane->normal;
-        f.plane = brep::Plane{n, f.plane->offset_m + n.dot(T.translation())};
-      }
-    }
-  }
+  if (T_world_cam) transformFaces(built.faces, *T_world_cam);
   brep::BuildParams bp;
   bp.snap_tol_m = params.faces.snap_tol_m;
-  res.brep = buildRobust(faces, face_segment, bp, params.validate, res.dropped_invalid, res.repaired_faces);
-  res.labels.assign(seg.labels.size(), brep::kNoFace);
-  std::vector<brep::FaceId> seg_face(seg.segments.size(), brep::kNoFace);
-  for (std::size_t k = 0; k < faces.size(); ++k) {
-    auto& slot = seg_face[static_cast<std::size_t>(face_segment[k])];
-    if (slot == brep::kNoFace) slot = *faces[k].id;
-  }
-  for (std::size_t i = 0; i < seg.labels.size(); ++i) {
-    if (seg.labels[i] >= 0) res.labels[i] = seg_face[static_cast<std::size_t>(seg.labels[i])];
-  }
-  for (std::size_t f = 0; f < res.brep.faces().size(); ++f) {
-    const brep::Face& face = res.brep.faces()[f];
-    const auto k = static_cast<std::size_t>(std::find_if(faces.begin(), faces.end(), [&](const brep::FaceInput& in) {
-                                              return *in.id == face.id;
-                                            }) - faces.begin());
-    const internal::Segment& s = seg.segments[static_cast<std::size_t>(face_segment[k])];
-    FaceStats st;
-    st.id = face.id;
-    st.pixel_count = s.pixels;
-    st.rms_m = s.plane.rms_m;
-    st.mean_depth_m = s.plane.centroid.z();
-    st.neighbours = res.brep.adjacency()[f].size();
-    st.working_surface = face.working_surface;
-    res.stats.push_back(st);
-  }
+  res.brep = buildRobust(built, bp, params.validate, res.dropped_invalid, res.repaired_faces);
+  labelsAndStats(seg, built, res);
   const auto t2 = Clock::now();
   res.segment_ms = std::chrono::duration<double, std::milli>(t1 - t0).count();
   res.faces_ms = std::chrono::duration<double, std::milli>(t2 - t1).count();
