@@ -773,3 +773,50 @@ TEST(ReconReal, FacesPerPlaneOnTheRealClouds) {
 }
 
 
+
+namespace {
+
+// The code of the facet::Error that f throws; empty when it throws none.
+template <typename F>
+std::optional<ErrorCode> errorCodeOf(F&& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.code();
+  }
+  return std::nullopt;
+}
+
+}  // namespace
+
+// Every problem with a file a reader is given is ErrorCode::kInvalidFile, whichever step finds it
+// (the reader itself or the JSON helpers it calls); a bad argument to a writer is not.
+TEST(ReconBadInput, FileProblemsAreFileErrors) {
+  const auto dir = tmpDir() / "codes";
+  std::filesystem::create_directories(dir);
+  auto write = [&](const char* name, const std::string& text) {
+    std::ofstream(dir / name) << text;
+    return dir / name;
+  };
+  const std::optional<ErrorCode> file = ErrorCode::kInvalidFile;
+  EXPECT_EQ(errorCodeOf([&] { loadPcd(dir / "missing.pcd"); }), file);
+  EXPECT_EQ(errorCodeOf([&] { loadPcd(write("text.pcd", "hello, I am not a point cloud\n")); }), file);
+  EXPECT_EQ(errorCodeOf([&] { loadDepthPng(dir / "missing.png"); }), file);
+  EXPECT_EQ(errorCodeOf([&] { loadDepthPng(write("text.png", "not a PNG at all")); }), file);
+  EXPECT_EQ(errorCodeOf([&] { loadIntrinsics(dir / "missing.txt"); }), file);
+  EXPECT_EQ(errorCodeOf([&] { loadIntrinsics(write("K.txt", "500 0 320 0 500 240 0 0 x")); }), file);
+  EXPECT_EQ(errorCodeOf([&] { loadIntrinsics(dir / "missing.json"); }), file);
+  EXPECT_EQ(errorCodeOf([&] { loadIntrinsics(write("trunc.json", "{\"fx\": 5")); }), file);
+  EXPECT_EQ(errorCodeOf([&] { loadIntrinsics(write("nofy.json", "{\"fx\": 500, \"cx\": 1, \"cy\": 1}")); }), file);
+  EXPECT_EQ(errorCodeOf([&] { loadIntrinsics(write("neg.json", "{\"fx\": -5, \"fy\": 5, \"cx\": 1, \"cy\": 1}")); }), file);
+  EXPECT_EQ(errorCodeOf([&] { loadPoseTxt(write("pose.txt", "1 0 0 0 0 1 0 0 0 0 1 0")); }), file);
+  EXPECT_EQ(errorCodeOf([&] { loadTableConfig(dir / "missing_table.json"); }), file);
+  EXPECT_EQ(errorCodeOf([&] { loadTableConfig(write("table.json", "{\"plane\": {\"normal\": [0, 0, 1]}}")); }), file);
+  EXPECT_EQ(errorCodeOf([&] { savePcd(OrganizedCloud{}, dir / "empty.pcd"); }),
+            std::optional<ErrorCode>(ErrorCode::kInvalidArgument));
+  std::filesystem::remove_all(dir);
+}
+
+// A bad hole costs the hole, not the face (buildRobust): not tested through reconstruct(), since no
+// cloud found so far makes the builder refuse a hole that the face builder's own checks passed; the
+// builder's side of it (kInvalidHole with the face and the hole) is tested in test_brep.

@@ -13,9 +13,18 @@
 namespace facet::recon {
 namespace {
 
+// json_util's readers throw without a code; what they find wrong in a file is the file's problem.
+nlohmann::json readJsonFile(const std::filesystem::path& path) {
+  try {
+    return json::readFile(path);
+  } catch (const Error& e) {
+    throw Error(e.what(), ErrorCode::kInvalidFile, e.where());
+  }
+}
+
 std::vector<double> readNumbers(const std::filesystem::path& path, const char* what) {
   std::ifstream in(path);
-  if (!in) throw Error(fmt::format("{}: cannot open the {} file", path.string(), what));
+  if (!in) throw Error(fmt::format("{}: cannot open the {} file", path.string(), what), ErrorCode::kInvalidFile);
   std::vector<double> values;
   std::string token;
   while (in >> token) {
@@ -24,23 +33,29 @@ std::vector<double> readNumbers(const std::filesystem::path& path, const char* w
       values.push_back(std::stod(token, &used));
       if (used != token.size()) throw std::invalid_argument(token);
     } catch (const std::exception&) {
-      throw Error(fmt::format("{}: {} file holds '{}', which is not a number", path.string(), what, token));
+      throw Error(fmt::format("{}: {} file holds '{}', which is not a number", path.string(), what, token),
+                  ErrorCode::kInvalidFile);
     }
     // stod reads "inf" and "nan" too: no file value of ours may be either.
     if (!std::isfinite(values.back())) {
-      throw Error(fmt::format("{}: {} file holds '{}', which is not a finite number", path.string(), what, token));
+      throw Error(fmt::format("{}: {} file holds '{}', which is not a finite number", path.string(), what, token),
+                  ErrorCode::kInvalidFile);
     }
   }
   return values;
 }
 
 PinholeIntrinsics fromMatrix(const std::vector<double>& k, const std::string& where) {
-  if (k.size() != 9) throw Error(fmt::format("{}: K needs 9 numbers (3 x 3), got {}", where, k.size()));
+  if (k.size() != 9) {
+    throw Error(fmt::format("{}: K needs 9 numbers (3 x 3), got {}", where, k.size()), ErrorCode::kInvalidFile);
+  }
   if (std::abs(k[1]) > 1e-9 || std::abs(k[3]) > 1e-9 || std::abs(k[6]) > 1e-9 || std::abs(k[7]) > 1e-9 ||
       std::abs(k[8] - 1.0) > 1e-9) {
-    throw Error(fmt::format("{}: K must be [fx 0 cx; 0 fy cy; 0 0 1]", where));
+    throw Error(fmt::format("{}: K must be [fx 0 cx; 0 fy cy; 0 0 1]", where), ErrorCode::kInvalidFile);
   }
-  if (!(k[0] > 0) || !(k[4] > 0)) throw Error(fmt::format("{}: K has a non-positive focal length", where));
+  if (!(k[0] > 0) || !(k[4] > 0)) {
+    throw Error(fmt::format("{}: K has a non-positive focal length", where), ErrorCode::kInvalidFile);
+  }
   return {k[0], k[4], k[2], k[5], 0, 0};
 }
 
@@ -49,7 +64,7 @@ PinholeIntrinsics fromMatrix(const std::vector<double>& k, const std::string& wh
 PinholeIntrinsics loadIntrinsics(const std::filesystem::path& path) {
   const std::string name = path.string();
   if (path.extension() == ".json") {
-    const nlohmann::json root = json::readFile(path);
+    const nlohmann::json root = readJsonFile(path);
     const nlohmann::json& j = root.contains("intrinsics") ? root["intrinsics"] : root;
     PinholeIntrinsics K;
     try {
@@ -68,12 +83,16 @@ PinholeIntrinsics loadIntrinsics(const std::filesystem::path& path) {
         K.fy = json::field(j, "fy", name).get<double>();
         K.cx = json::field(j, "cx", name).get<double>();
         K.cy = json::field(j, "cy", name).get<double>();
-        if (!(K.fx > 0) || !(K.fy > 0)) throw Error(fmt::format("{}: fx and fy must be positive", name));
+        if (!(K.fx > 0) || !(K.fy > 0)) {
+          throw Error(fmt::format("{}: fx and fy must be positive", name), ErrorCode::kInvalidFile);
+        }
       }
       if (j.contains("width")) K.width = static_cast<int>(json::integer(j["width"], 1, 1 << 16, name + ": width"));
       if (j.contains("height")) K.height = static_cast<int>(json::integer(j["height"], 1, 1 << 16, name + ": height"));
     } catch (const nlohmann::json::exception& e) {
-      throw Error(fmt::format("{}: bad intrinsics: {}", name, e.what()));
+      throw Error(fmt::format("{}: bad intrinsics: {}", name, e.what()), ErrorCode::kInvalidFile);
+    } catch (const Error& e) {  // json_util's field readers throw without a code
+      throw Error(e.what(), ErrorCode::kInvalidFile, e.where());
     }
     return K;
   }
@@ -82,7 +101,10 @@ PinholeIntrinsics loadIntrinsics(const std::filesystem::path& path) {
 
 Eigen::Isometry3d loadPoseTxt(const std::filesystem::path& path) {
   const std::vector<double> v = readNumbers(path, "pose");
-  if (v.size() != 16) throw Error(fmt::format("{}: a pose needs 16 numbers (4 lines of 4), got {}", path.string(), v.size()));
+  if (v.size() != 16) {
+    throw Error(fmt::format("{}: a pose needs 16 numbers (4 lines of 4), got {}", path.string(), v.size()),
+                ErrorCode::kInvalidFile);
+  }
   Eigen::Matrix4d M;
   for (int r = 0; r < 4; ++r) {
     for (int c = 0; c < 4; ++c) M(r, c) = v[static_cast<std::size_t>(4 * r + c)];
@@ -92,7 +114,8 @@ Eigen::Isometry3d loadPoseTxt(const std::filesystem::path& path) {
       (M.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).norm() > 1e-9 || !M.allFinite()) {
     throw Error(fmt::format("{}: pose T_world_cam is not a rigid transform (rotation not orthonormal or last row "
                             "not 0 0 0 1)",
-                            path.string()));
+                            path.string()),
+                ErrorCode::kInvalidFile);
   }
   // A rotation printed with few digits is accepted here but would fail sensor::checkRigid (1e-6) in
   // integrate and the projector: it becomes the nearest rotation.
@@ -108,24 +131,29 @@ Eigen::Isometry3d loadPoseTxt(const std::filesystem::path& path) {
 
 TableConfig loadTableConfig(const std::filesystem::path& path) {
   const std::string name = path.string();
-  const nlohmann::json j = json::readFile(path);
+  const nlohmann::json j = readJsonFile(path);
   TableConfig t;
   try {
     const nlohmann::json& plane = json::field(j, "plane", name);
     t.plane_world.normal = json::toVector3(json::field(plane, "normal", name + ": plane"), name + ": plane.normal");
     const double length = t.plane_world.normal.stableNorm();  // norm() overflows for [1e308, 1e308, 0]
-    if (!(length > 1e-9)) throw Error(fmt::format("{}: plane.normal is zero", name));
+    if (!(length > 1e-9)) throw Error(fmt::format("{}: plane.normal is zero", name), ErrorCode::kInvalidFile);
     t.plane_world.normal /= length;
     t.plane_world.offset_m = json::field(plane, "offset_m", name + ": plane").get<double>();
     for (const auto& p : json::field(j, "extent", name)) t.extent_world.push_back(json::toVector3(p, name + ": extent"));
-    if (t.extent_world.size() < 3) throw Error(fmt::format("{}: extent needs at least 3 points", name));
+    if (t.extent_world.size() < 3) {
+      throw Error(fmt::format("{}: extent needs at least 3 points", name), ErrorCode::kInvalidFile);
+    }
     t.normal_tol_rad = j.value("normal_tol_rad", t.normal_tol_rad);
     t.offset_tol_m = j.value("offset_tol_m", t.offset_tol_m);
     if (!(t.normal_tol_rad >= 0) || !(t.offset_tol_m >= 0)) {
-      throw Error(fmt::format("{}: normal_tol_rad and offset_tol_m must not be negative", name));
+      throw Error(fmt::format("{}: normal_tol_rad and offset_tol_m must not be negative", name),
+                  ErrorCode::kInvalidFile);
     }
   } catch (const nlohmann::json::exception& e) {
-    throw Error(fmt::format("{}: bad table config: {}", name, e.what()));
+    throw Error(fmt::format("{}: bad table config: {}", name, e.what()), ErrorCode::kInvalidFile);
+  } catch (const Error& e) {  // json_util's field readers throw without a code
+    throw Error(e.what(), ErrorCode::kInvalidFile, e.where());
   }
   return t;
 }

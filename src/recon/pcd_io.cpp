@@ -49,13 +49,14 @@ PcdHeader readHeader(const std::filesystem::path& path, std::ifstream& in) {
     if (!line.empty() && line.back() == '\r') line.pop_back();
     if (!line.empty() && line[0] == '#') continue;
     if (line.empty() || std::isspace(static_cast<unsigned char>(line[0])) != 0 || line.find('\0') != std::string::npos) {
-      throw Error(fmt::format("{}: not a PCD file (blank, indented or binary line in the header)", path.string()));
+      throw Error(fmt::format("{}: not a PCD file (blank, indented or binary line in the header)", path.string()),
+                  ErrorCode::kInvalidFile);
     }
     std::istringstream ss(line);
     std::string key;
     ss >> key;
     if (std::find(seen.begin(), seen.end(), key) != seen.end()) {
-      throw Error(fmt::format("{}: PCD header line {} appears twice", path.string(), key));
+      throw Error(fmt::format("{}: PCD header line {} appears twice", path.string(), key), ErrorCode::kInvalidFile);
     }
     seen.push_back(key);
     auto ints = [&](std::vector<int>& out) {
@@ -64,11 +65,15 @@ PcdHeader readHeader(const std::filesystem::path& path, std::ifstream& in) {
     };
     if (key == "VERSION") {
       std::string version;
-      if (!(ss >> version)) throw Error(fmt::format("{}: PCD VERSION line without a version", path.string()));
+      if (!(ss >> version)) {
+        throw Error(fmt::format("{}: PCD VERSION line without a version", path.string()), ErrorCode::kInvalidFile);
+      }
     } else if (key == "VIEWPOINT") {
       double v[7];
       for (double& x : v) {
-        if (!(ss >> x)) throw Error(fmt::format("{}: PCD VIEWPOINT needs 7 numbers", path.string()));
+        if (!(ss >> x)) {
+          throw Error(fmt::format("{}: PCD VIEWPOINT needs 7 numbers", path.string()), ErrorCode::kInvalidFile);
+        }
       }
     } else if (key == "FIELDS") {
       std::string f;
@@ -81,11 +86,17 @@ PcdHeader readHeader(const std::filesystem::path& path, std::ifstream& in) {
       std::string t;
       while (ss >> t) h.type.push_back(t.empty() ? '?' : t[0]);
     } else if (key == "WIDTH") {
-      if (!(ss >> h.width)) throw Error(fmt::format("{}: PCD WIDTH is not a number", path.string()));
+      if (!(ss >> h.width)) {
+        throw Error(fmt::format("{}: PCD WIDTH is not a number", path.string()), ErrorCode::kInvalidFile);
+      }
     } else if (key == "HEIGHT") {
-      if (!(ss >> h.height)) throw Error(fmt::format("{}: PCD HEIGHT is not a number", path.string()));
+      if (!(ss >> h.height)) {
+        throw Error(fmt::format("{}: PCD HEIGHT is not a number", path.string()), ErrorCode::kInvalidFile);
+      }
     } else if (key == "POINTS") {
-      if (!(ss >> h.points)) throw Error(fmt::format("{}: PCD POINTS is not a number", path.string()));
+      if (!(ss >> h.points)) {
+        throw Error(fmt::format("{}: PCD POINTS is not a number", path.string()), ErrorCode::kInvalidFile);
+      }
     } else if (key == "DATA") {
       ss >> h.data;
       h.data_offset = static_cast<std::size_t>(in.tellg());
@@ -98,17 +109,21 @@ PcdHeader readHeader(const std::filesystem::path& path, std::ifstream& in) {
                             "DATA"}) {
         if (start.rfind(k, 0) == 0) {
           throw Error(fmt::format("{}: PCD data starts with '{}', which PCL would read as another header line",
-                                  path.string(), k));
+                                  path.string(), k),
+                      ErrorCode::kInvalidFile);
         }
       }
       in.clear();
       break;
     } else {
-      throw Error(fmt::format("{}: not a PCD file (unexpected header line '{}')", path.string(), line.substr(0, 40)));
+      throw Error(fmt::format("{}: not a PCD file (unexpected header line '{}')", path.string(), line.substr(0, 40)),
+                  ErrorCode::kInvalidFile);
     }
     any = true;
   }
-  if (!any || h.data.empty()) throw Error(fmt::format("{}: not a PCD file (no DATA line in the header)", path.string()));
+  if (!any || h.data.empty()) {
+    throw Error(fmt::format("{}: not a PCD file (no DATA line in the header)", path.string()), ErrorCode::kInvalidFile);
+  }
   return h;
 }
 
@@ -145,23 +160,33 @@ std::size_t lzfDecompress(const std::vector<std::uint8_t>& in, std::vector<std::
 
 OrganizedCloud loadPcd(const std::filesystem::path& path) {
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error(fmt::format("{}: cannot open the PCD file", path.string()));
+  if (!in) throw Error(fmt::format("{}: cannot open the PCD file", path.string()), ErrorCode::kInvalidFile);
   const PcdHeader h = readHeader(path, in);
   const std::string name = path.string();
   if (h.fields.empty() || h.size.size() != h.fields.size() || h.type.size() != h.fields.size()) {
     throw Error(fmt::format("{}: PCD header is inconsistent ({} fields, {} sizes, {} types)", name, h.fields.size(),
-                            h.size.size(), h.type.size()));
+                            h.size.size(), h.type.size()),
+                ErrorCode::kInvalidFile);
   }
   std::vector<int> count = h.count.empty() ? std::vector<int>(h.fields.size(), 1) : h.count;
-  if (count.size() != h.fields.size()) throw Error(fmt::format("{}: PCD COUNT does not match FIELDS", name));
-  if (h.width <= 0 || h.height <= 0) throw Error(fmt::format("{}: PCD WIDTH/HEIGHT missing or not positive", name));
+  if (count.size() != h.fields.size()) {
+    throw Error(fmt::format("{}: PCD COUNT does not match FIELDS", name), ErrorCode::kInvalidFile);
+  }
+  if (h.width <= 0 || h.height <= 0) {
+    throw Error(fmt::format("{}: PCD WIDTH/HEIGHT missing or not positive", name), ErrorCode::kInvalidFile);
+  }
   if (h.width > kMaxWidth || h.height > kMaxHeight || h.width * h.height > kMaxPoints) {
     throw Error(fmt::format("{}: PCD cloud of {} x {} points is larger than facet reads ({} x {}, {} points)", name,
-                            h.width, h.height, kMaxWidth, kMaxHeight, kMaxPoints));
+                            h.width, h.height, kMaxWidth, kMaxHeight, kMaxPoints),
+                ErrorCode::kInvalidFile);
   }
-  if (h.fields.size() > 256) throw Error(fmt::format("{}: PCD header has {} fields (at most 256)", name, h.fields.size()));
+  if (h.fields.size() > 256) {
+    throw Error(fmt::format("{}: PCD header has {} fields (at most 256)", name, h.fields.size()),
+                ErrorCode::kInvalidFile);
+  }
   if (h.points >= 0 && h.points != h.width * h.height) {
-    throw Error(fmt::format("{}: PCD POINTS {} is not WIDTH x HEIGHT = {} x {}", name, h.points, h.width, h.height));
+    throw Error(fmt::format("{}: PCD POINTS {} is not WIDTH x HEIGHT = {} x {}", name, h.points, h.width, h.height),
+                ErrorCode::kInvalidFile);
   }
   for (const char* f : {"x", "y", "z"}) {
     bool found = false;
@@ -169,11 +194,11 @@ OrganizedCloud loadPcd(const std::filesystem::path& path) {
       if (h.fields[k] == f) {
         found = true;
         if (h.type[k] != 'F' || (h.size[k] != 4 && h.size[k] != 8)) {
-          throw Error(fmt::format("{}: PCD field {} is not a float", name, f));
+          throw Error(fmt::format("{}: PCD field {} is not a float", name, f), ErrorCode::kInvalidFile);
         }
       }
     }
-    if (!found) throw Error(fmt::format("{}: PCD file has no field '{}'", name, f));
+    if (!found) throw Error(fmt::format("{}: PCD file has no field '{}'", name, f), ErrorCode::kInvalidFile);
   }
   std::size_t point_size = 0;
   std::size_t values_per_point = 0;
@@ -181,10 +206,12 @@ OrganizedCloud loadPcd(const std::filesystem::path& path) {
     const int s = h.size[k];
     const char t = h.type[k];
     if ((s != 1 && s != 2 && s != 4 && s != 8) || (t != 'I' && t != 'U' && t != 'F') || (t == 'F' && s < 4)) {
-      throw Error(fmt::format("{}: PCD field '{}' has an unsupported SIZE {} / TYPE {}", name, h.fields[k], s, t));
+      throw Error(fmt::format("{}: PCD field '{}' has an unsupported SIZE {} / TYPE {}", name, h.fields[k], s, t),
+                  ErrorCode::kInvalidFile);
     }
     if (count[k] < 1 || count[k] > 4096) {
-      throw Error(fmt::format("{}: PCD field '{}' has COUNT {} (1 to 4096 supported)", name, h.fields[k], count[k]));
+      throw Error(fmt::format("{}: PCD field '{}' has COUNT {} (1 to 4096 supported)", name, h.fields[k], count[k]),
+                  ErrorCode::kInvalidFile);
     }
     point_size += static_cast<std::size_t>(s * count[k]);
     values_per_point += static_cast<std::size_t>(count[k]);
@@ -196,33 +223,40 @@ OrganizedCloud loadPcd(const std::filesystem::path& path) {
   if (h.data == "binary") {
     if (remaining < npts * point_size) {
       throw Error(fmt::format("{}: PCD file is truncated: {} data bytes, {} points of {} bytes need {}", name, remaining,
-                              npts, point_size, npts * point_size));
+                              npts, point_size, npts * point_size),
+                  ErrorCode::kInvalidFile);
     }
   } else if (h.data == "binary_compressed") {
     std::uint32_t sizes[2] = {0, 0};
-    if (remaining < 8) throw Error(fmt::format("{}: PCD file is truncated (no compressed data)", name));
+    if (remaining < 8) {
+      throw Error(fmt::format("{}: PCD file is truncated (no compressed data)", name), ErrorCode::kInvalidFile);
+    }
     in.seekg(static_cast<std::streamoff>(h.data_offset));
     in.read(reinterpret_cast<char*>(sizes), 8);
     if (sizes[1] != npts * point_size) {
       throw Error(fmt::format("{}: PCD compressed data unpacks to {} bytes, {} points of {} bytes need {}", name,
-                              sizes[1], npts, point_size, npts * point_size));
+                              sizes[1], npts, point_size, npts * point_size),
+                  ErrorCode::kInvalidFile);
     }
     if (remaining - 8 < sizes[0]) {
       throw Error(fmt::format("{}: PCD file is truncated: {} of {} compressed bytes present", name, remaining - 8,
-                              sizes[0]));
+                              sizes[0]),
+                  ErrorCode::kInvalidFile);
     }
     // LZF turns 3 bytes into at most 264: a file that claims more is broken, and PCL would allocate it.
     if (sizes[1] > 100ull * sizes[0] + 1024) {
-      throw Error(fmt::format("{}: PCD compressed data of {} bytes cannot unpack to {} bytes", name, sizes[0], sizes[1]));
+      throw Error(fmt::format("{}: PCD compressed data of {} bytes cannot unpack to {} bytes", name, sizes[0], sizes[1]),
+                  ErrorCode::kInvalidFile);
     }
   } else if (h.data == "ascii") {
     // Every value takes at least one character and a separator.
     if (remaining < npts * values_per_point * 2) {
       throw Error(fmt::format("{}: PCD file is truncated: {} bytes of text cannot hold {} points of {} values", name,
-                              remaining, npts, values_per_point));
+                              remaining, npts, values_per_point),
+                  ErrorCode::kInvalidFile);
     }
   } else {
-    throw Error(fmt::format("{}: unknown PCD DATA kind '{}'", name, h.data));
+    throw Error(fmt::format("{}: unknown PCD DATA kind '{}'", name, h.data), ErrorCode::kInvalidFile);
   }
   // The body is read here from the checked header, not by PCL: PCL 1.13's PCDReader crashed on fuzzed
   // files that pass every check above (docs/bad_inputs.md).
@@ -263,14 +297,16 @@ OrganizedCloud loadPcd(const std::filesystem::path& path) {
     for (std::size_t i = 0; i < npts; ++i) {
       for (std::size_t v = 0; v < values_per_point; ++v) {
         if (!(in >> token)) {
-          throw Error(fmt::format("{}: PCD file is truncated: text ends at point {} of {}", name, i, npts));
+          throw Error(fmt::format("{}: PCD file is truncated: text ends at point {} of {}", name, i, npts),
+                      ErrorCode::kInvalidFile);
         }
         for (int c = 0; c < 3; ++c) {
           if (value_index[static_cast<std::size_t>(c)] != v) continue;
           char* end = nullptr;
           const double value = std::strtod(token.c_str(), &end);
           if (end == token.c_str() || *end != '\0') {
-            throw Error(fmt::format("{}: PCD point {}: '{}' is not a number", name, i, token.substr(0, 20)));
+            throw Error(fmt::format("{}: PCD point {}: '{}' is not a number", name, i, token.substr(0, 20)),
+                        ErrorCode::kInvalidFile);
           }
           store(i, c, value);
         }
@@ -288,10 +324,11 @@ OrganizedCloud loadPcd(const std::filesystem::path& path) {
       in.read(reinterpret_cast<char*>(packed.data()), static_cast<std::streamsize>(packed.size()));
       body.resize(sizes[1]);
       if (!in || lzfDecompress(packed, body) != body.size()) {
-        throw Error(fmt::format("{}: PCD compressed data is corrupt (LZF does not unpack to {} bytes)", name, sizes[1]));
+        throw Error(fmt::format("{}: PCD compressed data is corrupt (LZF does not unpack to {} bytes)", name, sizes[1]),
+                    ErrorCode::kInvalidFile);
       }
     }
-    if (!in) throw Error(fmt::format("{}: PCD data could not be read", name));
+    if (!in) throw Error(fmt::format("{}: PCD data could not be read", name), ErrorCode::kInvalidFile);
     const bool soa = h.data == "binary_compressed";
     for (int c = 0; c < 3; ++c) {
       const std::size_t k = xyz[c];
@@ -322,7 +359,7 @@ void savePcd(const OrganizedCloud& cloud, const std::filesystem::path& path) {
     out.points[i].z = cloud.points[i].z();
   }
   if (pcl::io::savePCDFileBinary(path.string(), out) < 0) {
-    throw Error(fmt::format("{}: cannot write the PCD file", path.string()));
+    throw Error(fmt::format("{}: cannot write the PCD file", path.string()), ErrorCode::kInvalidFile);
   }
 }
 

@@ -83,14 +83,14 @@ int readGray16(std::FILE* f, PngError* err, png_uint_32* w, png_uint_32* h, int*
 
 DepthImage16 loadDepthPng(const std::filesystem::path& path) {
   std::FILE* f = std::fopen(path.string().c_str(), "rb");
-  if (f == nullptr) throw Error(fmt::format("{}: cannot open the depth image", path.string()));
+  if (f == nullptr) throw Error(fmt::format("{}: cannot open the depth image", path.string()), ErrorCode::kInvalidFile);
   // The signature and the IHDR chunk (always first) are checked here, before libpng sees the file, so
   // that a foreign file or an absurd size gets a clear answer and no allocation.
   unsigned char head[29] = {0};
   const std::size_t got = std::fread(head, 1, sizeof head, f);
   if (got < 8 || png_sig_cmp(head, 0, 8) != 0) {
     std::fclose(f);
-    throw Error(fmt::format("{}: not a PNG file", path.string()));
+    throw Error(fmt::format("{}: not a PNG file", path.string()), ErrorCode::kInvalidFile);
   }
   auto be32 = [&](int at) {
     return std::uint32_t{head[at]} << 24 | std::uint32_t{head[at + 1]} << 16 | std::uint32_t{head[at + 2]} << 8 |
@@ -98,19 +98,22 @@ DepthImage16 loadDepthPng(const std::filesystem::path& path) {
   };
   if (got < sizeof head || be32(8) != 13 || std::memcmp(head + 12, "IHDR", 4) != 0) {
     std::fclose(f);
-    throw Error(fmt::format("{}: broken PNG: no IHDR chunk after the signature", path.string()));
+    throw Error(fmt::format("{}: broken PNG: no IHDR chunk after the signature", path.string()),
+                ErrorCode::kInvalidFile);
   }
   const std::uint32_t head_w = be32(16), head_h = be32(20);
   if (head[24] != 16 || head[25] != PNG_COLOR_TYPE_GRAY) {
     std::fclose(f);
     throw Error(fmt::format("{}: depth PNG must be 16-bit greyscale (got {}-bit, colour type {})", path.string(),
-                            int{head[24]}, int{head[25]}));
+                            int{head[24]}, int{head[25]}),
+                ErrorCode::kInvalidFile);
   }
   if (head_w == 0 || head_h == 0 || head_w > kMaxSide || head_h > kMaxSide ||
       std::uint64_t{head_w} * head_h > kMaxPixels) {
     std::fclose(f);
     throw Error(fmt::format("{}: depth PNG of {} x {} pixels is empty or larger than facet reads ({} x {}, {} pixels)",
-                            path.string(), head_w, head_h, kMaxSide, kMaxSide, kMaxPixels));
+                            path.string(), head_w, head_h, kMaxSide, kMaxSide, kMaxPixels),
+                ErrorCode::kInvalidFile);
   }
   std::rewind(f);
   PngError err;
@@ -121,9 +124,10 @@ DepthImage16 loadDepthPng(const std::filesystem::path& path) {
   std::fclose(f);
   if (rc == 2) {
     throw Error(fmt::format("{}: depth PNG must be 16-bit greyscale (got {}-bit, colour type {})", path.string(), depth,
-                            color));
+                            color),
+                ErrorCode::kInvalidFile);
   }
-  if (rc != 0) throw Error(fmt::format("{}: broken PNG: {}", path.string(), err.message));
+  if (rc != 0) throw Error(fmt::format("{}: broken PNG: {}", path.string(), err.message), ErrorCode::kInvalidFile);
   DepthImage16 img;
   img.width = static_cast<int>(w);
   img.height = static_cast<int>(h);
