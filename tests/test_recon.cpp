@@ -773,7 +773,6 @@ TEST(ReconReal, FacesPerPlaneOnTheRealClouds) {
 }
 
 
-
 namespace {
 
 // The code of the facet::Error that f throws; empty when it throws none.

@@ -110,8 +110,9 @@ constexpr int kRefitGrowthDivisor = 4;
 constexpr int kRefitMinCells = 2;
 // Merging stops after this many rounds even if regions still merge.
 constexpr int kMergeRoundsMax = 64;
-// Components of fewer pixels are specks of noise: left out without counting as dropped segments.
-constexpr std::uint64_t kSpeckMaxPx = 16;
+// Components below min_segment_px are counted as dropped from this size on; smaller ones are specks of
+// noise, left out silently.
+constexpr std::uint64_t kDroppedSegmentMinPx = 16;
 
 // The image cut into cells of C × C pixels (the last row and column may be smaller).
 struct CellGrid {
@@ -488,7 +489,7 @@ std::vector<std::int32_t> segmentRoots(const SegmentationParams& p, const Compon
     if (size[r] == 0) continue;
     if (size[r] >= static_cast<std::uint64_t>(p.min_segment_px)) {
       roots.push_back(static_cast<std::int32_t>(r));
-    } else if (size[r] >= kSpeckMaxPx) {
+    } else if (size[r] >= kDroppedSegmentMinPx) {
       ++dropped_small;  // specks of a few pixels are noise, not dropped segments
     }
   }
