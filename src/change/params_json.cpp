@@ -4,6 +4,7 @@
 #include <fmt/format.h>
 
 #include <cmath>
+#include <numbers>
 #include <utility>
 
 #include "core/json_util.hpp"
@@ -12,7 +13,7 @@
 namespace facet::change {
 namespace {
 
-constexpr double kDegPerRad = 180.0 / 3.14159265358979323846;
+constexpr double kDegPerRad = 180.0 / std::numbers::pi;
 
 void readEta(const nlohmann::json& j, const std::string& context, CorrespondenceParams& eta) {
   const std::string ctx = context + ": eta";

@@ -5,6 +5,7 @@
 
 #include <Eigen/Geometry>
 
+#include <numbers>
 #include <string>
 #include <vector>
 
@@ -17,8 +18,8 @@ struct DhJoint {
   double d_m = 0.0;
   double alpha_rad = 0.0;
   double theta_offset_rad = 0.0;
-  double q_min_rad = -3.14159265358979;  ///< lower joint limit
-  double q_max_rad = 3.14159265358979;   ///< upper joint limit
+  double q_min_rad = -std::numbers::pi;  ///< lower joint limit
+  double q_max_rad = std::numbers::pi;   ///< upper joint limit
 };
 
 struct RobotModel {

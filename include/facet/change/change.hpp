@@ -41,13 +41,14 @@
 #include <facet/gpu/projection.hpp>
 
 #include <filesystem>
+#include <numbers>
 #include <string>
 #include <vector>
 
 namespace facet::change {
 
 struct CorrespondenceParams {
-  double normal_angle_max_rad = 5.0 * 3.14159265358979323846 / 180.0;
+  double normal_angle_max_rad = 5.0 * std::numbers::pi / 180.0;
   double plane_distance_max_m = 0.01;
   double overlap_min = 0.5;  ///< intersection area over the smaller face's area
 };
