@@ -226,6 +226,22 @@ inline bool countCurrentPixel(CurrentEvidence& e, bool world_empty, float zw, fl
   return false;
 }
 
+// One pixel where world face fw and current face fc are at the same depth. A world face is mostly
+// paired with the same current face row after row: count into its last entry, so the list holds about
+// one entry per pair, not one per run of pixels. A free function in this file, so that the compiler
+// inlines it into the pixel loop (a member of an exported class is called through the PLT per pixel).
+inline void countPairPixel(std::vector<std::pair<std::uint64_t, std::uint32_t>>& pairs,
+                           std::vector<std::uint32_t>& pair_slot, std::uint32_t fw, std::uint32_t fc) {
+  const std::uint64_t key = (std::uint64_t{fw} << 32) | fc;
+  std::uint32_t& slot = pair_slot[fw];
+  if (slot < pairs.size() && pairs[slot].first == key) {
+    ++pairs[slot].second;
+  } else {
+    slot = static_cast<std::uint32_t>(pairs.size());
+    pairs.emplace_back(key, 1u);
+  }
+}
+
 bool isValidated(const WorldEvidence& e) { return !e.through && (!e.partners.empty() || e.present); }
 
 bool isShare(std::uint32_t n, double fraction, std::uint32_t of) {
@@ -293,22 +309,9 @@ void ChangeDetector::countPixels(const brep::BRep& world, const brep::BRep& curr
         countWorldPixel(out.world[fw], interior && (pw.flags[k] & gpu::kMeasurable), idc == brep::kNoFace, zw, zc, tol);
       }
       if (idc != brep::kNoFace && countCurrentPixel(out.current[fc], idw == brep::kNoFace, zw, zc, tol)) {
-        countPairPixel(fw, fc);
+        countPairPixel(pairs_, pair_slot_, fw, fc);
       }
     }
-  }
-}
-
-void ChangeDetector::countPairPixel(std::uint32_t fw, std::uint32_t fc) {
-  // A world face is mostly paired with the same current face row after row: count into its last
-  // entry, so the list holds about one entry per pair, not one per run of pixels.
-  const std::uint64_t key = (std::uint64_t{fw} << 32) | fc;
-  std::uint32_t& slot = pair_slot_[fw];
-  if (slot < pairs_.size() && pairs_[slot].first == key) {
-    ++pairs_[slot].second;
-  } else {
-    slot = static_cast<std::uint32_t>(pairs_.size());
-    pairs_.emplace_back(key, 1u);
   }
 }
 

@@ -153,7 +153,6 @@ class ChangeDetector {
   /// A and the explained faces of C, once V is known.
   void decideCurrentSets(ChangeSet& out) const;
 
-  void countPairPixel(std::uint32_t world_index, std::uint32_t current_index);
   void addPartner(std::uint32_t world_index, std::uint32_t current_index, const brep::BRep& current, ChangeSet& out);
   std::uint32_t seenPixelsMin() const;
   void buildCellIndex(const brep::BRep& world);
