@@ -12,6 +12,7 @@
 #include "facet/core/error.hpp"
 #include "facet/gpu/projector.hpp"
 #include "projection_scenes.hpp"
+#include "test_util.hpp"
 
 namespace facet::brep {
 struct BRepTestAccess {
@@ -26,6 +27,7 @@ using brep::BRep;
 using brep::FaceId;
 using brep::FaceInput;
 using brep::shapes::TableObject;
+using facet::testing::expectRoundTripped;
 using facet::testing::lookAt;
 
 gpu::Projector& projector() {
@@ -346,17 +348,6 @@ TEST(ChangeJson, SetsAndEvidenceAreWritten) {
   EXPECT_EQ(j["removed"][0], 2);
   EXPECT_EQ(j["evidence"]["world"]["2"]["behind"], 8);
   EXPECT_TRUE(j.contains("params"));
-}
-
-// One field after a write/read round trip: the test set it to a non-default value, and it reads back.
-template <typename T>
-void expectRoundTripped(const char* name, const T& back, const T& set, const T& fresh) {
-  EXPECT_NE(set, fresh) << name << ": the test must set a value other than the default";
-  if constexpr (std::is_floating_point_v<T>) {
-    EXPECT_DOUBLE_EQ(back, set) << name << " did not round-trip";
-  } else {
-    EXPECT_EQ(back, set) << name << " did not round-trip";
-  }
 }
 
 std::size_t leaves(const nlohmann::json& j) {

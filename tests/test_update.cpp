@@ -34,6 +34,7 @@ using brep::BRep;
 using brep::FaceId;
 using brep::FaceInput;
 using brep::shapes::TableObject;
+using facet::testing::expectRoundTripped;
 using facet::testing::lookAt;
 
 TableObject box(double x, double y, double size, double height, std::optional<std::uint32_t> hyp = std::nullopt) {
@@ -421,16 +422,6 @@ TEST(UpdateWorld, HistoryChangesOnSuccessOnly) {
   EXPECT_EQ(history.at(table).last_validated_time_s, 2.0);
 }
 
-// One field after a write/read round trip: the test set it to a non-default value, and it reads back.
-template <typename T>
-void expectRoundTripped(const char* name, const T& back, const T& set, const T& fresh) {
-  EXPECT_NE(set, fresh) << name << ": the test must set a value other than the default";
-  if constexpr (std::is_floating_point_v<T>) {
-    EXPECT_DOUBLE_EQ(back, set) << name << " did not round-trip";
-  } else {
-    EXPECT_EQ(back, set) << name << " did not round-trip";
-  }
-}
 #define FACET_EXPECT_ROUND_TRIP(field) (++checked, expectRoundTripped(#field, back.field, set.field, fresh.field))
 
 std::size_t leaves(const nlohmann::json& j) {

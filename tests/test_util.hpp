@@ -1,8 +1,11 @@
 #pragma once
 // Helpers shared by the test binaries.
+#include <gtest/gtest.h>
+
 #include <cstdlib>
 #include <filesystem>
 #include <string>
+#include <type_traits>
 
 #include "facet/core/error.hpp"
 
@@ -24,6 +27,17 @@ std::string errorOf(F&& f) {
 inline bool sharedDataRequired() {
   const char* v = std::getenv("FACET_REQUIRE_SHARED_DATA");
   return v != nullptr && std::string(v) != "" && std::string(v) != "0";
+}
+
+// One field after a write/read round trip: the test set it to a non-default value, and it reads back.
+template <typename T>
+void expectRoundTripped(const char* name, const T& back, const T& set, const T& fresh) {
+  EXPECT_NE(set, fresh) << name << ": the test must set a value other than the default";
+  if constexpr (std::is_floating_point_v<T>) {
+    EXPECT_DOUBLE_EQ(back, set) << name << " did not round-trip";
+  } else {
+    EXPECT_EQ(back, set) << name << " did not round-trip";
+  }
 }
 
 }  // namespace facet::testing
