@@ -145,8 +145,6 @@ BRep fromJson(const std::string& text, const BuildParams& params) {
     doc = parseDocument(text, params);
   } catch (const nlohmann::json::exception& e) {  // a field of the wrong type
     throw Error(fmt::format("B-Rep JSON: {}", e.what()), ErrorCode::kInvalidFile);
-  } catch (const Error& e) {  // json_util's field readers throw without a code
-    throw Error(e.what(), ErrorCode::kInvalidFile, e.where());
   }
   // A face the builder refuses keeps the builder's code and location (kInvalidFace, kInvalidHole, ...).
   return BRep::buildIndexed(doc.vertices, doc.faces, doc.params);

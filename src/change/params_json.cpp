@@ -64,12 +64,8 @@ void checkRanges(const ChangeParams& p, const std::string& context) {
 ChangeParams paramsFromJson(const nlohmann::json& j, const std::string& context) {
   json::expectKeys(j, {"eta", "phi"}, context);
   ChangeParams p;
-  try {
-    if (auto it = j.find("eta"); it != j.end()) readEta(*it, context, p.eta);
-    if (auto it = j.find("phi"); it != j.end()) readPhi(*it, context, p.phi);
-  } catch (const Error& e) {  // json::integer's range errors come with the default code
-    throw Error(e.what(), ErrorCode::kInvalidFile);
-  }
+  if (auto it = j.find("eta"); it != j.end()) readEta(*it, context, p.eta);
+  if (auto it = j.find("phi"); it != j.end()) readPhi(*it, context, p.phi);
   checkRanges(p, context);
   return p;
 }

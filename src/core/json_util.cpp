@@ -17,13 +17,13 @@ namespace facet::json {
 
 nlohmann::json readFile(const std::filesystem::path& path) {
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error(fmt::format("{}: cannot open file", path.string()));
+  if (!in) throw Error(fmt::format("{}: cannot open file", path.string()), ErrorCode::kInvalidFile);
   std::stringstream ss;
   ss << in.rdbuf();
   try {
     return nlohmann::json::parse(ss.str());
   } catch (const nlohmann::json::exception& e) {  // parse_error, and out_of_range for numbers like 1e9999
-    throw Error(fmt::format("{}: not valid JSON (truncated?): {}", path.string(), e.what()));
+    throw Error(fmt::format("{}: not valid JSON (truncated?): {}", path.string(), e.what()), ErrorCode::kInvalidFile);
   }
 }
 
@@ -39,18 +39,18 @@ void writeFileAtomic(const std::filesystem::path& path, const std::string& text)
   const std::filesystem::path tmp = path.string() + ".tmp";
   {
     std::FILE* f = std::fopen(tmp.c_str(), "wb");
-    if (f == nullptr) throw Error(fmt::format("{}: cannot write file", tmp.string()));
+    if (f == nullptr) throw Error(fmt::format("{}: cannot write file", tmp.string()), ErrorCode::kInvalidFile);
     const bool ok = std::fwrite(text.data(), 1, text.size(), f) == text.size() && std::fflush(f) == 0 &&
                     ::fsync(fileno(f)) == 0;
     std::fclose(f);
     if (!ok) {
       std::filesystem::remove(tmp);
-      throw Error(fmt::format("{}: write failed (disk full?)", tmp.string()));
+      throw Error(fmt::format("{}: write failed (disk full?)", tmp.string()), ErrorCode::kInvalidFile);
     }
   }
   std::error_code ec;
   std::filesystem::rename(tmp, path, ec);
-  if (ec) throw Error(fmt::format("{}: cannot replace file: {}", path.string(), ec.message()));
+  if (ec) throw Error(fmt::format("{}: cannot replace file: {}", path.string(), ec.message()), ErrorCode::kInvalidFile);
   // The rename is durable once the folder is on disk too (power loss, not only a crash).
   const std::filesystem::path dir = path.has_parent_path() ? path.parent_path() : std::filesystem::path(".");
   if (const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY); fd >= 0) {
@@ -65,14 +65,14 @@ std::int64_t integer(const nlohmann::json& v, std::int64_t lo, std::int64_t hi, 
                                    static_cast<std::int64_t>(v.get<std::uint64_t>()) >= lo
       : v.is_number_integer() ? v.get<std::int64_t>() >= lo && v.get<std::int64_t>() <= hi
                               : false;
-  if (!in_range) throw Error(fmt::format("{} must be an integer from {} to {} (got {})", what, lo, hi, v.dump().substr(0, 40)));
+  if (!in_range) throw Error(fmt::format("{} must be an integer from {} to {} (got {})", what, lo, hi, v.dump().substr(0, 40)), ErrorCode::kInvalidFile);
   return v.is_number_unsigned() ? static_cast<std::int64_t>(v.get<std::uint64_t>()) : v.get<std::int64_t>();
 }
 
 const nlohmann::json& field(const nlohmann::json& j, const char* key, const std::string& context) {
-  if (!j.is_object()) throw Error(fmt::format("{}: expected an object", context));
+  if (!j.is_object()) throw Error(fmt::format("{}: expected an object", context), ErrorCode::kInvalidFile);
   auto it = j.find(key);
-  if (it == j.end()) throw Error(fmt::format("{}: missing field '{}'", context, key));
+  if (it == j.end()) throw Error(fmt::format("{}: missing field '{}'", context, key), ErrorCode::kInvalidFile);
   return *it;
 }
 
@@ -101,10 +101,10 @@ bool booleanOr(const nlohmann::json& j, const char* key, bool fallback, const st
 }
 
 Eigen::Vector3d toVector3(const nlohmann::json& j, const std::string& context) {
-  if (!j.is_array() || j.size() != 3) throw Error(fmt::format("{}: expected an array of 3 numbers", context));
+  if (!j.is_array() || j.size() != 3) throw Error(fmt::format("{}: expected an array of 3 numbers", context), ErrorCode::kInvalidFile);
   Eigen::Vector3d v;
   for (int i = 0; i < 3; ++i) {
-    if (!j[static_cast<std::size_t>(i)].is_number()) throw Error(fmt::format("{}: expected numbers", context));
+    if (!j[static_cast<std::size_t>(i)].is_number()) throw Error(fmt::format("{}: expected numbers", context), ErrorCode::kInvalidFile);
     v[i] = j[static_cast<std::size_t>(i)].get<double>();
   }
   return v;
@@ -113,19 +113,19 @@ Eigen::Vector3d toVector3(const nlohmann::json& j, const std::string& context) {
 nlohmann::json fromVector3(const Eigen::Vector3d& v) { return nlohmann::json::array({v.x(), v.y(), v.z()}); }
 
 Eigen::Isometry3d toPose(const nlohmann::json& j, const std::string& context) {
-  if (!j.is_array() || j.size() != 4) throw Error(fmt::format("{}: expected a 4 x 4 array", context));
+  if (!j.is_array() || j.size() != 4) throw Error(fmt::format("{}: expected a 4 x 4 array", context), ErrorCode::kInvalidFile);
   Eigen::Matrix4d m;
   for (std::size_t r = 0; r < 4; ++r) {
-    if (!j[r].is_array() || j[r].size() != 4) throw Error(fmt::format("{}: row {} is not 4 numbers", context, r));
+    if (!j[r].is_array() || j[r].size() != 4) throw Error(fmt::format("{}: row {} is not 4 numbers", context, r), ErrorCode::kInvalidFile);
     for (std::size_t c = 0; c < 4; ++c) {
-      if (!j[r][c].is_number()) throw Error(fmt::format("{}: entry ({}, {}) is not a number", context, r, c));
+      if (!j[r][c].is_number()) throw Error(fmt::format("{}: entry ({}, {}) is not a number", context, r, c), ErrorCode::kInvalidFile);
       m(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(c)) = j[r][c].get<double>();
     }
   }
   const Eigen::Matrix3d R = m.topLeftCorner<3, 3>();
   if (!m.allFinite() || !(R.transpose() * R).isIdentity(1e-6) || R.determinant() < 0 ||
       !m.row(3).isApprox(Eigen::RowVector4d(0, 0, 0, 1))) {
-    throw Error(fmt::format("{}: not a rigid transform (rotation must be orthonormal, last row 0 0 0 1)", context));
+    throw Error(fmt::format("{}: not a rigid transform (rotation must be orthonormal, last row 0 0 0 1)", context), ErrorCode::kInvalidFile);
   }
   Eigen::Isometry3d T;
   T.matrix() = m;

@@ -1,5 +1,7 @@
 #pragma once
 // Internal helpers for JSON files: reading with errors that name the file and field, Eigen values.
+// Every error they throw is about a file or a JSON text, so it carries ErrorCode::kInvalidFile at the
+// source: a reader that calls them need not rewrap it.
 #include <nlohmann/json.hpp>
 
 #include <Eigen/Geometry>

@@ -13,14 +13,6 @@
 namespace facet::recon {
 namespace {
 
-// json_util's readers throw without a code; what they find wrong in a file is the file's problem.
-nlohmann::json readJsonFile(const std::filesystem::path& path) {
-  try {
-    return json::readFile(path);
-  } catch (const Error& e) {
-    throw Error(e.what(), ErrorCode::kInvalidFile, e.where());
-  }
-}
 
 std::vector<double> readNumbers(const std::filesystem::path& path, const char* what) {
   std::ifstream in(path);
@@ -64,7 +56,7 @@ sensor::PinholeCamera fromMatrix(const std::vector<double>& k, const std::string
 sensor::PinholeCamera loadIntrinsics(const std::filesystem::path& path) {
   const std::string name = path.string();
   if (path.extension() == ".json") {
-    const nlohmann::json root = readJsonFile(path);
+    const nlohmann::json root = json::readFile(path);
     const nlohmann::json& j = root.contains("intrinsics") ? root["intrinsics"] : root;
     sensor::PinholeCamera K;
     try {
@@ -91,8 +83,6 @@ sensor::PinholeCamera loadIntrinsics(const std::filesystem::path& path) {
       if (j.contains("height")) K.height = static_cast<int>(json::integer(j["height"], 1, 1 << 16, name + ": height"));
     } catch (const nlohmann::json::exception& e) {
       throw Error(fmt::format("{}: bad intrinsics: {}", name, e.what()), ErrorCode::kInvalidFile);
-    } catch (const Error& e) {  // json_util's field readers throw without a code
-      throw Error(e.what(), ErrorCode::kInvalidFile, e.where());
     }
     return K;
   }
@@ -131,7 +121,7 @@ Eigen::Isometry3d loadPoseTxt(const std::filesystem::path& path) {
 
 TableConfig loadTableConfig(const std::filesystem::path& path) {
   const std::string name = path.string();
-  const nlohmann::json j = readJsonFile(path);
+  const nlohmann::json j = json::readFile(path);
   TableConfig t;
   try {
     const nlohmann::json& plane = json::field(j, "plane", name);
@@ -152,8 +142,6 @@ TableConfig loadTableConfig(const std::filesystem::path& path) {
     }
   } catch (const nlohmann::json::exception& e) {
     throw Error(fmt::format("{}: bad table config: {}", name, e.what()), ErrorCode::kInvalidFile);
-  } catch (const Error& e) {  // json_util's field readers throw without a code
-    throw Error(e.what(), ErrorCode::kInvalidFile, e.where());
   }
   return t;
 }

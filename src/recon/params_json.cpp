@@ -129,11 +129,7 @@ void readObject(const nlohmann::json& j, const std::string& context, const std::
   }
   for (const auto& c : counts) {
     if (!j.contains(c.key)) continue;
-    try {
-      p.*c.field = static_cast<int>(json::integer(j.at(c.key), c.lo, c.hi, fmt::format("{}.{}", context, c.key)));
-    } catch (const Error& e) {
-      throw Error(e.what(), ErrorCode::kInvalidFile);
-    }
+    p.*c.field = static_cast<int>(json::integer(j.at(c.key), c.lo, c.hi, fmt::format("{}.{}", context, c.key)));
   }
 }
 

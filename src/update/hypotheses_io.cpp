@@ -13,7 +13,7 @@ namespace facet::update {
 namespace {
 
 std::vector<Hypothesis> readHypotheses(const nlohmann::json& j, const std::filesystem::path& path) {
-  if (!j.is_array()) throw Error(fmt::format("{}: expected an array of hypotheses", path.string()));
+  if (!j.is_array()) throw Error(fmt::format("{}: expected an array of hypotheses", path.string()), ErrorCode::kInvalidFile);
   std::vector<Hypothesis> out;
   out.reserve(j.size());
   for (std::size_t i = 0; i < j.size(); ++i) {
@@ -22,12 +22,12 @@ std::vector<Hypothesis> readHypotheses(const nlohmann::json& j, const std::files
     h.id = static_cast<std::uint32_t>(
         json::integer(json::field(j[i], "id", ctx), 0, std::numeric_limits<std::uint32_t>::max(), ctx + ": id"));
     const nlohmann::json& model = json::field(j[i], "model", ctx);
-    if (!model.is_string()) throw Error(fmt::format("{}: 'model' must be a string", ctx));
+    if (!model.is_string()) throw Error(fmt::format("{}: 'model' must be a string", ctx), ErrorCode::kInvalidFile);
     h.model = model.get<std::string>();
     h.T_world_model = json::toPose(json::field(j[i], "T_world_model", ctx), ctx + ": T_world_model");
     // Older files and recognisers give a score; no rule reads it, but it must still be a number.
     if (const auto it = j[i].find("score"); it != j[i].end() && !it->is_number()) {
-      throw Error(fmt::format("{}: 'score' must be a number", ctx));
+      throw Error(fmt::format("{}: 'score' must be a number", ctx), ErrorCode::kInvalidFile);
     }
     out.push_back(std::move(h));
   }
@@ -37,11 +37,7 @@ std::vector<Hypothesis> readHypotheses(const nlohmann::json& j, const std::files
 }  // namespace
 
 std::vector<Hypothesis> loadHypotheses(const std::filesystem::path& path) {
-  try {
-    return readHypotheses(json::readFile(path), path);
-  } catch (const Error& e) {  // json_util's errors come with the default code
-    throw Error(e.what(), ErrorCode::kInvalidFile);
-  }
+  return readHypotheses(json::readFile(path), path);
 }
 
 std::string hypothesesToJson(const std::vector<Hypothesis>& hypotheses) {

@@ -44,12 +44,7 @@ UpdateParams readFields(const nlohmann::json& j, const std::string& context) {
 UpdateParams paramsFromJson(const nlohmann::json& j, const std::string& context) {
   json::expectKeys(j, {"policy", "rings", "aging_views", "aging_seconds", "closure_gap_m", "snap_tol_m", "validate"},
                    context);
-  UpdateParams u;
-  try {
-    u = readFields(j, context);
-  } catch (const Error& e) {  // json::integer's range errors come with the default code
-    throw Error(e.what(), ErrorCode::kInvalidFile);
-  }
+  UpdateParams u = readFields(j, context);
   for (const auto& [name, value] : {std::pair{"aging_seconds", u.aging_seconds}, std::pair{"closure_gap_m", u.closure_gap_m}}) {
     if (!(value >= 0.0) || !std::isfinite(value)) {
       throw Error(fmt::format("{}.{} must be finite and not negative, not {}", context, name, value), ErrorCode::kInvalidFile);
