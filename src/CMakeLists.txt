@@ -42,6 +42,12 @@ set(FACET_UPDATE_SOURCES
   update/update.cpp
   update/hypotheses_io.cpp
   update/params_json.cpp)
+set(FACET_RECOG_SOURCES
+  recog/index.cpp
+  recog/placed.cpp
+  recog/recognizer.cpp
+  recog/symmetry.cpp
+  recog/io.cpp)
 set(FACET_TRACKER_SOURCES
   tracker/tracker.cpp)
 set(FACET_SIM_SOURCES     # sim
@@ -51,6 +57,7 @@ set(FACET_SIM_SOURCES     # sim
   sim/views.cpp
   sim/scenario.cpp
   sim/recognizer.cpp
+  sim/recog_scene.cpp
   sim/run.cpp)
 set(FACET_SENSOR_SOURCES
   sensor/camera.cpp)
@@ -110,7 +117,8 @@ facet_module(recon DEPENDS brep sensor SOURCES ${FACET_RECON_SOURCES}
 facet_module(change DEPENDS gpu SOURCES ${FACET_CHANGE_SOURCES}
   PRIVATE ${FACET_OPENCV_IMGPROC_LIBS} SYSTEM_INCLUDES ${FACET_OPENCV_IMGPROC_INCLUDE_DIR})
 facet_module(update DEPENDS change SOURCES ${FACET_UPDATE_SOURCES})
-facet_module(tracker DEPENDS recon update SOURCES ${FACET_TRACKER_SOURCES})
+facet_module(recog DEPENDS update SOURCES ${FACET_RECOG_SOURCES})
+facet_module(tracker DEPENDS recon recog SOURCES ${FACET_TRACKER_SOURCES})
 facet_module(calib DEPENDS sensor SOURCES ${FACET_CALIB_SOURCES} PRIVATE Ceres::ceres)
 facet_module(sim DEPENDS tracker calib SOURCES ${FACET_SIM_SOURCES})
 facet_check_layering()

@@ -2,6 +2,8 @@
 // checked against the ground truth, pictures, and the paper's dynamic-vs-static comparison.
 #include "facet/sim/run.hpp"
 
+#include <facet/sim/recog_scene.hpp>
+
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -305,14 +307,6 @@ std::string addedShareFailure(const std::string& who, const OwnerTally& t) {
     return fmt::format("'{}': expected in A, but no current face is its (>= {:.0f} % of a face's pixels)", who, 100 * kOwnerPixelShareMin);
   return fmt::format("'{}': expected in A, but A holds {} of its {} current faces (explained by W {}, partners of V {}; {:.0f} % needed)",
                      who, t.added, t.current, t.explained, t.current - t.added - t.explained, 100 * kExpectedShareMin);
-}
-
-recon::TableConfig tableConfig(const TableSpec& t) {
-  recon::TableConfig c;
-  c.plane_world = {Eigen::Vector3d::UnitZ(), 0.0};
-  const double x = t.size_x_m / 2, y = t.size_y_m / 2;
-  c.extent_world = {{-x, -y, 0}, {x, -y, 0}, {x, y, 0}, {-x, y, 0}};
-  return c;
 }
 
 }  // namespace

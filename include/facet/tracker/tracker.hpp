@@ -13,6 +13,7 @@
 #include <facet/brep/brep.hpp>
 #include <facet/change/change.hpp>
 #include <facet/gpu/projector.hpp>
+#include <facet/recog/recognizer.hpp>
 #include <facet/recon/reconstruct.hpp>
 #include <facet/sensor/camera.hpp>
 #include <facet/update/update.hpp>
@@ -37,6 +38,12 @@ struct TrackerConfig {
   gpu::ProjectorOptions projector;
   /// For integrate(cloud, ...): the reconstruction. The table is taken from working_surface.
   recon::ReconstructParams reconstruction;
+  /// The recogniser stage (recog::Recognizer over the tracker's object database): after each update it
+  /// looks at the new world (and the view's projection φ(C)) and keeps its hypotheses from view to
+  /// view; the next update deletes by them (D_H0, D_H1) when integrate is given no hypotheses of its
+  /// own. Off by default; turning it on needs a non-empty database.
+  bool recognize = false;
+  recog::RecognizerParams recognizer;
 
   /// Reads {"sensor": "ensenso_n10.json", "change": {...}, "update": {...}, "reconstruction": {...},
   /// "working_surface": {"size_m": [x, y], "T_world_table": 4x4}, "cpu_projector": bool,
@@ -53,6 +60,7 @@ struct StageTimings {
   double project_ms = 0;
   double classify_ms = 0;
   double update_ms = 0;
+  double recognize_ms = 0;  ///< the recogniser stage, when on
   double total_ms = 0;
 };
 
@@ -62,6 +70,8 @@ struct ViewReport {
   update::UpdateReport update;  ///< what the update did (the new world is the tracker's world())
   StageTimings timings;
   std::size_t world_faces = 0;
+  /// The recogniser stage's hypotheses after this view (empty when the stage is off).
+  std::vector<recog::Recognition> recognitions;
   std::string toJson() const;
 };
 
@@ -74,6 +84,8 @@ class SceneTracker {
 
   /// Integrates one view. @param current the view's B-Rep in the world frame.
   /// @param T_world_cam pose of the (left) camera in the world frame.
+  /// @param hypotheses objects believed there, for the deletion rules; when empty and the recogniser
+  /// stage is on, the stage's hypotheses from the last view are used.
   ViewReport integrate(const brep::BRep& current, const Eigen::Isometry3d& T_world_cam,
                        const std::vector<update::Hypothesis>& hypotheses = {}, double time_s = 0.0);
   /// The whole per-view job: reconstructs the organized cloud (camera frame) with
@@ -89,6 +101,8 @@ class SceneTracker {
   void setWorld(brep::BRep world);  ///< replaces the world model (validated first)
   const TrackerConfig& config() const;
   std::uint32_t views() const;
+  /// The recogniser stage's hypotheses (after the last view; empty when the stage is off).
+  const std::vector<recog::Recognition>& recognitions() const;
   /// The Vulkan device projecting, or "cpu-reference" (with the reason when it is a fallback).
   std::string projectorName() const;
 

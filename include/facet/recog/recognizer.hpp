@@ -1,0 +1,152 @@
+#pragma once
+/// @file
+/// Object recognition from the database B-Reps (the paper's reference [3]): hypotheses h = (model,
+/// T_world_model) computed from a scene B-Rep (the world model, or a view's B-Rep in the world frame).
+///
+/// How it works, in four steps:
+/// 1. **Index** (once, in the constructor): per model its symmetry group (the rotations that map the
+///    solid onto itself), its faces in 2D (for containment), and its pairs of neighbouring,
+///    non-parallel faces keyed by the angle between their normals and the convexity of the edge,
+///    one pair per orbit of the symmetry group.
+/// 2. **Candidates from faces**: every pair of neighbouring, non-parallel scene faces (the working
+///    surface included, as the partner of a model's bottom face) looks up the model pairs with the
+///    same angle and convexity, whose faces are large enough to hold the scene faces. A pair of
+///    plane correspondences gives the rotation in closed form and the translation along both
+///    normals; the third direction comes from the table (an upright model rests on it) or from the
+///    extents of the scene faces along the edge line.
+/// 3. **Refinement**: Gauss-Newton over every corresponding face: scene boundary points onto the
+///    model planes, and scene points outside their model face back inside it.
+/// 4. **Verification**: the placed model must explain the scene (coverage: the share of its
+///    non-bottom area that scene faces cover; the scene faces it explains must lie inside its faces),
+///    no scene surface may lie inside the placed solid (free-space violation), it may not sink into
+///    the table, and where the current view is at hand the placed model is rendered with the
+///    projector and must not hide surfaces the camera measured behind it (see-through). A greedy
+///    pass by explained area keeps a consistent set: each scene face explained by at most one
+///    hypothesis, and no two hypotheses in the same space.
+///
+/// Over time (`Recognizer::track`), hypotheses keep their IDs from view to view: a kept hypothesis
+/// is refined from its last pose and verified again (its confirmations count up); one that no longer
+/// verifies (its faces were removed) is dropped; the search for new objects looks only at scene
+/// faces no kept hypothesis explains.
+
+#include <facet/brep/brep.hpp>
+#include <facet/brep/database.hpp>
+#include <facet/gpu/projection.hpp>
+#include <facet/gpu/projector.hpp>
+#include <facet/sensor/camera.hpp>
+#include <facet/update/update.hpp>
+
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <memory>
+#include <numbers>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace facet::recog {
+
+struct RecognizerParams {
+  double normal_angle_max_rad = 6.0 * std::numbers::pi / 180.0;  ///< corresponding planes' normals
+  double plane_distance_max_m = 0.008;  ///< scene boundary points from the placed model plane (RMS)
+  double neighbour_gap_m = 0.02;        ///< scene faces whose boundaries come this close form a seed pair
+  double min_pair_angle_rad = 20.0 * std::numbers::pi / 180.0;  ///< seed pairs: normals at least this far apart
+  double min_coverage = 0.25;           ///< explained share of the model's non-bottom area
+  int min_faces = 2;                    ///< model faces with scene support (the table counts for the bottom)
+  double min_face_area_m2 = 4e-4;       ///< scene faces smaller than this do not seed candidates
+  double max_outside = 0.2;             ///< share of an explained scene face that may lie outside its model face
+  double outside_tol_m = 0.006;         ///< a scene point this far outside its model face is "outside"
+  double inside_tol_m = 0.01;           ///< a scene point this deep inside the placed solid violates free space
+  double max_violation = 0.05;          ///< violating scene area over the model's non-bottom area
+  double table_tol_m = 0.01;            ///< an upright model whose bottom is this far off the table is rejected
+  double see_through_tol_m = 0.02;      ///< measured this far behind the placed model: seen through it
+  double max_see_through = 0.1;         ///< share of the placed model's pixels that may be seen through
+  int max_candidates = 20000;           ///< candidate poses per call (the best seeds first)
+  bool use_table = true;                ///< use the working surface as a prior (upright models rest on it)
+};
+
+/// How well a placed model is supported; every field reads in units a person knows.
+struct Score {
+  double coverage = 0.0;          ///< explained share of the model's non-bottom area, 0..1
+  double explained_area_m2 = 0.0;
+  int explained_model_faces = 0;  ///< model faces with scene support
+  double violation = 0.0;         ///< scene area inside the placed solid over the model's non-bottom area
+  double see_through = -1.0;      ///< share of its rendered pixels seen through; -1 without a view
+  double rms_m = 0.0;             ///< RMS of scene points from their model planes after refinement
+  bool on_table = false;          ///< upright and resting on the working surface
+};
+
+/// One recognised object.
+struct Recognition {
+  update::Hypothesis hypothesis;            ///< id, model, T_world_model (what the update reads)
+  Score score;
+  std::vector<brep::FaceId> explained_faces;  ///< scene faces the placed model explains, sorted
+  int views = 1;                            ///< views in which it was found or confirmed (track)
+};
+
+/// The current view, where it is at hand: its B-Rep's projection φ(C) from the view's pose, and the
+/// projector (with the same camera and limits) to render placed models against it.
+struct ViewEvidence {
+  const gpu::Projection* current = nullptr;
+  gpu::Projector* projector = nullptr;
+  sensor::StereoCamera camera;
+  sensor::SensorLimits limits;
+  Eigen::Isometry3d T_world_cam = Eigen::Isometry3d::Identity();
+};
+
+/// The rotations (with translations) that map a closed model onto itself, identity first.
+std::vector<Eigen::Isometry3d> symmetryGroup(const brep::BRep& model);
+
+struct PoseError {
+  double translation_m = 0.0;  ///< distance of the model's reference point (its vertex centroid)
+  double rotation_rad = 0.0;   ///< smallest rotation angle over the symmetry group
+};
+/// Pose error modulo symmetry: min over S of the difference between `estimate` and truth·S.
+PoseError poseError(const Eigen::Isometry3d& estimate, const Eigen::Isometry3d& truth,
+                    const std::vector<Eigen::Isometry3d>& symmetries, const Eigen::Vector3d& reference);
+
+/// Recognition output file (`facet recognize --out`): the hypotheses format of
+/// update::loadHypotheses with, per entry, "score" (coverage), "views", "explained_faces" and
+/// "details" (every Score field).
+std::string recognitionsToJson(const std::vector<Recognition>& recognitions);
+std::vector<update::Hypothesis> hypothesesOf(const std::vector<Recognition>& recognitions);
+
+class Recognizer {
+ public:
+  /// Indexes `database`. Throws facet::Error: kInvalidArgument for an empty database or invalid
+  /// params; kInvalidModel naming the model for one that fails validate() or is not closed (every
+  /// edge shared by two faces).
+  explicit Recognizer(const brep::ObjectDatabase& database, RecognizerParams params = {});
+  ~Recognizer();
+  Recognizer(Recognizer&&) noexcept;
+  Recognizer& operator=(Recognizer&&) noexcept;
+
+  /// Hypotheses for `scene` (world frame), best first; IDs 1, 2, ... in that order. `table` is the
+  /// working surface (normal up); when empty, a scene face marked working_surface is used, if any.
+  /// Throws facet::Error (kInvalidModel) for a scene that fails validate().
+  std::vector<Recognition> recognize(const brep::BRep& scene, const std::optional<brep::Plane>& table = {},
+                                     const ViewEvidence* view = nullptr) const;
+
+  /// Like recognize, keeping hypotheses across calls: kept ones keep their IDs and count views.
+  std::vector<Recognition> track(const brep::BRep& scene, const std::optional<brep::Plane>& table = {},
+                                 const ViewEvidence* view = nullptr);
+  /// The hypotheses track() holds (after its last call).
+  const std::vector<Recognition>& tracked() const { return tracked_; }
+  void reset() { tracked_.clear(); }
+
+  const brep::ObjectDatabase& database() const;
+  const RecognizerParams& params() const { return params_; }
+  /// The symmetry group of a model of the database (identity first); throws for an unknown name.
+  const std::vector<Eigen::Isometry3d>& symmetries(const std::string& model) const;
+  /// The model's reference point for poseError (vertex centroid, fixed by every symmetry).
+  Eigen::Vector3d referencePoint(const std::string& model) const;
+
+ private:
+  struct Index;
+  std::unique_ptr<Index> index_;
+  RecognizerParams params_;
+  std::vector<Recognition> tracked_;
+  std::uint32_t next_id_ = 1;
+};
+
+}  // namespace facet::recog
