@@ -20,7 +20,13 @@ namespace {
 
 const std::filesystem::path kSource = FACET_SOURCE_DIR;
 
-RunParams testParams() { return loadRunParams(kSource / "calib"); }
+// The tests here assert the oracle's behaviour (the simulated recogniser from the ground truth); the
+// facet recogniser's runs are tested in test_sim_recog.cpp.
+RunParams testParams() {
+  RunParams p = loadRunParams(kSource / "calib");
+  p.recognizer = RecognizerKind::kOracle;
+  return p;
+}
 
 TEST(SimObjects, TwentyEightValidClosedNamedObjectsMatchingTheStoredFiles) {
   const auto objects = builtinObjects();

@@ -1,4 +1,4 @@
-// facet demo [--out DIR] [--quick]: the paper's validation scenarios and the five-scene evaluation in
+// facet demo [--out DIR] [--quick] [--recognizer facet|oracle]: the paper's validation scenarios and the five-scene evaluation in
 // simulation, printed as the paper's table with one verdict per scenario; report.json and pictures.
 #include <fmt/format.h>
 
@@ -35,9 +35,14 @@ void addDemoCommand(CLI::App& app) {
   static std::string out_dir = "facet-demo";
   static bool quick = false, cpu = false;
   static int seeds = 1;
+  static std::string recognizer = "facet";
   demo->add_option("--out", out_dir, "output folder")->capture_default_str();
   demo->add_option("--seeds", seeds, "seeds for the evaluation")->capture_default_str()->check(CLI::Range(1, 100));
   demo->add_flag("--quick", quick, "two validation scenarios and one evaluation scene (for tests)");
+  demo->add_option("--recognizer", recognizer, "whose hypotheses the tracker deletes by: facet (its recogniser stage) or "
+                                               "oracle (the simulated recogniser, from the ground truth)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"facet", "oracle"}));
   demo->add_flag("--cpu", cpu, "project with the CPU reference instead of Vulkan");
   demo->callback([] {
     const auto t0 = std::chrono::steady_clock::now();
@@ -48,10 +53,11 @@ void addDemoCommand(CLI::App& app) {
     sim::RunParams params = sim::loadRunParams(sim::defaultCalibDir());
     params.projector.backend = cpu ? gpu::Backend::kCpu : gpu::Backend::kVulkan;
     params.png_dir = out / "pictures";
+    params.recognizer = sim::parseRecognizerKind(recognizer, "--recognizer");
     const auto database = sim::loadDatabase(data_dir);
     sim::Runner runner(params, database);
-    fmt::print("facet demo: simulated ENSENSO N10 on a KUKA LWR 4 ({} objects in the database), projector on {}\n\n",
-               database.size(), runner.deviceName());
+    fmt::print("facet demo: simulated ENSENSO N10 on a KUKA LWR 4 ({} objects in the database), recognizer {}, projector on {}\n\n",
+               database.size(), recognizer, runner.deviceName());
 
     std::vector<sim::Scenario> validation;
     for (const auto& s : sim::validationScenarios()) {
@@ -62,6 +68,7 @@ void addDemoCommand(CLI::App& app) {
     nlohmann::json report;
     report["format"] = "facet.demo/1";
     report["device"] = runner.deviceName();
+    report["recognizer"] = recognizer;
     report["scenarios"] = nlohmann::json::array();
     std::vector<std::string> verdicts;
     bool all_passed = true;
@@ -69,7 +76,7 @@ void addDemoCommand(CLI::App& app) {
     for (const auto& s : validation) {
       const sim::ScenarioResult r = runner.run(s);
       fmt::print("  {}: {}\n", s.name, s.description);
-      for (const auto& v : r.views) fmt::print("    {}\n", describeView(v));
+      for (const auto& v : r.views) fmt::print("    {}\n      {}\n", describeView(v), describeRecognitions(v));
       verdicts.push_back(verdict(r));
       all_passed = all_passed && r.passed();
       report["scenarios"].push_back(nlohmann::json::parse(r.toJson()));

@@ -1,9 +1,11 @@
-// facet eval [--scenes 5] [--seeds 10] [--sensor n10|consumer|FILE] --out DIR [--cpu]   (and --write-data DIR:
-// regenerate data/)
+// facet eval [--scenes 5] [--seeds 10] [--sensor n10|consumer|FILE] [--recognizer both|facet|oracle] --out DIR [--cpu]
+// (and --write-data DIR: regenerate data/)
 #include <fmt/format.h>
 
 #include <filesystem>
+#include <nlohmann/json.hpp>
 #include <numeric>
+#include <vector>
 
 #include "app/commands.hpp"
 #include "core/json_util.hpp"
@@ -16,7 +18,7 @@ void addEvalCommand(CLI::App& app) {
   auto* cmd = app.add_subcommand("eval", "The paper's evaluation (4.1): dynamic vs static reconstruction of the "
                                          "evaluation scenes over several seeds; writes eval.json");
   static int scenes = 5, seeds = 10;
-  static std::string out, calib, data, write_data, sensor = "n10";
+  static std::string out, calib, data, write_data, sensor = "n10", recognizer = "both";
   static bool cpu = false;
   cmd->add_option("--scenes", scenes, "number of evaluation scenes (1..5)")->capture_default_str()->check(CLI::Range(1, 5));
   cmd->add_option("--seeds", seeds, "seeds per scene (1, 2, ...)")->capture_default_str()->check(CLI::Range(1, 1000));
@@ -25,6 +27,11 @@ void addEvalCommand(CLI::App& app) {
   cmd->add_option("--sensor", sensor, "simulated sensor: n10 (calib/sim_n10.json), consumer (calib/sim_consumer.json: "
                                       "a noisier consumer depth camera with holes at grazing walls) or a sim sensor JSON file")
       ->capture_default_str();
+  cmd->add_option("--recognizer", recognizer, "whose hypotheses the tracker deletes by: facet (its recogniser stage), oracle "
+                                              "(the simulated recogniser, from the ground truth) or both, side by side "
+                                              "(eval.json: facet, eval_oracle.json: oracle)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"both", "facet", "oracle"}));
   cmd->add_option("--data", data, "data folder (objects/, scenarios/); found upwards by default");
   cmd->add_option("--write-data", write_data, "write the object database and the built-in scenarios into this folder and stop");
   cmd->add_flag("--cpu", cpu, "project with the CPU reference instead of Vulkan");
@@ -50,26 +57,50 @@ void addEvalCommand(CLI::App& app) {
     const auto list = sim::evaluationScenes(data_dir, database, scenes);
     std::vector<std::uint64_t> seed_list(static_cast<std::size_t>(seeds));
     std::iota(seed_list.begin(), seed_list.end(), 1);
+    std::vector<sim::RecognizerKind> kinds;
+    if (recognizer == "both") kinds = {sim::RecognizerKind::kFacet, sim::RecognizerKind::kOracle};
+    else kinds = {sim::parseRecognizerKind(recognizer, "--recognizer")};
     sim::Runner runner(params, database);
-    fmt::print("evaluation: {} scenes x {} seeds, simulated sensor '{}', on {}\n", list.size(), seeds, params.sensor.name,
-               runner.deviceName());
-    const sim::EvaluationResult r = sim::evaluate(runner, list, seed_list, [](const sim::SceneEvaluation& e, std::size_t done, std::size_t total) {
-      fmt::print("  [{:>3}/{}] {} seed {}: dynamic {} / static {} faces, residual {}, ghost {}, missing {}, false removals {}, "
-                 "unattributed {} ({:.1f} s)\n",
-                 done, total, e.scene, e.seed, e.comparison.dynamic_faces, e.comparison.static_faces, e.comparison.residual,
-                 e.comparison.ghost_faces, e.comparison.missing_faces, e.comparison.false_removals, e.comparison.unexplained_faces,
-                 e.seconds);
-      if (!e.error.empty()) fmt::print("        FAILED: {}\n", e.error);
-      std::fflush(stdout);
-    });
-    std::filesystem::create_directories(out);
-    json::writeFileAtomic(std::filesystem::path(out) / "eval.json", r.toJson());
-    fmt::print("\n{}", sim::paperTable(r));
-    for (const auto& [stage, v] : r.stage_ms) {
-      const auto p = sim::percentiles(v);
-      fmt::print("  {:<12} median {:7.1f} ms   p95 {:7.1f} ms\n", stage, p.median, p.p95);
+    fmt::print("evaluation: {} scenes x {} seeds, simulated sensor '{}', recognizer {}, on {}\n", list.size(), seeds,
+               params.sensor.name, recognizer, runner.deviceName());
+    std::vector<sim::EvaluationResult> results;
+    for (const sim::RecognizerKind kind : kinds) {
+      runner.params().recognizer = kind;
+      results.push_back(sim::evaluate(runner, list, seed_list, [kind](const sim::SceneEvaluation& e, std::size_t done, std::size_t total) {
+        fmt::print("  {:<6} [{:>3}/{}] {} seed {}: dynamic {} / static {} faces, residual {}, ghost {}, missing {}, false removals {}, "
+                   "unattributed {}; recognition precision {:.2f} recall {:.2f} ({:.1f} s)\n",
+                   sim::recognizerName(kind), done, total, e.scene, e.seed, e.comparison.dynamic_faces, e.comparison.static_faces,
+                   e.comparison.residual, e.comparison.ghost_faces, e.comparison.missing_faces, e.comparison.false_removals,
+                   e.comparison.unexplained_faces, e.recognition.precision(), e.recognition.recall(), e.seconds);
+        if (!e.error.empty()) fmt::print("        FAILED: {}\n", e.error);
+        std::fflush(stdout);
+      }));
     }
-    for (const auto& n : r.total.notes) fmt::print("  note: {}\n", n);
+    const sim::EvaluationResult& r = results.front();
+    std::filesystem::create_directories(out);
+    nlohmann::json doc = nlohmann::json::parse(r.toJson());
+    if (results.size() == 2) {
+      // eval.json keeps its layout (the first recogniser's); the second's figures beside, in full in their own file.
+      const sim::EvaluationResult& b = results.back();
+      const std::string file = fmt::format("eval_{}.json", sim::recognizerName(b.recognizer));
+      json::writeFileAtomic(std::filesystem::path(out) / file, b.toJson());
+      const nlohmann::json other = nlohmann::json::parse(b.toJson());
+      doc["beside"] = {{"file", file}};
+      for (const char* key : {"recognizer", "failed_runs", "total", "mean_per_seed", "recognition"}) doc["beside"][key] = other[key];
+    }
+    json::writeFileAtomic(std::filesystem::path(out) / "eval.json", doc.dump(2) + "\n");
+    fmt::print("\n{}", results.size() == 2 ? sim::paperTable(r, results.back()) : sim::paperTable(r));
+    for (const auto& e : results) {
+      fmt::print("stage times ({}):\n", sim::recognizerName(e.recognizer));
+      for (const auto& [stage, v] : e.stage_ms) {
+        const auto p = sim::percentiles(v);
+        fmt::print("  {:<12} median {:7.1f} ms   p95 {:7.1f} ms\n", stage, p.median, p.p95);
+      }
+    }
+    for (const auto& e : results) {
+      for (const auto& n : e.total.notes) fmt::print("  note ({}): {}\n", sim::recognizerName(e.recognizer), n);
+    }
+    if (results.size() == 2) fmt::print("wrote {0}/eval_{1}.json\n", out, sim::recognizerName(results.back().recognizer));
     fmt::print("wrote {}/eval.json\n", out);
   });
 }

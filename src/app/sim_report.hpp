@@ -42,6 +42,13 @@ inline std::string describeView(const sim::ViewResult& v) {
                      v.timings.pipeline_ms);
 }
 
+/// "hypotheses after: precision ...; 3 box_flat: right, 1.2 mm 0.4 deg (o2); ...".
+inline std::string describeRecognitions(const sim::ViewResult& v) {
+  std::string s = fmt::format("hypotheses after: {}", sim::describeRecognition(v.recognition));
+  for (const auto& line : v.recognitions) s += "; " + line;
+  return s;
+}
+
 inline std::string verdict(const sim::ScenarioResult& r) {
   std::size_t failures = 0;
   for (const auto& v : r.views) failures += v.failures.size();

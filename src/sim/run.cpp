@@ -102,6 +102,12 @@ constexpr std::size_t kInViewPixelsMin = 100;
 constexpr double kSameNormalCosMin = 0.999;
 constexpr double kInsertedCentroidMax_m = 0.005;
 constexpr double kSplitPlaneDistanceMax_m = 0.002;
+// Recognition scoring: a hypothesis within 5 mm and 3° of a placement of its model is right; a
+// placement is recognisable once the world η-matches 30 % of its non-bottom area (the simulated
+// recogniser asks for 25 %, the facet one for a coverage of 25 %: a little slack for either).
+constexpr double kRightTranslationMax_m = 0.005;
+constexpr double kRightRotationMax_rad = 3.0 * std::numbers::pi / 180.0;
+constexpr double kRecognisableAreaMin = 0.3;
 
 bool samePlacement(const FaceOwner& a, const FaceOwner& b) {
   return a.kind == b.kind && a.object == b.object && a.version == b.version;
@@ -309,7 +315,124 @@ std::string addedShareFailure(const std::string& who, const OwnerTally& t) {
                      who, t.added, t.current, t.explained, t.current - t.added - t.explained, 100 * kExpectedShareMin);
 }
 
+// What poseError needs of a model, computed once per model and Runner (symmetryGroup is not cheap).
+struct ModelFrame {
+  std::vector<Eigen::Isometry3d> symmetries;
+  Eigen::Vector3d reference = Eigen::Vector3d::Zero();  // vertex centroid, fixed by every symmetry
+};
+
+class ModelFrames {
+ public:
+  explicit ModelFrames(const brep::ObjectDatabase& database) : database_(database) {}
+  // nullptr for a model the database does not hold.
+  const ModelFrame* find(const std::string& model) {
+    if (const auto it = frames_.find(model); it != frames_.end()) return &it->second;
+    const brep::ObjectModel* m = database_.find(model);
+    if (!m) return nullptr;
+    ModelFrame f;
+    f.symmetries = recog::symmetryGroup(m->brep);
+    for (const auto& v : m->brep.vertices()) f.reference += v.position;
+    if (!m->brep.vertices().empty()) f.reference /= static_cast<double>(m->brep.vertices().size());
+    return &frames_.emplace(model, std::move(f)).first->second;
+  }
+
+ private:
+  const brep::ObjectDatabase& database_;
+  std::map<std::string, ModelFrame> frames_;
+};
+
+// Scores `hypotheses` against the placements present (RecognitionScore); one line per hypothesis.
+RecognitionScore scoreRecognition(const std::vector<update::Hypothesis>& hypotheses, const std::vector<PlacedObject>& present,
+                                  const brep::BRep& world, const change::CorrespondenceParams& eta, ModelFrames& frames,
+                                  std::vector<std::string>& lines) {
+  constexpr double kDeg = 180.0 / std::numbers::pi;
+  RecognitionScore score;
+  score.hypotheses = hypotheses.size();
+  score.present = present.size();
+  std::vector<bool> recognisable(present.size()), claimed(present.size());
+  for (std::size_t i = 0; i < present.size(); ++i) {
+    const ObjectMatch m = matchObject(present[i], world, eta);
+    recognisable[i] = m.total_area_m2 > 0 && m.matched_area_m2 >= kRecognisableAreaMin * m.total_area_m2;
+    score.recognisable += recognisable[i] ? 1 : 0;
+  }
+  for (const auto& h : hypotheses) {
+    const ModelFrame* frame = frames.find(h.model);
+    std::optional<std::size_t> best, nearest;
+    recog::PoseError best_e, nearest_e;
+    for (std::size_t i = 0; frame && i < present.size(); ++i) {
+      if (present[i].model != h.model) continue;
+      const recog::PoseError e = recog::poseError(h.T_world_model, present[i].T_world_object, frame->symmetries, frame->reference);
+      if (!nearest || e.translation_m < nearest_e.translation_m) nearest = i, nearest_e = e;
+      if (claimed[i] || e.translation_m > kRightTranslationMax_m || e.rotation_rad > kRightRotationMax_rad) continue;
+      if (!best || e.translation_m < best_e.translation_m) best = i, best_e = e;
+    }
+    if (best) {
+      claimed[*best] = true;
+      ++score.right;
+      score.translation_error_sum_m += best_e.translation_m;
+      score.rotation_error_sum_rad += best_e.rotation_rad;
+      lines.push_back(fmt::format("{} {}: right, {:.1f} mm {:.1f} deg ({}{})", h.id, h.model, 1e3 * best_e.translation_m,
+                                  kDeg * best_e.rotation_rad, present[*best].object, recognisable[*best] ? "" : ", not yet recognisable"));
+    } else if (nearest) {
+      lines.push_back(fmt::format("{} {}: wrong, nearest {} at {:.1f} mm {:.1f} deg{}", h.id, h.model, present[*nearest].object,
+                                  1e3 * nearest_e.translation_m, kDeg * nearest_e.rotation_rad, claimed[*nearest] ? " (found by another)" : ""));
+    } else {
+      lines.push_back(fmt::format("{} {}: wrong, no placement of that model is there", h.id, h.model));
+    }
+  }
+  for (std::size_t i = 0; i < present.size(); ++i) {
+    if (claimed[i]) ++(recognisable[i] ? score.found : score.found_early);
+  }
+  return score;
+}
+
+nlohmann::json recognitionJson(const RecognitionScore& r) {
+  return {{"hypotheses", r.hypotheses},
+          {"right", r.right},
+          {"present", r.present},
+          {"recognisable", r.recognisable},
+          {"found", r.found},
+          {"found_early", r.found_early},
+          {"precision", r.precision()},
+          {"recall", r.recall()},
+          {"mean_translation_error_mm", 1e3 * r.meanTranslationError_m()},
+          {"mean_rotation_error_deg", r.meanRotationError_rad() * 180.0 / std::numbers::pi}};
+}
+
 }  // namespace
+
+double RecognitionScore::precision() const {
+  return hypotheses ? static_cast<double>(right) / static_cast<double>(hypotheses) : 1.0;
+}
+double RecognitionScore::recall() const {
+  return recognisable ? static_cast<double>(found) / static_cast<double>(recognisable) : 1.0;
+}
+double RecognitionScore::meanTranslationError_m() const { return right ? translation_error_sum_m / static_cast<double>(right) : 0.0; }
+double RecognitionScore::meanRotationError_rad() const { return right ? rotation_error_sum_rad / static_cast<double>(right) : 0.0; }
+
+RecognitionScore& RecognitionScore::operator+=(const RecognitionScore& o) {
+  hypotheses += o.hypotheses;
+  right += o.right;
+  present += o.present;
+  recognisable += o.recognisable;
+  found += o.found;
+  found_early += o.found_early;
+  translation_error_sum_m += o.translation_error_sum_m;
+  rotation_error_sum_rad += o.rotation_error_sum_rad;
+  return *this;
+}
+
+std::string describeRecognition(const RecognitionScore& r) {
+  return fmt::format("precision {:.2f} ({}/{}), recall {:.2f} ({}/{}), pose error {:.1f} mm {:.1f} deg", r.precision(), r.right,
+                     r.hypotheses, r.recall(), r.found, r.recognisable, 1e3 * r.meanTranslationError_m(),
+                     r.meanRotationError_rad() * 180.0 / std::numbers::pi);
+}
+
+RecognitionScore ScenarioResult::recognition() const {
+  RecognitionScore sum;
+  for (const auto& v : views) sum += v.recognition;
+  return sum;
+}
 
 bool PixelVote::attributed() const { return share >= kOwnerPixelShareMin; }
 
@@ -401,6 +524,8 @@ std::string ScenarioResult::toJson() const {
   nlohmann::json j;
   j["name"] = name;
   j["passed"] = passed();
+  j["recognizer"] = std::string(recognizerName(recognizer));
+  j["recognition"] = recognitionJson(recognition());
   j["final_world_faces"] = world.faces().size();
   j["views"] = nlohmann::json::array();
   for (const auto& v : views) {
@@ -436,6 +561,8 @@ std::string ScenarioResult::toJson() const {
                           {"in_view_occluded", t.in_view_occluded}, {"removed", t.removed}, {"current", t.current},
                           {"added", t.added},         {"explained", t.explained},             {"after", t.after}};
     jv["hypotheses"] = v.hypotheses;
+    jv["recognitions"] = v.recognitions;
+    jv["recognition"] = recognitionJson(v.recognition);
     jv["ghost_faces"] = v.ghost_faces;
     jv["unexplained_faces"] = v.unexplained_faces;
     jv["failures"] = v.failures;
@@ -476,12 +603,14 @@ struct ViewStep {
 class ScenarioRun {
  public:
   ScenarioRun(const Scenario& scenario, const RunParams& params, const brep::ObjectDatabase& database,
-              SimulatedN10& sensor, bool static_run)
-      : scenario_(scenario), params_(params), database_(database), sensor_(sensor), static_run_(static_run),
-        robot_(robotFor(params, scenario)), tracker_config_(trackerConfig(params, scenario)),
-        tracker_(tracker_config_, database), recognizer_(params.recognizer), table_(tableConfig(scenario.table)) {
+              SimulatedN10& sensor, ModelFrames& frames, bool static_run)
+      : scenario_(scenario), params_(params), database_(database), sensor_(sensor), frames_(frames), static_run_(static_run),
+        kind_(scenario.recognizer.value_or(params.recognizer)), robot_(robotFor(params, scenario)),
+        tracker_config_(trackerConfig(params, scenario, kind_)), tracker_(tracker_config_, database), recognizer_(params.oracle),
+        table_(tableConfig(scenario.table)) {
     startScene();
     result_.name = static_run_ ? scenario_.name + "_static" : scenario_.name;
+    result_.recognizer = kind_;
     remember();
     if (!params_.png_dir.empty()) {
       png_dir_ = params_.png_dir / result_.name;
@@ -510,8 +639,10 @@ class ScenarioRun {
     return robot;
   }
 
-  static TrackerConfig trackerConfig(const RunParams& params, const Scenario& scenario) {
+  static TrackerConfig trackerConfig(const RunParams& params, const Scenario& scenario, RecognizerKind kind) {
     TrackerConfig tc;
+    tc.recognize = kind == RecognizerKind::kFacet;
+    tc.recognizer = params.recog;
     tc.sensor = params.sensor.sensor;
     tc.change = params.change;
     tc.update = params.update;
@@ -543,7 +674,8 @@ class ScenarioRun {
   }
 
   // One view: the scene changes, the arm moves, the sensor captures, the pipeline integrates the
-  // reconstruction; then the truth judges it and the recogniser looks at the new world.
+  // reconstruction (with kFacet, its recogniser stage looks at the new world); then the truth judges
+  // it, the oracle (kOracle) looks at the new world, and the truth scores the hypotheses.
   void view(std::size_t k) {
     const ViewSpec& spec = scenario_.views[k];
     ViewStep v(spec, static_cast<std::uint32_t>(k), fmt::format("{}: view {} ({})", scenario_.name, k, spec.label));
@@ -559,10 +691,17 @@ class ScenarioRun {
     attributeFaces(v);
     checkExpectations(v);
     if (!png_dir_.empty()) writePictures(v);
-    const auto t = Clock::now();
-    hypotheses_ = recognizer_.recognise(tracker_.world(), result_.history, params_.change.eta,
-                                        mix(scenario_seed_, kRecognizerSeedStream + k));
-    v.result.timings.recognise_ms = msSince(t);
+    if (kind_ == RecognizerKind::kOracle) {
+      const auto t = Clock::now();
+      hypotheses_ = recognizer_.recognise(tracker_.world(), result_.history, params_.change.eta,
+                                          mix(scenario_seed_, kRecognizerSeedStream + k));
+      v.result.timings.recognise_ms = msSince(t);
+    } else {
+      hypotheses_ = recog::hypothesesOf(v.report.recognitions);
+      v.result.timings.recognise_ms = v.report.timings.recognize_ms;
+    }
+    v.result.recognition = scoreRecognition(hypotheses_, v.truth.objects, tracker_.world(), params_.change.eta, frames_,
+                                            v.result.recognitions);
     result_.views.push_back(std::move(v.result));
     if (k + 1 == scenario_.views.size()) result_.present = v.truth.objects;
   }
@@ -596,14 +735,17 @@ class ScenarioRun {
     v.result.current_faces = v.rr.brep.faces().size();
   }
 
-  // The tracker's step (project, classify, update) with the last view's hypotheses, and its figures.
+  // The tracker's step (project, classify, update; recognise with kFacet) with the last view's
+  // hypotheses (the oracle's given, the stage's kept by the tracker), and its figures.
   void integrate(ViewStep& v) {
     ViewResult& vr = v.result;
     v.world_before = tracker_.world();
     vr.world_faces_before = v.world_before.faces().size();
     vr.hypotheses = hypotheses_.size();
     try {
-      v.report = tracker_.integrate(v.rr.brep, v.reached.T_world_cam, hypotheses_);
+      // With kFacet the tracker deletes by its own stage's hypotheses of the last view (hypotheses_ too).
+      v.report = tracker_.integrate(v.rr.brep, v.reached.T_world_cam,
+                                    kind_ == RecognizerKind::kOracle ? hypotheses_ : std::vector<update::Hypothesis>{});
     } catch (const Error& e) {
       throw Error(fmt::format("{}: {}", v.ctx, e.what()));
     }
@@ -682,7 +824,9 @@ class ScenarioRun {
   const RunParams& params_;
   const brep::ObjectDatabase& database_;
   SimulatedN10& sensor_;
+  ModelFrames& frames_;
   const bool static_run_;
+  const RecognizerKind kind_;
   const RobotSetup robot_;
   const TrackerConfig tracker_config_;
   SceneTracker tracker_;
@@ -690,7 +834,7 @@ class ScenarioRun {
   const recon::TableConfig table_;
   SceneState state_;
   ScenarioResult result_;
-  std::vector<update::Hypothesis> hypotheses_;  // the recogniser's, from the last view
+  std::vector<update::Hypothesis> hypotheses_;  // the recogniser's (either kind), from the last view
   std::filesystem::path png_dir_;
   std::uint64_t scenario_seed_ = 0;
   Origins origins_;
@@ -702,6 +846,7 @@ struct Runner::Impl {
   RunParams params;
   brep::ObjectDatabase database;
   SimulatedN10 sensor;
+  ModelFrames frames{database};  // the models' symmetries for the recognition score, kept between runs
 
   Impl(RunParams p, brep::ObjectDatabase db) : params(std::move(p)), database(std::move(db)), sensor(params.sensor, params.projector) {}
 
@@ -720,7 +865,7 @@ ScenarioResult Runner::run(const Scenario& scenario) { return impl_->run(scenari
 ScenarioResult Runner::runStatic(const Scenario& scenario) { return impl_->run(scenario, true); }
 
 ScenarioResult Runner::Impl::run(const Scenario& scenario, bool static_run) {
-  return ScenarioRun(scenario, params, database, sensor, static_run).run();
+  return ScenarioRun(scenario, params, database, sensor, frames, static_run).run();
 }
 
 Comparison& Comparison::operator+=(const Comparison& o) {
@@ -909,11 +1054,15 @@ std::string EvaluationResult::toJson() const {
   j["seeds"] = seeds;
   j["sensor"] = sensor;
   j["failed_runs"] = errors;
+  j["recognizer"] = std::string(recognizerName(recognizer));
   std::map<std::string, Comparison> per_scene;
+  std::map<std::string, RecognitionScore> per_scene_recognition;
   std::map<std::string, nlohmann::json> per_seed;
   for (const auto& r : runs) {
     per_scene[r.scene] += r.comparison;
+    per_scene_recognition[r.scene] += r.recognition;
     nlohmann::json one = comparisonJson(r.comparison);
+    one["recognition"] = recognitionJson(r.recognition);
     one["seed"] = r.seed;
     one["seconds"] = r.seconds;
     if (!r.error.empty()) one["error"] = r.error;
@@ -922,10 +1071,12 @@ std::string EvaluationResult::toJson() const {
   j["scenes"] = nlohmann::json::object();
   for (const auto& [name, c] : per_scene) {
     nlohmann::json js = comparisonJson(c);
+    js["recognition"] = recognitionJson(per_scene_recognition[name]);
     js["per_seed"] = per_seed[name];
     j["scenes"][name] = js;
   }
   j["total"] = comparisonJson(total);
+  j["recognition"] = recognitionJson(recognition);
   nlohmann::json mean = nlohmann::json::object();
   const nlohmann::json totals = comparisonJson(total);
   for (auto it = totals.begin(); it != totals.end(); ++it)
@@ -949,6 +1100,35 @@ std::string paperTable(const EvaluationResult& r) {
   s += fmt::format("{:<44} {:>11}   {:.1f}  ({} in all runs)\n", "ghost faces (objects/arm no longer there)", "n/a", m(t.ghost_faces), t.ghost_faces);
   s += fmt::format("{:<44} {:>11}   {:.1f}  ({} in all runs)\n", "missing faces (static has them, dynamic not)", "n/a", m(t.missing_faces), t.missing_faces);
   s += fmt::format("{:<44} {:>11}   {:.1f}  ({} in all runs)\n", "false removals (unchanged faces deleted)", "n/a", m(t.false_removals), t.false_removals);
+  s += fmt::format("recognition ({}) over every view of the dynamic runs: {}\n", recognizerName(r.recognizer), describeRecognition(r.recognition));
+  return s;
+}
+
+std::string paperTable(const EvaluationResult& r, const EvaluationResult& o) {
+  const auto mean = [](const EvaluationResult& e, std::size_t v) { return static_cast<double>(v) / static_cast<double>(e.seeds ? e.seeds : 1); };
+  const std::string a(recognizerName(r.recognizer)), b(recognizerName(o.recognizer));
+  const auto pair = [&](std::size_t x, std::size_t y, std::size_t x2, std::size_t y2) {
+    return fmt::format("{:>15}   {:>15}", fmt::format("{:.1f} / {:.1f}", mean(r, x), mean(r, y)), fmt::format("{:.1f} / {:.1f}", mean(o, x2), mean(o, y2)));
+  };
+  const auto one = [&](std::size_t x, std::size_t x2) {
+    return fmt::format("{:>15}   {:>15}", fmt::format("{:.1f} ({})", mean(r, x), x), fmt::format("{:.1f} ({})", mean(o, x2), x2));
+  };
+  const Comparison& t = r.total;
+  const Comparison& u = o.total;
+  std::string s;
+  s += fmt::format("{:<44} {:>11}   {:>15}   {:>15}\n", fmt::format("mean of {} seed{} (all runs)", r.seeds, r.seeds == 1 ? "" : "s"),
+                   "paper", "recognizer " + a, "recognizer " + b);
+  s += fmt::format("{:<44} {:>11}   {}\n", "faces, dynamic / static", "126 / 120", pair(t.dynamic_faces, t.static_faces, u.dynamic_faces, u.static_faces));
+  s += fmt::format("{:<44} {:>11}   {}\n", "faces with an eta-match in the other", "97 / 98",
+                   pair(t.matched_dynamic, t.matched_static, u.matched_dynamic, u.matched_static));
+  s += fmt::format("{:<44} {:>11}   {}\n", "faces without one", "29 / 28", pair(t.unmatched_dynamic, t.unmatched_static, u.unmatched_dynamic, u.unmatched_static));
+  s += fmt::format("{:<44} {:>11}   {}\n", "left after the validated hypotheses", "1", one(t.residual, u.residual));
+  s += fmt::format("{:<44} {:>11}   {}\n", "ghost faces (objects/arm no longer there)", "n/a", one(t.ghost_faces, u.ghost_faces));
+  s += fmt::format("{:<44} {:>11}   {}\n", "missing faces (static has them, dynamic not)", "n/a", one(t.missing_faces, u.missing_faces));
+  s += fmt::format("{:<44} {:>11}   {}\n", "false removals (unchanged faces deleted)", "n/a", one(t.false_removals, u.false_removals));
+  s += fmt::format("{:<44} {:>11}   {:>15}   {:>15}\n", "failed runs", "", r.errors, o.errors);
+  s += fmt::format("recognition over every view of the dynamic runs:\n");
+  for (const EvaluationResult* e : {&r, &o}) s += fmt::format("  {:<8} {}\n", recognizerName(e->recognizer), describeRecognition(e->recognition));
   return s;
 }
 
@@ -994,6 +1174,7 @@ EvaluationResult evaluate(Runner& runner, const std::vector<Scenario>& scenes, c
   EvaluationResult out;
   out.seeds = seeds.size();
   out.sensor = runner.params().sensor.name;
+  out.recognizer = runner.params().recognizer;
   const std::uint64_t saved_seed = runner.params().seed;
   const std::size_t total = scenes.size() * seeds.size();
   for (std::uint64_t seed : seeds) {
@@ -1018,6 +1199,7 @@ EvaluationResult evaluate(Runner& runner, const std::vector<Scenario>& scenes, c
         continue;
       }
       e.comparison = compare(dyn, stat, runner.params().change.eta);
+      e.recognition = dyn.recognition();
       for (auto& note : e.comparison.notes) note = fmt::format("seed {}: {}", seed, note);
       e.seconds = msSince(t0) / 1000.0;
       for (const auto* run : {&dyn, &stat}) {
@@ -1032,6 +1214,7 @@ EvaluationResult evaluate(Runner& runner, const std::vector<Scenario>& scenes, c
         }
       }
       out.total += e.comparison;
+      out.recognition += e.recognition;
       out.runs.push_back(e);
       if (progress) progress(out.runs.back(), out.runs.size(), total);
     }

@@ -58,6 +58,21 @@ std::string text(const json& j, const char* key, const std::string& ctx) {
 
 }  // namespace
 
+std::string_view recognizerName(RecognizerKind kind) {
+  switch (kind) {
+    case RecognizerKind::kFacet: return "facet";
+    case RecognizerKind::kOracle: return "oracle";
+  }
+  return "?";
+}
+
+RecognizerKind parseRecognizerKind(const std::string& name, const std::string& context) {
+  for (const auto kind : {RecognizerKind::kFacet, RecognizerKind::kOracle}) {
+    if (name == recognizerName(kind)) return kind;
+  }
+  throw Error(fmt::format("{}: recognizer '{}' is not one of facet, oracle", context, name), ErrorCode::kInvalidArgument);
+}
+
 bool Expectation::empty() const {
   return removed.empty() && occluded.empty() && validated.empty() && added.empty() && !arm_added && !arm_gone &&
          !nothing_removed;
@@ -85,6 +100,7 @@ Scenario parseScenarioText(const std::string& json_text, const std::string& cont
   }
   if (j.contains("robot") && j["robot"].contains("T_world_base"))
     s.T_world_base = fj::toPose(j["robot"]["T_world_base"], context + ": robot.T_world_base");
+  if (j.contains("recognizer")) s.recognizer = parseRecognizerKind(text(j, "recognizer", context), context);
   const json& objects = fj::field(j, "objects", context);
   if (!objects.is_array()) throw Error(fmt::format("{}: 'objects' must be an array", context));
   for (std::size_t i = 0; i < objects.size(); ++i) {
@@ -181,6 +197,7 @@ std::string toJson(const Scenario& s) {
   j["description"] = s.description;
   j["table"] = {{"size_m", {s.table.size_x_m, s.table.size_y_m}}};
   if (s.T_world_base) j["robot"] = {{"T_world_base", fj::fromPose(*s.T_world_base)}};
+  if (s.recognizer) j["recognizer"] = std::string(recognizerName(*s.recognizer));
   j["objects"] = json::array();
   for (const auto& o : s.objects) {
     json jo = poseJson(o.pose);

@@ -2,10 +2,12 @@
 /// @file
 /// Running scenarios through the real pipeline, view by view:
 ///   changes → simulated N10 cloud → recon::reconstruct (world frame) → SceneTracker::integrate
-///   (projectPair → classify → updateWorld, with the simulated recogniser's hypotheses),
-/// and the paper's evaluation (section 4.1): dynamic run vs a static run of the final scene.
+///   (projectPair → classify → updateWorld → the recogniser stage, whose hypotheses the next view
+///   deletes by; or, with RecognizerKind::kOracle, the simulated recogniser's from the ground truth),
+/// the recognition scored against the truth, and the paper's evaluation (section 4.1): dynamic run vs a static run of the final scene.
 
 #include <facet/change/change.hpp>
+#include <facet/recog/recognizer.hpp>
 #include <facet/recon/reconstruct.hpp>
 #include <facet/sim/recognizer.hpp>
 #include <facet/sim/scenario.hpp>
@@ -29,7 +31,12 @@ struct RunParams {
   recon::ReconstructParams recon;
   change::ChangeParams change;
   update::UpdateParams update;
-  RecognizerParams recognizer;
+  /// Whose hypotheses the tracker deletes by (a scenario's "recognizer" overrides it): kFacet turns
+  /// the tracker's recogniser stage on (TrackerConfig::recognize); kOracle hands it the simulated
+  /// recogniser's, which reads the ground truth.
+  RecognizerKind recognizer = RecognizerKind::kFacet;
+  recog::RecognizerParams recog;  ///< the tracker's recogniser (kFacet)
+  RecognizerParams oracle;        ///< the simulated recogniser (kOracle)
   RobotSetup robot;
   std::uint64_t seed = 1;        ///< sensor noise and recogniser draws
   /// The projector of the simulated sensor and of the tracker (one choice for both).
@@ -45,9 +52,34 @@ struct ViewTimings {
   double project_ms = 0;
   double classify_ms = 0;
   double update_ms = 0;
-  double recognise_ms = 0;    ///< simulated recogniser (not part of the pipeline)
-  double pipeline_ms = 0;     ///< reconstruct + project + classify + update
+  /// The recogniser: the tracker's stage (kFacet, part of the pipeline) or the simulated one (kOracle,
+  /// not part of it).
+  double recognise_ms = 0;
+  double pipeline_ms = 0;     ///< reconstruct + the tracker's total (project, classify, update; recognise with kFacet)
 };
+
+/// How the hypotheses after a view compare with the truth (never fed back into the pipeline). A
+/// hypothesis is right when a placement present in the view has its model and lies within 5 mm and 3°
+/// of it (recog::poseError, modulo the model's symmetries; run.cpp, kRightTranslationMax_m and
+/// kRightRotationMax_rad); each placement makes one hypothesis right, the next ones for it count as
+/// wrong. A placement is recognisable when the world after the view η-matches at least 30 % of its
+/// non-bottom area (matchObject; kRecognisableAreaMin). Sums, so views and runs add up.
+struct RecognitionScore {
+  std::size_t hypotheses = 0;     ///< hypotheses after the view
+  std::size_t right = 0;          ///< of those: right
+  std::size_t present = 0;        ///< placements present in the view
+  std::size_t recognisable = 0;   ///< of those: recognisable
+  std::size_t found = 0;          ///< recognisable placements with a right hypothesis
+  std::size_t found_early = 0;    ///< placements not yet recognisable with a right hypothesis (not in recall)
+  double translation_error_sum_m = 0;   ///< over the right hypotheses
+  double rotation_error_sum_rad = 0;
+  double precision() const;       ///< right / hypotheses (1 without hypotheses)
+  double recall() const;          ///< found / recognisable (1 without a recognisable placement)
+  double meanTranslationError_m() const;  ///< over the right ones (0 without)
+  double meanRotationError_rad() const;
+  RecognitionScore& operator+=(const RecognitionScore& o);
+};
+
 
 /// Ground truth (issue 19): who a face belongs to comes from the simulation's own bookkeeping, never
 /// from η or the classifier's parameters. A current face takes the owner of most of its labelled
@@ -121,7 +153,11 @@ struct ViewResult {
   /// World faces merged (this view) with a current face of another owner; the merged face keeps its
   /// own owner in the bookkeeping (a table absorbing a bowl's flat bottom stays "table").
   std::size_t cross_owner_merges = 0;
-  std::size_t hypotheses = 0;
+  std::size_t hypotheses = 0;  ///< hypotheses the update was given (the last view's)
+  /// The hypotheses after this view (the next view's), one line each ("3 box_flat: right, 1.2 mm
+  /// 0.4 deg (o2)", "4 cube_60: wrong, nearest o1 at 31 mm 12 deg"), and their score.
+  std::vector<std::string> recognitions;
+  RecognitionScore recognition;
   /// World faces (after) whose owner, by the bookkeeping, is no longer there: an object placement
   /// removed or moved away (an older version), or an arm of an earlier view.
   std::size_t ghost_faces = 0;
@@ -146,6 +182,8 @@ struct ScenarioResult {
   std::vector<PlacedObject> present;      ///< final ground truth
   std::vector<PlacedObject> history;      ///< every placement ever there
   std::vector<update::Hypothesis> final_hypotheses;
+  RecognizerKind recognizer = RecognizerKind::kFacet;  ///< whose hypotheses the run deleted by
+  RecognitionScore recognition() const;   ///< summed over the views
   bool passed() const;                    ///< every expectation met
   std::string toJson() const;
 };
@@ -205,22 +243,33 @@ struct SceneEvaluation {
   std::string scene;
   std::uint64_t seed = 0;
   Comparison comparison;
+  RecognitionScore recognition;  ///< of the dynamic run, over its views
   double seconds = 0;
   std::string error;  ///< a step threw (facet::Error text); the run counts nothing then
 };
 struct EvaluationResult {
   std::vector<SceneEvaluation> runs;
   Comparison total;                                    ///< summed over every run that finished
+  RecognizerKind recognizer = RecognizerKind::kFacet;  ///< the runner's (scenarios may override it)
+  RecognitionScore recognition;                        ///< of the dynamic runs, summed like `total`
   std::size_t errors = 0;                              ///< runs that threw
   std::size_t seeds = 0;
   std::string sensor;                                  ///< the simulated sensor's name (SimSensorConfig::name)
   std::map<std::string, std::vector<double>> stage_ms; ///< per stage, every view of every run
   /// {"scenes": {name: {fields summed over seeds, "per_seed": [...]}}, "total": {...},
-  ///  "mean_per_seed": {...}, "timings_ms": {stage: {"median", "p95"}}, "notes": [...]}
+  ///  "mean_per_seed": {...}, "timings_ms": {stage: {"median", "p95"}}, "notes": [...],
+  ///  "recognizer": "facet" | "oracle", "recognition": {counts, "precision", "recall",
+  ///  "mean_translation_error_mm", "mean_rotation_error_deg"}}; every scene and seed entry has its
+  ///  "recognition" too.
   std::string toJson() const;
 };
 /// The paper's table (section 4.2) beside ours: mean per seed of the totals over the scenes.
 std::string paperTable(const EvaluationResult& result);
+/// The same rows for two runs side by side (e.g. the facet recogniser and the oracle), then the
+/// recognition of each: precision, recall, mean pose error.
+std::string paperTable(const EvaluationResult& result, const EvaluationResult& beside);
+/// "precision 0.95 (38/40), recall 0.90 (36/40), pose error 1.8 mm 0.6 deg": one line for reports.
+std::string describeRecognition(const RecognitionScore& score);
 
 /// Run parameters from a calib folder: the simulated sensor (sim_n10.json by default) and the robot
 /// (kuka_lwr4.json, hand_eye.json) where present, defaults otherwise.

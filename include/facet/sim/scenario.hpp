@@ -11,9 +11,19 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace facet::sim {
+
+/// Who gives the tracker its hypotheses in a run: the tracker's own recogniser stage (recog::Recognizer
+/// on the world model) or the simulated one that reads the ground truth (SimulatedRecognizer).
+enum class RecognizerKind { kFacet, kOracle };
+/// "facet" or "oracle".
+std::string_view recognizerName(RecognizerKind kind);
+/// The kind named "facet" or "oracle"; throws facet::Error (kInvalidArgument) naming `context` and the
+/// accepted names otherwise.
+RecognizerKind parseRecognizerKind(const std::string& name, const std::string& context);
 
 struct Change {
   enum class Op { kMove, kRemove, kAdd, kArm };
@@ -58,6 +68,8 @@ struct Scenario {
   std::vector<SceneObject> objects;  ///< initial scene
   std::vector<ViewSpec> views;
   std::optional<Eigen::Isometry3d> T_world_base;  ///< robot base; RobotSetup's default when empty
+  /// "recognizer": "facet" | "oracle" in the file; overrides RunParams::recognizer when given.
+  std::optional<RecognizerKind> recognizer;
 };
 
 /// Parses a scenario document; `context` (the file name) prefixes every error, which names the field.
