@@ -50,6 +50,7 @@ target_link_libraries(test_calib PRIVATE facet::opencv_calib3d)  # closed forms 
 facet_add_test(test_recon test_recon.cpp)
 # sim tests
 facet_add_test(test_sim test_sim.cpp)
+facet_add_test(test_recog test_recog.cpp)
 # hardening: fault injection, no device, bad inputs found by the fuzzers
 facet_add_test(test_hardening test_hardening.cpp)
 target_link_libraries(test_hardening PRIVATE GTest::gmock)

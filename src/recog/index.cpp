@@ -1,0 +1,147 @@
+// The offline index of one model: faces with their polygons, seed pairs and top edges (one per
+// orbit of the symmetry group), the mesh for inside tests.
+#include "recog/internal.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace facet::recog::detail {
+namespace {
+
+constexpr double kExact = 1e-6;
+
+// The face a symmetry maps face i onto.
+int imageOf(const Model& m, const Eigen::Isometry3d& S, int i) {
+  const ModelFace& f = m.faces[static_cast<std::size_t>(i)];
+  const Eigen::Vector3d n = S.linear() * f.plane.normal, c = S * f.centroid;
+  for (std::size_t j = 0; j < m.faces.size(); ++j) {
+    if ((m.faces[j].plane.normal - n).norm() < kExact && (m.faces[j].centroid - c).norm() < kExact) return static_cast<int>(j);
+  }
+  return -1;
+}
+
+double boundaryGap(const ModelFace& a, const ModelFace& b) {
+  double best = std::numeric_limits<double>::infinity();
+  for (const auto& p : a.outer) {
+    for (const auto& q : b.outer) best = std::min(best, (p - q).norm());
+  }
+  return best;
+}
+
+int convexity(const brep::Plane& pa, const Eigen::Vector3d& ca, const brep::Plane& pb, const Eigen::Vector3d& cb) {
+  return (pa.signedDistance(cb) < 0 ? 1 : 0) | (pb.signedDistance(ca) < 0 ? 2 : 0);
+}
+
+void indexFaces(Model& m) {
+  const brep::BRep& b = m.model->brep;
+  for (std::size_t i = 0; i < b.faces().size(); ++i) {
+    const brep::Face& f = b.faces()[i];
+    ModelFace mf;
+    mf.id = f.id;
+    mf.plane = f.plane;
+    mf.area_m2 = f.area_m2;
+    mf.centroid = f.centroid;
+    mf.polygon = brep::facePolygon(b, static_cast<brep::Index>(i));
+    mf.outer = b.loopPoints(f.outer);
+    for (const auto& p : mf.outer) {
+      for (const auto& q : mf.outer) mf.diameter_m = std::max(mf.diameter_m, (p - q).norm());
+    }
+    mf.bottom = f.plane.normal.z() < -1.0 + 1e-6 && std::abs(f.plane.offset_m) < 1e-6;
+    if (!mf.bottom) m.visible_area_m2 += f.area_m2;
+    m.faces.push_back(std::move(mf));
+  }
+}
+
+// Pairs of neighbouring non-parallel faces, one per orbit.
+void indexPairs(Model& m, const RecognizerParams& params) {
+  const brep::BRep& b = m.model->brep;
+  std::vector<std::pair<int, int>> kept;
+  auto known = [&](int a, int c) {
+    for (const auto& S : m.symmetries) {
+      const int ia = imageOf(m, S, a), ic = imageOf(m, S, c);
+      if (std::find(kept.begin(), kept.end(), std::make_pair(ia, ic)) != kept.end()) return true;
+      if (std::find(kept.begin(), kept.end(), std::make_pair(ic, ia)) != kept.end()) return true;  // scenes try both orders
+    }
+    return false;
+  };
+  const int n = static_cast<int>(m.faces.size());
+  for (int a = 0; a < n; ++a) {
+    for (int c = 0; c < n; ++c) {
+      if (a == c) continue;
+      const ModelFace &fa = m.faces[static_cast<std::size_t>(a)], &fc = m.faces[static_cast<std::size_t>(c)];
+      const double angle = std::acos(std::clamp(fa.plane.normal.dot(fc.plane.normal), -1.0, 1.0));
+      if (angle < params.min_pair_angle_rad || angle > std::numbers::pi - params.min_pair_angle_rad) continue;
+      if (!b.neighbor(fa.id, fc.id) && boundaryGap(fa, fc) > params.neighbour_gap_m) continue;
+      if (known(a, c)) continue;
+      kept.emplace_back(a, c);
+      m.pairs.push_back({a, c, angle, convexity(fa.plane, fa.centroid, fc.plane, fc.centroid)});
+    }
+  }
+}
+
+// Outer edges of the upward faces, one per orbit (an edge is told by its midpoint and direction).
+void indexTopEdges(Model& m) {
+  std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> kept;  // midpoint, direction
+  for (std::size_t i = 0; i < m.faces.size(); ++i) {
+    const ModelFace& f = m.faces[i];
+    if (f.plane.normal.z() < 1.0 - 1e-6) continue;
+    for (std::size_t k = 0; k < f.outer.size(); ++k) {
+      const Eigen::Vector3d p0 = f.outer[k], p1 = f.outer[(k + 1) % f.outer.size()];
+      if ((p1 - p0).norm() < 0.01) continue;
+      bool seen = false;
+      for (const auto& S : m.symmetries) {
+        const Eigen::Vector3d mid = S * (0.5 * (p0 + p1)), dir = S.linear() * (p1 - p0).normalized();
+        for (const auto& [km, kd] : kept) seen = seen || ((km - mid).norm() < kExact && (kd - dir).norm() < kExact);
+      }
+      if (seen) continue;
+      kept.emplace_back(0.5 * (p0 + p1), (p1 - p0).normalized());
+      m.top_edges.push_back({static_cast<int>(i), p0, p1});
+    }
+  }
+}
+
+// Samples of the bottom face on a 1 cm grid, more than inside_tol from its border: where no table
+// can be measured while the model stands there.
+void indexFootprint(Model& m, const RecognizerParams& params) {
+  for (const auto& f : m.faces) {
+    if (!f.bottom) continue;
+    Eigen::Vector2d lo = f.polygon.polygon.outer.front(), hi = lo;
+    for (const auto& q : f.polygon.polygon.outer) {
+      lo = lo.cwiseMin(q);
+      hi = hi.cwiseMax(q);
+    }
+    for (double x = lo.x() + 0.005; x < hi.x(); x += 0.01) {
+      for (double y = lo.y() + 0.005; y < hi.y(); y += 0.01) {
+        const Eigen::Vector2d q(x, y);
+        if (!brep::contains(f.polygon.polygon, q)) continue;
+        if ((nearestOnBoundary(f.polygon.polygon, q) - q).norm() <= params.inside_tol_m) continue;
+        m.footprint.push_back(f.polygon.frame.toWorld(q));
+      }
+    }
+  }
+}
+
+}  // namespace
+
+Model indexModel(const brep::ObjectModel& model, const RecognizerParams& params) {
+  Model m;
+  m.model = &model;
+  const brep::BRep& b = model.brep;
+  for (const auto& v : b.vertices()) {
+    m.vertices.push_back(v.position);
+    m.reference += v.position;
+    m.box.extend(v.position);
+    if (std::abs(v.position.z()) < 1e-6) m.bottom_points.push_back(v.position);
+  }
+  m.reference /= static_cast<double>(std::max<std::size_t>(m.vertices.size(), 1));
+  for (const auto& v : m.vertices) m.radius_m = std::max(m.radius_m, (v - m.reference).norm());
+  m.symmetries = symmetryGroup(b);
+  m.mesh = brep::triangulate(b);
+  indexFaces(m);
+  indexPairs(m, params);
+  indexTopEdges(m);
+  indexFootprint(m, params);
+  return m;
+}
+
+}  // namespace facet::recog::detail

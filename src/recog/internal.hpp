@@ -1,0 +1,138 @@
+#pragma once
+// Internal to src/recog: the indexed models, the scene as the search reads it, and the placed-model
+// geometry (association, refinement, verification) that recognizer.cpp drives.
+#include "facet/brep/geometry.hpp"
+#include "facet/recog/recognizer.hpp"
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+namespace facet::recog::detail {
+
+// A model face in the model frame, with its polygon in its own plane frame (for containment).
+struct ModelFace {
+  brep::FaceId id = brep::kNoFace;
+  brep::Plane plane;
+  double area_m2 = 0.0;
+  double diameter_m = 0.0;          // largest distance between two of its vertices
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  bool bottom = false;              // in z = 0 facing −z: the face the model rests on
+  brep::FacePolygon polygon;        // model frame
+  std::vector<Eigen::Vector3d> outer;  // outer loop vertices, model frame
+};
+
+// Two neighbouring, non-parallel faces of a model (one per orbit of its symmetry group).
+struct ModelPair {
+  int a = 0, b = 0;     // indices into Model::faces
+  double angle = 0.0;   // between the normals, radians
+  int convexity = 0;    // bit 0: b behind a's plane; bit 1: a behind b's plane
+};
+
+// An upward face of a model (parallel to the bottom) and one of its outer edges, for seeds from one
+// horizontal scene face on the table (one per orbit).
+struct TopEdge {
+  int face = 0;
+  Eigen::Vector3d p0, p1;  // model frame, in the face's counter-clockwise order
+};
+
+struct Model {
+  const brep::ObjectModel* model = nullptr;
+  std::vector<ModelFace> faces;
+  std::vector<ModelPair> pairs;
+  std::vector<TopEdge> top_edges;
+  std::vector<Eigen::Isometry3d> symmetries;
+  Eigen::Vector3d reference = Eigen::Vector3d::Zero();  // vertex centroid
+  double radius_m = 0.0;           // of the vertices about the reference
+  double visible_area_m2 = 0.0;    // non-bottom faces
+  std::vector<Eigen::Vector3d> vertices;       // model frame
+  std::vector<Eigen::Vector3d> bottom_points;  // vertices in z = 0
+  brep::TriangleMesh mesh;                     // model frame, for inside tests
+  std::vector<Eigen::Vector3d> footprint;      // bottom samples more than inside_tol from its border
+  Eigen::AlignedBox3d box;                     // model frame
+};
+
+Model indexModel(const brep::ObjectModel& model, const RecognizerParams& params);
+
+// A scene face as the search reads it (world frame).
+struct SceneFace {
+  brep::FaceId id = brep::kNoFace;
+  brep::Plane plane;
+  double area_m2 = 0.0;
+  double diameter_m = 0.0;
+  double radius_m = 0.0;  // of its outer vertices about the centroid
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  std::vector<Eigen::Vector3d> outer;               // outer loop, world frame
+  std::vector<std::vector<Eigen::Vector3d>> holes;  // world frame
+  std::vector<Eigen::Vector3d> points;              // boundary points for the fits (≤ 48)
+  std::vector<Eigen::Vector3d> samples;             // interior grid, for free-space checks
+  bool table = false;
+};
+
+// Where the working surface was measured: its face rasterised in its plane (5 mm cells).
+struct TableRaster {
+  brep::PlaneFrame frame;
+  Eigen::Vector2d min = Eigen::Vector2d::Zero();
+  double cell_m = 0.005;
+  int width = 0, height = 0;
+  std::vector<std::uint8_t> measured;
+  bool at(const Eigen::Vector3d& p) const;
+};
+
+struct Scene {
+  std::vector<SceneFace> faces;
+  TableRaster table_raster;  // empty without a working-surface face
+  std::optional<brep::Plane> table;
+  int table_face = -1;  // index of the working-surface face, if any
+};
+
+Scene sceneOf(const brep::BRep& brep, const std::optional<brep::Plane>& table);
+
+// Scene face s assigned to model face m (indices).
+struct Match {
+  int model_face = 0;
+  int scene_face = 0;
+};
+
+// A placed model and what it explains.
+struct Candidate {
+  const Model* model = nullptr;
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();  // T_world_model
+  std::vector<Match> matches;
+  double quick_area_m2 = 0.0;  // scene area assigned (each capped by its model face's area)
+  int faces = 0;               // model faces with a match (the bottom on the table counts)
+  Score score;
+  std::vector<brep::FaceId> explained;
+  bool verified = false;
+};
+
+// Assigns scene faces to the placed model's faces (normals, plane distance, overlap in the plane);
+// `loose` widens the tolerances (for refinement from a rough seed).
+void associate(Candidate& c, const Scene& scene, const RecognizerParams& params, bool loose,
+               const std::vector<char>* claimed = nullptr);
+// Gauss-Newton over the matches: scene points onto model planes, points outside their model face
+// back inside it, and the bottom onto the table when upright. Re-associates between iterations.
+void refine(Candidate& c, const Scene& scene, const RecognizerParams& params, const std::vector<char>* claimed);
+// The full check; fills c.score and c.explained and returns whether the candidate is accepted.
+bool verify(Candidate& c, const Scene& scene, const RecognizerParams& params, const ViewEvidence* view);
+
+// Nearest point of the polygon's rings to q (2D).
+Eigen::Vector2d nearestOnBoundary(const brep::Polygon2& polygon, const Eigen::Vector2d& q);
+
+// Whether the placed model, resting upright (model +z along the table normal).
+bool upright(const Eigen::Isometry3d& T, const brep::Plane& table, double angle_rad);
+// Points of `b` (its vertices) deeper than tol inside the placed solid `a`.
+int pointsInside(const Model& a, const Eigen::Isometry3d& T_world_a, const std::vector<Eigen::Vector3d>& world_points,
+                 double tol);
+
+}  // namespace facet::recog::detail
+
+namespace facet::recog {
+
+struct Recognizer::Index {
+  const brep::ObjectDatabase* database = nullptr;
+  brep::ObjectDatabase owned;  // the database the models point into
+  std::vector<detail::Model> models;
+};
+
+}  // namespace facet::recog

@@ -1,0 +1,330 @@
+// A model placed in the scene: which scene faces it explains, the refinement of its pose over them,
+// and the checks that accept or reject it.
+#include "recog/internal.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace facet::recog::detail {
+namespace {
+
+Eigen::Vector2d nearestOnRing(const brep::Ring2& ring, const Eigen::Vector2d& q, double& best_d2) {
+  Eigen::Vector2d best = q;
+  for (std::size_t k = 0; k < ring.size(); ++k) {
+    const Eigen::Vector2d a = ring[k], b = ring[(k + 1) % ring.size()];
+    const Eigen::Vector2d ab = b - a;
+    const double len2 = ab.squaredNorm();
+    const double s = len2 > 0 ? std::clamp((q - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
+    const Eigen::Vector2d p = a + s * ab;
+    const double d2 = (p - q).squaredNorm();
+    if (d2 < best_d2) {
+      best_d2 = d2;
+      best = p;
+    }
+  }
+  return best;
+}
+
+// The 2D box of a polygon's outer ring, grown by `margin`, holds q.
+bool nearBox(const brep::Polygon2& polygon, const Eigen::Vector2d& q, double margin) {
+  Eigen::Vector2d lo = polygon.outer.front(), hi = lo;
+  for (const auto& p : polygon.outer) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  return (q.array() >= lo.array() - margin).all() && (q.array() <= hi.array() + margin).all();
+}
+
+// A scene face's loops in a model face's plane frame (model frame → plane), outer counter-clockwise.
+brep::Polygon2 projected(const SceneFace& s, const brep::PlaneFrame& frame, const Eigen::Isometry3d& T_model_world) {
+  brep::Polygon2 p;
+  for (const auto& x : s.outer) p.outer.push_back(frame.toPlane(T_model_world * x));
+  for (const auto& h : s.holes) {
+    brep::Ring2 ring;
+    for (const auto& x : h) ring.push_back(frame.toPlane(T_model_world * x));
+    p.holes.push_back(std::move(ring));
+  }
+  if (brep::signedArea(p.outer) < 0) {
+    std::reverse(p.outer.begin(), p.outer.end());
+    for (auto& h : p.holes) std::reverse(h.begin(), h.end());
+  }
+  return p;
+}
+
+// Ray parity along a fixed skew direction against the model's triangles (model frame).
+bool insideSolid(const Model& m, const Eigen::Vector3d& x) {
+  const Eigen::Vector3d dir = Eigen::Vector3d(0.5773, 0.6012, 0.5526).normalized();
+  int crossings = 0;
+  const auto& pos = m.mesh.positions;
+  for (std::size_t t = 0; t + 2 < m.mesh.indices.size(); t += 3) {
+    const Eigen::Vector3d a = pos[m.mesh.indices[t]].cast<double>(), b = pos[m.mesh.indices[t + 1]].cast<double>(),
+                          c = pos[m.mesh.indices[t + 2]].cast<double>();
+    // Möller–Trumbore.
+    const Eigen::Vector3d e1 = b - a, e2 = c - a, h = dir.cross(e2);
+    const double det = e1.dot(h);
+    if (std::abs(det) < 1e-15) continue;
+    const Eigen::Vector3d s = x - a;
+    const double u = s.dot(h) / det;
+    if (u < 0 || u > 1) continue;
+    const Eigen::Vector3d q = s.cross(e1);
+    const double v = dir.dot(q) / det;
+    if (v < 0 || u + v > 1) continue;
+    if (e2.dot(q) / det > 0) ++crossings;
+  }
+  return (crossings & 1) != 0;
+}
+
+// Depth of a point inside the solid, bounded below by the nearest face plane.
+double depthInside(const Model& m, const Eigen::Vector3d& x) {
+  double d = std::numeric_limits<double>::infinity();
+  for (const auto& f : m.faces) d = std::min(d, -f.plane.signedDistance(x));
+  return d;
+}
+
+void accumulate(Eigen::Matrix<double, 6, 6>& A, Eigen::Matrix<double, 6, 1>& b, const Eigen::Vector3d& jw,
+                const Eigen::Vector3d& jt, double r, double w) {
+  Eigen::Matrix<double, 6, 1> J;
+  J << jw, jt;
+  A.noalias() += w * J * J.transpose();
+  b.noalias() -= w * r * J;
+}
+
+}  // namespace
+
+Eigen::Vector2d nearestOnBoundary(const brep::Polygon2& polygon, const Eigen::Vector2d& q) {
+  double d2 = std::numeric_limits<double>::infinity();
+  Eigen::Vector2d best = nearestOnRing(polygon.outer, q, d2);
+  for (const auto& h : polygon.holes) {
+    const Eigen::Vector2d p = nearestOnRing(h, q, d2);
+    if ((p - q).squaredNorm() <= d2) best = p;
+  }
+  return best;
+}
+
+bool TableRaster::at(const Eigen::Vector3d& p) const {
+  if (measured.empty()) return false;
+  const Eigen::Vector2d q = (frame.toPlane(p) - min) / cell_m;
+  const int i = static_cast<int>(std::floor(q.x())), j = static_cast<int>(std::floor(q.y()));
+  if (i < 0 || j < 0 || i >= width || j >= height) return false;
+  return measured[static_cast<std::size_t>(j) * static_cast<std::size_t>(width) + static_cast<std::size_t>(i)] != 0;
+}
+
+bool upright(const Eigen::Isometry3d& T, const brep::Plane& table, double angle_rad) {
+  return T.linear().col(2).dot(table.normal) >= std::cos(angle_rad);
+}
+
+void associate(Candidate& c, const Scene& scene, const RecognizerParams& params, bool loose,
+               const std::vector<char>* claimed) {
+  const Model& m = *c.model;
+  c.matches.clear();
+  c.quick_area_m2 = 0.0;
+  c.faces = 0;
+  const double cos_max = std::cos((loose ? 2.0 : 1.0) * params.normal_angle_max_rad);
+  const double dist_max = (loose ? 3.0 : 1.5) * params.plane_distance_max_m;
+  const double margin = loose ? 0.02 : 0.005;
+  const Eigen::Isometry3d T_model_world = c.T.inverse();
+  const Eigen::Vector3d ref = c.T * m.reference;
+  std::vector<double> area(m.faces.size(), 0.0);
+  for (std::size_t j = 0; j < scene.faces.size(); ++j) {
+    const SceneFace& s = scene.faces[j];
+    if (s.table || (claimed != nullptr && (*claimed)[j])) continue;
+    if ((s.centroid - ref).norm() > m.radius_m + s.radius_m + margin) continue;
+    const Eigen::Vector3d n_model = T_model_world.linear() * s.plane.normal;
+    const Eigen::Vector3d c_model = T_model_world * s.centroid;
+    int best = -1;
+    double best_d = dist_max;
+    for (std::size_t i = 0; i < m.faces.size(); ++i) {
+      const ModelFace& f = m.faces[i];
+      if (f.bottom || f.plane.normal.dot(n_model) < cos_max) continue;
+      const double d = std::abs(f.plane.signedDistance(c_model));
+      if (d > best_d) continue;
+      const Eigen::Vector2d q = f.polygon.frame.toPlane(c_model);
+      if (!brep::contains(f.polygon.polygon, q) && !nearBox(f.polygon.polygon, q, margin)) continue;
+      best = static_cast<int>(i);
+      best_d = d;
+    }
+    if (best < 0) continue;
+    c.matches.push_back({best, static_cast<int>(j)});
+    area[static_cast<std::size_t>(best)] += s.area_m2;
+  }
+  for (std::size_t i = 0; i < m.faces.size(); ++i) {
+    if (area[i] <= 0) continue;
+    c.quick_area_m2 += std::min(area[i], m.faces[i].area_m2);
+    ++c.faces;
+  }
+  if (scene.table && upright(c.T, *scene.table, params.normal_angle_max_rad)) ++c.faces;
+}
+
+void refine(Candidate& c, const Scene& scene, const RecognizerParams& params, const std::vector<char>* claimed) {
+  const Model& m = *c.model;
+  for (int iter = 0; iter < 8; ++iter) {
+    associate(c, scene, params, iter < 3, claimed);
+    if (c.matches.empty()) return;
+    Eigen::Matrix<double, 6, 6> A = Eigen::Matrix<double, 6, 6>::Zero();
+    Eigen::Matrix<double, 6, 1> b = Eigen::Matrix<double, 6, 1>::Zero();
+    const Eigen::Isometry3d T_model_world = c.T.inverse();
+    for (const Match& mt : c.matches) {
+      const ModelFace& f = m.faces[static_cast<std::size_t>(mt.model_face)];
+      const SceneFace& s = scene.faces[static_cast<std::size_t>(mt.scene_face)];
+      const Eigen::Vector3d n = c.T.linear() * f.plane.normal;
+      const double d = f.plane.offset_m + n.dot(c.T.translation());
+      const double w = s.area_m2 / static_cast<double>(std::max<std::size_t>(s.points.size(), 1));
+      for (const auto& p : s.points) {
+        accumulate(A, b, n.cross(p), -n, n.dot(p) - d, w);
+        // A point outside its model face pulls the face's border to it (in the plane).
+        const Eigen::Vector3d x = T_model_world * p;
+        const Eigen::Vector2d q = f.polygon.frame.toPlane(x);
+        if (brep::contains(f.polygon.polygon, q)) continue;
+        const Eigen::Vector2d qn = nearestOnBoundary(f.polygon.polygon, q);
+        const double e = (qn - q).norm();
+        if (e < 1e-5) continue;
+        const Eigen::Vector3d Q = c.T * f.polygon.frame.toWorld(qn), P = c.T * f.polygon.frame.toWorld(q);
+        const Eigen::Vector3d e_hat = (Q - P) / e;
+        accumulate(A, b, Q.cross(e_hat), e_hat, e, e > 0.03 ? w * 0.03 / e : w);
+      }
+    }
+    if (scene.table && upright(c.T, *scene.table, 3.0 * params.normal_angle_max_rad) && !m.bottom_points.empty()) {
+      const Eigen::Vector3d u = scene.table->normal;
+      const double w = 2.0 * m.visible_area_m2 / static_cast<double>(m.bottom_points.size());
+      for (const auto& v : m.bottom_points) {
+        const Eigen::Vector3d p = c.T * v;
+        accumulate(A, b, p.cross(u), u, scene.table->signedDistance(p), w);
+      }
+    }
+    A.diagonal().array() += 1e-9 * (A.trace() / 6.0 + 1e-12);
+    const Eigen::Matrix<double, 6, 1> x = A.ldlt().solve(b);
+    if (!x.allFinite()) return;
+    const Eigen::Vector3d w = x.head<3>();
+    Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
+    if (w.norm() > 0) R = Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix();
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.linear() = R * c.T.linear();
+    T.translation() = R * c.T.translation() + x.tail<3>();
+    c.T = T;
+    if (w.norm() < 1e-6 && x.tail<3>().norm() < 1e-6) break;
+  }
+  associate(c, scene, params, false, claimed);
+}
+
+int pointsInside(const Model& a, const Eigen::Isometry3d& T_world_a, const std::vector<Eigen::Vector3d>& world_points,
+                 double tol) {
+  const Eigen::Isometry3d T = T_world_a.inverse();
+  Eigen::AlignedBox3d box = a.box;
+  box.min().array() += tol;
+  box.max().array() -= tol;
+  int n = 0;
+  for (const auto& p : world_points) {
+    const Eigen::Vector3d x = T * p;
+    if (!box.contains(x)) continue;
+    if (insideSolid(a, x) && depthInside(a, x) > tol) ++n;
+  }
+  return n;
+}
+
+namespace {
+
+// Sinking into the table or floating above it; on_table when upright and resting on it.
+bool tableOk(Candidate& c, const Scene& scene, const RecognizerParams& params) {
+  if (!scene.table) return true;
+  double lowest = std::numeric_limits<double>::infinity();
+  for (const auto& v : c.model->vertices) lowest = std::min(lowest, scene.table->signedDistance(c.T * v));
+  if (upright(c.T, *scene.table, params.normal_angle_max_rad)) {
+    c.score.on_table = std::abs(lowest) <= params.table_tol_m;
+    return c.score.on_table;
+  }
+  return lowest >= -params.table_tol_m && lowest <= 2.0 * params.table_tol_m;
+}
+
+// Coverage from polygon intersections; false when an explained scene face reaches well outside.
+bool coverage(Candidate& c, const Scene& scene, const RecognizerParams& params) {
+  const Model& m = *c.model;
+  const Eigen::Isometry3d T_model_world = c.T.inverse();
+  std::vector<double> explained(m.faces.size(), 0.0);
+  double sq = 0.0;
+  std::size_t points = 0;
+  c.explained.clear();
+  for (const Match& mt : c.matches) {
+    const ModelFace& f = m.faces[static_cast<std::size_t>(mt.model_face)];
+    const SceneFace& s = scene.faces[static_cast<std::size_t>(mt.scene_face)];
+    const brep::Polygon2 sp = projected(s, f.polygon.frame, T_model_world);
+    const double inter = brep::totalArea(brep::intersect(f.polygon.polygon, sp));
+    const double outside = std::max(0.0, s.area_m2 - inter);
+    if (outside > params.max_outside * s.area_m2 && outside > 5e-4) return false;
+    explained[static_cast<std::size_t>(mt.model_face)] += inter;
+    if (inter >= 0.5 * s.area_m2) c.explained.push_back(s.id);
+    const Eigen::Vector3d n = c.T.linear() * f.plane.normal;
+    const double d = f.plane.offset_m + n.dot(c.T.translation());
+    for (const auto& p : s.points) sq += (n.dot(p) - d) * (n.dot(p) - d);
+    points += s.points.size();
+  }
+  c.score.explained_area_m2 = 0.0;
+  c.score.explained_model_faces = 0;
+  for (std::size_t i = 0; i < m.faces.size(); ++i) {
+    const double e = std::min(explained[i], m.faces[i].area_m2);
+    c.score.explained_area_m2 += e;
+    if (e >= 0.2 * m.faces[i].area_m2) ++c.score.explained_model_faces;
+  }
+  c.score.coverage = m.visible_area_m2 > 0 ? c.score.explained_area_m2 / m.visible_area_m2 : 0.0;
+  c.score.rms_m = points > 0 ? std::sqrt(sq / static_cast<double>(points)) : 0.0;
+  std::sort(c.explained.begin(), c.explained.end());
+  return true;
+}
+
+// Scene area inside the placed solid, and measured table inside its footprint.
+double violation(const Candidate& c, const Scene& scene, const RecognizerParams& params) {
+  const Model& m = *c.model;
+  double area = 0.0;
+  const Eigen::Vector3d ref = c.T * m.reference;
+  for (const SceneFace& s : scene.faces) {
+    if (s.table || s.samples.empty() || (s.centroid - ref).norm() > m.radius_m + s.radius_m) continue;
+    if (std::binary_search(c.explained.begin(), c.explained.end(), s.id)) continue;
+    const int n = pointsInside(m, c.T, s.samples, params.inside_tol_m);
+    area += s.area_m2 * n / static_cast<double>(s.samples.size());
+  }
+  if (!m.footprint.empty() && !scene.table_raster.measured.empty()) {
+    int seen = 0;
+    for (const auto& x : m.footprint) seen += scene.table_raster.at(c.T * x) ? 1 : 0;
+    double bottom_area = 0.0;
+    for (const auto& f : m.faces) bottom_area += f.bottom ? f.area_m2 : 0.0;
+    area += bottom_area * seen / static_cast<double>(m.footprint.size());
+  }
+  return m.visible_area_m2 > 0 ? area / m.visible_area_m2 : 0.0;
+}
+
+// The placed model rendered from the view: the share of its pixels where the camera measured a
+// surface clearly behind it.
+double seeThrough(const Candidate& c, const RecognizerParams& params, const ViewEvidence& view) {
+  const brep::BRep placed = c.model->model->brep.transformed(c.T);
+  const gpu::Projection p = view.projector->project(placed, view.camera, view.T_world_cam, view.limits);
+  const gpu::Projection& cur = *view.current;
+  if (p.width != cur.width || p.height != cur.height) return -1.0;
+  std::size_t both = 0, through = 0;
+  for (std::size_t k = 0; k < p.face_id.size(); ++k) {
+    if (p.face_id[k] == brep::kNoFace || cur.face_id[k] == brep::kNoFace) continue;
+    ++both;
+    if (cur.depth_m[k] > p.depth_m[k] + params.see_through_tol_m) ++through;
+  }
+  return both > 0 ? static_cast<double>(through) / static_cast<double>(both) : 0.0;
+}
+
+}  // namespace
+
+bool verify(Candidate& c, const Scene& scene, const RecognizerParams& params, const ViewEvidence* view) {
+  c.verified = false;
+  if (!tableOk(c, scene, params)) return false;
+  if (!coverage(c, scene, params)) return false;
+  const int faces = c.score.explained_model_faces + (c.score.on_table ? 1 : 0);
+  if (faces < params.min_faces || c.score.explained_model_faces < 1) return false;
+  if (c.score.coverage < params.min_coverage || c.score.rms_m > params.plane_distance_max_m) return false;
+  c.score.violation = violation(c, scene, params);
+  if (c.score.violation > params.max_violation) return false;
+  if (view != nullptr && view->current != nullptr && view->projector != nullptr) {
+    c.score.see_through = seeThrough(c, params, *view);
+    if (c.score.see_through > params.max_see_through) return false;
+  }
+  c.verified = true;
+  return true;
+}
+
+}  // namespace facet::recog::detail

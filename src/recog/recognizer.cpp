@@ -1,0 +1,547 @@
+// The search: the scene as the recogniser reads it, candidate poses from face pairs (and from one
+// face on the table), refinement, verification and the greedy choice of a consistent set.
+#include "recog/internal.hpp"
+
+#include "facet/core/error.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace facet::recog {
+namespace {
+
+using detail::Candidate;
+using detail::Model;
+using detail::ModelFace;
+using detail::Scene;
+using detail::SceneFace;
+
+// The rotation taking the frame of (a0, a1) onto that of (b0, b1): a0 exactly onto b0.
+Eigen::Matrix3d frameRotation(const Eigen::Vector3d& a0, const Eigen::Vector3d& a1, const Eigen::Vector3d& b0,
+                              const Eigen::Vector3d& b1) {
+  auto frame = [](const Eigen::Vector3d& x, const Eigen::Vector3d& y) {
+    Eigen::Matrix3d F;
+    const Eigen::Vector3d e0 = x.normalized();
+    const Eigen::Vector3d e2 = x.cross(y).normalized();
+    F << e0, e2.cross(e0), e2;
+    return F;
+  };
+  return frame(b0, b1) * frame(a0, a1).transpose();
+}
+
+int convexity(const SceneFace& a, const SceneFace& b) {
+  return (a.plane.signedDistance(b.centroid) < 0 ? 1 : 0) | (b.plane.signedDistance(a.centroid) < 0 ? 2 : 0);
+}
+
+double gap(const SceneFace& a, const SceneFace& b) {
+  double best = std::numeric_limits<double>::infinity();
+  for (const auto& p : a.points) {
+    for (const auto& q : b.points) best = std::min(best, (p - q).squaredNorm());
+  }
+  return std::sqrt(best);
+}
+
+// Rasterises the working-surface face (even-odd over all its rings) into 5 mm cells.
+detail::TableRaster rasterise(const brep::BRep& brep, brep::Index face) {
+  detail::TableRaster r;
+  const brep::FacePolygon fp = brep::facePolygon(brep, face);
+  r.frame = fp.frame;
+  Eigen::Vector2d lo = fp.polygon.outer.front(), hi = lo;
+  for (const auto& q : fp.polygon.outer) {
+    lo = lo.cwiseMin(q);
+    hi = hi.cwiseMax(q);
+  }
+  r.min = lo;
+  r.width = std::min(2000, static_cast<int>(std::ceil((hi.x() - lo.x()) / r.cell_m)) + 1);
+  r.height = std::min(2000, static_cast<int>(std::ceil((hi.y() - lo.y()) / r.cell_m)) + 1);
+  r.measured.assign(static_cast<std::size_t>(r.width) * static_cast<std::size_t>(r.height), 0);
+  std::vector<const brep::Ring2*> rings{&fp.polygon.outer};
+  for (const auto& h : fp.polygon.holes) rings.push_back(&h);
+  std::vector<double> xs;
+  for (int j = 0; j < r.height; ++j) {
+    const double y = lo.y() + (j + 0.5) * r.cell_m;
+    xs.clear();
+    for (const auto* ring : rings) {
+      for (std::size_t k = 0; k < ring->size(); ++k) {
+        const Eigen::Vector2d a = (*ring)[k], b = (*ring)[(k + 1) % ring->size()];
+        if ((a.y() <= y) == (b.y() <= y)) continue;
+        xs.push_back(a.x() + (y - a.y()) / (b.y() - a.y()) * (b.x() - a.x()));
+      }
+    }
+    std::sort(xs.begin(), xs.end());
+    for (std::size_t k = 0; k + 1 < xs.size(); k += 2) {
+      const int i0 = std::max(0, static_cast<int>(std::ceil((xs[k] - lo.x()) / r.cell_m - 0.5)));
+      const int i1 = std::min(r.width - 1, static_cast<int>(std::floor((xs[k + 1] - lo.x()) / r.cell_m - 0.5)));
+      for (int i = i0; i <= i1; ++i) r.measured[static_cast<std::size_t>(j) * static_cast<std::size_t>(r.width) + static_cast<std::size_t>(i)] = 1;
+    }
+  }
+  return r;
+}
+
+SceneFace sceneFace(const brep::BRep& brep, std::size_t index) {
+  const brep::Face& f = brep.faces()[index];
+  SceneFace s;
+  s.id = f.id;
+  s.plane = f.plane;
+  s.area_m2 = f.area_m2;
+  s.centroid = f.centroid;
+  s.outer = brep.loopPoints(f.outer);
+  for (brep::Index h : f.holes) s.holes.push_back(brep.loopPoints(h));
+  for (const auto& p : s.outer) s.radius_m = std::max(s.radius_m, (p - s.centroid).norm());
+  const std::size_t step = std::max<std::size_t>(1, s.outer.size() / 48);
+  for (std::size_t k = 0; k < s.outer.size(); k += step) s.points.push_back(s.outer[k]);
+  for (const auto& p : s.points) {
+    for (const auto& q : s.points) s.diameter_m = std::max(s.diameter_m, (p - q).norm());
+  }
+  // Interior samples on a grid of at most ~300 points, at least 1 cm apart.
+  const brep::FacePolygon fp = brep::facePolygon(brep, static_cast<brep::Index>(index));
+  Eigen::Vector2d lo = fp.polygon.outer.front(), hi = lo;
+  for (const auto& q : fp.polygon.outer) {
+    lo = lo.cwiseMin(q);
+    hi = hi.cwiseMax(q);
+  }
+  const double step_m = std::max(0.01, std::sqrt(f.area_m2 / 300.0));
+  for (double x = lo.x() + 0.5 * step_m; x < hi.x(); x += step_m) {
+    for (double y = lo.y() + 0.5 * step_m; y < hi.y(); y += step_m) {
+      if (brep::contains(fp.polygon, {x, y})) s.samples.push_back(fp.frame.toWorld({x, y}));
+    }
+  }
+  return s;
+}
+
+// An extent-based translation along `l` for the rotated model faces against the scene faces.
+std::vector<double> alongLine(const Eigen::Matrix3d& R, const std::vector<const ModelFace*>& model_faces,
+                              const std::vector<const SceneFace*>& scene_faces, const Eigen::Vector3d& l) {
+  double s_lo = std::numeric_limits<double>::infinity(), s_hi = -s_lo, m_lo = s_lo, m_hi = -s_lo;
+  for (const auto* s : scene_faces) {
+    for (const auto& p : s->outer) {
+      s_lo = std::min(s_lo, l.dot(p));
+      s_hi = std::max(s_hi, l.dot(p));
+    }
+  }
+  for (const auto* f : model_faces) {
+    for (const auto& p : f->outer) {
+      m_lo = std::min(m_lo, l.dot(R * p));
+      m_hi = std::max(m_hi, l.dot(R * p));
+    }
+  }
+  const double a = s_lo - m_lo, b = s_hi - m_hi;
+  if (std::abs(a - b) < 0.005) return {0.5 * (a + b)};
+  return {a, b};
+}
+
+// The translations for rotation R that put model planes through scene points, plus a third row.
+Eigen::Vector3d solveTranslation(const Eigen::Matrix3d& rows, const Eigen::Vector3d& rhs) {
+  return rows.fullPivLu().solve(rhs);
+}
+
+class Search {
+ public:
+  Search(const std::vector<Model>& models, const Scene& scene, const RecognizerParams& params,
+         const std::vector<char>& claimed)
+      : models_(models), scene_(scene), params_(params), claimed_(claimed) {}
+
+  std::vector<Candidate> run(const ViewEvidence* view) {
+    seedPairs();
+    if (scene_.table) {
+      seedTable();
+      seedTops();
+    }
+    for (auto& c : candidates_) {
+      detail::refine(c, scene_, params_, &claimed_);
+      detail::verify(c, scene_, params_, view);
+    }
+    std::vector<Candidate> verified;
+    for (auto& c : candidates_) {
+      if (c.verified) verified.push_back(std::move(c));
+    }
+    return verified;
+  }
+
+ private:
+  bool eligible(std::size_t j) const {
+    const SceneFace& s = scene_.faces[j];
+    return !s.table && !claimed_[j] && s.area_m2 >= params_.min_face_area_m2;
+  }
+
+  bool fits(const SceneFace& s, const ModelFace& f) const {
+    return s.diameter_m <= f.diameter_m + 0.015 && s.area_m2 <= 1.2 * f.area_m2 + 5e-4;
+  }
+
+  // Keeps a rough candidate when it matches enough, and is not one already kept.
+  void offer(const Model& m, const Eigen::Matrix3d& R, const Eigen::Vector3d& t) {
+    if (static_cast<int>(candidates_.size()) >= params_.max_candidates) return;
+    Candidate c;
+    c.model = &m;
+    c.T.linear() = R;
+    c.T.translation() = t;
+    if (!t.allFinite()) return;
+    if (scene_.table) {
+      double lowest = std::numeric_limits<double>::infinity();
+      for (const auto& v : m.vertices) lowest = std::min(lowest, scene_.table->signedDistance(c.T * v));
+      if (lowest < -0.02 || lowest > 0.03) return;
+    }
+    detail::associate(c, scene_, params_, true, &claimed_);
+    if (c.faces < params_.min_faces || c.quick_area_m2 < 0.5 * params_.min_coverage * m.visible_area_m2) return;
+    const Eigen::Vector3d ref = c.T * m.reference;
+    for (const auto& k : candidates_) {
+      if (k.model != &m || (k.T * m.reference - ref).norm() > 0.01) continue;
+      if (poseError(k.T, c.T, m.symmetries, m.reference).rotation_rad < 6.0 * std::numbers::pi / 180.0) return;
+    }
+    candidates_.push_back(std::move(c));
+  }
+
+  // Two neighbouring non-parallel scene faces against every model pair of the same angle and edge.
+  void seedPairs() {
+    struct Pair {
+      std::size_t a, b;
+      double weight;
+    };
+    std::vector<Pair> pairs;
+    for (std::size_t i = 0; i < scene_.faces.size(); ++i) {
+      if (!eligible(i)) continue;
+      for (std::size_t j = i + 1; j < scene_.faces.size(); ++j) {
+        if (!eligible(j)) continue;
+        const SceneFace &a = scene_.faces[i], &b = scene_.faces[j];
+        const double angle = std::acos(std::clamp(a.plane.normal.dot(b.plane.normal), -1.0, 1.0));
+        if (angle < params_.min_pair_angle_rad || angle > std::numbers::pi - params_.min_pair_angle_rad) continue;
+        if ((a.centroid - b.centroid).norm() > a.radius_m + b.radius_m + params_.neighbour_gap_m) continue;
+        if (gap(a, b) > params_.neighbour_gap_m) continue;
+        pairs.push_back({i, j, std::min(a.area_m2, b.area_m2)});
+      }
+    }
+    std::sort(pairs.begin(), pairs.end(), [](const Pair& x, const Pair& y) { return x.weight > y.weight; });
+    for (const Pair& p : pairs) {
+      seedPair(scene_.faces[p.a], scene_.faces[p.b]);
+      seedPair(scene_.faces[p.b], scene_.faces[p.a]);
+    }
+  }
+
+  void seedPair(const SceneFace& sa, const SceneFace& sb) {
+    const double angle = std::acos(std::clamp(sa.plane.normal.dot(sb.plane.normal), -1.0, 1.0));
+    const int conv = convexity(sa, sb);
+    for (const Model& m : models_) {
+      for (const auto& mp : m.pairs) {
+        if (mp.convexity != conv || std::abs(mp.angle - angle) > 2.0 * params_.normal_angle_max_rad) continue;
+        const ModelFace &fa = m.faces[static_cast<std::size_t>(mp.a)], &fb = m.faces[static_cast<std::size_t>(mp.b)];
+        if (!fits(sa, fa) || !fits(sb, fb)) continue;
+        const Eigen::Matrix3d R = frameRotation(fa.plane.normal, fb.plane.normal, sa.plane.normal, sb.plane.normal);
+        placeFromPlanes(m, R, {&fa, &fb}, {&sa, &sb});
+      }
+    }
+  }
+
+  // Translation from the planes of matched faces; the third direction from the table or extents.
+  void placeFromPlanes(const Model& m, const Eigen::Matrix3d& R, const std::vector<const ModelFace*>& mf,
+                       const std::vector<const SceneFace*>& sf) {
+    Eigen::Matrix3d rows;
+    Eigen::Vector3d rhs;
+    for (int k = 0; k < 2; ++k) {
+      const Eigen::Vector3d r = R * mf[static_cast<std::size_t>(k)]->plane.normal;
+      rows.row(k) = r.transpose();
+      rhs(k) = r.dot(sf[static_cast<std::size_t>(k)]->centroid) - mf[static_cast<std::size_t>(k)]->plane.offset_m;
+    }
+    const Eigen::Vector3d l = rows.row(0).transpose().cross(rows.row(1).transpose()).normalized();
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.linear() = R;
+    if (scene_.table && upright(R) && std::abs(l.dot(scene_.table->normal)) > 0.5) {
+      rows.row(2) = scene_.table->normal.transpose();
+      rhs(2) = scene_.table->offset_m;
+      offer(m, R, solveTranslation(rows, rhs));
+      return;
+    }
+    std::vector<const ModelFace*> mf_real;
+    std::vector<const SceneFace*> sf_real;
+    for (std::size_t k = 0; k < sf.size(); ++k) {
+      if (sf[k]->table) continue;
+      mf_real.push_back(mf[k]);
+      sf_real.push_back(sf[k]);
+    }
+    rows.row(2) = l.transpose();
+    for (double t_l : alongLine(R, mf_real, sf_real, l)) {
+      rhs(2) = t_l;
+      offer(m, R, solveTranslation(rows, rhs));
+    }
+  }
+
+  bool upright(const Eigen::Matrix3d& R) const {
+    return R.col(2).dot(scene_.table->normal) >= std::cos(params_.normal_angle_max_rad);
+  }
+
+  // A vertical scene face on the table against every model side next to the bottom.
+  void seedTable() {
+    SceneFace table;
+    table.plane = *scene_.table;
+    table.centroid = scene_.table->offset_m * scene_.table->normal;
+    table.table = true;
+    for (std::size_t j = 0; j < scene_.faces.size(); ++j) {
+      if (!eligible(j)) continue;
+      const SceneFace& s = scene_.faces[j];
+      if (std::abs(s.plane.normal.dot(scene_.table->normal)) > std::sin(params_.normal_angle_max_rad)) continue;
+      double low = std::numeric_limits<double>::infinity();
+      for (const auto& p : s.points) low = std::min(low, scene_.table->signedDistance(p));
+      if (low > 0.03) continue;
+      for (const Model& m : models_) {
+        for (const auto& mp : m.pairs) {
+          const ModelFace &fa = m.faces[static_cast<std::size_t>(mp.a)], &fb = m.faces[static_cast<std::size_t>(mp.b)];
+          const ModelFace* side = fa.bottom ? &fb : fb.bottom ? &fa : nullptr;
+          const ModelFace* bottom = fa.bottom ? &fa : &fb;
+          if (side == nullptr || std::abs(side->plane.normal.z()) > 1e-6 || !fits(s, *side)) continue;
+          const Eigen::Matrix3d R = frameRotation(bottom->plane.normal, side->plane.normal, -scene_.table->normal, s.plane.normal);
+          placeFromPlanes(m, R, {side, bottom}, {&s, &table});
+        }
+      }
+    }
+  }
+
+  // One horizontal scene face at the height of a model's top face: yaw from its longest edges.
+  void seedTops() {
+    const Eigen::Vector3d u = scene_.table->normal;
+    const Eigen::Matrix3d R_up = Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), u).toRotationMatrix();
+    for (std::size_t j = 0; j < scene_.faces.size(); ++j) {
+      if (!eligible(j)) continue;
+      const SceneFace& s = scene_.faces[j];
+      if (s.plane.normal.dot(u) < std::cos(params_.normal_angle_max_rad)) continue;
+      const double h = scene_.table->signedDistance(s.centroid);
+      for (const auto& [p0, p1] : longestEdges(s)) {
+        const Eigen::Vector3d ds = (p1 - p0).normalized();
+        for (const Model& m : models_) {
+          for (const auto& e : m.top_edges) {
+            const ModelFace& f = m.faces[static_cast<std::size_t>(e.face)];
+            if (std::abs(f.plane.offset_m - h) > 1.5 * params_.plane_distance_max_m || !fits(s, f)) continue;
+            if ((p1 - p0).norm() > (e.p1 - e.p0).norm() + 0.015) continue;
+            const Eigen::Vector3d dm = R_up * (e.p1 - e.p0).normalized();
+            const double yaw = std::atan2(dm.cross(ds).dot(u), dm.dot(ds));
+            const Eigen::Matrix3d R = Eigen::AngleAxisd(yaw, u).toRotationMatrix() * R_up;
+            const Eigen::Vector3d perp = u.cross(ds);
+            Eigen::Matrix3d rows;
+            rows << u.transpose(), perp.transpose(), ds.transpose();
+            const Eigen::Vector3d q0 = R * e.p0, q1 = R * e.p1;
+            for (const double t_l : {ds.dot(p0) - ds.dot(q0), ds.dot(p1) - ds.dot(q1)}) {
+              const Eigen::Vector3d rhs(scene_.table->offset_m, perp.dot(p0) - perp.dot(q0), t_l);
+              offer(m, R, solveTranslation(rows, rhs));
+            }
+          }
+        }
+      }
+    }
+  }
+
+  // The two longest straight runs of a face's outer loop (consecutive edges within 10°).
+  static std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> longestEdges(const SceneFace& s) {
+    std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> runs;
+    const auto& o = s.outer;
+    const std::size_t n = o.size();
+    if (n < 3) return runs;
+    std::size_t k = 0;
+    while (k < n) {
+      const Eigen::Vector3d start = o[k];
+      Eigen::Vector3d dir = (o[(k + 1) % n] - start).normalized();
+      std::size_t e = k + 1;
+      while (e < n && (o[(e + 1) % n] - o[e % n]).normalized().dot(dir) > std::cos(10.0 * std::numbers::pi / 180.0)) ++e;
+      runs.emplace_back(start, o[e % n]);
+      k = e;
+    }
+    std::sort(runs.begin(), runs.end(), [](const auto& x, const auto& y) {
+      return (x.second - x.first).squaredNorm() > (y.second - y.first).squaredNorm();
+    });
+    if (runs.size() > 2) runs.resize(2);
+    return runs;
+  }
+
+  const std::vector<Model>& models_;
+  const Scene& scene_;
+  const RecognizerParams& params_;
+  const std::vector<char>& claimed_;
+  std::vector<Candidate> candidates_;
+};
+
+// Whether two placed models overlap in space by more than the tolerance.
+bool collide(const Candidate& a, const Candidate& b, double tol) {
+  const double d = (a.T * a.model->reference - b.T * b.model->reference).norm();
+  if (d > a.model->radius_m + b.model->radius_m) return false;
+  auto placed = [](const Candidate& c) {
+    std::vector<Eigen::Vector3d> out;
+    for (const auto& v : c.model->vertices) out.push_back(c.T * v);
+    out.push_back(c.T * c.model->reference);
+    return out;
+  };
+  return detail::pointsInside(*a.model, a.T, placed(b), tol) > 0 || detail::pointsInside(*b.model, b.T, placed(a), tol) > 0;
+}
+
+// Greedy by explained area: each scene face explained once, no two in the same space.
+std::vector<Candidate> consistentSet(std::vector<Candidate> verified, std::vector<Candidate> kept,
+                                     const RecognizerParams& params, std::vector<char>& claimed, const Scene& scene) {
+  std::sort(verified.begin(), verified.end(), [](const Candidate& x, const Candidate& y) {
+    return x.score.explained_area_m2 > y.score.explained_area_m2;
+  });
+  std::vector<Candidate> out;
+  auto index = [&](brep::FaceId id) {
+    for (std::size_t j = 0; j < scene.faces.size(); ++j) {
+      if (scene.faces[j].id == id) return j;
+    }
+    return scene.faces.size();
+  };
+  for (auto& c : verified) {
+    bool free = std::none_of(c.explained.begin(), c.explained.end(), [&](brep::FaceId id) {
+      const std::size_t j = index(id);
+      return j < claimed.size() && claimed[j];
+    });
+    for (const auto* set : {&kept, &out}) {
+      for (const auto& k : *set) free = free && !collide(c, k, params.inside_tol_m);
+    }
+    if (!free) continue;
+    for (brep::FaceId id : c.explained) claimed[index(id)] = 1;
+    out.push_back(std::move(c));
+  }
+  return out;
+}
+
+Recognition toRecognition(const Candidate& c, std::uint32_t id, int views) {
+  Recognition r;
+  r.hypothesis.id = id;
+  r.hypothesis.model = c.model->model->name;
+  r.hypothesis.T_world_model = c.T;
+  r.score = c.score;
+  r.explained_faces = c.explained;
+  r.views = views;
+  return r;
+}
+
+void checkParams(const RecognizerParams& p) {
+  const double values[] = {p.normal_angle_max_rad, p.plane_distance_max_m, p.neighbour_gap_m, p.min_pair_angle_rad,
+                           p.min_coverage,         p.min_face_area_m2,     p.max_outside,     p.outside_tol_m,
+                           p.inside_tol_m,         p.max_violation,        p.table_tol_m,     p.see_through_tol_m,
+                           p.max_see_through};
+  for (double v : values) {
+    if (!std::isfinite(v) || v < 0) throw Error("recognizer: a tolerance is negative or not finite", ErrorCode::kInvalidArgument);
+  }
+  if (p.min_faces < 1 || p.max_candidates < 1 || p.normal_angle_max_rad <= 0 || p.plane_distance_max_m <= 0)
+    throw Error("recognizer: min_faces, max_candidates and the normal and plane tolerances must be positive", ErrorCode::kInvalidArgument);
+}
+
+// A model the recogniser can place: valid, and closed (every half-edge has its twin).
+void checkModel(const brep::ObjectModel& m) {
+  const auto violations = m.brep.validate();
+  if (!violations.empty())
+    throw Error(fmt::format("recognizer: model '{}' is not a valid B-Rep: {}", m.name, violations.front().message), ErrorCode::kInvalidModel);
+  if (m.brep.faces().size() < 4)
+    throw Error(fmt::format("recognizer: model '{}' has {} faces; a closed solid has at least 4", m.name, m.brep.faces().size()),
+                ErrorCode::kInvalidModel);
+  for (std::size_t k = 0; k < m.brep.halfedges().size(); ++k) {
+    if (m.brep.halfedges()[k].twin == brep::kInvalid)
+      throw Error(fmt::format("recognizer: model '{}' is not closed: face {} has an edge no other face shares", m.name,
+                              m.brep.faces()[static_cast<std::size_t>(m.brep.halfedges()[k].face)].id),
+                  ErrorCode::kInvalidModel);
+  }
+}
+
+}  // namespace
+
+namespace detail {
+
+Scene sceneOf(const brep::BRep& brep, const std::optional<brep::Plane>& table) {
+  const auto violations = brep.validate();
+  if (!violations.empty())
+    throw Error(fmt::format("recognize: the scene B-Rep is not valid: {}", violations.front().message), ErrorCode::kInvalidModel);
+  Scene scene;
+  scene.table = table;
+  if (!scene.table) {
+    for (const auto& f : brep.faces()) {
+      if (f.working_surface) {
+        scene.table = f.plane;
+        break;
+      }
+    }
+  }
+  for (std::size_t i = 0; i < brep.faces().size(); ++i) {
+    SceneFace s = sceneFace(brep, i);
+    const brep::Face& f = brep.faces()[i];
+    s.table = f.working_surface ||
+              (scene.table && f.area_m2 > 0.05 && f.plane.normal.dot(scene.table->normal) > std::cos(0.087) &&
+               std::abs(scene.table->signedDistance(f.centroid)) < 0.01);
+    if (s.table && scene.table_face < 0) {
+      scene.table_face = static_cast<int>(i);
+      scene.table_raster = rasterise(brep, static_cast<brep::Index>(i));
+    }
+    scene.faces.push_back(std::move(s));
+  }
+  return scene;
+}
+
+}  // namespace detail
+
+Recognizer::Recognizer(const brep::ObjectDatabase& database, RecognizerParams params)
+    : index_(std::make_unique<Index>()), params_(params) {
+  checkParams(params_);
+  if (database.empty()) throw Error("recognizer: the object database is empty", ErrorCode::kInvalidArgument);
+  for (const auto& m : database) checkModel(m);
+  index_->owned = database;
+  index_->database = &index_->owned;
+  for (const auto& m : index_->owned) {
+    if (m.curved) continue;  // finely tessellated: its facets are not the faces a view shows
+    index_->models.push_back(detail::indexModel(m, params_));
+  }
+}
+
+Recognizer::~Recognizer() = default;
+Recognizer::Recognizer(Recognizer&&) noexcept = default;
+Recognizer& Recognizer::operator=(Recognizer&&) noexcept = default;
+
+const brep::ObjectDatabase& Recognizer::database() const { return *index_->database; }
+
+const std::vector<Eigen::Isometry3d>& Recognizer::symmetries(const std::string& model) const {
+  for (const auto& m : index_->models) {
+    if (m.model->name == model) return m.symmetries;
+  }
+  throw Error(fmt::format("recognizer: no model '{}' in the index", model), ErrorCode::kInvalidArgument);
+}
+
+Eigen::Vector3d Recognizer::referencePoint(const std::string& model) const {
+  for (const auto& m : index_->models) {
+    if (m.model->name == model) return m.reference;
+  }
+  throw Error(fmt::format("recognizer: no model '{}' in the index", model), ErrorCode::kInvalidArgument);
+}
+
+std::vector<Recognition> Recognizer::recognize(const brep::BRep& scene, const std::optional<brep::Plane>& table,
+                                               const ViewEvidence* view) const {
+  const Scene s = detail::sceneOf(scene, params_.use_table ? table : std::nullopt);
+  std::vector<char> claimed(s.faces.size(), 0);
+  auto found = consistentSet(Search(index_->models, s, params_, claimed).run(view), {}, params_, claimed, s);
+  std::vector<Recognition> out;
+  for (const auto& c : found) out.push_back(toRecognition(c, static_cast<std::uint32_t>(out.size() + 1), 1));
+  return out;
+}
+
+std::vector<Recognition> Recognizer::track(const brep::BRep& scene, const std::optional<brep::Plane>& table,
+                                           const ViewEvidence* view) {
+  const Scene s = detail::sceneOf(scene, params_.use_table ? table : std::nullopt);
+  std::vector<char> claimed(s.faces.size(), 0);
+  // The kept hypotheses first, refined from their last pose; they claim their faces.
+  std::vector<Candidate> kept;
+  std::vector<Recognition> out;
+  for (const Recognition& r : tracked_) {
+    const auto it = std::find_if(index_->models.begin(), index_->models.end(),
+                                 [&](const Model& m) { return m.model->name == r.hypothesis.model; });
+    if (it == index_->models.end()) continue;
+    Candidate c;
+    c.model = &*it;
+    c.T = r.hypothesis.T_world_model;
+    detail::refine(c, s, params_, &claimed);
+    if (!detail::verify(c, s, params_, view)) continue;
+    auto chosen = consistentSet({c}, kept, params_, claimed, s);
+    if (chosen.empty()) continue;
+    out.push_back(toRecognition(chosen.front(), r.hypothesis.id, r.views + 1));
+    kept.push_back(std::move(chosen.front()));
+  }
+  auto found = consistentSet(Search(index_->models, s, params_, claimed).run(view), kept, params_, claimed, s);
+  for (const auto& c : found) out.push_back(toRecognition(c, next_id_++, 1));
+  tracked_ = out;
+  return out;
+}
+
+}  // namespace facet::recog
