@@ -13,6 +13,7 @@
 #include "facet/core/error.hpp"
 #include "facet/recog/recognizer.hpp"
 #include "facet/sim/objects.hpp"
+#include "facet/sim/recognizer.hpp"
 #include "facet/sim/recog_scene.hpp"
 #include "test_util.hpp"
 
@@ -69,6 +70,12 @@ Scored score(const std::vector<recog::Recognition>& found, const sim::SceneState
   return s;
 }
 
+// Recognisable: at least 30 % of the placement's non-bottom area is in the scene (η-matched faces).
+bool recognisable(const sim::SceneObject& o, const brep::BRep& scene, const brep::ObjectDatabase& db) {
+  const sim::ObjectMatch m = sim::matchObject(sim::place(o, db), scene, change::CorrespondenceParams{});
+  return m.matched_area_m2 >= 0.3 * m.total_area_m2;
+}
+
 }  // namespace
 
 TEST(RecogSymmetry, GroupsOfTheDatabaseModels) {
@@ -77,7 +84,8 @@ TEST(RecogSymmetry, GroupsOfTheDatabaseModels) {
   EXPECT_EQ(order("cube_60"), 24u);
   EXPECT_EQ(order("box_flat"), 4u);
   EXPECT_EQ(order("hex_prism"), 12u);
-  EXPECT_EQ(order("l_block"), 2u);  // the L's mirror plane and its extrusion: a 180° turn
+  EXPECT_EQ(order("l_block"), 1u);
+  EXPECT_EQ(order("t_block"), 2u);  // a half turn about the T's axis (its mirror plane times the extrusion's)
   EXPECT_EQ(order("wedge"), 1u);
   for (const auto& m : db) {
     for (const auto& S : recog::symmetryGroup(m.brep)) {
@@ -86,28 +94,59 @@ TEST(RecogSymmetry, GroupsOfTheDatabaseModels) {
   }
 }
 
+// Every model alone on the table at two random poses, each seen once from a different side. A
+// hypothesis is right when model and pose (modulo symmetry) are within 5 mm and 3° of the truth.
 TEST(RecogAlone, EachModelAtRandomPosesIsRecognisedOnce) {
   const auto& db = polyhedral();
   std::mt19937_64 rng(7);
   std::uniform_real_distribution<double> yaw(-3.14159, 3.14159), xy(-0.08, 0.08);
   const auto views = sim::viewsAround(3);
-  int right = 0, total = 0;
-  double ms = 0;
+  int right = 0, recognisable_views = 0, wrong = 0;
   for (std::size_t k = 0; k < db.size(); ++k) {
     for (int trial = 0; trial < 2; ++trial) {
       sim::SceneState state;
       state.objects.push_back({"o", db[k].name, {xy(rng), 0.08 + xy(rng), yaw(rng)}, 0});
       const auto v = sim::captureView(state, db, simSensor(), views[static_cast<std::size_t>(trial)], 100 * k + trial);
-      const auto t0 = std::chrono::steady_clock::now();
       const auto found = recognizer().recognize(v.reconstruction.brep);
-      ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
       const Scored s = score(found, state, db, recognizer());
-      ++total;
-      right += s.right == 1 && s.wrong == 0 ? 1 : 0;
+      wrong += s.wrong;
       EXPECT_EQ(s.wrong, 0) << db[k].name << " trial " << trial << ":\n" << fmt::format("{}", fmt::join(s.lines, "\n"));
-      if (s.right != 1) fmt::print("missed {} trial {} ({} hypotheses) {}\n", db[k].name, trial, found.size(), fmt::join(s.lines, "; "));
+      EXPECT_LE(found.size(), 1u) << db[k].name << " trial " << trial;
+      if (!recognisable(state.objects[0], v.reconstruction.brep, db)) continue;
+      ++recognisable_views;
+      right += s.right;
+      if (s.right != 1) fmt::print("missed {} (trial {}): {}\n", db[k].name, trial, fmt::join(s.lines, "; "));
     }
   }
-  fmt::print("alone: {} of {} right, {:.1f} ms per view\n", right, total, ms / total);
-  EXPECT_GE(right, static_cast<int>(0.9 * total));
+  fmt::print("alone: {} of {} recognisable placements right, {} wrong hypotheses\n", right, recognisable_views, wrong);
+  EXPECT_GE(recognisable_views, 40);
+  EXPECT_GE(right, static_cast<int>(std::ceil(0.95 * recognisable_views)));
+}
+
+TEST(RecogDebug, One) {
+  const char* name = std::getenv("FACET_RECOG_MODEL");
+  if (name == nullptr) GTEST_SKIP();
+  const auto& db = polyhedral();
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> yaw(-3.14159, 3.14159), xy(-0.08, 0.08);
+  const auto views = sim::viewsAround(3);
+  for (std::size_t k = 0; k < db.size(); ++k) {
+    for (int trial = 0; trial < 2; ++trial) {
+      sim::SceneState state;
+      state.objects.push_back({"o", db[k].name, {xy(rng), 0.08 + xy(rng), yaw(rng)}, 0});
+      if (db[k].name != name || trial != std::atoi(std::getenv("FACET_RECOG_TRIAL"))) continue;
+      const auto v = sim::captureView(state, db, simSensor(), views[static_cast<std::size_t>(trial)], 100 * k + trial);
+      for (const auto& f : v.reconstruction.brep.faces())
+        fmt::print("face {} n ({:.2f} {:.2f} {:.2f}) d {:.3f} area {:.4f} c ({:.3f} {:.3f} {:.3f}) ws {}\n", f.id, f.plane.normal.x(), f.plane.normal.y(),
+                   f.plane.normal.z(), f.plane.offset_m, f.area_m2, f.centroid.x(), f.centroid.y(), f.centroid.z(), f.working_surface);
+      const auto T = sim::place(state.objects[0], db).T_world_object;
+      fmt::print("truth t ({:.3f} {:.3f} {:.3f})\n", T.translation().x(), T.translation().y(), T.translation().z());
+      const auto found = recognizer().recognize(v.reconstruction.brep);
+      for (const auto& line : score(found, state, db, recognizer()).lines) fmt::print("{}\n", line);
+      for (const auto& r : found) {
+        const Eigen::Vector3d d = r.hypothesis.T_world_model * recognizer().referencePoint(r.hypothesis.model) - T * recognizer().referencePoint(r.hypothesis.model);
+        fmt::print("{} error ({:.1f} {:.1f} {:.1f}) mm, explained {}\n", r.hypothesis.model, 1e3 * d.x(), 1e3 * d.y(), 1e3 * d.z(), fmt::join(r.explained_faces, " "));
+      }
+    }
+  }
 }

@@ -83,7 +83,6 @@ struct Scene {
   std::vector<SceneFace> faces;
   TableRaster table_raster;  // empty without a working-surface face
   std::optional<brep::Plane> table;
-  int table_face = -1;  // index of the working-surface face, if any
 };
 
 Scene sceneOf(const brep::BRep& brep, const std::optional<brep::Plane>& table);

@@ -3,6 +3,8 @@
 #include "recog/internal.hpp"
 
 #include <algorithm>
+#include <cstdio>
+#include <cstdlib>
 #include <cmath>
 #include <limits>
 
@@ -172,16 +174,20 @@ void refine(Candidate& c, const Scene& scene, const RecognizerParams& params, co
       const double w = s.area_m2 / static_cast<double>(std::max<std::size_t>(s.points.size(), 1));
       for (const auto& p : s.points) {
         accumulate(A, b, n.cross(p), -n, n.dot(p) - d, w);
-        // A point outside its model face pulls the face's border to it (in the plane).
+        // Near its model face's border, a point pulls the border to `boundary_inset_m` outside it
+        // (reconstructed borders lie that far inside the true ones); a point outside pulls harder.
         const Eigen::Vector3d x = T_model_world * p;
         const Eigen::Vector2d q = f.polygon.frame.toPlane(x);
-        if (brep::contains(f.polygon.polygon, q)) continue;
+        const bool inside = brep::contains(f.polygon.polygon, q);
         const Eigen::Vector2d qn = nearestOnBoundary(f.polygon.polygon, q);
-        const double e = (qn - q).norm();
-        if (e < 1e-5) continue;
-        const Eigen::Vector3d Q = c.T * f.polygon.frame.toWorld(qn), P = c.T * f.polygon.frame.toWorld(q);
-        const Eigen::Vector3d e_hat = (Q - P) / e;
-        accumulate(A, b, Q.cross(e_hat), e_hat, e, e > 0.03 ? w * 0.03 / e : w);
+        const double dist = (qn - q).norm();
+        if (dist < 1e-6 || (inside && dist > params.border_reach_m)) continue;
+        const Eigen::Vector2d o2 = inside ? Eigen::Vector2d((qn - q) / dist) : Eigen::Vector2d((q - qn) / dist);
+        const double r = (inside ? -dist : dist) + params.boundary_inset_m;
+        const Eigen::Vector3d Q = c.T * f.polygon.frame.toWorld(qn);
+        const Eigen::Vector3d o = c.T.linear() * (o2.x() * f.polygon.frame.u + o2.y() * f.polygon.frame.v);
+        const double wr = std::abs(r) > 0.03 ? w * 0.03 / std::abs(r) : w;
+        accumulate(A, b, -Q.cross(o), -o, r, inside ? 0.5 * wr : wr);
       }
     }
     if (scene.table && upright(c.T, *scene.table, 3.0 * params.normal_angle_max_rad) && !m.bottom_points.empty()) {
@@ -192,17 +198,20 @@ void refine(Candidate& c, const Scene& scene, const RecognizerParams& params, co
         accumulate(A, b, p.cross(u), u, scene.table->signedDistance(p), w);
       }
     }
-    A.diagonal().array() += 1e-9 * (A.trace() / 6.0 + 1e-12);
+    // Levenberg-style damping keeps a direction no face constrains where it is; steps are capped.
+    A.diagonal().array() += 1e-4 * (A.trace() / 6.0) + 1e-12;
     const Eigen::Matrix<double, 6, 1> x = A.ldlt().solve(b);
     if (!x.allFinite()) return;
-    const Eigen::Vector3d w = x.head<3>();
+    Eigen::Vector3d w = x.head<3>(), dt = x.tail<3>();
+    if (w.norm() > 0.1) w *= 0.1 / w.norm();
+    if (dt.norm() > 0.02) dt *= 0.02 / dt.norm();
     Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
     if (w.norm() > 0) R = Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix();
     Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
     T.linear() = R * c.T.linear();
-    T.translation() = R * c.T.translation() + x.tail<3>();
+    T.translation() = R * c.T.translation() + dt;
     c.T = T;
-    if (w.norm() < 1e-6 && x.tail<3>().norm() < 1e-6) break;
+    if (w.norm() < 1e-6 && dt.norm() < 1e-6) break;
   }
   associate(c, scene, params, false, claimed);
 }
@@ -310,15 +319,22 @@ double seeThrough(const Candidate& c, const RecognizerParams& params, const View
 
 }  // namespace
 
+static const bool kDebug = std::getenv("FACET_RECOG_DEBUG") != nullptr;
+#define DBG(why) do { if (kDebug) std::fprintf(stderr, "reject %s %s: cov %.2f faces %d rms %.4f viol %.3f t=(%.3f %.3f %.3f)\n", c.model->model->name.c_str(), why, c.score.coverage, c.score.explained_model_faces, c.score.rms_m, c.score.violation, c.T.translation().x(), c.T.translation().y(), c.T.translation().z()); } while (0)
 bool verify(Candidate& c, const Scene& scene, const RecognizerParams& params, const ViewEvidence* view) {
   c.verified = false;
-  if (!tableOk(c, scene, params)) return false;
-  if (!coverage(c, scene, params)) return false;
+  if (kDebug) std::fprintf(stderr, "verify %s matches %zu\n", c.model->model->name.c_str(), c.matches.size());
+  if (!tableOk(c, scene, params)) { DBG("table"); return false; }
+  if (!coverage(c, scene, params)) { DBG("outside"); return false; }
+  // Resting on the table, the table is one of the planes that fix the pose; lying any other way,
+  // the model needs a face more and more of its area explained.
   const int faces = c.score.explained_model_faces + (c.score.on_table ? 1 : 0);
-  if (faces < params.min_faces || c.score.explained_model_faces < 1) return false;
-  if (c.score.coverage < params.min_coverage || c.score.rms_m > params.plane_distance_max_m) return false;
+  const int needed = params.min_faces + (c.score.on_table ? 0 : 1);
+  if (faces < needed || c.score.explained_model_faces < 1) { DBG("faces"); return false; }
+  if (!c.score.on_table && c.score.coverage < params.min_coverage + 0.1) { DBG("coverage off the table"); return false; }
+  if (c.score.coverage < params.min_coverage || c.score.rms_m > params.max_rms_m) { DBG("coverage/rms"); return false; }
   c.score.violation = violation(c, scene, params);
-  if (c.score.violation > params.max_violation) return false;
+  if (c.score.violation > params.max_violation) { DBG("violation"); return false; }
   if (view != nullptr && view->current != nullptr && view->projector != nullptr) {
     c.score.see_through = seeThrough(c, params, *view);
     if (c.score.see_through > params.max_see_through) return false;

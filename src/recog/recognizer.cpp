@@ -44,38 +44,52 @@ double gap(const SceneFace& a, const SceneFace& b) {
   return std::sqrt(best);
 }
 
-// Rasterises the working-surface face (even-odd over all its rings) into 5 mm cells.
-detail::TableRaster rasterise(const brep::BRep& brep, brep::Index face) {
+// Rasterises the working-surface faces (even-odd over each face's rings) into 5 mm cells in the
+// plane frame of the first.
+detail::TableRaster rasterise(const brep::BRep& brep, const std::vector<brep::Index>& faces) {
   detail::TableRaster r;
-  const brep::FacePolygon fp = brep::facePolygon(brep, face);
-  r.frame = fp.frame;
-  Eigen::Vector2d lo = fp.polygon.outer.front(), hi = lo;
-  for (const auto& q : fp.polygon.outer) {
-    lo = lo.cwiseMin(q);
-    hi = hi.cwiseMax(q);
+  std::vector<brep::Polygon2> polygons;
+  r.frame = brep::facePolygon(brep, faces.front()).frame;
+  Eigen::Vector2d lo = Eigen::Vector2d::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+  for (brep::Index f : faces) {
+    const brep::Face& face = brep.faces()[static_cast<std::size_t>(f)];
+    brep::Polygon2 p;
+    for (const auto& x : brep.loopPoints(face.outer)) p.outer.push_back(r.frame.toPlane(x));
+    for (brep::Index h : face.holes) {
+      brep::Ring2 ring;
+      for (const auto& x : brep.loopPoints(h)) ring.push_back(r.frame.toPlane(x));
+      p.holes.push_back(std::move(ring));
+    }
+    for (const auto& q : p.outer) {
+      lo = lo.cwiseMin(q);
+      hi = hi.cwiseMax(q);
+    }
+    polygons.push_back(std::move(p));
   }
   r.min = lo;
   r.width = std::min(2000, static_cast<int>(std::ceil((hi.x() - lo.x()) / r.cell_m)) + 1);
   r.height = std::min(2000, static_cast<int>(std::ceil((hi.y() - lo.y()) / r.cell_m)) + 1);
   r.measured.assign(static_cast<std::size_t>(r.width) * static_cast<std::size_t>(r.height), 0);
-  std::vector<const brep::Ring2*> rings{&fp.polygon.outer};
-  for (const auto& h : fp.polygon.holes) rings.push_back(&h);
   std::vector<double> xs;
-  for (int j = 0; j < r.height; ++j) {
-    const double y = lo.y() + (j + 0.5) * r.cell_m;
-    xs.clear();
-    for (const auto* ring : rings) {
-      for (std::size_t k = 0; k < ring->size(); ++k) {
-        const Eigen::Vector2d a = (*ring)[k], b = (*ring)[(k + 1) % ring->size()];
-        if ((a.y() <= y) == (b.y() <= y)) continue;
-        xs.push_back(a.x() + (y - a.y()) / (b.y() - a.y()) * (b.x() - a.x()));
+  for (const auto& polygon : polygons) {
+    std::vector<const brep::Ring2*> rings{&polygon.outer};
+    for (const auto& h : polygon.holes) rings.push_back(&h);
+    for (int j = 0; j < r.height; ++j) {
+      const double y = lo.y() + (j + 0.5) * r.cell_m;
+      xs.clear();
+      for (const auto* ring : rings) {
+        for (std::size_t k = 0; k < ring->size(); ++k) {
+          const Eigen::Vector2d a = (*ring)[k], b = (*ring)[(k + 1) % ring->size()];
+          if ((a.y() <= y) == (b.y() <= y)) continue;
+          xs.push_back(a.x() + (y - a.y()) / (b.y() - a.y()) * (b.x() - a.x()));
+        }
       }
-    }
-    std::sort(xs.begin(), xs.end());
-    for (std::size_t k = 0; k + 1 < xs.size(); k += 2) {
-      const int i0 = std::max(0, static_cast<int>(std::ceil((xs[k] - lo.x()) / r.cell_m - 0.5)));
-      const int i1 = std::min(r.width - 1, static_cast<int>(std::floor((xs[k + 1] - lo.x()) / r.cell_m - 0.5)));
-      for (int i = i0; i <= i1; ++i) r.measured[static_cast<std::size_t>(j) * static_cast<std::size_t>(r.width) + static_cast<std::size_t>(i)] = 1;
+      std::sort(xs.begin(), xs.end());
+      for (std::size_t k = 0; k + 1 < xs.size(); k += 2) {
+        const int i0 = std::max(0, static_cast<int>(std::ceil((xs[k] - lo.x()) / r.cell_m - 0.5)));
+        const int i1 = std::min(r.width - 1, static_cast<int>(std::floor((xs[k + 1] - lo.x()) / r.cell_m - 0.5)));
+        for (int i = i0; i <= i1; ++i) r.measured[static_cast<std::size_t>(j) * static_cast<std::size_t>(r.width) + static_cast<std::size_t>(i)] = 1;
+      }
     }
   }
   return r;
@@ -91,8 +105,25 @@ SceneFace sceneFace(const brep::BRep& brep, std::size_t index) {
   s.outer = brep.loopPoints(f.outer);
   for (brep::Index h : f.holes) s.holes.push_back(brep.loopPoints(h));
   for (const auto& p : s.outer) s.radius_m = std::max(s.radius_m, (p - s.centroid).norm());
-  const std::size_t step = std::max<std::size_t>(1, s.outer.size() / 48);
-  for (std::size_t k = 0; k < s.outer.size(); k += step) s.points.push_back(s.outer[k]);
+  // Border points evenly along the loops (every 5 mm or more, at most ~96): each edge of the face
+  // then pulls on its model edge, whatever the vertex count of the reconstructed loop.
+  double perimeter = 0.0;
+  auto loops = s.holes;
+  loops.insert(loops.begin(), s.outer);
+  for (const auto& loop : loops) {
+    for (std::size_t k = 0; k < loop.size(); ++k) perimeter += (loop[(k + 1) % loop.size()] - loop[k]).norm();
+  }
+  const double spacing = std::max(0.005, perimeter / 96.0);
+  for (const auto& loop : loops) {
+    double carry = 0.0;
+    for (std::size_t k = 0; k < loop.size(); ++k) {
+      const Eigen::Vector3d a = loop[k], b = loop[(k + 1) % loop.size()];
+      const double len = (b - a).norm();
+      for (double t = carry; t < len; t += spacing) s.points.push_back(a + (t / len) * (b - a));
+      carry = std::fmod(carry + std::ceil(std::max(0.0, len - carry) / spacing) * spacing - len, spacing);
+      if (carry < 0) carry = 0;
+    }
+  }
   for (const auto& p : s.points) {
     for (const auto& q : s.points) s.diameter_m = std::max(s.diameter_m, (p - q).norm());
   }
@@ -413,8 +444,8 @@ Recognition toRecognition(const Candidate& c, std::uint32_t id, int views) {
 
 void checkParams(const RecognizerParams& p) {
   const double values[] = {p.normal_angle_max_rad, p.plane_distance_max_m, p.neighbour_gap_m, p.min_pair_angle_rad,
-                           p.min_coverage,         p.min_face_area_m2,     p.max_outside,     p.outside_tol_m,
-                           p.inside_tol_m,         p.max_violation,        p.table_tol_m,     p.see_through_tol_m,
+                           p.min_coverage,         p.min_face_area_m2,     p.max_outside,     p.boundary_inset_m, p.border_reach_m,
+                           p.inside_tol_m,         p.max_violation,        p.max_rms_m,        p.table_tol_m,     p.see_through_tol_m,
                            p.max_see_through};
   for (double v : values) {
     if (!std::isfinite(v) || v < 0) throw Error("recognizer: a tolerance is negative or not finite", ErrorCode::kInvalidArgument);
@@ -457,18 +488,17 @@ Scene sceneOf(const brep::BRep& brep, const std::optional<brep::Plane>& table) {
       }
     }
   }
+  std::vector<brep::Index> tables;
   for (std::size_t i = 0; i < brep.faces().size(); ++i) {
     SceneFace s = sceneFace(brep, i);
     const brep::Face& f = brep.faces()[i];
     s.table = f.working_surface ||
               (scene.table && f.area_m2 > 0.05 && f.plane.normal.dot(scene.table->normal) > std::cos(0.087) &&
                std::abs(scene.table->signedDistance(f.centroid)) < 0.01);
-    if (s.table && scene.table_face < 0) {
-      scene.table_face = static_cast<int>(i);
-      scene.table_raster = rasterise(brep, static_cast<brep::Index>(i));
-    }
+    if (s.table) tables.push_back(static_cast<brep::Index>(i));
     scene.faces.push_back(std::move(s));
   }
+  if (!tables.empty()) scene.table_raster = rasterise(brep, tables);
   return scene;
 }
 
@@ -517,14 +547,15 @@ std::vector<Recognition> Recognizer::recognize(const brep::BRep& scene, const st
   return out;
 }
 
-std::vector<Recognition> Recognizer::track(const brep::BRep& scene, const std::optional<brep::Plane>& table,
-                                           const ViewEvidence* view) {
+std::vector<Recognition> Recognizer::follow(const std::vector<Recognition>& previous, std::uint32_t& next_id,
+                                            const brep::BRep& scene, const std::optional<brep::Plane>& table,
+                                            const ViewEvidence* view) const {
   const Scene s = detail::sceneOf(scene, params_.use_table ? table : std::nullopt);
   std::vector<char> claimed(s.faces.size(), 0);
   // The kept hypotheses first, refined from their last pose; they claim their faces.
   std::vector<Candidate> kept;
   std::vector<Recognition> out;
-  for (const Recognition& r : tracked_) {
+  for (const Recognition& r : previous) {
     const auto it = std::find_if(index_->models.begin(), index_->models.end(),
                                  [&](const Model& m) { return m.model->name == r.hypothesis.model; });
     if (it == index_->models.end()) continue;
@@ -539,9 +570,14 @@ std::vector<Recognition> Recognizer::track(const brep::BRep& scene, const std::o
     kept.push_back(std::move(chosen.front()));
   }
   auto found = consistentSet(Search(index_->models, s, params_, claimed).run(view), kept, params_, claimed, s);
-  for (const auto& c : found) out.push_back(toRecognition(c, next_id_++, 1));
-  tracked_ = out;
+  for (const auto& c : found) out.push_back(toRecognition(c, next_id++, 1));
   return out;
+}
+
+std::vector<Recognition> Recognizer::track(const brep::BRep& scene, const std::optional<brep::Plane>& table,
+                                           const ViewEvidence* view) {
+  tracked_ = follow(tracked_, next_id_, scene, table, view);
+  return tracked_;
 }
 
 }  // namespace facet::recog

@@ -97,7 +97,9 @@ std::string ViewReport::toJson() const {
                      {"project", timings.project_ms},
                      {"classify", timings.classify_ms},
                      {"update", timings.update_ms},
+                     {"recognize", timings.recognize_ms},
                      {"total", timings.total_ms}};
+  j["recognitions"] = nlohmann::json::parse(recog::recognitionsToJson(recognitions));
   return j.dump(1);
 }
 
@@ -112,6 +114,9 @@ struct SceneTracker::Impl {
   gpu::Projection world_projection, current_projection;  // kept: a view reuses their buffers
   std::optional<recon::TableConfig> table;                // from working_surface, for integrate(cloud)
   bool reopen = false;                                    // the device was lost: open a new one first
+  std::optional<recog::Recognizer> recognizer;            // the recogniser stage, when on
+  std::vector<recog::Recognition> recognitions;           // its hypotheses after the last view
+  std::uint32_t next_hypothesis = 1;
 
   // Opens the configured projector (gpu::makeProjector: Vulkan, the CPU reference, or Vulkan with the
   // CPU reference as its fallback).
@@ -129,6 +134,13 @@ struct SceneTracker::Impl {
     config.sensor.camera.check();
     config.sensor.limits.check();
     openProjector("SceneTracker");
+    if (config.recognize) {
+      try {
+        recognizer.emplace(database, config.recognizer);
+      } catch (const Error& e) {
+        throw Error(fmt::format("SceneTracker: the recogniser stage: {}", e.what()), e.code(), e.where());
+      }
+    }
     if (config.working_surface) {
       brep::BuildParams params;
       params.snap_tol_m = config.update.snap_tol_m;
@@ -181,14 +193,28 @@ ViewReport SceneTracker::integrate(const brep::BRep& current, const Eigen::Isome
   report.changes = s.detector.classify(s.world, current, s.world_projection, s.current_projection);
   report.timings.classify_ms = msSince(t1);
   const auto t2 = std::chrono::steady_clock::now();
+  // Without hypotheses of the caller's, the recogniser stage's from the last view.
+  const std::vector<update::Hypothesis> own = hypotheses.empty() && s.recognizer ? recog::hypothesesOf(s.recognitions)
+                                                                                  : std::vector<update::Hypothesis>{};
   update::UpdateResult updated = update::updateWorld(
       s.world,
-      {.current = current, .changes = report.changes, .hypotheses = hypotheses, .database = s.database,
+      {.current = current, .changes = report.changes, .hypotheses = hypotheses.empty() ? own : hypotheses, .database = s.database,
        .params = s.config.update, .eta = s.config.change.eta, .time_s = time_s},
       s.history);
   report.timings.update_ms = msSince(t2);
+  std::uint32_t next_hypothesis = s.next_hypothesis;
+  if (s.recognizer) {
+    const auto t3 = std::chrono::steady_clock::now();
+    const recog::ViewEvidence view{&s.current_projection, s.projector.get(), sensor.camera, sensor.limits, T_world_cam};
+    report.recognitions = s.recognizer->follow(s.recognitions, next_hypothesis, updated.world, std::nullopt, &view);
+    report.timings.recognize_ms = msSince(t3);
+  }
   // Commit: nothing above changed the tracker's state (history only on success, inside updateWorld).
   s.world = std::move(updated.world);
+  if (s.recognizer) {
+    s.recognitions = report.recognitions;
+    s.next_hypothesis = next_hypothesis;
+  }
   report.update = std::move(updated.report);
   s.views = report.view;
   report.world_faces = s.world.faces().size();
@@ -223,10 +249,12 @@ void SceneTracker::setWorld(brep::BRep world) {
   }
   impl_->world = std::move(world);
   impl_->history.clear();
+  impl_->recognitions.clear();  // they were found in the old world
 }
 
 const TrackerConfig& SceneTracker::config() const { return impl_->config; }
 std::uint32_t SceneTracker::views() const { return impl_->views; }
+const std::vector<recog::Recognition>& SceneTracker::recognitions() const { return impl_->recognitions; }
 
 std::string SceneTracker::projectorName() const { return impl_->projector->deviceName(); }
 

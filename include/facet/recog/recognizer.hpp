@@ -52,10 +52,13 @@ struct RecognizerParams {
   double neighbour_gap_m = 0.02;        ///< scene faces whose boundaries come this close form a seed pair
   double min_pair_angle_rad = 20.0 * std::numbers::pi / 180.0;  ///< seed pairs: normals at least this far apart
   double min_coverage = 0.25;           ///< explained share of the model's non-bottom area
-  int min_faces = 2;                    ///< model faces with scene support (the table counts for the bottom)
+  double max_rms_m = 0.005;             ///< RMS of scene border points from the placed model planes
+  int min_faces = 2;                    ///< model faces with scene support (the table counts for the
+                                        ///< bottom); one more for a model not resting on the table
   double min_face_area_m2 = 4e-4;       ///< scene faces smaller than this do not seed candidates
   double max_outside = 0.2;             ///< share of an explained scene face that may lie outside its model face
-  double outside_tol_m = 0.006;         ///< a scene point this far outside its model face is "outside"
+  double boundary_inset_m = 0.003;      ///< how far reconstructed face borders lie inside the true ones
+  double border_reach_m = 0.012;        ///< scene border points this close inside a model border pull it
   double inside_tol_m = 0.01;           ///< a scene point this deep inside the placed solid violates free space
   double max_violation = 0.05;          ///< violating scene area over the model's non-bottom area
   double table_tol_m = 0.01;            ///< an upright model whose bottom is this far off the table is rejected
@@ -130,6 +133,12 @@ class Recognizer {
   /// Like recognize, keeping hypotheses across calls: kept ones keep their IDs and count views.
   std::vector<Recognition> track(const brep::BRep& scene, const std::optional<brep::Plane>& table = {},
                                  const ViewEvidence* view = nullptr);
+  /// The step behind track, without state: `previous` refined from their poses and verified on
+  /// `scene` (kept ones keep their IDs, views + 1), then new ones with IDs from `next_id`, which it
+  /// advances. The tracker calls this so that a failed view leaves its hypotheses as they were.
+  std::vector<Recognition> follow(const std::vector<Recognition>& previous, std::uint32_t& next_id,
+                                  const brep::BRep& scene, const std::optional<brep::Plane>& table = {},
+                                  const ViewEvidence* view = nullptr) const;
   /// The hypotheses track() holds (after its last call).
   const std::vector<Recognition>& tracked() const { return tracked_; }
   void reset() { tracked_.clear(); }

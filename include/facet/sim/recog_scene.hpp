@@ -34,7 +34,7 @@ SceneView captureView(const SceneState& state, const brep::ObjectDatabase& datab
 /// Camera poses around the table centre, `count` of them at equal azimuths starting at `azimuth0_rad`,
 /// `distance_m` from `target` and `elevation_rad` above the table (looking at `target`).
 std::vector<Eigen::Isometry3d> viewsAround(int count, double azimuth0_rad = -0.5 * 3.14159265358979323846,
-                                           double elevation_rad = 0.9, double distance_m = 0.75,
+                                           double elevation_rad = 0.75, double distance_m = 0.65,
                                            const Eigen::Vector3d& target = {0.0, 0.08, 0.0});
 
 }  // namespace facet::sim
