@@ -171,7 +171,10 @@ void refine(Candidate& c, const Scene& scene, const RecognizerParams& params, co
       const SceneFace& s = scene.faces[static_cast<std::size_t>(mt.scene_face)];
       const Eigen::Vector3d n = c.T.linear() * f.plane.normal;
       const double d = f.plane.offset_m + n.dot(c.T.translation());
-      const double w = s.area_m2 / static_cast<double>(std::max<std::size_t>(s.points.size(), 1));
+      // A scene face whose normal lies between two model faces (merged narrow facets) says little
+      // about the rotation: its weight falls with the angle to its model face.
+      const double a = std::acos(std::clamp(n.dot(s.plane.normal), -1.0, 1.0)) / (2.0 * std::numbers::pi / 180.0);
+      const double w = s.area_m2 / static_cast<double>(std::max<std::size_t>(s.points.size(), 1)) / (1.0 + a * a);
       for (const auto& p : s.points) {
         accumulate(A, b, n.cross(p), -n, n.dot(p) - d, w);
         // Near its model face's border, a point pulls the border to `boundary_inset_m` outside it
@@ -245,7 +248,30 @@ bool tableOk(Candidate& c, const Scene& scene, const RecognizerParams& params) {
   return lowest >= -params.table_tol_m && lowest <= 2.0 * params.table_tol_m;
 }
 
-// Coverage from polygon intersections; false when an explained scene face reaches well outside.
+// Distance of a point (model frame) from the model's surface.
+double surfaceDistance(const Model& m, const Eigen::Vector3d& x) {
+  double best = std::numeric_limits<double>::infinity();
+  for (const auto& f : m.faces) {
+    const double dp = f.plane.signedDistance(x);
+    if (std::abs(dp) >= best) continue;
+    const Eigen::Vector2d q = f.polygon.frame.toPlane(x);
+    const double din = brep::contains(f.polygon.polygon, q) ? 0.0 : (nearestOnBoundary(f.polygon.polygon, q) - q).norm();
+    best = std::min(best, std::hypot(dp, din));
+  }
+  return best;
+}
+
+// Share of a scene face's samples (or border points) farther than tol from the placed surface.
+double offSurface(const Model& m, const Eigen::Isometry3d& T_model_world, const SceneFace& s, double tol) {
+  const auto& pts = s.samples.empty() ? s.points : s.samples;
+  int off = 0;
+  for (const auto& p : pts) off += surfaceDistance(m, T_model_world * p) > tol ? 1 : 0;
+  return pts.empty() ? 0.0 : static_cast<double>(off) / static_cast<double>(pts.size());
+}
+
+// Coverage from polygon intersections; false when an explained scene face reaches well off the
+// placed model's surface (beyond its own face is fine where a neighbouring face goes on: a
+// reconstruction merges the narrow facets of a many-sided prism).
 bool coverage(Candidate& c, const Scene& scene, const RecognizerParams& params) {
   const Model& m = *c.model;
   const Eigen::Isometry3d T_model_world = c.T.inverse();
@@ -258,10 +284,10 @@ bool coverage(Candidate& c, const Scene& scene, const RecognizerParams& params) 
     const SceneFace& s = scene.faces[static_cast<std::size_t>(mt.scene_face)];
     const brep::Polygon2 sp = projected(s, f.polygon.frame, T_model_world);
     const double inter = brep::totalArea(brep::intersect(f.polygon.polygon, sp));
-    const double outside = std::max(0.0, s.area_m2 - inter);
-    if (outside > params.max_outside * s.area_m2 && outside > 5e-4) return false;
+    const double off = offSurface(m, T_model_world, s, params.boundary_inset_m + params.plane_distance_max_m);
+    if (off > params.max_outside && off * s.area_m2 > 5e-4) return false;
     explained[static_cast<std::size_t>(mt.model_face)] += inter;
-    if (inter >= 0.5 * s.area_m2) c.explained.push_back(s.id);
+    if (off <= 0.5) c.explained.push_back(s.id);
     const Eigen::Vector3d n = c.T.linear() * f.plane.normal;
     const double d = f.plane.offset_m + n.dot(c.T.translation());
     for (const auto& p : s.points) sq += (n.dot(p) - d) * (n.dot(p) - d);
