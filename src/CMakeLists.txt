@@ -137,6 +137,7 @@ add_executable(facet_cli
   app/cmd_render.cpp
   app/cmd_classify.cpp
   app/cmd_update.cpp
+  app/cmd_recognize.cpp
   app/cmd_calibrate.cpp  # calib
   app/cmd_reconstruct.cpp  # recon
   app/cmd_run.cpp           # sim

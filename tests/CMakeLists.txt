@@ -48,6 +48,8 @@ facet_find_opencv_calib3d()
 target_link_libraries(test_calib PRIVATE facet::opencv_calib3d)  # closed forms the refinement must beat
 # recon tests
 facet_add_test(test_recon test_recon.cpp)
+# recog on real sensor data: the carton of the laptop scene (../shared/data/real/; skipped without it)
+facet_add_test(test_recog_real test_recog_real.cpp)
 # sim tests
 facet_add_test(test_sim test_sim.cpp)
 # hardening: fault injection, no device, bad inputs found by the fuzzers
@@ -118,8 +120,40 @@ facet_add_expect_test(cli_update_bad_pose EXIT nonzero OUTPUT "pose file holds .
           --calib ${PROJECT_SOURCE_DIR}/calib/ensenso_n10.json --out ${CMAKE_CURRENT_BINARY_DIR}/x.json
           --report ${CMAKE_CURRENT_BINARY_DIR}/x_report.json)
 
+# recognize on files: the 100 mm box on the table (world_box.json) among three models
+# (data/recog_objects: cube_100 and two distractors from data/objects), without and with the current
+# view; update reads what it wrote, and deletes the box's faces by that hypothesis.
+set(FACET_RECOG_OUT ${CMAKE_CURRENT_BINARY_DIR}/cli_recognize)
+facet_add_expect_test(cli_recognize EXIT 0
+  OUTPUT "table: face 0 .*#1 cube_100: at \\(-?0, -?0, -?0\\) mm.*[^0-9]1 hypotheses in .*hypotheses_overlay.png"
+  COMMAND facet_cli recognize --world ${FACET_TEST_DATA}/world_box.json --objects ${FACET_TEST_DATA}/recog_objects
+          --out ${FACET_RECOG_OUT}/hypotheses.json)
+facet_add_expect_test(cli_recognize_with_view EXIT 0 OUTPUT "#1 cube_100: at \\(-?0, -?0, -?0\\) mm.*[^0-9]1 hypotheses in .*view.png"
+  COMMAND facet_cli recognize --world ${FACET_TEST_DATA}/world_box.json --objects ${FACET_TEST_DATA}/recog_objects
+          --view ${FACET_TEST_DATA}/world_box.json --pose ${FACET_TEST_DATA}/pose_oblique.txt
+          --calib ${PROJECT_SOURCE_DIR}/calib/ensenso_n10.json --out ${FACET_RECOG_OUT}/with_view.json
+          --overlay ${FACET_RECOG_OUT}/view.png)
+facet_add_expect_test(cli_update_reads_recognized EXIT 0 OUTPUT "6 -> 1 world faces.*5 deleted"
+  COMMAND facet_cli update --world ${FACET_TEST_DATA}/world_box.json
+          --current ${FACET_TEST_DATA}/current_empty.json --pose ${FACET_TEST_DATA}/pose_oblique.txt
+          --hypotheses ${FACET_RECOG_OUT}/hypotheses.json --objects ${FACET_TEST_DATA}/recog_objects
+          --calib ${PROJECT_SOURCE_DIR}/calib/ensenso_n10.json --out ${FACET_RECOG_OUT}/updated.json
+          --report ${FACET_RECOG_OUT}/update_report.json)
+set_tests_properties(cli_update_reads_recognized PROPERTIES DEPENDS cli_recognize)
+file(MAKE_DIRECTORY ${FACET_RECOG_OUT}/empty_objects)
+facet_add_expect_test(cli_recognize_empty_objects EXIT nonzero OUTPUT "--objects .*empty_objects: no object models in the folder"
+  COMMAND facet_cli recognize --world ${FACET_TEST_DATA}/world_box.json --objects ${FACET_RECOG_OUT}/empty_objects
+          --out ${FACET_RECOG_OUT}/never.json)
+facet_add_expect_test(cli_recognize_missing_world EXIT nonzero OUTPUT "--world .*no_such_world.json: no such file"
+  COMMAND facet_cli recognize --world ${FACET_TEST_DATA}/no_such_world.json --objects ${FACET_TEST_DATA}/recog_objects
+          --out ${FACET_RECOG_OUT}/never.json)
+facet_add_expect_test(cli_recognize_invalid_world EXIT nonzero OUTPUT "broken_hole_outside.json: .*hole 0 lies \\(partly\\) outside"
+  COMMAND facet_cli recognize --world ${FACET_TEST_DATA}/broken_hole_outside.json --objects ${FACET_TEST_DATA}/recog_objects
+          --out ${FACET_RECOG_OUT}/never.json)
+
 # The tool's runs on Vulkan, too, with the validation layer fatal.
-set_tests_properties(cli_demo cli_reconstruct cli_render cli_classify cli_update PROPERTIES ENVIRONMENT FACET_VK_VALIDATION=fatal)
+set_tests_properties(cli_demo cli_reconstruct cli_render cli_classify cli_update cli_recognize cli_recognize_with_view
+  cli_update_reads_recognized PROPERTIES ENVIRONMENT FACET_VK_VALIDATION=fatal)
 
 # Soak: views of a changing simulated scene with bad views and injected faults (tests/soak.cpp).
 # CI runs the short one; `make soak` (ctest label "long") the 10,000-view one.

@@ -305,6 +305,28 @@ TEST(HypothesesFile, RoundTripsAndNamesTheBadField) {
   std::filesystem::remove_all(dir);
 }
 
+// What `facet recognize` writes (recog::recognitionsToJson): the same entries with a score object and
+// more keys, which the update reads past; a score that is neither a number nor an object is refused.
+TEST(HypothesesFile, ReadsPastTheRecognisersExtraKeys) {
+  const auto dir = std::filesystem::temp_directory_path() / fmt::format("facet_hyp_extra_{}", ::getpid());
+  std::filesystem::create_directories(dir);
+  const char* pose = R"([[1,0,0,0.1],[0,1,0,0],[0,0,1,0],[0,0,0,1]])";
+  std::ofstream(dir / "recognized.json") << fmt::format(
+      R"([{{"id": 1, "model": "carton", "T_world_model": {0}, "score": 0.8, "views": 2, "explained_faces": [3, 5],
+           "details": {{"coverage": 0.8, "rms_m": 0.002, "on_table": true, "see_through": -1}}}},
+          {{"id": 2, "model": "cube_60", "T_world_model": {0}, "score": {{"coverage": 0.5, "violation": 0.0}}}}])",
+      pose);
+  const auto read = update::loadHypotheses(dir / "recognized.json");
+  ASSERT_EQ(read.size(), 2u);
+  EXPECT_EQ(read[0].model, "carton");
+  EXPECT_EQ(read[1].id, 2u);
+  EXPECT_NEAR(read[1].T_world_model.translation().x(), 0.1, 1e-15);
+  std::ofstream(dir / "bad_score.json") << fmt::format(R"([{{"id": 1, "model": "a", "T_world_model": {}, "score": "high"}}])", pose);
+  const std::string msg = facet::testing::errorOf([&] { update::loadHypotheses(dir / "bad_score.json"); });
+  EXPECT_NE(msg.find("hypothesis #0: 'score' must be a number or an object"), std::string::npos) << msg;
+  std::filesystem::remove_all(dir);
+}
+
 // Seeded property test: random sequences of add / remove / move / occlude seen from random poses.
 // After every view the world is valid, and every deleted face is in R or reachable from R through
 // neighbours that are neither the table nor validated in that view (the closure rule).

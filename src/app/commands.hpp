@@ -14,5 +14,6 @@ void addClassifyCommand(CLI::App& app);
 void addRunCommand(CLI::App& app);   // sim
 void addEvalCommand(CLI::App& app);  // sim
 void addUpdateCommand(CLI::App& app);
+void addRecognizeCommand(CLI::App& app);
 
 }  // namespace facet::app

@@ -20,6 +20,7 @@ int main(int argc, char** argv) {
   facet::app::addRunCommand(app);
   facet::app::addEvalCommand(app);
   facet::app::addUpdateCommand(app);
+  facet::app::addRecognizeCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -25,9 +25,11 @@ std::vector<Hypothesis> readHypotheses(const nlohmann::json& j, const std::files
     if (!model.is_string()) throw Error(fmt::format("{}: 'model' must be a string", ctx), ErrorCode::kInvalidFile);
     h.model = model.get<std::string>();
     h.T_world_model = json::toPose(json::field(j[i], "T_world_model", ctx), ctx + ": T_world_model");
-    // Older files and recognisers give a score; no rule reads it, but it must still be a number.
-    if (const auto it = j[i].find("score"); it != j[i].end() && !it->is_number()) {
-      throw Error(fmt::format("{}: 'score' must be a number", ctx), ErrorCode::kInvalidFile);
+    // Older files and recognisers (`facet recognize`) give a score, as a number or an object of
+    // numbers, and more keys ("views", "explained_faces", "details"); no rule reads them, so they
+    // are ignored, but a score must still be one of the two.
+    if (const auto it = j[i].find("score"); it != j[i].end() && !it->is_number() && !it->is_object()) {
+      throw Error(fmt::format("{}: 'score' must be a number or an object", ctx), ErrorCode::kInvalidFile);
     }
     out.push_back(std::move(h));
   }

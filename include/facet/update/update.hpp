@@ -21,8 +21,9 @@ struct Hypothesis {
 };
 
 /// Hypotheses file (`facet update --hypotheses`): a JSON array of {"id": unsigned 32-bit integer,
-/// "model": name, "T_world_model": 4 × 4 rigid pose}; a "score" (a number) from older files or a
-/// recogniser is accepted and ignored. Throws facet::Error (kInvalidFile) naming the file, the entry
+/// "model": name, "T_world_model": 4 × 4 rigid pose}; a "score" (a number or an object) from older
+/// files or a recogniser, and any other key (`facet recognize` adds "views", "explained_faces",
+/// "details"), is accepted and ignored. Throws facet::Error (kInvalidFile) naming the file, the entry
 /// and the field for anything else.
 std::vector<Hypothesis> loadHypotheses(const std::filesystem::path& path);
 /// The same format; loadHypotheses(save(h)) gives h back (poses to 17 digits).
