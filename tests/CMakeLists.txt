@@ -52,6 +52,7 @@ facet_add_test(test_recon test_recon.cpp)
 facet_add_test(test_recog_real test_recog_real.cpp)
 # sim tests
 facet_add_test(test_sim test_sim.cpp)
+facet_add_test(test_recog test_recog.cpp)
 # hardening: fault injection, no device, bad inputs found by the fuzzers
 facet_add_test(test_hardening test_hardening.cpp)
 target_link_libraries(test_hardening PRIVATE GTest::gmock)
