@@ -220,6 +220,10 @@ TEST(RecogReal, FindsTheCartonAndNoDistractorOnBothFrames) {
     view.projector = projector.get();
 
     const auto found = recognizer.recognize(scene, f.floor, &view);
+    // For the record, not checked: what the scene alone gives, without the see-through check.
+    std::vector<std::string> blind;
+    for (const auto& r : recognizer.recognize(scene, f.floor)) blind.push_back(r.hypothesis.model);
+    fmt::print("{}: without the view: [{}]\n", name, fmt::join(blind, ", "));
     fmt::print("{}: {} scene faces, floor normal ({:.3f} {:.3f} {:.3f}); {} hypotheses\n", name, scene.faces().size(),
                f.floor.normal.x(), f.floor.normal.y(), f.floor.normal.z(), found.size());
     for (const auto& r : found) {
@@ -243,6 +247,10 @@ TEST(RecogReal, FindsTheCartonAndNoDistractorOnBothFrames) {
     EXPECT_LT(angleBetween(up, f.floor.normal), 5.0 * kDeg) << "the placed carton is not upright on the floor";
     EXPECT_LT(std::abs(f.floor.signedDistance(T.translation())), 0.015) << "the placed carton does not rest on the floor";
     const Eigen::Vector3d centre = T * Eigen::Vector3d(0, 0, 0.5 * kCartonHeight_m);
+    fmt::print("  carton: top {:.1f}° from the box's top face, {:.1f}° from the floor normal, origin {:.1f} mm off the "
+               "floor, centre {:.1f} mm from the measured one\n", angleBetween(up, f.box.axes[0]) / kDeg,
+               angleBetween(up, f.floor.normal) / kDeg, 1e3 * f.floor.signedDistance(T.translation()),
+               1e3 * (centre - f.box.centre).norm());
     EXPECT_LT((centre - f.box.centre).norm(), 0.03)
         << "placed centre (" << centre.transpose() << ") vs measured (" << f.box.centre.transpose() << ")";
     EXPECT_TRUE(cartons.front()->score.on_table);
