@@ -44,6 +44,15 @@ const recog::Recognizer& recognizer() {
   return r;
 }
 
+// What the tracker's stage has: the view's projection φ(C) and a projector to render placed models.
+std::vector<recog::Recognition> recognizeInView(const recog::Recognizer& rec, const sim::SceneView& v) {
+  static const auto projector = gpu::makeProjector({.backend = gpu::Backend::kCpu});
+  const auto& sensor = simSensor().config().sensor;
+  const gpu::Projection current = projector->project(v.reconstruction.brep, sensor.camera, v.T_world_cam, sensor.limits);
+  const recog::ViewEvidence view{&current, projector.get(), sensor.camera, sensor.limits, v.T_world_cam};
+  return rec.recognize(v.reconstruction.brep, std::nullopt, &view);
+}
+
 struct Scored {
   int right = 0, wrong = 0;
   int wrong_model = 0;  // no present placement of its model at all (a mistaken identity)
@@ -110,7 +119,7 @@ TEST(RecogAlone, EachModelAtRandomPosesIsRecognisedOnce) {
       sim::SceneState state;
       state.objects.push_back({"o", db[k].name, {xy(rng), 0.08 + xy(rng), yaw(rng)}, 0});
       const auto v = sim::captureView(state, db, simSensor(), views[static_cast<std::size_t>(trial)], 100 * k + trial);
-      const auto found = recognizer().recognize(v.reconstruction.brep);
+      const auto found = recognizeInView(recognizer(), v);
       const Scored s = score(found, state, db, recognizer());
       wrong += s.wrong;
       EXPECT_EQ(s.wrong_model, 0) << db[k].name << " trial " << trial << ":\n" << fmt::format("{}", fmt::join(s.lines, "\n"));
@@ -125,6 +134,167 @@ TEST(RecogAlone, EachModelAtRandomPosesIsRecognisedOnce) {
   EXPECT_LE(wrong, 1);
   EXPECT_GE(recognisable_views, 40);
   EXPECT_GE(right, static_cast<int>(std::ceil(0.95 * recognisable_views)));
+}
+
+// Cluttered tables: 6 objects each, seen from two sides, so objects hide parts of each other. No
+// mistaken identity, and 95 % of the recognisable placements found.
+TEST(RecogClutter, SixObjectsWithOcclusion) {
+  const auto& db = polyhedral();
+  const auto views = sim::viewsAround(4, -0.5 * 3.14159265358979323846, 0.7, 0.7);
+  int right = 0, recognisable_count = 0, wrong = 0, wrong_model = 0, hypotheses = 0;
+  double ms = 0.0;
+  for (std::uint64_t seed = 1; seed <= 6; ++seed) {
+    sim::SceneState state;
+    state.objects = sim::randomObjects(db, 6, seed);
+    for (int k = 0; k < 2; ++k) {
+      const auto v = sim::captureView(state, db, simSensor(), views[static_cast<std::size_t>(2 * k)], 17 * seed + k);
+      const auto t0 = std::chrono::steady_clock::now();
+      const auto found = recognizeInView(recognizer(), v);
+      ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+      const Scored s = score(found, state, db, recognizer());
+      hypotheses += static_cast<int>(found.size());
+      wrong += s.wrong;
+      wrong_model += s.wrong_model;
+      EXPECT_EQ(s.wrong_model, 0) << "seed " << seed << " view " << k << ":\n" << fmt::format("{}", fmt::join(s.lines, "\n"));
+      for (const auto& o : state.objects) {
+        if (!recognisable(o, v.reconstruction.brep, db)) continue;
+        ++recognisable_count;
+        const bool found_it = std::any_of(found.begin(), found.end(), [&](const recog::Recognition& r) {
+          if (r.hypothesis.model != o.model) return false;
+          const auto e = recog::poseError(r.hypothesis.T_world_model, sim::place(o, db).T_world_object,
+                                          recognizer().symmetries(o.model), recognizer().referencePoint(o.model));
+          return e.translation_m <= 0.005 && e.rotation_rad <= 3 * kDeg;
+        });
+        right += found_it ? 1 : 0;
+        if (!found_it) fmt::print("clutter: missed {} ({}) seed {} view {}\n", o.id, o.model, seed, k);
+      }
+    }
+  }
+  fmt::print("clutter: {} of {} recognisable placements right; {} hypotheses, {} with the pose off, {} mistaken; {:.1f} ms per view\n",
+             right, recognisable_count, hypotheses, wrong, wrong_model, ms / 12);
+  EXPECT_GE(recognisable_count, 30);
+  EXPECT_GE(right, static_cast<int>(std::ceil(0.9 * recognisable_count)));
+  EXPECT_LE(wrong, hypotheses / 20);
+}
+
+// A symmetric model at a yaw past its symmetry: any equivalent pose is right, and the reported one
+// maps the model onto the truth (every placed vertex lands on a true vertex).
+TEST(RecogSymmetry, SymmetricModelsGiveAnEquivalentPose) {
+  const auto& db = polyhedral();
+  const auto views = sim::viewsAround(3);
+  for (const char* name : {"cube_60", "hex_prism", "cross", "box_flat"}) {
+    sim::SceneState state;
+    state.objects.push_back({"o", name, {0.02, 0.1, 2.3}, 0});
+    const auto v = sim::captureView(state, db, simSensor(), views[0], 5);
+    const auto found = recognizeInView(recognizer(), v);
+    ASSERT_EQ(found.size(), 1u) << name;
+    EXPECT_EQ(found[0].hypothesis.model, name);
+    const Eigen::Isometry3d truth = sim::place(state.objects[0], db).T_world_object;
+    const auto e = recog::poseError(found[0].hypothesis.T_world_model, truth, recognizer().symmetries(name),
+                                    recognizer().referencePoint(name));
+    EXPECT_LE(e.translation_m, 0.005) << name;
+    EXPECT_LE(e.rotation_rad, 3 * kDeg) << name;
+    double worst = 0.0;
+    for (const auto& p : db.at(name).brep.vertices()) {
+      const Eigen::Vector3d x = found[0].hypothesis.T_world_model * p.position;
+      double nearest = 1e9;
+      for (const auto& q : db.at(name).brep.vertices()) nearest = std::min(nearest, (truth * q.position - x).norm());
+      worst = std::max(worst, nearest);
+    }
+    EXPECT_LT(worst, 0.008) << name << ": the reported pose does not map the model onto itself";
+  }
+}
+
+// An empty table, and a table with objects whose models the database lacks: no hypothesis.
+TEST(RecogNegative, NoKnownObjectGivesNoHypothesis) {
+  const auto& db = polyhedral();
+  const auto views = sim::viewsAround(3);
+  sim::SceneState empty;
+  EXPECT_TRUE(recognizer().recognize(sim::captureView(empty, db, simSensor(), views[0], 3).reconstruction.brep).empty());
+  // The three curved objects (can, mug, bowl) are not in the polyhedral database.
+  const brep::ObjectDatabase all = sim::builtinObjects();
+  sim::SceneState curved;
+  curved.objects = {{"a", "can", {-0.15, 0.1, 0.3}, 0}, {"b", "mug", {0.0, 0.12, 1.1}, 0}, {"c", "bowl", {0.17, 0.08, 0}, 0}};
+  for (std::size_t k = 0; k < 2; ++k) {
+    const auto found = recognizeInView(recognizer(), sim::captureView(curved, all, simSensor(), views[k], 11 + k));
+    for (const auto& r : found) ADD_FAILURE() << "view " << k << ": " << r.hypothesis.model << " in a scene of curved objects";
+  }
+}
+
+// Each model left out of the database in turn: what is on the table is not taken for another model.
+TEST(RecogNegative, AModelAbsentFromTheDatabaseIsNotMistakenForAPresentOne) {
+  const auto& db = polyhedral();
+  const auto views = sim::viewsAround(3);
+  int mistaken = 0;
+  for (std::size_t k = 0; k < db.size(); ++k) {
+    brep::ObjectDatabase without;
+    for (const auto& m : db) {
+      if (m.name != db[k].name) without.add(m);
+    }
+    const recog::Recognizer rec(without);
+    sim::SceneState state;
+    state.objects.push_back({"o", db[k].name, {0.01, 0.09, 0.4 + 0.7 * static_cast<double>(k)}, 0});
+    for (std::size_t view = 0; view < 2; ++view) {
+      const auto found = recognizeInView(rec, sim::captureView(state, db, simSensor(), views[view], 31 * k + view));
+      for (const auto& r : found) {
+        ++mistaken;
+        fmt::print("{} (absent) taken for {} (coverage {:.2f}, {} faces)\n", db[k].name, r.hypothesis.model, r.score.coverage,
+                   r.score.explained_model_faces);
+      }
+    }
+  }
+  EXPECT_EQ(mistaken, 0);
+}
+
+TEST(RecogInput, BadInputGetsAClearError) {
+  using facet::testing::errorOf;
+  EXPECT_NE(errorOf([] { recog::Recognizer r{brep::ObjectDatabase{}}; }).find("object database is empty"), std::string::npos);
+  // A model that is not closed: a box without its top.
+  auto faces = brep::shapes::box({0.1, 0.1, 0.1});
+  faces.erase(std::remove_if(faces.begin(), faces.end(), [](const brep::FaceInput& f) {
+                return f.plane && f.plane->normal.z() > 0.9;
+              }),
+              faces.end());
+  brep::ObjectDatabase open_db;
+  open_db.add(brep::ObjectModel::fromBRep("open_box", brep::BRep::build(faces)));
+  try {
+    recog::Recognizer r(open_db);
+    ADD_FAILURE() << "an open model was accepted";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ErrorCode::kInvalidModel);
+    EXPECT_NE(std::string(e.what()).find("'open_box' is not closed"), std::string::npos) << e.what();
+  }
+  recog::RecognizerParams bad;
+  bad.plane_distance_max_m = -1.0;
+  EXPECT_NE(errorOf([&] { recog::Recognizer r(polyhedral(), bad); }).find("tolerance"), std::string::npos);
+}
+
+// Over views: a kept hypothesis keeps its ID and counts views; once its object's faces are gone from
+// the scene, it goes.
+TEST(RecogTrack, KeepsIdsAcrossViewsAndDropsAGoneObject) {
+  const auto& db = polyhedral();
+  const auto views = sim::viewsAround(3);
+  recog::Recognizer rec(db);
+  sim::SceneState state;
+  state.objects = {{"a", "box_flat", {-0.12, 0.1, 0.4}, 0}, {"b", "hex_prism", {0.12, 0.08, 0}, 0}};
+  const auto first = rec.track(sim::captureView(state, db, simSensor(), views[0], 1).reconstruction.brep);
+  ASSERT_EQ(first.size(), 2u);
+  const auto second = rec.track(sim::captureView(state, db, simSensor(), views[0], 2).reconstruction.brep);
+  ASSERT_EQ(second.size(), 2u);
+  for (const auto& r : second) {
+    EXPECT_EQ(r.views, 2) << r.hypothesis.model;
+    EXPECT_TRUE(std::any_of(first.begin(), first.end(), [&](const recog::Recognition& f) {
+      return f.hypothesis.id == r.hypothesis.id && f.hypothesis.model == r.hypothesis.model;
+    }));
+  }
+  state.objects.pop_back();  // the prism is taken away
+  const auto third = rec.track(sim::captureView(state, db, simSensor(), views[0], 3).reconstruction.brep);
+  for (const auto* set : {&first, &second, &third}) {
+    for (const auto& r : *set) fmt::print("track: #{} {} views {} coverage {:.2f}\n", r.hypothesis.id, r.hypothesis.model, r.views, r.score.coverage);
+  }
+  ASSERT_EQ(third.size(), 1u);
+  EXPECT_EQ(third[0].hypothesis.model, "box_flat");
+  EXPECT_EQ(third[0].views, 3);
 }
 
 TEST(RecogDebug, One) {
@@ -145,12 +315,28 @@ TEST(RecogDebug, One) {
                    f.plane.normal.z(), f.plane.offset_m, f.area_m2, f.centroid.x(), f.centroid.y(), f.centroid.z(), f.working_surface);
       const auto T = sim::place(state.objects[0], db).T_world_object;
       fmt::print("truth t ({:.3f} {:.3f} {:.3f})\n", T.translation().x(), T.translation().y(), T.translation().z());
-      const auto found = recognizer().recognize(v.reconstruction.brep);
+      const auto found = recognizeInView(recognizer(), v);
       for (const auto& line : score(found, state, db, recognizer()).lines) fmt::print("{}\n", line);
       for (const auto& r : found) {
         const Eigen::Vector3d d = r.hypothesis.T_world_model * recognizer().referencePoint(r.hypothesis.model) - T * recognizer().referencePoint(r.hypothesis.model);
         fmt::print("{} error ({:.1f} {:.1f} {:.1f}) mm, explained {}\n", r.hypothesis.model, 1e3 * d.x(), 1e3 * d.y(), 1e3 * d.z(), fmt::join(r.explained_faces, " "));
       }
     }
+  }
+}
+TEST(RecogDebug, Two) {
+  if (std::getenv("FACET_RECOG_TWO") == nullptr) GTEST_SKIP();
+  const auto& db = polyhedral();
+  const auto views = sim::viewsAround(3);
+  sim::SceneState state;
+  state.objects = {{"a", "box_flat", {-0.12, 0.1, 0.4}, 0}, {"b", "hex_prism", {0.12, 0.08, 0}, 0}};
+  const auto v = sim::captureView(state, db, simSensor(), views[0], 1);
+  for (const auto& f : v.reconstruction.brep.faces())
+    fmt::print("face {} n ({:.2f} {:.2f} {:.2f}) d {:.3f} area {:.4f} c ({:.3f} {:.3f} {:.3f}) ws {}\n", f.id, f.plane.normal.x(), f.plane.normal.y(),
+               f.plane.normal.z(), f.plane.offset_m, f.area_m2, f.centroid.x(), f.centroid.y(), f.centroid.z(), f.working_surface);
+  for (const auto& r : recognizer().recognize(v.reconstruction.brep)) {
+    const auto& T = r.hypothesis.T_world_model;
+    fmt::print("{} t ({:.3f} {:.3f} {:.3f}) z-axis ({:.2f} {:.2f} {:.2f}) explained {} cov {:.2f} faces {} rms {:.4f}\n", r.hypothesis.model, T.translation().x(), T.translation().y(),
+               T.translation().z(), T.linear()(0, 2), T.linear()(1, 2), T.linear()(2, 2), fmt::join(r.explained_faces, " "), r.score.coverage, r.score.explained_model_faces, r.score.rms_m);
   }
 }

@@ -284,7 +284,7 @@ bool coverage(Candidate& c, const Scene& scene, const RecognizerParams& params) 
     const SceneFace& s = scene.faces[static_cast<std::size_t>(mt.scene_face)];
     const brep::Polygon2 sp = projected(s, f.polygon.frame, T_model_world);
     const double inter = brep::totalArea(brep::intersect(f.polygon.polygon, sp));
-    const double off = offSurface(m, T_model_world, s, params.boundary_inset_m + params.plane_distance_max_m);
+    const double off = offSurface(m, T_model_world, s, params.boundary_inset_m + 0.5 * params.plane_distance_max_m);
     if (off > params.max_outside && off * s.area_m2 > 5e-4) return false;
     explained[static_cast<std::size_t>(mt.model_face)] += inter;
     if (off <= 0.5) c.explained.push_back(s.id);
@@ -292,6 +292,17 @@ bool coverage(Candidate& c, const Scene& scene, const RecognizerParams& params) 
     const double d = f.plane.offset_m + n.dot(c.T.translation());
     for (const auto& p : s.points) sq += (n.dot(p) - d) * (n.dot(p) - d);
     points += s.points.size();
+  }
+  // Any other scene face near the model that lies partly on its surface must not go on well off it
+  // (a box's top read as a frame's top would run on over the frame's hole).
+  const Eigen::Vector3d ref = c.T * m.reference;
+  const double tol = params.boundary_inset_m + 0.5 * params.plane_distance_max_m;
+  for (const SceneFace& s : scene.faces) {
+    if (s.table || (s.centroid - ref).norm() > m.radius_m + s.radius_m) continue;
+    if (std::any_of(c.matches.begin(), c.matches.end(), [&](const Match& mt) { return &scene.faces[static_cast<std::size_t>(mt.scene_face)] == &s; }))
+      continue;
+    const double off = offSurface(m, T_model_world, s, tol);
+    if (off < 1.0 - params.max_outside && off > params.max_outside && off * s.area_m2 > 5e-4) return false;
   }
   c.score.explained_area_m2 = 0.0;
   c.score.explained_model_faces = 0;
@@ -327,20 +338,21 @@ double violation(const Candidate& c, const Scene& scene, const RecognizerParams&
   return m.visible_area_m2 > 0 ? area / m.visible_area_m2 : 0.0;
 }
 
-// The placed model rendered from the view: the share of its pixels where the camera measured a
-// surface clearly behind it.
+// The placed model rendered from the view against φ(C): of its pixels where the view measured a
+// surface not in front of it, the share where that surface lies clearly behind it (seen through).
 double seeThrough(const Candidate& c, const RecognizerParams& params, const ViewEvidence& view) {
   const brep::BRep placed = c.model->model->brep.transformed(c.T);
   const gpu::Projection p = view.projector->project(placed, view.camera, view.T_world_cam, view.limits);
   const gpu::Projection& cur = *view.current;
   if (p.width != cur.width || p.height != cur.height) return -1.0;
-  std::size_t both = 0, through = 0;
+  std::size_t support = 0, through = 0;
   for (std::size_t k = 0; k < p.face_id.size(); ++k) {
     if (p.face_id[k] == brep::kNoFace || cur.face_id[k] == brep::kNoFace) continue;
-    ++both;
-    if (cur.depth_m[k] > p.depth_m[k] + params.see_through_tol_m) ++through;
+    const float d = cur.depth_m[k] - p.depth_m[k];
+    if (d > params.see_through_tol_m) ++through;
+    else if (d > -params.see_through_tol_m) ++support;
   }
-  return both > 0 ? static_cast<double>(through) / static_cast<double>(both) : 0.0;
+  return support + through > 0 ? static_cast<double>(through) / static_cast<double>(support + through) : 0.0;
 }
 
 }  // namespace

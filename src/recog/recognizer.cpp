@@ -169,27 +169,77 @@ Eigen::Vector3d solveTranslation(const Eigen::Matrix3d& rows, const Eigen::Vecto
   return rows.fullPivLu().solve(rhs);
 }
 
+// Whether two placed models overlap in space by more than the tolerance.
+bool collide(const Candidate& a, const Candidate& b, double tol) {
+  const double d = (a.T * a.model->reference - b.T * b.model->reference).norm();
+  if (d > a.model->radius_m + b.model->radius_m) return false;
+  auto placed = [](const Candidate& c) {
+    std::vector<Eigen::Vector3d> out;
+    for (const auto& v : c.model->vertices) out.push_back(c.T * v);
+    out.push_back(c.T * c.model->reference);
+    return out;
+  };
+  return detail::pointsInside(*a.model, a.T, placed(b), tol) > 0 || detail::pointsInside(*b.model, b.T, placed(a), tol) > 0;
+}
+
 class Search {
  public:
   Search(const std::vector<Model>& models, const Scene& scene, const RecognizerParams& params,
          const std::vector<char>& claimed)
       : models_(models), scene_(scene), params_(params), claimed_(claimed) {}
 
-  std::vector<Candidate> run(const ViewEvidence* view) {
+  // Candidates from every seed, refined, then verified best first: one whose scene faces a better
+  // one already explains, or that repeats an accepted pose, is not verified again. The accepted
+  // set is consistent: each scene face explained once, no two solids in the same space.
+  std::vector<Candidate> run(const ViewEvidence* view, const std::vector<Candidate>& kept, std::vector<char>& claimed) {
     seedPairs();
     if (scene_.table) {
       seedTable();
       seedTops();
     }
+    for (auto& c : candidates_) detail::refine(c, scene_, params_, &claimed_);
+    std::sort(candidates_.begin(), candidates_.end(),
+              [](const Candidate& x, const Candidate& y) { return x.quick_area_m2 > y.quick_area_m2; });
+    std::vector<Candidate> accepted;
     for (auto& c : candidates_) {
-      detail::refine(c, scene_, params_, &claimed_);
-      detail::verify(c, scene_, params_, view);
+      double taken = 0.0;
+      for (const auto& mt : c.matches) taken += claimed[static_cast<std::size_t>(mt.scene_face)] ? scene_.faces[static_cast<std::size_t>(mt.scene_face)].area_m2 : 0.0;
+      if (c.matches.empty() || taken > 0.5 * c.quick_area_m2) continue;
+      if (repeats(c, accepted) || !detail::verify(c, scene_, params_, view)) continue;
+      if (!consistent(c, kept, accepted, claimed)) continue;
+      for (brep::FaceId id : c.explained) claimed[indexOf(id)] = 1;
+      accepted.push_back(std::move(c));
     }
-    std::vector<Candidate> verified;
-    for (auto& c : candidates_) {
-      if (c.verified) verified.push_back(std::move(c));
+    return accepted;
+  }
+
+  std::size_t indexOf(brep::FaceId id) const {
+    for (std::size_t j = 0; j < scene_.faces.size(); ++j) {
+      if (scene_.faces[j].id == id) return j;
     }
-    return verified;
+    return scene_.faces.size();
+  }
+
+  // Whether c explains no claimed scene face and collides with no accepted or kept solid.
+  bool consistent(const Candidate& c, const std::vector<Candidate>& kept, const std::vector<Candidate>& accepted,
+                  const std::vector<char>& claimed) const {
+    for (brep::FaceId id : c.explained) {
+      if (claimed[indexOf(id)]) return false;
+    }
+    for (const auto* set : {&kept, &accepted}) {
+      for (const auto& k : *set) {
+        if (collide(c, k, params_.inside_tol_m)) return false;
+      }
+    }
+    return true;
+  }
+
+  static bool repeats(const Candidate& c, const std::vector<Candidate>& accepted) {
+    const Eigen::Vector3d ref = c.T * c.model->reference;
+    for (const auto& k : accepted) {
+      if (k.model == c.model && (k.T * c.model->reference - ref).norm() < 0.01) return true;
+    }
+    return false;
   }
 
  private:
@@ -390,47 +440,6 @@ class Search {
   std::vector<Candidate> candidates_;
 };
 
-// Whether two placed models overlap in space by more than the tolerance.
-bool collide(const Candidate& a, const Candidate& b, double tol) {
-  const double d = (a.T * a.model->reference - b.T * b.model->reference).norm();
-  if (d > a.model->radius_m + b.model->radius_m) return false;
-  auto placed = [](const Candidate& c) {
-    std::vector<Eigen::Vector3d> out;
-    for (const auto& v : c.model->vertices) out.push_back(c.T * v);
-    out.push_back(c.T * c.model->reference);
-    return out;
-  };
-  return detail::pointsInside(*a.model, a.T, placed(b), tol) > 0 || detail::pointsInside(*b.model, b.T, placed(a), tol) > 0;
-}
-
-// Greedy by explained area: each scene face explained once, no two in the same space.
-std::vector<Candidate> consistentSet(std::vector<Candidate> verified, std::vector<Candidate> kept,
-                                     const RecognizerParams& params, std::vector<char>& claimed, const Scene& scene) {
-  std::sort(verified.begin(), verified.end(), [](const Candidate& x, const Candidate& y) {
-    return x.score.explained_area_m2 > y.score.explained_area_m2;
-  });
-  std::vector<Candidate> out;
-  auto index = [&](brep::FaceId id) {
-    for (std::size_t j = 0; j < scene.faces.size(); ++j) {
-      if (scene.faces[j].id == id) return j;
-    }
-    return scene.faces.size();
-  };
-  for (auto& c : verified) {
-    bool free = std::none_of(c.explained.begin(), c.explained.end(), [&](brep::FaceId id) {
-      const std::size_t j = index(id);
-      return j < claimed.size() && claimed[j];
-    });
-    for (const auto* set : {&kept, &out}) {
-      for (const auto& k : *set) free = free && !collide(c, k, params.inside_tol_m);
-    }
-    if (!free) continue;
-    for (brep::FaceId id : c.explained) claimed[index(id)] = 1;
-    out.push_back(std::move(c));
-  }
-  return out;
-}
-
 Recognition toRecognition(const Candidate& c, std::uint32_t id, int views) {
   Recognition r;
   r.hypothesis.id = id;
@@ -495,7 +504,9 @@ Scene sceneOf(const brep::BRep& brep, const std::optional<brep::Plane>& table) {
     s.table = f.working_surface ||
               (scene.table && f.area_m2 > 0.05 && f.plane.normal.dot(scene.table->normal) > std::cos(0.087) &&
                std::abs(scene.table->signedDistance(f.centroid)) < 0.01);
-    if (s.table) tables.push_back(static_cast<brep::Index>(i));
+    // Only a measured table says where nothing stands: it has holes where objects hide it. A
+    // working surface without holes is the prior the tracker seeds its world with.
+    if (s.table && !f.holes.empty()) tables.push_back(static_cast<brep::Index>(i));
     scene.faces.push_back(std::move(s));
   }
   if (!tables.empty()) scene.table_raster = rasterise(brep, tables);
@@ -541,7 +552,8 @@ std::vector<Recognition> Recognizer::recognize(const brep::BRep& scene, const st
                                                const ViewEvidence* view) const {
   const Scene s = detail::sceneOf(scene, params_.use_table ? table : std::nullopt);
   std::vector<char> claimed(s.faces.size(), 0);
-  auto found = consistentSet(Search(index_->models, s, params_, claimed).run(view), {}, params_, claimed, s);
+  const std::vector<char> none(s.faces.size(), 0);
+  const auto found = Search(index_->models, s, params_, none).run(view, {}, claimed);
   std::vector<Recognition> out;
   for (const auto& c : found) out.push_back(toRecognition(c, static_cast<std::uint32_t>(out.size() + 1), 1));
   return out;
@@ -555,6 +567,7 @@ std::vector<Recognition> Recognizer::follow(const std::vector<Recognition>& prev
   // The kept hypotheses first, refined from their last pose; they claim their faces.
   std::vector<Candidate> kept;
   std::vector<Recognition> out;
+  const std::vector<char> none(s.faces.size(), 0);
   for (const Recognition& r : previous) {
     const auto it = std::find_if(index_->models.begin(), index_->models.end(),
                                  [&](const Model& m) { return m.model->name == r.hypothesis.model; });
@@ -564,12 +577,16 @@ std::vector<Recognition> Recognizer::follow(const std::vector<Recognition>& prev
     c.T = r.hypothesis.T_world_model;
     detail::refine(c, s, params_, &claimed);
     if (!detail::verify(c, s, params_, view)) continue;
-    auto chosen = consistentSet({c}, kept, params_, claimed, s);
-    if (chosen.empty()) continue;
-    out.push_back(toRecognition(chosen.front(), r.hypothesis.id, r.views + 1));
-    kept.push_back(std::move(chosen.front()));
+    if (!Search(index_->models, s, params_, none).consistent(c, kept, {}, claimed)) continue;
+    for (brep::FaceId id : c.explained) {
+      for (std::size_t j = 0; j < s.faces.size(); ++j) claimed[j] = claimed[j] || s.faces[j].id == id;
+    }
+    out.push_back(toRecognition(c, r.hypothesis.id, r.views + 1));
+    kept.push_back(std::move(c));
   }
-  auto found = consistentSet(Search(index_->models, s, params_, claimed).run(view), kept, params_, claimed, s);
+  // New objects among the faces no kept hypothesis explains.
+  const std::vector<char> seeds_claimed = claimed;
+  const auto found = Search(index_->models, s, params_, seeds_claimed).run(view, kept, claimed);
   for (const auto& c : found) out.push_back(toRecognition(c, next_id++, 1));
   return out;
 }

@@ -52,7 +52,7 @@ struct RecognizerParams {
   double neighbour_gap_m = 0.02;        ///< scene faces whose boundaries come this close form a seed pair
   double min_pair_angle_rad = 20.0 * std::numbers::pi / 180.0;  ///< seed pairs: normals at least this far apart
   double min_coverage = 0.25;           ///< explained share of the model's non-bottom area
-  double max_rms_m = 0.005;             ///< RMS of scene border points from the placed model planes
+  double max_rms_m = 0.003;             ///< RMS of scene border points from the placed model planes
   int min_faces = 2;                    ///< model faces with scene support (the table counts for the
                                         ///< bottom); one more for a model not resting on the table
   double min_face_area_m2 = 4e-4;       ///< scene faces smaller than this do not seed candidates
