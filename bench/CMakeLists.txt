@@ -32,3 +32,8 @@ target_compile_definitions(bench_recon PRIVATE FACET_SHARED_DATA_DIR="${PROJECT_
 # sim: a whole view through the pipeline
 facet_add_bench(bench_pipeline bench_pipeline.cpp)
 target_include_directories(bench_pipeline PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+# recog bench: facet's B-Rep recogniser vs PCL's point-pair-feature recogniser (PCL only in bench_recog.cpp)
+facet_add_bench(bench_recog bench_recog.cpp)
+find_package(PCL REQUIRED COMPONENTS common features filters registration search kdtree)
+target_include_directories(bench_recog SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+target_link_libraries(bench_recog PRIVATE ${PCL_LIBRARIES})
