@@ -424,7 +424,23 @@ std::vector<Hyp> ppfRecognize(const View& v, PpfTimes& times, std::size_t& scene
   return out;
 }
 
+// The PPF hash maps, built once on first use (minutes with Debian's PCL 1.13: see the file's top).
+void indexPpf() {
+  if (!g->ppf.empty()) return;
+  const auto t0 = Clock::now();
+  for (const auto& m : g->db) {
+    const auto t1 = Clock::now();
+    g->ppf.push_back(buildPpfModel(m));
+    if (std::getenv("BENCH_RECOG_VERBOSE"))
+      fmt::print(stderr, "  PPF model {}: {} points at {:.1f} mm, {:.0f} ms\n", m.name, g->ppf.back().cloud->size(),
+                 1e3 * g->ppf.back().leaf, msSince(t1));
+  }
+  g->ppf_index_ms = msSince(t0);
+  fmt::print(stderr, "bench_recog: indexed {} models in {:.0f} ms (PPF)\n", g->db.size(), g->ppf_index_ms);
+}
+
 void benchPpf(benchmark::State& state, const Scene* scene) {
+  indexPpf();
   std::vector<std::vector<Hyp>> results;
   PpfTimes times;
   std::size_t k = 0, points = 0, p = 0;
@@ -466,6 +482,7 @@ std::vector<Scene> makeScenes(sim::SimulatedN10& sensor) {
     const auto T = sim::viewsAround(1, azimuth, 0.9, 0.6, {pose->x_m, pose->y_m, 0.03})[0];
     single.views.push_back(makeView(state, sensor, T, 1000 + i));
   }
+  Scene single3{"single3", {single.views.begin(), single.views.begin() + 3}};
   scenes.push_back(std::move(single));
   for (const int count : {5, 8}) {
     Scene s{fmt::format("clutter{}", count), {}};
@@ -478,6 +495,7 @@ std::vector<Scene> makeScenes(sim::SimulatedN10& sensor) {
     }
     scenes.push_back(std::move(s));
   }
+  scenes.push_back(std::move(single3));  // last: the peers' scene
   return scenes;
 }
 
@@ -498,17 +516,7 @@ int main(int argc, char** argv) {
   auto t0 = Clock::now();
   bench.recognizer = std::make_unique<recog::Recognizer>(bench.db);
   bench.index_ms = msSince(t0);
-  t0 = Clock::now();
-  for (const auto& m : bench.db) {
-    const auto t1 = Clock::now();
-    bench.ppf.push_back(buildPpfModel(m));
-    if (std::getenv("BENCH_RECOG_VERBOSE"))
-      fmt::print(stderr, "  PPF model {}: {} points at {:.1f} mm, {:.0f} ms\n", m.name, bench.ppf.back().cloud->size(),
-                 1e3 * bench.ppf.back().leaf, msSince(t1));
-  }
-  bench.ppf_index_ms = msSince(t0);
-  fmt::print(stderr, "bench_recog: indexed {} models in {:.0f} ms (facet), {:.0f} ms (PPF)\n", bench.db.size(),
-             bench.index_ms, bench.ppf_index_ms);
+  fmt::print(stderr, "bench_recog: indexed {} models in {:.0f} ms (facet)\n", bench.db.size(), bench.index_ms);
 
   t0 = Clock::now();
   sim::SimulatedN10 sensor(sim::nominalSimSensor(), {.backend = facet::gpu::Backend::kCpu});
@@ -526,13 +534,19 @@ int main(int argc, char** argv) {
 
   benchmark::RegisterBenchmark("recog/facet_index/db25", benchFacetIndex)
       ->Unit(benchmark::kMillisecond)->UseRealTime()->Repetitions(3);
+  // facet on every scene; both peers side by side on `single3` (the first 3 views of `single`),
+  // where PCL's PPF finishes in minutes rather than hours (one repetition: a view takes minutes).
   for (const Scene& s : bench.scenes) {
+    if (&s == &bench.scenes.back()) break;
     const auto views = static_cast<benchmark::IterationCount>(s.views.size());
     benchmark::RegisterBenchmark(("recog/facet/" + s.name).c_str(), benchFacet, &s)
         ->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(views)->Repetitions(5);
-    benchmark::RegisterBenchmark(("recog/pcl_ppf/" + s.name).c_str(), benchPpf, &s)
-        ->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(views)->Repetitions(3);
   }
+  const Scene& peers = bench.scenes.back();
+  benchmark::RegisterBenchmark(("recog/facet/" + peers.name).c_str(), benchFacet, &peers)
+      ->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3)->Repetitions(5);
+  benchmark::RegisterBenchmark(("recog/pcl_ppf/" + peers.name).c_str(), benchPpf, &peers)
+      ->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3)->Repetitions(1);
   benchmark::Initialize(&argc, argv);
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();

@@ -3,8 +3,6 @@
 #include "recog/internal.hpp"
 
 #include <algorithm>
-#include <cstdio>
-#include <cstdlib>
 #include <cmath>
 #include <limits>
 
@@ -357,22 +355,19 @@ double seeThrough(const Candidate& c, const RecognizerParams& params, const View
 
 }  // namespace
 
-static const bool kDebug = std::getenv("FACET_RECOG_DEBUG") != nullptr;
-#define DBG(why) do { if (kDebug) std::fprintf(stderr, "reject %s %s: cov %.2f faces %d rms %.4f viol %.3f t=(%.3f %.3f %.3f)\n", c.model->model->name.c_str(), why, c.score.coverage, c.score.explained_model_faces, c.score.rms_m, c.score.violation, c.T.translation().x(), c.T.translation().y(), c.T.translation().z()); } while (0)
 bool verify(Candidate& c, const Scene& scene, const RecognizerParams& params, const ViewEvidence* view) {
   c.verified = false;
-  if (kDebug) std::fprintf(stderr, "verify %s matches %zu\n", c.model->model->name.c_str(), c.matches.size());
-  if (!tableOk(c, scene, params)) { DBG("table"); return false; }
-  if (!coverage(c, scene, params)) { DBG("outside"); return false; }
+  if (!tableOk(c, scene, params)) return false;
+  if (!coverage(c, scene, params)) return false;
   // Resting on the table, the table is one of the planes that fix the pose; lying any other way,
   // the model needs a face more and more of its area explained.
   const int faces = c.score.explained_model_faces + (c.score.on_table ? 1 : 0);
   const int needed = params.min_faces + (c.score.on_table ? 0 : 1);
-  if (faces < needed || c.score.explained_model_faces < 1) { DBG("faces"); return false; }
-  if (!c.score.on_table && c.score.coverage < params.min_coverage + 0.1) { DBG("coverage off the table"); return false; }
-  if (c.score.coverage < params.min_coverage || c.score.rms_m > params.max_rms_m) { DBG("coverage/rms"); return false; }
+  if (faces < needed || c.score.explained_model_faces < 1) return false;
+  if (!c.score.on_table && c.score.coverage < params.min_coverage + 0.1) return false;
+  if (c.score.coverage < params.min_coverage || c.score.rms_m > params.max_rms_m) return false;
   c.score.violation = violation(c, scene, params);
-  if (c.score.violation > params.max_violation) { DBG("violation"); return false; }
+  if (c.score.violation > params.max_violation) return false;
   if (view != nullptr && view->current != nullptr && view->projector != nullptr) {
     c.score.see_through = seeThrough(c, params, *view);
     if (c.score.see_through > params.max_see_through) return false;

@@ -63,7 +63,7 @@ struct RecognizerParams {
   double max_violation = 0.05;          ///< violating scene area over the model's non-bottom area
   double table_tol_m = 0.01;            ///< an upright model whose bottom is this far off the table is rejected
   double see_through_tol_m = 0.02;      ///< measured this far behind the placed model: seen through it
-  double max_see_through = 0.1;         ///< share of the placed model's pixels that may be seen through
+  double max_see_through = 0.04;        ///< share of the placed model's pixels that may be seen through
   int max_candidates = 20000;           ///< candidate poses per call (the best seeds first)
   bool use_table = true;                ///< use the working surface as a prior (upright models rest on it)
 };
