@@ -57,7 +57,7 @@ TrackerConfig TrackerConfig::fromFile(const std::filesystem::path& path) {
   TrackerConfig c;
   try {
     const nlohmann::json j = json::readFile(path);
-    json::expectKeys(j, {"sensor", "change", "update", "reconstruction", "working_surface", "cpu_projector", "cpu_fallback"},
+    json::expectKeys(j, {"sensor", "change", "update", "reconstruction", "working_surface", "cpu_projector", "cpu_fallback", "recognize"},
                      ctx);
     if (auto it = j.find("sensor"); it != j.end()) {
       if (!it->is_string()) throw Error(fmt::format("{}: 'sensor' must name a sensor file", ctx));
@@ -72,6 +72,7 @@ TrackerConfig TrackerConfig::fromFile(const std::filesystem::path& path) {
     const bool cpu = json::booleanOr(j, "cpu_projector", c.projector.backend == gpu::Backend::kCpu, ctx);
     c.projector.backend = cpu ? gpu::Backend::kCpu : gpu::Backend::kVulkan;
     c.projector.cpu_fallback = json::booleanOr(j, "cpu_fallback", c.projector.cpu_fallback, ctx);
+    c.recognize = json::booleanOr(j, "recognize", c.recognize, ctx);
   } catch (const nlohmann::json::exception& e) {
     throw Error(fmt::format("{}: {}", ctx, e.what()), ErrorCode::kInvalidFile);
   } catch (const Error& e) {  // also the sensor file's and json_util's, whatever their code
