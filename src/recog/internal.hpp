@@ -111,7 +111,9 @@ void associate(Candidate& c, const Scene& scene, const RecognizerParams& params,
                const std::vector<char>* claimed = nullptr);
 // Gauss-Newton over the matches: scene points onto model planes, points outside their model face
 // back inside it, and the bottom onto the table when upright. Re-associates between iterations.
-void refine(Candidate& c, const Scene& scene, const RecognizerParams& params, const std::vector<char>* claimed);
+// Iterations [first, last) of 8: the first three associate loosely (a rough seed).
+void refine(Candidate& c, const Scene& scene, const RecognizerParams& params, const std::vector<char>* claimed,
+            int first = 0, int last = 8);
 // The full check; fills c.score and c.explained and returns whether the candidate is accepted.
 bool verify(Candidate& c, const Scene& scene, const RecognizerParams& params, const ViewEvidence* view);
 

@@ -82,12 +82,15 @@ double depthInside(const Model& m, const Eigen::Vector3d& x) {
   return d;
 }
 
-void accumulate(Eigen::Matrix<double, 6, 6>& A, Eigen::Matrix<double, 6, 1>& b, const Eigen::Vector3d& jw,
-                const Eigen::Vector3d& jt, double r, double w) {
-  Eigen::Matrix<double, 6, 1> J;
-  J << jw, jt;
-  A.noalias() += w * J * J.transpose();
-  b.noalias() -= w * r * J;
+// One residual into the normal equations (upper triangle of A only; refine mirrors it).
+inline void accumulate(Eigen::Matrix<double, 6, 6>& A, Eigen::Matrix<double, 6, 1>& b, const Eigen::Vector3d& jw,
+                       const Eigen::Vector3d& jt, double r, double w) {
+  const double J[6] = {jw.x(), jw.y(), jw.z(), jt.x(), jt.y(), jt.z()};
+  for (int i = 0; i < 6; ++i) {
+    const double wi = w * J[i];
+    for (int k = i; k < 6; ++k) A(i, k) += wi * J[k];
+    b(i) -= wi * r;
+  }
 }
 
 }  // namespace
@@ -156,9 +159,10 @@ void associate(Candidate& c, const Scene& scene, const RecognizerParams& params,
   if (scene.table && upright(c.T, *scene.table, params.normal_angle_max_rad)) ++c.faces;
 }
 
-void refine(Candidate& c, const Scene& scene, const RecognizerParams& params, const std::vector<char>* claimed) {
+void refine(Candidate& c, const Scene& scene, const RecognizerParams& params, const std::vector<char>* claimed,
+            int first, int last) {
   const Model& m = *c.model;
-  for (int iter = 0; iter < 8; ++iter) {
+  for (int iter = first; iter < last; ++iter) {
     associate(c, scene, params, iter < 3, claimed);
     if (c.matches.empty()) return;
     Eigen::Matrix<double, 6, 6> A = Eigen::Matrix<double, 6, 6>::Zero();
@@ -199,6 +203,7 @@ void refine(Candidate& c, const Scene& scene, const RecognizerParams& params, co
         accumulate(A, b, p.cross(u), u, scene.table->signedDistance(p), w);
       }
     }
+    A.triangularView<Eigen::StrictlyLower>() = A.transpose();
     // Levenberg-style damping keeps a direction no face constrains where it is; steps are capped.
     A.diagonal().array() += 1e-4 * (A.trace() / 6.0) + 1e-12;
     const Eigen::Matrix<double, 6, 1> x = A.ldlt().solve(b);

@@ -197,15 +197,20 @@ class Search {
       seedTable();
       seedTops();
     }
-    for (auto& c : candidates_) detail::refine(c, scene_, params_, &claimed_);
+    // Two loose iterations for every candidate give the order; the rest only for those still free.
+    for (auto& c : candidates_) detail::refine(c, scene_, params_, &claimed_, 0, 2);
     std::sort(candidates_.begin(), candidates_.end(),
               [](const Candidate& x, const Candidate& y) { return x.quick_area_m2 > y.quick_area_m2; });
     std::vector<Candidate> accepted;
+    auto taken = [&](const Candidate& c) {
+      double area = 0.0;
+      for (const auto& mt : c.matches) area += claimed[static_cast<std::size_t>(mt.scene_face)] ? scene_.faces[static_cast<std::size_t>(mt.scene_face)].area_m2 : 0.0;
+      return c.matches.empty() || area > 0.5 * c.quick_area_m2;
+    };
     for (auto& c : candidates_) {
-      double taken = 0.0;
-      for (const auto& mt : c.matches) taken += claimed[static_cast<std::size_t>(mt.scene_face)] ? scene_.faces[static_cast<std::size_t>(mt.scene_face)].area_m2 : 0.0;
-      if (c.matches.empty() || taken > 0.5 * c.quick_area_m2) continue;
-      if (repeats(c, accepted) || !detail::verify(c, scene_, params_, view)) continue;
+      if (taken(c)) continue;
+      detail::refine(c, scene_, params_, &claimed_, 2, 8);
+      if (taken(c) || repeats(c, accepted) || !detail::verify(c, scene_, params_, view)) continue;
       if (!consistent(c, kept, accepted, claimed)) continue;
       for (brep::FaceId id : c.explained) claimed[indexOf(id)] = 1;
       accepted.push_back(std::move(c));
