@@ -37,3 +37,6 @@ facet_add_bench(bench_recog bench_recog.cpp)
 find_package(PCL REQUIRED COMPONENTS common features filters registration search kdtree)
 target_include_directories(bench_recog SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_link_libraries(bench_recog PRIVATE ${PCL_LIBRARIES})
+# GCC 12 reports a false -Warray-bounds in Eigen::umeyama (float, SSE loads), which PCL's registration
+# templates instantiate in this file; -Werror (ci preset) would stop the build on it.
+target_compile_options(bench_recog PRIVATE -Wno-array-bounds)
