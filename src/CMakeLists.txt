@@ -141,7 +141,8 @@ add_executable(facet_cli
   app/cmd_calibrate.cpp  # calib
   app/cmd_reconstruct.cpp  # recon
   app/cmd_run.cpp           # sim
-  app/cmd_eval.cpp)         # sim
+  app/cmd_eval.cpp           # sim
+  app/intrinsics.cpp)
 set_target_properties(facet_cli PROPERTIES OUTPUT_NAME facet
   RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 target_include_directories(facet_cli PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

@@ -3,6 +3,10 @@
 // handlers throw facet::Error on bad input, and main() turns that into a message and exit code 1.
 #include <CLI/CLI.hpp>
 
+#include <string>
+
+#include "facet/sensor/camera.hpp"
+
 namespace facet::app {
 
 void addBrepCommand(CLI::App& app);
@@ -15,5 +19,9 @@ void addRunCommand(CLI::App& app);   // sim
 void addEvalCommand(CLI::App& app);  // sim
 void addUpdateCommand(CLI::App& app);
 void addRecognizeCommand(CLI::App& app);
+
+/// K from a text file (three lines of three numbers) and the image size "WxH"; throws facet::Error
+/// naming the file or the size.
+sensor::PinholeCamera readIntrinsics(const std::string& path, const std::string& size);
 
 }  // namespace facet::app

@@ -10,6 +10,19 @@
 
 namespace facet::recog::detail {
 
+// The rotation taking the orthonormal frame of (a0, a1) onto that of (b0, b1): a0 exactly onto b0.
+inline Eigen::Matrix3d frameRotation(const Eigen::Vector3d& a0, const Eigen::Vector3d& a1, const Eigen::Vector3d& b0,
+                                     const Eigen::Vector3d& b1) {
+  auto frame = [](const Eigen::Vector3d& x, const Eigen::Vector3d& y) {
+    Eigen::Matrix3d F;
+    const Eigen::Vector3d e0 = x.normalized();
+    const Eigen::Vector3d e2 = x.cross(y).normalized();
+    F << e0, e2.cross(e0), e2;
+    return F;
+  };
+  return frame(b0, b1) * frame(a0, a1).transpose();
+}
+
 // A model face in the model frame, with its polygon in its own plane frame (for containment).
 struct ModelFace {
   brep::FaceId id = brep::kNoFace;

@@ -19,18 +19,6 @@ using detail::ModelFace;
 using detail::Scene;
 using detail::SceneFace;
 
-// The rotation taking the frame of (a0, a1) onto that of (b0, b1): a0 exactly onto b0.
-Eigen::Matrix3d frameRotation(const Eigen::Vector3d& a0, const Eigen::Vector3d& a1, const Eigen::Vector3d& b0,
-                              const Eigen::Vector3d& b1) {
-  auto frame = [](const Eigen::Vector3d& x, const Eigen::Vector3d& y) {
-    Eigen::Matrix3d F;
-    const Eigen::Vector3d e0 = x.normalized();
-    const Eigen::Vector3d e2 = x.cross(y).normalized();
-    F << e0, e2.cross(e0), e2;
-    return F;
-  };
-  return frame(b0, b1) * frame(a0, a1).transpose();
-}
 
 int convexity(const SceneFace& a, const SceneFace& b) {
   return (a.plane.signedDistance(b.centroid) < 0 ? 1 : 0) | (b.plane.signedDistance(a.centroid) < 0 ? 2 : 0);
@@ -314,7 +302,7 @@ class Search {
         if (mp.convexity != conv || std::abs(mp.angle - angle) > 2.0 * params_.normal_angle_max_rad) continue;
         const ModelFace &fa = m.faces[static_cast<std::size_t>(mp.a)], &fb = m.faces[static_cast<std::size_t>(mp.b)];
         if (!fits(sa, fa) || !fits(sb, fb)) continue;
-        const Eigen::Matrix3d R = frameRotation(fa.plane.normal, fb.plane.normal, sa.plane.normal, sb.plane.normal);
+        const Eigen::Matrix3d R = detail::frameRotation(fa.plane.normal, fb.plane.normal, sa.plane.normal, sb.plane.normal);
         placeFromPlanes(m, R, {&fa, &fb}, {&sa, &sb});
       }
     }
@@ -376,7 +364,7 @@ class Search {
           const ModelFace* side = fa.bottom ? &fb : fb.bottom ? &fa : nullptr;
           const ModelFace* bottom = fa.bottom ? &fa : &fb;
           if (side == nullptr || std::abs(side->plane.normal.z()) > 1e-6 || !fits(s, *side)) continue;
-          const Eigen::Matrix3d R = frameRotation(bottom->plane.normal, side->plane.normal, -scene_.table->normal, s.plane.normal);
+          const Eigen::Matrix3d R = detail::frameRotation(bottom->plane.normal, side->plane.normal, -scene_.table->normal, s.plane.normal);
           placeFromPlanes(m, R, {side, bottom}, {&s, &table});
         }
       }

@@ -1,5 +1,5 @@
 // The symmetry group of a closed model (rotations that map it onto itself) and pose error modulo it.
-#include "facet/recog/recognizer.hpp"
+#include "recog/internal.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -9,18 +9,6 @@ namespace {
 
 constexpr double kTol = 1e-6;  // metres and unit-vector components: the models are exact
 
-// The rotation taking the orthonormal frame of (a0, a1) onto that of (b0, b1).
-Eigen::Matrix3d frameRotation(const Eigen::Vector3d& a0, const Eigen::Vector3d& a1, const Eigen::Vector3d& b0,
-                              const Eigen::Vector3d& b1) {
-  auto frame = [](const Eigen::Vector3d& x, const Eigen::Vector3d& y) {
-    Eigen::Matrix3d F;
-    const Eigen::Vector3d e0 = x.normalized();
-    const Eigen::Vector3d e2 = x.cross(y).normalized();
-    F << e0, e2.cross(e0), e2;
-    return F;
-  };
-  return frame(b0, b1) * frame(a0, a1).transpose();
-}
 
 bool mapsOntoItself(const brep::BRep& model, const Eigen::Isometry3d& S) {
   const auto& vs = model.vertices();
@@ -64,7 +52,7 @@ std::vector<Eigen::Isometry3d> symmetryGroup(const brep::BRep& model) {
     for (const auto& g1 : faces) {
       if (&g1 == &g0 || !alike(f1, g1) || std::abs(g0.plane.normal.dot(g1.plane.normal) - cos01) > kTol) continue;
       Eigen::Isometry3d S = Eigen::Isometry3d::Identity();
-      S.linear() = frameRotation(f0.plane.normal, f1.plane.normal, g0.plane.normal, g1.plane.normal);
+      S.linear() = detail::frameRotation(f0.plane.normal, f1.plane.normal, g0.plane.normal, g1.plane.normal);
       S.translation() = c - S.linear() * c;
       if ((S.linear() - Eigen::Matrix3d::Identity()).norm() < 1e-9) continue;  // identity: listed first
       if (mapsOntoItself(model, S)) group.push_back(S);
