@@ -169,6 +169,49 @@ void writeOverlay(const std::filesystem::path& path, const brep::BRep& world, co
   io::writePngRgb(path, pw.width, pw.height, rgb);
 }
 
+// The object database of --objects: a folder with at least one model.
+brep::ObjectDatabase loadDatabase(const std::string& objects) {
+  if (!std::filesystem::is_directory(objects)) {
+    throw Error(fmt::format("--objects {}: no such folder", objects), ErrorCode::kInvalidFile);
+  }
+  brep::ObjectDatabase db = brep::ObjectDatabase::load(objects);
+  if (db.empty()) {
+    throw Error(fmt::format("--objects {}: no object models in the folder (expected model B-Rep files *.json or an "
+                            "index.json)", objects), ErrorCode::kInvalidFile);
+  }
+  return db;
+}
+
+// The camera and limits: --intrinsics (nominal limits), --calib, or the nominal N10.
+sensor::SensorConfig sensorConfig(const std::string& calib, const std::string& intrinsics, const std::string& size) {
+  sensor::SensorConfig config = sensor::nominalEnsensoN10();
+  if (!intrinsics.empty()) {
+    config.camera = sensor::StereoCamera::rectified(readIntrinsics(intrinsics, size), config.camera.baseline_m());
+  } else if (!calib.empty()) {
+    config = sensor::loadSensorConfig(calib);
+  }
+  return config;
+}
+
+// One line for the scene, then one per hypothesis with its overlay colour.
+void printRecognitions(const std::vector<recog::Recognition>& found, const brep::BRep& w, const brep::ObjectDatabase& db,
+                       const brep::Face* surface, bool table_off, const std::string& view, const Eigen::Vector3d& up) {
+  const std::string table_text = table_off ? "none (--table none)"
+                                 : surface != nullptr ? fmt::format("face {} (working surface)", surface->id)
+                                                      : "none (no working-surface face)";
+  fmt::print("{} scene faces, {} models, table: {}, view: {}\n", w.faces().size(), db.size(), table_text,
+             view.empty() ? "none" : view);
+  for (std::size_t r = 0; r < found.size(); ++r) {
+    const recog::Recognition& rec = found[r];
+    const Eigen::Vector3d p_mm = 1000.0 * rec.hypothesis.T_world_model.translation();
+    fmt::print("#{} {}: at ({:.0f}, {:.0f}, {:.0f}) mm, yaw {:.1f} deg, coverage {:.0f} %, {} model faces, explained "
+               "faces [{}], overlay {}\n",
+               rec.hypothesis.id, rec.hypothesis.model, p_mm.x(), p_mm.y(), p_mm.z(),
+               yawDeg(rec.hypothesis.T_world_model, up), 100.0 * rec.score.coverage, rec.score.explained_model_faces,
+               fmt::join(rec.explained_faces, " "), kSwatches[r % kSwatches.size()].name);
+  }
+}
+
 }  // namespace
 
 void addRecognizeCommand(CLI::App& app) {
@@ -194,20 +237,8 @@ void addRecognizeCommand(CLI::App& app) {
   cmd->add_option("--overlay", overlay, "overlay PNG (default: <out stem>_overlay.png next to --out)");
   cmd->callback([] {
     const brep::BRep w = loadValid(world, "--world");
-    if (!std::filesystem::is_directory(objects)) {
-      throw Error(fmt::format("--objects {}: no such folder", objects), ErrorCode::kInvalidFile);
-    }
-    const brep::ObjectDatabase db = brep::ObjectDatabase::load(objects);
-    if (db.empty()) {
-      throw Error(fmt::format("--objects {}: no object models in the folder (expected model B-Rep files *.json or an "
-                              "index.json)", objects), ErrorCode::kInvalidFile);
-    }
-    sensor::SensorConfig config = sensor::nominalEnsensoN10();
-    if (!intrinsics.empty()) {
-      config.camera = sensor::StereoCamera::rectified(readIntrinsics(intrinsics, size), config.camera.baseline_m());
-    } else if (!calib.empty()) {
-      config = sensor::loadSensorConfig(calib);
-    }
+    const brep::ObjectDatabase db = loadDatabase(objects);
+    const sensor::SensorConfig config = sensorConfig(calib, intrinsics, size);
 
     recog::RecognizerParams params;
     params.use_table = table != "none";
@@ -244,20 +275,7 @@ void addRecognizeCommand(CLI::App& app) {
     if (view.empty()) T_world_cam = overviewPose(w, placed, config.camera.left, up);
     writeOverlay(overlay_path, w, placed, *projector, config.camera, T_world_cam);
 
-    const std::string table_text = !params.use_table ? "none (--table none)"
-                                   : surface != nullptr ? fmt::format("face {} (working surface)", surface->id)
-                                                        : "none (no working-surface face)";
-    fmt::print("{} scene faces, {} models, table: {}, view: {}\n", w.faces().size(), db.size(), table_text,
-               view.empty() ? "none" : view);
-    for (std::size_t r = 0; r < found.size(); ++r) {
-      const recog::Recognition& rec = found[r];
-      const Eigen::Vector3d p_mm = 1000.0 * rec.hypothesis.T_world_model.translation();
-      fmt::print("#{} {}: at ({:.0f}, {:.0f}, {:.0f}) mm, yaw {:.1f} deg, coverage {:.0f} %, {} model faces, explained "
-                 "faces [{}], overlay {}\n",
-                 rec.hypothesis.id, rec.hypothesis.model, p_mm.x(), p_mm.y(), p_mm.z(),
-                 yawDeg(rec.hypothesis.T_world_model, up), 100.0 * rec.score.coverage, rec.score.explained_model_faces,
-                 fmt::join(rec.explained_faces, " "), kSwatches[r % kSwatches.size()].name);
-    }
+    printRecognitions(found, w, db, surface, !params.use_table, view, up);
     fmt::print("{} hypotheses in {:.1f} ms ({})\n", found.size(), ms, projector->deviceName());
     fmt::print("wrote {}\nwrote {} (world grey, each hypothesis in its colour)\n", out_path.string(), overlay_path.string());
   });
