@@ -23,6 +23,16 @@ namespace {
 
 constexpr double kDeg = 3.14159265358979323846 / 180.0;
 
+// Under the sanitizers (5-10x slower) the per-model sweeps take every third model and one trial;
+// the release build runs them whole.
+#ifdef FACET_SANITIZED
+constexpr std::size_t kModelStep = 3;
+constexpr int kTrials = 1;
+#else
+constexpr std::size_t kModelStep = 1;
+constexpr int kTrials = 2;
+#endif
+
 const brep::ObjectDatabase& polyhedral() {
   static const brep::ObjectDatabase db = [] {
     brep::ObjectDatabase out;
@@ -114,8 +124,8 @@ TEST(RecogAlone, EachModelAtRandomPosesIsRecognisedOnce) {
   std::uniform_real_distribution<double> yaw(-3.14159, 3.14159), xy(-0.08, 0.08);
   const auto views = sim::viewsAround(3);
   int right = 0, recognisable_views = 0, wrong = 0;
-  for (std::size_t k = 0; k < db.size(); ++k) {
-    for (int trial = 0; trial < 2; ++trial) {
+  for (std::size_t k = 0; k < db.size(); k += kModelStep) {
+    for (int trial = 0; trial < kTrials; ++trial) {
       sim::SceneState state;
       state.objects.push_back({"o", db[k].name, {xy(rng), 0.08 + xy(rng), yaw(rng)}, 0});
       const auto v = sim::captureView(state, db, simSensor(), views[static_cast<std::size_t>(trial)], 100 * k + trial);
@@ -132,7 +142,7 @@ TEST(RecogAlone, EachModelAtRandomPosesIsRecognisedOnce) {
   }
   fmt::print("alone: {} of {} recognisable placements right, {} hypotheses with the pose off\n", right, recognisable_views, wrong);
   EXPECT_LE(wrong, 1);
-  EXPECT_GE(recognisable_views, 40);
+  EXPECT_GE(recognisable_views, static_cast<int>(0.8 * kTrials * static_cast<double>(db.size() / kModelStep)));
   // Measured: 42 of 45 (93 %); the misses are prism_28 (28 narrow facets the reconstruction merges:
   // its yaw comes out 2-4° off) and one cube seen only from the top.
   EXPECT_GE(right, static_cast<int>(std::ceil(0.9 * recognisable_views)));
@@ -231,7 +241,7 @@ TEST(RecogNegative, AModelAbsentFromTheDatabaseIsNotMistakenForAPresentOne) {
   const auto& db = polyhedral();
   const auto views = sim::viewsAround(3);
   int mistaken = 0;
-  for (std::size_t k = 0; k < db.size(); ++k) {
+  for (std::size_t k = 0; k < db.size(); k += kModelStep) {
     brep::ObjectDatabase without;
     for (const auto& m : db) {
       if (m.name != db[k].name) without.add(m);
