@@ -51,4 +51,15 @@ FacePolygon facePolygon(const BRep& brep, Index face_index) {
   return fp;
 }
 
+Polygon2 projectedPolygon(const BRep& brep, const Face& face, const PlaneFrame& frame) {
+  Polygon2 p;
+  for (const auto& x : brep.loopPoints(face.outer)) p.outer.push_back(frame.toPlane(x));
+  for (Index h : face.holes) {
+    Ring2 ring;
+    for (const auto& x : brep.loopPoints(h)) ring.push_back(frame.toPlane(x));
+    p.holes.push_back(std::move(ring));
+  }
+  return p;
+}
+
 }  // namespace facet::brep

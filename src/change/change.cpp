@@ -92,13 +92,7 @@ bool overlapEnough(const brep::BRep& world, brep::Index f_index, const brep::BRe
                    const CorrespondenceParams& params) {
   const brep::Face& f = world.faces()[static_cast<std::size_t>(f_index)];
   const brep::FacePolygon fp = brep::facePolygon(world, f_index);
-  brep::Polygon2 gp;
-  for (const auto& p : current.loopPoints(g.outer)) gp.outer.push_back(fp.frame.toPlane(p));
-  for (brep::Index h : g.holes) {
-    brep::Ring2 ring;
-    for (const auto& p : current.loopPoints(h)) ring.push_back(fp.frame.toPlane(p));
-    gp.holes.push_back(std::move(ring));
-  }
+  const brep::Polygon2 gp = brep::projectedPolygon(current, g, fp.frame);
   const double inter = brep::totalArea(brep::intersect(fp.polygon, gp));
   return inter >= params.overlap_min * std::min(f.area_m2, g.area_m2);
 }

@@ -144,8 +144,7 @@ int pointsInside(const Model& a, const Eigen::Isometry3d& T_world_a, const std::
 namespace facet::recog {
 
 struct Recognizer::Index {
-  const brep::ObjectDatabase* database = nullptr;
-  brep::ObjectDatabase owned;  // the database the models point into
+  brep::ObjectDatabase database;  // a copy: the models point into it
   std::vector<detail::Model> models;
 };
 

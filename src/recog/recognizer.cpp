@@ -40,14 +40,7 @@ detail::TableRaster rasterise(const brep::BRep& brep, const std::vector<brep::In
   r.frame = brep::facePolygon(brep, faces.front()).frame;
   Eigen::Vector2d lo = Eigen::Vector2d::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
   for (brep::Index f : faces) {
-    const brep::Face& face = brep.faces()[static_cast<std::size_t>(f)];
-    brep::Polygon2 p;
-    for (const auto& x : brep.loopPoints(face.outer)) p.outer.push_back(r.frame.toPlane(x));
-    for (brep::Index h : face.holes) {
-      brep::Ring2 ring;
-      for (const auto& x : brep.loopPoints(h)) ring.push_back(r.frame.toPlane(x));
-      p.holes.push_back(std::move(ring));
-    }
+    brep::Polygon2 p = brep::projectedPolygon(brep, brep.faces()[static_cast<std::size_t>(f)], r.frame);
     for (const auto& q : p.outer) {
       lo = lo.cwiseMin(q);
       hi = hi.cwiseMax(q);
@@ -513,9 +506,8 @@ Recognizer::Recognizer(const brep::ObjectDatabase& database, RecognizerParams pa
   checkParams(params_);
   if (database.empty()) throw Error("recognizer: the object database is empty", ErrorCode::kInvalidArgument);
   for (const auto& m : database) checkModel(m);
-  index_->owned = database;
-  index_->database = &index_->owned;
-  for (const auto& m : index_->owned) {
+  index_->database = database;
+  for (const auto& m : index_->database) {
     if (m.curved) continue;  // finely tessellated: its facets are not the faces a view shows
     index_->models.push_back(detail::indexModel(m, params_));
   }
@@ -525,7 +517,7 @@ Recognizer::~Recognizer() = default;
 Recognizer::Recognizer(Recognizer&&) noexcept = default;
 Recognizer& Recognizer::operator=(Recognizer&&) noexcept = default;
 
-const brep::ObjectDatabase& Recognizer::database() const { return *index_->database; }
+const brep::ObjectDatabase& Recognizer::database() const { return index_->database; }
 
 const std::vector<Eigen::Isometry3d>& Recognizer::symmetries(const std::string& model) const {
   for (const auto& m : index_->models) {

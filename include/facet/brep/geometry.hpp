@@ -67,6 +67,8 @@ struct FacePolygon {
   Polygon2 polygon;
 };
 FacePolygon facePolygon(const BRep& brep, Index face_index);
+/// The loops of `face` (of `brep`) in another plane's frame: outer and holes as stored, projected.
+Polygon2 projectedPolygon(const BRep& brep, const Face& face, const PlaneFrame& frame);
 
 /// Triangles of every face of a B-Rep in 3D, with the face each triangle belongs to.
 struct TriangleMesh {
