@@ -10,12 +10,13 @@
 //   4 loadPoseTxt              a pose that passes sensor::checkRigid (what integrate and the projector
 //                              ask for), and that reads back from its own 17-digit text
 //   5 update::loadHypotheses   (facet update --hypotheses) id and model are those the document holds,
-//                              a score (ignored) is a number, T_world_model passes checkRigid; writes
+//                              a score (ignored) is a number or an object of numbers, T_world_model passes checkRigid; writes
 //                              back to the same document
 //   6 loadTableConfig          unit normal, finite offset, at least 3 finite extent points, tolerances
 //                              finite and not negative
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -157,8 +158,12 @@ void checkHypotheses(const std::string& text, const std::vector<facet::update::H
     const nlohmann::json& model = d.at("model");
     FACET_FUZZ_EXPECT(model.is_string() && model.get<std::string>() == hs[i].model,
                       "loadHypotheses() accepted a model that is not the document's string");
-    FACET_FUZZ_EXPECT(!d.contains("score") || d.at("score").is_number(),
-                      "loadHypotheses() accepted a score that is not a number");
+    const auto scoreOk = [](const nlohmann::json& s) {
+      return s.is_number() ||
+             (s.is_object() && std::all_of(s.begin(), s.end(), [](const nlohmann::json& v) { return v.is_number(); }));
+    };
+    FACET_FUZZ_EXPECT(!d.contains("score") || scoreOk(d.at("score")),
+                      "loadHypotheses() accepted a score that is neither a number nor an object of numbers");
     facet::fuzz::expectNoError([&] { facet::sensor::checkRigid(hs[i].T_world_model, "hypothesis pose"); },
                                "loadHypotheses() returned a pose that checkRigid() refuses");
   }

@@ -323,7 +323,10 @@ TEST(HypothesesFile, ReadsPastTheRecognisersExtraKeys) {
   EXPECT_NEAR(read[1].T_world_model.translation().x(), 0.1, 1e-15);
   std::ofstream(dir / "bad_score.json") << fmt::format(R"([{{"id": 1, "model": "a", "T_world_model": {}, "score": "high"}}])", pose);
   const std::string msg = facet::testing::errorOf([&] { update::loadHypotheses(dir / "bad_score.json"); });
-  EXPECT_NE(msg.find("hypothesis #0: 'score' must be a number or an object"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("hypothesis #0: 'score' must be a number or an object of numbers"), std::string::npos) << msg;
+  std::ofstream(dir / "bad_score_object.json")
+      << fmt::format(R"([{{"id": 1, "model": "a", "T_world_model": {}, "score": {{"coverage": "high"}}}}])", pose);
+  EXPECT_THROW(update::loadHypotheses(dir / "bad_score_object.json"), Error);
   std::filesystem::remove_all(dir);
 }
 

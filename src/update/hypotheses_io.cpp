@@ -12,6 +12,15 @@ namespace facet::update {
 
 namespace {
 
+bool isScore(const nlohmann::json& score) {
+  if (score.is_number()) return true;
+  if (!score.is_object()) return false;
+  for (const auto& value : score) {  // an object iterates over its values
+    if (!value.is_number()) return false;
+  }
+  return true;
+}
+
 std::vector<Hypothesis> readHypotheses(const nlohmann::json& j, const std::filesystem::path& path) {
   if (!j.is_array()) throw Error(fmt::format("{}: expected an array of hypotheses", path.string()), ErrorCode::kInvalidFile);
   std::vector<Hypothesis> out;
@@ -28,8 +37,8 @@ std::vector<Hypothesis> readHypotheses(const nlohmann::json& j, const std::files
     // Older files and recognisers (`facet recognize`) give a score, as a number or an object of
     // numbers, and more keys ("views", "explained_faces", "details"); no rule reads them, so they
     // are ignored, but a score must still be one of the two.
-    if (const auto it = j[i].find("score"); it != j[i].end() && !it->is_number() && !it->is_object()) {
-      throw Error(fmt::format("{}: 'score' must be a number or an object", ctx), ErrorCode::kInvalidFile);
+    if (const auto it = j[i].find("score"); it != j[i].end() && !isScore(*it)) {
+      throw Error(fmt::format("{}: 'score' must be a number or an object of numbers", ctx), ErrorCode::kInvalidFile);
     }
     out.push_back(std::move(h));
   }
