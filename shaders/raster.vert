@@ -10,10 +10,12 @@ layout(push_constant) uniform Push {
   vec4 intrinsics;  // fx, fy, cx, cy
   vec4 viewport;    // width, height, near_m, far_m
   vec4 range;       // used by limits.frag
-  vec4 stereo;
+  vec4 stereo;      // used by limits.frag; z: faces per view (normals of view k start at k * z)
 } pc;
 
-layout(std430, binding = 1) readonly buffer Normals { vec4 normal_cam[]; };  // per face index
+// Per face index, in the camera frame; for a batch of views (Projector::projectMany) view k's block
+// of stereo.z (the face count) normals starts at k * stereo.z, and view k is drawn as instance k.
+layout(std430, binding = 1) readonly buffer Normals { vec4 normal_cam[]; };
 
 layout(location = 0) flat out uint v_face;
 layout(location = 1) out vec3 v_p_cam;      // camera-frame point, perspective-correct per pixel
@@ -27,5 +29,5 @@ void main() {
                      f * (p.z - n) / (f - n), p.z);
   v_face = in_face;
   v_p_cam = p.xyz;
-  v_n_cam = normal_cam[in_face].xyz;
+  v_n_cam = normal_cam[uint(gl_InstanceIndex) * uint(pc.stereo.z) + in_face].xyz;
 }

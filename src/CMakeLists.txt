@@ -24,7 +24,8 @@ set(FACET_CALIB_SOURCES   # calib
   calib/plate_pose.cpp
   calib/hand_eye.cpp
   calib/hand_eye_io.cpp
-  calib/simulate.cpp)
+  calib/simulate.cpp
+  calib/reach.cpp)
 set(FACET_RECON_SOURCES   # recon
   recon/cloud.cpp
   recon/segment.cpp
@@ -54,7 +55,6 @@ set(FACET_SIM_SOURCES     # sim
   sim/objects.cpp
   sim/scene.cpp
   sim/sensor.cpp
-  sim/views.cpp
   sim/scenario.cpp
   sim/recognizer.cpp
   sim/recog_scene.cpp

@@ -6,7 +6,9 @@
 #include <cmath>
 #include <map>
 #include <numbers>
+#include <random>
 #include <string>
+#include <vector>
 
 #include "facet/core/error.hpp"
 #include "facet/gpu/projector.hpp"
@@ -236,6 +238,88 @@ TEST_F(ProjectorTest, RefusesBadCameraAndPose) {
     EXPECT_NE(std::string(e.what()).find("T_world_cam is not a rigid transform"), std::string::npos);
   }
   EXPECT_THROW((void)projectReference(scene, bad, T, config.limits), Error);
+}
+
+// A camera of the planner's size (a quarter of the N10's 752 x 480, rounded).
+sensor::StereoCamera smallCamera(const sensor::StereoCamera& full) {
+  return full.scaled(188.0 / full.left.width);
+}
+
+// Views around a scene at varying distances, so that the stereo check, the range and the
+// incidence limits all cut something in some of them.
+std::vector<Eigen::Isometry3d> viewsAround(int count, std::uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(-1, 1);
+  std::vector<Eigen::Isometry3d> poses;
+  for (int k = 0; k < count; ++k) {
+    const Eigen::Vector3d eye(0.6 * u(rng), -0.5 + 0.3 * u(rng), 0.5 + 0.4 * u(rng));
+    poses.push_back(lookAt(eye, {0.15 * u(rng), 0.15 * u(rng), 0}));
+  }
+  return poses;
+}
+
+TEST_F(ProjectorTest, ProjectManyEqualsOneProjectionPerPose) {
+  const BRep scene = facet::testing::randomScene(3, 10);
+  const sensor::StereoCamera camera = smallCamera(config.camera);
+  const std::vector<Eigen::Isometry3d> poses = viewsAround(23, 5);  // 3 rows of the atlas, the last one short
+  std::vector<Projection> many;
+  projector().projectMany(scene, camera, poses, config.limits, many);
+  ASSERT_EQ(many.size(), poses.size());
+  std::size_t measurable = 0;
+  for (std::size_t k = 0; k < poses.size(); ++k) {
+    const Projection one = projector().project(scene, camera, poses[k], config.limits);
+    ASSERT_EQ(many[k].width, camera.left.width);
+    // The same rasteriser at another place of the framebuffer: the edge and depth interpolation of
+    // a tile offset by x0 rounds differently in the last float bits, so a pixel on a face's border may
+    // change face, and depths agree to float precision, not bit for bit.
+    std::size_t face_off = 0, flag_off = 0;
+    float depth_off = 0.0f;
+    for (std::size_t i = 0; i < one.face_id.size(); ++i) {
+      face_off += many[k].face_id[i] != one.face_id[i] ? 1 : 0;
+      flag_off += many[k].flags[i] != one.flags[i] ? 1 : 0;
+      if (many[k].face_id[i] == one.face_id[i] && one.face_id[i] != brep::kNoFace) {
+        depth_off = std::max(depth_off, std::abs(many[k].depth_m[i] - one.depth_m[i]) / one.depth_m[i]);
+      }
+    }
+    // Measured: no face, at most 2 flags (of 22,560 pixels), depth 6e-5 of the depth.
+    const std::size_t pixels = one.face_id.size();
+    EXPECT_LE(face_off, pixels / 1000) << "pose " << k;
+    EXPECT_LE(flag_off, pixels / 1000) << "pose " << k;
+    EXPECT_LE(depth_off, 2e-4f) << "pose " << k;
+    if (k == 0) {  // the view at the atlas' origin is drawn exactly as alone
+      EXPECT_EQ(many[k].face_id, one.face_id);
+      EXPECT_EQ(many[k].depth_m, one.depth_m);
+    }
+    expectAgreement(many[k], projectReference(scene, camera, poses[k], config.limits), "pose " + std::to_string(k));
+    for (auto c : one.face_pixels) measurable += c;
+  }
+  EXPECT_GT(measurable, 23u * 2000u);  // the views see the scene
+  // The CPU reference's projectMany is the same call per pose.
+  CpuProjector cpu;
+  std::vector<Projection> reference;
+  cpu.projectMany(scene, camera, poses, config.limits, reference);
+  EXPECT_EQ(reference[7].face_id, projectReference(scene, camera, poses[7], config.limits).face_id);
+}
+
+TEST_F(ProjectorTest, ProjectManySplitsBatchesBeyondTheAtlasAndReusesIt) {
+  const BRep scene = facet::testing::randomScene(4, 6);
+  const sensor::StereoCamera camera = config.camera;  // 752 x 480: 5 x 8 views per 4096² atlas
+  const std::vector<Eigen::Isometry3d> poses = viewsAround(43, 9);
+  std::vector<Projection> many;
+  projector().projectMany(scene, camera, poses, config.limits, many);
+  for (std::size_t k : {0u, 39u, 40u, 42u}) {  // the first batch's ends and the second batch
+    const Projection one = projector().project(scene, camera, poses[k], config.limits);
+    EXPECT_EQ(many[k].face_id, one.face_id) << "pose " << k;
+    EXPECT_EQ(many[k].flags, one.flags) << "pose " << k;
+  }
+  const auto warm = projector().stats();
+  projector().projectMany(scene, camera, poses, config.limits, many);
+  EXPECT_EQ(projector().stats().allocations, warm.allocations);
+  EXPECT_EQ(projector().stats().submissions, warm.submissions + 2);  // two atlases, not 43 round trips
+  std::vector<Eigen::Isometry3d> bad = poses;
+  bad[5].matrix()(0, 3) = std::nan("");
+  EXPECT_THAT([&] { projector().projectMany(scene, camera, bad, config.limits, many); },
+              ::testing::ThrowsMessage<Error>(::testing::HasSubstr("pose 5")));
 }
 
 TEST_F(ProjectorTest, ReusesBuffersAndGrowsForLargerModels) {

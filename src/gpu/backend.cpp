@@ -42,6 +42,30 @@ void Projector::projectPair(const brep::BRep& world, const brep::BRep& current, 
   run({&world, &current}, camera, T_world_cam, limits, {&world_out, &current_out});
 }
 
+void Projector::projectMany(const brep::BRep& brep, const sensor::StereoCamera& camera,
+                            const std::vector<Eigen::Isometry3d>& T_world_cam, const sensor::SensorLimits& limits,
+                            std::vector<Projection>& out) {
+  for (std::size_t k = 0; k < T_world_cam.size(); ++k) {
+    if (!T_world_cam[k].matrix().allFinite()) {
+      throw Error(fmt::format("projectMany: pose {} is not finite", k), ErrorCode::kInvalidArgument);
+    }
+  }
+  out.resize(T_world_cam.size());
+  if (!T_world_cam.empty()) runMany(brep, camera, T_world_cam, limits, out);
+}
+
+void Projector::runMany(const brep::BRep& model, const sensor::StereoCamera& camera,
+                        const std::vector<Eigen::Isometry3d>& T_world_cam, const sensor::SensorLimits& limits,
+                        std::vector<Projection>& out) {
+  for (std::size_t k = 0; k < T_world_cam.size(); ++k) {
+    try {
+      run({&model}, camera, T_world_cam[k], limits, {&out[k]});
+    } catch (const Error& e) {
+      throw Error(fmt::format("projectMany: pose {}: {}", k, e.what()), e.code());
+    }
+  }
+}
+
 std::string CpuProjector::deviceName() const {
   return fallback_reason_.empty() ? std::string("cpu-reference")
                                   : fmt::format("cpu-reference (fallback: {})", fallback_reason_);

@@ -34,6 +34,9 @@ constexpr VkFormat kZBufferFormat = VK_FORMAT_D32_SFLOAT;
 constexpr VkDeviceSize kMinBuffer = 256;
 constexpr std::uint32_t kFaceBits = 27;  // face index bits of a packed pixel; flags above
 constexpr std::uint32_t kFaceMask = (1u << kFaceBits) - 1u;
+// The atlas of projectMany stays within 4096 x 4096 pixels, the size every Vulkan device supports
+// for a framebuffer and a 2D image; more views than fit go into further submissions.
+constexpr int kAtlasMax = 4096;
 
 struct Push {  // shared by raster.vert and limits.frag (128 bytes, the guaranteed minimum)
   float T_cam_world[16];  // column-major
@@ -90,6 +93,10 @@ struct VulkanProjector::Impl {
   int width = 0;
   int height = 0;
   std::array<Slot, 2> slots;
+  // The batch of views of projectMany: one atlas of atlas_w x atlas_h pixels, views side by side.
+  Slot atlas;
+  int atlas_w = 0;
+  int atlas_h = 0;
 
   explicit Impl(const ProjectorOptions& options) : ctx(options.device_name, options.validation) {
     try {
@@ -113,9 +120,9 @@ struct VulkanProjector::Impl {
   void release() {
     if (ctx.device() == VK_NULL_HANDLE) return;
     vkDeviceWaitIdle(ctx.device());
-    for (Slot& s : slots) {
-      destroyImages(s);
-      for (vk::Buffer* b : {&s.positions, &s.vertex_face, &s.indices, &s.normals, &s.out_packed, &s.out_depth}) {
+    for (Slot* s : {&slots[0], &slots[1], &atlas}) {
+      destroyImages(*s);
+      for (vk::Buffer* b : {&s->positions, &s->vertex_face, &s->indices, &s->normals, &s->out_packed, &s->out_depth}) {
         ctx.destroy(*b);
       }
     }
@@ -292,22 +299,23 @@ struct VulkanProjector::Impl {
     si.minFilter = VK_FILTER_NEAREST;
     si.addressModeU = si.addressModeV = si.addressModeW = VK_SAMPLER_ADDRESS_MODE_CLAMP_TO_EDGE;
     FACET_VK_CHECK(vkCreateSampler(ctx.device(), &si, nullptr, &sampler));
-    std::array<VkDescriptorPoolSize, 2> sizes{VkDescriptorPoolSize{VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, 2},
-                                              VkDescriptorPoolSize{VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 2}};
+    std::array<VkDescriptorPoolSize, 2> sizes{VkDescriptorPoolSize{VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, 3},
+                                              VkDescriptorPoolSize{VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 3}};
     VkDescriptorPoolCreateInfo dpi{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
-    dpi.maxSets = 2;
+    dpi.maxSets = 3;
     dpi.poolSizeCount = 2;
     dpi.pPoolSizes = sizes.data();
     FACET_VK_CHECK(vkCreateDescriptorPool(ctx.device(), &dpi, nullptr, &pool));
-    std::array<VkDescriptorSetLayout, 2> layouts{set_layout, set_layout};
+    std::array<VkDescriptorSetLayout, 3> layouts{set_layout, set_layout, set_layout};
     VkDescriptorSetAllocateInfo dai{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_ALLOCATE_INFO};
     dai.descriptorPool = pool;
-    dai.descriptorSetCount = 2;
+    dai.descriptorSetCount = 3;
     dai.pSetLayouts = layouts.data();
-    std::array<VkDescriptorSet, 2> sets{};
+    std::array<VkDescriptorSet, 3> sets{};
     FACET_VK_CHECK(vkAllocateDescriptorSets(ctx.device(), &dai, sets.data()));
     slots[0].set = sets[0];
     slots[1].set = sets[1];
+    atlas.set = sets[2];
   }
 
   void createCommands() {
@@ -324,13 +332,13 @@ struct VulkanProjector::Impl {
     FACET_VK_CHECK(vkCreateFence(ctx.device(), &fi, nullptr, &fence));
   }
 
-  VkFramebuffer framebuffer(VkRenderPass pass, std::initializer_list<VkImageView> views) {
+  VkFramebuffer framebuffer(VkRenderPass pass, std::initializer_list<VkImageView> views, int w, int h) {
     VkFramebufferCreateInfo fi{VK_STRUCTURE_TYPE_FRAMEBUFFER_CREATE_INFO};
     fi.renderPass = pass;
     fi.attachmentCount = static_cast<std::uint32_t>(views.size());
     fi.pAttachments = views.begin();
-    fi.width = static_cast<std::uint32_t>(width);
-    fi.height = static_cast<std::uint32_t>(height);
+    fi.width = static_cast<std::uint32_t>(w);
+    fi.height = static_cast<std::uint32_t>(h);
     fi.layers = 1;
     VkFramebuffer fb = VK_NULL_HANDLE;
     FACET_VK_CHECK(vkCreateFramebuffer(ctx.device(), &fi, nullptr, &fb));
@@ -353,42 +361,62 @@ struct VulkanProjector::Impl {
   }
 
   void createImages() {
-    const auto w = static_cast<std::uint32_t>(width), h = static_cast<std::uint32_t>(height);
+    for (Slot& s : slots) createSlotImages(s, width, height);
+    prepareRightZBuffers({&slots[0], &slots[1]});
+  }
+
+  void createSlotImages(Slot& s, int width_px, int height_px) {
+    const auto w = static_cast<std::uint32_t>(width_px), h = static_cast<std::uint32_t>(height_px);
     const VkImageUsageFlags color = VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT;
-    for (Slot& s : slots) {
-      s.packed = ctx.createImage(w, h, kPackedFormat, color, VK_IMAGE_ASPECT_COLOR_BIT);
-      s.zbuffer = ctx.createImage(w, h, kZBufferFormat,
-                                  VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT,
-                                  VK_IMAGE_ASPECT_DEPTH_BIT);
-      s.right_zbuffer = ctx.createImage(w, h, kZBufferFormat,
-                                        VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT | VK_IMAGE_USAGE_SAMPLED_BIT,
-                                        VK_IMAGE_ASPECT_DEPTH_BIT);
-      s.left_fb = framebuffer(left_pass, {s.packed.view, s.zbuffer.view});
-      s.right_fb = framebuffer(right_pass, {s.right_zbuffer.view});
-      const VkDeviceSize bytes = static_cast<VkDeviceSize>(w) * h * 4;
-      ctx.destroy(s.out_packed);
-      ctx.destroy(s.out_depth);
-      s.out_packed = ctx.createHostBuffer(bytes, VK_BUFFER_USAGE_TRANSFER_DST_BIT);
-      s.out_depth = ctx.createHostBuffer(bytes, VK_BUFFER_USAGE_TRANSFER_DST_BIT);
-    }
-    // The right z-buffer is sampled even when the stereo check is off and no pass wrote it: give it
-    // the layout the descriptor names.
+    s.packed = ctx.createImage(w, h, kPackedFormat, color, VK_IMAGE_ASPECT_COLOR_BIT);
+    s.zbuffer = ctx.createImage(w, h, kZBufferFormat,
+                                VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT,
+                                VK_IMAGE_ASPECT_DEPTH_BIT);
+    s.right_zbuffer = ctx.createImage(w, h, kZBufferFormat,
+                                      VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT | VK_IMAGE_USAGE_SAMPLED_BIT,
+                                      VK_IMAGE_ASPECT_DEPTH_BIT);
+    s.left_fb = framebuffer(left_pass, {s.packed.view, s.zbuffer.view}, width_px, height_px);
+    s.right_fb = framebuffer(right_pass, {s.right_zbuffer.view}, width_px, height_px);
+    const VkDeviceSize bytes = static_cast<VkDeviceSize>(w) * h * 4;
+    ctx.destroy(s.out_packed);
+    ctx.destroy(s.out_depth);
+    s.out_packed = ctx.createHostBuffer(bytes, VK_BUFFER_USAGE_TRANSFER_DST_BIT);
+    s.out_depth = ctx.createHostBuffer(bytes, VK_BUFFER_USAGE_TRANSFER_DST_BIT);
+  }
+
+  // The right z-buffer is sampled even when the stereo check is off and no pass wrote it: give it
+  // the layout the descriptor names, then write the slots' descriptors.
+  void prepareRightZBuffers(std::initializer_list<Slot*> fresh) {
     beginCommands();
-    std::array<VkImageMemoryBarrier, 2> barriers{};
-    for (std::size_t i = 0; i < 2; ++i) {
-      barriers[i] = {VK_STRUCTURE_TYPE_IMAGE_MEMORY_BARRIER};
-      barriers[i].dstAccessMask = VK_ACCESS_SHADER_READ_BIT;
-      barriers[i].oldLayout = VK_IMAGE_LAYOUT_UNDEFINED;
-      barriers[i].newLayout = VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL;
-      barriers[i].srcQueueFamilyIndex = barriers[i].dstQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED;
-      barriers[i].image = slots[i].right_zbuffer.image;
-      barriers[i].subresourceRange = {VK_IMAGE_ASPECT_DEPTH_BIT, 0, 1, 0, 1};
+    std::vector<VkImageMemoryBarrier> barriers;
+    for (Slot* s : fresh) {
+      VkImageMemoryBarrier b{VK_STRUCTURE_TYPE_IMAGE_MEMORY_BARRIER};
+      b.dstAccessMask = VK_ACCESS_SHADER_READ_BIT;
+      b.oldLayout = VK_IMAGE_LAYOUT_UNDEFINED;
+      b.newLayout = VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL;
+      b.srcQueueFamilyIndex = b.dstQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED;
+      b.image = s->right_zbuffer.image;
+      b.subresourceRange = {VK_IMAGE_ASPECT_DEPTH_BIT, 0, 1, 0, 1};
+      barriers.push_back(b);
     }
     vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, VK_PIPELINE_STAGE_FRAGMENT_SHADER_BIT, 0, 0, nullptr,
-                         0, nullptr, 2, barriers.data());
+                         0, nullptr, static_cast<std::uint32_t>(barriers.size()), barriers.data());
     FACET_VK_CHECK(vkEndCommandBuffer(cmd));
     ctx.submitAndWait(cmd, fence);
-    for (Slot& s : slots) writeDescriptors(s);
+    for (Slot* s : fresh) writeDescriptors(*s);
+  }
+
+  // The atlas grows to hold w x h pixels and never shrinks (a planner asks for the same batch each view).
+  void ensureAtlas(int w, int h) {
+    if (w <= atlas_w && h <= atlas_h) return;
+    FACET_VK_CHECK(vkDeviceWaitIdle(ctx.device()));
+    destroyImages(atlas);
+    const int nw = std::max(w, atlas_w), nh = std::max(h, atlas_h);
+    atlas_w = atlas_h = 0;  // until the images exist
+    createSlotImages(atlas, nw, nh);
+    atlas_w = nw;
+    atlas_h = nh;
+    prepareRightZBuffers({&atlas});
   }
 
   // Grows a buffer to hold `bytes`, doubling so a slowly growing model does not reallocate each view.
@@ -402,11 +430,21 @@ struct VulkanProjector::Impl {
   }
 
   void upload(Slot& s, const brep::BRep& model, const Eigen::Isometry3d& T_cam_world) {
+    uploadMesh(s, model, 1);
+    writeNormals(s, model, T_cam_world.linear(), 0);
+    if (s.descriptors_stale) writeDescriptors(s);
+  }
+
+  // The model's triangles (kept while the same B-Rep comes again) and room for `views` blocks of
+  // camera-frame normals.
+  void uploadMesh(Slot& s, const brep::BRep& model, std::size_t views) {
     const std::size_t nf = model.faces().size();
     if (nf > kFaceMask) throw Error(fmt::format("projector: {} faces exceed the limit of {}", nf, kFaceMask));
     // A failure below (an allocation, say) must leave nothing stale for the next call: the descriptors
     // are rewritten once a buffer was replaced, and the mesh is uploaded again unless it completed.
-    if (ensureBuffer(s.normals, nf * 4 * sizeof(float), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT)) s.descriptors_stale = true;
+    if (ensureBuffer(s.normals, views * nf * 4 * sizeof(float), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT)) {
+      s.descriptors_stale = true;
+    }
     if (s.mesh_revision != model.revision() || model.revision() == 0) {
       s.mesh_revision = 0;
       const internal::ProjectionMesh mesh = internal::buildMesh(model);
@@ -424,16 +462,19 @@ struct VulkanProjector::Impl {
       s.ids.resize(nf);
       for (std::size_t f = 0; f < nf; ++f) s.ids[f] = model.faces()[f].id;
     }
-    auto* normals = static_cast<float*>(s.normals.mapped);
-    const Eigen::Matrix3d R = T_cam_world.linear();
+  }
+
+  // Block `view` of the normals: the faces' normals rotated into that view's camera frame.
+  void writeNormals(Slot& s, const brep::BRep& model, const Eigen::Matrix3d& R_cam_world, std::size_t view) {
+    const std::size_t nf = model.faces().size();
+    auto* normals = static_cast<float*>(s.normals.mapped) + 4 * nf * view;
     for (std::size_t f = 0; f < nf; ++f) {
-      const Eigen::Vector3f n = (R * model.faces()[f].plane.normal).cast<float>();
+      const Eigen::Vector3f n = (R_cam_world * model.faces()[f].plane.normal).cast<float>();
       normals[4 * f] = n.x();
       normals[4 * f + 1] = n.y();
       normals[4 * f + 2] = n.z();
       normals[4 * f + 3] = 0.0f;
     }
-    if (s.descriptors_stale) writeDescriptors(s);
   }
 
   void writeDescriptors(Slot& s) {
@@ -464,8 +505,16 @@ struct VulkanProjector::Impl {
     FACET_VK_CHECK(vkBeginCommandBuffer(cmd, &bi));
   }
 
-  void draw(const Slot& s, VkRenderPass pass, VkFramebuffer fb, VkPipeline pipeline, const Push& push,
-            std::uint32_t clears_count) {
+  // One view drawn at (x, y) of the framebuffer; `instance` picks its block of normals.
+  struct Tile {
+    int x = 0, y = 0;
+    Push push{};
+  };
+
+  // A pass over the framebuffer's area_w x area_h pixels, the model drawn once per tile into its
+  // tile_w x tile_h viewport (one tile covering everything for a single view).
+  void draw(const Slot& s, VkRenderPass pass, VkFramebuffer fb, VkPipeline pipeline, int area_w, int area_h,
+            int tile_w, int tile_h, const std::vector<Tile>& tiles, std::uint32_t clears_count) {
     std::array<VkClearValue, 2> clears{};
     if (clears_count == 2) {
       clears[0].color.uint32[0] = 0xFFFFFFFFu;
@@ -476,38 +525,42 @@ struct VulkanProjector::Impl {
     VkRenderPassBeginInfo rbi{VK_STRUCTURE_TYPE_RENDER_PASS_BEGIN_INFO};
     rbi.renderPass = pass;
     rbi.framebuffer = fb;
-    rbi.renderArea = {{0, 0}, {static_cast<std::uint32_t>(width), static_cast<std::uint32_t>(height)}};
+    rbi.renderArea = {{0, 0}, {static_cast<std::uint32_t>(area_w), static_cast<std::uint32_t>(area_h)}};
     rbi.clearValueCount = clears_count;
     rbi.pClearValues = clears.data();
     vkCmdBeginRenderPass(cmd, &rbi, VK_SUBPASS_CONTENTS_INLINE);
     if (s.index_count > 0) {
       vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipeline);
       vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, layout, 0, 1, &s.set, 0, nullptr);
-      VkViewport vp{0, 0, static_cast<float>(width), static_cast<float>(height), 0.0f, 1.0f};
-      VkRect2D sc{{0, 0}, {static_cast<std::uint32_t>(width), static_cast<std::uint32_t>(height)}};
-      vkCmdSetViewport(cmd, 0, 1, &vp);
-      vkCmdSetScissor(cmd, 0, 1, &sc);
-      vkCmdPushConstants(cmd, layout, VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT, 0, sizeof(push),
-                         &push);
       std::array<VkBuffer, 2> vbufs{s.positions.buffer, s.vertex_face.buffer};
       std::array<VkDeviceSize, 2> offsets{0, 0};
       vkCmdBindVertexBuffers(cmd, 0, 2, vbufs.data(), offsets.data());
       vkCmdBindIndexBuffer(cmd, s.indices.buffer, 0, VK_INDEX_TYPE_UINT32);
-      vkCmdDrawIndexed(cmd, s.index_count, 1, 0, 0, 0);
+      for (std::size_t t = 0; t < tiles.size(); ++t) {
+        const Tile& tile = tiles[t];
+        VkViewport vp{static_cast<float>(tile.x), static_cast<float>(tile.y), static_cast<float>(tile_w),
+                      static_cast<float>(tile_h), 0.0f, 1.0f};
+        VkRect2D sc{{tile.x, tile.y}, {static_cast<std::uint32_t>(tile_w), static_cast<std::uint32_t>(tile_h)}};
+        vkCmdSetViewport(cmd, 0, 1, &vp);
+        vkCmdSetScissor(cmd, 0, 1, &sc);
+        vkCmdPushConstants(cmd, layout, VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT, 0, sizeof(Push),
+                           &tile.push);
+        vkCmdDrawIndexed(cmd, s.index_count, 1, 0, 0, static_cast<std::uint32_t>(t));  // instance t: its normals
+      }
     }
     vkCmdEndRenderPass(cmd);
   }
 
-  void record(Slot& s, const sensor::StereoCamera& camera, const Eigen::Isometry3d& T_cam_world,
-              const sensor::SensorLimits& limits) {
+  // The push constants every view of this camera and these limits shares (the pose is set per pass).
+  static Push basePush(const sensor::StereoCamera& camera, const sensor::SensorLimits& limits, std::size_t faces) {
     const sensor::PinholeCamera& cam = camera.left;
     Push push{};
     push.intrinsics[0] = static_cast<float>(cam.fx);
     push.intrinsics[1] = static_cast<float>(cam.fy);
     push.intrinsics[2] = static_cast<float>(cam.cx);
     push.intrinsics[3] = static_cast<float>(cam.cy);
-    push.viewport[0] = static_cast<float>(width);
-    push.viewport[1] = static_cast<float>(height);
+    push.viewport[0] = static_cast<float>(cam.width);
+    push.viewport[1] = static_cast<float>(cam.height);
     push.viewport[2] = static_cast<float>(internal::kNear_m);
     push.viewport[3] = static_cast<float>(internal::kFar_m);
     push.range[0] = static_cast<float>(limits.range_min_m);
@@ -516,59 +569,97 @@ struct VulkanProjector::Impl {
     push.range[3] = static_cast<float>(camera.baseline_m());
     push.stereo[0] = static_cast<float>(limits.stereo_depth_tol_m);
     push.stereo[1] = limits.stereo_check ? 1.0f : 0.0f;
+    push.stereo[2] = static_cast<float>(faces);  // exact below 2^24 faces
+    push.stereo[3] = 0.0f;
+    return push;
+  }
+
+  static void setPose(Push& push, const Eigen::Isometry3d& T_cam_world) {
+    const Eigen::Matrix4f m = T_cam_world.matrix().cast<float>();
+    std::memcpy(push.T_cam_world, m.data(), sizeof(push.T_cam_world));
+  }
+
+  // The right pass (stereo check) and the left pass for every tile, then the copies of the used
+  // area_w x area_h pixels into the slot's host buffers.
+  void recordTiles(Slot& s, const sensor::StereoCamera& camera, const std::vector<Eigen::Isometry3d>& T_cam_world,
+                   std::vector<Tile>& tiles, const sensor::SensorLimits& limits, int area_w, int area_h) {
+    const int w = camera.left.width, h = camera.left.height;
     if (limits.stereo_check) {
-      const Eigen::Matrix4f right = (camera.T_left_right.inverse() * T_cam_world).matrix().cast<float>();
-      std::memcpy(push.T_cam_world, right.data(), sizeof(push.T_cam_world));
-      draw(s, right_pass, s.right_fb, right_pipeline, push, 1);
+      for (std::size_t t = 0; t < tiles.size(); ++t) setPose(tiles[t].push, camera.T_left_right.inverse() * T_cam_world[t]);
+      draw(s, right_pass, s.right_fb, right_pipeline, area_w, area_h, w, h, tiles, 1);
     }
-    const Eigen::Matrix4f left = T_cam_world.matrix().cast<float>();
-    std::memcpy(push.T_cam_world, left.data(), sizeof(push.T_cam_world));
-    draw(s, left_pass, s.left_fb, left_pipeline, push, 2);
+    for (std::size_t t = 0; t < tiles.size(); ++t) setPose(tiles[t].push, T_cam_world[t]);
+    draw(s, left_pass, s.left_fb, left_pipeline, area_w, area_h, w, h, tiles, 2);
     VkBufferImageCopy region{};
     region.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
-    region.imageExtent = {static_cast<std::uint32_t>(width), static_cast<std::uint32_t>(height), 1};
+    region.imageExtent = {static_cast<std::uint32_t>(area_w), static_cast<std::uint32_t>(area_h), 1};
     vkCmdCopyImageToBuffer(cmd, s.packed.image, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, s.out_packed.buffer, 1, &region);
     region.imageSubresource.aspectMask = VK_IMAGE_ASPECT_DEPTH_BIT;
     vkCmdCopyImageToBuffer(cmd, s.zbuffer.image, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, s.out_depth.buffer, 1, &region);
   }
 
+  void record(Slot& s, const sensor::StereoCamera& camera, const Eigen::Isometry3d& T_cam_world,
+              const sensor::SensorLimits& limits) {
+    std::vector<Tile> tiles{Tile{0, 0, basePush(camera, limits, s.ids.size())}};
+    recordTiles(s, camera, {T_cam_world}, tiles, limits, width, height);
+  }
+
   // Face indices to IDs, flags, per-face counts and the minimum-size rule, in one pass over the
   // pixels plus one over the pixels of too-small faces.
   void readBack(const Slot& s, const sensor::SensorLimits& limits, Projection& p) const {
-    const std::size_t n = static_cast<std::size_t>(width) * static_cast<std::size_t>(height);
-    p.width = width;
-    p.height = height;
+    readBackTile(s, limits, 0, 0, width, width, height, p);
+  }
+
+  // The w x h view at (x0, y0) of a slot whose host buffers hold rows of `stride` pixels.
+  void readBackTile(const Slot& s, const sensor::SensorLimits& limits, int x0, int y0, int stride, int w, int h,
+                    Projection& p) const {
+    const std::size_t n = static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
+    p.width = w;
+    p.height = h;
     p.face_id.resize(n);
     p.depth_m.resize(n);
     p.flags.resize(n);
     p.face_pixels.assign(s.ids.size(), 0);
     p.degenerate_faces = s.degenerate_faces;
-    const auto* packed = static_cast<const std::uint32_t*>(s.out_packed.mapped);
-    const auto* zbuffer = static_cast<const float*>(s.out_depth.mapped);
+    const auto* packed_all = static_cast<const std::uint32_t*>(s.out_packed.mapped);
+    const auto* zbuffer_all = static_cast<const float*>(s.out_depth.mapped);
     // Inverse of raster.vert's depth mapping d = f (z - n) / (z (f - n)), in double: d is close to 1.
     const double near = internal::kNear_m, far = internal::kFar_m;
-    for (std::size_t k = 0; k < n; ++k) {
-      const std::uint32_t v = packed[k];
-      if (v == 0xFFFFFFFFu) {
-        p.face_id[k] = brep::kNoFace;
-        p.depth_m[k] = std::numeric_limits<float>::infinity();
-        p.flags[k] = 0;
-        continue;
+    // Row j of the view starts at this place of the host buffers.
+    const auto row = [&](int j) {
+      return static_cast<std::size_t>(y0 + j) * static_cast<std::size_t>(stride) + static_cast<std::size_t>(x0);
+    };
+    std::size_t k = 0;
+    for (int j = 0; j < h; ++j) {
+      const std::uint32_t* packed = packed_all + row(j);
+      const float* zbuffer = zbuffer_all + row(j);
+      for (int i = 0; i < w; ++i, ++k) {
+        const std::uint32_t v = packed[i];
+        if (v == 0xFFFFFFFFu) {
+          p.face_id[k] = brep::kNoFace;
+          p.depth_m[k] = std::numeric_limits<float>::infinity();
+          p.flags[k] = 0;
+          continue;
+        }
+        p.depth_m[k] = static_cast<float>(far * near / (far - static_cast<double>(zbuffer[i]) * (far - near)));
+        const std::uint32_t f = v & kFaceMask;
+        const auto flags = static_cast<std::uint8_t>(v >> kFaceBits);
+        p.face_id[k] = s.ids[f];
+        p.flags[k] = flags;
+        if (flags & kMeasurable) ++p.face_pixels[f];
       }
-      p.depth_m[k] = static_cast<float>(far * near / (far - static_cast<double>(zbuffer[k]) * (far - near)));
-      const std::uint32_t f = v & kFaceMask;
-      const auto flags = static_cast<std::uint8_t>(v >> kFaceBits);
-      p.face_id[k] = s.ids[f];
-      p.flags[k] = flags;
-      if (flags & kMeasurable) ++p.face_pixels[f];
     }
     const auto min_pixels = static_cast<std::uint32_t>(limits.min_face_pixels);
     if (std::none_of(p.face_pixels.begin(), p.face_pixels.end(),
                      [&](std::uint32_t c) { return c > 0 && c < min_pixels; })) {
       return;
     }
-    for (std::size_t k = 0; k < n; ++k) {
-      if ((p.flags[k] & kMeasurable) && p.face_pixels[packed[k] & kFaceMask] < min_pixels) p.flags[k] = kTooSmall;
+    k = 0;
+    for (int j = 0; j < h; ++j) {
+      const std::uint32_t* packed = packed_all + row(j);
+      for (int i = 0; i < w; ++i, ++k) {
+        if ((p.flags[k] & kMeasurable) && p.face_pixels[packed[i] & kFaceMask] < min_pixels) p.flags[k] = kTooSmall;
+      }
     }
   }
 
@@ -582,6 +673,65 @@ struct VulkanProjector::Impl {
       lost = true;
       throw;
     }
+  }
+
+  void runMany(const brep::BRep& model, const sensor::StereoCamera& camera,
+               const std::vector<Eigen::Isometry3d>& T_world_cam, const sensor::SensorLimits& limits,
+               std::vector<Projection>& out) {
+    if (lost) throw Error("projector: the Vulkan device was lost; create a new Projector", ErrorCode::kBackend);
+    for (std::size_t k = 0; k < T_world_cam.size(); ++k) {
+      try {
+        internal::checkArguments(camera, T_world_cam[k], limits);
+      } catch (const Error& e) {
+        throw Error(fmt::format("projectMany: pose {}: {}", k, e.what()), e.code());
+      }
+    }
+    const int w = camera.left.width, h = camera.left.height;
+    const std::size_t per_batch =
+        static_cast<std::size_t>(std::max(1, kAtlasMax / w)) * static_cast<std::size_t>(std::max(1, kAtlasMax / h));
+    try {
+      for (std::size_t b = 0; b < T_world_cam.size(); b += per_batch) {
+        const std::size_t e = std::min(T_world_cam.size(), b + per_batch);
+        runBatch(model, camera, {T_world_cam.begin() + static_cast<std::ptrdiff_t>(b), T_world_cam.begin() + static_cast<std::ptrdiff_t>(e)},
+                 limits, out.data() + b);
+      }
+    } catch (const vk::DeviceLost&) {
+      lost = true;
+      throw;
+    }
+  }
+
+  // Views side by side, row by row, in the atlas: one submission.
+  void runBatch(const brep::BRep& model, const sensor::StereoCamera& camera,
+                const std::vector<Eigen::Isometry3d>& T_world_cam, const sensor::SensorLimits& limits,
+                Projection* out) {
+    const int w = camera.left.width, h = camera.left.height;
+    const int n = static_cast<int>(T_world_cam.size());
+    const int cols = std::min(n, std::max(1, kAtlasMax / w));
+    const int rows = (n + cols - 1) / cols;
+    const int area_w = cols * w, area_h = rows * h;
+    ensureAtlas(area_w, area_h);
+    uploadMesh(atlas, model, T_world_cam.size());
+    std::vector<Eigen::Isometry3d> T_cam_world(T_world_cam.size());
+    std::vector<Tile> tiles(T_world_cam.size());
+    const Push base = basePush(camera, limits, model.faces().size());
+    for (int t = 0; t < n; ++t) {
+      T_cam_world[t] = T_world_cam[t].inverse();
+      writeNormals(atlas, model, T_cam_world[t].linear(), static_cast<std::size_t>(t));
+      tiles[t] = Tile{(t % cols) * w, (t / cols) * h, base};
+      tiles[t].push.stereo[3] = static_cast<float>(tiles[t].x);
+    }
+    if (atlas.descriptors_stale) writeDescriptors(atlas);
+    beginCommands();
+    recordTiles(atlas, camera, T_cam_world, tiles, limits, area_w, area_h);
+    VkMemoryBarrier host{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
+    host.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
+    host.dstAccessMask = VK_ACCESS_HOST_READ_BIT;
+    vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_HOST_BIT, 0, 1, &host, 0, nullptr, 0,
+                         nullptr);
+    FACET_VK_CHECK(vkEndCommandBuffer(cmd));
+    ctx.submitAndWait(cmd, fence);
+    for (int t = 0; t < n; ++t) readBackTile(atlas, limits, tiles[t].x, tiles[t].y, area_w, w, h, out[t]);
   }
 
   void runOnDevice(const std::vector<const brep::BRep*>& models, const sensor::StereoCamera& camera,
@@ -611,6 +761,12 @@ void VulkanProjector::run(const std::vector<const brep::BRep*>& models, const se
                           const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits,
                           const std::vector<Projection*>& out) {
   impl_->run(models, camera, T_world_cam, limits, out);
+}
+
+void VulkanProjector::runMany(const brep::BRep& model, const sensor::StereoCamera& camera,
+                              const std::vector<Eigen::Isometry3d>& T_world_cam, const sensor::SensorLimits& limits,
+                              std::vector<Projection>& out) {
+  impl_->runMany(model, camera, T_world_cam, limits, out);
 }
 
 std::string VulkanProjector::deviceName() const { return impl_->ctx.deviceName(); }

@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
@@ -17,6 +18,27 @@ void PinholeCamera::check() const {
     throw Error(fmt::format("camera: focal lengths fx = {}, fy = {} must be positive", fx, fy));
   }
   if (!std::isfinite(cx) || !std::isfinite(cy)) throw Error("camera: principal point is not finite");
+}
+
+PinholeCamera PinholeCamera::scaled(double factor) const {
+  if (!(factor > 0.0) || !std::isfinite(factor)) {
+    throw Error(fmt::format("camera scale factor {} must be positive and finite", factor));
+  }
+  PinholeCamera c = *this;
+  c.width = std::max(1, static_cast<int>(std::lround(width * factor)));
+  c.height = std::max(1, static_cast<int>(std::lround(height * factor)));
+  c.fx = fx * factor;
+  c.fy = fy * factor;
+  c.cx = (cx + 0.5) * factor - 0.5;  // pixel centres at integers: the image's edge -0.5 stays the edge
+  c.cy = (cy + 0.5) * factor - 0.5;
+  return c;
+}
+
+StereoCamera StereoCamera::scaled(double factor) const {
+  StereoCamera s = *this;
+  s.left = left.scaled(factor);
+  s.right = right.scaled(factor);
+  return s;
 }
 
 StereoCamera StereoCamera::rectified(const PinholeCamera& camera, double baseline_m) {

@@ -62,6 +62,15 @@ class Projector {
                    const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits, Projection& world_out,
                    Projection& current_out);
 
+  /// φ(brep, T_k, L) for every pose T_k (a planner's candidate views) into out[k] (resized to the
+  /// number of poses; its buffers are reused from call to call). On Vulkan the views are drawn side
+  /// by side into one atlas image in one submission (several when the views outgrow a 4096² atlas);
+  /// the CPU reference projects them one after the other. Throws facet::Error on a bad camera,
+  /// limits or pose (naming the pose's index).
+  void projectMany(const brep::BRep& brep, const sensor::StereoCamera& camera,
+                   const std::vector<Eigen::Isometry3d>& T_world_cam, const sensor::SensorLimits& limits,
+                   std::vector<Projection>& out);
+
   virtual Backend backend() const = 0;
   /// The device ("llvmpipe (LLVM 15.0.6, 256 bits)", ...) or "cpu-reference", with the reason when
   /// the CPU reference stands in for Vulkan.
@@ -78,6 +87,10 @@ class Projector {
   virtual void run(const std::vector<const brep::BRep*>& models, const sensor::StereoCamera& camera,
                    const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits,
                    const std::vector<Projection*>& out) = 0;
+  /// φ of one model from every pose into out[k] (sized by the caller); by default one run() per pose.
+  virtual void runMany(const brep::BRep& model, const sensor::StereoCamera& camera,
+                       const std::vector<Eigen::Isometry3d>& T_world_cam, const sensor::SensorLimits& limits,
+                       std::vector<Projection>& out);
 };
 
 /// The projector that `options` asks for, the fallback included. Throws facet::Error (code kBackend)
@@ -103,6 +116,9 @@ class VulkanProjector final : public Projector {
   void run(const std::vector<const brep::BRep*>& models, const sensor::StereoCamera& camera,
            const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits,
            const std::vector<Projection*>& out) override;
+  void runMany(const brep::BRep& model, const sensor::StereoCamera& camera,
+               const std::vector<Eigen::Isometry3d>& T_world_cam, const sensor::SensorLimits& limits,
+               std::vector<Projection>& out) override;
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };

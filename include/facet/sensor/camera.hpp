@@ -28,6 +28,10 @@ struct PinholeCamera {
 
   /// Throws facet::Error naming the bad field (size or focal length not positive, non-finite values).
   void check() const;
+  /// The same camera with images `factor` times the size (width and height rounded, at least 1 px;
+  /// focal lengths scaled; the principal point moved so pixel centres stay at integers): e.g. the
+  /// view planner's quarter-size images. Throws facet::Error on a factor that is not positive.
+  PinholeCamera scaled(double factor) const;
   bool operator==(const PinholeCamera&) const = default;
 };
 
@@ -45,6 +49,8 @@ struct StereoCamera {
   double baseline_m() const { return T_left_right.translation().norm(); }
   /// A rectified pair whose right camera has the left camera's intrinsics.
   static StereoCamera rectified(const PinholeCamera& camera, double baseline_m);
+  /// Both cameras scaled (PinholeCamera::scaled), the same T_left_right.
+  StereoCamera scaled(double factor) const;
   /// Throws facet::Error naming the bad field: either camera, a non-rigid T_left_right, or a
   /// baseline that is not positive.
   void check() const;

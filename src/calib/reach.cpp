@@ -1,6 +1,6 @@
 // Reachable camera poses: LWR 4 forward kinematics with hand-eye X, and a damped least-squares
 // solver for "camera at eye, looking at target" with the roll left free.
-#include "facet/sim/views.hpp"
+#include "facet/calib/reach.hpp"
 
 #include <fmt/format.h>
 
@@ -12,19 +12,19 @@
 #include "facet/calib/hand_eye_sim.hpp"
 #include "facet/core/error.hpp"
 
-namespace facet::sim {
+namespace facet::calib {
 
 RobotSetup loadRobotSetup(const std::filesystem::path& calib_dir) {
   RobotSetup s;
-  s.T_flange_cam = calib::nominalFlangeCam();
+  s.T_flange_cam = nominalFlangeCam();
   const auto robot_file = calib_dir / "kuka_lwr4.json";
   const auto hand_eye_file = calib_dir / "hand_eye.json";
   if (std::filesystem::exists(robot_file)) {
-    s.robot = calib::loadRobotModel(robot_file.string());
+    s.robot = loadRobotModel(robot_file.string());
     s.robot_file = robot_file.string();
   }
   if (std::filesystem::exists(hand_eye_file)) {
-    s.T_flange_cam = calib::loadHandEye(hand_eye_file.string());
+    s.T_flange_cam = loadHandEye(hand_eye_file.string());
     s.hand_eye_file = hand_eye_file.string();
   }
   return s;
@@ -34,7 +34,7 @@ RobotSetup loadRobotSetup(const std::filesystem::path& calib_dir) {
 namespace {
 
 Eigen::Isometry3d cameraPose(const RobotSetup& s, const Eigen::VectorXd& q) {
-  return s.T_world_base * calib::forwardKinematics(s.robot, q) * s.T_flange_cam;
+  return s.T_world_base * forwardKinematics(s.robot, q) * s.T_flange_cam;
 }
 
 double rollAbout(const Eigen::Isometry3d& reached, const Eigen::Isometry3d& asked) {
@@ -46,7 +46,7 @@ double rollAbout(const Eigen::Isometry3d& reached, const Eigen::Isometry3d& aske
 }  // namespace
 
 ReachedView viewFromJoints(const RobotSetup& robot, const Eigen::VectorXd& q_rad) {
-  calib::checkJointLimits(robot.robot, q_rad, "view");
+  checkJointLimits(robot.robot, q_rad, "view");
   ReachedView v;
   v.q_rad = q_rad;
   v.T_world_cam = cameraPose(robot, q_rad);
@@ -148,4 +148,4 @@ ReachedView reachView(const RobotSetup& s, const Eigen::Vector3d& eye, const Eig
   return *best;
 }
 
-}  // namespace facet::sim
+}  // namespace facet::calib

@@ -1,0 +1,177 @@
+#pragma once
+/// @file
+/// Next-best-view planning (the paper's active vision, its reference [4]): render the world model
+/// from every reachable candidate camera pose at once on the GPU (gpu::Projector::projectMany), count
+/// per candidate what that view would decide, and pick the best one. The loop around it (view →
+/// B-Rep → update → recognise → plan) is the caller's: sim::Runner::explore and `facet explore`.
+///
+/// The score of candidate c, from its projection φ(S, T_c, L') at the planner's resolution (L' the
+/// sensor limits with the minimum face size scaled to it), over its measurable pixels p:
+///
+///   score(c) = 1/(W·H) · Σ_p [ w_wait · waiting(f_p) + w_unrec · unrecognised(f_p)
+///                              + w_pred · predicted(p) + w_table · unseen_table(p) ]
+///              − w_travel · ‖q_c − q_now‖₂
+///
+/// - f_p, the world face seen at p. waiting(f): f was measured (≥ L'.min_face_pixels measurable
+///   pixels in the planner's projection of the world after a view) in fewer than two views since it
+///   entered the world model: a face seen once is not yet confirmed (the arm that was there for one
+///   view, a new object's faces), and a face never measured is occluded. The working surface never
+///   waits (it has its own term).
+/// - unrecognised(f): f is not the working surface and no hypothesis explains it (the faces of
+///   objects with no confident hypothesis).
+/// - predicted(p): p shows a face of a hypothesis' placed model that the world model lacks (no
+///   world face corresponds to it by η; the bottom face on the table is left out), in front of the
+///   world (within 1 cm): where the missing walls are.
+/// - unseen_table(p): f_p is the working surface and p falls in a cell (kTableCell_m square) of it
+///   that no view has measured.
+/// - ‖q_c − q_now‖₂: joint-space travel from the current configuration, radians.
+///
+/// The score is the share of the image that the view would decide (1 = every pixel of a waiting,
+/// unrecognised face), less the travel. The planner stops (Plan::stop) when no candidate scores
+/// `stop_score` or more: then every object it can see is recognised, no face it can see waits and
+/// the table it can see is covered (Plan::reason says which of those still holds faces no
+/// reachable view shows). A caller adds its own view budget.
+
+#include <facet/brep/brep.hpp>
+#include <facet/brep/database.hpp>
+#include <facet/calib/reach.hpp>
+#include <facet/change/change.hpp>
+#include <facet/gpu/projector.hpp>
+#include <facet/recog/recognizer.hpp>
+#include <facet/sensor/camera.hpp>
+
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace facet::nbv {
+
+/// The table cells of unseen_table(p), metres.
+inline constexpr double kTableCell_m = 0.05;
+
+/// Which poses are candidates: eyes on rings around targets on the working surface, looking at them.
+struct CandidateParams {
+  int count = 64;              ///< candidates wanted (reachable ones; fewer when fewer are reachable)
+  double height_min_m = 0.40;  ///< camera height above the working surface, band
+  double height_max_m = 0.95;
+  double tilt_min_deg = 10.0;  ///< optical axis from straight down, band
+  double tilt_max_deg = 60.0;
+  /// Targets on the working surface: a grid of target_grid × target_grid points over its inner
+  /// `target_margin_m`-inset rectangle.
+  int target_grid = 3;
+  double target_margin_m = 0.15;
+  std::uint64_t seed = 1;      ///< the order candidates are tried in (deterministic)
+};
+
+struct Candidate {
+  std::string label;            ///< "c07"
+  Eigen::Isometry3d T_world_cam = Eigen::Isometry3d::Identity();
+  Eigen::VectorXd q_rad;        ///< the joint angles that reach it (within the limits)
+  Eigen::Vector3d target = Eigen::Vector3d::Zero();  ///< the working-surface point it looks at
+};
+
+/// Candidate views the arm reaches (calib::reachView: joint limits, 1 mm / 0.2°, the camera above the
+/// collision margin), looking at the working surface from within the sensor's range (the target
+/// between range_min + 0.15 m and range_max − 0.25 m away). `working_surface` is the table face (its
+/// outer loop gives the targets, its plane the heights). Throws facet::Error when none is reachable
+/// or the parameters are out of range (naming the field).
+std::vector<Candidate> reachableCandidates(const calib::RobotSetup& robot, const brep::BRep& working_surface,
+                                           const sensor::SensorLimits& limits, const CandidateParams& params = {});
+
+struct ScoreWeights {
+  double waiting = 1.0;
+  double unrecognised = 0.5;
+  double predicted = 1.0;
+  double unseen_table = 0.25;
+  double travel_per_rad = 0.01;
+};
+
+struct PlannerParams {
+  /// The planner's images: the sensor's scaled by this (752 × 480 → 188 × 120 at 0.25).
+  double scale = 0.25;
+  ScoreWeights weights;
+  double stop_score = 0.01;     ///< stop when no candidate scores this much
+  /// A candidate whose eye is within this of a world face's bounding box (the working surface's
+  /// excepted) is excluded: the camera would sit inside or against an object.
+  double clearance_m = 0.10;
+  change::CorrespondenceParams eta;  ///< which world face explains a model face (predicted)
+};
+
+/// One candidate's score and its terms (each already weighted; total = sum − travel).
+struct ScoreTerms {
+  double waiting = 0, unrecognised = 0, predicted = 0, unseen_table = 0, travel = 0;
+  double total = 0;
+  bool excluded = false;  ///< too close to an object (PlannerParams::clearance_m): never chosen
+};
+
+struct Plan {
+  std::vector<ScoreTerms> scores;   ///< per candidate, in candidates() order
+  std::optional<std::size_t> best;  ///< the chosen candidate (none when every one is excluded)
+  bool stop = false;
+  std::string reason;               ///< why it stops, or what the chosen view is for
+  std::size_t waiting_faces = 0;    ///< world faces waiting for a decision
+  std::size_t unrecognised_faces = 0;
+  std::size_t predicted_faces = 0;  ///< hypotheses' model faces the world lacks
+  double unseen_table_share = 0;    ///< of the working surface's cells
+  double render_ms = 0;             ///< projectMany of the world and of the predicted faces
+  double score_ms = 0;              ///< the reduction on the CPU
+};
+
+/// What plan() reads besides the planner's own state.
+struct PlanInputs {
+  const brep::BRep& world;
+  const std::vector<recog::Recognition>& recognitions;  ///< the recogniser's hypotheses (tracker.recognitions())
+  const brep::ObjectDatabase& database;                 ///< the models they name
+  Eigen::VectorXd q_now;                                ///< the arm's configuration now
+};
+
+/// Plans views over a fixed set of candidates; remembers which faces and table cells the views so
+/// far measured (observe). Not thread-safe; one per exploration.
+class Planner {
+ public:
+  /// @param sensor the real sensor (camera and limits); the planner renders at params.scale of it.
+  /// @param projector renders the candidates (Vulkan: one submission for all; the CPU reference:
+  ///   one projection each); it must outlive the planner.
+  /// Throws facet::Error on an empty candidate list, a candidate whose joint angles are outside the
+  /// limits or do not give its pose (calib::viewFromJoints with `robot`), or a scale outside (0, 1].
+  Planner(PlannerParams params, std::vector<Candidate> candidates, const calib::RobotSetup& robot,
+          const sensor::SensorConfig& sensor, gpu::Projector& projector);
+
+  const std::vector<Candidate>& candidates() const { return candidates_; }
+  const sensor::StereoCamera& camera() const { return camera_; }  ///< the planner's (scaled) camera
+  const sensor::SensorLimits& limits() const { return limits_; }  ///< min_face_pixels scaled
+  const PlannerParams& params() const { return params_; }
+
+  /// After a view's update: the faces of `world_after` measured from T_world_cam count one view
+  /// more, and the working surface's cells measured from there are seen.
+  void observe(const brep::BRep& world_after, const Eigen::Isometry3d& T_world_cam);
+  /// How many views measured the face (0 for a face no observed view measured).
+  int timesSeen(brep::FaceId face) const;
+
+  /// Renders the world and the predicted faces from every candidate and scores them.
+  Plan plan(const PlanInputs& inputs);
+
+  /// The hypotheses' model faces the world lacks, placed in the world (what predicted(p) renders).
+  brep::BRep predictedFaces(const PlanInputs& inputs) const;
+  /// The reduction of plan() on projections made elsewhere (a peer rasteriser, e.g. the benchmark's
+  /// Embree ray caster): world_views[k] and predicted_views[k] are φ(world) and φ(predicted) from
+  /// candidate k with camera() and limits(). Throws facet::Error on sizes that do not match.
+  Plan score(const PlanInputs& inputs, const brep::BRep& predicted, const std::vector<gpu::Projection>& world_views,
+             const std::vector<gpu::Projection>& predicted_views) const;
+
+ private:
+  PlannerParams params_;
+  std::vector<Candidate> candidates_;
+  std::vector<Eigen::Isometry3d> poses_;
+  sensor::StereoCamera camera_;
+  sensor::SensorLimits limits_;
+  gpu::Projector& projector_;
+  std::map<brep::FaceId, int> seen_;        // views that measured each face
+  std::map<std::pair<int, int>, bool> cells_;  // working-surface cells measured (key: cell index)
+  std::vector<gpu::Projection> world_views_, predicted_views_;  // reused from plan to plan
+};
+
+}  // namespace facet::nbv
