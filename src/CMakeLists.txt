@@ -58,7 +58,8 @@ set(FACET_SIM_SOURCES     # sim
   sim/scenario.cpp
   sim/recognizer.cpp
   sim/recog_scene.cpp
-  sim/run.cpp)
+  sim/run.cpp
+  sim/explore.cpp)
 set(FACET_SENSOR_SOURCES
   sensor/camera.cpp)
 set(FACET_GPU_SOURCES
@@ -142,6 +143,7 @@ add_executable(facet_cli
   app/cmd_reconstruct.cpp  # recon
   app/cmd_run.cpp           # sim
   app/cmd_eval.cpp           # sim
+  app/cmd_explore.cpp        # sim
   app/intrinsics.cpp)
 set_target_properties(facet_cli PROPERTIES OUTPUT_NAME facet
   RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)

@@ -54,6 +54,8 @@ facet_add_test(test_recog_real test_recog_real.cpp)
 facet_add_test(test_sim test_sim.cpp)
 # the simulation with the facet recogniser (the tracker's stage) beside the oracle
 facet_add_test(test_sim_recog test_sim_recog.cpp)
+# active vision: the view planner in the scenario loop (Runner::explore), the random baseline
+facet_add_test(test_sim_explore test_sim_explore.cpp)
 facet_add_test(test_recog test_recog.cpp)
 # hardening: fault injection, no device, bad inputs found by the fuzzers
 facet_add_test(test_hardening test_hardening.cpp)
@@ -154,9 +156,23 @@ facet_add_expect_test(cli_recognize_invalid_world EXIT nonzero OUTPUT "broken_ho
   COMMAND facet_cli recognize --world ${FACET_TEST_DATA}/broken_hole_outside.json --objects ${FACET_TEST_DATA}/recog_objects
           --out ${FACET_RECOG_OUT}/never.json)
 
+# explore: the view planner in the loop on a planned scenario (an arm for one view, a removal later):
+# one line per view, no ghost face at the end, the outputs written; `facet run` refuses the file.
+set(FACET_EXPLORE_OUT ${CMAKE_CURRENT_BINARY_DIR}/cli_explore)
+facet_add_expect_test(cli_explore EXIT 0
+  OUTPUT "view 0 \\(front\\): listed in the scenario.*view 1 \\(c[0-9]+\\): planned c[0-9]+: score .*stopped after [0-9]+ views: .*ghost faces at the end: 0.*views.json"
+  COMMAND facet_cli explore ${PROJECT_SOURCE_DIR}/data/scenarios/explore_arm.json --budget 6 --recognizer oracle
+          --out ${FACET_EXPLORE_OUT})
+facet_add_expect_test(cli_explore_outputs EXIT 0 OUTPUT "\"format\": \"facet.explore/1\".*\"reason\": .*\"ghost_faces\": 0"
+  COMMAND ${CMAKE_COMMAND} -E cat ${FACET_EXPLORE_OUT}/views.json ${FACET_EXPLORE_OUT}/result.json)
+facet_add_expect_test(cli_explore_world_valid EXIT 0 OUTPUT "valid B-Rep" COMMAND facet_cli brep validate ${FACET_EXPLORE_OUT}/world.json)
+set_tests_properties(cli_explore_outputs cli_explore_world_valid PROPERTIES DEPENDS cli_explore)
+facet_add_expect_test(cli_run_planned_scenario EXIT nonzero OUTPUT "explore_arm: mode 'planned': .*run it with `facet explore`"
+  COMMAND facet_cli run ${PROJECT_SOURCE_DIR}/data/scenarios/explore_arm.json --out ${CMAKE_CURRENT_BINARY_DIR}/cli_run_planned)
+
 # The tool's runs on Vulkan, too, with the validation layer fatal.
 set_tests_properties(cli_demo cli_reconstruct cli_render cli_classify cli_update cli_recognize cli_recognize_with_view
-  cli_update_reads_recognized PROPERTIES ENVIRONMENT FACET_VK_VALIDATION=fatal)
+  cli_update_reads_recognized cli_explore PROPERTIES ENVIRONMENT FACET_VK_VALIDATION=fatal)
 
 # Soak: views of a changing simulated scene with bad views and injected faults (tests/soak.cpp).
 # CI runs the short one; `make soak` (ctest label "long") the 10,000-view one.

@@ -17,6 +17,9 @@
 namespace facet::app {
 namespace {
 
+// The demo's explored runs stop at this many views (the planner usually stops before).
+constexpr std::size_t kDemoBudget = 10;
+
 // The static sample scene (kept: `facet brep validate` and `export` are tested on its file).
 void writeSampleScene(const std::filesystem::path& dir) {
   const auto objects = brep::shapes::sampleObjects();
@@ -25,6 +28,24 @@ void writeSampleScene(const std::filesystem::path& dir) {
   if (!violations.empty()) throw Error(fmt::format("sample scene is invalid: {}", violations.front().message));
   brep::save(scene, dir / "sample_scene.json");
   brep::exportPly(scene, dir / "sample_scene.ply");
+}
+
+// Active vision (issue 16): the planner's views beside the fixed six on the evaluation scenes, one
+// seed; informative, not part of the verdict.
+nlohmann::json exploreBeside(sim::Runner& runner, const std::vector<sim::Scenario>& scenes, const sim::EvaluationResult& fixed) {
+  sim::ExploreParams params;
+  params.budget = kDemoBudget;
+  fmt::print("\nActive vision: the view planner picks every view after the first (at most {}), same scenes and changes, seed 1\n",
+             params.budget);
+  const sim::EvaluationResult planned = sim::evaluateExplore(runner, scenes, {1}, params, [](const sim::SceneEvaluation& x, std::size_t done, std::size_t total) {
+    fmt::print("  [{}/{}] {} seed {}: {} views, dynamic {} / static {} faces, residual {}, ghost {}, missing {} ({:.1f} s)\n", done,
+               total, x.scene, x.seed, x.views, x.comparison.dynamic_faces, x.comparison.static_faces, x.comparison.residual,
+               x.comparison.ghost_faces, x.comparison.missing_faces, x.seconds);
+    if (!x.error.empty()) fmt::print("        FAILED: {}\n", x.error);
+    std::fflush(stdout);
+  });
+  fmt::print("\n{}", sim::protocolTable({&fixed, &planned}));
+  return nlohmann::json::parse(planned.toJson());
 }
 
 }  // namespace
@@ -110,6 +131,7 @@ void addDemoCommand(CLI::App& app) {
     const bool eval_clean = e.total.residual == 0 && e.total.ghost_faces == 0 && e.errors == 0;
     fmt::print("  {} evaluation             residual {}, ghost faces {}, missing faces {}, failed runs {}\n",
                eval_clean ? "PASS" : "FAIL", e.total.residual, e.total.ghost_faces, e.total.missing_faces, e.errors);
+    report["explore"] = exploreBeside(runner, scenes, e);
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     report["seconds"] = seconds;
     report["passed"] = all_passed && eval_clean;

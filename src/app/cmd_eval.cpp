@@ -1,4 +1,5 @@
 // facet eval [--scenes 5] [--seeds 10] [--sensor n10|consumer|FILE] [--recognizer both|facet|oracle] --out DIR [--cpu]
+//            [--explore [--budget N]]
 // (and --write-data DIR: regenerate data/)
 #include <fmt/format.h>
 
@@ -13,13 +14,64 @@
 #include "facet/sim/run.hpp"
 
 namespace facet::app {
+namespace {
+
+void printProgress(const std::string& who, const sim::SceneEvaluation& e, std::size_t done, std::size_t total) {
+  fmt::print("  {:<7} [{:>3}/{}] {} seed {}: dynamic {} / static {} faces, residual {}, ghost {}, missing {}, false removals {}, "
+             "unattributed {}; {} views, recognised after {}; recognition precision {:.2f} recall {:.2f} ({:.1f} s)\n",
+             who, done, total, e.scene, e.seed, e.comparison.dynamic_faces, e.comparison.static_faces, e.comparison.residual,
+             e.comparison.ghost_faces, e.comparison.missing_faces, e.comparison.false_removals, e.comparison.unexplained_faces,
+             e.views, e.views_until_recognised ? std::to_string(*e.views_until_recognised) : "never", e.recognition.precision(),
+             e.recognition.recall(), e.seconds);
+  if (!e.error.empty()) fmt::print("        FAILED: {}\n", e.error);
+  std::fflush(stdout);
+}
+
+void printStageTimes(const std::vector<const sim::EvaluationResult*>& results, bool by_protocol) {
+  for (const auto* e : results) {
+    fmt::print("stage times ({}):\n", by_protocol ? e->protocol : std::string(sim::recognizerName(e->recognizer)));
+    for (const auto& [stage, v] : e->stage_ms) {
+      const auto p = sim::percentiles(v);
+      fmt::print("  {:<12} median {:7.1f} ms   p95 {:7.1f} ms\n", stage, p.median, p.p95);
+    }
+  }
+}
+
+// --explore: the fixed six views, the planner's and random ones (as many as the planner took), one
+// recogniser; eval.json (fixed), eval_planned.json, eval_random.json.
+void evaluateProtocols(sim::Runner& runner, const std::vector<sim::Scenario>& list, const std::vector<std::uint64_t>& seeds,
+                       const std::filesystem::path& out, std::size_t budget) {
+  const auto progress = [](const char* who) {
+    return [who](const sim::SceneEvaluation& e, std::size_t done, std::size_t total) { printProgress(who, e, done, total); };
+  };
+  sim::ExploreParams params;
+  params.budget = budget;
+  const sim::EvaluationResult fixed = sim::evaluate(runner, list, seeds, progress("fixed"));
+  const sim::EvaluationResult planned = sim::evaluateExplore(runner, list, seeds, params, progress("planned"));
+  params.mode = sim::ExploreMode::kRandom;
+  const sim::EvaluationResult random = sim::evaluateExplore(runner, list, seeds, params, progress("random"), &planned);
+  std::filesystem::create_directories(out);
+  json::writeFileAtomic(out / "eval.json", fixed.toJson());
+  json::writeFileAtomic(out / "eval_planned.json", planned.toJson());
+  json::writeFileAtomic(out / "eval_random.json", random.toJson());
+  const std::vector<const sim::EvaluationResult*> all{&fixed, &planned, &random};
+  fmt::print("\n{}", sim::protocolTable(all));
+  printStageTimes(all, true);
+  for (const auto* e : all) {
+    for (const auto& n : e->total.notes) fmt::print("  note ({}): {}\n", e->protocol, n);
+  }
+  fmt::print("wrote {0}/eval.json, {0}/eval_planned.json, {0}/eval_random.json\n", out.string());
+}
+
+}  // namespace
 
 void addEvalCommand(CLI::App& app) {
   auto* cmd = app.add_subcommand("eval", "The paper's evaluation (4.1): dynamic vs static reconstruction of the "
                                          "evaluation scenes over several seeds; writes eval.json");
   static int scenes = 5, seeds = 10;
   static std::string out, calib, data, write_data, sensor = "n10", recognizer = "both";
-  static bool cpu = false;
+  static bool cpu = false, explore = false;
+  static std::size_t budget = 12;
   cmd->add_option("--scenes", scenes, "number of evaluation scenes (1..5)")->capture_default_str()->check(CLI::Range(1, 5));
   cmd->add_option("--seeds", seeds, "seeds per scene (1, 2, ...)")->capture_default_str()->check(CLI::Range(1, 1000));
   cmd->add_option("--out", out, "output folder");
@@ -35,6 +87,9 @@ void addEvalCommand(CLI::App& app) {
   cmd->add_option("--data", data, "data folder (objects/, scenarios/); found upwards by default");
   cmd->add_option("--write-data", write_data, "write the object database and the built-in scenarios into this folder and stop");
   cmd->add_flag("--cpu", cpu, "project with the CPU reference instead of Vulkan");
+  cmd->add_flag("--explore", explore, "beside the fixed six views, the view planner's views and random ones (as many as the "
+                                      "planner took), with one recogniser (facet unless --recognizer oracle)");
+  cmd->add_option("--budget", budget, "--explore: views per run at most")->capture_default_str()->check(CLI::Range(1, 1000));
   cmd->callback([] {
     if (!write_data.empty()) {
       const auto objects = sim::builtinObjects();
@@ -61,19 +116,21 @@ void addEvalCommand(CLI::App& app) {
     if (recognizer == "both") kinds = {sim::RecognizerKind::kFacet, sim::RecognizerKind::kOracle};
     else kinds = {sim::parseRecognizerKind(recognizer, "--recognizer")};
     sim::Runner runner(params, database);
+    if (explore) {
+      runner.params().recognizer = kinds.front();  // "both" means facet here
+      fmt::print("evaluation: {} scenes x {} seeds, views fixed, planned (budget {}) and random, simulated sensor '{}', "
+                 "recognizer {}, on {}\n",
+                 list.size(), seeds, budget, params.sensor.name, sim::recognizerName(kinds.front()), runner.deviceName());
+      evaluateProtocols(runner, list, seed_list, out, budget);
+      return;
+    }
     fmt::print("evaluation: {} scenes x {} seeds, simulated sensor '{}', recognizer {}, on {}\n", list.size(), seeds,
                params.sensor.name, recognizer, runner.deviceName());
     std::vector<sim::EvaluationResult> results;
     for (const sim::RecognizerKind kind : kinds) {
       runner.params().recognizer = kind;
       results.push_back(sim::evaluate(runner, list, seed_list, [kind](const sim::SceneEvaluation& e, std::size_t done, std::size_t total) {
-        fmt::print("  {:<6} [{:>3}/{}] {} seed {}: dynamic {} / static {} faces, residual {}, ghost {}, missing {}, false removals {}, "
-                   "unattributed {}; recognition precision {:.2f} recall {:.2f} ({:.1f} s)\n",
-                   sim::recognizerName(kind), done, total, e.scene, e.seed, e.comparison.dynamic_faces, e.comparison.static_faces,
-                   e.comparison.residual, e.comparison.ghost_faces, e.comparison.missing_faces, e.comparison.false_removals,
-                   e.comparison.unexplained_faces, e.recognition.precision(), e.recognition.recall(), e.seconds);
-        if (!e.error.empty()) fmt::print("        FAILED: {}\n", e.error);
-        std::fflush(stdout);
+        printProgress(std::string(sim::recognizerName(kind)), e, done, total);
       }));
     }
     const sim::EvaluationResult& r = results.front();
@@ -90,13 +147,9 @@ void addEvalCommand(CLI::App& app) {
     }
     json::writeFileAtomic(std::filesystem::path(out) / "eval.json", doc.dump(2) + "\n");
     fmt::print("\n{}", results.size() == 2 ? sim::paperTable(r, results.back()) : sim::paperTable(r));
-    for (const auto& e : results) {
-      fmt::print("stage times ({}):\n", sim::recognizerName(e.recognizer));
-      for (const auto& [stage, v] : e.stage_ms) {
-        const auto p = sim::percentiles(v);
-        fmt::print("  {:<12} median {:7.1f} ms   p95 {:7.1f} ms\n", stage, p.median, p.p95);
-      }
-    }
+    std::vector<const sim::EvaluationResult*> all;
+    for (const auto& e : results) all.push_back(&e);
+    printStageTimes(all, false);
     for (const auto& e : results) {
       for (const auto& n : e.total.notes) fmt::print("  note ({}): {}\n", sim::recognizerName(e.recognizer), n);
     }

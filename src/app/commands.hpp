@@ -17,6 +17,7 @@ void addRenderCommand(CLI::App& app);
 void addClassifyCommand(CLI::App& app);
 void addRunCommand(CLI::App& app);   // sim
 void addEvalCommand(CLI::App& app);  // sim
+void addExploreCommand(CLI::App& app);  // sim
 void addUpdateCommand(CLI::App& app);
 void addRecognizeCommand(CLI::App& app);
 

@@ -19,6 +19,7 @@ int main(int argc, char** argv) {
   facet::app::addClassifyCommand(app);
   facet::app::addRunCommand(app);
   facet::app::addEvalCommand(app);
+  facet::app::addExploreCommand(app);
   facet::app::addUpdateCommand(app);
   facet::app::addRecognizeCommand(app);
   try {

@@ -12,6 +12,7 @@
 #include <functional>
 #include <map>
 #include <numbers>
+#include <numeric>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <tuple>
@@ -22,9 +23,38 @@
 #include "facet/brep/io.hpp"
 #include "facet/core/error.hpp"
 #include "facet/tracker/tracker.hpp"
+#include "sim/run_internal.hpp"
 
 namespace facet::sim {
+
+std::uint64_t detail::mix(std::uint64_t a, std::uint64_t b) {
+  std::uint64_t x = a * 0x9E3779B97F4A7C15ull ^ (b + 0x632BE59BD9B4E019ull + (a << 6) + (a >> 2));
+  x ^= x >> 31;
+  return x * 0xBF58476D1CE4E5B9ull;
+}
+
+const detail::ModelFrame* detail::ModelFrames::find(const std::string& model) {
+  if (const auto it = frames_.find(model); it != frames_.end()) return &it->second;
+  const brep::ObjectModel* m = database_.find(model);
+  if (!m) return nullptr;
+  ModelFrame f;
+  f.symmetries = recog::symmetryGroup(m->brep);
+  for (const auto& v : m->brep.vertices()) f.reference += v.position;
+  if (!m->brep.vertices().empty()) f.reference /= static_cast<double>(m->brep.vertices().size());
+  return &frames_.emplace(model, std::move(f)).first->second;
+}
+
+RobotSetup detail::robotFor(const RunParams& params, const Scenario& scenario) {
+  RobotSetup robot = params.robot;
+  if (scenario.T_world_base) robot.T_world_base = *scenario.T_world_base;
+  return robot;
+}
+
 namespace {
+
+using detail::mix;
+using detail::ModelFrame;
+using detail::ModelFrames;
 
 using Clock = std::chrono::steady_clock;
 double msSince(Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); }
@@ -40,12 +70,6 @@ bool matchesAny(const brep::Face& f, const brep::BRep& fb, const brep::BRep& oth
     if (maybe(f, g, eta) && change::correspond(f, fb, g, other, eta)) return true;
   }
   return false;
-}
-
-std::uint64_t mix(std::uint64_t a, std::uint64_t b) {
-  std::uint64_t x = a * 0x9E3779B97F4A7C15ull ^ (b + 0x632BE59BD9B4E019ull + (a << 6) + (a >> 2));
-  x ^= x >> 31;
-  return x * 0xBF58476D1CE4E5B9ull;
 }
 
 void writeFacesPng(const gpu::Projection& p, const std::filesystem::path& path) {
@@ -315,32 +339,6 @@ std::string addedShareFailure(const std::string& who, const OwnerTally& t) {
                      who, t.added, t.current, t.explained, t.current - t.added - t.explained, 100 * kExpectedShareMin);
 }
 
-// What poseError needs of a model, computed once per model and Runner (symmetryGroup is not cheap).
-struct ModelFrame {
-  std::vector<Eigen::Isometry3d> symmetries;
-  Eigen::Vector3d reference = Eigen::Vector3d::Zero();  // vertex centroid, fixed by every symmetry
-};
-
-class ModelFrames {
- public:
-  explicit ModelFrames(const brep::ObjectDatabase& database) : database_(database) {}
-  // nullptr for a model the database does not hold.
-  const ModelFrame* find(const std::string& model) {
-    if (const auto it = frames_.find(model); it != frames_.end()) return &it->second;
-    const brep::ObjectModel* m = database_.find(model);
-    if (!m) return nullptr;
-    ModelFrame f;
-    f.symmetries = recog::symmetryGroup(m->brep);
-    for (const auto& v : m->brep.vertices()) f.reference += v.position;
-    if (!m->brep.vertices().empty()) f.reference /= static_cast<double>(m->brep.vertices().size());
-    return &frames_.emplace(model, std::move(f)).first->second;
-  }
-
- private:
-  const brep::ObjectDatabase& database_;
-  std::map<std::string, ModelFrame> frames_;
-};
-
 // Scores `hypotheses` against the placements present (RecognitionScore); one line per hypothesis.
 RecognitionScore scoreRecognition(const std::vector<update::Hypothesis>& hypotheses, const std::vector<PlacedObject>& present,
                                   const brep::BRep& world, const change::CorrespondenceParams& eta, ModelFrames& frames,
@@ -397,6 +395,22 @@ nlohmann::json recognitionJson(const RecognitionScore& r) {
           {"recall", r.recall()},
           {"mean_translation_error_mm", 1e3 * r.meanTranslationError_m()},
           {"mean_rotation_error_deg", r.meanRotationError_rad() * 180.0 / std::numbers::pi}};
+}
+
+nlohmann::json plannedJson(const PlannedView& p) {
+  const nbv::ScoreTerms& t = p.terms;
+  nlohmann::json j = {{"candidate", p.candidate}, {"candidate_index", p.candidate_index}, {"random", p.random}};
+  if (p.random) return j;
+  j["score"] = {{"waiting", t.waiting},           {"unrecognised", t.unrecognised}, {"predicted", t.predicted},
+                {"unseen_table", t.unseen_table}, {"travel", t.travel},             {"total", t.total}};
+  j["reason"] = p.reason;
+  j["stop_overruled"] = p.stop_overruled;
+  j["waiting_faces"] = p.waiting_faces;
+  j["unrecognised_faces"] = p.unrecognised_faces;
+  j["predicted_faces"] = p.predicted_faces;
+  j["unseen_table_share"] = p.unseen_table_share;
+  j["plan_ms"] = {{"render", p.render_ms}, {"score", p.score_ms}, {"total", p.planMs()}};
+  return j;
 }
 
 }  // namespace
@@ -527,6 +541,7 @@ std::string ScenarioResult::toJson() const {
   j["recognizer"] = std::string(recognizerName(recognizer));
   j["recognition"] = recognitionJson(recognition());
   j["final_world_faces"] = world.faces().size();
+  if (!stopped.empty()) j["stopped"] = stopped;
   j["views"] = nlohmann::json::array();
   for (const auto& v : views) {
     nlohmann::json jv;
@@ -570,6 +585,7 @@ std::string ScenarioResult::toJson() const {
                         {"project", v.timings.project_ms},   {"classify", v.timings.classify_ms},
                         {"update", v.timings.update_ms},     {"recognise", v.timings.recognise_ms},
                         {"pipeline", v.timings.pipeline_ms}};
+    if (v.planned) jv["planned"] = plannedJson(*v.planned);
     j["views"].push_back(jv);
   }
   return j.dump(2);
@@ -605,7 +621,7 @@ class ScenarioRun {
   ScenarioRun(const Scenario& scenario, const RunParams& params, const brep::ObjectDatabase& database,
               SimulatedN10& sensor, ModelFrames& frames, bool static_run)
       : scenario_(scenario), params_(params), database_(database), sensor_(sensor), frames_(frames), static_run_(static_run),
-        kind_(scenario.recognizer.value_or(params.recognizer)), robot_(robotFor(params, scenario)),
+        kind_(scenario.recognizer.value_or(params.recognizer)), robot_(detail::robotFor(params, scenario)),
         tracker_config_(trackerConfig(params, scenario, kind_)), tracker_(tracker_config_, database), recognizer_(params.oracle),
         table_(tableConfig(scenario.table)) {
     startScene();
@@ -623,9 +639,15 @@ class ScenarioRun {
     }
   }
 
-  // Every view in order, then the final world and its bookkeeping.
-  ScenarioResult run() {
-    for (std::size_t k = 0; k < scenario_.views.size(); ++k) view(k);
+  // Every view the source gives, then the final world and its bookkeeping.
+  ScenarioResult run(detail::ViewSource& source) {
+    for (std::size_t k = 0;; ++k) {
+      const std::optional<detail::NextView> next = source.next(k, soFar());
+      if (!next) break;
+      view(k, *next);
+      source.taken(soFar());
+    }
+    result_.stopped = source.stopReason();
     result_.world = tracker_.world();
     result_.world_origins = attributedOnly(origins_);
     result_.final_hypotheses = hypotheses_;
@@ -633,11 +655,7 @@ class ScenarioRun {
   }
 
  private:
-  static RobotSetup robotFor(const RunParams& params, const Scenario& scenario) {
-    RobotSetup robot = params.robot;
-    if (scenario.T_world_base) robot.T_world_base = *scenario.T_world_base;
-    return robot;
-  }
+  detail::RunSoFar soFar() const { return {tracker_, hypotheses_, kind_, result_.views}; }
 
   static TrackerConfig trackerConfig(const RunParams& params, const Scenario& scenario, RecognizerKind kind) {
     TrackerConfig tc;
@@ -676,11 +694,12 @@ class ScenarioRun {
   // One view: the scene changes, the arm moves, the sensor captures, the pipeline integrates the
   // reconstruction (with kFacet, its recogniser stage looks at the new world); then the truth judges
   // it, the oracle (kOracle) looks at the new world, and the truth scores the hypotheses.
-  void view(std::size_t k) {
-    const ViewSpec& spec = scenario_.views[k];
+  void view(std::size_t k, const detail::NextView& next) {
+    const ViewSpec& spec = next.spec;
     ViewStep v(spec, static_cast<std::uint32_t>(k), fmt::format("{}: view {} ({})", scenario_.name, k, spec.label));
     v.result.label = spec.label;
     v.result.view = v.index;
+    v.result.planned = next.planned;
     if (!static_run_) changeScene(v);
     v.truth = buildTruth(state_, database_);
     v.reached = spec.q_rad ? viewFromJoints(robot_, *spec.q_rad) : reachView(robot_, *spec.eye, *spec.target, v.ctx);
@@ -703,7 +722,7 @@ class ScenarioRun {
     v.result.recognition = scoreRecognition(hypotheses_, v.truth.objects, tracker_.world(), params_.change.eta, frames_,
                                             v.result.recognitions);
     result_.views.push_back(std::move(v.result));
-    if (k + 1 == scenario_.views.size()) result_.present = v.truth.objects;
+    result_.present = v.truth.objects;  // the last view's are the final scene's
   }
 
   // The view's changes to the scene (the arm is there for one view only).
@@ -840,18 +859,36 @@ class ScenarioRun {
   Origins origins_;
 };
 
+// The scenario's own views, in order.
+class ListedViews : public detail::ViewSource {
+ public:
+  explicit ListedViews(const Scenario& scenario) : scenario_(scenario) {}
+  std::optional<detail::NextView> next(std::size_t k, const detail::RunSoFar&) override {
+    if (k >= scenario_.views.size()) return std::nullopt;
+    return detail::NextView{scenario_.views[k], std::nullopt};
+  }
+
+ private:
+  const Scenario& scenario_;
+};
+
+// A planned scenario's later views are the planner's: a fixed run cannot take them.
+void requireFixedViews(const Scenario& scenario) {
+  if (scenario.mode == ViewMode::kFixed) return;
+  throw Error(fmt::format("scenario {}: mode '{}': the views after the first are the view planner's; run it with "
+                          "`facet explore` (Runner::explore), not `facet run`",
+                          scenario.name, viewModeName(scenario.mode)),
+              ErrorCode::kInvalidArgument);
+}
+
 }  // namespace
 
-struct Runner::Impl {
-  RunParams params;
-  brep::ObjectDatabase database;
-  SimulatedN10 sensor;
-  ModelFrames frames{database};  // the models' symmetries for the recognition score, kept between runs
+detail::RunnerImplBase::RunnerImplBase(RunParams p, brep::ObjectDatabase db)
+    : params(std::move(p)), database(std::move(db)), sensor(params.sensor, params.projector) {}
 
-  Impl(RunParams p, brep::ObjectDatabase db) : params(std::move(p)), database(std::move(db)), sensor(params.sensor, params.projector) {}
-
-  ScenarioResult run(const Scenario& scenario, bool static_run);
-};
+ScenarioResult detail::RunnerImplBase::run(const Scenario& scenario, bool static_run, ViewSource& source) {
+  return ScenarioRun(scenario, params, database, sensor, frames, static_run).run(source);
+}
 
 Runner::Runner(RunParams params, brep::ObjectDatabase database)
     : impl_(std::make_unique<Impl>(std::move(params), std::move(database))) {}
@@ -861,11 +898,17 @@ Runner& Runner::operator=(Runner&&) noexcept = default;
 RunParams& Runner::params() { return impl_->params; }
 const brep::ObjectDatabase& Runner::database() const { return impl_->database; }
 std::string Runner::deviceName() const { return impl_->sensor.deviceName(); }
-ScenarioResult Runner::run(const Scenario& scenario) { return impl_->run(scenario, false); }
-ScenarioResult Runner::runStatic(const Scenario& scenario) { return impl_->run(scenario, true); }
 
-ScenarioResult Runner::Impl::run(const Scenario& scenario, bool static_run) {
-  return ScenarioRun(scenario, params, database, sensor, frames, static_run).run();
+ScenarioResult Runner::run(const Scenario& scenario) {
+  requireFixedViews(scenario);
+  ListedViews views(scenario);
+  return impl_->run(scenario, false, views);
+}
+
+ScenarioResult Runner::runStatic(const Scenario& scenario) {
+  requireFixedViews(scenario);
+  ListedViews views(scenario);
+  return impl_->run(scenario, true, views);
 }
 
 Comparison& Comparison::operator+=(const Comparison& o) {
@@ -1046,11 +1089,28 @@ nlohmann::json timingsJson(const std::map<std::string, std::vector<double>>& sta
   return j;
 }
 
+// Views used and views until recognised over the runs that finished.
+nlohmann::json viewsJson(const EvaluationResult& e) {
+  std::vector<double> used, until;
+  std::size_t never = 0;
+  for (const auto& r : e.runs) {
+    if (!r.error.empty()) continue;
+    used.push_back(static_cast<double>(r.views));
+    if (r.views_until_recognised) until.push_back(static_cast<double>(*r.views_until_recognised));
+    else ++never;
+  }
+  const Percentiles u = percentiles(used), r = percentiles(until);
+  return {{"used", {{"median", u.median}, {"p95", u.p95}, {"sum", std::accumulate(used.begin(), used.end(), 0.0)}}},
+          {"until_recognised", {{"median", r.median}, {"p95", r.p95}, {"runs", until.size()}, {"never", never}}}};
+}
+
 }  // namespace
 
 std::string EvaluationResult::toJson() const {
   nlohmann::json j;
   j["format"] = "facet.eval/1";
+  j["protocol"] = protocol;
+  j["views"] = viewsJson(*this);
   j["seeds"] = seeds;
   j["sensor"] = sensor;
   j["failed_runs"] = errors;
@@ -1065,6 +1125,8 @@ std::string EvaluationResult::toJson() const {
     one["recognition"] = recognitionJson(r.recognition);
     one["seed"] = r.seed;
     one["seconds"] = r.seconds;
+    one["views"] = r.views;
+    one["views_until_recognised"] = r.views_until_recognised ? nlohmann::json(*r.views_until_recognised) : nlohmann::json(nullptr);
     if (!r.error.empty()) one["error"] = r.error;
     per_seed[r.scene].push_back(one);
   }
@@ -1169,8 +1231,35 @@ std::vector<Scenario> evaluationScenes(const std::filesystem::path& data_dir, co
   return out;
 }
 
-EvaluationResult evaluate(Runner& runner, const std::vector<Scenario>& scenes, const std::vector<std::uint64_t>& seeds,
-                          const std::function<void(const SceneEvaluation&, std::size_t, std::size_t)>& progress) {
+namespace {
+
+// The evaluation's stage times: every view of both runs; the planner's time of the planned views.
+void collectTimings(const ScenarioResult& run, std::map<std::string, std::vector<double>>& stage_ms) {
+  for (const auto& v : run.views) {
+    stage_ms["capture"].push_back(v.timings.capture_ms);
+    stage_ms["reconstruct"].push_back(v.timings.reconstruct_ms);
+    stage_ms["project"].push_back(v.timings.project_ms);
+    stage_ms["classify"].push_back(v.timings.classify_ms);
+    stage_ms["update"].push_back(v.timings.update_ms);
+    stage_ms["recognise"].push_back(v.timings.recognise_ms);
+    stage_ms["pipeline"].push_back(v.timings.pipeline_ms);
+    if (v.planned && !v.planned->random) stage_ms["plan"].push_back(v.planned->planMs());
+  }
+}
+
+// A run that threw counts nothing but its note.
+void recordFailure(EvaluationResult& out, SceneEvaluation& e, const std::string& what) {
+  e.error = what;
+  e.comparison.notes.push_back(fmt::format("seed {}: {}: run failed: {}", e.seed, e.scene, e.error));
+  out.total.notes.push_back(e.comparison.notes.back());
+  ++out.errors;
+}
+
+}  // namespace
+
+EvaluationResult detail::evaluateWith(Runner& runner, const std::vector<Scenario>& scenes, const std::vector<std::uint64_t>& seeds,
+                                      const RunPair& runs,
+                                      const std::function<void(const SceneEvaluation&, std::size_t, std::size_t)>& progress) {
   EvaluationResult out;
   out.seeds = seeds.size();
   out.sensor = runner.params().sensor.name;
@@ -1184,43 +1273,50 @@ EvaluationResult evaluate(Runner& runner, const std::vector<Scenario>& scenes, c
       SceneEvaluation e;
       e.scene = scene.name;
       e.seed = seed;
-      ScenarioResult dyn, stat;
+      std::pair<ScenarioResult, ScenarioResult> both;
       try {
-        dyn = runner.run(scene);
-        stat = runner.runStatic(scene);
+        both = runs(scene);
       } catch (const Error& err) {
-        e.error = err.what();
-        e.seconds = msSince(t0) / 1000.0;
-        e.comparison.notes.push_back(fmt::format("seed {}: {}: run failed: {}", seed, scene.name, e.error));
-        out.total.notes.push_back(e.comparison.notes.back());
-        ++out.errors;
-        out.runs.push_back(e);
-        if (progress) progress(out.runs.back(), out.runs.size(), total);
-        continue;
+        recordFailure(out, e, err.what());
       }
-      e.comparison = compare(dyn, stat, runner.params().change.eta);
-      e.recognition = dyn.recognition();
-      for (auto& note : e.comparison.notes) note = fmt::format("seed {}: {}", seed, note);
+      if (e.error.empty()) {
+        const auto& [dyn, stat] = both;
+        e.comparison = compare(dyn, stat, runner.params().change.eta);
+        e.recognition = dyn.recognition();
+        e.views = dyn.views.size();
+        e.views_until_recognised = viewsUntilRecognised(dyn, scene);
+        for (auto& note : e.comparison.notes) note = fmt::format("seed {}: {}", seed, note);
+        for (const auto* run : {&dyn, &stat}) collectTimings(*run, out.stage_ms);
+        out.total += e.comparison;
+        out.recognition += e.recognition;
+      }
       e.seconds = msSince(t0) / 1000.0;
-      for (const auto* run : {&dyn, &stat}) {
-        for (const auto& v : run->views) {
-          out.stage_ms["capture"].push_back(v.timings.capture_ms);
-          out.stage_ms["reconstruct"].push_back(v.timings.reconstruct_ms);
-          out.stage_ms["project"].push_back(v.timings.project_ms);
-          out.stage_ms["classify"].push_back(v.timings.classify_ms);
-          out.stage_ms["update"].push_back(v.timings.update_ms);
-          out.stage_ms["recognise"].push_back(v.timings.recognise_ms);
-          out.stage_ms["pipeline"].push_back(v.timings.pipeline_ms);
-        }
-      }
-      out.total += e.comparison;
-      out.recognition += e.recognition;
       out.runs.push_back(e);
       if (progress) progress(out.runs.back(), out.runs.size(), total);
     }
   }
   runner.params().seed = saved_seed;
   return out;
+}
+
+EvaluationResult evaluate(Runner& runner, const std::vector<Scenario>& scenes, const std::vector<std::uint64_t>& seeds,
+                          const std::function<void(const SceneEvaluation&, std::size_t, std::size_t)>& progress) {
+  const detail::RunPair fixed = [&](const Scenario& scene) { return std::pair{runner.run(scene), runner.runStatic(scene)}; };
+  EvaluationResult out = detail::evaluateWith(runner, scenes, seeds, fixed, progress);
+  out.protocol = "fixed";
+  return out;
+}
+
+std::optional<std::size_t> viewsUntilRecognised(const ScenarioResult& run, const Scenario& scenario) {
+  std::size_t last_change = 0;
+  for (std::size_t k = 0; k < scenario.views.size(); ++k) {
+    if (!scenario.views[k].changes.empty()) last_change = k;
+  }
+  for (std::size_t k = last_change; k < run.views.size(); ++k) {
+    const RecognitionScore& r = run.views[k].recognition;
+    if (r.found + r.found_early == r.present) return k + 1;
+  }
+  return std::nullopt;
 }
 
 }  // namespace facet::sim

@@ -73,12 +73,108 @@ RecognizerKind parseRecognizerKind(const std::string& name, const std::string& c
   throw Error(fmt::format("{}: recognizer '{}' is not one of facet, oracle", context, name), ErrorCode::kInvalidArgument);
 }
 
+std::string_view viewModeName(ViewMode mode) {
+  return mode == ViewMode::kPlanned ? "planned" : "fixed";
+}
+
+ViewMode parseViewMode(const std::string& name, const std::string& context) {
+  for (const auto mode : {ViewMode::kFixed, ViewMode::kPlanned}) {
+    if (name == viewModeName(mode)) return mode;
+  }
+  throw Error(fmt::format("{}: mode '{}' is not one of fixed, planned", context, name), ErrorCode::kInvalidArgument);
+}
+
+bool ViewSpec::hasPose() const { return q_rad.has_value() || (eye.has_value() && target.has_value()); }
+
 bool Expectation::empty() const {
   return removed.empty() && occluded.empty() && validated.empty() && added.empty() && !arm_added && !arm_gone &&
          !nothing_removed;
 }
 
 namespace {
+
+std::vector<Change> parseChanges(const json& cs, const std::string& ctx) {
+  if (!cs.is_array()) throw Error(fmt::format("{}: 'changes' must be an array", ctx));
+  std::vector<Change> out;
+  for (std::size_t k = 0; k < cs.size(); ++k) {
+    const std::string cctx = fmt::format("{}: changes[{}]", ctx, k);
+    Change c;
+    const std::string op = text(cs[k], "op", cctx);
+    if (op == "move") {
+      c.op = Change::Op::kMove;
+      c.object = text(cs[k], "object", cctx);
+      c.pose = poseOf(cs[k], cctx);
+    } else if (op == "remove") {
+      c.op = Change::Op::kRemove;
+      c.object = text(cs[k], "object", cctx);
+    } else if (op == "add") {
+      c.op = Change::Op::kAdd;
+      c.object = text(cs[k], "object", cctx);
+      c.model = text(cs[k], "model", cctx);
+      c.pose = poseOf(cs[k], cctx);
+    } else if (op == "arm") {
+      c.op = Change::Op::kArm;
+      c.arm_entry_xy = vec2(cs[k], "entry_xy", cctx);
+      c.arm_reach_xy = vec2(cs[k], "reach_xy", cctx);
+      if (cs[k].contains("height_m")) c.arm_height_m = number(cs[k], "height_m", cctx);
+    } else {
+      throw Error(fmt::format("{}: op '{}' is not one of move, remove, add, arm", cctx, op));
+    }
+    out.push_back(c);
+  }
+  return out;
+}
+
+Expectation parseExpectation(const json& e, const std::string& ectx) {
+  if (!e.is_object()) throw Error(fmt::format("{}: must be an object", ectx));
+  Expectation x;
+  x.removed = names(e, "removed", ectx);
+  x.occluded = names(e, "occluded", ectx);
+  x.validated = names(e, "validated", ectx);
+  x.added = names(e, "added", ectx);
+  x.arm_added = e.value("arm_added", false);
+  x.arm_gone = e.value("arm_gone", false);
+  x.nothing_removed = e.value("nothing_removed", false);
+  return x;
+}
+
+void parseViewPose(const json& jv, ViewSpec& v, const std::string& ctx) {
+  if (jv.contains("q_deg")) {
+    const json& q = jv["q_deg"];
+    if (!q.is_array() || q.size() != 7) throw Error(fmt::format("{}: 'q_deg' must hold 7 joint angles", ctx));
+    v.q_rad = Eigen::VectorXd(7);
+    for (std::size_t k = 0; k < 7; ++k) {
+      if (!q[k].is_number()) throw Error(fmt::format("{}: q_deg[{}] is not a number", ctx, k));
+      (*v.q_rad)(static_cast<Eigen::Index>(k)) = q[k].get<double>() * kDeg;
+    }
+  } else if (jv.contains("eye") && jv.contains("target")) {
+    v.eye = fj::toVector3(jv["eye"], ctx + ": eye");
+    v.target = fj::toVector3(jv["target"], ctx + ": target");
+  } else {
+    throw Error(fmt::format("{}: give either 'eye' and 'target' or 'q_deg'", ctx));
+  }
+}
+
+// One entry of "views". In a planned scenario the entries after the first are steps: the planner
+// picks their poses, so they hold only the changes made before them (and a label).
+ViewSpec parseView(const json& jv, std::size_t i, bool step, const std::string& ctx) {
+  if (!jv.is_object()) throw Error(fmt::format("{}: a view is a JSON object", ctx));
+  ViewSpec v;
+  v.label = jv.value("label", fmt::format("{}{}", step ? "step" : "view", i));
+  if (step) {
+    for (const char* key : {"eye", "target", "q_deg", "expect"}) {
+      if (jv.contains(key))
+        throw Error(fmt::format("{}: '{}' does not apply: in a planned scenario (\"mode\": \"planned\") the planner picks "
+                                "every view after the first; give only 'changes' here",
+                                ctx, key));
+    }
+  } else {
+    parseViewPose(jv, v, ctx);
+  }
+  if (jv.contains("changes")) v.changes = parseChanges(jv["changes"], ctx);
+  if (jv.contains("expect")) v.expect = parseExpectation(jv["expect"], ctx + ": expect");
+  return v;
+}
 
 Scenario parseScenarioText(const std::string& json_text, const std::string& context) {
   json j;
@@ -107,70 +203,12 @@ Scenario parseScenarioText(const std::string& json_text, const std::string& cont
     const std::string ctx = fmt::format("{}: objects[{}]", context, i);
     s.objects.push_back({text(objects[i], "id", ctx), text(objects[i], "model", ctx), poseOf(objects[i], ctx), 0});
   }
+  if (j.contains("mode")) s.mode = parseViewMode(text(j, "mode", context), context);
   const json& views = fj::field(j, "views", context);
   if (!views.is_array() || views.empty()) throw Error(fmt::format("{}: 'views' must be a non-empty array", context));
   for (std::size_t i = 0; i < views.size(); ++i) {
-    const std::string ctx = fmt::format("{}: views[{}]", context, i);
-    const json& jv = views[i];
-    ViewSpec v;
-    v.label = jv.value("label", fmt::format("view{}", i));
-    if (jv.contains("q_deg")) {
-      const json& q = jv["q_deg"];
-      if (!q.is_array() || q.size() != 7) throw Error(fmt::format("{}: 'q_deg' must hold 7 joint angles", ctx));
-      v.q_rad = Eigen::VectorXd(7);
-      for (std::size_t k = 0; k < 7; ++k) {
-        if (!q[k].is_number()) throw Error(fmt::format("{}: q_deg[{}] is not a number", ctx, k));
-        (*v.q_rad)(static_cast<Eigen::Index>(k)) = q[k].get<double>() * kDeg;
-      }
-    } else if (jv.contains("eye") && jv.contains("target")) {
-      v.eye = fj::toVector3(jv["eye"], ctx + ": eye");
-      v.target = fj::toVector3(jv["target"], ctx + ": target");
-    } else {
-      throw Error(fmt::format("{}: give either 'eye' and 'target' or 'q_deg'", ctx));
-    }
-    if (jv.contains("changes")) {
-      const json& cs = jv["changes"];
-      if (!cs.is_array()) throw Error(fmt::format("{}: 'changes' must be an array", ctx));
-      for (std::size_t k = 0; k < cs.size(); ++k) {
-        const std::string cctx = fmt::format("{}: changes[{}]", ctx, k);
-        Change c;
-        const std::string op = text(cs[k], "op", cctx);
-        if (op == "move") {
-          c.op = Change::Op::kMove;
-          c.object = text(cs[k], "object", cctx);
-          c.pose = poseOf(cs[k], cctx);
-        } else if (op == "remove") {
-          c.op = Change::Op::kRemove;
-          c.object = text(cs[k], "object", cctx);
-        } else if (op == "add") {
-          c.op = Change::Op::kAdd;
-          c.object = text(cs[k], "object", cctx);
-          c.model = text(cs[k], "model", cctx);
-          c.pose = poseOf(cs[k], cctx);
-        } else if (op == "arm") {
-          c.op = Change::Op::kArm;
-          c.arm_entry_xy = vec2(cs[k], "entry_xy", cctx);
-          c.arm_reach_xy = vec2(cs[k], "reach_xy", cctx);
-          if (cs[k].contains("height_m")) c.arm_height_m = number(cs[k], "height_m", cctx);
-        } else {
-          throw Error(fmt::format("{}: op '{}' is not one of move, remove, add, arm", cctx, op));
-        }
-        v.changes.push_back(c);
-      }
-    }
-    if (jv.contains("expect")) {
-      const json& e = jv["expect"];
-      const std::string ectx = ctx + ": expect";
-      if (!e.is_object()) throw Error(fmt::format("{}: must be an object", ectx));
-      v.expect.removed = names(e, "removed", ectx);
-      v.expect.occluded = names(e, "occluded", ectx);
-      v.expect.validated = names(e, "validated", ectx);
-      v.expect.added = names(e, "added", ectx);
-      v.expect.arm_added = e.value("arm_added", false);
-      v.expect.arm_gone = e.value("arm_gone", false);
-      v.expect.nothing_removed = e.value("nothing_removed", false);
-    }
-    s.views.push_back(std::move(v));
+    const bool step = s.mode == ViewMode::kPlanned && i > 0;
+    s.views.push_back(parseView(views[i], i, step, fmt::format("{}: views[{}]", context, i)));
   }
   return s;
 }
@@ -198,6 +236,7 @@ std::string toJson(const Scenario& s) {
   j["table"] = {{"size_m", {s.table.size_x_m, s.table.size_y_m}}};
   if (s.T_world_base) j["robot"] = {{"T_world_base", fj::fromPose(*s.T_world_base)}};
   if (s.recognizer) j["recognizer"] = std::string(recognizerName(*s.recognizer));
+  if (s.mode != ViewMode::kFixed) j["mode"] = std::string(viewModeName(s.mode));
   j["objects"] = json::array();
   for (const auto& o : s.objects) {
     json jo = poseJson(o.pose);
@@ -213,7 +252,7 @@ std::string toJson(const Scenario& s) {
       std::vector<double> q;
       for (Eigen::Index k = 0; k < v.q_rad->size(); ++k) q.push_back((*v.q_rad)(k) / kDeg);
       jv["q_deg"] = q;
-    } else {
+    } else if (v.eye && v.target) {  // a planned scenario's steps have no pose
       jv["eye"] = fj::fromVector3(*v.eye);
       jv["target"] = fj::fromVector3(*v.target);
     }

@@ -7,6 +7,7 @@
 /// the recognition scored against the truth, and the paper's evaluation (section 4.1): dynamic run vs a static run of the final scene.
 
 #include <facet/change/change.hpp>
+#include <facet/nbv/planner.hpp>
 #include <facet/recog/recognizer.hpp>
 #include <facet/recon/reconstruct.hpp>
 #include <facet/sim/recognizer.hpp>
@@ -22,6 +23,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace facet::sim {
@@ -135,6 +137,22 @@ struct FalseRemoval {
   double share = 1.0;                 ///< of its pixels from that owner (PixelVote::share)
 };
 
+/// How a view of an exploration (Runner::explore) was chosen: the planner's pick (nbv::Planner::plan)
+/// or the random baseline's draw, among the same candidates (Runner::candidates).
+struct PlannedView {
+  std::string candidate;            ///< the candidate's label ("c07")
+  std::size_t candidate_index = 0;  ///< in Runner::candidates() order
+  bool random = false;              ///< drawn by the random baseline: no plan made, terms and counts empty
+  nbv::ScoreTerms terms;            ///< the chosen candidate's score (each term weighted; total = sum - travel)
+  std::string reason;               ///< nbv::Plan::reason
+  /// The plan said stop, but scenario changes were still to come: its best view was taken anyway.
+  bool stop_overruled = false;
+  std::size_t waiting_faces = 0, unrecognised_faces = 0, predicted_faces = 0;  ///< the plan's counts
+  double unseen_table_share = 0;
+  double render_ms = 0, score_ms = 0;  ///< nbv::Plan::render_ms, score_ms
+  double planMs() const { return render_ms + score_ms; }
+};
+
 struct ViewResult {
   std::string label;
   std::uint32_t view = 0;
@@ -169,6 +187,7 @@ struct ViewResult {
   std::map<std::string, OwnerTally> tally;  ///< per owner ("table", "arm", object id), what checkExpectation judged
   std::vector<std::string> failures;  ///< unmet expectations, one sentence each
   ViewTimings timings;
+  std::optional<PlannedView> planned;  ///< explore: how this view was chosen (none for a listed view)
 };
 
 struct ScenarioResult {
@@ -183,9 +202,31 @@ struct ScenarioResult {
   std::vector<PlacedObject> history;      ///< every placement ever there
   std::vector<update::Hypothesis> final_hypotheses;
   RecognizerKind recognizer = RecognizerKind::kFacet;  ///< whose hypotheses the run deleted by
+  /// explore: why it ended ("planner: ...", "view budget of 12 reached"); empty for a fixed run.
+  std::string stopped;
   RecognitionScore recognition() const;   ///< summed over the views
   bool passed() const;                    ///< every expectation met
   std::string toJson() const;
+};
+
+/// Explore (Runner::explore): whose views follow the first.
+enum class ExploreMode {
+  kPlanned,  ///< the view planner's (nbv::Planner)
+  kRandom,   ///< the random baseline: candidates drawn without repetition, seeded; no stop rule
+};
+std::string_view exploreModeName(ExploreMode mode);  ///< "planned", "random"
+
+struct ExploreParams {
+  /// Views at most, the first included. It must reach the scenario's last view with changes (those
+  /// are always taken, even where the planner would stop earlier): Runner::explore throws otherwise.
+  /// kRandom takes exactly this many.
+  std::size_t budget = 12;
+  ExploreMode mode = ExploreMode::kPlanned;
+  nbv::CandidateParams candidates;
+  nbv::PlannerParams planner;
+  std::uint64_t random_seed = 1;  ///< kRandom: the draws (mixed with RunParams::seed and the scenario name)
+  /// Called after every view's update with its result and the world after it (a printout, a check).
+  std::function<void(const ViewResult&, const brep::BRep& world_after)> on_view;
 };
 
 /// Runs a scenario. Throws facet::Error naming the view on an unreachable pose or a failed step.
@@ -197,9 +238,25 @@ class Runner {
   Runner(Runner&&) noexcept;
   Runner& operator=(Runner&&) noexcept;
 
+  /// The scenario's views as listed. Throws facet::Error for a planned scenario (ViewMode::kPlanned).
   ScenarioResult run(const Scenario& scenario);
   /// The same views on the final scene of `scenario`, without changes (the paper's static run).
   ScenarioResult runStatic(const Scenario& scenario);
+  /// The loop with the view planner in it (the paper's active vision): the first view is
+  /// scenario.views[0]; every later one the planner picks among candidates() (ExploreMode::kPlanned)
+  /// or the random baseline draws (kRandom), a joint-space view labelled with the candidate's label.
+  /// The changes listed for scenario view k are made before the k-th view, whatever its pose. The
+  /// planner observes the world after every view. The run stops when the plan says stop, but not
+  /// before the last change was made, and at `params.budget`. Expectations are checked for the first
+  /// view only; the planned views' are ViewResult::planned. Accepts fixed and planned scenarios.
+  /// Throws facet::Error for a budget that does not reach the last change, as run() does otherwise.
+  ScenarioResult explore(const Scenario& scenario, const ExploreParams& params = {});
+  /// The static reference of an exploration: the final scene of `scenario` explored from scratch,
+  /// the first view scenario.views[0], the later ones its own (the paper's static run, planned).
+  ScenarioResult exploreStatic(const Scenario& scenario, const ExploreParams& params = {});
+  /// The reachable candidate views for the scenario's robot and table under the sensor's limits
+  /// (nbv::reachableCandidates), kept per robot, table and parameters: the arm's IK is slow.
+  const std::vector<nbv::Candidate>& candidates(const Scenario& scenario, const nbv::CandidateParams& params = {});
   RunParams& params();
   const brep::ObjectDatabase& database() const;
   std::string deviceName() const;
@@ -244,10 +301,15 @@ struct SceneEvaluation {
   std::uint64_t seed = 0;
   Comparison comparison;
   RecognitionScore recognition;  ///< of the dynamic run, over its views
+  std::size_t views = 0;         ///< views the dynamic run took
+  /// Of the dynamic run: viewsUntilRecognised (none when it never got there).
+  std::optional<std::size_t> views_until_recognised;
   double seconds = 0;
   std::string error;  ///< a step threw (facet::Error text); the run counts nothing then
 };
 struct EvaluationResult {
+  /// Whose views: "fixed" (evaluate: the scenes' six), "planned" or "random" (evaluateExplore).
+  std::string protocol = "fixed";
   std::vector<SceneEvaluation> runs;
   Comparison total;                                    ///< summed over every run that finished
   RecognizerKind recognizer = RecognizerKind::kFacet;  ///< the runner's (scenarios may override it)
@@ -255,7 +317,8 @@ struct EvaluationResult {
   std::size_t errors = 0;                              ///< runs that threw
   std::size_t seeds = 0;
   std::string sensor;                                  ///< the simulated sensor's name (SimSensorConfig::name)
-  std::map<std::string, std::vector<double>> stage_ms; ///< per stage, every view of every run
+  /// Per stage, every view of every run (both runs); "plan": render + score of every planned view.
+  std::map<std::string, std::vector<double>> stage_ms;
   /// {"scenes": {name: {fields summed over seeds, "per_seed": [...]}}, "total": {...},
   ///  "mean_per_seed": {...}, "timings_ms": {stage: {"median", "p95"}}, "notes": [...],
   ///  "recognizer": "facet" | "oracle", "recognition": {counts, "precision", "recall",
@@ -268,6 +331,9 @@ std::string paperTable(const EvaluationResult& result);
 /// The same rows for two runs side by side (e.g. the facet recogniser and the oracle), then the
 /// recognition of each: precision, recall, mean pose error.
 std::string paperTable(const EvaluationResult& result, const EvaluationResult& beside);
+/// The paper's rows for several protocols side by side (one column each, headed by its protocol),
+/// then per protocol: views used, views until recognised, planning time, recognition.
+std::string protocolTable(const std::vector<const EvaluationResult*>& protocols);
 /// "precision 0.95 (38/40), recall 0.90 (36/40), pose error 1.8 mm 0.6 deg": one line for reports.
 std::string describeRecognition(const RecognitionScore& score);
 
@@ -289,5 +355,20 @@ std::vector<Scenario> evaluationScenes(const std::filesystem::path& data_dir, co
 
 EvaluationResult evaluate(Runner& runner, const std::vector<Scenario>& scenes, const std::vector<std::uint64_t>& seeds,
                           const std::function<void(const SceneEvaluation&, std::size_t done, std::size_t total)>& progress = {});
+
+/// The same protocol with explored views: per scene and seed, Runner::explore against
+/// Runner::exploreStatic (params.mode: planned, or the random baseline). With `match` (an earlier
+/// evaluation of the same scenes and seeds, e.g. the planned one), each random run takes as many
+/// views as that one's dynamic run of the scene and seed took, its static run the same number.
+EvaluationResult evaluateExplore(Runner& runner, const std::vector<Scenario>& scenes, const std::vector<std::uint64_t>& seeds,
+                                 const ExploreParams& params,
+                                 const std::function<void(const SceneEvaluation&, std::size_t done, std::size_t total)>& progress = {},
+                                 const EvaluationResult* match = nullptr);
+
+/// Views until every object is recognised: 1 + the first view index k, at or after the scenario's
+/// last view with changes (0 without), after whose update every placement present has a right
+/// hypothesis (RecognitionScore of view k: found + found_early == present); none when no view of
+/// the run gets there. Counted from the start of the run, so fixed and explored runs compare.
+std::optional<std::size_t> viewsUntilRecognised(const ScenarioResult& run, const Scenario& scenario);
 
 }  // namespace facet::sim

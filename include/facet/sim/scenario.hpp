@@ -25,6 +25,14 @@ std::string_view recognizerName(RecognizerKind kind);
 /// accepted names otherwise.
 RecognizerKind parseRecognizerKind(const std::string& name, const std::string& context);
 
+/// How a scenario's views are chosen: as listed (`facet run`, Runner::run), or the first as listed
+/// and every later one by the view planner (`facet explore`, Runner::explore). "mode" in the file.
+enum class ViewMode { kFixed, kPlanned };
+/// "fixed" or "planned".
+std::string_view viewModeName(ViewMode mode);
+/// The mode named "fixed" or "planned"; throws facet::Error (kInvalidArgument) naming `context` otherwise.
+ViewMode parseViewMode(const std::string& name, const std::string& context);
+
 struct Change {
   enum class Op { kMove, kRemove, kAdd, kArm };
   Op op = Op::kMove;
@@ -53,12 +61,14 @@ struct Expectation {
 
 struct ViewSpec {
   std::string label;
-  /// Either eye + target (solved for joint angles) or joint angles q_deg.
+  /// Either eye + target (solved for joint angles) or joint angles q_deg; neither for a planned
+  /// scenario's steps after the first (the planner picks those poses).
   std::optional<Eigen::Vector3d> eye;
   std::optional<Eigen::Vector3d> target;
   std::optional<Eigen::VectorXd> q_rad;
   std::vector<Change> changes;  ///< applied before the view is taken
   Expectation expect;
+  bool hasPose() const;  ///< q_rad, or eye and target
 };
 
 struct Scenario {
@@ -66,6 +76,9 @@ struct Scenario {
   std::string description;
   TableSpec table;
   std::vector<SceneObject> objects;  ///< initial scene
+  /// kFixed: every view has a pose. kPlanned: views[0] has one; views[k], k >= 1, are steps that
+  /// hold only the changes made before the k-th view, whose pose the planner picks.
+  ViewMode mode = ViewMode::kFixed;
   std::vector<ViewSpec> views;
   std::optional<Eigen::Isometry3d> T_world_base;  ///< robot base; RobotSetup's default when empty
   /// "recognizer": "facet" | "oracle" in the file; overrides RunParams::recognizer when given.
