@@ -49,6 +49,8 @@ set(FACET_RECOG_SOURCES
   recog/recognizer.cpp
   recog/symmetry.cpp
   recog/io.cpp)
+set(FACET_NBV_SOURCES
+  nbv/planner.cpp)
 set(FACET_TRACKER_SOURCES
   tracker/tracker.cpp)
 set(FACET_SIM_SOURCES     # sim
@@ -120,7 +122,8 @@ facet_module(update DEPENDS change SOURCES ${FACET_UPDATE_SOURCES})
 facet_module(recog DEPENDS update SOURCES ${FACET_RECOG_SOURCES})
 facet_module(tracker DEPENDS recon recog SOURCES ${FACET_TRACKER_SOURCES})
 facet_module(calib DEPENDS sensor SOURCES ${FACET_CALIB_SOURCES} PRIVATE Ceres::ceres)
-facet_module(sim DEPENDS tracker calib SOURCES ${FACET_SIM_SOURCES})
+facet_module(nbv DEPENDS recog calib SOURCES ${FACET_NBV_SOURCES})
+facet_module(sim DEPENDS tracker calib nbv SOURCES ${FACET_SIM_SOURCES})
 facet_check_layering()
 
 # The umbrella: everything. A controller that needs only the per-view job links facet::tracker.

@@ -55,6 +55,9 @@ facet_add_test(test_sim test_sim.cpp)
 # the simulation with the facet recogniser (the tracker's stage) beside the oracle
 facet_add_test(test_sim_recog test_sim_recog.cpp)
 facet_add_test(test_recog test_recog.cpp)
+# the view planner (nbv): candidates, the score's terms, exclusion, the stop, Vulkan against the CPU
+facet_add_test(test_nbv test_nbv.cpp)
+target_link_libraries(test_nbv PRIVATE GTest::gmock)
 # hardening: fault injection, no device, bad inputs found by the fuzzers
 facet_add_test(test_hardening test_hardening.cpp)
 target_link_libraries(test_hardening PRIVATE GTest::gmock)

@@ -5,32 +5,34 @@
 /// per candidate what that view would decide, and pick the best one. The loop around it (view →
 /// B-Rep → update → recognise → plan) is the caller's: sim::Runner::explore and `facet explore`.
 ///
-/// The score of candidate c, from its projection φ(S, T_c, L') at the planner's resolution (L' the
-/// sensor limits with the minimum face size scaled to it), over its measurable pixels p:
+/// The score of candidate c counts the decisions its view would make, from its projection
+/// φ(·, T_c, L') at the planner's resolution (L': the sensor limits, the minimum face size scaled):
 ///
-///   score(c) = 1/(W·H) · Σ_p [ w_wait · waiting(f_p) + w_unrec · unrecognised(f_p)
-///                              + w_pred · predicted(p) + w_table · unseen_table(p) ]
-///              − w_travel · ‖q_c − q_now‖₂
+///   score(c) = w_wait  · Σ_{f waiting}      d_c(f)  +  w_unrec · Σ_{f unrecognised} d_c(f)
+///            + w_pred  · Σ_{g predicted}    d_c(g)  +  w_table · |unseen cells c measures|
+///            − w_travel · ‖q_c − q_now‖₂
 ///
-/// - f_p, the world face seen at p. waiting(f): f was measured (≥ L'.min_face_pixels measurable
-///   pixels in the planner's projection of the world after a view) in fewer than two views since it
-///   entered the world model: a face seen once is not yet confirmed (the arm that was there for one
-///   view, a new object's faces), and a face never measured is occluded. The working surface never
-///   waits (it has its own term).
-/// - unrecognised(f): f is not the working surface and no hypothesis explains it (the faces of
-///   objects with no confident hypothesis).
-/// - predicted(p): p shows a face of a hypothesis' placed model that the world model lacks (no
-///   world face corresponds to it by η; the bottom face on the table is left out), in front of the
-///   world (within 1 cm): where the missing walls are.
-/// - unseen_table(p): f_p is the working surface and p falls in a cell (kTableCell_m square) of it
-///   that no view has measured.
+///   d_c(f) = min(1, n_c(f) / n_decide),  n_decide = kDecidePixels · L'.min_face_pixels
+///
+/// - n_c(f): measurable pixels of face f from c (before the minimum-size rule). A face measured with
+///   n_decide pixels is decided; more pixels decide nothing more, fewer decide it in part. So the
+///   score counts faces, not pixels, and a small missing wall weighs like a large panel.
+/// - waiting(f): a world face measured (≥ L'.min_face_pixels in the planner's projection of the
+///   world after a view) in fewer than two views since it entered the world model. A face seen
+///   once is not confirmed (the arm that was there for one view, a new object's walls); a face
+///   never measured is occluded. The working surface never waits (it has its cells).
+/// - unrecognised(f): f is not the working surface and no hypothesis explains it.
+/// - predicted(g): a face of a hypothesis' placed model that no world face corresponds to by η (the
+///   bottom, on the table, is left out), counted at pixels where it lies in front of the world or
+///   within 1 cm behind it: where the missing walls are.
+/// - unseen cells: kTableCell_m squares of the working surface (world x, y) that a measurable pixel
+///   of the working surface falls in from c and no observed view measured.
 /// - ‖q_c − q_now‖₂: joint-space travel from the current configuration, radians.
 ///
-/// The score is the share of the image that the view would decide (1 = every pixel of a waiting,
-/// unrecognised face), less the travel. The planner stops (Plan::stop) when no candidate scores
-/// `stop_score` or more: then every object it can see is recognised, no face it can see waits and
-/// the table it can see is covered (Plan::reason says which of those still holds faces no
-/// reachable view shows). A caller adds its own view budget.
+/// The planner stops (Plan::stop) when no candidate scores `stop_score` or more (default half a
+/// face): every face a reachable view can measure is confirmed, every object it can see is
+/// recognised, the table it can see is covered. Plan::reason says what is left that no reachable
+/// view shows. A caller adds its own view budget.
 
 #include <facet/brep/brep.hpp>
 #include <facet/brep/database.hpp>
@@ -44,13 +46,16 @@
 #include <cstdint>
 #include <map>
 #include <optional>
+#include <set>
 #include <string>
 #include <vector>
 
 namespace facet::nbv {
 
-/// The table cells of unseen_table(p), metres.
+/// The working surface's cells (the unseen-cells term), metres.
 inline constexpr double kTableCell_m = 0.05;
+/// A face counts as decided from a view with this many times the minimum face size in pixels.
+inline constexpr int kDecidePixels = 4;
 
 /// Which poses are candidates: eyes on rings around targets on the working surface, looking at them.
 struct CandidateParams {
@@ -81,26 +86,28 @@ struct Candidate {
 std::vector<Candidate> reachableCandidates(const calib::RobotSetup& robot, const brep::BRep& working_surface,
                                            const sensor::SensorLimits& limits, const CandidateParams& params = {});
 
+/// The weights of the score (faces decided; 200 table cells, half of the simulation's table, are
+/// worth one face).
 struct ScoreWeights {
   double waiting = 1.0;
   double unrecognised = 0.5;
   double predicted = 1.0;
-  double unseen_table = 0.25;
-  double travel_per_rad = 0.01;
+  double unseen_table = 0.005;    ///< per cell
+  double travel_per_rad = 0.05;
 };
 
 struct PlannerParams {
   /// The planner's images: the sensor's scaled by this (752 × 480 → 188 × 120 at 0.25).
   double scale = 0.25;
   ScoreWeights weights;
-  double stop_score = 0.01;     ///< stop when no candidate scores this much
+  double stop_score = 0.5;      ///< stop when no candidate scores this much
   /// A candidate whose eye is within this of a world face's bounding box (the working surface's
   /// excepted) is excluded: the camera would sit inside or against an object.
   double clearance_m = 0.10;
   change::CorrespondenceParams eta;  ///< which world face explains a model face (predicted)
 };
 
-/// One candidate's score and its terms (each already weighted; total = sum − travel).
+/// One candidate's score and its terms (each weighted, in faces decided; total = sum − travel).
 struct ScoreTerms {
   double waiting = 0, unrecognised = 0, predicted = 0, unseen_table = 0, travel = 0;
   double total = 0;
@@ -163,6 +170,17 @@ class Planner {
              const std::vector<gpu::Projection>& predicted_views) const;
 
  private:
+  struct FaceWeights {  // per world face (index), what deciding it is worth
+    std::vector<double> waiting, unrecognised;
+    brep::FaceId table = brep::kNoFace;
+  };
+  FaceWeights faceWeights(const PlanInputs& inputs, Plan& plan) const;
+  static std::vector<Eigen::AlignedBox3d> obstaclesOf(const brep::BRep& world);
+  double unseenTableShare(const brep::BRep& world) const;
+  void scoreView(std::size_t c, const FaceWeights& weights, const brep::BRep& predicted, const gpu::Projection& world_view,
+                 const gpu::Projection& predicted_view, ScoreTerms& terms) const;
+  void describe(Plan& plan) const;  // stop and reason from the scores
+
   PlannerParams params_;
   std::vector<Candidate> candidates_;
   std::vector<Eigen::Isometry3d> poses_;
@@ -170,7 +188,7 @@ class Planner {
   sensor::SensorLimits limits_;
   gpu::Projector& projector_;
   std::map<brep::FaceId, int> seen_;        // views that measured each face
-  std::map<std::pair<int, int>, bool> cells_;  // working-surface cells measured (key: cell index)
+  std::set<std::pair<int, int>> cells_;      // working-surface cells measured (world x, y / kTableCell_m)
   std::vector<gpu::Projection> world_views_, predicted_views_;  // reused from plan to plan
 };
 
