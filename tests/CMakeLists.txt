@@ -57,6 +57,9 @@ facet_add_test(test_sim_recog test_sim_recog.cpp)
 # active vision: the view planner in the scenario loop (Runner::explore), the random baseline
 facet_add_test(test_sim_explore test_sim_explore.cpp)
 facet_add_test(test_recog test_recog.cpp)
+# the view planner (nbv): candidates, the score's terms, exclusion, the stop, Vulkan against the CPU
+facet_add_test(test_nbv test_nbv.cpp)
+target_link_libraries(test_nbv PRIVATE GTest::gmock)
 # hardening: fault injection, no device, bad inputs found by the fuzzers
 facet_add_test(test_hardening test_hardening.cpp)
 target_link_libraries(test_hardening PRIVATE GTest::gmock)
