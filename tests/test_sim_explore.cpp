@@ -5,6 +5,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <memory>
 #include <nlohmann/json.hpp>
@@ -76,7 +77,7 @@ class SimExplore : public ::testing::Test {
     s.name = "arm_right_fixed_left";
     s.objects = {object("a", "l_block", -0.20, 0.05, 20), object("b", "box_flat", -0.25, 0.22, 0), object("c", "cube_60", 0.05, 0.20, 0)};
     ViewSpec first = lookFrom("front", {0.0, -0.30, 0.45}, {0.0, 0.15, 0.0});
-    first.changes = {armChange({0.62, -0.05}, {0.22, 0.02}, 0.14)};
+    first.changes = {armChange({0.62, -0.05}, {0.12, 0.05}, 0.14)};
     s.views = {first, lookFrom("left_low", {-0.45, -0.30, 0.42}, {-0.30, 0.12, 0.0}),
                lookFrom("left_high", {-0.30, -0.25, 0.60}, {-0.30, 0.15, 0.0})};
     return s;
@@ -192,6 +193,13 @@ TEST_F(SimExplore, StopsAndKeepsTheWorldValidAfterEveryView) {
   if (r.views.size() < p.budget) EXPECT_EQ(r.stopped.rfind("planner: ", 0), 0u) << r.stopped;
   else EXPECT_EQ(r.stopped, fmt::format("view budget of {} reached", p.budget));
   EXPECT_EQ(r.views.back().ghost_faces, 0u) << "the arm and the removed prism are gone";
+  // The scenario's changes went with the views they are listed for.
+  EXPECT_FALSE(r.views[0].tally.contains("arm"));
+  EXPECT_TRUE(r.views[1].tally.contains("arm")) << "the arm of step 1 is in no face of view 1";
+  EXPECT_TRUE(std::none_of(r.present.begin(), r.present.end(), [](const PlacedObject& p) { return p.object == "b"; }));
+  EXPECT_TRUE(std::any_of(r.views[2].recognitions.begin(), r.views[2].recognitions.end(),
+                          [](const std::string& line) { return line.find("(b)") != std::string::npos; }))
+      << "the prism is there until step 3";
   // result.json keeps facet run's shape, with the choice per planned view.
   const nlohmann::json j = nlohmann::json::parse(r.toJson());
   EXPECT_EQ(j["stopped"], r.stopped);
