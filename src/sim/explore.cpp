@@ -58,6 +58,9 @@ std::vector<recog::Recognition> recognitionsOf(const std::vector<update::Hypothe
   return out;
 }
 
+// The random static run's draws are a stream apart from the dynamic run's.
+constexpr std::uint64_t kStaticDrawStream = 77;
+
 // The views of an exploration after the first: the planner's (kPlanned) or drawn (kRandom). The
 // scenario's changes for view k go with the k-th view; the run ends at the budget, or when the
 // plan says stop once no change is left to make.
@@ -66,7 +69,7 @@ class ExploredViews : public detail::ViewSource {
   ExploredViews(const Scenario& scenario, const ExploreParams& params, bool static_run, const std::vector<nbv::Candidate>& candidates,
                 detail::RunnerImplBase& runner, gpu::Projector* projector)
       : scenario_(scenario), params_(params), candidates_(candidates), runner_(runner),
-        rng_(detail::mix(detail::mix(runner.params.seed, params.random_seed), std::hash<std::string>{}(scenario.name))) {
+        rng_(randomSeed(scenario, params, runner.params.seed, static_run)) {
     if (!static_run) last_change_ = lastChange(scenario);
     if (projector)
       planner_.emplace(params.planner, candidates, detail::robotFor(runner.params, scenario), runner.params.sensor.sensor, *projector);
@@ -89,6 +92,12 @@ class ExploredViews : public detail::ViewSource {
   std::string stopReason() const override { return stopped_; }
 
  private:
+  // The static run draws views of its own, as the planned static run plans its own.
+  static std::uint64_t randomSeed(const Scenario& scenario, const ExploreParams& params, std::uint64_t run_seed, bool static_run) {
+    const std::uint64_t seed = detail::mix(detail::mix(run_seed, params.random_seed), std::hash<std::string>{}(scenario.name));
+    return static_run ? detail::mix(seed, kStaticDrawStream) : seed;
+  }
+
   static std::optional<std::size_t> lastChange(const Scenario& scenario) {
     std::optional<std::size_t> last;
     for (std::size_t k = 0; k < scenario.views.size(); ++k) {
