@@ -196,7 +196,7 @@ TEST_F(SimExplore, StopsAndKeepsTheWorldValidAfterEveryView) {
   // The scenario's changes went with the views they are listed for.
   EXPECT_FALSE(r.views[0].tally.contains("arm"));
   EXPECT_TRUE(r.views[1].tally.contains("arm")) << "the arm of step 1 is in no face of view 1";
-  EXPECT_TRUE(std::none_of(r.present.begin(), r.present.end(), [](const PlacedObject& p) { return p.object == "b"; }));
+  EXPECT_TRUE(std::none_of(r.present.begin(), r.present.end(), [](const PlacedObject& placed) { return placed.object == "b"; }));
   EXPECT_TRUE(std::any_of(r.views[2].recognitions.begin(), r.views[2].recognitions.end(),
                           [](const std::string& line) { return line.find("(b)") != std::string::npos; }))
       << "the prism is there until step 3";

@@ -91,8 +91,8 @@ void runExplore(const ExploreOptions& o) {
   explore.mode = o.random ? sim::ExploreMode::kRandom : sim::ExploreMode::kPlanned;
   explore.on_view = [](const sim::ViewResult& v, const brep::BRep&) { printView(v); };
   const std::size_t candidates = runner.candidates(scenario, explore.candidates).size();
-  fmt::print("scenario {} ({} views): {} objects, {} {} views of {} reachable candidates at most, simulated sensor '{}', "
-             "recognizer {}, on {}\n",
+  fmt::print("scenario {} ({} views): {} objects; at most {} views, after the first {} among {} reachable candidates; "
+             "simulated sensor '{}', recognizer {}, on {}\n",
              scenario.name, sim::viewModeName(scenario.mode), scenario.objects.size(), o.budget, sim::exploreModeName(explore.mode),
              candidates, params.sensor.name, sim::recognizerName(scenario.recognizer.value_or(params.recognizer)), runner.deviceName());
   const sim::ScenarioResult r = runner.explore(scenario, explore);

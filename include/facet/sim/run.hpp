@@ -5,6 +5,8 @@
 ///   (projectPair → classify → updateWorld → the recogniser stage, whose hypotheses the next view
 ///   deletes by; or, with RecognizerKind::kOracle, the simulated recogniser's from the ground truth),
 /// the recognition scored against the truth, and the paper's evaluation (section 4.1): dynamic run vs a static run of the final scene.
+/// Runner::explore closes the loop with the view planner (nbv::Planner) choosing the views after
+/// the first; evaluateExplore compares it, and a random baseline, with the fixed views.
 
 #include <facet/change/change.hpp>
 #include <facet/nbv/planner.hpp>
