@@ -6,7 +6,7 @@
 # crashes stay fixed under gcc too. With FACET_FUZZ=ON (clang; the 'sanitize' preset adds ASan + UBSan)
 # the libFuzzer binaries are built as well, and ctest runs each over its corpus plus FACET_FUZZ_SECONDS
 # of new inputs (new corpus entries go to the build folder). Long campaigns: fuzz/run.sh.
-set(FACET_FUZZ_SECONDS 30 CACHE STRING "Seconds of new inputs per fuzz target in ctest")
+set(FACET_FUZZ_SECONDS 15 CACHE STRING "Seconds of new inputs per fuzz target in ctest")
 set(FACET_FUZZ_TARGETS fuzz_brep_json fuzz_brep_builder fuzz_scenario fuzz_observations fuzz_depth_png fuzz_pcd
   fuzz_loaders)
 

@@ -43,9 +43,21 @@ Eigen::AlignedBox3d boxOf(const brep::FaceInput& f) {
   return box;
 }
 
-std::pair<int, int> cellOf(const Eigen::Vector3d& p) {
-  return {static_cast<int>(std::floor(p.x() / kTableCell_m)), static_cast<int>(std::floor(p.y() / kTableCell_m))};
-}
+// The score looks at every kTableStride-th pixel of the table in each direction: a cell is ~9 pixels
+// wide at the planner's resolution, so a cell a view sees is still counted.
+constexpr int kTableStride = 2;
+
+// Where a pixel's ray meets depth z, in the world: eye + z · (a + i b + j c), the camera's rays
+// written once per view.
+struct Rays {
+  Eigen::Vector3d eye, a, b, c;
+  Rays(const Eigen::Isometry3d& T, const sensor::PinholeCamera& K)
+      : eye(T.translation()),
+        a(T.linear() * Eigen::Vector3d(-K.cx / K.fx, -K.cy / K.fy, 1.0)),
+        b(T.linear() * Eigen::Vector3d(1.0 / K.fx, 0.0, 0.0)),
+        c(T.linear() * Eigen::Vector3d(0.0, 1.0 / K.fy, 0.0)) {}
+  Eigen::Vector3d at(int i, int j, double z) const { return eye + z * (a + i * b + j * c); }
+};
 
 void checkCandidateParams(const CandidateParams& p) {
   auto need = [](bool ok, const char* what) {
@@ -160,16 +172,36 @@ void Planner::observe(const brep::BRep& world_after, const Eigen::Isometry3d& T_
   }
   const brep::Face* ws = workingSurface(world_after);
   if (ws == nullptr) return;
-  const auto& K = camera_.left;
+  ensureGrid(world_after);
+  const Rays rays(T_world_cam, camera_.left);
   for (int j = 0; j < p.height; ++j) {
     for (int i = 0; i < p.width; ++i) {
       const std::size_t k = p.index(i, j);
       if (p.face_id[k] != ws->id || !p.measurable(k)) continue;
-      const double z = p.depth_m[k];
-      const Eigen::Vector3d x = T_world_cam * Eigen::Vector3d((i - K.cx) / K.fx * z, (j - K.cy) / K.fy * z, z);
-      cells_.insert(cellOf(x));
+      const long cell = grid_.cell(rays.at(i, j, p.depth_m[k]));
+      if (cell >= 0) grid_.seen[static_cast<std::size_t>(cell)] = 1;
     }
   }
+}
+
+void Planner::ensureGrid(const brep::BRep& world) {
+  if (!grid_.seen.empty()) return;
+  for (const auto& f : world.faceInputs()) {
+    if (!f.working_surface) continue;
+    const Eigen::AlignedBox3d box = boxOf(f);
+    grid_.origin = box.min().head<2>();
+    grid_.nx = static_cast<int>(std::ceil((box.max().x() - box.min().x()) / kTableCell_m));
+    grid_.ny = static_cast<int>(std::ceil((box.max().y() - box.min().y()) / kTableCell_m));
+    grid_.seen.assign(static_cast<std::size_t>(std::max(grid_.nx, 1)) * static_cast<std::size_t>(std::max(grid_.ny, 1)), 0);
+    return;
+  }
+}
+
+long Planner::TableGrid::cell(const Eigen::Vector3d& p) const {
+  const int i = static_cast<int>(std::floor((p.x() - origin.x()) / kTableCell_m));
+  const int j = static_cast<int>(std::floor((p.y() - origin.y()) / kTableCell_m));
+  if (i < 0 || j < 0 || i >= nx || j >= ny) return -1;
+  return static_cast<long>(j) * nx + i;
 }
 
 int Planner::timesSeen(brep::FaceId face) const {
@@ -205,8 +237,9 @@ brep::BRep Planner::predictedFaces(const PlanInputs& in) const {
 Plan Planner::plan(const PlanInputs& in) {
   const auto t = Clock::now();
   const brep::BRep predicted = predictedFaces(in);
+  ensureGrid(in.world);
   projector_.projectMany(in.world, camera_, poses_, limits_, world_views_);
-  projector_.projectMany(predicted, camera_, poses_, limits_, predicted_views_);
+  if (!predicted.faces().empty()) projector_.projectMany(predicted, camera_, poses_, limits_, predicted_views_);
   const double render_ms = msSince(t);
   Plan plan = score(in, predicted, world_views_, predicted_views_);
   plan.render_ms = render_ms;
@@ -223,7 +256,8 @@ double decided(std::uint32_t pixels, double decide_pixels) { return std::min(1.0
 Plan Planner::score(const PlanInputs& in, const brep::BRep& predicted, const std::vector<gpu::Projection>& world_views,
                     const std::vector<gpu::Projection>& predicted_views) const {
   const auto t = Clock::now();
-  if (world_views.size() != candidates_.size() || predicted_views.size() != candidates_.size()) {
+  if (world_views.size() != candidates_.size() ||
+      (predicted_views.size() != candidates_.size() && !predicted.faces().empty())) {
     throw Error(fmt::format("planner: {} world and {} predicted views for {} candidates", world_views.size(),
                             predicted_views.size(), candidates_.size()));
   }
@@ -231,14 +265,15 @@ Plan Planner::score(const PlanInputs& in, const brep::BRep& predicted, const std
   plan.predicted_faces = predicted.faces().size();
   const FaceWeights fw = faceWeights(in, plan);
   const std::vector<Eigen::AlignedBox3d> obstacles = obstaclesOf(in.world);
-  plan.unseen_table_share = unseenTableShare(in.world);
+  plan.unseen_table_share = unseenTableShare();
+  std::vector<std::uint32_t> counted(grid_.seen.size(), 0);  // the last candidate (+1) that counted a cell
   plan.scores.resize(candidates_.size());
   for (std::size_t c = 0; c < candidates_.size(); ++c) {
     ScoreTerms& s = plan.scores[c];
     const Eigen::Vector3d eye = candidates_[c].T_world_cam.translation();
     s.excluded = std::any_of(obstacles.begin(), obstacles.end(),
                              [&](const Eigen::AlignedBox3d& b) { return b.exteriorDistance(eye) < params_.clearance_m; });
-    scoreView(c, fw, predicted, world_views[c], predicted_views[c], s);
+    scoreView(c, fw, predicted, world_views[c], predicted.faces().empty() ? nullptr : &predicted_views[c], counted, s);
     if (in.q_now.size() == candidates_[c].q_rad.size()) {
       s.travel = params_.weights.travel_per_rad * (candidates_[c].q_rad - in.q_now).norm();
     }
@@ -284,24 +319,21 @@ std::vector<Eigen::AlignedBox3d> Planner::obstaclesOf(const brep::BRep& world) {
   return out;
 }
 
-double Planner::unseenTableShare(const brep::BRep& world) const {
-  for (const auto& f : world.faceInputs()) {
-    if (!f.working_surface) continue;
-    const Eigen::AlignedBox3d box = boxOf(f);
-    const auto lo = cellOf(box.min()), hi = cellOf(box.max());
-    const double all = static_cast<double>(hi.first - lo.first + 1) * static_cast<double>(hi.second - lo.second + 1);
-    return std::max(0.0, 1.0 - static_cast<double>(cells_.size()) / all);
-  }
-  return 0.0;
+double Planner::unseenTableShare() const {
+  if (grid_.seen.empty()) return 1.0;
+  const auto seen = std::count(grid_.seen.begin(), grid_.seen.end(), std::uint8_t{1});
+  return 1.0 - static_cast<double>(seen) / static_cast<double>(grid_.seen.size());
 }
 
 // One candidate's terms: world faces from their pixel counts; the predicted faces and the table's
-// cells from a pass over the pixels.
+// cells from a pass over the pixels. `counted` (one entry per table cell) spares a set per view.
 void Planner::scoreView(std::size_t c, const FaceWeights& fw, const brep::BRep& predicted, const gpu::Projection& pw,
-                        const gpu::Projection& pp, ScoreTerms& s) const {
+                        const gpu::Projection* pp, std::vector<std::uint32_t>& counted, ScoreTerms& s) const {
   const auto& K = camera_.left;
-  if (pw.width != K.width || pw.height != K.height || pp.width != K.width || pp.height != K.height ||
-      pw.face_pixels.size() != fw.waiting.size() || pp.face_pixels.size() != predicted.faces().size()) {
+  const bool sizes = pw.width == K.width && pw.height == K.height && pw.face_pixels.size() == fw.waiting.size() &&
+                     (pp == nullptr || (pp->width == K.width && pp->height == K.height &&
+                                        pp->face_pixels.size() == predicted.faces().size()));
+  if (!sizes) {
     throw Error(fmt::format("planner: candidate {}: its views are not {} x {} projections of the world and the "
                             "predicted faces", c, K.width, K.height));
   }
@@ -312,24 +344,30 @@ void Planner::scoreView(std::size_t c, const FaceWeights& fw, const brep::BRep& 
     s.waiting += fw.waiting[f] * d;
     s.unrecognised += fw.unrecognised[f] * d;
   }
-  // Predicted faces count where they are not hidden behind the world; table cells once per view.
-  std::vector<std::uint32_t> in_front(predicted.faces().size(), 0);
-  std::set<std::pair<int, int>> cells;
-  const Eigen::Isometry3d& T = poses_[c];
-  for (int j = 0; j < pw.height; ++j) {
-    for (int i = 0; i < pw.width; ++i) {
-      const std::size_t k = pw.index(i, j);
-      if (pp.measurable(k) && pp.depth_m[k] < pw.depth_m[k] + kPredictedDepthTol_m) {
-        ++in_front[predicted.findFace(pp.face_id[k])];
+  if (pp != nullptr) {  // predicted faces count where the world does not hide them
+    std::vector<std::uint32_t> in_front(predicted.faces().size(), 0);
+    for (std::size_t k = 0; k < pp->face_id.size(); ++k) {
+      if (pp->measurable(k) && pp->depth_m[k] < pw.depth_m[k] + kPredictedDepthTol_m) {
+        ++in_front[static_cast<std::size_t>(predicted.findFace(pp->face_id[k]))];
       }
+    }
+    for (std::uint32_t n : in_front) s.predicted += params_.weights.predicted * decided(n, decide);
+  }
+  if (grid_.seen.empty() || fw.table == brep::kNoFace) return;
+  const Rays rays(poses_[c], K);
+  const auto stamp = static_cast<std::uint32_t>(c + 1);
+  std::size_t cells = 0;
+  for (int j = 0; j < pw.height; j += kTableStride) {
+    for (int i = 0; i < pw.width; i += kTableStride) {
+      const std::size_t k = pw.index(i, j);
       if (pw.face_id[k] != fw.table || !pw.measurable(k)) continue;
-      const double z = pw.depth_m[k];
-      const auto cell = cellOf(T * Eigen::Vector3d((i - K.cx) / K.fx * z, (j - K.cy) / K.fy * z, z));
-      if (!cells_.contains(cell)) cells.insert(cell);
+      const long cell = grid_.cell(rays.at(i, j, pw.depth_m[k]));
+      if (cell < 0 || grid_.seen[static_cast<std::size_t>(cell)] || counted[static_cast<std::size_t>(cell)] == stamp) continue;
+      counted[static_cast<std::size_t>(cell)] = stamp;
+      ++cells;
     }
   }
-  for (std::uint32_t n : in_front) s.predicted += params_.weights.predicted * decided(n, decide);
-  s.unseen_table = params_.weights.unseen_table * static_cast<double>(cells.size());
+  s.unseen_table = params_.weights.unseen_table * static_cast<double>(cells);
 }
 
 void Planner::describe(Plan& plan) const {

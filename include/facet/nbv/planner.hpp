@@ -46,7 +46,6 @@
 #include <cstdint>
 #include <map>
 #include <optional>
-#include <set>
 #include <string>
 #include <vector>
 
@@ -165,7 +164,8 @@ class Planner {
   brep::BRep predictedFaces(const PlanInputs& inputs) const;
   /// The reduction of plan() on projections made elsewhere (a peer rasteriser, e.g. the benchmark's
   /// Embree ray caster): world_views[k] and predicted_views[k] are φ(world) and φ(predicted) from
-  /// candidate k with camera() and limits(). Throws facet::Error on sizes that do not match.
+  /// candidate k with camera() and limits() (predicted_views may be empty when `predicted` is).
+  /// Throws facet::Error on sizes that do not match.
   Plan score(const PlanInputs& inputs, const brep::BRep& predicted, const std::vector<gpu::Projection>& world_views,
              const std::vector<gpu::Projection>& predicted_views) const;
 
@@ -176,9 +176,10 @@ class Planner {
   };
   FaceWeights faceWeights(const PlanInputs& inputs, Plan& plan) const;
   static std::vector<Eigen::AlignedBox3d> obstaclesOf(const brep::BRep& world);
-  double unseenTableShare(const brep::BRep& world) const;
+  double unseenTableShare() const;
+  void ensureGrid(const brep::BRep& world);
   void scoreView(std::size_t c, const FaceWeights& weights, const brep::BRep& predicted, const gpu::Projection& world_view,
-                 const gpu::Projection& predicted_view, ScoreTerms& terms) const;
+                 const gpu::Projection* predicted_view, std::vector<std::uint32_t>& counted, ScoreTerms& terms) const;
   void describe(Plan& plan) const;  // stop and reason from the scores
 
   PlannerParams params_;
@@ -188,7 +189,13 @@ class Planner {
   sensor::SensorLimits limits_;
   gpu::Projector& projector_;
   std::map<brep::FaceId, int> seen_;        // views that measured each face
-  std::set<std::pair<int, int>> cells_;      // working-surface cells measured (world x, y / kTableCell_m)
+  struct TableGrid {  // the working surface's cells (world x, y), 1 where a view measured it
+    Eigen::Vector2d origin = Eigen::Vector2d::Zero();
+    int nx = 0, ny = 0;
+    std::vector<std::uint8_t> seen;
+    long cell(const Eigen::Vector3d& p) const;  ///< its index, or -1 outside
+  };
+  TableGrid grid_;  // made from the first working surface seen
   std::vector<gpu::Projection> world_views_, predicted_views_;  // reused from plan to plan
 };
 
