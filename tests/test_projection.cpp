@@ -20,6 +20,16 @@ namespace {
 using brep::BRep;
 using facet::testing::lookAt;
 
+// Under the sanitizers (the CPU reference runs 5-10x slower) the sweeps against the reference take
+// fewer scenes; the release build runs them whole.
+#ifdef FACET_SANITIZED
+constexpr std::uint32_t kRandomScenes = 3;
+constexpr bool kLargeReference = false;
+#else
+constexpr std::uint32_t kRandomScenes = 8;
+constexpr bool kLargeReference = true;
+#endif
+
 // One projector with the validation layer for the whole binary; every test checks it stayed silent.
 Projector& projector() {
   static VulkanProjector p({.validation = true});
@@ -96,7 +106,7 @@ TEST_F(ProjectorTest, BoxSeenHeadOnHasExactIdsAndDepths) {
 TEST_F(ProjectorTest, AgreesWithCpuReferenceOnRandomScenes) {
   std::mt19937 rng(11);
   std::uniform_real_distribution<double> u(-1, 1);
-  for (std::uint32_t seed = 0; seed < 8; ++seed) {
+  for (std::uint32_t seed = 0; seed < kRandomScenes; ++seed) {
     const BRep scene = facet::testing::randomScene(seed, 4 + static_cast<int>(seed) * 2);
     const Eigen::Vector3d eye(0.5 * u(rng), -0.6 + 0.2 * u(rng), 0.6 + 0.3 * u(rng));
     const Eigen::Isometry3d T = lookAt(eye, {0.1 * u(rng), 0.1 * u(rng), 0});
@@ -337,8 +347,7 @@ TEST_F(ProjectorTest, ReusesBuffersAndGrowsForLargerModels) {
   EXPECT_EQ(projector().stats().allocations, warm);
   const Projection p = projector().project(large, config.camera, T, config.limits);  // outgrows the buffers
   EXPECT_GT(projector().stats().allocations, warm);
-  const Projection ref = projectReference(large, config.camera, T, config.limits);
-  expectAgreement(p, ref, "400 boxes");
+  if (kLargeReference) expectAgreement(p, projectReference(large, config.camera, T, config.limits), "400 boxes");
   const auto grown = projector().stats().allocations;
   (void)projector().projectPair(large, small, config.camera, T, config.limits);
   EXPECT_EQ(projector().stats().allocations, grown);
