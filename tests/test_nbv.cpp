@@ -141,10 +141,14 @@ TEST_F(PlannerTest, AMissingWallOfAHypothesisDrawsTheView) {
     if (f.hypothesis == 1u) r.explained_faces.push_back(f.id);
   }
   std::sort(r.explained_faces.begin(), r.explained_faces.end());
+  r.views = 2;  // confirmed: confident
   Planner planner(PlannerParams{}, candidates(), robot(), sensor, vulkan());
   const Plan plan = planOn(planner, world, {r});
   EXPECT_EQ(plan.predicted_faces, 1u) << "the -x wall (the bottom is left out; the rest is in the world)";
   EXPECT_EQ(plan.unrecognised_faces, 0u);
+  recog::Recognition once = r;
+  once.views = 1;  // found in one view only: not yet confident, its faces still count as unrecognised
+  EXPECT_EQ(planOn(planner, world, {once}).unrecognised_faces, 4u);  // top and three walls
   ASSERT_TRUE(plan.best);
   const Eigen::Vector3d view = plan.scores.size() ? planner.candidates()[*plan.best].T_world_cam.linear().col(2) : Eigen::Vector3d();
   EXPECT_GT(plan.scores[*plan.best].predicted, 0.0) << plan.reason;
@@ -187,6 +191,7 @@ TEST_F(PlannerTest, StopsOnceEveryFaceIsConfirmedRecognisedAndTheTableCovered) {
     if (f.hypothesis == 1u) r.explained_faces.push_back(f.id);
   }
   std::sort(r.explained_faces.begin(), r.explained_faces.end());
+  r.views = 2;  // confirmed: confident
   Planner planner(PlannerParams{}, candidates(), robot(), sensor, vulkan());
   const Plan before = planOn(planner, world, {r});
   EXPECT_FALSE(before.stop);

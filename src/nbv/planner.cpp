@@ -307,7 +307,9 @@ Plan Planner::score(const PlanInputs& in, const brep::BRep& predicted, const std
 Planner::FaceWeights Planner::faceWeights(const PlanInputs& in, Plan& plan) const {
   const ScoreWeights& w = params_.weights;
   std::vector<brep::FaceId> explained;
-  for (const auto& r : in.recognitions) explained.insert(explained.end(), r.explained_faces.begin(), r.explained_faces.end());
+  for (const auto& r : in.recognitions) {
+    if (r.views >= params_.confident_views) explained.insert(explained.end(), r.explained_faces.begin(), r.explained_faces.end());
+  }
   std::sort(explained.begin(), explained.end());
   FaceWeights fw;
   fw.waiting.assign(in.world.faces().size(), 0.0);

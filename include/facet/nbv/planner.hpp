@@ -21,7 +21,8 @@
 ///   world after a view) in fewer than two views since it entered the world model. A face seen
 ///   once is not confirmed (the arm that was there for one view, a new object's walls); a face
 ///   never measured is occluded. The working surface never waits (it has its cells).
-/// - unrecognised(f): f is not the working surface and no hypothesis explains it.
+/// - unrecognised(f): f is not the working surface and no confident hypothesis explains it (one
+///   confirmed in PlannerParams::confident_views views: a hypothesis from one view is looked at again).
 /// - predicted(g): a face of a hypothesis' placed model that no world face corresponds to by η (the
 ///   bottom, on the table, is left out), counted at pixels where it lies in front of the world or
 ///   within 1 cm behind it: where the missing walls are.
@@ -104,6 +105,7 @@ struct PlannerParams {
   /// excepted) is excluded: the camera would sit inside or against an object.
   double clearance_m = 0.10;
   change::CorrespondenceParams eta;  ///< which world face explains a model face (predicted)
+  int confident_views = 2;           ///< a hypothesis explains its faces once found in this many views
 };
 
 /// One candidate's score and its terms (each weighted, in faces decided; total = sum − travel).
