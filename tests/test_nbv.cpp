@@ -125,6 +125,34 @@ TEST_F(PlannerTest, LooksBehindThePanelAtTheFaceItHides) {
   EXPECT_GE(pixelsOf(planner, world, 2, *plan.best), most / 2) << plan.reason;
 }
 
+TEST_F(PlannerTest, FacesNearAChangeWaitAgain) {
+  const BRep before = scene({boxAt(0.1, 0.1, 0.1, 0.0, 0.0, 1), boxAt(0.1, 0.1, 0.1, -0.4, 0.2, 2)});
+  Planner planner(PlannerParams{}, candidates(), robot(), sensor, vulkan());
+  const Eigen::Isometry3d T = sensor::lookAt({0.0, -0.55, 0.6}, {-0.1, 0.05, 0.0});
+  planner.observe(before, T);
+  planner.observe(before, T);
+  // A box is put down 3 cm right of box 1; box 2, 40 cm away, is not near the change.
+  std::vector<brep::FaceInput> faces = before.faceInputs();
+  for (auto& f : brep::shapes::box({0.06, 0.06, 0.06}, Eigen::Isometry3d(Eigen::Translation3d(0.11, 0.0, 0.0)), false)) {
+    faces.push_back(std::move(f));
+  }
+  const BRep after = BRep::build(faces);
+  planner.observe(before, after, T);
+  int near = 0, far = 0;
+  for (const auto& f : after.faces()) {
+    if (f.working_surface || planner.timesSeen(f.id) == 0) continue;  // not measured from T
+    if (f.hypothesis == 2u) {
+      EXPECT_EQ(planner.timesSeen(f.id), 3) << "face " << f.id << " of the far box";
+      ++far;
+    } else {
+      EXPECT_EQ(planner.timesSeen(f.id), 1) << "face " << f.id << " of box 1 or the new box";
+      ++near;
+    }
+  }
+  EXPECT_GE(near, 4);  // box 1's top and front, the new box's top and front at least
+  EXPECT_GE(far, 2);
+}
+
 TEST_F(PlannerTest, AMissingWallOfAHypothesisDrawsTheView) {
   // The world lacks the box's -x wall (never measured); the hypothesis (a 10 cm cube) predicts it.
   database.add(brep::ObjectModel{.name = "cube", .brep = BRep::build(brep::shapes::box({0.1, 0.1, 0.1}))});

@@ -184,6 +184,27 @@ Planner::Planner(PlannerParams params, std::vector<Candidate> candidates, const 
       kMinPixelsFloor, static_cast<int>(std::lround(sensor.limits.min_face_pixels * params_.scale * params_.scale)));
 }
 
+void Planner::observe(const brep::BRep& world_before, const brep::BRep& world_after, const Eigen::Isometry3d& T_world_cam) {
+  // Where the scene changed: the boxes of the faces the update deleted and of those it added.
+  std::vector<Eigen::AlignedBox3d> changed;
+  const auto before = world_before.faceInputs(), after = world_after.faceInputs();
+  for (const auto& f : before) {
+    if (!f.working_surface && f.id && world_after.findFace(*f.id) == brep::kInvalid) changed.push_back(boxOf(f));
+  }
+  for (const auto& f : after) {
+    if (!f.working_surface && f.id && world_before.findFace(*f.id) == brep::kInvalid) changed.push_back(boxOf(f));
+  }
+  for (const auto& f : after) {
+    if (f.working_surface || !f.id) continue;
+    Eigen::AlignedBox3d near = boxOf(f);
+    near.extend(near.min() - Eigen::Vector3d::Constant(kNearChange_m)).extend(near.max() + Eigen::Vector3d::Constant(kNearChange_m));
+    if (std::any_of(changed.begin(), changed.end(), [&](const Eigen::AlignedBox3d& b) { return near.intersects(b); })) {
+      seen_.erase(*f.id);
+    }
+  }
+  observe(world_after, T_world_cam);
+}
+
 void Planner::observe(const brep::BRep& world_after, const Eigen::Isometry3d& T_world_cam) {
   const gpu::Projection p = projector_.project(world_after, camera_, T_world_cam, limits_);
   for (std::size_t f = 0; f < world_after.faces().size(); ++f) {

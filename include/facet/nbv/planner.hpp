@@ -18,7 +18,8 @@
 ///   n_decide pixels is decided; more pixels decide nothing more, fewer decide it in part. So the
 ///   score counts faces, not pixels, and a small missing wall weighs like a large panel.
 /// - waiting(f): a world face measured (≥ L'.min_face_pixels in the planner's projection of the
-///   world after a view) in fewer than two views since it entered the world model. A face seen
+///   world after a view) in fewer than two views since it entered the world model, or since the
+///   scene last changed near it (a face added or deleted within kNearChange_m of it). A face seen
 ///   once is not confirmed (the arm that was there for one view, a new object's walls); a face
 ///   never measured is occluded. The working surface never waits (it has its cells).
 /// - unrecognised(f): f is not the working surface and no confident hypothesis explains it (one
@@ -54,6 +55,8 @@ namespace facet::nbv {
 
 /// The working surface's cells (the unseen-cells term), metres.
 inline constexpr double kTableCell_m = 0.05;
+/// A change of the scene (a face added or deleted) this near a face's bounding box makes it wait again.
+inline constexpr double kNearChange_m = 0.05;
 /// A face counts as decided from a view with this many times the minimum face size in pixels.
 inline constexpr int kDecidePixels = 4;
 
@@ -156,6 +159,9 @@ class Planner {
   /// After a view's update: the faces of `world_after` measured from T_world_cam count one view
   /// more, and the working surface's cells measured from there are seen.
   void observe(const brep::BRep& world_after, const Eigen::Isometry3d& T_world_cam);
+  /// The same, and first the faces near what the update changed (faces of `world_before` gone from
+  /// `world_after`, faces new in it) start counting again from zero.
+  void observe(const brep::BRep& world_before, const brep::BRep& world_after, const Eigen::Isometry3d& T_world_cam);
   /// How many views measured the face (0 for a face no observed view measured).
   int timesSeen(brep::FaceId face) const;
 
