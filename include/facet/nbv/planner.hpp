@@ -18,10 +18,12 @@
 ///   n_decide pixels is decided; more pixels decide nothing more, fewer decide it in part. So the
 ///   score counts faces, not pixels, and a small missing wall weighs like a large panel.
 /// - waiting(f): a world face measured (≥ L'.min_face_pixels in the planner's projection of the
-///   world after a view) in fewer than two views since it entered the world model. A face seen
+///   world after a view) in fewer than two views since it entered the world model, or since the
+///   scene last changed near it (a face added or deleted within kNearChange_m of it). A face seen
 ///   once is not confirmed (the arm that was there for one view, a new object's walls); a face
 ///   never measured is occluded. The working surface never waits (it has its cells).
-/// - unrecognised(f): f is not the working surface and no hypothesis explains it.
+/// - unrecognised(f): f is not the working surface and no confident hypothesis explains it (one
+///   confirmed in PlannerParams::confident_views views: a hypothesis from one view is looked at again).
 /// - predicted(g): a face of a hypothesis' placed model that no world face corresponds to by η (the
 ///   bottom, on the table, is left out), counted at pixels where it lies in front of the world or
 ///   within 1 cm behind it: where the missing walls are.
@@ -46,7 +48,6 @@
 #include <cstdint>
 #include <map>
 #include <optional>
-#include <set>
 #include <string>
 #include <vector>
 
@@ -54,6 +55,8 @@ namespace facet::nbv {
 
 /// The working surface's cells (the unseen-cells term), metres.
 inline constexpr double kTableCell_m = 0.05;
+/// A change of the scene (a face added or deleted) this near a face's bounding box makes it wait again.
+inline constexpr double kNearChange_m = 0.05;
 /// A face counts as decided from a view with this many times the minimum face size in pixels.
 inline constexpr int kDecidePixels = 4;
 
@@ -105,6 +108,7 @@ struct PlannerParams {
   /// excepted) is excluded: the camera would sit inside or against an object.
   double clearance_m = 0.10;
   change::CorrespondenceParams eta;  ///< which world face explains a model face (predicted)
+  int confident_views = 2;           ///< a hypothesis explains its faces once found in this many views
 };
 
 /// One candidate's score and its terms (each weighted, in faces decided; total = sum − travel).
@@ -155,6 +159,9 @@ class Planner {
   /// After a view's update: the faces of `world_after` measured from T_world_cam count one view
   /// more, and the working surface's cells measured from there are seen.
   void observe(const brep::BRep& world_after, const Eigen::Isometry3d& T_world_cam);
+  /// The same, and first the faces near what the update changed (faces of `world_before` gone from
+  /// `world_after`, faces new in it) start counting again from zero.
+  void observe(const brep::BRep& world_before, const brep::BRep& world_after, const Eigen::Isometry3d& T_world_cam);
   /// How many views measured the face (0 for a face no observed view measured).
   int timesSeen(brep::FaceId face) const;
 
@@ -165,7 +172,8 @@ class Planner {
   brep::BRep predictedFaces(const PlanInputs& inputs) const;
   /// The reduction of plan() on projections made elsewhere (a peer rasteriser, e.g. the benchmark's
   /// Embree ray caster): world_views[k] and predicted_views[k] are φ(world) and φ(predicted) from
-  /// candidate k with camera() and limits(). Throws facet::Error on sizes that do not match.
+  /// candidate k with camera() and limits() (predicted_views may be empty when `predicted` is).
+  /// Throws facet::Error on sizes that do not match.
   Plan score(const PlanInputs& inputs, const brep::BRep& predicted, const std::vector<gpu::Projection>& world_views,
              const std::vector<gpu::Projection>& predicted_views) const;
 
@@ -176,9 +184,10 @@ class Planner {
   };
   FaceWeights faceWeights(const PlanInputs& inputs, Plan& plan) const;
   static std::vector<Eigen::AlignedBox3d> obstaclesOf(const brep::BRep& world);
-  double unseenTableShare(const brep::BRep& world) const;
+  double unseenTableShare() const;
+  void ensureGrid(const brep::BRep& world);
   void scoreView(std::size_t c, const FaceWeights& weights, const brep::BRep& predicted, const gpu::Projection& world_view,
-                 const gpu::Projection& predicted_view, ScoreTerms& terms) const;
+                 const gpu::Projection* predicted_view, std::vector<std::uint32_t>& counted, ScoreTerms& terms) const;
   void describe(Plan& plan) const;  // stop and reason from the scores
 
   PlannerParams params_;
@@ -188,7 +197,13 @@ class Planner {
   sensor::SensorLimits limits_;
   gpu::Projector& projector_;
   std::map<brep::FaceId, int> seen_;        // views that measured each face
-  std::set<std::pair<int, int>> cells_;      // working-surface cells measured (world x, y / kTableCell_m)
+  struct TableGrid {  // the working surface's cells (world x, y), 1 where a view measured it
+    Eigen::Vector2d origin = Eigen::Vector2d::Zero();
+    int nx = 0, ny = 0;
+    std::vector<std::uint8_t> seen;
+    long cell(const Eigen::Vector3d& p) const;  ///< its index, or -1 outside
+  };
+  TableGrid grid_;  // made from the first working surface seen
   std::vector<gpu::Projection> world_views_, predicted_views_;  // reused from plan to plan
 };
 
