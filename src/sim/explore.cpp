@@ -76,6 +76,7 @@ class ExploredViews : public detail::ViewSource {
   }
 
   std::optional<detail::NextView> next(std::size_t k, const detail::RunSoFar& run) override {
+    world_before_ = run.tracker.world();  // what the next update starts from, for observe
     if (k == 0) return detail::NextView{scenario_.views.front(), std::nullopt};
     if (k >= params_.budget) {
       stopped_ = fmt::format("view budget of {} reached", params_.budget);
@@ -85,7 +86,7 @@ class ExploredViews : public detail::ViewSource {
   }
 
   void taken(const detail::RunSoFar& run) override {
-    if (planner_) planner_->observe(run.tracker.world(), run.views.back().T_world_cam);
+    if (planner_) planner_->observe(world_before_, run.tracker.world(), run.views.back().T_world_cam);
     if (params_.on_view) params_.on_view(run.views.back(), run.tracker.world());
   }
 
@@ -185,6 +186,7 @@ class ExploredViews : public detail::ViewSource {
   std::optional<std::size_t> last_change_;
   std::mt19937_64 rng_;
   std::set<std::size_t> drawn_;
+  brep::BRep world_before_;  // the world before the view being taken
   std::string stopped_;
 };
 
