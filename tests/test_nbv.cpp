@@ -153,6 +153,25 @@ TEST_F(PlannerTest, FacesNearAChangeWaitAgain) {
   EXPECT_GE(far, 2);
 }
 
+TEST_F(PlannerTest, ConfirmedFacesNotLookedAtLatelyGoStaleButDoNotKeepItGoing) {
+  const BRep world = scene({boxAt(0.1, 0.1, 0.1, -0.3, 0.0, 1), boxAt(0.1, 0.1, 0.1, 0.3, 0.0, 2)});
+  Planner planner(PlannerParams{}, candidates(), robot(), sensor, vulkan());
+  const Eigen::Isometry3d left = sensor::lookAt({-0.3, -0.45, 0.55}, {-0.3, 0.0, 0.0});
+  const Eigen::Isometry3d right = sensor::lookAt({0.3, -0.45, 0.55}, {0.3, 0.0, 0.0});
+  planner.observe(world, left);
+  planner.observe(world, left);
+  for (int k = 0; k < 3; ++k) planner.observe(world, right);  // box 1 not measured for three views
+  const Plan plan = planOn(planner, world, none);
+  EXPECT_GE(plan.stale_faces, 2u) << plan.reason;
+  std::size_t stale_box1 = 0;
+  for (const auto& f : world.faces()) {
+    if (f.hypothesis == 1u && planner.timesSeen(f.id) == 2) ++stale_box1;
+  }
+  EXPECT_EQ(plan.stale_faces, stale_box1) << "only box 1's confirmed faces are stale";
+  ASSERT_TRUE(plan.best);
+  EXPECT_GT(plan.scores[*plan.best].stale, 0.0) << plan.reason;
+}
+
 TEST_F(PlannerTest, AMissingWallOfAHypothesisDrawsTheView) {
   // The world lacks the box's -x wall (never measured); the hypothesis (a 10 cm cube) predicts it.
   database.add(brep::ObjectModel{.name = "cube", .brep = BRep::build(brep::shapes::box({0.1, 0.1, 0.1}))});

@@ -207,8 +207,12 @@ void Planner::observe(const brep::BRep& world_before, const brep::BRep& world_af
 
 void Planner::observe(const brep::BRep& world_after, const Eigen::Isometry3d& T_world_cam) {
   const gpu::Projection p = projector_.project(world_after, camera_, T_world_cam, limits_);
+  ++views_;
   for (std::size_t f = 0; f < world_after.faces().size(); ++f) {
-    if (p.face_pixels[f] >= static_cast<std::uint32_t>(limits_.min_face_pixels)) ++seen_[world_after.faces()[f].id];
+    if (p.face_pixels[f] < static_cast<std::uint32_t>(limits_.min_face_pixels)) continue;
+    Seen& s = seen_[world_after.faces()[f].id];
+    ++s.times;
+    s.last_view = views_;
   }
   const brep::Face* ws = workingSurface(world_after);
   if (ws == nullptr) return;
@@ -246,7 +250,7 @@ long Planner::TableGrid::cell(const Eigen::Vector3d& p) const {
 
 int Planner::timesSeen(brep::FaceId face) const {
   const auto it = seen_.find(face);
-  return it == seen_.end() ? 0 : it->second;
+  return it == seen_.end() ? 0 : it->second.times;
 }
 
 brep::BRep Planner::predictedFaces(const PlanInputs& in) const {
@@ -317,7 +321,7 @@ Plan Planner::score(const PlanInputs& in, const brep::BRep& predicted, const std
     if (in.q_now.size() == candidates_[c].q_rad.size()) {
       s.travel = params_.weights.travel_per_rad * (candidates_[c].q_rad - in.q_now).norm();
     }
-    s.total = s.waiting + s.unrecognised + s.predicted + s.unseen_table - s.travel;
+    s.total = s.waiting + s.unrecognised + s.predicted + s.unseen_table + s.stale - s.travel;
     if (!s.excluded && (!plan.best || s.total > plan.scores[*plan.best].total)) plan.best = c;
   }
   describe(plan);
@@ -335,15 +339,20 @@ Planner::FaceWeights Planner::faceWeights(const PlanInputs& in, Plan& plan) cons
   FaceWeights fw;
   fw.waiting.assign(in.world.faces().size(), 0.0);
   fw.unrecognised.assign(in.world.faces().size(), 0.0);
+  fw.stale.assign(in.world.faces().size(), 0.0);
   for (std::size_t f = 0; f < in.world.faces().size(); ++f) {
     const brep::Face& face = in.world.faces()[f];
     if (face.working_surface) {
       fw.table = face.id;
       continue;
     }
-    if (timesSeen(face.id) < 2) {
+    const auto it = seen_.find(face.id);
+    if (it == seen_.end() || it->second.times < 2) {
       fw.waiting[f] = w.waiting;
       ++plan.waiting_faces;
+    } else if (views_ - it->second.last_view >= params_.stale_after_views) {
+      fw.stale[f] = w.stale;
+      ++plan.stale_faces;
     }
     if (!std::binary_search(explained.begin(), explained.end(), face.id)) {
       fw.unrecognised[f] = w.unrecognised;
@@ -385,6 +394,7 @@ void Planner::scoreView(std::size_t c, const FaceWeights& fw, const brep::BRep& 
     const double d = decided(pw.face_pixels[f], decide);
     s.waiting += fw.waiting[f] * d;
     s.unrecognised += fw.unrecognised[f] * d;
+    s.stale += fw.stale[f] * d;
   }
   if (pp != nullptr) {  // predicted faces count where the world does not hide them
     std::vector<std::uint32_t> in_front(predicted.faces().size(), 0);
@@ -419,20 +429,26 @@ void Planner::describe(Plan& plan) const {
     return;
   }
   const ScoreTerms& b = plan.scores[*plan.best];
-  plan.stop = b.total < params_.stop_score;
-  const std::string left = fmt::format("{} faces waiting, {} unrecognised, {} predicted faces missing, {:.0f} % of the table unseen",
-                                       plan.waiting_faces, plan.unrecognised_faces, plan.predicted_faces,
-                                       100.0 * plan.unseen_table_share);
+  double deciding = -std::numeric_limits<double>::infinity();  // the best score less its stale term
+  for (const auto& s : plan.scores) {
+    if (!s.excluded) deciding = std::max(deciding, s.total - s.stale);
+  }
+  plan.stop = deciding < params_.stop_score;
+  const std::string left =
+      fmt::format("{} faces waiting, {} unrecognised, {} predicted faces missing, {:.0f} % of the table unseen, {} stale",
+                  plan.waiting_faces, plan.unrecognised_faces, plan.predicted_faces, 100.0 * plan.unseen_table_share,
+                  plan.stale_faces);
   if (plan.stop) {
-    plan.reason = fmt::format("no reachable view decides {:.2f} faces (best {:.2f}); left: {}", params_.stop_score,
-                              b.total, left);
+    plan.reason = fmt::format("no reachable view decides {:.2f} faces (best {:.2f} without stale faces); left: {}",
+                              params_.stop_score, deciding, left);
     return;
   }
   // The largest term names what the view is for.
   const std::pair<double, const char*> terms[] = {{b.waiting, "faces waiting for a decision"},
                                                   {b.unrecognised, "unrecognised faces"},
                                                   {b.predicted, "missing faces of a hypothesis"},
-                                                  {b.unseen_table, "unseen table"}};
+                                                  {b.unseen_table, "unseen table"},
+                                                  {b.stale, "faces not looked at lately"}};
   const auto* top = std::max_element(std::begin(terms), std::end(terms),
                                      [](const auto& a, const auto& c) { return a.first < c.first; });
   plan.reason = fmt::format("{} for {} (score {:.2f}); left: {}", candidates_[*plan.best].label, top->second, b.total, left);

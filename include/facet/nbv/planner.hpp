@@ -10,7 +10,7 @@
 ///
 ///   score(c) = w_wait  · Σ_{f waiting}      d_c(f)  +  w_unrec · Σ_{f unrecognised} d_c(f)
 ///            + w_pred  · Σ_{g predicted}    d_c(g)  +  w_table · |unseen cells c measures|
-///            − w_travel · ‖q_c − q_now‖₂
+///            + w_stale · Σ_{f stale}        d_c(f)  −  w_travel · ‖q_c − q_now‖₂
 ///
 ///   d_c(f) = min(1, n_c(f) / n_decide),  n_decide = kDecidePixels · L'.min_face_pixels
 ///
@@ -29,11 +29,16 @@
 ///   within 1 cm behind it: where the missing walls are.
 /// - unseen cells: kTableCell_m squares of the working surface (world x, y) that a measurable pixel
 ///   of the working surface falls in from c and no observed view measured.
+/// - stale(f): a confirmed face no view measured in the last PlannerParams::stale_after_views
+///   views. A removed object leaves faces that nothing marks as waiting until a view sees through
+///   them: looking again at what was not looked at lately is how active vision finds them (the
+///   paper: occluded faces stay; "if they are removed, this will still be captured later").
 /// - ‖q_c − q_now‖₂: joint-space travel from the current configuration, radians.
 ///
 /// The planner stops (Plan::stop) when no candidate scores `stop_score` or more (default half a
-/// face): every face a reachable view can measure is confirmed, every object it can see is
-/// recognised, the table it can see is covered. Plan::reason says what is left that no reachable
+/// face) without its stale term: every face a reachable view can measure is confirmed, every object
+/// it can see is recognised, the table it can see is covered. (Stale faces only choose among views
+/// while there is a budget; every face goes stale again in time, so they cannot be a reason to go on.) Plan::reason says what is left that no reachable
 /// view shows. A caller adds its own view budget.
 
 #include <facet/brep/brep.hpp>
@@ -96,6 +101,7 @@ struct ScoreWeights {
   double unrecognised = 0.5;
   double predicted = 1.0;
   double unseen_table = 0.005;    ///< per cell
+  double stale = 0.5;
   double travel_per_rad = 0.05;
 };
 
@@ -109,11 +115,12 @@ struct PlannerParams {
   double clearance_m = 0.10;
   change::CorrespondenceParams eta;  ///< which world face explains a model face (predicted)
   int confident_views = 2;           ///< a hypothesis explains its faces once found in this many views
+  int stale_after_views = 3;         ///< a confirmed face not measured in this many views is stale
 };
 
 /// One candidate's score and its terms (each weighted, in faces decided; total = sum − travel).
 struct ScoreTerms {
-  double waiting = 0, unrecognised = 0, predicted = 0, unseen_table = 0, travel = 0;
+  double waiting = 0, unrecognised = 0, predicted = 0, unseen_table = 0, stale = 0, travel = 0;
   double total = 0;
   bool excluded = false;  ///< too close to an object (PlannerParams::clearance_m): never chosen
 };
@@ -125,6 +132,7 @@ struct Plan {
   std::string reason;               ///< why it stops, or what the chosen view is for
   std::size_t waiting_faces = 0;    ///< world faces waiting for a decision
   std::size_t unrecognised_faces = 0;
+  std::size_t stale_faces = 0;      ///< confirmed faces not measured lately
   std::size_t predicted_faces = 0;  ///< hypotheses' model faces the world lacks
   double unseen_table_share = 0;    ///< of the working surface's cells
   double render_ms = 0;             ///< projectMany of the world and of the predicted faces
@@ -179,7 +187,7 @@ class Planner {
 
  private:
   struct FaceWeights {  // per world face (index), what deciding it is worth
-    std::vector<double> waiting, unrecognised;
+    std::vector<double> waiting, unrecognised, stale;
     brep::FaceId table = brep::kNoFace;
   };
   FaceWeights faceWeights(const PlanInputs& inputs, Plan& plan) const;
@@ -196,7 +204,12 @@ class Planner {
   sensor::StereoCamera camera_;
   sensor::SensorLimits limits_;
   gpu::Projector& projector_;
-  std::map<brep::FaceId, int> seen_;        // views that measured each face
+  struct Seen {
+    int times = 0;      // views that measured the face
+    int last_view = 0;  // the last of them (views_ then)
+  };
+  std::map<brep::FaceId, Seen> seen_;
+  int views_ = 0;  // views observed
   struct TableGrid {  // the working surface's cells (world x, y), 1 where a view measured it
     Eigen::Vector2d origin = Eigen::Vector2d::Zero();
     int nx = 0, ny = 0;
