@@ -168,8 +168,8 @@ TEST_F(SimExplore, ChosenViewsAreReachableCandidates) {
     EXPECT_LT((reached.T_world_cam.matrix() - c.T_world_cam.matrix()).norm(), 1e-6) << k;
     EXPECT_LT((reached.T_world_cam.matrix() - v.T_world_cam.matrix()).norm(), 1e-9) << k;
     EXPECT_NEAR(v.planned->terms.total,
-                v.planned->terms.waiting + v.planned->terms.unrecognised + v.planned->terms.predicted + v.planned->terms.unseen_table -
-                    v.planned->terms.travel,
+                v.planned->terms.waiting + v.planned->terms.unrecognised + v.planned->terms.predicted + v.planned->terms.unseen_table +
+                    v.planned->terms.stale - v.planned->terms.travel,
                 1e-9);
   }
 }
@@ -208,6 +208,7 @@ TEST_F(SimExplore, StopsAndKeepsTheWorldValidAfterEveryView) {
     EXPECT_TRUE(j["views"][k].contains("ghost_faces"));
     EXPECT_EQ(j["views"][k]["planned"]["candidate"], r.views[k].label);
     EXPECT_TRUE(j["views"][k]["planned"]["score"].contains("unseen_table"));
+    EXPECT_TRUE(j["views"][k]["planned"]["score"].contains("stale"));
   }
 }
 

@@ -24,15 +24,15 @@ struct ExploreOptions {
   bool random = false, cpu = false, png = false;
 };
 
-// "planned c17: score 0.213 = waiting 0.120 + unrecognised 0.050 + predicted 0.030 + table 0.020 - travel 0.007 (...)".
+// "planned c17: score 2.213 = waiting 1.000 + unrecognised 0.500 + predicted 0.500 + table 0.020 + stale 0.500 - travel 0.307 (...)".
 std::string describeChoice(const sim::ViewResult& v) {
   if (!v.planned) return "listed in the scenario";
   const sim::PlannedView& p = *v.planned;
   if (p.random) return fmt::format("random {}", p.candidate);
   const nbv::ScoreTerms& t = p.terms;
-  return fmt::format("planned {}: score {:.3f} = waiting {:.3f} + unrecognised {:.3f} + predicted {:.3f} + table {:.3f} - travel {:.3f}"
-                     "{} ({}); plan {:.0f} ms",
-                     p.candidate, t.total, t.waiting, t.unrecognised, t.predicted, t.unseen_table, t.travel,
+  return fmt::format("planned {}: score {:.3f} = waiting {:.3f} + unrecognised {:.3f} + predicted {:.3f} + table {:.3f} + stale {:.3f}"
+                     " - travel {:.3f}{} ({}); plan {:.0f} ms",
+                     p.candidate, t.total, t.waiting, t.unrecognised, t.predicted, t.unseen_table, t.stale, t.travel,
                      p.stop_overruled ? ", taken though the plan said stop (changes to come)" : "", p.reason, p.planMs());
 }
 
@@ -55,7 +55,8 @@ nlohmann::json viewJson(const sim::ViewResult& v) {
   j["candidate_index"] = p.candidate_index;
   if (p.random) return j;
   j["score"] = {{"waiting", p.terms.waiting},           {"unrecognised", p.terms.unrecognised}, {"predicted", p.terms.predicted},
-                {"unseen_table", p.terms.unseen_table}, {"travel", p.terms.travel},             {"total", p.terms.total}};
+                {"unseen_table", p.terms.unseen_table}, {"stale", p.terms.stale},               {"travel", p.terms.travel},
+                {"total", p.terms.total}};
   j["reason"] = p.reason;
   j["stop_overruled"] = p.stop_overruled;
   j["plan_ms"] = p.planMs();

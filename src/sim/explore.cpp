@@ -159,6 +159,7 @@ class ExploredViews : public detail::ViewSource {
     p.waiting_faces = plan.waiting_faces;
     p.unrecognised_faces = plan.unrecognised_faces;
     p.predicted_faces = plan.predicted_faces;
+    p.stale_faces = plan.stale_faces;
     p.unseen_table_share = plan.unseen_table_share;
     p.render_ms = plan.render_ms;
     p.score_ms = plan.score_ms;

@@ -402,12 +402,14 @@ nlohmann::json plannedJson(const PlannedView& p) {
   nlohmann::json j = {{"candidate", p.candidate}, {"candidate_index", p.candidate_index}, {"random", p.random}};
   if (p.random) return j;
   j["score"] = {{"waiting", t.waiting},           {"unrecognised", t.unrecognised}, {"predicted", t.predicted},
-                {"unseen_table", t.unseen_table}, {"travel", t.travel},             {"total", t.total}};
+                {"unseen_table", t.unseen_table}, {"stale", t.stale},               {"travel", t.travel},
+                {"total", t.total}};
   j["reason"] = p.reason;
   j["stop_overruled"] = p.stop_overruled;
   j["waiting_faces"] = p.waiting_faces;
   j["unrecognised_faces"] = p.unrecognised_faces;
   j["predicted_faces"] = p.predicted_faces;
+  j["stale_faces"] = p.stale_faces;
   j["unseen_table_share"] = p.unseen_table_share;
   j["plan_ms"] = {{"render", p.render_ms}, {"score", p.score_ms}, {"total", p.planMs()}};
   return j;

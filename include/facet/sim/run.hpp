@@ -149,7 +149,7 @@ struct PlannedView {
   std::string reason;               ///< nbv::Plan::reason
   /// The plan said stop, but scenario changes were still to come: its best view was taken anyway.
   bool stop_overruled = false;
-  std::size_t waiting_faces = 0, unrecognised_faces = 0, predicted_faces = 0;  ///< the plan's counts
+  std::size_t waiting_faces = 0, unrecognised_faces = 0, predicted_faces = 0, stale_faces = 0;  ///< the plan's counts
   double unseen_table_share = 0;
   double render_ms = 0, score_ms = 0;  ///< nbv::Plan::render_ms, score_ms
   double planMs() const { return render_ms + score_ms; }
