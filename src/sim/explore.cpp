@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <functional>
+#include <map>
 #include <numeric>
 #include <random>
 #include <set>
@@ -36,13 +37,18 @@ std::string candidateKey(const RobotSetup& robot, const TableSpec& table, const 
 }
 
 // The oracle's hypotheses as the planner reads recognitions: the world faces a placed model
-// explains are those η-corresponding to one of its faces (the facet recogniser lists its own).
+// explains are those η-corresponding to one of its faces (the facet recogniser lists its own), and
+// its views are those in which the oracle reported it (its ids are stable per placement), so the
+// planner's confidence rule (PlannerParams::confident_views) applies to it as to the tracker's.
 std::vector<recog::Recognition> recognitionsOf(const std::vector<update::Hypothesis>& hypotheses, const brep::BRep& world,
-                                               const brep::ObjectDatabase& database, const change::CorrespondenceParams& eta) {
+                                               const brep::ObjectDatabase& database, const change::CorrespondenceParams& eta,
+                                               const std::map<std::uint32_t, int>& views_of) {
   std::vector<recog::Recognition> out;
   for (const auto& h : hypotheses) {
     recog::Recognition r;
     r.hypothesis = h;
+    const auto it = views_of.find(h.id);
+    r.views = it == views_of.end() ? 1 : it->second;
     if (const brep::ObjectModel* m = database.find(h.model)) {
       const brep::BRep placed = m->brep.transformed(h.T_world_model);
       for (const auto& f : world.faces()) {
@@ -86,6 +92,9 @@ class ExploredViews : public detail::ViewSource {
   }
 
   void taken(const detail::RunSoFar& run) override {
+    if (run.recognizer == RecognizerKind::kOracle) {
+      for (const auto& h : run.hypotheses) ++oracle_views_[h.id];
+    }
     if (planner_) planner_->observe(world_before_, run.tracker.world(), run.views.back().T_world_cam);
     if (params_.on_view) params_.on_view(run.views.back(), run.tracker.world());
   }
@@ -138,7 +147,7 @@ class ExploredViews : public detail::ViewSource {
   std::optional<detail::NextView> plan(std::size_t k, const detail::RunSoFar& run) {
     const brep::BRep& world = run.tracker.world();
     const std::vector<recog::Recognition> oracle =
-        run.recognizer == RecognizerKind::kOracle ? recognitionsOf(run.hypotheses, world, runner_.database, runner_.params.change.eta)
+        run.recognizer == RecognizerKind::kOracle ? recognitionsOf(run.hypotheses, world, runner_.database, runner_.params.change.eta, oracle_views_)
                                                   : std::vector<recog::Recognition>{};
     const auto& recognitions = run.recognizer == RecognizerKind::kOracle ? oracle : run.tracker.recognitions();
     const nbv::Plan plan = planner_->plan({world, recognitions, runner_.database, run.views.back().q_rad});
@@ -188,6 +197,7 @@ class ExploredViews : public detail::ViewSource {
   std::mt19937_64 rng_;
   std::set<std::size_t> drawn_;
   brep::BRep world_before_;  // the world before the view being taken
+  std::map<std::uint32_t, int> oracle_views_;  // kOracle: views in which each hypothesis id was reported
   std::string stopped_;
 };
 
