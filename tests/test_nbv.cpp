@@ -229,6 +229,19 @@ TEST_F(PlannerTest, NeverChoosesACandidateInsideOrAgainstAnObject) {
   EXPECT_THAT(none_left.reason, ::testing::HasSubstr("excluded"));
 }
 
+TEST_F(PlannerTest, NeverChoosesTheViewTheArmIsAt) {
+  const BRep world = scene({boxAt(0.08, 0.08, 0.08, 0.0, 0.10, 2)});
+  Planner planner(PlannerParams{}, candidates(), robot(), sensor, vulkan());
+  const Plan first = planOn(planner, world, none);
+  ASSERT_TRUE(first.best);
+  const std::size_t at = *first.best;
+  planner.observe(world, planner.candidates()[at].T_world_cam);  // the arm went there and looked
+  const Plan next = planner.plan(PlanInputs{world, none, database, planner.candidates()[at].q_rad});
+  EXPECT_TRUE(next.scores[at].current);
+  ASSERT_TRUE(next.best);
+  EXPECT_NE(*next.best, at) << next.reason;
+}
+
 TEST_F(PlannerTest, StopsOnceEveryFaceIsConfirmedRecognisedAndTheTableCovered) {
   const BRep world = scene({boxAt(0.1, 0.1, 0.1, 0.1, 0.05, 1)});
   database.add(brep::ObjectModel{.name = "cube", .brep = BRep::build(brep::shapes::box({0.1, 0.1, 0.1}))});
@@ -248,9 +261,10 @@ TEST_F(PlannerTest, StopsOnceEveryFaceIsConfirmedRecognisedAndTheTableCovered) {
   int views = 0;
   Plan plan = before;
   while (!plan.stop && views < 20) {
-    planner.observe(world, planner.candidates()[*plan.best].T_world_cam);
+    const Candidate& there = planner.candidates()[*plan.best];
+    planner.observe(world, there.T_world_cam);
     ++views;
-    plan = planOn(planner, world, {r});
+    plan = planner.plan(PlanInputs{world, {r}, database, there.q_rad});
   }
   EXPECT_TRUE(plan.stop) << plan.reason;
   // What still waits, no candidate measures (the box's far +y wall is out of the arm's reach).

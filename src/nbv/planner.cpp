@@ -319,10 +319,12 @@ Plan Planner::score(const PlanInputs& in, const brep::BRep& predicted, const std
                              [&](const Eigen::AlignedBox3d& b) { return b.exteriorDistance(eye) < params_.clearance_m; });
     scoreView(c, fw, predicted, world_views[c], predicted.faces().empty() ? nullptr : &predicted_views[c], counted, s);
     if (in.q_now.size() == candidates_[c].q_rad.size()) {
-      s.travel = params_.weights.travel_per_rad * (candidates_[c].q_rad - in.q_now).norm();
+      const double dq = (candidates_[c].q_rad - in.q_now).norm();
+      s.travel = params_.weights.travel_per_rad * dq;
+      s.current = dq < kSamePose_rad;
     }
     s.total = s.waiting + s.unrecognised + s.predicted + s.unseen_table + s.stale - s.travel;
-    if (!s.excluded && (!plan.best || s.total > plan.scores[*plan.best].total)) plan.best = c;
+    if (!s.excluded && !s.current && (!plan.best || s.total > plan.scores[*plan.best].total)) plan.best = c;
   }
   describe(plan);
   plan.score_ms = msSince(t);
@@ -425,13 +427,13 @@ void Planner::scoreView(std::size_t c, const FaceWeights& fw, const brep::BRep& 
 void Planner::describe(Plan& plan) const {
   if (!plan.best) {
     plan.stop = true;
-    plan.reason = "every candidate is excluded (too close to an object)";
+    plan.reason = "every candidate is excluded (too close to an object, or the view the arm is at)";
     return;
   }
   const ScoreTerms& b = plan.scores[*plan.best];
   double deciding = -std::numeric_limits<double>::infinity();  // the best score less its stale term
   for (const auto& s : plan.scores) {
-    if (!s.excluded) deciding = std::max(deciding, s.total - s.stale);
+    if (!s.excluded && !s.current) deciding = std::max(deciding, s.total - s.stale);
   }
   plan.stop = deciding < params_.stop_score;
   const std::string left =

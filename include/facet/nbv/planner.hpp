@@ -62,6 +62,8 @@ namespace facet::nbv {
 inline constexpr double kTableCell_m = 0.05;
 /// A change of the scene (a face added or deleted) this near a face's bounding box makes it wait again.
 inline constexpr double kNearChange_m = 0.05;
+/// Joint configurations closer than this (‖Δq‖₂, radians) are the same view.
+inline constexpr double kSamePose_rad = 0.05;
 /// A face counts as decided from a view with this many times the minimum face size in pixels.
 inline constexpr int kDecidePixels = 4;
 
@@ -123,6 +125,9 @@ struct ScoreTerms {
   double waiting = 0, unrecognised = 0, predicted = 0, unseen_table = 0, stale = 0, travel = 0;
   double total = 0;
   bool excluded = false;  ///< too close to an object (PlannerParams::clearance_m): never chosen
+  /// The arm is there now (within kSamePose_rad of q_now): the same view again would confirm what it
+  /// saw once by the same measurement, so it is never chosen.
+  bool current = false;
 };
 
 struct Plan {
