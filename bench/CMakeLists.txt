@@ -10,11 +10,21 @@ endfunction()
 
 facet_add_bench(bench_brep bench_brep.cpp)
 
-# Projection: Vulkan vs CPU reference vs Embree 3 (bench only; libembree-dev).
+# Projection: Vulkan vs CPU reference vs Embree 3 (bench only; libembree-dev). The Embree peer of φ is
+# one library that bench_projection and bench_nbv share.
 find_package(embree 3 REQUIRED)
+add_library(facet_bench_embree STATIC embree_projection.cpp)
+target_link_libraries(facet_bench_embree PUBLIC facet embree PRIVATE facet_warnings fmt::fmt)
+target_include_directories(facet_bench_embree PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} PRIVATE ${PROJECT_SOURCE_DIR}/src)
 facet_add_bench(bench_projection bench_projection.cpp)
 target_include_directories(bench_projection PRIVATE ${PROJECT_SOURCE_DIR}/tests)
-target_link_libraries(bench_projection PRIVATE embree)
+target_link_libraries(bench_projection PRIVATE facet_bench_embree)
+# nbv: candidate views scored per second, Vulkan vs CPU reference vs the Embree peer.
+if(TARGET facet_nbv)
+  facet_add_bench(bench_nbv bench_nbv.cpp)
+  target_include_directories(bench_nbv PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+  target_link_libraries(bench_nbv PRIVATE facet_bench_embree)
+endif()
 
 facet_add_bench(bench_change bench_change.cpp)
 target_include_directories(bench_change PRIVATE ${PROJECT_SOURCE_DIR}/tests)
