@@ -79,7 +79,7 @@ void BM_Embree(benchmark::State& state, int faces, int w, int h) {
                                                             gpu::projectReference(s.world, s.camera, s.T_world_cam, s.limits));
   state.counters["face_id_agree"] = agreement.faceIdShare();
   state.counters["flags_agree"] = agreement.flagsShare();
-  if (agreement.faceIdShare() < 0.99 || agreement.flagsShare() < 0.99) {
+  if (agreement.faceIdShare() < bench::kAgreementShareMin || agreement.flagsShare() < bench::kAgreementShareMin) {
     state.SkipWithError(("embree disagrees with the CPU reference: " + agreement.summary()).c_str());
     return;
   }

@@ -86,29 +86,43 @@ struct Eye {
       : R_world_cam(T_world_cam.linear().cast<float>()), origin(T_world_cam.translation().cast<float>()) {}
 };
 
-struct Hit {
-  float z = kInf;
-  unsigned triangle = RTC_INVALID_GEOMETRY_ID;
-};
+constexpr int kPacket = 8;  // rays per rtcIntersect8: neighbouring pixels of a row (coherent rays)
 
-Hit cast(RTCScene scene, const Eye& eye, const Eigen::Vector3f& d_cam) {
-  const Eigen::Vector3f d = eye.R_world_cam * d_cam;
-  RTCRayHit rh{};
-  rh.ray.org_x = eye.origin.x();
-  rh.ray.org_y = eye.origin.y();
-  rh.ray.org_z = eye.origin.z();
-  rh.ray.dir_x = d.x();
-  rh.ray.dir_y = d.y();
-  rh.ray.dir_z = d.z();
-  rh.ray.tnear = static_cast<float>(gpu::internal::kNear_m);  // the rasterisers' near plane, as t = z
-  rh.ray.tfar = kInf;
-  rh.ray.mask = 0xFFFFFFFFu;
-  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
-  RTCIntersectContext ctx;
-  rtcInitIntersectContext(&ctx);
-  rtcIntersect1(scene, &ctx, &rh);
-  if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return {};
-  return {rh.ray.tfar, rh.hit.primID};
+// Along the rays through pixels (i, j), i < width, of one camera: the depth (camera z) of the first
+// front face into z[i] (kInf where none) and its triangle into triangle[i].
+void castRow(RTCScene scene, const Eye& eye, const sensor::PinholeCamera& cam, int j, std::vector<float>& z,
+             std::vector<unsigned>& triangle) {
+  const auto fx = static_cast<float>(cam.fx), cx = static_cast<float>(cam.cx);
+  const float y = (static_cast<float>(j) - static_cast<float>(cam.cy)) / static_cast<float>(cam.fy);
+  RTCRayHit8 rh;  // 32-byte aligned by its declaration
+  alignas(32) int valid[kPacket];
+  for (int i0 = 0; i0 < cam.width; i0 += kPacket) {
+    for (int l = 0; l < kPacket; ++l) {
+      valid[l] = i0 + l < cam.width ? -1 : 0;
+      const Eigen::Vector3f d = eye.R_world_cam * Eigen::Vector3f((static_cast<float>(i0 + l) - cx) / fx, y, 1.0f);
+      rh.ray.org_x[l] = eye.origin.x();
+      rh.ray.org_y[l] = eye.origin.y();
+      rh.ray.org_z[l] = eye.origin.z();
+      rh.ray.dir_x[l] = d.x();
+      rh.ray.dir_y[l] = d.y();
+      rh.ray.dir_z[l] = d.z();
+      rh.ray.tnear[l] = static_cast<float>(gpu::internal::kNear_m);  // the rasterisers' near plane, as t = z
+      rh.ray.tfar[l] = kInf;
+      rh.ray.time[l] = 0.0f;
+      rh.ray.mask[l] = 0xFFFFFFFFu;
+      rh.ray.id[l] = 0;
+      rh.ray.flags[l] = 0;
+      rh.hit.geomID[l] = RTC_INVALID_GEOMETRY_ID;
+    }
+    RTCIntersectContext ctx;
+    rtcInitIntersectContext(&ctx);
+    rtcIntersect8(valid, scene, &ctx, &rh);
+    for (int l = 0; l < kPacket && i0 + l < cam.width; ++l) {
+      const bool hit = rh.hit.geomID[l] != RTC_INVALID_GEOMETRY_ID;
+      z[static_cast<std::size_t>(i0 + l)] = hit ? rh.ray.tfar[l] : kInf;
+      triangle[static_cast<std::size_t>(i0 + l)] = hit ? rh.hit.primID[l] : RTC_INVALID_GEOMETRY_ID;
+    }
+  }
 }
 
 // Everything one view's rows need, fixed for the call.
@@ -141,49 +155,46 @@ struct ViewJob {
 
   // Rows [j0, j1): face, depth and the limits' flags (the minimum size comes after all rows).
   void castRows(int j0, int j1) {
-    const sensor::PinholeCamera& cam = camera.left;
-    const auto fx = static_cast<float>(cam.fx), fy = static_cast<float>(cam.fy);
-    const auto cx = static_cast<float>(cam.cx), cy = static_cast<float>(cam.cy);
-    std::vector<float> right_z(static_cast<std::size_t>(cam.width));
+    const sensor::PinholeCamera& cam = camera.left;  // rectified: the right camera has the same intrinsics
+    const auto width = static_cast<std::size_t>(cam.width);
+    std::vector<float> z(width), right_z(width, kInf);
+    std::vector<unsigned> triangle(width), right_triangle(width);
     for (int j = j0; j < j1; ++j) {
-      std::fill(right_z.begin(), right_z.end(), std::numeric_limits<float>::quiet_NaN());  // not cast yet
-      const float y = (static_cast<float>(j) - cy) / fy;
+      castRow(scene.handle(), left, cam, j, z, triangle);
+      if (limits.stereo_check) castRow(scene.handle(), right, cam, j, right_z, right_triangle);
       for (int i = 0; i < cam.width; ++i) {
-        const Eigen::Vector3f d_cam((static_cast<float>(i) - cx) / fx, y, 1.0f);
-        const Hit hit = cast(scene.handle(), left, d_cam);
-        if (hit.triangle == RTC_INVALID_GEOMETRY_ID) continue;
+        if (triangle[static_cast<std::size_t>(i)] == RTC_INVALID_GEOMETRY_ID) continue;
         const std::size_t k = out.index(i, j);
-        face[k] = scene.faceOf(hit.triangle);
+        const float zi = z[static_cast<std::size_t>(i)];
+        face[k] = scene.faceOf(triangle[static_cast<std::size_t>(i)]);
         out.face_id[k] = model.faces()[face[k]].id;
-        out.depth_m[k] = hit.z;
-        out.flags[k] = flagsAt(d_cam * hit.z, face[k], j, right_z);
+        out.depth_m[k] = zi;
+        const Eigen::Vector3f p((static_cast<float>(i) - static_cast<float>(cam.cx)) / static_cast<float>(cam.fx) * zi,
+                                (static_cast<float>(j) - static_cast<float>(cam.cy)) / static_cast<float>(cam.fy) * zi, zi);
+        out.flags[k] = flagsAt(p, face[k], right_z);
       }
     }
   }
 
-  // The limits at camera-frame point p of face f on row j, as projectReference applies them.
-  std::uint8_t flagsAt(const Eigen::Vector3f& p, std::uint32_t f, int j, std::vector<float>& right_z) const {
+  // The limits at camera-frame point p of face f, as projectReference applies them; right_z is the
+  // right camera's depth along p's row.
+  std::uint8_t flagsAt(const Eigen::Vector3f& p, std::uint32_t f, const std::vector<float>& right_z) const {
     const float z = p.z();
     std::uint8_t flags = 0;
     if (z < static_cast<float>(limits.range_min_m) || z > static_cast<float>(limits.range_max_m)) flags |= gpu::kOutOfRange;
     if (-normals_cam[f].dot(p.normalized()) < static_cast<float>(std::cos(limits.incidence_max_rad))) flags |= gpu::kGrazing;
-    if (limits.stereo_check && !rightSees(p, j, right_z)) flags |= gpu::kStereoShadow;
+    if (limits.stereo_check && !rightSees(p, right_z)) flags |= gpu::kStereoShadow;
     return flags == 0 ? static_cast<std::uint8_t>(gpu::kMeasurable) : flags;
   }
 
   // The right camera's depth at the pixel nearest p's image there, against the stereo tolerance.
-  bool rightSees(const Eigen::Vector3f& p, int j, std::vector<float>& right_z) const {
-    const sensor::PinholeCamera& cam = camera.left;  // rectified: the right camera has the same intrinsics
-    const auto fx = static_cast<float>(cam.fx), cx = static_cast<float>(cam.cx);
-    const float ur = fx * (p.x() - static_cast<float>(camera.baseline_m())) / p.z() + cx;
+  bool rightSees(const Eigen::Vector3f& p, const std::vector<float>& right_z) const {
+    const sensor::PinholeCamera& cam = camera.left;
+    const float ur = static_cast<float>(cam.fx) * (p.x() - static_cast<float>(camera.baseline_m())) / p.z() +
+                     static_cast<float>(cam.cx);
     const int ir = static_cast<int>(std::floor(ur + 0.5f));
     if (ir < 0 || ir >= cam.width) return false;
-    float& zr = right_z[static_cast<std::size_t>(ir)];
-    if (std::isnan(zr)) {
-      const Eigen::Vector3f d_right((static_cast<float>(ir) - cx) / fx,
-                                    (static_cast<float>(j) - static_cast<float>(cam.cy)) / static_cast<float>(cam.fy), 1.0f);
-      zr = cast(scene.handle(), right, d_right).z;
-    }
+    const float zr = right_z[static_cast<std::size_t>(ir)];
     return zr < kInf && zr >= p.z() - gpu::internal::stereoTol(static_cast<float>(limits.stereo_depth_tol_m), p.z());
   }
 
