@@ -125,6 +125,53 @@ TEST_F(PlannerTest, LooksBehindThePanelAtTheFaceItHides) {
   EXPECT_GE(pixelsOf(planner, world, 2, *plan.best), most / 2) << plan.reason;
 }
 
+TEST_F(PlannerTest, FacesNearAChangeWaitAgain) {
+  const BRep before = scene({boxAt(0.1, 0.1, 0.1, 0.0, 0.0, 1), boxAt(0.1, 0.1, 0.1, -0.4, 0.2, 2)});
+  Planner planner(PlannerParams{}, candidates(), robot(), sensor, vulkan());
+  const Eigen::Isometry3d T = sensor::lookAt({0.0, -0.55, 0.6}, {-0.1, 0.05, 0.0});
+  planner.observe(before, T);
+  planner.observe(before, T);
+  // A box is put down 3 cm right of box 1; box 2, 40 cm away, is not near the change.
+  std::vector<brep::FaceInput> faces = before.faceInputs();
+  for (auto& f : brep::shapes::box({0.06, 0.06, 0.06}, Eigen::Isometry3d(Eigen::Translation3d(0.11, 0.0, 0.0)), false)) {
+    faces.push_back(std::move(f));
+  }
+  const BRep after = BRep::build(faces);
+  planner.observe(before, after, T);
+  int near = 0, far = 0;
+  for (const auto& f : after.faces()) {
+    if (f.working_surface || planner.timesSeen(f.id) == 0) continue;  // not measured from T
+    if (f.hypothesis == 2u) {
+      EXPECT_EQ(planner.timesSeen(f.id), 3) << "face " << f.id << " of the far box";
+      ++far;
+    } else {
+      EXPECT_EQ(planner.timesSeen(f.id), 1) << "face " << f.id << " of box 1 or the new box";
+      ++near;
+    }
+  }
+  EXPECT_GE(near, 4);  // box 1's top and front, the new box's top and front at least
+  EXPECT_GE(far, 2);
+}
+
+TEST_F(PlannerTest, ConfirmedFacesNotLookedAtLatelyGoStaleButDoNotKeepItGoing) {
+  const BRep world = scene({boxAt(0.1, 0.1, 0.1, -0.3, 0.0, 1), boxAt(0.1, 0.1, 0.1, 0.3, 0.0, 2)});
+  Planner planner(PlannerParams{}, candidates(), robot(), sensor, vulkan());
+  const Eigen::Isometry3d left = sensor::lookAt({-0.3, -0.45, 0.55}, {-0.3, 0.0, 0.0});
+  const Eigen::Isometry3d right = sensor::lookAt({0.3, -0.45, 0.55}, {0.3, 0.0, 0.0});
+  planner.observe(world, left);
+  planner.observe(world, left);
+  for (int k = 0; k < 3; ++k) planner.observe(world, right);  // box 1 not measured for three views
+  const Plan plan = planOn(planner, world, none);
+  EXPECT_GE(plan.stale_faces, 2u) << plan.reason;
+  std::size_t stale_box1 = 0;
+  for (const auto& f : world.faces()) {
+    if (f.hypothesis == 1u && planner.timesSeen(f.id) == 2) ++stale_box1;
+  }
+  EXPECT_EQ(plan.stale_faces, stale_box1) << "only box 1's confirmed faces are stale";
+  ASSERT_TRUE(plan.best);
+  EXPECT_GT(plan.scores[*plan.best].stale, 0.0) << plan.reason;
+}
+
 TEST_F(PlannerTest, AMissingWallOfAHypothesisDrawsTheView) {
   // The world lacks the box's -x wall (never measured); the hypothesis (a 10 cm cube) predicts it.
   database.add(brep::ObjectModel{.name = "cube", .brep = BRep::build(brep::shapes::box({0.1, 0.1, 0.1}))});
@@ -141,10 +188,14 @@ TEST_F(PlannerTest, AMissingWallOfAHypothesisDrawsTheView) {
     if (f.hypothesis == 1u) r.explained_faces.push_back(f.id);
   }
   std::sort(r.explained_faces.begin(), r.explained_faces.end());
+  r.views = 2;  // confirmed: confident
   Planner planner(PlannerParams{}, candidates(), robot(), sensor, vulkan());
   const Plan plan = planOn(planner, world, {r});
   EXPECT_EQ(plan.predicted_faces, 1u) << "the -x wall (the bottom is left out; the rest is in the world)";
   EXPECT_EQ(plan.unrecognised_faces, 0u);
+  recog::Recognition once = r;
+  once.views = 1;  // found in one view only: not yet confident, its faces still count as unrecognised
+  EXPECT_EQ(planOn(planner, world, {once}).unrecognised_faces, 4u);  // top and three walls
   ASSERT_TRUE(plan.best);
   const Eigen::Vector3d view = plan.scores.size() ? planner.candidates()[*plan.best].T_world_cam.linear().col(2) : Eigen::Vector3d();
   EXPECT_GT(plan.scores[*plan.best].predicted, 0.0) << plan.reason;
@@ -187,6 +238,7 @@ TEST_F(PlannerTest, StopsOnceEveryFaceIsConfirmedRecognisedAndTheTableCovered) {
     if (f.hypothesis == 1u) r.explained_faces.push_back(f.id);
   }
   std::sort(r.explained_faces.begin(), r.explained_faces.end());
+  r.views = 2;  // confirmed: confident
   Planner planner(PlannerParams{}, candidates(), robot(), sensor, vulkan());
   const Plan before = planOn(planner, world, {r});
   EXPECT_FALSE(before.stop);
