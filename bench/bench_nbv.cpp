@@ -135,6 +135,17 @@ PlanAgreement compare(const nbv::Plan& a, const nbv::Plan& b, const char* names)
   return g;
 }
 
+// `count` reachable candidates: the planner's default targets (a 3 × 3 grid on the table) where the
+// arm reaches that many views around them (172 at most), a finer grid of targets where it does not.
+std::vector<nbv::Candidate> reachableCandidates(int count, const sensor::SensorLimits& limits) {
+  World& w = world();
+  std::vector<nbv::Candidate> out;
+  for (int grid = 3; grid <= 6 && static_cast<int>(out.size()) < count; ++grid) {
+    out = nbv::reachableCandidates(w.params.robot, w.table, limits, {.count = count, .target_grid = grid});
+  }
+  return out;
+}
+
 // One configuration (K candidates at one resolution): the planners, and the checks of the three
 // backends against each other, made once.
 struct Config {
@@ -143,13 +154,14 @@ struct Config {
   std::unique_ptr<nbv::Planner> on_vulkan, on_cpu;
   std::map<std::string, PlanAgreement> agreement;  // per backend, against the other reference
   nbv::Plan reference;                             // the CPU reference's plan
+  double predict_ms = 0;                           // predictedFaces alone, part of every row's render_ms
   double face_id_agree_min = 1, flags_agree_min = 1;  // Embree vs projectReference, worst view
   std::string embree_failure;
 
   Config(int count, double scale) {
     World& w = world();
     const sensor::SensorConfig sensor = sensor::nominalEnsensoN10();
-    candidates = nbv::reachableCandidates(w.params.robot, w.table, sensor.limits, {.count = count});
+    candidates = reachableCandidates(count, sensor.limits);
     nbv::PlannerParams params;
     params.scale = scale;
     on_vulkan = std::make_unique<nbv::Planner>(params, candidates, w.params.robot, sensor, projector(gpu::Backend::kVulkan));
@@ -173,6 +185,9 @@ struct Config {
     std::vector<gpu::Projection> wv, pv;
     const nbv::Plan em = planOnEmbree(*on_cpu, in, poses, wv, pv).plan;
     reference = cpu;
+    const auto t0 = Clock::now();
+    for (int k = 0; k < 5; ++k) benchmark::DoNotOptimize(on_cpu->predictedFaces(in));
+    predict_ms = msSince(t0) / 5;
     agreement["vulkan"] = compare(vk, cpu, "vulkan vs cpu");
     agreement["cpu"] = compare(cpu, vk, "cpu vs vulkan");
     agreement["embree"] = compare(em, cpu, "embree vs cpu");
@@ -204,6 +219,7 @@ void report(benchmark::State& state, const Config& c, const std::string& backend
   state.counters["predicted_faces"] = static_cast<double>(c.reference.predicted_faces);
   state.counters["best_total"] = c.reference.best ? c.reference.scores[*c.reference.best].total : 0.0;
   state.counters["render_ms"] = benchmark::Counter(render_ms, benchmark::Counter::kAvgIterations);
+  state.counters["predict_ms"] = c.predict_ms;
   state.counters["score_ms"] = benchmark::Counter(score_ms, benchmark::Counter::kAvgIterations);
   state.counters["total_diff_max"] = g.total_diff_max;
   state.counters["same_best"] = g.same_best ? 1 : 0;
