@@ -112,8 +112,12 @@ TEST_F(PlannerTest, LooksBehindThePanelAtTheFaceItHides) {
   planner.observe(world, sensor::lookAt({0.0, -0.60, 0.45}, {0.0, 0.10, 0.0}));
   planner.observe(world, sensor::lookAt({0.05, -0.62, 0.42}, {0.0, 0.10, 0.0}));
   for (const auto& f : world.faces()) {
-    if (f.hypothesis == 2u) EXPECT_EQ(planner.timesSeen(f.id), 0) << "box face " << f.id << " should be hidden";
-    if (f.hypothesis == 1u && f.plane.normal.y() < -0.9) EXPECT_EQ(planner.timesSeen(f.id), 2);  // the panel's front
+    if (f.hypothesis == 2u) {
+      EXPECT_EQ(planner.timesSeen(f.id), 0) << "box face " << f.id << " should be hidden";
+    }
+    if (f.hypothesis == 1u && f.plane.normal.y() < -0.9) {  // the panel's front
+      EXPECT_EQ(planner.timesSeen(f.id), 2);
+    }
   }
   const Plan plan = planOn(planner, world, none);
   ASSERT_TRUE(plan.best);
@@ -220,7 +224,9 @@ TEST_F(PlannerTest, NeverChoosesACandidateInsideOrAgainstAnObject) {
   ASSERT_TRUE(plan.best);
   EXPECT_NE(*plan.best, *free.best);
   for (std::size_t c = 0; c < plan.scores.size(); ++c) {
-    if (plan.scores[c].excluded) EXPECT_NE(c, *plan.best);
+    if (plan.scores[c].excluded) {
+      EXPECT_NE(c, *plan.best);
+    }
   }
   Planner boxed({.clearance_m = 10.0}, candidates(), robot(), sensor, vulkan());
   const Plan none_left = planOn(boxed, world, none);

@@ -190,7 +190,9 @@ TEST_F(SimExplore, StopsAndKeepsTheWorldValidAfterEveryView) {
   EXPECT_GE(r.views.size(), 4u) << "stopped before the scenario's last change: " << r.stopped;
   EXPECT_LE(r.views.size(), p.budget);
   ASSERT_FALSE(r.stopped.empty());
-  if (r.views.size() < p.budget) EXPECT_EQ(r.stopped.rfind("planner: ", 0), 0u) << r.stopped;
+  if (r.views.size() < p.budget) {
+    EXPECT_EQ(r.stopped.rfind("planner: ", 0), 0u) << r.stopped;
+  }
   else EXPECT_EQ(r.stopped, fmt::format("view budget of {} reached", p.budget));
   EXPECT_EQ(r.views.back().ghost_faces, 0u) << "the arm and the removed prism are gone";
   // The scenario's changes went with the views they are listed for.
