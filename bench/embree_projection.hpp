@@ -14,8 +14,8 @@
 namespace facet::bench {
 
 /// Share of pixels with the same face ID, and with the same flags, that the benchmarks require of
-/// this peer against projectReference before they time it. Measured 100 % on bench_nbv's world and
-/// ≥ 99.9997 % on bench_projection's scenes; without back-face culling it falls to 99.05 %.
+/// this peer against projectReference before they time it. Measured ≥ 99.9956 % on bench_nbv's world
+/// and ≥ 99.9997 % on bench_projection's scenes; without back-face culling it falls to 99.05 %.
 inline constexpr double kAgreementShareMin = 0.999;
 
 /// Casts one ray per pixel of the left camera and, with the stereo check, of the right one, in
@@ -26,8 +26,9 @@ inline constexpr double kAgreementShareMin = 0.999;
 /// Against projectReference, measured: bench_projection's box grids at 752 × 480 agree on 100 %
 /// (20, 200 faces) and 99.9997 % (2,000 faces) of pixels in face ID and in flags; bench_nbv's
 /// reconstructed world (34 faces) from its 16–256 candidate views at 188 × 120 and 376 × 240 on
-/// 100 % in both in every view (bench_nbv's face_id_agree_min, flags_agree_min). Without the
-/// back-face culling the worst of 64 views drops to 99.27 % / 99.05 %.
+/// at least 99.9989 % (face IDs) and 99.9956 % (flags) in every view (bench_nbv's
+/// face_id_agree_min, flags_agree_min). Without the back-face culling the worst of 64 views drops to
+/// 99.27 % / 99.05 %.
 class EmbreeProjector {
  public:
   /// @param threads ray-casting threads; 0: std::thread::hardware_concurrency().
