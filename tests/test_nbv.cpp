@@ -67,6 +67,19 @@ class PlannerTest : public ::testing::Test {
   }
 };
 
+// The hypothesis of the 10 cm cube (object 1) at (0.1, 0.05) on the table, explaining the world's
+// faces of that object, confirmed in two views (confident).
+recog::Recognition confidentCube(const BRep& world) {
+  recog::Recognition r;
+  r.hypothesis = {1, "cube", Eigen::Translation3d(0.1, 0.05, 0.0) * Eigen::Isometry3d::Identity()};
+  for (const auto& f : world.faces()) {
+    if (f.hypothesis == 1u) r.explained_faces.push_back(f.id);
+  }
+  std::sort(r.explained_faces.begin(), r.explained_faces.end());
+  r.views = 2;
+  return r;
+}
+
 TEST(Candidates, AreReachableAndLookAtTheTableFromWithinTheRange) {
   const auto& cs = candidates();
   ASSERT_GE(cs.size(), 40u);  // 64 asked for; the far side of the table is out of reach for some
@@ -186,13 +199,7 @@ TEST_F(PlannerTest, AMissingWallOfAHypothesisDrawsTheView) {
     if (!back) kept.push_back(f);
   }
   const BRep world = BRep::build(kept);
-  recog::Recognition r;
-  r.hypothesis = {1, "cube", Eigen::Translation3d(0.1, 0.05, 0.0) * Eigen::Isometry3d::Identity()};
-  for (const auto& f : world.faces()) {
-    if (f.hypothesis == 1u) r.explained_faces.push_back(f.id);
-  }
-  std::sort(r.explained_faces.begin(), r.explained_faces.end());
-  r.views = 2;  // confirmed: confident
+  const recog::Recognition r = confidentCube(world);
   Planner planner(PlannerParams{}, candidates(), robot(), sensor, vulkan());
   const Plan plan = planOn(planner, world, {r});
   EXPECT_EQ(plan.predicted_faces, 1u) << "the -x wall (the bottom is left out; the rest is in the world)";
@@ -251,13 +258,7 @@ TEST_F(PlannerTest, NeverChoosesTheViewTheArmIsAt) {
 TEST_F(PlannerTest, StopsOnceEveryFaceIsConfirmedRecognisedAndTheTableCovered) {
   const BRep world = scene({boxAt(0.1, 0.1, 0.1, 0.1, 0.05, 1)});
   database.add(brep::ObjectModel{.name = "cube", .brep = BRep::build(brep::shapes::box({0.1, 0.1, 0.1}))});
-  recog::Recognition r;
-  r.hypothesis = {1, "cube", Eigen::Translation3d(0.1, 0.05, 0.0) * Eigen::Isometry3d::Identity()};
-  for (const auto& f : world.faces()) {
-    if (f.hypothesis == 1u) r.explained_faces.push_back(f.id);
-  }
-  std::sort(r.explained_faces.begin(), r.explained_faces.end());
-  r.views = 2;  // confirmed: confident
+  const recog::Recognition r = confidentCube(world);
   Planner planner(PlannerParams{}, candidates(), robot(), sensor, vulkan());
   const Plan before = planOn(planner, world, {r});
   EXPECT_FALSE(before.stop);

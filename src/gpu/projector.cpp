@@ -724,6 +724,12 @@ struct VulkanProjector::Impl {
     if (atlas.descriptors_stale) writeDescriptors(atlas);
     beginCommands();
     recordTiles(atlas, camera, T_cam_world, tiles, limits, area_w, area_h);
+    submitForHost();
+    for (int t = 0; t < n; ++t) readBackTile(atlas, limits, tiles[t].x, tiles[t].y, area_w, w, h, out[t]);
+  }
+
+  // Ends the recorded commands with the copies made visible to the host, submits and waits.
+  void submitForHost() {
     VkMemoryBarrier host{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
     host.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
     host.dstAccessMask = VK_ACCESS_HOST_READ_BIT;
@@ -731,7 +737,6 @@ struct VulkanProjector::Impl {
                          nullptr);
     FACET_VK_CHECK(vkEndCommandBuffer(cmd));
     ctx.submitAndWait(cmd, fence);
-    for (int t = 0; t < n; ++t) readBackTile(atlas, limits, tiles[t].x, tiles[t].y, area_w, w, h, out[t]);
   }
 
   void runOnDevice(const std::vector<const brep::BRep*>& models, const sensor::StereoCamera& camera,
@@ -743,13 +748,7 @@ struct VulkanProjector::Impl {
     for (std::size_t m = 0; m < models.size(); ++m) upload(slots[m], *models[m], T_cam_world);
     beginCommands();
     for (std::size_t m = 0; m < models.size(); ++m) record(slots[m], camera, T_cam_world, limits);
-    VkMemoryBarrier host{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
-    host.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
-    host.dstAccessMask = VK_ACCESS_HOST_READ_BIT;
-    vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_HOST_BIT, 0, 1, &host, 0, nullptr, 0,
-                         nullptr);
-    FACET_VK_CHECK(vkEndCommandBuffer(cmd));
-    ctx.submitAndWait(cmd, fence);
+    submitForHost();
     for (std::size_t m = 0; m < models.size(); ++m) readBack(slots[m], limits, *out[m]);
   }
 };
