@@ -9,8 +9,12 @@ include(GoogleTest)
 # (TEST_INCLUDE_FILES), not through gtest_discover_tests(PROPERTIES ENVIRONMENT ...): CMake 3.25 writes
 # each element of a list-valued property there as a separate argument, so ctest kept only the first
 # variable and LeakSanitizer was never on (tests/test_leak_check.cpp proves it is now).
+#
+# ONE_PROCESS runs the whole binary as one ctest test instead of one process per gtest test: for
+# binaries whose tests share setup that is too slow to repeat per process (the view planner's
+# candidates: their inverse kinematics takes 1 s in release and 80-120 s under the sanitizers).
 function(facet_add_test name)
-  cmake_parse_arguments(PARSE_ARGV 1 ARG "NO_VULKAN" "" "")
+  cmake_parse_arguments(PARSE_ARGV 1 ARG "NO_VULKAN;ONE_PROCESS" "" "")
   set(env FACET_VK_VALIDATION=fatal)
   if(ARG_NO_VULKAN AND FACET_SANITIZE)
     list(APPEND env "ASAN_OPTIONS=detect_leaks=1:abort_on_error=1")
@@ -23,6 +27,11 @@ function(facet_add_test name)
     FACET_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     $<$<BOOL:${FACET_SANITIZE}>:FACET_SANITIZED=1>)
   # Every Vulkan call in the tests runs with the validation layer; any message fails the test.
+  if(ARG_ONE_PROCESS)
+    add_test(NAME ${name} COMMAND ${name})
+    set_tests_properties(${name} PROPERTIES TIMEOUT 900 ENVIRONMENT "${env}")
+    return()
+  endif()
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
   facet_set_discovered_environment(${name} "${env}")
 endfunction()
@@ -55,10 +64,10 @@ facet_add_test(test_sim test_sim.cpp)
 # the simulation with the facet recogniser (the tracker's stage) beside the oracle
 facet_add_test(test_sim_recog test_sim_recog.cpp)
 # active vision: the view planner in the scenario loop (Runner::explore), the random baseline
-facet_add_test(test_sim_explore test_sim_explore.cpp)
+facet_add_test(test_sim_explore ONE_PROCESS test_sim_explore.cpp)
 facet_add_test(test_recog test_recog.cpp)
 # the view planner (nbv): candidates, the score's terms, exclusion, the stop, Vulkan against the CPU
-facet_add_test(test_nbv test_nbv.cpp)
+facet_add_test(test_nbv ONE_PROCESS test_nbv.cpp)
 target_link_libraries(test_nbv PRIVATE GTest::gmock)
 # hardening: fault injection, no device, bad inputs found by the fuzzers
 facet_add_test(test_hardening test_hardening.cpp)
