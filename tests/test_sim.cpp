@@ -14,6 +14,7 @@
 #include "facet/brep/io.hpp"
 #include "facet/core/error.hpp"
 #include "facet/sim/run.hpp"
+#include "test_util.hpp"
 
 namespace facet::sim {
 namespace {
@@ -329,14 +330,7 @@ TEST(SimScenario, FilesRoundTripAndBadFieldsAreNamed) {
     EXPECT_EQ(toJson(back), toJson(s));
     EXPECT_NO_THROW(loadScenario(kSource / "data" / "scenarios" / (s.name + ".json")));
   }
-  auto error = [](const std::string& text) {
-    try {
-      parseScenario(text, "my.json");
-    } catch (const Error& e) {
-      return std::string(e.what());
-    }
-    return std::string();
-  };
+  auto error = [](const std::string& text) { return facet::testing::errorOf([&] { parseScenario(text, "my.json"); }); };
   EXPECT_NE(error(R"({"objects": [], "views": []})").find("'name'"), std::string::npos);
   EXPECT_NE(error(R"({"name": "x", "objects": [{"id": "a", "model": "cube_60", "x_m": 0}], "views": [{"eye": [0,0,1], "target": [0,0,0]}]})")
                 .find("objects[0]: missing field 'y_m'"),

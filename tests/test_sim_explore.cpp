@@ -16,6 +16,7 @@
 
 #include "facet/core/error.hpp"
 #include "facet/sim/run.hpp"
+#include "test_util.hpp"
 
 namespace facet::sim {
 namespace {
@@ -44,12 +45,7 @@ ViewSpec lookFrom(const char* label, Eigen::Vector3d eye, Eigen::Vector3d target
 }
 
 Change armChange(Eigen::Vector2d entry, Eigen::Vector2d reach, double height_m) {
-  Change c;
-  c.op = Change::Op::kArm;
-  c.arm_entry_xy = entry;
-  c.arm_reach_xy = reach;
-  c.arm_height_m = height_m;
-  return c;
+  return Change{.op = Change::Op::kArm, .arm_entry_xy = entry, .arm_reach_xy = reach, .arm_height_m = height_m};
 }
 
 // One runner for the suite: the Vulkan device, the candidates (the arm's IK) and the models'
@@ -273,14 +269,7 @@ TEST(SimExploreScenario, PlannedScenariosParseRoundTripAndAreRefusedByRun) {
 }
 
 TEST(SimExploreScenario, BadPlannedFieldsAreNamed) {
-  auto error = [](const std::string& text) {
-    try {
-      parseScenario(text, "my.json");
-    } catch (const Error& e) {
-      return std::string(e.what());
-    }
-    return std::string();
-  };
+  auto error = [](const std::string& text) { return facet::testing::errorOf([&] { parseScenario(text, "my.json"); }); };
   const std::string first = R"({"eye": [0, -0.3, 0.45], "target": [0, 0.15, 0]})";
   EXPECT_NE(error(R"({"name": "x", "mode": "guided", "objects": [], "views": [)" + first + "]}").find("my.json: mode 'guided' is not one of fixed, planned"),
             std::string::npos);
