@@ -118,7 +118,7 @@ TEST_F(SimExplore, PlannedViewRemovesTheGhostArmAFixedSweepLeaves) {
   ASSERT_TRUE(v.planned.has_value()) << "the view that removed the arm was not a planned one";
   EXPECT_FALSE(v.planned->random);
   EXPECT_GT(v.tally.at("arm").removed, 0u) << "the arm's faces left by R, not by chance";
-  std::printf("arm removed in view %zu (%s): %s\n", *removed_in, v.label.c_str(), v.planned->reason.c_str());
+  std::printf("arm removed in view %zu (%s): %s\n", *removed_in, v.label.c_str(), v.planned->plan.reason.c_str());
 }
 
 // The cube behind the panel is not in the world after the first view (the premise); one of the next
@@ -135,7 +135,7 @@ TEST_F(SimExplore, PlannedViewMeasuresTheBoxBehindThePanel) {
   bool measured = false;
   for (std::size_t k = 1; k < r.views.size(); ++k) {
     ASSERT_TRUE(r.views[k].planned.has_value());
-    std::printf("view %zu (%s): cube faces %zu; %s\n", k, r.views[k].label.c_str(), cubeFaces(r.views[k]), r.views[k].planned->reason.c_str());
+    std::printf("view %zu (%s): cube faces %zu; %s\n", k, r.views[k].label.c_str(), cubeFaces(r.views[k]), r.views[k].planned->plan.reason.c_str());
     measured = measured || cubeFaces(r.views[k]) >= 2;
   }
   EXPECT_TRUE(measured) << "neither planned view measured two faces of the cube";

@@ -33,7 +33,7 @@ std::string describeChoice(const sim::ViewResult& v) {
   return fmt::format("planned {}: score {:.3f} = waiting {:.3f} + unrecognised {:.3f} + predicted {:.3f} + table {:.3f} + stale {:.3f}"
                      " - travel {:.3f}{} ({}); plan {:.0f} ms",
                      p.candidate, t.total, t.waiting, t.unrecognised, t.predicted, t.unseen_table, t.stale, t.travel,
-                     p.stop_overruled ? ", taken though the plan said stop (changes to come)" : "", p.reason, p.planMs());
+                     p.stopOverruled() ? ", taken though the plan said stop (changes to come)" : "", p.plan.reason, p.planMs());
 }
 
 // One line per view, as it is taken.
@@ -50,16 +50,7 @@ nlohmann::json viewJson(const sim::ViewResult& v) {
   nlohmann::json j = {{"view", v.view}, {"label", v.label}, {"q_deg", q}, {"T_world_cam", json::fromPose(v.T_world_cam)}};
   j["source"] = !v.planned ? "scenario" : v.planned->random ? "random" : "planned";
   if (!v.planned) return j;
-  const sim::PlannedView& p = *v.planned;
-  j["candidate"] = p.candidate;
-  j["candidate_index"] = p.candidate_index;
-  if (p.random) return j;
-  j["score"] = {{"waiting", p.terms.waiting},           {"unrecognised", p.terms.unrecognised}, {"predicted", p.terms.predicted},
-                {"unseen_table", p.terms.unseen_table}, {"stale", p.terms.stale},               {"travel", p.terms.travel},
-                {"total", p.terms.total}};
-  j["reason"] = p.reason;
-  j["stop_overruled"] = p.stop_overruled;
-  j["plan_ms"] = p.planMs();
+  j.update(nlohmann::json::parse(sim::toJson(*v.planned)));  // the same record as result.json's
   return j;
 }
 

@@ -163,15 +163,8 @@ class ExploredViews : public detail::ViewSource {
 
   static PlannedView describe(const nbv::Plan& plan) {
     PlannedView p;
-    p.reason = plan.reason;
-    p.stop_overruled = plan.stop;
-    p.waiting_faces = plan.waiting_faces;
-    p.unrecognised_faces = plan.unrecognised_faces;
-    p.predicted_faces = plan.predicted_faces;
-    p.stale_faces = plan.stale_faces;
-    p.unseen_table_share = plan.unseen_table_share;
-    p.render_ms = plan.render_ms;
-    p.score_ms = plan.score_ms;
+    p.plan = plan;
+    p.plan.scores.clear();  // one view's record keeps the summary, not 64 candidates' terms
     return p;
   }
 
@@ -183,7 +176,7 @@ class ExploredViews : public detail::ViewSource {
     if (k < scenario_.views.size()) v.spec.changes = scenario_.views[k].changes;
     p.candidate = "repeat";
     p.candidate_index = candidates_.size();
-    p.reason = "every candidate is excluded; the last view again for the scenario's changes";
+    p.plan.reason = "every candidate is excluded; the last view again for the scenario's changes";
     v.planned = std::move(p);
     return v;
   }

@@ -404,14 +404,15 @@ nlohmann::json plannedJson(const PlannedView& p) {
   j["score"] = {{"waiting", t.waiting},           {"unrecognised", t.unrecognised}, {"predicted", t.predicted},
                 {"unseen_table", t.unseen_table}, {"stale", t.stale},               {"travel", t.travel},
                 {"total", t.total}};
-  j["reason"] = p.reason;
-  j["stop_overruled"] = p.stop_overruled;
-  j["waiting_faces"] = p.waiting_faces;
-  j["unrecognised_faces"] = p.unrecognised_faces;
-  j["predicted_faces"] = p.predicted_faces;
-  j["stale_faces"] = p.stale_faces;
-  j["unseen_table_share"] = p.unseen_table_share;
-  j["plan_ms"] = {{"render", p.render_ms}, {"score", p.score_ms}, {"total", p.planMs()}};
+  const nbv::Plan& plan = p.plan;
+  j["reason"] = plan.reason;
+  j["stop_overruled"] = p.stopOverruled();
+  j["waiting_faces"] = plan.waiting_faces;
+  j["unrecognised_faces"] = plan.unrecognised_faces;
+  j["predicted_faces"] = plan.predicted_faces;
+  j["stale_faces"] = plan.stale_faces;
+  j["unseen_table_share"] = plan.unseen_table_share;
+  j["plan_ms"] = {{"render", plan.render_ms}, {"score", plan.score_ms}, {"total", p.planMs()}};
   return j;
 }
 
@@ -592,6 +593,8 @@ std::string ScenarioResult::toJson() const {
   }
   return j.dump(2);
 }
+
+std::string toJson(const PlannedView& planned) { return plannedJson(planned).dump(); }
 
 namespace {
 

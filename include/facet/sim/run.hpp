@@ -146,14 +146,16 @@ struct PlannedView {
   std::size_t candidate_index = 0;  ///< in Runner::candidates() order
   bool random = false;              ///< drawn by the random baseline: no plan made, terms and counts empty
   nbv::ScoreTerms terms;            ///< the chosen candidate's score (each term weighted; total = sum - travel)
-  std::string reason;               ///< nbv::Plan::reason
+  /// The plan it came from (reason, counts, times), without its per-candidate scores.
+  nbv::Plan plan;
   /// The plan said stop, but scenario changes were still to come: its best view was taken anyway.
-  bool stop_overruled = false;
-  std::size_t waiting_faces = 0, unrecognised_faces = 0, predicted_faces = 0, stale_faces = 0;  ///< the plan's counts
-  double unseen_table_share = 0;
-  double render_ms = 0, score_ms = 0;  ///< nbv::Plan::render_ms, score_ms
-  double planMs() const { return render_ms + score_ms; }
+  bool stopOverruled() const { return plan.stop; }
+  double planMs() const { return plan.render_ms + plan.score_ms; }
 };
+/// {"candidate", "candidate_index", "random", and for a planned view "score": {every term, "total"},
+///  "reason", "stop_overruled", the plan's counts, "plan_ms": {"render", "score", "total"}}: the
+///  record of result.json's views and of facet explore's views.json.
+std::string toJson(const PlannedView& planned);
 
 struct ViewResult {
   std::string label;
