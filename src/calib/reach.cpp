@@ -4,6 +4,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <random>
@@ -43,6 +44,48 @@ double rollAbout(const Eigen::Isometry3d& reached, const Eigen::Isometry3d& aske
   return std::atan2(xr.dot(ya), xr.dot(xa));
 }
 
+// Whether the arm can possibly put the camera at `eye` looking at `target`, checked before the
+// inverse kinematics, which tries every roll about the axis before it gives up (~70 ms per pose in
+// release, seconds under the sanitizers). For a 7-joint arm with a spherical wrist (all a = 0, like
+// the LWR 4): for some roll, the wrist centre (the flange less the last link) lies between the
+// elbow's nearest and farthest reach of the shoulder. For other arms: the eye within the links laid
+// end to end. A necessary condition only: what passes still goes through the solver.
+bool mayReach(const RobotSetup& robot, const Eigen::Vector3d& eye, const Eigen::Vector3d& target) {
+  const auto& j = robot.robot.joints;
+  if (j.empty()) return false;
+  const Eigen::Vector3d shoulder = robot.T_world_base * Eigen::Vector3d(0.0, 0.0, j[0].d_m);
+  const bool spherical = j.size() == 7 && std::all_of(j.begin(), j.end(), [](const DhJoint& d) { return d.a_m == 0.0; });
+  if (!spherical) {
+    double reach = robot.T_flange_cam.translation().norm();
+    for (std::size_t i = 1; i < j.size(); ++i) reach += std::abs(j[i].a_m) + std::abs(j[i].d_m);
+    return (eye - shoulder).norm() <= reach;
+  }
+  const double upper = std::abs(j[2].d_m), fore = std::abs(j[4].d_m), hand = j[6].d_m;
+  // The elbow (joint 4) bends at most to its limit: the wrist is at least this far from the shoulder.
+  const double bend = std::max(std::abs(j[3].q_min_rad), std::abs(j[3].q_max_rad));
+  const double nearest = std::sqrt(std::max(0.0, upper * upper + fore * fore - 2.0 * upper * fore * std::cos(std::numbers::pi - bend)));
+  const Eigen::Isometry3d X_inv = robot.T_flange_cam.inverse();
+  const Eigen::Isometry3d asked = sensor::lookAt(eye, target);
+  for (int k = 0; k < 24; ++k) {
+    const Eigen::Isometry3d cam = asked * Eigen::AngleAxisd(2.0 * std::numbers::pi * k / 24.0, Eigen::Vector3d::UnitZ());
+    const Eigen::Isometry3d flange = robot.T_world_base.inverse() * cam * X_inv;
+    const Eigen::Vector3d wrist = robot.T_world_base * (flange.translation() - hand * flange.linear().col(2));
+    const double r = (wrist - shoulder).norm();
+    if (r >= nearest - 0.02 && r <= upper + fore + 0.02) return true;  // 2 cm: roll samples 15° apart
+  }
+  return false;
+}
+
+// The error of a pose the arm cannot reach.
+Error unreachable(const RobotSetup& s, const Eigen::Vector3d& eye, const Eigen::Vector3d& target,
+                  const std::string& context) {
+  return Error(fmt::format("{}: the LWR 4 at ({:.2f}, {:.2f}, {:.2f}) cannot put the camera at ({:.3f}, {:.3f}, {:.3f}) "
+                           "looking at ({:.3f}, {:.3f}, {:.3f}) within its joint limits",
+                           context, s.T_world_base.translation().x(), s.T_world_base.translation().y(),
+                           s.T_world_base.translation().z(), eye.x(), eye.y(), eye.z(), target.x(), target.y(),
+                           target.z()));
+}
+
 }  // namespace
 
 ReachedView viewFromJoints(const RobotSetup& robot, const Eigen::VectorXd& q_rad) {
@@ -64,6 +107,7 @@ ReachedView reachView(const RobotSetup& s, const Eigen::Vector3d& eye, const Eig
     throw Error(fmt::format("{}: eye {:.3f} m above the table, below the {:.2f} m collision margin", context, eye.z(),
                             s.min_camera_height_m));
   const Eigen::Isometry3d asked = lookAt(eye, target);
+  if (!mayReach(s, eye, target)) throw unreachable(s, eye, target, context);
   const Eigen::Vector3d axis = asked.linear().col(2);
   const std::size_t dof = s.robot.joints.size();
   const Eigen::Vector3d eye_base = s.T_world_base.inverse() * eye;
@@ -139,12 +183,7 @@ ReachedView reachView(const RobotSetup& s, const Eigen::Vector3d& eye, const Eig
     }
     if (best) break;
   }
-  if (!best)
-    throw Error(fmt::format("{}: the LWR 4 at ({:.2f}, {:.2f}, {:.2f}) cannot put the camera at ({:.3f}, {:.3f}, {:.3f}) "
-                            "looking at ({:.3f}, {:.3f}, {:.3f}) within its joint limits",
-                            context, s.T_world_base.translation().x(), s.T_world_base.translation().y(),
-                            s.T_world_base.translation().z(), eye.x(), eye.y(), eye.z(), target.x(), target.y(),
-                            target.z()));
+  if (!best) throw unreachable(s, eye, target, context);
   return *best;
 }
 

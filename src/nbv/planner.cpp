@@ -112,37 +112,6 @@ std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> eyeTargetPairs(const br
   return out;
 }
 
-// Whether the arm can possibly put the camera at `eye` looking at `target`, before the inverse
-// kinematics (which tries every roll about the axis before it gives up, ~70 ms). For a 7-joint arm
-// with a spherical wrist (all a = 0, like the LWR 4): for some roll, the wrist centre (the flange
-// less the last link) lies between the elbow's nearest and farthest reach of the shoulder. For
-// other arms: the eye within the links laid end to end.
-bool mayReach(const calib::RobotSetup& robot, const Eigen::Vector3d& eye, const Eigen::Vector3d& target) {
-  const auto& j = robot.robot.joints;
-  if (j.empty()) return false;
-  const Eigen::Vector3d shoulder = robot.T_world_base * Eigen::Vector3d(0.0, 0.0, j[0].d_m);
-  const bool spherical = j.size() == 7 && std::all_of(j.begin(), j.end(), [](const calib::DhJoint& d) { return d.a_m == 0.0; });
-  if (!spherical) {
-    double reach = robot.T_flange_cam.translation().norm();
-    for (std::size_t i = 1; i < j.size(); ++i) reach += std::abs(j[i].a_m) + std::abs(j[i].d_m);
-    return (eye - shoulder).norm() <= reach;
-  }
-  const double upper = std::abs(j[2].d_m), fore = std::abs(j[4].d_m), hand = j[6].d_m;
-  // The elbow (joint 4) bends at most to its limit: the wrist is at least this far from the shoulder.
-  const double bend = std::max(std::abs(j[3].q_min_rad), std::abs(j[3].q_max_rad));
-  const double nearest = std::sqrt(std::max(0.0, upper * upper + fore * fore - 2.0 * upper * fore * std::cos(std::numbers::pi - bend)));
-  const Eigen::Isometry3d X_inv = robot.T_flange_cam.inverse();
-  const Eigen::Isometry3d asked = sensor::lookAt(eye, target);
-  for (int k = 0; k < 24; ++k) {
-    const Eigen::Isometry3d cam = asked * Eigen::AngleAxisd(2.0 * std::numbers::pi * k / 24.0, Eigen::Vector3d::UnitZ());
-    const Eigen::Isometry3d flange = robot.T_world_base.inverse() * cam * X_inv;
-    const Eigen::Vector3d wrist = robot.T_world_base * (flange.translation() - hand * flange.linear().col(2));
-    const double r = (wrist - shoulder).norm();
-    if (r >= nearest - 0.02 && r <= upper + fore + 0.02) return true;  // 2 cm: roll samples 15° apart
-  }
-  return false;
-}
-
 }  // namespace
 
 std::vector<Candidate> reachableCandidates(const calib::RobotSetup& robot, const brep::BRep& working_surface,
@@ -151,7 +120,6 @@ std::vector<Candidate> reachableCandidates(const calib::RobotSetup& robot, const
   std::vector<Candidate> out;
   for (const auto& [eye, target] : eyeTargetPairs(working_surface, limits, params)) {
     if (static_cast<int>(out.size()) == params.count) break;
-    if (!mayReach(robot, eye, target)) continue;
     try {
       const calib::ReachedView r = calib::reachView(robot, eye, target, "candidate");
       out.push_back(Candidate{fmt::format("c{:02}", out.size()), r.T_world_cam, r.q_rad, target});
