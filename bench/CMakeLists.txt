@@ -39,6 +39,9 @@ find_package(PCL REQUIRED COMPONENTS common features segmentation)
 target_include_directories(bench_recon SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_link_libraries(bench_recon PRIVATE ${PCL_LIBRARIES})
 target_compile_definitions(bench_recon PRIVATE FACET_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
+# registration: a view registered to a world of 50 / 200 / 800 faces
+facet_add_bench(bench_register bench_register.cpp)
+target_include_directories(bench_register PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 # sim: a whole view through the pipeline
 facet_add_bench(bench_pipeline bench_pipeline.cpp)
 target_include_directories(bench_pipeline PRIVATE ${PROJECT_SOURCE_DIR}/tests)

@@ -51,6 +51,9 @@ set(FACET_RECOG_SOURCES
   recog/io.cpp)
 set(FACET_NBV_SOURCES
   nbv/planner.cpp)
+set(FACET_REGISTRATION_SOURCES
+  registration/registration.cpp
+  registration/json.cpp)
 set(FACET_TRACKER_SOURCES
   tracker/tracker.cpp)
 set(FACET_SIM_SOURCES     # sim
@@ -121,7 +124,8 @@ facet_module(change DEPENDS gpu SOURCES ${FACET_CHANGE_SOURCES}
   PRIVATE ${FACET_OPENCV_IMGPROC_LIBS} SYSTEM_INCLUDES ${FACET_OPENCV_IMGPROC_INCLUDE_DIR})
 facet_module(update DEPENDS change SOURCES ${FACET_UPDATE_SOURCES})
 facet_module(recog DEPENDS update SOURCES ${FACET_RECOG_SOURCES})
-facet_module(tracker DEPENDS recon recog SOURCES ${FACET_TRACKER_SOURCES})
+facet_module(registration DEPENDS brep sensor SOURCES ${FACET_REGISTRATION_SOURCES})
+facet_module(tracker DEPENDS recon recog registration SOURCES ${FACET_TRACKER_SOURCES})
 facet_module(calib DEPENDS sensor SOURCES ${FACET_CALIB_SOURCES} PRIVATE Ceres::ceres)
 facet_module(nbv DEPENDS recog calib SOURCES ${FACET_NBV_SOURCES})
 facet_module(sim DEPENDS tracker calib nbv SOURCES ${FACET_SIM_SOURCES})
@@ -140,6 +144,7 @@ add_executable(facet_cli
   app/cmd_demo.cpp
   app/cmd_render.cpp
   app/cmd_classify.cpp
+  app/registration_options.cpp
   app/cmd_update.cpp
   app/cmd_recognize.cpp
   app/cmd_calibrate.cpp  # calib

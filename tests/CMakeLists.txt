@@ -50,6 +50,8 @@ facet_add_test(test_change test_change.cpp)
 # the change rules on real sensor data (../shared/data/real/; skipped without it)
 facet_add_test(test_real test_real.cpp)
 facet_add_test(test_update test_update.cpp)
+# view-to-world registration on simulated views (real-data cases in test_real)
+facet_add_test(test_registration test_registration.cpp)
 # calib tests
 facet_add_test(test_calib NO_VULKAN test_calib.cpp test_leak_check.cpp)
 include(${PROJECT_SOURCE_DIR}/cmake/FacetOpenCV.cmake)

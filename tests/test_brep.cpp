@@ -520,6 +520,7 @@ TEST(BRepErrorCodes, NamesAreStable) {
   EXPECT_EQ(errorCodeName(ErrorCode::kInvalidModel), "invalid-model");
   EXPECT_EQ(errorCodeName(ErrorCode::kBackend), "backend");
   EXPECT_EQ(errorCodeName(ErrorCode::kDiverged), "diverged");
+  EXPECT_EQ(errorCodeName(ErrorCode::kRefused), "refused");
 }
 
 TEST(BRepErrorCodes, FileProblemsAreFileErrors) {

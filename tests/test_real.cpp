@@ -6,11 +6,13 @@
 
 #include <algorithm>
 #include <filesystem>
+#include <numbers>
 
 #include "facet/change/change.hpp"
 #include "facet/gpu/projector.hpp"
 #include "facet/recon/io.hpp"
 #include "facet/recon/reconstruct.hpp"
+#include "facet/registration/registration.hpp"
 #include "facet/tracker/tracker.hpp"
 #include "test_util.hpp"
 
@@ -234,6 +236,128 @@ INSTANTIATE_TEST_SUITE_P(Clouds, RealRecut,
                            const std::string name = param.param;
                            return name.substr(0, name.find('.'));
                          });
+
+// ---- Registration on real views ----------------------------------------------------------------
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+// The pose a robot would report for a camera that is at the identity: off by `rot_deg` about `axis`
+// and `trans_m` along `dir` (camera frame).
+Eigen::Isometry3d offPose(const Eigen::Vector3d& axis, double rot_deg, const Eigen::Vector3d& dir, double trans_m) {
+  Eigen::Isometry3d E = Eigen::Isometry3d::Identity();
+  E.linear() = Eigen::AngleAxisd(rot_deg * kDeg, axis.normalized()).toRotationMatrix();
+  E.translation() = trans_m * dir.normalized();
+  return E;
+}
+
+std::string describe(const registration::RegistrationResult& r) {
+  return fmt::format("correction {:.2f} mm / {:.3f}°, σ {:.2f} mm / {:.3f}°, {} of {} faces ({:.3f} of {:.3f} m²) matched, "
+                     "rms {:.2f} mm, {} axes, {:.2f} ms{}",
+                     r.translation_m * 1e3, r.rotation_deg, r.sigma.tail<3>().norm() * 1e3, r.sigma.head<3>().norm() / kDeg,
+                     r.matched_faces, r.current_faces, r.matched_area_m2, r.current_area_m2, r.rms_m * 1e3, r.constrained_axes,
+                     r.ms, r.refused ? "; refused: " + *r.refused : "");
+}
+
+// Median |z difference| between the pixels of `b` moved by T_a_b into frame a and the pixel of `a`
+// they land on: an alignment measure from the raw clouds, independent of the B-Reps.
+double medianDepthGap(const recon::OrganizedCloud& a, const recon::OrganizedCloud& b, const sensor::PinholeCamera& K,
+                      const Eigen::Isometry3d& T_a_b) {
+  std::vector<double> gaps;
+  for (const Eigen::Vector3f& pb : b.points) {
+    if (!recon::OrganizedCloud::valid(pb)) continue;
+    const Eigen::Vector3d p = T_a_b * pb.cast<double>();
+    const long u = std::lround(K.fx * p.x() / p.z() + K.cx), v = std::lround(K.fy * p.y() / p.z() + K.cy);
+    if (p.z() <= 0 || u < 0 || v < 0 || u >= a.width || v >= a.height) continue;
+    const Eigen::Vector3f& pa = a.at(static_cast<int>(u), static_cast<int>(v));
+    if (recon::OrganizedCloud::valid(pa)) gaps.push_back(std::abs(static_cast<double>(pa.z()) - p.z()));
+  }
+  if (gaps.empty()) return 0.0;
+  std::nth_element(gaps.begin(), gaps.begin() + static_cast<std::ptrdiff_t>(gaps.size() / 2), gaps.end());
+  return gaps[gaps.size() / 2];
+}
+
+TEST(RealRegistration, TheLaptopFramesAreAlignedWhereTheSensorMovedAndNothingIsRemoved) {
+  SKIP_WITHOUT("laptop_box_floor_1.pcd");
+  const recon::OrganizedCloud c0 = recon::loadPcd(realDir() / "laptop_box_floor_0.pcd");
+  const recon::OrganizedCloud c1 = recon::loadPcd(realDir() / "laptop_box_floor_1.pcd");
+  const sensor::PinholeCamera K = recon::estimateIntrinsics(c0);
+  const sensor::SensorConfig config = sensorFor(K, c0.width, c0.height, 5.0);
+  const brep::BRep world = recon::reconstruct(c0).brep, current = recon::reconstruct(c1).brep;
+  const Eigen::Isometry3d I = Eigen::Isometry3d::Identity();
+  const registration::RegistrationResult r = registration::registerView(world, current, I, {});
+  fmt::print("laptop frame 1 onto frame 0: {}\n", describe(r));
+  ASSERT_FALSE(r.refused) << *r.refused;
+  EXPECT_GE(r.matched_area_m2, 0.5 * r.current_area_m2) << "the scene did not change: most of it must lie on the world";
+  // The raw clouds agree better after the correction than at the pose the frames came with.
+  const double gap_before = medianDepthGap(c0, c1, K, I), gap_after = medianDepthGap(c0, c1, K, r.correction);
+  fmt::print("median depth gap of the raw clouds: {:.2f} mm at the identity, {:.2f} mm after registration\n",
+             gap_before * 1e3, gap_after * 1e3);
+  EXPECT_LT(gap_after, 0.75 * gap_before);
+  const change::ChangeSet at_reported = classify(world, current, config);
+  const brep::BRep moved = current.transformed(r.correction);
+  const auto [pw, pc] = projector().projectPair(world, moved, config.camera, r.T_world_cam, config.limits);
+  const change::ChangeSet corrected = change::ChangeDetector().classify(world, moved, pw, pc);
+  fmt::print("laptop frame 1 onto frame 0 at the identity: {}\n  after registration: {}\n", counts(at_reported), counts(corrected));
+  EXPECT_TRUE(corrected.removed.empty()) << corrected.removed.size() << " faces removed after registration";
+  EXPECT_GE(corrected.validated.size(), at_reported.validated.size());
+}
+
+// The empty tote seen through a pose that is off (a second cut of the same depth image, so the walls
+// are patched differently): within the bound the registration brings it back; far off (the brief's
+// pair of cameras 8 cm and 5° apart) it finds the offset and refuses the view.
+TEST(RealRegistration, ToteOffByAFewMillimetresIsBroughtBackAndFarOffIsFoundAndRefused) {
+  SKIP_WITHOUT("tote_suction/empty.depth.png");
+  const Tote& t = tote();
+  const recon::OrganizedCloud cloud = recon::cloudFromDepth(t.empty.depth.data, t.empty.depth.width, t.empty.depth.height, t.K, 0.0001);
+  const brep::BRep recut = recon::reconstruct(cloud, otherCut()).brep;
+  for (const auto& [axis, dir] : {std::pair{Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(0, 1, 0)},
+                                  std::pair{Eigen::Vector3d(0, 1, 1), Eigen::Vector3d(1, 0, 1)}}) {
+    const Eigen::Isometry3d T_reported = offPose(axis, 0.5, dir, 0.005);
+    const registration::RegistrationResult r = registration::registerView(t.empty.recon.brep, recut.transformed(T_reported), T_reported, {});
+    const Eigen::Isometry3d left = r.T_world_cam;  // the truth is the identity
+    const double t_mm = left.translation().norm() * 1e3, r_deg = Eigen::AngleAxisd(left.linear()).angle() / kDeg;
+    fmt::print("tote recut, reported 5 mm / 0.5° off: {}; left {:.2f} mm / {:.3f}°\n", describe(r), t_mm, r_deg);
+    ASSERT_FALSE(r.refused) << *r.refused;
+    EXPECT_LE(t_mm, 1.0);
+    EXPECT_LE(r_deg, 0.1);
+  }
+  const Eigen::Isometry3d far = offPose({1, 1, 0}, 5.0, {0, 1, 1}, 0.08);
+  const registration::RegistrationResult r = registration::registerView(t.empty.recon.brep, recut.transformed(far), far, {});
+  fmt::print("tote recut, reported 80 mm / 5° off: {}\n", describe(r));
+  ASSERT_TRUE(r.refused) << "a view 8 cm / 5° off was accepted";
+  EXPECT_NEAR(r.translation_m, 0.08, 0.01) << "the offset was not found";
+  EXPECT_NEAR(r.rotation_deg, 5.0, 0.5);
+}
+
+// Issue 13's pair with the pose 10 mm / 1° off, through the tracker: objects were only added, so
+// nothing may be removed, and the pose may not get worse. Without registration the classifier's own tolerances happen to absorb
+// this error here (printed beside); the simulated views in test_registration are where it does not.
+TEST(RealRegistration, ToteObjectsOnlyAddedWithThePoseOffRemoveNothing) {
+  SKIP_WITHOUT("tote_suction/empty.depth.png");
+  const Tote& t = tote();
+  const Eigen::Isometry3d off = offPose({1, 0, 1}, 1.0, {1, 1, 0}, 0.01);
+  for (const bool on : {true, false}) {
+    TrackerConfig config;
+    config.sensor = t.config;
+    config.projector.validation = true;
+    config.registration.enabled = on;
+    SceneTracker tracker(config);
+    tracker.integrate(t.empty.recon.brep, Eigen::Isometry3d::Identity());
+    const ViewReport v = tracker.integrate(t.full.recon.brep.transformed(off), off);
+    const Eigen::Isometry3d left = v.registration.T_world_cam;  // the truth is the identity
+    fmt::print("tracker, tote empty -> full, pose 10 mm / 1° off, registration {}: {}; {}; pose left {:.2f} mm / {:.3f}°\n",
+               on ? "on" : "off", counts(v.changes), on ? describe(v.registration) : "-", left.translation().norm() * 1e3,
+               Eigen::AngleAxisd(left.linear()).angle() / kDeg);
+    EXPECT_TRUE(tracker.world().validate().empty());
+    if (!on) continue;
+    EXPECT_TRUE(v.changes.removed.empty()) << v.changes.removed.size() << " faces removed although objects were only added";
+    // Four grazing walls are all that fix the pose here (the floor is under the objects): the pose
+    // comes back part of the way, never further off than it was reported.
+    const double left_rad = Eigen::AngleAxisd(left.linear()).angle();
+    EXPECT_LT(left.translation().norm(), 0.01);
+    EXPECT_LT(left_rad, 1.0 * kDeg);
+  }
+}
 
 }  // namespace
 }  // namespace facet

@@ -590,11 +590,13 @@ TEST_P(SimEvaluationBounds, FiveScenesThreeSeedsStayWithinTodaysFigures) {
 }
 
 // Measured (release, lavapipe): n10 22 / 17 / 78, consumer 67 / 41 / 96 (ghosts by the bookkeeping
-// since issue 19; by η they were 19 and 61, arm and junk faces η matched to nothing counted in); a
-// little slack for other compilers' rounding.
+// since issue 19; by η they were 19 and 61, arm and junk faces η matched to nothing counted in); with
+// view-to-world registration on (issue 17) n10 21 / 16 / 79, consumer 72 / 48 / 96: on exact poses the
+// consumer camera's noisier planes move its views by fractions of a millimetre, and a few borderline
+// faces go the other way. A little slack for other compilers' rounding.
 INSTANTIATE_TEST_SUITE_P(Sensors, SimEvaluationBounds,
                          ::testing::Values(EvaluationBounds{"sim_n10.json", 24, 19, 84},
-                                           EvaluationBounds{"sim_consumer.json", 72, 45, 104}),
+                                           EvaluationBounds{"sim_consumer.json", 76, 51, 104}),
                          [](const ::testing::TestParamInfo<EvaluationBounds>& param) {
                            const std::string name = param.param.sensor_file;
                            return name.substr(4, name.find('.') - 4);

@@ -1,9 +1,11 @@
 // facet classify --world W.json --current C.json --pose T.txt [--calib F | --intrinsics K --size WxH]
-//                [--params P.json] --out DIR
+//                [--params P.json] [--registration on|off] [--registration-params R.json] --out DIR
 #include <fmt/format.h>
 
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
+#include <numbers>
 
 #include "app/commands.hpp"
 #include "core/image_io.hpp"
@@ -12,12 +14,9 @@
 #include "facet/core/error.hpp"
 #include "facet/recon/io.hpp"
 #include "facet/gpu/projector.hpp"
+#include "facet/registration/registration.hpp"
 
 namespace facet::app {
-namespace {
-
-
-}  // namespace
 
 void addClassifyCommand(CLI::App& app) {
   auto* cmd = app.add_subcommand("classify", "Classify faces of W and C into added / validated / removed / occluded");
@@ -31,10 +30,26 @@ void addClassifyCommand(CLI::App& app) {
   k_opt->excludes(calib_opt);
   cmd->add_option("--params", params, "change parameters JSON (eta, phi)");
   cmd->add_option("--out", out, "output folder")->required();
+  static RegistrationOptions reg;
+  addRegistrationOptions(cmd, reg);
   cmd->callback([] {
     const brep::BRep w = brep::load(world);
-    const brep::BRep c = brep::load(current);
-    const Eigen::Isometry3d T = recon::loadPoseTxt(pose);
+    const brep::BRep reported = brep::load(current);
+    const Eigen::Isometry3d T_reported = recon::loadPoseTxt(pose);
+    // The view is registered to the world first (as the tracker does); one that fits only far off is refused.
+    const registration::RegistrationResult r = registration::registerView(w, reported, T_reported, reg.params());
+    if (r.refused) {
+      throw Error(fmt::format("classify: registration refused the view: {} (--registration off classifies at the given pose)",
+                              *r.refused),
+                  ErrorCode::kRefused);
+    }
+    if (r.used) {
+      fmt::print("registration: camera corrected by {:.2f} mm / {:.3f}° (1σ {:.2f} mm / {:.3f}°); {} of {} current faces lie on the world\n",
+                 r.translation_m * 1e3, r.rotation_deg, r.sigma.tail<3>().norm() * 1e3, r.sigma.head<3>().norm() * 180.0 / std::numbers::pi,
+                 r.matched_faces, r.current_faces);
+    }
+    const brep::BRep c = r.correction.matrix() == Eigen::Matrix4d::Identity() ? reported : reported.transformed(r.correction);
+    const Eigen::Isometry3d T = r.T_world_cam;
     sensor::SensorConfig config;
     if (!intrinsics.empty()) {
       if (size.empty()) throw Error("classify: --intrinsics needs --size WxH");
@@ -51,7 +66,9 @@ void addClassifyCommand(CLI::App& app) {
     std::filesystem::create_directories(out);
     const auto json_path = std::filesystem::path(out) / "changes.json";
     const auto png_path = std::filesystem::path(out) / "overlay.png";
-    std::ofstream(json_path) << changes.toJson() << "\n";
+    nlohmann::json doc = nlohmann::json::parse(changes.toJson());
+    doc["registration"] = nlohmann::json::parse(r.toJson());
+    std::ofstream(json_path) << doc.dump(1) << "\n";
     change::writeOverlayPng(changes, pw, pc, png_path);
     fmt::print("{} world faces, {} current faces on {}: {} added, {} validated, {} removed, {} occluded "
                "({} current faces explained by the world)\n",

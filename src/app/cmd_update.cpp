@@ -1,5 +1,6 @@
 // facet update --world W.json --current C.json --pose T.txt [--hypotheses H.json] [--objects DIR]
-//              [--policy P] [--calib F] --out W2.json --report report.json [--png DIR]
+//              [--policy P] [--calib F] [--registration on|off] [--registration-params R.json]
+//              --out W2.json --report report.json [--png DIR]
 #include <fmt/format.h>
 
 #include <filesystem>
@@ -29,8 +30,11 @@ void addUpdateCommand(CLI::App& app) {
   cmd->add_option("--out", out, "updated world model B-Rep JSON")->required();
   cmd->add_option("--report", report, "view report JSON")->required();
   cmd->add_option("--png", png, "folder for the classification overlay");
+  static RegistrationOptions reg;
+  addRegistrationOptions(cmd, reg);
   cmd->callback([] {
     TrackerConfig config;
+    config.registration = reg.params();
     config.sensor = sensor::loadSensorConfig(calib);
     config.update.policy = update::deletionPolicyFromString(policy);
     brep::ObjectDatabase db = objects.empty() ? brep::ObjectDatabase{} : brep::ObjectDatabase::load(objects);

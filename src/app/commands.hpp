@@ -5,6 +5,7 @@
 
 #include <string>
 
+#include "facet/registration/registration.hpp"
 #include "facet/sensor/camera.hpp"
 
 namespace facet::app {
@@ -24,5 +25,15 @@ void addRecognizeCommand(CLI::App& app);
 /// K from a text file (three lines of three numbers) and the image size "WxH"; throws facet::Error
 /// naming the file or the size.
 sensor::PinholeCamera readIntrinsics(const std::string& path, const std::string& size);
+
+/// View-to-world registration as the commands that integrate or classify a view take it:
+/// `--registration on|off` and `--registration-params FILE` (registration::RegistrationParams as JSON).
+struct RegistrationOptions {
+  std::string mode = "on";
+  std::string params_file;
+  /// The parameters they name; throws facet::Error naming the file or the mode.
+  registration::RegistrationParams params() const;
+};
+void addRegistrationOptions(CLI::App* cmd, RegistrationOptions& options);
 
 }  // namespace facet::app

@@ -11,6 +11,7 @@ std::string_view errorCodeName(ErrorCode code) {
     case ErrorCode::kInvalidModel: return "invalid-model";
     case ErrorCode::kBackend: return "backend";
     case ErrorCode::kDiverged: return "diverged";
+    case ErrorCode::kRefused: return "refused";
   }
   return "unknown";
 }

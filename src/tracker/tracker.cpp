@@ -13,6 +13,7 @@
 #include "facet/brep/shapes.hpp"
 #include "facet/core/error.hpp"
 #include "recon/params_json.hpp"
+#include "registration/params_json.hpp"
 #include "update/params_json.hpp"
 
 namespace facet {
@@ -57,7 +58,8 @@ TrackerConfig TrackerConfig::fromFile(const std::filesystem::path& path) {
   TrackerConfig c;
   try {
     const nlohmann::json j = json::readFile(path);
-    json::expectKeys(j, {"sensor", "change", "update", "reconstruction", "working_surface", "cpu_projector", "cpu_fallback", "recognize"},
+    json::expectKeys(j, {"sensor", "change", "update", "reconstruction", "working_surface", "cpu_projector", "cpu_fallback", "recognize",
+                      "registration"},
                      ctx);
     if (auto it = j.find("sensor"); it != j.end()) {
       if (!it->is_string()) throw Error(fmt::format("{}: 'sensor' must name a sensor file", ctx));
@@ -73,6 +75,7 @@ TrackerConfig TrackerConfig::fromFile(const std::filesystem::path& path) {
     c.projector.backend = cpu ? gpu::Backend::kCpu : gpu::Backend::kVulkan;
     c.projector.cpu_fallback = json::booleanOr(j, "cpu_fallback", c.projector.cpu_fallback, ctx);
     c.recognize = json::booleanOr(j, "recognize", c.recognize, ctx);
+    if (auto it = j.find("registration"); it != j.end()) c.registration = registration::paramsFromJson(*it, ctx + ": registration");
   } catch (const nlohmann::json::exception& e) {
     throw Error(fmt::format("{}: {}", ctx, e.what()), ErrorCode::kInvalidFile);
   } catch (const Error& e) {  // also the sensor file's and json_util's, whatever their code
@@ -84,6 +87,7 @@ TrackerConfig TrackerConfig::fromFile(const std::filesystem::path& path) {
 std::string ViewReport::toJson() const {
   nlohmann::json j = nlohmann::json::parse(changes.toJson());
   j["view"] = view;
+  j["registration"] = nlohmann::json::parse(registration.toJson());
   nlohmann::json deleted = nlohmann::json::array();
   for (const auto& d : update.deleted) {
     deleted.push_back({{"face", d.face}, {"rule", update::toString(d.rule)},
@@ -95,6 +99,7 @@ std::string ViewReport::toJson() const {
   j["dropped_hypotheses"] = update.dropped_hypotheses;
   j["world_faces"] = world_faces;
   j["timings_ms"] = {{"reconstruct", timings.reconstruct_ms},
+                     {"register", timings.register_ms},
                      {"project", timings.project_ms},
                      {"classify", timings.classify_ms},
                      {"update", timings.update_ms},
@@ -134,6 +139,11 @@ struct SceneTracker::Impl {
       : config(std::move(c)), database(std::move(db)), detector(config.change) {
     config.sensor.camera.check();
     config.sensor.limits.check();
+    try {
+      config.registration.check();
+    } catch (const Error& e) {
+      throw Error(fmt::format("SceneTracker: {}", e.what()), e.code());
+    }
     openProjector("SceneTracker");
     if (config.recognize) {
       try {
@@ -159,12 +169,12 @@ SceneTracker::~SceneTracker() = default;
 SceneTracker::SceneTracker(SceneTracker&&) noexcept = default;
 SceneTracker& SceneTracker::operator=(SceneTracker&&) noexcept = default;
 
-ViewReport SceneTracker::integrate(const brep::BRep& current, const Eigen::Isometry3d& T_world_cam,
+ViewReport SceneTracker::integrate(const brep::BRep& reported, const Eigen::Isometry3d& T_world_cam_reported,
                                    const std::vector<update::Hypothesis>& hypotheses, double time_s) {
   Impl& s = *impl_;
   const auto t0 = std::chrono::steady_clock::now();
-  sensor::checkRigid(T_world_cam, "integrate: T_world_cam");
-  if (const auto violations = current.validate(); !violations.empty()) {
+  sensor::checkRigid(T_world_cam_reported, "integrate: T_world_cam");
+  if (const auto violations = reported.validate(); !violations.empty()) {
     throw Error(fmt::format("integrate: the current B-Rep is invalid ({} violation(s); first: {})", violations.size(),
                             violations.front().message));
   }
@@ -176,7 +186,19 @@ ViewReport SceneTracker::integrate(const brep::BRep& current, const Eigen::Isome
   }
   ViewReport report;
   report.view = s.views + 1;
+  // Registration: the view moved onto the world by the correction it needs (none when off).
+  report.registration = registration::registerView(s.world, reported, T_world_cam_reported, s.config.registration);
+  report.timings.register_ms = report.registration.ms;
+  if (report.registration.refused) {
+    throw Error(fmt::format("integrate: registration refused view {}: {}", report.view, *report.registration.refused),
+                ErrorCode::kRefused);
+  }
+  const bool corrected = report.registration.correction.matrix() != Eigen::Matrix4d::Identity();
+  const brep::BRep moved = corrected ? reported.transformed(report.registration.correction) : brep::BRep{};
+  const brep::BRep& current = corrected ? moved : reported;
+  const Eigen::Isometry3d T_world_cam = report.registration.T_world_cam;
   const auto& sensor = s.config.sensor;
+  const auto t_project = std::chrono::steady_clock::now();
   try {
     if (s.reopen) s.openProjector("integrate: after the lost device");
     s.projector->projectPair(s.world, current, sensor.camera, T_world_cam, sensor.limits, s.world_projection,
@@ -189,7 +211,7 @@ ViewReport SceneTracker::integrate(const brep::BRep& current, const Eigen::Isome
     }
     throw Error(what, e.code(), e.where());
   }
-  report.timings.project_ms = msSince(t0);
+  report.timings.project_ms = msSince(t_project);
   const auto t1 = std::chrono::steady_clock::now();
   report.changes = s.detector.classify(s.world, current, s.world_projection, s.current_projection);
   report.timings.classify_ms = msSince(t1);

@@ -23,6 +23,7 @@ enum class ErrorCode {
   kInvalidModel,     ///< a built B-Rep that fails its validity check
   kBackend,          ///< the GPU backend (Vulkan) failed or is missing
   kDiverged,         ///< an iterative solve (calibration, reconstruction) did not reach an answer
+  kRefused,          ///< a view that does not fit the world model within the registration's bound
 };
 
 /// Printable name of a code ("invalid-face", ...), stable for logs and JSON.

@@ -15,6 +15,7 @@
 #include <facet/gpu/projector.hpp>
 #include <facet/recog/recognizer.hpp>
 #include <facet/recon/reconstruct.hpp>
+#include <facet/registration/registration.hpp>
 #include <facet/sensor/camera.hpp>
 #include <facet/update/update.hpp>
 
@@ -44,10 +45,14 @@ struct TrackerConfig {
   /// own. Off by default; turning it on needs a non-empty database.
   bool recognize = false;
   recog::RecognizerParams recognizer;
+  /// View-to-world registration before classification (registration::registerView): on by default
+  /// (the paper integrates at the reported pose; `registration.enabled = false` does that). A view
+  /// it refuses makes integrate throw facet::Error (ErrorCode::kRefused), the world untouched.
+  registration::RegistrationParams registration;
 
   /// Reads {"sensor": "ensenso_n10.json", "change": {...}, "update": {...}, "reconstruction": {...},
   /// "working_surface": {"size_m": [x, y], "T_world_table": 4x4}, "cpu_projector": bool,
-  /// "cpu_fallback": bool, "recognize": bool}, every member optional; the sensor file's path is relative to this file,
+  /// "cpu_fallback": bool, "recognize": bool, "registration": {fields of RegistrationParams}}, every member optional; the sensor file's path is relative to this file,
   /// and change, update and reconstruction are the documents of change::toJson, update::toJson and
   /// recon::toJson. Throws facet::Error (kInvalidFile) naming the file and the field on an unknown
   /// key, a missing or mistyped field, a count out of range, a negative distance or time, a fraction
@@ -57,6 +62,7 @@ struct TrackerConfig {
 
 struct StageTimings {
   double reconstruct_ms = 0;  ///< integrate(cloud, ...) only
+  double register_ms = 0;     ///< view-to-world registration, when on
   double project_ms = 0;
   double classify_ms = 0;
   double update_ms = 0;
@@ -67,6 +73,8 @@ struct StageTimings {
 struct ViewReport {
   std::uint32_t view = 0;
   change::ChangeSet changes;
+  /// The registration (used false when off): the correction applied to the reported pose, its 1σ.
+  registration::RegistrationResult registration;
   update::UpdateReport update;  ///< what the update did (the new world is the tracker's world())
   StageTimings timings;
   std::size_t world_faces = 0;
@@ -83,7 +91,9 @@ class SceneTracker {
   SceneTracker& operator=(SceneTracker&&) noexcept;
 
   /// Integrates one view. @param current the view's B-Rep in the world frame.
-  /// @param T_world_cam pose of the (left) camera in the world frame.
+  /// @param T_world_cam pose of the (left) camera in the world frame, as the robot reports it; with
+  /// registration on, the view (current and pose) is first corrected onto the world model, and a view
+  /// that does not fit within the bound is refused (facet::Error, ErrorCode::kRefused).
   /// @param hypotheses objects believed there, for the deletion rules; when empty and the recogniser
   /// stage is on, the stage's hypotheses from the last view are used.
   ViewReport integrate(const brep::BRep& current, const Eigen::Isometry3d& T_world_cam,

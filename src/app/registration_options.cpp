@@ -1,0 +1,39 @@
+// --registration on|off and --registration-params FILE, shared by the commands that take a view.
+#include <fmt/format.h>
+
+#include <fstream>
+#include <sstream>
+
+#include "app/commands.hpp"
+#include "facet/core/error.hpp"
+
+namespace facet::app {
+
+registration::RegistrationParams RegistrationOptions::params() const {
+  registration::RegistrationParams p;
+  if (!params_file.empty()) {
+    std::ifstream in(params_file);
+    if (!in) throw Error(fmt::format("--registration-params: cannot open {}", params_file), ErrorCode::kInvalidFile);
+    std::stringstream text;
+    text << in.rdbuf();
+    try {
+      p = registration::registrationParamsFromJson(text.str());
+    } catch (const Error& e) {
+      throw Error(fmt::format("{}: {}", params_file, e.what()), ErrorCode::kInvalidFile);
+    }
+  }
+  if (mode != "on" && mode != "off") throw Error(fmt::format("--registration must be on or off, not '{}'", mode));
+  p.enabled = p.enabled && mode == "on";
+  return p;
+}
+
+void addRegistrationOptions(CLI::App* cmd, RegistrationOptions& options) {
+  cmd->add_option("--registration", options.mode,
+                  "view-to-world registration before classification: on (refines the pose, refuses a view beyond "
+                  "the bound) or off (the pose as given, as the paper)")
+      ->check(CLI::IsMember({"on", "off"}))
+      ->capture_default_str();
+  cmd->add_option("--registration-params", options.params_file, "registration parameters JSON (bound, prior, gates)");
+}
+
+}  // namespace facet::app
