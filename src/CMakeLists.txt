@@ -58,6 +58,7 @@ set(FACET_SIM_SOURCES     # sim
   sim/scene.cpp
   sim/sensor.cpp
   sim/scenario.cpp
+  sim/pose_error.cpp
   sim/recognizer.cpp
   sim/recog_scene.cpp
   sim/run.cpp

@@ -397,6 +397,20 @@ nlohmann::json recognitionJson(const RecognitionScore& r) {
           {"mean_rotation_error_deg", r.meanRotationError_rad() * 180.0 / std::numbers::pi}};
 }
 
+nlohmann::json poseErrorJson(const PoseErrorSummary& e) {
+  nlohmann::json j = {{"level", e.level},
+                      {"views", e.views},
+                      {"mean_translation_mm", e.meanTranslation_mm()},
+                      {"max_translation_mm", e.translation_max_mm},
+                      {"mean_rotation_deg", e.meanRotation_deg()},
+                      {"max_rotation_deg", e.rotation_max_deg}};
+  if (e.runs > 0) {
+    j["hand_eye_translation_mm"] = e.meanHandEyeTranslation_mm();
+    j["hand_eye_rotation_deg"] = e.meanHandEyeRotation_deg();
+  }
+  return j;
+}
+
 nlohmann::json plannedJson(const PlannedView& p) {
   const nbv::ScoreTerms& t = p.terms;
   nlohmann::json j = {{"candidate", p.candidate}, {"candidate_index", p.candidate_index}, {"random", p.random}};
@@ -544,6 +558,7 @@ std::string ScenarioResult::toJson() const {
   j["recognizer"] = std::string(recognizerName(recognizer));
   j["recognition"] = recognitionJson(recognition());
   j["final_world_faces"] = world.faces().size();
+  j["pose_error"] = poseErrorJson(pose_error);
   if (!stopped.empty()) j["stopped"] = stopped;
   j["views"] = nlohmann::json::array();
   for (const auto& v : views) {
@@ -554,6 +569,9 @@ std::string ScenarioResult::toJson() const {
     for (Eigen::Index k = 0; k < v.q_rad.size(); ++k) q.push_back(v.q_rad(k) * 180.0 / std::numbers::pi);
     jv["q_deg"] = q;
     jv["T_world_cam"] = json::fromPose(v.T_world_cam);
+    jv["T_world_cam_true"] = json::fromPose(v.T_world_cam_true);
+    jv["pose_error"] = {{"translation_mm", calib::translationErrorMm(v.T_world_cam_true, v.T_world_cam)},
+                        {"rotation_deg", calib::rotationErrorDeg(v.T_world_cam_true, v.T_world_cam)}};
     jv["cloud_points"] = v.cloud_points;
     jv["current_faces"] = v.current_faces;
     jv["world_faces_before"] = v.world_faces_before;
@@ -601,6 +619,8 @@ namespace {
 // The recogniser's seeds are a stream of their own, apart from the sensor's (one seed per view):
 // view k draws with mix(scenario seed, kRecognizerSeedStream + k).
 constexpr std::uint64_t kRecognizerSeedStream = 1000;
+// The encoder noise of view k: mix(scenario seed, kPoseSeedStream + k).
+constexpr std::uint64_t kPoseSeedStream = 2000;
 
 // What one view of a run produces, step by step, until it becomes the ViewResult.
 struct ViewStep {
@@ -611,6 +631,8 @@ struct ViewStep {
   ViewResult result;
   TruthScene truth;
   ReachedView reached;
+  Eigen::Isometry3d T_true = Eigen::Isometry3d::Identity();      // the sensor captures from here
+  Eigen::Isometry3d T_reported = Eigen::Isometry3d::Identity();  // facet is told this
   Capture cap;
   recon::ReconstructResult rr;
   brep::BRep world_before;
@@ -624,14 +646,20 @@ struct ViewStep {
 class ScenarioRun {
  public:
   ScenarioRun(const Scenario& scenario, const RunParams& params, const brep::ObjectDatabase& database,
-              SimulatedN10& sensor, ModelFrames& frames, bool static_run)
-      : scenario_(scenario), params_(params), database_(database), sensor_(sensor), frames_(frames), static_run_(static_run),
-        kind_(scenario.recognizer.value_or(params.recognizer)), robot_(detail::robotFor(params, scenario)),
+              SimulatedN10& sensor, ModelFrames& frames, const PoseErrorModel& pose_model, bool static_run)
+      : scenario_(scenario), params_(params), database_(database), sensor_(sensor), frames_(frames), pose_model_(pose_model),
+        static_run_(static_run), kind_(scenario.recognizer.value_or(params.recognizer)), robot_(detail::robotFor(params, scenario)),
         tracker_config_(trackerConfig(params, scenario, kind_)), tracker_(tracker_config_, database), recognizer_(params.oracle),
         table_(tableConfig(scenario.table)) {
     startScene();
     result_.name = static_run_ ? scenario_.name + "_static" : scenario_.name;
     result_.recognizer = kind_;
+    result_.pose_error.level = poseErrorLevelName(pose_model_.params().level);
+    if (const auto& he = pose_model_.handEye()) {
+      result_.pose_error.runs = 1;
+      result_.pose_error.hand_eye_translation_sum_mm = calib::translationErrorMm(he->T_flange_cam, pose_model_.trueFlangeCam());
+      result_.pose_error.hand_eye_rotation_sum_deg = calib::rotationErrorDeg(he->T_flange_cam, pose_model_.trueFlangeCam());
+    }
     remember();
     if (!params_.png_dir.empty()) {
       png_dir_ = params_.png_dir / result_.name;
@@ -671,6 +699,7 @@ class ScenarioRun {
     tc.update = params.update;
     tc.working_surface = tableFace(scenario.table);
     tc.projector = params.projector;
+    // registration: TrackerConfig::registration.enabled = params.registration
     return tc;
   }
 
@@ -708,8 +737,14 @@ class ScenarioRun {
     if (!static_run_) changeScene(v);
     v.truth = buildTruth(state_, database_);
     v.reached = spec.q_rad ? viewFromJoints(robot_, *spec.q_rad) : reachView(robot_, *spec.eye, *spec.target, v.ctx);
-    v.result.T_world_cam = v.reached.T_world_cam;
+    // Eye + target and joint-space views alike end as joint angles; the robot reports its own pose for them.
+    const PoseErrorModel::Poses poses = pose_model_.poses(robot_.T_world_base, v.reached.q_rad, mix(scenario_seed_, kPoseSeedStream + k));
+    v.T_true = poses.T_world_cam_true;
+    v.T_reported = poses.T_world_cam_reported;
+    v.result.T_world_cam = v.T_reported;
+    v.result.T_world_cam_true = v.T_true;
     v.result.q_rad = v.reached.q_rad;
+    result_.pose_error.addView(v.T_true, v.T_reported);
     captureAndReconstruct(v);
     integrate(v);
     attributeFaces(v);
@@ -746,12 +781,12 @@ class ScenarioRun {
   // The simulated N10's cloud of the true scene, and the current B-Rep reconstructed from it.
   void captureAndReconstruct(ViewStep& v) {
     auto t = Clock::now();
-    v.cap = sensor_.capture(v.truth.brep, v.reached.T_world_cam, mix(scenario_seed_, v.index));
+    v.cap = sensor_.capture(v.truth.brep, v.T_true, mix(scenario_seed_, v.index));
     v.result.timings.capture_ms = msSince(t);
     v.result.cloud_points = v.cap.measured;
     t = Clock::now();
     try {
-      v.rr = recon::reconstruct(v.cap.cloud, params_.recon, table_, v.reached.T_world_cam);
+      v.rr = recon::reconstruct(v.cap.cloud, params_.recon, table_, v.T_reported);
     } catch (const Error& e) {
       throw Error(fmt::format("{}: reconstruction: {}", v.ctx, e.what()));
     }
@@ -768,7 +803,7 @@ class ScenarioRun {
     vr.hypotheses = hypotheses_.size();
     try {
       // With kFacet the tracker deletes by its own stage's hypotheses of the last view (hypotheses_ too).
-      v.report = tracker_.integrate(v.rr.brep, v.reached.T_world_cam,
+      v.report = tracker_.integrate(v.rr.brep, v.T_reported,
                                     kind_ == RecognizerKind::kOracle ? hypotheses_ : std::vector<update::Hypothesis>{});
     } catch (const Error& e) {
       throw Error(fmt::format("{}: {}", v.ctx, e.what()));
@@ -832,7 +867,7 @@ class ScenarioRun {
   void writePictures(const ViewStep& v) {
     const std::string stem = fmt::format("{}_{}", v.index, v.spec.label);
     const auto& limits = tracker_config_.sensor.limits;
-    const Eigen::Isometry3d& T = v.reached.T_world_cam;
+    const Eigen::Isometry3d& T = v.T_reported;  // the world model's frame: where facet believes the camera was
     const brep::BRep& world_after = tracker_.world();
     const gpu::Projection pw = sensor_.render(v.world_before, T, limits);
     const gpu::Projection pc = sensor_.render(v.rr.brep, T, limits);
@@ -849,6 +884,7 @@ class ScenarioRun {
   const brep::ObjectDatabase& database_;
   SimulatedN10& sensor_;
   ModelFrames& frames_;
+  const PoseErrorModel& pose_model_;
   const bool static_run_;
   const RecognizerKind kind_;
   const RobotSetup robot_;
@@ -877,6 +913,9 @@ class ListedViews : public detail::ViewSource {
   const Scenario& scenario_;
 };
 
+// The run's robot errors (PoseErrorModel) draw from mix(run seed, kPoseModelSeedStream).
+constexpr std::uint64_t kPoseModelSeedStream = 3000;
+
 // A planned scenario's later views are the planner's: a fixed run cannot take them.
 void requireFixedViews(const Scenario& scenario) {
   if (scenario.mode == ViewMode::kFixed) return;
@@ -892,7 +931,19 @@ detail::RunnerImplBase::RunnerImplBase(RunParams p, brep::ObjectDatabase db)
     : params(std::move(p)), database(std::move(db)), sensor(params.sensor, params.projector) {}
 
 ScenarioResult detail::RunnerImplBase::run(const Scenario& scenario, bool static_run, ViewSource& source) {
-  return ScenarioRun(scenario, params, database, sensor, frames, static_run).run(source);
+  const PoseErrorModel& pose_model = poseModel(scenario.pose_error.value_or(params.pose_error), robotFor(params, scenario));
+  return ScenarioRun(scenario, params, database, sensor, frames, pose_model, static_run).run(source);
+}
+
+const PoseErrorModel& detail::RunnerImplBase::poseModel(const PoseErrorParams& p, const RobotSetup& robot) {
+  // Everything that changes the model is in the key; the base pose is not (it is known exactly).
+  std::string key = fmt::format("{}|{}|{}|{}|{}|{}|{}|{}|{}|", params.seed, static_cast<int>(p.level), p.scale, p.joint_sigma_deg,
+                                p.dh_length_sigma_m, p.dh_angle_sigma_deg, p.calibrate_hand_eye, p.hand_eye_views, p.hand_eye_dot_sigma_px);
+  for (const auto& j : robot.robot.joints)
+    key += fmt::format("{},{},{},{},{},{};", j.a_m, j.d_m, j.alpha_rad, j.theta_offset_rad, j.q_min_rad, j.q_max_rad);
+  for (Eigen::Index k = 0; k < 16; ++k) key += fmt::format("{},", robot.T_flange_cam.matrix()(k));
+  if (const auto it = pose_models.find(key); it != pose_models.end()) return it->second;
+  return pose_models.emplace(key, PoseErrorModel(robot.robot, robot.T_flange_cam, p, mix(params.seed, kPoseModelSeedStream))).first->second;
 }
 
 Runner::Runner(RunParams params, brep::ObjectDatabase database)
@@ -1122,16 +1173,19 @@ std::string EvaluationResult::toJson() const {
   j["recognizer"] = std::string(recognizerName(recognizer));
   std::map<std::string, Comparison> per_scene;
   std::map<std::string, RecognitionScore> per_scene_recognition;
+  std::map<std::string, PoseErrorSummary> per_scene_pose;
   std::map<std::string, nlohmann::json> per_seed;
   for (const auto& r : runs) {
     per_scene[r.scene] += r.comparison;
     per_scene_recognition[r.scene] += r.recognition;
+    per_scene_pose[r.scene] += r.pose_error;
     nlohmann::json one = comparisonJson(r.comparison);
     one["recognition"] = recognitionJson(r.recognition);
     one["seed"] = r.seed;
     one["seconds"] = r.seconds;
     one["views"] = r.views;
     one["views_until_recognised"] = r.views_until_recognised ? nlohmann::json(*r.views_until_recognised) : nlohmann::json(nullptr);
+    one["pose_error"] = poseErrorJson(r.pose_error);
     if (!r.error.empty()) one["error"] = r.error;
     per_seed[r.scene].push_back(one);
   }
@@ -1139,11 +1193,13 @@ std::string EvaluationResult::toJson() const {
   for (const auto& [name, c] : per_scene) {
     nlohmann::json js = comparisonJson(c);
     js["recognition"] = recognitionJson(per_scene_recognition[name]);
+    js["pose_error"] = poseErrorJson(per_scene_pose[name]);
     js["per_seed"] = per_seed[name];
     j["scenes"][name] = js;
   }
   j["total"] = comparisonJson(total);
   j["recognition"] = recognitionJson(recognition);
+  j["pose_error"] = poseErrorJson(pose_error);
   nlohmann::json mean = nlohmann::json::object();
   const nlohmann::json totals = comparisonJson(total);
   for (auto it = totals.begin(); it != totals.end(); ++it)
@@ -1290,6 +1346,8 @@ EvaluationResult detail::evaluateWith(Runner& runner, const std::vector<Scenario
         e.recognition = dyn.recognition();
         e.views = dyn.views.size();
         e.views_until_recognised = viewsUntilRecognised(dyn, scene);
+        e.pose_error = dyn.pose_error;
+        out.pose_error += e.pose_error;
         for (auto& note : e.comparison.notes) note = fmt::format("seed {}: {}", seed, note);
         for (const auto* run : {&dyn, &stat}) collectTimings(*run, out.stage_ms);
         out.total += e.comparison;

@@ -72,6 +72,10 @@ struct RunnerImplBase {
   // limits and candidate parameters (reachableCandidates solves the arm's IK for each).
   std::unique_ptr<gpu::Projector> planner_projector;
   std::map<std::string, std::vector<nbv::Candidate>> candidates;
+  // The robot's errors per seed, parameters and robot (each runs a hand-eye calibration), so the
+  // dynamic and the static run of a seed share one robot, as on a real cell.
+  std::map<std::string, PoseErrorModel> pose_models;
+  const PoseErrorModel& poseModel(const PoseErrorParams& pose_error, const RobotSetup& robot);
 
   RunnerImplBase(RunParams p, brep::ObjectDatabase db);
   // One run of `scenario` with views from `source`; the static run starts from the final scene.

@@ -9,6 +9,7 @@
 
 #include "core/json_util.hpp"
 #include "facet/core/error.hpp"
+#include "sim/pose_error_json.hpp"
 
 namespace facet::sim {
 namespace {
@@ -197,6 +198,7 @@ Scenario parseScenarioText(const std::string& json_text, const std::string& cont
   if (j.contains("robot") && j["robot"].contains("T_world_base"))
     s.T_world_base = fj::toPose(j["robot"]["T_world_base"], context + ": robot.T_world_base");
   if (j.contains("recognizer")) s.recognizer = parseRecognizerKind(text(j, "recognizer", context), context);
+  if (j.contains("pose_error")) s.pose_error = detail::parsePoseError(j["pose_error"], context + ": pose_error");
   const json& objects = fj::field(j, "objects", context);
   if (!objects.is_array()) throw Error(fmt::format("{}: 'objects' must be an array", context));
   for (std::size_t i = 0; i < objects.size(); ++i) {
@@ -236,6 +238,7 @@ std::string toJson(const Scenario& s) {
   j["table"] = {{"size_m", {s.table.size_x_m, s.table.size_y_m}}};
   if (s.T_world_base) j["robot"] = {{"T_world_base", fj::fromPose(*s.T_world_base)}};
   if (s.recognizer) j["recognizer"] = std::string(recognizerName(*s.recognizer));
+  if (s.pose_error) j["pose_error"] = detail::poseErrorJson(*s.pose_error);
   if (s.mode != ViewMode::kFixed) j["mode"] = std::string(viewModeName(s.mode));
   j["objects"] = json::array();
   for (const auto& o : s.objects) {

@@ -12,6 +12,7 @@
 #include <facet/nbv/planner.hpp>
 #include <facet/recog/recognizer.hpp>
 #include <facet/recon/reconstruct.hpp>
+#include <facet/sim/pose_error.hpp>
 #include <facet/sim/recognizer.hpp>
 #include <facet/sim/scenario.hpp>
 #include <facet/sim/sensor.hpp>
@@ -42,7 +43,14 @@ struct RunParams {
   recog::RecognizerParams recog;  ///< the tracker's recogniser (kFacet)
   RecognizerParams oracle;        ///< the simulated recogniser (kOracle)
   RobotSetup robot;
-  std::uint64_t seed = 1;        ///< sensor noise and recogniser draws
+  /// Where facet is told the camera is (pose_error.hpp): `none` hands it the true pose; `robot` the
+  /// reported one (perturbed DH table, encoder noise, a calibrated X). The sensor always captures at
+  /// the true pose. A scenario's "pose_error" overrides it.
+  PoseErrorParams pose_error;
+  /// View-to-world registration in the tracker (TrackerConfig::registration.enabled, once the
+  /// tracker has it): on by default; off to see what the pose error does unaided.
+  bool registration = true;
+  std::uint64_t seed = 1;        ///< sensor noise, recogniser draws and the robot's errors (pose_error)
   /// The projector of the simulated sensor and of the tracker (one choice for both).
   gpu::ProjectorOptions projector;
   /// Folder for pictures per view (world before / after, classification overlay, cloud); none when empty.
@@ -160,8 +168,11 @@ std::string toJson(const PlannedView& planned);
 struct ViewResult {
   std::string label;
   std::uint32_t view = 0;
+  /// The camera pose facet was given (the robot's report; the true one with pose error `none`).
   Eigen::Isometry3d T_world_cam = Eigen::Isometry3d::Identity();
-  Eigen::VectorXd q_rad;
+  /// Where the camera was: the sensor captured from here, and the ground truth is judged from here.
+  Eigen::Isometry3d T_world_cam_true = Eigen::Isometry3d::Identity();
+  Eigen::VectorXd q_rad;            ///< the joint angles the arm was at (the encoders read them with noise)
   std::size_t cloud_points = 0;
   std::size_t current_faces = 0;
   std::size_t world_faces_before = 0;
@@ -208,6 +219,8 @@ struct ScenarioResult {
   RecognizerKind recognizer = RecognizerKind::kFacet;  ///< whose hypotheses the run deleted by
   /// explore: why it ended ("planner: ...", "view budget of 12 reached"); empty for a fixed run.
   std::string stopped;
+  /// The pose error applied: reported vs true camera pose over the views, the calibrated X vs the true one.
+  PoseErrorSummary pose_error;
   RecognitionScore recognition() const;   ///< summed over the views
   bool passed() const;                    ///< every expectation met
   std::string toJson() const;
@@ -308,6 +321,7 @@ struct SceneEvaluation {
   std::size_t views = 0;         ///< views the dynamic run took
   /// Of the dynamic run: viewsUntilRecognised (none when it never got there).
   std::optional<std::size_t> views_until_recognised;
+  PoseErrorSummary pose_error;   ///< of the dynamic run
   double seconds = 0;
   std::string error;  ///< a step threw (facet::Error text); the run counts nothing then
 };
@@ -318,6 +332,7 @@ struct EvaluationResult {
   Comparison total;                                    ///< summed over every run that finished
   RecognizerKind recognizer = RecognizerKind::kFacet;  ///< the runner's (scenarios may override it)
   RecognitionScore recognition;                        ///< of the dynamic runs, summed like `total`
+  PoseErrorSummary pose_error;                         ///< of the dynamic runs, summed like `total`
   std::size_t errors = 0;                              ///< runs that threw
   std::size_t seeds = 0;
   std::string sensor;                                  ///< the simulated sensor's name (SimSensorConfig::name)
@@ -326,8 +341,10 @@ struct EvaluationResult {
   /// {"scenes": {name: {fields summed over seeds, "per_seed": [...]}}, "total": {...},
   ///  "mean_per_seed": {...}, "timings_ms": {stage: {"median", "p95"}}, "notes": [...],
   ///  "recognizer": "facet" | "oracle", "recognition": {counts, "precision", "recall",
-  ///  "mean_translation_error_mm", "mean_rotation_error_deg"}}; every scene and seed entry has its
-  ///  "recognition" too.
+  ///  "mean_translation_error_mm", "mean_rotation_error_deg"}, "pose_error": {"level", "views",
+  ///  "mean_translation_mm", "max_translation_mm", "mean_rotation_deg", "max_rotation_deg",
+  ///  "hand_eye_translation_mm", "hand_eye_rotation_deg"}}; every scene and seed entry has its
+  ///  "recognition" and "pose_error" too.
   std::string toJson() const;
 };
 /// The paper's table (section 4.2) beside ours: mean per seed of the totals over the scenes.

@@ -5,6 +5,7 @@
 /// validation scenarios of the paper's section 4 and the five evaluation scenes are built in and
 /// stored under data/scenarios/.
 
+#include <facet/sim/pose_error.hpp>
 #include <facet/sim/scene.hpp>
 
 #include <Eigen/Core>
@@ -83,6 +84,9 @@ struct Scenario {
   std::optional<Eigen::Isometry3d> T_world_base;  ///< robot base; RobotSetup's default when empty
   /// "recognizer": "facet" | "oracle" in the file; overrides RunParams::recognizer when given.
   std::optional<RecognizerKind> recognizer;
+  /// "pose_error": "none" | "robot" | {fields of PoseErrorParams} in the file; overrides
+  /// RunParams::pose_error (and so `--pose-error`) when given, as "recognizer" does.
+  std::optional<PoseErrorParams> pose_error;
 };
 
 /// Parses a scenario document; `context` (the file name) prefixes every error, which names the field.
