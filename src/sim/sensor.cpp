@@ -1,5 +1,6 @@
-// The simulated ENSENSO N10 on top of the projector: visibility from the projection's flags, border
-// loss at depth jumps, z²-growing noise, speckles and dropouts.
+// The simulated ENSENSO N10 on top of the projector: visibility from the projection's flags (or from
+// the sensor's own stereo, incidence and range model), border loss at depth jumps, z²-growing noise,
+// speckles and dropouts.
 #include "facet/sim/sensor.hpp"
 
 #include <fmt/format.h>
@@ -20,7 +21,48 @@ namespace facet::sim {
 
 namespace {
 constexpr double kDegToRad = std::numbers::pi / 180.0;
+
+// Holes where the loss probability (0 at `start_rad`, 1 at `end_rad`) exceeds a smooth random
+// field: coherent patches that grow towards grazing, as a real matcher's holes do. Own generator,
+// so the noise draws after it stay what they were.
+void softIncidenceHoles(std::vector<std::uint8_t>& keep, const std::vector<float>& incidence_rad, double start_rad, double end_rad,
+                        double cell, int w, int h, std::uint64_t seed) {
+  std::mt19937_64 field_rng(seed ^ 0x5DEECE66Dull);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  const int gw = static_cast<int>(std::ceil(w / cell)) + 2, gh = static_cast<int>(std::ceil(h / cell)) + 2;
+  std::vector<double> grid(static_cast<std::size_t>(gw) * static_cast<std::size_t>(gh));
+  for (auto& g : grid) g = unit(field_rng);
+  auto node = [&](int gi, int gj) { return grid[static_cast<std::size_t>(gj) * static_cast<std::size_t>(gw) + static_cast<std::size_t>(gi)]; };
+  const double ramp_rad = std::max(1e-9, end_rad - start_rad);
+  for (int j = 0; j < h; ++j) {
+    for (int i = 0; i < w; ++i) {
+      const std::size_t k = static_cast<std::size_t>(j) * static_cast<std::size_t>(w) + static_cast<std::size_t>(i);
+      if (!keep[k] || incidence_rad[k] <= start_rad) continue;
+      const double loss = std::min(1.0, (incidence_rad[k] - start_rad) / ramp_rad);
+      const double x = i / cell, y = j / cell;
+      const int gi = static_cast<int>(x), gj = static_cast<int>(y);
+      const double fx = x - gi, fy = y - gj;
+      const double field = (1 - fy) * ((1 - fx) * node(gi, gj) + fx * node(gi + 1, gj)) +
+                           fy * ((1 - fx) * node(gi, gj + 1) + fx * node(gi + 1, gj + 1));
+      if (field < loss) keep[k] = 0;
+    }
+  }
+}
+
+// Limits that flag nothing: the independent model reads only the depth and face buffers.
+sensor::SensorLimits openLimits() {
+  sensor::SensorLimits l;
+  l.range_min_m = 0.0;
+  l.range_max_m = 1e3;
+  l.incidence_max_rad = std::numbers::pi / 2;
+  l.stereo_check = false;
+  l.min_face_pixels = 0;
+  return l;
+}
+
 }  // namespace
+
+std::string_view measurabilityName(Measurability m) { return m == Measurability::kIndependent ? "independent" : "phi"; }
 
 void SimSensorParams::check() const {
   auto nonneg = [](double v, const char* name) {
@@ -40,6 +82,18 @@ void SimSensorParams::check() const {
   if (!(speckle_fraction >= 0 && speckle_fraction <= 1)) throw Error("simulated sensor: speckle_fraction must lie in [0, 1]");
   if (frames_averaged < 1) throw Error("simulated sensor: frames_averaged must be >= 1");
   if (border_px < 0 || dropout_blobs < 0) throw Error("simulated sensor: border_px and dropout_blobs must be >= 0");
+  const IndependentMeasurability& m = independent;
+  nonneg(m.stereo_tol_m, "independent.stereo_tol_m");
+  nonneg(m.stereo_tol_per_m2, "independent.stereo_tol_per_m2");
+  nonneg(m.range_sigma_m, "independent.range_sigma_m");
+  if (!(m.incidence_full_deg >= 0 && m.incidence_full_deg < m.incidence_zero_deg && m.incidence_zero_deg <= 90))
+    throw Error(fmt::format("simulated sensor: independent.incidence_full_deg = {} and incidence_zero_deg = {} must satisfy "
+                            "0 <= full < zero <= 90",
+                            m.incidence_full_deg, m.incidence_zero_deg));
+  if (measurability == Measurability::kIndependent && (incidence_max_deg > 0 || incidence_ramp_deg > 0))
+    throw Error("simulated sensor: incidence_max_deg and incidence_ramp_deg shape phi's grazing limit; with measurability "
+                "'independent' the sensor's own incidence loss (independent.incidence_full_deg, incidence_zero_deg) applies "
+                "instead: leave them 0");
 }
 
 SimSensorConfig nominalSimSensor() { return {sensor::nominalEnsensoN10(), {}}; }
@@ -76,11 +130,27 @@ SimSensorConfig loadSimSensorConfig(const std::filesystem::path& path) {
     } catch (const nlohmann::json::exception& e) {
       throw Error(fmt::format("{}: noise: {}", ctx, e.what()));
     }
-    try {
-      p.check();
-    } catch (const Error& e) {
-      throw Error(fmt::format("{}: {}", ctx, e.what()));
-    }
+  }
+  if (auto it = j.find("measurability"); it != j.end()) {
+    const std::string name = it->is_string() ? it->get<std::string>() : it->dump();
+    if (name == "phi") c.params.measurability = Measurability::kPhi;
+    else if (name == "independent") c.params.measurability = Measurability::kIndependent;
+    else throw Error(fmt::format("{}: 'measurability' {} is not one of \"phi\", \"independent\"", ctx, it->is_string() ? "'" + name + "'" : name), ErrorCode::kInvalidFile);
+  }
+  if (auto it = j.find("independent"); it != j.end()) {
+    const std::string ictx = ctx + ": independent";
+    json::expectKeys(*it, {"stereo_tol_m", "stereo_tol_per_m2", "incidence_full_deg", "incidence_zero_deg", "range_sigma_m"}, ictx);
+    IndependentMeasurability& m = c.params.independent;
+    m.stereo_tol_m = json::numberOr(*it, "stereo_tol_m", m.stereo_tol_m, ictx);
+    m.stereo_tol_per_m2 = json::numberOr(*it, "stereo_tol_per_m2", m.stereo_tol_per_m2, ictx);
+    m.incidence_full_deg = json::numberOr(*it, "incidence_full_deg", m.incidence_full_deg, ictx);
+    m.incidence_zero_deg = json::numberOr(*it, "incidence_zero_deg", m.incidence_zero_deg, ictx);
+    m.range_sigma_m = json::numberOr(*it, "range_sigma_m", m.range_sigma_m, ictx);
+  }
+  try {
+    c.params.check();
+  } catch (const Error& e) {
+    throw Error(fmt::format("{}: {}", ctx, e.what()), ErrorCode::kInvalidFile);
   }
   return c;
 }
@@ -117,43 +187,117 @@ gpu::Projection SimulatedN10::render(const brep::BRep& brep, const Eigen::Isomet
   return impl_->projector->project(brep, cam, T_world_cam, limits);
 }
 
+namespace {
+
+// kIndependent: per pixel, from the pixel's own 3D point and its face's normal, whether the sensor
+// measures it, before the border loss (stereo, range drawn per pixel, incidence beyond the zero
+// point); `incidence_rad` gets every surface pixel's incidence for the soft loss after the border.
+void keepByOwnModel(const gpu::Projection& left, const gpu::Projection& right, const brep::BRep& scene,
+                    const Eigen::Isometry3d& T_world_cam, const sensor::StereoCamera& cam, const sensor::SensorLimits& nominal,
+                    const IndependentMeasurability& m, std::uint64_t seed, std::vector<std::uint8_t>& keep,
+                    std::vector<float>& incidence_rad) {
+  const int w = left.width, h = left.height;
+  const Eigen::Isometry3d T_right_left = cam.T_left_right.inverse();
+  const sensor::PinholeCamera& K = cam.left;
+  const sensor::PinholeCamera& Kr = cam.right;
+  std::map<brep::FaceId, Eigen::Vector3d> normal_cam;  // face normals in the left camera frame
+  for (const auto& f : scene.faces()) normal_cam[f.id] = T_world_cam.linear().transpose() * f.plane.normal;
+  std::mt19937_64 range_rng(seed ^ 0x2545F4914F6CDD1Dull);
+  std::normal_distribution<double> gauss(0.0, 1.0);
+  const double zero_rad = m.incidence_zero_deg * kDegToRad;
+  for (int j = 0; j < h; ++j) {
+    for (int i = 0; i < w; ++i) {
+      const std::size_t k = left.index(i, j);
+      if (left.face_id[k] == brep::kNoFace) continue;
+      const auto it = normal_cam.find(left.face_id[k]);
+      if (it == normal_cam.end()) continue;
+      // Ragged range edges: this pixel's own near and far limit.
+      const double near_m = nominal.range_min_m + m.range_sigma_m * gauss(range_rng);
+      const double far_m = nominal.range_max_m + m.range_sigma_m * gauss(range_rng);
+      const double z = left.depth_m[k];
+      const Eigen::Vector3d ray((i - K.cx) / K.fx, (j - K.cy) / K.fy, 1.0);
+      const Eigen::Vector3d p_cam = z * ray;
+      const Eigen::Vector3d& n_cam = it->second;
+      const double a = std::acos(std::min(1.0, std::abs(ray.normalized().dot(n_cam))));
+      incidence_rad[k] = static_cast<float>(a);
+      if (z < near_m || z > far_m || a >= zero_rad) continue;
+      // Stereo: the right camera must face the point and see it first.
+      const Eigen::Vector3d p_right = T_right_left * p_cam;
+      if (!(p_right.z() > 0) || (T_right_left.linear() * n_cam).dot(p_right) >= 0) continue;
+      const double u = Kr.fx * p_right.x() / p_right.z() + Kr.cx, v = Kr.fy * p_right.y() / p_right.z() + Kr.cy;
+      const double tol = m.stereo_tol_m + m.stereo_tol_per_m2 * p_right.z() * p_right.z();
+      const int i0 = static_cast<int>(std::floor(u)), j0 = static_cast<int>(std::floor(v));
+      bool seen = false;
+      for (int jj = j0; jj <= j0 + 1 && !seen; ++jj) {
+        for (int ii = i0; ii <= i0 + 1 && !seen; ++ii) {
+          if (ii < 0 || jj < 0 || ii >= right.width || jj >= right.height) continue;
+          const float zr = right.depth_m[right.index(ii, jj)];
+          seen = std::isfinite(zr) && std::abs(static_cast<double>(zr) - p_right.z()) <= tol;
+        }
+      }
+      if (seen) keep[k] = 1;
+    }
+  }
+}
+
+}  // namespace
+
 Capture SimulatedN10::capture(const brep::BRep& scene, const Eigen::Isometry3d& T_world_cam, std::uint64_t seed) {
   const auto t0 = std::chrono::steady_clock::now();
   const sensor::StereoCamera& cam = impl_->config.sensor.camera;
   const SimSensorParams& p = impl_->config.params;
-  const gpu::Projection proj = impl_->projector->project(scene, cam, T_world_cam, impl_->limits);
+  const bool own = p.measurability == Measurability::kIndependent;
+  // kIndependent reads depth and face IDs only: nothing of φ's limits may decide what is measured.
+  const gpu::Projection proj = impl_->projector->project(scene, cam, T_world_cam, own ? openLimits() : impl_->limits);
+  gpu::Projection right;
+  if (own) {
+    const sensor::StereoCamera right_cam{cam.right, cam.right, cam.T_left_right};
+    right = impl_->projector->project(scene, right_cam, T_world_cam * cam.T_left_right, openLimits());
+  }
   const int w = proj.width, h = proj.height;
   const std::size_t n = static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
   Capture out;
   out.render_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   auto& keep = impl_->keep;
   keep.assign(n, 0);
-  for (std::size_t k = 0; k < n; ++k) keep[k] = proj.face_id[k] != brep::kNoFace && proj.measurable(k) ? 1 : 0;
+  std::vector<float> incidence_rad;  // per pixel, only when a grazing loss is modelled
 
   // Grazing loss stricter than the sensor's limit (a consumer camera): the projection already drops
   // what lies beyond limits.incidence_max; here the matcher's own limit. The hard part comes before
   // the border pass, so the holes lose a border like any unmeasured surface; the soft part after it
   // (below), so the ramp does not erode whole walls.
-  const double inc_limit_rad = p.incidence_max_deg > 0 ? std::min(p.incidence_max_deg * kDegToRad, impl_->limits.incidence_max_rad)
-                                                       : impl_->limits.incidence_max_rad;
-  const double inc_ramp_start_rad = std::max(0.0, inc_limit_rad - p.incidence_ramp_deg * kDegToRad);
-  const bool hard_grazing = p.incidence_max_deg > 0 && inc_limit_rad < impl_->limits.incidence_max_rad;
-  const bool soft_grazing = p.incidence_ramp_deg > 0;
-  std::vector<float> incidence_rad;  // per pixel, only when a grazing loss is modelled
-  if (hard_grazing || soft_grazing) {
-    std::map<brep::FaceId, Eigen::Vector3d> normal_cam;  // face normals in the camera frame
-    for (const auto& f : scene.faces()) normal_cam[f.id] = T_world_cam.linear().transpose() * f.plane.normal;
+  double ramp_start_rad = 0, ramp_end_rad = 0;
+  bool soft_grazing = false;
+  if (own) {
     incidence_rad.assign(n, 0.0f);
-    for (int j = 0; j < h; ++j) {
-      for (int i = 0; i < w; ++i) {
-        const std::size_t k = proj.index(i, j);
-        if (!keep[k]) continue;
-        const auto it = normal_cam.find(proj.face_id[k]);
-        if (it == normal_cam.end()) continue;
-        const Eigen::Vector3d ray = Eigen::Vector3d((i - cam.left.cx) / cam.left.fx, (j - cam.left.cy) / cam.left.fy, 1.0).normalized();
-        const double a = std::acos(std::min(1.0, std::abs(ray.dot(it->second))));
-        incidence_rad[k] = static_cast<float>(a);
-        if (hard_grazing && a > inc_limit_rad) keep[k] = 0;
+    keepByOwnModel(proj, right, scene, T_world_cam, cam, impl_->config.sensor.limits, p.independent, seed, keep, incidence_rad);
+    ramp_start_rad = p.independent.incidence_full_deg * kDegToRad;
+    ramp_end_rad = p.independent.incidence_zero_deg * kDegToRad;
+    soft_grazing = true;
+  } else {
+    for (std::size_t k = 0; k < n; ++k) keep[k] = proj.face_id[k] != brep::kNoFace && proj.measurable(k) ? 1 : 0;
+    const double inc_limit_rad = p.incidence_max_deg > 0 ? std::min(p.incidence_max_deg * kDegToRad, impl_->limits.incidence_max_rad)
+                                                         : impl_->limits.incidence_max_rad;
+    const double inc_ramp_start_rad = std::max(0.0, inc_limit_rad - p.incidence_ramp_deg * kDegToRad);
+    const bool hard_grazing = p.incidence_max_deg > 0 && inc_limit_rad < impl_->limits.incidence_max_rad;
+    soft_grazing = p.incidence_ramp_deg > 0;
+    ramp_start_rad = inc_ramp_start_rad;
+    ramp_end_rad = inc_limit_rad;
+    if (hard_grazing || soft_grazing) {
+      std::map<brep::FaceId, Eigen::Vector3d> normal_cam;  // face normals in the camera frame
+      for (const auto& f : scene.faces()) normal_cam[f.id] = T_world_cam.linear().transpose() * f.plane.normal;
+      incidence_rad.assign(n, 0.0f);
+      for (int j = 0; j < h; ++j) {
+        for (int i = 0; i < w; ++i) {
+          const std::size_t k = proj.index(i, j);
+          if (!keep[k]) continue;
+          const auto it = normal_cam.find(proj.face_id[k]);
+          if (it == normal_cam.end()) continue;
+          const Eigen::Vector3d ray = Eigen::Vector3d((i - cam.left.cx) / cam.left.fx, (j - cam.left.cy) / cam.left.fy, 1.0).normalized();
+          const double a = std::acos(std::min(1.0, std::abs(ray.dot(it->second))));
+          incidence_rad[k] = static_cast<float>(a);
+          if (hard_grazing && a > inc_limit_rad) keep[k] = 0;
+        }
       }
     }
   }
@@ -200,32 +344,7 @@ Capture SimulatedN10::capture(const brep::BRep& scene, const Eigen::Isometry3d& 
     for (std::size_t k = 0; k < n; ++k) keep[k] = keep[k] && !grown[k];
   }
 
-  if (soft_grazing) {
-    // Holes where the loss probability (0 at the ramp's start, 1 at the limit) exceeds a smooth
-    // random field: coherent patches that grow towards grazing, as a consumer camera's holes do.
-    // Own generator, so the N10's draws below stay what they were.
-    std::mt19937_64 field_rng(seed ^ 0x5DEECE66Dull);
-    std::uniform_real_distribution<double> unit(0.0, 1.0);
-    const double cell = p.incidence_hole_cell_px;
-    const int gw = static_cast<int>(std::ceil(w / cell)) + 2, gh = static_cast<int>(std::ceil(h / cell)) + 2;
-    std::vector<double> grid(static_cast<std::size_t>(gw) * static_cast<std::size_t>(gh));
-    for (auto& g : grid) g = unit(field_rng);
-    auto node = [&](int gi, int gj) { return grid[static_cast<std::size_t>(gj) * static_cast<std::size_t>(gw) + static_cast<std::size_t>(gi)]; };
-    const double ramp_rad = std::max(1e-9, inc_limit_rad - inc_ramp_start_rad);
-    for (int j = 0; j < h; ++j) {
-      for (int i = 0; i < w; ++i) {
-        const std::size_t k = proj.index(i, j);
-        if (!keep[k] || incidence_rad[k] <= inc_ramp_start_rad) continue;
-        const double loss = std::min(1.0, (incidence_rad[k] - inc_ramp_start_rad) / ramp_rad);
-        const double x = i / cell, y = j / cell;
-        const int gi = static_cast<int>(x), gj = static_cast<int>(y);
-        const double fx = x - gi, fy = y - gj;
-        const double field = (1 - fy) * ((1 - fx) * node(gi, gj) + fx * node(gi + 1, gj)) +
-                             fy * ((1 - fx) * node(gi, gj + 1) + fx * node(gi + 1, gj + 1));
-        if (field < loss) keep[k] = 0;
-      }
-    }
-  }
+  if (soft_grazing) softIncidenceHoles(keep, incidence_rad, ramp_start_rad, ramp_end_rad, p.incidence_hole_cell_px, w, h, seed);
 
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> uu(0.0, w), vv(0.0, h), rr(0.5, 1.5);

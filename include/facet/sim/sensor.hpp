@@ -20,6 +20,21 @@
 ///   `incidence_max_deg` nothing is measured, and over the `incidence_ramp_deg` below it holes open
 ///   with a probability rising linearly to 1, as spatially coherent blobs (a smooth random field
 ///   thresholded), not as single pixels.
+///
+/// Who decides what is measured (`measurability`, issue 17): with kPhi the first two points are the
+/// projector's φ flags under the sensor's limits, the very model the classifier predicts with, so φ
+/// is never wrong about the simulation. With kIndependent the sensor renders depth and face IDs with
+/// the limits wide open and decides per pixel from its own geometry (the pixel's 3D point and its
+/// face's normal), with its own tolerances:
+/// - stereo: the point, moved into the right camera (the full T_left_right and the right camera's
+///   own intrinsics), must face it and agree with a right-camera depth render within
+///   `stereo_tol_m` + `stereo_tol_per_m2`·z² at one of the 2 × 2 pixels around its projection;
+/// - incidence: measured with probability 1 up to `incidence_full_deg`, falling linearly to 0 at
+///   `incidence_zero_deg`, as coherent holes (the random field above) after the border loss;
+/// - range: the near and far limits are drawn per pixel, Gaussian (σ `range_sigma_m`) around the
+///   sensor's range_min_m / range_max_m, so the range edges are ragged.
+/// φ then errs both ways: it calls measurable a 55° wall the sensor left holes in, and out of reach
+/// a 65° one the sensor measured.
 
 #include <facet/brep/brep.hpp>
 #include <facet/gpu/projector.hpp>
@@ -31,9 +46,26 @@
 #include <filesystem>
 #include <memory>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace facet::sim {
+
+/// What decides whether a pixel is measured (see the file comment).
+enum class Measurability {
+  kPhi,          ///< the projector's φ flags under the sensor's limits (the classifier's own model)
+  kIndependent,  ///< the simulated sensor's own geometry and tolerances (IndependentMeasurability)
+};
+std::string_view measurabilityName(Measurability m);  ///< "phi", "independent"
+
+/// The independent model's parameters (Measurability::kIndependent).
+struct IndependentMeasurability {
+  double stereo_tol_m = 0.002;        ///< right-camera depth agreement at z = 0 ...
+  double stereo_tol_per_m2 = 0.003;   ///< ... growing with z² (5 mm at 1 m)
+  double incidence_full_deg = 50.0;   ///< measured with probability 1 up to this incidence ...
+  double incidence_zero_deg = 70.0;   ///< ... falling linearly to 0 here
+  double range_sigma_m = 0.03;        ///< spread of the per-pixel near / far limits around the nominal ones
+};
 
 struct SimSensorParams {
   double depth_sigma_min_m = 0.0002;      ///< σ floor of one frame
@@ -53,14 +85,19 @@ struct SimSensorParams {
   double incidence_ramp_deg = 0.0;
   /// Cell size of the smooth random field that shapes the soft grazing holes, pixels.
   double incidence_hole_cell_px = 8.0;
+  /// kPhi (default): φ decides; kIndependent: the sensor's own model, `independent` (incidence_max_deg
+  /// and incidence_ramp_deg, φ-based, must stay 0 then).
+  Measurability measurability = Measurability::kPhi;
+  IndependentMeasurability independent;
 
   /// Throws facet::Error naming the field on a negative or non-finite value.
   void check() const;
 };
 
-/// Reads calib/sim_n10.json or calib/sim_consumer.json: {"name": optional, "sensor":
-/// "ensenso_n10.json" (relative to the file), "noise": {fields of SimSensorParams}}; throws
-/// facet::Error naming the file and field.
+/// Reads calib/sim_n10.json, calib/sim_consumer.json or calib/sim_n10_independent.json: {"name":
+/// optional, "sensor": "ensenso_n10.json" (relative to the file), "noise": {fields of
+/// SimSensorParams}, "measurability": optional "phi" | "independent", "independent": optional
+/// {fields of IndependentMeasurability}}; throws facet::Error naming the file and field.
 struct SimSensorConfig {
   sensor::SensorConfig sensor;
   SimSensorParams params;
