@@ -1,5 +1,5 @@
-// facet eval [--scenes 5] [--seeds 10] [--sensor n10|consumer|FILE] [--recognizer both|facet|oracle] --out DIR [--cpu]
-//            [--explore [--budget N]]
+// facet eval [--scenes 5] [--seeds 10] [--sensor n10|consumer|n10_independent|FILE] [--recognizer both|facet|oracle] --out DIR [--cpu]
+//            [--explore [--budget N]] [--pose-error none|robot] [--registration on|off]
 // (and --write-data DIR: regenerate data/)
 #include <fmt/format.h>
 
@@ -57,6 +57,7 @@ void evaluateProtocols(sim::Runner& runner, const std::vector<sim::Scenario>& li
   const std::vector<const sim::EvaluationResult*> all{&fixed, &planned, &random};
   fmt::print("\n{}", sim::protocolTable(all));
   printStageTimes(all, true);
+  for (const auto* e : all) fmt::print("{} ({})\n", sim::describePoseError(e->pose_error), e->protocol);
   for (const auto* e : all) {
     for (const auto& n : e->total.notes) fmt::print("  note ({}): {}\n", e->protocol, n);
   }
@@ -69,16 +70,26 @@ void addEvalCommand(CLI::App& app) {
   auto* cmd = app.add_subcommand("eval", "The paper's evaluation (4.1): dynamic vs static reconstruction of the "
                                          "evaluation scenes over several seeds; writes eval.json");
   static int scenes = 5, seeds = 10;
-  static std::string out, calib, data, write_data, sensor = "n10", recognizer = "both";
+  static std::string out, calib, data, write_data, sensor = "n10", recognizer = "both", pose_error = "none", registration = "on";
   static bool cpu = false, explore = false;
   static std::size_t budget = 12;
   cmd->add_option("--scenes", scenes, "number of evaluation scenes (1..5)")->capture_default_str()->check(CLI::Range(1, 5));
   cmd->add_option("--seeds", seeds, "seeds per scene (1, 2, ...)")->capture_default_str()->check(CLI::Range(1, 1000));
   cmd->add_option("--out", out, "output folder");
   cmd->add_option("--calib", calib, "calib folder; found upwards by default");
-  cmd->add_option("--sensor", sensor, "simulated sensor: n10 (calib/sim_n10.json), consumer (calib/sim_consumer.json: "
-                                      "a noisier consumer depth camera with holes at grazing walls) or a sim sensor JSON file")
+  auto* sensor_opt = cmd->add_option("--sensor", sensor, "simulated sensor: n10 (calib/sim_n10.json), consumer (calib/sim_consumer.json: "
+                                      "a noisier consumer depth camera with holes at grazing walls), n10_independent "
+                                      "(calib/sim_n10_independent.json: the N10 deciding what it measures with its own model, "
+                                      "not phi's; the default with --pose-error robot) or a sim sensor JSON file")
       ->capture_default_str();
+  cmd->add_option("--pose-error", pose_error, "camera pose facet is given: none (the true one) or robot (what the arm reports: "
+                                              "perturbed DH table, encoder noise, a calibrated hand-eye X; the sensor still "
+                                              "captures at the true pose); a scenario's \"pose_error\" overrides it")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"none", "robot"}));
+  cmd->add_option("--registration", registration, "view-to-world registration in the tracker")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"on", "off"}));
   cmd->add_option("--recognizer", recognizer, "whose hypotheses the tracker deletes by: facet (its recogniser stage), oracle "
                                               "(the simulated recogniser, from the ground truth) or both, side by side "
                                               "(eval.json: facet, eval_oracle.json: oracle)")
@@ -90,7 +101,7 @@ void addEvalCommand(CLI::App& app) {
   cmd->add_flag("--explore", explore, "beside the fixed six views, the view planner's views and random ones (as many as the "
                                       "planner took), with one recogniser (facet unless --recognizer oracle)");
   cmd->add_option("--budget", budget, "--explore: views per run at most")->capture_default_str()->check(CLI::Range(1, 1000));
-  cmd->callback([] {
+  cmd->callback([sensor_opt] {
     if (!write_data.empty()) {
       const auto objects = sim::builtinObjects();
       objects.save(std::filesystem::path(write_data) / "objects");
@@ -106,8 +117,14 @@ void addEvalCommand(CLI::App& app) {
     }
     if (out.empty()) throw Error("eval: --out DIR is required");
     const std::filesystem::path data_dir = data.empty() ? sim::defaultDataDir() : std::filesystem::path(data);
-    sim::RunParams params = sim::loadRunParams(calib.empty() ? sim::defaultCalibDir() : std::filesystem::path(calib), sensor);
+    const sim::PoseErrorLevel level = sim::parsePoseErrorLevel(pose_error, "--pose-error");
+    // The hard setting is hard on both counts: the robot's pose error with a sensor that phi does
+    // not predict, unless --sensor names one.
+    const std::string sensor_name = level == sim::PoseErrorLevel::kRobot && sensor_opt->count() == 0 ? "n10_independent" : sensor;
+    sim::RunParams params = sim::loadRunParams(calib.empty() ? sim::defaultCalibDir() : std::filesystem::path(calib), sensor_name);
     params.projector.backend = cpu ? gpu::Backend::kCpu : gpu::Backend::kVulkan;
+    params.pose_error = sim::PoseErrorParams::forLevel(level);
+    params.registration = registration == "on";
     const auto database = sim::loadDatabase(data_dir);
     const auto list = sim::evaluationScenes(data_dir, database, scenes);
     std::vector<std::uint64_t> seed_list(static_cast<std::size_t>(seeds));
@@ -118,14 +135,17 @@ void addEvalCommand(CLI::App& app) {
     sim::Runner runner(params, database);
     if (explore) {
       runner.params().recognizer = kinds.front();  // "both" means facet here
-      fmt::print("evaluation: {} scenes x {} seeds, views fixed, planned (budget {}) and random, simulated sensor '{}', "
-                 "recognizer {}, on {}\n",
-                 list.size(), seeds, budget, params.sensor.name, sim::recognizerName(kinds.front()), runner.deviceName());
+      fmt::print("evaluation: {} scenes x {} seeds, views fixed, planned (budget {}) and random, simulated sensor '{}' "
+                 "(measurability {}), pose error {}, registration {}, recognizer {}, on {}\n",
+                 list.size(), seeds, budget, params.sensor.name, sim::measurabilityName(params.sensor.params.measurability),
+                 pose_error, registration, sim::recognizerName(kinds.front()), runner.deviceName());
       evaluateProtocols(runner, list, seed_list, out, budget);
       return;
     }
-    fmt::print("evaluation: {} scenes x {} seeds, simulated sensor '{}', recognizer {}, on {}\n", list.size(), seeds,
-               params.sensor.name, recognizer, runner.deviceName());
+    fmt::print("evaluation: {} scenes x {} seeds, simulated sensor '{}' (measurability {}), pose error {}, registration {}, "
+               "recognizer {}, on {}\n",
+               list.size(), seeds, params.sensor.name, sim::measurabilityName(params.sensor.params.measurability), pose_error,
+               registration, recognizer, runner.deviceName());
     std::vector<sim::EvaluationResult> results;
     for (const sim::RecognizerKind kind : kinds) {
       runner.params().recognizer = kind;
@@ -150,6 +170,7 @@ void addEvalCommand(CLI::App& app) {
     std::vector<const sim::EvaluationResult*> all;
     for (const auto& e : results) all.push_back(&e);
     printStageTimes(all, false);
+    for (const auto& e : results) fmt::print("{} ({})\n", sim::describePoseError(e.pose_error), sim::recognizerName(e.recognizer));
     for (const auto& e : results) {
       for (const auto& n : e.total.notes) fmt::print("  note ({}): {}\n", sim::recognizerName(e.recognizer), n);
     }

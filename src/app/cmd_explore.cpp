@@ -1,5 +1,6 @@
 // facet explore SCENARIO.json --out DIR [--budget N] [--random] [--seed N] [--sensor n10|consumer|FILE]
-//               [--recognizer facet|oracle] [--calib DIR] [--data DIR] [--cpu] [--png]
+//               [--recognizer facet|oracle] [--calib DIR] [--data DIR] [--cpu] [--png] [--pose-error none|robot]
+//               [--registration on|off]
 #include <fmt/format.h>
 
 #include <filesystem>
@@ -18,7 +19,7 @@ namespace facet::app {
 namespace {
 
 struct ExploreOptions {
-  std::string scenario_path, out, calib, data, sensor = "n10", recognizer = "facet";
+  std::string scenario_path, out, calib, data, sensor = "n10", recognizer = "facet", pose_error = "none", registration = "on";
   std::uint64_t seed = 1;
   std::size_t budget = 12;
   bool random = false, cpu = false, png = false;
@@ -74,6 +75,8 @@ void runExplore(const ExploreOptions& o) {
   params.seed = o.seed;
   params.recognizer = sim::parseRecognizerKind(o.recognizer, "--recognizer");
   params.projector.backend = o.cpu ? gpu::Backend::kCpu : gpu::Backend::kVulkan;
+  params.pose_error = sim::PoseErrorParams::forLevel(sim::parsePoseErrorLevel(o.pose_error, "--pose-error"));
+  params.registration = o.registration == "on";
   const std::filesystem::path dir(o.out);
   if (o.png) params.png_dir = dir;
   std::filesystem::create_directories(dir);
@@ -94,6 +97,7 @@ void runExplore(const ExploreOptions& o) {
   fmt::print("stopped after {} views: {}\n", r.views.size(), r.stopped);
   fmt::print("recognition ({}) over {} views: {}\n", sim::recognizerName(r.recognizer), r.views.size(),
              sim::describeRecognition(r.recognition()));
+  fmt::print("{}\n", sim::describePoseError(r.pose_error));
   fmt::print("{}\n", verdict(r));
   fmt::print("wrote {0}/result.json, {0}/views.json, {0}/world.json{1}\n", o.out,
              o.png ? fmt::format(" and pictures under {}/{}/", o.out, r.name) : "");
@@ -120,6 +124,13 @@ void addExploreCommand(CLI::App& app) {
   cmd->add_option("--data", o.data, "data folder with objects/ (found upwards by default; built-in objects otherwise)");
   cmd->add_flag("--cpu", o.cpu, "project with the CPU reference instead of Vulkan");
   cmd->add_flag("--png", o.png, "pictures per view under DIR/<scenario>/ (as facet run writes them)");
+  cmd->add_option("--pose-error", o.pose_error, "camera pose facet is given: none (the true one) or robot (what the arm "
+                                                "reports); a scenario's \"pose_error\" overrides it")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"none", "robot"}));
+  cmd->add_option("--registration", o.registration, "view-to-world registration in the tracker")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"on", "off"}));
   cmd->callback([] { runExplore(o); });
 }
 

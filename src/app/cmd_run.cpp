@@ -1,5 +1,5 @@
 // facet run SCENARIO.json --out DIR [--seed N] [--sensor n10|consumer|FILE] [--recognizer facet|oracle] [--calib DIR]
-//           [--data DIR] [--cpu]
+//           [--data DIR] [--cpu] [--pose-error none|robot] [--registration on|off]
 #include <fmt/format.h>
 
 #include <filesystem>
@@ -16,7 +16,7 @@ namespace facet::app {
 void addRunCommand(CLI::App& app) {
   auto* cmd = app.add_subcommand("run", "Run a scenario (objects, views, changes) through the simulated N10 and the "
                                         "pipeline; writes result.json, world.json and pictures per view");
-  static std::string scenario_path, out, calib, data, sensor = "n10", recognizer = "facet";
+  static std::string scenario_path, out, calib, data, sensor = "n10", recognizer = "facet", pose_error = "none", registration = "on";
   static std::uint64_t seed = 1;
   static bool cpu = false;
   cmd->add_option("scenario", scenario_path, "scenario JSON (docs/simulation.md)")->required();
@@ -32,6 +32,13 @@ void addRunCommand(CLI::App& app) {
       ->check(CLI::IsMember({"facet", "oracle"}));
   cmd->add_option("--data", data, "data folder with objects/ (found upwards by default; built-in objects otherwise)");
   cmd->add_flag("--cpu", cpu, "project with the CPU reference instead of Vulkan");
+  cmd->add_option("--pose-error", pose_error, "camera pose facet is given: none (the true one) or robot (what the arm reports); "
+                                              "a scenario's \"pose_error\" overrides it")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"none", "robot"}));
+  cmd->add_option("--registration", registration, "view-to-world registration in the tracker")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"on", "off"}));
   cmd->callback([] {
     const sim::Scenario scenario = sim::loadScenario(scenario_path);
     sim::RunParams params = sim::loadRunParams(calib.empty() ? sim::defaultCalibDir() : std::filesystem::path(calib), sensor);
@@ -39,6 +46,8 @@ void addRunCommand(CLI::App& app) {
     params.recognizer = sim::parseRecognizerKind(recognizer, "--recognizer");
     params.projector.backend = cpu ? gpu::Backend::kCpu : gpu::Backend::kVulkan;
     params.png_dir = out;
+    params.pose_error = sim::PoseErrorParams::forLevel(sim::parsePoseErrorLevel(pose_error, "--pose-error"));
+    params.registration = registration == "on";
     std::filesystem::create_directories(out);
     sim::Runner runner(params, sim::loadDatabase(data.empty() ? sim::defaultDataDir() : std::filesystem::path(data)));
     fmt::print("scenario {}: {} objects, {} views, simulated sensor '{}', recognizer {}, on {}\n", scenario.name,
@@ -54,6 +63,7 @@ void addRunCommand(CLI::App& app) {
     brep::save(r.world, dir / "world.json");
     fmt::print("recognition ({}) over {} views: {}\n", sim::recognizerName(r.recognizer), r.views.size(),
                sim::describeRecognition(r.recognition()));
+    fmt::print("{}\n", sim::describePoseError(r.pose_error));
     fmt::print("{}\n", verdict(r));
     fmt::print("wrote {0}/result.json, {0}/world.json and pictures under {0}/{1}/\n", out, r.name);
     if (!r.passed()) throw Error(fmt::format("scenario {}: expectations not met", r.name));
