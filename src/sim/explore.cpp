@@ -95,7 +95,7 @@ class ExploredViews : public detail::ViewSource {
     if (run.recognizer == RecognizerKind::kOracle) {
       for (const auto& h : run.hypotheses) ++oracle_views_[h.id];
     }
-    if (planner_) planner_->observe(world_before_, run.tracker.world(), run.views.back().T_world_cam);
+    if (planner_) planner_->observe(world_before_, run.tracker.world(), run.views.back().T_world_cam_integrated);
     if (params_.on_view) params_.on_view(run.views.back(), run.tracker.world());
   }
 

@@ -99,6 +99,22 @@ void PoseErrorSummary::addView(const Eigen::Isometry3d& T_true, const Eigen::Iso
   rotation_max_deg = std::max(rotation_max_deg, r);
 }
 
+void PoseErrorSummary::addRegistered(const Eigen::Isometry3d& T_true, const Eigen::Isometry3d& T_integrated) {
+  const double t = calib::translationErrorMm(T_true, T_integrated), r = calib::rotationErrorDeg(T_true, T_integrated);
+  ++registered_views;
+  registered_translation_sum_mm += t;
+  registered_rotation_sum_deg += r;
+  registered_translation_max_mm = std::max(registered_translation_max_mm, t);
+  registered_rotation_max_deg = std::max(registered_rotation_max_deg, r);
+}
+
+double PoseErrorSummary::meanRegisteredTranslation_mm() const {
+  return registered_views ? registered_translation_sum_mm / static_cast<double>(registered_views) : 0.0;
+}
+double PoseErrorSummary::meanRegisteredRotation_deg() const {
+  return registered_views ? registered_rotation_sum_deg / static_cast<double>(registered_views) : 0.0;
+}
+
 double PoseErrorSummary::meanTranslation_mm() const { return views ? translation_sum_mm / static_cast<double>(views) : 0.0; }
 double PoseErrorSummary::meanRotation_deg() const { return views ? rotation_sum_deg / static_cast<double>(views) : 0.0; }
 double PoseErrorSummary::meanHandEyeTranslation_mm() const { return runs ? hand_eye_translation_sum_mm / static_cast<double>(runs) : 0.0; }
@@ -115,6 +131,11 @@ PoseErrorSummary& PoseErrorSummary::operator+=(const PoseErrorSummary& o) {
   runs += o.runs;
   hand_eye_translation_sum_mm += o.hand_eye_translation_sum_mm;
   hand_eye_rotation_sum_deg += o.hand_eye_rotation_sum_deg;
+  registered_views += o.registered_views;
+  registered_translation_sum_mm += o.registered_translation_sum_mm;
+  registered_rotation_sum_deg += o.registered_rotation_sum_deg;
+  registered_translation_max_mm = std::max(registered_translation_max_mm, o.registered_translation_max_mm);
+  registered_rotation_max_deg = std::max(registered_rotation_max_deg, o.registered_rotation_max_deg);
   return *this;
 }
 
@@ -122,6 +143,11 @@ std::string describePoseError(const PoseErrorSummary& e) {
   std::string s = fmt::format("pose error {}: mean {:.2f} mm {:.3f} deg, max {:.2f} mm {:.3f} deg over {} views", e.level,
                               e.meanTranslation_mm(), e.meanRotation_deg(), e.translation_max_mm, e.rotation_max_deg, e.views);
   if (e.runs > 0) s += fmt::format("; calibrated X off by {:.2f} mm {:.3f} deg", e.meanHandEyeTranslation_mm(), e.meanHandEyeRotation_deg());
+  if (e.registered_views > 0) {
+    s += fmt::format("; integrated at (after registration) mean {:.2f} mm {:.3f} deg, max {:.2f} mm {:.3f} deg",
+                     e.meanRegisteredTranslation_mm(), e.meanRegisteredRotation_deg(), e.registered_translation_max_mm,
+                     e.registered_rotation_max_deg);
+  }
   return s;
 }
 

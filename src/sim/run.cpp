@@ -408,6 +408,12 @@ nlohmann::json poseErrorJson(const PoseErrorSummary& e) {
     j["hand_eye_translation_mm"] = e.meanHandEyeTranslation_mm();
     j["hand_eye_rotation_deg"] = e.meanHandEyeRotation_deg();
   }
+  // The pose each view was integrated at (after the tracker's registration) against the truth.
+  j["integrated"] = {{"views", e.registered_views},
+                     {"mean_translation_mm", e.meanRegisteredTranslation_mm()},
+                     {"max_translation_mm", e.registered_translation_max_mm},
+                     {"mean_rotation_deg", e.meanRegisteredRotation_deg()},
+                     {"max_rotation_deg", e.registered_rotation_max_deg}};
   return j;
 }
 
@@ -572,6 +578,9 @@ std::string ScenarioResult::toJson() const {
     jv["T_world_cam_true"] = json::fromPose(v.T_world_cam_true);
     jv["pose_error"] = {{"translation_mm", calib::translationErrorMm(v.T_world_cam_true, v.T_world_cam)},
                         {"rotation_deg", calib::rotationErrorDeg(v.T_world_cam_true, v.T_world_cam)}};
+    jv["T_world_cam_integrated"] = json::fromPose(v.T_world_cam_integrated);
+    jv["pose_error_integrated"] = {{"translation_mm", calib::translationErrorMm(v.T_world_cam_true, v.T_world_cam_integrated)},
+                                   {"rotation_deg", calib::rotationErrorDeg(v.T_world_cam_true, v.T_world_cam_integrated)}};
     jv["cloud_points"] = v.cloud_points;
     jv["current_faces"] = v.current_faces;
     jv["world_faces_before"] = v.world_faces_before;
@@ -699,7 +708,7 @@ class ScenarioRun {
     tc.update = params.update;
     tc.working_surface = tableFace(scenario.table);
     tc.projector = params.projector;
-    // registration: TrackerConfig::registration.enabled = params.registration
+    tc.registration.enabled = params.registration;
     return tc;
   }
 
@@ -808,6 +817,8 @@ class ScenarioRun {
     } catch (const Error& e) {
       throw Error(fmt::format("{}: {}", v.ctx, e.what()));
     }
+    result_.pose_error.addRegistered(v.T_true, v.report.registration.T_world_cam);
+    vr.T_world_cam_integrated = v.report.registration.T_world_cam;
     vr.timings.project_ms = v.report.timings.project_ms;
     vr.timings.classify_ms = v.report.timings.classify_ms;
     vr.timings.update_ms = v.report.timings.update_ms;
@@ -867,7 +878,7 @@ class ScenarioRun {
   void writePictures(const ViewStep& v) {
     const std::string stem = fmt::format("{}_{}", v.index, v.spec.label);
     const auto& limits = tracker_config_.sensor.limits;
-    const Eigen::Isometry3d& T = v.T_reported;  // the world model's frame: where facet believes the camera was
+    const Eigen::Isometry3d& T = v.report.registration.T_world_cam;  // where facet believes the camera was: after registration
     const brep::BRep& world_after = tracker_.world();
     const gpu::Projection pw = sensor_.render(v.world_before, T, limits);
     const gpu::Projection pc = sensor_.render(v.rr.brep, T, limits);

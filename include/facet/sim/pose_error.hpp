@@ -64,7 +64,15 @@ struct PoseErrorSummary {
   std::size_t runs = 0;                  ///< runs added whose X was calibrated (the hand-eye figures are their sums)
   double hand_eye_translation_sum_mm = 0.0, hand_eye_rotation_sum_deg = 0.0;
 
+  /// What is left after the tracker's registration (the pose it integrated the view at).
+  std::size_t registered_views = 0;
+  double registered_translation_sum_mm = 0.0, registered_rotation_sum_deg = 0.0;
+  double registered_translation_max_mm = 0.0, registered_rotation_max_deg = 0.0;
+
   void addView(const Eigen::Isometry3d& T_true, const Eigen::Isometry3d& T_reported);
+  void addRegistered(const Eigen::Isometry3d& T_true, const Eigen::Isometry3d& T_integrated);
+  double meanRegisteredTranslation_mm() const;
+  double meanRegisteredRotation_deg() const;
   double meanTranslation_mm() const;
   double meanRotation_deg() const;
   double meanHandEyeTranslation_mm() const;

@@ -172,6 +172,9 @@ struct ViewResult {
   Eigen::Isometry3d T_world_cam = Eigen::Isometry3d::Identity();
   /// Where the camera was: the sensor captured from here, and the ground truth is judged from here.
   Eigen::Isometry3d T_world_cam_true = Eigen::Isometry3d::Identity();
+  /// The pose the tracker integrated the view at: T_world_cam after its registration (equal to it
+  /// with registration off).
+  Eigen::Isometry3d T_world_cam_integrated = Eigen::Isometry3d::Identity();
   Eigen::VectorXd q_rad;            ///< the joint angles the arm was at (the encoders read them with noise)
   std::size_t cloud_points = 0;
   std::size_t current_faces = 0;
