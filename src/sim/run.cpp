@@ -568,6 +568,16 @@ std::string ScenarioResult::toJson() const {
     jv["owners_current"] = owners_c;
     jv["owners_world"] = owners_w;
     jv["deleted"] = v.deleted;
+    jv["deletions"] = nlohmann::json::array();
+    for (const auto& d : v.update.deleted) {
+      nlohmann::json jd = {{"face", d.face}, {"rule", update::toString(d.rule)}};
+      if (d.hypothesis) jd["hypothesis"] = *d.hypothesis;
+      jv["deletions"].push_back(jd);
+    }
+    jv["inserted"] = v.update.inserted;
+    jv["merged"] = v.update.merged;
+    jv["not_inserted"] = nlohmann::json::array();
+    for (const auto& [face, why] : v.update.not_inserted) jv["not_inserted"].push_back({{"face", face}, {"why", why}});
     jv["false_removals"] = nlohmann::json::array();
     for (const auto& fr : v.false_removals)
       jv["false_removals"].push_back({{"face", fr.face}, {"owner", fr.owner}, {"rule", fr.rule}, {"area_m2", fr.area_m2}, {"share", fr.share}});
@@ -783,6 +793,7 @@ class ScenarioRun {
     vr.removed = v.report.changes.removed;
     vr.occluded = v.report.changes.occluded;
     vr.deleted = v.report.update.deleted.size();
+    vr.update = v.report.update;
   }
 
   // Ground truth, by the bookkeeping: who made each current face, where each world face came from,
@@ -804,9 +815,13 @@ class ScenarioRun {
       const auto it = v.votes.find(id);
       vr.owners_current[id] = it != v.votes.end() && it->second.attributed() ? reportName(it->second.owner, present(it->second.owner)) : "?";
     }
+    const auto owner_before = [&](brep::FaceId id) {
+      return v.before.contains(id) ? reportName(v.before.at(id), present(v.before.at(id))) : "?";
+    };
     for (const auto* set : {&vr.validated, &vr.removed, &vr.occluded}) {
-      for (auto id : *set) vr.owners_world[id] = v.before.contains(id) ? reportName(v.before.at(id), present(v.before.at(id))) : "?";
+      for (auto id : *set) vr.owners_world[id] = owner_before(id);
     }
+    for (const auto& d : vr.update.deleted) vr.owners_world[d.face] = owner_before(d.face);
     for (const auto& f : world_after.faces()) {
       const auto it = v.after.find(f.id);
       if (it == v.after.end()) ++vr.unexplained_faces;

@@ -168,6 +168,9 @@ struct ViewResult {
   std::size_t world_faces_after = 0;
   std::vector<brep::FaceId> added, validated, removed, occluded;
   std::size_t deleted = 0;
+  /// What the update did (its report): the deletions with their rules, merges, insertions (world IDs
+  /// of the added faces) and the added faces it left out, with why; for reports.
+  update::UpdateReport update;
   std::vector<FalseRemoval> false_removals;  ///< deletions (this view) of faces of unchanged things
   /// Deleted faces (this view, not merged) without an origin record: no false removal can be judged
   /// for them (the bookkeeping lost track; should stay empty).
@@ -185,8 +188,8 @@ struct ViewResult {
   std::size_t ghost_faces = 0;
   std::size_t unexplained_faces = 0;  ///< world faces (after) with no single owner (mixed, or no record)
   /// Who the faces of the four sets belong to by the bookkeeping ("a", "a#0 (gone)", "arm", "table",
-  /// "?" for no single owner), for reports: A's faces are C's, V/R/O's are the world's (the two ID
-  /// spaces overlap).
+  /// "?" for no single owner), for reports: A's faces are C's, V/R/O's and the deleted faces' are
+  /// the world's before the update (the two ID spaces overlap).
   std::map<brep::FaceId, std::string> owners_current, owners_world;
   std::map<std::string, OwnerTally> tally;  ///< per owner ("table", "arm", object id), what checkExpectation judged
   std::vector<std::string> failures;  ///< unmet expectations, one sentence each
