@@ -147,10 +147,19 @@ add_executable(facet_cli
   app/cmd_run.cpp           # sim
   app/cmd_eval.cpp           # sim
   app/cmd_explore.cpp        # sim
-  app/intrinsics.cpp)
+  app/intrinsics.cpp
+  app/report_html.cpp)       # report.html of demo, run, explore, eval
 set_target_properties(facet_cli PROPERTIES OUTPUT_NAME facet
   RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 target_include_directories(facet_cli PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 set_target_properties(facet_cli PROPERTIES INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
 target_link_libraries(facet_cli PRIVATE facet facet_warnings CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json)
+# report.html's style sheet and 3D viewer stay files of their own (readable, checkable) and are
+# compiled into the tool as strings, so the page carries them and fetches nothing.
+set(FACET_REPORT_ASSETS ${CMAKE_CURRENT_SOURCE_DIR}/app/report/report.css ${CMAKE_CURRENT_SOURCE_DIR}/app/report/viewer.js)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${FACET_REPORT_ASSETS} ${CMAKE_CURRENT_SOURCE_DIR}/app/report/assets.hpp.in)
+file(READ ${CMAKE_CURRENT_SOURCE_DIR}/app/report/report.css FACET_REPORT_CSS)
+file(READ ${CMAKE_CURRENT_SOURCE_DIR}/app/report/viewer.js FACET_REPORT_JS)
+configure_file(app/report/assets.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/app/report_assets.hpp @ONLY)
+target_include_directories(facet_cli PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
 install(TARGETS facet_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "app/commands.hpp"
+#include "app/report_html.hpp"
 #include "app/sim_report.hpp"
 #include "core/json_util.hpp"
 #include "facet/brep/io.hpp"
@@ -92,6 +93,7 @@ void addDemoCommand(CLI::App& app) {
     report["recognizer"] = recognizer;
     report["scenarios"] = nlohmann::json::array();
     std::vector<std::string> verdicts;
+    report::Page page{"facet demo: the paper's validation scenarios and evaluation in simulation", {}, {}, {}};
     bool all_passed = true;
     fmt::print("Validation (paper 4.2), one scenario per kind of change:\n");
     for (const auto& s : validation) {
@@ -100,6 +102,8 @@ void addDemoCommand(CLI::App& app) {
       for (const auto& v : r.views) fmt::print("    {}\n      {}\n", describeView(v), describeRecognitions(v));
       verdicts.push_back(verdict(r));
       all_passed = all_passed && r.passed();
+      page.scenarios.push_back({"report.json", fmt::format("/scenarios/{}", report["scenarios"].size()), s.description,
+                                std::filesystem::path("pictures") / r.name, "", report::worldMesh(r)});
       report["scenarios"].push_back(nlohmann::json::parse(r.toJson()));
     }
 
@@ -136,11 +140,16 @@ void addDemoCommand(CLI::App& app) {
     report["seconds"] = seconds;
     report["passed"] = all_passed && eval_clean;
     json::writeFileAtomic(out / "report.json", report.dump(2) + "\n");
+    page.facts = {{"device", runner.deviceName()}, {"recognizer", recognizer}, {"seeds", std::to_string(seeds)},
+                  {"verdict", report["passed"].get<bool>() ? "PASS" : "FAIL"}, {"seconds", fmt::format("{:.1f}", seconds)}};
+    page.evaluation = {{"fixed: the six views", "report.json", "/evaluation"}, {"planned: the view planner's, seed 1", "report.json", "/explore"}};
+    const auto html = report::write(out, page, {{"report.json", report}});
     fmt::print("\n{}; {:.1f} s. Wrote {}/report.json, pictures under {}/pictures/ (per view: world before/after, "
                "overlay: validated green, added blue, removed red, occluded dark grey, explained light grey, "
                "faces outlined, legend; the simulated cloud)\n",
                all_passed && eval_clean ? "all scenarios as expected, no violations" : "some expectations NOT met", seconds,
                out.string(), out.string());
+    fmt::print("report: {}\n", html.string());
   });
 }
 

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "app/commands.hpp"
+#include "app/report_html.hpp"
 #include "core/json_util.hpp"
 #include "facet/core/error.hpp"
 #include "facet/sim/run.hpp"
@@ -51,16 +52,24 @@ void evaluateProtocols(sim::Runner& runner, const std::vector<sim::Scenario>& li
   params.mode = sim::ExploreMode::kRandom;
   const sim::EvaluationResult random = sim::evaluateExplore(runner, list, seeds, params, progress("random"), &planned);
   std::filesystem::create_directories(out);
-  json::writeFileAtomic(out / "eval.json", fixed.toJson());
-  json::writeFileAtomic(out / "eval_planned.json", planned.toJson());
-  json::writeFileAtomic(out / "eval_random.json", random.toJson());
+  std::map<std::string, nlohmann::json> files;
+  for (const auto& [file, e] : {std::pair{"eval.json", &fixed}, std::pair{"eval_planned.json", &planned}, std::pair{"eval_random.json", &random}}) {
+    const std::string text = e->toJson();
+    json::writeFileAtomic(out / file, text);
+    files[file] = nlohmann::json::parse(text);
+  }
   const std::vector<const sim::EvaluationResult*> all{&fixed, &planned, &random};
   fmt::print("\n{}", sim::protocolTable(all));
   printStageTimes(all, true);
   for (const auto* e : all) {
     for (const auto& n : e->total.notes) fmt::print("  note ({}): {}\n", e->protocol, n);
   }
-  fmt::print("wrote {0}/eval.json, {0}/eval_planned.json, {0}/eval_random.json\n", out.string());
+  const report::Page page{"facet eval: fixed, planned and random views", {{"sensor", fixed.sensor}, {"recognizer", std::string(sim::recognizerName(fixed.recognizer))},
+                          {"budget", std::to_string(budget)}}, {},
+                          {{"fixed: the six views", "eval.json", ""}, {"planned: the view planner's", "eval_planned.json", ""},
+                           {"random: as many random views", "eval_random.json", ""}}};
+  const auto html = report::write(out, page, files);
+  fmt::print("wrote {0}/eval.json, {0}/eval_planned.json, {0}/eval_random.json\nreport: {1}\n", out.string(), html.string());
 }
 
 }  // namespace
@@ -136,16 +145,23 @@ void addEvalCommand(CLI::App& app) {
     const sim::EvaluationResult& r = results.front();
     std::filesystem::create_directories(out);
     nlohmann::json doc = nlohmann::json::parse(r.toJson());
+    report::Page page{"facet eval: dynamic vs static", {{"sensor", r.sensor}}, {}, {{fmt::format("recognizer {}", sim::recognizerName(r.recognizer)), "eval.json", ""}}};
+    std::map<std::string, nlohmann::json> files;
     if (results.size() == 2) {
       // eval.json keeps its layout (the first recogniser's); the second's figures beside, in full in their own file.
       const sim::EvaluationResult& b = results.back();
       const std::string file = fmt::format("eval_{}.json", sim::recognizerName(b.recognizer));
-      json::writeFileAtomic(std::filesystem::path(out) / file, b.toJson());
-      const nlohmann::json other = nlohmann::json::parse(b.toJson());
+      const std::string text = b.toJson();
+      json::writeFileAtomic(std::filesystem::path(out) / file, text);
+      const nlohmann::json other = nlohmann::json::parse(text);
       doc["beside"] = {{"file", file}};
       for (const char* key : {"recognizer", "failed_runs", "total", "mean_per_seed", "recognition"}) doc["beside"][key] = other[key];
+      files[file] = other;
+      page.evaluation.push_back({fmt::format("recognizer {}", sim::recognizerName(b.recognizer)), file, ""});
     }
     json::writeFileAtomic(std::filesystem::path(out) / "eval.json", doc.dump(2) + "\n");
+    files["eval.json"] = doc;
+    const auto html = report::write(out, page, files);
     fmt::print("\n{}", results.size() == 2 ? sim::paperTable(r, results.back()) : sim::paperTable(r));
     std::vector<const sim::EvaluationResult*> all;
     for (const auto& e : results) all.push_back(&e);
@@ -154,7 +170,7 @@ void addEvalCommand(CLI::App& app) {
       for (const auto& n : e.total.notes) fmt::print("  note ({}): {}\n", sim::recognizerName(e.recognizer), n);
     }
     if (results.size() == 2) fmt::print("wrote {0}/eval_{1}.json\n", out, sim::recognizerName(results.back().recognizer));
-    fmt::print("wrote {}/eval.json\n", out);
+    fmt::print("wrote {}/eval.json\nreport: {}\n", out, html.string());
   });
 }
 

@@ -8,6 +8,7 @@
 #include <numbers>
 
 #include "app/commands.hpp"
+#include "app/report_html.hpp"
 #include "app/sim_report.hpp"
 #include "core/json_util.hpp"
 #include "facet/brep/io.hpp"
@@ -88,7 +89,8 @@ void runExplore(const ExploreOptions& o) {
              scenario.name, sim::viewModeName(scenario.mode), scenario.objects.size(), o.budget, sim::exploreModeName(explore.mode),
              candidates, params.sensor.name, sim::recognizerName(scenario.recognizer.value_or(params.recognizer)), runner.deviceName());
   const sim::ScenarioResult r = runner.explore(scenario, explore);
-  std::ofstream(dir / "result.json") << r.toJson() << "\n";
+  const std::string result_json = r.toJson();
+  std::ofstream(dir / "result.json") << result_json << "\n";
   json::writeFileAtomic(dir / "views.json", viewsJson(r, explore, candidates));
   brep::save(r.world, dir / "world.json");
   fmt::print("stopped after {} views: {}\n", r.views.size(), r.stopped);
@@ -97,6 +99,11 @@ void runExplore(const ExploreOptions& o) {
   fmt::print("{}\n", verdict(r));
   fmt::print("wrote {0}/result.json, {0}/views.json, {0}/world.json{1}\n", o.out,
              o.png ? fmt::format(" and pictures under {}/{}/", o.out, r.name) : "");
+  report::Page page{fmt::format("facet explore: {}", r.name), {{"scenario", o.scenario_path}, {"mode", std::string(sim::exploreModeName(explore.mode))},
+                    {"stopped", r.stopped}, {"seed", std::to_string(o.seed)}, {"device", runner.deviceName()}}, {}, {}};
+  page.scenarios.push_back({"result.json", "", scenario.description, o.png ? std::filesystem::path(r.name) : std::filesystem::path(),
+                            "facet explore writes them with --png", report::worldMesh(r)});
+  fmt::print("report: {}\n", report::write(dir, page, {{"result.json", nlohmann::json::parse(result_json)}}).string());
   if (!r.passed()) throw Error(fmt::format("scenario {}: expectations of its first view not met", r.name));
 }
 

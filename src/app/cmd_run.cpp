@@ -6,6 +6,7 @@
 #include <fstream>
 
 #include "app/commands.hpp"
+#include "app/report_html.hpp"
 #include "app/sim_report.hpp"
 #include "facet/brep/io.hpp"
 #include "facet/core/error.hpp"
@@ -50,12 +51,18 @@ void addRunCommand(CLI::App& app) {
       fmt::print("    {}\n", describeRecognitions(v));
     }
     const auto dir = std::filesystem::path(out);
-    std::ofstream(dir / "result.json") << r.toJson() << "\n";
+    const std::string result_json = r.toJson();
+    std::ofstream(dir / "result.json") << result_json << "\n";
     brep::save(r.world, dir / "world.json");
     fmt::print("recognition ({}) over {} views: {}\n", sim::recognizerName(r.recognizer), r.views.size(),
                sim::describeRecognition(r.recognition()));
     fmt::print("{}\n", verdict(r));
+    report::Page page{fmt::format("facet run: {}", r.name), {{"scenario", scenario_path}, {"seed", std::to_string(seed)},
+                      {"sensor", params.sensor.name}, {"device", runner.deviceName()}}, {}, {}};
+    page.scenarios.push_back({"result.json", "", scenario.description, r.name, "", report::worldMesh(r)});
+    const auto html = report::write(dir, page, {{"result.json", nlohmann::json::parse(result_json)}});
     fmt::print("wrote {0}/result.json, {0}/world.json and pictures under {0}/{1}/\n", out, r.name);
+    fmt::print("report: {}\n", html.string());
     if (!r.passed()) throw Error(fmt::format("scenario {}: expectations not met", r.name));
   });
 }
