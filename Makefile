@@ -10,7 +10,8 @@ DEBS = build-essential cmake pkg-config \
        libeigen3-dev libpcl-dev libceres-dev libgtest-dev libgmock-dev libbenchmark-dev \
        libcli11-dev nlohmann-json3-dev libfmt-dev libpng-dev libpolyclipping-dev libglu1-mesa-dev \
        libboost-dev libembree-dev libopencv-calib3d-dev libopencv-imgproc-dev \
-       clang libclang-rt-14-dev
+       clang libclang-rt-14-dev \
+       python3 chromium
 
 .PHONY: deps configure build demo test bench soak fuzz clean
 

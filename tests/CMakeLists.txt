@@ -182,6 +182,23 @@ set_tests_properties(cli_explore_outputs cli_explore_world_valid PROPERTIES DEPE
 facet_add_expect_test(cli_run_planned_scenario EXIT nonzero OUTPUT "explore_arm: mode 'planned': .*run it with `facet explore`"
   COMMAND facet_cli run ${PROJECT_SOURCE_DIR}/data/scenarios/explore_arm.json --out ${CMAKE_CURRENT_BINARY_DIR}/cli_run_planned)
 
+# report.html in headless Chromium (tests/report_browser.py) on what cli_demo (demo --quick) and
+# cli_explore (planned views, no pictures) wrote: no console message, every number as the JSON files
+# hold it, every picture there, a screenshot that is not blank. Skipped without chromium, unless
+# FACET_REQUIRE_CHROMIUM=1. Not under the sanitizers: the browser is none of facet's code, and the pages
+# are the release build's.
+if(NOT FACET_SANITIZE)
+  find_package(Python3 REQUIRED COMPONENTS Interpreter)
+  add_executable(png_stats png_stats.cpp)
+  target_link_libraries(png_stats PRIVATE PNG::PNG facet_warnings)
+  add_test(NAME report_browser
+    COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/report_browser.py --png-stats $<TARGET_FILE:png_stats>
+            ${CMAKE_CURRENT_BINARY_DIR}/cli_demo ${FACET_EXPLORE_OUT})
+  set_tests_properties(cli_demo PROPERTIES FIXTURES_SETUP demo_output)
+  set_tests_properties(cli_explore PROPERTIES FIXTURES_SETUP explore_output)
+  set_tests_properties(report_browser PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 FIXTURES_REQUIRED "demo_output;explore_output")
+endif()
+
 # The tool's runs on Vulkan, too, with the validation layer fatal.
 set_tests_properties(cli_demo cli_reconstruct cli_render cli_classify cli_update cli_recognize cli_recognize_with_view
   cli_update_reads_recognized cli_explore PROPERTIES ENVIRONMENT FACET_VK_VALIDATION=fatal)
