@@ -139,7 +139,10 @@ def check(folder, chromium, png_stats, timeout_s):
     with tempfile.TemporaryDirectory(prefix="facet-report-") as tmp:
         shot = pathlib.Path(tmp) / "shot.png"
         t0 = time.monotonic()
-        done = run_chromium(chromium, report.as_uri(), shot, timeout_s)
+        try:
+            done = run_chromium(chromium, report.as_uri(), shot, timeout_s)
+        except subprocess.TimeoutExpired:
+            return [f"chromium did not finish loading {report} within {timeout_s:.0f} s"]
         seconds = time.monotonic() - t0
         if done.returncode != 0:
             errors.append(f"chromium exited with {done.returncode}: {done.stderr[-2000:]}")
