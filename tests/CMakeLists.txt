@@ -220,6 +220,16 @@ else()
 endif()
 add_test(NAME soak_short COMMAND facet_soak ${FACET_SOAK_SHORT} --seed 7
   --json ${CMAKE_CURRENT_BINARY_DIR}/soak_short.json)
+# Static soak (tests/static_soak.cpp): an unchanging scene from the arm's views, with the robot's pose
+# error and registration on; any false removal fails it. Not under the sanitizers (the candidates'
+# inverse kinematics alone takes minutes there); `facet_static_soak --views 2000` is the long one.
+add_executable(facet_static_soak static_soak.cpp)
+target_link_libraries(facet_static_soak PRIVATE facet facet_warnings CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json)
+if(NOT FACET_SANITIZE)
+  add_test(NAME static_soak_pose_error COMMAND facet_static_soak --views 60 --seed 3 --pose-error robot --registration on
+    --sensor ${PROJECT_SOURCE_DIR}/calib/sim_n10_independent.json)
+  set_tests_properties(static_soak_pose_error PROPERTIES TIMEOUT 600 ENVIRONMENT FACET_VK_VALIDATION=fatal)
+endif()
 add_test(NAME soak_long COMMAND facet_soak --views 10000 --warmup 1000 --seed 1
   --json ${PROJECT_BINARY_DIR}/soak_long.json)
 set_tests_properties(soak_short PROPERTIES TIMEOUT 900 ENVIRONMENT FACET_VK_VALIDATION=fatal)
