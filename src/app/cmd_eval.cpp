@@ -91,14 +91,7 @@ void addEvalCommand(CLI::App& app) {
                                       "(calib/sim_n10_independent.json: the N10 deciding what it measures with its own model, "
                                       "not phi's; the default with --pose-error robot) or a sim sensor JSON file")
       ->capture_default_str();
-  cmd->add_option("--pose-error", pose_error, "camera pose facet is given: none (the true one) or robot (what the arm reports: "
-                                              "perturbed DH table, encoder noise, a calibrated hand-eye X; the sensor still "
-                                              "captures at the true pose); a scenario's \"pose_error\" overrides it")
-      ->capture_default_str()
-      ->check(CLI::IsMember({"none", "robot"}));
-  cmd->add_option("--registration", registration, "view-to-world registration in the tracker")
-      ->capture_default_str()
-      ->check(CLI::IsMember({"on", "off"}));
+  addSimPoseOptions(cmd, pose_error, registration);
   cmd->add_option("--recognizer", recognizer, "whose hypotheses the tracker deletes by: facet (its recogniser stage), oracle "
                                               "(the simulated recogniser, from the ground truth) or both, side by side "
                                               "(eval.json: facet, eval_oracle.json: oracle)")

@@ -131,13 +131,7 @@ void addExploreCommand(CLI::App& app) {
   cmd->add_option("--data", o.data, "data folder with objects/ (found upwards by default; built-in objects otherwise)");
   cmd->add_flag("--cpu", o.cpu, "project with the CPU reference instead of Vulkan");
   cmd->add_flag("--png", o.png, "pictures per view under DIR/<scenario>/ (as facet run writes them)");
-  cmd->add_option("--pose-error", o.pose_error, "camera pose facet is given: none (the true one) or robot (what the arm "
-                                                "reports); a scenario's \"pose_error\" overrides it")
-      ->capture_default_str()
-      ->check(CLI::IsMember({"none", "robot"}));
-  cmd->add_option("--registration", o.registration, "view-to-world registration in the tracker")
-      ->capture_default_str()
-      ->check(CLI::IsMember({"on", "off"}));
+  addSimPoseOptions(cmd, o.pose_error, o.registration);
   cmd->callback([] { runExplore(o); });
 }
 

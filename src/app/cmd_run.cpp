@@ -33,13 +33,7 @@ void addRunCommand(CLI::App& app) {
       ->check(CLI::IsMember({"facet", "oracle"}));
   cmd->add_option("--data", data, "data folder with objects/ (found upwards by default; built-in objects otherwise)");
   cmd->add_flag("--cpu", cpu, "project with the CPU reference instead of Vulkan");
-  cmd->add_option("--pose-error", pose_error, "camera pose facet is given: none (the true one) or robot (what the arm reports); "
-                                              "a scenario's \"pose_error\" overrides it")
-      ->capture_default_str()
-      ->check(CLI::IsMember({"none", "robot"}));
-  cmd->add_option("--registration", registration, "view-to-world registration in the tracker")
-      ->capture_default_str()
-      ->check(CLI::IsMember({"on", "off"}));
+  addSimPoseOptions(cmd, pose_error, registration);
   cmd->callback([] {
     const sim::Scenario scenario = sim::loadScenario(scenario_path);
     sim::RunParams params = sim::loadRunParams(calib.empty() ? sim::defaultCalibDir() : std::filesystem::path(calib), sensor);

@@ -35,5 +35,8 @@ struct RegistrationOptions {
   registration::RegistrationParams params() const;
 };
 void addRegistrationOptions(CLI::App* cmd, RegistrationOptions& options);
+/// The simulation's pose options (run, explore, eval): `--pose-error none|robot` (what facet is told
+/// the camera pose is) and `--registration on|off` (the tracker's registration).
+void addSimPoseOptions(CLI::App* cmd, std::string& pose_error, std::string& registration);
 
 }  // namespace facet::app

@@ -90,22 +90,28 @@ void PoseErrorParams::check() const {
     throw Error(fmt::format("pose_error: hand_eye_views = {} must be >= 3 (AX = XB needs three poses)", hand_eye_views));
 }
 
-void PoseErrorSummary::addView(const Eigen::Isometry3d& T_true, const Eigen::Isometry3d& T_reported) {
-  const double t = calib::translationErrorMm(T_true, T_reported), r = calib::rotationErrorDeg(T_true, T_reported);
+namespace {
+
+// One view's pose error into running sums: count, sums and maxima of translation (mm) and rotation (deg).
+void accumulate(const Eigen::Isometry3d& T_true, const Eigen::Isometry3d& T, std::size_t& views, double& t_sum, double& r_sum,
+                double& t_max, double& r_max) {
+  const double t = calib::translationErrorMm(T_true, T), r = calib::rotationErrorDeg(T_true, T);
   ++views;
-  translation_sum_mm += t;
-  rotation_sum_deg += r;
-  translation_max_mm = std::max(translation_max_mm, t);
-  rotation_max_deg = std::max(rotation_max_deg, r);
+  t_sum += t;
+  r_sum += r;
+  t_max = std::max(t_max, t);
+  r_max = std::max(r_max, r);
+}
+
+}  // namespace
+
+void PoseErrorSummary::addView(const Eigen::Isometry3d& T_true, const Eigen::Isometry3d& T_reported) {
+  accumulate(T_true, T_reported, views, translation_sum_mm, rotation_sum_deg, translation_max_mm, rotation_max_deg);
 }
 
 void PoseErrorSummary::addRegistered(const Eigen::Isometry3d& T_true, const Eigen::Isometry3d& T_integrated) {
-  const double t = calib::translationErrorMm(T_true, T_integrated), r = calib::rotationErrorDeg(T_true, T_integrated);
-  ++registered_views;
-  registered_translation_sum_mm += t;
-  registered_rotation_sum_deg += r;
-  registered_translation_max_mm = std::max(registered_translation_max_mm, t);
-  registered_rotation_max_deg = std::max(registered_rotation_max_deg, r);
+  accumulate(T_true, T_integrated, registered_views, registered_translation_sum_mm, registered_rotation_sum_deg,
+             registered_translation_max_mm, registered_rotation_max_deg);
 }
 
 double PoseErrorSummary::meanRegisteredTranslation_mm() const {
