@@ -403,6 +403,54 @@ TEST(TrackerProperty, RandomSequencesKeepTheWorldValidAndDeleteOnlyByTheRules) {
   }
 }
 
+// Issue 17: the neighbour closure does not cross a concave crease. A flat box is removed beside a
+// tall box 1 mm away, whose wall facing it the views saw only above the flat box's top: the two
+// meet concavely across the 5 mm closure gap, like an L-block's inner crease. Without hypotheses
+// and with nothing validated, the flat box goes whole (around its convex rims) and the tall one stays.
+TEST(DeletionClosure, StopsAtAConcaveCreaseToATouchingObject) {
+  std::vector<FaceInput> faces = brep::shapes::tableScene(2.0, 1.6, {});
+  Eigen::Isometry3d T_flat = Eigen::Isometry3d::Identity();
+  for (auto f : brep::shapes::box({0.10, 0.10, 0.04}, T_flat, false)) faces.push_back(f);  // x in [-0.05, 0.05]
+  Eigen::Isometry3d T_tall = Eigen::Isometry3d::Identity();
+  T_tall.translation() = Eigen::Vector3d(0.081, 0.0, 0.0);  // x in [0.051, 0.111]
+  for (auto f : brep::shapes::box({0.06, 0.06, 0.16}, T_tall, false)) {
+    const Eigen::Vector3d n = brep::newellNormal(f.outer).normalized();
+    if (n.x() < -0.9) {  // the wall facing the flat box: seen above its top only
+      for (auto& p : f.outer) p.z() = std::max(p.z(), 0.04);
+    }
+    faces.push_back(f);
+  }
+  for (std::size_t i = 0; i < faces.size(); ++i) faces[i].id = static_cast<FaceId>(i);
+  const BRep world = BRep::build(faces);
+  // Faces 1..5 the flat box (4 walls, then the top), 6..10 the tall one.
+  auto idOfFace = [&](std::size_t first, const Eigen::Vector3d& normal) {
+    for (std::size_t i = first; i < first + 5; ++i) {
+      if (world.face(static_cast<FaceId>(i)).plane.normal.dot(normal) > 0.99) return static_cast<FaceId>(i);
+    }
+    return brep::kNoFace;
+  };
+  const FaceId flat_top = idOfFace(1, Eigen::Vector3d::UnitZ()), flat_front = idOfFace(1, -Eigen::Vector3d::UnitY());
+  const FaceId tall_wall = idOfFace(6, -Eigen::Vector3d::UnitX());
+  ASSERT_NE(tall_wall, brep::kNoFace);
+  EXPECT_EQ(update::junctionBetween(world, flat_top, tall_wall, 0.005), update::Junction::kConcave);
+  EXPECT_EQ(update::junctionBetween(world, flat_top, flat_front, 0.005), update::Junction::kConvex);
+  EXPECT_FALSE(update::junctionBetween(world, flat_front, idOfFace(6, Eigen::Vector3d::UnitX()), 0.005).has_value());
+  // The tall box's side walls end 1 mm from the flat box's top edge: a touch at a point, no crease.
+  EXPECT_EQ(update::junctionBetween(world, flat_top, idOfFace(6, Eigen::Vector3d::UnitY()), 0.005), update::Junction::kPoint);
+
+  change::ChangeSet changes;
+  changes.removed = {flat_top, flat_front};
+  const BRep current;
+  const std::vector<update::Hypothesis> none;
+  const brep::ObjectDatabase db;
+  update::UpdateInputs in{current, changes, none, db, {}, {}, 0.0};
+  std::map<FaceId, update::FaceHistory> history;
+  const update::UpdateResult r = update::updateWorld(world, in, history);
+  for (FaceId f = 1; f <= 5; ++f) EXPECT_EQ(r.world.findFace(f), brep::kInvalid) << "flat box face " << f << " stays";
+  for (FaceId f = 6; f <= 10; ++f) EXPECT_NE(r.world.findFace(f), brep::kInvalid) << "tall box face " << f << " deleted";
+  expectValid(r.world);
+}
+
 // The strings reports and files print for the deletion rules.
 TEST(DeletionRule, PrintsThePapersNames) {
   using update::DeletionRule;

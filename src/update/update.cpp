@@ -8,7 +8,9 @@
 #include <cmath>
 #include <limits>
 #include <deque>
+#include <numbers>
 #include <numeric>
+#include <optional>
 #include <set>
 
 #include "facet/brep/geometry.hpp"
@@ -71,6 +73,17 @@ using brep::Index;
 // Two faces whose centroids lie farther apart than 2·√(larger area) + gap + this cannot come within
 // the gap: the slack covers elongated faces, whose extent exceeds 2·√area (metres).
 constexpr double kClosureCentroidSlack_m = 0.5;
+// Two faces meet along a crease only if their contact is at least this long (metres); across a gap
+// it must be longer by 2 · gap, the stretch a mere touch at a point already gives.
+constexpr double kCreaseLengthMin_m = 0.005;
+// Boundaries are sampled this densely when a gap contact is measured (metres).
+constexpr double kContactSample_m = 0.002;
+// How far into a face the side of a contact is probed (metres; at most a quarter of its size).
+constexpr double kIntoFaceStep_m = 0.005;
+// Normals within this angle are one surface (flat), faces bending by less are neither convex nor concave.
+constexpr double kJunctionAngle_rad = 10.0 * std::numbers::pi / 180.0;
+// Parallel faces farther apart than this (plus what their tilt explains) are not one surface (metres).
+constexpr double kFlatOffsetMax_m = 0.003;
 // A merged polygon's points snap back onto old vertices within this many snap tolerances.
 constexpr double kLiftSnapFactor = 5.0;
 // The snap tolerance of exact vertex sharing only (metres).
@@ -100,31 +113,204 @@ struct DeletionPlan {
   }
 };
 
-// Shortest distance between the outer boundaries of two faces (vertex to segment, both ways).
-double boundaryGap(const brep::BRep& world, const brep::Face& a, const brep::Face& b) {
-  const auto pa = world.loopPoints(a.outer);
-  const auto pb = world.loopPoints(b.outer);
-  auto to = [](const std::vector<Eigen::Vector3d>& pts, const std::vector<Eigen::Vector3d>& ring) {
-    double best = std::numeric_limits<double>::infinity();
-    for (const auto& p : pts) {
-      for (std::size_t i = 0; i < ring.size(); ++i) {
-        const Eigen::Vector3d& s0 = ring[i];
-        const Eigen::Vector3d d = ring[(i + 1) % ring.size()] - s0;
-        const double t = std::clamp((p - s0).dot(d) / std::max(d.squaredNorm(), 1e-30), 0.0, 1.0);
-        best = std::min(best, (s0 + t * d - p).norm());
-      }
-    }
-    return best;
-  };
-  return std::min(to(pa, pb), to(pb, pa));
+// Distance of p from a closed ring of points (its segments).
+double distanceToRing(const Eigen::Vector3d& p, const std::vector<Eigen::Vector3d>& ring) {
+  double best = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < ring.size(); ++i) {
+    const Eigen::Vector3d& s0 = ring[i];
+    const Eigen::Vector3d d = ring[(i + 1) % ring.size()] - s0;
+    const double t = std::clamp((p - s0).dot(d) / std::max(d.squaredNorm(), 1e-30), 0.0, 1.0);
+    best = std::min(best, (s0 + t * d - p).norm());
+  }
+  return best;
 }
 
-// Faces reachable from `seeds` through neighbours, never entering a blocked face (the working
-// surface, faces just validated), at most `max_rings` steps away (-1: no limit). With gap_m > 0 a
-// face whose boundary comes within gap_m counts as a neighbour too: a reconstruction does not
-// always put a crease on a shared edge, and an arm's faces left unconnected would otherwise stay.
-std::vector<Index> closure(const brep::BRep& world, const std::vector<Index>& seeds, const std::vector<bool>& blocked,
-                           int max_rings, double gap_m) {
+// Where two faces meet: along a shared edge (twinned half-edges) or across a gap. `length_m` is
+// the extent of the contact, `mid` its middle and `dir` its direction.
+struct Contact {
+  double length_m = 0.0;
+  Eigen::Vector3d mid = Eigen::Vector3d::Zero();
+  Eigen::Vector3d dir = Eigen::Vector3d::UnitX();
+};
+
+// The contact of points lying on both boundaries: its extent along the farthest pair of them.
+Contact contactOf(const std::vector<Eigen::Vector3d>& points) {
+  Contact c;
+  if (points.empty()) return c;
+  std::size_t a = 0, b = 0;
+  double best = -1.0;
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    for (std::size_t j = i + 1; j < points.size(); ++j) {
+      const double d = (points[i] - points[j]).squaredNorm();
+      if (d > best) best = d, a = i, b = j;
+    }
+  }
+  c.length_m = std::sqrt(std::max(best, 0.0));
+  c.mid = 0.5 * (points[a] + points[b]);
+  if (c.length_m > 0) c.dir = (points[b] - points[a]) / c.length_m;
+  return c;
+}
+
+// Points of f's outer boundary (sampled every kContactSample_m) within gap_m of g's, and the other
+// way round: the stretch along which the reconstruction left the two unconnected. Its length is the
+// shorter of the two longest stretches: along a crease both boundaries run alongside, where one face only
+// touches the other's boundary at a point (a T-contact) each stretch is about 2 · gap_m long.
+// nullopt when no point comes within gap_m.
+std::optional<Contact> gapContact(const brep::BRep& world, const brep::Face& f, const brep::Face& g, double gap_m) {
+  const auto pf = world.loopPoints(f.outer);
+  const auto pg = world.loopPoints(g.outer);
+  // The longest run of consecutive boundary samples within the gap: two faces touching at two
+  // separate points (both ends of a T) make two short runs, not one long contact.
+  auto sample = [&](const std::vector<Eigen::Vector3d>& ring, const std::vector<Eigen::Vector3d>& other) {
+    std::vector<Eigen::Vector3d> run, longest;
+    for (std::size_t i = 0; i < ring.size(); ++i) {
+      const Eigen::Vector3d& s0 = ring[i];
+      const Eigen::Vector3d d = ring[(i + 1) % ring.size()] - s0;
+      const int steps = std::max(1, static_cast<int>(std::ceil(d.norm() / kContactSample_m)));
+      for (int k = 0; k < steps; ++k) {
+        const Eigen::Vector3d p = s0 + (static_cast<double>(k) / steps) * d;
+        if (distanceToRing(p, other) <= gap_m) {
+          run.push_back(p);
+          if (run.size() > longest.size()) longest = run;
+        } else {
+          run.clear();
+        }
+      }
+    }
+    return longest;
+  };
+  std::vector<Eigen::Vector3d> near_f = sample(pf, pg);
+  const std::vector<Eigen::Vector3d> near_g = sample(pg, pf);
+  if (near_f.empty() && near_g.empty()) return std::nullopt;
+  const double shorter = std::min(contactOf(near_f).length_m, contactOf(near_g).length_m);
+  near_f.insert(near_f.end(), near_g.begin(), near_g.end());
+  Contact c = contactOf(near_f);
+  c.length_m = shorter;
+  return c;
+}
+
+// Per pair of neighbouring faces (indices, smaller first), the edges they share.
+using SharedEdges = std::map<std::pair<Index, Index>, std::vector<Eigen::Vector3d>>;
+
+SharedEdges sharedEdges(const brep::BRep& world) {
+  SharedEdges out;
+  const auto& he = world.halfedges();
+  for (std::size_t h = 0; h < he.size(); ++h) {
+    if (he[h].twin == brep::kInvalid) continue;
+    const Index f = he[h].face, g = he[static_cast<std::size_t>(he[h].twin)].face;
+    if (f >= g) continue;  // each edge once, from the face with the smaller index
+    auto& pts = out[{f, g}];
+    pts.push_back(world.vertices()[static_cast<std::size_t>(he[h].origin)].position);
+    pts.push_back(world.vertices()[static_cast<std::size_t>(he[static_cast<std::size_t>(he[h].next)].origin)].position);
+  }
+  return out;
+}
+
+// The unit direction in f's plane, perpendicular to the contact, pointing from the contact into f.
+Eigen::Vector3d intoFace(const brep::BRep& world, Index fi, const Contact& c) {
+  const brep::Face& f = world.faces()[static_cast<std::size_t>(fi)];
+  Eigen::Vector3d d = f.plane.normal.cross(c.dir);
+  if (d.norm() < 1e-9) return Eigen::Vector3d::Zero();
+  d.normalize();
+  const brep::FacePolygon fp = brep::facePolygon(world, fi);
+  const double step = std::min(kIntoFaceStep_m, 0.25 * std::sqrt(f.area_m2));
+  const bool plus = brep::contains(fp.polygon, fp.frame.toPlane(c.mid + step * d));
+  const bool minus = brep::contains(fp.polygon, fp.frame.toPlane(c.mid - step * d));
+  if (plus != minus) return plus ? d : -d;
+  return (f.centroid - c.mid).dot(d) >= 0 ? d : -d;  // a thin face or a corner: its centroid decides
+}
+
+}  // namespace
+
+const char* toString(Junction j) {
+  switch (j) {
+    case Junction::kConvex: return "convex";
+    case Junction::kFlat: return "flat";
+    case Junction::kConcave: return "concave";
+    case Junction::kPoint: return "point";
+    case Junction::kOpposed: return "opposed";
+    case Junction::kOther: return "other";
+  }
+  return "unknown";
+}
+
+namespace {
+
+// How f and g meet at `c` (see Junction in update.hpp); a contact shorter than `min_length_m` is a point.
+Junction junctionAt(const brep::BRep& world, Index fi, Index gi, const Contact& c, double min_length_m) {
+  if (c.length_m < min_length_m) return Junction::kPoint;
+  const brep::Face& f = world.faces()[static_cast<std::size_t>(fi)];
+  const brep::Face& g = world.faces()[static_cast<std::size_t>(gi)];
+  const double cos_ng = f.plane.normal.dot(g.plane.normal);
+  if (cos_ng > std::cos(kJunctionAngle_rad)) {
+    // One surface in two pieces (a dropout line, a curved surface's facets) if the planes agree.
+    const double offset = std::max(std::abs(f.plane.signedDistance(g.centroid)), std::abs(g.plane.signedDistance(f.centroid)));
+    const double tilt = std::sqrt(std::max(0.0, 1.0 - cos_ng * cos_ng));
+    const double allowed = kFlatOffsetMax_m + tilt * (f.centroid - g.centroid).norm();
+    return offset <= allowed ? Junction::kFlat : Junction::kOther;
+  }
+  if (cos_ng < -std::cos(kJunctionAngle_rad)) return Junction::kOpposed;
+  const Eigen::Vector3d df = intoFace(world, fi, c);
+  const Eigen::Vector3d dg = intoFace(world, gi, c);
+  const double s = std::sin(kJunctionAngle_rad);
+  const double g_over_f = dg.dot(f.plane.normal);  // > 0: g rises in front of f
+  const double f_over_g = df.dot(g.plane.normal);
+  if (g_over_f < -s && f_over_g < -s) return Junction::kConvex;
+  if (g_over_f > s && f_over_g > s) return Junction::kConcave;
+  return Junction::kOther;
+}
+
+// Junctions of the world's faces, computed once per update and kept as the closure asks.
+class Junctions {
+ public:
+  Junctions(const brep::BRep& world, double gap_m) : world_(world), gap_m_(gap_m), shared_(sharedEdges(world)) {}
+
+  // How f and g meet: along their shared edges if they have any, else across the gap; nullopt when
+  // they do not meet within the gap.
+  std::optional<Junction> between(Index f, Index g) {
+    const auto key = std::minmax(f, g);
+    if (const auto it = cache_.find(key); it != cache_.end()) return it->second;
+    std::optional<Junction> j;
+    if (const auto it = shared_.find(key); it != shared_.end()) {
+      j = junctionAt(world_, key.first, key.second, contactOf(it->second), kCreaseLengthMin_m);
+    } else if (gap_m_ > 0 && near(f, g)) {
+      if (const auto c = gapContact(world_, face(f), face(g), gap_m_))
+        j = junctionAt(world_, key.first, key.second, *c, kCreaseLengthMin_m + 2.0 * gap_m_);
+    }
+    cache_.emplace(key, j);
+    return j;
+  }
+
+  // The faces that meet f within the gap (shared edges first), candidates only: between() decides.
+  std::vector<Index> candidates(Index f) const {
+    std::vector<Index> out(world_.adjacency()[static_cast<std::size_t>(f)].begin(), world_.adjacency()[static_cast<std::size_t>(f)].end());
+    if (gap_m_ <= 0) return out;
+    for (std::size_t g = 0; g < world_.faces().size(); ++g) {
+      if (static_cast<Index>(g) != f && near(f, static_cast<Index>(g))) out.push_back(static_cast<Index>(g));
+    }
+    return out;
+  }
+
+ private:
+  const brep::Face& face(Index i) const { return world_.faces()[static_cast<std::size_t>(i)]; }
+  bool near(Index f, Index g) const {
+    const brep::Face& a = face(f);
+    const brep::Face& b = face(g);
+    const double reach_m = 2.0 * std::sqrt(std::max(a.area_m2, b.area_m2)) + gap_m_ + kClosureCentroidSlack_m;
+    return (b.centroid - a.centroid).norm() <= reach_m;
+  }
+  const brep::BRep& world_;
+  double gap_m_;
+  SharedEdges shared_;
+  std::map<std::pair<Index, Index>, std::optional<Junction>> cache_;
+};
+
+// Hops from `seeds` to every face through junctions that `step` accepts, never entering a blocked
+// face, at most `max_rings` hops (-1: no limit); -1 where not reached. `keep(g, hops)` refuses to
+// enter g at that many hops.
+template <typename Step, typename Keep>
+std::vector<int> hops(const brep::BRep& world, const std::vector<Index>& seeds, const std::vector<bool>& blocked,
+                      int max_rings, Junctions& junctions, Step step, Keep keep) {
   std::vector<int> ring(world.faces().size(), -1);
   std::deque<Index> queue;
   for (Index s : seeds) {
@@ -133,28 +319,43 @@ std::vector<Index> closure(const brep::BRep& world, const std::vector<Index>& se
       queue.push_back(s);
     }
   }
-  std::vector<Index> out;
-  auto visit = [&](Index g, int r) {
-    if (blocked[static_cast<std::size_t>(g)] || ring[static_cast<std::size_t>(g)] >= 0) return;
-    ring[static_cast<std::size_t>(g)] = r + 1;
-    queue.push_back(g);
-  };
   while (!queue.empty()) {
     const Index f = queue.front();
     queue.pop_front();
-    out.push_back(f);
     const int r = ring[static_cast<std::size_t>(f)];
     if (max_rings >= 0 && r >= max_rings) continue;
-    for (Index g : world.adjacency()[static_cast<std::size_t>(f)]) visit(g, r);
-    if (gap_m <= 0) continue;
-    const brep::Face& face = world.faces()[static_cast<std::size_t>(f)];
-    for (std::size_t g = 0; g < world.faces().size(); ++g) {
-      const brep::Face& other = world.faces()[g];
-      if (blocked[g] || ring[g] >= 0) continue;
-      const double reach_m = 2.0 * std::sqrt(std::max(face.area_m2, other.area_m2)) + gap_m + kClosureCentroidSlack_m;
-      if ((other.centroid - face.centroid).norm() > reach_m) continue;
-      if (boundaryGap(world, face, other) <= gap_m) visit(static_cast<Index>(g), r);
+    for (Index g : junctions.candidates(f)) {
+      const auto gi = static_cast<std::size_t>(g);
+      if (blocked[gi] || ring[gi] >= 0 || keep(g, r + 1)) continue;
+      const std::optional<Junction> j = junctions.between(f, g);
+      if (!j || !step(*j)) continue;
+      ring[gi] = r + 1;
+      queue.push_back(g);
     }
+  }
+  return ring;
+}
+
+// A deletion never crosses a concave crease (there a solid rests or leans against another), faces
+// with opposed normals (two walls facing each other) or a touch at a point (a face of one solid
+// ending on another's edge): none is an edge of one solid. Other junctions are crossed as the
+// paper's closure does. Blocking points too keeps a few arm and facet fragments of removed things in
+// the evaluation (5 scenes × 3 seeds, N10: 2 more ghost faces) and saves touching neighbours.
+bool deletionCrosses(Junction j) { return j != Junction::kConcave && j != Junction::kOpposed && j != Junction::kPoint; }
+
+// Faces reachable from `seeds` by the deletion rule (closure and rings): through junctions that are
+// not concave (shared edges, or gaps up to gap_m for faces the reconstruction left unconnected), never
+// into a blocked face (the working surface, faces just validated), nor into a face the presence
+// evidence reaches no later than the deletion would (`presence`: hops from the validated faces).
+std::vector<Index> closure(const brep::BRep& world, const std::vector<Index>& seeds, const std::vector<bool>& blocked,
+                           int max_rings, Junctions& junctions, const std::vector<int>& presence) {
+  const std::vector<int> ring = hops(world, seeds, blocked, max_rings, junctions, deletionCrosses, [&](Index g, int at) {
+    const int p = presence[static_cast<std::size_t>(g)];
+    return p >= 0 && p <= at;
+  });
+  std::vector<Index> out;
+  for (std::size_t f = 0; f < ring.size(); ++f) {
+    if (ring[f] >= 0) out.push_back(static_cast<Index>(f));
   }
   return out;
 }
@@ -165,6 +366,22 @@ std::vector<bool> blockedFaces(const brep::BRep& world, const change::ChangeSet&
   for (std::size_t f = 0; f < world.faces().size(); ++f) blocked[f] = world.faces()[f].working_surface;
   for (FaceId v : changes.validated) blocked[static_cast<std::size_t>(world.findFace(v))] = true;
   return blocked;
+}
+
+// Presence evidence: hops from the faces this view validated (the table aside), through the same
+// junctions a deletion crosses, never through the working surface or a face that is going (R, or a
+// face of a hypothesis that lost one to R).
+std::vector<int> presenceHops(const brep::BRep& world, const change::ChangeSet& changes, const std::vector<Index>& removed,
+                              const std::vector<bool>& going, Junctions& junctions) {
+  std::vector<bool> blocked = going;
+  for (std::size_t f = 0; f < world.faces().size(); ++f) blocked[f] = blocked[f] || world.faces()[f].working_surface;
+  for (Index r : removed) blocked[static_cast<std::size_t>(r)] = true;
+  std::vector<Index> seeds;
+  for (FaceId v : changes.validated) {
+    const Index i = world.findFace(v);
+    if (!blocked[static_cast<std::size_t>(i)]) seeds.push_back(i);
+  }
+  return hops(world, seeds, blocked, -1, junctions, deletionCrosses, [](Index, int) { return false; });
 }
 
 // R as indices into W, without the working surface: the table stays.
@@ -192,42 +409,64 @@ void deleteByAging(const brep::BRep& world, const std::vector<Index>& removed, c
   }
 }
 
-// D_H0 and D_H1: a removed face of a hypothesis takes the hypothesis' faces and their neighbours.
-// Returns the faces claimed by a hypothesis (indexed like W).
-std::vector<bool> deleteByHypotheses(const brep::BRep& world, const std::vector<Index>& removed,
-                                     const std::vector<bool>& blocked, const UpdateInputs& in, DeletionPlan& plan) {
-  std::vector<bool> claimed(world.faces().size(), false);
+// The hypotheses that lost a face to R (D_H0) and their faces f(h).
+struct HitHypotheses {
+  std::vector<std::pair<std::uint32_t, std::vector<FaceId>>> faces;  // hypothesis id, f(h)
+  std::vector<bool> claimed;  // indexed like W: in f(h) of a hit hypothesis
+  std::vector<bool> present;  // indexed like W: in f(h) of a hypothesis that lost no face (and not claimed)
+};
+
+HitHypotheses hitHypotheses(const brep::BRep& world, const std::vector<Index>& removed, const UpdateInputs& in) {
+  HitHypotheses out{{}, std::vector<bool>(world.faces().size(), false), std::vector<bool>(world.faces().size(), false)};
   for (const Hypothesis& h : in.hypotheses) {
     const brep::ObjectModel* model = in.database.find(h.model);
     if (model == nullptr) throw Error(fmt::format("hypothesis {}: model '{}' is not in the object database", h.id, h.model));
-    const auto faces = facesOfHypothesis(world, model->brep.transformed(h.T_world_model), in.eta);
+    auto faces = facesOfHypothesis(world, model->brep.transformed(h.T_world_model), in.eta);
     const bool hit = std::any_of(removed.begin(), removed.end(), [&](Index r) {
       return std::find(faces.begin(), faces.end(), idOf(world, r)) != faces.end();
     });
-    if (!hit) continue;
-    plan.dropped_hypotheses.insert(h.id);
+    for (FaceId f : faces) (hit ? out.claimed : out.present)[static_cast<std::size_t>(world.findFace(f))] = true;
+    if (hit) out.faces.emplace_back(h.id, std::move(faces));
+  }
+  for (std::size_t f = 0; f < out.present.size(); ++f) out.present[f] = out.present[f] && !out.claimed[f];
+  return out;
+}
+
+// D_H0 and D_H1: a removed face of a hypothesis takes the hypothesis' faces and their neighbours,
+// but not a neighbour that another hypothesis, one that lost no face, explains, nor one across a
+// junction where another solid begins, nor one the presence evidence reaches in one hop.
+void deleteByHypotheses(const brep::BRep& world, const HitHypotheses& hits, const std::vector<bool>& blocked,
+                        const std::vector<int>& presence, Junctions& junctions, DeletionPlan& plan) {
+  for (const auto& [h, faces] : hits.faces) {
+    plan.dropped_hypotheses.insert(h);
+    for (FaceId f : faces) plan.add(f, DeletionRule::kHypothesis, h);
+  }
+  for (const auto& [h, faces] : hits.faces) {
     for (FaceId f : faces) {
-      plan.add(f, DeletionRule::kHypothesis, h.id);
-      claimed[static_cast<std::size_t>(world.findFace(f))] = true;
-    }
-    for (FaceId f : faces) {
-      for (Index g : world.adjacency()[static_cast<std::size_t>(world.findFace(f))]) {
-        if (!blocked[static_cast<std::size_t>(g)]) plan.add(idOf(world, g), DeletionRule::kHypothesisNeighbour, h.id);
+      const Index fi = world.findFace(f);
+      for (Index g : world.adjacency()[static_cast<std::size_t>(fi)]) {
+        const auto gi = static_cast<std::size_t>(g);
+        if (blocked[gi] || hits.claimed[gi] || hits.present[gi]) continue;
+        if (presence[gi] >= 0 && presence[gi] <= 1) continue;
+        const std::optional<Junction> j = junctions.between(fi, g);
+        if (j && deletionCrosses(*j)) plan.add(idOf(world, g), DeletionRule::kHypothesisNeighbour, h);
       }
     }
   }
-  return claimed;
 }
 
 // D_H̄j: the rest of R (not claimed by a hypothesis) deletes its neighbours transitively, the table
-// taken out of the graph.
-void deleteByNeighbourClosure(const brep::BRep& world, const std::vector<Index>& removed, const std::vector<bool>& claimed,
-                              const std::vector<bool>& blocked, double gap_m, DeletionPlan& plan) {
+// taken out of the graph, and so are the faces a present hypothesis explains.
+void deleteByNeighbourClosure(const brep::BRep& world, const std::vector<Index>& removed, const HitHypotheses& hits,
+                              const std::vector<bool>& blocked, const std::vector<int>& presence, Junctions& junctions,
+                              DeletionPlan& plan) {
   std::vector<Index> seeds;
   for (Index r : removed) {
-    if (!claimed[static_cast<std::size_t>(r)]) seeds.push_back(r);
+    if (!hits.claimed[static_cast<std::size_t>(r)]) seeds.push_back(r);
   }
-  for (Index f : closure(world, seeds, blocked, -1, gap_m)) plan.add(idOf(world, f), DeletionRule::kNeighbourClosure);
+  std::vector<bool> closed = blocked;
+  for (std::size_t f = 0; f < closed.size(); ++f) closed[f] = closed[f] || hits.present[f];
+  for (Index f : closure(world, seeds, closed, -1, junctions, presence)) plan.add(idOf(world, f), DeletionRule::kNeighbourClosure);
 }
 
 // The faces the policy deletes; updates the aging history of R and V.
@@ -235,22 +474,28 @@ DeletionPlan planDeletions(const brep::BRep& world, const UpdateInputs& in, std:
   DeletionPlan plan;
   const std::vector<bool> blocked = blockedFaces(world, in.changes);
   const std::vector<Index> removed = removedFaces(world, in.changes);
+  Junctions junctions(world, in.params.closure_gap_m);
   switch (in.params.policy) {
     case DeletionPolicy::kRemovedOnly:
       for (Index r : removed) plan.add(idOf(world, r), DeletionRule::kRemoved);
       break;
-    case DeletionPolicy::kRings:
+    case DeletionPolicy::kRings: {
       for (Index r : removed) plan.add(idOf(world, r), DeletionRule::kRemoved);
-      for (Index f : closure(world, removed, blocked, in.params.rings, in.params.closure_gap_m)) {
+      const std::vector<int> presence =
+          presenceHops(world, in.changes, removed, std::vector<bool>(world.faces().size(), false), junctions);
+      for (Index f : closure(world, removed, blocked, in.params.rings, junctions, presence)) {
         plan.add(idOf(world, f), DeletionRule::kRing);
       }
       break;
+    }
     case DeletionPolicy::kAging:
       deleteByAging(world, removed, in, history, plan);
       break;
     case DeletionPolicy::kPaper: {
-      const std::vector<bool> claimed = deleteByHypotheses(world, removed, blocked, in, plan);
-      deleteByNeighbourClosure(world, removed, claimed, blocked, in.params.closure_gap_m, plan);
+      const HitHypotheses hits = hitHypotheses(world, removed, in);
+      const std::vector<int> presence = presenceHops(world, in.changes, removed, hits.claimed, junctions);
+      deleteByHypotheses(world, hits, blocked, presence, junctions, plan);
+      deleteByNeighbourClosure(world, removed, hits, blocked, presence, junctions, plan);
       break;
     }
   }
@@ -561,6 +806,16 @@ Rebuilt rebuild(const brep::BRep& world, const std::vector<brep::FaceInput>& add
 }
 
 }  // namespace
+
+std::optional<Junction> junctionBetween(const brep::BRep& world, brep::FaceId f, brep::FaceId g, double gap_m) {
+  const Index fi = world.findFace(f), gi = world.findFace(g);
+  if (fi == brep::kInvalid || gi == brep::kInvalid)
+    throw Error(fmt::format("junctionBetween: face {} is not in the world model", fi == brep::kInvalid ? f : g),
+                ErrorCode::kInvalidArgument);
+  if (fi == gi) return std::nullopt;
+  Junctions junctions(world, gap_m);
+  return junctions.between(fi, gi);
+}
 
 UpdateResult updateWorld(const brep::BRep& world, const UpdateInputs& in, std::map<FaceId, FaceHistory>& history_inout) {
   checkChanges(world, in.current, in.changes);

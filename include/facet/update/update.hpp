@@ -7,6 +7,7 @@
 #include <facet/change/change.hpp>
 
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -30,6 +31,25 @@ std::vector<Hypothesis> loadHypotheses(const std::filesystem::path& path);
 std::string hypothesesToJson(const std::vector<Hypothesis>& hypotheses);
 void saveHypotheses(const std::vector<Hypothesis>& hypotheses, const std::filesystem::path& path);
 
+/// The deletion rules delete an object whole and never a present neighbour (paper 3.5: "if a single
+/// face of an object is missing, the complete object should be removed"). Objects touch, stack and
+/// rest on the table, so neighbouring faces (a shared edge, or boundaries within closure_gap_m) are
+/// not always one solid. D_H1, the neighbour closure D_H̄j and the rings therefore step from a face
+/// to a neighbour only
+/// - not across a concave crease (Junction::kConcave), between faces with opposed normals
+///   (kOpposed) or where one face only touches the other at a point (kPoint): none is an edge of one
+///   solid. Where a solid rests or leans against another (an object touching a taller one, one
+///   stacked on another) the faces meet so, as objects meet the table (the paper's reason to take
+///   the working surface out of the graph). A removed object's own faces beyond one of its concave
+///   creases are still reached around its convex rims;
+/// - never into a face this view validated (it is demonstrably there), nor into a face that the
+///   validated faces reach, by the same junctions, in no more hops than the deletion would: the
+///   nearer evidence decides, and a tie keeps the face (a face kept wrongly is seen again and deleted
+///   later; a face deleted wrongly is a false removal, the worst error);
+/// - with hypotheses, never into a face of a hypothesis that lost no face to R (a present object).
+/// D_H0, the faces of a hypothesis that lost one to R, are deleted whole as in the paper.
+/// Limit: objects touching with coplanar faces (equal heights, flush walls) meet flat, like one
+/// surface in two pieces; without a validated face or a hypothesis beyond, the closure crosses.
 enum class DeletionPolicy {
   kPaper,         ///< by hypotheses (D_H0 + D_H1), else by neighbour closure (D_H̄j) up to the table
   kRemovedOnly,   ///< delete exactly R
@@ -48,6 +68,8 @@ struct UpdateParams {
   double aging_seconds = 0.0;  ///< 0: views only
   /// Neighbour closure (and rings) also step to faces whose boundary comes within this distance
   /// (metres), for faces the reconstruction left unconnected; 0: shared edges only, as the paper.
+  /// Across a gap a crease needs the boundaries to run alongside for more than 5 mm + 2 · gap (else
+  /// the faces touch at a point); no step crosses a concave crease (see DeletionPolicy).
   double closure_gap_m = 0.005;
   /// Snap tolerance when inserting added faces and rebuilding adjacency, metres.
   double snap_tol_m = 2e-3;
@@ -102,6 +124,23 @@ struct FaceHistory {
   double last_validated_time_s = 0.0;
   std::uint32_t missed_views = 0;  ///< views in which the face was in R without being deleted
 };
+
+/// How two neighbouring faces of the world meet, judged where they meet (their shared edges, or the
+/// stretch where their boundaries come within the gap): the direction from the contact into each
+/// face against the other's normal.
+enum class Junction {
+  kConvex,   ///< each face bends away behind the other: an outer crease of one solid
+  kFlat,     ///< normals within 10° and planes within 3 mm: one surface in two pieces
+  kConcave,  ///< each face rises in front of the other: a solid resting or leaning against another
+  kPoint,    ///< the contact is shorter than 5 mm (+ 2 · gap): one face touches the other at a point
+  kOpposed,  ///< normals opposed within 10°: walls of two solids facing each other (no edge of one)
+  kOther,    ///< neither (parallel but offset, or a face running past the other)
+};
+const char* toString(Junction junction);  ///< "convex", "flat", "concave", "point", "opposed", "other"
+/// The junction of faces f and g of `world`: along their shared edges if they have any, else where
+/// their boundaries come within `gap_m`; nullopt when they do not meet. Throws facet::Error for an
+/// unknown face ID.
+std::optional<Junction> junctionBetween(const brep::BRep& world, brep::FaceId f, brep::FaceId g, double gap_m);
 
 /// f(h): the world faces that the placed model's faces explain by η.
 std::vector<brep::FaceId> facesOfHypothesis(const brep::BRep& world, const brep::BRep& model_in_world,
