@@ -61,6 +61,7 @@ facet_add_test(test_recon test_recon.cpp)
 facet_add_test(test_recog_real test_recog_real.cpp)
 # sim tests
 facet_add_test(test_sim test_sim.cpp)
+facet_add_test(test_sim_contact test_sim_contact.cpp)
 # the simulation with the facet recogniser (the tracker's stage) beside the oracle
 facet_add_test(test_sim_recog test_sim_recog.cpp)
 # active vision: the view planner in the scenario loop (Runner::explore), the random baseline

@@ -20,6 +20,7 @@
 #include <random>
 
 #include "facet/brep/io.hpp"
+#include "facet/brep/shapes.hpp"
 #include "facet/core/error.hpp"
 #include "facet/core/fault.hpp"
 #include "facet/sensor/camera.hpp"
@@ -93,8 +94,7 @@ struct Soak {
     sim::Arm a;
     Eigen::Isometry3d T = T_world_cam;
     T.translation() = T_world_cam * Eigen::Vector3d(uniform(-0.08, 0.08), uniform(-0.05, 0.05), uniform(0.3, 0.45));
-    a.size_m.emplace_back(0.08, 0.06, 0.04);
-    a.T_world_box.push_back(T);
+    a.faces = brep::shapes::box({0.08, 0.06, 0.04}, T);
     state.arm = a;
   }
   Eigen::Isometry3d pose() {

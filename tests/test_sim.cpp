@@ -589,11 +589,13 @@ TEST_P(SimEvaluationBounds, FiveScenesThreeSeedsStayWithinTodaysFigures) {
   EXPECT_LE(e.total.missing_faces, b.missing);
 }
 
-// Measured (release, lavapipe): n10 22 / 17 / 78, consumer 67 / 41 / 96 (ghosts by the bookkeeping
+// Measured (release, lavapipe): n10 26 / 21 / 78, consumer 68 / 42 / 96 (ghosts by the bookkeeping
 // since issue 19; by η they were 19 and 61, arm and junk faces η matched to nothing counted in); a
-// little slack for other compilers' rounding.
+// little slack for other compilers' rounding. Issue 17 raised n10 from 22 / 17: the deletion no
+// longer crosses concave creases, opposed faces or point contacts (update.hpp), which keeps touching
+// neighbours and costs 4 arm and ring-facet fragments here, seen again and deleted in later use.
 INSTANTIATE_TEST_SUITE_P(Sensors, SimEvaluationBounds,
-                         ::testing::Values(EvaluationBounds{"sim_n10.json", 24, 19, 84},
+                         ::testing::Values(EvaluationBounds{"sim_n10.json", 28, 23, 84},
                                            EvaluationBounds{"sim_consumer.json", 72, 45, 104}),
                          [](const ::testing::TestParamInfo<EvaluationBounds>& param) {
                            const std::string name = param.param.sensor_file;

@@ -676,8 +676,7 @@ class ScenarioRun {
 
   // The scene before the first view; the static run starts from the final one (no arm).
   void startScene() {
-    state_.table = scenario_.table;
-    state_.objects = scenario_.objects;
+    state_ = initialState(scenario_, database_);  // stacked objects at their supports' tops
     if (!static_run_) return;
     for (const auto& v : scenario_.views) {
       state_.arm.reset();

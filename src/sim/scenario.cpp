@@ -3,6 +3,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <random>
@@ -56,6 +57,12 @@ std::string text(const json& j, const char* key, const std::string& ctx) {
   return v.get<std::string>();
 }
 
+bool flag(const json& j, const char* key, const std::string& ctx) {
+  const json& v = fj::field(j, key, ctx);
+  if (!v.is_boolean()) throw Error(fmt::format("{}: '{}' must be true or false", ctx, key));
+  return v.get<bool>();
+}
+
 }  // namespace
 
 std::string_view recognizerName(RecognizerKind kind) {
@@ -104,6 +111,7 @@ std::vector<Change> parseChanges(const json& cs, const std::string& ctx) {
       c.op = Change::Op::kMove;
       c.object = text(cs[k], "object", cctx);
       c.pose = poseOf(cs[k], cctx);
+      if (cs[k].contains("on")) c.on = text(cs[k], "on", cctx);
     } else if (op == "remove") {
       c.op = Change::Op::kRemove;
       c.object = text(cs[k], "object", cctx);
@@ -112,11 +120,15 @@ std::vector<Change> parseChanges(const json& cs, const std::string& ctx) {
       c.object = text(cs[k], "object", cctx);
       c.model = text(cs[k], "model", cctx);
       c.pose = poseOf(cs[k], cctx);
+      if (cs[k].contains("on")) c.on = text(cs[k], "on", cctx);
     } else if (op == "arm") {
       c.op = Change::Op::kArm;
       c.arm_entry_xy = vec2(cs[k], "entry_xy", cctx);
       c.arm_reach_xy = vec2(cs[k], "reach_xy", cctx);
       if (cs[k].contains("height_m")) c.arm_height_m = number(cs[k], "height_m", cctx);
+      if (cs[k].contains("arm_shape")) c.arm_shape = parseArmShape(text(cs[k], "arm_shape", cctx), cctx);
+      if (cs[k].contains("arm_resting")) c.arm_resting = flag(cs[k], "arm_resting", cctx);
+      if (cs[k].contains("arm_holding")) c.arm_holding = text(cs[k], "arm_holding", cctx);
     } else {
       throw Error(fmt::format("{}: op '{}' is not one of move, remove, add, arm", cctx, op));
     }
@@ -201,7 +213,8 @@ Scenario parseScenarioText(const std::string& json_text, const std::string& cont
   if (!objects.is_array()) throw Error(fmt::format("{}: 'objects' must be an array", context));
   for (std::size_t i = 0; i < objects.size(); ++i) {
     const std::string ctx = fmt::format("{}: objects[{}]", context, i);
-    s.objects.push_back({text(objects[i], "id", ctx), text(objects[i], "model", ctx), poseOf(objects[i], ctx), 0});
+    s.objects.push_back({text(objects[i], "id", ctx), text(objects[i], "model", ctx), poseOf(objects[i], ctx), 0,
+                         objects[i].contains("on") ? text(objects[i], "on", ctx) : ""});
   }
   if (j.contains("mode")) s.mode = parseViewMode(text(j, "mode", context), context);
   const json& views = fj::field(j, "views", context);
@@ -242,6 +255,7 @@ std::string toJson(const Scenario& s) {
     json jo = poseJson(o.pose);
     jo["id"] = o.id;
     jo["model"] = o.model;
+    if (!o.on.empty()) jo["on"] = o.on;
     j["objects"].push_back(jo);
   }
   j["views"] = json::array();
@@ -265,6 +279,7 @@ std::string toJson(const Scenario& s) {
             jc = poseJson(c.pose);
             jc["op"] = "move";
             jc["object"] = c.object;
+            if (!c.on.empty()) jc["on"] = c.on;
             break;
           case Change::Op::kRemove:
             jc = {{"op", "remove"}, {"object", c.object}};
@@ -274,12 +289,17 @@ std::string toJson(const Scenario& s) {
             jc["op"] = "add";
             jc["object"] = c.object;
             jc["model"] = c.model;
+            if (!c.on.empty()) jc["on"] = c.on;
             break;
           case Change::Op::kArm:
             jc = {{"op", "arm"},
                   {"entry_xy", {c.arm_entry_xy.x(), c.arm_entry_xy.y()}},
                   {"reach_xy", {c.arm_reach_xy.x(), c.arm_reach_xy.y()}},
                   {"height_m", c.arm_height_m}};
+            // Written only when not the default, so files from before these fields read back unchanged.
+            if (c.arm_shape != ArmShape::kBoxes) jc["arm_shape"] = std::string(armShapeName(c.arm_shape));
+            if (c.arm_resting) jc["arm_resting"] = true;
+            if (!c.arm_holding.empty()) jc["arm_holding"] = c.arm_holding;
             break;
         }
         jv["changes"].push_back(jc);
@@ -305,6 +325,53 @@ void saveScenario(const Scenario& scenario, const std::filesystem::path& path) {
   fj::writeFileAtomic(path, toJson(scenario));
 }
 
+ArmParams Change::armParams() const {
+  ArmParams p;
+  p.entry_xy = arm_entry_xy;
+  p.reach_xy = arm_reach_xy;
+  p.height_m = arm_height_m;
+  p.shape = arm_shape;
+  p.resting = arm_resting;
+  p.holding = arm_holding;
+  return p;
+}
+
+namespace {
+
+// The object that stands on `id`, if any: a support is neither removed nor moved from under it.
+const SceneObject* standingOn(const SceneState& state, const std::string& id) {
+  for (const auto& o : state.objects) {
+    if (o.on == id) return &o;
+  }
+  return nullptr;
+}
+
+// `object` put at `pose` on `on` (empty: the table), z from its support; the state is left as it was
+// on a throw.
+void putDown(SceneState& state, SceneObject object, const brep::ObjectDatabase& database, const std::string& what) {
+  SceneState next = state;
+  bool replaced = false;
+  for (auto& o : next.objects) {
+    if (o.id == object.id) o = object, replaced = true;
+  }
+  if (!replaced) next.objects.push_back(object);
+  try {
+    settleStacks(next, database);
+  } catch (const Error& e) {
+    throw Error(fmt::format("change: {}: {}", what, e.what()));
+  }
+  const SceneObject* placed = nullptr;
+  for (const auto& o : next.objects) placed = o.id == object.id ? &o : placed;
+  PlacementParams loose;
+  loose.border_m = 0.0;
+  loose.clearance_m = 0.0;
+  if (const std::string why = placementConflict(next, database, placed->model, placed->pose, loose, placed->id); !why.empty())
+    throw Error(fmt::format("change: {} at ({:.3f}, {:.3f}) {}", what, placed->pose.x_m, placed->pose.y_m, why));
+  state = std::move(next);
+}
+
+}  // namespace
+
 void applyChange(SceneState& state, const Change& c, const brep::ObjectDatabase& database) {
   auto find = [&](const std::string& id) {
     for (auto it = state.objects.begin(); it != state.objects.end(); ++it) {
@@ -312,37 +379,63 @@ void applyChange(SceneState& state, const Change& c, const brep::ObjectDatabase&
     }
     throw Error(fmt::format("change: no object '{}' in the scene", id));
   };
-  PlacementParams loose;
-  loose.border_m = 0.0;
-  loose.clearance_m = 0.0;
   switch (c.op) {
-    case Change::Op::kRemove:
-      state.objects.erase(find(c.object));
+    case Change::Op::kRemove: {
+      const auto it = find(c.object);
+      if (const SceneObject* upper = standingOn(state, c.object))
+        throw Error(fmt::format("change: '{}' cannot be removed: '{}' stands on it (take '{}' away first)", c.object, upper->id,
+                                upper->id));
+      state.objects.erase(it);
       break;
+    }
     case Change::Op::kMove: {
-      auto it = find(c.object);
-      if (!isFree(state, database, it->model, c.pose, loose, c.object))
-        throw Error(fmt::format("change: moving '{}' to ({:.3f}, {:.3f}) overlaps another object or leaves the table",
-                                c.object, c.pose.x_m, c.pose.y_m));
-      it->pose = c.pose;
-      ++it->version;
+      SceneObject moved = *find(c.object);
+      if (const SceneObject* upper = standingOn(state, c.object))
+        throw Error(fmt::format("change: '{}' cannot be moved: '{}' stands on it (take '{}' away first)", c.object, upper->id,
+                                upper->id));
+      moved.pose = c.pose;
+      moved.on = c.on;
+      ++moved.version;
+      putDown(state, moved, database, fmt::format("moving '{}'", c.object));
       break;
     }
     case Change::Op::kAdd: {
       for (const auto& o : state.objects) {
         if (o.id == c.object) throw Error(fmt::format("change: object '{}' is already in the scene", c.object));
       }
-      if (!isFree(state, database, c.model, c.pose, loose))
-        throw Error(fmt::format("change: adding '{}' ({}) at ({:.3f}, {:.3f}) overlaps another object or leaves the table",
-                                c.object, c.model, c.pose.x_m, c.pose.y_m));
       // A re-used id gets a new version so its new placement is told apart from the old one.
-      state.objects.push_back({c.object, c.model, c.pose, 0});
+      putDown(state, {c.object, c.model, c.pose, 0, c.on}, database, fmt::format("adding '{}' ({})", c.object, c.model));
       break;
     }
     case Change::Op::kArm:
-      state.arm = makeArm(c.arm_entry_xy, c.arm_reach_xy, c.arm_height_m);
+      state.arm = makeArm(c.armParams(), database);
       break;
   }
+}
+
+SceneState initialState(const Scenario& scenario, const brep::ObjectDatabase& database) {
+  SceneState state;
+  state.table = scenario.table;
+  state.objects = scenario.objects;
+  for (std::size_t i = 0; i < state.objects.size(); ++i) {
+    if (!database.find(state.objects[i].model))
+      throw Error(fmt::format("{}: objects[{}] '{}': model '{}' is not in the object database", scenario.name, i,
+                              state.objects[i].id, state.objects[i].model));
+  }
+  try {
+    settleStacks(state, database);
+  } catch (const Error& e) {
+    throw Error(fmt::format("{}: {}", scenario.name, e.what()));
+  }
+  PlacementParams loose;
+  loose.border_m = 0.0;
+  loose.clearance_m = 0.0;
+  for (std::size_t i = 0; i < state.objects.size(); ++i) {
+    const SceneObject& o = state.objects[i];
+    if (const std::string why = placementConflict(state, database, o.model, o.pose, loose, o.id); !why.empty())
+      throw Error(fmt::format("{}: objects[{}] '{}' ({}) {}", scenario.name, i, o.id, o.model, why));
+  }
+  return state;
 }
 
 std::vector<ViewSpec> standardViews() {
@@ -567,7 +660,111 @@ void addCurvedObjects(Scenario& s, int index, const brep::ObjectDatabase& databa
 
 }  // namespace
 
-Scenario evaluationScene(int index, const brep::ObjectDatabase& all_models, std::uint64_t layout_seed) {
+namespace {
+
+// Objects put down touching one of the layout (0–2 mm) and stacked on one's flat top, drawn from
+// `rng`; models not yet in the scene. What does not fit after a few draws is left out.
+void addContacts(Scenario& s, const brep::ObjectDatabase& database, const EvaluationSceneOptions& options,
+                 std::mt19937_64& rng) {
+  SceneState state;
+  state.table = s.table;
+  state.objects = s.objects;
+  auto unusedModel = [&]() -> std::string {
+    std::vector<std::string> free;
+    for (const auto& m : database) {
+      bool used = false;
+      for (const auto& o : state.objects) used = used || o.model == m.name;
+      if (!used) free.push_back(m.name);
+    }
+    return free.empty() ? std::string() : free[rng() % free.size()];
+  };
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  PlacementParams on_table;
+  on_table.clearance_m = 0.0;
+  const std::size_t layout = state.objects.size();
+  for (int t = 0; t < options.touching_pairs; ++t) {
+    for (int attempt = 0; attempt < 30; ++attempt) {
+      const SceneObject anchor = state.objects[rng() % layout];
+      const std::string model = unusedModel();
+      if (model.empty() || !anchor.on.empty()) continue;
+      // Turned like its neighbour or a quarter turn from it, so walls face each other flush.
+      const double yaw = anchor.pose.yaw_rad + (rng() % 2 == 0 ? 0.0 : std::numbers::pi / 2);
+      const double direction = 2 * std::numbers::pi * unit(rng);
+      const double gap = 0.002 * unit(rng);
+      const TablePose pose = touchingPose(state, database, model, yaw, anchor.id, direction, gap);
+      if (!isFree(state, database, model, pose, on_table)) continue;
+      state.objects.push_back({fmt::format("t{}", t), model, pose, 0, ""});
+      break;
+    }
+  }
+  for (int k = 0; k < options.stacks; ++k) {
+    for (int attempt = 0; attempt < 30; ++attempt) {
+      const SceneObject support = state.objects[rng() % state.objects.size()];
+      const std::string model = unusedModel();
+      if (model.empty()) continue;
+      SceneState next = state;
+      next.objects.push_back({fmt::format("s{}", k), model, {support.pose.x_m, support.pose.y_m, 2 * std::numbers::pi * unit(rng)}, 0,
+                              support.id});
+      try {
+        settleStacks(next, database);
+      } catch (const Error&) {
+        continue;  // not on a flat top large enough
+      }
+      on_table.border_m = 0.0;
+      if (!isFree(next, database, model, next.objects.back().pose, on_table, next.objects.back().id)) continue;
+      state = std::move(next);
+      break;
+    }
+  }
+  for (std::size_t i = layout; i < state.objects.size(); ++i) {
+    SceneObject o = state.objects[i];
+    o.pose.z_m = 0.0;  // the file keeps "on"; z comes from the support
+    s.objects.push_back(o);
+  }
+  if (state.objects.size() > layout) s.description += " Objects touching (0-2 mm) and stacked among them.";
+}
+
+// The round arm of view 1, resting and holding as drawn; a resting arm that would lie on an object
+// of that view's scene floats instead (at its drawn height).
+void roundArm(Scenario& s, const brep::ObjectDatabase& database, std::mt19937_64& rng) {
+  for (auto& c : s.views[1].changes) {
+    if (c.op != Change::Op::kArm) continue;
+    c.arm_shape = ArmShape::kRound;
+    c.arm_resting = rng() % 2 == 0;
+    if (rng() % 2 == 0) {
+      std::vector<std::string> small;
+      for (const auto& m : database) {
+        if (m.radius_m <= 0.05 && m.height_m <= 0.08) small.push_back(m.name);
+      }
+      if (!small.empty()) c.arm_holding = small[rng() % small.size()];
+    }
+    if (!c.arm_resting) continue;
+    // Lying on the table it reaches only as far as it is clear of the objects: shorter and shorter.
+    const Eigen::Vector2d entry = c.arm_entry_xy, reach = c.arm_reach_xy;
+    bool clear = false;
+    for (double t = 1.0; t > 0.25 && !clear; t -= 0.05) {
+      c.arm_reach_xy = entry + t * (reach - entry);
+      if ((c.arm_reach_xy - entry).norm() <= 0.16) break;
+      try {
+        SceneState state = initialState(s, database);
+        for (const auto& x : s.views[0].changes) applyChange(state, x, database);
+        for (const auto& x : s.views[1].changes) applyChange(state, x, database);
+        (void)buildTruth(state, database);
+        clear = true;
+      } catch (const Error&) {
+      }
+    }
+    if (!clear) {
+      c.arm_resting = false;
+      c.arm_reach_xy = reach;
+    }
+  }
+}
+
+}  // namespace
+
+Scenario evaluationScene(int index, const brep::ObjectDatabase& all_models, std::uint64_t layout_seed,
+                         const EvaluationSceneOptions& options) {
   if (index < 0 || index > 4) throw Error(fmt::format("evaluation scene {}: there are five (0..4)", index));
   // The random layout and script draw from the polyhedral objects only: the scenes are what they
   // were before the curved objects joined the database, and those are put in afterwards.
@@ -580,13 +777,15 @@ Scenario evaluationScene(int index, const brep::ObjectDatabase& all_models, std:
   s.description = "Evaluation scene: objects moved, removed, added, and an arm, between six views (paper 4.1).";
   const int count = 6 + index % 3;
   s.objects = randomObjects(database, count, layout_seed * 7919 + static_cast<std::uint64_t>(index), s.table);
+  // The options draw from their own stream: without them the scene is what it always was.
+  std::mt19937_64 option_rng(layout_seed * 2654435761u + static_cast<std::uint64_t>(index) + 17);
+  if (options.touching_pairs > 0 || options.stacks > 0) addContacts(s, database, options, option_rng);
   std::mt19937_64 rng(layout_seed * 104729 + static_cast<std::uint64_t>(index));
   const auto views = standardViews();
   // View order: a tour around the near half; the scene is changed between views.
   const int order[6] = {0, 1, 2, 3, 4, 5};
   SceneState state;
-  state.table = s.table;
-  state.objects = s.objects;
+  state = initialState(s, database);
   std::vector<std::string> unused;
   for (const auto& m : database) {
     bool used = false;
@@ -595,9 +794,14 @@ Scenario evaluationScene(int index, const brep::ObjectDatabase& all_models, std:
   }
   std::shuffle(unused.begin(), unused.end(), rng);
   int next_new = 0;
-  auto pickObject = [&]() -> std::string {
-    std::uniform_int_distribution<std::size_t> u(0, state.objects.size() - 1);
-    return state.objects[u(rng)].id;
+  auto pickObject = [&]() -> std::string {  // never a support: the scene refuses to move or remove one
+    std::vector<const SceneObject*> free;
+    for (const auto& o : state.objects) {
+      const bool support = std::any_of(state.objects.begin(), state.objects.end(), [&](const SceneObject& x) { return x.on == o.id; });
+      if (!support) free.push_back(&o);
+    }
+    std::uniform_int_distribution<std::size_t> u(0, free.size() - 1);
+    return free[u(rng)]->id;
   };
   for (int k = 0; k < 6; ++k) {
     ViewSpec v = views[static_cast<std::size_t>(order[k])];
@@ -637,6 +841,7 @@ Scenario evaluationScene(int index, const brep::ObjectDatabase& all_models, std:
     s.views.push_back(v);
   }
   addCurvedObjects(s, index, all_models, layout_seed);
+  if (options.arm_shape == ArmShape::kRound) roundArm(s, all_models, option_rng);
   return s;
 }
 

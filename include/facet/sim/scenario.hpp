@@ -42,6 +42,11 @@ struct Change {
   Eigen::Vector2d arm_entry_xy{0.0, -0.45};  ///< arm: where it crosses the table edge (world x, y)
   Eigen::Vector2d arm_reach_xy{0.0, 0.0};    ///< arm: where the hand is
   double arm_height_m = 0.12;                ///< arm: hand height above the table
+  ArmShape arm_shape = ArmShape::kBoxes;     ///< arm: "arm_shape" (boxes when not given, as files before it)
+  bool arm_resting = false;                  ///< arm: "arm_resting", lying on the table
+  std::string arm_holding;                   ///< arm: "arm_holding", a database model held in the hand
+  std::string on;                            ///< move, add: the object it is put on ("on"); empty: the table
+  ArmParams armParams() const;               ///< the arm fields as makeArm takes them
 };
 
 /// What a view must show, in terms of objects (the test of a validation scenario). Checked after the
@@ -92,8 +97,15 @@ std::string toJson(const Scenario& scenario);
 void saveScenario(const Scenario& scenario, const std::filesystem::path& path);
 
 /// Applies one change to the state (throws facet::Error naming the object on an unknown id, a
-/// duplicate id on add, or a pose that leaves the table or overlaps).
+/// duplicate id on add, a pose that leaves the table or overlaps (touching, a gap of 0 or more, is
+/// fine), a support that cannot carry it, or the removal or move of an object another stands on:
+/// the scene refuses to let a stack fall; take the upper one away first).
 void applyChange(SceneState& state, const Change& change, const brep::ObjectDatabase& database);
+
+/// The scenario's scene before its first view: its objects, stacked ones at their supports' tops.
+/// Throws facet::Error naming the scenario and the object ("objects[1] 'b' (box_tall) overlaps 'a'
+/// (box_flat) by 1.0 mm") for one that leaves the table, overlaps another or cannot stand where it is.
+SceneState initialState(const Scenario& scenario, const brep::ObjectDatabase& database);
 
 /// The paper's five validation scenarios (section 4.2): unwanted_signal, removed, occluded_then_removed,
 /// added, validated.
@@ -102,8 +114,19 @@ std::vector<Scenario> validationScenarios();
 /// Evaluation scene `index` (0..4): 6–8 polyhedral objects drawn with `layout_seed`, six views, and
 /// changes between them (an arm, moves, removals, additions); scenes 1..4 (eval_2..eval_5) then get
 /// one or two curved objects (can, mug, bowl) clear of every placement, kept, moved, added or removed.
-/// The stored data/scenarios/eval_*.json are these with layout_seed = index + 1.
-Scenario evaluationScene(int index, const brep::ObjectDatabase& database, std::uint64_t layout_seed);
+/// The stored data/scenarios/eval_*.json are these with layout_seed = index + 1 and default options.
+struct EvaluationSceneOptions {
+  /// The arm of view 1. kRound also draws, from the layout seed, whether it rests on the table
+  /// (half of the scenes) and whether it holds an object (half), independently.
+  ArmShape arm_shape = ArmShape::kBoxes;
+  /// Objects put down touching another of the initial layout (gap 0–2 mm, drawn), and objects
+  /// stacked on another's flat top; both drawn from the layout seed, after the layout. Changes never
+  /// move or remove a support (the scene refuses that).
+  int touching_pairs = 0;
+  int stacks = 0;
+};
+Scenario evaluationScene(int index, const brep::ObjectDatabase& database, std::uint64_t layout_seed,
+                         const EvaluationSceneOptions& options = {});
 
 /// The standard viewing positions around the near half of the table (labels "front", "left",
 /// "right", "top", "left_far", "right_far").
