@@ -227,9 +227,13 @@ TEST(SimContactScene, NewFieldsRoundTripAndBadOnesAreNamed) {
 // Removing one of touching objects deletes it whole and not a face of the other two (the closure's
 // 5 mm gap and the snapped shared edges join them in the world), with the oracle's hypotheses and
 // without any.
-TEST(SimContactDeletion, RemovingOneOfTouchingObjectsKeepsEveryFaceOfItsNeighbours) {
+// Runs the scenario's first view alone, then the whole scenario, with the oracle's hypotheses and with
+// none; fails on every unmet expectation and false removal of the second view, then hands the two
+// results to `check`.
+template <class Check>
+void removalCase(const char* name, Check check) {
   const auto db = loadDatabase(kSource / "data");
-  const Scenario s = scenario("touching");
+  const Scenario s = scenario(name);
   Scenario first = s;
   first.views.resize(1);
   for (const RunParams& params : {oracleParams(), noHypothesisParams()}) {
@@ -237,37 +241,32 @@ TEST(SimContactDeletion, RemovingOneOfTouchingObjectsKeepsEveryFaceOfItsNeighbou
     Runner runner(params, db);
     const ScenarioResult before = runner.run(first);
     const ScenarioResult r = runner.run(s);
-    ASSERT_EQ(r.views.size(), 2u);
+    ASSERT_EQ(r.views.size(), 2u) << kind;
     const ViewResult& v = r.views[1];
     for (const auto& f : v.failures) ADD_FAILURE() << kind << ": " << f;
     for (const auto& f : v.false_removals) ADD_FAILURE() << kind << ": false removal of face " << f.face << " of " << f.owner << " by " << f.rule;
-    EXPECT_GT(v.deleted, 0u) << kind;
+    EXPECT_TRUE(r.world.validate().empty()) << kind;
+    check(kind, before, r);
+  }
+}
+
+TEST(SimContactDeletion, RemovingOneOfTouchingObjectsKeepsEveryFaceOfItsNeighbours) {
+  removalCase("touching", [](const char* kind, const ScenarioResult& before, const ScenarioResult& r) {
+    EXPECT_GT(r.views[1].deleted, 0u) << kind;
     EXPECT_EQ(facesOf(r, "a"), 0u) << kind << ": the removed box goes whole";
     for (const char* kept : {"b", "c"}) {
       EXPECT_GT(facesOf(before, kept), 0u) << kind << ": '" << kept << "' was seen";
       EXPECT_GE(facesOf(r, kept), facesOf(before, kept)) << kind << ": '" << kept << "' lost a face";
     }
-    EXPECT_TRUE(r.world.validate().empty());
-  }
+  });
 }
 
 TEST(SimContactDeletion, TakingTheUpperObjectOffAStackKeepsTheLowerOne) {
-  const auto db = loadDatabase(kSource / "data");
-  const Scenario s = scenario("stacked");
-  Scenario first = s;
-  first.views.resize(1);
-  for (const RunParams& params : {oracleParams(), noHypothesisParams()}) {
-    const char* kind = params.oracle.miss_rate >= 1.0 ? "no hypotheses" : "oracle";
-    Runner runner(params, db);
-    const ScenarioResult before = runner.run(first);
-    const ScenarioResult r = runner.run(s);
-    const ViewResult& v = r.views[1];
-    for (const auto& f : v.failures) ADD_FAILURE() << kind << ": " << f;
-    for (const auto& f : v.false_removals) ADD_FAILURE() << kind << ": false removal of face " << f.face << " of " << f.owner << " by " << f.rule;
+  removalCase("stacked", [](const char* kind, const ScenarioResult& before, const ScenarioResult& r) {
     EXPECT_EQ(facesOf(r, "s"), 0u) << kind;
     EXPECT_GT(facesOf(before, "a"), 0u) << kind;
     EXPECT_GE(facesOf(r, "a"), facesOf(before, "a")) << kind << ": the box below lost a face";
-  }
+  });
 }
 
 // --- The evaluation scene generator ---------------------------------------------------------------

@@ -430,13 +430,9 @@ SceneState initialState(const Scenario& scenario, const brep::ObjectDatabase& da
   } catch (const Error& e) {
     throw Error(fmt::format("{}: {}", scenario.name, e.what()));
   }
-  PlacementParams loose;
-  loose.border_m = 0.0;
-  loose.clearance_m = 0.0;
-  for (std::size_t i = 0; i < state.objects.size(); ++i) {
-    const SceneObject& o = state.objects[i];
-    if (const std::string why = placementConflict(state, database, o.model, o.pose, loose, o.id); !why.empty())
-      throw Error(fmt::format("{}: objects[{}] '{}' ({}) {}", scenario.name, i, o.id, o.model, why));
+  if (const auto conflict = firstPlacementConflict(state, database)) {
+    const SceneObject& o = state.objects[conflict->first];
+    throw Error(fmt::format("{}: objects[{}] '{}' ({}) {}", scenario.name, conflict->first, o.id, o.model, conflict->second));
   }
   return state;
 }

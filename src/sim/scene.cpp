@@ -336,6 +336,20 @@ const SceneObject* findObject(const SceneState& state, const std::string& id) {
 
 }  // namespace
 
+std::optional<std::pair<std::size_t, std::string>> firstPlacementConflict(const SceneState& state,
+                                                                          const brep::ObjectDatabase& database) {
+  PlacementParams loose;
+  loose.border_m = 0.0;
+  loose.clearance_m = 0.0;
+  for (std::size_t k = 0; k < state.objects.size(); ++k) {
+    const SceneObject& o = state.objects[k];
+    if (std::string why = placementConflict(state, database, o.model, o.pose, loose, o.id); !why.empty()) {
+      return std::pair{k, std::move(why)};
+    }
+  }
+  return std::nullopt;
+}
+
 std::string placementConflict(const SceneState& state, const brep::ObjectDatabase& database, const std::string& model,
                               const TablePose& pose, const PlacementParams& params, const std::string& ignore_id) {
   const brep::ObjectModel& m = database.at(model);
@@ -468,13 +482,12 @@ TruthScene buildTruth(const SceneState& given, const brep::ObjectDatabase& datab
   TruthScene t;
   std::vector<brep::FaceInput> faces{tableFace(state.table)};
   t.owner[0] = FaceOwner{FaceOwner::Kind::kTable, "", 0, 0};
-  PlacementParams loose;
-  loose.border_m = 0.0;
-  loose.clearance_m = 0.0;
+  if (const auto conflict = firstPlacementConflict(state, database)) {
+    const SceneObject& o = state.objects[conflict->first];
+    throw Error(fmt::format("scene: object '{}' ({}) at ({:.3f}, {:.3f}) {}", o.id, o.model, o.pose.x_m, o.pose.y_m, conflict->second));
+  }
   for (std::size_t k = 0; k < state.objects.size(); ++k) {
     const SceneObject& o = state.objects[k];
-    if (const std::string why = placementConflict(state, database, o.model, o.pose, loose, o.id); !why.empty())
-      throw Error(fmt::format("scene: object '{}' ({}) at ({:.3f}, {:.3f}) {}", o.id, o.model, o.pose.x_m, o.pose.y_m, why));
     PlacedObject p = place(o, database);
     const brep::FaceId base = static_cast<brep::FaceId>(1000 * (k + 1));
     for (auto f : p.faces_world.faceInputs()) {

@@ -17,6 +17,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 namespace facet::sim {
@@ -150,6 +151,10 @@ inline constexpr double kTouchTolerance_m = 5e-5;
 std::string placementConflict(const SceneState& state, const brep::ObjectDatabase& database, const std::string& model,
                               const TablePose& pose, const PlacementParams& params = {},
                               const std::string& ignore_id = "");
+/// The first object of `state` that conflicts with the others or the table edge where a scenario may
+/// put it (touching allowed: no border, no clearance), and why; none when every placement holds.
+std::optional<std::pair<std::size_t, std::string>> firstPlacementConflict(const SceneState& state,
+                                                                          const brep::ObjectDatabase& database);
 /// True when placementConflict finds none.
 bool isFree(const SceneState& state, const brep::ObjectDatabase& database, const std::string& model,
             const TablePose& pose, const PlacementParams& params = {}, const std::string& ignore_id = "");
