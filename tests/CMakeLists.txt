@@ -176,6 +176,13 @@ facet_add_expect_test(cli_recognize_invalid_world EXIT nonzero OUTPUT "broken_ho
 
 # explore: the view planner in the loop on a planned scenario (an arm for one view, a removal later):
 # one line per view, no ghost face at the end, the outputs written; `facet run` refuses the file.
+# facet eval on the harder scene kinds (issue 17): a round arm, touching and stacked objects, the
+# robot's pose error; one scene, one seed (release only: under the sanitizers the other sim tests run it).
+if(NOT FACET_SANITIZE)
+  facet_add_expect_test(cli_eval_hard_scenes EXIT 0 OUTPUT "pose error robot: mean"
+    COMMAND facet_cli eval --scenes 1 --seeds 1 --recognizer facet --arm round --touching 1 --stacks 1 --pose-error robot
+            --out ${CMAKE_CURRENT_BINARY_DIR}/cli_eval_hard)
+endif()
 set(FACET_EXPLORE_OUT ${CMAKE_CURRENT_BINARY_DIR}/cli_explore)
 facet_add_expect_test(cli_explore EXIT 0
   OUTPUT "view 0 \\(front\\): listed in the scenario.*view 1 \\(c[0-9]+\\): planned c[0-9]+: score .*stopped after [0-9]+ views: .*ghost faces at the end: 0.*views.json"

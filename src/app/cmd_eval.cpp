@@ -1,4 +1,4 @@
-// facet eval [--scenes 5] [--seeds 10] [--sensor n10|consumer|n10_independent|FILE] [--recognizer both|facet|oracle] --out DIR [--cpu]
+// facet eval [--scenes 5] [--seeds 10] [--arm boxes|round] [--touching N] [--stacks N] [--sensor n10|consumer|n10_independent|FILE] [--recognizer both|facet|oracle] --out DIR [--cpu]
 //            [--explore [--budget N]] [--pose-error none|robot] [--registration on|off]
 // (and --write-data DIR: regenerate data/)
 #include <fmt/format.h>
@@ -83,6 +83,17 @@ void addEvalCommand(CLI::App& app) {
   static bool cpu = false, explore = false;
   static std::size_t budget = 12;
   cmd->add_option("--scenes", scenes, "number of evaluation scenes (1..5)")->capture_default_str()->check(CLI::Range(1, 5));
+  // The harder scene kinds (issue 17): generated instead of the stored eval_*.json when any is asked for.
+  static std::string arm = "boxes";
+  static int touching = 0, stacks = 0;
+  cmd->add_option("--arm", arm, "the arm of view 1: boxes (the stored scenes) or round (forearm and hand as tessellated "
+                                "cylinders, drawn resting on the table and holding an object)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"boxes", "round"}));
+  cmd->add_option("--touching", touching, "objects put down touching another (gap 0-2 mm) per scene")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 4));
+  cmd->add_option("--stacks", stacks, "objects stacked on another's top per scene")->capture_default_str()->check(CLI::Range(0, 3));
   cmd->add_option("--seeds", seeds, "seeds per scene (1, 2, ...)")->capture_default_str()->check(CLI::Range(1, 1000));
   cmd->add_option("--out", out, "output folder");
   cmd->add_option("--calib", calib, "calib folder; found upwards by default");
@@ -128,7 +139,13 @@ void addEvalCommand(CLI::App& app) {
     params.pose_error = sim::PoseErrorParams::forLevel(level);
     params.registration = registration == "on";
     const auto database = sim::loadDatabase(data_dir);
-    const auto list = sim::evaluationScenes(data_dir, database, scenes);
+    const sim::EvaluationSceneOptions kinds_of_scene{sim::parseArmShape(arm, "--arm"), touching, stacks};
+    std::vector<sim::Scenario> list;
+    if (kinds_of_scene.arm_shape == sim::ArmShape::kBoxes && touching == 0 && stacks == 0) {
+      list = sim::evaluationScenes(data_dir, database, scenes);
+    } else {
+      for (int i = 0; i < scenes; ++i) list.push_back(sim::evaluationScene(i, database, static_cast<std::uint64_t>(i + 1), kinds_of_scene));
+    }
     std::vector<std::uint64_t> seed_list(static_cast<std::size_t>(seeds));
     std::iota(seed_list.begin(), seed_list.end(), 1);
     std::vector<sim::RecognizerKind> kinds;
