@@ -9,7 +9,6 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
-#include <numbers>
 #include <random>
 
 #include "facet/calib/hand_eye.hpp"
@@ -22,7 +21,6 @@ namespace facet::sim {
 namespace {
 
 const std::filesystem::path kSource = FACET_SOURCE_DIR;
-constexpr double kDeg = std::numbers::pi / 180.0;
 
 // 200 joint sets drawn uniformly inside 90 % of the limits: any of them the arm can take.
 std::vector<Eigen::VectorXd> randomJoints(const calib::RobotModel& robot, std::uint64_t seed, int count = 200) {
