@@ -128,7 +128,11 @@ TEST_F(FaultTest, EachVulkanCallOfTheFirstViewsFailsCleanly) {
   for (const fault::Site site : {fault::Site::kVulkanAllocation, fault::Site::kVulkanSubmission}) {
     for (std::uint64_t n = 1;; ++n) {
       SCOPED_TRACE(::testing::Message() << fault::toString(site) << " #" << n);
-      SceneTracker tracker(trackerConfig());
+      // Registration makes no Vulkan call, and registering these exact 200- and 600-face views again
+      // for every injected fault took 100 s more under the sanitizers: off here, on everywhere else.
+      TrackerConfig config = trackerConfig();
+      config.registration.enabled = false;
+      SceneTracker tracker(config);
       const std::uint64_t fired = fault::injected(site);
       fault::failNth(site, n);
       std::optional<std::size_t> failed_view;
