@@ -42,7 +42,7 @@ PoseErrorSummary errorOver(const PoseErrorModel& model, const RobotSetup& robot,
   s.level = poseErrorLevelName(model.params().level);
   for (std::size_t k = 0; k < joints.size(); ++k) {
     const auto p = model.poses(robot.T_world_base, joints[k], 100 + k);
-    s.addView(p.T_world_cam_true, p.T_world_cam_reported);
+    s.reported.add(p.T_world_cam_true, p.T_world_cam_reported);
   }
   return s;
 }
@@ -66,11 +66,11 @@ TEST(SimPoseError, ReportedPoseIsAFewMillimetresOffAtLevelRobotExactAtNoneAndRep
   std::printf("  level robot over %zu joint sets: %s\n", joints.size(), describePoseError(e).c_str());
   // σ 0.5 mm on 14 lengths, 0.05° on 14 angles over a ~1 m arm, 0.02° per encoder, part of it
   // absorbed by the calibrated X: a few millimetres, not tenths and not centimetres.
-  EXPECT_GT(e.meanTranslation_mm(), 0.5);
-  EXPECT_LT(e.meanTranslation_mm(), 6.0);
-  EXPECT_LT(e.translation_max_mm, 15.0);
-  EXPECT_GT(e.meanRotation_deg(), 0.02);
-  EXPECT_LT(e.meanRotation_deg(), 0.5);
+  EXPECT_GT(e.reported.meanTranslation_mm(), 0.5);
+  EXPECT_LT(e.reported.meanTranslation_mm(), 6.0);
+  EXPECT_LT(e.reported.translation_max_mm, 15.0);
+  EXPECT_GT(e.reported.meanRotation_deg(), 0.02);
+  EXPECT_LT(e.reported.meanRotation_deg(), 0.5);
   // The true pose is what the calibration files say; only the report moves.
   const auto p0 = model.poses(robot.T_world_base, joints[0], 100);
   EXPECT_EQ(p0.T_world_cam_true.matrix(), none.poses(robot.T_world_base, joints[0], 100).T_world_cam_true.matrix());
@@ -91,12 +91,12 @@ TEST(SimPoseError, ReportedPoseIsAFewMillimetresOffAtLevelRobotExactAtNoneAndRep
   PoseErrorParams twice = PoseErrorParams::robot();
   twice.scale = 2.0;
   const PoseErrorSummary e2 = errorOver(PoseErrorModel(robot.robot, robot.T_flange_cam, twice, 7), robot, joints);
-  EXPECT_GT(e2.meanTranslation_mm(), 1.5 * e.meanTranslation_mm());
+  EXPECT_GT(e2.reported.meanTranslation_mm(), 1.5 * e.reported.meanTranslation_mm());
   PoseErrorParams zero = PoseErrorParams::robot();
   zero.scale = 0.0;
   zero.calibrate_hand_eye = false;
   EXPECT_TRUE(zero.exact());
-  EXPECT_EQ(errorOver(PoseErrorModel(robot.robot, robot.T_flange_cam, zero, 7), robot, joints).translation_max_mm, 0.0);
+  EXPECT_EQ(errorOver(PoseErrorModel(robot.robot, robot.T_flange_cam, zero, 7), robot, joints).reported.translation_max_mm, 0.0);
 }
 
 TEST(SimPoseError, HandEyeXComesFromACalibrationOnSimulatedDots) {
@@ -296,9 +296,9 @@ TEST(SimPoseError, RobotLevelRunKeepsTheWorldValidAfterEveryView) {
   }
   std::printf("  %s\n", describePoseError(last.pose_error).c_str());
   EXPECT_EQ(last.pose_error.level, "robot");
-  EXPECT_EQ(last.pose_error.views, full.views.size());
+  EXPECT_EQ(last.pose_error.reported.views, full.views.size());
   EXPECT_EQ(last.pose_error.runs, 1u);
-  EXPECT_GT(last.pose_error.meanTranslation_mm(), 0.1);
+  EXPECT_GT(last.pose_error.reported.meanTranslation_mm(), 0.1);
   EXPECT_GT(last.pose_error.hand_eye_translation_sum_mm, 0.0);
   for (const auto& v : last.views) EXPECT_GT(calib::translationErrorMm(v.T_world_cam, v.T_world_cam_true), 0.0) << v.label;
   EXPECT_NE(last.toJson().find("\"T_world_cam_true\""), std::string::npos);
@@ -308,7 +308,7 @@ TEST(SimPoseError, RobotLevelRunKeepsTheWorldValidAfterEveryView) {
   exact.pose_error = PoseErrorParams::none();
   const ScenarioResult r_none = runner.run(exact);
   ASSERT_EQ(r_none.views.size(), last.views.size());
-  EXPECT_EQ(r_none.pose_error.translation_max_mm, 0.0);
+  EXPECT_EQ(r_none.pose_error.reported.translation_max_mm, 0.0);
   for (std::size_t k = 0; k < last.views.size(); ++k) {
     EXPECT_EQ(r_none.views[k].cloud_points, last.views[k].cloud_points) << "view " << k << ": the sensor captures at the true pose";
     EXPECT_EQ(r_none.views[k].T_world_cam_true.matrix(), last.views[k].T_world_cam_true.matrix()) << k;

@@ -90,69 +90,49 @@ void PoseErrorParams::check() const {
     throw Error(fmt::format("pose_error: hand_eye_views = {} must be >= 3 (AX = XB needs three poses)", hand_eye_views));
 }
 
-namespace {
-
-// One view's pose error into running sums: count, sums and maxima of translation (mm) and rotation (deg).
-void accumulate(const Eigen::Isometry3d& T_true, const Eigen::Isometry3d& T, std::size_t& views, double& t_sum, double& r_sum,
-                double& t_max, double& r_max) {
+void PoseErrorStats::add(const Eigen::Isometry3d& T_true, const Eigen::Isometry3d& T) {
   const double t = calib::translationErrorMm(T_true, T), r = calib::rotationErrorDeg(T_true, T);
   ++views;
-  t_sum += t;
-  r_sum += r;
-  t_max = std::max(t_max, t);
-  r_max = std::max(r_max, r);
+  translation_sum_mm += t;
+  rotation_sum_deg += r;
+  translation_max_mm = std::max(translation_max_mm, t);
+  rotation_max_deg = std::max(rotation_max_deg, r);
 }
 
-}  // namespace
+double PoseErrorStats::meanTranslation_mm() const { return views ? translation_sum_mm / static_cast<double>(views) : 0.0; }
+double PoseErrorStats::meanRotation_deg() const { return views ? rotation_sum_deg / static_cast<double>(views) : 0.0; }
 
-void PoseErrorSummary::addView(const Eigen::Isometry3d& T_true, const Eigen::Isometry3d& T_reported) {
-  accumulate(T_true, T_reported, views, translation_sum_mm, rotation_sum_deg, translation_max_mm, rotation_max_deg);
-}
-
-void PoseErrorSummary::addRegistered(const Eigen::Isometry3d& T_true, const Eigen::Isometry3d& T_integrated) {
-  accumulate(T_true, T_integrated, registered_views, registered_translation_sum_mm, registered_rotation_sum_deg,
-             registered_translation_max_mm, registered_rotation_max_deg);
-}
-
-double PoseErrorSummary::meanRegisteredTranslation_mm() const {
-  return registered_views ? registered_translation_sum_mm / static_cast<double>(registered_views) : 0.0;
-}
-double PoseErrorSummary::meanRegisteredRotation_deg() const {
-  return registered_views ? registered_rotation_sum_deg / static_cast<double>(registered_views) : 0.0;
-}
-
-double PoseErrorSummary::meanTranslation_mm() const { return views ? translation_sum_mm / static_cast<double>(views) : 0.0; }
-double PoseErrorSummary::meanRotation_deg() const { return views ? rotation_sum_deg / static_cast<double>(views) : 0.0; }
-double PoseErrorSummary::meanHandEyeTranslation_mm() const { return runs ? hand_eye_translation_sum_mm / static_cast<double>(runs) : 0.0; }
-double PoseErrorSummary::meanHandEyeRotation_deg() const { return runs ? hand_eye_rotation_sum_deg / static_cast<double>(runs) : 0.0; }
-
-PoseErrorSummary& PoseErrorSummary::operator+=(const PoseErrorSummary& o) {
-  if (runs == 0 && views == 0) level = o.level;
-  else if (o.level != level && (o.runs > 0 || o.views > 0)) level = "mixed";
+PoseErrorStats& PoseErrorStats::operator+=(const PoseErrorStats& o) {
   views += o.views;
   translation_sum_mm += o.translation_sum_mm;
   rotation_sum_deg += o.rotation_sum_deg;
   translation_max_mm = std::max(translation_max_mm, o.translation_max_mm);
   rotation_max_deg = std::max(rotation_max_deg, o.rotation_max_deg);
+  return *this;
+}
+
+double PoseErrorSummary::meanHandEyeTranslation_mm() const { return runs ? hand_eye_translation_sum_mm / static_cast<double>(runs) : 0.0; }
+double PoseErrorSummary::meanHandEyeRotation_deg() const { return runs ? hand_eye_rotation_sum_deg / static_cast<double>(runs) : 0.0; }
+
+PoseErrorSummary& PoseErrorSummary::operator+=(const PoseErrorSummary& o) {
+  if (runs == 0 && reported.views == 0) level = o.level;
+  else if (o.level != level && (o.runs > 0 || o.reported.views > 0)) level = "mixed";
+  reported += o.reported;
+  integrated += o.integrated;
   runs += o.runs;
   hand_eye_translation_sum_mm += o.hand_eye_translation_sum_mm;
   hand_eye_rotation_sum_deg += o.hand_eye_rotation_sum_deg;
-  registered_views += o.registered_views;
-  registered_translation_sum_mm += o.registered_translation_sum_mm;
-  registered_rotation_sum_deg += o.registered_rotation_sum_deg;
-  registered_translation_max_mm = std::max(registered_translation_max_mm, o.registered_translation_max_mm);
-  registered_rotation_max_deg = std::max(registered_rotation_max_deg, o.registered_rotation_max_deg);
   return *this;
 }
 
 std::string describePoseError(const PoseErrorSummary& e) {
+  const PoseErrorStats& r = e.reported;
   std::string s = fmt::format("pose error {}: mean {:.2f} mm {:.3f} deg, max {:.2f} mm {:.3f} deg over {} views", e.level,
-                              e.meanTranslation_mm(), e.meanRotation_deg(), e.translation_max_mm, e.rotation_max_deg, e.views);
+                              r.meanTranslation_mm(), r.meanRotation_deg(), r.translation_max_mm, r.rotation_max_deg, r.views);
   if (e.runs > 0) s += fmt::format("; calibrated X off by {:.2f} mm {:.3f} deg", e.meanHandEyeTranslation_mm(), e.meanHandEyeRotation_deg());
-  if (e.registered_views > 0) {
+  if (const PoseErrorStats& i = e.integrated; i.views > 0) {
     s += fmt::format("; integrated at (after registration) mean {:.2f} mm {:.3f} deg, max {:.2f} mm {:.3f} deg",
-                     e.meanRegisteredTranslation_mm(), e.meanRegisteredRotation_deg(), e.registered_translation_max_mm,
-                     e.registered_rotation_max_deg);
+                     i.meanTranslation_mm(), i.meanRotation_deg(), i.translation_max_mm, i.rotation_max_deg);
   }
   return s;
 }

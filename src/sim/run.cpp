@@ -397,23 +397,24 @@ nlohmann::json recognitionJson(const RecognitionScore& r) {
           {"mean_rotation_error_deg", r.meanRotationError_rad() * 180.0 / std::numbers::pi}};
 }
 
+nlohmann::json poseErrorJson(const PoseErrorStats& s) {
+  return {{"views", s.views},
+          {"mean_translation_mm", s.meanTranslation_mm()},
+          {"max_translation_mm", s.translation_max_mm},
+          {"mean_rotation_deg", s.meanRotation_deg()},
+          {"max_rotation_deg", s.rotation_max_deg}};
+}
+
+// The reported pose's figures at the top, the integrated pose's (after the tracker's registration)
+// under "integrated".
 nlohmann::json poseErrorJson(const PoseErrorSummary& e) {
-  nlohmann::json j = {{"level", e.level},
-                      {"views", e.views},
-                      {"mean_translation_mm", e.meanTranslation_mm()},
-                      {"max_translation_mm", e.translation_max_mm},
-                      {"mean_rotation_deg", e.meanRotation_deg()},
-                      {"max_rotation_deg", e.rotation_max_deg}};
+  nlohmann::json j = poseErrorJson(e.reported);
+  j["level"] = e.level;
   if (e.runs > 0) {
     j["hand_eye_translation_mm"] = e.meanHandEyeTranslation_mm();
     j["hand_eye_rotation_deg"] = e.meanHandEyeRotation_deg();
   }
-  // The pose each view was integrated at (after the tracker's registration) against the truth.
-  j["integrated"] = {{"views", e.registered_views},
-                     {"mean_translation_mm", e.meanRegisteredTranslation_mm()},
-                     {"max_translation_mm", e.registered_translation_max_mm},
-                     {"mean_rotation_deg", e.meanRegisteredRotation_deg()},
-                     {"max_rotation_deg", e.registered_rotation_max_deg}};
+  j["integrated"] = poseErrorJson(e.integrated);
   return j;
 }
 
@@ -763,7 +764,7 @@ class ScenarioRun {
     v.result.T_world_cam = v.T_reported;
     v.result.T_world_cam_true = v.T_true;
     v.result.q_rad = v.reached.q_rad;
-    result_.pose_error.addView(v.T_true, v.T_reported);
+    result_.pose_error.reported.add(v.T_true, v.T_reported);
     captureAndReconstruct(v);
     integrate(v);
     attributeFaces(v);
@@ -827,7 +828,7 @@ class ScenarioRun {
     } catch (const Error& e) {
       throw Error(fmt::format("{}: {}", v.ctx, e.what()));
     }
-    result_.pose_error.addRegistered(v.T_true, v.report.registration.T_world_cam);
+    result_.pose_error.integrated.add(v.T_true, v.report.registration.T_world_cam);
     const Eigen::Isometry3d& correction = v.report.registration.correction;
     v.current = correction.matrix() == Eigen::Matrix4d::Identity() ? v.rr.brep : v.rr.brep.transformed(correction);
     vr.T_world_cam_integrated = v.report.registration.T_world_cam;

@@ -54,27 +54,27 @@ struct PoseErrorParams {
   void check() const;
 };
 
-/// Reported vs true camera poses over a run's views, and the calibrated X against the true one. Sums,
-/// so runs add up (mean = sum / views).
-struct PoseErrorSummary {
-  std::string level = "none";            ///< PoseErrorParams::level of the run ("mixed" once different ones are added)
+/// Camera poses against the true ones over views: sums and maxima, so runs add up (mean = sum / views).
+struct PoseErrorStats {
   std::size_t views = 0;
   double translation_sum_mm = 0.0, rotation_sum_deg = 0.0;
   double translation_max_mm = 0.0, rotation_max_deg = 0.0;
-  std::size_t runs = 0;                  ///< runs added whose X was calibrated (the hand-eye figures are their sums)
-  double hand_eye_translation_sum_mm = 0.0, hand_eye_rotation_sum_deg = 0.0;
 
-  /// What is left after the tracker's registration (the pose it integrated the view at).
-  std::size_t registered_views = 0;
-  double registered_translation_sum_mm = 0.0, registered_rotation_sum_deg = 0.0;
-  double registered_translation_max_mm = 0.0, registered_rotation_max_deg = 0.0;
-
-  void addView(const Eigen::Isometry3d& T_true, const Eigen::Isometry3d& T_reported);
-  void addRegistered(const Eigen::Isometry3d& T_true, const Eigen::Isometry3d& T_integrated);
-  double meanRegisteredTranslation_mm() const;
-  double meanRegisteredRotation_deg() const;
+  void add(const Eigen::Isometry3d& T_true, const Eigen::Isometry3d& T);
   double meanTranslation_mm() const;
   double meanRotation_deg() const;
+  PoseErrorStats& operator+=(const PoseErrorStats& o);
+};
+
+/// A run's pose errors: the pose facet was told and the pose the tracker integrated each view at
+/// (after its registration) against the true one, and the calibrated X against the true X.
+struct PoseErrorSummary {
+  std::string level = "none";  ///< PoseErrorParams::level of the run ("mixed" once different ones are added)
+  PoseErrorStats reported;     ///< the robot's report
+  PoseErrorStats integrated;   ///< after the tracker's registration (the reported pose with it off)
+  std::size_t runs = 0;        ///< runs added whose X was calibrated (the hand-eye figures are their sums)
+  double hand_eye_translation_sum_mm = 0.0, hand_eye_rotation_sum_deg = 0.0;
+
   double meanHandEyeTranslation_mm() const;
   double meanHandEyeRotation_deg() const;
   PoseErrorSummary& operator+=(const PoseErrorSummary& o);
