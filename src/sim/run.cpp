@@ -655,7 +655,6 @@ struct ViewStep {
   Eigen::Isometry3d T_reported = Eigen::Isometry3d::Identity();  // facet is told this
   Capture cap;
   recon::ReconstructResult rr;
-  brep::BRep current;  // rr.brep where the tracker integrated it: moved by its registration's correction
   brep::BRep world_before;
   ViewReport report;
   std::map<brep::FaceId, PixelVote> votes;           // owner of each current face (pixels)
@@ -829,8 +828,6 @@ class ScenarioRun {
       throw Error(fmt::format("{}: {}", v.ctx, e.what()));
     }
     result_.pose_error.integrated.add(v.T_true, v.report.registration.T_world_cam);
-    const Eigen::Isometry3d& correction = v.report.registration.correction;
-    v.current = correction.matrix() == Eigen::Matrix4d::Identity() ? v.rr.brep : v.rr.brep.transformed(correction);
     vr.T_world_cam_integrated = v.report.registration.T_world_cam;
     vr.timings.project_ms = v.report.timings.project_ms;
     vr.timings.classify_ms = v.report.timings.classify_ms;
@@ -857,7 +854,7 @@ class ScenarioRun {
     v.before = attributedOnly(origins_);
     judgeDeletions(v.report.update, v.world_before, origins_, state_, vr.view, result_.history, vr);
     vr.cross_owner_merges = crossOwnerMerges(v.report, origins_, v.votes);
-    carryOrigins(origins_, v.world_before, world_after, v.current, v.report, v.votes);
+    carryOrigins(origins_, v.world_before, world_after, tracker_.lastCurrent(), v.report, v.votes);
     v.after = attributedOnly(origins_);
     auto present = [&](const FaceOwner& o) { return presentIn(o, state_, vr.view); };
     for (auto id : vr.added) {
@@ -899,12 +896,12 @@ class ScenarioRun {
     const Eigen::Isometry3d& T = v.report.registration.T_world_cam;  // where facet believes the camera was: after registration
     const brep::BRep& world_after = tracker_.world();
     const gpu::Projection pw = sensor_.render(v.world_before, T, limits);
-    const gpu::Projection pc = sensor_.render(v.current, T, limits);
+    const gpu::Projection pc = sensor_.render(tracker_.lastCurrent(), T, limits);
     writeFacesPng(pw, png_dir_ / (stem + "_world_before.png"));
     writeFacesPng(sensor_.render(world_after, T, limits), png_dir_ / (stem + "_world_after.png"));
     change::writeOverlayPng(v.report.changes, pw, pc, png_dir_ / (stem + "_overlay.png"));
     writeCloudPng(v.cap.cloud, png_dir_ / (stem + "_cloud.png"));
-    brep::save(v.current, png_dir_ / (stem + "_current.json"));
+    brep::save(tracker_.lastCurrent(), png_dir_ / (stem + "_current.json"));
     brep::save(world_after, png_dir_ / (stem + "_world_after.json"));
   }
 

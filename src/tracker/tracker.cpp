@@ -118,6 +118,7 @@ struct SceneTracker::Impl {
   std::map<brep::FaceId, update::FaceHistory> history;
   std::uint32_t views = 0;
   gpu::Projection world_projection, current_projection;  // kept: a view reuses their buffers
+  brep::BRep current;                                     // the last view's B-Rep, as integrated
   std::optional<recon::TableConfig> table;                // from working_surface, for integrate(cloud)
   bool reopen = false;                                    // the device was lost: open a new one first
   std::optional<recog::Recognizer> recognizer;            // the recogniser stage, when on
@@ -194,8 +195,7 @@ ViewReport SceneTracker::integrate(const brep::BRep& reported, const Eigen::Isom
                 ErrorCode::kRefused);
   }
   const bool corrected = report.registration.correction.matrix() != Eigen::Matrix4d::Identity();
-  const brep::BRep moved = corrected ? reported.transformed(report.registration.correction) : brep::BRep{};
-  const brep::BRep& current = corrected ? moved : reported;
+  brep::BRep current = corrected ? reported.transformed(report.registration.correction) : reported;
   const Eigen::Isometry3d T_world_cam = report.registration.T_world_cam;
   const auto& sensor = s.config.sensor;
   const auto t_project = std::chrono::steady_clock::now();
@@ -234,6 +234,7 @@ ViewReport SceneTracker::integrate(const brep::BRep& reported, const Eigen::Isom
   }
   // Commit: nothing above changed the tracker's state (history only on success, inside updateWorld).
   s.world = std::move(updated.world);
+  s.current = std::move(current);
   if (s.recognizer) {
     s.recognitions = report.recognitions;
     s.next_hypothesis = next_hypothesis;
@@ -265,6 +266,7 @@ ViewReport SceneTracker::integrate(const recon::OrganizedCloud& cloud_cam, const
 const brep::BRep& SceneTracker::world() const { return impl_->world; }
 const gpu::Projection& SceneTracker::lastWorldProjection() const { return impl_->world_projection; }
 const gpu::Projection& SceneTracker::lastCurrentProjection() const { return impl_->current_projection; }
+const brep::BRep& SceneTracker::lastCurrent() const { return impl_->current; }
 
 void SceneTracker::setWorld(brep::BRep world) {
   if (const auto violations = world.validate(); !violations.empty()) {

@@ -108,6 +108,9 @@ class SceneTracker {
   /// e.g. for an overlay picture without projecting again.
   const gpu::Projection& lastWorldProjection() const;
   const gpu::Projection& lastCurrentProjection() const;
+  /// The last view's B-Rep as it was integrated: moved onto the world by its registration's
+  /// correction (ViewReport::registration), the caller's B-Rep itself where there was none.
+  const brep::BRep& lastCurrent() const;
   void setWorld(brep::BRep world);  ///< replaces the world model (validated first)
   const TrackerConfig& config() const;
   std::uint32_t views() const;
