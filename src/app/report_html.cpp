@@ -425,28 +425,15 @@ struct Column {
 // The paper's rows (section 4.2, as sim::paperTable prints them) beside one column per protocol or
 // recogniser: the mean per seed, and for single figures the count over all runs.
 std::string paperTable(const std::vector<Column>& cols) {
-  struct Row {
-    const char* label;
-    const char* paper;
-    const char* a;
-    const char* b;  // the static side of a pair; null for a single figure
-  };
-  static const Row kRows[] = {{"faces, dynamic / static", "126 / 120", "dynamic_faces", "static_faces"},
-                              {"faces with an η-match in the other", "97 / 98", "matched_dynamic", "matched_static"},
-                              {"faces without one", "29 / 28", "unmatched_dynamic", "unmatched_static"},
-                              {"left after the validated hypotheses (residual)", "1", "residual", nullptr},
-                              {"ghost faces (objects / arm no longer there)", "n/a", "ghost_faces", nullptr},
-                              {"missing faces (static has them, dynamic not)", "n/a", "missing_faces", nullptr},
-                              {"false removals (unchanged faces deleted)", "n/a", "false_removals", nullptr},
-                              {"faces with no single owner", "n/a", "unexplained_faces", nullptr}};
   std::vector<std::string> head{"mean per seed (count in all runs)", "paper"};
   for (const auto& c : cols) head.push_back(c.label);
   std::vector<std::vector<std::string>> rows;
-  for (const Row& row : kRows) {
+  for (const sim::PaperRow& row : sim::paperRows()) {
     std::vector<std::string> cells{escape(row.label), escape(row.paper)};
     for (const auto& c : cols) {
       const Ref mean = c.eval["mean_per_seed"];
-      cells.push_back(row.b ? num(mean[row.a]) + " / " + num(mean[row.b]) : num(mean[row.a]) + " (" + num(c.eval["total"][row.a]) + ")");
+      cells.push_back(row.key_static ? num(mean[row.key]) + " / " + num(mean[row.key_static])
+                                     : num(mean[row.key]) + " (" + num(c.eval["total"][row.key]) + ")");
     }
     rows.push_back(cells);
   }
@@ -455,6 +442,9 @@ std::string paperTable(const std::vector<Column>& cols) {
     for (const auto& c : cols) cells.push_back(cell(c.eval));
     rows.push_back(cells);
   };
+  add("faces with no single owner (bookkeeping)", [](const Ref& e) {
+    return num(e["mean_per_seed"]["unexplained_faces"]) + " (" + num(e["total"]["unexplained_faces"]) + ")";
+  });
   add("seeds; failed runs", [](const Ref& e) { return num(e["seeds"]) + "; " + num(e["failed_runs"]); });
   add("views per dynamic run: median (all runs)", [](const Ref& e) { return num(e["views"]["used"]["median"]) + " (" + num(e["views"]["used"]["sum"], 0) + ")"; });
   add("views until every object is recognised: median (runs that never get there)", [](const Ref& e) {

@@ -264,8 +264,6 @@ EvaluationResult evaluateExplore(Runner& runner, const std::vector<Scenario>& sc
 
 namespace {
 
-double meanPerSeed(const EvaluationResult& e, std::size_t v) { return static_cast<double>(v) / static_cast<double>(e.seeds ? e.seeds : 1); }
-
 // One row: the label, the paper's figure, one cell per protocol.
 std::string row(const char* label, const char* paper, const std::vector<std::string>& cells) {
   std::string s = fmt::format("{:<44} {:>11}", label, paper);
@@ -313,23 +311,12 @@ std::string planMs(const EvaluationResult& e) {
 
 std::string protocolTable(const std::vector<const EvaluationResult*>& es) {
   if (es.empty()) return {};
-  const auto pair = [&](auto x, auto y) {
-    return cells(es, [&](const EvaluationResult& e) { return fmt::format("{:.1f} / {:.1f}", meanPerSeed(e, x(e.total)), meanPerSeed(e, y(e.total))); });
-  };
-  const auto one = [&](auto x) {
-    return cells(es, [&](const EvaluationResult& e) { return fmt::format("{:.1f} ({})", meanPerSeed(e, x(e.total)), x(e.total)); });
-  };
   const std::size_t seeds = es.front()->seeds;
   std::string s = row(fmt::format("mean of {} seed{} (all runs)", seeds, seeds == 1 ? "" : "s").c_str(), "paper",
                       cells(es, [](const EvaluationResult& e) { return "views " + e.protocol; }));
-  s += row("faces, dynamic / static", "126 / 120", pair([](const Comparison& c) { return c.dynamic_faces; }, [](const Comparison& c) { return c.static_faces; }));
-  s += row("faces with an eta-match in the other", "97 / 98",
-           pair([](const Comparison& c) { return c.matched_dynamic; }, [](const Comparison& c) { return c.matched_static; }));
-  s += row("faces without one", "29 / 28", pair([](const Comparison& c) { return c.unmatched_dynamic; }, [](const Comparison& c) { return c.unmatched_static; }));
-  s += row("left after the validated hypotheses", "1", one([](const Comparison& c) { return c.residual; }));
-  s += row("ghost faces (objects/arm no longer there)", "n/a", one([](const Comparison& c) { return c.ghost_faces; }));
-  s += row("missing faces (static has them, dynamic not)", "n/a", one([](const Comparison& c) { return c.missing_faces; }));
-  s += row("false removals (unchanged faces deleted)", "n/a", one([](const Comparison& c) { return c.false_removals; }));
+  for (const PaperRow& r : paperRows()) {
+    s += row(r.label, r.paper, cells(es, [&](const EvaluationResult& e) { return detail::paperCell(r, e, " ", ""); }));
+  }
   s += row("views per dynamic run, mean (min..max)", "", cells(es, viewsUsed));
   s += row("views until every object recognised, median", "", cells(es, viewsUntil));
   s += row("planning per view, ms median / p95", "", cells(es, planMs));

@@ -1236,45 +1236,43 @@ std::string EvaluationResult::toJson() const {
   return j.dump(2) + "\n";
 }
 
+std::span<const PaperRow> paperRows() {
+  static const PaperRow kRows[] = {
+      {"faces, dynamic / static", "126 / 120", "dynamic_faces", &Comparison::dynamic_faces, "static_faces", &Comparison::static_faces},
+      {"faces with an eta-match in the other", "97 / 98", "matched_dynamic", &Comparison::matched_dynamic, "matched_static",
+       &Comparison::matched_static},
+      {"faces without one", "29 / 28", "unmatched_dynamic", &Comparison::unmatched_dynamic, "unmatched_static",
+       &Comparison::unmatched_static},
+      {"left after the validated hypotheses", "1", "residual", &Comparison::residual},
+      {"ghost faces (objects/arm no longer there)", "n/a", "ghost_faces", &Comparison::ghost_faces},
+      {"missing faces (static has them, dynamic not)", "n/a", "missing_faces", &Comparison::missing_faces},
+      {"false removals (unchanged faces deleted)", "n/a", "false_removals", &Comparison::false_removals}};
+  return kRows;
+}
+
+std::string detail::paperCell(const PaperRow& row, const EvaluationResult& e, const char* sep, const char* suffix) {
+  const auto meanPerSeed = [](const EvaluationResult& r, std::size_t v) { return static_cast<double>(v) / static_cast<double>(r.seeds ? r.seeds : 1); };
+  const Comparison& t = e.total;
+  if (row.figure_static) return fmt::format("{:.1f} / {:.1f}", meanPerSeed(e, t.*row.figure), meanPerSeed(e, t.*row.figure_static));
+  return fmt::format("{:.1f}{}({}{})", meanPerSeed(e, t.*row.figure), sep, t.*row.figure, suffix);
+}
+
 std::string paperTable(const EvaluationResult& r) {
-  const double n = r.seeds ? static_cast<double>(r.seeds) : 1.0;
-  const Comparison& t = r.total;
-  auto m = [&](std::size_t v) { return static_cast<double>(v) / n; };
   std::string s;
   s += fmt::format("{:<44} {:>11}   {}\n", "", "paper", fmt::format("ours (mean of {} seed{})", r.seeds, r.seeds == 1 ? "" : "s"));
-  s += fmt::format("{:<44} {:>11}   {:.1f} / {:.1f}\n", "faces, dynamic / static", "126 / 120", m(t.dynamic_faces), m(t.static_faces));
-  s += fmt::format("{:<44} {:>11}   {:.1f} / {:.1f}\n", "faces with an eta-match in the other", "97 / 98", m(t.matched_dynamic), m(t.matched_static));
-  s += fmt::format("{:<44} {:>11}   {:.1f} / {:.1f}\n", "faces without one", "29 / 28", m(t.unmatched_dynamic), m(t.unmatched_static));
-  s += fmt::format("{:<44} {:>11}   {:.1f}  ({} in all runs)\n", "left after the validated hypotheses", "1", m(t.residual), t.residual);
-  s += fmt::format("{:<44} {:>11}   {:.1f}  ({} in all runs)\n", "ghost faces (objects/arm no longer there)", "n/a", m(t.ghost_faces), t.ghost_faces);
-  s += fmt::format("{:<44} {:>11}   {:.1f}  ({} in all runs)\n", "missing faces (static has them, dynamic not)", "n/a", m(t.missing_faces), t.missing_faces);
-  s += fmt::format("{:<44} {:>11}   {:.1f}  ({} in all runs)\n", "false removals (unchanged faces deleted)", "n/a", m(t.false_removals), t.false_removals);
+  for (const PaperRow& row : paperRows()) s += fmt::format("{:<44} {:>11}   {}\n", row.label, row.paper, detail::paperCell(row, r, "  ", " in all runs"));
   s += fmt::format("recognition ({}) over every view of the dynamic runs: {}\n", recognizerName(r.recognizer), describeRecognition(r.recognition));
   return s;
 }
 
 std::string paperTable(const EvaluationResult& r, const EvaluationResult& o) {
-  const auto mean = [](const EvaluationResult& e, std::size_t v) { return static_cast<double>(v) / static_cast<double>(e.seeds ? e.seeds : 1); };
   const std::string a(recognizerName(r.recognizer)), b(recognizerName(o.recognizer));
-  const auto pair = [&](std::size_t x, std::size_t y, std::size_t x2, std::size_t y2) {
-    return fmt::format("{:>15}   {:>15}", fmt::format("{:.1f} / {:.1f}", mean(r, x), mean(r, y)), fmt::format("{:.1f} / {:.1f}", mean(o, x2), mean(o, y2)));
-  };
-  const auto one = [&](std::size_t x, std::size_t x2) {
-    return fmt::format("{:>15}   {:>15}", fmt::format("{:.1f} ({})", mean(r, x), x), fmt::format("{:.1f} ({})", mean(o, x2), x2));
-  };
-  const Comparison& t = r.total;
-  const Comparison& u = o.total;
   std::string s;
   s += fmt::format("{:<44} {:>11}   {:>15}   {:>15}\n", fmt::format("mean of {} seed{} (all runs)", r.seeds, r.seeds == 1 ? "" : "s"),
                    "paper", "recognizer " + a, "recognizer " + b);
-  s += fmt::format("{:<44} {:>11}   {}\n", "faces, dynamic / static", "126 / 120", pair(t.dynamic_faces, t.static_faces, u.dynamic_faces, u.static_faces));
-  s += fmt::format("{:<44} {:>11}   {}\n", "faces with an eta-match in the other", "97 / 98",
-                   pair(t.matched_dynamic, t.matched_static, u.matched_dynamic, u.matched_static));
-  s += fmt::format("{:<44} {:>11}   {}\n", "faces without one", "29 / 28", pair(t.unmatched_dynamic, t.unmatched_static, u.unmatched_dynamic, u.unmatched_static));
-  s += fmt::format("{:<44} {:>11}   {}\n", "left after the validated hypotheses", "1", one(t.residual, u.residual));
-  s += fmt::format("{:<44} {:>11}   {}\n", "ghost faces (objects/arm no longer there)", "n/a", one(t.ghost_faces, u.ghost_faces));
-  s += fmt::format("{:<44} {:>11}   {}\n", "missing faces (static has them, dynamic not)", "n/a", one(t.missing_faces, u.missing_faces));
-  s += fmt::format("{:<44} {:>11}   {}\n", "false removals (unchanged faces deleted)", "n/a", one(t.false_removals, u.false_removals));
+  for (const PaperRow& row : paperRows()) {
+    s += fmt::format("{:<44} {:>11}   {:>15}   {:>15}\n", row.label, row.paper, detail::paperCell(row, r, " ", ""), detail::paperCell(row, o, " ", ""));
+  }
   s += fmt::format("{:<44} {:>11}   {:>15}   {:>15}\n", "failed runs", "", r.errors, o.errors);
   s += fmt::format("recognition over every view of the dynamic runs:\n");
   for (const EvaluationResult* e : {&r, &o}) s += fmt::format("  {:<8} {}\n", recognizerName(e->recognizer), describeRecognition(e->recognition));

@@ -89,6 +89,10 @@ EvaluationResult evaluateWith(Runner& runner, const std::vector<Scenario>& scene
                               const RunPair& runs,
                               const std::function<void(const SceneEvaluation&, std::size_t, std::size_t)>& progress);
 
+/// One row's figures of one evaluation (paperRows): "mean / mean" for a pair, else
+/// "mean<sep>(count<suffix>)", means per seed.
+std::string paperCell(const PaperRow& row, const EvaluationResult& e, const char* sep, const char* suffix);
+
 }  // namespace facet::sim::detail
 
 namespace facet::sim {

@@ -25,6 +25,7 @@
 #include <map>
 #include <memory>
 #include <optional>
+#include <span>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -353,6 +354,19 @@ struct EvaluationResult {
   ///  "recognition" and "pose_error" too.
   std::string toJson() const;
 };
+/// One row of the paper's table (section 4.2) and the Comparison figure(s) ours puts beside it: a
+/// pair (dynamic / static) where `figure_static` is set, else one count. `key` and `key_static` are
+/// the figures' names in the evaluation JSON (comparisonJson). The one list every table prints.
+struct PaperRow {
+  const char* label;   ///< as the tables print it
+  const char* paper;   ///< the paper's figure, "n/a" where it has none
+  const char* key;
+  std::size_t Comparison::*figure;
+  const char* key_static = nullptr;
+  std::size_t Comparison::*figure_static = nullptr;
+};
+std::span<const PaperRow> paperRows();
+
 /// The paper's table (section 4.2) beside ours: mean per seed of the totals over the scenes.
 std::string paperTable(const EvaluationResult& result);
 /// The same rows for two runs side by side (e.g. the facet recogniser and the oracle), then the
