@@ -65,6 +65,14 @@ struct CurrentFace {
   std::vector<int> candidates;               // world faces it may lie on
 };
 
+// The face's outer loop in 3D (its plane frame's polygon, as brep::facePolygon gives it).
+std::vector<Eigen::Vector3d> outerPoints(const brep::FacePolygon& fp) {
+  std::vector<Eigen::Vector3d> out;
+  out.reserve(fp.polygon.outer.size());
+  for (const auto& q : fp.polygon.outer) out.push_back(fp.frame.toWorld(q));
+  return out;
+}
+
 Eigen::AlignedBox3d boxOf(const std::vector<Eigen::Vector3d>& points) {
   Eigen::AlignedBox3d box;
   for (const auto& p : points) box.extend(p);
@@ -124,8 +132,9 @@ class Registrar {
     for (std::size_t i = 0; i < world.faces().size(); ++i) {
       const brep::Face& f = world.faces()[i];
       if (f.area_m2 < p.min_face_area_m2 && !f.working_surface) continue;
-      const brep::FacePolygon fp = brep::facePolygon(world, static_cast<brep::Index>(i));
-      world_.push_back({f.plane.normal, f.plane.offset_m, boxOf(world.loopPoints(f.outer)), fp.frame, fp.polygon});
+      brep::FacePolygon fp = brep::facePolygon(world, static_cast<brep::Index>(i));
+      const Eigen::AlignedBox3d box = boxOf(outerPoints(fp));
+      world_.push_back({f.plane.normal, f.plane.offset_m, box, fp.frame, std::move(fp.polygon)});
     }
     const Eigen::Isometry3d T_cw = T_wc.inverse();
     for (std::size_t i = 0; i < current.faces().size(); ++i) {
@@ -135,20 +144,20 @@ class Registrar {
       c.n = f.plane.normal;
       c.centroid = f.centroid;
       c.area = f.area_m2;
-      const auto outer = current.loopPoints(f.outer);
+      const brep::FacePolygon fp = brep::facePolygon(current, static_cast<brep::Index>(i));
+      const std::vector<Eigen::Vector3d> outer = outerPoints(fp);
       c.box = boxOf(outer);
       for (const auto& q : outer) c.radius = std::max(c.radius, (q - f.centroid).norm());
       c.weight = f.area_m2 / kUnitWeightArea_m2;
-      const brep::FacePolygon fp = brep::facePolygon(current, static_cast<brep::Index>(i));
       for (const auto& q : samplesIn(fp.polygon, f.area_m2)) c.samples_cam.push_back(T_cw * fp.frame.toWorld(q));
+      Eigen::AlignedBox3d reach = c.box;  // how far the face may lie from its partner
+      reach.min().array() -= p.search_distance_m;
+      reach.max().array() += p.search_distance_m;
       for (int w = 0; w < static_cast<int>(world_.size()); ++w) {
         const WorldFace& wf = world_[w];
         if (c.n.dot(wf.n) < cos_search_) continue;
         if (std::abs(wf.n.dot(c.centroid) - wf.d) > p.search_distance_m) continue;
-        Eigen::AlignedBox3d grown = c.box;
-        grown.min().array() -= p.search_distance_m;
-        grown.max().array() += p.search_distance_m;
-        if (!grown.intersects(wf.box)) continue;
+        if (!reach.intersects(wf.box)) continue;
         c.candidates.push_back(w);
       }
       current_area_ += c.area;
