@@ -241,13 +241,9 @@ INSTANTIATE_TEST_SUITE_P(Clouds, RealRecut,
 
 constexpr double kDeg = std::numbers::pi / 180.0;
 
-// The pose a robot would report for a camera that is at the identity: off by `rot_deg` about `axis`
-// and `trans_m` along `dir` (camera frame).
+// The pose a robot would report for a camera that is at the identity, off as testing::offsetPose says.
 Eigen::Isometry3d offPose(const Eigen::Vector3d& axis, double rot_deg, const Eigen::Vector3d& dir, double trans_m) {
-  Eigen::Isometry3d E = Eigen::Isometry3d::Identity();
-  E.linear() = Eigen::AngleAxisd(rot_deg * kDeg, axis.normalized()).toRotationMatrix();
-  E.translation() = trans_m * dir.normalized();
-  return E;
+  return testing::offsetPose(Eigen::Isometry3d::Identity(), axis, rot_deg, dir, trans_m);
 }
 
 std::string describe(const registration::RegistrationResult& r) {

@@ -5,37 +5,27 @@
 
 #include <fmt/format.h>
 
-#include <numbers>
-
 #include "facet/brep/io.hpp"
+#include "facet/calib/hand_eye.hpp"
 #include "facet/core/error.hpp"
 #include "facet/registration/registration.hpp"
 #include "facet/sim/objects.hpp"
 #include "facet/sim/scene.hpp"
 #include "facet/sim/sensor.hpp"
 #include "facet/tracker/tracker.hpp"
+#include "test_util.hpp"
 
 namespace facet {
 namespace {
 
-constexpr double kDeg = std::numbers::pi / 180.0;
+using testing::offsetPose;
 
-// The camera pose the robot would report: the true one moved by `rot_deg` about `axis` and
-// `trans_m` along `dir`, both in the camera frame.
-Eigen::Isometry3d perturbed(const Eigen::Isometry3d& T, const Eigen::Vector3d& axis, double rot_deg, const Eigen::Vector3d& dir,
-                            double trans_m) {
-  Eigen::Isometry3d E = Eigen::Isometry3d::Identity();
-  E.linear() = Eigen::AngleAxisd(rot_deg * kDeg, axis.normalized()).toRotationMatrix();
-  E.translation() = trans_m * dir.normalized();
-  return T * E;
-}
-
+// Camera pose a against b, in millimetres and degrees.
 struct PoseError {
-  double translation_m, rotation_deg;
+  double translation_mm, rotation_deg;
 };
 PoseError poseError(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
-  const Eigen::Isometry3d d = a.inverse() * b;
-  return {d.translation().norm(), Eigen::AngleAxisd(d.linear()).angle() / kDeg};
+  return {calib::translationErrorMm(a, b), calib::rotationErrorDeg(a, b)};
 }
 
 // A table with six objects seen from two sides; the tracker's world after the first view at its
@@ -72,12 +62,11 @@ class RegistrationTest : public ::testing::Test {
 };
 
 TEST_F(RegistrationTest, APoseOff5mmAndHalfADegreeIsBroughtBackWithin05mmAnd005Degrees) {
-  SceneTracker tracker = trackerAfterFirstView();
   const recon::OrganizedCloud cloud = capture(T_second_, 2);
   const std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> cases = {
       {{1, 0, 0}, {0, 1, 0}}, {{0, 1, 1}, {1, 0, 0}}, {{1, 1, 0}, {0, 0, 1}}, {{-1, 0, 1}, {1, -1, 1}}};
   for (const auto& [axis, dir] : cases) {
-    const Eigen::Isometry3d T_reported = perturbed(T_second_, axis, 0.5, dir, 0.005);
+    const Eigen::Isometry3d T_reported = offsetPose(T_second_, axis, 0.5, dir, 0.005);
     SceneTracker t = trackerAfterFirstView();
     const ViewReport r = t.integrate(cloud, T_reported);
     ASSERT_TRUE(r.registration.used);
@@ -85,25 +74,24 @@ TEST_F(RegistrationTest, APoseOff5mmAndHalfADegreeIsBroughtBackWithin05mmAnd005D
     const PoseError before = poseError(T_second_, T_reported), after = poseError(T_second_, r.registration.T_world_cam);
     fmt::print("perturbation axis ({:.0f} {:.0f} {:.0f}) dir ({:.0f} {:.0f} {:.0f}): {:.2f} mm / {:.3f}° -> {:.3f} mm / {:.4f}°, "
                "σ {:.3f} mm, {} of {} faces matched, {} axes, {} iterations, {:.2f} ms\n",
-               axis.x(), axis.y(), axis.z(), dir.x(), dir.y(), dir.z(), before.translation_m * 1e3, before.rotation_deg,
-               after.translation_m * 1e3, after.rotation_deg, r.registration.sigma.tail<3>().norm() * 1e3,
+               axis.x(), axis.y(), axis.z(), dir.x(), dir.y(), dir.z(), before.translation_mm, before.rotation_deg,
+               after.translation_mm, after.rotation_deg, r.registration.sigma.tail<3>().norm() * 1e3,
                r.registration.matched_faces, r.registration.current_faces, r.registration.constrained_axes,
                r.registration.iterations, r.registration.ms);
-    EXPECT_LE(after.translation_m, 0.0005);
+    EXPECT_LE(after.translation_mm, 0.5);
     EXPECT_LE(after.rotation_deg, 0.05);
     EXPECT_EQ(r.registration.constrained_axes, 6);
     // Nothing changed in the scene: at the corrected pose nothing may be removed.
     EXPECT_TRUE(r.changes.removed.empty()) << r.changes.removed.size() << " faces removed";
     EXPECT_TRUE(t.world().validate().empty());
   }
-  (void)tracker;
 }
 
 TEST_F(RegistrationTest, WithoutRegistrationThePoseErrorRemovesFacesThatAreThere) {
   // What the step is for: the same view at the same reported pose, integrated as the paper does.
   config_.registration.enabled = false;
   SceneTracker tracker = trackerAfterFirstView();
-  const ViewReport r = tracker.integrate(capture(T_second_, 2), perturbed(T_second_, {1, 1, 0}, 0.5, {0, 0, 1}, 0.005));
+  const ViewReport r = tracker.integrate(capture(T_second_, 2), offsetPose(T_second_, {1, 1, 0}, 0.5, {0, 0, 1}, 0.005));
   EXPECT_FALSE(r.registration.used);
   EXPECT_FALSE(r.changes.removed.empty()) << "a 5 mm / 0.5° pose error no longer removes anything: this test shows nothing";
 }
@@ -114,7 +102,7 @@ TEST_F(RegistrationTest, ACorrectionBeyondTheBoundIsRefusedAndLeavesTheWorldBitI
   const std::uint32_t views_before = tracker.views();
   const recon::OrganizedCloud cloud = capture(T_second_, 2);
   for (const auto& [rot_deg, trans_m] : {std::pair{3.0, 0.05}, std::pair{0.3, 0.04}, std::pair{5.0, 0.08}}) {
-    const Eigen::Isometry3d T_reported = perturbed(T_second_, {1, 2, 0}, rot_deg, {1, 0, 1}, trans_m);
+    const Eigen::Isometry3d T_reported = offsetPose(T_second_, {1, 2, 0}, rot_deg, {1, 0, 1}, trans_m);
     try {
       tracker.integrate(cloud, T_reported);
       ADD_FAILURE() << "a view off by " << trans_m * 1e3 << " mm / " << rot_deg << "° was integrated";
@@ -127,27 +115,25 @@ TEST_F(RegistrationTest, ACorrectionBeyondTheBoundIsRefusedAndLeavesTheWorldBitI
     EXPECT_EQ(tracker.views(), views_before);
   }
   // The same view within the bound goes through afterwards: the refusals left no state behind.
-  EXPECT_NO_THROW(tracker.integrate(cloud, perturbed(T_second_, {1, 2, 0}, 0.5, {1, 0, 1}, 0.005)));
+  EXPECT_NO_THROW(tracker.integrate(cloud, offsetPose(T_second_, {1, 2, 0}, 0.5, {1, 0, 1}, 0.005)));
 }
 
 TEST_F(RegistrationTest, AnObjectThatMovedDoesNotPullTheViewOntoIt) {
-  SceneTracker tracker = trackerAfterFirstView();
   // Two objects moved by 3 cm and 1.5 cm and turned; the camera is where it says, then 5 mm / 0.5° off.
   state_.objects[1].pose = {0.13, 0.12, -0.3};
   state_.objects[4].pose = {0.22, -0.045, 0.95};
   const recon::OrganizedCloud cloud = capture(T_second_, 3);
-  for (const Eigen::Isometry3d& T_reported : {T_second_, perturbed(T_second_, {0, 1, 1}, 0.5, {1, 1, 0}, 0.005)}) {
+  for (const Eigen::Isometry3d& T_reported : {T_second_, offsetPose(T_second_, {0, 1, 1}, 0.5, {1, 1, 0}, 0.005)}) {
     SceneTracker t = trackerAfterFirstView();
     const ViewReport r = t.integrate(cloud, T_reported);
     ASSERT_FALSE(r.registration.refused) << *r.registration.refused;
     const PoseError after = poseError(T_second_, r.registration.T_world_cam);
     fmt::print("moved objects, reported {:.1f} mm off: corrected to {:.3f} mm / {:.4f}° of the truth, {} of {} faces matched\n",
-               poseError(T_second_, T_reported).translation_m * 1e3, after.translation_m * 1e3, after.rotation_deg,
+               poseError(T_second_, T_reported).translation_mm, after.translation_mm, after.rotation_deg,
                r.registration.matched_faces, r.registration.current_faces);
-    EXPECT_LE(after.translation_m, 0.0005);
+    EXPECT_LE(after.translation_mm, 0.5);
     EXPECT_LE(after.rotation_deg, 0.05);
   }
-  (void)tracker;
 }
 
 TEST(Registration, ViewOfTheTableAloneKeepsTheDirectionsItCannotSee) {

@@ -2,8 +2,10 @@
 // Helpers shared by the test binaries.
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
 #include <cstdlib>
 #include <filesystem>
+#include <numbers>
 #include <string>
 #include <type_traits>
 
@@ -38,6 +40,16 @@ void expectRoundTripped(const char* name, const T& back, const T& set, const T& 
   } else {
     EXPECT_EQ(back, set) << name << " did not round-trip";
   }
+}
+
+/// The camera pose T moved by `rot_deg` about `axis` and `trans_m` along `dir`, both in the camera
+/// frame: the pose a robot would report for a camera that is at T.
+inline Eigen::Isometry3d offsetPose(const Eigen::Isometry3d& T, const Eigen::Vector3d& axis, double rot_deg,
+                                    const Eigen::Vector3d& dir, double trans_m) {
+  Eigen::Isometry3d E = Eigen::Isometry3d::Identity();
+  E.linear() = Eigen::AngleAxisd(rot_deg * std::numbers::pi / 180.0, axis.normalized()).toRotationMatrix();
+  E.translation() = trans_m * dir.normalized();
+  return T * E;
 }
 
 }  // namespace facet::testing
