@@ -303,19 +303,10 @@ double overlapDepth(const std::vector<brep::Polygon2>& a, const std::vector<brep
 }
 
 double ringDistance(const brep::Ring2& a, const brep::Ring2& b) {
-  auto to = [](const brep::Ring2& pts, const brep::Ring2& ring) {
-    double best = std::numeric_limits<double>::infinity();
-    for (const auto& p : pts) {
-      for (std::size_t i = 0; i < ring.size(); ++i) {
-        const Eigen::Vector2d& s0 = ring[i];
-        const Eigen::Vector2d d = ring[(i + 1) % ring.size()] - s0;
-        const double t = std::clamp((p - s0).dot(d) / std::max(d.squaredNorm(), 1e-30), 0.0, 1.0);
-        best = std::min(best, (s0 + t * d - p).norm());
-      }
-    }
-    return best;
-  };
-  return std::min(to(a, b), to(b, a));
+  double best = std::numeric_limits<double>::infinity();
+  for (const auto& p : a) best = std::min(best, brep::distanceToRing(p, b));
+  for (const auto& p : b) best = std::min(best, brep::distanceToRing(p, a));
+  return best;
 }
 
 double polygonsDistance(const std::vector<brep::Polygon2>& a, const std::vector<brep::Polygon2>& b) {

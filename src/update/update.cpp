@@ -113,18 +113,6 @@ struct DeletionPlan {
   }
 };
 
-// Distance of p from a closed ring of points (its segments).
-double distanceToRing(const Eigen::Vector3d& p, const std::vector<Eigen::Vector3d>& ring) {
-  double best = std::numeric_limits<double>::infinity();
-  for (std::size_t i = 0; i < ring.size(); ++i) {
-    const Eigen::Vector3d& s0 = ring[i];
-    const Eigen::Vector3d d = ring[(i + 1) % ring.size()] - s0;
-    const double t = std::clamp((p - s0).dot(d) / std::max(d.squaredNorm(), 1e-30), 0.0, 1.0);
-    best = std::min(best, (s0 + t * d - p).norm());
-  }
-  return best;
-}
-
 // Where two faces meet: along a shared edge (twinned half-edges) or across a gap. `length_m` is
 // the extent of the contact, `mid` its middle and `dir` its direction.
 struct Contact {
@@ -169,7 +157,7 @@ std::optional<Contact> gapContact(const brep::BRep& world, const brep::Face& f, 
       const int steps = std::max(1, static_cast<int>(std::ceil(d.norm() / kContactSample_m)));
       for (int k = 0; k < steps; ++k) {
         const Eigen::Vector3d p = s0 + (static_cast<double>(k) / steps) * d;
-        if (distanceToRing(p, other) <= gap_m) {
+        if (brep::distanceToRing(p, other) <= gap_m) {
           run.push_back(p);
           if (run.size() > longest.size()) longest = run;
         } else {

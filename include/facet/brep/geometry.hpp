@@ -6,7 +6,9 @@
 #include <facet/brep/brep.hpp>
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <array>
+#include <limits>
 #include <cstdint>
 #include <vector>
 
@@ -42,6 +44,19 @@ Eigen::Vector2d centroid(const Polygon2& polygon);
 /// Point inside the outer ring and outside every hole (points on a border count as inside).
 bool contains(const Polygon2& polygon, const Eigen::Vector2d& q);
 bool contains(const Ring2& ring, const Eigen::Vector2d& q);
+/// Distance of p from a closed ring of points (its segments, the last back to the first), in the plane
+/// (Eigen::Vector2d) or in space (Eigen::Vector3d); infinity for an empty ring.
+template <class Point>
+double distanceToRing(const Point& p, const std::vector<Point>& ring) {
+  double best = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < ring.size(); ++i) {
+    const Point& s0 = ring[i];
+    const Point d = ring[(i + 1) % ring.size()] - s0;
+    const double t = std::clamp((p - s0).dot(d) / std::max(d.squaredNorm(), 1e-30), 0.0, 1.0);
+    best = std::min(best, (s0 + t * d - p).norm());
+  }
+  return best;
+}
 /// True when two segments of the ring (not neighbours) intersect or touch.
 bool selfIntersects(const Ring2& ring);
 /// Newell normal of a 3D loop (unit; zero when degenerate) and its plane.
