@@ -43,7 +43,7 @@ target_compile_definitions(bench_recon PRIVATE FACET_SHARED_DATA_DIR="${PROJECT_
 facet_add_bench(bench_register bench_register.cpp)
 target_include_directories(bench_register PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 # sim: a whole view through the pipeline
-facet_add_bench(bench_pipeline bench_pipeline.cpp)
+facet_add_bench(bench_pipeline bench_pipeline.cpp ${PROJECT_SOURCE_DIR}/tests/alloc_count.cpp)
 target_include_directories(bench_pipeline PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 # recog bench: facet's B-Rep recogniser vs PCL's point-pair-feature recogniser (PCL only in bench_recog.cpp)
 facet_add_bench(bench_recog bench_recog.cpp)

@@ -1,9 +1,21 @@
 // φ for the world model and the current view together (projectPair), three backends side by side:
-// the Vulkan projector, the CPU reference rasteriser, and an Embree 3 ray caster that produces the
-// same buffers (bench/embree_projection.hpp; the stereo check casts the right camera's ray at the
-// pixel the reference samples). Rows: projectPair/<backend>/<N>faces/<W>x<H>.
+// the Vulkan projector, the CPU reference rasteriser (gpu::CpuProjector, one thread), and an Embree 3
+// ray caster that produces the same buffers (bench/embree_projection.hpp; the stereo check casts the
+// right camera's ray at the pixel the reference samples; all hardware threads).
+// Rows: projectPair/<backend>/<N>faces/<W>x<H>, 5 repetitions (median, max).
+//
+// Every backend does the work of a view: the world model is the same in every iteration, so each
+// keeps what it derives from it (Vulkan and the CPU reference the triangles, Embree its BVH), the
+// current model is a different B-Rep in every iteration (two models built separately, taken in
+// turn, so each iteration triangulates it again, or builds its BVH), and the outputs are kept from
+// iteration to iteration. Before timing, each backend's pair is compared with the CPU reference
+// pixel by pixel (counters face_id_agree, flags_agree: the worse of the two models); a backend
+// that disagrees is not timed.
 #include <benchmark/benchmark.h>
 #include <fmt/format.h>
+
+#include <algorithm>
+#include <array>
 
 #include "embree_projection.hpp"
 #include "facet/gpu/projector.hpp"
@@ -15,14 +27,16 @@ namespace {
 using namespace facet;
 
 struct Setup {
-  brep::BRep world, current;
+  brep::BRep world;
+  std::array<brep::BRep, 2> current;  // built separately: two revisions, taken in turn
   sensor::StereoCamera camera;
   sensor::SensorLimits limits;
   Eigen::Isometry3d T_world_cam;
 };
 
 Setup makeSetup(int faces, int width, int height) {
-  Setup s{facet::testing::boxGridScene(faces), facet::testing::boxGridScene(faces, 0.002),
+  Setup s{facet::testing::boxGridScene(faces),
+          {facet::testing::boxGridScene(faces, 0.002), facet::testing::boxGridScene(faces, 0.002)},
           sensor::nominalEnsensoN10().camera, sensor::nominalEnsensoN10().limits,
           facet::testing::lookAt({0.0, -0.55, 0.75}, {0, 0, 0})};
   const double scale = static_cast<double>(width) / s.camera.left.width;
@@ -36,8 +50,13 @@ Setup makeSetup(int faces, int width, int height) {
   return s;
 }
 
-gpu::Projector& projector() {
+gpu::Projector& vulkan() {
   static gpu::VulkanProjector p;
+  return p;
+}
+
+gpu::Projector& cpuReference() {
+  static gpu::CpuProjector p;
   return p;
 }
 
@@ -46,48 +65,42 @@ bench::EmbreeProjector& embree() {
   return e;
 }
 
-void label(benchmark::State& state, const Setup& s) {
-  state.counters["faces_world"] = static_cast<double>(s.world.faces().size());
-  state.counters["triangles"] = static_cast<double>(gpu::internal::buildMesh(s.world).indices.size() / 3);
+// One backend's projectPair into kept outputs.
+using PairFn = void (*)(const brep::BRep& world, const brep::BRep& current, const Setup& s, gpu::Projection& pw,
+                        gpu::Projection& pc);
+
+void vulkanPair(const brep::BRep& w, const brep::BRep& c, const Setup& s, gpu::Projection& pw, gpu::Projection& pc) {
+  vulkan().projectPair(w, c, s.camera, s.T_world_cam, s.limits, pw, pc);
+}
+void cpuPair(const brep::BRep& w, const brep::BRep& c, const Setup& s, gpu::Projection& pw, gpu::Projection& pc) {
+  cpuReference().projectPair(w, c, s.camera, s.T_world_cam, s.limits, pw, pc);
+}
+void embreePair(const brep::BRep& w, const brep::BRep& c, const Setup& s, gpu::Projection& pw, gpu::Projection& pc) {
+  embree().projectPair(w, c, s.camera, s.T_world_cam, s.limits, pw, pc);
 }
 
-void BM_Vulkan(benchmark::State& state, int faces, int w, int h) {
+void BM_ProjectPair(benchmark::State& state, PairFn pair, int faces, int w, int h) {
   const Setup s = makeSetup(faces, w, h);
   gpu::Projection pw, pc;  // kept across views, as the tracker does
-  projector().projectPair(s.world, s.current, s.camera, s.T_world_cam, s.limits, pw, pc);  // images for this size
-  for (auto _ : state) {
-    projector().projectPair(s.world, s.current, s.camera, s.T_world_cam, s.limits, pw, pc);
-    benchmark::DoNotOptimize(pw.face_id.data());
-  }
-  label(state, s);
-  state.SetLabel(projector().deviceName());
-}
-
-void BM_CpuRef(benchmark::State& state, int faces, int w, int h) {
-  const Setup s = makeSetup(faces, w, h);
-  for (auto _ : state) {
-    benchmark::DoNotOptimize(gpu::projectReference(s.world, s.camera, s.T_world_cam, s.limits));
-    benchmark::DoNotOptimize(gpu::projectReference(s.current, s.camera, s.T_world_cam, s.limits));
-  }
-  label(state, s);
-}
-
-void BM_Embree(benchmark::State& state, int faces, int w, int h) {
-  const Setup s = makeSetup(faces, w, h);
-  // The peer renders what the reference does (outside the timing): face IDs and flags per pixel.
-  const auto agreement = facet::testing::compareProjections(embree().project(s.world, s.camera, s.T_world_cam, s.limits),
-                                                            gpu::projectReference(s.world, s.camera, s.T_world_cam, s.limits));
-  state.counters["face_id_agree"] = agreement.faceIdShare();
-  state.counters["flags_agree"] = agreement.flagsShare();
-  if (agreement.faceIdShare() < bench::kAgreementShareMin || agreement.flagsShare() < bench::kAgreementShareMin) {
-    state.SkipWithError(("embree disagrees with the CPU reference: " + agreement.summary()).c_str());
+  // Agreement with the reference (outside the timing), on both models.
+  pair(s.world, s.current[0], s, pw, pc);
+  const auto [rw, rc] = gpu::CpuProjector().projectPair(s.world, s.current[0], s.camera, s.T_world_cam, s.limits);
+  const auto aw = facet::testing::compareProjections(pw, rw);
+  const auto ac = facet::testing::compareProjections(pc, rc);
+  state.counters["face_id_agree"] = std::min(aw.faceIdShare(), ac.faceIdShare());
+  state.counters["flags_agree"] = std::min(aw.flagsShare(), ac.flagsShare());
+  if (std::min(state.counters["face_id_agree"], state.counters["flags_agree"]) < bench::kAgreementShareMin) {
+    state.SkipWithError(("disagrees with the CPU reference: world " + aw.summary() + "; current " + ac.summary()).c_str());
     return;
   }
+  std::size_t view = 0;
   for (auto _ : state) {
-    benchmark::DoNotOptimize(embree().project(s.world, s.camera, s.T_world_cam, s.limits));
-    benchmark::DoNotOptimize(embree().project(s.current, s.camera, s.T_world_cam, s.limits));
+    pair(s.world, s.current[++view % 2], s, pw, pc);
+    benchmark::DoNotOptimize(pw.face_id.data());
+    benchmark::DoNotOptimize(pc.face_id.data());
   }
-  label(state, s);
+  state.counters["faces_world"] = static_cast<double>(s.world.faces().size());
+  state.counters["triangles"] = static_cast<double>(gpu::internal::buildMesh(s.world).indices.size() / 3);
 }
 
 void BM_Triangulate(benchmark::State& state, int faces) {
@@ -97,19 +110,25 @@ void BM_Triangulate(benchmark::State& state, int faces) {
 }
 
 const bool registered = [] {
+  const std::array<std::pair<const char*, PairFn>, 3> backends{
+      {{"vulkan", vulkanPair}, {"cpu_ref", cpuPair}, {"embree", embreePair}}};
+  auto add = [&](int faces, int w, int h) {
+    const std::string suffix = fmt::format("{}faces/{}x{}", faces, w, h);
+    for (const auto& [name, fn] : backends) {
+      benchmark::RegisterBenchmark(fmt::format("projectPair/{}/{}", name, suffix).c_str(), BM_ProjectPair, fn, faces, w, h)
+          ->Unit(benchmark::kMillisecond)
+          ->UseRealTime()
+          ->Repetitions(5)
+          ->ReportAggregatesOnly(true)
+          ->ComputeStatistics("max", [](const std::vector<double>& v) { return *std::max_element(v.begin(), v.end()); });
+    }
+  };
   for (int faces : {20, 200, 2000, 10000}) {
     benchmark::RegisterBenchmark(fmt::format("triangulate/{}faces", faces).c_str(), BM_Triangulate, faces)
         ->Unit(benchmark::kMillisecond);
-    for (auto [w, h] : {std::pair{752, 480}, std::pair{1280, 1024}}) {
-      const std::string suffix = fmt::format("{}faces/{}x{}", faces, w, h);
-      benchmark::RegisterBenchmark(("projectPair/vulkan/" + suffix).c_str(), BM_Vulkan, faces, w, h)
-          ->Unit(benchmark::kMillisecond)->UseRealTime();
-      benchmark::RegisterBenchmark(("projectPair/cpu_ref/" + suffix).c_str(), BM_CpuRef, faces, w, h)
-          ->Unit(benchmark::kMillisecond)->UseRealTime();
-      benchmark::RegisterBenchmark(("projectPair/embree/" + suffix).c_str(), BM_Embree, faces, w, h)
-          ->Unit(benchmark::kMillisecond)->UseRealTime();
-    }
+    add(faces, 752, 480);
   }
+  add(200, 1280, 1024);
   return true;
 }();
 

@@ -225,12 +225,20 @@ void parallelFor(std::size_t n, unsigned threads, const F& f) {
 
 }  // namespace
 
+struct EmbreeProjector::WorldCache {
+  std::uint64_t revision = 0;
+  std::unique_ptr<Scene> scene;
+};
+
 EmbreeProjector::EmbreeProjector(unsigned threads)
     : device_(rtcNewDevice(nullptr)), threads_(threads > 0 ? threads : std::max(1u, std::thread::hardware_concurrency())) {
   if (device_ == nullptr) throw Error(fmt::format("embree: rtcNewDevice failed ({})", static_cast<int>(rtcGetDeviceError(nullptr))), ErrorCode::kBackend);
 }
 
-EmbreeProjector::~EmbreeProjector() { rtcReleaseDevice(device_); }
+EmbreeProjector::~EmbreeProjector() {
+  world_.reset();
+  rtcReleaseDevice(device_);
+}
 
 gpu::Projection EmbreeProjector::project(const brep::BRep& model, const sensor::StereoCamera& camera,
                                          const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits) {
@@ -239,9 +247,28 @@ gpu::Projection EmbreeProjector::project(const brep::BRep& model, const sensor::
   return std::move(out.front());
 }
 
-void EmbreeProjector::projectMany(const brep::BRep& model, const sensor::StereoCamera& camera,
-                                  const std::vector<Eigen::Isometry3d>& T_world_cam, const sensor::SensorLimits& limits,
-                                  std::vector<gpu::Projection>& out) {
+namespace {
+
+// The views (scene k, model k, pose k) into *out[k]: bands of rows of all views in one parallel loop,
+// then each view's minimum-size rule.
+void castAll(const std::vector<const Scene*>& scenes, const std::vector<const brep::BRep*>& models,
+             const sensor::StereoCamera& camera, const std::vector<Eigen::Isometry3d>& T_world_cam,
+             const sensor::SensorLimits& limits, const std::vector<gpu::Projection*>& out, unsigned threads) {
+  std::vector<std::unique_ptr<ViewJob>> views;
+  for (std::size_t k = 0; k < T_world_cam.size(); ++k) {
+    views.push_back(std::make_unique<ViewJob>(*scenes[k], *models[k], camera, T_world_cam[k], limits, *out[k]));
+  }
+  const int height = camera.left.height;
+  const auto bands = static_cast<std::size_t>((height + kBandRows - 1) / kBandRows);
+  parallelFor(views.size() * bands, threads, [&](std::size_t item) {
+    const int j0 = static_cast<int>(item % bands) * kBandRows;
+    views[item / bands]->castRows(j0, std::min(height, j0 + kBandRows));
+  });
+  parallelFor(views.size(), threads, [&](std::size_t k) { views[k]->finish(); });
+}
+
+void checkPoses(const sensor::StereoCamera& camera, const std::vector<Eigen::Isometry3d>& T_world_cam,
+                const sensor::SensorLimits& limits) {
   for (std::size_t k = 0; k < T_world_cam.size(); ++k) {
     try {
       gpu::internal::checkArguments(camera, T_world_cam[k], limits);
@@ -249,19 +276,35 @@ void EmbreeProjector::projectMany(const brep::BRep& model, const sensor::StereoC
       throw Error(fmt::format("embree projectMany: pose {}: {}", k, e.what()), e.code());
     }
   }
+}
+
+}  // namespace
+
+void EmbreeProjector::projectMany(const brep::BRep& model, const sensor::StereoCamera& camera,
+                                  const std::vector<Eigen::Isometry3d>& T_world_cam, const sensor::SensorLimits& limits,
+                                  std::vector<gpu::Projection>& out) {
+  checkPoses(camera, T_world_cam, limits);
   const Scene scene(device_, model);
   out.resize(T_world_cam.size());
-  std::vector<std::unique_ptr<ViewJob>> views;
-  for (std::size_t k = 0; k < T_world_cam.size(); ++k) {
-    views.push_back(std::make_unique<ViewJob>(scene, model, camera, T_world_cam[k], limits, out[k]));
+  std::vector<gpu::Projection*> outs;
+  for (auto& p : out) outs.push_back(&p);
+  castAll(std::vector<const Scene*>(T_world_cam.size(), &scene), std::vector<const brep::BRep*>(T_world_cam.size(), &model),
+          camera, T_world_cam, limits, outs, threads_);
+}
+
+void EmbreeProjector::projectPair(const brep::BRep& world, const brep::BRep& current, const sensor::StereoCamera& camera,
+                                  const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits,
+                                  gpu::Projection& world_out, gpu::Projection& current_out) {
+  checkPoses(camera, {T_world_cam}, limits);
+  if (!world_) world_ = std::make_unique<WorldCache>();
+  if (!world_->scene || world_->revision != world.revision() || world.revision() == 0) {
+    world_->scene.reset();
+    world_->scene = std::make_unique<Scene>(device_, world);
+    world_->revision = world.revision();
   }
-  const int height = camera.left.height;
-  const auto bands = static_cast<std::size_t>((height + kBandRows - 1) / kBandRows);
-  parallelFor(views.size() * bands, threads_, [&](std::size_t item) {
-    const int j0 = static_cast<int>(item % bands) * kBandRows;
-    views[item / bands]->castRows(j0, std::min(height, j0 + kBandRows));
-  });
-  parallelFor(views.size(), threads_, [&](std::size_t k) { views[k]->finish(); });
+  const Scene scene(device_, current);
+  castAll({world_->scene.get(), &scene}, {&world, &current}, camera, {T_world_cam, T_world_cam}, limits,
+          {&world_out, &current_out}, threads_);
 }
 
 }  // namespace facet::bench

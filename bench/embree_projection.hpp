@@ -5,6 +5,7 @@
 // the same tolerance, the minimum face size), the approach of Open3D's RaycastingScene. Bench only.
 #include <embree3/rtcore.h>
 
+#include <memory>
 #include <vector>
 
 #include "facet/brep/brep.hpp"
@@ -44,10 +45,18 @@ class EmbreeProjector {
   void projectMany(const brep::BRep& model, const sensor::StereoCamera& camera,
                    const std::vector<Eigen::Isometry3d>& T_world_cam, const sensor::SensorLimits& limits,
                    std::vector<gpu::Projection>& out);
+  /// φ(world) and φ(current) from one pose into outputs the caller keeps, as the projectors'
+  /// projectPair: the world's scene (triangles and BVH) is kept while its revision stays, the
+  /// current model's is built on every call; both views' rows are cast in one parallel loop.
+  void projectPair(const brep::BRep& world, const brep::BRep& current, const sensor::StereoCamera& camera,
+                   const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits, gpu::Projection& world_out,
+                   gpu::Projection& current_out);
 
  private:
+  struct WorldCache;
   RTCDevice device_;
   unsigned threads_;
+  std::unique_ptr<WorldCache> world_;
 };
 
 }  // namespace facet::bench

@@ -47,6 +47,8 @@ facet_add_test(test_brep NO_VULKAN test_brep.cpp test_polygon.cpp test_brep_io.c
 facet_add_test(test_projection test_projection.cpp)
 target_link_libraries(test_projection PRIVATE GTest::gmock)
 facet_add_test(test_change test_change.cpp)
+# heap allocations per view after warm-up (a counting operator new in this binary only)
+facet_add_test(test_alloc test_alloc.cpp alloc_count.cpp)
 # the change rules on real sensor data (../shared/data/real/; skipped without it)
 facet_add_test(test_real test_real.cpp)
 facet_add_test(test_update test_update.cpp)

@@ -37,18 +37,63 @@ Eigen::Vector3d newellNormal(const std::vector<Eigen::Vector3d>& loop) {
   return norm > 0 ? Eigen::Vector3d(n / norm) : Eigen::Vector3d::Zero();
 }
 
-FacePolygon facePolygon(const BRep& brep, Index face_index) {
-  const Face& face = brep.faces()[static_cast<std::size_t>(face_index)];
-  const auto outer = brep.loopPoints(face.outer);
-  FacePolygon fp{PlaneFrame::of(face.plane, outer.front()), {}};
-  fp.polygon.outer.reserve(outer.size());
-  for (const auto& p : outer) fp.polygon.outer.push_back(fp.frame.toPlane(p));
-  for (Index hole : face.holes) {
-    Ring2 ring;
-    for (const auto& p : brep.loopPoints(hole)) ring.push_back(fp.frame.toPlane(p));
-    fp.polygon.holes.push_back(std::move(ring));
+namespace {
+
+// The loop's points in the frame's plane into `ring` (its buffer reused).
+void ringInPlane(const BRep& brep, Index loop_index, const PlaneFrame& frame, Ring2& ring) {
+  const Loop& loop = brep.loops()[static_cast<std::size_t>(loop_index)];
+  ring.clear();
+  Index h = loop.halfedge;
+  for (Index k = 0; k < loop.size; ++k) {
+    const HalfEdge& he = brep.halfedges()[static_cast<std::size_t>(h)];
+    ring.push_back(frame.toPlane(brep.vertices()[static_cast<std::size_t>(he.origin)].position));
+    h = he.next;
   }
+}
+
+// The face in its plane into `out`; rings out.polygon has beyond the face's holes go to
+// *spare_rings, and come from there first when it needs more (null: plain resizing).
+void fillFacePolygon(const BRep& brep, Index face_index, FacePolygon& out, std::vector<Ring2>* spare_rings) {
+  const Face& face = brep.faces()[static_cast<std::size_t>(face_index)];
+  const Loop& outer = brep.loops()[static_cast<std::size_t>(face.outer)];
+  const Eigen::Vector3d& first =
+      brep.vertices()[static_cast<std::size_t>(brep.halfedges()[static_cast<std::size_t>(outer.halfedge)].origin)].position;
+  out.frame = PlaneFrame::of(face.plane, first);
+  ringInPlane(brep, face.outer, out.frame, out.polygon.outer);
+  auto& holes = out.polygon.holes;
+  if (spare_rings == nullptr) {
+    holes.resize(face.holes.size());
+  } else {
+    std::vector<Ring2>& spare = *spare_rings;
+    while (holes.size() > face.holes.size()) {
+      spare.push_back(std::move(holes.back()));
+      holes.pop_back();
+    }
+    while (holes.size() < face.holes.size()) {
+      if (spare.empty()) {
+        holes.emplace_back();
+      } else {
+        holes.push_back(std::move(spare.back()));
+        spare.pop_back();
+      }
+    }
+  }
+  for (std::size_t k = 0; k < face.holes.size(); ++k) ringInPlane(brep, face.holes[k], out.frame, out.polygon.holes[k]);
+}
+
+}  // namespace
+
+FacePolygon facePolygon(const BRep& brep, Index face_index) {
+  FacePolygon fp;
+  fillFacePolygon(brep, face_index, fp, nullptr);
   return fp;
+}
+
+void facePolygon(const BRep& brep, Index face_index, FacePolygon& out) {
+  // Rings a face with fewer holes does not need wait (per thread) for the next face with more, so a
+  // polygon filled face after face keeps every ring's buffer.
+  thread_local std::vector<Ring2> spare;
+  fillFacePolygon(brep, face_index, out, &spare);
 }
 
 Polygon2 projectedPolygon(const BRep& brep, const Face& face, const PlaneFrame& frame) {

@@ -4,7 +4,8 @@
 
 #include <GL/glu.h>
 
-#include <deque>
+#include <array>
+#include <vector>
 
 #include "facet/core/error.hpp"
 
@@ -13,8 +14,9 @@ namespace {
 
 struct TessState {
   Triangulation* out = nullptr;
-  std::deque<std::array<GLdouble, 3>> coords;  // stable addresses for GLU
-  std::vector<std::uint32_t> pending;
+  std::vector<std::array<GLdouble, 3>> coords;  // reserved before the first vertex: stable addresses for GLU
+  std::array<std::uint32_t, 3> pending{};
+  std::size_t pending_count = 0;
   bool failed = false;
 };
 
@@ -22,10 +24,10 @@ void GLAPIENTRY onBegin(GLenum /*type*/, void* /*data*/) {}
 void GLAPIENTRY onEdgeFlag(GLboolean /*flag*/, void* /*data*/) {}  // forces GL_TRIANGLES output
 void GLAPIENTRY onVertex(void* vertex, void* data) {
   auto* state = static_cast<TessState*>(data);
-  state->pending.push_back(static_cast<std::uint32_t>(reinterpret_cast<std::uintptr_t>(vertex)));
-  if (state->pending.size() == 3) {
-    state->out->triangles.push_back({state->pending[0], state->pending[1], state->pending[2]});
-    state->pending.clear();
+  state->pending[state->pending_count++] = static_cast<std::uint32_t>(reinterpret_cast<std::uintptr_t>(vertex));
+  if (state->pending_count == 3) {
+    state->out->triangles.push_back(state->pending);
+    state->pending_count = 0;
   }
 }
 void GLAPIENTRY onCombine(GLdouble coords[3], void* /*vertex_data*/[4], GLfloat /*weight*/[4], void** out,
@@ -61,13 +63,31 @@ bool strictlyConvex(const Ring2& ring) {
 
 Triangulation triangulate(const Polygon2& polygon) {
   Triangulation result;
+  triangulate(polygon, result);
+  return result;
+}
+
+void triangulate(const Polygon2& polygon, Triangulation& result) {
+  result.points.clear();
+  result.triangles.clear();
   if (polygon.holes.empty() && strictlyConvex(polygon.outer)) {
-    result.points = polygon.outer;
+    result.points.assign(polygon.outer.begin(), polygon.outer.end());
     for (std::uint32_t i = 1; i + 1 < polygon.outer.size(); ++i) result.triangles.push_back({0, i, i + 1});
-    return result;
+    return;
   }
+  // The coordinates GLU reads are kept per thread, so repeated calls reuse their buffer.
+  thread_local std::vector<std::array<GLdouble, 3>> coords;
+  std::size_t vertices = polygon.outer.size();
+  for (const auto& hole : polygon.holes) vertices += hole.size();
+  coords.clear();
+  coords.reserve(vertices);
   TessState state;
   state.out = &result;
+  state.coords.swap(coords);
+  struct GiveBack {  // the buffer goes back to the thread's scratch on every path out
+    TessState& state;
+    ~GiveBack() { coords.swap(state.coords); }
+  } give_back{state};
   GLUtesselator* tess = gluNewTess();
   if (tess == nullptr) throw Error("triangulate: gluNewTess failed (out of memory)");
   gluTessCallback(tess, GLU_TESS_BEGIN_DATA, callback(&onBegin));
@@ -94,7 +114,6 @@ Triangulation triangulate(const Polygon2& polygon) {
   gluTessEndPolygon(tess);
   gluDeleteTess(tess);
   if (state.failed) throw Error("triangulate: the GLU tessellator rejected the polygon");
-  return result;
 }
 
 TriangleMesh triangulate(const BRep& brep) {

@@ -246,21 +246,46 @@ bool isShare(std::uint32_t n, double fraction, std::uint32_t of) {
 
 ChangeSet ChangeDetector::classify(const brep::BRep& world, const brep::BRep& current,
                                    const gpu::Projection& pw, const gpu::Projection& pc) {
-  checkInputs(world, current, pw, pc);
   ChangeSet out;
+  classify(world, current, pw, pc, out);
+  return out;
+}
+
+void ChangeDetector::classify(const brep::BRep& world, const brep::BRep& current, const gpu::Projection& pw,
+                              const gpu::Projection& pc, ChangeSet& out) {
+  clear(out);
+  checkInputs(world, current, pw, pc);
   out.params = params_;
   out.world.resize(world.faces().size());
   out.current.resize(current.faces().size());
   for (std::size_t f = 0; f < world.faces().size(); ++f) out.world[f].id = world.faces()[f].id;
   for (std::size_t g = 0; g < current.faces().size(); ++g) out.current[g].id = current.faces()[g].id;
-  countPixels(world, current, pw, pc, out);
-  partners_of_current_.resize(current.faces().size());
-  for (auto& list : partners_of_current_) list.clear();
-  pairByGeometry(world, current, out);
-  pairByPixels(world, current, out);
-  decideWorldSets(out);
-  decideCurrentSets(out);
-  return out;
+  try {
+    countPixels(world, current, pw, pc, out);
+    if (partners_of_current_.size() < current.faces().size()) partners_of_current_.resize(current.faces().size());
+    for (auto& list : partners_of_current_) list.clear();
+    pairByGeometry(world, current, out);
+    pairByPixels(world, current, out);
+    decideWorldSets(out);
+    decideCurrentSets(out);
+  } catch (...) {
+    clear(out);
+    throw;
+  }
+}
+
+void ChangeDetector::clear(ChangeSet& out) {
+  for (auto* set : {&out.added, &out.validated, &out.removed, &out.occluded, &out.explained}) set->clear();
+  // The partner lists go to the spares, so the next view's lists reuse their capacity.
+  for (auto& [id, list] : out.partners) spare_lists_.push_back(std::move(list));
+  out.partners.clear();
+  for (WorldEvidence& e : out.world) {
+    std::vector<brep::FaceId> partners = std::move(e.partners);
+    partners.clear();
+    e = WorldEvidence{};
+    e.partners = std::move(partners);
+  }
+  for (CurrentEvidence& e : out.current) e = CurrentEvidence{};
 }
 
 void ChangeDetector::countPixels(const brep::BRep& world, const brep::BRep& current, const gpu::Projection& pw,
@@ -355,7 +380,7 @@ void ChangeDetector::pairByPixels(const brep::BRep& world, const brep::BRep& cur
   }
 }
 
-void ChangeDetector::decideWorldSets(ChangeSet& out) const {
+void ChangeDetector::decideWorldSets(ChangeSet& out) {
   // A world face's set follows from its evidence: R iff `through`, V iff not R and partnered or present.
   const std::uint32_t seen_min = seenPixelsMin();
   const VisibilityParams& phi = params_.phi;
@@ -368,7 +393,15 @@ void ChangeDetector::decideWorldSets(ChangeSet& out) const {
       out.removed.push_back(e.id);
     } else if (isValidated(e)) {
       out.validated.push_back(e.id);
-      if (!e.partners.empty()) out.partners.emplace_back(e.id, e.partners);
+      if (!e.partners.empty()) {
+        std::vector<brep::FaceId> list;
+        if (!spare_lists_.empty()) {
+          list = std::move(spare_lists_.back());
+          spare_lists_.pop_back();
+        }
+        list.assign(e.partners.begin(), e.partners.end());
+        out.partners.emplace_back(e.id, std::move(list));
+      }
     } else {
       out.occluded.push_back(e.id);
     }

@@ -3,6 +3,9 @@
 
 #include "facet/core/error.hpp"
 #include "facet/gpu/projector.hpp"
+#include "gpu/mesh.hpp"
+
+#include <array>
 
 namespace facet::gpu {
 
@@ -23,7 +26,9 @@ Backend backendFromString(const std::string& name) {
 Projection Projector::project(const brep::BRep& brep, const sensor::StereoCamera& camera,
                               const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits) {
   Projection p;
-  run({&brep}, camera, T_world_cam, limits, {&p});
+  const std::array<const brep::BRep*, 1> models{&brep};
+  const std::array<Projection*, 1> out{&p};
+  run(models, camera, T_world_cam, limits, out);
   return p;
 }
 
@@ -39,7 +44,9 @@ std::pair<Projection, Projection> Projector::projectPair(const brep::BRep& world
 void Projector::projectPair(const brep::BRep& world, const brep::BRep& current, const sensor::StereoCamera& camera,
                             const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits,
                             Projection& world_out, Projection& current_out) {
-  run({&world, &current}, camera, T_world_cam, limits, {&world_out, &current_out});
+  const std::array<const brep::BRep*, 2> models{&world, &current};
+  const std::array<Projection*, 2> out{&world_out, &current_out};
+  run(models, camera, T_world_cam, limits, out);
 }
 
 void Projector::projectMany(const brep::BRep& brep, const sensor::StereoCamera& camera,
@@ -59,7 +66,9 @@ void Projector::runMany(const brep::BRep& model, const sensor::StereoCamera& cam
                         std::vector<Projection>& out) {
   for (std::size_t k = 0; k < T_world_cam.size(); ++k) {
     try {
-      run({&model}, camera, T_world_cam[k], limits, {&out[k]});
+      const std::array<const brep::BRep*, 1> models{&model};
+      const std::array<Projection*, 1> outs{&out[k]};
+      run(models, camera, T_world_cam[k], limits, outs);
     } catch (const Error& e) {
       throw Error(fmt::format("projectMany: pose {}: {}", k, e.what()), e.code());
     }
@@ -71,10 +80,31 @@ std::string CpuProjector::deviceName() const {
                                   : fmt::format("cpu-reference (fallback: {})", fallback_reason_);
 }
 
-void CpuProjector::run(const std::vector<const brep::BRep*>& models, const sensor::StereoCamera& camera,
+struct CpuProjector::Cache {
+  struct Slot {
+    std::uint64_t revision = 0;  // of the model whose mesh this is; 0: none
+    internal::ProjectionMesh mesh;
+    internal::ReferenceRasteriser rasteriser;
+  };
+  std::array<Slot, 2> slots;
+  internal::MeshScratch scratch;
+};
+
+void CpuProjector::run(std::span<const brep::BRep* const> models, const sensor::StereoCamera& camera,
                        const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits,
-                       const std::vector<Projection*>& out) {
-  for (std::size_t k = 0; k < models.size(); ++k) *out[k] = projectReference(*models[k], camera, T_world_cam, limits);
+                       std::span<Projection* const> out) {
+  internal::checkArguments(camera, T_world_cam, limits);
+  if (!cache_) cache_ = std::make_shared<Cache>();
+  for (std::size_t k = 0; k < models.size(); ++k) {
+    // A model seen again (same revision) keeps its triangles, as on Vulkan.
+    Cache::Slot& slot = cache_->slots[k];
+    if (slot.revision != models[k]->revision() || models[k]->revision() == 0) {
+      slot.revision = 0;
+      internal::buildMesh(*models[k], slot.mesh, cache_->scratch);
+      slot.revision = models[k]->revision();
+    }
+    slot.rasteriser.project(slot.mesh, *models[k], camera, T_world_cam, limits, *out[k]);
+  }
 }
 
 std::unique_ptr<Projector> makeProjector(const ProjectorOptions& options) {

@@ -12,11 +12,7 @@ namespace {
 
 constexpr float kInf = std::numeric_limits<float>::infinity();
 
-struct Target {
-  int width, height;
-  std::vector<std::uint32_t> face;  // face index, or UINT32_MAX
-  std::vector<float> depth;
-};
+using Target = internal::ReferenceRasteriser::Target;
 
 // Draws the mesh seen from T_cam_world into target (z-buffer, back faces culled).
 void rasterise(const internal::ProjectionMesh& mesh, const sensor::PinholeCamera& cam,
@@ -85,26 +81,37 @@ void rasterise(const internal::ProjectionMesh& mesh, const sensor::PinholeCamera
 Projection projectReference(const brep::BRep& brep, const sensor::StereoCamera& camera,
                             const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits) {
   internal::checkArguments(camera, T_world_cam, limits);
-  const internal::ProjectionMesh mesh = internal::buildMesh(brep);
-  const sensor::PinholeCamera& cam = camera.left;
-  Target left{cam.width, cam.height, {}, {}};
-  Target right{cam.width, cam.height, {}, {}};
-  const Eigen::Isometry3f T_cam_world = T_world_cam.inverse().cast<float>();
-  rasterise(mesh, cam, T_cam_world, left);
-  if (limits.stereo_check) {
-    rasterise(mesh, cam, (camera.T_left_right.inverse() * T_world_cam.inverse()).cast<float>(), right);
-  }
-
   Projection out;
+  internal::ReferenceRasteriser().project(internal::buildMesh(brep), brep, camera, T_world_cam, limits, out);
+  return out;
+}
+
+namespace internal {
+
+void ReferenceRasteriser::project(const ProjectionMesh& mesh, const brep::BRep& brep, const sensor::StereoCamera& camera,
+                                  const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits,
+                                  Projection& out) {
+  const sensor::PinholeCamera& cam = camera.left;
+  left_.width = right_.width = cam.width;
+  left_.height = right_.height = cam.height;
+  const Eigen::Isometry3f T_cam_world = T_world_cam.inverse().cast<float>();
+  rasterise(mesh, cam, T_cam_world, left_);
+  if (limits.stereo_check) {
+    rasterise(mesh, cam, (camera.T_left_right.inverse() * T_world_cam.inverse()).cast<float>(), right_);
+  }
+  const Target& left = left_;
+  const Target& right = right_;
+
   out.width = cam.width;
   out.height = cam.height;
   out.degenerate_faces = mesh.degenerate_faces;
   const std::size_t n = left.face.size();
   out.face_id.assign(n, brep::kNoFace);
-  out.depth_m = left.depth;
+  out.depth_m.assign(left.depth.begin(), left.depth.end());
   out.flags.assign(n, 0);
   out.face_pixels.assign(brep.faces().size(), 0);
-  std::vector<Eigen::Vector3f> normals_cam(brep.faces().size());
+  std::vector<Eigen::Vector3f>& normals_cam = normals_cam_;
+  normals_cam.resize(brep.faces().size());
   for (std::size_t f = 0; f < brep.faces().size(); ++f) {
     normals_cam[f] = T_cam_world.linear() * brep.faces()[f].plane.normal.cast<float>();
   }
@@ -143,7 +150,7 @@ Projection projectReference(const brep::BRep& brep, const sensor::StereoCamera& 
       out.flags[k] = kTooSmall;
     }
   }
-  return out;
 }
 
+}  // namespace internal
 }  // namespace facet::gpu

@@ -1,18 +1,29 @@
 #include "gpu/mesh.hpp"
 
 #include "facet/brep/geometry.hpp"
+
 #include "facet/core/error.hpp"
 
 namespace facet::gpu::internal {
 
 ProjectionMesh buildMesh(const brep::BRep& brep) {
   ProjectionMesh mesh;
-  for (std::size_t f = 0; f < brep.faces().size(); ++f) {
-    brep::Triangulation t;
-    brep::FacePolygon fp;
+  MeshScratch scratch;
+  buildMesh(brep, mesh, scratch);
+  return mesh;
+}
+
+void buildMesh(const brep::BRep& brep, ProjectionMesh& mesh, MeshScratch& scratch) {
+  mesh.positions.clear();
+  mesh.vertex_face.clear();
+  mesh.indices.clear();
+  mesh.degenerate_faces = 0;
+  for (std::uint32_t f = 0; f < brep.faces().size(); ++f) {
+    brep::FacePolygon& fp = scratch.polygon;
+    brep::Triangulation& t = scratch.triangles;
     try {
-      fp = brep::facePolygon(brep, static_cast<brep::Index>(f));
-      t = brep::triangulate(fp.polygon);
+      brep::facePolygon(brep, static_cast<brep::Index>(f), fp);
+      brep::triangulate(fp.polygon, t);
     } catch (const Error&) {
       ++mesh.degenerate_faces;
       continue;
@@ -26,13 +37,12 @@ ProjectionMesh buildMesh(const brep::BRep& brep) {
       const Eigen::Vector3d p = fp.frame.toWorld(q);
       mesh.positions.insert(mesh.positions.end(),
                             {static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z())});
-      mesh.vertex_face.push_back(static_cast<std::uint32_t>(f));
+      mesh.vertex_face.push_back(f);
     }
     for (const auto& tri : t.triangles) {
       for (std::uint32_t i : tri) mesh.indices.push_back(base + i);
     }
   }
-  return mesh;
 }
 
 void checkArguments(const sensor::StereoCamera& camera, const Eigen::Isometry3d& T_world_cam,

@@ -18,7 +18,11 @@
 #include <atomic>
 #include <cmath>
 #include <cstring>
+#include <condition_variable>
 #include <limits>
+#include <mutex>
+#include <span>
+#include <thread>
 
 #include "facet/core/error.hpp"
 #include "gpu/mesh.hpp"
@@ -76,6 +80,62 @@ VkAttachmentDescription attachment(VkFormat format, VkAttachmentStoreOp store, V
 
 }  // namespace
 
+// A second thread for the CPU readback of projectPair: it reads the current model's buffers while
+// the calling thread reads the world's (lavapipe's raster threads are idle by then). It sleeps
+// between views; one job at a time, passed without allocating.
+class ReadbackWorker {
+ public:
+  ReadbackWorker() : thread_([this] { loop(); }) {}
+  ~ReadbackWorker() {
+    {
+      const std::lock_guard<std::mutex> lock(mutex_);
+      stop_ = true;
+    }
+    wake_.notify_one();
+    thread_.join();
+  }
+  ReadbackWorker(const ReadbackWorker&) = delete;
+  ReadbackWorker& operator=(const ReadbackWorker&) = delete;
+
+  /// Runs job() on the worker; `job` must not throw and must live until wait() returns.
+  template <typename F>
+  void start(F& job) {
+    {
+      const std::lock_guard<std::mutex> lock(mutex_);
+      run_ = [](void* f) { (*static_cast<F*>(f))(); };
+      job_ = &job;
+      pending_ = true;
+    }
+    wake_.notify_one();
+  }
+  void wait() {
+    std::unique_lock<std::mutex> lock(mutex_);
+    done_.wait(lock, [&] { return !pending_; });
+  }
+
+ private:
+  void loop() {
+    std::unique_lock<std::mutex> lock(mutex_);
+    for (;;) {
+      wake_.wait(lock, [&] { return pending_ || stop_; });
+      if (stop_) return;
+      lock.unlock();
+      run_(job_);
+      lock.lock();
+      pending_ = false;
+      done_.notify_all();
+    }
+  }
+
+  std::mutex mutex_;
+  std::condition_variable wake_, done_;
+  void (*run_)(void*) = nullptr;
+  void* job_ = nullptr;
+  bool pending_ = false;
+  bool stop_ = false;
+  std::thread thread_;
+};
+
 struct VulkanProjector::Impl {
   vk::Context ctx;
   bool lost = false;  // a call failed with VK_ERROR_DEVICE_LOST
@@ -97,6 +157,12 @@ struct VulkanProjector::Impl {
   Slot atlas;
   int atlas_w = 0;
   int atlas_h = 0;
+  // The triangles of the model being uploaded, kept so that a new model each view allocates nothing.
+  internal::ProjectionMesh mesh;
+  internal::MeshScratch mesh_scratch;
+  // Where the machine has a second hardware thread, the readback of projectPair's two models runs on two.
+  std::unique_ptr<ReadbackWorker> worker =
+      std::thread::hardware_concurrency() > 1 ? std::make_unique<ReadbackWorker>() : nullptr;
 
   explicit Impl(const ProjectorOptions& options) : ctx(options.device_name, options.validation) {
     try {
@@ -447,7 +513,7 @@ struct VulkanProjector::Impl {
     }
     if (s.mesh_revision != model.revision() || model.revision() == 0) {
       s.mesh_revision = 0;
-      const internal::ProjectionMesh mesh = internal::buildMesh(model);
+      internal::buildMesh(model, mesh, mesh_scratch);
       ensureBuffer(s.positions, mesh.positions.size() * sizeof(float), VK_BUFFER_USAGE_VERTEX_BUFFER_BIT);
       ensureBuffer(s.vertex_face, mesh.vertex_face.size() * sizeof(std::uint32_t), VK_BUFFER_USAGE_VERTEX_BUFFER_BIT);
       ensureBuffer(s.indices, mesh.indices.size() * sizeof(std::uint32_t), VK_BUFFER_USAGE_INDEX_BUFFER_BIT);
@@ -514,7 +580,7 @@ struct VulkanProjector::Impl {
   // A pass over the framebuffer's area_w x area_h pixels, the model drawn once per tile into its
   // tile_w x tile_h viewport (one tile covering everything for a single view).
   void draw(const Slot& s, VkRenderPass pass, VkFramebuffer fb, VkPipeline pipeline, int area_w, int area_h,
-            int tile_w, int tile_h, const std::vector<Tile>& tiles, std::uint32_t clears_count) {
+            int tile_w, int tile_h, std::span<const Tile> tiles, std::uint32_t clears_count) {
     std::array<VkClearValue, 2> clears{};
     if (clears_count == 2) {
       clears[0].color.uint32[0] = 0xFFFFFFFFu;
@@ -581,8 +647,8 @@ struct VulkanProjector::Impl {
 
   // The right pass (stereo check) and the left pass for every tile, then the copies of the used
   // area_w x area_h pixels into the slot's host buffers.
-  void recordTiles(Slot& s, const sensor::StereoCamera& camera, const std::vector<Eigen::Isometry3d>& T_cam_world,
-                   std::vector<Tile>& tiles, const sensor::SensorLimits& limits, int area_w, int area_h) {
+  void recordTiles(Slot& s, const sensor::StereoCamera& camera, std::span<const Eigen::Isometry3d> T_cam_world,
+                   std::span<Tile> tiles, const sensor::SensorLimits& limits, int area_w, int area_h) {
     const int w = camera.left.width, h = camera.left.height;
     if (limits.stereo_check) {
       for (std::size_t t = 0; t < tiles.size(); ++t) setPose(tiles[t].push, camera.T_left_right.inverse() * T_cam_world[t]);
@@ -600,8 +666,9 @@ struct VulkanProjector::Impl {
 
   void record(Slot& s, const sensor::StereoCamera& camera, const Eigen::Isometry3d& T_cam_world,
               const sensor::SensorLimits& limits) {
-    std::vector<Tile> tiles{Tile{0, 0, basePush(camera, limits, s.ids.size())}};
-    recordTiles(s, camera, {T_cam_world}, tiles, limits, width, height);
+    std::array<Tile, 1> tiles{Tile{0, 0, basePush(camera, limits, s.ids.size())}};
+    const std::array<Eigen::Isometry3d, 1> poses{T_cam_world};
+    recordTiles(s, camera, poses, tiles, limits, width, height);
   }
 
   // Face indices to IDs, flags, per-face counts and the minimum-size rule, in one pass over the
@@ -610,9 +677,9 @@ struct VulkanProjector::Impl {
     readBackTile(s, limits, 0, 0, width, width, height, p);
   }
 
-  // The w x h view at (x0, y0) of a slot whose host buffers hold rows of `stride` pixels.
-  void readBackTile(const Slot& s, const sensor::SensorLimits& limits, int x0, int y0, int stride, int w, int h,
-                    Projection& p) const {
+  // The output's buffers for a w x h view of the slot's model (the only step of a readback that may
+  // allocate, and throw).
+  static void sizeOutput(const Slot& s, int w, int h, Projection& p) {
     const std::size_t n = static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
     p.width = w;
     p.height = h;
@@ -621,6 +688,12 @@ struct VulkanProjector::Impl {
     p.flags.resize(n);
     p.face_pixels.assign(s.ids.size(), 0);
     p.degenerate_faces = s.degenerate_faces;
+  }
+
+  // The w x h view at (x0, y0) of a slot whose host buffers hold rows of `stride` pixels.
+  void readBackTile(const Slot& s, const sensor::SensorLimits& limits, int x0, int y0, int stride, int w, int h,
+                    Projection& p) const {
+    sizeOutput(s, w, h, p);
     const auto* packed_all = static_cast<const std::uint32_t*>(s.out_packed.mapped);
     const auto* zbuffer_all = static_cast<const float*>(s.out_depth.mapped);
     // Inverse of raster.vert's depth mapping d = f (z - n) / (z (f - n)), in double: d is close to 1.
@@ -663,9 +736,9 @@ struct VulkanProjector::Impl {
     }
   }
 
-  void run(const std::vector<const brep::BRep*>& models, const sensor::StereoCamera& camera,
+  void run(std::span<const brep::BRep* const> models, const sensor::StereoCamera& camera,
            const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits,
-           const std::vector<Projection*>& out) {
+           std::span<Projection* const> out) {
     if (lost) throw Error("projector: the Vulkan device was lost; create a new Projector", ErrorCode::kBackend);
     try {
       runOnDevice(models, camera, T_world_cam, limits, out);
@@ -739,9 +812,9 @@ struct VulkanProjector::Impl {
     ctx.submitAndWait(cmd, fence);
   }
 
-  void runOnDevice(const std::vector<const brep::BRep*>& models, const sensor::StereoCamera& camera,
+  void runOnDevice(std::span<const brep::BRep* const> models, const sensor::StereoCamera& camera,
                    const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits,
-                   const std::vector<Projection*>& out) {
+                   std::span<Projection* const> out) {
     internal::checkArguments(camera, T_world_cam, limits);
     ensureImages(camera.left.width, camera.left.height);
     const Eigen::Isometry3d T_cam_world = T_world_cam.inverse();
@@ -749,6 +822,14 @@ struct VulkanProjector::Impl {
     beginCommands();
     for (std::size_t m = 0; m < models.size(); ++m) record(slots[m], camera, T_cam_world, limits);
     submitForHost();
+    if (models.size() == 2 && worker) {
+      sizeOutput(slots[1], width, height, *out[1]);  // sized here: the worker's part neither allocates nor throws
+      auto second = [&]() noexcept { readBack(slots[1], limits, *out[1]); };
+      worker->start(second);
+      readBack(slots[0], limits, *out[0]);
+      worker->wait();
+      return;
+    }
     for (std::size_t m = 0; m < models.size(); ++m) readBack(slots[m], limits, *out[m]);
   }
 };
@@ -756,9 +837,9 @@ struct VulkanProjector::Impl {
 VulkanProjector::VulkanProjector(const ProjectorOptions& options) : impl_(std::make_unique<Impl>(options)) {}
 VulkanProjector::~VulkanProjector() = default;
 
-void VulkanProjector::run(const std::vector<const brep::BRep*>& models, const sensor::StereoCamera& camera,
+void VulkanProjector::run(std::span<const brep::BRep* const> models, const sensor::StereoCamera& camera,
                           const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits,
-                          const std::vector<Projection*>& out) {
+                          std::span<Projection* const> out) {
   impl_->run(models, camera, T_world_cam, limits, out);
 }
 

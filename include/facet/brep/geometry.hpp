@@ -75,6 +75,9 @@ struct Triangulation {
   std::vector<std::array<std::uint32_t, 3>> triangles;
 };
 Triangulation triangulate(const Polygon2& polygon);
+/// The same into `out`, reusing its buffers: no C++ heap allocation once they are large enough (a
+/// polygon that needs the tessellator allocates inside GLU, with malloc).
+void triangulate(const Polygon2& polygon, Triangulation& out);
 
 /// A face of a B-Rep in its own plane frame.
 struct FacePolygon {
@@ -82,6 +85,8 @@ struct FacePolygon {
   Polygon2 polygon;
 };
 FacePolygon facePolygon(const BRep& brep, Index face_index);
+/// The same into `out`, reusing its rings' buffers.
+void facePolygon(const BRep& brep, Index face_index, FacePolygon& out);
 /// The loops of `face` (of `brep`) in another plane's frame: outer and holes as stored, projected.
 Polygon2 projectedPolygon(const BRep& brep, const Face& face, const PlaneFrame& frame);
 

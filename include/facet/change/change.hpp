@@ -129,7 +129,7 @@ bool correspond(const brep::Face& f, const brep::BRep& world, const brep::Face& 
                 const CorrespondenceParams& params);
 
 /// Classifies faces from W, C and their projections φ(W), φ(C) from the same pose (projectPair).
-/// Keeps its scratch buffers between calls: after the first view a call allocates only its result.
+/// Keeps its scratch buffers between calls.
 class ChangeDetector {
  public:
   explicit ChangeDetector(const ChangeParams& params = {});
@@ -137,6 +137,11 @@ class ChangeDetector {
   /// models (a face ID not in the model), or non-finite planes in W or C.
   ChangeSet classify(const brep::BRep& world, const brep::BRep& current, const gpu::Projection& world_projection,
                      const gpu::Projection& current_projection);
+  /// The same into a ChangeSet the caller keeps from view to view: its buffers are reused, so once
+  /// the views' sizes have been seen a call allocates nothing on the heap except inside η's polygon
+  /// overlap (Clipper). On a throw, `out` is left cleared.
+  void classify(const brep::BRep& world, const brep::BRep& current, const gpu::Projection& world_projection,
+                const gpu::Projection& current_projection, ChangeSet& out);
   const ChangeParams& params() const { return params_; }
 
  private:
@@ -149,10 +154,12 @@ class ChangeDetector {
   /// P(f) by projective association.
   void pairByPixels(const brep::BRep& world, const brep::BRep& current, ChangeSet& out);
   /// R, V and O from the world evidence (sets visible, through, present).
-  void decideWorldSets(ChangeSet& out) const;
+  void decideWorldSets(ChangeSet& out);
   /// A and the explained faces of C, once V is known.
   void decideCurrentSets(ChangeSet& out) const;
 
+  /// Empties every list of `out`, keeping capacity (the partner lists go to spare_lists_).
+  void clear(ChangeSet& out);
   void addPartner(std::uint32_t world_index, std::uint32_t current_index, const brep::BRep& current, ChangeSet& out);
   std::uint32_t seenPixelsMin() const;
   void buildCellIndex(const brep::BRep& world);
@@ -170,7 +177,8 @@ class ChangeDetector {
   /// Projective association: (world index << 32 | current index, pixels at the same depth).
   std::vector<std::pair<std::uint64_t, std::uint32_t>> pairs_;
   std::vector<std::uint32_t> pair_slot_;  // world index -> its last entry in pairs_
-  std::vector<std::vector<std::uint32_t>> partners_of_current_;  // current index -> world indices
+  std::vector<std::vector<std::uint32_t>> partners_of_current_;  // current index -> world indices (never shrinks)
+  std::vector<std::vector<brep::FaceId>> spare_lists_;  // ChangeSet::partners' lists kept for the next view
 };
 
 /// Overlay for a person (src/change/overlay.cpp): validated green, added blue, removed red, occluded grey,

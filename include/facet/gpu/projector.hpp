@@ -7,6 +7,7 @@
 #include <facet/gpu/projection.hpp>
 
 #include <memory>
+#include <span>
 #include <string>
 #include <utility>
 #include <vector>
@@ -84,9 +85,9 @@ class Projector {
  protected:
   Projector() = default;
   /// φ of models[k] into *out[k], for one or two models seen from the same pose.
-  virtual void run(const std::vector<const brep::BRep*>& models, const sensor::StereoCamera& camera,
+  virtual void run(std::span<const brep::BRep* const> models, const sensor::StereoCamera& camera,
                    const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits,
-                   const std::vector<Projection*>& out) = 0;
+                   std::span<Projection* const> out) = 0;
   /// φ of one model from every pose into out[k] (sized by the caller); by default one run() per pose.
   virtual void runMany(const brep::BRep& model, const sensor::StereoCamera& camera,
                        const std::vector<Eigen::Isometry3d>& T_world_cam, const sensor::SensorLimits& limits,
@@ -113,9 +114,9 @@ class VulkanProjector final : public Projector {
   std::vector<std::string> validationMessages() const override;
 
  private:
-  void run(const std::vector<const brep::BRep*>& models, const sensor::StereoCamera& camera,
+  void run(std::span<const brep::BRep* const> models, const sensor::StereoCamera& camera,
            const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits,
-           const std::vector<Projection*>& out) override;
+           std::span<Projection* const> out) override;
   void runMany(const brep::BRep& model, const sensor::StereoCamera& camera,
                const std::vector<Eigen::Isometry3d>& T_world_cam, const sensor::SensorLimits& limits,
                std::vector<Projection>& out) override;
@@ -133,10 +134,12 @@ class CpuProjector final : public Projector {
   std::string deviceName() const override;
 
  private:
-  void run(const std::vector<const brep::BRep*>& models, const sensor::StereoCamera& camera,
+  void run(std::span<const brep::BRep* const> models, const sensor::StereoCamera& camera,
            const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits,
-           const std::vector<Projection*>& out) override;
+           std::span<Projection* const> out) override;
   std::string fallback_reason_;
+  struct Cache;  // per model slot: the last model's triangles and the rasteriser's buffers
+  std::shared_ptr<Cache> cache_;
 };
 
 }  // namespace facet::gpu
