@@ -2,7 +2,8 @@
 // the Vulkan projector, the CPU reference rasteriser (gpu::CpuProjector, one thread), and an Embree 3
 // ray caster that produces the same buffers (bench/embree_projection.hpp; the stereo check casts the
 // right camera's ray at the pixel the reference samples; all hardware threads).
-// Rows: projectPair/<backend>/<N>faces/<W>x<H>, 5 repetitions (median, max).
+// Rows: projectPair/<backend>/<N>faces/<W>x<H>[/closeup], 5 repetitions (median, max); the close-up
+// sees one corner of the table, so most of the world lies outside the view.
 //
 // Every backend does the work of a view: the world model is the same in every iteration, so each
 // keeps what it derives from it (Vulkan and the CPU reference the triangles, Embree its BVH), the
@@ -34,11 +35,13 @@ struct Setup {
   Eigen::Isometry3d T_world_cam;
 };
 
-Setup makeSetup(int faces, int width, int height) {
+// The whole table in view, or a close-up of one corner of it (most faces outside the view).
+Setup makeSetup(int faces, int width, int height, bool closeup) {
   Setup s{facet::testing::boxGridScene(faces),
           {facet::testing::boxGridScene(faces, 0.002), facet::testing::boxGridScene(faces, 0.002)},
           sensor::nominalEnsensoN10().camera, sensor::nominalEnsensoN10().limits,
-          facet::testing::lookAt({0.0, -0.55, 0.75}, {0, 0, 0})};
+          closeup ? facet::testing::lookAt({0.3, 0.1, 0.3}, {0.35, 0.3, 0.0})
+                  : facet::testing::lookAt({0.0, -0.55, 0.75}, {0, 0, 0})};
   const double scale = static_cast<double>(width) / s.camera.left.width;
   s.camera = sensor::StereoCamera::rectified({.width = width,
                                               .height = height,
@@ -79,8 +82,8 @@ void embreePair(const brep::BRep& w, const brep::BRep& c, const Setup& s, gpu::P
   embree().projectPair(w, c, s.camera, s.T_world_cam, s.limits, pw, pc);
 }
 
-void BM_ProjectPair(benchmark::State& state, PairFn pair, int faces, int w, int h) {
-  const Setup s = makeSetup(faces, w, h);
+void BM_ProjectPair(benchmark::State& state, PairFn pair, int faces, int w, int h, bool closeup) {
+  const Setup s = makeSetup(faces, w, h, closeup);
   gpu::Projection pw, pc;  // kept across views, as the tracker does
   // Agreement with the reference (outside the timing), on both models.
   pair(s.world, s.current[0], s, pw, pc);
@@ -101,6 +104,7 @@ void BM_ProjectPair(benchmark::State& state, PairFn pair, int faces, int w, int 
   }
   state.counters["faces_world"] = static_cast<double>(s.world.faces().size());
   state.counters["triangles"] = static_cast<double>(gpu::internal::buildMesh(s.world).indices.size() / 3);
+  if (pair == vulkanPair) state.counters["triangles_drawn"] = static_cast<double>(vulkan().stats().triangles_drawn);
 }
 
 void BM_Triangulate(benchmark::State& state, int faces) {
@@ -112,10 +116,11 @@ void BM_Triangulate(benchmark::State& state, int faces) {
 const bool registered = [] {
   const std::array<std::pair<const char*, PairFn>, 3> backends{
       {{"vulkan", vulkanPair}, {"cpu_ref", cpuPair}, {"embree", embreePair}}};
-  auto add = [&](int faces, int w, int h) {
-    const std::string suffix = fmt::format("{}faces/{}x{}", faces, w, h);
+  auto add = [&](int faces, int w, int h, bool closeup) {
+    const std::string suffix = fmt::format("{}faces/{}x{}{}", faces, w, h, closeup ? "/closeup" : "");
     for (const auto& [name, fn] : backends) {
-      benchmark::RegisterBenchmark(fmt::format("projectPair/{}/{}", name, suffix).c_str(), BM_ProjectPair, fn, faces, w, h)
+      benchmark::RegisterBenchmark(fmt::format("projectPair/{}/{}", name, suffix).c_str(), BM_ProjectPair, fn, faces, w,
+                                   h, closeup)
           ->Unit(benchmark::kMillisecond)
           ->UseRealTime()
           ->Repetitions(5)
@@ -126,9 +131,10 @@ const bool registered = [] {
   for (int faces : {20, 200, 2000, 10000}) {
     benchmark::RegisterBenchmark(fmt::format("triangulate/{}faces", faces).c_str(), BM_Triangulate, faces)
         ->Unit(benchmark::kMillisecond);
-    add(faces, 752, 480);
+    add(faces, 752, 480, false);
   }
-  add(200, 1280, 1024);
+  add(10000, 752, 480, true);
+  add(200, 1280, 1024, false);
   return true;
 }();
 

@@ -12,6 +12,7 @@
 
 #include "facet/core/error.hpp"
 #include "facet/gpu/projector.hpp"
+#include "gpu/mesh.hpp"
 #include "projection_scenes.hpp"
 
 namespace facet::gpu {
@@ -127,6 +128,33 @@ TEST_F(ProjectorTest, AgreesWithCpuReferenceOnRandomScenes) {
   }
 }
 
+// Faces outside both cameras' views are not drawn; every face inside still is (the CPU reference
+// draws all of them).
+TEST_F(ProjectorTest, CullsFacesOutsideTheViewAndKeepsEveryFaceInside) {
+  const BRep world = facet::testing::boxGridScene(2000);
+  const BRep current = facet::testing::boxGridScene(2000, 0.002);
+  const std::size_t triangles = gpu::internal::buildMesh(world).indices.size() / 3 +
+                                gpu::internal::buildMesh(current).indices.size() / 3;
+  for (const auto& [eye, target] : {std::pair<Eigen::Vector3d, Eigen::Vector3d>{{0.3, 0.1, 0.3}, {0.35, 0.3, 0.0}},
+                                    {{-0.4, -0.5, 0.25}, {-0.3, -0.3, 0.0}},
+                                    {{0.0, -0.55, 0.75}, {0.0, 0.0, 0.0}}}) {
+    const Eigen::Isometry3d T = lookAt(eye, target);
+    const auto [pw, pc] = projector().projectPair(world, current, config.camera, T, config.limits);
+    const std::uint64_t drawn = projector().stats().triangles_drawn;
+    EXPECT_LE(drawn, triangles);
+    expectAgreement(pw, projectReference(world, config.camera, T, config.limits), "world, culled view");
+    expectAgreement(pc, projectReference(current, config.camera, T, config.limits), "current, culled view");
+    std::printf("from (%.2f, %.2f, %.2f): %llu of %zu triangles drawn\n", eye.x(), eye.y(), eye.z(),
+                static_cast<unsigned long long>(drawn), triangles);
+    // The close-ups see a part of the table (the table face itself, 2,400 triangles per model with
+    // its 400 holes, is always drawn, and a few culled faces between drawn ones are drawn too, to
+    // keep the number of draws small). Measured: 7,624 and 9,232 of 12,772; the whole view all.
+    if (eye.z() < 0.5) {
+      EXPECT_LT(drawn, triangles * 3 / 4) << "close-up from " << eye.transpose();
+    }
+  }
+}
+
 TEST_F(ProjectorTest, ProjectPairEqualsTwoProjections) {
   const BRep world = facet::testing::randomScene(1, 8);
   const BRep current = boxOnTable(0.15, 0.2, 0.1, 0.05);
@@ -136,9 +164,11 @@ TEST_F(ProjectorTest, ProjectPairEqualsTwoProjections) {
   const Projection c = projector().project(current, config.camera, T, config.limits);
   EXPECT_EQ(pw.face_id, w.face_id);
   EXPECT_EQ(pw.flags, w.flags);
+  EXPECT_EQ(pw.depth_m, w.depth_m);
   EXPECT_EQ(pc.face_id, c.face_id);
-  EXPECT_EQ(pc.depth_m, c.depth_m);
+  EXPECT_EQ(pc.flags, c.flags);
   EXPECT_EQ(pc.face_pixels, c.face_pixels);
+  EXPECT_EQ(pc.depth_m, c.depth_m);
 }
 
 TEST_F(ProjectorTest, FrustumKeepsOutFacesOutsideTheView) {

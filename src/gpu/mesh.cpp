@@ -4,6 +4,8 @@
 
 #include "facet/core/error.hpp"
 
+#include <Eigen/Geometry>
+
 namespace facet::gpu::internal {
 
 ProjectionMesh buildMesh(const brep::BRep& brep) {
@@ -18,6 +20,7 @@ void buildMesh(const brep::BRep& brep, ProjectionMesh& mesh, MeshScratch& scratc
   mesh.vertex_face.clear();
   mesh.indices.clear();
   mesh.degenerate_faces = 0;
+  mesh.faces.clear();
   for (std::uint32_t f = 0; f < brep.faces().size(); ++f) {
     brep::FacePolygon& fp = scratch.polygon;
     brep::Triangulation& t = scratch.triangles;
@@ -33,15 +36,23 @@ void buildMesh(const brep::BRep& brep, ProjectionMesh& mesh, MeshScratch& scratc
       continue;
     }
     const auto base = static_cast<std::uint32_t>(mesh.vertex_face.size());
+    Eigen::AlignedBox3d box;
     for (const auto& q : t.points) {
       const Eigen::Vector3d p = fp.frame.toWorld(q);
+      box.extend(p);
       mesh.positions.insert(mesh.positions.end(),
                             {static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z())});
       mesh.vertex_face.push_back(f);
     }
+    ProjectionMesh::FaceRange range;
+    range.first = static_cast<std::uint32_t>(mesh.indices.size());
     for (const auto& tri : t.triangles) {
       for (std::uint32_t i : tri) mesh.indices.push_back(base + i);
     }
+    range.count = static_cast<std::uint32_t>(mesh.indices.size()) - range.first;
+    range.center = box.center().cast<float>();
+    range.radius = static_cast<float>(0.5 * box.diagonal().norm()) * 1.0001f + 1e-6f;
+    mesh.faces.push_back(range);
   }
 }
 

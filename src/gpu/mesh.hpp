@@ -17,8 +17,15 @@ inline constexpr double kFar_m = 100.0;
 struct ProjectionMesh {
   std::vector<float> positions;         // xyz per vertex, world frame
   std::vector<std::uint32_t> vertex_face;  // face index per vertex (vertices are not shared across faces)
-  std::vector<std::uint32_t> indices;   // 3 per triangle
+  std::vector<std::uint32_t> indices;   // 3 per triangle, face after face
   std::size_t degenerate_faces = 0;
+  /// Per drawn face: its run of `indices` and a sphere around its points (world frame), for culling.
+  struct FaceRange {
+    std::uint32_t first = 0, count = 0;
+    Eigen::Vector3f center = Eigen::Vector3f::Zero();
+    float radius = 0.0f;
+  };
+  std::vector<FaceRange> faces;
 };
 
 /// What buildMesh needs per face, kept by callers that triangulate model after model.

@@ -1,4 +1,5 @@
-// The Vulkan projector. Per model ("slot"): a depth-only raster pass from the right camera, then a
+// The Vulkan projector. Per model ("slot"), its faces inside the view (culled by bounding spheres
+// on the CPU, so a view's cost follows what it sees): a depth-only raster pass from the right camera, then a
 // raster pass from the left camera whose fragment shader applies the sensor limits (range,
 // incidence, stereo check against the right camera's z-buffer) and writes face index | flags; that
 // and the z-buffer are copied into host-visible buffers. The CPU readback, which visits every
@@ -63,6 +64,9 @@ struct Slot {
   bool descriptors_stale = true;  // a buffer or image they name was replaced
   std::size_t degenerate_faces = 0;
   std::vector<brep::FaceId> ids;  // face index -> ID
+  std::vector<internal::ProjectionMesh::FaceRange> faces;  // the mesh's faces: index runs and spheres
+  // What a view draws: (first index, count) runs of the faces inside the view (all of them in an atlas).
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> runs;
 };
 
 VkAttachmentDescription attachment(VkFormat format, VkAttachmentStoreOp store, VkImageLayout final_layout) {
@@ -160,6 +164,7 @@ struct VulkanProjector::Impl {
   // The triangles of the model being uploaded, kept so that a new model each view allocates nothing.
   internal::ProjectionMesh mesh;
   internal::MeshScratch mesh_scratch;
+  std::uint64_t triangles_drawn = 0;  // by the last project / projectPair
   // Where the machine has a second hardware thread, the readback of projectPair's two models runs on two.
   std::unique_ptr<ReadbackWorker> worker =
       std::thread::hardware_concurrency() > 1 ? std::make_unique<ReadbackWorker>() : nullptr;
@@ -523,6 +528,7 @@ struct VulkanProjector::Impl {
         std::memcpy(s.indices.mapped, mesh.indices.data(), mesh.indices.size() * sizeof(std::uint32_t));
       }
       s.index_count = static_cast<std::uint32_t>(mesh.indices.size());
+      s.faces.assign(mesh.faces.begin(), mesh.faces.end());
       s.degenerate_faces = mesh.degenerate_faces;
       s.mesh_revision = model.revision();
       s.ids.resize(nf);
@@ -611,7 +617,9 @@ struct VulkanProjector::Impl {
         vkCmdSetScissor(cmd, 0, 1, &sc);
         vkCmdPushConstants(cmd, layout, VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT, 0, sizeof(Push),
                            &tile.push);
-        vkCmdDrawIndexed(cmd, s.index_count, 1, 0, 0, static_cast<std::uint32_t>(t));  // instance t: its normals
+        for (const auto& [first, count] : s.runs) {  // instance t: its block of normals
+          vkCmdDrawIndexed(cmd, count, 1, first, 0, static_cast<std::uint32_t>(t));
+        }
       }
     }
     vkCmdEndRenderPass(cmd);
@@ -664,8 +672,47 @@ struct VulkanProjector::Impl {
     vkCmdCopyImageToBuffer(cmd, s.zbuffer.image, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, s.out_depth.buffer, 1, &region);
   }
 
+  // The runs of s's faces whose spheres reach into the view of the left or the right camera (the
+  // right one sits baseline_m along the left camera's +x); faces outside both are not drawn, so a
+  // view's cost follows what it sees rather than the world's size.
+  static void cull(Slot& s, const sensor::StereoCamera& camera, const Eigen::Isometry3d& T_cam_world) {
+    const sensor::PinholeCamera& cam = camera.left;
+    const Eigen::Matrix4f T = T_cam_world.matrix().cast<float>();
+    const auto b = static_cast<float>(camera.baseline_m());
+    // The four side planes through the camera centre, normals pointing into the view: x >= x_lo z, ...
+    const auto plane = [](float nx, float ny, float nz) { return Eigen::Vector3f(nx, ny, nz).normalized(); };
+    const std::array<Eigen::Vector3f, 4> sides{
+        plane(1.0f, 0.0f, static_cast<float>((0.5 + cam.cx) / cam.fx)),
+        plane(-1.0f, 0.0f, static_cast<float>((cam.width - 0.5 - cam.cx) / cam.fx)),
+        plane(0.0f, 1.0f, static_cast<float>((0.5 + cam.cy) / cam.fy)),
+        plane(0.0f, -1.0f, static_cast<float>((cam.height - 0.5 - cam.cy) / cam.fy))};
+    const auto near = static_cast<float>(internal::kNear_m);
+    // A draw costs lavapipe more than a few hundred triangles do: culled faces between two drawn ones
+    // are drawn anyway when they are few, which keeps a view to a few dozen draws.
+    const std::uint32_t gap_max = std::max<std::uint32_t>(3 * 1024, s.index_count / 32);
+    s.runs.clear();
+    for (const auto& f : s.faces) {
+      const Eigen::Vector3f c = T.topLeftCorner<3, 3>() * f.center + T.topRightCorner<3, 1>();
+      bool inside = c.z() >= near - f.radius;
+      for (const Eigen::Vector3f& n : sides) {
+        // In the left camera's frame, or in the right camera's (the point moved by −baseline in x).
+        const float d = n.dot(c);
+        inside = inside && (d >= -f.radius || d - n.x() * b >= -f.radius);
+      }
+      if (!inside) continue;
+      if (!s.runs.empty() && f.first - (s.runs.back().first + s.runs.back().second) <= gap_max) {
+        s.runs.back().second = f.first + f.count - s.runs.back().first;
+      } else {
+        s.runs.emplace_back(f.first, f.count);
+      }
+    }
+  }
+
+  // One model: faces outside the view culled, then its passes and copies.
   void record(Slot& s, const sensor::StereoCamera& camera, const Eigen::Isometry3d& T_cam_world,
               const sensor::SensorLimits& limits) {
+    cull(s, camera, T_cam_world);
+    for (const auto& run : s.runs) triangles_drawn += run.second / 3;
     std::array<Tile, 1> tiles{Tile{0, 0, basePush(camera, limits, s.ids.size())}};
     const std::array<Eigen::Isometry3d, 1> poses{T_cam_world};
     recordTiles(s, camera, poses, tiles, limits, width, height);
@@ -785,6 +832,7 @@ struct VulkanProjector::Impl {
     const int area_w = cols * w, area_h = rows * h;
     ensureAtlas(area_w, area_h);
     uploadMesh(atlas, model, T_world_cam.size());
+    atlas.runs.assign(1, {0u, atlas.index_count});
     std::vector<Eigen::Isometry3d> T_cam_world(T_world_cam.size());
     std::vector<Tile> tiles(T_world_cam.size());
     const Push base = basePush(camera, limits, model.faces().size());
@@ -820,6 +868,7 @@ struct VulkanProjector::Impl {
     const Eigen::Isometry3d T_cam_world = T_world_cam.inverse();
     for (std::size_t m = 0; m < models.size(); ++m) upload(slots[m], *models[m], T_cam_world);
     beginCommands();
+    triangles_drawn = 0;
     for (std::size_t m = 0; m < models.size(); ++m) record(slots[m], camera, T_cam_world, limits);
     submitForHost();
     if (models.size() == 2 && worker) {
@@ -853,7 +902,9 @@ std::string VulkanProjector::deviceName() const { return impl_->ctx.deviceName()
 
 bool VulkanProjector::deviceLost() const { return impl_->lost; }
 
-ProjectorStats VulkanProjector::stats() const { return {impl_->ctx.allocations(), impl_->ctx.submissions()}; }
+ProjectorStats VulkanProjector::stats() const {
+  return {impl_->ctx.allocations(), impl_->ctx.submissions(), impl_->triangles_drawn};
+}
 
 std::vector<std::string> VulkanProjector::validationMessages() const { return impl_->ctx.validationMessages(); }
 

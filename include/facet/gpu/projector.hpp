@@ -40,6 +40,9 @@ struct ProjectorOptions {
 struct ProjectorStats {
   std::uint64_t allocations = 0;  ///< vkAllocateMemory calls so far
   std::uint64_t submissions = 0;  ///< vkQueueSubmit calls so far
+  /// Triangles the last project / projectPair call drew, per camera pass (faces outside the view
+  /// are culled before drawing).
+  std::uint64_t triangles_drawn = 0;
 };
 
 /// φ(B, T, L) behind one interface. Callers hold a Projector made by makeProjector() and never branch
