@@ -9,6 +9,7 @@
 
 #include "core/image_io.hpp"
 #include "change/params_json.hpp"
+#include "core/worker.hpp"
 #include "facet/brep/geometry.hpp"
 #include "facet/core/error.hpp"
 
@@ -105,6 +106,20 @@ bool correspond(const brep::Face& f, const brep::BRep& world, const brep::Face& 
          overlapEnough(world, world.findFace(f.id), current, g, params);
 }
 
+namespace detail {
+LazyWorker::LazyWorker() = default;
+LazyWorker::~LazyWorker() = default;
+LazyWorker::LazyWorker(const LazyWorker&) {}
+LazyWorker& LazyWorker::operator=(const LazyWorker&) { return *this; }  // keeps its own thread
+core::Worker* LazyWorker::get() {
+  if (!tried_) {
+    tried_ = true;
+    worker_ = core::Worker::ifSecondCore();
+  }
+  return worker_.get();
+}
+}  // namespace detail
+
 ChangeDetector::ChangeDetector(const ChangeParams& params)
     : params_(params), cos_normal_(std::cos(params.eta.normal_angle_max_rad)) {}
 
@@ -186,7 +201,8 @@ void checkInputs(const brep::BRep& world, const brep::BRep& current, const gpu::
 
 // What C shows at a pixel of world face f: nothing, a surface at f's depth, behind f (seen
 // through) or in front of it. Only measurable interior pixels count as evidence.
-inline void countWorldPixel(WorldEvidence& e, bool measurable, bool current_empty, float zw, float zc, float tol) {
+template <typename E>
+inline void countWorldPixel(E& e, bool measurable, bool current_empty, float zw, float zc, float tol) {
   ++e.pixels;
   if (!measurable) return;
   ++e.measurable;
@@ -202,7 +218,8 @@ inline void countWorldPixel(WorldEvidence& e, bool measurable, bool current_empt
 }
 
 // What W shows at a pixel of current face g; true when it is a surface at g's depth.
-inline bool countCurrentPixel(CurrentEvidence& e, bool world_empty, float zw, float zc, float tol) {
+template <typename E>
+inline bool countCurrentPixel(E& e, bool world_empty, float zw, float zc, float tol) {
   ++e.pixels;
   if (world_empty) {
     ++e.missing;
@@ -288,50 +305,123 @@ void ChangeDetector::clear(ChangeSet& out) {
   for (CurrentEvidence& e : out.current) e = CurrentEvidence{};
 }
 
+namespace {
+
+// What the pixel pass reads, fixed for a view.
+struct PixelPass {
+  const FaceIndex& world_face;
+  const FaceIndex& current_face;
+  const gpu::Projection& pw;
+  const gpu::Projection& pc;
+  float d0, k2;
+
+  // Rows [j0, j1): the evidence of every face into world / current, the same-depth pixels of face
+  // pairs into pairs (pair_slot: each world face's last entry).
+  template <typename WE, typename CE>
+  void countRows(std::size_t j0, std::size_t j1, std::vector<WE>& world, std::vector<CE>& current,
+                 std::vector<std::pair<std::uint64_t, std::uint32_t>>& pairs,
+                 std::vector<std::uint32_t>& pair_slot) const {
+    const auto w = static_cast<std::size_t>(pw.width);
+    const auto h = static_cast<std::size_t>(pw.height);
+    const brep::FaceId* ids_w = pw.face_id.data();
+    const brep::FaceId* ids_c = pc.face_id.data();
+    for (std::size_t j = j0; j < j1; ++j) {
+      // Consecutive pixels mostly show the same face: look the index up once per run.
+      brep::FaceId run_w = brep::kNoFace, run_c = brep::kNoFace;
+      std::uint32_t fw = UINT32_MAX, fc = UINT32_MAX;
+      for (std::size_t i = 0; i < w; ++i) {
+        const std::size_t k = j * w + i;
+        const brep::FaceId idw = ids_w[k], idc = ids_c[k];
+        if (idw == brep::kNoFace && idc == brep::kNoFace) continue;
+        if (idw != run_w) {
+          run_w = idw;
+          fw = idw == brep::kNoFace ? UINT32_MAX : world_face(idw);
+        }
+        if (idc != run_c) {
+          run_c = idc;
+          fc = idc == brep::kNoFace ? UINT32_MAX : current_face(idc);
+        }
+        const float zw = pw.depth_m[k];
+        const float zc = pc.depth_m[k];
+        const float z = std::min(zw, zc);
+        const float tol = d0 + k2 * z * z;
+        if (idw != brep::kNoFace) {
+          // Evidence only from f's interior (all four neighbours show f): a pose or reconstruction
+          // error of a pixel at a face's border must not read as seeing through it.
+          const bool interior = i > 0 && i + 1 < w && j > 0 && j + 1 < h && ids_w[k - 1] == idw &&
+                                ids_w[k + 1] == idw && ids_w[k - w] == idw && ids_w[k + w] == idw;
+          countWorldPixel(world[fw], interior && (pw.flags[k] & gpu::kMeasurable), idc == brep::kNoFace, zw, zc, tol);
+        }
+        if (idc != brep::kNoFace && countCurrentPixel(current[fc], idw == brep::kNoFace, zw, zc, tol)) {
+          countPairPixel(pairs, pair_slot, fw, fc);
+        }
+      }
+    }
+  }
+};
+
+}  // namespace
+
 void ChangeDetector::countPixels(const brep::BRep& world, const brep::BRep& current, const gpu::Projection& pw,
                                  const gpu::Projection& pc, ChangeSet& out) {
   const FaceIndex world_face(world, world_table_, "world");
   const FaceIndex current_face(current, current_table_, "current");
   pairs_.clear();
   pair_slot_.assign(world.faces().size(), UINT32_MAX);
-  const auto d0 = static_cast<float>(params_.phi.depth_tol_m);
-  const auto k2 = static_cast<float>(params_.phi.depth_tol_per_m2);
-  const auto w = static_cast<std::size_t>(pw.width);
+  const PixelPass pass{world_face, current_face, pw, pc, static_cast<float>(params_.phi.depth_tol_m),
+                       static_cast<float>(params_.phi.depth_tol_per_m2)};
   const auto h = static_cast<std::size_t>(pw.height);
-  const brep::FaceId* ids_w = pw.face_id.data();
-  const brep::FaceId* ids_c = pc.face_id.data();
-  for (std::size_t j = 0; j < h; ++j) {
-    // Consecutive pixels mostly show the same face: look the index up once per run.
-    brep::FaceId run_w = brep::kNoFace, run_c = brep::kNoFace;
-    std::uint32_t fw = UINT32_MAX, fc = UINT32_MAX;
-    for (std::size_t i = 0; i < w; ++i) {
-      const std::size_t k = j * w + i;
-      const brep::FaceId idw = ids_w[k], idc = ids_c[k];
-      if (idw == brep::kNoFace && idc == brep::kNoFace) continue;
-      if (idw != run_w) {
-        run_w = idw;
-        fw = idw == brep::kNoFace ? UINT32_MAX : world_face(idw);
-      }
-      if (idc != run_c) {
-        run_c = idc;
-        fc = idc == brep::kNoFace ? UINT32_MAX : current_face(idc);
-      }
-      const float zw = pw.depth_m[k];
-      const float zc = pc.depth_m[k];
-      const float z = std::min(zw, zc);
-      const float tol = d0 + k2 * z * z;
-      if (idw != brep::kNoFace) {
-        // Evidence only from f's interior (all four neighbours show f): a pose or reconstruction
-        // error of a pixel at a face's border must not read as seeing through it.
-        const bool interior = i > 0 && i + 1 < w && j > 0 && j + 1 < h && ids_w[k - 1] == idw && ids_w[k + 1] == idw &&
-                              ids_w[k - w] == idw && ids_w[k + w] == idw;
-        countWorldPixel(out.world[fw], interior && (pw.flags[k] & gpu::kMeasurable), idc == brep::kNoFace, zw, zc, tol);
-      }
-      if (idc != brep::kNoFace && countCurrentPixel(out.current[fc], idw == brep::kNoFace, zw, zc, tol)) {
-        countPairPixel(pairs_, pair_slot_, fw, fc);
-      }
-    }
+  core::Worker* worker = h >= 64 ? worker_.get() : nullptr;
+  if (worker == nullptr) {
+    pass.countRows(0, h, out.world, out.current, pairs_, pair_slot_);
+    return;
   }
+  // The lower half of the rows on the second thread, into its own counts (sized here: the worker's
+  // part neither allocates beyond its pair list nor throws but for a face ID the models lack).
+  world_half_.assign(out.world.size(), WorldCounts{});
+  current_half_.assign(out.current.size(), CurrentCounts{});
+  pairs_half_.clear();
+  pair_slot_half_.assign(world.faces().size(), UINT32_MAX);
+  const std::size_t mid = h / 2;
+  std::optional<Error> worker_error;
+  auto lower = [&]() noexcept {
+    try {
+      pass.countRows(mid, h, world_half_, current_half_, pairs_half_, pair_slot_half_);
+    } catch (const Error& e) {
+      worker_error.emplace(e);
+    } catch (...) {
+      worker_error.emplace(Error("classify: the pixel pass's second thread failed"));
+    }
+  };
+  worker->start(lower);
+  try {
+    pass.countRows(0, mid, out.world, out.current, pairs_, pair_slot_);
+  } catch (...) {
+    worker->wait();
+    throw;
+  }
+  worker->wait();
+  if (worker_error) throw *worker_error;
+  for (std::size_t f = 0; f < out.world.size(); ++f) {
+    WorldEvidence& e = out.world[f];
+    const WorldCounts& c = world_half_[f];
+    e.pixels += c.pixels;
+    e.measurable += c.measurable;
+    e.same += c.same;
+    e.behind += c.behind;
+    e.front += c.front;
+    e.missing += c.missing;
+  }
+  for (std::size_t g = 0; g < out.current.size(); ++g) {
+    CurrentEvidence& e = out.current[g];
+    const CurrentCounts& c = current_half_[g];
+    e.pixels += c.pixels;
+    e.same += c.same;
+    e.before += c.before;
+    e.beyond += c.beyond;
+    e.missing += c.missing;
+  }
+  pairs_.insert(pairs_.end(), pairs_half_.begin(), pairs_half_.end());  // summed per pair in pairByPixels
 }
 
 void ChangeDetector::addPartner(std::uint32_t f, std::uint32_t g, const brep::BRep& current, ChangeSet& out) {

@@ -19,13 +19,11 @@
 #include <atomic>
 #include <cmath>
 #include <cstring>
-#include <condition_variable>
 #include <limits>
-#include <mutex>
 #include <span>
-#include <thread>
 
 #include "facet/core/error.hpp"
+#include "core/worker.hpp"
 #include "gpu/mesh.hpp"
 #include "gpu/vk_context.hpp"
 #include "shaders/limits_frag.h"
@@ -84,62 +82,6 @@ VkAttachmentDescription attachment(VkFormat format, VkAttachmentStoreOp store, V
 
 }  // namespace
 
-// A second thread for the CPU readback of projectPair: it reads the current model's buffers while
-// the calling thread reads the world's (lavapipe's raster threads are idle by then). It sleeps
-// between views; one job at a time, passed without allocating.
-class ReadbackWorker {
- public:
-  ReadbackWorker() : thread_([this] { loop(); }) {}
-  ~ReadbackWorker() {
-    {
-      const std::lock_guard<std::mutex> lock(mutex_);
-      stop_ = true;
-    }
-    wake_.notify_one();
-    thread_.join();
-  }
-  ReadbackWorker(const ReadbackWorker&) = delete;
-  ReadbackWorker& operator=(const ReadbackWorker&) = delete;
-
-  /// Runs job() on the worker; `job` must not throw and must live until wait() returns.
-  template <typename F>
-  void start(F& job) {
-    {
-      const std::lock_guard<std::mutex> lock(mutex_);
-      run_ = [](void* f) { (*static_cast<F*>(f))(); };
-      job_ = &job;
-      pending_ = true;
-    }
-    wake_.notify_one();
-  }
-  void wait() {
-    std::unique_lock<std::mutex> lock(mutex_);
-    done_.wait(lock, [&] { return !pending_; });
-  }
-
- private:
-  void loop() {
-    std::unique_lock<std::mutex> lock(mutex_);
-    for (;;) {
-      wake_.wait(lock, [&] { return pending_ || stop_; });
-      if (stop_) return;
-      lock.unlock();
-      run_(job_);
-      lock.lock();
-      pending_ = false;
-      done_.notify_all();
-    }
-  }
-
-  std::mutex mutex_;
-  std::condition_variable wake_, done_;
-  void (*run_)(void*) = nullptr;
-  void* job_ = nullptr;
-  bool pending_ = false;
-  bool stop_ = false;
-  std::thread thread_;
-};
-
 struct VulkanProjector::Impl {
   vk::Context ctx;
   bool lost = false;  // a call failed with VK_ERROR_DEVICE_LOST
@@ -166,8 +108,7 @@ struct VulkanProjector::Impl {
   internal::MeshScratch mesh_scratch;
   std::uint64_t triangles_drawn = 0;  // by the last project / projectPair
   // Where the machine has a second hardware thread, the readback of projectPair's two models runs on two.
-  std::unique_ptr<ReadbackWorker> worker =
-      std::thread::hardware_concurrency() > 1 ? std::make_unique<ReadbackWorker>() : nullptr;
+  std::unique_ptr<core::Worker> worker = core::Worker::ifSecondCore();
 
   explicit Impl(const ProjectorOptions& options) : ctx(options.device_name, options.validation) {
     try {

@@ -41,11 +41,33 @@
 #include <facet/gpu/projection.hpp>
 
 #include <filesystem>
+#include <memory>
 #include <numbers>
 #include <string>
 #include <vector>
 
+namespace facet::core {
+class Worker;
+}
+
 namespace facet::change {
+
+namespace detail {
+/// A detector's second thread for its pixel pass, made on first use (none on a single-core
+/// machine); a copy of a detector makes its own.
+class LazyWorker {
+ public:
+  LazyWorker();
+  ~LazyWorker();
+  LazyWorker(const LazyWorker&);
+  LazyWorker& operator=(const LazyWorker&);
+  core::Worker* get();
+
+ private:
+  std::unique_ptr<core::Worker> worker_;
+  bool tried_ = false;
+};
+}  // namespace detail
 
 struct CorrespondenceParams {
   double normal_angle_max_rad = 5.0 * std::numbers::pi / 180.0;
@@ -179,6 +201,18 @@ class ChangeDetector {
   std::vector<std::uint32_t> pair_slot_;  // world index -> its last entry in pairs_
   std::vector<std::vector<std::uint32_t>> partners_of_current_;  // current index -> world indices (never shrinks)
   std::vector<std::vector<brep::FaceId>> spare_lists_;  // ChangeSet::partners' lists kept for the next view
+  // The pixel pass on two threads: the second counts the lower half of the rows into these.
+  struct WorldCounts {
+    std::uint32_t pixels = 0, measurable = 0, same = 0, behind = 0, front = 0, missing = 0;
+  };
+  struct CurrentCounts {
+    std::uint32_t pixels = 0, same = 0, before = 0, beyond = 0, missing = 0;
+  };
+  std::vector<WorldCounts> world_half_;
+  std::vector<CurrentCounts> current_half_;
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> pairs_half_;
+  std::vector<std::uint32_t> pair_slot_half_;
+  detail::LazyWorker worker_;
 };
 
 /// Overlay for a person (src/change/overlay.cpp): validated green, added blue, removed red, occluded grey,
