@@ -103,6 +103,7 @@ void BM_ProjectPair(benchmark::State& state) {
   for (auto _ : state) {
     s.projector.projectPair(s.world, currents[++view % 2], sensor.camera, s.T_world_cam, sensor.limits, s.pw, s.pc);
   }
+  // Back to the view the other stage rows classify (pw and pc are shared with them).
   s.projector.projectPair(s.world, s.current, sensor.camera, s.T_world_cam, sensor.limits, s.pw, s.pc);
 }
 void BM_Classify(benchmark::State& state) {

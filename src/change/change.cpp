@@ -201,8 +201,7 @@ void checkInputs(const brep::BRep& world, const brep::BRep& current, const gpu::
 
 // What C shows at a pixel of world face f: nothing, a surface at f's depth, behind f (seen
 // through) or in front of it. Only measurable interior pixels count as evidence.
-template <typename E>
-inline void countWorldPixel(E& e, bool measurable, bool current_empty, float zw, float zc, float tol) {
+inline void countWorldPixel(WorldEvidence& e, bool measurable, bool current_empty, float zw, float zc, float tol) {
   ++e.pixels;
   if (!measurable) return;
   ++e.measurable;
@@ -218,8 +217,7 @@ inline void countWorldPixel(E& e, bool measurable, bool current_empty, float zw,
 }
 
 // What W shows at a pixel of current face g; true when it is a surface at g's depth.
-template <typename E>
-inline bool countCurrentPixel(E& e, bool world_empty, float zw, float zc, float tol) {
+inline bool countCurrentPixel(CurrentEvidence& e, bool world_empty, float zw, float zc, float tol) {
   ++e.pixels;
   if (world_empty) {
     ++e.missing;
@@ -317,8 +315,7 @@ struct PixelPass {
 
   // Rows [j0, j1): the evidence of every face into world / current, the same-depth pixels of face
   // pairs into pairs (pair_slot: each world face's last entry).
-  template <typename WE, typename CE>
-  void countRows(std::size_t j0, std::size_t j1, std::vector<WE>& world, std::vector<CE>& current,
+  void countRows(std::size_t j0, std::size_t j1, std::vector<WorldEvidence>& world, std::vector<CurrentEvidence>& current,
                  std::vector<std::pair<std::uint64_t, std::uint32_t>>& pairs,
                  std::vector<std::uint32_t>& pair_slot) const {
     const auto w = static_cast<std::size_t>(pw.width);
@@ -362,6 +359,27 @@ struct PixelPass {
 
 }  // namespace
 
+namespace {
+
+// The counts of the pixel pass's second half into the first's.
+void addCounts(WorldEvidence& e, const WorldEvidence& c) {
+  e.pixels += c.pixels;
+  e.measurable += c.measurable;
+  e.same += c.same;
+  e.behind += c.behind;
+  e.front += c.front;
+  e.missing += c.missing;
+}
+void addCounts(CurrentEvidence& e, const CurrentEvidence& c) {
+  e.pixels += c.pixels;
+  e.same += c.same;
+  e.before += c.before;
+  e.beyond += c.beyond;
+  e.missing += c.missing;
+}
+
+}  // namespace
+
 void ChangeDetector::countPixels(const brep::BRep& world, const brep::BRep& current, const gpu::Projection& pw,
                                  const gpu::Projection& pc, ChangeSet& out) {
   const FaceIndex world_face(world, world_table_, "world");
@@ -378,8 +396,8 @@ void ChangeDetector::countPixels(const brep::BRep& world, const brep::BRep& curr
   }
   // The lower half of the rows on the second thread, into its own counts (sized here: the worker's
   // part neither allocates beyond its pair list nor throws but for a face ID the models lack).
-  world_half_.assign(out.world.size(), WorldCounts{});
-  current_half_.assign(out.current.size(), CurrentCounts{});
+  world_half_.assign(out.world.size(), WorldEvidence{});
+  current_half_.assign(out.current.size(), CurrentEvidence{});
   pairs_half_.clear();
   pair_slot_half_.assign(world.faces().size(), UINT32_MAX);
   const std::size_t mid = h / 2;
@@ -402,25 +420,8 @@ void ChangeDetector::countPixels(const brep::BRep& world, const brep::BRep& curr
   }
   worker->wait();
   if (worker_error) throw *worker_error;
-  for (std::size_t f = 0; f < out.world.size(); ++f) {
-    WorldEvidence& e = out.world[f];
-    const WorldCounts& c = world_half_[f];
-    e.pixels += c.pixels;
-    e.measurable += c.measurable;
-    e.same += c.same;
-    e.behind += c.behind;
-    e.front += c.front;
-    e.missing += c.missing;
-  }
-  for (std::size_t g = 0; g < out.current.size(); ++g) {
-    CurrentEvidence& e = out.current[g];
-    const CurrentCounts& c = current_half_[g];
-    e.pixels += c.pixels;
-    e.same += c.same;
-    e.before += c.before;
-    e.beyond += c.beyond;
-    e.missing += c.missing;
-  }
+  for (std::size_t f = 0; f < out.world.size(); ++f) addCounts(out.world[f], world_half_[f]);
+  for (std::size_t g = 0; g < out.current.size(); ++g) addCounts(out.current[g], current_half_[g]);
   pairs_.insert(pairs_.end(), pairs_half_.begin(), pairs_half_.end());  // summed per pair in pairByPixels
 }
 

@@ -202,14 +202,8 @@ class ChangeDetector {
   std::vector<std::vector<std::uint32_t>> partners_of_current_;  // current index -> world indices (never shrinks)
   std::vector<std::vector<brep::FaceId>> spare_lists_;  // ChangeSet::partners' lists kept for the next view
   // The pixel pass on two threads: the second counts the lower half of the rows into these.
-  struct WorldCounts {
-    std::uint32_t pixels = 0, measurable = 0, same = 0, behind = 0, front = 0, missing = 0;
-  };
-  struct CurrentCounts {
-    std::uint32_t pixels = 0, same = 0, before = 0, beyond = 0, missing = 0;
-  };
-  std::vector<WorldCounts> world_half_;
-  std::vector<CurrentCounts> current_half_;
+  std::vector<WorldEvidence> world_half_;
+  std::vector<CurrentEvidence> current_half_;
   std::vector<std::pair<std::uint64_t, std::uint32_t>> pairs_half_;
   std::vector<std::uint32_t> pair_slot_half_;
   detail::LazyWorker worker_;
