@@ -134,6 +134,17 @@ facet_add_expect_test(cli_classify EXIT 0 OUTPUT "0 added, 1 validated, 2 remove
   COMMAND facet_cli classify --world ${FACET_TEST_DATA}/world_box.json
           --current ${FACET_TEST_DATA}/current_empty.json --pose ${FACET_TEST_DATA}/pose_oblique.txt
           --calib ${PROJECT_SOURCE_DIR}/calib/ensenso_n10.json --out ${CMAKE_CURRENT_BINARY_DIR}/cli_classify)
+# The view's measurement as the evidence: the option reads the cloud (and says what is wrong with it).
+facet_add_expect_test(cli_classify_cloud_not_pcd EXIT nonzero OUTPUT "not a PCD file"
+  COMMAND facet_cli classify --world ${FACET_TEST_DATA}/world_box.json
+          --current ${FACET_TEST_DATA}/current_empty.json --pose ${FACET_TEST_DATA}/pose_oblique.txt
+          --calib ${PROJECT_SOURCE_DIR}/calib/ensenso_n10.json --cloud ${FACET_TEST_DATA}/world_box.json
+          --out ${CMAKE_CURRENT_BINARY_DIR}/cli_classify_cloud)
+facet_add_expect_test(cli_classify_depth_needs_intrinsics EXIT nonzero OUTPUT "classify: --depth needs --intrinsics K"
+  COMMAND facet_cli classify --world ${FACET_TEST_DATA}/world_box.json
+          --current ${FACET_TEST_DATA}/current_empty.json --pose ${FACET_TEST_DATA}/pose_oblique.txt
+          --calib ${PROJECT_SOURCE_DIR}/calib/ensenso_n10.json --depth ${FACET_TEST_DATA}/world_box.json
+          --out ${CMAKE_CURRENT_BINARY_DIR}/cli_classify_depth)
 facet_add_expect_test(cli_update EXIT 0 OUTPUT "6 -> 1 world faces.*5 deleted.*overlay.png"
   COMMAND facet_cli update --world ${FACET_TEST_DATA}/world_box.json
           --current ${FACET_TEST_DATA}/current_empty.json --pose ${FACET_TEST_DATA}/pose_oblique.txt

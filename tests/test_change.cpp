@@ -306,6 +306,55 @@ TEST_F(ChangeTest, StaticSceneFromTwentyPosesRemovesNothing) {
   }
 }
 
+// With the view's measured depth, a surface measured at a world face's depth is evidence that the face
+// is there, even where the reconstruction left a gap in C; the measurement never removes a face (what
+// lies behind must be a reconstructed surface of C). The measurement is the true scene rendered here.
+TEST_F(ChangeTest, MeasuredDepthValidatesWhereTheReconstructionLeftAGapAndNeverRemoves) {
+  const BRep world = BRep::build(table({box(0, 0, 0.1, 0.1)}));
+  // C: the table with a gap around the box's place (the reconstruction made no face there).
+  std::vector<FaceInput> gap = table({});
+  gap[0].holes.push_back({{-0.12, -0.12, 0}, {-0.12, 0.12, 0}, {0.12, 0.12, 0}, {0.12, -0.12, 0}});
+  const BRep current = BRep::build(gap);
+  const FaceId top = faceOf(world, Eigen::Vector3d::UnitZ());
+  const auto measure = [&](const BRep& truth) { return projector().project(truth, config.camera, oblique, config.limits).depth_m; };
+  const auto [pw, pc] = projector().projectPair(world, current, config.camera, oblique, config.limits);
+
+  const ChangeSet by_c = detector.classify(world, current, pw, pc);
+  EXPECT_TRUE(has(by_c.occluded, top)) << "C alone shows nothing there: no evidence either way";
+
+  // The box gone, the table measured behind it, but C has no surface there: still no decision.
+  ChangeSet gone;
+  detector.classify(world, current, pw, pc, measure(BRep::build(table({}))), gone);
+  EXPECT_TRUE(gone.removed.empty());
+  EXPECT_TRUE(has(gone.occluded, top));
+
+  ChangeSet there;
+  detector.classify(world, current, pw, pc, measure(world), there);
+  EXPECT_TRUE(has(there.validated, top)) << "the box measured where it was";
+  EXPECT_TRUE(there.world[static_cast<std::size_t>(world.findFace(top))].present);
+  EXPECT_TRUE(there.removed.empty());
+
+  // Where C (wrongly) shows the table behind the top but the sensor measured the top where it is, the
+  // measurement wins: kept.
+  const BRep without = BRep::build(table({}));
+  const auto [pw2, pc2] = projector().projectPair(world, without, config.camera, oblique, config.limits);
+  ASSERT_TRUE(has(detector.classify(world, without, pw2, pc2).removed, top));
+  ChangeSet contradicted;
+  detector.classify(world, without, pw2, pc2, measure(world), contradicted);
+  EXPECT_TRUE(has(contradicted.validated, top));
+  EXPECT_TRUE(contradicted.removed.empty());
+
+  // No measurement at all (every pixel NaN) is no evidence: as C alone, nothing removed.
+  ChangeSet blind;
+  detector.classify(world, current, pw, pc, std::vector<float>(pw.depth_m.size(), std::nanf("")), blind);
+  EXPECT_TRUE(blind.removed.empty());
+  EXPECT_TRUE(has(blind.occluded, top));
+
+  ChangeSet bad;
+  EXPECT_THROW(detector.classify(world, current, pw, pc, std::vector<float>(10, 1.0f), bad), Error);
+  EXPECT_TRUE(bad.removed.empty() && bad.validated.empty() && bad.world.empty());
+}
+
 TEST_F(ChangeTest, EmptyModels) {
   const BRep scene = BRep::build(table({box(0, 0, 0.1, 0.1)}));
   const ChangeSet from_nothing = run(BRep{}, scene, oblique);

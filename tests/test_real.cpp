@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <filesystem>
 #include <numbers>
+#include <optional>
 
 #include "facet/change/change.hpp"
 #include "facet/gpu/projector.hpp"
@@ -44,6 +45,19 @@ sensor::SensorConfig sensorFor(const sensor::PinholeCamera& K, int width, int he
 change::ChangeSet classify(const brep::BRep& world, const brep::BRep& current, const sensor::SensorConfig& config) {
   const auto [pw, pc] = projector().projectPair(world, current, config.camera, Eigen::Isometry3d::Identity(), config.limits);
   change::ChangeSet c = change::ChangeDetector().classify(world, current, pw, pc);
+  const auto messages = projector().validationMessages();
+  EXPECT_TRUE(messages.empty()) << messages.front();
+  return c;
+}
+
+// The same with the view's measured depth (its cloud) as the world faces' evidence.
+change::ChangeSet classifyMeasured(const brep::BRep& world, const brep::BRep& current, const sensor::SensorConfig& config,
+                                   const recon::OrganizedCloud& view) {
+  const auto [pw, pc] = projector().projectPair(world, current, config.camera, Eigen::Isometry3d::Identity(), config.limits);
+  std::vector<float> depth;
+  recon::depthOf(view, depth);
+  change::ChangeSet c;
+  change::ChangeDetector().classify(world, current, pw, pc, depth, c);
   const auto messages = projector().validationMessages();
   EXPECT_TRUE(messages.empty()) << messages.front();
   return c;
@@ -116,6 +130,50 @@ TEST(RealTote, ObjectsOnlyAddedRemoveNothing) {
   EXPECT_TRUE(c.removed.empty()) << c.removed.size() << " faces removed, first " << c.removed.front();
   EXPECT_GT(c.added.size(), 20u) << "the objects must be added";
   EXPECT_GT(c.validated.size(), 3u) << "the tote walls are measured where they were";
+}
+
+// Median of (full - empty) raw depth over a face's pixels in `labels` (a face-ID image of the empty
+// view), over pixels measured in both images; nullopt under 30 such pixels.
+std::optional<double> medianMovedBack(const Tote& t, const std::vector<brep::FaceId>& labels, brep::FaceId id) {
+  std::vector<double> diff_m;
+  for (std::size_t k = 0; k < labels.size(); ++k) {
+    if (labels[k] != id || t.empty.depth.data[k] == 0 || t.full.depth.data[k] == 0) continue;
+    diff_m.push_back(1e-4 * (static_cast<double>(t.full.depth.data[k]) - static_cast<double>(t.empty.depth.data[k])));
+  }
+  if (diff_m.size() < 30) return std::nullopt;
+  std::nth_element(diff_m.begin(), diff_m.begin() + static_cast<std::ptrdiff_t>(diff_m.size() / 2), diff_m.end());
+  return diff_m[diff_m.size() / 2];
+}
+
+// The same pair with the full view's depth image as evidence of presence. Nothing may be removed,
+// and the measurement validates at least what C does, among them walls that C alone leaves occluded.
+// The truth is taken from the raw depth images: a face measured within 7 mm of its depth on its
+// pixels (median) is there. (The images do not bear out the data README's "the tote did not change"
+// everywhere: at the far end the empty tote's two stacking lugs, see empty.color.png, are not in the
+// full image, which measures the wall 12-35 mm behind where they were. Those faces are not removed
+// here either: the full view's reconstruction has no surface behind most of their pixels.)
+TEST(RealTote, WithTheMeasuredDepthNothingIsRemovedAndMoreWallsAreValidated) {
+  SKIP_WITHOUT("tote_suction/full.depth.png");
+  const Tote& t = tote();
+  const recon::OrganizedCloud full = recon::cloudFromDepth(t.full.depth.data, t.full.depth.width, t.full.depth.height, t.K, 0.0001);
+  const brep::BRep& world = t.empty.recon.brep;
+  const change::ChangeSet by_c = classify(world, t.full.recon.brep, t.config);
+  const change::ChangeSet c = classifyMeasured(world, t.full.recon.brep, t.config, full);
+  fmt::print("tote empty -> full, the full depth image as evidence: {} (C alone: {})\n", counts(c), counts(by_c));
+  EXPECT_TRUE(c.removed.empty()) << c.removed.size() << " faces removed, first " << c.removed.front();
+  std::size_t at_depth = 0, at_depth_validated = 0, at_depth_validated_by_c = 0;
+  for (const auto& f : world.faces()) {
+    const std::optional<double> back = medianMovedBack(t, t.empty.recon.labels, f.id);
+    if (!back || std::abs(*back) > 0.007) continue;
+    ++at_depth;
+    at_depth_validated += std::find(c.validated.begin(), c.validated.end(), f.id) != c.validated.end() ? 1 : 0;
+    at_depth_validated_by_c += std::find(by_c.validated.begin(), by_c.validated.end(), f.id) != by_c.validated.end() ? 1 : 0;
+  }
+  fmt::print("  faces the full image measures at their depth: {}, validated {} (C alone {})\n", at_depth, at_depth_validated,
+             at_depth_validated_by_c);
+  EXPECT_GE(at_depth_validated, at_depth_validated_by_c);
+  EXPECT_GT(at_depth_validated, at_depth_validated_by_c) << "the measurement validates walls C left out";
+  EXPECT_GT(c.added.size(), 20u) << "the objects must be added";
 }
 
 TEST(RealTote, ObjectsTakenOutAreRemovedOnlyWhereSeenThrough) {
@@ -227,6 +285,11 @@ TEST_P(RealRecut, TwoCutsOfOneViewRemoveNothing) {
     for (brep::FaceId g : c.added) same_px_added += c.current[static_cast<std::size_t>(current->findFace(g))].same;
     EXPECT_LE(10 * same_px_added, same_px) << name << ": " << same_px_added << " of " << same_px
                                            << " pixels of surfaces both cuts have were added again";
+    // With the cloud itself as the evidence: every world surface is measured where it is.
+    const change::ChangeSet m = classifyMeasured(*world, *current, config, cloud);
+    fmt::print("  with the measured depth: {}\n", counts(m));
+    EXPECT_TRUE(m.removed.empty()) << name << " (measured): " << m.removed.size() << " faces removed, first " << m.removed.front();
+    EXPECT_GE(m.validated.size(), c.validated.size()) << name << ": the measurement validates at least what C does";
   }
 }
 
@@ -296,6 +359,13 @@ TEST(RealRegistration, TheLaptopFramesAreAlignedWhereTheSensorMovedAndNothingIsR
   fmt::print("laptop frame 1 onto frame 0 at the identity: {}\n  after registration: {}\n", counts(at_reported), counts(corrected));
   EXPECT_TRUE(corrected.removed.empty()) << corrected.removed.size() << " faces removed after registration";
   EXPECT_GE(corrected.validated.size(), at_reported.validated.size());
+  // With frame 1's own depth as the evidence (the camera at the corrected pose): nothing removed either.
+  std::vector<float> depth;
+  recon::depthOf(c1, depth);
+  change::ChangeSet measured;
+  change::ChangeDetector().classify(world, moved, pw, pc, depth, measured);
+  fmt::print("  after registration, frame 1's depth as the evidence: {}\n", counts(measured));
+  EXPECT_TRUE(measured.removed.empty()) << measured.removed.size() << " faces removed with the measured depth";
 }
 
 // The empty tote seen through a pose that is off (a second cut of the same depth image, so the walls

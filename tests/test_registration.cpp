@@ -8,6 +8,7 @@
 #include "facet/brep/io.hpp"
 #include "facet/calib/hand_eye.hpp"
 #include "facet/core/error.hpp"
+#include "facet/recon/reconstruct.hpp"
 #include "facet/registration/registration.hpp"
 #include "facet/sim/objects.hpp"
 #include "facet/sim/scene.hpp"
@@ -60,6 +61,26 @@ class RegistrationTest : public ::testing::Test {
   const Eigen::Isometry3d T_first_ = sensor::lookAt({0.05, -0.55, 0.55}, {0.0, 0.0, 0.0});
   const Eigen::Isometry3d T_second_ = sensor::lookAt({-0.35, -0.40, 0.60}, {0.0, 0.02, 0.0});
 };
+
+// The cloud a view's B-Rep came from is read per pixel of the sensor's camera; one of another size
+// cannot be, and the view is refused with the sizes named, the world as it was.
+TEST_F(RegistrationTest, ACloudOfAnotherSizeThanTheCameraIsRefusedAndTheWorldIsUntouched) {
+  SceneTracker tracker = trackerAfterFirstView();
+  const std::string before = brep::toJson(tracker.world());
+  recon::OrganizedCloud cloud = capture(T_second_, 2);
+  const brep::BRep current = recon::reconstruct(cloud, config_.reconstruction, std::nullopt, T_second_).brep;
+  cloud.height -= 1;
+  cloud.points.resize(static_cast<std::size_t>(cloud.width) * static_cast<std::size_t>(cloud.height));
+  try {
+    tracker.integrate(current, cloud, T_second_);
+    FAIL() << "a cloud of another size was read";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ErrorCode::kInvalidArgument);
+    EXPECT_NE(std::string(e.what()).find("752 x 479"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(brep::toJson(tracker.world()), before);
+  EXPECT_EQ(tracker.views(), 1u);
+}
 
 TEST_F(RegistrationTest, APoseOff5mmAndHalfADegreeIsBroughtBackWithin05mmAnd005Degrees) {
   const recon::OrganizedCloud cloud = capture(T_second_, 2);

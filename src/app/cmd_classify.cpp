@@ -1,11 +1,13 @@
 // facet classify --world W.json --current C.json --pose T.txt [--calib F | --intrinsics K --size WxH]
-//                [--params P.json] [--registration on|off] [--registration-params R.json] --out DIR
+//                [--cloud V.pcd | --depth V.png --depth-scale S] [--params P.json]
+//                [--registration on|off] [--registration-params R.json] --out DIR
 #include <fmt/format.h>
 
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <numbers>
+#include <vector>
 
 #include "app/commands.hpp"
 #include "core/image_io.hpp"
@@ -21,6 +23,8 @@ namespace facet::app {
 void addClassifyCommand(CLI::App& app) {
   auto* cmd = app.add_subcommand("classify", "Classify faces of W and C into added / validated / removed / occluded");
   static std::string world, current, pose, calib = "calib/ensenso_n10.json", intrinsics, size, params, out;
+  static std::string cloud, depth;
+  static double depth_scale_m = 0.0;
   cmd->add_option("--world", world, "world model B-Rep JSON (world frame)")->required();
   cmd->add_option("--current", current, "current view B-Rep JSON (world frame)")->required();
   cmd->add_option("--pose", pose, "T_world_cam: 4 lines of 4 numbers")->required();
@@ -28,6 +32,11 @@ void addClassifyCommand(CLI::App& app) {
   auto* k_opt = cmd->add_option("--intrinsics", intrinsics, "3 x 3 matrix K in a text file (nominal limits)");
   cmd->add_option("--size", size, "image size WxH with --intrinsics");
   k_opt->excludes(calib_opt);
+  cmd->add_option("--cloud", cloud,
+                  "the view's organized cloud (PCD, camera frame) that C was reconstructed from: the world faces' "
+                  "evidence then reads its depth, not C's faces");
+  cmd->add_option("--depth", depth, "the same as a 16-bit depth PNG (with --intrinsics and --depth-scale)");
+  cmd->add_option("--depth-scale", depth_scale_m, "metres per unit of --depth (0.001 for mm, 0.0001 for 0.1 mm)");
   cmd->add_option("--params", params, "change parameters JSON (eta, phi)");
   cmd->add_option("--out", out, "output folder")->required();
   static RegistrationOptions reg;
@@ -61,8 +70,19 @@ void addClassifyCommand(CLI::App& app) {
     const change::ChangeParams p = params.empty() ? change::ChangeParams{} : change::loadChangeParams(params);
     const auto projector = gpu::makeProjector();
     const auto [pw, pc] = projector->projectPair(w, c, config.camera, T, config.limits);
+    // The view's measured depth, when given: camera z per pixel of the camera's grid.
+    std::vector<float> measured;
+    if (!cloud.empty() || !depth.empty()) {
+      const recon::OrganizedCloud view = loadViewCloud(cloud, depth, intrinsics, depth_scale_m, "classify");
+      if (view.width != pw.width || view.height != pw.height) {
+        throw Error(fmt::format("classify: the view's cloud is {} x {}, the camera {} x {}", view.width, view.height,
+                                pw.width, pw.height));
+      }
+      recon::depthOf(view, measured);
+    }
     change::ChangeDetector detector(p);
-    const change::ChangeSet changes = detector.classify(w, c, pw, pc);
+    change::ChangeSet changes;
+    detector.classify(w, c, pw, pc, measured, changes);
     std::filesystem::create_directories(out);
     const auto json_path = std::filesystem::path(out) / "changes.json";
     const auto png_path = std::filesystem::path(out) / "overlay.png";

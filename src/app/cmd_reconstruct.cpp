@@ -12,6 +12,18 @@
 
 namespace facet::app {
 
+recon::OrganizedCloud loadViewCloud(const std::string& cloud, const std::string& depth, const std::string& intrinsics,
+                                    double depth_scale_m, const char* who) {
+  if (cloud.empty() == depth.empty()) {
+    throw Error(fmt::format("{}: give either a CLOUD.pcd or --depth D.png (with --intrinsics and --depth-scale)", who));
+  }
+  if (!cloud.empty()) return recon::loadPcd(cloud);
+  if (intrinsics.empty()) throw Error(fmt::format("{}: --depth needs --intrinsics K", who));
+  if (!(depth_scale_m > 0)) throw Error(fmt::format("{}: --depth needs a positive --depth-scale (metres per unit)", who));
+  const recon::DepthImage16 img = recon::loadDepthPng(depth);
+  return recon::cloudFromDepth(img.data, img.width, img.height, recon::loadIntrinsics(intrinsics), depth_scale_m);
+}
+
 void addReconstructCommand(CLI::App& app) {
   auto* cmd = app.add_subcommand(
       "reconstruct", "Reconstruct a B-Rep from one view: CLOUD.pcd, or --depth D.png --intrinsics K --depth-scale S");
@@ -32,19 +44,7 @@ void addReconstructCommand(CLI::App& app) {
   cmd->add_option("--sigma-k", o.sigma_k_per_m, "depth noise growth: sigma(z) = sigma_min + k z^2 (1/m)")
       ->capture_default_str();
   cmd->callback([] {
-    recon::OrganizedCloud cloud;
-    if (!o.cloud.empty() == !o.depth.empty()) {
-      throw Error("reconstruct: give either a CLOUD.pcd or --depth D.png (with --intrinsics and --depth-scale)");
-    }
-    if (!o.cloud.empty()) {
-      cloud = recon::loadPcd(o.cloud);
-    } else {
-      if (o.intrinsics.empty()) throw Error("reconstruct: --depth needs --intrinsics K");
-      if (!(o.depth_scale_m > 0)) throw Error("reconstruct: --depth needs a positive --depth-scale (metres per unit)");
-      const recon::DepthImage16 img = recon::loadDepthPng(o.depth);
-      cloud = recon::cloudFromDepth(img.data, img.width, img.height, recon::loadIntrinsics(o.intrinsics),
-                                    o.depth_scale_m);
-    }
+    const recon::OrganizedCloud cloud = loadViewCloud(o.cloud, o.depth, o.intrinsics, o.depth_scale_m, "reconstruct");
     std::optional<Eigen::Isometry3d> T_world_cam;
     if (!o.pose.empty()) T_world_cam = recon::loadPoseTxt(o.pose);
     std::optional<recon::TableConfig> table;

@@ -5,6 +5,7 @@
 
 #include <string>
 
+#include "facet/recon/cloud.hpp"
 #include "facet/registration/registration.hpp"
 #include "facet/sensor/camera.hpp"
 
@@ -25,6 +26,13 @@ void addRecognizeCommand(CLI::App& app);
 /// K from a text file (three lines of three numbers) and the image size "WxH"; throws facet::Error
 /// naming the file or the size.
 sensor::PinholeCamera readIntrinsics(const std::string& path, const std::string& size);
+
+/// One view's measurement as `facet reconstruct` and `facet classify` take it: an organized cloud
+/// (PCD, camera frame) or a 16-bit depth PNG with its intrinsics file (K, as `recon::loadIntrinsics`
+/// reads it) and metres per unit. Exactly one of `cloud` and `depth`; throws facet::Error saying
+/// which option is missing, naming `who` (the command).
+recon::OrganizedCloud loadViewCloud(const std::string& cloud, const std::string& depth, const std::string& intrinsics,
+                                    double depth_scale_m, const char* who);
 
 /// View-to-world registration as the commands that integrate or classify a view take it:
 /// `--registration on|off` and `--registration-params FILE` (registration::RegistrationParams as JSON).

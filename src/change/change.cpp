@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <optional>
 
 #include "core/image_io.hpp"
@@ -268,15 +269,24 @@ ChangeSet ChangeDetector::classify(const brep::BRep& world, const brep::BRep& cu
 
 void ChangeDetector::classify(const brep::BRep& world, const brep::BRep& current, const gpu::Projection& pw,
                               const gpu::Projection& pc, ChangeSet& out) {
+  classify(world, current, pw, pc, {}, out);
+}
+
+void ChangeDetector::classify(const brep::BRep& world, const brep::BRep& current, const gpu::Projection& pw,
+                              const gpu::Projection& pc, std::span<const float> measured_depth_m, ChangeSet& out) {
   clear(out);
   checkInputs(world, current, pw, pc);
+  if (!measured_depth_m.empty() && measured_depth_m.size() != pw.face_id.size()) {
+    throw Error(fmt::format("classify: the measured depth has {} pixels, the projections {} x {}", measured_depth_m.size(),
+                            pw.width, pw.height));
+  }
   out.params = params_;
   out.world.resize(world.faces().size());
   out.current.resize(current.faces().size());
   for (std::size_t f = 0; f < world.faces().size(); ++f) out.world[f].id = world.faces()[f].id;
   for (std::size_t g = 0; g < current.faces().size(); ++g) out.current[g].id = current.faces()[g].id;
   try {
-    countPixels(world, current, pw, pc, out);
+    countPixels(world, current, pw, pc, measured_depth_m, out);
     if (partners_of_current_.size() < current.faces().size()) partners_of_current_.resize(current.faces().size());
     for (auto& list : partners_of_current_) list.clear();
     pairByGeometry(world, current, out);
@@ -311,6 +321,7 @@ struct PixelPass {
   const FaceIndex& current_face;
   const gpu::Projection& pw;
   const gpu::Projection& pc;
+  const float* measured;  // the view's measured depth per pixel, or null: then φ(C)'s depth is what C shows
   float d0, k2;
 
   // Rows [j0, j1): the evidence of every face into world / current, the same-depth pixels of face
@@ -347,7 +358,15 @@ struct PixelPass {
           // error of a pixel at a face's border must not read as seeing through it.
           const bool interior = i > 0 && i + 1 < w && j > 0 && j + 1 < h && ids_w[k - 1] == idw &&
                                 ids_w[k + 1] == idw && ids_w[k - w] == idw && ids_w[k + w] == idw;
-          countWorldPixel(world[fw], interior && (pw.flags[k] & gpu::kMeasurable), idc == brep::kNoFace, zw, zc, tol);
+          const bool measurable = interior && (pw.flags[k] & gpu::kMeasurable);
+          // The measured depth is evidence of presence only: at f's depth it counts as `same` whatever C
+          // shows there; anything else is read from C, a reconstructed surface (a stray or unreconstructed
+          // measurement behind f is not taken as seeing through it).
+          if (measured != nullptr && std::abs(measured[k] - zw) <= d0 + k2 * zw * zw) {
+            countWorldPixel(world[fw], measurable, false, zw, zw, tol);
+          } else {
+            countWorldPixel(world[fw], measurable, idc == brep::kNoFace, zw, zc, tol);
+          }
         }
         if (idc != brep::kNoFace && countCurrentPixel(current[fc], idw == brep::kNoFace, zw, zc, tol)) {
           countPairPixel(pairs, pair_slot, fw, fc);
@@ -381,12 +400,13 @@ void addCounts(CurrentEvidence& e, const CurrentEvidence& c) {
 }  // namespace
 
 void ChangeDetector::countPixels(const brep::BRep& world, const brep::BRep& current, const gpu::Projection& pw,
-                                 const gpu::Projection& pc, ChangeSet& out) {
+                                 const gpu::Projection& pc, std::span<const float> measured, ChangeSet& out) {
   const FaceIndex world_face(world, world_table_, "world");
   const FaceIndex current_face(current, current_table_, "current");
   pairs_.clear();
   pair_slot_.assign(world.faces().size(), UINT32_MAX);
-  const PixelPass pass{world_face, current_face, pw, pc, static_cast<float>(params_.phi.depth_tol_m),
+  const PixelPass pass{world_face, current_face, pw, pc, measured.empty() ? nullptr : measured.data(),
+                       static_cast<float>(params_.phi.depth_tol_m),
                        static_cast<float>(params_.phi.depth_tol_per_m2)};
   const auto h = static_cast<std::size_t>(pw.height);
   core::Worker* worker = h >= 64 ? worker_.get() : nullptr;

@@ -152,6 +152,14 @@ OrganizedCloud averageClouds(const std::vector<OrganizedCloud>& clouds, double m
   return out;
 }
 
+void depthOf(const OrganizedCloud& cloud, std::vector<float>& depth_m) {
+  depth_m.resize(cloud.points.size());
+  for (std::size_t k = 0; k < cloud.points.size(); ++k) {
+    const Eigen::Vector3f& p = cloud.points[k];
+    depth_m[k] = OrganizedCloud::valid(p) ? p.z() : std::numeric_limits<float>::quiet_NaN();
+  }
+}
+
 sensor::PinholeCamera estimateIntrinsics(const OrganizedCloud& cloud) {
   // u = fx * (x/z) + cx is linear in (fx, cx); same for v. Normal equations over a subsample.
   Eigen::Matrix2d Au = Eigen::Matrix2d::Zero(), Av = Eigen::Matrix2d::Zero();

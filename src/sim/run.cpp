@@ -822,8 +822,10 @@ class ScenarioRun {
     vr.hypotheses = hypotheses_.size();
     try {
       // With kFacet the tracker deletes by its own stage's hypotheses of the last view (hypotheses_ too).
-      v.report = tracker_.integrate(v.rr.brep, v.T_reported,
-                                    kind_ == RecognizerKind::kOracle ? hypotheses_ : std::vector<update::Hypothesis>{});
+      const std::vector<update::Hypothesis> given =
+          kind_ == RecognizerKind::kOracle ? hypotheses_ : std::vector<update::Hypothesis>{};
+      // With the cloud, so that the classifier reads the measured depth as the world faces' evidence.
+      v.report = tracker_.integrate(v.rr.brep, v.cap.cloud, v.T_reported, given);
     } catch (const Error& e) {
       throw Error(fmt::format("{}: {}", v.ctx, e.what()));
     }

@@ -124,6 +124,13 @@ struct SceneTracker::Impl {
   std::optional<recog::Recognizer> recognizer;            // the recogniser stage, when on
   std::vector<recog::Recognition> recognitions;           // its hypotheses after the last view
   std::uint32_t next_hypothesis = 1;
+  std::vector<float> measured_depth;  // the view's measured depth (camera z per pixel), kept
+
+  ViewReport integrate(const brep::BRep& reported, const recon::OrganizedCloud* cloud_cam,
+                       const Eigen::Isometry3d& T_world_cam_reported, const std::vector<update::Hypothesis>& hypotheses,
+                       double time_s);
+  // The cloud's depth per pixel of the sensor's camera grid, into measured_depth.
+  void readMeasuredDepth(const recon::OrganizedCloud& cloud_cam);
 
   // Opens the configured projector (gpu::makeProjector: Vulkan, the CPU reference, or Vulkan with the
   // CPU reference as its fallback).
@@ -170,11 +177,36 @@ SceneTracker::~SceneTracker() = default;
 SceneTracker::SceneTracker(SceneTracker&&) noexcept = default;
 SceneTracker& SceneTracker::operator=(SceneTracker&&) noexcept = default;
 
-ViewReport SceneTracker::integrate(const brep::BRep& reported, const Eigen::Isometry3d& T_world_cam_reported,
+ViewReport SceneTracker::integrate(const brep::BRep& current, const Eigen::Isometry3d& T_world_cam,
                                    const std::vector<update::Hypothesis>& hypotheses, double time_s) {
-  Impl& s = *impl_;
+  return impl_->integrate(current, nullptr, T_world_cam, hypotheses, time_s);
+}
+
+ViewReport SceneTracker::integrate(const brep::BRep& current, const recon::OrganizedCloud& cloud_cam,
+                                   const Eigen::Isometry3d& T_world_cam,
+                                   const std::vector<update::Hypothesis>& hypotheses, double time_s) {
+  return impl_->integrate(current, &cloud_cam, T_world_cam, hypotheses, time_s);
+}
+
+void SceneTracker::Impl::readMeasuredDepth(const recon::OrganizedCloud& cloud_cam) {
+  const sensor::PinholeCamera& cam = config.sensor.camera.left;
+  if (cloud_cam.width != cam.width || cloud_cam.height != cam.height ||
+      cloud_cam.points.size() != static_cast<std::size_t>(cam.width) * static_cast<std::size_t>(cam.height)) {
+    throw Error(fmt::format("integrate: the cloud is {} x {} ({} points), the sensor's camera {} x {}: its depth "
+                            "cannot be read per pixel",
+                            cloud_cam.width, cloud_cam.height, cloud_cam.points.size(), cam.width, cam.height),
+                ErrorCode::kInvalidArgument);
+  }
+  recon::depthOf(cloud_cam, measured_depth);
+}
+
+ViewReport SceneTracker::Impl::integrate(const brep::BRep& reported, const recon::OrganizedCloud* cloud_cam,
+                                         const Eigen::Isometry3d& T_world_cam_reported,
+                                         const std::vector<update::Hypothesis>& hypotheses, double time_s) {
+  Impl& s = *this;
   const auto t0 = std::chrono::steady_clock::now();
   sensor::checkRigid(T_world_cam_reported, "integrate: T_world_cam");
+  if (cloud_cam != nullptr) readMeasuredDepth(*cloud_cam);
   if (const auto violations = reported.validate(); !violations.empty()) {
     throw Error(fmt::format("integrate: the current B-Rep is invalid ({} violation(s); first: {})", violations.size(),
                             violations.front().message));
@@ -213,7 +245,9 @@ ViewReport SceneTracker::integrate(const brep::BRep& reported, const Eigen::Isom
   }
   report.timings.project_ms = msSince(t_project);
   const auto t1 = std::chrono::steady_clock::now();
-  report.changes = s.detector.classify(s.world, current, s.world_projection, s.current_projection);
+  s.detector.classify(s.world, current, s.world_projection, s.current_projection,
+                      cloud_cam != nullptr ? std::span<const float>(s.measured_depth) : std::span<const float>(),
+                      report.changes);
   report.timings.classify_ms = msSince(t1);
   const auto t2 = std::chrono::steady_clock::now();
   // Without hypotheses of the caller's, the recogniser stage's from the last view.
@@ -257,7 +291,7 @@ ViewReport SceneTracker::integrate(const recon::OrganizedCloud& cloud_cam, const
     throw Error(fmt::format("integrate: reconstruction failed: {}", e.what()));
   }
   const double reconstruct_ms = msSince(t0);
-  ViewReport report = integrate(reconstruction.brep, T_world_cam, hypotheses, time_s);
+  ViewReport report = impl_->integrate(reconstruction.brep, &cloud_cam, T_world_cam, hypotheses, time_s);
   report.timings.reconstruct_ms = reconstruct_ms;
   report.timings.total_ms += reconstruct_ms;
   return report;

@@ -6,9 +6,13 @@
 ///
 /// The sets, with the pixel evidence made explicit. Per world face f, over its `measurable` pixels
 /// (f is the front world face, measurable under L, and all four neighbours show f too, so a pixel of
-/// pose or reconstruction error at a face's border is not read as evidence), C shows a surface at f's
-/// depth (`same`: f is still there), behind it (`behind`: we look through f), in front of it
-/// (`front`: something new hides f) or nothing (`missing`). Depths agree within
+/// pose or reconstruction error at a face's border is not read as evidence), the view shows a surface
+/// at f's depth (`same`: f is still there), behind it (`behind`: we look through f), in front of it
+/// (`front`: something new hides f) or nothing (`missing`), as φ(C) shows it. Where the caller gives
+/// the view's measured depth (the tracker does when it has the cloud), a pixel measured at f's depth is
+/// `same` whatever C shows there: the measurement does not depend on how the reconstruction cut the
+/// surfaces into faces, nor on what it left out. It is evidence of presence only: `behind` and `front`
+/// come from C's reconstructed surfaces alone. Depths agree within
 /// δ(z) = `depth_tol_m` + `depth_tol_per_m2` · z² (stereo noise grows with z²).
 ///
 ///   through(f)  = behind ≥ `seen_pixels_min` ∧ behind ≥ `seen_through_min` · measurable
@@ -34,6 +38,14 @@
 ///   found; its partners are then not explained by it and count as added.
 /// - ϕ(f) (`visible`: same + behind ≥ `seen_pixels_min` and ≥ `seen_fraction_min` of measurable) is
 ///   still reported; R ⊆ ϕ holds by construction. Holes in the view never delete a face.
+/// - The paper compares φ(W) with φ(C) only. Given the view's measured depth, a surface measured at a
+///   world face's depth is evidence that the face is there even where the reconstruction left it out
+///   of C (grazing walls, small clusters) or cut it differently. The measurement is not used as
+///   evidence of absence: measured with pose error (simulated robot, independent sensor), stray
+///   measurements past a world face's slightly misplaced border read as "behind" and deleted faces
+///   of objects still there (4 false removals in 50 runs, against 1 from C alone), so R is decided
+///   on C as before and can only shrink with the measurement. The current faces' evidence and the
+///   association stay on φ(C).
 /// - Correspondence is many-to-many: a world face may be explained by several current patches and a
 ///   current face by several world faces; updateWorld merges each connected group into one face.
 
@@ -43,6 +55,7 @@
 #include <filesystem>
 #include <memory>
 #include <numbers>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -164,13 +177,21 @@ class ChangeDetector {
   /// overlap (Clipper). On a throw, `out` is left cleared.
   void classify(const brep::BRep& world, const brep::BRep& current, const gpu::Projection& world_projection,
                 const gpu::Projection& current_projection, ChangeSet& out);
+  /// The same with the view's measured depth: camera z in metres per pixel of the projections' grid
+  /// (row-major, width × height), NaN or +inf where the sensor measured nothing. A pixel of a world
+  /// face measured at its depth counts as `same` whatever φ(C) shows (a surface the reconstruction
+  /// left out of C, or cut into other patches, still counts as there); `behind` and `front` stay
+  /// φ(C)'s, so the measurement can validate a face but never remove one. An empty span is the
+  /// overload above; another size than the projections' throws facet::Error.
+  void classify(const brep::BRep& world, const brep::BRep& current, const gpu::Projection& world_projection,
+                const gpu::Projection& current_projection, std::span<const float> measured_depth_m, ChangeSet& out);
   const ChangeParams& params() const { return params_; }
 
  private:
   // The steps of classify, in order.
   /// One pass over the pixels: the evidence of every face, and the same-depth pixels of face pairs.
   void countPixels(const brep::BRep& world, const brep::BRep& current, const gpu::Projection& world_projection,
-                   const gpu::Projection& current_projection, ChangeSet& out);
+                   const gpu::Projection& current_projection, std::span<const float> measured_depth_m, ChangeSet& out);
   /// P(f) by η on geometry.
   void pairByGeometry(const brep::BRep& world, const brep::BRep& current, ChangeSet& out);
   /// P(f) by projective association.

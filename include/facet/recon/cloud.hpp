@@ -50,6 +50,11 @@ OrganizedCloud cloudFromDepth(const std::vector<std::uint16_t>& depth, int width
 OrganizedCloud cloudFromDepth(const std::vector<float>& depth_m, int width, int height, const sensor::PinholeCamera& K,
                               const DepthLimits& limits = {});
 
+/// The cloud's depth image: camera z per pixel (row-major, width × height), NaN where nothing was
+/// measured, into `depth_m` (resized; its capacity is kept from call to call), e.g. the measured
+/// depth that change::ChangeDetector::classify reads.
+void depthOf(const OrganizedCloud& cloud, std::vector<float>& depth_m);
+
 /// Per-pixel mean of several clouds of the same view (cuts noise). A pixel is kept when it is valid
 /// in at least min_valid_fraction of the clouds and its measurements agree within agree_tol_m of
 /// their median depth; others count as missing. Throws facet::Error on an empty list or on clouds of
