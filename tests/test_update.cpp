@@ -2,6 +2,8 @@
 // B-Reps, deletion policies, transactions, and a seeded property test.
 #include <gtest/gtest.h>
 
+#include <array>
+
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
@@ -448,6 +450,49 @@ TEST(DeletionClosure, StopsAtAConcaveCreaseToATouchingObject) {
   const update::UpdateResult r = update::updateWorld(world, in, history);
   for (FaceId f = 1; f <= 5; ++f) EXPECT_EQ(r.world.findFace(f), brep::kInvalid) << "flat box face " << f << " stays";
   for (FaceId f = 6; f <= 10; ++f) EXPECT_NE(r.world.findFace(f), brep::kInvalid) << "tall box face " << f << " deleted";
+  expectValid(r.world);
+}
+
+// A frame (a square ring) as the reconstruction leaves it: the top a face with a hole, each wall its
+// own face with its own vertices 1 mm from the top's borders. The inner walls meet the top only
+// along the hole's border; the closure must find that contact as it finds the outer walls' (it used
+// to look at outer boundaries only and left the inner walls of every removed ring in the world).
+TEST(DeletionClosure, CrossesFromATopIntoTheInnerWallsAlongItsHolesBorder) {
+  std::vector<FaceInput> faces = brep::shapes::tableScene(2.0, 1.6, {});
+  const double a = 0.06, b = 0.03, h = 0.04, gap = 0.001;  // outer and inner half-widths, height
+  FaceInput top;
+  top.outer = {{-a, -a, h}, {a, -a, h}, {a, a, h}, {-a, a, h}};
+  top.holes = {{{-b, -b, h}, {-b, b, h}, {b, b, h}, {b, -b, h}}};
+  faces.push_back(top);
+  // A vertical wall from (x0, y0) to (x1, y1), from just above the table to just below the top.
+  auto wall = [&](double x0, double y0, double x1, double y1) {
+    FaceInput w;
+    w.outer = {{x0, y0, gap}, {x1, y1, gap}, {x1, y1, h - gap}, {x0, y0, h - gap}};
+    return w;
+  };
+  for (const auto& [x0, y0, x1, y1] : std::vector<std::array<double, 4>>{
+           {-a, -a, a, -a}, {a, -a, a, a}, {a, a, -a, a}, {-a, a, -a, -a},    // outer, facing out
+           {-b, -b, -b, b}, {-b, b, b, b}, {b, b, b, -b}, {b, -b, -b, -b}}) {  // inner, facing the hole
+    faces.push_back(wall(x0, y0, x1, y1));
+  }
+  for (std::size_t i = 0; i < faces.size(); ++i) faces[i].id = static_cast<FaceId>(i);
+  const BRep world = BRep::build(faces);
+  const FaceId top_id = 1;
+  for (FaceId w = 2; w <= 9; ++w) {
+    EXPECT_EQ(update::junctionBetween(world, top_id, w, 0.005), update::Junction::kConvex) << "wall " << w;
+  }
+  EXPECT_EQ(world.face(6).plane.normal.dot(Eigen::Vector3d::UnitX()) > 0.99, true) << "inner walls face the hole";
+
+  change::ChangeSet changes;
+  changes.removed = {top_id};
+  const BRep current;
+  const std::vector<update::Hypothesis> none;
+  const brep::ObjectDatabase db;
+  update::UpdateInputs in{current, changes, none, db, {}, {}, 0.0};
+  std::map<FaceId, update::FaceHistory> history;
+  const update::UpdateResult r = update::updateWorld(world, in, history);
+  for (FaceId f = 1; f <= 9; ++f) EXPECT_EQ(r.world.findFace(f), brep::kInvalid) << "frame face " << f << " stays";
+  EXPECT_NE(r.world.findFace(0), brep::kInvalid) << "the table stays";
   expectValid(r.world);
 }
 

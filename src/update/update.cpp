@@ -6,8 +6,8 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
-#include <limits>
 #include <deque>
+#include <limits>
 #include <numbers>
 #include <numeric>
 #include <optional>
@@ -144,31 +144,47 @@ Contact contactOf(const std::vector<Eigen::Vector3d>& points) {
 // shorter of the two longest stretches: along a crease both boundaries run alongside, where one face only
 // touches the other's boundary at a point (a T-contact) each stretch is about 2 · gap_m long.
 // nullopt when no point comes within gap_m.
+// Every loop of a face (outer first, then the holes) as points: an inner wall meets its top face
+// along a hole's border.
+std::vector<std::vector<Eigen::Vector3d>> loopsOf(const brep::BRep& world, const brep::Face& f) {
+  std::vector<std::vector<Eigen::Vector3d>> loops{world.loopPoints(f.outer)};
+  for (brep::Index h : f.holes) loops.push_back(world.loopPoints(h));
+  return loops;
+}
+
 std::optional<Contact> gapContact(const brep::BRep& world, const brep::Face& f, const brep::Face& g, double gap_m) {
-  const auto pf = world.loopPoints(f.outer);
-  const auto pg = world.loopPoints(g.outer);
-  // The longest run of consecutive boundary samples within the gap: two faces touching at two
-  // separate points (both ends of a T) make two short runs, not one long contact.
-  auto sample = [&](const std::vector<Eigen::Vector3d>& ring, const std::vector<Eigen::Vector3d>& other) {
+  const auto lf = loopsOf(world, f);
+  const auto lg = loopsOf(world, g);
+  const auto distance = [](const Eigen::Vector3d& p, const std::vector<std::vector<Eigen::Vector3d>>& loops) {
+    double d = std::numeric_limits<double>::infinity();
+    for (const auto& loop : loops) d = std::min(d, brep::distanceToRing(p, loop));
+    return d;
+  };
+  // The longest run of consecutive boundary samples within the gap, over the loops of one face: two
+  // faces touching at two separate points (both ends of a T) make two short runs, not one long contact.
+  auto sample = [&](const std::vector<std::vector<Eigen::Vector3d>>& loops, const std::vector<std::vector<Eigen::Vector3d>>& other) {
     std::vector<Eigen::Vector3d> run, longest;
-    for (std::size_t i = 0; i < ring.size(); ++i) {
-      const Eigen::Vector3d& s0 = ring[i];
-      const Eigen::Vector3d d = ring[(i + 1) % ring.size()] - s0;
-      const int steps = std::max(1, static_cast<int>(std::ceil(d.norm() / kContactSample_m)));
-      for (int k = 0; k < steps; ++k) {
-        const Eigen::Vector3d p = s0 + (static_cast<double>(k) / steps) * d;
-        if (brep::distanceToRing(p, other) <= gap_m) {
-          run.push_back(p);
-          if (run.size() > longest.size()) longest = run;
-        } else {
-          run.clear();
+    for (const auto& ring : loops) {
+      run.clear();
+      for (std::size_t i = 0; i < ring.size(); ++i) {
+        const Eigen::Vector3d& s0 = ring[i];
+        const Eigen::Vector3d d = ring[(i + 1) % ring.size()] - s0;
+        const int steps = std::max(1, static_cast<int>(std::ceil(d.norm() / kContactSample_m)));
+        for (int k = 0; k < steps; ++k) {
+          const Eigen::Vector3d p = s0 + (static_cast<double>(k) / steps) * d;
+          if (distance(p, other) <= gap_m) {
+            run.push_back(p);
+            if (run.size() > longest.size()) longest = run;
+          } else {
+            run.clear();
+          }
         }
       }
     }
     return longest;
   };
-  std::vector<Eigen::Vector3d> near_f = sample(pf, pg);
-  const std::vector<Eigen::Vector3d> near_g = sample(pg, pf);
+  std::vector<Eigen::Vector3d> near_f = sample(lf, lg);
+  const std::vector<Eigen::Vector3d> near_g = sample(lg, lf);
   if (near_f.empty() && near_g.empty()) return std::nullopt;
   const double shorter = std::min(contactOf(near_f).length_m, contactOf(near_g).length_m);
   near_f.insert(near_f.end(), near_g.begin(), near_g.end());
