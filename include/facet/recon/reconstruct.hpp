@@ -65,7 +65,10 @@ struct TableConfig {
   brep::Plane plane_world;                         ///< normal pointing up, out of the table
   std::vector<Eigen::Vector3d> extent_world;       ///< polygon of the table top (≥ 3 points in the plane)
   double normal_tol_rad = 0.087;                   ///< ≈ 5°
-  double offset_tol_m = 0.02;
+  /// A face within this distance of the plane is working surface (never removed). The plane's own
+  /// uncertainty (hand-eye, sensor bias) is a few millimetres; a wider band makes thin objects and a
+  /// bowl's inner floor 1 cm up part of the table for good (2 cm until issue 13).
+  double offset_tol_m = 0.008;
 };
 
 struct ReconstructParams {
