@@ -89,7 +89,8 @@ void checkTracker(const facet::TrackerConfig& c) {
                         finiteNonNegative(eta.overlap_min) && finiteNonNegative(phi.depth_tol_m) &&
                         finiteNonNegative(phi.depth_tol_per_m2) && phi.seen_pixels_min >= 0 &&
                         finiteNonNegative(phi.seen_fraction_min) && finiteNonNegative(phi.seen_through_min) &&
-                        finiteNonNegative(phi.present_fraction_min) && finiteNonNegative(phi.explained_fraction_min),
+                        finiteNonNegative(phi.present_fraction_min) && finiteNonNegative(phi.explained_fraction_min) &&
+                        std::isfinite(phi.through_margin) && phi.through_margin >= 1.0,
                     "a tracker config with a negative or non-finite change parameter was accepted");
   const auto& u = c.update;
   FACET_FUZZ_EXPECT(u.rings >= 0 && u.aging_views >= 0 && finiteNonNegative(u.aging_seconds) &&

@@ -355,6 +355,27 @@ TEST_F(ChangeTest, MeasuredDepthValidatesWhereTheReconstructionLeftAGapAndNeverR
   EXPECT_TRUE(bad.removed.empty() && bad.validated.empty() && bad.world.empty());
 }
 
+// A surface just behind a world face (within through_margin · δ) is no evidence that the face is
+// gone: a curved object's facet or a face built at a pose a few millimetres off sees its surface
+// there. A top that is gone shows what lay behind it, further away.
+TEST_F(ChangeTest, JustBehindIsNotSeenThroughButFarBehindIs) {
+  const BRep world = BRep::build(table({box(0, 0, 0.1, 0.1)}));
+  const FaceId top = faceOf(world, Eigen::Vector3d::UnitZ());
+  const double z = (above.translation() - Eigen::Vector3d(0, 0, 0.1)).norm();  // the top's depth from above
+  const double delta = detector.params().phi.depth_tol_m + detector.params().phi.depth_tol_per_m2 * z * z;
+  const double margin = detector.params().phi.through_margin;
+  // The top measured 1.2 δ lower: beyond the depth tolerance, within the margin.
+  const ChangeSet near = run(world, BRep::build(table({box(0, 0, 0.1, 0.1 - 1.2 * delta)})), above);
+  const WorldEvidence& e = near.world[static_cast<std::size_t>(world.findFace(top))];
+  EXPECT_GT(e.near_behind, 100u);
+  EXPECT_EQ(e.behind, 0u);
+  EXPECT_FALSE(has(near.removed, top));
+  // Lower by more than the margin: seen through.
+  const ChangeSet far = run(world, BRep::build(table({box(0, 0, 0.1, 0.1 - 1.2 * margin * delta)})), above);
+  EXPECT_TRUE(has(far.removed, top));
+  EXPECT_GT(far.world[static_cast<std::size_t>(world.findFace(top))].behind, 100u);
+}
+
 TEST_F(ChangeTest, EmptyModels) {
   const BRep scene = BRep::build(table({box(0, 0, 0.1, 0.1)}));
   const ChangeSet from_nothing = run(BRep{}, scene, oblique);
@@ -419,6 +440,7 @@ TEST(ChangeParamsJson, EveryFieldRoundTrips) {
   set.phi.seen_through_min = 0.55;
   set.phi.present_fraction_min = 0.35;
   set.phi.explained_fraction_min = 0.45;
+  set.phi.through_margin = 2.0;
   const std::string text = toJson(set);
   const ChangeParams back = changeParamsFromJson(text);
   std::size_t checked = 0;
@@ -433,6 +455,7 @@ TEST(ChangeParamsJson, EveryFieldRoundTrips) {
   FACET_EXPECT_ROUND_TRIP(phi.seen_through_min);
   FACET_EXPECT_ROUND_TRIP(phi.present_fraction_min);
   FACET_EXPECT_ROUND_TRIP(phi.explained_fraction_min);
+  FACET_EXPECT_ROUND_TRIP(phi.through_margin);
 #undef FACET_EXPECT_ROUND_TRIP
   EXPECT_EQ(checked, leaves(nlohmann::json::parse(text))) << "the writer writes a field this test does not check";
 }
@@ -452,6 +475,8 @@ TEST(ChangeParamsJson, UnknownKeysAndBadValuesAreNamed) {
   EXPECT_NE(refusal(R"({"phi": {"seen_pixels_min": 1.5}})").find("phi.seen_pixels_min"), std::string::npos);
   EXPECT_NE(refusal(R"({"eta": {"overlap_min": 1.5}})").find("eta.overlap_min must be a fraction"), std::string::npos);
   EXPECT_NE(refusal(R"({"eta": 5})").find("expected an object"), std::string::npos);
+  EXPECT_NE(refusal(R"({"phi": {"through_margin": 0.5}})").find("phi.through_margin must be a finite factor of at least 1"),
+            std::string::npos);
   EXPECT_EQ(changeParamsFromJson("{}").phi.seen_pixels_min, ChangeParams{}.phi.seen_pixels_min);
 }
 

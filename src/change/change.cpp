@@ -201,8 +201,9 @@ void checkInputs(const brep::BRep& world, const brep::BRep& current, const gpu::
 }
 
 // What C shows at a pixel of world face f: nothing, a surface at f's depth, behind f (seen
-// through) or in front of it. Only measurable interior pixels count as evidence.
-inline void countWorldPixel(WorldEvidence& e, bool measurable, bool current_empty, float zw, float zc, float tol) {
+// through, beyond the margin), just behind it (neither) or in front of it. Only measurable interior pixels count as evidence.
+inline void countWorldPixel(WorldEvidence& e, bool measurable, bool current_empty, float zw, float zc, float tol,
+                            float through_tol) {
   ++e.pixels;
   if (!measurable) return;
   ++e.measurable;
@@ -210,8 +211,10 @@ inline void countWorldPixel(WorldEvidence& e, bool measurable, bool current_empt
     ++e.missing;
   } else if (std::abs(zc - zw) <= tol) {
     ++e.same;
-  } else if (zc > zw) {
+  } else if (zc > zw + through_tol) {
     ++e.behind;
+  } else if (zc > zw) {
+    ++e.near_behind;
   } else {
     ++e.front;
   }
@@ -323,6 +326,7 @@ struct PixelPass {
   const gpu::Projection& pc;
   const float* measured;  // the view's measured depth per pixel, or null: then φ(C)'s depth is what C shows
   float d0, k2;
+  float through_k;  // through_margin
 
   // Rows [j0, j1): the evidence of every face into world / current, the same-depth pixels of face
   // pairs into pairs (pair_slot: each world face's last entry).
@@ -363,9 +367,9 @@ struct PixelPass {
           // shows there; anything else is read from C, a reconstructed surface (a stray or unreconstructed
           // measurement behind f is not taken as seeing through it).
           if (measured != nullptr && std::abs(measured[k] - zw) <= d0 + k2 * zw * zw) {
-            countWorldPixel(world[fw], measurable, false, zw, zw, tol);
+            countWorldPixel(world[fw], measurable, false, zw, zw, tol, through_k * tol);
           } else {
-            countWorldPixel(world[fw], measurable, idc == brep::kNoFace, zw, zc, tol);
+            countWorldPixel(world[fw], measurable, idc == brep::kNoFace, zw, zc, tol, through_k * tol);
           }
         }
         if (idc != brep::kNoFace && countCurrentPixel(current[fc], idw == brep::kNoFace, zw, zc, tol)) {
@@ -386,6 +390,7 @@ void addCounts(WorldEvidence& e, const WorldEvidence& c) {
   e.measurable += c.measurable;
   e.same += c.same;
   e.behind += c.behind;
+  e.near_behind += c.near_behind;
   e.front += c.front;
   e.missing += c.missing;
 }
@@ -407,7 +412,7 @@ void ChangeDetector::countPixels(const brep::BRep& world, const brep::BRep& curr
   pair_slot_.assign(world.faces().size(), UINT32_MAX);
   const PixelPass pass{world_face, current_face, pw, pc, measured.empty() ? nullptr : measured.data(),
                        static_cast<float>(params_.phi.depth_tol_m),
-                       static_cast<float>(params_.phi.depth_tol_per_m2)};
+                       static_cast<float>(params_.phi.depth_tol_per_m2), static_cast<float>(params_.phi.through_margin)};
   const auto h = static_cast<std::size_t>(pw.height);
   core::Worker* worker = h >= 64 ? worker_.get() : nullptr;
   if (worker == nullptr) {
@@ -556,7 +561,7 @@ std::string ChangeSet::toJson() const {
   nlohmann::json ew = nlohmann::json::object();
   for (const auto& e : world) {
     ew[std::to_string(e.id)] = {{"pixels", e.pixels},   {"measurable", e.measurable}, {"same", e.same},
-                                {"behind", e.behind},   {"front", e.front},           {"missing", e.missing},
+                                {"behind", e.behind},   {"near_behind", e.near_behind}, {"front", e.front},           {"missing", e.missing},
                                 {"visible", e.visible}, {"through", e.through},
                                 {"present", e.present},     {"partners", e.partners}};
   }

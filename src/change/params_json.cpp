@@ -26,7 +26,7 @@ void readEta(const nlohmann::json& j, const std::string& context, Correspondence
 void readPhi(const nlohmann::json& j, const std::string& context, VisibilityParams& phi) {
   const std::string ctx = context + ": phi";
   json::expectKeys(j, {"depth_tol_m", "depth_tol_per_m2", "seen_pixels_min", "seen_fraction_min", "seen_through_min",
-                       "present_fraction_min", "explained_fraction_min"},
+                       "present_fraction_min", "explained_fraction_min", "through_margin"},
                    ctx);
   phi.depth_tol_m = json::numberOr(j, "depth_tol_m", phi.depth_tol_m, ctx);
   phi.depth_tol_per_m2 = json::numberOr(j, "depth_tol_per_m2", phi.depth_tol_per_m2, ctx);
@@ -37,6 +37,7 @@ void readPhi(const nlohmann::json& j, const std::string& context, VisibilityPara
   phi.seen_through_min = json::numberOr(j, "seen_through_min", phi.seen_through_min, ctx);
   phi.present_fraction_min = json::numberOr(j, "present_fraction_min", phi.present_fraction_min, ctx);
   phi.explained_fraction_min = json::numberOr(j, "explained_fraction_min", phi.explained_fraction_min, ctx);
+  phi.through_margin = json::numberOr(j, "through_margin", phi.through_margin, ctx);
 }
 
 void checkRanges(const ChangeParams& p, const std::string& context) {
@@ -45,6 +46,11 @@ void checkRanges(const ChangeParams& p, const std::string& context) {
       !std::isfinite(p.eta.plane_distance_max_m) || !std::isfinite(p.phi.depth_tol_m) ||
       !std::isfinite(p.phi.depth_tol_per_m2)) {
     throw Error(fmt::format("{}: change parameters must be positive and finite (depth_tol_per_m2 may be 0)", context),
+                ErrorCode::kInvalidFile);
+  }
+  if (!(p.phi.through_margin >= 1.0) || !std::isfinite(p.phi.through_margin)) {
+    throw Error(fmt::format("{}: phi.through_margin must be a finite factor of at least 1 (of the depth tolerance), not {}",
+                            context, p.phi.through_margin),
                 ErrorCode::kInvalidFile);
   }
   // Shares of a face's pixels or area: a fraction outside [0, 1] would make a set empty or total.
@@ -82,7 +88,8 @@ nlohmann::json paramsToJson(const ChangeParams& p) {
             {"seen_fraction_min", p.phi.seen_fraction_min},
             {"seen_through_min", p.phi.seen_through_min},
             {"present_fraction_min", p.phi.present_fraction_min},
-            {"explained_fraction_min", p.phi.explained_fraction_min}}}};
+            {"explained_fraction_min", p.phi.explained_fraction_min},
+            {"through_margin", p.phi.through_margin}}}};
 }
 
 std::string toJson(const ChangeParams& params) { return paramsToJson(params).dump(2); }

@@ -13,7 +13,11 @@
 /// `same` whatever C shows there: the measurement does not depend on how the reconstruction cut the
 /// surfaces into faces, nor on what it left out. It is evidence of presence only: `behind` and `front`
 /// come from C's reconstructed surfaces alone. Depths agree within
-/// δ(z) = `depth_tol_m` + `depth_tol_per_m2` · z² (stereo noise grows with z²).
+/// δ(z) = `depth_tol_m` + `depth_tol_per_m2` · z² (stereo noise grows with z²); a surface counts as
+/// behind f only beyond `through_margin` · δ(z), and the band between is `near_behind`, no evidence
+/// either way: a curved object's facet, or a face of a world built at poses a few millimetres off,
+/// has measurements just behind its plane where it is still there, and a face that is gone shows what
+/// lay behind it, further away.
 ///
 ///   through(f)  = behind ≥ `seen_pixels_min` ∧ behind ≥ `seen_through_min` · measurable
 ///   present(f)  = same   ≥ `seen_pixels_min` ∧ same   ≥ `present_fraction_min` · measurable
@@ -96,6 +100,9 @@ struct VisibilityParams {
   double seen_through_min = 0.5;       ///< R: share of measurable pixels seen through
   double present_fraction_min = 0.3;   ///< V by depth: share of measurable pixels measured at f's depth
   double explained_fraction_min = 0.5; ///< not A: share of g's pixels at the depth of a kept world face
+  /// A pixel is `behind` (seen through) only when the view's surface lies more than through_margin · δ(z)
+  /// behind f; between δ(z) and that it is `near_behind`, evidence of nothing.
+  double through_margin = 1.5;
 };
 
 struct ChangeParams {
@@ -119,7 +126,8 @@ struct WorldEvidence {
   std::uint32_t pixels = 0;      ///< front world face, measurable or not
   std::uint32_t measurable = 0;  ///< ... interior (4 neighbours show f) and measurable under L
   std::uint32_t same = 0;        ///< ... and C shows a surface at f's depth
-  std::uint32_t behind = 0;      ///< ... and C shows a surface behind f (seen through)
+  std::uint32_t behind = 0;      ///< ... and C shows a surface behind f by more than through_margin · δ (seen through)
+  std::uint32_t near_behind = 0; ///< ... and C's surface lies behind f by δ to through_margin · δ: neither
   std::uint32_t front = 0;       ///< ... and C shows a surface in front of f (occluded by something new)
   std::uint32_t missing = 0;     ///< ... and C shows nothing
   bool visible = false;          ///< ϕ(f, C, T, L)
