@@ -109,15 +109,23 @@ const Tote& tote() {
 // measured in both images, or in between).
 enum class Owner { kObject, kTote, kUnknown };
 
-Owner ownerOf(const Tote& t, const std::vector<brep::FaceId>& labels, brep::FaceId id) {
+// Median of (full - empty) raw depth over a face's pixels in `labels` (a face-ID image), over pixels
+// measured in both images; nullopt under 30 such pixels.
+std::optional<double> medianDepthChange(const Tote& t, const std::vector<brep::FaceId>& labels, brep::FaceId id) {
   std::vector<double> diff_m;
   for (std::size_t k = 0; k < labels.size(); ++k) {
     if (labels[k] != id || t.empty.depth.data[k] == 0 || t.full.depth.data[k] == 0) continue;
-    diff_m.push_back(1e-4 * (static_cast<double>(t.empty.depth.data[k]) - static_cast<double>(t.full.depth.data[k])));
+    diff_m.push_back(1e-4 * (static_cast<double>(t.full.depth.data[k]) - static_cast<double>(t.empty.depth.data[k])));
   }
-  if (diff_m.size() < 30) return Owner::kUnknown;
+  if (diff_m.size() < 30) return std::nullopt;
   std::nth_element(diff_m.begin(), diff_m.begin() + static_cast<std::ptrdiff_t>(diff_m.size() / 2), diff_m.end());
-  const double median_m = diff_m[diff_m.size() / 2];
+  return diff_m[diff_m.size() / 2];
+}
+
+Owner ownerOf(const Tote& t, const std::vector<brep::FaceId>& labels, brep::FaceId id) {
+  const std::optional<double> change_m = medianDepthChange(t, labels, id);
+  if (!change_m) return Owner::kUnknown;
+  const double median_m = -*change_m;  // the empty tote behind the face: > 0
   return median_m > 0.015 ? Owner::kObject : std::abs(median_m) <= 0.007 ? Owner::kTote : Owner::kUnknown;
 }
 
@@ -130,19 +138,6 @@ TEST(RealTote, ObjectsOnlyAddedRemoveNothing) {
   EXPECT_TRUE(c.removed.empty()) << c.removed.size() << " faces removed, first " << c.removed.front();
   EXPECT_GT(c.added.size(), 20u) << "the objects must be added";
   EXPECT_GT(c.validated.size(), 3u) << "the tote walls are measured where they were";
-}
-
-// Median of (full - empty) raw depth over a face's pixels in `labels` (a face-ID image of the empty
-// view), over pixels measured in both images; nullopt under 30 such pixels.
-std::optional<double> medianMovedBack(const Tote& t, const std::vector<brep::FaceId>& labels, brep::FaceId id) {
-  std::vector<double> diff_m;
-  for (std::size_t k = 0; k < labels.size(); ++k) {
-    if (labels[k] != id || t.empty.depth.data[k] == 0 || t.full.depth.data[k] == 0) continue;
-    diff_m.push_back(1e-4 * (static_cast<double>(t.full.depth.data[k]) - static_cast<double>(t.empty.depth.data[k])));
-  }
-  if (diff_m.size() < 30) return std::nullopt;
-  std::nth_element(diff_m.begin(), diff_m.begin() + static_cast<std::ptrdiff_t>(diff_m.size() / 2), diff_m.end());
-  return diff_m[diff_m.size() / 2];
 }
 
 // The same pair with the full view's depth image as evidence of presence. Nothing may be removed,
@@ -163,7 +158,7 @@ TEST(RealTote, WithTheMeasuredDepthNothingIsRemovedAndMoreWallsAreValidated) {
   EXPECT_TRUE(c.removed.empty()) << c.removed.size() << " faces removed, first " << c.removed.front();
   std::size_t at_depth = 0, at_depth_validated = 0, at_depth_validated_by_c = 0;
   for (const auto& f : world.faces()) {
-    const std::optional<double> back = medianMovedBack(t, t.empty.recon.labels, f.id);
+    const std::optional<double> back = medianDepthChange(t, t.empty.recon.labels, f.id);
     if (!back || std::abs(*back) > 0.007) continue;
     ++at_depth;
     at_depth_validated += std::find(c.validated.begin(), c.validated.end(), f.id) != c.validated.end() ? 1 : 0;

@@ -405,6 +405,18 @@ TEST(TrackerProperty, RandomSequencesKeepTheWorldValidAndDeleteOnlyByTheRules) {
   }
 }
 
+// The update of `world` by a view that removed `removed` and showed nothing else, without hypotheses.
+update::UpdateResult updateRemoving(const BRep& world, std::vector<FaceId> removed) {
+  change::ChangeSet changes;
+  changes.removed = std::move(removed);
+  const BRep current;
+  const std::vector<update::Hypothesis> none;
+  const brep::ObjectDatabase db;
+  update::UpdateInputs in{current, changes, none, db, {}, {}, 0.0};
+  std::map<FaceId, update::FaceHistory> history;
+  return update::updateWorld(world, in, history);
+}
+
 // Issue 17: the neighbour closure does not cross a concave crease. A flat box is removed beside a
 // tall box 1 mm away, whose wall facing it the views saw only above the flat box's top: the two
 // meet concavely across the 5 mm closure gap, like an L-block's inner crease. Without hypotheses
@@ -440,14 +452,7 @@ TEST(DeletionClosure, StopsAtAConcaveCreaseToATouchingObject) {
   // The tall box's side walls end 1 mm from the flat box's top edge: a touch at a point, no crease.
   EXPECT_EQ(update::junctionBetween(world, flat_top, idOfFace(6, Eigen::Vector3d::UnitY()), 0.005), update::Junction::kPoint);
 
-  change::ChangeSet changes;
-  changes.removed = {flat_top, flat_front};
-  const BRep current;
-  const std::vector<update::Hypothesis> none;
-  const brep::ObjectDatabase db;
-  update::UpdateInputs in{current, changes, none, db, {}, {}, 0.0};
-  std::map<FaceId, update::FaceHistory> history;
-  const update::UpdateResult r = update::updateWorld(world, in, history);
+  const update::UpdateResult r = updateRemoving(world, {flat_top, flat_front});
   for (FaceId f = 1; f <= 5; ++f) EXPECT_EQ(r.world.findFace(f), brep::kInvalid) << "flat box face " << f << " stays";
   for (FaceId f = 6; f <= 10; ++f) EXPECT_NE(r.world.findFace(f), brep::kInvalid) << "tall box face " << f << " deleted";
   expectValid(r.world);
@@ -483,14 +488,7 @@ TEST(DeletionClosure, CrossesFromATopIntoTheInnerWallsAlongItsHolesBorder) {
   }
   EXPECT_EQ(world.face(6).plane.normal.dot(Eigen::Vector3d::UnitX()) > 0.99, true) << "inner walls face the hole";
 
-  change::ChangeSet changes;
-  changes.removed = {top_id};
-  const BRep current;
-  const std::vector<update::Hypothesis> none;
-  const brep::ObjectDatabase db;
-  update::UpdateInputs in{current, changes, none, db, {}, {}, 0.0};
-  std::map<FaceId, update::FaceHistory> history;
-  const update::UpdateResult r = update::updateWorld(world, in, history);
+  const update::UpdateResult r = updateRemoving(world, {top_id});
   for (FaceId f = 1; f <= 9; ++f) EXPECT_EQ(r.world.findFace(f), brep::kInvalid) << "frame face " << f << " stays";
   EXPECT_NE(r.world.findFace(0), brep::kInvalid) << "the table stays";
   expectValid(r.world);
