@@ -353,6 +353,9 @@ TEST_F(ChangeTest, MeasuredDepthValidatesWhereTheReconstructionLeftAGapAndNeverR
   ChangeSet bad;
   EXPECT_THROW(detector.classify(world, current, pw, pc, std::vector<float>(10, 1.0f), bad), Error);
   EXPECT_TRUE(bad.removed.empty() && bad.validated.empty() && bad.world.empty());
+  // A kept ChangeSet that held a view's result is left cleared by the refusal, not half written.
+  EXPECT_THROW(detector.classify(world, current, pw, pc, std::vector<float>(10, 1.0f), there), Error);
+  EXPECT_TRUE(there.validated.empty() && there.occluded.empty() && there.added.empty() && there.partners.empty());
 }
 
 // A surface just behind a world face (within through_margin · δ) is no evidence that the face is

@@ -200,8 +200,9 @@ void checkInputs(const brep::BRep& world, const brep::BRep& current, const gpu::
   checkPlanes(current, "current");
 }
 
-// What C shows at a pixel of world face f: nothing, a surface at f's depth, behind f (seen
-// through, beyond the margin), just behind it (neither) or in front of it. Only measurable interior pixels count as evidence.
+// What the view shows at a pixel of world face f: nothing, a surface at f's depth, behind f (seen
+// through: beyond the margin), just behind it (neither) or in front of it. Only measurable interior
+// pixels count as evidence.
 inline void countWorldPixel(WorldEvidence& e, bool measurable, bool current_empty, float zw, float zc, float tol,
                             float through_tol) {
   ++e.pixels;
@@ -362,15 +363,12 @@ struct PixelPass {
           // error of a pixel at a face's border must not read as seeing through it.
           const bool interior = i > 0 && i + 1 < w && j > 0 && j + 1 < h && ids_w[k - 1] == idw &&
                                 ids_w[k + 1] == idw && ids_w[k - w] == idw && ids_w[k + w] == idw;
-          const bool measurable = interior && (pw.flags[k] & gpu::kMeasurable);
-          // The measured depth is evidence of presence only: at f's depth it counts as `same` whatever C
+          // The measured depth is evidence of presence only: at f's depth the view shows f whatever C
           // shows there; anything else is read from C, a reconstructed surface (a stray or unreconstructed
           // measurement behind f is not taken as seeing through it).
-          if (measured != nullptr && std::abs(measured[k] - zw) <= d0 + k2 * zw * zw) {
-            countWorldPixel(world[fw], measurable, false, zw, zw, tol, through_k * tol);
-          } else {
-            countWorldPixel(world[fw], measurable, idc == brep::kNoFace, zw, zc, tol, through_k * tol);
-          }
+          const bool measured_at_f = measured != nullptr && std::abs(measured[k] - zw) <= d0 + k2 * zw * zw;
+          countWorldPixel(world[fw], interior && (pw.flags[k] & gpu::kMeasurable), !measured_at_f && idc == brep::kNoFace,
+                          zw, measured_at_f ? zw : zc, tol, through_k * tol);
         }
         if (idc != brep::kNoFace && countCurrentPixel(current[fc], idw == brep::kNoFace, zw, zc, tol)) {
           countPairPixel(pairs, pair_slot, fw, fc);
@@ -379,10 +377,6 @@ struct PixelPass {
     }
   }
 };
-
-}  // namespace
-
-namespace {
 
 // The counts of the pixel pass's second half into the first's.
 void addCounts(WorldEvidence& e, const WorldEvidence& c) {
@@ -560,10 +554,10 @@ std::string ChangeSet::toJson() const {
   j["partners"] = jp;
   nlohmann::json ew = nlohmann::json::object();
   for (const auto& e : world) {
-    ew[std::to_string(e.id)] = {{"pixels", e.pixels},   {"measurable", e.measurable}, {"same", e.same},
-                                {"behind", e.behind},   {"near_behind", e.near_behind}, {"front", e.front},           {"missing", e.missing},
-                                {"visible", e.visible}, {"through", e.through},
-                                {"present", e.present},     {"partners", e.partners}};
+    ew[std::to_string(e.id)] = {{"pixels", e.pixels},   {"measurable", e.measurable},   {"same", e.same},
+                                {"behind", e.behind},   {"near_behind", e.near_behind}, {"front", e.front},
+                                {"missing", e.missing}, {"visible", e.visible},         {"through", e.through},
+                                {"present", e.present}, {"partners", e.partners}};
   }
   nlohmann::json ec = nlohmann::json::object();
   for (const auto& e : current) {

@@ -227,13 +227,13 @@ ViewReport SceneTracker::Impl::integrate(const brep::BRep& reported, const recon
                 ErrorCode::kRefused);
   }
   const bool corrected = report.registration.correction.matrix() != Eigen::Matrix4d::Identity();
-  brep::BRep current = corrected ? reported.transformed(report.registration.correction) : reported;
+  brep::BRep moved = corrected ? reported.transformed(report.registration.correction) : reported;
   const Eigen::Isometry3d T_world_cam = report.registration.T_world_cam;
   const auto& sensor = s.config.sensor;
   const auto t_project = std::chrono::steady_clock::now();
   try {
     if (s.reopen) s.openProjector("integrate: after the lost device");
-    s.projector->projectPair(s.world, current, sensor.camera, T_world_cam, sensor.limits, s.world_projection,
+    s.projector->projectPair(s.world, moved, sensor.camera, T_world_cam, sensor.limits, s.world_projection,
                              s.current_projection);
   } catch (const Error& e) {
     std::string what = fmt::format("integrate: projection failed: {}", e.what());
@@ -245,7 +245,7 @@ ViewReport SceneTracker::Impl::integrate(const brep::BRep& reported, const recon
   }
   report.timings.project_ms = msSince(t_project);
   const auto t1 = std::chrono::steady_clock::now();
-  s.detector.classify(s.world, current, s.world_projection, s.current_projection,
+  s.detector.classify(s.world, moved, s.world_projection, s.current_projection,
                       cloud_cam != nullptr ? std::span<const float>(s.measured_depth) : std::span<const float>(),
                       report.changes);
   report.timings.classify_ms = msSince(t1);
@@ -255,23 +255,23 @@ ViewReport SceneTracker::Impl::integrate(const brep::BRep& reported, const recon
                                                                                   : std::vector<update::Hypothesis>{};
   update::UpdateResult updated = update::updateWorld(
       s.world,
-      {.current = current, .changes = report.changes, .hypotheses = hypotheses.empty() ? own : hypotheses, .database = s.database,
+      {.current = moved, .changes = report.changes, .hypotheses = hypotheses.empty() ? own : hypotheses, .database = s.database,
        .params = s.config.update, .eta = s.config.change.eta, .time_s = time_s},
       s.history);
   report.timings.update_ms = msSince(t2);
-  std::uint32_t next_hypothesis = s.next_hypothesis;
+  std::uint32_t next_id = s.next_hypothesis;
   if (s.recognizer) {
     const auto t3 = std::chrono::steady_clock::now();
     const recog::ViewEvidence view{&s.current_projection, s.projector.get(), sensor.camera, sensor.limits, T_world_cam};
-    report.recognitions = s.recognizer->follow(s.recognitions, next_hypothesis, updated.world, std::nullopt, &view);
+    report.recognitions = s.recognizer->follow(s.recognitions, next_id, updated.world, std::nullopt, &view);
     report.timings.recognize_ms = msSince(t3);
   }
   // Commit: nothing above changed the tracker's state (history only on success, inside updateWorld).
   s.world = std::move(updated.world);
-  s.current = std::move(current);
+  s.current = std::move(moved);
   if (s.recognizer) {
     s.recognitions = report.recognitions;
-    s.next_hypothesis = next_hypothesis;
+    s.next_hypothesis = next_id;
   }
   report.update = std::move(updated.report);
   s.views = report.view;

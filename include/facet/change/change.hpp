@@ -45,11 +45,10 @@
 /// - The paper compares φ(W) with φ(C) only. Given the view's measured depth, a surface measured at a
 ///   world face's depth is evidence that the face is there even where the reconstruction left it out
 ///   of C (grazing walls, small clusters) or cut it differently. The measurement is not used as
-///   evidence of absence: measured with pose error (simulated robot, independent sensor), stray
-///   measurements past a world face's slightly misplaced border read as "behind" and deleted faces
-///   of objects still there (4 false removals in 50 runs, against 1 from C alone), so R is decided
-///   on C as before and can only shrink with the measurement. The current faces' evidence and the
-///   association stay on φ(C).
+///   evidence of absence: with pose error (simulated robot, independent sensor), stray measurements
+///   past a world face's slightly misplaced border read as "behind" and deleted faces of objects
+///   still there (a variant tried and not kept), so R is decided on C as before and can only shrink
+///   with the measurement. The current faces' evidence and the association stay on φ(C).
 /// - Correspondence is many-to-many: a world face may be explained by several current patches and a
 ///   current face by several world faces; updateWorld merges each connected group into one face.
 
