@@ -94,7 +94,8 @@ void checkTracker(const facet::TrackerConfig& c) {
                     "a tracker config with a negative or non-finite change parameter was accepted");
   const auto& u = c.update;
   FACET_FUZZ_EXPECT(u.rings >= 0 && u.aging_views >= 0 && finiteNonNegative(u.aging_seconds) &&
-                        finiteNonNegative(u.closure_gap_m) && finiteNonNegative(u.snap_tol_m),
+                        finiteNonNegative(u.closure_gap_m) && finiteNonNegative(u.companion_reach_m) &&
+                        finiteNonNegative(u.snap_tol_m),
                     "a tracker config with a negative or non-finite update parameter was accepted");
   if (c.working_surface) {
     FACET_FUZZ_EXPECT(c.working_surface->working_surface, "the working surface is not marked as one");
@@ -266,7 +267,7 @@ extern "C" std::size_t LLVMFuzzerMutate(std::uint8_t* data, std::size_t size, st
 
 namespace {
 
-const char* const kFields[] = {"rings", "aging_views", "aging_seconds", "closure_gap_m", "size_m", "T_world_table",
+const char* const kFields[] = {"rings", "aging_views", "aging_seconds", "closure_gap_m", "companion_reach_m", "size_m", "T_world_table",
                                "seen_pixels_min", "depth_tol_per_m2", "overlap_min", "explained_fraction_min",
                                "width", "height", "fx", "cx", "baseline_m", "range_min_m", "incidence_max_deg",
                                "stereo_depth_tol_m", "min_face_pixels", "K", "id", "model", "score", "offset_tol_m",

@@ -494,13 +494,105 @@ TEST(DeletionClosure, CrossesFromATopIntoTheInnerWallsAlongItsHolesBorder) {
   expectValid(r.world);
 }
 
+// D_C, companions: an arm's bar and the loose pieces the reconstruction cut off it come into the world
+// in one view. A later view looks at a floating piece and measures nothing there; the view after sees
+// through the bar. The piece goes with the bar (by the earlier view's evidence: no view now looks at
+// it); a piece a view validated in between, one beyond companion_reach_m, one standing on the table,
+// one nobody looked at and one meeting a piece that stays all stay.
+TEST(DeletionCompanions, APieceInsertedWithARemovedArmAndMeasuredNowhereGoesWithIt) {
+  const std::vector<update::Hypothesis> none;
+  const brep::ObjectDatabase db;
+  std::map<FaceId, update::FaceHistory> history;
+  BRep world = BRep::build(brep::shapes::tableScene(2.0, 1.6, {}));
+  // A vertical rectangle facing -y, 6 cm wide, from height z0 to z1, centred at x.
+  auto piece = [](double x, double z0, double z1) {
+    FaceInput f;
+    f.outer = {{x - 0.03, 0.0, z0}, {x + 0.03, 0.0, z0}, {x + 0.03, 0.0, z1}, {x - 0.03, 0.0, z1}};
+    return f;
+  };
+  Eigen::Isometry3d T_bar = Eigen::Isometry3d::Identity();
+  T_bar.translation() = Eigen::Vector3d(0.0, 0.09, 0.15);  // a 20 x 6 x 6 cm bar floating 15 cm up
+  std::vector<FaceInput> seen = brep::shapes::box({0.2, 0.06, 0.06}, T_bar);
+  // Each within 7 cm of the bar but the far one: floating, confirmed, far, grounded, unseen, and one
+  // on top of the confirmed piece (they share an edge).
+  for (const auto& [x, z0, z1] : std::vector<std::array<double, 3>>{{-0.16, 0.16, 0.2}, {0.16, 0.16, 0.2},
+                                                                    {0.45, 0.16, 0.2},  {0.0, 0.0, 0.12},
+                                                                    {-0.05, 0.25, 0.29}, {0.16, 0.2, 0.24}}) {
+    seen.push_back(piece(x, z0, z1));
+  }
+  for (std::size_t i = 0; i < seen.size(); ++i) seen[i].id = static_cast<FaceId>(i);
+  const BRep view1 = BRep::build(seen);
+  change::ChangeSet changes;
+  for (const auto& g : view1.faces()) changes.added.push_back(g.id);
+  world = update::updateWorld(world, {view1, changes, none, db, {}, {}, 1.0}, history).world;
+  ASSERT_EQ(world.faces().size(), 1 + seen.size());
+  // The world's faces by where they lie.
+  auto near = [&](const Eigen::Vector3d& c) {
+    for (const auto& f : world.faces()) {
+      if ((f.centroid - c).norm() < 0.01) return f.id;
+    }
+    return brep::kNoFace;
+  };
+  const FaceId floating = near({-0.16, 0, 0.18}), confirmed = near({0.16, 0, 0.18}), far = near({0.45, 0, 0.18}),
+               grounded = near({0, 0, 0.06}), unseen = near({-0.05, 0, 0.27}), attached = near({0.16, 0, 0.22});
+  for (FaceId f : {floating, confirmed, far, grounded, unseen, attached}) ASSERT_NE(f, brep::kNoFace);
+  EXPECT_EQ(update::junctionBetween(world, confirmed, attached, 0.005), update::Junction::kFlat);
+  std::vector<FaceId> bar;
+  for (const auto& f : world.faces()) {
+    if (!f.working_surface && std::abs(f.centroid.y() - 0.09) < 0.031 && std::abs(f.centroid.z() - 0.18) < 0.031) bar.push_back(f.id);
+  }
+  ASSERT_EQ(bar.size(), 6u);
+  // Evidence for the world's faces: `nothing` looked at and measured nothing, `there` measured at depth.
+  auto evidence = [&](const std::vector<FaceId>& nothing, const std::vector<FaceId>& there) {
+    change::ChangeSet c;
+    for (const auto& f : world.faces()) {
+      change::WorldEvidence e;
+      e.id = f.id;
+      if (std::find(nothing.begin(), nothing.end(), f.id) != nothing.end()) e.measurable = e.missing = 600;
+      if (std::find(there.begin(), there.end(), f.id) != there.end()) {
+        e.measurable = e.same = 600;
+        e.present = true;
+      }
+      c.world.push_back(e);
+    }
+    c.validated = there;
+    return c;
+  };
+  const BRep nothing_new;
+  // View 2: nothing measured at the pieces (the confirmed one is measured); the bar is not looked at.
+  changes = evidence({floating, far, grounded, attached}, {confirmed});
+  update::UpdateResult r = update::updateWorld(world, {nothing_new, changes, none, db, {}, {}, 2.0}, history);
+  EXPECT_TRUE(r.report.deleted.empty()) << "nothing was removed yet, so no piece is anyone's companion";
+  world = std::move(r.world);
+  // View 3: the bar is seen through; nobody looks at the pieces now, the confirmed one shows nothing.
+  changes = evidence({confirmed}, {});
+  changes.removed = bar;
+  r = update::updateWorld(world, {nothing_new, changes, none, db, {}, {}, 3.0}, history);
+  expectValid(r.world);
+  std::map<FaceId, update::DeletionRule> rule;
+  for (const auto& d : r.report.deleted) rule[d.face] = d.rule;
+  for (FaceId f : bar) EXPECT_TRUE(rule.contains(f)) << "bar face " << f << " stays";
+  ASSERT_TRUE(rule.contains(floating)) << "the floating piece stays";
+  EXPECT_EQ(rule.at(floating), update::DeletionRule::kCompanion);
+  EXPECT_FALSE(rule.contains(confirmed)) << "a piece a view validated is there";
+  EXPECT_FALSE(rule.contains(far)) << "a piece beyond companion_reach_m is not the bar's";
+  EXPECT_FALSE(rule.contains(grounded)) << "a piece standing on the table is not a companion";
+  EXPECT_FALSE(rule.contains(unseen)) << "a piece no view looked at is not judged";
+  EXPECT_FALSE(rule.contains(attached)) << "a piece meeting one that stays is part of what stays";
+  // Off: the same update deletes the bar alone.
+  update::UpdateParams off;
+  off.companion_reach_m = 0.0;
+  std::map<FaceId, update::FaceHistory> kept = history;
+  EXPECT_EQ(update::updateWorld(world, {nothing_new, changes, none, db, off, {}, 3.0}, kept).report.deleted.size(), bar.size());
+}
+
 // The strings reports and files print for the deletion rules.
 TEST(DeletionRule, PrintsThePapersNames) {
   using update::DeletionRule;
   const std::vector<std::pair<DeletionRule, std::string>> names{
       {DeletionRule::kRemoved, "R"},         {DeletionRule::kHypothesis, "D_H0"}, {DeletionRule::kHypothesisNeighbour, "D_H1"},
       {DeletionRule::kNeighbourClosure, "D_Hbar"}, {DeletionRule::kRing, "ring"}, {DeletionRule::kAging, "aging"},
-      {DeletionRule::kMerged, "merged"}};
+      {DeletionRule::kCompanion, "D_C"},         {DeletionRule::kMerged, "merged"}};
   for (const auto& [rule, name] : names) EXPECT_EQ(update::toString(rule), name);
   ViewReport r;
   r.update.deleted.push_back({7, DeletionRule::kNeighbourClosure, std::nullopt});
@@ -566,6 +658,7 @@ update::UpdateParams nonDefaultUpdateParams() {
   p.aging_views = 5;
   p.aging_seconds = 1.5;
   p.closure_gap_m = 0.01;
+  p.companion_reach_m = 0.05;
   p.snap_tol_m = 0.003;
   p.validate = false;
   return p;
@@ -581,6 +674,7 @@ TEST(UpdateParamsJson, EveryFieldRoundTrips) {
   FACET_EXPECT_ROUND_TRIP(aging_views);
   FACET_EXPECT_ROUND_TRIP(aging_seconds);
   FACET_EXPECT_ROUND_TRIP(closure_gap_m);
+  FACET_EXPECT_ROUND_TRIP(companion_reach_m);
   FACET_EXPECT_ROUND_TRIP(snap_tol_m);
   FACET_EXPECT_ROUND_TRIP(validate);
   EXPECT_EQ(checked, leaves(nlohmann::json::parse(text))) << "the writer writes a field this test does not check";
@@ -592,6 +686,7 @@ TEST(UpdateParamsJson, UnknownKeysAndBadValuesAreNamed) {
   EXPECT_NE(read(R"({"rings": -1})").find("rings"), std::string::npos);
   EXPECT_NE(read(R"({"policy": "sometimes"})").find("policy"), std::string::npos);
   EXPECT_NE(read(R"({"closure_gap_m": -0.1})").find("closure_gap_m"), std::string::npos);
+  EXPECT_NE(read(R"({"companion_reach_m": -0.1})").find("companion_reach_m"), std::string::npos);
   EXPECT_NE(read(R"({"snap_tol_m": 1e-12})").find("snap_tol_m"), std::string::npos);
   EXPECT_NE(read(R"({"validate": 1})").find("validate"), std::string::npos);
 }

@@ -34,6 +34,7 @@ UpdateParams readFields(const nlohmann::json& j, const std::string& context) {
   }
   u.aging_seconds = json::numberOr(j, "aging_seconds", u.aging_seconds, context);
   u.closure_gap_m = json::numberOr(j, "closure_gap_m", u.closure_gap_m, context);
+  u.companion_reach_m = json::numberOr(j, "companion_reach_m", u.companion_reach_m, context);
   u.snap_tol_m = json::numberOr(j, "snap_tol_m", u.snap_tol_m, context);
   u.validate = json::booleanOr(j, "validate", u.validate, context);
   return u;
@@ -42,10 +43,12 @@ UpdateParams readFields(const nlohmann::json& j, const std::string& context) {
 }  // namespace
 
 UpdateParams paramsFromJson(const nlohmann::json& j, const std::string& context) {
-  json::expectKeys(j, {"policy", "rings", "aging_views", "aging_seconds", "closure_gap_m", "snap_tol_m", "validate"},
+  json::expectKeys(j, {"policy", "rings", "aging_views", "aging_seconds", "closure_gap_m", "companion_reach_m", "snap_tol_m",
+                      "validate"},
                    context);
   UpdateParams u = readFields(j, context);
-  for (const auto& [name, value] : {std::pair{"aging_seconds", u.aging_seconds}, std::pair{"closure_gap_m", u.closure_gap_m}}) {
+  for (const auto& [name, value] : {std::pair{"aging_seconds", u.aging_seconds}, std::pair{"closure_gap_m", u.closure_gap_m},
+                                    std::pair{"companion_reach_m", u.companion_reach_m}}) {
     if (!(value >= 0.0) || !std::isfinite(value)) {
       throw Error(fmt::format("{}.{} must be finite and not negative, not {}", context, name, value), ErrorCode::kInvalidFile);
     }
@@ -60,7 +63,8 @@ UpdateParams paramsFromJson(const nlohmann::json& j, const std::string& context)
 nlohmann::json paramsToJson(const UpdateParams& p) {
   return {{"policy", toString(p.policy)},          {"rings", p.rings},
           {"aging_views", p.aging_views},          {"aging_seconds", p.aging_seconds},
-          {"closure_gap_m", p.closure_gap_m},      {"snap_tol_m", p.snap_tol_m},
+          {"closure_gap_m", p.closure_gap_m},      {"companion_reach_m", p.companion_reach_m},
+          {"snap_tol_m", p.snap_tol_m},
           {"validate", p.validate}};
 }
 

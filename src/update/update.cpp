@@ -45,6 +45,7 @@ const char* toString(DeletionRule rule) {
     case DeletionRule::kNeighbourClosure: return "D_Hbar";
     case DeletionRule::kRing: return "ring";
     case DeletionRule::kAging: return "aging";
+    case DeletionRule::kCompanion: return "D_C";
     case DeletionRule::kMerged: return "merged";
   }
   return "unknown";
@@ -473,6 +474,87 @@ void deleteByNeighbourClosure(const brep::BRep& world, const std::vector<Index>&
   for (Index f : closure(world, seeds, closed, -1, junctions, presence)) plan.add(idOf(world, f), DeletionRule::kNeighbourClosure);
 }
 
+// A face reaching down to the working surface (within kCompanionClearance_m of its plane) stands on
+// it; true too when the world has no working surface to tell.
+bool standsOnTable(const brep::BRep& world, const brep::Face& f) {
+  bool table = false;
+  for (const brep::Face& t : world.faces()) {
+    if (!t.working_surface) continue;
+    table = true;
+    double lowest = std::numeric_limits<double>::infinity();
+    for (const auto& p : world.loopPoints(f.outer)) lowest = std::min(lowest, t.plane.signedDistance(p));
+    if (lowest <= kCompanionClearance_m) return true;
+  }
+  return !table;
+}
+
+// The distance between two faces' bounding boxes (0 where they overlap).
+double boxDistance(const brep::BRep& world, const brep::Face& a, const brep::Face& b) {
+  const auto box = [&](const brep::Face& f) {
+    Eigen::AlignedBox3d out;
+    for (const auto& p : world.loopPoints(f.outer)) out.extend(p);
+    return out;
+  };
+  const Eigen::AlignedBox3d ba = box(a), bb = box(b);
+  const Eigen::Vector3d gap = (ba.min() - bb.max()).cwiseMax(bb.min() - ba.max()).cwiseMax(0.0);
+  return gap.norm();
+}
+
+// D_C, companions: a face a deletion leaves behind although it came into the world with the deleted
+// face (the same update inserted both, within companion_reach_m) and no view has validated it since;
+// a fragment of the same transient thing (an arm's face the reconstruction left unconnected, over
+// the table's edge where no view can see through it). It goes once a view has looked at it and
+// measured nothing there, this view or an earlier one since it was inserted: a real surface a view
+// looks at is mostly measured and validated, and one validated once is never a companion. Nor is a
+// face that meets a face staying in the world (it is part of what stays: without this the consumer
+// camera's holes at grazing incidence deleted a u_block's top, inserted beside a removed bowl's
+// faces), or one reaching down to the table (it stands there): "measured nothing" is weak evidence,
+// a grazing or dark surface returns nothing. Faces of present hypotheses, validated faces and the
+// table are never touched.
+void deleteCompanions(const brep::BRep& world, const UpdateInputs& in, const std::vector<bool>& blocked,
+                      const HitHypotheses& hits, Junctions& junctions, std::map<FaceId, FaceHistory>& history,
+                      DeletionPlan& plan) {
+  if (!(in.params.companion_reach_m > 0)) return;
+  const auto& faces = world.faces();
+  const auto entry = [&](const brep::Face& f) -> FaceHistory* {
+    const auto it = history.find(f.id);
+    return it == history.end() || it->second.inserted_with == 0 || it->second.confirmed ? nullptr : &it->second;
+  };
+  const auto spared = [&](std::size_t u) { return blocked[u] || hits.present[u] || plan.faces.contains(faces[u].id); };
+  // This view's evidence: looked at (enough measurable pixels) and measured nothing on nearly all.
+  if (in.changes.world.size() == faces.size()) {
+    for (std::size_t u = 0; u < faces.size(); ++u) {
+      FaceHistory* hu = entry(faces[u]);
+      const change::WorldEvidence& e = in.changes.world[u];
+      if (hu == nullptr || e.id != faces[u].id) continue;
+      if (e.measurable >= kCompanionPixelsMin && e.missing >= kCompanionNothingShare * e.measurable) hu->seen_nothing = true;
+    }
+  }
+  for (const auto& [id, deletion] : plan.faces) {
+    const brep::Face& r = faces[static_cast<std::size_t>(world.findFace(id))];
+    const auto hr = history.find(id);
+    if (hr == history.end() || hr->second.inserted_with == 0) continue;
+    for (std::size_t u = 0; u < faces.size(); ++u) {
+      FaceHistory* hu = entry(faces[u]);
+      if (hu == nullptr || hu->inserted_with != hr->second.inserted_with || spared(u)) continue;
+      if (boxDistance(world, faces[u], r) <= in.params.companion_reach_m) hu->orphaned = true;
+    }
+  }
+  const auto meetsWhatStays = [&](std::size_t u) {
+    for (Index g : junctions.candidates(static_cast<Index>(u))) {
+      if (!plan.faces.contains(faces[static_cast<std::size_t>(g)].id) && junctions.between(static_cast<Index>(u), g)) return true;
+    }
+    return false;
+  };
+  std::vector<FaceId> companions;
+  for (std::size_t u = 0; u < faces.size(); ++u) {
+    const FaceHistory* hu = entry(faces[u]);
+    if (hu == nullptr || !hu->orphaned || !hu->seen_nothing || spared(u)) continue;
+    if (!standsOnTable(world, faces[u]) && !meetsWhatStays(u)) companions.push_back(faces[u].id);
+  }
+  for (FaceId c : companions) plan.add(c, DeletionRule::kCompanion);
+}
+
 // The faces the policy deletes; updates the aging history of R and V.
 DeletionPlan planDeletions(const brep::BRep& world, const UpdateInputs& in, std::map<FaceId, FaceHistory>& history) {
   DeletionPlan plan;
@@ -500,6 +582,7 @@ DeletionPlan planDeletions(const brep::BRep& world, const UpdateInputs& in, std:
       const std::vector<int> presence = presenceHops(world, in.changes, removed, hits.claimed, junctions);
       deleteByHypotheses(world, hits, blocked, presence, junctions, plan);
       deleteByNeighbourClosure(world, removed, hits, blocked, presence, junctions, plan);
+      deleteCompanions(world, in, blocked, hits, junctions, history, plan);
       break;
     }
   }
@@ -507,6 +590,7 @@ DeletionPlan planDeletions(const brep::BRep& world, const UpdateInputs& in, std:
     FaceHistory& h = history[v];
     h.last_validated_time_s = in.time_s;
     h.missed_views = 0;
+    h.confirmed = true;
   }
   return plan;
 }
@@ -844,6 +928,7 @@ UpdateResult updateWorld(const brep::BRep& world, const UpdateInputs& in, std::m
     report.not_inserted.emplace_back(id, why);
     std::erase(report.inserted, id);
   }
+  for (FaceId id : report.inserted) history[id] = FaceHistory{in.time_s, 0, world.nextId(), false, false, false};
   for (auto& [f, d] : plan.faces) report.deleted.push_back(d);
   report.dropped_hypotheses.assign(plan.dropped_hypotheses.begin(), plan.dropped_hypotheses.end());
   // Only faces of the new world keep a history: deleted faces and faces merged into others leave, so

@@ -71,14 +71,29 @@ struct UpdateParams {
   /// Across a gap a crease needs the boundaries to run alongside for more than 5 mm + 2 · gap (else
   /// the faces touch at a point); no step crosses a concave crease (see DeletionPolicy).
   double closure_gap_m = 0.005;
+  /// Companions (DeletionRule::kCompanion, policy paper only): a face inserted in the same update as a
+  /// face that is deleted later, lying within this distance of it (metres, between their bounding
+  /// boxes), and validated by no view since it was inserted, is that face's companion; it is deleted
+  /// once a view has looked at it (at least kCompanionPixelsMin measurable pixels) and measured
+  /// nothing on nine tenths of them, that view or an earlier one since it was inserted. A face that
+  /// reaches down to the working surface (within kCompanionClearance_m) is never a companion. 0: off.
+  double companion_reach_m = 0.08;
   /// Snap tolerance when inserting added faces and rebuilding adjacency, metres.
   double snap_tol_m = 2e-3;
   /// Check validate() after every update (throws, leaving the world as it was, on a violation).
   bool validate = true;
 };
 
+/// Fewest measurable pixels a view must show of a companion before its "nothing measured" counts (four
+/// of the N10's dropout blobs: a small face lost in one is not taken for gone).
+inline constexpr std::uint32_t kCompanionPixelsMin = 200;
+/// Share of those pixels that must show nothing (no surface in C, nothing measured at its depth).
+inline constexpr double kCompanionNothingShare = 0.9;
+/// A face reaching down to within this height of the working surface stands on it: never a companion.
+inline constexpr double kCompanionClearance_m = 0.02;
+
 /// {"policy": "paper", "rings": 1, "aging_views": 3, "aging_seconds": 0, "closure_gap_m": 0.005,
-///  "snap_tol_m": 0.002, "validate": true}; every field is written.
+///  "companion_reach_m": 0.08, "snap_tol_m": 0.002, "validate": true}; every field is written.
 std::string toJson(const UpdateParams& params);
 /// The same document, any field optional. Throws facet::Error (kInvalidFile) naming the field on an
 /// unknown key, a mistyped value, a count out of range or a negative or non-finite distance or time.
@@ -92,6 +107,7 @@ enum class DeletionRule {
   kNeighbourClosure,     ///< "D_Hbar": reached from the rest of R through neighbours (D_H̄j)
   kRing,                 ///< "ring": within `rings` rings of R
   kAging,                ///< "aging": in R for `aging_views` views (or `aging_seconds`)
+  kCompanion,            ///< "D_C": a companion of a deleted face, looked at and measured nowhere
   kMerged,               ///< "merged": merged into another face (its surface lives on there)
 };
 /// The names above, as reports and files print them.
@@ -123,6 +139,12 @@ struct UpdateResult {
 struct FaceHistory {
   double last_validated_time_s = 0.0;
   std::uint32_t missed_views = 0;  ///< views in which the face was in R without being deleted
+  /// The update that inserted the face (the world's next ID when it began); 0: not known (a face of
+  /// the first world, or one made by merging).
+  brep::FaceId inserted_with = 0;
+  bool confirmed = false;  ///< validated by a view since it was inserted
+  bool orphaned = false;   ///< a face inserted with it, within companion_reach_m, was deleted
+  bool seen_nothing = false;  ///< a view since then looked at it and measured nothing there
 };
 
 /// How two neighbouring faces of the world meet, judged where they meet (their shared edges, or the
