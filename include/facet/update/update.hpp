@@ -47,7 +47,9 @@ void saveHypotheses(const std::vector<Hypothesis>& hypotheses, const std::filesy
 ///   nearer evidence decides, and a tie keeps the face (a face kept wrongly is seen again and deleted
 ///   later; a face deleted wrongly is a false removal, the worst error);
 /// - with hypotheses, never into a face of a hypothesis that lost no face to R (a present object).
-/// D_H0, the faces of a hypothesis that lost one to R, are deleted whole as in the paper.
+/// D_H0, the faces of a hypothesis that lost one to R, are deleted whole as in the paper. Beyond the
+/// paper, D_C (companions, UpdateParams::companion_reach_m) takes the loose pieces of a deleted thing
+/// that no deletion reaches and no view can see through.
 /// Limit: objects touching with coplanar faces (equal heights, flush walls) meet flat, like one
 /// surface in two pieces; without a validated face or a hypothesis beyond, the closure crosses.
 enum class DeletionPolicy {
