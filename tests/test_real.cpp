@@ -224,10 +224,15 @@ TEST(RealTote, TrackerKeepsTheToteAndDeletesOnlyObjects) {
   const ViewReport v2 = tracker.integrate(t.empty.recon.brep, I);
   fmt::print("tracker, tote full -> empty: {}; {} deleted, world {} faces\n", counts(v2.changes), v2.update.deleted.size(),
              v2.world_faces);
-  std::size_t deleted_objects = 0, closure_tote = 0;
+  std::size_t deleted_objects = 0, closure_tote = 0, companion_tote = 0;
   for (const auto& d : v2.update.deleted) {
     if (d.rule == update::DeletionRule::kMerged) continue;
     const Owner owner = ownerOf(t, full_labels.face_id, d.face);
+    // The full view's faces came in one update and its objects' faces go now, so the tote's walls
+    // beside them are candidates for the companions rule (D_C); some of them show no return at all
+    // (a broken-on-purpose D_C without its guards deleted tote faces measured nothing on all of their
+    // 729 and 905 pixels). None may go so.
+    companion_tote += d.rule == update::DeletionRule::kCompanion && owner == Owner::kTote ? 1 : 0;
     const bool in_removed = std::find(v2.changes.removed.begin(), v2.changes.removed.end(), d.face) != v2.changes.removed.end();
     // R itself must hold only what the view looked through.
     if (in_removed) {
@@ -243,6 +248,7 @@ TEST(RealTote, TrackerKeepsTheToteAndDeletesOnlyObjects) {
   // Known weakness: without a working surface or hypotheses, D_H̄ walks from an object into a tote
   // face the empty view did not measure. Guarded at today's count.
   EXPECT_LE(closure_tote, 1u);
+  EXPECT_EQ(companion_tote, 0u) << "tote faces deleted as companions of the objects";
   EXPECT_TRUE(tracker.world().validate().empty());
 }
 
