@@ -267,8 +267,8 @@ extern "C" std::size_t LLVMFuzzerMutate(std::uint8_t* data, std::size_t size, st
 
 namespace {
 
-const char* const kFields[] = {"rings", "aging_views", "aging_seconds", "closure_gap_m", "companion_reach_m", "size_m", "T_world_table",
-                               "seen_pixels_min", "depth_tol_per_m2", "overlap_min", "explained_fraction_min",
+const char* const kFields[] = {"rings", "aging_views", "aging_seconds", "closure_gap_m", "companion_reach_m", "size_m",
+                               "T_world_table", "seen_pixels_min", "depth_tol_per_m2", "overlap_min", "explained_fraction_min",
                                "width", "height", "fx", "cx", "baseline_m", "range_min_m", "incidence_max_deg",
                                "stereo_depth_tol_m", "min_face_pixels", "K", "id", "model", "score", "offset_tol_m",
                                "normal", "extent", "sensor", "limits", "working_surface", "update", "change"};

@@ -488,16 +488,16 @@ bool standsOnTable(const brep::BRep& world, const brep::Face& f) {
   return !table;
 }
 
-// The distance between two faces' bounding boxes (0 where they overlap).
-double boxDistance(const brep::BRep& world, const brep::Face& a, const brep::Face& b) {
-  const auto box = [&](const brep::Face& f) {
-    Eigen::AlignedBox3d out;
-    for (const auto& p : world.loopPoints(f.outer)) out.extend(p);
-    return out;
-  };
-  const Eigen::AlignedBox3d ba = box(a), bb = box(b);
-  const Eigen::Vector3d gap = (ba.min() - bb.max()).cwiseMax(bb.min() - ba.max()).cwiseMax(0.0);
-  return gap.norm();
+// A face's bounding box (its outer loop).
+Eigen::AlignedBox3d boxOf(const brep::BRep& world, const brep::Face& f) {
+  Eigen::AlignedBox3d box;
+  for (const auto& p : world.loopPoints(f.outer)) box.extend(p);
+  return box;
+}
+
+// The distance between two boxes (0 where they overlap).
+double boxDistance(const Eigen::AlignedBox3d& a, const Eigen::AlignedBox3d& b) {
+  return (a.min() - b.max()).cwiseMax(b.min() - a.max()).cwiseMax(0.0).norm();
 }
 
 // D_C, companions: a face a deletion leaves behind although it came into the world with the deleted
@@ -516,28 +516,37 @@ void deleteCompanions(const brep::BRep& world, const UpdateInputs& in, const std
                       DeletionPlan& plan) {
   if (!(in.params.companion_reach_m > 0)) return;
   const auto& faces = world.faces();
-  const auto entry = [&](const brep::Face& f) -> FaceHistory* {
-    const auto it = history.find(f.id);
-    return it == history.end() || it->second.inserted_with == 0 || it->second.confirmed ? nullptr : &it->second;
+  // The faces that can be companions at all: inserted by an update, validated by no view since.
+  struct Candidate {
+    std::size_t index;
+    FaceHistory* history;
+    Eigen::AlignedBox3d box;
   };
-  const auto spared = [&](std::size_t u) { return blocked[u] || hits.present[u] || plan.faces.contains(faces[u].id); };
+  std::vector<Candidate> candidates;
+  for (std::size_t u = 0; u < faces.size(); ++u) {
+    const auto it = history.find(faces[u].id);
+    if (it != history.end() && it->second.inserted_with != 0 && !it->second.confirmed)
+      candidates.push_back({u, &it->second, boxOf(world, faces[u])});
+  }
+  if (candidates.empty()) return;
   // This view's evidence: looked at (enough measurable pixels) and measured nothing on nearly all.
   if (in.changes.world.size() == faces.size()) {
-    for (std::size_t u = 0; u < faces.size(); ++u) {
-      FaceHistory* hu = entry(faces[u]);
-      const change::WorldEvidence& e = in.changes.world[u];
-      if (hu == nullptr || e.id != faces[u].id) continue;
-      if (e.measurable >= kCompanionPixelsMin && e.missing >= kCompanionNothingShare * e.measurable) hu->seen_nothing = true;
+    for (const Candidate& c : candidates) {
+      const change::WorldEvidence& e = in.changes.world[c.index];
+      if (e.id == faces[c.index].id && e.measurable >= kCompanionPixelsMin && e.missing >= kCompanionNothingShare * e.measurable)
+        c.history->seen_nothing = true;
     }
   }
+  const auto spared = [&](std::size_t u) { return blocked[u] || hits.present[u] || plan.faces.contains(faces[u].id); };
+  // Orphans: candidates inserted with a face that goes now, within reach of it.
   for (const auto& [id, deletion] : plan.faces) {
-    const brep::Face& r = faces[static_cast<std::size_t>(world.findFace(id))];
     const auto hr = history.find(id);
     if (hr == history.end() || hr->second.inserted_with == 0) continue;
-    for (std::size_t u = 0; u < faces.size(); ++u) {
-      FaceHistory* hu = entry(faces[u]);
-      if (hu == nullptr || hu->inserted_with != hr->second.inserted_with || spared(u)) continue;
-      if (boxDistance(world, faces[u], r) <= in.params.companion_reach_m) hu->orphaned = true;
+    const Eigen::AlignedBox3d box = boxOf(world, faces[static_cast<std::size_t>(world.findFace(id))]);
+    for (const Candidate& c : candidates) {
+      if (c.history->inserted_with == hr->second.inserted_with && !spared(c.index) &&
+          boxDistance(c.box, box) <= in.params.companion_reach_m)
+        c.history->orphaned = true;
     }
   }
   const auto meetsWhatStays = [&](std::size_t u) {
@@ -547,12 +556,11 @@ void deleteCompanions(const brep::BRep& world, const UpdateInputs& in, const std
     return false;
   };
   std::vector<FaceId> companions;
-  for (std::size_t u = 0; u < faces.size(); ++u) {
-    const FaceHistory* hu = entry(faces[u]);
-    if (hu == nullptr || !hu->orphaned || !hu->seen_nothing || spared(u)) continue;
-    if (!standsOnTable(world, faces[u]) && !meetsWhatStays(u)) companions.push_back(faces[u].id);
+  for (const Candidate& c : candidates) {
+    if (!c.history->orphaned || !c.history->seen_nothing || spared(c.index)) continue;
+    if (!standsOnTable(world, faces[c.index]) && !meetsWhatStays(c.index)) companions.push_back(faces[c.index].id);
   }
-  for (FaceId c : companions) plan.add(c, DeletionRule::kCompanion);
+  for (FaceId id : companions) plan.add(id, DeletionRule::kCompanion);
 }
 
 // The faces the policy deletes; updates the aging history of R and V.
@@ -928,7 +936,7 @@ UpdateResult updateWorld(const brep::BRep& world, const UpdateInputs& in, std::m
     report.not_inserted.emplace_back(id, why);
     std::erase(report.inserted, id);
   }
-  for (FaceId id : report.inserted) history[id] = FaceHistory{in.time_s, 0, world.nextId(), false, false, false};
+  for (FaceId id : report.inserted) history[id] = {.last_validated_time_s = in.time_s, .inserted_with = world.nextId()};
   for (auto& [f, d] : plan.faces) report.deleted.push_back(d);
   report.dropped_hypotheses.assign(plan.dropped_hypotheses.begin(), plan.dropped_hypotheses.end());
   // Only faces of the new world keep a history: deleted faces and faces merged into others leave, so
