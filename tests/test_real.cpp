@@ -229,9 +229,7 @@ TEST(RealTote, TrackerKeepsTheToteAndDeletesOnlyObjects) {
     if (d.rule == update::DeletionRule::kMerged) continue;
     const Owner owner = ownerOf(t, full_labels.face_id, d.face);
     // The full view's faces came in one update and its objects' faces go now, so the tote's walls
-    // beside them are candidates for the companions rule (D_C); some of them show no return at all
-    // (a broken-on-purpose D_C without its guards deleted tote faces measured nothing on all of their
-    // 729 and 905 pixels). None may go so.
+    // beside them are candidates for the companions rule (D_C). None may go so.
     companion_tote += d.rule == update::DeletionRule::kCompanion && owner == Owner::kTote ? 1 : 0;
     const bool in_removed = std::find(v2.changes.removed.begin(), v2.changes.removed.end(), d.face) != v2.changes.removed.end();
     // R itself must hold only what the view looked through.
@@ -249,6 +247,18 @@ TEST(RealTote, TrackerKeepsTheToteAndDeletesOnlyObjects) {
   // face the empty view did not measure. Guarded at today's count.
   EXPECT_LE(closure_tote, 1u);
   EXPECT_EQ(companion_tote, 0u) << "tote faces deleted as companions of the objects";
+  // ... although some tote faces this view looks at show no return at all, D_C's "measured nothing":
+  // on real data that alone is no evidence of absence (its other guards keep them).
+  std::size_t tote_nothing = 0;
+  for (std::size_t f = 0; f < full_world.faces().size(); ++f) {
+    const change::WorldEvidence& e = v2.changes.world[f];
+    if (ownerOf(t, full_labels.face_id, e.id) != Owner::kTote || e.measurable < update::kCompanionPixelsMin ||
+        e.missing < update::kCompanionNothingShare * e.measurable)
+      continue;
+    ++tote_nothing;
+    fmt::print("  tote face {} measured nothing on {} of its {} measurable pixels\n", e.id, e.missing, e.measurable);
+  }
+  EXPECT_GT(tote_nothing, 0u) << "the companions check above is only as strong as its candidates";
   EXPECT_TRUE(tracker.world().validate().empty());
 }
 
