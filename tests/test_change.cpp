@@ -277,6 +277,55 @@ TEST_F(ChangeTest, SurfaceCutAtAnotherAngleIsValidatedByDepthAndNotAddedAgain) {
   EXPECT_FALSE(has(c.added, patch));
 }
 
+// S: a world face that is one plane across two facets of a ridge (the reconstruction of an earlier
+// view bridged them) is measured at its depth, but 2-5 mm off the measurement where the view's two
+// facets fit it exactly. The facets are added and the plate superseded; with the plate itself measured,
+// without a measurement, or with C covering only one facet, nothing is superseded and the facets are
+// explained by the plate as before.
+TEST_F(ChangeTest, APlaneAcrossTwoFacetsIsSupersededByTheFacetsThatFitTheMeasurement) {
+  const double tilt = 11.0 * std::numbers::pi / 180.0, half = 0.05, ridge = 0.3;
+  const double drop = half * std::tan(tilt);
+  const BRep world = BRep::build(table({}) + std::vector<FaceInput>{plate(-0.05, -half, 0.05, half, ridge - drop / 2)});
+  auto facet = [&](double sign) {  // from the ridge line y = 0 down to y = sign · half
+    FaceInput f;
+    f.outer = {{-0.05, 0.0, ridge}, {0.05, 0.0, ridge}, {0.05, sign * half, ridge - drop}, {-0.05, sign * half, ridge - drop}};
+    if (sign < 0) std::reverse(f.outer.begin(), f.outer.end());
+    return f;
+  };
+  const BRep current = BRep::build(table({}) + std::vector<FaceInput>{facet(1.0), facet(-1.0)});
+  const BRep one_facet = BRep::build(table({}) + std::vector<FaceInput>{facet(1.0)});
+  const FaceId top = faceOf(world, Eigen::Vector3d::UnitZ());
+  const auto measure = [&](const BRep& truth) { return projector().project(truth, config.camera, above, config.limits).depth_m; };
+  const auto [pw, pc] = projector().projectPair(world, current, config.camera, above, config.limits);
+  const std::vector<FaceId> facets = {current.faces()[current.faces().size() - 2].id, current.faces().back().id};
+
+  ChangeSet c;
+  detector.classify(world, current, pw, pc, measure(current), c);
+  const auto& e = c.world[static_cast<std::size_t>(world.findFace(top))];
+  EXPECT_TRUE(e.partners.empty()) << "11° is beyond η";
+  EXPECT_TRUE(e.present) << "measured within the depth tolerance";
+  EXPECT_GT(e.fit_world_m, 4.0 * e.fit_current_m) << "the facets fit the measurement, the plate does not";
+  EXPECT_TRUE(has(c.validated, top));
+  EXPECT_TRUE(has(c.superseded, top));
+  for (FaceId g : facets) EXPECT_TRUE(has(c.added, g)) << "facet " << g;
+  EXPECT_TRUE(c.removed.empty());
+
+  ChangeSet plate_measured;
+  detector.classify(world, current, pw, pc, measure(world), plate_measured);
+  EXPECT_TRUE(plate_measured.superseded.empty()) << "the plate fits its own measurement";
+  EXPECT_TRUE(has(plate_measured.validated, top));
+  for (FaceId g : facets) EXPECT_TRUE(has(plate_measured.explained, g)) << "facet " << g;
+
+  EXPECT_TRUE(detector.classify(world, current, pw, pc).superseded.empty()) << "no measurement, no fit";
+
+  const auto [pw1, pc1] = projector().projectPair(world, one_facet, config.camera, above, config.limits);
+  ChangeSet half_covered;
+  detector.classify(world, one_facet, pw1, pc1, measure(current), half_covered);
+  EXPECT_TRUE(half_covered.superseded.empty()) << "A covers half the plate: its other half would be lost";
+  EXPECT_TRUE(has(half_covered.validated, top));
+  EXPECT_TRUE(has(half_covered.explained, one_facet.faces().back().id)) << "explained by the plate again";
+}
+
 TEST_F(ChangeTest, HalfSeenThroughHalfHiddenIsRemoved) {
   const BRep world = BRep::build(table({box(0, 0, 0.1, 0.1)}));
   const BRep current = BRep::build(table({}) + std::vector<FaceInput>{plate(-0.2, -0.2, 0.0, 0.2, 0.4)});
@@ -444,6 +493,9 @@ TEST(ChangeParamsJson, EveryFieldRoundTrips) {
   set.phi.present_fraction_min = 0.35;
   set.phi.explained_fraction_min = 0.45;
   set.phi.through_margin = 2.0;
+  set.phi.supersede_fit_ratio = 3.0;
+  set.phi.supersede_fit_margin_m = 0.001;
+  set.phi.supersede_cover_min = 0.7;
   const std::string text = toJson(set);
   const ChangeParams back = changeParamsFromJson(text);
   std::size_t checked = 0;
@@ -459,6 +511,9 @@ TEST(ChangeParamsJson, EveryFieldRoundTrips) {
   FACET_EXPECT_ROUND_TRIP(phi.present_fraction_min);
   FACET_EXPECT_ROUND_TRIP(phi.explained_fraction_min);
   FACET_EXPECT_ROUND_TRIP(phi.through_margin);
+  FACET_EXPECT_ROUND_TRIP(phi.supersede_fit_ratio);
+  FACET_EXPECT_ROUND_TRIP(phi.supersede_fit_margin_m);
+  FACET_EXPECT_ROUND_TRIP(phi.supersede_cover_min);
 #undef FACET_EXPECT_ROUND_TRIP
   EXPECT_EQ(checked, leaves(nlohmann::json::parse(text))) << "the writer writes a field this test does not check";
 }
@@ -479,6 +534,10 @@ TEST(ChangeParamsJson, UnknownKeysAndBadValuesAreNamed) {
   EXPECT_NE(refusal(R"({"eta": {"overlap_min": 1.5}})").find("eta.overlap_min must be a fraction"), std::string::npos);
   EXPECT_NE(refusal(R"({"eta": 5})").find("expected an object"), std::string::npos);
   EXPECT_NE(refusal(R"({"phi": {"through_margin": 0.5}})").find("phi.through_margin must be a finite factor of at least 1"),
+            std::string::npos);
+  EXPECT_NE(refusal(R"({"phi": {"supersede_fit_ratio": 0.9}})").find("phi.supersede_fit_ratio must be a finite factor of at least 1"),
+            std::string::npos);
+  EXPECT_NE(refusal(R"({"phi": {"supersede_cover_min": 1.2}})").find("phi.supersede_cover_min must be a fraction"),
             std::string::npos);
   EXPECT_EQ(changeParamsFromJson("{}").phi.seen_pixels_min, ChangeParams{}.phi.seen_pixels_min);
 }

@@ -417,6 +417,48 @@ update::UpdateResult updateRemoving(const BRep& world, std::vector<FaceId> remov
   return update::updateWorld(world, in, history);
 }
 
+// S: a superseded face leaves the world (rule "superseded", whatever the policy) and the added faces
+// that replace it come in; the world stays valid. Not superseded, the same face stays.
+TEST(DeletionSuperseded, ASupersededFaceIsReplacedByTheAddedFaces) {
+  auto square = [](double x0, double y0, double x1, double y1, double z) {
+    FaceInput f;
+    f.outer = {{x0, y0, z}, {x1, y0, z}, {x1, y1, z}, {x0, y1, z}};
+    return f;
+  };
+  std::vector<FaceInput> w = brep::shapes::tableScene(2.0, 1.6, {});
+  w.push_back(square(-0.05, -0.05, 0.05, 0.05, 0.3));
+  const BRep world = BRep::build(w);
+  std::vector<FaceInput> c = {square(-0.05, -0.05, 0.05, 0.0, 0.3), square(-0.05, 0.0, 0.05, 0.05, 0.3)};
+  for (std::size_t i = 0; i < c.size(); ++i) c[i].id = static_cast<FaceId>(i + 1);
+  const BRep current = BRep::build(c);
+  const FaceId plate = world.faces().back().id;
+  const std::vector<update::Hypothesis> none;
+  const brep::ObjectDatabase db;
+  for (const auto policy : {update::DeletionPolicy::kPaper, update::DeletionPolicy::kRemovedOnly}) {
+    change::ChangeSet changes;
+    changes.validated = {plate};
+    changes.added = {1, 2};
+    changes.superseded = {plate};
+    update::UpdateParams params;
+    params.policy = policy;
+    std::map<FaceId, update::FaceHistory> history;
+    const update::UpdateResult r = update::updateWorld(world, {current, changes, none, db, params, {}, 1.0}, history);
+    ASSERT_EQ(r.report.deleted.size(), 1u);
+    EXPECT_EQ(r.report.deleted[0].face, plate);
+    EXPECT_EQ(r.report.deleted[0].rule, update::DeletionRule::kSuperseded);
+    EXPECT_STREQ(update::toString(r.report.deleted[0].rule), "superseded");
+    EXPECT_EQ(r.report.inserted.size(), 2u);
+    EXPECT_EQ(r.world.faces().size(), world.faces().size() + 1);
+    EXPECT_TRUE(r.world.validate().empty());
+
+    changes.superseded.clear();
+    changes.added.clear();
+    const update::UpdateResult kept = update::updateWorld(world, {current, changes, none, db, params, {}, 1.0}, history);
+    EXPECT_TRUE(kept.report.deleted.empty());
+    EXPECT_NE(kept.world.findFace(plate), brep::kInvalid);
+  }
+}
+
 // Issue 17: the neighbour closure does not cross a concave crease. A flat box is removed beside a
 // tall box 1 mm away, whose wall facing it the views saw only above the flat box's top: the two
 // meet concavely across the 5 mm closure gap, like an L-block's inner crease. Without hypotheses

@@ -296,7 +296,7 @@ void ChangeDetector::classify(const brep::BRep& world, const brep::BRep& current
     pairByGeometry(world, current, out);
     pairByPixels(world, current, out);
     decideWorldSets(out);
-    decideCurrentSets(out);
+    decideSuperseded(world, out);
   } catch (...) {
     clear(out);
     throw;
@@ -304,7 +304,7 @@ void ChangeDetector::classify(const brep::BRep& world, const brep::BRep& current
 }
 
 void ChangeDetector::clear(ChangeSet& out) {
-  for (auto* set : {&out.added, &out.validated, &out.removed, &out.occluded, &out.explained}) set->clear();
+  for (auto* set : {&out.added, &out.validated, &out.removed, &out.occluded, &out.superseded, &out.explained}) set->clear();
   // The partner lists go to the spares, so the next view's lists reuse their capacity.
   for (auto& [id, list] : out.partners) spare_lists_.push_back(std::move(list));
   out.partners.clear();
@@ -367,8 +367,16 @@ struct PixelPass {
           // shows there; anything else is read from C, a reconstructed surface (a stray or unreconstructed
           // measurement behind f is not taken as seeing through it).
           const bool measured_at_f = measured != nullptr && std::abs(measured[k] - zw) <= d0 + k2 * zw * zw;
-          countWorldPixel(world[fw], interior && (pw.flags[k] & gpu::kMeasurable), !measured_at_f && idc == brep::kNoFace,
-                          zw, measured_at_f ? zw : zc, tol, through_k * tol);
+          const bool measurable = interior && (pw.flags[k] & gpu::kMeasurable);
+          countWorldPixel(world[fw], measurable, !measured_at_f && idc == brep::kNoFace, zw, measured_at_f ? zw : zc, tol,
+                          through_k * tol);
+          // How well f and C fit the measurement where both agree with it (S's evidence).
+          if (measured_at_f && measurable && idc != brep::kNoFace && std::abs(measured[k] - zc) <= tol) {
+            WorldEvidence& e = world[fw];
+            ++e.fit_pixels;
+            e.fit_world_m += std::abs(measured[k] - zw);
+            e.fit_current_m += std::abs(measured[k] - zc);
+          }
         }
         if (idc != brep::kNoFace && countCurrentPixel(current[fc], idw == brep::kNoFace, zw, zc, tol)) {
           countPairPixel(pairs, pair_slot, fw, fc);
@@ -387,6 +395,9 @@ void addCounts(WorldEvidence& e, const WorldEvidence& c) {
   e.near_behind += c.near_behind;
   e.front += c.front;
   e.missing += c.missing;
+  e.fit_pixels += c.fit_pixels;
+  e.fit_world_m += c.fit_world_m;
+  e.fit_current_m += c.fit_current_m;
 }
 void addCounts(CurrentEvidence& e, const CurrentEvidence& c) {
   e.pixels += c.pixels;
@@ -520,10 +531,13 @@ void ChangeDetector::decideWorldSets(ChangeSet& out) {
 
 void ChangeDetector::decideCurrentSets(ChangeSet& out) const {
   // A current face partnered with a validated face is not new; one mostly at the depth of a kept
-  // world face (V or O) is explained; the rest is A.
+  // world face (V \ S or O) is explained; the rest is A.
+  out.added.clear();
+  out.explained.clear();
+  for (CurrentEvidence& e : out.current) e.same_kept = 0;
   for (const auto& [key, count] : pairs_) {
-    const auto f = static_cast<std::size_t>(key >> 32);
-    if (!out.world[f].through) out.current[static_cast<std::size_t>(key & 0xFFFFFFFFu)].same_kept += count;
+    const WorldEvidence& f = out.world[static_cast<std::size_t>(key >> 32)];
+    if (!f.through && !f.superseded) out.current[static_cast<std::size_t>(key & 0xFFFFFFFFu)].same_kept += count;
   }
   const std::uint32_t seen_min = seenPixelsMin();
   for (std::size_t g = 0; g < out.current.size(); ++g) {
@@ -538,6 +552,45 @@ void ChangeDetector::decideCurrentSets(ChangeSet& out) const {
   }
 }
 
+void ChangeDetector::decideSuperseded(const brep::BRep& world, ChangeSet& out) {
+  // Candidates: validated without a partner (by depth alone), and a worse fit to the measurement
+  // than C's surface on the same pixels. They explain no current face, so C's faces there can be A.
+  const std::uint32_t seen_min = seenPixelsMin();
+  const VisibilityParams& phi = params_.phi;
+  bool any = false;
+  for (std::size_t f = 0; f < out.world.size(); ++f) {
+    WorldEvidence& e = out.world[f];
+    e.superseded = isValidated(e) && e.partners.empty() && !world.faces()[f].working_surface && e.fit_pixels >= seen_min &&
+                   e.fit_world_m > phi.supersede_fit_ratio * e.fit_current_m + phi.supersede_fit_margin_m * e.fit_pixels;
+    any = any || e.superseded;
+  }
+  decideCurrentSets(out);
+  if (!any) return;
+  // Kept only where A's faces cover the candidate at its depth: the surface stays in the model.
+  added_mark_.assign(out.current.size(), false);
+  for (std::size_t g = 0, a = 0; g < out.current.size() && a < out.added.size(); ++g) {
+    if (out.current[g].id == out.added[a]) added_mark_[g] = true, ++a;  // A is in C's order
+  }
+  cover_.assign(out.world.size(), 0);
+  for (const auto& [key, count] : pairs_) {
+    if (added_mark_[static_cast<std::size_t>(key & 0xFFFFFFFFu)]) cover_[static_cast<std::size_t>(key >> 32)] += count;
+  }
+  bool dropped = false;
+  for (std::size_t f = 0; f < out.world.size(); ++f) {
+    WorldEvidence& e = out.world[f];
+    if (!e.superseded) continue;
+    if (isShare(cover_[f], phi.supersede_cover_min, e.measurable) && cover_[f] >= seen_min) {
+      out.superseded.push_back(e.id);
+    } else {
+      e.superseded = false;
+      dropped = true;
+    }
+  }
+  // A candidate that stays explains C's faces again (S only shrinks here: what A loses is covered by
+  // a kept world face).
+  if (dropped) decideCurrentSets(out);
+}
+
 std::uint32_t ChangeDetector::seenPixelsMin() const {
   return static_cast<std::uint32_t>(std::max(0, params_.phi.seen_pixels_min));
 }
@@ -548,6 +601,7 @@ std::string ChangeSet::toJson() const {
   j["validated"] = validated;
   j["removed"] = removed;
   j["occluded"] = occluded;
+  j["superseded"] = superseded;
   j["explained"] = explained;
   nlohmann::json jp = nlohmann::json::object();
   for (const auto& [f, gs] : partners) jp[std::to_string(f)] = gs;
@@ -558,6 +612,13 @@ std::string ChangeSet::toJson() const {
                                 {"behind", e.behind},   {"near_behind", e.near_behind}, {"front", e.front},
                                 {"missing", e.missing}, {"visible", e.visible},         {"through", e.through},
                                 {"present", e.present}, {"partners", e.partners}};
+    if (e.fit_pixels > 0) {
+      // The fit of S, as mean distances of the measurement from f and from C (millimetres).
+      ew[std::to_string(e.id)]["fit"] = {{"pixels", e.fit_pixels},
+                                         {"world_mm", 1000.0 * e.fit_world_m / e.fit_pixels},
+                                         {"current_mm", 1000.0 * e.fit_current_m / e.fit_pixels},
+                                         {"superseded", e.superseded}};
+    }
   }
   nlohmann::json ec = nlohmann::json::object();
   for (const auto& e : current) {

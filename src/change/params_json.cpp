@@ -26,7 +26,8 @@ void readEta(const nlohmann::json& j, const std::string& context, Correspondence
 void readPhi(const nlohmann::json& j, const std::string& context, VisibilityParams& phi) {
   const std::string ctx = context + ": phi";
   json::expectKeys(j, {"depth_tol_m", "depth_tol_per_m2", "seen_pixels_min", "seen_fraction_min", "seen_through_min",
-                       "present_fraction_min", "explained_fraction_min", "through_margin"},
+                       "present_fraction_min", "explained_fraction_min", "through_margin", "supersede_fit_ratio",
+                       "supersede_fit_margin_m", "supersede_cover_min"},
                    ctx);
   phi.depth_tol_m = json::numberOr(j, "depth_tol_m", phi.depth_tol_m, ctx);
   phi.depth_tol_per_m2 = json::numberOr(j, "depth_tol_per_m2", phi.depth_tol_per_m2, ctx);
@@ -38,6 +39,9 @@ void readPhi(const nlohmann::json& j, const std::string& context, VisibilityPara
   phi.present_fraction_min = json::numberOr(j, "present_fraction_min", phi.present_fraction_min, ctx);
   phi.explained_fraction_min = json::numberOr(j, "explained_fraction_min", phi.explained_fraction_min, ctx);
   phi.through_margin = json::numberOr(j, "through_margin", phi.through_margin, ctx);
+  phi.supersede_fit_ratio = json::numberOr(j, "supersede_fit_ratio", phi.supersede_fit_ratio, ctx);
+  phi.supersede_fit_margin_m = json::numberOr(j, "supersede_fit_margin_m", phi.supersede_fit_margin_m, ctx);
+  phi.supersede_cover_min = json::numberOr(j, "supersede_cover_min", phi.supersede_cover_min, ctx);
 }
 
 void checkRanges(const ChangeParams& p, const std::string& context) {
@@ -53,12 +57,21 @@ void checkRanges(const ChangeParams& p, const std::string& context) {
                             context, p.phi.through_margin),
                 ErrorCode::kInvalidFile);
   }
+  // A face that fits no worse than C (a ratio below 1) would be replaced by any equal cut of it.
+  if (!(p.phi.supersede_fit_ratio >= 1.0) || !std::isfinite(p.phi.supersede_fit_ratio) ||
+      !(p.phi.supersede_fit_margin_m >= 0.0) || !std::isfinite(p.phi.supersede_fit_margin_m)) {
+    throw Error(fmt::format("{}: phi.supersede_fit_ratio must be a finite factor of at least 1 and phi.supersede_fit_margin_m "
+                            "a finite distance of at least 0, not {} and {}",
+                            context, p.phi.supersede_fit_ratio, p.phi.supersede_fit_margin_m),
+                ErrorCode::kInvalidFile);
+  }
   // Shares of a face's pixels or area: a fraction outside [0, 1] would make a set empty or total.
   for (const auto& [name, value] : {std::pair{"eta.overlap_min", p.eta.overlap_min},
                                     std::pair{"phi.seen_fraction_min", p.phi.seen_fraction_min},
                                     std::pair{"phi.seen_through_min", p.phi.seen_through_min},
                                     std::pair{"phi.present_fraction_min", p.phi.present_fraction_min},
-                                    std::pair{"phi.explained_fraction_min", p.phi.explained_fraction_min}}) {
+                                    std::pair{"phi.explained_fraction_min", p.phi.explained_fraction_min},
+                                    std::pair{"phi.supersede_cover_min", p.phi.supersede_cover_min}}) {
     if (!(value >= 0.0 && value <= 1.0)) {
       throw Error(fmt::format("{}: {} must be a fraction in [0, 1], not {}", context, name, value), ErrorCode::kInvalidFile);
     }
@@ -89,7 +102,10 @@ nlohmann::json paramsToJson(const ChangeParams& p) {
             {"seen_through_min", p.phi.seen_through_min},
             {"present_fraction_min", p.phi.present_fraction_min},
             {"explained_fraction_min", p.phi.explained_fraction_min},
-            {"through_margin", p.phi.through_margin}}}};
+            {"through_margin", p.phi.through_margin},
+            {"supersede_fit_ratio", p.phi.supersede_fit_ratio},
+            {"supersede_fit_margin_m", p.phi.supersede_fit_margin_m},
+            {"supersede_cover_min", p.phi.supersede_cover_min}}}};
 }
 
 std::string toJson(const ChangeParams& params) { return paramsToJson(params).dump(2); }

@@ -255,10 +255,20 @@ void carryOrigins(Origins& origins, const brep::BRep& world_before, const brep::
   std::erase_if(origins, [&](const auto& entry) { return world_after.findFace(entry.first) == brep::kInvalid; });
 }
 
-// The view's deletions (merges aside) of faces whose owner is still there: false removals. A face
-// without an origin record cannot be judged; it is listed, not guessed (by η) or skipped.
+// The view's deletions (merges aside) of faces whose owner is still there: false removals. A
+// superseded face is not one when a face the view added is its owner's (the surface lives on there);
+// otherwise it is. A face without an origin record cannot be judged; it is listed, not guessed (by η)
+// or skipped.
 void judgeDeletions(const update::UpdateReport& update, const brep::BRep& world_before, const Origins& origins,
+                    const std::vector<brep::FaceId>& added, const std::map<brep::FaceId, PixelVote>& votes,
                     const SceneState& state, std::uint32_t view, const std::vector<PlacedObject>& history, ViewResult& vr) {
+  const auto added_by = [&](const FaceOwner& owner) {
+    return std::any_of(added.begin(), added.end(), [&](brep::FaceId g) {
+      const auto it = votes.find(g);
+      return it != votes.end() && it->second.attributed() && it->second.owner.kind == owner.kind &&
+             it->second.owner.object == owner.object && it->second.owner.version == owner.version;
+    });
+  };
   for (const auto& d : update.deleted) {
     if (d.rule == update::DeletionRule::kMerged) continue;  // its surface lives on in the face it was merged into
     if (world_before.findFace(d.face) == brep::kInvalid) continue;
@@ -268,6 +278,7 @@ void judgeDeletions(const update::UpdateReport& update, const brep::BRep& world_
       continue;
     }
     const PixelVote& o = it->second;
+    if (d.rule == update::DeletionRule::kSuperseded && added_by(o.owner)) continue;
     if (presentIn(o.owner, state, view))
       vr.false_removals.push_back({d.face, placementName(o.owner, history), update::toString(d.rule), world_before.face(d.face).area_m2, o.share});
   }
@@ -854,7 +865,7 @@ class ScenarioRun {
       if (vote.owner.kind == FaceOwner::Kind::kArm) vote.owner.version = vr.view;  // an arm is there for one view
     }
     v.before = attributedOnly(origins_);
-    judgeDeletions(v.report.update, v.world_before, origins_, state_, vr.view, result_.history, vr);
+    judgeDeletions(v.report.update, v.world_before, origins_, v.report.changes.added, v.votes, state_, vr.view, result_.history, vr);
     vr.cross_owner_merges = crossOwnerMerges(v.report, origins_, v.votes);
     carryOrigins(origins_, v.world_before, world_after, tracker_.lastCurrent(), v.report, v.votes);
     v.after = attributedOnly(origins_);

@@ -46,6 +46,7 @@ const char* toString(DeletionRule rule) {
     case DeletionRule::kRing: return "ring";
     case DeletionRule::kAging: return "aging";
     case DeletionRule::kCompanion: return "D_C";
+    case DeletionRule::kSuperseded: return "superseded";
     case DeletionRule::kMerged: return "merged";
   }
   return "unknown";
@@ -594,6 +595,8 @@ DeletionPlan planDeletions(const brep::BRep& world, const UpdateInputs& in, std:
       break;
     }
   }
+  // Whatever the policy: a superseded face's surface lives on in the added faces that replace it.
+  for (FaceId s : in.changes.superseded) plan.add(s, DeletionRule::kSuperseded);
   for (FaceId v : in.changes.validated) {
     FaceHistory& h = history[v];
     h.last_validated_time_s = in.time_s;

@@ -27,9 +27,15 @@
 ///   V = { f ∈ F_W | ¬through(f) ∧ (P(f) ≠ ∅ ∨ present(f)) }   validated (by η, by association, by depth)
 ///   O = F_W \ (R ∪ V)                                    occluded: no decision, f stays
 ///   A = { g ∈ F_C | g ∉ P(f) for every f ∈ V ∧ ¬explained(g) }
-///   explained(g) = g's pixels at the depth of a world face of V ∪ O number ≥ `seen_pixels_min` and
-///                  ≥ `explained_fraction_min` of g's pixels: a surface W already has (cut into other
-///                  patches) is not added again as a duplicate.
+///   explained(g) = g's pixels at the depth of a world face of (V \ S) ∪ O number ≥ `seen_pixels_min`
+///                  and ≥ `explained_fraction_min` of g's pixels: a surface W already has (cut into
+///                  other patches) is not added again as a duplicate.
+///   S = { f ∈ V | P(f) = ∅ ∧ fits_worse(f) ∧ f's pixels at the depth of faces of A ≥
+///         `supersede_cover_min` · measurable }                  superseded: replaced by A's faces
+///   fits_worse(f) = over f's measurable pixels where the view measured a surface at f's depth and C's
+///                  surface agrees with the measurement (≥ `seen_pixels_min` of them), the measurement's
+///                  mean distance from f exceeds `supersede_fit_ratio` times its mean distance from C,
+///                  plus `supersede_fit_margin_m`.
 ///
 /// Where this departs from the paper (section 3.4), and why:
 /// - The paper removes f when no g passes η and ϕ(f) holds. On real depth images the same noisy,
@@ -49,6 +55,14 @@
 ///   past a world face's slightly misplaced border read as "behind" and deleted faces of objects
 ///   still there (a variant tried and not kept), so R is decided on C as before and can only shrink
 ///   with the measurement. The current faces' evidence and the association stay on φ(C).
+/// - Superseded faces (S, beyond the paper): a world face that the view measures where it is, but
+///   that no current face matches (no η partner, no association), stays in V by depth. When it is a
+///   poor plane through a curved or faceted surface (one plane across two facets of a prism, say), the
+///   view's faces of that surface, which fit the measurement much better, were explained by it and
+///   never added: the world kept the poor face for good. Such a face is replaced: C's faces there
+///   count as added (the surface stays in the model) and updateWorld deletes the old face
+///   (DeletionRule::kSuperseded). Only with the view's measured depth (which decides the fit), and
+///   never the working surface. It deletes no surface: S is decided only where A's faces cover f.
 /// - Correspondence is many-to-many: a world face may be explained by several current patches and a
 ///   current face by several world faces; updateWorld merges each connected group into one face.
 
@@ -102,6 +116,12 @@ struct VisibilityParams {
   /// A pixel is `behind` (seen through) only when the view's surface lies more than through_margin · δ(z)
   /// behind f; between δ(z) and that it is `near_behind`, evidence of nothing.
   double through_margin = 1.5;
+  /// S: the measurement's mean distance from a partnerless world face over that from C's surface,
+  /// beyond which (and beyond `supersede_fit_margin_m` more) C's faces describe the surface better.
+  double supersede_fit_ratio = 2.0;
+  double supersede_fit_margin_m = 0.0005;
+  /// S: share of f's measurable pixels that the added faces must cover at f's depth.
+  double supersede_cover_min = 0.6;
 };
 
 struct ChangeParams {
@@ -129,9 +149,15 @@ struct WorldEvidence {
   std::uint32_t near_behind = 0; ///< ... and C's surface lies behind f by δ to through_margin · δ: neither
   std::uint32_t front = 0;       ///< ... and C shows a surface in front of f (occluded by something new)
   std::uint32_t missing = 0;     ///< ... and C shows nothing
+  /// ... and the view measured a surface at f's depth where C's surface agrees with the measurement
+  /// too: the pixels, and the sums of the measurement's distances from f and from C there (metres).
+  std::uint32_t fit_pixels = 0;
+  double fit_world_m = 0.0;
+  double fit_current_m = 0.0;
   bool visible = false;          ///< ϕ(f, C, T, L)
   bool through = false;          ///< through(f): seen through on enough pixels (f ∈ R)
   bool present = false;          ///< present(f): measured at its depth on enough pixels
+  bool superseded = false;       ///< f ∈ S (then also in V): replaced by faces of A
   std::vector<brep::FaceId> partners;  ///< P(f): faces g of C with η(f, g) or associated by pixels
 };
 
@@ -151,6 +177,7 @@ struct ChangeSet {
   std::vector<brep::FaceId> validated;  ///< V ⊆ F_W
   std::vector<brep::FaceId> removed;    ///< R ⊆ F_W
   std::vector<brep::FaceId> occluded;   ///< O ⊆ F_W
+  std::vector<brep::FaceId> superseded; ///< S ⊆ V: faces that A's faces replace (updateWorld deletes them)
   /// Faces of C that are neither in A nor a partner of V: W has their surface already (explained(g)).
   std::vector<brep::FaceId> explained;
   /// For each validated face with partners, the faces of C that explain it (P(f)); faces validated
@@ -160,7 +187,7 @@ struct ChangeSet {
   std::vector<CurrentEvidence> current;  ///< indexed like C.faces()
   ChangeParams params;
 
-  /// {"added": [...], "validated": [...], "removed": [...], "occluded": [...], "explained": [...],
+  /// {"added": [...], "validated": [...], "removed": [...], "occluded": [...], "superseded": [...], "explained": [...],
   ///  "partners": {...},
   ///  "evidence": {"world": {...}, "current": {...}}, "params": {...}}
   std::string toJson() const;
@@ -207,6 +234,8 @@ class ChangeDetector {
   void decideWorldSets(ChangeSet& out);
   /// A and the explained faces of C, once V is known.
   void decideCurrentSets(ChangeSet& out) const;
+  // S (see above): candidates by their fit, kept where A's faces cover them.
+  void decideSuperseded(const brep::BRep& world, ChangeSet& out);
 
   /// Empties every list of `out`, keeping capacity (the partner lists go to spare_lists_).
   void clear(ChangeSet& out);
@@ -220,6 +249,8 @@ class ChangeDetector {
   double cos_normal_;
   std::vector<std::uint32_t> world_table_;    // face ID -> index
   std::vector<std::uint32_t> current_table_;
+  std::vector<bool> added_mark_;       // decideSuperseded: per face of C, in A
+  std::vector<std::uint32_t> cover_;   // ... per world face, its pixels at the depth of A's faces
   std::vector<std::pair<std::int64_t, std::uint32_t>> cells_;  // (grid cell, world face), sorted
   std::vector<double> world_radius_;
   std::vector<std::uint64_t> stamp_;

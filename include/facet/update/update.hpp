@@ -110,6 +110,7 @@ enum class DeletionRule {
   kRing,                 ///< "ring": within `rings` rings of R
   kAging,                ///< "aging": in R for `aging_views` views (or `aging_seconds`)
   kCompanion,            ///< "D_C": a companion of a deleted face, looked at and measured nowhere
+  kSuperseded,           ///< "superseded": in S, replaced by the view's faces that fit its surface better
   kMerged,               ///< "merged": merged into another face (its surface lives on there)
 };
 /// The names above, as reports and files print them.
