@@ -324,6 +324,24 @@ TEST_F(ChangeTest, APlaneAcrossTwoFacetsIsSupersededByTheFacetsThatFitTheMeasure
   EXPECT_TRUE(half_covered.superseded.empty()) << "A covers half the plate: its other half would be lost";
   EXPECT_TRUE(has(half_covered.validated, top));
   EXPECT_TRUE(has(half_covered.explained, one_facet.faces().back().id)) << "explained by the plate again";
+
+  // A plate below the measured one, tilted 6° (beyond η) and 1 to 9 mm off: it fits worse, but lies
+  // on one side of the measurement, as a face of a world built at a pose a few millimetres off does.
+  const double tilt6 = 6.0 * std::numbers::pi / 180.0;
+  FaceInput low;
+  for (const auto& [x, y] : {std::pair{-0.04, -0.04}, {0.04, -0.04}, {0.04, 0.04}, {-0.04, 0.04}}) {
+    low.outer.emplace_back(x, y, ridge - 0.001 - (0.04 - y) * std::tan(tilt6));
+  }
+  const BRep displaced = BRep::build(table({}) + std::vector<FaceInput>{low});
+  const BRep flat = BRep::build(table({}) + std::vector<FaceInput>{plate(-0.04, -0.04, 0.04, 0.04, ridge)});
+  const auto [pw2, pc2] = projector().projectPair(displaced, flat, config.camera, above, config.limits);
+  ChangeSet one_side;
+  detector.classify(displaced, flat, pw2, pc2, measure(flat), one_side);
+  const auto& d = one_side.world[static_cast<std::size_t>(displaced.findFace(displaced.faces().back().id))];
+  EXPECT_TRUE(d.partners.empty() && d.present);
+  EXPECT_GT(d.fit_world_m, 4.0 * d.fit_current_m);
+  EXPECT_GT(std::abs(d.fit_world_signed_m), 0.9 * d.fit_world_m) << "the measurement lies on one side";
+  EXPECT_TRUE(one_side.superseded.empty()) << "displaced, not a poor plane";
 }
 
 TEST_F(ChangeTest, HalfSeenThroughHalfHiddenIsRemoved) {

@@ -156,6 +156,8 @@ TEST(RealTote, WithTheMeasuredDepthNothingIsRemovedAndMoreWallsAreValidated) {
   const change::ChangeSet c = classifyMeasured(world, t.full.recon.brep, t.config, full);
   fmt::print("tote empty -> full, the full depth image as evidence: {} (C alone: {})\n", counts(c), counts(by_c));
   EXPECT_TRUE(c.removed.empty()) << c.removed.size() << " faces removed, first " << c.removed.front();
+  EXPECT_TRUE(c.superseded.empty()) << "an unchanged tote fits both reconstructions alike: " << c.superseded.size()
+                                    << " faces superseded, first " << c.superseded.front();
   std::size_t at_depth = 0, at_depth_validated = 0, at_depth_validated_by_c = 0;
   for (const auto& f : world.faces()) {
     const std::optional<double> back = medianDepthChange(t, t.empty.recon.labels, f.id);
@@ -301,6 +303,9 @@ TEST_P(RealRecut, TwoCutsOfOneViewRemoveNothing) {
     fmt::print("  with the measured depth: {}\n", counts(m));
     EXPECT_TRUE(m.removed.empty()) << name << " (measured): " << m.removed.size() << " faces removed, first " << m.removed.front();
     EXPECT_GE(m.validated.size(), c.validated.size()) << name << ": the measurement validates at least what C does";
+    // S: both cuts fit the one measurement alike; on table_mug_stereo two world faces fit it worse
+    // on a few pixels (150 of their 1,100 and 2,400), which is no cover for replacing them.
+    EXPECT_TRUE(m.superseded.empty()) << name << ": " << m.superseded.size() << " faces superseded, first " << m.superseded.front();
   }
 }
 

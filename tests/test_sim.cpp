@@ -598,7 +598,7 @@ TEST_P(SimEvaluationBounds, FiveScenesThreeSeedsStayWithinTodaysFigures) {
 // Issue 13: the closure finds contacts along holes' borders too (the inner walls of rings and frames
 // go with their top): n10 23 / 18 / 79, consumer unchanged; then the companions (D_C, update.hpp: the
 // arm's loose pieces go with the arm): n10 14 / 6 / 79, consumer 73 / 46 / 96; then superseded faces
-// (change.hpp: a plane across two prism facets is replaced by the facets): n10 11 / 6 / 78, consumer
+// (change.hpp: a plane across two prism facets is replaced by the facets): n10 11 / 6 / 79, consumer
 // unchanged. A little slack for other compilers' rounding.
 INSTANTIATE_TEST_SUITE_P(Sensors, SimEvaluationBounds,
                          ::testing::Values(EvaluationBounds{"sim_n10.json", 13, 8, 82},

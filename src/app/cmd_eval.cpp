@@ -1,5 +1,5 @@
 // facet eval [--scenes 5] [--seeds 10] [--arm boxes|round] [--touching N] [--stacks N] [--sensor n10|consumer|n10_independent|FILE] [--recognizer both|facet|oracle] --out DIR [--cpu]
-//            [--explore [--budget N]] [--pose-error none|robot] [--registration on|off]
+//            [--explore [--budget N]] [--pose-error none|robot] [--registration on|off] [--save-worlds DIR] [--against DIR]
 // (and --write-data DIR: regenerate data/)
 #include <fmt/format.h>
 
@@ -73,6 +73,21 @@ void evaluateProtocols(sim::Runner& runner, const std::vector<sim::Scenario>& li
   fmt::print("wrote {0}/eval.json, {0}/eval_planned.json, {0}/eval_random.json\nreport: {1}\n", out.string(), html.string());
 }
 
+// --against: both revisions' dynamic worlds judged against each static world (mean per seed).
+void printAgainst(const sim::EvaluationResult& r, const std::string& dir) {
+  const double n = static_cast<double>(std::max<std::size_t>(1, r.seeds));
+  const sim::Comparison& c = r.total;
+  const auto m = [n](std::size_t v) { return static_cast<double>(v) / n; };
+  fmt::print("\nagainst the worlds in {} (mean per seed; both dynamic worlds judged against each static world):\n", dir);
+  fmt::print("  {:<40} {:>14} {:>16}\n", "", "our static", "their static");
+  fmt::print("  {:<40} {:>14.1f} {:>16.1f}\n", "residual, our dynamic world", m(c.residual), m(c.our_dynamic_residual));
+  fmt::print("  {:<40} {:>14.1f} {:>16.1f}\n", "residual, their dynamic world", m(c.their_dynamic_residual), m(c.their_own_residual));
+  fmt::print("  {:<40} {:>14.1f} {:>16.1f}\n", "missing faces, our dynamic world", m(c.missing_faces), m(c.our_dynamic_missing));
+  fmt::print("  {:<40} {:>14.1f} {:>16.1f}\n", "missing faces, their dynamic world", m(c.their_dynamic_missing), m(c.their_own_missing));
+  fmt::print("  faces of present objects found, dynamic / static: ours {:.1f} / {:.1f}, theirs {:.1f} / {:.1f}\n",
+             m(c.found_dynamic), m(c.found_static), m(c.their_found_dynamic), m(c.their_found_static));
+}
+
 }  // namespace
 
 void addEvalCommand(CLI::App& app) {
@@ -81,6 +96,7 @@ void addEvalCommand(CLI::App& app) {
   static int scenes = 5, seeds = 10;
   static std::string out, calib, data, write_data, sensor = "n10", recognizer = "both", pose_error = "none", registration = "on";
   static bool cpu = false, explore = false;
+  static std::string save_worlds, against;
   static std::size_t budget = 12;
   cmd->add_option("--scenes", scenes, "number of evaluation scenes (1..5)")->capture_default_str()->check(CLI::Range(1, 5));
   // The harder scene kinds (issue 17): generated instead of the stored eval_*.json when any is asked for.
@@ -114,6 +130,12 @@ void addEvalCommand(CLI::App& app) {
   cmd->add_flag("--explore", explore, "beside the fixed six views, the view planner's views and random ones (as many as the "
                                       "planner took), with one recogniser (facet unless --recognizer oracle)");
   cmd->add_option("--budget", budget, "--explore: views per run at most")->capture_default_str()->check(CLI::Range(1, 1000));
+  cmd->add_option("--save-worlds", save_worlds, "write each run's final dynamic and static worlds into this folder "
+                                                "(<scene>_seed<k>_dynamic.json, _static.json; the first recogniser's)");
+  cmd->add_option("--against", against, "compare with the worlds another revision saved in this folder (--save-worlds): "
+                                        "both dynamic worlds judged against each static world, so that a better or worse "
+                                        "static run does not move the figures (the first recogniser's)")
+      ->check(CLI::ExistingDirectory);
   cmd->callback([sensor_opt] {
     if (!write_data.empty()) {
       const auto objects = sim::builtinObjects();
@@ -129,6 +151,7 @@ void addEvalCommand(CLI::App& app) {
       return;
     }
     if (out.empty()) throw Error("eval: --out DIR is required");
+    if (explore && (!save_worlds.empty() || !against.empty())) throw Error("eval: --save-worlds and --against go with the fixed views, not --explore");
     const std::filesystem::path data_dir = data.empty() ? sim::defaultDataDir() : std::filesystem::path(data);
     const sim::PoseErrorLevel level = sim::parsePoseErrorLevel(pose_error, "--pose-error");
     // The hard setting is hard on both counts: the robot's pose error with a sensor that phi does
@@ -168,9 +191,13 @@ void addEvalCommand(CLI::App& app) {
     std::vector<sim::EvaluationResult> results;
     for (const sim::RecognizerKind kind : kinds) {
       runner.params().recognizer = kind;
-      results.push_back(sim::evaluate(runner, list, seed_list, [kind](const sim::SceneEvaluation& e, std::size_t done, std::size_t total) {
-        printProgress(std::string(sim::recognizerName(kind)), e, done, total);
-      }));
+      const sim::EvaluationWorlds worlds = results.empty() ? sim::EvaluationWorlds{save_worlds, against} : sim::EvaluationWorlds{};
+      results.push_back(sim::evaluate(
+          runner, list, seed_list,
+          [kind](const sim::SceneEvaluation& e, std::size_t done, std::size_t total) {
+            printProgress(std::string(sim::recognizerName(kind)), e, done, total);
+          },
+          worlds));
     }
     const sim::EvaluationResult& r = results.front();
     std::filesystem::create_directories(out);
@@ -195,6 +222,7 @@ void addEvalCommand(CLI::App& app) {
     fmt::print("\n{}", results.size() == 2 ? sim::paperTable(r, results.back()) : sim::paperTable(r));
     std::vector<const sim::EvaluationResult*> all;
     for (const auto& e : results) all.push_back(&e);
+    if (!against.empty()) printAgainst(r, against);
     printStageTimes(all, false);
     for (const auto& e : results) fmt::print("{} ({})\n", sim::describePoseError(e.pose_error), sim::recognizerName(e.recognizer));
     for (const auto& e : results) {

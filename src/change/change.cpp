@@ -375,6 +375,7 @@ struct PixelPass {
             WorldEvidence& e = world[fw];
             ++e.fit_pixels;
             e.fit_world_m += std::abs(measured[k] - zw);
+            e.fit_world_signed_m += measured[k] - zw;
             e.fit_current_m += std::abs(measured[k] - zc);
           }
         }
@@ -397,6 +398,7 @@ void addCounts(WorldEvidence& e, const WorldEvidence& c) {
   e.missing += c.missing;
   e.fit_pixels += c.fit_pixels;
   e.fit_world_m += c.fit_world_m;
+  e.fit_world_signed_m += c.fit_world_signed_m;
   e.fit_current_m += c.fit_current_m;
 }
 void addCounts(CurrentEvidence& e, const CurrentEvidence& c) {
@@ -552,16 +554,23 @@ void ChangeDetector::decideCurrentSets(ChangeSet& out) const {
   }
 }
 
+// S: a face crosses the measured surface when the measurement's mean signed distance from it is at
+// most this share of the mean distance (a plane through two facets has about 0; a displaced face 1).
+constexpr double kCrossingShareMax = 0.5;
+
 void ChangeDetector::decideSuperseded(const brep::BRep& world, ChangeSet& out) {
-  // Candidates: validated without a partner (by depth alone), and a worse fit to the measurement
-  // than C's surface on the same pixels. They explain no current face, so C's faces there can be A.
+  // Candidates: validated without a partner (by depth alone), a worse fit to the measurement than
+  // C's surface on the same pixels, and crossing the measured surface (measured on both sides of it;
+  // a face displaced to one side, as a pose error moves a whole world, is not a poor plane). They
+  // explain no current face, so C's faces there can be A.
   const std::uint32_t seen_min = seenPixelsMin();
   const VisibilityParams& phi = params_.phi;
   bool any = false;
   for (std::size_t f = 0; f < out.world.size(); ++f) {
     WorldEvidence& e = out.world[f];
     e.superseded = isValidated(e) && e.partners.empty() && !world.faces()[f].working_surface && e.fit_pixels >= seen_min &&
-                   e.fit_world_m > phi.supersede_fit_ratio * e.fit_current_m + phi.supersede_fit_margin_m * e.fit_pixels;
+                   e.fit_world_m > phi.supersede_fit_ratio * e.fit_current_m + phi.supersede_fit_margin_m * e.fit_pixels &&
+                   std::abs(e.fit_world_signed_m) <= kCrossingShareMax * e.fit_world_m;
     any = any || e.superseded;
   }
   decideCurrentSets(out);
@@ -569,7 +578,9 @@ void ChangeDetector::decideSuperseded(const brep::BRep& world, ChangeSet& out) {
   // Kept only where A's faces cover the candidate at its depth: the surface stays in the model.
   added_mark_.assign(out.current.size(), false);
   for (std::size_t g = 0, a = 0; g < out.current.size() && a < out.added.size(); ++g) {
-    if (out.current[g].id == out.added[a]) added_mark_[g] = true, ++a;  // A is in C's order
+    if (out.current[g].id != out.added[a]) continue;  // A is in C's order
+    added_mark_[g] = true;
+    ++a;
   }
   cover_.assign(out.world.size(), 0);
   for (const auto& [key, count] : pairs_) {
@@ -617,6 +628,7 @@ std::string ChangeSet::toJson() const {
       ew[std::to_string(e.id)]["fit"] = {{"pixels", e.fit_pixels},
                                          {"world_mm", 1000.0 * e.fit_world_m / e.fit_pixels},
                                          {"current_mm", 1000.0 * e.fit_current_m / e.fit_pixels},
+                                         {"world_signed_mm", 1000.0 * e.fit_world_signed_m / e.fit_pixels},
                                          {"superseded", e.superseded}};
     }
   }

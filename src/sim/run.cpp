@@ -1020,6 +1020,16 @@ Comparison& Comparison::operator+=(const Comparison& o) {
   missing_faces += o.missing_faces;
   unexplained_faces += o.unexplained_faces;
   false_removals += o.false_removals;
+  found_dynamic += o.found_dynamic;
+  found_static += o.found_static;
+  their_dynamic_residual += o.their_dynamic_residual;
+  their_dynamic_missing += o.their_dynamic_missing;
+  our_dynamic_residual += o.our_dynamic_residual;
+  our_dynamic_missing += o.our_dynamic_missing;
+  their_own_residual += o.their_own_residual;
+  their_own_missing += o.their_own_missing;
+  their_found_dynamic += o.their_found_dynamic;
+  their_found_static += o.their_found_static;
   notes.insert(notes.end(), o.notes.begin(), o.notes.end());
   return *this;
 }
@@ -1118,7 +1128,8 @@ struct Comparer {
   }
 
   // Missing faces are η between the worlds, like the residual (the paper's kind of comparison): a face
-  // the dynamic world lacks has no origin record to look up.
+  // the dynamic world lacks has no origin record to look up. On the way, the faces of the truth each
+  // world found, which need no reference.
   void findMissingFaces() {
     const brep::BRep& D = dyn.world;
     const brep::BRep& S = stat.world;
@@ -1126,9 +1137,10 @@ struct Comparer {
       for (const auto& g : p.faces_world.faces()) {
         bool in_static = false, in_dynamic = false;
         for (const auto& f : S.faces()) in_static = in_static || (maybe(f, g, eta) && change::correspond(f, S, g, p.faces_world, eta));
-        if (!in_static) continue;
         for (const auto& f : D.faces()) in_dynamic = in_dynamic || (maybe(f, g, eta) && change::correspond(f, D, g, p.faces_world, eta));
-        if (!in_dynamic) {
+        c.found_static += in_static ? 1 : 0;
+        c.found_dynamic += in_dynamic ? 1 : 0;
+        if (in_static && !in_dynamic) {
           ++c.missing_faces;
           c.notes.push_back(fmt::format("{}: missing face {} of {} ({}, {:.4f} m²): in the static run, not in the dynamic one",
                                         dyn.name, g.id, p.object, p.model, g.area_m2));
@@ -1172,7 +1184,12 @@ nlohmann::json comparisonJson(const Comparison& c) {
           {"residual", c.residual},                   {"residual_dynamic", c.residual_dynamic},
           {"residual_static", c.residual_static},     {"ghost_faces", c.ghost_faces},
           {"missing_faces", c.missing_faces},         {"unexplained_faces", c.unexplained_faces},
-          {"false_removals", c.false_removals}};
+          {"false_removals", c.false_removals},       {"found_dynamic", c.found_dynamic},
+          {"found_static", c.found_static},           {"their_dynamic_residual", c.their_dynamic_residual},
+          {"their_dynamic_missing", c.their_dynamic_missing}, {"our_dynamic_residual", c.our_dynamic_residual},
+          {"our_dynamic_missing", c.our_dynamic_missing}, {"their_found_dynamic", c.their_found_dynamic},
+          {"their_found_static", c.their_found_static},   {"their_own_residual", c.their_own_residual},
+          {"their_own_missing", c.their_own_missing}};
 }
 
 nlohmann::json timingsJson(const std::map<std::string, std::vector<double>>& stage_ms) {
@@ -1259,7 +1276,9 @@ std::span<const PaperRow> paperRows() {
       {"left after the validated hypotheses", "1", "residual", &Comparison::residual},
       {"ghost faces (objects/arm no longer there)", "n/a", "ghost_faces", &Comparison::ghost_faces},
       {"missing faces (static has them, dynamic not)", "n/a", "missing_faces", &Comparison::missing_faces},
-      {"false removals (unchanged faces deleted)", "n/a", "false_removals", &Comparison::false_removals}};
+      {"false removals (unchanged faces deleted)", "n/a", "false_removals", &Comparison::false_removals},
+      {"faces of present objects found, dyn. / static", "n/a", "found_dynamic", &Comparison::found_dynamic, "found_static",
+       &Comparison::found_static}};
   return kRows;
 }
 
@@ -1345,6 +1364,50 @@ void collectTimings(const ScenarioResult& run, std::map<std::string, std::vector
   }
 }
 
+std::filesystem::path worldFile(const std::filesystem::path& dir, const std::string& scene, std::uint64_t seed, const char* run) {
+  return dir / fmt::format("{}_seed{}_{}.json", scene, seed, run);
+}
+
+// The η-based figures of a dynamic world against a static one; `origins` names the dynamic world's
+// owners where known (another revision's worlds have none: their face IDs are theirs).
+Comparison compareWorlds(const ScenarioResult& run, const brep::BRep& dynamic_world, const std::map<brep::FaceId, FaceOwner>& origins,
+                         const brep::BRep& static_world, const change::CorrespondenceParams& eta) {
+  ScenarioResult d, s;
+  d.name = s.name = run.name;
+  d.present = s.present = run.present;
+  d.history = s.history = run.history;
+  d.world = dynamic_world;
+  d.world_origins = origins;
+  s.world = static_world;
+  return compare(d, s, eta);
+}
+
+// Saves the run's final worlds, and compares them with another revision's worlds of the same run:
+// each revision's dynamic world against the other's static one, so that both are judged against the
+// same reference (the static run is a reference only as good as the revision that made it).
+void exchangeWorlds(const EvaluationWorlds& worlds, const std::string& scene, std::uint64_t seed, const ScenarioResult& dyn,
+                    const ScenarioResult& stat, const change::CorrespondenceParams& eta, Comparison& c) {
+  if (!worlds.save_dir.empty()) {
+    std::filesystem::create_directories(worlds.save_dir);
+    brep::save(dyn.world, worldFile(worlds.save_dir, scene, seed, "dynamic"));
+    brep::save(stat.world, worldFile(worlds.save_dir, scene, seed, "static"));
+  }
+  if (worlds.against_dir.empty()) return;
+  const brep::BRep their_dynamic = brep::load(worldFile(worlds.against_dir, scene, seed, "dynamic"));
+  const brep::BRep their_static = brep::load(worldFile(worlds.against_dir, scene, seed, "static"));
+  const Comparison theirs = compareWorlds(dyn, their_dynamic, {}, stat.world, eta);
+  const Comparison ours = compareWorlds(dyn, dyn.world, dyn.world_origins, their_static, eta);
+  const Comparison their_own = compareWorlds(dyn, their_dynamic, {}, their_static, eta);
+  c.their_own_residual = their_own.residual;
+  c.their_own_missing = their_own.missing_faces;
+  c.their_dynamic_residual = theirs.residual;
+  c.their_dynamic_missing = theirs.missing_faces;
+  c.their_found_dynamic = theirs.found_dynamic;
+  c.our_dynamic_residual = ours.residual;
+  c.our_dynamic_missing = ours.missing_faces;
+  c.their_found_static = ours.found_static;
+}
+
 // A run that threw counts nothing but its note.
 void recordFailure(EvaluationResult& out, SceneEvaluation& e, const std::string& what) {
   e.error = what;
@@ -1357,7 +1420,8 @@ void recordFailure(EvaluationResult& out, SceneEvaluation& e, const std::string&
 
 EvaluationResult detail::evaluateWith(Runner& runner, const std::vector<Scenario>& scenes, const std::vector<std::uint64_t>& seeds,
                                       const RunPair& runs,
-                                      const std::function<void(const SceneEvaluation&, std::size_t, std::size_t)>& progress) {
+                                      const std::function<void(const SceneEvaluation&, std::size_t, std::size_t)>& progress,
+                                      const EvaluationWorlds& worlds) {
   EvaluationResult out;
   out.seeds = seeds.size();
   out.sensor = runner.params().sensor.name;
@@ -1380,6 +1444,7 @@ EvaluationResult detail::evaluateWith(Runner& runner, const std::vector<Scenario
       if (e.error.empty()) {
         const auto& [dyn, stat] = both;
         e.comparison = compare(dyn, stat, runner.params().change.eta);
+        if (worlds.active()) exchangeWorlds(worlds, scene.name, seed, dyn, stat, runner.params().change.eta, e.comparison);
         e.recognition = dyn.recognition();
         e.views = dyn.views.size();
         e.views_until_recognised = viewsUntilRecognised(dyn, scene);
@@ -1400,9 +1465,10 @@ EvaluationResult detail::evaluateWith(Runner& runner, const std::vector<Scenario
 }
 
 EvaluationResult evaluate(Runner& runner, const std::vector<Scenario>& scenes, const std::vector<std::uint64_t>& seeds,
-                          const std::function<void(const SceneEvaluation&, std::size_t, std::size_t)>& progress) {
+                          const std::function<void(const SceneEvaluation&, std::size_t, std::size_t)>& progress,
+                          const EvaluationWorlds& worlds) {
   const detail::RunPair fixed = [&](const Scenario& scene) { return std::pair{runner.run(scene), runner.runStatic(scene)}; };
-  EvaluationResult out = detail::evaluateWith(runner, scenes, seeds, fixed, progress);
+  EvaluationResult out = detail::evaluateWith(runner, scenes, seeds, fixed, progress, worlds);
   out.protocol = "fixed";
   return out;
 }

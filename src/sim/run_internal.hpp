@@ -87,7 +87,8 @@ using RunPair = std::function<std::pair<ScenarioResult, ScenarioResult>(const Sc
 // The evaluation loop of evaluate and evaluateExplore: for each seed and scene, both runs, compared.
 EvaluationResult evaluateWith(Runner& runner, const std::vector<Scenario>& scenes, const std::vector<std::uint64_t>& seeds,
                               const RunPair& runs,
-                              const std::function<void(const SceneEvaluation&, std::size_t, std::size_t)>& progress);
+                              const std::function<void(const SceneEvaluation&, std::size_t, std::size_t)>& progress,
+                              const EvaluationWorlds& worlds = {});
 
 /// One row's figures of one evaluation (paperRows): "mean / mean" for a pair, else
 /// "mean<sep>(count<suffix>)", means per seed.

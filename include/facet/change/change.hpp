@@ -35,7 +35,9 @@
 ///   fits_worse(f) = over f's measurable pixels where the view measured a surface at f's depth and C's
 ///                  surface agrees with the measurement (≥ `seen_pixels_min` of them), the measurement's
 ///                  mean distance from f exceeds `supersede_fit_ratio` times its mean distance from C,
-///                  plus `supersede_fit_margin_m`.
+///                  plus `supersede_fit_margin_m`, and the measurement lies on both sides of f (its mean
+///                  signed distance from f is at most half its mean distance: f crosses the surface;
+///                  a face displaced to one side of it, as a pose error displaces a world, does not).
 ///
 /// Where this departs from the paper (section 3.4), and why:
 /// - The paper removes f when no g passes η and ϕ(f) holds. On real depth images the same noisy,
@@ -153,6 +155,7 @@ struct WorldEvidence {
   /// too: the pixels, and the sums of the measurement's distances from f and from C there (metres).
   std::uint32_t fit_pixels = 0;
   double fit_world_m = 0.0;
+  double fit_world_signed_m = 0.0;  ///< ... the measurement's signed distances from f (camera z)
   double fit_current_m = 0.0;
   bool visible = false;          ///< ϕ(f, C, T, L)
   bool through = false;          ///< through(f): seen through on enough pixels (f ∈ R)

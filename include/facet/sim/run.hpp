@@ -306,6 +306,17 @@ struct Comparison {
   /// Deletion events, over every view of the dynamic run, of faces of the table or of objects present
   /// and unmoved since the face was added (ViewResult::false_removals): the worst error (issue 13).
   std::size_t false_removals = 0;
+  /// Faces of present objects (the truth) with an η-match in the dynamic / the static world: counts
+  /// that need no reference run, so revisions compare by them even where their static runs differ.
+  std::size_t found_dynamic = 0, found_static = 0;
+  /// Against another revision's worlds of the same run (EvaluationWorlds::against_dir), where given:
+  /// the residual and missing faces of its dynamic world against this static one, of this dynamic
+  /// world against its static one, of its two worlds against each other (its own figures, judged
+  /// here), and what its worlds found. Zero otherwise.
+  std::size_t their_dynamic_residual = 0, their_dynamic_missing = 0;
+  std::size_t our_dynamic_residual = 0, our_dynamic_missing = 0;
+  std::size_t their_own_residual = 0, their_own_missing = 0;
+  std::size_t their_found_dynamic = 0, their_found_static = 0;
   std::vector<std::string> notes;    ///< one line per residual, ghost, missing face or false removal: which and why
   Comparison& operator+=(const Comparison& o);
 };
@@ -394,8 +405,19 @@ brep::ObjectDatabase loadDatabase(const std::filesystem::path& data_dir);
 std::vector<Scenario> evaluationScenes(const std::filesystem::path& data_dir, const brep::ObjectDatabase& database,
                                        int count = 5);
 
+/// Final worlds of an evaluation, kept or compared: `save_dir` receives each run's
+/// <scene>_seed<k>_dynamic.json and _static.json (facet-brep); with `against_dir`, the same files
+/// another revision saved there are compared with this revision's (Comparison's their_* and our_*
+/// figures). Empty paths: neither. A file missing in `against_dir` throws facet::Error naming it.
+struct EvaluationWorlds {
+  std::filesystem::path save_dir;
+  std::filesystem::path against_dir;
+  bool active() const { return !save_dir.empty() || !against_dir.empty(); }
+};
+
 EvaluationResult evaluate(Runner& runner, const std::vector<Scenario>& scenes, const std::vector<std::uint64_t>& seeds,
-                          const std::function<void(const SceneEvaluation&, std::size_t done, std::size_t total)>& progress = {});
+                          const std::function<void(const SceneEvaluation&, std::size_t done, std::size_t total)>& progress = {},
+                          const EvaluationWorlds& worlds = {});
 
 /// The same protocol with explored views: per scene and seed, Runner::explore against
 /// Runner::exploreStatic (params.mode: planned, or the random baseline). With `match` (an earlier
