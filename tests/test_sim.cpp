@@ -10,6 +10,7 @@
 #include <numbers>
 #include <ostream>
 #include <set>
+#include <unistd.h>
 
 #include "facet/brep/io.hpp"
 #include "facet/core/error.hpp"
@@ -551,6 +552,39 @@ TEST(SimEvaluation, SceneOneSeedOneHasNoResidualAndNoGhosts) {
   EXPECT_GT(e.total.static_faces, 10u);
   EXPECT_EQ(e.total.residual, 0u);
   EXPECT_EQ(e.total.ghost_faces, 0u);
+}
+
+// Worlds saved by one evaluation and compared by the next (--save-worlds, --against): against itself
+// a revision's figures come back unchanged, whichever static world judges; the found counts are
+// within the faces of the truth; a folder without the worlds is refused, naming the file.
+TEST(SimEvaluation, SavedWorldsComparedWithThemselvesGiveTheSameFigures) {
+  const auto db = loadDatabase(kSource / "data");
+  Runner runner(testParams(), db);
+  const auto scenes = evaluationScenes(kSource / "data", db, 2);
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() / fmt::format("facet_worlds_{}", ::getpid());
+  std::filesystem::remove_all(dir);
+  const EvaluationResult saved = evaluate(runner, scenes, {1}, {}, {dir, {}});
+  ASSERT_TRUE(std::filesystem::exists(dir / "eval_2_seed1_dynamic.json"));
+  ASSERT_TRUE(std::filesystem::exists(dir / "eval_1_seed1_static.json"));
+  const EvaluationResult again = evaluate(runner, scenes, {1}, {}, {{}, dir});
+  const Comparison& c = again.total;
+  EXPECT_EQ(c.residual, saved.total.residual);
+  EXPECT_EQ(c.missing_faces, saved.total.missing_faces);
+  EXPECT_GT(c.missing_faces + c.residual, 0u) << "setup: figures that can differ";
+  for (const std::size_t v : {c.their_dynamic_residual, c.our_dynamic_residual, c.their_own_residual}) EXPECT_EQ(v, c.residual);
+  for (const std::size_t v : {c.their_dynamic_missing, c.our_dynamic_missing, c.their_own_missing}) EXPECT_EQ(v, c.missing_faces);
+  EXPECT_EQ(c.their_found_dynamic, c.found_dynamic);
+  EXPECT_EQ(c.their_found_static, c.found_static);
+  EXPECT_GT(c.found_static, c.found_dynamic) << "the static run sees every present object from all six views";
+  const std::filesystem::path empty = dir / "none";
+  std::filesystem::create_directories(empty);
+  try {
+    (void)evaluate(runner, scenes, {1}, {}, {{}, empty});
+    ADD_FAILURE() << "a folder without the worlds was accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("eval_1_seed1_dynamic.json"), std::string::npos) << e.what();
+  }
+  std::filesystem::remove_all(dir);
 }
 
 // The whole evaluation guarded, not just its one clean case: five scenes × three seeds per sensor,

@@ -1467,6 +1467,20 @@ EvaluationResult detail::evaluateWith(Runner& runner, const std::vector<Scenario
 EvaluationResult evaluate(Runner& runner, const std::vector<Scenario>& scenes, const std::vector<std::uint64_t>& seeds,
                           const std::function<void(const SceneEvaluation&, std::size_t, std::size_t)>& progress,
                           const EvaluationWorlds& worlds) {
+  if (!worlds.against_dir.empty()) {  // refused before the first run, not after it
+    for (const auto& scene : scenes) {
+      for (std::uint64_t seed : seeds) {
+        for (const char* run : {"dynamic", "static"}) {
+          const auto file = worldFile(worlds.against_dir, scene.name, seed, run);
+          if (!std::filesystem::is_regular_file(file)) {
+            throw Error(fmt::format("eval: {} is missing: --against needs the worlds of every scene and seed (--save-worlds)",
+                                    file.string()),
+                        ErrorCode::kInvalidFile);
+          }
+        }
+      }
+    }
+  }
   const detail::RunPair fixed = [&](const Scenario& scene) { return std::pair{runner.run(scene), runner.runStatic(scene)}; };
   EvaluationResult out = detail::evaluateWith(runner, scenes, seeds, fixed, progress, worlds);
   out.protocol = "fixed";
