@@ -237,7 +237,8 @@ class ChangeDetector {
   void decideWorldSets(ChangeSet& out);
   /// A and the explained faces of C, once V is known.
   void decideCurrentSets(ChangeSet& out) const;
-  // S (see above): candidates by their fit, kept where A's faces cover them.
+  /// S (see above): candidates by their fit, which explain no face of C while A is decided
+  /// (decideCurrentSets); kept where A's faces then cover them.
   void decideSuperseded(const brep::BRep& world, ChangeSet& out);
 
   /// Empties every list of `out`, keeping capacity (the partner lists go to spare_lists_).
