@@ -304,7 +304,15 @@ TEST_P(RealRecut, TwoCutsOfOneViewRemoveNothing) {
     EXPECT_TRUE(m.removed.empty()) << name << " (measured): " << m.removed.size() << " faces removed, first " << m.removed.front();
     EXPECT_GE(m.validated.size(), c.validated.size()) << name << ": the measurement validates at least what C does";
     // S: both cuts fit the one measurement alike; on table_mug_stereo two world faces fit it worse
-    // on a few pixels (150 of their 1,100 and 2,400), which is no cover for replacing them.
+    // on a few pixels (about 150 of their 1,100 and 2,400), which is no cover for replacing them.
+    for (const auto& e : m.world) {
+      const auto& phi = m.params.phi;
+      if (e.fit_pixels > 0 && e.partners.empty() && e.present &&
+          e.fit_world_m > phi.supersede_fit_ratio * e.fit_current_m + phi.supersede_fit_margin_m * e.fit_pixels) {
+        fmt::print("  world face {} fits the measurement worse than C ({:.2f} vs {:.2f} mm) on {} of its {} measurable pixels\n",
+                   e.id, 1000 * e.fit_world_m / e.fit_pixels, 1000 * e.fit_current_m / e.fit_pixels, e.fit_pixels, e.measurable);
+      }
+    }
     EXPECT_TRUE(m.superseded.empty()) << name << ": " << m.superseded.size() << " faces superseded, first " << m.superseded.front();
   }
 }

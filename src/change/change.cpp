@@ -366,7 +366,8 @@ struct PixelPass {
           // The measured depth is evidence of presence only: at f's depth the view shows f whatever C
           // shows there; anything else is read from C, a reconstructed surface (a stray or unreconstructed
           // measurement behind f is not taken as seeing through it).
-          const bool measured_at_f = measured != nullptr && std::abs(measured[k] - zw) <= d0 + k2 * zw * zw;
+          const float off_f = measured != nullptr ? measured[k] - zw : std::numeric_limits<float>::quiet_NaN();
+          const bool measured_at_f = std::abs(off_f) <= d0 + k2 * zw * zw;  // false without a measurement
           const bool measurable = interior && (pw.flags[k] & gpu::kMeasurable);
           countWorldPixel(world[fw], measurable, !measured_at_f && idc == brep::kNoFace, zw, measured_at_f ? zw : zc, tol,
                           through_k * tol);
@@ -374,8 +375,8 @@ struct PixelPass {
           if (measured_at_f && measurable && idc != brep::kNoFace && std::abs(measured[k] - zc) <= tol) {
             WorldEvidence& e = world[fw];
             ++e.fit_pixels;
-            e.fit_world_m += std::abs(measured[k] - zw);
-            e.fit_world_signed_m += measured[k] - zw;
+            e.fit_world_m += std::abs(off_f);
+            e.fit_world_signed_m += off_f;
             e.fit_current_m += std::abs(measured[k] - zc);
           }
         }
