@@ -55,7 +55,8 @@ set(FACET_REGISTRATION_SOURCES
   registration/registration.cpp
   registration/json.cpp)
 set(FACET_TRACKER_SOURCES
-  tracker/tracker.cpp)
+  tracker/tracker.cpp
+  tracker/sequence.cpp)
 set(FACET_SIM_SOURCES     # sim
   sim/objects.cpp
   sim/scene.cpp
@@ -147,6 +148,7 @@ add_executable(facet_cli
   app/cmd_classify.cpp
   app/registration_options.cpp
   app/cmd_update.cpp
+  app/cmd_track.cpp
   app/cmd_recognize.cpp
   app/cmd_calibrate.cpp  # calib
   app/cmd_reconstruct.cpp  # recon

@@ -59,14 +59,7 @@ void addClassifyCommand(CLI::App& app) {
     }
     const brep::BRep c = r.correction.matrix() == Eigen::Matrix4d::Identity() ? reported : reported.transformed(r.correction);
     const Eigen::Isometry3d T = r.T_world_cam;
-    sensor::SensorConfig config;
-    if (!intrinsics.empty()) {
-      if (size.empty()) throw Error("classify: --intrinsics needs --size WxH");
-      config = sensor::nominalEnsensoN10();
-      config.camera = sensor::StereoCamera::rectified(readIntrinsics(intrinsics, size), config.camera.baseline_m());
-    } else {
-      config = sensor::loadSensorConfig(calib);
-    }
+    const sensor::SensorConfig config = sensorFromOptions(intrinsics.empty() ? calib : "", intrinsics, size, "classify");
     const change::ChangeParams p = params.empty() ? change::ChangeParams{} : change::loadChangeParams(params);
     const auto projector = gpu::makeProjector();
     const auto [pw, pc] = projector->projectPair(w, c, config.camera, T, config.limits);

@@ -5,6 +5,8 @@
 #include <optional>
 
 #include "app/commands.hpp"
+#include "core/json_util.hpp"
+#include "recon/params_json.hpp"
 #include "facet/brep/io.hpp"
 #include "facet/core/error.hpp"
 #include "facet/recon/io.hpp"
@@ -28,7 +30,7 @@ void addReconstructCommand(CLI::App& app) {
   auto* cmd = app.add_subcommand(
       "reconstruct", "Reconstruct a B-Rep from one view: CLOUD.pcd, or --depth D.png --intrinsics K --depth-scale S");
   struct Options {
-    std::string cloud, depth, intrinsics, pose, table, out, png_dir;
+    std::string cloud, depth, intrinsics, pose, table, out, png_dir, params_file;
     double depth_scale_m = 0.0;
     double sigma_k_per_m = recon::SegmentationParams{}.sigma_k_per_m;
   };
@@ -41,6 +43,7 @@ void addReconstructCommand(CLI::App& app) {
   cmd->add_option("--table", o.table, "table config JSON (plane and extent, world frame) to flag the working surface");
   cmd->add_option("--out", o.out, "B-Rep JSON to write")->required();
   cmd->add_option("--png", o.png_dir, "folder for a PNG of the segments over the depth image");
+  cmd->add_option("--params", o.params_file, "reconstruction parameters JSON (recon::toJson's document, any field optional)");
   cmd->add_option("--sigma-k", o.sigma_k_per_m, "depth noise growth: sigma(z) = sigma_min + k z^2 (1/m)")
       ->capture_default_str();
   cmd->callback([] {
@@ -50,7 +53,8 @@ void addReconstructCommand(CLI::App& app) {
     std::optional<recon::TableConfig> table;
     if (!o.table.empty()) table = recon::loadTableConfig(o.table);
     recon::ReconstructParams params;
-    params.segmentation.sigma_k_per_m = o.sigma_k_per_m;
+    if (!o.params_file.empty()) params = recon::paramsFromJson(json::readFile(o.params_file), o.params_file);
+    if (o.sigma_k_per_m != recon::SegmentationParams{}.sigma_k_per_m) params.segmentation.sigma_k_per_m = o.sigma_k_per_m;
     const recon::ReconstructResult r = recon::reconstruct(cloud, params, table, T_world_cam);
     std::size_t with_neighbour = 0, working = 0;
     for (const auto& s : r.stats) {
@@ -58,9 +62,10 @@ void addReconstructCommand(CLI::App& app) {
       working += s.working_surface ? 1 : 0;
     }
     fmt::print("reconstruct: {} x {} cloud -> {} faces ({} with neighbours, {} working surface), {} edges; "
-               "dropped {} small, {} invalid; {:.1f} ms segmentation + {:.1f} ms faces; frame: {}\n",
+               "dropped {} small, {} invalid; coverage {:.1f} % of {} measured pixels ({} holes bridged); {:.1f} ms segmentation + "
+               "{:.1f} ms faces; frame: {}\n",
                cloud.width, cloud.height, r.brep.faces().size(), with_neighbour, working, r.brep.numEdges(),
-               r.dropped_small, r.dropped_invalid, r.segment_ms, r.faces_ms, T_world_cam ? "world" : "camera");
+               r.dropped_small, r.dropped_invalid, 100.0 * r.coverage, r.measured_px, r.bridged_px, r.segment_ms, r.faces_ms, T_world_cam ? "world" : "camera");
     for (const auto& s : r.stats) {
       const auto& f = r.brep.face(s.id);
       fmt::print("  face {:3}: {:7} px  area {:.4f} m2  rms {:.2f} mm  depth {:.2f} m  n=({:+.3f} {:+.3f} {:+.3f})  "

@@ -1,4 +1,5 @@
-// The intrinsics file of `facet classify` and `facet recognize`: K as three lines of three numbers.
+// The intrinsics file of `facet classify`, `update`, `track` and `recognize` (K as three lines of three
+// numbers), and the sensor those commands project with.
 #include <fmt/format.h>
 
 #include <cstdio>
@@ -25,6 +26,16 @@ sensor::PinholeCamera readIntrinsics(const std::string& path, const std::string&
   sensor::PinholeCamera cam{.width = w, .height = h, .fx = K(0, 0), .fy = K(1, 1), .cx = K(0, 2), .cy = K(1, 2)};
   cam.check();
   return cam;
+}
+
+sensor::SensorConfig sensorFromOptions(const std::string& sensor_file, const std::string& intrinsics, const std::string& size,
+                                       const char* who) {
+  sensor::SensorConfig config = sensor_file.empty() ? sensor::nominalEnsensoN10() : sensor::loadSensorConfig(sensor_file);
+  if (!intrinsics.empty()) {
+    if (size.empty()) throw Error(fmt::format("{}: --intrinsics needs --size WxH", who));
+    config.camera = sensor::StereoCamera::rectified(readIntrinsics(intrinsics, size), config.camera.baseline_m());
+  }
+  return config;
 }
 
 }  // namespace facet::app

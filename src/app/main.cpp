@@ -21,6 +21,7 @@ int main(int argc, char** argv) {
   facet::app::addEvalCommand(app);
   facet::app::addExploreCommand(app);
   facet::app::addUpdateCommand(app);
+  facet::app::addTrackCommand(app);
   facet::app::addRecognizeCommand(app);
   try {
     app.parse(argc, argv);

@@ -543,6 +543,83 @@ std::string evaluationSection(const std::vector<Column>& cols) {
   return s + "</section>\n";
 }
 
+// ---- a tracked sequence (facet track) -----------------------------------------------------------
+
+std::string trackViewsTable(const Ref& views) {
+  std::vector<std::vector<std::string>> rows;
+  for (const auto& v : views.items()) {
+    const std::string a = anchor("t-v", v->at("view").dump() + "-" + v["label"].str());
+    if (v.has("refused")) {
+      rows.push_back({num(v["view"]), text(v["label"]), "<span class=\"fail\">refused: " + text(v["refused"]) + "</span>", "", "", "", "", "",
+                      "", "", "", ""});
+      continue;
+    }
+    rows.push_back({fmt::format(R"(<a href="#{}">{}</a>)", a, num(v["view"])), text(v["label"]), num(v["current_faces"]),
+                    num(v["coverage"], 2), num(v["added"]), num(v["validated"]), num(v["removed"]), num(v["occluded"]), num(v["deleted"]),
+                    num(v["world_faces_before"]) + " → " + num(v["world_faces_after"]),
+                    num(v["registration"]["translation_mm"], 2) + " mm / " + num(v["registration"]["rotation_deg"], 3) + "°",
+                    num(v["timings_ms"]["total"])});
+  }
+  return table({"view", "frame", "C faces", "coverage", "A", "V", "R", "O", "deleted", "world faces", "registration correction", "total ms"},
+               rows);
+}
+
+std::string trackViewArticle(const Ref& v, const std::filesystem::path& dir) {
+  const std::string label = v["label"].str();
+  const std::string a = anchor("t-v", v->at("view").dump() + "-" + label);
+  std::string s = fmt::format("<article class=\"view\" id=\"{}\"><h3>view {}: {}</h3>\n", a, num(v["view"]), text(v["label"]));
+  static const std::pair<const char*, const char*> kinds[] = {
+      {"color", "the colour image"},
+      {"overlay", "overlay: validated green, added blue, removed red, occluded dark grey, explained light grey"}};
+  s += "<div class=\"strip\">";
+  for (const auto& [kind, caption] : kinds) {
+    const std::filesystem::path rel = std::filesystem::path("views") / fmt::format("{}.{}.png", label, kind);
+    if (std::filesystem::exists(dir / rel)) {
+      s += fmt::format(R"(<figure><a href="{0}"><img src="{0}" alt="{1}" loading="lazy"></a><figcaption>{1}</figcaption></figure>)",
+                       urlPath(rel), escape(caption));
+    } else {
+      s += fmt::format(R"(<figure><div class="nopic">{} not written (no such image in the sequence)</div><figcaption>{}</figcaption></figure>)",
+                       escape(rel.generic_string()), escape(caption));
+    }
+  }
+  s += "</div>\n";
+  const Ref T = v["T_world_cam_integrated"];
+  s += fmt::format("<p>camera at ({}, {}, {}) m, looking along ({}, {}, {}) after registration ({}); {} of the view's faces matched the world.</p>\n",
+                   num(T[0][3], 3), num(T[1][3], 3), num(T[2][3], 3), num(T[0][2], 2), num(T[1][2], 2), num(T[2][2], 2),
+                   (*v["registration"]["used"]).get<bool>() ? "used" : "not used", num(v["registration"]["matched_faces"]));
+  std::vector<std::vector<std::string>> rows;
+  const std::pair<const char*, const char*> sets[] = {
+      {"added", "A: added (current faces)"}, {"validated", "V: validated"}, {"removed", "R: removed"}, {"occluded", "O: occluded"}};
+  for (const auto& [key, name] : sets) rows.push_back({escape(name), num(v[key]), idList(v[key])});
+  std::string sets_html = table({"set", "faces", "face IDs"}, rows, "the four sets");
+  rows.clear();
+  for (const auto& d : v["deletions"].items()) rows.push_back({num(d["face"]), text(d["rule"]), d.has("hypothesis") ? num(d["hypothesis"]) : ""});
+  sets_html += "<h4>deleted: " + num(v["deletions"]) + " faces</h4>\n";
+  if (!rows.empty()) sets_html += table({"face", "rule", "hypothesis"}, rows, "which, and by which rule");
+  std::vector<std::string> head, row;
+  for (const auto& stage : ordered(v["timings_ms"], {"reconstruct", "register", "project", "classify", "update", "recognise", "total"})) {
+    head.push_back(stage);
+    row.push_back(num(v["timings_ms"][stage]));
+  }
+  s += "<div class=\"cols\"><div>" + sets_html + "</div><div>" + table(head, {row}, "stage times, ms") + "</div></div>\n";
+  return s + "</article>\n";
+}
+
+std::string trackSection(const TrackPart& part, const Ref& result, const std::filesystem::path& dir) {
+  const Ref views = result[part.views];
+  std::string s = "<section id=\"sequence\"><h2>The sequence</h2>\n";
+  s += fmt::format("<p>{} views integrated, {} refused; {} faces deleted in all; final world {} faces. Median per view {} ms "
+                   "(reconstruction {} ms).</p>\n",
+                   num(result["views_integrated"]), num(result["views_refused"]), num(result["deleted_total"]),
+                   num(result["final_world_faces"]), num(result["median_view_ms"]), num(result["median_reconstruct_ms"]));
+  s += trackViewsTable(views);
+  s += "<h3>The final world model</h3>\n" + viewerHtml(part.world_mesh, "mesh-track");
+  for (const auto& v : views.items()) {
+    if (!v.has("refused")) s += trackViewArticle(v, dir);
+  }
+  return s + "</section>\n";
+}
+
 // ---- the page -----------------------------------------------------------------------------------
 
 Ref lookup(const std::map<std::string, json>& files, const std::string& file, const std::string& pointer) {
@@ -586,14 +663,34 @@ std::string summary(const Page& page, const std::vector<Ref>& scenarios, const s
 
 }  // namespace
 
-nlohmann::json worldMesh(const sim::ScenarioResult& result) {
-  const brep::TriangleMesh mesh = brep::triangulate(result.world);
+namespace {
+
+// The mesh of a world for the 3D view, each face's class and owner from `label`.
+template <typename Label>
+nlohmann::json meshOf(const brep::BRep& world, Label label) {
+  const brep::TriangleMesh mesh = brep::triangulate(world);
   json positions = json::array(), triangles = json::array(), triangle_face = json::array(), faces = json::array();
   for (const auto& p : mesh.positions) {
     for (int k = 0; k < 3; ++k) positions.push_back(std::round(static_cast<double>(p[k]) * 1e4) / 1e4);  // 0.1 mm is plenty on screen
   }
   for (const auto i : mesh.indices) triangles.push_back(i);
   for (const auto f : mesh.triangle_face) triangle_face.push_back(f);
+  for (const auto& f : world.faces()) {
+    const auto [cls, owner] = label(f);
+    faces.push_back({{"id", f.id}, {"class", cls}, {"owner", owner}});
+  }
+  return {{"positions", positions}, {"triangles", triangles}, {"triangle_face", triangle_face}, {"faces", faces}};
+}
+
+const char* classOf(brep::FaceId id, const std::set<brep::FaceId>& inserted, const std::set<brep::FaceId>& validated,
+                    const std::set<brep::FaceId>& occluded, const std::set<brep::FaceId>& removed) {
+  return inserted.contains(id) ? "added" : validated.contains(id) ? "validated" : occluded.contains(id) ? "occluded"
+         : removed.contains(id) ? "removed" : "not decided";
+}
+
+}  // namespace
+
+nlohmann::json worldMesh(const sim::ScenarioResult& result) {
   std::set<brep::FaceId> inserted, validated, occluded, removed;
   if (!result.views.empty()) {
     const sim::ViewResult& last = result.views.back();
@@ -602,9 +699,7 @@ nlohmann::json worldMesh(const sim::ScenarioResult& result) {
     occluded.insert(last.occluded.begin(), last.occluded.end());
     removed.insert(last.removed.begin(), last.removed.end());
   }
-  for (const auto& f : result.world.faces()) {
-    const char* cls = inserted.contains(f.id) ? "added" : validated.contains(f.id) ? "validated" : occluded.contains(f.id) ? "occluded"
-                      : removed.contains(f.id) ? "removed" : "not decided";
+  return meshOf(result.world, [&](const brep::Face& f) {
     std::string owner = "?";
     if (const auto it = result.world_origins.find(f.id); it != result.world_origins.end()) {
       const sim::FaceOwner& o = it->second;
@@ -615,9 +710,23 @@ nlohmann::json worldMesh(const sim::ScenarioResult& result) {
               : present                               ? o.object
                                                       : fmt::format("{}#{} (gone)", o.object, o.version);
     }
-    faces.push_back({{"id", f.id}, {"class", cls}, {"owner", owner}});
-  }
-  return {{"positions", positions}, {"triangles", triangles}, {"triangle_face", triangle_face}, {"faces", faces}};
+    return std::pair<std::string, std::string>{classOf(f.id, inserted, validated, occluded, removed), owner};
+  });
+}
+
+nlohmann::json worldMesh(const brep::BRep& world, const nlohmann::json& last_view) {
+  const auto ids = [&](const char* key) {
+    std::set<brep::FaceId> out;
+    if (last_view.contains(key)) {
+      for (const auto& id : last_view[key]) out.insert(id.get<brep::FaceId>());
+    }
+    return out;
+  };
+  const auto inserted = ids("inserted"), validated = ids("validated"), occluded = ids("occluded"), removed = ids("removed");
+  return meshOf(world, [&](const brep::Face& f) {
+    return std::pair<std::string, std::string>{classOf(f.id, inserted, validated, occluded, removed),
+                                               f.working_surface ? "table" : "?"};
+  });
 }
 
 std::filesystem::path write(const std::filesystem::path& dir, const Page& page, const std::map<std::string, nlohmann::json>& files) {
@@ -632,10 +741,12 @@ std::filesystem::path write(const std::filesystem::path& dir, const Page& page, 
   body += table({"", ""}, facts);
   body += "<nav><a href=\"#summary\">summary</a>";
   if (!cols.empty()) body += "<a href=\"#evaluation\">evaluation</a>";
+  if (page.track) body += "<a href=\"#sequence\">the sequence</a>";
   for (const auto& r : scenarios) body += fmt::format(R"(<a href="#{}">{}</a>)", anchor("s-", r["name"].str()), text(r["name"]));
   body += "</nav>\n";
   body += summary(page, scenarios, cols);
   if (!cols.empty()) body += evaluationSection(cols);
+  if (page.track) body += trackSection(*page.track, lookup(files, page.track->file, ""), dir);
   for (std::size_t k = 0; k < scenarios.size(); ++k) body += scenarioSection(page.scenarios[k], scenarios[k], k, dir);
   std::string sources;
   for (const auto& [name, doc] : files) sources += fmt::format("{}{}", sources.empty() ? "" : ", ", escape(name));

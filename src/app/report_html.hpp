@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -25,6 +26,18 @@ std::string escape(std::string_view text);
 /// "removed" = in R but kept, "not decided"), "owner": the bookkeeping's ("table", "b", "b#0 (gone)",
 /// "arm", "?" for no single owner)}.
 nlohmann::json worldMesh(const sim::ScenarioResult& result);
+
+/// The world of a tracked sequence (facet track) for the 3D view: the same mesh, each face's class from
+/// the last view's record ("inserted", "validated", "occluded", "removed"), owner "?" (no ground truth).
+nlohmann::json worldMesh(const brep::BRep& world, const nlohmann::json& last_view);
+
+/// A tracked sequence's section (facet track): its views from result.json, with each view's colour
+/// image and overlay (views/<label>.color.png, views/<label>.overlay.png) in its strip.
+struct TrackPart {
+  std::string file;     ///< "result.json"
+  std::string views;    ///< the key of the views array in it: "views"
+  nlohmann::json world_mesh;
+};
 
 /// One scenario's section: its record (ScenarioResult::toJson) inside one of the folder's files.
 struct ScenarioPart {
@@ -48,6 +61,7 @@ struct Page {
   std::vector<std::pair<std::string, std::string>> facts;  ///< at the top: ("device", "llvmpipe"), ...
   std::vector<ScenarioPart> scenarios;
   std::vector<EvaluationPart> evaluation;  ///< empty: no evaluation section
+  std::optional<TrackPart> track;          ///< a tracked sequence (facet track)
 };
 
 /// Writes dir/report.html and returns its path. `files` maps each file the page reads (by name in

@@ -140,7 +140,7 @@ void drawLegend(const std::vector<LegendRow>& rows, int width, int height, std::
 }  // namespace
 
 void writeOverlayPng(const ChangeSet& changes, const gpu::Projection& pw, const gpu::Projection& pc,
-                     const std::filesystem::path& path) {
+                     const std::filesystem::path& path, const std::vector<std::uint8_t>* background_rgb) {
   const std::size_t pixels = static_cast<std::size_t>(pw.width) * static_cast<std::size_t>(pw.height);
   if (pc.width != pw.width || pc.height != pw.height || pw.face_id.size() != pixels || pw.depth_m.size() != pixels ||
       pc.face_id.size() != pixels || pc.depth_m.size() != pixels) {
@@ -150,6 +150,19 @@ void writeOverlayPng(const ChangeSet& changes, const gpu::Projection& pw, const 
   std::vector<std::uint8_t> rgb(3 * pixels, 0);
   std::vector<PatchKey> keys(pixels, kNoSurface);
   paintSets(changes, pw, pc, rgb, keys);
+  if (background_rgb != nullptr) {
+    if (background_rgb->size() != rgb.size()) {
+      throw Error(fmt::format("{}: the colour image has {} bytes, the overlay {} x {} x 3", path.string(), background_rgb->size(),
+                              pw.width, pw.height));
+    }
+    for (std::size_t i = 0; i < pixels; ++i) {
+      for (std::size_t c = 0; c < 3; ++c) {
+        const std::uint8_t bg = (*background_rgb)[3 * i + c];
+        std::uint8_t& px = rgb[3 * i + c];
+        px = keys[i] == kNoSurface ? bg : static_cast<std::uint8_t>((px + bg + 1) / 2);
+      }
+    }
+  }
   drawBoundaries(pw.width, pw.height, keys, rgb);
   // One row per set; a new set is one more line here.
   const std::vector<LegendRow> legend{

@@ -51,4 +51,24 @@ void writePngGray16(const std::filesystem::path& path, int width, int height, co
            static_cast<std::size_t>(width) * 2);
 }
 
+std::vector<std::uint8_t> readPngRgb(const std::filesystem::path& path, int& width, int& height) {
+  png_image image{};
+  image.version = PNG_IMAGE_VERSION;
+  if (png_image_begin_read_from_file(&image, path.c_str()) == 0) {
+    const std::string why = image.message;
+    png_image_free(&image);
+    throw Error(fmt::format("{}: cannot read the PNG ({})", path.string(), why), ErrorCode::kInvalidFile);
+  }
+  image.format = PNG_FORMAT_RGB;
+  std::vector<std::uint8_t> rgb(PNG_IMAGE_SIZE(image));
+  if (png_image_finish_read(&image, nullptr, rgb.data(), 0, nullptr) == 0) {
+    const std::string why = image.message;
+    png_image_free(&image);
+    throw Error(fmt::format("{}: cannot read the PNG ({})", path.string(), why), ErrorCode::kInvalidFile);
+  }
+  width = static_cast<int>(image.width);
+  height = static_cast<int>(image.height);
+  return rgb;
+}
+
 }  // namespace facet::io

@@ -929,9 +929,10 @@ void transformFaces(std::vector<brep::FaceInput>& faces, const Eigen::Isometry3d
   }
 }
 
-// The face ID of each pixel (that of the first face of its segment), and the statistics of each face
-// of the built B-Rep.
-void labelsAndStats(const internal::Segmentation& seg, const BuiltFaces& built, ReconstructResult& res) {
+// The face ID of each pixel (that of the first face of its segment), the share of the measured pixels
+// on a face, and the statistics of each face of the built B-Rep.
+void labelsAndStats(const OrganizedCloud& cloud, const internal::Segmentation& seg, const BuiltFaces& built,
+                    ReconstructResult& res) {
   const std::vector<brep::FaceInput>& faces = built.faces;
   res.labels.assign(seg.labels.size(), brep::kNoFace);
   std::vector<brep::FaceId> seg_face(seg.segments.size(), brep::kNoFace);
@@ -939,9 +940,16 @@ void labelsAndStats(const internal::Segmentation& seg, const BuiltFaces& built, 
     auto& slot = seg_face[static_cast<std::size_t>(built.segment[k])];
     if (slot == brep::kNoFace) slot = *faces[k].id;
   }
+  std::uint64_t measured = 0, on_face = 0, bridged = 0;
   for (std::size_t i = 0; i < seg.labels.size(); ++i) {
     if (seg.labels[i] >= 0) res.labels[i] = seg_face[static_cast<std::size_t>(seg.labels[i])];
+    const bool has_depth = OrganizedCloud::valid(cloud.points[i]);
+    measured += has_depth ? 1 : 0;
+    if (res.labels[i] != brep::kNoFace) (has_depth ? on_face : bridged) += 1;
   }
+  res.measured_px = measured;
+  res.bridged_px = bridged;
+  res.coverage = measured > 0 ? static_cast<double>(on_face) / static_cast<double>(measured) : 0.0;
   for (std::size_t f = 0; f < res.brep.faces().size(); ++f) {
     const brep::Face& face = res.brep.faces()[f];
     const auto k = static_cast<std::size_t>(std::find_if(faces.begin(), faces.end(), [&](const brep::FaceInput& in) {
@@ -987,7 +995,7 @@ ReconstructResult reconstruct(const OrganizedCloud& cloud_cam, const Reconstruct
   brep::BuildParams bp;
   bp.snap_tol_m = params.faces.snap_tol_m;
   res.brep = buildRobust(built, bp, params.validate, res.dropped_invalid, res.repaired_faces);
-  labelsAndStats(seg, built, res);
+  labelsAndStats(cloud_cam, seg, built, res);
   const auto t2 = Clock::now();
   res.segment_ms = std::chrono::duration<double, std::milli>(t1 - t0).count();
   res.faces_ms = std::chrono::duration<double, std::milli>(t2 - t1).count();
@@ -1001,14 +1009,14 @@ std::string describe(const ReconstructParams& p) {
       "segmentation: cell_size_px={} cell_valid_fraction={} sigma(z)={}+{}*z^2 m cell_rms_max_sigma={} "
       "grow_angle_max_rad={} grow_dist_max_sigma={} min_region_cells={} merge_angle_max_rad={} "
       "merge_rms_max_sigma={} merge_angle_sigma_k={} merge_angle_cap_rad={} merge_gap_cells={} pixel_dist_max_sigma={} min_segment_px={} strip_max_px={} strip_border_fraction={} "
-      "gap_fill_px={} gap_fill_dist_max_sigma={}\n"
+      "gap_fill_px={} gap_fill_dist_max_sigma={} bridge_gap_px={}\n"
       "faces: simplify_tol={}+{}*z m crease_angle_min_rad={} crease_gap={}+{}*z^2 m crease_fraction_min={} "
       "corner_dist_max_m={} min_area_m2={} min_hole_area_m2={} snap_tol_m={}\n"
       "limits: depth ({}, {}] m, validate={}\n",
       s.cell_size_px, s.cell_valid_fraction, s.sigma_min_m, s.sigma_k_per_m, s.cell_rms_max_sigma, s.grow_angle_max_rad,
       s.grow_dist_max_sigma, s.min_region_cells, s.merge_angle_max_rad, s.merge_rms_max_sigma,
       s.merge_angle_sigma_k, s.merge_angle_cap_rad, s.merge_gap_cells, s.pixel_dist_max_sigma,
-      s.min_segment_px, s.strip_max_px, s.strip_border_fraction, s.gap_fill_px, s.gap_fill_dist_max_sigma, f.simplify_tol_m, f.simplify_tol_per_m, f.crease_angle_min_rad, f.crease_gap_m,
+      s.min_segment_px, s.strip_max_px, s.strip_border_fraction, s.gap_fill_px, s.gap_fill_dist_max_sigma, s.bridge_gap_px, f.simplify_tol_m, f.simplify_tol_per_m, f.crease_angle_min_rad, f.crease_gap_m,
       f.crease_gap_per_m2, f.crease_fraction_min, f.corner_dist_max_m, f.min_area_m2, f.min_hole_area_m2, f.snap_tol_m,
       p.limits.depth_min_m, p.limits.depth_max_m, p.validate);
 }

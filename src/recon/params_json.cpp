@@ -64,6 +64,7 @@ constexpr std::array kSegmentationCounts{
     Count<S>{"merge_gap_cells", &S::merge_gap_cells, 0, kImageSide_px},
     Count<S>{"min_segment_px", &S::min_segment_px, 1, kCountMax},  // reconstruct needs 1 at least
     Count<S>{"gap_fill_px", &S::gap_fill_px, 0, kImageSide_px},
+    Count<S>{"bridge_gap_px", &S::bridge_gap_px, 0, kImageSide_px},
 };
 
 using F = FaceParams;

@@ -144,21 +144,86 @@ struct Regions {
   std::vector<PlaneFit> fit;
 };
 
+// Holes a bridge spans: runs of at most `max_px` pixels without depth, along a row (first) and then a
+// column, with a measured pixel (or one bridged by the row pass) at both ends. The row pass first, so
+// that the pixel where a hole row crosses a hole column is spanned by the column pass. 1 = bridged.
+std::vector<std::uint8_t> bridgedHoles(const OrganizedCloud& cloud, int max_px) {
+  const int W = cloud.width, H = cloud.height;
+  std::vector<std::uint8_t> state(cloud.points.size(), 0);  // 0 hole, 1 bridged, 2 measured
+  for (std::size_t i = 0; i < state.size(); ++i) state[i] = OrganizedCloud::valid(cloud.points[i]) ? 2 : 0;
+  if (max_px <= 0) {
+    std::fill(state.begin(), state.end(), 0);
+    return state;
+  }
+  const auto pass = [&](int lines, int length, std::size_t line_step, std::size_t step) {
+    for (int l = 0; l < lines; ++l) {
+      const std::size_t base = static_cast<std::size_t>(l) * line_step;
+      int last = -1;  // the last position with a value (measured or bridged) on this line
+      for (int k = 0; k < length; ++k) {
+        if (state[base + static_cast<std::size_t>(k) * step] == 0) continue;
+        if (last >= 0 && k - last > 1 && k - last - 1 <= max_px) {
+          for (int h = last + 1; h < k; ++h) state[base + static_cast<std::size_t>(h) * step] = 1;
+        }
+        last = k;
+      }
+    }
+  };
+  pass(H, W, static_cast<std::size_t>(W), 1);  // rows
+  pass(W, H, 1, static_cast<std::size_t>(W));  // columns
+  for (std::uint8_t& s : state) s = s == 1 ? 1 : 0;
+  return state;
+}
+
+// Labels for bridged holes: a run of unlabelled pixels without depth, of at most `max_px` along a row
+// (first) or a column, between two pixels of the same label, takes that label. The two ends lie on
+// the label's plane (labelPixels put them there), so the surface is continuous across the gap.
+void bridgeLabels(const OrganizedCloud& cloud, int max_px, std::vector<std::int32_t>& labels) {
+  if (max_px <= 0) return;
+  const int W = cloud.width, H = cloud.height;
+  const auto pass = [&](int lines, int length, std::size_t line_step, std::size_t step) {
+    for (int l = 0; l < lines; ++l) {
+      const std::size_t base = static_cast<std::size_t>(l) * line_step;
+      int last = -1;  // the last labelled position, with no measured unlabelled pixel since
+      for (int k = 0; k < length; ++k) {
+        const std::size_t i = base + static_cast<std::size_t>(k) * step;
+        const std::int32_t lab = labels[i];
+        if (lab < 0) {
+          if (OrganizedCloud::valid(cloud.points[i])) last = -1;  // measured off every plane: no bridge
+          continue;
+        }
+        if (last >= 0 && k - last > 1 && k - last - 1 <= max_px &&
+            labels[base + static_cast<std::size_t>(last) * step] == lab) {
+          for (int h = last + 1; h < k; ++h) labels[base + static_cast<std::size_t>(h) * step] = lab;
+        }
+        last = k;
+      }
+    }
+  };
+  pass(H, W, static_cast<std::size_t>(W), 1);
+  pass(W, H, 1, static_cast<std::size_t>(W));
+}
+
 // Step 1: plain sums per cell (double: plane fits from raw moments lose digits in float), then the
 // weighted sums and the cell's plane where it holds enough points.
 void fitCells(const OrganizedCloud& cloud, const SegmentationParams& p, CellGrid& g) {
   const int C = g.C;
+  const std::vector<std::uint8_t> bridged = bridgedHoles(cloud, p.bridge_gap_px);
   for (int cy = 0; cy < g.ncy; ++cy) {
     for (int cx = 0; cx < g.ncx; ++cx) {
       Cell& cell = g.at(cx, cy);
       const int u1 = g.uEnd(cx), v1 = g.vEnd(cy);
       cell.capacity = (u1 - cx * C) * (v1 - cy * C);
       double n = 0, sx = 0, sy = 0, sz = 0, sxx = 0, sxy = 0, sxz = 0, syy = 0, syz = 0, szz = 0;
+      int holes_bridged = 0;
       for (int v = cy * C; v < v1; ++v) {
         const Eigen::Vector3f* row = &cloud.points[g.pix(0, v)];
+        const std::uint8_t* brow = &bridged[g.pix(0, v)];
         for (int u = cx * C; u < u1; ++u) {
           const Eigen::Vector3f& q = row[u];
-          if (!(q.z() == q.z())) continue;  // NaN
+          if (!(q.z() == q.z())) {  // NaN
+            holes_bridged += brow[u];
+            continue;
+          }
           const double x = q.x(), y = q.y(), z = q.z();
           n += 1;
           sx += x; sy += y; sz += z;
@@ -169,7 +234,8 @@ void fitCells(const OrganizedCloud& cloud, const SegmentationParams& p, CellGrid
       s.n = n;
       s.s = {sx, sy, sz};
       s.ss << sxx, sxy, sxz, sxy, syy, syz, sxz, syz, szz;
-      if (n < p.cell_valid_fraction * cell.capacity || n < kCellMinPoints) continue;
+      // Bridged holes count neither way: the cell's valid share is of the pixels a surface could fill.
+      if (n < p.cell_valid_fraction * (cell.capacity - holes_bridged) || n < kCellMinPoints) continue;
       cell.sigma = sigmaAt(p, sz / n);
       const double w = 1.0 / (cell.sigma * cell.sigma);
       s.w = w * n;
@@ -610,6 +676,7 @@ void dissolveStrips(const OrganizedCloud& cloud, const SegmentationParams& p, co
     }
   }
   growIntoFreed(cloud, p, std::move(freed), seg);
+  bridgeLabels(cloud, p.bridge_gap_px, seg.labels);  // the holes of the freed pixels, as before
   // Pixel counts after the last changes.
   for (auto& sgm : seg.segments) sgm.pixels = 0;
   for (const std::int32_t l : seg.labels) {
@@ -633,6 +700,7 @@ Segmentation segmentPlanes(const OrganizedCloud& cloud, const SegmentationParams
   seg.height = cloud.height;
   seg.labels.assign(cloud.points.size(), -1);
   labelPixels(cloud, p, grid, regions.fit, seg.labels);
+  bridgeLabels(cloud, p.bridge_gap_px, seg.labels);
   const Components components = connectedComponents(seg.labels, grid);
   const std::vector<std::int32_t> roots = segmentRoots(p, components, seg.dropped_small);
   const std::vector<std::uint64_t> border = fitSegments(cloud, p, grid, components, roots, seg);

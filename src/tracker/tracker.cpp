@@ -98,6 +98,8 @@ std::string ViewReport::toJson() const {
   j["inserted"] = update.inserted;
   j["dropped_hypotheses"] = update.dropped_hypotheses;
   j["world_faces"] = world_faces;
+  j["current_faces"] = current_faces;
+  if (coverage >= 0) j["coverage"] = coverage;
   j["timings_ms"] = {{"reconstruct", timings.reconstruct_ms},
                      {"register", timings.register_ms},
                      {"project", timings.project_ms},
@@ -276,6 +278,7 @@ ViewReport SceneTracker::Impl::integrate(const brep::BRep& reported, const recon
   report.update = std::move(updated.report);
   s.views = report.view;
   report.world_faces = s.world.faces().size();
+  report.current_faces = s.current.faces().size();
   report.timings.total_ms = msSince(t0);
   return report;
 }
@@ -288,12 +291,13 @@ ViewReport SceneTracker::integrate(const recon::OrganizedCloud& cloud_cam, const
   try {
     reconstruction = recon::reconstruct(cloud_cam, impl_->config.reconstruction, impl_->table, T_world_cam);
   } catch (const Error& e) {
-    throw Error(fmt::format("integrate: reconstruction failed: {}", e.what()));
+    throw Error(fmt::format("integrate: reconstruction failed: {}", e.what()), e.code(), e.where());
   }
   const double reconstruct_ms = msSince(t0);
   ViewReport report = impl_->integrate(reconstruction.brep, &cloud_cam, T_world_cam, hypotheses, time_s);
   report.timings.reconstruct_ms = reconstruct_ms;
   report.timings.total_ms += reconstruct_ms;
+  report.coverage = reconstruction.coverage;
   return report;
 }
 
@@ -317,8 +321,278 @@ const std::vector<recog::Recognition>& SceneTracker::recognitions() const { retu
 
 std::string SceneTracker::projectorName() const { return impl_->projector->deviceName(); }
 
-void SceneTracker::save(const std::filesystem::path& path) const { brep::save(impl_->world, path); }
+// ---- The state file ---------------------------------------------------------------------------
 
-void SceneTracker::load(const std::filesystem::path& path) { setWorld(brep::load(path)); }
+namespace {
+
+constexpr const char* kStateFormat = "facet-tracker-state";
+constexpr int kStateVersion = 1;
+
+nlohmann::json sensorToJson(const sensor::SensorConfig& s) {
+  const sensor::PinholeCamera& c = s.camera.left;
+  const sensor::SensorLimits& l = s.limits;
+  return {{"model", s.model},
+          {"camera", {{"width", c.width}, {"height", c.height}, {"fx", c.fx}, {"fy", c.fy}, {"cx", c.cx}, {"cy", c.cy}}},
+          {"baseline_m", s.camera.baseline_m()},
+          {"limits",
+           {{"range_min_m", l.range_min_m},
+            {"range_max_m", l.range_max_m},
+            {"incidence_max_rad", l.incidence_max_rad},
+            {"stereo_check", l.stereo_check},
+            {"stereo_depth_tol_m", l.stereo_depth_tol_m},
+            {"min_face_pixels", l.min_face_pixels}}}};
+}
+
+nlohmann::json recognizerToJson(const recog::RecognizerParams& p) {
+  return {{"normal_angle_max_rad", p.normal_angle_max_rad}, {"plane_distance_max_m", p.plane_distance_max_m},
+          {"neighbour_gap_m", p.neighbour_gap_m},           {"min_pair_angle_rad", p.min_pair_angle_rad},
+          {"min_coverage", p.min_coverage},                 {"max_rms_m", p.max_rms_m},
+          {"min_faces", p.min_faces},                       {"min_face_area_m2", p.min_face_area_m2},
+          {"max_outside", p.max_outside},                   {"boundary_inset_m", p.boundary_inset_m},
+          {"border_reach_m", p.border_reach_m},             {"inside_tol_m", p.inside_tol_m},
+          {"max_violation", p.max_violation},               {"table_tol_m", p.table_tol_m},
+          {"see_through_tol_m", p.see_through_tol_m},       {"max_see_through", p.max_see_through},
+          {"max_candidates", p.max_candidates},             {"use_table", p.use_table}};
+}
+
+nlohmann::json workingSurfaceToJson(const std::optional<brep::FaceInput>& ws) {
+  if (!ws) return nullptr;
+  nlohmann::json outer = nlohmann::json::array();
+  for (const auto& q : ws->outer) outer.push_back(json::fromVector3(q));
+  nlohmann::json j = {{"outer", outer}};
+  if (ws->plane) j["plane"] = {{"normal", json::fromVector3(ws->plane->normal)}, {"offset_m", ws->plane->offset_m}};
+  return j;
+}
+
+// 64-bit FNV-1a of a text, as 16 hex digits: the configuration's identity at a glance.
+std::string fnv1a64(const std::string& text) {
+  std::uint64_t h = 1469598103934665603ULL;
+  for (const unsigned char c : text) {
+    h ^= c;
+    h *= 1099511628211ULL;
+  }
+  return fmt::format("{:016x}", h);
+}
+
+// The first place where two JSON values differ, as a path ("change.delta_m"), or "" when equal.
+std::string firstDifference(const nlohmann::json& a, const nlohmann::json& b, const std::string& path) {
+  if (a.is_object() && b.is_object()) {
+    for (const auto& [key, value] : a.items()) {
+      const std::string sub = path.empty() ? key : path + "." + key;
+      if (!b.contains(key)) return sub;
+      if (std::string d = firstDifference(value, b[key], sub); !d.empty()) return d;
+    }
+    for (const auto& [key, value] : b.items()) {
+      if (!a.contains(key)) return path.empty() ? key : path + "." + key;
+    }
+    return "";
+  }
+  if (a.is_array() && b.is_array() && a.size() == b.size()) {
+    for (std::size_t i = 0; i < a.size(); ++i) {
+      if (std::string d = firstDifference(a[i], b[i], fmt::format("{}[{}]", path, i)); !d.empty()) return d;
+    }
+    return "";
+  }
+  return a == b ? "" : (path.empty() ? "(root)" : path);
+}
+
+nlohmann::json historyToJson(const std::map<brep::FaceId, update::FaceHistory>& history) {
+  nlohmann::json out = nlohmann::json::array();
+  for (const auto& [face, h] : history) {
+    out.push_back({{"face", face},
+                   {"last_validated_time_s", h.last_validated_time_s},
+                   {"missed_views", h.missed_views},
+                   {"inserted_with", h.inserted_with},
+                   {"confirmed", h.confirmed},
+                   {"orphaned", h.orphaned},
+                   {"seen_nothing", h.seen_nothing}});
+  }
+  return out;
+}
+
+nlohmann::json recognitionsStateToJson(const std::vector<recog::Recognition>& recognitions) {
+  nlohmann::json out = nlohmann::json::array();
+  for (const auto& r : recognitions) {
+    const recog::Score& s = r.score;
+    out.push_back({{"id", r.hypothesis.id},
+                   {"model", r.hypothesis.model},
+                   {"T_world_model", json::fromPose(r.hypothesis.T_world_model)},
+                   {"views", r.views},
+                   {"explained_faces", r.explained_faces},
+                   {"score",
+                    {{"coverage", s.coverage},
+                     {"explained_area_m2", s.explained_area_m2},
+                     {"explained_model_faces", s.explained_model_faces},
+                     {"violation", s.violation},
+                     {"see_through", s.see_through},
+                     {"rms_m", s.rms_m},
+                     {"on_table", s.on_table}}}});
+  }
+  return out;
+}
+
+constexpr std::int64_t kU32Max = 0xFFFFFFFFLL;
+
+double finiteNumber(const nlohmann::json& j, const char* key, const std::string& ctx) {
+  const nlohmann::json& v = json::field(j, key, ctx);
+  if (!v.is_number() || !std::isfinite(v.get<double>())) throw Error(fmt::format("{}: '{}' must be a finite number", ctx, key));
+  return v.get<double>();
+}
+
+bool boolean(const nlohmann::json& j, const char* key, const std::string& ctx) {
+  const nlohmann::json& v = json::field(j, key, ctx);
+  if (!v.is_boolean()) throw Error(fmt::format("{}: '{}' must be true or false", ctx, key));
+  return v.get<bool>();
+}
+
+std::uint32_t u32(const nlohmann::json& j, const char* key, const std::string& ctx) {
+  return static_cast<std::uint32_t>(json::integer(json::field(j, key, ctx), 0, kU32Max, fmt::format("{}: '{}'", ctx, key)));
+}
+
+std::map<brep::FaceId, update::FaceHistory> historyFromJson(const nlohmann::json& j, const brep::BRep& world,
+                                                            const std::string& ctx) {
+  if (!j.is_array()) throw Error(fmt::format("{}: 'history' must be an array", ctx));
+  std::map<brep::FaceId, update::FaceHistory> out;
+  for (std::size_t k = 0; k < j.size(); ++k) {
+    const std::string c = fmt::format("{}: history[{}]", ctx, k);
+    json::expectKeys(j[k], {"face", "last_validated_time_s", "missed_views", "inserted_with", "confirmed", "orphaned", "seen_nothing"}, c);
+    const brep::FaceId face = u32(j[k], "face", c);
+    if (world.findFace(face) == brep::kInvalid) throw Error(fmt::format("{}: 'face' {} is not a face of the state's world", c, face));
+    update::FaceHistory h{.last_validated_time_s = finiteNumber(j[k], "last_validated_time_s", c),
+                          .missed_views = u32(j[k], "missed_views", c),
+                          .inserted_with = u32(j[k], "inserted_with", c),
+                          .confirmed = boolean(j[k], "confirmed", c),
+                          .orphaned = boolean(j[k], "orphaned", c),
+                          .seen_nothing = boolean(j[k], "seen_nothing", c)};
+    if (!out.emplace(face, h).second) throw Error(fmt::format("{}: face {} has a history twice", c, face));
+  }
+  return out;
+}
+
+std::vector<recog::Recognition> recognitionsFromJson(const nlohmann::json& j, const brep::ObjectDatabase& database,
+                                                     const std::string& ctx) {
+  if (!j.is_array()) throw Error(fmt::format("{}: 'recognitions' must be an array", ctx));
+  std::vector<recog::Recognition> out;
+  for (std::size_t k = 0; k < j.size(); ++k) {
+    const std::string c = fmt::format("{}: recognitions[{}]", ctx, k);
+    json::expectKeys(j[k], {"id", "model", "T_world_model", "views", "explained_faces", "score"}, c);
+    recog::Recognition r;
+    r.hypothesis.id = u32(j[k], "id", c);
+    const nlohmann::json& model = json::field(j[k], "model", c);
+    if (!model.is_string()) throw Error(fmt::format("{}: 'model' must be a model's name", c));
+    r.hypothesis.model = model.get<std::string>();
+    if (database.find(r.hypothesis.model) == nullptr) {
+      throw Error(fmt::format("{}: 'model' '{}' is not in the tracker's object database", c, r.hypothesis.model));
+    }
+    r.hypothesis.T_world_model = json::toPose(json::field(j[k], "T_world_model", c), c + ".T_world_model");
+    r.views = static_cast<int>(json::integer(json::field(j[k], "views", c), 0, 1 << 30, c + ": 'views'"));
+    const nlohmann::json& faces = json::field(j[k], "explained_faces", c);
+    if (!faces.is_array()) throw Error(fmt::format("{}: 'explained_faces' must be an array of face IDs", c));
+    for (const auto& f : faces) r.explained_faces.push_back(static_cast<brep::FaceId>(json::integer(f, 0, kU32Max, c + ": 'explained_faces'")));
+    const std::string sc = c + ".score";
+    const nlohmann::json& score = json::field(j[k], "score", c);
+    json::expectKeys(score, {"coverage", "explained_area_m2", "explained_model_faces", "violation", "see_through", "rms_m", "on_table"}, sc);
+    r.score = {.coverage = finiteNumber(score, "coverage", sc),
+               .explained_area_m2 = finiteNumber(score, "explained_area_m2", sc),
+               .explained_model_faces = static_cast<int>(json::integer(json::field(score, "explained_model_faces", sc), 0, 1 << 30,
+                                                                       sc + ": 'explained_model_faces'")),
+               .violation = finiteNumber(score, "violation", sc),
+               .see_through = finiteNumber(score, "see_through", sc),
+               .rms_m = finiteNumber(score, "rms_m", sc),
+               .on_table = boolean(score, "on_table", sc)};
+    out.push_back(std::move(r));
+  }
+  return out;
+}
+
+}  // namespace
+
+std::string SceneTracker::stateConfigJson() const {
+  const TrackerConfig& c = impl_->config;
+  nlohmann::json j = {{"sensor", sensorToJson(c.sensor)},
+                      {"change", change::paramsToJson(c.change)},
+                      {"update", update::paramsToJson(c.update)},
+                      {"reconstruction", recon::paramsToJson(c.reconstruction)},
+                      {"registration", registration::paramsToJson(c.registration)},
+                      {"recognize", c.recognize},
+                      {"recognizer", recognizerToJson(c.recognizer)},
+                      {"working_surface", workingSurfaceToJson(c.working_surface)},
+                      {"objects", impl_->database.names()}};
+  return j.dump();
+}
+
+std::string SceneTracker::stateJson() const {
+  const Impl& s = *impl_;
+  const std::string config = stateConfigJson();
+  nlohmann::json j = {{"format", kStateFormat},
+                      {"version", kStateVersion},
+                      {"config_hash", fnv1a64(config)},
+                      {"config", nlohmann::json::parse(config)},
+                      {"views", s.views},
+                      {"next_hypothesis", s.next_hypothesis},
+                      {"world", nlohmann::json::parse(brep::toJson(s.world))},
+                      {"history", historyToJson(s.history)},
+                      {"recognitions", recognitionsStateToJson(s.recognitions)}};
+  return j.dump(1);
+}
+
+void SceneTracker::save(const std::filesystem::path& path) const { json::writeFileAtomic(path, stateJson() + "\n"); }
+
+void SceneTracker::load(const std::filesystem::path& path) {
+  const std::string ctx = path.string();
+  const nlohmann::json j = json::readFile(path);
+  if (!j.is_object() || !j.contains("format")) {  // a world B-Rep file: a fresh history
+    setWorld(brep::load(path));
+    return;
+  }
+  Impl& s = *impl_;
+  try {
+    json::expectKeys(j, {"format", "version", "config_hash", "config", "views", "next_hypothesis", "world", "history", "recognitions"},
+                     ctx);
+    if (j["format"] != kStateFormat) throw Error(fmt::format("{}: 'format' must be \"{}\"", ctx, kStateFormat));
+    if (json::integer(json::field(j, "version", ctx), 0, kU32Max, ctx + ": 'version'") != kStateVersion) {
+      throw Error(fmt::format("{}: 'version' {} is not this facet's state version {}", ctx, j["version"].dump(), kStateVersion));
+    }
+    const nlohmann::json mine = nlohmann::json::parse(stateConfigJson());
+    const nlohmann::json& theirs = json::field(j, "config", ctx);
+    if (const std::string d = firstDifference(theirs, mine, ""); !d.empty()) {
+      throw Error(fmt::format("{}: 'config.{}' differs from this tracker's configuration: the state was saved by a tracker "
+                              "configured otherwise",
+                              ctx, d));
+    }
+    const nlohmann::json& hash = json::field(j, "config_hash", ctx);
+    if (!hash.is_string() || hash.get<std::string>() != fnv1a64(theirs.dump())) {
+      throw Error(fmt::format("{}: 'config_hash' does not match 'config' (the file was changed or is corrupt)", ctx));
+    }
+    const std::uint32_t views = u32(j, "views", ctx);
+    const std::uint32_t next_hypothesis = u32(j, "next_hypothesis", ctx);
+    brep::BRep world;
+    try {
+      world = brep::fromJson(json::field(j, "world", ctx).dump());
+    } catch (const Error& e) {
+      throw Error(fmt::format("{}: 'world': {}", ctx, e.what()), ErrorCode::kInvalidFile, e.where());
+    }
+    if (const auto violations = world.validate(); !violations.empty()) {
+      throw Error(fmt::format("{}: 'world' is not a valid world model: {}", ctx, violations.front().message));
+    }
+    auto history = historyFromJson(json::field(j, "history", ctx), world, ctx);
+    auto recognitions = recognitionsFromJson(json::field(j, "recognitions", ctx), s.database, ctx);
+    for (const auto& r : recognitions) {
+      if (r.hypothesis.id >= next_hypothesis) {
+        throw Error(fmt::format("{}: 'next_hypothesis' {} is not above hypothesis {}'s ID", ctx, next_hypothesis, r.hypothesis.id));
+      }
+    }
+    // Commit: nothing above touched the tracker.
+    s.world = std::move(world);
+    s.history = std::move(history);
+    s.recognitions = std::move(recognitions);
+    s.next_hypothesis = next_hypothesis;
+    s.views = views;
+  } catch (const nlohmann::json::exception& e) {
+    throw Error(fmt::format("{}: {}", ctx, e.what()), ErrorCode::kInvalidFile);
+  } catch (const Error& e) {
+    throw Error(e.what(), ErrorCode::kInvalidFile, e.where());
+  }
+}
 
 }  // namespace facet

@@ -274,7 +274,11 @@ class ChangeDetector {
 
 /// Overlay for a person (src/change/overlay.cpp): validated green, added blue, removed red, occluded grey,
 /// shaded by depth; every face outlined dark, and a legend with the set sizes in the top-left corner.
+/// With `background_rgb` (the view's colour image, 3 bytes per pixel, the projections' size) the sets
+/// are blended half over it and it shows unchanged where no surface is; a background of another size
+/// throws facet::Error naming the file.
 void writeOverlayPng(const ChangeSet& changes, const gpu::Projection& world_projection,
-                     const gpu::Projection& current_projection, const std::filesystem::path& path);
+                     const gpu::Projection& current_projection, const std::filesystem::path& path,
+                     const std::vector<std::uint8_t>* background_rgb = nullptr);
 
 }  // namespace facet::change

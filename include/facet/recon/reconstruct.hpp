@@ -41,6 +41,14 @@ struct SegmentationParams {
   double strip_border_fraction = 0.3;  ///< ... with this share of its pixels on its border is a strip (dissolved)
   int gap_fill_px = 8;                 ///< neighbours grow up to this many pixels into a dissolved strip ...
   double gap_fill_dist_max_sigma = 8.0;///< ... taking pixels within this · σ(z) of their plane
+  /// Holes of at most this many pixels along a row or a column, between two measured pixels, are
+  /// bridged: they do not count against a cell's valid share, and where the pixels on both sides lie
+  /// on the same plane (each within pixel_dist_max_sigma · σ(z) of it: the depth-discontinuity test
+  /// across the gap) the hole takes that plane's label, so a grid of one-pixel holes (depth registered
+  /// into another camera by projection, as consumer cameras deliver it) does not cut a surface into
+  /// strips. Bridged pixels get no depth: they are never fitted, and coverage does not count them.
+  /// 0 turns bridging off.
+  int bridge_gap_px = 2;
 };
 
 /// Faces from segments: borders traced on the pixel grid, lifted onto the planes, simplified.
@@ -97,6 +105,10 @@ struct ReconstructResult {
   int width = 0;
   int height = 0;
   int dropped_small = 0;            ///< segments below min_segment_px or faces below min_area_m2
+  /// Share of the pixels with depth (within the depth limits) that lie on a face of the B-Rep, 0..1.
+  double coverage = 0.0;
+  std::uint64_t measured_px = 0;    ///< pixels with depth within the limits
+  std::uint64_t bridged_px = 0;     ///< pixels without depth that took a face's label (bridge_gap_px)
   int dropped_invalid = 0;          ///< faces that could not be made valid
   int repaired_faces = 0;           ///< faces whose simplified border crossed itself, split into simple pieces
   int corner_fallbacks = 0;         ///< corners not put on a plane intersection (too far from their ray)

@@ -78,6 +78,10 @@ struct ViewReport {
   update::UpdateReport update;  ///< what the update did (the new world is the tracker's world())
   StageTimings timings;
   std::size_t world_faces = 0;
+  /// integrate(cloud, ...): the view's B-Rep faces, and the share of the cloud's measured pixels that
+  /// lie on one of them (recon::ReconstructResult::coverage); -1 for the other integrate calls.
+  std::size_t current_faces = 0;
+  double coverage = -1.0;
   /// The recogniser stage's hypotheses after this view (empty when the stage is off).
   std::vector<recog::Recognition> recognitions;
   std::string toJson() const;
@@ -126,9 +130,27 @@ class SceneTracker {
   /// The Vulkan device projecting, or "cpu-reference" (with the reason when it is a fallback).
   std::string projectorName() const;
 
-  /// Atomic (temporary file + rename): a crash leaves the old or the new file, never a mix.
+  /// The whole state, so that a controller that restarts goes on where it stopped: the world, the
+  /// face history (aging, the companion rule), the recogniser stage's hypotheses with their IDs and
+  /// view counts, the next hypothesis ID, the view count, and the configuration's identity (its
+  /// document, stateConfigJson, and a hash of it). A tracker loaded from the file integrates the next
+  /// view exactly as the tracker that saved it would have: the same sets, the same world, byte for
+  /// byte. Atomic (temporary file + rename): a crash leaves the old or the new file, never a mix.
+  /// Throws facet::Error (kInvalidFile) when the file cannot be written.
   void save(const std::filesystem::path& path) const;
+  /// Reads a state file written by save(); also a plain world B-Rep file (brep::save), which starts
+  /// a fresh history as setWorld does. Throws facet::Error (kInvalidFile) naming the file and the
+  /// field on a corrupt or truncated file, a state of another format version, a face history or a
+  /// hypothesis that does not fit the world or the object database, or a state written by a tracker
+  /// of another configuration (naming the first field that differs); the tracker is then left
+  /// exactly as it was.
   void load(const std::filesystem::path& path);
+  /// The state document save() writes (what it writes, without the file).
+  std::string stateJson() const;
+  /// The configuration's identity as the state file holds it: sensor, change, update,
+  /// reconstruction, registration, recogniser parameters, the working surface and the object
+  /// database's model names (not the projector: both backends give the same results).
+  std::string stateConfigJson() const;
 
  private:
   struct Impl;

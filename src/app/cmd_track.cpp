@@ -1,0 +1,345 @@
+// facet track SEQUENCE --out DIR [--depth-scale S] [--intrinsics K --size WxH] [--sensor FILE] [--table auto|FILE]
+//             [--objects DIR] [--policy P] [--registration on|off] [--frames A:B] [--state FILE [--resume]]
+//             [--cpu]
+// A robot's recorded views through one SceneTracker, in order: per view the four sets, the deletions
+// and their rules, the registration's correction and the stage times (result.json), the world after
+// every view (worlds/), overlays (views/), the final world.json, report.html and, with --state, the
+// tracker's whole state after every view, to resume from after a crash.
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <numbers>
+#include <optional>
+
+#include "app/commands.hpp"
+#include "app/report_html.hpp"
+#include "core/image_io.hpp"
+#include "core/json_util.hpp"
+#include "facet/brep/io.hpp"
+#include "facet/core/error.hpp"
+#include "facet/recon/io.hpp"
+#include "facet/tracker/sequence.hpp"
+#include "facet/tracker/tracker.hpp"
+
+namespace facet::app {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct TrackOptions {
+  std::string sequence, out, intrinsics, size, sensor, table, objects, policy = "paper", frames, state;
+  double depth_scale_m = 0.0;
+  bool resume = false, cpu = false;
+  RegistrationOptions registration;
+};
+
+// "A:B" (0-based, B exclusive, either side may be empty) over n views.
+std::pair<std::size_t, std::size_t> frameRange(const std::string& text, std::size_t n) {
+  if (text.empty()) return {0, n};
+  const auto colon = text.find(':');
+  const auto number = [&](const std::string& s, std::size_t fallback) -> std::size_t {
+    if (s.empty()) return fallback;
+    std::size_t used = 0;
+    unsigned long long v = 0;
+    try {
+      v = std::stoull(s, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used != s.size()) throw Error(fmt::format("--frames '{}': expected A:B with frame positions (0-based, B exclusive)", text));
+    return static_cast<std::size_t>(v);
+  };
+  if (colon == std::string::npos) throw Error(fmt::format("--frames '{}': expected A:B, e.g. 0:10", text));
+  const std::size_t a = number(text.substr(0, colon), 0), b = std::min(number(text.substr(colon + 1), n), n);
+  if (a >= b) throw Error(fmt::format("--frames '{}': no frame in [{}, {}) of the sequence's {}", text, a, b, n));
+  return {a, b};
+}
+
+// The largest face of the first view whose normal is within 10° of world up: the working surface.
+brep::FaceInput autoTable(const recon::OrganizedCloud& cloud, const sequence::View& view, const TrackerConfig& config) {
+  const recon::ReconstructResult r = recon::reconstruct(cloud, config.reconstruction, std::nullopt, view.T_world_cam);
+  const brep::Face* best = nullptr;
+  for (const auto& f : r.brep.faces()) {
+    if (std::abs(f.plane.normal.z()) < std::cos(10.0 * std::numbers::pi / 180.0)) continue;
+    if (best == nullptr || f.area_m2 > best->area_m2) best = &f;
+  }
+  if (best == nullptr) {
+    throw Error(fmt::format("--table auto: the first view ({}) shows no horizontal plane (normal within 10 deg of world z); "
+                            "give --table FILE",
+                            view.name));
+  }
+  brep::FaceInput table;
+  table.working_surface = true;
+  table.outer = r.brep.loopPoints(best->outer);
+  brep::Plane plane = best->plane;
+  if (plane.normal.z() < 0) plane = {-plane.normal, -plane.offset_m};
+  table.plane = plane;
+  return table;
+}
+
+brep::FaceInput tableFromFile(const std::string& path) {
+  const recon::TableConfig t = recon::loadTableConfig(path);
+  brep::FaceInput table;
+  table.working_surface = true;
+  table.outer = t.extent_world;
+  table.plane = t.plane_world;
+  return table;
+}
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  const std::size_t m = v.size() / 2;
+  return v.size() % 2 == 1 ? v[m] : 0.5 * (v[m - 1] + v[m]);
+}
+
+// One view's record in result.json: facet run's per-view keys where they apply.
+nlohmann::json viewJson(const ViewReport& r, const sequence::View& view, std::size_t position, std::size_t world_before) {
+  const change::ChangeSet& c = r.changes;
+  nlohmann::json deletions = nlohmann::json::array();
+  for (const auto& d : r.update.deleted) {
+    nlohmann::json jd = {{"face", d.face}, {"rule", update::toString(d.rule)}};
+    if (d.hypothesis) jd["hypothesis"] = *d.hypothesis;
+    deletions.push_back(jd);
+  }
+  const registration::RegistrationResult& g = r.registration;
+  nlohmann::json j = {{"view", r.view},
+                      {"label", view.name},
+                      {"frame", position},
+                      {"depth", view.depth.empty() ? view.cloud.string() : view.depth.string()},
+                      {"color", view.color.empty() ? nlohmann::json(nullptr) : nlohmann::json(view.color.string())},
+                      {"current_faces", r.current_faces},
+                      {"coverage", r.coverage},
+                      {"added", c.added},
+                      {"validated", c.validated},
+                      {"removed", c.removed},
+                      {"occluded", c.occluded},
+                      {"deleted", r.update.deleted.size()},
+                      {"deletions", deletions},
+                      {"inserted", r.update.inserted},
+                      {"merged", r.update.merged},
+                      {"world_faces_before", world_before},
+                      {"world_faces_after", r.world_faces},
+                      {"T_world_cam", json::fromPose(view.T_world_cam)},
+                      {"T_world_cam_integrated", json::fromPose(g.T_world_cam)},
+                      {"registration",
+                       {{"used", g.used},
+                        {"translation_mm", g.translation_m * 1e3},
+                        {"rotation_deg", g.rotation_deg},
+                        {"matched_faces", g.matched_faces},
+                        {"current_faces", g.current_faces}}},
+                      {"recognitions", nlohmann::json::parse(recog::recognitionsToJson(r.recognitions))},
+                      {"timings_ms",
+                       {{"reconstruct", r.timings.reconstruct_ms},
+                        {"register", r.timings.register_ms},
+                        {"project", r.timings.project_ms},
+                        {"classify", r.timings.classify_ms},
+                        {"update", r.timings.update_ms},
+                        {"recognise", r.timings.recognize_ms},
+                        {"total", r.timings.total_ms}}}};
+  if (view.time_s) j["time_s"] = *view.time_s;
+  return j;
+}
+
+// The views already integrated by the run a state file was saved in, from its result.json.
+nlohmann::json previousViews(const fs::path& dir, std::uint32_t views) {
+  for (const fs::path& p : {dir / ".partial" / "result.json", dir / "result.json"}) {
+    if (!fs::exists(p)) continue;
+    const nlohmann::json j = json::readFile(p);
+    const nlohmann::json& v = json::field(j, "views", p.string());
+    if (!v.is_array() || v.size() < views) continue;
+    return nlohmann::json(std::vector<nlohmann::json>(v.begin(), v.begin() + views));
+  }
+  throw Error(fmt::format("--resume: the state holds {} views, but no result.json under {} lists them; run again without --resume",
+                          views, dir.string()),
+              ErrorCode::kInvalidFile);
+}
+
+void runTrack(const TrackOptions& o) {
+  const sequence::Sequence seq = sequence::open(o.sequence);
+  const auto [first, last] = frameRange(o.frames, seq.views.size());
+  const double depth_scale = o.depth_scale_m > 0 ? o.depth_scale_m : seq.depth_scale_m.value_or(0.0);
+  const bool has_depth = std::any_of(seq.views.begin(), seq.views.end(), [](const sequence::View& v) { return !v.depth.empty(); });
+  if (has_depth && !(depth_scale > 0)) {
+    throw Error(fmt::format("{}: depth images need --depth-scale (metres per unit: 0.001 for mm, 0.0001 for 0.1 mm)", o.sequence));
+  }
+  // The camera: --intrinsics, else the sequence's intrinsics.txt, else the sensor file's; the size
+  // from --size, else the first frame's image.
+  std::string intrinsics = o.intrinsics;
+  if (intrinsics.empty() && seq.intrinsics && o.sensor.empty()) intrinsics = seq.intrinsics->string();
+  std::string size = o.size;
+  if (!intrinsics.empty() && size.empty()) {
+    const auto [w, h] = sequence::imageSize(seq.views[first]);
+    size = fmt::format("{}x{}", w, h);
+  }
+  TrackerConfig config;
+  config.sensor = sensorFromOptions(o.sensor, intrinsics, size, "track");
+  if (intrinsics.empty() && o.sensor.empty()) {
+    throw Error(fmt::format("{}: no intrinsics.txt in the sequence: give --intrinsics K (and --size) or --sensor FILE", o.sequence));
+  }
+  config.update.policy = update::deletionPolicyFromString(o.policy);
+  config.registration = o.registration.params();
+  config.projector.backend = o.cpu ? gpu::Backend::kCpu : gpu::Backend::kVulkan;
+  brep::ObjectDatabase database = o.objects.empty() ? brep::ObjectDatabase{} : brep::ObjectDatabase::load(o.objects);
+  config.recognize = !database.empty();
+  const sensor::PinholeCamera& cam = config.sensor.camera.left;
+  std::string table_note = "none";
+  if (o.table == "auto") {
+    config.working_surface = autoTable(sequence::loadCloud(seq.views[first], cam, depth_scale), seq.views[first], config);
+    const brep::Plane& p = *config.working_surface->plane;
+    table_note = fmt::format("auto: the largest horizontal plane of {}, n = ({:.3f}, {:.3f}, {:.3f}), {:.3f} m from the origin",
+                             seq.views[first].name, p.normal.x(), p.normal.y(), p.normal.z(), p.offset_m);
+  } else if (!o.table.empty()) {
+    config.working_surface = tableFromFile(o.table);
+    table_note = o.table;
+  }
+
+  SceneTracker tracker(config, std::move(database));
+  const fs::path out(o.out), partial = out / ".partial";
+  nlohmann::json views = nlohmann::json::array();
+  std::size_t start = first;
+  if (o.resume) {
+    if (o.state.empty()) throw Error("--resume needs --state FILE");
+    tracker.load(o.state);
+    views = previousViews(out, tracker.views());
+    start = first + tracker.views();
+    if (start > last) {
+      throw Error(fmt::format("--resume: the state holds {} views, more than the {} frames chosen", tracker.views(), last - first));
+    }
+    fmt::print(stderr, "track: resumed from {} after {} views\n", o.state, tracker.views());
+  }
+  fs::create_directories(partial / "views");
+  fs::create_directories(partial / "worlds");
+  fmt::print("track {}: {} views ({} of the sequence's {}), camera {} x {} fx {:.1f}, projector {}, table {}, registration {}, "
+             "policy {}{}\n",
+             o.sequence, last - first, first == 0 && last == seq.views.size() ? "all" : fmt::format("{}:{}", first, last),
+             seq.views.size(), cam.width, cam.height, cam.fx, tracker.projectorName(), table_note, o.registration.mode, o.policy,
+             config.recognize ? fmt::format(", recognition over {} models", o.objects) : "");
+  const auto writeResult = [&](const fs::path& dir) {
+    std::vector<double> total, reconstruct;
+    std::size_t deleted = 0, refused = 0;
+    for (const auto& v : views) {
+      if (v.contains("refused")) {
+        ++refused;
+        continue;
+      }
+      total.push_back(v["timings_ms"]["total"].get<double>());
+      reconstruct.push_back(v["timings_ms"]["reconstruct"].get<double>());
+      deleted += v["deleted"].get<std::size_t>();
+    }
+    const nlohmann::json result = {{"sequence", o.sequence},
+                                   {"frames", {first, last}},
+                                   {"table", table_note},
+                                   {"projector", tracker.projectorName()},
+                                   {"config_json", nlohmann::json::parse(tracker.stateConfigJson())},
+                                   {"views_integrated", total.size()},
+                                   {"views_refused", refused},
+                                   {"deleted_total", deleted},
+                                   {"final_world_faces", tracker.world().faces().size()},
+                                   {"median_view_ms", median(total)},
+                                   {"median_reconstruct_ms", median(reconstruct)},
+                                   {"views", views}};
+    json::writeFileAtomic(dir / "result.json", result.dump(1) + "\n");
+    return result;
+  };
+  for (std::size_t k = start; k < last; ++k) {
+    const sequence::View& view = seq.views[k];
+    const recon::OrganizedCloud cloud = sequence::loadCloud(view, cam, depth_scale);
+    const std::size_t world_before = tracker.world().faces().size();
+    ViewReport r;
+    try {
+      r = tracker.integrate(cloud, view.T_world_cam, {}, view.time_s.value_or(static_cast<double>(k)));
+    } catch (const Error& e) {
+      if (e.code() != ErrorCode::kRefused) throw Error(fmt::format("{}: {}", view.name, e.what()), e.code(), e.where());
+      views.push_back({{"view", tracker.views() + 1}, {"label", view.name}, {"frame", k}, {"refused", e.what()}});
+      fmt::print(stderr, "[{}/{}] {}: refused, world kept: {}\n", k - first + 1, last - first, view.name, e.what());
+      writeResult(partial);
+      continue;
+    }
+    nlohmann::json jv = viewJson(r, view, k, world_before);
+    // The overlay (over the colour image where there is one) and the world after the view.
+    std::vector<std::uint8_t> colour;
+    if (!view.color.empty()) {
+      int w = 0, h = 0;
+      colour = io::readPngRgb(view.color, w, h);
+      if (w != cam.width || h != cam.height) {
+        throw Error(fmt::format("{}: the colour image is {} x {}, the camera {} x {}", view.color.string(), w, h, cam.width, cam.height),
+                    ErrorCode::kInvalidFile);
+      }
+      fs::copy_file(view.color, partial / "views" / (view.name + ".color.png"), fs::copy_options::overwrite_existing);
+    }
+    change::writeOverlayPng(r.changes, tracker.lastWorldProjection(), tracker.lastCurrentProjection(),
+                            partial / "views" / (view.name + ".overlay.png"), colour.empty() ? nullptr : &colour);
+    brep::save(tracker.world(), partial / "worlds" / (view.name + ".world.json"));
+    views.push_back(jv);
+    writeResult(partial);
+    if (!o.state.empty()) tracker.save(o.state);
+    const auto& c = r.changes;
+    fmt::print(stderr,
+               "[{}/{}] {}: C {} faces (coverage {:.0f} %), A {} V {} R {} O {}, deleted {}, world {} -> {}, registration {:.1f} mm "
+               "{:.2f} deg, {:.0f} ms\n",
+               k - first + 1, last - first, view.name, r.current_faces, 100.0 * r.coverage, c.added.size(), c.validated.size(),
+               c.removed.size(), c.occluded.size(), r.update.deleted.size(), world_before, r.world_faces,
+               r.registration.translation_m * 1e3, r.registration.rotation_deg, r.timings.total_ms);
+  }
+  // Done: the outputs move from .partial into DIR, over the previous run's.
+  brep::save(tracker.world(), partial / "world.json");
+  const nlohmann::json result = writeResult(partial);
+  report::Page page{fmt::format("facet track: {}", o.sequence),
+                    {{"sequence", o.sequence}, {"projector", tracker.projectorName()}, {"table", table_note},
+                     {"registration", o.registration.mode}, {"policy", o.policy}},
+                    {},
+                    {}};
+  nlohmann::json last_view = nlohmann::json::object();
+  for (const auto& v : views) {
+    if (!v.contains("refused")) last_view = v;
+  }
+  page.track = report::TrackPart{"result.json", "views", report::worldMesh(tracker.world(), last_view)};
+  report::write(partial, page, {{"result.json", result}});
+  for (const auto& entry : fs::directory_iterator(partial)) {
+    const fs::path dest = out / entry.path().filename();
+    if (fs::is_directory(dest)) fs::remove_all(dest);
+    fs::rename(entry.path(), dest);
+  }
+  fs::remove(partial);
+  fmt::print("{} views: {} deleted in all, {} refused; world {} faces; median per view {:.1f} ms (reconstruction {:.1f} ms)\n",
+             result["views_integrated"].get<std::size_t>(), result["deleted_total"].get<std::size_t>(),
+             result["views_refused"].get<std::size_t>(), tracker.world().faces().size(), result["median_view_ms"].get<double>(),
+             result["median_reconstruct_ms"].get<double>());
+  fmt::print("wrote {0}/result.json, {0}/world.json, {0}/worlds/, {0}/views/{1}\n", o.out,
+             o.state.empty() ? "" : fmt::format(" and the state {}", o.state));
+  fmt::print("report: {}\n", (out / "report.html").string());
+}
+
+}  // namespace
+
+void addTrackCommand(CLI::App& app) {
+  auto* cmd = app.add_subcommand("track", "Run a recorded sequence (depth or clouds + the robot's poses) through one tracker; "
+                                          "writes result.json, the world after every view, overlays and report.html");
+  static TrackOptions o;
+  cmd->add_option("sequence", o.sequence,
+                  "folder of frame-NNNNNN.depth.png (or .pcd) + frame-NNNNNN.pose.txt [+ .color.png, intrinsics.txt], or a "
+                  "manifest JSON (docs/sequences.md)")
+      ->required();
+  cmd->add_option("--out", o.out, "output folder")->required();
+  cmd->add_option("--depth-scale", o.depth_scale_m, "metres per depth unit (0.001 for mm, 0.0001 for 0.1 mm)");
+  cmd->add_option("--intrinsics", o.intrinsics, "3 x 3 matrix K (default: the sequence's intrinsics.txt)");
+  cmd->add_option("--size", o.size, "image size WxH for --intrinsics (default: the first frame's)");
+  cmd->add_option("--sensor", o.sensor, "sensor file (limits, and the camera without intrinsics), e.g. calib/realsense_sr300.json; "
+                                        "default: the N10's nominal limits");
+  cmd->add_option("--table", o.table, "working surface: a table config JSON (world frame), or 'auto' (the largest horizontal "
+                                      "plane of the first view)");
+  cmd->add_option("--objects", o.objects, "object database folder: turns recognition on");
+  cmd->add_option("--policy", o.policy, "deletion policy: paper, removed-only, rings, aging")->capture_default_str();
+  cmd->add_option("--frames", o.frames, "A:B, the frames to run (0-based positions, B exclusive)");
+  cmd->add_option("--state", o.state, "tracker state file, written after every view (atomically)");
+  cmd->add_flag("--resume", o.resume, "continue from --state (and the output folder's result.json) where a run stopped");
+  cmd->add_flag("--cpu", o.cpu, "project with the CPU reference instead of Vulkan");
+  addRegistrationOptions(cmd, o.registration);
+  cmd->callback([] { runTrack(o); });
+}
+
+}  // namespace facet::app
