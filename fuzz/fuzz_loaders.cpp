@@ -93,7 +93,7 @@ void checkTracker(const facet::TrackerConfig& c) {
                         std::isfinite(phi.through_margin) && phi.through_margin >= 1.0 &&
                         std::isfinite(phi.supersede_fit_ratio) && phi.supersede_fit_ratio >= 1.0 &&
                         finiteNonNegative(phi.supersede_fit_margin_m) && finiteNonNegative(phi.supersede_cover_min) &&
-                        phi.supersede_cover_min <= 1.0,
+                        phi.supersede_cover_min <= 1.0 && finiteNonNegative(phi.pose_sigma_k),
                     "a tracker config with a negative or non-finite change parameter was accepted");
   const auto& u = c.update;
   FACET_FUZZ_EXPECT(u.rings >= 0 && u.aging_views >= 0 && finiteNonNegative(u.aging_seconds) &&
@@ -272,7 +272,7 @@ namespace {
 
 const char* const kFields[] = {"rings", "aging_views", "aging_seconds", "closure_gap_m", "companion_reach_m", "size_m",
                                "T_world_table", "seen_pixels_min", "depth_tol_per_m2", "overlap_min", "explained_fraction_min",
-                               "supersede_fit_ratio", "supersede_cover_min",
+                               "supersede_fit_ratio", "supersede_cover_min", "pose_sigma_k",
                                "width", "height", "fx", "cx", "baseline_m", "range_min_m", "incidence_max_deg",
                                "stereo_depth_tol_m", "min_face_pixels", "K", "id", "model", "score", "offset_tol_m",
                                "normal", "extent", "sensor", "limits", "working_surface", "update", "change"};

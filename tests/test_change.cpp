@@ -514,6 +514,7 @@ TEST(ChangeParamsJson, EveryFieldRoundTrips) {
   set.phi.supersede_fit_ratio = 3.0;
   set.phi.supersede_fit_margin_m = 0.001;
   set.phi.supersede_cover_min = 0.7;
+  set.phi.pose_sigma_k = 2.5;
   const std::string text = toJson(set);
   const ChangeParams back = changeParamsFromJson(text);
   std::size_t checked = 0;
@@ -532,6 +533,7 @@ TEST(ChangeParamsJson, EveryFieldRoundTrips) {
   FACET_EXPECT_ROUND_TRIP(phi.supersede_fit_ratio);
   FACET_EXPECT_ROUND_TRIP(phi.supersede_fit_margin_m);
   FACET_EXPECT_ROUND_TRIP(phi.supersede_cover_min);
+  FACET_EXPECT_ROUND_TRIP(phi.pose_sigma_k);
 #undef FACET_EXPECT_ROUND_TRIP
   EXPECT_EQ(checked, leaves(nlohmann::json::parse(text))) << "the writer writes a field this test does not check";
 }

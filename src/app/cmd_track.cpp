@@ -30,7 +30,7 @@ namespace {
 namespace fs = std::filesystem;
 
 struct TrackOptions {
-  std::string sequence, out, intrinsics, size, sensor, table, objects, policy = "paper", frames, state;
+  std::string sequence, out, config, intrinsics, size, sensor, table, objects, policy, frames, state;
   double depth_scale_m = 0.0;
   bool resume = false, cpu = false;
   RegistrationOptions registration;
@@ -129,6 +129,8 @@ nlohmann::json viewJson(const ViewReport& r, const sequence::View& view, std::si
                        {{"used", g.used},
                         {"translation_mm", g.translation_m * 1e3},
                         {"rotation_deg", g.rotation_deg},
+                        {"sigma_translation_mm", g.sigma.tail<3>().norm() * 1e3},
+                        {"sigma_rotation_deg", g.sigma.head<3>().norm() * 180.0 / std::numbers::pi},
                         {"matched_faces", g.matched_faces},
                         {"current_faces", g.current_faces}}},
                       {"recognitions", nlohmann::json::parse(recog::recognitionsToJson(r.recognitions))},
@@ -175,13 +177,22 @@ void runTrack(const TrackOptions& o) {
     const auto [w, h] = sequence::imageSize(seq.views[first]);
     size = fmt::format("{}x{}", w, h);
   }
-  TrackerConfig config;
-  config.sensor = sensorFromOptions(o.sensor, intrinsics, size, "track");
-  if (intrinsics.empty() && o.sensor.empty()) {
-    throw Error(fmt::format("{}: no intrinsics.txt in the sequence: give --intrinsics K (and --size) or --sensor FILE", o.sequence));
+  // The configuration file first (sensor, change, update, reconstruction, registration), then the
+  // options, which override it.
+  TrackerConfig config = o.config.empty() ? TrackerConfig{} : TrackerConfig::fromFile(o.config);
+  if (!o.sensor.empty() || !intrinsics.empty() || o.config.empty()) {
+    const sensor::SensorConfig from_config = config.sensor;
+    config.sensor = sensorFromOptions(o.sensor, intrinsics, size, "track");
+    if (o.sensor.empty() && !o.config.empty()) config.sensor.limits = from_config.limits;  // the config's sensor, our camera
   }
-  config.update.policy = update::deletionPolicyFromString(o.policy);
-  config.registration = o.registration.params();
+  if (intrinsics.empty() && o.sensor.empty() && o.config.empty()) {
+    throw Error(fmt::format("{}: no intrinsics.txt in the sequence: give --intrinsics K (and --size), --sensor FILE or --config FILE",
+                            o.sequence));
+  }
+  if (!o.policy.empty()) config.update.policy = update::deletionPolicyFromString(o.policy);
+  if (o.registration.mode != "on" || !o.registration.params_file.empty() || o.config.empty()) {
+    config.registration = o.registration.params();
+  }
   config.projector.backend = o.cpu ? gpu::Backend::kCpu : gpu::Backend::kVulkan;
   brep::ObjectDatabase database = o.objects.empty() ? brep::ObjectDatabase{} : brep::ObjectDatabase::load(o.objects);
   config.recognize = !database.empty();
@@ -216,7 +227,8 @@ void runTrack(const TrackOptions& o) {
   fmt::print("track {}: {} views ({} of the sequence's {}), camera {} x {} fx {:.1f}, projector {}, table {}, registration {}, "
              "policy {}{}\n",
              o.sequence, last - first, first == 0 && last == seq.views.size() ? "all" : fmt::format("{}:{}", first, last),
-             seq.views.size(), cam.width, cam.height, cam.fx, tracker.projectorName(), table_note, o.registration.mode, o.policy,
+             seq.views.size(), cam.width, cam.height, cam.fx, tracker.projectorName(), table_note,
+             config.registration.enabled ? "on" : "off", update::toString(config.update.policy),
              config.recognize ? fmt::format(", recognition over {} models", o.objects) : "");
   const auto writeResult = [&](const fs::path& dir) {
     std::vector<double> total, reconstruct;
@@ -290,7 +302,8 @@ void runTrack(const TrackOptions& o) {
   const nlohmann::json result = writeResult(partial);
   report::Page page{fmt::format("facet track: {}", o.sequence),
                     {{"sequence", o.sequence}, {"projector", tracker.projectorName()}, {"table", table_note},
-                     {"registration", o.registration.mode}, {"policy", o.policy}},
+                     {"registration", config.registration.enabled ? "on" : "off"},
+                     {"policy", update::toString(config.update.policy)}},
                     {},
                     {}};
   nlohmann::json last_view = nlohmann::json::object();
@@ -325,6 +338,8 @@ void addTrackCommand(CLI::App& app) {
                   "manifest JSON (docs/sequences.md)")
       ->required();
   cmd->add_option("--out", o.out, "output folder")->required();
+  cmd->add_option("--config", o.config, "tracker configuration JSON (SceneTracker's file: sensor, change, update, reconstruction, "
+                                      "registration), e.g. calib/tracker_sr300.json; the options below override it");
   cmd->add_option("--depth-scale", o.depth_scale_m, "metres per depth unit (0.001 for mm, 0.0001 for 0.1 mm)");
   cmd->add_option("--intrinsics", o.intrinsics, "3 x 3 matrix K (default: the sequence's intrinsics.txt)");
   cmd->add_option("--size", o.size, "image size WxH for --intrinsics (default: the first frame's)");
@@ -333,7 +348,7 @@ void addTrackCommand(CLI::App& app) {
   cmd->add_option("--table", o.table, "working surface: a table config JSON (world frame), or 'auto' (the largest horizontal "
                                       "plane of the first view)");
   cmd->add_option("--objects", o.objects, "object database folder: turns recognition on");
-  cmd->add_option("--policy", o.policy, "deletion policy: paper, removed-only, rings, aging")->capture_default_str();
+  cmd->add_option("--policy", o.policy, "deletion policy: paper, removed-only, rings, aging (default: the config's, else paper)");
   cmd->add_option("--frames", o.frames, "A:B, the frames to run (0-based positions, B exclusive)");
   cmd->add_option("--state", o.state, "tracker state file, written after every view (atomically)");
   cmd->add_flag("--resume", o.resume, "continue from --state (and the output folder's result.json) where a run stopped");

@@ -328,6 +328,8 @@ struct PixelPass {
   const float* measured;  // the view's measured depth per pixel, or null: then φ(C)'s depth is what C shows
   float d0, k2;
   float through_k;  // through_margin
+  float pose_t, pose_r;  // δ's widening by the pose uncertainty: pose_t + pose_r · z (metres) ...
+  float pose_px_r, pose_px_t;  // ... and the image shift it allows: pose_px_r + pose_px_t / z (pixels)
 
   // Rows [j0, j1): the evidence of every face into world / current, the same-depth pixels of face
   // pairs into pairs (pair_slot: each world face's last entry).
@@ -357,7 +359,7 @@ struct PixelPass {
         const float zw = pw.depth_m[k];
         const float zc = pc.depth_m[k];
         const float z = std::min(zw, zc);
-        const float tol = d0 + k2 * z * z;
+        const float tol = d0 + k2 * z * z + pose_t + pose_r * z;
         if (idw != brep::kNoFace) {
           // Evidence only from f's interior (all four neighbours show f): a pose or reconstruction
           // error of a pixel at a face's border must not read as seeing through it.
@@ -367,10 +369,17 @@ struct PixelPass {
           // shows there; anything else is read from C, a reconstructed surface (a stray or unreconstructed
           // measurement behind f is not taken as seeing through it).
           const float off_f = measured != nullptr ? measured[k] - zw : std::numeric_limits<float>::quiet_NaN();
-          const bool measured_at_f = std::abs(off_f) <= d0 + k2 * zw * zw;  // false without a measurement
+          // With an uncertain pose f may lie a few pixels aside: its depth changes by its slope
+          // (metres per pixel) times that shift (pose_px_r + pose_px_t / z pixels) there.
+          float tol_w = tol;
+          if (interior && (pose_px_r > 0 || pose_px_t > 0)) {
+            const float slope = 0.5f * std::max(std::abs(pw.depth_m[k + 1] - pw.depth_m[k - 1]), std::abs(pw.depth_m[k + w] - pw.depth_m[k - w]));
+            tol_w += slope * (pose_px_r + pose_px_t / zw);
+          }
+          const bool measured_at_f = std::abs(off_f) <= d0 + k2 * zw * zw + pose_t + pose_r * zw + (tol_w - tol);  // false without a measurement
           const bool measurable = interior && (pw.flags[k] & gpu::kMeasurable);
-          countWorldPixel(world[fw], measurable, !measured_at_f && idc == brep::kNoFace, zw, measured_at_f ? zw : zc, tol,
-                          through_k * tol);
+          countWorldPixel(world[fw], measurable, !measured_at_f && idc == brep::kNoFace, zw, measured_at_f ? zw : zc, tol_w,
+                          through_k * tol_w);
           // How well f and C fit the measurement where both agree with it (S's evidence).
           if (measured_at_f && measurable && idc != brep::kNoFace && std::abs(measured[k] - zc) <= tol) {
             WorldEvidence& e = world[fw];
@@ -412,6 +421,18 @@ void addCounts(CurrentEvidence& e, const CurrentEvidence& c) {
 
 }  // namespace
 
+void ChangeDetector::setPoseUncertainty(double sigma_translation_m, double sigma_rotation_rad, double focal_px) {
+  if (!(sigma_translation_m >= 0) || !(sigma_rotation_rad >= 0) || !(focal_px >= 0) || !std::isfinite(sigma_translation_m) ||
+      !std::isfinite(sigma_rotation_rad) || !std::isfinite(focal_px)) {
+    throw Error(fmt::format("setPoseUncertainty: the pose's 1σ and the focal length must be finite and non-negative, not {} m, "
+                            "{} rad and {} px",
+                            sigma_translation_m, sigma_rotation_rad, focal_px));
+  }
+  pose_focal_px_ = focal_px;
+  pose_sigma_t_m_ = sigma_translation_m;
+  pose_sigma_rad_ = sigma_rotation_rad;
+}
+
 void ChangeDetector::countPixels(const brep::BRep& world, const brep::BRep& current, const gpu::Projection& pw,
                                  const gpu::Projection& pc, std::span<const float> measured, ChangeSet& out) {
   const FaceIndex world_face(world, world_table_, "world");
@@ -420,7 +441,11 @@ void ChangeDetector::countPixels(const brep::BRep& world, const brep::BRep& curr
   pair_slot_.assign(world.faces().size(), UINT32_MAX);
   const PixelPass pass{world_face, current_face, pw, pc, measured.empty() ? nullptr : measured.data(),
                        static_cast<float>(params_.phi.depth_tol_m),
-                       static_cast<float>(params_.phi.depth_tol_per_m2), static_cast<float>(params_.phi.through_margin)};
+                       static_cast<float>(params_.phi.depth_tol_per_m2), static_cast<float>(params_.phi.through_margin),
+                       static_cast<float>(params_.phi.pose_sigma_k * pose_sigma_t_m_),
+                       static_cast<float>(params_.phi.pose_sigma_k * pose_sigma_rad_),
+                       static_cast<float>(params_.phi.pose_sigma_k * pose_focal_px_ * pose_sigma_rad_),
+                       static_cast<float>(params_.phi.pose_sigma_k * pose_focal_px_ * pose_sigma_t_m_)};
   const auto h = static_cast<std::size_t>(pw.height);
   core::Worker* worker = h >= 64 ? worker_.get() : nullptr;
   if (worker == nullptr) {
@@ -566,11 +591,13 @@ void ChangeDetector::decideSuperseded(const brep::BRep& world, ChangeSet& out) {
   // explain no current face, so C's faces there can be A.
   const std::uint32_t seen_min = seenPixelsMin();
   const VisibilityParams& phi = params_.phi;
+  const double pose_margin_m = phi.pose_sigma_k * (pose_sigma_t_m_ + pose_sigma_rad_ * 1.0);  // at 1 m
   bool any = false;
   for (std::size_t f = 0; f < out.world.size(); ++f) {
     WorldEvidence& e = out.world[f];
     e.superseded = isValidated(e) && e.partners.empty() && !world.faces()[f].working_surface && e.fit_pixels >= seen_min &&
-                   e.fit_world_m > phi.supersede_fit_ratio * e.fit_current_m + phi.supersede_fit_margin_m * e.fit_pixels &&
+                   e.fit_world_m > phi.supersede_fit_ratio * e.fit_current_m +
+                                       (phi.supersede_fit_margin_m + pose_margin_m) * e.fit_pixels &&
                    std::abs(e.fit_world_signed_m) <= kCrossingShareMax * e.fit_world_m;
     any = any || e.superseded;
   }

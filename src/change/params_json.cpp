@@ -27,7 +27,7 @@ void readPhi(const nlohmann::json& j, const std::string& context, VisibilityPara
   const std::string ctx = context + ": phi";
   json::expectKeys(j, {"depth_tol_m", "depth_tol_per_m2", "seen_pixels_min", "seen_fraction_min", "seen_through_min",
                        "present_fraction_min", "explained_fraction_min", "through_margin", "supersede_fit_ratio",
-                       "supersede_fit_margin_m", "supersede_cover_min"},
+                       "supersede_fit_margin_m", "supersede_cover_min", "pose_sigma_k"},
                    ctx);
   phi.depth_tol_m = json::numberOr(j, "depth_tol_m", phi.depth_tol_m, ctx);
   phi.depth_tol_per_m2 = json::numberOr(j, "depth_tol_per_m2", phi.depth_tol_per_m2, ctx);
@@ -42,6 +42,7 @@ void readPhi(const nlohmann::json& j, const std::string& context, VisibilityPara
   phi.supersede_fit_ratio = json::numberOr(j, "supersede_fit_ratio", phi.supersede_fit_ratio, ctx);
   phi.supersede_fit_margin_m = json::numberOr(j, "supersede_fit_margin_m", phi.supersede_fit_margin_m, ctx);
   phi.supersede_cover_min = json::numberOr(j, "supersede_cover_min", phi.supersede_cover_min, ctx);
+  phi.pose_sigma_k = json::numberOr(j, "pose_sigma_k", phi.pose_sigma_k, ctx);
 }
 
 void checkRanges(const ChangeParams& p, const std::string& context) {
@@ -63,6 +64,10 @@ void checkRanges(const ChangeParams& p, const std::string& context) {
     throw Error(fmt::format("{}: phi.supersede_fit_ratio must be a finite factor of at least 1 and phi.supersede_fit_margin_m "
                             "a finite distance of at least 0, not {} and {}",
                             context, p.phi.supersede_fit_ratio, p.phi.supersede_fit_margin_m),
+                ErrorCode::kInvalidFile);
+  }
+  if (!(p.phi.pose_sigma_k >= 0.0) || !std::isfinite(p.phi.pose_sigma_k)) {
+    throw Error(fmt::format("{}: phi.pose_sigma_k must be a finite factor of at least 0, not {}", context, p.phi.pose_sigma_k),
                 ErrorCode::kInvalidFile);
   }
   // Shares of a face's pixels or area: a fraction outside [0, 1] would make a set empty or total.
@@ -105,7 +110,8 @@ nlohmann::json paramsToJson(const ChangeParams& p) {
             {"through_margin", p.phi.through_margin},
             {"supersede_fit_ratio", p.phi.supersede_fit_ratio},
             {"supersede_fit_margin_m", p.phi.supersede_fit_margin_m},
-            {"supersede_cover_min", p.phi.supersede_cover_min}}}};
+            {"supersede_cover_min", p.phi.supersede_cover_min},
+            {"pose_sigma_k", p.phi.pose_sigma_k}}}};
 }
 
 std::string toJson(const ChangeParams& params) { return paramsToJson(params).dump(2); }

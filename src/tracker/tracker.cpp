@@ -5,6 +5,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <numbers>
 #include <utility>
 
 #include "change/params_json.hpp"
@@ -247,6 +248,14 @@ ViewReport SceneTracker::Impl::integrate(const brep::BRep& reported, const recon
   }
   report.timings.project_ms = msSince(t_project);
   const auto t1 = std::chrono::steady_clock::now();
+  // How well the pose is known: the registration's 1σ where it ran, else the prior it would start from.
+  if (report.registration.used) {
+    s.detector.setPoseUncertainty(report.registration.sigma.tail<3>().norm(), report.registration.sigma.head<3>().norm(),
+                                  sensor.camera.left.fx);
+  } else {
+    s.detector.setPoseUncertainty(s.config.registration.prior_translation_m,
+                                  s.config.registration.prior_rotation_deg * std::numbers::pi / 180.0, sensor.camera.left.fx);
+  }
   s.detector.classify(s.world, moved, s.world_projection, s.current_projection,
                       cloud_cam != nullptr ? std::span<const float>(s.measured_depth) : std::span<const float>(),
                       report.changes);

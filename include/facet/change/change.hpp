@@ -124,6 +124,13 @@ struct VisibilityParams {
   double supersede_fit_margin_m = 0.0005;
   /// S: share of f's measurable pixels that the added faces must cover at f's depth.
   double supersede_cover_min = 0.6;
+  /// Beyond the paper: δ(z) widened by this many 1σ of the view's pose uncertainty in depth,
+  /// σ_t + σ_θ · z (ChangeDetector::setPoseUncertainty; the tracker gives its registration's 1σ, or
+  /// the registration prior where it corrected nothing), and S's margin by the same at 1 m. A view
+  /// whose pose is known to a centimetre cannot see through a face by a centimetre. 0: δ(z) as the
+  /// paper (the simulation's default; a robot whose reported pose is off by centimetres, as the real
+  /// APC shelf sequence's, needs 2: calib/tracker_sr300.json).
+  double pose_sigma_k = 0.0;
 };
 
 struct ChangeParams {
@@ -223,6 +230,12 @@ class ChangeDetector {
   void classify(const brep::BRep& world, const brep::BRep& current, const gpu::Projection& world_projection,
                 const gpu::Projection& current_projection, std::span<const float> measured_depth_m, ChangeSet& out);
   const ChangeParams& params() const { return params_; }
+  /// The 1σ of the next views' camera pose (translation, metres; rotation, radians), which widens
+  /// δ(z) by phi.pose_sigma_k · (σ_t + σ_θ · z) along the ray, and on a world face's interior also
+  /// by its depth slope times the image shift phi.pose_sigma_k · f · (σ_θ + σ_t / z) the pose error
+  /// allows (`focal_px` f: a face seen at a grazing angle moves most in depth). Throws facet::Error on
+  /// a negative or non-finite value.
+  void setPoseUncertainty(double sigma_translation_m, double sigma_rotation_rad, double focal_px);
 
  private:
   // The steps of classify, in order.
@@ -270,6 +283,7 @@ class ChangeDetector {
   std::vector<std::pair<std::uint64_t, std::uint32_t>> pairs_half_;
   std::vector<std::uint32_t> pair_slot_half_;
   detail::LazyWorker worker_;
+  double pose_sigma_t_m_ = 0.0, pose_sigma_rad_ = 0.0, pose_focal_px_ = 0.0;
 };
 
 /// Overlay for a person (src/change/overlay.cpp): validated green, added blue, removed red, occluded grey,
