@@ -154,17 +154,55 @@ std::vector<std::vector<Eigen::Vector3d>> loopsOf(const brep::BRep& world, const
   return loops;
 }
 
+// The segments of `loops` (closed rings) that come within `reach_m` of `box`: the only ones that can
+// bring a point of the box within reach_m, so the nearest of them decides "within the gap" exactly as
+// the nearest of all would.
+struct Segment3 {
+  Eigen::Vector3d s0, d;
+};
+std::vector<Segment3> segmentsNear(const std::vector<std::vector<Eigen::Vector3d>>& loops, const Eigen::AlignedBox3d& box,
+                                   double reach_m) {
+  Eigen::AlignedBox3d grown = box;
+  grown.min().array() -= reach_m;
+  grown.max().array() += reach_m;
+  std::vector<Segment3> out;
+  for (const auto& ring : loops) {
+    for (std::size_t i = 0; i < ring.size(); ++i) {
+      const Eigen::Vector3d& a = ring[i];
+      const Eigen::Vector3d& b = ring[(i + 1) % ring.size()];
+      Eigen::AlignedBox3d sb(a);
+      sb.extend(b);
+      if (sb.intersects(grown)) out.push_back({a, b - a});
+    }
+  }
+  return out;
+}
+
+Eigen::AlignedBox3d boxOfLoops(const std::vector<std::vector<Eigen::Vector3d>>& loops) {
+  Eigen::AlignedBox3d box;
+  for (const auto& ring : loops) {
+    for (const auto& p : ring) box.extend(p);
+  }
+  return box;
+}
+
 std::optional<Contact> gapContact(const brep::BRep& world, const brep::Face& f, const brep::Face& g, double gap_m) {
   const auto lf = loopsOf(world, f);
   const auto lg = loopsOf(world, g);
-  const auto distance = [](const Eigen::Vector3d& p, const std::vector<std::vector<Eigen::Vector3d>>& loops) {
+  const Eigen::AlignedBox3d box_f = boxOfLoops(lf), box_g = boxOfLoops(lg);
+  if (box_f.exteriorDistance(box_g) > gap_m) return std::nullopt;  // no point of one within the gap of the other
+  // The same point-to-segment distance as brep::distanceToRing, over the segments that can matter.
+  const auto distance = [](const Eigen::Vector3d& p, const std::vector<Segment3>& segments) {
     double d = std::numeric_limits<double>::infinity();
-    for (const auto& loop : loops) d = std::min(d, brep::distanceToRing(p, loop));
+    for (const Segment3& sg : segments) {
+      const double t = std::clamp((p - sg.s0).dot(sg.d) / std::max(sg.d.squaredNorm(), 1e-30), 0.0, 1.0);
+      d = std::min(d, (sg.s0 + t * sg.d - p).norm());
+    }
     return d;
   };
   // The longest run of consecutive boundary samples within the gap, over the loops of one face: two
   // faces touching at two separate points (both ends of a T) make two short runs, not one long contact.
-  auto sample = [&](const std::vector<std::vector<Eigen::Vector3d>>& loops, const std::vector<std::vector<Eigen::Vector3d>>& other) {
+  auto sample = [&](const std::vector<std::vector<Eigen::Vector3d>>& loops, const std::vector<Segment3>& other) {
     std::vector<Eigen::Vector3d> run, longest;
     for (const auto& ring : loops) {
       run.clear();
@@ -185,8 +223,10 @@ std::optional<Contact> gapContact(const brep::BRep& world, const brep::Face& f, 
     }
     return longest;
   };
-  std::vector<Eigen::Vector3d> near_f = sample(lf, lg);
-  const std::vector<Eigen::Vector3d> near_g = sample(lg, lf);
+  const std::vector<Segment3> near_of_g = segmentsNear(lg, box_f, gap_m), near_of_f = segmentsNear(lf, box_g, gap_m);
+  if (near_of_g.empty() || near_of_f.empty()) return std::nullopt;
+  std::vector<Eigen::Vector3d> near_f = sample(lf, near_of_g);
+  const std::vector<Eigen::Vector3d> near_g = sample(lg, near_of_f);
   if (near_f.empty() && near_g.empty()) return std::nullopt;
   const double shorter = std::min(contactOf(near_f).length_m, contactOf(near_g).length_m);
   near_f.insert(near_f.end(), near_g.begin(), near_g.end());
@@ -588,7 +628,9 @@ DeletionPlan planDeletions(const brep::BRep& world, const UpdateInputs& in, std:
       break;
     case DeletionPolicy::kPaper: {
       const HitHypotheses hits = hitHypotheses(world, removed, in);
-      const std::vector<int> presence = presenceHops(world, in.changes, removed, hits.claimed, junctions);
+      // Only the deletions that R seeds read the presence hops: none without R (a static view).
+      const std::vector<int> presence = removed.empty() ? std::vector<int>(world.faces().size(), -1)
+                                                        : presenceHops(world, in.changes, removed, hits.claimed, junctions);
       deleteByHypotheses(world, hits, blocked, presence, junctions, plan);
       deleteByNeighbourClosure(world, removed, hits, blocked, presence, junctions, plan);
       deleteCompanions(world, in, blocked, hits, junctions, history, plan);
