@@ -52,6 +52,10 @@ facet_add_test(test_alloc test_alloc.cpp alloc_count.cpp)
 # the change rules on real sensor data (../shared/data/real/; skipped without it)
 facet_add_test(test_real test_real.cpp)
 facet_add_test(test_update test_update.cpp)
+# real sequences: the tracker's state through save/load, `facet track` killed and resumed, bad sequences
+facet_add_test(test_track test_track.cpp)
+target_compile_definitions(test_track PRIVATE FACET_CLI="$<TARGET_FILE:facet_cli>")
+add_dependencies(test_track facet_cli)
 # view-to-world registration on simulated views (real-data cases in test_real)
 facet_add_test(test_registration test_registration.cpp)
 # calib tests

@@ -8,12 +8,15 @@
 #include <filesystem>
 #include <numbers>
 #include <optional>
+#include <random>
 
 #include "facet/change/change.hpp"
+#include "facet/core/error.hpp"
 #include "facet/gpu/projector.hpp"
 #include "facet/recon/io.hpp"
 #include "facet/recon/reconstruct.hpp"
 #include "facet/registration/registration.hpp"
+#include "facet/tracker/sequence.hpp"
 #include "facet/tracker/tracker.hpp"
 #include "test_util.hpp"
 
@@ -447,6 +450,137 @@ TEST(RealRegistration, ToteObjectsOnlyAddedWithThePoseOffRemoveNothing) {
     EXPECT_LT(left.translation().norm(), 0.01);
     EXPECT_LT(left_rad, 1.0 * kDeg);
   }
+}
+
+
+// ---- the APC shelf: a real posed sequence (15 robot poses, RealSense SR300, nothing moves) -----------
+
+struct ApcRun {
+  std::vector<ViewReport> views;
+  std::vector<std::size_t> world_faces_before;
+  std::size_t invalid_after = 0;  // views after which the world failed validate()
+  std::vector<std::string> refused;  // the registration's refusals (the view skipped, the world kept)
+};
+
+// The sequence through one tracker with calib/tracker_sr300.json, each pose composed with `noise`.
+ApcRun runApc(const std::vector<Eigen::Isometry3d>& noise) {
+  const sequence::Sequence seq = sequence::open(realDir() / "apc_shelf");
+  TrackerConfig config = TrackerConfig::fromFile(std::filesystem::path(FACET_SOURCE_DIR) / "calib" / "tracker_sr300.json");
+  sensor::PinholeCamera K = recon::loadIntrinsics(*seq.intrinsics);
+  K.width = 640;
+  K.height = 480;
+  config.sensor.camera = sensor::StereoCamera::rectified(K, config.sensor.camera.baseline_m());
+  config.projector.validation = true;
+  SceneTracker tracker(config);
+  ApcRun run;
+  for (std::size_t k = 0; k < seq.views.size(); ++k) {
+    const recon::OrganizedCloud cloud = sequence::loadCloud(seq.views[k], config.sensor.camera.left, 0.0001);
+    run.world_faces_before.push_back(tracker.world().faces().size());
+    const Eigen::Isometry3d T = noise.empty() ? seq.views[k].T_world_cam : seq.views[k].T_world_cam * noise[k];
+    try {
+      run.views.push_back(tracker.integrate(cloud, T));
+    } catch (const Error& e) {
+      if (e.code() != ErrorCode::kRefused) throw;
+      run.refused.push_back(e.what());
+      run.world_faces_before.pop_back();
+    }
+    run.invalid_after += tracker.world().validate().empty() ? 0 : 1;
+  }
+  return run;
+}
+
+std::size_t deletedOtherThanMerged(const ViewReport& v) {
+  return static_cast<std::size_t>(std::count_if(v.update.deleted.begin(), v.update.deleted.end(), [](const update::Deletion& d) {
+    return d.rule != update::DeletionRule::kMerged;
+  }));
+}
+
+// Every frame gives its planar surfaces as faces although three quarters of its pixels carry no depth
+// (a grid of one-pixel holes from registering depth into the colour camera, and the shiny floor).
+TEST(RealApcShelf, EveryFrameReconstructsItsSurfaces) {
+  SKIP_WITHOUT("apc_shelf/frame-000014.depth.png");
+  const sequence::Sequence seq = sequence::open(realDir() / "apc_shelf");
+  ASSERT_EQ(seq.views.size(), 15u);
+  const sensor::PinholeCamera K = [&] {
+    sensor::PinholeCamera c = recon::loadIntrinsics(*seq.intrinsics);
+    c.width = 640;
+    c.height = 480;
+    return c;
+  }();
+  for (const auto& view : seq.views) {
+    const recon::OrganizedCloud cloud = sequence::loadCloud(view, K, 0.0001);
+    const recon::ReconstructResult r = recon::reconstruct(cloud, {}, std::nullopt, view.T_world_cam);
+    fmt::print("{}: {} faces, coverage {:.1f} % of {} measured pixels ({:.1f} % of the image), {} holes bridged, dropped {} small\n",
+               view.name, r.brep.faces().size(), 100.0 * r.coverage, r.measured_px,
+               100.0 * static_cast<double>(r.measured_px) / (640.0 * 480.0), r.bridged_px, r.dropped_small);
+    EXPECT_GE(r.brep.faces().size(), 6u) << view.name;
+    EXPECT_GE(r.coverage, 0.35) << view.name;
+    EXPECT_TRUE(r.brep.validate().empty()) << view.name;
+  }
+  // Without bridging the one-pixel holes the segmentation breaks every surface apart (the 0 faces).
+  recon::ReconstructParams off;
+  off.segmentation.bridge_gap_px = 0;
+  const recon::ReconstructResult r0 = recon::reconstruct(sequence::loadCloud(seq.views[7], K, 0.0001), off);
+  fmt::print("frame-000007 without bridging: {} faces, coverage {:.1f} %\n", r0.brep.faces().size(), 100.0 * r0.coverage);
+  EXPECT_LT(r0.brep.faces().size(), 6u);
+}
+
+// Nothing in the bin moves: no face may be deleted in any of the 15 views, none refused, the world
+// valid after every view; the registration corrects the robot's pose errors (reported per view), and
+// the world grows less once the bin has been seen from every side.
+TEST(RealApcShelf, TheStaticSequenceDeletesNothing) {
+  SKIP_WITHOUT("apc_shelf/frame-000014.depth.png");
+  const ApcRun run = runApc({});
+  EXPECT_TRUE(run.refused.empty()) << run.refused.front();
+  ASSERT_EQ(run.views.size(), 15u);
+  std::size_t grown_first = 0, grown_last = 0;
+  for (std::size_t k = 0; k < run.views.size(); ++k) {
+    const ViewReport& v = run.views[k];
+    fmt::print("view {:2}: C {} faces (coverage {:.0f} %), A {} V {} R {} O {}, deleted {}, world {} -> {}; registration {:.1f} mm "
+               "{:.2f} deg (1 sigma {:.1f} mm {:.2f} deg); {:.0f} ms\n",
+               v.view, v.current_faces, 100.0 * v.coverage, v.changes.added.size(), v.changes.validated.size(),
+               v.changes.removed.size(), v.changes.occluded.size(), v.update.deleted.size(), run.world_faces_before[k],
+               v.world_faces, v.registration.translation_m * 1e3, v.registration.rotation_deg,
+               v.registration.sigma.tail<3>().norm() * 1e3, v.registration.sigma.head<3>().norm() / kDeg, v.timings.total_ms);
+    EXPECT_GE(v.current_faces, 6u) << "view " << v.view;
+    EXPECT_EQ(deletedOtherThanMerged(v), 0u) << "view " << v.view << ": a face deleted although nothing moved";
+    EXPECT_TRUE(v.registration.used);
+    if (k < 5) grown_first += v.world_faces - run.world_faces_before[k];
+    if (k >= 10) grown_last += v.world_faces - run.world_faces_before[k];
+  }
+  EXPECT_EQ(run.invalid_after, 0u);
+  fmt::print("world growth: views 1-5 {} faces, views 11-15 {} faces\n", grown_first, grown_last);
+  EXPECT_LT(grown_last, grown_first) << "the world keeps growing as fast as at the start";
+}
+
+// The same with every reported pose perturbed further by a few millimetres and tenths of a degree
+// (seeded): still nothing deleted.
+TEST(RealApcShelf, PerturbedPosesStillDeleteNothing) {
+  SKIP_WITHOUT("apc_shelf/frame-000014.depth.png");
+  std::mt19937 rng(std::getenv("FACET_APC_SEED") != nullptr ? std::atoi(std::getenv("FACET_APC_SEED")) : 30);
+  std::normal_distribution<double> n(0.0, 1.0);
+  std::vector<Eigen::Isometry3d> noise;
+  for (int k = 0; k < 15; ++k) {
+    const Eigen::Vector3d axis(n(rng), n(rng), n(rng)), dir(n(rng), n(rng), n(rng));
+    noise.push_back(testing::offsetPose(Eigen::Isometry3d::Identity(), axis, 0.3 * std::abs(n(rng)) + 0.1, dir,
+                                        0.002 + 0.002 * std::abs(n(rng))));
+  }
+  const ApcRun run = runApc(noise);
+  std::size_t deleted = 0;
+  for (const auto& v : run.views) {
+    deleted += deletedOtherThanMerged(v);
+    for (const auto& d : v.update.deleted) {
+      fmt::print("  view {}: face {} deleted ({}); registration {:.1f} mm {:.2f} deg, 1 sigma {:.1f} mm {:.2f} deg\n", v.view, d.face,
+                 update::toString(d.rule), v.registration.translation_m * 1e3, v.registration.rotation_deg,
+                 v.registration.sigma.tail<3>().norm() * 1e3, v.registration.sigma.head<3>().norm() / kDeg);
+    }
+  }
+  fmt::print("perturbed poses: {} deleted over {} views ({} refused by the registration, the world kept), final world {} faces\n",
+             deleted, run.views.size(), run.refused.size(), run.views.back().world_faces);
+  for (const auto& r : run.refused) fmt::print("  {}\n", r);
+  EXPECT_EQ(deleted, 0u);
+  EXPECT_LE(run.refused.size(), 2u) << "the registration lost the sequence";
+  EXPECT_EQ(run.invalid_after, 0u);
 }
 
 }  // namespace

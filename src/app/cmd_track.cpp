@@ -178,16 +178,21 @@ void runTrack(const TrackOptions& o) {
     size = fmt::format("{}x{}", w, h);
   }
   // The configuration file first (sensor, change, update, reconstruction, registration), then the
-  // options, which override it.
+  // options, which override it: the sensor file, then the intrinsics (of a PCD sequence without any:
+  // estimated from its first cloud).
   TrackerConfig config = o.config.empty() ? TrackerConfig{} : TrackerConfig::fromFile(o.config);
-  if (!o.sensor.empty() || !intrinsics.empty() || o.config.empty()) {
-    const sensor::SensorConfig from_config = config.sensor;
-    config.sensor = sensorFromOptions(o.sensor, intrinsics, size, "track");
-    if (o.sensor.empty() && !o.config.empty()) config.sensor.limits = from_config.limits;  // the config's sensor, our camera
-  }
-  if (intrinsics.empty() && o.sensor.empty() && o.config.empty()) {
-    throw Error(fmt::format("{}: no intrinsics.txt in the sequence: give --intrinsics K (and --size), --sensor FILE or --config FILE",
-                            o.sequence));
+  if (!o.sensor.empty()) config.sensor = sensor::loadSensorConfig(o.sensor);
+  if (!intrinsics.empty()) {
+    config.sensor.camera = sensor::StereoCamera::rectified(readIntrinsics(intrinsics, size), config.sensor.camera.baseline_m());
+  } else if (o.sensor.empty() && o.config.empty()) {
+    const sequence::View& v = seq.views[first];
+    if (v.cloud.empty()) {
+      throw Error(fmt::format("{}: no intrinsics.txt in the sequence: give --intrinsics K (and --size), --sensor FILE or --config FILE",
+                              o.sequence));
+    }
+    const recon::OrganizedCloud cloud = recon::loadPcd(v.cloud);
+    config.sensor.camera = sensor::StereoCamera::rectified(recon::estimateIntrinsics(cloud), config.sensor.camera.baseline_m());
+    config.sensor.limits.stereo_check = false;  // a cloud from one camera: no second view to check against
   }
   if (!o.policy.empty()) config.update.policy = update::deletionPolicyFromString(o.policy);
   if (o.registration.mode != "on" || !o.registration.params_file.empty() || o.config.empty()) {
@@ -222,6 +227,7 @@ void runTrack(const TrackOptions& o) {
     }
     fmt::print(stderr, "track: resumed from {} after {} views\n", o.state, tracker.views());
   }
+  if (!o.resume) fs::remove_all(partial);  // what a failed run left
   fs::create_directories(partial / "views");
   fs::create_directories(partial / "worlds");
   fmt::print("track {}: {} views ({} of the sequence's {}), camera {} x {} fx {:.1f}, projector {}, table {}, registration {}, "

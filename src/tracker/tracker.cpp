@@ -59,8 +59,8 @@ TrackerConfig TrackerConfig::fromFile(const std::filesystem::path& path) {
   TrackerConfig c;
   try {
     const nlohmann::json j = json::readFile(path);
-    json::expectKeys(j, {"sensor", "change", "update", "reconstruction", "working_surface", "cpu_projector", "cpu_fallback", "recognize",
-                      "registration"},
+    json::expectKeys(j, {"comment", "sensor", "change", "update", "reconstruction", "working_surface", "cpu_projector", "cpu_fallback",
+                         "recognize", "registration"},
                      ctx);
     if (auto it = j.find("sensor"); it != j.end()) {
       if (!it->is_string()) throw Error(fmt::format("{}: 'sensor' must name a sensor file", ctx));
@@ -550,7 +550,8 @@ void SceneTracker::save(const std::filesystem::path& path) const { json::writeFi
 void SceneTracker::load(const std::filesystem::path& path) {
   const std::string ctx = path.string();
   const nlohmann::json j = json::readFile(path);
-  if (!j.is_object() || !j.contains("format")) {  // a world B-Rep file: a fresh history
+  const auto format = j.is_object() ? j.find("format") : j.end();
+  if (format == j.end() || *format != kStateFormat) {  // a world B-Rep file: a fresh history
     setWorld(brep::load(path));
     return;
   }
@@ -558,7 +559,6 @@ void SceneTracker::load(const std::filesystem::path& path) {
   try {
     json::expectKeys(j, {"format", "version", "config_hash", "config", "views", "next_hypothesis", "world", "history", "recognitions"},
                      ctx);
-    if (j["format"] != kStateFormat) throw Error(fmt::format("{}: 'format' must be \"{}\"", ctx, kStateFormat));
     if (json::integer(json::field(j, "version", ctx), 0, kU32Max, ctx + ": 'version'") != kStateVersion) {
       throw Error(fmt::format("{}: 'version' {} is not this facet's state version {}", ctx, j["version"].dump(), kStateVersion));
     }

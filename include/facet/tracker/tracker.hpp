@@ -52,7 +52,8 @@ struct TrackerConfig {
 
   /// Reads {"sensor": "ensenso_n10.json", "change": {...}, "update": {...}, "reconstruction": {...},
   /// "working_surface": {"size_m": [x, y], "T_world_table": 4x4}, "cpu_projector": bool,
-  /// "cpu_fallback": bool, "recognize": bool, "registration": {fields of RegistrationParams}}, every member optional; the sensor file's path is relative to this file,
+  /// "cpu_fallback": bool, "recognize": bool, "registration": {fields of RegistrationParams}, "comment":
+  /// free text, ignored}, every member optional; the sensor file's path is relative to this file,
   /// and change, update and reconstruction are the documents of change::toJson, update::toJson and
   /// recon::toJson. Throws facet::Error (kInvalidFile) naming the file and the field on an unknown
   /// key, a missing or mistyped field, a count out of range, a negative distance or time, a fraction

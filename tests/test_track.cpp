@@ -1,0 +1,312 @@
+// Real sequences: the tracker's whole state through save/load, and `facet track` killed and resumed,
+// on bad sequences and bad state files. The sequence is the project's copy of the APC shelf
+// (data/real/apc_shelf, the demo's), so these run wherever the project is checked out.
+#include <gtest/gtest.h>
+
+#include <fmt/format.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+
+#include "facet/brep/io.hpp"
+#include "facet/core/error.hpp"
+#include "facet/recon/io.hpp"
+#include "facet/tracker/sequence.hpp"
+#include "facet/tracker/tracker.hpp"
+
+namespace facet {
+namespace {
+
+namespace fs = std::filesystem;
+
+const fs::path kSource = FACET_SOURCE_DIR;
+const fs::path kApc = kSource / "data" / "real" / "apc_shelf";
+const fs::path kConfig = kSource / "calib" / "tracker_sr300.json";
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+fs::path scratch(const std::string& name) {
+  const fs::path dir = fs::temp_directory_path() / fmt::format("facet_track_{}_{}", name, ::getpid());
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
+}
+
+TrackerConfig apcConfig() {
+  TrackerConfig c = TrackerConfig::fromFile(kConfig);
+  sensor::PinholeCamera K = recon::loadIntrinsics(kApc / "intrinsics.txt");
+  K.width = 640;
+  K.height = 480;
+  c.sensor.camera = sensor::StereoCamera::rectified(K, c.sensor.camera.baseline_m());
+  c.projector.validation = true;
+  return c;
+}
+
+struct Frames {
+  sequence::Sequence seq = sequence::open(kApc);
+  recon::OrganizedCloud cloud(std::size_t k, const TrackerConfig& c) const {
+    return sequence::loadCloud(seq.views[k], c.sensor.camera.left, 0.0001);
+  }
+};
+
+std::string sets(const ViewReport& r) {
+  return fmt::format("A {} V {} R {} O {} deleted {} world {}", fmt::join(r.changes.added, ","), fmt::join(r.changes.validated, ","),
+                     fmt::join(r.changes.removed, ","), fmt::join(r.changes.occluded, ","), r.update.deleted.size(), r.world_faces);
+}
+
+// A tracker saved after three views and loaded into a fresh one integrates the next views exactly as
+// the one that went on: the same sets, the same world, byte for byte.
+TEST(TrackerState, SavedAndLoadedGoesOnExactlyAsTheOriginal) {
+  const TrackerConfig config = apcConfig();
+  const Frames f;
+  SceneTracker a(config);
+  for (std::size_t k = 0; k < 3; ++k) a.integrate(f.cloud(k, config), f.seq.views[k].T_world_cam, {}, static_cast<double>(k));
+  const fs::path dir = scratch("state");
+  a.save(dir / "state.json");
+  SceneTracker b(config);
+  b.load(dir / "state.json");
+  EXPECT_EQ(b.views(), 3u);
+  EXPECT_EQ(b.stateJson(), a.stateJson());
+  for (std::size_t k = 3; k < 6; ++k) {
+    const ViewReport ra = a.integrate(f.cloud(k, config), f.seq.views[k].T_world_cam, {}, static_cast<double>(k));
+    const ViewReport rb = b.integrate(f.cloud(k, config), f.seq.views[k].T_world_cam, {}, static_cast<double>(k));
+    EXPECT_EQ(sets(rb), sets(ra)) << "view " << k + 1;
+    EXPECT_EQ(rb.view, ra.view);
+  }
+  EXPECT_EQ(brep::toJson(b.world()), brep::toJson(a.world()));
+  EXPECT_EQ(b.stateJson(), a.stateJson());
+  // A plain world file still loads (a fresh history), as `facet update --world` gives it.
+  brep::save(a.world(), dir / "world.json");
+  SceneTracker c(config);
+  c.load(dir / "world.json");
+  EXPECT_EQ(brep::toJson(c.world()), brep::toJson(a.world()));
+  EXPECT_EQ(c.views(), 0u);
+  fs::remove_all(dir);
+}
+
+// What load refuses, naming the field, with the tracker left exactly as it was.
+TEST(TrackerState, AnotherConfigurationOrACorruptFileIsRefusedAndChangesNothing) {
+  const TrackerConfig config = apcConfig();
+  const Frames f;
+  SceneTracker saved(config);
+  saved.integrate(f.cloud(0, config), f.seq.views[0].T_world_cam);
+  saved.integrate(f.cloud(1, config), f.seq.views[1].T_world_cam);
+  const fs::path dir = scratch("refuse");
+  saved.save(dir / "state.json");
+  const std::string good = slurp(dir / "state.json");
+
+  SceneTracker t(config);
+  t.integrate(f.cloud(5, config), f.seq.views[5].T_world_cam);
+  const std::string before = t.stateJson();
+  const auto refusal = [&](const std::string& text) -> std::string {
+    std::ofstream(dir / "bad.json") << text;
+    try {
+      t.load(dir / "bad.json");
+    } catch (const Error& e) {
+      EXPECT_EQ(e.code(), ErrorCode::kInvalidFile) << e.what();
+      EXPECT_EQ(t.stateJson(), before) << "a refused state changed the tracker";
+      return e.what();
+    }
+    ADD_FAILURE() << "accepted: " << text.substr(0, 200);
+    return {};
+  };
+  EXPECT_NE(refusal(good.substr(0, good.size() / 2)).find("bad.json"), std::string::npos);  // truncated by a crash
+  nlohmann::json j = nlohmann::json::parse(good);
+  {
+    nlohmann::json k = j;
+    k["version"] = 99;
+    EXPECT_NE(refusal(k.dump()).find("'version' 99"), std::string::npos);
+  }
+  {
+    nlohmann::json k = j;
+    k["history"][0]["face"] = 999999;
+    EXPECT_NE(refusal(k.dump()).find("history[0]: 'face' 999999 is not a face of the state's world"), std::string::npos);
+  }
+  {
+    nlohmann::json k = j;
+    k["history"][1]["missed_views"] = -1;
+    EXPECT_NE(refusal(k.dump()).find("history[1]: 'missed_views'"), std::string::npos);
+  }
+  {
+    nlohmann::json k = j;
+    k["config"]["change"]["phi"]["depth_tol_m"] = 0.02;  // edited by hand: the hash no longer matches either
+    EXPECT_NE(refusal(k.dump()).find("'config.change.phi.depth_tol_m' differs"), std::string::npos);
+  }
+  {
+    nlohmann::json k = j;
+    k.erase("recognitions");
+    EXPECT_NE(refusal(k.dump()).find("missing field 'recognitions'"), std::string::npos);
+  }
+  // A state saved by a tracker configured otherwise (another deletion policy) names the field.
+  TrackerConfig aging = config;
+  aging.update.policy = update::DeletionPolicy::kAging;
+  SceneTracker other(aging);
+  EXPECT_THROW(
+      {
+        try {
+          other.load(dir / "state.json");
+        } catch (const Error& e) {
+          EXPECT_NE(std::string(e.what()).find("'config.update.policy' differs"), std::string::npos) << e.what();
+          throw;
+        }
+      },
+      Error);
+  EXPECT_EQ(other.views(), 0u);
+  EXPECT_TRUE(other.world().faces().empty());
+  fs::remove_all(dir);
+}
+
+// ---- facet track, the command ------------------------------------------------------------------
+
+struct CliRun {
+  int status = 0;
+  std::string output;
+};
+
+// The command (stdout and stderr together), its exit status.
+CliRun facet(const std::string& args, const fs::path& log) {
+  const std::string cmd = fmt::format("'{}' {} > '{}' 2>&1", FACET_CLI, args, log.string());
+  const int rc = std::system(cmd.c_str());
+  return {WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, slurp(log)};
+}
+
+std::string trackArgs(const fs::path& seq, const fs::path& out, const std::string& more = "") {
+  return fmt::format("track '{}' --config '{}' --depth-scale 0.0001 --out '{}' {}", seq.string(), kConfig.string(), out.string(), more);
+}
+
+// Per view what result.json says was decided, for comparing two runs.
+std::vector<std::string> decisions(const fs::path& result) {
+  const nlohmann::json j = nlohmann::json::parse(slurp(result));
+  std::vector<std::string> out;
+  for (const auto& v : j["views"]) {
+    out.push_back(fmt::format("{} {} A {} V {} R {} O {} D {} {}", v["view"].dump(), v["label"].get<std::string>(), v["added"].dump(),
+                              v["validated"].dump(), v["removed"].dump(), v["occluded"].dump(), v["deletions"].dump(),
+                              v["world_faces_after"].dump()));
+  }
+  return out;
+}
+
+// The sequence run straight through, and the same run killed (SIGKILL, not asked) after view 6 and
+// resumed from its state file: byte-identical final worlds, the same sets in every view.
+TEST(TrackCommand, KilledAndResumedGivesTheSameWorldByteForByte) {
+  const fs::path dir = scratch("kill");
+  const CliRun straight = facet(trackArgs(kApc, dir / "straight", fmt::format("--state '{}'", (dir / "straight.state").string())),
+                             dir / "straight.log");
+  ASSERT_EQ(straight.status, 0) << straight.output;
+  EXPECT_NE(straight.output.find("median per view"), std::string::npos);
+
+  // The killed run: its progress lines on a pipe, SIGKILL once view 6 is reported.
+  int fd[2];
+  ASSERT_EQ(::pipe(fd), 0);
+  const std::string state = (dir / "killed.state").string(), out = (dir / "killed").string();
+  const pid_t pid = ::fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    ::dup2(fd[1], 2);
+    ::close(fd[0]);
+    const std::string seq = kApc.string(), config = kConfig.string();
+    ::execl(FACET_CLI, FACET_CLI, "track", seq.c_str(), "--config", config.c_str(), "--depth-scale", "0.0001", "--out", out.c_str(),
+            "--state", state.c_str(), static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  ::close(fd[1]);
+  std::string progress;
+  char buf[256];
+  while (progress.find("[6/15]") == std::string::npos) {
+    const ssize_t n = ::read(fd[0], buf, sizeof buf);
+    if (n <= 0) break;
+    progress.append(buf, static_cast<std::size_t>(n));
+  }
+  ::kill(pid, SIGKILL);
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  ::close(fd[0]);
+  ASSERT_TRUE(WIFSIGNALED(status)) << "the run ended before it was killed:\n" << progress;
+  ASSERT_NE(progress.find("[6/15]"), std::string::npos) << progress;
+  EXPECT_FALSE(fs::exists(dir / "killed" / "world.json")) << "a killed run must not leave a final world";
+  const nlohmann::json saved = nlohmann::json::parse(slurp(state));
+  EXPECT_GE(saved["views"].get<int>(), 6);
+  EXPECT_LT(saved["views"].get<int>(), 15);
+
+  const CliRun resumed = facet(trackArgs(kApc, dir / "killed", fmt::format("--state '{}' --resume", state)), dir / "resumed.log");
+  ASSERT_EQ(resumed.status, 0) << resumed.output;
+  EXPECT_NE(resumed.output.find("resumed from"), std::string::npos) << resumed.output;
+  EXPECT_EQ(slurp(dir / "killed" / "world.json"), slurp(dir / "straight" / "world.json")) << "the final worlds differ";
+  EXPECT_EQ(decisions(dir / "killed" / "result.json"), decisions(dir / "straight" / "result.json"));
+  EXPECT_EQ(slurp(state), slurp(dir / "straight.state"));
+  fs::remove_all(dir);
+}
+
+// A sequence folder with one thing wrong: the command names the file and the problem, exits 1, and
+// leaves the previous good output as it was.
+TEST(TrackCommand, BadSequencesAreRefusedNamingTheFileAndKeepThePreviousOutput) {
+  const fs::path dir = scratch("bad");
+  const fs::path out = dir / "out";
+  const auto copyFrames = [&](const std::string& name, int frames) {
+    const fs::path seq = dir / name;
+    fs::create_directories(seq);
+    fs::copy_file(kApc / "intrinsics.txt", seq / "intrinsics.txt");
+    for (int k = 0; k < frames; ++k) {
+      for (const char* kind : {"depth.png", "pose.txt"}) {
+        const std::string f = fmt::format("frame-{:06}.{}", k, kind);
+        fs::copy_file(kApc / f, seq / f);
+      }
+    }
+    return seq;
+  };
+  const fs::path good = copyFrames("good", 2);
+  ASSERT_EQ(facet(trackArgs(good, out), dir / "good.log").status, 0);
+  const std::string result = slurp(out / "result.json"), world = slurp(out / "world.json");
+  const auto refused = [&](const fs::path& seq, const std::string& expected, const std::string& more = "") {
+    const CliRun r = facet(trackArgs(seq, out, more), dir / "bad.log");
+    EXPECT_EQ(r.status, 1) << r.output;
+    EXPECT_NE(r.output.find(expected), std::string::npos) << "expected '" << expected << "' in:\n" << r.output;
+    EXPECT_EQ(r.output.find("unexpected"), std::string::npos) << r.output;
+    EXPECT_EQ(slurp(out / "result.json"), result) << "a refused run wrote over the good result";
+    EXPECT_EQ(slurp(out / "world.json"), world) << "a refused run wrote over the good world";
+  };
+  // A missing view: the pose is there, its depth image is not.
+  const fs::path missing = copyFrames("missing", 3);
+  fs::remove(missing / "frame-000001.depth.png");
+  refused(missing, "frame-000001.pose.txt: has no depth image");
+  // A pose that is not rigid.
+  const fs::path bad_pose = copyFrames("bad_pose", 2);
+  std::ofstream(bad_pose / "frame-000001.pose.txt") << "1 0 0 0\n0 2 0 0\n0 0 1 0\n0 0 0 1\n";
+  refused(bad_pose, "frame-000001.pose.txt: pose T_world_cam is not a rigid transform");
+  // A depth image of another size than the camera (the intrinsics are for 640 x 480).
+  const fs::path small = copyFrames("small", 2);
+  recon::DepthImage16 img;
+  img.width = 320;
+  img.height = 240;
+  img.data.assign(320 * 240, 5000);
+  recon::saveDepthPng(img, small / "frame-000001.depth.png");
+  refused(small, "frame-000001.depth.png: the depth image is 320 x 240, the camera 640 x 480");
+  // An unreadable depth image.
+  const fs::path broken = copyFrames("broken", 2);
+  std::ofstream(broken / "frame-000001.depth.png") << "not a png";
+  refused(broken, "frame-000001.depth.png");
+  // No frames at all.
+  fs::create_directories(dir / "empty");
+  refused(dir / "empty", "no frames");
+  // A corrupt state file, and one from another configuration.
+  std::ofstream(dir / "corrupt.state") << "{\"format\": \"facet-tracker-state\", \"version\": 1, \"conf";
+  refused(good, "corrupt.state", fmt::format("--state '{}' --resume", (dir / "corrupt.state").string()));
+  ASSERT_EQ(facet(trackArgs(good, dir / "other_out", fmt::format("--state '{}'", (dir / "paper.state").string())), dir / "p.log").status, 0);
+  refused(good, "'config.update.policy' differs", fmt::format("--policy aging --state '{}' --resume", (dir / "paper.state").string()));
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace facet
