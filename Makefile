@@ -32,8 +32,12 @@ configure: deps
 build: configure
 	cmake --build --preset $(PRESET) -j $(JOBS)
 
+# The simulation's scenarios and evaluation, then the real posed sequence (data/real/apc_shelf, 15 views
+# of an RealSense SR300 on a robot arm) through facet track.
 demo: build
 	./build/$(PRESET)/bin/facet demo --out facet-demo
+	./build/$(PRESET)/bin/facet track data/real/apc_shelf --config calib/tracker_sr300.json --depth-scale 0.0001 \
+	  --state facet-demo/apc_shelf.state.json --out facet-demo/apc_shelf
 
 test: build
 	ctest --preset $(PRESET) -j $(JOBS)

@@ -1,6 +1,9 @@
 // Reconstruction speed: facet's grid segmentation + faces against PCL's
 // IntegralImageNormalEstimation + OrganizedMultiPlaneSegmentation, same input, same run, one thread.
 // Rows: recon/<facet|pcl>/<input>; medians over repetitions. Run with --benchmark_format=json.
+// Inputs: a synthetic table view, the three real PCL clouds, and the 15 frames of the real APC shelf
+// sequence (recon/<...>/apc_shelf/frame-NNNNNN; facet's rows carry `coverage`, the share of the
+// pixels with depth that lie on a face).
 #include <benchmark/benchmark.h>
 
 #include <fmt/format.h>
@@ -50,7 +53,7 @@ pcl::PointCloud<pcl::PointXYZ>::Ptr toPcl(const OrganizedCloud& c) {
 using facet::sensor::lookAt;
 
 void benchFacet(benchmark::State& state, const Input* in) {
-  double seg = 0.0, faces = 0.0;
+  double seg = 0.0, faces = 0.0, coverage = 0.0;
   std::size_t n = 0, nfaces = 0;
   for (auto _ : state) {
     const facet::recon::ReconstructResult r = facet::recon::reconstruct(in->cloud);
@@ -58,11 +61,14 @@ void benchFacet(benchmark::State& state, const Input* in) {
     seg += r.segment_ms;
     faces += r.faces_ms;
     nfaces = r.brep.faces().size();
+    coverage = r.coverage;
     ++n;
   }
   state.counters["segment_ms"] = seg / static_cast<double>(n);
   state.counters["faces_ms"] = faces / static_cast<double>(n);
   state.counters["faces"] = static_cast<double>(nfaces);
+  // Share of the pixels with depth that lie on a face (the same every repetition).
+  state.counters["coverage"] = coverage;
 }
 
 // PCL's organized pipeline in its fastest honest configuration: AVERAGE_3D_GRADIENT normals, then
@@ -119,7 +125,7 @@ int main(int argc, char** argv) {
   mallopt(M_MMAP_THRESHOLD, 1 << 30);
   mallopt(M_TRIM_THRESHOLD, 1 << 30);
   static std::vector<Input> inputs;
-  inputs.reserve(4);
+  inputs.reserve(19);
   {
     const auto scene =
         facet::brep::BRep::build(facet::brep::shapes::tableScene(1.2, 0.8, facet::brep::shapes::sampleObjects()));
@@ -137,6 +143,20 @@ int main(int argc, char** argv) {
       continue;
     }
     inputs.push_back({name, facet::recon::loadPcd(path), nullptr});
+  }
+  // The real posed sequence: depth registered into the colour camera (a grid of one-pixel holes).
+  const std::filesystem::path apc = real / "apc_shelf";
+  if (std::filesystem::exists(apc / "intrinsics.txt")) {
+    facet::sensor::PinholeCamera K = facet::recon::loadIntrinsics(apc / "intrinsics.txt");
+    for (int k = 0; k < 15; ++k) {
+      const std::string frame = fmt::format("frame-{:06}", k);
+      const facet::recon::DepthImage16 depth = facet::recon::loadDepthPng(apc / (frame + ".depth.png"));
+      K.width = depth.width;
+      K.height = depth.height;
+      inputs.push_back({"apc_shelf/" + frame, facet::recon::cloudFromDepth(depth.data, depth.width, depth.height, K, 0.0001), nullptr});
+    }
+  } else {
+    fmt::print(stderr, "bench_recon: {} not found, its rows are left out\n", apc.string());
   }
   for (auto& in : inputs) in.pcl_cloud = toPcl(in.cloud);
   for (const auto& in : inputs) {

@@ -143,6 +143,11 @@ nlohmann::json viewJson(const ViewReport& r, const sequence::View& view, std::si
                         {"recognise", r.timings.recognize_ms},
                         {"total", r.timings.total_ms}}}};
   if (view.time_s) j["time_s"] = *view.time_s;
+  j["depth_spread_m"] = r.depth_spread_m;
+  if (r.depth_agree_corrected > 0 || r.depth_agree_reported > 0) {
+    j["depth_check"] = {{"agree_corrected", r.depth_agree_corrected}, {"agree_reported", r.depth_agree_reported},
+                        {"correction_dropped", r.correction_dropped}};
+  }
   return j;
 }
 

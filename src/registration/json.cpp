@@ -14,7 +14,7 @@ namespace {
 constexpr const char* kKeys[] = {"enabled",           "max_translation_m", "max_rotation_deg", "prior_translation_m",
                                  "prior_rotation_deg", "search_angle_deg", "search_distance_m", "inlier_angle_deg",
                                  "inlier_distance_m", "min_face_area_m2",  "hypotheses",        "iterations",
-                                 "robust_scale_m",           "plane_sigma_m",     "seed"};
+                                 "robust_scale_m",           "plane_sigma_m",     "seed",              "verify_depth"};
 
 }  // namespace
 
@@ -22,6 +22,7 @@ RegistrationParams paramsFromJson(const nlohmann::json& j, const std::string& co
   json::expectKeys(j, kKeys, context);
   RegistrationParams p;
   p.enabled = json::booleanOr(j, "enabled", p.enabled, context);
+  p.verify_depth = json::booleanOr(j, "verify_depth", p.verify_depth, context);
   for (auto [key, field] : {std::pair{"max_translation_m", &p.max_translation_m}, std::pair{"max_rotation_deg", &p.max_rotation_deg},
                             std::pair{"prior_translation_m", &p.prior_translation_m},
                             std::pair{"prior_rotation_deg", &p.prior_rotation_deg},
@@ -59,7 +60,8 @@ nlohmann::json paramsToJson(const RegistrationParams& p) {
           {"iterations", p.iterations},
           {"robust_scale_m", p.robust_scale_m},
           {"plane_sigma_m", p.plane_sigma_m},
-          {"seed", p.seed}};
+          {"seed", p.seed},
+          {"verify_depth", p.verify_depth}};
 }
 
 std::string toJson(const RegistrationParams& params) { return paramsToJson(params).dump(2); }

@@ -3,6 +3,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <numbers>
@@ -100,6 +101,11 @@ std::string ViewReport::toJson() const {
   j["dropped_hypotheses"] = update.dropped_hypotheses;
   j["world_faces"] = world_faces;
   j["current_faces"] = current_faces;
+  if (depth_spread_m >= 0) j["depth_spread_m"] = depth_spread_m;
+  if (depth_agree_corrected > 0 || depth_agree_reported > 0) {
+    j["depth_check"] = {{"agree_corrected", depth_agree_corrected}, {"agree_reported", depth_agree_reported},
+                        {"correction_dropped", correction_dropped}};
+  }
   if (coverage >= 0) j["coverage"] = coverage;
   j["timings_ms"] = {{"reconstruct", timings.reconstruct_ms},
                      {"register", timings.register_ms},
@@ -134,6 +140,38 @@ struct SceneTracker::Impl {
                        double time_s);
   // The cloud's depth per pixel of the sensor's camera grid, into measured_depth.
   void readMeasuredDepth(const recon::OrganizedCloud& cloud_cam);
+  gpu::Projection check_projection;  // φ(W) at a pose under test
+  std::vector<float> residuals;  // scratch of depthSpread
+  // The robust spread of measured_depth - φ(W)'s depth in `pw` over the pixels within 0.1 m; -1 with
+  // fewer than 100 of them.
+  double depthSpread(const gpu::Projection& pw) {
+    residuals.clear();
+    for (std::size_t k = 0; k < measured_depth.size() && k < pw.depth_m.size(); ++k) {
+      if (pw.face_id[k] == brep::kNoFace || !std::isfinite(measured_depth[k])) continue;
+      const float r = measured_depth[k] - pw.depth_m[k];
+      if (std::abs(r) <= 0.1f) residuals.push_back(r);
+    }
+    if (residuals.size() < 100) return -1.0;
+    const auto mid = residuals.begin() + static_cast<std::ptrdiff_t>(residuals.size() / 2);
+    std::nth_element(residuals.begin(), mid, residuals.end());
+    const float median = *mid;
+    for (float& r : residuals) r = std::abs(r - median);
+    std::nth_element(residuals.begin(), mid, residuals.end());
+    return 1.4826 * static_cast<double>(*mid);
+  }
+  // Pixels where measured_depth lies within δ(z) of φ(W)'s depth from pose T (registration.verify_depth).
+  std::uint32_t depthAgreement(const Eigen::Isometry3d& T) {
+    const auto& sensor = config.sensor;
+    check_projection = projector->project(world, sensor.camera, T, sensor.limits);
+    const double d0 = config.change.phi.depth_tol_m, k2 = config.change.phi.depth_tol_per_m2;
+    std::uint32_t agree = 0;
+    for (std::size_t k = 0; k < measured_depth.size() && k < check_projection.depth_m.size(); ++k) {
+      if (check_projection.face_id[k] == brep::kNoFace || !std::isfinite(measured_depth[k])) continue;
+      const double z = check_projection.depth_m[k];
+      agree += std::abs(measured_depth[k] - z) <= d0 + k2 * z * z ? 1 : 0;
+    }
+    return agree;
+  }
 
   // Opens the configured projector (gpu::makeProjector: Vulkan, the CPU reference, or Vulkan with the
   // CPU reference as its fallback).
@@ -229,11 +267,34 @@ ViewReport SceneTracker::Impl::integrate(const brep::BRep& reported, const recon
     throw Error(fmt::format("integrate: registration refused view {}: {}", report.view, *report.registration.refused),
                 ErrorCode::kRefused);
   }
-  const bool corrected = report.registration.correction.matrix() != Eigen::Matrix4d::Identity();
-  brep::BRep moved = corrected ? reported.transformed(report.registration.correction) : reported;
-  const Eigen::Isometry3d T_world_cam = report.registration.T_world_cam;
   const auto& sensor = s.config.sensor;
   const auto t_project = std::chrono::steady_clock::now();
+  bool corrected = report.registration.correction.matrix() != Eigen::Matrix4d::Identity();
+  try {
+    if (s.reopen) s.openProjector("integrate: after the lost device");
+    // The correction checked against the measurement: kept only where the view's depth agrees with
+    // the world's at the corrected pose at least as well as at the reported one.
+    if (corrected && cloud_cam != nullptr && s.config.registration.verify_depth && !s.world.empty()) {
+      report.depth_agree_corrected = s.depthAgreement(report.registration.T_world_cam);
+      report.depth_agree_reported = s.depthAgreement(T_world_cam_reported);
+      if (report.depth_agree_corrected < report.depth_agree_reported) {
+        report.correction_dropped = true;
+        report.registration.correction = Eigen::Isometry3d::Identity();
+        report.registration.T_world_cam = T_world_cam_reported;
+        report.registration.kept_reported = true;
+        corrected = false;
+      }
+    }
+  } catch (const Error& e) {
+    std::string what = fmt::format("integrate: projection failed: {}", e.what());
+    if (s.projector->deviceLost()) {
+      s.reopen = true;
+      what += " (the Vulkan device was lost; the next view opens a new one)";
+    }
+    throw Error(what, e.code(), e.where());
+  }
+  brep::BRep moved = corrected ? reported.transformed(report.registration.correction) : reported;
+  const Eigen::Isometry3d T_world_cam = report.registration.T_world_cam;
   try {
     if (s.reopen) s.openProjector("integrate: after the lost device");
     s.projector->projectPair(s.world, moved, sensor.camera, T_world_cam, sensor.limits, s.world_projection,
@@ -247,9 +308,11 @@ ViewReport SceneTracker::Impl::integrate(const brep::BRep& reported, const recon
     throw Error(what, e.code(), e.where());
   }
   report.timings.project_ms = msSince(t_project);
+  if (cloud_cam != nullptr) report.depth_spread_m = s.depthSpread(s.world_projection);
   const auto t1 = std::chrono::steady_clock::now();
-  // How well the pose is known: the registration's 1σ where it ran, else the prior it would start from.
-  if (report.registration.used) {
+  // How well the pose is known: the registration's 1σ where it ran (and its correction stands), else
+  // the prior it would start from.
+  if (report.registration.used && !report.correction_dropped) {
     s.detector.setPoseUncertainty(report.registration.sigma.tail<3>().norm(), report.registration.sigma.head<3>().norm(),
                                   sensor.camera.left.fx);
   } else {

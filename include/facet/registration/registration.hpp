@@ -64,6 +64,12 @@ struct RegistrationParams {
   /// Per-face plane noise the fit assumes before it has residuals of its own.
   double plane_sigma_m = 0.0005;
   std::uint64_t seed = 1;  ///< the consensus draws (reproducible)
+  /// For the tracker, where it has the view's measured depth: a correction is kept only where the
+  /// measurement agrees (within the change detector's δ(z)) with the world's depth on at least as many
+  /// pixels at the corrected pose as at the reported one; otherwise the view is integrated at the
+  /// reported pose and counted as known only to the prior. A fit of fragmented faces can lock onto a
+  /// wrong match with a small 1σ (seen on the real APC sequence, 5° off); the depth cannot be fooled so.
+  bool verify_depth = false;
 
   /// Throws facet::Error (kInvalidArgument) naming the field on a negative, non-finite or
   /// out-of-range value.

@@ -83,6 +83,16 @@ struct ViewReport {
   /// lie on one of them (recon::ReconstructResult::coverage); -1 for the other integrate calls.
   std::size_t current_faces = 0;
   double coverage = -1.0;
+  /// With registration.verify_depth and the view's cloud: the measured pixels that agree with the
+  /// world's depth at the corrected and at the reported pose, and whether the correction was dropped
+  /// for agreeing less (then the view was integrated at the reported pose).
+  std::uint32_t depth_agree_corrected = 0, depth_agree_reported = 0;
+  bool correction_dropped = false;
+  /// With the view's cloud: the robust spread (1.4826 · median absolute deviation) of measured depth
+  /// minus φ(W)'s depth at the integrated pose, over the pixels where they lie within 0.1 m: how well
+  /// the world and the view agree in depth (sensor noise, pose and calibration error together); -1
+  /// without a cloud or with fewer than 100 such pixels.
+  double depth_spread_m = -1.0;
   /// The recogniser stage's hypotheses after this view (empty when the stage is off).
   std::vector<recog::Recognition> recognitions;
   std::string toJson() const;
