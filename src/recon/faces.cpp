@@ -711,6 +711,12 @@ std::vector<std::vector<Vec3>> FaceBuilder::liftHoles(const std::vector<std::siz
 // it is large enough and valid, or repaired; what is left out is counted.
 void FaceBuilder::addFace(std::size_t s, std::size_t outer_loop, const std::vector<std::size_t>& hole_loops,
                           BuiltFaces& out) {
+  const PlaneFit& fit = plane(static_cast<std::int32_t>(s));
+  const double cos_incidence = std::abs(fit.normal.dot(fit.centroid)) / std::max(fit.centroid.norm(), 1e-12);
+  if (cos_incidence < std::cos(p_.max_incidence_rad)) {
+    ++res_.dropped_grazing;
+    return;
+  }
   const brep::Plane pl = facePlane(s);
   std::vector<Vec3> outer = liftLoop(outer_loop);
   cleanRing(outer, cleanTol());
@@ -1011,13 +1017,13 @@ std::string describe(const ReconstructParams& p) {
       "merge_rms_max_sigma={} merge_angle_sigma_k={} merge_angle_cap_rad={} merge_gap_cells={} pixel_dist_max_sigma={} min_segment_px={} strip_max_px={} strip_border_fraction={} "
       "gap_fill_px={} gap_fill_dist_max_sigma={} bridge_gap_px={}\n"
       "faces: simplify_tol={}+{}*z m crease_angle_min_rad={} crease_gap={}+{}*z^2 m crease_fraction_min={} "
-      "corner_dist_max_m={} min_area_m2={} min_hole_area_m2={} snap_tol_m={}\n"
+      "corner_dist_max_m={} min_area_m2={} min_hole_area_m2={} max_incidence_rad={} snap_tol_m={}\n"
       "limits: depth ({}, {}] m, validate={}\n",
       s.cell_size_px, s.cell_valid_fraction, s.sigma_min_m, s.sigma_k_per_m, s.cell_rms_max_sigma, s.grow_angle_max_rad,
       s.grow_dist_max_sigma, s.min_region_cells, s.merge_angle_max_rad, s.merge_rms_max_sigma,
       s.merge_angle_sigma_k, s.merge_angle_cap_rad, s.merge_gap_cells, s.pixel_dist_max_sigma,
       s.min_segment_px, s.strip_max_px, s.strip_border_fraction, s.gap_fill_px, s.gap_fill_dist_max_sigma, s.bridge_gap_px, f.simplify_tol_m, f.simplify_tol_per_m, f.crease_angle_min_rad, f.crease_gap_m,
-      f.crease_gap_per_m2, f.crease_fraction_min, f.corner_dist_max_m, f.min_area_m2, f.min_hole_area_m2, f.snap_tol_m,
+      f.crease_gap_per_m2, f.crease_fraction_min, f.corner_dist_max_m, f.min_area_m2, f.min_hole_area_m2, f.max_incidence_rad, f.snap_tol_m,
       p.limits.depth_min_m, p.limits.depth_max_m, p.validate);
 }
 

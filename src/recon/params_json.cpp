@@ -78,6 +78,7 @@ constexpr std::array kFaceReals{
     Real<F>{"corner_dist_max_m", &F::corner_dist_max_m, Range::kNonNegative},
     Real<F>{"min_area_m2", &F::min_area_m2, Range::kNonNegative},
     Real<F>{"min_hole_area_m2", &F::min_hole_area_m2, Range::kNonNegative},
+    Real<F>{"max_incidence_rad", &F::max_incidence_rad, Range::kNonNegative},
     Real<F>{"snap_tol_m", &F::snap_tol_m, Range::kSnap},
 };
 constexpr std::array<Count<F>, 0> kFaceCounts{};

@@ -62,6 +62,12 @@ struct FaceParams {
   double corner_dist_max_m = 0.03;      ///< a three-plane corner farther than this from its pixel ray is refused
   double min_area_m2 = 0.0008;          ///< smaller faces are dropped (counted)
   double min_hole_area_m2 = 0.0002;     ///< smaller holes (speckles of missing pixels) are filled
+  /// A segment whose plane the camera sees at more than this angle (between its normal and the ray to
+  /// its centroid) is dropped (counted in dropped_grazing): what a depth camera returns there is
+  /// mostly the mixed pixels of a depth jump, a surface that is not there. π/2: off (the default; the
+  /// simulated N10 measures nothing beyond its incidence limit anyway). calib/tracker_sr300.json sets
+  /// 75° for depth registered into another camera, whose jump edges smear into slanted strips.
+  double max_incidence_rad = 1.5707963267948966;
   /// BuildParams::snap_tol_m for the builder. Shared vertices are computed once and are bit-identical, so
   /// this only has to absorb the rounding of repaired faces (1 nm); larger values let the builder's
   /// T-junction split fold thin parts of a loop onto each other.
@@ -110,6 +116,7 @@ struct ReconstructResult {
   std::uint64_t measured_px = 0;    ///< pixels with depth within the limits
   std::uint64_t bridged_px = 0;     ///< pixels without depth that took a face's label (bridge_gap_px)
   int dropped_invalid = 0;          ///< faces that could not be made valid
+  int dropped_grazing = 0;          ///< segments seen beyond FaceParams::max_incidence_rad
   int repaired_faces = 0;           ///< faces whose simplified border crossed itself, split into simple pieces
   int corner_fallbacks = 0;         ///< corners not put on a plane intersection (too far from their ray)
   double segment_ms = 0.0;          ///< time of segmentation
