@@ -51,6 +51,8 @@ facet_add_test(test_change test_change.cpp)
 facet_add_test(test_alloc test_alloc.cpp alloc_count.cpp)
 # the change rules on real sensor data (../shared/data/real/; skipped without it)
 facet_add_test(test_real test_real.cpp)
+target_compile_definitions(test_real PRIVATE FACET_CLI="$<TARGET_FILE:facet_cli>")  # the real pairs through facet track
+add_dependencies(test_real facet_cli)
 facet_add_test(test_update test_update.cpp)
 # real sequences: the tracker's state through save/load, `facet track` killed and resumed, bad sequences
 facet_add_test(test_track test_track.cpp)

@@ -4,12 +4,19 @@
 
 #include <fmt/format.h>
 
+#include <unistd.h>
+
 #include <algorithm>
+#include <cstdlib>
+#include <fstream>
+#include <iterator>
+#include <nlohmann/json.hpp>
 #include <filesystem>
 #include <numbers>
 #include <optional>
 #include <random>
 
+#include "facet/brep/io.hpp"
 #include "facet/change/change.hpp"
 #include "facet/core/error.hpp"
 #include "facet/gpu/projector.hpp"
@@ -581,6 +588,99 @@ TEST(RealApcShelf, PerturbedPosesStillDeleteNothing) {
   EXPECT_EQ(deleted, 0u);
   EXPECT_LE(run.refused.size(), 2u) << "the registration lost the sequence";
   EXPECT_EQ(run.invalid_after, 0u);
+}
+
+
+// ---- the real pairs as two-view sequences through `facet track` ------------------------------------
+
+// A sequence folder of two frames (copies of the pair, each at the identity pose) and the command's
+// result.json after running it; the worlds after each view are under out/worlds/.
+nlohmann::json trackPair(const std::string& name, const std::vector<std::filesystem::path>& frames, const std::string& options) {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / fmt::format("facet_pair_{}_{}", name, ::getpid());
+  fs::remove_all(dir);
+  fs::create_directories(dir / "seq");
+  for (std::size_t k = 0; k < frames.size(); ++k) {
+    const std::string ext = frames[k].extension() == ".pcd" ? ".pcd" : ".depth.png";
+    fs::copy_file(frames[k], dir / "seq" / fmt::format("frame-{:06}{}", k, ext));
+    std::ofstream(dir / "seq" / fmt::format("frame-{:06}.pose.txt", k)) << "1 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 1\n";
+  }
+  if (frames.front().extension() == ".png") fs::copy_file(frames.front().parent_path() / "intrinsics.txt", dir / "seq" / "intrinsics.txt");
+  const std::string cmd = fmt::format("'{}' track '{}' --out '{}' {} > '{}' 2>&1", FACET_CLI, (dir / "seq").string(), (dir / "out").string(),
+                                      options, (dir / "log.txt").string());
+  const int rc = std::system(cmd.c_str());
+  std::ifstream log(dir / "log.txt");
+  const std::string text((std::istreambuf_iterator<char>(log)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(rc, 0) << text;
+  fmt::print("{}", text);
+  std::ifstream in(dir / "out" / "result.json");
+  nlohmann::json j = nlohmann::json::parse(in);
+  j["dir"] = dir.string();
+  return j;
+}
+
+std::size_t deletedOtherThanMerged(const nlohmann::json& view) {
+  std::size_t n = 0;
+  for (const auto& d : view["deletions"]) n += d["rule"] != "merged" ? 1 : 0;
+  return n;
+}
+
+// The tote, empty then full, and full then empty, each a two-view sequence (the SR300's sensor file,
+// the camera from the folder's intrinsics.txt): objects only added remove nothing; objects taken out
+// are deleted, and no face the empty tote is measured at is among them.
+TEST(RealPairsThroughTrack, ToteAddedRemovesNothingAndTakenOutDeletesOnlyObjects) {
+  SKIP_WITHOUT("tote_suction/empty.depth.png");
+  const std::filesystem::path tote_dir = realDir() / "tote_suction";
+  const std::string sr300 = fmt::format("--sensor '{}/calib/realsense_sr300.json' --depth-scale 0.0001", FACET_SOURCE_DIR);
+  const nlohmann::json added = trackPair("tote_added", {tote_dir / "empty.depth.png", tote_dir / "full.depth.png"}, sr300);
+  ASSERT_EQ(added["views"].size(), 2u);
+  EXPECT_EQ(deletedOtherThanMerged(added["views"][1]), 0u) << added["views"][1]["deletions"].dump();
+  EXPECT_GT(added["views"][1]["added"].size(), 20u);
+
+  const nlohmann::json taken = trackPair("tote_taken", {tote_dir / "full.depth.png", tote_dir / "empty.depth.png"}, sr300);
+  ASSERT_EQ(taken["views"].size(), 2u);
+  const nlohmann::json& v = taken["views"][1];
+  ASSERT_FALSE(v.contains("refused")) << v.dump();
+  // Who each deleted face was: the full world (after view 1) projected, judged on the raw depth images.
+  const Tote& t = tote();
+  const brep::BRep full_world = brep::load(std::filesystem::path(taken["dir"].get<std::string>()) / "out" / "worlds" / "frame-000000.world.json");
+  const gpu::Projection labels = projector().project(full_world, t.config.camera, Eigen::Isometry3d::Identity(), t.config.limits);
+  std::size_t objects = 0, tote_faces = 0;
+  for (const auto& d : v["deletions"]) {
+    if (d["rule"] == "merged") continue;
+    const brep::FaceId id = d["face"].get<brep::FaceId>();
+    const Owner owner = ownerOf(t, labels.face_id, id);
+    objects += owner == Owner::kObject ? 1 : 0;
+    tote_faces += owner == Owner::kTote ? 1 : 0;
+    // R itself holds only what the view looked through (as RealTote.TrackerKeepsTheToteAndDeletesOnlyObjects).
+    const bool in_removed = std::find(v["removed"].begin(), v["removed"].end(), nlohmann::json(id)) != v["removed"].end();
+    if (in_removed) EXPECT_NE(owner, Owner::kTote) << "tote face " << id << " removed";
+  }
+  // The known weakness that test guards at one face: without a working surface or hypotheses, D_H̄
+  // walks from an object into a tote face the empty view did not measure.
+  EXPECT_LE(tote_faces, 1u);
+  fmt::print("tote through facet track: empty -> full {} deleted; full -> empty {} deleted ({} objects', {} the tote's)\n",
+             deletedOtherThanMerged(added["views"][1]), deletedOtherThanMerged(v), objects, tote_faces);
+  EXPECT_GE(objects, 20u) << "the objects taken out must go";
+  std::filesystem::remove_all(added["dir"].get<std::string>());
+  std::filesystem::remove_all(taken["dir"].get<std::string>());
+}
+
+// The laptop frames 0 then 1 (a hand-held sensor moved slightly, nothing changed): PCD clouds, the
+// camera estimated from the first, registration on: nothing deleted.
+TEST(RealPairsThroughTrack, LaptopFramesDeleteNothing) {
+  SKIP_WITHOUT("laptop_box_floor_1.pcd");
+  const std::string sensor = fmt::format("--sensor '{}/calib/realsense_sr300.json'", FACET_SOURCE_DIR);  // limits only
+  const nlohmann::json r = trackPair("laptop", {realDir() / "laptop_box_floor_0.pcd", realDir() / "laptop_box_floor_1.pcd"}, sensor);
+  ASSERT_EQ(r["views"].size(), 2u);
+  const nlohmann::json& v = r["views"][1];
+  fmt::print("laptop 0 -> 1 through facet track: A {} V {} R {} O {}, {} deleted, registration {:.2f} mm {:.3f} deg\n", v["added"].size(),
+             v["validated"].size(), v["removed"].size(), v["occluded"].size(), deletedOtherThanMerged(v),
+             v["registration"]["translation_mm"].get<double>(), v["registration"]["rotation_deg"].get<double>());
+  EXPECT_EQ(deletedOtherThanMerged(v), 0u) << v["deletions"].dump();
+  EXPECT_TRUE(v["removed"].empty()) << v["removed"].dump();
+  EXPECT_GE(v["validated"].size(), 8u);
+  std::filesystem::remove_all(r["dir"].get<std::string>());
 }
 
 }  // namespace

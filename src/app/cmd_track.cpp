@@ -173,10 +173,10 @@ void runTrack(const TrackOptions& o) {
   if (has_depth && !(depth_scale > 0)) {
     throw Error(fmt::format("{}: depth images need --depth-scale (metres per unit: 0.001 for mm, 0.0001 for 0.1 mm)", o.sequence));
   }
-  // The camera: --intrinsics, else the sequence's intrinsics.txt, else the sensor file's; the size
-  // from --size, else the first frame's image.
+  // The camera: --intrinsics, else the sequence's intrinsics.txt (a sensor file then gives the limits
+  // only), else the sensor file's; the size from --size, else the first frame's image.
   std::string intrinsics = o.intrinsics;
-  if (intrinsics.empty() && seq.intrinsics && o.sensor.empty()) intrinsics = seq.intrinsics->string();
+  if (intrinsics.empty() && seq.intrinsics) intrinsics = seq.intrinsics->string();
   std::string size = o.size;
   if (!intrinsics.empty() && size.empty()) {
     const auto [w, h] = sequence::imageSize(seq.views[first]);
@@ -189,15 +189,15 @@ void runTrack(const TrackOptions& o) {
   if (!o.sensor.empty()) config.sensor = sensor::loadSensorConfig(o.sensor);
   if (!intrinsics.empty()) {
     config.sensor.camera = sensor::StereoCamera::rectified(readIntrinsics(intrinsics, size), config.sensor.camera.baseline_m());
-  } else if (o.sensor.empty() && o.config.empty()) {
-    const sequence::View& v = seq.views[first];
-    if (v.cloud.empty()) {
-      throw Error(fmt::format("{}: no intrinsics.txt in the sequence: give --intrinsics K (and --size), --sensor FILE or --config FILE",
-                              o.sequence));
-    }
-    const recon::OrganizedCloud cloud = recon::loadPcd(v.cloud);
+  } else if (!seq.views[first].cloud.empty()) {
+    // Clouds without intrinsics: the camera estimated from the first cloud (the sensor file, if any,
+    // gives the limits), with no second view to check against.
+    const recon::OrganizedCloud cloud = recon::loadPcd(seq.views[first].cloud);
     config.sensor.camera = sensor::StereoCamera::rectified(recon::estimateIntrinsics(cloud), config.sensor.camera.baseline_m());
-    config.sensor.limits.stereo_check = false;  // a cloud from one camera: no second view to check against
+    config.sensor.limits.stereo_check = false;
+  } else if (o.sensor.empty() && o.config.empty()) {
+    throw Error(fmt::format("{}: no intrinsics.txt in the sequence: give --intrinsics K (and --size), --sensor FILE or --config FILE",
+                            o.sequence));
   }
   if (!o.policy.empty()) config.update.policy = update::deletionPolicyFromString(o.policy);
   if (o.registration.mode != "on" || !o.registration.params_file.empty() || o.config.empty()) {
