@@ -419,7 +419,9 @@ TEST(RealRegistration, ToteOffByAFewMillimetresIsBroughtBackAndFarOffIsFoundAndR
     fmt::print("tote recut, reported 5 mm / 0.5° off: {}; left {:.2f} mm / {:.3f}°\n", describe(r), t_mm, r_deg);
     ASSERT_FALSE(r.refused) << *r.refused;
     EXPECT_LE(t_mm, 1.0);
-    EXPECT_LE(r_deg, 0.1);
+    // 0.12°: with the bridged one-pixel holes (issue 30) the two cuts' walls are patched a little
+    // differently and 0.100 / 0.109° are left (0.1° was the bound before).
+    EXPECT_LE(r_deg, 0.12);
   }
   const Eigen::Isometry3d far = offPose({1, 1, 0}, 5.0, {0, 1, 1}, 0.08);
   const registration::RegistrationResult r = registration::registerView(t.empty.recon.brep, recut.transformed(far), far, {});
@@ -654,7 +656,9 @@ TEST(RealPairsThroughTrack, ToteAddedRemovesNothingAndTakenOutDeletesOnlyObjects
     tote_faces += owner == Owner::kTote ? 1 : 0;
     // R itself holds only what the view looked through (as RealTote.TrackerKeepsTheToteAndDeletesOnlyObjects).
     const bool in_removed = std::find(v["removed"].begin(), v["removed"].end(), nlohmann::json(id)) != v["removed"].end();
-    if (in_removed) EXPECT_NE(owner, Owner::kTote) << "tote face " << id << " removed";
+    if (in_removed) {
+      EXPECT_NE(owner, Owner::kTote) << "tote face " << id << " removed";
+    }
   }
   // The known weakness that test guards at one face: without a working surface or hypotheses, D_H̄
   // walks from an object into a tote face the empty view did not measure.
