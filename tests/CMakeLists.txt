@@ -162,6 +162,25 @@ facet_add_expect_test(cli_update_bad_pose EXIT nonzero OUTPUT "pose file holds .
           --calib ${PROJECT_SOURCE_DIR}/calib/ensenso_n10.json --out ${CMAKE_CURRENT_BINARY_DIR}/x.json
           --report ${CMAKE_CURRENT_BINARY_DIR}/x_report.json)
 
+# update with the camera as classify takes it (--intrinsics K --size WxH, the N10's nominal limits):
+# the same decisions as with the N10's sensor file, and the whole state written beside the world.
+facet_add_expect_test(cli_update_intrinsics EXIT 0 OUTPUT "6 -> 1 world faces.*5 deleted.*wrote .*cli_update_state.json"
+  COMMAND facet_cli update --world ${FACET_TEST_DATA}/world_box.json
+          --current ${FACET_TEST_DATA}/current_empty.json --pose ${FACET_TEST_DATA}/pose_oblique.txt
+          --intrinsics ${FACET_TEST_DATA}/n10_intrinsics.txt --size 752x480 --out ${CMAKE_CURRENT_BINARY_DIR}/cli_update_k_world.json
+          --report ${CMAKE_CURRENT_BINARY_DIR}/cli_update_k_report.json --state ${CMAKE_CURRENT_BINARY_DIR}/cli_update_state.json)
+facet_add_expect_test(cli_update_intrinsics_needs_size EXIT nonzero OUTPUT "update: --intrinsics needs --size WxH"
+  COMMAND facet_cli update --world ${FACET_TEST_DATA}/world_box.json
+          --current ${FACET_TEST_DATA}/current_empty.json --pose ${FACET_TEST_DATA}/pose_oblique.txt
+          --intrinsics ${FACET_TEST_DATA}/n10_intrinsics.txt --out ${CMAKE_CURRENT_BINARY_DIR}/x.json
+          --report ${CMAKE_CURRENT_BINARY_DIR}/x_report.json)
+# track: the demo's real sequence (three views), one line per view and the report's path.
+facet_add_expect_test(cli_track EXIT 0 OUTPUT "\\[3/3\\] frame-000002: C [0-9]+ faces.*3 views: 0 deleted in all, 0 refused.*median per view.*report: .*report.html"
+  COMMAND facet_cli track ${PROJECT_SOURCE_DIR}/data/real/apc_shelf --config ${PROJECT_SOURCE_DIR}/calib/tracker_sr300.json
+          --depth-scale 0.0001 --frames 0:3 --out ${CMAKE_CURRENT_BINARY_DIR}/cli_track)
+facet_add_expect_test(cli_track_needs_depth_scale EXIT nonzero OUTPUT "depth images need --depth-scale"
+  COMMAND facet_cli track ${PROJECT_SOURCE_DIR}/data/real/apc_shelf --out ${CMAKE_CURRENT_BINARY_DIR}/cli_track_never)
+
 # recognize on files: the 100 mm box on the table (world_box.json) among three models
 # (data/recog_objects: cube_100 and two distractors from data/objects), without and with the current
 # view; update reads what it wrote, and deletes the box's faces by that hypothesis.

@@ -420,7 +420,7 @@ TEST(RealRegistration, ToteOffByAFewMillimetresIsBroughtBackAndFarOffIsFoundAndR
     ASSERT_FALSE(r.refused) << *r.refused;
     EXPECT_LE(t_mm, 1.0);
     // 0.12°: with the bridged one-pixel holes (issue 30) the two cuts' walls are patched a little
-    // differently and 0.100 / 0.109° are left (0.1° was the bound before).
+    // differently and 0.113 / 0.115° are left (0.1° was the bound before).
     EXPECT_LE(r_deg, 0.12);
   }
   const Eigen::Isometry3d far = offPose({1, 1, 0}, 5.0, {0, 1, 1}, 0.08);

@@ -755,6 +755,7 @@ recon::ReconstructParams nonDefaultReconstructParams() {
   s.strip_border_fraction = 0.35;
   s.gap_fill_px = 6;
   s.gap_fill_dist_max_sigma = 7.5;
+  s.bridge_gap_px = 3;
   auto& f = p.faces;
   f.simplify_tol_m = 0.002;
   f.simplify_tol_per_m = 0.005;
@@ -765,6 +766,7 @@ recon::ReconstructParams nonDefaultReconstructParams() {
   f.corner_dist_max_m = 0.025;
   f.min_area_m2 = 0.001;
   f.min_hole_area_m2 = 0.0003;
+  f.max_incidence_rad = 1.2;
   f.snap_tol_m = 2e-8;
   p.limits.depth_min_m = 0.1;
   p.limits.depth_max_m = 5.0;
@@ -796,6 +798,7 @@ TEST(ReconstructParamsJson, EveryFieldRoundTrips) {
   FACET_EXPECT_ROUND_TRIP(segmentation.strip_border_fraction);
   FACET_EXPECT_ROUND_TRIP(segmentation.gap_fill_px);
   FACET_EXPECT_ROUND_TRIP(segmentation.gap_fill_dist_max_sigma);
+  FACET_EXPECT_ROUND_TRIP(segmentation.bridge_gap_px);
   FACET_EXPECT_ROUND_TRIP(faces.simplify_tol_m);
   FACET_EXPECT_ROUND_TRIP(faces.simplify_tol_per_m);
   FACET_EXPECT_ROUND_TRIP(faces.crease_angle_min_rad);
@@ -805,6 +808,7 @@ TEST(ReconstructParamsJson, EveryFieldRoundTrips) {
   FACET_EXPECT_ROUND_TRIP(faces.corner_dist_max_m);
   FACET_EXPECT_ROUND_TRIP(faces.min_area_m2);
   FACET_EXPECT_ROUND_TRIP(faces.min_hole_area_m2);
+  FACET_EXPECT_ROUND_TRIP(faces.max_incidence_rad);
   FACET_EXPECT_ROUND_TRIP(faces.snap_tol_m);
   FACET_EXPECT_ROUND_TRIP(limits.depth_min_m);
   FACET_EXPECT_ROUND_TRIP(limits.depth_max_m);

@@ -739,12 +739,13 @@ std::filesystem::path write(const std::filesystem::path& dir, const Page& page, 
   std::vector<std::vector<std::string>> facts;
   for (const auto& [k, v] : page.facts) facts.push_back({escape(k), escape(v)});
   body += table({"", ""}, facts);
-  body += "<nav><a href=\"#summary\">summary</a>";
+  const bool has_summary = !scenarios.empty() || !cols.empty();
+  body += has_summary ? "<nav><a href=\"#summary\">summary</a>" : "<nav>";
   if (!cols.empty()) body += "<a href=\"#evaluation\">evaluation</a>";
   if (page.track) body += "<a href=\"#sequence\">the sequence</a>";
   for (const auto& r : scenarios) body += fmt::format(R"(<a href="#{}">{}</a>)", anchor("s-", r["name"].str()), text(r["name"]));
   body += "</nav>\n";
-  body += summary(page, scenarios, cols);
+  if (has_summary) body += summary(page, scenarios, cols);
   if (!cols.empty()) body += evaluationSection(cols);
   if (page.track) body += trackSection(*page.track, lookup(files, page.track->file, ""), dir);
   for (std::size_t k = 0; k < scenarios.size(); ++k) body += scenarioSection(page.scenarios[k], scenarios[k], k, dir);

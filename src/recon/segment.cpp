@@ -108,6 +108,9 @@ constexpr int kCellMinPoints = 4;
 // A growing region refits its plane each time it has grown by a quarter (at least kRefitMinCells cells).
 constexpr int kRefitGrowthDivisor = 4;
 constexpr int kRefitMinCells = 2;
+// Bridgeable holes make a grid (and are exempt from the cells' valid share) from this share of the
+// measured pixels on: 72-77 % on the APC frames, at most 1 % on the other real clouds.
+constexpr double kBridgedGridShare = 0.1;
 // Merging stops after this many rounds even if regions still merge.
 constexpr int kMergeRoundsMax = 64;
 // Components below min_segment_px are counted as dropped from this size on; smaller ones are specks of
@@ -207,7 +210,16 @@ void bridgeLabels(const OrganizedCloud& cloud, int max_px, std::vector<std::int3
 // weighted sums and the cell's plane where it holds enough points.
 void fitCells(const OrganizedCloud& cloud, const SegmentationParams& p, CellGrid& g) {
   const int C = g.C;
-  const std::vector<std::uint8_t> bridged = bridgedHoles(cloud, p.bridge_gap_px);
+  // Bridged holes count neither way in a cell's valid share where they form a grid (depth registered
+  // into another camera: kBridgedGridShare of the measured pixels and more); a sensor's own scattered
+  // dropouts (0.0-1 % on the Kinect, stereo and SR300 clouds) keep the plain share.
+  std::vector<std::uint8_t> bridged = bridgedHoles(cloud, p.bridge_gap_px);
+  std::size_t bridgeable = 0, measured = 0;
+  for (std::size_t i = 0; i < bridged.size(); ++i) {
+    bridgeable += bridged[i];
+    measured += OrganizedCloud::valid(cloud.points[i]) ? 1 : 0;
+  }
+  if (static_cast<double>(bridgeable) < kBridgedGridShare * static_cast<double>(measured)) std::fill(bridged.begin(), bridged.end(), 0);
   for (int cy = 0; cy < g.ncy; ++cy) {
     for (int cx = 0; cx < g.ncx; ++cx) {
       Cell& cell = g.at(cx, cy);
