@@ -168,6 +168,55 @@ TEST(TrackerState, AnotherConfigurationOrACorruptFileIsRefusedAndChangesNothing)
   fs::remove_all(dir);
 }
 
+
+// The recogniser stage's hypotheses ride in the state: IDs, view counts, poses and scores come back
+// exactly, and the next hypothesis ID with them; one naming a model the database lacks is refused.
+TEST(TrackerState, HypothesesComeBackWithTheirIdsViewsAndScores) {
+  TrackerConfig config = apcConfig();
+  config.recognize = true;
+  const brep::ObjectDatabase db = brep::ObjectDatabase::load(kSource / "tests" / "data" / "recog_objects");
+  const Frames f;
+  SceneTracker a(config, db);
+  a.integrate(f.cloud(0, config), f.seq.views[0].T_world_cam);
+  nlohmann::json j = nlohmann::json::parse(a.stateJson());
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.translation() = Eigen::Vector3d(1.5, 0.01, 1.1);
+  recog::Recognition r;
+  r.hypothesis = {.id = 7, .model = "cube_100", .T_world_model = T};
+  r.views = 4;
+  r.explained_faces = {2, 5};
+  r.score = {.coverage = 0.61, .explained_area_m2 = 0.0123, .explained_model_faces = 3, .violation = 0.01, .see_through = 0.02,
+             .rms_m = 0.0011, .on_table = true};
+  j["recognitions"] = nlohmann::json::parse(recog::recognitionsToJson({r}));
+  j["next_hypothesis"] = 9;
+  const fs::path dir = scratch("hyp");
+  std::ofstream(dir / "state.json") << j.dump(1);
+  SceneTracker b(config, db);
+  b.load(dir / "state.json");
+  ASSERT_EQ(b.recognitions().size(), 1u);
+  const recog::Recognition& back = b.recognitions().front();
+  EXPECT_EQ(back.hypothesis.id, 7u);
+  EXPECT_EQ(back.views, 4);
+  EXPECT_EQ(back.explained_faces, r.explained_faces);
+  EXPECT_TRUE(back.hypothesis.T_world_model.isApprox(T, 1e-15));
+  EXPECT_EQ(back.score.rms_m, 0.0011);
+  EXPECT_TRUE(back.score.on_table);
+  EXPECT_EQ(nlohmann::json::parse(b.stateJson())["next_hypothesis"], 9);
+  EXPECT_EQ(nlohmann::json::parse(b.stateJson())["recognitions"], j["recognitions"]);
+  j["recognitions"][0]["model"] = "sofa";
+  std::ofstream(dir / "bad.json") << j.dump(1);
+  SceneTracker c(config, db);
+  try {
+    c.load(dir / "bad.json");
+    ADD_FAILURE() << "a hypothesis of a model the database lacks was accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("recognitions[0]: 'model' 'sofa' is not in the tracker's object database"), std::string::npos)
+        << e.what();
+  }
+  EXPECT_TRUE(c.recognitions().empty());
+  fs::remove_all(dir);
+}
+
 // ---- facet track, the command ------------------------------------------------------------------
 
 struct CliRun {

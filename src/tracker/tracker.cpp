@@ -482,27 +482,6 @@ nlohmann::json historyToJson(const std::map<brep::FaceId, update::FaceHistory>& 
   return out;
 }
 
-nlohmann::json recognitionsStateToJson(const std::vector<recog::Recognition>& recognitions) {
-  nlohmann::json out = nlohmann::json::array();
-  for (const auto& r : recognitions) {
-    const recog::Score& s = r.score;
-    out.push_back({{"id", r.hypothesis.id},
-                   {"model", r.hypothesis.model},
-                   {"T_world_model", json::fromPose(r.hypothesis.T_world_model)},
-                   {"views", r.views},
-                   {"explained_faces", r.explained_faces},
-                   {"score",
-                    {{"coverage", s.coverage},
-                     {"explained_area_m2", s.explained_area_m2},
-                     {"explained_model_faces", s.explained_model_faces},
-                     {"violation", s.violation},
-                     {"see_through", s.see_through},
-                     {"rms_m", s.rms_m},
-                     {"on_table", s.on_table}}}});
-  }
-  return out;
-}
-
 constexpr std::int64_t kU32Max = 0xFFFFFFFFLL;
 
 double finiteNumber(const nlohmann::json& j, const char* key, const std::string& ctx) {
@@ -547,7 +526,8 @@ std::vector<recog::Recognition> recognitionsFromJson(const nlohmann::json& j, co
   std::vector<recog::Recognition> out;
   for (std::size_t k = 0; k < j.size(); ++k) {
     const std::string c = fmt::format("{}: recognitions[{}]", ctx, k);
-    json::expectKeys(j[k], {"id", "model", "T_world_model", "views", "explained_faces", "score"}, c);
+    // recog::recognitionsToJson's entries: "score" is the coverage again, "details" the whole score.
+    json::expectKeys(j[k], {"id", "model", "T_world_model", "views", "explained_faces", "score", "details"}, c);
     recog::Recognition r;
     r.hypothesis.id = u32(j[k], "id", c);
     const nlohmann::json& model = json::field(j[k], "model", c);
@@ -561,8 +541,8 @@ std::vector<recog::Recognition> recognitionsFromJson(const nlohmann::json& j, co
     const nlohmann::json& faces = json::field(j[k], "explained_faces", c);
     if (!faces.is_array()) throw Error(fmt::format("{}: 'explained_faces' must be an array of face IDs", c));
     for (const auto& f : faces) r.explained_faces.push_back(static_cast<brep::FaceId>(json::integer(f, 0, kU32Max, c + ": 'explained_faces'")));
-    const std::string sc = c + ".score";
-    const nlohmann::json& score = json::field(j[k], "score", c);
+    const std::string sc = c + ".details";
+    const nlohmann::json& score = json::field(j[k], "details", c);
     json::expectKeys(score, {"coverage", "explained_area_m2", "explained_model_faces", "violation", "see_through", "rms_m", "on_table"}, sc);
     r.score = {.coverage = finiteNumber(score, "coverage", sc),
                .explained_area_m2 = finiteNumber(score, "explained_area_m2", sc),
@@ -604,7 +584,7 @@ std::string SceneTracker::stateJson() const {
                       {"next_hypothesis", s.next_hypothesis},
                       {"world", nlohmann::json::parse(brep::toJson(s.world))},
                       {"history", historyToJson(s.history)},
-                      {"recognitions", recognitionsStateToJson(s.recognitions)}};
+                      {"recognitions", nlohmann::json::parse(recog::recognitionsToJson(s.recognitions))}};
   return j.dump(1);
 }
 
