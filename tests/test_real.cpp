@@ -419,9 +419,7 @@ TEST(RealRegistration, ToteOffByAFewMillimetresIsBroughtBackAndFarOffIsFoundAndR
     fmt::print("tote recut, reported 5 mm / 0.5° off: {}; left {:.2f} mm / {:.3f}°\n", describe(r), t_mm, r_deg);
     ASSERT_FALSE(r.refused) << *r.refused;
     EXPECT_LE(t_mm, 1.0);
-    // 0.12°: with the bridged one-pixel holes (issue 30) the two cuts' walls are patched a little
-    // differently and 0.113 / 0.115° are left (0.1° was the bound before).
-    EXPECT_LE(r_deg, 0.12);
+    EXPECT_LE(r_deg, 0.1);
   }
   const Eigen::Isometry3d far = offPose({1, 1, 0}, 5.0, {0, 1, 1}, 0.08);
   const registration::RegistrationResult r = registration::registerView(t.empty.recon.brep, recut.transformed(far), far, {});

@@ -108,8 +108,8 @@ constexpr int kCellMinPoints = 4;
 // A growing region refits its plane each time it has grown by a quarter (at least kRefitMinCells cells).
 constexpr int kRefitGrowthDivisor = 4;
 constexpr int kRefitMinCells = 2;
-// Bridgeable holes make a grid (and are exempt from the cells' valid share) from this share of the
-// measured pixels on: 72-77 % on the APC frames, at most 1 % on the other real clouds.
+// Bridgeable holes make a grid (and are bridged) from this share of the measured pixels on: 72-77 % on
+// the APC frames, at most 1 % on the other real clouds.
 constexpr double kBridgedGridShare = 0.1;
 // Merging stops after this many rounds even if regions still merge.
 constexpr int kMergeRoundsMax = 64;
@@ -206,20 +206,27 @@ void bridgeLabels(const OrganizedCloud& cloud, int max_px, std::vector<std::int3
   pass(W, H, 1, static_cast<std::size_t>(W));
 }
 
-// Step 1: plain sums per cell (double: plane fits from raw moments lose digits in float), then the
-// weighted sums and the cell's plane where it holds enough points.
-void fitCells(const OrganizedCloud& cloud, const SegmentationParams& p, CellGrid& g) {
-  const int C = g.C;
-  // Bridged holes count neither way in a cell's valid share where they form a grid (depth registered
-  // into another camera: kBridgedGridShare of the measured pixels and more); a sensor's own scattered
-  // dropouts (0.0-1 % on the Kinect, stereo and SR300 clouds) keep the plain share.
-  std::vector<std::uint8_t> bridged = bridgedHoles(cloud, p.bridge_gap_px);
+// The parameters with bridging only where the holes form a grid (depth registered into another
+// camera): bridgeable holes of at least kBridgedGridShare of the measured pixels. A sensor's own
+// scattered dropouts (at most 1 % on the Kinect, stereo, SR300 and simulated clouds) are left to the
+// plain rules, as before bridging existed.
+SegmentationParams bridgingFor(const OrganizedCloud& cloud, SegmentationParams p) {
+  if (p.bridge_gap_px <= 0) return p;
+  const std::vector<std::uint8_t> bridged = bridgedHoles(cloud, p.bridge_gap_px);
   std::size_t bridgeable = 0, measured = 0;
   for (std::size_t i = 0; i < bridged.size(); ++i) {
     bridgeable += bridged[i];
     measured += OrganizedCloud::valid(cloud.points[i]) ? 1 : 0;
   }
-  if (static_cast<double>(bridgeable) < kBridgedGridShare * static_cast<double>(measured)) std::fill(bridged.begin(), bridged.end(), 0);
+  if (static_cast<double>(bridgeable) < kBridgedGridShare * static_cast<double>(measured)) p.bridge_gap_px = 0;
+  return p;
+}
+
+// Step 1: plain sums per cell (double: plane fits from raw moments lose digits in float), then the
+// weighted sums and the cell's plane where it holds enough points.
+void fitCells(const OrganizedCloud& cloud, const SegmentationParams& p, CellGrid& g) {
+  const int C = g.C;
+  const std::vector<std::uint8_t> bridged = bridgedHoles(cloud, p.bridge_gap_px);  // all 0 without bridging
   for (int cy = 0; cy < g.ncy; ++cy) {
     for (int cx = 0; cx < g.ncx; ++cx) {
       Cell& cell = g.at(cx, cy);
@@ -704,7 +711,8 @@ void dissolveStrips(const OrganizedCloud& cloud, const SegmentationParams& p, co
 Segmentation segmentPlanes(const OrganizedCloud& cloud, const SegmentationParams& p) {
   if (p.cell_size_px < 2) throw Error(fmt::format("segmentation: cell_size_px must be at least 2, got {}", p.cell_size_px));
   CellGrid grid(cloud.width, cloud.height, p.cell_size_px);
-  fitCells(cloud, p, grid);
+  const SegmentationParams q = bridgingFor(cloud, p);
+  fitCells(cloud, q, grid);
   Regions regions = growRegions(p, grid);
   mergeRegions(p, grid, regions);
   Segmentation seg;
@@ -712,11 +720,11 @@ Segmentation segmentPlanes(const OrganizedCloud& cloud, const SegmentationParams
   seg.height = cloud.height;
   seg.labels.assign(cloud.points.size(), -1);
   labelPixels(cloud, p, grid, regions.fit, seg.labels);
-  bridgeLabels(cloud, p.bridge_gap_px, seg.labels);
+  bridgeLabels(cloud, q.bridge_gap_px, seg.labels);
   const Components components = connectedComponents(seg.labels, grid);
   const std::vector<std::int32_t> roots = segmentRoots(p, components, seg.dropped_small);
   const std::vector<std::uint64_t> border = fitSegments(cloud, p, grid, components, roots, seg);
-  dissolveStrips(cloud, p, border, seg);
+  dissolveStrips(cloud, q, border, seg);
   return seg;
 }
 

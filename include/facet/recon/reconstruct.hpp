@@ -41,9 +41,9 @@ struct SegmentationParams {
   double strip_border_fraction = 0.3;  ///< ... with this share of its pixels on its border is a strip (dissolved)
   int gap_fill_px = 8;                 ///< neighbours grow up to this many pixels into a dissolved strip ...
   double gap_fill_dist_max_sigma = 8.0;///< ... taking pixels within this · σ(z) of their plane
-  /// Holes of at most this many pixels along a row or a column, between two measured pixels, are
-  /// bridged: where they form a grid (at least 10 % of the measured pixels) they do not count against a
-  /// cell's valid share, and wherever the pixels on both sides lie
+  /// Where the holes form a grid (holes of at most this many pixels along a row or a column, between
+  /// two measured pixels, make at least 10 % of the measured pixels), they are bridged: they do not
+  /// count against a cell's valid share, and where the pixels on both sides lie
   /// on the same plane (each within pixel_dist_max_sigma · σ(z) of it: the depth-discontinuity test
   /// across the gap) the hole takes that plane's label, so a grid of one-pixel holes (depth registered
   /// into another camera by projection, as consumer cameras deliver it) does not cut a surface into
