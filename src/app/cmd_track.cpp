@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <numbers>
 #include <optional>
@@ -241,6 +242,7 @@ void runTrack(const TrackOptions& o) {
              seq.views.size(), cam.width, cam.height, cam.fx, tracker.projectorName(), table_note,
              config.registration.enabled ? "on" : "off", update::toString(config.update.policy),
              config.recognize ? fmt::format(", recognition over {} models", o.objects) : "");
+  std::fflush(stdout);  // before the progress lines on stderr
   const auto writeResult = [&](const fs::path& dir) {
     std::vector<double> total, reconstruct;
     std::size_t deleted = 0, refused = 0;
