@@ -304,11 +304,12 @@ void runTrack(const TrackOptions& o) {
     if (!o.state.empty()) tracker.save(o.state);
     const auto& c = r.changes;
     fmt::print(stderr,
-               "[{}/{}] {}: C {} faces (coverage {:.0f} %), A {} V {} R {} O {}, deleted {}, world {} -> {}, registration {:.1f} mm "
-               "{:.2f} deg, {:.0f} ms\n",
+               "[{}/{}] {}: C {} faces (coverage {:.0f} %), A {} V {} R {} O {}, deleted {}, world {} -> {}, registration {}, {:.0f} ms\n",
                k - first + 1, last - first, view.name, r.current_faces, 100.0 * r.coverage, c.added.size(), c.validated.size(),
                c.removed.size(), c.occluded.size(), r.update.deleted.size(), world_before, r.world_faces,
-               r.registration.translation_m * 1e3, r.registration.rotation_deg, r.timings.total_ms);
+               r.correction_dropped ? std::string("correction dropped (the depth agrees better at the reported pose)")
+                                    : fmt::format("{:.1f} mm {:.2f} deg", r.registration.translation_m * 1e3, r.registration.rotation_deg),
+               r.timings.total_ms);
   }
   // Done: the outputs move from .partial into DIR, over the previous run's.
   brep::save(tracker.world(), partial / "world.json");

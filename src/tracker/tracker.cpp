@@ -282,6 +282,8 @@ ViewReport SceneTracker::Impl::integrate(const brep::BRep& reported, const recon
         report.registration.correction = Eigen::Isometry3d::Identity();
         report.registration.T_world_cam = T_world_cam_reported;
         report.registration.kept_reported = true;
+        report.registration.translation_m = 0.0;  // what was applied: nothing
+        report.registration.rotation_deg = 0.0;
         corrected = false;
       }
     }
