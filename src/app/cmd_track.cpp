@@ -168,7 +168,8 @@ nlohmann::json previousViews(const fs::path& dir, std::uint32_t views) {
 
 void runTrack(const TrackOptions& o) {
   const sequence::Sequence seq = sequence::open(o.sequence);
-  const auto [first, last] = frameRange(o.frames, seq.views.size());
+  const std::pair<std::size_t, std::size_t> range = frameRange(o.frames, seq.views.size());
+  const std::size_t first = range.first, last = range.second;  // not a structured binding: lambdas below use them
   const double depth_scale = o.depth_scale_m > 0 ? o.depth_scale_m : seq.depth_scale_m.value_or(0.0);
   const bool has_depth = std::any_of(seq.views.begin(), seq.views.end(), [](const sequence::View& v) { return !v.depth.empty(); });
   if (has_depth && !(depth_scale > 0)) {
