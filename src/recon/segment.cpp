@@ -108,8 +108,8 @@ constexpr int kCellMinPoints = 4;
 // A growing region refits its plane each time it has grown by a quarter (at least kRefitMinCells cells).
 constexpr int kRefitGrowthDivisor = 4;
 constexpr int kRefitMinCells = 2;
-// Bridgeable holes make a grid (and are bridged) from this share of the measured pixels on: 72-77 % on
-// the APC frames, at most 1 % on the other real clouds.
+// Holes a row bridge spans make a grid (and are bridged) from this share of the measured pixels on:
+// about half on the APC frames, at most 1 % on the other real clouds and the simulation.
 constexpr double kBridgedGridShare = 0.1;
 // Merging stops after this many rounds even if regions still merge.
 constexpr int kMergeRoundsMax = 64;
@@ -207,16 +207,23 @@ void bridgeLabels(const OrganizedCloud& cloud, int max_px, std::vector<std::int3
 }
 
 // The parameters with bridging only where the holes form a grid (depth registered into another
-// camera): bridgeable holes of at least kBridgedGridShare of the measured pixels. A sensor's own
+// camera): holes a row bridge spans make at least kBridgedGridShare of the measured pixels. A sensor's own
 // scattered dropouts (at most 1 % on the Kinect, stereo, SR300 and simulated clouds) are left to the
 // plain rules, as before bridging existed.
 SegmentationParams bridgingFor(const OrganizedCloud& cloud, SegmentationParams p) {
   if (p.bridge_gap_px <= 0) return p;
-  const std::vector<std::uint8_t> bridged = bridgedHoles(cloud, p.bridge_gap_px);
+  // One contiguous pass: the holes a row bridge spans (a grid's hole columns), and the measured pixels.
+  const int W = cloud.width, H = cloud.height;
   std::size_t bridgeable = 0, measured = 0;
-  for (std::size_t i = 0; i < bridged.size(); ++i) {
-    bridgeable += bridged[i];
-    measured += OrganizedCloud::valid(cloud.points[i]) ? 1 : 0;
+  for (int v = 0; v < H; ++v) {
+    const Eigen::Vector3f* row = &cloud.points[static_cast<std::size_t>(v) * static_cast<std::size_t>(W)];
+    int last = -1;
+    for (int u = 0; u < W; ++u) {
+      if (!(row[u].z() == row[u].z())) continue;  // NaN: no depth
+      ++measured;
+      if (last >= 0 && u - last > 1 && u - last - 1 <= p.bridge_gap_px) bridgeable += static_cast<std::size_t>(u - last - 1);
+      last = u;
+    }
   }
   if (static_cast<double>(bridgeable) < kBridgedGridShare * static_cast<double>(measured)) p.bridge_gap_px = 0;
   return p;
@@ -226,7 +233,8 @@ SegmentationParams bridgingFor(const OrganizedCloud& cloud, SegmentationParams p
 // weighted sums and the cell's plane where it holds enough points.
 void fitCells(const OrganizedCloud& cloud, const SegmentationParams& p, CellGrid& g) {
   const int C = g.C;
-  const std::vector<std::uint8_t> bridged = bridgedHoles(cloud, p.bridge_gap_px);  // all 0 without bridging
+  const std::vector<std::uint8_t> bridged =
+      p.bridge_gap_px > 0 ? bridgedHoles(cloud, p.bridge_gap_px) : std::vector<std::uint8_t>{};  // empty: none
   for (int cy = 0; cy < g.ncy; ++cy) {
     for (int cx = 0; cx < g.ncx; ++cx) {
       Cell& cell = g.at(cx, cy);
@@ -236,11 +244,11 @@ void fitCells(const OrganizedCloud& cloud, const SegmentationParams& p, CellGrid
       int holes_bridged = 0;
       for (int v = cy * C; v < v1; ++v) {
         const Eigen::Vector3f* row = &cloud.points[g.pix(0, v)];
-        const std::uint8_t* brow = &bridged[g.pix(0, v)];
+        const std::uint8_t* brow = bridged.empty() ? nullptr : &bridged[g.pix(0, v)];
         for (int u = cx * C; u < u1; ++u) {
           const Eigen::Vector3f& q = row[u];
           if (!(q.z() == q.z())) {  // NaN
-            holes_bridged += brow[u];
+            holes_bridged += brow != nullptr ? brow[u] : 0;
             continue;
           }
           const double x = q.x(), y = q.y(), z = q.z();
