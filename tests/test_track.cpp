@@ -240,6 +240,10 @@ std::vector<std::string> decisions(const fs::path& result) {
   const nlohmann::json j = nlohmann::json::parse(slurp(result));
   std::vector<std::string> out;
   for (const auto& v : j["views"]) {
+    if (v.contains("refused")) {
+      out.push_back(fmt::format("{} {} refused", v["view"].dump(), v["label"].get<std::string>()));
+      continue;
+    }
     out.push_back(fmt::format("{} {} A {} V {} R {} O {} D {} {}", v["view"].dump(), v["label"].get<std::string>(), v["added"].dump(),
                               v["validated"].dump(), v["removed"].dump(), v["occluded"].dump(), v["deletions"].dump(),
                               v["world_faces_after"].dump()));
@@ -354,6 +358,46 @@ TEST(TrackCommand, BadSequencesAreRefusedNamingTheFileAndKeepThePreviousOutput) 
   refused(good, "corrupt.state", fmt::format("--state '{}' --resume", (dir / "corrupt.state").string()));
   ASSERT_EQ(facet(trackArgs(good, dir / "other_out", fmt::format("--state '{}'", (dir / "paper.state").string())), dir / "p.log").status, 0);
   refused(good, "'config.update.policy' differs", fmt::format("--policy aging --state '{}' --resume", (dir / "paper.state").string()));
+  fs::remove_all(dir);
+}
+
+
+// A view the registration refuses is recorded and skipped (the world kept); a run resumed after it
+// goes on at the right frame: the same records as a straight run.
+TEST(TrackCommand, ARefusedViewIsSkippedAndResumeGoesOnAfterIt) {
+  const fs::path dir = scratch("refused");
+  const fs::path seq = dir / "seq";
+  fs::create_directories(seq);
+  fs::copy_file(kApc / "intrinsics.txt", seq / "intrinsics.txt");
+  fs::copy_file(kApc / "frame-000000.depth.png", seq / "frame-000000.depth.png");
+  fs::copy_file(kApc / "frame-000000.pose.txt", seq / "frame-000000.pose.txt");
+  // Frame 1: frame 0's depth, reported 20 cm off (beyond the configuration's 80 mm bound).
+  fs::copy_file(kApc / "frame-000000.depth.png", seq / "frame-000001.depth.png");
+  Eigen::Isometry3d T = recon::loadPoseTxt(kApc / "frame-000000.pose.txt");
+  T.translation() += Eigen::Vector3d(0.0, 0.2, 0.0);
+  {
+    std::ofstream pose(seq / "frame-000001.pose.txt");
+    pose.precision(17);
+    for (int r = 0; r < 4; ++r) pose << T(r, 0) << " " << T(r, 1) << " " << T(r, 2) << " " << T(r, 3) << "\n";
+  }
+  fs::copy_file(kApc / "frame-000001.depth.png", seq / "frame-000002.depth.png");
+  fs::copy_file(kApc / "frame-000001.pose.txt", seq / "frame-000002.pose.txt");
+  fs::copy_file(kApc / "frame-000002.depth.png", seq / "frame-000003.depth.png");
+  fs::copy_file(kApc / "frame-000002.pose.txt", seq / "frame-000003.pose.txt");
+  ASSERT_EQ(facet(trackArgs(seq, dir / "straight"), dir / "s.log").status, 0);
+  const nlohmann::json straight = nlohmann::json::parse(slurp(dir / "straight" / "result.json"));
+  ASSERT_EQ(straight["views"].size(), 4u);
+  EXPECT_TRUE(straight["views"][1].contains("refused")) << straight["views"][1].dump();
+  EXPECT_EQ(straight["views_refused"], 1);
+  EXPECT_EQ(straight["views_integrated"], 3);
+  // Stopped after the view past the refused one (--frames 0:3), resumed over all four: the state holds
+  // two views, the records three; the run goes on at frame 3, not at frame 2 again.
+  const std::string state = fmt::format("--state '{}'", (dir / "state.json").string());
+  ASSERT_EQ(facet(trackArgs(seq, dir / "resumed", "--frames 0:3 " + state), dir / "a.log").status, 0);
+  const CliRun resumed = facet(trackArgs(seq, dir / "resumed", state + " --resume"), dir / "b.log");
+  ASSERT_EQ(resumed.status, 0) << resumed.output;
+  EXPECT_EQ(decisions(dir / "resumed" / "result.json"), decisions(dir / "straight" / "result.json"));
+  EXPECT_EQ(slurp(dir / "resumed" / "world.json"), slurp(dir / "straight" / "world.json"));
   fs::remove_all(dir);
 }
 

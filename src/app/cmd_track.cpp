@@ -152,14 +152,22 @@ nlohmann::json viewJson(const ViewReport& r, const sequence::View& view, std::si
   return j;
 }
 
-// The views already integrated by the run a state file was saved in, from its result.json.
+// The records of the run a state file was saved in, from its result.json: up to and including the
+// one that brought the tracker to `views` integrated views (refused views in between kept; one refused
+// after it, which the state does not know of, is run again).
 nlohmann::json previousViews(const fs::path& dir, std::uint32_t views) {
   for (const fs::path& p : {dir / ".partial" / "result.json", dir / "result.json"}) {
     if (!fs::exists(p)) continue;
     const nlohmann::json j = json::readFile(p);
     const nlohmann::json& v = json::field(j, "views", p.string());
-    if (!v.is_array() || v.size() < views) continue;
-    return nlohmann::json(std::vector<nlohmann::json>(v.begin(), v.begin() + views));
+    if (!v.is_array()) continue;
+    nlohmann::json kept = nlohmann::json::array();
+    std::uint32_t integrated = 0;
+    for (std::size_t k = 0; k < v.size() && integrated < views; ++k) {
+      kept.push_back(v[k]);
+      integrated += v[k].contains("refused") ? 0 : 1;
+    }
+    if (integrated == views) return kept;
   }
   throw Error(fmt::format("--resume: the state holds {} views, but no result.json under {} lists them; run again without --resume",
                           views, dir.string()),
@@ -228,7 +236,7 @@ void runTrack(const TrackOptions& o) {
     if (o.state.empty()) throw Error("--resume needs --state FILE");
     tracker.load(o.state);
     views = previousViews(out, tracker.views());
-    start = first + tracker.views();
+    start = views.empty() ? first : views.back()["frame"].get<std::size_t>() + 1;
     if (start > last) {
       throw Error(fmt::format("--resume: the state holds {} views, more than the {} frames chosen", tracker.views(), last - first));
     }
