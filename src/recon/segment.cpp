@@ -109,7 +109,7 @@ constexpr int kCellMinPoints = 4;
 constexpr int kRefitGrowthDivisor = 4;
 constexpr int kRefitMinCells = 2;
 // Holes a row bridge spans make a grid (and are bridged) from this share of the measured pixels on:
-// about half on the APC frames, at most 1 % on the other real clouds and the simulation.
+// 32-35 % on the APC frames, at most 1 % on the other real clouds and the simulation.
 constexpr double kBridgedGridShare = 0.1;
 // Merging stops after this many rounds even if regions still merge.
 constexpr int kMergeRoundsMax = 64;
