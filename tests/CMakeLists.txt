@@ -174,10 +174,10 @@ facet_add_expect_test(cli_update_intrinsics_needs_size EXIT nonzero OUTPUT "upda
           --current ${FACET_TEST_DATA}/current_empty.json --pose ${FACET_TEST_DATA}/pose_oblique.txt
           --intrinsics ${FACET_TEST_DATA}/n10_intrinsics.txt --out ${CMAKE_CURRENT_BINARY_DIR}/x.json
           --report ${CMAKE_CURRENT_BINARY_DIR}/x_report.json)
-# track: the demo's real sequence (three views), one line per view and the report's path.
-facet_add_expect_test(cli_track EXIT 0 OUTPUT "\\[3/3\\] frame-000002: C [0-9]+ faces.*3 views: 0 deleted in all, 0 refused.*median per view.*report: .*report.html"
-  COMMAND facet_cli track ${PROJECT_SOURCE_DIR}/data/real/apc_shelf --config ${PROJECT_SOURCE_DIR}/calib/tracker_sr300.json
-          --depth-scale 0.0001 --frames 0:3 --out ${CMAKE_CURRENT_BINARY_DIR}/cli_track)
+# track: the demo's real sequence as the issue runs it (no configuration: the recorded sequence's
+# defaults), one line per view, nothing deleted or refused in 15 views, and the report's path.
+facet_add_expect_test(cli_track EXIT 0 OUTPUT "\\[15/15\\] frame-000014: C [0-9]+ faces.*15 views: 0 deleted in all, 0 refused.*median per view.*report: .*report.html"
+  COMMAND facet_cli track ${PROJECT_SOURCE_DIR}/data/real/apc_shelf --depth-scale 0.0001 --out ${CMAKE_CURRENT_BINARY_DIR}/cli_track)
 facet_add_expect_test(cli_track_needs_depth_scale EXIT nonzero OUTPUT "depth images need --depth-scale"
   COMMAND facet_cli track ${PROJECT_SOURCE_DIR}/data/real/apc_shelf --out ${CMAKE_CURRENT_BINARY_DIR}/cli_track_never)
 

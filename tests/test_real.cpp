@@ -631,7 +631,14 @@ std::size_t deletedOtherThanMerged(const nlohmann::json& view) {
 TEST(RealPairsThroughTrack, ToteAddedRemovesNothingAndTakenOutDeletesOnlyObjects) {
   SKIP_WITHOUT("tote_suction/empty.depth.png");
   const std::filesystem::path tote_dir = realDir() / "tote_suction";
-  const std::string sr300 = fmt::format("--sensor '{}/calib/realsense_sr300.json' --depth-scale 0.0001", FACET_SOURCE_DIR);
+  // The library's configuration (TrackerConfig{}, a file holding {}), as test_real's pairs run today:
+  // facet track's recorded-sequence defaults widen δ by 4σ of the pose's uncertainty, and here the
+  // registration pins the pose only to 10 mm / 1° (5 of 25 faces matched), so the low objects taken out
+  // are not seen through beyond it and nothing is deleted (safe, but they stay: README, Real data).
+  std::ofstream(std::filesystem::temp_directory_path() / "facet_library_config.json") << "{}";
+  const std::string sr300 =
+      fmt::format("--sensor '{}/calib/realsense_sr300.json' --depth-scale 0.0001 --config '{}'", FACET_SOURCE_DIR,
+                  (std::filesystem::temp_directory_path() / "facet_library_config.json").string());
   const nlohmann::json added = trackPair("tote_added", {tote_dir / "empty.depth.png", tote_dir / "full.depth.png"}, sr300);
   ASSERT_EQ(added["views"].size(), 2u);
   EXPECT_EQ(deletedOtherThanMerged(added["views"][1]), 0u) << added["views"][1]["deletions"].dump();

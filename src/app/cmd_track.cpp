@@ -12,6 +12,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <numbers>
 #include <optional>
 
@@ -156,21 +157,30 @@ nlohmann::json viewJson(const ViewReport& r, const sequence::View& view, std::si
 // one that brought the tracker to `views` integrated views (refused views in between kept; one refused
 // after it, which the state does not know of, is run again).
 nlohmann::json previousViews(const fs::path& dir, std::uint32_t views) {
-  for (const fs::path& p : {dir / ".partial" / "result.json", dir / "result.json"}) {
-    if (!fs::exists(p)) continue;
-    const nlohmann::json j = json::readFile(p);
-    const nlohmann::json& v = json::field(j, "views", p.string());
-    if (!v.is_array()) continue;
-    nlohmann::json kept = nlohmann::json::array();
-    std::uint32_t integrated = 0;
-    for (std::size_t k = 0; k < v.size() && integrated < views; ++k) {
-      kept.push_back(v[k]);
-      integrated += v[k].contains("refused") ? 0 : 1;
+  // A run that stopped: its records, one JSON object a line (a last line cut by the crash ignored);
+  // a run that finished: its result.json.
+  std::vector<nlohmann::json> records;
+  if (const fs::path lines = dir / ".partial" / "views.jsonl"; fs::exists(lines)) {
+    std::ifstream in(lines);
+    for (std::string line; std::getline(in, line);) {
+      nlohmann::json v = nlohmann::json::parse(line, nullptr, false);
+      if (v.is_discarded()) break;
+      records.push_back(std::move(v));
     }
-    if (integrated == views) return kept;
+  } else if (fs::exists(dir / "result.json")) {
+    const nlohmann::json j = json::readFile(dir / "result.json");
+    const nlohmann::json& v = json::field(j, "views", (dir / "result.json").string());
+    if (v.is_array()) records.assign(v.begin(), v.end());
   }
-  throw Error(fmt::format("--resume: the state holds {} views, but no result.json under {} lists them; run again without --resume",
-                          views, dir.string()),
+  nlohmann::json kept = nlohmann::json::array();
+  std::uint32_t integrated = 0;
+  for (std::size_t k = 0; k < records.size() && integrated < views; ++k) {
+    kept.push_back(records[k]);
+    integrated += records[k].contains("refused") ? 0 : 1;
+  }
+  if (integrated == views) return kept;
+  throw Error(fmt::format("--resume: the state holds {} views, but no record of them under {}; run again without --resume", views,
+                          dir.string()),
               ErrorCode::kInvalidFile);
 }
 
@@ -192,10 +202,9 @@ void runTrack(const TrackOptions& o) {
     const auto [w, h] = sequence::imageSize(seq.views[first]);
     size = fmt::format("{}x{}", w, h);
   }
-  // The configuration file first (sensor, change, update, reconstruction, registration), then the
-  // options, which override it: the sensor file, then the intrinsics (of a PCD sequence without any:
+  // The configuration file (or a recorded sequence's defaults) first, then the options, which override it: the sensor file, then the intrinsics (of a PCD sequence without any:
   // estimated from its first cloud).
-  TrackerConfig config = o.config.empty() ? TrackerConfig{} : TrackerConfig::fromFile(o.config);
+  TrackerConfig config = o.config.empty() ? TrackerConfig::forRecordedSequence() : TrackerConfig::fromFile(o.config);
   if (!o.sensor.empty()) config.sensor = sensor::loadSensorConfig(o.sensor);
   if (!intrinsics.empty()) {
     config.sensor.camera = sensor::StereoCamera::rectified(readIntrinsics(intrinsics, size), config.sensor.camera.baseline_m());
@@ -210,9 +219,8 @@ void runTrack(const TrackOptions& o) {
                             o.sequence));
   }
   if (!o.policy.empty()) config.update.policy = update::deletionPolicyFromString(o.policy);
-  if (o.registration.mode != "on" || !o.registration.params_file.empty() || o.config.empty()) {
-    config.registration = o.registration.params();
-  }
+  if (!o.registration.params_file.empty()) config.registration = o.registration.params();
+  if (o.registration.mode == "off") config.registration.enabled = false;
   config.projector.backend = o.cpu ? gpu::Backend::kCpu : gpu::Backend::kVulkan;
   brep::ObjectDatabase database = o.objects.empty() ? brep::ObjectDatabase{} : brep::ObjectDatabase::load(o.objects);
   config.recognize = !database.empty();
@@ -273,11 +281,26 @@ void runTrack(const TrackOptions& o) {
                                    {"views_refused", refused},
                                    {"deleted_total", deleted},
                                    {"final_world_faces", tracker.world().faces().size()},
+                                   {"world_faces", tracker.world().faces().size()},
                                    {"median_view_ms", median(total)},
                                    {"median_reconstruct_ms", median(reconstruct)},
                                    {"views", views}};
     json::writeFileAtomic(dir / "result.json", result.dump(1) + "\n");
     return result;
+  };
+  // Per view one line of views.jsonl (appended and flushed: a crash loses at most the line being
+  // written, which a resume ignores); result.json is written once, at the end.
+  const fs::path records = partial / "views.jsonl";
+  {
+    std::string kept;  // a resumed run's records, as the state knows them
+    for (const auto& v : views) kept += v.dump() + "\n";
+    json::writeFileAtomic(records, kept);
+  }
+  std::ofstream record_file(records, std::ios::app);
+  const auto appendRecord = [&](const nlohmann::json& v) {
+    record_file << v.dump() << "\n";
+    record_file.flush();
+    if (!record_file) throw Error(fmt::format("{}: cannot write", records.string()), ErrorCode::kInvalidFile);
   };
   for (std::size_t k = start; k < last; ++k) {
     const sequence::View& view = seq.views[k];
@@ -290,7 +313,7 @@ void runTrack(const TrackOptions& o) {
       if (e.code() != ErrorCode::kRefused) throw Error(fmt::format("{}: {}", view.name, e.what()), e.code(), e.where());
       views.push_back({{"view", tracker.views() + 1}, {"label", view.name}, {"frame", k}, {"refused", e.what()}});
       fmt::print(stderr, "[{}/{}] {}: refused, world kept: {}\n", k - first + 1, last - first, view.name, e.what());
-      writeResult(partial);
+      appendRecord(views.back());
       continue;
     }
     nlohmann::json jv = viewJson(r, view, k, world_before);
@@ -309,7 +332,7 @@ void runTrack(const TrackOptions& o) {
                             partial / "views" / (view.name + ".overlay.png"), colour.empty() ? nullptr : &colour);
     brep::save(tracker.world(), partial / "worlds" / (view.name + ".world.json"));
     views.push_back(jv);
-    writeResult(partial);
+    appendRecord(jv);  // before the state: a state never knows of a view its records lack
     if (!o.state.empty()) tracker.save(o.state);
     const auto& c = r.changes;
     fmt::print(stderr,
@@ -321,6 +344,8 @@ void runTrack(const TrackOptions& o) {
                r.timings.total_ms);
   }
   // Done: the outputs move from .partial into DIR, over the previous run's.
+  record_file.close();
+  fs::remove(records);
   brep::save(tracker.world(), partial / "world.json");
   const nlohmann::json result = writeResult(partial);
   report::Page page{fmt::format("facet track: {}", o.sequence),
@@ -362,7 +387,9 @@ void addTrackCommand(CLI::App& app) {
       ->required();
   cmd->add_option("--out", o.out, "output folder")->required();
   cmd->add_option("--config", o.config, "tracker configuration JSON (SceneTracker's file: sensor, change, update, reconstruction, "
-                                      "registration), e.g. calib/tracker_sr300.json; the options below override it");
+                                      "registration), e.g. calib/tracker_sr300.json; the options below override it. Default: "
+                                      "TrackerConfig::forRecordedSequence() (registration up to 80 mm / 8 deg, checked against "
+                                      "the depth; the depth tolerance widened by the pose's uncertainty)");
   cmd->add_option("--depth-scale", o.depth_scale_m, "metres per depth unit (0.001 for mm, 0.0001 for 0.1 mm)");
   cmd->add_option("--intrinsics", o.intrinsics, "3 x 3 matrix K (default: the sequence's intrinsics.txt)");
   cmd->add_option("--size", o.size, "image size WxH for --intrinsics (default: the first frame's)");

@@ -86,6 +86,17 @@ TrackerConfig TrackerConfig::fromFile(const std::filesystem::path& path) {
   return c;
 }
 
+TrackerConfig TrackerConfig::forRecordedSequence() {
+  TrackerConfig c;
+  c.registration.max_translation_m = 0.08;
+  c.registration.max_rotation_deg = 8.0;
+  c.registration.prior_translation_m = 0.03;
+  c.registration.prior_rotation_deg = 3.0;
+  c.registration.verify_depth = true;
+  c.change.phi.pose_sigma_k = 4.0;
+  return c;
+}
+
 std::string ViewReport::toJson() const {
   nlohmann::json j = nlohmann::json::parse(changes.toJson());
   j["view"] = view;
@@ -140,7 +151,7 @@ struct SceneTracker::Impl {
                        double time_s);
   // The cloud's depth per pixel of the sensor's camera grid, into measured_depth.
   void readMeasuredDepth(const recon::OrganizedCloud& cloud_cam);
-  gpu::Projection check_projection;  // φ(W) at a pose under test
+  gpu::Projection check_projection, check_current;  // φ(W) at the reported pose (verify_depth), kept
   std::vector<float> residuals;  // scratch of depthSpread
   // The robust spread of measured_depth - φ(W)'s depth in `pw` over the pixels within 0.1 m; -1 with
   // fewer than 100 of them.
@@ -159,15 +170,13 @@ struct SceneTracker::Impl {
     std::nth_element(residuals.begin(), mid, residuals.end());
     return 1.4826 * static_cast<double>(*mid);
   }
-  // Pixels where measured_depth lies within δ(z) of φ(W)'s depth from pose T (registration.verify_depth).
-  std::uint32_t depthAgreement(const Eigen::Isometry3d& T) {
-    const auto& sensor = config.sensor;
-    check_projection = projector->project(world, sensor.camera, T, sensor.limits);
+  // Pixels where measured_depth lies within δ(z) of the depth of φ(W) in `pw` (registration.verify_depth).
+  std::uint32_t depthAgreement(const gpu::Projection& pw) const {
     const double d0 = config.change.phi.depth_tol_m, k2 = config.change.phi.depth_tol_per_m2;
     std::uint32_t agree = 0;
-    for (std::size_t k = 0; k < measured_depth.size() && k < check_projection.depth_m.size(); ++k) {
-      if (check_projection.face_id[k] == brep::kNoFace || !std::isfinite(measured_depth[k])) continue;
-      const double z = check_projection.depth_m[k];
+    for (std::size_t k = 0; k < measured_depth.size() && k < pw.depth_m.size(); ++k) {
+      if (pw.face_id[k] == brep::kNoFace || !std::isfinite(measured_depth[k])) continue;
+      const double z = pw.depth_m[k];
       agree += std::abs(measured_depth[k] - z) <= d0 + k2 * z * z ? 1 : 0;
     }
     return agree;
@@ -269,14 +278,23 @@ ViewReport SceneTracker::Impl::integrate(const brep::BRep& reported, const recon
   }
   const auto& sensor = s.config.sensor;
   const auto t_project = std::chrono::steady_clock::now();
-  bool corrected = report.registration.correction.matrix() != Eigen::Matrix4d::Identity();
+  brep::BRep moved;
   try {
     if (s.reopen) s.openProjector("integrate: after the lost device");
+    const auto projectAt = [&](const Eigen::Isometry3d& correction, const Eigen::Isometry3d& T) {
+      moved = correction.matrix() == Eigen::Matrix4d::Identity() ? reported : reported.transformed(correction);
+      s.projector->projectPair(s.world, moved, sensor.camera, T, sensor.limits, s.world_projection, s.current_projection);
+    };
+    projectAt(report.registration.correction, report.registration.T_world_cam);
     // The correction checked against the measurement: kept only where the view's depth agrees with
     // the world's at the corrected pose at least as well as at the reported one.
+    const bool corrected = report.registration.correction.matrix() != Eigen::Matrix4d::Identity();
     if (corrected && cloud_cam != nullptr && s.config.registration.verify_depth && !s.world.empty()) {
-      report.depth_agree_corrected = s.depthAgreement(report.registration.T_world_cam);
-      report.depth_agree_reported = s.depthAgreement(T_world_cam_reported);
+      static const brep::BRep kNoModel;
+      s.projector->projectPair(s.world, kNoModel, sensor.camera, T_world_cam_reported, sensor.limits, s.check_projection,
+                               s.check_current);
+      report.depth_agree_corrected = s.depthAgreement(s.world_projection);
+      report.depth_agree_reported = s.depthAgreement(s.check_projection);
       if (report.depth_agree_corrected < report.depth_agree_reported) {
         report.correction_dropped = true;
         report.registration.correction = Eigen::Isometry3d::Identity();
@@ -284,23 +302,9 @@ ViewReport SceneTracker::Impl::integrate(const brep::BRep& reported, const recon
         report.registration.kept_reported = true;
         report.registration.translation_m = 0.0;  // what was applied: nothing
         report.registration.rotation_deg = 0.0;
-        corrected = false;
+        projectAt(Eigen::Isometry3d::Identity(), T_world_cam_reported);
       }
     }
-  } catch (const Error& e) {
-    std::string what = fmt::format("integrate: projection failed: {}", e.what());
-    if (s.projector->deviceLost()) {
-      s.reopen = true;
-      what += " (the Vulkan device was lost; the next view opens a new one)";
-    }
-    throw Error(what, e.code(), e.where());
-  }
-  brep::BRep moved = corrected ? reported.transformed(report.registration.correction) : reported;
-  const Eigen::Isometry3d T_world_cam = report.registration.T_world_cam;
-  try {
-    if (s.reopen) s.openProjector("integrate: after the lost device");
-    s.projector->projectPair(s.world, moved, sensor.camera, T_world_cam, sensor.limits, s.world_projection,
-                             s.current_projection);
   } catch (const Error& e) {
     std::string what = fmt::format("integrate: projection failed: {}", e.what());
     if (s.projector->deviceLost()) {  // a lost device stays lost: the next view opens a new one
@@ -309,11 +313,12 @@ ViewReport SceneTracker::Impl::integrate(const brep::BRep& reported, const recon
     }
     throw Error(what, e.code(), e.where());
   }
+  const Eigen::Isometry3d T_world_cam = report.registration.T_world_cam;
   report.timings.project_ms = msSince(t_project);
   if (cloud_cam != nullptr) report.depth_spread_m = s.depthSpread(s.world_projection);
   const auto t1 = std::chrono::steady_clock::now();
-  // How well the pose is known: the registration's 1σ where it ran (and its correction stands), else
-  // the prior it would start from.
+  // How well the pose is known, for δ's widening (phi.pose_sigma_k; off by default): the registration's
+  // 1σ where it ran and its correction stands, else the prior it starts from.
   if (report.registration.used && !report.correction_dropped) {
     s.detector.setPoseUncertainty(report.registration.sigma.tail<3>().norm(), report.registration.sigma.head<3>().norm(),
                                   sensor.camera.left.fx);
@@ -448,26 +453,15 @@ std::string fnv1a64(const std::string& text) {
   return fmt::format("{:016x}", h);
 }
 
-// The first place where two JSON values differ, as a path ("change.delta_m"), or "" when equal.
-std::string firstDifference(const nlohmann::json& a, const nlohmann::json& b, const std::string& path) {
-  if (a.is_object() && b.is_object()) {
-    for (const auto& [key, value] : a.items()) {
-      const std::string sub = path.empty() ? key : path + "." + key;
-      if (!b.contains(key)) return sub;
-      if (std::string d = firstDifference(value, b[key], sub); !d.empty()) return d;
-    }
-    for (const auto& [key, value] : b.items()) {
-      if (!a.contains(key)) return path.empty() ? key : path + "." + key;
-    }
-    return "";
-  }
-  if (a.is_array() && b.is_array() && a.size() == b.size()) {
-    for (std::size_t i = 0; i < a.size(); ++i) {
-      if (std::string d = firstDifference(a[i], b[i], fmt::format("{}[{}]", path, i)); !d.empty()) return d;
-    }
-    return "";
-  }
-  return a == b ? "" : (path.empty() ? "(root)" : path);
+// The first place where two JSON values differ, as a dotted path ("change.phi.depth_tol_m"), from
+// nlohmann's JSON Patch between them; "" when equal.
+std::string firstDifference(const nlohmann::json& a, const nlohmann::json& b) {
+  const nlohmann::json patch = nlohmann::json::diff(a, b);
+  if (patch.empty()) return "";
+  std::string path = patch.front().at("path").get<std::string>();
+  if (!path.empty() && path.front() == '/') path.erase(0, 1);
+  std::replace(path.begin(), path.end(), '/', '.');
+  return path.empty() ? "(root)" : path;
 }
 
 nlohmann::json historyToJson(const std::map<brep::FaceId, update::FaceHistory>& history) {
@@ -609,7 +603,7 @@ void SceneTracker::load(const std::filesystem::path& path) {
     }
     const nlohmann::json mine = nlohmann::json::parse(stateConfigJson());
     const nlohmann::json& theirs = json::field(j, "config", ctx);
-    if (const std::string d = firstDifference(theirs, mine, ""); !d.empty()) {
+    if (const std::string d = firstDifference(theirs, mine); !d.empty()) {
       throw Error(fmt::format("{}: 'config.{}' differs from this tracker's configuration: the state was saved by a tracker "
                               "configured otherwise",
                               ctx, d));

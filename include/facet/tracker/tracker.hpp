@@ -59,6 +59,15 @@ struct TrackerConfig {
   /// key, a missing or mistyped field, a count out of range, a negative distance or time, a fraction
   /// outside [0, 1], or a working surface that does not build.
   static TrackerConfig fromFile(const std::filesystem::path& path);
+
+  /// The defaults for a recorded sequence (`facet track` without --config): a view the registration
+  /// refuses cannot be taken again, and a robot's recorded poses are often off by centimetres and
+  /// degrees (the APC shelf robot's by up to 36 mm / 3.7°). So the registration may correct up to
+  /// 80 mm / 8° from a prior of 30 mm / 3°, keeps a correction only where the view's measured depth
+  /// agrees better with it (registration.verify_depth), and δ(z) is widened by 4σ of what the pose's
+  /// fit leaves uncertain (change.phi.pose_sigma_k). Everything else as TrackerConfig{} (which keeps
+  /// the library's 20 mm / 2° bound for a controller that can move the arm and look again).
+  static TrackerConfig forRecordedSequence();
 };
 
 struct StageTimings {
