@@ -22,6 +22,8 @@ set(FACET_BREP_SOURCES
 set(FACET_CALIB_SOURCES   # calib
   calib/kinematics.cpp
   calib/plate_pose.cpp
+  calib/plate_detect.cpp
+  calib/plate_render.cpp
   calib/hand_eye.cpp
   calib/hand_eye_io.cpp
   calib/simulate.cpp
@@ -128,7 +130,8 @@ facet_module(update DEPENDS change SOURCES ${FACET_UPDATE_SOURCES})
 facet_module(recog DEPENDS update SOURCES ${FACET_RECOG_SOURCES})
 facet_module(registration DEPENDS brep sensor SOURCES ${FACET_REGISTRATION_SOURCES})
 facet_module(tracker DEPENDS recon recog registration SOURCES ${FACET_TRACKER_SOURCES})
-facet_module(calib DEPENDS sensor SOURCES ${FACET_CALIB_SOURCES} PRIVATE Ceres::ceres)
+facet_module(calib DEPENDS sensor SOURCES ${FACET_CALIB_SOURCES}
+  PRIVATE Ceres::ceres ${FACET_OPENCV_IMGPROC_LIBS} SYSTEM_INCLUDES ${FACET_OPENCV_IMGPROC_INCLUDE_DIR})
 facet_module(nbv DEPENDS recog calib SOURCES ${FACET_NBV_SOURCES})
 facet_module(sim DEPENDS tracker calib nbv SOURCES ${FACET_SIM_SOURCES})
 facet_check_layering()

@@ -61,7 +61,7 @@ add_dependencies(test_track facet_cli)
 # view-to-world registration on simulated views (real-data cases in test_real)
 facet_add_test(test_registration test_registration.cpp)
 # calib tests
-facet_add_test(test_calib NO_VULKAN test_calib.cpp test_leak_check.cpp)
+facet_add_test(test_calib NO_VULKAN test_calib.cpp test_plate_image.cpp test_leak_check.cpp)
 include(${PROJECT_SOURCE_DIR}/cmake/FacetOpenCV.cmake)
 facet_find_opencv_calib3d()
 target_link_libraries(test_calib PRIVATE facet::opencv_calib3d)  # closed forms the refinement must beat

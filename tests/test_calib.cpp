@@ -428,7 +428,27 @@ TEST_F(HandEyeBadInput, NoRotationBetweenViewsIsDegenerate) {
 TEST_F(HandEyeBadInput, MissingDots) {
   obs.views[3].dots_left_px.pop_back();
   EXPECT_EQ(errorOf([&] { calibrateHandEye(obs); }),
-            "view 3: 62 left dots given, plate has 63 (missing dots)");
+            "view 3: 62 left dots given, plate has 63 (an unseen dot is still an entry, marked unseen)");
+}
+
+TEST_F(HandEyeBadInput, TooFewSeenDots) {
+  obs.views[2].seen_left.assign(obs.views[2].dots_left_px.size(), false);
+  for (std::size_t k = 0; k < 5; ++k) obs.views[2].seen_left[k] = true;
+  EXPECT_EQ(errorOf([&] { calibrateHandEye(obs); }), "view 2: 5 left dots seen, at least 6 needed");
+  obs.views[2].seen_left.resize(10);
+  EXPECT_EQ(errorOf([&] { calibrateHandEye(obs); }), "view 2: 10 left seen flags for 63 dots");
+}
+
+TEST_F(HandEyeBadInput, UnseenDotsAreIgnored) {
+  // An unseen dot's entry may hold anything: it must not move the result.
+  const HandEyeResult before = calibrateHandEye(obs);
+  obs.views[1].seen_left.assign(obs.views[1].dots_left_px.size(), true);
+  obs.views[1].seen_left[7] = false;
+  obs.views[1].dots_left_px[7] = Eigen::Vector2d(1e6, -1e6);
+  const HandEyeResult after = calibrateHandEye(obs);
+  EXPECT_LT(rotationErrorDeg(before.T_flange_cam, after.T_flange_cam), 0.01);
+  EXPECT_LT(translationErrorMm(before.T_flange_cam, after.T_flange_cam), 0.1);
+  EXPECT_LT(after.rms_px, 2.0 * before.rms_px + 0.1);
 }
 
 TEST_F(HandEyeBadInput, NonFiniteDot) {
@@ -518,9 +538,9 @@ TEST_F(HandEyeBadInput, FilesNameTheProblem) {
   EXPECT_NE(errorOf([&] { loadObservations(path); }).find("spacing_m 0 must be > 0"), std::string::npos);
   {
     std::ofstream f(path);
-    f << R"({"plate": {"rows": 7, "cols": 9, "spacing_m": 0.02}, "views": [{"q_rad": [0,0,0,0,0,0,0], "dots_left_px": [[1,2], null]}]})";
+    f << R"({"plate": {"rows": 7, "cols": 9, "spacing_m": 0.02}, "views": [{"q_rad": [0,0,0,0,0,0,0], "dots_left_px": [[1,2], [3]]}]})";
   }
-  EXPECT_NE(errorOf([&] { loadObservations(path); }).find("view 0, dots_left_px: dot 1 is not [u, v]"),
+  EXPECT_NE(errorOf([&] { loadObservations(path); }).find("view 0, dots_left_px: dot 1 is not [u, v] or null"),
             std::string::npos);
   {
     std::ofstream f(path);
@@ -554,8 +574,28 @@ TEST(HandEyeFiles, ObservationsRoundTrip) {
   EXPECT_LT(rotationErrorDeg(back.ground_truth->T_flange_cam, obs.ground_truth->T_flange_cam), 1e-9);
   EXPECT_EQ(back.ground_truth->corrupted_views, obs.ground_truth->corrupted_views);
   EXPECT_EQ(back.plate.rows, obs.plate.rows);
+  EXPECT_EQ(back.plate.code, obs.plate.code);
+  EXPECT_DOUBLE_EQ(back.plate.marker_diameter_m, obs.plate.marker_diameter_m);
   EXPECT_DOUBLE_EQ(back.camera.left.fx, obs.camera.left.fx);
   std::remove(path.c_str());
+}
+
+TEST(HandEyeFiles, UnseenDotsRoundTripAsNull) {
+  SimulationParams sp;
+  sp.num_views = 4;
+  sp.stereo = true;
+  sp.min_visible_fraction = 0.6;
+  sp.seed = 3;
+  HandEyeObservations obs = simulateObservations(sp);
+  obs.views[0].seen_left.assign(obs.views[0].dots_left_px.size(), true);
+  obs.views[0].seen_left[4] = false;
+  const std::string text = toJson(obs);
+  EXPECT_NE(text.find("null"), std::string::npos);
+  const HandEyeObservations back = parseObservations(text, "(test)");
+  for (std::size_t v = 0; v < obs.views.size(); ++v) {
+    EXPECT_EQ(back.views[v].seen_left, obs.views[v].seen_left) << v;
+    EXPECT_EQ(back.views[v].seen_right, obs.views[v].seen_right) << v;
+  }
 }
 
 // The observation file keeps its own camera keys (fx_px, ..., width_px) and order, and the

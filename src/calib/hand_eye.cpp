@@ -49,14 +49,23 @@ void validateIntrinsics(const sensor::PinholeCamera& c, const char* which) {
     throw Error(fmt::format("camera {}: principal point is not finite", which));
 }
 
-void validateDots(const std::vector<Eigen::Vector2d>& dots, std::size_t expected, std::size_t view,
-                  const char* which) {
+void validateDots(const std::vector<Eigen::Vector2d>& dots, const std::vector<bool>& seen,
+                  std::size_t expected, std::size_t view, const char* which) {
   if (dots.size() != expected)
-    throw Error(fmt::format("view {}: {} {} dots given, plate has {} (missing dots)", view,
-                            dots.size(), which, expected));
-  for (std::size_t k = 0; k < dots.size(); ++k)
+    throw Error(fmt::format("view {}: {} {} dots given, plate has {} (an unseen dot is still an "
+                            "entry, marked unseen)", view, dots.size(), which, expected));
+  if (!seen.empty() && seen.size() != expected)
+    throw Error(fmt::format("view {}: {} {} seen flags for {} dots", view, seen.size(), which, expected));
+  std::size_t n_seen = 0;
+  for (std::size_t k = 0; k < dots.size(); ++k) {
+    if (!dotSeen(seen, k)) continue;
+    ++n_seen;
     if (!dots[k].allFinite())
       throw Error(fmt::format("view {}: {} dot {} is not finite", view, which, k));
+  }
+  if (n_seen < kMinSeenDots)
+    throw Error(fmt::format("view {}: {} {} dots seen, at least {} needed", view, n_seen, which,
+                            kMinSeenDots));
 }
 
 // Reprojection residual of one dot through base → flange → camera → (left or right) sensor.
@@ -243,9 +252,10 @@ BuiltProblem buildProblem(const HandEyeObservations& obs, const HandEyeParams& p
     if (!use_view[v]) continue;
     const HandEyeView& view = obs.views[v];
     const Eigen::Isometry3d T_flange_base = T_base_flange[v].inverse();
-    auto add = [&](const std::vector<Eigen::Vector2d>& dots, const sensor::PinholeCamera& cam,
-                   const Eigen::Isometry3d& T_sensor_cam) {
+    auto add = [&](const std::vector<Eigen::Vector2d>& dots, const std::vector<bool>& seen,
+                   const sensor::PinholeCamera& cam, const Eigen::Isometry3d& T_sensor_cam) {
       for (std::size_t k = 0; k < dots.size(); ++k) {
+        if (!dotSeen(seen, k)) continue;
         const DotResidual res(p_plate[k], dots[k], cam, T_flange_base, T_sensor_cam);
         ceres::ResidualBlockId id;
         if (params.estimate_joint_offsets) {
@@ -268,9 +278,9 @@ BuiltProblem buildProblem(const HandEyeObservations& obs, const HandEyeParams& p
         b.num_residuals += 2;
       }
     };
-    add(view.dots_left_px, obs.camera.left, Eigen::Isometry3d::Identity());
+    add(view.dots_left_px, view.seen_left, obs.camera.left, Eigen::Isometry3d::Identity());
     if (params.use_right_camera && !view.dots_right_px.empty())
-      add(view.dots_right_px, obs.camera.right, T_right_left);
+      add(view.dots_right_px, view.seen_right, obs.camera.right, T_right_left);
   }
   problem.SetManifold(u.q_base_plate.coeffs().data(), new ceres::EigenQuaternionManifold);
   problem.SetManifold(u.q_flange_cam.coeffs().data(), new ceres::EigenQuaternionManifold);
@@ -344,18 +354,43 @@ std::vector<Eigen::Vector3d> plateDots(const DotPlate& plate) {
   return dots;
 }
 
+void validatePlate(const DotPlate& plate) {
+  plateDots(plate);
+  auto positive = [](double v) { return v > 0.0 && std::isfinite(v); };
+  if (!positive(plate.dot_diameter_m) || !positive(plate.marker_diameter_m))
+    throw Error(fmt::format("plate: dot diameters {} m (plain) and {} m (marker) must be > 0",
+                            plate.dot_diameter_m, plate.marker_diameter_m));
+  if (plate.marker_diameter_m < plate.dot_diameter_m || plate.marker_diameter_m >= plate.spacing_m)
+    throw Error(fmt::format("plate: marker diameter {} m must lie between the plain dots' {} m and the "
+                            "spacing {} m", plate.marker_diameter_m, plate.dot_diameter_m, plate.spacing_m));
+  if (!(plate.border_m >= 0.5 * plate.marker_diameter_m) || !std::isfinite(plate.border_m))
+    throw Error(fmt::format("plate: border {} m must hold half a marker ({} m)", plate.border_m,
+                            0.5 * plate.marker_diameter_m));
+  if (plate.code.empty()) return;
+  if (plate.code.size() != static_cast<std::size_t>(plate.rows))
+    throw Error(fmt::format("plate: code has {} rows, the plate {}", plate.code.size(), plate.rows));
+  for (std::size_t r = 0; r < plate.code.size(); ++r) {
+    const std::string& row = plate.code[r];
+    if (row.size() != static_cast<std::size_t>(plate.cols) ||
+        row.find_first_not_of("O.") != std::string::npos)
+      throw Error(fmt::format("plate: code row {} '{}' must be {} characters of 'O' (marker) and '.'",
+                              r, row, plate.cols));
+  }
+}
+
 void validateObservations(const HandEyeObservations& obs) {
   validateRobotModel(obs.robot);
   validateIntrinsics(obs.camera.left, "left");
   validateIntrinsics(obs.camera.right, "right");
+  validatePlate(obs.plate);
   const std::size_t n_dots = plateDots(obs.plate).size();
   if (obs.views.size() < 3)
     throw Error(fmt::format("hand-eye: {} views given, at least 3 needed", obs.views.size()));
   for (std::size_t v = 0; v < obs.views.size(); ++v) {
     const HandEyeView& view = obs.views[v];
     checkJointLimits(obs.robot, view.q_rad, fmt::format("view {}", v));
-    validateDots(view.dots_left_px, n_dots, v, "left");
-    if (!view.dots_right_px.empty()) validateDots(view.dots_right_px, n_dots, v, "right");
+    validateDots(view.dots_left_px, view.seen_left, n_dots, v, "left");
+    if (!view.dots_right_px.empty()) validateDots(view.dots_right_px, view.seen_right, n_dots, v, "right");
   }
 }
 
@@ -454,7 +489,8 @@ ViewPoses viewPoses(const HandEyeObservations& obs) {
   for (std::size_t v = 0; v < n; ++v) {
     poses.T_base_flange[v] = forwardKinematics(obs.robot, obs.views[v].q_rad);
     try {
-      poses.T_cam_plate[v] = estimatePlatePose(obs.camera.left, p_plate, obs.views[v].dots_left_px);
+      poses.T_cam_plate[v] =
+          estimatePlatePose(obs.camera.left, p_plate, obs.views[v].dots_left_px, obs.views[v].seen_left);
     } catch (const Error& e) {
       throw Error(fmt::format("view {}: {}", v, e.what()), e.code());
     }
@@ -640,9 +676,10 @@ std::vector<double> perViewRmsAll(const HandEyeObservations& obs, const HandEyeP
     const Eigen::Isometry3d T_flange_base = T_base_flange[v].inverse();
     double sum = 0.0;
     int count = 0;
-    auto add = [&](const std::vector<Eigen::Vector2d>& dots, const sensor::PinholeCamera& cam,
-                   const Eigen::Isometry3d& T_sensor_cam) {
+    auto add = [&](const std::vector<Eigen::Vector2d>& dots, const std::vector<bool>& seen,
+                   const sensor::PinholeCamera& cam, const Eigen::Isometry3d& T_sensor_cam) {
       for (std::size_t k = 0; k < dots.size(); ++k) {
+        if (!dotSeen(seen, k)) continue;
         const DotResidual res(p_plate[k], dots[k], cam, T_flange_base, T_sensor_cam);
         double r[2] = {0.0, 0.0};
         bool ok = false;
@@ -663,9 +700,9 @@ std::vector<double> perViewRmsAll(const HandEyeObservations& obs, const HandEyeP
         ++count;
       }
     };
-    add(view.dots_left_px, obs.camera.left, Eigen::Isometry3d::Identity());
+    add(view.dots_left_px, view.seen_left, obs.camera.left, Eigen::Isometry3d::Identity());
     if (params.use_right_camera && !view.dots_right_px.empty())
-      add(view.dots_right_px, obs.camera.right, T_right_left);
+      add(view.dots_right_px, view.seen_right, obs.camera.right, T_right_left);
     rms[v] = count > 0 ? std::sqrt(sum / count) : 0.0;
   }
   return rms;
@@ -685,6 +722,7 @@ double dotJacobianMismatch(const HandEyeObservations& obs, const Eigen::Isometry
   for (const HandEyeView& view : obs.views) {
     const Eigen::Isometry3d T_flange_base = forwardKinematics(obs.robot, view.q_rad).inverse();
     for (std::size_t k = 0; k < view.dots_left_px.size(); ++k) {
+      if (!dotSeen(view.seen_left, k)) continue;
       for (int cam = 0; cam < 2; ++cam) {
         const Eigen::Isometry3d T_sensor_cam =
             cam == 0 ? Eigen::Isometry3d::Identity() : obs.camera.T_left_right.inverse();

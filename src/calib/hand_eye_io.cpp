@@ -133,22 +133,32 @@ Eigen::Isometry3d poseFromJson(const json& a, const std::string& where) {
   return T;
 }
 
-json dotsToJson(const std::vector<Eigen::Vector2d>& dots) {
+// An unseen dot is null.
+json dotsToJson(const std::vector<Eigen::Vector2d>& dots, const std::vector<bool>& seen) {
   json a = json::array();
-  for (const auto& d : dots) a.push_back({d.x(), d.y()});
+  for (std::size_t k = 0; k < dots.size(); ++k) {
+    if (dotSeen(seen, k)) a.push_back({dots[k].x(), dots[k].y()});
+    else a.push_back(nullptr);
+  }
   return a;
 }
 
-std::vector<Eigen::Vector2d> dotsFromJson(const json& a, const std::string& where) {
-  if (!a.is_array()) throw Error(fmt::format("{}: dots must be an array of [u, v]", where));
+std::vector<Eigen::Vector2d> dotsFromJson(const json& a, const std::string& where, std::vector<bool>& seen) {
+  if (!a.is_array()) throw Error(fmt::format("{}: dots must be an array of [u, v] (null: not seen)", where));
   std::vector<Eigen::Vector2d> dots;
+  seen.assign(a.size(), true);
   for (std::size_t k = 0; k < a.size(); ++k) {
     const json& d = a[k];
+    if (d.is_null()) {
+      seen[k] = false;
+      dots.emplace_back(std::nan(""), std::nan(""));
+      continue;
+    }
     if (!d.is_array() || d.size() != 2 || !d[0].is_number() || !d[1].is_number())
-      throw Error(fmt::format("{}: dot {} is not [u, v] (undetected dots are not supported; "
-                              "every dot of the plate must be given)", where, k));
+      throw Error(fmt::format("{}: dot {} is not [u, v] or null (not seen)", where, k));
     dots.emplace_back(d[0].get<double>(), d[1].get<double>());
   }
+  if (std::all_of(seen.begin(), seen.end(), [](bool b) { return b; })) seen.clear();
   return dots;
 }
 
@@ -170,8 +180,13 @@ sensor::PinholeCamera intrinsicsFromJson(const json& j, const std::string& where
 }
 
 json plateToJson(const DotPlate& p) {
-  return {{"rows", p.rows}, {"cols", p.cols}, {"spacing_m", p.spacing_m},
-          {"layout", "dot k = r*cols + c at ((c-(cols-1)/2)*s, (r-(rows-1)/2)*s, 0) in the plate frame"}};
+  json j = {{"rows", p.rows}, {"cols", p.cols}, {"spacing_m", p.spacing_m},
+            {"dot_diameter_m", p.dot_diameter_m}, {"marker_diameter_m", p.marker_diameter_m},
+            {"border_m", p.border_m}};
+  if (!p.code.empty()) j["code"] = p.code;
+  j["layout"] = "dot k = r*cols + c at ((c-(cols-1)/2)*s, (r-(rows-1)/2)*s, 0) in the plate frame; "
+                "code row r, character c: 'O' a marker (larger dot), '.' a plain dot";
+  return j;
 }
 
 DotPlate plateFromJson(const json& j, const std::string& where) {
@@ -179,7 +194,23 @@ DotPlate plateFromJson(const json& j, const std::string& where) {
   p.rows = integer(j, "rows", where);
   p.cols = integer(j, "cols", where);
   p.spacing_m = num(j, "spacing_m", where);
-  plateDots(p);  // validates
+  // Sizes not given scale with the pitch as on the default plate (a file that predates them).
+  const DotPlate defaults;
+  const double scale = p.spacing_m / defaults.spacing_m;
+  p.dot_diameter_m = j.contains("dot_diameter_m") ? num(j, "dot_diameter_m", where) : scale * defaults.dot_diameter_m;
+  p.marker_diameter_m =
+      j.contains("marker_diameter_m") ? num(j, "marker_diameter_m", where) : scale * defaults.marker_diameter_m;
+  p.border_m = j.contains("border_m") ? num(j, "border_m", where) : scale * defaults.border_m;
+  // A plate of another size without its own code has none (its dots come from a file, not an image).
+  if (j.contains("code")) {
+    const json& c = j["code"];
+    if (!c.is_array() || !std::all_of(c.begin(), c.end(), [](const json& r) { return r.is_string(); }))
+      throw Error(fmt::format("{}: 'code' must be an array of row strings", where));
+    p.code = c.get<std::vector<std::string>>();
+  } else if (p.rows != defaults.rows || p.cols != defaults.cols) {
+    p.code.clear();
+  }
+  validatePlate(p);
   return p;
 }
 
@@ -264,8 +295,9 @@ HandEyeObservations observationsFromJson(const json& j, const std::string& where
       if (!q[i].is_number()) throw Error(fmt::format("{}: joint {} is not a number", w, i + 1));
       view.q_rad[static_cast<Eigen::Index>(i)] = q[i].get<double>();
     }
-    view.dots_left_px = dotsFromJson(field(jv, "dots_left_px", w), w + ", dots_left_px");
-    if (jv.contains("dots_right_px")) view.dots_right_px = dotsFromJson(jv["dots_right_px"], w + ", dots_right_px");
+    view.dots_left_px = dotsFromJson(field(jv, "dots_left_px", w), w + ", dots_left_px", view.seen_left);
+    if (jv.contains("dots_right_px"))
+      view.dots_right_px = dotsFromJson(jv["dots_right_px"], w + ", dots_right_px", view.seen_right);
     obs.views.push_back(std::move(view));
   }
   if (j.contains("ground_truth")) {
@@ -327,8 +359,8 @@ json observationsToJson(const HandEyeObservations& obs) {
   for (const HandEyeView& v : obs.views) {
     json jv;
     jv["q_rad"] = std::vector<double>(v.q_rad.data(), v.q_rad.data() + v.q_rad.size());
-    jv["dots_left_px"] = dotsToJson(v.dots_left_px);
-    if (!v.dots_right_px.empty()) jv["dots_right_px"] = dotsToJson(v.dots_right_px);
+    jv["dots_left_px"] = dotsToJson(v.dots_left_px, v.seen_left);
+    if (!v.dots_right_px.empty()) jv["dots_right_px"] = dotsToJson(v.dots_right_px, v.seen_right);
     j["views"].push_back(jv);
   }
   if (obs.ground_truth) {

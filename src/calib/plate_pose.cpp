@@ -1,6 +1,7 @@
 // Per-view plate pose from its dots: normalised DLT homography (Hartley & Zisserman, "Multiple View
 // Geometry", alg. 4.2), decomposed as H ∝ K⁻¹[r1 r2 t] (Zhang 2000), then Gauss–Newton on the
 // reprojection error. Eigen only: the problem is 6 unknowns and at most a few hundred points.
+#include "calib/internal/homography.hpp"
 #include "facet/calib/hand_eye.hpp"
 #include "facet/core/error.hpp"
 
@@ -29,7 +30,7 @@ Eigen::Matrix3d normaliser(const std::vector<Eigen::Vector2d>& pts) {
   double mean = 0.0;
   for (const auto& p : pts) mean += (p - c).norm();
   mean /= static_cast<double>(pts.size());
-  if (!(mean > 1e-12)) throw Error("plate pose: all dots coincide");
+  if (!(mean > 1e-12)) throw Error("plate pose: all points coincide");
   const double s = std::sqrt(2.0) / mean;
   Eigen::Matrix3d n;
   n << s, 0, -s * c.x(), 0, s, -s * c.y(), 0, 0, 1;
@@ -45,31 +46,12 @@ Eigen::Matrix3d nearestRotation(const Eigen::Matrix3d& m) {
 
 }  // namespace
 
-std::optional<Eigen::Vector2d> project(const sensor::PinholeCamera& camera, const Eigen::Vector3d& p_cam) {
-  if (!(p_cam.z() > 1e-9)) return std::nullopt;
-  return Eigen::Vector2d(camera.fx * p_cam.x() / p_cam.z() + camera.cx,
-                         camera.fy * p_cam.y() / p_cam.z() + camera.cy);
-}
+namespace internal {
 
-Eigen::Isometry3d estimatePlatePose(const sensor::PinholeCamera& camera,
-                                    const std::vector<Eigen::Vector3d>& p_plate,
-                                    const std::vector<Eigen::Vector2d>& dots_px) {
-  if (p_plate.size() != dots_px.size())
-    throw Error(fmt::format("plate pose: {} dots given, plate has {}", dots_px.size(), p_plate.size()));
-  if (p_plate.size() < 4)
-    throw Error(fmt::format("plate pose: {} dots given, at least 4 needed", p_plate.size()));
-  if (!(camera.fx > 0.0) || !(camera.fy > 0.0))
-    throw Error("plate pose: focal lengths must be > 0");
-  const std::size_t n = p_plate.size();
-
-  // Homography plate (x, y) → normalised image coordinates.
-  std::vector<Eigen::Vector2d> src(n), dst(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    if (std::abs(p_plate[i].z()) > 1e-12) throw Error("plate pose: plate dots must have z = 0");
-    src[i] = p_plate[i].head<2>();
-    dst[i] = Eigen::Vector2d((dots_px[i].x() - camera.cx) / camera.fx,
-                             (dots_px[i].y() - camera.cy) / camera.fy);
-  }
+Eigen::Matrix3d fitHomography(const std::vector<Eigen::Vector2d>& src, const std::vector<Eigen::Vector2d>& dst) {
+  if (src.size() != dst.size() || src.size() < 4)
+    throw Error(fmt::format("homography: {} and {} points given, at least 4 pairs needed", src.size(), dst.size()));
+  const std::size_t n = src.size();
   const Eigen::Matrix3d Ns = normaliser(src);
   const Eigen::Matrix3d Nd = normaliser(dst);
   Eigen::MatrixXd A(2 * static_cast<Eigen::Index>(n), 9);
@@ -84,7 +66,47 @@ Eigen::Isometry3d estimatePlatePose(const sensor::PinholeCamera& camera,
   const Eigen::VectorXd h = svd.matrixV().col(8);
   Eigen::Matrix3d Hn;
   Hn << h(0), h(1), h(2), h(3), h(4), h(5), h(6), h(7), h(8);
-  const Eigen::Matrix3d H = Nd.inverse() * Hn * Ns;
+  return Nd.inverse() * Hn * Ns;
+}
+
+}  // namespace internal
+
+std::optional<Eigen::Vector2d> project(const sensor::PinholeCamera& camera, const Eigen::Vector3d& p_cam) {
+  if (!(p_cam.z() > 1e-9)) return std::nullopt;
+  return Eigen::Vector2d(camera.fx * p_cam.x() / p_cam.z() + camera.cx,
+                         camera.fy * p_cam.y() / p_cam.z() + camera.cy);
+}
+
+Eigen::Isometry3d estimatePlatePose(const sensor::PinholeCamera& camera,
+                                    const std::vector<Eigen::Vector3d>& p_plate_all,
+                                    const std::vector<Eigen::Vector2d>& dots_px_all,
+                                    const std::vector<bool>& seen) {
+  if (p_plate_all.size() != dots_px_all.size())
+    throw Error(fmt::format("plate pose: {} dots given, plate has {}", dots_px_all.size(), p_plate_all.size()));
+  if (!seen.empty() && seen.size() != dots_px_all.size())
+    throw Error(fmt::format("plate pose: {} seen flags for {} dots", seen.size(), dots_px_all.size()));
+  std::vector<Eigen::Vector3d> p_plate;
+  std::vector<Eigen::Vector2d> dots_px;
+  for (std::size_t k = 0; k < dots_px_all.size(); ++k) {
+    if (!dotSeen(seen, k)) continue;
+    p_plate.push_back(p_plate_all[k]);
+    dots_px.push_back(dots_px_all[k]);
+  }
+  if (p_plate.size() < 4)
+    throw Error(fmt::format("plate pose: {} dots given, at least 4 needed", p_plate.size()));
+  if (!(camera.fx > 0.0) || !(camera.fy > 0.0))
+    throw Error("plate pose: focal lengths must be > 0");
+  const std::size_t n = p_plate.size();
+
+  // Homography plate (x, y) → normalised image coordinates.
+  std::vector<Eigen::Vector2d> src(n), dst(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (std::abs(p_plate[i].z()) > 1e-12) throw Error("plate pose: plate dots must have z = 0");
+    src[i] = p_plate[i].head<2>();
+    dst[i] = Eigen::Vector2d((dots_px[i].x() - camera.cx) / camera.fx,
+                             (dots_px[i].y() - camera.cy) / camera.fy);
+  }
+  const Eigen::Matrix3d H = internal::fitHomography(src, dst);
 
   const double scale = 2.0 / (H.col(0).norm() + H.col(1).norm());
   if (!std::isfinite(scale)) throw Error("plate pose: degenerate homography (collinear dots?)");

@@ -87,6 +87,8 @@ void checkSimulationParams(const SimulationParams& params, const RobotModel& rob
     throw Error(fmt::format("simulation: num_views {} must be ≥ 1", params.num_views));
   if (!(params.noise_px >= 0.0))
     throw Error(fmt::format("simulation: noise_px {} must be ≥ 0", params.noise_px));
+  if (!(params.min_visible_fraction > 0.0 && params.min_visible_fraction <= 1.0))
+    throw Error(fmt::format("simulation: min_visible_fraction {} must lie in (0, 1]", params.min_visible_fraction));
   if (!(params.outlier_fraction >= 0.0 && params.outlier_fraction <= 1.0))
     throw Error(fmt::format("simulation: outlier fraction {} must lie in [0, 1]",
                             params.outlier_fraction));
@@ -126,16 +128,32 @@ bool plateInView(const HandEyeObservations& setup, const SimulationParams& param
     return uv && uv->x() >= params.image_margin_px && uv->x() <= c.width - 1 - params.image_margin_px &&
            uv->y() >= params.image_margin_px && uv->y() <= c.height - 1 - params.image_margin_px;
   };
-  for (const Eigen::Vector3d& p : plateDots(setup.plate)) {
+  const std::vector<Eigen::Vector3d> dots = plateDots(setup.plate);
+  std::size_t in_left = 0, in_right = 0;
+  for (const Eigen::Vector3d& p : dots) {
     const Eigen::Vector3d p_cam = T_cam_plate * p;
     const double range = p_cam.norm();
     if (range < params.range_min_m || range > params.range_max_m) return false;
     if (std::acos(std::clamp(-n_cam.dot(p_cam) / range, -1.0, 1.0)) > params.incidence_max_rad)
       return false;
-    if (!inside(setup.camera.left, p_cam)) return false;
-    if (params.stereo && !inside(setup.camera.right, T_right_left * p_cam)) return false;
+    in_left += inside(setup.camera.left, p_cam) ? 1 : 0;
+    in_right += !params.stereo || inside(setup.camera.right, T_right_left * p_cam) ? 1 : 0;
   }
-  return true;
+  const double need = params.min_visible_fraction * static_cast<double>(dots.size());
+  return static_cast<double>(std::min(in_left, in_right)) >= need - 1e-9;
+}
+
+// Marks the dots outside the image margin unseen (a plate cut by the border).
+void markUnseen(const HandEyeObservations& setup, const SimulationParams& params, HandEyeView& view) {
+  auto mark = [&](const std::vector<Eigen::Vector2d>& dots, const sensor::PinholeCamera& c, std::vector<bool>& seen) {
+    seen.assign(dots.size(), true);
+    for (std::size_t k = 0; k < dots.size(); ++k)
+      seen[k] = dots[k].x() >= params.image_margin_px && dots[k].x() <= c.width - 1 - params.image_margin_px &&
+                dots[k].y() >= params.image_margin_px && dots[k].y() <= c.height - 1 - params.image_margin_px;
+    if (std::all_of(seen.begin(), seen.end(), [](bool b) { return b; })) seen.clear();
+  };
+  mark(view.dots_left_px, setup.camera.left, view.seen_left);
+  if (!view.dots_right_px.empty()) mark(view.dots_right_px, setup.camera.right, view.seen_right);
 }
 
 // Noise-free views at random joint configurations around q0, within the joint limits and with the
@@ -157,6 +175,7 @@ void drawViews(HandEyeObservations& obs, const SimulationParams& params, const E
     }
     if (!within || !plateInView(obs, params, T_base_plate, q)) continue;
     obs.views.push_back(renderView(obs, q, params.T_flange_cam, T_base_plate, params.stereo));
+    if (params.min_visible_fraction < 1.0) markUnseen(obs, params, obs.views.back());
   }
 }
 
@@ -200,7 +219,7 @@ HandEyeObservations simulateObservations(const SimulationParams& params, const R
   obs.robot = robot;
   obs.camera = camera;
   obs.plate = plate;
-  plateDots(plate);  // validates the plate before any random draw
+  validatePlate(plate);  // before any random draw
   Random random(params.seed);
   const Eigen::VectorXd q0 = viewingPose();
   const Eigen::Isometry3d T_base_plate = placePlate(robot, q0, params.T_flange_cam, random);
@@ -212,6 +231,39 @@ HandEyeObservations simulateObservations(const SimulationParams& params, const R
   truth.corrupted_views = corruptViews(obs.views, params, random);
   obs.ground_truth = truth;
   return obs;
+}
+
+std::vector<ViewImages> renderObservationImages(const HandEyeObservations& obs, const PlateImageParams& base) {
+  if (!obs.ground_truth) throw Error("plate images: the observations carry no ground truth to render from");
+  constexpr int kGlareEvery = 5;
+  std::vector<ViewImages> out;
+  const Eigen::Isometry3d T_right_left = obs.camera.T_left_right.inverse();
+  for (std::size_t v = 0; v < obs.views.size(); ++v) {
+    const HandEyeView& view = obs.views[v];
+    const Eigen::Isometry3d T_cam_plate =
+        (forwardKinematics(obs.robot, view.q_rad) * obs.ground_truth->T_flange_cam).inverse() *
+        obs.ground_truth->T_base_plate;
+    PlateImageParams p = base;
+    p.seed = base.seed * 1000003u + v;
+    p.blur_sigma_px = 0.6 + 0.5 * static_cast<double>((v * 7) % 11) / 10.0;
+    auto render = [&](const sensor::PinholeCamera& cam, const Eigen::Isometry3d& T) {
+      PlateImageParams pc = p;
+      if (v % kGlareEvery == kGlareEvery - 1) {
+        pc.glare = true;
+        const auto uv = project(cam, T.translation());
+        if (uv) pc.glare_px = *uv;
+      }
+      return renderPlateImage(cam, {T}, obs.plate, pc);
+    };
+    ViewImages images;
+    images.left = render(obs.camera.left, T_cam_plate);
+    if (!view.dots_right_px.empty()) {
+      p.seed += 500009u;
+      images.right = render(obs.camera.right, T_right_left * T_cam_plate);
+    }
+    out.push_back(std::move(images));
+  }
+  return out;
 }
 
 }  // namespace facet::calib

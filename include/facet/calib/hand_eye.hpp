@@ -16,6 +16,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
+#include <cstddef>
 #include <optional>
 #include <string>
 #include <vector>
@@ -23,23 +24,46 @@
 namespace facet::calib {
 
 /// A grid of dots. Dot k = r · cols + c lies at p_plate = ((c − (cols−1)/2)·s, (r − (rows−1)/2)·s, 0):
-/// the plate frame is centred on the grid, z is the plate normal.
+/// the plate frame is centred on the grid, z is the plate normal. Dark dots on a bright plate; the
+/// coded ones (markers) are larger, so that an image of part of the plate says which dots it shows
+/// (calib/plate_image.hpp). The defaults are calib/plate.json's.
 struct DotPlate {
   int rows = 7;
   int cols = 9;
   double spacing_m = 0.025;
+  double dot_diameter_m = 0.009;     ///< plain dots
+  double marker_diameter_m = 0.014;  ///< coded dots
+  double border_m = 0.020;           ///< bright plate beyond the outer dots' centres
+  /// rows strings of cols characters, 'O' a marker, '.' a plain dot; row r of the plate first.
+  /// Empty: no code (observation files and simulated dots only; an image cannot be identified).
+  std::vector<std::string> code = {"OOO.O.O.O", ".O..O..O.", "OOOO.O.O.", ".OO..O...",
+                                   "O....OOOO", "OO.O.OO.O", ".....OO.."};
 };
 
 /// Dot positions in the plate frame, in the order above. Throws facet::Error on a bad plate.
 std::vector<Eigen::Vector3d> plateDots(const DotPlate& plate);
 
+/// Plate validation beyond plateDots: diameters that fit the pitch, a code of the grid's size made
+/// of 'O' and '.'. Throws facet::Error naming the field.
+void validatePlate(const DotPlate& plate);
+
 /// One robot pose and what the camera saw there. dots_*_px hold one entry per plate dot, in plate
-/// order; dots_right_px may be empty (left camera only).
+/// order; dots_right_px may be empty (left camera only). seen_* mark the dots that were found (part
+/// of the plate outside the image, hidden or rejected); empty means every dot was seen. An unseen
+/// dot's entry is ignored.
 struct HandEyeView {
   Eigen::VectorXd q_rad;
   std::vector<Eigen::Vector2d> dots_left_px;
   std::vector<Eigen::Vector2d> dots_right_px;
+  std::vector<bool> seen_left;
+  std::vector<bool> seen_right;
 };
+
+/// Whether dot k counts in `seen` (empty: every dot does).
+inline bool dotSeen(const std::vector<bool>& seen, std::size_t k) { return seen.empty() || seen[k]; }
+
+/// Minimum number of seen dots per camera and view (the plate pose needs a homography's worth and more).
+inline constexpr std::size_t kMinSeenDots = 6;
 
 /// Known truth of simulated observations (absent for real data).
 struct HandEyeGroundTruth {
@@ -92,14 +116,16 @@ struct HandEyeResult {
 };
 
 /// Throws facet::Error naming the first problem: too few views, wrong joint count, joint outside
-/// its limits, dot count not matching the plate, non-finite dots, bad plate or intrinsics.
+/// its limits, dot count not matching the plate, non-finite seen dots, fewer than kMinSeenDots seen
+/// dots, bad plate or intrinsics.
 void validateObservations(const HandEyeObservations& obs);
 
 /// Pose of the plate in the camera, T_cam_plate, from ≥ 4 dots: normalised DLT homography,
-/// decomposition, then Gauss–Newton on the reprojection error.
+/// decomposition, then Gauss–Newton on the reprojection error. With `seen`, only those dots count.
 Eigen::Isometry3d estimatePlatePose(const sensor::PinholeCamera& camera,
                                     const std::vector<Eigen::Vector3d>& p_plate,
-                                    const std::vector<Eigen::Vector2d>& dots_px);
+                                    const std::vector<Eigen::Vector2d>& dots_px,
+                                    const std::vector<bool>& seen = {});
 
 /// Closed-form AX = XB after Park & Martin, "Robot sensor calibration: solving AX = XB on the
 /// Euclidean group", IEEE T-RA 10(5), 1994, over all view pairs. Returns X = T_flange_cam.

@@ -4,6 +4,7 @@
 /// `facet calibrate --simulate`.
 
 #include "facet/calib/hand_eye.hpp"
+#include "facet/calib/plate_image.hpp"
 
 #include <cstdint>
 
@@ -22,7 +23,9 @@ struct SimulationParams {
   std::uint64_t seed = 1;
   bool stereo = false;               ///< also simulate the right camera's dots
   double joint_spread_rad = 0.5;     ///< joint configurations: uniform ± this around a viewing pose
-  double image_margin_px = 10.0;     ///< all dots at least this far inside the image
+  double image_margin_px = 10.0;     ///< all dots at least this far inside the image ...
+  double min_visible_fraction = 1.0; ///< ... or this share of them (the rest marked unseen: the plate
+                                     ///< cut by the image border)
   double range_min_m = 0.3;          ///< N10 nominal working range
   double range_max_m = 1.4;
   double incidence_max_rad = 1.0;    ///< plate normal vs viewing ray
@@ -36,6 +39,16 @@ HandEyeObservations simulateObservations(const SimulationParams& params,
                                          const RobotModel& robot = lwr4Nominal(),
                                          const sensor::StereoCamera& camera = sensor::nominalEnsensoN10().camera,
                                          const DotPlate& plate = {});
+
+/// The left (and, where the views have right dots, right) image of every view of simulated
+/// observations, rendered at the ground truth's poses: `base`'s grey levels and noise, blur between
+/// 0.6 and 1.1 px, the seed per view, and a glare on every fifth view (on the plate's centre).
+/// Throws facet::Error without a ground truth.
+struct ViewImages {
+  GreyImage left;
+  GreyImage right;  ///< empty (0 × 0) for a left-only view
+};
+std::vector<ViewImages> renderObservationImages(const HandEyeObservations& obs, const PlateImageParams& base = {});
 
 /// Noise-free dots of the plate seen from T_base_flange(q) · X (left, and right when `stereo`).
 /// Throws facet::Error when a dot is behind the camera.

@@ -1,0 +1,196 @@
+// The plate in images: rendered views of the simulated calibration poses through detection to the
+// hand-eye, and the images that must be refused by name.
+#include <gtest/gtest.h>
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <numbers>
+#include <string>
+
+#include "facet/calib/hand_eye.hpp"
+#include "facet/calib/hand_eye_sim.hpp"
+#include "facet/calib/plate_image.hpp"
+#include "facet/core/error.hpp"
+
+using namespace facet::calib;
+
+namespace {
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+// 20 stereo views with at least 60 % of the plate in both images, noise-free dots as the truth.
+const HandEyeObservations& truth() {
+  static const HandEyeObservations obs = [] {
+    SimulationParams sp;
+    sp.num_views = 20;
+    sp.noise_px = 0.0;
+    sp.stereo = true;
+    sp.seed = 3;
+    sp.min_visible_fraction = 0.6;
+    sp.image_margin_px = 2.0;
+    return simulateObservations(sp);
+  }();
+  return obs;
+}
+
+const std::vector<ViewImages>& images() {
+  static const std::vector<ViewImages> out = renderObservationImages(truth());
+  return out;
+}
+
+struct DotErrors {
+  double sum_sq = 0.0;
+  int n = 0;
+  double worst = 0.0;
+};
+
+void accumulate(const std::vector<Eigen::Vector2d>& truth_px, const std::vector<bool>& truth_seen,
+                const PlateDetection& d, DotErrors& e) {
+  for (std::size_t k = 0; k < d.seen.size(); ++k) {
+    if (!d.seen[k]) continue;
+    ASSERT_TRUE(dotSeen(truth_seen, k)) << "dot " << k << " detected outside the image";
+    const double err = (d.dots_px[k] - truth_px[k]).norm();
+    e.sum_sq += err * err;
+    e.worst = std::max(e.worst, err);
+    ++e.n;
+  }
+}
+
+Eigen::Isometry3d plateAt(double x, double y, double z, double tilt_deg, double turn_deg) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  // Facing the camera: the plate's +z towards −z of the camera, then tilted and turned.
+  T.linear() = (Eigen::AngleAxisd(turn_deg * kDeg, Eigen::Vector3d::UnitZ()) *
+                Eigen::AngleAxisd(std::numbers::pi + tilt_deg * kDeg, Eigen::Vector3d::UnitX()))
+                   .toRotationMatrix();
+  T.translation() = Eigen::Vector3d(x, y, z);
+  return T;
+}
+
+}  // namespace
+
+TEST(PlateImage, RenderedCalibrationViewsDetectedToATenthOfAPixel) {
+  const HandEyeObservations& obs = truth();
+  int partial = 0;
+  for (const HandEyeView& v : obs.views) partial += v.seen_left.empty() && v.seen_right.empty() ? 0 : 1;
+  EXPECT_GE(partial, 3) << "the set must hold views with the plate cut by the border";
+
+  DotErrors errors;
+  int detected = 0, attempted = 0;
+  HandEyeObservations measured = obs;
+  measured.ground_truth.reset();
+  std::vector<HandEyeView> kept;
+  for (std::size_t v = 0; v < obs.views.size(); ++v) {
+    const PlateDetection left = detectPlate(images()[v].left, obs.plate);
+    const PlateDetection right = detectPlate(images()[v].right, obs.plate);
+    attempted += 2;
+    detected += (left.ok() ? 1 : 0) + (right.ok() ? 1 : 0);
+    if (!left.ok()) ADD_FAILURE() << "view " << v << " left: " << left.message;
+    if (!right.ok()) ADD_FAILURE() << "view " << v << " right: " << right.message;
+    if (left.ok()) accumulate(obs.views[v].dots_left_px, obs.views[v].seen_left, left, errors);
+    if (right.ok()) accumulate(obs.views[v].dots_right_px, obs.views[v].seen_right, right, errors);
+    if (!left.ok()) continue;
+    HandEyeView view;
+    view.q_rad = obs.views[v].q_rad;
+    view.dots_left_px = left.dots_px;
+    view.seen_left = left.seen;
+    if (right.ok()) {
+      view.dots_right_px = right.dots_px;
+      view.seen_right = right.seen;
+    }
+    kept.push_back(view);
+  }
+  measured.views = kept;
+  const double rms = std::sqrt(errors.sum_sq / std::max(1, errors.n));
+  fmt::print("plate images: {} of {} detected, {} dots, centre error RMS {:.4f} px, worst {:.3f} px\n", detected,
+             attempted, errors.n, rms, errors.worst);
+  EXPECT_GE(detected, static_cast<int>(std::ceil(0.95 * attempted)));
+  EXPECT_LE(rms, 0.1);
+  EXPECT_LT(errors.worst, 0.5) << "a dot was identified as another";
+
+  const HandEyeResult r = calibrateHandEye(measured);
+  const double rot = rotationErrorDeg(r.T_flange_cam, obs.ground_truth->T_flange_cam);
+  const double trans = translationErrorMm(r.T_flange_cam, obs.ground_truth->T_flange_cam);
+  fmt::print("hand-eye from detected dots: {:.5f} deg, {:.4f} mm (RMS {:.3f} px, {} views)\n", rot, trans, r.rms_px,
+             r.num_views);
+  EXPECT_LE(rot, 0.01);
+  EXPECT_LE(trans, 0.1);
+}
+
+TEST(PlateImage, TurnedTiltedAndPartialPlatesIdentified) {
+  const auto cam = facet::sensor::nominalEnsensoN10().camera.left;
+  const DotPlate plate;
+  const std::vector<Eigen::Vector3d> dots = plateDots(plate);
+  for (double turn : {0.0, 90.0, 180.0, 270.0, 33.0}) {
+    for (double x : {0.0, 0.30}) {  // 0.30 m aside: the plate cut by the image's right border
+      const Eigen::Isometry3d T = plateAt(x, 0.0, 0.55, 25.0, turn);
+      PlateImageParams ip;
+      ip.seed = static_cast<std::uint64_t>(turn + 10 * x);
+      const PlateDetection d = detectPlate(renderPlateImage(cam, {T}, plate, ip), plate);
+      ASSERT_TRUE(d.ok()) << "turn " << turn << ", x " << x << ": " << d.message;
+      for (std::size_t k = 0; k < dots.size(); ++k) {
+        if (!d.seen[k]) continue;
+        const auto truth_px = project(cam, T * dots[k]);
+        ASSERT_TRUE(truth_px);
+        EXPECT_LT((d.dots_px[k] - *truth_px).norm(), 0.3) << "turn " << turn << ", dot " << k;
+      }
+      if (x > 0.0) {
+        EXPECT_LT(d.num_seen, static_cast<int>(dots.size())) << "turn " << turn;
+        EXPECT_GE(d.num_seen, 20) << "turn " << turn;
+      }
+    }
+  }
+}
+
+TEST(PlateImage, BadImagesRefusedByName) {
+  const auto cam = facet::sensor::nominalEnsensoN10().camera.left;
+  const DotPlate plate;
+  const Eigen::Isometry3d T = plateAt(0.0, 0.0, 0.6, 15.0, 10.0);
+
+  const PlateDetection none = detectPlate(renderPlateImage(cam, {}, plate), plate);
+  EXPECT_EQ(none.rejection, PlateRejection::kNoPlate) << none.message;
+  EXPECT_NE(none.message.find("no plate"), std::string::npos);
+
+  PlateImageParams mirrored;
+  mirrored.mirror = true;
+  const PlateDetection m = detectPlate(renderPlateImage(cam, {T}, plate, mirrored), plate);
+  EXPECT_EQ(m.rejection, PlateRejection::kMirrored) << m.message;
+
+  const PlateDetection two = detectPlate(
+      renderPlateImage(cam, {plateAt(-0.15, 0.0, 0.9, 10.0, 0.0), plateAt(0.15, 0.0, 0.9, 10.0, 0.0)}, plate), plate);
+  EXPECT_EQ(two.rejection, PlateRejection::kSeveralPlates) << two.message;
+
+  // A plate too far away to read: too small dots are no grid, or too few of them.
+  const PlateDetection far = detectPlate(renderPlateImage(cam, {plateAt(0.0, 0.0, 6.0, 0.0, 0.0)}, plate), plate);
+  EXPECT_FALSE(far.ok());
+
+  const std::string path = (std::filesystem::temp_directory_path() / "facet_empty_plate.png").string();
+  { std::ofstream(path, std::ios::trunc); }
+  try {
+    loadGreyPng(path);
+    ADD_FAILURE() << "an empty file was read as an image";
+  } catch (const facet::Error& e) {
+    EXPECT_EQ(e.code(), facet::ErrorCode::kInvalidFile);
+    EXPECT_NE(std::string(e.what()).find("facet_empty_plate.png"), std::string::npos) << e.what();
+  }
+  std::filesystem::remove(path);
+
+  DotPlate uncoded = plate;
+  uncoded.code.clear();
+  EXPECT_THROW(detectPlate(renderPlateImage(cam, {T}, plate), uncoded), facet::Error);
+}
+
+TEST(PlateImage, PngRoundTripKeepsEveryGreyLevel) {
+  GreyImage g;
+  g.width = 16;
+  g.height = 16;
+  for (int k = 0; k < 256; ++k) g.pixels.push_back(static_cast<std::uint8_t>(k));
+  const std::string path = (std::filesystem::temp_directory_path() / "facet_grey_roundtrip.png").string();
+  saveGreyPng(g, path);
+  const GreyImage back = loadGreyPng(path);
+  EXPECT_EQ(back.width, 16);
+  EXPECT_EQ(back.pixels, g.pixels);
+  std::filesystem::remove(path);
+}
