@@ -24,6 +24,7 @@ set(FACET_CALIB_SOURCES   # calib
   calib/plate_pose.cpp
   calib/plate_detect.cpp
   calib/plate_render.cpp
+  calib/image_views.cpp
   calib/hand_eye.cpp
   calib/hand_eye_io.cpp
   calib/simulate.cpp

@@ -130,6 +130,25 @@ facet_add_expect_test(cli_reconstruct_not_pcd EXIT nonzero OUTPUT "not a PCD fil
   COMMAND facet_cli reconstruct ${CMAKE_CURRENT_SOURCE_DIR}/data/broken_hole_outside.json
           --out ${CMAKE_CURRENT_BINARY_DIR}/cli_recon/never.json)
 
+# calibrate from images: 20 rendered stereo poses (60 % of the plate or more in view), then the chain
+# image -> dots -> plate pose -> hand-eye on them, against the rendered truth; too few poses refused.
+set(FACET_CAL_OUT ${CMAKE_CURRENT_BINARY_DIR}/cli_calibrate)
+facet_add_expect_test(cli_calibrate_render EXIT 0 OUTPUT "simulated 20 views.*joints.txt"
+  COMMAND facet_cli calibrate --simulate 20 --stereo --min-visible 0.6 --seed 3 --render ${FACET_CAL_OUT}/images)
+facet_add_expect_test(cli_calibrate_images EXIT 0
+  OUTPUT "plate found in 40 of 40 images; 20 poses kept.*dots vs truth: RMS 0\\.0[0-9]+ px.*rotation error 0\\.00[0-9]+°, translation error 0\\.0[0-9]+ mm.*report.html"
+  COMMAND facet_cli calibrate --images ${FACET_CAL_OUT}/images --joints ${FACET_CAL_OUT}/images/joints.txt
+          --truth ${FACET_CAL_OUT}/images/truth.json --out ${FACET_CAL_OUT}/hand_eye.json --report ${FACET_CAL_OUT}/report)
+set_tests_properties(cli_calibrate_images PROPERTIES DEPENDS cli_calibrate_render)
+# The same images against a plate of another code: no image identifies, so the calibration is refused.
+facet_add_expect_test(cli_calibrate_images_too_few EXIT nonzero
+  OUTPUT "plate was found in the left image of 0 of 20 poses, at least 3 needed; rejected:.*view-000.left.png \\(left\\): not identified"
+  COMMAND facet_cli calibrate --images ${FACET_CAL_OUT}/images --joints ${FACET_CAL_OUT}/images/joints.txt
+          --plate ${CMAKE_CURRENT_SOURCE_DIR}/data/plate_other_code.json --out ${FACET_CAL_OUT}/never.json)
+set_tests_properties(cli_calibrate_images_too_few PROPERTIES DEPENDS cli_calibrate_render)
+facet_add_expect_test(cli_calibrate_images_need_joints EXIT nonzero OUTPUT "--images needs --joints FILE"
+  COMMAND facet_cli calibrate --images ${FACET_CAL_OUT}/images --out ${FACET_CAL_OUT}/never.json)
+
 # render / classify / update on files: a box on the table, then a view without it.
 set(FACET_TEST_DATA ${CMAKE_CURRENT_SOURCE_DIR}/data)
 facet_add_expect_test(cli_render EXIT 0 OUTPUT "3 faces measurable.*valid.png"

@@ -12,6 +12,7 @@
 
 #include "facet/calib/hand_eye.hpp"
 #include "facet/calib/hand_eye_sim.hpp"
+#include "facet/calib/image_views.hpp"
 #include "facet/calib/plate_image.hpp"
 #include "facet/core/error.hpp"
 
@@ -193,4 +194,79 @@ TEST(PlateImage, PngRoundTripKeepsEveryGreyLevel) {
   EXPECT_EQ(back.width, 16);
   EXPECT_EQ(back.pixels, g.pixels);
   std::filesystem::remove(path);
+}
+
+TEST(PlateImage, ImageFolderToObservationsAndRefusals) {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / "facet_plate_views";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const HandEyeObservations& obs = truth();
+  std::ofstream joints(dir / "joints.txt");
+  joints << "# three poses, the last one's image shows no plate, the fourth is an empty file\n";
+  for (int v = 0; v < 4; ++v) {
+    const std::string name = fmt::format("p{}", v);
+    if (v < 2) saveGreyPng(images()[static_cast<std::size_t>(v)].left, dir / (name + ".png"));
+    if (v == 2) saveGreyPng(renderPlateImage(obs.camera.left, {}, obs.plate), dir / (name + ".png"));
+    if (v == 3) std::ofstream(dir / (name + ".png"), std::ios::trunc);
+    joints << name;
+    for (Eigen::Index i = 0; i < obs.views[static_cast<std::size_t>(v)].q_rad.size(); ++i)
+      joints << " " << fmt::format("{:.17g}", obs.views[static_cast<std::size_t>(v)].q_rad[i]);
+    joints << "   # pose " << v << "\n";
+  }
+  joints.close();
+  const std::vector<ImageView> views = loadImageViews(dir, dir / "joints.txt");
+  ASSERT_EQ(views.size(), 4u);
+  EXPECT_TRUE(views[0].right.empty());
+
+  try {
+    observationsFromImages(views, obs);
+    ADD_FAILURE() << "two poses of four were calibrated from";
+  } catch (const facet::Error& e) {
+    const std::string msg = e.what();
+    EXPECT_NE(msg.find("2 of 4 poses, at least 3 needed"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("p2.png (left): no plate"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("p3.png (left): unreadable"), std::string::npos) << msg;
+  }
+  ImageViewsParams two;
+  two.min_views = 2;
+  const ImageObservations io = observationsFromImages(views, obs, two);
+  ASSERT_EQ(io.observations.views.size(), 2u);
+  EXPECT_EQ(io.view_names, (std::vector<std::string>{"p0", "p1"}));
+  ASSERT_EQ(io.images.size(), 4u);
+  EXPECT_TRUE(io.images[0].used);
+  EXPECT_EQ(io.images[2].detection.rejection, PlateRejection::kNoPlate);
+  EXPECT_FALSE(io.images[3].error.empty());
+  EXPECT_FALSE(io.images[3].used);
+
+  auto refusal = [&](const std::string& text) {
+    std::ofstream(dir / "bad.txt") << text;
+    try {
+      loadImageViews(dir, dir / "bad.txt");
+    } catch (const facet::Error& e) {
+      EXPECT_EQ(e.code(), facet::ErrorCode::kInvalidFile);
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  EXPECT_NE(refusal("p0 0 0.1 x 0 0 0 0\n").find("line 1: 'x' is not a joint angle"), std::string::npos);
+  EXPECT_NE(refusal("p0 0 0 0 0 0 0 0\np0 0 0 0 0 0 0 0\n").find("line 2: pose 'p0' given twice"), std::string::npos);
+  EXPECT_NE(refusal("nothing 0 0 0 0 0 0 0\n").find("pose 'nothing' has no image"), std::string::npos);
+  EXPECT_NE(refusal("p0\n").find("pose 'p0' has no joint angles"), std::string::npos);
+  EXPECT_NE(refusal("# only a comment\n").find("no poses in the file"), std::string::npos);
+  fs::remove_all(dir);
+}
+
+TEST(PlateImage, ReprojectionThroughTheCalibratedChain) {
+  HandEyeObservations obs = truth();
+  HandEyeResult r;
+  r.T_flange_cam = obs.ground_truth->T_flange_cam;
+  r.T_base_plate = obs.ground_truth->T_base_plate;
+  // Noise-free dots at the true chain: zero; X shifted by 1 mm: clearly not.
+  EXPECT_LT(reprojectionRmsPx(obs, r, 0, false), 1e-6);
+  EXPECT_LT(reprojectionRmsPx(obs, r, 0, true), 1e-6);
+  r.T_flange_cam.translation().x() += 0.001;
+  EXPECT_GT(reprojectionRmsPx(obs, r, 0, false), 0.3);
+  obs.views[0].dots_right_px.clear();
+  EXPECT_TRUE(std::isnan(reprojectionRmsPx(obs, r, 0, true)));
 }

@@ -620,6 +620,40 @@ std::string trackSection(const TrackPart& part, const Ref& result, const std::fi
   return s + "</section>\n";
 }
 
+// ---- a calibration from images (facet calibrate --images) ---------------------------------------
+
+std::string calibrationSection(const CalibrationPart& part, const Ref& result, const std::filesystem::path& dir) {
+  const Ref images = result[part.images];
+  std::string s = "<section id=\"calibration\"><h2>The calibration</h2>\n";
+  const Ref T = result["T_flange_cam"];
+  s += fmt::format("<p>X = T_flange_cam: translation ({}, {}, {}) m; 1-σ {}° / {} mm (RMS size); RMS reprojection {} px over "
+                   "{} views.</p>\n",
+                   num(T[0][3], 5), num(T[1][3], 5), num(T[2][3], 5), num(result["uncertainty"]["sigma_rot_total_deg"], 5),
+                   num(result["uncertainty"]["sigma_trans_total_mm"], 4), num(result["rms_px"], 3), num(result["num_views"]));
+  std::vector<std::vector<std::string>> rows;
+  for (const auto& i : images.items()) {
+    const bool ok = (*i["detected"]).get<bool>();
+    const std::string a = anchor("c-", i["view"].str() + "-" + i["camera"].str());
+    rows.push_back({fmt::format(R"(<a href="#{}">{}</a>)", a, text(i["view"])), text(i["camera"]), text(i["file"]),
+                    ok ? "detected" : "<span class=\"fail\">" + text(i["rejection"]) + "</span>", num(i["dots_seen"]),
+                    i->at("grid_rms_px").is_null() ? "" : num(i["grid_rms_px"], 3),
+                    i->at("reprojection_rms_px").is_null() ? "" : num(i["reprojection_rms_px"], 3), text(i["message"])});
+  }
+  s += table({"pose", "camera", "file", "plate", "dots", "grid RMS px", "reprojection RMS px", "why not"}, rows,
+             "every image: the plate found or why not, and its dots through the calibrated chain");
+  s += "<div class=\"strip\">";
+  for (const auto& i : images.items()) {
+    const std::filesystem::path rel = std::filesystem::path("images") / fmt::format("{}.{}.png", i["view"].str(), i["camera"].str());
+    const std::string caption = fmt::format("{} {}: {}", i["view"].str(), i["camera"].str(),
+                                            (*i["detected"]).get<bool>() ? "detected dots circled (markers larger, dot 0 red)"
+                                                                         : i["rejection"].str());
+    if (std::filesystem::exists(dir / rel))
+      s += fmt::format(R"(<figure id="{2}"><a href="{0}"><img src="{0}" alt="{1}" loading="lazy"></a><figcaption>{1}</figcaption></figure>)",
+                       urlPath(rel), escape(caption), anchor("c-", i["view"].str() + "-" + i["camera"].str()));
+  }
+  return s + "</div>\n</section>\n";
+}
+
 // ---- the page -----------------------------------------------------------------------------------
 
 Ref lookup(const std::map<std::string, json>& files, const std::string& file, const std::string& pointer) {
@@ -743,11 +777,13 @@ std::filesystem::path write(const std::filesystem::path& dir, const Page& page, 
   body += has_summary ? "<nav><a href=\"#summary\">summary</a>" : "<nav>";
   if (!cols.empty()) body += "<a href=\"#evaluation\">evaluation</a>";
   if (page.track) body += "<a href=\"#sequence\">the sequence</a>";
+  if (page.calibration) body += "<a href=\"#calibration\">the calibration</a>";
   for (const auto& r : scenarios) body += fmt::format(R"(<a href="#{}">{}</a>)", anchor("s-", r["name"].str()), text(r["name"]));
   body += "</nav>\n";
   if (has_summary) body += summary(page, scenarios, cols);
   if (!cols.empty()) body += evaluationSection(cols);
   if (page.track) body += trackSection(*page.track, lookup(files, page.track->file, ""), dir);
+  if (page.calibration) body += calibrationSection(*page.calibration, lookup(files, page.calibration->file, ""), dir);
   for (std::size_t k = 0; k < scenarios.size(); ++k) body += scenarioSection(page.scenarios[k], scenarios[k], k, dir);
   std::string sources;
   for (const auto& [name, doc] : files) sources += fmt::format("{}{}", sources.empty() ? "" : ", ", escape(name));

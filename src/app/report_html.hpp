@@ -56,12 +56,20 @@ struct EvaluationPart {
   std::string pointer;  ///< "" or "/evaluation"
 };
 
+/// A hand-eye calibration from images (facet calibrate --images): the images' records in one of the
+/// folder's files, each image drawn with its detection as images/<view>.<camera>.png.
+struct CalibrationPart {
+  std::string file;    ///< "result.json"
+  std::string images;  ///< the key of the images array in it: "images"
+};
+
 struct Page {
   std::string title;                                       ///< "facet demo"
   std::vector<std::pair<std::string, std::string>> facts;  ///< at the top: ("device", "llvmpipe"), ...
   std::vector<ScenarioPart> scenarios;
   std::vector<EvaluationPart> evaluation;  ///< empty: no evaluation section
   std::optional<TrackPart> track;          ///< a tracked sequence (facet track)
+  std::optional<CalibrationPart> calibration;  ///< a calibration from images
 };
 
 /// Writes dir/report.html and returns its path. `files` maps each file the page reads (by name in

@@ -383,7 +383,8 @@ void saveObservations(const HandEyeObservations& obs, const std::string& path) {
   writeJson(observationsToJson(obs), path, "observations");
 }
 
-void saveHandEyeResult(const HandEyeResult& r, const HandEyeParams& params, const std::string& path) {
+void saveHandEyeResult(const HandEyeResult& r, const HandEyeParams& params, const std::string& path,
+                       const std::vector<ImageResidual>& images) {
   json j;
   j["format"] = kResultFormat;
   j["T_flange_cam"] = poseToJson(r.T_flange_cam);
@@ -419,6 +420,15 @@ void saveHandEyeResult(const HandEyeResult& r, const HandEyeParams& params, cons
                  {"outlier_rms_min_px", params.outlier_rms_min_px},
                  {"outlier_rms_factor", params.outlier_rms_factor},
                  {"max_iterations", params.max_iterations}};
+  if (!images.empty()) {
+    auto finite = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
+    j["images"] = json::array();
+    for (const ImageResidual& i : images)
+      j["images"].push_back({{"view", i.view}, {"camera", i.camera}, {"file", i.file}, {"detected", i.detected},
+                             {"used", i.used}, {"rejection", i.rejection}, {"message", i.message},
+                             {"dots_seen", i.dots_seen}, {"grid_rms_px", finite(i.grid_rms_px)},
+                             {"reprojection_rms_px", finite(i.reprojection_rms_px)}});
+  }
   writeJson(j, path, "hand-eye result");
 }
 

@@ -6,7 +6,9 @@
 
 #include "facet/calib/hand_eye.hpp"
 
+#include <limits>
 #include <string>
+#include <vector>
 
 namespace facet::calib {
 
@@ -20,10 +22,25 @@ void saveObservations(const HandEyeObservations& obs, const std::string& path);
 /// The document saveObservations writes.
 std::string toJson(const HandEyeObservations& obs);
 
+/// One image of a calibration from images, as the result file records it.
+struct ImageResidual {
+  std::string view;    ///< pose name
+  std::string camera;  ///< "left" / "right"
+  std::string file;
+  bool detected = false;
+  bool used = false;   ///< its dots went into the calibration
+  std::string rejection;  ///< rejectionName(...), "none" when detected
+  std::string message;
+  int dots_seen = 0;
+  double grid_rms_px = 0.0;  ///< dots against the plate's homography in the image
+  double reprojection_rms_px = std::numeric_limits<double>::quiet_NaN();  ///< through the calibrated chain
+};
+
 /// Writes calib/hand_eye.json: X, its 1-σ bounds and covariance, the plate pose, RMS per view,
-/// outlier views. `params` are recorded beside them.
+/// outlier views. `params` are recorded beside them; `images` (a calibration from images) as
+/// "images", one entry per image (NaN residuals as null).
 void saveHandEyeResult(const HandEyeResult& result, const HandEyeParams& params,
-                       const std::string& path);
+                       const std::string& path, const std::vector<ImageResidual>& images = {});
 
 /// Reads X = T_flange_cam from a result file (what the tracker and the simulation need).
 Eigen::Isometry3d loadHandEye(const std::string& path);
