@@ -641,6 +641,9 @@ TEST(HandEyeFiles, ShippedFilesLoad) {
   EXPECT_EQ(plate.rows, DotPlate{}.rows);
   EXPECT_EQ(plate.cols, DotPlate{}.cols);
   EXPECT_DOUBLE_EQ(plate.spacing_m, DotPlate{}.spacing_m);
+  EXPECT_EQ(plate.code, DotPlate{}.code);  // calib/plate.json is the built-in plate, code included
+  EXPECT_DOUBLE_EQ(plate.marker_diameter_m, DotPlate{}.marker_diameter_m);
+  EXPECT_DOUBLE_EQ(plate.dot_diameter_m, DotPlate{}.dot_diameter_m);
   const Eigen::Isometry3d X = loadHandEye(dir + "hand_eye.json");
   // Produced by `facet calibrate` on simulated views of nominalFlangeCam().
   // Measured: 0.0024° and 0.021 mm, within the 1-σ the file states (0.0041°, 0.045 mm).

@@ -118,6 +118,8 @@ TEST(PlateImage, RenderedCalibrationViewsDetectedToATenthOfAPixel) {
              r.num_views);
   EXPECT_LE(rot, 0.01);
   EXPECT_LE(trans, 0.1);
+  // Today 0.0004° / 0.006 mm; without the correction of each disc's perspective shift 0.0018° / 0.055 mm.
+  EXPECT_LE(trans, 0.02) << "the dots' perspective shift is no longer removed?";
 }
 
 TEST(PlateImage, TurnedTiltedAndPartialPlatesIdentified) {
@@ -181,6 +183,24 @@ TEST(PlateImage, BadImagesRefusedByName) {
   DotPlate uncoded = plate;
   uncoded.code.clear();
   EXPECT_THROW(detectPlate(renderPlateImage(cam, {T}, plate), uncoded), facet::Error);
+
+  auto plateError = [](const DotPlate& p) {
+    try {
+      validatePlate(p);
+    } catch (const facet::Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  DotPlate bad = plate;
+  bad.code[3] = "OO.X.....";
+  EXPECT_NE(plateError(bad).find("code row 3 'OO.X.....' must be 9 characters"), std::string::npos) << plateError(bad);
+  bad = plate;
+  bad.code.pop_back();
+  EXPECT_NE(plateError(bad).find("code has 6 rows, the plate 7"), std::string::npos);
+  bad = plate;
+  bad.marker_diameter_m = 0.03;
+  EXPECT_NE(plateError(bad).find("must lie between"), std::string::npos);
 }
 
 TEST(PlateImage, PngRoundTripKeepsEveryGreyLevel) {
