@@ -15,6 +15,7 @@
 #include "facet/calib/image_views.hpp"
 #include "facet/calib/plate_image.hpp"
 #include "facet/core/error.hpp"
+#include "test_util.hpp"
 
 using namespace facet::calib;
 
@@ -79,7 +80,7 @@ TEST(PlateImage, RenderedCalibrationViewsDetectedToATenthOfAPixel) {
   EXPECT_GE(partial, 3) << "the set must hold views with the plate cut by the border";
 
   DotErrors errors;
-  int detected = 0, attempted = 0;
+  int detected = 0, attempted = 0, min_margin = INT32_MAX;
   HandEyeObservations measured = obs;
   measured.ground_truth.reset();
   std::vector<HandEyeView> kept;
@@ -90,6 +91,8 @@ TEST(PlateImage, RenderedCalibrationViewsDetectedToATenthOfAPixel) {
     detected += (left.ok() ? 1 : 0) + (right.ok() ? 1 : 0);
     if (!left.ok()) ADD_FAILURE() << "view " << v << " left: " << left.message;
     if (!right.ok()) ADD_FAILURE() << "view " << v << " right: " << right.message;
+    for (const PlateDetection* d : {&left, &right})
+      if (d->ok()) min_margin = std::min(min_margin, d->identity_margin);
     if (left.ok()) accumulate(obs.views[v].dots_left_px, obs.views[v].seen_left, left, errors);
     if (right.ok()) accumulate(obs.views[v].dots_right_px, obs.views[v].seen_right, right, errors);
     if (!left.ok()) continue;
@@ -105,8 +108,9 @@ TEST(PlateImage, RenderedCalibrationViewsDetectedToATenthOfAPixel) {
   }
   measured.views = kept;
   const double rms = std::sqrt(errors.sum_sq / std::max(1, errors.n));
-  fmt::print("plate images: {} of {} detected, {} dots, centre error RMS {:.4f} px, worst {:.3f} px\n", detected,
-             attempted, errors.n, rms, errors.worst);
+  fmt::print("plate images: {} of {} detected, {} dots, centre error RMS {:.4f} px, worst {:.3f} px; identity margin "
+             "at least {}\n",
+             detected, attempted, errors.n, rms, errors.worst, min_margin);
   EXPECT_GE(detected, static_cast<int>(std::ceil(0.95 * attempted)));
   EXPECT_LE(rms, 0.1);
   EXPECT_LT(errors.worst, 0.5) << "a dot was identified as another";
@@ -289,4 +293,27 @@ TEST(PlateImage, ReprojectionThroughTheCalibratedChain) {
   EXPECT_GT(reprojectionRmsPx(obs, r, 0, false), 0.3);
   obs.views[0].dots_right_px.clear();
   EXPECT_TRUE(std::isnan(reprojectionRmsPx(obs, r, 0, true)));
+}
+
+// Real camera images without a plate (the APC shelf's 15 colour frames and the tote's two): the
+// detector must find none. A false plate would feed wrong dots into the hand-eye.
+TEST(PlateImage, RealImagesWithoutAPlateFindNone) {
+  namespace fs = std::filesystem;
+  const fs::path real = fs::path(FACET_SHARED_DATA_DIR) / "real";
+  FACET_SKIP_WITHOUT_DATA(real / "apc_shelf" / "frame-000000.color.png");
+  std::vector<fs::path> files;
+  for (int k = 0; k < 15; ++k) files.push_back(real / "apc_shelf" / fmt::format("frame-{:06d}.color.png", k));
+  files.push_back(real / "tote_suction" / "full.color.png");
+  files.push_back(real / "tote_suction" / "empty.color.png");
+  const DotPlate plate;
+  int blobs = 0;
+  for (const fs::path& f : files) {
+    FACET_SKIP_WITHOUT_DATA(f);
+    const PlateDetection d = detectPlate(loadGreyPng(f), plate);
+    EXPECT_FALSE(d.ok()) << f.filename().string() << ": a plate was found in an image without one";
+    EXPECT_FALSE(d.message.empty());
+    blobs += d.num_blobs;
+    fmt::print("{}: {} ({} blobs)\n", f.filename().string(), d.message, d.num_blobs);
+  }
+  EXPECT_GT(blobs, 0) << "the real images gave the detector nothing to reject";
 }

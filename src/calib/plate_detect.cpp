@@ -32,6 +32,9 @@ constexpr int kMaxSeeds = 200;
 constexpr double kRoughResidualPitch = 0.25;  // blob centroids off the grid's homography, in pitches
 constexpr int kCloseIterations = 8;
 constexpr double kAreaSlackLog = 1.2;      // log of the area factor a dot may lie off its kind
+constexpr int kMinIdentityMargin = 4;      // the next placement fits this much worse (rendered sets: ≥ 10)
+constexpr long kMinEachKind = 3;           // markers and plain dots needed to read the code
+constexpr int kMinSpan = 3;                // rows and columns the read must cover
 constexpr double kHalfwayShare = 0.3;      // of the grid's dots with a free dot halfway: a double step
 constexpr int kCircleSamples = 64;          // rim samples of a dot for its perspective shift
 constexpr double kMinContrast = 10.0;       // grey levels between a dot and its background
@@ -385,6 +388,17 @@ Identity identify(const std::map<Node, bool>& markers, const DotPlate& plate, do
 
 int allowedScore(std::size_t n) { return std::max(1, static_cast<int>(n / 10)); }
 
+// The smaller extent, in plate rows or columns, of the grid's dots under a placement's transform.
+int spanOf(const std::map<Node, bool>& markers, const Transform& t) {
+  int cmin = INT32_MAX, cmax = INT32_MIN, rmin = INT32_MAX, rmax = INT32_MIN;
+  for (const auto& [n, m] : markers) {
+    const Node p = applyTransform(t, n);
+    cmin = std::min(cmin, p.first), cmax = std::max(cmax, p.first);
+    rmin = std::min(rmin, p.second), rmax = std::max(rmax, p.second);
+  }
+  return markers.empty() ? 0 : std::min(cmax - cmin, rmax - rmin) + 1;
+}
+
 // Plane fit a + b·dx + c·dy of the background around a dot, from the ring outside it.
 struct Background {
   double a = 0, b = 0, c = 0;
@@ -548,9 +562,16 @@ PlateDetection detectPlate(const GreyImage& image, const DotPlate& plate, const 
     Read r{&g, readMarkers(blobs, g, plate), {}};
     r.id = identify(r.markers, plate, lattice_det(g));
     const int allowed = allowedScore(r.markers.size());
-    r.front_ok = r.id.best_front.score <= allowed && r.id.second_front.score >= r.id.best_front.score + 2 &&
-                 r.id.best_front.score < r.id.best_mirror.score;
-    r.mirror_ok = !r.front_ok && r.id.best_mirror.score <= allowed && r.id.best_mirror.score < r.id.best_front.score;
+    // Enough evidence to read a code at all: both kinds of dot, over a block, not a strip.
+    const auto n_markers = std::count_if(r.markers.begin(), r.markers.end(), [](const auto& m) { return m.second; });
+    const bool readable = n_markers >= kMinEachKind &&
+                          static_cast<long>(r.markers.size()) - n_markers >= kMinEachKind &&
+                          spanOf(r.markers, r.id.best_front.transform) >= kMinSpan;
+    r.front_ok = readable && r.id.best_front.score <= allowed &&
+                 r.id.second_front.score >= r.id.best_front.score + kMinIdentityMargin &&
+                 r.id.best_mirror.score >= r.id.best_front.score + kMinIdentityMargin;
+    r.mirror_ok = readable && !r.front_ok && r.id.best_mirror.score <= allowed &&
+                  r.id.best_front.score >= r.id.best_mirror.score + kMinIdentityMargin;
     reads.push_back(std::move(r));
   }
   if (reads.empty())
@@ -586,6 +607,7 @@ PlateDetection detectPlate(const GreyImage& image, const DotPlate& plate, const 
   d.dots_px.assign(n_dots, Eigen::Vector2d::Constant(std::numeric_limits<double>::quiet_NaN()));
   d.seen.assign(n_dots, false);
   d.code_mismatches = pl.mismatches;
+  d.identity_margin = std::min(read.id.second_front.score, read.id.best_mirror.score) - pl.score;
   for (const auto& [node, is_marker] : read.markers) {
     const int b = read.grid->blob_at.at(node);
     const Node p = applyTransform(pl.transform, node);

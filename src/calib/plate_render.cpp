@@ -144,20 +144,26 @@ GreyImage renderPlateImage(const sensor::PinholeCamera& camera, const std::vecto
   cv::Mat img = renderBackground(camera, params, rng);
   const PlateScene scene(camera, T_cam_plates, plate, params);
 
-  // A pixel whose centre sample lies farther from every edge than the pixel's footprint on the
-  // plate is uniform; the others are supersampled.
-  const int S = params.supersample;
-  for (int y = 0; y < camera.height; ++y) {
-    for (int x = 0; x < camera.width; ++x) {
-      const Sample c = scene.at(x, y);
+  // The ray through every pixel centre once (one ring beyond the image for the neighbours). A pixel
+  // whose centre lies farther from every edge than the pixel's footprint on the plate (how far the
+  // neighbours' samples land) is uniform; a background pixel is when its neighbours are too; the
+  // others are supersampled.
+  const int W = camera.width, H = camera.height, S = params.supersample;
+  std::vector<Sample> centres(static_cast<std::size_t>(W + 2) * static_cast<std::size_t>(H + 2));
+  auto at = [&](int x, int y) -> Sample& {
+    return centres[static_cast<std::size_t>(y + 1) * static_cast<std::size_t>(W + 2) + static_cast<std::size_t>(x + 1)];
+  };
+  for (int y = -1; y <= H; ++y)
+    for (int x = -1; x <= W; ++x) at(x, y) = scene.at(x, y);
+  for (int y = 0; y < H; ++y) {
+    for (int x = 0; x < W; ++x) {
+      const Sample& c = at(x, y);
       if (c.plate < 0) {
-        // Background unless a plate's border crosses the pixel: check the corners.
-        bool any = false;
-        for (int k = 0; k < 4 && !any; ++k) any = scene.at(x + ((k & 1) ? 0.5 : -0.5), y + ((k & 2) ? 0.5 : -0.5)).plate >= 0;
-        if (!any) continue;
+        if (at(x - 1, y).plate < 0 && at(x + 1, y).plate < 0 && at(x, y - 1).plate < 0 && at(x, y + 1).plate < 0)
+          continue;
       } else {
-        // The pixel's footprint on the plate: how far the neighbours' samples land.
-        const Sample dx = scene.at(x + 1.0, y), dy = scene.at(x, y + 1.0);
+        const Sample& dx = at(x + 1, y);
+        const Sample& dy = at(x, y + 1);
         const bool same = dx.plate == c.plate && dy.plate == c.plate;
         const double footprint = same ? std::max((dx.q - c.q).norm(), (dy.q - c.q).norm()) : 0.0;
         if (same && c.margin > footprint) {

@@ -70,6 +70,8 @@ struct PlateDetection {
   int num_blobs = 0;        ///< dark blobs that passed the shape tests
   int num_dropped = 0;      ///< grid dots dropped (saturated, off the homography, cut by the border)
   int code_mismatches = 0;  ///< markers read differently from the plate's code
+  int identity_margin = 0;  ///< how much worse the next placement of the grid on the plate fits
+                            ///< (markers wrong + dots off the plate): how sure the identity is
   double grid_rms_px = 0.0; ///< seen dots against the plate-to-image homography
   Eigen::Matrix3d H_image_plate = Eigen::Matrix3d::Identity();  ///< plate (x, y) in m → pixels
 
