@@ -180,9 +180,32 @@ TEST(PlateImage, BadImagesRefusedByName) {
     ADD_FAILURE() << "an empty file was read as an image";
   } catch (const facet::Error& e) {
     EXPECT_EQ(e.code(), facet::ErrorCode::kInvalidFile);
-    EXPECT_NE(std::string(e.what()).find("facet_empty_plate.png"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("facet_empty_plate.png: the image file is empty"), std::string::npos) << e.what();
   }
   std::filesystem::remove(path);
+  auto fileError = [](const std::string& name, const std::string& bytes) {
+    const auto p = std::filesystem::temp_directory_path() / name;
+    std::ofstream(p, std::ios::binary) << bytes;
+    std::string msg = "accepted";
+    try {
+      loadGreyPng(p);
+    } catch (const facet::Error& e) {
+      msg = e.what();
+    }
+    std::filesystem::remove(p);
+    return msg;
+  };
+  // Signature + IHDR of a 100000 x 100000 image, no data: refused before libpng allocates it.
+  const std::string sig = "\x89PNG\r\n\x1a\n";
+  const std::string ihdr = std::string("\0\0\0\x0dIHDR", 8);
+  EXPECT_NE(fileError("huge.png", sig + ihdr + std::string("\0\x01\x86\xa0\0\x01\x86\xa0\x08\0\0\0\0", 13) + "crc!")
+                .find("larger than facet reads"),
+            std::string::npos);
+  EXPECT_NE(fileError("deep.png", sig + ihdr + std::string("\0\0\x02\0\0\0\x02\0\x10\0\0\0\0", 13) + "crc!")
+                .find("a 16-bit PNG"),
+            std::string::npos);
+  EXPECT_NE(fileError("text.png", "not an image at all").find("not a PNG file"), std::string::npos);
+  EXPECT_NE(fileError("sig.png", sig).find("without its IHDR"), std::string::npos);
 
   DotPlate uncoded = plate;
   uncoded.code.clear();
@@ -230,7 +253,12 @@ TEST(PlateImage, ImageFolderToObservationsAndRefusals) {
   joints << "# three poses, the last one's image shows no plate, the fourth is an empty file\n";
   for (int v = 0; v < 4; ++v) {
     const std::string name = fmt::format("p{}", v);
-    if (v < 2) saveGreyPng(images()[static_cast<std::size_t>(v)].left, dir / (name + ".png"));
+    if (v < 2) {
+      const HandEyeView& view = obs.views[static_cast<std::size_t>(v)];
+      const Eigen::Isometry3d T_cam_plate =
+          (forwardKinematics(obs.robot, view.q_rad) * obs.ground_truth->T_flange_cam).inverse() * obs.ground_truth->T_base_plate;
+      saveGreyPng(renderPlateImage(obs.camera.left, {T_cam_plate}, obs.plate), dir / (name + ".png"));
+    }
     if (v == 2) saveGreyPng(renderPlateImage(obs.camera.left, {}, obs.plate), dir / (name + ".png"));
     if (v == 3) std::ofstream(dir / (name + ".png"), std::ios::trunc);
     joints << name;

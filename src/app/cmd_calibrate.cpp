@@ -168,7 +168,11 @@ void printDotTruth(const calib::ImageObservations& io, const calib::HandEyeObser
   double ss = 0.0, worst = 0.0;
   int n = 0;
   for (std::size_t v = 0; v < io.view_names.size(); ++v) {
-    const std::size_t t = static_cast<std::size_t>(std::stoul(io.view_names[v].substr(io.view_names[v].find('-') + 1)));
+    // --render names the views view-000, view-001, ... in the truth's order; other names have no truth.
+    const std::string& name = io.view_names[v];
+    if (name.size() != 8 || name.rfind("view-", 0) != 0 || name.find_first_not_of("0123456789", 5) != std::string::npos)
+      continue;
+    const auto t = static_cast<std::size_t>(std::stoul(name.substr(5)));
     if (t >= truth.views.size()) continue;
     auto add = [&](const std::vector<Eigen::Vector2d>& got, const std::vector<bool>& seen, const std::vector<Eigen::Vector2d>& want) {
       for (std::size_t k = 0; k < got.size() && k < want.size(); ++k) {
@@ -182,6 +186,7 @@ void printDotTruth(const calib::ImageObservations& io, const calib::HandEyeObser
       add(io.observations.views[v].dots_right_px, io.observations.views[v].seen_right, truth.views[t].dots_right_px);
   }
   if (n > 0) fmt::print("dots vs truth: RMS {:.4f} px, worst {:.3f} px over {} dots\n", std::sqrt(ss / n), worst, n);
+  else fmt::print("dots vs truth: no pose named view-NNN (as --render names them) to compare\n");
 }
 
 void writeReport(const CalibrateOptions& o, const calib::ImageObservations& io, const nlohmann::json& result) {

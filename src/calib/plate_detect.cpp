@@ -15,6 +15,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <fstream>
 #include <limits>
 #include <map>
 #include <numbers>
@@ -509,15 +510,141 @@ PlateDetection rejected(PlateRejection why, std::string message, int num_blobs) 
   return d;
 }
 
-// Plate (x, y) of dot k, and whether it is a marker.
+// Plate (x, y, 0) of the dot in row r, column c.
 Eigen::Vector3d dotAt(const DotPlate& plate, int r, int c) {
   return {(c - 0.5 * (plate.cols - 1)) * plate.spacing_m, (r - 0.5 * (plate.rows - 1)) * plate.spacing_m, 0.0};
 }
 
-double lattice_det(const Grid& g) {
+double latticeDet(const Grid& g) {
   const Eigen::Vector2d p = internal::applyHomography(g.H, Eigen::Vector2d::Zero());
   return cross2(internal::applyHomography(g.H, Eigen::Vector2d(1, 0)) - p,
                 internal::applyHomography(g.H, Eigen::Vector2d(0, 1)) - p);
+}
+
+// A grid read as the plate: its markers and how well each placement fits.
+struct Read {
+  const Grid* grid = nullptr;
+  std::map<Node, bool> markers;
+  Identity id;
+  bool front_ok = false;   // identified, seen from the front
+  bool mirror_ok = false;  // identified only mirrored
+};
+
+Read readGrid(const std::vector<Blob>& blobs, const Grid& g, const DotPlate& plate) {
+  Read r;
+  r.grid = &g;
+  r.markers = readMarkers(blobs, g, plate);
+  r.id = identify(r.markers, plate, latticeDet(g));
+  const int allowed = allowedScore(r.markers.size());
+  // Enough evidence to read a code at all: both kinds of dot, over a block, not a strip.
+  const auto n_markers = std::count_if(r.markers.begin(), r.markers.end(), [](const auto& m) { return m.second; });
+  const bool readable = n_markers >= kMinEachKind && static_cast<long>(r.markers.size()) - n_markers >= kMinEachKind &&
+                        spanOf(r.markers, r.id.best_front.transform) >= kMinSpan;
+  r.front_ok = readable && r.id.best_front.score <= allowed &&
+               r.id.second_front.score >= r.id.best_front.score + kMinIdentityMargin &&
+               r.id.best_mirror.score >= r.id.best_front.score + kMinIdentityMargin;
+  r.mirror_ok = readable && !r.front_ok && r.id.best_mirror.score <= allowed &&
+                r.id.best_front.score >= r.id.best_mirror.score + kMinIdentityMargin;
+  return r;
+}
+
+// The rejection when the reads (largest grid first) are not one plate seen from the front; kNone when
+// the first one is.
+PlateDetection notThePlate(const std::vector<Read>& reads) {
+  const auto n_plates = std::count_if(reads.begin(), reads.end(), [](const Read& r) { return r.front_ok || r.mirror_ok; });
+  if (n_plates > 1)
+    return rejected(PlateRejection::kSeveralPlates,
+                    fmt::format("several plates: {} grids of {} and {} dots carry the plate's code", n_plates,
+                                reads[0].grid->blob_at.size(), reads[1].grid->blob_at.size()),
+                    0);
+  const Read& read = reads.front();
+  if (read.mirror_ok)
+    return rejected(PlateRejection::kMirrored,
+                    fmt::format("mirrored plate: the code matches only mirrored ({} of {} dots off; seen from behind, "
+                                "printed mirrored, or the image flipped)",
+                                read.id.best_mirror.score, read.grid->blob_at.size()),
+                    0);
+  if (!read.front_ok)
+    return rejected(PlateRejection::kNotIdentified,
+                    fmt::format("not identified: the code of {} dots matches no position of the plate uniquely (best {} "
+                                "off, next {} off, mirrored {} off)",
+                                read.grid->blob_at.size(), read.id.best_front.score, read.id.second_front.score,
+                                read.id.best_mirror.score),
+                    0);
+  PlateDetection ok;
+  ok.rejection = PlateRejection::kNone;
+  return ok;
+}
+
+// Sub-pixel centres of the read's dots that lie on the plate, in plate order.
+PlateDetection centreDots(const cv::Mat& img, const cv::Mat& labels, const std::vector<Blob>& blobs, const Read& read,
+                          const DotPlate& plate, const PlateDetectionParams& params) {
+  const std::size_t n_dots = static_cast<std::size_t>(plate.rows * plate.cols);
+  const Placement& pl = read.id.best_front;
+  PlateDetection d;
+  d.dots_px.assign(n_dots, Eigen::Vector2d::Constant(std::numeric_limits<double>::quiet_NaN()));
+  d.seen.assign(n_dots, false);
+  d.code_mismatches = pl.mismatches;
+  d.identity_margin = std::min(read.id.second_front.score, read.id.best_mirror.score) - pl.score;
+  for (const auto& [node, is_marker] : read.markers) {
+    const Node p = applyTransform(pl.transform, node);
+    const int c = p.first + pl.c0, r = p.second + pl.r0;
+    const Blob& blob = blobs[static_cast<std::size_t>(read.grid->blob_at.at(node))];
+    const auto centre = c < 0 || c >= plate.cols || r < 0 || r >= plate.rows
+                            ? std::nullopt
+                            : refineCentre(img, labels, blob, blob.c, localPitch(read.grid->H, node), params);
+    if (!centre) {
+      ++d.num_dropped;
+      continue;
+    }
+    const auto k = static_cast<std::size_t>(r * plate.cols + c);
+    d.dots_px[k] = *centre;
+    d.seen[k] = true;
+  }
+  return d;
+}
+
+// Fits d.H_image_plate to the seen dots; false with fewer than kMinSeenDots.
+bool fitPlateHomography(const DotPlate& plate, PlateDetection& d) {
+  std::vector<Eigen::Vector2d> src, dst;
+  for (std::size_t k = 0; k < d.seen.size(); ++k)
+    if (d.seen[k]) {
+      src.push_back(dotAt(plate, static_cast<int>(k) / plate.cols, static_cast<int>(k) % plate.cols).head<2>());
+      dst.push_back(d.dots_px[k]);
+    }
+  if (src.size() < kMinSeenDots) return false;
+  d.H_image_plate = internal::fitHomography(src, dst);
+  return true;
+}
+
+// Each disc's perspective shift removed, then dots off the plate's homography dropped; num_seen and
+// grid_rms_px set.
+void removePerspectiveShift(const DotPlate& plate, const PlateDetectionParams& params, PlateDetection& d) {
+  auto residual = [&](std::size_t k) {
+    const Eigen::Vector3d q = dotAt(plate, static_cast<int>(k) / plate.cols, static_cast<int>(k) % plate.cols);
+    return (internal::applyHomography(d.H_image_plate, q.head<2>()) - d.dots_px[k]).norm();
+  };
+  if (fitPlateHomography(plate, d)) {
+    for (std::size_t k = 0; k < d.seen.size(); ++k) {
+      if (!d.seen[k]) continue;
+      const int r = static_cast<int>(k) / plate.cols, c = static_cast<int>(k) % plate.cols;
+      const bool marker = plate.code[static_cast<std::size_t>(r)][static_cast<std::size_t>(c)] == 'O';
+      d.dots_px[k] -= perspectiveShift(d.H_image_plate, dotAt(plate, r, c),
+                                       0.5 * (marker ? plate.marker_diameter_m : plate.dot_diameter_m));
+    }
+    for (int pass = 0; pass < 2 && fitPlateHomography(plate, d); ++pass)
+      for (std::size_t k = 0; k < d.seen.size(); ++k)
+        if (d.seen[k] && residual(k) > params.max_grid_residual_px) {
+          d.seen[k] = false;
+          d.dots_px[k].setConstant(std::numeric_limits<double>::quiet_NaN());
+          ++d.num_dropped;
+        }
+  }
+  double ss = 0.0;
+  d.num_seen = 0;
+  for (std::size_t k = 0; k < d.seen.size(); ++k)
+    if (d.seen[k]) ss += residual(k) * residual(k), ++d.num_seen;
+  d.grid_rms_px = d.num_seen > 0 ? std::sqrt(ss / d.num_seen) : 0.0;
 }
 
 }  // namespace
@@ -548,125 +675,21 @@ PlateDetection detectPlate(const GreyImage& image, const DotPlate& plate, const 
     return rejected(PlateRejection::kNoPlate,
                     fmt::format("no plate: {} dot-like blobs, no grid of {} or more among them", n_blobs, kMinSeenDots),
                     n_blobs);
-
-  // Every grid large enough is read; more than one carrying the code is more than one plate.
-  struct Read {
-    const Grid* grid;
-    std::map<Node, bool> markers;
-    Identity id;
-    bool front_ok = false, mirror_ok = false;
-  };
   std::vector<Read> reads;
-  for (const Grid& g : grids) {
-    if (g.blob_at.size() < min_seen) continue;
-    Read r{&g, readMarkers(blobs, g, plate), {}};
-    r.id = identify(r.markers, plate, lattice_det(g));
-    const int allowed = allowedScore(r.markers.size());
-    // Enough evidence to read a code at all: both kinds of dot, over a block, not a strip.
-    const auto n_markers = std::count_if(r.markers.begin(), r.markers.end(), [](const auto& m) { return m.second; });
-    const bool readable = n_markers >= kMinEachKind &&
-                          static_cast<long>(r.markers.size()) - n_markers >= kMinEachKind &&
-                          spanOf(r.markers, r.id.best_front.transform) >= kMinSpan;
-    r.front_ok = readable && r.id.best_front.score <= allowed &&
-                 r.id.second_front.score >= r.id.best_front.score + kMinIdentityMargin &&
-                 r.id.best_mirror.score >= r.id.best_front.score + kMinIdentityMargin;
-    r.mirror_ok = readable && !r.front_ok && r.id.best_mirror.score <= allowed &&
-                  r.id.best_front.score >= r.id.best_mirror.score + kMinIdentityMargin;
-    reads.push_back(std::move(r));
-  }
+  for (const Grid& g : grids)
+    if (g.blob_at.size() >= min_seen) reads.push_back(readGrid(blobs, g, plate));
   if (reads.empty())
     return rejected(PlateRejection::kTooFewDots,
                     fmt::format("too few dots: the largest grid has {} dots, {} needed ({:.0f} % of the plate's {})",
                                 grids.front().blob_at.size(), min_seen, 100.0 * params.min_seen_fraction, n_dots),
                     n_blobs);
-  const auto n_plates = std::count_if(reads.begin(), reads.end(), [](const Read& r) { return r.front_ok || r.mirror_ok; });
-  if (n_plates > 1)
-    return rejected(PlateRejection::kSeveralPlates,
-                    fmt::format("several plates: {} grids of {} and {} dots carry the plate's code", n_plates,
-                                reads[0].grid->blob_at.size(), reads[1].grid->blob_at.size()),
-                    n_blobs);
-  const Read& read = reads.front();
-  if (read.mirror_ok)
-    return rejected(PlateRejection::kMirrored,
-                    fmt::format("mirrored plate: the code matches only mirrored ({} of {} dots off; seen from behind, "
-                                "printed mirrored, or the image flipped)",
-                                read.id.best_mirror.score, read.grid->blob_at.size()),
-                    n_blobs);
-  if (!read.front_ok)
-    return rejected(PlateRejection::kNotIdentified,
-                    fmt::format("not identified: the code of {} dots matches no position of the plate uniquely (best {} "
-                                "off, next {} off, mirrored {} off)",
-                                read.grid->blob_at.size(), read.id.best_front.score, read.id.second_front.score,
-                                read.id.best_mirror.score),
-                    n_blobs);
-
-  // Sub-pixel centres of the dots on the plate.
-  const Placement& pl = read.id.best_front;
-  PlateDetection d;
+  if (auto why = notThePlate(reads); why.rejection != PlateRejection::kNone) {
+    why.num_blobs = n_blobs;
+    return why;
+  }
+  PlateDetection d = centreDots(img, labels, blobs, reads.front(), plate, params);
   d.num_blobs = n_blobs;
-  d.dots_px.assign(n_dots, Eigen::Vector2d::Constant(std::numeric_limits<double>::quiet_NaN()));
-  d.seen.assign(n_dots, false);
-  d.code_mismatches = pl.mismatches;
-  d.identity_margin = std::min(read.id.second_front.score, read.id.best_mirror.score) - pl.score;
-  for (const auto& [node, is_marker] : read.markers) {
-    const int b = read.grid->blob_at.at(node);
-    const Node p = applyTransform(pl.transform, node);
-    const int c = p.first + pl.c0, r = p.second + pl.r0;
-    if (c < 0 || c >= plate.cols || r < 0 || r >= plate.rows) {
-      ++d.num_dropped;
-      continue;
-    }
-    const Blob& blob = blobs[static_cast<std::size_t>(b)];
-    const auto centre = refineCentre(img, labels, blob, blob.c, localPitch(read.grid->H, node), params);
-    if (!centre) {
-      ++d.num_dropped;
-      continue;
-    }
-    const auto k = static_cast<std::size_t>(r * plate.cols + c);
-    d.dots_px[k] = *centre;
-    d.seen[k] = true;
-  }
-
-  // The perspective shift of each disc's centroid, then dots off the plate's homography dropped.
-  auto fitPlateH = [&]() -> bool {
-    std::vector<Eigen::Vector2d> src, dst;
-    for (std::size_t k = 0; k < n_dots; ++k)
-      if (d.seen[k]) {
-        src.push_back(dotAt(plate, static_cast<int>(k) / plate.cols, static_cast<int>(k) % plate.cols).head<2>());
-        dst.push_back(d.dots_px[k]);
-      }
-    if (src.size() < kMinSeenDots) return false;
-    d.H_image_plate = internal::fitHomography(src, dst);
-    return true;
-  };
-  if (fitPlateH()) {
-    for (std::size_t k = 0; k < n_dots; ++k) {
-      if (!d.seen[k]) continue;
-      const int r = static_cast<int>(k) / plate.cols, c = static_cast<int>(k) % plate.cols;
-      const bool marker = plate.code[static_cast<std::size_t>(r)][static_cast<std::size_t>(c)] == 'O';
-      d.dots_px[k] -= perspectiveShift(d.H_image_plate, dotAt(plate, r, c),
-                                       0.5 * (marker ? plate.marker_diameter_m : plate.dot_diameter_m));
-    }
-    for (int pass = 0; pass < 2 && fitPlateH(); ++pass) {
-      for (std::size_t k = 0; k < n_dots; ++k) {
-        if (!d.seen[k]) continue;
-        const Eigen::Vector3d q = dotAt(plate, static_cast<int>(k) / plate.cols, static_cast<int>(k) % plate.cols);
-        if ((internal::applyHomography(d.H_image_plate, q.head<2>()) - d.dots_px[k]).norm() > params.max_grid_residual_px) {
-          d.seen[k] = false;
-          d.dots_px[k].setConstant(std::numeric_limits<double>::quiet_NaN());
-          ++d.num_dropped;
-        }
-      }
-    }
-  }
-  double ss = 0.0;
-  for (std::size_t k = 0; k < n_dots; ++k) {
-    if (!d.seen[k]) continue;
-    ++d.num_seen;
-    const Eigen::Vector3d q = dotAt(plate, static_cast<int>(k) / plate.cols, static_cast<int>(k) % plate.cols);
-    ss += (internal::applyHomography(d.H_image_plate, q.head<2>()) - d.dots_px[k]).squaredNorm();
-  }
-  d.grid_rms_px = d.num_seen > 0 ? std::sqrt(ss / d.num_seen) : 0.0;
+  removePerspectiveShift(plate, params, d);
   if (static_cast<std::size_t>(d.num_seen) < min_seen) {
     PlateDetection r = rejected(PlateRejection::kTooFewDots,
                                 fmt::format("too few dots: {} of the plate's {} kept ({} dropped: saturated, without "
@@ -680,7 +703,41 @@ PlateDetection detectPlate(const GreyImage& image, const DotPlate& plate, const 
   return d;
 }
 
+namespace {
+
+// What the PNG's header says, checked before libpng allocates anything: an 8-bit image of a size
+// facet reads (16384 pixels a side, 64 M pixels).
+void checkPngHeader(const std::filesystem::path& path) {
+  constexpr std::uint32_t kMaxSide = 16384;
+  constexpr std::uint64_t kMaxPixels = 1ull << 26;
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Error(fmt::format("{}: cannot open the image", path.string()), ErrorCode::kInvalidFile);
+  std::array<unsigned char, 26> h{};
+  in.read(reinterpret_cast<char*>(h.data()), static_cast<std::streamsize>(h.size()));
+  const auto got = in.gcount();
+  if (got == 0) throw Error(fmt::format("{}: the image file is empty", path.string()), ErrorCode::kInvalidFile);
+  static constexpr unsigned char kSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+  if (got < 8 || !std::equal(std::begin(kSignature), std::end(kSignature), h.begin()))
+    throw Error(fmt::format("{}: not a PNG file", path.string()), ErrorCode::kInvalidFile);
+  if (got < 26 || std::string(reinterpret_cast<const char*>(h.data()) + 12, 4) != "IHDR")
+    throw Error(fmt::format("{}: a PNG without its IHDR header (truncated)", path.string()), ErrorCode::kInvalidFile);
+  auto be32 = [&](std::size_t at) {
+    return (std::uint32_t{h[at]} << 24) | (std::uint32_t{h[at + 1]} << 16) | (std::uint32_t{h[at + 2]} << 8) | h[at + 3];
+  };
+  const std::uint32_t w = be32(16), ht = be32(20);
+  if (w > kMaxSide || ht > kMaxSide || std::uint64_t{w} * ht > kMaxPixels)
+    throw Error(fmt::format("{}: {} x {} pixels is larger than facet reads ({} x {}, {} pixels)", path.string(), w, ht,
+                            kMaxSide, kMaxSide, kMaxPixels),
+                ErrorCode::kInvalidFile);
+  if (h[24] == 16)
+    throw Error(fmt::format("{}: a 16-bit PNG; the plate is found in 8-bit images (grey or colour)", path.string()),
+                ErrorCode::kInvalidFile);
+}
+
+}  // namespace
+
 GreyImage loadGreyPng(const std::filesystem::path& path) {
+  checkPngHeader(path);
   GreyImage g;
   const std::vector<std::uint8_t> rgb = io::readPngRgb(path, g.width, g.height);
   g.pixels.resize(rgb.size() / 3);

@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <cmath>
 #include <random>
+#include <vector>
 
 namespace facet::calib {
 
@@ -121,12 +122,18 @@ void checkParams(const sensor::PinholeCamera& camera, const PlateImageParams& p)
 cv::Mat renderBackground(const sensor::PinholeCamera& camera, const PlateImageParams& p, std::mt19937_64& rng) {
   std::uniform_real_distribution<double> unit(0.0, 1.0);
   const double ph1 = 6.28 * unit(rng), ph2 = 6.28 * unit(rng), ph3 = 6.28 * unit(rng);
+  // Separable: sin(x/37) cos(y/53) and sin((x+y)/23) from tables over x, y and x + y.
+  std::vector<double> sx(static_cast<std::size_t>(camera.width)), cy(static_cast<std::size_t>(camera.height)),
+      sxy(static_cast<std::size_t>(camera.width + camera.height));
+  for (int x = 0; x < camera.width; ++x) sx[static_cast<std::size_t>(x)] = std::sin(x / 37.0 + ph1);
+  for (int y = 0; y < camera.height; ++y) cy[static_cast<std::size_t>(y)] = std::cos(y / 53.0 + ph2);
+  for (int k = 0; k < camera.width + camera.height; ++k) sxy[static_cast<std::size_t>(k)] = std::sin(k / 23.0 + ph3);
   cv::Mat bg(camera.height, camera.width, CV_32F);
   for (int y = 0; y < camera.height; ++y)
     for (int x = 0; x < camera.width; ++x)
       bg.at<float>(y, x) = static_cast<float>(
-          p.background_grey + kTextureAmplitude * (0.6 * std::sin(x / 37.0 + ph1) * std::cos(y / 53.0 + ph2) +
-                                                   0.4 * std::sin((x + y) / 23.0 + ph3)));
+          p.background_grey + kTextureAmplitude * (0.6 * sx[static_cast<std::size_t>(x)] * cy[static_cast<std::size_t>(y)] +
+                                                   0.4 * sxy[static_cast<std::size_t>(x + y)]));
   for (int k = 0; k < kClutterDiscs; ++k) {
     const cv::Point centre(static_cast<int>(unit(rng) * camera.width), static_cast<int>(unit(rng) * camera.height));
     cv::circle(bg, centre, 3 + static_cast<int>(9.0 * unit(rng)), cv::Scalar(kClutterGrey), cv::FILLED, cv::LINE_AA);
