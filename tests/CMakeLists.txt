@@ -139,13 +139,14 @@ facet_add_expect_test(cli_calibrate_images EXIT 0
   OUTPUT "plate found in 40 of 40 images; 20 poses kept.*dots vs truth: RMS 0\\.0[0-9]+ px.*rotation error 0\\.00[0-9]+°, translation error 0\\.0[0-9]+ mm.*report.html"
   COMMAND facet_cli calibrate --images ${FACET_CAL_OUT}/images --joints ${FACET_CAL_OUT}/images/joints.txt
           --truth ${FACET_CAL_OUT}/images/truth.json --out ${FACET_CAL_OUT}/hand_eye.json --report ${FACET_CAL_OUT}/report)
-set_tests_properties(cli_calibrate_images PROPERTIES DEPENDS cli_calibrate_render)
+set_tests_properties(cli_calibrate_render PROPERTIES FIXTURES_SETUP calibrate_images)
+set_tests_properties(cli_calibrate_images PROPERTIES FIXTURES_REQUIRED calibrate_images FIXTURES_SETUP calibrate_report)
 # The same images against a plate of another code: no image identifies, so the calibration is refused.
 facet_add_expect_test(cli_calibrate_images_too_few EXIT nonzero
   OUTPUT "plate was found in the left image of 0 of 20 poses, at least 3 needed; rejected:.*view-000.left.png \\(left\\): not identified"
   COMMAND facet_cli calibrate --images ${FACET_CAL_OUT}/images --joints ${FACET_CAL_OUT}/images/joints.txt
           --plate ${CMAKE_CURRENT_SOURCE_DIR}/data/plate_other_code.json --out ${FACET_CAL_OUT}/never.json)
-set_tests_properties(cli_calibrate_images_too_few PROPERTIES DEPENDS cli_calibrate_render)
+set_tests_properties(cli_calibrate_images_too_few PROPERTIES FIXTURES_REQUIRED calibrate_images)
 facet_add_expect_test(cli_calibrate_images_need_joints EXIT nonzero OUTPUT "--images needs --joints FILE"
   COMMAND facet_cli calibrate --images ${FACET_CAL_OUT}/images --out ${FACET_CAL_OUT}/never.json)
 
@@ -252,8 +253,9 @@ set_tests_properties(cli_explore_outputs cli_explore_world_valid PROPERTIES DEPE
 facet_add_expect_test(cli_run_planned_scenario EXIT nonzero OUTPUT "explore_arm: mode 'planned': .*run it with `facet explore`"
   COMMAND facet_cli run ${PROJECT_SOURCE_DIR}/data/scenarios/explore_arm.json --out ${CMAKE_CURRENT_BINARY_DIR}/cli_run_planned)
 
-# report.html in headless Chromium (tests/report_browser.py) on what cli_demo (demo --quick) and
-# cli_explore (planned views, no pictures) wrote: no console message, every number as the JSON files
+# report.html in headless Chromium (tests/report_browser.py) on what cli_demo (demo --quick),
+# cli_explore (planned views, no pictures) and cli_calibrate_images (every image drawn) wrote:
+# no console message, every number as the JSON files
 # hold it, every picture there, a screenshot that is not blank. Skipped without chromium, unless
 # FACET_REQUIRE_CHROMIUM=1. Not under the sanitizers: the browser is none of facet's code, and the pages
 # are the release build's.
@@ -263,10 +265,10 @@ if(NOT FACET_SANITIZE)
   target_link_libraries(png_stats PRIVATE PNG::PNG facet_warnings)
   add_test(NAME report_browser
     COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/report_browser.py --png-stats $<TARGET_FILE:png_stats>
-            ${CMAKE_CURRENT_BINARY_DIR}/cli_demo ${FACET_EXPLORE_OUT})
+            ${CMAKE_CURRENT_BINARY_DIR}/cli_demo ${FACET_EXPLORE_OUT} ${FACET_CAL_OUT}/report)
   set_tests_properties(cli_demo PROPERTIES FIXTURES_SETUP demo_output)
   set_tests_properties(cli_explore PROPERTIES FIXTURES_SETUP explore_output)
-  set_tests_properties(report_browser PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 FIXTURES_REQUIRED "demo_output;explore_output")
+  set_tests_properties(report_browser PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 FIXTURES_REQUIRED "demo_output;explore_output;calibrate_report")
 endif()
 
 # The tool's runs on Vulkan, too, with the validation layer fatal.
