@@ -205,7 +205,7 @@ TEST(PlateImage, BadImagesRefusedByName) {
                 .find("a 16-bit PNG"),
             std::string::npos);
   EXPECT_NE(fileError("text.png", "not an image at all").find("not a PNG file"), std::string::npos);
-  EXPECT_NE(fileError("sig.png", sig).find("without its IHDR"), std::string::npos);
+  EXPECT_NE(fileError("sig.png", sig).find("no IHDR chunk"), std::string::npos);
 
   DotPlate uncoded = plate;
   uncoded.code.clear();

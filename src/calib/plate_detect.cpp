@@ -15,7 +15,6 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
-#include <fstream>
 #include <limits>
 #include <map>
 #include <numbers>
@@ -703,43 +702,9 @@ PlateDetection detectPlate(const GreyImage& image, const DotPlate& plate, const 
   return d;
 }
 
-namespace {
-
-// What the PNG's header says, checked before libpng allocates anything: an 8-bit image of a size
-// facet reads (16384 pixels a side, 64 M pixels).
-void checkPngHeader(const std::filesystem::path& path) {
-  constexpr std::uint32_t kMaxSide = 16384;
-  constexpr std::uint64_t kMaxPixels = 1ull << 26;
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error(fmt::format("{}: cannot open the image", path.string()), ErrorCode::kInvalidFile);
-  std::array<unsigned char, 26> h{};
-  in.read(reinterpret_cast<char*>(h.data()), static_cast<std::streamsize>(h.size()));
-  const auto got = in.gcount();
-  if (got == 0) throw Error(fmt::format("{}: the image file is empty", path.string()), ErrorCode::kInvalidFile);
-  static constexpr unsigned char kSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
-  if (got < 8 || !std::equal(std::begin(kSignature), std::end(kSignature), h.begin()))
-    throw Error(fmt::format("{}: not a PNG file", path.string()), ErrorCode::kInvalidFile);
-  if (got < 26 || std::string(reinterpret_cast<const char*>(h.data()) + 12, 4) != "IHDR")
-    throw Error(fmt::format("{}: a PNG without its IHDR header (truncated)", path.string()), ErrorCode::kInvalidFile);
-  auto be32 = [&](std::size_t at) {
-    return (std::uint32_t{h[at]} << 24) | (std::uint32_t{h[at + 1]} << 16) | (std::uint32_t{h[at + 2]} << 8) | h[at + 3];
-  };
-  const std::uint32_t w = be32(16), ht = be32(20);
-  if (w > kMaxSide || ht > kMaxSide || std::uint64_t{w} * ht > kMaxPixels)
-    throw Error(fmt::format("{}: {} x {} pixels is larger than facet reads ({} x {}, {} pixels)", path.string(), w, ht,
-                            kMaxSide, kMaxSide, kMaxPixels),
-                ErrorCode::kInvalidFile);
-  if (h[24] == 16)
-    throw Error(fmt::format("{}: a 16-bit PNG; the plate is found in 8-bit images (grey or colour)", path.string()),
-                ErrorCode::kInvalidFile);
-}
-
-}  // namespace
-
 GreyImage loadGreyPng(const std::filesystem::path& path) {
-  checkPngHeader(path);
   GreyImage g;
-  const std::vector<std::uint8_t> rgb = io::readPngRgb(path, g.width, g.height);
+  const std::vector<std::uint8_t> rgb = io::readPngRgb(path, g.width, g.height, 8);
   g.pixels.resize(rgb.size() / 3);
   for (std::size_t k = 0; k < g.pixels.size(); ++k)
     g.pixels[k] = static_cast<std::uint8_t>((rgb[3 * k] + rgb[3 * k + 1] + rgb[3 * k + 2] + 1) / 3);

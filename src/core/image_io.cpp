@@ -4,6 +4,7 @@
 #include <png.h>
 
 #include <cstdio>
+#include <cstring>
 
 #include "facet/core/error.hpp"
 
@@ -51,7 +52,36 @@ void writePngGray16(const std::filesystem::path& path, int width, int height, co
            static_cast<std::size_t>(width) * 2);
 }
 
-std::vector<std::uint8_t> readPngRgb(const std::filesystem::path& path, int& width, int& height) {
+PngHeader readPngHeader(const std::filesystem::path& path, const char* what) {
+  std::FILE* f = std::fopen(path.string().c_str(), "rb");
+  if (f == nullptr) throw Error(fmt::format("{}: cannot open the {}", path.string(), what), ErrorCode::kInvalidFile);
+  unsigned char head[29] = {0};
+  const std::size_t got = std::fread(head, 1, sizeof head, f);
+  std::fclose(f);
+  if (got == 0) throw Error(fmt::format("{}: the {} file is empty", path.string(), what), ErrorCode::kInvalidFile);
+  if (got < 8 || png_sig_cmp(head, 0, 8) != 0)
+    throw Error(fmt::format("{}: not a PNG file", path.string()), ErrorCode::kInvalidFile);
+  auto be32 = [&](int at) {
+    return std::uint32_t{head[at]} << 24 | std::uint32_t{head[at + 1]} << 16 | std::uint32_t{head[at + 2]} << 8 |
+           std::uint32_t{head[at + 3]};
+  };
+  if (got < sizeof head || be32(8) != 13 || std::memcmp(head + 12, "IHDR", 4) != 0)
+    throw Error(fmt::format("{}: broken PNG: no IHDR chunk after the signature", path.string()), ErrorCode::kInvalidFile);
+  const PngHeader h{be32(16), be32(20), head[24], head[25]};
+  if (h.width == 0 || h.height == 0 || h.width > kMaxPngSide || h.height > kMaxPngSide ||
+      std::uint64_t{h.width} * h.height > kMaxPngPixels)
+    throw Error(fmt::format("{}: {} of {} x {} pixels is empty or larger than facet reads ({} x {}, {} pixels)",
+                            path.string(), what, h.width, h.height, kMaxPngSide, kMaxPngSide, kMaxPngPixels),
+                ErrorCode::kInvalidFile);
+  return h;
+}
+
+std::vector<std::uint8_t> readPngRgb(const std::filesystem::path& path, int& width, int& height, int max_bit_depth) {
+  const PngHeader h = readPngHeader(path, "image");
+  if (h.bit_depth > max_bit_depth)
+    throw Error(fmt::format("{}: a {}-bit PNG; {}-bit images are read here (grey or colour)", path.string(), h.bit_depth,
+                            max_bit_depth),
+                ErrorCode::kInvalidFile);
   png_image image{};
   image.version = PNG_IMAGE_VERSION;
   if (png_image_begin_read_from_file(&image, path.c_str()) == 0) {

@@ -20,9 +20,9 @@
 namespace facet::recon {
 namespace {
 
-// Largest depth image facet reads: 16384 pixels a side, 64 M pixels (128 MB) in all.
-constexpr std::uint32_t kMaxSide = 16384;
-constexpr std::uint64_t kMaxPixels = 1ull << 26;
+// Largest depth image facet reads: io::kMaxPngSide a side, io::kMaxPngPixels (128 MB) in all.
+constexpr std::uint32_t kMaxSide = io::kMaxPngSide;
+constexpr std::uint64_t kMaxPixels = io::kMaxPngPixels;
 
 struct PngError {
   char message[256] = {0};
@@ -82,40 +82,13 @@ int readGray16(std::FILE* f, PngError* err, png_uint_32* w, png_uint_32* h, int*
 }  // namespace
 
 DepthImage16 loadDepthPng(const std::filesystem::path& path) {
+  const io::PngHeader head = io::readPngHeader(path, "depth PNG");
+  if (head.bit_depth != 16 || head.colour_type != PNG_COLOR_TYPE_GRAY)
+    throw Error(fmt::format("{}: depth PNG must be 16-bit greyscale (got {}-bit, colour type {})", path.string(),
+                            head.bit_depth, head.colour_type),
+                ErrorCode::kInvalidFile);
   std::FILE* f = std::fopen(path.string().c_str(), "rb");
   if (f == nullptr) throw Error(fmt::format("{}: cannot open the depth image", path.string()), ErrorCode::kInvalidFile);
-  // The signature and the IHDR chunk (always first) are checked here, before libpng sees the file, so
-  // that a foreign file or an absurd size gets a clear answer and no allocation.
-  unsigned char head[29] = {0};
-  const std::size_t got = std::fread(head, 1, sizeof head, f);
-  if (got < 8 || png_sig_cmp(head, 0, 8) != 0) {
-    std::fclose(f);
-    throw Error(fmt::format("{}: not a PNG file", path.string()), ErrorCode::kInvalidFile);
-  }
-  auto be32 = [&](int at) {
-    return std::uint32_t{head[at]} << 24 | std::uint32_t{head[at + 1]} << 16 | std::uint32_t{head[at + 2]} << 8 |
-           std::uint32_t{head[at + 3]};
-  };
-  if (got < sizeof head || be32(8) != 13 || std::memcmp(head + 12, "IHDR", 4) != 0) {
-    std::fclose(f);
-    throw Error(fmt::format("{}: broken PNG: no IHDR chunk after the signature", path.string()),
-                ErrorCode::kInvalidFile);
-  }
-  const std::uint32_t head_w = be32(16), head_h = be32(20);
-  if (head[24] != 16 || head[25] != PNG_COLOR_TYPE_GRAY) {
-    std::fclose(f);
-    throw Error(fmt::format("{}: depth PNG must be 16-bit greyscale (got {}-bit, colour type {})", path.string(),
-                            int{head[24]}, int{head[25]}),
-                ErrorCode::kInvalidFile);
-  }
-  if (head_w == 0 || head_h == 0 || head_w > kMaxSide || head_h > kMaxSide ||
-      std::uint64_t{head_w} * head_h > kMaxPixels) {
-    std::fclose(f);
-    throw Error(fmt::format("{}: depth PNG of {} x {} pixels is empty or larger than facet reads ({} x {}, {} pixels)",
-                            path.string(), head_w, head_h, kMaxSide, kMaxSide, kMaxPixels),
-                ErrorCode::kInvalidFile);
-  }
-  std::rewind(f);
   PngError err;
   png_uint_32 w = 0, h = 0;
   int depth = 0, color = 0;
