@@ -12,6 +12,7 @@
 
 #include "facet/calib/hand_eye.hpp"
 #include "facet/calib/hand_eye_sim.hpp"
+#include "facet/calib/image_views.hpp"
 #include "facet/calib/plate_image.hpp"
 #include "facet/calib/kinematics.hpp"
 
@@ -62,14 +63,7 @@ struct ImageSet {
 const ImageSet& imageSet() {
   static const ImageSet set = [] {
     ImageSet s;
-    SimulationParams sp;
-    sp.num_views = 20;
-    sp.noise_px = 0.0;
-    sp.stereo = true;
-    sp.seed = 3;
-    sp.min_visible_fraction = 0.6;
-    sp.image_margin_px = 2.0;
-    s.truth = simulateObservations(sp);
+    s.truth = simulateObservations(imageSetSimulation(20, 3));
     s.images = renderObservationImages(s.truth);
     return s;
   }();
@@ -86,16 +80,7 @@ const Data& imageData() {
     for (std::size_t v = 0; v < set.truth.views.size(); ++v) {
       const PlateDetection left = detectPlate(set.images[v].left, set.truth.plate);
       const PlateDetection right = detectPlate(set.images[v].right, set.truth.plate);
-      if (!left.ok()) continue;
-      HandEyeView view;
-      view.q_rad = set.truth.views[v].q_rad;
-      view.dots_left_px = left.dots_px;
-      view.seen_left = left.seen;
-      if (right.ok()) {
-        view.dots_right_px = right.dots_px;
-        view.seen_right = right.seen;
-      }
-      out.obs.views.push_back(view);
+      if (auto view = viewFromDetections(set.truth.views[v].q_rad, left, &right)) out.obs.views.push_back(*view);
     }
     addPlatePoses(out);
     return out;

@@ -25,16 +25,7 @@ constexpr double kDeg = std::numbers::pi / 180.0;
 
 // 20 stereo views with at least 60 % of the plate in both images, noise-free dots as the truth.
 const HandEyeObservations& truth() {
-  static const HandEyeObservations obs = [] {
-    SimulationParams sp;
-    sp.num_views = 20;
-    sp.noise_px = 0.0;
-    sp.stereo = true;
-    sp.seed = 3;
-    sp.min_visible_fraction = 0.6;
-    sp.image_margin_px = 2.0;
-    return simulateObservations(sp);
-  }();
+  static const HandEyeObservations obs = simulateObservations(imageSetSimulation(20, 3));
   return obs;
 }
 
@@ -78,6 +69,7 @@ TEST(PlateImage, RenderedCalibrationViewsDetectedToATenthOfAPixel) {
   int partial = 0;
   for (const HandEyeView& v : obs.views) partial += v.seen_left.empty() && v.seen_right.empty() ? 0 : 1;
   EXPECT_GE(partial, 3) << "the set must hold views with the plate cut by the border";
+  fmt::print("plate images: {} of {} poses with the plate cut by the border\n", partial, obs.views.size());
 
   DotErrors errors;
   int detected = 0, attempted = 0, min_margin = INT32_MAX;
@@ -95,16 +87,7 @@ TEST(PlateImage, RenderedCalibrationViewsDetectedToATenthOfAPixel) {
       if (d->ok()) min_margin = std::min(min_margin, d->identity_margin);
     if (left.ok()) accumulate(obs.views[v].dots_left_px, obs.views[v].seen_left, left, errors);
     if (right.ok()) accumulate(obs.views[v].dots_right_px, obs.views[v].seen_right, right, errors);
-    if (!left.ok()) continue;
-    HandEyeView view;
-    view.q_rad = obs.views[v].q_rad;
-    view.dots_left_px = left.dots_px;
-    view.seen_left = left.seen;
-    if (right.ok()) {
-      view.dots_right_px = right.dots_px;
-      view.seen_right = right.seen;
-    }
-    kept.push_back(view);
+    if (auto view = viewFromDetections(obs.views[v].q_rad, left, &right)) kept.push_back(*view);
   }
   measured.views = kept;
   const double rms = std::sqrt(errors.sum_sq / std::max(1, errors.n));
@@ -122,7 +105,8 @@ TEST(PlateImage, RenderedCalibrationViewsDetectedToATenthOfAPixel) {
              r.num_views);
   EXPECT_LE(rot, 0.01);
   EXPECT_LE(trans, 0.1);
-  // Today 0.0004° / 0.006 mm; without the correction of each disc's perspective shift 0.0018° / 0.055 mm.
+  // Today 0.0004° / 0.006 mm; with the correction of each disc's perspective shift taken out of the
+  // code once, 0.0018° / 0.055 mm.
   EXPECT_LE(trans, 0.02) << "the dots' perspective shift is no longer removed?";
 }
 

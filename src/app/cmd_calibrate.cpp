@@ -4,8 +4,8 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <filesystem>
-#include <fstream>
 
 #include <cmath>
 #include <numbers>
@@ -79,13 +79,16 @@ void writeRenderedViews(const calib::HandEyeObservations& obs, const std::filesy
 
 void runSimulate(const CalibrateOptions& o) {
   calib::SimulationParams sp;
-  sp.num_views = o.simulate;
-  sp.noise_px = o.render.empty() ? o.noise_px : 0.0;  // rendered: the images carry the noise
+  if (!o.render.empty()) {
+    sp = calib::imageSetSimulation(o.simulate, o.seed, o.min_visible);
+  } else {
+    sp.num_views = o.simulate;
+    sp.noise_px = o.noise_px;
+    sp.seed = o.seed;
+    sp.min_visible_fraction = o.min_visible;
+  }
   sp.outlier_fraction = o.outliers;
-  sp.seed = o.seed;
   sp.stereo = o.stereo;
-  sp.min_visible_fraction = o.min_visible;
-  if (o.min_visible < 1.0) sp.image_margin_px = 2.0;
   const calib::RobotModel robot = o.robot.empty() ? calib::lwr4Nominal() : calib::loadRobotModel(o.robot);
   const calib::HandEyeObservations obs = calib::simulateObservations(sp, robot, cameraOf(o), plateOf(o));
   if (!o.out.empty()) calib::saveObservations(obs, o.out);
@@ -163,17 +166,18 @@ std::vector<calib::ImageResidual> imageResiduals(const calib::ImageObservations&
   return out;
 }
 
-// Dot errors against the truth of a rendered set (truth.json): RMS and worst, over detected dots.
+// Dot errors against the truth of a rendered set (truth.json): RMS and worst, over detected dots of the
+// poses whose joint angles the truth holds.
 void printDotTruth(const calib::ImageObservations& io, const calib::HandEyeObservations& truth) {
   double ss = 0.0, worst = 0.0;
   int n = 0;
   for (std::size_t v = 0; v < io.view_names.size(); ++v) {
-    // --render names the views view-000, view-001, ... in the truth's order; other names have no truth.
-    const std::string& name = io.view_names[v];
-    if (name.size() != 8 || name.rfind("view-", 0) != 0 || name.find_first_not_of("0123456789", 5) != std::string::npos)
-      continue;
-    const auto t = static_cast<std::size_t>(std::stoul(name.substr(5)));
-    if (t >= truth.views.size()) continue;
+    // The truth's view of the same pose: the joint file holds its angles to every digit.
+    const auto match = std::find_if(truth.views.begin(), truth.views.end(), [&](const calib::HandEyeView& t) {
+      return t.q_rad.size() == io.observations.views[v].q_rad.size() && t.q_rad == io.observations.views[v].q_rad;
+    });
+    if (match == truth.views.end()) continue;
+    const auto t = static_cast<std::size_t>(match - truth.views.begin());
     auto add = [&](const std::vector<Eigen::Vector2d>& got, const std::vector<bool>& seen, const std::vector<Eigen::Vector2d>& want) {
       for (std::size_t k = 0; k < got.size() && k < want.size(); ++k) {
         if (!calib::dotSeen(seen, k)) continue;
@@ -186,7 +190,7 @@ void printDotTruth(const calib::ImageObservations& io, const calib::HandEyeObser
       add(io.observations.views[v].dots_right_px, io.observations.views[v].seen_right, truth.views[t].dots_right_px);
   }
   if (n > 0) fmt::print("dots vs truth: RMS {:.4f} px, worst {:.3f} px over {} dots\n", std::sqrt(ss / n), worst, n);
-  else fmt::print("dots vs truth: no pose named view-NNN (as --render names them) to compare\n");
+  else fmt::print("dots vs truth: no pose of the truth file has the images' joint angles\n");
 }
 
 void writeReport(const CalibrateOptions& o, const calib::ImageObservations& io, const nlohmann::json& result) {
@@ -229,10 +233,7 @@ void runFromImages(const CalibrateOptions& o) {
   calib::saveHandEyeResult(r, params, o.out, residuals);
   printResult(r, truth ? truth->ground_truth : std::nullopt);
   fmt::print("wrote {}\n", o.out);
-  if (!o.report.empty()) {
-    std::ifstream in(o.out);
-    writeReport(o, io, nlohmann::json::parse(in));
-  }
+  if (!o.report.empty()) writeReport(o, io, nlohmann::json::parse(calib::toJson(r, params, residuals)));
 }
 
 }  // namespace

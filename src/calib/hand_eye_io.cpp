@@ -383,8 +383,9 @@ void saveObservations(const HandEyeObservations& obs, const std::string& path) {
   writeJson(observationsToJson(obs), path, "observations");
 }
 
-void saveHandEyeResult(const HandEyeResult& r, const HandEyeParams& params, const std::string& path,
-                       const std::vector<ImageResidual>& images) {
+namespace {
+
+json resultToJson(const HandEyeResult& r, const HandEyeParams& params, const std::vector<ImageResidual>& images) {
   json j;
   j["format"] = kResultFormat;
   j["T_flange_cam"] = poseToJson(r.T_flange_cam);
@@ -429,7 +430,20 @@ void saveHandEyeResult(const HandEyeResult& r, const HandEyeParams& params, cons
                              {"dots_seen", i.dots_seen}, {"grid_rms_px", finite(i.grid_rms_px)},
                              {"reprojection_rms_px", finite(i.reprojection_rms_px)}});
   }
-  writeJson(j, path, "hand-eye result");
+  return j;
+}
+
+}  // namespace
+
+std::string toJson(const HandEyeResult& r, const HandEyeParams& params, const std::vector<ImageResidual>& images) {
+  std::string text;
+  dumpReadable(resultToJson(r, params, images), 0, text);
+  return text + "\n";
+}
+
+void saveHandEyeResult(const HandEyeResult& r, const HandEyeParams& params, const std::string& path,
+                       const std::vector<ImageResidual>& images) {
+  writeJson(resultToJson(r, params, images), path, "hand-eye result");
 }
 
 Eigen::Isometry3d loadHandEye(const std::string& path) {

@@ -84,6 +84,20 @@ ImageOutcome detectOne(const std::string& view, const char* camera, const std::f
 
 }  // namespace
 
+std::optional<HandEyeView> viewFromDetections(const Eigen::VectorXd& q_rad, const PlateDetection& left,
+                                              const PlateDetection* right) {
+  if (!left.ok()) return std::nullopt;
+  HandEyeView view;
+  view.q_rad = q_rad;
+  view.dots_left_px = left.dots_px;
+  view.seen_left = left.seen;
+  if (right != nullptr && right->ok()) {
+    view.dots_right_px = right->dots_px;
+    view.seen_right = right->seen;
+  }
+  return view;
+}
+
 ImageObservations observationsFromImages(const std::vector<ImageView>& views, const HandEyeObservations& setup,
                                          const ImageViewsParams& params) {
   validatePlate(setup.plate);
@@ -96,18 +110,10 @@ ImageObservations observationsFromImages(const std::vector<ImageView>& views, co
     ImageOutcome left = detectOne(v.name, "left", v.left, setup.plate, params);
     std::optional<ImageOutcome> right;
     if (!v.right.empty()) right = detectOne(v.name, "right", v.right, setup.plate, params);
-    if (left.detection.ok()) {
-      HandEyeView hv;
-      hv.q_rad = v.q_rad;
-      hv.dots_left_px = left.detection.dots_px;
-      hv.seen_left = left.detection.seen;
+    if (auto hv = viewFromDetections(v.q_rad, left.detection, right ? &right->detection : nullptr)) {
       left.used = true;
-      if (right && right->detection.ok()) {
-        hv.dots_right_px = right->detection.dots_px;
-        hv.seen_right = right->detection.seen;
-        right->used = true;
-      }
-      out.observations.views.push_back(std::move(hv));
+      if (right) right->used = !hv->dots_right_px.empty();
+      out.observations.views.push_back(std::move(*hv));
       out.view_names.push_back(v.name);
     }
     out.images.push_back(std::move(left));

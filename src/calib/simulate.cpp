@@ -233,6 +233,17 @@ HandEyeObservations simulateObservations(const SimulationParams& params, const R
   return obs;
 }
 
+SimulationParams imageSetSimulation(int num_views, std::uint64_t seed, double min_visible_fraction) {
+  SimulationParams sp;
+  sp.num_views = num_views;
+  sp.seed = seed;
+  sp.noise_px = 0.0;
+  sp.stereo = true;
+  sp.min_visible_fraction = min_visible_fraction;
+  sp.image_margin_px = 2.0;
+  return sp;
+}
+
 std::vector<ViewImages> renderObservationImages(const HandEyeObservations& obs, const PlateImageParams& base) {
   if (!obs.ground_truth) throw Error("plate images: the observations carry no ground truth to render from");
   constexpr int kGlareEvery = 5;

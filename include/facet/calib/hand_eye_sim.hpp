@@ -32,6 +32,10 @@ struct SimulationParams {
   Eigen::Isometry3d T_flange_cam = nominalFlangeCam();
 };
 
+/// The simulation behind a rendered image set: stereo, noise-free dots (the images carry the noise),
+/// at least `min_visible_fraction` of the plate in both images, dots 2 px inside the border seen.
+SimulationParams imageSetSimulation(int num_views, std::uint64_t seed, double min_visible_fraction = 0.6);
+
 /// Draws views at random joint configurations within limits where the whole plate is in view;
 /// the plate lies on a table below the viewing pose. Fills ground_truth.
 /// Throws facet::Error on bad parameters or when no such configurations are found.

@@ -13,6 +13,7 @@
 #include <Eigen/Core>
 
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -59,6 +60,11 @@ struct ImageViewsParams {
 /// params.min_views poses remain, or naming a pose whose joints do not fit the robot.
 ImageObservations observationsFromImages(const std::vector<ImageView>& views, const HandEyeObservations& setup,
                                          const ImageViewsParams& params = {});
+
+/// The hand-eye view of one pose from its detections: nullopt unless the left image's plate was found
+/// (the plate pose starts from it); the right one's dots join where found.
+std::optional<HandEyeView> viewFromDetections(const Eigen::VectorXd& q_rad, const PlateDetection& left,
+                                              const PlateDetection* right);
 
 /// RMS in pixels of view v's seen dots (left camera, or right with `right`) against their
 /// reprojection through the calibrated chain base → flange → camera; NaN where the view has no
