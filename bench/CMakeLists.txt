@@ -53,3 +53,26 @@ target_link_libraries(bench_recog PRIVATE ${PCL_LIBRARIES})
 # GCC 12 reports a false -Warray-bounds in Eigen::umeyama (float, SSE loads), which PCL's registration
 # templates instantiate in this file; -Werror (ci preset) would stop the build on it.
 target_compile_options(bench_recog PRIVATE -Wno-array-bounds)
+
+# One short run of every benchmark binary as a test (label "bench"; bench/smoke.py): each selected row
+# runs once at a tiny minimum time, no row may stop with an error (the peers' disagreement with their
+# reference ends a row so), and the named agreement counters must be reported and within bounds. So a
+# backend or peer that stops agreeing fails `make test` and CI, not only a benchmark run by hand.
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+function(facet_bench_smoke name filter)
+  add_test(NAME bench_smoke_${name}
+    COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/smoke.py $<TARGET_FILE:${name}> "${filter}"
+            ${CMAKE_CURRENT_BINARY_DIR}/smoke_${name}.json ${ARGN})
+  set_tests_properties(bench_smoke_${name} PROPERTIES LABELS bench TIMEOUT 300 ENVIRONMENT FACET_VK_VALIDATION=fatal)
+endfunction()
+facet_bench_smoke(bench_brep "brep/(build|validate)/6$")
+facet_bench_smoke(bench_projection "projectPair/.*/20faces/" "face_id_agree>=0.999" "flags_agree>=0.999")
+if(TARGET bench_nbv)
+  facet_bench_smoke(bench_nbv "nbv/score/16candidates/188x120/" "same_best==1" "total_diff_max<=0.25" "face_id_agree_min>=0.999")
+endif()
+facet_bench_smoke(bench_change "classify/200faces/")
+facet_bench_smoke(bench_handeye "handeye/(park_martin_closed_form|ceres_refined_no_cov|opencv_park)$")
+facet_bench_smoke(bench_recon "recon/(facet|pcl)/table_752x480")
+facet_bench_smoke(bench_register "register/50$")
+facet_bench_smoke(bench_pipeline "BM_(Reconstruct|Classify)")
+facet_bench_smoke(bench_recog "recog/facet/single/" "recall>=0.9" "precision>=0.95")

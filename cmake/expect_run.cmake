@@ -1,7 +1,12 @@
 # Runs a command and checks both its exit status and its output (ctest's PASS_REGULAR_EXPRESSION alone
 # ignores the exit status). Used through facet_add_expect_test() (cmake/FacetExpect.cmake):
 #
-#   cmake -DEXPECT_EXIT=0|nonzero -DEXPECT_OUTPUT=<regex> [-DREQUIRES=<file>] -P expect_run.cmake -- <command> <args>...
+#   cmake -DEXPECT_EXIT=<status> -DEXPECT_OUTPUT=<regex> [-DREQUIRES=<file>] -P expect_run.cmake -- <command> <args>...
+#
+# EXPECT_EXIT is the exact exit status (facet's CLI: 0 done, 1 refused input or failed check, 2 an
+# unexpected exception). Any other status fails, and so does a command killed by a signal (execute_process
+# then gives a text such as "Child aborted", not a number) and any sanitizer report in the output, whatever
+# the status: a crash or a memory error never passes for a clean refusal.
 #
 # With REQUIRES naming a file that is absent, prints "facet-test-skipped: ..." (the test's
 # SKIP_REGULAR_EXPRESSION) unless FACET_REQUIRE_SHARED_DATA is set, which makes it a failure.
@@ -27,13 +32,22 @@ if(REQUIRES AND NOT EXISTS "${REQUIRES}")
   message(FATAL_ERROR "shared data required (FACET_REQUIRE_SHARED_DATA) but not found: ${REQUIRES}")
 endif()
 
+if(NOT EXPECT_EXIT MATCHES "^[0-9]+$")
+  message(FATAL_ERROR "expect_run.cmake: EXPECT_EXIT must be an exit status (a number), not '${EXPECT_EXIT}'")
+endif()
+
 execute_process(COMMAND ${command} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE out)
 message("${out}")
-if(EXPECT_EXIT STREQUAL "nonzero")
-  if(rc EQUAL 0)
-    message(FATAL_ERROR "expected a non-zero exit status, got 0")
+if(NOT "${rc}" MATCHES "^[0-9]+$")
+  message(FATAL_ERROR "the command did not exit, it ended with: ${rc} (expected exit status ${EXPECT_EXIT})")
+endif()
+foreach(report "ERROR: AddressSanitizer" "ERROR: LeakSanitizer" "runtime error: " "WARNING: ThreadSanitizer")
+  string(FIND "${out}" "${report}" at)
+  if(NOT at EQUAL -1)
+    message(FATAL_ERROR "the output holds a sanitizer report ('${report}'): see above")
   endif()
-elseif(NOT "${rc}" STREQUAL "${EXPECT_EXIT}")
+endforeach()
+if(NOT rc EQUAL EXPECT_EXIT)
   message(FATAL_ERROR "expected exit status ${EXPECT_EXIT}, got ${rc}")
 endif()
 if(DEFINED EXPECT_OUTPUT AND NOT "${out}" MATCHES "${EXPECT_OUTPUT}")

@@ -74,6 +74,7 @@ set(FACET_SENSOR_SOURCES
   sensor/camera.cpp)
 set(FACET_GPU_SOURCES
   gpu/vk_context.cpp
+  gpu/pin_modules.cpp
   gpu/mesh.cpp
   gpu/cpu_reference.cpp
   gpu/projector.cpp

@@ -1,24 +1,21 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-# One test binary per module: facet_add_test(name [NO_VULKAN] sources...). NO_VULKAN binaries run with
-# LeakSanitizer under the sanitize preset; the others cannot, because the Vulkan loader unloads Mesa's
-# driver at vkDestroyInstance and its allocations then show as leaks from an unknown module.
+# One test binary per module: facet_add_test(name [ONE_PROCESS] sources...). Under the sanitize preset
+# every test runs with LeakSanitizer (CMakePresets.json; the Vulkan drivers are kept loaded so that their
+# caches are not taken for leaks: src/gpu/pin_modules.cpp); test_leak_check*.cpp prove it is on.
 #
 # The environment is set on the discovered tests by a script that ctest includes after the discovery
 # (TEST_INCLUDE_FILES), not through gtest_discover_tests(PROPERTIES ENVIRONMENT ...): CMake 3.25 writes
 # each element of a list-valued property there as a separate argument, so ctest kept only the first
-# variable and LeakSanitizer was never on (tests/test_leak_check.cpp proves it is now).
+# variable.
 #
 # ONE_PROCESS runs the whole binary as one ctest test instead of one process per gtest test: for
 # binaries whose tests share setup that is too slow to repeat per process (the view planner's
 # candidates: their inverse kinematics takes 1 s in release and 80-120 s under the sanitizers).
 function(facet_add_test name)
-  cmake_parse_arguments(PARSE_ARGV 1 ARG "NO_VULKAN;ONE_PROCESS" "" "")
+  cmake_parse_arguments(PARSE_ARGV 1 ARG "ONE_PROCESS" "" "")
   set(env FACET_VK_VALIDATION=fatal)
-  if(ARG_NO_VULKAN AND FACET_SANITIZE)
-    list(APPEND env "ASAN_OPTIONS=detect_leaks=1:abort_on_error=1")
-  endif()
   add_executable(${name} ${ARG_UNPARSED_ARGUMENTS})
   target_link_libraries(${name} PRIVATE facet facet_warnings GTest::gtest_main fmt::fmt nlohmann_json::nlohmann_json)
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/src ${CMAKE_CURRENT_SOURCE_DIR})
@@ -43,8 +40,8 @@ function(facet_set_discovered_environment target env)
   set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${script})
 endfunction()
 
-facet_add_test(test_brep NO_VULKAN test_brep.cpp test_polygon.cpp test_brep_io.cpp test_leak_check.cpp)
-facet_add_test(test_projection test_projection.cpp)
+facet_add_test(test_brep test_brep.cpp test_polygon.cpp test_brep_io.cpp test_leak_check.cpp)
+facet_add_test(test_projection test_projection.cpp test_leak_check_vulkan.cpp)
 target_link_libraries(test_projection PRIVATE GTest::gmock)
 facet_add_test(test_change test_change.cpp)
 # heap allocations per view after warm-up (a counting operator new in this binary only)
@@ -61,7 +58,7 @@ add_dependencies(test_track facet_cli)
 # view-to-world registration on simulated views (real-data cases in test_real)
 facet_add_test(test_registration test_registration.cpp)
 # calib tests
-facet_add_test(test_calib NO_VULKAN test_calib.cpp test_plate_image.cpp test_leak_check.cpp)
+facet_add_test(test_calib test_calib.cpp test_plate_image.cpp test_leak_check.cpp)
 include(${PROJECT_SOURCE_DIR}/cmake/FacetOpenCV.cmake)
 facet_find_opencv_calib3d()
 target_link_libraries(test_calib PRIVATE facet::opencv_calib3d)  # closed forms the refinement must beat
@@ -95,7 +92,7 @@ facet_add_expect_test(cli_version EXIT 0 OUTPUT "facet ${PROJECT_VERSION}" COMMA
 facet_add_expect_test(cli_demo EXIT 0 OUTPUT "no violations" COMMAND facet_cli demo --quick --out ${CMAKE_CURRENT_BINARY_DIR}/cli_demo)
 facet_add_expect_test(cli_validate_good EXIT 0 OUTPUT "valid B-Rep"
   COMMAND facet_cli brep validate ${CMAKE_CURRENT_BINARY_DIR}/cli_demo/sample_scene.json)
-facet_add_expect_test(cli_validate_broken EXIT nonzero OUTPUT "face 7 \\(input #0\\): hole 0 lies \\(partly\\) outside"
+facet_add_expect_test(cli_validate_broken EXIT 1 OUTPUT "face 7 \\(input #0\\): hole 0 lies \\(partly\\) outside"
   COMMAND facet_cli brep validate ${CMAKE_CURRENT_SOURCE_DIR}/data/broken_hole_outside.json)
 facet_add_expect_test(cli_export EXIT 0 OUTPUT "export.obj"
   COMMAND facet_cli brep export ${CMAKE_CURRENT_BINARY_DIR}/cli_demo/sample_scene.json
@@ -104,7 +101,7 @@ set_tests_properties(cli_validate_good cli_export PROPERTIES DEPENDS cli_demo)
 
 # The module chain (docs/architecture.md): the build runs cmake/check_layering.cmake on the tree before
 # compiling; here it must refuse a tree with a wrong-way public include and a wrong-way private one.
-facet_add_expect_test(layering_refuses_wrong_way_includes EXIT nonzero
+facet_add_expect_test(layering_refuses_wrong_way_includes EXIT 1
   OUTPUT "include/facet/brep/bad.hpp: .*includes module tracker, but brep may include only: brep, core.*src/change/bad.cpp: .*includes module recon, but change may include only: change, gpu, brep, core, sensor.*2 wrong-way include"
   COMMAND ${CMAKE_COMMAND} -DROOT=${CMAKE_CURRENT_SOURCE_DIR}/data/layering_wrong "-DGRAPH=${FACET_MODULE_GRAPH_ARG}"
           -P ${PROJECT_SOURCE_DIR}/cmake/check_layering.cmake)
@@ -126,7 +123,7 @@ set(FACET_REAL_CLOUD ${PROJECT_SOURCE_DIR}/../shared/data/real/laptop_box_floor_
 facet_add_expect_test(cli_reconstruct EXIT 0 OUTPUT "validate\\(\\): no violations" REQUIRES ${FACET_REAL_CLOUD}
   COMMAND facet_cli reconstruct ${FACET_REAL_CLOUD}
           --out ${CMAKE_CURRENT_BINARY_DIR}/cli_recon/laptop_box_floor_0.json --png ${CMAKE_CURRENT_BINARY_DIR}/cli_recon)
-facet_add_expect_test(cli_reconstruct_not_pcd EXIT nonzero OUTPUT "not a PCD file"
+facet_add_expect_test(cli_reconstruct_not_pcd EXIT 1 OUTPUT "not a PCD file"
   COMMAND facet_cli reconstruct ${CMAKE_CURRENT_SOURCE_DIR}/data/broken_hole_outside.json
           --out ${CMAKE_CURRENT_BINARY_DIR}/cli_recon/never.json)
 
@@ -142,12 +139,12 @@ facet_add_expect_test(cli_calibrate_images EXIT 0
 set_tests_properties(cli_calibrate_render PROPERTIES FIXTURES_SETUP calibrate_images)
 set_tests_properties(cli_calibrate_images PROPERTIES FIXTURES_REQUIRED calibrate_images FIXTURES_SETUP calibrate_report)
 # The same images against a plate of another code: no image identifies, so the calibration is refused.
-facet_add_expect_test(cli_calibrate_images_too_few EXIT nonzero
+facet_add_expect_test(cli_calibrate_images_too_few EXIT 1
   OUTPUT "plate was found in the left image of 0 of 20 poses, at least 3 needed; rejected:.*view-000.left.png \\(left\\): not identified"
   COMMAND facet_cli calibrate --images ${FACET_CAL_OUT}/images --joints ${FACET_CAL_OUT}/images/joints.txt
           --plate ${CMAKE_CURRENT_SOURCE_DIR}/data/plate_other_code.json --out ${FACET_CAL_OUT}/never.json)
 set_tests_properties(cli_calibrate_images_too_few PROPERTIES FIXTURES_REQUIRED calibrate_images)
-facet_add_expect_test(cli_calibrate_images_need_joints EXIT nonzero OUTPUT "--images needs --joints FILE"
+facet_add_expect_test(cli_calibrate_images_need_joints EXIT 1 OUTPUT "--images needs --joints FILE"
   COMMAND facet_cli calibrate --images ${FACET_CAL_OUT}/images --out ${FACET_CAL_OUT}/never.json)
 
 # render / classify / update on files: a box on the table, then a view without it.
@@ -156,17 +153,24 @@ facet_add_expect_test(cli_render EXIT 0 OUTPUT "3 faces measurable.*valid.png"
   COMMAND facet_cli render --world ${FACET_TEST_DATA}/world_box.json
           --pose ${FACET_TEST_DATA}/pose_oblique.txt --calib ${PROJECT_SOURCE_DIR}/calib/ensenso_n10.json
           --out ${CMAKE_CURRENT_BINARY_DIR}/cli_render)
+# FACET_FAULT (facet/core/fault.hpp) is read at the first call of any fault site; a malformed one is an
+# error that names it, not a silently unarmed run.
+facet_add_expect_test(cli_fault_malformed EXIT 1 OUTPUT "FACET_FAULT: 'no-such-site:1' is not site:n with n >= 1"
+  ENV FACET_FAULT=update:2,no-such-site:1
+  COMMAND facet_cli render --world ${FACET_TEST_DATA}/world_box.json
+          --pose ${FACET_TEST_DATA}/pose_oblique.txt --calib ${PROJECT_SOURCE_DIR}/calib/ensenso_n10.json
+          --out ${CMAKE_CURRENT_BINARY_DIR}/cli_fault_malformed)
 facet_add_expect_test(cli_classify EXIT 0 OUTPUT "0 added, 1 validated, 2 removed, 3 occluded"
   COMMAND facet_cli classify --world ${FACET_TEST_DATA}/world_box.json
           --current ${FACET_TEST_DATA}/current_empty.json --pose ${FACET_TEST_DATA}/pose_oblique.txt
           --calib ${PROJECT_SOURCE_DIR}/calib/ensenso_n10.json --out ${CMAKE_CURRENT_BINARY_DIR}/cli_classify)
 # The view's measurement as the evidence: the option reads the cloud (and says what is wrong with it).
-facet_add_expect_test(cli_classify_cloud_not_pcd EXIT nonzero OUTPUT "not a PCD file"
+facet_add_expect_test(cli_classify_cloud_not_pcd EXIT 1 OUTPUT "not a PCD file"
   COMMAND facet_cli classify --world ${FACET_TEST_DATA}/world_box.json
           --current ${FACET_TEST_DATA}/current_empty.json --pose ${FACET_TEST_DATA}/pose_oblique.txt
           --calib ${PROJECT_SOURCE_DIR}/calib/ensenso_n10.json --cloud ${FACET_TEST_DATA}/world_box.json
           --out ${CMAKE_CURRENT_BINARY_DIR}/cli_classify_cloud)
-facet_add_expect_test(cli_classify_depth_needs_intrinsics EXIT nonzero OUTPUT "classify: --depth needs --intrinsics K"
+facet_add_expect_test(cli_classify_depth_needs_intrinsics EXIT 1 OUTPUT "classify: --depth needs --intrinsics K"
   COMMAND facet_cli classify --world ${FACET_TEST_DATA}/world_box.json
           --current ${FACET_TEST_DATA}/current_empty.json --pose ${FACET_TEST_DATA}/pose_oblique.txt
           --calib ${PROJECT_SOURCE_DIR}/calib/ensenso_n10.json --depth ${FACET_TEST_DATA}/world_box.json
@@ -176,7 +180,7 @@ facet_add_expect_test(cli_update EXIT 0 OUTPUT "6 -> 1 world faces.*5 deleted.*o
           --current ${FACET_TEST_DATA}/current_empty.json --pose ${FACET_TEST_DATA}/pose_oblique.txt
           --calib ${PROJECT_SOURCE_DIR}/calib/ensenso_n10.json --out ${CMAKE_CURRENT_BINARY_DIR}/cli_update_world.json
           --report ${CMAKE_CURRENT_BINARY_DIR}/cli_update_report.json --png ${CMAKE_CURRENT_BINARY_DIR}/cli_update_png)
-facet_add_expect_test(cli_update_bad_pose EXIT nonzero OUTPUT "pose file holds .*which is not a number"
+facet_add_expect_test(cli_update_bad_pose EXIT 1 OUTPUT "pose file holds .*which is not a number"
   COMMAND facet_cli update --world ${FACET_TEST_DATA}/world_box.json
           --current ${FACET_TEST_DATA}/current_empty.json --pose ${FACET_TEST_DATA}/world_box.json
           --calib ${PROJECT_SOURCE_DIR}/calib/ensenso_n10.json --out ${CMAKE_CURRENT_BINARY_DIR}/x.json
@@ -189,7 +193,7 @@ facet_add_expect_test(cli_update_intrinsics EXIT 0 OUTPUT "6 -> 1 world faces.*5
           --current ${FACET_TEST_DATA}/current_empty.json --pose ${FACET_TEST_DATA}/pose_oblique.txt
           --intrinsics ${FACET_TEST_DATA}/n10_intrinsics.txt --size 752x480 --out ${CMAKE_CURRENT_BINARY_DIR}/cli_update_k_world.json
           --report ${CMAKE_CURRENT_BINARY_DIR}/cli_update_k_report.json --state ${CMAKE_CURRENT_BINARY_DIR}/cli_update_state.json)
-facet_add_expect_test(cli_update_intrinsics_needs_size EXIT nonzero OUTPUT "update: --intrinsics needs --size WxH"
+facet_add_expect_test(cli_update_intrinsics_needs_size EXIT 1 OUTPUT "update: --intrinsics needs --size WxH"
   COMMAND facet_cli update --world ${FACET_TEST_DATA}/world_box.json
           --current ${FACET_TEST_DATA}/current_empty.json --pose ${FACET_TEST_DATA}/pose_oblique.txt
           --intrinsics ${FACET_TEST_DATA}/n10_intrinsics.txt --out ${CMAKE_CURRENT_BINARY_DIR}/x.json
@@ -198,7 +202,7 @@ facet_add_expect_test(cli_update_intrinsics_needs_size EXIT nonzero OUTPUT "upda
 # defaults), one line per view, nothing deleted or refused in 15 views, and the report's path.
 facet_add_expect_test(cli_track EXIT 0 OUTPUT "\\[15/15\\] frame-000014: C [0-9]+ faces.*15 views: 0 deleted in all, 0 refused.*median per view.*report: .*report.html"
   COMMAND facet_cli track ${PROJECT_SOURCE_DIR}/data/real/apc_shelf --depth-scale 0.0001 --out ${CMAKE_CURRENT_BINARY_DIR}/cli_track)
-facet_add_expect_test(cli_track_needs_depth_scale EXIT nonzero OUTPUT "depth images need --depth-scale"
+facet_add_expect_test(cli_track_needs_depth_scale EXIT 1 OUTPUT "depth images need --depth-scale"
   COMMAND facet_cli track ${PROJECT_SOURCE_DIR}/data/real/apc_shelf --out ${CMAKE_CURRENT_BINARY_DIR}/cli_track_never)
 
 # recognize on files: the 100 mm box on the table (world_box.json) among three models
@@ -222,13 +226,13 @@ facet_add_expect_test(cli_update_reads_recognized EXIT 0 OUTPUT "6 -> 1 world fa
           --report ${FACET_RECOG_OUT}/update_report.json)
 set_tests_properties(cli_update_reads_recognized PROPERTIES DEPENDS cli_recognize)
 file(MAKE_DIRECTORY ${FACET_RECOG_OUT}/empty_objects)
-facet_add_expect_test(cli_recognize_empty_objects EXIT nonzero OUTPUT "--objects .*empty_objects: no object models in the folder"
+facet_add_expect_test(cli_recognize_empty_objects EXIT 1 OUTPUT "--objects .*empty_objects: no object models in the folder"
   COMMAND facet_cli recognize --world ${FACET_TEST_DATA}/world_box.json --objects ${FACET_RECOG_OUT}/empty_objects
           --out ${FACET_RECOG_OUT}/never.json)
-facet_add_expect_test(cli_recognize_missing_world EXIT nonzero OUTPUT "--world .*no_such_world.json: no such file"
+facet_add_expect_test(cli_recognize_missing_world EXIT 1 OUTPUT "--world .*no_such_world.json: no such file"
   COMMAND facet_cli recognize --world ${FACET_TEST_DATA}/no_such_world.json --objects ${FACET_TEST_DATA}/recog_objects
           --out ${FACET_RECOG_OUT}/never.json)
-facet_add_expect_test(cli_recognize_invalid_world EXIT nonzero OUTPUT "broken_hole_outside.json: .*hole 0 lies \\(partly\\) outside"
+facet_add_expect_test(cli_recognize_invalid_world EXIT 1 OUTPUT "broken_hole_outside.json: .*hole 0 lies \\(partly\\) outside"
   COMMAND facet_cli recognize --world ${FACET_TEST_DATA}/broken_hole_outside.json --objects ${FACET_TEST_DATA}/recog_objects
           --out ${FACET_RECOG_OUT}/never.json)
 
@@ -240,6 +244,18 @@ if(NOT FACET_SANITIZE)
   facet_add_expect_test(cli_eval_hard_scenes EXIT 0 OUTPUT "pose error robot: mean"
     COMMAND facet_cli eval --scenes 1 --seeds 1 --recognizer facet --arm round --touching 1 --stacks 1 --pose-error robot
             --out ${CMAKE_CURRENT_BINARY_DIR}/cli_eval_hard)
+  # A run that fails (an injected fault in its second update) fails the evaluation: exit 1 naming it,
+  # after every output is written.
+  facet_add_expect_test(cli_eval_failed_run EXIT 1
+    OUTPUT "wrote .*eval.json.*eval: the evaluation failed: fixed \\(oracle\\): 1 run failed \\(first: .*update: injected fault"
+    ENV FACET_FAULT=update:2
+    COMMAND facet_cli eval --scenes 1 --seeds 1 --recognizer oracle --out ${CMAKE_CURRENT_BINARY_DIR}/cli_eval_failed)
+  # The demo likewise: a failed evaluation run ends it non-zero (cli_demo is the clean run). The quick
+  # scenarios take 11 views, so the 12th update is the evaluation's first.
+  facet_add_expect_test(cli_demo_failed_run EXIT 1
+    OUTPUT "FAILED: fixed \\(facet\\): 1 run failed.*demo: fixed \\(facet\\): 1 run failed"
+    ENV FACET_FAULT=update:12
+    COMMAND facet_cli demo --quick --out ${CMAKE_CURRENT_BINARY_DIR}/cli_demo_failed)
 endif()
 set(FACET_EXPLORE_OUT ${CMAKE_CURRENT_BINARY_DIR}/cli_explore)
 facet_add_expect_test(cli_explore EXIT 0
@@ -250,7 +266,7 @@ facet_add_expect_test(cli_explore_outputs EXIT 0 OUTPUT "\"format\": \"facet.exp
   COMMAND ${CMAKE_COMMAND} -E cat ${FACET_EXPLORE_OUT}/views.json ${FACET_EXPLORE_OUT}/result.json)
 facet_add_expect_test(cli_explore_world_valid EXIT 0 OUTPUT "valid B-Rep" COMMAND facet_cli brep validate ${FACET_EXPLORE_OUT}/world.json)
 set_tests_properties(cli_explore_outputs cli_explore_world_valid PROPERTIES DEPENDS cli_explore)
-facet_add_expect_test(cli_run_planned_scenario EXIT nonzero OUTPUT "explore_arm: mode 'planned': .*run it with `facet explore`"
+facet_add_expect_test(cli_run_planned_scenario EXIT 1 OUTPUT "explore_arm: mode 'planned': .*run it with `facet explore`"
   COMMAND facet_cli run ${PROJECT_SOURCE_DIR}/data/scenarios/explore_arm.json --out ${CMAKE_CURRENT_BINARY_DIR}/cli_run_planned)
 
 # report.html in headless Chromium (tests/report_browser.py) on what cli_demo (demo --quick),
@@ -279,10 +295,12 @@ set_tests_properties(cli_demo cli_reconstruct cli_render cli_classify cli_update
 # CI runs the short one; `make soak` (ctest label "long") the 10,000-view one.
 add_executable(facet_soak soak.cpp)
 target_link_libraries(facet_soak PRIVATE facet facet_warnings CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json)
-# Under ASan, freed memory sits in quarantine and resident memory says nothing about growth (the release
-# run checks that); there the short soak checks everything else, on fewer views.
+# Under ASan, freed memory sits in quarantine and resident memory says nothing about growth, and the
+# sanitizers' costs say nothing about a view's time (the release run checks both); there the short soak
+# checks everything else, on fewer views. Its timing gate (p99 within 2 x the median) measures the
+# machine as much as facet when other tests run beside it: the release soak runs alone (RUN_SERIAL).
 if(FACET_SANITIZE)
-  set(FACET_SOAK_SHORT --views 120 --warmup 40 --max-rss-growth-mb 1000)
+  set(FACET_SOAK_SHORT --views 120 --warmup 40 --max-rss-growth-mb 1000 --max-p99-ratio 0)
 else()
   set(FACET_SOAK_SHORT --views 300 --warmup 100)
 endif()
@@ -301,4 +319,7 @@ endif()
 add_test(NAME soak_long COMMAND facet_soak --views 10000 --warmup 1000 --seed 1
   --json ${PROJECT_BINARY_DIR}/soak_long.json)
 set_tests_properties(soak_short PROPERTIES TIMEOUT 900 ENVIRONMENT FACET_VK_VALIDATION=fatal)
+if(NOT FACET_SANITIZE)
+  set_tests_properties(soak_short PROPERTIES RUN_SERIAL TRUE)
+endif()
 set_tests_properties(soak_long PROPERTIES TIMEOUT 3600 LABELS long ENVIRONMENT FACET_VK_VALIDATION=fatal)

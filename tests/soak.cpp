@@ -117,7 +117,7 @@ int main(int argc, char** argv) {
   app.add_option("--warmup", warmup, "views before memory and times count")->check(CLI::NonNegativeNumber);
   app.add_option("--seed", seed, "scene, pose and event draws");
   app.add_option("--max-rss-growth-mb", max_rss_growth_mb, "allowed resident-memory growth after warm-up");
-  app.add_option("--max-p99-ratio", max_p99_ratio, "allowed p99 / median of the good views' time");
+  app.add_option("--max-p99-ratio", max_p99_ratio, "allowed p99 / median of the good views' time (0: not checked)");
   app.add_option("--json", json_path, "write the figures here too");
   app.add_flag("--cpu", cpu, "CPU reference projector for the tracker and the sensor (no Vulkan)");
   // Off by default: on lavapipe every re-opened device costs resident memory (about 140 KB in the
@@ -257,7 +257,7 @@ int main(int argc, char** argv) {
     if (changed_by_bad) failures.push_back(fmt::format("{} bad views changed the world", changed_by_bad));
     if (invalid) failures.push_back(fmt::format("the world failed validate() after {} views", invalid));
     if (growth > max_rss_growth_mb) failures.push_back(fmt::format("resident memory grew {:.2f} MB", growth));
-    if (median > 0 && p99 > max_p99_ratio * median) {
+    if (max_p99_ratio > 0 && median > 0 && p99 > max_p99_ratio * median) {
       failures.push_back(fmt::format("p99 {:.1f} ms is over {} x the median {:.1f} ms", p99, max_p99_ratio, median));
     }
     for (const auto& f : failures) std::fprintf(stderr, "SOAK FAIL: %s\n", f.c_str());

@@ -11,12 +11,14 @@
 
 #include <chrono>
 #include <fstream>
+#include <map>
 #include <random>
 
 #include "facet/core/error.hpp"
 #include "facet/sim/objects.hpp"
 #include "facet/sim/run.hpp"
 #include "facet/sim/scene.hpp"
+#include "facet/update/update.hpp"
 
 int main(int argc, char** argv) {
   using namespace facet;
@@ -55,7 +57,8 @@ int main(int argc, char** argv) {
     const auto t0 = std::chrono::steady_clock::now();
     nlohmann::json out = {{"views", views}, {"objects", objects}, {"seed", seed}, {"pose_error", pose_error},
                           {"registration", registration}, {"candidates", candidates.size()}};
-    std::size_t false_removals = 0, removed = 0, deleted = 0;
+    std::size_t false_removals = 0, removed = 0, deleted = 0, unrecorded = 0;
+    std::map<std::string, std::size_t> by_rule;  // the deletions by rule: in an unchanging scene only merges
     bool ok = true;
     try {
       const sim::ScenarioResult r = runner.run(scenario);
@@ -63,6 +66,8 @@ int main(int argc, char** argv) {
         false_removals += v.false_removals.size();
         removed += v.removed.size();
         deleted += v.deleted;
+        unrecorded += v.unrecorded_deletions.size();
+        for (const auto& d : v.update.deleted) ++by_rule[update::toString(d.rule)];
       }
       out["pose_error_applied"] = sim::describePoseError(r.pose_error);
       out["world_faces"] = r.world.faces().size();
@@ -75,8 +80,18 @@ int main(int argc, char** argv) {
     out["false_removals"] = false_removals;
     out["removed"] = removed;
     out["deleted"] = deleted;  // merges included
+    out["deleted_by_rule"] = by_rule;
+    out["unrecorded_deletions"] = unrecorded;
+    // Nothing moves: every deletion is a face merged into another (or superseded by a better fit of the
+    // same surface); a deletion by any removal rule, or one the bookkeeping cannot judge, fails.
+    std::size_t removal_deletions = 0;
+    for (const auto& [rule, n] : by_rule) {
+      if (rule != update::toString(update::DeletionRule::kMerged) && rule != update::toString(update::DeletionRule::kSuperseded))
+        removal_deletions += n;
+    }
+    out["removal_deletions"] = removal_deletions;
     out["seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    ok = ok && false_removals == 0;
+    ok = ok && false_removals == 0 && unrecorded == 0 && removal_deletions == 0;
     out["passed"] = ok;
     fmt::print("{}\n", out.dump(1));
     if (!json_path.empty()) std::ofstream(json_path) << out.dump(1) << "\n";

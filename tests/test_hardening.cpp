@@ -175,6 +175,42 @@ TEST_F(FaultTest, ReconstructionFailure) {
   EXPECT_TRUE(tracker.world().validate().empty());
 }
 
+// A fault in each later stage of a view (registration, update, the recogniser after the update):
+// integrate throws naming the stage, and the tracker's whole state (world, face history, hypotheses,
+// view count: stateJson) is byte-for-byte what it was; the same view then goes through.
+TEST_F(FaultTest, EachStageOfAViewFailsCleanlyAndLeavesTheWholeStateAsItWas) {
+  TrackerConfig config = trackerConfig();
+  config.recognize = true;
+  brep::ObjectDatabase database;
+  database.add(brep::ObjectModel{.name = "cube", .brep = BRep::build(brep::shapes::box({0.1, 0.1, 0.1}))});
+  SceneTracker tracker(config, database);
+  const BRep scene = testing::boxGridScene(20);
+  const recon::OrganizedCloud cloud = recon::renderCloud(scene, sensor::nominalEnsensoN10().camera.left, kOblique);
+  double time_s = 0;  // each view later than the last, so an update changes the faces' history too
+  tracker.integrate(cloud, kOblique, {}, time_s);
+  ASSERT_TRUE(config.registration.enabled);
+  const std::pair<fault::Site, const char*> stages[] = {{fault::Site::kReconstruction, "reconstruct: injected fault"},
+                                                        {fault::Site::kRegistration, "registration: injected fault"},
+                                                        {fault::Site::kUpdate, "update: injected fault"},
+                                                        {fault::Site::kRecognition, "recognizer: injected fault"}};
+  for (const auto& [site, what] : stages) {
+    SCOPED_TRACE(fault::toString(site));
+    const std::string before = tracker.stateJson();
+    const std::uint64_t fired = fault::injected(site);
+    fault::failNth(site, 1);
+    time_s += 1;
+    const std::string message = errorOf([&] { tracker.integrate(cloud, kOblique, {}, time_s); });
+    EXPECT_EQ(fault::injected(site), fired + 1) << "the stage was not reached";
+    EXPECT_THAT(message, HasSubstr(what));
+    EXPECT_TRUE(tracker.stateJson() == before) << "a failed view changed the tracker's state (world, history, hypotheses or views)";
+    fault::clear();
+    const std::uint32_t views = tracker.views();
+    tracker.integrate(cloud, kOblique, {}, time_s);
+    EXPECT_EQ(tracker.views(), views + 1);
+    EXPECT_TRUE(tracker.world().validate().empty());
+  }
+}
+
 // The loader reads VK_ICD_FILENAMES at every vkCreateInstance: pointing it at nothing leaves no device.
 struct NoVulkanDevice : ::testing::Test {
   void SetUp() override {

@@ -1,5 +1,6 @@
-// LeakSanitizer is on in the NO_VULKAN test binaries under the sanitize preset (tests/CMakeLists.txt):
-// a deliberate leak must be found. Linked into each of them; without the sanitizers it says so and skips.
+// LeakSanitizer is on for every test binary under the sanitize preset (CMakePresets.json): a deliberate
+// leak must be found. Linked into the binaries without Vulkan (test_leak_check_vulkan.cpp is the one
+// with it); without the sanitizers it says so and skips.
 #include <gtest/gtest.h>
 
 #include <cstdint>

@@ -136,7 +136,7 @@ TEST_F(PlannerTest, LooksBehindThePanelAtTheFaceItHides) {
   ASSERT_TRUE(plan.best);
   EXPECT_FALSE(plan.stop);
   EXPECT_GE(pixelsOf(planner, world, 2, *plan.best), 20u) << plan.reason;
-  // And it is among the views that see the box best: at least 80 % of the most any candidate sees.
+  // And it is among the views that see the box well: at least half of the most any candidate sees.
   std::uint32_t most = 0;
   for (std::size_t c = 0; c < planner.candidates().size(); ++c) most = std::max(most, pixelsOf(planner, world, 2, c));
   EXPECT_GE(pixelsOf(planner, world, 2, *plan.best), most / 2) << plan.reason;

@@ -24,6 +24,7 @@
 #include "facet/recon/cloud.hpp"
 #include "facet/recon/io.hpp"
 #include "facet/recon/reconstruct.hpp"
+#include "facet/tracker/tracker.hpp"
 #include "test_util.hpp"
 
 using namespace facet;
@@ -127,7 +128,13 @@ std::optional<MeasuredBox> measureBox(const brep::BRep& scene, const brep::Plane
   return std::nullopt;
 }
 
-// The carton, measured on the reconstructions by measureBox (RecogReal.MeasuresTheCartonOnBothFrames):
+// What the carton tests check, plainly: no tape measurement came with the data, so the carton's size is
+// not an independent truth. It is read off the reconstructions by measureBox, this file's own
+// measurement (three mutually perpendicular neighbouring faces on the floor: their planes and traced
+// boundaries), and the recogniser is checked to find a carton of that size where measureBox found it.
+// That holds the recogniser's search, pose and scoring against the scene it is given; an error of the
+// reconstruction's planes that both share goes unseen here (test_recon's real-data checks hold the
+// planes and boundaries). The measurements that fix the size:
 //   frame 0 (faces 2 top, 5, 6): 253.7 x 166.8 x 85.6 mm
 //   frame 1 (faces 3 top, 6, 8): 249.4 x 165.7 x 85.0 mm
 // and taken as their mean, rounded to mm: 252 x 166 x 85 mm (width x depth x height). The extents of
@@ -220,10 +227,11 @@ TEST(RecogReal, FindsTheCartonAndNoDistractorOnBothFrames) {
     view.projector = projector.get();
 
     const auto found = recognizer.recognize(scene, f.floor, &view);
-    // For the record, not checked: what the scene alone gives, without the see-through check.
+    // The scene alone, without the see-through check, gives the carton too and nothing else.
     std::vector<std::string> blind;
     for (const auto& r : recognizer.recognize(scene, f.floor)) blind.push_back(r.hypothesis.model);
     fmt::print("{}: without the view: [{}]\n", name, fmt::join(blind, ", "));
+    EXPECT_EQ(blind, std::vector<std::string>{"carton"});
     fmt::print("{}: {} scene faces, floor normal ({:.3f} {:.3f} {:.3f}); {} hypotheses\n", name, scene.faces().size(),
                f.floor.normal.x(), f.floor.normal.y(), f.floor.normal.z(), found.size());
     for (const auto& r : found) {
@@ -262,3 +270,56 @@ TEST(RecogReal, FindsTheCartonAndNoDistractorOnBothFrames) {
   check("laptop_box_floor_0.pcd");
   check("laptop_box_floor_1.pcd");
 }
+
+// A real negative: scenes that hold none of the database's objects, recognised against the whole
+// database (data/objects, 25 polyhedral models and the can, mug and bowl): the empty tote, the full
+// tote (socks, tape, toothbrushes, a glass: none of them a model), and three frames of the shelf bin (a
+// tissue box, books, a bag: none a model either; reconstructed as the tracker does for that camera,
+// calib/tracker_sr300.json). Box-like walls, floors and the tissue box must not be taken for a model:
+// no hypothesis at all, with the view's see-through check on as the tracker runs it.
+TEST(RecogReal, NothingIsHypothesisedInScenesWithoutAModel) {
+  FACET_SKIP_WITHOUT_DATA(realDir() / "tote_suction" / "empty.depth.png");
+  const brep::ObjectDatabase db = brep::ObjectDatabase::load(std::filesystem::path(FACET_SOURCE_DIR) / "data" / "objects");
+  ASSERT_GE(db.size(), 25u);
+  const recog::Recognizer recognizer(db);
+  const auto projector = gpu::makeProjector({.cpu_fallback = true, .validation = true});
+  const TrackerConfig sr300 = TrackerConfig::fromFile(std::filesystem::path(FACET_SOURCE_DIR) / "calib" / "tracker_sr300.json");
+  struct Scene {
+    std::string name;
+    std::filesystem::path depth, intrinsics;
+  };
+  const std::filesystem::path tote = realDir() / "tote_suction", bin = realDir() / "apc_shelf";
+  const Scene scenes[] = {{"tote empty", tote / "empty.depth.png", tote / "intrinsics.txt"},
+                          {"tote full", tote / "full.depth.png", tote / "intrinsics.txt"},
+                          {"shelf bin frame 0", bin / "frame-000000.depth.png", bin / "intrinsics.txt"},
+                          {"shelf bin frame 7", bin / "frame-000007.depth.png", bin / "intrinsics.txt"},
+                          {"shelf bin frame 14", bin / "frame-000014.depth.png", bin / "intrinsics.txt"}};
+  std::size_t scene_faces = 0;
+  for (const Scene& sc : scenes) {
+    SCOPED_TRACE(sc.name);
+    const recon::DepthImage16 d = recon::loadDepthPng(sc.depth);
+    sensor::PinholeCamera K = recon::loadIntrinsics(sc.intrinsics);
+    K.width = d.width;
+    K.height = d.height;
+    const recon::OrganizedCloud cloud = recon::cloudFromDepth(d.data, d.width, d.height, K, 0.0001);
+    const recon::ReconstructResult rec = recon::reconstruct(cloud, sr300.reconstruction);
+    const brep::BRep& scene = rec.brep;
+    scene_faces += scene.faces().size();
+    recog::ViewEvidence view;
+    view.camera = sensor::StereoCamera::rectified(K, 0.05);
+    view.limits.range_min_m = 0.2;
+    view.limits.range_max_m = 3.0;
+    view.limits.stereo_check = false;
+    const gpu::Projection current = projector->project(scene, view.camera, view.T_world_cam, view.limits);
+    view.current = &current;
+    view.projector = projector.get();
+    const auto found = recognizer.recognize(scene, std::nullopt, &view);
+    fmt::print("{}: {} faces, {} hypotheses\n", sc.name, scene.faces().size(), found.size());
+    for (const auto& r : found) {
+      ADD_FAILURE() << sc.name << ": hypothesised " << r.hypothesis.model << " (coverage " << r.score.coverage << ", "
+                    << r.score.explained_model_faces << " model faces, rms " << r.score.rms_m << " m)";
+    }
+  }
+  EXPECT_GE(scene_faces, 5u * 5u) << "setup: the scenes must hold faces for the recogniser to be tested at all";
+}
+

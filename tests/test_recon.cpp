@@ -762,6 +762,8 @@ TEST(ReconReal, FacesPerPlaneOnTheRealClouds) {
     const int faces = facesOnPlaneGroups(groups, 0.02, planes);
     fmt::print("{}: {} faces, {:.1f} ms; {} planes of >= 0.02 m2 hold {} faces (area:faces){}\n", v.name,
                r.brep.faces().size(), ms[1], planes, faces, describeGroups(groups, 0.02));
+    EXPECT_GE(planes, 2) << v.name << ": every real cloud holds at least two planes of >= 0.02 m2 (measured 2-8)";
+    EXPECT_LE(faces, 2 * planes) << v.name << ": at most two faces per large plane (measured 1-2)";
     // The laptop scene's planes (floor, box, keyboard, walls) are one face each: no mosaic, no seam.
     if (v.name.starts_with("laptop")) {
       EXPECT_EQ(faces, planes) << v.name << ": a plane is cut into several faces";
@@ -775,6 +777,11 @@ TEST(ReconReal, FacesPerPlaneOnTheRealClouds) {
   fmt::print("tote faces >= 0.005 m2 reproduced as one face (area-weighted mean, min): empty->full {:.1f} % {:.1f} %, "
              "full->empty {:.1f} % {:.1f} %\n",
              100 * mean_ef, 100 * min_ef, 100 * mean_fe, 100 * min_fe);
+  // Measured 42.7 % and 68.1 %: the tote's walls are cut differently in the two frames (why this pair
+  // is in the data), so only the mean is held, with a few points of slack; the minimum is 0 (a wall
+  // patch the objects hide).
+  EXPECT_GE(mean_ef, 0.38);
+  EXPECT_GE(mean_fe, 0.63);
 }
 
 

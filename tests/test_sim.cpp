@@ -587,17 +587,32 @@ TEST(SimEvaluation, SavedWorldsComparedWithThemselvesGiveTheSameFigures) {
   std::filesystem::remove_all(dir);
 }
 
-// The whole evaluation guarded, not just its one clean case: five scenes × three seeds per sensor,
-// bounded at the values of this revision (a regression anywhere fails; tighten them as work improves
-// them). False removals, the worst error, must stay at zero with both sensors, and the bookkeeping
-// must name an owner for every final face (issue 19: ghosts are counted from it).
+// The whole evaluation guarded, not just its one clean case: five scenes × three seeds per sensor and
+// recogniser (the simulated oracle, and facet's own, the tracker's stage), bounded at the values of this
+// revision (a regression anywhere fails; tighten them as work improves them). False removals, the
+// worst error, and deletions nobody can judge must stay at zero everywhere, and the bookkeeping must
+// name an owner for every final face (ghosts are counted from it). With facet's recogniser, its
+// precision and recall over every view of the dynamic runs are bounded too.
 struct EvaluationBounds {
   const char* sensor_file;
+  RecognizerKind recognizer;
   std::size_t residual, ghost, missing;
+  double min_precision = 0, min_recall = 0;  ///< facet's recogniser only
 };
 
 void PrintTo(const EvaluationBounds& b, std::ostream* os) {
-  *os << b.sensor_file << " (residual <= " << b.residual << ", ghost <= " << b.ghost << ", missing <= " << b.missing << ")";
+  *os << b.sensor_file << " " << recognizerName(b.recognizer) << " (residual <= " << b.residual << ", ghost <= " << b.ghost
+      << ", missing <= " << b.missing << ")";
+}
+
+// The bounds every evaluation holds whatever its figures: no failed run, no false removal, no
+// deletion without an origin record, every final face owned.
+void expectNoFailure(const EvaluationResult& e) {
+  EXPECT_EQ(e.errors, 0u);
+  EXPECT_EQ(e.total.false_removals, 0u);
+  EXPECT_EQ(e.total.unrecorded_deletions, 0u) << "deletions without an origin record: no false removal can be judged";
+  EXPECT_EQ(e.total.unexplained_faces, 0u) << "final faces without a single owner by the bookkeeping";
+  EXPECT_TRUE(evaluationFailures(e).empty()) << evaluationFailures(e).front();
 }
 
 class SimEvaluationBounds : public ::testing::TestWithParam<EvaluationBounds> {};
@@ -608,22 +623,26 @@ TEST_P(SimEvaluationBounds, FiveScenesThreeSeedsStayWithinTodaysFigures) {
 #endif
   const EvaluationBounds& b = GetParam();
   RunParams params = testParams();
+  params.recognizer = b.recognizer;
   params.sensor = loadSimSensorConfig(kSource / "calib" / b.sensor_file);
   const auto db = loadDatabase(kSource / "data");
   Runner runner(params, db);
   const EvaluationResult e = evaluate(runner, evaluationScenes(kSource / "data", db, 5), {1, 2, 3});
-  std::printf("%s: residual %zu, ghost %zu, missing %zu, false removals %zu, unattributed %zu, errors %zu\n", b.sensor_file,
-              e.total.residual, e.total.ghost_faces, e.total.missing_faces, e.total.false_removals, e.total.unexplained_faces,
-              e.errors);
-  EXPECT_EQ(e.errors, 0u);
-  EXPECT_EQ(e.total.false_removals, 0u);
-  EXPECT_EQ(e.total.unexplained_faces, 0u) << "final faces without a single owner by the bookkeeping";
+  std::printf("%s %s: residual %zu, ghost %zu, missing %zu, false removals %zu, unattributed %zu, errors %zu; %s\n",
+              b.sensor_file, std::string(recognizerName(b.recognizer)).c_str(), e.total.residual, e.total.ghost_faces,
+              e.total.missing_faces, e.total.false_removals, e.total.unexplained_faces, e.errors,
+              describeRecognition(e.recognition).c_str());
+  expectNoFailure(e);
   EXPECT_LE(e.total.residual, b.residual);
   EXPECT_LE(e.total.ghost_faces, b.ghost);
   EXPECT_LE(e.total.missing_faces, b.missing);
+  if (b.recognizer == RecognizerKind::kFacet) {
+    EXPECT_GE(e.recognition.precision(), b.min_precision);
+    EXPECT_GE(e.recognition.recall(), b.min_recall);
+  }
 }
 
-// Measured (release, lavapipe): n10 22 / 17 / 78, consumer 67 / 41 / 96 before issue 17 (ghosts by the
+// Measured (release, lavapipe), oracle: n10 22 / 17 / 78, consumer 67 / 41 / 96 before issue 17 (ghosts by the
 // bookkeeping since issue 19; by η they were 19 and 61). Issue 17 moved them twice, both measured:
 // view-to-world registration on exact poses (the consumer camera's noisier planes move its views by
 // fractions of a millimetre, a few borderline faces go the other way), and a deletion that no longer
@@ -633,14 +652,58 @@ TEST_P(SimEvaluationBounds, FiveScenesThreeSeedsStayWithinTodaysFigures) {
 // go with their top): n10 23 / 18 / 79, consumer unchanged; then the companions (D_C, update.hpp: the
 // arm's loose pieces go with the arm): n10 14 / 6 / 79, consumer 73 / 46 / 96; then superseded faces
 // (change.hpp: a plane across two prism facets is replaced by the facets): n10 11 / 6 / 79, consumer
-// unchanged. A little slack for other compilers' rounding.
+// unchanged. Facet's recogniser (first bounded here, release, lavapipe): n10 14 / 9 / 79, precision 0.95
+// (324/340), recall 0.75 (313/417); consumer 73 / 46 / 96, precision 0.91 (116/128), recall 0.42
+// (116/274). A little slack for other compilers' rounding.
 INSTANTIATE_TEST_SUITE_P(Sensors, SimEvaluationBounds,
-                         ::testing::Values(EvaluationBounds{"sim_n10.json", 13, 8, 82},
-                                           EvaluationBounds{"sim_consumer.json", 76, 52, 104}),
+                         ::testing::Values(EvaluationBounds{"sim_n10.json", RecognizerKind::kOracle, 13, 8, 82},
+                                           EvaluationBounds{"sim_consumer.json", RecognizerKind::kOracle, 76, 52, 104},
+                                           EvaluationBounds{"sim_n10.json", RecognizerKind::kFacet, 16, 11, 82, 0.93, 0.72},
+                                           EvaluationBounds{"sim_consumer.json", RecognizerKind::kFacet, 77, 50, 100, 0.88, 0.40}),
                          [](const ::testing::TestParamInfo<EvaluationBounds>& param) {
                            const std::string name = param.param.sensor_file;
-                           return name.substr(4, name.find('.') - 4);
+                           return name.substr(4, name.find('.') - 4) + "_" + std::string(recognizerName(param.param.recognizer));
                          });
+
+// The explored protocol (facet eval --explore) guarded the same way: five scenes × two seeds, the
+// planner's views (budget 8, facet's recogniser) and the random baseline with as many views, each
+// bounded at this revision's figures; no failure in either.
+TEST(SimExploreBounds, PlannedAndRandomViewsStayWithinTodaysFigures) {
+#ifdef FACET_SANITIZED
+  GTEST_SKIP() << "40 explored runs take over ten minutes under ASan + UBSan; the ci preset runs this guard";
+#endif
+  RunParams params = testParams();
+  params.recognizer = RecognizerKind::kFacet;
+  const auto db = loadDatabase(kSource / "data");
+  Runner runner(params, db);
+  const auto scenes = evaluationScenes(kSource / "data", db, 5);
+  ExploreParams explore;
+  explore.budget = 8;
+  const EvaluationResult planned = evaluateExplore(runner, scenes, {1, 2}, explore);
+  explore.mode = ExploreMode::kRandom;
+  const EvaluationResult random = evaluateExplore(runner, scenes, {1, 2}, explore, {}, &planned);
+  struct Bound {
+    const EvaluationResult* e;
+    std::size_t residual, ghost, missing;
+    double min_precision, min_recall;
+  };
+  // Measured (release, lavapipe): planned 12 / 4 / 82, precision 0.97 (316/326), recall 0.82 (311/380);
+  // random 16 / 12 / 129, precision 0.91 (265/290), recall 0.73 (249/339).
+  for (const Bound& b : {Bound{&planned, 14, 6, 86, 0.95, 0.79}, Bound{&random, 19, 15, 135, 0.88, 0.70}}) {
+    SCOPED_TRACE(b.e->protocol);
+    std::printf("%s: residual %zu, ghost %zu, missing %zu, false removals %zu; %s\n", b.e->protocol.c_str(), b.e->total.residual,
+                b.e->total.ghost_faces, b.e->total.missing_faces, b.e->total.false_removals,
+                describeRecognition(b.e->recognition).c_str());
+    expectNoFailure(*b.e);
+    EXPECT_LE(b.e->total.residual, b.residual);
+    EXPECT_LE(b.e->total.ghost_faces, b.ghost);
+    EXPECT_LE(b.e->total.missing_faces, b.missing);
+    EXPECT_GE(b.e->recognition.precision(), b.min_precision);
+    EXPECT_GE(b.e->recognition.recall(), b.min_recall);
+  }
+  // What planning is for: it leaves fewer ghosts than as many random views (measured 4 and 12).
+  EXPECT_LT(planned.total.ghost_faces, random.total.ghost_faces);
+}
 
 }  // namespace
 }  // namespace facet::sim

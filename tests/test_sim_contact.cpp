@@ -307,6 +307,8 @@ TEST(SimContactScene, EvaluationScenesCanHoldRoundArmsTouchingPairsAndStacks) {
   std::size_t false_removals = 0;
   for (const auto& v : r.views) false_removals += v.false_removals.size();
   std::printf("eval_1 with contacts: %zu false removals, %zu ghost faces at the end\n", false_removals, r.views.back().ghost_faces);
+  EXPECT_EQ(false_removals, 0u);
+  EXPECT_EQ(r.views.back().ghost_faces, 0u) << "measured 0 with the oracle's hypotheses";
 }
 
 }  // namespace

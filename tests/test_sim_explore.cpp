@@ -98,6 +98,22 @@ std::size_t armFacesAfter(const ViewResult& v) {
   return it == v.tally.end() ? 0 : it->second.after;
 }
 
+// One cube alone on the table, nothing changes: after a few views every face is decided and the
+// object recognised, so the planner must stop well before a generous budget, saying why.
+TEST_F(SimExplore, StopsWhenNothingIsLeftToDecide) {
+  Scenario s;
+  s.name = "one_cube";
+  s.mode = ViewMode::kPlanned;
+  s.objects = {object("a", "cube_60", 0.0, 0.10, 15)};
+  s.views = {lookFrom("front", {0.0, -0.30, 0.45}, {0.0, 0.10, 0.0})};
+  const std::size_t budget = 3 * kBudget;
+  const ScenarioResult r = runner_->explore(s, params(budget));
+  EXPECT_LT(r.views.size(), budget) << r.stopped;
+  EXPECT_EQ(r.stopped.rfind("planner: no reachable view decides", 0), 0u) << r.stopped;
+  EXPECT_EQ(r.views.back().ghost_faces, 0u);
+  EXPECT_TRUE(r.world.validate().empty());
+}
+
 // The arm's faces stay in the world after a fixed sweep that never looks where the arm was (the
 // premise), and a planned view looks there and removes them.
 TEST_F(SimExplore, PlannedViewRemovesTheGhostArmAFixedSweepLeaves) {
@@ -186,10 +202,13 @@ TEST_F(SimExplore, StopsAndKeepsTheWorldValidAfterEveryView) {
   EXPECT_GE(r.views.size(), 4u) << "stopped before the scenario's last change: " << r.stopped;
   EXPECT_LE(r.views.size(), p.budget);
   ASSERT_FALSE(r.stopped.empty());
+  // Which of the two ends it took depends on the planner's scores; the stop itself is held by
+  // StopsWhenNothingIsLeftToDecide below.
   if (r.views.size() < p.budget) {
     EXPECT_EQ(r.stopped.rfind("planner: ", 0), 0u) << r.stopped;
+  } else {
+    EXPECT_EQ(r.stopped, fmt::format("view budget of {} reached", p.budget));
   }
-  else EXPECT_EQ(r.stopped, fmt::format("view budget of {} reached", p.budget));
   EXPECT_EQ(r.views.back().ghost_faces, 0u) << "the arm and the removed prism are gone";
   // The scenario's changes went with the views they are listed for.
   EXPECT_FALSE(r.views[0].tally.contains("arm"));

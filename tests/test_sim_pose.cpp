@@ -285,6 +285,7 @@ TEST(SimPoseError, RobotLevelRunKeepsTheWorldValidAfterEveryView) {
   params.pose_error = PoseErrorParams::robot();
   Runner runner(params, db);
   ScenarioResult last;
+  std::size_t failures = 0;
   for (std::size_t n = 1; n <= full.views.size(); ++n) {
     Scenario s = full;
     s.views.resize(n);
@@ -293,7 +294,9 @@ TEST(SimPoseError, RobotLevelRunKeepsTheWorldValidAfterEveryView) {
     const auto problems = last.world.validate();
     EXPECT_TRUE(problems.empty()) << "world invalid after view " << n - 1 << ": " << (problems.empty() ? std::string() : problems.front().message);
     for (const auto& f : last.views.back().failures) std::printf("  view %zu (%s): %s\n", n - 1, last.views.back().label.c_str(), f.c_str());
+    failures += last.views.back().failures.size();
   }
+  EXPECT_EQ(failures, 0u) << "views whose expectations failed under the robot's pose error (printed above)";
   std::printf("  %s\n", describePoseError(last.pose_error).c_str());
   EXPECT_EQ(last.pose_error.level, "robot");
   EXPECT_EQ(last.pose_error.reported.views, full.views.size());

@@ -17,6 +17,7 @@
 
 #include "facet/brep/io.hpp"
 #include "facet/core/error.hpp"
+#include "facet/core/fault.hpp"
 #include "facet/recon/io.hpp"
 #include "facet/tracker/sequence.hpp"
 #include "facet/tracker/tracker.hpp"
@@ -217,6 +218,55 @@ TEST(TrackerState, HypothesesComeBackWithTheirIdsViewsAndScores) {
   fs::remove_all(dir);
 }
 
+// The state file written while the process is killed (SIGKILL) at each step of the atomic write
+// (fault::Site::kWriteKill: opened, half written, written and synced, renamed): what is on disk is
+// always one whole state, the old one until the rename and the new one after it, and it loads.
+TEST(TrackerState, AKillAtEachStepOfASaveLeavesTheOldOrTheNewStateWhole) {
+  const TrackerConfig config = apcConfig();
+  const Frames f;
+  SceneTracker a(config);
+  for (std::size_t k = 0; k < 2; ++k) a.integrate(f.cloud(k, config), f.seq.views[k].T_world_cam, {}, static_cast<double>(k));
+  const fs::path dir = scratch("save_kill");
+  const fs::path path = dir / "state.json";
+  a.save(path);
+  const std::string old_state = slurp(path);
+  a.integrate(f.cloud(2, config), f.seq.views[2].T_world_cam, {}, 2.0);
+  const std::string new_state = a.stateJson() + "\n";
+  ASSERT_NE(new_state, old_state);
+  for (std::uint64_t step = 1; step <= 4; ++step) {
+    SCOPED_TRACE(::testing::Message() << "killed at step " << step);
+    std::ofstream(path, std::ios::binary) << old_state;
+    const pid_t pid = ::fork();
+    ASSERT_GE(pid, 0);
+    if (pid == 0) {
+      fault::failNth(fault::Site::kWriteKill, step);
+      a.save(path);
+      ::_exit(0);  // not reached when the kill fires
+    }
+    int status = 0;
+    ::waitpid(pid, &status, 0);
+    ASSERT_TRUE(WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL) << "the save was not killed at step " << step;
+    EXPECT_EQ(slurp(path), step < 4 ? old_state : new_state);
+    SceneTracker b(config);
+    b.load(path);
+    EXPECT_EQ(b.views(), step < 4 ? 2u : 3u);
+  }
+  // A full disk (the write fails): an error naming the file, the old state in place, no temporary left.
+  std::ofstream(path, std::ios::binary) << old_state;
+  fault::failNth(fault::Site::kFileWrite, 1);
+  try {
+    a.save(path);
+    ADD_FAILURE() << "a failed write was not reported";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ErrorCode::kInvalidFile);
+    EXPECT_NE(std::string(e.what()).find("state.json.tmp: write failed (disk full?)"), std::string::npos) << e.what();
+  }
+  fault::clear();
+  EXPECT_EQ(slurp(path), old_state);
+  EXPECT_FALSE(fs::exists(dir / "state.json.tmp"));
+  fs::remove_all(dir);
+}
+
 // ---- facet track, the command ------------------------------------------------------------------
 
 struct CliRun {
@@ -224,11 +274,12 @@ struct CliRun {
   std::string output;
 };
 
-// The command (stdout and stderr together), its exit status.
-CliRun facet(const std::string& args, const fs::path& log) {
-  const std::string cmd = fmt::format("'{}' {} > '{}' 2>&1", FACET_CLI, args, log.string());
+// The command (stdout and stderr together), its exit status; `env` is put before it (VAR=value ...).
+CliRun facet(const std::string& args, const fs::path& log, const std::string& env = "") {
+  const std::string cmd = fmt::format("env {} '{}' {} > '{}' 2>&1", env, FACET_CLI, args, log.string());
   const int rc = std::system(cmd.c_str());
-  return {WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, slurp(log)};
+  // Killed by a signal: 128 + its number, as the shell reports it.
+  return {WIFEXITED(rc) ? WEXITSTATUS(rc) : 128 + WTERMSIG(rc), slurp(log)};
 }
 
 std::string trackArgs(const fs::path& seq, const fs::path& out, const std::string& more = "") {
@@ -398,6 +449,37 @@ TEST(TrackCommand, ARefusedViewIsSkippedAndResumeGoesOnAfterIt) {
   ASSERT_EQ(resumed.status, 0) << resumed.output;
   EXPECT_EQ(decisions(dir / "resumed" / "result.json"), decisions(dir / "straight" / "result.json"));
   EXPECT_EQ(slurp(dir / "resumed" / "world.json"), slurp(dir / "straight" / "world.json"));
+  fs::remove_all(dir);
+}
+
+// `facet track` killed (SIGKILL) at each step of one state write (view 3's, FACET_FAULT=write-kill),
+// then resumed: the state file is always whole and the resumed run ends with the straight run's world
+// byte for byte. A full disk at the world's write (FACET_FAULT=file-write) fails the run naming the
+// file, and the previous run's output stays as it was.
+TEST(TrackCommand, KilledAtEachStepOfAStateWriteResumesToTheSameWorld) {
+  const fs::path dir = scratch("write_kill");
+  const std::string frames = "--frames 0:5";
+  ASSERT_EQ(facet(trackArgs(kApc, dir / "straight", frames), dir / "straight.log").status, 0);
+  const std::string world = slurp(dir / "straight" / "world.json");
+  for (int step = 1; step <= 4; ++step) {
+    SCOPED_TRACE(::testing::Message() << "killed at step " << step);
+    const std::string name = fmt::format("k{}.state", step);
+    const fs::path state = dir / name, out = dir / fmt::format("k{}", step);
+    // Writes of this state file are counted alone, four steps each: view 3's is the third write.
+    const CliRun run = facet(fmt::format("{} --state '{}'", trackArgs(kApc, out, frames), state.string()), dir / "killed.log",
+                             fmt::format("FACET_FAULT=write-kill:{} FACET_FAULT_PATH={}", 8 + step, name));
+    ASSERT_EQ(run.status, 128 + SIGKILL) << run.output;
+    const nlohmann::json saved = nlohmann::json::parse(slurp(state));
+    EXPECT_EQ(saved["views"].get<int>(), step < 4 ? 2 : 3);
+    EXPECT_FALSE(fs::exists(out / "world.json")) << "a killed run must not leave a final world";
+    const CliRun resumed = facet(trackArgs(kApc, out, fmt::format("{} --state '{}' --resume", frames, state.string())), dir / "resumed.log");
+    ASSERT_EQ(resumed.status, 0) << resumed.output;
+    EXPECT_EQ(slurp(out / "world.json"), world) << "the resumed world differs from the straight run's";
+  }
+  const CliRun full = facet(trackArgs(kApc, dir / "straight", frames), dir / "full.log", "FACET_FAULT=file-write:1 FACET_FAULT_PATH=/world.json");
+  EXPECT_EQ(full.status, 1) << full.output;
+  EXPECT_NE(full.output.find("world.json.tmp: write failed (disk full?)"), std::string::npos) << full.output;
+  EXPECT_EQ(slurp(dir / "straight" / "world.json"), world) << "a failed run wrote over the good world";
   fs::remove_all(dir);
 }
 

@@ -11,6 +11,7 @@
 
 #include "app/commands.hpp"
 #include "core/image_io.hpp"
+#include "core/json_util.hpp"
 #include "facet/brep/io.hpp"
 #include "facet/change/change.hpp"
 #include "facet/core/error.hpp"
@@ -81,7 +82,7 @@ void addClassifyCommand(CLI::App& app) {
     const auto png_path = std::filesystem::path(out) / "overlay.png";
     nlohmann::json doc = nlohmann::json::parse(changes.toJson());
     doc["registration"] = nlohmann::json::parse(r.toJson());
-    std::ofstream(json_path) << doc.dump(1) << "\n";
+    json::writeFileAtomic(json_path, doc.dump(1) + "\n");
     change::writeOverlayPng(changes, pw, pc, png_path);
     fmt::print("{} world faces, {} current faces on {}: {} added, {} validated, {} removed, {} occluded "
                "({} current faces explained by the world)\n",

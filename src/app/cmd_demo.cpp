@@ -1,6 +1,7 @@
 // facet demo [--out DIR] [--quick] [--recognizer facet|oracle]: the paper's validation scenarios and the five-scene evaluation in
 // simulation, printed as the paper's table with one verdict per scenario; report.json and pictures.
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include <chrono>
 #include <filesystem>
@@ -31,9 +32,10 @@ void writeSampleScene(const std::filesystem::path& dir) {
   brep::exportPly(scene, dir / "sample_scene.ply");
 }
 
-// Active vision (issue 16): the planner's views beside the fixed six on the evaluation scenes, one
-// seed; informative, not part of the verdict.
-nlohmann::json exploreBeside(sim::Runner& runner, const std::vector<sim::Scenario>& scenes, const sim::EvaluationResult& fixed) {
+// Active vision: the planner's views beside the fixed six on the evaluation scenes, one seed. Its
+// figures are informative; its failures (sim::evaluationFailures) are added to `failures`.
+nlohmann::json exploreBeside(sim::Runner& runner, const std::vector<sim::Scenario>& scenes, const sim::EvaluationResult& fixed,
+                             std::vector<std::string>& failures) {
   sim::ExploreParams params;
   params.budget = kDemoBudget;
   fmt::print("\nActive vision: the view planner picks every view after the first (at most {}), same scenes and changes, seed 1\n",
@@ -46,6 +48,7 @@ nlohmann::json exploreBeside(sim::Runner& runner, const std::vector<sim::Scenari
     std::fflush(stdout);
   });
   fmt::print("\n{}", sim::protocolTable({&fixed, &planned}));
+  for (auto& f : sim::evaluationFailures(planned)) failures.push_back(std::move(f));
   return nlohmann::json::parse(planned.toJson());
 }
 
@@ -125,17 +128,28 @@ void addDemoCommand(CLI::App& app) {
     fmt::print("\n{}", sim::paperTable(e));
     fmt::print("\nper view (ms):");
     for (const char* stage : {"reconstruct", "project", "classify", "update", "pipeline"}) {
-      const auto p = sim::percentiles(e.stage_ms.at(stage));
+      const auto it = e.stage_ms.find(stage);  // absent when every run failed
+      const auto p = sim::percentiles(it == e.stage_ms.end() ? std::vector<double>{} : it->second);
       fmt::print("  {} {:.1f} (p95 {:.1f})", stage, p.median, p.p95);
     }
     fmt::print("\n");
     for (const auto& n : e.total.notes) fmt::print("  note: {}\n", n);
     fmt::print("\nVerdicts:\n");
     for (const auto& v : verdicts) fmt::print("  {}\n", v);
-    const bool eval_clean = e.total.residual == 0 && e.total.ghost_faces == 0 && e.errors == 0;
-    fmt::print("  {} evaluation             residual {}, ghost faces {}, missing faces {}, failed runs {}\n",
-               eval_clean ? "PASS" : "FAIL", e.total.residual, e.total.ghost_faces, e.total.missing_faces, e.errors);
-    report["explore"] = exploreBeside(runner, scenes, e);
+    // A failure (a failed run, a false removal, a deletion nobody can judge, a scenario's expectation
+    // not met) ends the demo non-zero; a residual or ghost faces above zero fall short of the paper's
+    // figures (its residual is 1 face): a goal, printed, not a failure.
+    std::vector<std::string> failures = sim::evaluationFailures(e);
+    const bool fixed_clean = failures.empty();
+    const bool at_paper = e.total.residual == 0 && e.total.ghost_faces == 0;
+    fmt::print("  {} evaluation             residual {}, ghost faces {}, missing faces {}, failed runs {}, false removals {}\n",
+               !fixed_clean ? "FAIL" : at_paper ? "PASS" : "GOAL", e.total.residual, e.total.ghost_faces, e.total.missing_faces,
+               e.errors, e.total.false_removals);
+    if (fixed_clean && !at_paper)
+      fmt::print("       (GOAL: no failure, but the figures are short of the paper's; its residual is 1 face per run)\n");
+    for (const auto& f : failures) fmt::print("       FAILED: {}\n", f);
+    report["explore"] = exploreBeside(runner, scenes, e, failures);
+    const bool eval_clean = failures.empty();
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     report["seconds"] = seconds;
     report["passed"] = all_passed && eval_clean;
@@ -150,6 +164,11 @@ void addDemoCommand(CLI::App& app) {
                all_passed && eval_clean ? "all scenarios as expected, no violations" : "some expectations NOT met", seconds,
                out.string(), out.string());
     fmt::print("report: {}\n", html.string());
+    if (!all_passed || !eval_clean) {
+      std::vector<std::string> why = failures;
+      if (!all_passed) why.insert(why.begin(), "a scenario's expectations were not met (FAIL above)");
+      throw Error(fmt::format("demo: {}", fmt::join(why, "; ")), ErrorCode::kInvalidModel);
+    }
   });
 }
 

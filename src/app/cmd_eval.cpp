@@ -2,6 +2,7 @@
 //            [--explore [--budget N]] [--pose-error none|robot] [--registration on|off] [--save-worlds DIR] [--against DIR]
 // (and --write-data DIR: regenerate data/)
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include <filesystem>
 #include <nlohmann/json.hpp>
@@ -40,6 +41,17 @@ void printStageTimes(const std::vector<const sim::EvaluationResult*>& results, b
 
 // --explore: the fixed six views, the planner's and random ones (as many as the planner took), one
 // recogniser; eval.json (fixed), eval_planned.json, eval_random.json.
+// Exits non-zero (facet::Error, after every output is written) on failed runs, false removals or
+// deletions nobody can judge, naming each; figures short of the paper's are goals and only printed.
+void failIfAny(const std::vector<const sim::EvaluationResult*>& results) {
+  std::vector<std::string> failures;
+  for (const auto* e : results) {
+    for (auto& f : sim::evaluationFailures(*e)) failures.push_back(std::move(f));
+  }
+  if (failures.empty()) return;
+  throw Error(fmt::format("eval: the evaluation failed: {}", fmt::join(failures, "; ")), ErrorCode::kInvalidModel);
+}
+
 void evaluateProtocols(sim::Runner& runner, const std::vector<sim::Scenario>& list, const std::vector<std::uint64_t>& seeds,
                        const std::filesystem::path& out, std::size_t budget) {
   const auto progress = [](const char* who) {
@@ -71,6 +83,7 @@ void evaluateProtocols(sim::Runner& runner, const std::vector<sim::Scenario>& li
                            {"random: as many random views", "eval_random.json", ""}}};
   const auto html = report::write(out, page, files);
   fmt::print("wrote {0}/eval.json, {0}/eval_planned.json, {0}/eval_random.json\nreport: {1}\n", out.string(), html.string());
+  failIfAny(all);
 }
 
 // --against: both revisions' dynamic worlds judged against each static world (mean per seed).
@@ -230,6 +243,7 @@ void addEvalCommand(CLI::App& app) {
     }
     if (results.size() == 2) fmt::print("wrote {0}/eval_{1}.json\n", out, sim::recognizerName(results.back().recognizer));
     fmt::print("wrote {}/eval.json\nreport: {}\n", out, html.string());
+    failIfAny(all);
   });
 }
 

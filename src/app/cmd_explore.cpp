@@ -93,7 +93,7 @@ void runExplore(const ExploreOptions& o) {
              candidates, params.sensor.name, sim::recognizerName(scenario.recognizer.value_or(params.recognizer)), runner.deviceName());
   const sim::ScenarioResult r = runner.explore(scenario, explore);
   const std::string result_json = r.toJson();
-  std::ofstream(dir / "result.json") << result_json << "\n";
+  json::writeFileAtomic(dir / "result.json", result_json + "\n");
   json::writeFileAtomic(dir / "views.json", viewsJson(r, explore, candidates));
   brep::save(r.world, dir / "world.json");
   fmt::print("stopped after {} views: {}\n", r.views.size(), r.stopped);

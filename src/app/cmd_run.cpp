@@ -8,6 +8,7 @@
 #include "app/commands.hpp"
 #include "app/report_html.hpp"
 #include "app/sim_report.hpp"
+#include "core/json_util.hpp"
 #include "facet/brep/io.hpp"
 #include "facet/core/error.hpp"
 #include "facet/sim/run.hpp"
@@ -55,7 +56,7 @@ void addRunCommand(CLI::App& app) {
     }
     const auto dir = std::filesystem::path(out);
     const std::string result_json = r.toJson();
-    std::ofstream(dir / "result.json") << result_json << "\n";
+    json::writeFileAtomic(dir / "result.json", result_json + "\n");
     brep::save(r.world, dir / "world.json");
     fmt::print("recognition ({}) over {} views: {}\n", sim::recognizerName(r.recognizer), r.views.size(),
                sim::describeRecognition(r.recognition()));

@@ -28,9 +28,11 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
   } catch (const facet::Error& e) {
+    std::fflush(stdout);  // what the command printed comes before why it stopped
     fmt::print(stderr, "facet: error: {}\n", e.what());
     return 1;
   } catch (const std::exception& e) {
+    std::fflush(stdout);
     fmt::print(stderr, "facet: unexpected error: {}\n", e.what());
     return 2;
   }

@@ -1,6 +1,7 @@
 #include "facet/calib/hand_eye_io.hpp"
 
 #include "calib/internal/file_error.hpp"
+#include "core/json_util.hpp"
 #include "facet/core/error.hpp"
 
 #include <fmt/format.h>
@@ -63,12 +64,10 @@ void dumpReadable(const json& j, int level, std::string& out) {
 }
 
 void writeJson(const json& j, const std::string& path, const char* what) {
-  std::ofstream out(path);
-  if (!out) throw Error(fmt::format("{}: cannot write '{}'", what, path), ErrorCode::kInvalidFile);
+  (void)what;  // writeFileAtomic's errors name the file
   std::string text;
   dumpReadable(j, 0, text);
-  out << text << "\n";
-  if (!out) throw Error(fmt::format("{}: writing '{}' failed", what, path), ErrorCode::kInvalidFile);
+  facet::json::writeFileAtomic(path, text + "\n");
 }
 
 const json& field(const json& obj, const char* key, const std::string& where) {

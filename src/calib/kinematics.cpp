@@ -2,6 +2,7 @@
 
 #include "calib/internal/dh.hpp"
 #include "calib/internal/file_error.hpp"
+#include "core/json_util.hpp"
 #include "facet/core/error.hpp"
 
 #include <fmt/format.h>
@@ -128,9 +129,7 @@ void saveRobotModel(const RobotModel& robot, const std::string& path) {
     j["joints"].push_back({{"a_m", d.a_m}, {"d_m", d.d_m}, {"alpha_rad", d.alpha_rad},
                            {"theta_offset_rad", d.theta_offset_rad}, {"q_min_rad", d.q_min_rad},
                            {"q_max_rad", d.q_max_rad}});
-  std::ofstream out(path);
-  if (!out) throw Error(fmt::format("robot model: cannot write '{}'", path), ErrorCode::kInvalidFile);
-  out << j.dump(2) << "\n";
+  facet::json::writeFileAtomic(path, j.dump(2) + "\n");
 }
 
 }  // namespace facet::calib

@@ -7,6 +7,7 @@
 #include <cstring>
 
 #include "facet/core/error.hpp"
+#include "facet/core/fault.hpp"
 
 namespace facet::io {
 namespace {
@@ -14,13 +15,13 @@ namespace {
 void writePng(const std::filesystem::path& path, int width, int height, int color_type, int bit_depth,
               const std::uint8_t* rows, std::size_t row_bytes) {
   std::FILE* f = std::fopen(path.c_str(), "wb");
-  if (f == nullptr) throw Error(fmt::format("{}: cannot write PNG", path.string()));
+  if (f == nullptr) throw Error(fmt::format("{}: cannot write PNG", path.string()), ErrorCode::kInvalidFile);
   png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, nullptr);
   png_infop info = png != nullptr ? png_create_info_struct(png) : nullptr;
   if (png == nullptr || info == nullptr || setjmp(png_jmpbuf(png))) {
     png_destroy_write_struct(&png, &info);
     std::fclose(f);
-    throw Error(fmt::format("{}: libpng failed to write the image", path.string()));
+    throw Error(fmt::format("{}: libpng failed to write the image", path.string()), ErrorCode::kInvalidFile);
   }
   png_init_io(png, f);
   png_set_IHDR(png, info, static_cast<png_uint_32>(width), static_cast<png_uint_32>(height), bit_depth, color_type,
@@ -32,7 +33,12 @@ void writePng(const std::filesystem::path& path, int width, int height, int colo
   }
   png_write_end(png, nullptr);
   png_destroy_write_struct(&png, &info);
+  const bool ok = std::fflush(f) == 0 && !std::ferror(f) && !fault::tripWrite(fault::Site::kFileWrite, path.c_str());
   std::fclose(f);
+  if (!ok) {
+    std::filesystem::remove(path);
+    throw Error(fmt::format("{}: write failed (disk full?)", path.string()), ErrorCode::kInvalidFile);
+  }
 }
 
 }  // namespace

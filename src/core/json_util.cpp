@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "facet/core/error.hpp"
+#include "facet/core/fault.hpp"
 
 namespace facet::json {
 
@@ -40,17 +41,23 @@ void writeFileAtomic(const std::filesystem::path& path, const std::string& text)
   {
     std::FILE* f = std::fopen(tmp.c_str(), "wb");
     if (f == nullptr) throw Error(fmt::format("{}: cannot write file", tmp.string()), ErrorCode::kInvalidFile);
-    const bool ok = std::fwrite(text.data(), 1, text.size(), f) == text.size() && std::fflush(f) == 0 &&
-                    ::fsync(fileno(f)) == 0;
+    fault::killPoint(path.c_str());  // step 1: the temporary file opened, empty
+    const std::size_t half = text.size() / 2;
+    bool ok = std::fwrite(text.data(), 1, half, f) == half && std::fflush(f) == 0;
+    fault::killPoint(path.c_str());  // step 2: half of it written
+    ok = ok && std::fwrite(text.data() + half, 1, text.size() - half, f) == text.size() - half && std::fflush(f) == 0 &&
+         ::fsync(fileno(f)) == 0 && !fault::tripWrite(fault::Site::kFileWrite, path.c_str());
     std::fclose(f);
     if (!ok) {
       std::filesystem::remove(tmp);
       throw Error(fmt::format("{}: write failed (disk full?)", tmp.string()), ErrorCode::kInvalidFile);
     }
+    fault::killPoint(path.c_str());  // step 3: all of it written and synced, not yet in place
   }
   std::error_code ec;
   std::filesystem::rename(tmp, path, ec);
   if (ec) throw Error(fmt::format("{}: cannot replace file: {}", path.string(), ec.message()), ErrorCode::kInvalidFile);
+  fault::killPoint(path.c_str());  // step 4: in place
   // The rename is durable once the folder is on disk too (power loss, not only a crash).
   const std::filesystem::path dir = path.has_parent_path() ? path.parent_path() : std::filesystem::path(".");
   if (const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY); fd >= 0) {

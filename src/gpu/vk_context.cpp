@@ -8,6 +8,7 @@
 
 #include "facet/core/error.hpp"
 #include "facet/core/fault.hpp"
+#include "gpu/pin_modules.hpp"
 
 namespace facet::gpu::vk {
 
@@ -112,6 +113,7 @@ VkDebugUtilsMessengerCreateInfoEXT Context::messengerInfo() {
 }
 
 void Context::createInstance(bool validation) {
+  pinVulkanModules();
   VkApplicationInfo app{VK_STRUCTURE_TYPE_APPLICATION_INFO};
   app.pApplicationName = "facet";
   app.apiVersion = VK_API_VERSION_1_2;

@@ -3,6 +3,7 @@
 #include "recog/internal.hpp"
 
 #include "facet/core/error.hpp"
+#include "facet/core/fault.hpp"
 
 #include <fmt/format.h>
 
@@ -535,6 +536,7 @@ Eigen::Vector3d Recognizer::referencePoint(const std::string& model) const {
 
 std::vector<Recognition> Recognizer::recognize(const brep::BRep& scene, const std::optional<brep::Plane>& table,
                                                const ViewEvidence* view) const {
+  if (fault::trip(fault::Site::kRecognition)) throw Error("recognizer: injected fault", ErrorCode::kInvalidArgument);
   const Scene s = detail::sceneOf(scene, params_.use_table ? table : std::nullopt);
   std::vector<char> claimed(s.faces.size(), 0);
   const std::vector<char> none(s.faces.size(), 0);
@@ -547,6 +549,7 @@ std::vector<Recognition> Recognizer::recognize(const brep::BRep& scene, const st
 std::vector<Recognition> Recognizer::follow(const std::vector<Recognition>& previous, std::uint32_t& next_id,
                                             const brep::BRep& scene, const std::optional<brep::Plane>& table,
                                             const ViewEvidence* view) const {
+  if (fault::trip(fault::Site::kRecognition)) throw Error("recognizer: injected fault", ErrorCode::kInvalidArgument);
   const Scene s = detail::sceneOf(scene, params_.use_table ? table : std::nullopt);
   std::vector<char> claimed(s.faces.size(), 0);
   // The kept hypotheses first, refined from their last pose; they claim their faces.

@@ -15,6 +15,7 @@
 
 #include "facet/brep/geometry.hpp"
 #include "facet/core/error.hpp"
+#include "facet/core/fault.hpp"
 #include "facet/sensor/camera.hpp"
 
 namespace facet::registration {
@@ -464,6 +465,7 @@ RegistrationResult registerView(const brep::BRep& world, const brep::BRep& curre
   RegistrationResult r;
   r.T_world_cam = T_world_cam;
   if (!params.enabled) return r;
+  if (fault::trip(fault::Site::kRegistration)) throw Error("registration: injected fault", ErrorCode::kDiverged);
   const auto t0 = std::chrono::steady_clock::now();
   r = Registrar(world, current, T_world_cam, params).run();
   r.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();

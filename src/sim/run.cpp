@@ -1020,6 +1020,7 @@ Comparison& Comparison::operator+=(const Comparison& o) {
   missing_faces += o.missing_faces;
   unexplained_faces += o.unexplained_faces;
   false_removals += o.false_removals;
+  unrecorded_deletions += o.unrecorded_deletions;
   found_dynamic += o.found_dynamic;
   found_static += o.found_static;
   their_dynamic_residual += o.their_dynamic_residual;
@@ -1121,6 +1122,7 @@ struct Comparer {
                                       v.view, v.label, fr.face, fr.owner, fr.area_m2, fr.rule,
                                       fr.share < kOwnerPixelShareMin ? fmt::format(", owner of {:.0f} % of its pixels", 100 * fr.share) : ""));
       }
+      c.unrecorded_deletions += v.unrecorded_deletions.size();
       for (brep::FaceId id : v.unrecorded_deletions)
         c.notes.push_back(fmt::format("{}: deletion in view {} ({}) of world face {} without an origin record: not judged", dyn.name,
                                       v.view, v.label, id));
@@ -1184,7 +1186,8 @@ nlohmann::json comparisonJson(const Comparison& c) {
           {"residual", c.residual},                   {"residual_dynamic", c.residual_dynamic},
           {"residual_static", c.residual_static},     {"ghost_faces", c.ghost_faces},
           {"missing_faces", c.missing_faces},         {"unexplained_faces", c.unexplained_faces},
-          {"false_removals", c.false_removals},       {"found_dynamic", c.found_dynamic},
+          {"false_removals", c.false_removals},       {"unrecorded_deletions", c.unrecorded_deletions},
+          {"found_dynamic", c.found_dynamic},
           {"found_static", c.found_static},           {"their_dynamic_residual", c.their_dynamic_residual},
           {"their_dynamic_missing", c.their_dynamic_missing}, {"our_dynamic_residual", c.our_dynamic_residual},
           {"our_dynamic_missing", c.our_dynamic_missing}, {"their_found_dynamic", c.their_found_dynamic},
@@ -1280,6 +1283,27 @@ std::span<const PaperRow> paperRows() {
       {"faces of present objects found, dyn. / static", "n/a", "found_dynamic", &Comparison::found_dynamic, "found_static",
        &Comparison::found_static}};
   return kRows;
+}
+
+std::vector<std::string> evaluationFailures(const EvaluationResult& e) {
+  std::vector<std::string> out;
+  const std::string who = fmt::format("{} ({})", e.protocol, recognizerName(e.recognizer));
+  if (e.errors > 0) {
+    std::string first;
+    for (const auto& r : e.runs) {
+      if (!r.error.empty()) {
+        first = fmt::format("{} seed {}: {}", r.scene, r.seed, r.error);
+        break;
+      }
+    }
+    out.push_back(fmt::format("{}: {} run{} failed (first: {})", who, e.errors, e.errors == 1 ? "" : "s", first));
+  }
+  if (e.total.false_removals > 0)
+    out.push_back(fmt::format("{}: {} false removal{}", who, e.total.false_removals, e.total.false_removals == 1 ? "" : "s"));
+  if (e.total.unrecorded_deletions > 0)
+    out.push_back(fmt::format("{}: {} deletion{} without an origin record", who, e.total.unrecorded_deletions,
+                              e.total.unrecorded_deletions == 1 ? "" : "s"));
+  return out;
 }
 
 std::string detail::paperCell(const PaperRow& row, const EvaluationResult& e, const char* sep, const char* suffix) {

@@ -334,11 +334,13 @@ ViewReport SceneTracker::Impl::integrate(const brep::BRep& reported, const recon
   // Without hypotheses of the caller's, the recogniser stage's from the last view.
   const std::vector<update::Hypothesis> own = hypotheses.empty() && s.recognizer ? recog::hypothesesOf(s.recognitions)
                                                                                   : std::vector<update::Hypothesis>{};
+  // The history is committed with the world below: the recogniser after the update may still throw.
+  std::map<brep::FaceId, update::FaceHistory> history = s.history;
   update::UpdateResult updated = update::updateWorld(
       s.world,
       {.current = moved, .changes = report.changes, .hypotheses = hypotheses.empty() ? own : hypotheses, .database = s.database,
        .params = s.config.update, .eta = s.config.change.eta, .time_s = time_s},
-      s.history);
+      history);
   report.timings.update_ms = msSince(t2);
   std::uint32_t next_id = s.next_hypothesis;
   if (s.recognizer) {
@@ -347,8 +349,9 @@ ViewReport SceneTracker::Impl::integrate(const brep::BRep& reported, const recon
     report.recognitions = s.recognizer->follow(s.recognitions, next_id, updated.world, std::nullopt, &view);
     report.timings.recognize_ms = msSince(t3);
   }
-  // Commit: nothing above changed the tracker's state (history only on success, inside updateWorld).
+  // Commit: nothing above changed the tracker's state.
   s.world = std::move(updated.world);
+  s.history = std::move(history);
   s.current = std::move(moved);
   if (s.recognizer) {
     s.recognitions = report.recognitions;

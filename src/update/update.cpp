@@ -16,6 +16,7 @@
 #include "facet/brep/geometry.hpp"
 #include "facet/brep/io.hpp"
 #include "facet/core/error.hpp"
+#include "facet/core/fault.hpp"
 
 namespace facet::update {
 
@@ -987,6 +988,7 @@ UpdateResult updateWorld(const brep::BRep& world, const UpdateInputs& in, std::m
   // Only faces of the new world keep a history: deleted faces and faces merged into others leave, so
   // the history stays as large as the world however long the tracker runs.
   std::erase_if(history, [&](const auto& entry) { return result.world.findFace(entry.first) == brep::kInvalid; });
+  if (fault::trip(fault::Site::kUpdate)) throw Error("update: injected fault after the rules ran", ErrorCode::kInvalidModel);
   history_inout = std::move(history);
   return result;
 }

@@ -306,6 +306,9 @@ struct Comparison {
   /// Deletion events, over every view of the dynamic run, of faces of the table or of objects present
   /// and unmoved since the face was added (ViewResult::false_removals): the worst error (issue 13).
   std::size_t false_removals = 0;
+  /// Deletions (every view of the dynamic run) of faces without an origin record
+  /// (ViewResult::unrecorded_deletions): nobody can judge them, so the evaluation counts them as failures.
+  std::size_t unrecorded_deletions = 0;
   /// Faces of present objects (the truth) with an η-match in the dynamic / the static world: counts
   /// that need no reference run, so revisions compare by them even where their static runs differ.
   std::size_t found_dynamic = 0, found_static = 0;
@@ -365,6 +368,11 @@ struct EvaluationResult {
   ///  "recognition" and "pose_error" too.
   std::string toJson() const;
 };
+/// What makes an evaluation fail, one line each ("planned: 2 runs failed (...)", "fixed: 1 false
+/// removal", "fixed: 3 deletions without an origin record"); empty when it holds. Figures short of the
+/// paper's (a residual above its 1) are goals, not failures, and are not listed.
+std::vector<std::string> evaluationFailures(const EvaluationResult& result);
+
 /// One row of the paper's table (section 4.2) and the Comparison figure(s) ours puts beside it: a
 /// pair (dynamic / static) where `figure_static` is set, else one count. `key` and `key_static` are
 /// the figures' names in the evaluation JSON (comparisonJson). The one list every table prints.
