@@ -12,7 +12,7 @@ option(FACET_WERROR "Treat warnings as errors (CI)" OFF)
 option(FACET_BUILD_TESTS "Build the tests" ON)
 option(FACET_BUILD_BENCH "Build the benchmarks" ON)
 option(FACET_SANITIZE "Build with AddressSanitizer + UBSan" OFF)
-option(FACET_FUZZ "Build the libFuzzer targets in fuzz/ (clang only; use the 'sanitize' preset)" OFF)
+option(FACET_FUZZ "Build the libFuzzer targets in fuzz/ and give every library libFuzzer's coverage (clang only; use the 'fuzz' preset)" OFF)
 
 include(GNUInstallDirs)
 include(cmake/FacetExpect.cmake)
@@ -30,7 +30,7 @@ if(FACET_SANITIZE)
 endif()
 if(FACET_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
-    message(FATAL_ERROR "FACET_FUZZ needs clang's libFuzzer: configure with the 'sanitize' preset "
+    message(FATAL_ERROR "FACET_FUZZ needs clang's libFuzzer: configure with the 'fuzz' preset "
                         "(clang++ from Debian's clang and libclang-rt-14-dev)")
   endif()
   # Coverage for libFuzzer in everything; only the fuzz targets link the fuzzer's main.

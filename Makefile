@@ -1,6 +1,6 @@
 # Thin entry points. `make demo` and `make test` install what is missing, configure, build and run.
 # PRESET picks the CMake preset: release, ci = release with -Werror, sanitize = clang with ASan + UBSan
-# and the libFuzzer targets (their corpora run as tests).
+# + LeakSanitizer, fuzz = sanitize with libFuzzer's coverage and the fuzz targets (make fuzz).
 PRESET ?= release
 JOBS   ?= $(shell nproc)
 
@@ -52,10 +52,10 @@ bench: build
 soak: build
 	ctest --preset long
 
-# Ten minutes of new inputs per fuzz target (clang, ASan + UBSan): see fuzz/run.sh.
+# Ten minutes of new inputs per fuzz target (clang, ASan + UBSan, libFuzzer coverage): see fuzz/run.sh.
 FUZZ_SECONDS ?= 600
 fuzz:
-	$(MAKE) build PRESET=sanitize
+	$(MAKE) build PRESET=fuzz
 	fuzz/run.sh $(FUZZ_SECONDS)
 
 clean:

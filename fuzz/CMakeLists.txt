@@ -3,9 +3,15 @@
 # is its libFuzzer dictionary.
 #
 # Every build replays corpus + regressions through <target>_replay (replay_main.cpp, no libFuzzer), so the
-# crashes stay fixed under gcc too. With FACET_FUZZ=ON (clang; the 'sanitize' preset adds ASan + UBSan)
-# the libFuzzer binaries are built as well, and ctest runs each over its corpus plus FACET_FUZZ_SECONDS
-# of new inputs (new corpus entries go to the build folder). Long campaigns: fuzz/run.sh.
+# crashes stay fixed under gcc too, and under ASan + UBSan + LeakSanitizer in the sanitize preset. With
+# FACET_FUZZ=ON (clang; the 'fuzz' preset: the sanitizers plus libFuzzer's coverage in every library) the
+# libFuzzer binaries are built as well, and ctest runs each over its corpus plus FACET_FUZZ_SECONDS of new
+# inputs (new corpus entries go to the build folder). Long campaigns: make fuzz (fuzz/run.sh).
+#
+# The coverage is not in the sanitize preset that CI runs: its comparison tracing and edge counters made
+# every instrumented line about 2.5 times slower (`facet explore` on explore_arm.json: 84 s with, 33 s
+# without), which put the whole .ci/run over its 30 minutes; CI replays every corpus and regression
+# under the sanitizers instead, and the campaigns find new inputs.
 set(FACET_FUZZ_SECONDS 15 CACHE STRING "Seconds of new inputs per fuzz target in ctest")
 set(FACET_FUZZ_TARGETS fuzz_brep_json fuzz_brep_builder fuzz_scenario fuzz_observations fuzz_depth_png fuzz_pcd
   fuzz_loaders)

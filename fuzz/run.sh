@@ -1,13 +1,13 @@
 #!/usr/bin/env bash
 # A fuzzing campaign: fuzz/run.sh [seconds per target] [target ...] (default 600 s, every target).
-# Needs the sanitize build (make build PRESET=sanitize). Each target starts from its kept corpus and
-# regressions; new inputs go to build/sanitize/fuzz/new/<target>, crashes to build/sanitize/fuzz/artifacts/.
+# Needs the fuzz build (make build PRESET=fuzz). Each target starts from its kept corpus and
+# regressions; new inputs go to build/fuzz/fuzz/new/<target>, crashes to build/fuzz/fuzz/artifacts/.
 # Prints one line per target (seconds, executions, corpus) and fails on the first crash, leak or report.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 secs=${1:-600}
 shift || true
-bin=build/sanitize/fuzz
+bin=build/fuzz/fuzz
 targets=("$@")
 if [ ${#targets[@]} -eq 0 ]; then
   targets=(fuzz_brep_json fuzz_brep_builder fuzz_scenario fuzz_observations fuzz_depth_png fuzz_pcd fuzz_loaders)

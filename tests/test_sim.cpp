@@ -615,6 +615,32 @@ void expectNoFailure(const EvaluationResult& e) {
   EXPECT_TRUE(evaluationFailures(e).empty()) << evaluationFailures(e).front();
 }
 
+// facet demo's verdict: a failure (failed run, false removal, deletion nobody can judge) fails; figures
+// short of the paper's (a residual or ghost faces left) are a goal, not a failure.
+TEST(SimEvaluationVerdict, FailuresFailAndFiguresShortOfThePaperAreAGoal) {
+  EvaluationResult e;
+  EXPECT_EQ(evaluationVerdict(e), EvaluationVerdict::kPass);
+  e.total.residual = 4;
+  e.total.ghost_faces = 3;
+  EXPECT_EQ(evaluationVerdict(e), EvaluationVerdict::kGoal);
+  EXPECT_TRUE(evaluationFailures(e).empty());
+  EvaluationResult removal = e;
+  removal.total.false_removals = 1;
+  EXPECT_EQ(evaluationVerdict(removal), EvaluationVerdict::kFail);
+  ASSERT_EQ(evaluationFailures(removal).size(), 1u);
+  EXPECT_EQ(evaluationFailures(removal).front(), "fixed (facet): 1 false removal");
+  EvaluationResult unjudged = e;
+  unjudged.total.unrecorded_deletions = 3;
+  EXPECT_EQ(evaluationFailures(unjudged), std::vector<std::string>{"fixed (facet): 3 deletions without an origin record"});
+  EvaluationResult failed = e;
+  failed.protocol = "planned";
+  failed.errors = 1;
+  failed.runs.push_back(SceneEvaluation{.scene = "eval_2", .seed = 4, .error = "update: injected fault"});
+  EXPECT_EQ(evaluationFailures(failed),
+            std::vector<std::string>{"planned (facet): 1 run failed (first: eval_2 seed 4: update: injected fault)"});
+  EXPECT_STREQ(toString(evaluationVerdict(failed)), "FAIL");
+}
+
 class SimEvaluationBounds : public ::testing::TestWithParam<EvaluationBounds> {};
 
 TEST_P(SimEvaluationBounds, FiveScenesThreeSeedsStayWithinTodaysFigures) {

@@ -140,12 +140,11 @@ void addDemoCommand(CLI::App& app) {
     // not met) ends the demo non-zero; a residual or ghost faces above zero fall short of the paper's
     // figures (its residual is 1 face): a goal, printed, not a failure.
     std::vector<std::string> failures = sim::evaluationFailures(e);
-    const bool fixed_clean = failures.empty();
-    const bool at_paper = e.total.residual == 0 && e.total.ghost_faces == 0;
+    const sim::EvaluationVerdict verdict = sim::evaluationVerdict(e);
     fmt::print("  {} evaluation             residual {}, ghost faces {}, missing faces {}, failed runs {}, false removals {}\n",
-               !fixed_clean ? "FAIL" : at_paper ? "PASS" : "GOAL", e.total.residual, e.total.ghost_faces, e.total.missing_faces,
-               e.errors, e.total.false_removals);
-    if (fixed_clean && !at_paper)
+               sim::toString(verdict), e.total.residual, e.total.ghost_faces, e.total.missing_faces, e.errors,
+               e.total.false_removals);
+    if (verdict == sim::EvaluationVerdict::kGoal)
       fmt::print("       (GOAL: no failure, but the figures are short of the paper's; its residual is 1 face per run)\n");
     for (const auto& f : failures) fmt::print("       FAILED: {}\n", f);
     report["explore"] = exploreBeside(runner, scenes, e, failures);

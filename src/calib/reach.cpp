@@ -154,20 +154,24 @@ ReachedView reachView(const RobotSetup& s, const Eigen::Vector3d& eye, const Eig
       }
       clampq(q);
       double lambda = 0.05;
+      // The iteration's vectors are allocated once: the loop runs up to 200 times for each of up to
+      // 84 starts, and an unreachable candidate view runs them all.
+      Eigen::MatrixXd J(6, q.size());
+      Eigen::VectorXd qh(q.size()), dq(q.size()), qn(q.size());
       for (int it = 0; it < 200; ++it) {
         const Eigen::Matrix<double, 6, 1> e = poseError(q, goal);
         if (e.norm() < 1e-6) break;
-        Eigen::MatrixXd J(6, q.size());
         for (Eigen::Index i = 0; i < q.size(); ++i) {
-          Eigen::VectorXd qh = q;
+          qh = q;
           qh(i) += 1e-6;
           J.col(i) = (e - poseError(qh, goal)) / 1e-6;  // d(pose)/dq = -d(error)/dq
         }
         const Eigen::Matrix<double, 6, 6> A = J * J.transpose() + lambda * lambda * Eigen::Matrix<double, 6, 6>::Identity();
-        Eigen::VectorXd dq = J.transpose() * A.ldlt().solve(e);
+        const Eigen::Matrix<double, 6, 1> x = A.ldlt().solve(e);
+        dq.noalias() = J.transpose() * x;
         const double step = dq.cwiseAbs().maxCoeff();
         if (step > 0.2) dq *= 0.2 / step;
-        Eigen::VectorXd qn = q + dq;
+        qn = q + dq;
         clampq(qn);
         if (poseError(qn, goal).norm() < e.norm()) {
           q = qn;

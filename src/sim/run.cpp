@@ -1306,6 +1306,20 @@ std::vector<std::string> evaluationFailures(const EvaluationResult& e) {
   return out;
 }
 
+EvaluationVerdict evaluationVerdict(const EvaluationResult& e) {
+  if (!evaluationFailures(e).empty()) return EvaluationVerdict::kFail;
+  return e.total.residual == 0 && e.total.ghost_faces == 0 ? EvaluationVerdict::kPass : EvaluationVerdict::kGoal;
+}
+
+const char* toString(EvaluationVerdict verdict) {
+  switch (verdict) {
+    case EvaluationVerdict::kPass: return "PASS";
+    case EvaluationVerdict::kGoal: return "GOAL";
+    case EvaluationVerdict::kFail: return "FAIL";
+  }
+  return "?";
+}
+
 std::string detail::paperCell(const PaperRow& row, const EvaluationResult& e, const char* sep, const char* suffix) {
   const auto meanPerSeed = [](const EvaluationResult& r, std::size_t v) { return static_cast<double>(v) / static_cast<double>(r.seeds ? r.seeds : 1); };
   const Comparison& t = e.total;

@@ -335,12 +335,12 @@ ViewReport SceneTracker::Impl::integrate(const brep::BRep& reported, const recon
   const std::vector<update::Hypothesis> own = hypotheses.empty() && s.recognizer ? recog::hypothesesOf(s.recognitions)
                                                                                   : std::vector<update::Hypothesis>{};
   // The history is committed with the world below: the recogniser after the update may still throw.
-  std::map<brep::FaceId, update::FaceHistory> history = s.history;
+  std::map<brep::FaceId, update::FaceHistory> history_after = s.history;
   update::UpdateResult updated = update::updateWorld(
       s.world,
       {.current = moved, .changes = report.changes, .hypotheses = hypotheses.empty() ? own : hypotheses, .database = s.database,
        .params = s.config.update, .eta = s.config.change.eta, .time_s = time_s},
-      history);
+      history_after);
   report.timings.update_ms = msSince(t2);
   std::uint32_t next_id = s.next_hypothesis;
   if (s.recognizer) {
@@ -351,7 +351,7 @@ ViewReport SceneTracker::Impl::integrate(const brep::BRep& reported, const recon
   }
   // Commit: nothing above changed the tracker's state.
   s.world = std::move(updated.world);
-  s.history = std::move(history);
+  s.history = std::move(history_after);
   s.current = std::move(moved);
   if (s.recognizer) {
     s.recognitions = report.recognitions;

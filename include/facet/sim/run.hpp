@@ -372,6 +372,11 @@ struct EvaluationResult {
 /// removal", "fixed: 3 deletions without an origin record"); empty when it holds. Figures short of the
 /// paper's (a residual above its 1) are goals, not failures, and are not listed.
 std::vector<std::string> evaluationFailures(const EvaluationResult& result);
+/// The evaluation's verdict as `facet demo` prints it: kFail with any evaluationFailures, else kPass
+/// where no residual or ghost face is left, else kGoal (no failure, figures short of the paper's).
+enum class EvaluationVerdict { kPass, kGoal, kFail };
+EvaluationVerdict evaluationVerdict(const EvaluationResult& result);
+const char* toString(EvaluationVerdict verdict);  ///< "PASS", "GOAL", "FAIL"
 
 /// One row of the paper's table (section 4.2) and the Comparison figure(s) ours puts beside it: a
 /// pair (dynamic / static) where `figure_static` is set, else one count. `key` and `key_static` are
