@@ -454,8 +454,8 @@ TEST(TrackCommand, ARefusedViewIsSkippedAndResumeGoesOnAfterIt) {
 
 // `facet track` killed (SIGKILL) at each step of one state write (view 3's, FACET_FAULT=write-kill),
 // then resumed: the state file is always whole and the resumed run ends with the straight run's world
-// byte for byte. A full disk at the world's write (FACET_FAULT=file-write) fails the run naming the
-// file, and the previous run's output stays as it was.
+// byte for byte. A full disk at the final world's, result's or report's write (FACET_FAULT=file-write)
+// fails the run naming the file, and the previous run's output stays as it was, every file of it.
 TEST(TrackCommand, KilledAtEachStepOfAStateWriteResumesToTheSameWorld) {
   const fs::path dir = scratch("write_kill");
   const std::string frames = "--frames 0:5";
@@ -476,10 +476,17 @@ TEST(TrackCommand, KilledAtEachStepOfAStateWriteResumesToTheSameWorld) {
     ASSERT_EQ(resumed.status, 0) << resumed.output;
     EXPECT_EQ(slurp(out / "world.json"), world) << "the resumed world differs from the straight run's";
   }
-  const CliRun full = facet(trackArgs(kApc, dir / "straight", frames), dir / "full.log", "FACET_FAULT=file-write:1 FACET_FAULT_PATH=/world.json");
-  EXPECT_EQ(full.status, 1) << full.output;
-  EXPECT_NE(full.output.find("world.json.tmp: write failed (disk full?)"), std::string::npos) << full.output;
-  EXPECT_EQ(slurp(dir / "straight" / "world.json"), world) << "a failed run wrote over the good world";
+  const std::string result = slurp(dir / "straight" / "result.json"), report = slurp(dir / "straight" / "report.html");
+  for (const char* file : {"world.json", "result.json", "report.html"}) {
+    SCOPED_TRACE(::testing::Message() << "a full disk at " << file);
+    const CliRun full = facet(trackArgs(kApc, dir / "straight", frames), dir / "full.log",
+                              fmt::format("FACET_FAULT=file-write:1 FACET_FAULT_PATH=/{}", file));
+    EXPECT_EQ(full.status, 1) << full.output;
+    EXPECT_NE(full.output.find(fmt::format("{}.tmp: write failed (disk full?)", file)), std::string::npos) << full.output;
+    EXPECT_EQ(slurp(dir / "straight" / "world.json"), world) << "a failed run wrote over the good world";
+    EXPECT_EQ(slurp(dir / "straight" / "result.json"), result) << "a failed run wrote over the good result";
+    EXPECT_EQ(slurp(dir / "straight" / "report.html"), report) << "a failed run wrote over the good report";
+  }
   fs::remove_all(dir);
 }
 
