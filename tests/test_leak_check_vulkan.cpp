@@ -6,16 +6,13 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
-#include <cstdint>
 #include <cstdlib>
 
 #include "facet/brep/shapes.hpp"
 #include "facet/gpu/projector.hpp"
 #include "facet/sensor/camera.hpp"
 
-#ifdef FACET_SANITIZED
-#include <sanitizer/lsan_interface.h>
-#endif
+#include "leak_check.hpp"
 
 namespace {
 
@@ -37,10 +34,7 @@ TEST(LeakSanitizer, FindsADeliberateLeakAndNothingElseAfterVulkanWasUsed) {
   EXPECT_EQ(__lsan_do_recoverable_leak_check(), 0)
       << "LeakSanitizer reports leaks after a Vulkan context was closed (see the report above)";
 
-  constexpr std::uintptr_t kMask = 0x5a5a5a5a5a5a5a5aull;
-  volatile std::uintptr_t hidden = reinterpret_cast<std::uintptr_t>(new int[64]) ^ kMask;
-  const int leaks = __lsan_do_recoverable_leak_check();
-  delete[] reinterpret_cast<int*>(hidden ^ kMask);
+  const int leaks = facet::testing::leakCheckWithOneHiddenBlock();
   EXPECT_EQ(leaks, 1) << "LeakSanitizer found no leak: detect_leaks is off for this binary (ASAN_OPTIONS="
                       << (std::getenv("ASAN_OPTIONS") ? std::getenv("ASAN_OPTIONS") : "unset") << ")";
 #endif

@@ -177,6 +177,25 @@ void printScene(const brep::BRep& scene) {
   }
 }
 
+// The view's evidence for the see-through check, as the tracker gives it: the scene projected from the
+// camera at the origin (the scene is in the camera frame) with a consumer camera's limits.
+struct RealView {
+  gpu::Projection current;
+  recog::ViewEvidence evidence;
+  RealView(const brep::BRep& scene, const sensor::PinholeCamera& K, double baseline_m, double range_min_m, double range_max_m,
+           gpu::Projector& projector) {
+    evidence.camera = sensor::StereoCamera::rectified(K, baseline_m);
+    evidence.limits.range_min_m = range_min_m;
+    evidence.limits.range_max_m = range_max_m;
+    evidence.limits.stereo_check = false;
+    current = projector.project(scene, evidence.camera, evidence.T_world_cam, evidence.limits);
+    evidence.current = &current;
+    evidence.projector = &projector;
+  }
+  RealView(const RealView&) = delete;  // evidence points into it
+  RealView& operator=(const RealView&) = delete;
+};
+
 }  // namespace
 
 // The measurement of kCartonWidth_m etc. (see there), repeated on both frames: how far it may drift.
@@ -217,16 +236,8 @@ TEST(RecogReal, FindsTheCartonAndNoDistractorOnBothFrames) {
     const Frame f = loadFrame(name);
     const brep::BRep& scene = f.recon.brep;
     // A Kinect-class sensor (the limits of test_recon's tracker run), intrinsics from the cloud.
-    recog::ViewEvidence view;
-    view.camera = sensor::StereoCamera::rectified(recon::estimateIntrinsics(f.cloud), 0.075);
-    view.limits.range_min_m = 0.4;
-    view.limits.range_max_m = 5.0;
-    view.limits.stereo_check = false;
-    const gpu::Projection current = projector->project(scene, view.camera, view.T_world_cam, view.limits);
-    view.current = &current;
-    view.projector = projector.get();
-
-    const auto found = recognizer.recognize(scene, f.floor, &view);
+    const RealView view(scene, recon::estimateIntrinsics(f.cloud), 0.075, 0.4, 5.0, *projector);
+    const auto found = recognizer.recognize(scene, f.floor, &view.evidence);
     // The scene alone, without the see-through check, gives the carton too and nothing else.
     std::vector<std::string> blind;
     for (const auto& r : recognizer.recognize(scene, f.floor)) blind.push_back(r.hypothesis.model);
@@ -305,15 +316,8 @@ TEST(RecogReal, NothingIsHypothesisedInScenesWithoutAModel) {
     const recon::ReconstructResult rec = recon::reconstruct(cloud, sr300.reconstruction);
     const brep::BRep& scene = rec.brep;
     scene_faces += scene.faces().size();
-    recog::ViewEvidence view;
-    view.camera = sensor::StereoCamera::rectified(K, 0.05);
-    view.limits.range_min_m = 0.2;
-    view.limits.range_max_m = 3.0;
-    view.limits.stereo_check = false;
-    const gpu::Projection current = projector->project(scene, view.camera, view.T_world_cam, view.limits);
-    view.current = &current;
-    view.projector = projector.get();
-    const auto found = recognizer.recognize(scene, std::nullopt, &view);
+    const RealView view(scene, K, 0.05, 0.2, 3.0, *projector);
+    const auto found = recognizer.recognize(scene, std::nullopt, &view.evidence);
     fmt::print("{}: {} faces, {} hypotheses\n", sc.name, scene.faces().size(), found.size());
     for (const auto& r : found) {
       ADD_FAILURE() << sc.name << ": hypothesised " << r.hypothesis.model << " (coverage " << r.score.coverage << ", "

@@ -60,6 +60,11 @@ struct Frames {
   recon::OrganizedCloud cloud(std::size_t k, const TrackerConfig& c) const {
     return sequence::loadCloud(seq.views[k], c.sensor.camera.left, 0.0001);
   }
+  /// Integrates frames [first, last) at their reported poses, frame k at time k s.
+  void feed(SceneTracker& tracker, std::size_t first, std::size_t last) const {
+    for (std::size_t k = first; k < last; ++k)
+      tracker.integrate(cloud(k, tracker.config()), seq.views[k].T_world_cam, {}, static_cast<double>(k));
+  }
 };
 
 std::string sets(const ViewReport& r) {
@@ -73,7 +78,7 @@ TEST(TrackerState, SavedAndLoadedGoesOnExactlyAsTheOriginal) {
   const TrackerConfig config = apcConfig();
   const Frames f;
   SceneTracker a(config);
-  for (std::size_t k = 0; k < 3; ++k) a.integrate(f.cloud(k, config), f.seq.views[k].T_world_cam, {}, static_cast<double>(k));
+  f.feed(a, 0, 3);
   const fs::path dir = scratch("state");
   a.save(dir / "state.json");
   SceneTracker b(config);
@@ -225,12 +230,12 @@ TEST(TrackerState, AKillAtEachStepOfASaveLeavesTheOldOrTheNewStateWhole) {
   const TrackerConfig config = apcConfig();
   const Frames f;
   SceneTracker a(config);
-  for (std::size_t k = 0; k < 2; ++k) a.integrate(f.cloud(k, config), f.seq.views[k].T_world_cam, {}, static_cast<double>(k));
+  f.feed(a, 0, 2);
   const fs::path dir = scratch("save_kill");
   const fs::path path = dir / "state.json";
   a.save(path);
   const std::string old_state = slurp(path);
-  a.integrate(f.cloud(2, config), f.seq.views[2].T_world_cam, {}, 2.0);
+  f.feed(a, 2, 3);
   const std::string new_state = a.stateJson() + "\n";
   ASSERT_NE(new_state, old_state);
   for (std::uint64_t step = 1; step <= 4; ++step) {

@@ -2,7 +2,8 @@
 /// @file
 /// Fault injection, for tests and soak runs: make the n-th call at a site fail as the real fault
 /// would, to check that every failure ends in a clear facet::Error and leaves the world model as it was.
-/// Off unless armed; an unarmed site costs one relaxed atomic load.
+/// Off unless armed; an unarmed site costs a call_once check (FACET_FAULT, read once) and one relaxed
+/// atomic load.
 ///
 ///     facet::fault::failNth(facet::fault::Site::kVulkanSubmission, 1);  // the next vkQueueSubmit fails
 ///     EXPECT_THROW(tracker.integrate(view, pose), facet::Error);
