@@ -10,10 +10,10 @@ DEBS = build-essential cmake pkg-config \
        libeigen3-dev libpcl-dev libceres-dev libgtest-dev libgmock-dev libbenchmark-dev \
        libcli11-dev nlohmann-json3-dev libfmt-dev libpng-dev libpolyclipping-dev libglu1-mesa-dev \
        libboost-dev libembree-dev libopencv-calib3d-dev libopencv-imgproc-dev \
-       clang libclang-rt-14-dev \
+       clang libclang-rt-14-dev clang-format \
        python3 chromium
 
-.PHONY: deps configure build demo test bench soak fuzz clean
+.PHONY: deps configure build demo test bench soak fuzz format clean
 
 deps:
 	@missing=""; for p in $(DEBS); do \
@@ -51,6 +51,11 @@ bench: build
 # The 10,000-view soak (ctest label "long"); figures in build/release/soak_long.json.
 soak: build
 	ctest --preset long
+
+# Formats every C++ file as .clang-format says (the test format_clean checks it).
+format:
+	find src include tests bench fuzz \( -name '*.cpp' -o -name '*.hpp' -o -name '*.h' \) -not -path 'tests/data/*' \
+	  | xargs clang-format -i
 
 # Ten minutes of new inputs per fuzz target (clang, ASan + UBSan, libFuzzer coverage): see fuzz/run.sh.
 FUZZ_SECONDS ?= 600

@@ -32,7 +32,7 @@ gpu::Projector& projector() {
 
 void BM_Classify(benchmark::State& state, int faces) {
   Step s = makeStep(faces);
-  gpu::Projection pw, pc;
+  scene::Projection pw, pc;
   projector().projectPair(s.world, s.current, s.config.camera, s.T, s.config.limits, pw, pc);
   change::ChangeDetector detector;
   for (auto _ : state) benchmark::DoNotOptimize(detector.classify(s.world, s.current, pw, pc));
@@ -44,7 +44,7 @@ void BM_Classify(benchmark::State& state, int faces) {
 
 void BM_Step(benchmark::State& state, int faces) {
   Step s = makeStep(faces);
-  gpu::Projection pw, pc;
+  scene::Projection pw, pc;
   change::ChangeDetector detector;
   for (auto _ : state) {
     projector().projectPair(s.world, s.current, s.config.camera, s.T, s.config.limits, pw, pc);

@@ -14,7 +14,7 @@
 #include "facet/calib/hand_eye_sim.hpp"
 #include "facet/calib/image_views.hpp"
 #include "facet/calib/plate_image.hpp"
-#include "facet/calib/kinematics.hpp"
+#include "facet/robot/kinematics.hpp"
 
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
@@ -22,6 +22,7 @@
 #include <opencv2/core/eigen.hpp>
 
 using namespace facet::calib;
+using namespace facet::robot;
 
 namespace {
 

@@ -88,7 +88,7 @@ struct EmbreeRun {
 };
 
 EmbreeRun planOnEmbree(const nbv::Planner& planner, const nbv::PlanInputs& inputs, const std::vector<Eigen::Isometry3d>& poses,
-                       std::vector<gpu::Projection>& world_views, std::vector<gpu::Projection>& predicted_views) {
+                       std::vector<scene::Projection>& world_views, std::vector<scene::Projection>& predicted_views) {
   EmbreeRun r;
   const auto t0 = Clock::now();
   const brep::BRep predicted = planner.predictedFaces(inputs);
@@ -182,7 +182,7 @@ struct Config {
   void check() {
     const nbv::PlanInputs in = inputs();
     const nbv::Plan vk = on_vulkan->plan(in), cpu = on_cpu->plan(in);
-    std::vector<gpu::Projection> wv, pv;
+    std::vector<scene::Projection> wv, pv;
     const nbv::Plan em = planOnEmbree(*on_cpu, in, poses, wv, pv).plan;
     reference = cpu;
     const auto t0 = Clock::now();
@@ -258,7 +258,7 @@ void BM_Embree(benchmark::State& state, int count, double scale) {
   Config& c = config(count, scale);
   if (!checked(state, c, "embree")) return;
   const nbv::PlanInputs in = c.inputs();
-  std::vector<gpu::Projection> wv, pv;  // kept from call to call, as the planner keeps its own
+  std::vector<scene::Projection> wv, pv;  // kept from call to call, as the planner keeps its own
   double render_ms = 0, score_ms = 0;
   for (auto _ : state) {
     const EmbreeRun r = planOnEmbree(*c.on_cpu, in, c.poses, wv, pv);

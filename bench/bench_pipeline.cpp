@@ -35,7 +35,7 @@ struct Setup {
   recon::OrganizedCloud cloud, cloud_prev;
   brep::BRep current, world;
   gpu::VulkanProjector projector;
-  gpu::Projection pw, pc;
+  scene::Projection pw, pc;
   change::ChangeDetector detector;
   change::ChangeSet changes;
   brep::ObjectDatabase database;

@@ -69,22 +69,22 @@ bench::EmbreeProjector& embree() {
 }
 
 // One backend's projectPair into kept outputs.
-using PairFn = void (*)(const brep::BRep& world, const brep::BRep& current, const Setup& s, gpu::Projection& pw,
-                        gpu::Projection& pc);
+using PairFn = void (*)(const brep::BRep& world, const brep::BRep& current, const Setup& s, scene::Projection& pw,
+                        scene::Projection& pc);
 
-void vulkanPair(const brep::BRep& w, const brep::BRep& c, const Setup& s, gpu::Projection& pw, gpu::Projection& pc) {
+void vulkanPair(const brep::BRep& w, const brep::BRep& c, const Setup& s, scene::Projection& pw, scene::Projection& pc) {
   vulkan().projectPair(w, c, s.camera, s.T_world_cam, s.limits, pw, pc);
 }
-void cpuPair(const brep::BRep& w, const brep::BRep& c, const Setup& s, gpu::Projection& pw, gpu::Projection& pc) {
+void cpuPair(const brep::BRep& w, const brep::BRep& c, const Setup& s, scene::Projection& pw, scene::Projection& pc) {
   cpuReference().projectPair(w, c, s.camera, s.T_world_cam, s.limits, pw, pc);
 }
-void embreePair(const brep::BRep& w, const brep::BRep& c, const Setup& s, gpu::Projection& pw, gpu::Projection& pc) {
+void embreePair(const brep::BRep& w, const brep::BRep& c, const Setup& s, scene::Projection& pw, scene::Projection& pc) {
   embree().projectPair(w, c, s.camera, s.T_world_cam, s.limits, pw, pc);
 }
 
 void BM_ProjectPair(benchmark::State& state, PairFn pair, int faces, int w, int h, bool closeup) {
   const Setup s = makeSetup(faces, w, h, closeup);
-  gpu::Projection pw, pc;  // kept across views, as the tracker does
+  scene::Projection pw, pc;  // kept across views, as the tracker does
   // Agreement with the reference (outside the timing), on both models.
   pair(s.world, s.current[0], s, pw, pc);
   const auto [rw, rc] = gpu::CpuProjector().projectPair(s.world, s.current[0], s.camera, s.T_world_cam, s.limits);

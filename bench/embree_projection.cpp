@@ -134,10 +134,10 @@ struct ViewJob {
   Eye left, right;
   std::vector<Eigen::Vector3f> normals_cam;  // the faces' plane normals in the left camera frame
   std::vector<std::uint32_t> face;            // face index per pixel, kNoIndex where none
-  gpu::Projection& out;
+  scene::Projection& out;
 
   ViewJob(const Scene& s, const brep::BRep& m, const sensor::StereoCamera& c, const Eigen::Isometry3d& T_world_cam,
-          const sensor::SensorLimits& l, gpu::Projection& o)
+          const sensor::SensorLimits& l, scene::Projection& o)
       : scene(s), model(m), camera(c), limits(l), left(T_world_cam), right(T_world_cam * c.T_left_right), out(o) {
     const Eigen::Matrix3f R_cam_world = left.R_world_cam.transpose();
     normals_cam.reserve(m.faces().size());
@@ -181,10 +181,10 @@ struct ViewJob {
   std::uint8_t flagsAt(const Eigen::Vector3f& p, std::uint32_t f, const std::vector<float>& right_z) const {
     const float z = p.z();
     std::uint8_t flags = 0;
-    if (z < static_cast<float>(limits.range_min_m) || z > static_cast<float>(limits.range_max_m)) flags |= gpu::kOutOfRange;
-    if (-normals_cam[f].dot(p.normalized()) < static_cast<float>(std::cos(limits.incidence_max_rad))) flags |= gpu::kGrazing;
-    if (limits.stereo_check && !rightSees(p, right_z)) flags |= gpu::kStereoShadow;
-    return flags == 0 ? static_cast<std::uint8_t>(gpu::kMeasurable) : flags;
+    if (z < static_cast<float>(limits.range_min_m) || z > static_cast<float>(limits.range_max_m)) flags |= scene::kOutOfRange;
+    if (-normals_cam[f].dot(p.normalized()) < static_cast<float>(std::cos(limits.incidence_max_rad))) flags |= scene::kGrazing;
+    if (limits.stereo_check && !rightSees(p, right_z)) flags |= scene::kStereoShadow;
+    return flags == 0 ? static_cast<std::uint8_t>(scene::kMeasurable) : flags;
   }
 
   // The right camera's depth at the pixel nearest p's image there, against the stereo tolerance.
@@ -201,11 +201,11 @@ struct ViewJob {
   // Measurable pixels per face, then the minimum-size rule.
   void finish() {
     for (std::size_t k = 0; k < face.size(); ++k) {
-      if (out.flags[k] & gpu::kMeasurable) ++out.face_pixels[face[k]];
+      if (out.flags[k] & scene::kMeasurable) ++out.face_pixels[face[k]];
     }
     const auto min_pixels = static_cast<std::uint32_t>(limits.min_face_pixels);
     for (std::size_t k = 0; k < face.size(); ++k) {
-      if ((out.flags[k] & gpu::kMeasurable) && out.face_pixels[face[k]] < min_pixels) out.flags[k] = gpu::kTooSmall;
+      if ((out.flags[k] & scene::kMeasurable) && out.face_pixels[face[k]] < min_pixels) out.flags[k] = scene::kTooSmall;
     }
   }
 };
@@ -240,9 +240,9 @@ EmbreeProjector::~EmbreeProjector() {
   rtcReleaseDevice(device_);
 }
 
-gpu::Projection EmbreeProjector::project(const brep::BRep& model, const sensor::StereoCamera& camera,
+scene::Projection EmbreeProjector::project(const brep::BRep& model, const sensor::StereoCamera& camera,
                                          const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits) {
-  std::vector<gpu::Projection> out;
+  std::vector<scene::Projection> out;
   projectMany(model, camera, {T_world_cam}, limits, out);
   return std::move(out.front());
 }
@@ -253,7 +253,7 @@ namespace {
 // then each view's minimum-size rule.
 void castAll(const std::vector<const Scene*>& scenes, const std::vector<const brep::BRep*>& models,
              const sensor::StereoCamera& camera, const std::vector<Eigen::Isometry3d>& T_world_cam,
-             const sensor::SensorLimits& limits, const std::vector<gpu::Projection*>& out, unsigned threads) {
+             const sensor::SensorLimits& limits, const std::vector<scene::Projection*>& out, unsigned threads) {
   std::vector<std::unique_ptr<ViewJob>> views;
   for (std::size_t k = 0; k < T_world_cam.size(); ++k) {
     views.push_back(std::make_unique<ViewJob>(*scenes[k], *models[k], camera, T_world_cam[k], limits, *out[k]));
@@ -282,11 +282,11 @@ void checkPoses(const sensor::StereoCamera& camera, const std::vector<Eigen::Iso
 
 void EmbreeProjector::projectMany(const brep::BRep& model, const sensor::StereoCamera& camera,
                                   const std::vector<Eigen::Isometry3d>& T_world_cam, const sensor::SensorLimits& limits,
-                                  std::vector<gpu::Projection>& out) {
+                                  std::vector<scene::Projection>& out) {
   checkPoses(camera, T_world_cam, limits);
   const Scene scene(device_, model);
   out.resize(T_world_cam.size());
-  std::vector<gpu::Projection*> outs;
+  std::vector<scene::Projection*> outs;
   for (auto& p : out) outs.push_back(&p);
   castAll(std::vector<const Scene*>(T_world_cam.size(), &scene), std::vector<const brep::BRep*>(T_world_cam.size(), &model),
           camera, T_world_cam, limits, outs, threads_);
@@ -294,7 +294,7 @@ void EmbreeProjector::projectMany(const brep::BRep& model, const sensor::StereoC
 
 void EmbreeProjector::projectPair(const brep::BRep& world, const brep::BRep& current, const sensor::StereoCamera& camera,
                                   const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits,
-                                  gpu::Projection& world_out, gpu::Projection& current_out) {
+                                  scene::Projection& world_out, scene::Projection& current_out) {
   checkPoses(camera, {T_world_cam}, limits);
   if (!world_) world_ = std::make_unique<WorldCache>();
   if (!world_->scene || world_->revision != world.revision() || world.revision() == 0) {

@@ -1,5 +1,5 @@
 #pragma once
-// The benchmarks' Embree 3 peer of φ: a ray caster that fills a gpu::Projection with the conventions
+// The benchmarks' Embree 3 peer of φ: a ray caster that fills a scene::Projection with the conventions
 // of gpu::projectReference (pixel centres at integer coordinates, back faces culled, depth along the
 // optical axis, the limits: range, incidence, the stereo check against the right camera's depth at
 // the same tolerance, the minimum face size), the approach of Open3D's RaycastingScene. Bench only.
@@ -39,18 +39,18 @@ class EmbreeProjector {
   EmbreeProjector& operator=(const EmbreeProjector&) = delete;
 
   /// φ(model, T_world_cam, limits), as gpu::projectReference.
-  gpu::Projection project(const brep::BRep& model, const sensor::StereoCamera& camera,
+  scene::Projection project(const brep::BRep& model, const sensor::StereoCamera& camera,
                           const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits);
   /// φ(model, T_k, limits) for every pose into out[k] (resized), one scene for all.
   void projectMany(const brep::BRep& model, const sensor::StereoCamera& camera,
                    const std::vector<Eigen::Isometry3d>& T_world_cam, const sensor::SensorLimits& limits,
-                   std::vector<gpu::Projection>& out);
+                   std::vector<scene::Projection>& out);
   /// φ(world) and φ(current) from one pose into outputs the caller keeps, as the projectors'
   /// projectPair: the world's scene (triangles and BVH) is kept while its revision stays, the
   /// current model's is built on every call; both views' rows are cast in one parallel loop.
   void projectPair(const brep::BRep& world, const brep::BRep& current, const sensor::StereoCamera& camera,
-                   const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits, gpu::Projection& world_out,
-                   gpu::Projection& current_out);
+                   const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits, scene::Projection& world_out,
+                   scene::Projection& current_out);
 
  private:
   struct WorldCache;

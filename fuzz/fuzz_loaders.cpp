@@ -9,7 +9,7 @@
 //   3 loadIntrinsics (.json)   the same
 //   4 loadPoseTxt              a pose that passes sensor::checkRigid (what integrate and the projector
 //                              ask for), and that reads back from its own 17-digit text
-//   5 update::loadHypotheses   (facet update --hypotheses) id and model are those the document holds,
+//   5 scene::loadHypotheses   (facet update --hypotheses) id and model are those the document holds,
 //                              a score (ignored) is a number or an object of numbers, T_world_model passes checkRigid; writes
 //                              back to the same document
 //   6 loadTableConfig          unit normal, finite offset, at least 3 finite extent points, tolerances
@@ -149,7 +149,7 @@ void checkPose(const Eigen::Isometry3d& T) {
                     "a pose changed in a write/read round trip");
 }
 
-void checkHypotheses(const std::string& text, const std::vector<facet::update::Hypothesis>& hs) {
+void checkHypotheses(const std::string& text, const std::vector<facet::scene::Hypothesis>& hs) {
   // Accepted: the document is an array with one object per hypothesis, read for what it says.
   const nlohmann::json doc = nlohmann::json::parse(text);
   FACET_FUZZ_EXPECT(doc.is_array() && doc.size() == hs.size(), "loadHypotheses() lost or invented a hypothesis");
@@ -172,11 +172,11 @@ void checkHypotheses(const std::string& text, const std::vector<facet::update::H
     facet::fuzz::expectNoError([&] { facet::sensor::checkRigid(hs[i].T_world_model, "hypothesis pose"); },
                                "loadHypotheses() returned a pose that checkRigid() refuses");
   }
-  const std::string once = facet::update::hypothesesToJson(hs);
+  const std::string once = facet::scene::hypothesesToJson(hs);
   const fs::path path = facet::fuzz::scratchFile("-hypotheses-again.json");
   std::ofstream(path, std::ios::trunc) << once;
   const std::string twice = facet::fuzz::expectNoError(
-      [&] { return facet::update::hypothesesToJson(facet::update::loadHypotheses(path)); },
+      [&] { return facet::scene::hypothesesToJson(facet::scene::loadHypotheses(path)); },
       "loadHypotheses() refused what it read, written back");
   FACET_FUZZ_EXPECT(twice == once, "hypotheses changed in a write/read round trip");
 }
@@ -253,7 +253,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     default: {
       const fs::path path = writeScratch(body, n, "-hypotheses.json");
       const std::string text(reinterpret_cast<const char*>(body), n);
-      expectLoad([&] { return facet::update::loadHypotheses(path); },
+      expectLoad([&] { return facet::scene::loadHypotheses(path); },
                  [&](const auto& hs) { checkHypotheses(text, hs); });
       break;
     }

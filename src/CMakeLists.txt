@@ -19,20 +19,27 @@ set(FACET_BREP_SOURCES
   brep/io.cpp
   brep/database.cpp
   brep/shapes.cpp)
+set(FACET_SCENE_SOURCES
+  scene/correspondence.cpp
+  scene/hypothesis_io.cpp)
+set(FACET_ROBOT_SOURCES
+  robot/kinematics.cpp
+  robot/reach.cpp)
 set(FACET_CALIB_SOURCES   # calib
-  calib/kinematics.cpp
   calib/plate_pose.cpp
   calib/plate_detect.cpp
   calib/plate_render.cpp
   calib/image_views.cpp
   calib/hand_eye.cpp
   calib/hand_eye_io.cpp
-  calib/simulate.cpp
-  calib/reach.cpp)
+  calib/simulate.cpp)
 set(FACET_RECON_SOURCES   # recon
   recon/cloud.cpp
   recon/segment.cpp
   recon/faces.cpp
+  recon/face_polygons.cpp
+  recon/build_robust.cpp
+  recon/reconstruct.cpp
   recon/synthetic.cpp
   recon/config_io.cpp
   recon/png_io.cpp
@@ -44,7 +51,10 @@ set(FACET_CHANGE_SOURCES
   change/overlay.cpp)
 set(FACET_UPDATE_SOURCES
   update/update.cpp
-  update/hypotheses_io.cpp
+  update/junction.cpp
+  update/deletion.cpp
+  update/merge.cpp
+  update/rebuild.cpp
   update/params_json.cpp)
 set(FACET_RECOG_SOURCES
   recog/index.cpp
@@ -65,10 +75,15 @@ set(FACET_SIM_SOURCES     # sim
   sim/scene.cpp
   sim/sensor.cpp
   sim/scenario.cpp
+  sim/scenario_io.cpp
   sim/pose_error.cpp
   sim/recognizer.cpp
   sim/recog_scene.cpp
   sim/run.cpp
+  sim/truth.cpp
+  sim/result.cpp
+  sim/evaluation.cpp
+  sim/load.cpp
   sim/explore.cpp)
 set(FACET_SENSOR_SOURCES
   sensor/camera.cpp)
@@ -78,6 +93,7 @@ set(FACET_GPU_SOURCES
   gpu/mesh.cpp
   gpu/cpu_reference.cpp
   gpu/projector.cpp
+  gpu/projector_resources.cpp
   gpu/backend.cpp)
 
 # Shaders: GLSL 450 compiled to SPIR-V at build time, checked with spirv-val, and embedded as C
@@ -123,18 +139,20 @@ endif()
 facet_module(core SOURCES ${FACET_CORE_SOURCES} PRIVATE PNG::PNG)
 facet_module(brep DEPENDS core SOURCES ${FACET_BREP_SOURCES} PRIVATE PkgConfig::POLYCLIPPING PkgConfig::GLU)
 facet_module(sensor DEPENDS core SOURCES ${FACET_SENSOR_SOURCES})
-facet_module(gpu DEPENDS brep sensor SOURCES ${FACET_GPU_SOURCES} ${FACET_SHADER_HEADERS} PRIVATE Vulkan::Vulkan)
+facet_module(scene DEPENDS brep sensor SOURCES ${FACET_SCENE_SOURCES})
+facet_module(robot DEPENDS sensor SOURCES ${FACET_ROBOT_SOURCES})
+facet_module(gpu DEPENDS scene SOURCES ${FACET_GPU_SOURCES} ${FACET_SHADER_HEADERS} PRIVATE Vulkan::Vulkan)
 facet_module(recon DEPENDS brep sensor SOURCES ${FACET_RECON_SOURCES}
   PRIVATE PNG::PNG PkgConfig::POLYCLIPPING ${PCL_LIBRARIES} SYSTEM_INCLUDES ${PCL_INCLUDE_DIRS})
-facet_module(change DEPENDS gpu SOURCES ${FACET_CHANGE_SOURCES}
+facet_module(change DEPENDS scene SOURCES ${FACET_CHANGE_SOURCES}
   PRIVATE ${FACET_OPENCV_IMGPROC_LIBS} SYSTEM_INCLUDES ${FACET_OPENCV_IMGPROC_INCLUDE_DIR})
 facet_module(update DEPENDS change SOURCES ${FACET_UPDATE_SOURCES})
-facet_module(recog DEPENDS update SOURCES ${FACET_RECOG_SOURCES})
+facet_module(recog DEPENDS gpu SOURCES ${FACET_RECOG_SOURCES})
 facet_module(registration DEPENDS brep sensor SOURCES ${FACET_REGISTRATION_SOURCES})
-facet_module(tracker DEPENDS recon recog registration SOURCES ${FACET_TRACKER_SOURCES})
-facet_module(calib DEPENDS sensor SOURCES ${FACET_CALIB_SOURCES}
+facet_module(tracker DEPENDS recon update recog registration SOURCES ${FACET_TRACKER_SOURCES})
+facet_module(calib DEPENDS robot SOURCES ${FACET_CALIB_SOURCES}
   PRIVATE Ceres::ceres ${FACET_OPENCV_IMGPROC_LIBS} SYSTEM_INCLUDES ${FACET_OPENCV_IMGPROC_INCLUDE_DIR})
-facet_module(nbv DEPENDS recog calib SOURCES ${FACET_NBV_SOURCES})
+facet_module(nbv DEPENDS recog robot SOURCES ${FACET_NBV_SOURCES})
 facet_module(sim DEPENDS tracker calib nbv SOURCES ${FACET_SIM_SOURCES})
 facet_check_layering()
 
@@ -161,7 +179,8 @@ add_executable(facet_cli
   app/cmd_eval.cpp           # sim
   app/cmd_explore.cpp        # sim
   app/intrinsics.cpp
-  app/report_html.cpp)       # report.html of demo, run, explore, eval
+  app/report_html.cpp        # report.html of demo, run, explore, eval
+  app/report_evaluation.cpp)  # its evaluation section
 set_target_properties(facet_cli PROPERTIES OUTPUT_NAME facet
   RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 target_include_directories(facet_cli PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

@@ -50,7 +50,7 @@ facet_add_test(test_alloc test_alloc.cpp alloc_count.cpp)
 facet_add_test(test_real test_real.cpp)
 target_compile_definitions(test_real PRIVATE FACET_CLI="$<TARGET_FILE:facet_cli>")  # the real pairs through facet track
 add_dependencies(test_real facet_cli)
-facet_add_test(test_update test_update.cpp)
+facet_add_test(test_update test_update.cpp test_update_params.cpp)
 # real sequences: the tracker's state through save/load, `facet track` killed and resumed, bad sequences
 facet_add_test(test_track test_track.cpp)
 target_compile_definitions(test_track PRIVATE FACET_CLI="$<TARGET_FILE:facet_cli>")
@@ -63,14 +63,14 @@ include(${PROJECT_SOURCE_DIR}/cmake/FacetOpenCV.cmake)
 facet_find_opencv_calib3d()
 target_link_libraries(test_calib PRIVATE facet::opencv_calib3d)  # closed forms the refinement must beat
 # recon tests
-facet_add_test(test_recon test_recon.cpp)
+facet_add_test(test_recon test_recon.cpp test_recon_real.cpp)
 # recog on real sensor data: the carton of the laptop scene (../shared/data/real/; skipped without it)
 facet_add_test(test_recog_real test_recog_real.cpp)
 # sim tests
 facet_add_test(test_sim test_sim.cpp)
-# issue 17: the robot's reported pose beside the true one, the sensor's own measurability model
+# the robot's reported pose beside the true one, the sensor's own measurability model
 facet_add_test(test_sim_pose test_sim_pose.cpp)
-# issue 17: the round arm, touching and stacked objects, and the deletion that keeps a touching neighbour
+# the round arm, touching and stacked objects, and the deletion that keeps a touching neighbour
 facet_add_test(test_sim_contact test_sim_contact.cpp)
 # the simulation with the facet recogniser (the tracker's stage) beside the oracle
 facet_add_test(test_sim_recog test_sim_recog.cpp)
@@ -100,14 +100,47 @@ facet_add_expect_test(cli_export EXIT 0 OUTPUT "export.obj"
 set_tests_properties(cli_validate_good cli_export PROPERTIES DEPENDS cli_demo)
 
 # The module chain (docs/architecture.md): the build runs cmake/check_layering.cmake on the tree before
-# compiling; here it must refuse a tree with a wrong-way public include and a wrong-way private one.
+# compiling; here it must refuse a tree with two wrong-way public includes (brep → tracker; change → gpu,
+# which the projection's result no longer needs) and a wrong-way private one.
 facet_add_expect_test(layering_refuses_wrong_way_includes EXIT 1
-  OUTPUT "include/facet/brep/bad.hpp: .*includes module tracker, but brep may include only: brep, core.*src/change/bad.cpp: .*includes module recon, but change may include only: change, gpu, brep, core, sensor.*2 wrong-way include"
+  OUTPUT "include/facet/brep/bad.hpp: .*includes module tracker, but brep may include only: brep, core.*src/change/bad.cpp: .*includes module gpu, but change may include only: change, scene, brep, core, sensor.*src/change/bad.cpp: .*includes module recon, but change.*3 wrong-way include"
   COMMAND ${CMAKE_COMMAND} -DROOT=${CMAKE_CURRENT_SOURCE_DIR}/data/layering_wrong "-DGRAPH=${FACET_MODULE_GRAPH_ARG}"
           -P ${PROJECT_SOURCE_DIR}/cmake/check_layering.cmake)
 facet_add_expect_test(layering_holds_for_the_tree EXIT 0
   COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR} "-DGRAPH=${FACET_MODULE_GRAPH_ARG}"
           -P ${PROJECT_SOURCE_DIR}/cmake/check_layering.cmake)
+
+# docs/architecture.md's module table is the graph src/CMakeLists.txt builds (a row per module, the same
+# dependencies); and every re-throw of a caught facet::Error keeps its code and where() (withContext or
+# throw;), checked on the tree and refused on a small tree with two re-wraps that lose them.
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+facet_add_expect_test(architecture_doc_matches_the_build EXIT 0 OUTPUT "15 modules, each with the dependencies"
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/check_architecture_doc.py
+          ${PROJECT_SOURCE_DIR}/docs/architecture.md "${FACET_MODULE_GRAPH_ARG}")
+facet_add_expect_test(error_rewraps_keep_their_code EXIT 0 OUTPUT "every re-wrap keeps its error's code and location"
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/check_rewraps.py ${PROJECT_SOURCE_DIR})
+facet_add_expect_test(error_rewraps_refuses_a_lost_code EXIT 1
+  OUTPUT "src/x/bad.cpp:6: a caught facet::Error.*src/x/bad.cpp:12: a caught facet::Error.*2 re-wrap\\(s\\) lose"
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/check_rewraps.py ${CMAKE_CURRENT_SOURCE_DIR}/data/rewrap_wrong)
+
+# The tree is formatted as .clang-format says (clang-format --dry-run --Werror; `make format` fixes it),
+# and the check refuses a file that is not.
+find_program(FACET_CLANG_FORMAT NAMES clang-format clang-format-14 REQUIRED)
+facet_add_expect_test(format_clean EXIT 0 OUTPUT "C\\+\\+ files formatted as .clang-format says"
+  COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR} -DCLANG_FORMAT=${FACET_CLANG_FORMAT}
+          -P ${PROJECT_SOURCE_DIR}/cmake/check_format.cmake)
+facet_add_expect_test(format_refuses_an_unformatted_file EXIT 1 OUTPUT "src/bad.cpp:2:.*place\\(s\\) not formatted"
+  COMMAND ${CMAKE_COMMAND} -DROOT=${CMAKE_CURRENT_SOURCE_DIR}/data/format_wrong -DCLANG_FORMAT=${FACET_CLANG_FORMAT}
+          -P ${PROJECT_SOURCE_DIR}/cmake/check_format.cmake)
+
+# No source file over 800 lines and no function over 100 (tools/function_lengths.py), and the tool
+# refuses a 102-line function.
+facet_add_expect_test(source_sizes_within_limits EXIT 0 OUTPUT "none over 100 lines, no file over 800"
+  COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tools/function_lengths.py
+          ${PROJECT_SOURCE_DIR}/src ${PROJECT_SOURCE_DIR}/include ${PROJECT_SOURCE_DIR}/tests
+          ${PROJECT_SOURCE_DIR}/bench ${PROJECT_SOURCE_DIR}/fuzz)
+facet_add_expect_test(source_sizes_refuse_a_long_function EXIT 1 OUTPUT "long.cpp:2: tooLong is 102 lines \\(at most 100\\)"
+  COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tools/function_lengths.py ${CMAKE_CURRENT_SOURCE_DIR}/data/long_function)
 
 # A controller's project builds against the installed package (run.cmake checks the status and the line).
 add_test(NAME consumer_find_package
@@ -238,7 +271,7 @@ facet_add_expect_test(cli_recognize_invalid_world EXIT 1 OUTPUT "broken_hole_out
 
 # explore: the view planner in the loop on a planned scenario (an arm for one view, a removal later):
 # one line per view, no ghost face at the end, the outputs written; `facet run` refuses the file.
-# facet eval on the harder scene kinds (issue 17): a round arm, touching and stacked objects, the
+# facet eval on the harder scene kinds: a round arm, touching and stacked objects, the
 # robot's pose error; one scene, one seed (release only: under the sanitizers the other sim tests run it).
 if(NOT FACET_SANITIZE)
   facet_add_expect_test(cli_eval_hard_scenes EXIT 0 OUTPUT "pose error robot: mean"

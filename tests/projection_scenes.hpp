@@ -125,7 +125,7 @@ struct ProjectionAgreement {
 /// is present in the other, every face measurable in one is measurable in the other, each face's count
 /// of pixels and of pixels with each flag agrees within the bounds, and so do the shares of pixels
 /// with equal face IDs and equal flags.
-inline ProjectionAgreement compareProjections(const gpu::Projection& a, const gpu::Projection& b,
+inline ProjectionAgreement compareProjections(const scene::Projection& a, const scene::Projection& b,
                                               const AgreementBounds& bounds = {}) {
   ProjectionAgreement out;
   if (a.width != b.width || a.height != b.height || a.face_id.size() != b.face_id.size() ||
@@ -135,7 +135,7 @@ inline ProjectionAgreement compareProjections(const gpu::Projection& a, const gp
   }
   using Counts = std::array<std::size_t, kAgreementChannels.size()>;
   std::map<brep::FaceId, std::array<Counts, 2>> faces;  // ordered, so the report is stable
-  auto add = [&](const gpu::Projection& p, std::size_t k, std::size_t side) {
+  auto add = [&](const scene::Projection& p, std::size_t k, std::size_t side) {
     if (p.face_id[k] == brep::kNoFace) return;
     Counts& c = faces[p.face_id[k]][side];
     ++c[0];

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""report.html in headless Chromium (issue 20).
+"""report.html in headless Chromium.
 
 For each output folder given: Chromium loads FOLDER/report.html from file:// (no network), and
   - no console message comes from the page, and its script ran to the end (<html data-viewer="webgl ...">,

@@ -31,7 +31,7 @@ struct Views {
   std::array<Eigen::Isometry3d, 2> poses{testing::lookAt({0.0, -0.55, 0.75}, {0, 0, 0}),
                                          testing::lookAt({0.08, -0.5, 0.7}, {0.02, 0, 0})};
   sensor::SensorConfig sensor = sensor::nominalEnsensoN10();
-  gpu::Projection pw, pc;
+  scene::Projection pw, pc;
   change::ChangeDetector detector;
   change::ChangeSet changes;
 

@@ -24,11 +24,12 @@
 #include "facet/calib/hand_eye.hpp"
 #include "facet/calib/hand_eye_io.hpp"
 #include "facet/calib/hand_eye_sim.hpp"
-#include "facet/calib/kinematics.hpp"
+#include "facet/robot/kinematics.hpp"
 #include "facet/core/error.hpp"
 #include "facet/sensor/camera.hpp"
 
 using namespace facet::calib;
+using namespace facet::robot;
 
 namespace {
 

@@ -461,7 +461,7 @@ TEST_F(ChangeTest, BadInput) {
   sensor::StereoCamera small = config.camera;
   small.left.width = 320;
   small.left.height = 240;
-  const gpu::Projection other = projector().project(scene, small, oblique, config.limits);
+  const scene::Projection other = projector().project(scene, small, oblique, config.limits);
   EXPECT_THROW((void)detector.classify(scene, scene, pw, other), Error);
   const BRep unrelated = BRep::build(table({box(0, 0, 0.1, 0.1), box(0.3, 0, 0.1, 0.1)}));
   EXPECT_THROW((void)detector.classify(scene, unrelated, pw, pc), Error);

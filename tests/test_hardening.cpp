@@ -156,6 +156,17 @@ TEST_F(FaultTest, EachVulkanCallOfTheFirstViewsFailsCleanly) {
   }
 }
 
+// Context added on the way out keeps what a program branches on.
+TEST(ErrorContext, KeepsTheCodeAndTheLocation) {
+  const Error inner("hole 2 lies outside", ErrorCode::kInvalidHole, ErrorLocation{.face = 7, .hole = 2, .element = {}});
+  const Error outer = inner.withContext("scene.json").withContext("load");
+  EXPECT_STREQ(outer.what(), "load: scene.json: hole 2 lies outside");
+  EXPECT_EQ(outer.code(), ErrorCode::kInvalidHole);
+  EXPECT_EQ(outer.where().face, 7u);
+  EXPECT_EQ(outer.where().hole, 2u);
+  EXPECT_FALSE(outer.where().element.has_value());
+}
+
 TEST_F(FaultTest, ReconstructionFailure) {
   TrackerConfig config = trackerConfig();
   SceneTracker tracker(config);
@@ -164,8 +175,17 @@ TEST_F(FaultTest, ReconstructionFailure) {
   tracker.integrate(cloud, kOblique);
   const std::string before = brep::toJson(tracker.world());
   fault::failNth(fault::Site::kReconstruction, 1);
-  const std::string message = errorOf([&] { tracker.integrate(cloud, kOblique); });
-  EXPECT_THAT(message, HasSubstr("integrate: reconstruction failed: reconstruct: injected fault"));
+  // The reconstruction's own code (kDiverged: the fault stands for a segmentation that did not reach an
+  // answer) reaches the tracker's caller, with the tracker's context in front of the message.
+  std::optional<Error> error;
+  try {
+    tracker.integrate(cloud, kOblique);
+  } catch (const Error& e) {
+    error = e;
+  }
+  ASSERT_TRUE(error.has_value()) << "integrate did not throw";
+  EXPECT_EQ(error->code(), ErrorCode::kDiverged) << errorCodeName(error->code());
+  EXPECT_THAT(error->what(), HasSubstr("integrate: reconstruction failed: reconstruct: injected fault"));
   EXPECT_EQ(brep::toJson(tracker.world()), before);
   EXPECT_EQ(tracker.views(), 1u);
   const ViewReport report = tracker.integrate(cloud, kOblique);

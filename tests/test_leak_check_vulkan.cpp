@@ -27,7 +27,7 @@ TEST(LeakSanitizer, FindsADeliberateLeakAndNothingElseAfterVulkanWasUsed) {
     const brep::BRep scene = brep::BRep::build(brep::shapes::box({0.2, 0.2, 0.2}));
     const auto projector = gpu::makeProjector({.validation = true});
     ASSERT_EQ(projector->backend(), gpu::Backend::kVulkan);
-    const gpu::Projection p =
+    const scene::Projection p =
         projector->project(scene, config.camera, sensor::lookAt({0.1, -0.6, 0.7}, {0, 0, 0}), config.limits);
     ASSERT_NE(std::count_if(p.face_id.begin(), p.face_id.end(), [](brep::FaceId f) { return f != brep::kNoFace; }), 0);
   }

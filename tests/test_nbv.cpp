@@ -22,9 +22,9 @@ using brep::shapes::TableObject;
 // The table of the simulation: 1.2 m × 0.8 m, its near edge 0.25 m in front of the LWR 4's base.
 constexpr double kTableX = 1.2, kTableY = 0.8;
 
-calib::RobotSetup robot() {
-  calib::RobotSetup r;
-  r.T_flange_cam = calib::nominalFlangeCam();
+robot::RobotSetup robot() {
+  robot::RobotSetup r;
+  r.T_flange_cam = robot::nominalFlangeCam();
   r.T_world_base = Eigen::Translation3d(0.0, -0.65, 0.0) * Eigen::Isometry3d::Identity();
   return r;
 }
@@ -60,7 +60,7 @@ class PlannerTest : public ::testing::Test {
   }
   // Measurable pixels of the faces of object `id` from candidate `c` at the planner's resolution.
   std::uint32_t pixelsOf(const Planner& planner, const BRep& world, std::uint32_t id, std::size_t c) {
-    const gpu::Projection p = vulkan().project(world, planner.camera(), planner.candidates()[c].T_world_cam, planner.limits());
+    const scene::Projection p = vulkan().project(world, planner.camera(), planner.candidates()[c].T_world_cam, planner.limits());
     std::uint32_t n = 0;
     for (std::size_t f = 0; f < world.faces().size(); ++f) n += world.faces()[f].hypothesis == id ? p.face_pixels[f] : 0;
     return n;
@@ -84,10 +84,10 @@ TEST(Candidates, AreReachableAndLookAtTheTableFromWithinTheRange) {
   const auto& cs = candidates();
   ASSERT_GE(cs.size(), 40u);  // 64 asked for; the far side of the table is out of reach for some
   EXPECT_LE(cs.size(), 64u);
-  const calib::RobotSetup r = robot();
+  const robot::RobotSetup r = robot();
   const auto limits = sensor::nominalEnsensoN10().limits;
   for (const auto& c : cs) {
-    const calib::ReachedView v = calib::viewFromJoints(r, c.q_rad);  // throws outside the joint limits
+    const robot::ReachedView v = robot::viewFromJoints(r, c.q_rad);  // throws outside the joint limits
     EXPECT_LT((v.T_world_cam.translation() - c.T_world_cam.translation()).norm(), 1e-3) << c.label;
     const Eigen::Vector3d axis = c.T_world_cam.linear().col(2);
     const Eigen::Vector3d to_target = c.target - c.T_world_cam.translation();
@@ -98,7 +98,7 @@ TEST(Candidates, AreReachableAndLookAtTheTableFromWithinTheRange) {
   }
   EXPECT_THAT([] { (void)reachableCandidates(robot(), scene({}), sensor::nominalEnsensoN10().limits, {.count = 0}); },
               ::testing::ThrowsMessage<Error>(::testing::HasSubstr("count must be positive")));
-  calib::RobotSetup far = robot();
+  robot::RobotSetup far = robot();
   far.T_world_base.translation().y() = -5.0;  // the arm stands 4.6 m from the table
   EXPECT_THAT([&] { (void)reachableCandidates(far, scene({}), sensor::nominalEnsensoN10().limits, {.count = 4}); },
               ::testing::ThrowsMessage<Error>(::testing::HasSubstr("reaches none")));
@@ -278,7 +278,7 @@ TEST_F(PlannerTest, StopsOnceEveryFaceIsConfirmedRecognisedAndTheTableCovered) {
   for (const auto& f : world.faces()) {
     if (f.working_surface || planner.timesSeen(f.id) >= 2) continue;
     for (std::size_t c = 0; c < planner.candidates().size(); ++c) {
-      const gpu::Projection p = vulkan().project(world, planner.camera(), planner.candidates()[c].T_world_cam, planner.limits());
+      const scene::Projection p = vulkan().project(world, planner.camera(), planner.candidates()[c].T_world_cam, planner.limits());
       EXPECT_LT(p.face_pixels[world.findFace(f.id)], static_cast<std::uint32_t>(planner.limits().min_face_pixels))
           << "face " << f.id << " waits, yet candidate " << c << " measures it";
     }

@@ -34,8 +34,8 @@ struct Patch {
 };
 
 // A projection showing each patch's face at kDepth_m, measurable; face_pixels follows `patches` order.
-gpu::Projection projection(const std::vector<Patch>& patches) {
-  gpu::Projection p;
+scene::Projection projection(const std::vector<Patch>& patches) {
+  scene::Projection p;
   p.width = kWidth;
   p.height = kHeight;
   const auto n = static_cast<std::size_t>(kWidth) * static_cast<std::size_t>(kHeight);
@@ -49,7 +49,7 @@ gpu::Projection projection(const std::vector<Patch>& patches) {
         const std::size_t k = p.index(i, j);
         p.face_id[k] = patch.id;
         p.depth_m[k] = kDepth_m;
-        p.flags[k] = gpu::kMeasurable;
+        p.flags[k] = scene::kMeasurable;
         ++count;
       }
     }
@@ -101,7 +101,7 @@ bool light(const Pixel& p) { return p[0] > 200 && p[1] > 200 && p[2] > 200; }
 // Current face 1 shares its ID with world face 1 next to it: still two patches.
 struct Scene {
   ChangeSet changes;
-  gpu::Projection world, current;
+  scene::Projection world, current;
 };
 
 Scene scene() {

@@ -20,6 +20,7 @@ namespace {
 
 using brep::BRep;
 using facet::testing::lookAt;
+using namespace facet::scene;  // Projection and its pixel flags
 
 // Under the sanitizers (the CPU reference runs 5-10x slower) the sweeps against the reference take
 // fewer scenes; the release build runs them whole.

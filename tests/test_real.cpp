@@ -232,7 +232,7 @@ TEST(RealTote, TrackerKeepsTheToteAndDeletesOnlyObjects) {
   EXPECT_GE(static_cast<double>(covered_after), 0.99 * static_cast<double>(covered_before));
 
   const brep::BRep full_world = tracker.world();
-  const gpu::Projection full_labels = projector().project(full_world, t.config.camera, I, t.config.limits);
+  const scene::Projection full_labels = projector().project(full_world, t.config.camera, I, t.config.limits);
   const ViewReport v2 = tracker.integrate(t.empty.recon.brep, I);
   fmt::print("tracker, tote full -> empty: {}; {} deleted, world {} faces\n", counts(v2.changes), v2.update.deleted.size(),
              v2.world_faces);
@@ -429,7 +429,7 @@ TEST(RealRegistration, ToteOffByAFewMillimetresIsBroughtBackAndFarOffIsFoundAndR
   EXPECT_NEAR(r.rotation_deg, 5.0, 0.5);
 }
 
-// Issue 13's pair with the pose 10 mm / 1° off, through the tracker: objects were only added, so
+// The tote pair (empty, then with objects) with the pose 10 mm / 1° off, through the tracker: objects were only added, so
 // nothing may be removed, and the pose may not get worse. Without registration the classifier's own tolerances happen to absorb
 // this error here (printed beside); the simulated views in test_registration are where it does not.
 TEST(RealRegistration, ToteObjectsOnlyAddedWithThePoseOffRemoveNothing) {
@@ -651,7 +651,7 @@ TEST(RealPairsThroughTrack, ToteAddedRemovesNothingAndTakenOutDeletesOnlyObjects
   // Who each deleted face was: the full world (after view 1) projected, judged on the raw depth images.
   const Tote& t = tote();
   const brep::BRep full_world = brep::load(std::filesystem::path(taken["dir"].get<std::string>()) / "out" / "worlds" / "frame-000000.world.json");
-  const gpu::Projection labels = projector().project(full_world, t.config.camera, Eigen::Isometry3d::Identity(), t.config.limits);
+  const scene::Projection labels = projector().project(full_world, t.config.camera, Eigen::Isometry3d::Identity(), t.config.limits);
   std::size_t objects = 0, tote_faces = 0;
   for (const auto& d : v["deletions"]) {
     if (d["rule"] == "merged") continue;

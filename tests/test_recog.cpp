@@ -58,7 +58,7 @@ const recog::Recognizer& recognizer() {
 std::vector<recog::Recognition> recognizeInView(const recog::Recognizer& rec, const sim::SceneView& v) {
   static const auto projector = gpu::makeProjector({.backend = gpu::Backend::kCpu});
   const auto& sensor = simSensor().config().sensor;
-  const gpu::Projection current = projector->project(v.reconstruction.brep, sensor.camera, v.T_world_cam, sensor.limits);
+  const scene::Projection current = projector->project(v.reconstruction.brep, sensor.camera, v.T_world_cam, sensor.limits);
   const recog::ViewEvidence view{&current, projector.get(), sensor.camera, sensor.limits, v.T_world_cam};
   return rec.recognize(v.reconstruction.brep, std::nullopt, &view);
 }
@@ -94,7 +94,7 @@ Scored score(const std::vector<recog::Recognition>& found, const sim::SceneState
 
 // Recognisable: at least 30 % of the placement's non-bottom area is in the scene (η-matched faces).
 bool recognisable(const sim::SceneObject& o, const brep::BRep& scene, const brep::ObjectDatabase& db) {
-  const sim::ObjectMatch m = sim::matchObject(sim::place(o, db), scene, change::CorrespondenceParams{});
+  const sim::ObjectMatch m = sim::matchObject(sim::place(o, db), scene, scene::CorrespondenceParams{});
   return m.matched_area_m2 >= 0.3 * m.total_area_m2;
 }
 

@@ -180,7 +180,7 @@ void printScene(const brep::BRep& scene) {
 // The view's evidence for the see-through check, as the tracker gives it: the scene projected from the
 // camera at the origin (the scene is in the camera frame) with a consumer camera's limits.
 struct RealView {
-  gpu::Projection current;
+  scene::Projection current;
   recog::ViewEvidence evidence;
   RealView(const brep::BRep& scene, const sensor::PinholeCamera& K, double baseline_m, double range_min_m, double range_max_m,
            gpu::Projector& projector) {

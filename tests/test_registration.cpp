@@ -112,7 +112,7 @@ TEST_F(RegistrationTest, WithoutRegistrationThePoseErrorRemovesFacesThatAreThere
   // What the step is for: the same view at the same reported pose, integrated as the paper does.
   config_.registration.enabled = false;
   SceneTracker tracker = trackerAfterFirstView();
-  // (5 mm / 0.5° removed faces here until the seen-through margin of issue 13: a surface must lie beyond
+  // (5 mm / 0.5° removed faces here before the seen-through margin: a surface must lie beyond
   // 1.5 δ behind a face; 10 mm / 1° still does.)
   const ViewReport r = tracker.integrate(capture(T_second_, 2), offsetPose(T_second_, {1, 1, 0}, 1.0, {0, 0, 1}, 0.010));
   EXPECT_FALSE(r.registration.used);

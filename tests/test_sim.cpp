@@ -63,7 +63,7 @@ int eulerPoincare(const brep::BRep& b) {
   return v - e + f - (l - f);
 }
 
-// Issue 13: curved objects, tessellated finely, closed valid solids, stored as built.
+// Curved objects, tessellated finely, closed valid solids, stored as built.
 TEST(SimObjects, CurvedObjectsAreFinelyTessellatedClosedSolidsThatRoundTrip) {
   const auto objects = builtinObjects();
   const auto stored = brep::ObjectDatabase::load(kSource / "data" / "objects");
@@ -132,7 +132,7 @@ TEST(SimSensor, StereoShadowGrazingBordersAndNoiseGrowingWithDepth) {
   SimulatedN10 n10(cfg);
   const Eigen::Isometry3d T = lookAt({0.0, -0.45, 0.5}, {0.0, 0.1, 0.0});
   const Capture cap = n10.capture(truth.brep, T, 3);
-  const gpu::Projection p = n10.render(truth.brep, T, [] { sensor::SensorLimits l; l.min_face_pixels = 0; return l; }());
+  const scene::Projection p = n10.render(truth.brep, T, [] { sensor::SensorLimits l; l.min_face_pixels = 0; return l; }());
   std::size_t shadow = 0, shadow_kept = 0, surface = 0;
   double err_near = 0, err_far = 0;
   std::size_t n_near = 0, n_far = 0;
@@ -140,7 +140,7 @@ TEST(SimSensor, StereoShadowGrazingBordersAndNoiseGrowingWithDepth) {
     if (p.face_id[k] == brep::kNoFace) continue;
     ++surface;
     const bool kept = recon::OrganizedCloud::valid(cap.cloud.points[k]);
-    if (p.flags[k] & (gpu::kStereoShadow | gpu::kGrazing)) {
+    if (p.flags[k] & (scene::kStereoShadow | scene::kGrazing)) {
       ++shadow;
       shadow_kept += kept ? 1 : 0;
     }
@@ -161,7 +161,7 @@ TEST(SimSensor, StereoShadowGrazingBordersAndNoiseGrowingWithDepth) {
 
 // Robust σ of the depth residuals of a capture over pixels whose true depth lies in [z_lo, z_hi]:
 // 1.4826 · median |residual| (speckles do not inflate it).
-double robustDepthSigma(const Capture& cap, const gpu::Projection& p, double z_lo, double z_hi, std::size_t& n) {
+double robustDepthSigma(const Capture& cap, const scene::Projection& p, double z_lo, double z_hi, std::size_t& n) {
   std::vector<double> abs_res;
   for (std::size_t k = 0; k < p.face_id.size(); ++k) {
     if (p.face_id[k] == brep::kNoFace || !recon::OrganizedCloud::valid(cap.cloud.points[k])) continue;
@@ -174,7 +174,7 @@ double robustDepthSigma(const Capture& cap, const gpu::Projection& p, double z_l
   return 1.4826 * abs_res[abs_res.size() / 2];
 }
 
-// Issue 13: a consumer depth camera beside the N10 (calib/sim_consumer.json), σ ≈ 1–3 mm at 0.6 m and
+// A consumer depth camera beside the N10 (calib/sim_consumer.json), σ ≈ 1–3 mm at 0.6 m and
 // holes at grazing surfaces, measured on simulated captures of the bare table.
 TEST(SimSensor, ConsumerCameraIsNoisierAtSixtyCentimetresAndLosesGrazingSurfaces) {
   const SimSensorConfig consumer = loadSimSensorConfig(kSource / "calib" / "sim_consumer.json");
@@ -197,7 +197,7 @@ TEST(SimSensor, ConsumerCameraIsNoisierAtSixtyCentimetresAndLosesGrazingSurfaces
   SimulatedN10 cam_consumer(consumer), cam_n10(n10);
   // Nearly straight down from 0.6 m: the table at 0.6 m depth across the image centre.
   const Eigen::Isometry3d T_down = lookAt({0.0, -0.02, 0.6}, {0.0, 0.0, 0.0});
-  const gpu::Projection p_down = cam_n10.render(truth.brep, T_down, limits);
+  const scene::Projection p_down = cam_n10.render(truth.brep, T_down, limits);
   std::size_t n_c = 0, n_n = 0;
   const double sigma_consumer = robustDepthSigma(cam_consumer.capture(truth.brep, T_down, 5), p_down, 0.59, 0.61, n_c);
   const double sigma_n10 = robustDepthSigma(cam_n10.capture(truth.brep, T_down, 5), p_down, 0.59, 0.61, n_n);
@@ -212,7 +212,7 @@ TEST(SimSensor, ConsumerCameraIsNoisierAtSixtyCentimetresAndLosesGrazingSurfaces
   // A low view: the far table is seen at grazing incidence. Share of the table pixels the sensor's
   // limits call measurable that are measured, by incidence band.
   const Eigen::Isometry3d T_low = lookAt({0.0, -0.40, 0.40}, {0.0, 0.20, 0.0});  // incidence 35°–78°
-  const gpu::Projection p_low = cam_n10.render(truth.brep, T_low, limits);
+  const scene::Projection p_low = cam_n10.render(truth.brep, T_low, limits);
   const auto& K = n10.sensor.camera.left;
   // The measurable table pixels of the low view in an incidence band (the same for every capture).
   auto band = [&](double lo_deg, double hi_deg) {
@@ -274,15 +274,15 @@ TEST(SimViews, PosesGoThroughKinematicsAndHandEye) {
   EXPECT_FALSE(robot.hand_eye_file.empty());
   for (const auto& v : standardViews()) {
     const ReachedView r = reachView(robot, *v.eye, *v.target, v.label);
-    const Eigen::Isometry3d T = robot.T_world_base * calib::forwardKinematics(robot.robot, r.q_rad) * robot.T_flange_cam;
+    const Eigen::Isometry3d T = robot.T_world_base * robot::forwardKinematics(robot.robot, r.q_rad) * robot.T_flange_cam;
     EXPECT_LT((T.translation() - *v.eye).norm(), 1e-3) << v.label;
     EXPECT_LT((T.matrix() - r.T_world_cam.matrix()).norm(), 1e-9) << v.label;
-    EXPECT_NO_THROW(calib::checkJointLimits(robot.robot, r.q_rad));
+    EXPECT_NO_THROW(robot::checkJointLimits(robot.robot, r.q_rad));
   }
   EXPECT_THROW(reachView(robot, {0.0, 0.9, 0.5}, {0.0, 0.0, 0.0}), Error);  // beyond the far table edge
 }
 
-// The stored evaluation scenes are what evaluationScene builds, and curved objects (issue 13) are in
+// The stored evaluation scenes are what evaluationScene builds, and curved objects are in
 // at least three of them, with their changes.
 TEST(SimScenario, EvaluationScenesMatchTheStoredFilesAndThreeHoldCurvedObjects) {
   const auto db = loadDatabase(kSource / "data");
@@ -382,7 +382,7 @@ TEST_P(SimValidation, ScenarioMeetsItsExpectedSets) {
   EXPECT_EQ(r.views.back().unexplained_faces, 0u) << "every final face has one owner by the bookkeeping";
 }
 
-// Issue 13: the evaluation's false removals (deleted faces of the table or of objects unmoved since
+// The evaluation's false removals (deleted faces of the table or of objects unmoved since
 // the face was added) come from the simulation's bookkeeping of where each face came from.
 TEST(SimFalseRemovals, CorrectDeletionsCountZeroAndForcedDeletionsOfUnchangedObjectsAreCounted) {
   const auto db = loadDatabase(kSource / "data");
@@ -430,7 +430,7 @@ TEST(SimFalseRemovals, CorrectDeletionsCountZeroAndForcedDeletionsOfUnchangedObj
   }
 }
 
-// Issue 19: the ground truth attributes a current face from the sensor's truth image, to the owner of
+// The ground truth attributes a current face from the sensor's truth image, to the owner of
 // at least 70 % of its labelled pixels; the facets of one object vote together.
 TEST(SimGroundTruth, CurrentFacesBelongToTheOwnerOfSeventyPercentOfTheirPixels) {
   using Kind = FaceOwner::Kind;
@@ -463,7 +463,7 @@ TEST(SimGroundTruth, CurrentFacesBelongToTheOwnerOfSeventyPercentOfTheirPixels) 
   EXPECT_TRUE(voteOwners(labels, truth, owner_of).empty()) << "grids of different sizes";
 }
 
-// Issue 19: an expectation about a set needs a share of the object's faces in view, not one face.
+// An expectation about a set needs a share of the object's faces in view, not one face.
 TEST(SimGroundTruth, ExpectationsNeedHalfOfTheFacesInView) {
   auto only = [](const Expectation& e, const std::map<std::string, OwnerTally>& tally) {
     const auto failures = checkExpectation(e, tally);
@@ -497,7 +497,7 @@ TEST(SimGroundTruth, ExpectationsNeedHalfOfTheFacesInView) {
   EXPECT_EQ(only(gone, {{"arm", OwnerTally{.after = 2}}}), "'arm': gone, but 2 of its faces are left in the world");
 }
 
-// Issue 19, through the whole pipeline: an object taken away is deleted whole (by its hypothesis)
+// An object taken away is deleted whole (by its hypothesis)
 // once one face is seen through; with the classifier made to see through only one face of four, the
 // old rule ("≥ 1 face in R, none left") passed, the share rule fails and says by how much.
 TEST(SimGroundTruth, ObjectWithOneFaceOfFourInRIsNotFoundRemoved) {
@@ -668,13 +668,13 @@ TEST_P(SimEvaluationBounds, FiveScenesThreeSeedsStayWithinTodaysFigures) {
   }
 }
 
-// Measured (release, lavapipe), oracle: n10 22 / 17 / 78, consumer 67 / 41 / 96 before issue 17 (ghosts by the
-// bookkeeping since issue 19; by η they were 19 and 61). Issue 17 moved them twice, both measured:
+// Measured (release, lavapipe), oracle: n10 22 / 17 / 78, consumer 67 / 41 / 96 before contact and pose error came in (ghosts by the
+// ground-truth bookkeeping; by η they were 19 and 61). Two changes moved them, both measured:
 // view-to-world registration on exact poses (the consumer camera's noisier planes move its views by
 // fractions of a millimetre, a few borderline faces go the other way), and a deletion that no longer
 // crosses concave creases, opposed faces or point contacts (update.hpp), which keeps touching
 // neighbours and leaves a few arm and ring-facet fragments: then n10 25 / 20 / 79, consumer 73 / 49 / 96.
-// Issue 13: the closure finds contacts along holes' borders too (the inner walls of rings and frames
+// The closure finds contacts along holes' borders too (the inner walls of rings and frames
 // go with their top): n10 23 / 18 / 79, consumer unchanged; then the companions (D_C, update.hpp: the
 // arm's loose pieces go with the arm): n10 14 / 6 / 79, consumer 73 / 46 / 96; then superseded faces
 // (change.hpp: a plane across two prism facets is replaced by the facets): n10 11 / 6 / 79, consumer

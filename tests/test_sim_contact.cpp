@@ -1,4 +1,4 @@
-// Contact in the simulation (issue 17): round arms that rest on the table and hold things, objects
+// Contact in the simulation: round arms that rest on the table and hold things, objects
 // that touch and stack, and the deletion rule that must not take a present neighbour with a removed
 // object, run through the whole pipeline.
 #include <gtest/gtest.h>

@@ -175,7 +175,7 @@ TEST_F(SimExplore, ChosenViewsAreReachableCandidates) {
     EXPECT_EQ(v.label, c.label);
     EXPECT_EQ(v.planned->candidate, c.label);
     EXPECT_LT((v.q_rad - c.q_rad).norm(), 1e-12) << k;
-    EXPECT_NO_THROW(calib::checkJointLimits(robot.robot, v.q_rad)) << k;
+    EXPECT_NO_THROW(robot::checkJointLimits(robot.robot, v.q_rad)) << k;
     const ReachedView reached = viewFromJoints(robot, v.q_rad);
     EXPECT_LT((reached.T_world_cam.matrix() - c.T_world_cam.matrix()).norm(), 1e-6) << k;
     EXPECT_LT((reached.T_world_cam.matrix() - v.T_world_cam.matrix()).norm(), 1e-9) << k;

@@ -23,7 +23,7 @@ namespace {
 const std::filesystem::path kSource = FACET_SOURCE_DIR;
 
 // 200 joint sets drawn uniformly inside 90 % of the limits: any of them the arm can take.
-std::vector<Eigen::VectorXd> randomJoints(const calib::RobotModel& robot, std::uint64_t seed, int count = 200) {
+std::vector<Eigen::VectorXd> randomJoints(const robot::RobotModel& robot, std::uint64_t seed, int count = 200) {
   std::mt19937_64 rng(seed);
   std::vector<Eigen::VectorXd> out;
   for (int n = 0; n < count; ++n) {
@@ -56,7 +56,7 @@ TEST(SimPoseError, ReportedPoseIsAFewMillimetresOffAtLevelRobotExactAtNoneAndRep
   EXPECT_FALSE(none.handEye().has_value());
   for (std::size_t k = 0; k < joints.size(); ++k) {
     const auto p = none.poses(robot.T_world_base, joints[k], k);
-    const Eigen::Isometry3d fk = robot.T_world_base * calib::forwardKinematics(robot.robot, joints[k]) * robot.T_flange_cam;
+    const Eigen::Isometry3d fk = robot.T_world_base * robot::forwardKinematics(robot.robot, joints[k]) * robot.T_flange_cam;
     ASSERT_EQ(p.T_world_cam_true.matrix(), fk.matrix()) << k;
     ASSERT_EQ(p.T_world_cam_reported.matrix(), p.T_world_cam_true.matrix()) << "level none reports the true pose, view " << k;
   }
@@ -185,7 +185,7 @@ struct Disagreement {
   std::size_t grazing_measured = 0, range_measured = 0, shadow = 0, shadow_measured = 0;
 };
 
-Disagreement disagreement(const Capture& cap, const gpu::Projection& phi) {
+Disagreement disagreement(const Capture& cap, const scene::Projection& phi) {
   Disagreement d;
   for (std::size_t k = 0; k < phi.face_id.size(); ++k) {
     if (phi.face_id[k] == brep::kNoFace) continue;
@@ -195,9 +195,9 @@ Disagreement disagreement(const Capture& cap, const gpu::Projection& phi) {
       continue;
     }
     d.phi_no_measured += measured ? 1 : 0;
-    if (measured && (phi.flags[k] & gpu::kGrazing)) ++d.grazing_measured;
-    if (measured && (phi.flags[k] & gpu::kOutOfRange)) ++d.range_measured;
-    if (phi.flags[k] & gpu::kStereoShadow) {
+    if (measured && (phi.flags[k] & scene::kGrazing)) ++d.grazing_measured;
+    if (measured && (phi.flags[k] & scene::kOutOfRange)) ++d.range_measured;
+    if (phi.flags[k] & scene::kStereoShadow) {
       ++d.shadow;
       d.shadow_measured += measured ? 1 : 0;
     }
@@ -229,11 +229,11 @@ TEST(SimSensorIndependent, PhiIsWrongBothWaysOnSomePixels) {
 
   // A low view: the far table at 35°–78° incidence, the box casting a stereo shadow.
   const Eigen::Isometry3d T_low = lookAt({0.0, -0.40, 0.40}, {0.0, 0.20, 0.0});
-  const gpu::Projection phi_low = cam_own.render(truth.brep, T_low, limits);
+  const scene::Projection phi_low = cam_own.render(truth.brep, T_low, limits);
   const Disagreement low = disagreement(cam_own.capture(truth.brep, T_low, 3), phi_low);
   // Straight down from just below the near limit: φ calls the whole table out of range.
   const Eigen::Isometry3d T_close = lookAt({0.3, -0.2, 0.29}, {0.3, -0.19, 0.0});
-  const gpu::Projection phi_close = cam_own.render(truth.brep, T_close, limits);
+  const scene::Projection phi_close = cam_own.render(truth.brep, T_close, limits);
   const Disagreement close = disagreement(cam_own.capture(truth.brep, T_close, 3), phi_close);
   std::printf("  low view: phi measurable %zu (sensor measured %zu, missing %zu), phi not measurable but measured %zu "
               "(grazing %zu), stereo shadow %zu (measured %zu); close view: out of range but measured %zu\n",

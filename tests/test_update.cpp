@@ -1,5 +1,6 @@
 // World-model update and the tracker: the paper's validation scenarios (Figs. 1–3) on synthetic
-// B-Reps, deletion policies, transactions, and a seeded property test.
+// B-Reps, deletion policies, transactions, and a seeded property test. The parameter files:
+// test_update_params.cpp.
 #include <gtest/gtest.h>
 
 #include <array>
@@ -36,7 +37,6 @@ using brep::BRep;
 using brep::FaceId;
 using brep::FaceInput;
 using brep::shapes::TableObject;
-using facet::testing::expectRoundTripped;
 using facet::testing::lookAt;
 
 TableObject box(double x, double y, double size, double height, std::optional<std::uint32_t> hyp = std::nullopt) {
@@ -84,8 +84,8 @@ brep::ObjectDatabase database() {
   return db;
 }
 
-update::Hypothesis placed(std::uint32_t id, const std::string& model, double x, double y) {
-  update::Hypothesis h;
+scene::Hypothesis placed(std::uint32_t id, const std::string& model, double x, double y) {
+  scene::Hypothesis h;
   h.id = id;
   h.model = model;
   h.T_world_model.translation() = Eigen::Vector3d(x, y, 0);
@@ -129,7 +129,8 @@ TEST_F(TrackerTest, UnwantedSignalIsRemovedByNeighbourClosureStoppingAtTheTable)
   const ViewReport r2 = tracker.integrate(view({box(0.1, 0.05, 0.08, 0.06)}), above);
   expectValid(tracker.world());
   EXPECT_FALSE(r2.changes.removed.empty());
-  EXPECT_EQ(facesNear(tracker.world(), {0.05, -0.05, 0.18}, 0.35) , 5u) << "only the new object's 5 faces may remain near the arm";
+  EXPECT_EQ(facesNear(tracker.world(), {0.05, -0.05, 0.18}, 0.35), 5u)
+      << "only the new object's 5 faces may remain near the arm";
   std::size_t closure = 0;
   for (const auto& d : r2.update.deleted) closure += d.rule == update::DeletionRule::kNeighbourClosure ? 1 : 0;
   EXPECT_GT(closure, 0u) << "the arm's hidden faces go by neighbour closure";
@@ -141,7 +142,7 @@ TEST_F(TrackerTest, UnwantedSignalIsRemovedByNeighbourClosureStoppingAtTheTable)
 
 TEST_F(TrackerTest, RemovedObjectTakesExactlyItsFacesByHypothesis) {
   SceneTracker tracker(config(false, false), database());  // the first view seeds the table, with 2 holes
-  const std::vector<update::Hypothesis> hyps{placed(1, "cube10", -0.2, 0.0), placed(2, "cube08", 0.2, 0.0)};
+  const std::vector<scene::Hypothesis> hyps{placed(1, "cube10", -0.2, 0.0), placed(2, "cube08", 0.2, 0.0)};
   tracker.integrate(view({box(-0.2, 0, 0.1, 0.1), box(0.2, 0, 0.08, 0.08)}), oblique, hyps);
   const std::size_t before = tracker.world().faces().size();
   EXPECT_EQ(before, 1u + 5u + 5u);
@@ -285,25 +286,27 @@ TEST_F(TrackerTest, SaveSurvivesKillAtRandomMoments) {
 TEST(HypothesesFile, RoundTripsAndNamesTheBadField) {
   const auto dir = std::filesystem::temp_directory_path() / fmt::format("facet_hyp_{}", ::getpid());
   std::filesystem::create_directories(dir);
-  update::Hypothesis h;
+  scene::Hypothesis h;
   h.id = 7;
   h.model = "box_tall";
   h.T_world_model = Eigen::Translation3d(0.1, -0.2, 0.03) * Eigen::AngleAxisd(0.7, Eigen::Vector3d::UnitZ());
-  update::saveHypotheses({h}, dir / "h.json");
-  const auto back = update::loadHypotheses(dir / "h.json");
+  scene::saveHypotheses({h}, dir / "h.json");
+  const auto back = scene::loadHypotheses(dir / "h.json");
   ASSERT_EQ(back.size(), 1u);
   EXPECT_EQ(back[0].id, 7u);
   EXPECT_EQ(back[0].model, "box_tall");
   EXPECT_TRUE(back[0].T_world_model.isApprox(h.T_world_model, 1e-15));
-  std::ofstream(dir / "bad.json") << R"([{"id": -1, "model": "a", "T_world_model": [[1,0,0,0],[0,1,0,0],[0,0,1,0],[0,0,0,1]]}])";
-  const std::string msg = facet::testing::errorOf([&] { update::loadHypotheses(dir / "bad.json"); });
+  std::ofstream(dir / "bad.json")
+      << R"([{"id": -1, "model": "a", "T_world_model": [[1,0,0,0],[0,1,0,0],[0,0,1,0],[0,0,0,1]]}])";
+  const std::string msg = facet::testing::errorOf([&] { scene::loadHypotheses(dir / "bad.json"); });
   EXPECT_NE(msg.find("hypothesis #0: id"), std::string::npos) << msg;
   // A score, as older files and recognisers give it, is read past (no rule uses it) and not written.
-  std::ofstream(dir / "scored.json") << R"([{"id": 3, "model": "a", "score": 0.9, "T_world_model": [[1,0,0,0],[0,1,0,0],[0,0,1,0],[0,0,0,1]]}])";
-  const auto scored = update::loadHypotheses(dir / "scored.json");
+  std::ofstream(dir / "scored.json")
+      << R"([{"id": 3, "model": "a", "score": 0.9, "T_world_model": [[1,0,0,0],[0,1,0,0],[0,0,1,0],[0,0,0,1]]}])";
+  const auto scored = scene::loadHypotheses(dir / "scored.json");
   ASSERT_EQ(scored.size(), 1u);
   EXPECT_EQ(scored[0].id, 3u);
-  EXPECT_EQ(update::hypothesesToJson(scored).find("score"), std::string::npos);
+  EXPECT_EQ(scene::hypothesesToJson(scored).find("score"), std::string::npos);
   std::filesystem::remove_all(dir);
 }
 
@@ -318,17 +321,18 @@ TEST(HypothesesFile, ReadsPastTheRecognisersExtraKeys) {
            "details": {{"coverage": 0.8, "rms_m": 0.002, "on_table": true, "see_through": -1}}}},
           {{"id": 2, "model": "cube_60", "T_world_model": {0}, "score": {{"coverage": 0.5, "violation": 0.0}}}}])",
       pose);
-  const auto read = update::loadHypotheses(dir / "recognized.json");
+  const auto read = scene::loadHypotheses(dir / "recognized.json");
   ASSERT_EQ(read.size(), 2u);
   EXPECT_EQ(read[0].model, "carton");
   EXPECT_EQ(read[1].id, 2u);
   EXPECT_NEAR(read[1].T_world_model.translation().x(), 0.1, 1e-15);
-  std::ofstream(dir / "bad_score.json") << fmt::format(R"([{{"id": 1, "model": "a", "T_world_model": {}, "score": "high"}}])", pose);
-  const std::string msg = facet::testing::errorOf([&] { update::loadHypotheses(dir / "bad_score.json"); });
+  std::ofstream(dir / "bad_score.json") << fmt::format(
+      R"([{{"id": 1, "model": "a", "T_world_model": {}, "score": "high"}}])", pose);
+  const std::string msg = facet::testing::errorOf([&] { scene::loadHypotheses(dir / "bad_score.json"); });
   EXPECT_NE(msg.find("hypothesis #0: 'score' must be a number or an object of numbers"), std::string::npos) << msg;
   std::ofstream(dir / "bad_score_object.json")
       << fmt::format(R"([{{"id": 1, "model": "a", "T_world_model": {}, "score": {{"coverage": "high"}}}}])", pose);
-  EXPECT_THROW(update::loadHypotheses(dir / "bad_score_object.json"), Error);
+  EXPECT_THROW(scene::loadHypotheses(dir / "bad_score_object.json"), Error);
   std::filesystem::remove_all(dir);
 }
 
@@ -374,8 +378,14 @@ TEST(TrackerProperty, RandomSequencesKeepTheWorldValidAndDeleteOnlyByTheRules) {
       }
       objects = apart;
       std::vector<FaceInput> extra;
-      if (action == 3) extra.push_back(FaceInput{std::nullopt, {{-0.2, -0.2, 0.4}, {0.2, -0.2, 0.4}, {0.2, 0.2, 0.4}, {-0.2, 0.2, 0.4}},
-                                                 {}, brep::Plane{Eigen::Vector3d::UnitZ(), 0.4}, 0, false, std::nullopt});
+      if (action == 3)
+        extra.push_back(FaceInput{std::nullopt,
+                                  {{-0.2, -0.2, 0.4}, {0.2, -0.2, 0.4}, {0.2, 0.2, 0.4}, {-0.2, 0.2, 0.4}},
+                                  {},
+                                  brep::Plane{Eigen::Vector3d::UnitZ(), 0.4},
+                                  0,
+                                  false,
+                                  std::nullopt});
       const Eigen::Vector3d eye(0.5 * u(rng), 0.5 * u(rng), 0.7 + 0.2 * u(rng));
       const BRep before = tracker.world();
       const ViewReport r = tracker.integrate(view(objects, extra), lookAt(eye, {0.1 * u(rng), 0.1 * u(rng), 0}));
@@ -397,8 +407,8 @@ TEST(TrackerProperty, RandomSequencesKeepTheWorldValidAndDeleteOnlyByTheRules) {
       }
       for (const auto& d : r.update.deleted) {
         if (d.rule == update::DeletionRule::kMerged) continue;
-        ASSERT_TRUE(reach.contains(d.face)) << "sequence " << s << ": face " << d.face << " deleted by " << update::toString(d.rule)
-                                            << " without a rule";
+        ASSERT_TRUE(reach.contains(d.face)) << "sequence " << s << ": face " << d.face << " deleted by "
+                                            << update::toString(d.rule) << " without a rule";
         ASSERT_FALSE(before.face(d.face).working_surface);
       }
     }
@@ -410,7 +420,7 @@ update::UpdateResult updateRemoving(const BRep& world, std::vector<FaceId> remov
   change::ChangeSet changes;
   changes.removed = std::move(removed);
   const BRep current;
-  const std::vector<update::Hypothesis> none;
+  const std::vector<scene::Hypothesis> none;
   const brep::ObjectDatabase db;
   update::UpdateInputs in{current, changes, none, db, {}, {}, 0.0};
   std::map<FaceId, update::FaceHistory> history;
@@ -432,7 +442,7 @@ TEST(DeletionSuperseded, ASupersededFaceIsReplacedByTheAddedFaces) {
   for (std::size_t i = 0; i < c.size(); ++i) c[i].id = static_cast<FaceId>(i + 1);
   const BRep current = BRep::build(c);
   const FaceId plate = world.faces().back().id;
-  const std::vector<update::Hypothesis> none;
+  const std::vector<scene::Hypothesis> none;
   const brep::ObjectDatabase db;
   for (const auto policy : {update::DeletionPolicy::kPaper, update::DeletionPolicy::kRemovedOnly}) {
     change::ChangeSet changes;
@@ -453,13 +463,14 @@ TEST(DeletionSuperseded, ASupersededFaceIsReplacedByTheAddedFaces) {
 
     changes.superseded.clear();
     changes.added.clear();
-    const update::UpdateResult kept = update::updateWorld(world, {current, changes, none, db, params, {}, 1.0}, history);
+    const update::UpdateResult kept =
+        update::updateWorld(world, {current, changes, none, db, params, {}, 1.0}, history);
     EXPECT_TRUE(kept.report.deleted.empty());
     EXPECT_NE(kept.world.findFace(plate), brep::kInvalid);
   }
 }
 
-// Issue 17: the neighbour closure does not cross a concave crease. A flat box is removed beside a
+// The neighbour closure does not cross a concave crease. A flat box is removed beside a
 // tall box 1 mm away, whose wall facing it the views saw only above the flat box's top: the two
 // meet concavely across the 5 mm closure gap, like an L-block's inner crease. Without hypotheses
 // and with nothing validated, the flat box goes whole (around its convex rims) and the tall one stays.
@@ -492,11 +503,13 @@ TEST(DeletionClosure, StopsAtAConcaveCreaseToATouchingObject) {
   EXPECT_EQ(update::junctionBetween(world, flat_top, flat_front, 0.005), update::Junction::kConvex);
   EXPECT_FALSE(update::junctionBetween(world, flat_front, idOfFace(6, Eigen::Vector3d::UnitX()), 0.005).has_value());
   // The tall box's side walls end 1 mm from the flat box's top edge: a touch at a point, no crease.
-  EXPECT_EQ(update::junctionBetween(world, flat_top, idOfFace(6, Eigen::Vector3d::UnitY()), 0.005), update::Junction::kPoint);
+  EXPECT_EQ(update::junctionBetween(world, flat_top, idOfFace(6, Eigen::Vector3d::UnitY()), 0.005),
+            update::Junction::kPoint);
 
   const update::UpdateResult r = updateRemoving(world, {flat_top, flat_front});
   for (FaceId f = 1; f <= 5; ++f) EXPECT_EQ(r.world.findFace(f), brep::kInvalid) << "flat box face " << f << " stays";
-  for (FaceId f = 6; f <= 10; ++f) EXPECT_NE(r.world.findFace(f), brep::kInvalid) << "tall box face " << f << " deleted";
+  for (FaceId f = 6; f <= 10; ++f)
+    EXPECT_NE(r.world.findFace(f), brep::kInvalid) << "tall box face " << f << " deleted";
   expectValid(r.world);
 }
 
@@ -517,9 +530,14 @@ TEST(DeletionClosure, CrossesFromATopIntoTheInnerWallsAlongItsHolesBorder) {
     w.outer = {{x0, y0, gap}, {x1, y1, gap}, {x1, y1, h - gap}, {x0, y0, h - gap}};
     return w;
   };
-  for (const auto& [x0, y0, x1, y1] : std::vector<std::array<double, 4>>{
-           {-a, -a, a, -a}, {a, -a, a, a}, {a, a, -a, a}, {-a, a, -a, -a},    // outer, facing out
-           {-b, -b, -b, b}, {-b, b, b, b}, {b, b, b, -b}, {b, -b, -b, -b}}) {  // inner, facing the hole
+  for (const auto& [x0, y0, x1, y1] : std::vector<std::array<double, 4>>{{-a, -a, a, -a},
+                                                                         {a, -a, a, a},
+                                                                         {a, a, -a, a},
+                                                                         {-a, a, -a, -a},  // outer, facing out
+                                                                         {-b, -b, -b, b},
+                                                                         {-b, b, b, b},
+                                                                         {b, b, b, -b},
+                                                                         {b, -b, -b, -b}}) {  // inner, facing the hole
     faces.push_back(wall(x0, y0, x1, y1));
   }
   for (std::size_t i = 0; i < faces.size(); ++i) faces[i].id = static_cast<FaceId>(i);
@@ -542,7 +560,7 @@ TEST(DeletionClosure, CrossesFromATopIntoTheInnerWallsAlongItsHolesBorder) {
 // it); a piece a view validated in between, one beyond companion_reach_m, one standing on the table,
 // one nobody looked at and one meeting a piece that stays all stay.
 TEST(DeletionCompanions, APieceInsertedWithARemovedArmAndMeasuredNowhereGoesWithIt) {
-  const std::vector<update::Hypothesis> none;
+  const std::vector<scene::Hypothesis> none;
   const brep::ObjectDatabase db;
   std::map<FaceId, update::FaceHistory> history;
   BRep world = BRep::build(brep::shapes::tableScene(2.0, 1.6, {}));
@@ -557,9 +575,12 @@ TEST(DeletionCompanions, APieceInsertedWithARemovedArmAndMeasuredNowhereGoesWith
   std::vector<FaceInput> seen = brep::shapes::box({0.2, 0.06, 0.06}, T_bar);
   // Each within 7 cm of the bar but the far one: floating, confirmed, far, grounded, unseen, and one
   // on top of the confirmed piece (they share an edge).
-  for (const auto& [x, z0, z1] : std::vector<std::array<double, 3>>{{-0.16, 0.16, 0.2}, {0.16, 0.16, 0.2},
-                                                                    {0.45, 0.16, 0.2},  {0.0, 0.0, 0.12},
-                                                                    {-0.05, 0.25, 0.29}, {0.16, 0.2, 0.24}}) {
+  for (const auto& [x, z0, z1] : std::vector<std::array<double, 3>>{{-0.16, 0.16, 0.2},
+                                                                    {0.16, 0.16, 0.2},
+                                                                    {0.45, 0.16, 0.2},
+                                                                    {0.0, 0.0, 0.12},
+                                                                    {-0.05, 0.25, 0.29},
+                                                                    {0.16, 0.2, 0.24}}) {
     seen.push_back(piece(x, z0, z1));
   }
   for (std::size_t i = 0; i < seen.size(); ++i) seen[i].id = static_cast<FaceId>(i);
@@ -581,7 +602,8 @@ TEST(DeletionCompanions, APieceInsertedWithARemovedArmAndMeasuredNowhereGoesWith
   EXPECT_EQ(update::junctionBetween(world, confirmed, attached, 0.005), update::Junction::kFlat);
   std::vector<FaceId> bar;
   for (const auto& f : world.faces()) {
-    if (!f.working_surface && std::abs(f.centroid.y() - 0.09) < 0.031 && std::abs(f.centroid.z() - 0.18) < 0.031) bar.push_back(f.id);
+    if (!f.working_surface && std::abs(f.centroid.y() - 0.09) < 0.031 && std::abs(f.centroid.z() - 0.18) < 0.031)
+      bar.push_back(f.id);
   }
   ASSERT_EQ(bar.size(), 6u);
   // Evidence for the world's faces: `nothing` looked at and measured nothing, `there` measured at depth.
@@ -625,16 +647,21 @@ TEST(DeletionCompanions, APieceInsertedWithARemovedArmAndMeasuredNowhereGoesWith
   update::UpdateParams off;
   off.companion_reach_m = 0.0;
   std::map<FaceId, update::FaceHistory> kept = history;
-  EXPECT_EQ(update::updateWorld(world, {nothing_new, changes, none, db, off, {}, 3.0}, kept).report.deleted.size(), bar.size());
+  EXPECT_EQ(update::updateWorld(world, {nothing_new, changes, none, db, off, {}, 3.0}, kept).report.deleted.size(),
+            bar.size());
 }
 
 // The strings reports and files print for the deletion rules.
 TEST(DeletionRule, PrintsThePapersNames) {
   using update::DeletionRule;
-  const std::vector<std::pair<DeletionRule, std::string>> names{
-      {DeletionRule::kRemoved, "R"},         {DeletionRule::kHypothesis, "D_H0"}, {DeletionRule::kHypothesisNeighbour, "D_H1"},
-      {DeletionRule::kNeighbourClosure, "D_Hbar"}, {DeletionRule::kRing, "ring"}, {DeletionRule::kAging, "aging"},
-      {DeletionRule::kCompanion, "D_C"},         {DeletionRule::kMerged, "merged"}};
+  const std::vector<std::pair<DeletionRule, std::string>> names{{DeletionRule::kRemoved, "R"},
+                                                                {DeletionRule::kHypothesis, "D_H0"},
+                                                                {DeletionRule::kHypothesisNeighbour, "D_H1"},
+                                                                {DeletionRule::kNeighbourClosure, "D_Hbar"},
+                                                                {DeletionRule::kRing, "ring"},
+                                                                {DeletionRule::kAging, "aging"},
+                                                                {DeletionRule::kCompanion, "D_C"},
+                                                                {DeletionRule::kMerged, "merged"}};
   for (const auto& [rule, name] : names) EXPECT_EQ(update::toString(rule), name);
   ViewReport r;
   r.update.deleted.push_back({7, DeletionRule::kNeighbourClosure, std::nullopt});
@@ -656,213 +683,23 @@ TEST(UpdateWorld, HistoryChangesOnSuccessOnly) {
   params.policy = update::DeletionPolicy::kAging;
   std::map<FaceId, update::FaceHistory> history;
   const update::UpdateResult r = update::updateWorld(
-      world, {.current = current, .changes = changes, .hypotheses = {}, .database = db, .params = params, .time_s = 2.0},
+      world,
+      {.current = current, .changes = changes, .hypotheses = {}, .database = db, .params = params, .time_s = 2.0},
       history);
   EXPECT_EQ(r.world.faces().size(), world.faces().size()) << "one view in R is not enough to age out";
   ASSERT_EQ(history.size(), 2u);
   EXPECT_EQ(history.at(object).missed_views, 1u);
   EXPECT_EQ(history.at(table).last_validated_time_s, 2.0);
   changes.partners = {{table, {999}}};
-  EXPECT_THROW((void)update::updateWorld(world,
-                                         {.current = current, .changes = changes, .hypotheses = {}, .database = db,
-                                          .params = params, .time_s = 3.0},
-                                         history),
-               Error);
+  EXPECT_THROW(
+      (void)update::updateWorld(
+          world,
+          {.current = current, .changes = changes, .hypotheses = {}, .database = db, .params = params, .time_s = 3.0},
+          history),
+      Error);
   EXPECT_EQ(history.at(object).missed_views, 1u) << "a failed update must leave the history as it was";
   EXPECT_EQ(history.at(table).last_validated_time_s, 2.0);
 }
-
-#define FACET_EXPECT_ROUND_TRIP(field) (++checked, expectRoundTripped(#field, back.field, set.field, fresh.field))
-
-std::size_t leaves(const nlohmann::json& j) {
-  if (!j.is_object()) return 1;
-  std::size_t n = 0;
-  for (const auto& child : j) n += leaves(child);
-  return n;
-}
-
-// The error a loader gives for `load()`, which must be kInvalidFile; "accepted" when there is none.
-template <typename F>
-std::string refusal(F&& load) {
-  try {
-    load();
-  } catch (const Error& e) {
-    EXPECT_EQ(e.code(), ErrorCode::kInvalidFile) << e.what();
-    return e.what();
-  }
-  return "accepted";
-}
-
-update::UpdateParams nonDefaultUpdateParams() {
-  update::UpdateParams p;
-  p.policy = update::DeletionPolicy::kRings;
-  p.rings = 2;
-  p.aging_views = 5;
-  p.aging_seconds = 1.5;
-  p.closure_gap_m = 0.01;
-  p.companion_reach_m = 0.05;
-  p.snap_tol_m = 0.003;
-  p.validate = false;
-  return p;
-}
-
-TEST(UpdateParamsJson, EveryFieldRoundTrips) {
-  const update::UpdateParams fresh, set = nonDefaultUpdateParams();
-  const std::string text = update::toJson(set);
-  const update::UpdateParams back = update::updateParamsFromJson(text);
-  std::size_t checked = 0;
-  FACET_EXPECT_ROUND_TRIP(policy);
-  FACET_EXPECT_ROUND_TRIP(rings);
-  FACET_EXPECT_ROUND_TRIP(aging_views);
-  FACET_EXPECT_ROUND_TRIP(aging_seconds);
-  FACET_EXPECT_ROUND_TRIP(closure_gap_m);
-  FACET_EXPECT_ROUND_TRIP(companion_reach_m);
-  FACET_EXPECT_ROUND_TRIP(snap_tol_m);
-  FACET_EXPECT_ROUND_TRIP(validate);
-  EXPECT_EQ(checked, leaves(nlohmann::json::parse(text))) << "the writer writes a field this test does not check";
-}
-
-TEST(UpdateParamsJson, UnknownKeysAndBadValuesAreNamed) {
-  auto read = [](const char* text) { return refusal([&] { (void)update::updateParamsFromJson(text); }); };
-  EXPECT_NE(read(R"({"ring": 2})").find("unknown key 'ring'"), std::string::npos);
-  EXPECT_NE(read(R"({"rings": -1})").find("rings"), std::string::npos);
-  EXPECT_NE(read(R"({"policy": "sometimes"})").find("policy"), std::string::npos);
-  EXPECT_NE(read(R"({"closure_gap_m": -0.1})").find("closure_gap_m"), std::string::npos);
-  EXPECT_NE(read(R"({"companion_reach_m": -0.1})").find("companion_reach_m"), std::string::npos);
-  EXPECT_NE(read(R"({"snap_tol_m": 1e-12})").find("snap_tol_m"), std::string::npos);
-  EXPECT_NE(read(R"({"validate": 1})").find("validate"), std::string::npos);
-}
-
-recon::ReconstructParams nonDefaultReconstructParams() {
-  recon::ReconstructParams p;
-  auto& s = p.segmentation;
-  s.cell_size_px = 10;
-  s.cell_valid_fraction = 0.7;
-  s.sigma_min_m = 0.001;
-  s.sigma_k_per_m = 0.002;
-  s.cell_rms_max_sigma = 2.5;
-  s.grow_angle_max_rad = 0.2;
-  s.grow_dist_max_sigma = 4.5;
-  s.min_region_cells = 4;
-  s.merge_angle_max_rad = 0.15;
-  s.merge_rms_max_sigma = 2.25;
-  s.merge_angle_sigma_k = 2.5;
-  s.merge_angle_cap_rad = 0.3;
-  s.merge_gap_cells = 3;
-  s.pixel_dist_max_sigma = 3.5;
-  s.min_segment_px = 250;
-  s.strip_max_px = 2500;
-  s.strip_border_fraction = 0.35;
-  s.gap_fill_px = 6;
-  s.gap_fill_dist_max_sigma = 7.5;
-  s.bridge_gap_px = 3;
-  auto& f = p.faces;
-  f.simplify_tol_m = 0.002;
-  f.simplify_tol_per_m = 0.005;
-  f.crease_angle_min_rad = 0.2;
-  f.crease_gap_m = 0.015;
-  f.crease_gap_per_m2 = 0.02;
-  f.crease_fraction_min = 0.75;
-  f.corner_dist_max_m = 0.025;
-  f.min_area_m2 = 0.001;
-  f.min_hole_area_m2 = 0.0003;
-  f.max_incidence_rad = 1.2;
-  f.snap_tol_m = 2e-8;
-  p.limits.depth_min_m = 0.1;
-  p.limits.depth_max_m = 5.0;
-  p.validate = false;
-  return p;
-}
-
-TEST(ReconstructParamsJson, EveryFieldRoundTrips) {
-  const recon::ReconstructParams fresh, set = nonDefaultReconstructParams();
-  const std::string text = recon::toJson(set);
-  const recon::ReconstructParams back = recon::reconstructParamsFromJson(text);
-  std::size_t checked = 0;
-  FACET_EXPECT_ROUND_TRIP(segmentation.cell_size_px);
-  FACET_EXPECT_ROUND_TRIP(segmentation.cell_valid_fraction);
-  FACET_EXPECT_ROUND_TRIP(segmentation.sigma_min_m);
-  FACET_EXPECT_ROUND_TRIP(segmentation.sigma_k_per_m);
-  FACET_EXPECT_ROUND_TRIP(segmentation.cell_rms_max_sigma);
-  FACET_EXPECT_ROUND_TRIP(segmentation.grow_angle_max_rad);
-  FACET_EXPECT_ROUND_TRIP(segmentation.grow_dist_max_sigma);
-  FACET_EXPECT_ROUND_TRIP(segmentation.min_region_cells);
-  FACET_EXPECT_ROUND_TRIP(segmentation.merge_angle_max_rad);
-  FACET_EXPECT_ROUND_TRIP(segmentation.merge_rms_max_sigma);
-  FACET_EXPECT_ROUND_TRIP(segmentation.merge_angle_sigma_k);
-  FACET_EXPECT_ROUND_TRIP(segmentation.merge_angle_cap_rad);
-  FACET_EXPECT_ROUND_TRIP(segmentation.merge_gap_cells);
-  FACET_EXPECT_ROUND_TRIP(segmentation.pixel_dist_max_sigma);
-  FACET_EXPECT_ROUND_TRIP(segmentation.min_segment_px);
-  FACET_EXPECT_ROUND_TRIP(segmentation.strip_max_px);
-  FACET_EXPECT_ROUND_TRIP(segmentation.strip_border_fraction);
-  FACET_EXPECT_ROUND_TRIP(segmentation.gap_fill_px);
-  FACET_EXPECT_ROUND_TRIP(segmentation.gap_fill_dist_max_sigma);
-  FACET_EXPECT_ROUND_TRIP(segmentation.bridge_gap_px);
-  FACET_EXPECT_ROUND_TRIP(faces.simplify_tol_m);
-  FACET_EXPECT_ROUND_TRIP(faces.simplify_tol_per_m);
-  FACET_EXPECT_ROUND_TRIP(faces.crease_angle_min_rad);
-  FACET_EXPECT_ROUND_TRIP(faces.crease_gap_m);
-  FACET_EXPECT_ROUND_TRIP(faces.crease_gap_per_m2);
-  FACET_EXPECT_ROUND_TRIP(faces.crease_fraction_min);
-  FACET_EXPECT_ROUND_TRIP(faces.corner_dist_max_m);
-  FACET_EXPECT_ROUND_TRIP(faces.min_area_m2);
-  FACET_EXPECT_ROUND_TRIP(faces.min_hole_area_m2);
-  FACET_EXPECT_ROUND_TRIP(faces.max_incidence_rad);
-  FACET_EXPECT_ROUND_TRIP(faces.snap_tol_m);
-  FACET_EXPECT_ROUND_TRIP(limits.depth_min_m);
-  FACET_EXPECT_ROUND_TRIP(limits.depth_max_m);
-  FACET_EXPECT_ROUND_TRIP(validate);
-  EXPECT_EQ(checked, leaves(nlohmann::json::parse(text))) << "the writer writes a field this test does not check";
-}
-
-TEST(ReconstructParamsJson, UnknownKeysAndBadValuesAreNamed) {
-  auto read = [](const char* text) { return refusal([&] { (void)recon::reconstructParamsFromJson(text); }); };
-  EXPECT_NE(read(R"({"segmentation": {"cell_size": 8}})").find("unknown key 'cell_size'"), std::string::npos);
-  EXPECT_NE(read(R"({"segmentation": {"cell_size_px": 1}})").find("segmentation.cell_size_px"), std::string::npos);
-  EXPECT_NE(read(R"({"faces": {"crease_fraction_min": 2}})").find("faces.crease_fraction_min must be a fraction"),
-            std::string::npos);
-  EXPECT_NE(read(R"({"faces": {"snap_tol_m": 0}})").find("faces.snap_tol_m"), std::string::npos);
-  EXPECT_NE(read(R"({"faces": {"min_area_m2": "small"}})").find("faces: 'min_area_m2' must be a number"), std::string::npos);
-  EXPECT_NE(read(R"({"limits": {"depth_min_m": 30}})").find("depth_max_m"), std::string::npos);
-  EXPECT_NE(read(R"({"validate": "yes"})").find("validate"), std::string::npos);
-}
-
-// TrackerConfig::fromFile composes the modules' readers: what their writers give reads back whole.
-TEST(TrackerConfigFile, ReadsEachModuleByItsOwnReader) {
-  const auto dir = std::filesystem::temp_directory_path() / fmt::format("facet_config_{}", ::getpid());
-  std::filesystem::create_directories(dir);
-  change::ChangeParams change;
-  change.phi.seen_pixels_min = 12;
-  change.eta.overlap_min = 0.6;
-  const update::UpdateParams update = nonDefaultUpdateParams();
-  const recon::ReconstructParams reconstruction = nonDefaultReconstructParams();
-  nlohmann::json j = {{"change", nlohmann::json::parse(change::toJson(change))},
-                      {"update", nlohmann::json::parse(update::toJson(update))},
-                      {"reconstruction", nlohmann::json::parse(recon::toJson(reconstruction))},
-                      {"working_surface", {{"size_m", {1.2, 0.8}}}},
-                      {"cpu_projector", true},
-                      {"cpu_fallback", true}};
-  std::ofstream(dir / "tracker.json") << j.dump(1);
-  const TrackerConfig c = TrackerConfig::fromFile(dir / "tracker.json");
-  EXPECT_EQ(change::toJson(c.change), change::toJson(change));
-  EXPECT_EQ(update::toJson(c.update), update::toJson(update));
-  EXPECT_EQ(recon::toJson(c.reconstruction), recon::toJson(reconstruction));
-  ASSERT_TRUE(c.working_surface.has_value());
-  EXPECT_EQ(c.projector.backend, gpu::Backend::kCpu);
-  EXPECT_TRUE(c.projector.cpu_fallback);
-  auto refused = [&](const nlohmann::json& doc) {
-    std::ofstream(dir / "bad.json", std::ios::trunc) << doc.dump();
-    return refusal([&] { (void)TrackerConfig::fromFile(dir / "bad.json"); });
-  };
-  EXPECT_NE(refused({{"projektor", {}}}).find("unknown key 'projektor'"), std::string::npos);
-  EXPECT_NE(refused({{"update", {{"snap_tol", 0.002}}}}).find("update: unknown key 'snap_tol'"), std::string::npos);
-  EXPECT_NE(refused({{"reconstruction", {{"faces", {{"min_area", 1}}}}}}).find("unknown key 'min_area'"), std::string::npos);
-  EXPECT_NE(refused({{"working_surface", {{"size_m", {1, 1}}, {"T_table", 1}}}}).find("unknown key 'T_table'"),
-            std::string::npos);
-  std::filesystem::remove_all(dir);
-}
-#undef FACET_EXPECT_ROUND_TRIP
 
 }  // namespace
 }  // namespace facet

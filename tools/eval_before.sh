@@ -1,5 +1,5 @@
 #!/bin/sh
-# The filing revision of issue 13 (1ccb7c7: the paper's removal rule, "no eta partner and phi ->
+# The revision before the curved objects came in (1ccb7c7: the paper's removal rule, "no eta partner and phi ->
 # removed") built with the evaluation's simulation files (b7f9889: curved objects, the consumer
 # camera, false removals counted), run over the five scenes x 10 seeds with both sensors, its final
 # worlds saved for `facet eval --against`. About 4 minutes to build on two cores, 1 minute to run.

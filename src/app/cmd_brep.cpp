@@ -20,7 +20,7 @@ void addBrepCommand(CLI::App& app) {
     try {
       b = brep::load(validate_file);
     } catch (const Error& e) {
-      throw Error(fmt::format("{} is not a valid B-Rep:\n  {}", validate_file, e.what()));
+      throw e.withContext(fmt::format("{} is not a valid B-Rep", validate_file));
     }
     violations = b.validate();
     if (!violations.empty()) {

@@ -89,7 +89,7 @@ void runSimulate(const CalibrateOptions& o) {
   }
   sp.outlier_fraction = o.outliers;
   sp.stereo = o.stereo;
-  const calib::RobotModel robot = o.robot.empty() ? calib::lwr4Nominal() : calib::loadRobotModel(o.robot);
+  const robot::RobotModel robot = o.robot.empty() ? robot::lwr4Nominal() : robot::loadRobotModel(o.robot);
   const calib::HandEyeObservations obs = calib::simulateObservations(sp, robot, cameraOf(o), plateOf(o));
   if (!o.out.empty()) calib::saveObservations(obs, o.out);
   if (!o.render.empty()) writeRenderedViews(obs, o.render);
@@ -137,7 +137,7 @@ void printResult(const calib::HandEyeResult& r, const std::optional<calib::HandE
 
 void runCalibrate(const CalibrateOptions& o) {
   calib::HandEyeObservations obs = calib::loadObservations(o.observations);
-  if (!o.robot.empty()) obs.robot = calib::loadRobotModel(o.robot);
+  if (!o.robot.empty()) obs.robot = robot::loadRobotModel(o.robot);
   const calib::HandEyeParams params = paramsOf(o);
   const calib::HandEyeResult r = calib::calibrateHandEye(obs, params);
   calib::saveHandEyeResult(r, params, o.out);
@@ -211,7 +211,7 @@ void writeReport(const CalibrateOptions& o, const calib::ImageObservations& io, 
 
 void runFromImages(const CalibrateOptions& o) {
   calib::HandEyeObservations setup;
-  if (!o.robot.empty()) setup.robot = calib::loadRobotModel(o.robot);
+  if (!o.robot.empty()) setup.robot = robot::loadRobotModel(o.robot);
   setup.camera = cameraOf(o);
   setup.plate = plateOf(o);
   calib::ImageViewsParams ip;

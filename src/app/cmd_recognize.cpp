@@ -118,7 +118,7 @@ std::vector<double> faceShades(const brep::BRep& b, const Eigen::Isometry3d& T_w
 }
 
 // Pixels whose right or lower neighbour shows another face: the face boundaries.
-bool onBoundary(const gpu::Projection& p, int i, int j) {
+bool onBoundary(const scene::Projection& p, int i, int j) {
   const brep::FaceId id = p.face_id[p.index(i, j)];
   return (i + 1 < p.width && p.face_id[p.index(i + 1, j)] != id) || (j + 1 < p.height && p.face_id[p.index(i, j + 1)] != id);
 }
@@ -134,7 +134,7 @@ void writeOverlay(const std::filesystem::path& path, const brep::BRep& world, co
   limits.incidence_max_rad = 89.9 * kDeg;
   limits.stereo_check = false;
   limits.min_face_pixels = 0;
-  const gpu::Projection pw = projector.project(world, camera, T_world_cam, limits);
+  const scene::Projection pw = projector.project(world, camera, T_world_cam, limits);
   const std::size_t n = pw.face_id.size();
   std::vector<std::uint8_t> rgb(3 * n, 255);
   const std::vector<double> world_shade = faceShades(world, T_world_cam);
@@ -150,7 +150,7 @@ void writeOverlay(const std::filesystem::path& path, const brep::BRep& world, co
   }
   std::vector<float> model_depth(n, std::numeric_limits<float>::infinity());
   for (std::size_t r = 0; r < placed.size(); ++r) {
-    const gpu::Projection pm = projector.project(placed[r], camera, T_world_cam, limits);
+    const scene::Projection pm = projector.project(placed[r], camera, T_world_cam, limits);
     const std::vector<double> shade = faceShades(placed[r], T_world_cam);
     const auto& colour = kSwatches[r % kSwatches.size()].rgb;
     for (int j = 0; j < pm.height; ++j) {
@@ -247,7 +247,7 @@ void addRecognizeCommand(CLI::App& app) {
 
     const auto projector = gpu::makeProjector({.cpu_fallback = true});
     std::optional<brep::BRep> current;
-    gpu::Projection current_projection;
+    scene::Projection current_projection;
     std::optional<recog::ViewEvidence> evidence;
     Eigen::Isometry3d T_world_cam = Eigen::Isometry3d::Identity();
     if (!view.empty()) {

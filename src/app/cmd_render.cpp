@@ -15,7 +15,7 @@
 
 namespace facet::app {
 
-void writeProjectionPngs(const gpu::Projection& p, const std::filesystem::path& dir) {
+void writeProjectionPngs(const scene::Projection& p, const std::filesystem::path& dir) {
   const std::size_t n = p.face_id.size();
   std::vector<std::uint8_t> ids(3 * n, 0), valid(3 * n, 0);
   std::vector<std::uint16_t> depth(n, 0);
@@ -34,10 +34,10 @@ void writeProjectionPngs(const gpu::Projection& p, const std::filesystem::path& 
     const float t = zmax > zmin ? (p.depth_m[k] - zmin) / (zmax - zmin) : 0.0f;
     depth[k] = static_cast<std::uint16_t>(std::lround(65535.0f * (1.0f - 0.8f * t)));
     std::array<std::uint8_t, 3> v{255, 255, 255};  // measurable
-    if (p.flags[k] & gpu::kStereoShadow) v = {40, 90, 230};
-    if (p.flags[k] & gpu::kGrazing) v = {240, 150, 20};
-    if (p.flags[k] & gpu::kOutOfRange) v = {200, 30, 30};
-    if (p.flags[k] & gpu::kTooSmall) v = {200, 40, 200};
+    if (p.flags[k] & scene::kStereoShadow) v = {40, 90, 230};
+    if (p.flags[k] & scene::kGrazing) v = {240, 150, 20};
+    if (p.flags[k] & scene::kOutOfRange) v = {200, 30, 30};
+    if (p.flags[k] & scene::kTooSmall) v = {200, 40, 200};
     std::copy(v.begin(), v.end(), valid.begin() + static_cast<std::ptrdiff_t>(3 * k));
   }
   io::writePngRgb(dir / "face_id.png", p.width, p.height, ids);
@@ -62,7 +62,7 @@ void addRenderCommand(CLI::App& app) {
     const auto t0 = std::chrono::steady_clock::now();
     const auto projector = gpu::makeProjector({.backend = cpu ? gpu::Backend::kCpu : gpu::Backend::kVulkan});
     const std::string device = projector->deviceName();
-    const gpu::Projection p = projector->project(b, config.camera, T, config.limits);
+    const scene::Projection p = projector->project(b, config.camera, T, config.limits);
     const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     writeProjectionPngs(p, out);
     std::size_t seen = 0, measurable = 0;

@@ -51,7 +51,8 @@ std::pair<std::size_t, std::size_t> frameRange(const std::string& text, std::siz
     } catch (const std::exception&) {
       used = 0;
     }
-    if (used != s.size()) throw Error(fmt::format("--frames '{}': expected A:B with frame positions (0-based, B exclusive)", text));
+    if (used != s.size())
+      throw Error(fmt::format("--frames '{}': expected A:B with frame positions (0-based, B exclusive)", text));
     return static_cast<std::size_t>(v);
   };
   if (colon == std::string::npos) throw Error(fmt::format("--frames '{}': expected A:B, e.g. 0:10", text));
@@ -69,9 +70,10 @@ brep::FaceInput autoTable(const recon::OrganizedCloud& cloud, const sequence::Vi
     if (best == nullptr || f.area_m2 > best->area_m2) best = &f;
   }
   if (best == nullptr) {
-    throw Error(fmt::format("--table auto: the first view ({}) shows no horizontal plane (normal within 10 deg of world z); "
-                            "give --table FILE",
-                            view.name));
+    throw Error(
+        fmt::format("--table auto: the first view ({}) shows no horizontal plane (normal within 10 deg of world z); "
+                    "give --table FILE",
+                    view.name));
   }
   brep::FaceInput table;
   table.working_surface = true;
@@ -99,7 +101,8 @@ double median(std::vector<double> v) {
 }
 
 // One view's record in result.json: facet run's per-view keys where they apply.
-nlohmann::json viewJson(const ViewReport& r, const sequence::View& view, std::size_t position, std::size_t world_before) {
+nlohmann::json viewJson(const ViewReport& r, const sequence::View& view, std::size_t position,
+                        std::size_t world_before) {
   const change::ChangeSet& c = r.changes;
   nlohmann::json deletions = nlohmann::json::array();
   for (const auto& d : r.update.deleted) {
@@ -147,7 +150,8 @@ nlohmann::json viewJson(const ViewReport& r, const sequence::View& view, std::si
   if (view.time_s) j["time_s"] = *view.time_s;
   j["depth_spread_m"] = r.depth_spread_m;
   if (r.depth_agree_corrected > 0 || r.depth_agree_reported > 0) {
-    j["depth_check"] = {{"agree_corrected", r.depth_agree_corrected}, {"agree_reported", r.depth_agree_reported},
+    j["depth_check"] = {{"agree_corrected", r.depth_agree_corrected},
+                        {"agree_reported", r.depth_agree_reported},
                         {"correction_dropped", r.correction_dropped}};
   }
   return j;
@@ -179,22 +183,35 @@ nlohmann::json previousViews(const fs::path& dir, std::uint32_t views) {
     integrated += records[k].contains("refused") ? 0 : 1;
   }
   if (integrated == views) return kept;
-  throw Error(fmt::format("--resume: the state holds {} views, but no record of them under {}; run again without --resume", views,
-                          dir.string()),
-              ErrorCode::kInvalidFile);
+  throw Error(
+      fmt::format("--resume: the state holds {} views, but no record of them under {}; run again without --resume",
+                  views, dir.string()),
+      ErrorCode::kInvalidFile);
 }
 
-void runTrack(const TrackOptions& o) {
-  const sequence::Sequence seq = sequence::open(o.sequence);
+// The frames chosen ([first, last) of the sequence's views) and the metres per depth unit.
+struct TrackFrames {
+  std::size_t first = 0, last = 0;
+  double depth_scale = 0.0;
+};
+
+TrackFrames trackFrames(const TrackOptions& o, const sequence::Sequence& seq) {
   const std::pair<std::size_t, std::size_t> range = frameRange(o.frames, seq.views.size());
-  const std::size_t first = range.first, last = range.second;  // not a structured binding: lambdas below use them
   const double depth_scale = o.depth_scale_m > 0 ? o.depth_scale_m : seq.depth_scale_m.value_or(0.0);
-  const bool has_depth = std::any_of(seq.views.begin(), seq.views.end(), [](const sequence::View& v) { return !v.depth.empty(); });
+  const bool has_depth =
+      std::any_of(seq.views.begin(), seq.views.end(), [](const sequence::View& v) { return !v.depth.empty(); });
   if (has_depth && !(depth_scale > 0)) {
-    throw Error(fmt::format("{}: depth images need --depth-scale (metres per unit: 0.001 for mm, 0.0001 for 0.1 mm)", o.sequence));
+    throw Error(fmt::format("{}: depth images need --depth-scale (metres per unit: 0.001 for mm, 0.0001 for 0.1 mm)",
+                            o.sequence));
   }
-  // The camera: --intrinsics, else the sequence's intrinsics.txt (a sensor file then gives the limits
-  // only), else the sensor file's; the size from --size, else the first frame's image.
+  return {range.first, range.second, depth_scale};
+}
+
+// The tracker's configuration: the configuration file (or a recorded sequence's defaults) first, then
+// the options, which override it. The camera: --intrinsics, else the sequence's intrinsics.txt (a
+// sensor file then gives the limits only), else the sensor file's; the size from --size, else the
+// first frame's image.
+TrackerConfig trackerConfig(const TrackOptions& o, const sequence::Sequence& seq, std::size_t first) {
   std::string intrinsics = o.intrinsics;
   if (intrinsics.empty() && seq.intrinsics) intrinsics = seq.intrinsics->string();
   std::string size = o.size;
@@ -202,154 +219,167 @@ void runTrack(const TrackOptions& o) {
     const auto [w, h] = sequence::imageSize(seq.views[first]);
     size = fmt::format("{}x{}", w, h);
   }
-  // The configuration file (or a recorded sequence's defaults) first, then the options, which override it: the sensor file, then the intrinsics (of a PCD sequence without any:
-  // estimated from its first cloud).
+  // The sensor file, then the intrinsics (of a PCD sequence without any: estimated from its first cloud).
   TrackerConfig config = o.config.empty() ? TrackerConfig::forRecordedSequence() : TrackerConfig::fromFile(o.config);
   if (!o.sensor.empty()) config.sensor = sensor::loadSensorConfig(o.sensor);
   if (!intrinsics.empty()) {
-    config.sensor.camera = sensor::StereoCamera::rectified(readIntrinsics(intrinsics, size), config.sensor.camera.baseline_m());
+    config.sensor.camera =
+        sensor::StereoCamera::rectified(readIntrinsics(intrinsics, size), config.sensor.camera.baseline_m());
   } else if (!seq.views[first].cloud.empty()) {
     // Clouds without intrinsics: the camera estimated from the first cloud (the sensor file, if any,
     // gives the limits), with no second view to check against.
     const recon::OrganizedCloud cloud = recon::loadPcd(seq.views[first].cloud);
-    config.sensor.camera = sensor::StereoCamera::rectified(recon::estimateIntrinsics(cloud), config.sensor.camera.baseline_m());
+    config.sensor.camera =
+        sensor::StereoCamera::rectified(recon::estimateIntrinsics(cloud), config.sensor.camera.baseline_m());
     config.sensor.limits.stereo_check = false;
   } else if (o.sensor.empty() && o.config.empty()) {
-    throw Error(fmt::format("{}: no intrinsics.txt in the sequence: give --intrinsics K (and --size), --sensor FILE or --config FILE",
-                            o.sequence));
+    throw Error(fmt::format(
+        "{}: no intrinsics.txt in the sequence: give --intrinsics K (and --size), --sensor FILE or --config FILE",
+        o.sequence));
   }
   if (!o.policy.empty()) config.update.policy = update::deletionPolicyFromString(o.policy);
   if (!o.registration.params_file.empty()) config.registration = o.registration.params();
   if (o.registration.mode == "off") config.registration.enabled = false;
   config.projector.backend = o.cpu ? gpu::Backend::kCpu : gpu::Backend::kVulkan;
-  brep::ObjectDatabase database = o.objects.empty() ? brep::ObjectDatabase{} : brep::ObjectDatabase::load(o.objects);
-  config.recognize = !database.empty();
+  return config;
+}
+
+// --table: the working surface into config (auto: from the first view, seen with the config's
+// camera); returns what the report says of it.
+std::string setWorkingSurface(const TrackOptions& o, const sequence::View& first_view, double depth_scale,
+                              TrackerConfig& config) {
   const sensor::PinholeCamera& cam = config.sensor.camera.left;
   std::string table_note = "none";
   if (o.table == "auto") {
-    config.working_surface = autoTable(sequence::loadCloud(seq.views[first], cam, depth_scale), seq.views[first], config);
+    config.working_surface = autoTable(sequence::loadCloud(first_view, cam, depth_scale), first_view, config);
     const brep::Plane& p = *config.working_surface->plane;
-    table_note = fmt::format("auto: the largest horizontal plane of {}, n = ({:.3f}, {:.3f}, {:.3f}), {:.3f} m from the origin",
-                             seq.views[first].name, p.normal.x(), p.normal.y(), p.normal.z(), p.offset_m);
+    table_note =
+        fmt::format("auto: the largest horizontal plane of {}, n = ({:.3f}, {:.3f}, {:.3f}), {:.3f} m from the origin",
+                    first_view.name, p.normal.x(), p.normal.y(), p.normal.z(), p.offset_m);
   } else if (!o.table.empty()) {
     config.working_surface = tableFromFile(o.table);
     table_note = o.table;
   }
+  return table_note;
+}
 
-  SceneTracker tracker(config, std::move(database));
-  const fs::path out(o.out), partial = out / ".partial";
-  nlohmann::json views = nlohmann::json::array();
-  std::size_t start = first;
-  if (o.resume) {
-    if (o.state.empty()) throw Error("--resume needs --state FILE");
-    tracker.load(o.state);
-    views = previousViews(out, tracker.views());
-    start = views.empty() ? first : views.back()["frame"].get<std::size_t>() + 1;
-    if (start > last) {
-      throw Error(fmt::format("--resume: the state holds {} views, more than the {} frames chosen", tracker.views(), last - first));
-    }
-    fmt::print(stderr, "track: resumed from {} after {} views\n", o.state, tracker.views());
+// --resume: the tracker's state from --state and the records of the views it holds (into `views`);
+// returns the position of the first frame still to run.
+std::size_t resumeTrack(const TrackOptions& o, const TrackFrames& frames, const fs::path& out, SceneTracker& tracker,
+                        nlohmann::json& views) {
+  if (o.state.empty()) throw Error("--resume needs --state FILE");
+  tracker.load(o.state);
+  views = previousViews(out, tracker.views());
+  const std::size_t start = views.empty() ? frames.first : views.back()["frame"].get<std::size_t>() + 1;
+  if (start > frames.last) {
+    throw Error(fmt::format("--resume: the state holds {} views, more than the {} frames chosen", tracker.views(),
+                            frames.last - frames.first));
   }
-  if (!o.resume) fs::remove_all(partial);  // what a failed run left
-  fs::create_directories(partial / "views");
-  fs::create_directories(partial / "worlds");
-  fmt::print("track {}: {} views ({} of the sequence's {}), camera {} x {} fx {:.1f}, projector {}, table {}, registration {}, "
-             "policy {}{}\n",
-             o.sequence, last - first, first == 0 && last == seq.views.size() ? "all" : fmt::format("{}:{}", first, last),
-             seq.views.size(), cam.width, cam.height, cam.fx, tracker.projectorName(), table_note,
-             config.registration.enabled ? "on" : "off", update::toString(config.update.policy),
-             config.recognize ? fmt::format(", recognition over {} models", o.objects) : "");
-  std::fflush(stdout);  // before the progress lines on stderr
-  const auto writeResult = [&](const fs::path& dir) {
-    std::vector<double> total, reconstruct;
-    std::size_t deleted = 0, refused = 0;
-    for (const auto& v : views) {
-      if (v.contains("refused")) {
-        ++refused;
-        continue;
-      }
-      total.push_back(v["timings_ms"]["total"].get<double>());
-      reconstruct.push_back(v["timings_ms"]["reconstruct"].get<double>());
-      deleted += v["deleted"].get<std::size_t>();
-    }
-    const nlohmann::json result = {{"sequence", o.sequence},
-                                   {"frames", {first, last}},
-                                   {"table", table_note},
-                                   {"projector", tracker.projectorName()},
-                                   {"config_json", nlohmann::json::parse(tracker.stateConfigJson())},
-                                   {"views_integrated", total.size()},
-                                   {"views_refused", refused},
-                                   {"deleted_total", deleted},
-                                   {"final_world_faces", tracker.world().faces().size()},
-                                   {"world_faces", tracker.world().faces().size()},
-                                   {"median_view_ms", median(total)},
-                                   {"median_reconstruct_ms", median(reconstruct)},
-                                   {"views", views}};
-    json::writeFileAtomic(dir / "result.json", result.dump(1) + "\n");
-    return result;
-  };
-  // Per view one line of views.jsonl (appended and flushed: a crash loses at most the line being
-  // written, which a resume ignores); result.json is written once, at the end.
-  const fs::path records = partial / "views.jsonl";
-  {
-    std::string kept;  // a resumed run's records, as the state knows them
-    for (const auto& v : views) kept += v.dump() + "\n";
-    json::writeFileAtomic(records, kept);
+  fmt::print(stderr, "track: resumed from {} after {} views\n", o.state, tracker.views());
+  return start;
+}
+
+// views.jsonl: one record a line, appended and flushed (a crash loses at most the line being
+// written, which a resume ignores); result.json is written once, at the end.
+struct RecordFile {
+  fs::path path;
+  std::ofstream file;
+  void append(const nlohmann::json& v) {
+    file << v.dump() << "\n";
+    file.flush();
+    if (!file) throw Error(fmt::format("{}: cannot write", path.string()), ErrorCode::kInvalidFile);
   }
-  std::ofstream record_file(records, std::ios::app);
-  const auto appendRecord = [&](const nlohmann::json& v) {
-    record_file << v.dump() << "\n";
-    record_file.flush();
-    if (!record_file) throw Error(fmt::format("{}: cannot write", records.string()), ErrorCode::kInvalidFile);
-  };
-  for (std::size_t k = start; k < last; ++k) {
-    const sequence::View& view = seq.views[k];
-    const recon::OrganizedCloud cloud = sequence::loadCloud(view, cam, depth_scale);
-    const std::size_t world_before = tracker.world().faces().size();
-    ViewReport r;
-    try {
-      r = tracker.integrate(cloud, view.T_world_cam, {}, view.time_s.value_or(static_cast<double>(k)));
-    } catch (const Error& e) {
-      if (e.code() != ErrorCode::kRefused) throw Error(fmt::format("{}: {}", view.name, e.what()), e.code(), e.where());
-      views.push_back({{"view", tracker.views() + 1}, {"label", view.name}, {"frame", k}, {"refused", e.what()}});
-      fmt::print(stderr, "[{}/{}] {}: refused, world kept: {}\n", k - first + 1, last - first, view.name, e.what());
-      appendRecord(views.back());
+};
+
+// One view through the tracker: its record in `views` and views.jsonl (a refused view's too), its
+// overlay and the world after it under .partial, the state after it with --state, a progress line.
+void trackView(const TrackOptions& o, const TrackFrames& frames, const sequence::View& view, std::size_t k,
+               const sensor::PinholeCamera& cam, const fs::path& partial, SceneTracker& tracker, nlohmann::json& views,
+               RecordFile& records) {
+  const recon::OrganizedCloud cloud = sequence::loadCloud(view, cam, frames.depth_scale);
+  const std::size_t world_before = tracker.world().faces().size();
+  ViewReport r;
+  try {
+    r = tracker.integrate(cloud, view.T_world_cam, {}, view.time_s.value_or(static_cast<double>(k)));
+  } catch (const Error& e) {
+    if (e.code() != ErrorCode::kRefused) throw e.withContext(view.name);
+    views.push_back({{"view", tracker.views() + 1}, {"label", view.name}, {"frame", k}, {"refused", e.what()}});
+    fmt::print(stderr, "[{}/{}] {}: refused, world kept: {}\n", k - frames.first + 1, frames.last - frames.first,
+               view.name, e.what());
+    records.append(views.back());
+    return;
+  }
+  nlohmann::json jv = viewJson(r, view, k, world_before);
+  // The overlay (over the colour image where there is one) and the world after the view.
+  std::vector<std::uint8_t> colour;
+  if (!view.color.empty()) {
+    int w = 0, h = 0;
+    colour = io::readPngRgb(view.color, w, h);
+    if (w != cam.width || h != cam.height) {
+      throw Error(fmt::format("{}: the colour image is {} x {}, the camera {} x {}", view.color.string(), w, h,
+                              cam.width, cam.height),
+                  ErrorCode::kInvalidFile);
+    }
+    fs::copy_file(view.color, partial / "views" / (view.name + ".color.png"), fs::copy_options::overwrite_existing);
+  }
+  change::writeOverlayPng(r.changes, tracker.lastWorldProjection(), tracker.lastCurrentProjection(),
+                          partial / "views" / (view.name + ".overlay.png"), colour.empty() ? nullptr : &colour);
+  brep::save(tracker.world(), partial / "worlds" / (view.name + ".world.json"));
+  views.push_back(jv);
+  records.append(jv);  // before the state: a state never knows of a view its records lack
+  if (!o.state.empty()) tracker.save(o.state);
+  const auto& c = r.changes;
+  fmt::print(stderr,
+             "[{}/{}] {}: C {} faces (coverage {:.0f} %), A {} V {} R {} O {}, deleted {}, world {} -> {}, "
+             "registration {}, {:.0f} ms\n",
+             k - frames.first + 1, frames.last - frames.first, view.name, r.current_faces, 100.0 * r.coverage,
+             c.added.size(), c.validated.size(), c.removed.size(), c.occluded.size(), r.update.deleted.size(),
+             world_before, r.world_faces,
+             r.correction_dropped
+                 ? std::string("correction dropped (the depth agrees better at the reported pose)")
+                 : fmt::format("{:.1f} mm {:.2f} deg", r.registration.translation_m * 1e3, r.registration.rotation_deg),
+             r.timings.total_ms);
+}
+
+// result.json in dir: the run's totals and every view's record; returns what it wrote.
+nlohmann::json writeResult(const fs::path& dir, const TrackOptions& o, const TrackFrames& frames,
+                           const std::string& table_note, const SceneTracker& tracker, const nlohmann::json& views) {
+  std::vector<double> total, reconstruct;
+  std::size_t deleted = 0, refused = 0;
+  for (const auto& v : views) {
+    if (v.contains("refused")) {
+      ++refused;
       continue;
     }
-    nlohmann::json jv = viewJson(r, view, k, world_before);
-    // The overlay (over the colour image where there is one) and the world after the view.
-    std::vector<std::uint8_t> colour;
-    if (!view.color.empty()) {
-      int w = 0, h = 0;
-      colour = io::readPngRgb(view.color, w, h);
-      if (w != cam.width || h != cam.height) {
-        throw Error(fmt::format("{}: the colour image is {} x {}, the camera {} x {}", view.color.string(), w, h, cam.width, cam.height),
-                    ErrorCode::kInvalidFile);
-      }
-      fs::copy_file(view.color, partial / "views" / (view.name + ".color.png"), fs::copy_options::overwrite_existing);
-    }
-    change::writeOverlayPng(r.changes, tracker.lastWorldProjection(), tracker.lastCurrentProjection(),
-                            partial / "views" / (view.name + ".overlay.png"), colour.empty() ? nullptr : &colour);
-    brep::save(tracker.world(), partial / "worlds" / (view.name + ".world.json"));
-    views.push_back(jv);
-    appendRecord(jv);  // before the state: a state never knows of a view its records lack
-    if (!o.state.empty()) tracker.save(o.state);
-    const auto& c = r.changes;
-    fmt::print(stderr,
-               "[{}/{}] {}: C {} faces (coverage {:.0f} %), A {} V {} R {} O {}, deleted {}, world {} -> {}, registration {}, {:.0f} ms\n",
-               k - first + 1, last - first, view.name, r.current_faces, 100.0 * r.coverage, c.added.size(), c.validated.size(),
-               c.removed.size(), c.occluded.size(), r.update.deleted.size(), world_before, r.world_faces,
-               r.correction_dropped ? std::string("correction dropped (the depth agrees better at the reported pose)")
-                                    : fmt::format("{:.1f} mm {:.2f} deg", r.registration.translation_m * 1e3, r.registration.rotation_deg),
-               r.timings.total_ms);
+    total.push_back(v["timings_ms"]["total"].get<double>());
+    reconstruct.push_back(v["timings_ms"]["reconstruct"].get<double>());
+    deleted += v["deleted"].get<std::size_t>();
   }
-  // Done: the outputs move from .partial into DIR, over the previous run's.
-  record_file.close();
-  fs::remove(records);
-  brep::save(tracker.world(), partial / "world.json");
-  const nlohmann::json result = writeResult(partial);
+  const nlohmann::json result = {{"sequence", o.sequence},
+                                 {"frames", {frames.first, frames.last}},
+                                 {"table", table_note},
+                                 {"projector", tracker.projectorName()},
+                                 {"config_json", nlohmann::json::parse(tracker.stateConfigJson())},
+                                 {"views_integrated", total.size()},
+                                 {"views_refused", refused},
+                                 {"deleted_total", deleted},
+                                 {"final_world_faces", tracker.world().faces().size()},
+                                 {"world_faces", tracker.world().faces().size()},
+                                 {"median_view_ms", median(total)},
+                                 {"median_reconstruct_ms", median(reconstruct)},
+                                 {"views", views}};
+  json::writeFileAtomic(dir / "result.json", result.dump(1) + "\n");
+  return result;
+}
+
+// report.html in dir: the run's facts, its views and the final world.
+void writeTrackReport(const fs::path& dir, const TrackOptions& o, const TrackerConfig& config,
+                      const std::string& table_note, const SceneTracker& tracker, const nlohmann::json& views,
+                      const nlohmann::json& result) {
   report::Page page{fmt::format("facet track: {}", o.sequence),
-                    {{"sequence", o.sequence}, {"projector", tracker.projectorName()}, {"table", table_note},
+                    {{"sequence", o.sequence},
+                     {"projector", tracker.projectorName()},
+                     {"table", table_note},
                      {"registration", config.registration.enabled ? "on" : "off"},
                      {"policy", update::toString(config.update.policy)}},
                     {},
@@ -359,17 +389,60 @@ void runTrack(const TrackOptions& o) {
     if (!v.contains("refused")) last_view = v;
   }
   page.track = report::TrackPart{"result.json", "views", report::worldMesh(tracker.world(), last_view)};
-  report::write(partial, page, {{"result.json", result}});
+  report::write(dir, page, {{"result.json", result}});
+}
+
+void runTrack(const TrackOptions& o) {
+  const sequence::Sequence seq = sequence::open(o.sequence);
+  const TrackFrames frames = trackFrames(o, seq);
+  const std::size_t first = frames.first, last = frames.last;
+  TrackerConfig config = trackerConfig(o, seq, first);
+  brep::ObjectDatabase database = o.objects.empty() ? brep::ObjectDatabase{} : brep::ObjectDatabase::load(o.objects);
+  config.recognize = !database.empty();
+  const sensor::PinholeCamera& cam = config.sensor.camera.left;
+  const std::string table_note = setWorkingSurface(o, seq.views[first], frames.depth_scale, config);
+
+  SceneTracker tracker(config, std::move(database));
+  const fs::path out(o.out), partial = out / ".partial";
+  nlohmann::json views = nlohmann::json::array();
+  const std::size_t start = o.resume ? resumeTrack(o, frames, out, tracker, views) : first;
+  if (!o.resume) fs::remove_all(partial);  // what a failed run left
+  fs::create_directories(partial / "views");
+  fs::create_directories(partial / "worlds");
+  fmt::print(
+      "track {}: {} views ({} of the sequence's {}), camera {} x {} fx {:.1f}, projector {}, table {}, "
+      "registration {}, policy {}{}\n",
+      o.sequence, last - first, first == 0 && last == seq.views.size() ? "all" : fmt::format("{}:{}", first, last),
+      seq.views.size(), cam.width, cam.height, cam.fx, tracker.projectorName(), table_note,
+      config.registration.enabled ? "on" : "off", update::toString(config.update.policy),
+      config.recognize ? fmt::format(", recognition over {} models", o.objects) : "");
+  std::fflush(stdout);  // before the progress lines on stderr
+  const fs::path records_path = partial / "views.jsonl";
+  {
+    std::string kept;  // a resumed run's records, as the state knows them
+    for (const auto& v : views) kept += v.dump() + "\n";
+    json::writeFileAtomic(records_path, kept);
+  }
+  RecordFile records{records_path, std::ofstream(records_path, std::ios::app)};
+  for (std::size_t k = start; k < last; ++k)
+    trackView(o, frames, seq.views[k], k, cam, partial, tracker, views, records);
+  // Done: the outputs move from .partial into DIR, over the previous run's.
+  records.file.close();
+  fs::remove(records.path);
+  brep::save(tracker.world(), partial / "world.json");
+  const nlohmann::json result = writeResult(partial, o, frames, table_note, tracker, views);
+  writeTrackReport(partial, o, config, table_note, tracker, views, result);
   for (const auto& entry : fs::directory_iterator(partial)) {
     const fs::path dest = out / entry.path().filename();
     if (fs::is_directory(dest)) fs::remove_all(dest);
     fs::rename(entry.path(), dest);
   }
   fs::remove(partial);
-  fmt::print("{} views: {} deleted in all, {} refused; world {} faces; median per view {:.1f} ms (reconstruction {:.1f} ms)\n",
-             result["views_integrated"].get<std::size_t>(), result["deleted_total"].get<std::size_t>(),
-             result["views_refused"].get<std::size_t>(), tracker.world().faces().size(), result["median_view_ms"].get<double>(),
-             result["median_reconstruct_ms"].get<double>());
+  fmt::print(
+      "{} views: {} deleted in all, {} refused; world {} faces; median per view {:.1f} ms (reconstruction {:.1f} ms)\n",
+      result["views_integrated"].get<std::size_t>(), result["deleted_total"].get<std::size_t>(),
+      result["views_refused"].get<std::size_t>(), tracker.world().faces().size(),
+      result["median_view_ms"].get<double>(), result["median_reconstruct_ms"].get<double>());
   fmt::print("wrote {0}/result.json, {0}/world.json, {0}/worlds/, {0}/views/{1}\n", o.out,
              o.state.empty() ? "" : fmt::format(" and the state {}", o.state));
   fmt::print("report: {}\n", (out / "report.html").string());
@@ -378,30 +451,37 @@ void runTrack(const TrackOptions& o) {
 }  // namespace
 
 void addTrackCommand(CLI::App& app) {
-  auto* cmd = app.add_subcommand("track", "Run a recorded sequence (depth or clouds + the robot's poses) through one tracker; "
-                                          "writes result.json, the world after every view, overlays and report.html");
+  auto* cmd = app.add_subcommand("track",
+                                 "Run a recorded sequence (depth or clouds + the robot's poses) through one tracker; "
+                                 "writes result.json, the world after every view, overlays and report.html");
   static TrackOptions o;
-  cmd->add_option("sequence", o.sequence,
-                  "folder of frame-NNNNNN.depth.png (or .pcd) + frame-NNNNNN.pose.txt [+ .color.png, intrinsics.txt], or a "
-                  "manifest JSON (docs/sequences.md)")
+  cmd->add_option(
+         "sequence", o.sequence,
+         "folder of frame-NNNNNN.depth.png (or .pcd) + frame-NNNNNN.pose.txt [+ .color.png, intrinsics.txt], or a "
+         "manifest JSON (docs/sequences.md)")
       ->required();
   cmd->add_option("--out", o.out, "output folder")->required();
-  cmd->add_option("--config", o.config, "tracker configuration JSON (SceneTracker's file: sensor, change, update, reconstruction, "
-                                      "registration), e.g. calib/tracker_sr300.json; the options below override it. Default: "
-                                      "TrackerConfig::forRecordedSequence() (registration up to 80 mm / 8 deg, checked against "
-                                      "the depth; the depth tolerance widened by the pose's uncertainty)");
+  cmd->add_option("--config", o.config,
+                  "tracker configuration JSON (SceneTracker's file: sensor, change, update, reconstruction, "
+                  "registration), e.g. calib/tracker_sr300.json; the options below override it. Default: "
+                  "TrackerConfig::forRecordedSequence() (registration up to 80 mm / 8 deg, checked against "
+                  "the depth; the depth tolerance widened by the pose's uncertainty)");
   cmd->add_option("--depth-scale", o.depth_scale_m, "metres per depth unit (0.001 for mm, 0.0001 for 0.1 mm)");
   cmd->add_option("--intrinsics", o.intrinsics, "3 x 3 matrix K (default: the sequence's intrinsics.txt)");
   cmd->add_option("--size", o.size, "image size WxH for --intrinsics (default: the first frame's)");
-  cmd->add_option("--sensor", o.sensor, "sensor file (limits, and the camera without intrinsics), e.g. calib/realsense_sr300.json; "
-                                        "default: the N10's nominal limits");
-  cmd->add_option("--table", o.table, "working surface: a table config JSON (world frame), or 'auto' (the largest horizontal "
-                                      "plane of the first view)");
+  cmd->add_option("--sensor", o.sensor,
+                  "sensor file (limits, and the camera without intrinsics), e.g. calib/realsense_sr300.json; "
+                  "default: the N10's nominal limits");
+  cmd->add_option("--table", o.table,
+                  "working surface: a table config JSON (world frame), or 'auto' (the largest horizontal "
+                  "plane of the first view)");
   cmd->add_option("--objects", o.objects, "object database folder: turns recognition on");
-  cmd->add_option("--policy", o.policy, "deletion policy: paper, removed-only, rings, aging (default: the config's, else paper)");
+  cmd->add_option("--policy", o.policy,
+                  "deletion policy: paper, removed-only, rings, aging (default: the config's, else paper)");
   cmd->add_option("--frames", o.frames, "A:B, the frames to run (0-based positions, B exclusive)");
   cmd->add_option("--state", o.state, "tracker state file, written after every view (atomically)");
-  cmd->add_flag("--resume", o.resume, "continue from --state (and the output folder's result.json) where a run stopped");
+  cmd->add_flag("--resume", o.resume,
+                "continue from --state (and the output folder's result.json) where a run stopped");
   cmd->add_flag("--cpu", o.cpu, "project with the CPU reference instead of Vulkan");
   addRegistrationOptions(cmd, o.registration);
   cmd->callback([] { runTrack(o); });

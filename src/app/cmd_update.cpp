@@ -45,7 +45,7 @@ void addUpdateCommand(CLI::App& app) {
     config.sensor = sensorFromOptions(intrinsics.empty() ? calib : "", intrinsics, size, "update");
     config.update.policy = update::deletionPolicyFromString(policy);
     brep::ObjectDatabase db = objects.empty() ? brep::ObjectDatabase{} : brep::ObjectDatabase::load(objects);
-    const std::vector<update::Hypothesis> hyps = hypotheses.empty() ? std::vector<update::Hypothesis>{} : update::loadHypotheses(hypotheses);
+    const std::vector<scene::Hypothesis> hyps = hypotheses.empty() ? std::vector<scene::Hypothesis>{} : scene::loadHypotheses(hypotheses);
     SceneTracker tracker(config, std::move(db));
     tracker.load(world);
     const std::size_t faces_before = tracker.world().faces().size();

@@ -19,7 +19,7 @@ registration::RegistrationParams RegistrationOptions::params() const {
     try {
       p = registration::registrationParamsFromJson(text.str());
     } catch (const Error& e) {
-      throw Error(fmt::format("{}: {}", params_file, e.what()), ErrorCode::kInvalidFile);
+      throw e.withContext(params_file);
     }
   }
   if (mode != "on" && mode != "off") throw Error(fmt::format("--registration must be on or off, not '{}'", mode));

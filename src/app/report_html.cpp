@@ -1,6 +1,7 @@
 // report.html (report_html.hpp): the folder's JSON files as tables, the views' pictures, inline SVG
 // plots, and the final world model in a small WebGL view (src/app/report/viewer.js).
 #include "app/report_html.hpp"
+#include "app/report_parts.hpp"
 
 #include <fmt/format.h>
 
@@ -22,12 +23,23 @@ std::string escape(std::string_view text) {
   out.reserve(text.size());
   for (const char c : text) {
     switch (c) {
-      case '&': out += "&amp;"; break;
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '"': out += "&quot;"; break;
-      case '\'': out += "&#39;"; break;
-      default: out += c;
+      case '&':
+        out += "&amp;";
+        break;
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      case '"':
+        out += "&quot;";
+        break;
+      case '\'':
+        out += "&#39;";
+        break;
+      default:
+        out += c;
     }
   }
   return out;
@@ -37,56 +49,24 @@ namespace {
 
 using nlohmann::json;
 
+}  // namespace
+
+// ---- cells and tables (report_parts.hpp) --------------------------------------------------------
+
 // A key as RFC 6901 writes it in a pointer ("~" and "/" escaped).
 std::string pointerToken(std::string_view key) {
   std::string out;
   for (const char c : key) {
-    if (c == '~') out += "~0";
-    else if (c == '/') out += "~1";
-    else out += c;
+    if (c == '~')
+      out += "~0";
+    else if (c == '/')
+      out += "~1";
+    else
+      out += c;
   }
   return out;
 }
 
-// A value of one of the folder's files and where it sits there, so that a cell can name its source.
-class Ref {
- public:
-  Ref(const std::string& file, std::string pointer, const json& value) : file_(&file), pointer_(std::move(pointer)), value_(&value) {}
-
-  Ref operator[](const std::string& key) const {
-    if (!has(key)) throw Error(fmt::format("report: {} has no '{}'", source(), key));
-    return {*file_, pointer_ + "/" + pointerToken(key), value_->at(key)};
-  }
-  Ref operator[](std::size_t i) const {
-    if (!value_->is_array() || i >= value_->size()) throw Error(fmt::format("report: {} has no element {}", source(), i));
-    return {*file_, fmt::format("{}/{}", pointer_, i), value_->at(i)};
-  }
-  bool has(const std::string& key) const { return value_->is_object() && value_->contains(key); }
-  const json& operator*() const { return *value_; }
-  const json* operator->() const { return value_; }
-  std::string source() const { return *file_ + "#" + pointer_; }
-  std::vector<Ref> items() const {
-    std::vector<Ref> out;
-    for (std::size_t i = 0; i < value_->size() && value_->is_array(); ++i) out.push_back((*this)[i]);
-    return out;
-  }
-  std::vector<std::string> keys() const {
-    std::vector<std::string> out;
-    if (value_->is_object()) {
-      for (auto it = value_->begin(); it != value_->end(); ++it) out.push_back(it.key());
-    }
-    return out;
-  }
-  std::string str() const { return value_->is_string() ? value_->get<std::string>() : value_->dump(); }
-
- private:
-  const std::string* file_;
-  std::string pointer_;
-  const json* value_;
-};
-
-// The object's keys in the order given first (a pipeline's stages, the planner's terms), then any others:
-// the files hold them sorted by name.
 std::vector<std::string> ordered(const Ref& r, std::initializer_list<const char*> first) {
   std::vector<std::string> out;
   for (const char* k : first) {
@@ -97,29 +77,36 @@ std::vector<std::string> ordered(const Ref& r, std::initializer_list<const char*
   }
   return out;
 }
-constexpr std::initializer_list<const char*> kStages = {"capture", "reconstruct", "project", "classify", "update", "recognise", "pipeline", "plan"};
 
 // A number as the file holds it (integers whole, others to `decimals`; an array or object: its size;
 // null: "never"), tagged with where it comes from.
-std::string num(const Ref& r, int decimals = 1) {
+std::string num(const Ref& r, int decimals) {
   const json& v = *r;
   std::string text;
-  if (v.is_null()) text = "never";
-  else if (v.is_boolean()) text = v.get<bool>() ? "yes" : "no";
-  else if (v.is_number_integer()) text = v.dump();
-  else if (v.is_number()) text = fmt::format("{:.{}f}", v.get<double>(), decimals);
-  else if (v.is_array() || v.is_object()) text = std::to_string(v.size());
-  else throw Error(fmt::format("report: {} is not a number", r.source()));
+  if (v.is_null())
+    text = "never";
+  else if (v.is_boolean())
+    text = v.get<bool>() ? "yes" : "no";
+  else if (v.is_number_integer())
+    text = v.dump();
+  else if (v.is_number())
+    text = fmt::format("{:.{}f}", v.get<double>(), decimals);
+  else if (v.is_array() || v.is_object())
+    text = std::to_string(v.size());
+  else
+    throw Error(fmt::format("report: {} is not a number", r.source()));
   return fmt::format(R"(<span class="n" data-json="{}">{}</span>)", escape(r.source()), text);
 }
 
 std::string text(const Ref& r) { return escape(r.str()); }
 
-std::string verdictHtml(bool passed) { return passed ? R"(<span class="pass">PASS</span>)" : R"(<span class="fail">FAIL</span>)"; }
+std::string verdictHtml(bool passed) {
+  return passed ? R"(<span class="pass">PASS</span>)" : R"(<span class="fail">FAIL</span>)";
+}
 
 // A table; the cells are HTML already (num, text, escape), the headings plain text.
 std::string table(const std::vector<std::string>& head, const std::vector<std::vector<std::string>>& rows,
-                  std::string_view caption = {}) {
+                  std::string_view caption) {
   std::string s = "<table>";
   if (!caption.empty()) s += "<caption>" + escape(caption) + "</caption>";
   s += "<thead><tr>";
@@ -137,8 +124,10 @@ std::string table(const std::vector<std::string>& head, const std::vector<std::v
 std::string urlPath(const std::filesystem::path& path) {
   std::string out;
   for (const unsigned char c : path.generic_string()) {
-    if (std::isalnum(c) || c == '-' || c == '_' || c == '.' || c == '~' || c == '/') out += static_cast<char>(c);
-    else out += fmt::format("%{:02X}", c);
+    if (std::isalnum(c) || c == '-' || c == '_' || c == '.' || c == '~' || c == '/')
+      out += static_cast<char>(c);
+    else
+      out += fmt::format("%{:02X}", c);
   }
   return out;
 }
@@ -150,67 +139,7 @@ std::string anchor(std::string_view prefix, std::string_view name) {
   return out;
 }
 
-// ---- SVG plots ------------------------------------------------------------------------------
-
-struct Series {
-  std::string name, colour;
-  std::vector<double> values;  // one per category
-};
-
-// A step of 1, 2 or 5 times a power of ten near `x`, for an axis's ticks.
-double niceStep(double x) {
-  const double p = std::pow(10.0, std::floor(std::log10(x)));
-  for (const double m : {1.0, 2.0, 5.0}) {
-    if (m * p >= x) return m * p;
-  }
-  return 10.0 * p;
-}
-
-// Grouped bars, one group per category, one bar per series; readable without JavaScript (the values
-// are in each bar's <title> too).
-std::string barChart(std::string_view title, std::string_view unit, const std::vector<std::string>& categories,
-                     const std::vector<Series>& series) {
-  if (categories.empty() || series.empty()) return "<p class=\"muted\">" + escape(title) + ": nothing to plot.</p>\n";
-  constexpr double kW = 760, kH = 264, kLeft = 52, kRight = 12, kTop = 44, kBottom = 70;
-  double max = 0;
-  for (const auto& s : series) {
-    for (double v : s.values) max = std::max(max, v);
-  }
-  const double step = niceStep(std::max(max, 1.0) / 4);  // an all-zero plot still gets an axis to 1
-  const double top_value = std::max(step, std::ceil(max / step) * step);
-  const double plot_h = kH - kTop - kBottom, plot_w = kW - kLeft - kRight;
-  const auto y = [&](double v) { return kTop + plot_h * (1 - v / top_value); };
-  std::string s = fmt::format(R"(<svg xmlns="http://www.w3.org/2000/svg" width="{0}" height="{1}" viewBox="0 0 {0} {1}" role="img">)", kW, kH);
-  s += fmt::format(R"(<title>{}</title><text x="{}" y="16" font-weight="600">{} ({})</text>)", escape(title), kLeft, escape(title), escape(unit));
-  for (double v = 0; v <= top_value + 1e-9 * top_value; v += step) {
-    s += fmt::format(R"(<line x1="{0}" x2="{1}" y1="{2:.1f}" y2="{2:.1f}" stroke="#ddd"/><text x="{3}" y="{4:.1f}" text-anchor="end">{5:g}</text>)",
-                     kLeft, kW - kRight, y(v), kLeft - 4, y(v) + 4, v);
-  }
-  const double group = plot_w / static_cast<double>(categories.size());
-  const double bar = group * 0.8 / static_cast<double>(series.size());
-  const bool slanted = categories.size() > 8;
-  for (std::size_t c = 0; c < categories.size(); ++c) {
-    const double x0 = kLeft + group * static_cast<double>(c) + group * 0.1;
-    for (std::size_t k = 0; k < series.size(); ++k) {
-      const double v = c < series[k].values.size() ? series[k].values[c] : 0.0;
-      s += fmt::format(R"(<rect x="{:.1f}" y="{:.1f}" width="{:.1f}" height="{:.1f}" fill="{}"><title>{} {}: {:g} {}</title></rect>)",
-                       x0 + bar * static_cast<double>(k), y(v), std::max(bar - 1, 1.0), kTop + plot_h - y(v), series[k].colour,
-                       escape(categories[c]), escape(series[k].name), v, escape(unit));
-    }
-    const double xc = x0 + group * 0.4, yl = kTop + plot_h + 14;
-    s += slanted ? fmt::format(R"svg(<text x="{0:.1f}" y="{1:.1f}" text-anchor="end" transform="rotate(-35 {0:.1f} {1:.1f})">{2}</text>)svg", xc, yl,
-                               escape(categories[c]))
-                 : fmt::format(R"(<text x="{:.1f}" y="{:.1f}" text-anchor="middle">{}</text>)", xc, yl, escape(categories[c]));
-  }
-  s += fmt::format(R"(<line x1="{0}" x2="{0}" y1="{1}" y2="{2}" stroke="#444"/>)", kLeft, kTop, kTop + plot_h);
-  double lx = kLeft;
-  for (const auto& ser : series) {
-    s += fmt::format(R"(<rect x="{:.1f}" y="23" width="10" height="10" fill="{}"/><text x="{:.1f}" y="32">{}</text>)", lx, ser.colour, lx + 14,
-                     escape(ser.name));
-    lx += 120;
-  }
-  return s + "</svg>\n";
-}
+namespace {
 
 // ---- one scenario -----------------------------------------------------------------------------
 
@@ -234,7 +163,8 @@ std::string idList(const Ref& ids) {
 
 std::string chosenBy(const Ref& v) {
   if (!v.has("planned")) return "listed";
-  return (*v["planned"])["random"].get<bool>() ? "random " + text(v["planned"]["candidate"]) : "planned " + text(v["planned"]["candidate"]);
+  return (*v["planned"])["random"].get<bool>() ? "random " + text(v["planned"]["candidate"])
+                                               : "planned " + text(v["planned"]["candidate"]);
 }
 
 // One row per view: what it saw and did, the times.
@@ -242,14 +172,15 @@ std::string viewsTable(const Ref& views, const std::string& prefix) {
   std::vector<std::vector<std::string>> rows;
   for (const auto& v : views.items()) {
     const std::string a = anchor(prefix + "-v", v->at("view").dump() + "-" + v["label"].str());
-    rows.push_back({fmt::format(R"(<a href="#{}">{}</a>)", a, num(v["view"])), text(v["label"]), chosenBy(v), num(v["cloud_points"]),
-                    num(v["current_faces"]), num(v["added"]), num(v["validated"]), num(v["removed"]), num(v["occluded"]),
-                    num(v["deleted"]), num(v["false_removals"]), num(v["ghost_faces"]),
-                    num(v["world_faces_before"]) + " → " + num(v["world_faces_after"]), num(v["timings_ms"]["pipeline"]),
+    rows.push_back({fmt::format(R"(<a href="#{}">{}</a>)", a, num(v["view"])), text(v["label"]), chosenBy(v),
+                    num(v["cloud_points"]), num(v["current_faces"]), num(v["added"]), num(v["validated"]),
+                    num(v["removed"]), num(v["occluded"]), num(v["deleted"]), num(v["false_removals"]),
+                    num(v["ghost_faces"]), num(v["world_faces_before"]) + " → " + num(v["world_faces_after"]),
+                    num(v["timings_ms"]["pipeline"]),
                     v["failures"]->empty() ? "met" : "<span class=\"fail\">" + num(v["failures"]) + " unmet</span>"});
   }
-  return table({"view", "label", "chosen by", "points", "C faces", "A", "V", "R", "O", "deleted", "false removals", "ghost faces",
-                "world faces", "pipeline ms", "expectations"},
+  return table({"view", "label", "chosen by", "points", "C faces", "A", "V", "R", "O", "deleted", "false removals",
+                "ghost faces", "world faces", "pipeline ms", "expectations"},
                rows);
 }
 
@@ -263,13 +194,15 @@ std::string pictureStrip(const ScenarioPart& part, const Ref& v, const std::file
   if (part.pictures.empty()) return "<p class=\"muted\">No pictures: " + escape(part.no_pictures_hint) + "</p>\n";
   std::string s = "<div class=\"strip\">";
   for (const auto& [kind, caption] : kinds) {
-    const std::filesystem::path rel = part.pictures / fmt::format("{}_{}_{}.png", v->at("view").get<std::uint32_t>(), v["label"].str(), kind);
+    const std::filesystem::path rel =
+        part.pictures / fmt::format("{}_{}_{}.png", v->at("view").get<std::uint32_t>(), v["label"].str(), kind);
     if (std::filesystem::exists(dir / rel)) {
-      s += fmt::format(R"(<figure><a href="{0}"><img src="{0}" alt="{1}" width="752" height="480" loading="lazy"></a><figcaption>{1}</figcaption></figure>)",
-                       urlPath(rel), escape(caption));
+      s += fmt::format(
+          R"(<figure><a href="{0}"><img src="{0}" alt="{1}" width="752" height="480" loading="lazy"></a><figcaption>{1}</figcaption></figure>)",
+          urlPath(rel), escape(caption));
     } else {
-      s += fmt::format(R"(<figure><div class="nopic">{} not written</div><figcaption>{}</figcaption></figure>)", escape(rel.generic_string()),
-                       escape(caption));
+      s += fmt::format(R"(<figure><div class="nopic">{} not written</div><figcaption>{}</figcaption></figure>)",
+                       escape(rel.generic_string()), escape(caption));
     }
   }
   return s + "</div>\n";
@@ -280,8 +213,8 @@ std::string poseHtml(const Ref& v) {
   const Ref T = v["T_world_cam"];
   std::string q;
   for (const auto& a : v["q_deg"].items()) q += fmt::format("{}{}", q.empty() ? "" : ", ", num(a, 1));
-  return fmt::format("<p>camera at ({}, {}, {}) m, looking along ({}, {}, {}); joints ({}) deg</p>\n", num(T[0][3], 3), num(T[1][3], 3),
-                     num(T[2][3], 3), num(T[0][2], 2), num(T[1][2], 2), num(T[2][2], 2), q);
+  return fmt::format("<p>camera at ({}, {}, {}) m, looking along ({}, {}, {}); joints ({}) deg</p>\n", num(T[0][3], 3),
+                     num(T[1][3], 3), num(T[2][3], 3), num(T[0][2], 2), num(T[1][2], 2), num(T[2][2], 2), q);
 }
 
 std::string setsTable(const Ref& v) {
@@ -303,14 +236,17 @@ std::string deletionsHtml(const Ref& v) {
   std::vector<std::vector<std::string>> rows;
   for (const auto& d : v["deletions"].items()) {
     const std::string id = d->at("face").dump();
-    rows.push_back({num(d["face"]), owners.has(id) ? text(owners[id]) : "?", text(d["rule"]), d.has("hypothesis") ? num(d["hypothesis"]) : ""});
+    rows.push_back({num(d["face"]), owners.has(id) ? text(owners[id]) : "?", text(d["rule"]),
+                    d.has("hypothesis") ? num(d["hypothesis"]) : ""});
   }
   s += "<h4>deleted: " + num(v["deletions"]) + " faces</h4>\n";
   if (!rows.empty()) s += table({"face", "owner", "rule", "hypothesis"}, rows, "which, and by which rule");
   rows.clear();
   for (const auto& f : v["false_removals"].items())
     rows.push_back({num(f["face"]), text(f["owner"]), text(f["rule"]), num(f["area_m2"], 4), num(f["share"], 2)});
-  if (!rows.empty()) s += table({"face", "owner", "rule", "area m²", "owner's pixel share"}, rows, "false removals (the owner is still there)");
+  if (!rows.empty())
+    s += table({"face", "owner", "rule", "area m²", "owner's pixel share"}, rows,
+               "false removals (the owner is still there)");
   rows.clear();
   for (const auto& f : v["not_inserted"].items()) rows.push_back({num(f["face"]), text(f["why"])});
   if (!rows.empty()) s += table({"current face", "why"}, rows, "added faces the update left out");
@@ -319,9 +255,11 @@ std::string deletionsHtml(const Ref& v) {
 
 std::string hypothesesHtml(const Ref& v) {
   const Ref r = v["recognition"];
-  std::string s = fmt::format("<h4>hypotheses after the view</h4><p>{} hypotheses ({} right), precision {}, recall {} ({} of {} recognisable found)</p>",
-                              num(r["hypotheses"]), num(r["right"]), num(r["precision"], 2), num(r["recall"], 2), num(r["found"]),
-                              num(r["recognisable"]));
+  std::string s = fmt::format(
+      "<h4>hypotheses after the view</h4><p>{} hypotheses ({} right), precision {}, recall {} "
+      "({} of {} recognisable found)</p>",
+      num(r["hypotheses"]), num(r["right"]), num(r["precision"], 2), num(r["recall"], 2), num(r["found"]),
+      num(r["recognisable"]));
   if (v["recognitions"]->empty()) return s + "\n";
   s += "<ul>";
   for (const auto& line : v["recognitions"].items()) s += "<li>" + text(line) + "</li>";
@@ -329,7 +267,9 @@ std::string hypothesesHtml(const Ref& v) {
 }
 
 std::string tallyTable(const Ref& v) {
-  static const char* const kKeys[] = {"in_view", "in_view_removed", "in_view_validated", "in_view_occluded", "removed", "current", "added", "explained", "after"};
+  static const char* const kKeys[] = {
+      "in_view", "in_view_removed", "in_view_validated", "in_view_occluded", "removed", "current", "added", "explained",
+      "after"};
   std::vector<std::vector<std::string>> rows;
   const Ref tally = v["tally"];
   for (const auto& owner : tally.keys()) {
@@ -337,8 +277,9 @@ std::string tallyTable(const Ref& v) {
     for (const char* k : kKeys) row.push_back(num(tally[owner][k]));
     rows.push_back(row);
   }
-  std::string s = table({"owner", "in view", "in view: R", "in view: V", "in view: O", "in R", "current", "current: A", "explained", "after"}, rows,
-                        "per owner (what the expectations are judged on)");
+  std::string s = table({"owner", "in view", "in view: R", "in view: V", "in view: O", "in R", "current", "current: A",
+                         "explained", "after"},
+                        rows, "per owner (what the expectations are judged on)");
   if (v["failures"]->empty()) return s + "<p class=\"pass\">expectations met (or none set)</p>\n";
   s += "<ul class=\"fail\">";
   for (const auto& f : v["failures"].items()) s += "<li>" + text(f) + "</li>";
@@ -358,30 +299,39 @@ std::string timingsTable(const Ref& t) {
 std::string plannedHtml(const Ref& v) {
   if (!v.has("planned")) return {};
   const Ref p = v["planned"];
-  if ((*p)["random"].get<bool>()) return fmt::format("<p>Drawn at random among the candidates: {} (#{}).</p>\n", text(p["candidate"]), num(p["candidate_index"]));
+  if ((*p)["random"].get<bool>())
+    return fmt::format("<p>Drawn at random among the candidates: {} (#{}).</p>\n", text(p["candidate"]),
+                       num(p["candidate_index"]));
   std::vector<std::string> head, row;
-  for (const auto& term : ordered(p["score"], {"waiting", "unrecognised", "predicted", "unseen_table", "stale", "travel", "total"})) {
+  for (const auto& term :
+       ordered(p["score"], {"waiting", "unrecognised", "predicted", "unseen_table", "stale", "travel", "total"})) {
     head.push_back(term);
     row.push_back(num(p["score"][term], 3));
   }
-  std::string s = fmt::format("<p>Chosen by the view planner: {} (#{}), because: {}{}.</p>\n", text(p["candidate"]), num(p["candidate_index"]),
-                              text(p["reason"]), (*p)["stop_overruled"].get<bool>() ? " (the plan said stop; taken as changes were still to come)" : "");
+  std::string s = fmt::format(
+      "<p>Chosen by the view planner: {} (#{}), because: {}{}.</p>\n", text(p["candidate"]), num(p["candidate_index"]),
+      text(p["reason"]),
+      (*p)["stop_overruled"].get<bool>() ? " (the plan said stop; taken as changes were still to come)" : "");
   s += table(head, {row}, "score terms (weighted; total = sum − travel)");
-  s += table({"waiting faces", "unrecognised faces", "predicted faces", "stale faces", "unseen table share", "render ms", "score ms"},
+  s += table({"waiting faces", "unrecognised faces", "predicted faces", "stale faces", "unseen table share",
+              "render ms", "score ms"},
              {{num(p["waiting_faces"]), num(p["unrecognised_faces"]), num(p["predicted_faces"]), num(p["stale_faces"]),
                num(p["unseen_table_share"], 2), num(p["plan_ms"]["render"]), num(p["plan_ms"]["score"])}},
              "the plan");
   return s;
 }
 
-std::string viewArticle(const ScenarioPart& part, const Ref& v, const std::string& prefix, const std::filesystem::path& dir) {
+std::string viewArticle(const ScenarioPart& part, const Ref& v, const std::string& prefix,
+                        const std::filesystem::path& dir) {
   const std::string a = anchor(prefix + "-v", v->at("view").dump() + "-" + v["label"].str());
-  std::string s = fmt::format("<article class=\"view\" id=\"{}\"><h3>view {}: {} <span class=\"muted\">({})</span></h3>\n", a, num(v["view"]),
-                              text(v["label"]), chosenBy(v));
+  std::string s =
+      fmt::format("<article class=\"view\" id=\"{}\"><h3>view {}: {} <span class=\"muted\">({})</span></h3>\n", a,
+                  num(v["view"]), text(v["label"]), chosenBy(v));
   s += pictureStrip(part, v, dir);
   s += poseHtml(v);
   s += plannedHtml(v);
-  s += "<div class=\"cols\"><div>" + setsTable(v) + deletionsHtml(v) + "</div><div>" + tallyTable(v) + timingsTable(v["timings_ms"]) + "</div></div>\n";
+  s += "<div class=\"cols\"><div>" + setsTable(v) + deletionsHtml(v) + "</div><div>" + tallyTable(v) +
+       timingsTable(v["timings_ms"]) + "</div></div>\n";
   s += hypothesesHtml(v);
   return s + "</article>\n";
 }
@@ -399,147 +349,23 @@ std::string viewerHtml(const json& mesh, const std::string& id) {
                      id, data);
 }
 
-std::string scenarioSection(const ScenarioPart& part, const Ref& rec, std::size_t index, const std::filesystem::path& dir) {
+std::string scenarioSection(const ScenarioPart& part, const Ref& rec, std::size_t index,
+                            const std::filesystem::path& dir) {
   const std::string prefix = anchor("s-", rec["name"].str());
   const Ref views = rec["views"];
   const Ref r = rec["recognition"];
-  std::string s = fmt::format("<section id=\"{}\"><h2>Scenario {}: {}</h2>\n", prefix, text(rec["name"]), verdictHtml((*rec)["passed"].get<bool>()));
+  std::string s = fmt::format("<section id=\"{}\"><h2>Scenario {}: {}</h2>\n", prefix, text(rec["name"]),
+                              verdictHtml((*rec)["passed"].get<bool>()));
   if (!part.description.empty()) s += "<p>" + escape(part.description) + "</p>\n";
-  s += fmt::format("<p>{} views, recogniser {}; final world {} faces. Recognition over the views: precision {}, recall {}, pose error {} mm {} deg.{}</p>\n",
-                   num(views), text(rec["recognizer"]), num(rec["final_world_faces"]), num(r["precision"], 2), num(r["recall"], 2),
-                   num(r["mean_translation_error_mm"]), num(r["mean_rotation_error_deg"]),
-                   rec.has("stopped") ? " Stopped: " + text(rec["stopped"]) + "." : "");
+  s += fmt::format(
+      "<p>{} views, recogniser {}; final world {} faces. Recognition over the views: precision {}, recall {}, "
+      "pose error {} mm {} deg.{}</p>\n",
+      num(views), text(rec["recognizer"]), num(rec["final_world_faces"]), num(r["precision"], 2), num(r["recall"], 2),
+      num(r["mean_translation_error_mm"]), num(r["mean_rotation_error_deg"]),
+      rec.has("stopped") ? " Stopped: " + text(rec["stopped"]) + "." : "");
   s += viewsTable(views, prefix);
   s += "<h3>The final world model</h3>\n" + viewerHtml(part.world_mesh, fmt::format("mesh-{}", index));
   for (const auto& v : views.items()) s += viewArticle(part, v, prefix, dir);
-  return s + "</section>\n";
-}
-
-// ---- the evaluation -----------------------------------------------------------------------------
-
-struct Column {
-  std::string label;
-  Ref eval;
-};
-
-// The paper's rows (section 4.2, as sim::paperTable prints them) beside one column per protocol or
-// recogniser: the mean per seed, and for single figures the count over all runs.
-std::string paperTable(const std::vector<Column>& cols) {
-  std::vector<std::string> head{"mean per seed (count in all runs)", "paper"};
-  for (const auto& c : cols) head.push_back(c.label);
-  std::vector<std::vector<std::string>> rows;
-  for (const sim::PaperRow& row : sim::paperRows()) {
-    std::vector<std::string> cells{escape(row.label), escape(row.paper)};
-    for (const auto& c : cols) {
-      const Ref mean = c.eval["mean_per_seed"];
-      cells.push_back(row.key_static ? num(mean[row.key]) + " / " + num(mean[row.key_static])
-                                     : num(mean[row.key]) + " (" + num(c.eval["total"][row.key]) + ")");
-    }
-    rows.push_back(cells);
-  }
-  const auto add = [&](const char* label, auto cell) {
-    std::vector<std::string> cells{escape(label), ""};
-    for (const auto& c : cols) cells.push_back(cell(c.eval));
-    rows.push_back(cells);
-  };
-  add("faces with no single owner (bookkeeping)", [](const Ref& e) {
-    return num(e["mean_per_seed"]["unexplained_faces"]) + " (" + num(e["total"]["unexplained_faces"]) + ")";
-  });
-  add("seeds; failed runs", [](const Ref& e) { return num(e["seeds"]) + "; " + num(e["failed_runs"]); });
-  add("views per dynamic run: median (all runs)", [](const Ref& e) { return num(e["views"]["used"]["median"]) + " (" + num(e["views"]["used"]["sum"], 0) + ")"; });
-  add("views until every object is recognised: median (runs that never get there)", [](const Ref& e) {
-    const Ref u = e["views"]["until_recognised"];
-    return ((*u)["runs"].get<std::size_t>() ? num(u["median"]) : std::string("—")) + " (" + num(u["never"]) + ")";
-  });
-  add("planning per planned view, ms: median / p95", [](const Ref& e) {
-    if (!e["timings_ms"].has("plan")) return std::string("—");
-    return num(e["timings_ms"]["plan"]["median"]) + " / " + num(e["timings_ms"]["plan"]["p95"]);
-  });
-  add("recognition: precision / recall", [](const Ref& e) { return num(e["recognition"]["precision"], 2) + " / " + num(e["recognition"]["recall"], 2); });
-  add("pose error of right hypotheses: mm / deg", [](const Ref& e) {
-    return num(e["recognition"]["mean_translation_error_mm"], 2) + " / " + num(e["recognition"]["mean_rotation_error_deg"], 2);
-  });
-  return table(head, rows, "the paper's table beside ours");
-}
-
-std::string perSceneTable(const Column& c) {
-  std::vector<std::vector<std::string>> rows;
-  const Ref scenes = c.eval["scenes"];
-  for (const auto& name : scenes.keys()) {
-    const Ref x = scenes[name];
-    rows.push_back({escape(name), num(x["dynamic_faces"]), num(x["static_faces"]), num(x["residual"]), num(x["ghost_faces"]), num(x["missing_faces"]),
-                    num(x["false_removals"]), num(x["unexplained_faces"]), num(x["recognition"]["precision"], 2), num(x["recognition"]["recall"], 2)});
-  }
-  return table({"scene", "dynamic faces", "static faces", "residual", "ghost", "missing", "false removals", "no single owner", "precision", "recall"}, rows,
-               c.label + ": per scene, summed over the seeds");
-}
-
-// Per scene and seed: the table, and the plot of what should be zero.
-std::string perSeedHtml(const Column& c) {
-  std::vector<std::vector<std::string>> rows;
-  std::vector<std::string> categories;
-  std::vector<Series> series{{"residual", "#d95f02", {}}, {"ghost", "#7570b3", {}}, {"missing", "#1b9e77", {}}, {"false removals", "#e7298a", {}}};
-  const Ref scenes = c.eval["scenes"];
-  for (const auto& name : scenes.keys()) {
-    for (const auto& x : scenes[name]["per_seed"].items()) {
-      rows.push_back({escape(name), num(x["seed"]), num(x["views"]), num(x["views_until_recognised"]), num(x["dynamic_faces"]), num(x["static_faces"]),
-                      num(x["residual"]), num(x["ghost_faces"]), num(x["missing_faces"]), num(x["false_removals"]), num(x["seconds"]),
-                      x.has("error") ? "<span class=\"fail\">" + text(x["error"]) + "</span>" : ""});
-      categories.push_back(fmt::format("{} s{}", name, x->at("seed").dump()));
-      const char* keys[] = {"residual", "ghost_faces", "missing_faces", "false_removals"};
-      for (std::size_t k = 0; k < series.size(); ++k) series[k].values.push_back(x->at(keys[k]).get<double>());
-    }
-  }
-  return table({"scene", "seed", "views", "recognised after", "dynamic faces", "static faces", "residual", "ghost", "missing", "false removals", "seconds",
-                "error"},
-               rows, c.label + ": per scene and seed") +
-         barChart(c.label + ": residual, ghost, missing faces and false removals per run", "faces", categories, series);
-}
-
-std::string stageChart(const Column& c) {
-  std::vector<std::string> stages;
-  std::vector<Series> series{{"median", "#4c78a8", {}}, {"p95", "#f58518", {}}};
-  const Ref t = c.eval["timings_ms"];
-  for (const auto& stage : ordered(t, kStages)) {
-    stages.push_back(stage);
-    series[0].values.push_back(t[stage]->at("median").get<double>());
-    series[1].values.push_back(t[stage]->at("p95").get<double>());
-  }
-  return barChart(c.label + ": stage times per view (both runs)", "ms", stages, series);
-}
-
-// The notes name each residual, ghost, missing face and false removal; grouped by what they say.
-std::string notesHtml(const Column& c) {
-  static const std::pair<const char*, const char*> kKinds[] = {{": residual ", "residual"},           {": ghost ", "ghost"},
-                                                                {": missing face ", "missing"},       {": false removal ", "false removal"},
-                                                                {": unattributed ", "no single owner"}, {"run failed", "failed run"}};
-  std::vector<std::vector<std::string>> rows;
-  const Ref notes = c.eval["notes"];
-  for (const auto& n : notes.items()) {
-    const std::string line = n.str();
-    std::string kind = "other";
-    for (const auto& [needle, name] : kKinds) {
-      if (line.find(needle) != std::string::npos) {
-        kind = name;
-        break;
-      }
-    }
-    rows.push_back({escape(kind), text(n)});
-  }
-  if (rows.empty()) return "<p>" + escape(c.label) + ": no residual, ghost or missing face, no false removal.</p>\n";
-  return table({"kind", "which and why"}, rows, c.label + ": the faces behind the figures (" + std::to_string(rows.size()) + " notes)");
-}
-
-std::string evaluationSection(const std::vector<Column>& cols) {
-  std::string s = "<section id=\"evaluation\"><h2>Evaluation: the dynamic run against a static run of the final scene</h2>\n";
-  s += "<p>Per scene and seed, the scene is run with its changes (dynamic) and once more without them, on the final scene (static); "
-       "the two world models are compared face by face (η). Ghost, missing faces and false removals come from the simulation's "
-       "bookkeeping. The evaluation runs write no pictures; each residual, ghost or missing face is named below.</p>\n";
-  s += paperTable(cols);
-  for (const auto& c : cols) {
-    s += "<h3>" + escape(c.label) + "</h3>\n";
-    s += perSceneTable(c) + perSeedHtml(c) + stageChart(c) + notesHtml(c);
-  }
   return s + "</section>\n";
 }
 
@@ -550,24 +376,28 @@ std::string trackViewsTable(const Ref& views) {
   for (const auto& v : views.items()) {
     const std::string a = anchor("t-v", v->at("view").dump() + "-" + v["label"].str());
     if (v.has("refused")) {
-      rows.push_back({num(v["view"]), text(v["label"]), "<span class=\"fail\">refused: " + text(v["refused"]) + "</span>", "", "", "", "", "",
-                      "", "", "", ""});
+      rows.push_back({num(v["view"]), text(v["label"]),
+                      "<span class=\"fail\">refused: " + text(v["refused"]) + "</span>", "", "", "", "", "", "", "", "",
+                      ""});
       continue;
     }
-    rows.push_back({fmt::format(R"(<a href="#{}">{}</a>)", a, num(v["view"])), text(v["label"]), num(v["current_faces"]),
-                    num(v["coverage"], 2), num(v["added"]), num(v["validated"]), num(v["removed"]), num(v["occluded"]), num(v["deleted"]),
-                    num(v["world_faces_before"]) + " → " + num(v["world_faces_after"]),
-                    num(v["registration"]["translation_mm"], 2) + " mm / " + num(v["registration"]["rotation_deg"], 3) + "°",
-                    num(v["timings_ms"]["total"])});
+    rows.push_back(
+        {fmt::format(R"(<a href="#{}">{}</a>)", a, num(v["view"])), text(v["label"]), num(v["current_faces"]),
+         num(v["coverage"], 2), num(v["added"]), num(v["validated"]), num(v["removed"]), num(v["occluded"]),
+         num(v["deleted"]), num(v["world_faces_before"]) + " → " + num(v["world_faces_after"]),
+         num(v["registration"]["translation_mm"], 2) + " mm / " + num(v["registration"]["rotation_deg"], 3) + "°",
+         num(v["timings_ms"]["total"])});
   }
-  return table({"view", "frame", "C faces", "coverage", "A", "V", "R", "O", "deleted", "world faces", "registration correction", "total ms"},
+  return table({"view", "frame", "C faces", "coverage", "A", "V", "R", "O", "deleted", "world faces",
+                "registration correction", "total ms"},
                rows);
 }
 
 std::string trackViewArticle(const Ref& v, const std::filesystem::path& dir) {
   const std::string label = v["label"].str();
   const std::string a = anchor("t-v", v->at("view").dump() + "-" + label);
-  std::string s = fmt::format("<article class=\"view\" id=\"{}\"><h3>view {}: {}</h3>\n", a, num(v["view"]), text(v["label"]));
+  std::string s =
+      fmt::format("<article class=\"view\" id=\"{}\"><h3>view {}: {}</h3>\n", a, num(v["view"]), text(v["label"]));
   static const std::pair<const char*, const char*> kinds[] = {
       {"color", "the colour image"},
       {"overlay", "overlay: validated green, added blue, removed red, occluded dark grey, explained light grey"}};
@@ -575,43 +405,53 @@ std::string trackViewArticle(const Ref& v, const std::filesystem::path& dir) {
   for (const auto& [kind, caption] : kinds) {
     const std::filesystem::path rel = std::filesystem::path("views") / fmt::format("{}.{}.png", label, kind);
     if (std::filesystem::exists(dir / rel)) {
-      s += fmt::format(R"(<figure><a href="{0}"><img src="{0}" alt="{1}" loading="lazy"></a><figcaption>{1}</figcaption></figure>)",
-                       urlPath(rel), escape(caption));
+      s += fmt::format(
+          R"(<figure><a href="{0}"><img src="{0}" alt="{1}" loading="lazy"></a><figcaption>{1}</figcaption></figure>)",
+          urlPath(rel), escape(caption));
     } else {
-      s += fmt::format(R"(<figure><div class="nopic">{} not written (no such image in the sequence)</div><figcaption>{}</figcaption></figure>)",
-                       escape(rel.generic_string()), escape(caption));
+      s += fmt::format(
+          R"(<figure><div class="nopic">{} not written (no such image in the sequence)</div><figcaption>{}</figcaption></figure>)",
+          escape(rel.generic_string()), escape(caption));
     }
   }
   s += "</div>\n";
   const Ref T = v["T_world_cam_integrated"];
-  s += fmt::format("<p>camera at ({}, {}, {}) m, looking along ({}, {}, {}) after registration ({}); {} of the view's faces matched the world.</p>\n",
-                   num(T[0][3], 3), num(T[1][3], 3), num(T[2][3], 3), num(T[0][2], 2), num(T[1][2], 2), num(T[2][2], 2),
-                   (*v["registration"]["used"]).get<bool>() ? "used" : "not used", num(v["registration"]["matched_faces"]));
+  s += fmt::format(
+      "<p>camera at ({}, {}, {}) m, looking along ({}, {}, {}) after registration ({}); "
+      "{} of the view's faces matched the world.</p>\n",
+      num(T[0][3], 3), num(T[1][3], 3), num(T[2][3], 3), num(T[0][2], 2), num(T[1][2], 2), num(T[2][2], 2),
+      (*v["registration"]["used"]).get<bool>() ? "used" : "not used", num(v["registration"]["matched_faces"]));
   std::vector<std::vector<std::string>> rows;
-  const std::pair<const char*, const char*> sets[] = {
-      {"added", "A: added (current faces)"}, {"validated", "V: validated"}, {"removed", "R: removed"}, {"occluded", "O: occluded"}};
+  const std::pair<const char*, const char*> sets[] = {{"added", "A: added (current faces)"},
+                                                      {"validated", "V: validated"},
+                                                      {"removed", "R: removed"},
+                                                      {"occluded", "O: occluded"}};
   for (const auto& [key, name] : sets) rows.push_back({escape(name), num(v[key]), idList(v[key])});
   std::string sets_html = table({"set", "faces", "face IDs"}, rows, "the four sets");
   rows.clear();
-  for (const auto& d : v["deletions"].items()) rows.push_back({num(d["face"]), text(d["rule"]), d.has("hypothesis") ? num(d["hypothesis"]) : ""});
+  for (const auto& d : v["deletions"].items())
+    rows.push_back({num(d["face"]), text(d["rule"]), d.has("hypothesis") ? num(d["hypothesis"]) : ""});
   sets_html += "<h4>deleted: " + num(v["deletions"]) + " faces</h4>\n";
   if (!rows.empty()) sets_html += table({"face", "rule", "hypothesis"}, rows, "which, and by which rule");
   std::vector<std::string> head, row;
-  for (const auto& stage : ordered(v["timings_ms"], {"reconstruct", "register", "project", "classify", "update", "recognise", "total"})) {
+  for (const auto& stage :
+       ordered(v["timings_ms"], {"reconstruct", "register", "project", "classify", "update", "recognise", "total"})) {
     head.push_back(stage);
     row.push_back(num(v["timings_ms"][stage]));
   }
-  s += "<div class=\"cols\"><div>" + sets_html + "</div><div>" + table(head, {row}, "stage times, ms") + "</div></div>\n";
+  s += "<div class=\"cols\"><div>" + sets_html + "</div><div>" + table(head, {row}, "stage times, ms") +
+       "</div></div>\n";
   return s + "</article>\n";
 }
 
 std::string trackSection(const TrackPart& part, const Ref& result, const std::filesystem::path& dir) {
   const Ref views = result[part.views];
   std::string s = "<section id=\"sequence\"><h2>The sequence</h2>\n";
-  s += fmt::format("<p>{} views integrated, {} refused; {} faces deleted in all; final world {} faces. Median per view {} ms "
-                   "(reconstruction {} ms).</p>\n",
-                   num(result["views_integrated"]), num(result["views_refused"]), num(result["deleted_total"]),
-                   num(result["final_world_faces"]), num(result["median_view_ms"]), num(result["median_reconstruct_ms"]));
+  s += fmt::format(
+      "<p>{} views integrated, {} refused; {} faces deleted in all; final world {} faces. Median per view {} ms "
+      "(reconstruction {} ms).</p>\n",
+      num(result["views_integrated"]), num(result["views_refused"]), num(result["deleted_total"]),
+      num(result["final_world_faces"]), num(result["median_view_ms"]), num(result["median_reconstruct_ms"]));
   s += trackViewsTable(views);
   s += "<h3>The final world model</h3>\n" + viewerHtml(part.world_mesh, "mesh-track");
   for (const auto& v : views.items()) {
@@ -626,10 +466,11 @@ std::string calibrationSection(const CalibrationPart& part, const Ref& result, c
   const Ref images = result[part.images];
   std::string s = "<section id=\"calibration\"><h2>The calibration</h2>\n";
   const Ref T = result["T_flange_cam"];
-  s += fmt::format("<p>X = T_flange_cam: translation ({}, {}, {}) m; 1-σ {}° / {} mm (RMS size); RMS reprojection {} px over "
-                   "{} views.</p>\n",
-                   num(T[0][3], 5), num(T[1][3], 5), num(T[2][3], 5), num(result["uncertainty"]["sigma_rot_total_deg"], 5),
-                   num(result["uncertainty"]["sigma_trans_total_mm"], 4), num(result["rms_px"], 3), num(result["num_views"]));
+  s += fmt::format(
+      "<p>X = T_flange_cam: translation ({}, {}, {}) m; 1-σ {}° / {} mm (RMS size); RMS reprojection {} px over "
+      "{} views.</p>\n",
+      num(T[0][3], 5), num(T[1][3], 5), num(T[2][3], 5), num(result["uncertainty"]["sigma_rot_total_deg"], 5),
+      num(result["uncertainty"]["sigma_trans_total_mm"], 4), num(result["rms_px"], 3), num(result["num_views"]));
   std::vector<std::vector<std::string>> rows;
   for (const auto& i : images.items()) {
     const bool ok = (*i["detected"]).get<bool>();
@@ -637,19 +478,22 @@ std::string calibrationSection(const CalibrationPart& part, const Ref& result, c
     rows.push_back({fmt::format(R"(<a href="#{}">{}</a>)", a, text(i["view"])), text(i["camera"]), text(i["file"]),
                     ok ? "detected" : "<span class=\"fail\">" + text(i["rejection"]) + "</span>", num(i["dots_seen"]),
                     i->at("grid_rms_px").is_null() ? "" : num(i["grid_rms_px"], 3),
-                    i->at("reprojection_rms_px").is_null() ? "" : num(i["reprojection_rms_px"], 3), text(i["message"])});
+                    i->at("reprojection_rms_px").is_null() ? "" : num(i["reprojection_rms_px"], 3),
+                    text(i["message"])});
   }
   s += table({"pose", "camera", "file", "plate", "dots", "grid RMS px", "reprojection RMS px", "why not"}, rows,
              "every image: the plate found or why not, and its dots through the calibrated chain");
   s += "<div class=\"strip\">";
   for (const auto& i : images.items()) {
-    const std::filesystem::path rel = std::filesystem::path("images") / fmt::format("{}.{}.png", i["view"].str(), i["camera"].str());
-    const std::string caption = fmt::format("{} {}: {}", i["view"].str(), i["camera"].str(),
-                                            (*i["detected"]).get<bool>() ? "detected dots circled (markers larger, dot 0 red)"
-                                                                         : i["rejection"].str());
+    const std::filesystem::path rel =
+        std::filesystem::path("images") / fmt::format("{}.{}.png", i["view"].str(), i["camera"].str());
+    const std::string caption = fmt::format(
+        "{} {}: {}", i["view"].str(), i["camera"].str(),
+        (*i["detected"]).get<bool>() ? "detected dots circled (markers larger, dot 0 red)" : i["rejection"].str());
     if (std::filesystem::exists(dir / rel))
-      s += fmt::format(R"(<figure id="{2}"><a href="{0}"><img src="{0}" alt="{1}" loading="lazy"></a><figcaption>{1}</figcaption></figure>)",
-                       urlPath(rel), escape(caption), anchor("c-", i["view"].str() + "-" + i["camera"].str()));
+      s += fmt::format(
+          R"(<figure id="{2}"><a href="{0}"><img src="{0}" alt="{1}" loading="lazy"></a><figcaption>{1}</figcaption></figure>)",
+          urlPath(rel), escape(caption), anchor("c-", i["view"].str() + "-" + i["camera"].str()));
   }
   return s + "</div>\n</section>\n";
 }
@@ -676,21 +520,25 @@ std::string summary(const Page& page, const std::vector<Ref>& scenarios, const s
         unmet += v->at("failures").size();
       }
       const Ref views = r["views"];
-      rows.push_back({fmt::format(R"(<a href="#{}">{}</a>)", anchor("s-", r["name"].str()), text(r["name"])), verdictHtml((*r)["passed"].get<bool>()),
-                      num(views), std::to_string(unmet), std::to_string(false_removals),
-                      views->empty() ? "" : num(views[views->size() - 1]["ghost_faces"]), escape(page.scenarios[k].description)});
+      rows.push_back(
+          {fmt::format(R"(<a href="#{}">{}</a>)", anchor("s-", r["name"].str()), text(r["name"])),
+           verdictHtml((*r)["passed"].get<bool>()), num(views), std::to_string(unmet), std::to_string(false_removals),
+           views->empty() ? "" : num(views[views->size() - 1]["ghost_faces"]), escape(page.scenarios[k].description)});
     }
-    s += table({"scenario", "verdict", "views", "unmet expectations", "false removals", "ghost faces at the end", "what it shows"}, rows);
+    s += table({"scenario", "verdict", "views", "unmet expectations", "false removals", "ghost faces at the end",
+                "what it shows"},
+               rows);
   }
   if (!cols.empty()) {
     std::vector<std::vector<std::string>> rows;
     for (const auto& c : cols) {
       const Ref t = c.eval["total"];
-      rows.push_back({"<a href=\"#evaluation\">" + escape(c.label) + "</a>", num(c.eval["seeds"]), num(t["residual"]), num(t["ghost_faces"]),
-                      num(t["missing_faces"]), num(t["false_removals"]), num(c.eval["failed_runs"])});
+      rows.push_back({"<a href=\"#evaluation\">" + escape(c.label) + "</a>", num(c.eval["seeds"]), num(t["residual"]),
+                      num(t["ghost_faces"]), num(t["missing_faces"]), num(t["false_removals"]),
+                      num(c.eval["failed_runs"])});
     }
-    s += table({"evaluation", "seeds", "residual", "ghost faces", "missing faces", "false removals", "failed runs"}, rows,
-               "the evaluation, counted over all runs (paper: residual 1)");
+    s += table({"evaluation", "seeds", "residual", "ghost faces", "missing faces", "false removals", "failed runs"},
+               rows, "the evaluation, counted over all runs (paper: residual 1)");
   }
   return s + "</section>\n";
 }
@@ -705,7 +553,8 @@ nlohmann::json meshOf(const brep::BRep& world, Label label) {
   const brep::TriangleMesh mesh = brep::triangulate(world);
   json positions = json::array(), triangles = json::array(), triangle_face = json::array(), faces = json::array();
   for (const auto& p : mesh.positions) {
-    for (int k = 0; k < 3; ++k) positions.push_back(std::round(static_cast<double>(p[k]) * 1e4) / 1e4);  // 0.1 mm is plenty on screen
+    for (int k = 0; k < 3; ++k)
+      positions.push_back(std::round(static_cast<double>(p[k]) * 1e4) / 1e4);  // 0.1 mm is plenty on screen
   }
   for (const auto i : mesh.indices) triangles.push_back(i);
   for (const auto f : mesh.triangle_face) triangle_face.push_back(f);
@@ -718,8 +567,11 @@ nlohmann::json meshOf(const brep::BRep& world, Label label) {
 
 const char* classOf(brep::FaceId id, const std::set<brep::FaceId>& inserted, const std::set<brep::FaceId>& validated,
                     const std::set<brep::FaceId>& occluded, const std::set<brep::FaceId>& removed) {
-  return inserted.contains(id) ? "added" : validated.contains(id) ? "validated" : occluded.contains(id) ? "occluded"
-         : removed.contains(id) ? "removed" : "not decided";
+  return inserted.contains(id)    ? "added"
+         : validated.contains(id) ? "validated"
+         : occluded.contains(id)  ? "occluded"
+         : removed.contains(id)   ? "removed"
+                                  : "not decided";
 }
 
 }  // namespace
@@ -737,12 +589,13 @@ nlohmann::json worldMesh(const sim::ScenarioResult& result) {
     std::string owner = "?";
     if (const auto it = result.world_origins.find(f.id); it != result.world_origins.end()) {
       const sim::FaceOwner& o = it->second;
-      const bool present = std::any_of(result.present.begin(), result.present.end(),
-                                       [&](const sim::PlacedObject& p) { return p.object == o.object && p.version == o.version; });
+      const bool present = std::any_of(result.present.begin(), result.present.end(), [&](const sim::PlacedObject& p) {
+        return p.object == o.object && p.version == o.version;
+      });
       owner = o.kind == sim::FaceOwner::Kind::kTable ? "table"
               : o.kind == sim::FaceOwner::Kind::kArm ? "arm"
-              : present                               ? o.object
-                                                      : fmt::format("{}#{} (gone)", o.object, o.version);
+              : present                              ? o.object
+                                                     : fmt::format("{}#{} (gone)", o.object, o.version);
     }
     return std::pair<std::string, std::string>{classOf(f.id, inserted, validated, occluded, removed), owner};
   });
@@ -756,14 +609,16 @@ nlohmann::json worldMesh(const brep::BRep& world, const nlohmann::json& last_vie
     }
     return out;
   };
-  const auto inserted = ids("inserted"), validated = ids("validated"), occluded = ids("occluded"), removed = ids("removed");
+  const auto inserted = ids("inserted"), validated = ids("validated"), occluded = ids("occluded"),
+             removed = ids("removed");
   return meshOf(world, [&](const brep::Face& f) {
     return std::pair<std::string, std::string>{classOf(f.id, inserted, validated, occluded, removed),
                                                f.working_surface ? "table" : "?"};
   });
 }
 
-std::filesystem::path write(const std::filesystem::path& dir, const Page& page, const std::map<std::string, nlohmann::json>& files) {
+std::filesystem::path write(const std::filesystem::path& dir, const Page& page,
+                            const std::map<std::string, nlohmann::json>& files) {
   std::vector<Ref> scenarios;
   for (const auto& part : page.scenarios) scenarios.push_back(lookup(files, part.file, part.pointer));
   std::vector<Column> cols;
@@ -778,7 +633,8 @@ std::filesystem::path write(const std::filesystem::path& dir, const Page& page, 
   if (!cols.empty()) body += "<a href=\"#evaluation\">evaluation</a>";
   if (page.track) body += "<a href=\"#sequence\">the sequence</a>";
   if (page.calibration) body += "<a href=\"#calibration\">the calibration</a>";
-  for (const auto& r : scenarios) body += fmt::format(R"(<a href="#{}">{}</a>)", anchor("s-", r["name"].str()), text(r["name"]));
+  for (const auto& r : scenarios)
+    body += fmt::format(R"(<a href="#{}">{}</a>)", anchor("s-", r["name"].str()), text(r["name"]));
   body += "</nav>\n";
   if (has_summary) body += summary(page, scenarios, cols);
   if (!cols.empty()) body += evaluationSection(cols);
@@ -787,9 +643,11 @@ std::filesystem::path write(const std::filesystem::path& dir, const Page& page, 
   for (std::size_t k = 0; k < scenarios.size(); ++k) body += scenarioSection(page.scenarios[k], scenarios[k], k, dir);
   std::string sources;
   for (const auto& [name, doc] : files) sources += fmt::format("{}{}", sources.empty() ? "" : ", ", escape(name));
-  body += fmt::format("<footer class=\"muted\"><p>facet {}. Every figure on this page is read from {} in this folder; the pictures are the PNGs "
-                      "beside it.</p></footer>\n",
-                      kVersion, sources);
+  body += fmt::format(
+      "<footer class=\"muted\"><p>facet {}. Every figure on this page is read from {} in this folder; the pictures are "
+      "the PNGs "
+      "beside it.</p></footer>\n",
+      kVersion, sources);
 
   const std::string html = fmt::format(R"(<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><meta name="viewport" content="width=device-width, initial-scale=1">

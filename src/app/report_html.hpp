@@ -1,6 +1,6 @@
 #pragma once
-// Internal to the CLI: report.html, the one page a person opens to judge a run (issue 20), for facet
-// demo, run, explore and eval alike. Every number on the page is read from the JSON files the command
+// Internal to the CLI: report.html, the one page a person opens to judge a run, for facet demo, run,
+// explore and eval alike. Every number on the page is read from the JSON files the command
 // wrote beside it, and each such cell names its file and JSON pointer (data-json="result.json#/views/0/
 // added"), so a test can hold the page against the files. Pictures are referenced relatively: the
 // runs already write them as PNGs in the folder, and inlining them would multiply the page's size.
@@ -34,15 +34,15 @@ nlohmann::json worldMesh(const brep::BRep& world, const nlohmann::json& last_vie
 /// A tracked sequence's section (facet track): its views from result.json, with each view's colour
 /// image and overlay (views/<label>.color.png, views/<label>.overlay.png) in its strip.
 struct TrackPart {
-  std::string file;     ///< "result.json"
-  std::string views;    ///< the key of the views array in it: "views"
+  std::string file;   ///< "result.json"
+  std::string views;  ///< the key of the views array in it: "views"
   nlohmann::json world_mesh;
 };
 
 /// One scenario's section: its record (ScenarioResult::toJson) inside one of the folder's files.
 struct ScenarioPart {
-  std::string file;     ///< the JSON file, by name in the report's folder ("result.json")
-  std::string pointer;  ///< where the record sits in it: "" (the whole file) or "/scenarios/0"
+  std::string file;                ///< the JSON file, by name in the report's folder ("result.json")
+  std::string pointer;             ///< where the record sits in it: "" (the whole file) or "/scenarios/0"
   std::string description;         ///< the scenario's free text; may be empty
   std::filesystem::path pictures;  ///< folder of the views' PNGs, relative to the report's folder; empty: none written
   std::string no_pictures_hint;    ///< said in place of the pictures when there are none ("run with --png")
@@ -67,14 +67,15 @@ struct Page {
   std::string title;                                       ///< "facet demo"
   std::vector<std::pair<std::string, std::string>> facts;  ///< at the top: ("device", "llvmpipe"), ...
   std::vector<ScenarioPart> scenarios;
-  std::vector<EvaluationPart> evaluation;  ///< empty: no evaluation section
-  std::optional<TrackPart> track;          ///< a tracked sequence (facet track)
+  std::vector<EvaluationPart> evaluation;      ///< empty: no evaluation section
+  std::optional<TrackPart> track;              ///< a tracked sequence (facet track)
   std::optional<CalibrationPart> calibration;  ///< a calibration from images
 };
 
 /// Writes dir/report.html and returns its path. `files` maps each file the page reads (by name in
 /// dir) to its content as written there. Throws facet::Error naming the file and pointer of a value
 /// the page needs and does not find, or the report when it cannot be written.
-std::filesystem::path write(const std::filesystem::path& dir, const Page& page, const std::map<std::string, nlohmann::json>& files);
+std::filesystem::path write(const std::filesystem::path& dir, const Page& page,
+                            const std::map<std::string, nlohmann::json>& files);
 
 }  // namespace facet::app::report

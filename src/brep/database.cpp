@@ -8,6 +8,7 @@
 
 #include "core/json_util.hpp"
 #include "facet/brep/io.hpp"
+#include "core/file_error.hpp"
 #include "facet/core/error.hpp"
 
 namespace facet::brep {
@@ -74,12 +75,8 @@ ObjectDatabase ObjectDatabase::load(const std::filesystem::path& folder) {
   if (!std::filesystem::is_directory(folder)) {
     throw Error(fmt::format("object database: {} is not a folder", folder.string()), ErrorCode::kInvalidFile);
   }
-  try {
-    return std::filesystem::exists(folder / kIndexFile) ? loadIndexed(folder) : loadPlainFiles(folder);
-  } catch (const Error& e) {
-    // The messages name the file; whichever layer found the problem, it is a file that cannot be read.
-    throw Error(e.what(), ErrorCode::kInvalidFile, e.where());
-  }
+  // The messages name the file; a value its checks refused makes it a file that cannot be read.
+  return core::asFileError([&] { return std::filesystem::exists(folder / kIndexFile) ? loadIndexed(folder) : loadPlainFiles(folder); });
 }
 
 void ObjectDatabase::save(const std::filesystem::path& folder) const {

@@ -161,7 +161,7 @@ BRep load(const std::filesystem::path& path, const BuildParams& params) {
   } catch (const nlohmann::json::exception& e) {
     throw Error(fmt::format("{}: {}", path.string(), e.what()), ErrorCode::kInvalidFile);
   } catch (const Error& e) {
-    throw Error(fmt::format("{}: {}", path.string(), e.what()), e.code(), e.where());
+    throw e.withContext(path.string());
   }
 }
 

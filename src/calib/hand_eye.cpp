@@ -1,6 +1,6 @@
 #include "facet/calib/hand_eye.hpp"
 
-#include "calib/internal/dh.hpp"
+#include "robot/dh.hpp"
 #include "calib/internal/self_check.hpp"
 #include "facet/core/error.hpp"
 
@@ -119,7 +119,7 @@ struct DotResidual {
 // Same, with the flange pose recomputed from q and refined joint zero offsets. The offsets block
 // has as many entries as the robot has joints, hence the dynamic cost function.
 struct DotResidualWithOffsets {
-  DotResidualWithOffsets(const DotResidual& base, const RobotModel& robot, const Eigen::VectorXd& q)
+  DotResidualWithOffsets(const DotResidual& base, const robot::RobotModel& robot, const Eigen::VectorXd& q)
       : base_(base), robot_(robot), q_(q) {}
 
   template <typename T>
@@ -128,7 +128,7 @@ struct DotResidualWithOffsets {
     const Eigen::Map<const Eigen::Matrix<T, 3, 1>> tr_bp(p[1]);
     const Eigen::Map<const Eigen::Quaternion<T>> R_fc(p[2]);
     const Eigen::Map<const Eigen::Matrix<T, 3, 1>> tr_fc(p[3]);
-    const auto T_base_flange = internal::forwardKinematicsT<T>(robot_, q_, p[4]);
+    const auto T_base_flange = robot::forwardKinematicsT<T>(robot_, q_, p[4]);
     const Eigen::Matrix<T, 3, 1> p_base = R_bp * base_.p_plate_.cast<T>() + tr_bp;
     const Eigen::Matrix<T, 3, 1> p_flange = T_base_flange.inverse() * p_base;
     const Eigen::Matrix<T, 3, 1> p_cam = R_fc.conjugate() * (p_flange - tr_fc);
@@ -136,7 +136,7 @@ struct DotResidualWithOffsets {
   }
 
   DotResidual base_;
-  const RobotModel& robot_;
+  const robot::RobotModel& robot_;
   Eigen::VectorXd q_;
 };
 
@@ -379,7 +379,7 @@ void validatePlate(const DotPlate& plate) {
 }
 
 void validateObservations(const HandEyeObservations& obs) {
-  validateRobotModel(obs.robot);
+  robot::validateRobotModel(obs.robot);
   validateIntrinsics(obs.camera.left, "left");
   validateIntrinsics(obs.camera.right, "right");
   validatePlate(obs.plate);
@@ -388,7 +388,7 @@ void validateObservations(const HandEyeObservations& obs) {
     throw Error(fmt::format("hand-eye: {} views given, at least 3 needed", obs.views.size()));
   for (std::size_t v = 0; v < obs.views.size(); ++v) {
     const HandEyeView& view = obs.views[v];
-    checkJointLimits(obs.robot, view.q_rad, fmt::format("view {}", v));
+    robot::checkJointLimits(obs.robot, view.q_rad, fmt::format("view {}", v));
     validateDots(view.dots_left_px, view.seen_left, n_dots, v, "left");
     if (!view.dots_right_px.empty()) validateDots(view.dots_right_px, view.seen_right, n_dots, v, "right");
   }
@@ -487,12 +487,12 @@ ViewPoses viewPoses(const HandEyeObservations& obs) {
   const std::vector<Eigen::Vector3d> p_plate = plateDots(obs.plate);
   ViewPoses poses{std::vector<Eigen::Isometry3d>(n), std::vector<Eigen::Isometry3d>(n)};
   for (std::size_t v = 0; v < n; ++v) {
-    poses.T_base_flange[v] = forwardKinematics(obs.robot, obs.views[v].q_rad);
+    poses.T_base_flange[v] = robot::forwardKinematics(obs.robot, obs.views[v].q_rad);
     try {
       poses.T_cam_plate[v] =
           estimatePlatePose(obs.camera.left, p_plate, obs.views[v].dots_left_px, obs.views[v].seen_left);
     } catch (const Error& e) {
-      throw Error(fmt::format("view {}: {}", v, e.what()), e.code());
+      throw e.withContext(fmt::format("view {}", v));
     }
   }
   return poses;
@@ -720,7 +720,7 @@ double dotJacobianMismatch(const HandEyeObservations& obs, const Eigen::Isometry
   const double* params[4] = {q_bp.coeffs().data(), t_bp.data(), q_fc.coeffs().data(), t_fc.data()};
   double worst = 0.0;
   for (const HandEyeView& view : obs.views) {
-    const Eigen::Isometry3d T_flange_base = forwardKinematics(obs.robot, view.q_rad).inverse();
+    const Eigen::Isometry3d T_flange_base = robot::forwardKinematics(obs.robot, view.q_rad).inverse();
     for (std::size_t k = 0; k < view.dots_left_px.size(); ++k) {
       if (!dotSeen(view.seen_left, k)) continue;
       for (int cam = 0; cam < 2; ++cam) {

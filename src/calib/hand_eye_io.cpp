@@ -1,6 +1,6 @@
 #include "facet/calib/hand_eye_io.hpp"
 
-#include "calib/internal/file_error.hpp"
+#include "core/file_error.hpp"
 #include "core/json_util.hpp"
 #include "facet/core/error.hpp"
 
@@ -101,36 +101,6 @@ json poseToJson(const Eigen::Isometry3d& T) {
   return a;
 }
 
-// Accepts the nested 4 × 4 form and a flat row-major list of 16.
-Eigen::Isometry3d poseFromJson(const json& a, const std::string& where) {
-  json flat = json::array();
-  if (a.is_array() && a.size() == 4 && std::all_of(a.begin(), a.end(), [](const json& r) {
-        return r.is_array() && r.size() == 4;
-      })) {
-    for (const json& row : a)
-      for (const json& v : row) flat.push_back(v);
-  } else if (a.is_array() && a.size() == 16) {
-    flat = a;
-  } else {
-    throw Error(fmt::format("{}: pose must be a 4 × 4 row-major array", where));
-  }
-  Eigen::Matrix4d m;
-  for (int r = 0; r < 4; ++r)
-    for (int c = 0; c < 4; ++c) {
-      const json& v = flat[static_cast<std::size_t>(4 * r + c)];
-      if (!v.is_number()) throw Error(fmt::format("{}: pose entry {} is not a number", where, 4 * r + c));
-      m(r, c) = v.get<double>();
-    }
-  const Eigen::Matrix3d R = m.topLeftCorner<3, 3>();
-  if ((R.transpose() * R - Eigen::Matrix3d::Identity()).norm() > 1e-6 || R.determinant() < 0 ||
-      (m.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).norm() > 1e-9)
-    throw Error(fmt::format("{}: pose is not a rigid transform", where));
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  // Re-orthonormalise what 17 printed digits leave.
-  T.linear() = Eigen::Quaterniond(R).normalized().toRotationMatrix();
-  T.translation() = m.topRightCorner<3, 1>();
-  return T;
-}
 
 // An unseen dot is null.
 json dotsToJson(const std::vector<Eigen::Vector2d>& dots, const std::vector<bool>& seen) {
@@ -213,26 +183,26 @@ DotPlate plateFromJson(const json& j, const std::string& where) {
   return p;
 }
 
-json robotToJson(const RobotModel& robot) {
+json robotToJson(const robot::RobotModel& robot) {
   json j;
   j["name"] = robot.name;
   j["convention"] = "dh_standard";
   j["joints"] = json::array();
-  for (const DhJoint& d : robot.joints)
+  for (const robot::DhJoint& d : robot.joints)
     j["joints"].push_back({{"a_m", d.a_m}, {"d_m", d.d_m}, {"alpha_rad", d.alpha_rad},
                            {"theta_offset_rad", d.theta_offset_rad}, {"q_min_rad", d.q_min_rad},
                            {"q_max_rad", d.q_max_rad}});
   return j;
 }
 
-RobotModel robotFromJson(const json& j, const std::string& where) {
+robot::RobotModel robotFromJson(const json& j, const std::string& where) {
   const json& joints = field(j, "joints", where);
   if (!joints.is_array()) throw Error(fmt::format("{}: 'joints' must be an array", where));
-  RobotModel robot;
+  robot::RobotModel robot;
   robot.name = j.value("name", std::string("unnamed"));
   for (std::size_t k = 0; k < joints.size(); ++k) {
     const std::string w = fmt::format("{}, joint {}", where, k + 1);
-    DhJoint d;
+    robot::DhJoint d;
     d.a_m = num(joints[k], "a_m", w);
     d.d_m = num(joints[k], "d_m", w);
     d.alpha_rad = num(joints[k], "alpha_rad", w);
@@ -241,7 +211,7 @@ RobotModel robotFromJson(const json& j, const std::string& where) {
     d.q_max_rad = num(joints[k], "q_max_rad", w);
     robot.joints.push_back(d);
   }
-  validateRobotModel(robot);
+  robot::validateRobotModel(robot);
   return robot;
 }
 
@@ -257,7 +227,7 @@ const char* lossName(RobustLoss l) {
 }  // namespace
 
 DotPlate loadPlate(const std::string& path) {
-  return internal::asFileError(
+  return core::asFileError(
       [&] { return plateFromJson(readJson(path, "plate"), fmt::format("plate '{}'", path)); });
 }
 
@@ -278,7 +248,7 @@ HandEyeObservations observationsFromJson(const json& j, const std::string& where
     obs.camera.left = intrinsicsFromJson(field(c, "left", where + ", camera"), where + ", camera.left");
     obs.camera.right = c.contains("right") ? intrinsicsFromJson(c["right"], where + ", camera.right")
                                            : obs.camera.left;
-    if (c.contains("T_left_right")) obs.camera.T_left_right = poseFromJson(c["T_left_right"], where + ", camera.T_left_right");
+    if (c.contains("T_left_right")) obs.camera.T_left_right = facet::json::poseFromJson(c["T_left_right"], where + ", camera.T_left_right");
   }
   obs.plate = plateFromJson(field(j, "plate", where), where + ", plate");
   const json& views = field(j, "views", where);
@@ -302,8 +272,8 @@ HandEyeObservations observationsFromJson(const json& j, const std::string& where
   if (j.contains("ground_truth")) {
     const json& g = j["ground_truth"];
     HandEyeGroundTruth truth;
-    truth.T_flange_cam = poseFromJson(field(g, "T_flange_cam", where + ", ground_truth"), where + ", ground_truth.T_flange_cam");
-    if (g.contains("T_base_plate")) truth.T_base_plate = poseFromJson(g["T_base_plate"], where + ", ground_truth.T_base_plate");
+    truth.T_flange_cam = facet::json::poseFromJson(field(g, "T_flange_cam", where + ", ground_truth"), where + ", ground_truth.T_flange_cam");
+    if (g.contains("T_base_plate")) truth.T_base_plate = facet::json::poseFromJson(g["T_base_plate"], where + ", ground_truth.T_base_plate");
     if (g.contains("corrupted_views")) {
       const json& cv = g["corrupted_views"];
       if (!cv.is_array()) throw Error(fmt::format("{}: 'corrupted_views' must be an array of view indices", where));
@@ -323,7 +293,7 @@ HandEyeObservations observationsFromJson(const json& j, const std::string& where
 
 HandEyeObservations parseObservations(const std::string& json_text, const std::string& context) {
   const std::string where = fmt::format("observations {}", context);
-  return internal::asFileError([&] {
+  return core::asFileError([&] {
     try {
       return observationsFromJson(json::parse(json_text), where);
     } catch (const json::exception& e) {
@@ -333,7 +303,7 @@ HandEyeObservations parseObservations(const std::string& json_text, const std::s
 }
 
 HandEyeObservations loadObservations(const std::string& path) {
-  return internal::asFileError([&] {
+  return core::asFileError([&] {
     const json j = readJson(path, "observations");
     const std::string where = fmt::format("observations '{}'", path);
     try {
@@ -445,12 +415,5 @@ void saveHandEyeResult(const HandEyeResult& r, const HandEyeParams& params, cons
   writeJson(resultToJson(r, params, images), path, "hand-eye result");
 }
 
-Eigen::Isometry3d loadHandEye(const std::string& path) {
-  return internal::asFileError([&] {
-    const json j = readJson(path, "hand-eye result");
-    const std::string where = fmt::format("hand-eye result '{}'", path);
-    return poseFromJson(field(j, "T_flange_cam", where), where + ", T_flange_cam");
-  });
-}
 
 }  // namespace facet::calib

@@ -1,6 +1,6 @@
 // Plate images + joint angles → hand-eye observations (image_views.hpp).
 #include "facet/calib/image_views.hpp"
-#include "facet/calib/kinematics.hpp"
+#include "facet/robot/kinematics.hpp"
 #include "facet/core/error.hpp"
 
 #include <fmt/format.h>
@@ -106,7 +106,7 @@ ImageObservations observationsFromImages(const std::vector<ImageView>& views, co
   out.observations.views.clear();
   out.observations.ground_truth.reset();
   for (const ImageView& v : views) {
-    checkJointLimits(setup.robot, v.q_rad, fmt::format("pose '{}'", v.name));
+    robot::checkJointLimits(setup.robot, v.q_rad, fmt::format("pose '{}'", v.name));
     ImageOutcome left = detectOne(v.name, "left", v.left, setup.plate, params);
     std::optional<ImageOutcome> right;
     if (!v.right.empty()) right = detectOne(v.name, "right", v.right, setup.plate, params);
@@ -137,7 +137,7 @@ double reprojectionRmsPx(const HandEyeObservations& obs, const HandEyeResult& re
   if (dots.empty()) return std::numeric_limits<double>::quiet_NaN();
   Eigen::VectorXd q = view.q_rad;
   if (result.joint_offsets_rad.size() == q.size()) q += result.joint_offsets_rad;
-  Eigen::Isometry3d T_cam_plate = (forwardKinematics(obs.robot, q) * result.T_flange_cam).inverse() * result.T_base_plate;
+  Eigen::Isometry3d T_cam_plate = (robot::forwardKinematics(obs.robot, q) * result.T_flange_cam).inverse() * result.T_base_plate;
   if (right) T_cam_plate = obs.camera.T_left_right.inverse() * T_cam_plate;
   const sensor::PinholeCamera& cam = right ? obs.camera.right : obs.camera.left;
   const std::vector<Eigen::Vector3d> p_plate = plateDots(obs.plate);

@@ -23,20 +23,10 @@ Eigen::VectorXd viewingPose() {
 
 }  // namespace
 
-Eigen::Isometry3d nominalFlangeCam() {
-  constexpr double kDeg = std::numbers::pi / 180.0;
-  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
-  X.linear() = (Eigen::AngleAxisd(90.0 * kDeg, Eigen::Vector3d::UnitZ()) *
-                Eigen::AngleAxisd(-8.0 * kDeg, Eigen::Vector3d::UnitX()))
-                   .toRotationMatrix();
-  X.translation() = Eigen::Vector3d(0.070, 0.0, 0.045);
-  return X;
-}
-
 HandEyeView renderView(const HandEyeObservations& setup, const Eigen::VectorXd& q_rad,
                        const Eigen::Isometry3d& T_flange_cam, const Eigen::Isometry3d& T_base_plate,
                        bool stereo) {
-  const Eigen::Isometry3d T_base_cam = forwardKinematics(setup.robot, q_rad) * T_flange_cam;
+  const Eigen::Isometry3d T_base_cam = robot::forwardKinematics(setup.robot, q_rad) * T_flange_cam;
   const Eigen::Isometry3d T_cam_plate = T_base_cam.inverse() * T_base_plate;
   const Eigen::Isometry3d T_right_left = setup.camera.T_left_right.inverse();
   HandEyeView view;
@@ -82,7 +72,7 @@ struct Random {
 };
 
 // Throws facet::Error naming the bad parameter or an unsuitable robot.
-void checkSimulationParams(const SimulationParams& params, const RobotModel& robot) {
+void checkSimulationParams(const SimulationParams& params, const robot::RobotModel& robot) {
   if (params.num_views < 1)
     throw Error(fmt::format("simulation: num_views {} must be ≥ 1", params.num_views));
   if (!(params.noise_px >= 0.0))
@@ -95,13 +85,13 @@ void checkSimulationParams(const SimulationParams& params, const RobotModel& rob
   if (robot.joints.size() != 7)
     throw Error(fmt::format("simulation: needs a 7-joint arm, robot '{}' has {}", robot.name,
                             robot.joints.size()));
-  validateRobotModel(robot);
+  robot::validateRobotModel(robot);
 }
 
 // The plate on the table where the optical axis of the viewing pose q0 meets it.
-Eigen::Isometry3d placePlate(const RobotModel& robot, const Eigen::VectorXd& q0,
+Eigen::Isometry3d placePlate(const robot::RobotModel& robot, const Eigen::VectorXd& q0,
                              const Eigen::Isometry3d& T_flange_cam, Random& random) {
-  const Eigen::Isometry3d T_base_cam0 = forwardKinematics(robot, q0) * T_flange_cam;
+  const Eigen::Isometry3d T_base_cam0 = robot::forwardKinematics(robot, q0) * T_flange_cam;
   const Eigen::Vector3d c0 = T_base_cam0.translation();
   const Eigen::Vector3d axis0 = T_base_cam0.linear().col(2);
   if (!(axis0.z() < kAxisDownMinZ)) throw Error("simulation: viewing pose does not look down at the table");
@@ -119,7 +109,7 @@ Eigen::Isometry3d placePlate(const RobotModel& robot, const Eigen::VectorXd& q0,
 // when simulating stereo) at joint configuration q.
 bool plateInView(const HandEyeObservations& setup, const SimulationParams& params,
                  const Eigen::Isometry3d& T_base_plate, const Eigen::VectorXd& q) {
-  const Eigen::Isometry3d T_base_cam = forwardKinematics(setup.robot, q) * params.T_flange_cam;
+  const Eigen::Isometry3d T_base_cam = robot::forwardKinematics(setup.robot, q) * params.T_flange_cam;
   const Eigen::Isometry3d T_cam_plate = T_base_cam.inverse() * T_base_plate;
   const Eigen::Isometry3d T_right_left = setup.camera.T_left_right.inverse();
   const Eigen::Vector3d n_cam = T_cam_plate.linear().col(2);
@@ -212,7 +202,7 @@ std::vector<int> corruptViews(std::vector<HandEyeView>& views, const SimulationP
 
 }  // namespace
 
-HandEyeObservations simulateObservations(const SimulationParams& params, const RobotModel& robot,
+HandEyeObservations simulateObservations(const SimulationParams& params, const robot::RobotModel& robot,
                                          const sensor::StereoCamera& camera, const DotPlate& plate) {
   checkSimulationParams(params, robot);
   HandEyeObservations obs;
@@ -252,7 +242,7 @@ std::vector<ViewImages> renderObservationImages(const HandEyeObservations& obs, 
   for (std::size_t v = 0; v < obs.views.size(); ++v) {
     const HandEyeView& view = obs.views[v];
     const Eigen::Isometry3d T_cam_plate =
-        (forwardKinematics(obs.robot, view.q_rad) * obs.ground_truth->T_flange_cam).inverse() *
+        (robot::forwardKinematics(obs.robot, view.q_rad) * obs.ground_truth->T_flange_cam).inverse() *
         obs.ground_truth->T_base_plate;
     PlateImageParams p = base;
     p.seed = base.seed * 1000003u + v;

@@ -64,48 +64,8 @@ void checkPlanes(const brep::BRep& model, const char* name) {
   }
 }
 
-double radius(const brep::BRep& model, const brep::Face& f) {
-  double r = 0;
-  const brep::Loop& loop = model.loops()[static_cast<std::size_t>(f.outer)];
-  brep::Index h = loop.halfedge;
-  for (brep::Index k = 0; k < loop.size; ++k) {
-    const brep::HalfEdge& he = model.halfedges()[static_cast<std::size_t>(h)];
-    r = std::max(r, (model.vertices()[static_cast<std::size_t>(he.origin)].position - f.centroid).norm());
-    h = he.next;
-  }
-  return r;
-}
 
 }  // namespace
-
-namespace {
-
-// η in two steps: the cheap tests on planes and bounding spheres (radii given, so the detector can
-// reuse them), then the overlap in f's plane with Clipper.
-bool planesAgree(const brep::Face& f, const brep::Face& g, const CorrespondenceParams& params, double cos_normal,
-                 double radius_f, double radius_g) {
-  return f.plane.normal.dot(g.plane.normal) >= cos_normal &&
-         std::abs(f.plane.signedDistance(g.centroid)) <= params.plane_distance_max_m &&
-         std::abs(g.plane.signedDistance(f.centroid)) <= params.plane_distance_max_m &&
-         (f.centroid - g.centroid).norm() <= radius_f + radius_g;
-}
-
-bool overlapEnough(const brep::BRep& world, brep::Index f_index, const brep::BRep& current, const brep::Face& g,
-                   const CorrespondenceParams& params) {
-  const brep::Face& f = world.faces()[static_cast<std::size_t>(f_index)];
-  const brep::FacePolygon fp = brep::facePolygon(world, f_index);
-  const brep::Polygon2 gp = brep::projectedPolygon(current, g, fp.frame);
-  const double inter = brep::totalArea(brep::intersect(fp.polygon, gp));
-  return inter >= params.overlap_min * std::min(f.area_m2, g.area_m2);
-}
-
-}  // namespace
-
-bool correspond(const brep::Face& f, const brep::BRep& world, const brep::Face& g, const brep::BRep& current,
-                const CorrespondenceParams& params) {
-  return planesAgree(f, g, params, std::cos(params.normal_angle_max_rad), radius(world, f), radius(current, g)) &&
-         overlapEnough(world, world.findFace(f.id), current, g, params);
-}
 
 namespace detail {
 LazyWorker::LazyWorker() = default;
@@ -165,7 +125,7 @@ void ChangeDetector::buildCellIndex(const brep::BRep& world) {
   stamp_.assign(world.faces().size(), 0);
   for (std::size_t f = 0; f < world.faces().size(); ++f) {
     const brep::Face& face = world.faces()[f];
-    world_radius_[f] = radius(world, face);
+    world_radius_[f] = scene::faceRadius(world, face);
     forCells(bounds(world, face, params_.eta.plane_distance_max_m),
              [&](std::int64_t key) { cells_.emplace_back(key, static_cast<std::uint32_t>(f)); });
   }
@@ -188,7 +148,7 @@ void ChangeDetector::forEachCandidate(const brep::BRep& current, const brep::Fac
 namespace {
 
 // Projections of the same size, each of its own B-Rep, and finite planes.
-void checkInputs(const brep::BRep& world, const brep::BRep& current, const gpu::Projection& pw, const gpu::Projection& pc) {
+void checkInputs(const brep::BRep& world, const brep::BRep& current, const scene::Projection& pw, const scene::Projection& pc) {
   if (pw.width != pc.width || pw.height != pc.height || pw.face_id.size() != pc.face_id.size()) {
     throw Error(fmt::format("classify: projections differ in size ({} x {} and {} x {})", pw.width, pw.height,
                             pc.width, pc.height));
@@ -265,19 +225,19 @@ bool isShare(std::uint32_t n, double fraction, std::uint32_t of) {
 }  // namespace
 
 ChangeSet ChangeDetector::classify(const brep::BRep& world, const brep::BRep& current,
-                                   const gpu::Projection& pw, const gpu::Projection& pc) {
+                                   const scene::Projection& pw, const scene::Projection& pc) {
   ChangeSet out;
   classify(world, current, pw, pc, out);
   return out;
 }
 
-void ChangeDetector::classify(const brep::BRep& world, const brep::BRep& current, const gpu::Projection& pw,
-                              const gpu::Projection& pc, ChangeSet& out) {
+void ChangeDetector::classify(const brep::BRep& world, const brep::BRep& current, const scene::Projection& pw,
+                              const scene::Projection& pc, ChangeSet& out) {
   classify(world, current, pw, pc, {}, out);
 }
 
-void ChangeDetector::classify(const brep::BRep& world, const brep::BRep& current, const gpu::Projection& pw,
-                              const gpu::Projection& pc, std::span<const float> measured_depth_m, ChangeSet& out) {
+void ChangeDetector::classify(const brep::BRep& world, const brep::BRep& current, const scene::Projection& pw,
+                              const scene::Projection& pc, std::span<const float> measured_depth_m, ChangeSet& out) {
   clear(out);
   checkInputs(world, current, pw, pc);
   if (!measured_depth_m.empty() && measured_depth_m.size() != pw.face_id.size()) {
@@ -323,8 +283,8 @@ namespace {
 struct PixelPass {
   const FaceIndex& world_face;
   const FaceIndex& current_face;
-  const gpu::Projection& pw;
-  const gpu::Projection& pc;
+  const scene::Projection& pw;
+  const scene::Projection& pc;
   const float* measured;  // the view's measured depth per pixel, or null: then φ(C)'s depth is what C shows
   float d0, k2;
   float through_k;  // through_margin
@@ -377,7 +337,7 @@ struct PixelPass {
             tol_w += slope * (pose_px_r + pose_px_t / zw);
           }
           const bool measured_at_f = std::abs(off_f) <= d0 + k2 * zw * zw + pose_t + pose_r * zw + (tol_w - tol);  // false without a measurement
-          const bool measurable = interior && (pw.flags[k] & gpu::kMeasurable);
+          const bool measurable = interior && (pw.flags[k] & scene::kMeasurable);
           countWorldPixel(world[fw], measurable, !measured_at_f && idc == brep::kNoFace, zw, measured_at_f ? zw : zc, tol_w,
                           through_k * tol_w);
           // How well f and C fit the measurement where both agree with it (S's evidence).
@@ -433,8 +393,8 @@ void ChangeDetector::setPoseUncertainty(double sigma_translation_m, double sigma
   pose_sigma_rad_ = sigma_rotation_rad;
 }
 
-void ChangeDetector::countPixels(const brep::BRep& world, const brep::BRep& current, const gpu::Projection& pw,
-                                 const gpu::Projection& pc, std::span<const float> measured, ChangeSet& out) {
+void ChangeDetector::countPixels(const brep::BRep& world, const brep::BRep& current, const scene::Projection& pw,
+                                 const scene::Projection& pc, std::span<const float> measured, ChangeSet& out) {
   const FaceIndex world_face(world, world_table_, "world");
   const FaceIndex current_face(current, current_table_, "current");
   pairs_.clear();
@@ -496,10 +456,10 @@ void ChangeDetector::pairByGeometry(const brep::BRep& world, const brep::BRep& c
   buildCellIndex(world);
   for (std::size_t g = 0; g < current.faces().size(); ++g) {
     const brep::Face& gf = current.faces()[g];
-    const double rg = radius(current, gf);
+    const double rg = scene::faceRadius(current, gf);
     forEachCandidate(current, gf, [&](std::uint32_t f) {
-      if (planesAgree(world.faces()[f], gf, params_.eta, cos_normal_, world_radius_[f], rg) &&
-          overlapEnough(world, static_cast<brep::Index>(f), current, gf, params_.eta)) {
+      if (scene::planesAgree(world.faces()[f], gf, params_.eta, cos_normal_, world_radius_[f], rg) &&
+          scene::overlapEnough(world, static_cast<brep::Index>(f), current, gf, params_.eta)) {
         addPartner(f, static_cast<std::uint32_t>(g), current, out);
       }
     });

@@ -55,7 +55,7 @@ bool contains(const std::vector<brep::FaceId>& sorted_ids, brep::FaceId id) {
 
 // Fills rgb with each pixel's set colour, shaded by depth (near bright, far dark), and keys with the
 // face that decided it.
-void paintSets(const ChangeSet& changes, const gpu::Projection& pw, const gpu::Projection& pc,
+void paintSets(const ChangeSet& changes, const scene::Projection& pw, const scene::Projection& pc,
                std::vector<std::uint8_t>& rgb, std::vector<PatchKey>& keys) {
   const auto validated = sorted(changes.validated), removed = sorted(changes.removed), added = sorted(changes.added);
   float zmin_m = std::numeric_limits<float>::infinity(), zmax_m = 0;
@@ -139,7 +139,7 @@ void drawLegend(const std::vector<LegendRow>& rows, int width, int height, std::
 
 }  // namespace
 
-void writeOverlayPng(const ChangeSet& changes, const gpu::Projection& pw, const gpu::Projection& pc,
+void writeOverlayPng(const ChangeSet& changes, const scene::Projection& pw, const scene::Projection& pc,
                      const std::filesystem::path& path, const std::vector<std::uint8_t>* background_rgb) {
   const std::size_t pixels = static_cast<std::size_t>(pw.width) * static_cast<std::size_t>(pw.height);
   if (pc.width != pw.width || pc.height != pw.height || pw.face_id.size() != pixels || pw.depth_m.size() != pixels ||

@@ -15,7 +15,7 @@ namespace {
 
 constexpr double kDegPerRad = 180.0 / std::numbers::pi;
 
-void readEta(const nlohmann::json& j, const std::string& context, CorrespondenceParams& eta) {
+void readEta(const nlohmann::json& j, const std::string& context, scene::CorrespondenceParams& eta) {
   const std::string ctx = context + ": eta";
   json::expectKeys(j, {"normal_angle_max_deg", "plane_distance_max_m", "overlap_min"}, ctx);
   eta.normal_angle_max_rad = json::numberOr(j, "normal_angle_max_deg", eta.normal_angle_max_rad * kDegPerRad, ctx) / kDegPerRad;

@@ -139,6 +139,37 @@ Eigen::Isometry3d toPose(const nlohmann::json& j, const std::string& context) {
   return T;
 }
 
+// Accepts the nested 4 × 4 form and a flat row-major list of 16.
+Eigen::Isometry3d poseFromJson(const nlohmann::json& a, const std::string& where) {
+  nlohmann::json flat = nlohmann::json::array();
+  if (a.is_array() && a.size() == 4 && std::all_of(a.begin(), a.end(), [](const nlohmann::json& r) {
+        return r.is_array() && r.size() == 4;
+      })) {
+    for (const nlohmann::json& row : a)
+      for (const nlohmann::json& v : row) flat.push_back(v);
+  } else if (a.is_array() && a.size() == 16) {
+    flat = a;
+  } else {
+    throw Error(fmt::format("{}: pose must be a 4 × 4 row-major array", where), ErrorCode::kInvalidFile);
+  }
+  Eigen::Matrix4d m;
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) {
+      const nlohmann::json& v = flat[static_cast<std::size_t>(4 * r + c)];
+      if (!v.is_number()) throw Error(fmt::format("{}: pose entry {} is not a number", where, 4 * r + c), ErrorCode::kInvalidFile);
+      m(r, c) = v.get<double>();
+    }
+  const Eigen::Matrix3d R = m.topLeftCorner<3, 3>();
+  if ((R.transpose() * R - Eigen::Matrix3d::Identity()).norm() > 1e-6 || R.determinant() < 0 ||
+      (m.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).norm() > 1e-9)
+    throw Error(fmt::format("{}: pose is not a rigid transform", where), ErrorCode::kInvalidFile);
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  // Re-orthonormalise what 17 printed digits leave.
+  T.linear() = Eigen::Quaterniond(R).normalized().toRotationMatrix();
+  T.translation() = m.topRightCorner<3, 1>();
+  return T;
+}
+
 nlohmann::json fromPose(const Eigen::Isometry3d& T) {
   nlohmann::json j = nlohmann::json::array();
   for (Eigen::Index r = 0; r < 4; ++r) {

@@ -44,5 +44,8 @@ nlohmann::json fromVector3(const Eigen::Vector3d& v);
 /// A pose as a 4 × 4 row-major array of arrays (metres); checks it is rigid.
 Eigen::Isometry3d toPose(const nlohmann::json& j, const std::string& context);
 nlohmann::json fromPose(const Eigen::Isometry3d& T);
+/// A pose as the nested 4 × 4 form or a flat row-major list of 16 (the calibration files accept both);
+/// checks it is rigid and re-orthonormalises the rotation that 17 printed digits leave.
+Eigen::Isometry3d poseFromJson(const nlohmann::json& a, const std::string& where);
 
 }  // namespace facet::json

@@ -23,35 +23,35 @@ Backend backendFromString(const std::string& name) {
   throw Error(fmt::format("projector backend '{}' is not one of: vulkan, cpu", name));
 }
 
-Projection Projector::project(const brep::BRep& brep, const sensor::StereoCamera& camera,
+scene::Projection Projector::project(const brep::BRep& brep, const sensor::StereoCamera& camera,
                               const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits) {
-  Projection p;
+  scene::Projection p;
   const std::array<const brep::BRep*, 1> models{&brep};
-  const std::array<Projection*, 1> out{&p};
+  const std::array<scene::Projection*, 1> out{&p};
   run(models, camera, T_world_cam, limits, out);
   return p;
 }
 
-std::pair<Projection, Projection> Projector::projectPair(const brep::BRep& world, const brep::BRep& current,
+std::pair<scene::Projection, scene::Projection> Projector::projectPair(const brep::BRep& world, const brep::BRep& current,
                                                          const sensor::StereoCamera& camera,
                                                          const Eigen::Isometry3d& T_world_cam,
                                                          const sensor::SensorLimits& limits) {
-  std::pair<Projection, Projection> out;
+  std::pair<scene::Projection, scene::Projection> out;
   projectPair(world, current, camera, T_world_cam, limits, out.first, out.second);
   return out;
 }
 
 void Projector::projectPair(const brep::BRep& world, const brep::BRep& current, const sensor::StereoCamera& camera,
                             const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits,
-                            Projection& world_out, Projection& current_out) {
+                            scene::Projection& world_out, scene::Projection& current_out) {
   const std::array<const brep::BRep*, 2> models{&world, &current};
-  const std::array<Projection*, 2> out{&world_out, &current_out};
+  const std::array<scene::Projection*, 2> out{&world_out, &current_out};
   run(models, camera, T_world_cam, limits, out);
 }
 
 void Projector::projectMany(const brep::BRep& brep, const sensor::StereoCamera& camera,
                             const std::vector<Eigen::Isometry3d>& T_world_cam, const sensor::SensorLimits& limits,
-                            std::vector<Projection>& out) {
+                            std::vector<scene::Projection>& out) {
   for (std::size_t k = 0; k < T_world_cam.size(); ++k) {
     if (!T_world_cam[k].matrix().allFinite()) {
       throw Error(fmt::format("projectMany: pose {} is not finite", k), ErrorCode::kInvalidArgument);
@@ -63,14 +63,14 @@ void Projector::projectMany(const brep::BRep& brep, const sensor::StereoCamera& 
 
 void Projector::runMany(const brep::BRep& model, const sensor::StereoCamera& camera,
                         const std::vector<Eigen::Isometry3d>& T_world_cam, const sensor::SensorLimits& limits,
-                        std::vector<Projection>& out) {
+                        std::vector<scene::Projection>& out) {
   for (std::size_t k = 0; k < T_world_cam.size(); ++k) {
     try {
       const std::array<const brep::BRep*, 1> models{&model};
-      const std::array<Projection*, 1> outs{&out[k]};
+      const std::array<scene::Projection*, 1> outs{&out[k]};
       run(models, camera, T_world_cam[k], limits, outs);
     } catch (const Error& e) {
-      throw Error(fmt::format("projectMany: pose {}: {}", k, e.what()), e.code());
+      throw e.withContext(fmt::format("projectMany: pose {}", k));
     }
   }
 }
@@ -92,7 +92,7 @@ struct CpuProjector::Cache {
 
 void CpuProjector::run(std::span<const brep::BRep* const> models, const sensor::StereoCamera& camera,
                        const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits,
-                       std::span<Projection* const> out) {
+                       std::span<scene::Projection* const> out) {
   internal::checkArguments(camera, T_world_cam, limits);
   if (!cache_) cache_ = std::make_shared<Cache>();
   for (std::size_t k = 0; k < models.size(); ++k) {
@@ -113,8 +113,7 @@ std::unique_ptr<Projector> makeProjector(const ProjectorOptions& options) {
     return std::make_unique<VulkanProjector>(options);
   } catch (const Error& e) {
     if (!options.cpu_fallback) {
-      throw Error(fmt::format("{} (ProjectorOptions::cpu_fallback runs on the CPU reference instead)", e.what()),
-                  ErrorCode::kBackend);
+      throw e.withContext("no Vulkan projector (ProjectorOptions::cpu_fallback runs on the CPU reference instead)");
     }
     return std::make_unique<CpuProjector>(e.what());
   }

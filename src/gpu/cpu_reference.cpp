@@ -78,10 +78,10 @@ void rasterise(const internal::ProjectionMesh& mesh, const sensor::PinholeCamera
 
 }  // namespace
 
-Projection projectReference(const brep::BRep& brep, const sensor::StereoCamera& camera,
+scene::Projection projectReference(const brep::BRep& brep, const sensor::StereoCamera& camera,
                             const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits) {
   internal::checkArguments(camera, T_world_cam, limits);
-  Projection out;
+  scene::Projection out;
   internal::ReferenceRasteriser().project(internal::buildMesh(brep), brep, camera, T_world_cam, limits, out);
   return out;
 }
@@ -90,7 +90,7 @@ namespace internal {
 
 void ReferenceRasteriser::project(const ProjectionMesh& mesh, const brep::BRep& brep, const sensor::StereoCamera& camera,
                                   const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits,
-                                  Projection& out) {
+                                  scene::Projection& out) {
   const sensor::PinholeCamera& cam = camera.left;
   left_.width = right_.width = cam.width;
   left_.height = right_.height = cam.height;
@@ -128,26 +128,26 @@ void ReferenceRasteriser::project(const ProjectionMesh& mesh, const brep::BRep& 
       const float z = left.depth[k];
       const Eigen::Vector3f p((static_cast<float>(i) - cx) / fx * z, (static_cast<float>(j) - cy) / fy * z, z);
       std::uint8_t flags = 0;
-      if (z < static_cast<float>(limits.range_min_m) || z > static_cast<float>(limits.range_max_m)) flags |= kOutOfRange;
-      if (-normals_cam[f].dot(p.normalized()) < cos_max) flags |= kGrazing;
+      if (z < static_cast<float>(limits.range_min_m) || z > static_cast<float>(limits.range_max_m)) flags |= scene::kOutOfRange;
+      if (-normals_cam[f].dot(p.normalized()) < cos_max) flags |= scene::kGrazing;
       if (limits.stereo_check) {
         const float ur = fx * (p.x() - baseline) / z + cx;
         const int ir = static_cast<int>(std::floor(ur + 0.5f));
         const bool seen = ir >= 0 && ir < cam.width &&
                           right.depth[out.index(ir, j)] >= z - internal::stereoTol(static_cast<float>(limits.stereo_depth_tol_m), z) &&
                           right.depth[out.index(ir, j)] < kInf;
-        if (!seen) flags |= kStereoShadow;
+        if (!seen) flags |= scene::kStereoShadow;
       }
       if (flags == 0) {
-        flags = kMeasurable;
+        flags = scene::kMeasurable;
         ++out.face_pixels[f];
       }
       out.flags[k] = flags;
     }
   }
   for (std::size_t k = 0; k < n; ++k) {
-    if ((out.flags[k] & kMeasurable) && out.face_pixels[left.face[k]] < static_cast<std::uint32_t>(limits.min_face_pixels)) {
-      out.flags[k] = kTooSmall;
+    if ((out.flags[k] & scene::kMeasurable) && out.face_pixels[left.face[k]] < static_cast<std::uint32_t>(limits.min_face_pixels)) {
+      out.flags[k] = scene::kTooSmall;
     }
   }
 }

@@ -50,7 +50,7 @@ void checkArguments(const sensor::StereoCamera& camera, const Eigen::Isometry3d&
 class ReferenceRasteriser {
  public:
   void project(const ProjectionMesh& mesh, const brep::BRep& brep, const sensor::StereoCamera& camera,
-               const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits, Projection& out);
+               const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits, scene::Projection& out);
 
   struct Target {
     int width = 0, height = 0;

@@ -114,14 +114,14 @@ std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> eyeTargetPairs(const br
 
 }  // namespace
 
-std::vector<Candidate> reachableCandidates(const calib::RobotSetup& robot, const brep::BRep& working_surface,
+std::vector<Candidate> reachableCandidates(const robot::RobotSetup& robot, const brep::BRep& working_surface,
                                            const sensor::SensorLimits& limits, const CandidateParams& params) {
   checkCandidateParams(params);
   std::vector<Candidate> out;
   for (const auto& [eye, target] : eyeTargetPairs(working_surface, limits, params)) {
     if (static_cast<int>(out.size()) == params.count) break;
     try {
-      const calib::ReachedView r = calib::reachView(robot, eye, target, "candidate");
+      const robot::ReachedView r = robot::reachView(robot, eye, target, "candidate");
       out.push_back(Candidate{fmt::format("c{:02}", out.size()), r.T_world_cam, r.q_rad, target});
     } catch (const Error&) {
       // Not reachable within the joint limits: not a candidate.
@@ -131,7 +131,7 @@ std::vector<Candidate> reachableCandidates(const calib::RobotSetup& robot, const
   return out;
 }
 
-Planner::Planner(PlannerParams params, std::vector<Candidate> candidates, const calib::RobotSetup& robot,
+Planner::Planner(PlannerParams params, std::vector<Candidate> candidates, const robot::RobotSetup& robot,
                  const sensor::SensorConfig& sensor, gpu::Projector& projector)
     : params_(std::move(params)), candidates_(std::move(candidates)), projector_(projector) {
   if (!(params_.scale > 0.0 && params_.scale <= 1.0)) {
@@ -139,7 +139,7 @@ Planner::Planner(PlannerParams params, std::vector<Candidate> candidates, const 
   }
   if (candidates_.empty()) throw Error("planner: no candidate views");
   for (const auto& c : candidates_) {
-    const calib::ReachedView r = calib::viewFromJoints(robot, c.q_rad);  // throws on a joint outside its limits
+    const robot::ReachedView r = robot::viewFromJoints(robot, c.q_rad);  // throws on a joint outside its limits
     const Eigen::Isometry3d d = r.T_world_cam.inverse() * c.T_world_cam;
     if (d.translation().norm() > 1e-3 || Eigen::AngleAxisd(d.linear()).angle() > 0.2 * std::numbers::pi / 180.0) {
       throw Error(fmt::format("planner: candidate {}: its joint angles do not give its pose", c.label));
@@ -174,7 +174,7 @@ void Planner::observe(const brep::BRep& world_before, const brep::BRep& world_af
 }
 
 void Planner::observe(const brep::BRep& world_after, const Eigen::Isometry3d& T_world_cam) {
-  const gpu::Projection p = projector_.project(world_after, camera_, T_world_cam, limits_);
+  const scene::Projection p = projector_.project(world_after, camera_, T_world_cam, limits_);
   ++views_;
   for (std::size_t f = 0; f < world_after.faces().size(); ++f) {
     if (p.face_pixels[f] < static_cast<std::uint32_t>(limits_.min_face_pixels)) continue;
@@ -232,7 +232,7 @@ brep::BRep Planner::predictedFaces(const PlanInputs& in) const {
       const brep::Face& f = placed.faces()[m];
       if (f.plane.normal.z() < kBottomNormalZ) continue;  // on the table: no view sees it
       const bool present = std::any_of(in.world.faces().begin(), in.world.faces().end(), [&](const brep::Face& g) {
-        return change::correspond(g, in.world, f, placed, params_.eta);
+        return scene::correspond(g, in.world, f, placed, params_.eta);
       });
       if (present) continue;
       brep::FaceInput input = inputs[m];
@@ -265,8 +265,8 @@ double decided(std::uint32_t pixels, double decide_pixels) { return std::min(1.0
 
 }  // namespace
 
-Plan Planner::score(const PlanInputs& in, const brep::BRep& predicted, const std::vector<gpu::Projection>& world_views,
-                    const std::vector<gpu::Projection>& predicted_views) const {
+Plan Planner::score(const PlanInputs& in, const brep::BRep& predicted, const std::vector<scene::Projection>& world_views,
+                    const std::vector<scene::Projection>& predicted_views) const {
   const auto t = Clock::now();
   if (world_views.size() != candidates_.size() ||
       (predicted_views.size() != candidates_.size() && !predicted.faces().empty())) {
@@ -348,8 +348,8 @@ double Planner::unseenTableShare() const {
 
 // One candidate's terms: world faces from their pixel counts; the predicted faces and the table's
 // cells from a pass over the pixels. `counted` (one entry per table cell) spares a set per view.
-void Planner::scoreView(std::size_t c, const FaceWeights& fw, const brep::BRep& predicted, const gpu::Projection& pw,
-                        const gpu::Projection* pp, std::vector<std::uint32_t>& counted, ScoreTerms& s) const {
+void Planner::scoreView(std::size_t c, const FaceWeights& fw, const brep::BRep& predicted, const scene::Projection& pw,
+                        const scene::Projection* pp, std::vector<std::uint32_t>& counted, ScoreTerms& s) const {
   const auto& K = camera_.left;
   const bool sizes = pw.width == K.width && pw.height == K.height && pw.face_pixels.size() == fw.waiting.size() &&
                      (pp == nullptr || (pp->width == K.width && pp->height == K.height &&

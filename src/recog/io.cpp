@@ -1,4 +1,4 @@
-// The recognition file: the hypotheses format (update::loadHypotheses reads it) with the scores.
+// The recognition file: the hypotheses format (scene::loadHypotheses reads it) with the scores.
 #include "core/json_util.hpp"
 #include "facet/recog/recognizer.hpp"
 
@@ -26,8 +26,8 @@ std::string recognitionsToJson(const std::vector<Recognition>& recognitions) {
   return j.dump(1);
 }
 
-std::vector<update::Hypothesis> hypothesesOf(const std::vector<Recognition>& recognitions) {
-  std::vector<update::Hypothesis> out;
+std::vector<scene::Hypothesis> hypothesesOf(const std::vector<Recognition>& recognitions) {
+  std::vector<scene::Hypothesis> out;
   out.reserve(recognitions.size());
   for (const auto& r : recognitions) out.push_back(r.hypothesis);
   return out;

@@ -345,8 +345,8 @@ double violation(const Candidate& c, const Scene& scene, const RecognizerParams&
 // surface not in front of it, the share where that surface lies clearly behind it (seen through).
 double seeThrough(const Candidate& c, const RecognizerParams& params, const ViewEvidence& view) {
   const brep::BRep placed = c.model->model->brep.transformed(c.T);
-  const gpu::Projection p = view.projector->project(placed, view.camera, view.T_world_cam, view.limits);
-  const gpu::Projection& cur = *view.current;
+  const scene::Projection p = view.projector->project(placed, view.camera, view.T_world_cam, view.limits);
+  const scene::Projection& cur = *view.current;
   if (p.width != cur.width || p.height != cur.height) return -1.0;
   std::size_t support = 0, through = 0;
   for (std::size_t k = 0; k < p.face_id.size(); ++k) {

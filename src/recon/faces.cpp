@@ -1,39 +1,31 @@
-// From segments to a B-Rep: crack borders traced on the pixel grid, split into runs by the label on
-// the other side, lifted onto the planes (creases onto the intersection line of the two planes,
-// corners onto the meeting point of three), simplified by Douglas–Peucker in metres, checked, built.
-#include <fmt/format.h>
-#include <polyclipping/clipper.hpp>
-
+// From segments to face polygons: crack borders traced on the pixel grid, split into runs by the
+// label on the other side, lifted onto the planes (creases onto the intersection line of the two
+// planes, corners onto the meeting point of three), simplified by Douglas–Peucker in metres, checked
+// (face_polygons.cpp) and handed on as faces to build (build_robust.cpp).
 #include <Eigen/Dense>
 #include <algorithm>
-#include <chrono>
 #include <cmath>
-#include <map>
 #include <set>
 #include <unordered_map>
 
 #include "facet/brep/geometry.hpp"
-#include "facet/core/error.hpp"
-#include "facet/core/fault.hpp"
 #include "facet/recon/reconstruct.hpp"
 #include "recon/internal.hpp"
 
-namespace facet::recon {
+namespace facet::recon::internal {
 namespace {
 
-using internal::PlaneFit;
-using internal::Segmentation;
 using Vec3 = Eigen::Vector3d;
 
 // One traced border loop of a segment: vertex k is a pixel corner, edge k runs from vertex k to k+1.
 struct LoopTrace {
   std::int32_t label = -1;
   std::vector<std::int64_t> corner;
-  std::vector<Eigen::Vector2d> pos;      // image position of the vertex (nudged at saddle corners)
+  std::vector<Eigen::Vector2d> pos;  // image position of the vertex (nudged at saddle corners)
   std::vector<char> saddle;
-  std::vector<std::int32_t> other;       // label across edge k (-1: nothing)
+  std::vector<std::int32_t> other;             // label across edge k (-1: nothing)
   std::vector<std::int64_t> own_px, other_px;  // pixels on both sides of edge k (-1 outside)
-  double area = 0.0;                     // signed, image coordinates: > 0 outer, < 0 hole
+  double area = 0.0;                           // signed, image coordinates: > 0 outer, < 0 hole
 };
 
 struct Run {
@@ -41,17 +33,6 @@ struct Run {
   int len = 0;    // edges
   std::int32_t other = -1;
   bool closed = false;
-};
-
-// The faces built from the segments, and the segment each comes from (same order).
-struct BuiltFaces {
-  std::vector<brep::FaceInput> faces;
-  std::vector<std::int32_t> segment;
-
-  void add(brep::FaceInput in, std::size_t s) {
-    faces.push_back(std::move(in));
-    segment.push_back(static_cast<std::int32_t>(s));
-  }
 };
 
 class FaceBuilder {
@@ -124,7 +105,7 @@ class FaceBuilder {
   std::vector<std::vector<Run>> runs_;
   std::set<std::pair<std::int32_t, std::int32_t>> crease_pairs_;
   std::unordered_map<std::int64_t, std::pair<bool, Vec3>> group_pos_;  // (corner, group root) → point
-  std::unordered_map<std::int64_t, std::int64_t> corner_of_group_;      // planes of a corner → that corner
+  std::unordered_map<std::int64_t, std::int64_t> corner_of_group_;     // planes of a corner → that corner
 };
 
 bool FaceBuilder::isSaddle(std::int64_t c, std::int32_t A) const {
@@ -137,18 +118,26 @@ bool FaceBuilder::isSaddle(std::int64_t c, std::int32_t A) const {
 // (0: +u, 1: +v, 2: -u, 3: -v).
 std::pair<int, int> edgeOwner(int i, int j, int d) {
   switch (d) {
-    case 0: return {i, j};
-    case 1: return {i - 1, j};
-    case 2: return {i - 1, j - 1};
-    default: return {i, j - 1};
+    case 0:
+      return {i, j};
+    case 1:
+      return {i - 1, j};
+    case 2:
+      return {i - 1, j - 1};
+    default:
+      return {i, j - 1};
   }
 }
 std::pair<int, int> edgeAcross(int i, int j, int d) {
   switch (d) {
-    case 0: return {i, j - 1};
-    case 1: return {i, j};
-    case 2: return {i - 1, j};
-    default: return {i - 1, j - 1};
+    case 0:
+      return {i, j - 1};
+    case 1:
+      return {i, j};
+    case 2:
+      return {i - 1, j};
+    default:
+      return {i - 1, j - 1};
   }
 }
 constexpr int kDi[4] = {1, 0, -1, 0}, kDj[4] = {0, 1, 0, -1};  // corner step in direction d
@@ -312,8 +301,8 @@ std::pair<int, int> FaceBuilder::testCrease(const LoopTrace& loop, const Run& ru
     const Eigen::Vector3f& qb = cloud_.points[static_cast<std::size_t>(pb)];
     if (!OrganizedCloud::valid(qa) || !OrganizedCloud::valid(qb)) continue;
     ++tested;
-    const Eigen::Vector2d mid =
-        0.5 * (cornerPos(loop.corner[static_cast<std::size_t>(k)]) + cornerPos(loop.corner[static_cast<std::size_t>((k + 1) % n)]));
+    const Eigen::Vector2d mid = 0.5 * (cornerPos(loop.corner[static_cast<std::size_t>(k)]) +
+                                       cornerPos(loop.corner[static_cast<std::size_t>((k + 1) % n)]));
     Vec3 x;
     double dist = 0.0;
     if (!lineNearRay(p0, e, ray(mid), x, dist)) continue;
@@ -458,156 +447,6 @@ std::vector<Vec3> FaceBuilder::simplify(const std::vector<Vec3>& pts) const {
     if (keep[k]) out.push_back(pts[k]);
   }
   return out;
-}
-
-// Removes repeated points and spikes (a → b → a) that simplification can leave.
-void cleanRing(std::vector<Vec3>& ring, double tol) {
-  bool changed = true;
-  while (changed && ring.size() >= 3) {
-    changed = false;
-    std::vector<Vec3> out;
-    for (const Vec3& p : ring) {
-      if (out.empty() || (p - out.back()).norm() > tol) out.push_back(p);
-    }
-    while (out.size() > 1 && (out.front() - out.back()).norm() <= tol) out.pop_back();
-    for (std::size_t k = 0; out.size() >= 3 && k < out.size(); ++k) {
-      const std::size_t n = out.size();
-      if ((out[(k + n - 1) % n] - out[(k + 1) % n]).norm() <= tol) {
-        out.erase(out.begin() + static_cast<std::ptrdiff_t>(k));
-        changed = true;
-        break;
-      }
-    }
-    if (out.size() != ring.size()) changed = true;
-    ring = std::move(out);
-  }
-}
-
-bool onBorder(const brep::Ring2& ring, const Eigen::Vector2d& q) {
-  for (std::size_t k = 0; k < ring.size(); ++k) {
-    const Eigen::Vector2d& a = ring[k];
-    const Eigen::Vector2d& b = ring[(k + 1) % ring.size()];
-    const Eigen::Vector2d ab = b - a;
-    const double t = std::clamp((q - a).dot(ab) / std::max(ab.squaredNorm(), 1e-30), 0.0, 1.0);
-    if ((a + t * ab - q).norm() <= 1e-9) return true;
-  }
-  return false;
-}
-
-// Outer and holes simple, holes inside the outer, holes' interiors apart (they may touch).
-// A vertex closer than tol to an edge it does not bound: the builder's T-junction split would make
-// the loop touch itself there.
-bool nearlyTouches(const brep::Ring2& ring, double tol) {
-  const std::size_t n = ring.size();
-  for (std::size_t k = 0; k < n; ++k) {
-    const Eigen::Vector2d& a = ring[k];
-    const Eigen::Vector2d& b = ring[(k + 1) % n];
-    const Eigen::Vector2d ab = b - a;
-    const double len2 = std::max(ab.squaredNorm(), 1e-30);
-    for (std::size_t m = 0; m < n; ++m) {
-      if (m == k || m == (k + 1) % n) continue;
-      const Eigen::Vector2d& q = ring[m];
-      const double t = std::clamp((q - a).dot(ab) / len2, 0.0, 1.0);
-      if ((a + t * ab - q).squaredNorm() <= tol * tol) return true;
-    }
-  }
-  return false;
-}
-
-// Removes vertices that nearly touch an edge they do not bound (tips of slivers); false if the ring
-// got too small.
-bool removeNearTouches(brep::Ring2& ring, double tol) {
-  for (int iter = 0; iter < 64 && ring.size() >= 3; ++iter) {
-    const std::size_t n = ring.size();
-    std::size_t bad = n;
-    for (std::size_t k = 0; k < n && bad == n; ++k) {
-      const Eigen::Vector2d& a = ring[k];
-      const Eigen::Vector2d& b = ring[(k + 1) % n];
-      const Eigen::Vector2d ab = b - a;
-      const double len2 = std::max(ab.squaredNorm(), 1e-30);
-      for (std::size_t m = 0; m < n; ++m) {
-        if (m == k || m == (k + 1) % n) continue;
-        const double t = std::clamp((ring[m] - a).dot(ab) / len2, 0.0, 1.0);
-        if ((a + t * ab - ring[m]).squaredNorm() <= tol * tol) {
-          bad = m;
-          break;
-        }
-      }
-    }
-    if (bad == n) return true;
-    ring.erase(ring.begin() + static_cast<std::ptrdiff_t>(bad));
-  }
-  return ring.size() >= 3 && !nearlyTouches(ring, tol);
-}
-
-bool validPolygon(const brep::Polygon2& poly, double touch_tol) {
-  if (poly.outer.size() < 3 || brep::selfIntersects(poly.outer) || nearlyTouches(poly.outer, touch_tol)) return false;
-  for (std::size_t h = 0; h < poly.holes.size(); ++h) {
-    const brep::Ring2& r = poly.holes[h];
-    if (r.size() < 3 || brep::selfIntersects(r) || nearlyTouches(r, touch_tol)) return false;
-    for (const auto& q : r) {
-      if (!brep::contains(poly.outer, q)) return false;
-    }
-    for (std::size_t g = 0; g < h; ++g) {
-      for (const auto& q : r) {
-        if (brep::contains(poly.holes[g], q) && !onBorder(poly.holes[g], q)) return false;
-      }
-      for (const auto& q : poly.holes[g]) {
-        if (brep::contains(r, q) && !onBorder(r, q)) return false;
-      }
-    }
-  }
-  return true;
-}
-
-// Even-odd region of all rings, as strictly simple polygons with holes (Clipper, 1 nm grid).
-std::vector<brep::Polygon2> repairPolygon(const brep::Polygon2& poly) {
-  constexpr double kScale = 1e9;  // 1 nm: repaired vertices stay far inside snap_tol_m of their neighbours
-  auto toPath = [&](const brep::Ring2& ring) {
-    ClipperLib::Path path;
-    for (const auto& q : ring) {
-      path.emplace_back(static_cast<ClipperLib::cInt>(std::llround(q.x() * kScale)),
-                        static_cast<ClipperLib::cInt>(std::llround(q.y() * kScale)));
-    }
-    return path;
-  };
-  auto toRing = [&](const ClipperLib::Path& path) {
-    brep::Ring2 ring;
-    for (const auto& p : path) ring.emplace_back(static_cast<double>(p.X) / kScale, static_cast<double>(p.Y) / kScale);
-    return ring;
-  };
-  ClipperLib::Clipper clipper;
-  clipper.StrictlySimple(true);
-  clipper.PreserveCollinear(false);
-  clipper.AddPath(toPath(poly.outer), ClipperLib::ptSubject, true);
-  for (const auto& h : poly.holes) clipper.AddPath(toPath(h), ClipperLib::ptSubject, true);
-  ClipperLib::PolyTree tree;
-  clipper.Execute(ClipperLib::ctUnion, tree, ClipperLib::pftEvenOdd, ClipperLib::pftEvenOdd);
-  std::vector<brep::Polygon2> out;
-  std::vector<const ClipperLib::PolyNode*> stack(tree.Childs.begin(), tree.Childs.end());
-  while (!stack.empty()) {
-    const ClipperLib::PolyNode* node = stack.back();
-    stack.pop_back();
-    if (node->IsHole()) continue;
-    brep::Polygon2 piece;
-    piece.outer = toRing(node->Contour);
-    for (const ClipperLib::PolyNode* hole : node->Childs) {
-      piece.holes.push_back(toRing(hole->Contour));
-      for (const ClipperLib::PolyNode* island : hole->Childs) stack.push_back(island);
-    }
-    out.push_back(std::move(piece));
-  }
-  return out;
-}
-
-// Keeps the outer loop and, in order, each hole that still fits with those kept before it.
-brep::Polygon2 keepFittingHoles(const brep::Polygon2& piece, double touch_tol) {
-  brep::Polygon2 kept{piece.outer, {}};
-  for (const auto& hole : piece.holes) {
-    kept.holes.push_back(hole);
-    if (!validPolygon(kept, touch_tol)) kept.holes.pop_back();
-  }
-  return kept;
 }
 
 // A loop becomes: shared vertices where creased segments meet (kept at crease ends and corners,
@@ -809,222 +648,12 @@ BuiltFaces FaceBuilder::run() {
   return out;
 }
 
-// Which face, or which hole of a face, an error of the builder or a violation of validate() concerns.
-struct Defect {
-  brep::FaceId face = brep::kNoFace;
-  std::optional<std::size_t> hole;  // a bad hole costs the hole, not the face
-};
-
-// Empty where the error names no single face of the input (bad parameters, a duplicate ID, ...).
-std::optional<Defect> defectOf(const Error& e) {
-  const bool face_level = e.code() == ErrorCode::kInvalidFace || e.code() == ErrorCode::kInvalidHole;
-  if (!face_level || !e.where().face) return std::nullopt;
-  return Defect{*e.where().face, e.code() == ErrorCode::kInvalidHole ? e.where().hole : std::nullopt};
-}
-
-// Empty where the violation names no face (a vertex) or two (a duplicate ID).
-std::optional<Defect> defectOf(const brep::Violation& v) {
-  if (v.face == brep::kNoFace || v.kind == brep::Violation::Kind::kDuplicateId) return std::nullopt;
-  return Defect{v.face, v.hole};
-}
-
-// Gives up the holes and faces named in `defects`, counting them; false, with nothing given up, when
-// one of them is not known.
-bool dropDefects(const std::vector<std::optional<Defect>>& defects, BuiltFaces& built, int& dropped, int& repaired) {
-  std::vector<brep::FaceId> bad;
-  std::vector<std::pair<brep::FaceId, std::size_t>> holes;
-  for (const std::optional<Defect>& d : defects) {
-    if (!d) return false;
-    if (d->hole) {
-      holes.emplace_back(d->face, *d->hole);
-    } else {
-      bad.push_back(d->face);
-    }
-  }
-  std::sort(holes.begin(), holes.end());
-  holes.erase(std::unique(holes.begin(), holes.end()), holes.end());
-  for (auto it = holes.rbegin(); it != holes.rend(); ++it) {
-    for (auto& f : built.faces) {
-      if (*f.id == it->first && it->second < f.holes.size()) {
-        f.holes.erase(f.holes.begin() + static_cast<std::ptrdiff_t>(it->second));
-        ++repaired;
-      }
-    }
-  }
-  std::size_t w = 0;
-  for (std::size_t k = 0; k < built.faces.size(); ++k) {
-    if (std::find(bad.begin(), bad.end(), *built.faces[k].id) != bad.end()) {
-      ++dropped;
-      continue;
-    }
-    if (w != k) {
-      built.faces[w] = std::move(built.faces[k]);
-      built.segment[w] = built.segment[k];
-    }
-    ++w;
-  }
-  built.faces.resize(w);
-  built.segment.resize(w);
-  return true;
-}
-
-// Each try gives up at least one hole or face; a view never has this many bad ones.
-constexpr int kBuildAttemptsMax = 64;
-
-// Builds the B-Rep; a face that the builder or validate() refuses is dropped and counted, so one bad
-// face never costs the whole view. Decides on the error's code and location, never on its message.
-brep::BRep buildRobust(BuiltFaces& built, const brep::BuildParams& bp, bool validate, int& dropped, int& repaired) {
-  for (int attempt = 0; attempt < kBuildAttemptsMax; ++attempt) {
-    brep::BRep b;
-    try {
-      b = brep::BRep::build(built.faces, bp);
-    } catch (const Error& e) {
-      if (!dropDefects({defectOf(e)}, built, dropped, repaired)) throw;
-      continue;
-    }
-    if (!validate) return b;
-    const std::vector<brep::Violation> violations = b.validate();
-    if (violations.empty()) return b;
-    std::vector<std::optional<Defect>> defects;
-    for (const brep::Violation& v : violations) defects.push_back(defectOf(v));
-    if (!dropDefects(defects, built, dropped, repaired)) {
-      const brep::Violation& v = violations.front();
-      ErrorLocation where;
-      if (v.face != brep::kNoFace) where.face = v.face;
-      where.hole = v.hole;
-      throw Error(fmt::format("reconstruction: invalid B-Rep: {}", v.message), ErrorCode::kInvalidModel, where);
-    }
-  }
-  throw Error(fmt::format("reconstruction: could not build a valid B-Rep after dropping faces {} times", kBuildAttemptsMax),
-              ErrorCode::kDiverged);
-}
-
-// Marks as working surface the faces in the table's plane (within its tolerances) whose segment's
-// centroid lies inside the table's extent (or all of them when it has none).
-void markWorkingSurfaces(BuiltFaces& built, const internal::Segmentation& seg, const TableConfig& table,
-                         const std::optional<Eigen::Isometry3d>& T_world_cam) {
-  // The table in the camera frame, and its extent in its own plane frame.
-  const Eigen::Isometry3d T_cam_world = T_world_cam ? T_world_cam->inverse() : Eigen::Isometry3d::Identity();
-  const Vec3 n_cam = (T_cam_world.linear() * table.plane_world.normal).normalized();
-  const double d_cam = table.plane_world.offset_m + n_cam.dot(T_cam_world.translation());
-  brep::Polygon2 extent;
-  const Vec3 anchor = table.extent_world.empty() ? Vec3(d_cam * n_cam) : Vec3(T_cam_world * table.extent_world.front());
-  const brep::PlaneFrame frame = brep::PlaneFrame::of({n_cam, d_cam}, anchor);
-  for (const Vec3& x : table.extent_world) extent.outer.push_back(frame.toPlane(T_cam_world * x));
-  for (auto& f : built.faces) {
-    const double cosang = f.plane->normal.dot(n_cam);
-    if (cosang < std::cos(table.normal_tol_rad) || std::abs(f.plane->offset_m - d_cam) > table.offset_tol_m) {
-      continue;
-    }
-    const internal::Segment& s = seg.segments[static_cast<std::size_t>(built.segment[*f.id])];
-    f.working_surface = extent.outer.size() < 3 || brep::contains(extent, frame.toPlane(s.plane.centroid));
-  }
-}
-
-// Moves the faces' loops and planes: p' = T * p.
-void transformFaces(std::vector<brep::FaceInput>& faces, const Eigen::Isometry3d& T) {
-  for (auto& f : faces) {
-    for (auto& p : f.outer) p = T * p;
-    for (auto& hole : f.holes) {
-      for (auto& p : hole) p = T * p;
-    }
-    if (f.plane) {
-      const Vec3 n = T.linear() * f.plane->normal;
-      f.plane = brep::Plane{n, f.plane->offset_m + n.dot(T.translation())};
-    }
-  }
-}
-
-// The face ID of each pixel (that of the first face of its segment), the share of the measured pixels
-// on a face, and the statistics of each face of the built B-Rep.
-void labelsAndStats(const OrganizedCloud& cloud, const internal::Segmentation& seg, const BuiltFaces& built,
-                    ReconstructResult& res) {
-  const std::vector<brep::FaceInput>& faces = built.faces;
-  res.labels.assign(seg.labels.size(), brep::kNoFace);
-  std::vector<brep::FaceId> seg_face(seg.segments.size(), brep::kNoFace);
-  for (std::size_t k = 0; k < faces.size(); ++k) {
-    auto& slot = seg_face[static_cast<std::size_t>(built.segment[k])];
-    if (slot == brep::kNoFace) slot = *faces[k].id;
-  }
-  std::uint64_t measured = 0, on_face = 0, bridged = 0;
-  for (std::size_t i = 0; i < seg.labels.size(); ++i) {
-    if (seg.labels[i] >= 0) res.labels[i] = seg_face[static_cast<std::size_t>(seg.labels[i])];
-    const bool has_depth = OrganizedCloud::valid(cloud.points[i]);
-    measured += has_depth ? 1 : 0;
-    if (res.labels[i] != brep::kNoFace) (has_depth ? on_face : bridged) += 1;
-  }
-  res.measured_px = measured;
-  res.bridged_px = bridged;
-  res.coverage = measured > 0 ? static_cast<double>(on_face) / static_cast<double>(measured) : 0.0;
-  for (std::size_t f = 0; f < res.brep.faces().size(); ++f) {
-    const brep::Face& face = res.brep.faces()[f];
-    const auto k = static_cast<std::size_t>(std::find_if(faces.begin(), faces.end(), [&](const brep::FaceInput& in) {
-                                              return *in.id == face.id;
-                                            }) - faces.begin());
-    const internal::Segment& s = seg.segments[static_cast<std::size_t>(built.segment[k])];
-    FaceStats st;
-    st.id = face.id;
-    st.pixel_count = s.pixels;
-    st.rms_m = s.plane.rms_m;
-    st.mean_depth_m = s.plane.centroid.z();
-    st.neighbours = res.brep.adjacency()[f].size();
-    st.working_surface = face.working_surface;
-    res.stats.push_back(st);
-  }
-}
-
 }  // namespace
 
-ReconstructResult reconstruct(const OrganizedCloud& cloud_cam, const ReconstructParams& params,
-                              const std::optional<TableConfig>& table, const std::optional<Eigen::Isometry3d>& T_world_cam) {
-  using Clock = std::chrono::steady_clock;
-  checkCloud(cloud_cam, params.limits);
-  if (params.segmentation.min_segment_px < 1 || !(params.faces.snap_tol_m > 0)) {
-    throw Error("reconstruct: min_segment_px must be ≥ 1 and snap_tol_m > 0");
-  }
-  const sensor::PinholeCamera K = cloud_cam.intrinsics ? *cloud_cam.intrinsics : estimateIntrinsics(cloud_cam);
-  ReconstructResult res;
-  res.width = cloud_cam.width;
-  res.height = cloud_cam.height;
-  const auto t0 = Clock::now();
-  const internal::Segmentation seg = internal::segmentPlanes(cloud_cam, params.segmentation);
-  const auto t1 = Clock::now();
-  if (fault::trip(fault::Site::kReconstruction)) throw Error("reconstruct: injected fault after segmentation");
-  res.dropped_small = seg.dropped_small;
-  FaceBuilder builder(cloud_cam, seg, K, params.faces, res);
-  BuiltFaces built = builder.run();
-  for (std::size_t k = 0; k < built.faces.size(); ++k) built.faces[k].id = static_cast<brep::FaceId>(k);
-  if (table) markWorkingSurfaces(built, seg, *table, T_world_cam);
-  // Built in the frame it is returned in: a loop that is only just valid could fold if the finished
-  // B-Rep were moved afterwards (seen once in a 10,000-view soak), so the builder checks it there.
-  if (T_world_cam) transformFaces(built.faces, *T_world_cam);
-  brep::BuildParams bp;
-  bp.snap_tol_m = params.faces.snap_tol_m;
-  res.brep = buildRobust(built, bp, params.validate, res.dropped_invalid, res.repaired_faces);
-  labelsAndStats(cloud_cam, seg, built, res);
-  const auto t2 = Clock::now();
-  res.segment_ms = std::chrono::duration<double, std::milli>(t1 - t0).count();
-  res.faces_ms = std::chrono::duration<double, std::milli>(t2 - t1).count();
-  return res;
+BuiltFaces buildFaces(const OrganizedCloud& cloud, const Segmentation& seg, const sensor::PinholeCamera& K,
+                      const FaceParams& params, ReconstructResult& result) {
+  FaceBuilder builder(cloud, seg, K, params, result);
+  return builder.run();
 }
 
-std::string describe(const ReconstructParams& p) {
-  const SegmentationParams& s = p.segmentation;
-  const FaceParams& f = p.faces;
-  return fmt::format(
-      "segmentation: cell_size_px={} cell_valid_fraction={} sigma(z)={}+{}*z^2 m cell_rms_max_sigma={} "
-      "grow_angle_max_rad={} grow_dist_max_sigma={} min_region_cells={} merge_angle_max_rad={} "
-      "merge_rms_max_sigma={} merge_angle_sigma_k={} merge_angle_cap_rad={} merge_gap_cells={} pixel_dist_max_sigma={} min_segment_px={} strip_max_px={} strip_border_fraction={} "
-      "gap_fill_px={} gap_fill_dist_max_sigma={} bridge_gap_px={}\n"
-      "faces: simplify_tol={}+{}*z m crease_angle_min_rad={} crease_gap={}+{}*z^2 m crease_fraction_min={} "
-      "corner_dist_max_m={} min_area_m2={} min_hole_area_m2={} max_incidence_rad={} snap_tol_m={}\n"
-      "limits: depth ({}, {}] m, validate={}\n",
-      s.cell_size_px, s.cell_valid_fraction, s.sigma_min_m, s.sigma_k_per_m, s.cell_rms_max_sigma, s.grow_angle_max_rad,
-      s.grow_dist_max_sigma, s.min_region_cells, s.merge_angle_max_rad, s.merge_rms_max_sigma,
-      s.merge_angle_sigma_k, s.merge_angle_cap_rad, s.merge_gap_cells, s.pixel_dist_max_sigma,
-      s.min_segment_px, s.strip_max_px, s.strip_border_fraction, s.gap_fill_px, s.gap_fill_dist_max_sigma, s.bridge_gap_px, f.simplify_tol_m, f.simplify_tol_per_m, f.crease_angle_min_rad, f.crease_gap_m,
-      f.crease_gap_per_m2, f.crease_fraction_min, f.corner_dist_max_m, f.min_area_m2, f.min_hole_area_m2, f.max_incidence_rad, f.snap_tol_m,
-      p.limits.depth_min_m, p.limits.depth_max_m, p.validate);
-}
-
-}  // namespace facet::recon
+}  // namespace facet::recon::internal

@@ -48,7 +48,8 @@ PcdHeader readHeader(const std::filesystem::path& path, std::ifstream& in) {
   while (std::getline(in, line)) {
     if (!line.empty() && line.back() == '\r') line.pop_back();
     if (!line.empty() && line[0] == '#') continue;
-    if (line.empty() || std::isspace(static_cast<unsigned char>(line[0])) != 0 || line.find('\0') != std::string::npos) {
+    if (line.empty() || std::isspace(static_cast<unsigned char>(line[0])) != 0 ||
+        line.find('\0') != std::string::npos) {
       throw Error(fmt::format("{}: not a PCD file (blank, indented or binary line in the header)", path.string()),
                   ErrorCode::kInvalidFile);
     }
@@ -105,8 +106,8 @@ PcdHeader readHeader(const std::filesystem::path& path, std::ifstream& in) {
       char next[9] = {0};
       in.read(next, sizeof next);
       const std::string start(next, static_cast<std::size_t>(in.gcount()));
-      for (const char* k : {"#", "VERSION", "FIELDS", "SIZE", "TYPE", "COUNT", "WIDTH", "HEIGHT", "VIEWPOINT", "POINTS",
-                            "DATA"}) {
+      for (const char* k :
+           {"#", "VERSION", "FIELDS", "SIZE", "TYPE", "COUNT", "WIDTH", "HEIGHT", "VIEWPOINT", "POINTS", "DATA"}) {
         if (start.rfind(k, 0) == 0) {
           throw Error(fmt::format("{}: PCD data starts with '{}', which PCL would read as another header line",
                                   path.string(), k),
@@ -156,13 +157,9 @@ std::size_t lzfDecompress(const std::vector<std::uint8_t>& in, std::vector<std::
   return op;
 }
 
-}  // namespace
-
-OrganizedCloud loadPcd(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error(fmt::format("{}: cannot open the PCD file", path.string()), ErrorCode::kInvalidFile);
-  const PcdHeader h = readHeader(path, in);
-  const std::string name = path.string();
+// The header's fields, sizes, types and counts agree, and the cloud's size is within what facet
+// reads; returns the count of each field (1 where the header has no COUNT line).
+std::vector<int> checkedCounts(const PcdHeader& h, const std::string& name) {
   if (h.fields.empty() || h.size.size() != h.fields.size() || h.type.size() != h.fields.size()) {
     throw Error(fmt::format("{}: PCD header is inconsistent ({} fields, {} sizes, {} types)", name, h.fields.size(),
                             h.size.size(), h.type.size()),
@@ -188,6 +185,11 @@ OrganizedCloud loadPcd(const std::filesystem::path& path) {
     throw Error(fmt::format("{}: PCD POINTS {} is not WIDTH x HEIGHT = {} x {}", name, h.points, h.width, h.height),
                 ErrorCode::kInvalidFile);
   }
+  return count;
+}
+
+// Fields x, y and z are there, each a float of 4 or 8 bytes.
+void checkXyzFields(const PcdHeader& h, const std::string& name) {
   for (const char* f : {"x", "y", "z"}) {
     bool found = false;
     for (std::size_t k = 0; k < h.fields.size(); ++k) {
@@ -200,6 +202,15 @@ OrganizedCloud loadPcd(const std::filesystem::path& path) {
     }
     if (!found) throw Error(fmt::format("{}: PCD file has no field '{}'", name, f), ErrorCode::kInvalidFile);
   }
+}
+
+// The size of one point: its bytes and its values, every field's SIZE, TYPE and COUNT checked.
+struct PointSize {
+  std::size_t bytes = 0;
+  std::size_t values = 0;
+};
+
+PointSize pointSize(const PcdHeader& h, const std::vector<int>& count, const std::string& name) {
   std::size_t point_size = 0;
   std::size_t values_per_point = 0;
   for (std::size_t k = 0; k < h.fields.size(); ++k) {
@@ -216,14 +227,19 @@ OrganizedCloud loadPcd(const std::filesystem::path& path) {
     point_size += static_cast<std::size_t>(s * count[k]);
     values_per_point += static_cast<std::size_t>(count[k]);
   }
-  const auto npts = static_cast<std::size_t>(h.width) * static_cast<std::size_t>(h.height);
+  return {point_size, values_per_point};
+}
+
+// The file holds enough data for `npts` points of the DATA kind, which must be one facet reads.
+void checkDataSize(std::ifstream& in, const PcdHeader& h, std::size_t npts, std::size_t point_size,
+                   std::size_t values_per_point, const std::string& name) {
   in.seekg(0, std::ios::end);
   const auto file_size = static_cast<std::size_t>(in.tellg());
   const std::size_t remaining = file_size - std::min(file_size, h.data_offset);
   if (h.data == "binary") {
     if (remaining < npts * point_size) {
-      throw Error(fmt::format("{}: PCD file is truncated: {} data bytes, {} points of {} bytes need {}", name, remaining,
-                              npts, point_size, npts * point_size),
+      throw Error(fmt::format("{}: PCD file is truncated: {} data bytes, {} points of {} bytes need {}", name,
+                              remaining, npts, point_size, npts * point_size),
                   ErrorCode::kInvalidFile);
     }
   } else if (h.data == "binary_compressed") {
@@ -239,14 +255,15 @@ OrganizedCloud loadPcd(const std::filesystem::path& path) {
                   ErrorCode::kInvalidFile);
     }
     if (remaining - 8 < sizes[0]) {
-      throw Error(fmt::format("{}: PCD file is truncated: {} of {} compressed bytes present", name, remaining - 8,
-                              sizes[0]),
-                  ErrorCode::kInvalidFile);
+      throw Error(
+          fmt::format("{}: PCD file is truncated: {} of {} compressed bytes present", name, remaining - 8, sizes[0]),
+          ErrorCode::kInvalidFile);
     }
     // LZF turns 3 bytes into at most 264: a file that claims more is broken, and PCL would allocate it.
     if (sizes[1] > 100ull * sizes[0] + 1024) {
-      throw Error(fmt::format("{}: PCD compressed data of {} bytes cannot unpack to {} bytes", name, sizes[0], sizes[1]),
-                  ErrorCode::kInvalidFile);
+      throw Error(
+          fmt::format("{}: PCD compressed data of {} bytes cannot unpack to {} bytes", name, sizes[0], sizes[1]),
+          ErrorCode::kInvalidFile);
     }
   } else if (h.data == "ascii") {
     // Every value takes at least one character and a separator.
@@ -258,84 +275,126 @@ OrganizedCloud loadPcd(const std::filesystem::path& path) {
   } else {
     throw Error(fmt::format("{}: unknown PCD DATA kind '{}'", name, h.data), ErrorCode::kInvalidFile);
   }
-  // The body is read here from the checked header, not by PCL: PCL 1.13's PCDReader crashed on fuzzed
-  // files that pass every check above (docs/bad_inputs.md).
-  std::vector<std::size_t> field_offset(h.fields.size());  // byte offset of each field inside a point
+}
+
+// Where x, y and z lie in a point.
+struct XyzLayout {
+  std::vector<std::size_t> field_offset;  // byte offset of each field inside a point
+  std::size_t xyz[3] = {0, 0, 0};         // the fields of x, y and z
+};
+
+XyzLayout xyzLayout(const PcdHeader& h, const std::vector<int>& count) {
+  XyzLayout layout;
+  layout.field_offset.resize(h.fields.size());
   for (std::size_t k = 1; k < h.fields.size(); ++k) {
-    field_offset[k] = field_offset[k - 1] + static_cast<std::size_t>(h.size[k - 1] * count[k - 1]);
+    layout.field_offset[k] = layout.field_offset[k - 1] + static_cast<std::size_t>(h.size[k - 1] * count[k - 1]);
   }
-  std::size_t xyz[3] = {0, 0, 0};
   for (int c = 0; c < 3; ++c) {
     const char* axis = c == 0 ? "x" : c == 1 ? "y" : "z";
-    xyz[c] = static_cast<std::size_t>(std::find(h.fields.begin(), h.fields.end(), axis) - h.fields.begin());
+    layout.xyz[c] = static_cast<std::size_t>(std::find(h.fields.begin(), h.fields.end(), axis) - h.fields.begin());
   }
+  return layout;
+}
+
+void store(OrganizedCloud& cloud, std::size_t i, int c, double value) {
+  cloud.points[i][c] = static_cast<float>(value);
+}
+
+double fromBytes(const PcdHeader& h, const std::uint8_t* p, std::size_t k) {
+  if (h.size[k] == 4) {
+    float f;
+    std::memcpy(&f, p, sizeof f);
+    return static_cast<double>(f);
+  }
+  double d;
+  std::memcpy(&d, p, sizeof d);
+  return d;
+}
+
+// The body as text: x, y and z parsed from their places among a point's values.
+void readAsciiBody(std::ifstream& in, const std::vector<int>& count, const XyzLayout& layout, std::size_t npts,
+                   std::size_t values_per_point, const std::string& name, OrganizedCloud& cloud) {
+  std::vector<std::size_t> value_index(3);  // index of x / y / z among a point's values
+  for (int c = 0; c < 3; ++c) {
+    std::size_t v = 0;
+    for (std::size_t k = 0; k < layout.xyz[c]; ++k) v += static_cast<std::size_t>(count[k]);
+    value_index[static_cast<std::size_t>(c)] = v;
+  }
+  std::string token;
+  for (std::size_t i = 0; i < npts; ++i) {
+    for (std::size_t v = 0; v < values_per_point; ++v) {
+      if (!(in >> token)) {
+        throw Error(fmt::format("{}: PCD file is truncated: text ends at point {} of {}", name, i, npts),
+                    ErrorCode::kInvalidFile);
+      }
+      for (int c = 0; c < 3; ++c) {
+        if (value_index[static_cast<std::size_t>(c)] != v) continue;
+        char* end = nullptr;
+        const double value = std::strtod(token.c_str(), &end);
+        if (end == token.c_str() || *end != '\0') {
+          throw Error(fmt::format("{}: PCD point {}: '{}' is not a number", name, i, token.substr(0, 20)),
+                      ErrorCode::kInvalidFile);
+        }
+        store(cloud, i, c, value);
+      }
+    }
+  }
+}
+
+// The body as bytes: binary (points one after another) or binary_compressed (LZF of the fields one
+// after another, a structure of arrays); x, y and z decoded from their fields.
+void readBinaryBody(std::ifstream& in, const PcdHeader& h, const std::vector<int>& count, const XyzLayout& layout,
+                    std::size_t npts, std::size_t point_size, const std::string& name, OrganizedCloud& cloud) {
+  std::vector<std::uint8_t> body;
+  if (h.data == "binary") {
+    body.resize(npts * point_size);
+    in.read(reinterpret_cast<char*>(body.data()), static_cast<std::streamsize>(body.size()));
+  } else {  // binary_compressed: LZF of the fields one after another (structure of arrays)
+    std::uint32_t sizes[2] = {0, 0};
+    in.read(reinterpret_cast<char*>(sizes), 8);
+    std::vector<std::uint8_t> packed(sizes[0]);
+    in.read(reinterpret_cast<char*>(packed.data()), static_cast<std::streamsize>(packed.size()));
+    body.resize(sizes[1]);
+    if (!in || lzfDecompress(packed, body) != body.size()) {
+      throw Error(fmt::format("{}: PCD compressed data is corrupt (LZF does not unpack to {} bytes)", name, sizes[1]),
+                  ErrorCode::kInvalidFile);
+    }
+  }
+  if (!in) throw Error(fmt::format("{}: PCD data could not be read", name), ErrorCode::kInvalidFile);
+  const bool soa = h.data == "binary_compressed";
+  for (int c = 0; c < 3; ++c) {
+    const std::size_t k = layout.xyz[c];
+    const std::size_t stride = soa ? static_cast<std::size_t>(h.size[k] * count[k]) : point_size;
+    const std::size_t start = soa ? layout.field_offset[k] * npts : layout.field_offset[k];
+    for (std::size_t i = 0; i < npts; ++i) store(cloud, i, c, fromBytes(h, body.data() + start + i * stride, k));
+  }
+}
+
+}  // namespace
+
+OrganizedCloud loadPcd(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Error(fmt::format("{}: cannot open the PCD file", path.string()), ErrorCode::kInvalidFile);
+  const PcdHeader h = readHeader(path, in);
+  const std::string name = path.string();
+  const std::vector<int> count = checkedCounts(h, name);
+  checkXyzFields(h, name);
+  const PointSize point = pointSize(h, count, name);
+  const auto npts = static_cast<std::size_t>(h.width) * static_cast<std::size_t>(h.height);
+  checkDataSize(in, h, npts, point.bytes, point.values, name);
+  // The body is read here from the checked header, not by PCL: PCL 1.13's PCDReader crashed on fuzzed
+  // files that pass every check above (docs/bad_inputs.md).
+  const XyzLayout layout = xyzLayout(h, count);
   OrganizedCloud cloud;
   cloud.width = static_cast<int>(h.width);
   cloud.height = static_cast<int>(h.height);
   cloud.points.resize(npts);
-  auto store = [&](std::size_t i, int c, double value) { cloud.points[i][c] = static_cast<float>(value); };
-  auto fromBytes = [&](const std::uint8_t* p, std::size_t k) {
-    if (h.size[k] == 4) {
-      float f;
-      std::memcpy(&f, p, sizeof f);
-      return static_cast<double>(f);
-    }
-    double d;
-    std::memcpy(&d, p, sizeof d);
-    return d;
-  };
   in.clear();
   in.seekg(static_cast<std::streamoff>(h.data_offset));
   if (h.data == "ascii") {
-    std::vector<std::size_t> value_index(3);  // index of x / y / z among a point's values
-    for (int c = 0; c < 3; ++c) {
-      std::size_t v = 0;
-      for (std::size_t k = 0; k < xyz[c]; ++k) v += static_cast<std::size_t>(count[k]);
-      value_index[static_cast<std::size_t>(c)] = v;
-    }
-    std::string token;
-    for (std::size_t i = 0; i < npts; ++i) {
-      for (std::size_t v = 0; v < values_per_point; ++v) {
-        if (!(in >> token)) {
-          throw Error(fmt::format("{}: PCD file is truncated: text ends at point {} of {}", name, i, npts),
-                      ErrorCode::kInvalidFile);
-        }
-        for (int c = 0; c < 3; ++c) {
-          if (value_index[static_cast<std::size_t>(c)] != v) continue;
-          char* end = nullptr;
-          const double value = std::strtod(token.c_str(), &end);
-          if (end == token.c_str() || *end != '\0') {
-            throw Error(fmt::format("{}: PCD point {}: '{}' is not a number", name, i, token.substr(0, 20)),
-                        ErrorCode::kInvalidFile);
-          }
-          store(i, c, value);
-        }
-      }
-    }
+    readAsciiBody(in, count, layout, npts, point.values, name, cloud);
   } else {
-    std::vector<std::uint8_t> body;
-    if (h.data == "binary") {
-      body.resize(npts * point_size);
-      in.read(reinterpret_cast<char*>(body.data()), static_cast<std::streamsize>(body.size()));
-    } else {  // binary_compressed: LZF of the fields one after another (structure of arrays)
-      std::uint32_t sizes[2] = {0, 0};
-      in.read(reinterpret_cast<char*>(sizes), 8);
-      std::vector<std::uint8_t> packed(sizes[0]);
-      in.read(reinterpret_cast<char*>(packed.data()), static_cast<std::streamsize>(packed.size()));
-      body.resize(sizes[1]);
-      if (!in || lzfDecompress(packed, body) != body.size()) {
-        throw Error(fmt::format("{}: PCD compressed data is corrupt (LZF does not unpack to {} bytes)", name, sizes[1]),
-                    ErrorCode::kInvalidFile);
-      }
-    }
-    if (!in) throw Error(fmt::format("{}: PCD data could not be read", name), ErrorCode::kInvalidFile);
-    const bool soa = h.data == "binary_compressed";
-    for (int c = 0; c < 3; ++c) {
-      const std::size_t k = xyz[c];
-      const std::size_t stride = soa ? static_cast<std::size_t>(h.size[k] * count[k]) : point_size;
-      const std::size_t start = soa ? field_offset[k] * npts : field_offset[k];
-      for (std::size_t i = 0; i < npts; ++i) store(i, c, fromBytes(body.data() + start + i * stride, k));
-    }
+    readBinaryBody(in, h, count, layout, npts, point.bytes, name, cloud);
   }
   for (auto& p : cloud.points) {
     if (!p.allFinite()) p.setConstant(std::numeric_limits<float>::quiet_NaN());

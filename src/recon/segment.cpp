@@ -437,7 +437,7 @@ bool applyMerges(const SegmentationParams& p, Regions& regions, UnionFind& uf, s
 
 // Step 3: merge regions whose joint plane still fits (PEAC's criterion, by normalised MSE), best first,
 // until nothing merges. Three departures from a plain joint-fit test, so that a noisy or far plane
-// that the grid cut into a mosaic of cell-sized regions comes out whole (issue 13):
+// that the grid cut into a mosaic of cell-sized regions comes out whole:
 // - the normals may differ by merge_angle_sigma_k standard deviations of their fits' normal
 //   uncertainty (large for small regions at depth, where σ(z) is of the order of a cell), not only
 //   by merge_angle_max_rad, but never by more than merge_angle_cap_rad (creases stay apart);

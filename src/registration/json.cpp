@@ -4,6 +4,7 @@
 #include <limits>
 #include <numbers>
 
+#include "core/file_error.hpp"
 #include "core/json_util.hpp"
 #include "facet/core/error.hpp"
 #include "registration/params_json.hpp"
@@ -38,9 +39,10 @@ RegistrationParams paramsFromJson(const nlohmann::json& j, const std::string& co
     p.seed = static_cast<std::uint64_t>(json::integer(*it, 0, std::numeric_limits<std::int64_t>::max(), context + ".seed"));
   }
   try {
-    p.check();
+    // A value out of range in the file makes it a bad file (kInvalidFile), as the header says.
+    core::asFileError([&] { p.check(); });
   } catch (const Error& e) {
-    throw Error(fmt::format("{}: {}", context, e.what()), ErrorCode::kInvalidFile);
+    throw e.withContext(context);
   }
   return p;
 }

@@ -139,7 +139,7 @@ SensorConfig loadSensorConfig(const std::filesystem::path& path) {
     c.camera.check();
     c.limits.check();
   } catch (const Error& e) {
-    throw Error(fmt::format("{}: {}", ctx, e.what()));
+    throw e.withContext(ctx);
   }
   return c;
 }

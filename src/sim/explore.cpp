@@ -40,8 +40,8 @@ std::string candidateKey(const RobotSetup& robot, const TableSpec& table, const 
 // explains are those η-corresponding to one of its faces (the facet recogniser lists its own), and
 // its views are those in which the oracle reported it (its ids are stable per placement), so the
 // planner's confidence rule (PlannerParams::confident_views) applies to it as to the tracker's.
-std::vector<recog::Recognition> recognitionsOf(const std::vector<update::Hypothesis>& hypotheses, const brep::BRep& world,
-                                               const brep::ObjectDatabase& database, const change::CorrespondenceParams& eta,
+std::vector<recog::Recognition> recognitionsOf(const std::vector<scene::Hypothesis>& hypotheses, const brep::BRep& world,
+                                               const brep::ObjectDatabase& database, const scene::CorrespondenceParams& eta,
                                                const std::map<std::uint32_t, int>& views_of) {
   std::vector<recog::Recognition> out;
   for (const auto& h : hypotheses) {
@@ -54,7 +54,7 @@ std::vector<recog::Recognition> recognitionsOf(const std::vector<update::Hypothe
       for (const auto& f : world.faces()) {
         if (f.working_surface) continue;
         const bool explained = std::any_of(placed.faces().begin(), placed.faces().end(), [&](const brep::Face& g) {
-          return f.plane.normal.dot(g.plane.normal) >= std::cos(eta.normal_angle_max_rad) && change::correspond(f, world, g, placed, eta);
+          return f.plane.normal.dot(g.plane.normal) >= std::cos(eta.normal_angle_max_rad) && scene::correspond(f, world, g, placed, eta);
         });
         if (explained) r.explained_faces.push_back(f.id);
       }

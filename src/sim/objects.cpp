@@ -221,7 +221,7 @@ brep::ObjectDatabase builtinObjects() {
                                    {}},
                           0.055));
   // Curved objects, finely tessellated so the reconstruction cuts them into different patches from
-  // view to view (issue 13): what real cans, mugs and bowls do to the segmentation.
+  // view to view: what real cans, mugs and bowls do to the segmentation.
   o.add(finish("can", "can 66 mm x 110 mm, a 40-sided cylinder (curved), 42 faces",
                      shapes::prism(Polygon2{shapes::regularPolygon(40, 0.033), {}}, 0.11), true));
   o.add(finish("mug", "mug 90 mm x 95 mm, a 32-sided cylinder with a C-shaped handle (curved, concave), 44 faces",

@@ -9,6 +9,7 @@
 #include <numbers>
 #include <random>
 
+#include "core/file_error.hpp"
 #include "core/json_util.hpp"
 #include "facet/calib/hand_eye_sim.hpp"
 #include "facet/core/error.hpp"
@@ -32,7 +33,7 @@ std::uint64_t stream(std::uint64_t seed, std::uint64_t s) {
 
 // Encoder reading of q: Gaussian per joint, kept inside the limits (the controller never reports
 // an angle beyond them).
-Eigen::VectorXd readEncoders(const calib::RobotModel& robot, const Eigen::VectorXd& q_rad, double sigma_rad, std::mt19937_64& rng) {
+Eigen::VectorXd readEncoders(const robot::RobotModel& robot, const Eigen::VectorXd& q_rad, double sigma_rad, std::mt19937_64& rng) {
   Eigen::VectorXd q = q_rad;
   if (sigma_rad <= 0) return q;
   std::normal_distribution<double> n(0.0, sigma_rad);
@@ -137,11 +138,11 @@ std::string describePoseError(const PoseErrorSummary& e) {
   return s;
 }
 
-PoseErrorModel::PoseErrorModel(const calib::RobotModel& robot, const Eigen::Isometry3d& T_flange_cam, const PoseErrorParams& params,
+PoseErrorModel::PoseErrorModel(const robot::RobotModel& robot, const Eigen::Isometry3d& T_flange_cam, const PoseErrorParams& params,
                                std::uint64_t seed)
     : params_(params), true_robot_(robot), reported_robot_(robot), true_X_(T_flange_cam), reported_X_(T_flange_cam) {
   params_.check();
-  calib::validateRobotModel(robot);
+  robot::validateRobotModel(robot);
   const double s = params_.scale;
   std::mt19937_64 dh_rng(stream(seed, kDhStream));
   std::normal_distribution<double> length(0.0, 1.0), angle(0.0, 1.0);
@@ -169,7 +170,7 @@ PoseErrorModel::PoseErrorModel(const calib::RobotModel& robot, const Eigen::Isom
     hp.compute_covariance = false;  // only X is used
     hand_eye_ = calib::calibrateHandEye(obs, hp);
   } catch (const Error& e) {
-    throw Error(fmt::format("pose_error: the hand-eye calibration on simulated dots failed: {}", e.what()), e.code());
+    throw e.withContext("pose_error: the hand-eye calibration on simulated dots failed");
   }
   reported_X_ = hand_eye_->T_flange_cam;
 }
@@ -177,10 +178,10 @@ PoseErrorModel::PoseErrorModel(const calib::RobotModel& robot, const Eigen::Isom
 PoseErrorModel::Poses PoseErrorModel::poses(const Eigen::Isometry3d& T_world_base, const Eigen::VectorXd& q_rad,
                                             std::uint64_t view_seed) const {
   Poses p;
-  p.T_world_cam_true = T_world_base * calib::forwardKinematics(true_robot_, q_rad) * true_X_;
+  p.T_world_cam_true = T_world_base * robot::forwardKinematics(true_robot_, q_rad) * true_X_;
   std::mt19937_64 rng(view_seed);
   p.q_reported_rad = readEncoders(true_robot_, q_rad, params_.scale * params_.joint_sigma_deg * kDegToRad, rng);
-  p.T_world_cam_reported = T_world_base * calib::forwardKinematics(reported_robot_, p.q_reported_rad) * reported_X_;
+  p.T_world_cam_reported = T_world_base * robot::forwardKinematics(reported_robot_, p.q_reported_rad) * reported_X_;
   return p;
 }
 
@@ -207,9 +208,10 @@ PoseErrorParams parsePoseError(const nlohmann::json& j, const std::string& ctx) 
     p.hand_eye_views = static_cast<int>(json::integer(*it, 3, 1000, ctx + ": hand_eye_views"));
   p.hand_eye_dot_sigma_px = json::numberOr(j, "hand_eye_dot_sigma_px", p.hand_eye_dot_sigma_px, ctx);
   try {
-    p.check();
+    // A value out of range in the file makes it a bad file (kInvalidFile), as the header says.
+    core::asFileError([&] { p.check(); });
   } catch (const Error& e) {
-    throw Error(fmt::format("{}: {}", ctx, e.what()), ErrorCode::kInvalidFile);
+    throw e.withContext(ctx);
   }
   return p;
 }

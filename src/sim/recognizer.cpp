@@ -10,7 +10,7 @@ namespace facet::sim {
 namespace {
 
 // Cheap tests before η (which intersects polygons): normals and plane distance.
-bool maybe(const brep::Face& f, const brep::Face& g, const change::CorrespondenceParams& eta) {
+bool maybe(const brep::Face& f, const brep::Face& g, const scene::CorrespondenceParams& eta) {
   if (f.plane.normal.dot(g.plane.normal) < std::cos(eta.normal_angle_max_rad)) return false;
   if (std::abs(f.plane.signedDistance(g.centroid)) > eta.plane_distance_max_m &&
       std::abs(g.plane.signedDistance(f.centroid)) > eta.plane_distance_max_m)
@@ -22,13 +22,13 @@ std::string key(const PlacedObject& p) { return fmt::format("{}#{}", p.object, p
 
 }  // namespace
 
-ObjectMatch matchObject(const PlacedObject& placed, const brep::BRep& world, const change::CorrespondenceParams& eta) {
+ObjectMatch matchObject(const PlacedObject& placed, const brep::BRep& world, const scene::CorrespondenceParams& eta) {
   ObjectMatch m;
   for (const auto& g : placed.faces_world.faces()) {
     m.total_area_m2 += g.area_m2;
     for (const auto& f : world.faces()) {
       if (f.working_surface || !maybe(f, g, eta)) continue;
-      if (change::correspond(f, world, g, placed.faces_world, eta)) {
+      if (scene::correspond(f, world, g, placed.faces_world, eta)) {
         m.model_faces.push_back(g.id);
         m.matched_area_m2 += g.area_m2;
         break;
@@ -39,11 +39,11 @@ ObjectMatch matchObject(const PlacedObject& placed, const brep::BRep& world, con
 }
 
 std::vector<brep::FaceId> explainedFaces(const PlacedObject& placed, const brep::BRep& world,
-                                         const change::CorrespondenceParams& eta) {
+                                         const scene::CorrespondenceParams& eta) {
   std::vector<brep::FaceId> out;
   for (const auto& f : world.faces()) {
     for (const auto& g : placed.faces_world.faces()) {
-      if (maybe(f, g, eta) && change::correspond(f, world, g, placed.faces_world, eta)) {
+      if (maybe(f, g, eta) && scene::correspond(f, world, g, placed.faces_world, eta)) {
         out.push_back(f.id);
         break;
       }
@@ -64,21 +64,21 @@ std::string SimulatedRecognizer::placementOf(std::uint32_t id) const {
   return "?";
 }
 
-std::vector<update::Hypothesis> SimulatedRecognizer::recognise(const brep::BRep& world,
+std::vector<scene::Hypothesis> SimulatedRecognizer::recognise(const brep::BRep& world,
                                                                const std::vector<PlacedObject>& candidates,
-                                                               const change::CorrespondenceParams& eta,
+                                                               const scene::CorrespondenceParams& eta,
                                                                std::uint64_t seed) {
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> unit(0.0, 1.0);
   std::normal_distribution<double> gauss(0.0, 1.0);
-  std::vector<update::Hypothesis> out;
+  std::vector<scene::Hypothesis> out;
   for (const auto& p : candidates) {
     const ObjectMatch m = matchObject(p, world, eta);
     const bool enough = static_cast<int>(m.model_faces.size()) >= params_.min_faces &&
                         m.matched_area_m2 >= params_.min_area_fraction * m.total_area_m2;
     const double miss = unit(rng), dx = gauss(rng), dy = gauss(rng), dyaw = gauss(rng);
     if (!enough || miss < params_.miss_rate) continue;
-    update::Hypothesis h;
+    scene::Hypothesis h;
     h.id = idOf(p);
     h.model = p.model;
     // Shift in the table plane and turn about the object's own vertical axis.
@@ -89,10 +89,10 @@ std::vector<update::Hypothesis> SimulatedRecognizer::recognise(const brep::BRep&
   return out;
 }
 
-std::vector<update::Hypothesis> SimulatedRecognizer::groundTruth(const std::vector<PlacedObject>& present) {
-  std::vector<update::Hypothesis> out;
+std::vector<scene::Hypothesis> SimulatedRecognizer::groundTruth(const std::vector<PlacedObject>& present) {
+  std::vector<scene::Hypothesis> out;
   for (const auto& p : present) {
-    update::Hypothesis h;
+    scene::Hypothesis h;
     h.id = idOf(p);
     h.model = p.model;
     h.T_world_model = p.T_world_object;

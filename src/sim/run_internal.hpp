@@ -1,10 +1,12 @@
 #pragma once
-// Internal to sim: what run.cpp (the scenario loop, the evaluation) and explore.cpp (the planner in
-// that loop) share. Runner::Impl lives here so that both files implement Runner's members.
+// Internal to sim: what run.cpp (the scenario loop), explore.cpp (the planner in that loop) and
+// evaluation.cpp (the evaluation over scenes and seeds) share. Runner::Impl lives here so that both
+// run.cpp and explore.cpp implement Runner's members.
 #include <facet/nbv/planner.hpp>
 #include <facet/sim/run.hpp>
 #include <facet/tracker/tracker.hpp>
 
+#include <chrono>
 #include <cstdint>
 #include <functional>
 #include <map>
@@ -17,6 +19,10 @@
 namespace facet::sim::detail {
 
 std::uint64_t mix(std::uint64_t a, std::uint64_t b);
+
+// The stage timer of the scenario loop and the evaluation: milliseconds since `t`.
+using Clock = std::chrono::steady_clock;
+double msSince(Clock::time_point t);
 
 // What poseError needs of a model, computed once per model and Runner (symmetryGroup is not cheap).
 struct ModelFrame {
@@ -38,9 +44,9 @@ class ModelFrames {
 // What a view source sees of the run when it picks the next view.
 struct RunSoFar {
   const SceneTracker& tracker;
-  const std::vector<update::Hypothesis>& hypotheses;  // the recogniser's after the last view (either kind)
+  const std::vector<scene::Hypothesis>& hypotheses;  // the recogniser's after the last view (either kind)
   RecognizerKind recognizer;
-  const std::vector<ViewResult>& views;                // taken so far
+  const std::vector<ViewResult>& views;  // taken so far
 };
 
 struct NextView {
@@ -85,8 +91,8 @@ struct RunnerImplBase {
 // Both runs of a scene (dynamic, static) under the runner's current seed.
 using RunPair = std::function<std::pair<ScenarioResult, ScenarioResult>(const Scenario& scene)>;
 // The evaluation loop of evaluate and evaluateExplore: for each seed and scene, both runs, compared.
-EvaluationResult evaluateWith(Runner& runner, const std::vector<Scenario>& scenes, const std::vector<std::uint64_t>& seeds,
-                              const RunPair& runs,
+EvaluationResult evaluateWith(Runner& runner, const std::vector<Scenario>& scenes,
+                              const std::vector<std::uint64_t>& seeds, const RunPair& runs,
                               const std::function<void(const SceneEvaluation&, std::size_t, std::size_t)>& progress,
                               const EvaluationWorlds& worlds = {});
 

@@ -1,4 +1,5 @@
-// Scenario files (facet.scenario/1), the change script, and the built-in scenarios.
+// The change script (applyChange, initialState) and the built-in scenarios: the validation
+// scenarios and the evaluation scenes. The scenario files are scenario_io.cpp's.
 #include "facet/sim/scenario.hpp"
 
 #include <fmt/format.h>
@@ -8,324 +9,20 @@
 #include <numbers>
 #include <random>
 
-#include "core/json_util.hpp"
 #include "facet/core/error.hpp"
-#include "sim/pose_error_json.hpp"
 
 namespace facet::sim {
 namespace {
 
 constexpr double kDeg = std::numbers::pi / 180.0;
-using nlohmann::json;
-namespace fj = facet::json;
-
-double number(const json& j, const char* key, const std::string& ctx) {
-  const json& v = fj::field(j, key, ctx);
-  if (!v.is_number() || !std::isfinite(v.get<double>())) throw Error(fmt::format("{}: '{}' must be a finite number", ctx, key));
-  return v.get<double>();
-}
-
-Eigen::Vector2d vec2(const json& j, const char* key, const std::string& ctx) {
-  const json& v = fj::field(j, key, ctx);
-  if (!v.is_array() || v.size() != 2 || !v[0].is_number() || !v[1].is_number())
-    throw Error(fmt::format("{}: '{}' must be [x, y] in metres", ctx, key));
-  return {v[0].get<double>(), v[1].get<double>()};
-}
-
-std::vector<std::string> names(const json& j, const char* key, const std::string& ctx) {
-  std::vector<std::string> out;
-  if (!j.contains(key)) return out;
-  const json& v = j.at(key);
-  if (!v.is_array()) throw Error(fmt::format("{}: '{}' must be an array of object ids", ctx, key));
-  for (const auto& s : v) {
-    if (!s.is_string()) throw Error(fmt::format("{}: '{}' must be an array of object ids", ctx, key));
-    out.push_back(s.get<std::string>());
-  }
-  return out;
-}
-
-TablePose poseOf(const json& j, const std::string& ctx) {
-  return {number(j, "x_m", ctx), number(j, "y_m", ctx), j.contains("yaw_deg") ? number(j, "yaw_deg", ctx) * kDeg : 0.0};
-}
-
-json poseJson(const TablePose& p) {
-  return {{"x_m", p.x_m}, {"y_m", p.y_m}, {"yaw_deg", p.yaw_rad / kDeg}};
-}
-
-std::string text(const json& j, const char* key, const std::string& ctx) {
-  const json& v = fj::field(j, key, ctx);
-  if (!v.is_string()) throw Error(fmt::format("{}: '{}' must be a string", ctx, key));
-  return v.get<std::string>();
-}
-
-bool flag(const json& j, const char* key, const std::string& ctx) {
-  const json& v = fj::field(j, key, ctx);
-  if (!v.is_boolean()) throw Error(fmt::format("{}: '{}' must be true or false", ctx, key));
-  return v.get<bool>();
-}
 
 }  // namespace
-
-std::string_view recognizerName(RecognizerKind kind) {
-  switch (kind) {
-    case RecognizerKind::kFacet: return "facet";
-    case RecognizerKind::kOracle: return "oracle";
-  }
-  return "?";
-}
-
-RecognizerKind parseRecognizerKind(const std::string& name, const std::string& context) {
-  for (const auto kind : {RecognizerKind::kFacet, RecognizerKind::kOracle}) {
-    if (name == recognizerName(kind)) return kind;
-  }
-  throw Error(fmt::format("{}: recognizer '{}' is not one of facet, oracle", context, name), ErrorCode::kInvalidArgument);
-}
-
-std::string_view viewModeName(ViewMode mode) {
-  return mode == ViewMode::kPlanned ? "planned" : "fixed";
-}
-
-ViewMode parseViewMode(const std::string& name, const std::string& context) {
-  for (const auto mode : {ViewMode::kFixed, ViewMode::kPlanned}) {
-    if (name == viewModeName(mode)) return mode;
-  }
-  throw Error(fmt::format("{}: mode '{}' is not one of fixed, planned", context, name), ErrorCode::kInvalidArgument);
-}
 
 bool ViewSpec::hasPose() const { return q_rad.has_value() || (eye.has_value() && target.has_value()); }
 
 bool Expectation::empty() const {
   return removed.empty() && occluded.empty() && validated.empty() && added.empty() && !arm_added && !arm_gone &&
          !nothing_removed;
-}
-
-namespace {
-
-std::vector<Change> parseChanges(const json& cs, const std::string& ctx) {
-  if (!cs.is_array()) throw Error(fmt::format("{}: 'changes' must be an array", ctx));
-  std::vector<Change> out;
-  for (std::size_t k = 0; k < cs.size(); ++k) {
-    const std::string cctx = fmt::format("{}: changes[{}]", ctx, k);
-    Change c;
-    const std::string op = text(cs[k], "op", cctx);
-    if (op == "move") {
-      c.op = Change::Op::kMove;
-      c.object = text(cs[k], "object", cctx);
-      c.pose = poseOf(cs[k], cctx);
-      if (cs[k].contains("on")) c.on = text(cs[k], "on", cctx);
-    } else if (op == "remove") {
-      c.op = Change::Op::kRemove;
-      c.object = text(cs[k], "object", cctx);
-    } else if (op == "add") {
-      c.op = Change::Op::kAdd;
-      c.object = text(cs[k], "object", cctx);
-      c.model = text(cs[k], "model", cctx);
-      c.pose = poseOf(cs[k], cctx);
-      if (cs[k].contains("on")) c.on = text(cs[k], "on", cctx);
-    } else if (op == "arm") {
-      c.op = Change::Op::kArm;
-      c.arm_entry_xy = vec2(cs[k], "entry_xy", cctx);
-      c.arm_reach_xy = vec2(cs[k], "reach_xy", cctx);
-      if (cs[k].contains("height_m")) c.arm_height_m = number(cs[k], "height_m", cctx);
-      if (cs[k].contains("arm_shape")) c.arm_shape = parseArmShape(text(cs[k], "arm_shape", cctx), cctx);
-      if (cs[k].contains("arm_resting")) c.arm_resting = flag(cs[k], "arm_resting", cctx);
-      if (cs[k].contains("arm_holding")) c.arm_holding = text(cs[k], "arm_holding", cctx);
-    } else {
-      throw Error(fmt::format("{}: op '{}' is not one of move, remove, add, arm", cctx, op));
-    }
-    out.push_back(c);
-  }
-  return out;
-}
-
-Expectation parseExpectation(const json& e, const std::string& ectx) {
-  if (!e.is_object()) throw Error(fmt::format("{}: must be an object", ectx));
-  Expectation x;
-  x.removed = names(e, "removed", ectx);
-  x.occluded = names(e, "occluded", ectx);
-  x.validated = names(e, "validated", ectx);
-  x.added = names(e, "added", ectx);
-  x.arm_added = e.value("arm_added", false);
-  x.arm_gone = e.value("arm_gone", false);
-  x.nothing_removed = e.value("nothing_removed", false);
-  return x;
-}
-
-void parseViewPose(const json& jv, ViewSpec& v, const std::string& ctx) {
-  if (jv.contains("q_deg")) {
-    const json& q = jv["q_deg"];
-    if (!q.is_array() || q.size() != 7) throw Error(fmt::format("{}: 'q_deg' must hold 7 joint angles", ctx));
-    v.q_rad = Eigen::VectorXd(7);
-    for (std::size_t k = 0; k < 7; ++k) {
-      if (!q[k].is_number()) throw Error(fmt::format("{}: q_deg[{}] is not a number", ctx, k));
-      (*v.q_rad)(static_cast<Eigen::Index>(k)) = q[k].get<double>() * kDeg;
-    }
-  } else if (jv.contains("eye") && jv.contains("target")) {
-    v.eye = fj::toVector3(jv["eye"], ctx + ": eye");
-    v.target = fj::toVector3(jv["target"], ctx + ": target");
-  } else {
-    throw Error(fmt::format("{}: give either 'eye' and 'target' or 'q_deg'", ctx));
-  }
-}
-
-// One entry of "views". In a planned scenario the entries after the first are steps: the planner
-// picks their poses, so they hold only the changes made before them (and a label).
-ViewSpec parseView(const json& jv, std::size_t i, bool step, const std::string& ctx) {
-  if (!jv.is_object()) throw Error(fmt::format("{}: a view is a JSON object", ctx));
-  ViewSpec v;
-  v.label = jv.value("label", fmt::format("{}{}", step ? "step" : "view", i));
-  if (step) {
-    for (const char* key : {"eye", "target", "q_deg", "expect"}) {
-      if (jv.contains(key))
-        throw Error(fmt::format("{}: '{}' does not apply: in a planned scenario (\"mode\": \"planned\") the planner picks "
-                                "every view after the first; give only 'changes' here",
-                                ctx, key));
-    }
-  } else {
-    parseViewPose(jv, v, ctx);
-  }
-  if (jv.contains("changes")) v.changes = parseChanges(jv["changes"], ctx);
-  if (jv.contains("expect")) v.expect = parseExpectation(jv["expect"], ctx + ": expect");
-  return v;
-}
-
-Scenario parseScenarioText(const std::string& json_text, const std::string& context) {
-  json j;
-  try {
-    j = json::parse(json_text);
-  } catch (const json::exception& e) {  // parse_error, and out_of_range for numbers like 1e9999
-    throw Error(fmt::format("{}: not valid JSON: {}", context, e.what()));
-  }
-  if (!j.is_object()) throw Error(fmt::format("{}: a scenario is a JSON object", context));
-  if (j.contains("format") && j["format"] != "facet.scenario/1")
-    throw Error(fmt::format("{}: format '{}' is not facet.scenario/1", context, j["format"].dump()));
-  Scenario s;
-  s.name = text(j, "name", context);
-  s.description = j.value("description", "");
-  if (j.contains("table")) {
-    const Eigen::Vector2d size = vec2(j["table"], "size_m", context + ": table");
-    if (!(size.minCoeff() > 0)) throw Error(fmt::format("{}: table: size_m must be positive", context));
-    s.table = {size.x(), size.y()};
-  }
-  if (j.contains("robot") && j["robot"].contains("T_world_base"))
-    s.T_world_base = fj::toPose(j["robot"]["T_world_base"], context + ": robot.T_world_base");
-  if (j.contains("recognizer")) s.recognizer = parseRecognizerKind(text(j, "recognizer", context), context);
-  if (j.contains("pose_error")) s.pose_error = detail::parsePoseError(j["pose_error"], context + ": pose_error");
-  const json& objects = fj::field(j, "objects", context);
-  if (!objects.is_array()) throw Error(fmt::format("{}: 'objects' must be an array", context));
-  for (std::size_t i = 0; i < objects.size(); ++i) {
-    const std::string ctx = fmt::format("{}: objects[{}]", context, i);
-    s.objects.push_back({text(objects[i], "id", ctx), text(objects[i], "model", ctx), poseOf(objects[i], ctx), 0,
-                         objects[i].contains("on") ? text(objects[i], "on", ctx) : ""});
-  }
-  if (j.contains("mode")) s.mode = parseViewMode(text(j, "mode", context), context);
-  const json& views = fj::field(j, "views", context);
-  if (!views.is_array() || views.empty()) throw Error(fmt::format("{}: 'views' must be a non-empty array", context));
-  for (std::size_t i = 0; i < views.size(); ++i) {
-    const bool step = s.mode == ViewMode::kPlanned && i > 0;
-    s.views.push_back(parseView(views[i], i, step, fmt::format("{}: views[{}]", context, i)));
-  }
-  return s;
-}
-
-}  // namespace
-
-Scenario parseScenario(const std::string& json_text, const std::string& context) {
-  try {
-    return parseScenarioText(json_text, context);
-  } catch (const json::exception& e) {  // a field of the wrong type
-    throw Error(fmt::format("{}: {}", context, e.what()));
-  }
-}
-
-Scenario loadScenario(const std::filesystem::path& path) {
-  const json j = fj::readFile(path);  // names the file on a missing file or bad syntax
-  return parseScenario(j.dump(), path.string());
-}
-
-std::string toJson(const Scenario& s) {
-  json j;
-  j["format"] = "facet.scenario/1";
-  j["name"] = s.name;
-  j["description"] = s.description;
-  j["table"] = {{"size_m", {s.table.size_x_m, s.table.size_y_m}}};
-  if (s.T_world_base) j["robot"] = {{"T_world_base", fj::fromPose(*s.T_world_base)}};
-  if (s.recognizer) j["recognizer"] = std::string(recognizerName(*s.recognizer));
-  if (s.pose_error) j["pose_error"] = detail::poseErrorJson(*s.pose_error);
-  if (s.mode != ViewMode::kFixed) j["mode"] = std::string(viewModeName(s.mode));
-  j["objects"] = json::array();
-  for (const auto& o : s.objects) {
-    json jo = poseJson(o.pose);
-    jo["id"] = o.id;
-    jo["model"] = o.model;
-    if (!o.on.empty()) jo["on"] = o.on;
-    j["objects"].push_back(jo);
-  }
-  j["views"] = json::array();
-  for (const auto& v : s.views) {
-    json jv;
-    jv["label"] = v.label;
-    if (v.q_rad) {
-      std::vector<double> q;
-      for (Eigen::Index k = 0; k < v.q_rad->size(); ++k) q.push_back((*v.q_rad)(k) / kDeg);
-      jv["q_deg"] = q;
-    } else if (v.eye && v.target) {  // a planned scenario's steps have no pose
-      jv["eye"] = fj::fromVector3(*v.eye);
-      jv["target"] = fj::fromVector3(*v.target);
-    }
-    if (!v.changes.empty()) {
-      jv["changes"] = json::array();
-      for (const auto& c : v.changes) {
-        json jc;
-        switch (c.op) {
-          case Change::Op::kMove:
-            jc = poseJson(c.pose);
-            jc["op"] = "move";
-            jc["object"] = c.object;
-            if (!c.on.empty()) jc["on"] = c.on;
-            break;
-          case Change::Op::kRemove:
-            jc = {{"op", "remove"}, {"object", c.object}};
-            break;
-          case Change::Op::kAdd:
-            jc = poseJson(c.pose);
-            jc["op"] = "add";
-            jc["object"] = c.object;
-            jc["model"] = c.model;
-            if (!c.on.empty()) jc["on"] = c.on;
-            break;
-          case Change::Op::kArm:
-            jc = {{"op", "arm"},
-                  {"entry_xy", {c.arm_entry_xy.x(), c.arm_entry_xy.y()}},
-                  {"reach_xy", {c.arm_reach_xy.x(), c.arm_reach_xy.y()}},
-                  {"height_m", c.arm_height_m}};
-            // Written only when not the default, so files from before these fields read back unchanged.
-            if (c.arm_shape != ArmShape::kBoxes) jc["arm_shape"] = std::string(armShapeName(c.arm_shape));
-            if (c.arm_resting) jc["arm_resting"] = true;
-            if (!c.arm_holding.empty()) jc["arm_holding"] = c.arm_holding;
-            break;
-        }
-        jv["changes"].push_back(jc);
-      }
-    }
-    if (!v.expect.empty()) {
-      json e = json::object();
-      if (!v.expect.removed.empty()) e["removed"] = v.expect.removed;
-      if (!v.expect.occluded.empty()) e["occluded"] = v.expect.occluded;
-      if (!v.expect.validated.empty()) e["validated"] = v.expect.validated;
-      if (!v.expect.added.empty()) e["added"] = v.expect.added;
-      if (v.expect.arm_added) e["arm_added"] = true;
-      if (v.expect.arm_gone) e["arm_gone"] = true;
-      if (v.expect.nothing_removed) e["nothing_removed"] = true;
-      jv["expect"] = e;
-    }
-    j["views"].push_back(jv);
-  }
-  return j.dump(2) + "\n";
-}
-
-void saveScenario(const Scenario& scenario, const std::filesystem::path& path) {
-  fj::writeFileAtomic(path, toJson(scenario));
 }
 
 ArmParams Change::armParams() const {
@@ -361,14 +58,15 @@ void putDown(SceneState& state, SceneObject object, const brep::ObjectDatabase& 
   try {
     settleStacks(next, database);
   } catch (const Error& e) {
-    throw Error(fmt::format("change: {}: {}", what, e.what()));
+    throw e.withContext(fmt::format("change: {}", what));
   }
   const SceneObject* placed = nullptr;
   for (const auto& o : next.objects) placed = o.id == object.id ? &o : placed;
   PlacementParams loose;
   loose.border_m = 0.0;
   loose.clearance_m = 0.0;
-  if (const std::string why = placementConflict(next, database, placed->model, placed->pose, loose, placed->id); !why.empty())
+  if (const std::string why = placementConflict(next, database, placed->model, placed->pose, loose, placed->id);
+      !why.empty())
     throw Error(fmt::format("change: {} at ({:.3f}, {:.3f}) {}", what, placed->pose.x_m, placed->pose.y_m, why));
   state = std::move(next);
 }
@@ -386,16 +84,16 @@ void applyChange(SceneState& state, const Change& c, const brep::ObjectDatabase&
     case Change::Op::kRemove: {
       const auto it = find(c.object);
       if (const SceneObject* upper = standingOn(state, c.object))
-        throw Error(fmt::format("change: '{}' cannot be removed: '{}' stands on it (take '{}' away first)", c.object, upper->id,
-                                upper->id));
+        throw Error(fmt::format("change: '{}' cannot be removed: '{}' stands on it (take '{}' away first)", c.object,
+                                upper->id, upper->id));
       state.objects.erase(it);
       break;
     }
     case Change::Op::kMove: {
       SceneObject moved = *find(c.object);
       if (const SceneObject* upper = standingOn(state, c.object))
-        throw Error(fmt::format("change: '{}' cannot be moved: '{}' stands on it (take '{}' away first)", c.object, upper->id,
-                                upper->id));
+        throw Error(fmt::format("change: '{}' cannot be moved: '{}' stands on it (take '{}' away first)", c.object,
+                                upper->id, upper->id));
       moved.pose = c.pose;
       moved.on = c.on;
       ++moved.version;
@@ -407,7 +105,8 @@ void applyChange(SceneState& state, const Change& c, const brep::ObjectDatabase&
         if (o.id == c.object) throw Error(fmt::format("change: object '{}' is already in the scene", c.object));
       }
       // A re-used id gets a new version so its new placement is told apart from the old one.
-      putDown(state, {c.object, c.model, c.pose, 0, c.on}, database, fmt::format("adding '{}' ({})", c.object, c.model));
+      putDown(state, {c.object, c.model, c.pose, 0, c.on}, database,
+              fmt::format("adding '{}' ({})", c.object, c.model));
       break;
     }
     case Change::Op::kArm:
@@ -428,11 +127,12 @@ SceneState initialState(const Scenario& scenario, const brep::ObjectDatabase& da
   try {
     settleStacks(state, database);
   } catch (const Error& e) {
-    throw Error(fmt::format("{}: {}", scenario.name, e.what()));
+    throw e.withContext(scenario.name);
   }
   if (const auto conflict = firstPlacementConflict(state, database)) {
     const SceneObject& o = state.objects[conflict->first];
-    throw Error(fmt::format("{}: objects[{}] '{}' ({}) {}", scenario.name, conflict->first, o.id, o.model, conflict->second));
+    throw Error(
+        fmt::format("{}: objects[{}] '{}' ({}) {}", scenario.name, conflict->first, o.id, o.model, conflict->second));
   }
   return state;
 }
@@ -445,9 +145,10 @@ std::vector<ViewSpec> standardViews() {
     s.target = target;
     return s;
   };
-  return {v("front", {0.0, -0.30, 0.45}, {0.0, 0.15, 0.0}),      v("left", {-0.40, -0.35, 0.45}, {0.05, 0.08, 0.0}),
-          v("right", {0.40, -0.35, 0.45}, {-0.05, 0.08, 0.0}),    v("top", {0.0, -0.25, 0.65}, {0.0, 0.10, 0.0}),
-          v("left_far", {-0.35, -0.05, 0.50}, {0.10, 0.10, 0.0}), v("right_far", {0.35, -0.05, 0.50}, {-0.10, 0.10, 0.0})};
+  return {
+      v("front", {0.0, -0.30, 0.45}, {0.0, 0.15, 0.0}),       v("left", {-0.40, -0.35, 0.45}, {0.05, 0.08, 0.0}),
+      v("right", {0.40, -0.35, 0.45}, {-0.05, 0.08, 0.0}),    v("top", {0.0, -0.25, 0.65}, {0.0, 0.10, 0.0}),
+      v("left_far", {-0.35, -0.05, 0.50}, {0.10, 0.10, 0.0}), v("right_far", {0.35, -0.05, 0.50}, {-0.10, 0.10, 0.0})};
 }
 
 namespace {
@@ -507,8 +208,9 @@ std::vector<Scenario> validationScenarios() {
   {
     Scenario s;
     s.name = "unwanted_signal";
-    s.description = "A human arm reaches in over the right table edge in the first view and is gone in the second, "
-                    "taken from the same pose: its faces are added, then found removed and deleted.";
+    s.description =
+        "A human arm reaches in over the right table edge in the first view and is gone in the second, "
+        "taken from the same pose: its faces are added, then found removed and deleted.";
     s.objects = {obj("a", "l_block", -0.15, 0.05, 20), obj("b", "hex_prism", 0.18, 0.10, 0)};
     Expectation e0;
     e0.arm_added = true;
@@ -521,8 +223,9 @@ std::vector<Scenario> validationScenarios() {
   {
     Scenario s;
     s.name = "removed";
-    s.description = "Two objects are reconstructed and recognised; one is taken away while the robot moves to the "
-                    "next view: its faces are removed (whole object, by its hypothesis), the other is validated.";
+    s.description =
+        "Two objects are reconstructed and recognised; one is taken away while the robot moves to the "
+        "next view: its faces are removed (whole object, by its hypothesis), the other is validated.";
     s.objects = {obj("a", "box_flat", -0.12, 0.05, 15), obj("b", "t_block", 0.15, 0.08, -30)};
     Expectation e1;
     e1.removed = {"a"};
@@ -533,8 +236,9 @@ std::vector<Scenario> validationScenarios() {
   {
     Scenario s;
     s.name = "occluded_then_removed";
-    s.description = "One object is seen; it is taken away and a board and a prism are put down, the board in front of "
-                    "where it stood. From the same pose it is occluded and kept; a view from the right then finds it removed.";
+    s.description =
+        "One object is seen; it is taken away and a board and a prism are put down, the board in front of "
+        "where it stood. From the same pose it is occluded and kept; a view from the right then finds it removed.";
     s.objects = {obj("a", "cube_60", -0.05, 0.25, 0)};
     Expectation e1;
     e1.occluded = {"a"};
@@ -550,15 +254,17 @@ std::vector<Scenario> validationScenarios() {
     side.label = "right_side";
     side.eye = Eigen::Vector3d(0.35, 0.05, 0.50);
     side.target = Eigen::Vector3d(-0.05, 0.25, 0.0);
-    s.views = {view(low), view(low, {remove("a"), add("b", "panel", -0.10, 0.17, 0), add("c", "hex_prism", -0.30, 0.10, 0)}, e1),
+    s.views = {view(low),
+               view(low, {remove("a"), add("b", "panel", -0.10, 0.17, 0), add("c", "hex_prism", -0.30, 0.10, 0)}, e1),
                view(side, {}, e2)};
     out.push_back(s);
   }
   {
     Scenario s;
     s.name = "added";
-    s.description = "An object is put on the table between two views: its faces are added, the other object's "
-                    "faces validated.";
+    s.description =
+        "An object is put on the table between two views: its faces are added, the other object's "
+        "faces validated.";
     s.objects = {obj("a", "u_block", -0.15, 0.05, 10)};
     Expectation e1;
     e1.added = {"b"};
@@ -569,9 +275,11 @@ std::vector<Scenario> validationScenarios() {
   {
     Scenario s;
     s.name = "validated";
-    s.description = "Nothing changes between two views from different poses: every object's faces are validated and "
-                    "nothing is removed.";
-    s.objects = {obj("a", "cross", -0.18, 0.05, 10), obj("b", "prism_12", 0.0, 0.15, 0), obj("c", "wedge", 0.2, 0.0, 60)};
+    s.description =
+        "Nothing changes between two views from different poses: every object's faces are validated and "
+        "nothing is removed.";
+    s.objects = {obj("a", "cross", -0.18, 0.05, 10), obj("b", "prism_12", 0.0, 0.15, 0),
+                 obj("c", "wedge", 0.2, 0.0, 60)};
     Expectation e1;
     e1.validated = {"a", "b", "c"};
     e1.nothing_removed = true;
@@ -583,9 +291,9 @@ std::vector<Scenario> validationScenarios() {
 
 namespace {
 
-// The curved objects of the evaluation scenes (issue 13): which model, the view before which it is
-// added (0: there from the start), moved (-1: never) or removed (-1: never). Scene eval_1 stays
-// polyhedral, the paper's setup.
+// The curved objects of the evaluation scenes: which model, the view before which it is added (0:
+// there from the start), moved (-1: never) or removed (-1: never). Scene eval_1 stays polyhedral,
+// the paper's setup.
 struct CurvedPlan {
   const char* id;
   const char* model;
@@ -596,11 +304,16 @@ struct CurvedPlan {
 
 std::vector<CurvedPlan> curvedPlan(int index) {
   switch (index) {
-    case 1: return {{"c0", "mug", 0, 2, -1}};                               // a mug moved (and turned)
-    case 2: return {{"c0", "can", 0, -1, -1}, {"c1", "bowl", 3, -1, -1}};   // a can kept, a bowl put down
-    case 3: return {{"c0", "bowl", 0, -1, 4}, {"c1", "can", 0, -1, -1}};    // a bowl taken away, a can kept
-    case 4: return {{"c0", "mug", 0, -1, -1}, {"c1", "can", 0, 3, -1}};     // a mug kept, a can moved
-    default: return {};
+    case 1:
+      return {{"c0", "mug", 0, 2, -1}};  // a mug moved (and turned)
+    case 2:
+      return {{"c0", "can", 0, -1, -1}, {"c1", "bowl", 3, -1, -1}};  // a can kept, a bowl put down
+    case 3:
+      return {{"c0", "bowl", 0, -1, 4}, {"c1", "can", 0, -1, -1}};  // a bowl taken away, a can kept
+    case 4:
+      return {{"c0", "mug", 0, -1, -1}, {"c1", "can", 0, 3, -1}};  // a mug kept, a can moved
+    default:
+      return {};
   }
 }
 
@@ -637,7 +350,8 @@ void addCurvedObjects(Scenario& s, int index, const brep::ObjectDatabase& databa
     if (cp.added_before_view == 0) {
       s.objects.push_back({cp.id, cp.model, *pose, 0});
     } else {
-      s.views[static_cast<std::size_t>(cp.added_before_view)].changes.push_back(add(cp.id, cp.model, pose->x_m, pose->y_m, pose->yaw_rad / kDeg));
+      s.views[static_cast<std::size_t>(cp.added_before_view)].changes.push_back(
+          add(cp.id, cp.model, pose->x_m, pose->y_m, pose->yaw_rad / kDeg));
     }
     if (cp.moved_before_view > 0) {
       // Moved elsewhere and turned by a quarter turn or more, so the handle and the facets face anew.
@@ -646,13 +360,17 @@ void addCurvedObjects(Scenario& s, int index, const brep::ObjectDatabase& databa
         to = freePose(all, database, cp.model, rng(), room, cp.id);
         if (to && std::hypot(to->x_m - pose->x_m, to->y_m - pose->y_m) < 0.10) to.reset();
       }
-      if (to) to->yaw_rad = pose->yaw_rad + (90.0 + 90.0 * static_cast<double>(rng() % 2)) * kDeg;  // yaw: circles do not care
+      if (to)
+        to->yaw_rad =
+            pose->yaw_rad + (90.0 + 90.0 * static_cast<double>(rng() % 2)) * kDeg;  // yaw: circles do not care
       if (to) {
         all.objects.push_back({fmt::format("{}@move", cp.id), cp.model, *to, 0});
-        s.views[static_cast<std::size_t>(cp.moved_before_view)].changes.push_back(move(cp.id, to->x_m, to->y_m, to->yaw_rad / kDeg));
+        s.views[static_cast<std::size_t>(cp.moved_before_view)].changes.push_back(
+            move(cp.id, to->x_m, to->y_m, to->yaw_rad / kDeg));
       }
     }
-    if (cp.removed_before_view > 0) s.views[static_cast<std::size_t>(cp.removed_before_view)].changes.push_back(remove(cp.id));
+    if (cp.removed_before_view > 0)
+      s.views[static_cast<std::size_t>(cp.removed_before_view)].changes.push_back(remove(cp.id));
   }
   s.description += " Curved objects (can, mug, bowl) among them.";
 }
@@ -702,7 +420,10 @@ void addContacts(Scenario& s, const brep::ObjectDatabase& database, const Evalua
       const std::string model = unusedModel();
       if (model.empty()) continue;
       SceneState next = state;
-      next.objects.push_back({fmt::format("s{}", k), model, {support.pose.x_m, support.pose.y_m, 2 * std::numbers::pi * unit(rng)}, 0,
+      next.objects.push_back({fmt::format("s{}", k),
+                              model,
+                              {support.pose.x_m, support.pose.y_m, 2 * std::numbers::pi * unit(rng)},
+                              0,
                               support.id});
       try {
         settleStacks(next, database);
@@ -750,8 +471,7 @@ void roundArm(Scenario& s, const brep::ObjectDatabase& database, std::mt19937_64
         for (const auto& x : s.views[1].changes) applyChange(state, x, database);
         (void)buildTruth(state, database);
         clear = true;
-      } catch (const Error&) {
-      }
+      } catch (const Error&) {}
     }
     if (!clear) {
       c.arm_resting = false;
@@ -796,7 +516,8 @@ Scenario evaluationScene(int index, const brep::ObjectDatabase& all_models, std:
   auto pickObject = [&]() -> std::string {  // never a support: the scene refuses to move or remove one
     std::vector<const SceneObject*> free;
     for (const auto& o : state.objects) {
-      const bool support = std::any_of(state.objects.begin(), state.objects.end(), [&](const SceneObject& x) { return x.on == o.id; });
+      const bool support =
+          std::any_of(state.objects.begin(), state.objects.end(), [&](const SceneObject& x) { return x.on == o.id; });
       if (!support) free.push_back(&o);
     }
     std::uniform_int_distribution<std::size_t> u(0, free.size() - 1);

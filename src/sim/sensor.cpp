@@ -13,6 +13,7 @@
 #include <optional>
 #include <random>
 
+#include "core/file_error.hpp"
 #include "core/json_util.hpp"
 #include "facet/core/error.hpp"
 #include "facet/gpu/projector.hpp"
@@ -25,14 +26,16 @@ constexpr double kDegToRad = std::numbers::pi / 180.0;
 // Holes where the loss probability (0 at `start_rad`, 1 at `end_rad`) exceeds a smooth random
 // field: coherent patches that grow towards grazing, as a real matcher's holes do. Own generator,
 // so the noise draws after it stay what they were.
-void softIncidenceHoles(std::vector<std::uint8_t>& keep, const std::vector<float>& incidence_rad, double start_rad, double end_rad,
-                        double cell, int w, int h, std::uint64_t seed) {
+void softIncidenceHoles(std::vector<std::uint8_t>& keep, const std::vector<float>& incidence_rad, double start_rad,
+                        double end_rad, double cell, int w, int h, std::uint64_t seed) {
   std::mt19937_64 field_rng(seed ^ 0x5DEECE66Dull);
   std::uniform_real_distribution<double> unit(0.0, 1.0);
   const int gw = static_cast<int>(std::ceil(w / cell)) + 2, gh = static_cast<int>(std::ceil(h / cell)) + 2;
   std::vector<double> grid(static_cast<std::size_t>(gw) * static_cast<std::size_t>(gh));
   for (auto& g : grid) g = unit(field_rng);
-  auto node = [&](int gi, int gj) { return grid[static_cast<std::size_t>(gj) * static_cast<std::size_t>(gw) + static_cast<std::size_t>(gi)]; };
+  auto node = [&](int gi, int gj) {
+    return grid[static_cast<std::size_t>(gj) * static_cast<std::size_t>(gw) + static_cast<std::size_t>(gi)];
+  };
   const double ramp_rad = std::max(1e-9, end_rad - start_rad);
   for (int j = 0; j < h; ++j) {
     for (int i = 0; i < w; ++i) {
@@ -66,7 +69,8 @@ std::string_view measurabilityName(Measurability m) { return m == Measurability:
 
 void SimSensorParams::check() const {
   auto nonneg = [](double v, const char* name) {
-    if (!(std::isfinite(v) && v >= 0)) throw Error(fmt::format("simulated sensor: {} = {} must be finite and >= 0", name, v));
+    if (!(std::isfinite(v) && v >= 0))
+      throw Error(fmt::format("simulated sensor: {} = {} must be finite and >= 0", name, v));
   };
   nonneg(depth_sigma_min_m, "depth_sigma_min_m");
   nonneg(depth_sigma_k_per_m2, "depth_sigma_k_per_m2");
@@ -79,7 +83,8 @@ void SimSensorParams::check() const {
   if (!(incidence_max_deg <= 90)) throw Error("simulated sensor: incidence_max_deg must lie in [0, 90]");
   if (!(std::isfinite(incidence_hole_cell_px) && incidence_hole_cell_px >= 1))
     throw Error("simulated sensor: incidence_hole_cell_px must be >= 1");
-  if (!(speckle_fraction >= 0 && speckle_fraction <= 1)) throw Error("simulated sensor: speckle_fraction must lie in [0, 1]");
+  if (!(speckle_fraction >= 0 && speckle_fraction <= 1))
+    throw Error("simulated sensor: speckle_fraction must lie in [0, 1]");
   if (frames_averaged < 1) throw Error("simulated sensor: frames_averaged must be >= 1");
   if (border_px < 0 || dropout_blobs < 0) throw Error("simulated sensor: border_px and dropout_blobs must be >= 0");
   const IndependentMeasurability& m = independent;
@@ -87,13 +92,15 @@ void SimSensorParams::check() const {
   nonneg(m.stereo_tol_per_m2, "independent.stereo_tol_per_m2");
   nonneg(m.range_sigma_m, "independent.range_sigma_m");
   if (!(m.incidence_full_deg >= 0 && m.incidence_full_deg < m.incidence_zero_deg && m.incidence_zero_deg <= 90))
-    throw Error(fmt::format("simulated sensor: independent.incidence_full_deg = {} and incidence_zero_deg = {} must satisfy "
-                            "0 <= full < zero <= 90",
-                            m.incidence_full_deg, m.incidence_zero_deg));
+    throw Error(
+        fmt::format("simulated sensor: independent.incidence_full_deg = {} and incidence_zero_deg = {} must satisfy "
+                    "0 <= full < zero <= 90",
+                    m.incidence_full_deg, m.incidence_zero_deg));
   if (measurability == Measurability::kIndependent && (incidence_max_deg > 0 || incidence_ramp_deg > 0))
-    throw Error("simulated sensor: incidence_max_deg and incidence_ramp_deg shape phi's grazing limit; with measurability "
-                "'independent' the sensor's own incidence loss (independent.incidence_full_deg, incidence_zero_deg) applies "
-                "instead: leave them 0");
+    throw Error(
+        "simulated sensor: incidence_max_deg and incidence_ramp_deg shape phi's grazing limit; with measurability "
+        "'independent' the sensor's own incidence loss (independent.incidence_full_deg, incidence_zero_deg) applies "
+        "instead: leave them 0");
 }
 
 SimSensorConfig nominalSimSensor() { return {sensor::nominalEnsensoN10(), {}}; }
@@ -133,13 +140,19 @@ SimSensorConfig loadSimSensorConfig(const std::filesystem::path& path) {
   }
   if (auto it = j.find("measurability"); it != j.end()) {
     const std::string name = it->is_string() ? it->get<std::string>() : it->dump();
-    if (name == "phi") c.params.measurability = Measurability::kPhi;
-    else if (name == "independent") c.params.measurability = Measurability::kIndependent;
-    else throw Error(fmt::format("{}: 'measurability' {} is not one of \"phi\", \"independent\"", ctx, it->is_string() ? "'" + name + "'" : name), ErrorCode::kInvalidFile);
+    if (name == "phi")
+      c.params.measurability = Measurability::kPhi;
+    else if (name == "independent")
+      c.params.measurability = Measurability::kIndependent;
+    else
+      throw Error(fmt::format("{}: 'measurability' {} is not one of \"phi\", \"independent\"", ctx,
+                              it->is_string() ? "'" + name + "'" : name),
+                  ErrorCode::kInvalidFile);
   }
   if (auto it = j.find("independent"); it != j.end()) {
     const std::string ictx = ctx + ": independent";
-    json::expectKeys(*it, {"stereo_tol_m", "stereo_tol_per_m2", "incidence_full_deg", "incidence_zero_deg", "range_sigma_m"}, ictx);
+    json::expectKeys(
+        *it, {"stereo_tol_m", "stereo_tol_per_m2", "incidence_full_deg", "incidence_zero_deg", "range_sigma_m"}, ictx);
     IndependentMeasurability& m = c.params.independent;
     m.stereo_tol_m = json::numberOr(*it, "stereo_tol_m", m.stereo_tol_m, ictx);
     m.stereo_tol_per_m2 = json::numberOr(*it, "stereo_tol_per_m2", m.stereo_tol_per_m2, ictx);
@@ -148,9 +161,10 @@ SimSensorConfig loadSimSensorConfig(const std::filesystem::path& path) {
     m.range_sigma_m = json::numberOr(*it, "range_sigma_m", m.range_sigma_m, ictx);
   }
   try {
-    c.params.check();
+    // A value out of range in the file makes it a bad file (kInvalidFile), as the header says.
+    core::asFileError([&] { c.params.check(); });
   } catch (const Error& e) {
-    throw Error(fmt::format("{}: {}", ctx, e.what()), ErrorCode::kInvalidFile);
+    throw e.withContext(ctx);
   }
   return c;
 }
@@ -177,12 +191,10 @@ SimulatedN10::SimulatedN10(SimulatedN10&&) noexcept = default;
 SimulatedN10& SimulatedN10::operator=(SimulatedN10&&) noexcept = default;
 
 const SimSensorConfig& SimulatedN10::config() const { return impl_->config; }
-std::string SimulatedN10::deviceName() const {
-  return impl_->projector->deviceName();
-}
+std::string SimulatedN10::deviceName() const { return impl_->projector->deviceName(); }
 
-gpu::Projection SimulatedN10::render(const brep::BRep& brep, const Eigen::Isometry3d& T_world_cam,
-                                    const sensor::SensorLimits& limits) {
+scene::Projection SimulatedN10::render(const brep::BRep& brep, const Eigen::Isometry3d& T_world_cam,
+                                       const sensor::SensorLimits& limits) {
   const sensor::StereoCamera& cam = impl_->config.sensor.camera;
   return impl_->projector->project(brep, cam, T_world_cam, limits);
 }
@@ -192,10 +204,10 @@ namespace {
 // kIndependent: per pixel, from the pixel's own 3D point and its face's normal, whether the sensor
 // measures it, before the border loss (stereo, range drawn per pixel, incidence beyond the zero
 // point); `incidence_rad` gets every surface pixel's incidence for the soft loss after the border.
-void keepByOwnModel(const gpu::Projection& left, const gpu::Projection& right, const brep::BRep& scene,
-                    const Eigen::Isometry3d& T_world_cam, const sensor::StereoCamera& cam, const sensor::SensorLimits& nominal,
-                    const IndependentMeasurability& m, std::uint64_t seed, std::vector<std::uint8_t>& keep,
-                    std::vector<float>& incidence_rad) {
+void keepByOwnModel(const scene::Projection& left, const scene::Projection& right, const brep::BRep& scene,
+                    const Eigen::Isometry3d& T_world_cam, const sensor::StereoCamera& cam,
+                    const sensor::SensorLimits& nominal, const IndependentMeasurability& m, std::uint64_t seed,
+                    std::vector<std::uint8_t>& keep, std::vector<float>& incidence_rad) {
   const int w = left.width, h = left.height;
   const Eigen::Isometry3d T_right_left = cam.T_left_right.inverse();
   const sensor::PinholeCamera& K = cam.left;
@@ -240,70 +252,55 @@ void keepByOwnModel(const gpu::Projection& left, const gpu::Projection& right, c
   }
 }
 
-}  // namespace
+// The soft grazing loss after the border pass (softIncidenceHoles): whether there is one, and its ramp.
+struct GrazingRamp {
+  bool soft = false;
+  double start_rad = 0, end_rad = 0;
+};
 
-Capture SimulatedN10::capture(const brep::BRep& scene, const Eigen::Isometry3d& T_world_cam, std::uint64_t seed) {
-  const auto t0 = std::chrono::steady_clock::now();
-  const sensor::StereoCamera& cam = impl_->config.sensor.camera;
-  const SimSensorParams& p = impl_->config.params;
-  const bool own = p.measurability == Measurability::kIndependent;
-  // kIndependent reads depth and face IDs only: nothing of φ's limits may decide what is measured.
-  const gpu::Projection proj = impl_->projector->project(scene, cam, T_world_cam, own ? openLimits() : impl_->limits);
-  gpu::Projection right;
-  if (own) {
-    const sensor::StereoCamera right_cam{cam.right, cam.right, cam.T_left_right};
-    right = impl_->projector->project(scene, right_cam, T_world_cam * cam.T_left_right, openLimits());
-  }
+// kPhi: what the projection flags measurable. Grazing loss stricter than the sensor's limit (a
+// consumer camera): the projection already drops what lies beyond limits.incidence_max; here the
+// matcher's own limit, whose hard part goes now (before the border pass); `incidence_rad` gets the
+// kept pixels' incidence for the soft part, whose ramp is returned.
+GrazingRamp keepByPhi(const scene::Projection& proj, const brep::BRep& scene, const Eigen::Isometry3d& T_world_cam,
+                      const sensor::StereoCamera& cam, const SimSensorParams& p, const sensor::SensorLimits& limits,
+                      std::vector<std::uint8_t>& keep, std::vector<float>& incidence_rad) {
   const int w = proj.width, h = proj.height;
   const std::size_t n = static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
-  Capture out;
-  out.render_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-  auto& keep = impl_->keep;
-  keep.assign(n, 0);
-  std::vector<float> incidence_rad;  // per pixel, only when a grazing loss is modelled
-
-  // Grazing loss stricter than the sensor's limit (a consumer camera): the projection already drops
-  // what lies beyond limits.incidence_max; here the matcher's own limit. The hard part comes before
-  // the border pass, so the holes lose a border like any unmeasured surface; the soft part after it
-  // (below), so the ramp does not erode whole walls.
-  double ramp_start_rad = 0, ramp_end_rad = 0;
-  bool soft_grazing = false;
-  if (own) {
+  for (std::size_t k = 0; k < n; ++k) keep[k] = proj.face_id[k] != brep::kNoFace && proj.measurable(k) ? 1 : 0;
+  const double inc_limit_rad = p.incidence_max_deg > 0
+                                   ? std::min(p.incidence_max_deg * kDegToRad, limits.incidence_max_rad)
+                                   : limits.incidence_max_rad;
+  const double inc_ramp_start_rad = std::max(0.0, inc_limit_rad - p.incidence_ramp_deg * kDegToRad);
+  const bool hard_grazing = p.incidence_max_deg > 0 && inc_limit_rad < limits.incidence_max_rad;
+  const bool soft_grazing = p.incidence_ramp_deg > 0;
+  if (hard_grazing || soft_grazing) {
+    std::map<brep::FaceId, Eigen::Vector3d> normal_cam;  // face normals in the camera frame
+    for (const auto& f : scene.faces()) normal_cam[f.id] = T_world_cam.linear().transpose() * f.plane.normal;
     incidence_rad.assign(n, 0.0f);
-    keepByOwnModel(proj, right, scene, T_world_cam, cam, impl_->config.sensor.limits, p.independent, seed, keep, incidence_rad);
-    ramp_start_rad = p.independent.incidence_full_deg * kDegToRad;
-    ramp_end_rad = p.independent.incidence_zero_deg * kDegToRad;
-    soft_grazing = true;
-  } else {
-    for (std::size_t k = 0; k < n; ++k) keep[k] = proj.face_id[k] != brep::kNoFace && proj.measurable(k) ? 1 : 0;
-    const double inc_limit_rad = p.incidence_max_deg > 0 ? std::min(p.incidence_max_deg * kDegToRad, impl_->limits.incidence_max_rad)
-                                                         : impl_->limits.incidence_max_rad;
-    const double inc_ramp_start_rad = std::max(0.0, inc_limit_rad - p.incidence_ramp_deg * kDegToRad);
-    const bool hard_grazing = p.incidence_max_deg > 0 && inc_limit_rad < impl_->limits.incidence_max_rad;
-    soft_grazing = p.incidence_ramp_deg > 0;
-    ramp_start_rad = inc_ramp_start_rad;
-    ramp_end_rad = inc_limit_rad;
-    if (hard_grazing || soft_grazing) {
-      std::map<brep::FaceId, Eigen::Vector3d> normal_cam;  // face normals in the camera frame
-      for (const auto& f : scene.faces()) normal_cam[f.id] = T_world_cam.linear().transpose() * f.plane.normal;
-      incidence_rad.assign(n, 0.0f);
-      for (int j = 0; j < h; ++j) {
-        for (int i = 0; i < w; ++i) {
-          const std::size_t k = proj.index(i, j);
-          if (!keep[k]) continue;
-          const auto it = normal_cam.find(proj.face_id[k]);
-          if (it == normal_cam.end()) continue;
-          const Eigen::Vector3d ray = Eigen::Vector3d((i - cam.left.cx) / cam.left.fx, (j - cam.left.cy) / cam.left.fy, 1.0).normalized();
-          const double a = std::acos(std::min(1.0, std::abs(ray.dot(it->second))));
-          incidence_rad[k] = static_cast<float>(a);
-          if (hard_grazing && a > inc_limit_rad) keep[k] = 0;
-        }
+    for (int j = 0; j < h; ++j) {
+      for (int i = 0; i < w; ++i) {
+        const std::size_t k = proj.index(i, j);
+        if (!keep[k]) continue;
+        const auto it = normal_cam.find(proj.face_id[k]);
+        if (it == normal_cam.end()) continue;
+        const Eigen::Vector3d ray =
+            Eigen::Vector3d((i - cam.left.cx) / cam.left.fx, (j - cam.left.cy) / cam.left.fy, 1.0).normalized();
+        const double a = std::acos(std::min(1.0, std::abs(ray.dot(it->second))));
+        incidence_rad[k] = static_cast<float>(a);
+        if (hard_grazing && a > inc_limit_rad) keep[k] = 0;
       }
     }
   }
+  return {soft_grazing, inc_ramp_start_rad, inc_limit_rad};
+}
 
-  // Discontinuities: a pixel next to a depth jump or next to an unmeasured pixel that shows a surface
-  // (shadow, grazing) is where the matcher's window straddles two surfaces.
+// Discontinuities: a pixel next to a depth jump or next to an unmeasured pixel that shows a surface
+// (shadow, grazing) is where the matcher's window straddles two surfaces.
+std::vector<std::uint8_t> discontinuities(const scene::Projection& proj, const SimSensorParams& p,
+                                          const std::vector<std::uint8_t>& keep) {
+  const int w = proj.width, h = proj.height;
+  const std::size_t n = static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
   std::vector<std::uint8_t> edge(n, 0);
   for (int j = 0; j < h; ++j) {
     for (int i = 0; i < w; ++i) {
@@ -325,28 +322,36 @@ Capture SimulatedN10::capture(const brep::BRep& scene, const Eigen::Isometry3d& 
       }
     }
   }
-  if (p.border_px > 0) {
-    // Grow the edge mask by border_px - 1 (the edge pixels themselves are the first ring).
-    std::vector<std::uint8_t> grown = edge;
-    for (int r = 1; r < p.border_px; ++r) {
-      std::vector<std::uint8_t> next = grown;
-      for (int j = 0; j < h; ++j) {
-        for (int i = 0; i < w; ++i) {
-          if (!grown[proj.index(i, j)]) continue;
-          if (i > 0) next[proj.index(i - 1, j)] = 1;
-          if (i + 1 < w) next[proj.index(i + 1, j)] = 1;
-          if (j > 0) next[proj.index(i, j - 1)] = 1;
-          if (j + 1 < h) next[proj.index(i, j + 1)] = 1;
-        }
+  return edge;
+}
+
+// The border loss: the edge pixels and border_px - 1 rings around them are not measured.
+void loseBorder(const scene::Projection& proj, const SimSensorParams& p, const std::vector<std::uint8_t>& edge,
+                std::vector<std::uint8_t>& keep) {
+  const int w = proj.width, h = proj.height;
+  const std::size_t n = static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
+  // Grow the edge mask by border_px - 1 (the edge pixels themselves are the first ring).
+  std::vector<std::uint8_t> grown = edge;
+  for (int r = 1; r < p.border_px; ++r) {
+    std::vector<std::uint8_t> next = grown;
+    for (int j = 0; j < h; ++j) {
+      for (int i = 0; i < w; ++i) {
+        if (!grown[proj.index(i, j)]) continue;
+        if (i > 0) next[proj.index(i - 1, j)] = 1;
+        if (i + 1 < w) next[proj.index(i + 1, j)] = 1;
+        if (j > 0) next[proj.index(i, j - 1)] = 1;
+        if (j + 1 < h) next[proj.index(i, j + 1)] = 1;
       }
-      grown.swap(next);
     }
-    for (std::size_t k = 0; k < n; ++k) keep[k] = keep[k] && !grown[k];
+    grown.swap(next);
   }
+  for (std::size_t k = 0; k < n; ++k) keep[k] = keep[k] && !grown[k];
+}
 
-  if (soft_grazing) softIncidenceHoles(keep, incidence_rad, ramp_start_rad, ramp_end_rad, p.incidence_hole_cell_px, w, h, seed);
-
-  std::mt19937_64 rng(seed);
+// Dropouts: dropout_blobs round patches of missing pixels, their centres and radii drawn from `rng`.
+void dropBlobs(const scene::Projection& proj, const SimSensorParams& p, std::mt19937_64& rng,
+               std::vector<std::uint8_t>& keep) {
+  const int w = proj.width, h = proj.height;
   std::uniform_real_distribution<double> uu(0.0, w), vv(0.0, h), rr(0.5, 1.5);
   for (int b = 0; b < p.dropout_blobs; ++b) {
     const double cu = uu(rng), cv = vv(rng), r = p.dropout_radius_px * rr(rng);
@@ -356,7 +361,14 @@ Capture SimulatedN10::capture(const brep::BRep& scene, const Eigen::Isometry3d& 
       }
     }
   }
+}
 
+// The cloud of the kept pixels (left camera frame, organised) and their true faces: each depth with
+// z²-growing noise (averaged over frames_averaged) and speckles, drawn from `rng`.
+void measure(const scene::Projection& proj, const sensor::StereoCamera& cam, const SimSensorParams& p,
+             const std::vector<std::uint8_t>& keep, std::mt19937_64& rng, Capture& out) {
+  const int w = proj.width, h = proj.height;
+  const std::size_t n = static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
   recon::OrganizedCloud& cloud = out.cloud;
   cloud.width = w;
   cloud.height = h;
@@ -385,6 +397,51 @@ Capture SimulatedN10::capture(const brep::BRep& scene, const Eigen::Isometry3d& 
       ++out.measured;
     }
   }
+}
+
+}  // namespace
+
+Capture SimulatedN10::capture(const brep::BRep& scene, const Eigen::Isometry3d& T_world_cam, std::uint64_t seed) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const sensor::StereoCamera& cam = impl_->config.sensor.camera;
+  const SimSensorParams& p = impl_->config.params;
+  const bool own = p.measurability == Measurability::kIndependent;
+  // kIndependent reads depth and face IDs only: nothing of φ's limits may decide what is measured.
+  const scene::Projection proj = impl_->projector->project(scene, cam, T_world_cam, own ? openLimits() : impl_->limits);
+  scene::Projection right;
+  if (own) {
+    const sensor::StereoCamera right_cam{cam.right, cam.right, cam.T_left_right};
+    right = impl_->projector->project(scene, right_cam, T_world_cam * cam.T_left_right, openLimits());
+  }
+  const int w = proj.width, h = proj.height;
+  const std::size_t n = static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
+  Capture out;
+  out.render_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  auto& keep = impl_->keep;
+  keep.assign(n, 0);
+  std::vector<float> incidence_rad;  // per pixel, only when a grazing loss is modelled
+
+  // Grazing loss: the hard part comes before the border pass, so the holes lose a border like any
+  // unmeasured surface; the soft part after it (below), so the ramp does not erode whole walls.
+  GrazingRamp ramp;
+  if (own) {
+    incidence_rad.assign(n, 0.0f);
+    keepByOwnModel(proj, right, scene, T_world_cam, cam, impl_->config.sensor.limits, p.independent, seed, keep,
+                   incidence_rad);
+    ramp = {true, p.independent.incidence_full_deg * kDegToRad, p.independent.incidence_zero_deg * kDegToRad};
+  } else {
+    ramp = keepByPhi(proj, scene, T_world_cam, cam, p, impl_->limits, keep, incidence_rad);
+  }
+
+  const std::vector<std::uint8_t> edge = discontinuities(proj, p, keep);
+  if (p.border_px > 0) loseBorder(proj, p, edge, keep);
+
+  if (ramp.soft)
+    softIncidenceHoles(keep, incidence_rad, ramp.start_rad, ramp.end_rad, p.incidence_hole_cell_px, w, h, seed);
+
+  std::mt19937_64 rng(seed);
+  dropBlobs(proj, p, rng, keep);
+  measure(proj, cam, p, keep, rng, out);
   return out;
 }
 

@@ -10,6 +10,7 @@
 #include <utility>
 
 #include "change/params_json.hpp"
+#include "core/file_error.hpp"
 #include "core/json_util.hpp"
 #include "facet/brep/io.hpp"
 #include "facet/brep/shapes.hpp"
@@ -48,14 +49,20 @@ brep::FaceInput workingSurfaceFromJson(const nlohmann::json& j, const std::strin
   try {
     (void)brep::BRep::build({table});
   } catch (const Error& e) {
-    throw Error(fmt::format("{}: the working surface does not build: {}", ctx, e.what()));
+    throw e.withContext(fmt::format("{}: the working surface does not build", ctx));
   }
   return table;
 }
 
 }  // namespace
 
+static TrackerConfig readConfig(const std::filesystem::path& path);
+
 TrackerConfig TrackerConfig::fromFile(const std::filesystem::path& path) {
+  return core::asFileError([&] { return readConfig(path); });
+}
+
+static TrackerConfig readConfig(const std::filesystem::path& path) {
   const std::string ctx = path.string();
   TrackerConfig c;
   try {
@@ -80,8 +87,6 @@ TrackerConfig TrackerConfig::fromFile(const std::filesystem::path& path) {
     if (auto it = j.find("registration"); it != j.end()) c.registration = registration::paramsFromJson(*it, ctx + ": registration");
   } catch (const nlohmann::json::exception& e) {
     throw Error(fmt::format("{}: {}", ctx, e.what()), ErrorCode::kInvalidFile);
-  } catch (const Error& e) {  // also the sensor file's and json_util's, whatever their code
-    throw Error(e.what(), ErrorCode::kInvalidFile);
   }
   return c;
 }
@@ -137,7 +142,7 @@ struct SceneTracker::Impl {
   brep::BRep world;
   std::map<brep::FaceId, update::FaceHistory> history;
   std::uint32_t views = 0;
-  gpu::Projection world_projection, current_projection;  // kept: a view reuses their buffers
+  scene::Projection world_projection, current_projection;  // kept: a view reuses their buffers
   brep::BRep current;                                     // the last view's B-Rep, as integrated
   std::optional<recon::TableConfig> table;                // from working_surface, for integrate(cloud)
   bool reopen = false;                                    // the device was lost: open a new one first
@@ -147,15 +152,20 @@ struct SceneTracker::Impl {
   std::vector<float> measured_depth;  // the view's measured depth (camera z per pixel), kept
 
   ViewReport integrate(const brep::BRep& reported, const recon::OrganizedCloud* cloud_cam,
-                       const Eigen::Isometry3d& T_world_cam_reported, const std::vector<update::Hypothesis>& hypotheses,
+                       const Eigen::Isometry3d& T_world_cam_reported, const std::vector<scene::Hypothesis>& hypotheses,
                        double time_s);
   // The cloud's depth per pixel of the sensor's camera grid, into measured_depth.
   void readMeasuredDepth(const recon::OrganizedCloud& cloud_cam);
-  gpu::Projection check_projection, check_current;  // φ(W) at the reported pose (verify_depth), kept
+  // The view moved by its registration's correction and projected with the world into
+  // world_projection and current_projection (at the reported pose instead where the depth check drops
+  // the correction, which `report` then says); returns the view as moved.
+  brep::BRep projectView(const brep::BRep& reported, const recon::OrganizedCloud* cloud_cam,
+                         const Eigen::Isometry3d& T_world_cam_reported, ViewReport& report);
+  scene::Projection check_projection, check_current;  // φ(W) at the reported pose (verify_depth), kept
   std::vector<float> residuals;  // scratch of depthSpread
   // The robust spread of measured_depth - φ(W)'s depth in `pw` over the pixels within 0.1 m; -1 with
   // fewer than 100 of them.
-  double depthSpread(const gpu::Projection& pw) {
+  double depthSpread(const scene::Projection& pw) {
     residuals.clear();
     for (std::size_t k = 0; k < measured_depth.size() && k < pw.depth_m.size(); ++k) {
       if (pw.face_id[k] == brep::kNoFace || !std::isfinite(measured_depth[k])) continue;
@@ -171,7 +181,7 @@ struct SceneTracker::Impl {
     return 1.4826 * static_cast<double>(*mid);
   }
   // Pixels where measured_depth lies within δ(z) of the depth of φ(W) in `pw` (registration.verify_depth).
-  std::uint32_t depthAgreement(const gpu::Projection& pw) const {
+  std::uint32_t depthAgreement(const scene::Projection& pw) const {
     const double d0 = config.change.phi.depth_tol_m, k2 = config.change.phi.depth_tol_per_m2;
     std::uint32_t agree = 0;
     for (std::size_t k = 0; k < measured_depth.size() && k < pw.depth_m.size(); ++k) {
@@ -188,7 +198,7 @@ struct SceneTracker::Impl {
     try {
       projector = gpu::makeProjector(config.projector);
     } catch (const Error& e) {
-      throw Error(fmt::format("{}: {}", who, e.what()), e.code(), e.where());
+      throw e.withContext(who);
     }
     reopen = false;
   }
@@ -200,14 +210,14 @@ struct SceneTracker::Impl {
     try {
       config.registration.check();
     } catch (const Error& e) {
-      throw Error(fmt::format("SceneTracker: {}", e.what()), e.code());
+      throw e.withContext("SceneTracker");
     }
     openProjector("SceneTracker");
     if (config.recognize) {
       try {
         recognizer.emplace(database, config.recognizer);
       } catch (const Error& e) {
-        throw Error(fmt::format("SceneTracker: the recogniser stage: {}", e.what()), e.code(), e.where());
+        throw e.withContext("SceneTracker: the recogniser stage");
       }
     }
     if (config.working_surface) {
@@ -228,13 +238,13 @@ SceneTracker::SceneTracker(SceneTracker&&) noexcept = default;
 SceneTracker& SceneTracker::operator=(SceneTracker&&) noexcept = default;
 
 ViewReport SceneTracker::integrate(const brep::BRep& current, const Eigen::Isometry3d& T_world_cam,
-                                   const std::vector<update::Hypothesis>& hypotheses, double time_s) {
+                                   const std::vector<scene::Hypothesis>& hypotheses, double time_s) {
   return impl_->integrate(current, nullptr, T_world_cam, hypotheses, time_s);
 }
 
 ViewReport SceneTracker::integrate(const brep::BRep& current, const recon::OrganizedCloud& cloud_cam,
                                    const Eigen::Isometry3d& T_world_cam,
-                                   const std::vector<update::Hypothesis>& hypotheses, double time_s) {
+                                   const std::vector<scene::Hypothesis>& hypotheses, double time_s) {
   return impl_->integrate(current, &cloud_cam, T_world_cam, hypotheses, time_s);
 }
 
@@ -250,9 +260,51 @@ void SceneTracker::Impl::readMeasuredDepth(const recon::OrganizedCloud& cloud_ca
   recon::depthOf(cloud_cam, measured_depth);
 }
 
+brep::BRep SceneTracker::Impl::projectView(const brep::BRep& reported, const recon::OrganizedCloud* cloud_cam,
+                                           const Eigen::Isometry3d& T_world_cam_reported, ViewReport& report) {
+  Impl& s = *this;
+  const auto& sensor = s.config.sensor;
+  brep::BRep moved;
+  try {
+    if (s.reopen) s.openProjector("integrate: after the lost device");
+    const auto projectAt = [&](const Eigen::Isometry3d& correction, const Eigen::Isometry3d& T) {
+      moved = correction.matrix() == Eigen::Matrix4d::Identity() ? reported : reported.transformed(correction);
+      s.projector->projectPair(s.world, moved, sensor.camera, T, sensor.limits, s.world_projection,
+                               s.current_projection);
+    };
+    projectAt(report.registration.correction, report.registration.T_world_cam);
+    // The correction checked against the measurement: kept only where the view's depth agrees with
+    // the world's at the corrected pose at least as well as at the reported one.
+    const bool corrected = report.registration.correction.matrix() != Eigen::Matrix4d::Identity();
+    if (corrected && cloud_cam != nullptr && s.config.registration.verify_depth && !s.world.empty()) {
+      static const brep::BRep kNoModel;
+      s.projector->projectPair(s.world, kNoModel, sensor.camera, T_world_cam_reported, sensor.limits,
+                               s.check_projection, s.check_current);
+      report.depth_agree_corrected = s.depthAgreement(s.world_projection);
+      report.depth_agree_reported = s.depthAgreement(s.check_projection);
+      if (report.depth_agree_corrected < report.depth_agree_reported) {
+        report.correction_dropped = true;
+        report.registration.correction = Eigen::Isometry3d::Identity();
+        report.registration.T_world_cam = T_world_cam_reported;
+        report.registration.kept_reported = true;
+        report.registration.translation_m = 0.0;  // what was applied: nothing
+        report.registration.rotation_deg = 0.0;
+        projectAt(Eigen::Isometry3d::Identity(), T_world_cam_reported);
+      }
+    }
+  } catch (const Error& e) {
+    if (s.projector->deviceLost()) {  // a lost device stays lost: the next view opens a new one
+      s.reopen = true;
+      throw e.withContext("integrate: projection failed (the Vulkan device was lost; the next view opens a new one)");
+    }
+    throw e.withContext("integrate: projection failed");
+  }
+  return moved;
+}
+
 ViewReport SceneTracker::Impl::integrate(const brep::BRep& reported, const recon::OrganizedCloud* cloud_cam,
                                          const Eigen::Isometry3d& T_world_cam_reported,
-                                         const std::vector<update::Hypothesis>& hypotheses, double time_s) {
+                                         const std::vector<scene::Hypothesis>& hypotheses, double time_s) {
   Impl& s = *this;
   const auto t0 = std::chrono::steady_clock::now();
   sensor::checkRigid(T_world_cam_reported, "integrate: T_world_cam");
@@ -263,7 +315,8 @@ ViewReport SceneTracker::Impl::integrate(const brep::BRep& reported, const recon
   }
   for (const auto& h : hypotheses) {
     if (s.database.find(h.model) == nullptr) {
-      throw Error(fmt::format("integrate: hypothesis {} names model '{}', which the object database lacks", h.id, h.model));
+      throw Error(
+          fmt::format("integrate: hypothesis {} names model '{}', which the object database lacks", h.id, h.model));
     }
     sensor::checkRigid(h.T_world_model, "integrate: hypothesis pose");
   }
@@ -278,41 +331,7 @@ ViewReport SceneTracker::Impl::integrate(const brep::BRep& reported, const recon
   }
   const auto& sensor = s.config.sensor;
   const auto t_project = std::chrono::steady_clock::now();
-  brep::BRep moved;
-  try {
-    if (s.reopen) s.openProjector("integrate: after the lost device");
-    const auto projectAt = [&](const Eigen::Isometry3d& correction, const Eigen::Isometry3d& T) {
-      moved = correction.matrix() == Eigen::Matrix4d::Identity() ? reported : reported.transformed(correction);
-      s.projector->projectPair(s.world, moved, sensor.camera, T, sensor.limits, s.world_projection, s.current_projection);
-    };
-    projectAt(report.registration.correction, report.registration.T_world_cam);
-    // The correction checked against the measurement: kept only where the view's depth agrees with
-    // the world's at the corrected pose at least as well as at the reported one.
-    const bool corrected = report.registration.correction.matrix() != Eigen::Matrix4d::Identity();
-    if (corrected && cloud_cam != nullptr && s.config.registration.verify_depth && !s.world.empty()) {
-      static const brep::BRep kNoModel;
-      s.projector->projectPair(s.world, kNoModel, sensor.camera, T_world_cam_reported, sensor.limits, s.check_projection,
-                               s.check_current);
-      report.depth_agree_corrected = s.depthAgreement(s.world_projection);
-      report.depth_agree_reported = s.depthAgreement(s.check_projection);
-      if (report.depth_agree_corrected < report.depth_agree_reported) {
-        report.correction_dropped = true;
-        report.registration.correction = Eigen::Isometry3d::Identity();
-        report.registration.T_world_cam = T_world_cam_reported;
-        report.registration.kept_reported = true;
-        report.registration.translation_m = 0.0;  // what was applied: nothing
-        report.registration.rotation_deg = 0.0;
-        projectAt(Eigen::Isometry3d::Identity(), T_world_cam_reported);
-      }
-    }
-  } catch (const Error& e) {
-    std::string what = fmt::format("integrate: projection failed: {}", e.what());
-    if (s.projector->deviceLost()) {  // a lost device stays lost: the next view opens a new one
-      s.reopen = true;
-      what += " (the Vulkan device was lost; the next view opens a new one)";
-    }
-    throw Error(what, e.code(), e.where());
-  }
+  brep::BRep moved = s.projectView(reported, cloud_cam, T_world_cam_reported, report);
   const Eigen::Isometry3d T_world_cam = report.registration.T_world_cam;
   report.timings.project_ms = msSince(t_project);
   if (cloud_cam != nullptr) report.depth_spread_m = s.depthSpread(s.world_projection);
@@ -320,11 +339,12 @@ ViewReport SceneTracker::Impl::integrate(const brep::BRep& reported, const recon
   // How well the pose is known, for δ's widening (phi.pose_sigma_k; off by default): the registration's
   // 1σ where it ran and its correction stands, else the prior it starts from.
   if (report.registration.used && !report.correction_dropped) {
-    s.detector.setPoseUncertainty(report.registration.sigma.tail<3>().norm(), report.registration.sigma.head<3>().norm(),
-                                  sensor.camera.left.fx);
+    s.detector.setPoseUncertainty(report.registration.sigma.tail<3>().norm(),
+                                  report.registration.sigma.head<3>().norm(), sensor.camera.left.fx);
   } else {
     s.detector.setPoseUncertainty(s.config.registration.prior_translation_m,
-                                  s.config.registration.prior_rotation_deg * std::numbers::pi / 180.0, sensor.camera.left.fx);
+                                  s.config.registration.prior_rotation_deg * std::numbers::pi / 180.0,
+                                  sensor.camera.left.fx);
   }
   s.detector.classify(s.world, moved, s.world_projection, s.current_projection,
                       cloud_cam != nullptr ? std::span<const float>(s.measured_depth) : std::span<const float>(),
@@ -332,15 +352,19 @@ ViewReport SceneTracker::Impl::integrate(const brep::BRep& reported, const recon
   report.timings.classify_ms = msSince(t1);
   const auto t2 = std::chrono::steady_clock::now();
   // Without hypotheses of the caller's, the recogniser stage's from the last view.
-  const std::vector<update::Hypothesis> own = hypotheses.empty() && s.recognizer ? recog::hypothesesOf(s.recognitions)
-                                                                                  : std::vector<update::Hypothesis>{};
+  const std::vector<scene::Hypothesis> own =
+      hypotheses.empty() && s.recognizer ? recog::hypothesesOf(s.recognitions) : std::vector<scene::Hypothesis>{};
   // The history is committed with the world below: the recogniser after the update may still throw.
   std::map<brep::FaceId, update::FaceHistory> history_after = s.history;
-  update::UpdateResult updated = update::updateWorld(
-      s.world,
-      {.current = moved, .changes = report.changes, .hypotheses = hypotheses.empty() ? own : hypotheses, .database = s.database,
-       .params = s.config.update, .eta = s.config.change.eta, .time_s = time_s},
-      history_after);
+  update::UpdateResult updated = update::updateWorld(s.world,
+                                                     {.current = moved,
+                                                      .changes = report.changes,
+                                                      .hypotheses = hypotheses.empty() ? own : hypotheses,
+                                                      .database = s.database,
+                                                      .params = s.config.update,
+                                                      .eta = s.config.change.eta,
+                                                      .time_s = time_s},
+                                                     history_after);
   report.timings.update_ms = msSince(t2);
   std::uint32_t next_id = s.next_hypothesis;
   if (s.recognizer) {
@@ -366,14 +390,14 @@ ViewReport SceneTracker::Impl::integrate(const brep::BRep& reported, const recon
 }
 
 ViewReport SceneTracker::integrate(const recon::OrganizedCloud& cloud_cam, const Eigen::Isometry3d& T_world_cam,
-                                   const std::vector<update::Hypothesis>& hypotheses, double time_s) {
+                                   const std::vector<scene::Hypothesis>& hypotheses, double time_s) {
   const auto t0 = std::chrono::steady_clock::now();
   sensor::checkRigid(T_world_cam, "integrate: T_world_cam");
   recon::ReconstructResult reconstruction;
   try {
     reconstruction = recon::reconstruct(cloud_cam, impl_->config.reconstruction, impl_->table, T_world_cam);
   } catch (const Error& e) {
-    throw Error(fmt::format("integrate: reconstruction failed: {}", e.what()), e.code(), e.where());
+    throw e.withContext("integrate: reconstruction failed");
   }
   const double reconstruct_ms = msSince(t0);
   ViewReport report = impl_->integrate(reconstruction.brep, &cloud_cam, T_world_cam, hypotheses, time_s);
@@ -384,8 +408,8 @@ ViewReport SceneTracker::integrate(const recon::OrganizedCloud& cloud_cam, const
 }
 
 const brep::BRep& SceneTracker::world() const { return impl_->world; }
-const gpu::Projection& SceneTracker::lastWorldProjection() const { return impl_->world_projection; }
-const gpu::Projection& SceneTracker::lastCurrentProjection() const { return impl_->current_projection; }
+const scene::Projection& SceneTracker::lastWorldProjection() const { return impl_->world_projection; }
+const scene::Projection& SceneTracker::lastCurrentProjection() const { return impl_->current_projection; }
 const brep::BRep& SceneTracker::lastCurrent() const { return impl_->current; }
 
 void SceneTracker::setWorld(brep::BRep world) {
@@ -590,6 +614,10 @@ std::string SceneTracker::stateJson() const {
 void SceneTracker::save(const std::filesystem::path& path) const { json::writeFileAtomic(path, stateJson() + "\n"); }
 
 void SceneTracker::load(const std::filesystem::path& path) {
+  core::asFileError([&] { loadState(path); });
+}
+
+void SceneTracker::loadState(const std::filesystem::path& path) {
   const std::string ctx = path.string();
   const nlohmann::json j = json::readFile(path);
   const auto format = j.is_object() ? j.find("format") : j.end();
@@ -621,7 +649,7 @@ void SceneTracker::load(const std::filesystem::path& path) {
     try {
       world = brep::fromJson(json::field(j, "world", ctx).dump());
     } catch (const Error& e) {
-      throw Error(fmt::format("{}: 'world': {}", ctx, e.what()), ErrorCode::kInvalidFile, e.where());
+      throw e.withContext(fmt::format("{}: 'world'", ctx));
     }
     if (const auto violations = world.validate(); !violations.empty()) {
       throw Error(fmt::format("{}: 'world' is not a valid world model: {}", ctx, violations.front().message));
@@ -641,8 +669,6 @@ void SceneTracker::load(const std::filesystem::path& path) {
     s.views = views;
   } catch (const nlohmann::json::exception& e) {
     throw Error(fmt::format("{}: {}", ctx, e.what()), ErrorCode::kInvalidFile);
-  } catch (const Error& e) {
-    throw Error(e.what(), ErrorCode::kInvalidFile, e.where());
   }
 }
 

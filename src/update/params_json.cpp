@@ -6,6 +6,7 @@
 #include <cmath>
 #include <utility>
 
+#include "core/file_error.hpp"
 #include "core/json_util.hpp"
 #include "facet/core/error.hpp"
 
@@ -23,9 +24,10 @@ UpdateParams readFields(const nlohmann::json& j, const std::string& context) {
   if (auto it = j.find("policy"); it != j.end()) {
     if (!it->is_string()) throw Error(fmt::format("{}: 'policy' must be a string", context), ErrorCode::kInvalidFile);
     try {
-      u.policy = deletionPolicyFromString(it->get<std::string>());
+      // A policy name the file gets wrong is a bad file, like every other field here.
+      u.policy = core::asFileError([&] { return deletionPolicyFromString(it->get<std::string>()); });
     } catch (const Error& e) {
-      throw Error(fmt::format("{}.policy: {}", context, e.what()), ErrorCode::kInvalidFile);
+      throw e.withContext(context + ".policy");
     }
   }
   if (auto it = j.find("rings"); it != j.end()) u.rings = static_cast<int>(json::integer(*it, 0, 1000, context + ".rings"));

@@ -10,7 +10,7 @@
 /// Cameras are sensor::PinholeCamera / sensor::StereoCamera (rectified, no distortion: dots are given
 /// in rectified pixels), with both cameras' own intrinsics and the full T_left_right.
 
-#include "facet/calib/kinematics.hpp"
+#include "facet/robot/kinematics.hpp"
 #include "facet/sensor/camera.hpp"
 
 #include <Eigen/Core>
@@ -73,7 +73,7 @@ struct HandEyeGroundTruth {
 };
 
 struct HandEyeObservations {
-  RobotModel robot = lwr4Nominal();
+  robot::RobotModel robot = robot::lwr4Nominal();
   sensor::StereoCamera camera = sensor::nominalEnsensoN10().camera;  ///< nominal N10 until a device calibration replaces it
   DotPlate plate;
   std::vector<HandEyeView> views;

@@ -45,7 +45,4 @@ void saveHandEyeResult(const HandEyeResult& result, const HandEyeParams& params,
 /// The document saveHandEyeResult writes.
 std::string toJson(const HandEyeResult& result, const HandEyeParams& params, const std::vector<ImageResidual>& images = {});
 
-/// Reads X = T_flange_cam from a result file (what the tracker and the simulation need).
-Eigen::Isometry3d loadHandEye(const std::string& path);
-
 }  // namespace facet::calib

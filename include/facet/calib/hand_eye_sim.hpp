@@ -5,14 +5,11 @@
 
 #include "facet/calib/hand_eye.hpp"
 #include "facet/calib/plate_image.hpp"
+#include "facet/robot/reach.hpp"
 
 #include <cstdint>
 
 namespace facet::calib {
-
-/// A plausible camera on the LWR 4 flange: 70 mm off the flange axis, 45 mm ahead of the flange
-/// face, optical axis tilted 8° towards the tool axis, rotated 90° about it.
-Eigen::Isometry3d nominalFlangeCam();
 
 struct SimulationParams {
   int num_views = 20;
@@ -29,7 +26,7 @@ struct SimulationParams {
   double range_min_m = 0.3;          ///< N10 nominal working range
   double range_max_m = 1.4;
   double incidence_max_rad = 1.0;    ///< plate normal vs viewing ray
-  Eigen::Isometry3d T_flange_cam = nominalFlangeCam();
+  Eigen::Isometry3d T_flange_cam = robot::nominalFlangeCam();
 };
 
 /// The simulation behind a rendered image set: stereo, noise-free dots (the images carry the noise),
@@ -40,7 +37,7 @@ SimulationParams imageSetSimulation(int num_views, std::uint64_t seed, double mi
 /// the plate lies on a table below the viewing pose. Fills ground_truth.
 /// Throws facet::Error on bad parameters or when no such configurations are found.
 HandEyeObservations simulateObservations(const SimulationParams& params,
-                                         const RobotModel& robot = lwr4Nominal(),
+                                         const robot::RobotModel& robot = robot::lwr4Nominal(),
                                          const sensor::StereoCamera& camera = sensor::nominalEnsensoN10().camera,
                                          const DotPlate& plate = {});
 

@@ -69,7 +69,8 @@
 ///   current face by several world faces; updateWorld merges each connected group into one face.
 
 #include <facet/brep/brep.hpp>
-#include <facet/gpu/projection.hpp>
+#include <facet/scene/correspondence.hpp>
+#include <facet/scene/projection.hpp>
 
 #include <filesystem>
 #include <memory>
@@ -101,12 +102,6 @@ class LazyWorker {
 };
 }  // namespace detail
 
-struct CorrespondenceParams {
-  double normal_angle_max_rad = 5.0 * std::numbers::pi / 180.0;
-  double plane_distance_max_m = 0.01;
-  double overlap_min = 0.5;  ///< intersection area over the smaller face's area
-};
-
 struct VisibilityParams {
   double depth_tol_m = 0.005;       ///< δ0 of the depth agreement
   double depth_tol_per_m2 = 0.005;  ///< k of δ0 + k·z²
@@ -134,7 +129,7 @@ struct VisibilityParams {
 };
 
 struct ChangeParams {
-  CorrespondenceParams eta;
+  scene::CorrespondenceParams eta;
   VisibilityParams phi;
 };
 
@@ -203,10 +198,6 @@ struct ChangeSet {
   std::string toJson() const;
 };
 
-/// η(f, g) on geometry alone.
-bool correspond(const brep::Face& f, const brep::BRep& world, const brep::Face& g, const brep::BRep& current,
-                const CorrespondenceParams& params);
-
 /// Classifies faces from W, C and their projections φ(W), φ(C) from the same pose (projectPair).
 /// Keeps its scratch buffers between calls.
 class ChangeDetector {
@@ -214,21 +205,21 @@ class ChangeDetector {
   explicit ChangeDetector(const ChangeParams& params = {});
   /// Throws facet::Error on projections of different sizes, projections that do not belong to the
   /// models (a face ID not in the model), or non-finite planes in W or C.
-  ChangeSet classify(const brep::BRep& world, const brep::BRep& current, const gpu::Projection& world_projection,
-                     const gpu::Projection& current_projection);
+  ChangeSet classify(const brep::BRep& world, const brep::BRep& current, const scene::Projection& world_projection,
+                     const scene::Projection& current_projection);
   /// The same into a ChangeSet the caller keeps from view to view: its buffers are reused, so once
   /// the views' sizes have been seen a call allocates nothing on the heap except inside η's polygon
   /// overlap (Clipper). On a throw, `out` is left cleared.
-  void classify(const brep::BRep& world, const brep::BRep& current, const gpu::Projection& world_projection,
-                const gpu::Projection& current_projection, ChangeSet& out);
+  void classify(const brep::BRep& world, const brep::BRep& current, const scene::Projection& world_projection,
+                const scene::Projection& current_projection, ChangeSet& out);
   /// The same with the view's measured depth: camera z in metres per pixel of the projections' grid
   /// (row-major, width × height), NaN or +inf where the sensor measured nothing. A pixel of a world
   /// face measured at its depth counts as `same` whatever φ(C) shows (a surface the reconstruction
   /// left out of C, or cut into other patches, still counts as there); `behind` and `front` stay
   /// φ(C)'s, so the measurement can validate a face but never remove one. An empty span is the
   /// overload above; another size than the projections' throws facet::Error.
-  void classify(const brep::BRep& world, const brep::BRep& current, const gpu::Projection& world_projection,
-                const gpu::Projection& current_projection, std::span<const float> measured_depth_m, ChangeSet& out);
+  void classify(const brep::BRep& world, const brep::BRep& current, const scene::Projection& world_projection,
+                const scene::Projection& current_projection, std::span<const float> measured_depth_m, ChangeSet& out);
   const ChangeParams& params() const { return params_; }
   /// The 1σ of the next views' camera pose (translation, metres; rotation, radians), which widens
   /// δ(z) by phi.pose_sigma_k · (σ_t + σ_θ · z) along the ray, and on a world face's interior also
@@ -240,8 +231,8 @@ class ChangeDetector {
  private:
   // The steps of classify, in order.
   /// One pass over the pixels: the evidence of every face, and the same-depth pixels of face pairs.
-  void countPixels(const brep::BRep& world, const brep::BRep& current, const gpu::Projection& world_projection,
-                   const gpu::Projection& current_projection, std::span<const float> measured_depth_m, ChangeSet& out);
+  void countPixels(const brep::BRep& world, const brep::BRep& current, const scene::Projection& world_projection,
+                   const scene::Projection& current_projection, std::span<const float> measured_depth_m, ChangeSet& out);
   /// P(f) by η on geometry.
   void pairByGeometry(const brep::BRep& world, const brep::BRep& current, ChangeSet& out);
   /// P(f) by projective association.
@@ -291,8 +282,8 @@ class ChangeDetector {
 /// With `background_rgb` (the view's colour image, 3 bytes per pixel, the projections' size) the sets
 /// are blended half over it and it shows unchanged where no surface is; a background of another size
 /// throws facet::Error naming the file.
-void writeOverlayPng(const ChangeSet& changes, const gpu::Projection& world_projection,
-                     const gpu::Projection& current_projection, const std::filesystem::path& path,
+void writeOverlayPng(const ChangeSet& changes, const scene::Projection& world_projection,
+                     const scene::Projection& current_projection, const std::filesystem::path& path,
                      const std::vector<std::uint8_t>* background_rgb = nullptr);
 
 }  // namespace facet::change

@@ -44,6 +44,16 @@ class Error : public std::runtime_error {
   ErrorCode code() const noexcept { return code_; }
   const ErrorLocation& where() const noexcept { return where_; }
 
+  /// The same error with `context` in front of its message ("<context>: <message>"): code and where()
+  /// are kept. The one way facet adds context to an error it passes on:
+  /// `catch (const Error& e) { throw e.withContext(name); }`.
+  Error withContext(std::string_view context) const {
+    std::string text(context);
+    text += ": ";
+    text += what();
+    return Error(text, code_, where_);
+  }
+
  private:
   ErrorCode code_;
   ErrorLocation where_;

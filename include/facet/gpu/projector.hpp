@@ -54,17 +54,17 @@ class Projector {
   Projector& operator=(const Projector&) = delete;
 
   /// φ(brep, T_world_cam, limits). Throws facet::Error on a bad camera, limits or pose.
-  Projection project(const brep::BRep& brep, const sensor::StereoCamera& camera,
+  scene::Projection project(const brep::BRep& brep, const sensor::StereoCamera& camera,
                      const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits);
   /// φ(W, T, L) and φ(C, T, L) together (one submission on Vulkan), as every view needs both.
-  std::pair<Projection, Projection> projectPair(const brep::BRep& world, const brep::BRep& current,
+  std::pair<scene::Projection, scene::Projection> projectPair(const brep::BRep& world, const brep::BRep& current,
                                                 const sensor::StereoCamera& camera,
                                                 const Eigen::Isometry3d& T_world_cam,
                                                 const sensor::SensorLimits& limits);
   /// The same into buffers the caller keeps from view to view, so a Vulkan view allocates nothing.
   void projectPair(const brep::BRep& world, const brep::BRep& current, const sensor::StereoCamera& camera,
-                   const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits, Projection& world_out,
-                   Projection& current_out);
+                   const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits, scene::Projection& world_out,
+                   scene::Projection& current_out);
 
   /// φ(brep, T_k, L) for every pose T_k (a planner's candidate views) into out[k] (resized to the
   /// number of poses; its buffers are reused from call to call). On Vulkan the views are drawn side
@@ -73,7 +73,7 @@ class Projector {
   /// limits or pose (naming the pose's index).
   void projectMany(const brep::BRep& brep, const sensor::StereoCamera& camera,
                    const std::vector<Eigen::Isometry3d>& T_world_cam, const sensor::SensorLimits& limits,
-                   std::vector<Projection>& out);
+                   std::vector<scene::Projection>& out);
 
   virtual Backend backend() const = 0;
   /// The device ("llvmpipe (LLVM 15.0.6, 256 bits)", ...) or "cpu-reference", with the reason when
@@ -90,11 +90,11 @@ class Projector {
   /// φ of models[k] into *out[k], for one or two models seen from the same pose.
   virtual void run(std::span<const brep::BRep* const> models, const sensor::StereoCamera& camera,
                    const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits,
-                   std::span<Projection* const> out) = 0;
+                   std::span<scene::Projection* const> out) = 0;
   /// φ of one model from every pose into out[k] (sized by the caller); by default one run() per pose.
   virtual void runMany(const brep::BRep& model, const sensor::StereoCamera& camera,
                        const std::vector<Eigen::Isometry3d>& T_world_cam, const sensor::SensorLimits& limits,
-                       std::vector<Projection>& out);
+                       std::vector<scene::Projection>& out);
 };
 
 /// The projector that `options` asks for, the fallback included. Throws facet::Error (code kBackend)
@@ -119,10 +119,10 @@ class VulkanProjector final : public Projector {
  private:
   void run(std::span<const brep::BRep* const> models, const sensor::StereoCamera& camera,
            const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits,
-           std::span<Projection* const> out) override;
+           std::span<scene::Projection* const> out) override;
   void runMany(const brep::BRep& model, const sensor::StereoCamera& camera,
                const std::vector<Eigen::Isometry3d>& T_world_cam, const sensor::SensorLimits& limits,
-               std::vector<Projection>& out) override;
+               std::vector<scene::Projection>& out) override;
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
@@ -139,7 +139,7 @@ class CpuProjector final : public Projector {
  private:
   void run(std::span<const brep::BRep* const> models, const sensor::StereoCamera& camera,
            const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits,
-           std::span<Projection* const> out) override;
+           std::span<scene::Projection* const> out) override;
   std::string fallback_reason_;
   struct Cache;  // per model slot: the last model's triangles and the rasteriser's buffers
   std::shared_ptr<Cache> cache_;

@@ -43,8 +43,8 @@
 
 #include <facet/brep/brep.hpp>
 #include <facet/brep/database.hpp>
-#include <facet/calib/reach.hpp>
-#include <facet/change/change.hpp>
+#include <facet/robot/reach.hpp>
+#include <facet/scene/correspondence.hpp>
 #include <facet/gpu/projector.hpp>
 #include <facet/recog/recognizer.hpp>
 #include <facet/sensor/camera.hpp>
@@ -88,12 +88,12 @@ struct Candidate {
   Eigen::Vector3d target = Eigen::Vector3d::Zero();  ///< the working-surface point it looks at
 };
 
-/// Candidate views the arm reaches (calib::reachView: joint limits, 1 mm / 0.2°, the camera above the
+/// Candidate views the arm reaches (robot::reachView: joint limits, 1 mm / 0.2°, the camera above the
 /// collision margin), looking at the working surface from within the sensor's range (the target
 /// between range_min + 0.15 m and range_max − 0.25 m away). `working_surface` is the table face (its
 /// outer loop gives the targets, its plane the heights). Throws facet::Error when none is reachable
 /// or the parameters are out of range (naming the field).
-std::vector<Candidate> reachableCandidates(const calib::RobotSetup& robot, const brep::BRep& working_surface,
+std::vector<Candidate> reachableCandidates(const robot::RobotSetup& robot, const brep::BRep& working_surface,
                                            const sensor::SensorLimits& limits, const CandidateParams& params = {});
 
 /// The weights of the score (faces decided; 200 table cells, half of the simulation's table, are
@@ -115,7 +115,7 @@ struct PlannerParams {
   /// A candidate whose eye is within this of a world face's bounding box (the working surface's
   /// excepted) is excluded: the camera would sit inside or against an object.
   double clearance_m = 0.10;
-  change::CorrespondenceParams eta;  ///< which world face explains a model face (predicted)
+  scene::CorrespondenceParams eta;  ///< which world face explains a model face (predicted)
   int confident_views = 2;           ///< a hypothesis explains its faces once found in this many views
   int stale_after_views = 3;         ///< a confirmed face not measured in this many views is stale
 };
@@ -160,8 +160,8 @@ class Planner {
   /// @param projector renders the candidates (Vulkan: one submission for all; the CPU reference:
   ///   one projection each); it must outlive the planner.
   /// Throws facet::Error on an empty candidate list, a candidate whose joint angles are outside the
-  /// limits or do not give its pose (calib::viewFromJoints with `robot`), or a scale outside (0, 1].
-  Planner(PlannerParams params, std::vector<Candidate> candidates, const calib::RobotSetup& robot,
+  /// limits or do not give its pose (robot::viewFromJoints with `robot`), or a scale outside (0, 1].
+  Planner(PlannerParams params, std::vector<Candidate> candidates, const robot::RobotSetup& robot,
           const sensor::SensorConfig& sensor, gpu::Projector& projector);
 
   const std::vector<Candidate>& candidates() const { return candidates_; }
@@ -187,8 +187,8 @@ class Planner {
   /// Embree ray caster): world_views[k] and predicted_views[k] are φ(world) and φ(predicted) from
   /// candidate k with camera() and limits() (predicted_views may be empty when `predicted` is).
   /// Throws facet::Error on sizes that do not match.
-  Plan score(const PlanInputs& inputs, const brep::BRep& predicted, const std::vector<gpu::Projection>& world_views,
-             const std::vector<gpu::Projection>& predicted_views) const;
+  Plan score(const PlanInputs& inputs, const brep::BRep& predicted, const std::vector<scene::Projection>& world_views,
+             const std::vector<scene::Projection>& predicted_views) const;
 
  private:
   struct FaceWeights {  // per world face (index), what deciding it is worth
@@ -199,8 +199,8 @@ class Planner {
   static std::vector<Eigen::AlignedBox3d> obstaclesOf(const brep::BRep& world);
   double unseenTableShare() const;
   void ensureGrid(const brep::BRep& world);
-  void scoreView(std::size_t c, const FaceWeights& weights, const brep::BRep& predicted, const gpu::Projection& world_view,
-                 const gpu::Projection* predicted_view, std::vector<std::uint32_t>& counted, ScoreTerms& terms) const;
+  void scoreView(std::size_t c, const FaceWeights& weights, const brep::BRep& predicted, const scene::Projection& world_view,
+                 const scene::Projection* predicted_view, std::vector<std::uint32_t>& counted, ScoreTerms& terms) const;
   void describe(Plan& plan) const;  // stop and reason from the scores
 
   PlannerParams params_;
@@ -222,7 +222,7 @@ class Planner {
     long cell(const Eigen::Vector3d& p) const;  ///< its index, or -1 outside
   };
   TableGrid grid_;  // made from the first working surface seen
-  std::vector<gpu::Projection> world_views_, predicted_views_;  // reused from plan to plan
+  std::vector<scene::Projection> world_views_, predicted_views_;  // reused from plan to plan
 };
 
 }  // namespace facet::nbv

@@ -31,10 +31,11 @@
 
 #include <facet/brep/brep.hpp>
 #include <facet/brep/database.hpp>
-#include <facet/gpu/projection.hpp>
+#include <facet/scene/correspondence.hpp>
+#include <facet/scene/hypothesis.hpp>
+#include <facet/scene/projection.hpp>
 #include <facet/gpu/projector.hpp>
 #include <facet/sensor/camera.hpp>
-#include <facet/update/update.hpp>
 
 #include <Eigen/Geometry>
 #include <cstdint>
@@ -81,7 +82,7 @@ struct Score {
 
 /// One recognised object.
 struct Recognition {
-  update::Hypothesis hypothesis;            ///< id, model, T_world_model (what the update reads)
+  scene::Hypothesis hypothesis;            ///< id, model, T_world_model (what the update reads)
   Score score;
   std::vector<brep::FaceId> explained_faces;  ///< scene faces the placed model explains, sorted
   int views = 1;                            ///< views in which it was found or confirmed (track)
@@ -90,7 +91,7 @@ struct Recognition {
 /// The current view, where it is at hand: its B-Rep's projection φ(C) from the view's pose, and the
 /// projector (with the same camera and limits) to render placed models against it.
 struct ViewEvidence {
-  const gpu::Projection* current = nullptr;
+  const scene::Projection* current = nullptr;
   gpu::Projector* projector = nullptr;
   sensor::StereoCamera camera;
   sensor::SensorLimits limits;
@@ -109,10 +110,10 @@ PoseError poseError(const Eigen::Isometry3d& estimate, const Eigen::Isometry3d& 
                     const std::vector<Eigen::Isometry3d>& symmetries, const Eigen::Vector3d& reference);
 
 /// Recognition output file (`facet recognize --out`): the hypotheses format of
-/// update::loadHypotheses with, per entry, "score" (coverage), "views", "explained_faces" and
+/// scene::loadHypotheses with, per entry, "score" (coverage), "views", "explained_faces" and
 /// "details" (every Score field).
 std::string recognitionsToJson(const std::vector<Recognition>& recognitions);
-std::vector<update::Hypothesis> hypothesesOf(const std::vector<Recognition>& recognitions);
+std::vector<scene::Hypothesis> hypothesesOf(const std::vector<Recognition>& recognitions);
 
 class Recognizer {
  public:

@@ -82,7 +82,7 @@ struct TableConfig {
   double normal_tol_rad = 0.087;                   ///< ≈ 5°
   /// A face within this distance of the plane is working surface (never removed). The plane's own
   /// uncertainty (hand-eye, sensor bias) is a few millimetres; a wider band makes thin objects and a
-  /// bowl's inner floor 1 cm up part of the table for good (2 cm until issue 13).
+  /// bowl's inner floor 1 cm up part of the table for good (2 cm before the curved objects came in).
   double offset_tol_m = 0.008;
 };
 

@@ -3,7 +3,7 @@
 /// The object database of the simulation: 25 polyhedral objects as in the paper's setup (few and many
 /// faces, symmetric and not, convex and concave, faces with holes, many-sided prisms for round parts),
 /// and 3 curved ones (a can, a mug, a bowl: 32–40 facets around) that the reconstruction segments
-/// differently from view to view, as real curved surfaces are (issue 13).
+/// differently from view to view, as real curved surfaces are.
 ///
 /// Object frame: the object rests on the plane z = 0 (its bottom face lies there, normal −z) and
 /// extends to +z; the footprint is roughly centred on the z axis. Metres.

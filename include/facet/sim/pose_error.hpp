@@ -1,6 +1,6 @@
 #pragma once
 /// @file
-/// Where the robot says the camera is, beside where it is (issue 17). The simulated sensor captures
+/// Where the robot says the camera is, beside where it is. The simulated sensor captures
 /// at the TRUE pose, FK(q) · X with the calibration files' DH table and hand-eye X; facet (the
 /// reconstruction into the world frame, the tracker, the planner's "where am I") gets the pose the
 /// robot REPORTS:
@@ -16,7 +16,7 @@
 /// The base pose in the world (T_world_base) is taken as known exactly.
 
 #include <facet/calib/hand_eye.hpp>
-#include <facet/calib/kinematics.hpp>
+#include <facet/robot/kinematics.hpp>
 
 #include <Eigen/Geometry>
 #include <cstdint>
@@ -26,7 +26,7 @@
 
 namespace facet::sim {
 
-/// `none`: the reported pose is the true one (the simulation before issue 17). `robot`: the errors
+/// `none`: the reported pose is the true one (the simulation before the robot's pose error was modelled). `robot`: the errors
 /// of a calibrated LWR 4 cell, the defaults of PoseErrorParams::robot().
 enum class PoseErrorLevel { kNone, kRobot };
 std::string_view poseErrorLevelName(PoseErrorLevel level);  ///< "none", "robot"
@@ -91,7 +91,7 @@ class PoseErrorModel {
   /// @param T_flange_cam the true hand-eye X (the calibration file's)
   /// @param seed the run's: the DH perturbation and the hand-eye observations
   /// Throws facet::Error on bad params or a hand-eye calibration that fails (naming it).
-  PoseErrorModel(const calib::RobotModel& robot, const Eigen::Isometry3d& T_flange_cam, const PoseErrorParams& params,
+  PoseErrorModel(const robot::RobotModel& robot, const Eigen::Isometry3d& T_flange_cam, const PoseErrorParams& params,
                  std::uint64_t seed);
 
   struct Poses {
@@ -105,8 +105,8 @@ class PoseErrorModel {
   Poses poses(const Eigen::Isometry3d& T_world_base, const Eigen::VectorXd& q_rad, std::uint64_t view_seed) const;
 
   const PoseErrorParams& params() const { return params_; }
-  const calib::RobotModel& trueRobot() const { return true_robot_; }
-  const calib::RobotModel& reportedRobot() const { return reported_robot_; }  ///< the perturbed DH table
+  const robot::RobotModel& trueRobot() const { return true_robot_; }
+  const robot::RobotModel& reportedRobot() const { return reported_robot_; }  ///< the perturbed DH table
   const Eigen::Isometry3d& trueFlangeCam() const { return true_X_; }
   const Eigen::Isometry3d& reportedFlangeCam() const { return reported_X_; }  ///< X the robot's pose goes through
   /// The calibration that gave reportedFlangeCam() (none when params().calibrate_hand_eye is false).
@@ -114,7 +114,7 @@ class PoseErrorModel {
 
  private:
   PoseErrorParams params_;
-  calib::RobotModel true_robot_, reported_robot_;
+  robot::RobotModel true_robot_, reported_robot_;
   Eigen::Isometry3d true_X_ = Eigen::Isometry3d::Identity(), reported_X_ = Eigen::Isometry3d::Identity();
   std::optional<calib::HandEyeResult> hand_eye_;
 };

@@ -32,21 +32,21 @@ struct ObjectMatch {
   double matched_area_m2 = 0.0;
   double total_area_m2 = 0.0;
 };
-ObjectMatch matchObject(const PlacedObject& placed, const brep::BRep& world, const change::CorrespondenceParams& eta);
+ObjectMatch matchObject(const PlacedObject& placed, const brep::BRep& world, const scene::CorrespondenceParams& eta);
 
 /// f(h) computed from the truth: faces of `world` explained (η) by a face of `placed`.
 std::vector<brep::FaceId> explainedFaces(const PlacedObject& placed, const brep::BRep& world,
-                                         const change::CorrespondenceParams& eta);
+                                         const scene::CorrespondenceParams& eta);
 
 class SimulatedRecognizer {
  public:
   explicit SimulatedRecognizer(RecognizerParams params = {}) : params_(params) {}
   /// Hypotheses for the placements whose faces are in `world`; `seed` drives misses and pose noise.
   /// Hypothesis IDs are stable per placement (object id and version).
-  std::vector<update::Hypothesis> recognise(const brep::BRep& world, const std::vector<PlacedObject>& candidates,
-                                            const change::CorrespondenceParams& eta, std::uint64_t seed);
+  std::vector<scene::Hypothesis> recognise(const brep::BRep& world, const std::vector<PlacedObject>& candidates,
+                                            const scene::CorrespondenceParams& eta, std::uint64_t seed);
   /// The exact hypotheses of the present objects (the evaluation's validated hypotheses).
-  std::vector<update::Hypothesis> groundTruth(const std::vector<PlacedObject>& present);
+  std::vector<scene::Hypothesis> groundTruth(const std::vector<PlacedObject>& present);
   /// Which placement a hypothesis ID stands for ("o3#1": object o3, version 1).
   std::string placementOf(std::uint32_t hypothesis_id) const;
   const RecognizerParams& params() const { return params_; }

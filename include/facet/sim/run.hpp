@@ -73,7 +73,7 @@ struct ViewTimings {
 
 /// How the hypotheses after a view compare with the truth (never fed back into the pipeline). A
 /// hypothesis is right when a placement present in the view has its model and lies within 5 mm and 3°
-/// of it (recog::poseError, modulo the model's symmetries; run.cpp, kRightTranslationMax_m and
+/// of it (recog::poseError, modulo the model's symmetries; truth.cpp, kRightTranslationMax_m and
 /// kRightRotationMax_rad); each placement makes one hypothesis right, the next ones for it count as
 /// wrong. A placement is recognisable when the world after the view η-matches at least 30 % of its
 /// non-bottom area (matchObject; kRecognisableAreaMin). Sums, so views and runs add up.
@@ -94,10 +94,10 @@ struct RecognitionScore {
 };
 
 
-/// Ground truth (issue 19): who a face belongs to comes from the simulation's own bookkeeping, never
+/// Ground truth: who a face belongs to comes from the simulation's own bookkeeping, never
 /// from η or the classifier's parameters. A current face takes the owner of most of its labelled
 /// pixels in the sensor's truth image; it belongs to that owner when the share is at least 70 %
-/// (run.cpp, kOwnerPixelShareMin), and to nobody ("mixed") below. A world face keeps the owner of
+/// (truth.hpp, kOwnerPixelShareMin), and to nobody ("mixed") below. A world face keeps the owner of
 /// the current face it was inserted from (the table's seed face: the table), across merges.
 struct PixelVote {
   FaceOwner owner;         ///< the owner of most pixels (kArm: `version` is the view the arm was in)
@@ -116,7 +116,7 @@ std::map<brep::FaceId, PixelVote> voteOwners(const std::vector<brep::FaceId>& la
 
 /// One owner's faces in one view, by the bookkeeping: the owner is an object id (every version of
 /// it), "arm" (every arm) or "table". A world face is in view when at least 100 of its pixels in φ(W) are measurable
-/// (run.cpp, kInViewPixelsMin): the faces the view can decide on.
+/// (truth.cpp, kInViewPixelsMin): the faces the view can decide on.
 struct OwnerTally {
   std::size_t in_view = 0;                        ///< world faces (before the update) in view
   std::size_t in_view_removed = 0, in_view_validated = 0, in_view_occluded = 0;  ///< of those: in R, V, O
@@ -127,7 +127,7 @@ struct OwnerTally {
 };
 
 /// A view's expectation against the tallies (missing owners count as empty); one sentence per unmet
-/// item, with the counts. A set's expectation needs at least half (run.cpp, kExpectedShareMin) of
+/// item, with the counts. A set's expectation needs at least half (truth.cpp, kExpectedShareMin) of
 /// the owner's faces in view (A: of its current faces) in that set, not one face:
 /// - removed: share in R, no face left after;  occluded: share in O, none in R, faces left;
 /// - validated: share in V, none in R, faces left;  added / arm_added: share of its current faces
@@ -136,7 +136,7 @@ struct OwnerTally {
 /// `nothing_removed` is about R alone; the Runner checks it.
 std::vector<std::string> checkExpectation(const Expectation& expect, const std::map<std::string, OwnerTally>& tally);
 
-/// A deletion from the world model of a surface that is still there (issue 13): a face of the table,
+/// A deletion from the world model of a surface that is still there: a face of the table,
 /// or of an object present at the placement (same version) the face was added from, by the
 /// bookkeeping (PixelVote). The owner of most of its pixels decides, even below 70 %: deleting a
 /// face that is mostly table deletes table.
@@ -222,7 +222,7 @@ struct ScenarioResult {
   std::map<brep::FaceId, FaceOwner> world_origins;
   std::vector<PlacedObject> present;      ///< final ground truth
   std::vector<PlacedObject> history;      ///< every placement ever there
-  std::vector<update::Hypothesis> final_hypotheses;
+  std::vector<scene::Hypothesis> final_hypotheses;
   RecognizerKind recognizer = RecognizerKind::kFacet;  ///< whose hypotheses the run deleted by
   /// explore: why it ended ("planner: ...", "view budget of 12 reached"); empty for a fixed run.
   std::string stopped;
@@ -304,7 +304,7 @@ struct Comparison {
   std::size_t missing_faces = 0;     ///< faces of present objects the static run has and the dynamic lacks (η)
   std::size_t unexplained_faces = 0; ///< dynamic faces with no single owner (bookkeeping); not counted as ghosts
   /// Deletion events, over every view of the dynamic run, of faces of the table or of objects present
-  /// and unmoved since the face was added (ViewResult::false_removals): the worst error (issue 13).
+  /// and unmoved since the face was added (ViewResult::false_removals): the worst error.
   std::size_t false_removals = 0;
   /// Deletions (every view of the dynamic run) of faces without an origin record
   /// (ViewResult::unrecorded_deletions): nobody can judge them, so the evaluation counts them as failures.
@@ -324,7 +324,7 @@ struct Comparison {
   Comparison& operator+=(const Comparison& o);
 };
 Comparison compare(const ScenarioResult& dynamic_run, const ScenarioResult& static_run,
-                   const change::CorrespondenceParams& eta);
+                   const scene::CorrespondenceParams& eta);
 
 /// Median and 95th percentile of a list (0 for an empty one).
 struct Percentiles {

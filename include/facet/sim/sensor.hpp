@@ -21,7 +21,7 @@
 ///   with a probability rising linearly to 1, as spatially coherent blobs (a smooth random field
 ///   thresholded), not as single pixels.
 ///
-/// Who decides what is measured (`measurability`, issue 17): with kPhi the first two points are the
+/// Who decides what is measured (`measurability`): with kPhi the first two points are the
 /// projector's φ flags under the sensor's limits, the very model the classifier predicts with, so φ
 /// is never wrong about the simulation. With kIndependent the sensor renders depth and face IDs with
 /// the limits wide open and decides per pixel from its own geometry (the pixel's 3D point and its
@@ -129,7 +129,7 @@ class SimulatedN10 {
   Capture capture(const brep::BRep& scene, const Eigen::Isometry3d& T_world_cam, std::uint64_t seed);
 
   /// φ of any B-Rep from T_world_cam under `limits` on the sensor's projector (for pictures).
-  gpu::Projection render(const brep::BRep& brep, const Eigen::Isometry3d& T_world_cam,
+  scene::Projection render(const brep::BRep& brep, const Eigen::Isometry3d& T_world_cam,
                          const sensor::SensorLimits& limits);
 
   const SimSensorConfig& config() const;

@@ -1,16 +1,16 @@
 #pragma once
 /// @file
-/// The simulation's reachable views are the calibration module's (facet/calib/reach.hpp), under
+/// The simulation's reachable views are the calibration module's (facet/robot/reach.hpp), under
 /// the names the simulation has always used.
-#include <facet/calib/reach.hpp>
+#include <facet/robot/reach.hpp>
 
 namespace facet::sim {
 
-using calib::loadRobotSetup;
-using calib::ReachedView;
-using calib::reachView;
-using calib::RobotSetup;
-using calib::viewFromJoints;
+using robot::loadRobotSetup;
+using robot::ReachedView;
+using robot::reachView;
+using robot::RobotSetup;
+using robot::viewFromJoints;
 using sensor::lookAt;
 
 }  // namespace facet::sim

@@ -121,24 +121,24 @@ class SceneTracker {
   /// @param hypotheses objects believed there, for the deletion rules; when empty and the recogniser
   /// stage is on, the stage's hypotheses from the last view are used.
   ViewReport integrate(const brep::BRep& current, const Eigen::Isometry3d& T_world_cam,
-                       const std::vector<update::Hypothesis>& hypotheses = {}, double time_s = 0.0);
+                       const std::vector<scene::Hypothesis>& hypotheses = {}, double time_s = 0.0);
   /// The same with the organized cloud (camera frame, the sensor camera's grid) that `current` was
   /// reconstructed from: the classifier then also reads the cloud's depth (change::ChangeDetector::
   /// classify with measured depth), so a world surface measured where the world has it counts as there
   /// however the reconstruction cut it or left it out. A cloud of another size than the sensor's
   /// camera throws facet::Error (kInvalidArgument), the world untouched.
   ViewReport integrate(const brep::BRep& current, const recon::OrganizedCloud& cloud_cam, const Eigen::Isometry3d& T_world_cam,
-                       const std::vector<update::Hypothesis>& hypotheses = {}, double time_s = 0.0);
+                       const std::vector<scene::Hypothesis>& hypotheses = {}, double time_s = 0.0);
   /// The whole per-view job: reconstructs the organized cloud (camera frame) with
   /// config().reconstruction, then integrates the result and the cloud as above. Equally transactional.
   ViewReport integrate(const recon::OrganizedCloud& cloud_cam, const Eigen::Isometry3d& T_world_cam,
-                       const std::vector<update::Hypothesis>& hypotheses = {}, double time_s = 0.0);
+                       const std::vector<scene::Hypothesis>& hypotheses = {}, double time_s = 0.0);
 
   const brep::BRep& world() const;
   /// φ(W) and φ(C) of the last view integrate projected (W as it was before that view's update),
   /// e.g. for an overlay picture without projecting again.
-  const gpu::Projection& lastWorldProjection() const;
-  const gpu::Projection& lastCurrentProjection() const;
+  const scene::Projection& lastWorldProjection() const;
+  const scene::Projection& lastCurrentProjection() const;
   /// The last view's B-Rep as it was integrated: moved onto the world by its registration's
   /// correction (ViewReport::registration), the caller's B-Rep itself where there was none.
   const brep::BRep& lastCurrent() const;
@@ -173,6 +173,7 @@ class SceneTracker {
   std::string stateConfigJson() const;
 
  private:
+  void loadState(const std::filesystem::path& path);
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };

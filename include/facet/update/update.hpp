@@ -5,6 +5,7 @@
 #include <facet/brep/brep.hpp>
 #include <facet/brep/database.hpp>
 #include <facet/change/change.hpp>
+#include <facet/scene/hypothesis.hpp>
 
 #include <map>
 #include <optional>
@@ -12,24 +13,6 @@
 #include <vector>
 
 namespace facet::update {
-
-/// An object hypothesis h = (model, T_world_model), supplied by the caller (a recogniser). The paper's
-/// score is not kept: no rule of the update reads it.
-struct Hypothesis {
-  std::uint32_t id = 0;
-  std::string model;                                          ///< name in the object database
-  Eigen::Isometry3d T_world_model = Eigen::Isometry3d::Identity();
-};
-
-/// Hypotheses file (`facet update --hypotheses`): a JSON array of {"id": unsigned 32-bit integer,
-/// "model": name, "T_world_model": 4 × 4 rigid pose}; a "score" (a number or an object) from older
-/// files or a recogniser, and any other key (`facet recognize` adds "views", "explained_faces",
-/// "details"), is accepted and ignored. Throws facet::Error (kInvalidFile) naming the file, the entry
-/// and the field for anything else.
-std::vector<Hypothesis> loadHypotheses(const std::filesystem::path& path);
-/// The same format; loadHypotheses(save(h)) gives h back (poses to 17 digits).
-std::string hypothesesToJson(const std::vector<Hypothesis>& hypotheses);
-void saveHypotheses(const std::vector<Hypothesis>& hypotheses, const std::filesystem::path& path);
 
 /// The deletion rules delete an object whole and never a present neighbour (paper 3.5: "if a single
 /// face of an object is missing, the complete object should be removed"). Objects touch, stack and
@@ -169,16 +152,16 @@ std::optional<Junction> junctionBetween(const brep::BRep& world, brep::FaceId f,
 
 /// f(h): the world faces that the placed model's faces explain by η.
 std::vector<brep::FaceId> facesOfHypothesis(const brep::BRep& world, const brep::BRep& model_in_world,
-                                            const change::CorrespondenceParams& eta);
+                                            const scene::CorrespondenceParams& eta);
 
 /// What one update step reads besides the world model W.
 struct UpdateInputs {
   const brep::BRep& current;                  ///< C, in the world frame
   const change::ChangeSet& changes;           ///< classify(W, C, ...)
-  const std::vector<Hypothesis>& hypotheses;  ///< objects the recogniser believes are there
+  const std::vector<scene::Hypothesis>& hypotheses;  ///< objects the recogniser believes are there
   const brep::ObjectDatabase& database;             ///< the models the hypotheses name
   UpdateParams params;                        ///< the deletion policy and the snap tolerance
-  change::CorrespondenceParams eta;           ///< η, to find a hypothesis' faces f(h)
+  scene::CorrespondenceParams eta;           ///< η, to find a hypothesis' faces f(h)
   double time_s = 0.0;                        ///< time of the view, for aging_seconds
 };
 

@@ -1,4 +1,4 @@
-// report.html's 3D view of the final world model (issue 20): brep::triangulate's triangles, flat-shaded,
+// report.html's 3D view of the final world model: brep::triangulate's triangles, flat-shaded,
 // coloured by the last view's class or by owner. Drag to orbit, wheel to zoom. WebGL 1, no library, so
 // the page works from file:// with no network. Marks <html data-viewer="..."> when it has run to the end.
 (function () {

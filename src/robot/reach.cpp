@@ -1,6 +1,6 @@
 // Reachable camera poses: LWR 4 forward kinematics with hand-eye X, and a damped least-squares
 // solver for "camera at eye, looking at target" with the roll left free.
-#include "facet/calib/reach.hpp"
+#include "facet/robot/reach.hpp"
 
 #include <fmt/format.h>
 
@@ -9,11 +9,30 @@
 #include <numbers>
 #include <random>
 
-#include "facet/calib/hand_eye_io.hpp"
-#include "facet/calib/hand_eye_sim.hpp"
+#include "core/file_error.hpp"
+#include "core/json_util.hpp"
 #include "facet/core/error.hpp"
 
-namespace facet::calib {
+namespace facet::robot {
+
+Eigen::Isometry3d nominalFlangeCam() {
+  constexpr double kDeg = std::numbers::pi / 180.0;
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  X.linear() = (Eigen::AngleAxisd(90.0 * kDeg, Eigen::Vector3d::UnitZ()) *
+                Eigen::AngleAxisd(-8.0 * kDeg, Eigen::Vector3d::UnitX()))
+                   .toRotationMatrix();
+  X.translation() = Eigen::Vector3d(0.070, 0.0, 0.045);
+  return X;
+}
+
+Eigen::Isometry3d loadHandEye(const std::string& path) {
+  return core::asFileError([&] {
+    const nlohmann::json j = json::readFile(path);
+    const std::string where = fmt::format("hand-eye result '{}'", path);
+    return json::poseFromJson(json::field(j, "T_flange_cam", where), where + ", T_flange_cam");
+  });
+}
+
 
 RobotSetup loadRobotSetup(const std::filesystem::path& calib_dir) {
   RobotSetup s;
@@ -191,4 +210,4 @@ ReachedView reachView(const RobotSetup& s, const Eigen::Vector3d& eye, const Eig
   return *best;
 }
 
-}  // namespace facet::calib
+}  // namespace facet::robot

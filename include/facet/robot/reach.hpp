@@ -7,7 +7,7 @@
 /// reaches.
 #include <facet/sensor/camera.hpp>
 
-#include <facet/calib/kinematics.hpp>
+#include <facet/robot/kinematics.hpp>
 
 #include <Eigen/Geometry>
 #include <filesystem>
@@ -15,7 +15,7 @@
 #include <string>
 #include <vector>
 
-namespace facet::calib {
+namespace facet::robot {
 
 struct RobotSetup {
   RobotModel robot = lwr4Nominal();
@@ -28,6 +28,14 @@ struct RobotSetup {
   std::string hand_eye_file; ///< where X came from ("" = nominal)
   double min_camera_height_m = 0.25;  ///< camera origin above the table top (collision margin)
 };
+
+/// A plausible camera on the LWR 4 flange: 70 mm off the flange axis, 45 mm ahead of the flange
+/// face, optical axis tilted 8° towards the tool axis, rotated 90° about it.
+Eigen::Isometry3d nominalFlangeCam();
+
+/// Reads X = T_flange_cam from a hand-eye result file (`facet calibrate` writes it; calib/hand_eye.json).
+/// Throws facet::Error (kInvalidFile) naming the file and the field.
+Eigen::Isometry3d loadHandEye(const std::string& path);
 
 /// Robot from calib/kuka_lwr4.json and X from calib/hand_eye.json in `calib_dir` when they exist, the
 /// nominal LWR 4 and camera mount otherwise.
@@ -53,4 +61,4 @@ ReachedView viewFromJoints(const RobotSetup& robot, const Eigen::VectorXd& q_rad
 ReachedView reachView(const RobotSetup& robot, const Eigen::Vector3d& eye, const Eigen::Vector3d& target,
                       const std::string& context = "view");
 
-}  // namespace facet::calib
+}  // namespace facet::robot

@@ -1,7 +1,7 @@
-#include "facet/calib/kinematics.hpp"
+#include "facet/robot/kinematics.hpp"
 
-#include "calib/internal/dh.hpp"
-#include "calib/internal/file_error.hpp"
+#include "robot/dh.hpp"
+#include "core/file_error.hpp"
 #include "core/json_util.hpp"
 #include "facet/core/error.hpp"
 
@@ -12,7 +12,7 @@
 #include <fstream>
 #include <numbers>
 
-namespace facet::calib {
+namespace facet::robot {
 
 RobotModel lwr4Nominal() {
   constexpr double kPi = std::numbers::pi;
@@ -51,7 +51,7 @@ Eigen::Isometry3d forwardKinematics(const RobotModel& robot, const Eigen::Vector
   if (static_cast<std::size_t>(q_rad.size()) != robot.joints.size())
     throw Error(fmt::format("forward kinematics: {} joint angles given, robot '{}' has {} joints",
                             q_rad.size(), robot.name, robot.joints.size()));
-  return internal::forwardKinematicsT<double>(robot, q_rad, nullptr);
+  return forwardKinematicsT<double>(robot, q_rad, nullptr);
 }
 
 void checkJointLimits(const RobotModel& robot, const Eigen::VectorXd& q_rad,
@@ -117,7 +117,7 @@ RobotModel readRobotModel(const std::string& path) {
 }  // namespace
 
 RobotModel loadRobotModel(const std::string& path) {
-  return internal::asFileError([&] { return readRobotModel(path); });
+  return core::asFileError([&] { return readRobotModel(path); });
 }
 
 void saveRobotModel(const RobotModel& robot, const std::string& path) {
@@ -132,4 +132,4 @@ void saveRobotModel(const RobotModel& robot, const std::string& path) {
   facet::json::writeFileAtomic(path, j.dump(2) + "\n");
 }
 
-}  // namespace facet::calib
+}  // namespace facet::robot

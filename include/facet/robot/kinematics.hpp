@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-namespace facet::calib {
+namespace facet::robot {
 
 /// One revolute joint, standard DH convention: T_{i-1,i} = Rz(theta) Tz(d) Tx(a) Rx(alpha),
 /// with theta = q + theta_offset_rad.
@@ -50,4 +50,4 @@ void validateRobotModel(const RobotModel& robot);
 RobotModel loadRobotModel(const std::string& path);
 void saveRobotModel(const RobotModel& robot, const std::string& path);
 
-}  // namespace facet::calib
+}  // namespace facet::robot

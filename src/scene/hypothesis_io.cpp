@@ -6,9 +6,9 @@
 
 #include "core/json_util.hpp"
 #include "facet/core/error.hpp"
-#include "facet/update/update.hpp"
+#include "facet/scene/hypothesis.hpp"
 
-namespace facet::update {
+namespace facet::scene {
 
 namespace {
 
@@ -63,4 +63,4 @@ void saveHypotheses(const std::vector<Hypothesis>& hypotheses, const std::filesy
   json::writeFileAtomic(path, hypothesesToJson(hypotheses) + "\n");
 }
 
-}  // namespace facet::update
+}  // namespace facet::scene

@@ -1,14 +1,14 @@
 #pragma once
 // Standard-DH forward kinematics templated on the scalar, so Ceres can differentiate through the
 // joint zero offsets. Not API.
-#include "facet/calib/kinematics.hpp"
+#include "facet/robot/kinematics.hpp"
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
 #include <cmath>
 
-namespace facet::calib::internal {
+namespace facet::robot {
 
 /// T_base_flange for joint angles theta_i = q_i + offset_i + theta_offset_i.
 template <typename T>
@@ -38,4 +38,4 @@ Eigen::Transform<T, 3, Eigen::Isometry> forwardKinematicsT(const RobotModel& rob
   return T_base_link;
 }
 
-}  // namespace facet::calib::internal
+}  // namespace facet::robot
