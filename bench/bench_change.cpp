@@ -59,7 +59,8 @@ const bool registered = [] {
     benchmark::RegisterBenchmark(fmt::format("classify/{}faces/752x480", faces).c_str(), BM_Classify, faces)
         ->Unit(benchmark::kMillisecond);
     benchmark::RegisterBenchmark(fmt::format("step/vulkan/{}faces/752x480", faces).c_str(), BM_Step, faces)
-        ->Unit(benchmark::kMillisecond)->UseRealTime();
+        ->Unit(benchmark::kMillisecond)
+        ->UseRealTime();
   }
   return true;
 }();

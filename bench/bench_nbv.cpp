@@ -87,14 +87,16 @@ struct EmbreeRun {
   double render_ms = 0, score_ms = 0;
 };
 
-EmbreeRun planOnEmbree(const nbv::Planner& planner, const nbv::PlanInputs& inputs, const std::vector<Eigen::Isometry3d>& poses,
-                       std::vector<scene::Projection>& world_views, std::vector<scene::Projection>& predicted_views) {
+EmbreeRun planOnEmbree(const nbv::Planner& planner, const nbv::PlanInputs& inputs,
+                       const std::vector<Eigen::Isometry3d>& poses, std::vector<scene::Projection>& world_views,
+                       std::vector<scene::Projection>& predicted_views) {
   EmbreeRun r;
   const auto t0 = Clock::now();
   const brep::BRep predicted = planner.predictedFaces(inputs);
   embree().projectMany(inputs.world, planner.camera(), poses, planner.limits(), world_views);
   // As plan() does: no predicted pass when no hypothesis lacks a face.
-  if (!predicted.faces().empty()) embree().projectMany(predicted, planner.camera(), poses, planner.limits(), predicted_views);
+  if (!predicted.faces().empty())
+    embree().projectMany(predicted, planner.camera(), poses, planner.limits(), predicted_views);
   r.render_ms = msSince(t0);
   const auto t1 = Clock::now();
   r.plan = planner.score(inputs, predicted, world_views, predicted_views);
@@ -106,8 +108,8 @@ EmbreeRun planOnEmbree(const nbv::Planner& planner, const nbv::PlanInputs& input
 struct PlanAgreement {
   double total_diff_max = 0;  // over the candidates
   bool same_best = false;
-  double best_rel_diff = 0;   // of the two best totals
-  std::string failure;        // empty when within the bounds
+  double best_rel_diff = 0;  // of the two best totals
+  std::string failure;       // empty when within the bounds
 };
 
 PlanAgreement compare(const nbv::Plan& a, const nbv::Plan& b, const char* names) {
@@ -118,7 +120,8 @@ PlanAgreement compare(const nbv::Plan& a, const nbv::Plan& b, const char* names)
   }
   for (std::size_t k = 0; k < a.scores.size(); ++k) {
     g.total_diff_max = std::max(g.total_diff_max, std::abs(a.scores[k].total - b.scores[k].total));
-    if (a.scores[k].excluded != b.scores[k].excluded) g.failure += fmt::format("{}: candidate {} excluded in one only; ", names, k);
+    if (a.scores[k].excluded != b.scores[k].excluded)
+      g.failure += fmt::format("{}: candidate {} excluded in one only; ", names, k);
   }
   g.same_best = a.best == b.best;
   if (a.best && b.best) {
@@ -131,7 +134,8 @@ PlanAgreement compare(const nbv::Plan& a, const nbv::Plan& b, const char* names)
     g.failure += fmt::format("{}: best candidates {} vs {}, totals {:.2f} % apart; ", names, a.best.value_or(0),
                              b.best.value_or(0), 100.0 * g.best_rel_diff);
   if (g.total_diff_max > kTotalTolerance)
-    g.failure += fmt::format("{}: a candidate's total differs by {:.4f} (> {}); ", names, g.total_diff_max, kTotalTolerance);
+    g.failure +=
+        fmt::format("{}: a candidate's total differs by {:.4f} (> {}); ", names, g.total_diff_max, kTotalTolerance);
   return g;
 }
 
@@ -152,9 +156,9 @@ struct Config {
   std::vector<nbv::Candidate> candidates;
   std::vector<Eigen::Isometry3d> poses;
   std::unique_ptr<nbv::Planner> on_vulkan, on_cpu;
-  std::map<std::string, PlanAgreement> agreement;  // per backend, against the other reference
-  nbv::Plan reference;                             // the CPU reference's plan
-  double predict_ms = 0;                           // predictedFaces alone, part of every row's render_ms
+  std::map<std::string, PlanAgreement> agreement;     // per backend, against the other reference
+  nbv::Plan reference;                                // the CPU reference's plan
+  double predict_ms = 0;                              // predictedFaces alone, part of every row's render_ms
   double face_id_agree_min = 1, flags_agree_min = 1;  // Embree vs projectReference, worst view
   std::string embree_failure;
 
@@ -164,7 +168,8 @@ struct Config {
     candidates = reachableCandidates(count, sensor.limits);
     nbv::PlannerParams params;
     params.scale = scale;
-    on_vulkan = std::make_unique<nbv::Planner>(params, candidates, w.params.robot, sensor, projector(gpu::Backend::kVulkan));
+    on_vulkan =
+        std::make_unique<nbv::Planner>(params, candidates, w.params.robot, sensor, projector(gpu::Backend::kVulkan));
     on_cpu = std::make_unique<nbv::Planner>(params, candidates, w.params.robot, sensor, projector(gpu::Backend::kCpu));
     for (const auto& v : w.run.views) {
       on_vulkan->observe(w.run.world, v.T_world_cam);
@@ -212,7 +217,8 @@ Config& config(int count, double scale) {
 // The counters every row reports (render_ms and score_ms per call).
 void report(benchmark::State& state, const Config& c, const std::string& backend, double render_ms, double score_ms) {
   const PlanAgreement& g = c.agreement.at(backend);
-  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()) * static_cast<std::int64_t>(c.candidates.size()));
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()) *
+                          static_cast<std::int64_t>(c.candidates.size()));
   state.counters["candidates"] = static_cast<double>(c.candidates.size());
   state.counters["world_faces"] = static_cast<double>(world().run.world.faces().size());
   state.counters["recognitions"] = static_cast<double>(world().recognitions.size());
@@ -276,10 +282,16 @@ const bool registered = [] {
     const std::string prefix = fmt::format("nbv/score/{}candidates/{}x{}/", count, cam.width, cam.height);
     for (gpu::Backend b : {gpu::Backend::kVulkan, gpu::Backend::kCpu}) {
       benchmark::RegisterBenchmark((prefix + gpu::toString(b)).c_str(), BM_Plan, count, scale, b)
-          ->Unit(benchmark::kMillisecond)->UseRealTime()->Repetitions(5)->ReportAggregatesOnly(true);
+          ->Unit(benchmark::kMillisecond)
+          ->UseRealTime()
+          ->Repetitions(5)
+          ->ReportAggregatesOnly(true);
     }
     benchmark::RegisterBenchmark((prefix + "embree").c_str(), BM_Embree, count, scale)
-        ->Unit(benchmark::kMillisecond)->UseRealTime()->Repetitions(5)->ReportAggregatesOnly(true);
+        ->Unit(benchmark::kMillisecond)
+        ->UseRealTime()
+        ->Repetitions(5)
+        ->ReportAggregatesOnly(true);
   }
   return true;
 }();

@@ -21,7 +21,6 @@
 #include "alloc_count.hpp"
 #include "projection_scenes.hpp"
 
-
 namespace {
 
 using namespace facet;
@@ -97,7 +96,8 @@ void BM_ProjectPair(benchmark::State& state) {
   const std::array<brep::BRep, 2> currents{recon::reconstruct(s.cloud, {}, s.table, s.T_world_cam).brep,
                                            recon::reconstruct(s.cloud, {}, s.table, s.T_world_cam).brep};
   const auto& sensor = s.n10.config().sensor;
-  for (const auto& c : currents) s.projector.projectPair(s.world, c, sensor.camera, s.T_world_cam, sensor.limits, s.pw, s.pc);
+  for (const auto& c : currents)
+    s.projector.projectPair(s.world, c, sensor.camera, s.T_world_cam, sensor.limits, s.pw, s.pc);
   std::size_t view = 0;
   AllocationCount allocs(state);
   for (auto _ : state) {
@@ -119,7 +119,8 @@ void BM_Update(benchmark::State& state) {
   for (auto _ : state) {
     auto history = s.history;
     try {
-      benchmark::DoNotOptimize(update::updateWorld(s.world, {.current = s.current, .changes = s.changes, .hypotheses = {}, .database = s.database}, history));
+      benchmark::DoNotOptimize(update::updateWorld(
+          s.world, {.current = s.current, .changes = s.changes, .hypotheses = {}, .database = s.database}, history));
     } catch (const Error& e) {
       state.SkipWithError(e.what());
       break;
@@ -156,9 +157,12 @@ void BM_WholeView(benchmark::State& state) {
       state.counters["world_faces"] = static_cast<double>(r.world_faces);
       state.counters["removed"] = static_cast<double>(r.changes.removed.size());
       const auto& t = r.timings;
-      for (const auto& [name, ms] : {std::pair{"reconstruct_ms", t.reconstruct_ms}, {"register_ms", t.register_ms},
-                                     {"project_ms", t.project_ms}, {"classify_ms", t.classify_ms},
-                                     {"update_ms", t.update_ms}, {"recognize_ms", t.recognize_ms}}) {
+      for (const auto& [name, ms] : {std::pair{"reconstruct_ms", t.reconstruct_ms},
+                                     {"register_ms", t.register_ms},
+                                     {"project_ms", t.project_ms},
+                                     {"classify_ms", t.classify_ms},
+                                     {"update_ms", t.update_ms},
+                                     {"recognize_ms", t.recognize_ms}}) {
         state.counters[name] = ms;
       }
     } catch (const Error& e) {
@@ -168,8 +172,12 @@ void BM_WholeView(benchmark::State& state) {
   }
 }
 
-#define FACET_STAGE(fn) \
-  BENCHMARK(fn)->Unit(benchmark::kMillisecond)->Repetitions(15)->ReportAggregatesOnly(true)->ComputeStatistics("p95", p95)
+#define FACET_STAGE(fn)               \
+  BENCHMARK(fn)                       \
+      ->Unit(benchmark::kMillisecond) \
+      ->Repetitions(15)               \
+      ->ReportAggregatesOnly(true)    \
+      ->ComputeStatistics("p95", p95)
 FACET_STAGE(BM_SimulatedCloud);
 FACET_STAGE(BM_Reconstruct);
 FACET_STAGE(BM_ProjectPair)->UseRealTime();

@@ -39,7 +39,8 @@ struct Setup {
 Setup makeSetup(int faces, int width, int height, bool closeup) {
   Setup s{facet::testing::boxGridScene(faces),
           {facet::testing::boxGridScene(faces, 0.002), facet::testing::boxGridScene(faces, 0.002)},
-          sensor::nominalEnsensoN10().camera, sensor::nominalEnsensoN10().limits,
+          sensor::nominalEnsensoN10().camera,
+          sensor::nominalEnsensoN10().limits,
           closeup ? facet::testing::lookAt({0.3, 0.1, 0.3}, {0.35, 0.3, 0.0})
                   : facet::testing::lookAt({0.0, -0.55, 0.75}, {0, 0, 0})};
   const double scale = static_cast<double>(width) / s.camera.left.width;
@@ -72,13 +73,15 @@ bench::EmbreeProjector& embree() {
 using PairFn = void (*)(const brep::BRep& world, const brep::BRep& current, const Setup& s, scene::Projection& pw,
                         scene::Projection& pc);
 
-void vulkanPair(const brep::BRep& w, const brep::BRep& c, const Setup& s, scene::Projection& pw, scene::Projection& pc) {
+void vulkanPair(const brep::BRep& w, const brep::BRep& c, const Setup& s, scene::Projection& pw,
+                scene::Projection& pc) {
   vulkan().projectPair(w, c, s.camera, s.T_world_cam, s.limits, pw, pc);
 }
 void cpuPair(const brep::BRep& w, const brep::BRep& c, const Setup& s, scene::Projection& pw, scene::Projection& pc) {
   cpuReference().projectPair(w, c, s.camera, s.T_world_cam, s.limits, pw, pc);
 }
-void embreePair(const brep::BRep& w, const brep::BRep& c, const Setup& s, scene::Projection& pw, scene::Projection& pc) {
+void embreePair(const brep::BRep& w, const brep::BRep& c, const Setup& s, scene::Projection& pw,
+                scene::Projection& pc) {
   embree().projectPair(w, c, s.camera, s.T_world_cam, s.limits, pw, pc);
 }
 
@@ -93,7 +96,8 @@ void BM_ProjectPair(benchmark::State& state, PairFn pair, int faces, int w, int 
   state.counters["face_id_agree"] = std::min(aw.faceIdShare(), ac.faceIdShare());
   state.counters["flags_agree"] = std::min(aw.flagsShare(), ac.flagsShare());
   if (std::min(state.counters["face_id_agree"], state.counters["flags_agree"]) < bench::kAgreementShareMin) {
-    state.SkipWithError(("disagrees with the CPU reference: world " + aw.summary() + "; current " + ac.summary()).c_str());
+    state.SkipWithError(
+        ("disagrees with the CPU reference: world " + aw.summary() + "; current " + ac.summary()).c_str());
     return;
   }
   std::size_t view = 0;
@@ -125,7 +129,8 @@ const bool registered = [] {
           ->UseRealTime()
           ->Repetitions(5)
           ->ReportAggregatesOnly(true)
-          ->ComputeStatistics("max", [](const std::vector<double>& v) { return *std::max_element(v.begin(), v.end()); });
+          ->ComputeStatistics("max",
+                              [](const std::vector<double>& v) { return *std::max_element(v.begin(), v.end()); });
     }
   };
   for (int faces : {20, 200, 2000, 10000}) {

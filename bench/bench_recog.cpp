@@ -84,7 +84,7 @@ constexpr double kVisibleShare = 0.3;
 // 983 points, took 68 s to index; at 5 mm the 6 cm cube, 829 points, 36 s; PCL issue #6217, fixed in
 // PCL 1.15 by #6223). ICP and the inlier test use 5 mm clouds.
 constexpr float kModelGridM = 0.003f;
-constexpr float kLeafM = 0.005f;           // scene for normals, ICP and verification
+constexpr float kLeafM = 0.005f;  // scene for normals, ICP and verification
 constexpr float kPpfLeafMinM = 0.01f;
 constexpr float kPpfRelativeLeaf = 0.05f;  // of the model diameter
 constexpr float kTableCutM = 0.005f;
@@ -121,8 +121,8 @@ struct Hyp {
 
 struct PpfModel {
   std::string name;
-  CloudN::Ptr cloud;  // voxels of `leaf`: what PPF matches
-  CloudN::Ptr fine;   // kLeafM voxels: what ICP and the inlier test use
+  CloudN::Ptr cloud;          // voxels of `leaf`: what PPF matches
+  CloudN::Ptr fine;           // kLeafM voxels: what ICP and the inlier test use
   float leaf = kPpfLeafMinM;  // of `cloud`, and the PPF distance step
   pcl::PPFHashMapSearch::Ptr search;
 };
@@ -192,8 +192,8 @@ struct Tally {
     for (const Hyp& h : hs) {
       for (std::size_t k = 0; k < v.truth.size(); ++k) {
         if (v.truth[k].model != h.model) continue;
-        const auto e = recog::poseError(h.T_world_model, v.truth[k].T_world_object,
-                                        g->recognizer->symmetries(h.model), g->recognizer->referencePoint(h.model));
+        const auto e = recog::poseError(h.T_world_model, v.truth[k].T_world_object, g->recognizer->symmetries(h.model),
+                                        g->recognizer->referencePoint(h.model));
         t_model.push_back(e.translation_m * 1e3);
         r_model.push_back(e.rotation_rad * 180.0 / std::numbers::pi);
         if (!claimed[k] && e.translation_m <= kRightTranslationM && e.rotation_rad <= kRightRotationRad) {
@@ -414,7 +414,8 @@ std::vector<Hyp> ppfRecognize(const View& v, PpfTimes& times, std::size_t& scene
     std::size_t inliers = 0;
     for (const PointN& p : seen->points) {
       PointN q;
-      q.getVector3fMap() = T_world_model.topLeftCorner<3, 3>() * p.getVector3fMap() + T_world_model.topRightCorner<3, 1>();
+      q.getVector3fMap() =
+          T_world_model.topLeftCorner<3, 3>() * p.getVector3fMap() + T_world_model.topRightCorner<3, 1>();
       if (scene_tree.nearestKSearch(q, 1, nn, nn_d2) == 1 && nn_d2[0] <= kInlierM * kInlierM) ++inliers;
     }
     times.verify_ms += msSince(t0);
@@ -533,20 +534,31 @@ int main(int argc, char** argv) {
   }
 
   benchmark::RegisterBenchmark("recog/facet_index/db25", benchFacetIndex)
-      ->Unit(benchmark::kMillisecond)->UseRealTime()->Repetitions(3);
+      ->Unit(benchmark::kMillisecond)
+      ->UseRealTime()
+      ->Repetitions(3);
   // facet on every scene; both peers side by side on `single3` (the first 3 views of `single`),
   // where PCL's PPF finishes in minutes rather than hours (one repetition: a view takes minutes).
   for (const Scene& s : bench.scenes) {
     if (&s == &bench.scenes.back()) break;
     const auto views = static_cast<benchmark::IterationCount>(s.views.size());
     benchmark::RegisterBenchmark(("recog/facet/" + s.name).c_str(), benchFacet, &s)
-        ->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(views)->Repetitions(5);
+        ->Unit(benchmark::kMillisecond)
+        ->UseRealTime()
+        ->Iterations(views)
+        ->Repetitions(5);
   }
   const Scene& peers = bench.scenes.back();
   benchmark::RegisterBenchmark(("recog/facet/" + peers.name).c_str(), benchFacet, &peers)
-      ->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3)->Repetitions(5);
+      ->Unit(benchmark::kMillisecond)
+      ->UseRealTime()
+      ->Iterations(3)
+      ->Repetitions(5);
   benchmark::RegisterBenchmark(("recog/pcl_ppf/" + peers.name).c_str(), benchPpf, &peers)
-      ->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3)->Repetitions(1);
+      ->Unit(benchmark::kMillisecond)
+      ->UseRealTime()
+      ->Iterations(3)
+      ->Repetitions(1);
   benchmark::Initialize(&argc, argv);
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();

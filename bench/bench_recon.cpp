@@ -129,9 +129,8 @@ int main(int argc, char** argv) {
   {
     const auto scene =
         facet::brep::BRep::build(facet::brep::shapes::tableScene(1.2, 0.8, facet::brep::shapes::sampleObjects()));
-    Input in{"table_752x480", facet::recon::renderCloud(scene, kSyntheticCamera,
-                                                       lookAt({0.15, -0.75, 0.85}, {0, 0, 0})),
-             nullptr};
+    Input in{"table_752x480",
+             facet::recon::renderCloud(scene, kSyntheticCamera, lookAt({0.15, -0.75, 0.85}, {0, 0, 0})), nullptr};
     in.cloud.intrinsics.reset();  // like a PCD: estimated inside the timed call
     inputs.push_back(std::move(in));
   }
@@ -153,7 +152,8 @@ int main(int argc, char** argv) {
       const facet::recon::DepthImage16 depth = facet::recon::loadDepthPng(apc / (frame + ".depth.png"));
       K.width = depth.width;
       K.height = depth.height;
-      inputs.push_back({"apc_shelf/" + frame, facet::recon::cloudFromDepth(depth.data, depth.width, depth.height, K, 0.0001), nullptr});
+      inputs.push_back({"apc_shelf/" + frame,
+                        facet::recon::cloudFromDepth(depth.data, depth.width, depth.height, K, 0.0001), nullptr});
     }
   } else {
     fmt::print(stderr, "bench_recon: {} not found, its rows are left out\n", apc.string());

@@ -31,7 +31,8 @@ const Case& caseFor(int faces) {
   c.world = testing::boxGridScene(faces);
   c.T_true = sim::lookAt({0.0, -0.55, 0.6}, {0.0, 0.0, 0.0});
   Eigen::Isometry3d E = Eigen::Isometry3d::Identity();
-  E.linear() = Eigen::AngleAxisd(0.5 * std::numbers::pi / 180.0, Eigen::Vector3d(1, 1, 0).normalized()).toRotationMatrix();
+  E.linear() =
+      Eigen::AngleAxisd(0.5 * std::numbers::pi / 180.0, Eigen::Vector3d(1, 1, 0).normalized()).toRotationMatrix();
   E.translation() = 0.005 * Eigen::Vector3d(0, 1, 1).normalized();
   c.T_reported = c.T_true * E;
   sim::SimulatedN10 n10(sim::nominalSimSensor());

@@ -34,7 +34,8 @@ void cullBackFaces(const RTCFilterFunctionNArguments* args) {
 // The projectors' triangles in an Embree scene, with the normals their winding gives.
 class Scene {
  public:
-  Scene(RTCDevice device, const brep::BRep& model) : mesh_(gpu::internal::buildMesh(model)), scene_(rtcNewScene(device)) {
+  Scene(RTCDevice device, const brep::BRep& model)
+      : mesh_(gpu::internal::buildMesh(model)), scene_(rtcNewScene(device)) {
     const std::size_t nt = mesh_.indices.size() / 3;
     if (nt > 0) attach(device, nt);
     rtcCommitScene(scene_);
@@ -133,7 +134,7 @@ struct ViewJob {
   const sensor::SensorLimits& limits;
   Eye left, right;
   std::vector<Eigen::Vector3f> normals_cam;  // the faces' plane normals in the left camera frame
-  std::vector<std::uint32_t> face;            // face index per pixel, kNoIndex where none
+  std::vector<std::uint32_t> face;           // face index per pixel, kNoIndex where none
   scene::Projection& out;
 
   ViewJob(const Scene& s, const brep::BRep& m, const sensor::StereoCamera& c, const Eigen::Isometry3d& T_world_cam,
@@ -170,7 +171,8 @@ struct ViewJob {
         out.face_id[k] = model.faces()[face[k]].id;
         out.depth_m[k] = zi;
         const Eigen::Vector3f p((static_cast<float>(i) - static_cast<float>(cam.cx)) / static_cast<float>(cam.fx) * zi,
-                                (static_cast<float>(j) - static_cast<float>(cam.cy)) / static_cast<float>(cam.fy) * zi, zi);
+                                (static_cast<float>(j) - static_cast<float>(cam.cy)) / static_cast<float>(cam.fy) * zi,
+                                zi);
         out.flags[k] = flagsAt(p, face[k], right_z);
       }
     }
@@ -181,8 +183,10 @@ struct ViewJob {
   std::uint8_t flagsAt(const Eigen::Vector3f& p, std::uint32_t f, const std::vector<float>& right_z) const {
     const float z = p.z();
     std::uint8_t flags = 0;
-    if (z < static_cast<float>(limits.range_min_m) || z > static_cast<float>(limits.range_max_m)) flags |= scene::kOutOfRange;
-    if (-normals_cam[f].dot(p.normalized()) < static_cast<float>(std::cos(limits.incidence_max_rad))) flags |= scene::kGrazing;
+    if (z < static_cast<float>(limits.range_min_m) || z > static_cast<float>(limits.range_max_m))
+      flags |= scene::kOutOfRange;
+    if (-normals_cam[f].dot(p.normalized()) < static_cast<float>(std::cos(limits.incidence_max_rad)))
+      flags |= scene::kGrazing;
     if (limits.stereo_check && !rightSees(p, right_z)) flags |= scene::kStereoShadow;
     return flags == 0 ? static_cast<std::uint8_t>(scene::kMeasurable) : flags;
   }
@@ -231,8 +235,11 @@ struct EmbreeProjector::WorldCache {
 };
 
 EmbreeProjector::EmbreeProjector(unsigned threads)
-    : device_(rtcNewDevice(nullptr)), threads_(threads > 0 ? threads : std::max(1u, std::thread::hardware_concurrency())) {
-  if (device_ == nullptr) throw Error(fmt::format("embree: rtcNewDevice failed ({})", static_cast<int>(rtcGetDeviceError(nullptr))), ErrorCode::kBackend);
+    : device_(rtcNewDevice(nullptr)),
+      threads_(threads > 0 ? threads : std::max(1u, std::thread::hardware_concurrency())) {
+  if (device_ == nullptr)
+    throw Error(fmt::format("embree: rtcNewDevice failed ({})", static_cast<int>(rtcGetDeviceError(nullptr))),
+                ErrorCode::kBackend);
 }
 
 EmbreeProjector::~EmbreeProjector() {
@@ -241,7 +248,7 @@ EmbreeProjector::~EmbreeProjector() {
 }
 
 scene::Projection EmbreeProjector::project(const brep::BRep& model, const sensor::StereoCamera& camera,
-                                         const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits) {
+                                           const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits) {
   std::vector<scene::Projection> out;
   projectMany(model, camera, {T_world_cam}, limits, out);
   return std::move(out.front());
@@ -288,13 +295,14 @@ void EmbreeProjector::projectMany(const brep::BRep& model, const sensor::StereoC
   out.resize(T_world_cam.size());
   std::vector<scene::Projection*> outs;
   for (auto& p : out) outs.push_back(&p);
-  castAll(std::vector<const Scene*>(T_world_cam.size(), &scene), std::vector<const brep::BRep*>(T_world_cam.size(), &model),
-          camera, T_world_cam, limits, outs, threads_);
+  castAll(std::vector<const Scene*>(T_world_cam.size(), &scene),
+          std::vector<const brep::BRep*>(T_world_cam.size(), &model), camera, T_world_cam, limits, outs, threads_);
 }
 
-void EmbreeProjector::projectPair(const brep::BRep& world, const brep::BRep& current, const sensor::StereoCamera& camera,
-                                  const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits,
-                                  scene::Projection& world_out, scene::Projection& current_out) {
+void EmbreeProjector::projectPair(const brep::BRep& world, const brep::BRep& current,
+                                  const sensor::StereoCamera& camera, const Eigen::Isometry3d& T_world_cam,
+                                  const sensor::SensorLimits& limits, scene::Projection& world_out,
+                                  scene::Projection& current_out) {
   checkPoses(camera, {T_world_cam}, limits);
   if (!world_) world_ = std::make_unique<WorldCache>();
   if (!world_->scene || world_->revision != world.revision() || world.revision() == 0) {

@@ -40,7 +40,7 @@ class EmbreeProjector {
 
   /// φ(model, T_world_cam, limits), as gpu::projectReference.
   scene::Projection project(const brep::BRep& model, const sensor::StereoCamera& camera,
-                          const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits);
+                            const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits);
   /// φ(model, T_k, limits) for every pose into out[k] (resized), one scene for all.
   void projectMany(const brep::BRep& model, const sensor::StereoCamera& camera,
                    const std::vector<Eigen::Isometry3d>& T_world_cam, const sensor::SensorLimits& limits,
@@ -49,8 +49,8 @@ class EmbreeProjector {
   /// projectPair: the world's scene (triangles and BVH) is kept while its revision stays, the
   /// current model's is built on every call; both views' rows are cast in one parallel loop.
   void projectPair(const brep::BRep& world, const brep::BRep& current, const sensor::StereoCamera& camera,
-                   const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits, scene::Projection& world_out,
-                   scene::Projection& current_out);
+                   const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits,
+                   scene::Projection& world_out, scene::Projection& current_out);
 
  private:
   struct WorldCache;

@@ -27,10 +27,14 @@ std::vector<FaceInput> decodeFaces(facet::fuzz::ByteReader& in) {
     const double c = in.coord();
     auto point = [&](double u, double v) -> Eigen::Vector3d {
       switch (frame) {
-        case 0: return {u, v, c};
-        case 1: return {c, u, v};
-        case 2: return {u, c, v};
-        default: return {u, v, in.coord()};
+        case 0:
+          return {u, v, c};
+        case 1:
+          return {c, u, v};
+        case 2:
+          return {u, c, v};
+        default:
+          return {u, v, in.coord()};
       }
     };
     auto loop = [&](int n) {
@@ -57,19 +61,26 @@ void checkAccepted(const facet::brep::BRep& model, const char* how) {
   facet::fuzz::expectValid(model.validate(), how);
   facet::fuzz::expectNoError([&] { (void)facet::brep::triangulate(model); }, "triangulate() refused a valid B-Rep");
   const std::string once = facet::brep::toJson(model);
-  const std::string twice = facet::fuzz::expectNoError(
-      [&] { return facet::brep::toJson(facet::brep::fromJson(once)); }, "fromJson() refused what toJson() wrote");
+  const std::string twice = facet::fuzz::expectNoError([&] { return facet::brep::toJson(facet::brep::fromJson(once)); },
+                                                       "fromJson() refused what toJson() wrote");
   FACET_FUZZ_EXPECT(twice == once, "JSON round trip changed the B-Rep");
 }
 
 // One tolerance out of its documented range.
 facet::brep::BuildParams invalidParams(facet::fuzz::ByteReader& in) {
   facet::brep::BuildParams p;
-  const double bad[] = {-1e-3, std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity(), 1e-12};
+  const double bad[] = {-1e-3, std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity(),
+                        1e-12};
   switch (in.below(3)) {
-    case 0: p.snap_tol_m = bad[in.below(4)]; break;
-    case 1: p.planarity_tol_m = bad[in.below(3)]; break;
-    default: p.min_area_m2 = bad[in.below(3)]; break;
+    case 0:
+      p.snap_tol_m = bad[in.below(4)];
+      break;
+    case 1:
+      p.planarity_tol_m = bad[in.below(3)];
+      break;
+    default:
+      p.min_area_m2 = bad[in.below(3)];
+      break;
   }
   return p;
 }
@@ -107,9 +118,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   }
   if (built) checkAccepted(*built, "build() returned a B-Rep that fails validate()");
 
-  const facet::brep::BRep kept = facet::fuzz::expectNoError(
-      [&] { return facet::brep::BRep::buildDroppingConflicts(faces, params, dropped); },
-      "buildDroppingConflicts() threw for valid BuildParams");
+  const facet::brep::BRep kept =
+      facet::fuzz::expectNoError([&] { return facet::brep::BRep::buildDroppingConflicts(faces, params, dropped); },
+                                 "buildDroppingConflicts() threw for valid BuildParams");
   FACET_FUZZ_EXPECT(kept.faces().size() + dropped.size() == faces.size(), "buildDroppingConflicts lost a face");
   if (built) {
     FACET_FUZZ_EXPECT(dropped.empty() && facet::brep::toJson(kept) == facet::brep::toJson(*built),

@@ -102,18 +102,18 @@ void checkTracker(const facet::TrackerConfig& c) {
                     "a tracker config with a negative or non-finite update parameter was accepted");
   if (c.working_surface) {
     FACET_FUZZ_EXPECT(c.working_surface->working_surface, "the working surface is not marked as one");
-    const facet::brep::BRep table = facet::fuzz::expectNoError(
-        [&] { return facet::brep::BRep::build({*c.working_surface}); },
-        "the tracker config's working surface does not build");
+    const facet::brep::BRep table =
+        facet::fuzz::expectNoError([&] { return facet::brep::BRep::build({*c.working_surface}); },
+                                   "the tracker config's working surface does not build");
     facet::fuzz::expectValid(table.validate(), "the tracker config's working surface is invalid");
   }
   // The change parameters have a writer: what it writes reads back to the same document.
   const std::string once = facet::change::toJson(c.change);
   const fs::path path = facet::fuzz::scratchFile("-change.json");
   std::ofstream(path, std::ios::trunc) << once;
-  const std::string twice = facet::fuzz::expectNoError(
-      [&] { return facet::change::toJson(facet::change::loadChangeParams(path)); },
-      "loadChangeParams() refused what toJson() wrote");
+  const std::string twice =
+      facet::fuzz::expectNoError([&] { return facet::change::toJson(facet::change::loadChangeParams(path)); },
+                                 "loadChangeParams() refused what toJson() wrote");
   FACET_FUZZ_EXPECT(twice == once, "change parameters changed in a write/read round trip");
 }
 
@@ -143,8 +143,8 @@ void checkPose(const Eigen::Isometry3d& T) {
                              "loadPoseTxt() returned a pose that checkRigid() refuses");
   const fs::path path = facet::fuzz::scratchFile("-pose-again.txt");
   std::ofstream(path, std::ios::trunc) << poseText(T);
-  const Eigen::Isometry3d again = facet::fuzz::expectNoError(
-      [&] { return facet::recon::loadPoseTxt(path); }, "loadPoseTxt() refused a pose it returned, written back");
+  const Eigen::Isometry3d again = facet::fuzz::expectNoError([&] { return facet::recon::loadPoseTxt(path); },
+                                                             "loadPoseTxt() refused a pose it returned, written back");
   FACET_FUZZ_EXPECT((again.matrix() - T.matrix()).cwiseAbs().maxCoeff() <= 1e-12,
                     "a pose changed in a write/read round trip");
 }
@@ -175,9 +175,9 @@ void checkHypotheses(const std::string& text, const std::vector<facet::scene::Hy
   const std::string once = facet::scene::hypothesesToJson(hs);
   const fs::path path = facet::fuzz::scratchFile("-hypotheses-again.json");
   std::ofstream(path, std::ios::trunc) << once;
-  const std::string twice = facet::fuzz::expectNoError(
-      [&] { return facet::scene::hypothesesToJson(facet::scene::loadHypotheses(path)); },
-      "loadHypotheses() refused what it read, written back");
+  const std::string twice =
+      facet::fuzz::expectNoError([&] { return facet::scene::hypothesesToJson(facet::scene::loadHypotheses(path)); },
+                                 "loadHypotheses() refused what it read, written back");
   FACET_FUZZ_EXPECT(twice == once, "hypotheses changed in a write/read round trip");
 }
 
@@ -270,30 +270,73 @@ extern "C" std::size_t LLVMFuzzerMutate(std::uint8_t* data, std::size_t size, st
 
 namespace {
 
-const char* const kFields[] = {"rings", "aging_views", "aging_seconds", "closure_gap_m", "companion_reach_m", "size_m",
-                               "T_world_table", "seen_pixels_min", "depth_tol_per_m2", "overlap_min", "explained_fraction_min",
-                               "supersede_fit_ratio", "supersede_cover_min", "pose_sigma_k",
-                               "width", "height", "fx", "cx", "baseline_m", "range_min_m", "incidence_max_deg",
-                               "stereo_depth_tol_m", "min_face_pixels", "K", "id", "model", "score", "offset_tol_m",
-                               "normal", "extent", "sensor", "limits", "working_surface", "update", "change"};
+const char* const kFields[] = {"rings",
+                               "aging_views",
+                               "aging_seconds",
+                               "closure_gap_m",
+                               "companion_reach_m",
+                               "size_m",
+                               "T_world_table",
+                               "seen_pixels_min",
+                               "depth_tol_per_m2",
+                               "overlap_min",
+                               "explained_fraction_min",
+                               "supersede_fit_ratio",
+                               "supersede_cover_min",
+                               "pose_sigma_k",
+                               "width",
+                               "height",
+                               "fx",
+                               "cx",
+                               "baseline_m",
+                               "range_min_m",
+                               "incidence_max_deg",
+                               "stereo_depth_tol_m",
+                               "min_face_pixels",
+                               "K",
+                               "id",
+                               "model",
+                               "score",
+                               "offset_tol_m",
+                               "normal",
+                               "extent",
+                               "sensor",
+                               "limits",
+                               "working_surface",
+                               "update",
+                               "change"};
 
 nlohmann::json oddValue(std::minstd_rand& rng, const nlohmann::json& old) {
   const double x = old.is_number() ? old.get<double>() : 1.0;
   switch (rng() % 14) {
-    case 0: return -1;
-    case 1: return 0;
-    case 2: return -x;
-    case 3: return x * 1e6;
-    case 4: return 1e300;
-    case 5: return -1e300;
-    case 6: return 4294967296.0;
-    case 7: return 1.5;
-    case 8: return x * (1.0 + 1e-5);
-    case 9: return "1";
-    case 10: return nullptr;
-    case 11: return nlohmann::json::array({x, 0.0});
-    case 12: return nlohmann::json::object();
-    default: return 1e-320;
+    case 0:
+      return -1;
+    case 1:
+      return 0;
+    case 2:
+      return -x;
+    case 3:
+      return x * 1e6;
+    case 4:
+      return 1e300;
+    case 5:
+      return -1e300;
+    case 6:
+      return 4294967296.0;
+    case 7:
+      return 1.5;
+    case 8:
+      return x * (1.0 + 1e-5);
+    case 9:
+      return "1";
+    case 10:
+      return nullptr;
+    case 11:
+      return nlohmann::json::array({x, 0.0});
+    case 12:
+      return nlohmann::json::object();
+    default:
+      return 1e-320;
   }
 }
 
@@ -332,7 +375,8 @@ bool mutateNumbers(std::string& body, std::minstd_rand& rng) {
   std::vector<std::string> tokens;
   for (std::string t; in >> t;) tokens.push_back(t);
   if (tokens.empty()) return false;
-  const char* const odd[] = {"inf", "nan", "-inf", "-1", "0", "1e300", "1e-320", "1.00001", "0.99999", "1e400", "0x1p0"};
+  const char* const odd[] = {"inf",    "nan",     "-inf",    "-1",    "0",    "1e300",
+                             "1e-320", "1.00001", "0.99999", "1e400", "0x1p0"};
   std::string& t = tokens[rng() % tokens.size()];
   t = rng() % 4 == 0 ? "-" + t : odd[rng() % std::size(odd)];
   body.clear();

@@ -100,8 +100,7 @@ void expectGridFromFile(const std::uint8_t* data, std::size_t size, const char* 
     FACET_FUZZ_EXPECT(grid.width > 0 && grid.height > 0, "a grid with an empty size was accepted");
     FACET_FUZZ_EXPECT(count(grid) == static_cast<std::size_t>(grid.width) * static_cast<std::size_t>(grid.height),
                       "the element count differs from width x height");
-  } catch (const facet::Error&) {
-  }
+  } catch (const facet::Error&) {}
 }
 
 /// Reads bytes of fuzz input as small numbers; past the end it returns zeros.

@@ -26,11 +26,12 @@ int main(int argc, char** argv) {
     return 1;
   }
   std::unordered_map<std::uint32_t, std::size_t> count;
-  for (std::size_t k = 0; k + 2 < rgb.size(); k += 3) ++count[(std::uint32_t{rgb[k]} << 16) | (std::uint32_t{rgb[k + 1]} << 8) | rgb[k + 2]];
+  for (std::size_t k = 0; k + 2 < rgb.size(); k += 3)
+    ++count[(std::uint32_t{rgb[k]} << 16) | (std::uint32_t{rgb[k + 1]} << 8) | rgb[k + 2]];
   std::size_t most = 0;
   for (const auto& [colour, n] : count) most = n > most ? n : most;
   const std::size_t pixels = rgb.size() / 3;
-  std::printf("{\"width\": %u, \"height\": %u, \"colours\": %zu, \"background_share\": %.4f}\n", png.width, png.height, count.size(),
-              pixels ? static_cast<double>(most) / static_cast<double>(pixels) : 1.0);
+  std::printf("{\"width\": %u, \"height\": %u, \"colours\": %zu, \"background_share\": %.4f}\n", png.width, png.height,
+              count.size(), pixels ? static_cast<double>(most) / static_cast<double>(pixels) : 1.0);
   return 0;
 }

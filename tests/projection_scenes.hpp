@@ -34,9 +34,15 @@ inline brep::BRep randomScene(std::uint32_t seed, int objects) {
     const double y = -0.4 + (c / cols + 0.5) * (0.8 / rows);
     brep::Polygon2 fp;
     switch (k % 3) {
-      case 0: fp.outer = brep::shapes::rectangle(0.05 + 0.07 * u(rng), 0.05 + 0.07 * u(rng)); break;
-      case 1: fp.outer = brep::shapes::regularPolygon(5 + static_cast<int>(u(rng) * 8), 0.03 + 0.03 * u(rng)); break;
-      default: fp.outer = brep::shapes::lShape(0.12, 0.1, 0.04); break;
+      case 0:
+        fp.outer = brep::shapes::rectangle(0.05 + 0.07 * u(rng), 0.05 + 0.07 * u(rng));
+        break;
+      case 1:
+        fp.outer = brep::shapes::regularPolygon(5 + static_cast<int>(u(rng) * 8), 0.03 + 0.03 * u(rng));
+        break;
+      default:
+        fp.outer = brep::shapes::lShape(0.12, 0.1, 0.04);
+        break;
     }
     list.push_back({fp, 0.03 + 0.15 * u(rng), x, y, u(rng) * 3.0, std::nullopt});
   }
@@ -87,7 +93,7 @@ struct AgreementBounds {
 
 /// Per face: all its pixels, then those with each flag (kMeasurable ... kTooSmall).
 inline constexpr std::array<const char*, 6> kAgreementChannels = {"pixels",  "measurable",    "out of range",
-                                                                   "grazing", "stereo shadow", "too small"};
+                                                                  "grazing", "stereo shadow", "too small"};
 
 /// One face's count in a and b.
 struct FaceCountDiff {
@@ -111,13 +117,18 @@ struct ProjectionAgreement {
   FaceCountDiff nearest_bound;     ///< the largest |a − b| / bound
   std::string violations;          ///< empty when within the bounds
 
-  double faceIdShare() const { return pixels ? 1.0 - static_cast<double>(face_id_differ) / static_cast<double>(pixels) : 0.0; }
-  double flagsShare() const { return pixels ? 1.0 - static_cast<double>(flags_differ) / static_cast<double>(pixels) : 0.0; }
+  double faceIdShare() const {
+    return pixels ? 1.0 - static_cast<double>(face_id_differ) / static_cast<double>(pixels) : 0.0;
+  }
+  double flagsShare() const {
+    return pixels ? 1.0 - static_cast<double>(flags_differ) / static_cast<double>(pixels) : 0.0;
+  }
   std::string summary() const {
-    return fmt::format("{} of {} pixels differ in face ID ({:.4f} % agree), {} in flags ({:.4f} % agree); "
-                       "largest per-face difference: {}; nearest its bound: {}",
-                       face_id_differ, pixels, 100.0 * faceIdShare(), flags_differ, 100.0 * flagsShare(),
-                       largest.str(), nearest_bound.str());
+    return fmt::format(
+        "{} of {} pixels differ in face ID ({:.4f} % agree), {} in flags ({:.4f} % agree); "
+        "largest per-face difference: {}; nearest its bound: {}",
+        face_id_differ, pixels, 100.0 * faceIdShare(), flags_differ, 100.0 * flagsShare(), largest.str(),
+        nearest_bound.str());
   }
 };
 
@@ -154,8 +165,8 @@ inline ProjectionAgreement compareProjections(const scene::Projection& a, const 
       d.bound = std::max(static_cast<double>(bounds.face_pixels_abs),
                          bounds.face_pixels_rel * static_cast<double>(std::max(d.a, d.b)));
       if (d.diff() > out.largest.diff()) out.largest = d;
-      if (out.nearest_bound.bound == 0.0 ||
-          static_cast<double>(d.diff()) / d.bound > static_cast<double>(out.nearest_bound.diff()) / out.nearest_bound.bound)
+      if (out.nearest_bound.bound == 0.0 || static_cast<double>(d.diff()) / d.bound >
+                                                static_cast<double>(out.nearest_bound.diff()) / out.nearest_bound.bound)
         out.nearest_bound = d;
       const bool one_only = (d.a == 0) != (d.b == 0);
       if (ch == 0 && one_only && std::max(d.a, d.b) >= bounds.presence_min_px) {
@@ -171,8 +182,8 @@ inline ProjectionAgreement compareProjections(const scene::Projection& a, const 
     out.violations += fmt::format("face IDs agree on {:.4f} % < {:.4f} %; ", 100.0 * out.faceIdShare(),
                                   100.0 * bounds.face_id_share_min);
   if (out.flagsShare() < bounds.flags_share_min)
-    out.violations += fmt::format("flags agree on {:.4f} % < {:.4f} %; ", 100.0 * out.flagsShare(),
-                                  100.0 * bounds.flags_share_min);
+    out.violations +=
+        fmt::format("flags agree on {:.4f} % < {:.4f} %; ", 100.0 * out.flagsShare(), 100.0 * bounds.flags_share_min);
   return out;
 }
 

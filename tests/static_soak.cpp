@@ -55,8 +55,9 @@ int main(int argc, char** argv) {
       scenario.views.push_back(std::move(spec));
     }
     const auto t0 = std::chrono::steady_clock::now();
-    nlohmann::json out = {{"views", views}, {"objects", objects}, {"seed", seed}, {"pose_error", pose_error},
-                          {"registration", registration}, {"candidates", candidates.size()}};
+    nlohmann::json out = {
+        {"views", views},           {"objects", objects},           {"seed", seed},
+        {"pose_error", pose_error}, {"registration", registration}, {"candidates", candidates.size()}};
     std::size_t false_removals = 0, removed = 0, deleted = 0, unrecorded = 0;
     std::map<std::string, std::size_t> by_rule;  // the deletions by rule: in an unchanging scene only merges
     bool ok = true;
@@ -86,7 +87,8 @@ int main(int argc, char** argv) {
     // same surface); a deletion by any removal rule, or one the bookkeeping cannot judge, fails.
     std::size_t removal_deletions = 0;
     for (const auto& [rule, n] : by_rule) {
-      if (rule != update::toString(update::DeletionRule::kMerged) && rule != update::toString(update::DeletionRule::kSuperseded))
+      if (rule != update::toString(update::DeletionRule::kMerged) &&
+          rule != update::toString(update::DeletionRule::kSuperseded))
         removal_deletions += n;
     }
     out["removal_deletions"] = removal_deletions;

@@ -381,7 +381,6 @@ TEST(BRepValidate, DuplicateEdge) {
   EXPECT_TRUE(hasKind(bad.validate(), Violation::Kind::kDuplicateEdge));
 }
 
-
 // --- Errors a program can read: the code and the face or hole, besides the message. ---
 
 Error buildError(const std::vector<FaceInput>& faces, const BuildParams& params = {}) {
@@ -492,7 +491,8 @@ TEST(BRepErrorCodes, BadParamsAreArgumentErrors) {
 }
 
 TEST(BRepErrorCodes, ValidateNamesTheHole) {
-  BRep good = BRep::build({squareWithHoles(5, {kGoodHole, {{0.5, 0.5, 0}, {0.7, 0.5, 0}, {0.7, 0.7, 0}, {0.5, 0.7, 0}}})});
+  BRep good =
+      BRep::build({squareWithHoles(5, {kGoodHole, {{0.5, 0.5, 0}, {0.7, 0.5, 0}, {0.7, 0.7, 0}, {0.5, 0.7, 0}}})});
   ASSERT_TRUE(good.validate().empty());
   BRep bad = good;
   for (auto& v : BRepTestAccess::vertices(bad)) {

@@ -108,7 +108,8 @@ TEST(BRepJson, BrokenFixtureNamesTheFace) {
     (void)load(std::filesystem::path(FACET_SOURCE_DIR) / "tests/data/broken_hole_outside.json");
     FAIL();
   } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("face 7 (input #0): hole 0 lies (partly) outside"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("face 7 (input #0): hole 0 lies (partly) outside"), std::string::npos)
+        << e.what();
   }
 }
 
@@ -165,8 +166,8 @@ TEST(ObjectDatabase, PlainBRepFolderLoadsByNameWithComputedSizeAndNamesAreUnique
   more.add(db[1]);
   more.add(db[0]);
   EXPECT_EQ(more.names(), (std::vector<std::string>{"tall", "flat"}));  // insertion order, not sorted
-  EXPECT_THROW(more.add(db[0]), Error);                                // "flat" is there already
-  EXPECT_THROW(more.add(ObjectModel{}), Error);                        // no name
+  EXPECT_THROW(more.add(db[0]), Error);                                 // "flat" is there already
+  EXPECT_THROW(more.add(ObjectModel{}), Error);                         // no name
   EXPECT_EQ(more.size(), 2u);
   try {
     (void)more.at("round");

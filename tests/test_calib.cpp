@@ -79,8 +79,10 @@ std::vector<NamedX> closedForms(const HandEyeObservations& obs) {
   }
   std::vector<NamedX> out = {{"facet park-martin", solveAxXbParkMartin(F, C)}};
   const std::pair<const char*, cv::HandEyeCalibrationMethod> methods[] = {
-      {"opencv tsai", cv::CALIB_HAND_EYE_TSAI},       {"opencv park", cv::CALIB_HAND_EYE_PARK},
-      {"opencv horaud", cv::CALIB_HAND_EYE_HORAUD},   {"opencv andreff", cv::CALIB_HAND_EYE_ANDREFF},
+      {"opencv tsai", cv::CALIB_HAND_EYE_TSAI},
+      {"opencv park", cv::CALIB_HAND_EYE_PARK},
+      {"opencv horaud", cv::CALIB_HAND_EYE_HORAUD},
+      {"opencv andreff", cv::CALIB_HAND_EYE_ANDREFF},
       {"opencv daniilidis", cv::CALIB_HAND_EYE_DANIILIDIS}};
   for (const auto& [name, method] : methods) {
     cv::Mat R, t;
@@ -115,18 +117,15 @@ TEST(Kinematics, SingleJointRotationsMatchHandComputedPoses) {
   // Joint 2: axis z1 = −y_base through (0, 0, 0.3105); 0.868 m of arm above it.
   T = forwardKinematics(robot, single(1, t));
   EXPECT_TRUE(T.linear().isApprox(rotY(-t), 1e-12));
-  EXPECT_TRUE(T.translation().isApprox(
-      Eigen::Vector3d(-0.868 * std::sin(t), 0, 0.3105 + 0.868 * std::cos(t)), 1e-12));
+  EXPECT_TRUE(T.translation().isApprox(Eigen::Vector3d(-0.868 * std::sin(t), 0, 0.3105 + 0.868 * std::cos(t)), 1e-12));
   // Joint 4: axis z3 = +y_base through (0, 0, 0.7105); 0.468 m above it.
   T = forwardKinematics(robot, single(3, t));
   EXPECT_TRUE(T.linear().isApprox(rotY(t), 1e-12));
-  EXPECT_TRUE(T.translation().isApprox(
-      Eigen::Vector3d(0.468 * std::sin(t), 0, 0.7105 + 0.468 * std::cos(t)), 1e-12));
+  EXPECT_TRUE(T.translation().isApprox(Eigen::Vector3d(0.468 * std::sin(t), 0, 0.7105 + 0.468 * std::cos(t)), 1e-12));
   // Joint 6: axis z5 = −y_base through (0, 0, 1.1005); 0.078 m above it.
   T = forwardKinematics(robot, single(5, t));
   EXPECT_TRUE(T.linear().isApprox(rotY(-t), 1e-12));
-  EXPECT_TRUE(T.translation().isApprox(
-      Eigen::Vector3d(-0.078 * std::sin(t), 0, 1.1005 + 0.078 * std::cos(t)), 1e-12));
+  EXPECT_TRUE(T.translation().isApprox(Eigen::Vector3d(-0.078 * std::sin(t), 0, 1.1005 + 0.078 * std::cos(t)), 1e-12));
   // Joint 7 spins the flange about its own axis.
   T = forwardKinematics(robot, single(6, t));
   EXPECT_TRUE(T.linear().isApprox(rotZ(t), 1e-12));
@@ -225,9 +224,10 @@ TEST(HandEye, TwentyViewsAtPointTwoPixelNoise) {
     const HandEyeResult r = calibrateHandEye(obs);
     const double rot = rotationErrorDeg(r.T_flange_cam, obs.ground_truth->T_flange_cam);
     const double tr = translationErrorMm(r.T_flange_cam, obs.ground_truth->T_flange_cam);
-    fmt::print("seed {}: rotation error {:.5f}°, translation error {:.4f} mm, rms {:.3f} px, "
-               "sigma {:.5f}° / {:.4f} mm, {:.1f} ms\n",
-               seed, rot, tr, r.rms_px, r.sigma_rot_total_deg, r.sigma_trans_total_mm, r.solve_time_ms);
+    fmt::print(
+        "seed {}: rotation error {:.5f}°, translation error {:.4f} mm, rms {:.3f} px, "
+        "sigma {:.5f}° / {:.4f} mm, {:.1f} ms\n",
+        seed, rot, tr, r.rms_px, r.sigma_rot_total_deg, r.sigma_trans_total_mm, r.solve_time_ms);
     // Measured (seeds 1, 2, 3): 0.0044°, 0.0073°, 0.0013° and 0.067, 0.053, 0.034 mm; bounds at about
     // twice the worst. Seeds 1–30 reach 0.0126° and 0.165 mm at worst.
     EXPECT_LE(rot, 0.015) << "seed " << seed;
@@ -281,12 +281,12 @@ TEST(HandEye, RefinementBeatsEveryClosedForm) {
         best_tr_method = c.method;
       }
     }
-    fmt::print("seed {}: refined {:.5f}°, {:.4f} mm; best closed form {:.5f}° ({}), {:.4f} mm ({})\n", seed, rot,
-               tr, best_rot, best_rot_method, best_tr, best_tr_method);
+    fmt::print("seed {}: refined {:.5f}°, {:.4f} mm; best closed form {:.5f}° ({}), {:.4f} mm ({})\n", seed, rot, tr,
+               best_rot, best_rot_method, best_tr, best_tr_method);
     EXPECT_LT(3.0 * rot, best_rot) << "seed " << seed << ": refined " << rot << "°, " << best_rot_method << " "
                                    << best_rot << "°";
-    EXPECT_LT(3.0 * tr, best_tr) << "seed " << seed << ": refined " << tr << " mm, " << best_tr_method << " "
-                                 << best_tr << " mm";
+    EXPECT_LT(3.0 * tr, best_tr) << "seed " << seed << ": refined " << tr << " mm, " << best_tr_method << " " << best_tr
+                                 << " mm";
     refined_rot += rot;
     refined_tr += tr;
     closed_rot += best_rot;
@@ -311,10 +311,11 @@ TEST(HandEye, TenPercentCorruptedViewsAreFlaggedAndDoNotPullX) {
     const HandEyeResult r = calibrateHandEye(obs);
     const double rot = rotationErrorDeg(r.T_flange_cam, obs.ground_truth->T_flange_cam);
     const double tr = translationErrorMm(r.T_flange_cam, obs.ground_truth->T_flange_cam);
-    fmt::print("seed {} with outliers: rotation error {:.5f}°, translation error {:.4f} mm "
-               "(closed form {:.3f}°, {:.2f} mm)\n",
-               seed, rot, tr, rotationErrorDeg(r.T_flange_cam_closed_form, obs.ground_truth->T_flange_cam),
-               translationErrorMm(r.T_flange_cam_closed_form, obs.ground_truth->T_flange_cam));
+    fmt::print(
+        "seed {} with outliers: rotation error {:.5f}°, translation error {:.4f} mm "
+        "(closed form {:.3f}°, {:.2f} mm)\n",
+        seed, rot, tr, rotationErrorDeg(r.T_flange_cam_closed_form, obs.ground_truth->T_flange_cam),
+        translationErrorMm(r.T_flange_cam_closed_form, obs.ground_truth->T_flange_cam));
     // Measured (seeds 1, 2, 3): 0.0061°, 0.0086°, 0.0059° and 0.076, 0.078, 0.073 mm; bounds at about
     // twice the worst. The closed form, which cannot drop the corrupted views, is off by 0.4–2.6°.
     EXPECT_LE(rot, 0.015) << "seed " << seed;
@@ -351,9 +352,10 @@ TEST(HandEye, CovarianceBoundsCoverTheTrueError) {
   const double axis_frac = static_cast<double>(axis_in) / axis_total;
   const double rot_frac = static_cast<double>(rot_norm_in) / trials;
   const double trans_frac = static_cast<double>(trans_norm_in) / trials;
-  fmt::print("covariance coverage over {} trials: per-axis 1-sigma {:.3f} (Gaussian 0.683), "
-             "|rotation error| <= sigma_total {:.2f}, |translation error| <= sigma_total {:.2f}\n",
-             trials, axis_frac, rot_frac, trans_frac);
+  fmt::print(
+      "covariance coverage over {} trials: per-axis 1-sigma {:.3f} (Gaussian 0.683), "
+      "|rotation error| <= sigma_total {:.2f}, |translation error| <= sigma_total {:.2f}\n",
+      trials, axis_frac, rot_frac, trans_frac);
   RecordProperty("coverage_per_axis", fmt::format("{:.3f}", axis_frac));
   EXPECT_GT(axis_frac, 0.55);
   EXPECT_LT(axis_frac, 0.82);  // not uselessly conservative either
@@ -378,8 +380,8 @@ TEST(HandEye, JointZeroOffsetsCanBeRefined) {
   const HandEyeResult r1 = calibrateHandEye(obs, with);
   const double e0 = translationErrorMm(r0.T_flange_cam, obs.ground_truth->T_flange_cam);
   const double e1 = translationErrorMm(r1.T_flange_cam, obs.ground_truth->T_flange_cam);
-  fmt::print("joint offsets: rms {:.3f} px -> {:.3f} px, X translation error {:.3f} mm -> {:.3f} mm\n",
-             r0.rms_px, r1.rms_px, e0, e1);
+  fmt::print("joint offsets: rms {:.3f} px -> {:.3f} px, X translation error {:.3f} mm -> {:.3f} mm\n", r0.rms_px,
+             r1.rms_px, e0, e1);
   EXPECT_LT(r1.rms_px, r0.rms_px);
   EXPECT_LT(r1.rms_px, 0.15);
   ASSERT_EQ(r1.joint_offsets_rad.size(), 7);
@@ -548,8 +550,7 @@ TEST_F(HandEyeBadInput, FilesNameTheProblem) {
     f << "{ not json";
   }
   EXPECT_NE(errorOf([&] { loadObservations(path); }).find("invalid JSON"), std::string::npos);
-  EXPECT_NE(errorOf([&] { loadObservations(tempPath("does_not_exist.json")); }).find("cannot open"),
-            std::string::npos);
+  EXPECT_NE(errorOf([&] { loadObservations(tempPath("does_not_exist.json")); }).find("cannot open"), std::string::npos);
   std::remove(path.c_str());
 }
 

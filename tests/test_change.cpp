@@ -113,7 +113,8 @@ TEST_F(ChangeTest, SameBoxIsValidatedAlsoAsTwoPatches) {
   const ChangeSet split = run(world, current, oblique);
   const FaceId top = faceOf(world, Eigen::Vector3d::UnitZ());
   ASSERT_TRUE(has(split.validated, top));
-  const auto it = std::find_if(split.partners.begin(), split.partners.end(), [&](const auto& p) { return p.first == top; });
+  const auto it =
+      std::find_if(split.partners.begin(), split.partners.end(), [&](const auto& p) { return p.first == top; });
   EXPECT_EQ(it->second.size(), 2u);
   EXPECT_TRUE(split.added.empty());
 }
@@ -288,14 +289,17 @@ TEST_F(ChangeTest, APlaneAcrossTwoFacetsIsSupersededByTheFacetsThatFitTheMeasure
   const BRep world = BRep::build(table({}) + std::vector<FaceInput>{plate(-0.05, -half, 0.05, half, ridge - drop / 2)});
   auto facet = [&](double sign) {  // from the ridge line y = 0 down to y = sign · half
     FaceInput f;
-    f.outer = {{-0.05, 0.0, ridge}, {0.05, 0.0, ridge}, {0.05, sign * half, ridge - drop}, {-0.05, sign * half, ridge - drop}};
+    f.outer = {
+        {-0.05, 0.0, ridge}, {0.05, 0.0, ridge}, {0.05, sign * half, ridge - drop}, {-0.05, sign * half, ridge - drop}};
     if (sign < 0) std::reverse(f.outer.begin(), f.outer.end());
     return f;
   };
   const BRep current = BRep::build(table({}) + std::vector<FaceInput>{facet(1.0), facet(-1.0)});
   const BRep one_facet = BRep::build(table({}) + std::vector<FaceInput>{facet(1.0)});
   const FaceId top = faceOf(world, Eigen::Vector3d::UnitZ());
-  const auto measure = [&](const BRep& truth) { return projector().project(truth, config.camera, above, config.limits).depth_m; };
+  const auto measure = [&](const BRep& truth) {
+    return projector().project(truth, config.camera, above, config.limits).depth_m;
+  };
   const auto [pw, pc] = projector().projectPair(world, current, config.camera, above, config.limits);
   const std::vector<FaceId> facets = {current.faces()[current.faces().size() - 2].id, current.faces().back().id};
 
@@ -365,7 +369,8 @@ TEST_F(ChangeTest, StaticSceneFromTwentyPosesRemovesNothing) {
   const BRep current = world.transformed(jitter);  // a reconstruction with 1 mm / 0.06° error
   for (int i = 0; i < 20; ++i) {
     const double a = std::numbers::pi * (i / 10.0);
-    const Eigen::Vector3d eye(0.6 * std::cos(a) + 0.05 * u(rng), 0.6 * std::sin(a) + 0.05 * u(rng), 0.55 + 0.2 * u(rng));
+    const Eigen::Vector3d eye(0.6 * std::cos(a) + 0.05 * u(rng), 0.6 * std::sin(a) + 0.05 * u(rng),
+                              0.55 + 0.2 * u(rng));
     const ChangeSet c = run(world, current, lookAt(eye, {0.05 * u(rng), 0.05 * u(rng), 0}));
     EXPECT_TRUE(c.removed.empty()) << "pose " << i << ": " << c.removed.size() << " faces removed, first "
                                    << c.removed.front() << c.toJson();
@@ -383,7 +388,9 @@ TEST_F(ChangeTest, MeasuredDepthValidatesWhereTheReconstructionLeftAGapAndNeverR
   gap[0].holes.push_back({{-0.12, -0.12, 0}, {-0.12, 0.12, 0}, {0.12, 0.12, 0}, {0.12, -0.12, 0}});
   const BRep current = BRep::build(gap);
   const FaceId top = faceOf(world, Eigen::Vector3d::UnitZ());
-  const auto measure = [&](const BRep& truth) { return projector().project(truth, config.camera, oblique, config.limits).depth_m; };
+  const auto measure = [&](const BRep& truth) {
+    return projector().project(truth, config.camera, oblique, config.limits).depth_m;
+  };
   const auto [pw, pc] = projector().projectPair(world, current, config.camera, oblique, config.limits);
 
   const ChangeSet by_c = detector.classify(world, current, pw, pc);
@@ -553,9 +560,11 @@ TEST(ChangeParamsJson, UnknownKeysAndBadValuesAreNamed) {
   EXPECT_NE(refusal(R"({"phi": {"seen_pixels_min": 1.5}})").find("phi.seen_pixels_min"), std::string::npos);
   EXPECT_NE(refusal(R"({"eta": {"overlap_min": 1.5}})").find("eta.overlap_min must be a fraction"), std::string::npos);
   EXPECT_NE(refusal(R"({"eta": 5})").find("expected an object"), std::string::npos);
-  EXPECT_NE(refusal(R"({"phi": {"through_margin": 0.5}})").find("phi.through_margin must be a finite factor of at least 1"),
-            std::string::npos);
-  EXPECT_NE(refusal(R"({"phi": {"supersede_fit_ratio": 0.9}})").find("phi.supersede_fit_ratio must be a finite factor of at least 1"),
+  EXPECT_NE(
+      refusal(R"({"phi": {"through_margin": 0.5}})").find("phi.through_margin must be a finite factor of at least 1"),
+      std::string::npos);
+  EXPECT_NE(refusal(R"({"phi": {"supersede_fit_ratio": 0.9}})")
+                .find("phi.supersede_fit_ratio must be a finite factor of at least 1"),
             std::string::npos);
   EXPECT_NE(refusal(R"({"phi": {"supersede_cover_min": 1.2}})").find("phi.supersede_cover_min must be a fraction"),
             std::string::npos);

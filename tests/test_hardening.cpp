@@ -222,7 +222,8 @@ TEST_F(FaultTest, EachStageOfAViewFailsCleanlyAndLeavesTheWholeStateAsItWas) {
     const std::string message = errorOf([&] { tracker.integrate(cloud, kOblique, {}, time_s); });
     EXPECT_EQ(fault::injected(site), fired + 1) << "the stage was not reached";
     EXPECT_THAT(message, HasSubstr(what));
-    EXPECT_TRUE(tracker.stateJson() == before) << "a failed view changed the tracker's state (world, history, hypotheses or views)";
+    EXPECT_TRUE(tracker.stateJson() == before)
+        << "a failed view changed the tracker's state (world, history, hypotheses or views)";
     fault::clear();
     const std::uint32_t views = tracker.views();
     tracker.integrate(cloud, kOblique, {}, time_s);
@@ -344,19 +345,29 @@ std::string pcdHeader(const std::string& size, const std::string& count, long w,
 }
 
 TEST(BadInput, PcdWhoseHeaderPromisesMoreThanTheFileHolds) {
-  EXPECT_THAT(errorOf([] { recon::loadPcd(scratch("big.pcd", pcdHeader("4 4 4", "1 1 1", 1 << 20, 1 << 10, "ascii"))); }),
-              HasSubstr("larger than facet reads"));
-  EXPECT_THAT(errorOf([] { recon::loadPcd(scratch("ascii.pcd", pcdHeader("4 4 4", "1 1 1", 1000, 1000, "ascii") + "1 2 3\n")); }),
-              HasSubstr("truncated"));
+  EXPECT_THAT(
+      errorOf([] { recon::loadPcd(scratch("big.pcd", pcdHeader("4 4 4", "1 1 1", 1 << 20, 1 << 10, "ascii"))); }),
+      HasSubstr("larger than facet reads"));
   EXPECT_THAT(errorOf([] {
-                recon::loadPcd(scratch("size3.pcd", "FIELDS x y z w\nSIZE 4 4 4 3\nTYPE F F F U\nWIDTH 1\nHEIGHT 1\nDATA ascii\n1 2 3 4\n"));
+                recon::loadPcd(scratch("ascii.pcd", pcdHeader("4 4 4", "1 1 1", 1000, 1000, "ascii") + "1 2 3\n"));
               }),
-              HasSubstr("field 'w' has an unsupported SIZE 3"));
-  EXPECT_THAT(errorOf([] { recon::loadPcd(scratch("count.pcd", pcdHeader("4 4 4", "1 0 1", 1, 1, "ascii") + "1 2 3\n")); }),
-              HasSubstr("COUNT 0"));
+              HasSubstr("truncated"));
+  EXPECT_THAT(
+      errorOf([] {
+        recon::loadPcd(scratch("size3.pcd",
+                               "FIELDS x y z w\nSIZE 4 4 4 3\nTYPE F F F U\nWIDTH 1\nHEIGHT 1\nDATA ascii\n1 2 3 4\n"));
+      }),
+      HasSubstr("field 'w' has an unsupported SIZE 3"));
+  EXPECT_THAT(
+      errorOf([] { recon::loadPcd(scratch("count.pcd", pcdHeader("4 4 4", "1 0 1", 1, 1, "ascii") + "1 2 3\n")); }),
+      HasSubstr("COUNT 0"));
   std::string lzf = pcdHeader("4 4 4", "1 1 1", 1000, 1000, "binary_compressed");
   const std::uint32_t sizes[2] = {4, 12000000};
-  lzf.append(reinterpret_cast<const char*>(sizes), 8).append("\x03" "abc", 4);
+  lzf.append(reinterpret_cast<const char*>(sizes), 8)
+      .append(
+          "\x03"
+          "abc",
+          4);
   EXPECT_THAT(errorOf([&] { recon::loadPcd(scratch("lzf.pcd", lzf)); }), HasSubstr("cannot unpack"));
 }
 

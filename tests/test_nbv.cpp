@@ -33,7 +33,9 @@ TableObject boxAt(double sx, double sy, double h, double x, double y, std::uint3
   return TableObject{brep::Polygon2{brep::shapes::rectangle(sx, sy), {}}, h, x, y, 0.0, id};
 }
 
-BRep scene(const std::vector<TableObject>& objects) { return BRep::build(brep::shapes::tableScene(kTableX, kTableY, objects)); }
+BRep scene(const std::vector<TableObject>& objects) {
+  return BRep::build(brep::shapes::tableScene(kTableX, kTableY, objects));
+}
 
 // The candidates are computed once for the binary (the inverse kinematics takes a while).
 const std::vector<Candidate>& candidates() {
@@ -60,9 +62,11 @@ class PlannerTest : public ::testing::Test {
   }
   // Measurable pixels of the faces of object `id` from candidate `c` at the planner's resolution.
   std::uint32_t pixelsOf(const Planner& planner, const BRep& world, std::uint32_t id, std::size_t c) {
-    const scene::Projection p = vulkan().project(world, planner.camera(), planner.candidates()[c].T_world_cam, planner.limits());
+    const scene::Projection p =
+        vulkan().project(world, planner.camera(), planner.candidates()[c].T_world_cam, planner.limits());
     std::uint32_t n = 0;
-    for (std::size_t f = 0; f < world.faces().size(); ++f) n += world.faces()[f].hypothesis == id ? p.face_pixels[f] : 0;
+    for (std::size_t f = 0; f < world.faces().size(); ++f)
+      n += world.faces()[f].hypothesis == id ? p.face_pixels[f] : 0;
     return n;
   }
 };
@@ -150,7 +154,8 @@ TEST_F(PlannerTest, FacesNearAChangeWaitAgain) {
   planner.observe(before, T);
   // A box is put down 3 cm right of box 1; box 2, 40 cm away, is not near the change.
   std::vector<brep::FaceInput> faces = before.faceInputs();
-  for (auto& f : brep::shapes::box({0.06, 0.06, 0.06}, Eigen::Isometry3d(Eigen::Translation3d(0.11, 0.0, 0.0)), false)) {
+  for (auto& f :
+       brep::shapes::box({0.06, 0.06, 0.06}, Eigen::Isometry3d(Eigen::Translation3d(0.11, 0.0, 0.0)), false)) {
     faces.push_back(std::move(f));
   }
   const BRep after = BRep::build(faces);
@@ -208,7 +213,8 @@ TEST_F(PlannerTest, AMissingWallOfAHypothesisDrawsTheView) {
   once.views = 1;  // found in one view only: not yet confident, its faces still count as unrecognised
   EXPECT_EQ(planOn(planner, world, {once}).unrecognised_faces, 4u);  // top and three walls
   ASSERT_TRUE(plan.best);
-  const Eigen::Vector3d view = plan.scores.size() ? planner.candidates()[*plan.best].T_world_cam.linear().col(2) : Eigen::Vector3d();
+  const Eigen::Vector3d view =
+      plan.scores.size() ? planner.candidates()[*plan.best].T_world_cam.linear().col(2) : Eigen::Vector3d();
   EXPECT_GT(plan.scores[*plan.best].predicted, 0.0) << plan.reason;
   EXPECT_GT(view.x(), 0.0) << "a view looking along +x at the missing -x wall: " << plan.reason;
 }
@@ -278,7 +284,8 @@ TEST_F(PlannerTest, StopsOnceEveryFaceIsConfirmedRecognisedAndTheTableCovered) {
   for (const auto& f : world.faces()) {
     if (f.working_surface || planner.timesSeen(f.id) >= 2) continue;
     for (std::size_t c = 0; c < planner.candidates().size(); ++c) {
-      const scene::Projection p = vulkan().project(world, planner.camera(), planner.candidates()[c].T_world_cam, planner.limits());
+      const scene::Projection p =
+          vulkan().project(world, planner.camera(), planner.candidates()[c].T_world_cam, planner.limits());
       EXPECT_LT(p.face_pixels[world.findFace(f.id)], static_cast<std::uint32_t>(planner.limits().min_face_pixels))
           << "face " << f.id << " waits, yet candidate " << c << " measures it";
     }

@@ -64,7 +64,8 @@ struct Image {
   int width = 0, height = 0;
   std::vector<std::uint8_t> rgb;
   Pixel at(int i, int j) const {
-    const std::size_t k = 3 * (static_cast<std::size_t>(j) * static_cast<std::size_t>(width) + static_cast<std::size_t>(i));
+    const std::size_t k =
+        3 * (static_cast<std::size_t>(j) * static_cast<std::size_t>(width) + static_cast<std::size_t>(i));
     return {rgb[k], rgb[k + 1], rgb[k + 2]};
   }
 };
@@ -106,8 +107,8 @@ struct Scene {
 
 Scene scene() {
   Scene s;
-  s.world = projection({{1, {190, 110, 250, 170}}, {2, {250, 110, 310, 170}}, {3, {190, 170, 310, 220}},
-                        {4, {190, 80, 310, 110}}});
+  s.world = projection(
+      {{1, {190, 110, 250, 170}}, {2, {250, 110, 310, 170}}, {3, {190, 170, 310, 220}}, {4, {190, 80, 310, 110}}});
   s.current = projection({{1, {140, 110, 190, 170}}, {5, {140, 170, 190, 220}}});
   s.changes.added = {1, 5};
   s.changes.validated = {2, 1};  // unsorted on purpose: the overlay must not rely on the order

@@ -91,9 +91,10 @@ TEST(PlateImage, RenderedCalibrationViewsDetectedToATenthOfAPixel) {
   }
   measured.views = kept;
   const double rms = std::sqrt(errors.sum_sq / std::max(1, errors.n));
-  fmt::print("plate images: {} of {} detected, {} dots, centre error RMS {:.4f} px, worst {:.3f} px; identity margin "
-             "at least {}\n",
-             detected, attempted, errors.n, rms, errors.worst, min_margin);
+  fmt::print(
+      "plate images: {} of {} detected, {} dots, centre error RMS {:.4f} px, worst {:.3f} px; identity margin "
+      "at least {}\n",
+      detected, attempted, errors.n, rms, errors.worst, min_margin);
   EXPECT_GE(detected, static_cast<int>(std::ceil(0.95 * attempted)));
   EXPECT_LE(rms, 0.1);
   EXPECT_LT(errors.worst, 0.5) << "a dot was identified as another";
@@ -164,7 +165,8 @@ TEST(PlateImage, BadImagesRefusedByName) {
     ADD_FAILURE() << "an empty file was read as an image";
   } catch (const facet::Error& e) {
     EXPECT_EQ(e.code(), facet::ErrorCode::kInvalidFile);
-    EXPECT_NE(std::string(e.what()).find("facet_empty_plate.png: the image file is empty"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("facet_empty_plate.png: the image file is empty"), std::string::npos)
+        << e.what();
   }
   std::filesystem::remove(path);
   auto fileError = [](const std::string& name, const std::string& bytes) {
@@ -240,7 +242,8 @@ TEST(PlateImage, ImageFolderToObservationsAndRefusals) {
     if (v < 2) {
       const HandEyeView& view = obs.views[static_cast<std::size_t>(v)];
       const Eigen::Isometry3d T_cam_plate =
-          (forwardKinematics(obs.robot, view.q_rad) * obs.ground_truth->T_flange_cam).inverse() * obs.ground_truth->T_base_plate;
+          (forwardKinematics(obs.robot, view.q_rad) * obs.ground_truth->T_flange_cam).inverse() *
+          obs.ground_truth->T_base_plate;
       saveGreyPng(renderPlateImage(obs.camera.left, {T_cam_plate}, obs.plate), dir / (name + ".png"));
     }
     if (v == 2) saveGreyPng(renderPlateImage(obs.camera.left, {}, obs.plate), dir / (name + ".png"));

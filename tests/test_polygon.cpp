@@ -25,8 +25,8 @@ TEST(Polygon, AreaCentroidContainsWithHoles) {
   EXPECT_DOUBLE_EQ(area(frame), 3.0);
   EXPECT_TRUE(centroid(frame).isZero(1e-12));
   EXPECT_TRUE(contains(frame, {0.8, 0.0}));
-  EXPECT_FALSE(contains(frame, {0.0, 0.0}));    // in the hole
-  EXPECT_TRUE(contains(frame, {0.5, 0.0}));     // on the hole's border
+  EXPECT_FALSE(contains(frame, {0.0, 0.0}));  // in the hole
+  EXPECT_TRUE(contains(frame, {0.5, 0.0}));   // on the hole's border
   EXPECT_FALSE(contains(frame, {1.5, 0.0}));
   const Polygon2 off{translated(shapes::rectangle(2, 2), 1, 0), {cw(translated(shapes::rectangle(1, 1), 1.5, 0))}};
   // Square area 4 centred at (1,0) minus 1 at (1.5,0): centroid x = (4*1 - 1*1.5) / 3.
@@ -89,7 +89,8 @@ TEST(Triangulation, AreasSumToFaceAreaWithHoles) {
   EXPECT_NEAR(triangleArea(t), area(frame), 1e-12);
 
   Polygon2 swiss{shapes::rectangle(1, 1), {}};
-  for (int i = 0; i < 3; ++i) swiss.holes.push_back(cw(translated(shapes::regularPolygon(7, 0.08), -0.3 + 0.3 * i, 0.1)));
+  for (int i = 0; i < 3; ++i)
+    swiss.holes.push_back(cw(translated(shapes::regularPolygon(7, 0.08), -0.3 + 0.3 * i, 0.1)));
   const Triangulation ts = triangulate(swiss);
   EXPECT_NEAR(triangleArea(ts), area(swiss), 1e-12);
   for (const auto& tri : ts.triangles) {

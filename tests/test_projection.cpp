@@ -134,8 +134,8 @@ TEST_F(ProjectorTest, AgreesWithCpuReferenceOnRandomScenes) {
 TEST_F(ProjectorTest, CullsFacesOutsideTheViewAndKeepsEveryFaceInside) {
   const BRep world = facet::testing::boxGridScene(2000);
   const BRep current = facet::testing::boxGridScene(2000, 0.002);
-  const std::size_t triangles = gpu::internal::buildMesh(world).indices.size() / 3 +
-                                gpu::internal::buildMesh(current).indices.size() / 3;
+  const std::size_t triangles =
+      gpu::internal::buildMesh(world).indices.size() / 3 + gpu::internal::buildMesh(current).indices.size() / 3;
   for (const auto& [eye, target] : {std::pair<Eigen::Vector3d, Eigen::Vector3d>{{0.3, 0.1, 0.3}, {0.35, 0.3, 0.0}},
                                     {{-0.4, -0.5, 0.25}, {-0.3, -0.3, 0.0}},
                                     {{0.0, -0.55, 0.75}, {0.0, 0.0, 0.0}}}) {
@@ -282,9 +282,7 @@ TEST_F(ProjectorTest, RefusesBadCameraAndPose) {
 }
 
 // A camera of the planner's size (a quarter of the N10's 752 x 480, rounded).
-sensor::StereoCamera smallCamera(const sensor::StereoCamera& full) {
-  return full.scaled(188.0 / full.left.width);
-}
+sensor::StereoCamera smallCamera(const sensor::StereoCamera& full) { return full.scaled(188.0 / full.left.width); }
 
 // Views around a scene at varying distances, so that the stereo check, the range and the
 // incidence limits all cut something in some of them.
@@ -454,7 +452,8 @@ TEST(SensorConfig, LoadsTheShippedN10FileAndRefusesBadOnes) {
   EXPECT_TRUE(c.nominal);
   EXPECT_NEAR(c.limits.incidence_max_rad, std::numbers::pi / 3, 1e-12);
   const auto bad = std::filesystem::temp_directory_path() / "facet_bad_sensor.json";
-  std::ofstream(bad) << R"({"camera": {"width": 752, "height": 480, "fx": -1, "fy": 580, "cx": 1, "cy": 1}, "baseline_m": 0.1})";
+  std::ofstream(bad)
+      << R"({"camera": {"width": 752, "height": 480, "fx": -1, "fy": 580, "cx": 1, "cy": 1}, "baseline_m": 0.1})";
   EXPECT_THROW((void)sensor::loadSensorConfig(bad), Error);
   std::ofstream(bad) << R"({"camera": {"width": 752})";
   EXPECT_THROW((void)sensor::loadSensorConfig(bad), Error);

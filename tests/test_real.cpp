@@ -53,7 +53,8 @@ sensor::SensorConfig sensorFor(const sensor::PinholeCamera& K, int width, int he
 }
 
 change::ChangeSet classify(const brep::BRep& world, const brep::BRep& current, const sensor::SensorConfig& config) {
-  const auto [pw, pc] = projector().projectPair(world, current, config.camera, Eigen::Isometry3d::Identity(), config.limits);
+  const auto [pw, pc] =
+      projector().projectPair(world, current, config.camera, Eigen::Isometry3d::Identity(), config.limits);
   change::ChangeSet c = change::ChangeDetector().classify(world, current, pw, pc);
   const auto messages = projector().validationMessages();
   EXPECT_TRUE(messages.empty()) << messages.front();
@@ -61,9 +62,10 @@ change::ChangeSet classify(const brep::BRep& world, const brep::BRep& current, c
 }
 
 // The same with the view's measured depth (its cloud) as the world faces' evidence.
-change::ChangeSet classifyMeasured(const brep::BRep& world, const brep::BRep& current, const sensor::SensorConfig& config,
-                                   const recon::OrganizedCloud& view) {
-  const auto [pw, pc] = projector().projectPair(world, current, config.camera, Eigen::Isometry3d::Identity(), config.limits);
+change::ChangeSet classifyMeasured(const brep::BRep& world, const brep::BRep& current,
+                                   const sensor::SensorConfig& config, const recon::OrganizedCloud& view) {
+  const auto [pw, pc] =
+      projector().projectPair(world, current, config.camera, Eigen::Isometry3d::Identity(), config.limits);
   std::vector<float> depth;
   recon::depthOf(view, depth);
   change::ChangeSet c;
@@ -74,13 +76,14 @@ change::ChangeSet classifyMeasured(const brep::BRep& world, const brep::BRep& cu
 }
 
 std::string counts(const change::ChangeSet& c) {
-  return fmt::format("{} added, {} validated, {} removed, {} occluded, {} explained", c.added.size(), c.validated.size(),
-                     c.removed.size(), c.occluded.size(), c.explained.size());
+  return fmt::format("{} added, {} validated, {} removed, {} occluded, {} explained", c.added.size(),
+                     c.validated.size(), c.removed.size(), c.occluded.size(), c.explained.size());
 }
 
 std::string evidenceOf(const change::ChangeSet& c, const brep::BRep& world, brep::FaceId id) {
   const change::WorldEvidence& e = c.world[static_cast<std::size_t>(world.findFace(id))];
-  return fmt::format("measurable {} same {} behind {} front {} missing {}", e.measurable, e.same, e.behind, e.front, e.missing);
+  return fmt::format("measurable {} same {} behind {} front {} missing {}", e.measurable, e.same, e.behind, e.front,
+                     e.missing);
 }
 
 // ---- The tote, empty and full (one fixed camera) ----------------------------------------------------
@@ -160,7 +163,8 @@ TEST(RealTote, ObjectsOnlyAddedRemoveNothing) {
 TEST(RealTote, WithTheMeasuredDepthNothingIsRemovedAndMoreWallsAreValidated) {
   SKIP_WITHOUT("tote_suction/full.depth.png");
   const Tote& t = tote();
-  const recon::OrganizedCloud full = recon::cloudFromDepth(t.full.depth.data, t.full.depth.width, t.full.depth.height, t.K, 0.0001);
+  const recon::OrganizedCloud full =
+      recon::cloudFromDepth(t.full.depth.data, t.full.depth.width, t.full.depth.height, t.K, 0.0001);
   const brep::BRep& world = t.empty.recon.brep;
   const change::ChangeSet by_c = classify(world, t.full.recon.brep, t.config);
   const change::ChangeSet c = classifyMeasured(world, t.full.recon.brep, t.config, full);
@@ -174,10 +178,11 @@ TEST(RealTote, WithTheMeasuredDepthNothingIsRemovedAndMoreWallsAreValidated) {
     if (!back || std::abs(*back) > 0.007) continue;
     ++at_depth;
     at_depth_validated += std::find(c.validated.begin(), c.validated.end(), f.id) != c.validated.end() ? 1 : 0;
-    at_depth_validated_by_c += std::find(by_c.validated.begin(), by_c.validated.end(), f.id) != by_c.validated.end() ? 1 : 0;
+    at_depth_validated_by_c +=
+        std::find(by_c.validated.begin(), by_c.validated.end(), f.id) != by_c.validated.end() ? 1 : 0;
   }
-  fmt::print("  faces the full image measures at their depth: {}, validated {} (C alone {})\n", at_depth, at_depth_validated,
-             at_depth_validated_by_c);
+  fmt::print("  faces the full image measures at their depth: {}, validated {} (C alone {})\n", at_depth,
+             at_depth_validated, at_depth_validated_by_c);
   EXPECT_GE(at_depth_validated, at_depth_validated_by_c);
   EXPECT_GT(at_depth_validated, at_depth_validated_by_c) << "the measurement validates walls C left out";
   EXPECT_GT(c.added.size(), 20u) << "the objects must be added";
@@ -196,7 +201,8 @@ TEST(RealTote, ObjectsTakenOutAreRemovedOnlyWhereSeenThrough) {
     const change::WorldEvidence& e = c.world[static_cast<std::size_t>(world.findFace(r))];
     EXPECT_GE(2 * e.behind, e.measurable) << "face " << r << " removed but seen through on only " << e.behind << " of "
                                           << e.measurable << " measurable pixels";
-    EXPECT_NE(ownerOf(t, t.full.recon.labels, r), Owner::kTote) << "face " << r << " removed, but the empty tote is measured at its depth";
+    EXPECT_NE(ownerOf(t, t.full.recon.labels, r), Owner::kTote)
+        << "face " << r << " removed, but the empty tote is measured at its depth";
   }
   fmt::print("  {} of {} object faces (by the raw depth images) removed\n", c.removed.size(), object_faces);
   EXPECT_GE(2 * c.removed.size(), object_faces) << "most faces of the objects taken out must be removed";
@@ -218,11 +224,13 @@ TEST(RealTote, TrackerKeepsTheToteAndDeletesOnlyObjects) {
   fmt::print("tracker, tote empty -> full: {}; {} deleted, {} merged, world {} -> {} faces\n", counts(v1.changes),
              v1.update.deleted.size(), v1.update.merged.size(), v0.world_faces, v1.world_faces);
   for (const auto& d : v1.update.deleted) {
-    EXPECT_EQ(d.rule, update::DeletionRule::kMerged) << "face " << d.face << " deleted by " << update::toString(d.rule) << " although nothing was taken out";
+    EXPECT_EQ(d.rule, update::DeletionRule::kMerged)
+        << "face " << d.face << " deleted by " << update::toString(d.rule) << " although nothing was taken out";
   }
   EXPECT_TRUE(tracker.world().validate().empty());
   // Every surface of the empty tote is still in the world: its pixels are covered as before.
-  const auto [before, after] = projector().projectPair(empty_world, tracker.world(), t.config.camera, I, t.config.limits);
+  const auto [before, after] =
+      projector().projectPair(empty_world, tracker.world(), t.config.camera, I, t.config.limits);
   std::size_t covered_before = 0, covered_after = 0;
   for (std::size_t k = 0; k < before.face_id.size(); ++k) {
     if (before.face_id[k] == brep::kNoFace) continue;
@@ -234,8 +242,8 @@ TEST(RealTote, TrackerKeepsTheToteAndDeletesOnlyObjects) {
   const brep::BRep full_world = tracker.world();
   const scene::Projection full_labels = projector().project(full_world, t.config.camera, I, t.config.limits);
   const ViewReport v2 = tracker.integrate(t.empty.recon.brep, I);
-  fmt::print("tracker, tote full -> empty: {}; {} deleted, world {} faces\n", counts(v2.changes), v2.update.deleted.size(),
-             v2.world_faces);
+  fmt::print("tracker, tote full -> empty: {}; {} deleted, world {} faces\n", counts(v2.changes),
+             v2.update.deleted.size(), v2.world_faces);
   std::size_t deleted_objects = 0, closure_tote = 0, companion_tote = 0;
   for (const auto& d : v2.update.deleted) {
     if (d.rule == update::DeletionRule::kMerged) continue;
@@ -243,14 +251,17 @@ TEST(RealTote, TrackerKeepsTheToteAndDeletesOnlyObjects) {
     // The full view's faces came in one update and its objects' faces go now, so the tote's walls
     // beside them are candidates for the companions rule (D_C). None may go so.
     companion_tote += d.rule == update::DeletionRule::kCompanion && owner == Owner::kTote ? 1 : 0;
-    const bool in_removed = std::find(v2.changes.removed.begin(), v2.changes.removed.end(), d.face) != v2.changes.removed.end();
+    const bool in_removed =
+        std::find(v2.changes.removed.begin(), v2.changes.removed.end(), d.face) != v2.changes.removed.end();
     // R itself must hold only what the view looked through.
     if (in_removed) {
-      EXPECT_NE(owner, Owner::kTote) << "tote face " << d.face << " removed; " << evidenceOf(v2.changes, full_world, d.face);
+      EXPECT_NE(owner, Owner::kTote) << "tote face " << d.face << " removed; "
+                                     << evidenceOf(v2.changes, full_world, d.face);
     }
     if (!in_removed && owner == Owner::kTote) {
       ++closure_tote;
-      fmt::print("  tote face {} deleted by the neighbour closure ({})\n", d.face, evidenceOf(v2.changes, full_world, d.face));
+      fmt::print("  tote face {} deleted by the neighbour closure ({})\n", d.face,
+                 evidenceOf(v2.changes, full_world, d.face));
     }
     deleted_objects += owner == Owner::kObject ? 1 : 0;
   }
@@ -297,7 +308,8 @@ TEST_P(RealRecut, TwoCutsOfOneViewRemoveNothing) {
   const brep::BRep a = recon::reconstruct(cloud).brep;
   const brep::BRep b = recon::reconstruct(cloud, otherCut()).brep;
   ASSERT_GT(a.faces().size(), 3u);
-  for (const auto& [world, current, name] : {std::tuple{&a, &b, "default -> other cut"}, std::tuple{&b, &a, "other cut -> default"}}) {
+  for (const auto& [world, current, name] :
+       {std::tuple{&a, &b, "default -> other cut"}, std::tuple{&b, &a, "other cut -> default"}}) {
     const change::ChangeSet c = classify(*world, *current, config);
     fmt::print("{} {}: {} world faces, {} current faces: {}\n", GetParam(), name, world->faces().size(),
                current->faces().size(), counts(c));
@@ -306,12 +318,13 @@ TEST_P(RealRecut, TwoCutsOfOneViewRemoveNothing) {
     std::size_t same_px = 0, same_px_added = 0;
     for (const auto& e : c.current) same_px += e.same;
     for (brep::FaceId g : c.added) same_px_added += c.current[static_cast<std::size_t>(current->findFace(g))].same;
-    EXPECT_LE(10 * same_px_added, same_px) << name << ": " << same_px_added << " of " << same_px
-                                           << " pixels of surfaces both cuts have were added again";
+    EXPECT_LE(10 * same_px_added, same_px)
+        << name << ": " << same_px_added << " of " << same_px << " pixels of surfaces both cuts have were added again";
     // With the cloud itself as the evidence: every world surface is measured where it is.
     const change::ChangeSet m = classifyMeasured(*world, *current, config, cloud);
     fmt::print("  with the measured depth: {}\n", counts(m));
-    EXPECT_TRUE(m.removed.empty()) << name << " (measured): " << m.removed.size() << " faces removed, first " << m.removed.front();
+    EXPECT_TRUE(m.removed.empty()) << name << " (measured): " << m.removed.size() << " faces removed, first "
+                                   << m.removed.front();
     EXPECT_GE(m.validated.size(), c.validated.size()) << name << ": the measurement validates at least what C does";
     // S: both cuts fit the one measurement alike; on table_mug_stereo two world faces fit it worse
     // on a few pixels (about 150 of their 1,100 and 2,400), which is no cover for replacing them.
@@ -319,11 +332,15 @@ TEST_P(RealRecut, TwoCutsOfOneViewRemoveNothing) {
       const auto& phi = m.params.phi;
       if (e.fit_pixels > 0 && e.partners.empty() && e.present &&
           e.fit_world_m > phi.supersede_fit_ratio * e.fit_current_m + phi.supersede_fit_margin_m * e.fit_pixels) {
-        fmt::print("  world face {} fits the measurement worse than C ({:.2f} vs {:.2f} mm) on {} of its {} measurable pixels\n",
-                   e.id, 1000 * e.fit_world_m / e.fit_pixels, 1000 * e.fit_current_m / e.fit_pixels, e.fit_pixels, e.measurable);
+        fmt::print(
+            "  world face {} fits the measurement worse than C ({:.2f} vs {:.2f} mm) on {} of its {} measurable "
+            "pixels\n",
+            e.id, 1000 * e.fit_world_m / e.fit_pixels, 1000 * e.fit_current_m / e.fit_pixels, e.fit_pixels,
+            e.measurable);
       }
     }
-    EXPECT_TRUE(m.superseded.empty()) << name << ": " << m.superseded.size() << " faces superseded, first " << m.superseded.front();
+    EXPECT_TRUE(m.superseded.empty()) << name << ": " << m.superseded.size() << " faces superseded, first "
+                                      << m.superseded.front();
   }
 }
 
@@ -344,11 +361,12 @@ Eigen::Isometry3d offPose(const Eigen::Vector3d& axis, double rot_deg, const Eig
 }
 
 std::string describe(const registration::RegistrationResult& r) {
-  return fmt::format("correction {:.2f} mm / {:.3f}°, σ {:.2f} mm / {:.3f}°, {} of {} faces ({:.3f} of {:.3f} m²) matched, "
-                     "rms {:.2f} mm, {} axes, {:.2f} ms{}",
-                     r.translation_m * 1e3, r.rotation_deg, r.sigma.tail<3>().norm() * 1e3, r.sigma.head<3>().norm() / kDeg,
-                     r.matched_faces, r.current_faces, r.matched_area_m2, r.current_area_m2, r.rms_m * 1e3, r.constrained_axes,
-                     r.ms, r.refused ? "; refused: " + *r.refused : "");
+  return fmt::format(
+      "correction {:.2f} mm / {:.3f}°, σ {:.2f} mm / {:.3f}°, {} of {} faces ({:.3f} of {:.3f} m²) matched, "
+      "rms {:.2f} mm, {} axes, {:.2f} ms{}",
+      r.translation_m * 1e3, r.rotation_deg, r.sigma.tail<3>().norm() * 1e3, r.sigma.head<3>().norm() / kDeg,
+      r.matched_faces, r.current_faces, r.matched_area_m2, r.current_area_m2, r.rms_m * 1e3, r.constrained_axes, r.ms,
+      r.refused ? "; refused: " + *r.refused : "");
 }
 
 // Median |z difference| between the pixels of `b` moved by T_a_b into frame a and the pixel of `a`
@@ -390,7 +408,8 @@ TEST(RealRegistration, TheLaptopFramesAreAlignedWhereTheSensorMovedAndNothingIsR
   const brep::BRep moved = current.transformed(r.correction);
   const auto [pw, pc] = projector().projectPair(world, moved, config.camera, r.T_world_cam, config.limits);
   const change::ChangeSet corrected = change::ChangeDetector().classify(world, moved, pw, pc);
-  fmt::print("laptop frame 1 onto frame 0 at the identity: {}\n  after registration: {}\n", counts(at_reported), counts(corrected));
+  fmt::print("laptop frame 1 onto frame 0 at the identity: {}\n  after registration: {}\n", counts(at_reported),
+             counts(corrected));
   EXPECT_TRUE(corrected.removed.empty()) << corrected.removed.size() << " faces removed after registration";
   EXPECT_GE(corrected.validated.size(), at_reported.validated.size());
   // With frame 1's own depth as the evidence (the camera at the corrected pose): nothing removed either.
@@ -408,12 +427,14 @@ TEST(RealRegistration, TheLaptopFramesAreAlignedWhereTheSensorMovedAndNothingIsR
 TEST(RealRegistration, ToteOffByAFewMillimetresIsBroughtBackAndFarOffIsFoundAndRefused) {
   SKIP_WITHOUT("tote_suction/empty.depth.png");
   const Tote& t = tote();
-  const recon::OrganizedCloud cloud = recon::cloudFromDepth(t.empty.depth.data, t.empty.depth.width, t.empty.depth.height, t.K, 0.0001);
+  const recon::OrganizedCloud cloud =
+      recon::cloudFromDepth(t.empty.depth.data, t.empty.depth.width, t.empty.depth.height, t.K, 0.0001);
   const brep::BRep recut = recon::reconstruct(cloud, otherCut()).brep;
   for (const auto& [axis, dir] : {std::pair{Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(0, 1, 0)},
                                   std::pair{Eigen::Vector3d(0, 1, 1), Eigen::Vector3d(1, 0, 1)}}) {
     const Eigen::Isometry3d T_reported = offPose(axis, 0.5, dir, 0.005);
-    const registration::RegistrationResult r = registration::registerView(t.empty.recon.brep, recut.transformed(T_reported), T_reported, {});
+    const registration::RegistrationResult r =
+        registration::registerView(t.empty.recon.brep, recut.transformed(T_reported), T_reported, {});
     const Eigen::Isometry3d left = r.T_world_cam;  // the truth is the identity
     const double t_mm = left.translation().norm() * 1e3, r_deg = Eigen::AngleAxisd(left.linear()).angle() / kDeg;
     fmt::print("tote recut, reported 5 mm / 0.5° off: {}; left {:.2f} mm / {:.3f}°\n", describe(r), t_mm, r_deg);
@@ -422,7 +443,8 @@ TEST(RealRegistration, ToteOffByAFewMillimetresIsBroughtBackAndFarOffIsFoundAndR
     EXPECT_LE(r_deg, 0.1);
   }
   const Eigen::Isometry3d far = offPose({1, 1, 0}, 5.0, {0, 1, 1}, 0.08);
-  const registration::RegistrationResult r = registration::registerView(t.empty.recon.brep, recut.transformed(far), far, {});
+  const registration::RegistrationResult r =
+      registration::registerView(t.empty.recon.brep, recut.transformed(far), far, {});
   fmt::print("tote recut, reported 80 mm / 5° off: {}\n", describe(r));
   ASSERT_TRUE(r.refused) << "a view 8 cm / 5° off was accepted";
   EXPECT_NEAR(r.translation_m, 0.08, 0.01) << "the offset was not found";
@@ -445,12 +467,14 @@ TEST(RealRegistration, ToteObjectsOnlyAddedWithThePoseOffRemoveNothing) {
     tracker.integrate(t.empty.recon.brep, Eigen::Isometry3d::Identity());
     const ViewReport v = tracker.integrate(t.full.recon.brep.transformed(off), off);
     const Eigen::Isometry3d left = v.registration.T_world_cam;  // the truth is the identity
-    fmt::print("tracker, tote empty -> full, pose 10 mm / 1° off, registration {}: {}; {}; pose left {:.2f} mm / {:.3f}°\n",
-               on ? "on" : "off", counts(v.changes), on ? describe(v.registration) : "-", left.translation().norm() * 1e3,
-               Eigen::AngleAxisd(left.linear()).angle() / kDeg);
+    fmt::print(
+        "tracker, tote empty -> full, pose 10 mm / 1° off, registration {}: {}; {}; pose left {:.2f} mm / {:.3f}°\n",
+        on ? "on" : "off", counts(v.changes), on ? describe(v.registration) : "-", left.translation().norm() * 1e3,
+        Eigen::AngleAxisd(left.linear()).angle() / kDeg);
     EXPECT_TRUE(tracker.world().validate().empty());
     if (!on) continue;
-    EXPECT_TRUE(v.changes.removed.empty()) << v.changes.removed.size() << " faces removed although objects were only added";
+    EXPECT_TRUE(v.changes.removed.empty())
+        << v.changes.removed.size() << " faces removed although objects were only added";
     // Four grazing walls are all that fix the pose here (the floor is under the objects): the pose
     // comes back part of the way, never further off than it was reported.
     const double left_rad = Eigen::AngleAxisd(left.linear()).angle();
@@ -459,20 +483,20 @@ TEST(RealRegistration, ToteObjectsOnlyAddedWithThePoseOffRemoveNothing) {
   }
 }
 
-
 // ---- the APC shelf: a real posed sequence (15 robot poses, RealSense SR300, nothing moves) -----------
 
 struct ApcRun {
   std::vector<ViewReport> views;
   std::vector<std::size_t> world_faces_before;
-  std::size_t invalid_after = 0;  // views after which the world failed validate()
+  std::size_t invalid_after = 0;     // views after which the world failed validate()
   std::vector<std::string> refused;  // the registration's refusals (the view skipped, the world kept)
 };
 
 // The sequence through one tracker with calib/tracker_sr300.json, each pose composed with `noise`.
 ApcRun runApc(const std::vector<Eigen::Isometry3d>& noise) {
   const sequence::Sequence seq = sequence::open(realDir() / "apc_shelf");
-  TrackerConfig config = TrackerConfig::fromFile(std::filesystem::path(FACET_SOURCE_DIR) / "calib" / "tracker_sr300.json");
+  TrackerConfig config =
+      TrackerConfig::fromFile(std::filesystem::path(FACET_SOURCE_DIR) / "calib" / "tracker_sr300.json");
   sensor::PinholeCamera K = recon::loadIntrinsics(*seq.intrinsics);
   K.width = 640;
   K.height = 480;
@@ -497,9 +521,9 @@ ApcRun runApc(const std::vector<Eigen::Isometry3d>& noise) {
 }
 
 std::size_t deletedOtherThanMerged(const ViewReport& v) {
-  return static_cast<std::size_t>(std::count_if(v.update.deleted.begin(), v.update.deleted.end(), [](const update::Deletion& d) {
-    return d.rule != update::DeletionRule::kMerged;
-  }));
+  return static_cast<std::size_t>(
+      std::count_if(v.update.deleted.begin(), v.update.deleted.end(),
+                    [](const update::Deletion& d) { return d.rule != update::DeletionRule::kMerged; }));
 }
 
 // Every frame gives its planar surfaces as faces although three quarters of its pixels carry no depth
@@ -517,9 +541,11 @@ TEST(RealApcShelf, EveryFrameReconstructsItsSurfaces) {
   for (const auto& view : seq.views) {
     const recon::OrganizedCloud cloud = sequence::loadCloud(view, K, 0.0001);
     const recon::ReconstructResult r = recon::reconstruct(cloud, {}, std::nullopt, view.T_world_cam);
-    fmt::print("{}: {} faces, coverage {:.1f} % of {} measured pixels ({:.1f} % of the image), {} holes bridged, dropped {} small\n",
-               view.name, r.brep.faces().size(), 100.0 * r.coverage, r.measured_px,
-               100.0 * static_cast<double>(r.measured_px) / (640.0 * 480.0), r.bridged_px, r.dropped_small);
+    fmt::print(
+        "{}: {} faces, coverage {:.1f} % of {} measured pixels ({:.1f} % of the image), {} holes bridged, dropped {} "
+        "small\n",
+        view.name, r.brep.faces().size(), 100.0 * r.coverage, r.measured_px,
+        100.0 * static_cast<double>(r.measured_px) / (640.0 * 480.0), r.bridged_px, r.dropped_small);
     EXPECT_GE(r.brep.faces().size(), 6u) << view.name;
     EXPECT_GE(r.coverage, 0.35) << view.name;
     EXPECT_TRUE(r.brep.validate().empty()) << view.name;
@@ -528,7 +554,8 @@ TEST(RealApcShelf, EveryFrameReconstructsItsSurfaces) {
   recon::ReconstructParams off;
   off.segmentation.bridge_gap_px = 0;
   const recon::ReconstructResult r0 = recon::reconstruct(sequence::loadCloud(seq.views[7], K, 0.0001), off);
-  fmt::print("frame-000007 without bridging: {} faces, coverage {:.1f} %\n", r0.brep.faces().size(), 100.0 * r0.coverage);
+  fmt::print("frame-000007 without bridging: {} faces, coverage {:.1f} %\n", r0.brep.faces().size(),
+             100.0 * r0.coverage);
   EXPECT_LT(r0.brep.faces().size(), 6u);
 }
 
@@ -543,12 +570,14 @@ TEST(RealApcShelf, TheStaticSequenceDeletesNothing) {
   std::size_t grown_first = 0, grown_last = 0;
   for (std::size_t k = 0; k < run.views.size(); ++k) {
     const ViewReport& v = run.views[k];
-    fmt::print("view {:2}: C {} faces (coverage {:.0f} %), A {} V {} R {} O {}, deleted {}, world {} -> {}; registration {:.1f} mm "
-               "{:.2f} deg (1 sigma {:.1f} mm {:.2f} deg); {:.0f} ms\n",
-               v.view, v.current_faces, 100.0 * v.coverage, v.changes.added.size(), v.changes.validated.size(),
-               v.changes.removed.size(), v.changes.occluded.size(), v.update.deleted.size(), run.world_faces_before[k],
-               v.world_faces, v.registration.translation_m * 1e3, v.registration.rotation_deg,
-               v.registration.sigma.tail<3>().norm() * 1e3, v.registration.sigma.head<3>().norm() / kDeg, v.timings.total_ms);
+    fmt::print(
+        "view {:2}: C {} faces (coverage {:.0f} %), A {} V {} R {} O {}, deleted {}, world {} -> {}; registration "
+        "{:.1f} mm "
+        "{:.2f} deg (1 sigma {:.1f} mm {:.2f} deg); {:.0f} ms\n",
+        v.view, v.current_faces, 100.0 * v.coverage, v.changes.added.size(), v.changes.validated.size(),
+        v.changes.removed.size(), v.changes.occluded.size(), v.update.deleted.size(), run.world_faces_before[k],
+        v.world_faces, v.registration.translation_m * 1e3, v.registration.rotation_deg,
+        v.registration.sigma.tail<3>().norm() * 1e3, v.registration.sigma.head<3>().norm() / kDeg, v.timings.total_ms);
     EXPECT_GE(v.current_faces, 6u) << "view " << v.view;
     EXPECT_EQ(deletedOtherThanMerged(v), 0u) << "view " << v.view << ": a face deleted although nothing moved";
     EXPECT_TRUE(v.registration.used);
@@ -577,25 +606,28 @@ TEST(RealApcShelf, PerturbedPosesStillDeleteNothing) {
   for (const auto& v : run.views) {
     deleted += deletedOtherThanMerged(v);
     for (const auto& d : v.update.deleted) {
-      fmt::print("  view {}: face {} deleted ({}); registration {:.1f} mm {:.2f} deg, 1 sigma {:.1f} mm {:.2f} deg\n", v.view, d.face,
-                 update::toString(d.rule), v.registration.translation_m * 1e3, v.registration.rotation_deg,
-                 v.registration.sigma.tail<3>().norm() * 1e3, v.registration.sigma.head<3>().norm() / kDeg);
+      fmt::print("  view {}: face {} deleted ({}); registration {:.1f} mm {:.2f} deg, 1 sigma {:.1f} mm {:.2f} deg\n",
+                 v.view, d.face, update::toString(d.rule), v.registration.translation_m * 1e3,
+                 v.registration.rotation_deg, v.registration.sigma.tail<3>().norm() * 1e3,
+                 v.registration.sigma.head<3>().norm() / kDeg);
     }
   }
-  fmt::print("perturbed poses: {} deleted over {} views ({} refused by the registration, the world kept), final world {} faces\n",
-             deleted, run.views.size(), run.refused.size(), run.views.back().world_faces);
+  fmt::print(
+      "perturbed poses: {} deleted over {} views ({} refused by the registration, the world kept), final world {} "
+      "faces\n",
+      deleted, run.views.size(), run.refused.size(), run.views.back().world_faces);
   for (const auto& r : run.refused) fmt::print("  {}\n", r);
   EXPECT_EQ(deleted, 0u);
   EXPECT_LE(run.refused.size(), 2u) << "the registration lost the sequence";
   EXPECT_EQ(run.invalid_after, 0u);
 }
 
-
 // ---- the real pairs as two-view sequences through `facet track` ------------------------------------
 
 // A sequence folder of two frames (copies of the pair, each at the identity pose) and the command's
 // result.json after running it; the worlds after each view are under out/worlds/.
-nlohmann::json trackPair(const std::string& name, const std::vector<std::filesystem::path>& frames, const std::string& options) {
+nlohmann::json trackPair(const std::string& name, const std::vector<std::filesystem::path>& frames,
+                         const std::string& options) {
   namespace fs = std::filesystem;
   const fs::path dir = fs::temp_directory_path() / fmt::format("facet_pair_{}_{}", name, ::getpid());
   fs::remove_all(dir);
@@ -605,9 +637,10 @@ nlohmann::json trackPair(const std::string& name, const std::vector<std::filesys
     fs::copy_file(frames[k], dir / "seq" / fmt::format("frame-{:06}{}", k, ext));
     std::ofstream(dir / "seq" / fmt::format("frame-{:06}.pose.txt", k)) << "1 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 1\n";
   }
-  if (frames.front().extension() == ".png") fs::copy_file(frames.front().parent_path() / "intrinsics.txt", dir / "seq" / "intrinsics.txt");
-  const std::string cmd = fmt::format("'{}' track '{}' --out '{}' {} > '{}' 2>&1", FACET_CLI, (dir / "seq").string(), (dir / "out").string(),
-                                      options, (dir / "log.txt").string());
+  if (frames.front().extension() == ".png")
+    fs::copy_file(frames.front().parent_path() / "intrinsics.txt", dir / "seq" / "intrinsics.txt");
+  const std::string cmd = fmt::format("'{}' track '{}' --out '{}' {} > '{}' 2>&1", FACET_CLI, (dir / "seq").string(),
+                                      (dir / "out").string(), options, (dir / "log.txt").string());
   const int rc = std::system(cmd.c_str());
   std::ifstream log(dir / "log.txt");
   const std::string text((std::istreambuf_iterator<char>(log)), std::istreambuf_iterator<char>());
@@ -639,19 +672,23 @@ TEST(RealPairsThroughTrack, ToteAddedRemovesNothingAndTakenOutDeletesOnlyObjects
   const std::string sr300 =
       fmt::format("--sensor '{}/calib/realsense_sr300.json' --depth-scale 0.0001 --config '{}'", FACET_SOURCE_DIR,
                   (std::filesystem::temp_directory_path() / "facet_library_config.json").string());
-  const nlohmann::json added = trackPair("tote_added", {tote_dir / "empty.depth.png", tote_dir / "full.depth.png"}, sr300);
+  const nlohmann::json added =
+      trackPair("tote_added", {tote_dir / "empty.depth.png", tote_dir / "full.depth.png"}, sr300);
   ASSERT_EQ(added["views"].size(), 2u);
   EXPECT_EQ(deletedOtherThanMerged(added["views"][1]), 0u) << added["views"][1]["deletions"].dump();
   EXPECT_GT(added["views"][1]["added"].size(), 20u);
 
-  const nlohmann::json taken = trackPair("tote_taken", {tote_dir / "full.depth.png", tote_dir / "empty.depth.png"}, sr300);
+  const nlohmann::json taken =
+      trackPair("tote_taken", {tote_dir / "full.depth.png", tote_dir / "empty.depth.png"}, sr300);
   ASSERT_EQ(taken["views"].size(), 2u);
   const nlohmann::json& v = taken["views"][1];
   ASSERT_FALSE(v.contains("refused")) << v.dump();
   // Who each deleted face was: the full world (after view 1) projected, judged on the raw depth images.
   const Tote& t = tote();
-  const brep::BRep full_world = brep::load(std::filesystem::path(taken["dir"].get<std::string>()) / "out" / "worlds" / "frame-000000.world.json");
-  const scene::Projection labels = projector().project(full_world, t.config.camera, Eigen::Isometry3d::Identity(), t.config.limits);
+  const brep::BRep full_world =
+      brep::load(std::filesystem::path(taken["dir"].get<std::string>()) / "out" / "worlds" / "frame-000000.world.json");
+  const scene::Projection labels =
+      projector().project(full_world, t.config.camera, Eigen::Isometry3d::Identity(), t.config.limits);
   std::size_t objects = 0, tote_faces = 0;
   for (const auto& d : v["deletions"]) {
     if (d["rule"] == "merged") continue;
@@ -660,7 +697,8 @@ TEST(RealPairsThroughTrack, ToteAddedRemovesNothingAndTakenOutDeletesOnlyObjects
     objects += owner == Owner::kObject ? 1 : 0;
     tote_faces += owner == Owner::kTote ? 1 : 0;
     // R itself holds only what the view looked through (as RealTote.TrackerKeepsTheToteAndDeletesOnlyObjects).
-    const bool in_removed = std::find(v["removed"].begin(), v["removed"].end(), nlohmann::json(id)) != v["removed"].end();
+    const bool in_removed =
+        std::find(v["removed"].begin(), v["removed"].end(), nlohmann::json(id)) != v["removed"].end();
     if (in_removed) {
       EXPECT_NE(owner, Owner::kTote) << "tote face " << id << " removed";
     }
@@ -668,8 +706,9 @@ TEST(RealPairsThroughTrack, ToteAddedRemovesNothingAndTakenOutDeletesOnlyObjects
   // The known weakness that test guards at one face: without a working surface or hypotheses, D_H̄
   // walks from an object into a tote face the empty view did not measure.
   EXPECT_LE(tote_faces, 1u);
-  fmt::print("tote through facet track: empty -> full {} deleted; full -> empty {} deleted ({} objects', {} the tote's)\n",
-             deletedOtherThanMerged(added["views"][1]), deletedOtherThanMerged(v), objects, tote_faces);
+  fmt::print(
+      "tote through facet track: empty -> full {} deleted; full -> empty {} deleted ({} objects', {} the tote's)\n",
+      deletedOtherThanMerged(added["views"][1]), deletedOtherThanMerged(v), objects, tote_faces);
   EXPECT_GE(objects, 20u) << "the objects taken out must go";
   std::filesystem::remove_all(added["dir"].get<std::string>());
   std::filesystem::remove_all(taken["dir"].get<std::string>());
@@ -680,12 +719,14 @@ TEST(RealPairsThroughTrack, ToteAddedRemovesNothingAndTakenOutDeletesOnlyObjects
 TEST(RealPairsThroughTrack, LaptopFramesDeleteNothing) {
   SKIP_WITHOUT("laptop_box_floor_1.pcd");
   const std::string sensor = fmt::format("--sensor '{}/calib/realsense_sr300.json'", FACET_SOURCE_DIR);  // limits only
-  const nlohmann::json r = trackPair("laptop", {realDir() / "laptop_box_floor_0.pcd", realDir() / "laptop_box_floor_1.pcd"}, sensor);
+  const nlohmann::json r =
+      trackPair("laptop", {realDir() / "laptop_box_floor_0.pcd", realDir() / "laptop_box_floor_1.pcd"}, sensor);
   ASSERT_EQ(r["views"].size(), 2u);
   const nlohmann::json& v = r["views"][1];
-  fmt::print("laptop 0 -> 1 through facet track: A {} V {} R {} O {}, {} deleted, registration {:.2f} mm {:.3f} deg\n", v["added"].size(),
-             v["validated"].size(), v["removed"].size(), v["occluded"].size(), deletedOtherThanMerged(v),
-             v["registration"]["translation_mm"].get<double>(), v["registration"]["rotation_deg"].get<double>());
+  fmt::print("laptop 0 -> 1 through facet track: A {} V {} R {} O {}, {} deleted, registration {:.2f} mm {:.3f} deg\n",
+             v["added"].size(), v["validated"].size(), v["removed"].size(), v["occluded"].size(),
+             deletedOtherThanMerged(v), v["registration"]["translation_mm"].get<double>(),
+             v["registration"]["rotation_deg"].get<double>());
   EXPECT_EQ(deletedOtherThanMerged(v), 0u) << v["deletions"].dump();
   EXPECT_TRUE(v["removed"].empty()) << v["removed"].dump();
   EXPECT_GE(v["validated"].size(), 8u);

@@ -58,7 +58,8 @@ const recog::Recognizer& recognizer() {
 std::vector<recog::Recognition> recognizeInView(const recog::Recognizer& rec, const sim::SceneView& v) {
   static const auto projector = gpu::makeProjector({.backend = gpu::Backend::kCpu});
   const auto& sensor = simSensor().config().sensor;
-  const scene::Projection current = projector->project(v.reconstruction.brep, sensor.camera, v.T_world_cam, sensor.limits);
+  const scene::Projection current =
+      projector->project(v.reconstruction.brep, sensor.camera, v.T_world_cam, sensor.limits);
   const recog::ViewEvidence view{&current, projector.get(), sensor.camera, sensor.limits, v.T_world_cam};
   return rec.recognize(v.reconstruction.brep, std::nullopt, &view);
 }
@@ -70,8 +71,8 @@ struct Scored {
 };
 
 // Each hypothesis against the placements: right when the model matches one within 5 mm and 3°.
-Scored score(const std::vector<recog::Recognition>& found, const sim::SceneState& state,
-             const brep::ObjectDatabase& db, const recog::Recognizer& rec) {
+Scored score(const std::vector<recog::Recognition>& found, const sim::SceneState& state, const brep::ObjectDatabase& db,
+             const recog::Recognizer& rec) {
   Scored s;
   for (const auto& r : found) {
     bool right = false, model_present = false;
@@ -84,8 +85,9 @@ Scored score(const std::vector<recog::Recognition>& found, const sim::SceneState
       s.lines.push_back(fmt::format("{} vs {}: {:.1f} mm {:.2f} deg, coverage {:.2f}", r.hypothesis.model, o.id,
                                     1e3 * e.translation_m, e.rotation_rad / kDeg, r.score.coverage));
     }
-    if (!right) s.lines.push_back(fmt::format("wrong: {} coverage {:.2f} faces {}", r.hypothesis.model, r.score.coverage,
-                                              r.score.explained_model_faces));
+    if (!right)
+      s.lines.push_back(fmt::format("wrong: {} coverage {:.2f} faces {}", r.hypothesis.model, r.score.coverage,
+                                    r.score.explained_model_faces));
     (right ? s.right : s.wrong) += 1;
     s.wrong_model += model_present ? 0 : 1;
   }
@@ -132,7 +134,8 @@ TEST(RecogAlone, EachModelAtRandomPosesIsRecognisedOnce) {
       const auto found = recognizeInView(recognizer(), v);
       const Scored s = score(found, state, db, recognizer());
       wrong += s.wrong;
-      EXPECT_EQ(s.wrong_model, 0) << db[k].name << " trial " << trial << ":\n" << fmt::format("{}", fmt::join(s.lines, "\n"));
+      EXPECT_EQ(s.wrong_model, 0) << db[k].name << " trial " << trial << ":\n"
+                                  << fmt::format("{}", fmt::join(s.lines, "\n"));
       EXPECT_LE(found.size(), 1u) << db[k].name << " trial " << trial;
       if (!recognisable(state.objects[0], v.reconstruction.brep, db)) continue;
       ++recognisable_views;
@@ -140,7 +143,8 @@ TEST(RecogAlone, EachModelAtRandomPosesIsRecognisedOnce) {
       if (s.right != 1) fmt::print("missed {} (trial {}): {}\n", db[k].name, trial, fmt::join(s.lines, "; "));
     }
   }
-  fmt::print("alone: {} of {} recognisable placements right, {} hypotheses with the pose off\n", right, recognisable_views, wrong);
+  fmt::print("alone: {} of {} recognisable placements right, {} hypotheses with the pose off\n", right,
+             recognisable_views, wrong);
   EXPECT_LE(wrong, 1);
   EXPECT_GE(recognisable_views, static_cast<int>(0.8 * kTrials * static_cast<double>(db.size() / kModelStep)));
   // Measured: 42 of 45 (93 %); the misses are prism_28 (28 narrow facets the reconstruction merges:
@@ -168,7 +172,8 @@ TEST(RecogClutter, SixObjectsWithOcclusion) {
       hypotheses += static_cast<int>(found.size());
       wrong += s.wrong;
       wrong_model += s.wrong_model;
-      EXPECT_EQ(s.wrong_model, 0) << "seed " << seed << " view " << k << ":\n" << fmt::format("{}", fmt::join(s.lines, "\n"));
+      EXPECT_EQ(s.wrong_model, 0) << "seed " << seed << " view " << k << ":\n"
+                                  << fmt::format("{}", fmt::join(s.lines, "\n"));
       for (const auto& o : state.objects) {
         if (!recognisable(o, v.reconstruction.brep, db)) continue;
         ++recognisable_count;
@@ -183,8 +188,10 @@ TEST(RecogClutter, SixObjectsWithOcclusion) {
       }
     }
   }
-  fmt::print("clutter: {} of {} recognisable placements right; {} hypotheses, {} with the pose off, {} mistaken; {:.1f} ms per view\n",
-             right, recognisable_count, hypotheses, wrong, wrong_model, ms / 12);
+  fmt::print(
+      "clutter: {} of {} recognisable placements right; {} hypotheses, {} with the pose off, {} mistaken; {:.1f} ms "
+      "per view\n",
+      right, recognisable_count, hypotheses, wrong, wrong_model, ms / 12);
   EXPECT_GE(recognisable_count, 30);
   // Measured at this commit: 36 of 50 (72 %), below the 95 % target (see the closing note);
   // the bound guards against getting worse.
@@ -225,14 +232,17 @@ TEST(RecogNegative, NoKnownObjectGivesNoHypothesis) {
   const auto& db = polyhedral();
   const auto views = sim::viewsAround(3);
   sim::SceneState empty;
-  EXPECT_TRUE(recognizer().recognize(sim::captureView(empty, db, simSensor(), views[0], 3).reconstruction.brep).empty());
+  EXPECT_TRUE(
+      recognizer().recognize(sim::captureView(empty, db, simSensor(), views[0], 3).reconstruction.brep).empty());
   // The three curved objects (can, mug, bowl) are not in the polyhedral database.
   const brep::ObjectDatabase all = sim::builtinObjects();
   sim::SceneState curved;
-  curved.objects = {{"a", "can", {-0.15, 0.1, 0.3}, 0}, {"b", "mug", {0.0, 0.12, 1.1}, 0}, {"c", "bowl", {0.17, 0.08, 0}, 0}};
+  curved.objects = {
+      {"a", "can", {-0.15, 0.1, 0.3}, 0}, {"b", "mug", {0.0, 0.12, 1.1}, 0}, {"c", "bowl", {0.17, 0.08, 0}, 0}};
   for (std::size_t k = 0; k < 2; ++k) {
     const auto found = recognizeInView(recognizer(), sim::captureView(curved, all, simSensor(), views[k], 11 + k));
-    for (const auto& r : found) ADD_FAILURE() << "view " << k << ": " << r.hypothesis.model << " in a scene of curved objects";
+    for (const auto& r : found)
+      ADD_FAILURE() << "view " << k << ": " << r.hypothesis.model << " in a scene of curved objects";
   }
 }
 
@@ -253,8 +263,8 @@ TEST(RecogNegative, AModelAbsentFromTheDatabaseIsNotMistakenForAPresentOne) {
       const auto found = recognizeInView(rec, sim::captureView(state, db, simSensor(), views[view], 31 * k + view));
       for (const auto& r : found) {
         ++mistaken;
-        fmt::print("{} (absent) taken for {} (coverage {:.2f}, {} faces)\n", db[k].name, r.hypothesis.model, r.score.coverage,
-                   r.score.explained_model_faces);
+        fmt::print("{} (absent) taken for {} (coverage {:.2f}, {} faces)\n", db[k].name, r.hypothesis.model,
+                   r.score.coverage, r.score.explained_model_faces);
       }
     }
   }
@@ -264,12 +274,12 @@ TEST(RecogNegative, AModelAbsentFromTheDatabaseIsNotMistakenForAPresentOne) {
 
 TEST(RecogInput, BadInputGetsAClearError) {
   using facet::testing::errorOf;
-  EXPECT_NE(errorOf([] { recog::Recognizer r{brep::ObjectDatabase{}}; }).find("object database is empty"), std::string::npos);
+  EXPECT_NE(errorOf([] { recog::Recognizer r{brep::ObjectDatabase{}}; }).find("object database is empty"),
+            std::string::npos);
   // A model that is not closed: a box without its top.
   auto faces = brep::shapes::box({0.1, 0.1, 0.1});
-  faces.erase(std::remove_if(faces.begin(), faces.end(), [](const brep::FaceInput& f) {
-                return f.plane && f.plane->normal.z() > 0.9;
-              }),
+  faces.erase(std::remove_if(faces.begin(), faces.end(),
+                             [](const brep::FaceInput& f) { return f.plane && f.plane->normal.z() > 0.9; }),
               faces.end());
   brep::ObjectDatabase open_db;
   open_db.add(brep::ObjectModel::fromBRep("open_box", brep::BRep::build(faces)));
@@ -309,4 +319,3 @@ TEST(RecogTrack, KeepsIdsAcrossViewsAndDropsAGoneObject) {
   EXPECT_EQ(third[0].hypothesis.model, "box_flat");
   EXPECT_EQ(third[0].views, 3);
 }
-

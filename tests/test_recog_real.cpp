@@ -63,7 +63,8 @@ double boundaryGap(const brep::BRep& scene, const brep::Face& f, const brep::Fac
     const auto& points = *pair;
     const auto& ring = pair == &pf ? pg : pf;
     for (const auto& p : points) {
-      for (std::size_t i = 0; i < ring.size(); ++i) gap = std::min(gap, segmentDistance(p, ring[i], ring[(i + 1) % ring.size()]));
+      for (std::size_t i = 0; i < ring.size(); ++i)
+        gap = std::min(gap, segmentDistance(p, ring[i], ring[(i + 1) % ring.size()]));
     }
   }
   return gap;
@@ -94,7 +95,8 @@ std::optional<MeasuredBox> measureBox(const brep::BRep& scene, const brep::Plane
     for (std::size_t b = a + 1; b < faces.size(); ++b) {
       for (std::size_t c = b + 1; c < faces.size(); ++c) {
         std::array<const brep::Face*, 3> f{&faces[a], &faces[b], &faces[c]};
-        if (std::any_of(f.begin(), f.end(), [&](const brep::Face* x) { return x->area_m2 < 0.01 || isFloor(*x); })) continue;
+        if (std::any_of(f.begin(), f.end(), [&](const brep::Face* x) { return x->area_m2 < 0.01 || isFloor(*x); }))
+          continue;
         if (!perpendicular(*f[0], *f[1]) || !perpendicular(*f[1], *f[2]) || !perpendicular(*f[0], *f[2])) continue;
         if (!adjacent(*f[0], *f[1]) || !adjacent(*f[1], *f[2]) || !adjacent(*f[0], *f[2])) continue;
         std::sort(f.begin(), f.end(), [&](const brep::Face* x, const brep::Face* y) {
@@ -182,8 +184,8 @@ void printScene(const brep::BRep& scene) {
 struct RealView {
   scene::Projection current;
   recog::ViewEvidence evidence;
-  RealView(const brep::BRep& scene, const sensor::PinholeCamera& K, double baseline_m, double range_min_m, double range_max_m,
-           gpu::Projector& projector) {
+  RealView(const brep::BRep& scene, const sensor::PinholeCamera& K, double baseline_m, double range_min_m,
+           double range_max_m, gpu::Projector& projector) {
     evidence.camera = sensor::StereoCamera::rectified(K, baseline_m);
     evidence.limits.range_min_m = range_min_m;
     evidence.limits.range_max_m = range_max_m;
@@ -204,9 +206,11 @@ TEST(RecogReal, MeasuresTheCartonOnBothFrames) {
   for (const char* name : {"laptop_box_floor_0.pcd", "laptop_box_floor_1.pcd"}) {
     const Frame f = loadFrame(name);
     const Eigen::Vector3d& s = f.box.size_m;
-    fmt::print("{}: box faces {} (top), {}, {}: {:.1f} x {:.1f} x {:.1f} mm (side a x side b x height), centre "
-               "({:.3f} {:.3f} {:.3f}) m\n", name, f.box.faces[0], f.box.faces[1], f.box.faces[2], 1e3 * s[0], 1e3 * s[1],
-               1e3 * s[2], f.box.centre.x(), f.box.centre.y(), f.box.centre.z());
+    fmt::print(
+        "{}: box faces {} (top), {}, {}: {:.1f} x {:.1f} x {:.1f} mm (side a x side b x height), centre "
+        "({:.3f} {:.3f} {:.3f}) m\n",
+        name, f.box.faces[0], f.box.faces[1], f.box.faces[2], 1e3 * s[0], 1e3 * s[1], 1e3 * s[2], f.box.centre.x(),
+        f.box.centre.y(), f.box.centre.z());
     // The sides' order is the reconstruction's; the carton's width is the longer one.
     const double width = std::max(s[0], s[1]), depth = std::min(s[0], s[1]);
     EXPECT_NEAR(width, kCartonWidth_m, 0.006) << name;
@@ -224,7 +228,8 @@ TEST(RecogReal, FindsTheCartonAndNoDistractorOnBothFrames) {
   const Eigen::Vector3d carton(kCartonWidth_m, kCartonDepth_m, kCartonHeight_m);
   brep::ObjectDatabase db;
   db.add(boxModel("carton", carton));
-  const brep::ObjectDatabase objects = brep::ObjectDatabase::load(std::filesystem::path(FACET_SOURCE_DIR) / "data" / "objects");
+  const brep::ObjectDatabase objects =
+      brep::ObjectDatabase::load(std::filesystem::path(FACET_SOURCE_DIR) / "data" / "objects");
   for (const char* name : {"cube_60", "box_flat", "box_tall", "l_block"}) db.add(objects.at(name));
   db.add(boxModel("carton_0.7", 0.7 * carton));
   db.add(boxModel("carton_1.4", 1.4 * carton));
@@ -247,11 +252,12 @@ TEST(RecogReal, FindsTheCartonAndNoDistractorOnBothFrames) {
                f.floor.normal.x(), f.floor.normal.y(), f.floor.normal.z(), found.size());
     for (const auto& r : found) {
       const Eigen::Vector3d t = r.hypothesis.T_world_model.translation();
-      fmt::print("  #{} {}: at ({:.3f} {:.3f} {:.3f}) m, coverage {:.2f}, {} model faces, area {:.3f} m², violation "
-                 "{:.3f}, see-through {:.3f}, rms {:.4f} m, on table {}, explained faces [{}]\n",
-                 r.hypothesis.id, r.hypothesis.model, t.x(), t.y(), t.z(), r.score.coverage, r.score.explained_model_faces,
-                 r.score.explained_area_m2, r.score.violation, r.score.see_through, r.score.rms_m, r.score.on_table,
-                 fmt::join(r.explained_faces, " "));
+      fmt::print(
+          "  #{} {}: at ({:.3f} {:.3f} {:.3f}) m, coverage {:.2f}, {} model faces, area {:.3f} m², violation "
+          "{:.3f}, see-through {:.3f}, rms {:.4f} m, on table {}, explained faces [{}]\n",
+          r.hypothesis.id, r.hypothesis.model, t.x(), t.y(), t.z(), r.score.coverage, r.score.explained_model_faces,
+          r.score.explained_area_m2, r.score.violation, r.score.see_through, r.score.rms_m, r.score.on_table,
+          fmt::join(r.explained_faces, " "));
     }
     std::vector<const recog::Recognition*> cartons;
     for (const auto& r : found) {
@@ -264,17 +270,20 @@ TEST(RecogReal, FindsTheCartonAndNoDistractorOnBothFrames) {
     const Eigen::Vector3d up = T.linear().col(2);
     EXPECT_LT(angleBetween(up, f.box.axes[0]), 5.0 * kDeg) << "the placed top is not parallel to the box's top face";
     EXPECT_LT(angleBetween(up, f.floor.normal), 5.0 * kDeg) << "the placed carton is not upright on the floor";
-    EXPECT_LT(std::abs(f.floor.signedDistance(T.translation())), 0.015) << "the placed carton does not rest on the floor";
+    EXPECT_LT(std::abs(f.floor.signedDistance(T.translation())), 0.015)
+        << "the placed carton does not rest on the floor";
     const Eigen::Vector3d centre = T * Eigen::Vector3d(0, 0, 0.5 * kCartonHeight_m);
-    fmt::print("  carton: top {:.1f}° from the box's top face, {:.1f}° from the floor normal, origin {:.1f} mm off the "
-               "floor, centre {:.1f} mm from the measured one\n", angleBetween(up, f.box.axes[0]) / kDeg,
-               angleBetween(up, f.floor.normal) / kDeg, 1e3 * f.floor.signedDistance(T.translation()),
-               1e3 * (centre - f.box.centre).norm());
+    fmt::print(
+        "  carton: top {:.1f}° from the box's top face, {:.1f}° from the floor normal, origin {:.1f} mm off the "
+        "floor, centre {:.1f} mm from the measured one\n",
+        angleBetween(up, f.box.axes[0]) / kDeg, angleBetween(up, f.floor.normal) / kDeg,
+        1e3 * f.floor.signedDistance(T.translation()), 1e3 * (centre - f.box.centre).norm());
     EXPECT_LT((centre - f.box.centre).norm(), 0.03)
         << "placed centre (" << centre.transpose() << ") vs measured (" << f.box.centre.transpose() << ")";
     EXPECT_TRUE(cartons.front()->score.on_table);
     for (const brep::FaceId id : f.box.faces) {
-      EXPECT_TRUE(std::binary_search(cartons.front()->explained_faces.begin(), cartons.front()->explained_faces.end(), id))
+      EXPECT_TRUE(
+          std::binary_search(cartons.front()->explained_faces.begin(), cartons.front()->explained_faces.end(), id))
           << "box face " << id << " is not explained by the carton";
     }
   };
@@ -290,11 +299,13 @@ TEST(RecogReal, FindsTheCartonAndNoDistractorOnBothFrames) {
 // no hypothesis at all, with the view's see-through check on as the tracker runs it.
 TEST(RecogReal, NothingIsHypothesisedInScenesWithoutAModel) {
   FACET_SKIP_WITHOUT_DATA(realDir() / "tote_suction" / "empty.depth.png");
-  const brep::ObjectDatabase db = brep::ObjectDatabase::load(std::filesystem::path(FACET_SOURCE_DIR) / "data" / "objects");
+  const brep::ObjectDatabase db =
+      brep::ObjectDatabase::load(std::filesystem::path(FACET_SOURCE_DIR) / "data" / "objects");
   ASSERT_GE(db.size(), 25u);
   const recog::Recognizer recognizer(db);
   const auto projector = gpu::makeProjector({.cpu_fallback = true, .validation = true});
-  const TrackerConfig sr300 = TrackerConfig::fromFile(std::filesystem::path(FACET_SOURCE_DIR) / "calib" / "tracker_sr300.json");
+  const TrackerConfig sr300 =
+      TrackerConfig::fromFile(std::filesystem::path(FACET_SOURCE_DIR) / "calib" / "tracker_sr300.json");
   struct Scene {
     std::string name;
     std::filesystem::path depth, intrinsics;
@@ -326,4 +337,3 @@ TEST(RecogReal, NothingIsHypothesisedInScenesWithoutAModel) {
   }
   EXPECT_GE(scene_faces, 5u * 5u) << "setup: the scenes must hold faces for the recogniser to be tested at all";
 }
-

@@ -35,8 +35,8 @@ class RegistrationTest : public ::testing::Test {
  protected:
   void SetUp() override {
     state_.objects = {{"a", "cube_60", {-0.12, 0.05, 0.3}, 0},  {"b", "box_tall", {0.10, 0.12, -0.4}, 0},
-                      {"c", "l_block", {0.02, -0.10, 1.1}, 0},    {"d", "wedge", {-0.20, -0.12, 0.2}, 0},
-                      {"e", "box_flat", {0.22, -0.06, 0.9}, 0},   {"f", "hex_prism", {-0.02, 0.22, 0.0}, 0}};
+                      {"c", "l_block", {0.02, -0.10, 1.1}, 0},  {"d", "wedge", {-0.20, -0.12, 0.2}, 0},
+                      {"e", "box_flat", {0.22, -0.06, 0.9}, 0}, {"f", "hex_prism", {-0.02, 0.22, 0.0}, 0}};
     sim::SimSensorConfig sensor = sim::nominalSimSensor();
     n10_ = std::make_unique<sim::SimulatedN10>(sensor);
     config_.sensor = sensor.sensor;
@@ -93,12 +93,14 @@ TEST_F(RegistrationTest, APoseOff5mmAndHalfADegreeIsBroughtBackWithin05mmAnd005D
     ASSERT_TRUE(r.registration.used);
     ASSERT_FALSE(r.registration.refused) << *r.registration.refused;
     const PoseError before = poseError(T_second_, T_reported), after = poseError(T_second_, r.registration.T_world_cam);
-    fmt::print("perturbation axis ({:.0f} {:.0f} {:.0f}) dir ({:.0f} {:.0f} {:.0f}): {:.2f} mm / {:.3f}° -> {:.3f} mm / {:.4f}°, "
-               "σ {:.3f} mm, {} of {} faces matched, {} axes, {} iterations, {:.2f} ms\n",
-               axis.x(), axis.y(), axis.z(), dir.x(), dir.y(), dir.z(), before.translation_mm, before.rotation_deg,
-               after.translation_mm, after.rotation_deg, r.registration.sigma.tail<3>().norm() * 1e3,
-               r.registration.matched_faces, r.registration.current_faces, r.registration.constrained_axes,
-               r.registration.iterations, r.registration.ms);
+    fmt::print(
+        "perturbation axis ({:.0f} {:.0f} {:.0f}) dir ({:.0f} {:.0f} {:.0f}): {:.2f} mm / {:.3f}° -> {:.3f} mm / "
+        "{:.4f}°, "
+        "σ {:.3f} mm, {} of {} faces matched, {} axes, {} iterations, {:.2f} ms\n",
+        axis.x(), axis.y(), axis.z(), dir.x(), dir.y(), dir.z(), before.translation_mm, before.rotation_deg,
+        after.translation_mm, after.rotation_deg, r.registration.sigma.tail<3>().norm() * 1e3,
+        r.registration.matched_faces, r.registration.current_faces, r.registration.constrained_axes,
+        r.registration.iterations, r.registration.ms);
     EXPECT_LE(after.translation_mm, 0.5);
     EXPECT_LE(after.rotation_deg, 0.05);
     EXPECT_EQ(r.registration.constrained_axes, 6);
@@ -114,9 +116,11 @@ TEST_F(RegistrationTest, WithoutRegistrationThePoseErrorRemovesFacesThatAreThere
   SceneTracker tracker = trackerAfterFirstView();
   // (5 mm / 0.5° removed faces here before the seen-through margin: a surface must lie beyond
   // 1.5 δ behind a face; 10 mm / 1° still does.)
-  const ViewReport r = tracker.integrate(capture(T_second_, 2), offsetPose(T_second_, {1, 1, 0}, 1.0, {0, 0, 1}, 0.010));
+  const ViewReport r =
+      tracker.integrate(capture(T_second_, 2), offsetPose(T_second_, {1, 1, 0}, 1.0, {0, 0, 1}, 0.010));
   EXPECT_FALSE(r.registration.used);
-  EXPECT_FALSE(r.changes.removed.empty()) << "a 10 mm / 1° pose error no longer removes anything: this test shows nothing";
+  EXPECT_FALSE(r.changes.removed.empty())
+      << "a 10 mm / 1° pose error no longer removes anything: this test shows nothing";
 }
 
 TEST_F(RegistrationTest, ACorrectionBeyondTheBoundIsRefusedAndLeavesTheWorldBitIdentical) {
@@ -151,9 +155,11 @@ TEST_F(RegistrationTest, AnObjectThatMovedDoesNotPullTheViewOntoIt) {
     const ViewReport r = t.integrate(cloud, T_reported);
     ASSERT_FALSE(r.registration.refused) << *r.registration.refused;
     const PoseError after = poseError(T_second_, r.registration.T_world_cam);
-    fmt::print("moved objects, reported {:.1f} mm off: corrected to {:.3f} mm / {:.4f}° of the truth, {} of {} faces matched\n",
-               poseError(T_second_, T_reported).translation_mm, after.translation_mm, after.rotation_deg,
-               r.registration.matched_faces, r.registration.current_faces);
+    fmt::print(
+        "moved objects, reported {:.1f} mm off: corrected to {:.3f} mm / {:.4f}° of the truth, {} of {} faces "
+        "matched\n",
+        poseError(T_second_, T_reported).translation_mm, after.translation_mm, after.rotation_deg,
+        r.registration.matched_faces, r.registration.current_faces);
     EXPECT_LE(after.translation_mm, 0.5);
     EXPECT_LE(after.rotation_deg, 0.05);
   }

@@ -95,7 +95,8 @@ TEST(SimObjects, CurvedObjectsAreFinelyTessellatedClosedSolidsThatRoundTrip) {
       ASSERT_EQ(other->brep.faces().size(), m.brep.faces().size()) << m.name;
       ASSERT_EQ(other->brep.vertices().size(), m.brep.vertices().size()) << m.name;
       for (std::size_t k = 0; k < m.brep.vertices().size(); ++k)
-        EXPECT_LT((other->brep.vertices()[k].position - m.brep.vertices()[k].position).norm(), 1e-9) << m.name << " vertex " << k;
+        EXPECT_LT((other->brep.vertices()[k].position - m.brep.vertices()[k].position).norm(), 1e-9)
+            << m.name << " vertex " << k;
       EXPECT_EQ(eulerPoincare(other->brep), eulerPoincare(m.brep)) << m.name;
       EXPECT_NEAR(other->radius_m, m.radius_m, 1e-12) << m.name;
       EXPECT_NEAR(other->height_m, m.height_m, 1e-12) << m.name;
@@ -132,7 +133,11 @@ TEST(SimSensor, StereoShadowGrazingBordersAndNoiseGrowingWithDepth) {
   SimulatedN10 n10(cfg);
   const Eigen::Isometry3d T = lookAt({0.0, -0.45, 0.5}, {0.0, 0.1, 0.0});
   const Capture cap = n10.capture(truth.brep, T, 3);
-  const scene::Projection p = n10.render(truth.brep, T, [] { sensor::SensorLimits l; l.min_face_pixels = 0; return l; }());
+  const scene::Projection p = n10.render(truth.brep, T, [] {
+    sensor::SensorLimits l;
+    l.min_face_pixels = 0;
+    return l;
+  }());
   std::size_t shadow = 0, shadow_kept = 0, surface = 0;
   double err_near = 0, err_far = 0;
   std::size_t n_near = 0, n_far = 0;
@@ -183,7 +188,8 @@ TEST(SimSensor, ConsumerCameraIsNoisierAtSixtyCentimetresAndLosesGrazingSurfaces
   EXPECT_EQ(n10.name, "n10");
   EXPECT_EQ(loadRunParams(kSource / "calib", "consumer").sensor.name, "consumer");
   EXPECT_EQ(loadRunParams(kSource / "calib").sensor.name, "n10");
-  EXPECT_EQ(loadRunParams(kSource / "calib", (kSource / "calib" / "sim_consumer.json").string()).sensor.name, "consumer");
+  EXPECT_EQ(loadRunParams(kSource / "calib", (kSource / "calib" / "sim_consumer.json").string()).sensor.name,
+            "consumer");
   EXPECT_THROW(loadRunParams(kSource / "calib", "no_such_camera"), Error);
   // The N10 keeps its behaviour: no grazing loss beyond the sensor's own limit.
   EXPECT_EQ(n10.params.incidence_max_deg, 0.0);
@@ -221,7 +227,8 @@ TEST(SimSensor, ConsumerCameraIsNoisierAtSixtyCentimetresAndLosesGrazingSurfaces
       for (int i = 0; i < p_low.width; ++i) {
         const std::size_t k = p_low.index(i, j);
         if (p_low.face_id[k] == brep::kNoFace || !p_low.measurable(k)) continue;
-        const Eigen::Vector3d ray = T_low.linear() * Eigen::Vector3d((i - K.cx) / K.fx, (j - K.cy) / K.fy, 1.0).normalized();
+        const Eigen::Vector3d ray =
+            T_low.linear() * Eigen::Vector3d((i - K.cx) / K.fx, (j - K.cy) / K.fy, 1.0).normalized();
         const double inc_deg = std::acos(std::min(1.0, std::abs(ray.z()))) * 180.0 / std::numbers::pi;
         if (inc_deg >= lo_deg && inc_deg < hi_deg) pixels.push_back(k);
       }
@@ -233,15 +240,19 @@ TEST(SimSensor, ConsumerCameraIsNoisierAtSixtyCentimetresAndLosesGrazingSurfaces
   ASSERT_GT(graze.size(), 200u) << "the low view must see the table at 50-57 deg incidence";
   ASSERT_GT(beyond.size(), 200u) << "the low view must see the table at 58.5-60 deg incidence";
   auto measuredShare = [&](const Capture& cap, const std::vector<std::size_t>& pixels) {
-    const auto measured = std::count_if(pixels.begin(), pixels.end(), [&](std::size_t k) { return recon::OrganizedCloud::valid(cap.cloud.points[k]); });
+    const auto measured = std::count_if(
+        pixels.begin(), pixels.end(), [&](std::size_t k) { return recon::OrganizedCloud::valid(cap.cloud.points[k]); });
     return static_cast<double>(measured) / static_cast<double>(pixels.size());
   };
-  const Capture low_consumer = cam_consumer.capture(truth.brep, T_low, 7), low_n10 = cam_n10.capture(truth.brep, T_low, 7);
+  const Capture low_consumer = cam_consumer.capture(truth.brep, T_low, 7),
+                low_n10 = cam_n10.capture(truth.brep, T_low, 7);
   const double near_c = measuredShare(low_consumer, near), near_n = measuredShare(low_n10, near);
   const double graze_c = measuredShare(low_consumer, graze), graze_n = measuredShare(low_n10, graze);
   const double beyond_c = measuredShare(low_consumer, beyond), beyond_n = measuredShare(low_n10, beyond);
-  std::printf("  measured share of the table: 35-44 deg consumer %.2f / N10 %.2f, 50-57 deg %.2f / %.2f, 58.5-60 deg %.2f / %.2f\n",
-              near_c, near_n, graze_c, graze_n, beyond_c, beyond_n);
+  std::printf(
+      "  measured share of the table: 35-44 deg consumer %.2f / N10 %.2f, 50-57 deg %.2f / %.2f, 58.5-60 deg %.2f / "
+      "%.2f\n",
+      near_c, near_n, graze_c, graze_n, beyond_c, beyond_n);
   EXPECT_GT(graze_n, 0.85) << "the N10 measures the table up to its 60 degree limit";
   EXPECT_GT(beyond_n, 0.0) << "the N10 measures the table just below its 60 degree limit";
   EXPECT_GT(near_c, 0.8) << "the consumer camera measures the table where it is not grazing";
@@ -261,7 +272,8 @@ TEST(SimSensor, ConsumerCameraIsNoisierAtSixtyCentimetresAndLosesGrazingSurfaces
   const Capture low_n10_limit = cam_n10_limit.capture(truth.brep, T_low, 7);
   ASSERT_EQ(low_n10_limit.measured, low_n10.measured);
   for (std::size_t k = 0; k < low_n10.cloud.points.size(); k += 97) {
-    const bool a = recon::OrganizedCloud::valid(low_n10.cloud.points[k]), b = recon::OrganizedCloud::valid(low_n10_limit.cloud.points[k]);
+    const bool a = recon::OrganizedCloud::valid(low_n10.cloud.points[k]),
+               b = recon::OrganizedCloud::valid(low_n10_limit.cloud.points[k]);
     ASSERT_EQ(a, b) << k;
     if (a) {
       EXPECT_EQ(low_n10.cloud.points[k].z(), low_n10_limit.cloud.points[k].z()) << k;
@@ -274,7 +286,8 @@ TEST(SimViews, PosesGoThroughKinematicsAndHandEye) {
   EXPECT_FALSE(robot.hand_eye_file.empty());
   for (const auto& v : standardViews()) {
     const ReachedView r = reachView(robot, *v.eye, *v.target, v.label);
-    const Eigen::Isometry3d T = robot.T_world_base * robot::forwardKinematics(robot.robot, r.q_rad) * robot.T_flange_cam;
+    const Eigen::Isometry3d T =
+        robot.T_world_base * robot::forwardKinematics(robot.robot, r.q_rad) * robot.T_flange_cam;
     EXPECT_LT((T.translation() - *v.eye).norm(), 1e-3) << v.label;
     EXPECT_LT((T.matrix() - r.T_world_cam.matrix()).norm(), 1e-9) << v.label;
     EXPECT_NO_THROW(robot::checkJointLimits(robot.robot, r.q_rad));
@@ -333,12 +346,16 @@ TEST(SimScenario, FilesRoundTripAndBadFieldsAreNamed) {
   }
   auto error = [](const std::string& text) { return facet::testing::errorOf([&] { parseScenario(text, "my.json"); }); };
   EXPECT_NE(error(R"({"objects": [], "views": []})").find("'name'"), std::string::npos);
-  EXPECT_NE(error(R"({"name": "x", "objects": [{"id": "a", "model": "cube_60", "x_m": 0}], "views": [{"eye": [0,0,1], "target": [0,0,0]}]})")
-                .find("objects[0]: missing field 'y_m'"),
-            std::string::npos);
-  EXPECT_NE(error(R"({"name": "x", "objects": [], "views": [{"eye": [0,0,1], "target": [0,0,0], "changes": [{"op": "explode"}]}]})")
-                .find("views[0]: changes[0]: op 'explode'"),
-            std::string::npos);
+  EXPECT_NE(
+      error(
+          R"({"name": "x", "objects": [{"id": "a", "model": "cube_60", "x_m": 0}], "views": [{"eye": [0,0,1], "target": [0,0,0]}]})")
+          .find("objects[0]: missing field 'y_m'"),
+      std::string::npos);
+  EXPECT_NE(
+      error(
+          R"({"name": "x", "objects": [], "views": [{"eye": [0,0,1], "target": [0,0,0], "changes": [{"op": "explode"}]}]})")
+          .find("views[0]: changes[0]: op 'explode'"),
+      std::string::npos);
 }
 
 TEST(SimRecognizer, RecognisesOnlyWhatTheWorldModelHolds) {
@@ -442,11 +459,11 @@ TEST(SimGroundTruth, CurrentFacesBelongToTheOwnerOfSeventyPercentOfTheirPixels) 
   auto pixels = [&](brep::FaceId current, brep::FaceId scene, int n) {
     for (int i = 0; i < n; ++i) labels.push_back(current), truth.push_back(scene);
   };
-  pixels(7, 0, 8), pixels(7, 1001, 2);                      // 80 % table
+  pixels(7, 0, 8), pixels(7, 1001, 2);                         // 80 % table
   pixels(8, 1001, 3), pixels(8, 1002, 3), pixels(8, 2001, 4);  // 60 % a (two facets), 40 % b: mixed
-  pixels(9, 2001, 7), pixels(9, 0, 3);                      // exactly 70 % b#1
-  pixels(10, 555, 5);                                       // a scene face of no known owner
-  pixels(11, brep::kNoFace, 5), pixels(brep::kNoFace, 0, 5);  // unlabelled on either side: no vote
+  pixels(9, 2001, 7), pixels(9, 0, 3);                         // exactly 70 % b#1
+  pixels(10, 555, 5);                                          // a scene face of no known owner
+  pixels(11, brep::kNoFace, 5), pixels(brep::kNoFace, 0, 5);   // unlabelled on either side: no vote
   const auto votes = voteOwners(labels, truth, owner_of);
   ASSERT_EQ(votes.size(), 3u);
   EXPECT_EQ(votes.at(7).owner.kind, Kind::kTable);
@@ -472,7 +489,8 @@ TEST(SimGroundTruth, ExpectationsNeedHalfOfTheFacesInView) {
   Expectation removed;
   removed.removed = {"a"};
   const OwnerTally one_of_four{.in_view = 4, .in_view_removed = 1, .in_view_occluded = 3, .removed = 1};
-  EXPECT_EQ(only(removed, {{"a", one_of_four}}), "'a': expected in R, but R holds 1 of its 4 faces in view (V 0, O 3; 50 % needed)");
+  EXPECT_EQ(only(removed, {{"a", one_of_four}}),
+            "'a': expected in R, but R holds 1 of its 4 faces in view (V 0, O 3; 50 % needed)");
   OwnerTally two_of_four = one_of_four;
   two_of_four.in_view_removed = 2, two_of_four.in_view_occluded = 2;
   EXPECT_TRUE(checkExpectation(removed, {{"a", two_of_four}}).empty());
@@ -483,7 +501,8 @@ TEST(SimGroundTruth, ExpectationsNeedHalfOfTheFacesInView) {
   Expectation validated;
   validated.validated = {"a"};
   const OwnerTally seen{.in_view = 4, .in_view_validated = 3, .in_view_occluded = 1, .removed = 1, .after = 5};
-  EXPECT_EQ(only(validated, {{"a", seen}}), "'a': expected validated, but 1 of its faces are in R") << "a face in R out of view counts";
+  EXPECT_EQ(only(validated, {{"a", seen}}), "'a': expected validated, but 1 of its faces are in R")
+      << "a face in R out of view counts";
 
   Expectation added;
   added.added = {"b"};
@@ -534,12 +553,14 @@ TEST(SimGroundTruth, ObjectWithOneFaceOfFourInRIsNotFoundRemoved) {
   ASSERT_LT(2 * a.in_view_removed, a.in_view) << "setup: fewer than half of a's faces in view must be in R";
   ASSERT_EQ(a.after, 0u) << "setup: the update must still delete a whole";
   ASSERT_EQ(v.failures.size(), 1u);
-  EXPECT_EQ(v.failures[0], fmt::format("'a': expected in R, but R holds {} of its {} faces in view (V {}, O {}; 50 % needed)",
-                                       a.in_view_removed, a.in_view, a.in_view_validated, a.in_view_occluded));
+  EXPECT_EQ(v.failures[0],
+            fmt::format("'a': expected in R, but R holds {} of its {} faces in view (V {}, O {}; 50 % needed)",
+                        a.in_view_removed, a.in_view, a.in_view_validated, a.in_view_occluded));
 }
 
 INSTANTIATE_TEST_SUITE_P(Paper, SimValidation,
-                         ::testing::Values("unwanted_signal", "removed", "occluded_then_removed", "added", "validated"));
+                         ::testing::Values("unwanted_signal", "removed", "occluded_then_removed", "added",
+                                           "validated"));
 
 // The paper's evaluation (4.1) on one scene with a fixed seed: nothing left unexplained, no ghosts.
 TEST(SimEvaluation, SceneOneSeedOneHasNoResidualAndNoGhosts) {
@@ -571,8 +592,10 @@ TEST(SimEvaluation, SavedWorldsComparedWithThemselvesGiveTheSameFigures) {
   EXPECT_EQ(c.residual, saved.total.residual);
   EXPECT_EQ(c.missing_faces, saved.total.missing_faces);
   EXPECT_GT(c.missing_faces + c.residual, 0u) << "setup: figures that can differ";
-  for (const std::size_t v : {c.their_dynamic_residual, c.our_dynamic_residual, c.their_own_residual}) EXPECT_EQ(v, c.residual);
-  for (const std::size_t v : {c.their_dynamic_missing, c.our_dynamic_missing, c.their_own_missing}) EXPECT_EQ(v, c.missing_faces);
+  for (const std::size_t v : {c.their_dynamic_residual, c.our_dynamic_residual, c.their_own_residual})
+    EXPECT_EQ(v, c.residual);
+  for (const std::size_t v : {c.their_dynamic_missing, c.our_dynamic_missing, c.their_own_missing})
+    EXPECT_EQ(v, c.missing_faces);
   EXPECT_EQ(c.their_found_dynamic, c.found_dynamic);
   EXPECT_EQ(c.their_found_static, c.found_static);
   EXPECT_GT(c.found_static, c.found_dynamic) << "the static run sees every present object from all six views";
@@ -601,8 +624,8 @@ struct EvaluationBounds {
 };
 
 void PrintTo(const EvaluationBounds& b, std::ostream* os) {
-  *os << b.sensor_file << " " << recognizerName(b.recognizer) << " (residual <= " << b.residual << ", ghost <= " << b.ghost
-      << ", missing <= " << b.missing << ")";
+  *os << b.sensor_file << " " << recognizerName(b.recognizer) << " (residual <= " << b.residual
+      << ", ghost <= " << b.ghost << ", missing <= " << b.missing << ")";
 }
 
 // The bounds every evaluation holds whatever its figures: no failed run, no false removal, no
@@ -631,7 +654,8 @@ TEST(SimEvaluationVerdict, FailuresFailAndFiguresShortOfThePaperAreAGoal) {
   EXPECT_EQ(evaluationFailures(removal).front(), "fixed (facet): 1 false removal");
   EvaluationResult unjudged = e;
   unjudged.total.unrecorded_deletions = 3;
-  EXPECT_EQ(evaluationFailures(unjudged), std::vector<std::string>{"fixed (facet): 3 deletions without an origin record"});
+  EXPECT_EQ(evaluationFailures(unjudged),
+            std::vector<std::string>{"fixed (facet): 3 deletions without an origin record"});
   EvaluationResult failed = e;
   failed.protocol = "planned";
   failed.errors = 1;
@@ -681,15 +705,16 @@ TEST_P(SimEvaluationBounds, FiveScenesThreeSeedsStayWithinTodaysFigures) {
 // unchanged. Facet's recogniser (first bounded here, release, lavapipe): n10 14 / 9 / 79, precision 0.95
 // (324/340), recall 0.75 (313/417); consumer 73 / 46 / 96, precision 0.91 (116/128), recall 0.42
 // (116/274). A little slack for other compilers' rounding.
-INSTANTIATE_TEST_SUITE_P(Sensors, SimEvaluationBounds,
-                         ::testing::Values(EvaluationBounds{"sim_n10.json", RecognizerKind::kOracle, 13, 8, 82},
-                                           EvaluationBounds{"sim_consumer.json", RecognizerKind::kOracle, 76, 52, 104},
-                                           EvaluationBounds{"sim_n10.json", RecognizerKind::kFacet, 16, 11, 82, 0.93, 0.72},
-                                           EvaluationBounds{"sim_consumer.json", RecognizerKind::kFacet, 77, 50, 100, 0.88, 0.40}),
-                         [](const ::testing::TestParamInfo<EvaluationBounds>& param) {
-                           const std::string name = param.param.sensor_file;
-                           return name.substr(4, name.find('.') - 4) + "_" + std::string(recognizerName(param.param.recognizer));
-                         });
+INSTANTIATE_TEST_SUITE_P(
+    Sensors, SimEvaluationBounds,
+    ::testing::Values(EvaluationBounds{"sim_n10.json", RecognizerKind::kOracle, 13, 8, 82},
+                      EvaluationBounds{"sim_consumer.json", RecognizerKind::kOracle, 76, 52, 104},
+                      EvaluationBounds{"sim_n10.json", RecognizerKind::kFacet, 16, 11, 82, 0.93, 0.72},
+                      EvaluationBounds{"sim_consumer.json", RecognizerKind::kFacet, 77, 50, 100, 0.88, 0.40}),
+    [](const ::testing::TestParamInfo<EvaluationBounds>& param) {
+      const std::string name = param.param.sensor_file;
+      return name.substr(4, name.find('.') - 4) + "_" + std::string(recognizerName(param.param.recognizer));
+    });
 
 // The explored protocol (facet eval --explore) guarded the same way: five scenes × two seeds, the
 // planner's views (budget 8, facet's recogniser) and the random baseline with as many views, each
@@ -717,8 +742,8 @@ TEST(SimExploreBounds, PlannedAndRandomViewsStayWithinTodaysFigures) {
   // random 16 / 12 / 129, precision 0.91 (265/290), recall 0.73 (249/339).
   for (const Bound& b : {Bound{&planned, 14, 6, 86, 0.95, 0.79}, Bound{&random, 19, 15, 135, 0.88, 0.70}}) {
     SCOPED_TRACE(b.e->protocol);
-    std::printf("%s: residual %zu, ghost %zu, missing %zu, false removals %zu; %s\n", b.e->protocol.c_str(), b.e->total.residual,
-                b.e->total.ghost_faces, b.e->total.missing_faces, b.e->total.false_removals,
+    std::printf("%s: residual %zu, ghost %zu, missing %zu, false removals %zu; %s\n", b.e->protocol.c_str(),
+                b.e->total.residual, b.e->total.ghost_faces, b.e->total.missing_faces, b.e->total.false_removals,
                 describeRecognition(b.e->recognition).c_str());
     expectNoFailure(*b.e);
     EXPECT_LE(b.e->total.residual, b.residual);

@@ -36,7 +36,8 @@ Scenario scenario(const std::string& name) { return loadScenario(kSource / "data
 // World faces of `object` by the bookkeeping.
 std::size_t facesOf(const ScenarioResult& r, const std::string& object) {
   std::size_t n = 0;
-  for (const auto& [id, o] : r.world_origins) n += (o.kind == FaceOwner::Kind::kObject && o.object == object && r.world.findFace(id) != brep::kInvalid) ? 1 : 0;
+  for (const auto& [id, o] : r.world_origins)
+    n += (o.kind == FaceOwner::Kind::kObject && o.object == object && r.world.findFace(id) != brep::kInvalid) ? 1 : 0;
   return n;
 }
 
@@ -77,7 +78,8 @@ TEST(SimRoundArm, ClosedOutwardFacingGeometryRestingOnTheTableAndAHeldObjectThat
   }
   double z_min = 1.0, hand_min = 1.0;
   for (std::size_t i = 0; i < floating.faces.size(); ++i) {
-    for (const auto& p : floating.faces[i].outer) (i < 14 ? hand_min : z_min) = std::min(i < 14 ? hand_min : z_min, p.z());
+    for (const auto& p : floating.faces[i].outer)
+      (i < 14 ? hand_min : z_min) = std::min(i < 14 ? hand_min : z_min, p.z());
   }
   EXPECT_NEAR(hand_min, 0.12, 1e-9) << "the hand floats at height_m";
   EXPECT_GT(z_min, 0.09) << "the forearm's wrist (Ø 60 mm) hangs a little below the 30 mm hand, in the air";
@@ -111,13 +113,17 @@ TEST(SimRoundArm, ClosedOutwardFacingGeometryRestingOnTheTableAndAHeldObjectThat
   ArmParams further = roundArm(true, "cube_60");
   further.reach_xy += Eigen::Vector2d(-0.05, 0.0);
   const Arm moved = makeArm(further, db);
-  EXPECT_LT((moved.T_world_held.translation() - resting.T_world_held.translation() - Eigen::Vector3d(-0.05, 0, 0)).norm(), 0.01);
+  EXPECT_LT(
+      (moved.T_world_held.translation() - resting.T_world_held.translation() - Eigen::Vector3d(-0.05, 0, 0)).norm(),
+      0.01);
   EXPECT_GT((resting.T_world_held.translation().head<2>() - Eigen::Vector2d(0.22, -0.02)).norm(), 0.03);
 
   // A resting arm cannot lie on an object; a missing model is named.
   state.objects = {{"a", "box_flat", {0.40, -0.07, 0.0}, 0, ""}};
-  EXPECT_NE(facet::testing::errorOf([&] { (void)buildTruth(state, db); }).find("the resting arm lies on object 'a'"), std::string::npos);
-  EXPECT_NE(facet::testing::errorOf([&] { (void)makeArm(roundArm(true, "teapot"), db); }).find("holding 'teapot'"), std::string::npos);
+  EXPECT_NE(facet::testing::errorOf([&] { (void)buildTruth(state, db); }).find("the resting arm lies on object 'a'"),
+            std::string::npos);
+  EXPECT_NE(facet::testing::errorOf([&] { (void)makeArm(roundArm(true, "teapot"), db); }).find("holding 'teapot'"),
+            std::string::npos);
 }
 
 TEST(SimRoundArm, ScenarioKeepsTheWorldValidAfterEveryViewAndTheArmLeavesWithWhatItHeld) {
@@ -180,7 +186,8 @@ TEST(SimContactScene, AStackStandsOnTheTopFaceAndItsSupportCannotBeTakenAway) {
   Change c;
   c.op = Change::Op::kRemove;
   c.object = "a";
-  EXPECT_NE(facet::testing::errorOf([&] { applyChange(state, c, db); }).find("'a' cannot be removed: 's' stands on it"), std::string::npos);
+  EXPECT_NE(facet::testing::errorOf([&] { applyChange(state, c, db); }).find("'a' cannot be removed: 's' stands on it"),
+            std::string::npos);
   c.op = Change::Op::kMove;
   EXPECT_NE(facet::testing::errorOf([&] { applyChange(state, c, db); }).find("'a' cannot be moved"), std::string::npos);
   c.op = Change::Op::kRemove;
@@ -190,11 +197,14 @@ TEST(SimContactScene, AStackStandsOnTheTopFaceAndItsSupportCannotBeTakenAway) {
   EXPECT_NO_THROW(applyChange(state, c, db));
   // A footprint larger than the top face, and a support without a flat top, are refused by name.
   s.objects[1].model = "box_long";
-  EXPECT_NE(facet::testing::errorOf([&] { (void)initialState(s, db); }).find("'s' (box_long) on 'a' (box_flat): its footprint is not within"),
+  EXPECT_NE(facet::testing::errorOf([&] {
+              (void)initialState(s, db);
+            }).find("'s' (box_long) on 'a' (box_flat): its footprint is not within"),
             std::string::npos);
   s.objects[0].model = "wedge";
   s.objects[1].model = "cube_60";
-  EXPECT_NE(facet::testing::errorOf([&] { (void)initialState(s, db); }).find("cannot stand on 'a' (wedge)"), std::string::npos);
+  EXPECT_NE(facet::testing::errorOf([&] { (void)initialState(s, db); }).find("cannot stand on 'a' (wedge)"),
+            std::string::npos);
 }
 
 TEST(SimContactScene, NewFieldsRoundTripAndBadOnesAreNamed) {
@@ -210,15 +220,19 @@ TEST(SimContactScene, NewFieldsRoundTripAndBadOnesAreNamed) {
   EXPECT_EQ(scenario("stacked").objects[1].on, "a");
   auto error = [](const std::string& change) {
     return facet::testing::errorOf([&] {
-      parseScenario(R"({"name": "x", "objects": [], "views": [{"eye": [0,0,1], "target": [0,0,0], "changes": [)" + change + "]}]}", "my.json");
+      parseScenario(R"({"name": "x", "objects": [], "views": [{"eye": [0,0,1], "target": [0,0,0], "changes": [)" +
+                        change + "]}]}",
+                    "my.json");
     });
   };
   EXPECT_NE(error(R"({"op": "arm", "entry_xy": [0.6, 0], "reach_xy": [0.1, 0], "arm_shape": "square"})")
                 .find("my.json: views[0]: changes[0]: arm_shape 'square' is not one of boxes, round"),
             std::string::npos);
-  EXPECT_NE(error(R"({"op": "arm", "entry_xy": [0.6, 0], "reach_xy": [0.1, 0], "arm_resting": 1})").find("changes[0]: 'arm_resting' must be true or false"),
+  EXPECT_NE(error(R"({"op": "arm", "entry_xy": [0.6, 0], "reach_xy": [0.1, 0], "arm_resting": 1})")
+                .find("changes[0]: 'arm_resting' must be true or false"),
             std::string::npos);
-  EXPECT_NE(error(R"({"op": "add", "object": "c", "model": "cube_60", "x_m": 0, "y_m": 0, "on": 3})").find("changes[0]: 'on' must be a string"),
+  EXPECT_NE(error(R"({"op": "add", "object": "c", "model": "cube_60", "x_m": 0, "y_m": 0, "on": 3})")
+                .find("changes[0]: 'on' must be a string"),
             std::string::npos);
 }
 
@@ -244,7 +258,8 @@ void removalCase(const char* name, Check check) {
     ASSERT_EQ(r.views.size(), 2u) << kind;
     const ViewResult& v = r.views[1];
     for (const auto& f : v.failures) ADD_FAILURE() << kind << ": " << f;
-    for (const auto& f : v.false_removals) ADD_FAILURE() << kind << ": false removal of face " << f.face << " of " << f.owner << " by " << f.rule;
+    for (const auto& f : v.false_removals)
+      ADD_FAILURE() << kind << ": false removal of face " << f.face << " of " << f.owner << " by " << f.rule;
     EXPECT_TRUE(r.world.validate().empty()) << kind;
     check(kind, before, r);
   }
@@ -306,7 +321,8 @@ TEST(SimContactScene, EvaluationScenesCanHoldRoundArmsTouchingPairsAndStacks) {
   EXPECT_EQ(r.views.back().tally.contains("arm") ? r.views.back().tally.at("arm").after : 0u, 0u);
   std::size_t false_removals = 0;
   for (const auto& v : r.views) false_removals += v.false_removals.size();
-  std::printf("eval_1 with contacts: %zu false removals, %zu ghost faces at the end\n", false_removals, r.views.back().ghost_faces);
+  std::printf("eval_1 with contacts: %zu false removals, %zu ghost faces at the end\n", false_removals,
+              r.views.back().ghost_faces);
   EXPECT_EQ(false_removals, 0u);
   EXPECT_EQ(r.views.back().ghost_faces, 0u) << "measured 0 with the oracle's hypotheses";
 }

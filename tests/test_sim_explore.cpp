@@ -71,7 +71,8 @@ class SimExplore : public ::testing::Test {
   static Scenario armOnTheRight() {
     Scenario s;
     s.name = "arm_right_fixed_left";
-    s.objects = {object("a", "l_block", -0.20, 0.05, 20), object("b", "box_flat", -0.25, 0.22, 0), object("c", "cube_60", 0.05, 0.20, 0)};
+    s.objects = {object("a", "l_block", -0.20, 0.05, 20), object("b", "box_flat", -0.25, 0.22, 0),
+                 object("c", "cube_60", 0.05, 0.20, 0)};
     ViewSpec first = lookFrom("front", {0.0, -0.30, 0.45}, {0.0, 0.15, 0.0});
     first.changes = {armChange({0.62, -0.05}, {0.12, 0.05}, 0.14)};
     s.views = {first, lookFrom("left_low", {-0.45, -0.30, 0.42}, {-0.30, 0.12, 0.0}),
@@ -83,7 +84,8 @@ class SimExplore : public ::testing::Test {
   static Scenario cubeBehindPanel() {
     Scenario s;
     s.name = "cube_behind_panel";
-    s.objects = {object("p", "panel", 0.0, 0.05, 0), object("b", "cube_60", 0.0, 0.16, 0), object("c", "hex_prism", -0.25, 0.05, 0)};
+    s.objects = {object("p", "panel", 0.0, 0.05, 0), object("b", "cube_60", 0.0, 0.16, 0),
+                 object("c", "hex_prism", -0.25, 0.05, 0)};
     s.views = {lookFrom("front", {0.0, -0.30, 0.45}, {0.0, 0.15, 0.0})};
     return s;
   }
@@ -151,7 +153,8 @@ TEST_F(SimExplore, PlannedViewMeasuresTheBoxBehindThePanel) {
   bool measured = false;
   for (std::size_t k = 1; k < r.views.size(); ++k) {
     ASSERT_TRUE(r.views[k].planned.has_value());
-    std::printf("view %zu (%s): cube faces %zu; %s\n", k, r.views[k].label.c_str(), cubeFaces(r.views[k]), r.views[k].planned->plan.reason.c_str());
+    std::printf("view %zu (%s): cube faces %zu; %s\n", k, r.views[k].label.c_str(), cubeFaces(r.views[k]),
+                r.views[k].planned->plan.reason.c_str());
     measured = measured || cubeFaces(r.views[k]) >= 2;
   }
   EXPECT_TRUE(measured) << "neither planned view measured two faces of the cube";
@@ -180,8 +183,8 @@ TEST_F(SimExplore, ChosenViewsAreReachableCandidates) {
     EXPECT_LT((reached.T_world_cam.matrix() - c.T_world_cam.matrix()).norm(), 1e-6) << k;
     EXPECT_LT((reached.T_world_cam.matrix() - v.T_world_cam.matrix()).norm(), 1e-9) << k;
     EXPECT_NEAR(v.planned->terms.total,
-                v.planned->terms.waiting + v.planned->terms.unrecognised + v.planned->terms.predicted + v.planned->terms.unseen_table +
-                    v.planned->terms.stale - v.planned->terms.travel,
+                v.planned->terms.waiting + v.planned->terms.unrecognised + v.planned->terms.predicted +
+                    v.planned->terms.unseen_table + v.planned->terms.stale - v.planned->terms.travel,
                 1e-9);
   }
 }
@@ -213,10 +216,11 @@ TEST_F(SimExplore, StopsAndKeepsTheWorldValidAfterEveryView) {
   // The scenario's changes went with the views they are listed for.
   EXPECT_FALSE(r.views[0].tally.contains("arm"));
   EXPECT_TRUE(r.views[1].tally.contains("arm")) << "the arm of step 1 is in no face of view 1";
-  EXPECT_TRUE(std::none_of(r.present.begin(), r.present.end(), [](const PlacedObject& placed) { return placed.object == "b"; }));
-  EXPECT_TRUE(std::any_of(r.views[2].recognitions.begin(), r.views[2].recognitions.end(),
-                          [](const std::string& line) { return line.find("(b)") != std::string::npos; }))
-      << "the prism is there until step 3";
+  EXPECT_TRUE(std::none_of(r.present.begin(), r.present.end(),
+                           [](const PlacedObject& placed) { return placed.object == "b"; }));
+  EXPECT_TRUE(std::any_of(r.views[2].recognitions.begin(), r.views[2].recognitions.end(), [](const std::string& line) {
+    return line.find("(b)") != std::string::npos;
+  })) << "the prism is there until step 3";
   // result.json keeps facet run's shape, with the choice per planned view.
   const nlohmann::json j = nlohmann::json::parse(r.toJson());
   EXPECT_EQ(j["stopped"], r.stopped);
@@ -246,7 +250,8 @@ TEST_F(SimExplore, RandomBaselineDrawsDistinctCandidatesReproducibly) {
   }
   p.random_seed = 2;
   const ScenarioResult c = runner_->explore(s, p);
-  EXPECT_TRUE(c.views[1].label != a.views[1].label || c.views[2].label != a.views[2].label) << "the seed changes nothing";
+  EXPECT_TRUE(c.views[1].label != a.views[1].label || c.views[2].label != a.views[2].label)
+      << "the seed changes nothing";
 }
 
 TEST_F(SimExplore, BudgetBelowTheScenariosChangesIsAClearError) {
@@ -255,7 +260,8 @@ TEST_F(SimExplore, BudgetBelowTheScenariosChangesIsAClearError) {
     runner_->explore(s, params(3));
     FAIL() << "no error";
   } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("explore budget 3 is below the 4 views the scenario's changes need"), std::string::npos)
+    EXPECT_NE(std::string(e.what()).find("explore budget 3 is below the 4 views the scenario's changes need"),
+              std::string::npos)
         << e.what();
     EXPECT_EQ(e.code(), ErrorCode::kInvalidArgument);
   }
@@ -290,18 +296,22 @@ TEST(SimExploreScenario, PlannedScenariosParseRoundTripAndAreRefusedByRun) {
 TEST(SimExploreScenario, BadPlannedFieldsAreNamed) {
   auto error = [](const std::string& text) { return facet::testing::errorOf([&] { parseScenario(text, "my.json"); }); };
   const std::string first = R"({"eye": [0, -0.3, 0.45], "target": [0, 0.15, 0]})";
-  EXPECT_NE(error(R"({"name": "x", "mode": "guided", "objects": [], "views": [)" + first + "]}").find("my.json: mode 'guided' is not one of fixed, planned"),
+  EXPECT_NE(error(R"({"name": "x", "mode": "guided", "objects": [], "views": [)" + first + "]}")
+                .find("my.json: mode 'guided' is not one of fixed, planned"),
             std::string::npos);
   EXPECT_NE(error(R"({"name": "x", "mode": "planned", "objects": [], "views": [)" + first + ", " + first + "]}")
                 .find("my.json: views[1]: 'eye' does not apply: in a planned scenario"),
             std::string::npos);
-  EXPECT_NE(error(R"({"name": "x", "mode": "planned", "objects": [], "views": [)" + first + R"(, {"expect": {"arm_gone": true}}]})")
+  EXPECT_NE(error(R"({"name": "x", "mode": "planned", "objects": [], "views": [)" + first +
+                  R"(, {"expect": {"arm_gone": true}}]})")
                 .find("views[1]: 'expect' does not apply"),
             std::string::npos);
-  EXPECT_NE(error(R"({"name": "x", "mode": "planned", "objects": [], "views": [{"changes": []}]})").find("views[0]: give either 'eye'"),
+  EXPECT_NE(error(R"({"name": "x", "mode": "planned", "objects": [], "views": [{"changes": []}]})")
+                .find("views[0]: give either 'eye'"),
             std::string::npos)
       << "the first view needs a pose";
-  EXPECT_NE(error(R"({"name": "x", "objects": [], "views": [)" + first + R"(, {"changes": []}]})").find("views[1]: give either 'eye'"),
+  EXPECT_NE(error(R"({"name": "x", "objects": [], "views": [)" + first + R"(, {"changes": []}]})")
+                .find("views[1]: give either 'eye'"),
             std::string::npos)
       << "a fixed scenario's views all need one";
 }

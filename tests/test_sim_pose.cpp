@@ -30,14 +30,16 @@ std::vector<Eigen::VectorXd> randomJoints(const robot::RobotModel& robot, std::u
     Eigen::VectorXd q(static_cast<Eigen::Index>(robot.joints.size()));
     for (std::size_t k = 0; k < robot.joints.size(); ++k) {
       const auto& j = robot.joints[k];
-      q(static_cast<Eigen::Index>(k)) = std::uniform_real_distribution<double>(0.9 * j.q_min_rad, 0.9 * j.q_max_rad)(rng);
+      q(static_cast<Eigen::Index>(k)) =
+          std::uniform_real_distribution<double>(0.9 * j.q_min_rad, 0.9 * j.q_max_rad)(rng);
     }
     out.push_back(q);
   }
   return out;
 }
 
-PoseErrorSummary errorOver(const PoseErrorModel& model, const RobotSetup& robot, const std::vector<Eigen::VectorXd>& joints) {
+PoseErrorSummary errorOver(const PoseErrorModel& model, const RobotSetup& robot,
+                           const std::vector<Eigen::VectorXd>& joints) {
   PoseErrorSummary s;
   s.level = poseErrorLevelName(model.params().level);
   for (std::size_t k = 0; k < joints.size(); ++k) {
@@ -56,9 +58,11 @@ TEST(SimPoseError, ReportedPoseIsAFewMillimetresOffAtLevelRobotExactAtNoneAndRep
   EXPECT_FALSE(none.handEye().has_value());
   for (std::size_t k = 0; k < joints.size(); ++k) {
     const auto p = none.poses(robot.T_world_base, joints[k], k);
-    const Eigen::Isometry3d fk = robot.T_world_base * robot::forwardKinematics(robot.robot, joints[k]) * robot.T_flange_cam;
+    const Eigen::Isometry3d fk =
+        robot.T_world_base * robot::forwardKinematics(robot.robot, joints[k]) * robot.T_flange_cam;
     ASSERT_EQ(p.T_world_cam_true.matrix(), fk.matrix()) << k;
-    ASSERT_EQ(p.T_world_cam_reported.matrix(), p.T_world_cam_true.matrix()) << "level none reports the true pose, view " << k;
+    ASSERT_EQ(p.T_world_cam_reported.matrix(), p.T_world_cam_true.matrix())
+        << "level none reports the true pose, view " << k;
   }
 
   const PoseErrorModel model(robot.robot, robot.T_flange_cam, PoseErrorParams::robot(), 7);
@@ -80,7 +84,8 @@ TEST(SimPoseError, ReportedPoseIsAFewMillimetresOffAtLevelRobotExactAtNoneAndRep
   const PoseErrorModel again(robot.robot, robot.T_flange_cam, PoseErrorParams::robot(), 7);
   const PoseErrorModel other(robot.robot, robot.T_flange_cam, PoseErrorParams::robot(), 8);
   for (std::size_t k = 0; k < 20; ++k) {
-    const auto a = model.poses(robot.T_world_base, joints[k], 100 + k), b = again.poses(robot.T_world_base, joints[k], 100 + k);
+    const auto a = model.poses(robot.T_world_base, joints[k], 100 + k),
+               b = again.poses(robot.T_world_base, joints[k], 100 + k);
     ASSERT_EQ(a.T_world_cam_reported.matrix(), b.T_world_cam_reported.matrix()) << k;
   }
   EXPECT_GT(calib::translationErrorMm(model.poses(robot.T_world_base, joints[0], 100).T_world_cam_reported,
@@ -96,7 +101,9 @@ TEST(SimPoseError, ReportedPoseIsAFewMillimetresOffAtLevelRobotExactAtNoneAndRep
   zero.scale = 0.0;
   zero.calibrate_hand_eye = false;
   EXPECT_TRUE(zero.exact());
-  EXPECT_EQ(errorOver(PoseErrorModel(robot.robot, robot.T_flange_cam, zero, 7), robot, joints).reported.translation_max_mm, 0.0);
+  EXPECT_EQ(
+      errorOver(PoseErrorModel(robot.robot, robot.T_flange_cam, zero, 7), robot, joints).reported.translation_max_mm,
+      0.0);
 }
 
 TEST(SimPoseError, HandEyeXComesFromACalibrationOnSimulatedDots) {
@@ -105,10 +112,12 @@ TEST(SimPoseError, HandEyeXComesFromACalibrationOnSimulatedDots) {
   ASSERT_TRUE(model.handEye().has_value()) << "level robot calibrates X";
   const calib::HandEyeResult& he = *model.handEye();
   EXPECT_EQ(he.num_views, PoseErrorParams::robot().hand_eye_views);
-  EXPECT_EQ(model.reportedFlangeCam().matrix(), he.T_flange_cam.matrix()) << "the reported pose goes through the calibrated X";
+  EXPECT_EQ(model.reportedFlangeCam().matrix(), he.T_flange_cam.matrix())
+      << "the reported pose goes through the calibrated X";
   const double t_mm = calib::translationErrorMm(he.T_flange_cam, robot.T_flange_cam);
   const double r_deg = calib::rotationErrorDeg(he.T_flange_cam, robot.T_flange_cam);
-  std::printf("  calibrated X vs true: %.3f mm %.4f deg, rms %.3f px over %d views\n", t_mm, r_deg, he.rms_px, he.num_views);
+  std::printf("  calibrated X vs true: %.3f mm %.4f deg, rms %.3f px over %d views\n", t_mm, r_deg, he.rms_px,
+              he.num_views);
   EXPECT_GT(t_mm, 0.01) << "a calibration through a perturbed robot cannot find X exactly";
   EXPECT_LT(t_mm, 5.0);
   EXPECT_GT(r_deg, 1e-4);
@@ -131,7 +140,9 @@ std::string scenarioWith(const std::string& pose_error) {
 }
 
 TEST(SimPoseError, ScenarioPoseErrorBlocksParseAndBadOnesNameTheField) {
-  EXPECT_FALSE(parseScenario(R"({"name": "p", "objects": [], "views": [{"q_deg": [0, 30, 0, -80, 0, 60, 0]}]})", "s.json").pose_error);
+  EXPECT_FALSE(
+      parseScenario(R"({"name": "p", "objects": [], "views": [{"q_deg": [0, 30, 0, -80, 0, 60, 0]}]})", "s.json")
+          .pose_error);
   const Scenario robot = parseScenario(scenarioWith(R"("robot")"), "s.json");
   ASSERT_TRUE(robot.pose_error);
   EXPECT_EQ(robot.pose_error->level, PoseErrorLevel::kRobot);
@@ -142,7 +153,8 @@ TEST(SimPoseError, ScenarioPoseErrorBlocksParseAndBadOnesNameTheField) {
   EXPECT_TRUE(none.pose_error->exact());
 
   // An object tunes the robot level unless it names another.
-  const Scenario tuned = parseScenario(scenarioWith(R"({"scale": 2.5, "joint_sigma_deg": 0.05, "hand_eye_views": 12})"), "s.json");
+  const Scenario tuned =
+      parseScenario(scenarioWith(R"({"scale": 2.5, "joint_sigma_deg": 0.05, "hand_eye_views": 12})"), "s.json");
   ASSERT_TRUE(tuned.pose_error);
   EXPECT_EQ(tuned.pose_error->level, PoseErrorLevel::kRobot);
   EXPECT_DOUBLE_EQ(tuned.pose_error->scale, 2.5);
@@ -161,17 +173,19 @@ TEST(SimPoseError, ScenarioPoseErrorBlocksParseAndBadOnesNameTheField) {
   EXPECT_EQ(back.pose_error->calibrate_hand_eye, tuned.pose_error->calibrate_hand_eye);
 
   using facet::testing::errorOf;
-  const auto bad = [](const std::string& block) { return errorOf([&] { parseScenario(scenarioWith(block), "s.json"); }); };
-  for (const auto& [block, field] : std::vector<std::pair<std::string, std::string>>{
-           {R"("wobbly")", "'wobbly'"},
-           {R"(5)", "pose_error"},
-           {R"({"scale": -1})", "scale"},
-           {R"({"joint_sigma_deg": "much"})", "joint_sigma_deg"},
-           {R"({"dh_length_sigma_m": -0.001})", "dh_length_sigma_m"},
-           {R"({"hand_eye_views": 2})", "hand_eye_views"},
-           {R"({"calibrate_hand_eye": 1})", "calibrate_hand_eye"},
-           {R"({"level": "loose"})", "'loose'"},
-           {R"({"jitter_deg": 0.1})", "jitter_deg"}}) {
+  const auto bad = [](const std::string& block) {
+    return errorOf([&] { parseScenario(scenarioWith(block), "s.json"); });
+  };
+  for (const auto& [block, field] :
+       std::vector<std::pair<std::string, std::string>>{{R"("wobbly")", "'wobbly'"},
+                                                        {R"(5)", "pose_error"},
+                                                        {R"({"scale": -1})", "scale"},
+                                                        {R"({"joint_sigma_deg": "much"})", "joint_sigma_deg"},
+                                                        {R"({"dh_length_sigma_m": -0.001})", "dh_length_sigma_m"},
+                                                        {R"({"hand_eye_views": 2})", "hand_eye_views"},
+                                                        {R"({"calibrate_hand_eye": 1})", "calibrate_hand_eye"},
+                                                        {R"({"level": "loose"})", "'loose'"},
+                                                        {R"({"jitter_deg": 0.1})", "jitter_deg"}}) {
     const std::string e = bad(block);
     EXPECT_NE(e.find("s.json: pose_error"), std::string::npos) << block << ": " << e;
     EXPECT_NE(e.find(field), std::string::npos) << block << " should name " << field << ": " << e;
@@ -209,7 +223,8 @@ TEST(SimSensorIndependent, PhiIsWrongBothWaysOnSomePixels) {
   SimSensorConfig own = loadSimSensorConfig(kSource / "calib" / "sim_n10_independent.json");
   EXPECT_EQ(own.name, "n10_independent");
   ASSERT_EQ(own.params.measurability, Measurability::kIndependent);
-  EXPECT_EQ(loadRunParams(kSource / "calib", "n10_independent").sensor.params.measurability, Measurability::kIndependent);
+  EXPECT_EQ(loadRunParams(kSource / "calib", "n10_independent").sensor.params.measurability,
+            Measurability::kIndependent);
   EXPECT_EQ(loadSimSensorConfig(kSource / "calib" / "sim_n10.json").params.measurability, Measurability::kPhi);
   for (SimSensorConfig* c : {&own}) {
     c->params.speckle_fraction = 0;
@@ -235,12 +250,14 @@ TEST(SimSensorIndependent, PhiIsWrongBothWaysOnSomePixels) {
   const Eigen::Isometry3d T_close = lookAt({0.3, -0.2, 0.29}, {0.3, -0.19, 0.0});
   const scene::Projection phi_close = cam_own.render(truth.brep, T_close, limits);
   const Disagreement close = disagreement(cam_own.capture(truth.brep, T_close, 3), phi_close);
-  std::printf("  low view: phi measurable %zu (sensor measured %zu, missing %zu), phi not measurable but measured %zu "
-              "(grazing %zu), stereo shadow %zu (measured %zu); close view: out of range but measured %zu\n",
-              low.phi_yes_measured + low.phi_yes_missing, low.phi_yes_measured, low.phi_yes_missing, low.phi_no_measured,
-              low.grazing_measured, low.shadow, low.shadow_measured, close.range_measured);
+  std::printf(
+      "  low view: phi measurable %zu (sensor measured %zu, missing %zu), phi not measurable but measured %zu "
+      "(grazing %zu), stereo shadow %zu (measured %zu); close view: out of range but measured %zu\n",
+      low.phi_yes_measured + low.phi_yes_missing, low.phi_yes_measured, low.phi_yes_missing, low.phi_no_measured,
+      low.grazing_measured, low.shadow, low.shadow_measured, close.range_measured);
 
-  EXPECT_GT(low.phi_yes_missing, 500u) << "phi says measurable where the sensor measured nothing (holes from 50 deg on)";
+  EXPECT_GT(low.phi_yes_missing, 500u)
+      << "phi says measurable where the sensor measured nothing (holes from 50 deg on)";
   EXPECT_GT(low.grazing_measured, 500u) << "phi says grazing where the sensor measured (60-70 deg)";
   EXPECT_GT(close.range_measured, 1000u) << "phi says out of range where the sensor's own near limit let it measure";
   // The model is the sensor's own, not noise: most of what φ predicts holds, its shadows included.
@@ -263,12 +280,15 @@ TEST(SimSensorIndependent, FileErrorsNameTheField) {
     return facet::testing::errorOf([&] { loadSimSensorConfig(path); });
   };
   EXPECT_NE(write(R"({"measurability": "psychic"})").find("'measurability' 'psychic'"), std::string::npos);
-  EXPECT_NE(write(R"({"measurability": "independent", "independent": {"stereo_tol": 1}})").find("independent: unknown key 'stereo_tol'"),
+  EXPECT_NE(write(R"({"measurability": "independent", "independent": {"stereo_tol": 1}})")
+                .find("independent: unknown key 'stereo_tol'"),
             std::string::npos);
-  EXPECT_NE(write(R"({"independent": {"incidence_full_deg": 75}})").find("independent.incidence_full_deg"), std::string::npos);
+  EXPECT_NE(write(R"({"independent": {"incidence_full_deg": 75}})").find("independent.incidence_full_deg"),
+            std::string::npos);
   EXPECT_NE(write(R"({"independent": {"range_sigma_m": -1}})").find("independent.range_sigma_m"), std::string::npos);
-  EXPECT_NE(write(R"({"measurability": "independent", "noise": {"incidence_ramp_deg": 10}})").find("incidence_ramp_deg"),
-            std::string::npos);
+  EXPECT_NE(
+      write(R"({"measurability": "independent", "noise": {"incidence_ramp_deg": 10}})").find("incidence_ramp_deg"),
+      std::string::npos);
   EXPECT_EQ(write(R"({"measurability": "independent"})"), "");
   std::filesystem::remove_all(dir);
 }
@@ -292,8 +312,10 @@ TEST(SimPoseError, RobotLevelRunKeepsTheWorldValidAfterEveryView) {
     last = runner.run(s);
     ASSERT_EQ(last.views.size(), n);
     const auto problems = last.world.validate();
-    EXPECT_TRUE(problems.empty()) << "world invalid after view " << n - 1 << ": " << (problems.empty() ? std::string() : problems.front().message);
-    for (const auto& f : last.views.back().failures) std::printf("  view %zu (%s): %s\n", n - 1, last.views.back().label.c_str(), f.c_str());
+    EXPECT_TRUE(problems.empty()) << "world invalid after view " << n - 1 << ": "
+                                  << (problems.empty() ? std::string() : problems.front().message);
+    for (const auto& f : last.views.back().failures)
+      std::printf("  view %zu (%s): %s\n", n - 1, last.views.back().label.c_str(), f.c_str());
     failures += last.views.back().failures.size();
   }
   EXPECT_EQ(failures, 0u) << "views whose expectations failed under the robot's pose error (printed above)";
@@ -303,7 +325,8 @@ TEST(SimPoseError, RobotLevelRunKeepsTheWorldValidAfterEveryView) {
   EXPECT_EQ(last.pose_error.runs, 1u);
   EXPECT_GT(last.pose_error.reported.meanTranslation_mm(), 0.1);
   EXPECT_GT(last.pose_error.hand_eye_translation_sum_mm, 0.0);
-  for (const auto& v : last.views) EXPECT_GT(calib::translationErrorMm(v.T_world_cam, v.T_world_cam_true), 0.0) << v.label;
+  for (const auto& v : last.views)
+    EXPECT_GT(calib::translationErrorMm(v.T_world_cam, v.T_world_cam_true), 0.0) << v.label;
   EXPECT_NE(last.toJson().find("\"T_world_cam_true\""), std::string::npos);
 
   // A scenario's block overrides the run's level; the capture is the same (true pose, same seed).
@@ -313,7 +336,8 @@ TEST(SimPoseError, RobotLevelRunKeepsTheWorldValidAfterEveryView) {
   ASSERT_EQ(r_none.views.size(), last.views.size());
   EXPECT_EQ(r_none.pose_error.reported.translation_max_mm, 0.0);
   for (std::size_t k = 0; k < last.views.size(); ++k) {
-    EXPECT_EQ(r_none.views[k].cloud_points, last.views[k].cloud_points) << "view " << k << ": the sensor captures at the true pose";
+    EXPECT_EQ(r_none.views[k].cloud_points, last.views[k].cloud_points)
+        << "view " << k << ": the sensor captures at the true pose";
     EXPECT_EQ(r_none.views[k].T_world_cam_true.matrix(), last.views[k].T_world_cam_true.matrix()) << k;
     EXPECT_EQ(r_none.views[k].T_world_cam.matrix(), r_none.views[k].T_world_cam_true.matrix()) << k;
   }

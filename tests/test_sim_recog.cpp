@@ -51,7 +51,8 @@ TEST(SimRecognizerChoice, ScenarioKeyParsesBothNamesAndRoundTrips) {
     EXPECT_EQ(*back.recognizer, *s.recognizer);
     EXPECT_EQ(toJson(back), toJson(s));
   }
-  EXPECT_EQ(toJson(parseScenario(kMinimal, "my.json")).find("recognizer"), std::string::npos) << "written only when given";
+  EXPECT_EQ(toJson(parseScenario(kMinimal, "my.json")).find("recognizer"), std::string::npos)
+      << "written only when given";
 }
 
 TEST(SimRecognizerChoice, UnknownOrMistypedRecognizerIsAClearError) {
@@ -127,7 +128,8 @@ TEST_P(SimValidationFacet, ScenarioMeetsItsExpectedSetsWithTheFacetRecognizer) {
                        describeRecognition(v.recognition));
     for (const auto& line : v.recognitions) log += fmt::format("    {}\n", line);
     for (const auto& f : v.false_removals)
-      log += fmt::format("    false removal: world face {} of {} ({:.4f} m2, rule {})\n", f.face, f.owner, f.area_m2, f.rule);
+      log += fmt::format("    false removal: world face {} of {} ({:.4f} m2, rule {})\n", f.face, f.owner, f.area_m2,
+                         f.rule);
   }
   std::printf("%s (recognizer %s): %s\n%s", GetParam().c_str(), std::string(recognizerName(r.recognizer)).c_str(),
               r.passed() ? "passed" : "FAILED", log.c_str());
@@ -140,7 +142,8 @@ TEST_P(SimValidationFacet, ScenarioMeetsItsExpectedSetsWithTheFacetRecognizer) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Paper, SimValidationFacet,
-                         ::testing::Values("unwanted_signal", "removed", "occluded_then_removed", "added", "validated"));
+                         ::testing::Values("unwanted_signal", "removed", "occluded_then_removed", "added",
+                                           "validated"));
 
 }  // namespace
 }  // namespace facet::sim

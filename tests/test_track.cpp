@@ -68,8 +68,9 @@ struct Frames {
 };
 
 std::string sets(const ViewReport& r) {
-  return fmt::format("A {} V {} R {} O {} deleted {} world {}", fmt::join(r.changes.added, ","), fmt::join(r.changes.validated, ","),
-                     fmt::join(r.changes.removed, ","), fmt::join(r.changes.occluded, ","), r.update.deleted.size(), r.world_faces);
+  return fmt::format("A {} V {} R {} O {} deleted {} world {}", fmt::join(r.changes.added, ","),
+                     fmt::join(r.changes.validated, ","), fmt::join(r.changes.removed, ","),
+                     fmt::join(r.changes.occluded, ","), r.update.deleted.size(), r.world_faces);
 }
 
 // A tracker saved after three views and loaded into a fresh one integrates the next views exactly as
@@ -138,7 +139,8 @@ TEST(TrackerState, AnotherConfigurationOrACorruptFileIsRefusedAndChangesNothing)
   {
     nlohmann::json k = j;
     k["history"][0]["face"] = 999999;
-    EXPECT_NE(refusal(k.dump()).find("history[0]: 'face' 999999 is not a face of the state's world"), std::string::npos);
+    EXPECT_NE(refusal(k.dump()).find("history[0]: 'face' 999999 is not a face of the state's world"),
+              std::string::npos);
   }
   {
     nlohmann::json k = j;
@@ -174,7 +176,6 @@ TEST(TrackerState, AnotherConfigurationOrACorruptFileIsRefusedAndChangesNothing)
   fs::remove_all(dir);
 }
 
-
 // The recogniser stage's hypotheses ride in the state: IDs, view counts, poses and scores come back
 // exactly, and the next hypothesis ID with them; one naming a model the database lacks is refused.
 TEST(TrackerState, HypothesesComeBackWithTheirIdsViewsAndScores) {
@@ -191,8 +192,13 @@ TEST(TrackerState, HypothesesComeBackWithTheirIdsViewsAndScores) {
   r.hypothesis = {.id = 7, .model = "cube_100", .T_world_model = T};
   r.views = 4;
   r.explained_faces = {2, 5};
-  r.score = {.coverage = 0.61, .explained_area_m2 = 0.0123, .explained_model_faces = 3, .violation = 0.01, .see_through = 0.02,
-             .rms_m = 0.0011, .on_table = true};
+  r.score = {.coverage = 0.61,
+             .explained_area_m2 = 0.0123,
+             .explained_model_faces = 3,
+             .violation = 0.01,
+             .see_through = 0.02,
+             .rms_m = 0.0011,
+             .on_table = true};
   j["recognitions"] = nlohmann::json::parse(recog::recognitionsToJson({r}));
   j["next_hypothesis"] = 9;
   const fs::path dir = scratch("hyp");
@@ -216,7 +222,8 @@ TEST(TrackerState, HypothesesComeBackWithTheirIdsViewsAndScores) {
     c.load(dir / "bad.json");
     ADD_FAILURE() << "a hypothesis of a model the database lacks was accepted";
   } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("recognitions[0]: 'model' 'sofa' is not in the tracker's object database"), std::string::npos)
+    EXPECT_NE(std::string(e.what()).find("recognitions[0]: 'model' 'sofa' is not in the tracker's object database"),
+              std::string::npos)
         << e.what();
   }
   EXPECT_TRUE(c.recognitions().empty());
@@ -288,7 +295,8 @@ CliRun facet(const std::string& args, const fs::path& log, const std::string& en
 }
 
 std::string trackArgs(const fs::path& seq, const fs::path& out, const std::string& more = "") {
-  return fmt::format("track '{}' --config '{}' --depth-scale 0.0001 --out '{}' {}", seq.string(), kConfig.string(), out.string(), more);
+  return fmt::format("track '{}' --config '{}' --depth-scale 0.0001 --out '{}' {}", seq.string(), kConfig.string(),
+                     out.string(), more);
 }
 
 // Per view what result.json says was decided, for comparing two runs.
@@ -300,9 +308,9 @@ std::vector<std::string> decisions(const fs::path& result) {
       out.push_back(fmt::format("{} {} refused", v["view"].dump(), v["label"].get<std::string>()));
       continue;
     }
-    out.push_back(fmt::format("{} {} A {} V {} R {} O {} D {} {}", v["view"].dump(), v["label"].get<std::string>(), v["added"].dump(),
-                              v["validated"].dump(), v["removed"].dump(), v["occluded"].dump(), v["deletions"].dump(),
-                              v["world_faces_after"].dump()));
+    out.push_back(fmt::format("{} {} A {} V {} R {} O {} D {} {}", v["view"].dump(), v["label"].get<std::string>(),
+                              v["added"].dump(), v["validated"].dump(), v["removed"].dump(), v["occluded"].dump(),
+                              v["deletions"].dump(), v["world_faces_after"].dump()));
   }
   return out;
 }
@@ -311,8 +319,9 @@ std::vector<std::string> decisions(const fs::path& result) {
 // resumed from its state file: byte-identical final worlds, the same sets in every view.
 TEST(TrackCommand, KilledAndResumedGivesTheSameWorldByteForByte) {
   const fs::path dir = scratch("kill");
-  const CliRun straight = facet(trackArgs(kApc, dir / "straight", fmt::format("--state '{}'", (dir / "straight.state").string())),
-                             dir / "straight.log");
+  const CliRun straight =
+      facet(trackArgs(kApc, dir / "straight", fmt::format("--state '{}'", (dir / "straight.state").string())),
+            dir / "straight.log");
   ASSERT_EQ(straight.status, 0) << straight.output;
   EXPECT_NE(straight.output.find("median per view"), std::string::npos);
 
@@ -326,8 +335,8 @@ TEST(TrackCommand, KilledAndResumedGivesTheSameWorldByteForByte) {
     ::dup2(fd[1], 2);
     ::close(fd[0]);
     const std::string seq = kApc.string(), config = kConfig.string();
-    ::execl(FACET_CLI, FACET_CLI, "track", seq.c_str(), "--config", config.c_str(), "--depth-scale", "0.0001", "--out", out.c_str(),
-            "--state", state.c_str(), static_cast<char*>(nullptr));
+    ::execl(FACET_CLI, FACET_CLI, "track", seq.c_str(), "--config", config.c_str(), "--depth-scale", "0.0001", "--out",
+            out.c_str(), "--state", state.c_str(), static_cast<char*>(nullptr));
     ::_exit(127);
   }
   ::close(fd[1]);
@@ -349,7 +358,8 @@ TEST(TrackCommand, KilledAndResumedGivesTheSameWorldByteForByte) {
   EXPECT_GE(saved["views"].get<int>(), 6);
   EXPECT_LT(saved["views"].get<int>(), 15);
 
-  const CliRun resumed = facet(trackArgs(kApc, dir / "killed", fmt::format("--state '{}' --resume", state)), dir / "resumed.log");
+  const CliRun resumed =
+      facet(trackArgs(kApc, dir / "killed", fmt::format("--state '{}' --resume", state)), dir / "resumed.log");
   ASSERT_EQ(resumed.status, 0) << resumed.output;
   EXPECT_NE(resumed.output.find("resumed from"), std::string::npos) << resumed.output;
   EXPECT_EQ(slurp(dir / "killed" / "world.json"), slurp(dir / "straight" / "world.json")) << "the final worlds differ";
@@ -412,11 +422,14 @@ TEST(TrackCommand, BadSequencesAreRefusedNamingTheFileAndKeepThePreviousOutput) 
   // A corrupt state file, and one from another configuration.
   std::ofstream(dir / "corrupt.state") << "{\"format\": \"facet-tracker-state\", \"version\": 1, \"conf";
   refused(good, "corrupt.state", fmt::format("--state '{}' --resume", (dir / "corrupt.state").string()));
-  ASSERT_EQ(facet(trackArgs(good, dir / "other_out", fmt::format("--state '{}'", (dir / "paper.state").string())), dir / "p.log").status, 0);
-  refused(good, "'config.update.policy' differs", fmt::format("--policy aging --state '{}' --resume", (dir / "paper.state").string()));
+  ASSERT_EQ(facet(trackArgs(good, dir / "other_out", fmt::format("--state '{}'", (dir / "paper.state").string())),
+                  dir / "p.log")
+                .status,
+            0);
+  refused(good, "'config.update.policy' differs",
+          fmt::format("--policy aging --state '{}' --resume", (dir / "paper.state").string()));
   fs::remove_all(dir);
 }
-
 
 // A view the registration refuses is recorded and skipped (the world kept); a run resumed after it
 // goes on at the right frame: the same records as a straight run.
@@ -471,13 +484,15 @@ TEST(TrackCommand, KilledAtEachStepOfAStateWriteResumesToTheSameWorld) {
     const std::string name = fmt::format("k{}.state", step);
     const fs::path state = dir / name, out = dir / fmt::format("k{}", step);
     // Writes of this state file are counted alone, four steps each: view 3's is the third write.
-    const CliRun run = facet(fmt::format("{} --state '{}'", trackArgs(kApc, out, frames), state.string()), dir / "killed.log",
-                             fmt::format("FACET_FAULT=write-kill:{} FACET_FAULT_PATH={}", 8 + step, name));
+    const CliRun run =
+        facet(fmt::format("{} --state '{}'", trackArgs(kApc, out, frames), state.string()), dir / "killed.log",
+              fmt::format("FACET_FAULT=write-kill:{} FACET_FAULT_PATH={}", 8 + step, name));
     ASSERT_EQ(run.status, 128 + SIGKILL) << run.output;
     const nlohmann::json saved = nlohmann::json::parse(slurp(state));
     EXPECT_EQ(saved["views"].get<int>(), step < 4 ? 2 : 3);
     EXPECT_FALSE(fs::exists(out / "world.json")) << "a killed run must not leave a final world";
-    const CliRun resumed = facet(trackArgs(kApc, out, fmt::format("{} --state '{}' --resume", frames, state.string())), dir / "resumed.log");
+    const CliRun resumed = facet(trackArgs(kApc, out, fmt::format("{} --state '{}' --resume", frames, state.string())),
+                                 dir / "resumed.log");
     ASSERT_EQ(resumed.status, 0) << resumed.output;
     EXPECT_EQ(slurp(out / "world.json"), world) << "the resumed world differs from the straight run's";
   }
@@ -487,7 +502,8 @@ TEST(TrackCommand, KilledAtEachStepOfAStateWriteResumesToTheSameWorld) {
     const CliRun full = facet(trackArgs(kApc, dir / "straight", frames), dir / "full.log",
                               fmt::format("FACET_FAULT=file-write:1 FACET_FAULT_PATH=/{}", file));
     EXPECT_EQ(full.status, 1) << full.output;
-    EXPECT_NE(full.output.find(fmt::format("{}.tmp: write failed (disk full?)", file)), std::string::npos) << full.output;
+    EXPECT_NE(full.output.find(fmt::format("{}.tmp: write failed (disk full?)", file)), std::string::npos)
+        << full.output;
     EXPECT_EQ(slurp(dir / "straight" / "world.json"), world) << "a failed run wrote over the good world";
     EXPECT_EQ(slurp(dir / "straight" / "result.json"), result) << "a failed run wrote over the good result";
     EXPECT_EQ(slurp(dir / "straight" / "report.html"), report) << "a failed run wrote over the good report";

@@ -56,10 +56,10 @@ inline Eigen::Isometry3d offsetPose(const Eigen::Isometry3d& T, const Eigen::Vec
 
 /// Skips the test, saying which file is missing, where `data_file` (a file under ../shared/data) is
 /// absent; fails instead where the data is required (facet::testing::sharedDataRequired()).
-#define FACET_SKIP_WITHOUT_DATA(data_file)                                                                      \
+#define FACET_SKIP_WITHOUT_DATA(data_file)                                                                       \
   if (const std::filesystem::path facet_data_path_ = (data_file); !std::filesystem::exists(facet_data_path_)) {  \
-    if (::facet::testing::sharedDataRequired()) {                                                          \
+    if (::facet::testing::sharedDataRequired()) {                                                                \
       FAIL() << "shared data required (FACET_REQUIRE_SHARED_DATA) but not found: " << facet_data_path_.string(); \
-    }                                                                                                      \
-    GTEST_SKIP() << "shared data not found: " << facet_data_path_.string() << " (../shared/data/)";         \
+    }                                                                                                            \
+    GTEST_SKIP() << "shared data not found: " << facet_data_path_.string() << " (../shared/data/)";              \
   }

@@ -70,7 +70,8 @@ void writeRenderedViews(const calib::HandEyeObservations& obs, const std::filesy
     calib::saveGreyPng(images[v].left, dir / (name + (images[v].right.width > 0 ? ".left.png" : ".png")));
     if (images[v].right.width > 0) calib::saveGreyPng(images[v].right, dir / (name + ".right.png"));
     joints += name;
-    for (Eigen::Index i = 0; i < obs.views[v].q_rad.size(); ++i) joints += fmt::format(" {:.17g}", obs.views[v].q_rad[i]);
+    for (Eigen::Index i = 0; i < obs.views[v].q_rad.size(); ++i)
+      joints += fmt::format(" {:.17g}", obs.views[v].q_rad[i]);
     joints += "\n";
   }
   facet::json::writeFileAtomic(dir / "joints.txt", joints);
@@ -95,16 +96,21 @@ void runSimulate(const CalibrateOptions& o) {
   if (!o.render.empty()) writeRenderedViews(obs, o.render);
   fmt::print("simulated {} views ({} corrupted), noise {} px, seed {}: wrote {}\n", obs.views.size(),
              obs.ground_truth->corrupted_views.size(), sp.noise_px, o.seed,
-             o.render.empty() ? o.out : fmt::format("{} (images, joints.txt, truth.json){}", o.render,
-                                                     o.out.empty() ? "" : " and " + o.out));
+             o.render.empty() ? o.out
+                              : fmt::format("{} (images, joints.txt, truth.json){}", o.render,
+                                            o.out.empty() ? "" : " and " + o.out));
 }
 
 calib::HandEyeParams paramsOf(const CalibrateOptions& o) {
   calib::HandEyeParams params;
-  if (o.loss == "cauchy") params.loss = calib::RobustLoss::kCauchy;
-  else if (o.loss == "huber") params.loss = calib::RobustLoss::kHuber;
-  else if (o.loss == "none") params.loss = calib::RobustLoss::kNone;
-  else throw Error(fmt::format("calibrate: --loss '{}' is not one of cauchy, huber, none", o.loss));
+  if (o.loss == "cauchy")
+    params.loss = calib::RobustLoss::kCauchy;
+  else if (o.loss == "huber")
+    params.loss = calib::RobustLoss::kHuber;
+  else if (o.loss == "none")
+    params.loss = calib::RobustLoss::kNone;
+  else
+    throw Error(fmt::format("calibrate: --loss '{}' is not one of cauchy, huber, none", o.loss));
   params.loss_scale_px = o.loss_scale_px;
   params.estimate_joint_offsets = o.joint_offsets;
   params.use_right_camera = !o.left_only;
@@ -114,24 +120,26 @@ calib::HandEyeParams paramsOf(const CalibrateOptions& o) {
 void printResult(const calib::HandEyeResult& r, const std::optional<calib::HandEyeGroundTruth>& truth) {
   const Eigen::Vector3d t_mm = r.T_flange_cam.translation() * 1000.0;
   const Eigen::AngleAxisd aa(r.T_flange_cam.linear());
-  fmt::print("hand-eye from {} views: t_flange_cam = ({:.2f}, {:.2f}, {:.2f}) mm, rotation {:.3f}° "
-             "about ({:.3f}, {:.3f}, {:.3f})\n",
-             r.num_views, t_mm.x(), t_mm.y(), t_mm.z(), aa.angle() * 180.0 / std::numbers::pi, aa.axis().x(),
-             aa.axis().y(), aa.axis().z());
+  fmt::print(
+      "hand-eye from {} views: t_flange_cam = ({:.2f}, {:.2f}, {:.2f}) mm, rotation {:.3f}° "
+      "about ({:.3f}, {:.3f}, {:.3f})\n",
+      r.num_views, t_mm.x(), t_mm.y(), t_mm.z(), aa.angle() * 180.0 / std::numbers::pi, aa.axis().x(), aa.axis().y(),
+      aa.axis().z());
   fmt::print("1-sigma: rotation ({:.4f}, {:.4f}, {:.4f})°, translation ({:.3f}, {:.3f}, {:.3f}) mm\n",
-             r.sigma_rot_deg.x(), r.sigma_rot_deg.y(), r.sigma_rot_deg.z(), r.sigma_trans_mm.x(),
-             r.sigma_trans_mm.y(), r.sigma_trans_mm.z());
+             r.sigma_rot_deg.x(), r.sigma_rot_deg.y(), r.sigma_rot_deg.z(), r.sigma_trans_mm.x(), r.sigma_trans_mm.y(),
+             r.sigma_trans_mm.z());
   std::string outliers;
   for (int v : r.outlier_views) outliers += fmt::format("{}{}", outliers.empty() ? "" : ", ", v);
   fmt::print("RMS reprojection {:.3f} px over inliers; outlier views: {}; {:.1f} ms\n", r.rms_px,
              outliers.empty() ? "none" : outliers, r.solve_time_ms);
   if (truth) {
-    fmt::print("vs ground truth: rotation error {:.5f}°, translation error {:.4f} mm "
-               "(closed form: {:.4f}°, {:.3f} mm)\n",
-               calib::rotationErrorDeg(r.T_flange_cam, truth->T_flange_cam),
-               calib::translationErrorMm(r.T_flange_cam, truth->T_flange_cam),
-               calib::rotationErrorDeg(r.T_flange_cam_closed_form, truth->T_flange_cam),
-               calib::translationErrorMm(r.T_flange_cam_closed_form, truth->T_flange_cam));
+    fmt::print(
+        "vs ground truth: rotation error {:.5f}°, translation error {:.4f} mm "
+        "(closed form: {:.4f}°, {:.3f} mm)\n",
+        calib::rotationErrorDeg(r.T_flange_cam, truth->T_flange_cam),
+        calib::translationErrorMm(r.T_flange_cam, truth->T_flange_cam),
+        calib::rotationErrorDeg(r.T_flange_cam_closed_form, truth->T_flange_cam),
+        calib::translationErrorMm(r.T_flange_cam_closed_form, truth->T_flange_cam));
   }
 }
 
@@ -160,7 +168,8 @@ std::vector<calib::ImageResidual> imageResiduals(const calib::ImageObservations&
     res.dots_seen = img.detection.num_seen;
     res.grid_rms_px = img.detection.grid_rms_px;
     for (std::size_t v = 0; v < io.view_names.size() && img.used; ++v)
-      if (io.view_names[v] == img.view) res.reprojection_rms_px = calib::reprojectionRmsPx(io.observations, r, v, img.camera == "right");
+      if (io.view_names[v] == img.view)
+        res.reprojection_rms_px = calib::reprojectionRmsPx(io.observations, r, v, img.camera == "right");
     out.push_back(res);
   }
   return out;
@@ -178,7 +187,8 @@ void printDotTruth(const calib::ImageObservations& io, const calib::HandEyeObser
     });
     if (match == truth.views.end()) continue;
     const auto t = static_cast<std::size_t>(match - truth.views.begin());
-    auto add = [&](const std::vector<Eigen::Vector2d>& got, const std::vector<bool>& seen, const std::vector<Eigen::Vector2d>& want) {
+    auto add = [&](const std::vector<Eigen::Vector2d>& got, const std::vector<bool>& seen,
+                   const std::vector<Eigen::Vector2d>& want) {
       for (std::size_t k = 0; k < got.size() && k < want.size(); ++k) {
         if (!calib::dotSeen(seen, k)) continue;
         const double e = (got[k] - want[k]).norm();
@@ -189,8 +199,10 @@ void printDotTruth(const calib::ImageObservations& io, const calib::HandEyeObser
     if (!io.observations.views[v].dots_right_px.empty())
       add(io.observations.views[v].dots_right_px, io.observations.views[v].seen_right, truth.views[t].dots_right_px);
   }
-  if (n > 0) fmt::print("dots vs truth: RMS {:.4f} px, worst {:.3f} px over {} dots\n", std::sqrt(ss / n), worst, n);
-  else fmt::print("dots vs truth: no pose of the truth file has the images' joint angles\n");
+  if (n > 0)
+    fmt::print("dots vs truth: RMS {:.4f} px, worst {:.3f} px over {} dots\n", std::sqrt(ss / n), worst, n);
+  else
+    fmt::print("dots vs truth: no pose of the truth file has the images' joint angles\n");
 }
 
 void writeReport(const CalibrateOptions& o, const calib::ImageObservations& io, const nlohmann::json& result) {
@@ -216,13 +228,15 @@ void runFromImages(const CalibrateOptions& o) {
   setup.plate = plateOf(o);
   calib::ImageViewsParams ip;
   ip.keep_images = !o.report.empty();
-  const calib::ImageObservations io = calib::observationsFromImages(calib::loadImageViews(o.images, o.joints), setup, ip);
+  const calib::ImageObservations io =
+      calib::observationsFromImages(calib::loadImageViews(o.images, o.joints), setup, ip);
   int detected = 0;
   for (const calib::ImageOutcome& img : io.images) {
     detected += img.detection.ok() ? 1 : 0;
     if (!img.detection.ok()) fmt::print("rejected {} ({}): {}\n", img.path.string(), img.camera, img.detection.message);
   }
-  fmt::print("plate found in {} of {} images; {} poses kept\n", detected, io.images.size(), io.observations.views.size());
+  fmt::print("plate found in {} of {} images; {} poses kept\n", detected, io.images.size(),
+             io.observations.views.size());
   if (!o.dots.empty()) calib::saveObservations(io.observations, o.dots);
   std::optional<calib::HandEyeObservations> truth;
   if (!o.truth.empty()) truth = calib::loadObservations(o.truth);
@@ -257,7 +271,8 @@ void addCalibrateCommand(CLI::App& app) {
   cmd->add_option("--loss-scale-px", o.loss_scale_px, "where the robust loss bends, px")->capture_default_str();
   cmd->add_flag("--joint-offsets", o.joint_offsets, "also refine zero offsets of joints 2..6");
   cmd->add_flag("--left-only", o.left_only, "ignore the right camera's dots");
-  cmd->add_option("--images", o.images, "folder of plate images NAME.left.png / NAME.right.png (or NAME.png), with --joints");
+  cmd->add_option("--images", o.images,
+                  "folder of plate images NAME.left.png / NAME.right.png (or NAME.png), with --joints");
   cmd->add_option("--joints", o.joints, "joint file of the images: lines 'NAME q1 ... q7' in radians");
   cmd->add_option("--camera", o.camera, "sensor file of the camera (default: nominal N10, calib/ensenso_n10.json)");
   cmd->add_option("--report", o.report, "--images: write report.html with the detections drawn over each image here");

@@ -49,18 +49,23 @@ void addClassifyCommand(CLI::App& app) {
     // The view is registered to the world first (as the tracker does); one that fits only far off is refused.
     const registration::RegistrationResult r = registration::registerView(w, reported, T_reported, reg.params());
     if (r.refused) {
-      throw Error(fmt::format("classify: registration refused the view: {} (--registration off classifies at the given pose)",
-                              *r.refused),
-                  ErrorCode::kRefused);
+      throw Error(
+          fmt::format("classify: registration refused the view: {} (--registration off classifies at the given pose)",
+                      *r.refused),
+          ErrorCode::kRefused);
     }
     if (r.used) {
-      fmt::print("registration: camera corrected by {:.2f} mm / {:.3f}° (1σ {:.2f} mm / {:.3f}°); {} of {} current faces lie on the world\n",
-                 r.translation_m * 1e3, r.rotation_deg, r.sigma.tail<3>().norm() * 1e3, r.sigma.head<3>().norm() * 180.0 / std::numbers::pi,
-                 r.matched_faces, r.current_faces);
+      fmt::print(
+          "registration: camera corrected by {:.2f} mm / {:.3f}° (1σ {:.2f} mm / {:.3f}°); {} of {} current faces lie "
+          "on the world\n",
+          r.translation_m * 1e3, r.rotation_deg, r.sigma.tail<3>().norm() * 1e3,
+          r.sigma.head<3>().norm() * 180.0 / std::numbers::pi, r.matched_faces, r.current_faces);
     }
-    const brep::BRep c = r.correction.matrix() == Eigen::Matrix4d::Identity() ? reported : reported.transformed(r.correction);
+    const brep::BRep c =
+        r.correction.matrix() == Eigen::Matrix4d::Identity() ? reported : reported.transformed(r.correction);
     const Eigen::Isometry3d T = r.T_world_cam;
-    const sensor::SensorConfig config = sensorFromOptions(intrinsics.empty() ? calib : "", intrinsics, size, "classify");
+    const sensor::SensorConfig config =
+        sensorFromOptions(intrinsics.empty() ? calib : "", intrinsics, size, "classify");
     const change::ChangeParams p = params.empty() ? change::ChangeParams{} : change::loadChangeParams(params);
     const auto projector = gpu::makeProjector();
     const auto [pw, pc] = projector->projectPair(w, c, config.camera, T, config.limits);
@@ -84,12 +89,15 @@ void addClassifyCommand(CLI::App& app) {
     doc["registration"] = nlohmann::json::parse(r.toJson());
     json::writeFileAtomic(json_path, doc.dump(1) + "\n");
     change::writeOverlayPng(changes, pw, pc, png_path);
-    fmt::print("{} world faces, {} current faces on {}: {} added, {} validated, {} removed, {} occluded "
-               "({} current faces explained by the world)\n",
-               w.faces().size(), c.faces().size(), projector->deviceName(), changes.added.size(),
-               changes.validated.size(), changes.removed.size(), changes.occluded.size(), changes.explained.size());
-    fmt::print("wrote {}\nwrote {} (validated green, added blue, removed red, occluded dark grey, explained light "
-               "grey, face boundaries dark)\n", json_path.string(), png_path.string());
+    fmt::print(
+        "{} world faces, {} current faces on {}: {} added, {} validated, {} removed, {} occluded "
+        "({} current faces explained by the world)\n",
+        w.faces().size(), c.faces().size(), projector->deviceName(), changes.added.size(), changes.validated.size(),
+        changes.removed.size(), changes.occluded.size(), changes.explained.size());
+    fmt::print(
+        "wrote {}\nwrote {} (validated green, added blue, removed red, occluded dark grey, explained light "
+        "grey, face boundaries dark)\n",
+        json_path.string(), png_path.string());
   });
 }
 

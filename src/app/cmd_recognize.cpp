@@ -31,15 +31,15 @@ namespace {
 
 constexpr double kDeg = std::numbers::pi / 180.0;
 
-
 brep::BRep loadValid(const std::string& path, const char* option) {
   if (!std::filesystem::is_regular_file(path)) {
     throw Error(fmt::format("{} {}: no such file", option, path), ErrorCode::kInvalidFile);
   }
   brep::BRep b = brep::load(path);
   if (const auto v = b.validate(); !v.empty()) {
-    throw Error(fmt::format("{} {}: invalid B-Rep ({} violations), first: {}", option, path, v.size(), v.front().message),
-                ErrorCode::kInvalidModel);
+    throw Error(
+        fmt::format("{} {}: invalid B-Rep ({} violations), first: {}", option, path, v.size(), v.front().message),
+        ErrorCode::kInvalidModel);
   }
   if (b.empty()) throw Error(fmt::format("{} {}: the B-Rep has no faces", option, path), ErrorCode::kInvalidModel);
   return b;
@@ -99,15 +99,15 @@ struct Swatch {
   std::array<std::uint8_t, 3> rgb;
 };
 constexpr std::array<Swatch, 10> kSwatches{{{"red", {230, 25, 75}},
-                                             {"green", {60, 180, 75}},
-                                             {"blue", {0, 130, 200}},
-                                             {"orange", {245, 130, 48}},
-                                             {"purple", {145, 30, 180}},
-                                             {"cyan", {70, 240, 240}},
-                                             {"magenta", {240, 50, 230}},
-                                             {"lime", {210, 245, 60}},
-                                             {"teal", {0, 128, 128}},
-                                             {"brown", {170, 110, 40}}}};
+                                            {"green", {60, 180, 75}},
+                                            {"blue", {0, 130, 200}},
+                                            {"orange", {245, 130, 48}},
+                                            {"purple", {145, 30, 180}},
+                                            {"cyan", {70, 240, 240}},
+                                            {"magenta", {240, 50, 230}},
+                                            {"lime", {210, 245, 60}},
+                                            {"teal", {0, 128, 128}},
+                                            {"brown", {170, 110, 40}}}};
 
 // Per face 0..1: lit by a light above the camera's left shoulder, so neighbouring faces differ.
 std::vector<double> faceShades(const brep::BRep& b, const Eigen::Isometry3d& T_world_cam) {
@@ -120,7 +120,8 @@ std::vector<double> faceShades(const brep::BRep& b, const Eigen::Isometry3d& T_w
 // Pixels whose right or lower neighbour shows another face: the face boundaries.
 bool onBoundary(const scene::Projection& p, int i, int j) {
   const brep::FaceId id = p.face_id[p.index(i, j)];
-  return (i + 1 < p.width && p.face_id[p.index(i + 1, j)] != id) || (j + 1 < p.height && p.face_id[p.index(i, j + 1)] != id);
+  return (i + 1 < p.width && p.face_id[p.index(i + 1, j)] != id) ||
+         (j + 1 < p.height && p.face_id[p.index(i, j + 1)] != id);
 }
 
 // The world in grey shades, each placed model in its own colour on top (the nearest model where
@@ -143,9 +144,11 @@ void writeOverlay(const std::filesystem::path& path, const brep::BRep& world, co
       const std::size_t k = pw.index(i, j);
       if (pw.face_id[k] == brep::kNoFace) continue;
       const brep::Index fi = world.findFace(pw.face_id[k]);
-      double g = 60.0 + 150.0 * world_shade[static_cast<std::size_t>(fi)] + static_cast<double>(pw.face_id[k] * 37 % 25);
+      double g =
+          60.0 + 150.0 * world_shade[static_cast<std::size_t>(fi)] + static_cast<double>(pw.face_id[k] * 37 % 25);
       if (onBoundary(pw, i, j)) g *= 0.5;
-      std::fill_n(rgb.begin() + static_cast<std::ptrdiff_t>(3 * k), 3, static_cast<std::uint8_t>(std::clamp(g, 0.0, 255.0)));
+      std::fill_n(rgb.begin() + static_cast<std::ptrdiff_t>(3 * k), 3,
+                  static_cast<std::uint8_t>(std::clamp(g, 0.0, 255.0)));
     }
   }
   std::vector<float> model_depth(n, std::numeric_limits<float>::infinity());
@@ -161,7 +164,8 @@ void writeOverlay(const std::filesystem::path& path, const brep::BRep& world, co
         double s = 0.45 + 0.55 * shade[static_cast<std::size_t>(placed[r].findFace(pm.face_id[k]))];
         if (onBoundary(pm, i, j)) s *= 0.45;
         for (int c = 0; c < 3; ++c) {
-          rgb[3 * k + static_cast<std::size_t>(c)] = static_cast<std::uint8_t>(std::clamp(s * colour[static_cast<std::size_t>(c)], 0.0, 255.0));
+          rgb[3 * k + static_cast<std::size_t>(c)] =
+              static_cast<std::uint8_t>(std::clamp(s * colour[static_cast<std::size_t>(c)], 0.0, 255.0));
         }
       }
     }
@@ -177,7 +181,9 @@ brep::ObjectDatabase loadDatabase(const std::string& objects) {
   brep::ObjectDatabase db = brep::ObjectDatabase::load(objects);
   if (db.empty()) {
     throw Error(fmt::format("--objects {}: no object models in the folder (expected model B-Rep files *.json or an "
-                            "index.json)", objects), ErrorCode::kInvalidFile);
+                            "index.json)",
+                            objects),
+                ErrorCode::kInvalidFile);
   }
   return db;
 }
@@ -194,9 +200,10 @@ sensor::SensorConfig sensorConfig(const std::string& calib, const std::string& i
 }
 
 // One line for the scene, then one per hypothesis with its overlay colour.
-void printRecognitions(const std::vector<recog::Recognition>& found, const brep::BRep& w, const brep::ObjectDatabase& db,
-                       const brep::Face* surface, bool table_off, const std::string& view, const Eigen::Vector3d& up) {
-  const std::string table_text = table_off ? "none (--table none)"
+void printRecognitions(const std::vector<recog::Recognition>& found, const brep::BRep& w,
+                       const brep::ObjectDatabase& db, const brep::Face* surface, bool table_off,
+                       const std::string& view, const Eigen::Vector3d& up) {
+  const std::string table_text = table_off            ? "none (--table none)"
                                  : surface != nullptr ? fmt::format("face {} (working surface)", surface->id)
                                                       : "none (no working-surface face)";
   fmt::print("{} scene faces, {} models, table: {}, view: {}\n", w.faces().size(), db.size(), table_text,
@@ -204,27 +211,32 @@ void printRecognitions(const std::vector<recog::Recognition>& found, const brep:
   for (std::size_t r = 0; r < found.size(); ++r) {
     const recog::Recognition& rec = found[r];
     const Eigen::Vector3d p_mm = 1000.0 * rec.hypothesis.T_world_model.translation();
-    fmt::print("#{} {}: at ({:.0f}, {:.0f}, {:.0f}) mm, yaw {:.1f} deg, coverage {:.0f} %, {} model faces, explained "
-               "faces [{}], overlay {}\n",
-               rec.hypothesis.id, rec.hypothesis.model, p_mm.x(), p_mm.y(), p_mm.z(),
-               yawDeg(rec.hypothesis.T_world_model, up), 100.0 * rec.score.coverage, rec.score.explained_model_faces,
-               fmt::join(rec.explained_faces, " "), kSwatches[r % kSwatches.size()].name);
+    fmt::print(
+        "#{} {}: at ({:.0f}, {:.0f}, {:.0f}) mm, yaw {:.1f} deg, coverage {:.0f} %, {} model faces, explained "
+        "faces [{}], overlay {}\n",
+        rec.hypothesis.id, rec.hypothesis.model, p_mm.x(), p_mm.y(), p_mm.z(), yawDeg(rec.hypothesis.T_world_model, up),
+        100.0 * rec.score.coverage, rec.score.explained_model_faces, fmt::join(rec.explained_faces, " "),
+        kSwatches[r % kSwatches.size()].name);
   }
 }
 
 }  // namespace
 
 void addRecognizeCommand(CLI::App& app) {
-  auto* cmd = app.add_subcommand("recognize", "Recognise database objects in a world B-Rep: hypotheses (model, pose) "
-                                               "that `facet update --hypotheses` reads");
+  auto* cmd = app.add_subcommand("recognize",
+                                 "Recognise database objects in a world B-Rep: hypotheses (model, pose) "
+                                 "that `facet update --hypotheses` reads");
   static std::string world, objects, view, pose, calib, intrinsics, size, table = "auto", out, overlay;
   cmd->add_option("--world", world, "scene B-Rep JSON (world frame)")->required();
-  cmd->add_option("--objects", objects, "object database folder (model B-Reps, file stem = name; e.g. data/objects)")->required();
-  auto* view_opt = cmd->add_option("--view", view, "current view B-Rep JSON (world frame): enables the see-through check");
+  cmd->add_option("--objects", objects, "object database folder (model B-Reps, file stem = name; e.g. data/objects)")
+      ->required();
+  auto* view_opt =
+      cmd->add_option("--view", view, "current view B-Rep JSON (world frame): enables the see-through check");
   auto* pose_opt = cmd->add_option("--pose", pose, "T_world_cam of the view: 4 lines of 4 numbers");
   view_opt->needs(pose_opt);
   pose_opt->needs(view_opt);
-  auto* calib_opt = cmd->add_option("--calib", calib, "sensor file (camera + limits); default: the nominal ENSENSO N10");
+  auto* calib_opt =
+      cmd->add_option("--calib", calib, "sensor file (camera + limits); default: the nominal ENSENSO N10");
   auto* k_opt = cmd->add_option("--intrinsics", intrinsics, "3 x 3 matrix K in a text file (nominal limits)");
   auto* size_opt = cmd->add_option("--size", size, "image size WxH with --intrinsics");
   k_opt->excludes(calib_opt);
@@ -243,7 +255,8 @@ void addRecognizeCommand(CLI::App& app) {
     recog::RecognizerParams params;
     params.use_table = table != "none";
     const brep::Face* surface = workingSurface(w);
-    const Eigen::Vector3d up = params.use_table && surface != nullptr ? surface->plane.normal : Eigen::Vector3d::UnitZ();
+    const Eigen::Vector3d up =
+        params.use_table && surface != nullptr ? surface->plane.normal : Eigen::Vector3d::UnitZ();
 
     const auto projector = gpu::makeProjector({.cpu_fallback = true});
     std::optional<brep::BRep> current;
@@ -254,8 +267,11 @@ void addRecognizeCommand(CLI::App& app) {
       current = loadValid(view, "--view");
       T_world_cam = recon::loadPoseTxt(pose);
       current_projection = projector->project(*current, config.camera, T_world_cam, config.limits);
-      evidence = recog::ViewEvidence{.current = &current_projection, .projector = projector.get(),
-                                     .camera = config.camera, .limits = config.limits, .T_world_cam = T_world_cam};
+      evidence = recog::ViewEvidence{.current = &current_projection,
+                                     .projector = projector.get(),
+                                     .camera = config.camera,
+                                     .limits = config.limits,
+                                     .T_world_cam = T_world_cam};
     }
 
     const recog::Recognizer recognizer(db, params);
@@ -268,16 +284,19 @@ void addRecognizeCommand(CLI::App& app) {
     if (out_path.has_parent_path()) std::filesystem::create_directories(out_path.parent_path());
     json::writeFileAtomic(out_path, recog::recognitionsToJson(found) + "\n");
     const std::filesystem::path overlay_path =
-        overlay.empty() ? out_path.parent_path() / (out_path.stem().string() + "_overlay.png") : std::filesystem::path(overlay);
+        overlay.empty() ? out_path.parent_path() / (out_path.stem().string() + "_overlay.png")
+                        : std::filesystem::path(overlay);
     if (overlay_path.has_parent_path()) std::filesystem::create_directories(overlay_path.parent_path());
     std::vector<brep::BRep> placed;
-    for (const auto& r : found) placed.push_back(db.at(r.hypothesis.model).brep.transformed(r.hypothesis.T_world_model));
+    for (const auto& r : found)
+      placed.push_back(db.at(r.hypothesis.model).brep.transformed(r.hypothesis.T_world_model));
     if (view.empty()) T_world_cam = overviewPose(w, placed, config.camera.left, up);
     writeOverlay(overlay_path, w, placed, *projector, config.camera, T_world_cam);
 
     printRecognitions(found, w, db, surface, !params.use_table, view, up);
     fmt::print("{} hypotheses in {:.1f} ms ({})\n", found.size(), ms, projector->deviceName());
-    fmt::print("wrote {}\nwrote {} (world grey, each hypothesis in its colour)\n", out_path.string(), overlay_path.string());
+    fmt::print("wrote {}\nwrote {} (world grey, each hypothesis in its colour)\n", out_path.string(),
+               overlay_path.string());
   });
 }
 

@@ -21,7 +21,8 @@ recon::OrganizedCloud loadViewCloud(const std::string& cloud, const std::string&
   }
   if (!cloud.empty()) return recon::loadPcd(cloud);
   if (intrinsics.empty()) throw Error(fmt::format("{}: --depth needs --intrinsics K", who));
-  if (!(depth_scale_m > 0)) throw Error(fmt::format("{}: --depth needs a positive --depth-scale (metres per unit)", who));
+  if (!(depth_scale_m > 0))
+    throw Error(fmt::format("{}: --depth needs a positive --depth-scale (metres per unit)", who));
   const recon::DepthImage16 img = recon::loadDepthPng(depth);
   return recon::cloudFromDepth(img.data, img.width, img.height, recon::loadIntrinsics(intrinsics), depth_scale_m);
 }
@@ -39,11 +40,13 @@ void addReconstructCommand(CLI::App& app) {
   cmd->add_option("--depth", o.depth, "16-bit depth PNG (instead of a cloud)");
   cmd->add_option("--intrinsics", o.intrinsics, "3 x 3 matrix K in a text file, or a JSON file with K or fx/fy/cx/cy");
   cmd->add_option("--depth-scale", o.depth_scale_m, "metres per depth unit (0.001 for mm, 0.0001 for 0.1 mm)");
-  cmd->add_option("--pose", o.pose, "T_world_cam as four lines of four numbers; the B-Rep is then written in the world frame");
+  cmd->add_option("--pose", o.pose,
+                  "T_world_cam as four lines of four numbers; the B-Rep is then written in the world frame");
   cmd->add_option("--table", o.table, "table config JSON (plane and extent, world frame) to flag the working surface");
   cmd->add_option("--out", o.out, "B-Rep JSON to write")->required();
   cmd->add_option("--png", o.png_dir, "folder for a PNG of the segments over the depth image");
-  cmd->add_option("--params", o.params_file, "reconstruction parameters JSON (recon::toJson's document, any field optional)");
+  cmd->add_option("--params", o.params_file,
+                  "reconstruction parameters JSON (recon::toJson's document, any field optional)");
   cmd->add_option("--sigma-k", o.sigma_k_per_m, "depth noise growth: sigma(z) = sigma_min + k z^2 (1/m)")
       ->capture_default_str();
   cmd->callback([] {
@@ -54,24 +57,29 @@ void addReconstructCommand(CLI::App& app) {
     if (!o.table.empty()) table = recon::loadTableConfig(o.table);
     recon::ReconstructParams params;
     if (!o.params_file.empty()) params = recon::paramsFromJson(json::readFile(o.params_file), o.params_file);
-    if (o.sigma_k_per_m != recon::SegmentationParams{}.sigma_k_per_m) params.segmentation.sigma_k_per_m = o.sigma_k_per_m;
+    if (o.sigma_k_per_m != recon::SegmentationParams{}.sigma_k_per_m)
+      params.segmentation.sigma_k_per_m = o.sigma_k_per_m;
     const recon::ReconstructResult r = recon::reconstruct(cloud, params, table, T_world_cam);
     std::size_t with_neighbour = 0, working = 0;
     for (const auto& s : r.stats) {
       with_neighbour += s.neighbours > 0 ? 1 : 0;
       working += s.working_surface ? 1 : 0;
     }
-    fmt::print("reconstruct: {} x {} cloud -> {} faces ({} with neighbours, {} working surface), {} edges; "
-               "dropped {} small, {} invalid; coverage {:.1f} % of {} measured pixels ({} holes bridged); {:.1f} ms segmentation + "
-               "{:.1f} ms faces; frame: {}\n",
-               cloud.width, cloud.height, r.brep.faces().size(), with_neighbour, working, r.brep.numEdges(),
-               r.dropped_small, r.dropped_invalid, 100.0 * r.coverage, r.measured_px, r.bridged_px, r.segment_ms, r.faces_ms, T_world_cam ? "world" : "camera");
+    fmt::print(
+        "reconstruct: {} x {} cloud -> {} faces ({} with neighbours, {} working surface), {} edges; "
+        "dropped {} small, {} invalid; coverage {:.1f} % of {} measured pixels ({} holes bridged); {:.1f} ms "
+        "segmentation + "
+        "{:.1f} ms faces; frame: {}\n",
+        cloud.width, cloud.height, r.brep.faces().size(), with_neighbour, working, r.brep.numEdges(), r.dropped_small,
+        r.dropped_invalid, 100.0 * r.coverage, r.measured_px, r.bridged_px, r.segment_ms, r.faces_ms,
+        T_world_cam ? "world" : "camera");
     for (const auto& s : r.stats) {
       const auto& f = r.brep.face(s.id);
-      fmt::print("  face {:3}: {:7} px  area {:.4f} m2  rms {:.2f} mm  depth {:.2f} m  n=({:+.3f} {:+.3f} {:+.3f})  "
-                 "{} neighbours{}\n",
-                 s.id, s.pixel_count, f.area_m2, 1e3 * s.rms_m, s.mean_depth_m, f.plane.normal.x(), f.plane.normal.y(),
-                 f.plane.normal.z(), s.neighbours, s.working_surface ? "  [working surface]" : "");
+      fmt::print(
+          "  face {:3}: {:7} px  area {:.4f} m2  rms {:.2f} mm  depth {:.2f} m  n=({:+.3f} {:+.3f} {:+.3f})  "
+          "{} neighbours{}\n",
+          s.id, s.pixel_count, f.area_m2, 1e3 * s.rms_m, s.mean_depth_m, f.plane.normal.x(), f.plane.normal.y(),
+          f.plane.normal.z(), s.neighbours, s.working_surface ? "  [working surface]" : "");
     }
     const auto violations = r.brep.validate();
     if (!violations.empty()) throw Error(fmt::format("reconstruct: B-Rep is invalid: {}", violations.front().message));

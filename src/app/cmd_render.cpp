@@ -72,10 +72,14 @@ void addRenderCommand(CLI::App& app) {
     }
     std::size_t faces_seen = 0;
     for (auto c : p.face_pixels) faces_seen += c > 0 ? 1 : 0;
-    fmt::print("rendered {} faces on {} ({} x {}, {:.1f} ms incl. setup): {} pixels show a face, {} measurable, "
-               "{} faces measurable\n", b.faces().size(), device, p.width, p.height, ms, seen, measurable, faces_seen);
-    fmt::print("wrote {0}/face_id.png {0}/depth.png {0}/valid.png (valid: white measurable, red out of range, "
-               "orange grazing, blue stereo shadow, magenta too small)\n", out);
+    fmt::print(
+        "rendered {} faces on {} ({} x {}, {:.1f} ms incl. setup): {} pixels show a face, {} measurable, "
+        "{} faces measurable\n",
+        b.faces().size(), device, p.width, p.height, ms, seen, measurable, faces_seen);
+    fmt::print(
+        "wrote {0}/face_id.png {0}/depth.png {0}/valid.png (valid: white measurable, red out of range, "
+        "orange grazing, blue stereo shadow, magenta too small)\n",
+        out);
   });
 }
 

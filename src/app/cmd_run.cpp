@@ -16,20 +16,25 @@
 namespace facet::app {
 
 void addRunCommand(CLI::App& app) {
-  auto* cmd = app.add_subcommand("run", "Run a scenario (objects, views, changes) through the simulated N10 and the "
-                                        "pipeline; writes result.json, world.json and pictures per view");
-  static std::string scenario_path, out, calib, data, sensor = "n10", recognizer = "facet", pose_error = "none", registration = "on";
+  auto* cmd = app.add_subcommand("run",
+                                 "Run a scenario (objects, views, changes) through the simulated N10 and the "
+                                 "pipeline; writes result.json, world.json and pictures per view");
+  static std::string scenario_path, out, calib, data, sensor = "n10", recognizer = "facet", pose_error = "none",
+                                                      registration = "on";
   static std::uint64_t seed = 1;
   static bool cpu = false;
   cmd->add_option("scenario", scenario_path, "scenario JSON (docs/simulation.md)")->required();
   cmd->add_option("--out", out, "output folder")->required();
   cmd->add_option("--seed", seed, "sensor noise and recogniser seed")->capture_default_str();
-  cmd->add_option("--calib", calib, "calib folder (sim_n10.json, kuka_lwr4.json, hand_eye.json); found upwards by default");
-  cmd->add_option("--sensor", sensor, "simulated sensor: n10 (calib/sim_n10.json), consumer (calib/sim_consumer.json) or a "
-                                      "sim sensor JSON file")
+  cmd->add_option("--calib", calib,
+                  "calib folder (sim_n10.json, kuka_lwr4.json, hand_eye.json); found upwards by default");
+  cmd->add_option("--sensor", sensor,
+                  "simulated sensor: n10 (calib/sim_n10.json), consumer (calib/sim_consumer.json) or a "
+                  "sim sensor JSON file")
       ->capture_default_str();
-  cmd->add_option("--recognizer", recognizer, "whose hypotheses the tracker deletes by: facet (its recogniser stage) or oracle "
-                                              "(the simulated recogniser, from the ground truth); a scenario's \"recognizer\" overrides it")
+  cmd->add_option("--recognizer", recognizer,
+                  "whose hypotheses the tracker deletes by: facet (its recogniser stage) or oracle "
+                  "(the simulated recogniser, from the ground truth); a scenario's \"recognizer\" overrides it")
       ->capture_default_str()
       ->check(CLI::IsMember({"facet", "oracle"}));
   cmd->add_option("--data", data, "data folder with objects/ (found upwards by default; built-in objects otherwise)");
@@ -37,7 +42,8 @@ void addRunCommand(CLI::App& app) {
   addSimPoseOptions(cmd, pose_error, registration);
   cmd->callback([] {
     const sim::Scenario scenario = sim::loadScenario(scenario_path);
-    sim::RunParams params = sim::loadRunParams(calib.empty() ? sim::defaultCalibDir() : std::filesystem::path(calib), sensor);
+    sim::RunParams params =
+        sim::loadRunParams(calib.empty() ? sim::defaultCalibDir() : std::filesystem::path(calib), sensor);
     params.seed = seed;
     params.recognizer = sim::parseRecognizerKind(recognizer, "--recognizer");
     params.projector.backend = cpu ? gpu::Backend::kCpu : gpu::Backend::kVulkan;
@@ -62,8 +68,13 @@ void addRunCommand(CLI::App& app) {
                sim::describeRecognition(r.recognition()));
     fmt::print("{}\n", sim::describePoseError(r.pose_error));
     fmt::print("{}\n", verdict(r));
-    report::Page page{fmt::format("facet run: {}", r.name), {{"scenario", scenario_path}, {"seed", std::to_string(seed)},
-                      {"sensor", params.sensor.name}, {"device", runner.deviceName()}}, {}, {}};
+    report::Page page{fmt::format("facet run: {}", r.name),
+                      {{"scenario", scenario_path},
+                       {"seed", std::to_string(seed)},
+                       {"sensor", params.sensor.name},
+                       {"device", runner.deviceName()}},
+                      {},
+                      {}};
     page.scenarios.push_back({"result.json", "", scenario.description, r.name, "", report::worldMesh(r)});
     const auto html = report::write(dir, page, {{"result.json", nlohmann::json::parse(result_json)}});
     fmt::print("wrote {0}/result.json, {0}/world.json and pictures under {0}/{1}/\n", out, r.name);

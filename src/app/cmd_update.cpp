@@ -18,10 +18,11 @@ namespace facet::app {
 
 void addUpdateCommand(CLI::App& app) {
   auto* cmd = app.add_subcommand("update", "Integrate one view into a world model (classify, merge, delete)");
-  static std::string world, current, pose, hypotheses, objects, policy = "paper", calib = "calib/ensenso_n10.json",
-                     out, report, png, intrinsics, size, state;
-  cmd->add_option("--world", world, "world model B-Rep JSON, or a tracker state file (facet track --state, --state "
-                                    "here): then the face history and hypotheses go on from it")
+  static std::string world, current, pose, hypotheses, objects, policy = "paper", calib = "calib/ensenso_n10.json", out,
+                                                                report, png, intrinsics, size, state;
+  cmd->add_option("--world", world,
+                  "world model B-Rep JSON, or a tracker state file (facet track --state, --state "
+                  "here): then the face history and hypotheses go on from it")
       ->required();
   cmd->add_option("--current", current, "current view B-Rep JSON (world frame)")->required();
   cmd->add_option("--pose", pose, "T_world_cam: 4 lines of 4 numbers")->required();
@@ -35,8 +36,9 @@ void addUpdateCommand(CLI::App& app) {
   cmd->add_option("--out", out, "updated world model B-Rep JSON")->required();
   cmd->add_option("--report", report, "view report JSON")->required();
   cmd->add_option("--png", png, "folder for the classification overlay");
-  cmd->add_option("--state", state, "also write the whole tracker state here (world, face history, hypotheses), for the "
-                                    "next view's --world");
+  cmd->add_option("--state", state,
+                  "also write the whole tracker state here (world, face history, hypotheses), for the "
+                  "next view's --world");
   static RegistrationOptions reg;
   addRegistrationOptions(cmd, reg);
   cmd->callback([] {
@@ -45,7 +47,8 @@ void addUpdateCommand(CLI::App& app) {
     config.sensor = sensorFromOptions(intrinsics.empty() ? calib : "", intrinsics, size, "update");
     config.update.policy = update::deletionPolicyFromString(policy);
     brep::ObjectDatabase db = objects.empty() ? brep::ObjectDatabase{} : brep::ObjectDatabase::load(objects);
-    const std::vector<scene::Hypothesis> hyps = hypotheses.empty() ? std::vector<scene::Hypothesis>{} : scene::loadHypotheses(hypotheses);
+    const std::vector<scene::Hypothesis> hyps =
+        hypotheses.empty() ? std::vector<scene::Hypothesis>{} : scene::loadHypotheses(hypotheses);
     SceneTracker tracker(config, std::move(db));
     tracker.load(world);
     const std::size_t faces_before = tracker.world().faces().size();

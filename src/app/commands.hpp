@@ -17,8 +17,8 @@ void addCalibrateCommand(CLI::App& app);
 void addReconstructCommand(CLI::App& app);
 void addRenderCommand(CLI::App& app);
 void addClassifyCommand(CLI::App& app);
-void addRunCommand(CLI::App& app);   // sim
-void addEvalCommand(CLI::App& app);  // sim
+void addRunCommand(CLI::App& app);      // sim
+void addEvalCommand(CLI::App& app);     // sim
 void addExploreCommand(CLI::App& app);  // sim
 void addUpdateCommand(CLI::App& app);
 void addTrackCommand(CLI::App& app);
@@ -31,8 +31,8 @@ sensor::PinholeCamera readIntrinsics(const std::string& path, const std::string&
 /// The sensor a command projects with: the sensor file (camera + limits), with the camera replaced by
 /// `intrinsics` (K, as readIntrinsics reads it, and `size`) where given; without a sensor file the
 /// N10's nominal limits. Throws facet::Error naming `who` for --intrinsics without --size.
-sensor::SensorConfig sensorFromOptions(const std::string& sensor_file, const std::string& intrinsics, const std::string& size,
-                                       const char* who);
+sensor::SensorConfig sensorFromOptions(const std::string& sensor_file, const std::string& intrinsics,
+                                       const std::string& size, const char* who);
 
 /// One view's measurement as `facet reconstruct` and `facet classify` take it: an organized cloud
 /// (PCD, camera frame) or a 16-bit depth PNG with its intrinsics file (K, as `recon::loadIntrinsics`

@@ -37,9 +37,10 @@ void addRegistrationOptions(CLI::App* cmd, RegistrationOptions& options) {
 }
 
 void addSimPoseOptions(CLI::App* cmd, std::string& pose_error, std::string& registration) {
-  cmd->add_option("--pose-error", pose_error, "camera pose facet is given: none (the true one) or robot (what the arm reports: "
-                                              "perturbed DH table, encoder noise, a calibrated hand-eye X; the sensor still "
-                                              "captures at the true pose); a scenario's \"pose_error\" overrides it")
+  cmd->add_option("--pose-error", pose_error,
+                  "camera pose facet is given: none (the true one) or robot (what the arm reports: "
+                  "perturbed DH table, encoder noise, a calibrated hand-eye X; the sensor still "
+                  "captures at the true pose); a scenario's \"pose_error\" overrides it")
       ->capture_default_str()
       ->check(CLI::IsMember({"none", "robot"}));
   cmd->add_option("--registration", registration, "view-to-world registration in the tracker: on or off")

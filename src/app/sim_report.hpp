@@ -33,13 +33,14 @@ inline std::string describeSet(const char* name, const std::vector<brep::FaceId>
 inline std::string describeView(const sim::ViewResult& v) {
   std::string false_removals;
   for (const auto& f : v.false_removals) false_removals += fmt::format(" {}({})", f.face, f.owner);
-  return fmt::format("view {} ({}): {} points, C {} faces; {}; {}; {}; {}; deleted {} (false removals {}{}), world {} -> {} "
-                     "faces; {:.0f} ms",
-                     v.view, v.label, v.cloud_points, v.current_faces, describeSet("A", v.added, v.owners_current),
-                     describeSet("V", v.validated, v.owners_world), describeSet("R", v.removed, v.owners_world),
-                     describeSet("O", v.occluded, v.owners_world), v.deleted, v.false_removals.size(),
-                     false_removals.empty() ? "" : ":" + false_removals, v.world_faces_before, v.world_faces_after,
-                     v.timings.pipeline_ms);
+  return fmt::format(
+      "view {} ({}): {} points, C {} faces; {}; {}; {}; {}; deleted {} (false removals {}{}), world {} -> {} "
+      "faces; {:.0f} ms",
+      v.view, v.label, v.cloud_points, v.current_faces, describeSet("A", v.added, v.owners_current),
+      describeSet("V", v.validated, v.owners_world), describeSet("R", v.removed, v.owners_world),
+      describeSet("O", v.occluded, v.owners_world), v.deleted, v.false_removals.size(),
+      false_removals.empty() ? "" : ":" + false_removals, v.world_faces_before, v.world_faces_after,
+      v.timings.pipeline_ms);
 }
 
 /// "hypotheses after: precision ...; 3 box_flat: right, 1.2 mm 0.4 deg (o2); ...".

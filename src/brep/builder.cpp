@@ -92,7 +92,8 @@ CheckedFace checkFace(const FaceInput& in, std::size_t index, const BuildParams&
     for (const auto& p : loop) {
       if (!finite(p)) {
         throw faceError(
-            fmt::format("{}: {} has a NaN, infinite or out-of-range (beyond ±10 km) coordinate", name, what), in.id, hole);
+            fmt::format("{}: {} has a NaN, infinite or out-of-range (beyond ±10 km) coordinate", name, what), in.id,
+            hole);
       }
     }
     auto cleaned = cleanLoop(loop, 0.0);
@@ -157,7 +158,8 @@ CheckedFace checkFace(const FaceInput& in, std::size_t index, const BuildParams&
   }
   if (area(polygon) < params.min_area_m2) {
     throw faceError(
-        fmt::format("{}: area {:.3g} m² is below the minimum {:.3g} m²", name, area(polygon), params.min_area_m2), in.id);
+        fmt::format("{}: area {:.3g} m² is below the minimum {:.3g} m²", name, area(polygon), params.min_area_m2),
+        in.id);
   }
   return out;
 }
@@ -201,8 +203,8 @@ class Welder {
   // 64-bit cells: coordinates up to ±10 km over a 1e-9 m tolerance stay far inside the range.
   Cell cell(const Eigen::Vector3d& p) const { return (p * inv_cell_).array().floor().cast<std::int64_t>().matrix(); }
   static std::uint64_t key(const Cell& c) {  // cells whose keys collide share a bucket; add() checks distances
-    return (static_cast<std::uint64_t>(c.x()) & 0x1FFFFFu) << 42 | (static_cast<std::uint64_t>(c.y()) & 0x1FFFFFu) << 21 |
-           (static_cast<std::uint64_t>(c.z()) & 0x1FFFFFu);
+    return (static_cast<std::uint64_t>(c.x()) & 0x1FFFFFu) << 42 |
+           (static_cast<std::uint64_t>(c.y()) & 0x1FFFFFu) << 21 | (static_cast<std::uint64_t>(c.z()) & 0x1FFFFFu);
   }
   double tol_;
   double inv_cell_;
@@ -212,8 +214,7 @@ class Welder {
 
 // Inserts into each loop edge the vertices lying on it (T-junctions), so that the neighbouring
 // face's shorter edges find twins. Vertices are searched by x through a sorted index.
-void splitTJunctions(const std::vector<Eigen::Vector3d>& vertices, std::vector<std::vector<Index>>& loops,
-                     double tol) {
+void splitTJunctions(const std::vector<Eigen::Vector3d>& vertices, std::vector<std::vector<Index>>& loops, double tol) {
   if (tol <= 0) return;
   std::vector<Index> by_x(vertices.size());
   for (std::size_t i = 0; i < by_x.size(); ++i) by_x[i] = static_cast<Index>(i);
@@ -235,9 +236,8 @@ void splitTJunctions(const std::vector<Eigen::Vector3d>& vertices, std::vector<s
       if (len2 <= 0) continue;
       const double lo = std::min(a.x(), b.x()) - tol;
       const double hi = std::max(a.x(), b.x()) + tol;
-      auto first = std::lower_bound(by_x.begin(), by_x.end(), lo, [&](Index v, double x) {
-        return vertices[static_cast<std::size_t>(v)].x() < x;
-      });
+      auto first = std::lower_bound(by_x.begin(), by_x.end(), lo,
+                                    [&](Index v, double x) { return vertices[static_cast<std::size_t>(v)].x() < x; });
       hits.clear();
       for (auto it = first; it != by_x.end() && vertices[static_cast<std::size_t>(*it)].x() <= hi; ++it) {
         const Index v = *it;

@@ -37,7 +37,8 @@ ObjectDatabase loadIndexed(const std::filesystem::path& folder) {
     const auto path = folder / (name + ".json");
     BRep model = load(path);
     const auto violations = model.validate();
-    if (!violations.empty()) throw Error(fmt::format("{}: invalid B-Rep: {}", path.string(), violations.front().message));
+    if (!violations.empty())
+      throw Error(fmt::format("{}: invalid B-Rep: {}", path.string(), violations.front().message));
     if (db.find(name) != nullptr) throw Error(fmt::format("{}: model '{}' is listed twice", ctx, name));
     db.add(ObjectModel::fromBRep(std::move(name), std::move(model), std::move(description), curved));
   }
@@ -76,20 +77,25 @@ ObjectDatabase ObjectDatabase::load(const std::filesystem::path& folder) {
     throw Error(fmt::format("object database: {} is not a folder", folder.string()), ErrorCode::kInvalidFile);
   }
   // The messages name the file; a value its checks refused makes it a file that cannot be read.
-  return core::asFileError([&] { return std::filesystem::exists(folder / kIndexFile) ? loadIndexed(folder) : loadPlainFiles(folder); });
+  return core::asFileError(
+      [&] { return std::filesystem::exists(folder / kIndexFile) ? loadIndexed(folder) : loadPlainFiles(folder); });
 }
 
 void ObjectDatabase::save(const std::filesystem::path& folder) const {
   std::filesystem::create_directories(folder);
   nlohmann::json index;
   index["format"] = "facet.objects/1";
-  index["comment"] = "Object database of the simulation (facet::sim::builtinObjects). One B-Rep file per object, "
-                     "named by the object; object frame: resting on z = 0, metres.";
+  index["comment"] =
+      "Object database of the simulation (facet::sim::builtinObjects). One B-Rep file per object, "
+      "named by the object; object frame: resting on z = 0, metres.";
   index["objects"] = nlohmann::json::array();
   for (const auto& m : models_) {
     brep::save(m.brep, folder / (m.name + ".json"));
-    nlohmann::json entry = {{"name", m.name}, {"description", m.description}, {"faces", m.brep.faces().size()},
-                            {"radius_m", m.radius_m}, {"height_m", m.height_m}};
+    nlohmann::json entry = {{"name", m.name},
+                            {"description", m.description},
+                            {"faces", m.brep.faces().size()},
+                            {"radius_m", m.radius_m},
+                            {"height_m", m.height_m}};
     if (m.curved) entry["curved"] = true;  // only where set: the polyhedral objects' entries stay as they were
     index["objects"].push_back(entry);
   }
@@ -98,7 +104,8 @@ void ObjectDatabase::save(const std::filesystem::path& folder) const {
 
 void ObjectDatabase::add(ObjectModel model) {
   if (model.name.empty()) throw Error("object database: a model needs a name");
-  if (by_name_.contains(model.name)) throw Error(fmt::format("object database: model '{}' is there already", model.name));
+  if (by_name_.contains(model.name))
+    throw Error(fmt::format("object database: model '{}' is there already", model.name));
   by_name_.emplace(model.name, models_.size());
   models_.push_back(std::move(model));
 }

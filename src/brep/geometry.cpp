@@ -57,7 +57,8 @@ void fillFacePolygon(const BRep& brep, Index face_index, FacePolygon& out, std::
   const Face& face = brep.faces()[static_cast<std::size_t>(face_index)];
   const Loop& outer = brep.loops()[static_cast<std::size_t>(face.outer)];
   const Eigen::Vector3d& first =
-      brep.vertices()[static_cast<std::size_t>(brep.halfedges()[static_cast<std::size_t>(outer.halfedge)].origin)].position;
+      brep.vertices()[static_cast<std::size_t>(brep.halfedges()[static_cast<std::size_t>(outer.halfedge)].origin)]
+          .position;
   out.frame = PlaneFrame::of(face.plane, first);
   ringInPlane(brep, face.outer, out.frame, out.polygon.outer);
   auto& holes = out.polygon.holes;

@@ -111,7 +111,8 @@ Document parseDocument(const std::string& text, const BuildParams& params) {
   std::vector<Eigen::Vector3d>& vertices = doc.vertices;
   const auto& jv = json::field(j, "vertices", ctx);
   if (!jv.is_array()) throw Error(fmt::format("{}: 'vertices' must be an array", ctx), ErrorCode::kInvalidFile);
-  for (std::size_t i = 0; i < jv.size(); ++i) vertices.push_back(json::toVector3(jv[i], fmt::format("{}: vertex {}", ctx, i)));
+  for (std::size_t i = 0; i < jv.size(); ++i)
+    vertices.push_back(json::toVector3(jv[i], fmt::format("{}: vertex {}", ctx, i)));
   std::vector<BRep::IndexedFace>& faces = doc.faces;
   const auto& jfs = json::field(j, "faces", ctx);
   if (!jfs.is_array()) throw Error(fmt::format("{}: 'faces' must be an array", ctx), ErrorCode::kInvalidFile);
@@ -175,12 +176,33 @@ std::array<std::uint8_t, 3> faceColor(FaceId id) {
   const double p = v * (1 - s), q = v * (1 - s * frac), t = v * (1 - s * (1 - frac));
   double r = v, g = t, b = p;
   switch (sector) {
-    case 1: r = q; g = v; b = p; break;
-    case 2: r = p; g = v; b = t; break;
-    case 3: r = p; g = q; b = v; break;
-    case 4: r = t; g = p; b = v; break;
-    case 5: r = v; g = p; b = q; break;
-    default: break;
+    case 1:
+      r = q;
+      g = v;
+      b = p;
+      break;
+    case 2:
+      r = p;
+      g = v;
+      b = t;
+      break;
+    case 3:
+      r = p;
+      g = q;
+      b = v;
+      break;
+    case 4:
+      r = t;
+      g = p;
+      b = v;
+      break;
+    case 5:
+      r = v;
+      g = p;
+      b = q;
+      break;
+    default:
+      break;
   }
   auto byte = [](double x) { return static_cast<std::uint8_t>(std::lround(x * 255.0)); };
   return {byte(r), byte(g), byte(b)};

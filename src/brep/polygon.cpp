@@ -72,8 +72,8 @@ std::vector<Polygon2> execute(ClipperLib::ClipType type, const ClipperLib::Paths
 double cross(const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() * b.y() - a.y() * b.x(); }
 
 bool onSegment(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Vector2d& q) {
-  return std::min(a.x(), b.x()) <= q.x() && q.x() <= std::max(a.x(), b.x()) &&
-         std::min(a.y(), b.y()) <= q.y() && q.y() <= std::max(a.y(), b.y());
+  return std::min(a.x(), b.x()) <= q.x() && q.x() <= std::max(a.x(), b.x()) && std::min(a.y(), b.y()) <= q.y() &&
+         q.y() <= std::max(a.y(), b.y());
 }
 
 bool segmentsIntersect(const Eigen::Vector2d& p1, const Eigen::Vector2d& p2, const Eigen::Vector2d& q1,

@@ -42,8 +42,7 @@ void addWalls(const Ring2& ring, double h, const Eigen::Isometry3d& T, std::vect
 
 }  // namespace
 
-std::vector<FaceInput> prism(const Polygon2& footprint, double height_m, const Eigen::Isometry3d& T,
-                             bool with_bottom) {
+std::vector<FaceInput> prism(const Polygon2& footprint, double height_m, const Eigen::Isometry3d& T, bool with_bottom) {
   if (!(height_m > 0)) throw Error(fmt::format("prism: height {} m must be positive", height_m));
   if (footprint.outer.size() < 3) throw Error("prism: footprint needs at least 3 vertices");
   Polygon2 fp{oriented(footprint.outer, true), {}};
@@ -89,17 +88,17 @@ Ring2 regularPolygon(int sides, double r) {
 Ring2 rectangle(double x, double y) { return {{-x / 2, -y / 2}, {x / 2, -y / 2}, {x / 2, y / 2}, {-x / 2, y / 2}}; }
 
 Ring2 lShape(double w, double d, double t) {
-  return {{-w / 2, -d / 2}, {w / 2, -d / 2}, {w / 2, -d / 2 + t}, {-w / 2 + t, -d / 2 + t}, {-w / 2 + t, d / 2},
-          {-w / 2, d / 2}};
+  return {{-w / 2, -d / 2},         {w / 2, -d / 2},     {w / 2, -d / 2 + t},
+          {-w / 2 + t, -d / 2 + t}, {-w / 2 + t, d / 2}, {-w / 2, d / 2}};
 }
 
 Ring2 tShape(double w, double d, double t) {
-  return {{-t / 2, -d / 2}, {t / 2, -d / 2}, {t / 2, d / 2 - t}, {w / 2, d / 2 - t},
+  return {{-t / 2, -d / 2}, {t / 2, -d / 2}, {t / 2, d / 2 - t},  {w / 2, d / 2 - t},
           {w / 2, d / 2},   {-w / 2, d / 2}, {-w / 2, d / 2 - t}, {-t / 2, d / 2 - t}};
 }
 
 Ring2 uShape(double w, double d, double t) {
-  return {{-w / 2, -d / 2},    {w / 2, -d / 2},    {w / 2, d / 2},      {w / 2 - t, d / 2},
+  return {{-w / 2, -d / 2},        {w / 2, -d / 2},          {w / 2, d / 2},      {w / 2 - t, d / 2},
           {w / 2 - t, -d / 2 + t}, {-w / 2 + t, -d / 2 + t}, {-w / 2 + t, d / 2}, {-w / 2, d / 2}};
 }
 
@@ -142,8 +141,7 @@ std::vector<TableObject> sampleObjects() {
   objects.push_back({Polygon2{rectangle(0.10, 0.10), {}}, 0.25, 0.05, -0.15, -0.5, std::nullopt});
   objects.push_back({Polygon2{rectangle(0.30, 0.08), {}}, 0.06, 0.30, 0.20, 0.0, std::nullopt});
   objects.push_back({Polygon2{lShape(0.16, 0.12, 0.05), {}}, 0.08, -0.35, -0.22, 1.0, std::nullopt});
-  objects.push_back({Polygon2{rectangle(0.16, 0.16), {rectangle(0.08, 0.08)}}, 0.05, 0.35, -0.15, 0.2,
-                     std::nullopt});
+  objects.push_back({Polygon2{rectangle(0.16, 0.16), {rectangle(0.08, 0.08)}}, 0.05, 0.35, -0.15, 0.2, std::nullopt});
   return objects;
 }
 

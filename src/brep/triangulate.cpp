@@ -30,8 +30,7 @@ void GLAPIENTRY onVertex(void* vertex, void* data) {
     state->pending_count = 0;
   }
 }
-void GLAPIENTRY onCombine(GLdouble coords[3], void* /*vertex_data*/[4], GLfloat /*weight*/[4], void** out,
-                          void* data) {
+void GLAPIENTRY onCombine(GLdouble coords[3], void* /*vertex_data*/[4], GLfloat /*weight*/[4], void** out, void* data) {
   auto* state = static_cast<TessState*>(data);
   state->out->points.emplace_back(coords[0], coords[1]);
   *out = reinterpret_cast<void*>(static_cast<std::uintptr_t>(state->out->points.size() - 1));

@@ -40,41 +40,41 @@ Eigen::Matrix3d projectToRotation(const Eigen::Matrix3d& m) {
 // Messages name the fields as the observation file spells them (fx_px, ...).
 void validateIntrinsics(const sensor::PinholeCamera& c, const char* which) {
   if (!(c.fx > 0.0) || !(c.fy > 0.0) || !std::isfinite(c.fx) || !std::isfinite(c.fy))
-    throw Error(fmt::format("camera {}: focal lengths fx_px={}, fy_px={} must be > 0", which,
-                            c.fx, c.fy));
+    throw Error(fmt::format("camera {}: focal lengths fx_px={}, fy_px={} must be > 0", which, c.fx, c.fy));
   if (c.width <= 0 || c.height <= 0)
-    throw Error(fmt::format("camera {}: image size {}×{} must be positive", which, c.width,
-                            c.height));
+    throw Error(fmt::format("camera {}: image size {}×{} must be positive", which, c.width, c.height));
   if (!std::isfinite(c.cx) || !std::isfinite(c.cy))
     throw Error(fmt::format("camera {}: principal point is not finite", which));
 }
 
-void validateDots(const std::vector<Eigen::Vector2d>& dots, const std::vector<bool>& seen,
-                  std::size_t expected, std::size_t view, const char* which) {
+void validateDots(const std::vector<Eigen::Vector2d>& dots, const std::vector<bool>& seen, std::size_t expected,
+                  std::size_t view, const char* which) {
   if (dots.size() != expected)
-    throw Error(fmt::format("view {}: {} {} dots given, plate has {} (an unseen dot is still an "
-                            "entry, marked unseen)", view, dots.size(), which, expected));
+    throw Error(
+        fmt::format("view {}: {} {} dots given, plate has {} (an unseen dot is still an "
+                    "entry, marked unseen)",
+                    view, dots.size(), which, expected));
   if (!seen.empty() && seen.size() != expected)
     throw Error(fmt::format("view {}: {} {} seen flags for {} dots", view, seen.size(), which, expected));
   std::size_t n_seen = 0;
   for (std::size_t k = 0; k < dots.size(); ++k) {
     if (!dotSeen(seen, k)) continue;
     ++n_seen;
-    if (!dots[k].allFinite())
-      throw Error(fmt::format("view {}: {} dot {} is not finite", view, which, k));
+    if (!dots[k].allFinite()) throw Error(fmt::format("view {}: {} dot {} is not finite", view, which, k));
   }
   if (n_seen < kMinSeenDots)
-    throw Error(fmt::format("view {}: {} {} dots seen, at least {} needed", view, n_seen, which,
-                            kMinSeenDots));
+    throw Error(fmt::format("view {}: {} {} dots seen, at least {} needed", view, n_seen, which, kMinSeenDots));
 }
 
 // Reprojection residual of one dot through base → flange → camera → (left or right) sensor.
 // Unknowns: q_base_plate, t_base_plate, q_flange_cam, t_flange_cam (Eigen quaternions x,y,z,w).
 struct DotResidual {
-  DotResidual(const Eigen::Vector3d& p_plate, const Eigen::Vector2d& dot_px,
-              const sensor::PinholeCamera& camera, const Eigen::Isometry3d& T_flange_base,
-              const Eigen::Isometry3d& T_sensor_cam)
-      : p_plate_(p_plate), dot_px_(dot_px), camera_(camera), T_flange_base_(T_flange_base),
+  DotResidual(const Eigen::Vector3d& p_plate, const Eigen::Vector2d& dot_px, const sensor::PinholeCamera& camera,
+              const Eigen::Isometry3d& T_flange_base, const Eigen::Isometry3d& T_sensor_cam)
+      : p_plate_(p_plate),
+        dot_px_(dot_px),
+        camera_(camera),
+        T_flange_base_(T_flange_base),
         T_sensor_cam_(T_sensor_cam) {}
 
   template <typename T>
@@ -94,8 +94,7 @@ struct DotResidual {
   static Eigen::Matrix<T, 3, 1> transformConst(const Eigen::Isometry3d& A, const Eigen::Matrix<T, 3, 1>& p) {
     Eigen::Matrix<T, 3, 1> out;
     for (int i = 0; i < 3; ++i)
-      out[i] = A.linear()(i, 0) * p[0] + A.linear()(i, 1) * p[1] + A.linear()(i, 2) * p[2] +
-               A.translation()[i];
+      out[i] = A.linear()(i, 0) * p[0] + A.linear()(i, 1) * p[1] + A.linear()(i, 2) * p[2] + A.translation()[i];
     return out;
   }
 
@@ -168,11 +167,11 @@ class DotCostAnalytic final : public ceres::SizedCostFunction<2, 4, 3, 4, 3> {
     residuals[1] = r_.camera_.fy * ps.y() * iz + r_.camera_.cy - r_.dot_px_.y();
     if (jacobians == nullptr) return true;
     Eigen::Matrix<double, 2, 3> Jp;
-    Jp << r_.camera_.fx * iz, 0.0, -r_.camera_.fx * ps.x() * iz * iz,
-          0.0, r_.camera_.fy * iz, -r_.camera_.fy * ps.y() * iz * iz;
-    const Eigen::Matrix<double, 2, 3> J_cam = Jp * S;                    // ∂r/∂p_cam
-    const Eigen::Matrix<double, 2, 3> J_d = J_cam * R_fc.transpose();   // ∂r/∂d
-    const Eigen::Matrix<double, 2, 3> J_base = J_d * A;                 // ∂r/∂p_base
+    Jp << r_.camera_.fx * iz, 0.0, -r_.camera_.fx * ps.x() * iz * iz, 0.0, r_.camera_.fy * iz,
+        -r_.camera_.fy * ps.y() * iz * iz;
+    const Eigen::Matrix<double, 2, 3> J_cam = Jp * S;                  // ∂r/∂p_cam
+    const Eigen::Matrix<double, 2, 3> J_d = J_cam * R_fc.transpose();  // ∂r/∂d
+    const Eigen::Matrix<double, 2, 3> J_base = J_d * A;                // ∂r/∂p_base
     if (jacobians[0] != nullptr) {
       Eigen::Map<Eigen::Matrix<double, 2, 4, Eigen::RowMajor>> J(jacobians[0]);
       J = J_base * rotateJacobian(q_bp.vec(), q_bp.w(), r_.p_plate_);
@@ -196,13 +195,12 @@ class DotCostAnalytic final : public ceres::SizedCostFunction<2, 4, 3, 4, 3> {
 
  private:
   // ∂(R(u, w) v)/∂(u, w), columns in Eigen's coefficient order (x, y, z, w).
-  static Eigen::Matrix<double, 3, 4> rotateJacobian(const Eigen::Vector3d& u, double w,
-                                                    const Eigen::Vector3d& v) {
+  static Eigen::Matrix<double, 3, 4> rotateJacobian(const Eigen::Vector3d& u, double w, const Eigen::Vector3d& v) {
     Eigen::Matrix3d vx;
     vx << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
     Eigen::Matrix<double, 3, 4> J;
-    J.leftCols<3>() = 2.0 * (-w * vx + u.dot(v) * Eigen::Matrix3d::Identity() + u * v.transpose() -
-                             2.0 * v * u.transpose());
+    J.leftCols<3>() =
+        2.0 * (-w * vx + u.dot(v) * Eigen::Matrix3d::Identity() + u * v.transpose() - 2.0 * v * u.transpose());
     J.col(3) = 2.0 * u.cross(v);
     return J;
   }
@@ -231,16 +229,19 @@ struct BuiltProblem {
 
 ceres::LossFunction* makeLoss(const HandEyeParams& p) {
   switch (p.loss) {
-    case RobustLoss::kHuber: return new ceres::HuberLoss(p.loss_scale_px);
-    case RobustLoss::kCauchy: return new ceres::CauchyLoss(p.loss_scale_px);
-    case RobustLoss::kNone: break;
+    case RobustLoss::kHuber:
+      return new ceres::HuberLoss(p.loss_scale_px);
+    case RobustLoss::kCauchy:
+      return new ceres::CauchyLoss(p.loss_scale_px);
+    case RobustLoss::kNone:
+      break;
   }
   return nullptr;
 }
 
 BuiltProblem buildProblem(const HandEyeObservations& obs, const HandEyeParams& params,
-                          const std::vector<Eigen::Isometry3d>& T_base_flange,
-                          const std::vector<bool>& use_view, Unknowns& u) {
+                          const std::vector<Eigen::Isometry3d>& T_base_flange, const std::vector<bool>& use_view,
+                          Unknowns& u) {
   BuiltProblem b;
   ceres::Problem::Options po;
   po.manifold_ownership = ceres::TAKE_OWNERSHIP;
@@ -270,9 +271,8 @@ BuiltProblem buildProblem(const HandEyeObservations& obs, const HandEyeParams& p
           id = problem.AddResidualBlock(cost, makeLoss(params), blocks);
         } else {
           auto* cost = new DotCostAnalytic(res);
-          id = problem.AddResidualBlock(cost, makeLoss(params), u.q_base_plate.coeffs().data(),
-                                        u.t_base_plate.data(), u.q_flange_cam.coeffs().data(),
-                                        u.t_flange_cam.data());
+          id = problem.AddResidualBlock(cost, makeLoss(params), u.q_base_plate.coeffs().data(), u.t_base_plate.data(),
+                                        u.q_flange_cam.coeffs().data(), u.t_flange_cam.data());
         }
         b.residuals.push_back({v, id});
         b.num_residuals += 2;
@@ -313,8 +313,8 @@ void solve(ceres::Problem& problem, const HandEyeParams& params, int& iterations
 }
 
 // Raw (non-robust) squared residual sums per view.
-std::vector<double> perViewRms(ceres::Problem& problem, const std::vector<ResidualRef>& refs,
-                               std::size_t num_views, std::vector<int>& counts, double& ssr) {
+std::vector<double> perViewRms(ceres::Problem& problem, const std::vector<ResidualRef>& refs, std::size_t num_views,
+                               std::vector<int>& counts, double& ssr) {
   std::vector<double> sum(num_views, 0.0);
   counts.assign(num_views, 0);
   ssr = 0.0;
@@ -335,8 +335,7 @@ std::vector<double> perViewRms(ceres::Problem& problem, const std::vector<Residu
 
 // Same RMS for every view (outliers included) straight from the functor, without a problem.
 std::vector<double> perViewRmsAll(const HandEyeObservations& obs, const HandEyeParams& params,
-                                  const std::vector<Eigen::Isometry3d>& T_base_flange,
-                                  const Unknowns& u);
+                                  const std::vector<Eigen::Isometry3d>& T_base_flange, const Unknowns& u);
 
 }  // namespace
 
@@ -349,8 +348,8 @@ std::vector<Eigen::Vector3d> plateDots(const DotPlate& plate) {
   dots.reserve(static_cast<std::size_t>(plate.rows * plate.cols));
   for (int r = 0; r < plate.rows; ++r)
     for (int c = 0; c < plate.cols; ++c)
-      dots.emplace_back((c - 0.5 * (plate.cols - 1)) * plate.spacing_m,
-                        (r - 0.5 * (plate.rows - 1)) * plate.spacing_m, 0.0);
+      dots.emplace_back((c - 0.5 * (plate.cols - 1)) * plate.spacing_m, (r - 0.5 * (plate.rows - 1)) * plate.spacing_m,
+                        0.0);
   return dots;
 }
 
@@ -358,11 +357,13 @@ void validatePlate(const DotPlate& plate) {
   plateDots(plate);
   auto positive = [](double v) { return v > 0.0 && std::isfinite(v); };
   if (!positive(plate.dot_diameter_m) || !positive(plate.marker_diameter_m))
-    throw Error(fmt::format("plate: dot diameters {} m (plain) and {} m (marker) must be > 0",
-                            plate.dot_diameter_m, plate.marker_diameter_m));
+    throw Error(fmt::format("plate: dot diameters {} m (plain) and {} m (marker) must be > 0", plate.dot_diameter_m,
+                            plate.marker_diameter_m));
   if (plate.marker_diameter_m < plate.dot_diameter_m || plate.marker_diameter_m >= plate.spacing_m)
-    throw Error(fmt::format("plate: marker diameter {} m must lie between the plain dots' {} m and the "
-                            "spacing {} m", plate.marker_diameter_m, plate.dot_diameter_m, plate.spacing_m));
+    throw Error(
+        fmt::format("plate: marker diameter {} m must lie between the plain dots' {} m and the "
+                    "spacing {} m",
+                    plate.marker_diameter_m, plate.dot_diameter_m, plate.spacing_m));
   if (!(plate.border_m >= 0.5 * plate.marker_diameter_m) || !std::isfinite(plate.border_m))
     throw Error(fmt::format("plate: border {} m must hold half a marker ({} m)", plate.border_m,
                             0.5 * plate.marker_diameter_m));
@@ -371,10 +372,9 @@ void validatePlate(const DotPlate& plate) {
     throw Error(fmt::format("plate: code has {} rows, the plate {}", plate.code.size(), plate.rows));
   for (std::size_t r = 0; r < plate.code.size(); ++r) {
     const std::string& row = plate.code[r];
-    if (row.size() != static_cast<std::size_t>(plate.cols) ||
-        row.find_first_not_of("O.") != std::string::npos)
-      throw Error(fmt::format("plate: code row {} '{}' must be {} characters of 'O' (marker) and '.'",
-                              r, row, plate.cols));
+    if (row.size() != static_cast<std::size_t>(plate.cols) || row.find_first_not_of("O.") != std::string::npos)
+      throw Error(
+          fmt::format("plate: code row {} '{}' must be {} characters of 'O' (marker) and '.'", r, row, plate.cols));
   }
 }
 
@@ -384,8 +384,7 @@ void validateObservations(const HandEyeObservations& obs) {
   validateIntrinsics(obs.camera.right, "right");
   validatePlate(obs.plate);
   const std::size_t n_dots = plateDots(obs.plate).size();
-  if (obs.views.size() < 3)
-    throw Error(fmt::format("hand-eye: {} views given, at least 3 needed", obs.views.size()));
+  if (obs.views.size() < 3) throw Error(fmt::format("hand-eye: {} views given, at least 3 needed", obs.views.size()));
   for (std::size_t v = 0; v < obs.views.size(); ++v) {
     const HandEyeView& view = obs.views[v];
     robot::checkJointLimits(obs.robot, view.q_rad, fmt::format("view {}", v));
@@ -397,8 +396,7 @@ void validateObservations(const HandEyeObservations& obs) {
 Eigen::Isometry3d solveAxXbParkMartin(const std::vector<Eigen::Isometry3d>& T_base_flange,
                                       const std::vector<Eigen::Isometry3d>& T_cam_plate) {
   if (T_base_flange.size() != T_cam_plate.size())
-    throw Error(fmt::format("hand-eye: {} flange poses but {} plate poses", T_base_flange.size(),
-                            T_cam_plate.size()));
+    throw Error(fmt::format("hand-eye: {} flange poses but {} plate poses", T_base_flange.size(), T_cam_plate.size()));
   const std::size_t n = T_base_flange.size();
   if (n < 3) throw Error(fmt::format("hand-eye: {} views given, at least 3 needed", n));
 
@@ -422,18 +420,20 @@ Eigen::Isometry3d solveAxXbParkMartin(const std::vector<Eigen::Isometry3d>& T_ba
       Bs.push_back(B);
     }
   if (max_angle < 1.0 / kRadToDeg)
-    throw Error(fmt::format("hand-eye: the views' flange orientations differ by at most {:.3f}°, "
-                            "rotate the flange between views (degenerate)",
-                            max_angle * kRadToDeg));
+    throw Error(
+        fmt::format("hand-eye: the views' flange orientations differ by at most {:.3f}°, "
+                    "rotate the flange between views (degenerate)",
+                    max_angle * kRadToDeg));
   // The robot's relative rotations are noise-free: if their axes span only a line, X's rotation
   // about that axis and the translation along it are unobservable.
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(S_alpha);
   const double s1 = std::sqrt(std::max(eig.eigenvalues()(2), 0.0));
   const double s2 = std::sqrt(std::max(eig.eigenvalues()(1), 0.0));
   if (s2 < 0.02 * s1)
-    throw Error(fmt::format("hand-eye: the rotation axes of all view pairs are parallel "
-                            "(degenerate, spread {:.2e}); rotate about at least two different axes",
-                            s2 / s1));
+    throw Error(
+        fmt::format("hand-eye: the rotation axes of all view pairs are parallel "
+                    "(degenerate, spread {:.2e}); rotate about at least two different axes",
+                    s2 / s1));
   Eigen::JacobiSVD<Eigen::Matrix3d> svd(M, Eigen::ComputeFullU | Eigen::ComputeFullV);
   Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
   D(2, 2) = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0 ? -1.0 : 1.0;
@@ -501,8 +501,7 @@ ViewPoses viewPoses(const HandEyeObservations& obs) {
 // Starting point of the refinement: X from the closed form; the plate in the base as the chordal
 // mean of the per-view rotations and the per-axis median of the translations (a few corrupted views
 // should not move the start); joint offsets zero.
-Unknowns startingPoint(const HandEyeObservations& obs, const ViewPoses& poses,
-                       const Eigen::Isometry3d& X0) {
+Unknowns startingPoint(const HandEyeObservations& obs, const ViewPoses& poses, const Eigen::Isometry3d& X0) {
   const std::size_t n = obs.views.size();
   Eigen::Matrix3d R_sum = Eigen::Matrix3d::Zero();
   std::vector<double> tx(n), ty(n), tz(n);
@@ -524,8 +523,7 @@ Unknowns startingPoint(const HandEyeObservations& obs, const ViewPoses& poses,
 
 // Views whose RMS exceeds both outlier_rms_min_px and outlier_rms_factor × the median view RMS;
 // they are switched off in `use`.
-std::vector<int> flagOutliers(const std::vector<double>& rms, const HandEyeParams& params,
-                              std::vector<bool>& use) {
+std::vector<int> flagOutliers(const std::vector<double>& rms, const HandEyeParams& params, std::vector<bool>& use) {
   const double threshold = std::max(params.outlier_rms_min_px, params.outlier_rms_factor * median(rms));
   std::vector<int> outliers;
   for (std::size_t v = 0; v < rms.size(); ++v)
@@ -546,8 +544,7 @@ struct Refinement {
 // the inliers only, so that the covariance describes the views that define X. Fills
 // result.outlier_views and result.iterations.
 Refinement refine(const HandEyeObservations& obs, const HandEyeParams& params,
-                  const std::vector<Eigen::Isometry3d>& T_base_flange, Unknowns& u,
-                  HandEyeResult& result) {
+                  const std::vector<Eigen::Isometry3d>& T_base_flange, Unknowns& u, HandEyeResult& result) {
   const std::size_t n = obs.views.size();
   std::vector<bool> use(n, true);
   auto build = [&]() {
@@ -582,8 +579,8 @@ void storeEstimate(const Unknowns& u, HandEyeResult& result) {
   result.T_base_plate = Eigen::Isometry3d::Identity();
   result.T_base_plate.linear() = u.q_base_plate.normalized().toRotationMatrix();
   result.T_base_plate.translation() = u.t_base_plate;
-  result.joint_offsets_rad = Eigen::Map<const Eigen::VectorXd>(
-      u.joint_offsets_rad.data(), static_cast<Eigen::Index>(u.joint_offsets_rad.size()));
+  result.joint_offsets_rad = Eigen::Map<const Eigen::VectorXd>(u.joint_offsets_rad.data(),
+                                                               static_cast<Eigen::Index>(u.joint_offsets_rad.size()));
 }
 
 // Covariance of X for unit residual variance, order (rx, ry, rz, tx, ty, tz) with the rotation as a
@@ -619,13 +616,13 @@ std::optional<Eigen::Matrix<double, 6, 6>> unitCovarianceOfX(ceres::Problem& pro
 
 // Ceres assumes unit residual variance: scale X's covariance by the residuals' estimated variance
 // and report it with its 1-σ bounds.
-void storeCovariance(const Refinement& refined, const HandEyeObservations& obs,
-                     const HandEyeParams& params, Unknowns& u, HandEyeResult& result) {
+void storeCovariance(const Refinement& refined, const HandEyeObservations& obs, const HandEyeParams& params,
+                     Unknowns& u, HandEyeResult& result) {
   const std::optional<Eigen::Matrix<double, 6, 6>> unit = unitCovarianceOfX(*refined.built.problem, u);
   if (!unit) return;
-  const int n_params = kPoseUnknowns + (params.estimate_joint_offsets
-                                            ? static_cast<int>(obs.robot.joints.size()) - kFixedJointOffsets
-                                            : 0);
+  const int n_params =
+      kPoseUnknowns +
+      (params.estimate_joint_offsets ? static_cast<int>(obs.robot.joints.size()) - kFixedJointOffsets : 0);
   const int dof = std::max(1, refined.built.num_residuals - n_params);
   const double sigma2 = refined.ssr_inliers / dof;
   Eigen::Matrix<double, 6, 6> C6 = *unit;
@@ -658,16 +655,14 @@ HandEyeResult calibrateHandEye(const HandEyeObservations& obs, const HandEyePara
   const int num_residuals = refined.built.num_residuals;
   result.rms_px = num_residuals > 0 ? std::sqrt(refined.ssr_inliers / (num_residuals / 2)) : 0.0;
   if (params.compute_covariance) storeCovariance(refined, obs, params, u, result);
-  result.solve_time_ms =
-      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  result.solve_time_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   return result;
 }
 
 namespace {
 
 std::vector<double> perViewRmsAll(const HandEyeObservations& obs, const HandEyeParams& params,
-                                  const std::vector<Eigen::Isometry3d>& T_base_flange,
-                                  const Unknowns& u) {
+                                  const std::vector<Eigen::Isometry3d>& T_base_flange, const Unknowns& u) {
   const std::vector<Eigen::Vector3d> p_plate = plateDots(obs.plate);
   const Eigen::Isometry3d T_right_left = obs.camera.T_left_right.inverse();
   std::vector<double> rms(obs.views.size(), 0.0);
@@ -686,16 +681,14 @@ std::vector<double> perViewRmsAll(const HandEyeObservations& obs, const HandEyeP
         if (params.estimate_joint_offsets) {
           const DotResidualWithOffsets with(res, obs.robot, view.q_rad);
           const double* blocks[5] = {u.q_base_plate.coeffs().data(), u.t_base_plate.data(),
-                                     u.q_flange_cam.coeffs().data(), u.t_flange_cam.data(),
-                                     u.joint_offsets_rad.data()};
+                                     u.q_flange_cam.coeffs().data(), u.t_flange_cam.data(), u.joint_offsets_rad.data()};
           ok = with(blocks, r);
         } else {
-          ok = res(u.q_base_plate.coeffs().data(), u.t_base_plate.data(),
-                   u.q_flange_cam.coeffs().data(), u.t_flange_cam.data(), r);
+          ok = res(u.q_base_plate.coeffs().data(), u.t_base_plate.data(), u.q_flange_cam.coeffs().data(),
+                   u.t_flange_cam.data(), r);
         }
         // A dot behind the camera counts as an image-sized miss.
-        const double s = ok ? r[0] * r[0] + r[1] * r[1]
-                            : static_cast<double>(cam.width) * cam.width;
+        const double s = ok ? r[0] * r[0] + r[1] * r[1] : static_cast<double>(cam.width) * cam.width;
         sum += s;
         ++count;
       }

@@ -101,13 +101,14 @@ json poseToJson(const Eigen::Isometry3d& T) {
   return a;
 }
 
-
 // An unseen dot is null.
 json dotsToJson(const std::vector<Eigen::Vector2d>& dots, const std::vector<bool>& seen) {
   json a = json::array();
   for (std::size_t k = 0; k < dots.size(); ++k) {
-    if (dotSeen(seen, k)) a.push_back({dots[k].x(), dots[k].y()});
-    else a.push_back(nullptr);
+    if (dotSeen(seen, k))
+      a.push_back({dots[k].x(), dots[k].y()});
+    else
+      a.push_back(nullptr);
   }
   return a;
 }
@@ -133,8 +134,8 @@ std::vector<Eigen::Vector2d> dotsFromJson(const json& a, const std::string& wher
 
 // The file keeps its own key names (fx_px, ..., width_px), in this order.
 json intrinsicsToJson(const sensor::PinholeCamera& c) {
-  return {{"fx_px", c.fx}, {"fy_px", c.fy}, {"cx_px", c.cx}, {"cy_px", c.cy},
-          {"width_px", c.width}, {"height_px", c.height}};
+  return {{"fx_px", c.fx}, {"fy_px", c.fy},       {"cx_px", c.cx},
+          {"cy_px", c.cy}, {"width_px", c.width}, {"height_px", c.height}};
 }
 
 sensor::PinholeCamera intrinsicsFromJson(const json& j, const std::string& where) {
@@ -149,12 +150,16 @@ sensor::PinholeCamera intrinsicsFromJson(const json& j, const std::string& where
 }
 
 json plateToJson(const DotPlate& p) {
-  json j = {{"rows", p.rows}, {"cols", p.cols}, {"spacing_m", p.spacing_m},
-            {"dot_diameter_m", p.dot_diameter_m}, {"marker_diameter_m", p.marker_diameter_m},
+  json j = {{"rows", p.rows},
+            {"cols", p.cols},
+            {"spacing_m", p.spacing_m},
+            {"dot_diameter_m", p.dot_diameter_m},
+            {"marker_diameter_m", p.marker_diameter_m},
             {"border_m", p.border_m}};
   if (!p.code.empty()) j["code"] = p.code;
-  j["layout"] = "dot k = r*cols + c at ((c-(cols-1)/2)*s, (r-(rows-1)/2)*s, 0) in the plate frame; "
-                "code row r, character c: 'O' a marker (larger dot), '.' a plain dot";
+  j["layout"] =
+      "dot k = r*cols + c at ((c-(cols-1)/2)*s, (r-(rows-1)/2)*s, 0) in the plate frame; "
+      "code row r, character c: 'O' a marker (larger dot), '.' a plain dot";
   return j;
 }
 
@@ -189,8 +194,11 @@ json robotToJson(const robot::RobotModel& robot) {
   j["convention"] = "dh_standard";
   j["joints"] = json::array();
   for (const robot::DhJoint& d : robot.joints)
-    j["joints"].push_back({{"a_m", d.a_m}, {"d_m", d.d_m}, {"alpha_rad", d.alpha_rad},
-                           {"theta_offset_rad", d.theta_offset_rad}, {"q_min_rad", d.q_min_rad},
+    j["joints"].push_back({{"a_m", d.a_m},
+                           {"d_m", d.d_m},
+                           {"alpha_rad", d.alpha_rad},
+                           {"theta_offset_rad", d.theta_offset_rad},
+                           {"q_min_rad", d.q_min_rad},
                            {"q_max_rad", d.q_max_rad}});
   return j;
 }
@@ -217,9 +225,12 @@ robot::RobotModel robotFromJson(const json& j, const std::string& where) {
 
 const char* lossName(RobustLoss l) {
   switch (l) {
-    case RobustLoss::kNone: return "none";
-    case RobustLoss::kHuber: return "huber";
-    case RobustLoss::kCauchy: return "cauchy";
+    case RobustLoss::kNone:
+      return "none";
+    case RobustLoss::kHuber:
+      return "huber";
+    case RobustLoss::kCauchy:
+      return "cauchy";
   }
   return "unknown";
 }
@@ -227,13 +238,10 @@ const char* lossName(RobustLoss l) {
 }  // namespace
 
 DotPlate loadPlate(const std::string& path) {
-  return core::asFileError(
-      [&] { return plateFromJson(readJson(path, "plate"), fmt::format("plate '{}'", path)); });
+  return core::asFileError([&] { return plateFromJson(readJson(path, "plate"), fmt::format("plate '{}'", path)); });
 }
 
-void savePlate(const DotPlate& plate, const std::string& path) {
-  writeJson(plateToJson(plate), path, "plate");
-}
+void savePlate(const DotPlate& plate, const std::string& path) { writeJson(plateToJson(plate), path, "plate"); }
 
 namespace {
 
@@ -246,9 +254,9 @@ HandEyeObservations observationsFromJson(const json& j, const std::string& where
   if (j.contains("camera")) {
     const json& c = j["camera"];
     obs.camera.left = intrinsicsFromJson(field(c, "left", where + ", camera"), where + ", camera.left");
-    obs.camera.right = c.contains("right") ? intrinsicsFromJson(c["right"], where + ", camera.right")
-                                           : obs.camera.left;
-    if (c.contains("T_left_right")) obs.camera.T_left_right = facet::json::poseFromJson(c["T_left_right"], where + ", camera.T_left_right");
+    obs.camera.right = c.contains("right") ? intrinsicsFromJson(c["right"], where + ", camera.right") : obs.camera.left;
+    if (c.contains("T_left_right"))
+      obs.camera.T_left_right = facet::json::poseFromJson(c["T_left_right"], where + ", camera.T_left_right");
   }
   obs.plate = plateFromJson(field(j, "plate", where), where + ", plate");
   const json& views = field(j, "views", where);
@@ -272,8 +280,10 @@ HandEyeObservations observationsFromJson(const json& j, const std::string& where
   if (j.contains("ground_truth")) {
     const json& g = j["ground_truth"];
     HandEyeGroundTruth truth;
-    truth.T_flange_cam = facet::json::poseFromJson(field(g, "T_flange_cam", where + ", ground_truth"), where + ", ground_truth.T_flange_cam");
-    if (g.contains("T_base_plate")) truth.T_base_plate = facet::json::poseFromJson(g["T_base_plate"], where + ", ground_truth.T_base_plate");
+    truth.T_flange_cam = facet::json::poseFromJson(field(g, "T_flange_cam", where + ", ground_truth"),
+                                                   where + ", ground_truth.T_flange_cam");
+    if (g.contains("T_base_plate"))
+      truth.T_base_plate = facet::json::poseFromJson(g["T_base_plate"], where + ", ground_truth.T_base_plate");
     if (g.contains("corrupted_views")) {
       const json& cv = g["corrupted_views"];
       if (!cv.is_array()) throw Error(fmt::format("{}: 'corrupted_views' must be an array of view indices", where));
@@ -381,10 +391,11 @@ json resultToJson(const HandEyeResult& r, const HandEyeParams& params, const std
   j["outlier_views"] = r.outlier_views;
   j["num_views"] = r.num_views;
   if (params.estimate_joint_offsets)
-    j["joint_offsets_rad"] = std::vector<double>(r.joint_offsets_rad.data(),
-                                                 r.joint_offsets_rad.data() + r.joint_offsets_rad.size());
+    j["joint_offsets_rad"] =
+        std::vector<double>(r.joint_offsets_rad.data(), r.joint_offsets_rad.data() + r.joint_offsets_rad.size());
   j["solver"] = {{"iterations", r.iterations}, {"time_ms", r.solve_time_ms}};
-  j["params"] = {{"loss", lossName(params.loss)}, {"loss_scale_px", params.loss_scale_px},
+  j["params"] = {{"loss", lossName(params.loss)},
+                 {"loss_scale_px", params.loss_scale_px},
                  {"use_right_camera", params.use_right_camera},
                  {"estimate_joint_offsets", params.estimate_joint_offsets},
                  {"outlier_rms_min_px", params.outlier_rms_min_px},
@@ -394,9 +405,15 @@ json resultToJson(const HandEyeResult& r, const HandEyeParams& params, const std
     auto finite = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
     j["images"] = json::array();
     for (const ImageResidual& i : images)
-      j["images"].push_back({{"view", i.view}, {"camera", i.camera}, {"file", i.file}, {"detected", i.detected},
-                             {"used", i.used}, {"rejection", i.rejection}, {"message", i.message},
-                             {"dots_seen", i.dots_seen}, {"grid_rms_px", finite(i.grid_rms_px)},
+      j["images"].push_back({{"view", i.view},
+                             {"camera", i.camera},
+                             {"file", i.file},
+                             {"detected", i.detected},
+                             {"used", i.used},
+                             {"rejection", i.rejection},
+                             {"message", i.message},
+                             {"dots_seen", i.dots_seen},
+                             {"grid_rms_px", finite(i.grid_rms_px)},
                              {"reprojection_rms_px", finite(i.reprojection_rms_px)}});
   }
   return j;
@@ -414,6 +431,5 @@ void saveHandEyeResult(const HandEyeResult& r, const HandEyeParams& params, cons
                        const std::vector<ImageResidual>& images) {
   writeJson(resultToJson(r, params, images), path, "hand-eye result");
 }
-
 
 }  // namespace facet::calib

@@ -41,7 +41,8 @@ std::vector<ImageView> loadImageViews(const std::filesystem::path& dir, const st
         throw Error(fmt::format("{}: '{}' is not a joint angle in radians", where, token), ErrorCode::kInvalidFile);
       q.push_back(value);
     }
-    if (q.empty()) throw Error(fmt::format("{}: pose '{}' has no joint angles", where, v.name), ErrorCode::kInvalidFile);
+    if (q.empty())
+      throw Error(fmt::format("{}: pose '{}' has no joint angles", where, v.name), ErrorCode::kInvalidFile);
     if (!names.insert(v.name).second)
       throw Error(fmt::format("{}: pose '{}' given twice", where, v.name), ErrorCode::kInvalidFile);
     v.q_rad = Eigen::Map<const Eigen::VectorXd>(q.data(), static_cast<Eigen::Index>(q.size()));
@@ -123,9 +124,10 @@ ImageObservations observationsFromImages(const std::vector<ImageView>& views, co
     std::string why;
     for (const ImageOutcome& o : out.images)
       if (!o.detection.ok()) why += fmt::format("\n  {} ({}): {}", o.path.string(), o.camera, o.detection.message);
-    throw Error(fmt::format("calibrate: the plate was found in the left image of {} of {} poses, at least {} needed; "
-                            "rejected:{}",
-                            out.observations.views.size(), views.size(), params.min_views, why.empty() ? " none" : why));
+    throw Error(
+        fmt::format("calibrate: the plate was found in the left image of {} of {} poses, at least {} needed; "
+                    "rejected:{}",
+                    out.observations.views.size(), views.size(), params.min_views, why.empty() ? " none" : why));
   }
   return out;
 }
@@ -137,7 +139,8 @@ double reprojectionRmsPx(const HandEyeObservations& obs, const HandEyeResult& re
   if (dots.empty()) return std::numeric_limits<double>::quiet_NaN();
   Eigen::VectorXd q = view.q_rad;
   if (result.joint_offsets_rad.size() == q.size()) q += result.joint_offsets_rad;
-  Eigen::Isometry3d T_cam_plate = (robot::forwardKinematics(obs.robot, q) * result.T_flange_cam).inverse() * result.T_base_plate;
+  Eigen::Isometry3d T_cam_plate =
+      (robot::forwardKinematics(obs.robot, q) * result.T_flange_cam).inverse() * result.T_base_plate;
   if (right) T_cam_plate = obs.camera.T_left_right.inverse() * T_cam_plate;
   const sensor::PinholeCamera& cam = right ? obs.camera.right : obs.camera.left;
   const std::vector<Eigen::Vector3d> p_plate = plateDots(obs.plate);

@@ -31,13 +31,13 @@ constexpr double kMinBasisSine = 0.5;       // the grid's two directions at leas
 constexpr int kMaxSeeds = 200;
 constexpr double kRoughResidualPitch = 0.25;  // blob centroids off the grid's homography, in pitches
 constexpr int kCloseIterations = 8;
-constexpr double kAreaSlackLog = 1.2;      // log of the area factor a dot may lie off its kind
-constexpr int kMinIdentityMargin = 4;      // the next placement fits this much worse (rendered sets: ≥ 10)
-constexpr long kMinEachKind = 3;           // markers and plain dots needed to read the code
-constexpr int kMinSpan = 3;                // rows and columns the read must cover
-constexpr double kHalfwayShare = 0.3;      // of the grid's dots with a free dot halfway: a double step
-constexpr int kCircleSamples = 64;          // rim samples of a dot for its perspective shift
-constexpr double kMinContrast = 10.0;       // grey levels between a dot and its background
+constexpr double kAreaSlackLog = 1.2;  // log of the area factor a dot may lie off its kind
+constexpr int kMinIdentityMargin = 4;  // the next placement fits this much worse (rendered sets: ≥ 10)
+constexpr long kMinEachKind = 3;       // markers and plain dots needed to read the code
+constexpr int kMinSpan = 3;            // rows and columns the read must cover
+constexpr double kHalfwayShare = 0.3;  // of the grid's dots with a free dot halfway: a double step
+constexpr int kCircleSamples = 64;     // rim samples of a dot for its perspective shift
+constexpr double kMinContrast = 10.0;  // grey levels between a dot and its background
 
 struct Blob {
   Eigen::Vector2d c;  // centroid of the thresholded pixels
@@ -50,7 +50,7 @@ struct Blob {
 using Node = std::pair<int, int>;  // grid position (i, j)
 
 struct Grid {
-  std::map<Node, int> blob_at;  // grid position → blob index
+  std::map<Node, int> blob_at;                      // grid position → blob index
   Eigen::Matrix3d H = Eigen::Matrix3d::Identity();  // grid (i, j) → pixels
 };
 
@@ -181,8 +181,10 @@ Grid growGrid(const std::vector<Blob>& blobs, int seed, const std::pair<Eigen::V
       g.blob_at[t] = k;
       std::array<Eigen::Vector2d, 2> et = e;
       const Eigen::Vector2d step = blobs[static_cast<std::size_t>(k)].c - p;
-      if (s.first != 0) et[0] = s.first * step;
-      else et[1] = s.second * step;
+      if (s.first != 0)
+        et[0] = s.first * step;
+      else
+        et[1] = s.second * step;
       dirs[t] = et;
       queue.push_back(t);
     }
@@ -199,7 +201,8 @@ void closeGrid(const std::vector<Blob>& blobs, Grid& g, std::vector<char>& used,
     bool changed = false;
     for (auto i = g.blob_at.begin(); i != g.blob_at.end();) {
       const Eigen::Vector2d pred = internal::applyHomography(g.H, Eigen::Vector2d(i->first.first, i->first.second));
-      if ((blobs[static_cast<std::size_t>(i->second)].c - pred).norm() > kRoughResidualPitch * localPitch(g.H, i->first)) {
+      if ((blobs[static_cast<std::size_t>(i->second)].c - pred).norm() >
+          kRoughResidualPitch * localPitch(g.H, i->first)) {
         used[static_cast<std::size_t>(i->second)] = 0;
         i = g.blob_at.erase(i);
         changed = true;
@@ -213,12 +216,14 @@ void closeGrid(const std::vector<Blob>& blobs, Grid& g, std::vector<char>& used,
       for (const auto& [n, b] : g.blob_at) {
         const Eigen::Vector2d h(n.first + (axis == 0 ? 0.5 : 0.0), n.second + (axis == 1 ? 0.5 : 0.0));
         const double radius = 0.5 * tolerance * localPitch(g.H, n);
-        if (nearestFree(blobs, used, internal::applyHomography(g.H, h), radius, &blobs[static_cast<std::size_t>(b)].near) >= 0)
+        if (nearestFree(blobs, used, internal::applyHomography(g.H, h), radius,
+                        &blobs[static_cast<std::size_t>(b)].near) >= 0)
           ++halfway;
       }
       if (static_cast<double>(halfway) < kHalfwayShare * static_cast<double>(g.blob_at.size())) continue;
       std::map<Node, int> doubled;
-      for (const auto& [n, b] : g.blob_at) doubled[axis == 0 ? Node{2 * n.first, n.second} : Node{n.first, 2 * n.second}] = b;
+      for (const auto& [n, b] : g.blob_at)
+        doubled[axis == 0 ? Node{2 * n.first, n.second} : Node{n.first, 2 * n.second}] = b;
       g.blob_at = std::move(doubled);
       changed = true;
     }
@@ -231,7 +236,8 @@ void closeGrid(const std::vector<Blob>& blobs, Grid& g, std::vector<char>& used,
     for (int i = imin - 1; i <= imax + 1; ++i)
       for (int j = jmin - 1; j <= jmax + 1; ++j) {
         if (g.blob_at.count({i, j})) continue;
-        if (std::max(imax, i) - std::min(imin, i) + 1 > max_span || std::max(jmax, j) - std::min(jmin, j) + 1 > max_span)
+        if (std::max(imax, i) - std::min(imin, i) + 1 > max_span ||
+            std::max(jmax, j) - std::min(jmin, j) + 1 > max_span)
           continue;
         const Eigen::Vector2d pred = internal::applyHomography(g.H, Eigen::Vector2d(i, j));
         const int k = nearestFree(blobs, used, pred, tolerance * localPitch(g.H, {i, j}), nullptr);
@@ -293,8 +299,10 @@ std::map<Node, bool> readMarkers(const std::vector<Blob>& blobs, const Grid& g, 
     double s_lo = 0, s_hi = 0;
     int n_lo = 0, n_hi = 0;
     for (const auto& [n, r] : ratio) {
-      if (r < 0.5 * (lo + hi)) s_lo += r, ++n_lo;
-      else s_hi += r, ++n_hi;
+      if (r < 0.5 * (lo + hi))
+        s_lo += r, ++n_lo;
+      else
+        s_hi += r, ++n_hi;
     }
     if (n_lo == 0 || n_hi == 0) break;
     lo = s_lo / n_lo, hi = s_hi / n_hi;
@@ -336,7 +344,7 @@ struct Placement {
   int c0 = 0, r0 = 0;
   int score = INT32_MAX;  // markers read wrong + grid dots off the plate
   int mismatches = 0;
-  bool front = true;      // the plate seen from its front under this placement
+  bool front = true;  // the plate seen from its front under this placement
 };
 
 struct Identity {
@@ -497,8 +505,9 @@ void checkDetectionInputs(const GreyImage& image, const DotPlate& plate, const P
     throw Error(fmt::format("plate detection: threshold_block_px {} must be odd and ≥ 3", p.threshold_block_px));
   if (!(p.grid_tolerance > 0.0 && p.grid_tolerance < 0.5) || !(p.max_grid_residual_px > 0.0) ||
       !(p.min_seen_fraction >= 0.0 && p.min_seen_fraction <= 1.0))
-    throw Error("plate detection: grid_tolerance must lie in (0, 0.5), max_grid_residual_px > 0, "
-                "min_seen_fraction in [0, 1]");
+    throw Error(
+        "plate detection: grid_tolerance must lie in (0, 0.5), max_grid_residual_px > 0, "
+        "min_seen_fraction in [0, 1]");
 }
 
 PlateDetection rejected(PlateRejection why, std::string message, int num_blobs) {
@@ -550,7 +559,8 @@ Read readGrid(const std::vector<Blob>& blobs, const Grid& g, const DotPlate& pla
 // The rejection when the reads (largest grid first) are not one plate seen from the front; kNone when
 // the first one is.
 PlateDetection notThePlate(const std::vector<Read>& reads) {
-  const auto n_plates = std::count_if(reads.begin(), reads.end(), [](const Read& r) { return r.front_ok || r.mirror_ok; });
+  const auto n_plates =
+      std::count_if(reads.begin(), reads.end(), [](const Read& r) { return r.front_ok || r.mirror_ok; });
   if (n_plates > 1)
     return rejected(PlateRejection::kSeveralPlates,
                     fmt::format("several plates: {} grids of {} and {} dots carry the plate's code", n_plates,
@@ -564,12 +574,13 @@ PlateDetection notThePlate(const std::vector<Read>& reads) {
                                 read.id.best_mirror.score, read.grid->blob_at.size()),
                     0);
   if (!read.front_ok)
-    return rejected(PlateRejection::kNotIdentified,
-                    fmt::format("not identified: the code of {} dots matches no position of the plate uniquely (best {} "
-                                "off, next {} off, mirrored {} off)",
-                                read.grid->blob_at.size(), read.id.best_front.score, read.id.second_front.score,
-                                read.id.best_mirror.score),
-                    0);
+    return rejected(
+        PlateRejection::kNotIdentified,
+        fmt::format("not identified: the code of {} dots matches no position of the plate uniquely (best {} "
+                    "off, next {} off, mirrored {} off)",
+                    read.grid->blob_at.size(), read.id.best_front.score, read.id.second_front.score,
+                    read.id.best_mirror.score),
+        0);
   PlateDetection ok;
   ok.rejection = PlateRejection::kNone;
   return ok;
@@ -650,12 +661,18 @@ void removePerspectiveShift(const DotPlate& plate, const PlateDetectionParams& p
 
 const char* rejectionName(PlateRejection r) {
   switch (r) {
-    case PlateRejection::kNone: return "none";
-    case PlateRejection::kNoPlate: return "no plate";
-    case PlateRejection::kTooFewDots: return "too few dots";
-    case PlateRejection::kNotIdentified: return "not identified";
-    case PlateRejection::kMirrored: return "mirrored plate";
-    case PlateRejection::kSeveralPlates: return "several plates";
+    case PlateRejection::kNone:
+      return "none";
+    case PlateRejection::kNoPlate:
+      return "no plate";
+    case PlateRejection::kTooFewDots:
+      return "too few dots";
+    case PlateRejection::kNotIdentified:
+      return "not identified";
+    case PlateRejection::kMirrored:
+      return "mirrored plate";
+    case PlateRejection::kSeveralPlates:
+      return "several plates";
   }
   return "unknown";
 }
@@ -717,7 +734,8 @@ void saveGreyPng(const GreyImage& image, const std::filesystem::path& path) {
   io::writePngRgb(path, image.width, image.height, rgb);
 }
 
-std::vector<std::uint8_t> drawDetection(const GreyImage& image, const PlateDetection& detection, const DotPlate& plate) {
+std::vector<std::uint8_t> drawDetection(const GreyImage& image, const PlateDetection& detection,
+                                        const DotPlate& plate) {
   const cv::Mat grey(image.height, image.width, CV_8U, const_cast<std::uint8_t*>(image.pixels.data()));
   cv::Mat rgb;
   cv::cvtColor(grey, rgb, cv::COLOR_GRAY2RGB);
@@ -725,7 +743,8 @@ std::vector<std::uint8_t> drawDetection(const GreyImage& image, const PlateDetec
   for (std::size_t k = 0; k < detection.seen.size(); ++k) {
     if (!detection.seen[k]) continue;
     const int r = static_cast<int>(k) / plate.cols, c = static_cast<int>(k) % plate.cols;
-    const bool is_marker = !plate.code.empty() && plate.code[static_cast<std::size_t>(r)][static_cast<std::size_t>(c)] == 'O';
+    const bool is_marker =
+        !plate.code.empty() && plate.code[static_cast<std::size_t>(r)][static_cast<std::size_t>(c)] == 'O';
     const cv::Point p(static_cast<int>(std::lround(detection.dots_px[k].x())),
                       static_cast<int>(std::lround(detection.dots_px[k].y())));
     cv::circle(rgb, p, is_marker ? 6 : 4, k == 0 ? origin : (is_marker ? marker : plain), 1, cv::LINE_AA);

@@ -73,14 +73,12 @@ Eigen::Matrix3d fitHomography(const std::vector<Eigen::Vector2d>& src, const std
 
 std::optional<Eigen::Vector2d> project(const sensor::PinholeCamera& camera, const Eigen::Vector3d& p_cam) {
   if (!(p_cam.z() > 1e-9)) return std::nullopt;
-  return Eigen::Vector2d(camera.fx * p_cam.x() / p_cam.z() + camera.cx,
-                         camera.fy * p_cam.y() / p_cam.z() + camera.cy);
+  return Eigen::Vector2d(camera.fx * p_cam.x() / p_cam.z() + camera.cx, camera.fy * p_cam.y() / p_cam.z() + camera.cy);
 }
 
 Eigen::Isometry3d estimatePlatePose(const sensor::PinholeCamera& camera,
                                     const std::vector<Eigen::Vector3d>& p_plate_all,
-                                    const std::vector<Eigen::Vector2d>& dots_px_all,
-                                    const std::vector<bool>& seen) {
+                                    const std::vector<Eigen::Vector2d>& dots_px_all, const std::vector<bool>& seen) {
   if (p_plate_all.size() != dots_px_all.size())
     throw Error(fmt::format("plate pose: {} dots given, plate has {}", dots_px_all.size(), p_plate_all.size()));
   if (!seen.empty() && seen.size() != dots_px_all.size())
@@ -92,10 +90,8 @@ Eigen::Isometry3d estimatePlatePose(const sensor::PinholeCamera& camera,
     p_plate.push_back(p_plate_all[k]);
     dots_px.push_back(dots_px_all[k]);
   }
-  if (p_plate.size() < 4)
-    throw Error(fmt::format("plate pose: {} dots given, at least 4 needed", p_plate.size()));
-  if (!(camera.fx > 0.0) || !(camera.fy > 0.0))
-    throw Error("plate pose: focal lengths must be > 0");
+  if (p_plate.size() < 4) throw Error(fmt::format("plate pose: {} dots given, at least 4 needed", p_plate.size()));
+  if (!(camera.fx > 0.0) || !(camera.fy > 0.0)) throw Error("plate pose: focal lengths must be > 0");
   const std::size_t n = p_plate.size();
 
   // Homography plate (x, y) → normalised image coordinates.
@@ -103,8 +99,7 @@ Eigen::Isometry3d estimatePlatePose(const sensor::PinholeCamera& camera,
   for (std::size_t i = 0; i < n; ++i) {
     if (std::abs(p_plate[i].z()) > 1e-12) throw Error("plate pose: plate dots must have z = 0");
     src[i] = p_plate[i].head<2>();
-    dst[i] = Eigen::Vector2d((dots_px[i].x() - camera.cx) / camera.fx,
-                             (dots_px[i].y() - camera.cy) / camera.fy);
+    dst[i] = Eigen::Vector2d((dots_px[i].x() - camera.cx) / camera.fx, (dots_px[i].y() - camera.cy) / camera.fy);
   }
   const Eigen::Matrix3d H = internal::fitHomography(src, dst);
 
@@ -129,8 +124,7 @@ Eigen::Isometry3d estimatePlatePose(const sensor::PinholeCamera& camera,
       if (!(pc.z() > 1e-9)) throw Error("plate pose: plate behind the camera");
       const double iz = 1.0 / pc.z();
       Eigen::Matrix<double, 2, 3> Jp;
-      Jp << camera.fx * iz, 0, -camera.fx * pc.x() * iz * iz,
-            0, camera.fy * iz, -camera.fy * pc.y() * iz * iz;
+      Jp << camera.fx * iz, 0, -camera.fx * pc.x() * iz * iz, 0, camera.fy * iz, -camera.fy * pc.y() * iz * iz;
       Eigen::Matrix<double, 2, 6> J;
       J.leftCols<3>() = -Jp * skew(Rp);
       J.rightCols<3>() = Jp;

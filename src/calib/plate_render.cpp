@@ -22,8 +22,8 @@ constexpr double kBackGrey = 60.0;          // a plate seen from behind: plain, 
 constexpr double kTextureAmplitude = 25.0;  // background texture, grey levels
 constexpr int kClutterDiscs = 8;            // dark discs on the background, 3 to 12 px radius
 constexpr double kClutterGrey = 40.0;
-constexpr double kShotNoise = 0.05;         // variance per grey level
-constexpr double kGlareGain = 140.0;        // grey levels at the glare's centre
+constexpr double kShotNoise = 0.05;   // variance per grey level
+constexpr double kGlareGain = 140.0;  // grey levels at the glare's centre
 
 // What one plate looks like along a ray, with the edge distance that decides supersampling.
 struct PlateView {
@@ -34,7 +34,7 @@ struct PlateView {
 };
 
 struct Sample {
-  int plate = -1;   // which plate the ray meets first, −1: background
+  int plate = -1;  // which plate the ray meets first, −1: background
   double grey = 0.0;
   double margin = 0.0;  // distance (m, in the plate) to the nearest edge: dot rim or plate border
   double depth = 0.0;
@@ -92,7 +92,8 @@ class PlateScene {
     const int r = std::clamp(static_cast<int>(std::lround(qy / s + 0.5 * (plate_.rows - 1))), 0, plate_.rows - 1);
     const double dx = qx - (c - 0.5 * (plate_.cols - 1)) * s;
     const double dy = qy - (r - 0.5 * (plate_.rows - 1)) * s;
-    const bool marker = !plate_.code.empty() && plate_.code[static_cast<std::size_t>(r)][static_cast<std::size_t>(c)] == 'O';
+    const bool marker =
+        !plate_.code.empty() && plate_.code[static_cast<std::size_t>(r)][static_cast<std::size_t>(c)] == 'O';
     const double radius = 0.5 * (marker ? plate_.marker_diameter_m : plate_.dot_diameter_m);
     const double rim = std::hypot(dx, dy) - radius;
     out.grey = rim < 0.0 ? params_.dot_grey : params_.plate_grey;
@@ -109,8 +110,8 @@ class PlateScene {
 
 void checkParams(const sensor::PinholeCamera& camera, const PlateImageParams& p) {
   if (camera.width < 8 || camera.height < 8 || !(camera.fx > 0.0) || !(camera.fy > 0.0))
-    throw Error(fmt::format("plate image: camera {} × {} px, fx {}, fy {} is not a camera", camera.width,
-                            camera.height, camera.fx, camera.fy));
+    throw Error(fmt::format("plate image: camera {} × {} px, fx {}, fy {} is not a camera", camera.width, camera.height,
+                            camera.fx, camera.fy));
   if (p.supersample < 1 || p.supersample > 32)
     throw Error(fmt::format("plate image: supersample {} must lie in 1..32", p.supersample));
   if (!(p.blur_sigma_px >= 0.0) || !(p.noise_sigma >= 0.0) || !(p.vignetting >= 0.0 && p.vignetting < 1.0))
@@ -131,9 +132,10 @@ cv::Mat renderBackground(const sensor::PinholeCamera& camera, const PlateImagePa
   cv::Mat bg(camera.height, camera.width, CV_32F);
   for (int y = 0; y < camera.height; ++y)
     for (int x = 0; x < camera.width; ++x)
-      bg.at<float>(y, x) = static_cast<float>(
-          p.background_grey + kTextureAmplitude * (0.6 * sx[static_cast<std::size_t>(x)] * cy[static_cast<std::size_t>(y)] +
-                                                   0.4 * sxy[static_cast<std::size_t>(x + y)]));
+      bg.at<float>(y, x) =
+          static_cast<float>(p.background_grey + kTextureAmplitude * (0.6 * sx[static_cast<std::size_t>(x)] *
+                                                                          cy[static_cast<std::size_t>(y)] +
+                                                                      0.4 * sxy[static_cast<std::size_t>(x + y)]));
   for (int k = 0; k < kClutterDiscs; ++k) {
     const cv::Point centre(static_cast<int>(unit(rng) * camera.width), static_cast<int>(unit(rng) * camera.height));
     cv::circle(bg, centre, 3 + static_cast<int>(9.0 * unit(rng)), cv::Scalar(kClutterGrey), cv::FILLED, cv::LINE_AA);
@@ -190,8 +192,8 @@ GreyImage renderPlateImage(const sensor::PinholeCamera& camera, const std::vecto
   }
 
   if (params.blur_sigma_px > 0.0) cv::GaussianBlur(img, img, cv::Size(0, 0), params.blur_sigma_px);
-  const double r_corner = std::hypot(std::max(camera.cx, camera.width - 1 - camera.cx),
-                                     std::max(camera.cy, camera.height - 1 - camera.cy));
+  const double r_corner =
+      std::hypot(std::max(camera.cx, camera.width - 1 - camera.cx), std::max(camera.cy, camera.height - 1 - camera.cy));
   std::normal_distribution<double> gauss(0.0, 1.0);
   GreyImage out;
   out.width = camera.width;

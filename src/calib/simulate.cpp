@@ -24,8 +24,7 @@ Eigen::VectorXd viewingPose() {
 }  // namespace
 
 HandEyeView renderView(const HandEyeObservations& setup, const Eigen::VectorXd& q_rad,
-                       const Eigen::Isometry3d& T_flange_cam, const Eigen::Isometry3d& T_base_plate,
-                       bool stereo) {
+                       const Eigen::Isometry3d& T_flange_cam, const Eigen::Isometry3d& T_base_plate, bool stereo) {
   const Eigen::Isometry3d T_base_cam = robot::forwardKinematics(setup.robot, q_rad) * T_flange_cam;
   const Eigen::Isometry3d T_cam_plate = T_base_cam.inverse() * T_base_plate;
   const Eigen::Isometry3d T_right_left = setup.camera.T_left_right.inverse();
@@ -73,18 +72,14 @@ struct Random {
 
 // Throws facet::Error naming the bad parameter or an unsuitable robot.
 void checkSimulationParams(const SimulationParams& params, const robot::RobotModel& robot) {
-  if (params.num_views < 1)
-    throw Error(fmt::format("simulation: num_views {} must be ≥ 1", params.num_views));
-  if (!(params.noise_px >= 0.0))
-    throw Error(fmt::format("simulation: noise_px {} must be ≥ 0", params.noise_px));
+  if (params.num_views < 1) throw Error(fmt::format("simulation: num_views {} must be ≥ 1", params.num_views));
+  if (!(params.noise_px >= 0.0)) throw Error(fmt::format("simulation: noise_px {} must be ≥ 0", params.noise_px));
   if (!(params.min_visible_fraction > 0.0 && params.min_visible_fraction <= 1.0))
     throw Error(fmt::format("simulation: min_visible_fraction {} must lie in (0, 1]", params.min_visible_fraction));
   if (!(params.outlier_fraction >= 0.0 && params.outlier_fraction <= 1.0))
-    throw Error(fmt::format("simulation: outlier fraction {} must lie in [0, 1]",
-                            params.outlier_fraction));
+    throw Error(fmt::format("simulation: outlier fraction {} must lie in [0, 1]", params.outlier_fraction));
   if (robot.joints.size() != 7)
-    throw Error(fmt::format("simulation: needs a 7-joint arm, robot '{}' has {}", robot.name,
-                            robot.joints.size()));
+    throw Error(fmt::format("simulation: needs a 7-joint arm, robot '{}' has {}", robot.name, robot.joints.size()));
   robot::validateRobotModel(robot);
 }
 
@@ -124,8 +119,7 @@ bool plateInView(const HandEyeObservations& setup, const SimulationParams& param
     const Eigen::Vector3d p_cam = T_cam_plate * p;
     const double range = p_cam.norm();
     if (range < params.range_min_m || range > params.range_max_m) return false;
-    if (std::acos(std::clamp(-n_cam.dot(p_cam) / range, -1.0, 1.0)) > params.incidence_max_rad)
-      return false;
+    if (std::acos(std::clamp(-n_cam.dot(p_cam) / range, -1.0, 1.0)) > params.incidence_max_rad) return false;
     in_left += inside(setup.camera.left, p_cam) ? 1 : 0;
     in_right += !params.stereo || inside(setup.camera.right, T_right_left * p_cam) ? 1 : 0;
   }
@@ -154,8 +148,10 @@ void drawViews(HandEyeObservations& obs, const SimulationParams& params, const E
   long tries = 0;
   while (static_cast<int>(obs.views.size()) < params.num_views) {
     if (++tries > max_tries)
-      throw Error(fmt::format("simulation: found only {} of {} joint configurations with the plate "
-                              "in view", obs.views.size(), params.num_views));
+      throw Error(
+          fmt::format("simulation: found only {} of {} joint configurations with the plate "
+                      "in view",
+                      obs.views.size(), params.num_views));
     Eigen::VectorXd q = q0;
     for (Eigen::Index i = 0; i < q.size(); ++i) q[i] += params.joint_spread_rad * random.uniform();
     bool within = true;
@@ -179,10 +175,8 @@ void addNoise(std::vector<HandEyeView>& views, double noise_px, Random& random) 
 
 // Shifts the dots of round(outlier_fraction × num_views) random views (see SimulationParams);
 // returns their indices, sorted.
-std::vector<int> corruptViews(std::vector<HandEyeView>& views, const SimulationParams& params,
-                              Random& random) {
-  const int n_bad =
-      static_cast<int>(std::lround(params.outlier_fraction * static_cast<double>(params.num_views)));
+std::vector<int> corruptViews(std::vector<HandEyeView>& views, const SimulationParams& params, Random& random) {
+  const int n_bad = static_cast<int>(std::lround(params.outlier_fraction * static_cast<double>(params.num_views)));
   std::vector<int> order(views.size());
   std::iota(order.begin(), order.end(), 0);
   std::shuffle(order.begin(), order.end(), random.rng);

@@ -25,13 +25,15 @@ constexpr std::size_t kDenseIdsSlack = 1024;
 // caller) serves the per-pixel lookups; models with sparse IDs fall back to binary search.
 class FaceIndex {
  public:
-  FaceIndex(const brep::BRep& model, std::vector<std::uint32_t>& table, const char* name) : model_(model), table_(table), name_(name) {
+  FaceIndex(const brep::BRep& model, std::vector<std::uint32_t>& table, const char* name)
+      : model_(model), table_(table), name_(name) {
     brep::FaceId max_id = 0;
     for (const auto& f : model.faces()) max_id = std::max(max_id, f.id);
     dense_ = !model.faces().empty() && max_id < kDenseIdsPerFace * model.faces().size() + kDenseIdsSlack;
     if (dense_) {
       table_.assign(static_cast<std::size_t>(max_id) + 1, UINT32_MAX);
-      for (std::size_t f = 0; f < model.faces().size(); ++f) table_[model.faces()[f].id] = static_cast<std::uint32_t>(f);
+      for (std::size_t f = 0; f < model.faces().size(); ++f)
+        table_[model.faces()[f].id] = static_cast<std::uint32_t>(f);
     }
   }
   std::uint32_t operator()(brep::FaceId id) const {
@@ -43,8 +45,10 @@ class FaceIndex {
       index = i == brep::kInvalid ? UINT32_MAX : static_cast<std::uint32_t>(i);
     }
     if (index == UINT32_MAX) {
-      throw Error(fmt::format("classify: the {} projection shows face {} which the {} B-Rep does not have "
-                              "(projection of another model?)", name_, id, name_));
+      throw Error(
+          fmt::format("classify: the {} projection shows face {} which the {} B-Rep does not have "
+                      "(projection of another model?)",
+                      name_, id, name_));
     }
     return index;
   }
@@ -63,7 +67,6 @@ void checkPlanes(const brep::BRep& model, const char* name) {
     }
   }
 }
-
 
 }  // namespace
 
@@ -112,7 +115,8 @@ void forCells(const Eigen::AlignedBox3d& box, F&& visit) {
   const Eigen::Vector3d hi = (box.max() / kCell_m).array().floor();
   for (auto x = static_cast<std::int64_t>(lo.x()); x <= static_cast<std::int64_t>(hi.x()); ++x) {
     for (auto y = static_cast<std::int64_t>(lo.y()); y <= static_cast<std::int64_t>(hi.y()); ++y) {
-      for (auto z = static_cast<std::int64_t>(lo.z()); z <= static_cast<std::int64_t>(hi.z()); ++z) visit(cellKey(x, y, z));
+      for (auto z = static_cast<std::int64_t>(lo.z()); z <= static_cast<std::int64_t>(hi.z()); ++z)
+        visit(cellKey(x, y, z));
     }
   }
 }
@@ -148,10 +152,11 @@ void ChangeDetector::forEachCandidate(const brep::BRep& current, const brep::Fac
 namespace {
 
 // Projections of the same size, each of its own B-Rep, and finite planes.
-void checkInputs(const brep::BRep& world, const brep::BRep& current, const scene::Projection& pw, const scene::Projection& pc) {
+void checkInputs(const brep::BRep& world, const brep::BRep& current, const scene::Projection& pw,
+                 const scene::Projection& pc) {
   if (pw.width != pc.width || pw.height != pc.height || pw.face_id.size() != pc.face_id.size()) {
-    throw Error(fmt::format("classify: projections differ in size ({} x {} and {} x {})", pw.width, pw.height,
-                            pc.width, pc.height));
+    throw Error(fmt::format("classify: projections differ in size ({} x {} and {} x {})", pw.width, pw.height, pc.width,
+                            pc.height));
   }
   if (pw.face_pixels.size() != world.faces().size() || pc.face_pixels.size() != current.faces().size()) {
     throw Error("classify: a projection does not belong to its B-Rep (face counts differ)");
@@ -224,8 +229,8 @@ bool isShare(std::uint32_t n, double fraction, std::uint32_t of) {
 
 }  // namespace
 
-ChangeSet ChangeDetector::classify(const brep::BRep& world, const brep::BRep& current,
-                                   const scene::Projection& pw, const scene::Projection& pc) {
+ChangeSet ChangeDetector::classify(const brep::BRep& world, const brep::BRep& current, const scene::Projection& pw,
+                                   const scene::Projection& pc) {
   ChangeSet out;
   classify(world, current, pw, pc, out);
   return out;
@@ -241,8 +246,8 @@ void ChangeDetector::classify(const brep::BRep& world, const brep::BRep& current
   clear(out);
   checkInputs(world, current, pw, pc);
   if (!measured_depth_m.empty() && measured_depth_m.size() != pw.face_id.size()) {
-    throw Error(fmt::format("classify: the measured depth has {} pixels, the projections {} x {}", measured_depth_m.size(),
-                            pw.width, pw.height));
+    throw Error(fmt::format("classify: the measured depth has {} pixels, the projections {} x {}",
+                            measured_depth_m.size(), pw.width, pw.height));
   }
   out.params = params_;
   out.world.resize(world.faces().size());
@@ -264,7 +269,8 @@ void ChangeDetector::classify(const brep::BRep& world, const brep::BRep& current
 }
 
 void ChangeDetector::clear(ChangeSet& out) {
-  for (auto* set : {&out.added, &out.validated, &out.removed, &out.occluded, &out.superseded, &out.explained}) set->clear();
+  for (auto* set : {&out.added, &out.validated, &out.removed, &out.occluded, &out.superseded, &out.explained})
+    set->clear();
   // The partner lists go to the spares, so the next view's lists reuse their capacity.
   for (auto& [id, list] : out.partners) spare_lists_.push_back(std::move(list));
   out.partners.clear();
@@ -287,14 +293,14 @@ struct PixelPass {
   const scene::Projection& pc;
   const float* measured;  // the view's measured depth per pixel, or null: then φ(C)'s depth is what C shows
   float d0, k2;
-  float through_k;  // through_margin
-  float pose_t, pose_r;  // δ's widening by the pose uncertainty: pose_t + pose_r · z (metres) ...
+  float through_k;             // through_margin
+  float pose_t, pose_r;        // δ's widening by the pose uncertainty: pose_t + pose_r · z (metres) ...
   float pose_px_r, pose_px_t;  // ... and the image shift it allows: pose_px_r + pose_px_t / z (pixels)
 
   // Rows [j0, j1): the evidence of every face into world / current, the same-depth pixels of face
   // pairs into pairs (pair_slot: each world face's last entry).
-  void countRows(std::size_t j0, std::size_t j1, std::vector<WorldEvidence>& world, std::vector<CurrentEvidence>& current,
-                 std::vector<std::pair<std::uint64_t, std::uint32_t>>& pairs,
+  void countRows(std::size_t j0, std::size_t j1, std::vector<WorldEvidence>& world,
+                 std::vector<CurrentEvidence>& current, std::vector<std::pair<std::uint64_t, std::uint32_t>>& pairs,
                  std::vector<std::uint32_t>& pair_slot) const {
     const auto w = static_cast<std::size_t>(pw.width);
     const auto h = static_cast<std::size_t>(pw.height);
@@ -333,13 +339,15 @@ struct PixelPass {
           // (metres per pixel) times that shift (pose_px_r + pose_px_t / z pixels) there.
           float tol_w = tol;
           if (interior && (pose_px_r > 0 || pose_px_t > 0)) {
-            const float slope = 0.5f * std::max(std::abs(pw.depth_m[k + 1] - pw.depth_m[k - 1]), std::abs(pw.depth_m[k + w] - pw.depth_m[k - w]));
+            const float slope = 0.5f * std::max(std::abs(pw.depth_m[k + 1] - pw.depth_m[k - 1]),
+                                                std::abs(pw.depth_m[k + w] - pw.depth_m[k - w]));
             tol_w += slope * (pose_px_r + pose_px_t / zw);
           }
-          const bool measured_at_f = std::abs(off_f) <= d0 + k2 * zw * zw + pose_t + pose_r * zw + (tol_w - tol);  // false without a measurement
+          const bool measured_at_f = std::abs(off_f) <= d0 + k2 * zw * zw + pose_t + pose_r * zw +
+                                                            (tol_w - tol);  // false without a measurement
           const bool measurable = interior && (pw.flags[k] & scene::kMeasurable);
-          countWorldPixel(world[fw], measurable, !measured_at_f && idc == brep::kNoFace, zw, measured_at_f ? zw : zc, tol_w,
-                          through_k * tol_w);
+          countWorldPixel(world[fw], measurable, !measured_at_f && idc == brep::kNoFace, zw, measured_at_f ? zw : zc,
+                          tol_w, through_k * tol_w);
           // How well f and C fit the measurement where both agree with it (S's evidence).
           if (measured_at_f && measurable && idc != brep::kNoFace && std::abs(measured[k] - zc) <= tol) {
             WorldEvidence& e = world[fw];
@@ -382,11 +390,12 @@ void addCounts(CurrentEvidence& e, const CurrentEvidence& c) {
 }  // namespace
 
 void ChangeDetector::setPoseUncertainty(double sigma_translation_m, double sigma_rotation_rad, double focal_px) {
-  if (!(sigma_translation_m >= 0) || !(sigma_rotation_rad >= 0) || !(focal_px >= 0) || !std::isfinite(sigma_translation_m) ||
-      !std::isfinite(sigma_rotation_rad) || !std::isfinite(focal_px)) {
-    throw Error(fmt::format("setPoseUncertainty: the pose's 1σ and the focal length must be finite and non-negative, not {} m, "
-                            "{} rad and {} px",
-                            sigma_translation_m, sigma_rotation_rad, focal_px));
+  if (!(sigma_translation_m >= 0) || !(sigma_rotation_rad >= 0) || !(focal_px >= 0) ||
+      !std::isfinite(sigma_translation_m) || !std::isfinite(sigma_rotation_rad) || !std::isfinite(focal_px)) {
+    throw Error(
+        fmt::format("setPoseUncertainty: the pose's 1σ and the focal length must be finite and non-negative, not {} m, "
+                    "{} rad and {} px",
+                    sigma_translation_m, sigma_rotation_rad, focal_px));
   }
   pose_focal_px_ = focal_px;
   pose_sigma_t_m_ = sigma_translation_m;
@@ -399,9 +408,14 @@ void ChangeDetector::countPixels(const brep::BRep& world, const brep::BRep& curr
   const FaceIndex current_face(current, current_table_, "current");
   pairs_.clear();
   pair_slot_.assign(world.faces().size(), UINT32_MAX);
-  const PixelPass pass{world_face, current_face, pw, pc, measured.empty() ? nullptr : measured.data(),
+  const PixelPass pass{world_face,
+                       current_face,
+                       pw,
+                       pc,
+                       measured.empty() ? nullptr : measured.data(),
                        static_cast<float>(params_.phi.depth_tol_m),
-                       static_cast<float>(params_.phi.depth_tol_per_m2), static_cast<float>(params_.phi.through_margin),
+                       static_cast<float>(params_.phi.depth_tol_per_m2),
+                       static_cast<float>(params_.phi.through_margin),
                        static_cast<float>(params_.phi.pose_sigma_k * pose_sigma_t_m_),
                        static_cast<float>(params_.phi.pose_sigma_k * pose_sigma_rad_),
                        static_cast<float>(params_.phi.pose_sigma_k * pose_focal_px_ * pose_sigma_rad_),
@@ -555,7 +569,8 @@ void ChangeDetector::decideSuperseded(const brep::BRep& world, ChangeSet& out) {
   bool any = false;
   for (std::size_t f = 0; f < out.world.size(); ++f) {
     WorldEvidence& e = out.world[f];
-    e.superseded = isValidated(e) && e.partners.empty() && !world.faces()[f].working_surface && e.fit_pixels >= seen_min &&
+    e.superseded = isValidated(e) && e.partners.empty() && !world.faces()[f].working_surface &&
+                   e.fit_pixels >= seen_min &&
                    e.fit_world_m > phi.supersede_fit_ratio * e.fit_current_m +
                                        (phi.supersede_fit_margin_m + pose_margin_m) * e.fit_pixels &&
                    std::abs(e.fit_world_signed_m) <= kCrossingShareMax * e.fit_world_m;
@@ -622,7 +637,7 @@ std::string ChangeSet::toJson() const {
   }
   nlohmann::json ec = nlohmann::json::object();
   for (const auto& e : current) {
-    ec[std::to_string(e.id)] = {{"pixels", e.pixels}, {"same", e.same}, {"before", e.before},
+    ec[std::to_string(e.id)] = {{"pixels", e.pixels}, {"same", e.same},       {"before", e.before},
                                 {"beyond", e.beyond}, {"missing", e.missing}, {"same_kept", e.same_kept}};
   }
   j["evidence"] = {{"world", ew}, {"current", ec}};

@@ -90,7 +90,9 @@ void paintSets(const ChangeSet& changes, const scene::Projection& pw, const scen
 // Outlines every patch: a surface pixel whose deciding face differs from a 4-neighbour's goes dark, so
 // adjacent faces of one set stay apart. Reads keys only, so the order of writes does not matter.
 void drawBoundaries(int width, int height, const std::vector<PatchKey>& keys, std::vector<std::uint8_t>& rgb) {
-  const auto at = [width](int i, int j) { return static_cast<std::size_t>(j) * static_cast<std::size_t>(width) + static_cast<std::size_t>(i); };
+  const auto at = [width](int i, int j) {
+    return static_cast<std::size_t>(j) * static_cast<std::size_t>(width) + static_cast<std::size_t>(i);
+  };
   for (int j = 0; j < height; ++j) {
     for (int i = 0; i < width; ++i) {
       const PatchKey key = keys[at(i, j)];
@@ -103,7 +105,9 @@ void drawBoundaries(int width, int height, const std::vector<PatchKey>& keys, st
   }
 }
 
-cv::Scalar toScalar(const Rgb& c) { return {static_cast<double>(c[0]), static_cast<double>(c[1]), static_cast<double>(c[2])}; }
+cv::Scalar toScalar(const Rgb& c) {
+  return {static_cast<double>(c[0]), static_cast<double>(c[1]), static_cast<double>(c[2])};
+}
 
 // A swatch and "label count" per row in a solid box at the top-left corner. Text scales with the image
 // height so the legend is legible on a sensor image and still fits a small one.
@@ -152,8 +156,8 @@ void writeOverlayPng(const ChangeSet& changes, const scene::Projection& pw, cons
   paintSets(changes, pw, pc, rgb, keys);
   if (background_rgb != nullptr) {
     if (background_rgb->size() != rgb.size()) {
-      throw Error(fmt::format("{}: the colour image has {} bytes, the overlay {} x {} x 3", path.string(), background_rgb->size(),
-                              pw.width, pw.height));
+      throw Error(fmt::format("{}: the colour image has {} bytes, the overlay {} x {} x 3", path.string(),
+                              background_rgb->size(), pw.width, pw.height));
     }
     for (std::size_t i = 0; i < pixels; ++i) {
       for (std::size_t c = 0; c < 3; ++c) {

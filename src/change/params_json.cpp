@@ -18,16 +18,18 @@ constexpr double kDegPerRad = 180.0 / std::numbers::pi;
 void readEta(const nlohmann::json& j, const std::string& context, scene::CorrespondenceParams& eta) {
   const std::string ctx = context + ": eta";
   json::expectKeys(j, {"normal_angle_max_deg", "plane_distance_max_m", "overlap_min"}, ctx);
-  eta.normal_angle_max_rad = json::numberOr(j, "normal_angle_max_deg", eta.normal_angle_max_rad * kDegPerRad, ctx) / kDegPerRad;
+  eta.normal_angle_max_rad =
+      json::numberOr(j, "normal_angle_max_deg", eta.normal_angle_max_rad * kDegPerRad, ctx) / kDegPerRad;
   eta.plane_distance_max_m = json::numberOr(j, "plane_distance_max_m", eta.plane_distance_max_m, ctx);
   eta.overlap_min = json::numberOr(j, "overlap_min", eta.overlap_min, ctx);
 }
 
 void readPhi(const nlohmann::json& j, const std::string& context, VisibilityParams& phi) {
   const std::string ctx = context + ": phi";
-  json::expectKeys(j, {"depth_tol_m", "depth_tol_per_m2", "seen_pixels_min", "seen_fraction_min", "seen_through_min",
-                       "present_fraction_min", "explained_fraction_min", "through_margin", "supersede_fit_ratio",
-                       "supersede_fit_margin_m", "supersede_cover_min", "pose_sigma_k"},
+  json::expectKeys(j,
+                   {"depth_tol_m", "depth_tol_per_m2", "seen_pixels_min", "seen_fraction_min", "seen_through_min",
+                    "present_fraction_min", "explained_fraction_min", "through_margin", "supersede_fit_ratio",
+                    "supersede_fit_margin_m", "supersede_cover_min", "pose_sigma_k"},
                    ctx);
   phi.depth_tol_m = json::numberOr(j, "depth_tol_m", phi.depth_tol_m, ctx);
   phi.depth_tol_per_m2 = json::numberOr(j, "depth_tol_per_m2", phi.depth_tol_per_m2, ctx);
@@ -54,31 +56,35 @@ void checkRanges(const ChangeParams& p, const std::string& context) {
                 ErrorCode::kInvalidFile);
   }
   if (!(p.phi.through_margin >= 1.0) || !std::isfinite(p.phi.through_margin)) {
-    throw Error(fmt::format("{}: phi.through_margin must be a finite factor of at least 1 (of the depth tolerance), not {}",
-                            context, p.phi.through_margin),
-                ErrorCode::kInvalidFile);
+    throw Error(
+        fmt::format("{}: phi.through_margin must be a finite factor of at least 1 (of the depth tolerance), not {}",
+                    context, p.phi.through_margin),
+        ErrorCode::kInvalidFile);
   }
   // A face that fits no worse than C (a ratio below 1) would be replaced by any equal cut of it.
   if (!(p.phi.supersede_fit_ratio >= 1.0) || !std::isfinite(p.phi.supersede_fit_ratio) ||
       !(p.phi.supersede_fit_margin_m >= 0.0) || !std::isfinite(p.phi.supersede_fit_margin_m)) {
-    throw Error(fmt::format("{}: phi.supersede_fit_ratio must be a finite factor of at least 1 and phi.supersede_fit_margin_m "
-                            "a finite distance of at least 0, not {} and {}",
-                            context, p.phi.supersede_fit_ratio, p.phi.supersede_fit_margin_m),
-                ErrorCode::kInvalidFile);
+    throw Error(
+        fmt::format("{}: phi.supersede_fit_ratio must be a finite factor of at least 1 and phi.supersede_fit_margin_m "
+                    "a finite distance of at least 0, not {} and {}",
+                    context, p.phi.supersede_fit_ratio, p.phi.supersede_fit_margin_m),
+        ErrorCode::kInvalidFile);
   }
   if (!(p.phi.pose_sigma_k >= 0.0) || !std::isfinite(p.phi.pose_sigma_k)) {
-    throw Error(fmt::format("{}: phi.pose_sigma_k must be a finite factor of at least 0, not {}", context, p.phi.pose_sigma_k),
-                ErrorCode::kInvalidFile);
+    throw Error(
+        fmt::format("{}: phi.pose_sigma_k must be a finite factor of at least 0, not {}", context, p.phi.pose_sigma_k),
+        ErrorCode::kInvalidFile);
   }
   // Shares of a face's pixels or area: a fraction outside [0, 1] would make a set empty or total.
-  for (const auto& [name, value] : {std::pair{"eta.overlap_min", p.eta.overlap_min},
-                                    std::pair{"phi.seen_fraction_min", p.phi.seen_fraction_min},
-                                    std::pair{"phi.seen_through_min", p.phi.seen_through_min},
-                                    std::pair{"phi.present_fraction_min", p.phi.present_fraction_min},
-                                    std::pair{"phi.explained_fraction_min", p.phi.explained_fraction_min},
-                                    std::pair{"phi.supersede_cover_min", p.phi.supersede_cover_min}}) {
+  for (const auto& [name, value] :
+       {std::pair{"eta.overlap_min", p.eta.overlap_min}, std::pair{"phi.seen_fraction_min", p.phi.seen_fraction_min},
+        std::pair{"phi.seen_through_min", p.phi.seen_through_min},
+        std::pair{"phi.present_fraction_min", p.phi.present_fraction_min},
+        std::pair{"phi.explained_fraction_min", p.phi.explained_fraction_min},
+        std::pair{"phi.supersede_cover_min", p.phi.supersede_cover_min}}) {
     if (!(value >= 0.0 && value <= 1.0)) {
-      throw Error(fmt::format("{}: {} must be a fraction in [0, 1], not {}", context, name, value), ErrorCode::kInvalidFile);
+      throw Error(fmt::format("{}: {} must be a fraction in [0, 1], not {}", context, name, value),
+                  ErrorCode::kInvalidFile);
     }
   }
 }

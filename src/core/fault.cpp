@@ -18,8 +18,8 @@ namespace {
 
 constexpr std::size_t kSites = 9;
 constexpr Site kAllSites[kSites] = {Site::kVulkanAllocation, Site::kVulkanSubmission, Site::kReconstruction,
-                                     Site::kVulkanDeviceLost,  Site::kUpdate,            Site::kRecognition,
-                                     Site::kRegistration,      Site::kFileWrite,         Site::kWriteKill};
+                                    Site::kVulkanDeviceLost, Site::kUpdate,           Site::kRecognition,
+                                    Site::kRegistration,     Site::kFileWrite,        Site::kWriteKill};
 
 struct SiteState {
   std::atomic<std::uint64_t> countdown{0};  // 0: disarmed; else calls left until the failing one
@@ -51,9 +51,10 @@ void armFromEnvironment() {
       char* end = nullptr;
       const unsigned long long n = colon == std::string::npos ? 0 : std::strtoull(item.c_str() + colon + 1, &end, 10);
       if (site == nullptr || n == 0 || end == nullptr || *end != 0) {
-        error = fmt::format("FACET_FAULT: '{}' is not site:n with n >= 1 (sites: vulkan-allocation, vulkan-submission, "
-                            "reconstruction, vulkan-device-lost, update, recognition, registration, file-write, write-kill)",
-                            item);
+        error = fmt::format(
+            "FACET_FAULT: '{}' is not site:n with n >= 1 (sites: vulkan-allocation, vulkan-submission, "
+            "reconstruction, vulkan-device-lost, update, recognition, registration, file-write, write-kill)",
+            item);
         return;
       }
       failNth(*site, n);
@@ -74,15 +75,24 @@ std::uint64_t injected(Site site) { return at(site).injected.load(std::memory_or
 
 const char* toString(Site site) {
   switch (site) {
-    case Site::kVulkanAllocation: return "vulkan-allocation";
-    case Site::kVulkanSubmission: return "vulkan-submission";
-    case Site::kReconstruction: return "reconstruction";
-    case Site::kVulkanDeviceLost: return "vulkan-device-lost";
-    case Site::kUpdate: return "update";
-    case Site::kRecognition: return "recognition";
-    case Site::kRegistration: return "registration";
-    case Site::kFileWrite: return "file-write";
-    case Site::kWriteKill: return "write-kill";
+    case Site::kVulkanAllocation:
+      return "vulkan-allocation";
+    case Site::kVulkanSubmission:
+      return "vulkan-submission";
+    case Site::kReconstruction:
+      return "reconstruction";
+    case Site::kVulkanDeviceLost:
+      return "vulkan-device-lost";
+    case Site::kUpdate:
+      return "update";
+    case Site::kRecognition:
+      return "recognition";
+    case Site::kRegistration:
+      return "registration";
+    case Site::kFileWrite:
+      return "file-write";
+    case Site::kWriteKill:
+      return "write-kill";
   }
   return "unknown";
 }

@@ -72,7 +72,8 @@ PngHeader readPngHeader(const std::filesystem::path& path, const char* what) {
            std::uint32_t{head[at + 3]};
   };
   if (got < sizeof head || be32(8) != 13 || std::memcmp(head + 12, "IHDR", 4) != 0)
-    throw Error(fmt::format("{}: broken PNG: no IHDR chunk after the signature", path.string()), ErrorCode::kInvalidFile);
+    throw Error(fmt::format("{}: broken PNG: no IHDR chunk after the signature", path.string()),
+                ErrorCode::kInvalidFile);
   const PngHeader h{be32(16), be32(20), head[24], head[25]};
   if (h.width == 0 || h.height == 0 || h.width > kMaxPngSide || h.height > kMaxPngSide ||
       std::uint64_t{h.width} * h.height > kMaxPngPixels)
@@ -85,8 +86,8 @@ PngHeader readPngHeader(const std::filesystem::path& path, const char* what) {
 std::vector<std::uint8_t> readPngRgb(const std::filesystem::path& path, int& width, int& height, int max_bit_depth) {
   const PngHeader h = readPngHeader(path, "image");
   if (h.bit_depth > max_bit_depth)
-    throw Error(fmt::format("{}: a {}-bit PNG; {}-bit images are read here (grey or colour)", path.string(), h.bit_depth,
-                            max_bit_depth),
+    throw Error(fmt::format("{}: a {}-bit PNG; {}-bit images are read here (grey or colour)", path.string(),
+                            h.bit_depth, max_bit_depth),
                 ErrorCode::kInvalidFile);
   png_image image{};
   image.version = PNG_IMAGE_VERSION;

@@ -67,12 +67,14 @@ void writeFileAtomic(const std::filesystem::path& path, const std::string& text)
 }
 
 std::int64_t integer(const nlohmann::json& v, std::int64_t lo, std::int64_t hi, const std::string& what) {
-  const bool in_range =
-      v.is_number_unsigned() ? v.get<std::uint64_t>() <= static_cast<std::uint64_t>(std::max<std::int64_t>(hi, 0)) &&
-                                   static_cast<std::int64_t>(v.get<std::uint64_t>()) >= lo
-      : v.is_number_integer() ? v.get<std::int64_t>() >= lo && v.get<std::int64_t>() <= hi
-                              : false;
-  if (!in_range) throw Error(fmt::format("{} must be an integer from {} to {} (got {})", what, lo, hi, v.dump().substr(0, 40)), ErrorCode::kInvalidFile);
+  const bool in_range = v.is_number_unsigned()
+                            ? v.get<std::uint64_t>() <= static_cast<std::uint64_t>(std::max<std::int64_t>(hi, 0)) &&
+                                  static_cast<std::int64_t>(v.get<std::uint64_t>()) >= lo
+                        : v.is_number_integer() ? v.get<std::int64_t>() >= lo && v.get<std::int64_t>() <= hi
+                                                : false;
+  if (!in_range)
+    throw Error(fmt::format("{} must be an integer from {} to {} (got {})", what, lo, hi, v.dump().substr(0, 40)),
+                ErrorCode::kInvalidFile);
   return v.is_number_unsigned() ? static_cast<std::int64_t>(v.get<std::uint64_t>()) : v.get<std::int64_t>();
 }
 
@@ -103,15 +105,18 @@ double numberOr(const nlohmann::json& j, const char* key, double fallback, const
 bool booleanOr(const nlohmann::json& j, const char* key, bool fallback, const std::string& context) {
   const auto it = j.find(key);
   if (it == j.end()) return fallback;
-  if (!it->is_boolean()) throw Error(fmt::format("{}: '{}' must be true or false", context, key), ErrorCode::kInvalidFile);
+  if (!it->is_boolean())
+    throw Error(fmt::format("{}: '{}' must be true or false", context, key), ErrorCode::kInvalidFile);
   return it->get<bool>();
 }
 
 Eigen::Vector3d toVector3(const nlohmann::json& j, const std::string& context) {
-  if (!j.is_array() || j.size() != 3) throw Error(fmt::format("{}: expected an array of 3 numbers", context), ErrorCode::kInvalidFile);
+  if (!j.is_array() || j.size() != 3)
+    throw Error(fmt::format("{}: expected an array of 3 numbers", context), ErrorCode::kInvalidFile);
   Eigen::Vector3d v;
   for (int i = 0; i < 3; ++i) {
-    if (!j[static_cast<std::size_t>(i)].is_number()) throw Error(fmt::format("{}: expected numbers", context), ErrorCode::kInvalidFile);
+    if (!j[static_cast<std::size_t>(i)].is_number())
+      throw Error(fmt::format("{}: expected numbers", context), ErrorCode::kInvalidFile);
     v[i] = j[static_cast<std::size_t>(i)].get<double>();
   }
   return v;
@@ -120,19 +125,23 @@ Eigen::Vector3d toVector3(const nlohmann::json& j, const std::string& context) {
 nlohmann::json fromVector3(const Eigen::Vector3d& v) { return nlohmann::json::array({v.x(), v.y(), v.z()}); }
 
 Eigen::Isometry3d toPose(const nlohmann::json& j, const std::string& context) {
-  if (!j.is_array() || j.size() != 4) throw Error(fmt::format("{}: expected a 4 x 4 array", context), ErrorCode::kInvalidFile);
+  if (!j.is_array() || j.size() != 4)
+    throw Error(fmt::format("{}: expected a 4 x 4 array", context), ErrorCode::kInvalidFile);
   Eigen::Matrix4d m;
   for (std::size_t r = 0; r < 4; ++r) {
-    if (!j[r].is_array() || j[r].size() != 4) throw Error(fmt::format("{}: row {} is not 4 numbers", context, r), ErrorCode::kInvalidFile);
+    if (!j[r].is_array() || j[r].size() != 4)
+      throw Error(fmt::format("{}: row {} is not 4 numbers", context, r), ErrorCode::kInvalidFile);
     for (std::size_t c = 0; c < 4; ++c) {
-      if (!j[r][c].is_number()) throw Error(fmt::format("{}: entry ({}, {}) is not a number", context, r, c), ErrorCode::kInvalidFile);
+      if (!j[r][c].is_number())
+        throw Error(fmt::format("{}: entry ({}, {}) is not a number", context, r, c), ErrorCode::kInvalidFile);
       m(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(c)) = j[r][c].get<double>();
     }
   }
   const Eigen::Matrix3d R = m.topLeftCorner<3, 3>();
   if (!m.allFinite() || !(R.transpose() * R).isIdentity(1e-6) || R.determinant() < 0 ||
       !m.row(3).isApprox(Eigen::RowVector4d(0, 0, 0, 1))) {
-    throw Error(fmt::format("{}: not a rigid transform (rotation must be orthonormal, last row 0 0 0 1)", context), ErrorCode::kInvalidFile);
+    throw Error(fmt::format("{}: not a rigid transform (rotation must be orthonormal, last row 0 0 0 1)", context),
+                ErrorCode::kInvalidFile);
   }
   Eigen::Isometry3d T;
   T.matrix() = m;
@@ -142,9 +151,8 @@ Eigen::Isometry3d toPose(const nlohmann::json& j, const std::string& context) {
 // Accepts the nested 4 × 4 form and a flat row-major list of 16.
 Eigen::Isometry3d poseFromJson(const nlohmann::json& a, const std::string& where) {
   nlohmann::json flat = nlohmann::json::array();
-  if (a.is_array() && a.size() == 4 && std::all_of(a.begin(), a.end(), [](const nlohmann::json& r) {
-        return r.is_array() && r.size() == 4;
-      })) {
+  if (a.is_array() && a.size() == 4 &&
+      std::all_of(a.begin(), a.end(), [](const nlohmann::json& r) { return r.is_array() && r.size() == 4; })) {
     for (const nlohmann::json& row : a)
       for (const nlohmann::json& v : row) flat.push_back(v);
   } else if (a.is_array() && a.size() == 16) {
@@ -156,7 +164,8 @@ Eigen::Isometry3d poseFromJson(const nlohmann::json& a, const std::string& where
   for (int r = 0; r < 4; ++r)
     for (int c = 0; c < 4; ++c) {
       const nlohmann::json& v = flat[static_cast<std::size_t>(4 * r + c)];
-      if (!v.is_number()) throw Error(fmt::format("{}: pose entry {} is not a number", where, 4 * r + c), ErrorCode::kInvalidFile);
+      if (!v.is_number())
+        throw Error(fmt::format("{}: pose entry {} is not a number", where, 4 * r + c), ErrorCode::kInvalidFile);
       m(r, c) = v.get<double>();
     }
   const Eigen::Matrix3d R = m.topLeftCorner<3, 3>();

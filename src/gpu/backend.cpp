@@ -11,8 +11,10 @@ namespace facet::gpu {
 
 const char* toString(Backend backend) {
   switch (backend) {
-    case Backend::kVulkan: return "vulkan";
-    case Backend::kCpu: return "cpu";
+    case Backend::kVulkan:
+      return "vulkan";
+    case Backend::kCpu:
+      return "cpu";
   }
   return "unknown";
 }
@@ -24,7 +26,7 @@ Backend backendFromString(const std::string& name) {
 }
 
 scene::Projection Projector::project(const brep::BRep& brep, const sensor::StereoCamera& camera,
-                              const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits) {
+                                     const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits) {
   scene::Projection p;
   const std::array<const brep::BRep*, 1> models{&brep};
   const std::array<scene::Projection*, 1> out{&p};
@@ -32,10 +34,11 @@ scene::Projection Projector::project(const brep::BRep& brep, const sensor::Stere
   return p;
 }
 
-std::pair<scene::Projection, scene::Projection> Projector::projectPair(const brep::BRep& world, const brep::BRep& current,
-                                                         const sensor::StereoCamera& camera,
-                                                         const Eigen::Isometry3d& T_world_cam,
-                                                         const sensor::SensorLimits& limits) {
+std::pair<scene::Projection, scene::Projection> Projector::projectPair(const brep::BRep& world,
+                                                                       const brep::BRep& current,
+                                                                       const sensor::StereoCamera& camera,
+                                                                       const Eigen::Isometry3d& T_world_cam,
+                                                                       const sensor::SensorLimits& limits) {
   std::pair<scene::Projection, scene::Projection> out;
   projectPair(world, current, camera, T_world_cam, limits, out.first, out.second);
   return out;

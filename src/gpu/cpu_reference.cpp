@@ -27,8 +27,8 @@ void rasterise(const internal::ProjectionMesh& mesh, const sensor::PinholeCamera
     std::array<Eigen::Vector3f, 3> p;
     for (int k = 0; k < 3; ++k) {
       const std::uint32_t v = mesh.indices[t + static_cast<std::size_t>(k)];
-      p[static_cast<std::size_t>(k)] = T_cam_world * Eigen::Vector3f(mesh.positions[3 * v], mesh.positions[3 * v + 1],
-                                                                     mesh.positions[3 * v + 2]);
+      p[static_cast<std::size_t>(k)] =
+          T_cam_world * Eigen::Vector3f(mesh.positions[3 * v], mesh.positions[3 * v + 1], mesh.positions[3 * v + 2]);
     }
     // Front-facing: the triangle's normal points towards the camera centre.
     if ((p[1] - p[0]).cross(p[2] - p[0]).dot(p[0]) >= 0) continue;
@@ -51,9 +51,11 @@ void rasterise(const internal::ProjectionMesh& mesh, const sensor::PinholeCamera
       const float area = (s[1] - s[0]).x() * (s[2] - s[0]).y() - (s[1] - s[0]).y() * (s[2] - s[0]).x();
       if (area == 0) continue;
       const int i0 = std::max(0, static_cast<int>(std::ceil(std::min({s[0].x(), s[1].x(), s[2].x()}) - 0.5f)));
-      const int i1 = std::min(target.width - 1, static_cast<int>(std::floor(std::max({s[0].x(), s[1].x(), s[2].x()}) - 0.5f)));
+      const int i1 =
+          std::min(target.width - 1, static_cast<int>(std::floor(std::max({s[0].x(), s[1].x(), s[2].x()}) - 0.5f)));
       const int j0 = std::max(0, static_cast<int>(std::ceil(std::min({s[0].y(), s[1].y(), s[2].y()}) - 0.5f)));
-      const int j1 = std::min(target.height - 1, static_cast<int>(std::floor(std::max({s[0].y(), s[1].y(), s[2].y()}) - 0.5f)));
+      const int j1 =
+          std::min(target.height - 1, static_cast<int>(std::floor(std::max({s[0].y(), s[1].y(), s[2].y()}) - 0.5f)));
       const float inv_area = 1.0f / area;
       const Eigen::Vector3f inv_z(1.0f / q[0].z(), 1.0f / q[1].z(), 1.0f / q[2].z());
       for (int j = j0; j <= j1; ++j) {
@@ -65,7 +67,8 @@ void rasterise(const internal::ProjectionMesh& mesh, const sensor::PinholeCamera
           const float w0 = edge(s[1], s[2]), w1 = edge(s[2], s[0]), w2 = edge(s[0], s[1]);
           if (w0 < 0 || w1 < 0 || w2 < 0) continue;
           const float z = 1.0f / (w0 * inv_z[0] + w1 * inv_z[1] + w2 * inv_z[2]);
-          const std::size_t k2 = static_cast<std::size_t>(j) * static_cast<std::size_t>(target.width) + static_cast<std::size_t>(i);
+          const std::size_t k2 =
+              static_cast<std::size_t>(j) * static_cast<std::size_t>(target.width) + static_cast<std::size_t>(i);
           if (z < target.depth[k2]) {
             target.depth[k2] = z;
             target.face[k2] = face;
@@ -79,7 +82,7 @@ void rasterise(const internal::ProjectionMesh& mesh, const sensor::PinholeCamera
 }  // namespace
 
 scene::Projection projectReference(const brep::BRep& brep, const sensor::StereoCamera& camera,
-                            const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits) {
+                                   const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits) {
   internal::checkArguments(camera, T_world_cam, limits);
   scene::Projection out;
   internal::ReferenceRasteriser().project(internal::buildMesh(brep), brep, camera, T_world_cam, limits, out);
@@ -88,9 +91,9 @@ scene::Projection projectReference(const brep::BRep& brep, const sensor::StereoC
 
 namespace internal {
 
-void ReferenceRasteriser::project(const ProjectionMesh& mesh, const brep::BRep& brep, const sensor::StereoCamera& camera,
-                                  const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits,
-                                  scene::Projection& out) {
+void ReferenceRasteriser::project(const ProjectionMesh& mesh, const brep::BRep& brep,
+                                  const sensor::StereoCamera& camera, const Eigen::Isometry3d& T_world_cam,
+                                  const sensor::SensorLimits& limits, scene::Projection& out) {
   const sensor::PinholeCamera& cam = camera.left;
   left_.width = right_.width = cam.width;
   left_.height = right_.height = cam.height;
@@ -128,13 +131,15 @@ void ReferenceRasteriser::project(const ProjectionMesh& mesh, const brep::BRep& 
       const float z = left.depth[k];
       const Eigen::Vector3f p((static_cast<float>(i) - cx) / fx * z, (static_cast<float>(j) - cy) / fy * z, z);
       std::uint8_t flags = 0;
-      if (z < static_cast<float>(limits.range_min_m) || z > static_cast<float>(limits.range_max_m)) flags |= scene::kOutOfRange;
+      if (z < static_cast<float>(limits.range_min_m) || z > static_cast<float>(limits.range_max_m))
+        flags |= scene::kOutOfRange;
       if (-normals_cam[f].dot(p.normalized()) < cos_max) flags |= scene::kGrazing;
       if (limits.stereo_check) {
         const float ur = fx * (p.x() - baseline) / z + cx;
         const int ir = static_cast<int>(std::floor(ur + 0.5f));
         const bool seen = ir >= 0 && ir < cam.width &&
-                          right.depth[out.index(ir, j)] >= z - internal::stereoTol(static_cast<float>(limits.stereo_depth_tol_m), z) &&
+                          right.depth[out.index(ir, j)] >=
+                              z - internal::stereoTol(static_cast<float>(limits.stereo_depth_tol_m), z) &&
                           right.depth[out.index(ir, j)] < kInf;
         if (!seen) flags |= scene::kStereoShadow;
       }
@@ -146,7 +151,8 @@ void ReferenceRasteriser::project(const ProjectionMesh& mesh, const brep::BRep& 
     }
   }
   for (std::size_t k = 0; k < n; ++k) {
-    if ((out.flags[k] & scene::kMeasurable) && out.face_pixels[left.face[k]] < static_cast<std::uint32_t>(limits.min_face_pixels)) {
+    if ((out.flags[k] & scene::kMeasurable) &&
+        out.face_pixels[left.face[k]] < static_cast<std::uint32_t>(limits.min_face_pixels)) {
       out.flags[k] = scene::kTooSmall;
     }
   }

@@ -15,9 +15,9 @@ inline constexpr double kNear_m = 0.01;
 inline constexpr double kFar_m = 100.0;
 
 struct ProjectionMesh {
-  std::vector<float> positions;         // xyz per vertex, world frame
+  std::vector<float> positions;            // xyz per vertex, world frame
   std::vector<std::uint32_t> vertex_face;  // face index per vertex (vertices are not shared across faces)
-  std::vector<std::uint32_t> indices;   // 3 per triangle, face after face
+  std::vector<std::uint32_t> indices;      // 3 per triangle, face after face
   std::size_t degenerate_faces = 0;
   /// Per drawn face: its run of `indices` and a sphere around its points (world frame), for culling.
   struct FaceRange {

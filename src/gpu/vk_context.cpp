@@ -45,8 +45,8 @@ void fail(const char* call, VkResult r, const char* file, int line) {
 }
 
 VKAPI_ATTR VkBool32 VKAPI_CALL Context::onMessage(VkDebugUtilsMessageSeverityFlagBitsEXT severity,
-                                                   VkDebugUtilsMessageTypeFlagsEXT /*type*/,
-                                                   const VkDebugUtilsMessengerCallbackDataEXT* data, void* user) {
+                                                  VkDebugUtilsMessageTypeFlagsEXT /*type*/,
+                                                  const VkDebugUtilsMessengerCallbackDataEXT* data, void* user) {
   if (severity >= VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT) {
     auto* self = static_cast<Context*>(user);
     std::lock_guard lock(self->messages_mutex_);
@@ -72,9 +72,7 @@ bool validationLayerPresent() {
 // Preference among devices no name was asked for: a discrete GPU, then an integrated one, then the rest
 // (lavapipe).
 int deviceTypeScore(VkPhysicalDeviceType type) {
-  return type == VK_PHYSICAL_DEVICE_TYPE_DISCRETE_GPU     ? 3
-         : type == VK_PHYSICAL_DEVICE_TYPE_INTEGRATED_GPU ? 2
-                                                          : 1;
+  return type == VK_PHYSICAL_DEVICE_TYPE_DISCRETE_GPU ? 3 : type == VK_PHYSICAL_DEVICE_TYPE_INTEGRATED_GPU ? 2 : 1;
 }
 
 }  // namespace
@@ -121,9 +119,10 @@ void Context::createInstance(bool validation) {
   std::vector<const char*> extensions;
   if (validation) {
     if (!validationLayerPresent()) {
-      throw Error("Vulkan: validation requested but VK_LAYER_KHRONOS_validation is missing "
-                  "(install the Debian package vulkan-validationlayers)",
-                  ErrorCode::kBackend);
+      throw Error(
+          "Vulkan: validation requested but VK_LAYER_KHRONOS_validation is missing "
+          "(install the Debian package vulkan-validationlayers)",
+          ErrorCode::kBackend);
     }
     layers.push_back(kValidationLayer);
     extensions.push_back(VK_EXT_DEBUG_UTILS_EXTENSION_NAME);
@@ -140,7 +139,8 @@ void Context::createInstance(bool validation) {
   const VkResult r = vkCreateInstance(&ici, nullptr, &instance_);
   if (r == VK_ERROR_INCOMPATIBLE_DRIVER || r == VK_ERROR_INITIALIZATION_FAILED) {
     throw Error(fmt::format("Vulkan: no usable driver ({}); install the Debian package mesa-vulkan-drivers "
-                            "(lavapipe, runs on the CPU) or your GPU's Vulkan driver", resultName(r)),
+                            "(lavapipe, runs on the CPU) or your GPU's Vulkan driver",
+                            resultName(r)),
                 ErrorCode::kBackend);
   }
   if (r != VK_SUCCESS) fail("vkCreateInstance", r, __FILE__, __LINE__);
@@ -159,9 +159,10 @@ void Context::choosePhysicalDevice(const std::string& device_name) {
   std::vector<VkPhysicalDevice> devices(count);
   FACET_VK_CHECK(vkEnumeratePhysicalDevices(instance_, &count, devices.data()));
   if (devices.empty()) {
-    throw Error("Vulkan: no device found; install the Debian package mesa-vulkan-drivers (lavapipe, runs on "
-                "the CPU) or your GPU's Vulkan driver",
-                ErrorCode::kBackend);
+    throw Error(
+        "Vulkan: no device found; install the Debian package mesa-vulkan-drivers (lavapipe, runs on "
+        "the CPU) or your GPU's Vulkan driver",
+        ErrorCode::kBackend);
   }
   // FACET_VK_DEVICE overrides the name asked for.
   std::string wanted = device_name;
@@ -173,9 +174,8 @@ void Context::choosePhysicalDevice(const std::string& device_name) {
     vkGetPhysicalDeviceProperties(d, &props);
     seen += fmt::format("{}'{}'", seen.empty() ? "" : ", ", props.deviceName);
     if (props.apiVersion < VK_API_VERSION_1_2) continue;
-    const int score = !wanted.empty()
-                          ? (std::string(props.deviceName).find(wanted) != std::string::npos ? 1 : -1)
-                          : deviceTypeScore(props.deviceType);
+    const int score = !wanted.empty() ? (std::string(props.deviceName).find(wanted) != std::string::npos ? 1 : -1)
+                                      : deviceTypeScore(props.deviceType);
     if (score > best_score) {
       best_score = score;
       physical_ = d;

@@ -20,9 +20,9 @@ struct DeviceLost : Error {
 };
 [[noreturn]] void fail(const char* call, VkResult r, const char* file, int line);
 
-#define FACET_VK_CHECK(call)                                                      \
-  do {                                                                            \
-    const VkResult facet_vk_result_ = (call);                                     \
+#define FACET_VK_CHECK(call)                                                                                 \
+  do {                                                                                                       \
+    const VkResult facet_vk_result_ = (call);                                                                \
     if (facet_vk_result_ != VK_SUCCESS) ::facet::gpu::vk::fail(#call, facet_vk_result_, __FILE__, __LINE__); \
   } while (0)
 
@@ -88,8 +88,8 @@ class Context {
   std::uint32_t memoryType(std::uint32_t bits, VkMemoryPropertyFlags want, VkMemoryPropertyFlags nice) const;
   VkDeviceMemory allocate(const VkMemoryRequirements& req, VkMemoryPropertyFlags want, VkMemoryPropertyFlags nice);
   static VKAPI_ATTR VkBool32 VKAPI_CALL onMessage(VkDebugUtilsMessageSeverityFlagBitsEXT severity,
-                                                   VkDebugUtilsMessageTypeFlagsEXT type,
-                                                   const VkDebugUtilsMessengerCallbackDataEXT* data, void* user);
+                                                  VkDebugUtilsMessageTypeFlagsEXT type,
+                                                  const VkDebugUtilsMessengerCallbackDataEXT* data, void* user);
 
   VkInstance instance_ = VK_NULL_HANDLE;
   VkDebugUtilsMessengerEXT messenger_ = VK_NULL_HANDLE;

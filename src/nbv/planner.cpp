@@ -65,7 +65,8 @@ void checkCandidateParams(const CandidateParams& p) {
   };
   need(p.count > 0, "count must be positive");
   need(p.height_min_m > 0 && p.height_max_m >= p.height_min_m, "height band must be positive and ordered");
-  need(p.tilt_min_deg >= 0 && p.tilt_max_deg >= p.tilt_min_deg && p.tilt_max_deg < 90, "tilt band must lie in [0, 90) degrees, ordered");
+  need(p.tilt_min_deg >= 0 && p.tilt_max_deg >= p.tilt_min_deg && p.tilt_max_deg < 90,
+       "tilt band must lie in [0, 90) degrees, ordered");
   need(p.target_grid >= 1, "target_grid must be at least 1");
   need(p.target_margin_m >= 0, "target_margin_m must not be negative");
 }
@@ -91,7 +92,8 @@ std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> eyeTargetPairs(const br
   const int n = p.target_grid;
   for (int a = 0; a < n; ++a) {
     for (int b = 0; b < n; ++b) {
-      const double fx = n == 1 ? 0.5 : static_cast<double>(a) / (n - 1), fy = n == 1 ? 0.5 : static_cast<double>(b) / (n - 1);
+      const double fx = n == 1 ? 0.5 : static_cast<double>(a) / (n - 1),
+                   fy = n == 1 ? 0.5 : static_cast<double>(b) / (n - 1);
       const Eigen::Vector3d target(lo.x() + fx * (hi.x() - lo.x()), lo.y() + fy * (hi.y() - lo.y()), top);
       for (int az = 0; az < 12; ++az) {
         const double phi = 2.0 * std::numbers::pi * az / 12.0;
@@ -152,7 +154,8 @@ Planner::Planner(PlannerParams params, std::vector<Candidate> candidates, const 
       kMinPixelsFloor, static_cast<int>(std::lround(sensor.limits.min_face_pixels * params_.scale * params_.scale)));
 }
 
-void Planner::observe(const brep::BRep& world_before, const brep::BRep& world_after, const Eigen::Isometry3d& T_world_cam) {
+void Planner::observe(const brep::BRep& world_before, const brep::BRep& world_after,
+                      const Eigen::Isometry3d& T_world_cam) {
   // Where the scene changed: the boxes of the faces the update deleted and of those it added.
   std::vector<Eigen::AlignedBox3d> changed;
   const auto before = world_before.faceInputs(), after = world_after.faceInputs();
@@ -165,7 +168,8 @@ void Planner::observe(const brep::BRep& world_before, const brep::BRep& world_af
   for (const auto& f : after) {
     if (f.working_surface || !f.id) continue;
     Eigen::AlignedBox3d near = boxOf(f);
-    near.extend(near.min() - Eigen::Vector3d::Constant(kNearChange_m)).extend(near.max() + Eigen::Vector3d::Constant(kNearChange_m));
+    near.extend(near.min() - Eigen::Vector3d::Constant(kNearChange_m))
+        .extend(near.max() + Eigen::Vector3d::Constant(kNearChange_m));
     if (std::any_of(changed.begin(), changed.end(), [&](const Eigen::AlignedBox3d& b) { return near.intersects(b); })) {
       seen_.erase(*f.id);
     }
@@ -204,7 +208,8 @@ void Planner::ensureGrid(const brep::BRep& world) {
     grid_.origin = box.min().head<2>();
     grid_.nx = static_cast<int>(std::ceil((box.max().x() - box.min().x()) / kTableCell_m));
     grid_.ny = static_cast<int>(std::ceil((box.max().y() - box.min().y()) / kTableCell_m));
-    grid_.seen.assign(static_cast<std::size_t>(std::max(grid_.nx, 1)) * static_cast<std::size_t>(std::max(grid_.ny, 1)), 0);
+    grid_.seen.assign(static_cast<std::size_t>(std::max(grid_.nx, 1)) * static_cast<std::size_t>(std::max(grid_.ny, 1)),
+                      0);
     return;
   }
 }
@@ -261,11 +266,14 @@ Plan Planner::plan(const PlanInputs& in) {
 namespace {
 
 // d_c(f) of planner.hpp, from a face's measurable pixels.
-double decided(std::uint32_t pixels, double decide_pixels) { return std::min(1.0, static_cast<double>(pixels) / decide_pixels); }
+double decided(std::uint32_t pixels, double decide_pixels) {
+  return std::min(1.0, static_cast<double>(pixels) / decide_pixels);
+}
 
 }  // namespace
 
-Plan Planner::score(const PlanInputs& in, const brep::BRep& predicted, const std::vector<scene::Projection>& world_views,
+Plan Planner::score(const PlanInputs& in, const brep::BRep& predicted,
+                    const std::vector<scene::Projection>& world_views,
                     const std::vector<scene::Projection>& predicted_views) const {
   const auto t = Clock::now();
   if (world_views.size() != candidates_.size() ||
@@ -283,8 +291,9 @@ Plan Planner::score(const PlanInputs& in, const brep::BRep& predicted, const std
   for (std::size_t c = 0; c < candidates_.size(); ++c) {
     ScoreTerms& s = plan.scores[c];
     const Eigen::Vector3d eye = candidates_[c].T_world_cam.translation();
-    s.excluded = std::any_of(obstacles.begin(), obstacles.end(),
-                             [&](const Eigen::AlignedBox3d& b) { return b.exteriorDistance(eye) < params_.clearance_m; });
+    s.excluded = std::any_of(obstacles.begin(), obstacles.end(), [&](const Eigen::AlignedBox3d& b) {
+      return b.exteriorDistance(eye) < params_.clearance_m;
+    });
     scoreView(c, fw, predicted, world_views[c], predicted.faces().empty() ? nullptr : &predicted_views[c], counted, s);
     if (in.q_now.size() == candidates_[c].q_rad.size()) {
       const double dq = (candidates_[c].q_rad - in.q_now).norm();
@@ -303,7 +312,8 @@ Planner::FaceWeights Planner::faceWeights(const PlanInputs& in, Plan& plan) cons
   const ScoreWeights& w = params_.weights;
   std::vector<brep::FaceId> explained;
   for (const auto& r : in.recognitions) {
-    if (r.views >= params_.confident_views) explained.insert(explained.end(), r.explained_faces.begin(), r.explained_faces.end());
+    if (r.views >= params_.confident_views)
+      explained.insert(explained.end(), r.explained_faces.begin(), r.explained_faces.end());
   }
   std::sort(explained.begin(), explained.end());
   FaceWeights fw;
@@ -355,8 +365,10 @@ void Planner::scoreView(std::size_t c, const FaceWeights& fw, const brep::BRep& 
                      (pp == nullptr || (pp->width == K.width && pp->height == K.height &&
                                         pp->face_pixels.size() == predicted.faces().size()));
   if (!sizes) {
-    throw Error(fmt::format("planner: candidate {}: its views are not {} x {} projections of the world and the "
-                            "predicted faces", c, K.width, K.height));
+    throw Error(
+        fmt::format("planner: candidate {}: its views are not {} x {} projections of the world and the "
+                    "predicted faces",
+                    c, K.width, K.height));
   }
   const double decide = static_cast<double>(kDecidePixels * limits_.min_face_pixels);
   for (std::size_t f = 0; f < fw.waiting.size(); ++f) {
@@ -384,7 +396,8 @@ void Planner::scoreView(std::size_t c, const FaceWeights& fw, const brep::BRep& 
       const std::size_t k = pw.index(i, j);
       if (pw.face_id[k] != fw.table || !pw.measurable(k)) continue;
       const long cell = grid_.cell(rays.at(i, j, pw.depth_m[k]));
-      if (cell < 0 || grid_.seen[static_cast<std::size_t>(cell)] || counted[static_cast<std::size_t>(cell)] == stamp) continue;
+      if (cell < 0 || grid_.seen[static_cast<std::size_t>(cell)] || counted[static_cast<std::size_t>(cell)] == stamp)
+        continue;
       counted[static_cast<std::size_t>(cell)] = stamp;
       ++cells;
     }
@@ -404,10 +417,10 @@ void Planner::describe(Plan& plan) const {
     if (!s.excluded && !s.current) deciding = std::max(deciding, s.total - s.stale);
   }
   plan.stop = deciding < params_.stop_score;
-  const std::string left =
-      fmt::format("{} faces waiting, {} unrecognised, {} predicted faces missing, {:.0f} % of the table unseen, {} stale",
-                  plan.waiting_faces, plan.unrecognised_faces, plan.predicted_faces, 100.0 * plan.unseen_table_share,
-                  plan.stale_faces);
+  const std::string left = fmt::format(
+      "{} faces waiting, {} unrecognised, {} predicted faces missing, {:.0f} % of the table unseen, {} stale",
+      plan.waiting_faces, plan.unrecognised_faces, plan.predicted_faces, 100.0 * plan.unseen_table_share,
+      plan.stale_faces);
   if (plan.stop) {
     plan.reason = fmt::format("no reachable view decides {:.2f} faces (best {:.2f} without stale faces); left: {}",
                               params_.stop_score, deciding, left);
@@ -421,7 +434,8 @@ void Planner::describe(Plan& plan) const {
                                                   {b.stale, "faces not looked at lately"}};
   const auto* top = std::max_element(std::begin(terms), std::end(terms),
                                      [](const auto& a, const auto& c) { return a.first < c.first; });
-  plan.reason = fmt::format("{} for {} (score {:.2f}); left: {}", candidates_[*plan.best].label, top->second, b.total, left);
+  plan.reason =
+      fmt::format("{} for {} (score {:.2f}); left: {}", candidates_[*plan.best].label, top->second, b.total, left);
 }
 
 }  // namespace facet::nbv

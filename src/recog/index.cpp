@@ -15,7 +15,8 @@ int imageOf(const Model& m, const Eigen::Isometry3d& S, int i) {
   const ModelFace& f = m.faces[static_cast<std::size_t>(i)];
   const Eigen::Vector3d n = S.linear() * f.plane.normal, c = S * f.centroid;
   for (std::size_t j = 0; j < m.faces.size(); ++j) {
-    if ((m.faces[j].plane.normal - n).norm() < kExact && (m.faces[j].centroid - c).norm() < kExact) return static_cast<int>(j);
+    if ((m.faces[j].plane.normal - n).norm() < kExact && (m.faces[j].centroid - c).norm() < kExact)
+      return static_cast<int>(j);
   }
   return -1;
 }
@@ -60,7 +61,8 @@ void indexPairs(Model& m, const RecognizerParams& params) {
     for (const auto& S : m.symmetries) {
       const int ia = imageOf(m, S, a), ic = imageOf(m, S, c);
       if (std::find(kept.begin(), kept.end(), std::make_pair(ia, ic)) != kept.end()) return true;
-      if (std::find(kept.begin(), kept.end(), std::make_pair(ic, ia)) != kept.end()) return true;  // scenes try both orders
+      if (std::find(kept.begin(), kept.end(), std::make_pair(ic, ia)) != kept.end())
+        return true;  // scenes try both orders
     }
     return false;
   };

@@ -28,18 +28,18 @@ struct ModelFace {
   brep::FaceId id = brep::kNoFace;
   brep::Plane plane;
   double area_m2 = 0.0;
-  double diameter_m = 0.0;          // largest distance between two of its vertices
+  double diameter_m = 0.0;  // largest distance between two of its vertices
   Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
-  bool bottom = false;              // in z = 0 facing −z: the face the model rests on
-  brep::FacePolygon polygon;        // model frame
+  bool bottom = false;                 // in z = 0 facing −z: the face the model rests on
+  brep::FacePolygon polygon;           // model frame
   std::vector<Eigen::Vector3d> outer;  // outer loop vertices, model frame
 };
 
 // Two neighbouring, non-parallel faces of a model (one per orbit of its symmetry group).
 struct ModelPair {
-  int a = 0, b = 0;     // indices into Model::faces
-  double angle = 0.0;   // between the normals, radians
-  int convexity = 0;    // bit 0: b behind a's plane; bit 1: a behind b's plane
+  int a = 0, b = 0;    // indices into Model::faces
+  double angle = 0.0;  // between the normals, radians
+  int convexity = 0;   // bit 0: b behind a's plane; bit 1: a behind b's plane
 };
 
 // An upward face of a model (parallel to the bottom) and one of its outer edges, for seeds from one
@@ -56,13 +56,13 @@ struct Model {
   std::vector<TopEdge> top_edges;
   std::vector<Eigen::Isometry3d> symmetries;
   Eigen::Vector3d reference = Eigen::Vector3d::Zero();  // vertex centroid
-  double radius_m = 0.0;           // of the vertices about the reference
-  double visible_area_m2 = 0.0;    // non-bottom faces
-  std::vector<Eigen::Vector3d> vertices;       // model frame
-  std::vector<Eigen::Vector3d> bottom_points;  // vertices in z = 0
-  brep::TriangleMesh mesh;                     // model frame, for inside tests
-  std::vector<Eigen::Vector3d> footprint;      // bottom samples more than inside_tol from its border
-  Eigen::AlignedBox3d box;                     // model frame
+  double radius_m = 0.0;                                // of the vertices about the reference
+  double visible_area_m2 = 0.0;                         // non-bottom faces
+  std::vector<Eigen::Vector3d> vertices;                // model frame
+  std::vector<Eigen::Vector3d> bottom_points;           // vertices in z = 0
+  brep::TriangleMesh mesh;                              // model frame, for inside tests
+  std::vector<Eigen::Vector3d> footprint;               // bottom samples more than inside_tol from its border
+  Eigen::AlignedBox3d box;                              // model frame
 };
 
 Model indexModel(const brep::ObjectModel& model, const RecognizerParams& params);

@@ -258,7 +258,8 @@ double surfaceDistance(const Model& m, const Eigen::Vector3d& x) {
     const double dp = f.plane.signedDistance(x);
     if (std::abs(dp) >= best) continue;
     const Eigen::Vector2d q = f.polygon.frame.toPlane(x);
-    const double din = brep::contains(f.polygon.polygon, q) ? 0.0 : (nearestOnBoundary(f.polygon.polygon, q) - q).norm();
+    const double din =
+        brep::contains(f.polygon.polygon, q) ? 0.0 : (nearestOnBoundary(f.polygon.polygon, q) - q).norm();
     best = std::min(best, std::hypot(dp, din));
   }
   return best;
@@ -302,7 +303,8 @@ bool coverage(Candidate& c, const Scene& scene, const RecognizerParams& params) 
   const double tol = params.boundary_inset_m + 0.5 * params.plane_distance_max_m;
   for (const SceneFace& s : scene.faces) {
     if (s.table || (s.centroid - ref).norm() > m.radius_m + s.radius_m) continue;
-    if (std::any_of(c.matches.begin(), c.matches.end(), [&](const Match& mt) { return &scene.faces[static_cast<std::size_t>(mt.scene_face)] == &s; }))
+    if (std::any_of(c.matches.begin(), c.matches.end(),
+                    [&](const Match& mt) { return &scene.faces[static_cast<std::size_t>(mt.scene_face)] == &s; }))
       continue;
     const double off = offSurface(m, T_model_world, s, tol);
     if (off < 1.0 - params.max_outside && off > params.max_outside && off * s.area_m2 > 5e-4) return false;
@@ -352,8 +354,10 @@ double seeThrough(const Candidate& c, const RecognizerParams& params, const View
   for (std::size_t k = 0; k < p.face_id.size(); ++k) {
     if (p.face_id[k] == brep::kNoFace || cur.face_id[k] == brep::kNoFace) continue;
     const float d = cur.depth_m[k] - p.depth_m[k];
-    if (d > params.see_through_tol_m) ++through;
-    else if (d > -params.see_through_tol_m) ++support;
+    if (d > params.see_through_tol_m)
+      ++through;
+    else if (d > -params.see_through_tol_m)
+      ++support;
   }
   return support + through > 0 ? static_cast<double>(through) / static_cast<double>(support + through) : 0.0;
 }

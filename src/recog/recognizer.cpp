@@ -20,7 +20,6 @@ using detail::ModelFace;
 using detail::Scene;
 using detail::SceneFace;
 
-
 int convexity(const SceneFace& a, const SceneFace& b) {
   return (a.plane.signedDistance(b.centroid) < 0 ? 1 : 0) | (b.plane.signedDistance(a.centroid) < 0 ? 2 : 0);
 }
@@ -70,7 +69,8 @@ detail::TableRaster rasterise(const brep::BRep& brep, const std::vector<brep::In
       for (std::size_t k = 0; k + 1 < xs.size(); k += 2) {
         const int i0 = std::max(0, static_cast<int>(std::ceil((xs[k] - lo.x()) / r.cell_m - 0.5)));
         const int i1 = std::min(r.width - 1, static_cast<int>(std::floor((xs[k + 1] - lo.x()) / r.cell_m - 0.5)));
-        for (int i = i0; i <= i1; ++i) r.measured[static_cast<std::size_t>(j) * static_cast<std::size_t>(r.width) + static_cast<std::size_t>(i)] = 1;
+        for (int i = i0; i <= i1; ++i)
+          r.measured[static_cast<std::size_t>(j) * static_cast<std::size_t>(r.width) + static_cast<std::size_t>(i)] = 1;
       }
     }
   }
@@ -161,7 +161,8 @@ bool collide(const Candidate& a, const Candidate& b, double tol) {
     out.push_back(c.T * c.model->reference);
     return out;
   };
-  return detail::pointsInside(*a.model, a.T, placed(b), tol) > 0 || detail::pointsInside(*b.model, b.T, placed(a), tol) > 0;
+  return detail::pointsInside(*a.model, a.T, placed(b), tol) > 0 ||
+         detail::pointsInside(*b.model, b.T, placed(a), tol) > 0;
 }
 
 class Search {
@@ -186,7 +187,10 @@ class Search {
     std::vector<Candidate> accepted;
     auto taken = [&](const Candidate& c) {
       double area = 0.0;
-      for (const auto& mt : c.matches) area += claimed[static_cast<std::size_t>(mt.scene_face)] ? scene_.faces[static_cast<std::size_t>(mt.scene_face)].area_m2 : 0.0;
+      for (const auto& mt : c.matches)
+        area += claimed[static_cast<std::size_t>(mt.scene_face)]
+                    ? scene_.faces[static_cast<std::size_t>(mt.scene_face)].area_m2
+                    : 0.0;
       return c.matches.empty() || area > 0.5 * c.quick_area_m2;
     };
     for (auto& c : candidates_) {
@@ -296,7 +300,8 @@ class Search {
         if (mp.convexity != conv || std::abs(mp.angle - angle) > 2.0 * params_.normal_angle_max_rad) continue;
         const ModelFace &fa = m.faces[static_cast<std::size_t>(mp.a)], &fb = m.faces[static_cast<std::size_t>(mp.b)];
         if (!fits(sa, fa) || !fits(sb, fb)) continue;
-        const Eigen::Matrix3d R = detail::frameRotation(fa.plane.normal, fb.plane.normal, sa.plane.normal, sb.plane.normal);
+        const Eigen::Matrix3d R =
+            detail::frameRotation(fa.plane.normal, fb.plane.normal, sa.plane.normal, sb.plane.normal);
         placeFromPlanes(m, R, {&fa, &fb}, {&sa, &sb});
       }
     }
@@ -358,7 +363,8 @@ class Search {
           const ModelFace* side = fa.bottom ? &fb : fb.bottom ? &fa : nullptr;
           const ModelFace* bottom = fa.bottom ? &fa : &fb;
           if (side == nullptr || std::abs(side->plane.normal.z()) > 1e-6 || !fits(s, *side)) continue;
-          const Eigen::Matrix3d R = detail::frameRotation(bottom->plane.normal, side->plane.normal, -scene_.table->normal, s.plane.normal);
+          const Eigen::Matrix3d R =
+              detail::frameRotation(bottom->plane.normal, side->plane.normal, -scene_.table->normal, s.plane.normal);
           placeFromPlanes(m, R, {side, bottom}, {&s, &table});
         }
       }
@@ -409,7 +415,8 @@ class Search {
       const Eigen::Vector3d start = o[k];
       Eigen::Vector3d dir = (o[(k + 1) % n] - start).normalized();
       std::size_t e = k + 1;
-      while (e < n && (o[(e + 1) % n] - o[e % n]).normalized().dot(dir) > std::cos(10.0 * std::numbers::pi / 180.0)) ++e;
+      while (e < n && (o[(e + 1) % n] - o[e % n]).normalized().dot(dir) > std::cos(10.0 * std::numbers::pi / 180.0))
+        ++e;
       runs.emplace_back(start, o[e % n]);
       k = e;
     }
@@ -440,23 +447,27 @@ Recognition toRecognition(const Candidate& c, std::uint32_t id, int views) {
 
 void checkParams(const RecognizerParams& p) {
   const double values[] = {p.normal_angle_max_rad, p.plane_distance_max_m, p.neighbour_gap_m, p.min_pair_angle_rad,
-                           p.min_coverage,         p.min_face_area_m2,     p.max_outside,     p.boundary_inset_m, p.border_reach_m,
-                           p.inside_tol_m,         p.max_violation,        p.max_rms_m,        p.table_tol_m,     p.see_through_tol_m,
-                           p.max_see_through};
+                           p.min_coverage,         p.min_face_area_m2,     p.max_outside,     p.boundary_inset_m,
+                           p.border_reach_m,       p.inside_tol_m,         p.max_violation,   p.max_rms_m,
+                           p.table_tol_m,          p.see_through_tol_m,    p.max_see_through};
   for (double v : values) {
-    if (!std::isfinite(v) || v < 0) throw Error("recognizer: a tolerance is negative or not finite", ErrorCode::kInvalidArgument);
+    if (!std::isfinite(v) || v < 0)
+      throw Error("recognizer: a tolerance is negative or not finite", ErrorCode::kInvalidArgument);
   }
   if (p.min_faces < 1 || p.max_candidates < 1 || p.normal_angle_max_rad <= 0 || p.plane_distance_max_m <= 0)
-    throw Error("recognizer: min_faces, max_candidates and the normal and plane tolerances must be positive", ErrorCode::kInvalidArgument);
+    throw Error("recognizer: min_faces, max_candidates and the normal and plane tolerances must be positive",
+                ErrorCode::kInvalidArgument);
 }
 
 // A model the recogniser can place: valid, and closed (every half-edge has its twin).
 void checkModel(const brep::ObjectModel& m) {
   const auto violations = m.brep.validate();
   if (!violations.empty())
-    throw Error(fmt::format("recognizer: model '{}' is not a valid B-Rep: {}", m.name, violations.front().message), ErrorCode::kInvalidModel);
+    throw Error(fmt::format("recognizer: model '{}' is not a valid B-Rep: {}", m.name, violations.front().message),
+                ErrorCode::kInvalidModel);
   if (m.brep.faces().size() < 4)
-    throw Error(fmt::format("recognizer: model '{}' has {} faces; a closed solid has at least 4", m.name, m.brep.faces().size()),
+    throw Error(fmt::format("recognizer: model '{}' has {} faces; a closed solid has at least 4", m.name,
+                            m.brep.faces().size()),
                 ErrorCode::kInvalidModel);
   for (std::size_t k = 0; k < m.brep.halfedges().size(); ++k) {
     if (m.brep.halfedges()[k].twin == brep::kInvalid)
@@ -473,7 +484,8 @@ namespace detail {
 Scene sceneOf(const brep::BRep& brep, const std::optional<brep::Plane>& table) {
   const auto violations = brep.validate();
   if (!violations.empty())
-    throw Error(fmt::format("recognize: the scene B-Rep is not valid: {}", violations.front().message), ErrorCode::kInvalidModel);
+    throw Error(fmt::format("recognize: the scene B-Rep is not valid: {}", violations.front().message),
+                ErrorCode::kInvalidModel);
   Scene scene;
   scene.table = table;
   if (!scene.table) {

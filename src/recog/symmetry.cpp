@@ -9,18 +9,19 @@ namespace {
 
 constexpr double kTol = 1e-6;  // metres and unit-vector components: the models are exact
 
-
 bool mapsOntoItself(const brep::BRep& model, const Eigen::Isometry3d& S) {
   const auto& vs = model.vertices();
   for (const auto& v : vs) {
     const Eigen::Vector3d w = S * v.position;
-    const bool hit = std::any_of(vs.begin(), vs.end(), [&](const brep::Vertex& u) { return (u.position - w).norm() < kTol; });
+    const bool hit =
+        std::any_of(vs.begin(), vs.end(), [&](const brep::Vertex& u) { return (u.position - w).norm() < kTol; });
     if (!hit) return false;
   }
   for (const auto& f : model.faces()) {
     const Eigen::Vector3d n = S.linear() * f.plane.normal, c = S * f.centroid;
     const bool hit = std::any_of(model.faces().begin(), model.faces().end(), [&](const brep::Face& g) {
-      return (g.plane.normal - n).norm() < kTol && (g.centroid - c).norm() < kTol && std::abs(g.area_m2 - f.area_m2) < kTol;
+      return (g.plane.normal - n).norm() < kTol && (g.centroid - c).norm() < kTol &&
+             std::abs(g.area_m2 - f.area_m2) < kTol;
     });
     if (!hit) return false;
   }

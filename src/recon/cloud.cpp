@@ -100,19 +100,18 @@ OrganizedCloud cloudFromDepth(const std::vector<std::uint16_t>& depth, int width
   if (!(depth_scale_m > 0) || !std::isfinite(depth_scale_m)) {
     throw Error(fmt::format("depth_scale_m must be positive (metres per depth unit), got {}", depth_scale_m));
   }
-  return fromDepth(depth, width, height, K, limits,
-                   [depth_scale_m](std::uint16_t d) { return static_cast<double>(d) * depth_scale_m; },
-                   "depth image (16 bit)");
+  return fromDepth(
+      depth, width, height, K, limits,
+      [depth_scale_m](std::uint16_t d) { return static_cast<double>(d) * depth_scale_m; }, "depth image (16 bit)");
 }
 
 OrganizedCloud cloudFromDepth(const std::vector<float>& depth_m, int width, int height, const sensor::PinholeCamera& K,
                               const DepthLimits& limits) {
-  return fromDepth(depth_m, width, height, K, limits, [](float d) { return static_cast<double>(d); },
-                   "depth image (float, metres)");
+  return fromDepth(
+      depth_m, width, height, K, limits, [](float d) { return static_cast<double>(d); }, "depth image (float, metres)");
 }
 
-OrganizedCloud averageClouds(const std::vector<OrganizedCloud>& clouds, double min_valid_fraction,
-                             double agree_tol_m) {
+OrganizedCloud averageClouds(const std::vector<OrganizedCloud>& clouds, double min_valid_fraction, double agree_tol_m) {
   if (clouds.empty()) throw Error("averageClouds: no clouds given");
   const OrganizedCloud& first = clouds.front();
   for (std::size_t c = 0; c < clouds.size(); ++c) {
@@ -180,7 +179,8 @@ sensor::PinholeCamera estimateIntrinsics(const OrganizedCloud& cloud) {
   }
   if (n < 50) throw Error(fmt::format("cannot estimate intrinsics: only {} valid sample points", n));
   const Eigen::Vector2d su = Au.ldlt().solve(bu), sv = Av.ldlt().solve(bv);
-  sensor::PinholeCamera K{.width = cloud.width, .height = cloud.height, .fx = su[0], .fy = sv[0], .cx = su[1], .cy = sv[1]};
+  sensor::PinholeCamera K{
+      .width = cloud.width, .height = cloud.height, .fx = su[0], .fy = sv[0], .cx = su[1], .cy = sv[1]};
   double err2 = 0.0;
   for (int v = 0; v < cloud.height; v += step) {
     for (int u = 0; u < cloud.width; u += step) {
@@ -192,9 +192,10 @@ sensor::PinholeCamera estimateIntrinsics(const OrganizedCloud& cloud) {
   }
   const double rms = std::sqrt(err2 / static_cast<double>(n));
   if (!(K.fx > 0) || !(K.fy > 0) || !(rms <= 0.5)) {
-    throw Error(fmt::format("cloud is not a pinhole projection in the camera frame (fx={:.4g}, fy={:.4g}, residual "
-                            "{:.3g} px); give the intrinsics",
-                            K.fx, K.fy, rms));
+    throw Error(
+        fmt::format("cloud is not a pinhole projection in the camera frame (fx={:.4g}, fy={:.4g}, residual "
+                    "{:.3g} px); give the intrinsics",
+                    K.fx, K.fy, rms));
   }
   return K;
 }

@@ -13,7 +13,6 @@
 namespace facet::recon {
 namespace {
 
-
 std::vector<double> readNumbers(const std::filesystem::path& path, const char* what) {
   std::ifstream in(path);
   if (!in) throw Error(fmt::format("{}: cannot open the {} file", path.string(), what), ErrorCode::kInvalidFile);
@@ -130,7 +129,8 @@ TableConfig loadTableConfig(const std::filesystem::path& path) {
     if (!(length > 1e-9)) throw Error(fmt::format("{}: plane.normal is zero", name), ErrorCode::kInvalidFile);
     t.plane_world.normal /= length;
     t.plane_world.offset_m = json::field(plane, "offset_m", name + ": plane").get<double>();
-    for (const auto& p : json::field(j, "extent", name)) t.extent_world.push_back(json::toVector3(p, name + ": extent"));
+    for (const auto& p : json::field(j, "extent", name))
+      t.extent_world.push_back(json::toVector3(p, name + ": extent"));
     if (t.extent_world.size() < 3) {
       throw Error(fmt::format("{}: extent needs at least 3 points", name), ErrorCode::kInvalidFile);
     }

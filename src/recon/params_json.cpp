@@ -95,20 +95,28 @@ constexpr double kSnapMax_m = 0.1;
 
 bool inRange(double v, Range range) {
   switch (range) {
-    case Range::kNonNegative: return std::isfinite(v) && v >= 0.0;
-    case Range::kPositive: return std::isfinite(v) && v > 0.0;
-    case Range::kFraction: return v >= 0.0 && v <= 1.0;
-    case Range::kSnap: return v >= kSnapMin_m && v <= kSnapMax_m;
+    case Range::kNonNegative:
+      return std::isfinite(v) && v >= 0.0;
+    case Range::kPositive:
+      return std::isfinite(v) && v > 0.0;
+    case Range::kFraction:
+      return v >= 0.0 && v <= 1.0;
+    case Range::kSnap:
+      return v >= kSnapMin_m && v <= kSnapMax_m;
   }
   return false;
 }
 
 const char* describe(Range range) {
   switch (range) {
-    case Range::kNonNegative: return "finite and not negative";
-    case Range::kPositive: return "finite and positive";
-    case Range::kFraction: return "a fraction in [0, 1]";
-    case Range::kSnap: return "in [1e-9, 0.1] m";
+    case Range::kNonNegative:
+      return "finite and not negative";
+    case Range::kPositive:
+      return "finite and positive";
+    case Range::kFraction:
+      return "a fraction in [0, 1]";
+    case Range::kSnap:
+      return "in [1e-9, 0.1] m";
   }
   return "";
 }
@@ -125,7 +133,8 @@ void readObject(const nlohmann::json& j, const std::string& context, const std::
     if (!j.contains(r.key)) continue;
     const double v = json::numberOr(j, r.key, p.*r.field, context);
     if (!inRange(v, r.range)) {
-      throw Error(fmt::format("{}.{} must be {}, not {}", context, r.key, describe(r.range), v), ErrorCode::kInvalidFile);
+      throw Error(fmt::format("{}.{} must be {}, not {}", context, r.key, describe(r.range), v),
+                  ErrorCode::kInvalidFile);
     }
     p.*r.field = v;
   }
@@ -152,7 +161,8 @@ ReconstructParams paramsFromJson(const nlohmann::json& j, const std::string& con
     readObject(*it, context + ": segmentation", kSegmentationReals, kSegmentationCounts, p.segmentation);
   }
   if (auto it = j.find("faces"); it != j.end()) readObject(*it, context + ": faces", kFaceReals, kFaceCounts, p.faces);
-  if (auto it = j.find("limits"); it != j.end()) readObject(*it, context + ": limits", kLimitReals, kLimitCounts, p.limits);
+  if (auto it = j.find("limits"); it != j.end())
+    readObject(*it, context + ": limits", kLimitReals, kLimitCounts, p.limits);
   if (!(p.limits.depth_max_m > p.limits.depth_min_m)) {
     throw Error(fmt::format("{}: limits.depth_max_m ({}) must exceed limits.depth_min_m ({})", context,
                             p.limits.depth_max_m, p.limits.depth_min_m),

@@ -63,7 +63,7 @@ int readGray16(std::FILE* f, PngError* err, png_uint_32* w, png_uint_32* h, int*
     png_destroy_read_struct(&png, &info, nullptr);
     return 2;
   }
-  png_set_swap(png);  // host order (little endian) instead of PNG's big endian
+  png_set_swap(png);                                   // host order (little endian) instead of PNG's big endian
   const int passes = png_set_interlace_handling(png);  // Adam7 images: every pass fills in the same rows
   png_read_update_info(png, info);
   *pixels = static_cast<std::uint16_t*>(std::malloc(static_cast<std::size_t>(*w) * *h * 2));
@@ -96,9 +96,9 @@ DepthImage16 loadDepthPng(const std::filesystem::path& path) {
   const int rc = readGray16(f, &err, &w, &h, &depth, &color, &pixels);
   std::fclose(f);
   if (rc == 2) {
-    throw Error(fmt::format("{}: depth PNG must be 16-bit greyscale (got {}-bit, colour type {})", path.string(), depth,
-                            color),
-                ErrorCode::kInvalidFile);
+    throw Error(
+        fmt::format("{}: depth PNG must be 16-bit greyscale (got {}-bit, colour type {})", path.string(), depth, color),
+        ErrorCode::kInvalidFile);
   }
   if (rc != 0) throw Error(fmt::format("{}: broken PNG: {}", path.string(), err.message), ErrorCode::kInvalidFile);
   DepthImage16 img;

@@ -124,7 +124,11 @@ struct CellGrid {
   std::vector<Cell> cells;
 
   CellGrid(int width, int height, int cell_px)
-      : W(width), H(height), C(cell_px), ncx((W + C - 1) / C), ncy((H + C - 1) / C),
+      : W(width),
+        H(height),
+        C(cell_px),
+        ncx((W + C - 1) / C),
+        ncy((H + C - 1) / C),
         cells(static_cast<std::size_t>(ncx) * static_cast<std::size_t>(ncy)) {}
   Cell& at(int cx, int cy) {
     return cells[static_cast<std::size_t>(cy) * static_cast<std::size_t>(ncx) + static_cast<std::size_t>(cx)];
@@ -221,7 +225,8 @@ SegmentationParams bridgingFor(const OrganizedCloud& cloud, SegmentationParams p
     for (int u = 0; u < W; ++u) {
       if (!(row[u].z() == row[u].z())) continue;  // NaN: no depth
       ++measured;
-      if (last >= 0 && u - last > 1 && u - last - 1 <= p.bridge_gap_px) bridgeable += static_cast<std::size_t>(u - last - 1);
+      if (last >= 0 && u - last > 1 && u - last - 1 <= p.bridge_gap_px)
+        bridgeable += static_cast<std::size_t>(u - last - 1);
       last = u;
     }
   }
@@ -253,8 +258,15 @@ void fitCells(const OrganizedCloud& cloud, const SegmentationParams& p, CellGrid
           }
           const double x = q.x(), y = q.y(), z = q.z();
           n += 1;
-          sx += x; sy += y; sz += z;
-          sxx += x * x; sxy += x * y; sxz += x * z; syy += y * y; syz += y * z; szz += z * z;
+          sx += x;
+          sy += y;
+          sz += z;
+          sxx += x * x;
+          sxy += x * y;
+          sxz += x * z;
+          syy += y * y;
+          syz += y * z;
+          szz += z * z;
         }
       }
       PlaneSums& s = cell.sums;
@@ -368,7 +380,8 @@ bool mergeable(const SegmentationParams& p, const Regions& regions, std::int32_t
   if (!fa.ok || !fb.ok) return false;
   const double cosab = fa.normal.dot(fb.normal);
   if (cosab < cos_cap) return false;
-  const double tol = std::max(p.merge_angle_max_rad, p.merge_angle_sigma_k * std::hypot(fa.normal_sigma_rad, fb.normal_sigma_rad));
+  const double tol =
+      std::max(p.merge_angle_max_rad, p.merge_angle_sigma_k * std::hypot(fa.normal_sigma_rad, fb.normal_sigma_rad));
   if (cosab < std::cos(std::min(tol, p.merge_angle_cap_rad))) return false;
   const PlaneSums& sa = regions.sums[static_cast<std::size_t>(a)];
   const PlaneSums& sb = regions.sums[static_cast<std::size_t>(b)];
@@ -376,7 +389,8 @@ bool mergeable(const SegmentationParams& p, const Regions& regions, std::int32_t
   joint.add(sb);
   const PlaneFit fj = fitPlane(joint);
   if (!fj.ok || fj.normalised_mse > mse_max) return false;
-  if (normalisedMseTo(sa, fj.normal, fj.offset_m) > mse_max || normalisedMseTo(sb, fj.normal, fj.offset_m) > mse_max) return false;
+  if (normalisedMseTo(sa, fj.normal, fj.offset_m) > mse_max || normalisedMseTo(sb, fj.normal, fj.offset_m) > mse_max)
+    return false;
   mse = fj.normalised_mse;
   return true;
 }
@@ -601,7 +615,8 @@ std::vector<std::uint64_t> fitSegments(const OrganizedCloud& cloud, const Segmen
   const int W = g.W, H = g.H, C = g.C;
   const std::vector<std::int32_t>& comp = cc.comp;
   std::vector<std::int32_t> index(cc.size.size(), -1);
-  for (std::size_t k = 0; k < roots.size(); ++k) index[static_cast<std::size_t>(roots[k])] = static_cast<std::int32_t>(k);
+  for (std::size_t k = 0; k < roots.size(); ++k)
+    index[static_cast<std::size_t>(roots[k])] = static_cast<std::int32_t>(k);
   std::vector<double> cell_w(g.cells.size(), 0.0);
   for (std::size_t c = 0; c < g.cells.size(); ++c) {
     if (g.cells[c].sums.n > 0) {
@@ -642,7 +657,7 @@ std::vector<char> thinStrips(const SegmentationParams& p, const std::vector<std:
   std::vector<char> dissolve(seg.segments.size(), 0);
   for (std::size_t k = 0; k < seg.segments.size(); ++k) {
     const double px = static_cast<double>(seg.segments[k].pixels);
-    if (px < p.strip_max_px && static_cast<double>(border[k]) > p.strip_border_fraction * px) {
+    if (px<p.strip_max_px&& static_cast<double>(border[k])> p.strip_border_fraction * px) {
       dissolve[k] = 1;
       ++seg.dropped_small;
     }
@@ -660,7 +675,8 @@ void growIntoFreed(const OrganizedCloud& cloud, const SegmentationParams& p, std
     taken.clear();
     std::size_t w = 0;
     for (const std::size_t i : freed) {
-      const int u = static_cast<int>(i % static_cast<std::size_t>(W)), v = static_cast<int>(i / static_cast<std::size_t>(W));
+      const int u = static_cast<int>(i % static_cast<std::size_t>(W)),
+                v = static_cast<int>(i / static_cast<std::size_t>(W));
       const Eigen::Vector3d x = cloud.points[i].cast<double>();
       double best = p.gap_fill_dist_max_sigma * sigmaAt(p, x.z());
       std::int32_t choice = -1;
@@ -717,7 +733,8 @@ void dissolveStrips(const OrganizedCloud& cloud, const SegmentationParams& p, co
 }  // namespace
 
 Segmentation segmentPlanes(const OrganizedCloud& cloud, const SegmentationParams& p) {
-  if (p.cell_size_px < 2) throw Error(fmt::format("segmentation: cell_size_px must be at least 2, got {}", p.cell_size_px));
+  if (p.cell_size_px < 2)
+    throw Error(fmt::format("segmentation: cell_size_px must be at least 2, got {}", p.cell_size_px));
   CellGrid grid(cloud.width, cloud.height, p.cell_size_px);
   const SegmentationParams q = bridgingFor(cloud, p);
   fitCells(cloud, q, grid);

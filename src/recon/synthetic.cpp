@@ -9,8 +9,9 @@
 
 namespace facet::recon {
 
-OrganizedCloud renderCloud(const brep::BRep& scene, const sensor::PinholeCamera& K, const Eigen::Isometry3d& T_world_cam,
-                           const SyntheticNoise& noise, std::vector<brep::FaceId>* face_ids) {
+OrganizedCloud renderCloud(const brep::BRep& scene, const sensor::PinholeCamera& K,
+                           const Eigen::Isometry3d& T_world_cam, const SyntheticNoise& noise,
+                           std::vector<brep::FaceId>* face_ids) {
   struct CamFace {
     Eigen::Vector3d n_cam;
     double d_cam;
@@ -67,7 +68,8 @@ OrganizedCloud renderCloud(const brep::BRep& scene, const sensor::PinholeCamera&
         best_id = f.id;
       }
       if (!std::isfinite(best_t) || best_cos < cos_max) continue;
-      const std::size_t pix = static_cast<std::size_t>(v) * static_cast<std::size_t>(K.width) + static_cast<std::size_t>(u);
+      const std::size_t pix =
+          static_cast<std::size_t>(v) * static_cast<std::size_t>(K.width) + static_cast<std::size_t>(u);
       if (face_ids) (*face_ids)[pix] = best_id;
       const double z = best_t + (noise.sigma_min_m + noise.sigma_k_per_m * best_t * best_t) * gauss(rng);
       cloud.points[static_cast<std::size_t>(v) * static_cast<std::size_t>(K.width) + static_cast<std::size_t>(u)] =
@@ -82,7 +84,9 @@ OrganizedCloud renderCloud(const brep::BRep& scene, const sensor::PinholeCamera&
         if ((u - cu) * (u - cu) + (v - cv) * (v - cv) <= r * r) {
           cloud.points[static_cast<std::size_t>(v) * static_cast<std::size_t>(K.width) + static_cast<std::size_t>(u)] =
               Eigen::Vector3f::Constant(std::numeric_limits<float>::quiet_NaN());
-          if (face_ids) (*face_ids)[static_cast<std::size_t>(v) * static_cast<std::size_t>(K.width) + static_cast<std::size_t>(u)] = brep::kNoFace;
+          if (face_ids)
+            (*face_ids)[static_cast<std::size_t>(v) * static_cast<std::size_t>(K.width) + static_cast<std::size_t>(u)] =
+                brep::kNoFace;
         }
       }
     }

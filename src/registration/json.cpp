@@ -12,10 +12,11 @@
 namespace facet::registration {
 namespace {
 
-constexpr const char* kKeys[] = {"enabled",           "max_translation_m", "max_rotation_deg", "prior_translation_m",
-                                 "prior_rotation_deg", "search_angle_deg", "search_distance_m", "inlier_angle_deg",
-                                 "inlier_distance_m", "min_face_area_m2",  "hypotheses",        "iterations",
-                                 "robust_scale_m",           "plane_sigma_m",     "seed",              "verify_depth"};
+constexpr const char* kKeys[] = {
+    "enabled",          "max_translation_m", "max_rotation_deg", "prior_translation_m", "prior_rotation_deg",
+    "search_angle_deg", "search_distance_m", "inlier_angle_deg", "inlier_distance_m",   "min_face_area_m2",
+    "hypotheses",       "iterations",        "robust_scale_m",   "plane_sigma_m",       "seed",
+    "verify_depth"};
 
 }  // namespace
 
@@ -24,19 +25,22 @@ RegistrationParams paramsFromJson(const nlohmann::json& j, const std::string& co
   RegistrationParams p;
   p.enabled = json::booleanOr(j, "enabled", p.enabled, context);
   p.verify_depth = json::booleanOr(j, "verify_depth", p.verify_depth, context);
-  for (auto [key, field] : {std::pair{"max_translation_m", &p.max_translation_m}, std::pair{"max_rotation_deg", &p.max_rotation_deg},
-                            std::pair{"prior_translation_m", &p.prior_translation_m},
-                            std::pair{"prior_rotation_deg", &p.prior_rotation_deg},
-                            std::pair{"search_angle_deg", &p.search_angle_deg}, std::pair{"search_distance_m", &p.search_distance_m},
-                            std::pair{"inlier_angle_deg", &p.inlier_angle_deg}, std::pair{"inlier_distance_m", &p.inlier_distance_m},
-                            std::pair{"min_face_area_m2", &p.min_face_area_m2}, std::pair{"robust_scale_m", &p.robust_scale_m},
-                            std::pair{"plane_sigma_m", &p.plane_sigma_m}}) {
+  for (auto [key, field] :
+       {std::pair{"max_translation_m", &p.max_translation_m}, std::pair{"max_rotation_deg", &p.max_rotation_deg},
+        std::pair{"prior_translation_m", &p.prior_translation_m},
+        std::pair{"prior_rotation_deg", &p.prior_rotation_deg}, std::pair{"search_angle_deg", &p.search_angle_deg},
+        std::pair{"search_distance_m", &p.search_distance_m}, std::pair{"inlier_angle_deg", &p.inlier_angle_deg},
+        std::pair{"inlier_distance_m", &p.inlier_distance_m}, std::pair{"min_face_area_m2", &p.min_face_area_m2},
+        std::pair{"robust_scale_m", &p.robust_scale_m}, std::pair{"plane_sigma_m", &p.plane_sigma_m}}) {
     *field = json::numberOr(j, key, *field, context);
   }
-  if (auto it = j.find("hypotheses"); it != j.end()) p.hypotheses = static_cast<int>(json::integer(*it, 0, 100000, context + ".hypotheses"));
-  if (auto it = j.find("iterations"); it != j.end()) p.iterations = static_cast<int>(json::integer(*it, 1, 1000, context + ".iterations"));
+  if (auto it = j.find("hypotheses"); it != j.end())
+    p.hypotheses = static_cast<int>(json::integer(*it, 0, 100000, context + ".hypotheses"));
+  if (auto it = j.find("iterations"); it != j.end())
+    p.iterations = static_cast<int>(json::integer(*it, 1, 1000, context + ".iterations"));
   if (auto it = j.find("seed"); it != j.end()) {
-    p.seed = static_cast<std::uint64_t>(json::integer(*it, 0, std::numeric_limits<std::int64_t>::max(), context + ".seed"));
+    p.seed =
+        static_cast<std::uint64_t>(json::integer(*it, 0, std::numeric_limits<std::int64_t>::max(), context + ".seed"));
   }
   try {
     // A value out of range in the file makes it a bad file (kInvalidFile), as the header says.

@@ -56,11 +56,11 @@ struct WorldFace {
 };
 
 struct CurrentFace {
-  Eigen::Vector3d n;          // world frame, at the reported pose
+  Eigen::Vector3d n;  // world frame, at the reported pose
   Eigen::Vector3d centroid;
   double area = 0;
-  double radius = 0;          // of the outer loop about the centroid
-  double weight = 0;          // in the fit, over all its samples
+  double radius = 0;  // of the outer loop about the centroid
+  double weight = 0;  // in the fit, over all its samples
   Eigen::AlignedBox3d box;
   std::vector<Eigen::Vector3d> samples_cam;  // camera frame
   std::vector<int> candidates;               // world faces it may lie on
@@ -128,8 +128,12 @@ Eigen::Isometry3d expOf(const Vector6d& delta) {
 
 class Registrar {
  public:
-  Registrar(const brep::BRep& world, const brep::BRep& current, const Eigen::Isometry3d& T_wc, const RegistrationParams& p)
-      : p_(p), T_wc_(T_wc), cos_search_(std::cos(p.search_angle_deg * kDeg)), cos_inlier_(std::cos(p.inlier_angle_deg * kDeg)) {
+  Registrar(const brep::BRep& world, const brep::BRep& current, const Eigen::Isometry3d& T_wc,
+            const RegistrationParams& p)
+      : p_(p),
+        T_wc_(T_wc),
+        cos_search_(std::cos(p.search_angle_deg * kDeg)),
+        cos_inlier_(std::cos(p.inlier_angle_deg * kDeg)) {
     for (std::size_t i = 0; i < world.faces().size(); ++i) {
       const brep::Face& f = world.faces()[i];
       if (f.area_m2 < p.min_face_area_m2 && !f.working_surface) continue;
@@ -174,11 +178,14 @@ class Registrar {
     const Hypotheses h = consensus();
     r.hypotheses_scored = h.scored;
     r.reported_area_m2 = h.reported_area;
-    if (h.beyond && h.beyond_area >= kRefuseSupportRatio * h.within_area && h.beyond_area - h.within_area >= kRefuseAreaMin_m2) {
+    if (h.beyond && h.beyond_area >= kRefuseSupportRatio * h.within_area &&
+        h.beyond_area - h.within_area >= kRefuseAreaMin_m2) {
       const Eigen::Isometry3d E = cameraMotion(T_wc_, *h.beyond);
       r.refused = fmt::format(
-          "the view fits the world model only after a camera correction of {:.1f} mm / {:.2f}° (bound {:.1f} mm / {:.2f}°): "
-          "that correction lays {:.3f} m² of the view's {:.3f} m² of faces onto the world, the best within the bound {:.3f} m²",
+          "the view fits the world model only after a camera correction of {:.1f} mm / {:.2f}° (bound {:.1f} mm / "
+          "{:.2f}°): "
+          "that correction lays {:.3f} m² of the view's {:.3f} m² of faces onto the world, the best within the bound "
+          "{:.3f} m²",
           E.translation().norm() * 1e3, angleOf(E.linear()) / kDeg, p_.max_translation_m * 1e3, p_.max_rotation_deg,
           h.beyond_area, current_area_, h.within_area);
       r.translation_m = E.translation().norm();
@@ -186,8 +193,8 @@ class Registrar {
       r.T_world_cam = T_wc_;
       return r;
     }
-    const bool from_hypothesis = h.within_area >= kStartSupportRatio * h.reported_area &&
-                                 h.within_area - h.reported_area >= kStartAreaMin_m2;
+    const bool from_hypothesis =
+        h.within_area >= kStartSupportRatio * h.reported_area && h.within_area - h.reported_area >= kStartAreaMin_m2;
     refine(from_hypothesis ? cameraMotion(T_wc_, h.within) : Eigen::Isometry3d::Identity(), from_hypothesis, r);
     return r;
   }
@@ -196,7 +203,7 @@ class Registrar {
   struct Hypotheses {
     Eigen::Isometry3d within = Eigen::Isometry3d::Identity();  // best within the bound (world frame)
     double within_area = 0;
-    std::optional<Eigen::Isometry3d> beyond;                   // best beyond it, when better than within
+    std::optional<Eigen::Isometry3d> beyond;  // best beyond it, when better than within
     double beyond_area = 0;
     double reported_area = 0;
     int scored = 0;
@@ -232,7 +239,8 @@ class Registrar {
       Nw.col(k) = world_[t[k].second].n;
       H += Nc.col(k) * Nw.col(k).transpose();
     }
-    if (std::abs(Nc.determinant()) < kMinIndependence || std::abs(Nw.determinant()) < kMinIndependence) return std::nullopt;
+    if (std::abs(Nc.determinant()) < kMinIndependence || std::abs(Nw.determinant()) < kMinIndependence)
+      return std::nullopt;
     const Eigen::JacobiSVD<Eigen::Matrix3d> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
     Eigen::Matrix3d S = Eigen::Matrix3d::Identity();
     S(2, 2) = (svd.matrixV() * svd.matrixU().transpose()).determinant() < 0 ? -1.0 : 1.0;
@@ -346,7 +354,8 @@ class Registrar {
         on_weight += w_sample;
       }
       out.cost += (c.weight - on_weight) * gate * gate;  // a sample on no world face costs the gate
-      if (!c.samples_cam.empty() && static_cast<double>(on) >= kMatchedSampleShare * static_cast<double>(c.samples_cam.size())) {
+      if (!c.samples_cam.empty() &&
+          static_cast<double>(on) >= kMatchedSampleShare * static_cast<double>(c.samples_cam.size())) {
         ++out.matched_faces;
         out.matched_area += c.area;
       }
@@ -397,11 +406,13 @@ class Registrar {
     if (!withinBound(E)) {
       // Far off and clearly better than the reported pose: the view does not fit where the robot says it
       // is. Not clearly better: the fit wandered off on faces that say little, and the reported pose stands.
-      if (fit.matched_area >= kRefuseSupportRatio * reported.matched_area && fit.matched_area - reported.matched_area >= kRefuseAreaMin_m2) {
-        r.refused = fmt::format("the view's fit to the world model needs a camera correction of {:.1f} mm / {:.2f}°, beyond "
-                                "the bound {:.1f} mm / {:.2f}° ({:.3f} m² of the view on the world there, {:.3f} m² at the reported pose)",
-                                r.translation_m * 1e3, r.rotation_deg, p_.max_translation_m * 1e3, p_.max_rotation_deg,
-                                fit.matched_area, reported.matched_area);
+      if (fit.matched_area >= kRefuseSupportRatio * reported.matched_area &&
+          fit.matched_area - reported.matched_area >= kRefuseAreaMin_m2) {
+        r.refused = fmt::format(
+            "the view's fit to the world model needs a camera correction of {:.1f} mm / {:.2f}°, beyond "
+            "the bound {:.1f} mm / {:.2f}° ({:.3f} m² of the view on the world there, {:.3f} m² at the reported pose)",
+            r.translation_m * 1e3, r.rotation_deg, p_.max_translation_m * 1e3, p_.max_rotation_deg, fit.matched_area,
+            reported.matched_area);
       } else {
         keepReported(reported, r);
       }
@@ -440,26 +451,32 @@ class Registrar {
 
 void RegistrationParams::check() const {
   const auto need = [](bool ok, const char* field, double value, const char* what) {
-    if (!ok) throw Error(fmt::format("registration: '{}' must be {}, not {}", field, what, value), ErrorCode::kInvalidArgument);
+    if (!ok)
+      throw Error(fmt::format("registration: '{}' must be {}, not {}", field, what, value),
+                  ErrorCode::kInvalidArgument);
   };
-  const auto positive = [&](const char* field, double v) { need(std::isfinite(v) && v > 0, field, v, "finite and positive"); };
+  const auto positive = [&](const char* field, double v) {
+    need(std::isfinite(v) && v > 0, field, v, "finite and positive");
+  };
   positive("max_translation_m", max_translation_m);
   positive("prior_translation_m", prior_translation_m);
   positive("search_distance_m", search_distance_m);
   positive("inlier_distance_m", inlier_distance_m);
   positive("robust_scale_m", robust_scale_m);
   positive("plane_sigma_m", plane_sigma_m);
-  for (const auto& [field, v] : {std::pair{"max_rotation_deg", max_rotation_deg}, std::pair{"prior_rotation_deg", prior_rotation_deg},
-                                 std::pair{"search_angle_deg", search_angle_deg}, std::pair{"inlier_angle_deg", inlier_angle_deg}}) {
+  for (const auto& [field, v] :
+       {std::pair{"max_rotation_deg", max_rotation_deg}, std::pair{"prior_rotation_deg", prior_rotation_deg},
+        std::pair{"search_angle_deg", search_angle_deg}, std::pair{"inlier_angle_deg", inlier_angle_deg}}) {
     need(std::isfinite(v) && v > 0 && v < 90, field, v, "in (0, 90) degrees");
   }
-  need(std::isfinite(min_face_area_m2) && min_face_area_m2 >= 0, "min_face_area_m2", min_face_area_m2, "finite and not negative");
+  need(std::isfinite(min_face_area_m2) && min_face_area_m2 >= 0, "min_face_area_m2", min_face_area_m2,
+       "finite and not negative");
   need(hypotheses >= 0 && hypotheses <= 100000, "hypotheses", hypotheses, "in [0, 100000]");
   need(iterations >= 1 && iterations <= 1000, "iterations", iterations, "in [1, 1000]");
 }
 
-RegistrationResult registerView(const brep::BRep& world, const brep::BRep& current, const Eigen::Isometry3d& T_world_cam,
-                                const RegistrationParams& params) {
+RegistrationResult registerView(const brep::BRep& world, const brep::BRep& current,
+                                const Eigen::Isometry3d& T_world_cam, const RegistrationParams& params) {
   params.check();
   sensor::checkRigid(T_world_cam, "registration: T_world_cam");
   RegistrationResult r;

@@ -12,8 +12,7 @@ namespace facet::robot {
 
 /// T_base_flange for joint angles theta_i = q_i + offset_i + theta_offset_i.
 template <typename T>
-Eigen::Transform<T, 3, Eigen::Isometry> forwardKinematicsT(const RobotModel& robot,
-                                                           const Eigen::VectorXd& q_rad,
+Eigen::Transform<T, 3, Eigen::Isometry> forwardKinematicsT(const RobotModel& robot, const Eigen::VectorXd& q_rad,
                                                            const T* joint_offsets_rad) {
   using std::cos;
   using std::sin;
@@ -27,10 +26,8 @@ Eigen::Transform<T, 3, Eigen::Isometry> forwardKinematicsT(const RobotModel& rob
     const double ca = std::cos(j.alpha_rad);
     const double sa = std::sin(j.alpha_rad);
     Eigen::Matrix<T, 4, 4> m;
-    m << ct, -st * ca, st * sa, T(j.a_m) * ct,
-         st, ct * ca, -ct * sa, T(j.a_m) * st,
-         T(0), T(sa), T(ca), T(j.d_m),
-         T(0), T(0), T(0), T(1);
+    m << ct, -st * ca, st * sa, T(j.a_m) * ct, st, ct * ca, -ct * sa, T(j.a_m) * st, T(0), T(sa), T(ca), T(j.d_m), T(0),
+        T(0), T(0), T(1);
     Eigen::Transform<T, 3, Eigen::Isometry> step;
     step.matrix() = m;
     T_base_link = T_base_link * step;

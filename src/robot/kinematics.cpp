@@ -42,35 +42,32 @@ void validateRobotModel(const RobotModel& robot) {
         !std::isfinite(j.theta_offset_rad))
       throw Error(fmt::format("robot '{}': joint {} has a non-finite DH value", robot.name, i + 1));
     if (!(j.q_min_rad < j.q_max_rad))
-      throw Error(fmt::format("robot '{}': joint {} limits [{}, {}] rad are empty", robot.name,
-                              i + 1, j.q_min_rad, j.q_max_rad));
+      throw Error(fmt::format("robot '{}': joint {} limits [{}, {}] rad are empty", robot.name, i + 1, j.q_min_rad,
+                              j.q_max_rad));
   }
 }
 
 Eigen::Isometry3d forwardKinematics(const RobotModel& robot, const Eigen::VectorXd& q_rad) {
   if (static_cast<std::size_t>(q_rad.size()) != robot.joints.size())
-    throw Error(fmt::format("forward kinematics: {} joint angles given, robot '{}' has {} joints",
-                            q_rad.size(), robot.name, robot.joints.size()));
+    throw Error(fmt::format("forward kinematics: {} joint angles given, robot '{}' has {} joints", q_rad.size(),
+                            robot.name, robot.joints.size()));
   return forwardKinematicsT<double>(robot, q_rad, nullptr);
 }
 
-void checkJointLimits(const RobotModel& robot, const Eigen::VectorXd& q_rad,
-                      const std::string& context) {
+void checkJointLimits(const RobotModel& robot, const Eigen::VectorXd& q_rad, const std::string& context) {
   const std::string prefix = context.empty() ? std::string() : context + ": ";
   if (static_cast<std::size_t>(q_rad.size()) != robot.joints.size())
-    throw Error(fmt::format("{}{} joint angles given, robot '{}' has {} joints", prefix,
-                            q_rad.size(), robot.name, robot.joints.size()));
+    throw Error(fmt::format("{}{} joint angles given, robot '{}' has {} joints", prefix, q_rad.size(), robot.name,
+                            robot.joints.size()));
   for (std::size_t i = 0; i < robot.joints.size(); ++i) {
     const double q = q_rad[static_cast<Eigen::Index>(i)];
     const DhJoint& j = robot.joints[i];
-    if (!std::isfinite(q))
-      throw Error(fmt::format("{}joint {} angle is not finite", prefix, i + 1));
+    if (!std::isfinite(q)) throw Error(fmt::format("{}joint {} angle is not finite", prefix, i + 1));
     if (q < j.q_min_rad || q > j.q_max_rad) {
       if (std::abs(j.q_min_rad + j.q_max_rad) < 1e-12)
-        throw Error(fmt::format("{}joint {} angle {:.3f} rad outside limit ±{:.3f}", prefix, i + 1,
-                                q, j.q_max_rad));
-      throw Error(fmt::format("{}joint {} angle {:.3f} rad outside limits [{:.3f}, {:.3f}]", prefix,
-                              i + 1, q, j.q_min_rad, j.q_max_rad));
+        throw Error(fmt::format("{}joint {} angle {:.3f} rad outside limit ±{:.3f}", prefix, i + 1, q, j.q_max_rad));
+      throw Error(fmt::format("{}joint {} angle {:.3f} rad outside limits [{:.3f}, {:.3f}]", prefix, i + 1, q,
+                              j.q_min_rad, j.q_max_rad));
     }
   }
 }
@@ -126,8 +123,11 @@ void saveRobotModel(const RobotModel& robot, const std::string& path) {
   j["convention"] = "dh_standard";
   j["joints"] = nlohmann::json::array();
   for (const DhJoint& d : robot.joints)
-    j["joints"].push_back({{"a_m", d.a_m}, {"d_m", d.d_m}, {"alpha_rad", d.alpha_rad},
-                           {"theta_offset_rad", d.theta_offset_rad}, {"q_min_rad", d.q_min_rad},
+    j["joints"].push_back({{"a_m", d.a_m},
+                           {"d_m", d.d_m},
+                           {"alpha_rad", d.alpha_rad},
+                           {"theta_offset_rad", d.theta_offset_rad},
+                           {"q_min_rad", d.q_min_rad},
                            {"q_max_rad", d.q_max_rad}});
   facet::json::writeFileAtomic(path, j.dump(2) + "\n");
 }

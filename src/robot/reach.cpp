@@ -33,7 +33,6 @@ Eigen::Isometry3d loadHandEye(const std::string& path) {
   });
 }
 
-
 RobotSetup loadRobotSetup(const std::filesystem::path& calib_dir) {
   RobotSetup s;
   s.T_flange_cam = nominalFlangeCam();
@@ -49,7 +48,6 @@ RobotSetup loadRobotSetup(const std::filesystem::path& calib_dir) {
   }
   return s;
 }
-
 
 namespace {
 
@@ -73,7 +71,8 @@ bool mayReach(const RobotSetup& robot, const Eigen::Vector3d& eye, const Eigen::
   const auto& j = robot.robot.joints;
   if (j.empty()) return false;
   const Eigen::Vector3d shoulder = robot.T_world_base * Eigen::Vector3d(0.0, 0.0, j[0].d_m);
-  const bool spherical = j.size() == 7 && std::all_of(j.begin(), j.end(), [](const DhJoint& d) { return d.a_m == 0.0; });
+  const bool spherical =
+      j.size() == 7 && std::all_of(j.begin(), j.end(), [](const DhJoint& d) { return d.a_m == 0.0; });
   if (!spherical) {
     double reach = robot.T_flange_cam.translation().norm();
     for (std::size_t i = 1; i < j.size(); ++i) reach += std::abs(j[i].a_m) + std::abs(j[i].d_m);
@@ -82,11 +81,13 @@ bool mayReach(const RobotSetup& robot, const Eigen::Vector3d& eye, const Eigen::
   const double upper = std::abs(j[2].d_m), fore = std::abs(j[4].d_m), hand = j[6].d_m;
   // The elbow (joint 4) bends at most to its limit: the wrist is at least this far from the shoulder.
   const double bend = std::max(std::abs(j[3].q_min_rad), std::abs(j[3].q_max_rad));
-  const double nearest = std::sqrt(std::max(0.0, upper * upper + fore * fore - 2.0 * upper * fore * std::cos(std::numbers::pi - bend)));
+  const double nearest =
+      std::sqrt(std::max(0.0, upper * upper + fore * fore - 2.0 * upper * fore * std::cos(std::numbers::pi - bend)));
   const Eigen::Isometry3d X_inv = robot.T_flange_cam.inverse();
   const Eigen::Isometry3d asked = sensor::lookAt(eye, target);
   for (int k = 0; k < 24; ++k) {
-    const Eigen::Isometry3d cam = asked * Eigen::AngleAxisd(2.0 * std::numbers::pi * k / 24.0, Eigen::Vector3d::UnitZ());
+    const Eigen::Isometry3d cam =
+        asked * Eigen::AngleAxisd(2.0 * std::numbers::pi * k / 24.0, Eigen::Vector3d::UnitZ());
     const Eigen::Isometry3d flange = robot.T_world_base.inverse() * cam * X_inv;
     const Eigen::Vector3d wrist = robot.T_world_base * (flange.translation() - hand * flange.linear().col(2));
     const double r = (wrist - shoulder).norm();
@@ -98,11 +99,11 @@ bool mayReach(const RobotSetup& robot, const Eigen::Vector3d& eye, const Eigen::
 // The error of a pose the arm cannot reach.
 Error unreachable(const RobotSetup& s, const Eigen::Vector3d& eye, const Eigen::Vector3d& target,
                   const std::string& context) {
-  return Error(fmt::format("{}: the LWR 4 at ({:.2f}, {:.2f}, {:.2f}) cannot put the camera at ({:.3f}, {:.3f}, {:.3f}) "
-                           "looking at ({:.3f}, {:.3f}, {:.3f}) within its joint limits",
-                           context, s.T_world_base.translation().x(), s.T_world_base.translation().y(),
-                           s.T_world_base.translation().z(), eye.x(), eye.y(), eye.z(), target.x(), target.y(),
-                           target.z()));
+  return Error(
+      fmt::format("{}: the LWR 4 at ({:.2f}, {:.2f}, {:.2f}) cannot put the camera at ({:.3f}, {:.3f}, {:.3f}) "
+                  "looking at ({:.3f}, {:.3f}, {:.3f}) within its joint limits",
+                  context, s.T_world_base.translation().x(), s.T_world_base.translation().y(),
+                  s.T_world_base.translation().z(), eye.x(), eye.y(), eye.z(), target.x(), target.y(), target.z()));
 }
 
 }  // namespace
@@ -185,7 +186,8 @@ ReachedView reachView(const RobotSetup& s, const Eigen::Vector3d& eye, const Eig
           qh(i) += 1e-6;
           J.col(i) = (e - poseError(qh, goal)) / 1e-6;  // d(pose)/dq = -d(error)/dq
         }
-        const Eigen::Matrix<double, 6, 6> A = J * J.transpose() + lambda * lambda * Eigen::Matrix<double, 6, 6>::Identity();
+        const Eigen::Matrix<double, 6, 6> A =
+            J * J.transpose() + lambda * lambda * Eigen::Matrix<double, 6, 6>::Identity();
         const Eigen::Matrix<double, 6, 1> x = A.ldlt().solve(e);
         dq.noalias() = J.transpose() * x;
         const double step = dq.cwiseAbs().maxCoeff();
@@ -202,7 +204,8 @@ ReachedView reachView(const RobotSetup& s, const Eigen::Vector3d& eye, const Eig
       const Eigen::Isometry3d T = cameraPose(s, q);
       const double pos_err = (T.translation() - eye).norm();
       const double ang_err = std::acos(std::clamp(T.linear().col(2).dot(axis), -1.0, 1.0));
-      if (pos_err < 1e-3 && ang_err < 0.2 * std::numbers::pi / 180.0) best = ReachedView{q, T, pos_err, ang_err, rollAbout(T, asked)};
+      if (pos_err < 1e-3 && ang_err < 0.2 * std::numbers::pi / 180.0)
+        best = ReachedView{q, T, pos_err, ang_err, rollAbout(T, asked)};
     }
     if (best) break;
   }

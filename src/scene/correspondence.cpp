@@ -41,7 +41,8 @@ bool overlapEnough(const brep::BRep& world, brep::Index f_index, const brep::BRe
 
 bool correspond(const brep::Face& f, const brep::BRep& world, const brep::Face& g, const brep::BRep& current,
                 const CorrespondenceParams& params) {
-  return planesAgree(f, g, params, std::cos(params.normal_angle_max_rad), faceRadius(world, f), faceRadius(current, g)) &&
+  return planesAgree(f, g, params, std::cos(params.normal_angle_max_rad), faceRadius(world, f),
+                     faceRadius(current, g)) &&
          overlapEnough(world, world.findFace(f.id), current, g, params);
 }
 

@@ -22,7 +22,8 @@ bool isScore(const nlohmann::json& score) {
 }
 
 std::vector<Hypothesis> readHypotheses(const nlohmann::json& j, const std::filesystem::path& path) {
-  if (!j.is_array()) throw Error(fmt::format("{}: expected an array of hypotheses", path.string()), ErrorCode::kInvalidFile);
+  if (!j.is_array())
+    throw Error(fmt::format("{}: expected an array of hypotheses", path.string()), ErrorCode::kInvalidFile);
   std::vector<Hypothesis> out;
   out.reserve(j.size());
   for (std::size_t i = 0; i < j.size(); ++i) {

@@ -60,8 +60,8 @@ void StereoCamera::check() const {
 
 void SensorLimits::check() const {
   if (!(range_min_m >= 0 && range_max_m > range_min_m && std::isfinite(range_max_m))) {
-    throw Error(fmt::format("limits: depth range [{}, {}] m is not an interval of positive depths", range_min_m,
-                            range_max_m));
+    throw Error(
+        fmt::format("limits: depth range [{}, {}] m is not an interval of positive depths", range_min_m, range_max_m));
   }
   if (!(incidence_max_rad > 0 && incidence_max_rad <= std::numbers::pi / 2)) {
     throw Error(fmt::format("limits: incidence_max_rad = {} must be in (0, pi/2]", incidence_max_rad));
@@ -83,7 +83,7 @@ Eigen::Isometry3d lookAt(const Eigen::Vector3d& eye, const Eigen::Vector3d& targ
   Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
   if (std::abs(z.dot(up)) > 0.999) up = Eigen::Vector3d::UnitY();
   const Eigen::Vector3d x = z.cross(up).normalized();  // image right
-  const Eigen::Vector3d y = z.cross(x);                 // image down
+  const Eigen::Vector3d y = z.cross(x);                // image down
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
   T.linear().col(0) = x;
   T.linear().col(1) = y;
@@ -97,8 +97,8 @@ SensorConfig nominalEnsensoN10() {
   c.model = "ENSENSO N10 (nominal)";
   // MT9V034 sensor (752 x 480, 6.0 um pixels) behind a 3.6 mm lens: f = 3.6 mm / 6.0 um = 600 px,
   // principal point at the image centre, 100 mm baseline. A test checks these against the file.
-  c.camera = StereoCamera::rectified({.width = 752, .height = 480, .fx = 600.0, .fy = 600.0, .cx = 375.5, .cy = 239.5},
-                                     0.100);
+  c.camera =
+      StereoCamera::rectified({.width = 752, .height = 480, .fx = 600.0, .fy = 600.0, .cx = 375.5, .cy = 239.5}, 0.100);
   return c;
 }
 
@@ -110,8 +110,10 @@ SensorConfig loadSensorConfig(const std::filesystem::path& path) {
     c.model = j.value("model", std::string("unknown"));
     c.nominal = j.value("nominal", false);
     const auto& cam = json::field(j, "camera", ctx);
-    c.camera.left.width = static_cast<int>(json::integer(json::field(cam, "width", ctx + ": camera"), 1, 1 << 16, ctx + ": camera.width"));
-    c.camera.left.height = static_cast<int>(json::integer(json::field(cam, "height", ctx + ": camera"), 1, 1 << 16, ctx + ": camera.height"));
+    c.camera.left.width = static_cast<int>(
+        json::integer(json::field(cam, "width", ctx + ": camera"), 1, 1 << 16, ctx + ": camera.width"));
+    c.camera.left.height = static_cast<int>(
+        json::integer(json::field(cam, "height", ctx + ": camera"), 1, 1 << 16, ctx + ": camera.height"));
     c.camera.left.fx = json::field(cam, "fx", ctx + ": camera").get<double>();
     c.camera.left.fy = json::field(cam, "fy", ctx + ": camera").get<double>();
     c.camera.left.cx = json::field(cam, "cx", ctx + ": camera").get<double>();

@@ -29,19 +29,21 @@ std::string candidateKey(const RobotSetup& robot, const TableSpec& table, const 
   };
   std::string joints;
   for (const auto& j : robot.robot.joints)
-    joints += fmt::format("{},{},{},{},{},{};", j.a_m, j.d_m, j.alpha_rad, j.theta_offset_rad, j.q_min_rad, j.q_max_rad);
-  return fmt::format("{}|{}|{}|{}|{},{}|{},{}|{},{},{},{},{},{},{},{}", joints, m(robot.T_world_base), m(robot.T_flange_cam),
-                     robot.min_camera_height_m, table.size_x_m, table.size_y_m, limits.range_min_m, limits.range_max_m,
-                     p.count, p.height_min_m, p.height_max_m, p.tilt_min_deg, p.tilt_max_deg, p.target_grid,
-                     p.target_margin_m, p.seed);
+    joints +=
+        fmt::format("{},{},{},{},{},{};", j.a_m, j.d_m, j.alpha_rad, j.theta_offset_rad, j.q_min_rad, j.q_max_rad);
+  return fmt::format("{}|{}|{}|{}|{},{}|{},{}|{},{},{},{},{},{},{},{}", joints, m(robot.T_world_base),
+                     m(robot.T_flange_cam), robot.min_camera_height_m, table.size_x_m, table.size_y_m,
+                     limits.range_min_m, limits.range_max_m, p.count, p.height_min_m, p.height_max_m, p.tilt_min_deg,
+                     p.tilt_max_deg, p.target_grid, p.target_margin_m, p.seed);
 }
 
 // The oracle's hypotheses as the planner reads recognitions: the world faces a placed model
 // explains are those η-corresponding to one of its faces (the facet recogniser lists its own), and
 // its views are those in which the oracle reported it (its ids are stable per placement), so the
 // planner's confidence rule (PlannerParams::confident_views) applies to it as to the tracker's.
-std::vector<recog::Recognition> recognitionsOf(const std::vector<scene::Hypothesis>& hypotheses, const brep::BRep& world,
-                                               const brep::ObjectDatabase& database, const scene::CorrespondenceParams& eta,
+std::vector<recog::Recognition> recognitionsOf(const std::vector<scene::Hypothesis>& hypotheses,
+                                               const brep::BRep& world, const brep::ObjectDatabase& database,
+                                               const scene::CorrespondenceParams& eta,
                                                const std::map<std::uint32_t, int>& views_of) {
   std::vector<recog::Recognition> out;
   for (const auto& h : hypotheses) {
@@ -54,7 +56,8 @@ std::vector<recog::Recognition> recognitionsOf(const std::vector<scene::Hypothes
       for (const auto& f : world.faces()) {
         if (f.working_surface) continue;
         const bool explained = std::any_of(placed.faces().begin(), placed.faces().end(), [&](const brep::Face& g) {
-          return f.plane.normal.dot(g.plane.normal) >= std::cos(eta.normal_angle_max_rad) && scene::correspond(f, world, g, placed, eta);
+          return f.plane.normal.dot(g.plane.normal) >= std::cos(eta.normal_angle_max_rad) &&
+                 scene::correspond(f, world, g, placed, eta);
         });
         if (explained) r.explained_faces.push_back(f.id);
       }
@@ -72,13 +75,18 @@ constexpr std::uint64_t kStaticDrawStream = 77;
 // plan says stop once no change is left to make.
 class ExploredViews : public detail::ViewSource {
  public:
-  ExploredViews(const Scenario& scenario, const ExploreParams& params, bool static_run, const std::vector<nbv::Candidate>& candidates,
-                detail::RunnerImplBase& runner, gpu::Projector* projector)
-      : scenario_(scenario), params_(params), candidates_(candidates), runner_(runner),
+  ExploredViews(const Scenario& scenario, const ExploreParams& params, bool static_run,
+                const std::vector<nbv::Candidate>& candidates, detail::RunnerImplBase& runner,
+                gpu::Projector* projector)
+      : scenario_(scenario),
+        params_(params),
+        candidates_(candidates),
+        runner_(runner),
         rng_(randomSeed(scenario, params, runner.params.seed, static_run)) {
     if (!static_run) last_change_ = lastChange(scenario);
     if (projector)
-      planner_.emplace(params.planner, candidates, detail::robotFor(runner.params, scenario), runner.params.sensor.sensor, *projector);
+      planner_.emplace(params.planner, candidates, detail::robotFor(runner.params, scenario),
+                       runner.params.sensor.sensor, *projector);
   }
 
   std::optional<detail::NextView> next(std::size_t k, const detail::RunSoFar& run) override {
@@ -103,8 +111,10 @@ class ExploredViews : public detail::ViewSource {
 
  private:
   // The static run draws views of its own, as the planned static run plans its own.
-  static std::uint64_t randomSeed(const Scenario& scenario, const ExploreParams& params, std::uint64_t run_seed, bool static_run) {
-    const std::uint64_t seed = detail::mix(detail::mix(run_seed, params.random_seed), std::hash<std::string>{}(scenario.name));
+  static std::uint64_t randomSeed(const Scenario& scenario, const ExploreParams& params, std::uint64_t run_seed,
+                                  bool static_run) {
+    const std::uint64_t seed =
+        detail::mix(detail::mix(run_seed, params.random_seed), std::hash<std::string>{}(scenario.name));
     return static_run ? detail::mix(seed, kStaticDrawStream) : seed;
   }
 
@@ -147,12 +157,14 @@ class ExploredViews : public detail::ViewSource {
   std::optional<detail::NextView> plan(std::size_t k, const detail::RunSoFar& run) {
     const brep::BRep& world = run.tracker.world();
     const std::vector<recog::Recognition> oracle =
-        run.recognizer == RecognizerKind::kOracle ? recognitionsOf(run.hypotheses, world, runner_.database, runner_.params.change.eta, oracle_views_)
-                                                  : std::vector<recog::Recognition>{};
+        run.recognizer == RecognizerKind::kOracle
+            ? recognitionsOf(run.hypotheses, world, runner_.database, runner_.params.change.eta, oracle_views_)
+            : std::vector<recog::Recognition>{};
     const auto& recognitions = run.recognizer == RecognizerKind::kOracle ? oracle : run.tracker.recognitions();
     const nbv::Plan plan = planner_->plan({world, recognitions, runner_.database, run.views.back().q_rad});
     if ((plan.stop || !plan.best) && !changesLeft(k)) {
-      stopped_ = plan.best ? "planner: " + plan.reason : "planner: every candidate is excluded (too close to an object)";
+      stopped_ =
+          plan.best ? "planner: " + plan.reason : "planner: every candidate is excluded (too close to an object)";
       return std::nullopt;
     }
     PlannedView p = describe(plan);
@@ -189,27 +201,29 @@ class ExploredViews : public detail::ViewSource {
   std::optional<std::size_t> last_change_;
   std::mt19937_64 rng_;
   std::set<std::size_t> drawn_;
-  brep::BRep world_before_;  // the world before the view being taken
+  brep::BRep world_before_;                    // the world before the view being taken
   std::map<std::uint32_t, int> oracle_views_;  // kOracle: views in which each hypothesis id was reported
   std::string stopped_;
 };
 
 // The budget must reach the last view with changes, which every exploration takes.
 void checkBudget(const Scenario& scenario, const ExploreParams& params) {
-  if (scenario.views.empty()) throw Error(fmt::format("scenario {}: explore needs a first view", scenario.name), ErrorCode::kInvalidArgument);
+  if (scenario.views.empty())
+    throw Error(fmt::format("scenario {}: explore needs a first view", scenario.name), ErrorCode::kInvalidArgument);
   std::size_t needed = 1;
   for (std::size_t k = 0; k < scenario.views.size(); ++k) {
     if (!scenario.views[k].changes.empty()) needed = k + 1;
   }
   if (params.budget < needed)
-    throw Error(fmt::format("scenario {}: explore budget {} is below the {} views the scenario's changes need (its view {} "
-                            "has changes)",
-                            scenario.name, params.budget, needed, needed - 1),
-                ErrorCode::kInvalidArgument);
+    throw Error(
+        fmt::format("scenario {}: explore budget {} is below the {} views the scenario's changes need (its view {} "
+                    "has changes)",
+                    scenario.name, params.budget, needed, needed - 1),
+        ErrorCode::kInvalidArgument);
 }
 
-ScenarioResult exploreOnce(Runner& runner, detail::RunnerImplBase& impl, const Scenario& scenario, const ExploreParams& params,
-                           bool static_run) {
+ScenarioResult exploreOnce(Runner& runner, detail::RunnerImplBase& impl, const Scenario& scenario,
+                           const ExploreParams& params, bool static_run) {
   checkBudget(scenario, params);
   const auto& candidates = runner.candidates(scenario, params.candidates);
   if (params.mode == ExploreMode::kPlanned && !impl.planner_projector)
@@ -243,8 +257,8 @@ ScenarioResult Runner::exploreStatic(const Scenario& scenario, const ExplorePara
   return exploreOnce(*this, *impl_, scenario, params, true);
 }
 
-EvaluationResult evaluateExplore(Runner& runner, const std::vector<Scenario>& scenes, const std::vector<std::uint64_t>& seeds,
-                                 const ExploreParams& params,
+EvaluationResult evaluateExplore(Runner& runner, const std::vector<Scenario>& scenes,
+                                 const std::vector<std::uint64_t>& seeds, const ExploreParams& params,
                                  const std::function<void(const SceneEvaluation&, std::size_t, std::size_t)>& progress,
                                  const EvaluationResult* match) {
   const detail::RunPair explored = [&](const Scenario& scene) {
@@ -271,7 +285,8 @@ std::string row(const char* label, const char* paper, const std::vector<std::str
   return s + "\n";
 }
 
-std::vector<std::string> cells(const std::vector<const EvaluationResult*>& es, const std::function<std::string(const EvaluationResult&)>& f) {
+std::vector<std::string> cells(const std::vector<const EvaluationResult*>& es,
+                               const std::function<std::string(const EvaluationResult&)>& f) {
   std::vector<std::string> out;
   for (const auto* e : es) out.push_back(f(*e));
   return out;
@@ -285,7 +300,8 @@ std::string viewsUsed(const EvaluationResult& e) {
   }
   if (v.empty()) return "-";
   const auto [lo, hi] = std::minmax_element(v.begin(), v.end());
-  return fmt::format("{:.1f} ({:.0f}..{:.0f})", std::accumulate(v.begin(), v.end(), 0.0) / static_cast<double>(v.size()), *lo, *hi);
+  return fmt::format("{:.1f} ({:.0f}..{:.0f})",
+                     std::accumulate(v.begin(), v.end(), 0.0) / static_cast<double>(v.size()), *lo, *hi);
 }
 
 // "5 (2 never)": median over the runs that got there, and how many did not.
@@ -294,10 +310,13 @@ std::string viewsUntil(const EvaluationResult& e) {
   std::size_t never = 0;
   for (const auto& r : e.runs) {
     if (!r.error.empty()) continue;
-    if (r.views_until_recognised) v.push_back(static_cast<double>(*r.views_until_recognised));
-    else ++never;
+    if (r.views_until_recognised)
+      v.push_back(static_cast<double>(*r.views_until_recognised));
+    else
+      ++never;
   }
-  return fmt::format("{} ({} never)", v.empty() ? std::string("-") : fmt::format("{:.1f}", percentiles(v).median), never);
+  return fmt::format("{} ({} never)", v.empty() ? std::string("-") : fmt::format("{:.1f}", percentiles(v).median),
+                     never);
 }
 
 std::string planMs(const EvaluationResult& e) {

@@ -108,14 +108,15 @@ std::vector<brep::FaceInput> mugFaces(int sides, double radius_m, double height_
   for (std::size_t i = 0; i + 1 < n; ++i) {
     const Eigen::Vector2d &a = ring[i], &b = ring[i + 1];
     const Eigen::Vector2d mid = 0.5 * (a + b);
-    faces.push_back(planar({at(a, 0), at(b, 0), at(b, height_m), at(a, height_m)}, Eigen::Vector3d(mid.x(), mid.y(), 0)));
+    faces.push_back(
+        planar({at(a, 0), at(b, 0), at(b, height_m), at(a, height_m)}, Eigen::Vector3d(mid.x(), mid.y(), 0)));
   }
   for (const auto& [z0, z1] : {std::pair{0.0, z_a}, std::pair{z_b, z_c}, std::pair{z_d, height_m}})
     faces.push_back(planar({at(pm, z0), at(p0, z0), at(p0, z1), at(pm, z1)}, Eigen::Vector3d::UnitX()));
   const double x0 = p0.x(), y = p0.y();
   const double x1 = x0 + 0.032, bar = 0.010;  // reach of the handle and thickness of its bar
-  const std::vector<Eigen::Vector2d> profile{{x0, z_a},       {x1, z_a},       {x1, z_d},       {x0, z_d},
-                                            {x0, z_c},       {x1 - bar, z_c}, {x1 - bar, z_b}, {x0, z_b}};
+  const std::vector<Eigen::Vector2d> profile{{x0, z_a}, {x1, z_a},       {x1, z_d},       {x0, z_d},
+                                             {x0, z_c}, {x1 - bar, z_c}, {x1 - bar, z_b}, {x0, z_b}};
   std::vector<Eigen::Vector3d> side_pos, side_neg;
   for (const auto& q : profile) side_pos.emplace_back(q.x(), y, q.y()), side_neg.emplace_back(q.x(), -y, q.y());
   faces.push_back(planar(side_pos, Eigen::Vector3d::UnitY()));
@@ -153,15 +154,17 @@ std::vector<brep::FaceInput> bowlFaces(int sides, const std::vector<Eigen::Vecto
       const std::size_t j = (i + 1) % n;
       const Eigen::Vector3d nrm = (a[j] - a[i]).cross(b[i] - a[i]).normalized();
       const Eigen::Vector3d radial(a[i].x() + a[j].x(), a[i].y() + a[j].y(), 0.0);
-      faces.push_back(planar({a[i], a[j], b[j], b[i]}, nrm.dot(radial) * radial_sign > 0 ? nrm : Eigen::Vector3d(-nrm)));
+      faces.push_back(
+          planar({a[i], a[j], b[j], b[i]}, nrm.dot(radial) * radial_sign > 0 ? nrm : Eigen::Vector3d(-nrm)));
     }
   };
-  for (std::size_t k = 0; k + 1 < outer.size(); ++k) band(outer[k], outer[k + 1], +1.0);  // outside faces away from the axis
+  for (std::size_t k = 0; k + 1 < outer.size(); ++k)
+    band(outer[k], outer[k + 1], +1.0);  // outside faces away from the axis
   brep::FaceInput rim = planar(ringAt(outer.back()), Eigen::Vector3d::UnitZ());
   rim.holes.push_back(ringAt(inner.front()));
   faces.push_back(rim);
   for (std::size_t k = 0; k + 1 < inner.size(); ++k) band(inner[k + 1], inner[k], -1.0);  // inside faces the axis
-  faces.push_back(planar(ringAt(inner.back()), Eigen::Vector3d::UnitZ()));  // the floor inside
+  faces.push_back(planar(ringAt(inner.back()), Eigen::Vector3d::UnitZ()));                // the floor inside
   return faces;
 }
 
@@ -174,61 +177,67 @@ brep::ObjectDatabase builtinObjects() {
   o.add(finish("box_tall", "tall box 60 x 60 x 160 mm, convex", shapes::box({0.06, 0.06, 0.16})));
   o.add(finish("box_long", "long bar 240 x 60 x 60 mm, convex", shapes::box({0.24, 0.06, 0.06})));
   o.add(finish("panel", "standing board 200 x 40 x 180 mm, convex (occludes what is behind it)",
-                     shapes::box({0.20, 0.04, 0.18})));
-  o.add(prismObject("l_block", "L-block, concave, asymmetric, 8 faces",
-                          Polygon2{shapes::lShape(0.14, 0.10, 0.045), {}}, 0.06));
+               shapes::box({0.20, 0.04, 0.18})));
+  o.add(prismObject("l_block", "L-block, concave, asymmetric, 8 faces", Polygon2{shapes::lShape(0.14, 0.10, 0.045), {}},
+                    0.06));
   o.add(prismObject("t_block", "T-block, concave, mirror-symmetric, 10 faces",
-                          Polygon2{shapes::tShape(0.15, 0.12, 0.045), {}}, 0.06));
-  o.add(prismObject("u_block", "U-block, concave, 10 faces",
-                          Polygon2{shapes::uShape(0.15, 0.12, 0.045), {}}, 0.08));
-  o.add(prismObject("cross", "cross, concave, 4-fold symmetric, 14 faces", Polygon2{crossShape(0.16, 0.055), {}},
-                          0.05));
-  o.add(extrudedProfile("stairs_3", "three steps, concave, 10 faces",
-                              {{0, 0}, {0.15, 0}, {0.15, 0.09}, {0.10, 0.09}, {0.10, 0.06}, {0.05, 0.06}, {0.05, 0.03},
-                               {0, 0.03}},
-                              0.10));
+                    Polygon2{shapes::tShape(0.15, 0.12, 0.045), {}}, 0.06));
+  o.add(prismObject("u_block", "U-block, concave, 10 faces", Polygon2{shapes::uShape(0.15, 0.12, 0.045), {}}, 0.08));
+  o.add(
+      prismObject("cross", "cross, concave, 4-fold symmetric, 14 faces", Polygon2{crossShape(0.16, 0.055), {}}, 0.05));
+  o.add(extrudedProfile(
+      "stairs_3", "three steps, concave, 10 faces",
+      {{0, 0}, {0.15, 0}, {0.15, 0.09}, {0.10, 0.09}, {0.10, 0.06}, {0.05, 0.06}, {0.05, 0.03}, {0, 0.03}}, 0.10));
   o.add(extrudedProfile("stairs_2", "two steps, concave, 8 faces",
-                              {{0, 0}, {0.12, 0}, {0.12, 0.08}, {0.06, 0.08}, {0.06, 0.04}, {0, 0.04}}, 0.12));
+                        {{0, 0}, {0.12, 0}, {0.12, 0.08}, {0.06, 0.08}, {0.06, 0.04}, {0, 0.04}}, 0.12));
   o.add(prismObject("frame_square", "square frame with a through hole, faces with holes, 10 faces",
-                          Polygon2{shapes::rectangle(0.16, 0.16), {reversed(shapes::rectangle(0.08, 0.08))}}, 0.045));
-  o.add(prismObject("frame_rect", "rectangular frame with an off-centre hole, 10 faces",
-                          Polygon2{shapes::rectangle(0.20, 0.13), {reversed(offsetRing(shapes::rectangle(0.10, 0.06), 0.02, 0))}},
-                          0.05));
+                    Polygon2{shapes::rectangle(0.16, 0.16), {reversed(shapes::rectangle(0.08, 0.08))}}, 0.045));
+  o.add(prismObject(
+      "frame_rect", "rectangular frame with an off-centre hole, 10 faces",
+      Polygon2{shapes::rectangle(0.20, 0.13), {reversed(offsetRing(shapes::rectangle(0.10, 0.06), 0.02, 0))}}, 0.05));
   o.add(prismObject("block_slot", "block with a through slot, faces with holes, 10 faces",
-                          Polygon2{shapes::rectangle(0.16, 0.10), {reversed(shapes::rectangle(0.09, 0.03))}}, 0.06));
+                    Polygon2{shapes::rectangle(0.16, 0.10), {reversed(shapes::rectangle(0.09, 0.03))}}, 0.06));
   o.add(prismObject("tri_prism", "triangular prism, convex, 5 faces", Polygon2{shapes::regularPolygon(3, 0.08), {}},
-                          0.06));
+                    0.06));
   o.add(prismObject("pent_prism", "pentagonal prism, convex, 7 faces", Polygon2{shapes::regularPolygon(5, 0.065), {}},
-                          0.07));
+                    0.07));
   o.add(prismObject("hex_prism", "hexagonal prism, convex, 8 faces", Polygon2{shapes::regularPolygon(6, 0.06), {}},
-                          0.08));
+                    0.08));
   o.add(prismObject("oct_prism", "octagonal prism, convex, 10 faces", Polygon2{shapes::regularPolygon(8, 0.07), {}},
-                          0.06));
-  o.add(prismObject("prism_12", "12-sided prism (a round part), 14 faces", Polygon2{shapes::regularPolygon(12, 0.07), {}},
-                          0.10));
-  o.add(prismObject("prism_16", "16-sided prism (a round part), 18 faces", Polygon2{shapes::regularPolygon(16, 0.065), {}},
-                          0.12));
-  o.add(prismObject("prism_28", "28-sided disc (a round part), 30 faces", Polygon2{shapes::regularPolygon(28, 0.08), {}},
-                          0.05));
+                    0.06));
+  o.add(prismObject("prism_12", "12-sided prism (a round part), 14 faces",
+                    Polygon2{shapes::regularPolygon(12, 0.07), {}}, 0.10));
+  o.add(prismObject("prism_16", "16-sided prism (a round part), 18 faces",
+                    Polygon2{shapes::regularPolygon(16, 0.065), {}}, 0.12));
+  o.add(prismObject("prism_28", "28-sided disc (a round part), 30 faces",
+                    Polygon2{shapes::regularPolygon(28, 0.08), {}}, 0.05));
   o.add(prismObject("ring_12", "12-sided ring with a through hole, 26 faces",
-                          Polygon2{shapes::regularPolygon(12, 0.085), {reversed(shapes::regularPolygon(12, 0.04))}}, 0.04));
+                    Polygon2{shapes::regularPolygon(12, 0.085), {reversed(shapes::regularPolygon(12, 0.04))}}, 0.04));
   o.add(extrudedProfile("wedge", "wedge (ramp), convex, asymmetric, 5 faces", {{0, 0}, {0.16, 0}, {0, 0.07}}, 0.10));
   o.add(extrudedProfile("bracket", "angle bracket lying on its side, concave, 8 faces",
-                              {{0, 0}, {0.14, 0}, {0.14, 0.035}, {0.04, 0.035}, {0.04, 0.10}, {0, 0.10}}, 0.09));
+                        {{0, 0}, {0.14, 0}, {0.14, 0.035}, {0.04, 0.035}, {0.04, 0.10}, {0, 0.10}}, 0.09));
   o.add(prismObject("z_block", "Z-block, concave, point-symmetric, 10 faces",
-                          Polygon2{{{-0.08, -0.06}, {0.03, -0.06}, {0.03, 0.015}, {0.08, 0.015}, {0.08, 0.06},
-                                    {-0.03, 0.06}, {-0.03, -0.015}, {-0.08, -0.015}},
-                                   {}},
-                          0.055));
+                    Polygon2{{{-0.08, -0.06},
+                              {0.03, -0.06},
+                              {0.03, 0.015},
+                              {0.08, 0.015},
+                              {0.08, 0.06},
+                              {-0.03, 0.06},
+                              {-0.03, -0.015},
+                              {-0.08, -0.015}},
+                             {}},
+                    0.055));
   // Curved objects, finely tessellated so the reconstruction cuts them into different patches from
   // view to view: what real cans, mugs and bowls do to the segmentation.
   o.add(finish("can", "can 66 mm x 110 mm, a 40-sided cylinder (curved), 42 faces",
-                     shapes::prism(Polygon2{shapes::regularPolygon(40, 0.033), {}}, 0.11), true));
+               shapes::prism(Polygon2{shapes::regularPolygon(40, 0.033), {}}, 0.11), true));
   o.add(finish("mug", "mug 90 mm x 95 mm, a 32-sided cylinder with a C-shaped handle (curved, concave), 44 faces",
-                     mugFaces(32, 0.045, 0.095), true));
-  o.add(finish("bowl", "bowl 160 mm x 60 mm, open at the top, 32 sectors x 2 bands outside and inside (curved, concave), 131 faces",
-                     bowlFaces(32, {{0.040, 0.0}, {0.068, 0.028}, {0.080, 0.060}}, {{0.074, 0.060}, {0.062, 0.032}, {0.036, 0.010}}),
-                     true));
+               mugFaces(32, 0.045, 0.095), true));
+  o.add(finish(
+      "bowl",
+      "bowl 160 mm x 60 mm, open at the top, 32 sectors x 2 bands outside and inside (curved, concave), 131 faces",
+      bowlFaces(32, {{0.040, 0.0}, {0.068, 0.028}, {0.080, 0.060}}, {{0.074, 0.060}, {0.062, 0.032}, {0.036, 0.010}}),
+      true));
   return o;
 }
 

@@ -33,7 +33,8 @@ std::uint64_t stream(std::uint64_t seed, std::uint64_t s) {
 
 // Encoder reading of q: Gaussian per joint, kept inside the limits (the controller never reports
 // an angle beyond them).
-Eigen::VectorXd readEncoders(const robot::RobotModel& robot, const Eigen::VectorXd& q_rad, double sigma_rad, std::mt19937_64& rng) {
+Eigen::VectorXd readEncoders(const robot::RobotModel& robot, const Eigen::VectorXd& q_rad, double sigma_rad,
+                             std::mt19937_64& rng) {
   Eigen::VectorXd q = q_rad;
   if (sigma_rad <= 0) return q;
   std::normal_distribution<double> n(0.0, sigma_rad);
@@ -46,15 +47,14 @@ Eigen::VectorXd readEncoders(const robot::RobotModel& robot, const Eigen::Vector
 
 }  // namespace
 
-std::string_view poseErrorLevelName(PoseErrorLevel level) {
-  return level == PoseErrorLevel::kRobot ? "robot" : "none";
-}
+std::string_view poseErrorLevelName(PoseErrorLevel level) { return level == PoseErrorLevel::kRobot ? "robot" : "none"; }
 
 PoseErrorLevel parsePoseErrorLevel(const std::string& name, const std::string& context) {
   for (const auto level : {PoseErrorLevel::kNone, PoseErrorLevel::kRobot}) {
     if (name == poseErrorLevelName(level)) return level;
   }
-  throw Error(fmt::format("{}: pose error level '{}' is not one of none, robot", context, name), ErrorCode::kInvalidArgument);
+  throw Error(fmt::format("{}: pose error level '{}' is not one of none, robot", context, name),
+              ErrorCode::kInvalidArgument);
 }
 
 PoseErrorParams PoseErrorParams::none() { return {}; }
@@ -88,7 +88,8 @@ void PoseErrorParams::check() const {
   nonneg(dh_angle_sigma_deg, "dh_angle_sigma_deg");
   nonneg(hand_eye_dot_sigma_px, "hand_eye_dot_sigma_px");
   if (calibrate_hand_eye && hand_eye_views < 3)
-    throw Error(fmt::format("pose_error: hand_eye_views = {} must be >= 3 (AX = XB needs three poses)", hand_eye_views));
+    throw Error(
+        fmt::format("pose_error: hand_eye_views = {} must be >= 3 (AX = XB needs three poses)", hand_eye_views));
 }
 
 void PoseErrorStats::add(const Eigen::Isometry3d& T_true, const Eigen::Isometry3d& T) {
@@ -100,7 +101,9 @@ void PoseErrorStats::add(const Eigen::Isometry3d& T_true, const Eigen::Isometry3
   rotation_max_deg = std::max(rotation_max_deg, r);
 }
 
-double PoseErrorStats::meanTranslation_mm() const { return views ? translation_sum_mm / static_cast<double>(views) : 0.0; }
+double PoseErrorStats::meanTranslation_mm() const {
+  return views ? translation_sum_mm / static_cast<double>(views) : 0.0;
+}
 double PoseErrorStats::meanRotation_deg() const { return views ? rotation_sum_deg / static_cast<double>(views) : 0.0; }
 
 PoseErrorStats& PoseErrorStats::operator+=(const PoseErrorStats& o) {
@@ -112,12 +115,18 @@ PoseErrorStats& PoseErrorStats::operator+=(const PoseErrorStats& o) {
   return *this;
 }
 
-double PoseErrorSummary::meanHandEyeTranslation_mm() const { return runs ? hand_eye_translation_sum_mm / static_cast<double>(runs) : 0.0; }
-double PoseErrorSummary::meanHandEyeRotation_deg() const { return runs ? hand_eye_rotation_sum_deg / static_cast<double>(runs) : 0.0; }
+double PoseErrorSummary::meanHandEyeTranslation_mm() const {
+  return runs ? hand_eye_translation_sum_mm / static_cast<double>(runs) : 0.0;
+}
+double PoseErrorSummary::meanHandEyeRotation_deg() const {
+  return runs ? hand_eye_rotation_sum_deg / static_cast<double>(runs) : 0.0;
+}
 
 PoseErrorSummary& PoseErrorSummary::operator+=(const PoseErrorSummary& o) {
-  if (runs == 0 && reported.views == 0) level = o.level;
-  else if (o.level != level && (o.runs > 0 || o.reported.views > 0)) level = "mixed";
+  if (runs == 0 && reported.views == 0)
+    level = o.level;
+  else if (o.level != level && (o.runs > 0 || o.reported.views > 0))
+    level = "mixed";
   reported += o.reported;
   integrated += o.integrated;
   runs += o.runs;
@@ -128,9 +137,12 @@ PoseErrorSummary& PoseErrorSummary::operator+=(const PoseErrorSummary& o) {
 
 std::string describePoseError(const PoseErrorSummary& e) {
   const PoseErrorStats& r = e.reported;
-  std::string s = fmt::format("pose error {}: mean {:.2f} mm {:.3f} deg, max {:.2f} mm {:.3f} deg over {} views", e.level,
-                              r.meanTranslation_mm(), r.meanRotation_deg(), r.translation_max_mm, r.rotation_max_deg, r.views);
-  if (e.runs > 0) s += fmt::format("; calibrated X off by {:.2f} mm {:.3f} deg", e.meanHandEyeTranslation_mm(), e.meanHandEyeRotation_deg());
+  std::string s =
+      fmt::format("pose error {}: mean {:.2f} mm {:.3f} deg, max {:.2f} mm {:.3f} deg over {} views", e.level,
+                  r.meanTranslation_mm(), r.meanRotation_deg(), r.translation_max_mm, r.rotation_max_deg, r.views);
+  if (e.runs > 0)
+    s += fmt::format("; calibrated X off by {:.2f} mm {:.3f} deg", e.meanHandEyeTranslation_mm(),
+                     e.meanHandEyeRotation_deg());
   if (const PoseErrorStats& i = e.integrated; i.views > 0) {
     s += fmt::format("; integrated at (after registration) mean {:.2f} mm {:.3f} deg, max {:.2f} mm {:.3f} deg",
                      i.meanTranslation_mm(), i.meanRotation_deg(), i.translation_max_mm, i.rotation_max_deg);
@@ -138,8 +150,8 @@ std::string describePoseError(const PoseErrorSummary& e) {
   return s;
 }
 
-PoseErrorModel::PoseErrorModel(const robot::RobotModel& robot, const Eigen::Isometry3d& T_flange_cam, const PoseErrorParams& params,
-                               std::uint64_t seed)
+PoseErrorModel::PoseErrorModel(const robot::RobotModel& robot, const Eigen::Isometry3d& T_flange_cam,
+                               const PoseErrorParams& params, std::uint64_t seed)
     : params_(params), true_robot_(robot), reported_robot_(robot), true_X_(T_flange_cam), reported_X_(T_flange_cam) {
   params_.check();
   robot::validateRobotModel(robot);
@@ -164,7 +176,8 @@ PoseErrorModel::PoseErrorModel(const robot::RobotModel& robot, const Eigen::Isom
     calib::HandEyeObservations obs = calib::simulateObservations(sp, true_robot_);
     obs.robot = reported_robot_;
     std::mt19937_64 joint_rng(stream(seed, kHandEyeJointStream));
-    for (auto& v : obs.views) v.q_rad = readEncoders(reported_robot_, v.q_rad, s * params_.joint_sigma_deg * kDegToRad, joint_rng);
+    for (auto& v : obs.views)
+      v.q_rad = readEncoders(reported_robot_, v.q_rad, s * params_.joint_sigma_deg * kDegToRad, joint_rng);
     obs.ground_truth.reset();  // the calibration must not see the answer
     calib::HandEyeParams hp;
     hp.compute_covariance = false;  // only X is used
@@ -189,13 +202,17 @@ namespace detail {
 
 PoseErrorParams parsePoseError(const nlohmann::json& j, const std::string& ctx) {
   if (j.is_string()) return PoseErrorParams::forLevel(parsePoseErrorLevel(j.get<std::string>(), ctx));
-  if (!j.is_object()) throw Error(fmt::format("{}: must be a level name (none, robot) or an object of fields", ctx), ErrorCode::kInvalidFile);
-  json::expectKeys(j, {"level", "scale", "joint_sigma_deg", "dh_length_sigma_m", "dh_angle_sigma_deg", "calibrate_hand_eye",
-                       "hand_eye_views", "hand_eye_dot_sigma_px"},
+  if (!j.is_object())
+    throw Error(fmt::format("{}: must be a level name (none, robot) or an object of fields", ctx),
+                ErrorCode::kInvalidFile);
+  json::expectKeys(j,
+                   {"level", "scale", "joint_sigma_deg", "dh_length_sigma_m", "dh_angle_sigma_deg",
+                    "calibrate_hand_eye", "hand_eye_views", "hand_eye_dot_sigma_px"},
                    ctx);
   PoseErrorLevel level = PoseErrorLevel::kRobot;  // an object tunes the robot's errors unless it says otherwise
   if (const auto it = j.find("level"); it != j.end()) {
-    if (!it->is_string()) throw Error(fmt::format("{}: 'level' must be \"none\" or \"robot\"", ctx), ErrorCode::kInvalidFile);
+    if (!it->is_string())
+      throw Error(fmt::format("{}: 'level' must be \"none\" or \"robot\"", ctx), ErrorCode::kInvalidFile);
     level = parsePoseErrorLevel(it->get<std::string>(), ctx);
   }
   PoseErrorParams p = PoseErrorParams::forLevel(level);

@@ -14,7 +14,8 @@ recon::TableConfig tableConfig(const TableSpec& table) {
 }
 
 SceneView captureView(const SceneState& state, const brep::ObjectDatabase& database, SimulatedN10& sensor,
-                      const Eigen::Isometry3d& T_world_cam, std::uint64_t seed, const recon::ReconstructParams& params) {
+                      const Eigen::Isometry3d& T_world_cam, std::uint64_t seed,
+                      const recon::ReconstructParams& params) {
   const TruthScene truth = buildTruth(state, database);
   SceneView v;
   v.T_world_cam = T_world_cam;
@@ -28,9 +29,9 @@ std::vector<Eigen::Isometry3d> viewsAround(int count, double azimuth0_rad, doubl
   std::vector<Eigen::Isometry3d> out;
   for (int k = 0; k < count; ++k) {
     const double a = azimuth0_rad + 2.0 * 3.14159265358979323846 * k / std::max(count, 1);
-    const Eigen::Vector3d eye = target + distance_m * Eigen::Vector3d(std::cos(elevation_rad) * std::cos(a),
-                                                                      std::cos(elevation_rad) * std::sin(a),
-                                                                      std::sin(elevation_rad));
+    const Eigen::Vector3d eye =
+        target + distance_m * Eigen::Vector3d(std::cos(elevation_rad) * std::cos(a),
+                                              std::cos(elevation_rad) * std::sin(a), std::sin(elevation_rad));
     out.push_back(sensor::lookAt(eye, target));
   }
   return out;

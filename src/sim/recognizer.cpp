@@ -65,9 +65,9 @@ std::string SimulatedRecognizer::placementOf(std::uint32_t id) const {
 }
 
 std::vector<scene::Hypothesis> SimulatedRecognizer::recognise(const brep::BRep& world,
-                                                               const std::vector<PlacedObject>& candidates,
-                                                               const scene::CorrespondenceParams& eta,
-                                                               std::uint64_t seed) {
+                                                              const std::vector<PlacedObject>& candidates,
+                                                              const scene::CorrespondenceParams& eta,
+                                                              std::uint64_t seed) {
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> unit(0.0, 1.0);
   std::normal_distribution<double> gauss(0.0, 1.0);

@@ -35,14 +35,14 @@ ArmShape parseArmShape(const std::string& name, const std::string& context) {
 namespace {
 
 constexpr double kHandLength_m = 0.10;
-constexpr double kArmSlope_rad = 0.25;        // a floating forearm rises towards the edge
+constexpr double kArmSlope_rad = 0.25;  // a floating forearm rises towards the edge
 constexpr int kForearmSides = 14;
 constexpr double kForearmRadiusEntry_m = 0.040;
 constexpr double kForearmRadiusWrist_m = 0.030;
 constexpr int kHandSides = 12;
 constexpr double kHandWidth_m = 0.085;
 constexpr double kHandThickness_m = 0.03;
-constexpr double kHeldGap_m = 0.002;           // between the hand's tip and the held object's footprint
+constexpr double kHeldGap_m = 0.002;  // between the hand's tip and the held object's footprint
 
 // Faces lying on the table (normal −z in z = 0): nothing sees them, and they would lie in the table's face.
 void dropFacesOnTable(std::vector<brep::FaceInput>& faces) {
@@ -56,7 +56,8 @@ void dropFacesOnTable(std::vector<brep::FaceInput>& faces) {
 
 // Counter-clockwise convex hull of points in the table plane (monotone chain).
 brep::Polygon2 convexHull(std::vector<Eigen::Vector2d> pts) {
-  std::sort(pts.begin(), pts.end(), [](const auto& a, const auto& b) { return a.x() < b.x() || (a.x() == b.x() && a.y() < b.y()); });
+  std::sort(pts.begin(), pts.end(),
+            [](const auto& a, const auto& b) { return a.x() < b.x() || (a.x() == b.x() && a.y() < b.y()); });
   auto cross = [](const Eigen::Vector2d& o, const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
     return (a - o).x() * (b - o).y() - (a - o).y() * (b - o).x();
   };
@@ -101,8 +102,8 @@ std::vector<brep::FaceInput> frustum(const Eigen::Vector3d& e, const Eigen::Vect
   for (int i = 0; i < n; ++i) {
     const int j = (i + 1) % n;
     brep::FaceInput f;
-    f.outer = {ring_e[static_cast<std::size_t>(i)], ring_e[static_cast<std::size_t>(j)], ring_w[static_cast<std::size_t>(j)],
-               ring_w[static_cast<std::size_t>(i)]};
+    f.outer = {ring_e[static_cast<std::size_t>(i)], ring_e[static_cast<std::size_t>(j)],
+               ring_w[static_cast<std::size_t>(j)], ring_w[static_cast<std::size_t>(i)]};
     faces.push_back(std::move(f));
   }
   brep::FaceInput cap_w;
@@ -119,7 +120,8 @@ std::vector<brep::FaceInput> frustum(const Eigen::Vector3d& e, const Eigen::Vect
 Arm makeArm(const ArmParams& p, const brep::ObjectDatabase& database) {
   const Eigen::Vector2d d = p.reach_xy - p.entry_xy;
   const double length = d.norm();
-  if (!(length > 0.15)) throw Error(fmt::format("arm: reach_xy is {:.3f} m from entry_xy, at least 0.15 m needed", length));
+  if (!(length > 0.15))
+    throw Error(fmt::format("arm: reach_xy is {:.3f} m from entry_xy, at least 0.15 m needed", length));
   if (!std::isfinite(p.height_m) || p.height_m < 0)
     throw Error(fmt::format("arm: height_m {} must be a finite height above the table (≥ 0)", p.height_m));
   const brep::ObjectModel* held = nullptr;
@@ -148,7 +150,8 @@ Arm makeArm(const ArmParams& p, const brep::ObjectDatabase& database) {
       T_fore.translation() = Eigen::Vector3d(fore_c.x(), fore_c.y(), 0.0);
     } else {  // tilted up towards the edge, as it always was
       T_fore.linear() = (R_yaw * Eigen::AngleAxisd(kArmSlope_rad, Eigen::Vector3d::UnitY())).toRotationMatrix();
-      T_fore.translation() = Eigen::Vector3d(fore_c.x(), fore_c.y(), p.height_m + 0.5 * forearm_len * std::sin(kArmSlope_rad) + 0.005);
+      T_fore.translation() =
+          Eigen::Vector3d(fore_c.x(), fore_c.y(), p.height_m + 0.5 * forearm_len * std::sin(kArmSlope_rad) + 0.005);
     }
     forearm = brep::shapes::box({forearm_len, 0.075, 0.065}, T_fore);
   } else {
@@ -355,7 +358,8 @@ std::string placementConflict(const SceneState& state, const brep::ObjectDatabas
     if (std::min(pose.z_m + m.height_m, o.pose.z_m + mo.height_m) - std::max(pose.z_m, o.pose.z_m) <= 1e-9) continue;
     if (std::hypot(o.pose.x_m - pose.x_m, o.pose.y_m - pose.y_m) >= r + mo.radius_m + params.clearance_m) continue;
     // Bounding circles meet: with a clearance that is a conflict; without one, the footprints decide.
-    if (params.clearance_m > 0) return fmt::format("comes within {:.3f} m of '{}' ({})", params.clearance_m, o.id, o.model);
+    if (params.clearance_m > 0)
+      return fmt::format("comes within {:.3f} m of '{}' ({})", params.clearance_m, o.id, o.model);
     const double depth = overlapDepth(footprint(m, pose), footprint(mo, o.pose));
     if (depth > kTouchTolerance_m) return fmt::format("overlaps '{}' ({}) by {:.1f} mm", o.id, o.model, depth * 1e3);
   }
@@ -378,12 +382,14 @@ void settleStacks(SceneState& state, const brep::ObjectDatabase& database) {
     } else {
       SceneObject* support = nullptr;
       for (auto& x : state.objects) support = x.id == o.on ? &x : support;
-      if (support == nullptr) throw Error(fmt::format("scene: object '{}' is on '{}', which is not in the scene", o.id, o.on));
+      if (support == nullptr)
+        throw Error(fmt::format("scene: object '{}' is on '{}', which is not in the scene", o.id, o.on));
       settle(*support);
       const brep::ObjectModel& ms = database.at(support->model);
       const auto tops = topFaces(ms, support->pose);
       if (tops.empty())
-        throw Error(fmt::format("scene: object '{}' cannot stand on '{}' ({}): it has no flat top face", o.id, support->id, support->model));
+        throw Error(fmt::format("scene: object '{}' cannot stand on '{}' ({}): it has no flat top face", o.id,
+                                support->id, support->model));
       o.pose.z_m = support->pose.z_m + ms.height_m;
       const auto feet = footprint(database.at(o.model), o.pose);
       double inside = 0, total = 0;
@@ -392,9 +398,10 @@ void settleStacks(SceneState& state, const brep::ObjectDatabase& database) {
         for (const auto& t : tops) inside += brep::totalArea(brep::intersect(f, t));
       }
       if (total <= 0 || inside < total * (1.0 - 1e-6))
-        throw Error(fmt::format("scene: object '{}' ({}) on '{}' ({}): its footprint is not within that one's top face ({:.0f} % "
-                                "of it is)",
-                                o.id, o.model, support->id, support->model, total > 0 ? 100.0 * inside / total : 0.0));
+        throw Error(fmt::format(
+            "scene: object '{}' ({}) on '{}' ({}): its footprint is not within that one's top face ({:.0f} % "
+            "of it is)",
+            o.id, o.model, support->id, support->model, total > 0 ? 100.0 * inside / total : 0.0));
     }
     visiting[o.id] = 2;
   };
@@ -475,7 +482,8 @@ TruthScene buildTruth(const SceneState& given, const brep::ObjectDatabase& datab
   t.owner[0] = FaceOwner{FaceOwner::Kind::kTable, "", 0, 0};
   if (const auto conflict = firstPlacementConflict(state, database)) {
     const SceneObject& o = state.objects[conflict->first];
-    throw Error(fmt::format("scene: object '{}' ({}) at ({:.3f}, {:.3f}) {}", o.id, o.model, o.pose.x_m, o.pose.y_m, conflict->second));
+    throw Error(fmt::format("scene: object '{}' ({}) at ({:.3f}, {:.3f}) {}", o.id, o.model, o.pose.x_m, o.pose.y_m,
+                            conflict->second));
   }
   for (std::size_t k = 0; k < state.objects.size(); ++k) {
     const SceneObject& o = state.objects[k];

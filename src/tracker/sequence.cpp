@@ -36,7 +36,10 @@ Sequence openFolder(const fs::path& dir) {
     FrameFiles& f = frames[n];
     stems[n] = "frame-" + m[1].str();
     const std::string kind = m[2].str();
-    (kind == "depth.png" ? f.depth : kind == "color.png" ? f.color : kind == "pose.txt" ? f.pose : f.cloud) = entry.path();
+    (kind == "depth.png"   ? f.depth
+     : kind == "color.png" ? f.color
+     : kind == "pose.txt"  ? f.pose
+                           : f.cloud) = entry.path();
   }
   Sequence seq;
   seq.root = dir;
@@ -147,8 +150,8 @@ recon::OrganizedCloud loadCloud(const View& view, const sensor::PinholeCamera& c
                        view.depth.string(), img.width, img.height, camera.width, camera.height));
   }
   if (!(depth_scale_m > 0) || !std::isfinite(depth_scale_m)) {
-    throw Error(fmt::format("{}: a depth image needs a positive depth scale (metres per unit), got {}", view.depth.string(),
-                            depth_scale_m));
+    throw Error(fmt::format("{}: a depth image needs a positive depth scale (metres per unit), got {}",
+                            view.depth.string(), depth_scale_m));
   }
   return recon::cloudFromDepth(img.data, img.width, img.height, camera, depth_scale_m);
 }

@@ -67,8 +67,9 @@ static TrackerConfig readConfig(const std::filesystem::path& path) {
   TrackerConfig c;
   try {
     const nlohmann::json j = json::readFile(path);
-    json::expectKeys(j, {"comment", "sensor", "change", "update", "reconstruction", "working_surface", "cpu_projector", "cpu_fallback",
-                         "recognize", "registration"},
+    json::expectKeys(j,
+                     {"comment", "sensor", "change", "update", "reconstruction", "working_surface", "cpu_projector",
+                      "cpu_fallback", "recognize", "registration"},
                      ctx);
     if (auto it = j.find("sensor"); it != j.end()) {
       if (!it->is_string()) throw Error(fmt::format("{}: 'sensor' must name a sensor file", ctx));
@@ -79,12 +80,14 @@ static TrackerConfig readConfig(const std::filesystem::path& path) {
     if (auto it = j.find("reconstruction"); it != j.end()) {
       c.reconstruction = recon::paramsFromJson(*it, ctx + ": reconstruction");
     }
-    if (auto it = j.find("working_surface"); it != j.end()) c.working_surface = workingSurfaceFromJson(*it, ctx + ": working_surface");
+    if (auto it = j.find("working_surface"); it != j.end())
+      c.working_surface = workingSurfaceFromJson(*it, ctx + ": working_surface");
     const bool cpu = json::booleanOr(j, "cpu_projector", c.projector.backend == gpu::Backend::kCpu, ctx);
     c.projector.backend = cpu ? gpu::Backend::kCpu : gpu::Backend::kVulkan;
     c.projector.cpu_fallback = json::booleanOr(j, "cpu_fallback", c.projector.cpu_fallback, ctx);
     c.recognize = json::booleanOr(j, "recognize", c.recognize, ctx);
-    if (auto it = j.find("registration"); it != j.end()) c.registration = registration::paramsFromJson(*it, ctx + ": registration");
+    if (auto it = j.find("registration"); it != j.end())
+      c.registration = registration::paramsFromJson(*it, ctx + ": registration");
   } catch (const nlohmann::json::exception& e) {
     throw Error(fmt::format("{}: {}", ctx, e.what()), ErrorCode::kInvalidFile);
   }
@@ -108,7 +111,8 @@ std::string ViewReport::toJson() const {
   j["registration"] = nlohmann::json::parse(registration.toJson());
   nlohmann::json deleted = nlohmann::json::array();
   for (const auto& d : update.deleted) {
-    deleted.push_back({{"face", d.face}, {"rule", update::toString(d.rule)},
+    deleted.push_back({{"face", d.face},
+                       {"rule", update::toString(d.rule)},
                        {"hypothesis", d.hypothesis ? nlohmann::json(*d.hypothesis) : nlohmann::json(nullptr)}});
   }
   j["deleted"] = deleted;
@@ -119,7 +123,8 @@ std::string ViewReport::toJson() const {
   j["current_faces"] = current_faces;
   if (depth_spread_m >= 0) j["depth_spread_m"] = depth_spread_m;
   if (depth_agree_corrected > 0 || depth_agree_reported > 0) {
-    j["depth_check"] = {{"agree_corrected", depth_agree_corrected}, {"agree_reported", depth_agree_reported},
+    j["depth_check"] = {{"agree_corrected", depth_agree_corrected},
+                        {"agree_reported", depth_agree_reported},
                         {"correction_dropped", correction_dropped}};
   }
   if (coverage >= 0) j["coverage"] = coverage;
@@ -143,11 +148,11 @@ struct SceneTracker::Impl {
   std::map<brep::FaceId, update::FaceHistory> history;
   std::uint32_t views = 0;
   scene::Projection world_projection, current_projection;  // kept: a view reuses their buffers
-  brep::BRep current;                                     // the last view's B-Rep, as integrated
-  std::optional<recon::TableConfig> table;                // from working_surface, for integrate(cloud)
-  bool reopen = false;                                    // the device was lost: open a new one first
-  std::optional<recog::Recognizer> recognizer;            // the recogniser stage, when on
-  std::vector<recog::Recognition> recognitions;           // its hypotheses after the last view
+  brep::BRep current;                                      // the last view's B-Rep, as integrated
+  std::optional<recon::TableConfig> table;                 // from working_surface, for integrate(cloud)
+  bool reopen = false;                                     // the device was lost: open a new one first
+  std::optional<recog::Recognizer> recognizer;             // the recogniser stage, when on
+  std::vector<recog::Recognition> recognitions;            // its hypotheses after the last view
   std::uint32_t next_hypothesis = 1;
   std::vector<float> measured_depth;  // the view's measured depth (camera z per pixel), kept
 
@@ -162,7 +167,7 @@ struct SceneTracker::Impl {
   brep::BRep projectView(const brep::BRep& reported, const recon::OrganizedCloud* cloud_cam,
                          const Eigen::Isometry3d& T_world_cam_reported, ViewReport& report);
   scene::Projection check_projection, check_current;  // φ(W) at the reported pose (verify_depth), kept
-  std::vector<float> residuals;  // scratch of depthSpread
+  std::vector<float> residuals;                       // scratch of depthSpread
   // The robust spread of measured_depth - φ(W)'s depth in `pw` over the pixels within 0.1 m; -1 with
   // fewer than 100 of them.
   double depthSpread(const scene::Projection& pw) {
@@ -437,28 +442,38 @@ constexpr int kStateVersion = 1;
 nlohmann::json sensorToJson(const sensor::SensorConfig& s) {
   const sensor::PinholeCamera& c = s.camera.left;
   const sensor::SensorLimits& l = s.limits;
-  return {{"model", s.model},
-          {"camera", {{"width", c.width}, {"height", c.height}, {"fx", c.fx}, {"fy", c.fy}, {"cx", c.cx}, {"cy", c.cy}}},
-          {"baseline_m", s.camera.baseline_m()},
-          {"limits",
-           {{"range_min_m", l.range_min_m},
-            {"range_max_m", l.range_max_m},
-            {"incidence_max_rad", l.incidence_max_rad},
-            {"stereo_check", l.stereo_check},
-            {"stereo_depth_tol_m", l.stereo_depth_tol_m},
-            {"min_face_pixels", l.min_face_pixels}}}};
+  return {
+      {"model", s.model},
+      {"camera", {{"width", c.width}, {"height", c.height}, {"fx", c.fx}, {"fy", c.fy}, {"cx", c.cx}, {"cy", c.cy}}},
+      {"baseline_m", s.camera.baseline_m()},
+      {"limits",
+       {{"range_min_m", l.range_min_m},
+        {"range_max_m", l.range_max_m},
+        {"incidence_max_rad", l.incidence_max_rad},
+        {"stereo_check", l.stereo_check},
+        {"stereo_depth_tol_m", l.stereo_depth_tol_m},
+        {"min_face_pixels", l.min_face_pixels}}}};
 }
 
 nlohmann::json recognizerToJson(const recog::RecognizerParams& p) {
-  return {{"normal_angle_max_rad", p.normal_angle_max_rad}, {"plane_distance_max_m", p.plane_distance_max_m},
-          {"neighbour_gap_m", p.neighbour_gap_m},           {"min_pair_angle_rad", p.min_pair_angle_rad},
-          {"min_coverage", p.min_coverage},                 {"max_rms_m", p.max_rms_m},
-          {"min_faces", p.min_faces},                       {"min_face_area_m2", p.min_face_area_m2},
-          {"max_outside", p.max_outside},                   {"boundary_inset_m", p.boundary_inset_m},
-          {"border_reach_m", p.border_reach_m},             {"inside_tol_m", p.inside_tol_m},
-          {"max_violation", p.max_violation},               {"table_tol_m", p.table_tol_m},
-          {"see_through_tol_m", p.see_through_tol_m},       {"max_see_through", p.max_see_through},
-          {"max_candidates", p.max_candidates},             {"use_table", p.use_table}};
+  return {{"normal_angle_max_rad", p.normal_angle_max_rad},
+          {"plane_distance_max_m", p.plane_distance_max_m},
+          {"neighbour_gap_m", p.neighbour_gap_m},
+          {"min_pair_angle_rad", p.min_pair_angle_rad},
+          {"min_coverage", p.min_coverage},
+          {"max_rms_m", p.max_rms_m},
+          {"min_faces", p.min_faces},
+          {"min_face_area_m2", p.min_face_area_m2},
+          {"max_outside", p.max_outside},
+          {"boundary_inset_m", p.boundary_inset_m},
+          {"border_reach_m", p.border_reach_m},
+          {"inside_tol_m", p.inside_tol_m},
+          {"max_violation", p.max_violation},
+          {"table_tol_m", p.table_tol_m},
+          {"see_through_tol_m", p.see_through_tol_m},
+          {"max_see_through", p.max_see_through},
+          {"max_candidates", p.max_candidates},
+          {"use_table", p.use_table}};
 }
 
 nlohmann::json workingSurfaceToJson(const std::optional<brep::FaceInput>& ws) {
@@ -509,7 +524,8 @@ constexpr std::int64_t kU32Max = 0xFFFFFFFFLL;
 
 double finiteNumber(const nlohmann::json& j, const char* key, const std::string& ctx) {
   const nlohmann::json& v = json::field(j, key, ctx);
-  if (!v.is_number() || !std::isfinite(v.get<double>())) throw Error(fmt::format("{}: '{}' must be a finite number", ctx, key));
+  if (!v.is_number() || !std::isfinite(v.get<double>()))
+    throw Error(fmt::format("{}: '{}' must be a finite number", ctx, key));
   return v.get<double>();
 }
 
@@ -520,7 +536,8 @@ bool boolean(const nlohmann::json& j, const char* key, const std::string& ctx) {
 }
 
 std::uint32_t u32(const nlohmann::json& j, const char* key, const std::string& ctx) {
-  return static_cast<std::uint32_t>(json::integer(json::field(j, key, ctx), 0, kU32Max, fmt::format("{}: '{}'", ctx, key)));
+  return static_cast<std::uint32_t>(
+      json::integer(json::field(j, key, ctx), 0, kU32Max, fmt::format("{}: '{}'", ctx, key)));
 }
 
 std::map<brep::FaceId, update::FaceHistory> historyFromJson(const nlohmann::json& j, const brep::BRep& world,
@@ -529,9 +546,12 @@ std::map<brep::FaceId, update::FaceHistory> historyFromJson(const nlohmann::json
   std::map<brep::FaceId, update::FaceHistory> out;
   for (std::size_t k = 0; k < j.size(); ++k) {
     const std::string c = fmt::format("{}: history[{}]", ctx, k);
-    json::expectKeys(j[k], {"face", "last_validated_time_s", "missed_views", "inserted_with", "confirmed", "orphaned", "seen_nothing"}, c);
+    json::expectKeys(
+        j[k],
+        {"face", "last_validated_time_s", "missed_views", "inserted_with", "confirmed", "orphaned", "seen_nothing"}, c);
     const brep::FaceId face = u32(j[k], "face", c);
-    if (world.findFace(face) == brep::kInvalid) throw Error(fmt::format("{}: 'face' {} is not a face of the state's world", c, face));
+    if (world.findFace(face) == brep::kInvalid)
+      throw Error(fmt::format("{}: 'face' {} is not a face of the state's world", c, face));
     update::FaceHistory h{.last_validated_time_s = finiteNumber(j[k], "last_validated_time_s", c),
                           .missed_views = u32(j[k], "missed_views", c),
                           .inserted_with = u32(j[k], "inserted_with", c),
@@ -563,14 +583,18 @@ std::vector<recog::Recognition> recognitionsFromJson(const nlohmann::json& j, co
     r.views = static_cast<int>(json::integer(json::field(j[k], "views", c), 0, 1 << 30, c + ": 'views'"));
     const nlohmann::json& faces = json::field(j[k], "explained_faces", c);
     if (!faces.is_array()) throw Error(fmt::format("{}: 'explained_faces' must be an array of face IDs", c));
-    for (const auto& f : faces) r.explained_faces.push_back(static_cast<brep::FaceId>(json::integer(f, 0, kU32Max, c + ": 'explained_faces'")));
+    for (const auto& f : faces)
+      r.explained_faces.push_back(static_cast<brep::FaceId>(json::integer(f, 0, kU32Max, c + ": 'explained_faces'")));
     const std::string sc = c + ".details";
     const nlohmann::json& score = json::field(j[k], "details", c);
-    json::expectKeys(score, {"coverage", "explained_area_m2", "explained_model_faces", "violation", "see_through", "rms_m", "on_table"}, sc);
+    json::expectKeys(
+        score,
+        {"coverage", "explained_area_m2", "explained_model_faces", "violation", "see_through", "rms_m", "on_table"},
+        sc);
     r.score = {.coverage = finiteNumber(score, "coverage", sc),
                .explained_area_m2 = finiteNumber(score, "explained_area_m2", sc),
-               .explained_model_faces = static_cast<int>(json::integer(json::field(score, "explained_model_faces", sc), 0, 1 << 30,
-                                                                       sc + ": 'explained_model_faces'")),
+               .explained_model_faces = static_cast<int>(json::integer(json::field(score, "explained_model_faces", sc),
+                                                                       0, 1 << 30, sc + ": 'explained_model_faces'")),
                .violation = finiteNumber(score, "violation", sc),
                .see_through = finiteNumber(score, "see_through", sc),
                .rms_m = finiteNumber(score, "rms_m", sc),
@@ -627,17 +651,21 @@ void SceneTracker::loadState(const std::filesystem::path& path) {
   }
   Impl& s = *impl_;
   try {
-    json::expectKeys(j, {"format", "version", "config_hash", "config", "views", "next_hypothesis", "world", "history", "recognitions"},
-                     ctx);
+    json::expectKeys(
+        j,
+        {"format", "version", "config_hash", "config", "views", "next_hypothesis", "world", "history", "recognitions"},
+        ctx);
     if (json::integer(json::field(j, "version", ctx), 0, kU32Max, ctx + ": 'version'") != kStateVersion) {
-      throw Error(fmt::format("{}: 'version' {} is not this facet's state version {}", ctx, j["version"].dump(), kStateVersion));
+      throw Error(fmt::format("{}: 'version' {} is not this facet's state version {}", ctx, j["version"].dump(),
+                              kStateVersion));
     }
     const nlohmann::json mine = nlohmann::json::parse(stateConfigJson());
     const nlohmann::json& theirs = json::field(j, "config", ctx);
     if (const std::string d = firstDifference(theirs, mine); !d.empty()) {
-      throw Error(fmt::format("{}: 'config.{}' differs from this tracker's configuration: the state was saved by a tracker "
-                              "configured otherwise",
-                              ctx, d));
+      throw Error(
+          fmt::format("{}: 'config.{}' differs from this tracker's configuration: the state was saved by a tracker "
+                      "configured otherwise",
+                      ctx, d));
     }
     const nlohmann::json& hash = json::field(j, "config_hash", ctx);
     if (!hash.is_string() || hash.get<std::string>() != fnv1a64(theirs.dump())) {
@@ -658,7 +686,8 @@ void SceneTracker::loadState(const std::filesystem::path& path) {
     auto recognitions = recognitionsFromJson(json::field(j, "recognitions", ctx), s.database, ctx);
     for (const auto& r : recognitions) {
       if (r.hypothesis.id >= next_hypothesis) {
-        throw Error(fmt::format("{}: 'next_hypothesis' {} is not above hypothesis {}'s ID", ctx, next_hypothesis, r.hypothesis.id));
+        throw Error(fmt::format("{}: 'next_hypothesis' {} is not above hypothesis {}'s ID", ctx, next_hypothesis,
+                                r.hypothesis.id));
       }
     }
     // Commit: nothing above touched the tracker.

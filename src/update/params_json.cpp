@@ -30,7 +30,8 @@ UpdateParams readFields(const nlohmann::json& j, const std::string& context) {
       throw e.withContext(context + ".policy");
     }
   }
-  if (auto it = j.find("rings"); it != j.end()) u.rings = static_cast<int>(json::integer(*it, 0, 1000, context + ".rings"));
+  if (auto it = j.find("rings"); it != j.end())
+    u.rings = static_cast<int>(json::integer(*it, 0, 1000, context + ".rings"));
   if (auto it = j.find("aging_views"); it != j.end()) {
     u.aging_views = static_cast<int>(json::integer(*it, 0, 1 << 30, context + ".aging_views"));
   }
@@ -45,29 +46,32 @@ UpdateParams readFields(const nlohmann::json& j, const std::string& context) {
 }  // namespace
 
 UpdateParams paramsFromJson(const nlohmann::json& j, const std::string& context) {
-  json::expectKeys(j, {"policy", "rings", "aging_views", "aging_seconds", "closure_gap_m", "companion_reach_m", "snap_tol_m",
-                      "validate"},
+  json::expectKeys(j,
+                   {"policy", "rings", "aging_views", "aging_seconds", "closure_gap_m", "companion_reach_m",
+                    "snap_tol_m", "validate"},
                    context);
   UpdateParams u = readFields(j, context);
-  for (const auto& [name, value] : {std::pair{"aging_seconds", u.aging_seconds}, std::pair{"closure_gap_m", u.closure_gap_m},
-                                    std::pair{"companion_reach_m", u.companion_reach_m}}) {
+  for (const auto& [name, value] :
+       {std::pair{"aging_seconds", u.aging_seconds}, std::pair{"closure_gap_m", u.closure_gap_m},
+        std::pair{"companion_reach_m", u.companion_reach_m}}) {
     if (!(value >= 0.0) || !std::isfinite(value)) {
-      throw Error(fmt::format("{}.{} must be finite and not negative, not {}", context, name, value), ErrorCode::kInvalidFile);
+      throw Error(fmt::format("{}.{} must be finite and not negative, not {}", context, name, value),
+                  ErrorCode::kInvalidFile);
     }
   }
   if (!(u.snap_tol_m == 0.0 || (u.snap_tol_m >= kSnapMin_m && u.snap_tol_m <= kSnapMax_m))) {
-    throw Error(fmt::format("{}.snap_tol_m must be 0 or in [{}, {}] m, not {}", context, kSnapMin_m, kSnapMax_m, u.snap_tol_m),
-                ErrorCode::kInvalidFile);
+    throw Error(
+        fmt::format("{}.snap_tol_m must be 0 or in [{}, {}] m, not {}", context, kSnapMin_m, kSnapMax_m, u.snap_tol_m),
+        ErrorCode::kInvalidFile);
   }
   return u;
 }
 
 nlohmann::json paramsToJson(const UpdateParams& p) {
-  return {{"policy", toString(p.policy)},          {"rings", p.rings},
-          {"aging_views", p.aging_views},          {"aging_seconds", p.aging_seconds},
-          {"closure_gap_m", p.closure_gap_m},      {"companion_reach_m", p.companion_reach_m},
-          {"snap_tol_m", p.snap_tol_m},
-          {"validate", p.validate}};
+  return {{"policy", toString(p.policy)},     {"rings", p.rings},
+          {"aging_views", p.aging_views},     {"aging_seconds", p.aging_seconds},
+          {"closure_gap_m", p.closure_gap_m}, {"companion_reach_m", p.companion_reach_m},
+          {"snap_tol_m", p.snap_tol_m},       {"validate", p.validate}};
 }
 
 std::string toJson(const UpdateParams& params) { return paramsToJson(params).dump(2); }

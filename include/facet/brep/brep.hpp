@@ -60,21 +60,21 @@ struct Loop {
 struct Face {
   FaceId id = kNoFace;
   Plane plane;
-  Index outer = kInvalid;      ///< index of the outer loop
-  std::vector<Index> holes;    ///< indices of hole loops
-  double area_m2 = 0.0;        ///< area of the outer loop minus the holes
+  Index outer = kInvalid;    ///< index of the outer loop
+  std::vector<Index> holes;  ///< indices of hole loops
+  double area_m2 = 0.0;      ///< area of the outer loop minus the holes
   Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
-  std::uint64_t support = 0;   ///< number of measured points supporting the face
+  std::uint64_t support = 0;  ///< number of measured points supporting the face
   bool working_surface = false;
   std::optional<std::uint32_t> hypothesis;  ///< object hypothesis the face belongs to, if any
 };
 
 /// Input to the builder: one planar face as 3D loops.
 struct FaceInput {
-  std::optional<FaceId> id;                   ///< assigned by the builder when empty
-  std::vector<Eigen::Vector3d> outer;         ///< ≥ 3 points; orientation fixed by the builder
+  std::optional<FaceId> id;            ///< assigned by the builder when empty
+  std::vector<Eigen::Vector3d> outer;  ///< ≥ 3 points; orientation fixed by the builder
   std::vector<std::vector<Eigen::Vector3d>> holes;
-  std::optional<Plane> plane;                 ///< fitted from the loop (Newell) when empty
+  std::optional<Plane> plane;  ///< fitted from the loop (Newell) when empty
   std::uint64_t support = 0;
   bool working_surface = false;
   std::optional<std::uint32_t> hypothesis;
@@ -149,8 +149,8 @@ class BRep {
     std::vector<Index> outer;
     std::vector<std::vector<Index>> holes;
   };
-  static BRep buildIndexed(const std::vector<Eigen::Vector3d>& vertices,
-                           const std::vector<IndexedFace>& faces, const BuildParams& params = {});
+  static BRep buildIndexed(const std::vector<Eigen::Vector3d>& vertices, const std::vector<IndexedFace>& faces,
+                           const BuildParams& params = {});
 
   const std::vector<Face>& faces() const { return faces_; }
   const std::vector<HalfEdge>& halfedges() const { return halfedges_; }
@@ -194,7 +194,7 @@ class BRep {
  private:
   friend struct BRepAccess;
   friend struct BRepTestAccess;  // defined only by tests, to break invariants on purpose
-  void finish();  // derived values: area, centroid, ID index, adjacency
+  void finish();                 // derived values: area, centroid, ID index, adjacency
   std::vector<Vertex> vertices_;
   std::vector<HalfEdge> halfedges_;
   std::vector<Loop> loops_;

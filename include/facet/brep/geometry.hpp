@@ -93,8 +93,8 @@ Polygon2 projectedPolygon(const BRep& brep, const Face& face, const PlaneFrame& 
 /// Triangles of every face of a B-Rep in 3D, with the face each triangle belongs to.
 struct TriangleMesh {
   std::vector<Eigen::Vector3f> positions;
-  std::vector<std::uint32_t> indices;     ///< 3 per triangle
-  std::vector<Index> triangle_face;       ///< face index per triangle
+  std::vector<std::uint32_t> indices;  ///< 3 per triangle
+  std::vector<Index> triangle_face;    ///< face index per triangle
 };
 TriangleMesh triangulate(const BRep& brep);
 

@@ -11,8 +11,8 @@
 namespace facet::brep::shapes {
 
 /// Faces of a box of `size_m` (x, y, z), centred on the z axis, standing on z = 0.
-std::vector<FaceInput> box(const Eigen::Vector3d& size_m, const Eigen::Isometry3d& T_world_object =
-                                                              Eigen::Isometry3d::Identity(),
+std::vector<FaceInput> box(const Eigen::Vector3d& size_m,
+                           const Eigen::Isometry3d& T_world_object = Eigen::Isometry3d::Identity(),
                            bool with_bottom = true);
 
 /// Faces of a prism: `footprint` (with holes: frames, slots) extruded to `height_m`. Hole walls face

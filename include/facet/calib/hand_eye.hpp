@@ -74,7 +74,8 @@ struct HandEyeGroundTruth {
 
 struct HandEyeObservations {
   robot::RobotModel robot = robot::lwr4Nominal();
-  sensor::StereoCamera camera = sensor::nominalEnsensoN10().camera;  ///< nominal N10 until a device calibration replaces it
+  sensor::StereoCamera camera =
+      sensor::nominalEnsensoN10().camera;  ///< nominal N10 until a device calibration replaces it
   DotPlate plate;
   std::vector<HandEyeView> views;
   std::optional<HandEyeGroundTruth> ground_truth;
@@ -84,12 +85,12 @@ enum class RobustLoss { kNone, kHuber, kCauchy };
 
 struct HandEyeParams {
   RobustLoss loss = RobustLoss::kCauchy;
-  double loss_scale_px = 1.0;        ///< residual (px) where the robust loss starts to bend
-  bool use_right_camera = true;      ///< add the right camera's dots where a view has them
+  double loss_scale_px = 1.0;           ///< residual (px) where the robust loss starts to bend
+  bool use_right_camera = true;         ///< add the right camera's dots where a view has them
   bool estimate_joint_offsets = false;  ///< also refine zero offsets of joints 2..6 (1 and 7 are
                                         ///< not observable apart from the plate pose and X)
-  double outlier_rms_min_px = 1.0;   ///< a view is an outlier when its RMS exceeds both this ...
-  double outlier_rms_factor = 5.0;   ///< ... and this times the median view RMS
+  double outlier_rms_min_px = 1.0;      ///< a view is an outlier when its RMS exceeds both this ...
+  double outlier_rms_factor = 5.0;      ///< ... and this times the median view RMS
   int max_iterations = 100;
   bool compute_covariance = true;
 };
@@ -103,10 +104,10 @@ struct HandEyeResult {
   Eigen::Matrix<double, 6, 6> covariance_T_flange_cam = Eigen::Matrix<double, 6, 6>::Zero();
   Eigen::Vector3d sigma_rot_deg = Eigen::Vector3d::Zero();   ///< 1-σ per axis
   Eigen::Vector3d sigma_trans_mm = Eigen::Vector3d::Zero();  ///< 1-σ per axis
-  double sigma_rot_total_deg = 0.0;   ///< sqrt(trace): RMS size of the rotation error
-  double sigma_trans_total_mm = 0.0;  ///< sqrt(trace): RMS size of the translation error
+  double sigma_rot_total_deg = 0.0;                          ///< sqrt(trace): RMS size of the rotation error
+  double sigma_trans_total_mm = 0.0;                         ///< sqrt(trace): RMS size of the translation error
   bool covariance_valid = false;
-  Eigen::VectorXd joint_offsets_rad;  ///< refined zero offsets (zeros unless estimated)
+  Eigen::VectorXd joint_offsets_rad;    ///< refined zero offsets (zeros unless estimated)
   std::vector<double> rms_px_per_view;  ///< after refinement, every view (outliers included)
   std::vector<int> outlier_views;
   double rms_px = 0.0;  ///< over inlier views
@@ -122,10 +123,8 @@ void validateObservations(const HandEyeObservations& obs);
 
 /// Pose of the plate in the camera, T_cam_plate, from ≥ 4 dots: normalised DLT homography,
 /// decomposition, then Gauss–Newton on the reprojection error. With `seen`, only those dots count.
-Eigen::Isometry3d estimatePlatePose(const sensor::PinholeCamera& camera,
-                                    const std::vector<Eigen::Vector3d>& p_plate,
-                                    const std::vector<Eigen::Vector2d>& dots_px,
-                                    const std::vector<bool>& seen = {});
+Eigen::Isometry3d estimatePlatePose(const sensor::PinholeCamera& camera, const std::vector<Eigen::Vector3d>& p_plate,
+                                    const std::vector<Eigen::Vector2d>& dots_px, const std::vector<bool>& seen = {});
 
 /// Closed-form AX = XB after Park & Martin, "Robot sensor calibration: solving AX = XB on the
 /// Euclidean group", IEEE T-RA 10(5), 1994, over all view pairs. Returns X = T_flange_cam.

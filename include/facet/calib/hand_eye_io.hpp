@@ -28,7 +28,7 @@ struct ImageResidual {
   std::string camera;  ///< "left" / "right"
   std::string file;
   bool detected = false;
-  bool used = false;   ///< its dots went into the calibration
+  bool used = false;      ///< its dots went into the calibration
   std::string rejection;  ///< rejectionName(...), "none" when detected
   std::string message;
   int dots_seen = 0;
@@ -39,10 +39,11 @@ struct ImageResidual {
 /// Writes calib/hand_eye.json: X, its 1-σ bounds and covariance, the plate pose, RMS per view,
 /// outlier views. `params` are recorded beside them; `images` (a calibration from images) as
 /// "images", one entry per image (NaN residuals as null).
-void saveHandEyeResult(const HandEyeResult& result, const HandEyeParams& params,
-                       const std::string& path, const std::vector<ImageResidual>& images = {});
+void saveHandEyeResult(const HandEyeResult& result, const HandEyeParams& params, const std::string& path,
+                       const std::vector<ImageResidual>& images = {});
 
 /// The document saveHandEyeResult writes.
-std::string toJson(const HandEyeResult& result, const HandEyeParams& params, const std::vector<ImageResidual>& images = {});
+std::string toJson(const HandEyeResult& result, const HandEyeParams& params,
+                   const std::vector<ImageResidual>& images = {});
 
 }  // namespace facet::calib

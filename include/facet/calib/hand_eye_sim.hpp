@@ -13,19 +13,19 @@ namespace facet::calib {
 
 struct SimulationParams {
   int num_views = 20;
-  double noise_px = 0.2;             ///< σ of Gaussian dot noise
-  double outlier_fraction = 0.0;     ///< share of views whose dots are corrupted
-  double outlier_shift_px = 30.0;    ///< corrupted views: all dots shifted by this much (random
-                                     ///< direction) plus 0.3× that as per-dot scatter
+  double noise_px = 0.2;           ///< σ of Gaussian dot noise
+  double outlier_fraction = 0.0;   ///< share of views whose dots are corrupted
+  double outlier_shift_px = 30.0;  ///< corrupted views: all dots shifted by this much (random
+                                   ///< direction) plus 0.3× that as per-dot scatter
   std::uint64_t seed = 1;
-  bool stereo = false;               ///< also simulate the right camera's dots
-  double joint_spread_rad = 0.5;     ///< joint configurations: uniform ± this around a viewing pose
-  double image_margin_px = 10.0;     ///< all dots at least this far inside the image ...
-  double min_visible_fraction = 1.0; ///< ... or this share of them (the rest marked unseen: the plate
-                                     ///< cut by the image border)
-  double range_min_m = 0.3;          ///< N10 nominal working range
+  bool stereo = false;                ///< also simulate the right camera's dots
+  double joint_spread_rad = 0.5;      ///< joint configurations: uniform ± this around a viewing pose
+  double image_margin_px = 10.0;      ///< all dots at least this far inside the image ...
+  double min_visible_fraction = 1.0;  ///< ... or this share of them (the rest marked unseen: the plate
+                                      ///< cut by the image border)
+  double range_min_m = 0.3;           ///< N10 nominal working range
   double range_max_m = 1.4;
-  double incidence_max_rad = 1.0;    ///< plate normal vs viewing ray
+  double incidence_max_rad = 1.0;  ///< plate normal vs viewing ray
   Eigen::Isometry3d T_flange_cam = robot::nominalFlangeCam();
 };
 
@@ -54,7 +54,6 @@ std::vector<ViewImages> renderObservationImages(const HandEyeObservations& obs, 
 /// Noise-free dots of the plate seen from T_base_flange(q) · X (left, and right when `stereo`).
 /// Throws facet::Error when a dot is behind the camera.
 HandEyeView renderView(const HandEyeObservations& setup, const Eigen::VectorXd& q_rad,
-                       const Eigen::Isometry3d& T_flange_cam, const Eigen::Isometry3d& T_base_plate,
-                       bool stereo);
+                       const Eigen::Isometry3d& T_flange_cam, const Eigen::Isometry3d& T_base_plate, bool stereo);
 
 }  // namespace facet::calib

@@ -36,16 +36,16 @@ struct ImageOutcome {
   std::string view;    ///< the pose's name
   std::string camera;  ///< "left" or "right"
   std::filesystem::path path;
-  GreyImage image;     ///< as read (empty when unreadable)
+  GreyImage image;  ///< as read (empty when unreadable)
   PlateDetection detection;
-  std::string error;   ///< the file could not be read: why (detection then holds kNoPlate)
-  bool used = false;   ///< its dots went into the observations
+  std::string error;  ///< the file could not be read: why (detection then holds kNoPlate)
+  bool used = false;  ///< its dots went into the observations
 };
 
 struct ImageObservations {
-  HandEyeObservations observations;  ///< the views whose left image was detected
+  HandEyeObservations observations;     ///< the views whose left image was detected
   std::vector<std::string> view_names;  ///< of observations.views, in order
-  std::vector<ImageOutcome> images;  ///< every image, in the joint file's order
+  std::vector<ImageOutcome> images;     ///< every image, in the joint file's order
 };
 
 struct ImageViewsParams {

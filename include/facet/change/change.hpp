@@ -103,13 +103,13 @@ class LazyWorker {
 }  // namespace detail
 
 struct VisibilityParams {
-  double depth_tol_m = 0.005;       ///< δ0 of the depth agreement
-  double depth_tol_per_m2 = 0.005;  ///< k of δ0 + k·z²
-  int seen_pixels_min = 30;            ///< fewest pixels that count as evidence of anything
-  double seen_fraction_min = 0.3;      ///< ϕ: share of measurable pixels where the view reached f's depth
-  double seen_through_min = 0.5;       ///< R: share of measurable pixels seen through
-  double present_fraction_min = 0.3;   ///< V by depth: share of measurable pixels measured at f's depth
-  double explained_fraction_min = 0.5; ///< not A: share of g's pixels at the depth of a kept world face
+  double depth_tol_m = 0.005;           ///< δ0 of the depth agreement
+  double depth_tol_per_m2 = 0.005;      ///< k of δ0 + k·z²
+  int seen_pixels_min = 30;             ///< fewest pixels that count as evidence of anything
+  double seen_fraction_min = 0.3;       ///< ϕ: share of measurable pixels where the view reached f's depth
+  double seen_through_min = 0.5;        ///< R: share of measurable pixels seen through
+  double present_fraction_min = 0.3;    ///< V by depth: share of measurable pixels measured at f's depth
+  double explained_fraction_min = 0.5;  ///< not A: share of g's pixels at the depth of a kept world face
   /// A pixel is `behind` (seen through) only when the view's surface lies more than through_margin · δ(z)
   /// behind f; between δ(z) and that it is `near_behind`, evidence of nothing.
   double through_margin = 1.5;
@@ -149,20 +149,20 @@ struct WorldEvidence {
   std::uint32_t pixels = 0;      ///< front world face, measurable or not
   std::uint32_t measurable = 0;  ///< ... interior (4 neighbours show f) and measurable under L
   std::uint32_t same = 0;        ///< ... and C shows a surface at f's depth
-  std::uint32_t behind = 0;      ///< ... and C shows a surface behind f by more than through_margin · δ (seen through)
-  std::uint32_t near_behind = 0; ///< ... and C's surface lies behind f by δ to through_margin · δ: neither
-  std::uint32_t front = 0;       ///< ... and C shows a surface in front of f (occluded by something new)
-  std::uint32_t missing = 0;     ///< ... and C shows nothing
+  std::uint32_t behind = 0;  ///< ... and C shows a surface behind f by more than through_margin · δ (seen through)
+  std::uint32_t near_behind = 0;  ///< ... and C's surface lies behind f by δ to through_margin · δ: neither
+  std::uint32_t front = 0;        ///< ... and C shows a surface in front of f (occluded by something new)
+  std::uint32_t missing = 0;      ///< ... and C shows nothing
   /// ... and the view measured a surface at f's depth where C's surface agrees with the measurement
   /// too: the pixels, and the sums of the measurement's distances from f and from C there (metres).
   std::uint32_t fit_pixels = 0;
   double fit_world_m = 0.0;
   double fit_world_signed_m = 0.0;  ///< ... the measurement's signed distances from f (camera z)
   double fit_current_m = 0.0;
-  bool visible = false;          ///< ϕ(f, C, T, L)
-  bool through = false;          ///< through(f): seen through on enough pixels (f ∈ R)
-  bool present = false;          ///< present(f): measured at its depth on enough pixels
-  bool superseded = false;       ///< f ∈ S (then also in V): replaced by faces of A
+  bool visible = false;                ///< ϕ(f, C, T, L)
+  bool through = false;                ///< through(f): seen through on enough pixels (f ∈ R)
+  bool present = false;                ///< present(f): measured at its depth on enough pixels
+  bool superseded = false;             ///< f ∈ S (then also in V): replaced by faces of A
   std::vector<brep::FaceId> partners;  ///< P(f): faces g of C with η(f, g) or associated by pixels
 };
 
@@ -170,19 +170,19 @@ struct WorldEvidence {
 struct CurrentEvidence {
   brep::FaceId id = brep::kNoFace;
   std::uint32_t pixels = 0;
-  std::uint32_t same = 0;    ///< W shows a surface at g's depth
-  std::uint32_t before = 0;  ///< W's surface lies behind g: g is in front of the world (new)
-  std::uint32_t beyond = 0;  ///< W's surface lies in front of g: we see through W there
-  std::uint32_t missing = 0; ///< W shows nothing
+  std::uint32_t same = 0;       ///< W shows a surface at g's depth
+  std::uint32_t before = 0;     ///< W's surface lies behind g: g is in front of the world (new)
+  std::uint32_t beyond = 0;     ///< W's surface lies in front of g: we see through W there
+  std::uint32_t missing = 0;    ///< W shows nothing
   std::uint32_t same_kept = 0;  ///< of `same`, pixels whose world face is kept (V or O)
 };
 
 struct ChangeSet {
-  std::vector<brep::FaceId> added;      ///< A ⊆ F_C
-  std::vector<brep::FaceId> validated;  ///< V ⊆ F_W
-  std::vector<brep::FaceId> removed;    ///< R ⊆ F_W
-  std::vector<brep::FaceId> occluded;   ///< O ⊆ F_W
-  std::vector<brep::FaceId> superseded; ///< S ⊆ V: faces that A's faces replace (updateWorld deletes them)
+  std::vector<brep::FaceId> added;       ///< A ⊆ F_C
+  std::vector<brep::FaceId> validated;   ///< V ⊆ F_W
+  std::vector<brep::FaceId> removed;     ///< R ⊆ F_W
+  std::vector<brep::FaceId> occluded;    ///< O ⊆ F_W
+  std::vector<brep::FaceId> superseded;  ///< S ⊆ V: faces that A's faces replace (updateWorld deletes them)
   /// Faces of C that are neither in A nor a partner of V: W has their surface already (explained(g)).
   std::vector<brep::FaceId> explained;
   /// For each validated face with partners, the faces of C that explain it (P(f)); faces validated
@@ -232,7 +232,8 @@ class ChangeDetector {
   // The steps of classify, in order.
   /// One pass over the pixels: the evidence of every face, and the same-depth pixels of face pairs.
   void countPixels(const brep::BRep& world, const brep::BRep& current, const scene::Projection& world_projection,
-                   const scene::Projection& current_projection, std::span<const float> measured_depth_m, ChangeSet& out);
+                   const scene::Projection& current_projection, std::span<const float> measured_depth_m,
+                   ChangeSet& out);
   /// P(f) by η on geometry.
   void pairByGeometry(const brep::BRep& world, const brep::BRep& current, ChangeSet& out);
   /// P(f) by projective association.
@@ -255,19 +256,19 @@ class ChangeDetector {
 
   ChangeParams params_;
   double cos_normal_;
-  std::vector<std::uint32_t> world_table_;    // face ID -> index
+  std::vector<std::uint32_t> world_table_;  // face ID -> index
   std::vector<std::uint32_t> current_table_;
-  std::vector<bool> added_mark_;       // decideSuperseded: per face of C, in A
-  std::vector<std::uint32_t> cover_;   // ... per world face, its pixels at the depth of A's faces
+  std::vector<bool> added_mark_;      // decideSuperseded: per face of C, in A
+  std::vector<std::uint32_t> cover_;  // ... per world face, its pixels at the depth of A's faces
   std::vector<std::pair<std::int64_t, std::uint32_t>> cells_;  // (grid cell, world face), sorted
   std::vector<double> world_radius_;
   std::vector<std::uint64_t> stamp_;
   std::uint64_t stamp_value_ = 0;
   /// Projective association: (world index << 32 | current index, pixels at the same depth).
   std::vector<std::pair<std::uint64_t, std::uint32_t>> pairs_;
-  std::vector<std::uint32_t> pair_slot_;  // world index -> its last entry in pairs_
+  std::vector<std::uint32_t> pair_slot_;                         // world index -> its last entry in pairs_
   std::vector<std::vector<std::uint32_t>> partners_of_current_;  // current index -> world indices (never shrinks)
-  std::vector<std::vector<brep::FaceId>> spare_lists_;  // ChangeSet::partners' lists kept for the next view
+  std::vector<std::vector<brep::FaceId>> spare_lists_;           // ChangeSet::partners' lists kept for the next view
   // The pixel pass on two threads: the second counts the lower half of the rows into these.
   std::vector<WorldEvidence> world_half_;
   std::vector<CurrentEvidence> current_half_;

@@ -31,9 +31,9 @@ std::string_view errorCodeName(ErrorCode code);
 
 /// The part of the input an error concerns, where that is known.
 struct ErrorLocation {
-  std::optional<std::uint32_t> face;     ///< face ID (brep::FaceId)
-  std::optional<std::size_t> hole;       ///< hole index within that face's input, from 0
-  std::optional<std::int64_t> element;   ///< half-edge, vertex, view or row index, by context
+  std::optional<std::uint32_t> face;    ///< face ID (brep::FaceId)
+  std::optional<std::size_t> hole;      ///< hole index within that face's input, from 0
+  std::optional<std::int64_t> element;  ///< half-edge, vertex, view or row index, by context
 };
 
 class Error : public std::runtime_error {

@@ -12,6 +12,6 @@ namespace facet::gpu {
 /// back-face culling, depth, limits). Used by tests and benchmarks, and as a fallback without a GPU.
 /// @param T_world_cam pose of the left camera, mapping camera-frame points into the world frame.
 scene::Projection projectReference(const brep::BRep& brep, const sensor::StereoCamera& camera,
-                            const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits);
+                                   const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits);
 
 }  // namespace facet::gpu

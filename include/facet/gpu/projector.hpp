@@ -19,8 +19,8 @@ enum class Backend {
   kVulkan,  ///< the Vulkan rasteriser: a GPU, or Mesa's lavapipe on the CPU
   kCpu,     ///< the CPU reference rasteriser (projectReference): no GPU stack needed, slower
 };
-const char* toString(Backend backend);                ///< "vulkan", "cpu"
-Backend backendFromString(const std::string& name);   ///< the inverse; throws facet::Error naming the text
+const char* toString(Backend backend);               ///< "vulkan", "cpu"
+Backend backendFromString(const std::string& name);  ///< the inverse; throws facet::Error naming the text
 
 struct ProjectorOptions {
   Backend backend = Backend::kVulkan;
@@ -55,16 +55,16 @@ class Projector {
 
   /// φ(brep, T_world_cam, limits). Throws facet::Error on a bad camera, limits or pose.
   scene::Projection project(const brep::BRep& brep, const sensor::StereoCamera& camera,
-                     const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits);
+                            const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits);
   /// φ(W, T, L) and φ(C, T, L) together (one submission on Vulkan), as every view needs both.
   std::pair<scene::Projection, scene::Projection> projectPair(const brep::BRep& world, const brep::BRep& current,
-                                                const sensor::StereoCamera& camera,
-                                                const Eigen::Isometry3d& T_world_cam,
-                                                const sensor::SensorLimits& limits);
+                                                              const sensor::StereoCamera& camera,
+                                                              const Eigen::Isometry3d& T_world_cam,
+                                                              const sensor::SensorLimits& limits);
   /// The same into buffers the caller keeps from view to view, so a Vulkan view allocates nothing.
   void projectPair(const brep::BRep& world, const brep::BRep& current, const sensor::StereoCamera& camera,
-                   const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits, scene::Projection& world_out,
-                   scene::Projection& current_out);
+                   const Eigen::Isometry3d& T_world_cam, const sensor::SensorLimits& limits,
+                   scene::Projection& world_out, scene::Projection& current_out);
 
   /// φ(brep, T_k, L) for every pose T_k (a planner's candidate views) into out[k] (resized to the
   /// number of poses; its buffers are reused from call to call). On Vulkan the views are drawn side

@@ -78,13 +78,13 @@ struct CandidateParams {
   /// `target_margin_m`-inset rectangle.
   int target_grid = 3;
   double target_margin_m = 0.15;
-  std::uint64_t seed = 1;      ///< the order candidates are tried in (deterministic)
+  std::uint64_t seed = 1;  ///< the order candidates are tried in (deterministic)
 };
 
 struct Candidate {
-  std::string label;            ///< "c07"
+  std::string label;  ///< "c07"
   Eigen::Isometry3d T_world_cam = Eigen::Isometry3d::Identity();
-  Eigen::VectorXd q_rad;        ///< the joint angles that reach it (within the limits)
+  Eigen::VectorXd q_rad;                             ///< the joint angles that reach it (within the limits)
   Eigen::Vector3d target = Eigen::Vector3d::Zero();  ///< the working-surface point it looks at
 };
 
@@ -102,7 +102,7 @@ struct ScoreWeights {
   double waiting = 1.0;
   double unrecognised = 0.5;
   double predicted = 1.0;
-  double unseen_table = 0.005;    ///< per cell
+  double unseen_table = 0.005;  ///< per cell
   double stale = 0.5;
   double travel_per_rad = 0.05;
 };
@@ -111,13 +111,13 @@ struct PlannerParams {
   /// The planner's images: the sensor's scaled by this (752 × 480 → 188 × 120 at 0.25).
   double scale = 0.25;
   ScoreWeights weights;
-  double stop_score = 0.5;      ///< stop when no candidate scores this much
+  double stop_score = 0.5;  ///< stop when no candidate scores this much
   /// A candidate whose eye is within this of a world face's bounding box (the working surface's
   /// excepted) is excluded: the camera would sit inside or against an object.
   double clearance_m = 0.10;
   scene::CorrespondenceParams eta;  ///< which world face explains a model face (predicted)
-  int confident_views = 2;           ///< a hypothesis explains its faces once found in this many views
-  int stale_after_views = 3;         ///< a confirmed face not measured in this many views is stale
+  int confident_views = 2;          ///< a hypothesis explains its faces once found in this many views
+  int stale_after_views = 3;        ///< a confirmed face not measured in this many views is stale
 };
 
 /// One candidate's score and its terms (each weighted, in faces decided; total = sum − travel).
@@ -134,8 +134,8 @@ struct Plan {
   std::vector<ScoreTerms> scores;   ///< per candidate, in candidates() order
   std::optional<std::size_t> best;  ///< the chosen candidate (none when every one is excluded)
   bool stop = false;
-  std::string reason;               ///< why it stops, or what the chosen view is for
-  std::size_t waiting_faces = 0;    ///< world faces waiting for a decision
+  std::string reason;             ///< why it stops, or what the chosen view is for
+  std::size_t waiting_faces = 0;  ///< world faces waiting for a decision
   std::size_t unrecognised_faces = 0;
   std::size_t stale_faces = 0;      ///< confirmed faces not measured lately
   std::size_t predicted_faces = 0;  ///< hypotheses' model faces the world lacks
@@ -199,8 +199,9 @@ class Planner {
   static std::vector<Eigen::AlignedBox3d> obstaclesOf(const brep::BRep& world);
   double unseenTableShare() const;
   void ensureGrid(const brep::BRep& world);
-  void scoreView(std::size_t c, const FaceWeights& weights, const brep::BRep& predicted, const scene::Projection& world_view,
-                 const scene::Projection* predicted_view, std::vector<std::uint32_t>& counted, ScoreTerms& terms) const;
+  void scoreView(std::size_t c, const FaceWeights& weights, const brep::BRep& predicted,
+                 const scene::Projection& world_view, const scene::Projection* predicted_view,
+                 std::vector<std::uint32_t>& counted, ScoreTerms& terms) const;
   void describe(Plan& plan) const;  // stop and reason from the scores
 
   PlannerParams params_;
@@ -214,14 +215,14 @@ class Planner {
     int last_view = 0;  // the last of them (views_ then)
   };
   std::map<brep::FaceId, Seen> seen_;
-  int views_ = 0;  // views observed
+  int views_ = 0;     // views observed
   struct TableGrid {  // the working surface's cells (world x, y), 1 where a view measured it
     Eigen::Vector2d origin = Eigen::Vector2d::Zero();
     int nx = 0, ny = 0;
     std::vector<std::uint8_t> seen;
     long cell(const Eigen::Vector3d& p) const;  ///< its index, or -1 outside
   };
-  TableGrid grid_;  // made from the first working surface seen
+  TableGrid grid_;                                                // made from the first working surface seen
   std::vector<scene::Projection> world_views_, predicted_views_;  // reused from plan to plan
 };
 

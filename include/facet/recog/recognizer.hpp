@@ -52,26 +52,26 @@ struct RecognizerParams {
   double plane_distance_max_m = 0.008;  ///< scene boundary points from the placed model plane (RMS)
   double neighbour_gap_m = 0.02;        ///< scene faces whose boundaries come this close form a seed pair
   double min_pair_angle_rad = 20.0 * std::numbers::pi / 180.0;  ///< seed pairs: normals at least this far apart
-  double min_coverage = 0.25;           ///< explained share of the model's non-bottom area
-  double max_rms_m = 0.003;             ///< RMS of scene border points from the placed model planes
-  int min_faces = 2;                    ///< model faces with scene support (the table counts for the
-                                        ///< bottom); one more for a model not resting on the table
-  double min_face_area_m2 = 4e-4;       ///< scene faces smaller than this do not seed candidates
-  double max_outside = 0.2;             ///< share of an explained scene face that may lie outside its model face
-  double boundary_inset_m = 0.003;      ///< how far reconstructed face borders lie inside the true ones
-  double border_reach_m = 0.012;        ///< scene border points this close inside a model border pull it
-  double inside_tol_m = 0.01;           ///< a scene point this deep inside the placed solid violates free space
-  double max_violation = 0.05;          ///< violating scene area over the model's non-bottom area
-  double table_tol_m = 0.01;            ///< an upright model whose bottom is this far off the table is rejected
-  double see_through_tol_m = 0.02;      ///< measured this far behind the placed model: seen through it
-  double max_see_through = 0.04;        ///< share of the placed model's pixels that may be seen through
-  int max_candidates = 20000;           ///< candidate poses per call (the best seeds first)
-  bool use_table = true;                ///< use the working surface as a prior (upright models rest on it)
+  double min_coverage = 0.25;                                   ///< explained share of the model's non-bottom area
+  double max_rms_m = 0.003;         ///< RMS of scene border points from the placed model planes
+  int min_faces = 2;                ///< model faces with scene support (the table counts for the
+                                    ///< bottom); one more for a model not resting on the table
+  double min_face_area_m2 = 4e-4;   ///< scene faces smaller than this do not seed candidates
+  double max_outside = 0.2;         ///< share of an explained scene face that may lie outside its model face
+  double boundary_inset_m = 0.003;  ///< how far reconstructed face borders lie inside the true ones
+  double border_reach_m = 0.012;    ///< scene border points this close inside a model border pull it
+  double inside_tol_m = 0.01;       ///< a scene point this deep inside the placed solid violates free space
+  double max_violation = 0.05;      ///< violating scene area over the model's non-bottom area
+  double table_tol_m = 0.01;        ///< an upright model whose bottom is this far off the table is rejected
+  double see_through_tol_m = 0.02;  ///< measured this far behind the placed model: seen through it
+  double max_see_through = 0.04;    ///< share of the placed model's pixels that may be seen through
+  int max_candidates = 20000;       ///< candidate poses per call (the best seeds first)
+  bool use_table = true;            ///< use the working surface as a prior (upright models rest on it)
 };
 
 /// How well a placed model is supported; every field reads in units a person knows.
 struct Score {
-  double coverage = 0.0;          ///< explained share of the model's non-bottom area, 0..1
+  double coverage = 0.0;  ///< explained share of the model's non-bottom area, 0..1
   double explained_area_m2 = 0.0;
   int explained_model_faces = 0;  ///< model faces with scene support
   double violation = 0.0;         ///< scene area inside the placed solid over the model's non-bottom area
@@ -82,10 +82,10 @@ struct Score {
 
 /// One recognised object.
 struct Recognition {
-  scene::Hypothesis hypothesis;            ///< id, model, T_world_model (what the update reads)
+  scene::Hypothesis hypothesis;  ///< id, model, T_world_model (what the update reads)
   Score score;
   std::vector<brep::FaceId> explained_faces;  ///< scene faces the placed model explains, sorted
-  int views = 1;                            ///< views in which it was found or confirmed (track)
+  int views = 1;                              ///< views in which it was found or confirmed (track)
 };
 
 /// The current view, where it is at hand: its B-Rep's projection φ(C) from the view's pose, and the

@@ -40,7 +40,6 @@ Eigen::Isometry3d loadPoseTxt(const std::filesystem::path& path);
 TableConfig loadTableConfig(const std::filesystem::path& path);
 
 /// RGB picture of the segments (face colours) over the depth image (grey, near = bright).
-void saveSegmentsPng(const OrganizedCloud& cloud, const ReconstructResult& result,
-                     const std::filesystem::path& path);
+void saveSegmentsPng(const OrganizedCloud& cloud, const ReconstructResult& result, const std::filesystem::path& path);
 
 }  // namespace facet::recon

@@ -58,8 +58,8 @@ struct RegistrationParams {
   double inlier_distance_m = 0.006;
   /// Faces smaller than this take no part (their planes are too uncertain).
   double min_face_area_m2 = 0.001;
-  int hypotheses = 128;  ///< triples drawn for the consensus
-  int iterations = 10;   ///< Gauss-Newton steps at most
+  int hypotheses = 128;           ///< triples drawn for the consensus
+  int iterations = 10;            ///< Gauss-Newton steps at most
   double robust_scale_m = 0.002;  ///< Cauchy scale of the point-to-plane distances
   /// Per-face plane noise the fit assumes before it has residuals of its own.
   double plane_sigma_m = 0.0005;
@@ -85,16 +85,16 @@ struct RegistrationResult {
   /// x of the view (world frame) goes to correction * x. Identity when refused or not used.
   Eigen::Isometry3d correction = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d T_world_cam = Eigen::Isometry3d::Identity();  ///< the pose the view is integrated at
-  double translation_m = 0.0;  ///< how far the camera moved
-  double rotation_deg = 0.0;   ///< how far it turned
-  Vector6d sigma = Vector6d::Zero();  ///< 1σ of the camera pose after the fit (rad, m)
-  int constrained_axes = 0;  ///< axes the faces determine better than the prior (0..6)
-  std::size_t current_faces = 0;   ///< current faces large enough to take part
-  std::size_t matched_faces = 0;   ///< of those: lying on a world face after the fit
+  double translation_m = 0.0;                                     ///< how far the camera moved
+  double rotation_deg = 0.0;                                      ///< how far it turned
+  Vector6d sigma = Vector6d::Zero();                              ///< 1σ of the camera pose after the fit (rad, m)
+  int constrained_axes = 0;       ///< axes the faces determine better than the prior (0..6)
+  std::size_t current_faces = 0;  ///< current faces large enough to take part
+  std::size_t matched_faces = 0;  ///< of those: lying on a world face after the fit
   double current_area_m2 = 0.0;
   double matched_area_m2 = 0.0;
-  double reported_area_m2 = 0.0;   ///< area the reported pose lays onto the world (the consensus score)
-  double rms_m = 0.0;              ///< point-to-plane residual of the matched samples
+  double reported_area_m2 = 0.0;  ///< area the reported pose lays onto the world (the consensus score)
+  double rms_m = 0.0;             ///< point-to-plane residual of the matched samples
   int hypotheses_scored = 0;
   int iterations = 0;
   double ms = 0.0;
@@ -108,8 +108,8 @@ struct RegistrationResult {
 /// Registers the view `current` (world frame, placed with the reported `T_world_cam`) to `world`.
 /// Never throws on a view that does not fit (the result says so); throws facet::Error on invalid
 /// params or a non-rigid pose.
-RegistrationResult registerView(const brep::BRep& world, const brep::BRep& current, const Eigen::Isometry3d& T_world_cam,
-                                const RegistrationParams& params);
+RegistrationResult registerView(const brep::BRep& world, const brep::BRep& current,
+                                const Eigen::Isometry3d& T_world_cam, const RegistrationParams& params);
 
 /// "registration" in a tracker file: every field of RegistrationParams, optional, angles in degrees.
 std::string toJson(const RegistrationParams& params);

@@ -38,8 +38,7 @@ Eigen::Isometry3d forwardKinematics(const RobotModel& robot, const Eigen::Vector
 
 /// Throws facet::Error naming the first joint outside its limits, e.g.
 /// "view 4: joint 2 angle 2.500 rad outside limit ±2.094". `context` prefixes the message.
-void checkJointLimits(const RobotModel& robot, const Eigen::VectorXd& q_rad,
-                      const std::string& context = "");
+void checkJointLimits(const RobotModel& robot, const Eigen::VectorXd& q_rad, const std::string& context = "");
 
 /// Throws facet::Error on an empty table or inverted limits.
 void validateRobotModel(const RobotModel& robot);

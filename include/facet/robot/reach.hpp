@@ -24,8 +24,8 @@ struct RobotSetup {
   Eigen::Isometry3d T_world_base = Eigen::Translation3d(0.0, -0.65, 0.0) * Eigen::Isometry3d::Identity();
   /// Hand-eye X = T_flange_cam (calib/hand_eye.json when loaded; the calibration's nominal camera otherwise).
   Eigen::Isometry3d T_flange_cam = Eigen::Isometry3d::Identity();
-  std::string robot_file;    ///< where the DH table came from ("" = lwr4Nominal())
-  std::string hand_eye_file; ///< where X came from ("" = nominal)
+  std::string robot_file;             ///< where the DH table came from ("" = lwr4Nominal())
+  std::string hand_eye_file;          ///< where X came from ("" = nominal)
   double min_camera_height_m = 0.25;  ///< camera origin above the table top (collision margin)
 };
 
@@ -45,11 +45,11 @@ RobotSetup loadRobotSetup(const std::filesystem::path& calib_dir);
 using sensor::lookAt;
 
 struct ReachedView {
-  Eigen::VectorXd q_rad;              ///< joint angles, within limits
-  Eigen::Isometry3d T_world_cam;      ///< the pose the arm actually reaches (FK · X)
-  double position_error_m = 0.0;      ///< to the pose asked for (0 for joint-space views)
-  double axis_error_rad = 0.0;        ///< angle between the optical axes asked for and reached
-  double roll_rad = 0.0;              ///< roll about the optical axis the solver picked
+  Eigen::VectorXd q_rad;          ///< joint angles, within limits
+  Eigen::Isometry3d T_world_cam;  ///< the pose the arm actually reaches (FK · X)
+  double position_error_m = 0.0;  ///< to the pose asked for (0 for joint-space views)
+  double axis_error_rad = 0.0;    ///< angle between the optical axes asked for and reached
+  double roll_rad = 0.0;          ///< roll about the optical axis the solver picked
 };
 
 /// Camera pose for joint angles; throws facet::Error naming the joint outside its limits.

@@ -17,7 +17,7 @@ namespace facet::scene {
 /// score is not kept: no rule of the update reads it.
 struct Hypothesis {
   std::uint32_t id = 0;
-  std::string model;                                          ///< name in the object database
+  std::string model;  ///< name in the object database
   Eigen::Isometry3d T_world_model = Eigen::Isometry3d::Identity();
 };
 

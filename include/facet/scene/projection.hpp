@@ -18,7 +18,6 @@
 
 namespace facet::scene {
 
-
 enum PixelFlag : std::uint8_t {
   kMeasurable = 1u << 0,    ///< the sensor measures this pixel
   kOutOfRange = 1u << 1,    ///< depth outside [range_min_m, range_max_m]
@@ -38,7 +37,9 @@ struct Projection {
   /// Faces skipped because they could not be triangulated.
   std::size_t degenerate_faces = 0;
 
-  std::size_t index(int i, int j) const { return static_cast<std::size_t>(j) * static_cast<std::size_t>(width) + static_cast<std::size_t>(i); }
+  std::size_t index(int i, int j) const {
+    return static_cast<std::size_t>(j) * static_cast<std::size_t>(width) + static_cast<std::size_t>(i);
+  }
   bool measurable(std::size_t k) const { return (flags[k] & kMeasurable) != 0; }
 };
 

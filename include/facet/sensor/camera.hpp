@@ -19,7 +19,7 @@ namespace facet::sensor {
 /// fill it by field name (`{.width = 752, .height = 480, .fx = ...}`), never by position.
 /// The nominal ENSENSO N10 values are nominalEnsensoN10() (= calib/ensenso_n10.json).
 struct PinholeCamera {
-  int width = 0;   ///< image size the intrinsics belong to, pixels
+  int width = 0;  ///< image size the intrinsics belong to, pixels
   int height = 0;
   double fx = 0.0;  ///< focal lengths, pixels
   double fy = 0.0;

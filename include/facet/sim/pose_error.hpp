@@ -36,10 +36,10 @@ PoseErrorLevel parsePoseErrorLevel(const std::string& name, const std::string& c
 struct PoseErrorParams {
   /// The level the fields were set from (for reports); the fields decide what is applied.
   PoseErrorLevel level = PoseErrorLevel::kNone;
-  double scale = 1.0;                ///< multiplies every σ below (joints, DH, dots); 0 turns them off
-  double joint_sigma_deg = 0.0;      ///< encoder noise per joint, drawn per view (robot: 0.02°)
-  double dh_length_sigma_m = 0.0;    ///< DH a and d, perturbed once per run (robot: 0.5 mm)
-  double dh_angle_sigma_deg = 0.0;   ///< DH α and θ offset, perturbed once per run (robot: 0.05°)
+  double scale = 1.0;               ///< multiplies every σ below (joints, DH, dots); 0 turns them off
+  double joint_sigma_deg = 0.0;     ///< encoder noise per joint, drawn per view (robot: 0.02°)
+  double dh_length_sigma_m = 0.0;   ///< DH a and d, perturbed once per run (robot: 0.5 mm)
+  double dh_angle_sigma_deg = 0.0;  ///< DH α and θ offset, perturbed once per run (robot: 0.05°)
   /// X from calibrateHandEye on simulated dots (robot: true); false: the true X.
   bool calibrate_hand_eye = false;
   int hand_eye_views = 20;             ///< robot poses of that calibration

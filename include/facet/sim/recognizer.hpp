@@ -18,11 +18,11 @@
 namespace facet::sim {
 
 struct RecognizerParams {
-  int min_faces = 2;                  ///< at least this many model faces η-matched in the world ...
-  double min_area_fraction = 0.25;    ///< ... covering this share of the model's visible face area
-  double miss_rate = 0.1;             ///< chance that a recognisable object is not reported in a view
-  double position_sigma_m = 0.002;    ///< pose noise in the table plane (x, y)
-  double yaw_sigma_rad = 0.005;       ///< pose noise about the table normal (≈ 0.3°)
+  int min_faces = 2;                ///< at least this many model faces η-matched in the world ...
+  double min_area_fraction = 0.25;  ///< ... covering this share of the model's visible face area
+  double miss_rate = 0.1;           ///< chance that a recognisable object is not reported in a view
+  double position_sigma_m = 0.002;  ///< pose noise in the table plane (x, y)
+  double yaw_sigma_rad = 0.005;     ///< pose noise about the table normal (≈ 0.3°)
 };
 
 /// η-matches of a placed object's faces in a B-Rep: the model faces (IDs of PlacedObject::faces_world)
@@ -44,7 +44,7 @@ class SimulatedRecognizer {
   /// Hypotheses for the placements whose faces are in `world`; `seed` drives misses and pose noise.
   /// Hypothesis IDs are stable per placement (object id and version).
   std::vector<scene::Hypothesis> recognise(const brep::BRep& world, const std::vector<PlacedObject>& candidates,
-                                            const scene::CorrespondenceParams& eta, std::uint64_t seed);
+                                           const scene::CorrespondenceParams& eta, std::uint64_t seed);
   /// The exact hypotheses of the present objects (the evaluation's validated hypotheses).
   std::vector<scene::Hypothesis> groundTruth(const std::vector<PlacedObject>& present);
   /// Which placement a hypothesis ID stands for ("o3#1": object o3, version 1).

@@ -51,7 +51,7 @@ struct RunParams {
   /// View-to-world registration in the tracker (TrackerConfig::registration.enabled, once the
   /// tracker has it): on by default; off to see what the pose error does unaided.
   bool registration = true;
-  std::uint64_t seed = 1;        ///< sensor noise, recogniser draws and the robot's errors (pose_error)
+  std::uint64_t seed = 1;  ///< sensor noise, recogniser draws and the robot's errors (pose_error)
   /// The projector of the simulated sensor and of the tracker (one choice for both).
   gpu::ProjectorOptions projector;
   /// Folder for pictures per view (world before / after, classification overlay, cloud); none when empty.
@@ -60,7 +60,7 @@ struct RunParams {
 
 /// Stage times of one view, milliseconds.
 struct ViewTimings {
-  double capture_ms = 0;      ///< simulated sensor (not part of the pipeline)
+  double capture_ms = 0;  ///< simulated sensor (not part of the pipeline)
   double reconstruct_ms = 0;
   double project_ms = 0;
   double classify_ms = 0;
@@ -68,7 +68,7 @@ struct ViewTimings {
   /// The recogniser: the tracker's stage (kFacet, part of the pipeline) or the simulated one (kOracle,
   /// not part of it).
   double recognise_ms = 0;
-  double pipeline_ms = 0;     ///< reconstruct + the tracker's total (project, classify, update; recognise with kFacet)
+  double pipeline_ms = 0;  ///< reconstruct + the tracker's total (project, classify, update; recognise with kFacet)
 };
 
 /// How the hypotheses after a view compare with the truth (never fed back into the pipeline). A
@@ -78,21 +78,20 @@ struct ViewTimings {
 /// wrong. A placement is recognisable when the world after the view η-matches at least 30 % of its
 /// non-bottom area (matchObject; kRecognisableAreaMin). Sums, so views and runs add up.
 struct RecognitionScore {
-  std::size_t hypotheses = 0;     ///< hypotheses after the view
-  std::size_t right = 0;          ///< of those: right
-  std::size_t present = 0;        ///< placements present in the view
-  std::size_t recognisable = 0;   ///< of those: recognisable
-  std::size_t found = 0;          ///< recognisable placements with a right hypothesis
-  std::size_t found_early = 0;    ///< placements not yet recognisable with a right hypothesis (not in recall)
-  double translation_error_sum_m = 0;   ///< over the right hypotheses
+  std::size_t hypotheses = 0;          ///< hypotheses after the view
+  std::size_t right = 0;               ///< of those: right
+  std::size_t present = 0;             ///< placements present in the view
+  std::size_t recognisable = 0;        ///< of those: recognisable
+  std::size_t found = 0;               ///< recognisable placements with a right hypothesis
+  std::size_t found_early = 0;         ///< placements not yet recognisable with a right hypothesis (not in recall)
+  double translation_error_sum_m = 0;  ///< over the right hypotheses
   double rotation_error_sum_rad = 0;
-  double precision() const;       ///< right / hypotheses (1 without hypotheses)
-  double recall() const;          ///< found / recognisable (1 without a recognisable placement)
+  double precision() const;               ///< right / hypotheses (1 without hypotheses)
+  double recall() const;                  ///< found / recognisable (1 without a recognisable placement)
   double meanTranslationError_m() const;  ///< over the right ones (0 without)
   double meanRotationError_rad() const;
   RecognitionScore& operator+=(const RecognitionScore& o);
 };
-
 
 /// Ground truth: who a face belongs to comes from the simulation's own bookkeeping, never
 /// from η or the classifier's parameters. A current face takes the owner of most of its labelled
@@ -100,10 +99,10 @@ struct RecognitionScore {
 /// (truth.hpp, kOwnerPixelShareMin), and to nobody ("mixed") below. A world face keeps the owner of
 /// the current face it was inserted from (the table's seed face: the table), across merges.
 struct PixelVote {
-  FaceOwner owner;         ///< the owner of most pixels (kArm: `version` is the view the arm was in)
-  double share = 0.0;      ///< of the face's labelled pixels, from that owner's scene faces
-  std::size_t pixels = 0;  ///< labelled pixels (current face and scene face both known)
-  bool attributed() const; ///< share ≥ 70 %: the face is that owner's
+  FaceOwner owner;          ///< the owner of most pixels (kArm: `version` is the view the arm was in)
+  double share = 0.0;       ///< of the face's labelled pixels, from that owner's scene faces
+  std::size_t pixels = 0;   ///< labelled pixels (current face and scene face both known)
+  bool attributed() const;  ///< share ≥ 70 %: the face is that owner's
 };
 
 /// Votes every current face's owner. @param labels current face per pixel (recon's label image);
@@ -118,12 +117,12 @@ std::map<brep::FaceId, PixelVote> voteOwners(const std::vector<brep::FaceId>& la
 /// it), "arm" (every arm) or "table". A world face is in view when at least 100 of its pixels in φ(W) are measurable
 /// (truth.cpp, kInViewPixelsMin): the faces the view can decide on.
 struct OwnerTally {
-  std::size_t in_view = 0;                        ///< world faces (before the update) in view
+  std::size_t in_view = 0;  ///< world faces (before the update) in view
   std::size_t in_view_removed = 0, in_view_validated = 0, in_view_occluded = 0;  ///< of those: in R, V, O
-  std::size_t removed = 0;                        ///< world faces in R, in view or not
-  std::size_t current = 0;                        ///< current faces that are the owner's
-  std::size_t added = 0, explained = 0;           ///< of those: in A; explained(g) (W has them already)
-  std::size_t after = 0;                          ///< world faces after the update
+  std::size_t removed = 0;                                                       ///< world faces in R, in view or not
+  std::size_t current = 0;                                                       ///< current faces that are the owner's
+  std::size_t added = 0, explained = 0;  ///< of those: in A; explained(g) (W has them already)
+  std::size_t after = 0;                 ///< world faces after the update
 };
 
 /// A view's expectation against the tallies (missing owners count as empty); one sentence per unmet
@@ -145,7 +144,7 @@ struct FalseRemoval {
   std::string owner;                  ///< "table", or object id with model and version ("o3 (mug#0)")
   std::string rule;                   ///< why the update deleted it (update::Deletion::rule)
   double area_m2 = 0.0;
-  double share = 1.0;                 ///< of its pixels from that owner (PixelVote::share)
+  double share = 1.0;  ///< of its pixels from that owner (PixelVote::share)
 };
 
 /// How a view of an exploration (Runner::explore) was chosen: the planner's pick (nbv::Planner::plan)
@@ -176,7 +175,7 @@ struct ViewResult {
   /// The pose the tracker integrated the view at: T_world_cam after its registration (equal to it
   /// with registration off).
   Eigen::Isometry3d T_world_cam_integrated = Eigen::Isometry3d::Identity();
-  Eigen::VectorXd q_rad;            ///< the joint angles the arm was at (the encoders read them with noise)
+  Eigen::VectorXd q_rad;  ///< the joint angles the arm was at (the encoders read them with noise)
   std::size_t cloud_points = 0;
   std::size_t current_faces = 0;
   std::size_t world_faces_before = 0;
@@ -207,7 +206,7 @@ struct ViewResult {
   /// the world's before the update (the two ID spaces overlap).
   std::map<brep::FaceId, std::string> owners_current, owners_world;
   std::map<std::string, OwnerTally> tally;  ///< per owner ("table", "arm", object id), what checkExpectation judged
-  std::vector<std::string> failures;  ///< unmet expectations, one sentence each
+  std::vector<std::string> failures;        ///< unmet expectations, one sentence each
   ViewTimings timings;
   std::optional<PlannedView> planned;  ///< explore: how this view was chosen (none for a listed view)
 };
@@ -215,21 +214,21 @@ struct ViewResult {
 struct ScenarioResult {
   std::string name;
   std::vector<ViewResult> views;
-  brep::BRep world;                       ///< final world model
+  brep::BRep world;  ///< final world model
   /// Where each face of `world` came from, by the bookkeeping (PixelVote): the table, an object
   /// placement (id + version) or the arm (version: its view). Faces without an entry have no single
   /// owner (inserted from a mixed current face).
   std::map<brep::FaceId, FaceOwner> world_origins;
-  std::vector<PlacedObject> present;      ///< final ground truth
-  std::vector<PlacedObject> history;      ///< every placement ever there
+  std::vector<PlacedObject> present;  ///< final ground truth
+  std::vector<PlacedObject> history;  ///< every placement ever there
   std::vector<scene::Hypothesis> final_hypotheses;
   RecognizerKind recognizer = RecognizerKind::kFacet;  ///< whose hypotheses the run deleted by
   /// explore: why it ended ("planner: ...", "view budget of 12 reached"); empty for a fixed run.
   std::string stopped;
   /// The pose error applied: reported vs true camera pose over the views, the calibrated X vs the true one.
   PoseErrorSummary pose_error;
-  RecognitionScore recognition() const;   ///< summed over the views
-  bool passed() const;                    ///< every expectation met
+  RecognitionScore recognition() const;  ///< summed over the views
+  bool passed() const;                   ///< every expectation met
   std::string toJson() const;
 };
 
@@ -294,15 +293,15 @@ class Runner {
 /// plus what the truth tells (the bookkeeping: ScenarioResult::world_origins).
 struct Comparison {
   std::size_t dynamic_faces = 0, static_faces = 0;
-  std::size_t matched_dynamic = 0, matched_static = 0;      ///< faces with an η-match in the other
+  std::size_t matched_dynamic = 0, matched_static = 0;  ///< faces with an η-match in the other
   std::size_t unmatched_dynamic = 0, unmatched_static = 0;
   std::size_t residual = 0;  ///< unmatched faces (both sides) not explained by a validated hypothesis or the table
   std::size_t residual_dynamic = 0, residual_static = 0;
   /// Dynamic faces whose owner (bookkeeping) is not in the final scene: a removed object, an older
   /// placement of a moved one, or the arm (the static run's scene has none).
   std::size_t ghost_faces = 0;
-  std::size_t missing_faces = 0;     ///< faces of present objects the static run has and the dynamic lacks (η)
-  std::size_t unexplained_faces = 0; ///< dynamic faces with no single owner (bookkeeping); not counted as ghosts
+  std::size_t missing_faces = 0;      ///< faces of present objects the static run has and the dynamic lacks (η)
+  std::size_t unexplained_faces = 0;  ///< dynamic faces with no single owner (bookkeeping); not counted as ghosts
   /// Deletion events, over every view of the dynamic run, of faces of the table or of objects present
   /// and unmoved since the face was added (ViewResult::false_removals): the worst error.
   std::size_t false_removals = 0;
@@ -320,7 +319,7 @@ struct Comparison {
   std::size_t our_dynamic_residual = 0, our_dynamic_missing = 0;
   std::size_t their_own_residual = 0, their_own_missing = 0;
   std::size_t their_found_dynamic = 0, their_found_static = 0;
-  std::vector<std::string> notes;    ///< one line per residual, ghost, missing face or false removal: which and why
+  std::vector<std::string> notes;  ///< one line per residual, ghost, missing face or false removal: which and why
   Comparison& operator+=(const Comparison& o);
 };
 Comparison compare(const ScenarioResult& dynamic_run, const ScenarioResult& static_run,
@@ -342,7 +341,7 @@ struct SceneEvaluation {
   std::size_t views = 0;         ///< views the dynamic run took
   /// Of the dynamic run: viewsUntilRecognised (none when it never got there).
   std::optional<std::size_t> views_until_recognised;
-  PoseErrorSummary pose_error;   ///< of the dynamic run
+  PoseErrorSummary pose_error;  ///< of the dynamic run
   double seconds = 0;
   std::string error;  ///< a step threw (facet::Error text); the run counts nothing then
 };
@@ -356,7 +355,7 @@ struct EvaluationResult {
   PoseErrorSummary pose_error;                         ///< of the dynamic runs, summed like `total`
   std::size_t errors = 0;                              ///< runs that threw
   std::size_t seeds = 0;
-  std::string sensor;                                  ///< the simulated sensor's name (SimSensorConfig::name)
+  std::string sensor;  ///< the simulated sensor's name (SimSensorConfig::name)
   /// Per stage, every view of every run (both runs); "plan": render + score of every planned view.
   std::map<std::string, std::vector<double>> stage_ms;
   /// {"scenes": {name: {fields summed over seeds, "per_seed": [...]}}, "total": {...},
@@ -382,8 +381,8 @@ const char* toString(EvaluationVerdict verdict);  ///< "PASS", "GOAL", "FAIL"
 /// pair (dynamic / static) where `figure_static` is set, else one count. `key` and `key_static` are
 /// the figures' names in the evaluation JSON (comparisonJson). The one list every table prints.
 struct PaperRow {
-  const char* label;   ///< as the tables print it
-  const char* paper;   ///< the paper's figure, "n/a" where it has none
+  const char* label;  ///< as the tables print it
+  const char* paper;  ///< the paper's figure, "n/a" where it has none
   const char* key;
   std::size_t Comparison::*figure;
   const char* key_static = nullptr;
@@ -428,18 +427,20 @@ struct EvaluationWorlds {
   bool active() const { return !save_dir.empty() || !against_dir.empty(); }
 };
 
-EvaluationResult evaluate(Runner& runner, const std::vector<Scenario>& scenes, const std::vector<std::uint64_t>& seeds,
-                          const std::function<void(const SceneEvaluation&, std::size_t done, std::size_t total)>& progress = {},
-                          const EvaluationWorlds& worlds = {});
+EvaluationResult evaluate(
+    Runner& runner, const std::vector<Scenario>& scenes, const std::vector<std::uint64_t>& seeds,
+    const std::function<void(const SceneEvaluation&, std::size_t done, std::size_t total)>& progress = {},
+    const EvaluationWorlds& worlds = {});
 
 /// The same protocol with explored views: per scene and seed, Runner::explore against
 /// Runner::exploreStatic (params.mode: planned, or the random baseline). With `match` (an earlier
 /// evaluation of the same scenes and seeds, e.g. the planned one), each random run takes as many
 /// views as that one's dynamic run of the scene and seed took, its static run the same number.
-EvaluationResult evaluateExplore(Runner& runner, const std::vector<Scenario>& scenes, const std::vector<std::uint64_t>& seeds,
-                                 const ExploreParams& params,
-                                 const std::function<void(const SceneEvaluation&, std::size_t done, std::size_t total)>& progress = {},
-                                 const EvaluationResult* match = nullptr);
+EvaluationResult evaluateExplore(
+    Runner& runner, const std::vector<Scenario>& scenes, const std::vector<std::uint64_t>& seeds,
+    const ExploreParams& params,
+    const std::function<void(const SceneEvaluation&, std::size_t done, std::size_t total)>& progress = {},
+    const EvaluationResult* match = nullptr);
 
 /// Views until every object is recognised: 1 + the first view index k, at or after the scenario's
 /// last view with changes (0 without), after whose update every placement present has a right

@@ -37,9 +37,9 @@ ViewMode parseViewMode(const std::string& name, const std::string& context);
 struct Change {
   enum class Op { kMove, kRemove, kAdd, kArm };
   Op op = Op::kMove;
-  std::string object;            ///< id of the object (move, remove, add)
-  std::string model;             ///< add: model name
-  TablePose pose;                ///< move, add: new pose
+  std::string object;                        ///< id of the object (move, remove, add)
+  std::string model;                         ///< add: model name
+  TablePose pose;                            ///< move, add: new pose
   Eigen::Vector2d arm_entry_xy{0.0, -0.45};  ///< arm: where it crosses the table edge (world x, y)
   Eigen::Vector2d arm_reach_xy{0.0, 0.0};    ///< arm: where the hand is
   double arm_height_m = 0.12;                ///< arm: hand height above the table

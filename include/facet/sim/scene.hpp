@@ -34,10 +34,10 @@ struct TablePose {
 };
 
 struct SceneObject {
-  std::string id;            ///< unique in the scenario ("a", "obj3")
-  std::string model;         ///< name in the object database
+  std::string id;     ///< unique in the scenario ("a", "obj3")
+  std::string model;  ///< name in the object database
   TablePose pose;
-  std::uint32_t version = 0; ///< bumped by every move, so old and new placements are told apart
+  std::uint32_t version = 0;  ///< bumped by every move, so old and new placements are told apart
   /// The object it stands on (its footprint within that one's flat top face); empty: the table.
   std::string on;
 };
@@ -67,9 +67,9 @@ struct ArmParams {
 /// The unwanted signal: a human arm reaching in over a table edge, as world-frame faces. Each part
 /// (forearm, hand, held object) is a closed solid except for faces lying on the table (resting).
 struct Arm {
-  std::vector<brep::FaceInput> faces;         ///< forearm and hand, then the held object's faces
-  std::size_t held_faces = 0;                 ///< how many of `faces`, at the end, are the held object's
-  std::string holding;                        ///< the held model ("" none)
+  std::vector<brep::FaceInput> faces;  ///< forearm and hand, then the held object's faces
+  std::size_t held_faces = 0;          ///< how many of `faces`, at the end, are the held object's
+  std::string holding;                 ///< the held model ("" none)
   Eigen::Isometry3d T_world_held = Eigen::Isometry3d::Identity();
   /// Resting: the table area each part covers (convex hulls, the held object's footprint).
   std::vector<brep::Polygon2> footprint;
@@ -110,7 +110,7 @@ PlacedObject place(const SceneObject& object, const brep::ObjectDatabase& databa
 struct FaceOwner {
   enum class Kind { kTable, kObject, kArm };
   Kind kind = Kind::kTable;
-  std::string object;         ///< object id for kObject
+  std::string object;  ///< object id for kObject
   std::uint32_t version = 0;
   brep::FaceId model_face = brep::kNoFace;
 };
@@ -131,8 +131,8 @@ TruthScene buildTruth(const SceneState& state, const brep::ObjectDatabase& datab
 brep::FaceInput tableFace(const TableSpec& table);
 
 struct PlacementParams {
-  double clearance_m = 0.02;   ///< gap between the bounding circles of two objects
-  double border_m = 0.05;      ///< gap to the table edge
+  double clearance_m = 0.02;  ///< gap between the bounding circles of two objects
+  double border_m = 0.05;     ///< gap to the table edge
   /// Region objects are put into (where the views see them well), world x/y, metres.
   Eigen::Vector2d region_min{-0.40, -0.12};
   Eigen::Vector2d region_max{0.40, 0.30};

@@ -60,24 +60,24 @@ std::string_view measurabilityName(Measurability m);  ///< "phi", "independent"
 
 /// The independent model's parameters (Measurability::kIndependent).
 struct IndependentMeasurability {
-  double stereo_tol_m = 0.002;        ///< right-camera depth agreement at z = 0 ...
-  double stereo_tol_per_m2 = 0.003;   ///< ... growing with z² (5 mm at 1 m)
-  double incidence_full_deg = 50.0;   ///< measured with probability 1 up to this incidence ...
-  double incidence_zero_deg = 70.0;   ///< ... falling linearly to 0 here
-  double range_sigma_m = 0.03;        ///< spread of the per-pixel near / far limits around the nominal ones
+  double stereo_tol_m = 0.002;       ///< right-camera depth agreement at z = 0 ...
+  double stereo_tol_per_m2 = 0.003;  ///< ... growing with z² (5 mm at 1 m)
+  double incidence_full_deg = 50.0;  ///< measured with probability 1 up to this incidence ...
+  double incidence_zero_deg = 70.0;  ///< ... falling linearly to 0 here
+  double range_sigma_m = 0.03;       ///< spread of the per-pixel near / far limits around the nominal ones
 };
 
 struct SimSensorParams {
-  double depth_sigma_min_m = 0.0002;      ///< σ floor of one frame
-  double depth_sigma_k_per_m2 = 0.0012;   ///< σ growth with z² of one frame (≈ 1.4 mm at 1 m)
-  int frames_averaged = 4;                ///< clouds averaged per view (σ / √n)
-  int border_px = 2;                      ///< pixels lost on each side of a depth discontinuity
-  double discontinuity_m = 0.01;          ///< neighbour depth jump counted as a discontinuity at z = 0 ...
-  double discontinuity_per_m2 = 0.01;     ///< ... growing with z²
-  double speckle_fraction = 0.001;        ///< share of measured pixels that are outliers
-  double speckle_offset_max_m = 0.05;     ///< largest outlier depth error
-  int dropout_blobs = 6;                  ///< round patches of missing pixels per view ...
-  double dropout_radius_px = 4.0;         ///< ... of about this radius
+  double depth_sigma_min_m = 0.0002;     ///< σ floor of one frame
+  double depth_sigma_k_per_m2 = 0.0012;  ///< σ growth with z² of one frame (≈ 1.4 mm at 1 m)
+  int frames_averaged = 4;               ///< clouds averaged per view (σ / √n)
+  int border_px = 2;                     ///< pixels lost on each side of a depth discontinuity
+  double discontinuity_m = 0.01;         ///< neighbour depth jump counted as a discontinuity at z = 0 ...
+  double discontinuity_per_m2 = 0.01;    ///< ... growing with z²
+  double speckle_fraction = 0.001;       ///< share of measured pixels that are outliers
+  double speckle_offset_max_m = 0.05;    ///< largest outlier depth error
+  int dropout_blobs = 6;                 ///< round patches of missing pixels per view ...
+  double dropout_radius_px = 4.0;        ///< ... of about this radius
   /// Grazing loss of the matcher, degrees between the surface normal and the ray. 0: the sensor's own
   /// limit (limits.incidence_max, 60° for the N10), nothing more; a value above it changes nothing.
   double incidence_max_deg = 0.0;
@@ -110,9 +110,9 @@ SimSensorConfig nominalSimSensor();
 
 /// One simulated capture.
 struct Capture {
-  recon::OrganizedCloud cloud;        ///< left camera frame, metres; intrinsics filled
-  std::vector<brep::FaceId> truth;    ///< scene face measured at each pixel, kNoFace where none
-  std::size_t measured = 0;           ///< valid pixels
+  recon::OrganizedCloud cloud;      ///< left camera frame, metres; intrinsics filled
+  std::vector<brep::FaceId> truth;  ///< scene face measured at each pixel, kNoFace where none
+  std::size_t measured = 0;         ///< valid pixels
   std::size_t speckles = 0;
   double render_ms = 0.0;
 };
@@ -130,7 +130,7 @@ class SimulatedN10 {
 
   /// φ of any B-Rep from T_world_cam under `limits` on the sensor's projector (for pictures).
   scene::Projection render(const brep::BRep& brep, const Eigen::Isometry3d& T_world_cam,
-                         const sensor::SensorLimits& limits);
+                           const sensor::SensorLimits& limits);
 
   const SimSensorConfig& config() const;
   std::string deviceName() const;

@@ -27,20 +27,20 @@
 namespace facet::sequence {
 
 struct View {
-  std::string name;                   ///< "frame-000003" (the file stem), or "view 4" in a manifest
-  std::filesystem::path depth;        ///< 16-bit depth PNG, or empty
-  std::filesystem::path cloud;        ///< organized PCD cloud, or empty (exactly one of the two is set)
-  std::filesystem::path color;        ///< colour PNG of the same frame, or empty
-  std::filesystem::path pose_file;    ///< where the pose came from (empty when inline in a manifest)
+  std::string name;                 ///< "frame-000003" (the file stem), or "view 4" in a manifest
+  std::filesystem::path depth;      ///< 16-bit depth PNG, or empty
+  std::filesystem::path cloud;      ///< organized PCD cloud, or empty (exactly one of the two is set)
+  std::filesystem::path color;      ///< colour PNG of the same frame, or empty
+  std::filesystem::path pose_file;  ///< where the pose came from (empty when inline in a manifest)
   Eigen::Isometry3d T_world_cam = Eigen::Isometry3d::Identity();
-  std::optional<double> time_s;       ///< the manifest's time stamp, if any
+  std::optional<double> time_s;  ///< the manifest's time stamp, if any
 };
 
 struct Sequence {
-  std::filesystem::path root;                    ///< the folder, or the manifest file
-  std::vector<View> views;                       ///< in order
+  std::filesystem::path root;                       ///< the folder, or the manifest file
+  std::vector<View> views;                          ///< in order
   std::optional<std::filesystem::path> intrinsics;  ///< intrinsics.txt, or the manifest's
-  std::optional<double> depth_scale_m;           ///< the manifest's, if any
+  std::optional<double> depth_scale_m;              ///< the manifest's, if any
 };
 
 /// Lists a sequence folder or reads a manifest, and reads and checks every pose (so a bad pose is

@@ -127,8 +127,9 @@ class SceneTracker {
   /// classify with measured depth), so a world surface measured where the world has it counts as there
   /// however the reconstruction cut it or left it out. A cloud of another size than the sensor's
   /// camera throws facet::Error (kInvalidArgument), the world untouched.
-  ViewReport integrate(const brep::BRep& current, const recon::OrganizedCloud& cloud_cam, const Eigen::Isometry3d& T_world_cam,
-                       const std::vector<scene::Hypothesis>& hypotheses = {}, double time_s = 0.0);
+  ViewReport integrate(const brep::BRep& current, const recon::OrganizedCloud& cloud_cam,
+                       const Eigen::Isometry3d& T_world_cam, const std::vector<scene::Hypothesis>& hypotheses = {},
+                       double time_s = 0.0);
   /// The whole per-view job: reconstructs the organized cloud (camera frame) with
   /// config().reconstruction, then integrates the result and the cloud as above. Equally transactional.
   ViewReport integrate(const recon::OrganizedCloud& cloud_cam, const Eigen::Isometry3d& T_world_cam,

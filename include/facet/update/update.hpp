@@ -36,11 +36,11 @@ namespace facet::update {
 /// Limit: objects touching with coplanar faces (equal heights, flush walls) meet flat, like one
 /// surface in two pieces; without a validated face or a hypothesis beyond, the closure crosses.
 enum class DeletionPolicy {
-  kPaper,         ///< by hypotheses (D_H0 + D_H1), else by neighbour closure (D_H̄j) up to the table
-  kRemovedOnly,   ///< delete exactly R
-  kRings,         ///< R plus its neighbours up to `rings` rings away (table excluded)
-  kAging,         ///< R is not deleted at once: a face not validated for `aging_views` views (or
-                  ///< `aging_seconds`) while it should have been visible is dropped
+  kPaper,        ///< by hypotheses (D_H0 + D_H1), else by neighbour closure (D_H̄j) up to the table
+  kRemovedOnly,  ///< delete exactly R
+  kRings,        ///< R plus its neighbours up to `rings` rings away (table excluded)
+  kAging,        ///< R is not deleted at once: a face not validated for `aging_views` views (or
+                 ///< `aging_seconds`) while it should have been visible is dropped
 };
 
 const char* toString(DeletionPolicy p);
@@ -128,8 +128,8 @@ struct FaceHistory {
   /// The update that inserted the face (the world's next ID when it began); 0: not known (a face of
   /// the first world, or one made by merging).
   brep::FaceId inserted_with = 0;
-  bool confirmed = false;  ///< validated by a view since it was inserted
-  bool orphaned = false;   ///< a face inserted with it, within companion_reach_m, was deleted
+  bool confirmed = false;     ///< validated by a view since it was inserted
+  bool orphaned = false;      ///< a face inserted with it, within companion_reach_m, was deleted
   bool seen_nothing = false;  ///< a view since then looked at it and measured nothing there
 };
 
@@ -156,13 +156,13 @@ std::vector<brep::FaceId> facesOfHypothesis(const brep::BRep& world, const brep:
 
 /// What one update step reads besides the world model W.
 struct UpdateInputs {
-  const brep::BRep& current;                  ///< C, in the world frame
-  const change::ChangeSet& changes;           ///< classify(W, C, ...)
+  const brep::BRep& current;                         ///< C, in the world frame
+  const change::ChangeSet& changes;                  ///< classify(W, C, ...)
   const std::vector<scene::Hypothesis>& hypotheses;  ///< objects the recogniser believes are there
-  const brep::ObjectDatabase& database;             ///< the models the hypotheses name
-  UpdateParams params;                        ///< the deletion policy and the snap tolerance
-  scene::CorrespondenceParams eta;           ///< η, to find a hypothesis' faces f(h)
-  double time_s = 0.0;                        ///< time of the view, for aging_seconds
+  const brep::ObjectDatabase& database;              ///< the models the hypotheses name
+  UpdateParams params;                               ///< the deletion policy and the snap tolerance
+  scene::CorrespondenceParams eta;                   ///< η, to find a hypothesis' faces f(h)
+  double time_s = 0.0;                               ///< time of the view, for aging_seconds
 };
 
 /// One update step. Pure: returns the new world; `history` is updated in place only on success, so a
