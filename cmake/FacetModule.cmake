@@ -41,8 +41,8 @@ function(facet_module name)
     list(APPEND deps facet_${dep})
   endforeach()
   target_link_libraries(${target}
-    PUBLIC Eigen3::Eigen ${deps}
-    PRIVATE $<BUILD_INTERFACE:facet_warnings> fmt::fmt nlohmann_json::nlohmann_json ${M_PRIVATE})
+    PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json ${deps}
+    PRIVATE $<BUILD_INTERFACE:facet_warnings> fmt::fmt ${M_PRIVATE})
   # The sanitizers' runtimes are linked into executables only, so their symbols are undefined in a
   # sanitized shared library: --no-undefined holds in the release and ci builds.
   if(NOT FACET_SANITIZE AND NOT FACET_FUZZ)

@@ -31,6 +31,7 @@
 
 #include "facet/brep/brep.hpp"
 #include "facet/change/change.hpp"
+#include "facet/change/params_json.hpp"
 #include "facet/core/error.hpp"
 #include "facet/recon/io.hpp"
 #include "facet/sensor/camera.hpp"
@@ -108,12 +109,12 @@ void checkTracker(const facet::TrackerConfig& c) {
     facet::fuzz::expectValid(table.validate(), "the tracker config's working surface is invalid");
   }
   // The change parameters have a writer: what it writes reads back to the same document.
-  const std::string once = facet::change::toJson(c.change);
+  const std::string once = facet::change::paramsToJson(c.change).dump(2);
   const fs::path path = facet::fuzz::scratchFile("-change.json");
   std::ofstream(path, std::ios::trunc) << once;
   const std::string twice =
-      facet::fuzz::expectNoError([&] { return facet::change::toJson(facet::change::loadChangeParams(path)); },
-                                 "loadChangeParams() refused what toJson() wrote");
+      facet::fuzz::expectNoError([&] { return facet::change::paramsToJson(facet::change::loadParams(path)).dump(2); },
+                                 "change::loadParams() refused what paramsToJson() wrote");
   FACET_FUZZ_EXPECT(twice == once, "change parameters changed in a write/read round trip");
 }
 

@@ -21,7 +21,8 @@ set(FACET_BREP_SOURCES
   brep/shapes.cpp)
 set(FACET_SCENE_SOURCES
   scene/correspondence.cpp
-  scene/hypothesis_io.cpp)
+  scene/hypothesis_io.cpp
+  scene/params_json.cpp)
 set(FACET_ROBOT_SOURCES
   robot/kinematics.cpp
   robot/reach.cpp)
@@ -61,9 +62,11 @@ set(FACET_RECOG_SOURCES
   recog/placed.cpp
   recog/recognizer.cpp
   recog/symmetry.cpp
-  recog/io.cpp)
+  recog/io.cpp
+  recog/params_json.cpp)
 set(FACET_NBV_SOURCES
-  nbv/planner.cpp)
+  nbv/planner.cpp
+  nbv/params_json.cpp)
 set(FACET_REGISTRATION_SOURCES
   registration/registration.cpp
   registration/json.cpp)

@@ -76,7 +76,7 @@ facet_add_test(test_sim_contact test_sim_contact.cpp)
 facet_add_test(test_sim_recog test_sim_recog.cpp)
 # active vision: the view planner in the scenario loop (Runner::explore), the random baseline
 facet_add_test(test_sim_explore ONE_PROCESS test_sim_explore.cpp)
-facet_add_test(test_recog test_recog.cpp)
+facet_add_test(test_recog test_recog.cpp test_params_json.cpp)
 # the view planner (nbv): candidates, the score's terms, exclusion, the stop, Vulkan against the CPU
 facet_add_test(test_nbv ONE_PROCESS test_nbv.cpp)
 target_link_libraries(test_nbv PRIVATE GTest::gmock)

@@ -9,6 +9,8 @@
 #include <type_traits>
 
 #include "facet/change/change.hpp"
+#include "facet/change/params_json.hpp"
+#include "params_test_util.hpp"
 #include "facet/core/error.hpp"
 #include "facet/gpu/projector.hpp"
 #include "projection_scenes.hpp"
@@ -132,6 +134,26 @@ TEST_F(ChangeTest, BoxGoneWithTableSeenBehindIsRemoved) {
   EXPECT_TRUE(e.visible);
   // Its back wall was never visible from here: occluded, not removed.
   EXPECT_TRUE(has(c.occluded, faceOf(world, Eigen::Vector3d::UnitY())));
+}
+
+// "Nothing measured" (what the update's companion rule reads) is the classifier's: a face the view
+// looks at where the view shows nothing at all, not a face seen through or measured at its depth.
+TEST_F(ChangeTest, NothingMeasuredIsAFaceLookedAtWhereTheViewShowsNothing) {
+  const BRep world = BRep::build(table({}) + std::vector<FaceInput>{plate(-0.1, -0.1, 0.1, 0.1, 0.3)});
+  const FaceId held = faceOf(world, Eigen::Vector3d::UnitZ());
+  const auto evidence = [&](const ChangeSet& c) { return c.world[static_cast<std::size_t>(world.findFace(held))]; };
+  // The plate is gone and the view shows nothing where it was (no table behind it in C either).
+  std::vector<FaceInput> holed = table({});
+  holed[0].holes.push_back({{-0.2, -0.2, 0}, {-0.2, 0.2, 0}, {0.2, 0.2, 0}, {0.2, -0.2, 0}});
+  const WorldEvidence gone = evidence(run(world, BRep::build(holed), above));
+  EXPECT_GE(gone.measurable, kNothingMeasuredPixelsMin);
+  EXPECT_TRUE(gone.nothing_measured) << gone.missing << " of " << gone.measurable << " pixels show nothing";
+  // Seen through to the table: removed, and not "nothing measured".
+  const WorldEvidence through = evidence(run(world, BRep::build(table({})), above));
+  EXPECT_TRUE(through.through);
+  EXPECT_FALSE(through.nothing_measured);
+  // Measured where it is.
+  EXPECT_FALSE(evidence(run(world, world, above)).nothing_measured);
 }
 
 TEST_F(ChangeTest, HiddenByANewObjectIsOccluded) {
@@ -497,12 +519,7 @@ TEST(ChangeJson, SetsAndEvidenceAreWritten) {
   EXPECT_TRUE(j.contains("params"));
 }
 
-std::size_t leaves(const nlohmann::json& j) {
-  if (!j.is_object()) return 1;
-  std::size_t n = 0;
-  for (const auto& child : j) n += leaves(child);
-  return n;
-}
+using facet::testing::leaves;
 
 TEST(ChangeParamsJson, EveryFieldRoundTrips) {
   const ChangeParams fresh;
@@ -522,8 +539,8 @@ TEST(ChangeParamsJson, EveryFieldRoundTrips) {
   set.phi.supersede_fit_margin_m = 0.001;
   set.phi.supersede_cover_min = 0.7;
   set.phi.pose_sigma_k = 2.5;
-  const std::string text = toJson(set);
-  const ChangeParams back = changeParamsFromJson(text);
+  const std::string text = paramsToJson(set).dump(2);
+  const ChangeParams back = paramsFromJson(nlohmann::json::parse(text), "change parameters");
   std::size_t checked = 0;
 #define FACET_EXPECT_ROUND_TRIP(field) (++checked, expectRoundTripped(#field, back.field, set.field, fresh.field))
   FACET_EXPECT_ROUND_TRIP(eta.normal_angle_max_rad);
@@ -548,7 +565,7 @@ TEST(ChangeParamsJson, EveryFieldRoundTrips) {
 TEST(ChangeParamsJson, UnknownKeysAndBadValuesAreNamed) {
   auto refusal = [](const std::string& text) {
     try {
-      (void)changeParamsFromJson(text);
+      (void)paramsFromJson(nlohmann::json::parse(text), "change parameters");
     } catch (const Error& e) {
       EXPECT_EQ(e.code(), ErrorCode::kInvalidFile) << e.what();
       return std::string(e.what());
@@ -568,7 +585,8 @@ TEST(ChangeParamsJson, UnknownKeysAndBadValuesAreNamed) {
             std::string::npos);
   EXPECT_NE(refusal(R"({"phi": {"supersede_cover_min": 1.2}})").find("phi.supersede_cover_min must be a fraction"),
             std::string::npos);
-  EXPECT_EQ(changeParamsFromJson("{}").phi.seen_pixels_min, ChangeParams{}.phi.seen_pixels_min);
+  EXPECT_EQ(paramsFromJson(nlohmann::json::object(), "change parameters").phi.seen_pixels_min,
+            ChangeParams{}.phi.seen_pixels_min);
 }
 
 }  // namespace

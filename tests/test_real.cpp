@@ -275,8 +275,8 @@ TEST(RealTote, TrackerKeepsTheToteAndDeletesOnlyObjects) {
   std::size_t tote_nothing = 0;
   for (std::size_t f = 0; f < full_world.faces().size(); ++f) {
     const change::WorldEvidence& e = v2.changes.world[f];
-    if (ownerOf(t, full_labels.face_id, e.id) != Owner::kTote || e.measurable < update::kCompanionPixelsMin ||
-        e.missing < update::kCompanionNothingShare * e.measurable)
+    if (ownerOf(t, full_labels.face_id, e.id) != Owner::kTote || e.measurable < change::kNothingMeasuredPixelsMin ||
+        e.missing < change::kNothingMeasuredShare * e.measurable)
       continue;
     ++tote_nothing;
     fmt::print("  tote face {} measured nothing on {} of its {} measurable pixels\n", e.id, e.missing, e.measurable);

@@ -9,6 +9,7 @@
 #include "facet/calib/hand_eye.hpp"
 #include "facet/core/error.hpp"
 #include "facet/recon/reconstruct.hpp"
+#include "facet/registration/params_json.hpp"
 #include "facet/registration/registration.hpp"
 #include "facet/sim/objects.hpp"
 #include "facet/sim/scene.hpp"
@@ -190,17 +191,20 @@ TEST(Registration, ParamsAreCheckedAndReadFromJson) {
   registration::RegistrationParams p;
   p.max_translation_m = -1;
   EXPECT_THROW(p.check(), Error);
-  const auto q = registration::registrationParamsFromJson(R"({"max_translation_m": 0.01, "enabled": false})");
+  const auto q = registration::paramsFromJson(nlohmann::json::parse(R"({"max_translation_m": 0.01, "enabled": false})"),
+                                              "registration parameters");
   EXPECT_DOUBLE_EQ(q.max_translation_m, 0.01);
   EXPECT_FALSE(q.enabled);
   try {
-    registration::registrationParamsFromJson(R"({"max_rotation": 1})");
+    registration::paramsFromJson(nlohmann::json::parse(R"({"max_rotation": 1})"), "registration parameters");
     ADD_FAILURE() << "an unknown key was accepted";
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("max_rotation"), std::string::npos) << e.what();
   }
-  EXPECT_THROW(registration::registrationParamsFromJson(R"({"inlier_angle_deg": 95})"), Error);
-  const auto back = registration::registrationParamsFromJson(registration::toJson(q));
+  EXPECT_THROW(
+      registration::paramsFromJson(nlohmann::json::parse(R"({"inlier_angle_deg": 95})"), "registration parameters"),
+      Error);
+  const auto back = registration::paramsFromJson(registration::paramsToJson(q), "registration parameters");
   EXPECT_DOUBLE_EQ(back.max_translation_m, 0.01);
 }
 

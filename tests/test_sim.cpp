@@ -369,7 +369,7 @@ TEST(SimRecognizer, RecognisesOnlyWhatTheWorldModelHolds) {
     faces.push_back(f);
   }
   const brep::BRep world = brep::BRep::build(faces);
-  RecognizerParams params;
+  OracleParams params;
   params.miss_rate = 0.0;
   SimulatedRecognizer rec(params);
   const auto hyps = rec.recognise(world, truth.objects, {}, 1);

@@ -422,7 +422,7 @@ update::UpdateResult updateRemoving(const BRep& world, std::vector<FaceId> remov
   const BRep current;
   const std::vector<scene::Hypothesis> none;
   const brep::ObjectDatabase db;
-  update::UpdateInputs in{current, changes, none, db, {}, {}, 0.0};
+  update::UpdateInputs in{current, changes, none, db, {}, 0.0};
   std::map<FaceId, update::FaceHistory> history;
   return update::updateWorld(world, in, history);
 }
@@ -452,7 +452,7 @@ TEST(DeletionSuperseded, ASupersededFaceIsReplacedByTheAddedFaces) {
     update::UpdateParams params;
     params.policy = policy;
     std::map<FaceId, update::FaceHistory> history;
-    const update::UpdateResult r = update::updateWorld(world, {current, changes, none, db, params, {}, 1.0}, history);
+    const update::UpdateResult r = update::updateWorld(world, {current, changes, none, db, params, 1.0}, history);
     ASSERT_EQ(r.report.deleted.size(), 1u);
     EXPECT_EQ(r.report.deleted[0].face, plate);
     EXPECT_EQ(r.report.deleted[0].rule, update::DeletionRule::kSuperseded);
@@ -463,8 +463,7 @@ TEST(DeletionSuperseded, ASupersededFaceIsReplacedByTheAddedFaces) {
 
     changes.superseded.clear();
     changes.added.clear();
-    const update::UpdateResult kept =
-        update::updateWorld(world, {current, changes, none, db, params, {}, 1.0}, history);
+    const update::UpdateResult kept = update::updateWorld(world, {current, changes, none, db, params, 1.0}, history);
     EXPECT_TRUE(kept.report.deleted.empty());
     EXPECT_NE(kept.world.findFace(plate), brep::kInvalid);
   }
@@ -587,7 +586,7 @@ TEST(DeletionCompanions, APieceInsertedWithARemovedArmAndMeasuredNowhereGoesWith
   const BRep view1 = BRep::build(seen);
   change::ChangeSet changes;
   for (const auto& g : view1.faces()) changes.added.push_back(g.id);
-  world = update::updateWorld(world, {view1, changes, none, db, {}, {}, 1.0}, history).world;
+  world = update::updateWorld(world, {view1, changes, none, db, {}, 1.0}, history).world;
   ASSERT_EQ(world.faces().size(), 1 + seen.size());
   // The world's faces by where they lie.
   auto near = [&](const Eigen::Vector3d& c) {
@@ -612,7 +611,10 @@ TEST(DeletionCompanions, APieceInsertedWithARemovedArmAndMeasuredNowhereGoesWith
     for (const auto& f : world.faces()) {
       change::WorldEvidence e;
       e.id = f.id;
-      if (std::find(nothing.begin(), nothing.end(), f.id) != nothing.end()) e.measurable = e.missing = 600;
+      if (std::find(nothing.begin(), nothing.end(), f.id) != nothing.end()) {
+        e.measurable = e.missing = 600;
+        e.nothing_measured = true;  // what the classifier sets from these counts
+      }
       if (std::find(there.begin(), there.end(), f.id) != there.end()) {
         e.measurable = e.same = 600;
         e.present = true;
@@ -625,13 +627,13 @@ TEST(DeletionCompanions, APieceInsertedWithARemovedArmAndMeasuredNowhereGoesWith
   const BRep nothing_new;
   // View 2: nothing measured at the pieces (the confirmed one is measured); the bar is not looked at.
   changes = evidence({floating, far, grounded, attached}, {confirmed});
-  update::UpdateResult r = update::updateWorld(world, {nothing_new, changes, none, db, {}, {}, 2.0}, history);
+  update::UpdateResult r = update::updateWorld(world, {nothing_new, changes, none, db, {}, 2.0}, history);
   EXPECT_TRUE(r.report.deleted.empty()) << "nothing was removed yet, so no piece is anyone's companion";
   world = std::move(r.world);
   // View 3: the bar is seen through; nobody looks at the pieces now, the confirmed one shows nothing.
   changes = evidence({confirmed}, {});
   changes.removed = bar;
-  r = update::updateWorld(world, {nothing_new, changes, none, db, {}, {}, 3.0}, history);
+  r = update::updateWorld(world, {nothing_new, changes, none, db, {}, 3.0}, history);
   expectValid(r.world);
   std::map<FaceId, update::DeletionRule> rule;
   for (const auto& d : r.report.deleted) rule[d.face] = d.rule;
@@ -647,7 +649,7 @@ TEST(DeletionCompanions, APieceInsertedWithARemovedArmAndMeasuredNowhereGoesWith
   update::UpdateParams off;
   off.companion_reach_m = 0.0;
   std::map<FaceId, update::FaceHistory> kept = history;
-  EXPECT_EQ(update::updateWorld(world, {nothing_new, changes, none, db, off, {}, 3.0}, kept).report.deleted.size(),
+  EXPECT_EQ(update::updateWorld(world, {nothing_new, changes, none, db, off, 3.0}, kept).report.deleted.size(),
             bar.size());
 }
 

@@ -13,34 +13,21 @@
 #include <unistd.h>
 
 #include "facet/core/error.hpp"
+#include "facet/change/params_json.hpp"
+#include "facet/recon/params_json.hpp"
 #include "facet/tracker/tracker.hpp"
+#include "facet/update/params_json.hpp"
+#include "params_test_util.hpp"
 #include "test_util.hpp"
 
 namespace facet {
 namespace {
 
 using facet::testing::expectRoundTripped;
+using facet::testing::leaves;
+using facet::testing::refusal;
 
 #define FACET_EXPECT_ROUND_TRIP(field) (++checked, expectRoundTripped(#field, back.field, set.field, fresh.field))
-
-std::size_t leaves(const nlohmann::json& j) {
-  if (!j.is_object()) return 1;
-  std::size_t n = 0;
-  for (const auto& child : j) n += leaves(child);
-  return n;
-}
-
-// The error a loader gives for `load()`, which must be kInvalidFile; "accepted" when there is none.
-template <typename F>
-std::string refusal(F&& load) {
-  try {
-    load();
-  } catch (const Error& e) {
-    EXPECT_EQ(e.code(), ErrorCode::kInvalidFile) << e.what();
-    return e.what();
-  }
-  return "accepted";
-}
 
 update::UpdateParams nonDefaultUpdateParams() {
   update::UpdateParams p;
@@ -57,8 +44,8 @@ update::UpdateParams nonDefaultUpdateParams() {
 
 TEST(UpdateParamsJson, EveryFieldRoundTrips) {
   const update::UpdateParams fresh, set = nonDefaultUpdateParams();
-  const std::string text = update::toJson(set);
-  const update::UpdateParams back = update::updateParamsFromJson(text);
+  const std::string text = update::paramsToJson(set).dump(2);
+  const update::UpdateParams back = update::paramsFromJson(nlohmann::json::parse(text), "update parameters");
   std::size_t checked = 0;
   FACET_EXPECT_ROUND_TRIP(policy);
   FACET_EXPECT_ROUND_TRIP(rings);
@@ -72,7 +59,9 @@ TEST(UpdateParamsJson, EveryFieldRoundTrips) {
 }
 
 TEST(UpdateParamsJson, UnknownKeysAndBadValuesAreNamed) {
-  auto read = [](const char* text) { return refusal([&] { (void)update::updateParamsFromJson(text); }); };
+  auto read = [](const char* text) {
+    return refusal([&] { (void)update::paramsFromJson(nlohmann::json::parse(text), "update parameters"); });
+  };
   EXPECT_NE(read(R"({"ring": 2})").find("unknown key 'ring'"), std::string::npos);
   EXPECT_NE(read(R"({"rings": -1})").find("rings"), std::string::npos);
   EXPECT_NE(read(R"({"policy": "sometimes"})").find("policy"), std::string::npos);
@@ -125,8 +114,8 @@ recon::ReconstructParams nonDefaultReconstructParams() {
 
 TEST(ReconstructParamsJson, EveryFieldRoundTrips) {
   const recon::ReconstructParams fresh, set = nonDefaultReconstructParams();
-  const std::string text = recon::toJson(set);
-  const recon::ReconstructParams back = recon::reconstructParamsFromJson(text);
+  const std::string text = recon::paramsToJson(set).dump(2);
+  const recon::ReconstructParams back = recon::paramsFromJson(nlohmann::json::parse(text), "reconstruction parameters");
   std::size_t checked = 0;
   FACET_EXPECT_ROUND_TRIP(segmentation.cell_size_px);
   FACET_EXPECT_ROUND_TRIP(segmentation.cell_valid_fraction);
@@ -166,7 +155,9 @@ TEST(ReconstructParamsJson, EveryFieldRoundTrips) {
 }
 
 TEST(ReconstructParamsJson, UnknownKeysAndBadValuesAreNamed) {
-  auto read = [](const char* text) { return refusal([&] { (void)recon::reconstructParamsFromJson(text); }); };
+  auto read = [](const char* text) {
+    return refusal([&] { (void)recon::paramsFromJson(nlohmann::json::parse(text), "reconstruction parameters"); });
+  };
   EXPECT_NE(read(R"({"segmentation": {"cell_size": 8}})").find("unknown key 'cell_size'"), std::string::npos);
   EXPECT_NE(read(R"({"segmentation": {"cell_size_px": 1}})").find("segmentation.cell_size_px"), std::string::npos);
   EXPECT_NE(read(R"({"faces": {"crease_fraction_min": 2}})").find("faces.crease_fraction_min must be a fraction"),
@@ -187,17 +178,17 @@ TEST(TrackerConfigFile, ReadsEachModuleByItsOwnReader) {
   change.eta.overlap_min = 0.6;
   const update::UpdateParams update = nonDefaultUpdateParams();
   const recon::ReconstructParams reconstruction = nonDefaultReconstructParams();
-  nlohmann::json j = {{"change", nlohmann::json::parse(change::toJson(change))},
-                      {"update", nlohmann::json::parse(update::toJson(update))},
-                      {"reconstruction", nlohmann::json::parse(recon::toJson(reconstruction))},
+  nlohmann::json j = {{"change", nlohmann::json::parse(change::paramsToJson(change).dump(2))},
+                      {"update", nlohmann::json::parse(update::paramsToJson(update).dump(2))},
+                      {"reconstruction", nlohmann::json::parse(recon::paramsToJson(reconstruction).dump(2))},
                       {"working_surface", {{"size_m", {1.2, 0.8}}}},
                       {"cpu_projector", true},
                       {"cpu_fallback", true}};
   std::ofstream(dir / "tracker.json") << j.dump(1);
   const TrackerConfig c = TrackerConfig::fromFile(dir / "tracker.json");
-  EXPECT_EQ(change::toJson(c.change), change::toJson(change));
-  EXPECT_EQ(update::toJson(c.update), update::toJson(update));
-  EXPECT_EQ(recon::toJson(c.reconstruction), recon::toJson(reconstruction));
+  EXPECT_EQ(change::paramsToJson(c.change).dump(2), change::paramsToJson(change).dump(2));
+  EXPECT_EQ(update::paramsToJson(c.update).dump(2), update::paramsToJson(update).dump(2));
+  EXPECT_EQ(recon::paramsToJson(c.reconstruction).dump(2), recon::paramsToJson(reconstruction).dump(2));
   ASSERT_TRUE(c.working_surface.has_value());
   EXPECT_EQ(c.projector.backend, gpu::Backend::kCpu);
   EXPECT_TRUE(c.projector.cpu_fallback);

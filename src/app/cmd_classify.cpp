@@ -14,6 +14,7 @@
 #include "core/json_util.hpp"
 #include "facet/brep/io.hpp"
 #include "facet/change/change.hpp"
+#include "facet/change/params_json.hpp"
 #include "facet/core/error.hpp"
 #include "facet/recon/io.hpp"
 #include "facet/gpu/projector.hpp"
@@ -66,7 +67,7 @@ void addClassifyCommand(CLI::App& app) {
     const Eigen::Isometry3d T = r.T_world_cam;
     const sensor::SensorConfig config =
         sensorFromOptions(intrinsics.empty() ? calib : "", intrinsics, size, "classify");
-    const change::ChangeParams p = params.empty() ? change::ChangeParams{} : change::loadChangeParams(params);
+    const change::ChangeParams p = params.empty() ? change::ChangeParams{} : change::loadParams(params);
     const auto projector = gpu::makeProjector();
     const auto [pw, pc] = projector->projectPair(w, c, config.camera, T, config.limits);
     // The view's measured depth, when given: camera z per pixel of the camera's grid.

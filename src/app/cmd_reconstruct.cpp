@@ -6,7 +6,7 @@
 
 #include "app/commands.hpp"
 #include "core/json_util.hpp"
-#include "recon/params_json.hpp"
+#include "facet/recon/params_json.hpp"
 #include "facet/brep/io.hpp"
 #include "facet/core/error.hpp"
 #include "facet/recon/io.hpp"
@@ -46,7 +46,7 @@ void addReconstructCommand(CLI::App& app) {
   cmd->add_option("--out", o.out, "B-Rep JSON to write")->required();
   cmd->add_option("--png", o.png_dir, "folder for a PNG of the segments over the depth image");
   cmd->add_option("--params", o.params_file,
-                  "reconstruction parameters JSON (recon::toJson's document, any field optional)");
+                  "reconstruction parameters JSON (recon::paramsToJson's document, any field optional)");
   cmd->add_option("--sigma-k", o.sigma_k_per_m, "depth noise growth: sigma(z) = sigma_min + k z^2 (1/m)")
       ->capture_default_str();
   cmd->callback([] {
@@ -56,7 +56,7 @@ void addReconstructCommand(CLI::App& app) {
     std::optional<recon::TableConfig> table;
     if (!o.table.empty()) table = recon::loadTableConfig(o.table);
     recon::ReconstructParams params;
-    if (!o.params_file.empty()) params = recon::paramsFromJson(json::readFile(o.params_file), o.params_file);
+    if (!o.params_file.empty()) params = recon::loadParams(o.params_file);
     if (o.sigma_k_per_m != recon::SegmentationParams{}.sigma_k_per_m)
       params.segmentation.sigma_k_per_m = o.sigma_k_per_m;
     const recon::ReconstructResult r = recon::reconstruct(cloud, params, table, T_world_cam);

@@ -1,27 +1,15 @@
 // --registration on|off and --registration-params FILE, shared by the commands that take a view.
 #include <fmt/format.h>
 
-#include <fstream>
-#include <sstream>
-
 #include "app/commands.hpp"
 #include "facet/core/error.hpp"
+#include "facet/registration/params_json.hpp"
 
 namespace facet::app {
 
 registration::RegistrationParams RegistrationOptions::params() const {
   registration::RegistrationParams p;
-  if (!params_file.empty()) {
-    std::ifstream in(params_file);
-    if (!in) throw Error(fmt::format("--registration-params: cannot open {}", params_file), ErrorCode::kInvalidFile);
-    std::stringstream text;
-    text << in.rdbuf();
-    try {
-      p = registration::registrationParamsFromJson(text.str());
-    } catch (const Error& e) {
-      throw e.withContext(params_file);
-    }
-  }
+  if (!params_file.empty()) p = registration::loadParams(params_file);
   if (mode != "on" && mode != "off") throw Error(fmt::format("--registration must be on or off, not '{}'", mode));
   p.enabled = p.enabled && mode == "on";
   return p;

@@ -9,7 +9,7 @@
 #include <optional>
 
 #include "core/image_io.hpp"
-#include "change/params_json.hpp"
+#include "facet/change/params_json.hpp"
 #include "core/worker.hpp"
 #include "facet/brep/geometry.hpp"
 #include "facet/core/error.hpp"
@@ -512,6 +512,7 @@ void ChangeDetector::decideWorldSets(ChangeSet& out) {
     e.visible = e.measurable > 0 && seen >= seen_min && isShare(seen, phi.seen_fraction_min, e.measurable);
     e.through = e.behind >= seen_min && isShare(e.behind, phi.seen_through_min, e.measurable);
     e.present = e.same >= seen_min && isShare(e.same, phi.present_fraction_min, e.measurable);
+    e.nothing_measured = e.measurable >= kNothingMeasuredPixelsMin && e.missing >= kNothingMeasuredShare * e.measurable;
     if (e.through) {
       out.removed.push_back(e.id);
     } else if (isValidated(e)) {

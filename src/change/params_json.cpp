@@ -1,5 +1,5 @@
 // Change parameters (η, ϕ) to and from JSON: every field written, every field read and checked.
-#include "change/params_json.hpp"
+#include "facet/change/params_json.hpp"
 
 #include <fmt/format.h>
 
@@ -8,21 +8,11 @@
 #include <utility>
 
 #include "core/json_util.hpp"
+#include "facet/scene/params_json.hpp"
 #include "facet/core/error.hpp"
 
 namespace facet::change {
 namespace {
-
-constexpr double kDegPerRad = 180.0 / std::numbers::pi;
-
-void readEta(const nlohmann::json& j, const std::string& context, scene::CorrespondenceParams& eta) {
-  const std::string ctx = context + ": eta";
-  json::expectKeys(j, {"normal_angle_max_deg", "plane_distance_max_m", "overlap_min"}, ctx);
-  eta.normal_angle_max_rad =
-      json::numberOr(j, "normal_angle_max_deg", eta.normal_angle_max_rad * kDegPerRad, ctx) / kDegPerRad;
-  eta.plane_distance_max_m = json::numberOr(j, "plane_distance_max_m", eta.plane_distance_max_m, ctx);
-  eta.overlap_min = json::numberOr(j, "overlap_min", eta.overlap_min, ctx);
-}
 
 void readPhi(const nlohmann::json& j, const std::string& context, VisibilityParams& phi) {
   const std::string ctx = context + ": phi";
@@ -94,17 +84,14 @@ void checkRanges(const ChangeParams& p, const std::string& context) {
 ChangeParams paramsFromJson(const nlohmann::json& j, const std::string& context) {
   json::expectKeys(j, {"eta", "phi"}, context);
   ChangeParams p;
-  if (auto it = j.find("eta"); it != j.end()) readEta(*it, context, p.eta);
+  if (auto it = j.find("eta"); it != j.end()) p.eta = scene::correspondenceFromJson(*it, context + ": eta", p.eta);
   if (auto it = j.find("phi"); it != j.end()) readPhi(*it, context, p.phi);
   checkRanges(p, context);
   return p;
 }
 
 nlohmann::json paramsToJson(const ChangeParams& p) {
-  return {{"eta",
-           {{"normal_angle_max_deg", p.eta.normal_angle_max_rad * kDegPerRad},
-            {"plane_distance_max_m", p.eta.plane_distance_max_m},
-            {"overlap_min", p.eta.overlap_min}}},
+  return {{"eta", scene::correspondenceToJson(p.eta)},
           {"phi",
            {{"depth_tol_m", p.phi.depth_tol_m},
             {"depth_tol_per_m2", p.phi.depth_tol_per_m2},
@@ -120,13 +107,7 @@ nlohmann::json paramsToJson(const ChangeParams& p) {
             {"pose_sigma_k", p.phi.pose_sigma_k}}}};
 }
 
-std::string toJson(const ChangeParams& params) { return paramsToJson(params).dump(2); }
-
-ChangeParams changeParamsFromJson(const std::string& text) {
-  return paramsFromJson(json::parseText(text, "change parameters"), "change parameters");
-}
-
-ChangeParams loadChangeParams(const std::filesystem::path& path) {
+ChangeParams loadParams(const std::filesystem::path& path) {
   return paramsFromJson(json::readFile(path), path.string());
 }
 

@@ -1,7 +1,7 @@
 // Reconstruction parameters to and from JSON. One table per struct names each field with its key and
 // range, and serves the reader, the writer and the check for unknown keys alike, so that no field
 // can be written but not read.
-#include "recon/params_json.hpp"
+#include "facet/recon/params_json.hpp"
 
 #include <fmt/format.h>
 
@@ -179,10 +179,8 @@ nlohmann::json paramsToJson(const ReconstructParams& p) {
           {"validate", p.validate}};
 }
 
-std::string toJson(const ReconstructParams& params) { return paramsToJson(params).dump(2); }
-
-ReconstructParams reconstructParamsFromJson(const std::string& text) {
-  return paramsFromJson(json::parseText(text, "reconstruction parameters"), "reconstruction parameters");
+ReconstructParams loadParams(const std::filesystem::path& path) {
+  return paramsFromJson(json::readFile(path), path.string());
 }
 
 }  // namespace facet::recon

@@ -7,7 +7,7 @@
 #include "core/file_error.hpp"
 #include "core/json_util.hpp"
 #include "facet/core/error.hpp"
-#include "registration/params_json.hpp"
+#include "facet/registration/params_json.hpp"
 
 namespace facet::registration {
 namespace {
@@ -70,10 +70,8 @@ nlohmann::json paramsToJson(const RegistrationParams& p) {
           {"verify_depth", p.verify_depth}};
 }
 
-std::string toJson(const RegistrationParams& params) { return paramsToJson(params).dump(2); }
-
-RegistrationParams registrationParamsFromJson(const std::string& text) {
-  return paramsFromJson(json::parseText(text, "registration parameters"), "registration parameters");
+RegistrationParams loadParams(const std::filesystem::path& path) {
+  return paramsFromJson(json::readFile(path), path.string());
 }
 
 std::string RegistrationResult::toJson() const {

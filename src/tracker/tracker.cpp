@@ -9,15 +9,16 @@
 #include <numbers>
 #include <utility>
 
-#include "change/params_json.hpp"
+#include "facet/change/params_json.hpp"
 #include "core/file_error.hpp"
 #include "core/json_util.hpp"
 #include "facet/brep/io.hpp"
 #include "facet/brep/shapes.hpp"
 #include "facet/core/error.hpp"
-#include "recon/params_json.hpp"
-#include "registration/params_json.hpp"
-#include "update/params_json.hpp"
+#include "facet/recog/params_json.hpp"
+#include "facet/recon/params_json.hpp"
+#include "facet/registration/params_json.hpp"
+#include "facet/update/params_json.hpp"
 
 namespace facet {
 namespace {
@@ -69,7 +70,7 @@ static TrackerConfig readConfig(const std::filesystem::path& path) {
     const nlohmann::json j = json::readFile(path);
     json::expectKeys(j,
                      {"comment", "sensor", "change", "update", "reconstruction", "working_surface", "cpu_projector",
-                      "cpu_fallback", "recognize", "registration"},
+                      "cpu_fallback", "recognize", "recognizer", "registration"},
                      ctx);
     if (auto it = j.find("sensor"); it != j.end()) {
       if (!it->is_string()) throw Error(fmt::format("{}: 'sensor' must name a sensor file", ctx));
@@ -86,6 +87,7 @@ static TrackerConfig readConfig(const std::filesystem::path& path) {
     c.projector.backend = cpu ? gpu::Backend::kCpu : gpu::Backend::kVulkan;
     c.projector.cpu_fallback = json::booleanOr(j, "cpu_fallback", c.projector.cpu_fallback, ctx);
     c.recognize = json::booleanOr(j, "recognize", c.recognize, ctx);
+    if (auto it = j.find("recognizer"); it != j.end()) c.recognizer = recog::paramsFromJson(*it, ctx + ": recognizer");
     if (auto it = j.find("registration"); it != j.end())
       c.registration = registration::paramsFromJson(*it, ctx + ": registration");
   } catch (const nlohmann::json::exception& e) {
@@ -367,7 +369,6 @@ ViewReport SceneTracker::Impl::integrate(const brep::BRep& reported, const recon
                                                       .hypotheses = hypotheses.empty() ? own : hypotheses,
                                                       .database = s.database,
                                                       .params = s.config.update,
-                                                      .eta = s.config.change.eta,
                                                       .time_s = time_s},
                                                      history_after);
   report.timings.update_ms = msSince(t2);
@@ -453,27 +454,6 @@ nlohmann::json sensorToJson(const sensor::SensorConfig& s) {
         {"stereo_check", l.stereo_check},
         {"stereo_depth_tol_m", l.stereo_depth_tol_m},
         {"min_face_pixels", l.min_face_pixels}}}};
-}
-
-nlohmann::json recognizerToJson(const recog::RecognizerParams& p) {
-  return {{"normal_angle_max_rad", p.normal_angle_max_rad},
-          {"plane_distance_max_m", p.plane_distance_max_m},
-          {"neighbour_gap_m", p.neighbour_gap_m},
-          {"min_pair_angle_rad", p.min_pair_angle_rad},
-          {"min_coverage", p.min_coverage},
-          {"max_rms_m", p.max_rms_m},
-          {"min_faces", p.min_faces},
-          {"min_face_area_m2", p.min_face_area_m2},
-          {"max_outside", p.max_outside},
-          {"boundary_inset_m", p.boundary_inset_m},
-          {"border_reach_m", p.border_reach_m},
-          {"inside_tol_m", p.inside_tol_m},
-          {"max_violation", p.max_violation},
-          {"table_tol_m", p.table_tol_m},
-          {"see_through_tol_m", p.see_through_tol_m},
-          {"max_see_through", p.max_see_through},
-          {"max_candidates", p.max_candidates},
-          {"use_table", p.use_table}};
 }
 
 nlohmann::json workingSurfaceToJson(const std::optional<brep::FaceInput>& ws) {
@@ -614,7 +594,7 @@ std::string SceneTracker::stateConfigJson() const {
                       {"reconstruction", recon::paramsToJson(c.reconstruction)},
                       {"registration", registration::paramsToJson(c.registration)},
                       {"recognize", c.recognize},
-                      {"recognizer", recognizerToJson(c.recognizer)},
+                      {"recognizer", recog::paramsToJson(c.recognizer)},
                       {"working_surface", workingSurfaceToJson(c.working_surface)},
                       {"objects", impl_->database.names()}};
   return j.dump();

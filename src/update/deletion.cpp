@@ -151,7 +151,7 @@ HitHypotheses hitHypotheses(const brep::BRep& world, const std::vector<Index>& r
     const brep::ObjectModel* model = in.database.find(h.model);
     if (model == nullptr)
       throw Error(fmt::format("hypothesis {}: model '{}' is not in the object database", h.id, h.model));
-    auto faces = facesOfHypothesis(world, model->brep.transformed(h.T_world_model), in.eta);
+    auto faces = facesOfHypothesis(world, model->brep.transformed(h.T_world_model), in.changes.params.eta);
     const bool hit = std::any_of(removed.begin(), removed.end(), [&](Index r) {
       return std::find(faces.begin(), faces.end(), idOf(world, r)) != faces.end();
     });
@@ -259,9 +259,7 @@ void deleteCompanions(const brep::BRep& world, const UpdateInputs& in, const std
   if (in.changes.world.size() == faces.size()) {
     for (const Candidate& c : candidates) {
       const change::WorldEvidence& e = in.changes.world[c.index];
-      if (e.id == faces[c.index].id && e.measurable >= kCompanionPixelsMin &&
-          e.missing >= kCompanionNothingShare * e.measurable)
-        c.history->seen_nothing = true;
+      if (e.id == faces[c.index].id && e.nothing_measured) c.history->seen_nothing = true;
     }
   }
   const auto spared = [&](std::size_t u) { return blocked[u] || hits.present[u] || plan.faces.contains(faces[u].id); };

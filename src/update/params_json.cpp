@@ -1,5 +1,5 @@
 // Update parameters to and from JSON: every field written, every field read and checked.
-#include "update/params_json.hpp"
+#include "facet/update/params_json.hpp"
 
 #include <fmt/format.h>
 
@@ -74,10 +74,8 @@ nlohmann::json paramsToJson(const UpdateParams& p) {
           {"snap_tol_m", p.snap_tol_m},       {"validate", p.validate}};
 }
 
-std::string toJson(const UpdateParams& params) { return paramsToJson(params).dump(2); }
-
-UpdateParams updateParamsFromJson(const std::string& text) {
-  return paramsFromJson(json::parseText(text, "update parameters"), "update parameters");
+UpdateParams loadParams(const std::filesystem::path& path) {
+  return paramsFromJson(json::readFile(path), path.string());
 }
 
 }  // namespace facet::update

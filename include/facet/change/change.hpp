@@ -133,17 +133,13 @@ struct ChangeParams {
   VisibilityParams phi;
 };
 
-/// Reads parameters from JSON ({"eta": {...}, "phi": {...}}, any field optional, angles in degrees
-/// as `normal_angle_max_deg`); throws facet::Error (kInvalidFile) naming the file and field on an
-/// unknown key, a mistyped value, a count out of range, a non-positive tolerance or a fraction
-/// outside [0, 1].
-ChangeParams loadChangeParams(const std::filesystem::path& path);
-/// The same from a JSON text.
-ChangeParams changeParamsFromJson(const std::string& text);
-/// Every field; changeParamsFromJson(toJson(p)) gives p back (the angle to rounding, via degrees).
-std::string toJson(const ChangeParams& params);
-
 /// Pixel evidence for one world face f (counts over the pixels where f is the front world face).
+/// Fewest measurable pixels a view must show of a face before its "nothing measured" counts (four of
+/// the N10's dropout blobs: a small face lost in one is not taken for gone).
+inline constexpr std::uint32_t kNothingMeasuredPixelsMin = 200;
+/// Share of those pixels that must show nothing (no surface in C, nothing measured at the face's depth).
+inline constexpr double kNothingMeasuredShare = 0.9;
+
 struct WorldEvidence {
   brep::FaceId id = brep::kNoFace;
   std::uint32_t pixels = 0;      ///< front world face, measurable or not
@@ -159,10 +155,14 @@ struct WorldEvidence {
   double fit_world_m = 0.0;
   double fit_world_signed_m = 0.0;  ///< ... the measurement's signed distances from f (camera z)
   double fit_current_m = 0.0;
-  bool visible = false;                ///< ϕ(f, C, T, L)
-  bool through = false;                ///< through(f): seen through on enough pixels (f ∈ R)
-  bool present = false;                ///< present(f): measured at its depth on enough pixels
-  bool superseded = false;             ///< f ∈ S (then also in V): replaced by faces of A
+  bool visible = false;     ///< ϕ(f, C, T, L)
+  bool through = false;     ///< through(f): seen through on enough pixels (f ∈ R)
+  bool present = false;     ///< present(f): measured at its depth on enough pixels
+  bool superseded = false;  ///< f ∈ S (then also in V): replaced by faces of A
+  /// The view looked at f and measured nothing there: at least kNothingMeasuredPixelsMin measurable
+  /// pixels, and on kNothingMeasuredShare of them no surface in C and nothing at f's depth. What the
+  /// update's companion rule (D_C) reads; weak evidence alone (a dark or grazing surface returns nothing).
+  bool nothing_measured = false;
   std::vector<brep::FaceId> partners;  ///< P(f): faces g of C with η(f, g) or associated by pixels
 };
 

@@ -137,12 +137,4 @@ ReconstructResult reconstruct(const OrganizedCloud& cloud_cam, const Reconstruct
 /// The parameters as a one-line-per-field text for reports.
 std::string describe(const ReconstructParams& params);
 
-/// {"segmentation": {...}, "faces": {...}, "limits": {...}, "validate": bool}, the keys named as the
-/// fields; every field is written, and reconstructParamsFromJson(toJson(p)) gives p back.
-std::string toJson(const ReconstructParams& params);
-/// The same document, any field optional. Throws facet::Error (kInvalidFile) naming the field on an
-/// unknown key, a mistyped value, a count out of range, a negative or non-finite tolerance, a fraction
-/// outside [0, 1] or depth limits that leave no depth.
-ReconstructParams reconstructParamsFromJson(const std::string& text);
-
 }  // namespace facet::recon

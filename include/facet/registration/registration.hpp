@@ -111,9 +111,4 @@ struct RegistrationResult {
 RegistrationResult registerView(const brep::BRep& world, const brep::BRep& current,
                                 const Eigen::Isometry3d& T_world_cam, const RegistrationParams& params);
 
-/// "registration" in a tracker file: every field of RegistrationParams, optional, angles in degrees.
-std::string toJson(const RegistrationParams& params);
-/// Throws facet::Error (kInvalidFile) naming the field on an unknown key, a mistyped or out-of-range value.
-RegistrationParams registrationParamsFromJson(const std::string& text);
-
 }  // namespace facet::registration

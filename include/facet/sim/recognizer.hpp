@@ -17,7 +17,8 @@
 
 namespace facet::sim {
 
-struct RecognizerParams {
+/// The simulated recogniser's parameters (the oracle: hypotheses from the ground truth, RunParams::oracle).
+struct OracleParams {
   int min_faces = 2;                ///< at least this many model faces η-matched in the world ...
   double min_area_fraction = 0.25;  ///< ... covering this share of the model's visible face area
   double miss_rate = 0.1;           ///< chance that a recognisable object is not reported in a view
@@ -40,7 +41,7 @@ std::vector<brep::FaceId> explainedFaces(const PlacedObject& placed, const brep:
 
 class SimulatedRecognizer {
  public:
-  explicit SimulatedRecognizer(RecognizerParams params = {}) : params_(params) {}
+  explicit SimulatedRecognizer(OracleParams params = {}) : params_(params) {}
   /// Hypotheses for the placements whose faces are in `world`; `seed` drives misses and pose noise.
   /// Hypothesis IDs are stable per placement (object id and version).
   std::vector<scene::Hypothesis> recognise(const brep::BRep& world, const std::vector<PlacedObject>& candidates,
@@ -49,11 +50,11 @@ class SimulatedRecognizer {
   std::vector<scene::Hypothesis> groundTruth(const std::vector<PlacedObject>& present);
   /// Which placement a hypothesis ID stands for ("o3#1": object o3, version 1).
   std::string placementOf(std::uint32_t hypothesis_id) const;
-  const RecognizerParams& params() const { return params_; }
+  const OracleParams& params() const { return params_; }
 
  private:
   std::uint32_t idOf(const PlacedObject& p);
-  RecognizerParams params_;
+  OracleParams params_;
   std::map<std::string, std::uint32_t> ids_;
 };
 

@@ -42,7 +42,7 @@ struct RunParams {
   /// recogniser's, which reads the ground truth.
   RecognizerKind recognizer = RecognizerKind::kFacet;
   recog::RecognizerParams recog;  ///< the tracker's recogniser (kFacet)
-  RecognizerParams oracle;        ///< the simulated recogniser (kOracle)
+  OracleParams oracle;            ///< the simulated recogniser (kOracle)
   RobotSetup robot;
   /// Where facet is told the camera is (pose_error.hpp): `none` hands it the true pose; `robot` the
   /// reported one (perturbed DH table, encoder noise, a calibrated X). The sensor always captures at

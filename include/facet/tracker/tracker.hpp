@@ -51,13 +51,13 @@ struct TrackerConfig {
   registration::RegistrationParams registration;
 
   /// Reads {"sensor": "ensenso_n10.json", "change": {...}, "update": {...}, "reconstruction": {...},
-  /// "working_surface": {"size_m": [x, y], "T_world_table": 4x4}, "cpu_projector": bool,
-  /// "cpu_fallback": bool, "recognize": bool, "registration": {fields of RegistrationParams}, "comment":
-  /// free text, ignored}, every member optional; the sensor file's path is relative to this file,
-  /// and change, update and reconstruction are the documents of change::toJson, update::toJson and
-  /// recon::toJson. Throws facet::Error (kInvalidFile) naming the file and the field on an unknown
-  /// key, a missing or mistyped field, a count out of range, a negative distance or time, a fraction
-  /// outside [0, 1], or a working surface that does not build.
+  /// "registration": {...}, "recognizer": {...}, "working_surface": {"size_m": [x, y], "T_world_table":
+  /// 4x4}, "cpu_projector": bool, "cpu_fallback": bool, "recognize": bool, "comment": free text,
+  /// ignored}, every member optional; the sensor file's path is relative to this file, and each
+  /// module's part is the document of that module's paramsToJson (facet/<module>/params_json.hpp).
+  /// Throws facet::Error (kInvalidFile) naming the file and the field on an unknown key, a missing or
+  /// mistyped field, a count out of range, a negative distance or time, a fraction outside [0, 1], or
+  /// a working surface that does not build.
   static TrackerConfig fromFile(const std::filesystem::path& path);
 
   /// The defaults for a recorded sequence (`facet track` without --config): a view the registration

@@ -59,8 +59,8 @@ struct UpdateParams {
   /// Companions (DeletionRule::kCompanion, policy paper only): a face inserted in the same update as a
   /// face that is deleted later, lying within this distance of it (metres, between their bounding
   /// boxes), and validated by no view since it was inserted, is that face's companion; it is deleted
-  /// once a view has looked at it (at least kCompanionPixelsMin measurable pixels) and measured
-  /// nothing on nine tenths of them, that view or an earlier one since it was inserted. A face that
+  /// once a view has measured nothing of it (change::WorldEvidence::nothing_measured: looked at and
+  /// measured nothing on nearly all its pixels), that view or an earlier one since it was inserted. A face that
   /// reaches down to the working surface (within kCompanionClearance_m) is never a companion. 0: off.
   double companion_reach_m = 0.08;
   /// Snap tolerance when inserting added faces and rebuilding adjacency, metres.
@@ -69,20 +69,8 @@ struct UpdateParams {
   bool validate = true;
 };
 
-/// Fewest measurable pixels a view must show of a companion before its "nothing measured" counts (four
-/// of the N10's dropout blobs: a small face lost in one is not taken for gone).
-inline constexpr std::uint32_t kCompanionPixelsMin = 200;
-/// Share of those pixels that must show nothing (no surface in C, nothing measured at its depth).
-inline constexpr double kCompanionNothingShare = 0.9;
 /// A face reaching down to within this height of the working surface stands on it: never a companion.
 inline constexpr double kCompanionClearance_m = 0.02;
-
-/// {"policy": "paper", "rings": 1, "aging_views": 3, "aging_seconds": 0, "closure_gap_m": 0.005,
-///  "companion_reach_m": 0.08, "snap_tol_m": 0.002, "validate": true}; every field is written.
-std::string toJson(const UpdateParams& params);
-/// The same document, any field optional. Throws facet::Error (kInvalidFile) naming the field on an
-/// unknown key, a mistyped value, a count out of range or a negative or non-finite distance or time.
-UpdateParams updateParamsFromJson(const std::string& text);
 
 /// The rule by which a face left the world model (paper 3.5).
 enum class DeletionRule {
@@ -157,11 +145,10 @@ std::vector<brep::FaceId> facesOfHypothesis(const brep::BRep& world, const brep:
 /// What one update step reads besides the world model W.
 struct UpdateInputs {
   const brep::BRep& current;                         ///< C, in the world frame
-  const change::ChangeSet& changes;                  ///< classify(W, C, ...)
+  const change::ChangeSet& changes;                  ///< classify(W, C, ...); its params.eta finds f(h)
   const std::vector<scene::Hypothesis>& hypotheses;  ///< objects the recogniser believes are there
   const brep::ObjectDatabase& database;              ///< the models the hypotheses name
   UpdateParams params;                               ///< the deletion policy and the snap tolerance
-  scene::CorrespondenceParams eta;                   ///< η, to find a hypothesis' faces f(h)
   double time_s = 0.0;                               ///< time of the view, for aging_seconds
 };
 

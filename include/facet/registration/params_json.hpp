@@ -1,0 +1,23 @@
+#pragma once
+/// @file
+/// The view-to-world registration's parameters to and from JSON, the way every module's parameters are read and written
+/// (change, update, recon, registration, recog, nbv: `paramsFromJson`, `paramsToJson`, `loadParams`).
+
+#include <facet/registration/registration.hpp>
+
+#include <nlohmann/json.hpp>
+
+#include <filesystem>
+#include <string>
+
+namespace facet::registration {
+
+/// Any field of RegistrationParams, optional. Throws facet::Error (kInvalidFile) naming `context` and
+/// the field on an unknown key, a mistyped value or a value out of range (RegistrationParams::check).
+RegistrationParams paramsFromJson(const nlohmann::json& j, const std::string& context);
+/// Every field; paramsFromJson(paramsToJson(p)) gives p back.
+nlohmann::json paramsToJson(const RegistrationParams& params);
+/// paramsFromJson of a file (kInvalidFile naming it when it cannot be read or parsed).
+RegistrationParams loadParams(const std::filesystem::path& path);
+
+}  // namespace facet::registration
