@@ -186,7 +186,8 @@ void expectKeptUnseen(ChangeTest& t, const BRep& world, const BRep& current, con
                       const sensor::SensorLimits& limits, FaceId face) {
   const auto [pw, pc] = projector().projectPair(world, current, t.config.camera, T, limits);
   const ChangeSet c = ChangeDetector().classify(world, current, pw, pc);
-  EXPECT_TRUE(has(c.occluded, face)) << "face " << face << " should be occluded: " << c.toJson().substr(0, 3000);
+  EXPECT_TRUE(has(c.occluded, face)) << "face " << face
+                                     << " should be occluded: " << c.toJson().dump(1).substr(0, 3000);
   EXPECT_FALSE(has(c.removed, face));
 }
 
@@ -395,7 +396,7 @@ TEST_F(ChangeTest, StaticSceneFromTwentyPosesRemovesNothing) {
                               0.55 + 0.2 * u(rng));
     const ChangeSet c = run(world, current, lookAt(eye, {0.05 * u(rng), 0.05 * u(rng), 0}));
     EXPECT_TRUE(c.removed.empty()) << "pose " << i << ": " << c.removed.size() << " faces removed, first "
-                                   << c.removed.front() << c.toJson();
+                                   << c.removed.front() << c.toJson().dump(1);
     EXPECT_TRUE(c.added.empty()) << "pose " << i;
   }
 }
@@ -512,7 +513,7 @@ TEST(ChangeJson, SetsAndEvidenceAreWritten) {
   c.added = {4};
   c.removed = {2};
   c.world.push_back({2, 10, 8, 0, 8, 0, 0, true, {}});
-  const auto j = nlohmann::json::parse(c.toJson());
+  const auto j = c.toJson();
   EXPECT_EQ(j["added"][0], 4);
   EXPECT_EQ(j["removed"][0], 2);
   EXPECT_EQ(j["evidence"]["world"]["2"]["behind"], 8);

@@ -222,7 +222,7 @@ TEST_F(SimExplore, StopsAndKeepsTheWorldValidAfterEveryView) {
     return line.find("(b)") != std::string::npos;
   })) << "the prism is there until step 3";
   // result.json keeps facet run's shape, with the choice per planned view.
-  const nlohmann::json j = nlohmann::json::parse(r.toJson());
+  const nlohmann::json j = r.toJson();
   EXPECT_EQ(j["stopped"], r.stopped);
   EXPECT_FALSE(j["views"][0].contains("planned"));
   for (std::size_t k = 1; k < r.views.size(); ++k) {

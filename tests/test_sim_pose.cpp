@@ -327,7 +327,7 @@ TEST(SimPoseError, RobotLevelRunKeepsTheWorldValidAfterEveryView) {
   EXPECT_GT(last.pose_error.hand_eye_translation_sum_mm, 0.0);
   for (const auto& v : last.views)
     EXPECT_GT(calib::translationErrorMm(v.T_world_cam, v.T_world_cam_true), 0.0) << v.label;
-  EXPECT_NE(last.toJson().find("\"T_world_cam_true\""), std::string::npos);
+  EXPECT_NE(last.toJson().dump().find("\"T_world_cam_true\""), std::string::npos);
 
   // A scenario's block overrides the run's level; the capture is the same (true pose, same seed).
   Scenario exact = full;

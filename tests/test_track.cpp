@@ -199,7 +199,7 @@ TEST(TrackerState, HypothesesComeBackWithTheirIdsViewsAndScores) {
              .see_through = 0.02,
              .rms_m = 0.0011,
              .on_table = true};
-  j["recognitions"] = nlohmann::json::parse(recog::recognitionsToJson({r}));
+  j["recognitions"] = recog::recognitionsToJson({r});
   j["next_hypothesis"] = 9;
   const fs::path dir = scratch("hyp");
   std::ofstream(dir / "state.json") << j.dump(1);

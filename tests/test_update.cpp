@@ -667,7 +667,7 @@ TEST(DeletionRule, PrintsThePapersNames) {
   for (const auto& [rule, name] : names) EXPECT_EQ(update::toString(rule), name);
   ViewReport r;
   r.update.deleted.push_back({7, DeletionRule::kNeighbourClosure, std::nullopt});
-  EXPECT_EQ(nlohmann::json::parse(r.toJson())["deleted"][0]["rule"], "D_Hbar");
+  EXPECT_EQ(r.toJson()["deleted"][0]["rule"], "D_Hbar");
 }
 
 // updateWorld on its own: the history changes on success only, also when the step fails after the

@@ -86,8 +86,8 @@ void addClassifyCommand(CLI::App& app) {
     std::filesystem::create_directories(out);
     const auto json_path = std::filesystem::path(out) / "changes.json";
     const auto png_path = std::filesystem::path(out) / "overlay.png";
-    nlohmann::json doc = nlohmann::json::parse(changes.toJson());
-    doc["registration"] = nlohmann::json::parse(r.toJson());
+    nlohmann::json doc = changes.toJson();
+    doc["registration"] = r.toJson();
     json::writeFileAtomic(json_path, doc.dump(1) + "\n");
     change::writeOverlayPng(changes, pw, pc, png_path);
     fmt::print(

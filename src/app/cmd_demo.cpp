@@ -54,7 +54,7 @@ nlohmann::json exploreBeside(sim::Runner& runner, const std::vector<sim::Scenari
       });
   fmt::print("\n{}", sim::protocolTable({&fixed, &planned}));
   for (auto& f : sim::evaluationFailures(planned)) failures.push_back(std::move(f));
-  return nlohmann::json::parse(planned.toJson());
+  return planned.toJson();
 }
 
 // What facet demo's options hold (CLI11 writes into them).
@@ -86,7 +86,7 @@ bool runValidation(sim::Runner& runner, const std::filesystem::path& data_dir, b
     all_passed = all_passed && r.passed();
     page.scenarios.push_back({"report.json", fmt::format("/scenarios/{}", report["scenarios"].size()), s.description,
                               std::filesystem::path("pictures") / r.name, "", report::worldMesh(r)});
-    report["scenarios"].push_back(nlohmann::json::parse(r.toJson()));
+    report["scenarios"].push_back(r.toJson());
   }
   return all_passed;
 }
@@ -167,7 +167,7 @@ void runDemo(const DemoOptions& o) {
   runner.params().png_dir.clear();  // the evaluation runs many views; pictures only for validation
   const auto scenes = sim::evaluationScenes(data_dir, database, o.quick ? 1 : 5);
   const sim::EvaluationResult e = evaluateScenes(runner, scenes, o.seeds);
-  report["evaluation"] = nlohmann::json::parse(e.toJson());
+  report["evaluation"] = e.toJson();
 
   std::vector<std::string> failures = printEvaluation(e, verdicts);
   report["explore"] = exploreBeside(runner, scenes, e, failures);

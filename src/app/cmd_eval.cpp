@@ -71,9 +71,8 @@ void evaluateProtocols(sim::Runner& runner, const std::vector<sim::Scenario>& li
   std::map<std::string, nlohmann::json> files;
   for (const auto& [file, e] : {std::pair{"eval.json", &fixed}, std::pair{"eval_planned.json", &planned},
                                 std::pair{"eval_random.json", &random}}) {
-    const std::string text = e->toJson();
-    json::writeFileAtomic(out / file, text);
-    files[file] = nlohmann::json::parse(text);
+    files[file] = e->toJson();
+    json::writeFileAtomic(out / file, files[file].dump(2) + "\n");
   }
   const std::vector<const sim::EvaluationResult*> all{&fixed, &planned, &random};
   fmt::print("\n{}", sim::protocolTable(all));
@@ -194,7 +193,7 @@ std::vector<sim::EvaluationResult> evaluateFixed(const EvalOptions& o, sim::Runn
 void writeFixedResults(const EvalOptions& o, const std::vector<sim::EvaluationResult>& results) {
   const sim::EvaluationResult& r = results.front();
   std::filesystem::create_directories(o.out);
-  nlohmann::json doc = nlohmann::json::parse(r.toJson());
+  nlohmann::json doc = r.toJson();
   report::Page page{"facet eval: dynamic vs static",
                     {{"sensor", r.sensor}},
                     {},
@@ -204,9 +203,9 @@ void writeFixedResults(const EvalOptions& o, const std::vector<sim::EvaluationRe
     // eval.json keeps its layout (the first recogniser's); the second's figures beside, in full in their own file.
     const sim::EvaluationResult& b = results.back();
     const std::string file = fmt::format("eval_{}.json", sim::recognizerName(b.recognizer));
-    const std::string text = b.toJson();
+    const nlohmann::json other = b.toJson();
+    const std::string text = other.dump(2) + "\n";
     json::writeFileAtomic(std::filesystem::path(o.out) / file, text);
-    const nlohmann::json other = nlohmann::json::parse(text);
     doc["beside"] = {{"file", file}};
     for (const char* key : {"recognizer", "failed_runs", "total", "mean_per_seed", "recognition"})
       doc["beside"][key] = other[key];

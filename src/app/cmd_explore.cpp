@@ -55,7 +55,7 @@ nlohmann::json viewJson(const sim::ViewResult& v) {
       {"view", v.view}, {"label", v.label}, {"q_deg", q}, {"T_world_cam", json::fromPose(v.T_world_cam)}};
   j["source"] = !v.planned ? "scenario" : v.planned->random ? "random" : "planned";
   if (!v.planned) return j;
-  j.update(nlohmann::json::parse(sim::toJson(*v.planned)));  // the same record as result.json's
+  j.update(sim::toJson(*v.planned));  // the same record as result.json's
   return j;
 }
 
@@ -98,7 +98,7 @@ void runExplore(const ExploreOptions& o) {
       sim::exploreModeName(explore.mode), candidates, params.sensor.name,
       sim::recognizerName(scenario.recognizer.value_or(params.recognizer)), runner.deviceName());
   const sim::ScenarioResult r = runner.explore(scenario, explore);
-  const std::string result_json = r.toJson();
+  const std::string result_json = r.toJson().dump(2);
   json::writeFileAtomic(dir / "result.json", result_json + "\n");
   json::writeFileAtomic(dir / "views.json", viewsJson(r, explore, candidates));
   brep::save(r.world, dir / "world.json");

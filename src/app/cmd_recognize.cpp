@@ -282,7 +282,7 @@ void addRecognizeCommand(CLI::App& app) {
 
     const std::filesystem::path out_path(out);
     if (out_path.has_parent_path()) std::filesystem::create_directories(out_path.parent_path());
-    json::writeFileAtomic(out_path, recog::recognitionsToJson(found) + "\n");
+    json::writeFileAtomic(out_path, recog::recognitionsToJson(found).dump(1) + "\n");
     const std::filesystem::path overlay_path =
         overlay.empty() ? out_path.parent_path() / (out_path.stem().string() + "_overlay.png")
                         : std::filesystem::path(overlay);

@@ -61,7 +61,7 @@ void addRunCommand(CLI::App& app) {
       fmt::print("    {}\n", describeRecognitions(v));
     }
     const auto dir = std::filesystem::path(out);
-    const std::string result_json = r.toJson();
+    const std::string result_json = r.toJson().dump(2);
     json::writeFileAtomic(dir / "result.json", result_json + "\n");
     brep::save(r.world, dir / "world.json");
     fmt::print("recognition ({}) over {} views: {}\n", sim::recognizerName(r.recognizer), r.views.size(),

@@ -138,7 +138,7 @@ nlohmann::json viewJson(const ViewReport& r, const sequence::View& view, std::si
                         {"sigma_rotation_deg", g.sigma.head<3>().norm() * 180.0 / std::numbers::pi},
                         {"matched_faces", g.matched_faces},
                         {"current_faces", g.current_faces}}},
-                      {"recognitions", nlohmann::json::parse(recog::recognitionsToJson(r.recognitions))},
+                      {"recognitions", recog::recognitionsToJson(r.recognitions)},
                       {"timings_ms",
                        {{"reconstruct", r.timings.reconstruct_ms},
                         {"register", r.timings.register_ms},

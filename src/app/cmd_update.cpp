@@ -57,7 +57,7 @@ void addUpdateCommand(CLI::App& app) {
     const ViewReport r = tracker.integrate(c, T, hyps);
     brep::save(tracker.world(), out);
     if (!state.empty()) tracker.save(state);
-    json::writeFileAtomic(report, r.toJson() + "\n");
+    json::writeFileAtomic(report, r.toJson().dump(1) + "\n");
     fmt::print("{} -> {} world faces: {} added, {} validated, {} removed, {} occluded; {} deleted ({:.1f} ms)\n",
                faces_before, tracker.world().faces().size(), r.changes.added.size(), r.changes.validated.size(),
                r.changes.removed.size(), r.changes.occluded.size(), r.update.deleted.size(), r.timings.total_ms);

@@ -610,7 +610,7 @@ std::uint32_t ChangeDetector::seenPixelsMin() const {
   return static_cast<std::uint32_t>(std::max(0, params_.phi.seen_pixels_min));
 }
 
-std::string ChangeSet::toJson() const {
+nlohmann::json ChangeSet::toJson() const {
   nlohmann::json j;
   j["added"] = added;
   j["validated"] = validated;
@@ -643,7 +643,7 @@ std::string ChangeSet::toJson() const {
   }
   j["evidence"] = {{"world", ew}, {"current", ec}};
   j["params"] = paramsToJson(params);
-  return j.dump(1);
+  return j;
 }
 
 }  // namespace facet::change

@@ -4,7 +4,7 @@
 
 namespace facet::recog {
 
-std::string recognitionsToJson(const std::vector<Recognition>& recognitions) {
+nlohmann::json recognitionsToJson(const std::vector<Recognition>& recognitions) {
   nlohmann::json j = nlohmann::json::array();
   for (const auto& r : recognitions) {
     const Score& s = r.score;
@@ -23,7 +23,7 @@ std::string recognitionsToJson(const std::vector<Recognition>& recognitions) {
                    {"rms_m", s.rms_m},
                    {"on_table", s.on_table}}}});
   }
-  return j.dump(1);
+  return j;
 }
 
 std::vector<scene::Hypothesis> hypothesesOf(const std::vector<Recognition>& recognitions) {

@@ -74,7 +74,7 @@ RegistrationParams loadParams(const std::filesystem::path& path) {
   return paramsFromJson(json::readFile(path), path.string());
 }
 
-std::string RegistrationResult::toJson() const {
+nlohmann::json RegistrationResult::toJson() const {
   constexpr double kDeg = std::numbers::pi / 180.0;
   nlohmann::json j = {{"used", used},
                       {"refused", refused ? nlohmann::json(*refused) : nlohmann::json(nullptr)},
@@ -94,7 +94,7 @@ std::string RegistrationResult::toJson() const {
                       {"iterations", iterations},
                       {"ms", ms}};
   j["correction"] = json::fromPose(correction);
-  return j.dump();
+  return j;
 }
 
 }  // namespace facet::registration

@@ -279,7 +279,7 @@ nlohmann::json viewsJson(const EvaluationResult& e) {
 
 }  // namespace
 
-std::string EvaluationResult::toJson() const {
+nlohmann::json EvaluationResult::toJson() const {
   nlohmann::json j;
   j["format"] = "facet.eval/1";
   j["protocol"] = protocol;
@@ -325,7 +325,7 @@ std::string EvaluationResult::toJson() const {
   j["mean_per_seed"] = mean;
   j["timings_ms"] = timingsJson(stage_ms);
   j["notes"] = total.notes;
-  return j.dump(2) + "\n";
+  return j;
 }
 
 std::span<const PaperRow> paperRows() {

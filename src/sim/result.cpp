@@ -118,7 +118,7 @@ bool ScenarioResult::passed() const {
   return true;
 }
 
-std::string ScenarioResult::toJson() const {
+nlohmann::json ScenarioResult::toJson() const {
   nlohmann::json j;
   j["name"] = name;
   j["passed"] = passed();
@@ -197,9 +197,9 @@ std::string ScenarioResult::toJson() const {
     if (v.planned) jv["planned"] = plannedJson(*v.planned);
     j["views"].push_back(jv);
   }
-  return j.dump(2);
+  return j;
 }
 
-std::string toJson(const PlannedView& planned) { return plannedJson(planned).dump(); }
+nlohmann::json toJson(const PlannedView& planned) { return plannedJson(planned); }
 
 }  // namespace facet::sim

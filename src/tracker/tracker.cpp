@@ -107,10 +107,10 @@ TrackerConfig TrackerConfig::forRecordedSequence() {
   return c;
 }
 
-std::string ViewReport::toJson() const {
-  nlohmann::json j = nlohmann::json::parse(changes.toJson());
+nlohmann::json ViewReport::toJson() const {
+  nlohmann::json j = changes.toJson();
   j["view"] = view;
-  j["registration"] = nlohmann::json::parse(registration.toJson());
+  j["registration"] = registration.toJson();
   nlohmann::json deleted = nlohmann::json::array();
   for (const auto& d : update.deleted) {
     deleted.push_back({{"face", d.face},
@@ -137,8 +137,8 @@ std::string ViewReport::toJson() const {
                      {"update", timings.update_ms},
                      {"recognize", timings.recognize_ms},
                      {"total", timings.total_ms}};
-  j["recognitions"] = nlohmann::json::parse(recog::recognitionsToJson(recognitions));
-  return j.dump(1);
+  j["recognitions"] = recog::recognitionsToJson(recognitions);
+  return j;
 }
 
 struct SceneTracker::Impl {
@@ -611,7 +611,7 @@ std::string SceneTracker::stateJson() const {
                       {"next_hypothesis", s.next_hypothesis},
                       {"world", nlohmann::json::parse(brep::toJson(s.world))},
                       {"history", historyToJson(s.history)},
-                      {"recognitions", nlohmann::json::parse(recog::recognitionsToJson(s.recognitions))}};
+                      {"recognitions", recog::recognitionsToJson(s.recognitions)}};
   return j.dump(1);
 }
 

@@ -72,6 +72,8 @@
 #include <facet/scene/correspondence.hpp>
 #include <facet/scene/projection.hpp>
 
+#include <nlohmann/json.hpp>
+
 #include <filesystem>
 #include <memory>
 #include <numbers>
@@ -195,7 +197,7 @@ struct ChangeSet {
   /// {"added": [...], "validated": [...], "removed": [...], "occluded": [...], "superseded": [...], "explained": [...],
   ///  "partners": {...},
   ///  "evidence": {"world": {...}, "current": {...}}, "params": {...}}
-  std::string toJson() const;
+  nlohmann::json toJson() const;
 };
 
 /// Classifies faces from W, C and their projections φ(W), φ(C) from the same pose (projectPair).

@@ -37,6 +37,8 @@
 #include <facet/gpu/projector.hpp>
 #include <facet/sensor/camera.hpp>
 
+#include <nlohmann/json.hpp>
+
 #include <Eigen/Geometry>
 #include <cstdint>
 #include <memory>
@@ -112,7 +114,7 @@ PoseError poseError(const Eigen::Isometry3d& estimate, const Eigen::Isometry3d& 
 /// Recognition output file (`facet recognize --out`): the hypotheses format of
 /// scene::loadHypotheses with, per entry, "score" (coverage), "views", "explained_faces" and
 /// "details" (every Score field).
-std::string recognitionsToJson(const std::vector<Recognition>& recognitions);
+nlohmann::json recognitionsToJson(const std::vector<Recognition>& recognitions);
 std::vector<scene::Hypothesis> hypothesesOf(const std::vector<Recognition>& recognitions);
 
 class Recognizer {

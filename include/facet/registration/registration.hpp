@@ -34,6 +34,8 @@
 
 #include <facet/brep/brep.hpp>
 
+#include <nlohmann/json.hpp>
+
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <cstdint>
@@ -102,7 +104,7 @@ struct RegistrationResult {
   /// the bound without fitting clearly better there): the reported pose was kept.
   bool kept_reported = false;
   std::optional<std::string> refused;  ///< why the view was refused
-  std::string toJson() const;          ///< one JSON object; the tracker's report embeds it
+  nlohmann::json toJson() const;       ///< one JSON object; the tracker's report embeds it
 };
 
 /// Registers the view `current` (world frame, placed with the reported `T_world_cam`) to `world`.

@@ -19,6 +19,8 @@
 #include <facet/sim/views.hpp>
 #include <facet/update/update.hpp>
 
+#include <nlohmann/json.hpp>
+
 #include <cstdint>
 #include <filesystem>
 #include <functional>
@@ -163,7 +165,7 @@ struct PlannedView {
 /// {"candidate", "candidate_index", "random", and for a planned view "score": {every term, "total"},
 ///  "reason", "stop_overruled", the plan's counts, "plan_ms": {"render", "score", "total"}}: the
 ///  record of result.json's views and of facet explore's views.json.
-std::string toJson(const PlannedView& planned);
+nlohmann::json toJson(const PlannedView& planned);
 
 struct ViewResult {
   std::string label;
@@ -229,7 +231,7 @@ struct ScenarioResult {
   PoseErrorSummary pose_error;
   RecognitionScore recognition() const;  ///< summed over the views
   bool passed() const;                   ///< every expectation met
-  std::string toJson() const;
+  nlohmann::json toJson() const;
 };
 
 /// Explore (Runner::explore): whose views follow the first.
@@ -365,7 +367,7 @@ struct EvaluationResult {
   ///  "mean_translation_mm", "max_translation_mm", "mean_rotation_deg", "max_rotation_deg",
   ///  "hand_eye_translation_mm", "hand_eye_rotation_deg"}}; every scene and seed entry has its
   ///  "recognition" and "pose_error" too.
-  std::string toJson() const;
+  nlohmann::json toJson() const;
 };
 /// What makes an evaluation fail, one line each ("planned: 2 runs failed (...)", "fixed: 1 false
 /// removal", "fixed: 3 deletions without an origin record"); empty when it holds. Figures short of the

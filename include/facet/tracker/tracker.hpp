@@ -19,6 +19,8 @@
 #include <facet/sensor/camera.hpp>
 #include <facet/update/update.hpp>
 
+#include <nlohmann/json.hpp>
+
 #include <filesystem>
 #include <memory>
 #include <optional>
@@ -104,7 +106,7 @@ struct ViewReport {
   double depth_spread_m = -1.0;
   /// The recogniser stage's hypotheses after this view (empty when the stage is off).
   std::vector<recog::Recognition> recognitions;
-  std::string toJson() const;
+  nlohmann::json toJson() const;
 };
 
 class SceneTracker {
