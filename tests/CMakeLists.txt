@@ -110,6 +110,22 @@ facet_add_expect_test(layering_holds_for_the_tree EXIT 0
   COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR} "-DGRAPH=${FACET_MODULE_GRAPH_ARG}"
           -P ${PROJECT_SOURCE_DIR}/cmake/check_layering.cmake)
 
+# What the module graph keeps apart, on the built libraries (their DT_NEEDED): the planner does not
+# link the calibration (nor Ceres), the classifier not the GPU module (nor Vulkan), the recogniser not
+# the update; and the check refuses a library that does (the tracker links the update).
+find_program(FACET_READELF readelf REQUIRED)
+foreach(rule "nbv|libfacet_calib|libceres" "change|libfacet_gpu|libvulkan" "recog|libfacet_update|libfacet_change")
+  string(REPLACE "|" ";" parts "${rule}")
+  list(POP_FRONT parts module)
+  list(JOIN parts "|" forbidden)
+  facet_add_expect_test(${module}_links_only_what_its_module_uses EXIT 0 OUTPUT "none matches"
+    COMMAND ${CMAKE_COMMAND} -DLIB=$<TARGET_FILE:facet_${module}> -DREADELF=${FACET_READELF} "-DFORBIDDEN=^(${forbidden})\\."
+            -P ${PROJECT_SOURCE_DIR}/cmake/check_needed.cmake)
+endforeach()
+facet_add_expect_test(links_check_refuses_a_forbidden_library EXIT 1 OUTPUT "libfacet_tracker.so.* links libfacet_update"
+  COMMAND ${CMAKE_COMMAND} -DLIB=$<TARGET_FILE:facet_tracker> -DREADELF=${FACET_READELF} "-DFORBIDDEN=^libfacet_update\\."
+          -P ${PROJECT_SOURCE_DIR}/cmake/check_needed.cmake)
+
 # docs/architecture.md's module table is the graph src/CMakeLists.txt builds (a row per module, the same
 # dependencies); and every re-throw of a caught facet::Error keeps its code and where() (withContext or
 # throw;), checked on the tree and refused on a small tree with two re-wraps that lose them.

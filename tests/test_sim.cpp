@@ -372,12 +372,12 @@ TEST(SimRecognizer, RecognisesOnlyWhatTheWorldModelHolds) {
   OracleParams params;
   params.miss_rate = 0.0;
   SimulatedRecognizer rec(params);
-  const auto hyps = rec.recognise(world, truth.objects, {}, 1);
+  const auto hyps = rec.recognize(world, truth.objects, {}, 1);
   ASSERT_EQ(hyps.size(), 1u);
   EXPECT_EQ(hyps[0].model, "box_flat");
   EXPECT_LT((hyps[0].T_world_model.translation() - truth.objects[0].T_world_object.translation()).norm(), 0.01);
   params.miss_rate = 1.0;
-  EXPECT_TRUE(SimulatedRecognizer(params).recognise(world, truth.objects, {}, 1).empty());
+  EXPECT_TRUE(SimulatedRecognizer(params).recognize(world, truth.objects, {}, 1).empty());
 }
 
 // The paper's validation (4.2): every scenario meets its expected sets, view by view.

@@ -145,7 +145,7 @@ nlohmann::json viewJson(const ViewReport& r, const sequence::View& view, std::si
                         {"project", r.timings.project_ms},
                         {"classify", r.timings.classify_ms},
                         {"update", r.timings.update_ms},
-                        {"recognise", r.timings.recognize_ms},
+                        {"recognize", r.timings.recognize_ms},
                         {"total", r.timings.total_ms}}}};
   if (view.time_s) j["time_s"] = *view.time_s;
   j["depth_spread_m"] = r.depth_spread_m;

@@ -435,7 +435,7 @@ std::string trackViewArticle(const Ref& v, const std::filesystem::path& dir) {
   if (!rows.empty()) sets_html += table({"face", "rule", "hypothesis"}, rows, "which, and by which rule");
   std::vector<std::string> head, row;
   for (const auto& stage :
-       ordered(v["timings_ms"], {"reconstruct", "register", "project", "classify", "update", "recognise", "total"})) {
+       ordered(v["timings_ms"], {"reconstruct", "register", "project", "classify", "update", "recognize", "total"})) {
     head.push_back(stage);
     row.push_back(num(v["timings_ms"][stage]));
   }

@@ -63,7 +63,7 @@ class Ref {
 // the files hold them sorted by name.
 std::vector<std::string> ordered(const Ref& r, std::initializer_list<const char*> first);
 constexpr std::initializer_list<const char*> kStages = {"capture", "reconstruct", "project",  "classify",
-                                                        "update",  "recognise",   "pipeline", "plan"};
+                                                        "update",  "recognize",   "pipeline", "plan"};
 
 // A number as the file holds it (integers whole, others to `decimals`; an array or object: its size;
 // null: "never"), tagged with where it comes from.

@@ -432,7 +432,7 @@ void collectTimings(const ScenarioResult& run, std::map<std::string, std::vector
     stage_ms["project"].push_back(v.timings.project_ms);
     stage_ms["classify"].push_back(v.timings.classify_ms);
     stage_ms["update"].push_back(v.timings.update_ms);
-    stage_ms["recognise"].push_back(v.timings.recognise_ms);
+    stage_ms["recognize"].push_back(v.timings.recognize_ms);
     stage_ms["pipeline"].push_back(v.timings.pipeline_ms);
     if (v.planned && !v.planned->random) stage_ms["plan"].push_back(v.planned->planMs());
   }

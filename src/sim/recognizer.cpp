@@ -64,7 +64,7 @@ std::string SimulatedRecognizer::placementOf(std::uint32_t id) const {
   return "?";
 }
 
-std::vector<scene::Hypothesis> SimulatedRecognizer::recognise(const brep::BRep& world,
+std::vector<scene::Hypothesis> SimulatedRecognizer::recognize(const brep::BRep& world,
                                                               const std::vector<PlacedObject>& candidates,
                                                               const scene::CorrespondenceParams& eta,
                                                               std::uint64_t seed) {

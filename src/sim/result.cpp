@@ -192,7 +192,7 @@ nlohmann::json ScenarioResult::toJson() const {
     jv["failures"] = v.failures;
     jv["timings_ms"] = {{"capture", v.timings.capture_ms},  {"reconstruct", v.timings.reconstruct_ms},
                         {"project", v.timings.project_ms},  {"classify", v.timings.classify_ms},
-                        {"update", v.timings.update_ms},    {"recognise", v.timings.recognise_ms},
+                        {"update", v.timings.update_ms},    {"recognize", v.timings.recognize_ms},
                         {"pipeline", v.timings.pipeline_ms}};
     if (v.planned) jv["planned"] = plannedJson(*v.planned);
     j["views"].push_back(jv);

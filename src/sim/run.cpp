@@ -242,12 +242,12 @@ class ScenarioRun {
     if (!png_dir_.empty()) writePictures(v);
     if (kind_ == RecognizerKind::kOracle) {
       const auto t = Clock::now();
-      hypotheses_ = recognizer_.recognise(tracker_.world(), result_.history, params_.change.eta,
+      hypotheses_ = recognizer_.recognize(tracker_.world(), result_.history, params_.change.eta,
                                           mix(scenario_seed_, kRecognizerSeedStream + k));
-      v.result.timings.recognise_ms = msSince(t);
+      v.result.timings.recognize_ms = msSince(t);
     } else {
       hypotheses_ = recog::hypothesesOf(v.report.recognitions);
-      v.result.timings.recognise_ms = v.report.timings.recognize_ms;
+      v.result.timings.recognize_ms = v.report.timings.recognize_ms;
     }
     v.result.recognition = scoreRecognition(hypotheses_, v.truth.objects, tracker_.world(), params_.change.eta, frames_,
                                             v.result.recognitions);

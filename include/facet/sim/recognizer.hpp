@@ -44,7 +44,7 @@ class SimulatedRecognizer {
   explicit SimulatedRecognizer(OracleParams params = {}) : params_(params) {}
   /// Hypotheses for the placements whose faces are in `world`; `seed` drives misses and pose noise.
   /// Hypothesis IDs are stable per placement (object id and version).
-  std::vector<scene::Hypothesis> recognise(const brep::BRep& world, const std::vector<PlacedObject>& candidates,
+  std::vector<scene::Hypothesis> recognize(const brep::BRep& world, const std::vector<PlacedObject>& candidates,
                                            const scene::CorrespondenceParams& eta, std::uint64_t seed);
   /// The exact hypotheses of the present objects (the evaluation's validated hypotheses).
   std::vector<scene::Hypothesis> groundTruth(const std::vector<PlacedObject>& present);

@@ -69,7 +69,7 @@ struct ViewTimings {
   double update_ms = 0;
   /// The recogniser: the tracker's stage (kFacet, part of the pipeline) or the simulated one (kOracle,
   /// not part of it).
-  double recognise_ms = 0;
+  double recognize_ms = 0;
   double pipeline_ms = 0;  ///< reconstruct + the tracker's total (project, classify, update; recognise with kFacet)
 };
 

@@ -1,0 +1,28 @@
+# cmake -DLIB=<shared library> -DREADELF=<readelf> "-DFORBIDDEN=<regex>" -P check_needed.cmake
+#
+# Fails when the shared library records a dependency (ELF DT_NEEDED) on a library whose name matches
+# FORBIDDEN: what the module graph says a module does not link is checked on the built library too.
+foreach(var LIB READELF FORBIDDEN)
+  if(NOT DEFINED ${var})
+    message(FATAL_ERROR "usage: cmake -DLIB=<lib> -DREADELF=<readelf> -DFORBIDDEN=<regex> -P check_needed.cmake")
+  endif()
+endforeach()
+execute_process(COMMAND ${READELF} -d ${LIB} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "readelf -d ${LIB} failed: ${err}")
+endif()
+string(REGEX MATCHALL "\\(NEEDED\\)[^\n]*\\[([^]\n]+)\\]" lines "${out}")
+set(needed)
+foreach(line IN LISTS lines)
+  string(REGEX REPLACE ".*\\[([^]]+)\\].*" "\\1" name "${line}")
+  list(APPEND needed ${name})
+endforeach()
+set(bad ${needed})
+list(FILTER bad INCLUDE REGEX "${FORBIDDEN}")
+get_filename_component(lib_name ${LIB} NAME)
+list(JOIN needed ", " shown)
+if(bad)
+  list(JOIN bad ", " bad_shown)
+  message(FATAL_ERROR "${lib_name} links ${bad_shown}, which its module must not use (it needs: ${shown})")
+endif()
+message(STATUS "${lib_name} needs ${shown}: none matches ${FORBIDDEN}")
