@@ -4,7 +4,7 @@
 Finds function bodies by their braces: at namespace or class scope, a `{` whose declaration has a
 parameter list opens a function (a lambda or a block inside one belongs to it). A function's length
 runs from its declaration's first line to its closing brace. Comments and string literals are blanked
-first, so braces in them do not count.
+first, so braces in them do not count, and so are preprocessor lines.
 
 usage: function_lengths.py [--max-function N] [--max-file N] [--list K] PATH...
   PATH: files or folders (*.cpp, *.hpp, *.h; a folder's data/ subfolders are left out). Exit 1 when a function or a file is over its limit,
@@ -62,6 +62,8 @@ def blank(text):
 
 def functions(path):
     text = blank(path.read_text(encoding="utf-8", errors="replace"))
+    # Preprocessor lines (#if defined(...), #define f(x) ...) are not declarations.
+    text = re.sub(r"(?m)^[ \t]*#(?:[^\n]*\\\n)*[^\n]*$", lambda m: re.sub(r"[^\n]", " ", m.group(0)), text)
     found = []
     stack = []  # 'scope' or ('function', name, start_line)
     header_start = 0
