@@ -1,4 +1,4 @@
-// Next-best-view scoring (issue 16): φ(world) and φ(predicted faces) from every candidate pose, then
+// Next-best-view scoring: φ(world) and φ(predicted faces) from every candidate pose, then
 // the planner's reduction to per-candidate scores. Three renderers doing the same work: Planner::plan
 // with the Vulkan projector (one atlas image, one submission per model) or with the CPU reference
 // (one projectReference per candidate), and the Embree peer (bench/embree_projection.hpp) followed

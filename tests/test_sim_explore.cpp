@@ -1,4 +1,4 @@
-// Active vision in the simulation (issue 16): Runner::explore with the view planner in the loop, the
+// Active vision in the simulation: Runner::explore with the view planner in the loop, the
 // random baseline, the planned scenario format, and what a planned view does that a fixed sweep
 // does not (a ghost arm removed, a box hidden behind a panel measured).
 #include <gtest/gtest.h>

@@ -1,4 +1,4 @@
-// Issue 17, a simulation that does not flatter us: the pose the robot reports is not where the
+// A simulation that does not flatter us: the pose the robot reports is not where the
 // camera is (pose_error.hpp), and the simulated N10 decides what it measures with its own model,
 // which φ predicts only approximately (sensor.hpp, Measurability::kIndependent).
 #include <gtest/gtest.h>
