@@ -8,6 +8,13 @@
 #include <nlohmann/json.hpp>
 
 #include "facet/core/error.hpp"
+#include "test_util.hpp"
+
+/// Inside a round-trip test with `back` (read back), `set` (written) and `fresh` (defaults) and a
+/// counter `checked`: the field round-tripped and the test set it to something other than the default
+/// (expectRoundTripped, test_util.hpp); the counter is compared with the written document's fields.
+#define FACET_EXPECT_ROUND_TRIP(field) \
+  (++checked, ::facet::testing::expectRoundTripped(#field, back.field, set.field, fresh.field))
 
 namespace facet::testing {
 

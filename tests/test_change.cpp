@@ -543,7 +543,6 @@ TEST(ChangeParamsJson, EveryFieldRoundTrips) {
   const std::string text = paramsToJson(set).dump(2);
   const ChangeParams back = paramsFromJson(nlohmann::json::parse(text), "change parameters");
   std::size_t checked = 0;
-#define FACET_EXPECT_ROUND_TRIP(field) (++checked, expectRoundTripped(#field, back.field, set.field, fresh.field))
   FACET_EXPECT_ROUND_TRIP(eta.normal_angle_max_rad);
   FACET_EXPECT_ROUND_TRIP(eta.plane_distance_max_m);
   FACET_EXPECT_ROUND_TRIP(eta.overlap_min);

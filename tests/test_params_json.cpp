@@ -20,11 +20,8 @@
 namespace facet {
 namespace {
 
-using facet::testing::expectRoundTripped;
 using facet::testing::leaves;
 using facet::testing::refusal;
-
-#define FACET_EXPECT_ROUND_TRIP(field) (++checked, expectRoundTripped(#field, back.field, set.field, fresh.field))
 
 recog::RecognizerParams nonDefaultRecognizerParams() {
   recog::RecognizerParams p;

@@ -1,6 +1,8 @@
 #include "core/json_util.hpp"
 
 #include <fmt/format.h>
+
+#include <cmath>
 #include <fmt/ranges.h>
 #include <fcntl.h>
 #include <unistd.h>
@@ -100,6 +102,16 @@ double numberOr(const nlohmann::json& j, const char* key, double fallback, const
   if (it == j.end()) return fallback;
   if (!it->is_number()) throw Error(fmt::format("{}: '{}' must be a number", context, key), ErrorCode::kInvalidFile);
   return it->get<double>();
+}
+
+double numberIn(const nlohmann::json& j, const char* key, double fallback, double lo, double hi, bool open_lo,
+                const std::string& context) {
+  const double v = numberOr(j, key, fallback, context);
+  if (!std::isfinite(v) || v < lo || (open_lo && v == lo) || v > hi) {
+    throw Error(fmt::format("{}: '{}' is {}, outside {}{}, {}]", context, key, v, open_lo ? "(" : "[", lo, hi),
+                ErrorCode::kInvalidFile);
+  }
+  return v;
 }
 
 bool booleanOr(const nlohmann::json& j, const char* key, bool fallback, const std::string& context) {

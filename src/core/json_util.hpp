@@ -34,6 +34,10 @@ inline void expectKeys(const nlohmann::json& j, std::initializer_list<const char
 /// error "<context>: 'key' must be a number" (or "true or false").
 double numberOr(const nlohmann::json& j, const char* key, double fallback, const std::string& context);
 bool booleanOr(const nlohmann::json& j, const char* key, bool fallback, const std::string& context);
+/// numberOr, and the value must be finite and in [lo, hi] (lo itself refused where `open_lo`): else an
+/// error "<context>: 'key' is v, outside [lo, hi]" (kInvalidFile).
+double numberIn(const nlohmann::json& j, const char* key, double fallback, double lo, double hi, bool open_lo,
+                const std::string& context);
 
 /// An integer in [lo, hi]; a float, a string or a number out of range is an error naming `what`
 /// (nlohmann's get<int> on 1e300 would be undefined behaviour).

@@ -15,17 +15,6 @@
 namespace facet::nbv {
 namespace {
 
-// A number of `j` in [lo, hi] (lo excluded where `open_lo`), else an error naming the field.
-double bounded(const nlohmann::json& j, const char* key, double fallback, double lo, double hi, bool open_lo,
-               const std::string& context) {
-  const double v = json::numberOr(j, key, fallback, context);
-  if (!std::isfinite(v) || v < lo || (open_lo && v == lo) || v > hi) {
-    throw Error(fmt::format("{}: '{}' is {}, outside {}{}, {}]", context, key, v, open_lo ? "(" : "[", lo, hi),
-                ErrorCode::kInvalidFile);
-  }
-  return v;
-}
-
 constexpr double kMuch = 1e6;  // weights, scores and distances are far below this
 
 ScoreWeights weightsFromJson(const nlohmann::json& j, const std::string& context) {
@@ -34,7 +23,7 @@ ScoreWeights weightsFromJson(const nlohmann::json& j, const std::string& context
   for (auto [key, field] : {std::pair{"waiting", &w.waiting}, std::pair{"unrecognised", &w.unrecognised},
                             std::pair{"predicted", &w.predicted}, std::pair{"unseen_table", &w.unseen_table},
                             std::pair{"stale", &w.stale}, std::pair{"travel_per_rad", &w.travel_per_rad}}) {
-    *field = bounded(j, key, *field, 0, kMuch, false, context);
+    *field = json::numberIn(j, key, *field, 0, kMuch, false, context);
   }
   return w;
 }
@@ -45,10 +34,10 @@ PlannerParams paramsFromJson(const nlohmann::json& j, const std::string& context
   json::expectKeys(j, {"scale", "weights", "stop_score", "clearance_m", "eta", "confident_views", "stale_after_views"},
                    context);
   PlannerParams p;
-  p.scale = bounded(j, "scale", p.scale, 0, 1, true, context);
+  p.scale = json::numberIn(j, "scale", p.scale, 0, 1, true, context);
   if (auto it = j.find("weights"); it != j.end()) p.weights = weightsFromJson(*it, context + ".weights");
-  p.stop_score = bounded(j, "stop_score", p.stop_score, 0, kMuch, false, context);
-  p.clearance_m = bounded(j, "clearance_m", p.clearance_m, 0, 10.0, false, context);
+  p.stop_score = json::numberIn(j, "stop_score", p.stop_score, 0, kMuch, false, context);
+  p.clearance_m = json::numberIn(j, "clearance_m", p.clearance_m, 0, 10.0, false, context);
   if (auto it = j.find("eta"); it != j.end()) {
     const std::string ctx = context + ".eta";
     p.eta = scene::correspondenceFromJson(*it, ctx, p.eta);
@@ -97,13 +86,13 @@ CandidateParams candidateParamsFromJson(const nlohmann::json& j, const std::stri
   CandidateParams p;
   if (auto it = j.find("count"); it != j.end())
     p.count = static_cast<int>(json::integer(*it, 1, 100000, context + ".count"));
-  p.height_min_m = bounded(j, "height_min_m", p.height_min_m, 0, 10.0, true, context);
-  p.height_max_m = bounded(j, "height_max_m", p.height_max_m, p.height_min_m, 10.0, false, context);
-  p.tilt_min_deg = bounded(j, "tilt_min_deg", p.tilt_min_deg, 0, 90, false, context);
-  p.tilt_max_deg = bounded(j, "tilt_max_deg", p.tilt_max_deg, p.tilt_min_deg, 90, false, context);
+  p.height_min_m = json::numberIn(j, "height_min_m", p.height_min_m, 0, 10.0, true, context);
+  p.height_max_m = json::numberIn(j, "height_max_m", p.height_max_m, p.height_min_m, 10.0, false, context);
+  p.tilt_min_deg = json::numberIn(j, "tilt_min_deg", p.tilt_min_deg, 0, 90, false, context);
+  p.tilt_max_deg = json::numberIn(j, "tilt_max_deg", p.tilt_max_deg, p.tilt_min_deg, 90, false, context);
   if (auto it = j.find("target_grid"); it != j.end())
     p.target_grid = static_cast<int>(json::integer(*it, 1, 100, context + ".target_grid"));
-  p.target_margin_m = bounded(j, "target_margin_m", p.target_margin_m, 0, 10.0, false, context);
+  p.target_margin_m = json::numberIn(j, "target_margin_m", p.target_margin_m, 0, 10.0, false, context);
   if (auto it = j.find("seed"); it != j.end()) {
     p.seed =
         static_cast<std::uint64_t>(json::integer(*it, 0, std::numeric_limits<std::int64_t>::max(), context + ".seed"));

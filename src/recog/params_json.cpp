@@ -31,17 +31,6 @@ constexpr const char* kKeys[] = {"normal_angle_max_rad",
                                  "max_candidates",
                                  "use_table"};
 
-// A number in [lo, hi] (lo excluded where `open_lo`), else an error naming the field and the range.
-double bounded(const nlohmann::json& j, const char* key, double fallback, double lo, double hi, bool open_lo,
-               const std::string& context) {
-  const double v = json::numberOr(j, key, fallback, context);
-  if (!std::isfinite(v) || v < lo || (open_lo && v == lo) || v > hi) {
-    throw Error(fmt::format("{}: '{}' is {}, outside {}{}, {}]", context, key, v, open_lo ? "(" : "[", lo, hi),
-                ErrorCode::kInvalidFile);
-  }
-  return v;
-}
-
 }  // namespace
 
 RecognizerParams paramsFromJson(const nlohmann::json& j, const std::string& context) {
@@ -49,23 +38,24 @@ RecognizerParams paramsFromJson(const nlohmann::json& j, const std::string& cont
   constexpr double kRightAngle = std::numbers::pi / 2;
   constexpr double kFar = 10.0;  // metres: longer than any tolerance of a table-top scene
   RecognizerParams p;
-  p.normal_angle_max_rad = bounded(j, "normal_angle_max_rad", p.normal_angle_max_rad, 0, kRightAngle, true, context);
-  p.plane_distance_max_m = bounded(j, "plane_distance_max_m", p.plane_distance_max_m, 0, kFar, true, context);
-  p.neighbour_gap_m = bounded(j, "neighbour_gap_m", p.neighbour_gap_m, 0, kFar, false, context);
-  p.min_pair_angle_rad = bounded(j, "min_pair_angle_rad", p.min_pair_angle_rad, 0, kRightAngle, false, context);
-  p.min_coverage = bounded(j, "min_coverage", p.min_coverage, 0, 1, false, context);
-  p.max_rms_m = bounded(j, "max_rms_m", p.max_rms_m, 0, kFar, true, context);
+  p.normal_angle_max_rad =
+      json::numberIn(j, "normal_angle_max_rad", p.normal_angle_max_rad, 0, kRightAngle, true, context);
+  p.plane_distance_max_m = json::numberIn(j, "plane_distance_max_m", p.plane_distance_max_m, 0, kFar, true, context);
+  p.neighbour_gap_m = json::numberIn(j, "neighbour_gap_m", p.neighbour_gap_m, 0, kFar, false, context);
+  p.min_pair_angle_rad = json::numberIn(j, "min_pair_angle_rad", p.min_pair_angle_rad, 0, kRightAngle, false, context);
+  p.min_coverage = json::numberIn(j, "min_coverage", p.min_coverage, 0, 1, false, context);
+  p.max_rms_m = json::numberIn(j, "max_rms_m", p.max_rms_m, 0, kFar, true, context);
   if (auto it = j.find("min_faces"); it != j.end())
     p.min_faces = static_cast<int>(json::integer(*it, 1, 1000, context + ".min_faces"));
-  p.min_face_area_m2 = bounded(j, "min_face_area_m2", p.min_face_area_m2, 0, kFar, false, context);
-  p.max_outside = bounded(j, "max_outside", p.max_outside, 0, 1, false, context);
-  p.boundary_inset_m = bounded(j, "boundary_inset_m", p.boundary_inset_m, 0, kFar, false, context);
-  p.border_reach_m = bounded(j, "border_reach_m", p.border_reach_m, 0, kFar, false, context);
-  p.inside_tol_m = bounded(j, "inside_tol_m", p.inside_tol_m, 0, kFar, false, context);
-  p.max_violation = bounded(j, "max_violation", p.max_violation, 0, 1, false, context);
-  p.table_tol_m = bounded(j, "table_tol_m", p.table_tol_m, 0, kFar, false, context);
-  p.see_through_tol_m = bounded(j, "see_through_tol_m", p.see_through_tol_m, 0, kFar, false, context);
-  p.max_see_through = bounded(j, "max_see_through", p.max_see_through, 0, 1, false, context);
+  p.min_face_area_m2 = json::numberIn(j, "min_face_area_m2", p.min_face_area_m2, 0, kFar, false, context);
+  p.max_outside = json::numberIn(j, "max_outside", p.max_outside, 0, 1, false, context);
+  p.boundary_inset_m = json::numberIn(j, "boundary_inset_m", p.boundary_inset_m, 0, kFar, false, context);
+  p.border_reach_m = json::numberIn(j, "border_reach_m", p.border_reach_m, 0, kFar, false, context);
+  p.inside_tol_m = json::numberIn(j, "inside_tol_m", p.inside_tol_m, 0, kFar, false, context);
+  p.max_violation = json::numberIn(j, "max_violation", p.max_violation, 0, 1, false, context);
+  p.table_tol_m = json::numberIn(j, "table_tol_m", p.table_tol_m, 0, kFar, false, context);
+  p.see_through_tol_m = json::numberIn(j, "see_through_tol_m", p.see_through_tol_m, 0, kFar, false, context);
+  p.max_see_through = json::numberIn(j, "max_see_through", p.max_see_through, 0, 1, false, context);
   if (auto it = j.find("max_candidates"); it != j.end())
     p.max_candidates = static_cast<int>(json::integer(*it, 1, 10'000'000, context + ".max_candidates"));
   p.use_table = json::booleanOr(j, "use_table", p.use_table, context);
