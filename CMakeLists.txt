@@ -12,6 +12,17 @@ option(FACET_WERROR "Treat warnings as errors (CI)" OFF)
 option(FACET_BUILD_TESTS "Build the tests" ON)
 option(FACET_BUILD_BENCH "Build the benchmarks" ON)
 option(FACET_SANITIZE "Build with AddressSanitizer + UBSan" OFF)
+# The adapters above the library, each off where its dependency is missing (AUTO) or asked off:
+# the Python module (pybind11, NumPy) and the ROS 1 bag reader and node (Debian's ROS packages).
+# make deps installs both; the ci preset asks for both (ON: a missing one fails the configure),
+# the sanitize preset for neither (see docs/ros.md and python/README.md for why).
+set(FACET_PYTHON AUTO CACHE STRING "Build the Python module: ON, OFF or AUTO (when pybind11 and NumPy are found)")
+set(FACET_ROS AUTO CACHE STRING "Build facet track --bag and facet_node: ON, OFF or AUTO (when ROS 1 is found)")
+set_property(CACHE FACET_PYTHON PROPERTY STRINGS ON OFF AUTO)
+set_property(CACHE FACET_ROS PROPERTY STRINGS ON OFF AUTO)
+# Debian's interpreter for the adapters' tests and the Python module: its numpy, pytest, rosbag and
+# rospy are Debian's packages (a python3 earlier on PATH, e.g. pyenv's, has none of them).
+find_program(FACET_DEBIAN_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH)
 option(FACET_FUZZ "Build the libFuzzer targets in fuzz/ and give every library libFuzzer's coverage (clang only; use the 'fuzz' preset)" OFF)
 
 include(GNUInstallDirs)
@@ -48,7 +59,9 @@ find_package(PNG REQUIRED)
 
 configure_file(include/facet/version.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/include/facet/version.hpp @ONLY)
 
+add_subdirectory(ros)  # before src: the tool links the bag reader when there is one
 add_subdirectory(src)
+add_subdirectory(python)
 
 if(FACET_BUILD_TESTS)
   enable_testing()

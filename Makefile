@@ -4,14 +4,21 @@
 PRESET ?= release
 JOBS   ?= $(shell nproc)
 
-# Debian 12 packages the project needs to build, test and benchmark.
+# Debian 12 packages the project needs to build, test and benchmark: the library's, then the Python
+# module's (pybind11, NumPy, pytest) and ROS 1's (facet track --bag, facet_node, and the Python
+# rosbag, roscore and rospy the bag tests write and play bags with).
 DEBS = build-essential cmake pkg-config \
        libvulkan-dev mesa-vulkan-drivers vulkan-validationlayers glslang-tools spirv-tools \
        libeigen3-dev libpcl-dev libceres-dev libgtest-dev libgmock-dev libbenchmark-dev \
        libcli11-dev nlohmann-json3-dev libfmt-dev libpng-dev libpolyclipping-dev libglu1-mesa-dev \
        libboost-dev libembree-dev libopencv-calib3d-dev libopencv-imgproc-dev \
        clang libclang-rt-14-dev clang-format \
-       python3 chromium
+       python3 chromium \
+       pybind11-dev python3-dev python3-numpy python3-pytest \
+       libroscpp-dev librosbag-storage-dev libtf2-dev libtf2-ros-dev libsensor-msgs-dev libtf2-msgs-dev \
+       libvisualization-msgs-dev libstd-srvs-dev python3-rosbag python3-rospy python3-rosmaster python3-rostest \
+       python3-sensor-msgs python3-tf2-msgs python3-visualization-msgs python3-std-msgs python3-geometry-msgs \
+       python3-rostopic
 
 .PHONY: deps configure build demo test bench soak fuzz format clean
 
@@ -54,7 +61,7 @@ soak: build
 
 # Formats every C++ file as .clang-format says (the test format_clean checks it).
 format:
-	find src include tests bench fuzz \( -name '*.cpp' -o -name '*.hpp' -o -name '*.h' \) -not -path 'tests/data/*' \
+	find src include tests bench fuzz ros python \( -name '*.cpp' -o -name '*.hpp' -o -name '*.h' \) -not -path 'tests/data/*' \
 	  | xargs clang-format -i
 
 # Ten minutes of new inputs per fuzz target (clang, ASan + UBSan, libFuzzer coverage): see fuzz/run.sh.

@@ -1,14 +1,14 @@
 # cmake -DROOT=<tree> -DCLANG_FORMAT=<clang-format> -P check_format.cmake
 #
 # Fails when a C++ file of the tree is not formatted as .clang-format says: runs
-# `clang-format --dry-run --Werror` over every .cpp/.hpp/.h under src/, include/, tests/, bench/ and
+# `clang-format --dry-run --Werror` over every .cpp/.hpp/.h under src/, include/, tests/, bench/, ros/, python/ and
 # fuzz/ of ROOT (tests/data/ holds inputs, not code, and is left out) and prints clang-format's
 # complaints, one per line it would change. Reformat with `make format`.
 if(NOT DEFINED ROOT OR NOT DEFINED CLANG_FORMAT)
   message(FATAL_ERROR "usage: cmake -DROOT=<tree> -DCLANG_FORMAT=<clang-format> -P check_format.cmake")
 endif()
 set(files)
-foreach(dir src include tests bench fuzz)
+foreach(dir src include tests bench fuzz ros python)
   file(GLOB_RECURSE found RELATIVE ${ROOT} ${ROOT}/${dir}/*.cpp ${ROOT}/${dir}/*.hpp ${ROOT}/${dir}/*.h)
   list(APPEND files ${found})
 endforeach()

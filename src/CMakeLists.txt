@@ -189,6 +189,10 @@ set_target_properties(facet_cli PROPERTIES OUTPUT_NAME facet
 target_include_directories(facet_cli PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 set_target_properties(facet_cli PROPERTIES INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
 target_link_libraries(facet_cli PRIVATE facet facet_warnings CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json)
+if(FACET_HAVE_ROS)  # facet track --bag (ros/bag.hpp)
+  target_link_libraries(facet_cli PRIVATE facet_rosio)
+  target_compile_definitions(facet_cli PRIVATE FACET_HAVE_ROSBAG)
+endif()
 # report.html's style sheet and 3D viewer stay files of their own (readable, checkable) and are
 # compiled into the tool as strings, so the page carries them and fetches nothing.
 set(FACET_REPORT_ASSETS ${CMAKE_CURRENT_SOURCE_DIR}/app/report/report.css ${CMAKE_CURRENT_SOURCE_DIR}/app/report/viewer.js)

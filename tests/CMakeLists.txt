@@ -159,7 +159,7 @@ facet_add_expect_test(format_refuses_an_unformatted_file EXIT 1 OUTPUT "src/bad.
 facet_add_expect_test(source_sizes_within_limits EXIT 0 OUTPUT "none over 100 lines, no file over 800"
   COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tools/function_lengths.py
           ${PROJECT_SOURCE_DIR}/src ${PROJECT_SOURCE_DIR}/include ${PROJECT_SOURCE_DIR}/tests
-          ${PROJECT_SOURCE_DIR}/bench ${PROJECT_SOURCE_DIR}/fuzz)
+          ${PROJECT_SOURCE_DIR}/bench ${PROJECT_SOURCE_DIR}/fuzz ${PROJECT_SOURCE_DIR}/ros ${PROJECT_SOURCE_DIR}/python)
 facet_add_expect_test(source_sizes_refuse_a_long_function EXIT 1 OUTPUT "long.cpp:2: tooLong is 102 lines \\(at most 100\\)"
   COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tools/function_lengths.py ${CMAKE_CURRENT_SOURCE_DIR}/data/long_function)
 
@@ -377,3 +377,15 @@ if(NOT FACET_SANITIZE)
   set_tests_properties(soak_short PROPERTIES RUN_SERIAL TRUE)
 endif()
 set_tests_properties(soak_long PROPERTIES TIMEOUT 3600 LABELS long ENVIRONMENT FACET_VK_VALIDATION=fatal)
+
+# facet track --bag (ros/): a bag written from the APC shelf sequence, its poses only by tf
+# interpolation, gives the folder's result view by view; a missing or too-old transform and an unknown
+# encoding are refused naming the topic and the time (tests/ros/check_bag_track.py).
+if(FACET_HAVE_ROS)
+  add_test(NAME bag_track_equals_folder
+    COMMAND ${FACET_DEBIAN_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/ros/check_bag_track.py $<TARGET_FILE:facet_cli>
+            ${PROJECT_SOURCE_DIR}/data/real/apc_shelf ${PROJECT_SOURCE_DIR}/calib/tracker_sr300.json
+            ${CMAKE_CURRENT_BINARY_DIR}/bag_track)
+  set_tests_properties(bag_track_equals_folder PROPERTIES PASS_REGULAR_EXPRESSION "checks: all passed"
+    FAIL_REGULAR_EXPRESSION "FAIL:" ENVIRONMENT FACET_VK_VALIDATION=fatal TIMEOUT 300)
+endif()

@@ -7,7 +7,7 @@ where() kept); a new facet::Error built from the caught one's message (`Error(..
 loses them and fails the check. The one reader boundary that maps kInvalidArgument to kInvalidFile,
 src/core/file_error.hpp, is the exception and is named here.
 
-usage: check_rewraps.py ROOT   (scans ROOT/src and ROOT/include; exit 1 and one line per offence)
+usage: check_rewraps.py ROOT   (scans ROOT/src, ROOT/include, ROOT/ros and ROOT/python; exit 1 and one line per offence)
 """
 import pathlib
 import re
@@ -43,7 +43,7 @@ def block_end(text, open_brace):
 def offences(root):
     found = []
     sites = 0
-    for sub in ("src", "include"):
+    for sub in ("src", "include", "ros", "python"):
         for path in sorted((root / sub).rglob("*")):
             if path.suffix not in (".cpp", ".hpp", ".h") or not path.is_file():
                 continue

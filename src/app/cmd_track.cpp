@@ -1,4 +1,4 @@
-// facet track SEQUENCE --out DIR [--depth-scale S] [--intrinsics K --size WxH] [--sensor FILE] [--table auto|FILE]
+// facet track SEQUENCE | --bag FILE.bag --out DIR [--depth-scale S] [--intrinsics K --size WxH] [--sensor FILE] [--table auto|FILE]
 //             [--objects DIR] [--policy P] [--registration on|off] [--frames A:B] [--state FILE [--resume]]
 //             [--cpu]
 // A robot's recorded views through one SceneTracker, in order: per view the four sets, the deletions
@@ -13,6 +13,8 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
+#include <memory>
 #include <numbers>
 #include <optional>
 
@@ -25,6 +27,9 @@
 #include "facet/recon/io.hpp"
 #include "facet/tracker/sequence.hpp"
 #include "facet/tracker/tracker.hpp"
+#ifdef FACET_HAVE_ROSBAG
+#include "bag.hpp"
+#endif
 
 namespace facet::app {
 namespace {
@@ -33,10 +38,15 @@ namespace fs = std::filesystem;
 
 struct TrackOptions {
   std::string sequence, out, config, intrinsics, size, sensor, table, objects, policy, frames, state;
+  std::string bag, depth_topic = "/camera/depth/image_rect_raw", cloud_topic, info_topic, world_frame, camera_frame;
+  double tf_max_gap_s = 0.5;
   double depth_scale_m = 0.0;
   bool resume = false, cpu = false;
   RegistrationOptions registration;
 };
+
+// What the run's outputs name as the sequence: the folder or manifest, or the bag.
+const std::string& sequenceName(const TrackOptions& o) { return o.bag.empty() ? o.sequence : o.bag; }
 
 // "A:B" (0-based, B exclusive, either side may be empty) over n views.
 std::pair<std::size_t, std::size_t> frameRange(const std::string& text, std::size_t n) {
@@ -189,20 +199,82 @@ nlohmann::json previousViews(const fs::path& dir, std::uint32_t views) {
       ErrorCode::kInvalidFile);
 }
 
+// Where the views come from: a sequence folder or manifest (the views' files), or a ROS bag (its
+// messages, with the poses looked up in its tf). `seq` holds the views' names, poses and times either way.
+struct FrameSource {
+  sequence::Sequence seq;
+  std::string name;                             // the folder, the manifest or the bag, for the report
+  std::optional<sensor::PinholeCamera> camera;  // a bag's camera info
+  std::optional<double> default_depth_scale_m;  // a bag's 16-bit images: millimetres (REP 118)
+  // View k's cloud (seen with the camera, metres per unit of a 16-bit depth image), and what its record
+  // names as its depth.
+  std::function<recon::OrganizedCloud(std::size_t, const sequence::View&, const sensor::PinholeCamera&, double)> load;
+  std::function<std::string(std::size_t, const sequence::View&)> where;
+};
+
+FrameSource openSource(const TrackOptions& o) {
+  FrameSource s;
+  if (o.bag.empty()) {
+    if (o.sequence.empty()) throw Error("track: give a sequence folder or manifest, or --bag FILE.bag");
+    s.seq = sequence::open(o.sequence);
+    s.name = o.sequence;
+    s.load = [](std::size_t, const sequence::View& view, const sensor::PinholeCamera& cam, double scale) {
+      return sequence::loadCloud(view, cam, scale);
+    };
+    s.where = [](std::size_t, const sequence::View& view) {
+      return view.depth.empty() ? view.cloud.string() : view.depth.string();
+    };
+    return s;
+  }
+#ifdef FACET_HAVE_ROSBAG
+  rosio::BagOptions b;
+  b.depth_topic = o.depth_topic;
+  b.cloud_topic = o.cloud_topic;
+  b.info_topic = o.info_topic;
+  b.world_frame = o.world_frame;
+  b.camera_frame = o.camera_frame;
+  b.depth_scale_m = o.depth_scale_m > 0 ? o.depth_scale_m : 0.001;
+  b.max_tf_gap_s = o.tf_max_gap_s;
+  auto bag = std::make_shared<rosio::BagSequence>(rosio::BagSequence::open(o.bag, b));
+  s.seq.root = o.bag;
+  for (const rosio::BagView& v : bag->views()) {
+    s.seq.views.push_back(sequence::View{.name = v.name, .T_world_cam = v.T_world_cam, .time_s = v.stamp_s});
+  }
+  s.name = bag->describe();
+  s.camera = bag->camera();
+  s.default_depth_scale_m = b.depth_scale_m;
+  s.load = [bag](std::size_t k, const sequence::View&, const sensor::PinholeCamera& cam, double) {
+    return bag->cloud(k, cam);
+  };
+  const std::string topic = o.cloud_topic.empty() ? o.depth_topic : o.cloud_topic;
+  s.where = [topic](std::size_t, const sequence::View& view) {
+    return fmt::format("{}@{:.6f}", topic, view.time_s.value_or(0.0));
+  };
+  return s;
+#else
+  throw Error(
+      fmt::format("--bag {}: this facet was built without ROS (configure with -DFACET_ROS=ON and Debian's "
+                  "librosbag-dev, libtf2-dev, libsensor-msgs-dev: make deps installs them)",
+                  o.bag));
+#endif
+}
+
 // The frames chosen ([first, last) of the sequence's views) and the metres per depth unit.
 struct TrackFrames {
   std::size_t first = 0, last = 0;
   double depth_scale = 0.0;
 };
 
-TrackFrames trackFrames(const TrackOptions& o, const sequence::Sequence& seq) {
+TrackFrames trackFrames(const TrackOptions& o, const FrameSource& source) {
+  const sequence::Sequence& seq = source.seq;
   const std::pair<std::size_t, std::size_t> range = frameRange(o.frames, seq.views.size());
-  const double depth_scale = o.depth_scale_m > 0 ? o.depth_scale_m : seq.depth_scale_m.value_or(0.0);
+  const double depth_scale =
+      o.depth_scale_m > 0 ? o.depth_scale_m : seq.depth_scale_m.value_or(source.default_depth_scale_m.value_or(0.0));
   const bool has_depth =
       std::any_of(seq.views.begin(), seq.views.end(), [](const sequence::View& v) { return !v.depth.empty(); });
   if (has_depth && !(depth_scale > 0)) {
     throw Error(fmt::format("{}: depth images need --depth-scale (metres per unit: 0.001 for mm, 0.0001 for 0.1 mm)",
-                            o.sequence));
+                            sequenceName(o)));
   }
   return {range.first, range.second, depth_scale};
 }
@@ -211,10 +283,13 @@ TrackFrames trackFrames(const TrackOptions& o, const sequence::Sequence& seq) {
 // the options, which override it. The camera: --intrinsics, else the sequence's intrinsics.txt (a
 // sensor file then gives the limits only), else the sensor file's; the size from --size, else the
 // first frame's image.
-TrackerConfig trackerConfig(const TrackOptions& o, const sequence::Sequence& seq, std::size_t first) {
+TrackerConfig trackerConfig(const TrackOptions& o, const FrameSource& source, std::size_t first) {
+  const sequence::Sequence& seq = source.seq;
   std::string intrinsics = o.intrinsics;
   if (intrinsics.empty() && seq.intrinsics) intrinsics = seq.intrinsics->string();
   std::string size = o.size;
+  if (!intrinsics.empty() && size.empty() && source.camera)
+    size = fmt::format("{}x{}", source.camera->width, source.camera->height);
   if (!intrinsics.empty() && size.empty()) {
     const auto [w, h] = sequence::imageSize(seq.views[first]);
     size = fmt::format("{}x{}", w, h);
@@ -225,17 +300,19 @@ TrackerConfig trackerConfig(const TrackOptions& o, const sequence::Sequence& seq
   if (!intrinsics.empty()) {
     config.sensor.camera =
         sensor::StereoCamera::rectified(readIntrinsics(intrinsics, size), config.sensor.camera.baseline_m());
-  } else if (!seq.views[first].cloud.empty()) {
+  } else if (source.camera) {
+    config.sensor.camera = sensor::StereoCamera::rectified(*source.camera, config.sensor.camera.baseline_m());
+  } else if (!seq.views[first].cloud.empty() || !o.bag.empty()) {
     // Clouds without intrinsics: the camera estimated from the first cloud (the sensor file, if any,
     // gives the limits), with no second view to check against.
-    const recon::OrganizedCloud cloud = recon::loadPcd(seq.views[first].cloud);
+    const recon::OrganizedCloud cloud = source.load(first, seq.views[first], sensor::PinholeCamera{}, 0.0);
     config.sensor.camera =
         sensor::StereoCamera::rectified(recon::estimateIntrinsics(cloud), config.sensor.camera.baseline_m());
     config.sensor.limits.stereo_check = false;
   } else if (o.sensor.empty() && o.config.empty()) {
     throw Error(fmt::format(
         "{}: no intrinsics.txt in the sequence: give --intrinsics K (and --size), --sensor FILE or --config FILE",
-        o.sequence));
+        sequenceName(o)));
   }
   if (!o.policy.empty()) config.update.policy = update::deletionPolicyFromString(o.policy);
   if (!o.registration.params_file.empty()) config.registration = o.registration.params();
@@ -246,12 +323,13 @@ TrackerConfig trackerConfig(const TrackOptions& o, const sequence::Sequence& seq
 
 // --table: the working surface into config (auto: from the first view, seen with the config's
 // camera); returns what the report says of it.
-std::string setWorkingSurface(const TrackOptions& o, const sequence::View& first_view, double depth_scale,
+std::string setWorkingSurface(const TrackOptions& o, const FrameSource& source, std::size_t first, double depth_scale,
                               TrackerConfig& config) {
+  const sequence::View& first_view = source.seq.views[first];
   const sensor::PinholeCamera& cam = config.sensor.camera.left;
   std::string table_note = "none";
   if (o.table == "auto") {
-    config.working_surface = autoTable(sequence::loadCloud(first_view, cam, depth_scale), first_view, config);
+    config.working_surface = autoTable(source.load(first, first_view, cam, depth_scale), first_view, config);
     const brep::Plane& p = *config.working_surface->plane;
     table_note =
         fmt::format("auto: the largest horizontal plane of {}, n = ({:.3f}, {:.3f}, {:.3f}), {:.3f} m from the origin",
@@ -293,10 +371,11 @@ struct RecordFile {
 
 // One view through the tracker: its record in `views` and views.jsonl (a refused view's too), its
 // overlay and the world after it under .partial, the state after it with --state, a progress line.
-void trackView(const TrackOptions& o, const TrackFrames& frames, const sequence::View& view, std::size_t k,
+void trackView(const TrackOptions& o, const TrackFrames& frames, const FrameSource& source, std::size_t k,
                const sensor::PinholeCamera& cam, const fs::path& partial, SceneTracker& tracker, nlohmann::json& views,
                RecordFile& records) {
-  const recon::OrganizedCloud cloud = sequence::loadCloud(view, cam, frames.depth_scale);
+  const sequence::View& view = source.seq.views[k];
+  const recon::OrganizedCloud cloud = source.load(k, view, cam, frames.depth_scale);
   const std::size_t world_before = tracker.world().faces().size();
   ViewReport r;
   try {
@@ -310,6 +389,7 @@ void trackView(const TrackOptions& o, const TrackFrames& frames, const sequence:
     return;
   }
   nlohmann::json jv = viewJson(r, view, k, world_before);
+  jv["depth"] = source.where(k, view);
   // The overlay (over the colour image where there is one) and the world after the view.
   std::vector<std::uint8_t> colour;
   if (!view.color.empty()) {
@@ -355,7 +435,7 @@ nlohmann::json writeResult(const fs::path& dir, const TrackOptions& o, const Tra
     reconstruct.push_back(v["timings_ms"]["reconstruct"].get<double>());
     deleted += v["deleted"].get<std::size_t>();
   }
-  const nlohmann::json result = {{"sequence", o.sequence},
+  const nlohmann::json result = {{"sequence", sequenceName(o)},
                                  {"frames", {frames.first, frames.last}},
                                  {"table", table_note},
                                  {"projector", tracker.projectorName()},
@@ -376,8 +456,8 @@ nlohmann::json writeResult(const fs::path& dir, const TrackOptions& o, const Tra
 void writeTrackReport(const fs::path& dir, const TrackOptions& o, const TrackerConfig& config,
                       const std::string& table_note, const SceneTracker& tracker, const nlohmann::json& views,
                       const nlohmann::json& result) {
-  report::Page page{fmt::format("facet track: {}", o.sequence),
-                    {{"sequence", o.sequence},
+  report::Page page{fmt::format("facet track: {}", sequenceName(o)),
+                    {{"sequence", sequenceName(o)},
                      {"projector", tracker.projectorName()},
                      {"table", table_note},
                      {"registration", config.registration.enabled ? "on" : "off"},
@@ -393,14 +473,15 @@ void writeTrackReport(const fs::path& dir, const TrackOptions& o, const TrackerC
 }
 
 void runTrack(const TrackOptions& o) {
-  const sequence::Sequence seq = sequence::open(o.sequence);
-  const TrackFrames frames = trackFrames(o, seq);
+  const FrameSource source = openSource(o);
+  const sequence::Sequence& seq = source.seq;
+  const TrackFrames frames = trackFrames(o, source);
   const std::size_t first = frames.first, last = frames.last;
-  TrackerConfig config = trackerConfig(o, seq, first);
+  TrackerConfig config = trackerConfig(o, source, first);
   brep::ObjectDatabase database = o.objects.empty() ? brep::ObjectDatabase{} : brep::ObjectDatabase::load(o.objects);
   config.recognize = !database.empty();
   const sensor::PinholeCamera& cam = config.sensor.camera.left;
-  const std::string table_note = setWorkingSurface(o, seq.views[first], frames.depth_scale, config);
+  const std::string table_note = setWorkingSurface(o, source, first, frames.depth_scale, config);
 
   SceneTracker tracker(config, std::move(database));
   const fs::path out(o.out), partial = out / ".partial";
@@ -412,7 +493,7 @@ void runTrack(const TrackOptions& o) {
   fmt::print(
       "track {}: {} views ({} of the sequence's {}), camera {} x {} fx {:.1f}, projector {}, table {}, "
       "registration {}, policy {}{}\n",
-      o.sequence, last - first, first == 0 && last == seq.views.size() ? "all" : fmt::format("{}:{}", first, last),
+      sequenceName(o), last - first, first == 0 && last == seq.views.size() ? "all" : fmt::format("{}:{}", first, last),
       seq.views.size(), cam.width, cam.height, cam.fx, tracker.projectorName(), table_note,
       config.registration.enabled ? "on" : "off", update::toString(config.update.policy),
       config.recognize ? fmt::format(", recognition over {} models", o.objects) : "");
@@ -424,8 +505,7 @@ void runTrack(const TrackOptions& o) {
     json::writeFileAtomic(records_path, kept);
   }
   RecordFile records{records_path, std::ofstream(records_path, std::ios::app)};
-  for (std::size_t k = start; k < last; ++k)
-    trackView(o, frames, seq.views[k], k, cam, partial, tracker, views, records);
+  for (std::size_t k = start; k < last; ++k) trackView(o, frames, source, k, cam, partial, tracker, views, records);
   // Done: the outputs move from .partial into DIR, over the previous run's.
   records.file.close();
   fs::remove(records.path);
@@ -455,18 +535,34 @@ void addTrackCommand(CLI::App& app) {
                                  "Run a recorded sequence (depth or clouds + the robot's poses) through one tracker; "
                                  "writes result.json, the world after every view, overlays and report.html");
   static TrackOptions o;
-  cmd->add_option(
-         "sequence", o.sequence,
-         "folder of frame-NNNNNN.depth.png (or .pcd) + frame-NNNNNN.pose.txt [+ .color.png, intrinsics.txt], or a "
-         "manifest JSON (docs/sequences.md)")
-      ->required();
+  auto* seq_opt = cmd->add_option(
+      "sequence", o.sequence,
+      "folder of frame-NNNNNN.depth.png (or .pcd) + frame-NNNNNN.pose.txt [+ .color.png, intrinsics.txt], or a "
+      "manifest JSON (docs/sequences.md)");
+  auto* bag_opt = cmd->add_option("--bag", o.bag,
+                                  "a ROS 1 bag instead of a folder: depth images (or clouds) + camera info, the poses "
+                                  "from its /tf and /tf_static (docs/ros.md)");
+  bag_opt->excludes(seq_opt);
+  cmd->add_option("--depth-topic", o.depth_topic, "--bag: sensor_msgs/Image depth topic (16UC1, mono16 or 32FC1)")
+      ->capture_default_str();
+  cmd->add_option("--cloud-topic", o.cloud_topic,
+                  "--bag: sensor_msgs/PointCloud2 topic (organized, camera frame) instead of depth images");
+  cmd->add_option("--info-topic", o.info_topic,
+                  "--bag: sensor_msgs/CameraInfo topic (default: camera_info beside the image topic)");
+  cmd->add_option("--world-frame", o.world_frame, "--bag: the world frame (default: world, else map)");
+  cmd->add_option("--camera-frame", o.camera_frame,
+                  "--bag: the camera's optical frame (default: the images' frame_id)");
+  cmd->add_option("--tf-max-gap", o.tf_max_gap_s,
+                  "--bag: a transform sample must lie within this many seconds of each image's stamp")
+      ->capture_default_str();
   cmd->add_option("--out", o.out, "output folder")->required();
   cmd->add_option("--config", o.config,
                   "tracker configuration JSON (SceneTracker's file: sensor, change, update, reconstruction, "
                   "registration), e.g. calib/tracker_sr300.json; the options below override it. Default: "
                   "TrackerConfig::forRecordedSequence() (registration up to 80 mm / 8 deg, checked against "
                   "the depth; the depth tolerance widened by the pose's uncertainty)");
-  cmd->add_option("--depth-scale", o.depth_scale_m, "metres per depth unit (0.001 for mm, 0.0001 for 0.1 mm)");
+  cmd->add_option("--depth-scale", o.depth_scale_m,
+                  "metres per depth unit (0.001 for mm, 0.0001 for 0.1 mm; a bag's 16-bit images: 0.001 unless given)");
   cmd->add_option("--intrinsics", o.intrinsics, "3 x 3 matrix K (default: the sequence's intrinsics.txt)");
   cmd->add_option("--size", o.size, "image size WxH for --intrinsics (default: the first frame's)");
   cmd->add_option("--sensor", o.sensor,

@@ -1,0 +1,1 @@
+# the Python module: see python/README.md
