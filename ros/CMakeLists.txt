@@ -64,3 +64,16 @@ target_link_libraries(facet_rosio PRIVATE facet_tracker facet_rosbag_reader face
 set_target_properties(facet_rosio PROPERTIES INSTALL_RPATH "$ORIGIN")
 install(TARGETS facet_rosio LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 
+
+# The node: its ROS 1 layer (node.cpp, C++17) over facet_node_core (C++20: the tracker behind a
+# queue and a worker thread, the replies of its services), which it sees through node_core.hpp.
+add_library(facet_node_core STATIC node_core.cpp view_worker.cpp)
+set_target_properties(facet_node_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
+target_include_directories(facet_node_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} PRIVATE ${PROJECT_SOURCE_DIR}/src)
+target_link_libraries(facet_node_core PRIVATE facet_rosio facet_tracker facet_nbv facet_warnings fmt::fmt
+  nlohmann_json::nlohmann_json)
+add_executable(facet_node node.cpp)
+set_target_properties(facet_node PROPERTIES CXX_STANDARD 17 RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin
+  INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
+target_link_libraries(facet_node PRIVATE facet_node_core PkgConfig::FACET_ROSCPP facet_warnings fmt::fmt)
+install(TARGETS facet_node RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

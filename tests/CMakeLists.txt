@@ -389,3 +389,14 @@ if(FACET_HAVE_ROS)
   set_tests_properties(bag_track_equals_folder PROPERTIES PASS_REGULAR_EXPRESSION "checks: all passed"
     FAIL_REGULAR_EXPRESSION "FAIL:" ENVIRONMENT FACET_VK_VALIDATION=fatal TIMEOUT 300)
 endif()
+# facet_node (ros/node.cpp) against a local roscore: the same bag played with rosbag play --clock; the
+# node integrates every view and ends with facet track's world, and its last markers draw every face
+# (tests/ros/check_node.py). RUN_SERIAL: roscore, the node and rosbag play are three processes.
+if(FACET_HAVE_ROS)
+  add_test(NAME node_bag_play_ends_with_the_same_world
+    COMMAND ${FACET_DEBIAN_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/ros/check_node.py $<TARGET_FILE:facet_cli>
+            $<TARGET_FILE:facet_node> ${PROJECT_SOURCE_DIR}/data/real/apc_shelf
+            ${PROJECT_SOURCE_DIR}/calib/tracker_sr300.json ${CMAKE_CURRENT_BINARY_DIR}/node_bag_play)
+  set_tests_properties(node_bag_play_ends_with_the_same_world PROPERTIES PASS_REGULAR_EXPRESSION "checks: all passed"
+    FAIL_REGULAR_EXPRESSION "FAIL:" ENVIRONMENT FACET_VK_VALIDATION=fatal TIMEOUT 400 RUN_SERIAL TRUE)
+endif()
