@@ -168,6 +168,7 @@ add_test(NAME consumer_find_package
   COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/consumer
           "-DCONSUMER_FLAGS=$<$<BOOL:${FACET_SANITIZE}>:-fsanitize=address,undefined>"
           "-DEXPECT_OUTPUT=box has 6 faces, valid"
+          "-DPYTHON=$<$<BOOL:${FACET_HAVE_PYTHON}>:${FACET_DEBIAN_PYTHON3}>" "-DPYTHON_SITE=${FACET_PYTHON_INSTALL_DIR}"
           -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer_work -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.cmake)
 set_tests_properties(consumer_find_package PROPERTIES TIMEOUT 600)
 
@@ -399,4 +400,16 @@ if(FACET_HAVE_ROS)
             ${PROJECT_SOURCE_DIR}/calib/tracker_sr300.json ${CMAKE_CURRENT_BINARY_DIR}/node_bag_play)
   set_tests_properties(node_bag_play_ends_with_the_same_world PROPERTIES PASS_REGULAR_EXPRESSION "checks: all passed"
     FAIL_REGULAR_EXPRESSION "FAIL:" ENVIRONMENT FACET_VK_VALIDATION=fatal TIMEOUT 400 RUN_SERIAL TRUE)
+endif()
+
+# The Python module (python/): its pytest suite against the module in the build tree (the APC shelf
+# sequence through facet.Tracker equals facet track's result; bad arrays; a failure mid-sequence; no
+# leak over 1,000 integrates; the GIL released; the stubs). Not in the sanitize build (FACET_PYTHON is
+# off there: an ASan-instrumented extension needs the sanitizer's runtime preloaded into an
+# uninstrumented python3, whose own allocations LeakSanitizer would then report).
+if(FACET_HAVE_PYTHON)
+  add_test(NAME python_pytest
+    COMMAND ${FACET_DEBIAN_PYTHON3} -m pytest -q -p no:cacheprovider ${PROJECT_SOURCE_DIR}/python/tests)
+  set_tests_properties(python_pytest PROPERTIES TIMEOUT 600 FAIL_REGULAR_EXPRESSION "[1-9][0-9]* (failed|error)"
+    ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;FACET_BIN=$<TARGET_FILE:facet_cli>;FACET_SOURCE_DIR=${PROJECT_SOURCE_DIR};FACET_VK_VALIDATION=fatal")
 endif()

@@ -29,7 +29,7 @@ void checkIntrinsics(const sensor::PinholeCamera& K, int width, int height, cons
 }
 
 template <typename T, typename ToMetres>
-OrganizedCloud fromDepth(const std::vector<T>& depth, int width, int height, const sensor::PinholeCamera& K,
+OrganizedCloud fromDepth(std::span<const T> depth, int width, int height, const sensor::PinholeCamera& K,
                          const DepthLimits& limits, ToMetres to_m, const char* what) {
   checkIntrinsics(K, width, height, what);
   const std::size_t n = static_cast<std::size_t>(width) * static_cast<std::size_t>(height);
@@ -95,7 +95,7 @@ std::size_t checkCloud(const OrganizedCloud& cloud, const DepthLimits& limits) {
   return valid;
 }
 
-OrganizedCloud cloudFromDepth(const std::vector<std::uint16_t>& depth, int width, int height,
+OrganizedCloud cloudFromDepth(std::span<const std::uint16_t> depth, int width, int height,
                               const sensor::PinholeCamera& K, double depth_scale_m, const DepthLimits& limits) {
   if (!(depth_scale_m > 0) || !std::isfinite(depth_scale_m)) {
     throw Error(fmt::format("depth_scale_m must be positive (metres per depth unit), got {}", depth_scale_m));
@@ -105,7 +105,7 @@ OrganizedCloud cloudFromDepth(const std::vector<std::uint16_t>& depth, int width
       [depth_scale_m](std::uint16_t d) { return static_cast<double>(d) * depth_scale_m; }, "depth image (16 bit)");
 }
 
-OrganizedCloud cloudFromDepth(const std::vector<float>& depth_m, int width, int height, const sensor::PinholeCamera& K,
+OrganizedCloud cloudFromDepth(std::span<const float> depth_m, int width, int height, const sensor::PinholeCamera& K,
                               const DepthLimits& limits) {
   return fromDepth(
       depth_m, width, height, K, limits, [](float d) { return static_cast<double>(d); }, "depth image (float, metres)");

@@ -57,42 +57,42 @@ brep::FaceInput workingSurfaceFromJson(const nlohmann::json& j, const std::strin
 
 }  // namespace
 
-static TrackerConfig readConfig(const std::filesystem::path& path);
-
 TrackerConfig TrackerConfig::fromFile(const std::filesystem::path& path) {
-  return core::asFileError([&] { return readConfig(path); });
+  return core::asFileError([&] {
+    try {
+      return fromJson(json::readFile(path), path.parent_path(), path.string());
+    } catch (const nlohmann::json::exception& e) {
+      throw Error(fmt::format("{}: {}", path.string(), e.what()), ErrorCode::kInvalidFile);
+    }
+  });
 }
 
-static TrackerConfig readConfig(const std::filesystem::path& path) {
-  const std::string ctx = path.string();
+TrackerConfig TrackerConfig::fromJson(const nlohmann::json& j, const std::filesystem::path& base_dir,
+                                      const std::string& ctx) {
   TrackerConfig c;
-  try {
-    const nlohmann::json j = json::readFile(path);
-    json::expectKeys(j,
-                     {"comment", "sensor", "change", "update", "reconstruction", "working_surface", "cpu_projector",
-                      "cpu_fallback", "recognize", "recognizer", "registration"},
-                     ctx);
-    if (auto it = j.find("sensor"); it != j.end()) {
-      if (!it->is_string()) throw Error(fmt::format("{}: 'sensor' must name a sensor file", ctx));
-      c.sensor = sensor::loadSensorConfig(path.parent_path() / it->get<std::string>());
-    }
-    if (auto it = j.find("change"); it != j.end()) c.change = change::paramsFromJson(*it, ctx + ": change");
-    if (auto it = j.find("update"); it != j.end()) c.update = update::paramsFromJson(*it, ctx + ": update");
-    if (auto it = j.find("reconstruction"); it != j.end()) {
-      c.reconstruction = recon::paramsFromJson(*it, ctx + ": reconstruction");
-    }
-    if (auto it = j.find("working_surface"); it != j.end())
-      c.working_surface = workingSurfaceFromJson(*it, ctx + ": working_surface");
-    const bool cpu = json::booleanOr(j, "cpu_projector", c.projector.backend == gpu::Backend::kCpu, ctx);
-    c.projector.backend = cpu ? gpu::Backend::kCpu : gpu::Backend::kVulkan;
-    c.projector.cpu_fallback = json::booleanOr(j, "cpu_fallback", c.projector.cpu_fallback, ctx);
-    c.recognize = json::booleanOr(j, "recognize", c.recognize, ctx);
-    if (auto it = j.find("recognizer"); it != j.end()) c.recognizer = recog::paramsFromJson(*it, ctx + ": recognizer");
-    if (auto it = j.find("registration"); it != j.end())
-      c.registration = registration::paramsFromJson(*it, ctx + ": registration");
-  } catch (const nlohmann::json::exception& e) {
-    throw Error(fmt::format("{}: {}", ctx, e.what()), ErrorCode::kInvalidFile);
+  if (!j.is_object()) throw Error(fmt::format("{}: a tracker configuration must be a JSON object", ctx));
+  json::expectKeys(j,
+                   {"comment", "sensor", "change", "update", "reconstruction", "working_surface", "cpu_projector",
+                    "cpu_fallback", "recognize", "recognizer", "registration"},
+                   ctx);
+  if (auto it = j.find("sensor"); it != j.end()) {
+    if (!it->is_string()) throw Error(fmt::format("{}: 'sensor' must name a sensor file", ctx));
+    c.sensor = sensor::loadSensorConfig(base_dir / it->get<std::string>());
   }
+  if (auto it = j.find("change"); it != j.end()) c.change = change::paramsFromJson(*it, ctx + ": change");
+  if (auto it = j.find("update"); it != j.end()) c.update = update::paramsFromJson(*it, ctx + ": update");
+  if (auto it = j.find("reconstruction"); it != j.end()) {
+    c.reconstruction = recon::paramsFromJson(*it, ctx + ": reconstruction");
+  }
+  if (auto it = j.find("working_surface"); it != j.end())
+    c.working_surface = workingSurfaceFromJson(*it, ctx + ": working_surface");
+  const bool cpu = json::booleanOr(j, "cpu_projector", c.projector.backend == gpu::Backend::kCpu, ctx);
+  c.projector.backend = cpu ? gpu::Backend::kCpu : gpu::Backend::kVulkan;
+  c.projector.cpu_fallback = json::booleanOr(j, "cpu_fallback", c.projector.cpu_fallback, ctx);
+  c.recognize = json::booleanOr(j, "recognize", c.recognize, ctx);
+  if (auto it = j.find("recognizer"); it != j.end()) c.recognizer = recog::paramsFromJson(*it, ctx + ": recognizer");
+  if (auto it = j.find("registration"); it != j.end())
+    c.registration = registration::paramsFromJson(*it, ctx + ": registration");
   return c;
 }
 

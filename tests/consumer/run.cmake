@@ -6,6 +6,17 @@ execute_process(COMMAND ${CMAKE_COMMAND} --install ${BUILD_DIR} --prefix ${WORK_
 if(rc)
   message(FATAL_ERROR "install failed: ${rc}")
 endif()
+# The Python package from the prefix (where the build has one): importable with the prefix's site
+# folder on PYTHONPATH, loading the prefix's libraries (its RPATH), and it integrates a view.
+if(PYTHON)
+  execute_process(COMMAND ${CMAKE_COMMAND} -E env PYTHONPATH=${WORK_DIR}/prefix/${PYTHON_SITE}
+                          ${PYTHON} ${CMAKE_CURRENT_LIST_DIR}/python_import.py ${WORK_DIR}/prefix
+                  RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+  message("${out}${err}")
+  if(rc OR NOT out MATCHES "python: ${WORK_DIR}/prefix/.*facet/__init__.py with [1-9][0-9]* facet libraries")
+    message(FATAL_ERROR "the installed Python package did not import from the prefix or integrate a view (${rc})")
+  endif()
+endif()
 # A sanitized facet needs a sanitized consumer (the runtime must come first).
 execute_process(COMMAND ${CMAKE_COMMAND} -S ${SOURCE_DIR} -B ${WORK_DIR}/build -DCMAKE_PREFIX_PATH=${WORK_DIR}/prefix
                 "-DCMAKE_CXX_FLAGS=${CONSUMER_FLAGS}" "-DCMAKE_EXE_LINKER_FLAGS=${CONSUMER_FLAGS}"

@@ -8,6 +8,7 @@
 #include <Eigen/Core>
 #include <cstdint>
 #include <optional>
+#include <span>
 #include <vector>
 
 namespace facet::recon {
@@ -44,10 +45,11 @@ std::size_t checkCloud(const OrganizedCloud& cloud, const DepthLimits& limits = 
 /// Cloud from a 16-bit depth image: z = depth[v * width + u] * depth_scale_m (0 = no measurement).
 /// Throws facet::Error when sizes disagree with the intrinsics, depth_scale_m is not positive or a
 /// depth lies beyond limits.depth_max_m.
-OrganizedCloud cloudFromDepth(const std::vector<std::uint16_t>& depth, int width, int height,
+/// The depth is read where it lies (a std::vector converts; so does a NumPy array's buffer).
+OrganizedCloud cloudFromDepth(std::span<const std::uint16_t> depth, int width, int height,
                               const sensor::PinholeCamera& K, double depth_scale_m, const DepthLimits& limits = {});
 /// Cloud from a float depth image in metres (0 or NaN = no measurement; negative depth is an error).
-OrganizedCloud cloudFromDepth(const std::vector<float>& depth_m, int width, int height, const sensor::PinholeCamera& K,
+OrganizedCloud cloudFromDepth(std::span<const float> depth_m, int width, int height, const sensor::PinholeCamera& K,
                               const DepthLimits& limits = {});
 
 /// The cloud's depth image: camera z per pixel (row-major, width × height), NaN where nothing was

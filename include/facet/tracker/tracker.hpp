@@ -61,6 +61,11 @@ struct TrackerConfig {
   /// mistyped field, a count out of range, a negative distance or time, a fraction outside [0, 1], or
   /// a working surface that does not build.
   static TrackerConfig fromFile(const std::filesystem::path& path);
+  /// The same document, already parsed (e.g. a Python dict): the sensor file's path is relative to
+  /// `base_dir`, and `context` begins every error's message. Throws facet::Error (kInvalidArgument,
+  /// or kInvalidFile for a sensor file that cannot be read) naming the field.
+  static TrackerConfig fromJson(const nlohmann::json& document, const std::filesystem::path& base_dir = ".",
+                                const std::string& context = "tracker configuration");
 
   /// The defaults for a recorded sequence (`facet track` without --config): a view the registration
   /// refuses cannot be taken again, and a robot's recorded poses are often off by centimetres and
