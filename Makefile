@@ -54,6 +54,8 @@ bench: build
 	@for b in build/$(PRESET)/bench/bench_*; do \
 	  echo "== $$b"; $$b --benchmark_format=console --benchmark_out=out/$$(basename $$b).json --benchmark_out_format=json; \
 	done
+	@if [ -d build/$(PRESET)/python/facet ]; then \
+	  PYTHONPATH=build/$(PRESET)/python /usr/bin/python3 bench/python_overhead.py --json out/python_overhead.json; fi
 
 # The 10,000-view soak (ctest label "long"); figures in build/release/soak_long.json.
 soak: build

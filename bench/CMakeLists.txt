@@ -76,3 +76,13 @@ facet_bench_smoke(bench_recon "recon/(facet|pcl)/table_752x480")
 facet_bench_smoke(bench_register "register/50$")
 facet_bench_smoke(bench_pipeline "BM_(Reconstruct|Classify)")
 facet_bench_smoke(bench_recog "recog/facet/single/" "recall>=0.9" "precision>=0.95")
+
+# The Python path's overhead per view over the C++ path on the APC shelf sequence (python_overhead.py;
+# make bench runs 5 passes): one pass here, to keep the script working.
+if(FACET_HAVE_PYTHON)
+  add_test(NAME bench_smoke_python_overhead
+    COMMAND ${FACET_DEBIAN_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/python_overhead.py --reps 1)
+  set_tests_properties(bench_smoke_python_overhead PROPERTIES LABELS bench TIMEOUT 300
+    PASS_REGULAR_EXPRESSION "python_overhead: 15 views.*overhead [0-9]+ us"
+    ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;FACET_VK_VALIDATION=fatal")
+endif()

@@ -219,6 +219,8 @@ FrameSource openSource(const TrackOptions& o) {
     s.seq = sequence::open(o.sequence);
     s.name = o.sequence;
     s.load = [](std::size_t, const sequence::View& view, const sensor::PinholeCamera& cam, double scale) {
+      // No camera yet (a PCD sequence without intrinsics): the cloud as it is, to estimate one from.
+      if (cam.width == 0 && !view.cloud.empty()) return recon::loadPcd(view.cloud);
       return sequence::loadCloud(view, cam, scale);
     };
     s.where = [](std::size_t, const sequence::View& view) {
