@@ -2,7 +2,7 @@
 """facet track --bag against facet track on the folder the bag was written from (tests/ros/write_bag.py):
 (a) depth as 16UC1 in the folder's own units, the poses only by tf interpolation: the same per-view result
     (the four sets, the deletions, the world's size; poses within 1e-6);
-(b) depth as 32FC1 metres (3 frames): float depth is another input (z rounded to float before the
+(b) depth as 32FC1 metres, and the same as an organized PointCloud2 (3 frames each): float depth is another input (z rounded to float before the
     back-projection moves a borderline pixel from one plane to another), so: every view integrated, no
     deletion on either side, the world's size within 10 %;
 (c) a bag whose camera frame has no transform, one whose last image has no flange sample after it (tf
@@ -73,6 +73,15 @@ elif abs(bag32[-1]["world_faces_after"] - folder3[-1]["world_faces_after"]) > 0.
     failures.append(f"32FC1 metres: world {bag32[-1]['world_faces_after']} faces, the folder's "
                     f"{folder3[-1]['world_faces_after']}")
 print(f"32FC1 metres: world {bag32[-1]['world_faces_after']} faces (folder {folder3[-1]['world_faces_after']})")
+
+cloud3 = track("bagcloud", "--bag", bag("apccloud", "--encoding", "cloud", "--frames", "3"), "--cloud-topic",
+               "/camera/depth/points")
+if len(cloud3) != 3 or any(v["deletions"] for v in cloud3):
+    failures.append(f"PointCloud2: {len(cloud3)} views, deletions {[v['deletions'] for v in cloud3]}")
+elif abs(cloud3[-1]["world_faces_after"] - folder3[-1]["world_faces_after"]) > 0.1 * folder3[-1]["world_faces_after"]:
+    failures.append(f"PointCloud2: world {cloud3[-1]['world_faces_after']} faces, the folder's "
+                    f"{folder3[-1]['world_faces_after']}")
+print(f"PointCloud2: world {cloud3[-1]['world_faces_after']} faces (folder {folder3[-1]['world_faces_after']})")
 
 refusals = {
     "no_camera_tf": (["--drop-camera-tf", "--frames", "2"],

@@ -21,7 +21,7 @@ import numpy as np
 import rosbag
 import rospy
 from geometry_msgs.msg import TransformStamped
-from sensor_msgs.msg import CameraInfo, Image
+from sensor_msgs.msg import CameraInfo, Image, PointCloud2, PointField
 from tf2_msgs.msg import TFMessage
 
 T0 = 100.0  # the first image's stamp, seconds
@@ -113,11 +113,28 @@ def transform(parent, child, T, stamp):
     return t
 
 
+def organized_cloud(depth, K, scale, t):
+    """The depth image back-projected (camera frame, metres, NaN where nothing was measured)."""
+    h, w = depth.shape
+    z = depth.astype(np.float64) * scale
+    u, v = np.meshgrid(np.arange(w), np.arange(h))
+    xyz = np.stack([(u - K[0, 2]) * z / K[0, 0], (v - K[1, 2]) * z / K[1, 1], z], axis=-1).astype("<f4")
+    xyz[depth == 0] = np.nan
+    msg = PointCloud2()
+    msg.header.stamp, msg.header.frame_id = rospy.Time.from_sec(t), "camera_optical"
+    msg.height, msg.width, msg.is_bigendian, msg.is_dense = h, w, 0, False
+    msg.fields = [PointField(name=n, offset=4 * i, datatype=PointField.FLOAT32, count=1) for i, n in enumerate("xyz")]
+    msg.point_step, msg.row_step = 12, 12 * w
+    msg.data = xyz.tobytes()
+    return msg
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("sequence")
     ap.add_argument("out")
-    ap.add_argument("--encoding", default="16UC1", choices=["16UC1", "32FC1"])
+    ap.add_argument("--encoding", default="16UC1", choices=["16UC1", "32FC1", "cloud"],
+                    help="cloud: organized sensor_msgs/PointCloud2 (x, y, z float32) on /camera/depth/points")
     ap.add_argument("--depth-scale", type=float, default=0.0001, help="metres per unit of the PNGs (for 32FC1)")
     ap.add_argument("--frames", type=int, default=0, help="only the first N frames")
     ap.add_argument("--drop-camera-tf", action="store_true", help="leave flange -> camera_optical out")
@@ -166,6 +183,10 @@ def main():
             info.distortion_model, info.D = "plumb_bob", [0.0] * 5
             info.K = [float(x) for x in K.reshape(-1)]
             info.P = [K[0, 0], 0, K[0, 2], 0, 0, K[1, 1], K[1, 2], 0, 0, 0, 1, 0]
+            if a.encoding == "cloud":
+                bag.write("/camera/depth/camera_info", info, rospy.Time.from_sec(t))
+                bag.write("/camera/depth/points", organized_cloud(depth, K, a.depth_scale, t), rospy.Time.from_sec(t))
+                continue
             img = Image()
             img.header.stamp, img.header.frame_id = rospy.Time.from_sec(t), "camera_optical"
             img.height, img.width = depth.shape
