@@ -18,7 +18,7 @@ DEBS = build-essential cmake pkg-config \
        libroscpp-dev librosbag-storage-dev libtf2-dev libtf2-ros-dev libsensor-msgs-dev libtf2-msgs-dev \
        libvisualization-msgs-dev libstd-srvs-dev python3-rosbag python3-rospy python3-rosmaster python3-rostest \
        python3-sensor-msgs python3-tf2-msgs python3-visualization-msgs python3-std-msgs python3-geometry-msgs \
-       python3-rostopic python3-std-srvs
+       python3-rostopic python3-std-srvs python3-roslaunch
 
 .PHONY: deps configure build demo test bench soak fuzz format clean
 

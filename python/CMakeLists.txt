@@ -22,7 +22,10 @@ set(FACET_HAVE_PYTHON ON PARENT_SCOPE)
 message(STATUS "facet: the Python module for ${FACET_DEBIAN_PYTHON3} (pybind11 ${pybind11_VERSION})")
 
 set(package_dir ${PROJECT_BINARY_DIR}/python/facet)
-pybind11_add_module(facet_python MODULE module.cpp convert.cpp bind_brep.cpp bind_tracker.cpp bind_tools.cpp)
+# NO_EXTRAS: no link-time optimisation (it doubles the link on 2 cores for nothing measurable: the
+# module's work is in facet's libraries); the symbols stay hidden but the module's init.
+pybind11_add_module(facet_python MODULE NO_EXTRAS module.cpp convert.cpp bind_brep.cpp bind_tracker.cpp bind_tools.cpp)
+set_target_properties(facet_python PROPERTIES CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
 target_link_libraries(facet_python PRIVATE facet::facet facet_warnings fmt::fmt nlohmann_json::nlohmann_json)
 target_include_directories(facet_python PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 

@@ -9,8 +9,8 @@
 #include "facet/brep/database.hpp"
 #include "facet/core/error.hpp"
 #include "facet/recog/recognizer.hpp"
-#include "facet/recon/io.hpp"
 #include "facet/tracker/tracker.hpp"
+#include "facet/tracker/working_surface.hpp"
 
 namespace facet::python {
 namespace {
@@ -36,14 +36,7 @@ std::unique_ptr<Tracker> makeTracker(const py::object& config, const py::object&
     c.sensor.camera =
         sensor::StereoCamera::rectified(camera.cast<sensor::PinholeCamera>(), c.sensor.camera.baseline_m());
   }
-  if (!table.is_none()) {
-    const recon::TableConfig t = recon::loadTableConfig(pathFrom(table, "table"));
-    brep::FaceInput surface;
-    surface.working_surface = true;
-    surface.outer = t.extent_world;
-    surface.plane = t.plane_world;
-    c.working_surface = surface;
-  }
+  if (!table.is_none()) c.working_surface = workingSurfaceFromFile(pathFrom(table, "table"));
   if (!cpu.is_none()) c.projector.backend = cpu.cast<bool>() ? gpu::Backend::kCpu : gpu::Backend::kVulkan;
   brep::ObjectDatabase database;
   if (!objects.is_none()) database = brep::ObjectDatabase::load(pathFrom(objects, "objects"));

@@ -19,14 +19,6 @@ std::string defaultInfoTopic(const std::string& image_topic) {
   return (slash == std::string::npos ? std::string() : image_topic.substr(0, slash)) + "/camera_info";
 }
 
-Eigen::Isometry3d toIsometry(const plain::Matrix4& m) {
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  for (int r = 0; r < 3; ++r) {
-    for (int c = 0; c < 4; ++c) T.matrix()(r, c) = m[static_cast<std::size_t>(4 * r + c)];
-  }
-  return T;
-}
-
 }  // namespace
 
 struct BagSequence::Impl {
@@ -87,7 +79,8 @@ BagSequence BagSequence::openBag(const std::filesystem::path& path, const BagOpt
         throw e.withContext(fmt::format("{}: {} at t = {:.6f} s", path.string(), b.topic, m.stamp_s));
       }
     }
-    b.views.push_back(BagView{fmt::format("frame-{:06d}", k), m.stamp_s, m.frame_id, toIsometry(m.T_world_cam)});
+    b.views.push_back(
+        BagView{fmt::format("frame-{:06d}", k), m.stamp_s, m.frame_id, isometryFromMatrix(m.T_world_cam)});
   }
   return s;
 }

@@ -16,6 +16,8 @@
 #include <map>
 #include <stdexcept>
 
+#include "ros1_messages.hpp"
+
 namespace facet::rosio {
 namespace {
 
@@ -229,37 +231,11 @@ const std::optional<plain::CameraInfo>& BagReader::cameraInfo() const { return i
 const std::string& BagReader::worldFrame() const { return impl_->world_frame; }
 
 plain::Image BagReader::image(std::size_t k) const {
-  const auto msg = impl_->instances.at(k).instantiate<sensor_msgs::Image>();
-  plain::Image out;
-  out.encoding = msg->encoding;
-  out.width = msg->width;
-  out.height = msg->height;
-  out.step = msg->step;
-  out.big_endian = msg->is_bigendian != 0;
-  out.data = std::move(msg->data);
-  out.stamp_s = msg->header.stamp.toSec();
-  out.frame_id = msg->header.frame_id;
-  return out;
+  return toPlain(std::move(*impl_->instances.at(k).instantiate<sensor_msgs::Image>()));
 }
 
 plain::Cloud BagReader::cloud(std::size_t k) const {
-  const auto msg = impl_->instances.at(k).instantiate<sensor_msgs::PointCloud2>();
-  plain::Cloud out;
-  out.width = msg->width;
-  out.height = msg->height;
-  out.point_step = msg->point_step;
-  out.row_step = msg->row_step;
-  out.big_endian = msg->is_bigendian != 0;
-  for (const auto& f : msg->fields) {
-    if (f.datatype != sensor_msgs::PointField::FLOAT32) continue;
-    if (f.name == "x") out.x_offset = static_cast<int>(f.offset);
-    if (f.name == "y") out.y_offset = static_cast<int>(f.offset);
-    if (f.name == "z") out.z_offset = static_cast<int>(f.offset);
-  }
-  out.data = std::move(msg->data);
-  out.stamp_s = msg->header.stamp.toSec();
-  out.frame_id = msg->header.frame_id;
-  return out;
+  return toPlain(std::move(*impl_->instances.at(k).instantiate<sensor_msgs::PointCloud2>()));
 }
 
 }  // namespace facet::rosio

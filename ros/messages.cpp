@@ -120,6 +120,14 @@ recon::OrganizedCloud cloudFromPointCloud(const plain::Cloud& cloud) {
   return out;
 }
 
+Eigen::Isometry3d isometryFromMatrix(const plain::Matrix4& m) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 4; ++c) T.matrix()(r, c) = m[static_cast<std::size_t>(4 * r + c)];
+  }
+  return T;
+}
+
 std::vector<plain::FaceMarker> faceMarkers(const brep::BRep& world, const ViewReport& last_view) {
   const auto in = [](const std::vector<brep::FaceId>& set, brep::FaceId f) {
     return std::find(set.begin(), set.end(), f) != set.end();

@@ -10,6 +10,7 @@
 #include <facet/sensor/camera.hpp>
 #include <facet/tracker/tracker.hpp>
 
+#include <Eigen/Geometry>
 #include <array>
 #include <vector>
 
@@ -35,6 +36,9 @@ sensor::PinholeCamera cameraFromInfo(const std::array<double, 9>& K, std::uint32
 /// The cloud (camera frame, metres; NaN where nothing was measured). Throws facet::Error for an
 /// unorganized cloud (height 1), missing x/y/z FLOAT32 fields or a buffer shorter than its size.
 recon::OrganizedCloud cloudFromPointCloud(const plain::Cloud& cloud);
+
+/// A row-major 4 × 4 matrix (a tf lookup's) as a pose.
+Eigen::Isometry3d isometryFromMatrix(const plain::Matrix4& m);
 
 /// The world's faces for RViz (world frame), each coloured by what the last view decided of it:
 /// validated green, added (inserted) blue, occluded grey, the working surface pale, any other face

@@ -41,6 +41,7 @@
 
 #include "node_core.hpp"
 #include "plain.hpp"
+#include "ros1_messages.hpp"
 
 namespace facet::rosio {
 namespace {
@@ -106,40 +107,6 @@ plain::Matrix4 toMatrix(const geometry_msgs::Transform& t) {
           1};
 }
 
-plain::Image toPlain(const sensor_msgs::Image& msg) {
-  plain::Image image;
-  image.encoding = msg.encoding;
-  image.width = msg.width;
-  image.height = msg.height;
-  image.step = msg.step;
-  image.big_endian = msg.is_bigendian != 0;
-  image.data = msg.data;
-  image.stamp_s = msg.header.stamp.toSec();
-  image.frame_id = msg.header.frame_id;
-  return image;
-}
-
-// x, y, z as FLOAT32 (-1 where missing or of another type).
-plain::Cloud toPlain(const sensor_msgs::PointCloud2& msg) {
-  plain::Cloud c;
-  c.width = msg.width;
-  c.height = msg.height;
-  c.point_step = msg.point_step;
-  c.row_step = msg.row_step;
-  c.big_endian = msg.is_bigendian != 0;
-  for (const auto& f : msg.fields) {
-    if (f.datatype != sensor_msgs::PointField::FLOAT32) continue;
-    const int offset = static_cast<int>(f.offset);
-    if (f.name == "x") c.x_offset = offset;
-    if (f.name == "y") c.y_offset = offset;
-    if (f.name == "z") c.z_offset = offset;
-  }
-  c.data = msg.data;
-  c.stamp_s = msg.header.stamp.toSec();
-  c.frame_id = msg.header.frame_id;
-  return c;
-}
-
 // A DELETEALL marker, then one TRIANGLE_LIST marker per world face (ns "faces", id = face ID).
 visualization_msgs::MarkerArray markerArray(const std::vector<plain::FaceMarker>& faces, const std::string& frame,
                                             const ros::Time& stamp) {
@@ -175,6 +142,18 @@ visualization_msgs::MarkerArray markerArray(const std::vector<plain::FaceMarker>
     array.markers.push_back(std::move(m));
   }
   return array;
+}
+
+std::string statePath() {
+  std::string path;
+  ros::param::get("~state", path);
+  return path;
+}
+
+bool reply(const ServiceResult& r, std_srvs::Trigger::Response& res) {
+  res.success = r.success;
+  res.message = r.message;
+  return true;
 }
 
 class RosNode {
@@ -293,28 +272,15 @@ void RosNode::onCloud(const sensor_msgs::PointCloud2::ConstPtr& msg) {
 
 // ~state is read at each call, so `rosparam set` changes it.
 bool RosNode::onSave(std_srvs::Trigger::Request& /*req*/, std_srvs::Trigger::Response& res) {
-  std::string path;
-  ros::param::get("~state", path);
-  const ServiceResult r = core_->saveState(path);
-  res.success = r.success;
-  res.message = r.message;
-  return true;
+  return reply(core_->saveState(statePath()), res);
 }
 
 bool RosNode::onLoad(std_srvs::Trigger::Request& /*req*/, std_srvs::Trigger::Response& res) {
-  std::string path;
-  ros::param::get("~state", path);
-  const ServiceResult r = core_->loadState(path);
-  res.success = r.success;
-  res.message = r.message;
-  return true;
+  return reply(core_->loadState(statePath()), res);
 }
 
 bool RosNode::onNextView(std_srvs::Trigger::Request& /*req*/, std_srvs::Trigger::Response& res) {
-  const ServiceResult r = core_->nextView();
-  res.success = r.success;
-  res.message = r.message;
-  return true;
+  return reply(core_->nextView(), res);
 }
 
 int runNode() {

@@ -22,6 +22,7 @@
 #include "facet/robot/reach.hpp"
 #include "facet/sensor/camera.hpp"
 #include "facet/tracker/tracker.hpp"
+#include "facet/tracker/working_surface.hpp"
 #include "messages.hpp"
 #include "view_worker.hpp"
 
@@ -44,40 +45,6 @@ void checkParams(const NodeParams& p) {
   if (p.world_frame.empty()) throw Error("~world_frame: must not be empty");
 }
 
-// A table JSON (recon::loadTableConfig) as the working surface.
-brep::FaceInput tableFromFile(const std::string& path) {
-  const recon::TableConfig t = recon::loadTableConfig(path);
-  brep::FaceInput table;
-  table.working_surface = true;
-  table.outer = t.extent_world;
-  table.plane = t.plane_world;
-  return table;
-}
-
-// ~table auto: the largest face of the first view whose normal is within 10 deg of world up.
-brep::FaceInput autoTable(const recon::OrganizedCloud& cloud, const Eigen::Isometry3d& T_world_cam,
-                          const TrackerConfig& config, const std::string& label) {
-  const recon::ReconstructResult r = recon::reconstruct(cloud, config.reconstruction, std::nullopt, T_world_cam);
-  const brep::Face* best = nullptr;
-  for (const auto& f : r.brep.faces()) {
-    if (std::abs(f.plane.normal.z()) < std::cos(10.0 * std::numbers::pi / 180.0)) continue;
-    if (best == nullptr || f.area_m2 > best->area_m2) best = &f;
-  }
-  if (best == nullptr) {
-    throw Error(
-        fmt::format("~table auto: the first view ({}) shows no horizontal plane (normal within 10 deg of "
-                    "world z); set ~table to a table file",
-                    label));
-  }
-  brep::FaceInput table;
-  table.working_surface = true;
-  table.outer = r.brep.loopPoints(best->outer);
-  brep::Plane plane = best->plane;
-  if (plane.normal.z() < 0) plane = {-plane.normal, -plane.offset_m};
-  table.plane = plane;
-  return table;
-}
-
 // The configuration from the parameters: ~config (or a recorded sequence's defaults), ~sensor (its
 // limits and baseline; the camera comes from camera info), ~cpu, a ~table file.
 TrackerConfig trackerConfig(const NodeParams& p) {
@@ -86,19 +53,11 @@ TrackerConfig trackerConfig(const NodeParams& p) {
     config = p.config.empty() ? TrackerConfig::forRecordedSequence() : TrackerConfig::fromFile(p.config);
     if (!p.sensor.empty()) config.sensor = sensor::loadSensorConfig(p.sensor);
     if (p.cpu) config.projector.backend = gpu::Backend::kCpu;
-    if (!p.table.empty() && p.table != "auto") config.working_surface = tableFromFile(p.table);
+    if (!p.table.empty() && p.table != "auto") config.working_surface = workingSurfaceFromFile(p.table);
   } catch (const Error& e) {
     throw e.withContext("facet_node parameters");
   }
   return config;
-}
-
-Eigen::Isometry3d toIsometry(const plain::Matrix4& m) {
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  for (int r = 0; r < 3; ++r) {
-    for (int c = 0; c < 4; ++c) T.matrix()(r, c) = m[static_cast<std::size_t>(4 * r + c)];
-  }
-  return T;
 }
 
 // The ROS layer's lookup, its failure (std::runtime_error from tf) as a facet::Error naming the view.
@@ -112,7 +71,7 @@ Eigen::Isometry3d poseOf(const PoseLookup& lookup, const std::string& label) {
   } catch (const std::exception& e) {
     throw Error(fmt::format("view {}: {}", label, e.what()));
   }
-  return toIsometry(m);
+  return isometryFromMatrix(m);
 }
 
 // The nextView answer: the chosen candidate (nulls when every candidate is excluded).
@@ -241,7 +200,13 @@ std::shared_ptr<ViewWorker> NodeCore::Impl::ensureWorker(const recon::OrganizedC
   TrackerConfig c = config;
   c.sensor.camera = sensor::StereoCamera::rectified(*camera, c.sensor.camera.baseline_m());
   if (camera_estimated) c.sensor.limits.stereo_check = false;
-  if (params.table == "auto") c.working_surface = autoTable(cloud, poseOf(pose, label), c, label);
+  if (params.table == "auto") {
+    try {
+      c.working_surface = workingSurfaceFromView(cloud, poseOf(pose, label), c.reconstruction, label);
+    } catch (const Error& e) {
+      throw e.withContext("~table auto");
+    }
+  }
   worker = std::make_shared<ViewWorker>(std::move(c), database, static_cast<std::size_t>(params.queue_size),
                                         [this](const ViewOutcome& o) { onOutcome(o); });
   const std::string projector = worker->with([](const SceneTracker& t) { return t.projectorName(); });

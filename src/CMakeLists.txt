@@ -72,7 +72,8 @@ set(FACET_REGISTRATION_SOURCES
   registration/json.cpp)
 set(FACET_TRACKER_SOURCES
   tracker/tracker.cpp
-  tracker/sequence.cpp)
+  tracker/sequence.cpp
+  tracker/working_surface.cpp)
 set(FACET_SIM_SOURCES     # sim
   sim/objects.cpp
   sim/scene.cpp

@@ -257,6 +257,10 @@ facet_add_expect_test(cli_update_intrinsics_needs_size EXIT 1 OUTPUT "update: --
 # defaults), one line per view, nothing deleted or refused in 15 views, and the report's path.
 facet_add_expect_test(cli_track EXIT 0 OUTPUT "\\[15/15\\] frame-000014: C [0-9]+ faces.*15 views: 0 deleted in all, 0 refused.*median per view.*report: .*report.html"
   COMMAND facet_cli track ${PROJECT_SOURCE_DIR}/data/real/apc_shelf --depth-scale 0.0001 --out ${CMAKE_CURRENT_BINARY_DIR}/cli_track)
+facet_add_expect_test(cli_track_table_auto EXIT 0
+  OUTPUT "table auto: the largest horizontal plane of frame-000000, n = \\(0.0[0-9]+, -0.0[0-9]+, 0.99[0-9]\\).*2 views: 0 deleted"
+  COMMAND facet_cli track ${PROJECT_SOURCE_DIR}/data/real/apc_shelf --depth-scale 0.0001 --table auto --frames 0:2
+          --out ${CMAKE_CURRENT_BINARY_DIR}/cli_track_table_auto ENV FACET_VK_VALIDATION=fatal)
 facet_add_expect_test(cli_track_needs_depth_scale EXIT 1 OUTPUT "depth images need --depth-scale"
   COMMAND facet_cli track ${PROJECT_SOURCE_DIR}/data/real/apc_shelf --out ${CMAKE_CURRENT_BINARY_DIR}/cli_track_never)
 

@@ -27,6 +27,7 @@
 #include "facet/recon/io.hpp"
 #include "facet/tracker/sequence.hpp"
 #include "facet/tracker/tracker.hpp"
+#include "facet/tracker/working_surface.hpp"
 #ifdef FACET_HAVE_ROSBAG
 #include "bag.hpp"
 #endif
@@ -69,38 +70,6 @@ std::pair<std::size_t, std::size_t> frameRange(const std::string& text, std::siz
   const std::size_t a = number(text.substr(0, colon), 0), b = std::min(number(text.substr(colon + 1), n), n);
   if (a >= b) throw Error(fmt::format("--frames '{}': no frame in [{}, {}) of the sequence's {}", text, a, b, n));
   return {a, b};
-}
-
-// The largest face of the first view whose normal is within 10° of world up: the working surface.
-brep::FaceInput autoTable(const recon::OrganizedCloud& cloud, const sequence::View& view, const TrackerConfig& config) {
-  const recon::ReconstructResult r = recon::reconstruct(cloud, config.reconstruction, std::nullopt, view.T_world_cam);
-  const brep::Face* best = nullptr;
-  for (const auto& f : r.brep.faces()) {
-    if (std::abs(f.plane.normal.z()) < std::cos(10.0 * std::numbers::pi / 180.0)) continue;
-    if (best == nullptr || f.area_m2 > best->area_m2) best = &f;
-  }
-  if (best == nullptr) {
-    throw Error(
-        fmt::format("--table auto: the first view ({}) shows no horizontal plane (normal within 10 deg of world z); "
-                    "give --table FILE",
-                    view.name));
-  }
-  brep::FaceInput table;
-  table.working_surface = true;
-  table.outer = r.brep.loopPoints(best->outer);
-  brep::Plane plane = best->plane;
-  if (plane.normal.z() < 0) plane = {-plane.normal, -plane.offset_m};
-  table.plane = plane;
-  return table;
-}
-
-brep::FaceInput tableFromFile(const std::string& path) {
-  const recon::TableConfig t = recon::loadTableConfig(path);
-  brep::FaceInput table;
-  table.working_surface = true;
-  table.outer = t.extent_world;
-  table.plane = t.plane_world;
-  return table;
 }
 
 double median(std::vector<double> v) {
@@ -331,13 +300,18 @@ std::string setWorkingSurface(const TrackOptions& o, const FrameSource& source, 
   const sensor::PinholeCamera& cam = config.sensor.camera.left;
   std::string table_note = "none";
   if (o.table == "auto") {
-    config.working_surface = autoTable(source.load(first, first_view, cam, depth_scale), first_view, config);
+    try {
+      config.working_surface = workingSurfaceFromView(source.load(first, first_view, cam, depth_scale),
+                                                      first_view.T_world_cam, config.reconstruction, first_view.name);
+    } catch (const Error& e) {
+      throw e.withContext("--table auto");
+    }
     const brep::Plane& p = *config.working_surface->plane;
     table_note =
         fmt::format("auto: the largest horizontal plane of {}, n = ({:.3f}, {:.3f}, {:.3f}), {:.3f} m from the origin",
                     first_view.name, p.normal.x(), p.normal.y(), p.normal.z(), p.offset_m);
   } else if (!o.table.empty()) {
-    config.working_surface = tableFromFile(o.table);
+    config.working_surface = workingSurfaceFromFile(o.table);
     table_note = o.table;
   }
   return table_note;

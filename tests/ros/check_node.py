@@ -4,7 +4,8 @@ ROS_HOME): the bag written from the APC shelf sequence (write_bag.py) is played 
 integrates every view (~queue_size large enough that none is dropped, ~exit_after_views = the bag's
 images), writes its final world, and must end with the world `facet track` builds from the folder, face
 for face; the last MarkerArray it published must hold one TRIANGLE_LIST per world face. The save_state
-service is called once on the way (a state file must appear).
+service is called once on the way (a state file must appear), and next_view (with ~robot_dir) must
+answer: this world has no working surface, so it must say that.
 usage: check_node.py FACET_BIN FACET_NODE_BIN SEQUENCE CONFIG WORKDIR"""
 import json
 import os
@@ -67,7 +68,8 @@ try:
     world_path = os.path.join(work, "node_world.json")
     state_path = os.path.join(work, "node.state.json")
     node = start([node_bin, f"_config:={os.path.abspath(config)}", "_depth_scale:=0.0001", "_queue_size:=100",
-                  f"_exit_after_views:={len(views)}", f"_final_world:={world_path}", f"_state:={state_path}"])
+                  f"_exit_after_views:={len(views)}", f"_final_world:={world_path}", f"_state:={state_path}",
+                  f"_robot_dir:={os.path.join(os.path.dirname(os.path.abspath(config)))}"])
     rospy.init_node("facet_check", anonymous=True, disable_signals=True)
     got = {"markers": None, "reports": []}
     rospy.Subscriber("/facet_node/world_markers", MarkerArray, lambda m: got.__setitem__("markers", m))
@@ -84,6 +86,17 @@ try:
     saved = rospy.ServiceProxy("/facet_node/save_state", Trigger)()
     if not saved.success or not os.path.exists(state_path):
         failures.append(f"save_state: {saved.message}")
+    # next_view on this world: the shelf sequence has no working surface (no ~table), so the planner
+    # cannot place candidates; the service must say so, not fail or hang.
+    rospy.wait_for_service("/facet_node/next_view", timeout=10)
+    plan = rospy.ServiceProxy("/facet_node/next_view", Trigger)()
+    if plan.success:
+        answer = json.loads(plan.message)
+        if not {"label", "T_world_cam", "q_rad", "stop", "reason"} <= set(answer):
+            failures.append(f"next_view: {plan.message}")
+    elif "working surface" not in plan.message and "reach" not in plan.message:
+        failures.append(f"next_view failed without saying why: {plan.message!r}")
+    print(f"next_view: success {plan.success}: {plan.message[:160]}")
     try:
         node.wait(timeout=180)
     except subprocess.TimeoutExpired:
