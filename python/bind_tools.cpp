@@ -215,8 +215,8 @@ void bindTools(py::module_& m) {
   m.def("reconstruct", &reconstruct, py::arg("depth") = py::none(), py::arg("cloud") = py::none(), py::kw_only(),
         py::arg("camera"), py::arg("depth_scale") = 0.001, py::arg("params") = py::none(),
         py::arg("T_world_cam") = py::none());
-  m.def("classify", &classify, py::arg("world"), py::arg("current"), py::arg("T_world_cam"), py::kw_only(),
-        py::arg("camera") = py::none(), py::arg("sensor") = py::none(), py::arg("params") = py::none(),
+  m.def("classify", &classify, py::arg("world"), py::arg("current"), py::arg("T_world_cam"),
+        py::arg("camera") = py::none(), py::kw_only(), py::arg("sensor") = py::none(), py::arg("params") = py::none(),
         py::arg("depth") = py::none(), py::arg("depth_scale") = 0.001, py::arg("projector") = py::none());
   m.def(
       "load_depth_png",

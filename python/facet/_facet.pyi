@@ -168,7 +168,7 @@ class Planner:
 def reconstruct(depth: Optional[npt.NDArray[Any]] = None, cloud: Optional[npt.NDArray[np.float32]] = None, *,
                 camera: Camera, depth_scale: float = 0.001, params: Optional[Dict[str, Any]] = None,
                 T_world_cam: Optional[Pose] = None) -> Tuple[BRep, Dict[str, Any]]: ...
-def classify(world: BRep, current: BRep, T_world_cam: Pose, *, camera: Optional[Camera] = None,
+def classify(world: BRep, current: BRep, T_world_cam: Pose, camera: Optional[Camera] = None, *,
              sensor: Optional[PathLike] = None, params: Optional[Dict[str, Any]] = None,
              depth: Optional[npt.NDArray[Any]] = None, depth_scale: float = 0.001,
              projector: Optional[Projector] = None) -> Dict[str, Any]: ...

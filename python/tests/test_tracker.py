@@ -31,6 +31,22 @@ def test_apc_sequence_equals_facet_track(tmp_path, facet_bin, apc_frames, apc_ca
     assert json.loads(tracker.world.to_json()) == json.loads((out / "world.json").read_text())
 
 
+def test_a_cloud_array_integrates_as_the_depth_does(apc_frames, apc_camera):
+    depth, T = apc_frames[0]
+    c = apc_camera
+    z = depth.astype(np.float64) * 0.0001
+    u, v = np.meshgrid(np.arange(c.width), np.arange(c.height))
+    cloud = np.stack([(u - c.cx) * z / c.fx, (v - c.cy) * z / c.fy, z], axis=-1).astype(np.float32)
+    cloud[depth == 0] = np.nan
+    from_cloud, from_depth = apc_tracker(apc_camera), apc_tracker(apc_camera)
+    rc = from_cloud.integrate(cloud=cloud, T_world_cam=T)
+    rd = from_depth.integrate(depth=depth, T_world_cam=T, depth_scale=0.0001)
+    # The same measurement in float32 either way (the depth path rounds each point once, the cloud was
+    # rounded by NumPy): the same view, to within a face.
+    assert abs(rc.current_faces - rd.current_faces) <= 1 and abs(len(rc.added) - len(rd.added)) <= 1
+    assert from_cloud.world.validate() == [] and abs(rc.coverage - rd.coverage) < 0.01
+
+
 def test_bad_arrays_raise_and_leave_the_world_as_it_was(apc_frames, apc_camera):
     tracker = apc_tracker(apc_camera)
     depth, T = apc_frames[0]
