@@ -106,7 +106,7 @@ void bindViewReport(py::module_& m) {
       .def_property_readonly("registration", [](const ViewReport& r) { return fromJson(r.registration.toJson()); })
       .def_property_readonly("T_world_cam_integrated",
                              [](const ViewReport& r) { return poseToArray(r.registration.T_world_cam); })
-      .def_property_readonly("timings_ms", [](const ViewReport& r) { return fromJson(r.toJson().at("timings_ms")); })
+      .def_property_readonly("timings_ms", [](const ViewReport& r) { return fromJson(r.timings.toJson()); })
       .def_readonly("world_faces", &ViewReport::world_faces)
       .def_readonly("current_faces", &ViewReport::current_faces)
       .def_readonly("coverage", &ViewReport::coverage)

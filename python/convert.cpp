@@ -8,6 +8,7 @@
 #include <span>
 
 #include "facet/core/error.hpp"
+#include "facet/sensor/camera.hpp"
 
 namespace facet::python {
 
@@ -67,27 +68,14 @@ py::object fromJson(const nlohmann::json& value) {
 
 Eigen::Isometry3d poseFromArray(py::handle array, const std::string& what) {
   if (array.is_none()) throw Error(fmt::format("{}: a 4 x 4 pose is required", what));
-  py::array_t<double, py::array::c_style | py::array::forcecast> a;
-  try {
-    a = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(array);
-  } catch (const py::error_already_set&) {}
+  const auto a = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(array);  // empty if not
   if (!a || a.ndim() != 2 || a.shape(0) != 4 || a.shape(1) != 4) {
     throw Error(fmt::format("{}: expected a 4 x 4 array of numbers", what));
   }
-  Eigen::Matrix4d M;
-  for (int r = 0; r < 4; ++r) {
-    for (int c = 0; c < 4; ++c) M(r, c) = a.at(r, c);
-  }
-  if (!M.allFinite()) throw Error(fmt::format("{}: not finite (NaN or infinity)", what));
-  if (!M.row(3).isApprox(Eigen::RowVector4d(0, 0, 0, 1), 1e-12)) {
-    throw Error(fmt::format("{}: the last row is not 0 0 0 1", what));
-  }
-  const Eigen::Matrix3d R = M.topLeftCorner<3, 3>();
-  if (!(R.transpose() * R).isApprox(Eigen::Matrix3d::Identity(), 1e-6) || R.determinant() < 0) {
-    throw Error(fmt::format("{}: the rotation is not orthonormal and right-handed (not a rigid transform)", what));
-  }
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.matrix() = M;
+  T.matrix() = Eigen::Map<const Eigen::Matrix<double, 4, 4, Eigen::RowMajor>>(a.data());
+  if (!T.matrix().allFinite()) throw Error(fmt::format("{}: not finite (NaN or infinity)", what));
+  sensor::checkRigid(T, what.c_str());
   return T;
 }
 

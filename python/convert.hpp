@@ -23,8 +23,7 @@ nlohmann::json toJson(py::handle value, const std::string& what);
 /// JSON as the same Python values (dict, list, str, int, float, bool, None).
 py::object fromJson(const nlohmann::json& value);
 
-/// A 4 × 4 rigid transform (any real dtype): finite, last row 0 0 0 1, its rotation orthonormal
-/// within 1e-6 and right-handed.
+/// A 4 × 4 rigid transform (any real dtype): finite, then sensor::checkRigid.
 Eigen::Isometry3d poseFromArray(py::handle array, const std::string& what);
 py::array_t<double> poseToArray(const Eigen::Isometry3d& T);
 py::array_t<double> vectorToArray(const Eigen::VectorXd& v);

@@ -1,6 +1,6 @@
 # The ROS 1 adapters, outside the library's module chain (nothing in src/ or include/ includes ROS):
-# facet_rosio (ROS-free message contents, and the bag reader on rosbag_storage + tf2) that `facet
-# track --bag` links, and the node facet_node (roscpp, tf2_ros). Built when FACET_ROS is ON, or AUTO
+# facet_rosio (the messages' contents as facet's types, and the bag as a sequence over the C++17
+# reader on rosbag_storage + tf2) that `facet track --bag` links, and the node facet_node (roscpp, tf2_ros). Built when FACET_ROS is ON, or AUTO
 # and Debian's ROS 1 packages are there.
 set(FACET_HAVE_ROS OFF PARENT_SCOPE)
 if(FACET_ROS STREQUAL "OFF")
@@ -10,6 +10,13 @@ set(_required "")
 if(FACET_ROS STREQUAL "ON")
   set(_required REQUIRED)
 endif()
+# A part of ROS 1 that is not there: the configure fails with FACET_ROS=ON, else ROS is left out.
+macro(facet_ros_missing what)
+  if(FACET_ROS STREQUAL "ON")
+    message(FATAL_ERROR "FACET_ROS=ON: ${what} is missing (make deps installs Debian's ROS 1 packages)")
+  endif()
+  set(FACET_ROSBAG_FOUND OFF)
+endmacro()
 # rosbag_storage's pkg-config file names a pluginlib.pc that Debian 12 does not ship, so the bag
 # reader's libraries are found one by one.
 set(FACET_ROSBAG_FOUND ON)
@@ -17,10 +24,7 @@ set(FACET_ROSBAG_LIBS)
 foreach(_lib rosbag_storage tf2 roscpp_serialization rostime cpp_common console_bridge)
   find_library(FACET_LIB_${_lib} ${_lib})
   if(NOT FACET_LIB_${_lib})
-    if(FACET_ROS STREQUAL "ON")
-      message(FATAL_ERROR "FACET_ROS=ON: lib${_lib} is missing (make deps installs Debian's ROS 1 packages)")
-    endif()
-    set(FACET_ROSBAG_FOUND OFF)
+    facet_ros_missing(lib${_lib})
   endif()
   list(APPEND FACET_ROSBAG_LIBS ${FACET_LIB_${_lib}})
 endforeach()
@@ -37,10 +41,7 @@ endforeach()
 foreach(_header sensor_msgs/Image.h visualization_msgs/MarkerArray.h std_srvs/Trigger.h tf2_msgs/TFMessage.h)
   find_file(_found_${_header} ${_header} PATHS /usr/include NO_CACHE)
   if(NOT _found_${_header})
-    if(FACET_ROS STREQUAL "ON")
-      message(FATAL_ERROR "FACET_ROS=ON: ${_header} is missing (make deps installs Debian's ROS message packages)")
-    endif()
-    set(FACET_ROSBAG_FOUND OFF)
+    facet_ros_missing(${_header})
   endif()
 endforeach()
 if(NOT FACET_ROSBAG_FOUND OR NOT FACET_ROSCPP_FOUND)

@@ -12,14 +12,7 @@
 #include "messages.hpp"
 
 namespace facet::rosio {
-namespace {
-
-std::string defaultInfoTopic(const std::string& image_topic) {
-  const auto slash = image_topic.rfind('/');
-  return (slash == std::string::npos ? std::string() : image_topic.substr(0, slash)) + "/camera_info";
-}
-
-}  // namespace
+namespace {}  // namespace
 
 struct BagSequence::Impl {
   std::filesystem::path path;
@@ -32,7 +25,7 @@ struct BagSequence::Impl {
   [[noreturn]] void refuse(const std::string& what) const {
     throw Error(fmt::format("{}: {}", path.string(), what), ErrorCode::kInvalidFile);
   }
-  recon::OrganizedCloud cloud(std::size_t k, const sensor::PinholeCamera& camera) const;
+  recon::OrganizedCloud cloud(std::size_t k, const sensor::PinholeCamera& camera, double depth_scale_m) const;
 };
 
 BagSequence::BagSequence() : impl_(std::make_unique<Impl>()) {}
@@ -52,7 +45,7 @@ BagSequence BagSequence::openBag(const std::filesystem::path& path, const BagOpt
   b.topic = options.cloud_topic.empty() ? options.depth_topic : options.cloud_topic;
   BagReaderOptions r{.topic = b.topic,
                      .clouds = !options.cloud_topic.empty(),
-                     .info_topic = options.info_topic.empty() ? defaultInfoTopic(b.topic) : options.info_topic,
+                     .info_topic = options.info_topic.empty() ? plain::infoTopicBeside(b.topic) : options.info_topic,
                      .world_frame = options.world_frame,
                      .camera_frame = options.camera_frame,
                      .max_tf_gap_s = options.max_tf_gap_s};
@@ -88,11 +81,13 @@ BagSequence BagSequence::openBag(const std::filesystem::path& path, const BagOpt
 const std::vector<BagView>& BagSequence::views() const { return impl_->views; }
 const std::optional<sensor::PinholeCamera>& BagSequence::camera() const { return impl_->camera; }
 
-recon::OrganizedCloud BagSequence::cloud(std::size_t k, const sensor::PinholeCamera& camera) const {
-  return core::asFileError([&] { return impl_->cloud(k, camera); });
+recon::OrganizedCloud BagSequence::cloud(std::size_t k, const sensor::PinholeCamera& camera,
+                                         double depth_scale_m) const {
+  return core::asFileError([&] { return impl_->cloud(k, camera, depth_scale_m); });
 }
 
-recon::OrganizedCloud BagSequence::Impl::cloud(std::size_t k, const sensor::PinholeCamera& cam) const {
+recon::OrganizedCloud BagSequence::Impl::cloud(std::size_t k, const sensor::PinholeCamera& cam,
+                                               double depth_scale_m) const {
   try {
     if (!options.cloud_topic.empty()) {
       recon::OrganizedCloud c = cloudFromPointCloud(reader->cloud(k));
@@ -101,7 +96,7 @@ recon::OrganizedCloud BagSequence::Impl::cloud(std::size_t k, const sensor::Pinh
       }
       return c;
     }
-    return cloudFromImage(reader->image(k), cam, options.depth_scale_m);
+    return cloudFromImage(reader->image(k), cam, depth_scale_m);
   } catch (const Error& e) {
     throw e.withContext(fmt::format("{}: {} at t = {:.6f} s", path.string(), topic, views.at(k).stamp_s));
   }

@@ -17,6 +17,10 @@
 
 namespace facet::rosio {
 
+/// Metres per unit of a 16-bit depth image in a ROS recording unless it says otherwise: millimetres
+/// (REP 118). A RealSense SR300's 0.1 mm units written as they are need 0.0001.
+inline constexpr double kRep118DepthScale_m = 0.001;
+
 struct BagOptions {
   /// sensor_msgs/Image depth topic (REP 118: 16UC1 millimetres or 32FC1 metres).
   std::string depth_topic = "/camera/depth/image_rect_raw";
@@ -29,9 +33,6 @@ struct BagOptions {
   std::string world_frame;
   /// The camera's optical frame (REP 103: z forward, x right, y down); empty = each image's frame_id.
   std::string camera_frame;
-  /// Metres per unit of a 16-bit depth image: 0.001 (millimetres, REP 118) unless the recording says
-  /// otherwise (e.g. 0.0001 for a RealSense SR300's 0.1 mm units written as they are).
-  double depth_scale_m = 0.001;
   /// On every moving link between the world and the camera, a /tf sample must lie within this of the
   /// image's stamp (and samples on both sides of it: tf never extrapolates), else the transform is
   /// "too old" and the bag is refused.
@@ -66,7 +67,8 @@ class BagSequence {
   /// PointCloud2 checked to have its size unless `camera` is default-constructed).
   /// Throws facet::Error (kInvalidFile) naming the topic and the stamp for an image it cannot read
   /// (an unknown encoding, a size other than the camera's).
-  recon::OrganizedCloud cloud(std::size_t k, const sensor::PinholeCamera& camera) const;
+  /// `depth_scale_m`: metres per unit of a 16-bit image (REP 118's millimetres: kRep118DepthScale_m).
+  recon::OrganizedCloud cloud(std::size_t k, const sensor::PinholeCamera& camera, double depth_scale_m) const;
   /// "<bag> (depth <topic>, <n> images, world frame <w>)", for a report.
   std::string describe() const;
 

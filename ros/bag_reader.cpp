@@ -25,11 +25,6 @@ namespace {
 
 std::string stampText(double t) { return fmt::format("t = {:.6f} s", t); }
 
-std::string stripFrame(std::string frame) {
-  if (!frame.empty() && frame.front() == '/') frame.erase(0, 1);
-  return frame;
-}
-
 // The bag's tf: tf2's buffer (which interpolates), and which frame hangs from which with the stamps
 // of its samples, to say what is missing or too old in words tf2 does not have.
 struct TfGraph {
@@ -71,8 +66,8 @@ TfGraph readTf(const rosbag::Bag& bag, double duration_s) {
                          stampText(m.getTime().toSec()), m.getDataType()));
     }
     for (geometry_msgs::TransformStamped t : msg->transforms) {
-      t.header.frame_id = stripFrame(t.header.frame_id);
-      t.child_frame_id = stripFrame(t.child_frame_id);
+      t.header.frame_id = plain::tfFrame(t.header.frame_id);
+      t.child_frame_id = plain::tfFrame(t.child_frame_id);
       g.buffer->setTransform(t, "bag", is_static);
       TfGraph::Link& link = g.links[t.child_frame_id];
       link.parent = t.header.frame_id;
@@ -181,7 +176,7 @@ void BagReader::Impl::readMessages(const TfGraph& tf) {
     BagMessage v;
     v.stamp_s = header.stamp.toSec();
     v.encoding = encoding;
-    v.frame_id = options.camera_frame.empty() ? stripFrame(header.frame_id) : options.camera_frame;
+    v.frame_id = options.camera_frame.empty() ? plain::tfFrame(header.frame_id) : options.camera_frame;
     const std::string where = fmt::format("{} at {}", options.topic, stampText(v.stamp_s));
     if (v.frame_id.empty()) refuse(where + ": the message has no frame_id (--camera-frame names it)");
     try {

@@ -46,18 +46,6 @@
 namespace facet::rosio {
 namespace {
 
-// "camera_info" beside the topic: /camera/depth/image_rect_raw -> /camera/depth/camera_info.
-std::string besideTopic(const std::string& topic) {
-  const auto slash = topic.rfind('/');
-  return slash == std::string::npos ? std::string("camera_info") : topic.substr(0, slash + 1) + "camera_info";
-}
-
-// tf2's frame IDs have no leading slash.
-std::string stripSlash(std::string frame) {
-  if (!frame.empty() && frame.front() == '/') frame.erase(0, 1);
-  return frame;
-}
-
 NodeParams readParams(const ros::NodeHandle& pnh) {
   const NodeParams d;
   NodeParams p;
@@ -77,9 +65,10 @@ NodeParams readParams(const ros::NodeHandle& pnh) {
   pnh.param("exit_after_views", p.exit_after_views, d.exit_after_views);
   pnh.param("final_world", p.final_world, d.final_world);
   pnh.param("robot_dir", p.robot_dir, d.robot_dir);
-  if (p.info_topic.empty()) p.info_topic = besideTopic(p.cloud_topic.empty() ? p.depth_topic : p.cloud_topic);
-  p.world_frame = stripSlash(p.world_frame);
-  p.camera_frame = stripSlash(p.camera_frame);
+  if (p.info_topic.empty())
+    p.info_topic = plain::infoTopicBeside(p.cloud_topic.empty() ? p.depth_topic : p.cloud_topic);
+  p.world_frame = plain::tfFrame(p.world_frame);
+  p.camera_frame = plain::tfFrame(p.camera_frame);
   return p;
 }
 
@@ -237,7 +226,7 @@ NodeOutputs RosNode::outputs() {
 // T_world_cam at the stamp; on the worker thread, waiting up to ~tf_timeout for tf.
 PoseLookup RosNode::poseLookup(const std::string& frame_id, const ros::Time& stamp) const {
   const NodeParams& p = core_->params();
-  const std::string frame = p.camera_frame.empty() ? stripSlash(frame_id) : p.camera_frame;
+  const std::string frame = p.camera_frame.empty() ? plain::tfFrame(frame_id) : p.camera_frame;
   const std::string world = p.world_frame;
   const double timeout = p.tf_timeout;
   const tf2_ros::Buffer* buffer = &tf_;

@@ -12,6 +12,7 @@
 #include <numbers>
 #include <utility>
 
+#include "core/json_util.hpp"
 #include "facet/brep/database.hpp"
 #include "facet/brep/io.hpp"
 #include "facet/core/error.hpp"
@@ -80,14 +81,8 @@ nlohmann::json planJson(const nbv::Plan& plan, const std::vector<nbv::Candidate>
                       {"score", nullptr}, {"stop", plan.stop},      {"reason", plan.reason}};
   if (!plan.best) return j;
   const nbv::Candidate& c = candidates[*plan.best];
-  nlohmann::json rows = nlohmann::json::array();
-  for (int r = 0; r < 4; ++r) {
-    nlohmann::json row = nlohmann::json::array();
-    for (int k = 0; k < 4; ++k) row.push_back(c.T_world_cam.matrix()(r, k));
-    rows.push_back(row);
-  }
   j["label"] = c.label;
-  j["T_world_cam"] = rows;
+  j["T_world_cam"] = json::fromPose(c.T_world_cam);
   j["q_rad"] = std::vector<double>(c.q_rad.data(), c.q_rad.data() + c.q_rad.size());
   j["score"] = plan.scores[*plan.best].total;
   return j;
@@ -95,7 +90,7 @@ nlohmann::json planJson(const nbv::Plan& plan, const std::vector<nbv::Candidate>
 
 // What the planner observes of one integrated view.
 struct Observation {
-  brep::BRep before, after;
+  std::shared_ptr<const brep::BRep> before, after;
   Eigen::Isometry3d T_world_cam = Eigen::Isometry3d::Identity();  // the pose it was integrated at
 };
 
@@ -244,7 +239,7 @@ void NodeCore::Impl::onOutcome(const ViewOutcome& o) {
       finish(o);
       return;
     }
-    markers(o.world, *o.report, o.stamp_s);
+    markers(*o.world, *o.report, o.stamp_s);
   } catch (const Error& e) {
     error(fmt::format("facet_node: view {}: {}", o.label, describe(e)));
   }
@@ -254,14 +249,15 @@ void NodeCore::Impl::onOutcome(const ViewOutcome& o) {
 void NodeCore::Impl::finish(const ViewOutcome& o) {
   if (!params.final_world.empty()) {
     try {
-      brep::save(o.world, params.final_world);
-      info(fmt::format("facet_node: final world ({} faces) written to {}", o.world.faces().size(), params.final_world));
+      brep::save(*o.world, params.final_world);
+      info(
+          fmt::format("facet_node: final world ({} faces) written to {}", o.world->faces().size(), params.final_world));
     } catch (const Error& e) {
       error(fmt::format("facet_node: ~final_world {}: {}", params.final_world, describe(e)));
       exit_code = 1;
     }
   }
-  markers(o.world, *o.report, o.stamp_s);
+  markers(*o.world, *o.report, o.stamp_s);
   info(fmt::format("facet_node: {} view(s) integrated (~exit_after_views); finishing", integrated));
   if (out.finished) out.finished();
 }
@@ -436,7 +432,7 @@ ServiceResult NodeCore::nextView() {
       std::lock_guard<std::mutex> pending_lock(s.pending_mutex);
       pending.swap(s.pending);
     }
-    for (const Observation& o : pending) s.planner->observe(o.before, o.after, o.T_world_cam);
+    for (const Observation& o : pending) s.planner->observe(*o.before, *o.after, o.T_world_cam);
     const nbv::Plan plan = s.planner->plan({world, recognitions, s.database, s.currentJoints()});
     return {plan.best.has_value(), planJson(plan, s.planner->candidates()).dump()};
   } catch (const Error& e) {

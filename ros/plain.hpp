@@ -4,7 +4,7 @@
 /// they use std::allocator<void>::rebind, which C++20 removed). The translation units that include
 /// ROS headers (bag_reader.cpp, node.cpp) are C++17 and see only this header's plain types and the
 /// interfaces built on them (bag_reader.hpp, node_core.hpp); facet's side (C++20) converts them.
-/// Nothing here includes facet or ROS.
+/// Nothing here includes facet or ROS; the two name helpers at the end serve both sides.
 
 #include <array>
 #include <cstdint>
@@ -42,6 +42,18 @@ struct CameraInfo {
   std::uint32_t width = 0, height = 0;
   double stamp_s = 0.0;
 };
+
+/// The camera info topic beside an image topic: /camera/depth/image_rect_raw → /camera/depth/camera_info.
+inline std::string infoTopicBeside(const std::string& image_topic) {
+  const auto slash = image_topic.rfind('/');
+  return slash == std::string::npos ? std::string("camera_info") : image_topic.substr(0, slash + 1) + "camera_info";
+}
+
+/// A frame ID as tf2 keeps it: without a leading slash.
+inline std::string tfFrame(std::string frame) {
+  if (!frame.empty() && frame.front() == '/') frame.erase(0, 1);
+  return frame;
+}
 
 /// One visualization_msgs/Marker (TRIANGLE_LIST) of a world face.
 struct FaceMarker {

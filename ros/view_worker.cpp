@@ -76,6 +76,7 @@ void ViewWorker::save(const std::filesystem::path& path) const {
 void ViewWorker::load(const std::filesystem::path& path) {
   std::lock_guard<std::mutex> lock(tracker_mutex_);
   tracker_.load(path);
+  world_.reset();  // the loaded world: copied at the next job
 }
 
 brep::BRep ViewWorker::world() const {
@@ -144,7 +145,8 @@ ViewOutcome ViewWorker::integrate(ViewJob& job, std::size_t dropped_so_far) {
     out.error = fmt::format("view {}: pose lookup failed: {}", job.label, e.what());
   }
   std::lock_guard<std::mutex> lock(tracker_mutex_);
-  out.world_before = tracker_.world();
+  if (!world_) world_ = std::make_shared<const brep::BRep>(tracker_.world());
+  out.world_before = world_;
   if (T_world_cam) {
     try {
       out.report = tracker_.integrate(job.cloud, *T_world_cam, {}, job.stamp_s);
@@ -155,7 +157,8 @@ ViewOutcome ViewWorker::integrate(ViewJob& job, std::size_t dropped_so_far) {
       out.error = fmt::format("view {}: {}", job.label, e.what());
     }
   }
-  out.world = out.report ? tracker_.world() : out.world_before;
+  if (out.report) world_ = std::make_shared<const brep::BRep>(tracker_.world());
+  out.world = world_;
   return out;
 }
 

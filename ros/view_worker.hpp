@@ -21,6 +21,7 @@
 #include <deque>
 #include <filesystem>
 #include <functional>
+#include <memory>
 #include <mutex>
 #include <optional>
 #include <string>
@@ -50,10 +51,11 @@ struct ViewOutcome {
   /// empty on success.
   std::string error;
   std::optional<ErrorCode> code;  ///< the failed view's error code (none for success or a non-facet error)
-  /// The tracker's world before and after the view (equal when the view failed: the tracker is
-  /// transactional), e.g. for nbv::Planner::observe.
-  brep::BRep world_before;
-  brep::BRep world;
+  /// The tracker's world before and after the view, e.g. for nbv::Planner::observe; shared, not
+  /// copied: a view's world_before is the last view's world, and a failed view's world is its
+  /// world_before (the tracker is transactional). One copy of the world per integrated view.
+  std::shared_ptr<const brep::BRep> world_before;
+  std::shared_ptr<const brep::BRep> world;
   std::size_t dropped_so_far = 0;  ///< jobs dropped from the full queue before the worker took this one
 };
 
@@ -114,6 +116,7 @@ class ViewWorker {
   const TrackerConfig config_;
   mutable std::mutex tracker_mutex_;
   SceneTracker tracker_;
+  std::shared_ptr<const brep::BRep> world_;  // tracker_.world() as of the last job, or empty (then copied)
   ResultCallback on_result_;
 
   mutable std::mutex queue_mutex_;

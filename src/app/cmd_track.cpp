@@ -118,14 +118,7 @@ nlohmann::json viewJson(const ViewReport& r, const sequence::View& view, std::si
                         {"matched_faces", g.matched_faces},
                         {"current_faces", g.current_faces}}},
                       {"recognitions", recog::recognitionsToJson(r.recognitions)},
-                      {"timings_ms",
-                       {{"reconstruct", r.timings.reconstruct_ms},
-                        {"register", r.timings.register_ms},
-                        {"project", r.timings.project_ms},
-                        {"classify", r.timings.classify_ms},
-                        {"update", r.timings.update_ms},
-                        {"recognize", r.timings.recognize_ms},
-                        {"total", r.timings.total_ms}}}};
+                      {"timings_ms", r.timings.toJson()}};
   if (view.time_s) j["time_s"] = *view.time_s;
   j["depth_spread_m"] = r.depth_spread_m;
   if (r.depth_agree_corrected > 0 || r.depth_agree_reported > 0) {
@@ -174,7 +167,6 @@ struct FrameSource {
   sequence::Sequence seq;
   std::string name;                             // the folder, the manifest or the bag, for the report
   std::optional<sensor::PinholeCamera> camera;  // a bag's camera info
-  std::optional<double> default_depth_scale_m;  // a bag's 16-bit images: millimetres (REP 118)
   // View k's cloud (seen with the camera, metres per unit of a 16-bit depth image), and what its record
   // names as its depth.
   std::function<recon::OrganizedCloud(std::size_t, const sequence::View&, const sensor::PinholeCamera&, double)> load;
@@ -204,7 +196,6 @@ FrameSource openSource(const TrackOptions& o) {
   b.info_topic = o.info_topic;
   b.world_frame = o.world_frame;
   b.camera_frame = o.camera_frame;
-  b.depth_scale_m = o.depth_scale_m > 0 ? o.depth_scale_m : 0.001;
   b.max_tf_gap_s = o.tf_max_gap_s;
   auto bag = std::make_shared<rosio::BagSequence>(rosio::BagSequence::open(o.bag, b));
   s.seq.root = o.bag;
@@ -213,9 +204,9 @@ FrameSource openSource(const TrackOptions& o) {
   }
   s.name = bag->describe();
   s.camera = bag->camera();
-  s.default_depth_scale_m = b.depth_scale_m;
-  s.load = [bag](std::size_t k, const sequence::View&, const sensor::PinholeCamera& cam, double) {
-    return bag->cloud(k, cam);
+  s.seq.depth_scale_m = rosio::kRep118DepthScale_m;  // --depth-scale overrides it, as a manifest's
+  s.load = [bag](std::size_t k, const sequence::View&, const sensor::PinholeCamera& cam, double scale) {
+    return bag->cloud(k, cam, scale);
   };
   const std::string topic = o.cloud_topic.empty() ? o.depth_topic : o.cloud_topic;
   s.where = [topic](std::size_t, const sequence::View& view) {
@@ -236,11 +227,9 @@ struct TrackFrames {
   double depth_scale = 0.0;
 };
 
-TrackFrames trackFrames(const TrackOptions& o, const FrameSource& source) {
-  const sequence::Sequence& seq = source.seq;
+TrackFrames trackFrames(const TrackOptions& o, const sequence::Sequence& seq) {
   const std::pair<std::size_t, std::size_t> range = frameRange(o.frames, seq.views.size());
-  const double depth_scale =
-      o.depth_scale_m > 0 ? o.depth_scale_m : seq.depth_scale_m.value_or(source.default_depth_scale_m.value_or(0.0));
+  const double depth_scale = o.depth_scale_m > 0 ? o.depth_scale_m : seq.depth_scale_m.value_or(0.0);
   const bool has_depth =
       std::any_of(seq.views.begin(), seq.views.end(), [](const sequence::View& v) { return !v.depth.empty(); });
   if (has_depth && !(depth_scale > 0)) {
@@ -451,7 +440,7 @@ void writeTrackReport(const fs::path& dir, const TrackOptions& o, const TrackerC
 void runTrack(const TrackOptions& o) {
   const FrameSource source = openSource(o);
   const sequence::Sequence& seq = source.seq;
-  const TrackFrames frames = trackFrames(o, source);
+  const TrackFrames frames = trackFrames(o, source.seq);
   const std::size_t first = frames.first, last = frames.last;
   TrackerConfig config = trackerConfig(o, source, first);
   brep::ObjectDatabase database = o.objects.empty() ? brep::ObjectDatabase{} : brep::ObjectDatabase::load(o.objects);

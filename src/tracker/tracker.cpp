@@ -107,6 +107,12 @@ TrackerConfig TrackerConfig::forRecordedSequence() {
   return c;
 }
 
+nlohmann::json StageTimings::toJson() const {
+  return {
+      {"reconstruct", reconstruct_ms}, {"register", register_ms},   {"project", project_ms}, {"classify", classify_ms},
+      {"update", update_ms},           {"recognize", recognize_ms}, {"total", total_ms}};
+}
+
 nlohmann::json ViewReport::toJson() const {
   nlohmann::json j = changes.toJson();
   j["view"] = view;
@@ -130,13 +136,7 @@ nlohmann::json ViewReport::toJson() const {
                         {"correction_dropped", correction_dropped}};
   }
   if (coverage >= 0) j["coverage"] = coverage;
-  j["timings_ms"] = {{"reconstruct", timings.reconstruct_ms},
-                     {"register", timings.register_ms},
-                     {"project", timings.project_ms},
-                     {"classify", timings.classify_ms},
-                     {"update", timings.update_ms},
-                     {"recognize", timings.recognize_ms},
-                     {"total", timings.total_ms}};
+  j["timings_ms"] = timings.toJson();
   j["recognitions"] = recog::recognitionsToJson(recognitions);
   return j;
 }

@@ -85,6 +85,8 @@ struct StageTimings {
   double update_ms = 0;
   double recognize_ms = 0;  ///< the recogniser stage, when on
   double total_ms = 0;
+  /// {"reconstruct", "register", "project", "classify", "update", "recognize", "total"}, milliseconds.
+  nlohmann::json toJson() const;
 };
 
 struct ViewReport {
