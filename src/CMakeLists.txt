@@ -13,6 +13,7 @@ set(FACET_BREP_SOURCES
   brep/brep.cpp
   brep/builder.cpp
   brep/geometry.cpp
+  brep/overlap.cpp
   brep/polygon.cpp
   brep/triangulate.cpp
   brep/validate.cpp

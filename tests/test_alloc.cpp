@@ -97,10 +97,8 @@ TEST(Allocations, NonePerViewInProjectionAndInThePixelReduction) {
   }
   EXPECT_EQ(project, 0u) << "projectPair allocated on the heap in 12 views after warm-up";
   EXPECT_EQ(classify_moved, 0u) << "classify allocated on the heap in 6 views whose η needs no polygon overlap";
-  // η's overlap test (Clipper's polygon intersection) allocates: the figure is reported, not bounded.
-  RecordProperty("classify_allocations_per_matched_view", static_cast<int>(classify_matched / 6));
-  std::printf("classify with η's polygon overlaps: %llu allocations per view\n",
-              static_cast<unsigned long long>(classify_matched / 6));
+  // η's overlap (brep::intersectionArea on per-thread polygons) allocates nothing once warm.
+  EXPECT_EQ(classify_matched, 0u) << "classify allocated on the heap in 6 views matched through η's polygon overlap";
 }
 
 }  // namespace

@@ -1,4 +1,4 @@
-// Face geometry in the plane: booleans with holes (Clipper) and triangulation (GLU).
+// Face geometry in the plane: booleans with holes (Clipper), the overlap area, and triangulation (GLU).
 #include <gtest/gtest.h>
 
 #include <numbers>
@@ -72,6 +72,43 @@ TEST(PolygonBoolean, IntersectionAndDifferenceKeepHoles) {
   std::size_t with_hole = 0;
   for (const auto& p : diff) with_hole += p.holes.size();
   EXPECT_EQ(with_hole, 1u);
+}
+
+// The allocation-free overlap against Clipper's intersection: shared borders (the same polygon, a
+// square beside another, a hole's rim), holes on either side, either ring orientation, and random
+// star polygons with holes moved over each other.
+TEST(PolygonBoolean, IntersectionAreaAgreesWithClipper) {
+  const Polygon2 frame{shapes::rectangle(2, 2), {cw(shapes::rectangle(1, 1))}};
+  const Polygon2 square{shapes::rectangle(1, 1), {}};
+  const Polygon2 beside{translated(shapes::rectangle(1, 1), 1, 0), {}};
+  EXPECT_NEAR(intersectionArea(frame, frame), 3.0, 1e-12);
+  EXPECT_NEAR(intersectionArea(square, square), 1.0, 1e-12);
+  EXPECT_NEAR(intersectionArea(square, beside), 0.0, 1e-12);  // one shared edge, opposite sides
+  EXPECT_NEAR(intersectionArea(frame, square), 0.0, 1e-12);   // the square fills the frame's hole
+  EXPECT_NEAR(intersectionArea(Polygon2{shapes::rectangle(2, 2), {}}, frame), 3.0, 1e-12);  // rims shared
+  EXPECT_NEAR(intersectionArea(Polygon2{cw(shapes::rectangle(1, 1)), {}}, beside), 0.0, 1e-12);
+  EXPECT_NEAR(intersectionArea(Polygon2{cw(shapes::rectangle(2, 2)), {}}, square), 1.0, 1e-12);  // clockwise outer
+  const Polygon2 strip{shapes::rectangle(3, 0.2), {}};
+  EXPECT_NEAR(intersectionArea(frame, strip), 0.2, 1e-12);
+  EXPECT_NEAR(intersectionArea(strip, frame), 0.2, 1e-12);
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> radius(0.3, 1.0), shift(-0.8, 0.8);
+  const auto star = [&](int n) {
+    Ring2 r;
+    for (int i = 0; i < n; ++i) {
+      const double a = 2 * std::numbers::pi * i / n, rr = radius(rng);
+      r.emplace_back(rr * std::cos(a), rr * std::sin(a));
+    }
+    return r;
+  };
+  for (int trial = 0; trial < 200; ++trial) {
+    const Polygon2 a{star(5 + trial % 17), {cw(shapes::regularPolygon(6, 0.15))}};
+    const Polygon2 b{translated(star(4 + trial % 11), shift(rng), shift(rng)),
+                     {cw(translated(shapes::regularPolygon(5, 0.08), 0.03, 0.0))}};
+    const double clipper = totalArea(intersect(a, b));
+    EXPECT_NEAR(intersectionArea(a, b), clipper, 1e-5) << "trial " << trial;
+    EXPECT_NEAR(intersectionArea(b, a), clipper, 1e-5) << "trial " << trial;
+  }
 }
 
 double triangleArea(const Triangulation& t) {

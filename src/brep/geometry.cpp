@@ -51,17 +51,12 @@ void ringInPlane(const BRep& brep, Index loop_index, const PlaneFrame& frame, Ri
   }
 }
 
-// The face in its plane into `out`; rings out.polygon has beyond the face's holes go to
+// The rings of `face` in `frame` into `out`; rings `out` has beyond the face's holes go to
 // *spare_rings, and come from there first when it needs more (null: plain resizing).
-void fillFacePolygon(const BRep& brep, Index face_index, FacePolygon& out, std::vector<Ring2>* spare_rings) {
-  const Face& face = brep.faces()[static_cast<std::size_t>(face_index)];
-  const Loop& outer = brep.loops()[static_cast<std::size_t>(face.outer)];
-  const Eigen::Vector3d& first =
-      brep.vertices()[static_cast<std::size_t>(brep.halfedges()[static_cast<std::size_t>(outer.halfedge)].origin)]
-          .position;
-  out.frame = PlaneFrame::of(face.plane, first);
-  ringInPlane(brep, face.outer, out.frame, out.polygon.outer);
-  auto& holes = out.polygon.holes;
+void fillPolygon(const BRep& brep, const Face& face, const PlaneFrame& frame, Polygon2& out,
+                 std::vector<Ring2>* spare_rings) {
+  ringInPlane(brep, face.outer, frame, out.outer);
+  auto& holes = out.holes;
   if (spare_rings == nullptr) {
     holes.resize(face.holes.size());
   } else {
@@ -79,7 +74,18 @@ void fillFacePolygon(const BRep& brep, Index face_index, FacePolygon& out, std::
       }
     }
   }
-  for (std::size_t k = 0; k < face.holes.size(); ++k) ringInPlane(brep, face.holes[k], out.frame, out.polygon.holes[k]);
+  for (std::size_t k = 0; k < face.holes.size(); ++k) ringInPlane(brep, face.holes[k], frame, holes[k]);
+}
+
+// The face in its own plane frame into `out` (rings as fillPolygon).
+void fillFacePolygon(const BRep& brep, Index face_index, FacePolygon& out, std::vector<Ring2>* spare_rings) {
+  const Face& face = brep.faces()[static_cast<std::size_t>(face_index)];
+  const Loop& outer = brep.loops()[static_cast<std::size_t>(face.outer)];
+  const Eigen::Vector3d& first =
+      brep.vertices()[static_cast<std::size_t>(brep.halfedges()[static_cast<std::size_t>(outer.halfedge)].origin)]
+          .position;
+  out.frame = PlaneFrame::of(face.plane, first);
+  fillPolygon(brep, face, out.frame, out.polygon, spare_rings);
 }
 
 }  // namespace
@@ -99,13 +105,13 @@ void facePolygon(const BRep& brep, Index face_index, FacePolygon& out) {
 
 Polygon2 projectedPolygon(const BRep& brep, const Face& face, const PlaneFrame& frame) {
   Polygon2 p;
-  for (const auto& x : brep.loopPoints(face.outer)) p.outer.push_back(frame.toPlane(x));
-  for (Index h : face.holes) {
-    Ring2 ring;
-    for (const auto& x : brep.loopPoints(h)) ring.push_back(frame.toPlane(x));
-    p.holes.push_back(std::move(ring));
-  }
+  fillPolygon(brep, face, frame, p, nullptr);
   return p;
+}
+
+void projectedPolygon(const BRep& brep, const Face& face, const PlaneFrame& frame, Polygon2& out) {
+  thread_local std::vector<Ring2> spare;  // as facePolygon's
+  fillPolygon(brep, face, frame, out, &spare);
 }
 
 }  // namespace facet::brep

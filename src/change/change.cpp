@@ -466,7 +466,7 @@ void ChangeDetector::addPartner(std::uint32_t f, std::uint32_t g, const brep::BR
 
 void ChangeDetector::pairByGeometry(const brep::BRep& world, const brep::BRep& current, ChangeSet& out) {
   // Candidates come from a grid over the world faces' bounding boxes; cheap rejections (normal,
-  // plane distance, bounding spheres) run before Clipper's overlap.
+  // plane distance, bounding spheres) run before the overlap (brep::intersectionArea).
   buildCellIndex(world);
   for (std::size_t g = 0; g < current.faces().size(); ++g) {
     const brep::Face& gf = current.faces()[g];

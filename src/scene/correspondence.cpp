@@ -21,7 +21,7 @@ double faceRadius(const brep::BRep& model, const brep::Face& f) {
 }
 
 // η in two steps: the cheap tests on planes and bounding spheres (radii given, so the detector can
-// reuse them), then the overlap in f's plane with Clipper.
+// reuse them), then the overlap in f's plane (brep::intersectionArea).
 bool planesAgree(const brep::Face& f, const brep::Face& g, const CorrespondenceParams& params, double cos_normal,
                  double radius_f, double radius_g) {
   return f.plane.normal.dot(g.plane.normal) >= cos_normal &&
@@ -33,9 +33,12 @@ bool planesAgree(const brep::Face& f, const brep::Face& g, const CorrespondenceP
 bool overlapEnough(const brep::BRep& world, brep::Index f_index, const brep::BRep& current, const brep::Face& g,
                    const CorrespondenceParams& params) {
   const brep::Face& f = world.faces()[static_cast<std::size_t>(f_index)];
-  const brep::FacePolygon fp = brep::facePolygon(world, f_index);
-  const brep::Polygon2 gp = brep::projectedPolygon(current, g, fp.frame);
-  const double inter = brep::totalArea(brep::intersect(fp.polygon, gp));
+  // Per-thread polygons whose buffers are reused: no allocation per face pair once they are large enough.
+  thread_local brep::FacePolygon fp;
+  thread_local brep::Polygon2 gp;
+  brep::facePolygon(world, f_index, fp);
+  brep::projectedPolygon(current, g, fp.frame, gp);
+  const double inter = brep::intersectionArea(fp.polygon, gp);
   return inter >= params.overlap_min * std::min(f.area_m2, g.area_m2);
 }
 

@@ -67,6 +67,10 @@ std::vector<Polygon2> unite(const std::vector<Polygon2>& polygons);
 std::vector<Polygon2> intersect(const Polygon2& a, const Polygon2& b);
 std::vector<Polygon2> subtract(const Polygon2& a, const Polygon2& b);
 double totalArea(const std::vector<Polygon2>& polygons);
+/// Area of a ∩ b, exact up to rounding and without allocating once its per-thread buffer is large
+/// enough (Green's integral over the borders inside each other; a border both share counts once).
+/// Equals totalArea(intersect(a, b)) within Clipper's 1 µm grid.
+double intersectionArea(const Polygon2& a, const Polygon2& b);
 
 /// Triangles of a polygon with holes, as indices into `points`, which the call fills with the ring
 /// vertices (plus any the tessellator had to add). Counter-clockwise triangles.
@@ -89,6 +93,8 @@ FacePolygon facePolygon(const BRep& brep, Index face_index);
 void facePolygon(const BRep& brep, Index face_index, FacePolygon& out);
 /// The loops of `face` (of `brep`) in another plane's frame: outer and holes as stored, projected.
 Polygon2 projectedPolygon(const BRep& brep, const Face& face, const PlaneFrame& frame);
+/// The same into `out`, reusing its rings' buffers.
+void projectedPolygon(const BRep& brep, const Face& face, const PlaneFrame& frame, Polygon2& out);
 
 /// Triangles of every face of a B-Rep in 3D, with the face each triangle belongs to.
 struct TriangleMesh {
