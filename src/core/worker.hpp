@@ -1,8 +1,9 @@
 #pragma once
 // Internal: a second thread that runs one job at a time for a hot loop split in two (the projector's
-// two readbacks, the classifier's pixel pass). It sleeps between jobs; a job is passed by reference,
+// two readbacks, the classifier's pixel pass, reconstruction's pixel passes through splitInTwo). It sleeps between jobs; a job is passed by reference,
 // without allocating. The caller starts a job, does its own half, then waits.
 #include <condition_variable>
+#include <exception>
 #include <memory>
 #include <mutex>
 #include <thread>
@@ -65,5 +66,41 @@ class Worker {
   bool stop_ = false;
   std::thread thread_;
 };
+
+/// The calling thread's own second thread, made on its first use (null on a one-core machine); it
+/// lives until the calling thread ends.
+inline Worker* secondCoreOfThisThread() {
+  thread_local const std::unique_ptr<Worker> worker = Worker::ifSecondCore();
+  return worker.get();
+}
+
+/// Runs job(0) on this thread and job(1) on its second one (both here without one), then rethrows
+/// what either half threw. For a pass split into two halves that write disjoint data.
+template <typename F>
+void splitInTwo(F&& job) {
+  Worker* worker = secondCoreOfThisThread();
+  if (worker == nullptr) {
+    job(0);
+    job(1);
+    return;
+  }
+  std::exception_ptr error;
+  auto second = [&]() noexcept {
+    try {
+      job(1);
+    } catch (...) {
+      error = std::current_exception();
+    }
+  };
+  worker->start(second);
+  try {
+    job(0);
+  } catch (...) {
+    worker->wait();
+    throw;
+  }
+  worker->wait();
+  if (error) std::rethrow_exception(error);
+}
 
 }  // namespace facet::core

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <numeric>
 
+#include "core/worker.hpp"
 #include "facet/core/error.hpp"
 #include "recon/internal.hpp"
 
@@ -234,56 +235,63 @@ SegmentationParams bridgingFor(const OrganizedCloud& cloud, SegmentationParams p
   return p;
 }
 
-// Step 1: plain sums per cell (double: plane fits from raw moments lose digits in float), then the
+// Step 1 for one cell: plain sums (double: plane fits from raw moments lose digits in float), then the
 // weighted sums and the cell's plane where it holds enough points.
-void fitCells(const OrganizedCloud& cloud, const SegmentationParams& p, CellGrid& g) {
+void fitCell(const OrganizedCloud& cloud, const SegmentationParams& p, const std::vector<std::uint8_t>& bridged, int cx,
+             int cy, CellGrid& g) {
   const int C = g.C;
-  const std::vector<std::uint8_t> bridged =
-      p.bridge_gap_px > 0 ? bridgedHoles(cloud, p.bridge_gap_px) : std::vector<std::uint8_t>{};  // empty: none
-  for (int cy = 0; cy < g.ncy; ++cy) {
-    for (int cx = 0; cx < g.ncx; ++cx) {
-      Cell& cell = g.at(cx, cy);
-      const int u1 = g.uEnd(cx), v1 = g.vEnd(cy);
-      cell.capacity = (u1 - cx * C) * (v1 - cy * C);
-      double n = 0, sx = 0, sy = 0, sz = 0, sxx = 0, sxy = 0, sxz = 0, syy = 0, syz = 0, szz = 0;
-      int holes_bridged = 0;
-      for (int v = cy * C; v < v1; ++v) {
-        const Eigen::Vector3f* row = &cloud.points[g.pix(0, v)];
-        const std::uint8_t* brow = bridged.empty() ? nullptr : &bridged[g.pix(0, v)];
-        for (int u = cx * C; u < u1; ++u) {
-          const Eigen::Vector3f& q = row[u];
-          if (!(q.z() == q.z())) {  // NaN
-            holes_bridged += brow != nullptr ? brow[u] : 0;
-            continue;
-          }
-          const double x = q.x(), y = q.y(), z = q.z();
-          n += 1;
-          sx += x;
-          sy += y;
-          sz += z;
-          sxx += x * x;
-          sxy += x * y;
-          sxz += x * z;
-          syy += y * y;
-          syz += y * z;
-          szz += z * z;
-        }
+  Cell& cell = g.at(cx, cy);
+  const int u1 = g.uEnd(cx), v1 = g.vEnd(cy);
+  cell.capacity = (u1 - cx * C) * (v1 - cy * C);
+  double n = 0, sx = 0, sy = 0, sz = 0, sxx = 0, sxy = 0, sxz = 0, syy = 0, syz = 0, szz = 0;
+  int holes_bridged = 0;
+  for (int v = cy * C; v < v1; ++v) {
+    const Eigen::Vector3f* row = &cloud.points[g.pix(0, v)];
+    const std::uint8_t* brow = bridged.empty() ? nullptr : &bridged[g.pix(0, v)];
+    for (int u = cx * C; u < u1; ++u) {
+      const Eigen::Vector3f& q = row[u];
+      if (!(q.z() == q.z())) {  // NaN
+        holes_bridged += brow != nullptr ? brow[u] : 0;
+        continue;
       }
-      PlaneSums& s = cell.sums;
-      s.n = n;
-      s.s = {sx, sy, sz};
-      s.ss << sxx, sxy, sxz, sxy, syy, syz, sxz, syz, szz;
-      // Bridged holes count neither way: the cell's valid share is of the pixels a surface could fill.
-      if (n < p.cell_valid_fraction * (cell.capacity - holes_bridged) || n < kCellMinPoints) continue;
-      cell.sigma = sigmaAt(p, sz / n);
-      const double w = 1.0 / (cell.sigma * cell.sigma);
-      s.w = w * n;
-      s.sw = w * s.s;
-      s.ssw = w * s.ss;
-      cell.fit = fitPlane(s);
-      cell.planar = cell.fit.ok && cell.fit.rms_m <= p.cell_rms_max_sigma * cell.sigma;
+      const double x = q.x(), y = q.y(), z = q.z();
+      n += 1;
+      sx += x;
+      sy += y;
+      sz += z;
+      sxx += x * x;
+      sxy += x * y;
+      sxz += x * z;
+      syy += y * y;
+      syz += y * z;
+      szz += z * z;
     }
   }
+  PlaneSums& s = cell.sums;
+  s.n = n;
+  s.s = {sx, sy, sz};
+  s.ss << sxx, sxy, sxz, sxy, syy, syz, sxz, syz, szz;
+  // Bridged holes count neither way: the cell's valid share is of the pixels a surface could fill.
+  if (n < p.cell_valid_fraction * (cell.capacity - holes_bridged) || n < kCellMinPoints) return;
+  cell.sigma = sigmaAt(p, sz / n);
+  const double w = 1.0 / (cell.sigma * cell.sigma);
+  s.w = w * n;
+  s.sw = w * s.s;
+  s.ssw = w * s.ss;
+  cell.fit = fitPlane(s);
+  cell.planar = cell.fit.ok && cell.fit.rms_m <= p.cell_rms_max_sigma * cell.sigma;
+}
+
+// Step 1: every cell fitted, the upper and the lower half of the cell rows on two threads.
+void fitCells(const OrganizedCloud& cloud, const SegmentationParams& p, CellGrid& g) {
+  const std::vector<std::uint8_t> bridged =
+      p.bridge_gap_px > 0 ? bridgedHoles(cloud, p.bridge_gap_px) : std::vector<std::uint8_t>{};  // empty: none
+  core::splitInTwo([&](int half) {
+    const int mid = g.ncy / 2;
+    for (int cy = half == 0 ? 0 : mid; cy < (half == 0 ? mid : g.ncy); ++cy) {
+      for (int cx = 0; cx < g.ncx; ++cx) fitCell(cloud, p, bridged, cx, cy, g);
+    }
+  });
 }
 
 // Planar cells, best-fitting (smallest RMS in units of σ) first: the seeds of region growing.
@@ -483,54 +491,61 @@ void mergeRegions(const SegmentationParams& p, CellGrid& g, Regions& regions) {
   }
 }
 
-// Step 4: per-pixel labels: interior cells keep their region; border cells choose among the regions
-// of their 3 × 3 cell neighbourhood the nearest plane, in units of σ(z).
-void labelPixels(const OrganizedCloud& cloud, const SegmentationParams& p, const CellGrid& g,
-                 const std::vector<PlaneFit>& rfit, std::vector<std::int32_t>& labels) {
+// Step 4 for one cell: interior cells keep their region; border cells choose among the regions of
+// their 3 × 3 cell neighbourhood the nearest plane, in units of σ(z).
+void labelCell(const OrganizedCloud& cloud, const SegmentationParams& p, const CellGrid& g,
+               const std::vector<PlaneFit>& rfit, int cx, int cy, std::vector<std::int32_t>& labels) {
   const int C = g.C;
   const double kmax = p.pixel_dist_max_sigma;
-  for (int cy = 0; cy < g.ncy; ++cy) {
-    for (int cx = 0; cx < g.ncx; ++cx) {
-      const Cell& cell = g.at(cx, cy);
-      std::int32_t cand[9];
-      int nc = 0;
-      bool interior = cell.region >= 0;
-      for (int dy = -1; dy <= 1; ++dy) {
-        for (int dx = -1; dx <= 1; ++dx) {
-          const int bx = cx + dx, by = cy + dy;
-          if (!g.inside(bx, by)) continue;
-          const std::int32_t r = g.at(bx, by).region;
-          if (r != cell.region) interior = false;
-          if (r >= 0 && std::find(cand, cand + nc, r) == cand + nc) cand[nc++] = r;
-        }
+  const Cell& cell = g.at(cx, cy);
+  std::int32_t cand[9];
+  int nc = 0;
+  bool interior = cell.region >= 0;
+  for (int dy = -1; dy <= 1; ++dy) {
+    for (int dx = -1; dx <= 1; ++dx) {
+      const int bx = cx + dx, by = cy + dy;
+      if (!g.inside(bx, by)) continue;
+      const std::int32_t r = g.at(bx, by).region;
+      if (r != cell.region) interior = false;
+      if (r >= 0 && std::find(cand, cand + nc, r) == cand + nc) cand[nc++] = r;
+    }
+  }
+  if (nc == 0) return;
+  const int u1 = g.uEnd(cx), v1 = g.vEnd(cy);
+  for (int v = cy * C; v < v1; ++v) {
+    for (int u = cx * C; u < u1; ++u) {
+      const std::size_t i = g.pix(u, v);
+      const Eigen::Vector3f& q = cloud.points[i];
+      if (!(q.z() == q.z())) continue;
+      const Eigen::Vector3d x = q.cast<double>();
+      const double lim = kmax * sigmaAt(p, x.z());
+      if (interior) {
+        const PlaneFit& f = rfit[static_cast<std::size_t>(cell.region)];
+        if (std::abs(f.normal.dot(x) - f.offset_m) <= lim) labels[i] = cell.region;
+        continue;
       }
-      if (nc == 0) continue;
-      const int u1 = g.uEnd(cx), v1 = g.vEnd(cy);
-      for (int v = cy * C; v < v1; ++v) {
-        for (int u = cx * C; u < u1; ++u) {
-          const std::size_t i = g.pix(u, v);
-          const Eigen::Vector3f& q = cloud.points[i];
-          if (!(q.z() == q.z())) continue;
-          const Eigen::Vector3d x = q.cast<double>();
-          const double lim = kmax * sigmaAt(p, x.z());
-          if (interior) {
-            const PlaneFit& f = rfit[static_cast<std::size_t>(cell.region)];
-            if (std::abs(f.normal.dot(x) - f.offset_m) <= lim) labels[i] = cell.region;
-            continue;
-          }
-          double best = lim;
-          for (int k = 0; k < nc; ++k) {
-            const PlaneFit& f = rfit[static_cast<std::size_t>(cand[k])];
-            const double d = std::abs(f.normal.dot(x) - f.offset_m);
-            if (d <= best) {
-              best = d;
-              labels[i] = cand[k];
-            }
-          }
+      double best = lim;
+      for (int k = 0; k < nc; ++k) {
+        const PlaneFit& f = rfit[static_cast<std::size_t>(cand[k])];
+        const double d = std::abs(f.normal.dot(x) - f.offset_m);
+        if (d <= best) {
+          best = d;
+          labels[i] = cand[k];
         }
       }
     }
   }
+}
+
+// Step 4: per-pixel labels, cell by cell, the two halves of the cell rows on two threads.
+void labelPixels(const OrganizedCloud& cloud, const SegmentationParams& p, const CellGrid& g,
+                 const std::vector<PlaneFit>& rfit, std::vector<std::int32_t>& labels) {
+  core::splitInTwo([&](int half) {
+    const int mid = g.ncy / 2;
+    for (int cy = half == 0 ? 0 : mid; cy < (half == 0 ? mid : g.ncy); ++cy) {
+      for (int cx = 0; cx < g.ncx; ++cx) labelCell(cloud, p, g, rfit, cx, cy, labels);
+    }
+  });
 }
 
 // 4-connected components of equal labels: the component (union-find root) of each pixel, -1 for none,
@@ -607,41 +622,76 @@ std::vector<std::int32_t> segmentRoots(const SegmentationParams& p, const Compon
   return roots;
 }
 
+// Step 5c for one cell: its pixels relabelled by segment, their border pixels counted, and their
+// points added to their segment's sums. A cell whose measured pixels all lie on one segment adds the
+// sums step 1 made of it (the same points; a tenth of the work of adding them again).
+void segmentCell(const OrganizedCloud& cloud, const CellGrid& g, const std::vector<std::int32_t>& comp,
+                 const std::vector<std::int32_t>& index, int cx, int cy, double w, std::vector<std::int32_t>& labels,
+                 std::vector<Moments>& moments, std::vector<std::uint64_t>& border) {
+  const int W = g.W, H = g.H, C = g.C;
+  const int u1 = g.uEnd(cx), v1 = g.vEnd(cy);
+  std::int32_t only = -1;  // the one segment of every measured pixel so far; -2: more than one or none
+  double on_only = 0.0;    // measured pixels on it
+  for (int v = cy * C; v < v1; ++v) {
+    for (int u = cx * C; u < u1; ++u) {
+      const std::size_t i = g.pix(u, v);
+      const std::int32_t root = comp[i];
+      const std::int32_t s = root >= 0 ? index[static_cast<std::size_t>(root)] : -1;
+      labels[i] = s;
+      const bool measured = cloud.points[i].z() == cloud.points[i].z();
+      if (measured) {
+        if (s >= 0 && (only == -1 || only == s)) {
+          only = s;
+          on_only += 1.0;
+        } else {
+          only = -2;
+        }
+      }
+      if (s < 0) continue;
+      const bool edge = u == 0 || v == 0 || u == W - 1 || v == H - 1 || comp[i - 1] != root || comp[i + 1] != root ||
+                        comp[i - static_cast<std::size_t>(W)] != root || comp[i + static_cast<std::size_t>(W)] != root;
+      border[static_cast<std::size_t>(s)] += edge ? 1 : 0;
+    }
+  }
+  const PlaneSums& cell = g.at(cx, cy).sums;
+  if (only >= 0 && on_only == cell.n) {
+    Moments& m = moments[static_cast<std::size_t>(only)];
+    const double raw[10] = {cell.n,        cell.s.x(),    cell.s.y(),    cell.s.z(),    cell.ss(0, 0),
+                            cell.ss(0, 1), cell.ss(0, 2), cell.ss(1, 1), cell.ss(1, 2), cell.ss(2, 2)};
+    for (int j = 0; j < 10; ++j) {
+      m.m[0][j] += raw[j];
+      m.m[1][j] += w * raw[j];
+    }
+    return;
+  }
+  for (int v = cy * C; v < v1; ++v) {
+    for (int u = cx * C; u < u1; ++u) {
+      const std::size_t i = g.pix(u, v);
+      const std::int32_t s = labels[i];
+      const Eigen::Vector3f& q = cloud.points[i];
+      if (s < 0 || !(q.z() == q.z())) continue;
+      Moments& m = moments[static_cast<std::size_t>(s)];
+      m.add(0, 1.0, q.x(), q.y(), q.z());
+      m.add(1, w, q.x(), q.y(), q.z());
+    }
+  }
+}
+
 // Step 5c: relabels the pixels by segment and fits each segment's final plane from its pixels (weights
 // per cell: a division per pixel costs ~1 ms), counting its border pixels in the same pass.
 std::vector<std::uint64_t> fitSegments(const OrganizedCloud& cloud, const SegmentationParams& p, const CellGrid& g,
                                        const Components& cc, const std::vector<std::int32_t>& roots,
                                        Segmentation& seg) {
-  const int W = g.W, H = g.H, C = g.C;
-  const std::vector<std::int32_t>& comp = cc.comp;
   std::vector<std::int32_t> index(cc.size.size(), -1);
   for (std::size_t k = 0; k < roots.size(); ++k)
     index[static_cast<std::size_t>(roots[k])] = static_cast<std::int32_t>(k);
-  std::vector<double> cell_w(g.cells.size(), 0.0);
-  for (std::size_t c = 0; c < g.cells.size(); ++c) {
-    if (g.cells[c].sums.n > 0) {
-      const double sg = sigmaAt(p, g.cells[c].sums.s.z() / g.cells[c].sums.n);
-      cell_w[c] = 1.0 / (sg * sg);
-    }
-  }
   std::vector<Moments> moments(roots.size());
   std::vector<std::uint64_t> border(roots.size(), 0);
-  for (int v = 0; v < H; ++v) {
-    const double* wrow = &cell_w[static_cast<std::size_t>(v / C) * static_cast<std::size_t>(g.ncx)];
-    for (int u = 0; u < W; ++u) {
-      const std::size_t i = g.pix(u, v);
-      const std::int32_t root = comp[i];
-      const std::int32_t s = root >= 0 ? index[static_cast<std::size_t>(root)] : -1;
-      seg.labels[i] = s;
-      if (s < 0) continue;
-      const bool edge = u == 0 || v == 0 || u == W - 1 || v == H - 1 || comp[i - 1] != root || comp[i + 1] != root ||
-                        comp[i - static_cast<std::size_t>(W)] != root || comp[i + static_cast<std::size_t>(W)] != root;
-      border[static_cast<std::size_t>(s)] += edge ? 1 : 0;
-      const Eigen::Vector3f& q = cloud.points[i];
-      if (!(q.z() == q.z())) continue;
-      Moments& m = moments[static_cast<std::size_t>(s)];
-      m.add(0, 1.0, q.x(), q.y(), q.z());
-      m.add(1, wrow[u / C], q.x(), q.y(), q.z());
+  for (int cy = 0; cy < g.ncy; ++cy) {
+    for (int cx = 0; cx < g.ncx; ++cx) {
+      const PlaneSums& sums = g.at(cx, cy).sums;
+      const double sg = sums.n > 0 ? sigmaAt(p, sums.s.z() / sums.n) : 1.0;
+      segmentCell(cloud, g, cc.comp, index, cx, cy, 1.0 / (sg * sg), seg.labels, moments, border);
     }
   }
   seg.segments.resize(roots.size());
