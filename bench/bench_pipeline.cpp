@@ -2,7 +2,8 @@
 // → projectPair → classify → update, and the whole view (cloud in → world updated) through one warm
 // SceneTracker. The stage rows repeat one view 15 times (median, p95 over repetitions); the whole
 // view row times 40 views, one per repetition, of a tracker kept from view to view (the scene seen
-// from two poses in turn), so its median and p95 are over views.
+// from two poses in turn), so its median and p95 are over views; BM_WholeViewRecognize times the same
+// views with the recogniser stage on, as the demo runs it (25-model database).
 //   bench_pipeline --benchmark_format=json
 // Counter `allocs`: heap allocations (operator new) per iteration, counted by the replacement of
 // the global operator new linked into this binary (tests/alloc_count.cpp: C++ allocations only; the
@@ -16,6 +17,7 @@
 #include "facet/core/error.hpp"
 #include "facet/gpu/projector.hpp"
 #include "facet/recon/reconstruct.hpp"
+#include "facet/sim/objects.hpp"
 #include "facet/sim/run.hpp"
 #include "facet/tracker/tracker.hpp"
 #include "alloc_count.hpp"
@@ -134,10 +136,18 @@ struct WarmTracker {
   std::unique_ptr<SceneTracker> tracker;
   std::size_t views = 0;
 
-  explicit WarmTracker(const Setup& s) {
+  // With `recognize`, the recogniser stage as the demo runs it: the demo's recogniser parameters
+  // (calib/) over the 25-model database (data/objects).
+  explicit WarmTracker(const Setup& s, bool recognize = false) {
     TrackerConfig cfg;
     cfg.sensor = s.n10.config().sensor;
-    tracker = std::make_unique<SceneTracker>(cfg);
+    brep::ObjectDatabase database;
+    if (recognize) {
+      cfg.recognize = true;
+      cfg.recognizer = sim::loadRunParams(sim::defaultCalibDir()).recog;
+      database = sim::loadDatabase(sim::defaultDataDir());
+    }
+    tracker = std::make_unique<SceneTracker>(cfg, std::move(database));
     tracker->setWorld(s.world);
     for (int k = 0; k < 4; ++k) view(s);  // warm-up: buffers, images, the world settled
   }
@@ -147,15 +157,15 @@ struct WarmTracker {
   }
 };
 
-void BM_WholeView(benchmark::State& state) {
+void timeViews(benchmark::State& state, WarmTracker& warm) {
   auto& s = setup();
-  static WarmTracker warm(s);
   AllocationCount allocs(state);
   for (auto _ : state) {
     try {
       const ViewReport r = warm.view(s);
       state.counters["world_faces"] = static_cast<double>(r.world_faces);
       state.counters["removed"] = static_cast<double>(r.changes.removed.size());
+      state.counters["recognitions"] = static_cast<double>(r.recognitions.size());
       const auto& t = r.timings;
       for (const auto& [name, ms] : {std::pair{"reconstruct_ms", t.reconstruct_ms},
                                      {"register_ms", t.register_ms},
@@ -172,6 +182,17 @@ void BM_WholeView(benchmark::State& state) {
   }
 }
 
+void BM_WholeView(benchmark::State& state) {
+  static WarmTracker warm(setup());
+  timeViews(state, warm);
+}
+
+// The same views with the tracker's recogniser stage on (the 25-model database).
+void BM_WholeViewRecognize(benchmark::State& state) {
+  static WarmTracker warm(setup(), true);
+  timeViews(state, warm);
+}
+
 #define FACET_STAGE(fn)               \
   BENCHMARK(fn)                       \
       ->Unit(benchmark::kMillisecond) \
@@ -184,6 +205,13 @@ FACET_STAGE(BM_ProjectPair)->UseRealTime();
 FACET_STAGE(BM_Classify);
 FACET_STAGE(BM_Update);
 BENCHMARK(BM_WholeView)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->Iterations(1)
+    ->Repetitions(40)
+    ->ReportAggregatesOnly(true)
+    ->ComputeStatistics("p95", p95);
+BENCHMARK(BM_WholeViewRecognize)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime()
     ->Iterations(1)

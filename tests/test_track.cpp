@@ -8,6 +8,8 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -18,6 +20,7 @@
 #include "facet/brep/io.hpp"
 #include "facet/core/error.hpp"
 #include "facet/core/fault.hpp"
+#include "facet/recon/cloud.hpp"
 #include "facet/recon/io.hpp"
 #include "facet/tracker/sequence.hpp"
 #include "facet/tracker/tracker.hpp"
@@ -71,6 +74,37 @@ std::string sets(const ViewReport& r) {
   return fmt::format("A {} V {} R {} O {} deleted {} world {}", fmt::join(r.changes.added, ","),
                      fmt::join(r.changes.validated, ","), fmt::join(r.changes.removed, ","),
                      fmt::join(r.changes.occluded, ","), r.update.deleted.size(), r.world_faces);
+}
+
+// The depth spread each view reports (from histograms, to 0.05 mm) is the median absolute deviation
+// of the measured depth from φ(W)'s, computed here exactly with nth_element on the same pixels.
+TEST(TrackerReport, DepthSpreadIsTheRobustSpreadOfTheMeasuredDepthAboutTheWorld) {
+  const TrackerConfig config = apcConfig();
+  const Frames f;
+  SceneTracker tracker(config);
+  f.feed(tracker, 0, 1);
+  int compared = 0;
+  for (std::size_t k = 1; k < 4; ++k) {
+    const recon::OrganizedCloud cloud = f.cloud(k, config);
+    const ViewReport r = tracker.integrate(cloud, f.seq.views[k].T_world_cam, {}, static_cast<double>(k));
+    std::vector<float> measured, residuals;
+    recon::depthOf(cloud, measured);
+    const scene::Projection& pw = tracker.lastWorldProjection();
+    for (std::size_t i = 0; i < measured.size(); ++i) {
+      if (pw.face_id[i] == brep::kNoFace || !std::isfinite(measured[i])) continue;
+      if (std::abs(measured[i] - pw.depth_m[i]) <= 0.1f) residuals.push_back(measured[i] - pw.depth_m[i]);
+    }
+    ASSERT_GE(residuals.size(), 100u) << "view " << k + 1;
+    const auto mid = residuals.begin() + static_cast<std::ptrdiff_t>(residuals.size() / 2);
+    std::nth_element(residuals.begin(), mid, residuals.end());
+    const float median = *mid;
+    for (float& x : residuals) x = std::abs(x - median);
+    std::nth_element(residuals.begin(), mid, residuals.end());
+    EXPECT_NEAR(r.depth_spread_m, 1.4826 * static_cast<double>(*mid), 2e-5) << "view " << k + 1;
+    EXPECT_GT(r.depth_spread_m, 1e-3) << "view " << k + 1;  // a real sensor's millimetres, not a zero
+    ++compared;
+  }
+  EXPECT_EQ(compared, 3);
 }
 
 // A tracker saved after three views and loaded into a fresh one integrates the next views exactly as

@@ -170,22 +170,46 @@ struct SceneTracker::Impl {
                          const Eigen::Isometry3d& T_world_cam_reported, ViewReport& report);
   scene::Projection check_projection, check_current;  // φ(W) at the reported pose (verify_depth), kept
   std::vector<float> residuals;                       // scratch of depthSpread
-  // The robust spread of measured_depth - φ(W)'s depth in `pw` over the pixels within 0.1 m; -1 with
-  // fewer than 100 of them.
+  std::vector<std::uint32_t> spread_bins;             // scratch of depthSpread
+  // The robust spread (1.4826 × the median absolute deviation from the median) of measured_depth -
+  // φ(W)'s depth in `pw` over the pixels within 0.1 m, to 0.05 mm (from histograms: two nth_elements
+  // over 300,000 residuals took 4 ms a view); -1 with fewer than 100 of them.
   double depthSpread(const scene::Projection& pw) {
+    constexpr float kReach = 0.1f, kBin = 5e-5f;
     residuals.clear();
     for (std::size_t k = 0; k < measured_depth.size() && k < pw.depth_m.size(); ++k) {
       if (pw.face_id[k] == brep::kNoFace || !std::isfinite(measured_depth[k])) continue;
       const float r = measured_depth[k] - pw.depth_m[k];
-      if (std::abs(r) <= 0.1f) residuals.push_back(r);
+      if (std::abs(r) <= kReach) residuals.push_back(r);
     }
     if (residuals.size() < 100) return -1.0;
-    const auto mid = residuals.begin() + static_cast<std::ptrdiff_t>(residuals.size() / 2);
-    std::nth_element(residuals.begin(), mid, residuals.end());
-    const float median = *mid;
-    for (float& r : residuals) r = std::abs(r - median);
-    std::nth_element(residuals.begin(), mid, residuals.end());
-    return 1.4826 * static_cast<double>(*mid);
+    const auto bins = static_cast<std::size_t>(2.0f * kReach / kBin) + 2;
+    // The value below which half of the histogram's counts lie, interpolated within its bin.
+    const auto median = [&](float lo) {
+      const std::uint64_t half = (residuals.size() + 1) / 2;
+      std::uint64_t below = 0;
+      for (std::size_t b = 0; b < bins; ++b) {
+        if (below + spread_bins[b] >= half) {
+          const double within = (static_cast<double>(half - below) - 0.5) / static_cast<double>(spread_bins[b]);
+          return lo + kBin * (static_cast<double>(b) + within);
+        }
+        below += spread_bins[b];
+      }
+      return static_cast<double>(lo + kBin * static_cast<float>(bins));
+    };
+    // The histogram of the residuals (from -kReach) or of their distances from `centre` (from 0).
+    const auto fill = [&](std::optional<float> centre) {
+      spread_bins.assign(bins, 0);
+      const float lo = centre ? 0.0f : -kReach;
+      for (const float r : residuals) {
+        const float x = centre ? std::abs(r - *centre) : r;
+        ++spread_bins[std::min(bins - 1, static_cast<std::size_t>(std::max(0.0f, (x - lo) / kBin)))];
+      }
+    };
+    fill(std::nullopt);
+    const double mid = median(-kReach);
+    fill(static_cast<float>(mid));
+    return 1.4826 * median(0.0f);
   }
   // Pixels where measured_depth lies within δ(z) of the depth of φ(W) in `pw` (registration.verify_depth).
   std::uint32_t depthAgreement(const scene::Projection& pw) const {
