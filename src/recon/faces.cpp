@@ -144,16 +144,23 @@ constexpr int kDi[4] = {1, 0, -1, 0}, kDj[4] = {0, 1, 0, -1};  // corner step in
 
 // Per pixel corner, bit d set where a border edge of a segment leaves the corner in direction d.
 std::vector<std::uint8_t> FaceBuilder::borderEdges() const {
-  const std::size_t nc = static_cast<std::size_t>(W_ + 1) * static_cast<std::size_t>(H_ + 1);
-  std::vector<std::uint8_t> mask(nc, 0);
-  for (int v = 0; v < H_; ++v) {
-    for (int u = 0; u < W_; ++u) {
-      const std::int32_t A = lab(u, v);
+  const auto W = static_cast<std::size_t>(W_), H = static_cast<std::size_t>(H_);
+  const std::size_t stride = W + 1;  // corners per row
+  std::vector<std::uint8_t> mask(stride * (H + 1), 0);
+  const std::int32_t* labels = seg_.labels.data();
+  for (std::size_t v = 0; v < H; ++v) {
+    const std::int32_t* row = labels + v * W;
+    const std::int32_t* up = v > 0 ? row - W : nullptr;
+    const std::int32_t* down = v + 1 < H ? row + W : nullptr;
+    std::uint8_t* top = mask.data() + v * stride;  // the corners above row v
+    std::uint8_t* bottom = top + stride;           // and below it
+    for (std::size_t u = 0; u < W; ++u) {
+      const std::int32_t A = row[u];
       if (A < 0) continue;
-      if (lab(u, v - 1) != A) mask[static_cast<std::size_t>(cornerIndex(u, v))] |= 1;
-      if (lab(u + 1, v) != A) mask[static_cast<std::size_t>(cornerIndex(u + 1, v))] |= 2;
-      if (lab(u, v + 1) != A) mask[static_cast<std::size_t>(cornerIndex(u + 1, v + 1))] |= 4;
-      if (lab(u - 1, v) != A) mask[static_cast<std::size_t>(cornerIndex(u, v + 1))] |= 8;
+      if (up == nullptr || up[u] != A) top[u] |= 1;
+      if (u + 1 == W || row[u + 1] != A) top[u + 1] |= 2;
+      if (down == nullptr || down[u] != A) bottom[u + 1] |= 4;
+      if (u == 0 || row[u - 1] != A) bottom[u] |= 8;
     }
   }
   return mask;

@@ -163,21 +163,29 @@ std::vector<std::uint8_t> bridgedHoles(const OrganizedCloud& cloud, int max_px) 
     std::fill(state.begin(), state.end(), 0);
     return state;
   }
-  const auto pass = [&](int lines, int length, std::size_t line_step, std::size_t step) {
-    for (int l = 0; l < lines; ++l) {
-      const std::size_t base = static_cast<std::size_t>(l) * line_step;
-      int last = -1;  // the last position with a value (measured or bridged) on this line
-      for (int k = 0; k < length; ++k) {
-        if (state[base + static_cast<std::size_t>(k) * step] == 0) continue;
-        if (last >= 0 && k - last > 1 && k - last - 1 <= max_px) {
-          for (int h = last + 1; h < k; ++h) state[base + static_cast<std::size_t>(h) * step] = 1;
-        }
-        last = k;
-      }
+  // Rows, then columns: the column pass walks the image row by row (contiguous), with each column's
+  // last position with a value (measured or bridged) kept; the same fills as a walk down each column.
+  for (int v = 0; v < H; ++v) {
+    std::uint8_t* row = &state[static_cast<std::size_t>(v) * static_cast<std::size_t>(W)];
+    int last = -1;
+    for (int u = 0; u < W; ++u) {
+      if (row[u] == 0) continue;
+      if (last >= 0 && u - last > 1 && u - last - 1 <= max_px) std::fill(row + last + 1, row + u, std::uint8_t{1});
+      last = u;
     }
-  };
-  pass(H, W, static_cast<std::size_t>(W), 1);  // rows
-  pass(W, H, 1, static_cast<std::size_t>(W));  // columns
+  }
+  std::vector<int> last(static_cast<std::size_t>(W), -1);
+  for (int v = 0; v < H; ++v) {
+    for (int u = 0; u < W; ++u) {
+      if (state[static_cast<std::size_t>(v) * static_cast<std::size_t>(W) + static_cast<std::size_t>(u)] == 0) continue;
+      const int l = last[static_cast<std::size_t>(u)];
+      if (l >= 0 && v - l > 1 && v - l - 1 <= max_px) {
+        for (int h = l + 1; h < v; ++h)
+          state[static_cast<std::size_t>(h) * static_cast<std::size_t>(W) + static_cast<std::size_t>(u)] = 1;
+      }
+      last[static_cast<std::size_t>(u)] = v;
+    }
+  }
   for (std::uint8_t& s : state) s = s == 1 ? 1 : 0;
   return state;
 }
@@ -187,28 +195,35 @@ std::vector<std::uint8_t> bridgedHoles(const OrganizedCloud& cloud, int max_px) 
 // the label's plane (labelPixels put them there), so the surface is continuous across the gap.
 void bridgeLabels(const OrganizedCloud& cloud, int max_px, std::vector<std::int32_t>& labels) {
   if (max_px <= 0) return;
-  const int W = cloud.width, H = cloud.height;
-  const auto pass = [&](int lines, int length, std::size_t line_step, std::size_t step) {
-    for (int l = 0; l < lines; ++l) {
-      const std::size_t base = static_cast<std::size_t>(l) * line_step;
-      int last = -1;  // the last labelled position, with no measured unlabelled pixel since
-      for (int k = 0; k < length; ++k) {
-        const std::size_t i = base + static_cast<std::size_t>(k) * step;
-        const std::int32_t lab = labels[i];
-        if (lab < 0) {
-          if (OrganizedCloud::valid(cloud.points[i])) last = -1;  // measured off every plane: no bridge
-          continue;
-        }
-        if (last >= 0 && k - last > 1 && k - last - 1 <= max_px &&
-            labels[base + static_cast<std::size_t>(last) * step] == lab) {
-          for (int h = last + 1; h < k; ++h) labels[base + static_cast<std::size_t>(h) * step] = lab;
-        }
-        last = k;
-      }
+  const auto W = static_cast<std::size_t>(cloud.width), H = static_cast<std::size_t>(cloud.height);
+  // One step of a line: `last` is the line's last labelled position with no measured unlabelled pixel
+  // since (-1: none); at(k) the label at position k.
+  const auto step = [&](std::size_t i, int k, int& last, auto&& at) {
+    const std::int32_t lab = labels[i];
+    if (lab < 0) {
+      if (OrganizedCloud::valid(cloud.points[i])) last = -1;  // measured off every plane: no bridge
+      return;
     }
+    if (last >= 0 && k - last > 1 && k - last - 1 <= max_px && at(last) == lab) {
+      for (int h = last + 1; h < k; ++h) at(h) = lab;
+    }
+    last = k;
   };
-  pass(H, W, static_cast<std::size_t>(W), 1);
-  pass(W, H, 1, static_cast<std::size_t>(W));
+  for (std::size_t v = 0; v < H; ++v) {  // rows
+    std::int32_t* row = &labels[v * W];
+    int last = -1;
+    for (std::size_t u = 0; u < W; ++u)
+      step(v * W + u, static_cast<int>(u), last, [&](int k) -> std::int32_t& { return row[k]; });
+  }
+  // Columns, walked row by row (contiguous) with each column's state kept: the same fills as a walk
+  // down each column.
+  std::vector<int> last(W, -1);
+  for (std::size_t v = 0; v < H; ++v) {
+    for (std::size_t u = 0; u < W; ++u) {
+      step(v * W + u, static_cast<int>(v), last[u],
+           [&](int k) -> std::int32_t& { return labels[static_cast<std::size_t>(k) * W + u]; });
+    }
+  }
 }
 
 // The parameters with bridging only where the holes form a grid (depth registered into another
@@ -760,6 +775,8 @@ void growIntoFreed(const OrganizedCloud& cloud, const SegmentationParams& p, std
 void dissolveStrips(const OrganizedCloud& cloud, const SegmentationParams& p, const std::vector<std::uint64_t>& border,
                     Segmentation& seg) {
   const std::vector<char> dissolve = thinStrips(p, border, seg);
+  // Nothing to dissolve and no holes to bridge: the labels and pixel counts stand as they are.
+  if (p.bridge_gap_px <= 0 && std::none_of(dissolve.begin(), dissolve.end(), [](char d) { return d != 0; })) return;
   std::vector<std::size_t> freed;
   for (std::size_t i = 0; i < seg.labels.size(); ++i) {
     std::int32_t& l = seg.labels[i];
