@@ -4,6 +4,7 @@
 // (face_polygons.cpp) and handed on as faces to build (build_robust.cpp).
 #include <Eigen/Dense>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <set>
 #include <unordered_map>
@@ -70,7 +71,17 @@ class FaceBuilder {
   }
   // Segments of the 2 × 2 pixels around corner c joined to A by creases (sorted), and whether the
   // corner is a plain point inside a crease (only the two creased segments around it).
-  std::vector<std::int32_t> groupAt(std::int32_t A, std::int64_t c, bool& interior) const;
+  // At most the four segments around a corner: a fixed array, no allocation per corner.
+  struct Group {
+    std::array<std::int32_t, 4> labels{};
+    std::size_t count = 0;
+    std::size_t size() const { return count; }
+    std::int32_t front() const { return labels[0]; }
+    std::int32_t operator[](std::size_t k) const { return labels[k]; }
+    const std::int32_t* begin() const { return labels.data(); }
+    const std::int32_t* end() const { return labels.data() + count; }
+  };
+  Group groupAt(std::int32_t A, std::int64_t c, bool& interior) const;
   bool creasedAt(std::int32_t a, std::int32_t b, std::int64_t c) const;
   Vec3 liftOwn(std::int32_t A, const Eigen::Vector2d& q, std::int64_t fallback_px) const;
   Vec3 junctionVertex(std::int32_t A, std::int64_t c, const Eigen::Vector2d& q, bool saddle, std::int64_t px);
@@ -338,24 +349,26 @@ Vec3 FaceBuilder::liftOwn(std::int32_t A, const Eigen::Vector2d& q, std::int64_t
   return f.centroid - (f.normal.dot(f.centroid) - f.offset_m) * f.normal + 1e-3 * r.normalized();
 }
 
-std::vector<std::int32_t> FaceBuilder::groupAt(std::int32_t A, std::int64_t c, bool& interior) const {
+FaceBuilder::Group FaceBuilder::groupAt(std::int32_t A, std::int64_t c, bool& interior) const {
   const int i = static_cast<int>(c % (W_ + 1)), j = static_cast<int>(c / (W_ + 1));
   const std::int32_t around[4] = {lab(i - 1, j - 1), lab(i, j - 1), lab(i - 1, j), lab(i, j)};
-  std::vector<std::int32_t> group{A};
-  for (std::size_t k = 0; k < group.size(); ++k) {
+  Group group;
+  group.labels[group.count++] = A;
+  for (std::size_t k = 0; k < group.count; ++k) {
     for (const std::int32_t x : around) {
       if (x >= 0 && std::find(group.begin(), group.end(), x) == group.end() && creasedAt(group[k], x, c)) {
-        group.push_back(x);
+        group.labels[group.count++] = x;
       }
     }
   }
-  std::sort(group.begin(), group.end());
+  for (std::size_t k = 1; k < group.count; ++k) {  // sorted (at most four: insertion)
+    for (std::size_t m = k; m > 0 && group.labels[m - 1] > group.labels[m]; --m)
+      std::swap(group.labels[m - 1], group.labels[m]);
+  }
   interior = group.size() == 2;
   for (const std::int32_t x : around) interior = interior && (x == group[0] || x == group[1]);
   return group;
 }
-
-// The intersection line of a and b passes the corner's ray near the depths measured around it.
 bool FaceBuilder::creasedAt(std::int32_t a, std::int32_t b, std::int64_t c) const {
   if (!creased(a, b)) return false;
   Vec3 p0, e, x;
@@ -382,7 +395,7 @@ Vec3 FaceBuilder::junctionVertex(std::int32_t A, std::int64_t c, const Eigen::Ve
                                  std::int64_t px) {
   if (saddle) return liftOwn(A, q, px);
   bool interior = false;
-  const std::vector<std::int32_t> group = groupAt(A, c, interior);
+  const Group group = groupAt(A, c, interior);
   if (group.size() < 2) return liftOwn(A, q, px);
   const std::int64_t key = c * 65536 + group.front();
   auto it = group_pos_.find(key);

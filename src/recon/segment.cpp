@@ -637,76 +637,41 @@ std::vector<std::int32_t> segmentRoots(const SegmentationParams& p, const Compon
   return roots;
 }
 
-// Step 5c for one cell: its pixels relabelled by segment, their border pixels counted, and their
-// points added to their segment's sums. A cell whose measured pixels all lie on one segment adds the
-// sums step 1 made of it (the same points; a tenth of the work of adding them again).
-void segmentCell(const OrganizedCloud& cloud, const CellGrid& g, const std::vector<std::int32_t>& comp,
-                 const std::vector<std::int32_t>& index, int cx, int cy, double w, std::vector<std::int32_t>& labels,
-                 std::vector<Moments>& moments, std::vector<std::uint64_t>& border) {
-  const int W = g.W, H = g.H, C = g.C;
-  const int u1 = g.uEnd(cx), v1 = g.vEnd(cy);
-  std::int32_t only = -1;  // the one segment of every measured pixel so far; -2: more than one or none
-  double on_only = 0.0;    // measured pixels on it
-  for (int v = cy * C; v < v1; ++v) {
-    for (int u = cx * C; u < u1; ++u) {
-      const std::size_t i = g.pix(u, v);
-      const std::int32_t root = comp[i];
-      const std::int32_t s = root >= 0 ? index[static_cast<std::size_t>(root)] : -1;
-      labels[i] = s;
-      const bool measured = cloud.points[i].z() == cloud.points[i].z();
-      if (measured) {
-        if (s >= 0 && (only == -1 || only == s)) {
-          only = s;
-          on_only += 1.0;
-        } else {
-          only = -2;
-        }
-      }
-      if (s < 0) continue;
-      const bool edge = u == 0 || v == 0 || u == W - 1 || v == H - 1 || comp[i - 1] != root || comp[i + 1] != root ||
-                        comp[i - static_cast<std::size_t>(W)] != root || comp[i + static_cast<std::size_t>(W)] != root;
-      border[static_cast<std::size_t>(s)] += edge ? 1 : 0;
-    }
-  }
-  const PlaneSums& cell = g.at(cx, cy).sums;
-  if (only >= 0 && on_only == cell.n) {
-    Moments& m = moments[static_cast<std::size_t>(only)];
-    const double raw[10] = {cell.n,        cell.s.x(),    cell.s.y(),    cell.s.z(),    cell.ss(0, 0),
-                            cell.ss(0, 1), cell.ss(0, 2), cell.ss(1, 1), cell.ss(1, 2), cell.ss(2, 2)};
-    for (int j = 0; j < 10; ++j) {
-      m.m[0][j] += raw[j];
-      m.m[1][j] += w * raw[j];
-    }
-    return;
-  }
-  for (int v = cy * C; v < v1; ++v) {
-    for (int u = cx * C; u < u1; ++u) {
-      const std::size_t i = g.pix(u, v);
-      const std::int32_t s = labels[i];
-      const Eigen::Vector3f& q = cloud.points[i];
-      if (s < 0 || !(q.z() == q.z())) continue;
-      Moments& m = moments[static_cast<std::size_t>(s)];
-      m.add(0, 1.0, q.x(), q.y(), q.z());
-      m.add(1, w, q.x(), q.y(), q.z());
-    }
-  }
-}
-
 // Step 5c: relabels the pixels by segment and fits each segment's final plane from its pixels (weights
 // per cell: a division per pixel costs ~1 ms), counting its border pixels in the same pass.
 std::vector<std::uint64_t> fitSegments(const OrganizedCloud& cloud, const SegmentationParams& p, const CellGrid& g,
                                        const Components& cc, const std::vector<std::int32_t>& roots,
                                        Segmentation& seg) {
+  const int W = g.W, H = g.H, C = g.C;
+  const std::vector<std::int32_t>& comp = cc.comp;
   std::vector<std::int32_t> index(cc.size.size(), -1);
   for (std::size_t k = 0; k < roots.size(); ++k)
     index[static_cast<std::size_t>(roots[k])] = static_cast<std::int32_t>(k);
+  std::vector<double> cell_w(g.cells.size(), 0.0);
+  for (std::size_t c = 0; c < g.cells.size(); ++c) {
+    if (g.cells[c].sums.n > 0) {
+      const double sg = sigmaAt(p, g.cells[c].sums.s.z() / g.cells[c].sums.n);
+      cell_w[c] = 1.0 / (sg * sg);
+    }
+  }
   std::vector<Moments> moments(roots.size());
   std::vector<std::uint64_t> border(roots.size(), 0);
-  for (int cy = 0; cy < g.ncy; ++cy) {
-    for (int cx = 0; cx < g.ncx; ++cx) {
-      const PlaneSums& sums = g.at(cx, cy).sums;
-      const double sg = sums.n > 0 ? sigmaAt(p, sums.s.z() / sums.n) : 1.0;
-      segmentCell(cloud, g, cc.comp, index, cx, cy, 1.0 / (sg * sg), seg.labels, moments, border);
+  for (int v = 0; v < H; ++v) {
+    const double* wrow = &cell_w[static_cast<std::size_t>(v / C) * static_cast<std::size_t>(g.ncx)];
+    for (int u = 0; u < W; ++u) {
+      const std::size_t i = g.pix(u, v);
+      const std::int32_t root = comp[i];
+      const std::int32_t s = root >= 0 ? index[static_cast<std::size_t>(root)] : -1;
+      seg.labels[i] = s;
+      if (s < 0) continue;
+      const bool edge = u == 0 || v == 0 || u == W - 1 || v == H - 1 || comp[i - 1] != root || comp[i + 1] != root ||
+                        comp[i - static_cast<std::size_t>(W)] != root || comp[i + static_cast<std::size_t>(W)] != root;
+      border[static_cast<std::size_t>(s)] += edge ? 1 : 0;
+      const Eigen::Vector3f& q = cloud.points[i];
+      if (!(q.z() == q.z())) continue;
+      Moments& m = moments[static_cast<std::size_t>(s)];
+      m.add(0, 1.0, q.x(), q.y(), q.z());
+      m.add(1, wrow[u / C], q.x(), q.y(), q.z());
     }
   }
   seg.segments.resize(roots.size());
