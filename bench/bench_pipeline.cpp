@@ -204,20 +204,17 @@ FACET_STAGE(BM_Reconstruct);
 FACET_STAGE(BM_ProjectPair)->UseRealTime();
 FACET_STAGE(BM_Classify);
 FACET_STAGE(BM_Update);
-BENCHMARK(BM_WholeView)
-    ->Unit(benchmark::kMillisecond)
-    ->UseRealTime()
-    ->Iterations(1)
-    ->Repetitions(40)
-    ->ReportAggregatesOnly(true)
-    ->ComputeStatistics("p95", p95);
-BENCHMARK(BM_WholeViewRecognize)
-    ->Unit(benchmark::kMillisecond)
-    ->UseRealTime()
-    ->Iterations(1)
-    ->Repetitions(40)
-    ->ReportAggregatesOnly(true)
-    ->ComputeStatistics("p95", p95);
+// One view per repetition: median and p95 over 40 views.
+#define FACET_VIEWS(fn)               \
+  BENCHMARK(fn)                       \
+      ->Unit(benchmark::kMillisecond) \
+      ->UseRealTime()                 \
+      ->Iterations(1)                 \
+      ->Repetitions(40)               \
+      ->ReportAggregatesOnly(true)    \
+      ->ComputeStatistics("p95", p95)
+FACET_VIEWS(BM_WholeView);
+FACET_VIEWS(BM_WholeViewRecognize);
 
 }  // namespace
 

@@ -4,6 +4,7 @@
 // cross it, and each piece counts where its midpoint lies inside the other polygon. A border both
 // polygons share counts once: on A's side where the two run the same way (they bound the same side),
 // never where they run against each other (they bound opposite sides).
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 
@@ -19,47 +20,40 @@ constexpr double kPieceMin = 1e-12;
 
 double cross(const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() * b.y() - a.y() * b.x(); }
 
-// An axis-aligned box, grown by kOnBorderM so that touching counts as overlapping.
-struct Box {
-  Eigen::Vector2d lo, hi;
-  static Box of(const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
-    const Eigen::Vector2d pad(kOnBorderM, kOnBorderM);
-    return {a.cwiseMin(b) - pad, a.cwiseMax(b) + pad};
-  }
-  bool overlaps(const Box& o) const { return (lo.array() <= o.hi.array()).all() && (o.lo.array() <= hi.array()).all(); }
-  bool contains(const Eigen::Vector2d& q) const {
-    return (lo.array() <= q.array()).all() && (q.array() <= hi.array()).all();
-  }
-};
+using Box = Eigen::AlignedBox2d;
 
-// A polygon with the boxes of its rings (0 the outer ring, then the holes): an edge or a point away
-// from a ring's box neither crosses nor lies inside it, so the tests skip whole rings.
+// The box of a segment, grown by kOnBorderM so that touching counts as overlapping.
+Box segmentBox(const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+  const Eigen::Vector2d pad(kOnBorderM, kOnBorderM);
+  return {a.cwiseMin(b) - pad, a.cwiseMax(b) + pad};
+}
+
+// A polygon with, per ring (0 the outer ring, then the holes), its box (grown by kOnBorderM: an
+// edge or a point away from it neither crosses nor lies inside the ring, so the tests skip whole
+// rings) and its sign: +1 where it runs with the region on its left (an outer ring
+// counter-clockwise, a hole clockwise), else -1, so that its pieces count backwards.
 struct Boxed {
   const Polygon2* polygon = nullptr;
   std::vector<Box> boxes;
+  std::vector<double> signs;
   std::size_t rings() const { return 1 + polygon->holes.size(); }
   const Ring2& ring(std::size_t k) const { return k == 0 ? polygon->outer : polygon->holes[k - 1]; }
   void reset(const Polygon2& p) {
     polygon = &p;
     boxes.clear();
+    signs.clear();
     for (std::size_t k = 0; k < rings(); ++k) {
       const Ring2& r = ring(k);
-      Box b = Box::of(r.front(), r.front());
-      for (const auto& q : r) {
-        b.lo = b.lo.cwiseMin(q - Eigen::Vector2d(kOnBorderM, kOnBorderM));
-        b.hi = b.hi.cwiseMax(q + Eigen::Vector2d(kOnBorderM, kOnBorderM));
-      }
-      boxes.push_back(b);
+      Box box;  // empty
+      for (const auto& q : r) box.extend(q);
+      box.min().array() -= kOnBorderM;
+      box.max().array() += kOnBorderM;
+      boxes.push_back(box);
+      const double area = signedArea(r);
+      signs.push_back((k > 0 ? area < 0 : area > 0) ? 1.0 : -1.0);
     }
   }
 };
-
-// +1 where the ring runs with the region on its left (an outer ring counter-clockwise, a hole
-// clockwise), else -1: its pieces then count backwards.
-double leftSign(const Ring2& ring, bool hole) {
-  const double a = signedArea(ring);
-  return (hole ? a < 0 : a > 0) ? 1.0 : -1.0;
-}
 
 enum class Place { kOutside, kInside, kBorderAlong, kBorderAgainst };
 
@@ -77,7 +71,7 @@ Place locate(const Boxed& p, const Eigen::Vector2d& q, const Eigen::Vector2d& di
       const Eigen::Vector2d e = b - a;
       const double t = std::clamp((q - a).dot(e) / std::max(e.squaredNorm(), 1e-30), 0.0, 1.0);
       if ((a + t * e - q).norm() <= kOnBorderM) {
-        return leftSign(ring, r > 0) * e.dot(dir) > 0 ? Place::kBorderAlong : Place::kBorderAgainst;
+        return p.signs[r] * e.dot(dir) > 0 ? Place::kBorderAlong : Place::kBorderAgainst;
       }
       if ((a.y() > q.y()) != (b.y() > q.y()) && q.x() < e.x() * (q.y() - a.y()) / e.y() + a.x()) inside = !inside;
     }
@@ -90,15 +84,15 @@ Place locate(const Boxed& p, const Eigen::Vector2d& q, const Eigen::Vector2d& di
 void cutsAlong(const Eigen::Vector2d& p0, const Eigen::Vector2d& p1, const Boxed& other, std::vector<double>& cuts) {
   const Eigen::Vector2d d = p1 - p0;
   const double dd = std::max(d.squaredNorm(), 1e-30);
-  const Box edge = Box::of(p0, p1);
+  const Box edge = segmentBox(p0, p1);
   for (std::size_t r = 0; r < other.rings(); ++r) {
-    if (!other.boxes[r].overlaps(edge)) continue;
+    if (!other.boxes[r].intersects(edge)) continue;
     const Ring2& ring = other.ring(r);
     const std::size_t n = ring.size();
     for (std::size_t i = 0, j = n - 1; i < n; j = i++) {
       const Eigen::Vector2d& c0 = ring[j];
       const Eigen::Vector2d& c1 = ring[i];
-      if (!edge.overlaps(Box::of(c0, c1))) continue;
+      if (!edge.intersects(segmentBox(c0, c1))) continue;
       const Eigen::Vector2d e = c1 - c0;
       const double den = cross(d, e);
       const Eigen::Vector2d w = c0 - p0;
@@ -122,14 +116,14 @@ void cutsAlong(const Eigen::Vector2d& p0, const Eigen::Vector2d& p1, const Boxed
 double borderInside(const Boxed& a, const Boxed& b, bool shared_along, std::vector<double>& cuts) {
   double twice = 0.0;
   for (std::size_t r = 0; r < a.rings(); ++r) {
-    if (!a.boxes[r].overlaps(b.boxes[0])) continue;
+    if (!a.boxes[r].intersects(b.boxes[0])) continue;
     const Ring2& ring = a.ring(r);
-    const double sign = leftSign(ring, r > 0);
+    const double sign = a.signs[r];
     const std::size_t n = ring.size();
     for (std::size_t i = 0; i < n; ++i) {
       const Eigen::Vector2d& p0 = ring[i];
       const Eigen::Vector2d& p1 = ring[(i + 1) % n];
-      if (!b.boxes[0].overlaps(Box::of(p0, p1))) continue;
+      if (!b.boxes[0].intersects(segmentBox(p0, p1))) continue;
       const Eigen::Vector2d d = p1 - p0;
       cuts.assign({0.0, 1.0});
       cutsAlong(p0, p1, b, cuts);
@@ -156,7 +150,7 @@ double intersectionArea(const Polygon2& a, const Polygon2& b) {
   thread_local Boxed ba, bb;
   ba.reset(a);
   bb.reset(b);
-  if (!ba.boxes[0].overlaps(bb.boxes[0])) return 0.0;
+  if (!ba.boxes[0].intersects(bb.boxes[0])) return 0.0;
   const double twice = borderInside(ba, bb, true, cuts) + borderInside(bb, ba, false, cuts);
   return std::max(0.0, 0.5 * twice);
 }

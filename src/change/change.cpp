@@ -6,7 +6,6 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <optional>
 
 #include "core/image_io.hpp"
 #include "facet/change/params_json.hpp"
@@ -433,25 +432,19 @@ void ChangeDetector::countPixels(const brep::BRep& world, const brep::BRep& curr
   pairs_half_.clear();
   pair_slot_half_.assign(world.faces().size(), UINT32_MAX);
   const std::size_t mid = h / 2;
-  std::optional<Error> worker_error;
-  auto lower = [&]() noexcept {
+  core::splitInTwo(worker, [&](int half) {
+    if (half == 0) {
+      pass.countRows(0, mid, out.world, out.current, pairs_, pair_slot_);
+      return;
+    }
     try {
       pass.countRows(mid, h, world_half_, current_half_, pairs_half_, pair_slot_half_);
-    } catch (const Error& e) {
-      worker_error.emplace(e);
+    } catch (const Error&) {
+      throw;
     } catch (...) {
-      worker_error.emplace(Error("classify: the pixel pass's second thread failed"));
+      throw Error("classify: the pixel pass's second thread failed");
     }
-  };
-  worker->start(lower);
-  try {
-    pass.countRows(0, mid, out.world, out.current, pairs_, pair_slot_);
-  } catch (...) {
-    worker->wait();
-    throw;
-  }
-  worker->wait();
-  if (worker_error) throw *worker_error;
+  });
   for (std::size_t f = 0; f < out.world.size(); ++f) addCounts(out.world[f], world_half_[f]);
   for (std::size_t g = 0; g < out.current.size(); ++g) addCounts(out.current[g], current_half_[g]);
   pairs_.insert(pairs_.end(), pairs_half_.begin(), pairs_half_.end());  // summed per pair in pairByPixels

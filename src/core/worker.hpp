@@ -7,6 +7,7 @@
 #include <memory>
 #include <mutex>
 #include <thread>
+#include <utility>
 
 namespace facet::core {
 
@@ -74,11 +75,10 @@ inline Worker* secondCoreOfThisThread() {
   return worker.get();
 }
 
-/// Runs job(0) on this thread and job(1) on its second one (both here without one), then rethrows
-/// what either half threw. For a pass split into two halves that write disjoint data.
+/// Runs job(0) on this thread and job(1) on `worker` (both here when it is null), then rethrows what
+/// either half threw. For a pass split into two halves that write disjoint data.
 template <typename F>
-void splitInTwo(F&& job) {
-  Worker* worker = secondCoreOfThisThread();
+void splitInTwo(Worker* worker, F&& job) {
   if (worker == nullptr) {
     job(0);
     job(1);
@@ -101,6 +101,12 @@ void splitInTwo(F&& job) {
   }
   worker->wait();
   if (error) std::rethrow_exception(error);
+}
+
+/// The same on the calling thread's own second thread.
+template <typename F>
+void splitInTwo(F&& job) {
+  splitInTwo(secondCoreOfThisThread(), std::forward<F>(job));
 }
 
 }  // namespace facet::core

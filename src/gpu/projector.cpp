@@ -333,12 +333,11 @@ void VulkanProjector::Impl::runOnDevice(std::span<const brep::BRep* const> model
   triangles_drawn = 0;
   for (std::size_t m = 0; m < models.size(); ++m) record(slots[m], camera, T_cam_world, limits);
   submitForHost();
-  if (models.size() == 2 && worker) {
-    sizeOutput(slots[1], width, height, *out[1]);  // sized here: the worker's part neither allocates nor throws
-    auto second = [&]() noexcept { readBack(slots[1], limits, *out[1]); };
-    worker->start(second);
-    readBack(slots[0], limits, *out[0]);
-    worker->wait();
+  if (models.size() == 2) {
+    core::splitInTwo(worker.get(), [&](int half) {
+      const auto m = static_cast<std::size_t>(half);
+      readBack(slots[m], limits, *out[m]);
+    });
     return;
   }
   for (std::size_t m = 0; m < models.size(); ++m) readBack(slots[m], limits, *out[m]);

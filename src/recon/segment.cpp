@@ -145,6 +145,18 @@ struct CellGrid {
   int vEnd(int cy) const { return std::min(H, (cy + 1) * C); }  // one past the cell's last row
 };
 
+// f(cx, cy) for every cell, the upper and the lower half of the cell rows on two threads (for steps
+// whose cells write only their own data).
+template <typename F>
+void forEachCellInTwo(const CellGrid& g, F&& f) {
+  core::splitInTwo([&](int half) {
+    const int mid = g.ncy / 2;
+    for (int cy = half == 0 ? 0 : mid; cy < (half == 0 ? mid : g.ncy); ++cy) {
+      for (int cx = 0; cx < g.ncx; ++cx) f(cx, cy);
+    }
+  });
+}
+
 // Regions of cells, by region index: their sums, cell counts and plane fits (fits set for merging).
 struct Regions {
   std::vector<PlaneSums> sums;
@@ -297,16 +309,11 @@ void fitCell(const OrganizedCloud& cloud, const SegmentationParams& p, const std
   cell.planar = cell.fit.ok && cell.fit.rms_m <= p.cell_rms_max_sigma * cell.sigma;
 }
 
-// Step 1: every cell fitted, the upper and the lower half of the cell rows on two threads.
+// Step 1: every cell fitted, on two threads.
 void fitCells(const OrganizedCloud& cloud, const SegmentationParams& p, CellGrid& g) {
   const std::vector<std::uint8_t> bridged =
       p.bridge_gap_px > 0 ? bridgedHoles(cloud, p.bridge_gap_px) : std::vector<std::uint8_t>{};  // empty: none
-  core::splitInTwo([&](int half) {
-    const int mid = g.ncy / 2;
-    for (int cy = half == 0 ? 0 : mid; cy < (half == 0 ? mid : g.ncy); ++cy) {
-      for (int cx = 0; cx < g.ncx; ++cx) fitCell(cloud, p, bridged, cx, cy, g);
-    }
-  });
+  forEachCellInTwo(g, [&](int cx, int cy) { fitCell(cloud, p, bridged, cx, cy, g); });
 }
 
 // Planar cells, best-fitting (smallest RMS in units of σ) first: the seeds of region growing.
@@ -552,15 +559,10 @@ void labelCell(const OrganizedCloud& cloud, const SegmentationParams& p, const C
   }
 }
 
-// Step 4: per-pixel labels, cell by cell, the two halves of the cell rows on two threads.
+// Step 4: per-pixel labels, cell by cell, on two threads.
 void labelPixels(const OrganizedCloud& cloud, const SegmentationParams& p, const CellGrid& g,
                  const std::vector<PlaneFit>& rfit, std::vector<std::int32_t>& labels) {
-  core::splitInTwo([&](int half) {
-    const int mid = g.ncy / 2;
-    for (int cy = half == 0 ? 0 : mid; cy < (half == 0 ? mid : g.ncy); ++cy) {
-      for (int cx = 0; cx < g.ncx; ++cx) labelCell(cloud, p, g, rfit, cx, cy, labels);
-    }
-  });
+  forEachCellInTwo(g, [&](int cx, int cy) { labelCell(cloud, p, g, rfit, cx, cy, labels); });
 }
 
 // 4-connected components of equal labels: the component (union-find root) of each pixel, -1 for none,
