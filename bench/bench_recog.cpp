@@ -13,8 +13,11 @@
 //   all built once outside the loop (counter index_ms). Timed per view: the capture's organized cloud
 //   to the world frame, table points removed (z ≤ 5 mm), VoxelGrid 5 mm, NormalEstimation (1 cm radius,
 //   oriented to the camera), VoxelGrid to each model's leaf, then per model PPFRegistration → its best
-//   pose, refined by point-to-plane ICP on the model points facing the camera, accepted when ≥ 30 % of
-//   those points lie within 5 mm of a scene point (5 mm clouds).
+//   pose, refined by point-to-plane ICP on the model points facing the camera, kept when ≥ 30 % of
+//   those points lie within 5 mm of a scene point (5 mm clouds); then one model per scene region:
+//   by inlier count, each kept unless more than half of its inlier scene points went to a better one.
+//   Its time excludes the scene's preparation (counter prepare_ms), as facet's excludes the
+//   reconstruction: both rows start from what the recogniser reads. Rows: single3 and clutter5.
 // Counters: recall over the placements with ≥ 30 % of their non-bottom area measured (`visible`; the
 // area is summed from capture.truth, each pixel's footprint on its face); precision over all
 // hypotheses; a hypothesis is right when it names a present model and its pose error
@@ -36,6 +39,7 @@
 #include <memory>
 #include <numbers>
 #include <random>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -185,7 +189,10 @@ struct Tally {
   double t_sum = 0.0, r_sum = 0.0;
   std::vector<double> t_model, r_model;
 
+  static inline std::set<const View*> explained_once;
+
   void add(const View& v, const std::vector<Hyp>& hs) {
+    if (std::getenv("BENCH_RECOG_VERBOSE") && explained_once.insert(&v).second) explain(v, hs);
     ++views;
     hyps += hs.size();
     std::vector<bool> claimed(v.truth.size(), false);
@@ -209,6 +216,24 @@ struct Tally {
       if (v.truth[k].visible_share < kVisibleShare) continue;
       ++visible;
       if (claimed[k]) ++found;
+    }
+  }
+
+  // Per view, for BENCH_RECOG_VERBOSE: each placement with its measured share and each hypothesis
+  // with its error against the placement of its model.
+  static void explain(const View& v, const std::vector<Hyp>& hs) {
+    fmt::print(stderr, "view:");
+    for (const auto& p : v.truth) fmt::print(stderr, " {}({:.0f}%)", p.model, 100.0 * p.visible_share);
+    fmt::print(stderr, "\n");
+    for (const Hyp& h : hs) {
+      std::string what = "absent";
+      for (const auto& p : v.truth) {
+        if (p.model != h.model) continue;
+        const auto e = recog::poseError(h.T_world_model, p.T_world_object, g->recognizer->symmetries(h.model),
+                                        g->recognizer->referencePoint(h.model));
+        what = fmt::format("{:.1f} mm {:.1f} deg", 1e3 * e.translation_m, e.rotation_rad * 180.0 / std::numbers::pi);
+      }
+      fmt::print(stderr, "  hyp {}: {}\n", h.model, what);
     }
   }
 
@@ -329,6 +354,30 @@ struct PpfTimes {
   double prepare_ms = 0.0, ppf_ms = 0.0, icp_ms = 0.0, verify_ms = 0.0;
 };
 
+struct Scored {
+  Hyp hyp;
+  pcl::Indices scene_points;  // scene points within kInlierM of its seen model points
+};
+
+// One model per scene region, as a PPF pipeline uses it: the hypotheses by inlier count, each
+// accepted unless more than half of its inlier scene points went to one accepted before.
+std::vector<Hyp> onePerRegion(std::vector<Scored> scored, std::size_t scene_size) {
+  std::sort(scored.begin(), scored.end(),
+            [](const Scored& a, const Scored& b) { return a.scene_points.size() > b.scene_points.size(); });
+  std::vector<char> claimed(scene_size, 0);
+  std::vector<Hyp> out;
+  for (Scored& h : scored) {
+    std::sort(h.scene_points.begin(), h.scene_points.end());
+    h.scene_points.erase(std::unique(h.scene_points.begin(), h.scene_points.end()), h.scene_points.end());
+    std::size_t taken = 0;
+    for (const auto i : h.scene_points) taken += claimed[static_cast<std::size_t>(i)] ? 1 : 0;
+    if (2 * taken > h.scene_points.size()) continue;
+    for (const auto i : h.scene_points) claimed[static_cast<std::size_t>(i)] = 1;
+    out.push_back(std::move(h.hyp));
+  }
+  return out;
+}
+
 std::vector<Hyp> ppfRecognize(const View& v, PpfTimes& times, std::size_t& scene_points) {
   auto t0 = Clock::now();
   // The scene: world frame, table removed, 5 mm voxels, normals facing the camera.
@@ -365,8 +414,8 @@ std::vector<Hyp> ppfRecognize(const View& v, PpfTimes& times, std::size_t& scene
   scene_tree.setInputCloud(scene);
   times.prepare_ms += msSince(t0);
 
-  std::vector<Hyp> out;
-  if (scene->size() < 10) return out;
+  std::vector<Scored> scored;
+  if (scene->size() < 10) return {};
   pcl::Indices nn(1);
   std::vector<float> nn_d2(1);
   for (const PpfModel& m : g->ppf) {
@@ -411,17 +460,22 @@ std::vector<Hyp> ppfRecognize(const View& v, PpfTimes& times, std::size_t& scene
 
     t0 = Clock::now();
     const CloudN::Ptr seen = facing(T_world_model);
-    std::size_t inliers = 0;
+    Scored h{{m.name, Eigen::Isometry3d(T_world_model.cast<double>())}, {}};
     for (const PointN& p : seen->points) {
       PointN q;
       q.getVector3fMap() =
           T_world_model.topLeftCorner<3, 3>() * p.getVector3fMap() + T_world_model.topRightCorner<3, 1>();
-      if (scene_tree.nearestKSearch(q, 1, nn, nn_d2) == 1 && nn_d2[0] <= kInlierM * kInlierM) ++inliers;
+      if (scene_tree.nearestKSearch(q, 1, nn, nn_d2) == 1 && nn_d2[0] <= kInlierM * kInlierM)
+        h.scene_points.push_back(nn[0]);
     }
     times.verify_ms += msSince(t0);
-    if (!seen->empty() && static_cast<double>(inliers) >= kAcceptShare * static_cast<double>(seen->size()))
-      out.push_back({m.name, Eigen::Isometry3d(T_world_model.cast<double>())});
+    if (!seen->empty() &&
+        static_cast<double>(h.scene_points.size()) >= kAcceptShare * static_cast<double>(seen->size()))
+      scored.push_back(std::move(h));
   }
+  t0 = Clock::now();
+  std::vector<Hyp> out = onePerRegion(std::move(scored), scene->size());
+  times.verify_ms += msSince(t0);
   return out;
 }
 
@@ -446,7 +500,11 @@ void benchPpf(benchmark::State& state, const Scene* scene) {
   PpfTimes times;
   std::size_t k = 0, points = 0, p = 0;
   for (auto _ : state) {
+    const double prepared_ms = times.prepare_ms;
+    const auto t0 = Clock::now();
     results.push_back(ppfRecognize(scene->views[k++ % scene->views.size()], times, p));
+    // As facet's row starts from the view's B-Rep, this one starts from the prepared scene cloud.
+    state.SetIterationTime((msSince(t0) - (times.prepare_ms - prepared_ms)) / 1e3);
     points += p;
   }
   Tally tally;
@@ -556,8 +614,15 @@ int main(int argc, char** argv) {
       ->Repetitions(5);
   benchmark::RegisterBenchmark(("recog/pcl_ppf/" + peers.name).c_str(), benchPpf, &peers)
       ->Unit(benchmark::kMillisecond)
-      ->UseRealTime()
+      ->UseManualTime()
       ->Iterations(3)
+      ->Repetitions(1);
+  // The peer on facet's clutter5 views (one repetition: minutes).
+  const Scene& clutter5 = bench.scenes[1];
+  benchmark::RegisterBenchmark("recog/pcl_ppf/clutter5", benchPpf, &clutter5)
+      ->Unit(benchmark::kMillisecond)
+      ->UseManualTime()
+      ->Iterations(static_cast<benchmark::IterationCount>(clutter5.views.size()))
       ->Repetitions(1);
   benchmark::Initialize(&argc, argv);
   benchmark::RunSpecifiedBenchmarks();

@@ -18,6 +18,9 @@ set(FACET_BREP_SOURCES
   brep/triangulate.cpp
   brep/validate.cpp
   brep/io.cpp
+  brep/mesh_import.cpp    # STL / OBJ / PLY files (PCL's VTK readers) to B-Reps
+  brep/mesh_topology.cpp
+  brep/mesh_faces.cpp
   brep/database.cpp
   brep/shapes.cpp)
 set(FACET_SCENE_SOURCES
@@ -142,7 +145,9 @@ endif()
 # Private dependencies stay private (and SYSTEM, so our warnings skip their headers): no Vulkan, PCL,
 # Ceres or OpenCV type reaches a public header.
 facet_module(core SOURCES ${FACET_CORE_SOURCES} PRIVATE PNG::PNG)
-facet_module(brep DEPENDS core SOURCES ${FACET_BREP_SOURCES} PRIVATE PkgConfig::POLYCLIPPING PkgConfig::GLU)
+# brep: PCL's io component (through VTK) reads the meshes brep/mesh_import.cpp turns into B-Reps.
+facet_module(brep DEPENDS core SOURCES ${FACET_BREP_SOURCES}
+  PRIVATE PkgConfig::POLYCLIPPING PkgConfig::GLU ${PCL_LIBRARIES} SYSTEM_INCLUDES ${PCL_INCLUDE_DIRS})
 facet_module(sensor DEPENDS core SOURCES ${FACET_SENSOR_SOURCES})
 facet_module(scene DEPENDS brep sensor SOURCES ${FACET_SCENE_SOURCES})
 facet_module(robot DEPENDS sensor SOURCES ${FACET_ROBOT_SOURCES})

@@ -40,7 +40,7 @@ function(facet_set_discovered_environment target env)
   set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${script})
 endfunction()
 
-facet_add_test(test_brep test_brep.cpp test_polygon.cpp test_brep_io.cpp test_leak_check.cpp)
+facet_add_test(test_brep test_brep.cpp test_polygon.cpp test_brep_io.cpp test_brep_import.cpp test_leak_check.cpp)
 facet_add_test(test_projection test_projection.cpp test_leak_check_vulkan.cpp)
 target_link_libraries(test_projection PRIVATE GTest::gmock)
 facet_add_test(test_change test_change.cpp)
@@ -98,6 +98,15 @@ facet_add_expect_test(cli_export EXIT 0 OUTPUT "export.obj"
   COMMAND facet_cli brep export ${CMAKE_CURRENT_BINARY_DIR}/cli_demo/sample_scene.json
           --ply ${CMAKE_CURRENT_BINARY_DIR}/cli_demo/export.ply --obj ${CMAKE_CURRENT_BINARY_DIR}/cli_demo/export.obj)
 set_tests_properties(cli_validate_good cli_export PROPERTIES DEPENDS cli_demo)
+# facet brep import: the database's cube through its STL export and back; another format refused.
+facet_add_expect_test(cli_export_stl EXIT 0 OUTPUT "wrote .*cli_cube_60.stl \\(6 faces\\)"
+  COMMAND facet_cli brep export ${PROJECT_SOURCE_DIR}/data/objects/cube_60.json --stl ${CMAKE_CURRENT_BINARY_DIR}/cli_cube_60.stl)
+facet_add_expect_test(cli_import EXIT 0
+  OUTPUT "cli_cube_60.stl: 12 triangles → 6 planar faces \\(0 holes\\), extents 0.060 × 0.060 × 0.060 m; wrote .*cli_cube_60.json.*rests on z = 0"
+  COMMAND facet_cli brep import ${CMAKE_CURRENT_BINARY_DIR}/cli_cube_60.stl --out ${CMAKE_CURRENT_BINARY_DIR}/cli_cube_60.json)
+set_tests_properties(cli_import PROPERTIES DEPENDS cli_export_stl)
+facet_add_expect_test(cli_import_unsupported EXIT 1 OUTPUT "unsupported mesh format '.json' \\(facet imports .stl, .obj and .ply\\)"
+  COMMAND facet_cli brep import ${PROJECT_SOURCE_DIR}/data/objects/cube_60.json --out ${CMAKE_CURRENT_BINARY_DIR}/never.json)
 
 # The module chain (docs/architecture.md): the build runs cmake/check_layering.cmake on the tree before
 # compiling; here it must refuse a tree with two wrong-way public includes (brep → tracker; change → gpu,

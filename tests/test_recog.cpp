@@ -60,7 +60,7 @@ std::vector<recog::Recognition> recognizeInView(const recog::Recognizer& rec, co
   const auto& sensor = simSensor().config().sensor;
   const scene::Projection current =
       projector->project(v.reconstruction.brep, sensor.camera, v.T_world_cam, sensor.limits);
-  const recog::ViewEvidence view{&current, projector.get(), sensor.camera, sensor.limits, v.T_world_cam};
+  const recog::ViewEvidence view{&current, sensor.camera, sensor.limits, v.T_world_cam};
   return rec.recognize(v.reconstruction.brep, std::nullopt, &view);
 }
 

@@ -192,7 +192,6 @@ struct RealView {
     evidence.limits.stereo_check = false;
     current = projector.project(scene, evidence.camera, evidence.T_world_cam, evidence.limits);
     evidence.current = &current;
-    evidence.projector = &projector;
   }
   RealView(const RealView&) = delete;  // evidence points into it
   RealView& operator=(const RealView&) = delete;

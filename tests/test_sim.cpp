@@ -738,9 +738,12 @@ TEST(SimExploreBounds, PlannedAndRandomViewsStayWithinTodaysFigures) {
     std::size_t residual, ghost, missing;
     double min_precision, min_recall;
   };
-  // Measured (release, lavapipe): planned 12 / 4 / 82, precision 0.97 (316/326), recall 0.82 (311/380);
-  // random 16 / 12 / 129, precision 0.91 (265/290), recall 0.73 (249/339).
-  for (const Bound& b : {Bound{&planned, 14, 6, 86, 0.95, 0.79}, Bound{&random, 19, 15, 135, 0.88, 0.70}}) {
+  // Measured (release, lavapipe): planned 15 / 8 / 86, precision 0.98 (311/318), recall 0.79 (306/385);
+  // random 16 / 12 / 129, precision 0.94 (271/289), recall 0.75 (255/339). Before the recogniser's
+  // second round (issue 35: set selection, the border term fixed for faces with holes) planned was
+  // 12 / 4 / 82, precision 0.97, recall 0.82: the planned runs lost 3 objects' recognitions, traced to
+  // the corrected border term (docs/decisions.md, "Recognition, second round").
+  for (const Bound& b : {Bound{&planned, 16, 9, 88, 0.96, 0.77}, Bound{&random, 18, 14, 133, 0.91, 0.72}}) {
     SCOPED_TRACE(b.e->protocol);
     std::printf("%s: residual %zu, ghost %zu, missing %zu, false removals %zu; %s\n", b.e->protocol.c_str(),
                 b.e->total.residual, b.e->total.ghost_faces, b.e->total.missing_faces, b.e->total.false_removals,
@@ -752,7 +755,7 @@ TEST(SimExploreBounds, PlannedAndRandomViewsStayWithinTodaysFigures) {
     EXPECT_GE(b.e->recognition.precision(), b.min_precision);
     EXPECT_GE(b.e->recognition.recall(), b.min_recall);
   }
-  // What planning is for: it leaves fewer ghosts than as many random views (measured 4 and 12).
+  // What planning is for: it leaves fewer ghosts than as many random views (measured 8 and 12).
   EXPECT_LT(planned.total.ghost_faces, random.total.ghost_faces);
 }
 

@@ -1,10 +1,12 @@
-// The versioned JSON format (docs/brep_format.md), PLY and OBJ export.
+// The versioned JSON format (docs/brep_format.md), PLY, OBJ and STL export.
 #include "facet/brep/io.hpp"
 
 #include <fmt/format.h>
 #include <fmt/os.h>
 
+#include <bit>
 #include <cmath>
+#include <cstdint>
 #include <fstream>
 #include <limits>
 #include <iterator>
@@ -252,6 +254,42 @@ void exportObj(const BRep& brep, const std::filesystem::path& path) {
   } catch (const std::system_error& e) {
     throw Error(fmt::format("{}: cannot write OBJ: {}", path.string(), e.what()), ErrorCode::kInvalidFile);
   }
+}
+
+namespace {
+
+// Little-endian, whatever the host, as the STL format says.
+void appendU32(std::string& out, std::uint32_t x) {
+  for (int k = 0; k < 4; ++k) out.push_back(static_cast<char>((x >> (8 * k)) & 0xFFu));
+}
+void appendF32(std::string& out, float x) { appendU32(out, std::bit_cast<std::uint32_t>(x)); }
+
+}  // namespace
+
+void exportStl(const BRep& brep, const std::filesystem::path& path) {
+  const TriangleMesh mesh = triangulate(brep);
+  const std::size_t count = mesh.triangle_face.size();
+  if (count > std::numeric_limits<std::uint32_t>::max()) {
+    throw Error(fmt::format("{}: {} triangles do not fit a binary STL", path.string(), count), ErrorCode::kInvalidFile);
+  }
+  // The 80-byte header must not start with "solid", which readers take for ASCII STL.
+  std::string data = fmt::format("facet B-Rep, {} faces, binary STL in metres", brep.faces().size());
+  data.resize(80, '\0');
+  data.reserve(84 + 50 * count);
+  appendU32(data, static_cast<std::uint32_t>(count));
+  for (std::size_t t = 0; t < count; ++t) {
+    const Eigen::Vector3d& n = brep.faces()[static_cast<std::size_t>(mesh.triangle_face[t])].plane.normal;
+    for (int k = 0; k < 3; ++k) appendF32(data, static_cast<float>(n[k]));
+    for (std::size_t k = 0; k < 3; ++k) {
+      const Eigen::Vector3f& p = mesh.positions[mesh.indices[3 * t + k]];
+      for (int c = 0; c < 3; ++c) appendF32(data, p[c]);
+    }
+    data.append(2, '\0');  // attribute byte count
+  }
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  out.write(data.data(), static_cast<std::streamsize>(data.size()));
+  out.close();
+  if (!out) throw Error(fmt::format("{}: cannot write STL", path.string()), ErrorCode::kInvalidFile);
 }
 
 }  // namespace facet::brep

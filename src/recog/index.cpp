@@ -123,6 +123,32 @@ void indexFootprint(Model& m, const RecognizerParams& params) {
   }
 }
 
+// Every non-bottom face on a grid of at least 8 mm (about 60 samples on a large face), each sample
+// with the face's outward normal.
+void indexSurface(Model& m) {
+  for (const auto& f : m.faces) {
+    if (f.bottom) continue;
+    Eigen::Vector2d lo = f.polygon.polygon.outer.front(), hi = lo;
+    for (const auto& q : f.polygon.polygon.outer) {
+      lo = lo.cwiseMin(q);
+      hi = hi.cwiseMax(q);
+    }
+    const std::size_t before = m.surface_points.size();
+    const double step = std::max(0.008, std::sqrt(f.area_m2 / 60.0));
+    for (double x = lo.x() + 0.5 * step; x < hi.x(); x += step) {
+      for (double y = lo.y() + 0.5 * step; y < hi.y(); y += step) {
+        if (!brep::contains(f.polygon.polygon, {x, y})) continue;
+        m.surface_points.push_back(f.polygon.frame.toWorld({x, y}));
+        m.surface_normals.push_back(f.plane.normal);
+      }
+    }
+    if (m.surface_points.size() == before) {
+      m.surface_points.push_back(f.centroid);  // a narrow facet the grid misses
+      m.surface_normals.push_back(f.plane.normal);
+    }
+  }
+}
+
 }  // namespace
 
 Model indexModel(const brep::ObjectModel& model, const RecognizerParams& params) {
@@ -143,6 +169,7 @@ Model indexModel(const brep::ObjectModel& model, const RecognizerParams& params)
   indexPairs(m, params);
   indexTopEdges(m);
   indexFootprint(m, params);
+  indexSurface(m);
   return m;
 }
 

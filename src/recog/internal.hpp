@@ -62,7 +62,10 @@ struct Model {
   std::vector<Eigen::Vector3d> bottom_points;           // vertices in z = 0
   brep::TriangleMesh mesh;                              // model frame, for inside tests
   std::vector<Eigen::Vector3d> footprint;               // bottom samples more than inside_tol from its border
-  Eigen::AlignedBox3d box;                              // model frame
+  // Samples of the non-bottom faces (≤ ~60 per face) with their outward normals: where a view must
+  // see the placed model's surface (the see-through check).
+  std::vector<Eigen::Vector3d> surface_points, surface_normals;
+  Eigen::AlignedBox3d box;  // model frame
 };
 
 Model indexModel(const brep::ObjectModel& model, const RecognizerParams& params);
@@ -116,7 +119,14 @@ struct Candidate {
   Score score;
   std::vector<brep::FaceId> explained;
   bool verified = false;
+  // Passed every check but coverage, with at least kBlockerShare of the coverage needed: too little
+  // of it is seen to name it, but it competes in the set, so that a smaller wrong model that fits the
+  // same faces is not named in its place.
+  bool blocker = false;
+  double weight = 0.0;  // what it adds to a set: explained scene area less contradicted evidence
 };
+
+inline constexpr double kBlockerShare = 0.8;
 
 // Assigns scene faces to the placed model's faces (normals, plane distance, overlap in the plane);
 // `loose` widens the tolerances (for refinement from a rough seed).
@@ -127,12 +137,16 @@ void associate(Candidate& c, const Scene& scene, const RecognizerParams& params,
 // Iterations [first, last) of 8: the first three associate loosely (a rough seed).
 void refine(Candidate& c, const Scene& scene, const RecognizerParams& params, const std::vector<char>* claimed,
             int first = 0, int last = 8);
-// The full check; fills c.score and c.explained and returns whether the candidate is accepted.
+// The full check; fills c.score and c.explained and returns whether the candidate is accepted (sets
+// c.blocker where only its coverage falls short).
 bool verify(Candidate& c, const Scene& scene, const RecognizerParams& params, const ViewEvidence* view);
 
 // Nearest point of the polygon's rings to q (2D).
 Eigen::Vector2d nearestOnBoundary(const brep::Polygon2& polygon, const Eigen::Vector2d& q);
 
+// The same placed solid (T times one of the model's symmetries) with its +z nearest the table normal:
+// a cube on any of its sides rests upright.
+Eigen::Isometry3d mostUpright(const Model& m, const Eigen::Isometry3d& T, const brep::Plane& table);
 // Whether the placed model, resting upright (model +z along the table normal).
 bool upright(const Eigen::Isometry3d& T, const brep::Plane& table, double angle_rad);
 // Points of `b` (its vertices) deeper than tol inside the placed solid `a`.

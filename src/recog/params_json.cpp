@@ -28,6 +28,7 @@ constexpr const char* kKeys[] = {"normal_angle_max_rad",
                                  "table_tol_m",
                                  "see_through_tol_m",
                                  "max_see_through",
+                                 "hypothesis_cost_m2",
                                  "max_candidates",
                                  "use_table"};
 
@@ -56,6 +57,7 @@ RecognizerParams paramsFromJson(const nlohmann::json& j, const std::string& cont
   p.table_tol_m = json::numberIn(j, "table_tol_m", p.table_tol_m, 0, kFar, false, context);
   p.see_through_tol_m = json::numberIn(j, "see_through_tol_m", p.see_through_tol_m, 0, kFar, false, context);
   p.max_see_through = json::numberIn(j, "max_see_through", p.max_see_through, 0, 1, false, context);
+  p.hypothesis_cost_m2 = json::numberIn(j, "hypothesis_cost_m2", p.hypothesis_cost_m2, 0, 1, false, context);
   if (auto it = j.find("max_candidates"); it != j.end())
     p.max_candidates = static_cast<int>(json::integer(*it, 1, 10'000'000, context + ".max_candidates"));
   p.use_table = json::booleanOr(j, "use_table", p.use_table, context);
@@ -79,6 +81,7 @@ nlohmann::json paramsToJson(const RecognizerParams& p) {
           {"table_tol_m", p.table_tol_m},
           {"see_through_tol_m", p.see_through_tol_m},
           {"max_see_through", p.max_see_through},
+          {"hypothesis_cost_m2", p.hypothesis_cost_m2},
           {"max_candidates", p.max_candidates},
           {"use_table", p.use_table}};
 }

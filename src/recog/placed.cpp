@@ -26,6 +26,37 @@ Eigen::Vector2d nearestOnRing(const brep::Ring2& ring, const Eigen::Vector2d& q,
   return best;
 }
 
+// The nearest point of a polygon's rings to q, and whether q lies on the polygon (even-odd over all
+// rings), in one pass over the edges: refinement asks both for every border point.
+struct BorderHit {
+  Eigen::Vector2d nearest;
+  double d2 = std::numeric_limits<double>::infinity();
+  bool inside = false;
+};
+
+BorderHit nearestBorder(const brep::Polygon2& polygon, const Eigen::Vector2d& q) {
+  BorderHit hit{q};
+  const auto ring = [&](const brep::Ring2& r) {
+    for (std::size_t i = 0, j = r.size() - 1; i < r.size(); j = i++) {
+      const Eigen::Vector2d &a = r[j], &b = r[i];
+      if ((a.y() > q.y()) != (b.y() > q.y()) && q.x() < (b.x() - a.x()) * (q.y() - a.y()) / (b.y() - a.y()) + a.x())
+        hit.inside = !hit.inside;
+      const Eigen::Vector2d ab = b - a;
+      const double len2 = ab.squaredNorm();
+      const double t = len2 > 0 ? std::clamp((q - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
+      const Eigen::Vector2d p = a + t * ab;
+      const double d2 = (p - q).squaredNorm();
+      if (d2 < hit.d2) {
+        hit.d2 = d2;
+        hit.nearest = p;
+      }
+    }
+  };
+  ring(polygon.outer);
+  for (const auto& h : polygon.holes) ring(h);
+  return hit;
+}
+
 // The 2D box of a polygon's outer ring, grown by `margin`, holds q.
 bool nearBox(const brep::Polygon2& polygon, const Eigen::Vector2d& q, double margin) {
   Eigen::Vector2d lo = polygon.outer.front(), hi = lo;
@@ -99,8 +130,9 @@ Eigen::Vector2d nearestOnBoundary(const brep::Polygon2& polygon, const Eigen::Ve
   double d2 = std::numeric_limits<double>::infinity();
   Eigen::Vector2d best = nearestOnRing(polygon.outer, q, d2);
   for (const auto& h : polygon.holes) {
+    const double before = d2;
     const Eigen::Vector2d p = nearestOnRing(h, q, d2);
-    if ((p - q).squaredNorm() <= d2) best = p;
+    if (d2 < before) best = p;
   }
   return best;
 }
@@ -176,16 +208,21 @@ void refine(Candidate& c, const Scene& scene, const RecognizerParams& params, co
       // A scene face whose normal lies between two model faces (merged narrow facets) says little
       // about the rotation: its weight falls with the angle to its model face.
       const double a = std::acos(std::clamp(n.dot(s.plane.normal), -1.0, 1.0)) / (2.0 * std::numbers::pi / 180.0);
-      const double w = s.area_m2 / static_cast<double>(std::max<std::size_t>(s.points.size(), 1)) / (1.0 + a * a);
-      for (const auto& p : s.points) {
+      // From a rough seed (the loose iterations) every other point does: they steer, the rest settle.
+      const std::size_t stride = iter < 2 ? 2 : 1;
+      const double w = static_cast<double>(stride) * s.area_m2 /
+                       static_cast<double>(std::max<std::size_t>(s.points.size(), 1)) / (1.0 + a * a);
+      for (std::size_t k = 0; k < s.points.size(); k += stride) {
+        const Eigen::Vector3d& p = s.points[k];
         accumulate(A, b, n.cross(p), -n, n.dot(p) - d, w);
         // Near its model face's border, a point pulls the border to `boundary_inset_m` outside it
         // (reconstructed borders lie that far inside the true ones); a point outside pulls harder.
         const Eigen::Vector3d x = T_model_world * p;
         const Eigen::Vector2d q = f.polygon.frame.toPlane(x);
-        const bool inside = brep::contains(f.polygon.polygon, q);
-        const Eigen::Vector2d qn = nearestOnBoundary(f.polygon.polygon, q);
-        const double dist = (qn - q).norm();
+        const BorderHit hit = nearestBorder(f.polygon.polygon, q);
+        const bool inside = hit.inside;
+        const Eigen::Vector2d qn = hit.nearest;
+        const double dist = std::sqrt(hit.d2);
         if (dist < 1e-6 || (inside && dist > params.border_reach_m)) continue;
         const Eigen::Vector2d o2 = inside ? Eigen::Vector2d((qn - q) / dist) : Eigen::Vector2d((q - qn) / dist);
         const double r = (inside ? -dist : dist) + params.boundary_inset_m;
@@ -219,7 +256,17 @@ void refine(Candidate& c, const Scene& scene, const RecognizerParams& params, co
     c.T = T;
     if (w.norm() < 1e-6 && dt.norm() < 1e-6) break;
   }
+  if (scene.table) c.T = mostUpright(m, c.T, *scene.table);
   associate(c, scene, params, false, claimed);
+}
+
+Eigen::Isometry3d mostUpright(const Model& m, const Eigen::Isometry3d& T, const brep::Plane& table) {
+  Eigen::Isometry3d best = T;
+  for (const auto& S : m.symmetries) {
+    const Eigen::Isometry3d TS = T * S;
+    if (TS.linear().col(2).dot(table.normal) > best.linear().col(2).dot(table.normal) + 1e-9) best = TS;
+  }
+  return best;
 }
 
 int pointsInside(const Model& a, const Eigen::Isometry3d& T_world_a, const std::vector<Eigen::Vector3d>& world_points,
@@ -257,9 +304,8 @@ double surfaceDistance(const Model& m, const Eigen::Vector3d& x) {
   for (const auto& f : m.faces) {
     const double dp = f.plane.signedDistance(x);
     if (std::abs(dp) >= best) continue;
-    const Eigen::Vector2d q = f.polygon.frame.toPlane(x);
-    const double din =
-        brep::contains(f.polygon.polygon, q) ? 0.0 : (nearestOnBoundary(f.polygon.polygon, q) - q).norm();
+    const BorderHit hit = nearestBorder(f.polygon.polygon, f.polygon.frame.toPlane(x));
+    const double din = hit.inside ? 0.0 : std::sqrt(hit.d2);
     best = std::min(best, std::hypot(dp, din));
   }
   return best;
@@ -343,17 +389,29 @@ double violation(const Candidate& c, const Scene& scene, const RecognizerParams&
   return m.visible_area_m2 > 0 ? area / m.visible_area_m2 : 0.0;
 }
 
-// The placed model rendered from the view against φ(C): of its pixels where the view measured a
-// surface not in front of it, the share where that surface lies clearly behind it (seen through).
+// The placed model's surface samples that face the camera, looked up in φ(C): of those where the
+// view measured a surface not in front of them, the share where it lies clearly behind them (seen
+// through: the view measured free space where the model would be). Points rather than a render: a
+// few hundred lookups cost microseconds where a render on lavapipe costs milliseconds, and a
+// surface behind the model's own front is never behind the measured depth.
 double seeThrough(const Candidate& c, const RecognizerParams& params, const ViewEvidence& view) {
-  const brep::BRep placed = c.model->model->brep.transformed(c.T);
-  const scene::Projection p = view.projector->project(placed, view.camera, view.T_world_cam, view.limits);
   const scene::Projection& cur = *view.current;
-  if (p.width != cur.width || p.height != cur.height) return -1.0;
+  const sensor::PinholeCamera& cam = view.camera.left;
+  if (cur.width != cam.width || cur.height != cam.height) return -1.0;
+  const Eigen::Isometry3d T_cam_model = view.T_world_cam.inverse() * c.T;
+  const Eigen::Vector3d eye_model = c.T.inverse() * view.T_world_cam.translation();
+  const Model& m = *c.model;
   std::size_t support = 0, through = 0;
-  for (std::size_t k = 0; k < p.face_id.size(); ++k) {
-    if (p.face_id[k] == brep::kNoFace || cur.face_id[k] == brep::kNoFace) continue;
-    const float d = cur.depth_m[k] - p.depth_m[k];
+  for (std::size_t k = 0; k < m.surface_points.size(); ++k) {
+    const Eigen::Vector3d& x = m.surface_points[k];
+    if (m.surface_normals[k].dot(eye_model - x) <= 0) continue;
+    const Eigen::Vector3d p = T_cam_model * x;
+    if (p.z() <= 1e-3) continue;
+    const long i = std::lround(cam.fx * p.x() / p.z() + cam.cx), j = std::lround(cam.fy * p.y() / p.z() + cam.cy);
+    if (i < 0 || j < 0 || i >= cur.width || j >= cur.height) continue;
+    const std::size_t px = cur.index(static_cast<int>(i), static_cast<int>(j));
+    if (cur.face_id[px] == brep::kNoFace) continue;
+    const double d = cur.depth_m[px] - p.z();
     if (d > params.see_through_tol_m)
       ++through;
     else if (d > -params.see_through_tol_m)
@@ -366,23 +424,25 @@ double seeThrough(const Candidate& c, const RecognizerParams& params, const View
 
 bool verify(Candidate& c, const Scene& scene, const RecognizerParams& params, const ViewEvidence* view) {
   c.verified = false;
+  c.blocker = false;
   if (!tableOk(c, scene, params)) return false;
   if (!coverage(c, scene, params)) return false;
   // Resting on the table, the table is one of the planes that fix the pose; lying any other way,
   // the model needs a face more and more of its area explained.
   const int faces = c.score.explained_model_faces + (c.score.on_table ? 1 : 0);
   const int needed = params.min_faces + (c.score.on_table ? 0 : 1);
-  if (faces < needed || c.score.explained_model_faces < 1) return false;
-  if (!c.score.on_table && c.score.coverage < params.min_coverage + 0.1) return false;
-  if (c.score.coverage < params.min_coverage || c.score.rms_m > params.max_rms_m) return false;
+  if (faces < needed || c.score.explained_model_faces < 1 || c.score.rms_m > params.max_rms_m) return false;
+  const double needed_coverage = params.min_coverage + (c.score.on_table ? 0.0 : 0.1);
+  if (c.score.coverage < kBlockerShare * needed_coverage) return false;
   c.score.violation = violation(c, scene, params);
   if (c.score.violation > params.max_violation) return false;
-  if (view != nullptr && view->current != nullptr && view->projector != nullptr) {
+  if (view != nullptr && view->current != nullptr) {
     c.score.see_through = seeThrough(c, params, *view);
     if (c.score.see_through > params.max_see_through) return false;
   }
-  c.verified = true;
-  return true;
+  c.blocker = c.score.coverage < needed_coverage;
+  c.verified = !c.blocker;
+  return c.verified;
 }
 
 }  // namespace facet::recog::detail

@@ -155,9 +155,11 @@ Eigen::Vector3d solveTranslation(const Eigen::Matrix3d& rows, const Eigen::Vecto
 bool collide(const Candidate& a, const Candidate& b, double tol) {
   const double d = (a.T * a.model->reference - b.T * b.model->reference).norm();
   if (d > a.model->radius_m + b.model->radius_m) return false;
+  // Vertices and surface samples: two solids can interpenetrate with no vertex of either inside the other.
   auto placed = [](const Candidate& c) {
     std::vector<Eigen::Vector3d> out;
     for (const auto& v : c.model->vertices) out.push_back(c.T * v);
+    for (const auto& v : c.model->surface_points) out.push_back(c.T * v);
     out.push_back(c.T * c.model->reference);
     return out;
   };
@@ -167,41 +169,183 @@ bool collide(const Candidate& a, const Candidate& b, double tol) {
 
 class Search {
  public:
+  static constexpr int kRivals = 3;  // verified hypotheses kept per scene region
+  // Verification needs min_coverage of the model explained; a candidate whose matched area after the
+  // loose iterations is below this share of that is not refined on. In bench_recog's scenes every
+  // verified candidate had at least 1.02 of it, and 59 % of those that failed less than 0.8.
+  static constexpr double kOpenShare = 0.8;
+  static constexpr std::size_t kExactGroup = 20;  // conflict groups solved exactly up to this size
+
   Search(const std::vector<Model>& models, const Scene& scene, const RecognizerParams& params,
          const std::vector<char>& claimed)
       : models_(models), scene_(scene), params_(params), claimed_(claimed) {}
 
-  // Candidates from every seed, refined, then verified best first: one whose scene faces a better
-  // one already explains, or that repeats an accepted pose, is not verified again. The accepted
-  // set is consistent: each scene face explained once, no two solids in the same space.
+  // Candidates from every seed, refined, then verified best first, keeping runners-up: a candidate
+  // is verified unless kRivals verified ones already explain most of its faces, or it repeats a
+  // verified pose. The verified ones then compete as a set (select).
   std::vector<Candidate> run(const ViewEvidence* view, const std::vector<Candidate>& kept, std::vector<char>& claimed) {
     seedPairs();
     if (scene_.table) {
       seedTable();
       seedTops();
     }
-    // Two loose iterations for every candidate give the order; the rest only for those still free.
+    // Two loose iterations for every candidate give the order; the rest only for those still open.
     for (auto& c : candidates_) detail::refine(c, scene_, params_, &claimed_, 0, 2);
     std::sort(candidates_.begin(), candidates_.end(),
               [](const Candidate& x, const Candidate& y) { return x.quick_area_m2 > y.quick_area_m2; });
-    std::vector<Candidate> accepted;
-    auto taken = [&](const Candidate& c) {
-      double area = 0.0;
-      for (const auto& mt : c.matches)
-        area += claimed[static_cast<std::size_t>(mt.scene_face)]
-                    ? scene_.faces[static_cast<std::size_t>(mt.scene_face)].area_m2
-                    : 0.0;
-      return c.matches.empty() || area > 0.5 * c.quick_area_m2;
-    };
+    dropRepeats();
+    std::vector<Candidate> verified;
     for (auto& c : candidates_) {
-      if (taken(c)) continue;
+      if (c.matches.empty() || c.quick_area_m2 < kOpenShare * params_.min_coverage * c.model->visible_area_m2 ||
+          rivals(c, verified) >= kRivals)
+        continue;
       detail::refine(c, scene_, params_, &claimed_, 2, 8);
-      if (taken(c) || repeats(c, accepted) || !detail::verify(c, scene_, params_, view)) continue;
-      if (!consistent(c, kept, accepted, claimed)) continue;
+      if (c.matches.empty() || rivals(c, verified) >= kRivals || repeats(c, verified)) continue;
+      const bool ok = detail::verify(c, scene_, params_, view);
+      if (!(ok || c.blocker) || !consistent(c, kept, {}, claimed)) continue;
+      c.weight = weight(c);
+      verified.push_back(std::move(c));
+    }
+    std::vector<Candidate> accepted = select(std::move(verified));
+    for (const auto& c : accepted) {
       for (brep::FaceId id : c.explained) claimed[indexOf(id)] = 1;
-      accepted.push_back(std::move(c));
     }
     return accepted;
+  }
+
+  // Seeds that the first iterations brought to the same pose (1 cm, 6°) as a better one (candidates
+  // are sorted by matched area): refining them on would repeat its work.
+  void dropRepeats() {
+    std::vector<Candidate> kept;
+    kept.reserve(candidates_.size());
+    for (auto& c : candidates_) {
+      if (c.matches.empty()) continue;
+      const Eigen::Vector3d ref = c.T * c.model->reference;
+      const bool repeated = std::any_of(kept.begin(), kept.end(), [&](const Candidate& k) {
+        return k.model == c.model && (k.T * c.model->reference - ref).norm() < 0.01 &&
+               poseError(k.T, c.T, c.model->symmetries, c.model->reference).rotation_rad <
+                   6.0 * std::numbers::pi / 180.0;
+      });
+      if (!repeated) kept.push_back(std::move(c));
+    }
+    candidates_ = std::move(kept);
+  }
+
+  // Verified candidates whose explained faces hold more than half of c's matched area.
+  int rivals(const Candidate& c, const std::vector<Candidate>& verified) const {
+    int n = 0;
+    for (const auto& v : verified) {
+      if (v.blocker) continue;
+      double area = 0.0;
+      for (const auto& mt : c.matches) {
+        const SceneFace& s = scene_.faces[static_cast<std::size_t>(mt.scene_face)];
+        if (std::binary_search(v.explained.begin(), v.explained.end(), s.id)) area += s.area_m2;
+      }
+      n += area > 0.5 * c.quick_area_m2 ? 1 : 0;
+    }
+    return n;
+  }
+
+  // What a hypothesis adds to a set: the scene area it explains, less the model area on which the
+  // scene contradicts it (scene surface inside the solid, measured free space where its surface
+  // would be) and less hypothesis_cost_m2; a small share of its coverage breaks near ties towards
+  // the model more of whose surface the view explains.
+  double weight(const Candidate& c) const {
+    const double contradicted = c.model->visible_area_m2 * (c.score.violation + std::max(0.0, c.score.see_through));
+    return (c.score.explained_area_m2 - contradicted - params_.hypothesis_cost_m2) * (1.0 + 0.05 * c.score.coverage);
+  }
+
+  // The subset of pairwise consistent hypotheses (no scene face explained twice, no two solids in
+  // the same space) of the largest total weight: exact by branch and bound within each connected
+  // group of conflicts up to kExactGroup hypotheses, a greedy choice improved by single swaps beyond.
+  // Best first.
+  std::vector<Candidate> select(std::vector<Candidate> verified) const {
+    const std::size_t n = verified.size();
+    std::vector<std::vector<char>> conflict(n, std::vector<char>(n, 0));
+    for (std::size_t a = 0; a < n; ++a) {
+      for (std::size_t b = a + 1; b < n; ++b) {
+        const bool c = sharesFace(verified[a], verified[b]) || collide(verified[a], verified[b], params_.inside_tol_m);
+        conflict[a][b] = conflict[b][a] = c ? 1 : 0;
+      }
+    }
+    std::vector<char> chosen(n, 0), seen(n, 0);
+    for (std::size_t s = 0; s < n; ++s) {
+      if (seen[s]) continue;
+      std::vector<std::size_t> group{s};
+      seen[s] = 1;
+      for (std::size_t k = 0; k < group.size(); ++k) {
+        for (std::size_t b = 0; b < n; ++b) {
+          if (!seen[b] && conflict[group[k]][b]) {
+            seen[b] = 1;
+            group.push_back(b);
+          }
+        }
+      }
+      std::sort(group.begin(), group.end(),
+                [&](std::size_t x, std::size_t y) { return verified[x].weight > verified[y].weight; });
+      for (std::size_t k : chooseIn(group, verified, conflict)) chosen[k] = 1;
+    }
+    std::vector<Candidate> out;
+    for (std::size_t k = 0; k < n; ++k) {
+      if (chosen[k] && !verified[k].blocker && verified[k].weight > 0) out.push_back(std::move(verified[k]));
+    }
+    std::stable_sort(out.begin(), out.end(),
+                     [](const Candidate& x, const Candidate& y) { return x.weight > y.weight; });
+    return out;
+  }
+
+  // The best consistent subset of one conflict group (sorted by weight, heaviest first).
+  static std::vector<std::size_t> chooseIn(const std::vector<std::size_t>& group, const std::vector<Candidate>& v,
+                                           const std::vector<std::vector<char>>& conflict) {
+    const auto w = [&](std::size_t k) { return std::max(0.0, v[k].weight); };
+    std::vector<std::size_t> best, current;
+    if (group.size() <= kExactGroup) {
+      std::vector<double> rest(group.size() + 1, 0.0);  // weight of group[i..] for the bound
+      for (std::size_t i = group.size(); i-- > 0;) rest[i] = rest[i + 1] + w(group[i]);
+      double best_w = -1.0;
+      const auto search = [&](auto&& self, std::size_t i, double cur_w) -> void {
+        if (cur_w + rest[i] <= best_w) return;
+        if (i == group.size()) {
+          best_w = cur_w;
+          best = current;
+          return;
+        }
+        const std::size_t k = group[i];
+        if (std::none_of(current.begin(), current.end(), [&](std::size_t c) { return conflict[k][c] != 0; })) {
+          current.push_back(k);
+          self(self, i + 1, cur_w + w(k));
+          current.pop_back();
+        }
+        self(self, i + 1, cur_w);
+      };
+      search(search, 0, 0.0);
+      return best;
+    }
+    for (std::size_t k : group) {
+      if (std::none_of(best.begin(), best.end(), [&](std::size_t c) { return conflict[k][c] != 0; })) best.push_back(k);
+    }
+    // Single swaps: a left-out hypothesis in, its conflicts out, while that gains weight.
+    for (int round = 0; round < 8; ++round) {
+      bool improved = false;
+      for (std::size_t k : group) {
+        if (std::find(best.begin(), best.end(), k) != best.end()) continue;
+        double lost = 0.0;
+        for (std::size_t c : best) lost += conflict[k][c] ? w(c) : 0.0;
+        if (w(k) <= lost + 1e-12) continue;
+        std::erase_if(best, [&](std::size_t c) { return conflict[k][c] != 0; });
+        best.push_back(k);
+        improved = true;
+      }
+      if (!improved) break;
+    }
+    return best;
+  }
+
+  static bool sharesFace(const Candidate& a, const Candidate& b) {
+    for (brep::FaceId id : a.explained) {
+      if (std::binary_search(b.explained.begin(), b.explained.end(), id)) return true;
+    }
+    return false;
   }
 
   std::size_t indexOf(brep::FaceId id) const {
@@ -449,7 +593,7 @@ void checkParams(const RecognizerParams& p) {
   const double values[] = {p.normal_angle_max_rad, p.plane_distance_max_m, p.neighbour_gap_m, p.min_pair_angle_rad,
                            p.min_coverage,         p.min_face_area_m2,     p.max_outside,     p.boundary_inset_m,
                            p.border_reach_m,       p.inside_tol_m,         p.max_violation,   p.max_rms_m,
-                           p.table_tol_m,          p.see_through_tol_m,    p.max_see_through};
+                           p.table_tol_m,          p.see_through_tol_m,    p.max_see_through, p.hypothesis_cost_m2};
   for (double v : values) {
     if (!std::isfinite(v) || v < 0)
       throw Error("recognizer: a tolerance is negative or not finite", ErrorCode::kInvalidArgument);

@@ -3,11 +3,11 @@
 /// Object recognition from the database B-Reps (the paper's reference [3]): hypotheses h = (model,
 /// T_world_model) computed from a scene B-Rep (the world model, or a view's B-Rep in the world frame).
 ///
-/// How it works, in four steps:
+/// How it works, in five steps:
 /// 1. **Index** (once, in the constructor): per model its symmetry group (the rotations that map the
-///    solid onto itself), its faces in 2D (for containment), and its pairs of neighbouring,
-///    non-parallel faces keyed by the angle between their normals and the convexity of the edge,
-///    one pair per orbit of the symmetry group.
+///    solid onto itself), its faces in 2D (for containment), surface samples (for see-through), and
+///    its pairs of neighbouring, non-parallel faces keyed by the angle between their normals and the
+///    convexity of the edge, one pair per orbit of the symmetry group.
 /// 2. **Candidates from faces**: every pair of neighbouring, non-parallel scene faces (the working
 ///    surface included, as the partner of a model's bottom face) looks up the model pairs with the
 ///    same angle and convexity, whose faces are large enough to hold the scene faces. A pair of
@@ -15,14 +15,21 @@
 ///    normals; the third direction comes from the table (an upright model rests on it) or from the
 ///    extents of the scene faces along the edge line.
 /// 3. **Refinement**: Gauss-Newton over every corresponding face: scene boundary points onto the
-///    model planes, and scene points outside their model face back inside it.
+///    model planes, and scene points outside their model face back inside it. Two loose iterations
+///    for every candidate order them; seeds that reach the same pose are merged, and one whose matched
+///    area is well short of what verification needs is not refined on.
 /// 4. **Verification**: the placed model must explain the scene (coverage: the share of its
 ///    non-bottom area that scene faces cover; the scene faces it explains must lie inside its faces),
 ///    no scene surface may lie inside the placed solid (free-space violation), it may not sink into
-///    the table, and where the current view is at hand the placed model is rendered with the
-///    projector and must not hide surfaces the camera measured behind it (see-through). A greedy
-///    pass by explained area keeps a consistent set: each scene face explained by at most one
-///    hypothesis, and no two hypotheses in the same space.
+///    the table, and where the current view is at hand its surface samples facing the camera must
+///    not hide surfaces the camera measured behind them (see-through). Up to three verified
+///    hypotheses are kept per scene region (the runners-up), and candidates short only of coverage
+///    are kept as blockers (they compete, and are never named).
+/// 5. **Selection as a set**: of the verified hypotheses and blockers, the pairwise consistent subset
+///    (no scene face explained twice, no two solids in the same space) of the largest total weight,
+///    a hypothesis weighing the scene area it explains less the model area the scene contradicts and
+///    less `hypothesis_cost_m2`. Solved exactly (branch and bound) within each group of conflicting
+///    hypotheses of up to 20, by a greedy choice improved by swaps beyond.
 ///
 /// Over time (`Recognizer::track`), hypotheses keep their IDs from view to view: a kept hypothesis
 /// is refined from its last pose and verified again (its confirmations count up); one that no longer
@@ -34,7 +41,6 @@
 #include <facet/scene/correspondence.hpp>
 #include <facet/scene/hypothesis.hpp>
 #include <facet/scene/projection.hpp>
-#include <facet/gpu/projector.hpp>
 #include <facet/sensor/camera.hpp>
 
 #include <nlohmann/json.hpp>
@@ -67,8 +73,11 @@ struct RecognizerParams {
   double table_tol_m = 0.01;        ///< an upright model whose bottom is this far off the table is rejected
   double see_through_tol_m = 0.02;  ///< measured this far behind the placed model: seen through it
   double max_see_through = 0.04;    ///< share of the placed model's pixels that may be seen through
-  int max_candidates = 20000;       ///< candidate poses per call (the best seeds first)
-  bool use_table = true;            ///< use the working surface as a prior (upright models rest on it)
+  /// What a hypothesis must explain beyond its contradicted area to join the chosen set: two small
+  /// wrong models that split one object's faces then weigh less than the one right model.
+  double hypothesis_cost_m2 = 0.002;
+  int max_candidates = 20000;  ///< candidate poses per call (the best seeds first)
+  bool use_table = true;       ///< use the working surface as a prior (upright models rest on it)
 };
 
 /// How well a placed model is supported; every field reads in units a person knows.
@@ -90,11 +99,11 @@ struct Recognition {
   int views = 1;                              ///< views in which it was found or confirmed (track)
 };
 
-/// The current view, where it is at hand: its B-Rep's projection φ(C) from the view's pose, and the
-/// projector (with the same camera and limits) to render placed models against it.
+/// The current view, where it is at hand: its B-Rep's projection φ(C) from the view's pose, with the
+/// camera (left intrinsics: φ(C)'s size) and limits it was made with. The see-through check looks up
+/// the placed model's surface samples in it.
 struct ViewEvidence {
   const scene::Projection* current = nullptr;
-  gpu::Projector* projector = nullptr;
   sensor::StereoCamera camera;
   sensor::SensorLimits limits;
   Eigen::Isometry3d T_world_cam = Eigen::Isometry3d::Identity();
