@@ -357,13 +357,14 @@ struct PpfTimes {
 struct Scored {
   Hyp hyp;
   pcl::Indices scene_points;  // scene points within kInlierM of its seen model points
+  double score = 0.0;         // inliers less outliers (seen model points with no scene point near)
 };
 
-// One model per scene region, as a PPF pipeline uses it: the hypotheses by inlier count, each
-// accepted unless more than half of its inlier scene points went to one accepted before.
+// One model per scene region, as a PPF pipeline uses it: the hypotheses by score (inliers less
+// outliers: by inliers alone the largest model wins every region), each accepted unless more than
+// half of its inlier scene points went to one accepted before.
 std::vector<Hyp> onePerRegion(std::vector<Scored> scored, std::size_t scene_size) {
-  std::sort(scored.begin(), scored.end(),
-            [](const Scored& a, const Scored& b) { return a.scene_points.size() > b.scene_points.size(); });
+  std::sort(scored.begin(), scored.end(), [](const Scored& a, const Scored& b) { return a.score > b.score; });
   std::vector<char> claimed(scene_size, 0);
   std::vector<Hyp> out;
   for (Scored& h : scored) {
@@ -469,9 +470,9 @@ std::vector<Hyp> ppfRecognize(const View& v, PpfTimes& times, std::size_t& scene
         h.scene_points.push_back(nn[0]);
     }
     times.verify_ms += msSince(t0);
-    if (!seen->empty() &&
-        static_cast<double>(h.scene_points.size()) >= kAcceptShare * static_cast<double>(seen->size()))
-      scored.push_back(std::move(h));
+    const auto inliers = static_cast<double>(h.scene_points.size()), all = static_cast<double>(seen->size());
+    h.score = inliers - (all - inliers);
+    if (!seen->empty() && inliers >= kAcceptShare * all) scored.push_back(std::move(h));
   }
   t0 = Clock::now();
   std::vector<Hyp> out = onePerRegion(std::move(scored), scene->size());

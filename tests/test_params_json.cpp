@@ -42,6 +42,7 @@ recog::RecognizerParams nonDefaultRecognizerParams() {
   p.see_through_tol_m = 0.025;
   p.max_see_through = 0.05;
   p.hypothesis_cost_m2 = 0.003;
+  p.confirm_views = 3;
   p.max_candidates = 5000;
   p.use_table = false;
   return p;
@@ -69,6 +70,7 @@ TEST(RecognizerParamsJson, EveryFieldRoundTrips) {
   FACET_EXPECT_ROUND_TRIP(see_through_tol_m);
   FACET_EXPECT_ROUND_TRIP(max_see_through);
   FACET_EXPECT_ROUND_TRIP(hypothesis_cost_m2);
+  FACET_EXPECT_ROUND_TRIP(confirm_views);
   FACET_EXPECT_ROUND_TRIP(max_candidates);
   FACET_EXPECT_ROUND_TRIP(use_table);
   EXPECT_EQ(checked, leaves(j)) << "the writer writes a field this test does not check";

@@ -319,3 +319,35 @@ TEST(RecogTrack, KeepsIdsAcrossViewsAndDropsAGoneObject) {
   EXPECT_EQ(third[0].hypothesis.model, "box_flat");
   EXPECT_EQ(third[0].views, 3);
 }
+
+// Evidence over views: a kept hypothesis counts a view only when that view measured its surface. The
+// same scene from a camera turned away still verifies it (the world keeps its faces) but does not
+// confirm it; the tracker deletes by a hypothesis only once two views saw it (confirm_views).
+TEST(RecogTrack, AViewCountsOnlyWhenItMeasuredTheObject) {
+  const auto& db = polyhedral();
+  const auto views = sim::viewsAround(3);
+  sim::SceneState state;
+  state.objects = {{"a", "box_flat", {-0.12, 0.1, 0.4}, 0}};
+  const auto v = sim::captureView(state, db, simSensor(), views[0], 1);
+  static const auto projector = gpu::makeProjector({.backend = gpu::Backend::kCpu});
+  const auto& sensor = simSensor().config().sensor;
+  const scene::Projection seen = projector->project(v.reconstruction.brep, sensor.camera, v.T_world_cam, sensor.limits);
+  const recog::ViewEvidence toward{&seen, sensor.camera, sensor.limits, v.T_world_cam};
+  // Turned half round about its own vertical axis: the camera looks away from the table.
+  const Eigen::Isometry3d T_away = v.T_world_cam * Eigen::AngleAxisd(3.14159265358979, Eigen::Vector3d::UnitY());
+  const scene::Projection none = projector->project(v.reconstruction.brep, sensor.camera, T_away, sensor.limits);
+  const recog::ViewEvidence away{&none, sensor.camera, sensor.limits, T_away};
+
+  std::uint32_t next = 1;
+  const auto first = recognizer().follow({}, next, v.reconstruction.brep, std::nullopt, &toward);
+  ASSERT_EQ(first.size(), 1u);
+  EXPECT_EQ(first[0].views, 1);
+  const auto hidden = recognizer().follow(first, next, v.reconstruction.brep, std::nullopt, &away);
+  ASSERT_EQ(hidden.size(), 1u) << "a view that does not see it keeps it";
+  EXPECT_EQ(hidden[0].hypothesis.id, first[0].hypothesis.id);
+  EXPECT_EQ(hidden[0].views, 1) << "but does not confirm it";
+  const auto again = recognizer().follow(hidden, next, v.reconstruction.brep, std::nullopt, &toward);
+  ASSERT_EQ(again.size(), 1u);
+  EXPECT_EQ(again[0].views, 2);
+  EXPECT_GE(again[0].views, recognizer().params().confirm_views);
+}

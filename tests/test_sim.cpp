@@ -704,13 +704,15 @@ TEST_P(SimEvaluationBounds, FiveScenesThreeSeedsStayWithinTodaysFigures) {
 // (change.hpp: a plane across two prism facets is replaced by the facets): n10 11 / 6 / 79, consumer
 // unchanged. Facet's recogniser (first bounded here, release, lavapipe): n10 14 / 9 / 79, precision 0.95
 // (324/340), recall 0.75 (313/417); consumer 73 / 46 / 96, precision 0.91 (116/128), recall 0.42
-// (116/274). A little slack for other compilers' rounding.
+// (116/274). Its second round (set selection, deleting by hypotheses two views saw): n10 14 / 9 / 79,
+// precision 0.97 (334/344), recall 0.77 (323/417); consumer 78 / 51 / 96, precision 0.93 (118/127),
+// recall 0.43 (118/274). A little slack for other compilers' rounding.
 INSTANTIATE_TEST_SUITE_P(
     Sensors, SimEvaluationBounds,
     ::testing::Values(EvaluationBounds{"sim_n10.json", RecognizerKind::kOracle, 13, 8, 82},
                       EvaluationBounds{"sim_consumer.json", RecognizerKind::kOracle, 76, 52, 104},
                       EvaluationBounds{"sim_n10.json", RecognizerKind::kFacet, 16, 11, 82, 0.93, 0.72},
-                      EvaluationBounds{"sim_consumer.json", RecognizerKind::kFacet, 77, 50, 100, 0.88, 0.40}),
+                      EvaluationBounds{"sim_consumer.json", RecognizerKind::kFacet, 80, 53, 100, 0.90, 0.40}),
     [](const ::testing::TestParamInfo<EvaluationBounds>& param) {
       const std::string name = param.param.sensor_file;
       return name.substr(4, name.find('.') - 4) + "_" + std::string(recognizerName(param.param.recognizer));
@@ -738,12 +740,13 @@ TEST(SimExploreBounds, PlannedAndRandomViewsStayWithinTodaysFigures) {
     std::size_t residual, ghost, missing;
     double min_precision, min_recall;
   };
-  // Measured (release, lavapipe): planned 15 / 8 / 86, precision 0.98 (311/318), recall 0.79 (306/385);
+  // Measured (release, lavapipe): planned 16 / 9 / 86, precision 0.98 (307/314), recall 0.78 (302/385);
   // random 16 / 12 / 129, precision 0.94 (271/289), recall 0.75 (255/339). Before the recogniser's
-  // second round (issue 35: set selection, the border term fixed for faces with holes) planned was
-  // 12 / 4 / 82, precision 0.97, recall 0.82: the planned runs lost 3 objects' recognitions, traced to
-  // the corrected border term (docs/decisions.md, "Recognition, second round").
-  for (const Bound& b : {Bound{&planned, 16, 9, 88, 0.96, 0.77}, Bound{&random, 18, 14, 133, 0.91, 0.72}}) {
+  // second round (issue 35) planned was 12 / 4 / 82, precision 0.97, recall 0.82: the border rules
+  // fixed for faces with holes cost 3 residual and 4 ghost faces here (with the old, lenient ones:
+  // 8 / 3 / 78), and deleting only by hypotheses two views saw 1 and 1 (docs/decisions.md,
+  // "Recognition, second round").
+  for (const Bound& b : {Bound{&planned, 17, 10, 88, 0.96, 0.76}, Bound{&random, 18, 14, 133, 0.91, 0.72}}) {
     SCOPED_TRACE(b.e->protocol);
     std::printf("%s: residual %zu, ghost %zu, missing %zu, false removals %zu; %s\n", b.e->protocol.c_str(),
                 b.e->total.residual, b.e->total.ghost_faces, b.e->total.missing_faces, b.e->total.false_removals,
@@ -755,7 +758,7 @@ TEST(SimExploreBounds, PlannedAndRandomViewsStayWithinTodaysFigures) {
     EXPECT_GE(b.e->recognition.precision(), b.min_precision);
     EXPECT_GE(b.e->recognition.recall(), b.min_recall);
   }
-  // What planning is for: it leaves fewer ghosts than as many random views (measured 8 and 12).
+  // What planning is for: it leaves fewer ghosts than as many random views (measured 9 and 12).
   EXPECT_LT(planned.total.ghost_faces, random.total.ghost_faces);
 }
 

@@ -30,6 +30,7 @@ constexpr const char* kKeys[] = {"normal_angle_max_rad",
                                  "max_see_through",
                                  "hypothesis_cost_m2",
                                  "max_candidates",
+                                 "confirm_views",
                                  "use_table"};
 
 }  // namespace
@@ -60,6 +61,8 @@ RecognizerParams paramsFromJson(const nlohmann::json& j, const std::string& cont
   p.hypothesis_cost_m2 = json::numberIn(j, "hypothesis_cost_m2", p.hypothesis_cost_m2, 0, 1, false, context);
   if (auto it = j.find("max_candidates"); it != j.end())
     p.max_candidates = static_cast<int>(json::integer(*it, 1, 10'000'000, context + ".max_candidates"));
+  if (auto it = j.find("confirm_views"); it != j.end())
+    p.confirm_views = static_cast<int>(json::integer(*it, 1, 1000, context + ".confirm_views"));
   p.use_table = json::booleanOr(j, "use_table", p.use_table, context);
   return p;
 }
@@ -83,6 +86,7 @@ nlohmann::json paramsToJson(const RecognizerParams& p) {
           {"max_see_through", p.max_see_through},
           {"hypothesis_cost_m2", p.hypothesis_cost_m2},
           {"max_candidates", p.max_candidates},
+          {"confirm_views", p.confirm_views},
           {"use_table", p.use_table}};
 }
 

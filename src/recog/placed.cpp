@@ -394,7 +394,7 @@ double violation(const Candidate& c, const Scene& scene, const RecognizerParams&
 // through: the view measured free space where the model would be). Points rather than a render: a
 // few hundred lookups cost microseconds where a render on lavapipe costs milliseconds, and a
 // surface behind the model's own front is never behind the measured depth.
-double seeThrough(const Candidate& c, const RecognizerParams& params, const ViewEvidence& view) {
+double seeThrough(Candidate& c, const RecognizerParams& params, const ViewEvidence& view) {
   const scene::Projection& cur = *view.current;
   const sensor::PinholeCamera& cam = view.camera.left;
   if (cur.width != cam.width || cur.height != cam.height) return -1.0;
@@ -417,6 +417,7 @@ double seeThrough(const Candidate& c, const RecognizerParams& params, const View
     else if (d > -params.see_through_tol_m)
       ++support;
   }
+  c.view_support = static_cast<int>(support);
   return support + through > 0 ? static_cast<double>(through) / static_cast<double>(support + through) : 0.0;
 }
 
@@ -425,6 +426,7 @@ double seeThrough(const Candidate& c, const RecognizerParams& params, const View
 bool verify(Candidate& c, const Scene& scene, const RecognizerParams& params, const ViewEvidence* view) {
   c.verified = false;
   c.blocker = false;
+  c.view_support = 0;
   if (!tableOk(c, scene, params)) return false;
   if (!coverage(c, scene, params)) return false;
   // Resting on the table, the table is one of the planes that fix the pose; lying any other way,

@@ -167,6 +167,9 @@ bool collide(const Candidate& a, const Candidate& b, double tol) {
          detail::pointsInside(*b.model, b.T, placed(a), tol) > 0;
 }
 
+// Surface samples a view must measure on a kept hypothesis to confirm it (about 5 cm² of surface).
+constexpr int kSeenSamples = 8;
+
 class Search {
  public:
   static constexpr int kRivals = 3;  // verified hypotheses kept per scene region
@@ -598,7 +601,8 @@ void checkParams(const RecognizerParams& p) {
     if (!std::isfinite(v) || v < 0)
       throw Error("recognizer: a tolerance is negative or not finite", ErrorCode::kInvalidArgument);
   }
-  if (p.min_faces < 1 || p.max_candidates < 1 || p.normal_angle_max_rad <= 0 || p.plane_distance_max_m <= 0)
+  if (p.min_faces < 1 || p.max_candidates < 1 || p.confirm_views < 1 || p.normal_angle_max_rad <= 0 ||
+      p.plane_distance_max_m <= 0)
     throw Error("recognizer: min_faces, max_candidates and the normal and plane tolerances must be positive",
                 ErrorCode::kInvalidArgument);
 }
@@ -725,7 +729,10 @@ std::vector<Recognition> Recognizer::follow(const std::vector<Recognition>& prev
     for (brep::FaceId id : c.explained) {
       for (std::size_t j = 0; j < s.faces.size(); ++j) claimed[j] = claimed[j] || s.faces[j].id == id;
     }
-    out.push_back(toRecognition(c, r.hypothesis.id, r.views + 1));
+    // A view counts when it saw the object where the hypothesis puts it; the world model alone
+    // (hidden faces kept) verifies it but does not confirm it.
+    const bool seen = view == nullptr || view->current == nullptr || c.view_support >= kSeenSamples;
+    out.push_back(toRecognition(c, r.hypothesis.id, r.views + (seen ? 1 : 0)));
     kept.push_back(std::move(c));
   }
   // New objects among the faces no kept hypothesis explains.

@@ -382,9 +382,14 @@ ViewReport SceneTracker::Impl::integrate(const brep::BRep& reported, const recon
                       report.changes);
   report.timings.classify_ms = msSince(t1);
   const auto t2 = std::chrono::steady_clock::now();
-  // Without hypotheses of the caller's, the recogniser stage's from the last view.
-  const std::vector<scene::Hypothesis> own =
-      hypotheses.empty() && s.recognizer ? recog::hypothesesOf(s.recognitions) : std::vector<scene::Hypothesis>{};
+  // Without hypotheses of the caller's, the recogniser stage's confirmed ones from the last view.
+  std::vector<scene::Hypothesis> own;
+  if (hypotheses.empty() && s.recognizer) {
+    std::vector<recog::Recognition> confirmed;
+    for (const auto& r : s.recognitions)
+      if (r.views >= s.config.recognizer.confirm_views) confirmed.push_back(r);
+    own = recog::hypothesesOf(confirmed);
+  }
   // The history is committed with the world below: the recogniser after the update may still throw.
   std::map<brep::FaceId, update::FaceHistory> history_after = s.history;
   update::UpdateResult updated = update::updateWorld(s.world,

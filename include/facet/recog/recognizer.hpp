@@ -77,7 +77,10 @@ struct RecognizerParams {
   /// wrong models that split one object's faces then weigh less than the one right model.
   double hypothesis_cost_m2 = 0.002;
   int max_candidates = 20000;  ///< candidate poses per call (the best seeds first)
-  bool use_table = true;       ///< use the working surface as a prior (upright models rest on it)
+  /// Views that must have seen a hypothesis (Recognition::views) before the tracker deletes by it: a
+  /// hypothesis from one view can be a wrong model on an object's visible part.
+  int confirm_views = 2;
+  bool use_table = true;  ///< use the working surface as a prior (upright models rest on it)
 };
 
 /// How well a placed model is supported; every field reads in units a person knows.
@@ -96,7 +99,9 @@ struct Recognition {
   scene::Hypothesis hypothesis;  ///< id, model, T_world_model (what the update reads)
   Score score;
   std::vector<brep::FaceId> explained_faces;  ///< scene faces the placed model explains, sorted
-  int views = 1;                              ///< views in which it was found or confirmed (track)
+  /// Views in which it was found or seen again (track): a view counts when it measured the placed
+  /// model's surface where the hypothesis puts it (see-through support); confirmed from two on.
+  int views = 1;
 };
 
 /// The current view, where it is at hand: its B-Rep's projection φ(C) from the view's pose, with the
