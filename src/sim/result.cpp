@@ -24,6 +24,9 @@ nlohmann::json detail::recognitionJson(const RecognitionScore& r) {
           {"found_early", r.found_early},
           {"precision", r.precision()},
           {"recall", r.recall()},
+          {"recognisable_curved", r.recognisable_curved},
+          {"found_curved", r.found_curved},
+          {"recall_polyhedral", r.recallPolyhedral()},
           {"mean_translation_error_mm", 1e3 * r.meanTranslationError_m()},
           {"mean_rotation_error_deg", r.meanRotationError_rad() * 180.0 / std::numbers::pi}};
 }
@@ -80,6 +83,10 @@ double RecognitionScore::precision() const {
 double RecognitionScore::recall() const {
   return recognisable ? static_cast<double>(found) / static_cast<double>(recognisable) : 1.0;
 }
+double RecognitionScore::recallPolyhedral() const {
+  const std::size_t n = recognisable - recognisable_curved;
+  return n ? static_cast<double>(found - found_curved) / static_cast<double>(n) : 1.0;
+}
 double RecognitionScore::meanTranslationError_m() const {
   return right ? translation_error_sum_m / static_cast<double>(right) : 0.0;
 }
@@ -94,15 +101,20 @@ RecognitionScore& RecognitionScore::operator+=(const RecognitionScore& o) {
   recognisable += o.recognisable;
   found += o.found;
   found_early += o.found_early;
+  recognisable_curved += o.recognisable_curved;
+  found_curved += o.found_curved;
   translation_error_sum_m += o.translation_error_sum_m;
   rotation_error_sum_rad += o.rotation_error_sum_rad;
   return *this;
 }
 
 std::string describeRecognition(const RecognitionScore& r) {
-  return fmt::format("precision {:.2f} ({}/{}), recall {:.2f} ({}/{}), pose error {:.1f} mm {:.1f} deg", r.precision(),
-                     r.right, r.hypotheses, r.recall(), r.found, r.recognisable, 1e3 * r.meanTranslationError_m(),
-                     r.meanRotationError_rad() * 180.0 / std::numbers::pi);
+  return fmt::format(
+      "precision {:.2f} ({}/{}), recall {:.2f} ({}/{}), pose error {:.1f} mm {:.1f} deg; without the curved "
+      "models recall {:.2f} ({}/{})",
+      r.precision(), r.right, r.hypotheses, r.recall(), r.found, r.recognisable, 1e3 * r.meanTranslationError_m(),
+      r.meanRotationError_rad() * 180.0 / std::numbers::pi, r.recallPolyhedral(), r.found - r.found_curved,
+      r.recognisable - r.recognisable_curved);
 }
 
 RecognitionScore ScenarioResult::recognition() const {

@@ -35,6 +35,11 @@ class ModelFrames {
   explicit ModelFrames(const brep::ObjectDatabase& database) : database_(database) {}
   // nullptr for a model the database does not hold.
   const ModelFrame* find(const std::string& model);
+  // A curved model (ObjectModel::curved) of the database.
+  bool curved(const std::string& model) const {
+    const brep::ObjectModel* m = database_.find(model);
+    return m != nullptr && m->curved;
+  }
 
  private:
   const brep::ObjectDatabase& database_;

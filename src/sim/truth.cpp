@@ -380,6 +380,7 @@ RecognitionScore detail::scoreRecognition(const std::vector<scene::Hypothesis>& 
     const ObjectMatch m = matchObject(present[i], world, eta);
     recognisable[i] = m.total_area_m2 > 0 && m.matched_area_m2 >= kRecognisableAreaMin * m.total_area_m2;
     score.recognisable += recognisable[i] ? 1 : 0;
+    score.recognisable_curved += recognisable[i] && frames.curved(present[i].model) ? 1 : 0;
   }
   for (const auto& h : hypotheses) {
     const ModelFrame* frame = frames.find(h.model);
@@ -411,6 +412,7 @@ RecognitionScore detail::scoreRecognition(const std::vector<scene::Hypothesis>& 
   }
   for (std::size_t i = 0; i < present.size(); ++i) {
     if (claimed[i]) ++(recognisable[i] ? score.found : score.found_early);
+    score.found_curved += claimed[i] && recognisable[i] && frames.curved(present[i].model) ? 1 : 0;
   }
   return score;
 }

@@ -80,16 +80,21 @@ struct ViewTimings {
 /// wrong. A placement is recognisable when the world after the view η-matches at least 30 % of its
 /// non-bottom area (matchObject; kRecognisableAreaMin). Sums, so views and runs add up.
 struct RecognitionScore {
-  std::size_t hypotheses = 0;          ///< hypotheses after the view
-  std::size_t right = 0;               ///< of those: right
-  std::size_t present = 0;             ///< placements present in the view
-  std::size_t recognisable = 0;        ///< of those: recognisable
-  std::size_t found = 0;               ///< recognisable placements with a right hypothesis
-  std::size_t found_early = 0;         ///< placements not yet recognisable with a right hypothesis (not in recall)
+  std::size_t hypotheses = 0;    ///< hypotheses after the view
+  std::size_t right = 0;         ///< of those: right
+  std::size_t present = 0;       ///< placements present in the view
+  std::size_t recognisable = 0;  ///< of those: recognisable
+  std::size_t found = 0;         ///< recognisable placements with a right hypothesis
+  std::size_t found_early = 0;   ///< placements not yet recognisable with a right hypothesis (not in recall)
+  /// Of the recognisable placements and those found: the curved models' (can, mug, bowl), which facet's
+  /// recogniser does not index (recog::Recognizer): the recall it can reach is over the others.
+  std::size_t recognisable_curved = 0;
+  std::size_t found_curved = 0;
   double translation_error_sum_m = 0;  ///< over the right hypotheses
   double rotation_error_sum_rad = 0;
   double precision() const;               ///< right / hypotheses (1 without hypotheses)
   double recall() const;                  ///< found / recognisable (1 without a recognisable placement)
+  double recallPolyhedral() const;        ///< the same without the curved models' placements
   double meanTranslationError_m() const;  ///< over the right ones (0 without)
   double meanRotationError_rad() const;
   RecognitionScore& operator+=(const RecognitionScore& o);
