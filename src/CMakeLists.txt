@@ -157,12 +157,12 @@ facet_module(recon DEPENDS brep sensor SOURCES ${FACET_RECON_SOURCES}
 facet_module(change DEPENDS scene SOURCES ${FACET_CHANGE_SOURCES}
   PRIVATE ${FACET_OPENCV_IMGPROC_LIBS} SYSTEM_INCLUDES ${FACET_OPENCV_IMGPROC_INCLUDE_DIR})
 facet_module(update DEPENDS change SOURCES ${FACET_UPDATE_SOURCES})
-facet_module(recog DEPENDS gpu SOURCES ${FACET_RECOG_SOURCES})
+facet_module(recog DEPENDS scene SOURCES ${FACET_RECOG_SOURCES})
 facet_module(registration DEPENDS brep sensor SOURCES ${FACET_REGISTRATION_SOURCES})
-facet_module(tracker DEPENDS recon update recog registration SOURCES ${FACET_TRACKER_SOURCES})
+facet_module(tracker DEPENDS recon update recog registration gpu SOURCES ${FACET_TRACKER_SOURCES})
 facet_module(calib DEPENDS robot SOURCES ${FACET_CALIB_SOURCES}
   PRIVATE Ceres::ceres ${FACET_OPENCV_IMGPROC_LIBS} SYSTEM_INCLUDES ${FACET_OPENCV_IMGPROC_INCLUDE_DIR})
-facet_module(nbv DEPENDS recog robot SOURCES ${FACET_NBV_SOURCES})
+facet_module(nbv DEPENDS recog robot gpu SOURCES ${FACET_NBV_SOURCES})
 facet_module(sim DEPENDS tracker calib nbv SOURCES ${FACET_SIM_SOURCES})
 facet_check_layering()
 

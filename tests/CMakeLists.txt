@@ -146,7 +146,7 @@ facet_add_expect_test(architecture_doc_matches_the_build EXIT 0 OUTPUT "15 modul
 facet_add_expect_test(architecture_doc_refuses_another_graph EXIT 1
   OUTPUT "module change: the document says it depends on scene, the build on gpu.*module nbv: .*the build on calib, recog.*3 difference"
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/check_architecture_doc.py ${PROJECT_SOURCE_DIR}/docs/architecture.md
-          "core=|brep=core|sensor=core|scene=brep,sensor|robot=sensor|gpu=scene|recon=brep,sensor|change=gpu|update=change|recog=update|registration=brep,sensor|tracker=recon,update,recog,registration|calib=robot|nbv=recog,calib|sim=tracker,calib,nbv")
+          "core=|brep=core|sensor=core|scene=brep,sensor|robot=sensor|gpu=scene|recon=brep,sensor|change=gpu|update=change|recog=update|registration=brep,sensor|tracker=recon,update,recog,registration,gpu|calib=robot|nbv=recog,calib|sim=tracker,calib,nbv")
 facet_add_expect_test(error_rewraps_keep_their_code EXIT 0 OUTPUT "every re-wrap keeps its error's code and location"
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/check_rewraps.py ${PROJECT_SOURCE_DIR})
 facet_add_expect_test(error_rewraps_refuses_a_lost_code EXIT 1
