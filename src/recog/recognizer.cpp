@@ -205,7 +205,7 @@ class Search {
       detail::refine(c, scene_, params_, &claimed_, 2, 8);
       if (c.matches.empty() || rivals(c, verified) >= kRivals || repeats(c, verified)) continue;
       const bool ok = detail::verify(c, scene_, params_, view);
-      if (!(ok || c.blocker) || !consistent(c, kept, {}, claimed)) continue;
+      if (!(ok || c.blocker) || !consistent(c, kept, claimed)) continue;
       c.weight = weight(c);
       verified.push_back(std::move(c));
     }
@@ -358,18 +358,13 @@ class Search {
     return scene_.faces.size();
   }
 
-  // Whether c explains no claimed scene face and collides with no accepted or kept solid.
-  bool consistent(const Candidate& c, const std::vector<Candidate>& kept, const std::vector<Candidate>& accepted,
-                  const std::vector<char>& claimed) const {
+  // Whether c explains no claimed scene face and collides with no kept solid.
+  bool consistent(const Candidate& c, const std::vector<Candidate>& kept, const std::vector<char>& claimed) const {
     for (brep::FaceId id : c.explained) {
       if (claimed[indexOf(id)]) return false;
     }
-    for (const auto* set : {&kept, &accepted}) {
-      for (const auto& k : *set) {
-        if (collide(c, k, params_.inside_tol_m)) return false;
-      }
-    }
-    return true;
+    return std::none_of(kept.begin(), kept.end(),
+                        [&](const Candidate& k) { return collide(c, k, params_.inside_tol_m); });
   }
 
   static bool repeats(const Candidate& c, const std::vector<Candidate>& accepted) {
@@ -603,8 +598,10 @@ void checkParams(const RecognizerParams& p) {
   }
   if (p.min_faces < 1 || p.max_candidates < 1 || p.confirm_views < 1 || p.normal_angle_max_rad <= 0 ||
       p.plane_distance_max_m <= 0)
-    throw Error("recognizer: min_faces, max_candidates and the normal and plane tolerances must be positive",
-                ErrorCode::kInvalidArgument);
+    throw Error(
+        "recognizer: min_faces, max_candidates, confirm_views and the normal and plane tolerances must be "
+        "positive",
+        ErrorCode::kInvalidArgument);
 }
 
 // A model the recogniser can place: valid, and closed (every half-edge has its twin).
@@ -725,7 +722,7 @@ std::vector<Recognition> Recognizer::follow(const std::vector<Recognition>& prev
     c.T = r.hypothesis.T_world_model;
     detail::refine(c, s, params_, &claimed);
     if (!detail::verify(c, s, params_, view)) continue;
-    if (!Search(index_->models, s, params_, none).consistent(c, kept, {}, claimed)) continue;
+    if (!Search(index_->models, s, params_, none).consistent(c, kept, claimed)) continue;
     for (brep::FaceId id : c.explained) {
       for (std::size_t j = 0; j < s.faces.size(); ++j) claimed[j] = claimed[j] || s.faces[j].id == id;
     }
