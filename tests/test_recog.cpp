@@ -60,7 +60,7 @@ std::vector<recog::Recognition> recognizeInView(const recog::Recognizer& rec, co
   const auto& sensor = simSensor().config().sensor;
   const scene::Projection current =
       projector->project(v.reconstruction.brep, sensor.camera, v.T_world_cam, sensor.limits);
-  const recog::ViewEvidence view{&current, sensor.camera, sensor.limits, v.T_world_cam};
+  const recog::ViewEvidence view{&current, sensor.camera.left, v.T_world_cam};
   return rec.recognize(v.reconstruction.brep, std::nullopt, &view);
 }
 
@@ -332,11 +332,11 @@ TEST(RecogTrack, AViewCountsOnlyWhenItMeasuredTheObject) {
   static const auto projector = gpu::makeProjector({.backend = gpu::Backend::kCpu});
   const auto& sensor = simSensor().config().sensor;
   const scene::Projection seen = projector->project(v.reconstruction.brep, sensor.camera, v.T_world_cam, sensor.limits);
-  const recog::ViewEvidence toward{&seen, sensor.camera, sensor.limits, v.T_world_cam};
+  const recog::ViewEvidence toward{&seen, sensor.camera.left, v.T_world_cam};
   // Turned half round about its own vertical axis: the camera looks away from the table.
   const Eigen::Isometry3d T_away = v.T_world_cam * Eigen::AngleAxisd(3.14159265358979, Eigen::Vector3d::UnitY());
   const scene::Projection none = projector->project(v.reconstruction.brep, sensor.camera, T_away, sensor.limits);
-  const recog::ViewEvidence away{&none, sensor.camera, sensor.limits, T_away};
+  const recog::ViewEvidence away{&none, sensor.camera.left, T_away};
 
   std::uint32_t next = 1;
   const auto first = recognizer().follow({}, next, v.reconstruction.brep, std::nullopt, &toward);

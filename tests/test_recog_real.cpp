@@ -186,11 +186,12 @@ struct RealView {
   recog::ViewEvidence evidence;
   RealView(const brep::BRep& scene, const sensor::PinholeCamera& K, double baseline_m, double range_min_m,
            double range_max_m, gpu::Projector& projector) {
-    evidence.camera = sensor::StereoCamera::rectified(K, baseline_m);
-    evidence.limits.range_min_m = range_min_m;
-    evidence.limits.range_max_m = range_max_m;
-    evidence.limits.stereo_check = false;
-    current = projector.project(scene, evidence.camera, evidence.T_world_cam, evidence.limits);
+    sensor::SensorLimits limits;
+    limits.range_min_m = range_min_m;
+    limits.range_max_m = range_max_m;
+    limits.stereo_check = false;
+    current = projector.project(scene, sensor::StereoCamera::rectified(K, baseline_m), evidence.T_world_cam, limits);
+    evidence.camera = K;
     evidence.current = &current;
   }
   RealView(const RealView&) = delete;  // evidence points into it

@@ -267,8 +267,8 @@ void addRecognizeCommand(CLI::App& app) {
       current = loadValid(view, "--view");
       T_world_cam = recon::loadPoseTxt(pose);
       current_projection = projector->project(*current, config.camera, T_world_cam, config.limits);
-      evidence = recog::ViewEvidence{
-          .current = &current_projection, .camera = config.camera, .limits = config.limits, .T_world_cam = T_world_cam};
+      evidence =
+          recog::ViewEvidence{.current = &current_projection, .camera = config.camera.left, .T_world_cam = T_world_cam};
     }
 
     const recog::Recognizer recognizer(db, params);

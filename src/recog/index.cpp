@@ -116,7 +116,7 @@ void indexFootprint(Model& m, const RecognizerParams& params) {
       for (double y = lo.y() + 0.005; y < hi.y(); y += 0.01) {
         const Eigen::Vector2d q(x, y);
         if (!brep::contains(f.polygon.polygon, q)) continue;
-        if ((nearestOnBoundary(f.polygon.polygon, q) - q).norm() <= params.inside_tol_m) continue;
+        if (nearestBorder(f.polygon.polygon, q).d2 <= params.inside_tol_m * params.inside_tol_m) continue;
         m.footprint.push_back(f.polygon.frame.toWorld(q));
       }
     }

@@ -6,6 +6,7 @@
 
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 namespace facet::recog::detail {
@@ -118,7 +119,6 @@ struct Candidate {
   int faces = 0;               // model faces with a match (the bottom on the table counts)
   Score score;
   std::vector<brep::FaceId> explained;
-  bool verified = false;
   // Passed every check but coverage, with at least kBlockerShare of the coverage needed: too little
   // of it is seen to name it, but it competes in the set, so that a smaller wrong model that fits the
   // same faces is not named in its place.
@@ -142,8 +142,14 @@ void refine(Candidate& c, const Scene& scene, const RecognizerParams& params, co
 // c.blocker where only its coverage falls short).
 bool verify(Candidate& c, const Scene& scene, const RecognizerParams& params, const ViewEvidence* view);
 
-// Nearest point of the polygon's rings to q (2D).
-Eigen::Vector2d nearestOnBoundary(const brep::Polygon2& polygon, const Eigen::Vector2d& q);
+// The nearest point of a polygon's rings to q, and whether q lies on the polygon (even-odd over all
+// rings), in one pass over the edges: refinement asks both for every border point.
+struct BorderHit {
+  Eigen::Vector2d nearest;
+  double d2 = std::numeric_limits<double>::infinity();
+  bool inside = false;
+};
+BorderHit nearestBorder(const brep::Polygon2& polygon, const Eigen::Vector2d& q);
 
 // The same placed solid (T times one of the model's symmetries) with its +z nearest the table normal:
 // a cube on any of its sides rests upright.

@@ -9,54 +9,6 @@
 namespace facet::recog::detail {
 namespace {
 
-Eigen::Vector2d nearestOnRing(const brep::Ring2& ring, const Eigen::Vector2d& q, double& best_d2) {
-  Eigen::Vector2d best = q;
-  for (std::size_t k = 0; k < ring.size(); ++k) {
-    const Eigen::Vector2d a = ring[k], b = ring[(k + 1) % ring.size()];
-    const Eigen::Vector2d ab = b - a;
-    const double len2 = ab.squaredNorm();
-    const double s = len2 > 0 ? std::clamp((q - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
-    const Eigen::Vector2d p = a + s * ab;
-    const double d2 = (p - q).squaredNorm();
-    if (d2 < best_d2) {
-      best_d2 = d2;
-      best = p;
-    }
-  }
-  return best;
-}
-
-// The nearest point of a polygon's rings to q, and whether q lies on the polygon (even-odd over all
-// rings), in one pass over the edges: refinement asks both for every border point.
-struct BorderHit {
-  Eigen::Vector2d nearest;
-  double d2 = std::numeric_limits<double>::infinity();
-  bool inside = false;
-};
-
-BorderHit nearestBorder(const brep::Polygon2& polygon, const Eigen::Vector2d& q) {
-  BorderHit hit{q};
-  const auto ring = [&](const brep::Ring2& r) {
-    for (std::size_t i = 0, j = r.size() - 1; i < r.size(); j = i++) {
-      const Eigen::Vector2d &a = r[j], &b = r[i];
-      if ((a.y() > q.y()) != (b.y() > q.y()) && q.x() < (b.x() - a.x()) * (q.y() - a.y()) / (b.y() - a.y()) + a.x())
-        hit.inside = !hit.inside;
-      const Eigen::Vector2d ab = b - a;
-      const double len2 = ab.squaredNorm();
-      const double t = len2 > 0 ? std::clamp((q - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
-      const Eigen::Vector2d p = a + t * ab;
-      const double d2 = (p - q).squaredNorm();
-      if (d2 < hit.d2) {
-        hit.d2 = d2;
-        hit.nearest = p;
-      }
-    }
-  };
-  ring(polygon.outer);
-  for (const auto& h : polygon.holes) ring(h);
-  return hit;
-}
-
 // The 2D box of a polygon's outer ring, grown by `margin`, holds q.
 bool nearBox(const brep::Polygon2& polygon, const Eigen::Vector2d& q, double margin) {
   Eigen::Vector2d lo = polygon.outer.front(), hi = lo;
@@ -126,15 +78,27 @@ inline void accumulate(Eigen::Matrix<double, 6, 6>& A, Eigen::Matrix<double, 6, 
 
 }  // namespace
 
-Eigen::Vector2d nearestOnBoundary(const brep::Polygon2& polygon, const Eigen::Vector2d& q) {
-  double d2 = std::numeric_limits<double>::infinity();
-  Eigen::Vector2d best = nearestOnRing(polygon.outer, q, d2);
-  for (const auto& h : polygon.holes) {
-    const double before = d2;
-    const Eigen::Vector2d p = nearestOnRing(h, q, d2);
-    if (d2 < before) best = p;
-  }
-  return best;
+BorderHit nearestBorder(const brep::Polygon2& polygon, const Eigen::Vector2d& q) {
+  BorderHit hit{q};
+  const auto ring = [&](const brep::Ring2& r) {
+    for (std::size_t i = 0, j = r.size() - 1; i < r.size(); j = i++) {
+      const Eigen::Vector2d &a = r[j], &b = r[i];
+      if ((a.y() > q.y()) != (b.y() > q.y()) && q.x() < (b.x() - a.x()) * (q.y() - a.y()) / (b.y() - a.y()) + a.x())
+        hit.inside = !hit.inside;
+      const Eigen::Vector2d ab = b - a;
+      const double len2 = ab.squaredNorm();
+      const double t = len2 > 0 ? std::clamp((q - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
+      const Eigen::Vector2d p = a + t * ab;
+      const double d2 = (p - q).squaredNorm();
+      if (d2 < hit.d2) {
+        hit.d2 = d2;
+        hit.nearest = p;
+      }
+    }
+  };
+  ring(polygon.outer);
+  for (const auto& h : polygon.holes) ring(h);
+  return hit;
 }
 
 bool TableRaster::at(const Eigen::Vector3d& p) const {
@@ -396,7 +360,7 @@ double violation(const Candidate& c, const Scene& scene, const RecognizerParams&
 // surface behind the model's own front is never behind the measured depth.
 double seeThrough(Candidate& c, const RecognizerParams& params, const ViewEvidence& view) {
   const scene::Projection& cur = *view.current;
-  const sensor::PinholeCamera& cam = view.camera.left;
+  const sensor::PinholeCamera& cam = view.camera;
   if (cur.width != cam.width || cur.height != cam.height) return -1.0;
   const Eigen::Isometry3d T_cam_model = view.T_world_cam.inverse() * c.T;
   const Eigen::Vector3d eye_model = c.T.inverse() * view.T_world_cam.translation();
@@ -424,7 +388,6 @@ double seeThrough(Candidate& c, const RecognizerParams& params, const ViewEviden
 }  // namespace
 
 bool verify(Candidate& c, const Scene& scene, const RecognizerParams& params, const ViewEvidence* view) {
-  c.verified = false;
   c.blocker = false;
   c.view_support = 0;
   if (!tableOk(c, scene, params)) return false;
@@ -443,8 +406,7 @@ bool verify(Candidate& c, const Scene& scene, const RecognizerParams& params, co
     if (c.score.see_through > params.max_see_through) return false;
   }
   c.blocker = c.score.coverage < needed_coverage;
-  c.verified = !c.blocker;
-  return c.verified;
+  return !c.blocker;
 }
 
 }  // namespace facet::recog::detail

@@ -104,13 +104,12 @@ struct Recognition {
   int views = 1;
 };
 
-/// The current view, where it is at hand: its B-Rep's projection φ(C) from the view's pose, with the
-/// camera (left intrinsics: φ(C)'s size) and limits it was made with. The see-through check looks up
-/// the placed model's surface samples in it.
+/// The current view, where it is at hand: its B-Rep's projection φ(C) from the view's pose, and the
+/// (left) camera it was made with, of φ(C)'s size. The see-through check looks up the placed model's
+/// surface samples in it.
 struct ViewEvidence {
   const scene::Projection* current = nullptr;
-  sensor::StereoCamera camera;
-  sensor::SensorLimits limits;
+  sensor::PinholeCamera camera;
   Eigen::Isometry3d T_world_cam = Eigen::Isometry3d::Identity();
 };
 
