@@ -41,6 +41,7 @@ recog::RecognizerParams nonDefaultRecognizerParams() {
   p.table_tol_m = 0.015;
   p.see_through_tol_m = 0.025;
   p.max_see_through = 0.05;
+  p.see_through_incidence_max_rad = 1.0;
   p.hypothesis_cost_m2 = 0.003;
   p.confirm_views = 3;
   p.max_candidates = 5000;
@@ -69,6 +70,7 @@ TEST(RecognizerParamsJson, EveryFieldRoundTrips) {
   FACET_EXPECT_ROUND_TRIP(table_tol_m);
   FACET_EXPECT_ROUND_TRIP(see_through_tol_m);
   FACET_EXPECT_ROUND_TRIP(max_see_through);
+  FACET_EXPECT_ROUND_TRIP(see_through_incidence_max_rad);
   FACET_EXPECT_ROUND_TRIP(hypothesis_cost_m2);
   FACET_EXPECT_ROUND_TRIP(confirm_views);
   FACET_EXPECT_ROUND_TRIP(max_candidates);

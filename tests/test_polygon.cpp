@@ -111,6 +111,25 @@ TEST(PolygonBoolean, IntersectionAreaAgreesWithClipper) {
   }
 }
 
+TEST(PolygonBoolean, GrowMovesEveryBorderOutwardAndShrinkClosesNarrowParts) {
+  // A 1 x 1 square grown by 0.1: 1.2 x 1.2 (mitred corners stay square).
+  const auto grown = grow(Polygon2{shapes::rectangle(1, 1), {}}, 0.1);
+  ASSERT_EQ(grown.size(), 1u);
+  EXPECT_NEAR(area(grown[0]), 1.44, 1e-6);
+  // A 2 x 2 frame with a 1 x 1 hole: the outer border moves out, the hole's border in.
+  const Polygon2 frame{shapes::rectangle(2, 2), {cw(shapes::rectangle(1, 1))}};
+  const auto thicker = grow(frame, 0.1);
+  ASSERT_EQ(thicker.size(), 1u);
+  ASSERT_EQ(thicker[0].holes.size(), 1u);
+  EXPECT_NEAR(area(thicker[0]), 2.2 * 2.2 - 0.8 * 0.8, 1e-6);
+  // Grown by more than half the hole's width, the hole closes.
+  const auto filled = grow(frame, 0.6);
+  ASSERT_EQ(filled.size(), 1u);
+  EXPECT_TRUE(filled[0].holes.empty());
+  // A 3 x 0.2 strip shrunk by 0.15 is gone.
+  EXPECT_TRUE(grow(Polygon2{shapes::rectangle(3, 0.2), {}}, -0.15).empty());
+}
+
 double triangleArea(const Triangulation& t) {
   double sum = 0;
   for (const auto& tri : t.triangles) {

@@ -147,8 +147,8 @@ TEST(RecogAlone, EachModelAtRandomPosesIsRecognisedOnce) {
              recognisable_views, wrong);
   EXPECT_LE(wrong, 1);
   EXPECT_GE(recognisable_views, static_cast<int>(0.8 * kTrials * static_cast<double>(db.size() / kModelStep)));
-  // Measured: 42 of 45 (93 %); the misses are prism_28 (28 narrow facets the reconstruction merges:
-  // its yaw comes out 2-4° off) and one cube seen only from the top.
+  // Measured: 43 of 45 (96 %); both misses are prism_28 (28 narrow facets the reconstruction merges:
+  // its yaw comes out 4° off, or it is not found).
   EXPECT_GE(right, static_cast<int>(std::ceil(0.9 * recognisable_views)));
 }
 
@@ -193,9 +193,9 @@ TEST(RecogClutter, SixObjectsWithOcclusion) {
       "per view\n",
       right, recognisable_count, hypotheses, wrong, wrong_model, ms / 12);
   EXPECT_GE(recognisable_count, 30);
-  // Measured at this commit: 36 of 50 (72 %), below the 95 % target (see the closing note);
-  // the bound guards against getting worse.
-  EXPECT_GE(right, static_cast<int>(std::ceil(0.7 * recognisable_count)));
+  // Measured: 39 of 50 (78 %; 36 before coverage counted the border each reconstructed face lost),
+  // below the 95 % target (see the closing note); the bound guards against getting worse.
+  EXPECT_GE(right, static_cast<int>(std::ceil(0.75 * recognisable_count)));
   EXPECT_LE(wrong, hypotheses / 20);
 }
 

@@ -212,6 +212,16 @@ std::vector<Polygon2> subtract(const Polygon2& a, const Polygon2& b) {
   return execute(ClipperLib::ctDifference, toPaths(a), toPaths(b));
 }
 
+std::vector<Polygon2> grow(const Polygon2& polygon, double delta_m) {
+  ClipperLib::ClipperOffset offset(2.0);  // mitre limit: corners sharper than 60° are squared off
+  offset.AddPaths(toPaths(polygon), ClipperLib::jtMiter, ClipperLib::etClosedPolygon);
+  ClipperLib::PolyTree tree;
+  offset.Execute(tree, delta_m * kClipperScale);
+  std::vector<Polygon2> out;
+  collect(tree, out);
+  return out;
+}
+
 double totalArea(const std::vector<Polygon2>& polygons) {
   double a = 0.0;
   for (const auto& p : polygons) a += area(p);

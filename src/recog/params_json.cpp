@@ -28,6 +28,7 @@ constexpr const char* kKeys[] = {"normal_angle_max_rad",
                                  "table_tol_m",
                                  "see_through_tol_m",
                                  "max_see_through",
+                                 "see_through_incidence_max_rad",
                                  "hypothesis_cost_m2",
                                  "max_candidates",
                                  "confirm_views",
@@ -58,6 +59,8 @@ RecognizerParams paramsFromJson(const nlohmann::json& j, const std::string& cont
   p.table_tol_m = json::numberIn(j, "table_tol_m", p.table_tol_m, 0, kFar, false, context);
   p.see_through_tol_m = json::numberIn(j, "see_through_tol_m", p.see_through_tol_m, 0, kFar, false, context);
   p.max_see_through = json::numberIn(j, "max_see_through", p.max_see_through, 0, 1, false, context);
+  p.see_through_incidence_max_rad = json::numberIn(j, "see_through_incidence_max_rad", p.see_through_incidence_max_rad,
+                                                   0, kRightAngle, true, context);
   p.hypothesis_cost_m2 = json::numberIn(j, "hypothesis_cost_m2", p.hypothesis_cost_m2, 0, 1, false, context);
   if (auto it = j.find("max_candidates"); it != j.end())
     p.max_candidates = static_cast<int>(json::integer(*it, 1, 10'000'000, context + ".max_candidates"));
@@ -84,6 +87,7 @@ nlohmann::json paramsToJson(const RecognizerParams& p) {
           {"table_tol_m", p.table_tol_m},
           {"see_through_tol_m", p.see_through_tol_m},
           {"max_see_through", p.max_see_through},
+          {"see_through_incidence_max_rad", p.see_through_incidence_max_rad},
           {"hypothesis_cost_m2", p.hypothesis_cost_m2},
           {"max_candidates", p.max_candidates},
           {"confirm_views", p.confirm_views},

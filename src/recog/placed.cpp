@@ -289,7 +289,10 @@ double offSurface(const Model& m, const Eigen::Isometry3d& T_model_world, const 
 bool coverage(Candidate& c, const Scene& scene, const RecognizerParams& params) {
   const Model& m = *c.model;
   const Eigen::Isometry3d T_model_world = c.T.inverse();
-  std::vector<double> explained(m.faces.size(), 0.0);
+  // Per model face, the scene area on it as measured and grown back by the border the
+  // reconstruction lost (boundary_inset_m): coverage reads the grown area, the set's weight the
+  // measured one (where two models explain the same faces, what was measured decides).
+  std::vector<double> measured(m.faces.size(), 0.0), grown(m.faces.size(), 0.0);
   double sq = 0.0;
   std::size_t points = 0;
   c.explained.clear();
@@ -297,10 +300,12 @@ bool coverage(Candidate& c, const Scene& scene, const RecognizerParams& params) 
     const ModelFace& f = m.faces[static_cast<std::size_t>(mt.model_face)];
     const SceneFace& s = scene.faces[static_cast<std::size_t>(mt.scene_face)];
     const brep::Polygon2 sp = projected(s, f.polygon.frame, T_model_world);
-    const double inter = brep::totalArea(brep::intersect(f.polygon.polygon, sp));
     const double off = offSurface(m, T_model_world, s, params.boundary_inset_m + 0.5 * params.plane_distance_max_m);
     if (off > params.max_outside && off * s.area_m2 > 5e-4) return false;
-    explained[static_cast<std::size_t>(mt.model_face)] += inter;
+    const auto i = static_cast<std::size_t>(mt.model_face);
+    measured[i] += brep::intersectionArea(f.polygon.polygon, sp);
+    for (const auto& g : brep::grow(sp, params.boundary_inset_m))
+      grown[i] += brep::intersectionArea(f.polygon.polygon, g);
     if (off <= 0.5) c.explained.push_back(s.id);
     const Eigen::Vector3d n = c.T.linear() * f.plane.normal;
     const double d = f.plane.offset_m + n.dot(c.T.translation());
@@ -321,12 +326,14 @@ bool coverage(Candidate& c, const Scene& scene, const RecognizerParams& params) 
   }
   c.score.explained_area_m2 = 0.0;
   c.score.explained_model_faces = 0;
+  double covered = 0.0;
   for (std::size_t i = 0; i < m.faces.size(); ++i) {
-    const double e = std::min(explained[i], m.faces[i].area_m2);
-    c.score.explained_area_m2 += e;
+    const double e = std::min(grown[i], m.faces[i].area_m2);
+    covered += e;
+    c.score.explained_area_m2 += std::min(measured[i], m.faces[i].area_m2);
     if (e >= 0.2 * m.faces[i].area_m2) ++c.score.explained_model_faces;
   }
-  c.score.coverage = m.visible_area_m2 > 0 ? c.score.explained_area_m2 / m.visible_area_m2 : 0.0;
+  c.score.coverage = m.visible_area_m2 > 0 ? covered / m.visible_area_m2 : 0.0;
   c.score.rms_m = points > 0 ? std::sqrt(sq / static_cast<double>(points)) : 0.0;
   std::sort(c.explained.begin(), c.explained.end());
   return true;
@@ -353,9 +360,10 @@ double violation(const Candidate& c, const Scene& scene, const RecognizerParams&
   return m.visible_area_m2 > 0 ? area / m.visible_area_m2 : 0.0;
 }
 
-// The placed model's surface samples that face the camera, looked up in φ(C): of those where the
-// view measured a surface not in front of them, the share where it lies clearly behind them (seen
-// through: the view measured free space where the model would be). Points rather than a render: a
+// The placed model's surface samples that face the camera, not beyond see_through_incidence_max_rad,
+// looked up in φ(C): of those where the view measured a surface not in front of them, the share
+// where it lies clearly behind them (seen through: the view measured free space where the model
+// would be). Points rather than a render: a
 // few hundred lookups cost microseconds where a render on lavapipe costs milliseconds, and a
 // surface behind the model's own front is never behind the measured depth.
 double seeThrough(Candidate& c, const RecognizerParams& params, const ViewEvidence& view) {
@@ -365,10 +373,12 @@ double seeThrough(Candidate& c, const RecognizerParams& params, const ViewEviden
   const Eigen::Isometry3d T_cam_model = view.T_world_cam.inverse() * c.T;
   const Eigen::Vector3d eye_model = c.T.inverse() * view.T_world_cam.translation();
   const Model& m = *c.model;
+  const double cos_oblique = std::cos(params.see_through_incidence_max_rad);
   std::size_t support = 0, through = 0;
   for (std::size_t k = 0; k < m.surface_points.size(); ++k) {
     const Eigen::Vector3d& x = m.surface_points[k];
-    if (m.surface_normals[k].dot(eye_model - x) <= 0) continue;
+    const Eigen::Vector3d to_eye = eye_model - x;
+    if (m.surface_normals[k].dot(to_eye) <= cos_oblique * to_eye.norm()) continue;
     const Eigen::Vector3d p = T_cam_model * x;
     if (p.z() <= 1e-3) continue;
     const long i = std::lround(cam.fx * p.x() / p.z() + cam.cx), j = std::lround(cam.fy * p.y() / p.z() + cam.cy);

@@ -249,7 +249,7 @@ class Search {
     return n;
   }
 
-  // What a hypothesis adds to a set: the scene area it explains, less the model area on which the
+  // What a hypothesis adds to a set: the scene area it explains (as measured), less the model area on which the
   // scene contradicts it (scene surface inside the solid, measured free space where its surface
   // would be) and less hypothesis_cost_m2; a small share of its coverage breaks near ties towards
   // the model more of whose surface the view explains.
@@ -588,10 +588,23 @@ Recognition toRecognition(const Candidate& c, std::uint32_t id, int views) {
 }
 
 void checkParams(const RecognizerParams& p) {
-  const double values[] = {p.normal_angle_max_rad, p.plane_distance_max_m, p.neighbour_gap_m, p.min_pair_angle_rad,
-                           p.min_coverage,         p.min_face_area_m2,     p.max_outside,     p.boundary_inset_m,
-                           p.border_reach_m,       p.inside_tol_m,         p.max_violation,   p.max_rms_m,
-                           p.table_tol_m,          p.see_through_tol_m,    p.max_see_through, p.hypothesis_cost_m2};
+  const double values[] = {p.normal_angle_max_rad,
+                           p.plane_distance_max_m,
+                           p.neighbour_gap_m,
+                           p.min_pair_angle_rad,
+                           p.min_coverage,
+                           p.min_face_area_m2,
+                           p.max_outside,
+                           p.boundary_inset_m,
+                           p.border_reach_m,
+                           p.inside_tol_m,
+                           p.max_violation,
+                           p.max_rms_m,
+                           p.table_tol_m,
+                           p.see_through_tol_m,
+                           p.max_see_through,
+                           p.hypothesis_cost_m2,
+                           p.see_through_incidence_max_rad};
   for (double v : values) {
     if (!std::isfinite(v) || v < 0)
       throw Error("recognizer: a tolerance is negative or not finite", ErrorCode::kInvalidArgument);

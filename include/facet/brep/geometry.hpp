@@ -67,6 +67,9 @@ std::vector<Polygon2> unite(const std::vector<Polygon2>& polygons);
 std::vector<Polygon2> intersect(const Polygon2& a, const Polygon2& b);
 std::vector<Polygon2> subtract(const Polygon2& a, const Polygon2& b);
 double totalArea(const std::vector<Polygon2>& polygons);
+/// The polygon grown by `delta_m` (shrunk where negative): every border moved outward along its
+/// normal, mitred corners (Clipper's offset; a grown hole can close, a shrunk polygon can split).
+std::vector<Polygon2> grow(const Polygon2& polygon, double delta_m);
 /// Area of a ∩ b, exact up to rounding and without allocating once its per-thread buffer is large
 /// enough (Green's integral over the borders inside each other; a border both share counts once).
 /// Equals totalArea(intersect(a, b)) within Clipper's 1 µm grid.

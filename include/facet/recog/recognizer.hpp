@@ -19,10 +19,11 @@
 ///    for every candidate order them; seeds that reach the same pose are merged, and one whose matched
 ///    area is well short of what verification needs is not refined on.
 /// 4. **Verification**: the placed model must explain the scene (coverage: the share of its
-///    non-bottom area that scene faces cover; the scene faces it explains must lie inside its faces),
+///    non-bottom area that scene faces cover, each grown back by the border its reconstruction lost,
+///    `boundary_inset_m`; the scene faces it explains must lie inside its faces),
 ///    no scene surface may lie inside the placed solid (free-space violation), it may not sink into
-///    the table, and where the current view is at hand its surface samples facing the camera must
-///    not hide surfaces the camera measured behind them (see-through). Up to three verified
+///    the table, and where the current view is at hand its surface samples facing the camera (not
+///    too obliquely) must not hide surfaces the camera measured behind them (see-through). Up to three verified
 ///    hypotheses are kept per scene region (the runners-up), and candidates short only of coverage
 ///    are kept as blockers (they compete, and are never named).
 /// 5. **Selection as a set**: of the verified hypotheses and blockers, the pairwise consistent subset
@@ -60,7 +61,9 @@ struct RecognizerParams {
   double plane_distance_max_m = 0.008;  ///< scene boundary points from the placed model plane (RMS)
   double neighbour_gap_m = 0.02;        ///< scene faces whose boundaries come this close form a seed pair
   double min_pair_angle_rad = 20.0 * std::numbers::pi / 180.0;  ///< seed pairs: normals at least this far apart
-  double min_coverage = 0.25;                                   ///< explained share of the model's non-bottom area
+  /// Explained share of the model's non-bottom area, the scene faces grown back by boundary_inset_m
+  /// (0.25 before they were grown admitted a wrong model in bench_recog's clutter5).
+  double min_coverage = 0.27;
   double max_rms_m = 0.003;         ///< RMS of scene border points from the placed model planes
   int min_faces = 2;                ///< model faces with scene support (the table counts for the
                                     ///< bottom); one more for a model not resting on the table
@@ -73,6 +76,9 @@ struct RecognizerParams {
   double table_tol_m = 0.01;        ///< an upright model whose bottom is this far off the table is rejected
   double see_through_tol_m = 0.02;  ///< measured this far behind the placed model: seen through it
   double max_see_through = 0.04;    ///< share of the placed model's pixels that may be seen through
+  /// Surface samples seen more obliquely than this are not looked up for see-through: the
+  /// reconstruction drops walls seen that obliquely, and φ(C) then shows what lies behind them.
+  double see_through_incidence_max_rad = 70.0 * std::numbers::pi / 180.0;
   /// What a hypothesis must explain beyond its contradicted area to join the chosen set: two small
   /// wrong models that split one object's faces then weigh less than the one right model.
   double hypothesis_cost_m2 = 0.002;
@@ -85,13 +91,15 @@ struct RecognizerParams {
 
 /// How well a placed model is supported; every field reads in units a person knows.
 struct Score {
-  double coverage = 0.0;  ///< explained share of the model's non-bottom area, 0..1
-  double explained_area_m2 = 0.0;
-  int explained_model_faces = 0;  ///< model faces with scene support
-  double violation = 0.0;         ///< scene area inside the placed solid over the model's non-bottom area
-  double see_through = -1.0;      ///< share of its rendered pixels seen through; -1 without a view
-  double rms_m = 0.0;             ///< RMS of scene points from their model planes after refinement
-  bool on_table = false;          ///< upright and resting on the working surface
+  /// Explained share of the model's non-bottom area, 0..1, each scene face grown back by
+  /// boundary_inset_m (the border its reconstruction lost).
+  double coverage = 0.0;
+  double explained_area_m2 = 0.0;  ///< scene area on the model's faces as measured (the set's weight)
+  int explained_model_faces = 0;   ///< model faces with scene support
+  double violation = 0.0;          ///< scene area inside the placed solid over the model's non-bottom area
+  double see_through = -1.0;       ///< share of its rendered pixels seen through; -1 without a view
+  double rms_m = 0.0;              ///< RMS of scene points from their model planes after refinement
+  bool on_table = false;           ///< upright and resting on the working surface
 };
 
 /// One recognised object.
