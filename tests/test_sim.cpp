@@ -706,13 +706,16 @@ TEST_P(SimEvaluationBounds, FiveScenesThreeSeedsStayWithinTodaysFigures) {
 // (324/340), recall 0.75 (313/417); consumer 73 / 46 / 96, precision 0.91 (116/128), recall 0.42
 // (116/274). Its second round (set selection, deleting by hypotheses two views saw): n10 14 / 9 / 79,
 // precision 0.97 (334/344), recall 0.77 (323/417); consumer 78 / 51 / 96, precision 0.93 (118/127),
-// recall 0.43 (118/274). A little slack for other compilers' rounding.
+// recall 0.43 (118/274). Coverage counting the border each reconstructed face lost, and no
+// see-through looked up at walls seen beyond 70°: n10 14 / 9 / 79, precision 0.97 (353/363), recall
+// 0.82 (342/417); consumer 78 / 51 / 96, precision 0.93 (141/151), recall 0.51 (140/274). A little
+// slack for other compilers' rounding.
 INSTANTIATE_TEST_SUITE_P(
     Sensors, SimEvaluationBounds,
     ::testing::Values(EvaluationBounds{"sim_n10.json", RecognizerKind::kOracle, 13, 8, 82},
                       EvaluationBounds{"sim_consumer.json", RecognizerKind::kOracle, 76, 52, 104},
-                      EvaluationBounds{"sim_n10.json", RecognizerKind::kFacet, 16, 11, 82, 0.93, 0.72},
-                      EvaluationBounds{"sim_consumer.json", RecognizerKind::kFacet, 80, 53, 100, 0.90, 0.40}),
+                      EvaluationBounds{"sim_n10.json", RecognizerKind::kFacet, 16, 11, 82, 0.93, 0.78},
+                      EvaluationBounds{"sim_consumer.json", RecognizerKind::kFacet, 80, 53, 100, 0.90, 0.47}),
     [](const ::testing::TestParamInfo<EvaluationBounds>& param) {
       const std::string name = param.param.sensor_file;
       return name.substr(4, name.find('.') - 4) + "_" + std::string(recognizerName(param.param.recognizer));
@@ -740,13 +743,15 @@ TEST(SimExploreBounds, PlannedAndRandomViewsStayWithinTodaysFigures) {
     std::size_t residual, ghost, missing;
     double min_precision, min_recall;
   };
-  // Measured (release, lavapipe): planned 16 / 9 / 86, precision 0.98 (307/314), recall 0.78 (302/385);
-  // random 16 / 12 / 129, precision 0.94 (271/289), recall 0.75 (255/339). Before the recogniser's
+  // Measured (release, lavapipe): planned 16 / 9 / 87, precision 0.96 (320/332), recall 0.84 (314/375);
+  // random 16 / 12 / 129, precision 0.94 (292/310), recall 0.79 (268/339), with coverage counting the
+  // border each reconstructed face lost (before it: planned 16 / 9 / 86, precision 0.98, recall 0.78;
+  // random precision 0.94, recall 0.75). Before the recogniser's
   // second round (issue 35) planned was 12 / 4 / 82, precision 0.97, recall 0.82: the border rules
   // fixed for faces with holes cost 3 residual and 4 ghost faces here (with the old, lenient ones:
   // 8 / 3 / 78), and deleting only by hypotheses two views saw 1 and 1 (docs/decisions.md,
   // "Recognition, second round").
-  for (const Bound& b : {Bound{&planned, 17, 10, 88, 0.96, 0.76}, Bound{&random, 18, 14, 133, 0.91, 0.72}}) {
+  for (const Bound& b : {Bound{&planned, 17, 10, 88, 0.95, 0.80}, Bound{&random, 18, 14, 133, 0.91, 0.75}}) {
     SCOPED_TRACE(b.e->protocol);
     std::printf("%s: residual %zu, ghost %zu, missing %zu, false removals %zu; %s\n", b.e->protocol.c_str(),
                 b.e->total.residual, b.e->total.ghost_faces, b.e->total.missing_faces, b.e->total.false_removals,
