@@ -9,9 +9,11 @@
 #include <cmath>
 #include <random>
 
+#include "facet/brep/geometry.hpp"
 #include "facet/brep/shapes.hpp"
 #include "facet/core/error.hpp"
 #include "facet/recog/recognizer.hpp"
+#include "facet/sensor/camera.hpp"
 #include "facet/sim/objects.hpp"
 #include "facet/sim/recognizer.hpp"
 #include "facet/sim/recog_scene.hpp"
@@ -323,6 +325,50 @@ TEST(RecogTrack, KeepsIdsAcrossViewsAndDropsAGoneObject) {
 // Evidence over views: a kept hypothesis counts a view only when that view measured its surface. The
 // same scene from a camera turned away still verifies it (the world keeps its faces) but does not
 // confirm it; the tracker deletes by a hypothesis only once two views saw it (confirm_views).
+// A wall the camera sees at 84° incidence is one the reconstruction drops; φ(C) then shows what lies
+// behind it. A tall box seen from its front with that wall missing from the scene must still be
+// recognised: the see-through check skips samples seen beyond see_through_incidence_max_rad (70°).
+// Looked up at every facing sample (90°), the missing wall reads as seen through.
+TEST(RecogSeeThrough, AWallSeenTooObliquelyToBeReconstructedIsNotSeenThrough) {
+  const auto& db = polyhedral();
+  sim::SceneState state;
+  state.objects = {{"a", "box_tall", {0.0, 0.0, 0.0}, 0}};
+  const sim::PlacedObject placed = sim::place(state.objects[0], db);
+  std::vector<brep::FaceInput> inputs;
+  for (auto f : placed.faces_world.faceInputs()) {
+    const Eigen::Vector3d n = f.plane ? f.plane->normal : brep::newellNormal(f.outer);
+    if (n.x() > 0.9) continue;  // the +x wall, seen at 84°
+    f.id.reset();
+    inputs.push_back(std::move(f));
+  }
+  ASSERT_EQ(inputs.size(), 4u) << "the top and three walls";
+  brep::FaceInput table;
+  table.working_surface = true;
+  table.outer = {{-0.4, -0.4, 0.0}, {0.4, -0.4, 0.0}, {0.4, 0.4, 0.0}, {-0.4, 0.4, 0.0}};
+  table.plane = brep::Plane{Eigen::Vector3d::UnitZ(), 0.0};
+  inputs.push_back(table);
+  const brep::BRep scene = brep::BRep::build(inputs);
+  const Eigen::Vector3d eye(0.1, -0.6, 0.45), wall(0.03, 0.0, 0.08);
+  ASSERT_NEAR(std::acos((eye - wall).normalized().x()) / kDeg, 84.0, 1.0);
+  static const auto projector = gpu::makeProjector({.backend = gpu::Backend::kCpu});
+  const auto& sensor = simSensor().config().sensor;
+  const Eigen::Isometry3d T_world_cam = sensor::lookAt(eye, Eigen::Vector3d(0.0, 0.0, 0.08));
+  const scene::Projection current = projector->project(scene, sensor.camera, T_world_cam, sensor.limits);
+  const recog::ViewEvidence view{&current, sensor.camera.left, T_world_cam};
+
+  const auto found = recognizer().recognize(scene, std::nullopt, &view);
+  const Scored s = score(found, state, db, recognizer());
+  EXPECT_EQ(s.right, 1) << fmt::format("{}", fmt::join(s.lines, "\n"));
+  ASSERT_EQ(found.size(), 1u);
+  EXPECT_LE(found[0].score.see_through, recognizer().params().max_see_through);
+
+  recog::RecognizerParams every_sample;
+  every_sample.see_through_incidence_max_rad = 90.0 * kDeg;
+  const recog::Recognizer strict(polyhedral(), every_sample);
+  const auto strict_found = strict.recognize(scene, std::nullopt, &view);
+  EXPECT_TRUE(strict_found.empty()) << "with every facing sample looked up, the dropped wall is seen through";
+}
+
 TEST(RecogTrack, AViewCountsOnlyWhenItMeasuredTheObject) {
   const auto& db = polyhedral();
   const auto views = sim::viewsAround(3);
