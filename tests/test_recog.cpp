@@ -322,9 +322,6 @@ TEST(RecogTrack, KeepsIdsAcrossViewsAndDropsAGoneObject) {
   EXPECT_EQ(third[0].views, 3);
 }
 
-// Evidence over views: a kept hypothesis counts a view only when that view measured its surface. The
-// same scene from a camera turned away still verifies it (the world keeps its faces) but does not
-// confirm it; the tracker deletes by a hypothesis only once two views saw it (confirm_views).
 // A wall the camera sees at 84° incidence is one the reconstruction drops; φ(C) then shows what lies
 // behind it. A tall box seen from its front with that wall missing from the scene must still be
 // recognised: the see-through check skips samples seen beyond see_through_incidence_max_rad (70°).
@@ -369,6 +366,9 @@ TEST(RecogSeeThrough, AWallSeenTooObliquelyToBeReconstructedIsNotSeenThrough) {
   EXPECT_TRUE(strict_found.empty()) << "with every facing sample looked up, the dropped wall is seen through";
 }
 
+// Evidence over views: a kept hypothesis counts a view only when that view measured its surface. The
+// same scene from a camera turned away still verifies it (the world keeps its faces) but does not
+// confirm it; the tracker deletes by a hypothesis only once two views saw it (confirm_views).
 TEST(RecogTrack, AViewCountsOnlyWhenItMeasuredTheObject) {
   const auto& db = polyhedral();
   const auto views = sim::viewsAround(3);

@@ -363,9 +363,9 @@ double violation(const Candidate& c, const Scene& scene, const RecognizerParams&
 // The placed model's surface samples that face the camera, not beyond see_through_incidence_max_rad,
 // looked up in φ(C): of those where the view measured a surface not in front of them, the share
 // where it lies clearly behind them (seen through: the view measured free space where the model
-// would be). Points rather than a render: a
-// few hundred lookups cost microseconds where a render on lavapipe costs milliseconds, and a
-// surface behind the model's own front is never behind the measured depth.
+// would be). Points rather than a render: a few hundred lookups cost microseconds where a render on
+// lavapipe costs milliseconds, and a surface behind the model's own front is never behind the
+// measured depth.
 double seeThrough(Candidate& c, const RecognizerParams& params, const ViewEvidence& view) {
   const scene::Projection& cur = *view.current;
   const sensor::PinholeCamera& cam = view.camera;
