@@ -397,3 +397,56 @@ TEST(RecogTrack, AViewCountsOnlyWhenItMeasuredTheObject) {
   EXPECT_EQ(again[0].views, 2);
   EXPECT_GE(again[0].views, recognizer().params().confirm_views);
 }
+
+// A flat box (box_flat, yawed 0.4 rad) as the reconstruction leaves it, with the given top outline
+// (object frame, at z = h): every wall border 3 mm inside, the two walls the camera sees, the table.
+// Returns the recognised pose's error.
+recog::PoseError flatBoxFromItsTop(const std::vector<Eigen::Vector2d>& top) {
+  const double hx = 0.08, hy = 0.05, h = 0.04, in = 0.003, a = hx - in, b = hy - in;
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  T.translation() = Eigen::Vector3d(0.02, 0.10, 0.0);
+  const auto at = [&](double x, double y, double z) { return Eigen::Vector3d(T * Eigen::Vector3d(x, y, z)); };
+  std::vector<brep::FaceInput> inputs(4);
+  for (const auto& q : top) inputs[0].outer.push_back(at(q.x(), q.y(), h));
+  inputs[1].outer = {at(-a, -hy, in), at(a, -hy, in), at(a, -hy, h - in), at(-a, -hy, h - in)};
+  inputs[2].outer = {at(-hx, b, in), at(-hx, -b, in), at(-hx, -b, h - in), at(-hx, b, h - in)};
+  inputs[3].working_surface = true;
+  inputs[3].outer = {{-0.4, -0.4, 0.0}, {0.4, -0.4, 0.0}, {0.4, 0.4, 0.0}, {-0.4, 0.4, 0.0}};
+  inputs[3].plane = brep::Plane{Eigen::Vector3d::UnitZ(), 0.0};
+  const auto found = recognizer().recognize(brep::BRep::build(inputs));
+  if (found.size() != 1 || found[0].hypothesis.model != "box_flat") {
+    ADD_FAILURE() << "box_flat not recognised alone";
+    return {1.0, 1.0};
+  }
+  return recog::poseError(found[0].hypothesis.T_world_model, T, recognizer().symmetries("box_flat"),
+                          recognizer().referencePoint("box_flat"));
+}
+
+// Refinement pulls each model edge to lie boundary_inset_m outside the scene border near it, but not
+// every scene border is the object's edge, and near a corner the nearest edge is a guess. Pulled as
+// hard as the rest, both turn the pose: the pull of a border point falls with its depth inside the
+// model face and towards a sharp model corner. Measured before that: 0.47° and 0.13°.
+TEST(RecogRefine, OcclusionBordersAndRoundedCornersDoNotTurnThePose) {
+  const double a = 0.08 - 0.003, b = 0.05 - 0.003;
+  // Corners cut 10 mm along the edge before them and 2 mm along the one after; half of the +y edge
+  // 10 mm inside (an occluder in front of it).
+  const double c1 = 0.010, c2 = 0.002, occluded = b - 0.007;
+  const recog::PoseError occlusion = flatBoxFromItsTop({{-a + c2, -b},
+                                                        {a - c1, -b},
+                                                        {a, -b + c2},
+                                                        {a, b - c1},
+                                                        {a - c2, b},
+                                                        {0.0, b},
+                                                        {0.0, occluded},
+                                                        {-a + c1, occluded},
+                                                        {-a, occluded - c2},
+                                                        {-a, -b + c1}});
+  EXPECT_LE(occlusion.rotation_rad, 0.25 * kDeg) << occlusion.rotation_rad / kDeg << " deg";
+  EXPECT_LE(occlusion.translation_m, 0.0004) << 1e3 * occlusion.translation_m << " mm";
+  // Each corner cut 10 mm back, with a 5 mm spike past it along the edge before it (mixed pixels).
+  const double c = 0.010, o = 0.005;
+  const recog::PoseError corners = flatBoxFromItsTop(
+      {{-a, -b + c}, {-a + c, -b}, {a + o, -b}, {a, -b + c}, {a, b - c}, {a - c, b}, {-a - o, b}, {-a, b - c}});
+  EXPECT_LE(corners.rotation_rad, 0.1 * kDeg) << corners.rotation_rad / kDeg << " deg";
+}

@@ -148,6 +148,9 @@ struct BorderHit {
   Eigen::Vector2d nearest;
   double d2 = std::numeric_limits<double>::infinity();
   bool inside = false;
+  const brep::Ring2* ring = nullptr;  // the nearest edge runs from ring[edge - 1] (cyclic) to ring[edge];
+  std::size_t edge = 0;               // `nearest` lies at `t` (0..1) along it
+  double t = 0.0;
 };
 BorderHit nearestBorder(const brep::Polygon2& polygon, const Eigen::Vector2d& q);
 

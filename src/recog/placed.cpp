@@ -76,6 +76,27 @@ inline void accumulate(Eigen::Matrix<double, 6, 6>& A, Eigen::Matrix<double, 6, 
   }
 }
 
+// Weight of a border pull near a model corner. The reconstruction rounds a corner (and mixed pixels
+// spike out of it) over a length that grows with how sharply the border turns there: `reach` times
+// the sine of the turn, `reach` for a right angle or sharper. Within it, which of the two edges is
+// nearest says little, so the pull falls linearly to nothing at the corner.
+double cornerFall(const BorderHit& hit, double reach) {
+  if (hit.ring == nullptr) return 1.0;
+  const brep::Ring2& r = *hit.ring;
+  const std::size_t n = r.size(), i = hit.edge, j = (i + n - 1) % n;
+  const Eigen::Vector2d ab = r[i] - r[j];
+  const double to_end2 = ab.squaredNorm() * std::pow(std::min(hit.t, 1.0 - hit.t), 2);
+  if (to_end2 >= reach * reach) return 1.0;
+  const double to_end = std::sqrt(to_end2);
+  const Eigen::Vector2d e0 = hit.t < 0.5 ? Eigen::Vector2d(r[j] - r[(j + n - 1) % n]) : ab;
+  const Eigen::Vector2d e1 = hit.t < 0.5 ? ab : Eigen::Vector2d(r[(i + 1) % n] - r[i]);
+  const double lengths = e0.norm() * e1.norm();
+  const double turn_sin =
+      e0.dot(e1) < 0 || lengths < 1e-18 ? 1.0 : std::abs(e0.x() * e1.y() - e0.y() * e1.x()) / lengths;
+  const double rounded = reach * turn_sin;
+  return to_end < rounded ? to_end / rounded : 1.0;
+}
+
 }  // namespace
 
 BorderHit nearestBorder(const brep::Polygon2& polygon, const Eigen::Vector2d& q) {
@@ -93,6 +114,9 @@ BorderHit nearestBorder(const brep::Polygon2& polygon, const Eigen::Vector2d& q)
       if (d2 < hit.d2) {
         hit.d2 = d2;
         hit.nearest = p;
+        hit.ring = &r;
+        hit.edge = i;
+        hit.t = t;
       }
     }
   };
@@ -181,6 +205,8 @@ void refine(Candidate& c, const Scene& scene, const RecognizerParams& params, co
         accumulate(A, b, n.cross(p), -n, n.dot(p) - d, w);
         // Near its model face's border, a point pulls the border to `boundary_inset_m` outside it
         // (reconstructed borders lie that far inside the true ones); a point outside pulls harder.
+        // The pull of a point inside falls with its depth there (deeper in, it is more likely an
+        // occlusion border than the object's edge), and towards a sharp model corner (cornerFall).
         const Eigen::Vector3d x = T_model_world * p;
         const Eigen::Vector2d q = f.polygon.frame.toPlane(x);
         const BorderHit hit = nearestBorder(f.polygon.polygon, q);
@@ -192,8 +218,10 @@ void refine(Candidate& c, const Scene& scene, const RecognizerParams& params, co
         const double r = (inside ? -dist : dist) + params.boundary_inset_m;
         const Eigen::Vector3d Q = c.T * f.polygon.frame.toWorld(qn);
         const Eigen::Vector3d o = c.T.linear() * (o2.x() * f.polygon.frame.u + o2.y() * f.polygon.frame.v);
-        const double wr = std::abs(r) > 0.03 ? w * 0.03 / std::abs(r) : w;
-        accumulate(A, b, -Q.cross(o), -o, r, inside ? 0.5 * wr : wr);
+        double wr = std::abs(r) > 0.03 ? w * 0.03 / std::abs(r) : w;
+        wr *= cornerFall(hit, params.border_reach_m);
+        if (wr <= 0) continue;
+        accumulate(A, b, -Q.cross(o), -o, r, inside ? 0.5 * wr * (1.0 - dist / params.border_reach_m) : wr);
       }
     }
     if (scene.table && upright(c.T, *scene.table, 3.0 * params.normal_angle_max_rad) && !m.bottom_points.empty()) {

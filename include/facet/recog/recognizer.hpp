@@ -15,7 +15,9 @@
 ///    normals; the third direction comes from the table (an upright model rests on it) or from the
 ///    extents of the scene faces along the edge line.
 /// 3. **Refinement**: Gauss-Newton over every corresponding face: scene boundary points onto the
-///    model planes, and scene points outside their model face back inside it. Two loose iterations
+///    model planes, and model borders to `boundary_inset_m` outside the scene borders near them (a
+///    point inside pulling less the deeper it lies, none beyond `border_reach_m`, and less near a sharp
+///    model corner, which the reconstruction rounds). Two loose iterations
 ///    for every candidate order them; seeds that reach the same pose are merged, and one whose matched
 ///    area is well short of what verification needs is not refined on.
 /// 4. **Verification**: the placed model must explain the scene (coverage: the share of its
@@ -71,6 +73,8 @@ struct RecognizerParams {
   double max_outside = 0.2;         ///< share of an explained scene face that may lie outside its model face
   double boundary_inset_m = 0.003;  ///< how far reconstructed face borders lie inside the true ones
   double border_reach_m = 0.012;    ///< scene border points this close inside a model border pull it
+                                    ///< (falling to nothing at this depth); also the length over which
+                                    ///< a right-angled model corner is taken as rounded
   double inside_tol_m = 0.01;       ///< a scene point this deep inside the placed solid violates free space
   double max_violation = 0.05;      ///< violating scene area over the model's non-bottom area
   double table_tol_m = 0.01;        ///< an upright model whose bottom is this far off the table is rejected
