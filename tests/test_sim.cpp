@@ -743,15 +743,17 @@ TEST(SimExploreBounds, PlannedAndRandomViewsStayWithinTodaysFigures) {
     std::size_t residual, ghost, missing;
     double min_precision, min_recall;
   };
-  // Measured (release, lavapipe): planned 16 / 9 / 87, precision 0.96 (320/332), recall 0.84 (314/375);
-  // random 16 / 12 / 129, precision 0.94 (292/310), recall 0.79 (268/339), with coverage counting the
-  // border each reconstructed face lost (before it: planned 16 / 9 / 86, precision 0.98, recall 0.78;
+  // Measured (release, lavapipe): planned 13 / 7 / 83, precision 0.97 (332/342), recall 0.85 (326/385);
+  // random 16 / 12 / 129, precision 0.96 (296/309), recall 0.80 (272/339), with refinement's border
+  // pull falling with depth and towards corners (before it: planned 16 / 9 / 87, precision 0.96,
+  // recall 0.84; random precision 0.94, recall 0.79). With coverage counting the border each
+  // reconstructed face lost (before it: planned 16 / 9 / 86, precision 0.98, recall 0.78;
   // random precision 0.94, recall 0.75). Before the recogniser's
   // second round (issue 35) planned was 12 / 4 / 82, precision 0.97, recall 0.82: the border rules
   // fixed for faces with holes cost 3 residual and 4 ghost faces here (with the old, lenient ones:
   // 8 / 3 / 78), and deleting only by hypotheses two views saw 1 and 1 (docs/decisions.md,
   // "Recognition, second round").
-  for (const Bound& b : {Bound{&planned, 17, 10, 88, 0.95, 0.80}, Bound{&random, 18, 14, 133, 0.91, 0.75}}) {
+  for (const Bound& b : {Bound{&planned, 14, 8, 86, 0.95, 0.83}, Bound{&random, 18, 14, 133, 0.91, 0.75}}) {
     SCOPED_TRACE(b.e->protocol);
     std::printf("%s: residual %zu, ghost %zu, missing %zu, false removals %zu; %s\n", b.e->protocol.c_str(),
                 b.e->total.residual, b.e->total.ghost_faces, b.e->total.missing_faces, b.e->total.false_removals,
@@ -763,7 +765,7 @@ TEST(SimExploreBounds, PlannedAndRandomViewsStayWithinTodaysFigures) {
     EXPECT_GE(b.e->recognition.precision(), b.min_precision);
     EXPECT_GE(b.e->recognition.recall(), b.min_recall);
   }
-  // What planning is for: it leaves fewer ghosts than as many random views (measured 9 and 12).
+  // What planning is for: it leaves fewer ghosts than as many random views (measured 7 and 12).
   EXPECT_LT(planned.total.ghost_faces, random.total.ghost_faces);
 }
 
