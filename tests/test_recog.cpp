@@ -398,11 +398,14 @@ TEST(RecogTrack, AViewCountsOnlyWhenItMeasuredTheObject) {
   EXPECT_GE(again[0].views, recognizer().params().confirm_views);
 }
 
+// box_flat's half extents and height, and the border a reconstructed face loses (boundary_inset_m).
+constexpr double kFlatHx = 0.08, kFlatHy = 0.05, kFlatH = 0.04, kInset = 0.003;
+
 // A flat box (box_flat, yawed 0.4 rad) as the reconstruction leaves it, with the given top outline
 // (object frame, at z = h): every wall border 3 mm inside, the two walls the camera sees, the table.
 // Returns the recognised pose's error.
 recog::PoseError flatBoxFromItsTop(const std::vector<Eigen::Vector2d>& top) {
-  const double hx = 0.08, hy = 0.05, h = 0.04, in = 0.003, a = hx - in, b = hy - in;
+  const double hx = kFlatHx, hy = kFlatHy, h = kFlatH, in = kInset, a = hx - in, b = hy - in;
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
   T.linear() = Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   T.translation() = Eigen::Vector3d(0.02, 0.10, 0.0);
@@ -426,9 +429,9 @@ recog::PoseError flatBoxFromItsTop(const std::vector<Eigen::Vector2d>& top) {
 // Refinement pulls each model edge to lie boundary_inset_m outside the scene border near it, but not
 // every scene border is the object's edge, and near a corner the nearest edge is a guess. Pulled as
 // hard as the rest, both turn the pose: the pull of a border point falls with its depth inside the
-// model face and towards a sharp model corner. Measured before that: 0.47° and 0.13°.
+// model face and towards a sharp model corner. Measured before that: 0.46° and 0.13°.
 TEST(RecogRefine, OcclusionBordersAndRoundedCornersDoNotTurnThePose) {
-  const double a = 0.08 - 0.003, b = 0.05 - 0.003;
+  const double a = kFlatHx - kInset, b = kFlatHy - kInset;
   // Corners cut 10 mm along the edge before them and 2 mm along the one after; half of the +y edge
   // 10 mm inside (an occluder in front of it).
   const double c1 = 0.010, c2 = 0.002, occluded = b - 0.007;

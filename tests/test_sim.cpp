@@ -708,7 +708,9 @@ TEST_P(SimEvaluationBounds, FiveScenesThreeSeedsStayWithinTodaysFigures) {
 // precision 0.97 (334/344), recall 0.77 (323/417); consumer 78 / 51 / 96, precision 0.93 (118/127),
 // recall 0.43 (118/274). Coverage counting the border each reconstructed face lost, and no
 // see-through looked up at walls seen beyond 70°: n10 14 / 9 / 79, precision 0.97 (353/363), recall
-// 0.82 (342/417); consumer 78 / 51 / 96, precision 0.93 (141/151), recall 0.51 (140/274). A little
+// 0.82 (342/417); consumer 78 / 51 / 96, precision 0.93 (141/151), recall 0.51 (140/274). Border
+// pulls falling with depth and towards corners: n10 14 / 9 / 79, precision 0.98 (356/362), recall
+// 0.83 (345/417); consumer 79 / 52 / 96, precision 0.91 (139/153), recall 0.50 (138/274). A little
 // slack for other compilers' rounding.
 INSTANTIATE_TEST_SUITE_P(
     Sensors, SimEvaluationBounds,

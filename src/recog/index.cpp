@@ -33,6 +33,18 @@ int convexity(const brep::Plane& pa, const Eigen::Vector3d& ca, const brep::Plan
   return (pa.signedDistance(cb) < 0 ? 1 : 0) | (pb.signedDistance(ca) < 0 ? 2 : 0);
 }
 
+// Per vertex of a ring, the sine of the turn between the edges into and out of it (1 when they turn
+// by a right angle or more).
+std::vector<double> turnSines(const brep::Ring2& r) {
+  std::vector<double> out(r.size(), 1.0);
+  for (std::size_t i = 0, n = r.size(); i < n; ++i) {
+    const Eigen::Vector2d e0 = r[i] - r[(i + n - 1) % n], e1 = r[(i + 1) % n] - r[i];
+    const double lengths = e0.norm() * e1.norm();
+    if (e0.dot(e1) > 0 && lengths > 1e-18) out[i] = std::abs(e0.x() * e1.y() - e0.y() * e1.x()) / lengths;
+  }
+  return out;
+}
+
 void indexFaces(Model& m) {
   const brep::BRep& b = m.model->brep;
   for (std::size_t i = 0; i < b.faces().size(); ++i) {
@@ -43,6 +55,8 @@ void indexFaces(Model& m) {
     mf.area_m2 = f.area_m2;
     mf.centroid = f.centroid;
     mf.polygon = brep::facePolygon(b, static_cast<brep::Index>(i));
+    mf.turn_sin.push_back(turnSines(mf.polygon.polygon.outer));
+    for (const auto& h : mf.polygon.polygon.holes) mf.turn_sin.push_back(turnSines(h));
     mf.outer = b.loopPoints(f.outer);
     for (const auto& p : mf.outer) {
       for (const auto& q : mf.outer) mf.diameter_m = std::max(mf.diameter_m, (p - q).norm());

@@ -31,8 +31,11 @@ struct ModelFace {
   double area_m2 = 0.0;
   double diameter_m = 0.0;  // largest distance between two of its vertices
   Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
-  bool bottom = false;                 // in z = 0 facing −z: the face the model rests on
-  brep::FacePolygon polygon;           // model frame
+  bool bottom = false;        // in z = 0 facing −z: the face the model rests on
+  brep::FacePolygon polygon;  // model frame
+  // Per ring of `polygon` (outer, then holes), per vertex: the sine of the border's turn there, 1 at
+  // a right angle or sharper.
+  std::vector<std::vector<double>> turn_sin;
   std::vector<Eigen::Vector3d> outer;  // outer loop vertices, model frame
 };
 
@@ -148,8 +151,10 @@ struct BorderHit {
   Eigen::Vector2d nearest;
   double d2 = std::numeric_limits<double>::infinity();
   bool inside = false;
-  const brep::Ring2* ring = nullptr;  // the nearest edge runs from ring[edge - 1] (cyclic) to ring[edge];
-  std::size_t edge = 0;               // `nearest` lies at `t` (0..1) along it
+  // The nearest edge: in ring `ring` (0 the outer, k hole k - 1; -1 none), from vertex `edge` - 1
+  // (cyclic) to `edge`, with `nearest` at `t` (0..1) along it.
+  int ring = -1;
+  std::size_t edge = 0;
   double t = 0.0;
 };
 BorderHit nearestBorder(const brep::Polygon2& polygon, const Eigen::Vector2d& q);

@@ -80,20 +80,13 @@ inline void accumulate(Eigen::Matrix<double, 6, 6>& A, Eigen::Matrix<double, 6, 
 // spike out of it) over a length that grows with how sharply the border turns there: `reach` times
 // the sine of the turn, `reach` for a right angle or sharper. Within it, which of the two edges is
 // nearest says little, so the pull falls linearly to nothing at the corner.
-double cornerFall(const BorderHit& hit, double reach) {
-  if (hit.ring == nullptr) return 1.0;
-  const brep::Ring2& r = *hit.ring;
-  const std::size_t n = r.size(), i = hit.edge, j = (i + n - 1) % n;
-  const Eigen::Vector2d ab = r[i] - r[j];
-  const double to_end2 = ab.squaredNorm() * std::pow(std::min(hit.t, 1.0 - hit.t), 2);
-  if (to_end2 >= reach * reach) return 1.0;
-  const double to_end = std::sqrt(to_end2);
-  const Eigen::Vector2d e0 = hit.t < 0.5 ? Eigen::Vector2d(r[j] - r[(j + n - 1) % n]) : ab;
-  const Eigen::Vector2d e1 = hit.t < 0.5 ? ab : Eigen::Vector2d(r[(i + 1) % n] - r[i]);
-  const double lengths = e0.norm() * e1.norm();
-  const double turn_sin =
-      e0.dot(e1) < 0 || lengths < 1e-18 ? 1.0 : std::abs(e0.x() * e1.y() - e0.y() * e1.x()) / lengths;
-  const double rounded = reach * turn_sin;
+double cornerFall(const BorderHit& hit, const ModelFace& f, double reach) {
+  if (hit.ring < 0) return 1.0;
+  const auto k = static_cast<std::size_t>(hit.ring);
+  const brep::Ring2& r = k == 0 ? f.polygon.polygon.outer : f.polygon.polygon.holes[k - 1];
+  const std::size_t n = r.size(), j = (hit.edge + n - 1) % n;
+  const double to_end = (r[hit.edge] - r[j]).norm() * std::min(hit.t, 1.0 - hit.t);
+  const double rounded = reach * f.turn_sin[k][hit.t < 0.5 ? j : hit.edge];
   return to_end < rounded ? to_end / rounded : 1.0;
 }
 
@@ -101,7 +94,7 @@ double cornerFall(const BorderHit& hit, double reach) {
 
 BorderHit nearestBorder(const brep::Polygon2& polygon, const Eigen::Vector2d& q) {
   BorderHit hit{q};
-  const auto ring = [&](const brep::Ring2& r) {
+  const auto ring = [&](const brep::Ring2& r, int index) {
     for (std::size_t i = 0, j = r.size() - 1; i < r.size(); j = i++) {
       const Eigen::Vector2d &a = r[j], &b = r[i];
       if ((a.y() > q.y()) != (b.y() > q.y()) && q.x() < (b.x() - a.x()) * (q.y() - a.y()) / (b.y() - a.y()) + a.x())
@@ -114,14 +107,14 @@ BorderHit nearestBorder(const brep::Polygon2& polygon, const Eigen::Vector2d& q)
       if (d2 < hit.d2) {
         hit.d2 = d2;
         hit.nearest = p;
-        hit.ring = &r;
+        hit.ring = index;
         hit.edge = i;
         hit.t = t;
       }
     }
   };
-  ring(polygon.outer);
-  for (const auto& h : polygon.holes) ring(h);
+  ring(polygon.outer, 0);
+  for (std::size_t k = 0; k < polygon.holes.size(); ++k) ring(polygon.holes[k], static_cast<int>(k) + 1);
   return hit;
 }
 
@@ -219,7 +212,7 @@ void refine(Candidate& c, const Scene& scene, const RecognizerParams& params, co
         const Eigen::Vector3d Q = c.T * f.polygon.frame.toWorld(qn);
         const Eigen::Vector3d o = c.T.linear() * (o2.x() * f.polygon.frame.u + o2.y() * f.polygon.frame.v);
         double wr = std::abs(r) > 0.03 ? w * 0.03 / std::abs(r) : w;
-        wr *= cornerFall(hit, params.border_reach_m);
+        wr *= cornerFall(hit, f, params.border_reach_m);
         if (wr <= 0) continue;
         accumulate(A, b, -Q.cross(o), -o, r, inside ? 0.5 * wr * (1.0 - dist / params.border_reach_m) : wr);
       }
