@@ -710,14 +710,16 @@ TEST_P(SimEvaluationBounds, FiveScenesThreeSeedsStayWithinTodaysFigures) {
 // see-through looked up at walls seen beyond 70°: n10 14 / 9 / 79, precision 0.97 (353/363), recall
 // 0.82 (342/417); consumer 78 / 51 / 96, precision 0.93 (141/151), recall 0.51 (140/274). Border
 // pulls falling with depth and towards corners: n10 14 / 9 / 79, precision 0.98 (356/362), recall
-// 0.83 (345/417); consumer 79 / 52 / 96, precision 0.91 (139/153), recall 0.50 (138/274). A little
-// slack for other compilers' rounding.
+// 0.83 (345/417); consumer 79 / 52 / 96, precision 0.91 (139/153), recall 0.50 (138/274). A placed
+// model the view confirms needing only min_coverage_seen: n10 14 / 9 / 79, precision 0.96 (390/407),
+// recall 0.89 (373/417); consumer 77 / 50 / 96, precision 0.92 (209/228), recall 0.67 (184/274). A
+// little slack for other compilers' rounding.
 INSTANTIATE_TEST_SUITE_P(
     Sensors, SimEvaluationBounds,
     ::testing::Values(EvaluationBounds{"sim_n10.json", RecognizerKind::kOracle, 13, 8, 82},
                       EvaluationBounds{"sim_consumer.json", RecognizerKind::kOracle, 76, 52, 104},
-                      EvaluationBounds{"sim_n10.json", RecognizerKind::kFacet, 16, 11, 82, 0.93, 0.78},
-                      EvaluationBounds{"sim_consumer.json", RecognizerKind::kFacet, 80, 53, 100, 0.90, 0.47}),
+                      EvaluationBounds{"sim_n10.json", RecognizerKind::kFacet, 16, 11, 82, 0.93, 0.86},
+                      EvaluationBounds{"sim_consumer.json", RecognizerKind::kFacet, 80, 53, 100, 0.90, 0.63}),
     [](const ::testing::TestParamInfo<EvaluationBounds>& param) {
       const std::string name = param.param.sensor_file;
       return name.substr(4, name.find('.') - 4) + "_" + std::string(recognizerName(param.param.recognizer));
@@ -745,8 +747,10 @@ TEST(SimExploreBounds, PlannedAndRandomViewsStayWithinTodaysFigures) {
     std::size_t residual, ghost, missing;
     double min_precision, min_recall;
   };
-  // Measured (release, lavapipe): planned 13 / 7 / 83, precision 0.97 (332/342), recall 0.85 (326/385);
-  // random 16 / 12 / 129, precision 0.96 (296/309), recall 0.80 (272/339), with refinement's border
+  // Measured (release, lavapipe): planned 9 / 5 / 78, precision 0.96 (370/387), recall 0.90 (344/381);
+  // random 16 / 12 / 129, precision 0.94 (320/339), recall 0.86 (291/339), with a placed model the
+  // view confirms needing only min_coverage_seen (before it: planned 13 / 7 / 83, precision 0.97,
+  // recall 0.85; random precision 0.96, recall 0.80). With refinement's border
   // pull falling with depth and towards corners (before it: planned 16 / 9 / 87, precision 0.96,
   // recall 0.84; random precision 0.94, recall 0.79). With coverage counting the border each
   // reconstructed face lost (before it: planned 16 / 9 / 86, precision 0.98, recall 0.78;
@@ -755,7 +759,7 @@ TEST(SimExploreBounds, PlannedAndRandomViewsStayWithinTodaysFigures) {
   // fixed for faces with holes cost 3 residual and 4 ghost faces here (with the old, lenient ones:
   // 8 / 3 / 78), and deleting only by hypotheses two views saw 1 and 1 (docs/decisions.md,
   // "Recognition, second round").
-  for (const Bound& b : {Bound{&planned, 14, 8, 86, 0.95, 0.83}, Bound{&random, 18, 14, 133, 0.91, 0.75}}) {
+  for (const Bound& b : {Bound{&planned, 11, 6, 81, 0.94, 0.88}, Bound{&random, 18, 14, 133, 0.91, 0.83}}) {
     SCOPED_TRACE(b.e->protocol);
     std::printf("%s: residual %zu, ghost %zu, missing %zu, false removals %zu; %s\n", b.e->protocol.c_str(),
                 b.e->total.residual, b.e->total.ghost_faces, b.e->total.missing_faces, b.e->total.false_removals,
@@ -767,7 +771,7 @@ TEST(SimExploreBounds, PlannedAndRandomViewsStayWithinTodaysFigures) {
     EXPECT_GE(b.e->recognition.precision(), b.min_precision);
     EXPECT_GE(b.e->recognition.recall(), b.min_recall);
   }
-  // What planning is for: it leaves fewer ghosts than as many random views (measured 7 and 12).
+  // What planning is for: it leaves fewer ghosts than as many random views (measured 5 and 12).
   EXPECT_LT(planned.total.ghost_faces, random.total.ghost_faces);
 }
 

@@ -231,6 +231,7 @@ TEST(TrackerState, HypothesesComeBackWithTheirIdsViewsAndScores) {
              .explained_model_faces = 3,
              .violation = 0.01,
              .see_through = 0.02,
+             .seen_samples = 12,
              .rms_m = 0.0011,
              .on_table = true};
   j["recognitions"] = recog::recognitionsToJson({r});
@@ -248,7 +249,15 @@ TEST(TrackerState, HypothesesComeBackWithTheirIdsViewsAndScores) {
   EXPECT_EQ(back.score.rms_m, 0.0011);
   EXPECT_TRUE(back.score.on_table);
   EXPECT_EQ(nlohmann::json::parse(b.stateJson())["next_hypothesis"], 9);
+  EXPECT_EQ(back.score.seen_samples, 12);
   EXPECT_EQ(nlohmann::json::parse(b.stateJson())["recognitions"], j["recognitions"]);
+  // A state file from before the view confirmed hypotheses has no seen_samples: it loads, unconfirmed.
+  j["recognitions"][0]["details"].erase("seen_samples");
+  std::ofstream(dir / "old.json") << j.dump(1);
+  SceneTracker old(config, db);
+  old.load(dir / "old.json");
+  ASSERT_EQ(old.recognitions().size(), 1u);
+  EXPECT_EQ(old.recognitions().front().score.seen_samples, 0);
   j["recognitions"][0]["model"] = "sofa";
   std::ofstream(dir / "bad.json") << j.dump(1);
   SceneTracker c(config, db);

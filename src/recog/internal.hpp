@@ -126,8 +126,7 @@ struct Candidate {
   // of it is seen to name it, but it competes in the set, so that a smaller wrong model that fits the
   // same faces is not named in its place.
   bool blocker = false;
-  int view_support = 0;  // its surface samples the current view measured where it stands
-  double weight = 0.0;   // what it adds to a set: explained scene area less contradicted evidence
+  double weight = 0.0;  // what it adds to a set: explained scene area less contradicted evidence
 };
 
 inline constexpr double kBlockerShare = 0.8;

@@ -20,6 +20,7 @@ nlohmann::json recognitionsToJson(const std::vector<Recognition>& recognitions) 
                    {"explained_model_faces", s.explained_model_faces},
                    {"violation", s.violation},
                    {"see_through", s.see_through},
+                   {"seen_samples", s.seen_samples},
                    {"rms_m", s.rms_m},
                    {"on_table", s.on_table}}}});
   }

@@ -17,6 +17,7 @@ constexpr const char* kKeys[] = {"normal_angle_max_rad",
                                  "neighbour_gap_m",
                                  "min_pair_angle_rad",
                                  "min_coverage",
+                                 "min_coverage_seen",
                                  "max_rms_m",
                                  "min_faces",
                                  "min_face_area_m2",
@@ -47,6 +48,7 @@ RecognizerParams paramsFromJson(const nlohmann::json& j, const std::string& cont
   p.neighbour_gap_m = json::numberIn(j, "neighbour_gap_m", p.neighbour_gap_m, 0, kFar, false, context);
   p.min_pair_angle_rad = json::numberIn(j, "min_pair_angle_rad", p.min_pair_angle_rad, 0, kRightAngle, false, context);
   p.min_coverage = json::numberIn(j, "min_coverage", p.min_coverage, 0, 1, false, context);
+  p.min_coverage_seen = json::numberIn(j, "min_coverage_seen", p.min_coverage_seen, 0, 1, false, context);
   p.max_rms_m = json::numberIn(j, "max_rms_m", p.max_rms_m, 0, kFar, true, context);
   if (auto it = j.find("min_faces"); it != j.end())
     p.min_faces = static_cast<int>(json::integer(*it, 1, 1000, context + ".min_faces"));
@@ -76,6 +78,7 @@ nlohmann::json paramsToJson(const RecognizerParams& p) {
           {"neighbour_gap_m", p.neighbour_gap_m},
           {"min_pair_angle_rad", p.min_pair_angle_rad},
           {"min_coverage", p.min_coverage},
+          {"min_coverage_seen", p.min_coverage_seen},
           {"max_rms_m", p.max_rms_m},
           {"min_faces", p.min_faces},
           {"min_face_area_m2", p.min_face_area_m2},

@@ -412,7 +412,7 @@ double seeThrough(Candidate& c, const RecognizerParams& params, const ViewEviden
     else if (d > -params.see_through_tol_m)
       ++support;
   }
-  c.view_support = static_cast<int>(support);
+  c.score.seen_samples = static_cast<int>(support);
   return support + through > 0 ? static_cast<double>(through) / static_cast<double>(support + through) : 0.0;
 }
 
@@ -420,7 +420,7 @@ double seeThrough(Candidate& c, const RecognizerParams& params, const ViewEviden
 
 bool verify(Candidate& c, const Scene& scene, const RecognizerParams& params, const ViewEvidence* view) {
   c.blocker = false;
-  c.view_support = 0;
+  c.score.seen_samples = 0;
   if (!tableOk(c, scene, params)) return false;
   if (!coverage(c, scene, params)) return false;
   // Resting on the table, the table is one of the planes that fix the pose; lying any other way,
@@ -428,15 +428,20 @@ bool verify(Candidate& c, const Scene& scene, const RecognizerParams& params, co
   const int faces = c.score.explained_model_faces + (c.score.on_table ? 1 : 0);
   const int needed = params.min_faces + (c.score.on_table ? 0 : 1);
   if (faces < needed || c.score.explained_model_faces < 1 || c.score.rms_m > params.max_rms_m) return false;
-  const double needed_coverage = params.min_coverage + (c.score.on_table ? 0.0 : 0.1);
-  if (c.score.coverage < kBlockerShare * needed_coverage) return false;
+  // Where the view confirms the placed model, less of it must be in the scene (min_coverage_seen).
+  const bool with_view = view != nullptr && view->current != nullptr;
+  const double extra = c.score.on_table ? 0.0 : 0.1;
+  const double unseen_coverage = params.min_coverage + extra;
+  const double seen_coverage = std::min(params.min_coverage_seen + extra, unseen_coverage);
+  if (c.score.coverage < kBlockerShare * (with_view ? seen_coverage : unseen_coverage)) return false;
   c.score.violation = violation(c, scene, params);
   if (c.score.violation > params.max_violation) return false;
-  if (view != nullptr && view->current != nullptr) {
+  if (with_view) {
     c.score.see_through = seeThrough(c, params, *view);
     if (c.score.see_through > params.max_see_through) return false;
   }
-  c.blocker = c.score.coverage < needed_coverage;
+  const bool confirmed = c.score.seen_samples >= kSeenSamples && c.score.explained_model_faces >= 2;
+  c.blocker = c.score.coverage < (confirmed ? seen_coverage : unseen_coverage);
   return !c.blocker;
 }
 

@@ -167,9 +167,6 @@ bool collide(const Candidate& a, const Candidate& b, double tol) {
          detail::pointsInside(*b.model, b.T, placed(a), tol) > 0;
 }
 
-// Surface samples a view must measure on a kept hypothesis to confirm it (about 5 cm² of surface).
-constexpr int kSeenSamples = 8;
-
 class Search {
  public:
   static constexpr int kRivals = 3;  // verified hypotheses kept per scene region
@@ -197,9 +194,13 @@ class Search {
     std::sort(candidates_.begin(), candidates_.end(),
               [](const Candidate& x, const Candidate& y) { return x.quick_area_m2 > y.quick_area_m2; });
     dropRepeats();
+    // With the view at hand, a candidate it confirms needs only min_coverage_seen.
+    const double coverage = view != nullptr && view->current != nullptr
+                                ? std::min(params_.min_coverage, params_.min_coverage_seen)
+                                : params_.min_coverage;
     std::vector<Candidate> verified;
     for (auto& c : candidates_) {
-      if (c.matches.empty() || c.quick_area_m2 < kOpenShare * params_.min_coverage * c.model->visible_area_m2 ||
+      if (c.matches.empty() || c.quick_area_m2 < kOpenShare * coverage * c.model->visible_area_m2 ||
           rivals(c, verified) >= kRivals)
         continue;
       detail::refine(c, scene_, params_, &claimed_, 2, 8);
@@ -593,6 +594,7 @@ void checkParams(const RecognizerParams& p) {
                            p.neighbour_gap_m,
                            p.min_pair_angle_rad,
                            p.min_coverage,
+                           p.min_coverage_seen,
                            p.min_face_area_m2,
                            p.max_outside,
                            p.boundary_inset_m,
@@ -741,7 +743,7 @@ std::vector<Recognition> Recognizer::follow(const std::vector<Recognition>& prev
     }
     // A view counts when it saw the object where the hypothesis puts it; the world model alone
     // (hidden faces kept) verifies it but does not confirm it.
-    const bool seen = view == nullptr || view->current == nullptr || c.view_support >= kSeenSamples;
+    const bool seen = view == nullptr || view->current == nullptr || c.score.seen_samples >= kSeenSamples;
     out.push_back(toRecognition(c, r.hypothesis.id, r.views + (seen ? 1 : 0)));
     kept.push_back(std::move(c));
   }

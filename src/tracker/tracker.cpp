@@ -596,10 +596,10 @@ std::vector<recog::Recognition> recognitionsFromJson(const nlohmann::json& j, co
       r.explained_faces.push_back(static_cast<brep::FaceId>(json::integer(f, 0, kU32Max, c + ": 'explained_faces'")));
     const std::string sc = c + ".details";
     const nlohmann::json& score = json::field(j[k], "details", c);
-    json::expectKeys(
-        score,
-        {"coverage", "explained_area_m2", "explained_model_faces", "violation", "see_through", "rms_m", "on_table"},
-        sc);
+    json::expectKeys(score,
+                     {"coverage", "explained_area_m2", "explained_model_faces", "violation", "see_through",
+                      "seen_samples", "rms_m", "on_table"},
+                     sc);
     r.score = {.coverage = finiteNumber(score, "coverage", sc),
                .explained_area_m2 = finiteNumber(score, "explained_area_m2", sc),
                .explained_model_faces = static_cast<int>(json::integer(json::field(score, "explained_model_faces", sc),
@@ -608,6 +608,9 @@ std::vector<recog::Recognition> recognitionsFromJson(const nlohmann::json& j, co
                .see_through = finiteNumber(score, "see_through", sc),
                .rms_m = finiteNumber(score, "rms_m", sc),
                .on_table = boolean(score, "on_table", sc)};
+    // Absent from state files written before the view confirmed hypotheses (0: not confirmed).
+    if (const auto it = score.find("seen_samples"); it != score.end())
+      r.score.seen_samples = static_cast<int>(json::integer(*it, 0, 1 << 30, sc + ": 'seen_samples'"));
     out.push_back(std::move(r));
   }
   return out;

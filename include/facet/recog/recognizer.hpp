@@ -25,7 +25,9 @@
 ///    `boundary_inset_m`; the scene faces it explains must lie inside its faces),
 ///    no scene surface may lie inside the placed solid (free-space violation), it may not sink into
 ///    the table, and where the current view is at hand its surface samples facing the camera (not
-///    too obliquely) must not hide surfaces the camera measured behind them (see-through). Up to three verified
+///    too obliquely) must not hide surfaces the camera measured behind them (see-through); a placed
+///    model the view confirms (measured where it stands, two faces in the scene) needs only
+///    `min_coverage_seen` instead of `min_coverage`. Up to three verified
 ///    hypotheses are kept per scene region (the runners-up), and candidates short only of coverage
 ///    are kept as blockers (they compete, and are never named).
 /// 5. **Selection as a set**: of the verified hypotheses and blockers, the pairwise consistent subset
@@ -66,6 +68,15 @@ struct RecognizerParams {
   /// Explained share of the model's non-bottom area, the scene faces grown back by boundary_inset_m
   /// (0.25 before they were grown admitted a wrong model in bench_recog's clutter5).
   double min_coverage = 0.27;
+  /// The coverage that suffices where the current view confirms the placed model: it measured at
+  /// least kSeenSamples of its camera-facing surface samples where the model puts them (about 5 cm²),
+  /// saw through it nowhere beyond max_see_through, and two of its faces (the table not counted) are
+  /// in the scene. Free space measured around and behind the object rules out what a larger wrong
+  /// model would need, so less of its surface must be in the scene. Without a view, or where the
+  /// view does not see the object, min_coverage holds. Chosen from `facet eval` (see
+  /// docs/decisions.md): 0.17 recognises occluded objects and those the consumer camera leaves
+  /// little of; one face alone at this coverage is where wrong models came in.
+  double min_coverage_seen = 0.17;
   double max_rms_m = 0.003;         ///< RMS of scene border points from the placed model planes
   int min_faces = 2;                ///< model faces with scene support (the table counts for the
                                     ///< bottom); one more for a model not resting on the table
@@ -102,8 +113,11 @@ struct Score {
   int explained_model_faces = 0;   ///< model faces with scene support
   double violation = 0.0;          ///< scene area inside the placed solid over the model's non-bottom area
   double see_through = -1.0;       ///< share of its rendered pixels seen through; -1 without a view
-  double rms_m = 0.0;              ///< RMS of scene points from their model planes after refinement
-  bool on_table = false;           ///< upright and resting on the working surface
+  /// Its camera-facing surface samples that the view measured where it puts them (0 without a view);
+  /// from kSeenSamples on, the view confirms it (min_coverage_seen, and a view it counts in track).
+  int seen_samples = 0;
+  double rms_m = 0.0;     ///< RMS of scene points from their model planes after refinement
+  bool on_table = false;  ///< upright and resting on the working surface
 };
 
 /// One recognised object.
@@ -124,6 +138,9 @@ struct ViewEvidence {
   sensor::PinholeCamera camera;
   Eigen::Isometry3d T_world_cam = Eigen::Isometry3d::Identity();
 };
+
+/// Surface samples a view must measure on a placed model to confirm it (about 5 cm² of surface).
+inline constexpr int kSeenSamples = 8;
 
 /// The rotations (with translations) that map a closed model onto itself, identity first.
 std::vector<Eigen::Isometry3d> symmetryGroup(const brep::BRep& model);
