@@ -143,6 +143,9 @@ void refine(Candidate& c, const Scene& scene, const RecognizerParams& params, co
 // The full check; fills c.score and c.explained and returns whether the candidate is accepted (sets
 // c.blocker where only its coverage falls short).
 bool verify(Candidate& c, const Scene& scene, const RecognizerParams& params, const ViewEvidence* view);
+// The share of the placed model's camera-facing samples that the view saw through (-1 where φ(C) does
+// not fit the camera); sets c.score.seen_samples to those it measured where the model puts them.
+double seeThrough(Candidate& c, const RecognizerParams& params, const ViewEvidence& view);
 
 // The nearest point of a polygon's rings to q, and whether q lies on the polygon (even-odd over all
 // rings), in one pass over the edges: refinement asks both for every border point.

@@ -381,6 +381,8 @@ double violation(const Candidate& c, const Scene& scene, const RecognizerParams&
   return m.visible_area_m2 > 0 ? area / m.visible_area_m2 : 0.0;
 }
 
+}  // namespace
+
 // The placed model's surface samples that face the camera, not beyond see_through_incidence_max_rad,
 // looked up in φ(C): of those where the view measured a surface not in front of them, the share
 // where it lies clearly behind them (seen through: the view measured free space where the model
@@ -415,8 +417,6 @@ double seeThrough(Candidate& c, const RecognizerParams& params, const ViewEviden
   c.score.seen_samples = static_cast<int>(support);
   return support + through > 0 ? static_cast<double>(through) / static_cast<double>(support + through) : 0.0;
 }
-
-}  // namespace
 
 bool verify(Candidate& c, const Scene& scene, const RecognizerParams& params, const ViewEvidence* view) {
   c.blocker = false;

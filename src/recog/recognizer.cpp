@@ -203,6 +203,13 @@ class Search {
       if (c.matches.empty() || c.quick_area_m2 < kOpenShare * coverage * c.model->visible_area_m2 ||
           rivals(c, verified) >= kRivals)
         continue;
+      // One that only the view's confirmation could accept is refined on only where the view, at the
+      // loose pose, already measured it and saw through it little (a few hundred lookups against
+      // six Gauss-Newton iterations: on a grid of same-size boxes this halves the stage's time).
+      if (c.quick_area_m2 < kOpenShare * params_.min_coverage * c.model->visible_area_m2) {
+        const double through = detail::seeThrough(c, params_, *view);
+        if (c.score.seen_samples < kSeenSamples || through > 2.0 * params_.max_see_through) continue;
+      }
       detail::refine(c, scene_, params_, &claimed_, 2, 8);
       if (c.matches.empty() || rivals(c, verified) >= kRivals || repeats(c, verified)) continue;
       const bool ok = detail::verify(c, scene_, params_, view);
