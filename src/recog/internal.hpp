@@ -4,6 +4,7 @@
 #include "facet/brep/geometry.hpp"
 #include "facet/recog/recognizer.hpp"
 
+#include <algorithm>
 #include <array>
 #include <cstdint>
 #include <limits>
@@ -140,6 +141,14 @@ void associate(Candidate& c, const Scene& scene, const RecognizerParams& params,
 // Iterations [first, last) of 8: the first three associate loosely (a rough seed).
 void refine(Candidate& c, const Scene& scene, const RecognizerParams& params, const std::vector<char>* claimed,
             int first = 0, int last = 8);
+// Whether the current view is at hand (φ(C) to look placed models up in).
+inline bool withView(const ViewEvidence* view) { return view != nullptr && view->current != nullptr; }
+// The least coverage any candidate can be accepted with: min_coverage_seen where a view could
+// confirm it, else min_coverage.
+inline double lowestCoverage(const RecognizerParams& params, const ViewEvidence* view) {
+  return withView(view) ? std::min(params.min_coverage, params.min_coverage_seen) : params.min_coverage;
+}
+
 // The full check; fills c.score and c.explained and returns whether the candidate is accepted (sets
 // c.blocker where only its coverage falls short).
 bool verify(Candidate& c, const Scene& scene, const RecognizerParams& params, const ViewEvidence* view);

@@ -429,14 +429,13 @@ bool verify(Candidate& c, const Scene& scene, const RecognizerParams& params, co
   const int needed = params.min_faces + (c.score.on_table ? 0 : 1);
   if (faces < needed || c.score.explained_model_faces < 1 || c.score.rms_m > params.max_rms_m) return false;
   // Where the view confirms the placed model, less of it must be in the scene (min_coverage_seen).
-  const bool with_view = view != nullptr && view->current != nullptr;
   const double extra = c.score.on_table ? 0.0 : 0.1;
   const double unseen_coverage = params.min_coverage + extra;
-  const double seen_coverage = std::min(params.min_coverage_seen + extra, unseen_coverage);
-  if (c.score.coverage < kBlockerShare * (with_view ? seen_coverage : unseen_coverage)) return false;
+  const double seen_coverage = lowestCoverage(params, view) + extra;
+  if (c.score.coverage < kBlockerShare * seen_coverage) return false;
   c.score.violation = violation(c, scene, params);
   if (c.score.violation > params.max_violation) return false;
-  if (with_view) {
+  if (withView(view)) {
     c.score.see_through = seeThrough(c, params, *view);
     if (c.score.see_through > params.max_see_through) return false;
   }

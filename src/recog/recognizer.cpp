@@ -194,10 +194,7 @@ class Search {
     std::sort(candidates_.begin(), candidates_.end(),
               [](const Candidate& x, const Candidate& y) { return x.quick_area_m2 > y.quick_area_m2; });
     dropRepeats();
-    // With the view at hand, a candidate it confirms needs only min_coverage_seen.
-    const double coverage = view != nullptr && view->current != nullptr
-                                ? std::min(params_.min_coverage, params_.min_coverage_seen)
-                                : params_.min_coverage;
+    const double coverage = detail::lowestCoverage(params_, view);
     std::vector<Candidate> verified;
     for (auto& c : candidates_) {
       if (c.matches.empty() || c.quick_area_m2 < kOpenShare * coverage * c.model->visible_area_m2 ||
@@ -206,7 +203,7 @@ class Search {
       // One that only the view's confirmation could accept is refined on only where the view, at the
       // loose pose, already measured it and saw through it little (a few hundred lookups against
       // six Gauss-Newton iterations: on a grid of same-size boxes this halves the stage's time).
-      if (c.quick_area_m2 < kOpenShare * params_.min_coverage * c.model->visible_area_m2) {
+      if (detail::withView(view) && c.quick_area_m2 < kOpenShare * params_.min_coverage * c.model->visible_area_m2) {
         const double through = detail::seeThrough(c, params_, *view);
         if (c.score.seen_samples < kSeenSamples || through > 2.0 * params_.max_see_through) continue;
       }
@@ -750,7 +747,7 @@ std::vector<Recognition> Recognizer::follow(const std::vector<Recognition>& prev
     }
     // A view counts when it saw the object where the hypothesis puts it; the world model alone
     // (hidden faces kept) verifies it but does not confirm it.
-    const bool seen = view == nullptr || view->current == nullptr || c.score.seen_samples >= kSeenSamples;
+    const bool seen = !detail::withView(view) || c.score.seen_samples >= kSeenSamples;
     out.push_back(toRecognition(c, r.hypothesis.id, r.views + (seen ? 1 : 0)));
     kept.push_back(std::move(c));
   }
