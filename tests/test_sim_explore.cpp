@@ -341,6 +341,15 @@ TEST(SimExploreScenario, ViewsUntilRecognisedCountsFromTheLastChange) {
   EXPECT_EQ(viewsUntilRecognised(r, s), std::optional<std::size_t>(5));
   r.views[4].recognition = score(4, 2, 0);
   EXPECT_FALSE(viewsUntilRecognised(r, s).has_value());
+  // Without the curved objects: one of view 3's four is a can nobody found, so its three polyhedral
+  // placements, all found, count; a found can counts on neither side.
+  r.views[3].recognition.present_curved = 1;
+  EXPECT_FALSE(viewsUntilRecognised(r, s).has_value());
+  EXPECT_EQ(viewsUntilRecognised(r, s, Curved::kLeftOut), std::optional<std::size_t>(4));
+  r.views[3].recognition = score(4, 3, 0);
+  r.views[3].recognition.present_curved = 1;
+  r.views[3].recognition.claimed_curved = 1;  // the can is the one found: a polyhedral one is missing
+  EXPECT_FALSE(viewsUntilRecognised(r, s, Curved::kLeftOut).has_value());
 }
 
 }  // namespace

@@ -21,11 +21,12 @@ namespace {
 void printProgress(const std::string& who, const sim::SceneEvaluation& e, std::size_t done, std::size_t total) {
   fmt::print(
       "  {:<7} [{:>3}/{}] {} seed {}: dynamic {} / static {} faces, residual {}, ghost {}, missing {}, "
-      "false removals {}, unattributed {}; {} views, recognised after {}; recognition precision {:.2f} "
-      "recall {:.2f} ({:.1f} s)\n",
+      "false removals {}, unattributed {}; {} views, recognised after {} (without the curved {}); recognition "
+      "precision {:.2f} recall {:.2f} ({:.1f} s)\n",
       who, done, total, e.scene, e.seed, e.comparison.dynamic_faces, e.comparison.static_faces, e.comparison.residual,
       e.comparison.ghost_faces, e.comparison.missing_faces, e.comparison.false_removals, e.comparison.unexplained_faces,
       e.views, e.views_until_recognised ? std::to_string(*e.views_until_recognised) : "never",
+      e.views_until_polyhedral_recognised ? std::to_string(*e.views_until_polyhedral_recognised) : "never",
       e.recognition.precision(), e.recognition.recall(), e.seconds);
   if (!e.error.empty()) fmt::print("        FAILED: {}\n", e.error);
   std::fflush(stdout);

@@ -112,10 +112,14 @@ std::string paperTable(const std::vector<Column>& cols) {
   add("seeds; failed runs", [](const Ref& e) { return num(e["seeds"]) + "; " + num(e["failed_runs"]); });
   add("views per dynamic run: median (all runs)",
       [](const Ref& e) { return num(e["views"]["used"]["median"]) + " (" + num(e["views"]["used"]["sum"], 0) + ")"; });
-  add("views until every object is recognised: median (runs that never get there)", [](const Ref& e) {
-    const Ref u = e["views"]["until_recognised"];
-    return ((*u)["runs"].get<std::size_t>() ? num(u["median"]) : std::string("—")) + " (" + num(u["never"]) + ")";
-  });
+  add("views until every object is recognised: median (runs that never get there; of them, without the curved "
+      "objects)",
+      [](const Ref& e) {
+        const Ref u = e["views"]["until_recognised"];
+        const std::string polyhedral = u.has("never_without_curved") ? "; " + num(u["never_without_curved"]) : "";
+        return ((*u)["runs"].get<std::size_t>() ? num(u["median"]) : std::string("—")) + " (" + num(u["never"]) +
+               polyhedral + ")";
+      });
   add("planning per planned view, ms: median / p95", [](const Ref& e) {
     if (!e["timings_ms"].has("plan")) return std::string("—");
     return num(e["timings_ms"]["plan"]["median"]) + " / " + num(e["timings_ms"]["plan"]["p95"]);

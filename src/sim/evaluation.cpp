@@ -263,10 +263,11 @@ nlohmann::json timingsJson(const std::map<std::string, std::vector<double>>& sta
 // Views used and views until recognised over the runs that finished.
 nlohmann::json viewsJson(const EvaluationResult& e) {
   std::vector<double> used, until;
-  std::size_t never = 0;
+  std::size_t never = 0, never_polyhedral = 0;
   for (const auto& r : e.runs) {
     if (!r.error.empty()) continue;
     used.push_back(static_cast<double>(r.views));
+    never_polyhedral += r.views_until_polyhedral_recognised ? 0 : 1;
     if (r.views_until_recognised)
       until.push_back(static_cast<double>(*r.views_until_recognised));
     else
@@ -274,7 +275,12 @@ nlohmann::json viewsJson(const EvaluationResult& e) {
   }
   const Percentiles u = percentiles(used), r = percentiles(until);
   return {{"used", {{"median", u.median}, {"p95", u.p95}, {"sum", std::accumulate(used.begin(), used.end(), 0.0)}}},
-          {"until_recognised", {{"median", r.median}, {"p95", r.p95}, {"runs", until.size()}, {"never", never}}}};
+          {"until_recognised",
+           {{"median", r.median},
+            {"p95", r.p95},
+            {"runs", until.size()},
+            {"never", never},
+            {"never_without_curved", never_polyhedral}}}};
 }
 
 }  // namespace
@@ -301,8 +307,11 @@ nlohmann::json EvaluationResult::toJson() const {
     one["seed"] = r.seed;
     one["seconds"] = r.seconds;
     one["views"] = r.views;
-    one["views_until_recognised"] =
-        r.views_until_recognised ? nlohmann::json(*r.views_until_recognised) : nlohmann::json(nullptr);
+    const auto orNull = [](const std::optional<std::size_t>& v) {
+      return v ? nlohmann::json(*v) : nlohmann::json(nullptr);
+    };
+    one["views_until_recognised"] = orNull(r.views_until_recognised);
+    one["views_until_polyhedral_recognised"] = orNull(r.views_until_polyhedral_recognised);
     one["pose_error"] = poseErrorJson(r.pose_error);
     if (!r.error.empty()) one["error"] = r.error;
     per_seed[r.scene].push_back(one);
@@ -526,6 +535,7 @@ EvaluationResult detail::evaluateWith(
         e.recognition = dyn.recognition();
         e.views = dyn.views.size();
         e.views_until_recognised = viewsUntilRecognised(dyn, scene);
+        e.views_until_polyhedral_recognised = viewsUntilRecognised(dyn, scene, Curved::kLeftOut);
         e.pose_error = dyn.pose_error;
         out.pose_error += e.pose_error;
         for (auto& note : e.comparison.notes) note = fmt::format("seed {}: {}", seed, note);
@@ -568,14 +578,16 @@ EvaluationResult evaluate(Runner& runner, const std::vector<Scenario>& scenes, c
   return out;
 }
 
-std::optional<std::size_t> viewsUntilRecognised(const ScenarioResult& run, const Scenario& scenario) {
+std::optional<std::size_t> viewsUntilRecognised(const ScenarioResult& run, const Scenario& scenario, Curved curved) {
   std::size_t last_change = 0;
   for (std::size_t k = 0; k < scenario.views.size(); ++k) {
     if (!scenario.views[k].changes.empty()) last_change = k;
   }
   for (std::size_t k = last_change; k < run.views.size(); ++k) {
     const RecognitionScore& r = run.views[k].recognition;
-    if (r.found + r.found_early == r.present) return k + 1;
+    const std::size_t left_out = curved == Curved::kLeftOut ? r.present_curved : 0;
+    const std::size_t claimed_out = curved == Curved::kLeftOut ? r.claimed_curved : 0;
+    if (r.found + r.found_early - claimed_out == r.present - left_out) return k + 1;
   }
   return std::nullopt;
 }

@@ -304,19 +304,22 @@ std::string viewsUsed(const EvaluationResult& e) {
                      std::accumulate(v.begin(), v.end(), 0.0) / static_cast<double>(v.size()), *lo, *hi);
 }
 
-// "5 (2 never)": median over the runs that got there, and how many did not.
+// "5 (2 never; 1 without the curved)": median over the runs that got there, how many did not, and
+// how many did not recognise every polyhedral object.
 std::string viewsUntil(const EvaluationResult& e) {
   std::vector<double> v;
-  std::size_t never = 0;
+  std::size_t never = 0, never_polyhedral = 0;
   for (const auto& r : e.runs) {
     if (!r.error.empty()) continue;
+    never_polyhedral += r.views_until_polyhedral_recognised ? 0 : 1;
     if (r.views_until_recognised)
       v.push_back(static_cast<double>(*r.views_until_recognised));
     else
       ++never;
   }
-  return fmt::format("{} ({} never)", v.empty() ? std::string("-") : fmt::format("{:.1f}", percentiles(v).median),
-                     never);
+  return fmt::format("{} ({} never; {} without the curved)",
+                     v.empty() ? std::string("-") : fmt::format("{:.1f}", percentiles(v).median), never,
+                     never_polyhedral);
 }
 
 std::string planMs(const EvaluationResult& e) {

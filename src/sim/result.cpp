@@ -26,6 +26,8 @@ nlohmann::json detail::recognitionJson(const RecognitionScore& r) {
           {"recall", r.recall()},
           {"recognisable_curved", r.recognisable_curved},
           {"found_curved", r.found_curved},
+          {"present_curved", r.present_curved},
+          {"claimed_curved", r.claimed_curved},
           {"recall_polyhedral", r.recallPolyhedral()},
           {"mean_translation_error_mm", 1e3 * r.meanTranslationError_m()},
           {"mean_rotation_error_deg", r.meanRotationError_rad() * 180.0 / std::numbers::pi}};
@@ -103,6 +105,8 @@ RecognitionScore& RecognitionScore::operator+=(const RecognitionScore& o) {
   found_early += o.found_early;
   recognisable_curved += o.recognisable_curved;
   found_curved += o.found_curved;
+  present_curved += o.present_curved;
+  claimed_curved += o.claimed_curved;
   translation_error_sum_m += o.translation_error_sum_m;
   rotation_error_sum_rad += o.rotation_error_sum_rad;
   return *this;

@@ -375,6 +375,7 @@ RecognitionScore detail::scoreRecognition(const std::vector<scene::Hypothesis>& 
   RecognitionScore score;
   score.hypotheses = hypotheses.size();
   score.present = present.size();
+  for (const auto& p : present) score.present_curved += frames.curved(p.model) ? 1 : 0;
   std::vector<bool> recognisable(present.size()), claimed(present.size());
   for (std::size_t i = 0; i < present.size(); ++i) {
     const ObjectMatch m = matchObject(present[i], world, eta);
@@ -413,6 +414,7 @@ RecognitionScore detail::scoreRecognition(const std::vector<scene::Hypothesis>& 
   for (std::size_t i = 0; i < present.size(); ++i) {
     if (claimed[i]) ++(recognisable[i] ? score.found : score.found_early);
     score.found_curved += claimed[i] && recognisable[i] && frames.curved(present[i].model) ? 1 : 0;
+    score.claimed_curved += claimed[i] && frames.curved(present[i].model) ? 1 : 0;
   }
   return score;
 }

@@ -90,6 +90,10 @@ struct RecognitionScore {
   /// recogniser does not index (recog::Recognizer): the recall it can reach is over the others.
   std::size_t recognisable_curved = 0;
   std::size_t found_curved = 0;
+  /// Of the placements present and of those with a right hypothesis (recognisable or not): the curved
+  /// models' (for viewsUntilRecognised without them).
+  std::size_t present_curved = 0;
+  std::size_t claimed_curved = 0;
   double translation_error_sum_m = 0;  ///< over the right hypotheses
   double rotation_error_sum_rad = 0;
   double precision() const;               ///< right / hypotheses (1 without hypotheses)
@@ -346,8 +350,10 @@ struct SceneEvaluation {
   Comparison comparison;
   RecognitionScore recognition;  ///< of the dynamic run, over its views
   std::size_t views = 0;         ///< views the dynamic run took
-  /// Of the dynamic run: viewsUntilRecognised (none when it never got there).
+  /// Of the dynamic run: viewsUntilRecognised (none when it never got there), and the same over its
+  /// polyhedral objects only (Curved::kLeftOut: what facet's recogniser indexes).
   std::optional<std::size_t> views_until_recognised;
+  std::optional<std::size_t> views_until_polyhedral_recognised;
   PoseErrorSummary pose_error;  ///< of the dynamic run
   double seconds = 0;
   std::string error;  ///< a step threw (facet::Error text); the run counts nothing then
@@ -453,6 +459,10 @@ EvaluationResult evaluateExplore(
 /// last view with changes (0 without), after whose update every placement present has a right
 /// hypothesis (RecognitionScore of view k: found + found_early == present); none when no view of
 /// the run gets there. Counted from the start of the run, so fixed and explored runs compare.
-std::optional<std::size_t> viewsUntilRecognised(const ScenarioResult& run, const Scenario& scenario);
+/// Curved::kLeftOut asks the same of the polyhedral placements only (the curved models' placements,
+/// present_curved and claimed_curved, left out of both sides).
+enum class Curved { kCounted, kLeftOut };
+std::optional<std::size_t> viewsUntilRecognised(const ScenarioResult& run, const Scenario& scenario,
+                                                Curved curved = Curved::kCounted);
 
 }  // namespace facet::sim
