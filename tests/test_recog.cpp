@@ -505,3 +505,17 @@ TEST(RecogRefine, OcclusionBordersAndRoundedCornersDoNotTurnThePose) {
       {{-a, -b + c}, {-a + c, -b}, {a + o, -b}, {a, -b + c}, {a, b - c}, {a - c, b}, {-a - o, b}, {-a, b - c}});
   EXPECT_LE(corners.rotation_rad, 0.1 * kDeg) << corners.rotation_rad / kDeg << " deg";
 }
+
+// A world face can grow over its object's edge: merged views, or a neighbour's top at the same
+// height. Here the top runs on 18-22 mm past the edge over the front wall, along 70 mm of it. A
+// border pull as strong there as 3 mm outside drew eval_5's 16-sided prism off its seven measured
+// walls (4.2 mm and 3.1° in `facet explore` seed 2: a wrong hypothesis), and this box 3.4 mm and
+// 0.61°; once the pose has settled, a point outside by more than twice boundary_inset_m pulls with the
+// square of that over its distance (0.84 mm, 0.13°).
+TEST(RecogRefine, ATopGrownOverItsEdgeDoesNotDrawThePoseOff) {
+  const double a = kFlatHx - kInset, b = kFlatHy - kInset;
+  const recog::PoseError e = flatBoxFromItsTop(
+      {{-a, -b}, {-0.03, -b}, {-0.02, -b - 0.018}, {0.03, -b - 0.022}, {0.04, -b}, {a, -b}, {a, b}, {-a, b}});
+  EXPECT_LE(e.rotation_rad, 0.3 * kDeg) << e.rotation_rad / kDeg << " deg";
+  EXPECT_LE(e.translation_m, 0.0015) << 1e3 * e.translation_m << " mm";
+}

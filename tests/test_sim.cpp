@@ -713,7 +713,9 @@ TEST_P(SimEvaluationBounds, FiveScenesThreeSeedsStayWithinTodaysFigures) {
 // 0.83 (345/417); consumer 79 / 52 / 96, precision 0.91 (139/153), recall 0.50 (138/274). A placed
 // model the view confirms needing only min_coverage_seen: n10 14 / 9 / 79, precision 0.96 (390/407),
 // recall 0.89 (373/417); consumer 77 / 50 / 96, precision 0.92 (209/228), recall 0.67 (184/274). A
-// little slack for other compilers' rounding.
+// scene border far outside its model face pulling with the square of its distance: n10 14 / 9 / 79,
+// precision 0.96 (391/407), recall 0.90 (374/417); consumer 76 / 49 / 96, precision 0.92 (210/229),
+// recall 0.68 (185/274). A little slack for other compilers' rounding.
 INSTANTIATE_TEST_SUITE_P(
     Sensors, SimEvaluationBounds,
     ::testing::Values(EvaluationBounds{"sim_n10.json", RecognizerKind::kOracle, 13, 8, 82},
@@ -747,8 +749,13 @@ TEST(SimExploreBounds, PlannedAndRandomViewsStayWithinTodaysFigures) {
     std::size_t residual, ghost, missing;
     double min_precision, min_recall;
   };
-  // Measured (release, lavapipe): planned 9 / 5 / 78, precision 0.96 (370/387), recall 0.90 (344/381);
-  // random 16 / 12 / 129, precision 0.94 (320/339), recall 0.86 (291/339), with a placed model the
+  // Measured (release, lavapipe): planned 10 / 6 / 86, precision 0.96 (370/385), recall 0.91 (349/385);
+  // random 17 / 13 / 129, precision 0.94 (320/339), recall 0.86 (291/339), with refinement's pull of a
+  // border far outside its model face falling with the square of its distance. Before it: planned
+  // 9 / 5 / 78, recall 0.90 (344/381); random 16 / 12 / 129. On these ten planned runs the planner then
+  // takes other views and misses 8 faces more, while over facet eval --explore --seeds 10 (50 runs,
+  // budget 12) residual, ghosts and missing faces all went down (6.5 / 2.2 / 23.8 -> 6.1 / 1.9 / 22.9
+  // per run). With a placed model the
   // view confirms needing only min_coverage_seen (before it: planned 13 / 7 / 83, precision 0.97,
   // recall 0.85; random precision 0.96, recall 0.80). With refinement's border
   // pull falling with depth and towards corners (before it: planned 16 / 9 / 87, precision 0.96,
@@ -759,7 +766,7 @@ TEST(SimExploreBounds, PlannedAndRandomViewsStayWithinTodaysFigures) {
   // fixed for faces with holes cost 3 residual and 4 ghost faces here (with the old, lenient ones:
   // 8 / 3 / 78), and deleting only by hypotheses two views saw 1 and 1 (docs/decisions.md,
   // "Recognition, second round").
-  for (const Bound& b : {Bound{&planned, 11, 6, 81, 0.94, 0.88}, Bound{&random, 18, 14, 133, 0.91, 0.83}}) {
+  for (const Bound& b : {Bound{&planned, 11, 7, 89, 0.94, 0.88}, Bound{&random, 18, 14, 133, 0.91, 0.83}}) {
     SCOPED_TRACE(b.e->protocol);
     std::printf("%s: residual %zu, ghost %zu, missing %zu, false removals %zu; %s\n", b.e->protocol.c_str(),
                 b.e->total.residual, b.e->total.ghost_faces, b.e->total.missing_faces, b.e->total.false_removals,
@@ -771,7 +778,7 @@ TEST(SimExploreBounds, PlannedAndRandomViewsStayWithinTodaysFigures) {
     EXPECT_GE(b.e->recognition.precision(), b.min_precision);
     EXPECT_GE(b.e->recognition.recall(), b.min_recall);
   }
-  // What planning is for: it leaves fewer ghosts than as many random views (measured 5 and 12).
+  // What planning is for: it leaves fewer ghosts than as many random views (measured 6 and 13).
   EXPECT_LT(planned.total.ghost_faces, random.total.ghost_faces);
 }
 

@@ -99,14 +99,17 @@ BorderHit nearestBorder(const brep::Polygon2& polygon, const Eigen::Vector2d& q)
       const Eigen::Vector2d &a = r[j], &b = r[i];
       if ((a.y() > q.y()) != (b.y() > q.y()) && q.x() < (b.x() - a.x()) * (q.y() - a.y()) / (b.y() - a.y()) + a.x())
         hit.inside = !hit.inside;
-      const Eigen::Vector2d ab = b - a;
-      const double len2 = ab.squaredNorm();
-      const double t = len2 > 0 ? std::clamp((q - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
-      const Eigen::Vector2d p = a + t * ab;
-      const double d2 = (p - q).squaredNorm();
+      // The squared distance without a division where q lies beyond either end (most edges).
+      const Eigen::Vector2d ab = b - a, aq = q - a;
+      const double along = aq.dot(ab), len2 = ab.squaredNorm();
+      const bool before = along <= 0.0 || len2 <= 0.0, after = !before && along >= len2;
+      const double d2 = before  ? aq.squaredNorm()
+                        : after ? (q - b).squaredNorm()
+                                : std::max(0.0, aq.squaredNorm() - along * along / len2);
       if (d2 < hit.d2) {
+        const double t = before ? 0.0 : after ? 1.0 : along / len2;
         hit.d2 = d2;
-        hit.nearest = p;
+        hit.nearest = a + t * ab;
         hit.ring = index;
         hit.edge = i;
         hit.t = t;
@@ -211,7 +214,13 @@ void refine(Candidate& c, const Scene& scene, const RecognizerParams& params, co
         const double r = (inside ? -dist : dist) + params.boundary_inset_m;
         const Eigen::Vector3d Q = c.T * f.polygon.frame.toWorld(qn);
         const Eigen::Vector3d o = c.T.linear() * (o2.x() * f.polygon.frame.u + o2.y() * f.polygon.frame.v);
+        // From a rough seed a point far off pulls (less, beyond 3 cm); once the pose has settled, a
+        // point outside by more than twice the border a reconstruction loses is more likely a face
+        // grown over its edge (merged views, a neighbour at the same height) than the object's edge,
+        // and its pull falls with the square of how far (a Cauchy-like weight).
         double wr = std::abs(r) > 0.03 ? w * 0.03 / std::abs(r) : w;
+        if (const double far = 2.0 * params.boundary_inset_m; iter >= 3 && std::abs(r) > far)
+          wr = w * (far / r) * (far / r);
         wr *= cornerFall(hit, f, params.border_reach_m);
         if (wr <= 0) continue;
         accumulate(A, b, -Q.cross(o), -o, r, inside ? 0.5 * wr * (1.0 - dist / params.border_reach_m) : wr);
