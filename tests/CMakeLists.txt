@@ -426,3 +426,16 @@ if(FACET_HAVE_PYTHON)
   set_tests_properties(python_pytest PROPERTIES TIMEOUT 600 FAIL_REGULAR_EXPRESSION "[1-9][0-9]* (failed|error)"
     ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;FACET_BIN=$<TARGET_FILE:facet_cli>;FACET_SOURCE_DIR=${PROJECT_SOURCE_DIR};FACET_VK_VALIDATION=fatal")
 endif()
+
+# A fresh build has no ctest cost data, so ctest runs the tests in the order they are listed and the
+# long ones listed last finish on one core while the other waits (CI builds fresh). Their COST, about
+# their seconds under the sanitize preset, starts them first.
+foreach(entry cli_demo:42 test_sim_explore:30 soak_short:27 cli_explore:24 test_nbv:22 consumer_find_package:19
+              node_bag_play_ends_with_the_same_world:12 bag_track_equals_folder:10)
+  string(REPLACE ":" ";" entry ${entry})
+  list(GET entry 0 name)
+  list(GET entry 1 seconds)
+  if(TEST ${name})
+    set_tests_properties(${name} PROPERTIES COST ${seconds})
+  endif()
+endforeach()
