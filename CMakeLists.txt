@@ -36,8 +36,8 @@ target_compile_options(facet_warnings INTERFACE
   $<$<BOOL:${FACET_WERROR}>:-Werror>)
 
 # UBSan's object-size check is left out: it finds accesses beyond an object that AddressSanitizer finds
-# too (every heap, stack and global object is redzoned), and it costs a fifth of the sanitize build's
-# compile time (clang 14 at -O2: registration.cpp 30.6 -> 24.6 s).
+# too (every heap, stack and global object is redzoned), and it is a large share of clang's compile
+# time for the sanitize build (docs/decisions.md, "Presets").
 if(FACET_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-sanitize=object-size -fno-omit-frame-pointer
                       -fno-sanitize-recover=undefined)

@@ -509,9 +509,9 @@ TEST(RecogRefine, OcclusionBordersAndRoundedCornersDoNotTurnThePose) {
 // A world face can grow over its object's edge: merged views, or a neighbour's top at the same
 // height. Here the top runs on 18-22 mm past the edge over the front wall, along 70 mm of it. A
 // border pull as strong there as 3 mm outside drew eval_5's 16-sided prism off its seven measured
-// walls (4.2 mm and 3.1° in `facet explore` seed 2: a wrong hypothesis), and this box 3.4 mm and
-// 0.61°; once the pose has settled, a point outside by more than twice boundary_inset_m pulls with the
-// square of that over its distance (0.84 mm, 0.13°).
+// walls (`facet explore` of eval_5, seed 2, at a111c99: a wrong hypothesis), and this box past both
+// bounds below; once the pose has settled, a point outside by more than twice boundary_inset_m pulls
+// with the square of that over its distance.
 TEST(RecogRefine, ATopGrownOverItsEdgeDoesNotDrawThePoseOff) {
   const double a = kFlatHx - kInset, b = kFlatHy - kInset;
   const recog::PoseError e = flatBoxFromItsTop(

@@ -218,9 +218,8 @@ void refine(Candidate& c, const Scene& scene, const RecognizerParams& params, co
         // point outside by more than twice the border a reconstruction loses is more likely a face
         // grown over its edge (merged views, a neighbour at the same height) than the object's edge,
         // and its pull falls with the square of how far (a Cauchy-like weight).
-        double wr = std::abs(r) > 0.03 ? w * 0.03 / std::abs(r) : w;
-        if (const double far = 2.0 * params.boundary_inset_m; iter >= 3 && std::abs(r) > far)
-          wr = w * (far / r) * (far / r);
+        const double ar = std::abs(r), far = 2.0 * params.boundary_inset_m;
+        double wr = iter >= 3 && ar > far ? w * (far / ar) * (far / ar) : ar > 0.03 ? w * 0.03 / ar : w;
         wr *= cornerFall(hit, f, params.border_reach_m);
         if (wr <= 0) continue;
         accumulate(A, b, -Q.cross(o), -o, r, inside ? 0.5 * wr * (1.0 - dist / params.border_reach_m) : wr);

@@ -262,25 +262,19 @@ nlohmann::json timingsJson(const std::map<std::string, std::vector<double>>& sta
 
 // Views used and views until recognised over the runs that finished.
 nlohmann::json viewsJson(const EvaluationResult& e) {
-  std::vector<double> used, until;
-  std::size_t never = 0, never_polyhedral = 0;
+  std::vector<double> used;
   for (const auto& r : e.runs) {
-    if (!r.error.empty()) continue;
-    used.push_back(static_cast<double>(r.views));
-    never_polyhedral += r.views_until_polyhedral_recognised ? 0 : 1;
-    if (r.views_until_recognised)
-      until.push_back(static_cast<double>(*r.views_until_recognised));
-    else
-      ++never;
+    if (r.error.empty()) used.push_back(static_cast<double>(r.views));
   }
-  const Percentiles u = percentiles(used), r = percentiles(until);
+  const detail::UntilRecognised until = detail::untilRecognised(e);
+  const Percentiles u = percentiles(used), r = percentiles(until.views);
   return {{"used", {{"median", u.median}, {"p95", u.p95}, {"sum", std::accumulate(used.begin(), used.end(), 0.0)}}},
           {"until_recognised",
            {{"median", r.median},
             {"p95", r.p95},
-            {"runs", until.size()},
-            {"never", never},
-            {"never_without_curved", never_polyhedral}}}};
+            {"runs", until.views.size()},
+            {"never", until.never},
+            {"never_without_curved", until.never_polyhedral}}}};
 }
 
 }  // namespace
@@ -575,6 +569,19 @@ EvaluationResult evaluate(Runner& runner, const std::vector<Scenario>& scenes, c
   };
   EvaluationResult out = detail::evaluateWith(runner, scenes, seeds, fixed, progress, worlds);
   out.protocol = "fixed";
+  return out;
+}
+
+detail::UntilRecognised detail::untilRecognised(const EvaluationResult& e) {
+  UntilRecognised out;
+  for (const auto& r : e.runs) {
+    if (!r.error.empty()) continue;
+    out.never_polyhedral += r.views_until_polyhedral_recognised ? 0 : 1;
+    if (r.views_until_recognised)
+      out.views.push_back(static_cast<double>(*r.views_until_recognised));
+    else
+      ++out.never;
+  }
   return out;
 }
 

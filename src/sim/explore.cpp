@@ -307,19 +307,10 @@ std::string viewsUsed(const EvaluationResult& e) {
 // "5 (2 never; 1 without the curved)": median over the runs that got there, how many did not, and
 // how many did not recognise every polyhedral object.
 std::string viewsUntil(const EvaluationResult& e) {
-  std::vector<double> v;
-  std::size_t never = 0, never_polyhedral = 0;
-  for (const auto& r : e.runs) {
-    if (!r.error.empty()) continue;
-    never_polyhedral += r.views_until_polyhedral_recognised ? 0 : 1;
-    if (r.views_until_recognised)
-      v.push_back(static_cast<double>(*r.views_until_recognised));
-    else
-      ++never;
-  }
+  const detail::UntilRecognised u = detail::untilRecognised(e);
   return fmt::format("{} ({} never; {} without the curved)",
-                     v.empty() ? std::string("-") : fmt::format("{:.1f}", percentiles(v).median), never,
-                     never_polyhedral);
+                     u.views.empty() ? std::string("-") : fmt::format("{:.1f}", percentiles(u.views).median), u.never,
+                     u.never_polyhedral);
 }
 
 std::string planMs(const EvaluationResult& e) {

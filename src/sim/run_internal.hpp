@@ -101,6 +101,14 @@ EvaluationResult evaluateWith(Runner& runner, const std::vector<Scenario>& scene
                               const std::function<void(const SceneEvaluation&, std::size_t, std::size_t)>& progress,
                               const EvaluationWorlds& worlds = {});
 
+/// Over the runs that finished: the views each took until every object was recognised (those that got
+/// there), how many never got there, and how many never recognised every polyhedral object.
+struct UntilRecognised {
+  std::vector<double> views;
+  std::size_t never = 0, never_polyhedral = 0;
+};
+UntilRecognised untilRecognised(const EvaluationResult& e);
+
 /// One row's figures of one evaluation (paperRows): "mean / mean" for a pair, else
 /// "mean<sep>(count<suffix>)", means per seed.
 std::string paperCell(const PaperRow& row, const EvaluationResult& e, const char* sep, const char* suffix);

@@ -375,13 +375,13 @@ RecognitionScore detail::scoreRecognition(const std::vector<scene::Hypothesis>& 
   RecognitionScore score;
   score.hypotheses = hypotheses.size();
   score.present = present.size();
-  for (const auto& p : present) score.present_curved += frames.curved(p.model) ? 1 : 0;
   std::vector<bool> recognisable(present.size()), claimed(present.size());
   for (std::size_t i = 0; i < present.size(); ++i) {
     const ObjectMatch m = matchObject(present[i], world, eta);
     recognisable[i] = m.total_area_m2 > 0 && m.matched_area_m2 >= kRecognisableAreaMin * m.total_area_m2;
     score.recognisable += recognisable[i] ? 1 : 0;
     score.recognisable_curved += recognisable[i] && frames.curved(present[i].model) ? 1 : 0;
+    score.present_curved += frames.curved(present[i].model) ? 1 : 0;
   }
   for (const auto& h : hypotheses) {
     const ModelFrame* frame = frames.find(h.model);
