@@ -226,6 +226,21 @@ int Planner::timesSeen(brep::FaceId face) const {
   return it == seen_.end() ? 0 : it->second.times;
 }
 
+namespace {
+
+// A facet of a tessellated curved surface (a can's side): a neighbour meets it at less than
+// kFacetAngle_rad. A reconstruction never gives it as one face (its patches run over several), so
+// no view would ever make it present.
+constexpr double kFacetAngle_rad = 12.0 * std::numbers::pi / 180.0;
+bool facetOfCurve(const brep::BRep& b, const brep::Face& f) {
+  for (const brep::FaceId g : b.neighbors(f.id)) {
+    if (b.face(g).plane.normal.dot(f.plane.normal) > std::cos(kFacetAngle_rad)) return true;
+  }
+  return false;
+}
+
+}  // namespace
+
 brep::BRep Planner::predictedFaces(const PlanInputs& in) const {
   std::vector<brep::FaceInput> faces;
   for (const auto& r : in.recognitions) {
@@ -236,6 +251,7 @@ brep::BRep Planner::predictedFaces(const PlanInputs& in) const {
     for (std::size_t m = 0; m < placed.faces().size(); ++m) {
       const brep::Face& f = placed.faces()[m];
       if (f.plane.normal.z() < kBottomNormalZ) continue;  // on the table: no view sees it
+      if (model->curved && facetOfCurve(placed, f)) continue;
       const bool present = std::any_of(in.world.faces().begin(), in.world.faces().end(), [&](const brep::Face& g) {
         return scene::correspond(g, in.world, f, placed, params_.eta);
       });

@@ -67,6 +67,42 @@ void indexFaces(Model& m) {
   }
 }
 
+// The faces of a tessellated curved surface (a can's side) that meet at a small angle: one
+// reconstructed patch runs over several of them.
+void indexSmooth(Model& m, const RecognizerParams& params) {
+  const brep::BRep& b = m.model->brep;
+  const double cos_max = std::cos(2.0 * params.normal_angle_max_rad);
+  for (std::size_t i = 0; i < m.faces.size(); ++i) {
+    ModelFace& f = m.faces[i];
+    f.span_area_m2 = f.area_m2;
+    for (std::size_t j = 0; j < m.faces.size(); ++j) {
+      const ModelFace& g = m.faces[j];
+      if (j == i || f.bottom || g.bottom || f.plane.normal.dot(g.plane.normal) < cos_max || !b.neighbor(f.id, g.id))
+        continue;
+      f.smooth.push_back(static_cast<int>(j));
+      f.span_area_m2 += g.area_m2;
+    }
+    auto shared = [&](const Eigen::Vector2d& p, const Eigen::Vector2d& q) {
+      const Eigen::Vector3d a = f.polygon.frame.toWorld(p), c = f.polygon.frame.toWorld(q);
+      return std::any_of(f.smooth.begin(), f.smooth.end(), [&](int j) {
+        const auto& o = m.faces[static_cast<std::size_t>(j)].outer;
+        const auto near = [&](const Eigen::Vector3d& x) {
+          return std::any_of(o.begin(), o.end(), [&](const Eigen::Vector3d& y) { return (x - y).norm() < kExact; });
+        };
+        return near(a) && near(c);
+      });
+    };
+    auto ring = [&](const brep::Ring2& r) {
+      std::vector<char> open(r.size(), 0);
+      for (std::size_t k = 0; k < r.size() && !f.smooth.empty(); ++k)
+        open[k] = shared(r[(k + r.size() - 1) % r.size()], r[k]);
+      f.smooth_edge.push_back(std::move(open));
+    };
+    ring(f.polygon.polygon.outer);
+    for (const auto& h : f.polygon.polygon.holes) ring(h);
+  }
+}
+
 // Pairs of neighbouring non-parallel faces, one per orbit.
 void indexPairs(Model& m, const RecognizerParams& params) {
   const brep::BRep& b = m.model->brep;
@@ -180,6 +216,7 @@ Model indexModel(const brep::ObjectModel& model, const RecognizerParams& params)
   m.symmetries = symmetryGroup(b);
   m.mesh = brep::triangulate(b);
   indexFaces(m);
+  indexSmooth(m, params);
   indexPairs(m, params);
   indexTopEdges(m);
   indexFootprint(m, params);

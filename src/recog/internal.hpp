@@ -38,6 +38,13 @@ struct ModelFace {
   // a right angle or sharper.
   std::vector<std::vector<double>> turn_sin;
   std::vector<Eigen::Vector3d> outer;  // outer loop vertices, model frame
+  // A tessellated curved surface: the neighbouring faces within twice normal_angle_max_rad of this
+  // one (indices into Model::faces), over which one reconstructed patch runs on, their area with
+  // its own, and per ring and edge (from vertex k - 1 to k) whether the surface goes on smoothly
+  // across it (an edge shared with one of them). Empty and the face's own area for a polyhedron.
+  std::vector<int> smooth;
+  double span_area_m2 = 0.0;
+  std::vector<std::vector<char>> smooth_edge;
 };
 
 // Two neighbouring, non-parallel faces of a model (one per orbit of its symmetry group).

@@ -169,7 +169,7 @@ void associate(Candidate& c, const Scene& scene, const RecognizerParams& params,
   }
   for (std::size_t i = 0; i < m.faces.size(); ++i) {
     if (area[i] <= 0) continue;
-    c.quick_area_m2 += std::min(area[i], m.faces[i].area_m2);
+    c.quick_area_m2 += std::min(area[i], m.faces[i].span_area_m2);
     ++c.faces;
   }
   if (scene.table && upright(c.T, *scene.table, params.normal_angle_max_rad)) ++c.faces;
@@ -210,6 +210,8 @@ void refine(Candidate& c, const Scene& scene, const RecognizerParams& params, co
         const Eigen::Vector2d qn = hit.nearest;
         const double dist = std::sqrt(hit.d2);
         if (dist < 1e-6 || (inside && dist > params.border_reach_m)) continue;
+        // Across a smooth edge the surface goes on (a patch over several facets): no border there.
+        if (hit.ring >= 0 && !f.smooth.empty() && f.smooth_edge[static_cast<std::size_t>(hit.ring)][hit.edge]) continue;
         const Eigen::Vector2d o2 = inside ? Eigen::Vector2d((qn - q) / dist) : Eigen::Vector2d((q - qn) / dist);
         const double r = (inside ? -dist : dist) + params.boundary_inset_m;
         const Eigen::Vector3d Q = c.T * f.polygon.frame.toWorld(qn);
@@ -331,10 +333,17 @@ bool coverage(Candidate& c, const Scene& scene, const RecognizerParams& params) 
     const brep::Polygon2 sp = projected(s, f.polygon.frame, T_model_world);
     const double off = offSurface(m, T_model_world, s, params.boundary_inset_m + 0.5 * params.plane_distance_max_m);
     if (off > params.max_outside && off * s.area_m2 > 5e-4) return false;
-    const auto i = static_cast<std::size_t>(mt.model_face);
-    measured[i] += brep::intersectionArea(f.polygon.polygon, sp);
-    for (const auto& g : brep::grow(sp, params.boundary_inset_m))
-      grown[i] += brep::intersectionArea(f.polygon.polygon, g);
+    // On a tessellated curved surface the patch explains the facets it runs over, not its own alone.
+    auto add = [&](std::size_t i, const brep::Polygon2& on) {
+      const brep::Polygon2& fp = m.faces[i].polygon.polygon;
+      measured[i] += brep::intersectionArea(fp, on);
+      for (const auto& g : brep::grow(on, params.boundary_inset_m)) grown[i] += brep::intersectionArea(fp, g);
+    };
+    add(static_cast<std::size_t>(mt.model_face), sp);
+    for (const int j : f.smooth) {
+      const auto k = static_cast<std::size_t>(j);
+      add(k, projected(s, m.faces[k].polygon.frame, T_model_world));
+    }
     if (off <= 0.5) c.explained.push_back(s.id);
     const Eigen::Vector3d n = c.T.linear() * f.plane.normal;
     const double d = f.plane.offset_m + n.dot(c.T.translation());

@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iterator>
 #include <limits>
 
 namespace facet::recog {
@@ -175,6 +176,7 @@ class Search {
   // verified candidate had at least 1.02 of it, and 59 % of those that failed less than 0.8.
   static constexpr double kOpenShare = 0.8;
   static constexpr std::size_t kExactGroup = 20;  // conflict groups solved exactly up to this size
+  static constexpr double kUndecidedShare = 0.9;
 
   Search(const std::vector<Model>& models, const Scene& scene, const RecognizerParams& params,
          const std::vector<char>& claimed)
@@ -214,6 +216,7 @@ class Search {
       c.weight = weight(c);
       verified.push_back(std::move(c));
     }
+    markUndecided(verified);
     std::vector<Candidate> accepted = select(std::move(verified));
     for (const auto& c : accepted) {
       for (brep::FaceId id : c.explained) claimed[indexOf(id)] = 1;
@@ -237,6 +240,29 @@ class Search {
       if (!repeated) kept.push_back(std::move(c));
     }
     candidates_ = std::move(kept);
+  }
+
+  // A pose the scene does not decide: another verified placement of the same model explains the
+  // same scene faces nearly as well (kUndecidedShare of the weight) at a pose no symmetry of the
+  // model maps it onto (a mug whose handle no view has seen). Both still compete as blockers, so
+  // that no other model is named there, but neither is named.
+  void markUndecided(std::vector<Candidate>& verified) const {
+    std::vector<char> undecided(verified.size(), 0);
+    for (std::size_t i = 0; i < verified.size(); ++i) {
+      for (std::size_t j = i + 1; j < verified.size(); ++j) {
+        const Candidate &a = verified[i], &b = verified[j];
+        if (a.model != b.model || std::min(a.weight, b.weight) < kUndecidedShare * std::max(a.weight, b.weight))
+          continue;
+        const PoseError e = poseError(a.T, b.T, a.model->symmetries, a.model->reference);
+        if (e.translation_m < 0.01 && e.rotation_rad < 6.0 * std::numbers::pi / 180.0) continue;
+        std::vector<brep::FaceId> shared;
+        std::set_intersection(a.explained.begin(), a.explained.end(), b.explained.begin(), b.explained.end(),
+                              std::back_inserter(shared));
+        if (2 * shared.size() < std::min(a.explained.size(), b.explained.size())) continue;
+        undecided[i] = undecided[j] = 1;
+      }
+    }
+    for (std::size_t i = 0; i < verified.size(); ++i) verified[i].blocker = verified[i].blocker || undecided[i];
   }
 
   // Verified candidates whose explained faces hold more than half of c's matched area.
@@ -387,7 +413,7 @@ class Search {
   }
 
   bool fits(const SceneFace& s, const ModelFace& f) const {
-    return s.diameter_m <= f.diameter_m + 0.015 && s.area_m2 <= 1.2 * f.area_m2 + 5e-4;
+    return s.diameter_m <= f.diameter_m + 0.015 && s.area_m2 <= 1.2 * f.span_area_m2 + 5e-4;
   }
 
   // Keeps a rough candidate when it matches enough, and is not one already kept.
@@ -685,7 +711,6 @@ Recognizer::Recognizer(const brep::ObjectDatabase& database, RecognizerParams pa
   for (const auto& m : database) checkModel(m);
   index_->database = database;
   for (const auto& m : index_->database) {
-    if (m.curved) continue;  // finely tessellated: its facets are not the faces a view shows
     index_->models.push_back(detail::indexModel(m, params_));
   }
 }

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 
 namespace facet::recog {
 namespace {
@@ -62,10 +63,28 @@ std::vector<Eigen::Isometry3d> symmetryGroup(const brep::BRep& model) {
   return group;
 }
 
+std::optional<Eigen::Vector3d> revolutionAxis(const std::vector<Eigen::Isometry3d>& symmetries) {
+  for (const auto& S : symmetries) {
+    const Eigen::AngleAxisd r(S.linear());
+    if (r.angle() > 1e-9 && r.angle() <= kRevolutionAngleMax_rad + 1e-9) return r.axis();
+  }
+  return std::nullopt;
+}
+
 PoseError poseError(const Eigen::Isometry3d& estimate, const Eigen::Isometry3d& truth,
                     const std::vector<Eigen::Isometry3d>& symmetries, const Eigen::Vector3d& reference) {
   PoseError e;
   e.translation_m = (estimate * reference - truth * reference).norm();
+  // A surface of revolution: only where its axis points counts (the tessellation's turn does not).
+  if (const auto axis = revolutionAxis(symmetries)) {
+    const Eigen::Vector3d a = estimate.linear() * *axis;
+    e.rotation_rad = std::numbers::pi;
+    for (const auto& S : symmetries) {
+      const Eigen::Vector3d b = (truth * S).linear() * *axis;
+      e.rotation_rad = std::min(e.rotation_rad, std::acos(std::clamp(a.dot(b), -1.0, 1.0)));
+    }
+    return e;
+  }
   e.rotation_rad = Eigen::AngleAxisd(estimate.linear().transpose() * truth.linear()).angle();
   for (const auto& S : symmetries) {
     const Eigen::Matrix3d R = (truth * S).linear();

@@ -149,7 +149,15 @@ struct PoseError {
   double translation_m = 0.0;  ///< distance of the model's reference point (its vertex centroid)
   double rotation_rad = 0.0;   ///< smallest rotation angle over the symmetry group
 };
-/// Pose error modulo symmetry: min over S of the difference between `estimate` and truth·S.
+/// A rotation symmetry of this angle or finer (order 24 or more) is a tessellated circle: the model
+/// is a surface of revolution (a can, a bowl), whose turn about its axis no view can tell.
+inline constexpr double kRevolutionAngleMax_rad = 2.0 * std::numbers::pi / 24.0;
+/// The axis (model frame) of a surface of revolution: that of a symmetry turning by
+/// kRevolutionAngleMax_rad or less; none for any other model.
+std::optional<Eigen::Vector3d> revolutionAxis(const std::vector<Eigen::Isometry3d>& symmetries);
+
+/// Pose error modulo symmetry: min over S of the difference between `estimate` and truth·S; for a
+/// surface of revolution (revolutionAxis), the angle between the placed axes instead.
 PoseError poseError(const Eigen::Isometry3d& estimate, const Eigen::Isometry3d& truth,
                     const std::vector<Eigen::Isometry3d>& symmetries, const Eigen::Vector3d& reference);
 
