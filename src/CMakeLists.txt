@@ -62,6 +62,7 @@ set(FACET_UPDATE_SOURCES
   update/rebuild.cpp
   update/params_json.cpp)
 set(FACET_RECOG_SOURCES
+  recog/choose.cpp
   recog/index.cpp
   recog/placed.cpp
   recog/recognizer.cpp

@@ -77,6 +77,8 @@ facet_add_test(test_sim_recog test_sim_recog.cpp)
 # active vision: the view planner in the scenario loop (Runner::explore), the random baseline
 facet_add_test(test_sim_explore ONE_PROCESS test_sim_explore.cpp)
 facet_add_test(test_recog test_recog.cpp test_params_json.cpp)
+# the curved models: a surface of revolution's pose error, the can, the bowl, a mug's undecided turn
+facet_add_test(test_recog_curved test_recog_curved.cpp)
 # the view planner (nbv): candidates, the score's terms, exclusion, the stop, Vulkan against the CPU
 facet_add_test(test_nbv ONE_PROCESS test_nbv.cpp)
 target_link_libraries(test_nbv PRIVATE GTest::gmock)

@@ -221,6 +221,16 @@ Model indexModel(const brep::ObjectModel& model, const RecognizerParams& params)
   indexTopEdges(m);
   indexFootprint(m, params);
   indexSurface(m);
+  // The axis of a curved body that is no surface of revolution: through the smooth faces' centroids.
+  Eigen::Vector3d axis = Eigen::Vector3d::Zero();
+  int smooth = 0;
+  for (const auto& f : m.faces) {
+    if (f.smooth.empty()) continue;
+    axis += f.centroid;
+    ++smooth;
+  }
+  if (smooth > 0 && !revolutionAxis(m.symmetries))
+    m.spin_point = Eigen::Vector3d(axis.x() / smooth, axis.y() / smooth, 0.0);
   return m;
 }
 

@@ -8,6 +8,7 @@
 #include <array>
 #include <cstdint>
 #include <limits>
+#include <optional>
 #include <vector>
 
 namespace facet::recog::detail {
@@ -78,6 +79,10 @@ struct Model {
   // see the placed model's surface (the see-through check).
   std::vector<Eigen::Vector3d> surface_points, surface_normals;
   Eigen::AlignedBox3d box;  // model frame
+  // A curved body that is no surface of revolution (a mug: its handle): a point of the body's axis
+  // (model z through it), about which the search turns a verified placement to see whether the scene
+  // decides its turn.
+  std::optional<Eigen::Vector3d> spin_point;
 };
 
 Model indexModel(const brep::ObjectModel& model, const RecognizerParams& params);
@@ -176,6 +181,12 @@ struct BorderHit {
   double t = 0.0;
 };
 BorderHit nearestBorder(const brep::Polygon2& polygon, const Eigen::Vector2d& q);
+
+// The best consistent subset of one conflict group (`group` sorted by weight, heaviest first;
+// conflict[a][b] for indices into v): exact by branch and bound up to exact_max hypotheses, a greedy
+// choice improved by single swaps beyond.
+std::vector<std::size_t> chooseIn(const std::vector<std::size_t>& group, const std::vector<Candidate>& v,
+                                  const std::vector<std::vector<char>>& conflict, std::size_t exact_max);
 
 // The same placed solid (T times one of the model's symmetries) with its +z nearest the table normal:
 // a cube on any of its sides rests upright.

@@ -177,6 +177,7 @@ class Search {
   static constexpr double kOpenShare = 0.8;
   static constexpr std::size_t kExactGroup = 20;  // conflict groups solved exactly up to this size
   static constexpr double kUndecidedShare = 0.9;
+  static constexpr int kSpinSteps = 16;  // turns of a curved body's placement that spin() tries
 
   Search(const std::vector<Model>& models, const Scene& scene, const RecognizerParams& params,
          const std::vector<char>& claimed)
@@ -212,7 +213,9 @@ class Search {
       detail::refine(c, scene_, params_, &claimed_, 2, 8);
       if (c.matches.empty() || rivals(c, verified) >= kRivals || repeats(c, verified)) continue;
       const bool ok = detail::verify(c, scene_, params_, view);
-      if (!(ok || c.blocker) || !consistent(c, kept, claimed)) continue;
+      if (!(ok || c.blocker)) continue;
+      if (c.model->spin_point) spin(c, view);
+      if (!consistent(c, kept, claimed)) continue;
       c.weight = weight(c);
       verified.push_back(std::move(c));
     }
@@ -263,6 +266,36 @@ class Search {
       }
     }
     for (std::size_t i = 0; i < verified.size(); ++i) verified[i].blocker = verified[i].blocker || undecided[i];
+  }
+
+  // A placement of a curved body that is no surface of revolution (a mug), turned about its axis in
+  // kSpinSteps steps and refined from each: the turn of the largest weight replaces it, and where
+  // another verified turn (beyond 6° or 1 cm of it) comes within kUndecidedShare of that weight, the
+  // scene does not decide the turn (no view saw the handle) and it stays a blocker.
+  void spin(Candidate& c, const ViewEvidence* view) const {
+    const Model& m = *c.model;
+    c.weight = weight(c);
+    std::vector<Candidate> turns{c};
+    const Eigen::Vector3d axis = c.T.linear().col(2), p = c.T * *m.spin_point;
+    for (int k = 1; k < kSpinSteps; ++k) {
+      Candidate t;
+      t.model = &m;
+      const Eigen::AngleAxisd turn(2.0 * std::numbers::pi * k / kSpinSteps, axis);
+      t.T = Eigen::Translation3d(p) * turn * Eigen::Translation3d(-p) * c.T;
+      detail::refine(t, scene_, params_, &claimed_);
+      if (t.matches.empty() || !(detail::verify(t, scene_, params_, view) || t.blocker)) continue;
+      t.weight = weight(t);
+      turns.push_back(std::move(t));
+    }
+    const auto best = std::max_element(turns.begin(), turns.end(),
+                                       [](const Candidate& x, const Candidate& y) { return x.weight < y.weight; });
+    const bool undecided = std::any_of(turns.begin(), turns.end(), [&](const Candidate& t) {
+      const PoseError e = poseError(t.T, best->T, m.symmetries, m.reference);
+      return (e.translation_m >= 0.01 || e.rotation_rad >= 6.0 * std::numbers::pi / 180.0) &&
+             t.weight >= kUndecidedShare * best->weight;
+    });
+    c = std::move(*best);
+    c.blocker = c.blocker || undecided;
   }
 
   // Verified candidates whose explained faces hold more than half of c's matched area.
@@ -317,7 +350,7 @@ class Search {
       }
       std::sort(group.begin(), group.end(),
                 [&](std::size_t x, std::size_t y) { return verified[x].weight > verified[y].weight; });
-      for (std::size_t k : chooseIn(group, verified, conflict)) chosen[k] = 1;
+      for (std::size_t k : detail::chooseIn(group, verified, conflict, kExactGroup)) chosen[k] = 1;
     }
     std::vector<Candidate> out;
     for (std::size_t k = 0; k < n; ++k) {
@@ -326,53 +359,6 @@ class Search {
     std::stable_sort(out.begin(), out.end(),
                      [](const Candidate& x, const Candidate& y) { return x.weight > y.weight; });
     return out;
-  }
-
-  // The best consistent subset of one conflict group (sorted by weight, heaviest first).
-  static std::vector<std::size_t> chooseIn(const std::vector<std::size_t>& group, const std::vector<Candidate>& v,
-                                           const std::vector<std::vector<char>>& conflict) {
-    const auto w = [&](std::size_t k) { return std::max(0.0, v[k].weight); };
-    std::vector<std::size_t> best, current;
-    if (group.size() <= kExactGroup) {
-      std::vector<double> rest(group.size() + 1, 0.0);  // weight of group[i..] for the bound
-      for (std::size_t i = group.size(); i-- > 0;) rest[i] = rest[i + 1] + w(group[i]);
-      double best_w = -1.0;
-      const auto search = [&](auto&& self, std::size_t i, double cur_w) -> void {
-        if (cur_w + rest[i] <= best_w) return;
-        if (i == group.size()) {
-          best_w = cur_w;
-          best = current;
-          return;
-        }
-        const std::size_t k = group[i];
-        if (std::none_of(current.begin(), current.end(), [&](std::size_t c) { return conflict[k][c] != 0; })) {
-          current.push_back(k);
-          self(self, i + 1, cur_w + w(k));
-          current.pop_back();
-        }
-        self(self, i + 1, cur_w);
-      };
-      search(search, 0, 0.0);
-      return best;
-    }
-    for (std::size_t k : group) {
-      if (std::none_of(best.begin(), best.end(), [&](std::size_t c) { return conflict[k][c] != 0; })) best.push_back(k);
-    }
-    // Single swaps: a left-out hypothesis in, its conflicts out, while that gains weight.
-    for (int round = 0; round < 8; ++round) {
-      bool improved = false;
-      for (std::size_t k : group) {
-        if (std::find(best.begin(), best.end(), k) != best.end()) continue;
-        double lost = 0.0;
-        for (std::size_t c : best) lost += conflict[k][c] ? w(c) : 0.0;
-        if (w(k) <= lost + 1e-12) continue;
-        std::erase_if(best, [&](std::size_t c) { return conflict[k][c] != 0; });
-        best.push_back(k);
-        improved = true;
-      }
-      if (!improved) break;
-    }
-    return best;
   }
 
   static bool sharesFace(const Candidate& a, const Candidate& b) {
@@ -398,10 +384,13 @@ class Search {
                         [&](const Candidate& k) { return collide(c, k, params_.inside_tol_m); });
   }
 
+  // The same model within 1 cm; for a curved body that spin() turns, its axis within 1 cm (spin
+  // tried every turn there).
   static bool repeats(const Candidate& c, const std::vector<Candidate>& accepted) {
-    const Eigen::Vector3d ref = c.T * c.model->reference;
+    const Eigen::Vector3d& at = c.model->spin_point ? *c.model->spin_point : c.model->reference;
+    const Eigen::Vector3d ref = c.T * at;
     for (const auto& k : accepted) {
-      if (k.model == c.model && (k.T * c.model->reference - ref).norm() < 0.01) return true;
+      if (k.model == c.model && (k.T * at - ref).norm() < 0.01) return true;
     }
     return false;
   }

@@ -149,9 +149,10 @@ struct PoseError {
   double translation_m = 0.0;  ///< distance of the model's reference point (its vertex centroid)
   double rotation_rad = 0.0;   ///< smallest rotation angle over the symmetry group
 };
-/// A rotation symmetry of this angle or finer (order 24 or more) is a tessellated circle: the model
-/// is a surface of revolution (a can, a bowl), whose turn about its axis no view can tell.
-inline constexpr double kRevolutionAngleMax_rad = 2.0 * std::numbers::pi / 24.0;
+/// A rotation symmetry of this angle or finer (order 32 or more) is a tessellated circle: the model
+/// is a surface of revolution (a can, a bowl), whose turn about its axis no view can tell. A
+/// 28-sided prism is still a polyhedron.
+inline constexpr double kRevolutionAngleMax_rad = 2.0 * std::numbers::pi / 32.0;
 /// The axis (model frame) of a surface of revolution: that of a symmetry turning by
 /// kRevolutionAngleMax_rad or less; none for any other model.
 std::optional<Eigen::Vector3d> revolutionAxis(const std::vector<Eigen::Isometry3d>& symmetries);
