@@ -3,7 +3,8 @@
 // SceneTracker. The stage rows repeat one view 15 times (median, p95 over repetitions); the whole
 // view row times 40 views, one per repetition, of a tracker kept from view to view (the scene seen
 // from two poses in turn), so its median and p95 are over views; BM_WholeViewRecognize times the same
-// views with the recogniser stage on, as the demo runs it (25-model database).
+// views with the recogniser stage on, as the demo runs it (data/objects: 25 polyhedral models and the
+// curved can, mug and bowl).
 //   bench_pipeline --benchmark_format=json
 // Counter `allocs`: heap allocations (operator new) per iteration, counted by the replacement of
 // the global operator new linked into this binary (tests/alloc_count.cpp: C++ allocations only; the
@@ -137,7 +138,7 @@ struct WarmTracker {
   std::size_t views = 0;
 
   // With `recognize`, the recogniser stage as the demo runs it: the demo's recogniser parameters
-  // (calib/) over the 25-model database (data/objects).
+  // (calib/) over the database of data/objects (28 models, 3 of them curved).
   explicit WarmTracker(const Setup& s, bool recognize = false) {
     TrackerConfig cfg;
     cfg.sensor = s.n10.config().sensor;
@@ -187,7 +188,7 @@ void BM_WholeView(benchmark::State& state) {
   timeViews(state, warm);
 }
 
-// The same views with the tracker's recogniser stage on (the 25-model database).
+// The same views with the tracker's recogniser stage on (the 28 models of data/objects).
 void BM_WholeViewRecognize(benchmark::State& state) {
   static WarmTracker warm(setup(), true);
   timeViews(state, warm);
