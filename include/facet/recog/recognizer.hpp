@@ -36,6 +36,14 @@
 ///    less `hypothesis_cost_m2`. Solved exactly (branch and bound) within each group of conflicting
 ///    hypotheses of up to 20, by a greedy choice improved by swaps beyond.
 ///
+/// **Curved models** (a tessellated can, mug or bowl) are indexed like the rest. A reconstructed
+/// patch runs over several facets, so a scene face matched to one facet also explains its smooth
+/// neighbours (meeting it at less than twice `normal_angle_max_rad`), and refinement pulls no border
+/// across a smooth edge. A surface of revolution (revolutionAxis) is placed by its axis. A curved
+/// body that is none (a mug: its handle) is turned about its axis once it verifies; where another
+/// turn explains the scene about as well, the turn is undecided and the placement is a blocker. The
+/// same holds for any two verified placements of one model that explain the same faces.
+///
 /// Over time (`Recognizer::track`), hypotheses keep their IDs from view to view: a kept hypothesis
 /// is refined from its last pose and verified again (its confirmations count up); one that no longer
 /// verifies (its faces were removed) is dropped; the search for new objects looks only at scene
