@@ -9,7 +9,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <iterator>
 #include <limits>
 
 namespace facet::recog {
@@ -245,23 +244,28 @@ class Search {
     candidates_ = std::move(kept);
   }
 
-  // A pose the scene does not decide: another verified placement of the same model explains the
-  // same scene faces nearly as well (kUndecidedShare of the weight) at a pose no symmetry of the
-  // model maps it onto (a mug whose handle no view has seen). Both still compete as blockers, so
-  // that no other model is named there, but neither is named.
+  // Two placements of one model that the scene does not decide between: within kUndecidedShare of
+  // each other's weight, at poses no symmetry of the model maps onto each other (1 cm, 6°).
+  static bool undecidedPair(const Candidate& a, const Candidate& b) {
+    if (a.model != b.model || std::min(a.weight, b.weight) < kUndecidedShare * std::max(a.weight, b.weight))
+      return false;
+    const PoseError e = poseError(a.T, b.T, a.model->symmetries, a.model->reference);
+    return e.translation_m >= 0.01 || e.rotation_rad >= 6.0 * std::numbers::pi / 180.0;
+  }
+
+  // A pose the scene does not decide: another verified placement of the same model (undecidedPair)
+  // explains at least half the same scene faces (a mug whose handle no view has seen). Both still
+  // compete as blockers, so that no other model is named there, but neither is named.
   void markUndecided(std::vector<Candidate>& verified) const {
     std::vector<char> undecided(verified.size(), 0);
     for (std::size_t i = 0; i < verified.size(); ++i) {
       for (std::size_t j = i + 1; j < verified.size(); ++j) {
         const Candidate &a = verified[i], &b = verified[j];
-        if (a.model != b.model || std::min(a.weight, b.weight) < kUndecidedShare * std::max(a.weight, b.weight))
-          continue;
-        const PoseError e = poseError(a.T, b.T, a.model->symmetries, a.model->reference);
-        if (e.translation_m < 0.01 && e.rotation_rad < 6.0 * std::numbers::pi / 180.0) continue;
-        std::vector<brep::FaceId> shared;
-        std::set_intersection(a.explained.begin(), a.explained.end(), b.explained.begin(), b.explained.end(),
-                              std::back_inserter(shared));
-        if (2 * shared.size() < std::min(a.explained.size(), b.explained.size())) continue;
+        if (!undecidedPair(a, b)) continue;
+        const auto shared = std::count_if(a.explained.begin(), a.explained.end(), [&](brep::FaceId id) {
+          return std::binary_search(b.explained.begin(), b.explained.end(), id);
+        });
+        if (2 * static_cast<std::size_t>(shared) < std::min(a.explained.size(), b.explained.size())) continue;
         undecided[i] = undecided[j] = 1;
       }
     }
@@ -270,8 +274,8 @@ class Search {
 
   // A placement of a curved body that is no surface of revolution (a mug), turned about its axis in
   // kSpinSteps steps and refined from each: the turn of the largest weight replaces it, and where
-  // another verified turn (beyond 6° or 1 cm of it) comes within kUndecidedShare of that weight, the
-  // scene does not decide the turn (no view saw the handle) and it stays a blocker.
+  // another verified turn and it are an undecidedPair, the scene does not decide the turn (no view
+  // saw the handle) and it stays a blocker.
   void spin(Candidate& c, const ViewEvidence* view) const {
     const Model& m = *c.model;
     c.weight = weight(c);
@@ -289,11 +293,8 @@ class Search {
     }
     const auto best = std::max_element(turns.begin(), turns.end(),
                                        [](const Candidate& x, const Candidate& y) { return x.weight < y.weight; });
-    const bool undecided = std::any_of(turns.begin(), turns.end(), [&](const Candidate& t) {
-      const PoseError e = poseError(t.T, best->T, m.symmetries, m.reference);
-      return (e.translation_m >= 0.01 || e.rotation_rad >= 6.0 * std::numbers::pi / 180.0) &&
-             t.weight >= kUndecidedShare * best->weight;
-    });
+    const bool undecided =
+        std::any_of(turns.begin(), turns.end(), [&](const Candidate& t) { return undecidedPair(t, *best); });
     c = std::move(*best);
     c.blocker = c.blocker || undecided;
   }
