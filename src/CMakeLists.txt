@@ -67,6 +67,7 @@ set(FACET_RECOG_SOURCES
   recog/placed.cpp
   recog/recognizer.cpp
   recog/symmetry.cpp
+  recog/turn.cpp
   recog/io.cpp
   recog/params_json.cpp)
 set(FACET_NBV_SOURCES

@@ -8,10 +8,12 @@
 #include <cmath>
 #include <numbers>
 
+#include "facet/brep/geometry.hpp"
 #include "facet/brep/shapes.hpp"
 #include "facet/calib/hand_eye_sim.hpp"
 #include "facet/core/error.hpp"
 #include "facet/nbv/planner.hpp"
+#include "facet/sim/objects.hpp"
 
 namespace facet::nbv {
 namespace {
@@ -217,6 +219,36 @@ TEST_F(PlannerTest, AMissingWallOfAHypothesisDrawsTheView) {
       plan.scores.size() ? planner.candidates()[*plan.best].T_world_cam.linear().col(2) : Eigen::Vector3d();
   EXPECT_GT(plan.scores[*plan.best].predicted, 0.0) << plan.reason;
   EXPECT_GT(view.x(), 0.0) << "a view looking along +x at the missing -x wall: " << plan.reason;
+}
+
+// A mug's handle is strips 8 to 9 mm wide: with the border a reconstruction loses, each of its faces
+// is below the area the reconstruction keeps, so none is predicted (no view would ever make it
+// present, and the planner would look for it for ever). The cube's walls are, and so are the mug's
+// top (its side's facets are left out as a curve's).
+TEST_F(PlannerTest, AFaceNoReconstructionKeepsIsNotPredicted) {
+  const brep::ObjectDatabase objects = sim::builtinObjects();
+  const brep::ObjectModel& mug = objects.at("mug");
+  Planner planner(PlannerParams{}, candidates(), robot(), sensor, vulkan());
+  std::size_t handle = 0;
+  for (std::size_t f = 0; f < mug.brep.faces().size(); ++f) {
+    const brep::FacePolygon fp = brep::facePolygon(mug.brep, static_cast<brep::Index>(f));
+    double r = 0.0;  // farthest from the axis; the body's radius is 45 mm
+    for (const auto& v : fp.polygon.outer) r = std::max(r, fp.frame.toWorld(v).head<2>().norm());
+    if (r <= 0.047) continue;
+    ++handle;
+    EXPECT_FALSE(planner.reconstructable(mug.brep, f)) << "handle face " << f;
+  }
+  EXPECT_EQ(handle, 8u);
+  const BRep cube = BRep::build(brep::shapes::box({0.1, 0.1, 0.1}));
+  for (std::size_t f = 0; f < cube.faces().size(); ++f) EXPECT_TRUE(planner.reconstructable(cube, f));
+  database.add(mug);
+  recog::Recognition r;
+  r.hypothesis = {1, "mug", Eigen::Translation3d(0.1, 0.05, 0.0) * Eigen::Isometry3d::Identity()};
+  r.views = 2;
+  const BRep world = scene({});
+  const BRep predicted = planner.predictedFaces(PlanInputs{world, {r}, database, candidates().front().q_rad});
+  ASSERT_EQ(predicted.faces().size(), 1u) << "the mug's top alone";
+  EXPECT_GT(predicted.faces().front().plane.normal.z(), 0.99);
 }
 
 TEST_F(PlannerTest, NeverChoosesACandidateInsideOrAgainstAnObject) {

@@ -114,6 +114,8 @@ nbv::PlannerParams nonDefaultPlannerParams() {
   p.eta.overlap_min = 0.6;
   p.confident_views = 3;
   p.stale_after_views = 4;
+  p.min_face_area_m2 = 0.001;
+  p.face_inset_m = 0.004;
   return p;
 }
 
@@ -136,6 +138,8 @@ TEST(PlannerParamsJson, EveryFieldRoundTrips) {
   FACET_EXPECT_ROUND_TRIP(eta.overlap_min);
   FACET_EXPECT_ROUND_TRIP(confident_views);
   FACET_EXPECT_ROUND_TRIP(stale_after_views);
+  FACET_EXPECT_ROUND_TRIP(min_face_area_m2);
+  FACET_EXPECT_ROUND_TRIP(face_inset_m);
   EXPECT_EQ(checked, leaves(j)) << "the writer writes a field this test does not check";
   EXPECT_NO_THROW((void)nbv::paramsFromJson(nbv::paramsToJson({}), "defaults"));
 }

@@ -1,13 +1,16 @@
 // The curved models (the can, the mug and the bowl: tessellated surfaces) in the recogniser: the pose
 // error of a surface of revolution, a can and a bowl alone on the table seen from three sides, and a
-// mug whose turn one view does not decide.
+// mug whose turn one view decides only through its measured depth, where it saw the handle.
 #include <gtest/gtest.h>
 
 #include <fmt/format.h>
 
+#include <algorithm>
+#include <cmath>
 #include <numbers>
 
 #include "facet/recog/recognizer.hpp"
+#include "facet/recon/cloud.hpp"
 #include "facet/sim/objects.hpp"
 #include "facet/sim/recog_scene.hpp"
 #include "facet/sim/recognizer.hpp"
@@ -33,12 +36,15 @@ sim::SimulatedN10& simSensor() {
   return s;
 }
 
-std::vector<recog::Recognition> recognizeInView(const sim::SceneView& v) {
+// The view's B-Rep and φ(C); with `measured`, the capture's depth too (as the tracker gives it).
+std::vector<recog::Recognition> recognizeInView(const sim::SceneView& v, bool measured = false) {
   static const auto projector = gpu::makeProjector({.backend = gpu::Backend::kCpu});
   const auto& sensor = simSensor().config().sensor;
   const scene::Projection current =
       projector->project(v.reconstruction.brep, sensor.camera, v.T_world_cam, sensor.limits);
-  const recog::ViewEvidence view{&current, sensor.camera.left, v.T_world_cam};
+  std::vector<float> depth;
+  if (measured) recon::depthOf(v.capture.cloud, depth);
+  const recog::ViewEvidence view{&current, sensor.camera.left, v.T_world_cam, depth};
   return recognizer().recognize(v.reconstruction.brep, std::nullopt, &view);
 }
 
@@ -123,4 +129,37 @@ TEST(RecogCurved, AMugWhoseTurnTheViewDoesNotDecideIsNotNamedWrong) {
     }
   }
   fmt::print("mug: named in {} of 8 views\n", named);
+}
+
+// The same eight turns with the view's measured depth (ViewEvidence::measured_depth): where the
+// camera measured the handle (it points less than 115° away from the camera), the turn whose handle
+// is there wins and the mug is named at it; where the body hides the handle (beyond 145°), every
+// turn that hides it is as good, and the mug stays unnamed. Never at a wrong turn.
+TEST(RecogCurved, TheMeasuredDepthDecidesAMugsTurnWhereItSawTheHandle) {
+  const auto views = sim::viewsAround(4);
+  const Eigen::Vector3d eye = views[0].translation();
+  for (int k = 0; k < 8; ++k) {
+    sim::SceneState state;
+    const double yaw = 2.0 * std::numbers::pi * k / 8.0 + 0.3;
+    state.objects.push_back({"m", "mug", {0.0, 0.08, yaw}, 0});
+    const auto v = sim::captureView(state, everyModel(), simSensor(), views[0], 71 + k);
+    const auto found = recognizeInView(v, true);
+    for (const auto& r : found) {
+      const auto e = errorOf(r, state.objects[0]);
+      EXPECT_EQ(r.hypothesis.model, "mug") << "turn " << k;
+      EXPECT_LE(e.rotation_rad, 3.0 * kDeg) << "turn " << k << ": named " << e.rotation_rad / kDeg << " deg off";
+      EXPECT_LE(e.translation_m, 0.005) << "turn " << k;
+    }
+    // The handle (model +x) towards the camera, or away from it behind the body.
+    const Eigen::Vector2d handle(std::cos(yaw), std::sin(yaw));
+    const Eigen::Vector2d to_eye = (eye.head<2>() - Eigen::Vector2d(0.0, 0.08)).normalized();
+    const double away_deg = std::acos(std::clamp(handle.dot(to_eye), -1.0, 1.0)) / kDeg;
+    fmt::print("mug turn {} (handle {:.0f} deg from the camera): named {}\n", k, away_deg, found.size());
+    if (away_deg < 115.0) {
+      EXPECT_EQ(found.size(), 1u) << "turn " << k << ": the view measured the handle";
+    }
+    if (away_deg > 145.0) {
+      EXPECT_TRUE(found.empty()) << "turn " << k << ": the body hides the handle";
+    }
+  }
 }

@@ -31,7 +31,9 @@ ScoreWeights weightsFromJson(const nlohmann::json& j, const std::string& context
 }  // namespace
 
 PlannerParams paramsFromJson(const nlohmann::json& j, const std::string& context) {
-  json::expectKeys(j, {"scale", "weights", "stop_score", "clearance_m", "eta", "confident_views", "stale_after_views"},
+  json::expectKeys(j,
+                   {"scale", "weights", "stop_score", "clearance_m", "eta", "confident_views", "stale_after_views",
+                    "min_face_area_m2", "face_inset_m"},
                    context);
   PlannerParams p;
   p.scale = json::numberIn(j, "scale", p.scale, 0, 1, true, context);
@@ -54,6 +56,8 @@ PlannerParams paramsFromJson(const nlohmann::json& j, const std::string& context
     p.confident_views = static_cast<int>(json::integer(*it, 1, 1000, context + ".confident_views"));
   if (auto it = j.find("stale_after_views"); it != j.end())
     p.stale_after_views = static_cast<int>(json::integer(*it, 1, 100000, context + ".stale_after_views"));
+  p.min_face_area_m2 = json::numberIn(j, "min_face_area_m2", p.min_face_area_m2, 0, 1.0, false, context);
+  p.face_inset_m = json::numberIn(j, "face_inset_m", p.face_inset_m, 0, 0.1, false, context);
   return p;
 }
 
@@ -71,7 +75,9 @@ nlohmann::json paramsToJson(const PlannerParams& p) {
           {"clearance_m", p.clearance_m},
           {"eta", scene::correspondenceToJson(p.eta)},
           {"confident_views", p.confident_views},
-          {"stale_after_views", p.stale_after_views}};
+          {"stale_after_views", p.stale_after_views},
+          {"min_face_area_m2", p.min_face_area_m2},
+          {"face_inset_m", p.face_inset_m}};
 }
 
 PlannerParams loadParams(const std::filesystem::path& path) {

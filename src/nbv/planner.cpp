@@ -12,6 +12,7 @@
 #include <random>
 #include <unordered_map>
 
+#include "facet/brep/geometry.hpp"
 #include "facet/core/error.hpp"
 
 namespace facet::nbv {
@@ -241,6 +242,13 @@ bool facetOfCurve(const brep::BRep& b, const brep::Face& f) {
 
 }  // namespace
 
+bool Planner::reconstructable(const brep::BRep& b, std::size_t face) const {
+  const brep::FacePolygon fp = brep::facePolygon(b, static_cast<brep::Index>(face));
+  double kept = 0.0;
+  for (const auto& part : brep::grow(fp.polygon, -params_.face_inset_m)) kept += brep::area(part);
+  return kept >= params_.min_face_area_m2;
+}
+
 brep::BRep Planner::predictedFaces(const PlanInputs& in) const {
   std::vector<brep::FaceInput> faces;
   for (const auto& r : in.recognitions) {
@@ -252,6 +260,7 @@ brep::BRep Planner::predictedFaces(const PlanInputs& in) const {
       const brep::Face& f = placed.faces()[m];
       if (f.plane.normal.z() < kBottomNormalZ) continue;  // on the table: no view sees it
       if (model->curved && facetOfCurve(placed, f)) continue;
+      if (!reconstructable(placed, m)) continue;
       const bool present = std::any_of(in.world.faces().begin(), in.world.faces().end(), [&](const brep::Face& g) {
         return scene::correspond(g, in.world, f, placed, params_.eta);
       });

@@ -173,28 +173,64 @@ void indexFootprint(Model& m, const RecognizerParams& params) {
   }
 }
 
-// Every non-bottom face on a grid of at least 8 mm (about 60 samples on a large face), each sample
-// with the face's outward normal.
+// Samples of face f on a grid of `step` (its centroid where the grid misses a narrow face), with the
+// face's outward normal.
+void sampleFace(const ModelFace& f, double step, std::vector<Eigen::Vector3d>& points,
+                std::vector<Eigen::Vector3d>& normals) {
+  Eigen::Vector2d lo = f.polygon.polygon.outer.front(), hi = lo;
+  for (const auto& q : f.polygon.polygon.outer) {
+    lo = lo.cwiseMin(q);
+    hi = hi.cwiseMax(q);
+  }
+  const std::size_t before = points.size();
+  for (double x = lo.x() + 0.5 * step; x < hi.x(); x += step) {
+    for (double y = lo.y() + 0.5 * step; y < hi.y(); y += step) {
+      if (!brep::contains(f.polygon.polygon, {x, y})) continue;
+      points.push_back(f.polygon.frame.toWorld({x, y}));
+      normals.push_back(f.plane.normal);
+    }
+  }
+  if (points.size() == before) {
+    points.push_back(f.centroid);
+    normals.push_back(f.plane.normal);
+  }
+}
+
+// Every non-bottom face on a grid of at least 8 mm (about 60 samples on a large face).
 void indexSurface(Model& m) {
   for (const auto& f : m.faces) {
+    if (!f.bottom) sampleFace(f, std::max(0.008, std::sqrt(f.area_m2 / 60.0)), m.surface_points, m.surface_normals);
+  }
+}
+
+// A curved body that is no surface of revolution: the axis through its smooth faces' centroids
+// (area-weighted), and samples on a 4 mm grid of what lies beyond the body's radius about it (a
+// mug's handle), which alone decide its turn.
+void indexSpin(Model& m) {
+  Eigen::Vector3d axis = Eigen::Vector3d::Zero();
+  double area = 0.0;
+  for (const auto& f : m.faces) {
+    if (f.smooth.empty()) continue;
+    axis += f.area_m2 * f.centroid;
+    area += f.area_m2;
+  }
+  if (area <= 0.0 || revolutionAxis(m.symmetries)) return;
+  const Eigen::Vector2d centre = axis.head<2>() / area;
+  m.spin_point = Eigen::Vector3d(centre.x(), centre.y(), 0.0);
+  double body_m = 0.0;
+  for (const auto& f : m.faces) {
+    if (f.smooth.empty()) continue;
+    for (const auto& v : f.outer) body_m = std::max(body_m, (v.head<2>() - centre).norm());
+  }
+  constexpr double kBeyond_m = 0.002, kStep_m = 0.004;
+  for (const auto& f : m.faces) {
     if (f.bottom) continue;
-    Eigen::Vector2d lo = f.polygon.polygon.outer.front(), hi = lo;
-    for (const auto& q : f.polygon.polygon.outer) {
-      lo = lo.cwiseMin(q);
-      hi = hi.cwiseMax(q);
-    }
-    const std::size_t before = m.surface_points.size();
-    const double step = std::max(0.008, std::sqrt(f.area_m2 / 60.0));
-    for (double x = lo.x() + 0.5 * step; x < hi.x(); x += step) {
-      for (double y = lo.y() + 0.5 * step; y < hi.y(); y += step) {
-        if (!brep::contains(f.polygon.polygon, {x, y})) continue;
-        m.surface_points.push_back(f.polygon.frame.toWorld({x, y}));
-        m.surface_normals.push_back(f.plane.normal);
-      }
-    }
-    if (m.surface_points.size() == before) {
-      m.surface_points.push_back(f.centroid);  // a narrow facet the grid misses
-      m.surface_normals.push_back(f.plane.normal);
+    std::vector<Eigen::Vector3d> points, normals;
+    sampleFace(f, kStep_m, points, normals);
+    for (std::size_t k = 0; k < points.size(); ++k) {
+      if ((points[k].head<2>() - centre).norm() < body_m + kBeyond_m) continue;
+      m.turn_points.push_back(points[k]);
+      m.turn_normals.push_back(normals[k]);
     }
   }
 }
@@ -221,16 +257,7 @@ Model indexModel(const brep::ObjectModel& model, const RecognizerParams& params)
   indexTopEdges(m);
   indexFootprint(m, params);
   indexSurface(m);
-  // The axis of a curved body that is no surface of revolution: through the smooth faces' centroids.
-  Eigen::Vector3d axis = Eigen::Vector3d::Zero();
-  int smooth = 0;
-  for (const auto& f : m.faces) {
-    if (f.smooth.empty()) continue;
-    axis += f.centroid;
-    ++smooth;
-  }
-  if (smooth > 0 && !revolutionAxis(m.symmetries))
-    m.spin_point = Eigen::Vector3d(axis.x() / smooth, axis.y() / smooth, 0.0);
+  indexSpin(m);
   return m;
 }
 

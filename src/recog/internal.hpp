@@ -83,6 +83,9 @@ struct Model {
   // (model z through it), about which the search turns a verified placement to see whether the scene
   // decides its turn.
   std::optional<Eigen::Vector3d> spin_point;
+  // Its surface samples (4 mm grid) beyond the body's radius about that axis, with their outward
+  // normals: where the view's depth decides its turn.
+  std::vector<Eigen::Vector3d> turn_points, turn_normals;
 };
 
 Model indexModel(const brep::ObjectModel& model, const RecognizerParams& params);
@@ -167,6 +170,10 @@ bool verify(Candidate& c, const Scene& scene, const RecognizerParams& params, co
 // The share of the placed model's camera-facing samples that the view saw through (-1 where φ(C) does
 // not fit the camera); sets c.score.seen_samples to those it measured where the model puts them.
 double seeThrough(Candidate& c, const RecognizerParams& params, const ViewEvidence& view);
+// Where the view's measured depth is at hand (ViewEvidence::measured_depth): of the placed model's
+// camera-facing turn samples (Model::turn_points), those measured within tol of it (each weighing 1 - (d / tol)², d the
+// measured depth's distance behind it) less those seen through by more than tol; 0 without it.
+double depthSupport(const Candidate& c, const RecognizerParams& params, const ViewEvidence& view, double tol);
 
 // The nearest point of a polygon's rings to q, and whether q lies on the polygon (even-odd over all
 // rings), in one pass over the edges: refinement asks both for every border point.
@@ -187,6 +194,32 @@ BorderHit nearestBorder(const brep::Polygon2& polygon, const Eigen::Vector2d& q)
 // choice improved by single swaps beyond.
 std::vector<std::size_t> chooseIn(const std::vector<std::size_t>& group, const std::vector<Candidate>& v,
                                   const std::vector<std::vector<char>>& conflict, std::size_t exact_max);
+
+// A curved body that is no surface of revolution (Model::spin_point): its turns (turn.cpp).
+inline constexpr int kSpinSteps = 16;  // turns of a verified placement that the search tries
+// Two placements of a model whose weights lie within this share are undecided between (below).
+inline constexpr double kUndecidedShare = 0.9;
+// T turned by `angle` about the line through p along axis (world frame).
+Eigen::Isometry3d turned(const Eigen::Isometry3d& T, const Eigen::Vector3d& p, const Eigen::Vector3d& axis,
+                         double angle);
+// `after` (refined from `before`) turned back to before's turn about the model's axis: refinement
+// sees only the body, the same at every turn, and would let a turn the view's depth decided drift.
+Eigen::Isometry3d keepTurn(const Model& m, const Eigen::Isometry3d& before, const Eigen::Isometry3d& after);
+// Two placements of one model that the scene does not decide between: within kUndecidedShare of
+// each other's weight, at poses no symmetry of the model maps onto each other (1 cm, 6°).
+bool undecidedPoses(const Model& m, double wa, const Eigen::Isometry3d& Ta, double wb, const Eigen::Isometry3d& Tb);
+struct TurnChoice {
+  std::size_t best = 0;                                  // index into the turns
+  Eigen::Isometry3d at = Eigen::Isometry3d::Identity();  // its pose at the angle the depth supports best
+  bool undecided = false;
+};
+// Of a spun placement's verified turns (weights set), the one to keep. Where the view's depth was
+// measured, a turn whose handle it supports (depthSupport at its best angle within its step) by
+// kTurnMargin less than the best turn's is ruled out: the handle is where the camera measured it,
+// not where it saw through. Of those left, the heaviest; undecided where another left is an
+// undecidedPoses pair with it; decided, of the turns within kUndecidedShare of its weight (one
+// turn), the one the depth supports most.
+TurnChoice chooseTurn(const std::vector<Candidate>& turns, const RecognizerParams& params, const ViewEvidence* view);
 
 // The same placed solid (T times one of the model's symmetries) with its +z nearest the table normal:
 // a cube on any of its sides rests upright.

@@ -398,6 +398,29 @@ double violation(const Candidate& c, const Scene& scene, const RecognizerParams&
   return m.visible_area_m2 > 0 ? area / m.visible_area_m2 : 0.0;
 }
 
+// Calls f(pixel, z) for each of the placed model's samples (model frame, with their outward normals)
+// that faces the camera, not beyond see_through_incidence_max_rad, and falls on the camera's
+// width × height grid at camera depth z.
+template <typename F>
+void forFacingSamples(const Candidate& c, const std::vector<Eigen::Vector3d>& points,
+                      const std::vector<Eigen::Vector3d>& normals, const RecognizerParams& params,
+                      const ViewEvidence& view, int width, int height, F&& f) {
+  const sensor::PinholeCamera& cam = view.camera;
+  const Eigen::Isometry3d T_cam_model = view.T_world_cam.inverse() * c.T;
+  const Eigen::Vector3d eye_model = c.T.inverse() * view.T_world_cam.translation();
+  const double cos_oblique = std::cos(params.see_through_incidence_max_rad);
+  for (std::size_t k = 0; k < points.size(); ++k) {
+    const Eigen::Vector3d& x = points[k];
+    const Eigen::Vector3d to_eye = eye_model - x;
+    if (normals[k].dot(to_eye) <= cos_oblique * to_eye.norm()) continue;
+    const Eigen::Vector3d p = T_cam_model * x;
+    if (p.z() <= 1e-3) continue;
+    const long i = std::lround(cam.fx * p.x() / p.z() + cam.cx), j = std::lround(cam.fy * p.y() / p.z() + cam.cy);
+    if (i < 0 || j < 0 || i >= width || j >= height) continue;
+    f(static_cast<std::size_t>(j) * static_cast<std::size_t>(width) + static_cast<std::size_t>(i), p.z());
+  }
+}
+
 }  // namespace
 
 // The placed model's surface samples that face the camera, not beyond see_through_incidence_max_rad,
@@ -408,31 +431,42 @@ double violation(const Candidate& c, const Scene& scene, const RecognizerParams&
 // measured depth.
 double seeThrough(Candidate& c, const RecognizerParams& params, const ViewEvidence& view) {
   const scene::Projection& cur = *view.current;
-  const sensor::PinholeCamera& cam = view.camera;
-  if (cur.width != cam.width || cur.height != cam.height) return -1.0;
-  const Eigen::Isometry3d T_cam_model = view.T_world_cam.inverse() * c.T;
-  const Eigen::Vector3d eye_model = c.T.inverse() * view.T_world_cam.translation();
-  const Model& m = *c.model;
-  const double cos_oblique = std::cos(params.see_through_incidence_max_rad);
+  if (cur.width != view.camera.width || cur.height != view.camera.height) return -1.0;
+  // A curved body that is no surface of revolution is looked up in the measured depth where it is at
+  // hand: the reconstruction leaves no face of a mug's handle, and φ(C) shows the table behind it.
+  const bool measured = c.model->spin_point && view.measured_depth.size() == cur.face_id.size();
   std::size_t support = 0, through = 0;
-  for (std::size_t k = 0; k < m.surface_points.size(); ++k) {
-    const Eigen::Vector3d& x = m.surface_points[k];
-    const Eigen::Vector3d to_eye = eye_model - x;
-    if (m.surface_normals[k].dot(to_eye) <= cos_oblique * to_eye.norm()) continue;
-    const Eigen::Vector3d p = T_cam_model * x;
-    if (p.z() <= 1e-3) continue;
-    const long i = std::lround(cam.fx * p.x() / p.z() + cam.cx), j = std::lround(cam.fy * p.y() / p.z() + cam.cy);
-    if (i < 0 || j < 0 || i >= cur.width || j >= cur.height) continue;
-    const std::size_t px = cur.index(static_cast<int>(i), static_cast<int>(j));
-    if (cur.face_id[px] == brep::kNoFace) continue;
-    const double d = cur.depth_m[px] - p.z();
-    if (d > params.see_through_tol_m)
-      ++through;
-    else if (d > -params.see_through_tol_m)
-      ++support;
-  }
+  const Model& m = *c.model;
+  forFacingSamples(c, m.surface_points, m.surface_normals, params, view, cur.width, cur.height,
+                   [&](std::size_t px, double z) {
+                     if (!measured && cur.face_id[px] == brep::kNoFace) return;
+                     const double d = (measured ? view.measured_depth[px] : cur.depth_m[px]) - z;
+                     if (!std::isfinite(d)) return;
+                     if (d > params.see_through_tol_m)
+                       ++through;
+                     else if (d > -params.see_through_tol_m)
+                       ++support;
+                   });
   c.score.seen_samples = static_cast<int>(support);
   return support + through > 0 ? static_cast<double>(through) / static_cast<double>(support + through) : 0.0;
+}
+
+// Over the camera-facing turn samples (a mug's handle), each the measured depth puts within tol of
+// the placed model counts 1 - (d / tol)², one it puts more than tol behind it (seen through) counts -1; a sample the view
+// measured something in front of (hidden) or nothing at counts neither way.
+double depthSupport(const Candidate& c, const RecognizerParams& params, const ViewEvidence& view, double tol) {
+  const sensor::PinholeCamera& cam = view.camera;
+  const std::size_t n = static_cast<std::size_t>(cam.width) * static_cast<std::size_t>(cam.height);
+  if (view.measured_depth.size() != n) return 0.0;
+  double support = 0.0;
+  const Model& m = *c.model;
+  forFacingSamples(c, m.turn_points, m.turn_normals, params, view, cam.width, cam.height,
+                   [&](std::size_t px, double z) {
+                     const double d = view.measured_depth[px] - z;
+                     if (!std::isfinite(d) || d < -tol) return;
+                     support += d <= tol ? 1.0 - (d / tol) * (d / tol) : -1.0;
+                   });
+  return support;
 }
 
 bool verify(Candidate& c, const Scene& scene, const RecognizerParams& params, const ViewEvidence* view) {

@@ -175,8 +175,6 @@ class Search {
   // verified candidate had at least 1.02 of it, and 59 % of those that failed less than 0.8.
   static constexpr double kOpenShare = 0.8;
   static constexpr std::size_t kExactGroup = 20;  // conflict groups solved exactly up to this size
-  static constexpr double kUndecidedShare = 0.9;
-  static constexpr int kSpinSteps = 16;  // turns of a curved body's placement that spin() tries
 
   Search(const std::vector<Model>& models, const Scene& scene, const RecognizerParams& params,
          const std::vector<char>& claimed)
@@ -244,13 +242,9 @@ class Search {
     candidates_ = std::move(kept);
   }
 
-  // Two placements of one model that the scene does not decide between: within kUndecidedShare of
-  // each other's weight, at poses no symmetry of the model maps onto each other (1 cm, 6°).
+  // Two placements of one model that the scene does not decide between (detail::undecidedPoses).
   static bool undecidedPair(const Candidate& a, const Candidate& b) {
-    if (a.model != b.model || std::min(a.weight, b.weight) < kUndecidedShare * std::max(a.weight, b.weight))
-      return false;
-    const PoseError e = poseError(a.T, b.T, a.model->symmetries, a.model->reference);
-    return e.translation_m >= 0.01 || e.rotation_rad >= 6.0 * std::numbers::pi / 180.0;
+    return a.model == b.model && detail::undecidedPoses(*a.model, a.weight, a.T, b.weight, b.T);
   }
 
   // A pose the scene does not decide: another verified placement of the same model (undecidedPair)
@@ -273,30 +267,35 @@ class Search {
   }
 
   // A placement of a curved body that is no surface of revolution (a mug), turned about its axis in
-  // kSpinSteps steps and refined from each: the turn of the largest weight replaces it, and where
-  // another verified turn and it are an undecidedPair, the scene does not decide the turn (no view
-  // saw the handle) and it stays a blocker.
+  // kSpinSteps steps and refined from each; the turns that verify compete (detail::chooseTurn), and
+  // the chosen one replaces c, at the angle the view's depth supports best where it still verifies
+  // there. Where the view does not decide the turn (it saw no handle), c stays a blocker.
   void spin(Candidate& c, const ViewEvidence* view) const {
     const Model& m = *c.model;
     c.weight = weight(c);
     std::vector<Candidate> turns{c};
     const Eigen::Vector3d axis = c.T.linear().col(2), p = c.T * *m.spin_point;
-    for (int k = 1; k < kSpinSteps; ++k) {
+    for (int k = 1; k < detail::kSpinSteps; ++k) {
       Candidate t;
       t.model = &m;
-      const Eigen::AngleAxisd turn(2.0 * std::numbers::pi * k / kSpinSteps, axis);
-      t.T = Eigen::Translation3d(p) * turn * Eigen::Translation3d(-p) * c.T;
+      t.T = detail::turned(c.T, p, axis, 2.0 * std::numbers::pi * k / detail::kSpinSteps);
       detail::refine(t, scene_, params_, &claimed_);
       if (t.matches.empty() || !(detail::verify(t, scene_, params_, view) || t.blocker)) continue;
       t.weight = weight(t);
       turns.push_back(std::move(t));
     }
-    const auto best = std::max_element(turns.begin(), turns.end(),
-                                       [](const Candidate& x, const Candidate& y) { return x.weight < y.weight; });
-    const bool undecided =
-        std::any_of(turns.begin(), turns.end(), [&](const Candidate& t) { return undecidedPair(t, *best); });
-    c = std::move(*best);
-    c.blocker = c.blocker || undecided;
+    const detail::TurnChoice choice = detail::chooseTurn(turns, params_, view);
+    Candidate chosen = std::move(turns[choice.best]);
+    if (!choice.at.isApprox(chosen.T)) {
+      Candidate fine = chosen;
+      fine.T = choice.at;
+      if (detail::verify(fine, scene_, params_, view) || fine.blocker) {
+        fine.weight = weight(fine);
+        chosen = std::move(fine);
+      }
+    }
+    c = std::move(chosen);
+    c.blocker = c.blocker || choice.undecided;
   }
 
   // Verified candidates whose explained faces hold more than half of c's matched area.
@@ -755,6 +754,7 @@ std::vector<Recognition> Recognizer::follow(const std::vector<Recognition>& prev
     c.model = &*it;
     c.T = r.hypothesis.T_world_model;
     detail::refine(c, s, params_, &claimed);
+    if (c.model->spin_point) c.T = detail::keepTurn(*c.model, r.hypothesis.T_world_model, c.T);
     if (!detail::verify(c, s, params_, view)) continue;
     if (!Search(index_->models, s, params_, none).consistent(c, kept, claimed)) continue;
     for (brep::FaceId id : c.explained) {

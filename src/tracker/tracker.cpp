@@ -404,7 +404,9 @@ ViewReport SceneTracker::Impl::integrate(const brep::BRep& reported, const recon
   std::uint32_t next_id = s.next_hypothesis;
   if (s.recognizer) {
     const auto t3 = std::chrono::steady_clock::now();
-    const recog::ViewEvidence view{&s.current_projection, sensor.camera.left, T_world_cam};
+    const recog::ViewEvidence view{
+        &s.current_projection, sensor.camera.left, T_world_cam,
+        cloud_cam != nullptr ? std::span<const float>(s.measured_depth) : std::span<const float>()};
     report.recognitions = s.recognizer->follow(s.recognitions, next_id, updated.world, std::nullopt, &view);
     report.timings.recognize_ms = msSince(t3);
   }

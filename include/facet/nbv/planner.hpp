@@ -118,6 +118,12 @@ struct PlannerParams {
   scene::CorrespondenceParams eta;  ///< which world face explains a model face (predicted)
   int confident_views = 2;          ///< a hypothesis explains its faces once found in this many views
   int stale_after_views = 3;        ///< a confirmed face not measured in this many views is stale
+  /// A hypothesis's model face is predicted only where, its border moved in by face_inset_m (what a
+  /// reconstruction loses at a border), it keeps at least this area: the reconstruction drops smaller
+  /// faces (recon::ReconstructParams::min_area_m2), so no view would make it present (a mug's
+  /// handle, 8 mm strips).
+  double min_face_area_m2 = 0.0008;
+  double face_inset_m = 0.003;
 };
 
 /// One candidate's score and its terms (each weighted, in faces decided; total = sum − travel).
@@ -183,6 +189,9 @@ class Planner {
 
   /// The hypotheses' model faces the world lacks, placed in the world (what predicted(p) renders).
   brep::BRep predictedFaces(const PlanInputs& inputs) const;
+  /// Whether a reconstruction can give face `face` (index) of `b` as a face: its area with its
+  /// border moved in by params().face_inset_m is at least params().min_face_area_m2.
+  bool reconstructable(const brep::BRep& b, std::size_t face) const;
   /// The reduction of plan() on projections made elsewhere (a peer rasteriser, e.g. the benchmark's
   /// Embree ray caster): world_views[k] and predicted_views[k] are φ(world) and φ(predicted) from
   /// candidate k with camera() and limits() (predicted_views may be empty when `predicted` is).

@@ -63,6 +63,7 @@
 #include <memory>
 #include <numbers>
 #include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -145,6 +146,11 @@ struct ViewEvidence {
   const scene::Projection* current = nullptr;
   sensor::PinholeCamera camera;
   Eigen::Isometry3d T_world_cam = Eigen::Isometry3d::Identity();
+  /// The view's measured depth (camera z per pixel of `camera`'s grid, row-major, NaN where nothing
+  /// was measured), or empty. Where at hand, it decides a curved body's turn (a mug's handle) that the
+  /// reconstruction left no face of: the turn whose surface the camera measured, and did not see
+  /// through, wins.
+  std::span<const float> measured_depth;
 };
 
 /// Surface samples a view must measure on a placed model to confirm it (about 5 cm² of surface).
