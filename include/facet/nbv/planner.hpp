@@ -25,8 +25,9 @@
 /// - unrecognised(f): f is not the working surface and no confident hypothesis explains it (one
 ///   confirmed in PlannerParams::confident_views views: a hypothesis from one view is looked at again).
 /// - predicted(g): a face of a hypothesis' placed model that no world face corresponds to by η (the
-///   bottom, on the table, is left out), counted at pixels where it lies in front of the world or
-///   within 1 cm behind it: where the missing walls are.
+///   bottom, on the table, is left out, and so are a curved model's facets and any face no
+///   reconstruction keeps, PlannerParams::min_face_area_m2), counted at pixels where it lies in front
+///   of the world or within 1 cm behind it: where the missing walls are.
 /// - unseen cells: kTableCell_m squares of the working surface (world x, y) that a measurable pixel
 ///   of the working surface falls in from c and no observed view measured.
 /// - stale(f): a confirmed face no view measured in the last PlannerParams::stale_after_views

@@ -40,9 +40,13 @@
 /// patch runs over several facets, so a scene face matched to one facet also explains its smooth
 /// neighbours (meeting it at less than twice `normal_angle_max_rad`), and refinement pulls no border
 /// across a smooth edge. A surface of revolution (revolutionAxis) is placed by its axis. A curved
-/// body that is none (a mug: its handle) is turned about its axis once it verifies; where another
-/// turn explains the scene about as well, the turn is undecided and the placement is a blocker. The
-/// same holds for any two verified placements of one model that explain the same faces.
+/// body that is none (a mug: its handle) is turned about its axis once it verifies. The
+/// reconstruction gives no face of a handle, so where the view's measured depth is at hand
+/// (ViewEvidence::measured_depth) it decides: a turn whose handle the depth supports clearly less
+/// than the best turn's is ruled out, and the mug's see-through is read in the depth, not in φ(C).
+/// Where another turn left explains the scene about as well (the body hid the handle), the turn is
+/// undecided and the placement is a blocker. The same holds for any two verified placements of one
+/// model that explain the same faces. A kept mug keeps its turn from view to view.
 ///
 /// Over time (`Recognizer::track`), hypotheses keep their IDs from view to view: a kept hypothesis
 /// is refined from its last pose and verified again (its confirmations count up); one that no longer
