@@ -109,25 +109,46 @@ TEST(RecogCurved, ACanAndABowlAloneAreRecognised) {
   }
 }
 
-// A mug seen from one side at eight turns: one view reconstructs its top and a few patches of its
-// body, never its handle (its strips are narrower than a face the reconstruction keeps, and from the
-// front its sides are seen edge-on), so every turn explains those faces about as well. It must not
-// be named at a wrong turn: undecided, it stays unnamed.
-TEST(RecogCurved, AMugWhoseTurnTheViewDoesNotDecideIsNotNamedWrong) {
+namespace {
+
+// A mug at eight turns, seen from one side (with `measured`, the view's depth too): any hypothesis
+// must be the mug at its turn, within 3° and 5 mm. Per turn, how many were named and how far (°)
+// the handle (model +x) points away from the camera.
+struct MugTurn {
+  std::size_t named = 0;
+  double away_deg = 0.0;
+};
+std::vector<MugTurn> mugAtEightTurns(bool measured) {
   const auto views = sim::viewsAround(4);
-  int named = 0;
+  const Eigen::Vector2d to_eye = (views[0].translation().head<2>() - Eigen::Vector2d(0.0, 0.08)).normalized();
+  std::vector<MugTurn> out;
   for (int k = 0; k < 8; ++k) {
     sim::SceneState state;
-    state.objects.push_back({"m", "mug", {0.0, 0.08, 2.0 * std::numbers::pi * k / 8.0 + 0.3}, 0});
+    const double yaw = 2.0 * std::numbers::pi * k / 8.0 + 0.3;
+    state.objects.push_back({"m", "mug", {0.0, 0.08, yaw}, 0});
     const auto v = sim::captureView(state, everyModel(), simSensor(), views[0], 71 + k);
-    for (const auto& r : recognizeInView(v)) {
+    const auto found = recognizeInView(v, measured);
+    for (const auto& r : found) {
       const auto e = errorOf(r, state.objects[0]);
       EXPECT_EQ(r.hypothesis.model, "mug") << "turn " << k;
       EXPECT_LE(e.rotation_rad, 3.0 * kDeg) << "turn " << k << ": named " << e.rotation_rad / kDeg << " deg off";
       EXPECT_LE(e.translation_m, 0.005) << "turn " << k;
-      ++named;
     }
+    const Eigen::Vector2d handle(std::cos(yaw), std::sin(yaw));
+    out.push_back({found.size(), std::acos(std::clamp(handle.dot(to_eye), -1.0, 1.0)) / kDeg});
   }
+  return out;
+}
+
+}  // namespace
+
+// One view reconstructs the mug's top and a few patches of its body, never its handle (its strips
+// are narrower than a face the reconstruction keeps, and from the front its sides are seen edge-on),
+// so every turn explains those faces about as well. Without the view's depth it must not be named at
+// a wrong turn: undecided, it stays unnamed.
+TEST(RecogCurved, AMugWhoseTurnTheViewDoesNotDecideIsNotNamedWrong) {
+  std::size_t named = 0;
+  for (const MugTurn& t : mugAtEightTurns(false)) named += t.named;
   fmt::print("mug: named in {} of 8 views\n", named);
 }
 
@@ -136,30 +157,15 @@ TEST(RecogCurved, AMugWhoseTurnTheViewDoesNotDecideIsNotNamedWrong) {
 // is there wins and the mug is named at it; where the body hides the handle (beyond 145°), every
 // turn that hides it is as good, and the mug stays unnamed. Never at a wrong turn.
 TEST(RecogCurved, TheMeasuredDepthDecidesAMugsTurnWhereItSawTheHandle) {
-  const auto views = sim::viewsAround(4);
-  const Eigen::Vector3d eye = views[0].translation();
-  for (int k = 0; k < 8; ++k) {
-    sim::SceneState state;
-    const double yaw = 2.0 * std::numbers::pi * k / 8.0 + 0.3;
-    state.objects.push_back({"m", "mug", {0.0, 0.08, yaw}, 0});
-    const auto v = sim::captureView(state, everyModel(), simSensor(), views[0], 71 + k);
-    const auto found = recognizeInView(v, true);
-    for (const auto& r : found) {
-      const auto e = errorOf(r, state.objects[0]);
-      EXPECT_EQ(r.hypothesis.model, "mug") << "turn " << k;
-      EXPECT_LE(e.rotation_rad, 3.0 * kDeg) << "turn " << k << ": named " << e.rotation_rad / kDeg << " deg off";
-      EXPECT_LE(e.translation_m, 0.005) << "turn " << k;
+  const std::vector<MugTurn> turns = mugAtEightTurns(true);
+  for (std::size_t k = 0; k < turns.size(); ++k) {
+    const MugTurn& t = turns[k];
+    fmt::print("mug turn {} (handle {:.0f} deg from the camera): named {}\n", k, t.away_deg, t.named);
+    if (t.away_deg < 115.0) {
+      EXPECT_EQ(t.named, 1u) << "turn " << k << ": the view measured the handle";
     }
-    // The handle (model +x) towards the camera, or away from it behind the body.
-    const Eigen::Vector2d handle(std::cos(yaw), std::sin(yaw));
-    const Eigen::Vector2d to_eye = (eye.head<2>() - Eigen::Vector2d(0.0, 0.08)).normalized();
-    const double away_deg = std::acos(std::clamp(handle.dot(to_eye), -1.0, 1.0)) / kDeg;
-    fmt::print("mug turn {} (handle {:.0f} deg from the camera): named {}\n", k, away_deg, found.size());
-    if (away_deg < 115.0) {
-      EXPECT_EQ(found.size(), 1u) << "turn " << k << ": the view measured the handle";
-    }
-    if (away_deg > 145.0) {
-      EXPECT_TRUE(found.empty()) << "turn " << k << ": the body hides the handle";
+    if (t.away_deg > 145.0) {
+      EXPECT_EQ(t.named, 0u) << "turn " << k << ": the body hides the handle";
     }
   }
 }

@@ -158,6 +158,11 @@ void refine(Candidate& c, const Scene& scene, const RecognizerParams& params, co
             int first = 0, int last = 8);
 // Whether the current view is at hand (φ(C) to look placed models up in).
 inline bool withView(const ViewEvidence* view) { return view != nullptr && view->current != nullptr; }
+// Whether the view's measured depth is at hand: one value per pixel of its camera's grid.
+inline bool withDepth(const ViewEvidence* view) {
+  return view != nullptr &&
+         view->measured_depth.size() == static_cast<std::size_t>(view->camera.width) * view->camera.height;
+}
 // The least coverage any candidate can be accepted with: min_coverage_seen where a view could
 // confirm it, else min_coverage.
 inline double lowestCoverage(const RecognizerParams& params, const ViewEvidence* view) {
@@ -170,9 +175,9 @@ bool verify(Candidate& c, const Scene& scene, const RecognizerParams& params, co
 // The share of the placed model's camera-facing samples that the view saw through (-1 where φ(C) does
 // not fit the camera); sets c.score.seen_samples to those it measured where the model puts them.
 double seeThrough(Candidate& c, const RecognizerParams& params, const ViewEvidence& view);
-// Where the view's measured depth is at hand (ViewEvidence::measured_depth): of the placed model's
-// camera-facing turn samples (Model::turn_points), those measured within tol of it (each weighing 1 - (d / tol)², d the
-// measured depth's distance behind it) less those seen through by more than tol; 0 without it.
+// Where the view's measured depth is at hand (withDepth): over the placed model's camera-facing turn
+// samples (Model::turn_points), those measured within tol of it, each weighing 1 - (d / tol)² (d the
+// measured depth's distance behind it), less those seen through by more than tol; 0 without it.
 double depthSupport(const Candidate& c, const RecognizerParams& params, const ViewEvidence& view, double tol);
 
 // The nearest point of a polygon's rings to q, and whether q lies on the polygon (even-odd over all

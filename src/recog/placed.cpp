@@ -434,7 +434,7 @@ double seeThrough(Candidate& c, const RecognizerParams& params, const ViewEviden
   if (cur.width != view.camera.width || cur.height != view.camera.height) return -1.0;
   // A curved body that is no surface of revolution is looked up in the measured depth where it is at
   // hand: the reconstruction leaves no face of a mug's handle, and φ(C) shows the table behind it.
-  const bool measured = c.model->spin_point && view.measured_depth.size() == cur.face_id.size();
+  const bool measured = c.model->spin_point && withDepth(&view);
   std::size_t support = 0, through = 0;
   const Model& m = *c.model;
   forFacingSamples(c, m.surface_points, m.surface_normals, params, view, cur.width, cur.height,
@@ -451,16 +451,13 @@ double seeThrough(Candidate& c, const RecognizerParams& params, const ViewEviden
   return support + through > 0 ? static_cast<double>(through) / static_cast<double>(support + through) : 0.0;
 }
 
-// Over the camera-facing turn samples (a mug's handle), each the measured depth puts within tol of
-// the placed model counts 1 - (d / tol)², one it puts more than tol behind it (seen through) counts -1; a sample the view
-// measured something in front of (hidden) or nothing at counts neither way.
+// depthSupport (internal.hpp): a sample the view measured something in front of (hidden) or nothing
+// at counts neither way.
 double depthSupport(const Candidate& c, const RecognizerParams& params, const ViewEvidence& view, double tol) {
-  const sensor::PinholeCamera& cam = view.camera;
-  const std::size_t n = static_cast<std::size_t>(cam.width) * static_cast<std::size_t>(cam.height);
-  if (view.measured_depth.size() != n) return 0.0;
+  if (!withDepth(&view)) return 0.0;
   double support = 0.0;
   const Model& m = *c.model;
-  forFacingSamples(c, m.turn_points, m.turn_normals, params, view, cam.width, cam.height,
+  forFacingSamples(c, m.turn_points, m.turn_normals, params, view, view.camera.width, view.camera.height,
                    [&](std::size_t px, double z) {
                      const double d = view.measured_depth[px] - z;
                      if (!std::isfinite(d) || d < -tol) return;

@@ -32,6 +32,7 @@ std::pair<double, double> turnSupport(const Candidate& t, const RecognizerParams
   const double step = std::numbers::pi / kSpinSteps / kTurnFine, degree = std::numbers::pi / 180.0;
   double coarse = 0.0, most = at(0.0);
   for (int k = -kTurnFine; k <= kTurnFine; ++k) {
+    if (k == 0) continue;
     if (const double s = at(k * step); s > most) {
       most = s;
       coarse = k * step;
@@ -77,7 +78,7 @@ TurnChoice chooseTurn(const std::vector<Candidate>& turns, const RecognizerParam
   std::vector<Eigen::Isometry3d> at(turns.size());
   for (std::size_t k = 0; k < turns.size(); ++k) {
     at[k] = turns[k].T;
-    if (view == nullptr || view->measured_depth.empty()) continue;
+    if (!withDepth(view)) continue;
     const auto [most, angle] = turnSupport(turns[k], params, *view);
     support[k] = most;
     at[k] = turned(turns[k].T, turns[k].T * *m.spin_point, turns[k].T.linear().col(2), angle);
