@@ -31,6 +31,7 @@ recog::RecognizerParams nonDefaultRecognizerParams() {
   p.min_pair_angle_rad = 0.5;
   p.min_coverage = 0.3;
   p.min_coverage_seen = 0.15;
+  p.compete_coverage = 0.35;
   p.max_rms_m = 0.004;
   p.min_faces = 3;
   p.min_face_area_m2 = 5e-4;
@@ -61,6 +62,7 @@ TEST(RecognizerParamsJson, EveryFieldRoundTrips) {
   FACET_EXPECT_ROUND_TRIP(min_pair_angle_rad);
   FACET_EXPECT_ROUND_TRIP(min_coverage);
   FACET_EXPECT_ROUND_TRIP(min_coverage_seen);
+  FACET_EXPECT_ROUND_TRIP(compete_coverage);
   FACET_EXPECT_ROUND_TRIP(max_rms_m);
   FACET_EXPECT_ROUND_TRIP(min_faces);
   FACET_EXPECT_ROUND_TRIP(min_face_area_m2);

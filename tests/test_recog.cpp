@@ -431,38 +431,56 @@ recog::PoseError flatBoxFromItsTop(const std::vector<Eigen::Vector2d>& top) {
 }
 
 // A tall box with only its top and the upper part of its front in the scene (a board in front hides
-// the rest): 23 % of its surface, below min_coverage (0.27). The view measured that surface where the
-// box would stand and saw through it nowhere, so it confirms the box, and 17 %
-// suffices (min_coverage_seen). Without the view, or from a view that does not see the box, the same scene names nothing.
+// the rest): 23 % of its surface, below min_coverage (0.27). The view `toward` measured that surface
+// where the box would stand and saw through it nowhere; `away` looks away from the table; `through`
+// is toward's view once the box is gone (the board and the table measured where it stood).
+struct HalfHiddenBox {
+  sim::SceneState state;
+  brep::BRep scene;
+  scene::Projection seen, none, gone;
+  Eigen::Isometry3d T_toward, T_away;
+  recog::ViewEvidence toward() const { return {&seen, simSensor().config().sensor.camera.left, T_toward}; }
+  recog::ViewEvidence away() const { return {&none, simSensor().config().sensor.camera.left, T_away}; }
+  recog::ViewEvidence through() const { return {&gone, simSensor().config().sensor.camera.left, T_toward}; }
+};
+
+const HalfHiddenBox& halfHiddenBox() {
+  static const HalfHiddenBox box = [] {
+    HalfHiddenBox b;
+    b.state.objects = {{"a", "box_tall", {0.0, 0.0, 0.0}, 0}};              // 60 x 60 x 160 mm, x and y within ±30 mm
+    auto wall = [](double y, double x0, double x1, double z0, double z1) {  // facing -y
+      brep::FaceInput f;
+      f.outer = {{x0, y, z0}, {x1, y, z0}, {x1, y, z1}, {x0, y, z1}};
+      return f;
+    };
+    brep::FaceInput top, table;
+    top.outer = {{-0.029, -0.029, 0.16}, {0.029, -0.029, 0.16}, {0.029, 0.029, 0.16}, {-0.029, 0.029, 0.16}};
+    table.working_surface = true;
+    table.outer = {{-0.4, -0.4, 0.0}, {0.4, -0.4, 0.0}, {0.4, 0.4, 0.0}, {-0.4, 0.4, 0.0}};
+    table.plane = brep::Plane{Eigen::Vector3d::UnitZ(), 0.0};
+    // Borders 1 mm inside the true ones, as the reconstruction leaves them; the board at y = -70 mm.
+    const brep::FaceInput board = wall(-0.07, -0.06, 0.06, 0.0, 0.09);
+    b.scene = brep::BRep::build({top, wall(-0.03, -0.029, 0.029, 0.06, 0.159), board, table});
+    static const auto projector = gpu::makeProjector({.backend = gpu::Backend::kCpu});
+    const auto& sensor = simSensor().config().sensor;
+    b.T_toward = sensor::lookAt({0.0, -0.6, 0.45}, {0.0, 0.0, 0.08});
+    b.T_away = b.T_toward * Eigen::AngleAxisd(std::numbers::pi, Eigen::Vector3d::UnitY());
+    b.seen = projector->project(b.scene, sensor.camera, b.T_toward, sensor.limits);
+    b.none = projector->project(b.scene, sensor.camera, b.T_away, sensor.limits);
+    b.gone = projector->project(brep::BRep::build({board, table}), sensor.camera, b.T_toward, sensor.limits);
+    return b;
+  }();
+  return box;
+}
+
+// The view confirms the half-hidden box, and 17 % suffices (min_coverage_seen). Without the view,
+// or from a view that does not see the box, the same scene names nothing.
 TEST(RecogSeen, AnObjectTheViewConfirmsNeedsLessCoverage) {
   const auto& db = polyhedral();
-  sim::SceneState state;
-  state.objects = {{"a", "box_tall", {0.0, 0.0, 0.0}, 0}};                // 60 x 60 x 160 mm, x and y within ±30 mm
-  auto wall = [](double y, double x0, double x1, double z0, double z1) {  // facing -y
-    brep::FaceInput f;
-    f.outer = {{x0, y, z0}, {x1, y, z0}, {x1, y, z1}, {x0, y, z1}};
-    return f;
-  };
-  brep::FaceInput top, table;
-  top.outer = {{-0.029, -0.029, 0.16}, {0.029, -0.029, 0.16}, {0.029, 0.029, 0.16}, {-0.029, 0.029, 0.16}};
-  table.working_surface = true;
-  table.outer = {{-0.4, -0.4, 0.0}, {0.4, -0.4, 0.0}, {0.4, 0.4, 0.0}, {-0.4, 0.4, 0.0}};
-  table.plane = brep::Plane{Eigen::Vector3d::UnitZ(), 0.0};
-  // Borders 1 mm inside the true ones, as the reconstruction leaves them; the board at y = -70 mm.
-  const brep::BRep scene =
-      brep::BRep::build({top, wall(-0.03, -0.029, 0.029, 0.06, 0.159), wall(-0.07, -0.06, 0.06, 0.0, 0.09), table});
-  static const auto projector = gpu::makeProjector({.backend = gpu::Backend::kCpu});
-  const auto& sensor = simSensor().config().sensor;
-  auto evidence = [&](const Eigen::Isometry3d& T_world_cam) {
-    return projector->project(scene, sensor.camera, T_world_cam, sensor.limits);
-  };
-  const Eigen::Isometry3d T_toward = sensor::lookAt({0.0, -0.6, 0.45}, {0.0, 0.0, 0.08});
-  const Eigen::Isometry3d T_away = T_toward * Eigen::AngleAxisd(std::numbers::pi, Eigen::Vector3d::UnitY());
-  const scene::Projection seen = evidence(T_toward), none = evidence(T_away);
-  const recog::ViewEvidence toward{&seen, sensor.camera.left, T_toward}, away{&none, sensor.camera.left, T_away};
-
-  const auto found = recognizer().recognize(scene, std::nullopt, &toward);
-  const Scored s = score(found, state, db, recognizer());
+  const HalfHiddenBox& b = halfHiddenBox();
+  const recog::ViewEvidence toward = b.toward(), away = b.away();
+  const auto found = recognizer().recognize(b.scene, std::nullopt, &toward);
+  const Scored s = score(found, b.state, db, recognizer());
   EXPECT_EQ(s.right, 1) << fmt::format("{}", fmt::join(s.lines, "\n"));
   ASSERT_EQ(found.size(), 1u);
   EXPECT_GT(found[0].score.coverage, recognizer().params().min_coverage_seen + 0.02);
@@ -470,12 +488,30 @@ TEST(RecogSeen, AnObjectTheViewConfirmsNeedsLessCoverage) {
   EXPECT_GE(found[0].score.seen_samples, recog::kSeenSamples);
   EXPECT_LE(found[0].score.see_through, recognizer().params().max_see_through);
 
-  EXPECT_TRUE(recognizer().recognize(scene).empty()) << "without the view, 23 % is too little";
-  EXPECT_TRUE(recognizer().recognize(scene, std::nullopt, &away).empty()) << "a view that does not see it";
+  EXPECT_TRUE(recognizer().recognize(b.scene).empty()) << "without the view, 23 % is too little";
+  EXPECT_TRUE(recognizer().recognize(b.scene, std::nullopt, &away).empty()) << "a view that does not see it";
   recog::RecognizerParams unseen;
   unseen.min_coverage_seen = unseen.min_coverage;
-  EXPECT_TRUE(recog::Recognizer(polyhedral(), unseen).recognize(scene, std::nullopt, &toward).empty())
+  EXPECT_TRUE(recog::Recognizer(polyhedral(), unseen).recognize(b.scene, std::nullopt, &toward).empty())
       << "the lower coverage is what accepts it";
+}
+
+// Evidence over views: a view accepted the half-hidden box at min_coverage_seen. A later view that
+// does not see it keeps it (the world keeps the hidden faces, and what explains them); a view that
+// sees through it drops it.
+TEST(RecogTrack, AnAcceptedHypothesisStaysUnseenAndGoesWhenSeenThrough) {
+  const HalfHiddenBox& b = halfHiddenBox();
+  const recog::ViewEvidence toward = b.toward(), away = b.away(), through = b.through();
+  std::uint32_t next = 1;
+  const auto first = recognizer().follow({}, next, b.scene, std::nullopt, &toward);
+  ASSERT_EQ(first.size(), 1u);
+  const auto unseen = recognizer().follow(first, next, b.scene, std::nullopt, &away);
+  ASSERT_EQ(unseen.size(), 1u) << "a view that does not see it keeps it";
+  EXPECT_EQ(unseen[0].hypothesis.id, first[0].hypothesis.id);
+  EXPECT_EQ(unseen[0].views, 1) << "but does not confirm it";
+  EXPECT_LT(unseen[0].score.coverage, recognizer().params().min_coverage) << "setup: the scene is too complete";
+  EXPECT_TRUE(recognizer().follow(first, next, b.scene, std::nullopt, &through).empty())
+      << "a view that sees through it drops it";
 }
 
 // Refinement pulls each model edge to lie boundary_inset_m outside the scene border near it, but not
@@ -518,4 +554,43 @@ TEST(RecogRefine, ATopGrownOverItsEdgeDoesNotDrawThePoseOff) {
       {{-a, -b}, {-0.03, -b}, {-0.02, -b - 0.018}, {0.03, -b - 0.022}, {0.04, -b}, {a, -b}, {a, b}, {-a, b}});
   EXPECT_LE(e.rotation_rad, 0.3 * kDeg) << e.rotation_rad / kDeg << " deg";
   EXPECT_LE(e.translation_m, 0.0015) << 1e3 * e.translation_m << " mm";
+}
+
+// Selection over views: a wrong model that fits part of an object (two steps, stairs_2, on the side
+// of a U-block, as the recogniser once took them from one view in `eval_4`) is kept below
+// compete_coverage, and so competes with the new candidates of each later view: from the front, the
+// U-block explains the same faces with more of its surface and takes them over. Where the kept
+// hypothesis claims its faces (compete_coverage 0), it stays.
+TEST(RecogTrack, AWrongModelOnPartOfAnObjectYieldsToTheRightOne) {
+  const auto& db = polyhedral();
+  sim::SceneState state;
+  state.objects = {{"a", "u_block", {-0.2758, 0.2258, 21.746 * kDeg}, 0}};
+  recog::Recognition wrong;
+  wrong.hypothesis.id = 7;
+  wrong.hypothesis.model = "stairs_2";
+  wrong.hypothesis.T_world_model =
+      Eigen::Translation3d(-0.26183, 0.23134, 0.0) * Eigen::AngleAxisd(0.37714, Eigen::Vector3d::UnitZ());
+  static const auto projector = gpu::makeProjector({.backend = gpu::Backend::kCpu});
+  const auto& sensor = simSensor().config().sensor;
+  const auto v = sim::captureView(state, db, simSensor(), sensor::lookAt({0.0, -0.3, 0.45}, {0.0, 0.15, 0.0}), 1);
+  const scene::Projection current =
+      projector->project(v.reconstruction.brep, sensor.camera, v.T_world_cam, sensor.limits);
+  const recog::ViewEvidence view{&current, sensor.camera.left, v.T_world_cam};
+
+  std::uint32_t next = 8;
+  const auto out = recognizer().follow({wrong}, next, v.reconstruction.brep, std::nullopt, &view);
+  const Scored s = score(out, state, db, recognizer());
+  ASSERT_EQ(out.size(), 1u) << fmt::format("{}", fmt::join(s.lines, "\n"));
+  EXPECT_EQ(out[0].hypothesis.model, "u_block");
+  EXPECT_EQ(s.right, 1) << fmt::format("{}", fmt::join(s.lines, "\n"));
+  EXPECT_EQ(out[0].hypothesis.id, 8u) << "a new hypothesis, not the wrong one renamed";
+
+  recog::RecognizerParams claims;
+  claims.compete_coverage = 0.0;
+  next = 8;
+  const auto kept =
+      recog::Recognizer(polyhedral(), claims).follow({wrong}, next, v.reconstruction.brep, std::nullopt, &view);
+  ASSERT_EQ(kept.size(), 1u) << "setup: the wrong model verifies on the U-block's faces";
+  EXPECT_EQ(kept[0].hypothesis.model, "stairs_2");
+  EXPECT_EQ(kept[0].hypothesis.id, 7u);
 }

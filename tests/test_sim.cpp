@@ -749,7 +749,12 @@ TEST(SimExploreBounds, PlannedAndRandomViewsStayWithinTodaysFigures) {
     std::size_t residual, ghost, missing;
     double min_precision, min_recall;
   };
-  // Measured (release, lavapipe): planned 10 / 6 / 86, precision 0.96 (370/385), recall 0.91 (349/385);
+  // Measured (release, lavapipe): planned 8 / 3 / 91, precision 0.97 (420/434), recall 0.93 (360/387);
+  // random 15 / 11 / 129, precision 0.93 (371/399), recall 0.90 (304/339), with a kept hypothesis
+  // needing no view's confirmation again and one below compete_coverage competing with each view's
+  // new candidates. Objects are named sooner, so the planner looks at them less: 5 missing faces
+  // more here, and 1.1 per run more over facet eval --explore --seeds 10 (docs/decisions.md,
+  // "Recognition, ninth step"). Before it: planned 10 / 6 / 86, precision 0.96 (370/385), recall 0.91 (349/385);
   // random 17 / 13 / 129, precision 0.94 (320/339), recall 0.86 (291/339), with refinement's pull of a
   // border far outside its model face falling with the square of its distance. Before it: planned
   // 9 / 5 / 78, recall 0.90 (344/381); random 16 / 12 / 129. On these ten planned runs the planner then
@@ -766,7 +771,7 @@ TEST(SimExploreBounds, PlannedAndRandomViewsStayWithinTodaysFigures) {
   // fixed for faces with holes cost 3 residual and 4 ghost faces here (with the old, lenient ones:
   // 8 / 3 / 78), and deleting only by hypotheses two views saw 1 and 1 (docs/decisions.md,
   // "Recognition, second round").
-  for (const Bound& b : {Bound{&planned, 11, 7, 89, 0.94, 0.88}, Bound{&random, 18, 14, 133, 0.91, 0.83}}) {
+  for (const Bound& b : {Bound{&planned, 9, 4, 94, 0.95, 0.91}, Bound{&random, 16, 12, 133, 0.91, 0.88}}) {
     SCOPED_TRACE(b.e->protocol);
     std::printf("%s: residual %zu, ghost %zu, missing %zu, false removals %zu; %s\n", b.e->protocol.c_str(),
                 b.e->total.residual, b.e->total.ghost_faces, b.e->total.missing_faces, b.e->total.false_removals,
@@ -778,7 +783,7 @@ TEST(SimExploreBounds, PlannedAndRandomViewsStayWithinTodaysFigures) {
     EXPECT_GE(b.e->recognition.precision(), b.min_precision);
     EXPECT_GE(b.e->recognition.recall(), b.min_recall);
   }
-  // What planning is for: it leaves fewer ghosts than as many random views (measured 6 and 13).
+  // What planning is for: it leaves fewer ghosts than as many random views (measured 3 and 11).
   EXPECT_LT(planned.total.ghost_faces, random.total.ghost_faces);
 }
 

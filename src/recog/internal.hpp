@@ -143,6 +143,10 @@ struct Candidate {
   // same faces is not named in its place.
   bool blocker = false;
   double weight = 0.0;  // what it adds to a set: explained scene area less contradicted evidence
+  // A kept hypothesis that competes with the view's new candidates (Recognizer::follow): its id and
+  // the views that saw it; 0 for a new candidate.
+  std::uint32_t kept_id = 0;
+  int kept_views = 0;
 };
 
 inline constexpr double kBlockerShare = 0.8;
@@ -169,9 +173,15 @@ inline double lowestCoverage(const RecognizerParams& params, const ViewEvidence*
   return withView(view) ? std::min(params.min_coverage, params.min_coverage_seen) : params.min_coverage;
 }
 
+// What a placed model needs in coverage beyond the thresholds where it does not rest upright on the
+// table (c.score.on_table, set by verify): the table is one of the planes that fix its pose.
+inline double offTableCoverage(const Candidate& c) { return c.score.on_table ? 0.0 : 0.1; }
 // The full check; fills c.score and c.explained and returns whether the candidate is accepted (sets
-// c.blocker where only its coverage falls short).
-bool verify(Candidate& c, const Scene& scene, const RecognizerParams& params, const ViewEvidence* view);
+// c.blocker where only its coverage falls short). `accepted_before`: a kept hypothesis, which an
+// earlier view accepted; that acceptance stands for this view's confirmation (min_coverage_seen
+// suffices) unless this view contradicts it.
+bool verify(Candidate& c, const Scene& scene, const RecognizerParams& params, const ViewEvidence* view,
+            bool accepted_before = false);
 // The share of the placed model's camera-facing samples that the view saw through (-1 where φ(C) does
 // not fit the camera); sets c.score.seen_samples to those it measured where the model puts them.
 double seeThrough(Candidate& c, const RecognizerParams& params, const ViewEvidence& view);

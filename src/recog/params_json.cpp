@@ -18,6 +18,7 @@ constexpr const char* kKeys[] = {"normal_angle_max_rad",
                                  "min_pair_angle_rad",
                                  "min_coverage",
                                  "min_coverage_seen",
+                                 "compete_coverage",
                                  "max_rms_m",
                                  "min_faces",
                                  "min_face_area_m2",
@@ -49,6 +50,7 @@ RecognizerParams paramsFromJson(const nlohmann::json& j, const std::string& cont
   p.min_pair_angle_rad = json::numberIn(j, "min_pair_angle_rad", p.min_pair_angle_rad, 0, kRightAngle, false, context);
   p.min_coverage = json::numberIn(j, "min_coverage", p.min_coverage, 0, 1, false, context);
   p.min_coverage_seen = json::numberIn(j, "min_coverage_seen", p.min_coverage_seen, 0, 1, false, context);
+  p.compete_coverage = json::numberIn(j, "compete_coverage", p.compete_coverage, 0, 1, false, context);
   p.max_rms_m = json::numberIn(j, "max_rms_m", p.max_rms_m, 0, kFar, true, context);
   if (auto it = j.find("min_faces"); it != j.end())
     p.min_faces = static_cast<int>(json::integer(*it, 1, 1000, context + ".min_faces"));
@@ -79,6 +81,7 @@ nlohmann::json paramsToJson(const RecognizerParams& p) {
           {"min_pair_angle_rad", p.min_pair_angle_rad},
           {"min_coverage", p.min_coverage},
           {"min_coverage_seen", p.min_coverage_seen},
+          {"compete_coverage", p.compete_coverage},
           {"max_rms_m", p.max_rms_m},
           {"min_faces", p.min_faces},
           {"min_face_area_m2", p.min_face_area_m2},

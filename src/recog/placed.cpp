@@ -466,7 +466,8 @@ double depthSupport(const Candidate& c, const RecognizerParams& params, const Vi
   return support;
 }
 
-bool verify(Candidate& c, const Scene& scene, const RecognizerParams& params, const ViewEvidence* view) {
+bool verify(Candidate& c, const Scene& scene, const RecognizerParams& params, const ViewEvidence* view,
+            bool accepted_before) {
   c.blocker = false;
   c.score.seen_samples = 0;
   if (!tableOk(c, scene, params)) return false;
@@ -477,9 +478,8 @@ bool verify(Candidate& c, const Scene& scene, const RecognizerParams& params, co
   const int needed = params.min_faces + (c.score.on_table ? 0 : 1);
   if (faces < needed || c.score.explained_model_faces < 1 || c.score.rms_m > params.max_rms_m) return false;
   // Where the view confirms the placed model, less of it must be in the scene (min_coverage_seen).
-  const double extra = c.score.on_table ? 0.0 : 0.1;
-  const double unseen_coverage = params.min_coverage + extra;
-  const double seen_coverage = lowestCoverage(params, view) + extra;
+  const double unseen_coverage = params.min_coverage + offTableCoverage(c);
+  const double seen_coverage = lowestCoverage(params, view) + offTableCoverage(c);
   if (c.score.coverage < kBlockerShare * seen_coverage) return false;
   c.score.violation = violation(c, scene, params);
   if (c.score.violation > params.max_violation) return false;
@@ -487,7 +487,8 @@ bool verify(Candidate& c, const Scene& scene, const RecognizerParams& params, co
     c.score.see_through = seeThrough(c, params, *view);
     if (c.score.see_through > params.max_see_through) return false;
   }
-  const bool confirmed = c.score.seen_samples >= kSeenSamples && c.score.explained_model_faces >= 2;
+  const bool confirmed = (accepted_before && withView(view)) ||
+                         (c.score.seen_samples >= kSeenSamples && c.score.explained_model_faces >= 2);
   c.blocker = c.score.coverage < (confirmed ? seen_coverage : unseen_coverage);
   return !c.blocker;
 }

@@ -182,8 +182,10 @@ class Search {
 
   // Candidates from every seed, refined, then verified best first, keeping runners-up: a candidate
   // is verified unless kRivals verified ones already explain most of its faces, or it repeats a
-  // verified pose. The verified ones then compete as a set (select).
-  std::vector<Candidate> run(const ViewEvidence* view, const std::vector<Candidate>& kept, std::vector<char>& claimed) {
+  // verified pose. The verified ones then compete as a set (select), with `contenders`: kept
+  // hypotheses, verified in this scene already, whose faces the seeds may use.
+  std::vector<Candidate> run(const ViewEvidence* view, const std::vector<Candidate>& kept, std::vector<char>& claimed,
+                             std::vector<Candidate> contenders = {}) {
     seedPairs();
     if (scene_.table) {
       seedTable();
@@ -195,7 +197,8 @@ class Search {
               [](const Candidate& x, const Candidate& y) { return x.quick_area_m2 > y.quick_area_m2; });
     dropRepeats();
     const double coverage = detail::lowestCoverage(params_, view);
-    std::vector<Candidate> verified;
+    std::vector<Candidate> verified = std::move(contenders);
+    for (auto& c : verified) c.weight = weight(c);
     for (auto& c : candidates_) {
       if (c.matches.empty() || c.quick_area_m2 < kOpenShare * coverage * c.model->visible_area_m2 ||
           rivals(c, verified) >= kRivals)
@@ -614,6 +617,7 @@ void checkParams(const RecognizerParams& p) {
                            p.min_pair_angle_rad,
                            p.min_coverage,
                            p.min_coverage_seen,
+                           p.compete_coverage,
                            p.min_face_area_m2,
                            p.max_outside,
                            p.boundary_inset_m,
@@ -742,10 +746,15 @@ std::vector<Recognition> Recognizer::follow(const std::vector<Recognition>& prev
   if (fault::trip(fault::Site::kRecognition)) throw Error("recognizer: injected fault", ErrorCode::kInvalidArgument);
   const Scene s = detail::sceneOf(scene, params_.use_table ? table : std::nullopt);
   std::vector<char> claimed(s.faces.size(), 0);
-  // The kept hypotheses first, refined from their last pose; they claim their faces.
-  std::vector<Candidate> kept;
+  // The kept hypotheses first, refined from their last pose. An earlier view accepted each, so this
+  // view need not confirm it again (verify's accepted_before); one this view contradicts is dropped.
+  // One whose coverage reaches compete_coverage claims its faces; one below it competes in the set
+  // with the view's new candidates, so that a model that explains its faces better, once the views
+  // have measured more of them, takes them over.
+  std::vector<Candidate> kept, contenders;
   std::vector<Recognition> out;
   const std::vector<char> none(s.faces.size(), 0);
+  const Search search(index_->models, s, params_, none);
   for (const Recognition& r : previous) {
     const auto it = std::find_if(index_->models.begin(), index_->models.end(),
                                  [&](const Model& m) { return m.model->name == r.hypothesis.model; });
@@ -755,21 +764,30 @@ std::vector<Recognition> Recognizer::follow(const std::vector<Recognition>& prev
     c.T = r.hypothesis.T_world_model;
     detail::refine(c, s, params_, &claimed);
     if (c.model->spin_point) c.T = detail::keepTurn(*c.model, r.hypothesis.T_world_model, c.T);
-    if (!detail::verify(c, s, params_, view)) continue;
-    if (!Search(index_->models, s, params_, none).consistent(c, kept, claimed)) continue;
-    for (brep::FaceId id : c.explained) {
-      for (std::size_t j = 0; j < s.faces.size(); ++j) claimed[j] = claimed[j] || s.faces[j].id == id;
-    }
+    if (!detail::verify(c, s, params_, view, true)) continue;
     // A view counts when it saw the object where the hypothesis puts it; the world model alone
     // (hidden faces kept) verifies it but does not confirm it.
     const bool seen = !detail::withView(view) || c.score.seen_samples >= kSeenSamples;
-    out.push_back(toRecognition(c, r.hypothesis.id, r.views + (seen ? 1 : 0)));
+    c.kept_id = r.hypothesis.id;
+    c.kept_views = r.views + (seen ? 1 : 0);
+    if (c.score.coverage < params_.compete_coverage + detail::offTableCoverage(c)) {
+      contenders.push_back(std::move(c));
+      continue;
+    }
+    if (!search.consistent(c, kept, claimed)) continue;
+    for (brep::FaceId id : c.explained) {
+      for (std::size_t j = 0; j < s.faces.size(); ++j) claimed[j] = claimed[j] || s.faces[j].id == id;
+    }
+    out.push_back(toRecognition(c, c.kept_id, c.kept_views));
     kept.push_back(std::move(c));
   }
-  // New objects among the faces no kept hypothesis explains.
+  std::erase_if(contenders, [&](const Candidate& c) { return !search.consistent(c, kept, claimed); });
+  // New objects among the faces no kept hypothesis claims, and the contenders among them.
   const std::vector<char> seeds_claimed = claimed;
-  const auto found = Search(index_->models, s, params_, seeds_claimed).run(view, kept, claimed);
-  for (const auto& c : found) out.push_back(toRecognition(c, next_id++, 1));
+  const auto found = Search(index_->models, s, params_, seeds_claimed).run(view, kept, claimed, std::move(contenders));
+  for (const auto& c : found) {
+    out.push_back(c.kept_id != 0 ? toRecognition(c, c.kept_id, c.kept_views) : toRecognition(c, next_id++, 1));
+  }
   return out;
 }
 

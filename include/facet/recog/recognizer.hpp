@@ -50,8 +50,10 @@
 ///
 /// Over time (`Recognizer::track`), hypotheses keep their IDs from view to view: a kept hypothesis
 /// is refined from its last pose and verified again (its confirmations count up); one that no longer
-/// verifies (its faces were removed) is dropped; the search for new objects looks only at scene
-/// faces no kept hypothesis explains.
+/// verifies (its faces were removed, or the view sees through it) is dropped. An earlier view
+/// accepted it, so a view that does not see it keeps it at `min_coverage_seen`. One well explained
+/// (`compete_coverage`) claims its faces, and the search for new objects looks only at the faces
+/// left; one below it competes in the set with the new candidates, which may use its faces.
 
 #include <facet/brep/brep.hpp>
 #include <facet/brep/database.hpp>
@@ -90,6 +92,13 @@ struct RecognizerParams {
   /// docs/decisions.md): 0.17 recognises occluded objects and those the consumer camera leaves
   /// little of; one face alone at this coverage is where wrong models came in.
   double min_coverage_seen = 0.17;
+  /// Recognizer::follow: a kept hypothesis whose coverage is below this (0.1 more where it does not
+  /// rest on the table) competes in the set with the view's new candidates, which may be seeded from
+  /// its faces; one at or above it claims its faces before the search. A wrong model that fits part
+  /// of an object (two steps on a U-block's side) is then replaced once the views have measured
+  /// enough of the object for the right model to explain its faces better. Chosen from `facet eval
+  /// --explore` (see docs/decisions.md): each hypothesis below it costs one search over its faces.
+  double compete_coverage = 0.4;
   double max_rms_m = 0.003;         ///< RMS of scene border points from the placed model planes
   int min_faces = 2;                ///< model faces with scene support (the table counts for the
                                     ///< bottom); one more for a model not resting on the table
