@@ -775,9 +775,7 @@ std::vector<Recognition> Recognizer::follow(const std::vector<Recognition>& prev
       continue;
     }
     if (!search.consistent(c, kept, claimed)) continue;
-    for (brep::FaceId id : c.explained) {
-      for (std::size_t j = 0; j < s.faces.size(); ++j) claimed[j] = claimed[j] || s.faces[j].id == id;
-    }
+    for (brep::FaceId id : c.explained) claimed[search.indexOf(id)] = 1;
     out.push_back(toRecognition(c, c.kept_id, c.kept_views));
     kept.push_back(std::move(c));
   }
