@@ -148,6 +148,33 @@ TEST_F(PlannerTest, LooksBehindThePanelAtTheFaceItHides) {
   EXPECT_GE(pixelsOf(planner, world, 2, *plan.best), most / 2) << plan.reason;
 }
 
+TEST_F(PlannerTest, APoseThatMeasuredAFaceEarnsNothingMoreForIt) {
+  // One box, measured once from the candidate that sees it best: its faces wait for a second view,
+  // and are not recognised. That candidate's view would measure them again as it did, so only the
+  // others earn for them (a view the arm reports 1 cm and 1° off is the same view).
+  const BRep world = scene({boxAt(0.1, 0.1, 0.1, 0.0, 0.05, 1)});
+  Planner planner(PlannerParams{}, candidates(), robot(), sensor, vulkan());
+  std::size_t a = 0;
+  for (std::size_t c = 1; c < candidates().size(); ++c) {
+    if (pixelsOf(planner, world, 1, c) > pixelsOf(planner, world, 1, a)) a = c;
+  }
+  const Eigen::Isometry3d reported = candidates()[a].T_world_cam * Eigen::Translation3d(0.01, 0.0, 0.0) *
+                                     Eigen::AngleAxisd(std::numbers::pi / 180.0, Eigen::Vector3d::UnitX());
+  planner.observe(world, reported);
+  const std::size_t other = a == 0 ? 1 : 0;  // the arm stands elsewhere, so a is not the current view
+  const Plan plan = planner.plan(PlanInputs{world, none, database, candidates()[other].q_rad});
+  EXPECT_GE(plan.waiting_faces, 2u) << plan.reason;
+  EXPECT_LT(plan.scores[a].waiting, 0.5) << "candidate " << candidates()[a].label;
+  EXPECT_LT(plan.scores[a].unrecognised, 0.25) << "candidate " << candidates()[a].label;
+  ASSERT_TRUE(plan.best);
+  EXPECT_NE(*plan.best, a) << plan.reason;
+  EXPECT_GE(plan.scores[*plan.best].waiting, 1.0) << plan.reason;
+  // Another candidate that measures the box earns for its faces.
+  std::size_t earning = 0;
+  for (std::size_t c = 0; c < candidates().size(); ++c) earning += c != a && plan.scores[c].waiting >= 1.0 ? 1 : 0;
+  EXPECT_GE(earning, 3u);
+}
+
 TEST_F(PlannerTest, FacesNearAChangeWaitAgain) {
   const BRep before = scene({boxAt(0.1, 0.1, 0.1, 0.0, 0.0, 1), boxAt(0.1, 0.1, 0.1, -0.4, 0.2, 2)});
   Planner planner(PlannerParams{}, candidates(), robot(), sensor, vulkan());

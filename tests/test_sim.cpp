@@ -749,7 +749,10 @@ TEST(SimExploreBounds, PlannedAndRandomViewsStayWithinTodaysFigures) {
     std::size_t residual, ghost, missing;
     double min_precision, min_recall;
   };
-  // Measured (release, lavapipe): planned 8 / 3 / 91, precision 0.97 (420/434), recall 0.93 (360/387);
+  // Measured (release, lavapipe): planned 7 / 0 / 92, precision 0.97 (424/436), recall 0.94 (350/374);
+  // random unchanged, with the planner's repeated pose earning nothing for a face it measured and an
+  // unrecognised face weighing like a waiting one (docs/decisions.md, "The planner, tenth step").
+  // Before it: planned 8 / 3 / 91, precision 0.97 (420/434), recall 0.93 (360/387);
   // random 15 / 11 / 129, precision 0.93 (371/399), recall 0.90 (304/339), with a kept hypothesis
   // needing no view's confirmation again and one below compete_coverage competing with each view's
   // new candidates. Objects are named sooner, so the planner looks at them less: 5 missing faces
@@ -771,7 +774,7 @@ TEST(SimExploreBounds, PlannedAndRandomViewsStayWithinTodaysFigures) {
   // fixed for faces with holes cost 3 residual and 4 ghost faces here (with the old, lenient ones:
   // 8 / 3 / 78), and deleting only by hypotheses two views saw 1 and 1 (docs/decisions.md,
   // "Recognition, second round").
-  for (const Bound& b : {Bound{&planned, 9, 4, 94, 0.95, 0.91}, Bound{&random, 16, 12, 133, 0.91, 0.88}}) {
+  for (const Bound& b : {Bound{&planned, 8, 1, 93, 0.96, 0.92}, Bound{&random, 16, 12, 133, 0.91, 0.88}}) {
     SCOPED_TRACE(b.e->protocol);
     std::printf("%s: residual %zu, ghost %zu, missing %zu, false removals %zu; %s\n", b.e->protocol.c_str(),
                 b.e->total.residual, b.e->total.ghost_faces, b.e->total.missing_faces, b.e->total.false_removals,
@@ -783,7 +786,7 @@ TEST(SimExploreBounds, PlannedAndRandomViewsStayWithinTodaysFigures) {
     EXPECT_GE(b.e->recognition.precision(), b.min_precision);
     EXPECT_GE(b.e->recognition.recall(), b.min_recall);
   }
-  // What planning is for: it leaves fewer ghosts than as many random views (measured 3 and 11).
+  // What planning is for: it leaves fewer ghosts than as many random views (measured 0 and 11).
   EXPECT_LT(planned.total.ghost_faces, random.total.ghost_faces);
 }
 

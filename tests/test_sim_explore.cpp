@@ -140,10 +140,11 @@ TEST_F(SimExplore, PlannedViewRemovesTheGhostArmAFixedSweepLeaves) {
 }
 
 // The cube behind the panel is not in the world after the first view (the premise); one of the next
-// two planned views measures it: by the bookkeeping, world faces of the cube appear.
+// three planned views measures it: by the bookkeeping, world faces of the cube appear. (The second
+// view may go to the hex prism, whose faces wait to be recognised and weigh as much.)
 TEST_F(SimExplore, PlannedViewMeasuresTheBoxBehindThePanel) {
   const Scenario s = cubeBehindPanel();
-  const ScenarioResult r = runner_->explore(s, params(3));
+  const ScenarioResult r = runner_->explore(s, params(4));
   ASSERT_GE(r.views.size(), 2u) << r.stopped;
   const auto cubeFaces = [](const ViewResult& v) {
     const auto it = v.tally.find("b");

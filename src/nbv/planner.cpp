@@ -181,11 +181,22 @@ void Planner::observe(const brep::BRep& world_before, const brep::BRep& world_af
 void Planner::observe(const brep::BRep& world_after, const Eigen::Isometry3d& T_world_cam) {
   const scene::Projection p = projector_.project(world_after, camera_, T_world_cam, limits_);
   ++views_;
+  std::vector<std::uint32_t> from;  // the candidates this view was taken from (one, or none)
+  for (std::size_t c = 0; c < poses_.size(); ++c) {
+    const Eigen::Isometry3d& T = poses_[c];
+    const double axis = std::acos(std::clamp(T.linear().col(2).dot(T_world_cam.linear().col(2)), -1.0, 1.0));
+    if ((T.translation() - T_world_cam.translation()).norm() < kSameViewEye_m && axis < kSameViewAxis_rad) {
+      from.push_back(static_cast<std::uint32_t>(c));
+    }
+  }
   for (std::size_t f = 0; f < world_after.faces().size(); ++f) {
     if (p.face_pixels[f] < static_cast<std::uint32_t>(limits_.min_face_pixels)) continue;
     Seen& s = seen_[world_after.faces()[f].id];
     ++s.times;
     s.last_view = views_;
+    for (std::uint32_t c : from) {
+      if (std::find(s.from.begin(), s.from.end(), c) == s.from.end()) s.from.push_back(c);
+    }
   }
   const brep::Face* ws = workingSurface(world_after);
   if (ws == nullptr) return;
@@ -345,6 +356,7 @@ Planner::FaceWeights Planner::faceWeights(const PlanInputs& in, Plan& plan) cons
   fw.waiting.assign(in.world.faces().size(), 0.0);
   fw.unrecognised.assign(in.world.faces().size(), 0.0);
   fw.stale.assign(in.world.faces().size(), 0.0);
+  fw.measured_from.assign(in.world.faces().size(), nullptr);
   for (std::size_t f = 0; f < in.world.faces().size(); ++f) {
     const brep::Face& face = in.world.faces()[f];
     if (face.working_surface) {
@@ -352,6 +364,7 @@ Planner::FaceWeights Planner::faceWeights(const PlanInputs& in, Plan& plan) cons
       continue;
     }
     const auto it = seen_.find(face.id);
+    if (it != seen_.end() && !it->second.from.empty()) fw.measured_from[f] = &it->second.from;
     if (it == seen_.end() || it->second.times < 2) {
       fw.waiting[f] = w.waiting;
       ++plan.waiting_faces;
@@ -399,9 +412,14 @@ void Planner::scoreView(std::size_t c, const FaceWeights& fw, const brep::BRep& 
   for (std::size_t f = 0; f < fw.waiting.size(); ++f) {
     if (pw.face_pixels[f] == 0) continue;
     const double d = decided(pw.face_pixels[f], decide);
+    s.stale += fw.stale[f] * d;
+    // From a pose that measured f already, the view would measure it again as it did: that decides
+    // nothing the first measurement did not (a face waits for a second view, not a second frame).
+    const auto* from = fw.measured_from[f];
+    if (from != nullptr && std::find(from->begin(), from->end(), static_cast<std::uint32_t>(c)) != from->end())
+      continue;
     s.waiting += fw.waiting[f] * d;
     s.unrecognised += fw.unrecognised[f] * d;
-    s.stale += fw.stale[f] * d;
   }
   if (pp != nullptr) {  // predicted faces count where the world does not hide them
     std::vector<std::uint32_t> in_front(predicted.faces().size(), 0);

@@ -17,6 +17,11 @@
 /// - n_c(f): measurable pixels of face f from c (before the minimum-size rule). A face measured with
 ///   n_decide pixels is decided; more pixels decide nothing more, fewer decide it in part. So the
 ///   score counts faces, not pixels, and a small missing wall weighs like a large panel.
+/// - A view repeats its measurement: for a waiting or unrecognised face f, d_c(f) = 0 when a view
+///   from c's pose (within kSameViewEye_m and kSameViewAxis_rad) measured f since f entered the
+///   world model or last waited again. That view gave the recogniser and the classifier what c
+///   would give; only another pose decides more. (Without this the planner went back and forth
+///   between two poses for an object that neither shows well enough to recognise.)
 /// - waiting(f): a world face measured (≥ L'.min_face_pixels in the planner's projection of the
 ///   world after a view) in fewer than two views since it entered the world model, or since the
 ///   scene last changed near it (a face added or deleted within kNearChange_m of it). A face seen
@@ -65,6 +70,10 @@ inline constexpr double kTableCell_m = 0.05;
 inline constexpr double kNearChange_m = 0.05;
 /// Joint configurations closer than this (‖Δq‖₂, radians) are the same view.
 inline constexpr double kSamePose_rad = 0.05;
+/// A view taken within this of a candidate's pose (eye distance, metres; optical axis, radians) was
+/// taken from that candidate: the reported pose of a view the planner chose differs by the arm's error.
+inline constexpr double kSameViewEye_m = 0.02;
+inline constexpr double kSameViewAxis_rad = 0.035;
 /// A face counts as decided from a view with this many times the minimum face size in pixels.
 inline constexpr int kDecidePixels = 4;
 
@@ -101,7 +110,8 @@ std::vector<Candidate> reachableCandidates(const robot::RobotSetup& robot, const
 /// worth one face).
 struct ScoreWeights {
   double waiting = 1.0;
-  double unrecognised = 0.5;
+  /// An unrecognised face weighs like a waiting one: the loop ends when every object is recognised.
+  double unrecognised = 1.0;
   double predicted = 1.0;
   double unseen_table = 0.005;  ///< per cell
   double stale = 0.5;
@@ -203,6 +213,8 @@ class Planner {
  private:
   struct FaceWeights {  // per world face (index), what deciding it is worth
     std::vector<double> waiting, unrecognised, stale;
+    // The candidates whose pose measured the face since it entered or last waited again (null: none).
+    std::vector<const std::vector<std::uint32_t>*> measured_from;
     brep::FaceId table = brep::kNoFace;
   };
   FaceWeights faceWeights(const PlanInputs& inputs, Plan& plan) const;
@@ -221,8 +233,9 @@ class Planner {
   sensor::SensorLimits limits_;
   gpu::Projector& projector_;
   struct Seen {
-    int times = 0;      // views that measured the face
-    int last_view = 0;  // the last of them (views_ then)
+    int times = 0;                    // views that measured the face
+    int last_view = 0;                // the last of them (views_ then)
+    std::vector<std::uint32_t> from;  // the candidates at the poses of those views
   };
   std::map<brep::FaceId, Seen> seen_;
   int views_ = 0;     // views observed
