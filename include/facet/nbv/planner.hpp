@@ -187,7 +187,8 @@ class Planner {
   const PlannerParams& params() const { return params_; }
 
   /// After a view's update: the faces of `world_after` measured from T_world_cam count one view
-  /// more, and the working surface's cells measured from there are seen.
+  /// more (and remember the candidate at that pose, if any), and the working surface's cells
+  /// measured from there are seen.
   void observe(const brep::BRep& world_after, const Eigen::Isometry3d& T_world_cam);
   /// The same, and first the faces near what the update changed (faces of `world_before` gone from
   /// `world_after`, faces new in it) start counting again from zero.
