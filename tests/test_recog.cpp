@@ -57,13 +57,21 @@ const recog::Recognizer& recognizer() {
   return r;
 }
 
-// What the tracker's stage has: the view's projection φ(C) and a projector to render placed models.
-std::vector<recog::Recognition> recognizeInView(const recog::Recognizer& rec, const sim::SceneView& v) {
+// φ(scene) from the simulated sensor at T_world_cam (the CPU reference), and the view evidence it
+// gives the recogniser (the projection must outlive the evidence).
+scene::Projection projectedFrom(const brep::BRep& scene, const Eigen::Isometry3d& T_world_cam) {
   static const auto projector = gpu::makeProjector({.backend = gpu::Backend::kCpu});
   const auto& sensor = simSensor().config().sensor;
-  const scene::Projection current =
-      projector->project(v.reconstruction.brep, sensor.camera, v.T_world_cam, sensor.limits);
-  const recog::ViewEvidence view{&current, sensor.camera.left, v.T_world_cam};
+  return projector->project(scene, sensor.camera, T_world_cam, sensor.limits);
+}
+recog::ViewEvidence evidenceOf(const scene::Projection& current, const Eigen::Isometry3d& T_world_cam) {
+  return {&current, simSensor().config().sensor.camera.left, T_world_cam};
+}
+
+// What the tracker's stage has: the view's projection φ(C) and a projector to render placed models.
+std::vector<recog::Recognition> recognizeInView(const recog::Recognizer& rec, const sim::SceneView& v) {
+  const scene::Projection current = projectedFrom(v.reconstruction.brep, v.T_world_cam);
+  const recog::ViewEvidence view = evidenceOf(current, v.T_world_cam);
   return rec.recognize(v.reconstruction.brep, std::nullopt, &view);
 }
 
@@ -351,11 +359,9 @@ TEST(RecogSeeThrough, AWallSeenTooObliquelyToBeReconstructedIsNotSeenThrough) {
   const brep::BRep scene = brep::BRep::build(inputs);
   const Eigen::Vector3d eye(0.1, -0.6, 0.45), wall(0.03, 0.0, 0.08);
   ASSERT_NEAR(std::acos((eye - wall).normalized().x()) / kDeg, 84.0, 1.0);
-  static const auto projector = gpu::makeProjector({.backend = gpu::Backend::kCpu});
-  const auto& sensor = simSensor().config().sensor;
   const Eigen::Isometry3d T_world_cam = sensor::lookAt(eye, Eigen::Vector3d(0.0, 0.0, 0.08));
-  const scene::Projection current = projector->project(scene, sensor.camera, T_world_cam, sensor.limits);
-  const recog::ViewEvidence view{&current, sensor.camera.left, T_world_cam};
+  const scene::Projection current = projectedFrom(scene, T_world_cam);
+  const recog::ViewEvidence view = evidenceOf(current, T_world_cam);
 
   const auto found = recognizer().recognize(scene, std::nullopt, &view);
   const Scored s = score(found, state, db, recognizer());
@@ -379,14 +385,12 @@ TEST(RecogTrack, AViewCountsOnlyWhenItMeasuredTheObject) {
   sim::SceneState state;
   state.objects = {{"a", "box_flat", {-0.12, 0.1, 0.4}, 0}};
   const auto v = sim::captureView(state, db, simSensor(), views[0], 1);
-  static const auto projector = gpu::makeProjector({.backend = gpu::Backend::kCpu});
-  const auto& sensor = simSensor().config().sensor;
-  const scene::Projection seen = projector->project(v.reconstruction.brep, sensor.camera, v.T_world_cam, sensor.limits);
-  const recog::ViewEvidence toward{&seen, sensor.camera.left, v.T_world_cam};
+  const scene::Projection seen = projectedFrom(v.reconstruction.brep, v.T_world_cam);
+  const recog::ViewEvidence toward = evidenceOf(seen, v.T_world_cam);
   // Turned half round about its own vertical axis: the camera looks away from the table.
   const Eigen::Isometry3d T_away = v.T_world_cam * Eigen::AngleAxisd(3.14159265358979, Eigen::Vector3d::UnitY());
-  const scene::Projection none = projector->project(v.reconstruction.brep, sensor.camera, T_away, sensor.limits);
-  const recog::ViewEvidence away{&none, sensor.camera.left, T_away};
+  const scene::Projection none = projectedFrom(v.reconstruction.brep, T_away);
+  const recog::ViewEvidence away = evidenceOf(none, T_away);
 
   std::uint32_t next = 1;
   const auto first = recognizer().follow({}, next, v.reconstruction.brep, std::nullopt, &toward);
@@ -439,9 +443,9 @@ struct HalfHiddenBox {
   brep::BRep scene;
   scene::Projection seen, none, gone;
   Eigen::Isometry3d T_toward, T_away;
-  recog::ViewEvidence toward() const { return {&seen, simSensor().config().sensor.camera.left, T_toward}; }
-  recog::ViewEvidence away() const { return {&none, simSensor().config().sensor.camera.left, T_away}; }
-  recog::ViewEvidence through() const { return {&gone, simSensor().config().sensor.camera.left, T_toward}; }
+  recog::ViewEvidence toward() const { return evidenceOf(seen, T_toward); }
+  recog::ViewEvidence away() const { return evidenceOf(none, T_away); }
+  recog::ViewEvidence through() const { return evidenceOf(gone, T_toward); }
 };
 
 const HalfHiddenBox& halfHiddenBox() {
@@ -461,13 +465,11 @@ const HalfHiddenBox& halfHiddenBox() {
     // Borders 1 mm inside the true ones, as the reconstruction leaves them; the board at y = -70 mm.
     const brep::FaceInput board = wall(-0.07, -0.06, 0.06, 0.0, 0.09);
     b.scene = brep::BRep::build({top, wall(-0.03, -0.029, 0.029, 0.06, 0.159), board, table});
-    static const auto projector = gpu::makeProjector({.backend = gpu::Backend::kCpu});
-    const auto& sensor = simSensor().config().sensor;
     b.T_toward = sensor::lookAt({0.0, -0.6, 0.45}, {0.0, 0.0, 0.08});
     b.T_away = b.T_toward * Eigen::AngleAxisd(std::numbers::pi, Eigen::Vector3d::UnitY());
-    b.seen = projector->project(b.scene, sensor.camera, b.T_toward, sensor.limits);
-    b.none = projector->project(b.scene, sensor.camera, b.T_away, sensor.limits);
-    b.gone = projector->project(brep::BRep::build({board, table}), sensor.camera, b.T_toward, sensor.limits);
+    b.seen = projectedFrom(b.scene, b.T_toward);
+    b.none = projectedFrom(b.scene, b.T_away);
+    b.gone = projectedFrom(brep::BRep::build({board, table}), b.T_toward);
     return b;
   }();
   return box;
@@ -570,12 +572,9 @@ TEST(RecogTrack, AWrongModelOnPartOfAnObjectYieldsToTheRightOne) {
   wrong.hypothesis.model = "stairs_2";
   wrong.hypothesis.T_world_model =
       Eigen::Translation3d(-0.26183, 0.23134, 0.0) * Eigen::AngleAxisd(0.37714, Eigen::Vector3d::UnitZ());
-  static const auto projector = gpu::makeProjector({.backend = gpu::Backend::kCpu});
-  const auto& sensor = simSensor().config().sensor;
   const auto v = sim::captureView(state, db, simSensor(), sensor::lookAt({0.0, -0.3, 0.45}, {0.0, 0.15, 0.0}), 1);
-  const scene::Projection current =
-      projector->project(v.reconstruction.brep, sensor.camera, v.T_world_cam, sensor.limits);
-  const recog::ViewEvidence view{&current, sensor.camera.left, v.T_world_cam};
+  const scene::Projection current = projectedFrom(v.reconstruction.brep, v.T_world_cam);
+  const recog::ViewEvidence view = evidenceOf(current, v.T_world_cam);
 
   std::uint32_t next = 8;
   const auto out = recognizer().follow({wrong}, next, v.reconstruction.brep, std::nullopt, &view);
