@@ -5,7 +5,9 @@
 // view each; `clutter5` / `clutter8` = 5 / 8 random models (sim::randomObjects), a few seeds, views
 // around the table. Each row runs exactly one iteration per view of its scene (a repetition sees every
 // view once), so the time column is the mean time per view and the rows of one scene are comparable.
-// - recog/facet/<scene>: recog::Recognizer::recognize(view B-Rep in the world frame, table plane z = 0).
+// - recog/facet/<scene>: recog::Recognizer::recognize(view B-Rep in the world frame, table plane z = 0,
+//   the view's measured depth and camera pose as ViewEvidence without φ(C): the depth says where the
+//   view lost a face to an occluding object, as the tracker's call has it).
 //   The reconstruction is the input and is not timed; the Recognizer (its index) is built once,
 //   outside the loop: its construction time is the row recog/facet_index/db25 and the counter index_ms.
 // - recog/pcl_ppf/<scene>: per model, a cloud sampled from the model B-Rep's faces (3 mm grid, face
@@ -111,6 +113,7 @@ struct Placement {
 struct View {
   sim::SceneView sv;
   std::vector<Placement> truth;
+  std::vector<float> depth;  // the capture's camera z per pixel, NaN where nothing was measured
 };
 
 struct Scene {
@@ -273,7 +276,8 @@ void benchFacet(benchmark::State& state, const Scene* scene) {
   std::size_t k = 0;
   for (auto _ : state) {
     const View& v = scene->views[k++ % scene->views.size()];
-    const auto recognitions = g->recognizer->recognize(v.sv.reconstruction.brep, table);
+    const recog::ViewEvidence evidence{nullptr, *v.sv.capture.cloud.intrinsics, v.sv.T_world_cam, v.depth};
+    const auto recognitions = g->recognizer->recognize(v.sv.reconstruction.brep, table, &evidence);
     std::vector<Hyp> hs;
     for (const auto& r : recognitions) hs.push_back({r.hypothesis.model, r.hypothesis.T_world_model});
     results.push_back(std::move(hs));
@@ -524,8 +528,10 @@ void benchPpf(benchmark::State& state, const Scene* scene) {
 
 View makeView(const sim::SceneState& state, sim::SimulatedN10& sensor, const Eigen::Isometry3d& T_world_cam,
               std::uint64_t seed) {
-  View v{sim::captureView(state, g->db, sensor, T_world_cam, seed), {}};
+  View v{sim::captureView(state, g->db, sensor, T_world_cam, seed), {}, {}};
   v.truth = truthOf(state, v.sv);
+  v.depth.reserve(v.sv.capture.cloud.points.size());
+  for (const auto& p : v.sv.capture.cloud.points) v.depth.push_back(p.allFinite() ? p.z() : std::nanf(""));
   return v;
 }
 

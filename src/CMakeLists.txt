@@ -66,6 +66,7 @@ set(FACET_RECOG_SOURCES
   recog/index.cpp
   recog/placed.cpp
   recog/recognizer.cpp
+  recog/scene.cpp
   recog/symmetry.cpp
   recog/turn.cpp
   recog/io.cpp

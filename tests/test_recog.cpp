@@ -5,6 +5,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <numbers>
@@ -14,6 +15,7 @@
 #include "facet/brep/shapes.hpp"
 #include "facet/core/error.hpp"
 #include "facet/recog/recognizer.hpp"
+#include "facet/scene/projection.hpp"
 #include "facet/sensor/camera.hpp"
 #include "facet/sim/objects.hpp"
 #include "facet/sim/recognizer.hpp"
@@ -542,6 +544,96 @@ TEST(RecogRefine, OcclusionBordersAndRoundedCornersDoNotTurnThePose) {
   const recog::PoseError corners = flatBoxFromItsTop(
       {{-a, -b + c}, {-a + c, -b}, {a + o, -b}, {a, -b + c}, {a, b - c}, {a - c, b}, {-a - o, b}, {-a, b - c}});
   EXPECT_LE(corners.rotation_rad, 0.1 * kDeg) << corners.rotation_rad / kDeg << " deg";
+}
+
+// The flat box from +y, 45° above the table, with a board 3 cm in front of its +y edge (10 cm wide,
+// 7.6 cm tall) that hides the last 5 mm of its top and most of its +y wall: the reconstructed top's
+// border runs 5 mm inside the edge along 10 cm of it. The view's measured depth (φ of the true
+// scene) shows the board in front of the top's plane just beyond that border, and the table far
+// behind the others; `with_depth` gives the recogniser that depth. Returns the pose error.
+recog::PoseError flatBoxBehindABoard(bool with_depth) {
+  const double hx = kFlatHx, hy = kFlatHy, h = kFlatH, in = kInset, a = hx - in, b = hy - in;
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  T.translation() = Eigen::Vector3d(0.02, 0.10, 0.0);
+  const auto at = [&](double x, double y, double z) { return Eigen::Vector3d(T * Eigen::Vector3d(x, y, z)); };
+  const Eigen::Isometry3d T_board = T * Eigen::Translation3d(0.03, hy + 0.03, 0.0);
+  brep::FaceInput table;
+  table.working_surface = true;
+  table.outer = {{-0.4, -0.4, 0.0}, {0.4, -0.4, 0.0}, {0.4, 0.4, 0.0}, {-0.4, 0.4, 0.0}};
+  table.plane = brep::Plane{Eigen::Vector3d::UnitZ(), 0.0};
+  // The reconstruction: the top cut back where the board hides it, the +y wall left of the board,
+  // the board's front, the table.
+  const double hidden_x = -0.024, hidden_y = b - 0.005;
+  std::vector<brep::FaceInput> inputs(3);
+  for (const auto& q :
+       std::vector<Eigen::Vector2d>{{-a, -b}, {a, -b}, {a, hidden_y}, {hidden_x, hidden_y}, {hidden_x, b}, {-a, b}})
+    inputs[0].outer.push_back(at(q.x(), q.y(), h));
+  inputs[1].outer = {at(hidden_x, hy, in), at(-a, hy, in), at(-a, hy, h - in), at(hidden_x, hy, h - in)};
+  const auto board_at = [&](double x, double z) { return Eigen::Vector3d(T_board * Eigen::Vector3d(x, 0.002, z)); };
+  inputs[2].outer = {board_at(0.05 - in, in), board_at(-0.05 + in, in), board_at(-0.05 + in, 0.076 - in),
+                     board_at(0.05 - in, 0.076 - in)};
+  inputs.push_back(table);
+  const brep::BRep scene = brep::BRep::build(inputs);
+  // The truth the camera measured.
+  std::vector<brep::FaceInput> truth = brep::shapes::box({2 * hx, 2 * hy, h}, T, false);
+  for (auto& f : brep::shapes::box({0.10, 0.004, 0.076}, T_board, false)) truth.push_back(std::move(f));
+  truth.push_back(table);
+  const Eigen::Isometry3d T_world_cam = sensor::lookAt(at(0.0, hy + 0.40, h + 0.40), at(0.0, 0.0, 0.5 * h));
+  const scene::Projection phi = projectedFrom(brep::BRep::build(truth), T_world_cam);
+  std::vector<float> depth(phi.depth_m.size(), std::nanf(""));
+  for (std::size_t k = 0; k < depth.size(); ++k) {
+    if (phi.face_id[k] != brep::kNoFace) depth[k] = phi.depth_m[k];
+  }
+  const recog::ViewEvidence view{nullptr, simSensor().config().sensor.camera.left, T_world_cam, depth};
+  const auto found = recognizer().recognize(scene, std::nullopt, with_depth ? &view : nullptr);
+  if (found.size() != 1 || found[0].hypothesis.model != "box_flat") {
+    ADD_FAILURE() << "box_flat not recognised alone (" << found.size() << " hypotheses)";
+    return {1.0, 1.0};
+  }
+  return recog::poseError(found[0].hypothesis.T_world_model, T, recognizer().symmetries("box_flat"),
+                          recognizer().referencePoint("box_flat"));
+}
+
+// Where the view's depth is at hand, a border point where the view lost the face (something in front
+// of its plane just beyond it) pulls no model edge. Without the depth, the cut border's points pull
+// less the deeper inside they lie (the test above), and 5 mm inside that still turns the pose by
+// 1.06° and shifts it by 1.25 mm (the message gives both).
+TEST(RecogRefine, ABorderTheViewLostToAnOccluderPullsNoModelEdge) {
+  const recog::PoseError with = flatBoxBehindABoard(true), without = flatBoxBehindABoard(false);
+  const std::string measured =
+      fmt::format("with the depth {:.3f} deg {:.2f} mm, without {:.3f} deg {:.2f} mm", with.rotation_rad / kDeg,
+                  1e3 * with.translation_m, without.rotation_rad / kDeg, 1e3 * without.translation_m);
+  EXPECT_LE(with.rotation_rad, 0.05 * kDeg) << measured;
+  EXPECT_LE(with.translation_m, 0.0003) << measured;
+}
+
+// bench_recog's clutter8 (seed 1, first view): the 12-sided ring among seven objects, its walls
+// hidden and a neighbour in front of a fifth of its rim. Only its top is in the view's B-Rep, so only
+// that face's borders fix its turn, and the refinement's steps shrink to about 0.8 of the last each
+// time. Measured: 0.61°; 1.45° where the chosen hypotheses are not refined on until they settle
+// (Search::polish), 0.97° where the borders the view lost pull as the rest (SceneFace::cut), 1.44°
+// before both.
+TEST(RecogRefine, ARingThatOnlyItsTopFixesInClutterIsWithinADegree) {
+  const auto& db = polyhedral();
+  sim::SceneState state;
+  state.objects = sim::randomObjects(db, 8, 1);
+  const auto v = sim::captureView(state, db, simSensor(), sim::viewsAround(2, -0.5 * std::numbers::pi + 0.4)[0], 10);
+  std::vector<float> depth;
+  for (const auto& p : v.capture.cloud.points) depth.push_back(p.allFinite() ? p.z() : std::nanf(""));
+  const recog::ViewEvidence view{nullptr, *v.capture.cloud.intrinsics, v.T_world_cam, depth};
+  const auto found = recognizer().recognize(v.reconstruction.brep, brep::Plane{Eigen::Vector3d::UnitZ(), 0.0}, &view);
+  const auto ring = std::find_if(state.objects.begin(), state.objects.end(),
+                                 [](const sim::SceneObject& o) { return o.model == "ring_12"; });
+  ASSERT_NE(ring, state.objects.end());
+  const auto hyp = std::find_if(found.begin(), found.end(),
+                                [](const recog::Recognition& r) { return r.hypothesis.model == "ring_12"; });
+  ASSERT_NE(hyp, found.end()) << "the ring is not recognised";
+  const recog::PoseError e =
+      recog::poseError(hyp->hypothesis.T_world_model, sim::place(*ring, db).T_world_object,
+                       recognizer().symmetries("ring_12"), recognizer().referencePoint("ring_12"));
+  EXPECT_LE(e.rotation_rad, 1.0 * kDeg) << e.rotation_rad / kDeg << " deg";
+  EXPECT_LE(e.translation_m, 0.002) << 1e3 * e.translation_m << " mm";
 }
 
 // A world face can grow over its object's edge: merged views, or a neighbour's top at the same

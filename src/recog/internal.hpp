@@ -100,8 +100,13 @@ struct SceneFace {
   Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
   std::vector<Eigen::Vector3d> outer;               // outer loop, world frame
   std::vector<std::vector<Eigen::Vector3d>> holes;  // world frame
-  std::vector<Eigen::Vector3d> points;              // boundary points for the fits (≤ 48)
-  std::vector<Eigen::Vector3d> samples;             // interior grid, for free-space checks
+  std::vector<Eigen::Vector3d> points;              // boundary points for the fits (≤ ~96)
+  // Per point of `points`, where the view's measured depth is at hand (sceneOf): whether the view
+  // lost the face there rather than reaching its edge. It measured the face just inside the point
+  // and, just beyond it, a surface clearly in front of the face's plane (an occluding object) or
+  // nothing of its grid (the image's edge). Empty without the depth.
+  std::vector<char> cut;
+  std::vector<Eigen::Vector3d> samples;  // interior grid, for free-space checks
   bool table = false;
 };
 
@@ -121,7 +126,8 @@ struct Scene {
   std::optional<brep::Plane> table;
 };
 
-Scene sceneOf(const brep::BRep& brep, const std::optional<brep::Plane>& table);
+// Where the view's measured depth is at hand (withDepth), each face's `cut` border points are marked.
+Scene sceneOf(const brep::BRep& brep, const std::optional<brep::Plane>& table, const ViewEvidence* view);
 
 // Scene face s assigned to model face m (indices).
 struct Match {
@@ -156,10 +162,15 @@ inline constexpr double kBlockerShare = 0.8;
 void associate(Candidate& c, const Scene& scene, const RecognizerParams& params, bool loose,
                const std::vector<char>* claimed = nullptr);
 // Gauss-Newton over the matches: scene points onto model planes, points outside their model face
-// back inside it, and the bottom onto the table when upright. Re-associates between iterations.
-// Iterations [first, last) of 8: the first three associate loosely (a rough seed).
+// back inside it (none where the view lost the face, SceneFace::cut), and the bottom onto the table
+// when upright. Re-associates between iterations.
+// Iterations [first, last) (the search's are [0, 8), its polish [8, 8 + kPolishIterations)): the
+// first three associate loosely (a rough seed). Stops early once a step turns the model by less
+// than kSettledRotation_rad and moves it by less than kSettledTranslation_m.
 void refine(Candidate& c, const Scene& scene, const RecognizerParams& params, const std::vector<char>* claimed,
             int first = 0, int last = 8);
+inline constexpr double kSettledRotation_rad = 1e-4, kSettledTranslation_m = 1e-5;  // 0.006°, 0.01 mm
+inline constexpr int kPolishIterations = 16;
 // Whether the current view is at hand (φ(C) to look placed models up in).
 inline bool withView(const ViewEvidence* view) { return view != nullptr && view->current != nullptr; }
 // Whether the view's measured depth is at hand: one value per pixel of its camera's grid.

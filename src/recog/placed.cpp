@@ -199,6 +199,8 @@ void refine(Candidate& c, const Scene& scene, const RecognizerParams& params, co
       for (std::size_t k = 0; k < s.points.size(); k += stride) {
         const Eigen::Vector3d& p = s.points[k];
         accumulate(A, b, n.cross(p), -n, n.dot(p) - d, w);
+        // Where the view lost the face (an occluding object, the image's edge), its border is no edge.
+        if (!s.cut.empty() && s.cut[k] != 0) continue;
         // Near its model face's border, a point pulls the border to `boundary_inset_m` outside it
         // (reconstructed borders lie that far inside the true ones); a point outside pulls harder.
         // The pull of a point inside falls with its depth there (deeper in, it is more likely an
@@ -249,7 +251,7 @@ void refine(Candidate& c, const Scene& scene, const RecognizerParams& params, co
     T.linear() = R * c.T.linear();
     T.translation() = R * c.T.translation() + dt;
     c.T = T;
-    if (w.norm() < 1e-6 && dt.norm() < 1e-6) break;
+    if (w.norm() < kSettledRotation_rad && dt.norm() < kSettledTranslation_m) break;
   }
   if (scene.table) c.T = mostUpright(m, c.T, *scene.table);
   associate(c, scene, params, false, claimed);

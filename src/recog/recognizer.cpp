@@ -32,99 +32,6 @@ double gap(const SceneFace& a, const SceneFace& b) {
   return std::sqrt(best);
 }
 
-// Rasterises the working-surface faces (even-odd over each face's rings) into 5 mm cells in the
-// plane frame of the first.
-detail::TableRaster rasterise(const brep::BRep& brep, const std::vector<brep::Index>& faces) {
-  detail::TableRaster r;
-  std::vector<brep::Polygon2> polygons;
-  r.frame = brep::facePolygon(brep, faces.front()).frame;
-  Eigen::Vector2d lo = Eigen::Vector2d::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
-  for (brep::Index f : faces) {
-    brep::Polygon2 p = brep::projectedPolygon(brep, brep.faces()[static_cast<std::size_t>(f)], r.frame);
-    for (const auto& q : p.outer) {
-      lo = lo.cwiseMin(q);
-      hi = hi.cwiseMax(q);
-    }
-    polygons.push_back(std::move(p));
-  }
-  r.min = lo;
-  r.width = std::min(2000, static_cast<int>(std::ceil((hi.x() - lo.x()) / r.cell_m)) + 1);
-  r.height = std::min(2000, static_cast<int>(std::ceil((hi.y() - lo.y()) / r.cell_m)) + 1);
-  r.measured.assign(static_cast<std::size_t>(r.width) * static_cast<std::size_t>(r.height), 0);
-  std::vector<double> xs;
-  for (const auto& polygon : polygons) {
-    std::vector<const brep::Ring2*> rings{&polygon.outer};
-    for (const auto& h : polygon.holes) rings.push_back(&h);
-    for (int j = 0; j < r.height; ++j) {
-      const double y = lo.y() + (j + 0.5) * r.cell_m;
-      xs.clear();
-      for (const auto* ring : rings) {
-        for (std::size_t k = 0; k < ring->size(); ++k) {
-          const Eigen::Vector2d a = (*ring)[k], b = (*ring)[(k + 1) % ring->size()];
-          if ((a.y() <= y) == (b.y() <= y)) continue;
-          xs.push_back(a.x() + (y - a.y()) / (b.y() - a.y()) * (b.x() - a.x()));
-        }
-      }
-      std::sort(xs.begin(), xs.end());
-      for (std::size_t k = 0; k + 1 < xs.size(); k += 2) {
-        const int i0 = std::max(0, static_cast<int>(std::ceil((xs[k] - lo.x()) / r.cell_m - 0.5)));
-        const int i1 = std::min(r.width - 1, static_cast<int>(std::floor((xs[k + 1] - lo.x()) / r.cell_m - 0.5)));
-        for (int i = i0; i <= i1; ++i)
-          r.measured[static_cast<std::size_t>(j) * static_cast<std::size_t>(r.width) + static_cast<std::size_t>(i)] = 1;
-      }
-    }
-  }
-  return r;
-}
-
-SceneFace sceneFace(const brep::BRep& brep, std::size_t index) {
-  const brep::Face& f = brep.faces()[index];
-  SceneFace s;
-  s.id = f.id;
-  s.plane = f.plane;
-  s.area_m2 = f.area_m2;
-  s.centroid = f.centroid;
-  s.outer = brep.loopPoints(f.outer);
-  for (brep::Index h : f.holes) s.holes.push_back(brep.loopPoints(h));
-  for (const auto& p : s.outer) s.radius_m = std::max(s.radius_m, (p - s.centroid).norm());
-  // Border points evenly along the loops (every 5 mm or more, at most ~96): each edge of the face
-  // then pulls on its model edge, whatever the vertex count of the reconstructed loop.
-  double perimeter = 0.0;
-  auto loops = s.holes;
-  loops.insert(loops.begin(), s.outer);
-  for (const auto& loop : loops) {
-    for (std::size_t k = 0; k < loop.size(); ++k) perimeter += (loop[(k + 1) % loop.size()] - loop[k]).norm();
-  }
-  const double spacing = std::max(0.005, perimeter / 96.0);
-  for (const auto& loop : loops) {
-    double carry = 0.0;
-    for (std::size_t k = 0; k < loop.size(); ++k) {
-      const Eigen::Vector3d a = loop[k], b = loop[(k + 1) % loop.size()];
-      const double len = (b - a).norm();
-      for (double t = carry; t < len; t += spacing) s.points.push_back(a + (t / len) * (b - a));
-      carry = std::fmod(carry + std::ceil(std::max(0.0, len - carry) / spacing) * spacing - len, spacing);
-      if (carry < 0) carry = 0;
-    }
-  }
-  for (const auto& p : s.points) {
-    for (const auto& q : s.points) s.diameter_m = std::max(s.diameter_m, (p - q).norm());
-  }
-  // Interior samples on a grid of at most ~300 points, at least 1 cm apart.
-  const brep::FacePolygon fp = brep::facePolygon(brep, static_cast<brep::Index>(index));
-  Eigen::Vector2d lo = fp.polygon.outer.front(), hi = lo;
-  for (const auto& q : fp.polygon.outer) {
-    lo = lo.cwiseMin(q);
-    hi = hi.cwiseMax(q);
-  }
-  const double step_m = std::max(0.01, std::sqrt(f.area_m2 / 300.0));
-  for (double x = lo.x() + 0.5 * step_m; x < hi.x(); x += step_m) {
-    for (double y = lo.y() + 0.5 * step_m; y < hi.y(); y += step_m) {
-      if (brep::contains(fp.polygon, {x, y})) s.samples.push_back(fp.frame.toWorld({x, y}));
-    }
-  }
-  return s;
-}
-
 // An extent-based translation along `l` for the rotated model faces against the scene faces.
 std::vector<double> alongLine(const Eigen::Matrix3d& R, const std::vector<const ModelFace*>& model_faces,
                               const std::vector<const SceneFace*>& scene_faces, const Eigen::Vector3d& l) {
@@ -221,10 +128,25 @@ class Search {
     }
     markUndecided(verified);
     std::vector<Candidate> accepted = select(std::move(verified));
-    for (const auto& c : accepted) {
+    for (auto& c : accepted) {
+      polish(c, view);
       for (brep::FaceId id : c.explained) claimed[indexOf(id)] = 1;
     }
     return accepted;
+  }
+
+  // A chosen hypothesis refined on until its steps settle (kPolishIterations at most): the search's
+  // six iterations order the candidates, but a pose that the border of one face alone fixes (a ring
+  // seen from above, its walls hidden) converges slowly, each step about 0.8 of the last. The
+  // refined pose replaces the chosen one where it verifies again and explains the same faces, so the
+  // set stays as consistent as it was chosen.
+  void polish(Candidate& c, const ViewEvidence* view) const {
+    Candidate p = c;
+    detail::refine(p, scene_, params_, &claimed_, 8, 8 + detail::kPolishIterations);
+    if (c.model->spin_point) p.T = detail::keepTurn(*c.model, c.T, p.T);
+    if (!detail::verify(p, scene_, params_, view, c.kept_id != 0) || p.explained != c.explained) return;
+    p.weight = c.weight;
+    c = std::move(p);
   }
 
   // Seeds that the first iterations brought to the same pose (1 cm, 6°) as a better one (candidates
@@ -662,41 +584,6 @@ void checkModel(const brep::ObjectModel& m) {
 
 }  // namespace
 
-namespace detail {
-
-Scene sceneOf(const brep::BRep& brep, const std::optional<brep::Plane>& table) {
-  const auto violations = brep.validate();
-  if (!violations.empty())
-    throw Error(fmt::format("recognize: the scene B-Rep is not valid: {}", violations.front().message),
-                ErrorCode::kInvalidModel);
-  Scene scene;
-  scene.table = table;
-  if (!scene.table) {
-    for (const auto& f : brep.faces()) {
-      if (f.working_surface) {
-        scene.table = f.plane;
-        break;
-      }
-    }
-  }
-  std::vector<brep::Index> tables;
-  for (std::size_t i = 0; i < brep.faces().size(); ++i) {
-    SceneFace s = sceneFace(brep, i);
-    const brep::Face& f = brep.faces()[i];
-    s.table = f.working_surface ||
-              (scene.table && f.area_m2 > 0.05 && f.plane.normal.dot(scene.table->normal) > std::cos(0.087) &&
-               std::abs(scene.table->signedDistance(f.centroid)) < 0.01);
-    // Only a measured table says where nothing stands: it has holes where objects hide it. A
-    // working surface without holes is the prior the tracker seeds its world with.
-    if (s.table && !f.holes.empty()) tables.push_back(static_cast<brep::Index>(i));
-    scene.faces.push_back(std::move(s));
-  }
-  if (!tables.empty()) scene.table_raster = rasterise(brep, tables);
-  return scene;
-}
-
-}  // namespace detail
-
 Recognizer::Recognizer(const brep::ObjectDatabase& database, RecognizerParams params)
     : index_(std::make_unique<Index>()), params_(params) {
   checkParams(params_);
@@ -731,7 +618,7 @@ Eigen::Vector3d Recognizer::referencePoint(const std::string& model) const {
 std::vector<Recognition> Recognizer::recognize(const brep::BRep& scene, const std::optional<brep::Plane>& table,
                                                const ViewEvidence* view) const {
   if (fault::trip(fault::Site::kRecognition)) throw Error("recognizer: injected fault", ErrorCode::kInvalidArgument);
-  const Scene s = detail::sceneOf(scene, params_.use_table ? table : std::nullopt);
+  const Scene s = detail::sceneOf(scene, params_.use_table ? table : std::nullopt, view);
   std::vector<char> claimed(s.faces.size(), 0);
   const std::vector<char> none(s.faces.size(), 0);
   const auto found = Search(index_->models, s, params_, none).run(view, {}, claimed);
@@ -744,7 +631,7 @@ std::vector<Recognition> Recognizer::follow(const std::vector<Recognition>& prev
                                             const brep::BRep& scene, const std::optional<brep::Plane>& table,
                                             const ViewEvidence* view) const {
   if (fault::trip(fault::Site::kRecognition)) throw Error("recognizer: injected fault", ErrorCode::kInvalidArgument);
-  const Scene s = detail::sceneOf(scene, params_.use_table ? table : std::nullopt);
+  const Scene s = detail::sceneOf(scene, params_.use_table ? table : std::nullopt, view);
   std::vector<char> claimed(s.faces.size(), 0);
   // The kept hypotheses first, refined from their last pose. An earlier view accepted each, so this
   // view need not confirm it again (verify's accepted_before); one this view contradicts is dropped.

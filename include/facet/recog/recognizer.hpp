@@ -17,9 +17,14 @@
 /// 3. **Refinement**: Gauss-Newton over every corresponding face: scene boundary points onto the
 ///    model planes, and model borders to `boundary_inset_m` outside the scene borders near them (a
 ///    point inside pulling less the deeper it lies, none beyond `border_reach_m`, and less near a sharp
-///    model corner, which the reconstruction rounds). Two loose iterations
+///    model corner, which the reconstruction rounds). Where the view's measured depth is at hand, a
+///    border point where the view lost the face pulls no model border: it measured the face just
+///    inside the point and, just beyond it, a surface 1 cm or more in front of the face's plane (an
+///    occluding object) or nothing of its grid (the image's edge). Two loose iterations
 ///    for every candidate order them; seeds that reach the same pose are merged, and one whose matched
-///    area is well short of what verification needs is not refined on.
+///    area is well short of what verification needs is not refined on. Each chosen hypothesis (step 5)
+///    is refined on until its steps settle, and keeps that pose where it verifies again with the same
+///    faces explained.
 /// 4. **Verification**: the placed model must explain the scene (coverage: the share of its
 ///    non-bottom area that scene faces cover, each grown back by the border its reconstruction lost,
 ///    `boundary_inset_m`; the scene faces it explains must lie inside its faces),
@@ -162,7 +167,9 @@ struct ViewEvidence {
   /// The view's measured depth (camera z per pixel of `camera`'s grid, row-major, NaN where nothing
   /// was measured), or empty. Where at hand, it decides a curved body's turn (a mug's handle) that the
   /// reconstruction left no face of: the turn whose surface the camera measured, and did not see
-  /// through, wins.
+  /// through, wins. And it tells refinement where the view lost a scene face to an occluding object
+  /// (step 3), with or without `current`: `current` null and the depth at hand is a view whose φ(C)
+  /// was not rendered (see-through and confirmation then stay off).
   std::span<const float> measured_depth;
 };
 
