@@ -113,6 +113,15 @@ bool recognisable(const sim::SceneObject& o, const brep::BRep& scene, const brep
   return m.matched_area_m2 >= 0.3 * m.total_area_m2;
 }
 
+// The working surface of the hand-made scenes below: 0.8 m square in z = 0.
+brep::FaceInput workingSurface() {
+  brep::FaceInput table;
+  table.working_surface = true;
+  table.outer = {{-0.4, -0.4, 0.0}, {0.4, -0.4, 0.0}, {0.4, 0.4, 0.0}, {-0.4, 0.4, 0.0}};
+  table.plane = brep::Plane{Eigen::Vector3d::UnitZ(), 0.0};
+  return table;
+}
+
 }  // namespace
 
 TEST(RecogSymmetry, GroupsOfTheDatabaseModels) {
@@ -353,11 +362,7 @@ TEST(RecogSeeThrough, AWallSeenTooObliquelyToBeReconstructedIsNotSeenThrough) {
     inputs.push_back(std::move(f));
   }
   ASSERT_EQ(inputs.size(), 4u) << "the top and three walls";
-  brep::FaceInput table;
-  table.working_surface = true;
-  table.outer = {{-0.4, -0.4, 0.0}, {0.4, -0.4, 0.0}, {0.4, 0.4, 0.0}, {-0.4, 0.4, 0.0}};
-  table.plane = brep::Plane{Eigen::Vector3d::UnitZ(), 0.0};
-  inputs.push_back(table);
+  inputs.push_back(workingSurface());
   const brep::BRep scene = brep::BRep::build(inputs);
   const Eigen::Vector3d eye(0.1, -0.6, 0.45), wall(0.03, 0.0, 0.08);
   ASSERT_NEAR(std::acos((eye - wall).normalized().x()) / kDeg, 84.0, 1.0);
@@ -414,26 +419,34 @@ constexpr double kFlatHx = 0.08, kFlatHy = 0.05, kFlatH = 0.04, kInset = 0.003;
 // A flat box (box_flat, yawed 0.4 rad) as the reconstruction leaves it, with the given top outline
 // (object frame, at z = h): every wall border 3 mm inside, the two walls the camera sees, the table.
 // Returns the recognised pose's error.
-recog::PoseError flatBoxFromItsTop(const std::vector<Eigen::Vector2d>& top) {
-  const double hx = kFlatHx, hy = kFlatHy, h = kFlatH, in = kInset, a = hx - in, b = hy - in;
+// The flat box's pose in the scenes below: yawed 0.4 rad, at (0.02, 0.10) on the table.
+Eigen::Isometry3d flatBoxPose() {
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
   T.linear() = Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   T.translation() = Eigen::Vector3d(0.02, 0.10, 0.0);
+  return T;
+}
+
+// The error of the one hypothesis found, which must be box_flat, against flatBoxPose().
+recog::PoseError flatBoxError(const std::vector<recog::Recognition>& found) {
+  if (found.size() != 1 || found[0].hypothesis.model != "box_flat") {
+    ADD_FAILURE() << "box_flat not recognised alone (" << found.size() << " hypotheses)";
+    return {1.0, 1.0};
+  }
+  return recog::poseError(found[0].hypothesis.T_world_model, flatBoxPose(), recognizer().symmetries("box_flat"),
+                          recognizer().referencePoint("box_flat"));
+}
+
+recog::PoseError flatBoxFromItsTop(const std::vector<Eigen::Vector2d>& top) {
+  const double hx = kFlatHx, hy = kFlatHy, h = kFlatH, in = kInset, a = hx - in, b = hy - in;
+  const Eigen::Isometry3d T = flatBoxPose();
   const auto at = [&](double x, double y, double z) { return Eigen::Vector3d(T * Eigen::Vector3d(x, y, z)); };
-  std::vector<brep::FaceInput> inputs(4);
+  std::vector<brep::FaceInput> inputs(3);
   for (const auto& q : top) inputs[0].outer.push_back(at(q.x(), q.y(), h));
   inputs[1].outer = {at(-a, -hy, in), at(a, -hy, in), at(a, -hy, h - in), at(-a, -hy, h - in)};
   inputs[2].outer = {at(-hx, b, in), at(-hx, -b, in), at(-hx, -b, h - in), at(-hx, b, h - in)};
-  inputs[3].working_surface = true;
-  inputs[3].outer = {{-0.4, -0.4, 0.0}, {0.4, -0.4, 0.0}, {0.4, 0.4, 0.0}, {-0.4, 0.4, 0.0}};
-  inputs[3].plane = brep::Plane{Eigen::Vector3d::UnitZ(), 0.0};
-  const auto found = recognizer().recognize(brep::BRep::build(inputs));
-  if (found.size() != 1 || found[0].hypothesis.model != "box_flat") {
-    ADD_FAILURE() << "box_flat not recognised alone";
-    return {1.0, 1.0};
-  }
-  return recog::poseError(found[0].hypothesis.T_world_model, T, recognizer().symmetries("box_flat"),
-                          recognizer().referencePoint("box_flat"));
+  inputs.push_back(workingSurface());
+  return flatBoxError(recognizer().recognize(brep::BRep::build(inputs)));
 }
 
 // A tall box with only its top and the upper part of its front in the scene (a board in front hides
@@ -459,11 +472,9 @@ const HalfHiddenBox& halfHiddenBox() {
       f.outer = {{x0, y, z0}, {x1, y, z0}, {x1, y, z1}, {x0, y, z1}};
       return f;
     };
-    brep::FaceInput top, table;
+    brep::FaceInput top;
+    const brep::FaceInput table = workingSurface();
     top.outer = {{-0.029, -0.029, 0.16}, {0.029, -0.029, 0.16}, {0.029, 0.029, 0.16}, {-0.029, 0.029, 0.16}};
-    table.working_surface = true;
-    table.outer = {{-0.4, -0.4, 0.0}, {0.4, -0.4, 0.0}, {0.4, 0.4, 0.0}, {-0.4, 0.4, 0.0}};
-    table.plane = brep::Plane{Eigen::Vector3d::UnitZ(), 0.0};
     // Borders 1 mm inside the true ones, as the reconstruction leaves them; the board at y = -70 mm.
     const brep::FaceInput board = wall(-0.07, -0.06, 0.06, 0.0, 0.09);
     b.scene = brep::BRep::build({top, wall(-0.03, -0.029, 0.029, 0.06, 0.159), board, table});
@@ -553,15 +564,10 @@ TEST(RecogRefine, OcclusionBordersAndRoundedCornersDoNotTurnThePose) {
 // behind the others; `with_depth` gives the recogniser that depth. Returns the pose error.
 recog::PoseError flatBoxBehindABoard(bool with_depth) {
   const double hx = kFlatHx, hy = kFlatHy, h = kFlatH, in = kInset, a = hx - in, b = hy - in;
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear() = Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-  T.translation() = Eigen::Vector3d(0.02, 0.10, 0.0);
+  const Eigen::Isometry3d T = flatBoxPose();
   const auto at = [&](double x, double y, double z) { return Eigen::Vector3d(T * Eigen::Vector3d(x, y, z)); };
   const Eigen::Isometry3d T_board = T * Eigen::Translation3d(0.03, hy + 0.03, 0.0);
-  brep::FaceInput table;
-  table.working_surface = true;
-  table.outer = {{-0.4, -0.4, 0.0}, {0.4, -0.4, 0.0}, {0.4, 0.4, 0.0}, {-0.4, 0.4, 0.0}};
-  table.plane = brep::Plane{Eigen::Vector3d::UnitZ(), 0.0};
+  const brep::FaceInput table = workingSurface();
   // The reconstruction: the top cut back where the board hides it, the +y wall left of the board,
   // the board's front, the table.
   const double hidden_x = -0.024, hidden_y = b - 0.005;
@@ -586,13 +592,7 @@ recog::PoseError flatBoxBehindABoard(bool with_depth) {
     if (phi.face_id[k] != brep::kNoFace) depth[k] = phi.depth_m[k];
   }
   const recog::ViewEvidence view{nullptr, simSensor().config().sensor.camera.left, T_world_cam, depth};
-  const auto found = recognizer().recognize(scene, std::nullopt, with_depth ? &view : nullptr);
-  if (found.size() != 1 || found[0].hypothesis.model != "box_flat") {
-    ADD_FAILURE() << "box_flat not recognised alone (" << found.size() << " hypotheses)";
-    return {1.0, 1.0};
-  }
-  return recog::poseError(found[0].hypothesis.T_world_model, T, recognizer().symmetries("box_flat"),
-                          recognizer().referencePoint("box_flat"));
+  return flatBoxError(recognizer().recognize(scene, std::nullopt, with_depth ? &view : nullptr));
 }
 
 // Where the view's depth is at hand, a border point where the view lost the face (something in front
